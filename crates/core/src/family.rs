@@ -144,7 +144,7 @@ impl Family {
         let (lu, a) = (l as usize, m.unsigned_abs() as usize);
         match self {
             Family::Zernike => ((lu - a) % 2 == 0).then(|| lu * (lu + 1) / 2 + (lu as i64 + m as i64) as usize / 2),
-            Family::H4 => (l <= 1).then(|| (lu * lu + lu) + m as usize),
+            Family::H4 => (l <= 1).then(|| ((lu * lu + lu) as i64 + m as i64) as usize),
             Family::H6 => match (l, m) {
                 (0 | 1, _) => Some(((lu * lu + lu) as i64 + m as i64) as usize),
                 (2, -2) => Some(4),
