@@ -1,0 +1,1 @@
+//! Gauss-Legendre quadrature (placeholder, being written).

@@ -1,0 +1,1 @@
+//! Runtime recurrences (placeholder, being written).
