@@ -1,1 +1,171 @@
-fn main() {}
+//! `sfr`: the command-line tool of sfr (spherical function representations).
+//!
+//! Results are JSON on stdout; errors are one line on stderr with a non-zero exit code.
+
+use clap::{Parser, Subcommand, ValueEnum};
+use serde::Serialize;
+use sfr_core::{Basis, Family};
+use std::process::ExitCode;
+
+/// Evaluate, fit and compare spherical function representations.
+#[derive(Parser, Debug)]
+#[command(name = "sfr", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Evaluate every function of a basis family up to a degree at one direction.
+    Basis {
+        /// Family: sh, hsh, hbasis, h4, h6, zernike, makhotkin, makhotkin-orthogonal, makhotkin-modified.
+        name: String,
+        /// Highest degree l (h4 and h6 have a fixed degree, 1 and 2, which is the default for them).
+        #[arg(long)]
+        degree: Option<u32>,
+        /// Direction as X,Y,Z (any finite nonzero vector; it is normalized).
+        #[arg(long, allow_hyphen_values = true)]
+        dir: String,
+        /// Floating-point precision of the evaluation.
+        #[arg(long, value_enum, default_value_t = Precision::F64)]
+        precision: Precision,
+    },
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+enum Precision {
+    F32,
+    F64,
+}
+
+#[derive(Serialize)]
+struct BasisOutput<V: Serialize> {
+    basis: &'static str,
+    degree: u32,
+    precision: &'static str,
+    index: Vec<(u32, i32)>,
+    values: Vec<V>,
+}
+
+/// Parses `X,Y,Z` into three finite numbers.
+fn parse_dir(text: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!(
+            "direction '{text}' must be three comma-separated numbers X,Y,Z"
+        ));
+    }
+    let mut d = [0.0; 3];
+    for (slot, part) in d.iter_mut().zip(&parts) {
+        *slot = part
+            .parse::<f64>()
+            .map_err(|_| format!("direction component '{part}' is not a number"))?;
+        if !slot.is_finite() {
+            return Err(format!("direction component '{part}' is not finite"));
+        }
+    }
+    Ok(d)
+}
+
+fn basis_command(
+    name: &str,
+    degree: Option<u32>,
+    dir: &str,
+    precision: Precision,
+) -> Result<String, String> {
+    let family: Family = name
+        .parse()
+        .map_err(|e: sfr_core::UnknownFamily| e.to_string())?;
+    let degree = degree
+        .or(family.fixed_degree())
+        .ok_or_else(|| format!("--degree is required for '{family}'"))?;
+    let d = parse_dir(dir)?;
+    let basis = Basis::new(family, degree).map_err(|e| e.to_string())?;
+    let index: Vec<(u32, i32)> = basis.indices().collect();
+    let json = match precision {
+        Precision::F64 => {
+            let mut values = vec![0.0f64; basis.len()];
+            basis.eval(d, &mut values).map_err(|e| e.to_string())?;
+            serde_json::to_string(&BasisOutput {
+                basis: family.name(),
+                degree,
+                precision: "f64",
+                index,
+                values,
+            })
+        }
+        Precision::F32 => {
+            let mut values = vec![0.0f32; basis.len()];
+            // the direction is validated in f64 before it is rounded to f32
+            sfr_core::direction_in_domain(family, d).map_err(|e| e.to_string())?;
+            basis
+                .eval_f32(d.map(|c| c as f32), &mut values)
+                .map_err(|e| e.to_string())?;
+            serde_json::to_string(&BasisOutput {
+                basis: family.name(),
+                degree,
+                precision: "f32",
+                index,
+                values,
+            })
+        }
+    };
+    json.map_err(|e| format!("cannot write JSON: {e}"))
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                print!("{e}");
+                return ExitCode::SUCCESS;
+            }
+            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                eprint!("{e}");
+                return ExitCode::from(2);
+            }
+            // one line: clap's first line names the problem
+            let text = e.to_string();
+            eprintln!(
+                "{}",
+                text.lines().next().unwrap_or("error: invalid arguments")
+            );
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Command::Basis {
+            name,
+            degree,
+            dir,
+            precision,
+        } => basis_command(&name, degree, &dir, precision),
+    };
+    match result {
+        Ok(json) => {
+            println!("{json}");
+            ExitCode::SUCCESS
+        }
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_dir;
+
+    #[test]
+    fn directions_parse() {
+        assert_eq!(parse_dir("0, 0,1"), Ok([0.0, 0.0, 1.0]));
+        assert!(parse_dir("1,2").is_err());
+        assert!(parse_dir("1,x,2").is_err());
+        assert!(parse_dir("nan,0,1").is_err());
+        assert!(parse_dir("inf,0,1").is_err());
+    }
+}

@@ -98,7 +98,12 @@ impl Family {
     pub const fn is_orthonormal(self) -> bool {
         matches!(
             self,
-            Family::Sh | Family::Hsh | Family::H4 | Family::H6 | Family::Zernike | Family::MakhotkinOrthogonal
+            Family::Sh
+                | Family::Hsh
+                | Family::H4
+                | Family::H6
+                | Family::Zernike
+                | Family::MakhotkinOrthogonal
         )
     }
 
@@ -143,7 +148,9 @@ impl Family {
         }
         let (lu, a) = (l as usize, m.unsigned_abs() as usize);
         match self {
-            Family::Zernike => ((lu - a) % 2 == 0).then(|| lu * (lu + 1) / 2 + (lu as i64 + m as i64) as usize / 2),
+            Family::Zernike => {
+                ((lu - a) % 2 == 0).then(|| lu * (lu + 1) / 2 + (lu as i64 + m as i64) as usize / 2)
+            }
             Family::H4 => (l <= 1).then(|| ((lu * lu + lu) as i64 + m as i64) as usize),
             Family::H6 => match (l, m) {
                 (0 | 1, _) => Some(((lu * lu + lu) as i64 + m as i64) as usize),
@@ -169,7 +176,12 @@ pub struct UnknownFamily(pub String);
 impl fmt::Display for UnknownFamily {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let names: Vec<&str> = Family::ALL.iter().map(|f| f.name()).collect();
-        write!(f, "unknown basis family '{}' (known: {})", self.0, names.join(", "))
+        write!(
+            f,
+            "unknown basis family '{}' (known: {})",
+            self.0,
+            names.join(", ")
+        )
     }
 }
 
@@ -178,7 +190,10 @@ impl std::error::Error for UnknownFamily {}
 impl FromStr for Family {
     type Err = UnknownFamily;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Family::ALL.into_iter().find(|f| f.name() == s).ok_or_else(|| UnknownFamily(s.to_owned()))
+        Family::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| UnknownFamily(s.to_owned()))
     }
 }
 

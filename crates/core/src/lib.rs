@@ -1,7 +1,42 @@
 //! sfr-core: spherical function representations.
+//!
+//! Seven polynomial basis families of "Spherical Function Representations: a Practical Survey" (Jendersie),
+//! evaluated by straight-line code generated from exact recurrences (degrees 0..=10, `f32` and `f64`) and by
+//! stable runtime recurrences at any degree. Definitions, conventions and the seed's typos: `docs/BASES.md`
+//! and `ERRATA.md`.
+//!
+//! ```
+//! use sfr_core::{Basis, Family};
+//! let hsh = Basis::new(Family::Hsh, 3)?;
+//! let mut values = vec![0.0; hsh.len()];
+//! hsh.eval([0.3, 0.4, 0.866], &mut values)?;
+//! // a direction below the horizon of a hemispherical basis is an error, not a NaN
+//! assert!(hsh.eval([0.0, 0.0, -1.0], &mut values).is_err());
+//! # Ok::<(), sfr_core::BasisError>(())
+//! ```
+
+mod basis;
 mod family;
+#[rustfmt::skip]
+mod generated;
 pub mod quadrature;
 pub mod recurrence;
+
+pub use basis::{Basis, BasisError, direction_in_domain};
 pub use family::{Domain, Family, UnknownFamily};
-/// Directions with `z >= -HORIZON_TOLERANCE` are accepted by hemispherical families (and clamped to `z = 0`).
+pub use generated::{MAX_DEGREE as GENERATED_MAX_DEGREE, Ops};
+
+/// Generated evaluators' operation counts by family and degree (for benchmarks and docs).
+pub mod ops {
+    pub use crate::generated::hbasis::OPS as HBASIS;
+    pub use crate::generated::hsh::OPS as HSH;
+    pub use crate::generated::makhotkin::OPS as MAKHOTKIN;
+    pub use crate::generated::makhotkin_modified::OPS as MAKHOTKIN_MODIFIED;
+    pub use crate::generated::makhotkin_orthogonal::OPS as MAKHOTKIN_ORTHOGONAL;
+    pub use crate::generated::sh::OPS as SH;
+    pub use crate::generated::zernike::OPS as ZERNIKE;
+}
+
+/// Directions with `z >= -HORIZON_TOLERANCE` are accepted by hemispherical families (and clamped to `z = 0`);
+/// farther below the horizon they are rejected with [`BasisError::BelowHorizon`].
 pub const HORIZON_TOLERANCE: f64 = 1e-12;

@@ -1,0 +1,148 @@
+//! Benchmark of basis evaluation: generated straight-line code (f32, f64), the runtime recurrence, and the
+//! `sphrs` crate as a peer for SH, side by side in one run, with each figure next to the generator's own
+//! operation count. Prints the Markdown table of `BENCHMARKS.md`:
+//!
+//! ```text
+//! cargo bench -p sfr-core --bench basis_eval
+//! ```
+//!
+//! Method: 1024 fixed pseudo-random directions in the family's domain, evaluated in a loop into one output
+//! buffer; each figure is the minimum over 9 samples of the mean time per direction, each sample running for
+//! at least 20 ms. The op-count floor assumes the scalar code issues two floating-point add/mul per cycle
+//! (two FMA-capable ports, no FMA contraction in portable code), a division or square root every 4 cycles,
+//! and one store per value per cycle; clock from `/proc/cpuinfo` (nominal, so the ratio is approximate).
+
+use sfr_core::recurrence::Recurrence;
+use sfr_core::{Basis, Family, Ops};
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+fn directions(hemisphere: bool) -> Vec<[f64; 3]> {
+    let mut s: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..1024)
+        .map(|_| {
+            let z = if hemisphere {
+                next()
+            } else {
+                2.0 * next() - 1.0
+            };
+            let phi = 2.0 * std::f64::consts::PI * next();
+            let r = (1.0 - z * z).sqrt();
+            [r * phi.cos(), r * phi.sin(), z]
+        })
+        .collect()
+}
+
+/// Minimum over samples of ns per call of `f` (which evaluates `per_call` directions).
+fn time(per_call: usize, mut f: impl FnMut()) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..9 {
+        let start = Instant::now();
+        let mut calls = 0u64;
+        while start.elapsed() < Duration::from_millis(20) {
+            f();
+            calls += 1;
+        }
+        let ns = start.elapsed().as_nanos() as f64 / (calls as f64 * per_call as f64);
+        best = best.min(ns);
+    }
+    best
+}
+
+fn clock_ghz() -> f64 {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("cpu MHz"))
+                .and_then(|l| l.split(':').nth(1)?.trim().parse().ok())
+        })
+        .map_or(3.0, |mhz: f64| mhz / 1000.0)
+}
+
+fn floor_ns(ops: Ops, stores: usize, ghz: f64) -> f64 {
+    let cycles = f64::from(ops.mul + ops.add) / 2.0 + 4.0 * f64::from(ops.div + ops.sqrt);
+    cycles.max(stores as f64) / ghz
+}
+
+fn main() {
+    // `cargo test --benches` runs bench binaries with `--bench` absent; keep that quick.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("basis_eval: run with `cargo bench -p sfr-core --bench basis_eval`");
+        return;
+    }
+    let ghz = clock_ghz();
+    println!("clock (nominal, /proc/cpuinfo): {ghz:.2} GHz");
+    println!();
+    println!(
+        "| family | L | n | mul+add | div+sqrt | floor ns | f32 ns | f32/floor | f64 ns | runtime f64 ns | sphrs f32 ns | sphrs/f32 |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let cases: Vec<(Family, Vec<u32>)> = vec![
+        (Family::Sh, vec![2, 4, 6, 8, 10]),
+        (Family::Hsh, vec![4, 8]),
+        (Family::HBasis, vec![4, 8]),
+        (Family::Zernike, vec![4, 8]),
+        (Family::Makhotkin, vec![4, 8]),
+        (Family::MakhotkinOrthogonal, vec![4, 8]),
+        (Family::MakhotkinModified, vec![4, 8]),
+    ];
+    for (family, degrees) in cases {
+        let dirs = directions(family != Family::Sh);
+        let dirs32: Vec<[f32; 3]> = dirs.iter().map(|d| d.map(|c| c as f32)).collect();
+        for degree in degrees {
+            let basis = Basis::new(family, degree).unwrap();
+            let n = basis.len();
+            let ops = basis.ops().unwrap();
+            let mut out32 = vec![0.0f32; n];
+            let mut out64 = vec![0.0f64; n];
+            let t32 = time(dirs.len(), || {
+                for d in &dirs32 {
+                    basis.eval_unit_f32(black_box(*d), &mut out32);
+                    black_box(&mut out32);
+                }
+            });
+            let t64 = time(dirs.len(), || {
+                for d in &dirs {
+                    basis.eval_unit(black_box(*d), &mut out64);
+                    black_box(&mut out64);
+                }
+            });
+            let rec = Recurrence::new(family, degree);
+            let trt = time(dirs.len(), || {
+                for d in &dirs {
+                    rec.eval(black_box(*d), &mut out64);
+                    black_box(&mut out64);
+                }
+            });
+            let (peer, ratio) = if family == Family::Sh {
+                let set = sphrs::HarmonicsSet::new(degree as usize, sphrs::RealSH::Spherical);
+                let coords: Vec<sphrs::Coordinates<f32>> = dirs32
+                    .iter()
+                    .map(|d| sphrs::Coordinates::cartesian(d[0], d[1], d[2]))
+                    .collect();
+                let t = time(coords.len(), || {
+                    for c in &coords {
+                        black_box(set.eval(black_box(c)));
+                    }
+                });
+                (format!("{t:.1}"), format!("{:.0}x", t / t32))
+            } else {
+                ("-".into(), "-".into())
+            };
+            let floor = floor_ns(ops, n, ghz);
+            println!(
+                "| {family} | {degree} | {n} | {} | {} | {floor:.1} | {t32:.1} | {:.2} | {t64:.1} | {trt:.1} | {peer} | {ratio} |",
+                ops.mul + ops.add,
+                ops.div + ops.sqrt,
+                t32 / floor
+            );
+        }
+    }
+}

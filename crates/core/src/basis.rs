@@ -1,0 +1,385 @@
+//! The public evaluation API: a [`Basis`] is a family at a degree; it evaluates every function of the family at
+//! a direction into a caller's slice, through the generated straight-line code up to
+//! [`GENERATED_MAX_DEGREE`](crate::GENERATED_MAX_DEGREE) and through the runtime [`Recurrence`] beyond.
+
+use crate::HORIZON_TOLERANCE;
+use crate::family::{Domain, Family};
+use crate::generated::{self, Eval, Ops};
+use crate::recurrence::Recurrence;
+use core::fmt;
+use glam::{DVec3, Vec3};
+
+/// Why a basis could not be built or evaluated.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BasisError {
+    /// The degree is above what sfr evaluates for this family.
+    DegreeTooHigh {
+        /// The family asked for.
+        family: Family,
+        /// The degree asked for.
+        degree: u32,
+        /// The highest supported degree.
+        max: u32,
+    },
+    /// `h4` and `h6` exist at one degree only.
+    FixedDegree {
+        /// The family asked for.
+        family: Family,
+        /// The degree asked for.
+        degree: u32,
+        /// The family's only degree.
+        required: u32,
+    },
+    /// The output slice is shorter than the number of functions.
+    OutputTooShort {
+        /// Number of functions of the basis.
+        needed: usize,
+        /// Length of the slice given.
+        got: usize,
+    },
+    /// A component of the direction is NaN or infinite.
+    NonFiniteDirection([f64; 3]),
+    /// The direction is the zero vector.
+    ZeroDirection,
+    /// The direction is below the horizon of a hemispherical family (`z < -HORIZON_TOLERANCE` after
+    /// normalization).
+    BelowHorizon {
+        /// The family, defined on the upper hemisphere only.
+        family: Family,
+        /// The normalized direction's z.
+        z: f64,
+    },
+}
+
+impl fmt::Display for BasisError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BasisError::DegreeTooHigh {
+                family,
+                degree,
+                max,
+            } => {
+                write!(
+                    f,
+                    "degree {degree} is above the highest supported degree {max} of '{family}'"
+                )
+            }
+            BasisError::FixedDegree {
+                family,
+                degree,
+                required,
+            } => {
+                write!(
+                    f,
+                    "'{family}' exists only at degree {required}, not {degree}"
+                )
+            }
+            BasisError::OutputTooShort { needed, got } => {
+                write!(
+                    f,
+                    "output slice holds {got} values but the basis has {needed} functions"
+                )
+            }
+            BasisError::NonFiniteDirection(d) => write!(f, "direction {d:?} is not finite"),
+            BasisError::ZeroDirection => f.write_str("direction is the zero vector"),
+            BasisError::BelowHorizon { family, z } => {
+                write!(
+                    f,
+                    "direction with z = {z} is below the horizon of the hemispherical basis '{family}'"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for BasisError {}
+
+impl Family {
+    /// The highest degree [`Basis::new`] accepts: 1000 for `sh` (the runtime recurrence is tested there),
+    /// 100 for the hemispherical families, the fixed degree for `h4`/`h6`.
+    pub const fn max_degree(self) -> u32 {
+        match self {
+            Family::Sh => 1000,
+            Family::H4 => 1,
+            Family::H6 => 2,
+            _ => 100,
+        }
+    }
+}
+
+/// Checks a direction and brings it to the family's domain: a finite nonzero vector, normalized (a vector
+/// that is unit to within 4 ulp is used as given, so unit inputs are evaluated exactly where they are), and
+/// for hemispherical families `z >= -HORIZON_TOLERANCE`, with `z < 0` clamped to the horizon `z = 0`.
+///
+/// ```
+/// use sfr_core::{Family, BasisError, direction_in_domain};
+/// assert_eq!(direction_in_domain(Family::Sh, [0.0, 0.0, 2.0]), Ok([0.0, 0.0, 1.0]));
+/// assert!(matches!(direction_in_domain(Family::Hsh, [0.0, 0.0, -1.0]), Err(BasisError::BelowHorizon { .. })));
+/// assert_eq!(direction_in_domain(Family::Sh, [0.0; 3]), Err(BasisError::ZeroDirection));
+/// ```
+pub fn direction_in_domain(family: Family, d: [f64; 3]) -> Result<[f64; 3], BasisError> {
+    if !d.iter().all(|c| c.is_finite()) {
+        return Err(BasisError::NonFiniteDirection(d));
+    }
+    let scale = d.iter().fold(0.0f64, |a, c| a.max(c.abs()));
+    if scale == 0.0 {
+        return Err(BasisError::ZeroDirection);
+    }
+    let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    let mut u = if (len2 - 1.0).abs() <= 4.0 * f64::EPSILON {
+        d
+    } else {
+        // scale first so that huge or tiny components neither overflow nor underflow
+        let s = d.map(|c| c / scale);
+        let len = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
+        s.map(|c| c / len)
+    };
+    if family.domain() == Domain::UpperHemisphere && u[2] < 0.0 {
+        if u[2] < -HORIZON_TOLERANCE {
+            return Err(BasisError::BelowHorizon { family, z: u[2] });
+        }
+        u[2] = 0.0;
+    }
+    Ok(u)
+}
+
+#[derive(Clone, Debug)]
+enum Engine {
+    /// Straight-line code; `subset` picks `h6` out of `hbasis` degree 2.
+    Generated {
+        f32: Eval<f32>,
+        f64: Eval<f64>,
+        ops: Ops,
+    },
+    Runtime(Box<Recurrence>),
+}
+
+/// A basis family at a degree: its metadata and its evaluators.
+///
+/// ```
+/// use sfr_core::{Basis, Family};
+/// let basis = Basis::new(Family::Sh, 2).unwrap();
+/// assert_eq!(basis.len(), 9);
+/// assert_eq!(basis.lm(6), (2, 0));
+/// let mut out = [0.0; 9];
+/// basis.eval([0.0, 0.0, 1.0], &mut out).unwrap();
+/// // Y_2^0 at the north pole is √5 / (2√π)
+/// assert!((out[6] - 5f64.sqrt() / (2.0 * core::f64::consts::PI.sqrt())).abs() < 1e-15);
+/// ```
+#[derive(Clone, Debug)]
+pub struct Basis {
+    family: Family,
+    degree: u32,
+    engine: Engine,
+}
+
+/// Positions of `h6` within `hbasis` degree 2.
+const H6_FROM_HBASIS: [usize; 6] = [0, 1, 2, 3, 4, 8];
+
+impl Basis {
+    /// The family at `degree`. Degrees up to [`GENERATED_MAX_DEGREE`](crate::GENERATED_MAX_DEGREE) use the
+    /// generated code; higher ones the runtime recurrence, up to [`Family::max_degree`].
+    pub fn new(family: Family, degree: u32) -> Result<Basis, BasisError> {
+        if let Some(required) = family.fixed_degree()
+            && degree != required
+        {
+            return Err(BasisError::FixedDegree {
+                family,
+                degree,
+                required,
+            });
+        }
+        if degree > family.max_degree() {
+            return Err(BasisError::DegreeTooHigh {
+                family,
+                degree,
+                max: family.max_degree(),
+            });
+        }
+        let generated = |t: (&[Eval<f32>], &[Eval<f64>], &[Ops])| Engine::Generated {
+            f32: t.0[degree as usize],
+            f64: t.1[degree as usize],
+            ops: t.2[degree as usize],
+        };
+        let tables = |f: Family| -> (&'static [Eval<f32>], &'static [Eval<f64>], &'static [Ops]) {
+            match f {
+                Family::Sh => (
+                    &generated::sh::F32,
+                    &generated::sh::F64,
+                    &generated::sh::OPS,
+                ),
+                Family::Hsh => (
+                    &generated::hsh::F32,
+                    &generated::hsh::F64,
+                    &generated::hsh::OPS,
+                ),
+                Family::HBasis | Family::H4 | Family::H6 => (
+                    &generated::hbasis::F32,
+                    &generated::hbasis::F64,
+                    &generated::hbasis::OPS,
+                ),
+                Family::Zernike => (
+                    &generated::zernike::F32,
+                    &generated::zernike::F64,
+                    &generated::zernike::OPS,
+                ),
+                Family::Makhotkin => (
+                    &generated::makhotkin::F32,
+                    &generated::makhotkin::F64,
+                    &generated::makhotkin::OPS,
+                ),
+                Family::MakhotkinOrthogonal => (
+                    &generated::makhotkin_orthogonal::F32,
+                    &generated::makhotkin_orthogonal::F64,
+                    &generated::makhotkin_orthogonal::OPS,
+                ),
+                Family::MakhotkinModified => (
+                    &generated::makhotkin_modified::F32,
+                    &generated::makhotkin_modified::F64,
+                    &generated::makhotkin_modified::OPS,
+                ),
+            }
+        };
+        let engine = if degree <= generated::MAX_DEGREE {
+            generated(tables(family))
+        } else {
+            Engine::Runtime(Box::new(Recurrence::new(family, degree)))
+        };
+        Ok(Basis {
+            family,
+            degree,
+            engine,
+        })
+    }
+
+    /// The family.
+    pub fn family(&self) -> Family {
+        self.family
+    }
+
+    /// The family's name.
+    pub fn name(&self) -> &'static str {
+        self.family.name()
+    }
+
+    /// Where the family is defined.
+    pub fn domain(&self) -> Domain {
+        self.family.domain()
+    }
+
+    /// The highest degree l of the basis.
+    pub fn degree(&self) -> u32 {
+        self.degree
+    }
+
+    /// Number of functions (coefficients per channel).
+    pub fn len(&self) -> usize {
+        self.family.len(self.degree)
+    }
+
+    /// Always false: every basis has at least the constant function.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// (l, m) of the function at `index`. Panics if `index >= self.len()`.
+    pub fn lm(&self, index: usize) -> (u32, i32) {
+        self.family
+            .lm(self.degree, index)
+            .expect("index below len()")
+    }
+
+    /// All (l, m) in index order.
+    pub fn indices(&self) -> impl Iterator<Item = (u32, i32)> + '_ {
+        (0..self.len()).map(|i| self.lm(i))
+    }
+
+    /// The index of (l, m), if the basis has that function.
+    pub fn index_of(&self, l: u32, m: i32) -> Option<usize> {
+        self.family.index_of(self.degree, l, m)
+    }
+
+    /// Whether this basis evaluates through generated straight-line code (degree <= 10).
+    pub fn is_generated(&self) -> bool {
+        matches!(self.engine, Engine::Generated { .. })
+    }
+
+    /// The arithmetic the generated evaluator performs per direction, if it is generated.
+    pub fn ops(&self) -> Option<Ops> {
+        match self.engine {
+            Engine::Generated { ops, .. } => Some(ops),
+            Engine::Runtime(_) => None,
+        }
+    }
+
+    fn check_len(&self, got: usize) -> Result<(), BasisError> {
+        let needed = self.len();
+        if got < needed {
+            Err(BasisError::OutputTooShort { needed, got })
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Evaluates every function at direction `d` into `out[..self.len()]` (f64), after
+    /// [`direction_in_domain`]: any finite nonzero vector is accepted and normalized; a direction below the
+    /// horizon of a hemispherical family is an error. No allocation.
+    pub fn eval(&self, d: impl Into<DVec3>, out: &mut [f64]) -> Result<(), BasisError> {
+        self.check_len(out.len())?;
+        let d = direction_in_domain(self.family, d.into().to_array())?;
+        self.eval_unit(d, out);
+        Ok(())
+    }
+
+    /// Evaluates in `f32` with the generated `f32` code (the direction is checked and normalized in `f64`).
+    /// Above the generated degrees it evaluates in `f64` and rounds, through a per-thread scratch buffer.
+    pub fn eval_f32(&self, d: impl Into<Vec3>, out: &mut [f32]) -> Result<(), BasisError> {
+        self.check_len(out.len())?;
+        let d = direction_in_domain(self.family, d.into().as_dvec3().to_array())?;
+        self.eval_unit_f32(d.map(|c| c as f32), out);
+        Ok(())
+    }
+
+    /// Evaluates at a direction the caller guarantees to be unit length and in the family's domain (as
+    /// [`direction_in_domain`] returns). Outside that contract the values are unspecified (possibly NaN).
+    /// Panics if `out` is shorter than [`Basis::len`].
+    pub fn eval_unit(&self, d: [f64; 3], out: &mut [f64]) {
+        match &self.engine {
+            Engine::Generated { f64, .. } => self.dispatch(d, out, f64),
+            Engine::Runtime(r) => r.eval(d, out),
+        }
+    }
+
+    /// `f32` version of [`Basis::eval_unit`].
+    pub fn eval_unit_f32(&self, d: [f32; 3], out: &mut [f32]) {
+        match &self.engine {
+            Engine::Generated { f32, .. } => self.dispatch(d, out, f32),
+            Engine::Runtime(r) => {
+                thread_local! {
+                    static SCRATCH: core::cell::RefCell<Vec<f64>> = const { core::cell::RefCell::new(Vec::new()) };
+                }
+                SCRATCH.with_borrow_mut(|s| {
+                    s.resize(self.len(), 0.0);
+                    r.eval(d.map(f64::from), s);
+                    for (o, v) in out.iter_mut().zip(s.iter()) {
+                        *o = *v as f32;
+                    }
+                });
+            }
+        }
+    }
+
+    fn dispatch<T: Copy + Default>(&self, d: [T; 3], out: &mut [T], f: &Eval<T>) {
+        match self.family {
+            Family::H6 => {
+                let mut full = [T::default(); 9];
+                f(d[0], d[1], d[2], &mut full);
+                let out = &mut out[..6];
+                for (o, &i) in out.iter_mut().zip(H6_FROM_HBASIS.iter()) {
+                    *o = full[i];
+                }
+            }
+            _ => f(d[0], d[1], d[2], out),
+        }
+    }
+}

@@ -1,0 +1,478 @@
+//! Turns a family's exact recurrences into straight-line Rust: no trigonometry, the azimuth from the complex
+//! power `(x + i y)^m`, one `let` per recurrence step with every constant folded and printed so that it
+//! round-trips, signs folded into `+`/`-`, and a count of the arithmetic it emitted.
+
+use super::bases::{Arg, Azimuth, Chain, FamilySpec, Step};
+use super::exact::{Surd, q};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::quote;
+
+/// Floating-point type of an emitted evaluator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Prec {
+    /// `f32`, constants rounded once from the exact value to 24 bits.
+    F32,
+    /// `f64`, constants rounded once from the exact value to 53 bits.
+    F64,
+}
+
+impl Prec {
+    fn ty(self) -> TokenStream {
+        match self {
+            Prec::F32 => quote!(f32),
+            Prec::F64 => quote!(f64),
+        }
+    }
+    fn suffix(self) -> &'static str {
+        match self {
+            Prec::F32 => "f32",
+            Prec::F64 => "f64",
+        }
+    }
+    fn lit(self, v: f64) -> TokenStream {
+        assert!(v.is_finite() && v >= 0.0);
+        let lit = match self {
+            Prec::F32 => Literal::f32_unsuffixed(v as f32),
+            Prec::F64 => Literal::f64_unsuffixed(v),
+        };
+        quote!(#lit)
+    }
+    fn round(self, s: &Surd) -> f64 {
+        s.round(match self {
+            Prec::F32 => 24,
+            Prec::F64 => 53,
+        })
+    }
+}
+
+/// Arithmetic emitted per direction.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Ops {
+    /// Multiplications.
+    pub mul: u32,
+    /// Additions and subtractions.
+    pub add: u32,
+    /// Divisions.
+    pub div: u32,
+    /// Square roots.
+    pub sqrt: u32,
+}
+
+fn ident(name: &str) -> Ident {
+    Ident::new(name, Span::call_site())
+}
+
+/// A value in the emitted code: a folded constant or a named variable.
+#[derive(Clone, Debug)]
+enum Val {
+    Const(Surd),
+    Var(String),
+}
+
+/// One product in a signed sum: an optional constant coefficient times variables / parenthesized sums.
+struct Term {
+    coef: Option<Surd>,
+    factors: Vec<Factor>,
+}
+
+enum Factor {
+    Var(String),
+    Sum(Vec<Term>),
+}
+
+struct Emitter {
+    prec: Prec,
+    stmts: Vec<TokenStream>,
+    ops: Ops,
+}
+
+impl Emitter {
+    /// Renders a signed sum, counting its operations. Zero terms must not be passed.
+    fn sum(&mut self, terms: &[Term]) -> TokenStream {
+        let mut out = TokenStream::new();
+        for (i, term) in terms.iter().enumerate() {
+            let value = term.coef.as_ref().map(|c| self.prec.round(c));
+            let negative = value.is_some_and(|v| v < 0.0);
+            let magnitude = value.map(f64::abs);
+            let mut parts: Vec<TokenStream> = Vec::new();
+            if let Some(m) = magnitude
+                && (m != 1.0 || term.factors.is_empty())
+            {
+                parts.push(self.prec.lit(m));
+            }
+            for f in &term.factors {
+                parts.push(match f {
+                    Factor::Var(v) => {
+                        let v = ident(v);
+                        quote!(#v)
+                    }
+                    Factor::Sum(inner) => {
+                        let inner = self.sum(inner);
+                        quote!((#inner))
+                    }
+                });
+            }
+            self.ops.mul += parts.len() as u32 - 1;
+            let product = parts
+                .into_iter()
+                .reduce(|a, b| quote!(#a * #b))
+                .expect("non-empty term");
+            out = match (i, negative) {
+                (0, false) => product,
+                (0, true) => quote!(-#product),
+                (_, false) => {
+                    self.ops.add += 1;
+                    quote!(#out + #product)
+                }
+                (_, true) => {
+                    self.ops.add += 1;
+                    quote!(#out - #product)
+                }
+            };
+        }
+        out
+    }
+
+    fn let_sum(&mut self, name: &str, terms: &[Term]) {
+        let rhs = self.sum(terms);
+        let name = ident(name);
+        self.stmts.push(quote!(let #name = #rhs;));
+    }
+
+    fn store(&mut self, index: usize, terms: &[Term]) {
+        let rhs = self.sum(terms);
+        let index = Literal::usize_unsuffixed(index);
+        self.stmts.push(quote!(out[#index] = #rhs;));
+    }
+}
+
+fn var(name: &str) -> Factor {
+    Factor::Var(name.to_owned())
+}
+
+fn term(coef: Option<Surd>, factors: Vec<Factor>) -> Term {
+    Term { coef, factors }
+}
+
+/// `value * extra...` as a term.
+fn times(value: &Val, extra: &[&str]) -> Term {
+    let factors: Vec<Factor> = extra.iter().map(|v| var(v)).collect();
+    match value {
+        Val::Const(c) => term(Some(c.clone()), factors),
+        Val::Var(v) => term(None, std::iter::once(var(v)).chain(factors).collect()),
+    }
+}
+
+/// The recurrence variable of a chain after deciding whether to substitute it into `z`.
+fn chain_arg(chain: &Chain) -> (Arg, Vec<Step>) {
+    let betas_zero = chain.steps.iter().all(|s| s.beta.is_zero());
+    let (a, b) = match &chain.arg {
+        Arg::Z => return (Arg::Z, chain.steps.clone()),
+        Arg::Shifted if betas_zero && chain.steps.len() > 1 => {
+            return (Arg::Shifted, chain.steps.clone());
+        }
+        Arg::Affine(a, b) if betas_zero && chain.steps.len() > 1 => {
+            return (Arg::Affine(a.clone(), b.clone()), chain.steps.clone());
+        }
+        Arg::Shifted => (Surd::rational(q(2)), Surd::rational(q(-1))),
+        Arg::Affine(a, b) => (a.clone(), b.clone()),
+    };
+    // (α (a z + b) + β) = (α a) z + (α b + β)
+    let steps = chain
+        .steps
+        .iter()
+        .map(|s| Step {
+            alpha: &s.alpha * &a,
+            beta: &(&s.alpha * &b) + &s.beta,
+            gamma: s.gamma.clone(),
+        })
+        .collect();
+    (Arg::Z, steps)
+}
+
+/// Emits one evaluator: `fn {ident}{degree}_{prec}(x, y, z, out)`.
+pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops) {
+    let mut e = Emitter {
+        prec,
+        stmts: Vec::new(),
+        ops: Ops::default(),
+    };
+    let count = (spec.count)(degree);
+    let chains: Vec<Chain> = spec
+        .chains
+        .iter()
+        .filter(|c| c.m <= degree && c.outputs.iter().any(|&(_, l)| l <= degree))
+        .map(|c| {
+            let mut c = c.clone();
+            c.outputs.retain(|&(_, l)| l <= degree);
+            let kmax = c.outputs.iter().map(|&(k, _)| k).max().unwrap_or(0);
+            c.steps.truncate(kmax);
+            c
+        })
+        .collect();
+
+    // Azimuthal complex powers of the prescaled (xs, ys).
+    let (xs, ys) = if degree == 0 {
+        ("x", "y")
+    } else {
+        match spec.azimuth {
+            Azimuth::Plain => ("x", "y"),
+            Azimuth::SqrtZOver1pZ | Azimuth::InvSqrt1pZ => {
+                let one = prec.lit(1.0);
+                let rhs = if spec.azimuth == Azimuth::SqrtZOver1pZ {
+                    quote!((z / (#one + z)).sqrt())
+                } else {
+                    quote!(#one / (#one + z).sqrt())
+                };
+                e.ops.add += 1;
+                e.ops.div += 1;
+                e.ops.sqrt += 1;
+                e.stmts.push(quote!(let r = #rhs;));
+                e.let_sum("xs", &[term(None, vec![var("x"), var("r")])]);
+                e.let_sum("ys", &[term(None, vec![var("y"), var("r")])]);
+                ("xs", "ys")
+            }
+            Azimuth::Unit => {
+                let (one, zero) = (prec.lit(1.0), prec.lit(0.0));
+                e.ops.mul += 4;
+                e.ops.add += 1;
+                e.ops.div += 1;
+                e.ops.sqrt += 1;
+                e.stmts.push(quote! {
+                    // φ is undefined at the pole; take φ = 0 there.
+                    let rho2 = x * x + y * y;
+                    let (xs, ys) = if rho2 > #zero {
+                        let inv = #one / rho2.sqrt();
+                        (x * inv, y * inv)
+                    } else {
+                        (#one, #zero)
+                    };
+                });
+                ("xs", "ys")
+            }
+        }
+    };
+    if spec.sqrt_z {
+        e.ops.sqrt += 1;
+        e.stmts.push(quote!(let sz = z.sqrt();));
+    }
+    let mut cos_name = vec![String::new(); degree as usize + 1];
+    let mut sin_name = vec![String::new(); degree as usize + 1];
+    for m in 1..=degree as usize {
+        let (c, s) = if m == 1 {
+            (xs.to_owned(), ys.to_owned())
+        } else {
+            let (pc, ps) = (format!("c{}", m - 1), format!("s{}", m - 1));
+            let (pc, ps) = if m == 2 {
+                (xs.to_owned(), ys.to_owned())
+            } else {
+                (pc, ps)
+            };
+            let (c, s) = (format!("c{m}"), format!("s{m}"));
+            let minus = Some(Surd::rational(q(-1)));
+            e.let_sum(
+                &c,
+                &[
+                    term(None, vec![var(&pc), var(xs)]),
+                    term(minus, vec![var(&ps), var(ys)]),
+                ],
+            );
+            e.let_sum(
+                &s,
+                &[
+                    term(None, vec![var(&pc), var(ys)]),
+                    term(None, vec![var(&ps), var(xs)]),
+                ],
+            );
+            (c, s)
+        };
+        if spec.sqrt_z {
+            let (cz, szn) = (format!("cz{m}"), format!("sz{m}"));
+            e.let_sum(&cz, &[term(None, vec![var(&c), var("sz")])]);
+            e.let_sum(&szn, &[term(None, vec![var(&s), var("sz")])]);
+            cos_name[m] = cz;
+            sin_name[m] = szn;
+        } else {
+            cos_name[m] = c;
+            sin_name[m] = s;
+        }
+    }
+
+    let mut uses_t = false;
+    let mut shifted_declared = false;
+    for chain in &chains {
+        let m = chain.m;
+        let single = chain.outputs.len() == 1
+            && !chain.steps.is_empty()
+            && matches!(chain.arg, Arg::Affine(..));
+        let (arg, steps) = chain_arg(chain);
+        let argname = match &arg {
+            Arg::Z => "z".to_owned(),
+            Arg::Shifted => {
+                if !shifted_declared {
+                    shifted_declared = true;
+                    let (two, one) = (Surd::rational(q(2)), Surd::rational(q(-1)));
+                    e.let_sum(
+                        "u",
+                        &[term(Some(two), vec![var("z")]), term(Some(one), vec![])],
+                    );
+                }
+                "u".to_owned()
+            }
+            Arg::Affine(a, b) => {
+                let (l, _) = (chain.outputs[0].1, 0);
+                let name = format!("u{l}_{m}");
+                e.let_sum(
+                    &name,
+                    &[
+                        term(Some(a.clone()), vec![var("z")]),
+                        term(Some(b.clone()), vec![]),
+                    ],
+                );
+                name
+            }
+        };
+        let name_of = |k: usize| -> String {
+            if single {
+                format!("p{}_{}_{}", chain.outputs[0].1, m, k)
+            } else {
+                let l = chain
+                    .outputs
+                    .iter()
+                    .find(|&&(kk, _)| kk == k)
+                    .map(|&(_, l)| l)
+                    .expect("output");
+                format!("p{l}_{m}")
+            }
+        };
+        let mut vals: Vec<Val> = vec![Val::Const(chain.start.clone())];
+        for (i, step) in steps.iter().enumerate() {
+            let k = i + 1;
+            let name = name_of(k);
+            let prev = vals[k - 1].clone();
+            let mut terms: Vec<Term> = Vec::new();
+            match &prev {
+                Val::Const(c1) => {
+                    // linear in the argument
+                    terms.push(term(Some(&step.alpha * c1), vec![var(&argname)]));
+                    let mut constant = &step.beta * c1;
+                    if k >= 2 {
+                        match &vals[k - 2] {
+                            Val::Const(c0) => constant = &constant + &(&step.gamma * c0),
+                            Val::Var(_) => unreachable!("a constant never follows a variable"),
+                        }
+                    }
+                    if !constant.is_zero() {
+                        terms.push(term(Some(constant), vec![]));
+                    }
+                }
+                Val::Var(p1) => {
+                    if step.beta.is_zero() {
+                        terms.push(term(Some(step.alpha.clone()), vec![var(&argname), var(p1)]));
+                    } else {
+                        let inner = vec![
+                            term(Some(step.alpha.clone()), vec![var(&argname)]),
+                            term(Some(step.beta.clone()), vec![]),
+                        ];
+                        terms.push(term(None, vec![Factor::Sum(inner), var(p1)]));
+                    }
+                    if !step.gamma.is_zero() {
+                        match &vals[k - 2] {
+                            Val::Const(c0) => terms.push(term(Some(&step.gamma * c0), vec![])),
+                            Val::Var(p0) => {
+                                terms.push(term(Some(step.gamma.clone()), vec![var(p0)]))
+                            }
+                        }
+                    }
+                }
+            }
+            e.let_sum(&name, &terms);
+            vals.push(Val::Var(name));
+        }
+        // the H basis factor ((w0 + w1 z) / (1 + z))^{m/2}
+        let scale = chain.scale.as_ref().map(|(w0, w1)| {
+            uses_t = true;
+            let l = chain.outputs[0].1;
+            let v = format!("v{l}_{m}");
+            let inner = vec![
+                term(Some(w1.clone()), vec![var("z")]),
+                term(Some(w0.clone()), vec![]),
+            ];
+            e.let_sum(&v, &[term(None, vec![Factor::Sum(inner), var("t")])]);
+            let g = format!("g{l}_{m}");
+            let mut factors: Vec<Factor> = (0..m / 2).map(|_| var(&v)).collect();
+            if m % 2 == 1 {
+                let root = format!("w{l}_{m}");
+                let vi = ident(&v);
+                let ri = ident(&root);
+                e.stmts.push(quote!(let #ri = #vi.sqrt();));
+                e.ops.sqrt += 1;
+                factors.push(var(&root));
+            }
+            e.let_sum(&g, &[term(None, factors)]);
+            g
+        });
+        for &(k, l) in &chain.outputs {
+            let mut value = vals[k].clone();
+            if let Some(g) = &scale {
+                let name = format!("q{l}_{m}");
+                e.let_sum(&name, &[times(&value, &[g])]);
+                value = Val::Var(name);
+            }
+            if m == 0 {
+                let extra: &[&str] = if spec.sqrt_z { &["sz"] } else { &[] };
+                e.store((spec.index)(l, 0), &[times(&value, extra)]);
+            } else {
+                let (cos_index, sin_index) = if spec.trig_swapped {
+                    ((spec.index)(l, -(m as i32)), (spec.index)(l, m as i32))
+                } else {
+                    ((spec.index)(l, m as i32), (spec.index)(l, -(m as i32)))
+                };
+                e.store(cos_index, &[times(&value, &[&cos_name[m as usize]])]);
+                e.store(sin_index, &[times(&value, &[&sin_name[m as usize]])]);
+            }
+        }
+    }
+    if uses_t {
+        let one = prec.lit(1.0);
+        e.ops.add += 1;
+        e.ops.div += 1;
+        e.stmts.insert(0, quote!(let t = #one / (#one + z);));
+    }
+
+    let body: Vec<TokenStream> = e.stmts;
+    let text: String = body.iter().map(ToString::to_string).collect();
+    let used = |v: &str| {
+        text.split(|c: char| !c.is_alphanumeric() && c != '_')
+            .any(|w| w == v)
+    };
+    let param = |v: &str| {
+        if used(v) {
+            ident(v)
+        } else {
+            ident(&format!("_{v}"))
+        }
+    };
+    let (px, py, pz) = (param("x"), param("y"), param("z"));
+    let ty = prec.ty();
+    let fname = ident(&format!("{}{}_{}", spec.ident, degree, prec.suffix()));
+    let n = Literal::usize_unsuffixed(count);
+    let ops = e.ops;
+    let doc = format!(
+        " {} up to degree {degree}, `{}`: {count} values; {} mul, {} add, {} div, {} sqrt.",
+        spec.name,
+        prec.suffix(),
+        ops.mul,
+        ops.add,
+        ops.div,
+        ops.sqrt
+    );
+    let tokens = quote! {
+        #[doc = #doc]
+        pub(crate) fn #fname(#px: #ty, #py: #ty, #pz: #ty, out: &mut [#ty]) {
+            let out = &mut out[..#n];
+            #(#body)*
+        }
+    };
+    (tokens, ops)
+}
