@@ -93,7 +93,11 @@ fn main() {
         (Family::MakhotkinOrthogonal, vec![4, 8]),
         (Family::MakhotkinModified, vec![4, 8]),
     ];
+    let only = std::env::var("SFR_BENCH_FAMILY").ok();
     for (family, degrees) in cases {
+        if only.as_deref().is_some_and(|f| f != family.name()) {
+            continue;
+        }
         let dirs = directions(family != Family::Sh);
         let dirs32: Vec<[f32; 3]> = dirs.iter().map(|d| d.map(|c| c as f32)).collect();
         for degree in degrees {

@@ -343,6 +343,7 @@ impl Basis {
     /// Evaluates at a direction the caller guarantees to be unit length and in the family's domain (as
     /// [`direction_in_domain`] returns). Outside that contract the values are unspecified (possibly NaN).
     /// Panics if `out` is shorter than [`Basis::len`].
+    #[inline]
     pub fn eval_unit(&self, d: [f64; 3], out: &mut [f64]) {
         match &self.engine {
             Engine::Generated { f64, .. } => self.dispatch(d, out, f64),
@@ -351,6 +352,7 @@ impl Basis {
     }
 
     /// `f32` version of [`Basis::eval_unit`].
+    #[inline]
     pub fn eval_unit_f32(&self, d: [f32; 3], out: &mut [f32]) {
         match &self.engine {
             Engine::Generated { f32, .. } => self.dispatch(d, out, f32),
@@ -369,6 +371,7 @@ impl Basis {
         }
     }
 
+    #[inline]
     fn dispatch<T: Copy + Default>(&self, d: [T; 3], out: &mut [T], f: &Eval<T>) {
         match self.family {
             Family::H6 => {

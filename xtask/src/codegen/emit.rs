@@ -83,6 +83,9 @@ enum Factor {
 struct Emitter {
     prec: Prec,
     stmts: Vec<TokenStream>,
+    /// Stores, emitted last in index order (contiguous stores keep LLVM's SLP vectorizer from gathering values
+    /// across recurrence chains with shuffles).
+    stores: Vec<(usize, TokenStream)>,
     ops: Ops,
 }
 
@@ -141,8 +144,8 @@ impl Emitter {
 
     fn store(&mut self, index: usize, terms: &[Term]) {
         let rhs = self.sum(terms);
-        let index = Literal::usize_unsuffixed(index);
-        self.stmts.push(quote!(out[#index] = #rhs;));
+        let i = Literal::usize_unsuffixed(index);
+        self.stores.push((index, quote!(out[#i] = #rhs;)));
     }
 }
 
@@ -195,6 +198,7 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
     let mut e = Emitter {
         prec,
         stmts: Vec::new(),
+        stores: Vec::new(),
         ops: Ops::default(),
     };
     let count = (spec.count)(degree);
@@ -440,7 +444,12 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
         e.stmts.insert(0, quote!(let t = #one / (#one + z);));
     }
 
-    let body: Vec<TokenStream> = e.stmts;
+    e.stores.sort_by_key(|(i, _)| *i);
+    let body: Vec<TokenStream> = e
+        .stmts
+        .into_iter()
+        .chain(e.stores.into_iter().map(|(_, s)| s))
+        .collect();
     let text: String = body.iter().map(ToString::to_string).collect();
     let used = |v: &str| {
         text.split(|c: char| !c.is_alphanumeric() && c != '_')
