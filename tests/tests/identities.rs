@@ -24,15 +24,10 @@ fn gram(basis: &Basis, weight: impl Fn([f64; 3]) -> f64) -> Vec<Vec<f64>> {
     for (d, w) in quad.dirs.iter().zip(&quad.weights) {
         basis.eval(*d, &mut v).unwrap();
         let w = w * weight(*d);
-        for i in 0..n {
-            for j in 0..=i {
-                g[i][j] += w * v[i] * v[j];
+        for (row, vi) in g.iter_mut().zip(&v) {
+            for (cell, vj) in row.iter_mut().zip(&v) {
+                *cell += w * vi * vj;
             }
-        }
-    }
-    for i in 0..n {
-        for j in 0..i {
-            g[j][i] = g[i][j];
         }
     }
     g
@@ -56,11 +51,16 @@ fn max_off_identity(g: &[Vec<f64>]) -> (f64, f64) {
 #[test]
 fn orthonormal_families_are_orthonormal_by_quadrature() {
     for family in Family::ALL.into_iter().filter(|f| f.is_orthonormal()) {
-        let degrees: Vec<u32> = family.fixed_degree().map_or_else(|| (0..=10).collect(), |d| vec![d]);
+        let degrees: Vec<u32> = family
+            .fixed_degree()
+            .map_or_else(|| (0..=10).collect(), |d| vec![d]);
         for degree in degrees {
             let basis = Basis::new(family, degree).unwrap();
             let (diag, off) = max_off_identity(&gram(&basis, |_| 1.0));
-            assert!(diag < tol::GRAM_F64 && off < tol::GRAM_F64, "{family} L={degree}: |diag-1| {diag:e}, off {off:e}");
+            assert!(
+                diag < tol::GRAM_F64 && off < tol::GRAM_F64,
+                "{family} L={degree}: |diag-1| {diag:e}, off {off:e}"
+            );
         }
     }
 }
@@ -90,8 +90,16 @@ fn makhotkin_is_orthogonal_under_the_cosine_measure() {
         let off = g
             .iter()
             .enumerate()
-            .flat_map(|(i, row)| row.iter().enumerate().filter(move |(j, _)| *j != i).map(|(_, x)| x.abs()))
+            .flat_map(|(i, row)| {
+                row.iter()
+                    .enumerate()
+                    .filter(move |(j, _)| *j != i)
+                    .map(|(_, x)| x.abs())
+            })
             .fold(0.0, f64::max);
-        assert!(off < tol::GRAM_F64, "makhotkin L={degree}: cosine-weighted off-diagonal {off:e}");
+        assert!(
+            off < tol::GRAM_F64,
+            "makhotkin L={degree}: cosine-weighted off-diagonal {off:e}"
+        );
     }
 }

@@ -9,7 +9,11 @@ use sfr_core::{Basis, Family};
 
 /// Largest absolute difference and where it occurs.
 fn worst(a: &[f64], b: &[f64]) -> (f64, usize) {
-    a.iter().zip(b).enumerate().map(|(i, (x, y))| ((x - y).abs(), i)).fold((0.0, 0), |w, c| if c.0 > w.0 { c } else { w })
+    a.iter()
+        .zip(b)
+        .enumerate()
+        .map(|(i, (x, y))| ((x - y).abs(), i))
+        .fold((0.0, 0), |w, c| if c.0 > w.0 { c } else { w })
 }
 
 #[test]
@@ -19,12 +23,20 @@ fn generated_f64_matches_reference_for_every_family_and_degree() {
         for degree in 0..=sfr_core::GENERATED_MAX_DEGREE {
             let basis = Basis::new(family, degree).unwrap();
             let n = basis.len();
-            assert_eq!(&r.index[..n], basis.indices().collect::<Vec<_>>().as_slice(), "{family} index order");
+            assert_eq!(
+                &r.index[..n],
+                basis.indices().collect::<Vec<_>>().as_slice(),
+                "{family} index order"
+            );
             let mut out = vec![0.0; n];
             for (d, want) in r.directions.iter().zip(&r.values) {
                 basis.eval(*d, &mut out).unwrap();
                 let (err, i) = worst(&out, &want[..n]);
-                assert!(err <= tol::F64_ABS, "{family} L={degree} at {d:?}: {:?} off by {err:e}", basis.lm(i));
+                assert!(
+                    err <= tol::F64_ABS,
+                    "{family} L={degree} at {d:?}: {:?} off by {err:e}",
+                    basis.lm(i)
+                );
             }
         }
     }
@@ -44,7 +56,11 @@ fn generated_f32_matches_reference_for_every_family_and_degree() {
                 basis.eval_f32(d.map(|c| c as f32), &mut out).unwrap();
                 let got: Vec<f64> = out.iter().map(|&v| f64::from(v)).collect();
                 let (err, i) = worst(&got, &want[..n]);
-                assert!(err <= tol::F32_ABS, "{family} L={degree} f32 at {d:?}: {:?} off by {err:e}", basis.lm(i));
+                assert!(
+                    err <= tol::F32_ABS,
+                    "{family} L={degree} f32 at {d:?}: {:?} off by {err:e}",
+                    basis.lm(i)
+                );
             }
         }
     }
@@ -61,7 +77,11 @@ fn runtime_recurrence_matches_reference_to_degree_12() {
             let d = sfr_core::direction_in_domain(family, *d).unwrap();
             rec.eval(d, &mut out);
             let (err, i) = worst(&out, want);
-            assert!(err <= tol::F64_ABS, "{family} runtime at {d:?}: {:?} off by {err:e}", r.index[i]);
+            assert!(
+                err <= tol::F64_ABS,
+                "{family} runtime at {d:?}: {:?} off by {err:e}",
+                r.index[i]
+            );
         }
     }
 }
@@ -81,7 +101,11 @@ fn generated_and_runtime_agree_at_random_directions() {
                 basis.eval(d, &mut a).unwrap();
                 rec.eval(d, &mut b);
                 let (err, i) = worst(&a, &b);
-                assert!(err <= tol::GENERATED_VS_RUNTIME, "{family} L={degree} at {d:?}: {:?} off by {err:e}", basis.lm(i));
+                assert!(
+                    err <= tol::GENERATED_VS_RUNTIME,
+                    "{family} L={degree} at {d:?}: {:?} off by {err:e}",
+                    basis.lm(i)
+                );
             }
         }
     }
@@ -90,10 +114,13 @@ fn generated_and_runtime_agree_at_random_directions() {
 #[test]
 fn h4_and_h6_are_the_original_subsets_of_hbasis() {
     let full = Basis::new(Family::HBasis, 2).unwrap();
-    for (family, picks) in [(Family::H4, vec![(0, 0), (1, -1), (1, 0), (1, 1)]), (
-        Family::H6,
-        vec![(0, 0), (1, -1), (1, 0), (1, 1), (2, -2), (2, 2)],
-    )] {
+    for (family, picks) in [
+        (Family::H4, vec![(0, 0), (1, -1), (1, 0), (1, 1)]),
+        (
+            Family::H6,
+            vec![(0, 0), (1, -1), (1, 0), (1, 1), (2, -2), (2, 2)],
+        ),
+    ] {
         let basis = Basis::new(family, family.fixed_degree().unwrap()).unwrap();
         assert_eq!(basis.indices().collect::<Vec<_>>(), picks);
         let (mut a, mut b) = (vec![0.0; basis.len()], vec![0.0; full.len()]);

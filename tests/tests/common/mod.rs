@@ -48,8 +48,18 @@ pub fn reference(family: &str) -> Reference {
             .iter()
             .map(|p| (p[0].as_u64().unwrap() as u32, p[1].as_i64().unwrap() as i32))
             .collect(),
-        directions: f["directions"].as_array().unwrap().iter().map(|d| [num(&d[0]), num(&d[1]), num(&d[2])]).collect(),
-        values: f["values"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(num).collect()).collect(),
+        directions: f["directions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|d| [num(&d[0]), num(&d[1]), num(&d[2])])
+            .collect(),
+        values: f["values"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_array().unwrap().iter().map(num).collect())
+            .collect(),
     }
 }
 
