@@ -23,38 +23,43 @@
 //! * `makhotkin-modified`: `J_l^a(z) / J_l^a(1)` by DLMF 18.9.2 divided through by `P_n^{(a,a+1)}(1)` (bounded by
 //!   `n + 1` on `[0, 1]`), normalized by Gauss-Legendre quadrature.
 //!
-//! Where the argument `t` is within 0.5 of ±1, the recurrences are run in `t = ±1 + δ` with `δ = ∓(1 ∓ t)` taken
-//! from `x² + y²` (or `z` near the horizon) instead of the rounded `t`, so the values stay consistent with `u`
-//! (the polynomials have slopes ~l² there; using the rounded `z` cost 6.5e-11 near the pole at degree 1000).
+//! Where the argument `t` is within 0.5 of ±1, the recurrences run in Reinsch's ratio-and-difference form around
+//! `t = ±1`: `y_k = ρ_k y_{k-1} + d_k`, `d_k = g_k d_{k-1} + c_k δ y_{k-1}` with `δ = t ∓ 1` taken from `x² + y²`
+//! (or from `z` near the horizon) instead of the rounded `t`, and `ρ_k`, `g_k` the ratios of the solution at
+//! `t = ±1` computed in double-double. Near the poles the values are then consistent with `u` (the polynomials
+//! have slopes ~l² there) and at the poles they are products of correctly rounded ratios.
 //!
 //! The sectoral products `u^a` are carried as mantissa times `2^(256 e)` and unscaled only once the recurrence in
 //! `l` has brought them back into range (Fukushima's extended-exponent idea), so nothing overflows or underflows
 //! prematurely at any degree; values that are genuinely below ~`1e-300` come out as (sub)normal numbers or 0,
 //! which is correct to absolute accuracy.
 //!
-//! # Accuracy (measured by the tests of this module; `measure_accuracy` prints the figures)
+//! # Accuracy (measured by the tests of this module; the ignored test `measure_accuracy` prints the figures)
 //!
-//! The coefficients are computed in double-double and rounded once (plain f64 rounding biases the recurrences:
-//! at the pole `sh` degree 1000 was 15 times worse).
+//! All coefficients are computed in double-double and rounded once (plain f64 rounding biases the recurrences).
 //!
 //! * `sh` at degree 1000: every value finite (values near the poles underflow to 0 for high `m`, which is
 //!   correct to absolute accuracy). The addition theorem `Σ_m y_l^m(d)² = (2l+1)/(4π)`, worst relative error over
-//!   `l <= 1000`: 3e-15 on the equator, 7e-15 and 3e-14 at generic directions, 2.3e-13 at `z = -0.9997`, 1.1e-12
-//!   at 2.2e-3 rad from the pole and 1.3e-12 at the pole itself. Within ~1.5e-8 rad of a pole, where `1 - |z|` is
-//!   below ε, the `m = 0` values lose up to ~`l² ε / 4` (the term carrying `1 - |z|` is rounded away at each step):
-//!   4.9e-11 at 1e-8 rad. Degree 2000: 1e-14 to 7e-14 at generic directions, 1.4e-12 at the pole, 1.8e-12 at
-//!   1e-3 rad, 2e-10 at 1e-8 rad.
-//! * Orthonormal families at degree 12 (`sh`, `hsh`, `zernike`, `makhotkin-orthogonal`; `h4`, `h6`), by exact
-//!   product quadrature: max `|Gram - I|` 3.2e-15, 3.6e-15, 3.2e-15, 4.2e-15; 6.7e-16, 1.3e-15. Plain `makhotkin`:
-//!   off-diagonal of the `cos θ`-weighted Gram 5.6e-16, unit norms to 4.6e-15; `makhotkin-modified` unit norms to
-//!   4.4e-15.
-//! * Per-order (fixed `|m|`) Gram matrices at degree 100 / 300: `sh` 1.1e-14 / 2.6e-14, `hsh` 1.3e-14 / 2.9e-14,
-//!   `zernike` 7.3e-15 / 2.7e-14, `makhotkin-orthogonal` 1.2e-14 / 2.8e-14. Unit norms of `makhotkin` 1.3e-13 /
-//!   3.5e-13 and `makhotkin-modified` 7.5e-14 / 1.1e-13 (normalized with one rule, checked with another).
-//! * Degree ranges tested: definitions (explicit formulas of `docs/BASES.md`) to degree 12 for every family,
-//!   `hbasis` special cases to 15; finiteness to degree 500 (`hsh`, `zernike`, `makhotkin-orthogonal`) and 60
-//!   (`hbasis`, `O(L³)` per evaluation); Makhotkin normalizations to degree 300. Construction is `O(L²)`, except
-//!   `makhotkin` and `makhotkin-modified` (`O(L³)`: `L + 2` evaluations for the quadrature).
+//!   all `l <= 1000`: at most 1e-14 at the poles, 1e-8 and 2e-3 rad from them, on the equator and at
+//!   `z = -0.9997`; 2.3e-13 worst over 300 pseudo-random directions (about `l ε`: the rounding of the inputs `z` and
+//!   `sin θ` alone, `z² + sin²θ = 1 + O(ε)`, moves the sum by that much). Degree 2000: at most 1.6e-14 at and near
+//!   the poles, 2e-13 at generic directions. (Without the endpoint form the errors near the poles were 5e-11; with
+//!   f64-rounded coefficients 1.5e-11 at the pole.)
+//! * Orthonormal families at degree 12, by exact product quadrature, max `|Gram - I|`: `sh` 5.4e-15, `hsh` 4.0e-15,
+//!   `zernike` 3.2e-15, `makhotkin-orthogonal` 3.8e-15, `h4` 6.7e-16, `h6` 1.3e-15. Plain `makhotkin`:
+//!   off-diagonal of the `cos θ`-weighted Gram 5.6e-16, unit norms to 4.0e-15; `makhotkin-modified` unit norms to
+//!   2.4e-15.
+//! * Per-order (fixed `|m|`) Gram matrices at degree 100 / 300: `sh` 8.5e-15 / 2.4e-14, `hsh` 1.3e-14 / 2.9e-14,
+//!   `zernike` 8.0e-15 / 1.6e-14, `makhotkin-orthogonal` 1.2e-14 / 2.8e-14. Unit norms of `makhotkin` 3.6e-14 /
+//!   3.4e-14 and `makhotkin-modified` 3.9e-14 / 3.7e-14 (normalized with one rule, checked with another).
+//! * Degree ranges tested: against the explicit definitions of `docs/BASES.md` to degree 12 for every family (to
+//!   10 for the Makhotkin shapes), `hbasis` special cases (`a = 0` is `hsh`, `a = l` is `√2 sh`) to 15; `sh` to
+//!   degree 2000; finiteness at degree 500 (`hsh`, `zernike`, `makhotkin-orthogonal`) and 60 (`hbasis`, whose
+//!   evaluation is `O(L³)`); Makhotkin normalizations to degree 300 (construction also runs at 1000).
+//!
+//! Cost (release build): `sh` degree 1000 construction 0.1 s, evaluation 2.7 ms (10⁶ values). Construction is
+//! `O(L²)` except for `makhotkin` and `makhotkin-modified` (`O(L³)`, `L + 2` evaluations for the quadrature: 4 s at
+//! degree 1000, milliseconds at degree 100).
 //!
 //! # Example
 //!
@@ -147,11 +152,17 @@ impl Arg {
 /// Runs `y_0 = start`, `y_k = (c1 t + c2) y_{k-1} - c3 y_{k-2}` (`y_{-1} = 0`) with `[c1, c2, c3] = coef[k]`,
 /// calling `emit(k, y_k)` for `k < count`. Values carried with a negative extended exponent are rescaled as soon
 /// as they grow, and unscaled for output.
+///
+/// Near `t = ±1` (`t.base != 0`) the recurrence runs in Reinsch's ratio-and-difference form: with
+/// `ρ_k = y_k / y_{k-1}` of the solution at `t = base` and `g_k = c3_k / ρ_{k-1}` (`ends[k]`, `[ρ, g]` for +1 then
+/// for -1), `d_k = g_k d_{k-1} + c1_k δ y_{k-1}` and `y_k = ρ_k y_{k-1} + d_k`. This is the same recurrence, but the
+/// small `δ` terms accumulate in `d` instead of being rounded away against `y`.
 #[inline]
 fn column(
     start: Scaled,
     t: Arg,
     coef: &[[f64; 3]],
+    ends: &[[f64; 4]],
     count: usize,
     mut emit: impl FnMut(usize, f64),
 ) {
@@ -160,19 +171,38 @@ fn column(
     }
     let (mut p1, mut p0, mut e) = (start.v, 0.0, start.e);
     emit(0, unscale(p1, e));
-    for (k, c) in coef.iter().enumerate().take(count).skip(1) {
-        let p2 = (c[0] * t.base + c[1]) * p1 + c[0] * t.delta * p1 - c[2] * p0;
-        p0 = p1;
-        p1 = p2;
-        if e < 0 {
-            if p1.abs() > BIG {
-                p1 *= SMALL;
-                p0 *= SMALL;
-                e += 1;
+    if t.base == 0.0 {
+        for (k, c) in coef.iter().enumerate().take(count).skip(1) {
+            let p2 = (c[0] * t.delta + c[1]) * p1 - c[2] * p0;
+            p0 = p1;
+            p1 = p2;
+            if e < 0 {
+                if p1.abs() > BIG {
+                    p1 *= SMALL;
+                    p0 *= SMALL;
+                    e += 1;
+                }
+                emit(k, unscale(p1, e));
+            } else {
+                emit(k, p1);
             }
-            emit(k, unscale(p1, e));
-        } else {
-            emit(k, p1);
+        }
+    } else {
+        // p1 = y_{k-1}, p0 = d_{k-1}.
+        let sel = if t.base > 0.0 { 0 } else { 2 };
+        for (k, (c, r)) in coef.iter().zip(ends).enumerate().take(count).skip(1) {
+            p0 = r[sel + 1] * p0 + c[0] * t.delta * p1;
+            p1 = r[sel] * p1 + p0;
+            if e < 0 {
+                if p1.abs() > BIG {
+                    p1 *= SMALL;
+                    p0 *= SMALL;
+                    e += 1;
+                }
+                emit(k, unscale(p1, e));
+            } else {
+                emit(k, p1);
+            }
         }
     }
 }
@@ -188,10 +218,13 @@ fn azimuth(d: [f64; 3]) -> (f64, f64, f64) {
     }
 }
 
-/// `(c, s) * (c1, s1)`: one more step of `φ`.
+/// `(c, s) * (c1, s1)`: one more step of `φ`, renormalized to modulus 1 (one Newton step for `1/|·|`), so that
+/// `cos²(aφ) + sin²(aφ) - 1` stays at rounding level instead of growing like `a ε`.
 #[inline]
 fn rotate(c: f64, s: f64, c1: f64, s1: f64) -> (f64, f64) {
-    (c * c1 - s * s1, s * c1 + c * s1)
+    let (c2, s2) = (c * c1 - s * s1, s * c1 + c * s1);
+    let k = 1.5 - 0.5 * (c2 * c2 + s2 * s2);
+    (c2 * k, s2 * k)
 }
 
 /// `(z, 1 - z)` for a hemisphere direction, both to full relative accuracy (`1 - z = sin²θ / (1 + z)`).
@@ -314,6 +347,8 @@ pub struct Recurrence {
     sect: Vec<f64>,
     /// Three-term coefficients `[c1, c2, c3]` in triangular layout `tri(a, k)`, `k` the step within column `a`.
     coef: Vec<[f64; 3]>,
+    /// `[ρ, g]` at `t = +1` and at `t = -1` for the Reinsch form of each column (layout as `coef`).
+    ends: Vec<[f64; 4]>,
     /// Per-function constants in layout `tri(a, n)` (Makhotkin families), or `(1 + s, 1 - s)` pairs in layout
     /// `l(l+1)/2 + a`, flattened (`hbasis`, `h4`, `h6`).
     scale: Vec<f64>,
@@ -324,7 +359,7 @@ impl Recurrence {
     ///
     /// For `h4` and `h6` the degree is ignored (it is fixed at 1 and 2). The Makhotkin and modified Makhotkin
     /// constants come from a Gauss-Legendre rule with `degree + 2` nodes, which makes this `O(degree³)` for those
-    /// two families (about a second at degree 1000); every other family is `O(degree²)`.
+    /// two families (4 s at degree 1000 in a release build); every other family is `O(degree²)`.
     pub fn new(family: Family, degree: u32) -> Recurrence {
         let degree = family.fixed_degree().unwrap_or(degree);
         let lmax = degree as usize;
@@ -334,12 +369,15 @@ impl Recurrence {
             degree,
             sect: vec![0.0; lmax + 1],
             coef: Vec::new(),
+            ends: Vec::new(),
             scale: Vec::new(),
         };
+        // Coefficients in double-double; rounded into `coef`, and used unrounded for the endpoint ratios.
+        let mut cdd: Vec<[Dd; 3]>;
         match family {
             Family::Sh | Family::Hsh | Family::HBasis | Family::H4 | Family::H6 => {
                 // sect[m] = sqrt((2m+1)/(2m)); column m holds l = m + k.
-                r.coef = vec![[0.0; 3]; tri_len];
+                cdd = vec![[Dd::new(0.0); 3]; tri_len];
                 for m in 0..=lmax {
                     if m > 0 {
                         r.sect[m] = sqrt_ratio(2 * m + 1, 2 * m);
@@ -356,7 +394,7 @@ impl Recurrence {
                                 .sqrt()
                         };
                         let i = r.tri(m, l - m);
-                        r.coef[i] = [a.f64(), 0.0, b.f64()];
+                        cdd[i] = [a, Dd::new(0.0), b];
                     }
                 }
                 if matches!(family, Family::HBasis | Family::H4 | Family::H6) {
@@ -380,7 +418,7 @@ impl Recurrence {
             Family::Zernike => {
                 // S_k = sqrt(l + 1) R_l^a, l = a + 2k: S_0 = sqrt(a + 1) ρ^a (sect[a] = sqrt((a+1)/a)),
                 // S_k = ((-x + b_{k-1}) S_{k-1} - a_{k-1} S_{k-2}) / a_k with the (a, 0) Jacobi coefficients.
-                r.coef = vec![[0.0; 3]; tri_len];
+                cdd = vec![[Dd::new(0.0); 3]; tri_len];
                 for a in 0..=lmax {
                     if a > 0 {
                         r.sect[a] = sqrt_ratio(a + 1, a);
@@ -389,17 +427,17 @@ impl Recurrence {
                     for k in 1..=(lmax - a) / 2 {
                         let ak = jacobi_a(af, 0.0, k);
                         let i = r.tri(a, k);
-                        r.coef[i] = [
-                            -Dd::new(1.0).div(ak).f64(),
-                            jacobi_b(af, 0.0, k - 1).div(ak).f64(),
-                            jacobi_a(af, 0.0, k - 1).div(ak).f64(),
+                        cdd[i] = [
+                            Dd::new(-1.0).div(ak),
+                            jacobi_b(af, 0.0, k - 1).div(ak),
+                            jacobi_a(af, 0.0, k - 1).div(ak),
                         ];
                     }
                 }
             }
             Family::Makhotkin | Family::MakhotkinOrthogonal => {
                 // F_n = (4z(1-z))^{a/2} p̂_n^{(a,a+1)}(x): F_0^{(0)} = 1/sqrt(2), sect[a] = sqrt((2a+1)/(2a)).
-                r.coef = vec![[0.0; 3]; tri_len];
+                cdd = vec![[Dd::new(0.0); 3]; tri_len];
                 for a in 0..=lmax {
                     if a > 0 {
                         r.sect[a] = sqrt_ratio(2 * a + 1, 2 * a);
@@ -408,10 +446,10 @@ impl Recurrence {
                     for n in 1..=lmax - a {
                         let an = jacobi_a(al, be, n);
                         let i = r.tri(a, n);
-                        r.coef[i] = [
-                            Dd::new(1.0).div(an).f64(),
-                            -jacobi_b(al, be, n - 1).div(an).f64(),
-                            jacobi_a(al, be, n - 1).div(an).f64(),
+                        cdd[i] = [
+                            Dd::new(1.0).div(an),
+                            jacobi_b(al, be, n - 1).neg().div(an),
+                            jacobi_a(al, be, n - 1).div(an),
                         ];
                     }
                 }
@@ -423,13 +461,11 @@ impl Recurrence {
                             std::iter::repeat_n(c, lmax - a + 1)
                         })
                         .collect();
-                } else {
-                    r.normalize_by_quadrature();
                 }
             }
             Family::MakhotkinModified => {
                 // r_n = P_n(x) / P_n(1), (α, β) = (a, a + 1), from DLMF 18.9.2 divided through by P_{n+1}(1).
-                r.coef = vec![[0.0; 3]; tri_len];
+                cdd = vec![[Dd::new(0.0); 3]; tri_len];
                 for a in 0..=lmax {
                     let (al, be) = (a as f64, a as f64 + 1.0);
                     let c = al + be;
@@ -452,13 +488,59 @@ impl Recurrence {
                             ]))
                         };
                         let i = r.tri(a, n1);
-                        r.coef[i] = [e1.f64(), e2.f64(), e3.f64()];
+                        cdd[i] = [e1, e2, e3];
                     }
                 }
-                r.normalize_by_quadrature();
             }
         }
+        r.coef = cdd
+            .iter()
+            .map(|c| [c[0].f64(), c[1].f64(), c[2].f64()])
+            .collect();
+        r.ends = r.endpoint_ratios(&cdd);
+        if matches!(family, Family::Makhotkin | Family::MakhotkinModified) {
+            r.normalize_by_quadrature();
+        }
         r
+    }
+
+    /// Number of recurrence steps (functions) in column `a`.
+    fn column_len(&self, a: usize) -> usize {
+        let lmax = self.degree as usize;
+        if self.family == Family::Zernike {
+            (lmax - a) / 2 + 1
+        } else {
+            lmax - a + 1
+        }
+    }
+
+    /// The `[ρ, g]` tables of the Reinsch form at `t = +1` and `t = -1`, in double-double from the unrounded
+    /// coefficients (so that at `t = ±1` the values are products of correctly rounded ratios):
+    /// `ρ_1 = c1 b + c2`, `g_1 = 0`; `g_k = c3 / ρ_{k-1}`, `ρ_k = c1 b + c2 - g_k`. No `ρ` vanishes for these
+    /// families (their polynomials do not vanish at ±1).
+    fn endpoint_ratios(&self, cdd: &[[Dd; 3]]) -> Vec<[f64; 4]> {
+        let mut ends = vec![[0.0; 4]; cdd.len()];
+        for a in 0..=self.degree as usize {
+            for (sel, b) in [(0, 1.0), (2, -1.0)] {
+                let mut rho_prev = Dd::new(0.0);
+                for k in 1..self.column_len(a) {
+                    let i = self.tri(a, k);
+                    let c = cdd[i];
+                    let lin = c[0].mul(Dd::new(b)).add(c[1]);
+                    let (rho, g) = if k == 1 {
+                        (lin, Dd::new(0.0))
+                    } else {
+                        let g = c[2].div(rho_prev);
+                        (lin.sub(g), g)
+                    };
+                    debug_assert!(rho.hi != 0.0 && rho.hi.is_finite(), "ρ vanishes: {a} {k}");
+                    ends[i][sel] = rho.f64();
+                    ends[i][sel + 1] = g.f64();
+                    rho_prev = rho;
+                }
+            }
+        }
+        ends
     }
 
     /// The family evaluated.
@@ -583,7 +665,7 @@ impl Recurrence {
             let (fc, fs) = (SQRT_2 * c, SQRT_2 * s);
             let base = self.tri(m, 0);
             let coef = &self.coef[base..base + lmax - m + 1];
-            column(sect, t, coef, lmax - m + 1, |k, v| {
+            column(sect, t, coef, &self.ends[base..], lmax - m + 1, |k, v| {
                 let l = m + k;
                 let center = l * l + l;
                 if m == 0 {
@@ -613,11 +695,18 @@ impl Recurrence {
         }
         let base = self.tri(a, 0);
         let mut value = 0.0;
-        column(sect, t, &self.coef[base..], l - a + 1, |k, v| {
-            if k == l - a {
-                value = v;
-            }
-        });
+        column(
+            sect,
+            t,
+            &self.coef[base..],
+            &self.ends[base..],
+            l - a + 1,
+            |k, v| {
+                if k == l - a {
+                    value = v;
+                }
+            },
+        );
         value
     }
 
@@ -659,16 +748,23 @@ impl Recurrence {
             };
             let (fc, fs) = (norm * c, norm * sn);
             let base = self.tri(a, 0);
-            column(sect, x, &self.coef[base..], (lmax - a) / 2 + 1, |k, v| {
-                let l = a + 2 * k;
-                let first = l * (l + 1) / 2;
-                if a == 0 {
-                    out[first + l / 2] = norm * v;
-                } else {
-                    out[first + (l + a) / 2] = fc * v;
-                    out[first + (l - a) / 2] = fs * v;
-                }
-            });
+            column(
+                sect,
+                x,
+                &self.coef[base..],
+                &self.ends[base..],
+                (lmax - a) / 2 + 1,
+                |k, v| {
+                    let l = a + 2 * k;
+                    let first = l * (l + 1) / 2;
+                    if a == 0 {
+                        out[first + l / 2] = norm * v;
+                    } else {
+                        out[first + (l + a) / 2] = fc * v;
+                        out[first + (l - a) / 2] = fs * v;
+                    }
+                },
+            );
         }
     }
 
@@ -709,17 +805,24 @@ impl Recurrence {
             let (fc, fs) = (radial * c, radial * sn);
             let base = self.tri(a, 0);
             let scale = &self.scale[base..];
-            column(sect, x, &self.coef[base..], lmax - a + 1, |n, v| {
-                let l = a + n;
-                let center = l * l + l;
-                let v = scale[n] * v;
-                if a == 0 {
-                    out[center] = radial * v;
-                } else {
-                    out[center - a] = fc * v;
-                    out[center + a] = fs * v;
-                }
-            });
+            column(
+                sect,
+                x,
+                &self.coef[base..],
+                &self.ends[base..],
+                lmax - a + 1,
+                |n, v| {
+                    let l = a + n;
+                    let center = l * l + l;
+                    let v = scale[n] * v;
+                    if a == 0 {
+                        out[center] = radial * v;
+                    } else {
+                        out[center - a] = fc * v;
+                        out[center + a] = fs * v;
+                    }
+                },
+            );
         }
     }
 
@@ -1057,7 +1160,12 @@ mod tests {
         let hb2 = Recurrence::new(Family::HBasis, 2);
         for d in hemisphere_dirs() {
             let (a, b) = (eval(&h6, d), eval(&hb2, d));
-            assert_eq!(&a[..4], &b[..4]);
+            assert!(
+                a[..4]
+                    .iter()
+                    .zip(&b[..4])
+                    .all(|(a, b)| (a - b).abs() < 1e-15)
+            );
             assert!((a[4] - b[4]).abs() < 1e-15 && (a[5] - b[8]).abs() < 1e-15);
         }
     }
@@ -1237,6 +1345,28 @@ mod tests {
         }
     }
 
+    /// Deterministic, roughly uniform directions on the sphere (an LCG, then normalization).
+    fn pseudo_random_dirs(n: usize) -> Vec<[f64; 3]> {
+        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        (0..n)
+            .map(|_| {
+                loop {
+                    let v = [next(), next(), next()];
+                    let r2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                    if r2 > 1e-4 && r2 <= 1.0 {
+                        break unit(v);
+                    }
+                }
+            })
+            .collect()
+    }
+
     /// Max over l of |Σ_m y_l^m(d)² / ((2l+1)/(4π)) - 1|.
     fn addition_theorem_error(v: &[f64], degree: usize) -> f64 {
         (0..=degree)
@@ -1252,18 +1382,24 @@ mod tests {
         let degree = 1000;
         let r = Recurrence::new(Family::Sh, degree as u32);
         // (direction, bound on the addition-theorem error); the measured values are in the module docs.
-        let cases = [
-            ([0.0, 0.0, 1.0], 5e-12),
-            ([0.0, 0.0, -1.0], 5e-12),
-            ([1.0, 0.0, 0.0], 1e-13),
-            // Within 1.5e-8 rad of a pole 1 - |z| is below ε and the m = 0 columns lose up to ~l² ε / 4.
-            (unit([1e-8, 0.0, 1.0]), 1e-10),
-            (unit([-3e-9, 4e-9, -1.0]), 1e-10),
-            (unit([1e-3, 2e-3, 1.0]), 5e-12),
-            (unit([0.3, -0.4, 0.5]), 1e-13),
-            (unit([-0.7, 0.2, 0.1]), 1e-13),
-            (unit([0.01, 0.02, -0.99]), 1e-12),
+        // Exactly representable or near-pole directions: the sum is accurate to a few ulps. Generic directions:
+        // the rounding of z and sin θ (z² + sin²θ = 1 + O(ε)) alone moves the sum by ~l ε.
+        let mut cases = vec![
+            ([0.0, 0.0, 1.0], 3e-14),
+            ([0.0, 0.0, -1.0], 3e-14),
+            ([1.0, 0.0, 0.0], 3e-14),
+            ([0.6, 0.8, 0.0], 3e-14),
+            (unit([1e-8, 0.0, 1.0]), 3e-14),
+            (unit([-3e-9, 4e-9, -1.0]), 3e-14),
+            (unit([1e-3, 2e-3, 1.0]), 3e-14),
+            (unit([0.01, 0.02, -0.99]), 3e-14),
+            (unit([0.3, -0.4, 0.5]), 5e-13),
+            (unit([-0.7, 0.2, 0.1]), 5e-13),
+            // Where the recurrence switches between its plain and endpoint forms (|z| = 1/2).
+            ([0.75f64.sqrt(), 0.0, 0.5], 5e-13),
+            ([0.0, -(0.75f64.sqrt()), -0.5], 5e-13),
         ];
+        cases.extend(pseudo_random_dirs(8).into_iter().map(|d| (d, 5e-13)));
         for (d, bound) in cases {
             let v = eval(&r, d);
             assert!(v.iter().all(|y| y.is_finite()), "non-finite value at {d:?}");
@@ -1280,10 +1416,11 @@ mod tests {
         let degree = 2000;
         let r = Recurrence::new(Family::Sh, degree as u32);
         for (d, bound) in [
-            (unit([0.3, -0.4, 0.5]), 1e-13),
-            (unit([1e-3, 0.0, 1.0]), 1e-11),
-            (unit([0.9, 0.1, -0.05]), 1e-13),
-            ([0.0, 0.0, 1.0], 1e-11),
+            (unit([0.3, -0.4, 0.5]), 1e-12),
+            (unit([1e-3, 0.0, 1.0]), 5e-14),
+            (unit([0.9, 0.1, -0.05]), 1e-12),
+            ([0.0, 0.0, 1.0], 5e-14),
+            (unit([1e-8, 0.0, -1.0]), 5e-14),
         ] {
             let v = eval(&r, d);
             assert!(v.iter().all(|y| y.is_finite()));
@@ -1396,6 +1533,33 @@ mod tests {
     #[test]
     #[ignore = "measurement, slow in debug builds"]
     fn measure_accuracy() {
+        let clock = std::time::Instant::now();
+        let r = Recurrence::new(Family::Makhotkin, 1000);
+        eprintln!("makhotkin degree 1000: new() {:?}", clock.elapsed());
+        let mut out = vec![0.0; r.len()];
+        let clock = std::time::Instant::now();
+        r.eval(unit([0.3, -0.4, 0.5]), &mut out);
+        eprintln!("makhotkin degree 1000: eval {:?}", clock.elapsed());
+        let clock = std::time::Instant::now();
+        let r = Recurrence::new(Family::Sh, 1000);
+        eprintln!("sh degree 1000: new() {:?}", clock.elapsed());
+        let clock = std::time::Instant::now();
+        for _ in 0..10 {
+            r.eval(unit([0.3, -0.4, 0.5]), &mut out);
+        }
+        eprintln!("sh degree 1000: eval {:?}", clock.elapsed() / 10);
+        let r = Recurrence::new(Family::Sh, 1000);
+        let mut worst: f64 = 0.0;
+        let mut by_z = [0.0f64; 20];
+        for d in pseudo_random_dirs(300) {
+            let err = addition_theorem_error(&eval(&r, d), 1000);
+            worst = worst.max(err);
+            let bin = (((d[2] + 1.0) * 10.0) as usize).min(19);
+            by_z[bin] = by_z[bin].max(err);
+        }
+        let bins: Vec<String> = by_z.iter().map(|e| format!("{e:.1e}")).collect();
+        eprintln!("worst by z bin (-1..1 in steps of 0.1): {bins:?}");
+        eprintln!("sh 1000 addition theorem, worst over 300 pseudo-random directions: {worst:e}");
         for degree in [1000usize, 2000] {
             let r = Recurrence::new(Family::Sh, degree as u32);
             for d in [
