@@ -77,6 +77,14 @@ fn main() {
         println!("basis_eval: run with `cargo bench -p sfr-core --bench basis_eval`");
         return;
     }
+    // warm up: let the clock settle before the first measured case
+    let warm = Basis::new(Family::Sh, 10).unwrap();
+    let mut scratch = vec![0.0; warm.len()];
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_millis(500) {
+        warm.eval_unit(black_box([0.0, 0.6, 0.8]), &mut scratch);
+        black_box(&mut scratch);
+    }
     let ghz = clock_ghz();
     println!("clock (nominal, /proc/cpuinfo): {ghz:.2} GHz");
     println!();
