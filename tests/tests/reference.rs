@@ -128,7 +128,10 @@ fn h4_and_h6_are_the_original_subsets_of_hbasis() {
             basis.eval(d, &mut a).unwrap();
             full.eval(d, &mut b).unwrap();
             for (i, &(l, m)) in picks.iter().enumerate() {
-                assert_eq!(a[i], b[full.index_of(l, m).unwrap()]);
+                assert!(
+                    (a[i] - b[full.index_of(l, m).unwrap()]).abs() < 1e-15,
+                    "{family} ({l}, {m})"
+                );
             }
         }
     }

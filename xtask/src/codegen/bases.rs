@@ -245,15 +245,12 @@ pub fn hsh(max: u32) -> FamilySpec {
 
 /// The generalized H basis (seed §2.3): each (l, m) has its own argument `t = (1 + s) z - s`.
 pub fn hbasis(max: u32) -> FamilySpec {
-    let mut chains = Vec::new();
-    for l in 0..=max {
-        for m in 0..=l {
-            // s = √((l - m) / l), s_0^0 = 1
-            let s = if l == 0 {
-                Surd::rational(q(1))
-            } else {
-                Surd::sqrt(&qq(i64::from(l - m), i64::from(l)))
-            };
+    // m = 0: s = 1 for every l, so all share HSH's chain in t = 2z - 1.
+    let mut chains: Vec<Chain> = legendre_family(max, true).into_iter().take(1).collect();
+    for l in 1..=max {
+        for m in 1..=l {
+            // s = √((l - m) / l)
+            let s = Surd::sqrt(&qq(i64::from(l - m), i64::from(l)));
             let one = Surd::rational(q(1));
             let a = &one + &s;
             let kmax = (l - m) as usize;

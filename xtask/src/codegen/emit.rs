@@ -413,8 +413,13 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
                 e.ops.sqrt += 1;
                 factors.push(var(&root));
             }
-            e.let_sum(&g, &[term(None, factors)]);
-            g
+            match factors.as_slice() {
+                [Factor::Var(only)] => only.clone(),
+                _ => {
+                    e.let_sum(&g, &[term(None, factors)]);
+                    g
+                }
+            }
         });
         for &(k, l) in &chain.outputs {
             let mut value = vals[k].clone();
