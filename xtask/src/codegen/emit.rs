@@ -262,15 +262,16 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
     }
     let mut cos_name = vec![String::new(); degree as usize + 1];
     let mut sin_name = vec![String::new(); degree as usize + 1];
+    // (x + i y)^m, one factor at a time (c_m = c_{m-1} x - s_{m-1} y). Binary splitting has fewer operations and
+    // a shorter dependency chain, but measured 15-20 % slower in f32 (LLVM's SLP vectorizer packs it worse).
     for m in 1..=degree as usize {
         let (c, s) = if m == 1 {
             (xs.to_owned(), ys.to_owned())
         } else {
-            let (pc, ps) = (format!("c{}", m - 1), format!("s{}", m - 1));
             let (pc, ps) = if m == 2 {
                 (xs.to_owned(), ys.to_owned())
             } else {
-                (pc, ps)
+                (format!("c{}", m - 1), format!("s{}", m - 1))
             };
             let (c, s) = (format!("c{m}"), format!("s{m}"));
             let minus = Some(Surd::rational(q(-1)));
