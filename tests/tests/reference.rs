@@ -136,3 +136,39 @@ fn h4_and_h6_are_the_original_subsets_of_hbasis() {
         }
     }
 }
+
+#[test]
+fn dispatched_kernels_are_bit_identical_to_portable_ones() {
+    // The AVX2 + FMA copies are the same code compiled for wider registers; Rust never contracts a * b + c
+    // into an FMA, so the results must agree bit for bit.
+    for family in sfr_core::Family::ALL {
+        let degrees: Vec<u32> = match family.fixed_degree() {
+            Some(d) => vec![d],
+            None => (0..=sfr_core::GENERATED_MAX_DEGREE).collect(),
+        };
+        for degree in degrees {
+            let fast = Basis::new(family, degree).unwrap();
+            let base = fast.clone().portable();
+            assert_eq!(base.dispatch(), "portable");
+            let (mut a, mut b) = (vec![0.0; fast.len()], vec![0.0; fast.len()]);
+            let (mut a32, mut b32) = (vec![0.0f32; fast.len()], vec![0.0f32; fast.len()]);
+            for d in directions(family.domain(), 64, 11) {
+                fast.eval(d, &mut a).unwrap();
+                base.eval(d, &mut b).unwrap();
+                assert!(
+                    a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{family} L={degree} f64"
+                );
+                let d32 = d.map(|c| c as f32);
+                fast.eval_f32(d32, &mut a32).unwrap();
+                base.eval_f32(d32, &mut b32).unwrap();
+                assert!(
+                    a32.iter()
+                        .zip(&b32)
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{family} L={degree} f32"
+                );
+            }
+        }
+    }
+}

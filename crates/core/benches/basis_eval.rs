@@ -87,11 +87,13 @@ fn main() {
     }
     let ghz = clock_ghz();
     println!("clock (nominal, /proc/cpuinfo): {ghz:.2} GHz");
+    let level = Basis::new(Family::Sh, 2).unwrap().dispatch();
+    println!("dispatch level of the default f32 kernels: {level}");
     println!();
     println!(
-        "| family | L | n | mul+add | div+sqrt | floor ns | f32 ns | f32/floor | f64 ns | runtime f64 ns | sphrs f32 ns | sphrs/f32 |"
+        "| family | L | n | mul+add | div+sqrt | floor ns | f32 ns ({level}) | f32/floor | f32 portable ns | f64 ns (portable) | runtime f64 ns | sphrs f32 ns | sphrs/f32 |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let cases: Vec<(Family, Vec<u32>)> = vec![
         (Family::Sh, vec![2, 4, 6, 8, 10]),
         (Family::Hsh, vec![4, 8]),
@@ -117,6 +119,13 @@ fn main() {
             let t32 = time(dirs.len(), || {
                 for d in &dirs32 {
                     basis.eval_unit_f32(black_box(*d), &mut out32);
+                    black_box(&mut out32);
+                }
+            });
+            let portable = basis.clone().portable();
+            let tp32 = time(dirs.len(), || {
+                for d in &dirs32 {
+                    portable.eval_unit_f32(black_box(*d), &mut out32);
                     black_box(&mut out32);
                 }
             });
@@ -150,7 +159,7 @@ fn main() {
             };
             let floor = floor_ns(ops, n, ghz);
             println!(
-                "| {family} | {degree} | {n} | {} | {} | {floor:.1} | {t32:.1} | {:.2} | {t64:.1} | {trt:.1} | {peer} | {ratio} |",
+                "| {family} | {degree} | {n} | {} | {} | {floor:.1} | {t32:.1} | {:.2} | {tp32:.1} | {t64:.1} | {trt:.1} | {peer} | {ratio} |",
                 ops.mul + ops.add,
                 ops.div + ops.sqrt,
                 t32 / floor

@@ -4,6 +4,8 @@
 
 use crate::HORIZON_TOLERANCE;
 use crate::family::{Domain, Family};
+#[cfg(target_arch = "x86_64")]
+use crate::generated::EvalUnchecked;
 use crate::generated::{self, Eval, Ops};
 use crate::recurrence::Recurrence;
 use core::fmt;
@@ -143,15 +145,108 @@ pub fn direction_in_domain(family: Family, d: [f64; 3]) -> Result<[f64; 3], Basi
     Ok(u)
 }
 
+/// One generated evaluator, at the widest instruction set the CPU offers.
+#[derive(Clone, Copy, Debug)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+enum Kernel<T: 'static> {
+    /// Baseline code (SSE2 on x86-64), any CPU.
+    Portable(Eval<T>),
+    /// The same code compiled for AVX2 + FMA; only constructed after the CPU reported both features.
+    #[cfg(target_arch = "x86_64")]
+    Avx2(EvalUnchecked<T>),
+}
+
+impl<T> Kernel<T> {
+    #[inline]
+    fn call(self, x: T, y: T, z: T, out: &mut [T]) {
+        match self {
+            Kernel::Portable(f) => f(x, y, z, out),
+            // SAFETY: `Avx2` kernels are only built by `generated_engine` after `is_x86_feature_detected!`
+            // found both avx2 and fma on this CPU; the function is otherwise an ordinary safe function.
+            #[cfg(target_arch = "x86_64")]
+            #[allow(
+                unsafe_code,
+                reason = "calling a target_feature function after feature detection"
+            )]
+            Kernel::Avx2(f) => unsafe { f(x, y, z, out) },
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Kernel::Portable(_) => "portable",
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2(_) => "avx2+fma",
+        }
+    }
+}
+
+/// Whether the AVX2 + FMA kernels may run here (detected by std once and cached).
+#[cfg(target_arch = "x86_64")]
+fn avx2_fma_available() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
 #[derive(Clone, Debug)]
 enum Engine {
-    /// Straight-line code; `subset` picks `h6` out of `hbasis` degree 2.
+    /// Straight-line code; for `h6` it evaluates `hbasis` degree 2 and picks.
     Generated {
-        f32: Eval<f32>,
-        f64: Eval<f64>,
+        f32: Kernel<f32>,
+        f64: Kernel<f64>,
         ops: Ops,
     },
     Runtime(Box<Recurrence>),
+}
+
+/// A family's generated tables: portable evaluators, AVX2 evaluators, operation counts.
+struct Tables {
+    f32: &'static [Eval<f32>],
+    f64: &'static [Eval<f64>],
+    #[cfg(target_arch = "x86_64")]
+    avx2_f32: &'static [EvalUnchecked<f32>],
+    ops: &'static [Ops],
+}
+
+macro_rules! tables {
+    ($module:ident) => {
+        Tables {
+            f32: &generated::$module::F32,
+            f64: &generated::$module::F64,
+            #[cfg(target_arch = "x86_64")]
+            avx2_f32: &generated::$module::avx2::F32,
+            ops: &generated::$module::OPS,
+        }
+    };
+}
+
+fn tables(family: Family) -> Tables {
+    match family {
+        Family::Sh => tables!(sh),
+        Family::Hsh => tables!(hsh),
+        Family::HBasis | Family::H4 | Family::H6 => tables!(hbasis),
+        Family::Zernike => tables!(zernike),
+        Family::Makhotkin => tables!(makhotkin),
+        Family::MakhotkinOrthogonal => tables!(makhotkin_orthogonal),
+        Family::MakhotkinModified => tables!(makhotkin_modified),
+    }
+}
+
+/// The generated engine of (family, degree). `f32` uses the AVX2 + FMA kernels if allowed and available;
+/// `f64` always uses the portable kernels, which measured as fast or faster (BENCHMARKS.md).
+fn generated_engine(family: Family, degree: u32, allow_avx2: bool) -> Engine {
+    let t = tables(family);
+    let d = degree as usize;
+    let mut f32 = Kernel::Portable(t.f32[d]);
+    #[cfg(target_arch = "x86_64")]
+    if allow_avx2 && avx2_fma_available() {
+        f32 = Kernel::Avx2(t.avx2_f32[d]);
+    }
+    let _ = allow_avx2;
+    Engine::Generated {
+        f32,
+        f64: Kernel::Portable(t.f64[d]),
+        ops: t.ops[d],
+    }
 }
 
 /// A basis family at a degree: its metadata and its evaluators.
@@ -196,52 +291,8 @@ impl Basis {
                 max: family.max_degree(),
             });
         }
-        let generated = |t: (&[Eval<f32>], &[Eval<f64>], &[Ops])| Engine::Generated {
-            f32: t.0[degree as usize],
-            f64: t.1[degree as usize],
-            ops: t.2[degree as usize],
-        };
-        let tables = |f: Family| -> (&'static [Eval<f32>], &'static [Eval<f64>], &'static [Ops]) {
-            match f {
-                Family::Sh => (
-                    &generated::sh::F32,
-                    &generated::sh::F64,
-                    &generated::sh::OPS,
-                ),
-                Family::Hsh => (
-                    &generated::hsh::F32,
-                    &generated::hsh::F64,
-                    &generated::hsh::OPS,
-                ),
-                Family::HBasis | Family::H4 | Family::H6 => (
-                    &generated::hbasis::F32,
-                    &generated::hbasis::F64,
-                    &generated::hbasis::OPS,
-                ),
-                Family::Zernike => (
-                    &generated::zernike::F32,
-                    &generated::zernike::F64,
-                    &generated::zernike::OPS,
-                ),
-                Family::Makhotkin => (
-                    &generated::makhotkin::F32,
-                    &generated::makhotkin::F64,
-                    &generated::makhotkin::OPS,
-                ),
-                Family::MakhotkinOrthogonal => (
-                    &generated::makhotkin_orthogonal::F32,
-                    &generated::makhotkin_orthogonal::F64,
-                    &generated::makhotkin_orthogonal::OPS,
-                ),
-                Family::MakhotkinModified => (
-                    &generated::makhotkin_modified::F32,
-                    &generated::makhotkin_modified::F64,
-                    &generated::makhotkin_modified::OPS,
-                ),
-            }
-        };
         let engine = if degree <= generated::MAX_DEGREE {
-            generated(tables(family))
+            generated_engine(family, degree, true)
         } else {
             Engine::Runtime(Box::new(Recurrence::new(family, degree)))
         };
@@ -250,6 +301,24 @@ impl Basis {
             degree,
             engine,
         })
+    }
+
+    /// The same basis restricted to the baseline instruction set (for comparisons and benchmarks; the default
+    /// picks AVX2 + FMA kernels where the CPU has them, with bit-identical results).
+    pub fn portable(mut self) -> Basis {
+        if self.is_generated() {
+            self.engine = generated_engine(self.family, self.degree, false);
+        }
+        self
+    }
+
+    /// The instruction set of the `f32` evaluator in use: `"portable"`, `"avx2+fma"`, or `"runtime"`
+    /// (recurrence). The `f64` evaluator is always the portable one.
+    pub fn dispatch(&self) -> &'static str {
+        match &self.engine {
+            Engine::Generated { f32, .. } => f32.name(),
+            Engine::Runtime(_) => "runtime",
+        }
     }
 
     /// The family.
@@ -346,7 +415,7 @@ impl Basis {
     #[inline]
     pub fn eval_unit(&self, d: [f64; 3], out: &mut [f64]) {
         match &self.engine {
-            Engine::Generated { f64, .. } => self.dispatch(d, out, f64),
+            Engine::Generated { f64, .. } => self.dispatch_to(d, out, *f64),
             Engine::Runtime(r) => r.eval(d, out),
         }
     }
@@ -355,7 +424,7 @@ impl Basis {
     #[inline]
     pub fn eval_unit_f32(&self, d: [f32; 3], out: &mut [f32]) {
         match &self.engine {
-            Engine::Generated { f32, .. } => self.dispatch(d, out, f32),
+            Engine::Generated { f32, .. } => self.dispatch_to(d, out, *f32),
             Engine::Runtime(r) => {
                 thread_local! {
                     static SCRATCH: core::cell::RefCell<Vec<f64>> = const { core::cell::RefCell::new(Vec::new()) };
@@ -372,17 +441,17 @@ impl Basis {
     }
 
     #[inline]
-    fn dispatch<T: Copy + Default>(&self, d: [T; 3], out: &mut [T], f: &Eval<T>) {
+    fn dispatch_to<T: Copy + Default>(&self, d: [T; 3], out: &mut [T], f: Kernel<T>) {
         match self.family {
             Family::H6 => {
                 let mut full = [T::default(); 9];
-                f(d[0], d[1], d[2], &mut full);
+                f.call(d[0], d[1], d[2], &mut full);
                 let out = &mut out[..6];
                 for (o, &i) in out.iter_mut().zip(H6_FROM_HBASIS.iter()) {
                     *o = full[i];
                 }
             }
-            _ => f(d[0], d[1], d[2], out),
+            _ => f.call(d[0], d[1], d[2], out),
         }
     }
 }

@@ -484,6 +484,7 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
     );
     let tokens = quote! {
         #[doc = #doc]
+        #[inline(always)]
         pub(crate) fn #fname(#px: #ty, #py: #ty, #pz: #ty, out: &mut [#ty]) {
             let out = &mut out[..#n];
             #(#body)*

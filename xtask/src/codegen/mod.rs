@@ -42,9 +42,14 @@ fn ops_literal(ops: &Ops) -> TokenStream {
     quote!(Ops { mul: #m, add: #a, div: #d, sqrt: #s })
 }
 
+fn f32_fn_name(spec: &bases::FamilySpec, degree: u32) -> Ident {
+    Ident::new(&format!("{}{degree}_f32", spec.ident), Span::call_site())
+}
+
 /// The text of one family's module.
 fn family_file(spec: &bases::FamilySpec) -> String {
     let mut fns = Vec::new();
+    let mut avx2_fns = Vec::new();
     let mut ops_rows = Vec::new();
     let mut f32_names = Vec::new();
     let mut f64_names = Vec::new();
@@ -57,11 +62,16 @@ fn family_file(spec: &bases::FamilySpec) -> String {
         );
         fns.push(f32_fn);
         fns.push(f64_fn);
+        // f32 only: the f64 code measured no faster (sometimes slower) under AVX2 (BENCHMARKS.md).
+        let name = &f32_fn_name(spec, degree);
+        avx2_fns.push(quote! {
+            #[target_feature(enable = "avx2,fma")]
+            pub(crate) fn #name(x: f32, y: f32, z: f32, out: &mut [f32]) {
+                super::#name(x, y, z, out);
+            }
+        });
         ops_rows.push(ops_literal(&ops64));
-        f32_names.push(Ident::new(
-            &format!("{}{degree}_f32", spec.ident),
-            Span::call_site(),
-        ));
+        f32_names.push(f32_fn_name(spec, degree));
         f64_names.push(Ident::new(
             &format!("{}{degree}_f64", spec.ident),
             Span::call_site(),
@@ -84,6 +94,15 @@ fn family_file(spec: &bases::FamilySpec) -> String {
         pub(crate) const F64: [Eval<f64>; #n] = [#(#f64_names),*];
         /// Arithmetic each evaluator performs per direction, indexed by degree.
         pub const OPS: [Ops; #n] = [#(#ops_rows),*];
+        /// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
+        /// contraction, so results are bit-identical). Callers must check the CPU features first.
+        #[cfg(target_arch = "x86_64")]
+        pub(crate) mod avx2 {
+            use super::super::EvalUnchecked;
+            #(#avx2_fns)*
+            /// `f32` AVX2 evaluators indexed by degree.
+            pub(crate) const F32: [EvalUnchecked<f32>; #n] = [#(#f32_names),*];
+        }
     })
 }
 
@@ -100,6 +119,8 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
         pub const MAX_DEGREE: u32 = #max;
         /// A generated evaluator: unit direction `(x, y, z)`, output slice of at least the family's count.
         pub(crate) type Eval<T> = fn(T, T, T, &mut [T]);
+        /// A generated evaluator that requires CPU features (call only after checking them).
+        pub(crate) type EvalUnchecked<T> = unsafe fn(T, T, T, &mut [T]);
         /// Arithmetic one generated evaluator performs per direction, as the generator emitted it.
         #[derive(Clone, Copy, Debug, PartialEq, Eq)]
         pub struct Ops {

@@ -10,16 +10,19 @@
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
 use super::{Eval, Ops};
 /// hbasis up to degree 0, `f32`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis0_f32(_x: f32, _y: f32, _z: f32, out: &mut [f32]) {
     let out = &mut out[..1];
     out[0] = 0.3989423;
 }
 /// hbasis up to degree 0, `f64`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis0_f64(_x: f64, _y: f64, _z: f64, out: &mut [f64]) {
     let out = &mut out[..1];
     out[0] = 0.3989422804014327;
 }
 /// hbasis up to degree 1, `f32`: 4 values; 3 mul, 1 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..4];
     let p1_0 = 1.3819766 * z - 0.6909883;
@@ -29,6 +32,7 @@ pub(crate) fn hbasis1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[3] = -0.6909883 * x;
 }
 /// hbasis up to degree 1, `f64`: 4 values; 3 mul, 1 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..4];
     let p1_0 = 1.381976597885342 * z - 0.690988298942671;
@@ -38,6 +42,7 @@ pub(crate) fn hbasis1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[3] = -0.690988298942671 * x;
 }
 /// hbasis up to degree 2, `f32`: 9 values; 18 mul, 7 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..9];
     let t = 1.0 / (1.0 + z);
@@ -61,6 +66,7 @@ pub(crate) fn hbasis2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[8] = 0.7725484 * c2;
 }
 /// hbasis up to degree 2, `f64`: 9 values; 18 mul, 7 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..9];
     let t = 1.0 / (1.0 + z);
@@ -84,6 +90,7 @@ pub(crate) fn hbasis2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[8] = 0.7725484040463791 * c2;
 }
 /// hbasis up to degree 3, `f32`: 16 values; 42 mul, 15 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..16];
     let t = 1.0 / (1.0 + z);
@@ -126,6 +133,7 @@ pub(crate) fn hbasis3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[15] = -0.8344476 * c3;
 }
 /// hbasis up to degree 3, `f64`: 16 values; 42 mul, 15 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..16];
     let t = 1.0 / (1.0 + z);
@@ -168,6 +176,7 @@ pub(crate) fn hbasis3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[15] = -0.8344476472655682 * c3;
 }
 /// hbasis up to degree 4, `f32`: 25 values; 79 mul, 27 add, 1 div, 4 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..25];
     let t = 1.0 / (1.0 + z);
@@ -239,6 +248,7 @@ pub(crate) fn hbasis4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[24] = 0.8850654 * c4;
 }
 /// hbasis up to degree 4, `f64`: 25 values; 79 mul, 27 add, 1 div, 4 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..25];
     let t = 1.0 / (1.0 + z);
@@ -310,6 +320,7 @@ pub(crate) fn hbasis4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[24] = 0.8850653848899652 * c4;
 }
 /// hbasis up to degree 5, `f32`: 36 values; 132 mul, 44 add, 1 div, 6 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..36];
     let t = 1.0 / (1.0 + z);
@@ -420,6 +431,7 @@ pub(crate) fn hbasis5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[35] = -0.9282644 * c5;
 }
 /// hbasis up to degree 5, `f64`: 36 values; 132 mul, 44 add, 1 div, 6 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..36];
     let t = 1.0 / (1.0 + z);
@@ -530,6 +542,7 @@ pub(crate) fn hbasis5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[35] = -0.9282644068817163 * c5;
 }
 /// hbasis up to degree 6, `f32`: 49 values; 205 mul, 67 add, 1 div, 9 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..49];
     let t = 1.0 / (1.0 + z);
@@ -691,6 +704,7 @@ pub(crate) fn hbasis6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[48] = 0.9661682 * c6;
 }
 /// hbasis up to degree 6, `f64`: 49 values; 205 mul, 67 add, 1 div, 9 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..49];
     let t = 1.0 / (1.0 + z);
@@ -852,6 +866,7 @@ pub(crate) fn hbasis6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[48] = 0.9661682271601325 * c6;
 }
 /// hbasis up to degree 7, `f32`: 64 values; 301 mul, 97 add, 1 div, 12 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..64];
     let t = 1.0 / (1.0 + z);
@@ -1076,6 +1091,7 @@ pub(crate) fn hbasis7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[63] = -1.0000792 * c7;
 }
 /// hbasis up to degree 7, `f64`: 64 values; 301 mul, 97 add, 1 div, 12 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..64];
     let t = 1.0 / (1.0 + z);
@@ -1300,6 +1316,7 @@ pub(crate) fn hbasis7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[63] = -1.0000791271411014 * c7;
 }
 /// hbasis up to degree 8, `f32`: 81 values; 424 mul, 135 add, 1 div, 16 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..81];
     let t = 1.0 / (1.0 + z);
@@ -1601,6 +1618,7 @@ pub(crate) fn hbasis8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[80] = 1.0308579 * c8;
 }
 /// hbasis up to degree 8, `f64`: 81 values; 424 mul, 135 add, 1 div, 16 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..81];
     let t = 1.0 / (1.0 + z);
@@ -1902,6 +1920,7 @@ pub(crate) fn hbasis8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[80] = 1.0308579687945687 * c8;
 }
 /// hbasis up to degree 9, `f32`: 100 values; 577 mul, 182 add, 1 div, 20 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..100];
     let t = 1.0 / (1.0 + z);
@@ -2294,6 +2313,7 @@ pub(crate) fn hbasis9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[99] = -1.0591059 * c9;
 }
 /// hbasis up to degree 9, `f64`: 100 values; 577 mul, 182 add, 1 div, 20 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..100];
     let t = 1.0 / (1.0 + z);
@@ -2686,6 +2706,7 @@ pub(crate) fn hbasis9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[99] = -1.0591058829848992 * c9;
 }
 /// hbasis up to degree 10, `f32`: 121 values; 764 mul, 239 add, 1 div, 25 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..121];
     let t = 1.0 / (1.0 + z);
@@ -3185,6 +3206,7 @@ pub(crate) fn hbasis10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[120] = 1.0852606 * c10;
 }
 /// hbasis up to degree 10, `f64`: 121 values; 764 mul, 239 add, 1 div, 25 sqrt.
+#[inline(always)]
 pub(crate) fn hbasis10_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..121];
     let t = 1.0 / (1.0 + z);
@@ -3780,3 +3802,67 @@ pub const OPS: [Ops; 11] = [
         sqrt: 25u32,
     },
 ];
+/// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
+/// contraction, so results are bit-identical). Callers must check the CPU features first.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::super::EvalUnchecked;
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis0_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis0_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis1_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis2_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis3_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis4_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis5_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis6_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis7_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis8_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis9_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hbasis10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hbasis10_f32(x, y, z, out);
+    }
+    /// `f32` AVX2 evaluators indexed by degree.
+    pub(crate) const F32: [EvalUnchecked<f32>; 11] = [
+        hbasis0_f32,
+        hbasis1_f32,
+        hbasis2_f32,
+        hbasis3_f32,
+        hbasis4_f32,
+        hbasis5_f32,
+        hbasis6_f32,
+        hbasis7_f32,
+        hbasis8_f32,
+        hbasis9_f32,
+        hbasis10_f32,
+    ];
+}

@@ -10,16 +10,19 @@
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
 use super::{Eval, Ops};
 /// hsh up to degree 0, `f32`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn hsh0_f32(_x: f32, _y: f32, _z: f32, out: &mut [f32]) {
     let out = &mut out[..1];
     out[0] = 0.3989423;
 }
 /// hsh up to degree 0, `f64`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn hsh0_f64(_x: f64, _y: f64, _z: f64, out: &mut [f64]) {
     let out = &mut out[..1];
     out[0] = 0.3989422804014327;
 }
 /// hsh up to degree 1, `f32`: 4 values; 5 mul, 2 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..4];
     let r = (z / (1.0 + z)).sqrt();
@@ -32,6 +35,7 @@ pub(crate) fn hsh1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[3] = -1.3819766 * xs;
 }
 /// hsh up to degree 1, `f64`: 4 values; 5 mul, 2 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..4];
     let r = (z / (1.0 + z)).sqrt();
@@ -44,6 +48,7 @@ pub(crate) fn hsh1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[3] = -1.381976597885342 * xs;
 }
 /// hsh up to degree 2, `f32`: 9 values; 17 mul, 6 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..9];
     let r = (z / (1.0 + z)).sqrt();
@@ -66,6 +71,7 @@ pub(crate) fn hsh2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[8] = 3.0901935 * c2;
 }
 /// hsh up to degree 2, `f64`: 9 values; 17 mul, 6 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..9];
     let r = (z / (1.0 + z)).sqrt();
@@ -88,6 +94,7 @@ pub(crate) fn hsh2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[8] = 3.0901936161855166 * c2;
 }
 /// hsh up to degree 3, `f32`: 16 values; 33 mul, 10 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..16];
     let r = (z / (1.0 + z)).sqrt();
@@ -122,6 +129,7 @@ pub(crate) fn hsh3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[15] = -6.675581 * c3;
 }
 /// hsh up to degree 3, `f64`: 16 values; 33 mul, 10 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..16];
     let r = (z / (1.0 + z)).sqrt();
@@ -156,6 +164,7 @@ pub(crate) fn hsh3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[15] = -6.6755811781245455 * c3;
 }
 /// hsh up to degree 4, `f32`: 25 values; 54 mul, 15 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..25];
     let r = (z / (1.0 + z)).sqrt();
@@ -205,6 +214,7 @@ pub(crate) fn hsh4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[24] = 14.161046 * c4;
 }
 /// hsh up to degree 4, `f64`: 25 values; 54 mul, 15 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..25];
     let r = (z / (1.0 + z)).sqrt();
@@ -254,6 +264,7 @@ pub(crate) fn hsh4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[24] = 14.161046158239444 * c4;
 }
 /// hsh up to degree 5, `f32`: 36 values; 80 mul, 21 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..36];
     let r = (z / (1.0 + z)).sqrt();
@@ -321,6 +332,7 @@ pub(crate) fn hsh5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[35] = -29.70446 * c5;
 }
 /// hsh up to degree 5, `f64`: 36 values; 80 mul, 21 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..36];
     let r = (z / (1.0 + z)).sqrt();
@@ -388,6 +400,7 @@ pub(crate) fn hsh5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[35] = -29.70446102021492 * c5;
 }
 /// hsh up to degree 6, `f32`: 49 values; 111 mul, 28 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..49];
     let r = (z / (1.0 + z)).sqrt();
@@ -476,6 +489,7 @@ pub(crate) fn hsh6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[48] = 61.834766 * c6;
 }
 /// hsh up to degree 6, `f64`: 49 values; 111 mul, 28 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..49];
     let r = (z / (1.0 + z)).sqrt();
@@ -564,6 +578,7 @@ pub(crate) fn hsh6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[48] = 61.83476653824848 * c6;
 }
 /// hsh up to degree 7, `f32`: 64 values; 147 mul, 36 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..64];
     let r = (z / (1.0 + z)).sqrt();
@@ -676,6 +691,7 @@ pub(crate) fn hsh7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[63] = -128.01013 * c7;
 }
 /// hsh up to degree 7, `f64`: 64 values; 147 mul, 36 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..64];
     let r = (z / (1.0 + z)).sqrt();
@@ -788,6 +804,7 @@ pub(crate) fn hsh7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[63] = -128.01012827406097 * c7;
 }
 /// hsh up to degree 8, `f32`: 81 values; 188 mul, 45 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..81];
     let r = (z / (1.0 + z)).sqrt();
@@ -927,6 +944,7 @@ pub(crate) fn hsh8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[80] = 263.89963 * c8;
 }
 /// hsh up to degree 8, `f64`: 81 values; 188 mul, 45 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..81];
     let r = (z / (1.0 + z)).sqrt();
@@ -1066,6 +1084,7 @@ pub(crate) fn hsh8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[80] = 263.8996400114096 * c8;
 }
 /// hsh up to degree 9, `f32`: 100 values; 234 mul, 55 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..100];
     let r = (z / (1.0 + z)).sqrt();
@@ -1235,6 +1254,7 @@ pub(crate) fn hsh9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[99] = -542.2622 * c9;
 }
 /// hsh up to degree 9, `f64`: 100 values; 234 mul, 55 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..100];
     let r = (z / (1.0 + z)).sqrt();
@@ -1404,6 +1424,7 @@ pub(crate) fn hsh9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[99] = -542.2622120882684 * c9;
 }
 /// hsh up to degree 10, `f32`: 121 values; 285 mul, 66 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..121];
     let r = (z / (1.0 + z)).sqrt();
@@ -1606,6 +1627,7 @@ pub(crate) fn hsh10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[120] = 1111.3069 * c10;
 }
 /// hsh up to degree 10, `f64`: 121 values; 285 mul, 66 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn hsh10_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..121];
     let r = (z / (1.0 + z)).sqrt();
@@ -1904,3 +1926,67 @@ pub const OPS: [Ops; 11] = [
         sqrt: 1u32,
     },
 ];
+/// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
+/// contraction, so results are bit-identical). Callers must check the CPU features first.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::super::EvalUnchecked;
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh0_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh0_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh1_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh2_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh3_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh4_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh5_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh6_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh7_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh8_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh9_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn hsh10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::hsh10_f32(x, y, z, out);
+    }
+    /// `f32` AVX2 evaluators indexed by degree.
+    pub(crate) const F32: [EvalUnchecked<f32>; 11] = [
+        hsh0_f32,
+        hsh1_f32,
+        hsh2_f32,
+        hsh3_f32,
+        hsh4_f32,
+        hsh5_f32,
+        hsh6_f32,
+        hsh7_f32,
+        hsh8_f32,
+        hsh9_f32,
+        hsh10_f32,
+    ];
+}

@@ -10,16 +10,19 @@
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
 use super::{Eval, Ops};
 /// makhotkin up to degree 0, `f32`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin0_f32(_x: f32, _y: f32, _z: f32, out: &mut [f32]) {
     let out = &mut out[..1];
     out[0] = 0.3989423;
 }
 /// makhotkin up to degree 0, `f64`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin0_f64(_x: f64, _y: f64, _z: f64, out: &mut [f64]) {
     let out = &mut out[..1];
     out[0] = 0.3989422804014327;
 }
 /// makhotkin up to degree 1, `f32`: 4 values; 5 mul, 2 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..4];
     let r = (z / (1.0 + z)).sqrt();
@@ -32,6 +35,7 @@ pub(crate) fn makhotkin1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[3] = 1.3819766 * ys;
 }
 /// makhotkin up to degree 1, `f64`: 4 values; 5 mul, 2 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..4];
     let r = (z / (1.0 + z)).sqrt();
@@ -44,6 +48,7 @@ pub(crate) fn makhotkin1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[3] = 1.381976597885342 * ys;
 }
 /// makhotkin up to degree 2, `f32`: 9 values; 16 mul, 7 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..9];
     let r = (z / (1.0 + z)).sqrt();
@@ -65,6 +70,7 @@ pub(crate) fn makhotkin2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[8] = 3.0901935 * s2;
 }
 /// makhotkin up to degree 2, `f64`: 9 values; 16 mul, 7 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..9];
     let r = (z / (1.0 + z)).sqrt();
@@ -87,6 +93,7 @@ pub(crate) fn makhotkin2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[8] = 3.0901936161855166 * s2;
 }
 /// makhotkin up to degree 3, `f32`: 16 values; 32 mul, 14 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..16];
     let r = (z / (1.0 + z)).sqrt();
@@ -120,6 +127,7 @@ pub(crate) fn makhotkin3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[15] = 6.675581 * s3;
 }
 /// makhotkin up to degree 3, `f64`: 16 values; 32 mul, 14 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..16];
     let r = (z / (1.0 + z)).sqrt();
@@ -154,6 +162,7 @@ pub(crate) fn makhotkin3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[15] = 6.6755811781245455 * s3;
 }
 /// makhotkin up to degree 4, `f32`: 25 values; 53 mul, 23 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..25];
     let r = (z / (1.0 + z)).sqrt();
@@ -202,6 +211,7 @@ pub(crate) fn makhotkin4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[24] = 14.161046 * s4;
 }
 /// makhotkin up to degree 4, `f64`: 25 values; 53 mul, 23 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..25];
     let r = (z / (1.0 + z)).sqrt();
@@ -252,6 +262,7 @@ pub(crate) fn makhotkin4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[24] = 14.161046158239444 * s4;
 }
 /// makhotkin up to degree 5, `f32`: 36 values; 79 mul, 34 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..36];
     let r = (z / (1.0 + z)).sqrt();
@@ -318,6 +329,7 @@ pub(crate) fn makhotkin5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[35] = 29.70446 * s5;
 }
 /// makhotkin up to degree 5, `f64`: 36 values; 79 mul, 34 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..36];
     let r = (z / (1.0 + z)).sqrt();
@@ -389,6 +401,7 @@ pub(crate) fn makhotkin5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[35] = 29.70446102021492 * s5;
 }
 /// makhotkin up to degree 6, `f32`: 49 values; 110 mul, 47 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..49];
     let r = (z / (1.0 + z)).sqrt();
@@ -476,6 +489,7 @@ pub(crate) fn makhotkin6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[48] = 61.834766 * s6;
 }
 /// makhotkin up to degree 6, `f64`: 49 values; 110 mul, 47 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..49];
     let r = (z / (1.0 + z)).sqrt();
@@ -572,6 +586,7 @@ pub(crate) fn makhotkin6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[48] = 61.83476653824848 * s6;
 }
 /// makhotkin up to degree 7, `f32`: 64 values; 146 mul, 62 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..64];
     let r = (z / (1.0 + z)).sqrt();
@@ -683,6 +698,7 @@ pub(crate) fn makhotkin7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[63] = 128.01013 * s7;
 }
 /// makhotkin up to degree 7, `f64`: 64 values; 146 mul, 62 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..64];
     let r = (z / (1.0 + z)).sqrt();
@@ -807,6 +823,7 @@ pub(crate) fn makhotkin7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[63] = 128.01012827406097 * s7;
 }
 /// makhotkin up to degree 8, `f32`: 81 values; 187 mul, 79 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..81];
     let r = (z / (1.0 + z)).sqrt();
@@ -945,6 +962,7 @@ pub(crate) fn makhotkin8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[80] = 263.89963 * s8;
 }
 /// makhotkin up to degree 8, `f64`: 81 values; 187 mul, 79 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..81];
     let r = (z / (1.0 + z)).sqrt();
@@ -1102,6 +1120,7 @@ pub(crate) fn makhotkin8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[80] = 263.8996400114096 * s8;
 }
 /// makhotkin up to degree 9, `f32`: 100 values; 233 mul, 98 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..100];
     let r = (z / (1.0 + z)).sqrt();
@@ -1270,6 +1289,7 @@ pub(crate) fn makhotkin9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[99] = 542.2622 * s9;
 }
 /// makhotkin up to degree 9, `f64`: 100 values; 233 mul, 98 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..100];
     let r = (z / (1.0 + z)).sqrt();
@@ -1463,6 +1483,7 @@ pub(crate) fn makhotkin9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[99] = 542.2622120882684 * s9;
 }
 /// makhotkin up to degree 10, `f32`: 121 values; 284 mul, 119 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..121];
     let r = (z / (1.0 + z)).sqrt();
@@ -1664,6 +1685,7 @@ pub(crate) fn makhotkin10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[120] = 1111.3069 * s10;
 }
 /// makhotkin up to degree 10, `f64`: 121 values; 284 mul, 119 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin10_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..121];
     let r = (z / (1.0 + z)).sqrt();
@@ -1994,3 +2016,67 @@ pub const OPS: [Ops; 11] = [
         sqrt: 1u32,
     },
 ];
+/// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
+/// contraction, so results are bit-identical). Callers must check the CPU features first.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::super::EvalUnchecked;
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin0_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin0_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin1_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin2_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin3_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin4_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin5_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin6_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin7_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin8_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin9_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin10_f32(x, y, z, out);
+    }
+    /// `f32` AVX2 evaluators indexed by degree.
+    pub(crate) const F32: [EvalUnchecked<f32>; 11] = [
+        makhotkin0_f32,
+        makhotkin1_f32,
+        makhotkin2_f32,
+        makhotkin3_f32,
+        makhotkin4_f32,
+        makhotkin5_f32,
+        makhotkin6_f32,
+        makhotkin7_f32,
+        makhotkin8_f32,
+        makhotkin9_f32,
+        makhotkin10_f32,
+    ];
+}

@@ -10,16 +10,19 @@
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
 use super::{Eval, Ops};
 /// makhotkin-modified up to degree 0, `f32`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified0_f32(_x: f32, _y: f32, _z: f32, out: &mut [f32]) {
     let out = &mut out[..1];
     out[0] = 0.3989423;
 }
 /// makhotkin-modified up to degree 0, `f64`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified0_f64(_x: f64, _y: f64, _z: f64, out: &mut [f64]) {
     let out = &mut out[..1];
     out[0] = 0.3989422804014327;
 }
 /// makhotkin-modified up to degree 1, `f32`: 4 values; 7 mul, 2 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..4];
     let rho2 = x * x + y * y;
@@ -36,6 +39,7 @@ pub(crate) fn makhotkin_modified1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[3] = 0.5641896 * ys;
 }
 /// makhotkin-modified up to degree 1, `f64`: 4 values; 7 mul, 2 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..4];
     let rho2 = x * x + y * y;
@@ -52,6 +56,7 @@ pub(crate) fn makhotkin_modified1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[3] = 0.5641895835477563 * ys;
 }
 /// makhotkin-modified up to degree 2, `f32`: 9 values; 18 mul, 7 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..9];
     let rho2 = x * x + y * y;
@@ -77,6 +82,7 @@ pub(crate) fn makhotkin_modified2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[8] = 0.5641896 * s2;
 }
 /// makhotkin-modified up to degree 2, `f64`: 9 values; 18 mul, 7 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..9];
     let rho2 = x * x + y * y;
@@ -103,6 +109,7 @@ pub(crate) fn makhotkin_modified2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[8] = 0.5641895835477563 * s2;
 }
 /// makhotkin-modified up to degree 3, `f32`: 16 values; 34 mul, 14 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..16];
     let rho2 = x * x + y * y;
@@ -140,6 +147,7 @@ pub(crate) fn makhotkin_modified3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[15] = 0.5641896 * s3;
 }
 /// makhotkin-modified up to degree 3, `f64`: 16 values; 34 mul, 14 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..16];
     let rho2 = x * x + y * y;
@@ -179,6 +187,7 @@ pub(crate) fn makhotkin_modified3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[15] = 0.5641895835477563 * s3;
 }
 /// makhotkin-modified up to degree 4, `f32`: 25 values; 55 mul, 23 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..25];
     let rho2 = x * x + y * y;
@@ -231,6 +240,7 @@ pub(crate) fn makhotkin_modified4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[24] = 0.5641896 * s4;
 }
 /// makhotkin-modified up to degree 4, `f64`: 25 values; 55 mul, 23 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..25];
     let rho2 = x * x + y * y;
@@ -286,6 +296,7 @@ pub(crate) fn makhotkin_modified4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[24] = 0.5641895835477563 * s4;
 }
 /// makhotkin-modified up to degree 5, `f32`: 36 values; 81 mul, 34 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..36];
     let rho2 = x * x + y * y;
@@ -356,6 +367,7 @@ pub(crate) fn makhotkin_modified5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[35] = 0.5641896 * s5;
 }
 /// makhotkin-modified up to degree 5, `f64`: 36 values; 81 mul, 34 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..36];
     let rho2 = x * x + y * y;
@@ -433,6 +445,7 @@ pub(crate) fn makhotkin_modified5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[35] = 0.5641895835477563 * s5;
 }
 /// makhotkin-modified up to degree 6, `f32`: 49 values; 112 mul, 47 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..49];
     let rho2 = x * x + y * y;
@@ -524,6 +537,7 @@ pub(crate) fn makhotkin_modified6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[48] = 0.5641896 * s6;
 }
 /// makhotkin-modified up to degree 6, `f64`: 49 values; 112 mul, 47 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..49];
     let rho2 = x * x + y * y;
@@ -626,6 +640,7 @@ pub(crate) fn makhotkin_modified6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[48] = 0.5641895835477563 * s6;
 }
 /// makhotkin-modified up to degree 7, `f32`: 64 values; 148 mul, 62 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..64];
     let rho2 = x * x + y * y;
@@ -741,6 +756,7 @@ pub(crate) fn makhotkin_modified7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[63] = 0.5641896 * s7;
 }
 /// makhotkin-modified up to degree 7, `f64`: 64 values; 148 mul, 62 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..64];
     let rho2 = x * x + y * y;
@@ -871,6 +887,7 @@ pub(crate) fn makhotkin_modified7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[63] = 0.5641895835477563 * s7;
 }
 /// makhotkin-modified up to degree 8, `f32`: 81 values; 189 mul, 79 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..81];
     let rho2 = x * x + y * y;
@@ -1013,6 +1030,7 @@ pub(crate) fn makhotkin_modified8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[80] = 0.5641896 * s8;
 }
 /// makhotkin-modified up to degree 8, `f64`: 81 values; 189 mul, 79 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..81];
     let rho2 = x * x + y * y;
@@ -1176,6 +1194,7 @@ pub(crate) fn makhotkin_modified8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[80] = 0.5641895835477563 * s8;
 }
 /// makhotkin-modified up to degree 9, `f32`: 100 values; 235 mul, 98 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..100];
     let rho2 = x * x + y * y;
@@ -1348,6 +1367,7 @@ pub(crate) fn makhotkin_modified9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[99] = 0.5641896 * s9;
 }
 /// makhotkin-modified up to degree 9, `f64`: 100 values; 235 mul, 98 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..100];
     let rho2 = x * x + y * y;
@@ -1547,6 +1567,7 @@ pub(crate) fn makhotkin_modified9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[99] = 0.5641895835477563 * s9;
 }
 /// makhotkin-modified up to degree 10, `f32`: 121 values; 286 mul, 119 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..121];
     let rho2 = x * x + y * y;
@@ -1752,6 +1773,7 @@ pub(crate) fn makhotkin_modified10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) 
     out[120] = 0.5641896 * s10;
 }
 /// makhotkin-modified up to degree 10, `f64`: 121 values; 286 mul, 119 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_modified10_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..121];
     let rho2 = x * x + y * y;
@@ -2089,3 +2111,67 @@ pub const OPS: [Ops; 11] = [
         sqrt: 1u32,
     },
 ];
+/// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
+/// contraction, so results are bit-identical). Callers must check the CPU features first.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::super::EvalUnchecked;
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified0_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified0_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified1_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified2_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified3_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified4_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified5_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified6_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified7_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified8_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified9_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_modified10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_modified10_f32(x, y, z, out);
+    }
+    /// `f32` AVX2 evaluators indexed by degree.
+    pub(crate) const F32: [EvalUnchecked<f32>; 11] = [
+        makhotkin_modified0_f32,
+        makhotkin_modified1_f32,
+        makhotkin_modified2_f32,
+        makhotkin_modified3_f32,
+        makhotkin_modified4_f32,
+        makhotkin_modified5_f32,
+        makhotkin_modified6_f32,
+        makhotkin_modified7_f32,
+        makhotkin_modified8_f32,
+        makhotkin_modified9_f32,
+        makhotkin_modified10_f32,
+    ];
+}

@@ -10,18 +10,21 @@
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
 use super::{Eval, Ops};
 /// makhotkin-orthogonal up to degree 0, `f32`: 1 values; 1 mul, 0 add, 0 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal0_f32(_x: f32, _y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..1];
     let sz = z.sqrt();
     out[0] = 0.5641896 * sz;
 }
 /// makhotkin-orthogonal up to degree 0, `f64`: 1 values; 1 mul, 0 add, 0 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal0_f64(_x: f64, _y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..1];
     let sz = z.sqrt();
     out[0] = 0.5641895835477563 * sz;
 }
 /// makhotkin-orthogonal up to degree 1, `f32`: 4 values; 9 mul, 2 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..4];
     let r = (z / (1.0 + z)).sqrt();
@@ -37,6 +40,7 @@ pub(crate) fn makhotkin_orthogonal1_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[3] = 1.9544101 * sz1;
 }
 /// makhotkin-orthogonal up to degree 1, `f64`: 4 values; 9 mul, 2 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..4];
     let r = (z / (1.0 + z)).sqrt();
@@ -52,6 +56,7 @@ pub(crate) fn makhotkin_orthogonal1_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[3] = 1.9544100476116797 * sz1;
 }
 /// makhotkin-orthogonal up to degree 2, `f32`: 9 values; 23 mul, 7 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..9];
     let r = (z / (1.0 + z)).sqrt();
@@ -78,6 +83,7 @@ pub(crate) fn makhotkin_orthogonal2_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[8] = 4.370194 * sz2;
 }
 /// makhotkin-orthogonal up to degree 2, `f64`: 9 values; 23 mul, 7 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..9];
     let r = (z / (1.0 + z)).sqrt();
@@ -104,6 +110,7 @@ pub(crate) fn makhotkin_orthogonal2_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[8] = 4.370193722368317 * sz2;
 }
 /// makhotkin-orthogonal up to degree 3, `f32`: 16 values; 42 mul, 14 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..16];
     let r = (z / (1.0 + z)).sqrt();
@@ -144,6 +151,7 @@ pub(crate) fn makhotkin_orthogonal3_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[15] = 9.440698 * sz3;
 }
 /// makhotkin-orthogonal up to degree 3, `f64`: 16 values; 42 mul, 14 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..16];
     let r = (z / (1.0 + z)).sqrt();
@@ -185,6 +193,7 @@ pub(crate) fn makhotkin_orthogonal3_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[15] = 9.440697438826296 * sz3;
 }
 /// makhotkin-orthogonal up to degree 4, `f32`: 25 values; 66 mul, 23 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..25];
     let r = (z / (1.0 + z)).sqrt();
@@ -242,6 +251,7 @@ pub(crate) fn makhotkin_orthogonal4_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[24] = 20.026743 * sz4;
 }
 /// makhotkin-orthogonal up to degree 4, `f64`: 25 values; 66 mul, 23 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..25];
     let r = (z / (1.0 + z)).sqrt();
@@ -302,6 +312,7 @@ pub(crate) fn makhotkin_orthogonal4_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[24] = 20.026743534373637 * sz4;
 }
 /// makhotkin-orthogonal up to degree 5, `f32`: 36 values; 95 mul, 34 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..36];
     let r = (z / (1.0 + z)).sqrt();
@@ -379,6 +390,7 @@ pub(crate) fn makhotkin_orthogonal5_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[35] = 42.008453 * sz5;
 }
 /// makhotkin-orthogonal up to degree 5, `f64`: 36 values; 95 mul, 34 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..36];
     let r = (z / (1.0 + z)).sqrt();
@@ -462,6 +474,7 @@ pub(crate) fn makhotkin_orthogonal5_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[35] = 42.00845163777089 * sz5;
 }
 /// makhotkin-orthogonal up to degree 6, `f32`: 49 values; 129 mul, 47 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..49];
     let r = (z / (1.0 + z)).sqrt();
@@ -562,6 +575,7 @@ pub(crate) fn makhotkin_orthogonal6_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[48] = 87.44756 * sz6;
 }
 /// makhotkin-orthogonal up to degree 6, `f64`: 49 values; 129 mul, 47 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..49];
     let r = (z / (1.0 + z)).sqrt();
@@ -672,6 +686,7 @@ pub(crate) fn makhotkin_orthogonal6_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[48] = 87.44756546456503 * sz6;
 }
 /// makhotkin-orthogonal up to degree 7, `f32`: 64 values; 168 mul, 62 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..64];
     let r = (z / (1.0 + z)).sqrt();
@@ -798,6 +813,7 @@ pub(crate) fn makhotkin_orthogonal7_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[63] = 181.03366 * sz7;
 }
 /// makhotkin-orthogonal up to degree 7, `f64`: 64 values; 168 mul, 62 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..64];
     let r = (z / (1.0 + z)).sqrt();
@@ -938,6 +954,7 @@ pub(crate) fn makhotkin_orthogonal7_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[63] = 181.03365952629662 * sz7;
 }
 /// makhotkin-orthogonal up to degree 8, `f32`: 81 values; 212 mul, 79 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..81];
     let r = (z / (1.0 + z)).sqrt();
@@ -1093,6 +1110,7 @@ pub(crate) fn makhotkin_orthogonal8_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[80] = 373.21045 * sz8;
 }
 /// makhotkin-orthogonal up to degree 8, `f64`: 81 values; 212 mul, 79 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..81];
     let r = (z / (1.0 + z)).sqrt();
@@ -1268,6 +1286,7 @@ pub(crate) fn makhotkin_orthogonal8_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[80] = 373.2104500095129 * sz8;
 }
 /// makhotkin-orthogonal up to degree 9, `f32`: 100 values; 261 mul, 98 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..100];
     let r = (z / (1.0 + z)).sqrt();
@@ -1455,6 +1474,7 @@ pub(crate) fn makhotkin_orthogonal9_f32(x: f32, y: f32, z: f32, out: &mut [f32])
     out[99] = 766.8746 * sz9;
 }
 /// makhotkin-orthogonal up to degree 9, `f64`: 100 values; 261 mul, 98 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..100];
     let r = (z / (1.0 + z)).sqrt();
@@ -1669,6 +1689,7 @@ pub(crate) fn makhotkin_orthogonal9_f64(x: f64, y: f64, z: f64, out: &mut [f64])
     out[99] = 766.8745746976648 * sz9;
 }
 /// makhotkin-orthogonal up to degree 10, `f32`: 121 values; 315 mul, 119 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..121];
     let r = (z / (1.0 + z)).sqrt();
@@ -1891,6 +1912,7 @@ pub(crate) fn makhotkin_orthogonal10_f32(x: f32, y: f32, z: f32, out: &mut [f32]
     out[120] = 1571.6252 * sz10;
 }
 /// makhotkin-orthogonal up to degree 10, `f64`: 121 values; 315 mul, 119 add, 1 div, 2 sqrt.
+#[inline(always)]
 pub(crate) fn makhotkin_orthogonal10_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..121];
     let r = (z / (1.0 + z)).sqrt();
@@ -2244,3 +2266,67 @@ pub const OPS: [Ops; 11] = [
         sqrt: 2u32,
     },
 ];
+/// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
+/// contraction, so results are bit-identical). Callers must check the CPU features first.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::super::EvalUnchecked;
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal0_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal0_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal1_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal2_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal3_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal4_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal5_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal6_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal7_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal8_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal9_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn makhotkin_orthogonal10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::makhotkin_orthogonal10_f32(x, y, z, out);
+    }
+    /// `f32` AVX2 evaluators indexed by degree.
+    pub(crate) const F32: [EvalUnchecked<f32>; 11] = [
+        makhotkin_orthogonal0_f32,
+        makhotkin_orthogonal1_f32,
+        makhotkin_orthogonal2_f32,
+        makhotkin_orthogonal3_f32,
+        makhotkin_orthogonal4_f32,
+        makhotkin_orthogonal5_f32,
+        makhotkin_orthogonal6_f32,
+        makhotkin_orthogonal7_f32,
+        makhotkin_orthogonal8_f32,
+        makhotkin_orthogonal9_f32,
+        makhotkin_orthogonal10_f32,
+    ];
+}

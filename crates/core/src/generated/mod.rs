@@ -7,6 +7,8 @@
 pub const MAX_DEGREE: u32 = 10u32;
 /// A generated evaluator: unit direction `(x, y, z)`, output slice of at least the family's count.
 pub(crate) type Eval<T> = fn(T, T, T, &mut [T]);
+/// A generated evaluator that requires CPU features (call only after checking them).
+pub(crate) type EvalUnchecked<T> = unsafe fn(T, T, T, &mut [T]);
 /// Arithmetic one generated evaluator performs per direction, as the generator emitted it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Ops {

@@ -10,16 +10,19 @@
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
 use super::{Eval, Ops};
 /// sh up to degree 0, `f32`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh0_f32(_x: f32, _y: f32, _z: f32, out: &mut [f32]) {
     let out = &mut out[..1];
     out[0] = 0.2820948;
 }
 /// sh up to degree 0, `f64`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh0_f64(_x: f64, _y: f64, _z: f64, out: &mut [f64]) {
     let out = &mut out[..1];
     out[0] = 0.28209479177387814;
 }
 /// sh up to degree 1, `f32`: 4 values; 3 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..4];
     let p1_0 = 0.48860252 * z;
@@ -29,6 +32,7 @@ pub(crate) fn sh1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[3] = -0.48860252 * x;
 }
 /// sh up to degree 1, `f64`: 4 values; 3 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..4];
     let p1_0 = 0.4886025119029199 * z;
@@ -38,6 +42,7 @@ pub(crate) fn sh1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[3] = -0.4886025119029199 * x;
 }
 /// sh up to degree 2, `f32`: 9 values; 14 mul, 3 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..9];
     let c2 = x * x - y * y;
@@ -56,6 +61,7 @@ pub(crate) fn sh2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[8] = 0.54627424 * c2;
 }
 /// sh up to degree 2, `f64`: 9 values; 14 mul, 3 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..9];
     let c2 = x * x - y * y;
@@ -74,6 +80,7 @@ pub(crate) fn sh2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[8] = 0.5462742152960396 * c2;
 }
 /// sh up to degree 3, `f32`: 16 values; 30 mul, 7 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..16];
     let c2 = x * x - y * y;
@@ -104,6 +111,7 @@ pub(crate) fn sh3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[15] = -0.5900436 * c3;
 }
 /// sh up to degree 3, `f64`: 16 values; 30 mul, 7 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..16];
     let c2 = x * x - y * y;
@@ -134,6 +142,7 @@ pub(crate) fn sh3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[15] = -0.5900435899266435 * c3;
 }
 /// sh up to degree 4, `f32`: 25 values; 51 mul, 12 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..25];
     let c2 = x * x - y * y;
@@ -179,6 +188,7 @@ pub(crate) fn sh4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[24] = 0.6258357 * c4;
 }
 /// sh up to degree 4, `f64`: 25 values; 51 mul, 12 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..25];
     let c2 = x * x - y * y;
@@ -224,6 +234,7 @@ pub(crate) fn sh4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[24] = 0.6258357354491761 * c4;
 }
 /// sh up to degree 5, `f32`: 36 values; 77 mul, 18 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..36];
     let c2 = x * x - y * y;
@@ -287,6 +298,7 @@ pub(crate) fn sh5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[35] = -0.6563821 * c5;
 }
 /// sh up to degree 5, `f64`: 36 values; 77 mul, 18 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..36];
     let c2 = x * x - y * y;
@@ -350,6 +362,7 @@ pub(crate) fn sh5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[35] = -0.6563820568401701 * c5;
 }
 /// sh up to degree 6, `f32`: 49 values; 108 mul, 25 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..49];
     let c2 = x * x - y * y;
@@ -434,6 +447,7 @@ pub(crate) fn sh6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[48] = 0.6831841 * c6;
 }
 /// sh up to degree 6, `f64`: 49 values; 108 mul, 25 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..49];
     let c2 = x * x - y * y;
@@ -518,6 +532,7 @@ pub(crate) fn sh6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[48] = 0.6831841051919143 * c6;
 }
 /// sh up to degree 7, `f32`: 64 values; 144 mul, 33 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..64];
     let c2 = x * x - y * y;
@@ -626,6 +641,7 @@ pub(crate) fn sh7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[63] = -0.70716274 * c7;
 }
 /// sh up to degree 7, `f64`: 64 values; 144 mul, 33 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..64];
     let c2 = x * x - y * y;
@@ -734,6 +750,7 @@ pub(crate) fn sh7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[63] = -0.7071627325245962 * c7;
 }
 /// sh up to degree 8, `f32`: 81 values; 185 mul, 42 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..81];
     let c2 = x * x - y * y;
@@ -869,6 +886,7 @@ pub(crate) fn sh8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[80] = 0.72892666 * c8;
 }
 /// sh up to degree 8, `f64`: 81 values; 185 mul, 42 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..81];
     let c2 = x * x - y * y;
@@ -1004,6 +1022,7 @@ pub(crate) fn sh8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[80] = 0.7289266601748299 * c8;
 }
 /// sh up to degree 9, `f32`: 100 values; 231 mul, 52 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..100];
     let c2 = x * x - y * y;
@@ -1169,6 +1188,7 @@ pub(crate) fn sh9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[99] = -0.74890095 * c9;
 }
 /// sh up to degree 9, `f64`: 100 values; 231 mul, 52 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..100];
     let c2 = x * x - y * y;
@@ -1334,6 +1354,7 @@ pub(crate) fn sh9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[99] = -0.7489009518531883 * c9;
 }
 /// sh up to degree 10, `f32`: 121 values; 282 mul, 63 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..121];
     let c2 = x * x - y * y;
@@ -1532,6 +1553,7 @@ pub(crate) fn sh10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[120] = 0.76739514 * c10;
 }
 /// sh up to degree 10, `f64`: 121 values; 282 mul, 63 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn sh10_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..121];
     let c2 = x * x - y * y;
@@ -1826,3 +1848,67 @@ pub const OPS: [Ops; 11] = [
         sqrt: 0u32,
     },
 ];
+/// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
+/// contraction, so results are bit-identical). Callers must check the CPU features first.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::super::EvalUnchecked;
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh0_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh0_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh1_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh2_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh3_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh4_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh5_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh6_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh7_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh8_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh9_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn sh10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::sh10_f32(x, y, z, out);
+    }
+    /// `f32` AVX2 evaluators indexed by degree.
+    pub(crate) const F32: [EvalUnchecked<f32>; 11] = [
+        sh0_f32,
+        sh1_f32,
+        sh2_f32,
+        sh3_f32,
+        sh4_f32,
+        sh5_f32,
+        sh6_f32,
+        sh7_f32,
+        sh8_f32,
+        sh9_f32,
+        sh10_f32,
+    ];
+}

@@ -10,16 +10,19 @@
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
 use super::{Eval, Ops};
 /// zernike up to degree 0, `f32`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn zernike0_f32(_x: f32, _y: f32, _z: f32, out: &mut [f32]) {
     let out = &mut out[..1];
     out[0] = 0.3989423;
 }
 /// zernike up to degree 0, `f64`: 1 values; 0 mul, 0 add, 0 div, 0 sqrt.
+#[inline(always)]
 pub(crate) fn zernike0_f64(_x: f64, _y: f64, _z: f64, out: &mut [f64]) {
     let out = &mut out[..1];
     out[0] = 0.3989422804014327;
 }
 /// zernike up to degree 1, `f32`: 3 values; 4 mul, 1 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..3];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -30,6 +33,7 @@ pub(crate) fn zernike1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[2] = 0.7978846 * xs;
 }
 /// zernike up to degree 1, `f64`: 3 values; 4 mul, 1 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..3];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -40,6 +44,7 @@ pub(crate) fn zernike1_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[2] = 0.7978845608028654 * xs;
 }
 /// zernike up to degree 2, `f32`: 6 values; 11 mul, 4 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..6];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -56,6 +61,7 @@ pub(crate) fn zernike2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[5] = 0.97720504 * c2;
 }
 /// zernike up to degree 2, `f64`: 6 values; 11 mul, 4 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..6];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -72,6 +78,7 @@ pub(crate) fn zernike2_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[5] = 0.9772050238058398 * c2;
 }
 /// zernike up to degree 3, `f32`: 10 values; 20 mul, 7 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..10];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -95,6 +102,7 @@ pub(crate) fn zernike3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[9] = 1.1283792 * c3;
 }
 /// zernike up to degree 3, `f64`: 10 values; 20 mul, 7 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..10];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -118,6 +126,7 @@ pub(crate) fn zernike3_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[9] = 1.1283791670955126 * c3;
 }
 /// zernike up to degree 4, `f32`: 15 values; 32 mul, 11 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..15];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -151,6 +160,7 @@ pub(crate) fn zernike4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[14] = 1.2615663 * c4;
 }
 /// zernike up to degree 4, `f64`: 15 values; 32 mul, 11 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..15];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -184,6 +194,7 @@ pub(crate) fn zernike4_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[14] = 1.26156626101008 * c4;
 }
 /// zernike up to degree 5, `f32`: 21 values; 45 mul, 16 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..21];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -227,6 +238,7 @@ pub(crate) fn zernike5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[20] = 1.3819766 * c5;
 }
 /// zernike up to degree 5, `f64`: 21 values; 45 mul, 16 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..21];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -270,6 +282,7 @@ pub(crate) fn zernike5_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[20] = 1.381976597885342 * c5;
 }
 /// zernike up to degree 6, `f32`: 28 values; 61 mul, 22 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..28];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -325,6 +338,7 @@ pub(crate) fn zernike6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[27] = 1.4927053 * c6;
 }
 /// zernike up to degree 6, `f64`: 28 values; 61 mul, 22 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..28];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -380,6 +394,7 @@ pub(crate) fn zernike6_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[27] = 1.4927053303604616 * c6;
 }
 /// zernike up to degree 7, `f32`: 36 values; 79 mul, 29 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..36];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -448,6 +463,7 @@ pub(crate) fn zernike7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[35] = 1.5957692 * c7;
 }
 /// zernike up to degree 7, `f64`: 36 values; 79 mul, 29 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..36];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -517,6 +533,7 @@ pub(crate) fn zernike7_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[35] = 1.5957691216057308 * c7;
 }
 /// zernike up to degree 8, `f32`: 45 values; 100 mul, 37 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..45];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -600,6 +617,7 @@ pub(crate) fn zernike8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[44] = 1.6925688 * c8;
 }
 /// zernike up to degree 8, `f64`: 45 values; 100 mul, 37 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..45];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -685,6 +703,7 @@ pub(crate) fn zernike8_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[44] = 1.692568750643269 * c8;
 }
 /// zernike up to degree 9, `f32`: 55 values; 123 mul, 46 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..55];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -784,6 +803,7 @@ pub(crate) fn zernike9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[54] = 1.7841241 * c9;
 }
 /// zernike up to degree 9, `f64`: 55 values; 123 mul, 46 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..55];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -888,6 +908,7 @@ pub(crate) fn zernike9_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     out[54] = 1.7841241161527712 * c9;
 }
 /// zernike up to degree 10, `f32`: 66 values; 149 mul, 56 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     let out = &mut out[..66];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -1005,6 +1026,7 @@ pub(crate) fn zernike10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
     out[65] = 1.8712052 * c10;
 }
 /// zernike up to degree 10, `f64`: 66 values; 149 mul, 56 add, 1 div, 1 sqrt.
+#[inline(always)]
 pub(crate) fn zernike10_f64(x: f64, y: f64, z: f64, out: &mut [f64]) {
     let out = &mut out[..66];
     let r = 1.0 / (1.0 + z).sqrt();
@@ -1225,3 +1247,67 @@ pub const OPS: [Ops; 11] = [
         sqrt: 1u32,
     },
 ];
+/// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
+/// contraction, so results are bit-identical). Callers must check the CPU features first.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use super::super::EvalUnchecked;
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike0_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike0_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike1_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike1_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike2_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike2_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike3_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike3_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike4_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike4_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike5_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike5_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike6_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike6_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike7_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike7_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike8_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike8_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike9_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike9_f32(x, y, z, out);
+    }
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) fn zernike10_f32(x: f32, y: f32, z: f32, out: &mut [f32]) {
+        super::zernike10_f32(x, y, z, out);
+    }
+    /// `f32` AVX2 evaluators indexed by degree.
+    pub(crate) const F32: [EvalUnchecked<f32>; 11] = [
+        zernike0_f32,
+        zernike1_f32,
+        zernike2_f32,
+        zernike3_f32,
+        zernike4_f32,
+        zernike5_f32,
+        zernike6_f32,
+        zernike7_f32,
+        zernike8_f32,
+        zernike9_f32,
+        zernike10_f32,
+    ];
+}
