@@ -21,10 +21,13 @@ mod family;
 mod generated;
 pub mod quadrature;
 pub mod recurrence;
+mod samples;
+pub mod tonemap;
 
 pub use basis::{Basis, BasisError, direction_in_domain};
 pub use family::{Domain, Family, UnknownFamily};
 pub use generated::{MAX_DEGREE as GENERATED_MAX_DEGREE, Ops};
+pub use samples::{SampleError, Samples};
 
 /// Generated evaluators' operation counts by family and degree (for benchmarks and docs).
 pub mod ops {

@@ -1,0 +1,286 @@
+//! Weighted samples of a spherical function: directions, values with one or more channels, weights.
+
+use core::fmt;
+use std::io::BufRead;
+use std::path::Path;
+
+/// Why a sample set is rejected.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SampleError {
+    /// The set has no sample.
+    Empty,
+    /// `values.len()` is not `dirs.len() * channels`, or `weights.len() != dirs.len()`.
+    LengthMismatch {
+        /// What the lengths should have been.
+        expected: usize,
+        /// What they were.
+        got: usize,
+    },
+    /// Channels must be 1..=4.
+    BadChannelCount(usize),
+    /// Sample `index` has a zero or non-finite direction.
+    BadDirection {
+        /// Position of the sample.
+        index: usize,
+    },
+    /// Sample `index` has a non-finite value.
+    NonFiniteValue {
+        /// Position of the sample.
+        index: usize,
+    },
+    /// Sample `index` has a negative or non-finite weight.
+    BadWeight {
+        /// Position of the sample.
+        index: usize,
+        /// The weight.
+        weight: f64,
+    },
+    /// Every weight is zero.
+    AllZeroWeights,
+    /// A CSV line could not be read.
+    Csv {
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// The file could not be read.
+    Io(String),
+}
+
+impl fmt::Display for SampleError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SampleError::Empty => f.write_str("the sample set is empty"),
+            SampleError::LengthMismatch { expected, got } => {
+                write!(
+                    f,
+                    "sample arrays have inconsistent lengths (expected {expected}, got {got})"
+                )
+            }
+            SampleError::BadChannelCount(c) => write!(f, "{c} channels; 1 to 4 are supported"),
+            SampleError::BadDirection { index } => {
+                write!(f, "sample {index} has a zero or non-finite direction")
+            }
+            SampleError::NonFiniteValue { index } => {
+                write!(f, "sample {index} has a non-finite value")
+            }
+            SampleError::BadWeight { index, weight } => {
+                write!(
+                    f,
+                    "sample {index} has weight {weight}; weights must be finite and >= 0"
+                )
+            }
+            SampleError::AllZeroWeights => f.write_str("all sample weights are zero"),
+            SampleError::Csv { line, message } => write!(f, "CSV line {line}: {message}"),
+            SampleError::Io(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for SampleError {}
+
+/// A validated set of weighted samples: unit directions, `channels` values per sample (row-major), weights >= 0
+/// not all zero. Weights are solid angles for samples taken from an image (so sums approximate integrals) and 1
+/// for plain sample sets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Samples {
+    dirs: Vec<[f64; 3]>,
+    values: Vec<f64>,
+    channels: usize,
+    weights: Vec<f64>,
+}
+
+impl Samples {
+    /// Validates and builds a sample set; directions are normalized, missing weights are 1.
+    ///
+    /// ```
+    /// use sfr_core::Samples;
+    /// let s = Samples::new(vec![[0.0, 0.0, 2.0]], vec![1.5], 1, None).unwrap();
+    /// assert_eq!(s.dirs()[0], [0.0, 0.0, 1.0]);
+    /// assert!(Samples::new(vec![], vec![], 1, None).is_err());
+    /// ```
+    pub fn new(
+        dirs: Vec<[f64; 3]>,
+        values: Vec<f64>,
+        channels: usize,
+        weights: Option<Vec<f64>>,
+    ) -> Result<Samples, SampleError> {
+        if !(1..=4).contains(&channels) {
+            return Err(SampleError::BadChannelCount(channels));
+        }
+        if dirs.is_empty() {
+            return Err(SampleError::Empty);
+        }
+        if values.len() != dirs.len() * channels {
+            return Err(SampleError::LengthMismatch {
+                expected: dirs.len() * channels,
+                got: values.len(),
+            });
+        }
+        let weights = weights.unwrap_or_else(|| vec![1.0; dirs.len()]);
+        if weights.len() != dirs.len() {
+            return Err(SampleError::LengthMismatch {
+                expected: dirs.len(),
+                got: weights.len(),
+            });
+        }
+        let mut dirs = dirs;
+        for (index, d) in dirs.iter_mut().enumerate() {
+            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            if !n.is_finite() || n == 0.0 {
+                return Err(SampleError::BadDirection { index });
+            }
+            *d = d.map(|c| c / n);
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(SampleError::NonFiniteValue {
+                index: i / channels,
+            });
+        }
+        if let Some((index, &weight)) = weights
+            .iter()
+            .enumerate()
+            .find(|(_, w)| !(w.is_finite() && **w >= 0.0))
+        {
+            return Err(SampleError::BadWeight { index, weight });
+        }
+        if weights.iter().all(|&w| w == 0.0) {
+            return Err(SampleError::AllZeroWeights);
+        }
+        Ok(Samples {
+            dirs,
+            values,
+            channels,
+            weights,
+        })
+    }
+
+    /// Reads `x,y,z,value[,g,b][,weight]` with a header line naming the columns: `x,y,z` then either `value`
+    /// or `r,g,b` (or any 1..=4 value columns), and optionally a last column named `weight`.
+    pub fn from_csv_path(path: impl AsRef<Path>) -> Result<Samples, SampleError> {
+        let path = path.as_ref();
+        let file = std::fs::File::open(path)
+            .map_err(|e| SampleError::Io(format!("{}: {e}", path.display())))?;
+        Samples::from_csv(std::io::BufReader::new(file))
+    }
+
+    /// [`Samples::from_csv_path`] from any reader.
+    pub fn from_csv(reader: impl BufRead) -> Result<Samples, SampleError> {
+        let mut lines = reader.lines().enumerate();
+        let header = loop {
+            match lines.next() {
+                None => return Err(SampleError::Empty),
+                Some((i, line)) => {
+                    let line = line.map_err(|e| SampleError::Io(e.to_string()))?;
+                    if !line.trim().is_empty() {
+                        break (i + 1, line);
+                    }
+                }
+            }
+        };
+        let names: Vec<String> = header
+            .1
+            .split(',')
+            .map(|s| s.trim().to_ascii_lowercase())
+            .collect();
+        if names.len() < 4 || names[..3] != ["x", "y", "z"] {
+            return Err(SampleError::Csv {
+                line: header.0,
+                message: "header must start with x,y,z".into(),
+            });
+        }
+        let has_weight = names.last().is_some_and(|n| n == "weight");
+        let channels = names.len() - 3 - usize::from(has_weight);
+        if !(1..=4).contains(&channels) {
+            return Err(SampleError::BadChannelCount(channels));
+        }
+        let (mut dirs, mut values, mut weights) = (Vec::new(), Vec::new(), Vec::new());
+        for (i, line) in lines {
+            let line = line.map_err(|e| SampleError::Io(e.to_string()))?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            if fields.len() != names.len() {
+                return Err(SampleError::Csv {
+                    line: i + 1,
+                    message: format!("{} fields, the header has {}", fields.len(), names.len()),
+                });
+            }
+            let mut nums = Vec::with_capacity(fields.len());
+            for f in &fields {
+                nums.push(f.parse::<f64>().map_err(|_| SampleError::Csv {
+                    line: i + 1,
+                    message: format!("'{f}' is not a number"),
+                })?);
+            }
+            dirs.push([nums[0], nums[1], nums[2]]);
+            values.extend_from_slice(&nums[3..3 + channels]);
+            if has_weight {
+                weights.push(nums[3 + channels]);
+            }
+        }
+        Samples::new(dirs, values, channels, has_weight.then_some(weights))
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.dirs.len()
+    }
+
+    /// Always false: a validated set has at least one sample.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Unit directions.
+    pub fn dirs(&self) -> &[[f64; 3]] {
+        &self.dirs
+    }
+
+    /// Values, `channels()` per sample.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// Values per sample.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    /// Weights (solid angles for image samples).
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trip_and_errors() {
+        let s =
+            Samples::from_csv("x,y,z,r,g,b,weight\n0,0,1,1,2,3,0.5\n1,0,0,4,5,6,1\n".as_bytes())
+                .unwrap();
+        assert_eq!((s.len(), s.channels()), (2, 3));
+        assert_eq!(s.values(), &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        assert_eq!(s.weights(), &[0.5, 1.0]);
+        let s = Samples::from_csv("x,y,z,value\n0,0,1,7\n".as_bytes()).unwrap();
+        assert_eq!((s.channels(), s.weights()), (1, &[1.0][..]));
+        for bad in [
+            "",
+            "a,b,c,d\n",
+            "x,y,z,value\n0,0,1\n",
+            "x,y,z,value\n0,0,0,1\n",
+            "x,y,z,value\n0,0,1,nan\n",
+            "x,y,z,value,weight\n0,0,1,1,-1\n",
+            "x,y,z,value,weight\n0,0,1,1,0\n",
+            "x,y,z,value\n0,0,1,abc\n",
+            "x,y,z,value\n",
+        ] {
+            assert!(Samples::from_csv(bad.as_bytes()).is_err(), "{bad:?}");
+        }
+    }
+}
