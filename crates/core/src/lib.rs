@@ -19,6 +19,7 @@ mod basis;
 mod family;
 #[rustfmt::skip]
 mod generated;
+pub mod metrics;
 pub mod quadrature;
 pub mod recurrence;
 mod samples;
