@@ -5,7 +5,11 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use serde::Serialize;
 use sfr_core::{Basis, Family};
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+mod fitting;
+mod progress;
 
 /// Evaluate, fit and compare spherical function representations.
 #[derive(Parser, Debug)]
@@ -30,6 +34,69 @@ enum Command {
         /// Floating-point precision of the evaluation.
         #[arg(long, value_enum, default_value_t = Precision::F64)]
         precision: Precision,
+    },
+    /// Fit a basis to an image (.exr, .hdr) or a samples CSV (x,y,z,value[,g,b][,weight]) and write a model.
+    Fit {
+        /// Input file: equirectangular or matcap image, or samples CSV.
+        #[arg(long)]
+        input: PathBuf,
+        /// Basis family.
+        #[arg(long)]
+        basis: String,
+        /// Degree (h4 and h6 have a fixed one).
+        #[arg(long)]
+        degree: Option<u32>,
+        /// projection (orthonormal families only) or lsq.
+        #[arg(long, default_value = "lsq")]
+        method: String,
+        /// SH window: none, hann, lanczos, sloan (strength solved for a non-negative result), sloan:LAMBDA.
+        #[arg(long, default_value = "none")]
+        window: String,
+        /// Tikhonov weight λ >= 0 (least squares).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        regularization: f64,
+        /// Image layout: auto (square = matcap, else equirect), equirect, matcap.
+        #[arg(long, default_value = "auto")]
+        projection: String,
+        /// Equirectangular convention: auto (.exr: blender, .hdr: radiance), blender, radiance.
+        #[arg(long, default_value = "auto")]
+        convention: String,
+        /// The image's up axis: z or y.
+        #[arg(long, default_value = "z")]
+        up: String,
+        /// Model file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Evaluate a model at one direction.
+    Eval {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Direction X,Y,Z.
+        #[arg(long, allow_hyphen_values = true)]
+        dir: String,
+    },
+    /// Render a model to an image (.exr, .hdr, .png).
+    Render {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Output image.
+        #[arg(long)]
+        out: PathBuf,
+        /// Use this image's layout (size, projection, convention) and tone mapping.
+        #[arg(long)]
+        like: Option<PathBuf>,
+        /// Layout of --like: auto, equirect, matcap.
+        #[arg(long, default_value = "auto")]
+        projection: String,
+        /// Convention of --like: auto, blender, radiance.
+        #[arg(long, default_value = "auto")]
+        convention: String,
+        /// Up axis of --like: z or y.
+        #[arg(long, default_value = "z")]
+        up: String,
     },
 }
 
@@ -143,6 +210,51 @@ fn main() -> ExitCode {
             dir,
             precision,
         } => basis_command(&name, degree, &dir, precision),
+        Command::Fit {
+            input,
+            basis,
+            degree,
+            method,
+            window,
+            regularization,
+            projection,
+            convention,
+            up,
+            out,
+        } => fitting::fit_command(&fitting::FitArgs {
+            input: &input,
+            basis: &basis,
+            degree,
+            method: &method,
+            window: &window,
+            regularization,
+            layout: fitting::Layout {
+                projection,
+                convention,
+                up,
+            },
+            out: &out,
+        }),
+        Command::Eval { model, dir } => {
+            parse_dir(&dir).and_then(|d| fitting::eval_command(&model, d))
+        }
+        Command::Render {
+            model,
+            out,
+            like,
+            projection,
+            convention,
+            up,
+        } => fitting::render_command(
+            &model,
+            &out,
+            like.as_deref(),
+            fitting::Layout {
+                projection,
+                convention,
+                up,
+            },
+        ),
     };
     match result {
         Ok(json) => {

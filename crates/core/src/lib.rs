@@ -19,7 +19,10 @@ mod basis;
 mod family;
 #[rustfmt::skip]
 mod generated;
+pub mod fit;
+pub mod image;
 pub mod metrics;
+pub mod model;
 pub mod quadrature;
 pub mod recurrence;
 mod samples;

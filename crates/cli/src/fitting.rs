@@ -1,0 +1,340 @@
+//! `sfr fit`, `sfr eval`, `sfr render`: argument handling and I/O around `sfr_core::fit`.
+
+use serde_json::{Value, json};
+use sfr_core::fit::{FitMethod, FitOptions, FittedBasis, Window, fit, sloan_strength_for_minimum};
+use sfr_core::image::{EnvImage, EquirectConvention, Projection, UpAxis};
+use sfr_core::metrics::{error_metrics, ssim};
+use sfr_core::model::{BasisModel, MetricsRecord};
+use sfr_core::tonemap::ToneMap;
+use sfr_core::{Basis, Domain, Family, Samples};
+use std::path::Path;
+
+/// Options of the input's layout.
+pub struct Layout {
+    /// `auto`, `equirect` or `matcap`.
+    pub projection: String,
+    /// `auto`, `blender` or `radiance`.
+    pub convention: String,
+    /// `z` or `y`.
+    pub up: String,
+}
+
+/// The input: samples, and the image they came from if any.
+pub struct Input {
+    pub samples: Samples,
+    pub image: Option<EnvImage>,
+    pub record: Value,
+}
+
+fn extension(path: &Path) -> String {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
+}
+
+/// Reads a CSV of samples or an image.
+pub fn read_input(path: &Path, layout: &Layout) -> Result<Input, String> {
+    if !path.exists() {
+        return Err(format!("input file {} does not exist", path.display()));
+    }
+    if extension(path) == "csv" {
+        let samples =
+            Samples::from_csv_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let record = json!({"path": path.display().to_string(), "kind": "samples", "samples": samples.len()});
+        return Ok(Input {
+            samples,
+            image: None,
+            record,
+        });
+    }
+    let mut projection = EnvImage::projection_default_for(path);
+    let up = match layout.up.as_str() {
+        "z" => UpAxis::Z,
+        "y" => UpAxis::Y,
+        other => return Err(format!("--up must be z or y, not '{other}'")),
+    };
+    let convention = match layout.convention.as_str() {
+        "auto" => match projection {
+            Projection::Equirect(c) => c,
+            Projection::Matcap => EquirectConvention::blender(),
+        },
+        "blender" => EquirectConvention::blender(),
+        "radiance" => EquirectConvention::radiance(),
+        other => {
+            return Err(format!(
+                "--convention must be auto, blender or radiance, not '{other}'"
+            ));
+        }
+    };
+    let convention = EquirectConvention { up, ..convention };
+    projection = match layout.projection.as_str() {
+        "equirect" => Projection::Equirect(convention),
+        "matcap" => Projection::Matcap,
+        "auto" => Projection::Equirect(convention),
+        other => {
+            return Err(format!(
+                "--projection must be auto, equirect or matcap, not '{other}'"
+            ));
+        }
+    };
+    let mut image =
+        EnvImage::load(path, projection).map_err(|e| format!("{}: {e}", path.display()))?;
+    if layout.projection == "auto" && image.width == image.height {
+        // a square image is a matcap (the unit disk); equirectangular maps are 2:1
+        image = EnvImage::load(path, Projection::Matcap)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    let kind = match image.projection {
+        Projection::Matcap => "matcap",
+        Projection::Equirect(_) => "equirect",
+    };
+    let samples = image.to_samples();
+    let record = json!({
+        "path": path.display().to_string(), "kind": kind, "width": image.width, "height": image.height,
+        "channels": image.channels, "convention": format!("{:?}", image.projection), "samples": samples.len(),
+    });
+    Ok(Input {
+        samples,
+        image: Some(image),
+        record,
+    })
+}
+
+/// Parses `none`, `hann`, `lanczos`, `sloan` (strength solved for a non-negative reconstruction) or `sloan:λ`.
+pub fn parse_window(text: &str) -> Result<(Window, bool), String> {
+    match text {
+        "none" => Ok((Window::None, false)),
+        "hann" => Ok((Window::Hann, false)),
+        "lanczos" => Ok((Window::Lanczos, false)),
+        "sloan" => Ok((Window::None, true)),
+        _ => match text.strip_prefix("sloan:").map(str::parse::<f64>) {
+            Some(Ok(lambda)) if lambda.is_finite() && lambda >= 0.0 => {
+                Ok((Window::Sloan { lambda }, false))
+            }
+            _ => Err(format!(
+                "--window must be none, hann, lanczos, sloan or sloan:LAMBDA (>= 0), not '{text}'"
+            )),
+        },
+    }
+}
+
+/// Reconstruction values at every sample (0 outside the family's domain).
+fn reconstruct(fitted: &FittedBasis, samples: &Samples) -> Vec<f64> {
+    use rayon::prelude::*;
+    let ch = samples.channels();
+    let family = fitted.basis.family();
+    let mut out = vec![0.0; samples.len() * ch];
+    out.par_chunks_mut(ch)
+        .zip(samples.dirs().par_iter())
+        .for_each_init(
+            || vec![0.0; fitted.basis.len()],
+            |scratch, (o, d)| {
+                if let Ok(u) = sfr_core::direction_in_domain(family, *d) {
+                    fitted.eval_unit(u, scratch, o);
+                }
+            },
+        );
+    out
+}
+
+/// Metrics over the family's domain: weighted RMSE etc. at the samples, SSIM on the image if there is one.
+pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
+    let family = fitted.basis.family();
+    let s = &input.samples;
+    let recon = reconstruct(fitted, s);
+    let in_domain =
+        |d: &[f64; 3]| family.domain() == Domain::Sphere || d[2] >= -sfr_core::HORIZON_TOLERANCE;
+    let weights: Vec<f64> = s
+        .dirs()
+        .iter()
+        .zip(s.weights())
+        .map(|(d, w)| if in_domain(d) { *w } else { 0.0 })
+        .collect();
+    let e = error_metrics(s.values(), &recon, s.channels(), &weights);
+    let ssim = input.image.as_ref().and_then(|image| {
+        let rendered = render_like(fitted, image);
+        let mask: Vec<bool> = image
+            .domain_mask()
+            .iter()
+            .enumerate()
+            .map(|(p, &m)| {
+                m && image
+                    .direction(p % image.width, p / image.width)
+                    .is_some_and(|d| in_domain(&d))
+            })
+            .collect();
+        let tone = ToneMap::from_reference(&image.data, image.channels, &mask);
+        let lum = |img: &EnvImage| -> Vec<f64> {
+            img.data
+                .chunks_exact(img.channels)
+                .map(|p| tone.display(p))
+                .collect()
+        };
+        ssim(
+            &lum(image),
+            &lum(&rendered),
+            image.width,
+            image.height,
+            &mask,
+        )
+    });
+    MetricsRecord {
+        rmse: e.rmse,
+        relative_rmse: e.relative_rmse,
+        max_error: e.max_error,
+        ssim,
+    }
+}
+
+/// Renders a fitted basis in the layout of `like` (0 outside the family's domain).
+pub fn render_like(fitted: &FittedBasis, like: &EnvImage) -> EnvImage {
+    let family = fitted.basis.family();
+    let channels = fitted.coefficients.len();
+    let n = fitted.basis.len();
+    like.render(channels, |d, out| {
+        let mut scratch = vec![0.0; n];
+        match sfr_core::direction_in_domain(family, d) {
+            Ok(u) => fitted.eval_unit(u, &mut scratch, out),
+            Err(_) => out.iter_mut().for_each(|o| *o = 0.0),
+        }
+    })
+}
+
+/// Everything `sfr fit` takes.
+pub struct FitArgs<'a> {
+    pub input: &'a Path,
+    pub basis: &'a str,
+    pub degree: Option<u32>,
+    pub method: &'a str,
+    pub window: &'a str,
+    pub regularization: f64,
+    pub layout: Layout,
+    pub out: &'a Path,
+}
+
+/// `sfr fit`: returns the JSON report.
+pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
+    let family: Family = args
+        .basis
+        .parse()
+        .map_err(|e: sfr_core::UnknownFamily| e.to_string())?;
+    let degree = args
+        .degree
+        .or(family.fixed_degree())
+        .ok_or_else(|| format!("--degree is required for '{family}'"))?;
+    let basis = Basis::new(family, degree).map_err(|e| e.to_string())?;
+    let method = match args.method {
+        "lsq" => FitMethod::LeastSquares,
+        "projection" => FitMethod::Projection,
+        other => return Err(format!("--method must be projection or lsq, not '{other}'")),
+    };
+    let (window, solve_sloan) = parse_window(args.window)?;
+    if args.out.exists() && args.out.canonicalize().ok() == args.input.canonicalize().ok() {
+        return Err("--out would overwrite the input".into());
+    }
+    let input = read_input(args.input, &args.layout)?;
+    let progress = crate::progress::Spinner::start("fitting");
+    let options = FitOptions {
+        method,
+        regularization: args.regularization,
+        window,
+    };
+    let mut fitted = fit(&input.samples, &basis, &options).map_err(|e| e.to_string())?;
+    if solve_sloan {
+        if family != Family::Sh {
+            return Err(format!(
+                "windowing is defined for 'sh' only, not '{family}'"
+            ));
+        }
+        let lambda = sloan_strength_for_minimum(&fitted, &input.samples, 0.0)
+            .ok_or("no Sloan window strength up to 1e4 makes the reconstruction non-negative")?;
+        fitted
+            .apply_window(Window::Sloan { lambda })
+            .map_err(|e| e.to_string())?;
+    }
+    let metrics = measure(&fitted, &input);
+    progress.finish();
+    let model = BasisModel::from_fit(&fitted, Some(metrics.clone()), input.record.clone());
+    model.save(args.out).map_err(|e| e.to_string())?;
+    let report = json!({
+        "model": args.out.display().to_string(), "basis": family.name(), "degree": degree,
+        "coefficients": basis.len(), "channels": fitted.coefficients.len(), "method": method.name(),
+        "window": fitted.window.name(), "window_strength": model.fit.window_strength,
+        "condition": fitted.condition, "samples_used": fitted.samples_used, "metrics": metrics,
+    });
+    Ok(report.to_string())
+}
+
+fn load_model(path: &Path) -> Result<FittedBasis, String> {
+    BasisModel::load(path)
+        .and_then(|m| m.to_fitted())
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// `sfr eval --model`: `{"values": [...]}`.
+pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
+    let fitted = load_model(model)?;
+    let d = sfr_core::direction_in_domain(fitted.basis.family(), dir).map_err(|e| e.to_string())?;
+    let mut scratch = vec![0.0; fitted.basis.len()];
+    let mut values = vec![0.0; fitted.coefficients.len()];
+    fitted.eval_unit(d, &mut scratch, &mut values);
+    Ok(json!({ "values": values }).to_string())
+}
+
+/// `sfr render`: writes an image of the model.
+pub fn render_command(
+    model: &Path,
+    out: &Path,
+    like: Option<&Path>,
+    layout: Layout,
+) -> Result<String, String> {
+    let fitted = load_model(model)?;
+    let ext = extension(out);
+    if !["exr", "hdr", "png"].contains(&ext.as_str()) {
+        return Err(format!(
+            "--out must end in .exr, .hdr or .png, not '{}'",
+            out.display()
+        ));
+    }
+    let (template, tone) = match like {
+        Some(path) => {
+            let input = read_input(path, &layout)?;
+            let image = input
+                .image
+                .ok_or("--like must be an image, not a sample file")?;
+            let tone = ToneMap::from_reference(&image.data, image.channels, &image.domain_mask());
+            (image.like(fitted.coefficients.len()), Some(tone))
+        }
+        None => {
+            let projection = match fitted.basis.domain() {
+                Domain::Sphere => Projection::Equirect(EquirectConvention::blender()),
+                Domain::UpperHemisphere => Projection::Matcap,
+            };
+            let (w, h) = if projection == Projection::Matcap {
+                (512, 512)
+            } else {
+                (1024, 512)
+            };
+            let blank = EnvImage {
+                width: w,
+                height: h,
+                channels: 1,
+                data: vec![0.0; w * h],
+                projection,
+            };
+            (blank.like(fitted.coefficients.len()), None)
+        }
+    };
+    let image = render_like(&fitted, &template);
+    let tone = tone.unwrap_or_else(|| {
+        ToneMap::from_reference(&image.data, image.channels, &image.domain_mask())
+    });
+    image
+        .save(out, &tone)
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(
+        json!({"out": out.display().to_string(), "width": image.width, "height": image.height})
+            .to_string(),
+    )
+}

@@ -1,0 +1,651 @@
+//! Fitting a basis to samples: projection for the orthonormal families, weighted linear least squares for every
+//! family, optional Tikhonov regularization, and SH windowing against ringing.
+//!
+//! Least squares minimizes `Σ_s w_s (f_s - Σ_k c_k B_k(d_s))² + λ Σ_k c_k²` per channel. The weighted design
+//! matrix `√w B` is never formed whole: samples are reduced block by block to the triangular factor `R` of
+//! `[√w B | √w f]` (a tall-skinny QR, blocks in parallel with rayon, merged pairwise with faer's Householder QR),
+//! and the final `n x n` system is solved through the SVD of `R₁₁`, which also gives the condition number and
+//! the numerical rank. This avoids the normal equations, whose condition number is the square of the problem's.
+
+use crate::basis::{Basis, BasisError};
+use crate::family::{Domain, Family};
+use crate::samples::Samples;
+use core::fmt;
+use faer::Mat;
+use rayon::prelude::*;
+
+/// How coefficients are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FitMethod {
+    /// `c_k = (A / Σw) Σ w f B_k` with `A` the domain's area (4π or 2π): exact for quadrature weights.
+    Projection,
+    /// Weighted linear least squares.
+    LeastSquares,
+}
+
+impl FitMethod {
+    /// `"projection"` or `"lsq"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FitMethod::Projection => "projection",
+            FitMethod::LeastSquares => "lsq",
+        }
+    }
+}
+
+/// Per-band attenuation of SH coefficients against ringing (Sloan 2008, "Stupid Spherical Harmonics Tricks").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Window {
+    /// No windowing.
+    None,
+    /// `h_l = (1 + cos(π l / (L + 1))) / 2`.
+    Hann,
+    /// Lanczos sigma factors `h_l = sinc(l / (L + 1))`.
+    Lanczos,
+    /// `h_l = 1 / (1 + λ l² (l + 1)²)`, the minimizer of `‖f - g‖² + λ ‖Δg‖²` (Sloan 2008).
+    Sloan {
+        /// The strength λ.
+        lambda: f64,
+    },
+}
+
+impl Window {
+    /// The factor for band `l` of a degree-`degree` expansion.
+    pub fn factor(self, l: u32, degree: u32) -> f64 {
+        let x = f64::from(l) / f64::from(degree + 1);
+        match self {
+            Window::None => 1.0,
+            Window::Hann => 0.5 * (1.0 + (core::f64::consts::PI * x).cos()),
+            Window::Lanczos => {
+                if l == 0 {
+                    1.0
+                } else {
+                    let px = core::f64::consts::PI * x;
+                    px.sin() / px
+                }
+            }
+            Window::Sloan { lambda } => {
+                let l = f64::from(l);
+                1.0 / (1.0 + lambda * l * l * (l + 1.0) * (l + 1.0))
+            }
+        }
+    }
+
+    /// `"none"`, `"hann"`, `"lanczos"` or `"sloan"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Window::None => "none",
+            Window::Hann => "hann",
+            Window::Lanczos => "lanczos",
+            Window::Sloan { .. } => "sloan",
+        }
+    }
+}
+
+/// What [`fit`] should do.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitOptions {
+    /// Projection or least squares.
+    pub method: FitMethod,
+    /// Tikhonov weight λ >= 0 (least squares only).
+    pub regularization: f64,
+    /// Windowing (SH only).
+    pub window: Window,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            method: FitMethod::LeastSquares,
+            regularization: 0.0,
+            window: Window::None,
+        }
+    }
+}
+
+/// Why a fit failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FitError {
+    /// The basis could not be built.
+    Basis(BasisError),
+    /// No sample lies in the family's domain (or all of those have zero weight).
+    NoSamplesInDomain {
+        /// The family.
+        family: Family,
+    },
+    /// Projection needs a family orthonormal on its domain.
+    ProjectionNotOrthonormal {
+        /// The family.
+        family: Family,
+    },
+    /// Fewer independent samples than coefficients, or numerically so (relative singular value below 1e-13):
+    /// add samples, lower the degree, or regularize.
+    RankDeficient {
+        /// Numerical rank found.
+        rank: usize,
+        /// Number of coefficients.
+        coefficients: usize,
+    },
+    /// Windowing is defined for `sh` only.
+    WindowNotSupported {
+        /// The family.
+        family: Family,
+    },
+    /// A negative or non-finite regularization weight.
+    BadRegularization(f64),
+    /// The linear algebra failed (SVD did not converge).
+    Solver(String),
+}
+
+impl fmt::Display for FitError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FitError::Basis(e) => e.fmt(f),
+            FitError::NoSamplesInDomain { family } => {
+                write!(
+                    f,
+                    "no sample with positive weight lies in the domain of '{family}'"
+                )
+            }
+            FitError::ProjectionNotOrthonormal { family } => {
+                write!(
+                    f,
+                    "'{family}' is not orthonormal, so projection does not fit it; use least squares"
+                )
+            }
+            FitError::RankDeficient { rank, coefficients } => write!(
+                f,
+                "least squares is rank deficient (rank {rank} of {coefficients} coefficients): add samples, lower \
+                 the degree or regularize"
+            ),
+            FitError::WindowNotSupported { family } => {
+                write!(f, "windowing is defined for 'sh' only, not '{family}'")
+            }
+            FitError::BadRegularization(l) => {
+                write!(f, "regularization {l} must be finite and >= 0")
+            }
+            FitError::Solver(e) => write!(f, "linear solver failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for FitError {}
+
+impl From<BasisError> for FitError {
+    fn from(e: BasisError) -> Self {
+        FitError::Basis(e)
+    }
+}
+
+/// A fitted expansion: coefficients per channel, and how they were obtained.
+#[derive(Clone, Debug)]
+pub struct FittedBasis {
+    /// The basis.
+    pub basis: Basis,
+    /// `coefficients[channel][k]`.
+    pub coefficients: Vec<Vec<f64>>,
+    /// The method used.
+    pub method: FitMethod,
+    /// Tikhonov weight used.
+    pub regularization: f64,
+    /// The window applied after fitting.
+    pub window: Window,
+    /// Condition number of the weighted design matrix (least squares only).
+    pub condition: Option<f64>,
+    /// Samples that lay in the family's domain and were used.
+    pub samples_used: usize,
+}
+
+impl FittedBasis {
+    /// Multiplies band l by the window's factor and records the window (SH only; once).
+    pub fn apply_window(&mut self, window: Window) -> Result<(), FitError> {
+        if window == Window::None {
+            return Ok(());
+        }
+        if self.basis.family() != Family::Sh {
+            return Err(FitError::WindowNotSupported {
+                family: self.basis.family(),
+            });
+        }
+        let degree = self.basis.degree();
+        for (k, (l, _)) in self.basis.indices().enumerate() {
+            let h = window.factor(l, degree);
+            for c in &mut self.coefficients {
+                c[k] *= h;
+            }
+        }
+        self.window = window;
+        Ok(())
+    }
+
+    /// The expansion's value at a unit direction in the domain, one per channel.
+    pub fn eval_unit(&self, d: [f64; 3], scratch: &mut [f64], out: &mut [f64]) {
+        self.basis.eval_unit(d, scratch);
+        for (o, c) in out.iter_mut().zip(&self.coefficients) {
+            *o = c.iter().zip(scratch.iter()).map(|(a, b)| a * b).sum();
+        }
+    }
+}
+
+/// Samples in the family's domain with positive weight: (direction clamped onto the domain, index).
+fn in_domain(samples: &Samples, family: Family) -> Vec<usize> {
+    (0..samples.len())
+        .filter(|&i| {
+            samples.weights()[i] > 0.0
+                && (family.domain() == Domain::Sphere
+                    || samples.dirs()[i][2] >= -crate::HORIZON_TOLERANCE)
+        })
+        .collect()
+}
+
+fn clamp_to_domain(d: [f64; 3], family: Family) -> [f64; 3] {
+    if family.domain() == Domain::UpperHemisphere && d[2] < 0.0 {
+        [d[0], d[1], 0.0]
+    } else {
+        d
+    }
+}
+
+/// Fits `basis` to the samples that lie in its domain (others are ignored; for a hemispherical family the
+/// lower hemisphere of an environment map does not count).
+///
+/// ```
+/// use sfr_core::{Basis, Family, Samples, fit::{fit, FitOptions}};
+/// use sfr_core::quadrature::SphereQuadrature;
+/// // f = 2 Y_0^0 + 0.5 Y_1^0 sampled on an exact quadrature grid
+/// let q = SphereQuadrature::sphere(8, 8);
+/// let values: Vec<f64> = q.dirs.iter().map(|d| 2.0 * 0.28209479177387814 + 0.5 * 0.4886025119029199 * d[2]).collect();
+/// let samples = Samples::new(q.dirs.clone(), values, 1, Some(q.weights.clone())).unwrap();
+/// let fitted = fit(&samples, &Basis::new(Family::Sh, 2).unwrap(), &FitOptions::default()).unwrap();
+/// assert!((fitted.coefficients[0][0] - 2.0).abs() < 1e-12 && (fitted.coefficients[0][2] - 0.5).abs() < 1e-12);
+/// ```
+pub fn fit(
+    samples: &Samples,
+    basis: &Basis,
+    options: &FitOptions,
+) -> Result<FittedBasis, FitError> {
+    let family = basis.family();
+    if options.window != Window::None && family != Family::Sh {
+        return Err(FitError::WindowNotSupported { family });
+    }
+    if !(options.regularization.is_finite() && options.regularization >= 0.0) {
+        return Err(FitError::BadRegularization(options.regularization));
+    }
+    let used = in_domain(samples, family);
+    if used.is_empty() {
+        return Err(FitError::NoSamplesInDomain { family });
+    }
+    let (mut coefficients, condition) = match options.method {
+        FitMethod::Projection => {
+            if !family.is_orthonormal() {
+                return Err(FitError::ProjectionNotOrthonormal { family });
+            }
+            (project(samples, basis, &used), None)
+        }
+        FitMethod::LeastSquares => {
+            let (c, cond) = least_squares(samples, basis, &used, options.regularization)?;
+            (c, Some(cond))
+        }
+    };
+    let mut fitted = FittedBasis {
+        basis: basis.clone(),
+        coefficients: std::mem::take(&mut coefficients),
+        method: options.method,
+        regularization: options.regularization,
+        window: Window::None,
+        condition,
+        samples_used: used.len(),
+    };
+    fitted.apply_window(options.window)?;
+    Ok(fitted)
+}
+
+/// The weakest Sloan window whose reconstruction has its minimum over the samples at or above `target_min`
+/// (Sloan 2008 picks the strength against negative lobes; `target_min = 0` asks for a non-negative
+/// reconstruction at the samples). Searched by bisection on log10 λ in [-10, 4] over at most 20000 samples
+/// (evenly strided); returns `None` if even λ = 10⁴ does not reach the target.
+pub fn sloan_strength_for_minimum(
+    fitted: &FittedBasis,
+    samples: &Samples,
+    target_min: f64,
+) -> Option<f64> {
+    let stride = (samples.len() / 20_000).max(1);
+    let picks: Vec<usize> = in_domain(samples, fitted.basis.family())
+        .into_iter()
+        .step_by(stride)
+        .collect();
+    let degree = fitted.basis.degree();
+    let values: Vec<Vec<f64>> = picks
+        .par_iter()
+        .map(|&i| {
+            let mut b = vec![0.0; fitted.basis.len()];
+            fitted.basis.eval_unit(
+                clamp_to_domain(samples.dirs()[i], fitted.basis.family()),
+                &mut b,
+            );
+            b
+        })
+        .collect();
+    let min_with = |lambda: f64| -> f64 {
+        let h: Vec<f64> = fitted
+            .basis
+            .indices()
+            .map(|(l, _)| Window::Sloan { lambda }.factor(l, degree))
+            .collect();
+        values
+            .par_iter()
+            .map(|b| {
+                fitted
+                    .coefficients
+                    .iter()
+                    .map(|c| {
+                        c.iter()
+                            .zip(b)
+                            .zip(&h)
+                            .map(|((c, b), h)| c * b * h)
+                            .sum::<f64>()
+                    })
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .reduce(|| f64::INFINITY, f64::min)
+    };
+    if min_with(0.0) >= target_min {
+        return Some(0.0);
+    }
+    let (mut lo, mut hi) = (-10.0f64, 4.0f64);
+    if min_with(10f64.powf(hi)) < target_min {
+        return None;
+    }
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if min_with(10f64.powf(mid)) >= target_min {
+            hi = mid
+        } else {
+            lo = mid
+        }
+    }
+    Some(10f64.powf(hi))
+}
+
+/// Projection, accumulated in parallel: `c_k = (A / Σw) Σ w f B_k`.
+fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
+    let n = basis.len();
+    let ch = samples.channels();
+    let area = match basis.domain() {
+        Domain::Sphere => 4.0 * core::f64::consts::PI,
+        Domain::UpperHemisphere => 2.0 * core::f64::consts::PI,
+    };
+    let (sums, wsum) = used
+        .par_chunks(4096)
+        .map(|chunk| {
+            let mut acc = vec![0.0; n * ch];
+            let mut wsum = 0.0;
+            let mut b = vec![0.0; n];
+            for &i in chunk {
+                let w = samples.weights()[i];
+                basis.eval_unit(clamp_to_domain(samples.dirs()[i], basis.family()), &mut b);
+                wsum += w;
+                for c in 0..ch {
+                    let wf = w * samples.values()[i * ch + c];
+                    for (a, bk) in acc[c * n..(c + 1) * n].iter_mut().zip(&b) {
+                        *a += wf * bk;
+                    }
+                }
+            }
+            (acc, wsum)
+        })
+        .reduce(
+            || (vec![0.0; n * ch], 0.0),
+            |(mut a, wa), (b, wb)| {
+                a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+                (a, wa + wb)
+            },
+        );
+    let scale = area / wsum;
+    (0..ch)
+        .map(|c| sums[c * n..(c + 1) * n].iter().map(|s| s * scale).collect())
+        .collect()
+}
+
+/// The upper-triangular factor of a stacked matrix, at most `cols` rows.
+fn triangular_factor(m: &Mat<f64>) -> Mat<f64> {
+    let r = m.qr().thin_R().to_owned();
+    // thin_R has min(rows, cols) rows
+    r
+}
+
+fn stack(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
+    let cols = a.ncols();
+    Mat::from_fn(a.nrows() + b.nrows(), cols, |i, j| {
+        if i < a.nrows() {
+            a[(i, j)]
+        } else {
+            b[(i - a.nrows(), j)]
+        }
+    })
+}
+
+/// Weighted least squares by tall-skinny QR; returns coefficients and the condition number.
+fn least_squares(
+    samples: &Samples,
+    basis: &Basis,
+    used: &[usize],
+    lambda: f64,
+) -> Result<(Vec<Vec<f64>>, f64), FitError> {
+    let n = basis.len();
+    let ch = samples.channels();
+    let cols = n + ch;
+    let block = (8 * cols).max(1024);
+    let reduce_block = |chunk: &[usize]| -> Mat<f64> {
+        let mut b = vec![0.0; n];
+        let mut m = Mat::<f64>::zeros(chunk.len(), cols);
+        for (row, &i) in chunk.iter().enumerate() {
+            let sw = samples.weights()[i].sqrt();
+            basis.eval_unit(clamp_to_domain(samples.dirs()[i], basis.family()), &mut b);
+            for k in 0..n {
+                m[(row, k)] = sw * b[k];
+            }
+            for c in 0..ch {
+                m[(row, n + c)] = sw * samples.values()[i * ch + c];
+            }
+        }
+        triangular_factor(&m)
+    };
+    let r = used
+        .par_chunks(block)
+        .map(reduce_block)
+        .reduce_with(|a, b| triangular_factor(&stack(&a, &b)))
+        .expect("at least one sample");
+    if r.nrows() < n {
+        return Err(FitError::RankDeficient {
+            rank: r.nrows(),
+            coefficients: n,
+        });
+    }
+    // R = [[R11, R12], [0, R22]]: minimize ‖R11 c - R12‖² + λ‖c‖² through the SVD of R11.
+    let r11 = Mat::from_fn(n, n, |i, j| r[(i, j)]);
+    let svd = r11
+        .thin_svd()
+        .map_err(|e| FitError::Solver(format!("{e:?}")))?;
+    let s: Vec<f64> = (0..n).map(|i| svd.S().column_vector()[i]).collect();
+    let smax = s.iter().cloned().fold(0.0, f64::max);
+    let smin = s.iter().cloned().fold(f64::INFINITY, f64::min);
+    let rank = s.iter().filter(|&&x| x > 1e-13 * smax).count();
+    if lambda == 0.0 && rank < n {
+        return Err(FitError::RankDeficient {
+            rank,
+            coefficients: n,
+        });
+    }
+    let condition = if lambda == 0.0 {
+        smax / smin
+    } else {
+        (smax * smax + lambda).sqrt() / (smin * smin + lambda).sqrt()
+    };
+    let (u, v) = (svd.U(), svd.V());
+    let coefficients = (0..ch)
+        .map(|c| {
+            // t = Uᵀ R12[:, c], scaled by s / (s² + λ), then V t
+            let t: Vec<f64> = (0..n)
+                .map(|k| {
+                    let dot: f64 = (0..n).map(|i| u[(i, k)] * r[(i, n + c)]).sum();
+                    dot * s[k] / (s[k] * s[k] + lambda)
+                })
+                .collect();
+            (0..n)
+                .map(|j| (0..n).map(|k| v[(j, k)] * t[k]).sum())
+                .collect()
+        })
+        .collect();
+    Ok((coefficients, condition))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::quadrature::SphereQuadrature;
+
+    fn band_limited(basis: &Basis, quad: &SphereQuadrature, coeffs: &[f64]) -> Samples {
+        let mut b = vec![0.0; basis.len()];
+        let values = quad
+            .dirs
+            .iter()
+            .map(|d| {
+                basis.eval_unit(*d, &mut b);
+                b.iter().zip(coeffs).map(|(x, c)| x * c).sum()
+            })
+            .collect();
+        Samples::new(quad.dirs.clone(), values, 1, Some(quad.weights.clone())).unwrap()
+    }
+
+    fn pseudo_random(n: usize, seed: u64) -> Vec<f64> {
+        let mut s = seed | 1;
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            })
+            .collect()
+    }
+
+    #[test]
+    fn band_limited_functions_are_recovered_by_projection_and_least_squares() {
+        for family in Family::ALL {
+            let degree = family.fixed_degree().unwrap_or(6);
+            let basis = Basis::new(family, degree).unwrap();
+            let l = degree as usize;
+            let quad = match family.domain() {
+                Domain::Sphere => SphereQuadrature::sphere(2 * l + 4, 4 * l + 4),
+                Domain::UpperHemisphere => SphereQuadrature::hemisphere(2 * l + 4, 4 * l + 4),
+            };
+            let truth = pseudo_random(basis.len(), 42 + u64::from(degree));
+            let samples = band_limited(&basis, &quad, &truth);
+            let lsq = fit(&samples, &basis, &FitOptions::default()).unwrap();
+            let err = lsq.coefficients[0]
+                .iter()
+                .zip(&truth)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let tol = if family.is_orthonormal() { 1e-10 } else { 1e-9 };
+            assert!(
+                err < tol,
+                "{family} lsq: {err:e} (condition {:?})",
+                lsq.condition
+            );
+            if family.is_orthonormal() {
+                let opts = FitOptions {
+                    method: FitMethod::Projection,
+                    ..FitOptions::default()
+                };
+                let proj = fit(&samples, &basis, &opts).unwrap();
+                let err = proj.coefficients[0]
+                    .iter()
+                    .zip(&truth)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(err < 1e-10, "{family} projection: {err:e}");
+            } else {
+                let opts = FitOptions {
+                    method: FitMethod::Projection,
+                    ..FitOptions::default()
+                };
+                assert!(matches!(
+                    fit(&samples, &basis, &opts),
+                    Err(FitError::ProjectionNotOrthonormal { .. })
+                ));
+            }
+        }
+    }
+
+    #[test]
+    fn degenerate_problems_are_typed_errors() {
+        let basis = Basis::new(Family::Sh, 4).unwrap();
+        // three samples for 25 coefficients
+        let s = Samples::new(
+            vec![[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+            vec![1.0; 3],
+            1,
+            None,
+        )
+        .unwrap();
+        assert!(matches!(
+            fit(&s, &basis, &FitOptions::default()),
+            Err(FitError::RankDeficient { .. })
+        ));
+        // all samples in one direction: rank 1 of 25
+        let s = Samples::new(vec![[0.0, 0.0, 1.0]; 100], vec![1.0; 100], 1, None).unwrap();
+        assert!(matches!(
+            fit(&s, &basis, &FitOptions::default()),
+            Err(FitError::RankDeficient { rank: 1, .. })
+        ));
+        // regularized, the same problem has a (minimum-norm-like) solution
+        let opts = FitOptions {
+            regularization: 1e-6,
+            ..FitOptions::default()
+        };
+        let f = fit(&s, &basis, &opts).unwrap();
+        assert!(f.coefficients[0].iter().all(|c| c.is_finite()));
+        // a hemispherical family with every sample below the horizon
+        let s = Samples::new(vec![[0.0, 0.0, -1.0]; 10], vec![1.0; 10], 1, None).unwrap();
+        let hsh = Basis::new(Family::Hsh, 2).unwrap();
+        assert!(matches!(
+            fit(&s, &hsh, &FitOptions::default()),
+            Err(FitError::NoSamplesInDomain { .. })
+        ));
+        let opts = FitOptions {
+            window: Window::Hann,
+            ..FitOptions::default()
+        };
+        assert!(matches!(
+            fit(&s, &hsh, &opts),
+            Err(FitError::WindowNotSupported { .. })
+        ));
+        let opts = FitOptions {
+            regularization: -1.0,
+            ..FitOptions::default()
+        };
+        assert!(matches!(
+            fit(&s, &hsh, &opts),
+            Err(FitError::BadRegularization(_))
+        ));
+    }
+
+    #[test]
+    fn windows_attenuate_high_bands() {
+        for w in [
+            Window::Hann,
+            Window::Lanczos,
+            Window::Sloan { lambda: 0.01 },
+        ] {
+            assert_eq!(w.factor(0, 8), 1.0);
+            let mut prev = 1.0;
+            for l in 1..=8 {
+                let h = w.factor(l, 8);
+                assert!(h < prev && h > 0.0, "{w:?} l={l}");
+                prev = h;
+            }
+        }
+    }
+}
