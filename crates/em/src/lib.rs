@@ -1,0 +1,1 @@
+//! sfr-em: Expectation-Maximization for lobe mixtures (being written).
