@@ -34,9 +34,13 @@
 //! assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-12);
 //!
 //! // a matcap: only the pixels that meet the unit disk are samples
-//! let matcap = EnvImage::new(4, 4, 1, vec![1.0; 16], Projection::Matcap)?;
+//! let matcap = EnvImage::new(8, 8, 1, vec![1.0; 64], Projection::Matcap)?;
 //! assert_eq!(matcap.direction(0, 0), None); // the corner pixel lies outside the disk
-//! assert_eq!(matcap.sample_pixels().len(), 12);
+//! assert_eq!(matcap.solid_angle(0, 0), 0.0);
+//! let n = matcap.sample_pixels().len();
+//! assert!(n > 50 && n < 64);
+//! let total: f64 = matcap.to_samples().weights().iter().sum();
+//! assert!((total - 2.0 * std::f64::consts::PI).abs() < 1e-13);
 //! # Ok::<(), sfr_core::image::ImageError>(())
 //! ```
 
@@ -396,7 +400,7 @@ impl EnvImage {
                 let dphi = (c.phi_per_width / w).abs();
                 let omega =
                     dphi * 2.0 * (0.5 * (theta0 + theta1)).sin() * (0.5 * (theta1 - theta0)).sin();
-                if !(omega > 0.0) {
+                if omega.is_nan() || omega <= 0.0 {
                     return None;
                 }
                 let theta = PI * (row as f64 + 0.5) / h;
@@ -530,8 +534,8 @@ impl EnvImage {
     /// - `.exr`: f32, ZIP (16 scan lines per block) compression, channels `R,G,B` (3 channels) or `Y` (1);
     /// - `.hdr`: Radiance RGBE (run-length encoded for widths 8..=32768); 3 channels, or 1 written as grey
     ///   (it loads back as 3 equal channels). RGBE has no sign and an 8-bit mantissa per channel (relative
-    ///   error below 1/128 of the pixel's largest channel, by truncation): negative values and values below
-    ///   `2^-126` are written as 0;
+    ///   error below 1/128 of the pixel's largest channel, by truncation): negative values, NaN and values
+    ///   below `2^-126` are written as 0, values from `2^127` on (infinities too) as `1.7e38`;
     /// - `.png`: 8-bit sRGB after `tonemap` ([`ToneMap::srgb8`] per channel); 3 channels (RGB) or 1 (grey).
     ///
     /// `tonemap` is used for PNG only.
@@ -605,13 +609,13 @@ impl EnvImage {
                 what: "Radiance HDR output (1 or 3)",
             });
         }
-        // RGBE cannot hold negative values; exponents below -126 would wrap in the encoder.
+        // RGBE has no sign, and exponents outside -126..=127 would wrap in the encoder: NaN and values below
+        // 2^-126 become 0, values from 2^127 on (and infinities) the largest RGBE value below 2^127
+        const RGBE_MAX: f32 = 1.7e38;
         let clean = |v: f64| {
             let v = v as f32;
-            if v.is_finite() && v >= f32::MIN_POSITIVE {
-                v
-            } else if v == f32::INFINITY {
-                f32::MAX
+            if v >= f32::MIN_POSITIVE {
+                v.min(RGBE_MAX)
             } else {
                 0.0
             }
@@ -1007,12 +1011,14 @@ mod tests {
         assert!((m[3] - PI).abs() < 1e-13, "{m:?}");
     }
 
-    /// `[∫ dω, ∫ x dω, ∫ y dω, ∫ z dω]` over the part of the pixel inside the disk by quadrature: the `y`
-    /// integrals in closed form at each `x`, adaptive Gauss-Legendre in `x` (an independent check of
-    /// [`rim_moments`]).
+    /// `[∫ dω, ∫ x dω, ∫ y dω, ∫ z dω]` over the part of the pixel inside the disk by quadrature, an
+    /// independent check of [`rim_moments`]: the `y` integrals in closed form at each `x`; in `x`, the range cut
+    /// where the circle crosses the horizontal edges (the integrands behave like `sqrt` there), each piece
+    /// mapped by `x = p + (q-p)(3t² - 2t³)` (which makes them analytic in `t`) and integrated by 20-point
+    /// Gauss-Legendre on 8 equal parts in `t`.
     fn moments_by_quadrature(x0: f64, x1: f64, y0: f64, y1: f64) -> [f64; 4] {
-        fn column(x: f64, y0: f64, y1: f64) -> [f64; 4] {
-            let a2 = 1.0 - x * x;
+        let column = |x: f64| {
+            let a2 = (1.0 - x) * (1.0 + x);
             if a2 <= 0.0 {
                 return [0.0; 4];
             }
@@ -1021,7 +1027,6 @@ mod tests {
             if yl >= yh {
                 return [0.0; 4];
             }
-            let om = (yh / a).clamp(-1.0, 1.0).asin() - (yl / a).clamp(-1.0, 1.0).asin();
             // on the circle z is 0 (a * a may differ from a2 by an ulp, and sqrt would magnify it)
             let z = |y: f64, on_circle: bool| {
                 if on_circle {
@@ -1030,41 +1035,35 @@ mod tests {
                     (a2 - y * y).max(0.0).sqrt()
                 }
             };
-            [om, x * om, z(yl, y0 <= -a) - z(yh, y1 >= a), yh - yl]
+            let (zl, zh) = (z(yl, y0 <= -a), z(yh, y1 >= a));
+            let om = yh.atan2(zh) - yl.atan2(zl);
+            [om, x * om, zl - zh, yh - yl]
+        };
+        let mut cuts = vec![x0, x1];
+        for y in [y0, y1] {
+            if y.abs() < 1.0 {
+                let c = (1.0 - y * y).sqrt();
+                cuts.extend([-c, c].into_iter().filter(|&c| c > x0 && c < x1));
+            }
         }
-        fn gl(p: f64, q: f64, y0: f64, y1: f64, rule: &(Vec<f64>, Vec<f64>)) -> [f64; 4] {
-            let mut t = [0.0; 4];
-            for (&u, &w) in rule.0.iter().zip(&rule.1) {
-                let c = column(p + (q - p) * u, y0, y1);
-                for k in 0..4 {
-                    t[k] += (q - p) * w * c[k];
+        cuts.sort_by(f64::total_cmp);
+        let (nodes, weights) = crate::quadrature::gauss_legendre_unit(20);
+        let parts = 8;
+        let mut total = [0.0; 4];
+        for piece in cuts.windows(2) {
+            let (p, q) = (piece[0], piece[1]);
+            for part in 0..parts {
+                for (&u, &w) in nodes.iter().zip(&weights) {
+                    let t = (part as f64 + u) / parts as f64;
+                    let x = p + (q - p) * t * t * (3.0 - 2.0 * t);
+                    let jac = (q - p) * 6.0 * t * (1.0 - t) * w / parts as f64;
+                    for (acc, v) in total.iter_mut().zip(column(x)) {
+                        *acc += jac * v;
+                    }
                 }
             }
-            t
         }
-        fn adapt(
-            p: f64,
-            q: f64,
-            y0: f64,
-            y1: f64,
-            whole: [f64; 4],
-            depth: u32,
-            rule: &(Vec<f64>, Vec<f64>),
-        ) -> [f64; 4] {
-            let m = 0.5 * (p + q);
-            let (l, r) = (gl(p, m, y0, y1, rule), gl(m, q, y0, y1, rule));
-            let sum = [l[0] + r[0], l[1] + r[1], l[2] + r[2], l[3] + r[3]];
-            if depth > 30 || (0..4).all(|k| (sum[k] - whole[k]).abs() < 1e-16 * (q - p)) {
-                return sum;
-            }
-            let (a, b) = (
-                adapt(p, m, y0, y1, l, depth + 1, rule),
-                adapt(m, q, y0, y1, r, depth + 1, rule),
-            );
-            [a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3]]
-        }
-        let rule = crate::quadrature::gauss_legendre_unit(10);
-        adapt(x0, x1, y0, y1, gl(x0, x1, y0, y1, &rule), 0, &rule)
+        total
     }
 
     #[test]
@@ -1099,6 +1098,13 @@ mod tests {
             }
             println!("rim moments vs quadrature, S = {s}: worst difference {worst:e} pixel areas");
         }
+        // a rim pixel of a 512 x 512 matcap against mpmath (30 digits, the same cuts, mp.quad)
+        let (x0, x1, y0, y1) = (0.34765625, 0.3515625, 0.9375, 0.94140625);
+        let m = rim_moments(x0, x1, y0, y1);
+        assert!(
+            (m[0] / 3.5398708529518987808927974883e-6 - 1.0).abs() < 1e-10,
+            "{m:?}"
+        );
         // inside the disk the rim formulas reduce to H's inclusion-exclusion
         for &(x0, x1, y0, y1) in &[
             (0.1, 0.2, 0.3, 0.4),
@@ -1160,14 +1166,21 @@ mod tests {
             mask.iter().filter(|&&m| m).count(),
             img.sample_pixels().len()
         );
-        let (col, row) = (0..512)
-            .find_map(|col| {
+        let outside_centre: Vec<(usize, usize)> = img
+            .sample_pixels()
+            .into_iter()
+            .filter(|&(col, row)| {
                 let u = 2.0 * (col as f64 + 0.5) / 512.0 - 1.0;
-                let v = 1.0 - 2.0 * (255.0 + 0.5) / 512.0;
-                (u * u + v * v > 1.0 && img.solid_angle(col, 255) > 0.0).then_some((col, 255))
+                let v = 1.0 - 2.0 * (row as f64 + 0.5) / 512.0;
+                u * u + v * v > 1.0
             })
-            .unwrap_or((usize::MAX, 0));
-        println!("pixel with centre outside the disk but in the domain: ({col}, {row})");
+            .collect();
+        println!(
+            "{} of {} matcap samples have their centre outside the disk",
+            outside_centre.len(),
+            img.sample_pixels().len()
+        );
+        assert!(!outside_centre.is_empty());
     }
 
     #[test]
@@ -1341,6 +1354,33 @@ mod tests {
             &back.data[..9],
             &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.5]
         );
+        // values beyond RGBE's range are capped, not wrapped
+        let huge = EnvImage {
+            data: vec![
+                1e39,
+                3e38,
+                f64::INFINITY,
+                1.0,
+                2.0,
+                3.0,
+                4.0,
+                5.0,
+                6.0,
+                7.0,
+                8.0,
+                9.0,
+                10.0,
+                11.0,
+                12.0,
+                13.0,
+            ],
+            ..grey.clone()
+        };
+        huge.save(&path, &ToneMap { exposure: 1.0 }).unwrap();
+        let back = EnvImage::load(&path, img.projection).unwrap();
+        for k in 0..3 {
+            assert!(back.data[3 * k] > 1.6e38, "{:?}", &back.data[..9]);
+        }
         std::fs::remove_file(&path).unwrap();
     }
 
@@ -1508,6 +1548,43 @@ mod tests {
                 s.len()
             );
         }
+    }
+
+    #[test]
+    fn matcap_orientation_from_normal_matcap() {
+        // `check_normal+y.exr` shows the view-space normal as colour, sRGB-encoded `(n + 1) / 2` stored linear:
+        // decoding it must give back the direction of each pixel (x right, y up, z toward the viewer)
+        let path = data_dir().join("matcaps/blender/check_normal+y.exr");
+        let img = EnvImage::load(&path, Projection::Matcap).unwrap();
+        let srgb = |c: f64| {
+            if c <= 0.003_130_8 {
+                12.92 * c
+            } else {
+                1.055 * c.powf(1.0 / 2.4) - 0.055
+            }
+        };
+        let mut errors = Vec::new();
+        for (col, row) in img.sample_pixels() {
+            let d = img.direction(col, row).unwrap();
+            if d[2] < 0.5 {
+                continue; // the rim is soft in this matcap
+            }
+            let k = (row * img.width + col) * 3;
+            let n = [0, 1, 2].map(|c| 2.0 * srgb(img.data[k + c]) - 1.0);
+            errors.push(angle(n, d).to_degrees());
+        }
+        errors.sort_by(f64::total_cmp);
+        let (median, p99) = (errors[errors.len() / 2], errors[errors.len() * 99 / 100]);
+        println!(
+            "check_normal+y.exr: decoded normal vs pixel direction, median {median:.3} deg, 99% {p99:.3} deg, \
+             max {:.3} deg over {} pixels",
+            errors[errors.len() - 1],
+            errors.len()
+        );
+        assert!(
+            median < 1.0 && errors[errors.len() - 1] < 3.0,
+            "{median} {p99}"
+        );
     }
 
     /// The sun direction stated by a Radiance scene file: the `solar source sun` line's 3 direction values.
