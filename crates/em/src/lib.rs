@@ -1,5 +1,385 @@
-//! sfr-em: Expectation-Maximization for lobe mixtures (being written): the parameter estimators and the
-//! seeded generator are in place; see `docs/EM.md`.
+//! sfr-em: weighted Expectation-Maximization for mixtures of the lobes of [`sfr_core::lobes`].
+//!
+//! Samples are directions `d_s` with values `f_s >= 0` and weights `w_s >= 0`; each contributes with effective
+//! weight `a_s = f_s w_s`, where a multi-channel value is reduced to its luminance (see [`luminance`]). EM
+//! maximizes the weighted log-likelihood `Σ a_s ln p(d_s)` of a mixture `p = Σ w_i p_i` of lobes of one kind:
+//! the E-step in log space (log-sum-exp) and in parallel, the M-steps of seed §1 re-derived (docs/EM.md), the
+//! component count fixed or chosen by BIC on the effective sample size.
+//!
+//! ```
+//! use sfr_core::Samples;
+//! use sfr_core::lobes::LobeKind;
+//! use sfr_em::{Components, EmOptions, fit_mixture};
+//! // a few directions around +z with unit values
+//! let dirs = vec![[0.1, 0.0, 1.0], [0.0, 0.1, 1.0], [-0.1, 0.0, 1.0], [0.0, -0.1, 1.0], [0.0, 0.0, 1.0]];
+//! let samples = Samples::new(dirs, vec![1.0; 5], 1, None)?;
+//! let options = EmOptions { components: Components::Fixed(1), ..EmOptions::default() };
+//! let fit = fit_mixture(&samples, LobeKind::Vmf, &options)?;
+//! assert_eq!(fit.lobes.len(), 1);
+//! assert!(fit.lobes[0].frame.axis[2] > 0.999);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
+// `!(x > 0.0)` is deliberate: it is also true for NaN. Index loops walk parallel per-component arrays.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
+use core::fmt;
+
+use sfr_core::Samples;
+use sfr_core::lobes::{Lobe, LobeKind};
+
+mod em;
 pub mod estimators;
 pub mod rng;
+
+use em::Data;
+
+/// How many components to fit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Components {
+    /// Exactly `k` (fewer when the samples have fewer than `k` distinct directions; reported in the events).
+    Fixed(usize),
+    /// Chosen by BIC on the effective sample size, from 1 up to `max`, by splitting (docs/EM.md).
+    Auto {
+        /// The largest count considered.
+        max: usize,
+    },
+}
+
+/// MAP priors. Both are conjugate: the weights get a symmetric Dirichlet prior, each lobe's sharpness a prior
+/// equivalent to `sharpness_pseudo_count` effective samples drawn from a lobe of the reference sharpness.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prior {
+    /// Symmetric Dirichlet concentration `α` of the weights: `w_i ∝ max(N_i + α - 1, 0)` with `N_i` the
+    /// responsibility mass in effective samples. Default 1 (no prior: maximum likelihood).
+    pub weight_alpha: f64,
+    /// Pseudo-count `ν` of the sharpness prior in effective samples (0 disables it). Default 0.01: negligible for
+    /// a component explaining hundreds of effective samples, enough to keep a component of one sample finite.
+    pub sharpness_pseudo_count: f64,
+    /// The prior's reference sharpness (also the initial one), in the kind's own parameter (κ, λ, α, β or the
+    /// Beckmann roughness). Default `None`: 1 for every kind.
+    pub reference_sharpness: Option<f64>,
+}
+
+impl Default for Prior {
+    fn default() -> Self {
+        Prior {
+            weight_alpha: 1.0,
+            sharpness_pseudo_count: 0.01,
+            reference_sharpness: None,
+        }
+    }
+}
+
+impl Prior {
+    /// The reference sharpness for `kind` (1 unless set).
+    pub fn reference_sharpness(&self, _kind: LobeKind) -> f64 {
+        self.reference_sharpness.unwrap_or(1.0)
+    }
+}
+
+/// EM settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmOptions {
+    /// Fixed count or automatic choice. Default `Auto { max: 8 }`.
+    pub components: Components,
+    /// Iteration cap (M-steps) per EM run. Default 500.
+    pub max_iterations: usize,
+    /// Convergence when the mean log-likelihood per effective sample `ℓ` changes by at most
+    /// `tolerance · max(|ℓ|, 1)` between E-steps. Default 1e-7.
+    pub tolerance: f64,
+    /// Seed of the k-means++ initialization. Default 0.
+    pub seed: u64,
+    /// Upper bound on the sharpness (κ, λ, α, β; for isotropic Beckmann on `1/λ²`), besides the kind's range.
+    /// Default `None` (the range only).
+    pub sharpness_cap: Option<f64>,
+    /// MAP priors.
+    pub prior: Prior,
+}
+
+impl Default for EmOptions {
+    fn default() -> Self {
+        EmOptions {
+            components: Components::Auto { max: 8 },
+            max_iterations: 500,
+            tolerance: 1e-7,
+            seed: 0,
+            sharpness_cap: None,
+            prior: Prior::default(),
+        }
+    }
+}
+
+/// A fitted mixture and how it was obtained.
+#[derive(Clone, Debug)]
+pub struct EmResult {
+    /// The lobe kind.
+    pub kind: LobeKind,
+    /// Mixture weights (sum 1).
+    pub weights: Vec<f64>,
+    /// The lobes.
+    pub lobes: Vec<Lobe>,
+    /// Total mass `Σ f_s w_s` (the integral of `f` when the weights are solid angles).
+    pub scale: f64,
+    /// Weighted log-likelihood of the final mixture, `Σ a_s ln p(d_s)` with the effective weights rescaled to sum
+    /// to `n_eff` (so it is comparable to an unweighted log-likelihood of `n_eff` samples).
+    pub log_likelihood: f64,
+    /// Effective sample size `(Σ a)² / Σ a²`.
+    pub n_eff: f64,
+    /// BIC `-2 LL + P ln n_eff` of the final mixture.
+    pub bic: f64,
+    /// M-steps of the final EM run.
+    pub iterations: usize,
+    /// Whether the final run met the tolerance (rather than the iteration cap).
+    pub converged: bool,
+    /// Log-likelihood after each E-step of the final run.
+    pub history: Vec<f64>,
+    /// Why components were added, removed, merged or reseeded, in order.
+    pub events: Vec<String>,
+}
+
+/// Why EM refused the input.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EmError {
+    /// A sample value is negative (EM fits densities: it needs `f >= 0`).
+    NegativeValue {
+        /// The sample.
+        index: usize,
+        /// The channel.
+        channel: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Every effective weight `f_s w_s` is zero.
+    ZeroTotalWeight,
+    /// An option is out of range.
+    InvalidOptions(String),
+}
+
+impl fmt::Display for EmError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            EmError::NegativeValue {
+                index,
+                channel,
+                value,
+            } => write!(
+                f,
+                "sample {index} has negative value {value} in channel {channel}; EM needs values >= 0"
+            ),
+            EmError::ZeroTotalWeight => {
+                f.write_str("every sample has zero value or zero weight; nothing to fit")
+            }
+            EmError::InvalidOptions(m) => write!(f, "invalid EM options: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for EmError {}
+
+/// The scalar EM fits for a value with `channels` channels: the value itself for one channel, the mean of two,
+/// Rec. 709 luminance `0.2126 R + 0.7152 G + 0.0722 B` of the first three for three or four (a fourth channel,
+/// e.g. alpha, is ignored).
+pub fn luminance(v: &[f64]) -> f64 {
+    match v.len() {
+        1 => v[0],
+        2 => 0.5 * (v[0] + v[1]),
+        _ => 0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2],
+    }
+}
+
+fn check_options(kind: LobeKind, o: &EmOptions) -> Result<(), EmError> {
+    let bad = |m: String| Err(EmError::InvalidOptions(m));
+    match o.components {
+        Components::Fixed(0) => return bad("Fixed(0) components".into()),
+        Components::Auto { max: 0 } => return bad("Auto { max: 0 } components".into()),
+        _ => {}
+    }
+    if !(o.tolerance >= 0.0 && o.tolerance.is_finite()) {
+        return bad(format!("tolerance {} must be finite and >= 0", o.tolerance));
+    }
+    if let Some(c) = o.sharpness_cap
+        && !(c > 0.0)
+    {
+        return bad(format!("sharpness cap {c} must be > 0"));
+    }
+    let p = &o.prior;
+    if !(p.weight_alpha > 0.0 && p.weight_alpha.is_finite()) {
+        return bad(format!(
+            "Dirichlet alpha {} must be finite and > 0",
+            p.weight_alpha
+        ));
+    }
+    if !(p.sharpness_pseudo_count >= 0.0 && p.sharpness_pseudo_count.is_finite()) {
+        return bad(format!(
+            "sharpness pseudo-count {} must be finite and >= 0",
+            p.sharpness_pseudo_count
+        ));
+    }
+    let s0 = p.reference_sharpness(kind);
+    let (lo, hi) = kind.sharpness_range();
+    if !(lo..=hi).contains(&s0) {
+        return bad(format!(
+            "reference sharpness {s0} outside the {kind} range [{lo:e}, {hi:e}]"
+        ));
+    }
+    Ok(())
+}
+
+fn prepare(samples: &Samples) -> Result<(Data, f64), EmError> {
+    let c = samples.channels();
+    let (mut dirs, mut a) = (Vec::new(), Vec::new());
+    for (index, ((d, v), &w)) in samples
+        .dirs()
+        .iter()
+        .zip(samples.values().chunks(c))
+        .zip(samples.weights())
+        .enumerate()
+    {
+        if let Some((channel, &value)) = v.iter().enumerate().find(|(_, x)| **x < 0.0) {
+            return Err(EmError::NegativeValue {
+                index,
+                channel,
+                value,
+            });
+        }
+        let e = luminance(v) * w;
+        if e > 0.0 && e.is_finite() {
+            dirs.push(*d);
+            a.push(e);
+        }
+    }
+    let total: f64 = a.iter().sum();
+    if dirs.is_empty() || !(total > 0.0 && total.is_finite()) {
+        return Err(EmError::ZeroTotalWeight);
+    }
+    // rescale by the largest weight first so that the sum of squares cannot overflow or underflow
+    let big = a.iter().copied().fold(0.0, f64::max);
+    let (s1, s2) = a.iter().fold((0.0, 0.0), |(s1, s2), &v| {
+        (s1 + v / big, s2 + (v / big) * (v / big))
+    });
+    let n_eff = s1 * s1 / s2;
+    let k = n_eff / s1;
+    a.iter_mut().for_each(|v| *v = *v / big * k);
+    Ok((Data { dirs, a, n_eff }, total))
+}
+
+/// Fits a mixture of `kind` lobes to the samples by weighted EM (see the crate docs and docs/EM.md).
+///
+/// Errors: a negative sample value, zero total effective weight, or invalid options. Degenerate input otherwise
+/// gives a finite mixture (never NaN): fewer components than asked when there are fewer distinct directions,
+/// sharpness at the cap when all samples coincide, empty components reseeded or removed (listed in `events`).
+pub fn fit_mixture(
+    samples: &Samples,
+    kind: LobeKind,
+    options: &EmOptions,
+) -> Result<EmResult, EmError> {
+    check_options(kind, options)?;
+    let (data, scale) = prepare(samples)?;
+    let mut events = Vec::new();
+    let n = data.dirs.len();
+    let run = match options.components {
+        Components::Fixed(k) => {
+            let k = if k > n {
+                events.push(format!(
+                    "{k} components requested but only {n} samples have positive weight; using at most {n}"
+                ));
+                n
+            } else {
+                k
+            };
+            let model = em::initialize(&data, kind, k, options);
+            if model.len() < k {
+                events.push(format!(
+                    "the samples have only {} distinct directions; fitting {} components instead of {k}",
+                    model.len(),
+                    model.len()
+                ));
+            }
+            em::run(&data, model, options, &mut events)
+        }
+        Components::Auto { max } => auto(&data, kind, max.min(n), options, &mut events),
+    };
+    let mut model = run.model;
+    em::merge_duplicates(&mut model, &mut events);
+    let bic = em::bic(run.ll, kind, model.len(), data.n_eff);
+    Ok(EmResult {
+        kind,
+        weights: model.weights,
+        lobes: model.lobes,
+        scale,
+        log_likelihood: run.ll,
+        n_eff: data.n_eff,
+        bic,
+        iterations: run.iterations,
+        converged: run.converged,
+        history: run.history,
+        events,
+    })
+}
+
+/// Split-based model selection: start at one component; repeatedly try to split the components in decreasing
+/// order of their contribution to the negative log-likelihood (at most three candidates per step), keep the first
+/// split whose converged BIC is lower, stop when none is or at `max`.
+fn auto(
+    data: &Data,
+    kind: LobeKind,
+    max: usize,
+    options: &EmOptions,
+    events: &mut Vec<String>,
+) -> em::Run {
+    let init = em::initialize(data, kind, 1, options);
+    let mut best = em::run(data, init, options, events);
+    let mut best_bic = em::bic(best.ll, kind, best.model.len(), data.n_eff);
+    events.push(format!(
+        "start: 1 component, log-likelihood {:.6e}, BIC {:.6e}",
+        best.ll, best_bic
+    ));
+    while best.model.len() < max {
+        let mom = em::e_step(data, &best.model, None, true);
+        let k = best.model.len();
+        let mut order: Vec<usize> = (0..k).collect();
+        order.sort_by(|&i, &j| mom.own_ll[i].total_cmp(&mom.own_ll[j]).then(i.cmp(&j)));
+        let mut accepted = None;
+        for &i in order.iter().take(3) {
+            if !(mom.n[i] > 0.0) {
+                continue;
+            }
+            let cand = em::split(&best.model, i, &mom);
+            let mut ev = Vec::new();
+            let r = em::run(data, cand, options, &mut ev);
+            let b = em::bic(r.ll, kind, r.model.len(), data.n_eff);
+            if b < best_bic {
+                events.extend(ev);
+                events.push(format!(
+                    "split component {i} (contribution {:.4e} to -log-likelihood): {} components, \
+                     log-likelihood {:.6e}, BIC {:.6e} < {:.6e}",
+                    -mom.own_ll[i],
+                    r.model.len(),
+                    r.ll,
+                    b,
+                    best_bic
+                ));
+                accepted = Some((r, b));
+                break;
+            }
+            events.push(format!(
+                "split of component {i} rejected: BIC {b:.6e} >= {best_bic:.6e}"
+            ));
+        }
+        match accepted {
+            Some((r, b)) => {
+                best = r;
+                best_bic = b;
+            }
+            None => {
+                events.push(format!("stop at {k} components: no split lowers the BIC"));
+                break;
+            }
+        }
+    }
+    if best.model.len() >= max {
+        events.push(format!("stop at the cap of {max} components"));
+    }
+    best
+}
