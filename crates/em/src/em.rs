@@ -859,3 +859,54 @@ pub(crate) fn merge_duplicates(model: &mut Model, events: &mut Vec<String>) {
         i += 1;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cosine component facing away from every sample is empty: it is reseeded at the worst-explained sample
+    /// (and recorded), and the fit ends finite.
+    #[test]
+    fn empty_component_is_reseeded() {
+        let mut rng = SplitMix64::new(1);
+        let lobe = Lobe::new(
+            LobeKind::Cosine,
+            Frame::from_axis([0.0, 0.0, 1.0]),
+            [10.0; 2],
+        )
+        .unwrap();
+        let dirs: Vec<[f64; 3]> = (0..2000)
+            .map(|_| lobe.sample([rng.uniform(), rng.uniform()]))
+            .collect();
+        let n = dirs.len();
+        let data = Data {
+            dirs,
+            a: vec![1.0; n],
+            n_eff: n as f64,
+        };
+        let away = Lobe::new(
+            LobeKind::Cosine,
+            Frame::from_axis([0.0, 0.0, -1.0]),
+            [10.0; 2],
+        )
+        .unwrap();
+        let model = Model {
+            kind: LobeKind::Cosine,
+            weights: vec![0.5, 0.5],
+            lobes: vec![lobe, away],
+        };
+        let mut events = Vec::new();
+        let r = run(&data, model, &EmOptions::default(), &mut events);
+        assert!(events.iter().any(|e| e.contains("reseeded")), "{events:?}");
+        assert!(r.ll.is_finite());
+        assert!(r.model.lobes.iter().all(|l| l.frame.axis[2] > 0.0));
+        assert!(r.model.weights.iter().all(|w| w.is_finite()));
+    }
+
+    #[test]
+    fn bic_parameter_counts() {
+        assert_eq!(parameter_count(LobeKind::Vmf, 1), 3);
+        assert_eq!(parameter_count(LobeKind::Vmf, 3), 11);
+        assert_eq!(parameter_count(LobeKind::BeckmannAniso, 2), 11);
+    }
+}

@@ -15,8 +15,8 @@
 //! let samples = Samples::new(dirs, vec![1.0; 5], 1, None)?;
 //! let options = EmOptions { components: Components::Fixed(1), ..EmOptions::default() };
 //! let fit = fit_mixture(&samples, LobeKind::Vmf, &options)?;
-//! assert_eq!(fit.lobes.len(), 1);
-//! assert!(fit.lobes[0].frame.axis[2] > 0.999);
+//! assert_eq!(fit.mixture.lobes.len(), 1);
+//! assert!(fit.mixture.lobes[0].frame.axis[2] > 0.999);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -26,7 +26,8 @@
 use core::fmt;
 
 use sfr_core::Samples;
-use sfr_core::lobes::{Lobe, LobeKind};
+use sfr_core::lobes::LobeKind;
+use sfr_core::mixture::Mixture;
 
 mod em;
 pub mod estimators;
@@ -113,14 +114,9 @@ impl Default for EmOptions {
 /// A fitted mixture and how it was obtained.
 #[derive(Clone, Debug)]
 pub struct EmResult {
-    /// The lobe kind.
-    pub kind: LobeKind,
-    /// Mixture weights (sum 1).
-    pub weights: Vec<f64>,
-    /// The lobes.
-    pub lobes: Vec<Lobe>,
-    /// Total mass `Σ f_s w_s` (the integral of `f` when the weights are solid angles).
-    pub scale: f64,
+    /// The fitted mixture; its `scale` is the total mass `Σ f_s w_s` (the integral of `f` when the weights are
+    /// solid angles, as for image pixels).
+    pub mixture: Mixture,
     /// Weighted log-likelihood of the final mixture, `Σ a_s ln p(d_s)` with the effective weights rescaled to sum
     /// to `n_eff` (so it is comparable to an unweighted log-likelihood of `n_eff` samples).
     pub log_likelihood: f64,
@@ -304,10 +300,12 @@ pub fn fit_mixture(
     em::merge_duplicates(&mut model, &mut events);
     let bic = em::bic(run.ll, kind, model.len(), data.n_eff);
     Ok(EmResult {
-        kind,
-        weights: model.weights,
-        lobes: model.lobes,
-        scale,
+        mixture: Mixture {
+            kind,
+            weights: model.weights,
+            lobes: model.lobes,
+            scale,
+        },
         log_likelihood: run.ll,
         n_eff: data.n_eff,
         bic,

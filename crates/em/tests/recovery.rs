@@ -3,6 +3,7 @@
 
 use sfr_core::Samples;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
+use sfr_core::mixture::Mixture;
 use sfr_em::rng::SplitMix64;
 use sfr_em::{Components, EmOptions, EmResult, fit_mixture};
 
@@ -42,23 +43,18 @@ impl Truth {
             .sum()
     }
 
-    /// `n` directions drawn from the mixture.
+    /// `n` directions drawn from the mixture by `Mixture::sample`.
     fn draw(&self, n: usize, seed: u64) -> Vec<[f64; 3]> {
+        let m = Mixture::new(
+            self.lobes[0].kind,
+            self.weights.clone(),
+            self.lobes.clone(),
+            1.0,
+        )
+        .unwrap();
         let mut rng = SplitMix64::new(seed);
         (0..n)
-            .map(|_| {
-                let u = rng.uniform();
-                let mut acc = 0.0;
-                let mut i = self.weights.len() - 1;
-                for (j, w) in self.weights.iter().enumerate() {
-                    acc += w;
-                    if u < acc {
-                        i = j;
-                        break;
-                    }
-                }
-                self.lobes[i].sample([rng.uniform(), rng.uniform()])
-            })
+            .map(|_| m.sample([rng.uniform(), rng.uniform(), rng.uniform()]).0)
             .collect()
     }
 }
@@ -66,17 +62,23 @@ impl Truth {
 /// Worst (angle in degrees, relative sharpness error, weight error) over the true components, each matched to
 /// the fitted component with the closest axis.
 fn compare(truth: &Truth, fit: &EmResult) -> (f64, f64, f64) {
-    assert_eq!(fit.lobes.len(), truth.lobes.len(), "{:?}", fit.events);
+    assert_eq!(
+        fit.mixture.lobes.len(),
+        truth.lobes.len(),
+        "{:?}",
+        fit.events
+    );
     let (mut ang, mut sh, mut w): (f64, f64, f64) = (0.0, 0.0, 0.0);
     for (tw, tl) in truth.weights.iter().zip(&truth.lobes) {
         let (j, _) = fit
+            .mixture
             .lobes
             .iter()
             .enumerate()
             .map(|(j, l)| (j, dot(l.frame.axis, tl.frame.axis)))
             .max_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap();
-        let fl = &fit.lobes[j];
+        let fl = &fit.mixture.lobes[j];
         ang = ang.max(
             dot(fl.frame.axis, tl.frame.axis)
                 .clamp(-1.0, 1.0)
@@ -91,7 +93,7 @@ fn compare(truth: &Truth, fit: &EmResult) -> (f64, f64, f64) {
         for (f, t) in s.iter().zip(&tl.sharpness) {
             sh = sh.max((f / t - 1.0).abs());
         }
-        w = w.max((fit.weights[j] - tw).abs());
+        w = w.max((fit.mixture.weights[j] - tw).abs());
     }
     (ang, sh, w)
 }
@@ -114,7 +116,7 @@ fn check(kind: LobeKind, truth: &Truth, samples: &Samples, k: usize) -> (f64, f6
     assert!(
         a < 1.0 && s < 0.03 && w < 0.02,
         "{kind}: {a}° {s} {w}; {:?}",
-        fit.lobes
+        fit.mixture.lobes
     );
     (a, s, w)
 }
@@ -202,7 +204,11 @@ fn recovers_vmf_from_weighted_uniform_directions() {
     )
     .unwrap();
     // the total mass is the integral of the pdf
-    assert!((fit.scale - 1.0).abs() < 1e-6, "{}", fit.scale);
+    assert!(
+        (fit.mixture.scale - 1.0).abs() < 1e-6,
+        "{}",
+        fit.mixture.scale
+    );
     let swapped = Samples::new(dirs, vec![1.0; n], 1, Some(values)).unwrap();
     check(LobeKind::Vmf, &truth, &swapped, 3);
 }
@@ -215,7 +221,7 @@ fn auto_chooses_the_generating_count() {
     let samples = Samples::new(dirs, vec![1.0; n], 1, None).unwrap();
     let fit = fit_mixture(&samples, LobeKind::Vmf, &EmOptions::default()).unwrap();
     println!("{}", fit.events.join("\n"));
-    assert_eq!(fit.lobes.len(), 3, "{:?}", fit.events);
+    assert_eq!(fit.mixture.lobes.len(), 3, "{:?}", fit.events);
     let (a, s, w) = compare(&truth, &fit);
     assert!(a < 1.0 && s < 0.03 && w < 0.02);
     // one lobe stays one
@@ -227,7 +233,7 @@ fn auto_chooses_the_generating_count() {
     let n = dirs.len();
     let samples = Samples::new(dirs, vec![1.0; n], 1, None).unwrap();
     let fit = fit_mixture(&samples, LobeKind::Vmf, &EmOptions::default()).unwrap();
-    assert_eq!(fit.lobes.len(), 1, "{:?}", fit.events);
+    assert_eq!(fit.mixture.lobes.len(), 1, "{:?}", fit.events);
     assert!(fit.events.iter().any(|e| e.contains("rejected")));
 }
 
@@ -248,7 +254,6 @@ fn deterministic() {
         .build()
         .unwrap()
         .install(|| fit_mixture(&samples, LobeKind::CosineAniso, &o).unwrap());
-    assert_eq!(a.lobes, b.lobes);
-    assert_eq!(a.weights, b.weights);
+    assert_eq!(a.mixture, b.mixture);
     assert_eq!(a.history, b.history);
 }
