@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod fitting;
+mod mixture;
 mod progress;
 
 /// Evaluate, fit and compare spherical function representations.
@@ -67,6 +68,48 @@ enum Command {
         /// Model file to write.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Fit a mixture of lobes by Expectation-Maximization to samples (CSV x,y,z,value[,weight]) or an image.
+    Em {
+        /// Input: samples CSV or environment map (negative pixels are clamped to 0, with a note).
+        #[arg(long)]
+        input: PathBuf,
+        /// Lobe: cosine, cosine-aniso, beckmann, beckmann-aniso, vmf, gaussian-a.
+        #[arg(long)]
+        lobe: String,
+        /// A count, or auto (chosen by BIC up to --max-components).
+        #[arg(long, default_value = "auto")]
+        components: String,
+        /// Cap for --components auto.
+        #[arg(long, default_value_t = 8)]
+        max_components: usize,
+        /// Seed of the deterministic initialization.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Image layout: auto, equirect, matcap.
+        #[arg(long, default_value = "auto")]
+        projection: String,
+        /// Equirectangular convention: auto, blender, radiance.
+        #[arg(long, default_value = "auto")]
+        convention: String,
+        /// The image's up axis: z or y.
+        #[arg(long, default_value = "z")]
+        up: String,
+        /// Mixture model file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Draw directions from a mixture model: CSV x,y,z,pdf on stdout.
+    Sample {
+        /// Mixture model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Number of directions.
+        #[arg(short = 'n')]
+        n: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
     },
     /// Evaluate a model at one direction.
     Eval {
@@ -235,9 +278,37 @@ fn main() -> ExitCode {
             },
             out: &out,
         }),
-        Command::Eval { model, dir } => {
-            parse_dir(&dir).and_then(|d| fitting::eval_command(&model, d))
-        }
+        Command::Eval { model, dir } => parse_dir(&dir).and_then(|d| {
+            if mixture::is_mixture_file(&model) {
+                mixture::eval_command(&model, d)
+            } else {
+                fitting::eval_command(&model, d)
+            }
+        }),
+        Command::Em {
+            input,
+            lobe,
+            components,
+            max_components,
+            seed,
+            projection,
+            convention,
+            up,
+            out,
+        } => mixture::em_command(&mixture::EmArgs {
+            input: &input,
+            lobe: &lobe,
+            components: &components,
+            max_components,
+            seed,
+            layout: fitting::Layout {
+                projection,
+                convention,
+                up,
+            },
+            out: &out,
+        }),
+        Command::Sample { model, n, seed } => mixture::sample_command(&model, n, seed),
         Command::Render {
             model,
             out,

@@ -1,0 +1,140 @@
+//! `sfr em`, `sfr sample`, and `sfr eval` for mixture models: I/O around `sfr_em` and `sfr_core::mixture`.
+
+use crate::fitting::{Layout, read_input};
+use serde_json::json;
+use sfr_core::Samples;
+use sfr_core::lobes::LobeKind;
+use sfr_core::mixture::Mixture;
+use sfr_em::{Components, EmOptions, fit_mixture};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Everything `sfr em` takes.
+pub struct EmArgs<'a> {
+    pub input: &'a Path,
+    pub lobe: &'a str,
+    pub components: &'a str,
+    pub max_components: usize,
+    pub seed: u64,
+    pub layout: Layout,
+    pub out: &'a Path,
+}
+
+/// Images may hold negative pixels (DWAB ringing); EM needs f >= 0: clamp them and say so on stderr.
+fn clamp_negative(samples: Samples) -> Result<Samples, String> {
+    let negative = samples.values().iter().filter(|v| **v < 0.0).count();
+    if negative == 0 {
+        return Ok(samples);
+    }
+    eprintln!(
+        "note: clamped {negative} negative pixel values to 0 (EM fits non-negative functions)"
+    );
+    let values = samples.values().iter().map(|v| v.max(0.0)).collect();
+    Samples::new(
+        samples.dirs().to_vec(),
+        values,
+        samples.channels(),
+        Some(samples.weights().to_vec()),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// `sfr em`: fits a mixture and writes its model file; returns the JSON report.
+pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
+    let kind: LobeKind = args
+        .lobe
+        .parse()
+        .map_err(|e: sfr_core::lobes::UnknownLobe| e.to_string())?;
+    let components = match args.components {
+        "auto" => Components::Auto {
+            max: args.max_components,
+        },
+        k => match k.parse::<usize>() {
+            Ok(k) if k >= 1 => Components::Fixed(k),
+            _ => {
+                return Err(format!(
+                    "--components must be a positive count or 'auto', not '{k}'"
+                ));
+            }
+        },
+    };
+    if args.max_components == 0 {
+        return Err("--max-components must be at least 1".into());
+    }
+    if args.out.exists() && args.out.canonicalize().ok() == args.input.canonicalize().ok() {
+        return Err("--out would overwrite the input".into());
+    }
+    let input = read_input(args.input, &args.layout)?;
+    let samples = if input.image.is_some() {
+        clamp_negative(input.samples)?
+    } else {
+        input.samples
+    };
+    let options = EmOptions {
+        components,
+        seed: args.seed,
+        ..EmOptions::default()
+    };
+    let progress = crate::progress::Spinner::start("fitting a mixture");
+    let result = fit_mixture(&samples, kind, &options).map_err(|e| e.to_string())?;
+    progress.finish();
+    let fit = json!({
+        "method": "em", "log_likelihood": result.log_likelihood, "n_eff": result.n_eff, "bic": result.bic,
+        "iterations": result.iterations, "converged": result.converged, "events": result.events, "seed": args.seed,
+    });
+    result
+        .mixture
+        .save_with(args.out, Some(fit.clone()), Some(input.record))
+        .map_err(|e| e.to_string())?;
+    Ok(json!({
+        "model": args.out.display().to_string(), "lobe": kind.name(), "components": result.mixture.len(), "fit": fit,
+    })
+    .to_string())
+}
+
+/// Whether a model file holds a mixture (rather than a basis expansion).
+pub fn is_mixture_file(path: &Path) -> bool {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .is_some_and(|v| v.get("kind").and_then(|k| k.as_str()) == Some("mixture"))
+}
+
+fn load(path: &Path) -> Result<Mixture, String> {
+    Mixture::load(path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// `sfr eval` on a mixture: the value (scale times pdf) and the pdf.
+pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
+    let mixture = load(model)?;
+    let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+    if n == 0.0 || !n.is_finite() {
+        return Err("direction must be a finite nonzero vector".into());
+    }
+    let d = dir.map(|c| c / n);
+    Ok(json!({ "values": [mixture.value(d)], "pdf": mixture.pdf(d) }).to_string())
+}
+
+/// `sfr sample`: `n` directions with their pdf, as CSV on stdout.
+pub fn sample_command(model: &Path, n: usize, seed: u64) -> Result<String, String> {
+    let mixture = load(model)?;
+    if n == 0 {
+        return Err("-n must be at least 1".into());
+    }
+    // SplitMix64: deterministic for a seed, no dependency
+    let mut state = seed;
+    let mut uniform = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut out = String::from("x,y,z,pdf\n");
+    for _ in 0..n {
+        let (d, pdf) = mixture.sample([uniform(), uniform(), uniform()]);
+        let _ = writeln!(out, "{},{},{},{}", d[0], d[1], d[2], pdf);
+    }
+    out.pop();
+    Ok(out)
+}
