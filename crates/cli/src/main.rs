@@ -36,7 +36,7 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Precision::F64)]
         precision: Precision,
     },
-    /// Fit a basis to an image (.exr, .hdr) or a samples CSV (x,y,z,value[,g,b][,weight]) and write a model.
+    /// Fit a basis to an image (.exr, .hdr) or a samples CSV (columns x,y,z,value, optionally g,b and weight).
     Fit {
         /// Input file: equirectangular or matcap image, or samples CSV.
         #[arg(long)]
@@ -69,7 +69,7 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Fit a mixture of lobes by Expectation-Maximization to samples (CSV x,y,z,value[,weight]) or an image.
+    /// Fit a mixture of lobes by Expectation-Maximization to a samples CSV (x,y,z,value, optional weight) or an image.
     Em {
         /// Input: samples CSV or environment map (negative pixels are clamped to 0, with a note).
         #[arg(long)]

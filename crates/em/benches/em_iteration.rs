@@ -5,8 +5,8 @@
 //! cargo bench -p sfr-em --bench em_iteration
 //! ```
 //!
-//! An iteration's cost is measured as the difference between fits capped at 11 and at 1 iterations (same
-//! seeded initialization, tolerance 0 so neither stops early), divided by 10: the initialization cancels.
+//! An iteration's cost is measured as the difference between fits capped at 41 and at 1 iterations (same
+//! seeded initialization, which cancels), divided by the iterations actually run in between.
 
 use sfr_core::Samples;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
@@ -38,25 +38,33 @@ fn samples(m: &Mixture, n: usize) -> Samples {
     Samples::new(dirs, vec![1.0; n], 1, None).unwrap()
 }
 
-fn seconds(s: &Samples, k: usize, iterations: usize) -> f64 {
+/// Best-of-3 wall time of a fit capped at `iterations`, and the iterations it ran.
+fn seconds(s: &Samples, k: usize, iterations: usize) -> (f64, usize) {
     let options = EmOptions {
         components: Components::Fixed(k),
         max_iterations: iterations,
         tolerance: 0.0,
         ..EmOptions::default()
     };
-    (0..3)
+    let mut ran = 0;
+    let best = (0..3)
         .map(|_| {
             let t = Instant::now();
-            std::hint::black_box(fit_mixture(s, LobeKind::Vmf, &options).unwrap());
+            let r = fit_mixture(s, LobeKind::Vmf, &options).unwrap();
+            ran = r.iterations;
+            std::hint::black_box(r);
             t.elapsed().as_secs_f64()
         })
-        .fold(f64::INFINITY, f64::min)
+        .fold(f64::INFINITY, f64::min);
+    (best, ran)
 }
 
+/// ns per sample-component of one iteration: the difference of fits capped at 41 and 1 iterations (the seeded
+/// initialization cancels) over the iterations actually run between them.
 fn per_iteration_ns(s: &Samples, k: usize) -> f64 {
-    let t = (seconds(s, k, 11) - seconds(s, k, 1)) / 10.0;
-    t * 1e9 / (s.len() * k) as f64
+    let (t1, i1) = seconds(s, k, 1);
+    let (t2, i2) = seconds(s, k, 41);
+    (t2 - t1) / (i2 - i1).max(1) as f64 * 1e9 / (s.len() * k) as f64
 }
 
 fn main() {

@@ -194,8 +194,10 @@ pub(crate) fn e_step(
     let block = |start: usize, dirs: &[[f64; 3]], a: &[f64], mut r: Option<&mut [f64]>| {
         let mut m = Moments::new(k);
         let mut l = vec![0.0; k];
+        let mut lv = vec![0.0; k];
         for (j, (&d, &a)) in dirs.iter().zip(a).enumerate() {
             ev.eval(d, &mut l);
+            lv.copy_from_slice(&l);
             let mx = l.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             let lnp = if mx == f64::NEG_INFINITY {
                 if let Some(r) = r.as_deref_mut() {
@@ -207,11 +209,11 @@ pub(crate) fn e_step(
                 for v in l.iter_mut() {
                     let e = (*v - mx).exp();
                     s += e;
-                    *v = e; // keep ln p_i below via lnp - ... recomputed
+                    *v = e; // ln(w_i p_i) stays in lv
                 }
                 let inv = 1.0 / s;
                 let lnp = mx + s.ln();
-                for (i, e) in l.iter().enumerate() {
+                for (i, (e, lwp)) in l.iter().zip(&lv).enumerate() {
                     let h = e * inv;
                     if let Some(r) = r.as_deref_mut() {
                         r[j * k + i] = h;
@@ -219,8 +221,8 @@ pub(crate) fn e_step(
                     if h > 0.0 {
                         let ah = a * h;
                         m.accumulate(i, ah, d, want_m2);
-                        // ln(w_i p_i) = ln h + ln p
-                        m.own_ll[i] += ah * (h.ln() + lnp);
+                        // ln(w_i p_i), kept from before the exponentiation (no logarithm per component)
+                        m.own_ll[i] += ah * lwp;
                     }
                 }
                 lnp
