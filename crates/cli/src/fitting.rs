@@ -297,12 +297,18 @@ pub fn render_command(
             out.display()
         ));
     }
+    let mut metrics = None;
     let (template, tone) = match like {
         Some(path) => {
             let input = read_input(path, &layout)?;
-            let image = input
-                .image
-                .ok_or("--like must be an image, not a sample file")?;
+            if input.image.is_none() {
+                return Err("--like must be an image, not a sample file".into());
+            }
+            if input.samples.channels() == fitted.coefficients.len() {
+                // the model against the image it is rendered like
+                metrics = Some(measure(&fitted, &input));
+            }
+            let image = input.image.expect("checked above");
             let tone = ToneMap::from_reference(&image.data, image.channels, &image.domain_mask());
             (image.like(fitted.coefficients.len()), Some(tone))
         }
@@ -334,7 +340,7 @@ pub fn render_command(
         .save(out, &tone)
         .map_err(|e| format!("{}: {e}", out.display()))?;
     Ok(
-        json!({"out": out.display().to_string(), "width": image.width, "height": image.height})
+        json!({"out": out.display().to_string(), "width": image.width, "height": image.height, "metrics": metrics})
             .to_string(),
     )
 }

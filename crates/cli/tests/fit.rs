@@ -128,6 +128,19 @@ fn fit_real_maps_reports_metrics() {
     ]));
     let ssim = v["metrics"]["ssim"].as_f64().unwrap();
     assert!(ssim > 0.9 && ssim <= 1.0, "{v}");
+    // rendering like the input reports the same metrics as the fit
+    let png = tmp("matcap.png");
+    let r = ok_json(&sfr(&[
+        "render",
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        png.to_str().unwrap(),
+        "--like",
+        &shared("matcaps/blender/basic_1.exr"),
+    ]));
+    assert_eq!(r["metrics"]["ssim"].as_f64(), Some(ssim), "{r}");
+    assert_eq!(r["metrics"]["rmse"], v["metrics"]["rmse"]);
     let model = tmp("sky.json");
     let v = ok_json(&sfr(&[
         "fit",
