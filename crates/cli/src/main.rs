@@ -56,15 +56,9 @@ enum Command {
         /// Tikhonov weight λ >= 0 (least squares).
         #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         regularization: f64,
-        /// Image layout: auto (square = matcap, else equirect), equirect, matcap.
-        #[arg(long, default_value = "auto")]
-        projection: String,
-        /// Equirectangular convention: auto (.exr: blender, .hdr: radiance), blender, radiance.
-        #[arg(long, default_value = "auto")]
-        convention: String,
-        /// The image's up axis: z or y.
-        #[arg(long, default_value = "z")]
-        up: String,
+        /// Layout of an image input.
+        #[command(flatten)]
+        layout: LayoutArgs,
         /// Model file to write.
         #[arg(long)]
         out: PathBuf,
@@ -86,15 +80,9 @@ enum Command {
         /// Seed of the deterministic initialization.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Image layout: auto, equirect, matcap.
-        #[arg(long, default_value = "auto")]
-        projection: String,
-        /// Equirectangular convention: auto, blender, radiance.
-        #[arg(long, default_value = "auto")]
-        convention: String,
-        /// The image's up axis: z or y.
-        #[arg(long, default_value = "z")]
-        up: String,
+        /// Layout of an image input.
+        #[command(flatten)]
+        layout: LayoutArgs,
         /// Mixture model file to write.
         #[arg(long)]
         out: PathBuf,
@@ -131,16 +119,34 @@ enum Command {
         /// Use this image's layout (size, projection, convention) and tone mapping.
         #[arg(long)]
         like: Option<PathBuf>,
-        /// Layout of --like: auto, equirect, matcap.
-        #[arg(long, default_value = "auto")]
-        projection: String,
-        /// Convention of --like: auto, blender, radiance.
-        #[arg(long, default_value = "auto")]
-        convention: String,
-        /// Up axis of --like: z or y.
-        #[arg(long, default_value = "z")]
-        up: String,
+        /// Layout of the --like image.
+        #[command(flatten)]
+        layout: LayoutArgs,
     },
+}
+
+/// How an image input is laid out (shared by `fit`, `em` and `render --like`).
+#[derive(clap::Args, Debug)]
+struct LayoutArgs {
+    /// Image layout: auto (square = matcap, else equirect), equirect, matcap.
+    #[arg(long, default_value = "auto")]
+    projection: String,
+    /// Equirectangular convention: auto (.exr: blender, .hdr: radiance), blender, radiance.
+    #[arg(long, default_value = "auto")]
+    convention: String,
+    /// The image's up axis: z or y.
+    #[arg(long, default_value = "z")]
+    up: String,
+}
+
+impl From<LayoutArgs> for fitting::Layout {
+    fn from(a: LayoutArgs) -> Self {
+        fitting::Layout {
+            projection: a.projection,
+            convention: a.convention,
+            up: a.up,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
@@ -260,9 +266,7 @@ fn main() -> ExitCode {
             method,
             window,
             regularization,
-            projection,
-            convention,
-            up,
+            layout,
             out,
         } => fitting::fit_command(&fitting::FitArgs {
             input: &input,
@@ -271,11 +275,7 @@ fn main() -> ExitCode {
             method: &method,
             window: &window,
             regularization,
-            layout: fitting::Layout {
-                projection,
-                convention,
-                up,
-            },
+            layout: layout.into(),
             out: &out,
         }),
         Command::Eval { model, dir } => parse_dir(&dir).and_then(|d| {
@@ -291,9 +291,7 @@ fn main() -> ExitCode {
             components,
             max_components,
             seed,
-            projection,
-            convention,
-            up,
+            layout,
             out,
         } => mixture::em_command(&mixture::EmArgs {
             input: &input,
@@ -301,11 +299,7 @@ fn main() -> ExitCode {
             components: &components,
             max_components,
             seed,
-            layout: fitting::Layout {
-                projection,
-                convention,
-                up,
-            },
+            layout: layout.into(),
             out: &out,
         }),
         Command::Sample { model, n, seed } => mixture::sample_command(&model, n, seed),
@@ -313,19 +307,8 @@ fn main() -> ExitCode {
             model,
             out,
             like,
-            projection,
-            convention,
-            up,
-        } => fitting::render_command(
-            &model,
-            &out,
-            like.as_deref(),
-            fitting::Layout {
-                projection,
-                convention,
-                up,
-            },
-        ),
+            layout,
+        } => fitting::render_command(&model, &out, like.as_deref(), layout.into()),
     };
     match result {
         Ok(json) => {

@@ -121,15 +121,8 @@ pub fn sample_command(model: &Path, n: usize, seed: u64) -> Result<String, Strin
     if n == 0 {
         return Err("-n must be at least 1".into());
     }
-    // SplitMix64: deterministic for a seed, no dependency
-    let mut state = seed;
-    let mut uniform = move || {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = sfr_em::rng::SplitMix64::new(seed);
+    let mut uniform = move || rng.uniform();
     let mut out = String::from("x,y,z,pdf\n");
     for _ in 0..n {
         let (d, pdf) = mixture.sample([uniform(), uniform(), uniform()]);
