@@ -257,3 +257,26 @@ fn deterministic() {
     assert_eq!(a.mixture, b.mixture);
     assert_eq!(a.history, b.history);
 }
+
+/// The weighted version for every lobe kind: a 4e5-point spherical Fibonacci lattice weighted by the mixture's
+/// value (denser than for vMF alone: the sharpest anisotropic lobes are ~0.05 rad wide).
+#[test]
+fn recovers_every_kind_from_weighted_uniform_directions() {
+    let n = 400_000;
+    let golden = (1.0 + 5f64.sqrt()) / 2.0;
+    let dirs: Vec<[f64; 3]> = (0..n)
+        .map(|i| {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
+            let phi = 2.0 * std::f64::consts::PI * (i as f64 / golden).fract();
+            let r = (1.0 - z * z).sqrt();
+            [r * phi.cos(), r * phi.sin(), z]
+        })
+        .collect();
+    let omega = 4.0 * std::f64::consts::PI / n as f64;
+    for kind in LobeKind::ALL {
+        let truth = three(kind);
+        let values: Vec<f64> = dirs.iter().map(|&d| truth.pdf(d)).collect();
+        let samples = Samples::new(dirs.clone(), values, 1, Some(vec![omega; n])).unwrap();
+        check(kind, &truth, &samples, 3);
+    }
+}
