@@ -207,7 +207,10 @@ pub(crate) fn e_step(
             } else {
                 let mut s = 0.0;
                 for v in l.iter_mut() {
-                    let e = (*v - mx).exp();
+                    // a term more than 40 below the largest contributes < 4.3e-18 relative to the sum: its
+                    // responsibility is below what f64 resolves next to 1, so it is taken as exactly 0
+                    let t = *v - mx;
+                    let e = if t < -40.0 { 0.0 } else { t.exp() };
                     s += e;
                     *v = e; // ln(w_i p_i) stays in lv
                 }
