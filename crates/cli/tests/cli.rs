@@ -1,22 +1,8 @@
 //! The `sfr basis` command end to end: JSON on stdout, one-line errors with a non-zero exit.
 
-use std::process::{Command, Output};
+mod common;
 
-fn sfr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sfr"))
-        .args(args)
-        .output()
-        .expect("run sfr")
-}
-
-fn json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
-}
+use common::{assert_one_line_error, ok_json as json, sfr};
 
 #[test]
 fn basis_prints_index_and_values_in_documented_order() {
@@ -101,12 +87,6 @@ fn bad_input_is_one_line_and_non_zero() {
         ],
     ];
     for args in cases {
-        let out = sfr(args);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} succeeded");
-        assert!(out.stdout.is_empty(), "{args:?} printed to stdout");
-        assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
-        assert!(stderr.starts_with("error:"), "{args:?}: {stderr}");
-        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert_one_line_error(args);
     }
 }

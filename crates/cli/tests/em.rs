@@ -1,20 +1,9 @@
 //! `sfr em`, `sfr sample`, `sfr eval` on mixtures, end to end, and their bad inputs.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn sfr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sfr"))
-        .args(args)
-        .output()
-        .expect("run sfr")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sfr-cli-em-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
+use common::{assert_one_line_error, sfr, tmp};
+use std::path::Path;
 
 /// Samples of one vMF lobe around +Z drawn by `sfr sample` from a hand-written model.
 fn write_model(path: &Path) {
@@ -163,16 +152,7 @@ fn bad_input_is_one_line_and_non_zero() {
         vec!["eval", "--model", m, "--dir", "0,0,0"],
     ];
     for args in &cases {
-        let result = sfr(args);
-        let stderr = String::from_utf8_lossy(&result.stderr);
-        assert!(!result.status.success(), "{args:?} succeeded");
-        assert!(result.stdout.is_empty(), "{args:?} printed to stdout");
-        let errors: Vec<&str> = stderr.lines().filter(|l| !l.starts_with("note:")).collect();
-        assert_eq!(errors.len(), 1, "{args:?}: {stderr}");
-        assert!(
-            errors[0].starts_with("error:") && !stderr.contains("panicked"),
-            "{args:?}: {stderr}"
-        );
+        assert_one_line_error(args);
     }
     assert!(!out.exists(), "a failed command wrote its output");
 }

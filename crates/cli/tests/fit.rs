@@ -1,49 +1,9 @@
 //! `sfr fit`, `sfr eval`, `sfr render` end to end, including every bad input the CLI promises to reject.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn sfr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sfr"))
-        .args(args)
-        .output()
-        .expect("run sfr")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sfr-cli-fit-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
-
-fn shared(rel: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data")
-        .join(rel)
-        .display()
-        .to_string()
-}
-
-fn ok_json(out: &Output) -> serde_json::Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
-}
-
-fn assert_one_line_error(args: &[&str]) {
-    let out = sfr(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{args:?} succeeded");
-    assert!(out.stdout.is_empty(), "{args:?} printed to stdout");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
-    assert!(
-        stderr.starts_with("error:") && !stderr.contains("panicked"),
-        "{args:?}: {stderr}"
-    );
-}
+use common::{assert_one_line_error, ok_json, sfr, shared, tmp};
+use std::path::Path;
 
 /// A CSV of an SH degree-1 function on a grid of directions.
 fn write_csv(path: &Path, weights: &str) {
