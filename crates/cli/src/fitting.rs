@@ -153,7 +153,17 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
         .collect();
     let e = error_metrics(s.values(), &recon, s.channels(), &weights);
     let ssim = input.image.as_ref().and_then(|image| {
-        let rendered = render_like(fitted, image);
+        // the image's samples are its in-domain pixels, in `sample_pixels` order: scatter the reconstruction
+        // already computed at them instead of evaluating the model a second time
+        let mut rendered = image.like(s.channels());
+        for ((col, row), r) in image
+            .sample_pixels()
+            .into_iter()
+            .zip(recon.chunks_exact(s.channels()))
+        {
+            let p = (row * image.width + col) * s.channels();
+            rendered.data[p..p + s.channels()].copy_from_slice(r);
+        }
         let mask: Vec<bool> = image
             .domain_mask()
             .iter()
@@ -192,10 +202,15 @@ pub fn render_like(fitted: &FittedBasis, like: &EnvImage) -> EnvImage {
     let family = fitted.basis.family();
     let channels = fitted.coefficients.len();
     let n = fitted.basis.len();
+    thread_local! {
+        static SCRATCH: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
     like.render(channels, |d, out| {
-        let mut scratch = vec![0.0; n];
         match sfr_core::direction_in_domain(family, d) {
-            Ok(u) => fitted.eval_unit(u, &mut scratch, out),
+            Ok(u) => SCRATCH.with_borrow_mut(|scratch| {
+                scratch.resize(n, 0.0);
+                fitted.eval_unit(u, scratch, out);
+            }),
             Err(_) => out.iter_mut().for_each(|o| *o = 0.0),
         }
     })

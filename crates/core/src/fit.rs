@@ -394,13 +394,14 @@ fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
             }
             (acc, wsum)
         })
-        .reduce(
-            || (vec![0.0; n * ch], 0.0),
-            |(mut a, wa), (b, wb)| {
-                a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
-                (a, wa + wb)
-            },
-        );
+        // collected in chunk order and summed sequentially: the result does not depend on how rayon split
+        // the work (a parallel `reduce` would add in a scheduling-dependent order)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold((vec![0.0; n * ch], 0.0), |(mut a, wa), (b, wb)| {
+            a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
+            (a, wa + wb)
+        });
     let scale = area / wsum;
     (0..ch)
         .map(|c| sums[c * n..(c + 1) * n].iter().map(|s| s * scale).collect())
@@ -408,10 +409,9 @@ fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
 }
 
 /// The upper-triangular factor of a stacked matrix, at most `cols` rows.
+/// (`thin_R` has min(rows, cols) rows.)
 fn triangular_factor(m: &Mat<f64>) -> Mat<f64> {
-    let r = m.qr().thin_R().to_owned();
-    // thin_R has min(rows, cols) rows
-    r
+    m.qr().thin_R().to_owned()
 }
 
 fn stack(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
@@ -423,6 +423,19 @@ fn stack(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
             b[(i - a.nrows(), j)]
         }
     })
+}
+
+/// Merges block factors pairwise in a fixed tree (halves in parallel): deterministic whatever the scheduling.
+fn merge_factors(blocks: &[Mat<f64>]) -> Mat<f64> {
+    assert!(!blocks.is_empty(), "callers pass at least one block");
+    match blocks {
+        [only] => only.clone(),
+        _ => {
+            let (left, right) = blocks.split_at(blocks.len() / 2);
+            let (a, b) = rayon::join(|| merge_factors(left), || merge_factors(right));
+            triangular_factor(&stack(&a, &b))
+        }
+    }
 }
 
 /// Weighted least squares by tall-skinny QR; returns coefficients and the condition number.
@@ -451,11 +464,8 @@ fn least_squares(
         }
         triangular_factor(&m)
     };
-    let r = used
-        .par_chunks(block)
-        .map(reduce_block)
-        .reduce_with(|a, b| triangular_factor(&stack(&a, &b)))
-        .expect("at least one sample");
+    let blocks: Vec<Mat<f64>> = used.par_chunks(block).map(reduce_block).collect();
+    let r = merge_factors(&blocks);
     if r.nrows() < n {
         return Err(FitError::RankDeficient {
             rank: r.nrows(),
@@ -630,6 +640,38 @@ mod tests {
             fit(&s, &hsh, &opts),
             Err(FitError::BadRegularization(_))
         ));
+    }
+
+    #[test]
+    fn fits_do_not_depend_on_the_thread_count() {
+        let basis = Basis::new(Family::Makhotkin, 5).unwrap();
+        let quad = SphereQuadrature::hemisphere(60, 150); // 9000 samples: several blocks for both methods
+        let samples = band_limited(&basis, &quad, &pseudo_random(basis.len(), 9));
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let four = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap();
+        for (family, method) in [
+            (Family::Makhotkin, FitMethod::LeastSquares),
+            (Family::Hsh, FitMethod::Projection),
+        ] {
+            let b = Basis::new(family, 5).unwrap();
+            let opts = FitOptions {
+                method,
+                ..FitOptions::default()
+            };
+            let a = one
+                .install(|| fit(&samples, &b, &opts).unwrap())
+                .coefficients;
+            let c = four
+                .install(|| fit(&samples, &b, &opts).unwrap())
+                .coefficients;
+            assert_eq!(a, c, "{family} {method:?}");
+        }
     }
 
     #[test]

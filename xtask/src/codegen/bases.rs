@@ -571,9 +571,11 @@ mod tests {
                 let sign = if k % 2 == 0 { q(1) } else { q(-1) };
                 let ours = poly.compose(&Poly::linear(q(2), q(-1))).scale(&sign);
                 assert_eq!(ours, sum, "R_{l}^{m}");
-                assert!(
-                    norms[k].round(53).signum()
-                        == sign.numer().to_string().parse::<f64>().unwrap().signum()
+                // the (-1)^k of R_l^m lives in the norm
+                assert_eq!(
+                    norms[k].round(53) > 0.0,
+                    k % 2 == 0,
+                    "sign of N_{k} for m={m}"
                 );
             }
         }

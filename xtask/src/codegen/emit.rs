@@ -325,7 +325,7 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
                 "u".to_owned()
             }
             Arg::Affine(a, b) => {
-                let (l, _) = (chain.outputs[0].1, 0);
+                let l = chain.outputs[0].1;
                 let name = format!("u{l}_{m}");
                 e.let_sum(
                     &name,

@@ -229,7 +229,6 @@ impl Surd {
         if self.is_zero() {
             return 0.0;
         }
-        let one = BigInt::one() << PREC;
         let mut sum = BigInt::zero();
         for (c, r) in &self.terms {
             let root = (r << (2 * PREC)).sqrt(); // √r · 2^PREC
@@ -247,7 +246,6 @@ impl Surd {
             sum = (sum << PREC) / &sqrt_pi;
             k += 1;
         }
-        let _ = one;
         fixed_to_float(&sum, PREC, bits)
     }
 }
