@@ -11,6 +11,7 @@ use std::process::ExitCode;
 mod fitting;
 mod mixture;
 mod progress;
+mod survey;
 
 /// Evaluate, fit and compare spherical function representations.
 #[derive(Parser, Debug)]
@@ -22,6 +23,36 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Compare every representation on a scene: error against size and against evaluation time, charts, contact
+    /// sheet. With no --input, runs on the embedded default scene (a CC0 forest map) on the sphere and the upper
+    /// hemisphere.
+    Survey {
+        /// Input images (.exr, .hdr) or samples CSVs; repeat for several (one result folder each and a summary).
+        #[arg(long)]
+        input: Vec<PathBuf>,
+        /// auto (sphere for equirectangular maps, hemisphere for matcaps and for samples with z >= 0), sphere,
+        /// hemisphere.
+        #[arg(long, default_value = "auto")]
+        domain: String,
+        /// Output folder.
+        #[arg(long, default_value = "survey")]
+        out: PathBuf,
+        /// Shorter sweeps (degrees 0..=5, 1..=3 components) and timing.
+        #[arg(long)]
+        quick: bool,
+        /// Compare only these representations (basis families or lobe names; repeatable).
+        #[arg(long = "family")]
+        families: Vec<String>,
+        /// Seed of the EM initializations.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The contact sheet shows each representation at the size closest to this many floats.
+        #[arg(long, default_value_t = 16)]
+        sheet_floats: usize,
+        /// Layout of image inputs.
+        #[command(flatten)]
+        layout: LayoutArgs,
+    },
     /// Evaluate every function of a basis family up to a degree at one direction.
     Basis {
         /// Family: sh, hsh, hbasis, h4, h6, zernike, makhotkin, makhotkin-orthogonal, makhotkin-modified.
@@ -36,14 +67,30 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Precision::F64)]
         precision: Precision,
     },
-    /// Fit a basis to an image (.exr, .hdr) or a samples CSV (columns x,y,z,value, optionally g,b and weight).
+    /// Fit a basis to an image (.exr, .hdr) or a samples CSV (columns x,y,z,value, optionally g,b and weight);
+    /// or, with --max-rmse, pick the smallest representation that meets an error target.
     Fit {
         /// Input file: equirectangular or matcap image, or samples CSV.
         #[arg(long)]
         input: PathBuf,
-        /// Basis family.
+        /// Basis family (not with --max-rmse).
         #[arg(long)]
-        basis: String,
+        basis: Option<String>,
+        /// Model selection: the largest accepted error (of --metric, on the luminance).
+        #[arg(long, allow_hyphen_values = true)]
+        max_rmse: Option<f64>,
+        /// With --max-rmse: rmse, relative-rmse, or ssim (then the target bounds 1 - SSIM).
+        #[arg(long, default_value = "rmse")]
+        metric: String,
+        /// With --max-rmse: the candidates (basis families or lobe names; repeatable); default all.
+        #[arg(long = "family")]
+        families: Vec<String>,
+        /// With --max-rmse: auto, sphere or hemisphere.
+        #[arg(long, default_value = "auto")]
+        domain: String,
+        /// With --max-rmse: seed of the EM initializations.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
         /// Degree (h4 and h6 have a fixed one).
         #[arg(long)]
         degree: Option<u32>,
@@ -259,25 +306,66 @@ fn main() -> ExitCode {
             dir,
             precision,
         } => basis_command(&name, degree, &dir, precision),
+        Command::Survey {
+            input,
+            domain,
+            out,
+            quick,
+            families,
+            seed,
+            sheet_floats,
+            layout,
+        } => survey::survey_command(&survey::SurveyArgs {
+            inputs: &input,
+            domain: &domain,
+            out: &out,
+            quick,
+            families: &families,
+            seed,
+            sheet_floats,
+            layout: layout.into(),
+        }),
         Command::Fit {
             input,
             basis,
+            max_rmse,
+            metric,
+            families,
+            domain,
+            seed,
             degree,
             method,
             window,
             regularization,
             layout,
             out,
-        } => fitting::fit_command(&fitting::FitArgs {
-            input: &input,
-            basis: &basis,
-            degree,
-            method: &method,
-            window: &window,
-            regularization,
-            layout: layout.into(),
-            out: &out,
-        }),
+        } => match (max_rmse, basis) {
+            (Some(_), Some(_)) => Err(
+                "--basis and --max-rmse exclude each other (restrict a selection with --family)"
+                    .into(),
+            ),
+            (Some(target), None) => survey::select_command(&survey::SelectArgs {
+                input: &input,
+                target,
+                metric: &metric,
+                families: &families,
+                domain: &domain,
+                seed,
+                layout: layout.into(),
+                out: &out,
+            }),
+            (None, None) => Err("--basis is required (or --max-rmse to select one)".into()),
+            (None, Some(basis)) => fitting::fit_command(&fitting::FitArgs {
+                input: &input,
+                basis: &basis,
+                degree,
+                method: &method,
+                window: &window,
+                regularization,
+                layout: layout.into(),
+                out: &out,
+            }),
+        },
         Command::Eval { model, dir } => parse_dir(&dir).and_then(|d| {
             if mixture::is_mixture_file(&model) {
                 mixture::eval_command(&model, d)

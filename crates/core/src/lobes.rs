@@ -399,13 +399,17 @@ impl Lobe {
 
     /// The log-density at local coordinates `l` (assumed unit).
     fn ln_pdf_local(&self, l: [f64; 3]) -> f64 {
+        self.ln_pdf_local_with(l, self.ln_normalization())
+    }
+
+    /// [`Lobe::ln_pdf_local`] with the log-normalization `c` computed once by the caller.
+    fn ln_pdf_local_with(&self, l: [f64; 3], c: f64) -> f64 {
         let [x, y, z] = l;
         let [p, q] = self.sharpness;
         let s2 = x * x + y * y; // sin²θ, relative accuracy at the pole
         if self.kind.is_hemispherical() && z < 0.0 {
             return f64::NEG_INFINITY;
         }
-        let c = self.ln_normalization();
         match self.kind {
             LobeKind::Cosine => {
                 if p == 0.0 {
@@ -478,6 +482,14 @@ impl Lobe {
         match self.local(d) {
             Some(l) => self.ln_pdf_local(l),
             None => f64::NEG_INFINITY,
+        }
+    }
+
+    /// The lobe with its normalization computed once, for evaluating many directions ([`PreparedLobe`]).
+    pub fn prepared(&self) -> PreparedLobe {
+        PreparedLobe {
+            lobe: *self,
+            ln_normalization: self.ln_normalization(),
         }
     }
 
@@ -675,6 +687,28 @@ pub(crate) mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn prepared_lobes_agree_with_ln_pdf() {
+        let dirs: Vec<[f64; 3]> = (0..200)
+            .map(|i| {
+                let z = 1.0 - (2.0 * f64::from(i) + 1.0) / 200.0;
+                let (s, c) = (2.399_963 * f64::from(i)).sin_cos();
+                let r = (1.0 - z * z).sqrt();
+                [r * c, r * s, z]
+            })
+            .collect();
+        for lobe in all_lobes() {
+            let fast = lobe.prepared();
+            for &d in &dirs {
+                let (a, b) = (lobe.ln_pdf(d), fast.ln_pdf_unit(d));
+                assert!(
+                    a == b || (a - b).abs() <= 1e-12 * a.abs().max(1.0),
+                    "{lobe:?} at {d:?}: {a} vs {b}"
+                );
+            }
+        }
     }
 
     #[test]
@@ -1180,5 +1214,33 @@ pub(crate) mod tests {
         ] {
             assert!(!e.to_string().contains('\n'));
         }
+    }
+}
+
+/// A [`Lobe`] with its log-normalization precomputed: the same density as [`Lobe::ln_pdf`] for unit
+/// directions, without the normalization of the direction and of the lobe at every call.
+///
+/// ```
+/// use sfr_core::lobes::{Frame, Lobe, LobeKind};
+/// let lobe = Lobe::new(LobeKind::Vmf, Frame::from_axis([0.0, 0.0, 1.0]), [20.0, 20.0])?;
+/// let fast = lobe.prepared();
+/// let d = [0.6, 0.0, 0.8];
+/// assert!((fast.ln_pdf_unit(d) - lobe.ln_pdf(d)).abs() < 1e-13);
+/// # Ok::<(), sfr_core::lobes::LobeError>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PreparedLobe {
+    /// The lobe.
+    pub lobe: Lobe,
+    /// [`Lobe::ln_normalization`].
+    pub ln_normalization: f64,
+}
+
+impl PreparedLobe {
+    /// `ln pdf(d)` for a unit direction `d` (not checked: other vectors give unspecified values).
+    #[inline]
+    pub fn ln_pdf_unit(&self, d: [f64; 3]) -> f64 {
+        self.lobe
+            .ln_pdf_local_with(self.lobe.frame.to_local(d), self.ln_normalization)
     }
 }

@@ -302,6 +302,21 @@ impl Mixture {
         self.scale * self.pdf(d)
     }
 
+    /// The mixture prepared for evaluating many unit directions ([`PreparedMixture`]).
+    pub fn prepared(&self) -> PreparedMixture {
+        let terms = self
+            .weights
+            .iter()
+            .zip(&self.lobes)
+            .filter(|(w, _)| **w > 0.0)
+            .map(|(w, l)| (*w, l.prepared()))
+            .collect();
+        PreparedMixture {
+            terms,
+            scale: self.scale,
+        }
+    }
+
     /// The component chosen by a uniform variate `u` in `[0, 1)`: the first `i` with `u < w_0 + ... + w_i`,
     /// never a zero-weight component (clamped: `u >= 1` gives the last component of positive weight).
     pub fn sample_component(&self, u: f64) -> usize {
@@ -846,5 +861,40 @@ mod tests {
         ] {
             assert!(!e.to_string().contains('\n'));
         }
+    }
+}
+
+/// A [`Mixture`] with every lobe's normalization precomputed and zero-weight components dropped, for evaluating
+/// many unit directions: [`PreparedMixture::value_unit`] equals [`Mixture::value`] at unit directions.
+///
+/// ```
+/// use sfr_core::lobes::{Frame, Lobe, LobeKind};
+/// use sfr_core::mixture::Mixture;
+/// let lobe = |z: f64| Lobe::new(LobeKind::Vmf, Frame::from_axis([0.0, 0.6, z]), [8.0, 8.0]).unwrap();
+/// let m = Mixture::new(LobeKind::Vmf, vec![0.25, 0.75], vec![lobe(0.8), lobe(-0.8)], 2.0)?;
+/// let d = [0.0, 0.0, 1.0];
+/// assert!((m.prepared().value_unit(d) - m.value(d)).abs() < 1e-14 * m.value(d));
+/// # Ok::<(), sfr_core::mixture::MixtureError>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct PreparedMixture {
+    terms: Vec<(f64, crate::lobes::PreparedLobe)>,
+    scale: f64,
+}
+
+impl PreparedMixture {
+    /// The mixture density at a unit direction.
+    #[inline]
+    pub fn pdf_unit(&self, d: [f64; 3]) -> f64 {
+        self.terms
+            .iter()
+            .map(|(w, l)| w * l.ln_pdf_unit(d).exp())
+            .sum()
+    }
+
+    /// `scale · pdf` at a unit direction: the represented function.
+    #[inline]
+    pub fn value_unit(&self, d: [f64; 3]) -> f64 {
+        self.scale * self.pdf_unit(d)
     }
 }

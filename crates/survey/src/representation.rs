@@ -1,0 +1,318 @@
+//! What a survey compares: every basis family of `sfr-core` (fitted by weighted least squares) and mixtures of
+//! every lobe kind (fitted by EM), each over a sweep of sizes, and what each costs in stored floats.
+//!
+//! Stored floats per channel:
+//! - a basis of degree `l`: its number of coefficients ([`Family::len`]), e.g. `(l + 1)²` for SH;
+//! - a mixture of `K` isotropic lobes (cosine, Beckmann, vMF, Gaussian A): `4K` (an amplitude — the weight times
+//!   the mixture's total — a unit axis as two angles, a sharpness);
+//! - a mixture of `K` anisotropic lobes: `6K` (amplitude, a rotation as three angles, two sharpnesses).
+
+use crate::SurveyError;
+use crate::scene::Scene;
+use crate::sweep::SurveyOptions;
+use serde_json::{Value, json};
+use sfr_core::fit::{FitMethod, FitOptions, FittedBasis, Window, fit};
+use sfr_core::lobes::LobeKind;
+use sfr_core::mixture::Mixture;
+use sfr_core::{Basis, Domain, Family, Samples};
+use sfr_em::{Components, EmOptions, fit_mixture};
+
+/// A kind of representation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Representation {
+    /// A polynomial basis expansion.
+    Basis(Family),
+    /// A mixture of lobes of one kind.
+    Mixture(LobeKind),
+}
+
+/// Condition numbers above this are reported as ill-conditioning (the fit still solves through the SVD).
+pub const ILL_CONDITIONED: f64 = 1e8;
+
+impl Representation {
+    /// Every representation, bases first (documentation order), then the lobe kinds.
+    pub fn all() -> Vec<Representation> {
+        Family::ALL
+            .iter()
+            .map(|&f| Representation::Basis(f))
+            .chain(LobeKind::ALL.iter().map(|&k| Representation::Mixture(k)))
+            .collect()
+    }
+
+    /// Every representation that can represent a function on `domain`: all of them on the upper hemisphere,
+    /// SH and the mixtures on the sphere.
+    pub fn all_for(domain: Domain) -> Vec<Representation> {
+        Representation::all()
+            .into_iter()
+            .filter(|r| r.fits(domain))
+            .collect()
+    }
+
+    /// Whether the representation is defined on all of `domain`.
+    pub fn fits(self, domain: Domain) -> bool {
+        match self {
+            Representation::Basis(f) => {
+                f.domain() == Domain::Sphere || domain == Domain::UpperHemisphere
+            }
+            Representation::Mixture(_) => true,
+        }
+    }
+
+    /// The CLI name: the family's or the lobe's.
+    pub fn name(self) -> &'static str {
+        match self {
+            Representation::Basis(f) => f.name(),
+            Representation::Mixture(k) => k.name(),
+        }
+    }
+
+    /// `"basis"` or `"mixture"`.
+    pub fn kind(self) -> &'static str {
+        match self {
+            Representation::Basis(_) => "basis",
+            Representation::Mixture(_) => "mixture",
+        }
+    }
+
+    /// The sizes swept: degrees `0..=10` (quick: `0..=5`) for bases (the one degree of `h4` and `h6`),
+    /// component counts `1, 2, 4, 8, 16` (quick: `1, 2, 3`) for mixtures.
+    pub fn sizes(self, quick: bool) -> Vec<u32> {
+        match self {
+            Representation::Basis(f) => match f.fixed_degree() {
+                Some(d) => vec![d],
+                None => (0..=if quick { 5 } else { 10 }).collect(),
+            },
+            Representation::Mixture(_) => {
+                if quick {
+                    vec![1, 2, 3]
+                } else {
+                    vec![1, 2, 4, 8, 16]
+                }
+            }
+        }
+    }
+
+    /// Stored floats per channel at `size` (a degree or a component count; see the module docs).
+    pub fn floats(self, size: u32) -> usize {
+        match self {
+            Representation::Basis(f) => f.len(size),
+            Representation::Mixture(k) => size as usize * if k.is_anisotropic() { 6 } else { 4 },
+        }
+    }
+
+    /// What `size` means: `"degree"` or `"components"`.
+    pub fn size_name(self) -> &'static str {
+        match self {
+            Representation::Basis(_) => "degree",
+            Representation::Mixture(_) => "components",
+        }
+    }
+
+    /// `sh 4`, `vmf x8`: a short label for charts.
+    pub fn label(self, size: u32) -> String {
+        match self {
+            Representation::Basis(f) if f.fixed_degree().is_some() => f.name().to_string(),
+            Representation::Basis(f) => format!("{} {size}", f.name()),
+            Representation::Mixture(k) => format!("{} x{size}", k.name()),
+        }
+    }
+}
+
+impl std::str::FromStr for Representation {
+    type Err = SurveyError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if let Ok(f) = s.parse::<Family>() {
+            return Ok(Representation::Basis(f));
+        }
+        if let Ok(k) = s.parse::<LobeKind>() {
+            return Ok(Representation::Mixture(k));
+        }
+        Err(SurveyError::UnknownRepresentation(s.to_string()))
+    }
+}
+
+/// A fitted representation of one channel.
+#[derive(Clone, Debug)]
+pub enum Model {
+    /// A basis expansion (one channel).
+    Basis(FittedBasis),
+    /// A mixture (its value: total times pdf).
+    Mixture(Mixture),
+}
+
+impl Model {
+    /// Values at unit directions in the scene's domain, sequentially (one thread), into `out`.
+    ///
+    /// # Panics
+    /// If `out` is shorter than `dirs`.
+    pub fn eval_many(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
+        match self {
+            Model::Basis(fitted) => {
+                let mut scratch = vec![0.0; fitted.basis.len()];
+                for (d, o) in dirs.iter().zip(out.iter_mut()) {
+                    fitted.eval_unit(*d, &mut scratch, std::slice::from_mut(o));
+                }
+            }
+            Model::Mixture(m) => {
+                let m = m.prepared();
+                for (d, o) in dirs.iter().zip(out.iter_mut()) {
+                    *o = m.value_unit(*d);
+                }
+            }
+        }
+    }
+}
+
+/// A fit and what it reported.
+#[derive(Clone, Debug)]
+pub struct Fit {
+    /// The model.
+    pub model: Model,
+    /// Method and settings used.
+    pub parameters: Value,
+    /// What the fit reported (condition number; EM log-likelihood, BIC, iterations, events).
+    pub details: Value,
+    /// Failure modes met on the way that did not stop the fit (ill-conditioning, EM degeneracy, clamping).
+    pub warnings: Vec<String>,
+}
+
+/// Every `k`-th sample with its weight times `k`, the smallest `k` that leaves at most `max` samples.
+fn subsample(samples: &Samples, max: usize) -> Result<(Samples, usize), String> {
+    let n = samples.len();
+    if n <= max.max(1) {
+        return Ok((samples.clone(), 1));
+    }
+    let k = n.div_ceil(max.max(1));
+    let pick = (0..n).step_by(k);
+    let dirs = pick.clone().map(|i| samples.dirs()[i]).collect();
+    let values = pick.clone().map(|i| samples.values()[i]).collect();
+    let weights = pick.map(|i| samples.weights()[i] * k as f64).collect();
+    Samples::new(dirs, values, 1, Some(weights))
+        .map(|s| (s, k))
+        .map_err(|e| e.to_string())
+}
+
+/// The scene's values with negatives clamped to 0 (EM fits non-negative functions), and how many were.
+fn clamped(samples: &Samples) -> Result<(Samples, usize), String> {
+    let negative = samples.values().iter().filter(|v| **v < 0.0).count();
+    if negative == 0 {
+        return Ok((samples.clone(), 0));
+    }
+    let values = samples.values().iter().map(|v| v.max(0.0)).collect();
+    Samples::new(
+        samples.dirs().to_vec(),
+        values,
+        1,
+        Some(samples.weights().to_vec()),
+    )
+    .map(|s| (s, negative))
+    .map_err(|e| e.to_string())
+}
+
+/// Fits `representation` at `size` to the scene: weighted least squares for bases (no window, no
+/// regularization), EM with `size` components for mixtures, with the seed, iteration cap and sample cap of
+/// `options` (see [`SurveyOptions`]). The error is the reason, as text.
+pub fn fit_representation(
+    representation: Representation,
+    size: u32,
+    scene: &Scene,
+    options: &SurveyOptions,
+) -> Result<Fit, String> {
+    let seed = options.seed;
+    match representation {
+        Representation::Basis(family) => {
+            let basis = Basis::new(family, size).map_err(|e| e.to_string())?;
+            let options = FitOptions {
+                method: FitMethod::LeastSquares,
+                regularization: 0.0,
+                window: Window::None,
+            };
+            let fitted = fit(&scene.samples, &basis, &options).map_err(|e| e.to_string())?;
+            let mut warnings = vec![];
+            if let Some(c) = fitted.condition
+                && c > ILL_CONDITIONED
+            {
+                warnings.push(format!("ill-conditioned: condition number {c:.3e}"));
+            }
+            Ok(Fit {
+                parameters: json!({"method": "lsq", "regularization": 0.0, "window": "none"}),
+                details: json!({"condition": fitted.condition, "samples_used": fitted.samples_used}),
+                model: Model::Basis(fitted),
+                warnings,
+            })
+        }
+        Representation::Mixture(kind) => {
+            let (samples, stride) = subsample(&scene.samples, options.em_max_samples)?;
+            let (samples, negative) = clamped(&samples)?;
+            let mut warnings = vec![];
+            if negative > 0 {
+                warnings.push(format!(
+                    "clamped {negative} negative values to 0 (EM fits non-negative functions)"
+                ));
+            }
+            let em = EmOptions {
+                components: Components::Fixed(size as usize),
+                seed,
+                max_iterations: options.em_iterations,
+                ..EmOptions::default()
+            };
+            let result = fit_mixture(&samples, kind, &em).map_err(|e| e.to_string())?;
+            if !result.converged {
+                warnings.push(format!(
+                    "EM did not converge in {} iterations",
+                    result.iterations
+                ));
+            }
+            if result.mixture.len() < size as usize {
+                warnings.push(format!(
+                    "EM degeneracy: {} of {size} components kept",
+                    result.mixture.len()
+                ));
+            }
+            Ok(Fit {
+                parameters: json!({
+                    "method": "em", "seed": seed, "max_iterations": em.max_iterations,
+                    "tolerance": em.tolerance, "samples": samples.len(), "sample_stride": stride,
+                }),
+                details: json!({
+                    "log_likelihood": result.log_likelihood, "bic": result.bic, "n_eff": result.n_eff,
+                    "iterations": result.iterations, "converged": result.converged,
+                    "components_kept": result.mixture.len(), "events": result.events,
+                }),
+                model: Model::Mixture(result.mixture),
+                warnings,
+            })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_domains_are_respected() {
+        for r in Representation::all() {
+            assert_eq!(r.name().parse::<Representation>(), Ok(r));
+        }
+        assert!("spherical-wavelets".parse::<Representation>().is_err());
+        assert_eq!(Representation::all_for(Domain::Sphere).len(), 1 + 6);
+        assert_eq!(
+            Representation::all_for(Domain::UpperHemisphere).len(),
+            9 + 6
+        );
+    }
+
+    #[test]
+    fn float_counts() {
+        assert_eq!(Representation::Basis(Family::Sh).floats(2), 9);
+        assert_eq!(Representation::Basis(Family::Zernike).floats(2), 6);
+        assert_eq!(Representation::Basis(Family::H6).floats(2), 6);
+        assert_eq!(Representation::Mixture(LobeKind::Vmf).floats(3), 12);
+        assert_eq!(
+            Representation::Mixture(LobeKind::BeckmannAniso).floats(3),
+            18
+        );
+    }
+}

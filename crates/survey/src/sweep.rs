@@ -1,0 +1,351 @@
+//! The survey: every representation, every size of its sweep, fitted to one scene, reconstructed at every
+//! sample, measured, and timed. One [`Row`] per representation and size; a fit that fails (or panics) is
+//! recorded in its row with the reason, and the others go on.
+
+use crate::SurveyError;
+use crate::representation::{Model, Representation, fit_representation};
+use crate::scene::Scene;
+use crate::timing::{eval_ns, timing_directions};
+use rayon::prelude::*;
+use serde::Serialize;
+use serde_json::Value;
+use sfr_core::image::EnvImage;
+use sfr_core::metrics::{error_metrics, ssim};
+use sfr_core::tonemap::ToneMap;
+use std::time::{Duration, Instant};
+
+/// What to survey and how.
+#[derive(Clone, Debug)]
+pub struct SurveyOptions {
+    /// The representations to compare; empty means every one that fits the scene's domain.
+    pub representations: Vec<Representation>,
+    /// Shorter sweeps ([`Representation::sizes`]) and timing (2 ms per row instead of 20).
+    pub quick: bool,
+    /// Seed of every EM initialization.
+    pub seed: u64,
+    /// Timing budget per row; `None`: 20 ms (2 ms quick).
+    pub timing_budget: Option<Duration>,
+    /// The contact sheet shows each representation at the size closest to this many floats (default 16).
+    pub sheet_floats: usize,
+    /// Iteration cap of every EM fit (default 100; a fit that reaches it is reported as not converged).
+    pub em_iterations: usize,
+    /// EM fits at most this many samples (default 8192): every k-th sample, its weight times k (a coarser
+    /// quadrature of the same integral); errors are still measured at every sample.
+    pub em_max_samples: usize,
+}
+
+impl Default for SurveyOptions {
+    fn default() -> Self {
+        SurveyOptions {
+            representations: vec![],
+            quick: false,
+            seed: 0,
+            timing_budget: None,
+            sheet_floats: 16,
+            em_iterations: 100,
+            em_max_samples: 8192,
+        }
+    }
+}
+
+/// Whether a row's fit worked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Fitted and measured, nothing to report.
+    Ok,
+    /// Fitted and measured, but a failure mode was met (see `warnings`).
+    Warning,
+    /// No model: see `failure`.
+    Failed,
+}
+
+/// One representation at one size.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// The scene's name.
+    pub input: String,
+    /// `sphere` or `hemisphere`.
+    pub domain: &'static str,
+    /// Family or lobe name.
+    pub representation: &'static str,
+    /// `basis` or `mixture`.
+    pub kind: &'static str,
+    /// `degree` or `components`.
+    pub size_name: &'static str,
+    /// The degree or the component count.
+    pub size: u32,
+    /// Stored floats per channel.
+    pub floats: usize,
+    /// Whether the fit worked.
+    pub status: Status,
+    /// Why there is no model (failed rows).
+    pub failure: Option<String>,
+    /// Failure modes met by a fit that still produced a model.
+    pub warnings: Vec<String>,
+    /// Solid-angle-weighted RMSE over the scene's samples.
+    pub rmse: Option<f64>,
+    /// RMSE divided by the weighted RMS of the scene.
+    pub relative_rmse: Option<f64>,
+    /// Largest absolute error at a sample.
+    pub max_error: Option<f64>,
+    /// Mean SSIM of the tone-mapped luminance over the domain's pixels (image scenes only).
+    pub ssim: Option<f64>,
+    /// Evaluation time, ns per direction, one thread, a batch of up to 4096 directions (a measurement: varies
+    /// between runs).
+    pub eval_ns: Option<f64>,
+    /// Wall time of the fit in milliseconds (all threads; a measurement).
+    pub fit_ms: Option<f64>,
+    /// Best for its size: no other row with at most as many floats has a lower RMSE.
+    pub pareto: bool,
+    /// Fit method and settings.
+    pub parameters: Value,
+    /// What the fit reported.
+    pub details: Value,
+}
+
+/// A contact-sheet entry: a reconstruction rendered in the scene's layout.
+#[derive(Clone, Debug)]
+pub struct SheetEntry {
+    /// Label, e.g. `sh 3 (16 floats)`.
+    pub label: String,
+    /// Index of the row in [`Survey::rows`].
+    pub row: usize,
+    /// One channel, the scene's layout, zero outside the domain.
+    pub image: EnvImage,
+}
+
+/// The result of [`run`].
+#[derive(Clone, Debug, Serialize)]
+pub struct Survey {
+    /// The scene's name.
+    pub input: String,
+    /// `sphere` or `hemisphere`.
+    pub domain: &'static str,
+    /// Number of samples.
+    pub samples: usize,
+    /// Where the scene came from.
+    pub source: Value,
+    /// Whether the quick sweep was run.
+    pub quick: bool,
+    /// The EM seed.
+    pub seed: u64,
+    /// Rows, in the order representations were given and sizes ascending.
+    pub rows: Vec<Row>,
+    /// Contact sheet entries (not serialized).
+    #[serde(skip)]
+    pub sheet: Vec<SheetEntry>,
+}
+
+/// The representations a survey of `scene` with `options` compares (validated against the scene's domain).
+pub fn representations(
+    scene: &Scene,
+    options: &SurveyOptions,
+) -> Result<Vec<Representation>, SurveyError> {
+    if options.representations.is_empty() {
+        return Ok(Representation::all_for(scene.domain));
+    }
+    for r in &options.representations {
+        if !r.fits(scene.domain) {
+            return Err(SurveyError::WrongDomain {
+                representation: r.name().to_string(),
+                domain: scene.domain.name(),
+            });
+        }
+    }
+    Ok(options.representations.clone())
+}
+
+/// Every (representation, size) the survey fits, in order.
+pub fn jobs(
+    scene: &Scene,
+    options: &SurveyOptions,
+) -> Result<Vec<(Representation, u32)>, SurveyError> {
+    let jobs: Vec<_> = representations(scene, options)?
+        .into_iter()
+        .flat_map(|r| r.sizes(options.quick).into_iter().map(move |s| (r, s)))
+        .collect();
+    if jobs.is_empty() {
+        return Err(SurveyError::EmptySweep("no representation to fit".into()));
+    }
+    Ok(jobs)
+}
+
+/// The model's values at every sample of the scene (in parallel, deterministic).
+pub fn reconstruct(model: &Model, scene: &Scene) -> Vec<f64> {
+    let dirs = scene.samples.dirs();
+    let mut out = vec![0.0; dirs.len()];
+    out.par_chunks_mut(1024)
+        .zip(dirs.par_chunks(1024))
+        .for_each(|(o, d)| model.eval_many(d, o));
+    out
+}
+
+/// The reconstruction scattered into the scene's image layout (zero outside the domain).
+pub fn render(scene: &Scene, recon: &[f64]) -> Option<EnvImage> {
+    let image = scene.image.as_ref()?;
+    let mut out = image.like(1);
+    for (&p, &v) in scene.pixels.iter().zip(recon) {
+        out.data[p] = v;
+    }
+    Some(out)
+}
+
+/// SSIM of two one-channel images of the scene after the scene's tone mapping, over the domain's pixels.
+pub fn scene_ssim(scene: &Scene, rendered: &EnvImage) -> Option<f64> {
+    let image = scene.image.as_ref()?;
+    let mask = scene.mask();
+    let tone = ToneMap::from_reference(&image.data, 1, &mask);
+    let display = |im: &EnvImage| -> Vec<f64> {
+        im.data
+            .iter()
+            .map(|v| tone.display(std::slice::from_ref(v)))
+            .collect()
+    };
+    ssim(
+        &display(image),
+        &display(rendered),
+        image.width,
+        image.height,
+        &mask,
+    )
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Which size of each representation the contact sheet shows: the one with floats closest to the target in
+/// ratio (ties to the smaller).
+fn sheet_size(r: Representation, quick: bool, target: usize) -> u32 {
+    let sizes = r.sizes(quick);
+    let distance = |s: &u32| {
+        ((r.floats(*s).max(1) as f64) / target.max(1) as f64)
+            .ln()
+            .abs()
+    };
+    *sizes
+        .iter()
+        .min_by(|a, b| distance(a).total_cmp(&distance(b)))
+        .expect("sweeps are not empty")
+}
+
+/// Marks every row that is best for its size (see [`Row::pareto`]).
+pub fn mark_pareto(rows: &mut [Row]) {
+    let measured: Vec<(usize, f64)> = rows
+        .iter()
+        .filter_map(|r| r.rmse.map(|e| (r.floats, e)))
+        .collect();
+    for row in rows.iter_mut() {
+        row.pareto = row.rmse.is_some_and(|e| {
+            !measured
+                .iter()
+                .any(|&(floats, other)| floats <= row.floats && other < e)
+        });
+    }
+}
+
+/// Runs the survey. `progress` is called after each row.
+pub fn run(
+    scene: &Scene,
+    options: &SurveyOptions,
+    progress: &(dyn Fn(&Row) + Sync),
+) -> Result<Survey, SurveyError> {
+    let jobs = jobs(scene, options)?;
+    let budget = options.timing_budget.unwrap_or(if options.quick {
+        Duration::from_millis(2)
+    } else {
+        Duration::from_millis(20)
+    });
+    let timing_dirs = timing_directions(scene);
+    let weights = scene.samples.weights();
+    let mut rows = Vec::with_capacity(jobs.len());
+    let mut sheet = Vec::new();
+    for (representation, size) in jobs {
+        let start = Instant::now();
+        let fitted = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            fit_representation(representation, size, scene, options)
+        }))
+        .unwrap_or_else(|p| Err(format!("internal error (panic): {}", panic_message(&*p))));
+        let fit_ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut row = Row {
+            input: scene.name.clone(),
+            domain: scene.domain.name(),
+            representation: representation.name(),
+            kind: representation.kind(),
+            size_name: representation.size_name(),
+            size,
+            floats: representation.floats(size),
+            status: Status::Failed,
+            failure: None,
+            warnings: vec![],
+            rmse: None,
+            relative_rmse: None,
+            max_error: None,
+            ssim: None,
+            eval_ns: None,
+            fit_ms: None,
+            pareto: false,
+            parameters: Value::Null,
+            details: Value::Null,
+        };
+        match fitted {
+            Err(reason) => row.failure = Some(reason),
+            Ok(fit) => {
+                row.parameters = fit.parameters;
+                row.details = fit.details;
+                row.warnings = fit.warnings;
+                row.fit_ms = Some(fit_ms);
+                let recon = reconstruct(&fit.model, scene);
+                if let Some(i) = recon.iter().position(|v| !v.is_finite()) {
+                    row.failure = Some(format!(
+                        "the reconstruction is not finite at sample {i} ({})",
+                        recon[i]
+                    ));
+                } else {
+                    let e = error_metrics(scene.samples.values(), &recon, 1, weights);
+                    row.rmse = Some(e.rmse);
+                    row.relative_rmse = Some(e.relative_rmse);
+                    row.max_error = Some(e.max_error);
+                    let rendered = render(scene, &recon);
+                    row.ssim = rendered.as_ref().and_then(|im| scene_ssim(scene, im));
+                    row.eval_ns = Some(eval_ns(&fit.model, &timing_dirs, budget));
+                    row.status = if row.warnings.is_empty() {
+                        Status::Ok
+                    } else {
+                        Status::Warning
+                    };
+                    if size == sheet_size(representation, options.quick, options.sheet_floats)
+                        && let Some(image) = rendered
+                    {
+                        sheet.push(SheetEntry {
+                            label: format!(
+                                "{} ({} floats)",
+                                representation.label(size),
+                                row.floats
+                            ),
+                            row: rows.len(),
+                            image,
+                        });
+                    }
+                }
+            }
+        }
+        progress(&row);
+        rows.push(row);
+    }
+    mark_pareto(&mut rows);
+    Ok(Survey {
+        input: scene.name.clone(),
+        domain: scene.domain.name(),
+        samples: scene.samples.len(),
+        source: scene.source.clone(),
+        quick: options.quick,
+        seed: options.seed,
+        rows,
+        sheet,
+    })
+}

@@ -1,0 +1,83 @@
+//! The survey library: determinism, the embedded scene's provenance, Pareto marks.
+
+use sfr_core::Domain;
+use sfr_core::image::{EnvImage, EquirectConvention, Projection};
+use sfr_core::lobes::LobeKind;
+use sfr_core::tonemap::ToneMap;
+use sfr_survey::representation::Representation;
+use sfr_survey::scene::{DEFAULT_SCENE_HDR, Scene, downsample};
+use sfr_survey::sweep::{SurveyOptions, run};
+use std::path::Path;
+
+#[test]
+fn the_embedded_scene_is_reproducible() {
+    let source = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/envmaps/blender/forest.exr");
+    if !source.exists() {
+        eprintln!("skipped: {} is not present", source.display());
+        return;
+    }
+    let image =
+        EnvImage::load(&source, Projection::Equirect(EquirectConvention::blender())).unwrap();
+    let small = downsample(&image, 4).unwrap();
+    let out = std::env::temp_dir().join(format!("sfr-scene-{}.hdr", std::process::id()));
+    small.save(&out, &ToneMap { exposure: 1.0 }).unwrap();
+    let bytes = std::fs::read(&out).unwrap();
+    let _ = std::fs::remove_file(&out);
+    assert!(
+        bytes == DEFAULT_SCENE_HDR,
+        "crates/survey/data/forest_256x128.hdr differs from a fresh derivation: rerun the command in \
+         crates/survey/data/README.md"
+    );
+}
+
+#[test]
+fn surveys_are_deterministic_apart_from_timings() {
+    let scene = Scene::default_scene(Domain::UpperHemisphere);
+    let options = SurveyOptions {
+        representations: vec![
+            Representation::Basis(sfr_core::Family::Zernike),
+            Representation::Mixture(LobeKind::Vmf),
+            Representation::Mixture(LobeKind::CosineAniso),
+        ],
+        quick: true,
+        seed: 7,
+        ..SurveyOptions::default()
+    };
+    let strip = |v: &mut serde_json::Value| {
+        for row in v["rows"].as_array_mut().unwrap() {
+            row["eval_ns"] = serde_json::Value::Null;
+            row["fit_ms"] = serde_json::Value::Null;
+        }
+    };
+    let mut a = serde_json::to_value(run(&scene, &options, &|_| {}).unwrap()).unwrap();
+    let mut b = serde_json::to_value(run(&scene, &options, &|_| {}).unwrap()).unwrap();
+    strip(&mut a);
+    strip(&mut b);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn pareto_marks_are_the_best_within_each_size() {
+    let scene = Scene::default_scene(Domain::Sphere);
+    let options = SurveyOptions {
+        representations: vec![
+            Representation::Basis(sfr_core::Family::Sh),
+            Representation::Mixture(LobeKind::Vmf),
+        ],
+        quick: true,
+        ..SurveyOptions::default()
+    };
+    let survey = run(&scene, &options, &|_| {}).unwrap();
+    for r in &survey.rows {
+        let better_or_equal_size = survey
+            .rows
+            .iter()
+            .filter(|s| s.floats <= r.floats)
+            .filter_map(|s| s.rmse)
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(r.pareto, r.rmse == Some(better_or_equal_size), "{r:?}");
+    }
+    // degree 0 (one float) is the only 1-float representation: always marked
+    assert!(survey.rows[0].pareto);
+}
