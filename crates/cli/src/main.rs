@@ -24,7 +24,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Compare every representation on a scene: error against size and against evaluation time, charts, contact
-    /// sheet. With no --input, runs on the embedded default scene (a CC0 forest map) on the sphere and the upper
+    /// sheet. With no --input, runs on the embedded default scene (a CC0 apartment interior) on the sphere and the upper
     /// hemisphere.
     Survey {
         /// Input images (.exr, .hdr) or samples CSVs; repeat for several (one result folder each and a summary).

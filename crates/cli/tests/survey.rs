@@ -111,8 +111,8 @@ fn quick_survey_of_the_embedded_scene() {
     assert_eq!(inputs.len(), 2, "sphere and hemisphere");
     let mut seen = HashSet::new();
     for (name, domain) in [
-        ("forest-sphere", "sphere"),
-        ("forest-hemisphere", "hemisphere"),
+        ("apartment-sphere", "sphere"),
+        ("apartment-hemisphere", "hemisphere"),
     ] {
         let survey = check_folder(&out.join(name), true);
         assert_eq!(survey["domain"], domain);
@@ -147,7 +147,7 @@ fn quick_survey_of_the_embedded_scene() {
     assert!(
         std::fs::read_to_string(out.join("summary.md"))
             .unwrap()
-            .contains("forest-hemisphere")
+            .contains("apartment-hemisphere")
     );
 }
 

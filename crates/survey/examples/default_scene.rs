@@ -1,11 +1,11 @@
-//! Makes the embedded default scene from Blender's `forest.exr` (CC0):
+//! Makes the embedded default scene from Poly Haven's `apartment.exr` (CC0):
 //!
 //! ```text
 //! cargo run --release -p sfr-survey --example default_scene -- \
-//!     ../shared/data/envmaps/blender/forest.exr crates/survey/data/forest_256x128.hdr
+//!     ../shared/data/envmaps/polyhaven-512/apartment.exr crates/survey/data/apartment_256x128.hdr
 //! ```
 //!
-//! The 1024x512 map is downsampled by 4 (solid-angle-weighted block means, `sfr_survey::scene::downsample`)
+//! The 512x256 map is downsampled by 2 (solid-angle-weighted block means, `sfr_survey::scene::downsample`)
 //! and written as Radiance RGBE. A test (`tests/survey.rs`, `the_embedded_scene_is_reproducible`) redoes this
 //! when `../shared/data` is present and compares.
 
@@ -22,7 +22,7 @@ fn main() -> ExitCode {
     };
     let result = EnvImage::load(input, Projection::Equirect(EquirectConvention::blender()))
         .map_err(|e| e.to_string())
-        .and_then(|image| sfr_survey::scene::downsample(&image, 4))
+        .and_then(|image| sfr_survey::scene::downsample(&image, 2))
         .and_then(|small| {
             small
                 .save(output, &ToneMap { exposure: 1.0 })

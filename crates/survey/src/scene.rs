@@ -11,12 +11,12 @@ use serde_json::{Value, json};
 use sfr_core::image::{EnvImage, EquirectConvention, Projection};
 use sfr_core::{Domain, HORIZON_TOLERANCE, Samples};
 
-/// The embedded default scene: `forest.exr` of Blender's studio lights (CC0), downsampled to 256x128, Radiance
-/// RGBE. Provenance, licence and the command that made it: `crates/survey/data/README.md`.
-pub const DEFAULT_SCENE_HDR: &[u8] = include_bytes!("../data/forest_256x128.hdr");
+/// The embedded default scene: Poly Haven's `apartment.exr` (CC0, an interior with windows), downsampled to
+/// 256x128, Radiance RGBE. Provenance, licence and the command that made it: `crates/survey/data/README.md`.
+pub const DEFAULT_SCENE_HDR: &[u8] = include_bytes!("../data/apartment_256x128.hdr");
 
 /// The default scene's name in reports.
-pub const DEFAULT_SCENE_NAME: &str = "forest";
+pub const DEFAULT_SCENE_NAME: &str = "apartment";
 
 /// A scalar function on a domain, sampled.
 #[derive(Clone, Debug)]
@@ -144,13 +144,13 @@ impl Scene {
         })
     }
 
-    /// The embedded default scene on `domain` (named `forest-sphere` / `forest-hemisphere`).
+    /// The embedded default scene on `domain` (named `apartment-sphere` / `apartment-hemisphere`).
     pub fn default_scene(domain: Domain) -> Scene {
         let image = default_image();
         let source = json!({
             "name": DEFAULT_SCENE_NAME, "kind": "embedded",
-            "file": "crates/survey/data/forest_256x128.hdr",
-            "derived_from": "blender-data 3.4.1 studiolights/world/forest.exr (CC0)",
+            "file": "crates/survey/data/apartment_256x128.hdr",
+            "derived_from": "npm @pmndrs/assets 1.7.0 hdri/apartment.exr.js (Poly Haven, CC0-1.0)",
             "width": image.width, "height": image.height,
         });
         let name = format!("{DEFAULT_SCENE_NAME}-{}", domain.name());
@@ -168,7 +168,8 @@ impl Scene {
     }
 }
 
-/// The embedded default scene as an image (3 channels, Blender's equirectangular convention, Z up).
+/// The embedded default scene as an image (3 channels, the equirectangular convention of Blender and Poly Haven,
+/// Z up).
 pub fn default_image() -> EnvImage {
     let decoder = image::codecs::hdr::HdrDecoder::new(std::io::Cursor::new(DEFAULT_SCENE_HDR))
         .expect("the embedded scene is a valid Radiance file");

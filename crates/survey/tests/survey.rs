@@ -12,21 +12,21 @@ use std::path::Path;
 #[test]
 fn the_embedded_scene_is_reproducible() {
     let source = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/envmaps/blender/forest.exr");
+        .join("../../../shared/data/envmaps/polyhaven-512/apartment.exr");
     if !source.exists() {
         eprintln!("skipped: {} is not present", source.display());
         return;
     }
     let image =
         EnvImage::load(&source, Projection::Equirect(EquirectConvention::blender())).unwrap();
-    let small = downsample(&image, 4).unwrap();
+    let small = downsample(&image, 2).unwrap();
     let out = std::env::temp_dir().join(format!("sfr-scene-{}.hdr", std::process::id()));
     small.save(&out, &ToneMap { exposure: 1.0 }).unwrap();
     let bytes = std::fs::read(&out).unwrap();
     let _ = std::fs::remove_file(&out);
     assert!(
         bytes == DEFAULT_SCENE_HDR,
-        "crates/survey/data/forest_256x128.hdr differs from a fresh derivation: rerun the command in \
+        "crates/survey/data/apartment_256x128.hdr differs from a fresh derivation: rerun the command in \
          crates/survey/data/README.md"
     );
 }
