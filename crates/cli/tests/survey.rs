@@ -280,6 +280,34 @@ fn a_failing_representation_is_reported_in_its_row_and_the_others_go_on() {
 }
 
 #[test]
+fn a_zero_function_is_surveyed_without_failing_the_run() {
+    // EM has nothing to fit (a typed error in each mixture row); every basis reproduces 0 exactly
+    let input = tmp("zero.csv");
+    lattice_csv(&input, 300, false, |_, _| 0.0);
+    let out = tmp("survey-zero");
+    ok_json(&sfr(&[
+        "survey",
+        "--quick",
+        "--input",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    let survey = read_json(&out.join("zero/survey.json"));
+    for row in survey["rows"].as_array().unwrap() {
+        if row["kind"] == "mixture" {
+            assert_eq!(row["status"], "failed", "{row}");
+            assert!(row["failure"].as_str().unwrap().contains("zero"), "{row}");
+        } else {
+            assert_eq!(row["rmse"], 0.0, "{row}");
+        }
+    }
+    let charts = read_json(&out.join("zero/chart_data.json"));
+    assert!(charts["error_vs_size"].as_array().unwrap().is_empty());
+    image::open(out.join("zero/error_vs_size.png")).expect("an empty chart still decodes");
+}
+
+#[test]
 fn several_inputs_give_one_folder_each_and_a_summary() {
     let a = tmp("a.csv");
     let b = tmp("b.csv");

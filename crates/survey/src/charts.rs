@@ -323,7 +323,20 @@ fn error_vs_size<DB: DrawingBackend>(
         entries.push((s.representation.clone(), s.kind.clone(), c));
     }
     legend(&legend_area, &entries)?;
+    no_data_note(&legend_area, data)?;
     root.present().map_err(draw_err)
+}
+
+/// Says so when there is nothing to plot (every fit failed, or every error is exactly 0).
+fn no_data_note<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    data: &ChartData,
+) -> Result<(), SurveyError> {
+    if data.error_vs_size.is_empty() {
+        area.draw(&Text::new("no positive error to plot", (8, 40), (FONT, 15)))
+            .map_err(draw_err)?;
+    }
+    Ok(())
 }
 
 fn error_vs_time<DB: DrawingBackend>(
@@ -411,6 +424,7 @@ fn error_vs_time<DB: DrawingBackend>(
             (FONT, 15),
         ))
         .map_err(draw_err)?;
+    no_data_note(&legend_area, data)?;
     root.present().map_err(draw_err)
 }
 
@@ -453,11 +467,6 @@ macro_rules! png_and_svg {
 pub fn write_charts(survey: &Survey, dir: &Path) -> Result<Vec<PathBuf>, SurveyError> {
     register_font()?;
     let data = chart_data(survey);
-    if data.error_vs_size.is_empty() {
-        return Err(SurveyError::EmptySweep(
-            "no representation was fitted and measured; nothing to chart".into(),
-        ));
-    }
     let mut written = vec![];
     png_and_svg!(error_vs_size, dir, "error_vs_size", &data, written);
     png_and_svg!(error_vs_time, dir, "error_vs_time", &data, written);
