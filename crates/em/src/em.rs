@@ -4,13 +4,14 @@
 use rayon::prelude::*;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 
+use crate::batch::{Isa, Soa};
 use crate::estimators::{gaussian_a_lambda, gaussian_a_mean_sin2, vmf_kappa, vmf_mean_cos};
 use crate::rng::SplitMix64;
-use crate::{EmOptions, Prior};
+use crate::{EStep, EmOptions, Prior};
 
 /// Samples per block of the parallel passes; block partial sums are added in block order, so results do not
 /// depend on the number of threads.
-const BLOCK: usize = 4096;
+pub(crate) const BLOCK: usize = 4096;
 
 /// `ln p` used for a sample outside the domain of every component (only possible with hemispherical lobes).
 pub(crate) const LN_FLOOR: f64 = -700.0;
@@ -22,7 +23,7 @@ pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-fn normalize(a: [f64; 3]) -> Option<[f64; 3]> {
+pub(crate) fn normalize(a: [f64; 3]) -> Option<[f64; 3]> {
     let n = dot(a, a).sqrt();
     (n.is_finite() && n > 0.0).then(|| a.map(|v| v / n))
 }
@@ -32,6 +33,26 @@ pub(crate) struct Data {
     pub dirs: Vec<[f64; 3]>,
     pub a: Vec<f64>,
     pub n_eff: f64,
+    /// The same samples in structure-of-arrays for the batched E-step (converted once per fit).
+    pub soa: Soa,
+    /// Which E-step runs.
+    pub estep: EStep,
+}
+
+impl Data {
+    pub fn new(dirs: Vec<[f64; 3]>, a: Vec<f64>, n_eff: f64, estep: EStep) -> Data {
+        let soa = match estep {
+            EStep::Batched => Soa::new(&dirs, &a),
+            EStep::Scalar => Soa::default(),
+        };
+        Data {
+            dirs,
+            a,
+            n_eff,
+            soa,
+            estep,
+        }
+    }
 }
 
 /// Weights and lobes of one kind.
@@ -82,7 +103,7 @@ pub(crate) struct Moments {
 }
 
 impl Moments {
-    fn new(k: usize) -> Moments {
+    pub(crate) fn new(k: usize) -> Moments {
         Moments {
             n: vec![0.0; k],
             m1: vec![[0.0; 3]; k],
@@ -93,7 +114,7 @@ impl Moments {
         }
     }
 
-    fn add(&mut self, o: &Moments) {
+    pub(crate) fn add(&mut self, o: &Moments) {
         for i in 0..self.n.len() {
             self.n[i] += o.n[i];
             self.own_ll[i] += o.own_ll[i];
@@ -182,8 +203,22 @@ impl Evaluator {
 }
 
 /// The E-step: responsibilities in log space (log-sum-exp), the weighted log-likelihood and the moments.
-/// `resp` (n·k) receives the responsibilities when given.
+/// `resp` (n·k) receives the responsibilities when given. Runs the batched kernel ([`crate::batch`]) or the
+/// scalar reference, as `data.estep` says.
 pub(crate) fn e_step(
+    data: &Data,
+    model: &Model,
+    resp: Option<&mut [f64]>,
+    want_m2: bool,
+) -> Moments {
+    match data.estep {
+        EStep::Batched => crate::batch::e_step(data, model, resp, want_m2, Isa::detect()),
+        EStep::Scalar => e_step_scalar(data, model, resp, want_m2),
+    }
+}
+
+/// The scalar E-step, one sample at a time: the reference of the batched one.
+pub(crate) fn e_step_scalar(
     data: &Data,
     model: &Model,
     resp: Option<&mut [f64]>,
@@ -884,11 +919,7 @@ mod tests {
             .map(|_| lobe.sample([rng.uniform(), rng.uniform()]))
             .collect();
         let n = dirs.len();
-        let data = Data {
-            dirs,
-            a: vec![1.0; n],
-            n_eff: n as f64,
-        };
+        let data = Data::new(dirs, vec![1.0; n], n as f64, EStep::Batched);
         let away = Lobe::new(
             LobeKind::Cosine,
             Frame::from_axis([0.0, 0.0, -1.0]),

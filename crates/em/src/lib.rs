@@ -29,6 +29,7 @@ use sfr_core::Samples;
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::Mixture;
 
+mod batch;
 mod em;
 pub mod estimators;
 pub mod rng;
@@ -45,6 +46,17 @@ pub enum Components {
         /// The largest count considered.
         max: usize,
     },
+}
+
+/// The E-step implementation (docs/EM.md, "Batched E-step").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EStep {
+    /// Blocks of 8 samples × all components in structure-of-arrays, vectorized `exp`/`ln`, AVX-512 or AVX2 + FMA
+    /// chosen at runtime (portable code otherwise). The default.
+    #[default]
+    Batched,
+    /// One sample at a time with `f64::exp`: the reference implementation, kept for comparisons.
+    Scalar,
 }
 
 /// MAP priors. Both are conjugate: the weights get a symmetric Dirichlet prior, each lobe's sharpness a prior
@@ -222,7 +234,7 @@ fn check_options(kind: LobeKind, o: &EmOptions) -> Result<(), EmError> {
     Ok(())
 }
 
-fn prepare(samples: &Samples) -> Result<(Data, f64), EmError> {
+fn prepare(samples: &Samples, estep: EStep) -> Result<(Data, f64), EmError> {
     let c = samples.channels();
     let (mut dirs, mut a) = (Vec::new(), Vec::new());
     for (index, ((d, v), &w)) in samples
@@ -257,7 +269,7 @@ fn prepare(samples: &Samples) -> Result<(Data, f64), EmError> {
     let n_eff = s1 * s1 / s2;
     let k = n_eff / s1;
     a.iter_mut().for_each(|v| *v = *v / big * k);
-    Ok((Data { dirs, a, n_eff }, total))
+    Ok((Data::new(dirs, a, n_eff, estep), total))
 }
 
 /// Fits a mixture of `kind` lobes to the samples by weighted EM (see the crate docs and docs/EM.md).
@@ -270,8 +282,19 @@ pub fn fit_mixture(
     kind: LobeKind,
     options: &EmOptions,
 ) -> Result<EmResult, EmError> {
+    fit_mixture_with(samples, kind, options, EStep::Batched)
+}
+
+/// [`fit_mixture`] with a chosen E-step implementation (for benchmarks and comparisons; [`fit_mixture`] uses
+/// [`EStep::Batched`]).
+pub fn fit_mixture_with(
+    samples: &Samples,
+    kind: LobeKind,
+    options: &EmOptions,
+    estep: EStep,
+) -> Result<EmResult, EmError> {
     check_options(kind, options)?;
-    let (data, scale) = prepare(samples)?;
+    let (data, scale) = prepare(samples, estep)?;
     let mut events = Vec::new();
     let n = data.dirs.len();
     let run = match options.components {
