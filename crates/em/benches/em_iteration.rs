@@ -1,19 +1,21 @@
 //! Benchmark of one EM iteration (E-step + M-step) for vMF mixtures: 1e5 and 1e6 samples, 8 and 16 components,
-//! on one core and on all cores, in ns per sample-component.
+//! on one core (a one-thread rayon pool) and on all cores, in ns per sample-component, for the scalar reference
+//! E-step and the batched one side by side.
 //!
 //! ```text
 //! cargo bench -p sfr-em --bench em_iteration
 //! ```
 //!
-//! An iteration's cost is measured as the difference between fits capped at 41 and at 1 iterations (same
-//! seeded initialization, which cancels), divided by the iterations actually run in between.
+//! An iteration's cost is the wall time of an EM run of 20 M-steps (21 E-steps) after an untimed preparation and
+//! seeded initialization (`sfr_em::bench_support::time_em_run`), over 21, best of 5 (the machine may be shared).
+//! `EM_BENCH_SKIP_SCALAR=1` skips the scalar reference.
 
 use sfr_core::Samples;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::Mixture;
+use sfr_em::bench_support::time_em_run;
 use sfr_em::rng::SplitMix64;
-use sfr_em::{Components, EmOptions, fit_mixture};
-use std::time::Instant;
+use sfr_em::{Components, EStep, EmOptions};
 
 fn truth(k: usize) -> Mixture {
     let mut rng = SplitMix64::new(7);
@@ -38,34 +40,33 @@ fn samples(m: &Mixture, n: usize) -> Samples {
     Samples::new(dirs, vec![1.0; n], 1, None).unwrap()
 }
 
-/// Best-of-3 wall time of a fit capped at `iterations`, and the iterations it ran.
-fn seconds(s: &Samples, k: usize, iterations: usize) -> (f64, usize) {
+/// ns per sample-component of one iteration (E-step + M-step), `(wall, cpu)`: the best of `REPS` timed EM runs
+/// of `ITERATIONS` M-steps (the preparation and the seeded initialization are not timed), over the iterations run.
+fn per_iteration_ns(s: &Samples, k: usize, estep: EStep) -> (f64, f64) {
     let options = EmOptions {
         components: Components::Fixed(k),
-        max_iterations: iterations,
+        max_iterations: ITERATIONS,
         tolerance: 0.0,
         ..EmOptions::default()
     };
-    let mut ran = 0;
-    let best = (0..3)
+    let scale = 1e9 / (s.len() * k) as f64;
+    (0..REPS)
         .map(|_| {
-            let t = Instant::now();
-            let r = fit_mixture(s, LobeKind::Vmf, &options).unwrap();
-            ran = r.iterations;
-            std::hint::black_box(r);
-            t.elapsed().as_secs_f64()
+            let (t, c, it) = time_em_run(s, LobeKind::Vmf, k, &options, estep).unwrap();
+            // `run` does one more E-step than M-steps (the last convergence test); it is counted as an iteration
+            let per = (it + 1) as f64;
+            (t / per * scale, c / per * scale)
         })
-        .fold(f64::INFINITY, f64::min);
-    (best, ran)
+        .fold((f64::INFINITY, f64::INFINITY), |a, b| {
+            (a.0.min(b.0), a.1.min(b.1))
+        })
 }
 
-/// ns per sample-component of one iteration: the difference of fits capped at 41 and 1 iterations (the seeded
-/// initialization cancels) over the iterations actually run between them.
-fn per_iteration_ns(s: &Samples, k: usize) -> f64 {
-    let (t1, i1) = seconds(s, k, 1);
-    let (t2, i2) = seconds(s, k, 41);
-    (t2 - t1) / (i2 - i1).max(1) as f64 * 1e9 / (s.len() * k) as f64
-}
+/// M-steps per timed run.
+const ITERATIONS: usize = 20;
+
+/// Repetitions per measurement (the best is kept; the machine is shared, so the minimum is the least disturbed).
+const REPS: usize = 5;
 
 fn main() {
     if !std::env::args().any(|a| a == "--bench") {
@@ -79,17 +80,34 @@ fn main() {
     println!("threads (all cores): {}", rayon::current_num_threads());
     println!();
     println!(
-        "| samples | components | 1 core ns/(sample·component) | all cores ns/(sample·component) | speed-up |"
+        "| samples | components | scalar 1 core | batched 1 core | batched speed-up | batched 1 core (CPU time) \
+         | scalar 2 cores | batched 2 cores | batched 2-core speed-up |"
     );
-    println!("|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for n in [100_000, 1_000_000] {
         for k in [8, 16] {
             let s = samples(&truth(k), n);
-            let single = one.install(|| per_iteration_ns(&s, k));
-            let all = per_iteration_ns(&s, k);
+            // `EM_BENCH_SKIP_SCALAR=1` skips the (slow) scalar reference, e.g. for profiling
+            let scalar = std::env::var_os("EM_BENCH_SKIP_SCALAR").is_none();
+            let ns = |estep| per_iteration_ns(&s, k, estep);
+            let nan = (f64::NAN, f64::NAN);
+            let s1 = if scalar {
+                one.install(|| ns(EStep::Scalar))
+            } else {
+                nan
+            };
+            let b1 = one.install(|| ns(EStep::Batched));
+            let s2 = if scalar { ns(EStep::Scalar) } else { nan };
+            let b2 = ns(EStep::Batched);
             println!(
-                "| {n} | {k} | {single:.2} | {all:.2} | {:.2}x |",
-                single / all
+                "| {n} | {k} | {:.2} | {:.2} | {:.2}x | {:.2} | {:.2} | {:.2} | {:.2}x |",
+                s1.0,
+                b1.0,
+                s1.0 / b1.0,
+                b1.1,
+                s2.0,
+                b2.0,
+                b1.0 / b2.0
             );
         }
     }

@@ -16,13 +16,17 @@ use sfr_core::lobes::LobeKind;
 
 use crate::em::{BLOCK, Data, LN_FLOOR, Model, Moments};
 
-/// Samples per block (one AVX-512 f64 vector, two AVX2 vectors).
+/// Lanes of the moment accumulators (one AVX-512 f64 vector, two AVX2 vectors).
 pub(crate) const LANES: usize = 8;
 type V = [f64; LANES];
 
-const _: () = assert!(BLOCK.is_multiple_of(LANES));
+/// Samples per sub-block: the passes over one component are loops of this many independent lanes.
+pub(crate) const SUB: usize = 128;
+type S = [f64; SUB];
 
-/// Samples in structure-of-arrays, padded to a multiple of [`LANES`] with the direction `(0, 0, 1)` and weight 0
+const _: () = assert!(BLOCK.is_multiple_of(SUB) && SUB.is_multiple_of(LANES));
+
+/// Samples in structure-of-arrays, padded to a multiple of [`SUB`] with the direction `(0, 0, 1)` and weight 0
 /// (a padded lane contributes exactly 0 to every sum and is skipped for the worst sample).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Soa {
@@ -37,7 +41,7 @@ pub(crate) struct Soa {
 impl Soa {
     pub fn new(dirs: &[[f64; 3]], a: &[f64]) -> Soa {
         let n = dirs.len();
-        let padded = n.div_ceil(LANES) * LANES;
+        let padded = n.div_ceil(SUB) * SUB;
         let mut s = Soa {
             x: Vec::with_capacity(padded),
             y: Vec::with_capacity(padded),
@@ -299,12 +303,12 @@ fn dot3<const F: bool>(m: [f64; 3], x: f64, y: f64, z: f64) -> f64 {
 
 /// `ln(w_i p_i(d))` of component `i` for the lanes of one block (the formulas of `Lobe::ln_pdf`, with selects).
 #[inline(always)]
-fn log_density<const F: bool>(pr: &Params, i: usize, x: &V, y: &V, z: &V, out: &mut V) {
+fn log_density<const F: bool>(pr: &Params, i: usize, x: &S, y: &S, z: &S, out: &mut S) {
     let c = pr.c[i];
     const NEG: f64 = f64::NEG_INFINITY;
     if pr.kind == LobeKind::Vmf {
         let m = pr.km[i];
-        for j in 0..LANES {
+        for j in 0..SUB {
             out[j] = c + dot3::<F>(m, x[j], y[j], z[j]);
         }
         return;
@@ -319,14 +323,14 @@ fn log_density<const F: bool>(pr: &Params, i: usize, x: &V, y: &V, z: &V, out: &
     match pr.kind {
         LobeKind::Vmf => unreachable!("handled above"),
         LobeKind::GaussianA => {
-            for j in 0..LANES {
+            for j in 0..SUB {
                 let (_, _, lz, s2) = local(j);
                 let v = c + ln_cos::<F>(s2, lz) - p * s2;
                 out[j] = if lz > 0.0 { v } else { NEG };
             }
         }
         LobeKind::Cosine => {
-            for j in 0..LANES {
+            for j in 0..SUB {
                 let (_, _, lz, s2) = local(j);
                 let v = fma::<F>(p, ln_cos::<F>(s2, lz), c);
                 let v = if lz > 0.0 { v } else { NEG };
@@ -334,7 +338,7 @@ fn log_density<const F: bool>(pr: &Params, i: usize, x: &V, y: &V, z: &V, out: &
             }
         }
         LobeKind::CosineAniso => {
-            for j in 0..LANES {
+            for j in 0..SUB {
                 let (lx, ly, lz, s2) = local(j);
                 let e = if s2 > 0.0 {
                     fma::<F>(p, lx * lx, q * ly * ly) / s2
@@ -347,14 +351,14 @@ fn log_density<const F: bool>(pr: &Params, i: usize, x: &V, y: &V, z: &V, out: &
             }
         }
         LobeKind::Beckmann => {
-            for j in 0..LANES {
+            for j in 0..SUB {
                 let (_, _, lz, s2) = local(j);
                 let v = c - s2 / (lz * lz) * p - 3.0 * ln_cos::<F>(s2, lz);
                 out[j] = if lz > 0.0 { v } else { NEG };
             }
         }
         LobeKind::BeckmannAniso => {
-            for j in 0..LANES {
+            for j in 0..SUB {
                 let (lx, ly, lz, s2) = local(j);
                 let v =
                     c - fma::<F>(p, lx * lx, q * ly * ly) / (lz * lz) - 3.0 * ln_cos::<F>(s2, lz);
@@ -373,8 +377,13 @@ struct Acc {
     ll: V,
 }
 
-/// One chunk of samples `[start, end)` (padded indices; `start` a multiple of [`LANES`]): the partial moments,
-/// and the responsibilities of its real samples into `resp` (row-major, `k` per sample) when given.
+/// One chunk of samples `[start, end)` (padded indices, multiples of [`SUB`]): the partial moments, and the
+/// responsibilities of its real samples into `resp` (row-major, `k` per sample) when given.
+///
+/// Each sub-block of [`SUB`] samples runs in passes over all components: log-densities and their maximum, the
+/// exponentials and their sum, the per-sample log-likelihood, the moments. The first three are loops of
+/// [`SUB`] independent lanes (LLVM's loop vectorizer turns them into full-width vector code); the moments are
+/// accumulated in [`LANES`] lanes per component, so that the order of the f64 sums is fixed by the sample index.
 #[inline(always)]
 fn chunk<const F: bool, const M2: bool>(
     pr: &Params,
@@ -392,86 +401,108 @@ fn chunk<const F: bool, const M2: bool>(
         own: vec![zero; k],
         ll: zero,
     };
-    let mut l = vec![zero; k];
-    let mut e = vec![zero; k];
+    let sub = [0.0; SUB];
+    let mut l = vec![sub; k];
+    let mut e = vec![sub; k];
+    let (mut mx, mut base, mut s, mut inv, mut lnp) = (sub, sub, sub, sub, sub);
+    let (mut w, mut lw) = (sub, sub);
     let mut worst = (f64::INFINITY, usize::MAX);
     let mut j0 = start;
     while j0 < end {
-        let x: V = soa.x[j0..j0 + LANES].try_into().expect("LANES");
-        let y: V = soa.y[j0..j0 + LANES].try_into().expect("LANES");
-        let z: V = soa.z[j0..j0 + LANES].try_into().expect("LANES");
-        let a: V = soa.a[j0..j0 + LANES].try_into().expect("LANES");
-        let mut mx = [f64::NEG_INFINITY; LANES];
-        for i in 0..k {
-            log_density::<F>(pr, i, &x, &y, &z, &mut l[i]);
-            for j in 0..LANES {
-                mx[j] = if l[i][j] > mx[j] { l[i][j] } else { mx[j] };
+        let x: &S = soa.x[j0..j0 + SUB].try_into().expect("SUB");
+        let y: &S = soa.y[j0..j0 + SUB].try_into().expect("SUB");
+        let z: &S = soa.z[j0..j0 + SUB].try_into().expect("SUB");
+        let a: &S = soa.a[j0..j0 + SUB].try_into().expect("SUB");
+        mx.fill(f64::NEG_INFINITY);
+        for (i, li) in l.iter_mut().enumerate() {
+            log_density::<F>(pr, i, x, y, z, li);
+            for j in 0..SUB {
+                mx[j] = if li[j] > mx[j] { li[j] } else { mx[j] };
             }
         }
         // a sample outside every component's domain: mx = -∞, every e = 0, s = 0
-        let mut base = zero;
-        for j in 0..LANES {
+        for j in 0..SUB {
             base[j] = if mx[j] == f64::NEG_INFINITY {
                 0.0
             } else {
                 mx[j]
             };
         }
-        let mut s = zero;
-        for i in 0..k {
-            for j in 0..LANES {
-                let v = exp_neg::<F>(l[i][j] - base[j]);
-                e[i][j] = v;
+        s.fill(0.0);
+        for (li, ei) in l.iter().zip(e.iter_mut()) {
+            for j in 0..SUB {
+                let v = exp_neg::<F>(li[j] - base[j]);
+                ei[j] = v;
                 s[j] += v;
             }
         }
-        let mut inv = zero;
-        let mut lnp = zero;
-        for j in 0..LANES {
+        for j in 0..SUB {
             let ok = s[j] > 0.0;
             inv[j] = if ok { 1.0 / s[j] } else { 0.0 };
             let v = mx[j] + ln_pos::<F>(if ok { s[j] } else { 1.0 });
             lnp[j] = if ok { v } else { LN_FLOOR };
-            acc.ll[j] = fma::<F>(a[j], lnp[j], acc.ll[j]);
+        }
+        for b in (0..SUB).step_by(LANES) {
+            for q in 0..LANES {
+                acc.ll[q] = fma::<F>(a[b + q], lnp[b + q], acc.ll[q]);
+            }
         }
         for i in 0..k {
-            let (n, m1, own) = (&mut acc.n[i], &mut acc.m1[i], &mut acc.own[i]);
-            let mut h = zero;
-            for j in 0..LANES {
-                h[j] = e[i][j] * inv[j];
-                let ah = a[j] * h[j];
-                n[j] += ah;
-                m1[0][j] = fma::<F>(ah, x[j], m1[0][j]);
-                m1[1][j] = fma::<F>(ah, y[j], m1[1][j]);
-                m1[2][j] = fma::<F>(ah, z[j], m1[2][j]);
+            let (li, ei) = (&l[i], &mut e[i]);
+            // h = e/s (kept in e for the responsibilities), a h and a h ln(w_i p_i) per sample: independent lanes
+            for j in 0..SUB {
+                let h = ei[j] * inv[j];
+                let ah = a[j] * h;
                 // ln(w_i p_i) is -∞ exactly where e = 0
-                own[j] += if e[i][j] > 0.0 { ah * l[i][j] } else { 0.0 };
+                lw[j] = if ei[j] > 0.0 { ah * li[j] } else { 0.0 };
+                ei[j] = h;
+                w[j] = ah;
             }
-            if M2 {
-                let q = &mut acc.m2[i];
-                for j in 0..LANES {
-                    let ah = a[j] * h[j];
-                    let (ax, ay) = (ah * x[j], ah * y[j]);
-                    q[0][j] = fma::<F>(ax, x[j], q[0][j]);
-                    q[1][j] = fma::<F>(ax, y[j], q[1][j]);
-                    q[2][j] = fma::<F>(ax, z[j], q[2][j]);
-                    q[3][j] = fma::<F>(ay, y[j], q[3][j]);
-                    q[4][j] = fma::<F>(ay, z[j], q[4][j]);
-                    q[5][j] = fma::<F>(ah * z[j], z[j], q[5][j]);
+            // the sums in LANES lanes (locals, so that they stay in registers), in sample order per lane
+            let (mut n, mut m1, mut own) = (acc.n[i], acc.m1[i], acc.own[i]);
+            for b in (0..SUB).step_by(LANES) {
+                for q in 0..LANES {
+                    let j = b + q;
+                    n[q] += w[j];
+                    m1[0][q] = fma::<F>(w[j], x[j], m1[0][q]);
+                    m1[1][q] = fma::<F>(w[j], y[j], m1[1][q]);
+                    m1[2][q] = fma::<F>(w[j], z[j], m1[2][q]);
+                    own[q] += lw[j];
                 }
             }
-            if let Some(r) = resp.as_deref_mut() {
-                for j in 0..LANES.min(soa.n.saturating_sub(j0)) {
-                    r[(j0 - start + j) * k + i] = h[j];
+            (acc.n[i], acc.m1[i], acc.own[i]) = (n, m1, own);
+            if M2 {
+                let mut m = acc.m2[i];
+                for b in (0..SUB).step_by(LANES) {
+                    for q in 0..LANES {
+                        let j = b + q;
+                        let (ax, ay) = (w[j] * x[j], w[j] * y[j]);
+                        m[0][q] = fma::<F>(ax, x[j], m[0][q]);
+                        m[1][q] = fma::<F>(ax, y[j], m[1][q]);
+                        m[2][q] = fma::<F>(ax, z[j], m[2][q]);
+                        m[3][q] = fma::<F>(ay, y[j], m[3][q]);
+                        m[4][q] = fma::<F>(ay, z[j], m[4][q]);
+                        m[5][q] = fma::<F>(w[j] * z[j], z[j], m[5][q]);
+                    }
+                }
+                acc.m2[i] = m;
+            }
+        }
+        let real = SUB.min(soa.n.saturating_sub(j0));
+        if let Some(r) = resp.as_deref_mut() {
+            for j in 0..real {
+                let row = &mut r[(j0 - start + j) * k..(j0 - start + j + 1) * k];
+                for (ri, ei) in row.iter_mut().zip(&e) {
+                    *ri = ei[j];
                 }
             }
         }
-        for j in 0..LANES.min(soa.n.saturating_sub(j0)) {
+        for j in 0..real {
             if lnp[j] < worst.0 {
                 worst = (lnp[j], j0 + j);
             }
         }
-        j0 += LANES;
+        j0 += SUB;
     }
     // lanes reduced in lane order: fixed, independent of the thread count
     let sum = |v: &V| v.iter().sum::<f64>();

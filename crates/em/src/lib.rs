@@ -339,6 +339,57 @@ pub fn fit_mixture_with(
     })
 }
 
+/// Timing support for `benches/em_iteration.rs` (not part of the stable API).
+#[doc(hidden)]
+pub mod bench_support {
+    use super::*;
+
+    /// Prepares the samples and initializes `k` components as [`fit_mixture`] does (untimed), then runs EM for at
+    /// most `options.max_iterations` M-steps (components fixed at `k`, no splitting) and returns the wall time of
+    /// that run alone, its CPU time (all threads of the process; NaN where `/proc` is missing) and the M-steps it
+    /// ran.
+    pub fn time_em_run(
+        samples: &Samples,
+        kind: LobeKind,
+        k: usize,
+        options: &EmOptions,
+        estep: EStep,
+    ) -> Result<(f64, f64, usize), EmError> {
+        check_options(kind, options)?;
+        let (data, _) = prepare(samples, estep)?;
+        let model = em::initialize(&data, kind, k, options);
+        let mut events = Vec::new();
+        let c0 = cpu_seconds();
+        let t = std::time::Instant::now();
+        let run = em::run(&data, model, options, &mut events);
+        let dt = t.elapsed().as_secs_f64();
+        let dc = cpu_seconds() - c0;
+        std::hint::black_box(&run.model);
+        Ok((dt, dc, run.iterations))
+    }
+
+    /// CPU time of this process in seconds (all threads, from `/proc/self/task/*/schedstat`, ns resolution), or
+    /// NaN where that is not available. Unlike wall time it does not count the time other processes ran on our
+    /// cores (it does count our threads' spinning).
+    pub fn cpu_seconds() -> f64 {
+        let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+            return f64::NAN;
+        };
+        let mut ns = 0u64;
+        for t in dir.flatten() {
+            let Ok(s) = std::fs::read_to_string(t.path().join("schedstat")) else {
+                return f64::NAN;
+            };
+            ns += s
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(0);
+        }
+        ns as f64 * 1e-9
+    }
+}
+
 /// Split-based model selection: start at one component; repeatedly try to split the components in decreasing
 /// order of their contribution to the negative log-likelihood (at most three candidates per step), keep the first
 /// split whose converged BIC is lower, stop when none is or at `max`.
