@@ -80,10 +80,10 @@ fn main() {
     println!("threads (all cores): {}", rayon::current_num_threads());
     println!();
     println!(
-        "| samples | components | scalar 1 core | batched 1 core | batched speed-up | batched 1 core (CPU time) \
-         | scalar 2 cores | batched 2 cores | batched 2-core speed-up |"
+        "| samples | components | scalar 1 core | batched 1 core | batched speed-up | scalar 1 core CPU | \
+         batched 1 core CPU | speed-up (CPU) | scalar 2 cores | batched 2 cores | batched 2-core speed-up |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for n in [100_000, 1_000_000] {
         for k in [8, 16] {
             let s = samples(&truth(k), n);
@@ -100,11 +100,13 @@ fn main() {
             let s2 = if scalar { ns(EStep::Scalar) } else { nan };
             let b2 = ns(EStep::Batched);
             println!(
-                "| {n} | {k} | {:.2} | {:.2} | {:.2}x | {:.2} | {:.2} | {:.2} | {:.2}x |",
+                "| {n} | {k} | {:.2} | {:.2} | {:.2}x | {:.2} | {:.2} | {:.2}x | {:.2} | {:.2} | {:.2}x |",
                 s1.0,
                 b1.0,
                 s1.0 / b1.0,
+                s1.1,
                 b1.1,
+                s1.1 / b1.1,
                 s2.0,
                 b2.0,
                 b1.0 / b2.0

@@ -280,3 +280,47 @@ fn recovers_every_kind_from_weighted_uniform_directions() {
         check(kind, &truth, &samples, 3);
     }
 }
+
+/// The batched E-step (the default) and the scalar reference give the same fits: the same iterations and
+/// convergence, log-likelihood histories within 1e-11 relative and parameters within 1e-8, for every kind. (The
+/// E-steps agree to ~1e-15 relative; EM contracts such differences, so the default convergence test at 1e-7 stops
+/// both runs at the same iteration.)
+#[test]
+fn batched_and_scalar_e_steps_give_the_same_fit() {
+    use sfr_em::{EStep, fit_mixture_with};
+    for kind in LobeKind::ALL {
+        let truth = three(kind);
+        let dirs = truth.draw(20_000, 9);
+        let n = dirs.len();
+        let samples = Samples::new(dirs, vec![1.0; n], 1, None).unwrap();
+        let o = EmOptions {
+            components: Components::Fixed(3),
+            seed: 2,
+            ..EmOptions::default()
+        };
+        let a = fit_mixture_with(&samples, kind, &o, EStep::Batched).unwrap();
+        let b = fit_mixture_with(&samples, kind, &o, EStep::Scalar).unwrap();
+        assert_eq!(a.iterations, b.iterations, "{kind}");
+        assert_eq!(a.converged, b.converged, "{kind}");
+        for (x, y) in a.history.iter().zip(&b.history) {
+            assert!((x - y).abs() <= 1e-11 * y.abs(), "{kind}: {x} vs {y}");
+        }
+        for (la, lb) in a.mixture.lobes.iter().zip(&b.mixture.lobes) {
+            assert!(
+                dot(la.frame.axis, lb.frame.axis) > 1.0 - 1e-16 * 1e2,
+                "{kind}"
+            );
+            for q in 0..2 {
+                assert!(
+                    (la.sharpness[q] / lb.sharpness[q] - 1.0).abs() < 1e-8,
+                    "{kind}: {:?} vs {:?}",
+                    la.sharpness,
+                    lb.sharpness
+                );
+            }
+        }
+        for (wa, wb) in a.mixture.weights.iter().zip(&b.mixture.weights) {
+            assert!((wa - wb).abs() < 1e-8, "{kind}");
+        }
+    }
+}
