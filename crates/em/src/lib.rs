@@ -29,6 +29,7 @@ use sfr_core::Samples;
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::Mixture;
 
+mod batch;
 mod em;
 pub mod estimators;
 pub mod rng;
@@ -45,6 +46,17 @@ pub enum Components {
         /// The largest count considered.
         max: usize,
     },
+}
+
+/// The E-step implementation (docs/EM.md, "Batched E-step").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EStep {
+    /// Blocks of 8 samples × all components in structure-of-arrays, vectorized `exp`/`ln`, AVX-512 or AVX2 + FMA
+    /// chosen at runtime (portable code otherwise). The default.
+    #[default]
+    Batched,
+    /// One sample at a time with `f64::exp`: the reference implementation, kept for comparisons.
+    Scalar,
 }
 
 /// MAP priors. Both are conjugate: the weights get a symmetric Dirichlet prior, each lobe's sharpness a prior
@@ -222,7 +234,7 @@ fn check_options(kind: LobeKind, o: &EmOptions) -> Result<(), EmError> {
     Ok(())
 }
 
-fn prepare(samples: &Samples) -> Result<(Data, f64), EmError> {
+fn prepare(samples: &Samples, estep: EStep) -> Result<(Data, f64), EmError> {
     let c = samples.channels();
     let (mut dirs, mut a) = (Vec::new(), Vec::new());
     for (index, ((d, v), &w)) in samples
@@ -257,7 +269,7 @@ fn prepare(samples: &Samples) -> Result<(Data, f64), EmError> {
     let n_eff = s1 * s1 / s2;
     let k = n_eff / s1;
     a.iter_mut().for_each(|v| *v = *v / big * k);
-    Ok((Data { dirs, a, n_eff }, total))
+    Ok((Data::new(dirs, a, n_eff, estep), total))
 }
 
 /// Fits a mixture of `kind` lobes to the samples by weighted EM (see the crate docs and docs/EM.md).
@@ -270,8 +282,19 @@ pub fn fit_mixture(
     kind: LobeKind,
     options: &EmOptions,
 ) -> Result<EmResult, EmError> {
+    fit_mixture_with(samples, kind, options, EStep::Batched)
+}
+
+/// [`fit_mixture`] with a chosen E-step implementation (for benchmarks and comparisons; [`fit_mixture`] uses
+/// [`EStep::Batched`]).
+pub fn fit_mixture_with(
+    samples: &Samples,
+    kind: LobeKind,
+    options: &EmOptions,
+    estep: EStep,
+) -> Result<EmResult, EmError> {
     check_options(kind, options)?;
-    let (data, scale) = prepare(samples)?;
+    let (data, scale) = prepare(samples, estep)?;
     let mut events = Vec::new();
     let n = data.dirs.len();
     let run = match options.components {
@@ -314,6 +337,57 @@ pub fn fit_mixture(
         history: run.history,
         events,
     })
+}
+
+/// Timing support for `benches/em_iteration.rs` (not part of the stable API).
+#[doc(hidden)]
+pub mod bench_support {
+    use super::*;
+
+    /// Prepares the samples and initializes `k` components as [`fit_mixture`] does (untimed), then runs EM for at
+    /// most `options.max_iterations` M-steps (components fixed at `k`, no splitting) and returns the wall time of
+    /// that run alone, its CPU time (all threads of the process; NaN where `/proc` is missing) and the M-steps it
+    /// ran.
+    pub fn time_em_run(
+        samples: &Samples,
+        kind: LobeKind,
+        k: usize,
+        options: &EmOptions,
+        estep: EStep,
+    ) -> Result<(f64, f64, usize), EmError> {
+        check_options(kind, options)?;
+        let (data, _) = prepare(samples, estep)?;
+        let model = em::initialize(&data, kind, k, options);
+        let mut events = Vec::new();
+        let c0 = cpu_seconds();
+        let t = std::time::Instant::now();
+        let run = em::run(&data, model, options, &mut events);
+        let dt = t.elapsed().as_secs_f64();
+        let dc = cpu_seconds() - c0;
+        std::hint::black_box(&run.model);
+        Ok((dt, dc, run.iterations))
+    }
+
+    /// CPU time of this process in seconds (all threads, from `/proc/self/task/*/schedstat`, ns resolution), or
+    /// NaN where that is not available. Unlike wall time it does not count the time other processes ran on our
+    /// cores (it does count our threads' spinning).
+    pub fn cpu_seconds() -> f64 {
+        let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+            return f64::NAN;
+        };
+        let mut ns = 0u64;
+        for t in dir.flatten() {
+            let Ok(s) = std::fs::read_to_string(t.path().join("schedstat")) else {
+                return f64::NAN;
+            };
+            ns += s
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(0);
+        }
+        ns as f64 * 1e-9
+    }
 }
 
 /// Split-based model selection: start at one component; repeatedly try to split the components in decreasing
