@@ -27,9 +27,10 @@ pub struct SurveyOptions {
     pub timing_budget: Option<Duration>,
     /// The contact sheet shows each representation at the size closest to this many floats (default 16).
     pub sheet_floats: usize,
-    /// Iteration cap of every EM fit (default 100; a fit that reaches it is reported as not converged).
+    /// Iteration cap of every EM fit (default 500, as `sfr-em`; a fit that reaches it is reported as not
+    /// converged).
     pub em_iterations: usize,
-    /// EM fits at most this many samples (default 8192): every k-th sample, its weight times k (a coarser
+    /// EM fits at most this many samples (default 65536): every k-th sample, its weight times k (a coarser
     /// quadrature of the same integral); errors are still measured at every sample.
     pub em_max_samples: usize,
 }
@@ -42,8 +43,8 @@ impl Default for SurveyOptions {
             seed: 0,
             timing_budget: None,
             sheet_floats: 16,
-            em_iterations: 100,
-            em_max_samples: 8192,
+            em_iterations: 500,
+            em_max_samples: 65536,
         }
     }
 }
