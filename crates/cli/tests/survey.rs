@@ -347,8 +347,13 @@ fn bad_input_is_a_one_line_error() {
     let o = out.to_str().unwrap();
     let m = tmp("bad-model.json");
     let model = m.to_str().unwrap();
+    let junk = tmp("junk.exr");
+    std::fs::write(&junk, b"not an OpenEXR file").unwrap();
+    let j = junk.to_str().unwrap();
     for args in [
         vec!["survey", "--input", "/nonexistent/map.exr", "--out", o],
+        vec!["survey", "--input", j, "--out", o],
+        vec!["fit", "--input", j, "--max-rmse", "0.1", "--out", model],
         vec![
             "survey",
             "--input",
