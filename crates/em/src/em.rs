@@ -872,6 +872,102 @@ pub(crate) fn split(model: &Model, i: usize, mom: &Moments) -> Model {
     out
 }
 
+/// Responsibility overlaps of every pair of components, from responsibilities `resp` (n·k, row-major):
+/// `O_ij = Σ a h_i h_j / sqrt(Σ a h_i² · Σ a h_j²)` (a cosine similarity of the responsibility vectors in the
+/// `a`-weighted inner product: 1 when the two components claim the samples in the same proportions, 0 when they
+/// share none; 0 when either is empty). Returned as `(overlap, i, j)` with `i < j`, sorted by decreasing
+/// overlap, ties by `(i, j)`. Block sums are added in block order: independent of the thread count.
+pub(crate) fn overlaps(data: &Data, resp: &[f64], k: usize) -> Vec<(f64, usize, usize)> {
+    let n = data.dirs.len();
+    let parts: Vec<Vec<f64>> = (0..n.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let mut g = vec![0.0; k * k];
+            for s in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                let h = &resp[s * k..(s + 1) * k];
+                let a = data.a[s];
+                for i in 0..k {
+                    let ah = a * h[i];
+                    if ah > 0.0 {
+                        for j in i..k {
+                            g[i * k + j] += ah * h[j];
+                        }
+                    }
+                }
+            }
+            g
+        })
+        .collect();
+    let mut g = vec![0.0; k * k];
+    for p in &parts {
+        for (t, v) in g.iter_mut().zip(p) {
+            *t += v;
+        }
+    }
+    let mut out = Vec::with_capacity(k * (k.saturating_sub(1)) / 2);
+    for i in 0..k {
+        for j in i + 1..k {
+            let den = (g[i * k + i] * g[j * k + j]).sqrt();
+            let o = if den > 0.0 && den.is_finite() {
+                (g[i * k + j] / den).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            out.push((o, i, j));
+        }
+    }
+    out.sort_by(|x, y| y.0.total_cmp(&x.0).then((x.1, x.2).cmp(&(y.1, y.2))));
+    out
+}
+
+/// Components `i < j` merged into one at index `i` (`j` removed), initialized by one M-step from the current
+/// responsibilities with `h_i + h_j` for the merged component: its weight, mean direction, scatter and sharpness
+/// statistics are the pair's pooled sufficient statistics, passed through the same estimators as every M-step
+/// (moment matching; for vMF `κ = A₃⁻¹(‖m_i + m_j‖/(N_i + N_j))`). Its starting frame (the fallback for a zero
+/// mean and the reference tangent) is that of the heavier of the two. The other components get the ordinary
+/// M-step from the same responsibilities.
+pub(crate) fn merge(
+    data: &Data,
+    model: &Model,
+    i: usize,
+    j: usize,
+    mom: &Moments,
+    resp: &[f64],
+    opts: &EmOptions,
+) -> Model {
+    debug_assert!(i < j && j < model.len());
+    let k = model.len();
+    let mut out = model.clone();
+    if model.weights[j] > model.weights[i] {
+        out.lobes[i] = model.lobes[j];
+    }
+    out.weights[i] += out.weights[j];
+    out.weights.remove(j);
+    out.lobes.remove(j);
+    // old component of each new one (the merged one also takes j)
+    let old: Vec<usize> = (0..k).filter(|&c| c != j).collect();
+    let mut m = Moments::new(k - 1);
+    for (c, &o) in old.iter().enumerate() {
+        m.n[c] = mom.n[o];
+        m.m1[c] = mom.m1[o];
+        m.m2[c] = mom.m2[o];
+    }
+    m.n[i] += mom.n[j];
+    for q in 0..3 {
+        m.m1[i][q] += mom.m1[j][q];
+    }
+    for q in 0..6 {
+        m.m2[i][q] += mom.m2[j][q];
+    }
+    m.ll = mom.ll;
+    let h = |s: usize, c: usize| {
+        let r = &resp[s * k..(s + 1) * k];
+        if c == i { r[i] + r[j] } else { r[old[c]] }
+    };
+    m_step(data, &mut out, &m, &h, opts);
+    out
+}
+
 /// Merges components with the same lobe (axes within ~4.5e-8 rad, sharpness within 1e-9 relative).
 pub(crate) fn merge_duplicates(model: &mut Model, events: &mut Vec<String>) {
     let mut i = 0;

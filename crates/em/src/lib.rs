@@ -319,10 +319,77 @@ pub fn fit_mixture_with(
         }
         Components::Auto { max } => auto(&data, kind, max.min(n), options, &mut events),
     };
+    Ok(finish(&data, kind, scale, run, events))
+}
+
+/// Refines a given mixture: EM from `start` (its kind, weights and lobes; the weights are renormalized), then
+/// the BIC-gated merge phase of [`Components::Auto`] (docs/EM.md, "Component count"): the pair of components
+/// whose responsibilities overlap most is merged and kept if the converged BIC is lower, until no merge lowers
+/// it. No splits; `options.components` is ignored. Use it to prune an over-complete mixture (e.g. one fitted
+/// with too many [`Components::Fixed`] components, or a hand-made start).
+///
+/// Errors: those of [`fit_mixture`], and [`EmError::InvalidOptions`] for a start without components, with
+/// weights and lobes of different lengths, weights negative, non-finite or summing to 0, lobes of another kind
+/// or with sharpness outside the kind's range.
+pub fn refine_mixture(
+    samples: &Samples,
+    start: &Mixture,
+    options: &EmOptions,
+) -> Result<EmResult, EmError> {
+    let kind = start.kind;
+    check_options(kind, options)?;
+    let bad = |m: &str| Err(EmError::InvalidOptions(format!("start mixture: {m}")));
+    if start.lobes.is_empty() {
+        return bad("no components");
+    }
+    if start.weights.len() != start.lobes.len() {
+        return bad("weights and lobes differ in length");
+    }
+    let total: f64 = start.weights.iter().sum();
+    if start.weights.iter().any(|w| !(*w >= 0.0 && w.is_finite()))
+        || !(total > 0.0 && total.is_finite())
+    {
+        return bad("weights must be finite, >= 0 and not all 0");
+    }
+    let (lo, hi) = kind.sharpness_range();
+    if start
+        .lobes
+        .iter()
+        .any(|l| l.kind != kind || !l.sharpness.iter().all(|s| (lo..=hi).contains(s)))
+    {
+        return bad("every lobe must be of the mixture's kind with sharpness in the kind's range");
+    }
+    let (data, scale) = prepare(samples, EStep::Batched)?;
+    let mut events = Vec::new();
+    let model = em::Model {
+        kind,
+        weights: start.weights.iter().map(|w| w / total).collect(),
+        lobes: start.lobes.clone(),
+    };
+    let mut best = em::run(&data, model, options, &mut events);
+    let mut best_bic = em::bic(best.ll, kind, best.model.len(), data.n_eff);
+    events.push(format!(
+        "start: {} components from the given mixture, log-likelihood {:.6e}, BIC {:.6e}",
+        best.model.len(),
+        best.ll,
+        best_bic
+    ));
+    merge_phase(&data, kind, options, &mut best, &mut best_bic, &mut events);
+    Ok(finish(&data, kind, scale, best, events))
+}
+
+/// The result of the final run, exact duplicates merged.
+fn finish(
+    data: &Data,
+    kind: LobeKind,
+    scale: f64,
+    run: em::Run,
+    mut events: Vec<String>,
+) -> EmResult {
     let mut model = run.model;
     em::merge_duplicates(&mut model, &mut events);
     let bic = em::bic(run.ll, kind, model.len(), data.n_eff);
-    Ok(EmResult {
+    EmResult {
         mixture: Mixture {
             kind,
             weights: model.weights,
@@ -336,7 +403,7 @@ pub fn fit_mixture_with(
         converged: run.converged,
         history: run.history,
         events,
-    })
+    }
 }
 
 /// Timing support for `benches/em_iteration.rs` (not part of the stable API).
@@ -390,9 +457,21 @@ pub mod bench_support {
     }
 }
 
-/// Split-based model selection: start at one component; repeatedly try to split the components in decreasing
-/// order of their contribution to the negative log-likelihood (at most three candidates per step), keep the first
-/// split whose converged BIC is lower, stop when none is or at `max`.
+/// Split candidates tried per step (components in decreasing order of their contribution to `-L`).
+const SPLIT_CANDIDATES: usize = 3;
+
+/// Merge candidates tried per step (pairs in decreasing order of responsibility overlap).
+const MERGE_CANDIDATES: usize = 3;
+
+/// Split phase + merge phase rounds at most (each accepted move lowers the BIC strictly, so this only bounds the
+/// work).
+const ROUNDS: usize = 4;
+
+/// Split-and-merge model selection: start at one component; split phase (repeatedly split the components in
+/// decreasing order of their contribution to the negative log-likelihood, at most [`SPLIT_CANDIDATES`] per step,
+/// keep the first split whose converged BIC is lower, stop when none is or at `max`); then the merge phase
+/// ([`merge_phase`]). If a merge was accepted, the split phase runs again from the smaller mixture, and so on,
+/// until a split phase accepts nothing or a merge phase accepts nothing (at most [`ROUNDS`] rounds).
 fn auto(
     data: &Data,
     kind: LobeKind,
@@ -407,13 +486,37 @@ fn auto(
         "start: 1 component, log-likelihood {:.6e}, BIC {:.6e}",
         best.ll, best_bic
     ));
+    for round in 0..ROUNDS {
+        let split = split_phase(data, kind, max, options, &mut best, &mut best_bic, events);
+        if round > 0 && !split {
+            // the mixture is the one the last merge phase could not improve
+            break;
+        }
+        if !merge_phase(data, kind, options, &mut best, &mut best_bic, events) {
+            break;
+        }
+    }
+    best
+}
+
+/// Splits while a split lowers the BIC (and the count is below `max`). Returns whether any split was accepted.
+fn split_phase(
+    data: &Data,
+    kind: LobeKind,
+    max: usize,
+    options: &EmOptions,
+    best: &mut em::Run,
+    best_bic: &mut f64,
+    events: &mut Vec<String>,
+) -> bool {
+    let mut any = false;
     while best.model.len() < max {
         let mom = em::e_step(data, &best.model, None, true);
         let k = best.model.len();
         let mut order: Vec<usize> = (0..k).collect();
         order.sort_by(|&i, &j| mom.own_ll[i].total_cmp(&mom.own_ll[j]).then(i.cmp(&j)));
         let mut accepted = None;
-        for &i in order.iter().take(3) {
+        for &i in order.iter().take(SPLIT_CANDIDATES) {
             if !(mom.n[i] > 0.0) {
                 continue;
             }
@@ -421,7 +524,7 @@ fn auto(
             let mut ev = Vec::new();
             let r = em::run(data, cand, options, &mut ev);
             let b = em::bic(r.ll, kind, r.model.len(), data.n_eff);
-            if b < best_bic {
+            if b < *best_bic {
                 events.extend(ev);
                 events.push(format!(
                     "split component {i} (contribution {:.4e} to -log-likelihood): {} components, \
@@ -430,19 +533,21 @@ fn auto(
                     r.model.len(),
                     r.ll,
                     b,
-                    best_bic
+                    *best_bic
                 ));
                 accepted = Some((r, b));
                 break;
             }
             events.push(format!(
-                "split of component {i} rejected: BIC {b:.6e} >= {best_bic:.6e}"
+                "split of component {i} rejected: BIC {b:.6e} >= {:.6e}",
+                *best_bic
             ));
         }
         match accepted {
             Some((r, b)) => {
-                best = r;
-                best_bic = b;
+                *best = r;
+                *best_bic = b;
+                any = true;
             }
             None => {
                 events.push(format!("stop at {k} components: no split lowers the BIC"));
@@ -453,5 +558,61 @@ fn auto(
     if best.model.len() >= max {
         events.push(format!("stop at the cap of {max} components"));
     }
-    best
+    any
+}
+
+/// Merges while a merge lowers the BIC: ranks the pairs of components by the overlap of their responsibilities
+/// (`em::overlaps`), tries at most [`MERGE_CANDIDATES`] pairs in decreasing overlap, each initialized from the
+/// pair's pooled statistics (`em::merge`) and run to convergence, and keeps the first whose BIC is lower. Returns
+/// whether any merge was accepted.
+fn merge_phase(
+    data: &Data,
+    kind: LobeKind,
+    options: &EmOptions,
+    best: &mut em::Run,
+    best_bic: &mut f64,
+    events: &mut Vec<String>,
+) -> bool {
+    let mut any = false;
+    while best.model.len() > 1 {
+        let k = best.model.len();
+        let mut resp = vec![0.0; data.dirs.len() * k];
+        let mom = em::e_step(data, &best.model, Some(&mut resp), kind.is_anisotropic());
+        let pairs = em::overlaps(data, &resp, k);
+        let mut accepted = None;
+        for &(o, i, j) in pairs.iter().take(MERGE_CANDIDATES) {
+            let cand = em::merge(data, &best.model, i, j, &mom, &resp, options);
+            let mut ev = Vec::new();
+            let r = em::run(data, cand, options, &mut ev);
+            let b = em::bic(r.ll, kind, r.model.len(), data.n_eff);
+            if b < *best_bic {
+                events.extend(ev);
+                events.push(format!(
+                    "merged components {i} and {j} (overlap {o:.3}): {} components, log-likelihood {:.6e}, \
+                     BIC {:.6e} -> {b:.6e}",
+                    r.model.len(),
+                    r.ll,
+                    *best_bic
+                ));
+                accepted = Some((r, b));
+                break;
+            }
+            events.push(format!(
+                "merge of components {i} and {j} (overlap {o:.3}) rejected: BIC {b:.6e} >= {:.6e}",
+                *best_bic
+            ));
+        }
+        match accepted {
+            Some((r, b)) => {
+                *best = r;
+                *best_bic = b;
+                any = true;
+            }
+            None => {
+                events.push(format!("keep {k} components: no merge lowers the BIC"));
+                break;
+            }
+        }
+    }
+    any
 }

@@ -2,8 +2,10 @@
 
 use sfr_core::Samples;
 use sfr_core::lobes::LobeKind;
+use sfr_core::lobes::{Frame, Lobe};
+use sfr_core::mixture::Mixture;
 use sfr_em::rng::SplitMix64;
-use sfr_em::{Components, EmError, EmOptions, EmResult, Prior, fit_mixture};
+use sfr_em::{Components, EmError, EmOptions, EmResult, Prior, fit_mixture, refine_mixture};
 
 fn opts(k: usize) -> EmOptions {
     EmOptions {
@@ -205,5 +207,103 @@ fn extreme_weights_and_grazing_directions() {
             let r = fit_mixture(&samples, kind, &opts(k)).unwrap();
             finite(&r);
         }
+    }
+}
+
+/// A start of `k` lobes of `kind` on the given axes (cycled), equal weights, a mid-range sharpness.
+fn start(kind: LobeKind, axes: &[[f64; 3]], k: usize) -> Mixture {
+    let s = if kind == LobeKind::Beckmann {
+        0.3
+    } else {
+        20.0
+    };
+    let lobes = (0..k)
+        .map(|i| Lobe::new(kind, Frame::from_axis(axes[i % axes.len()]), [s, 2.0 * s]).unwrap())
+        .collect();
+    Mixture::new(kind, vec![1.0 / k as f64; k], lobes, 1.0).unwrap()
+}
+
+/// The merge phase on the degenerate inputs above, for every kind: all samples in one direction (coinciding and
+/// distinct starting lobes), one sample, zero weights (dropped samples, a zero-weight start component, all
+/// weights zero), through `refine_mixture` and `Auto`: finite results, no panic, typed errors.
+#[test]
+fn merge_phase_on_degenerate_input() {
+    let d = [0.0, 0.6, 0.8];
+    let one_dir = Samples::new(vec![d; 100], vec![2.0; 100], 1, None).unwrap();
+    let one = Samples::new(vec![[0.0, 1.0, 0.0]], vec![1.0], 1, None).unwrap();
+    let some_zero = Samples::new(
+        vec![
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.6, 0.0, 0.8],
+        ],
+        vec![1.0, 0.0, 3.0, 0.0],
+        1,
+        Some(vec![1.0, 1.0, 0.0, 2.0]),
+    )
+    .unwrap();
+    let all_zero = Samples::new(vec![[0.0, 0.0, 1.0]; 3], vec![0.0; 3], 1, None).unwrap();
+    let axes = [d, [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]];
+    let o = EmOptions::default();
+    for kind in LobeKind::ALL {
+        for samples in [&one_dir, &one, &some_zero] {
+            for k in [1, 2, 4] {
+                // every lobe on the first sample's direction (identical components), and spread out
+                for m in [start(kind, &axes[..1], k), start(kind, &axes, k)] {
+                    let r = refine_mixture(samples, &m, &o).unwrap();
+                    finite(&r);
+                    assert!(r.mixture.lobes.len() <= k);
+                }
+            }
+            let mut m = start(kind, &axes, 3);
+            m.weights = vec![0.5, 0.0, 0.5];
+            finite(&refine_mixture(samples, &m, &o).unwrap());
+            let r = fit_mixture(
+                samples,
+                kind,
+                &EmOptions {
+                    components: Components::Auto { max: 5 },
+                    ..o
+                },
+            )
+            .unwrap();
+            finite(&r);
+        }
+        // one direction: the coinciding lobes end as one
+        let r = refine_mixture(&one_dir, &start(kind, &axes[..1], 4), &o).unwrap();
+        assert_eq!(r.mixture.lobes.len(), 1, "{kind}: {:#?}", r.events);
+        assert_eq!(
+            refine_mixture(&all_zero, &start(kind, &axes, 2), &o).unwrap_err(),
+            EmError::ZeroTotalWeight
+        );
+    }
+    // invalid starts
+    let good = start(LobeKind::Vmf, &axes, 2);
+    let mut bad = Vec::new();
+    let mut m = good.clone();
+    m.weights = vec![0.0, 0.0];
+    bad.push(m);
+    let mut m = good.clone();
+    m.weights = vec![f64::NAN, 1.0];
+    bad.push(m);
+    let mut m = good.clone();
+    m.weights = vec![1.0];
+    bad.push(m);
+    let mut m = good.clone();
+    m.weights.clear();
+    m.lobes.clear();
+    bad.push(m);
+    let mut m = good.clone();
+    m.kind = LobeKind::Cosine;
+    bad.push(m);
+    for m in bad {
+        assert!(
+            matches!(
+                refine_mixture(&one, &m, &o),
+                Err(EmError::InvalidOptions(_))
+            ),
+            "{m:?}"
+        );
     }
 }
