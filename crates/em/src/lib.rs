@@ -41,7 +41,8 @@ use em::Data;
 pub enum Components {
     /// Exactly `k` (fewer when the samples have fewer than `k` distinct directions; reported in the events).
     Fixed(usize),
-    /// Chosen by BIC on the effective sample size, from 1 up to `max`, by splitting (docs/EM.md).
+    /// Chosen by BIC on the effective sample size, from 1 up to `max`, by splitting and merging components
+    /// (docs/EM.md, "Component count").
     Auto {
         /// The largest count considered.
         max: usize,
