@@ -1035,6 +1035,68 @@ mod tests {
         assert!(r.model.weights.iter().all(|w| w.is_finite()));
     }
 
+    /// Merging the two components of a 2-component mixture pools responsibilities that sum to 1: the merged lobe
+    /// is the M-step of one component owning every sample (the pooled sufficient statistics through the same
+    /// estimators), for every kind; the overlap ranking is symmetric and in [0, 1].
+    #[test]
+    fn merge_of_two_is_the_pooled_m_step() {
+        let mut rng = SplitMix64::new(4);
+        for kind in LobeKind::ALL {
+            let s = if kind == LobeKind::Beckmann {
+                0.2
+            } else {
+                30.0
+            };
+            let mk = |a: [f64; 3]| Lobe::new(kind, Frame::from_axis(a), [s, 2.0 * s]).unwrap();
+            let (l0, l1) = (
+                mk(normalize([0.1, 0.0, 1.0]).unwrap()),
+                mk(normalize([0.0, 0.2, 1.0]).unwrap()),
+            );
+            let dirs: Vec<[f64; 3]> = (0..5000)
+                .map(|q| {
+                    let l = if q % 3 == 0 { l1 } else { l0 };
+                    l.sample([rng.uniform(), rng.uniform()])
+                })
+                .collect();
+            let n = dirs.len();
+            let data = Data::new(dirs, vec![1.0; n], n as f64, EStep::Batched);
+            let two = Model {
+                kind,
+                weights: vec![0.6, 0.4],
+                lobes: vec![l0, l1],
+            };
+            let mut resp = vec![0.0; n * 2];
+            let mom = e_step(&data, &two, Some(&mut resp), true);
+            let o = overlaps(&data, &resp, 2);
+            assert_eq!(o.len(), 1);
+            assert!(
+                o[0].0 > 0.0 && o[0].0 <= 1.0 && (o[0].1, o[0].2) == (0, 1),
+                "{o:?}"
+            );
+            let opts = EmOptions::default();
+            let merged = merge(&data, &two, 0, 1, &mom, &resp, &opts);
+            let mut one = Model {
+                kind,
+                weights: vec![1.0],
+                lobes: vec![l0],
+            };
+            let all = hard_moments(&data, &vec![0; n], 1, true);
+            m_step(&data, &mut one, &all, &|_, _| 1.0, &opts);
+            assert_eq!(merged.len(), 1);
+            assert!((merged.weights[0] - 1.0).abs() < 1e-15);
+            let (a, b) = (merged.lobes[0], one.lobes[0]);
+            assert!(dot(a.frame.axis, b.frame.axis) > 1.0 - 1e-14, "{kind}");
+            for q in 0..2 {
+                assert!(
+                    (a.sharpness[q] / b.sharpness[q] - 1.0).abs() < 1e-9,
+                    "{kind}: {:?} vs {:?}",
+                    a.sharpness,
+                    b.sharpness
+                );
+            }
+        }
+    }
+
     #[test]
     fn bic_parameter_counts() {
         assert_eq!(parameter_count(LobeKind::Vmf, 1), 3);
