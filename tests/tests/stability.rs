@@ -169,3 +169,66 @@ fn sh_degree_1000_is_finite_and_satisfies_the_addition_theorem() {
         }
     }
 }
+
+/// Whether the upper halves of the AVX registers are in use on this thread (`XINUSE` bit 2, read by `xgetbv`
+/// with `ecx = 1`); `None` where the CPU cannot tell.
+#[cfg(target_arch = "x86_64")]
+#[allow(
+    unsafe_code,
+    unused_unsafe,
+    reason = "reading a processor register after feature detection"
+)]
+fn avx_upper_state_in_use() -> Option<bool> {
+    use std::arch::x86_64::{__cpuid_count, _xgetbv};
+    if !(std::arch::is_x86_feature_detected!("xsave") && std::arch::is_x86_feature_detected!("avx"))
+    {
+        return None;
+    }
+    // SAFETY: cpuid leaf 0xD exists on every CPU with XSAVE (checked above).
+    let leaf = unsafe { __cpuid_count(0xD, 1) };
+    if leaf.eax & (1 << 2) == 0 {
+        return None; // no XGETBV with ecx = 1
+    }
+    #[target_feature(enable = "xsave")]
+    fn xinuse() -> u64 {
+        // SAFETY: XCR 1 (XINUSE) is readable: cpuid reported XGETBV1 support above.
+        unsafe { _xgetbv(1) }
+    }
+    // SAFETY: XSAVE was detected above.
+    Some(unsafe { xinuse() } & 0b100 != 0)
+}
+
+/// faer's kernels return with a dirty AVX upper state, which made later SSE code (glibc's `exp`, so lobe
+/// evaluation) 15x slower on that thread and on threads created after it. The fit must leave every thread it
+/// used clean (see `crates/core/src/cpu.rs`).
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn least_squares_leaves_a_clean_vector_state() {
+    use sfr_core::Samples;
+    use sfr_core::fit::{FitMethod, FitOptions, fit};
+    if avx_upper_state_in_use().is_none() {
+        eprintln!("skipped: this CPU cannot report its AVX state");
+        return;
+    }
+    let q = sfr_core::quadrature::SphereQuadrature::sphere(24, 48);
+    let values: Vec<f64> = q.dirs.iter().map(|d| (3.0 * d[0] + d[2]).exp()).collect();
+    let samples = Samples::new(q.dirs.clone(), values, 1, Some(q.weights.clone())).unwrap();
+    for degree in [2, 6, 10] {
+        let basis = Basis::new(Family::Sh, degree).unwrap();
+        let options = FitOptions {
+            method: FitMethod::LeastSquares,
+            ..FitOptions::default()
+        };
+        fit(&samples, &basis, &options).unwrap();
+        assert_eq!(
+            avx_upper_state_in_use(),
+            Some(false),
+            "calling thread, degree {degree}"
+        );
+        let workers = rayon::broadcast(|_| avx_upper_state_in_use());
+        assert!(
+            workers.iter().all(|w| *w == Some(false)),
+            "rayon workers, degree {degree}: {workers:?}"
+        );
+    }
+}

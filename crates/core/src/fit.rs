@@ -283,7 +283,10 @@ pub fn fit(
             (project(samples, basis, &used), None)
         }
         FitMethod::LeastSquares => {
-            let (c, cond) = least_squares(samples, basis, &used, options.regularization)?;
+            let solved = least_squares(samples, basis, &used, options.regularization);
+            // faer's kernels leave a dirty AVX state behind, which slows later SSE code 15x (crate::cpu)
+            crate::cpu::clean_vector_state_everywhere();
+            let (c, cond) = solved?;
             (c, Some(cond))
         }
     };

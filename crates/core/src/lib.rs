@@ -16,6 +16,7 @@
 //! ```
 
 mod basis;
+mod cpu;
 mod family;
 #[rustfmt::skip]
 mod generated;

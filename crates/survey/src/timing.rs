@@ -21,7 +21,8 @@ pub fn timing_directions(scene: &Scene) -> Vec<[f64; 3]> {
     dirs.iter().step_by(stride).copied().collect()
 }
 
-/// Nanoseconds per direction to evaluate `model` at `dirs` (best of 5 rounds of `budget / 5` each).
+/// Nanoseconds per direction to evaluate `model` at `dirs` (best of 5 rounds of `budget / 5` each), on the
+/// calling thread.
 pub fn eval_ns(model: &Model, dirs: &[[f64; 3]], budget: Duration) -> f64 {
     if dirs.is_empty() {
         return f64::NAN;

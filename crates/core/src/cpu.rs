@@ -1,0 +1,37 @@
+//! CPU state hygiene around third-party SIMD code.
+//!
+//! faer's AVX-512 kernels (used by the least-squares fit) return with the upper halves of the vector registers
+//! still in use. Until something clears them, every legacy-SSE instruction on that thread pays a transition
+//! penalty: glibc's `exp` measured 5 ns before a degree-5 least-squares fit and 150 ns after it on the
+//! development machine (an Intel Xeon with AVX-512), so evaluating a lobe mixture became 15 times slower — also
+//! on threads created afterwards, which inherit the register state. [`clean_vector_state`] executes `vzeroupper`;
+//! the fit calls it on every thread that ran faer code. A test (`tests/tests/stability.rs`,
+//! `least_squares_leaves_a_clean_vector_state`) reads the processor's in-use state (`xgetbv` with `ecx = 1`).
+
+/// Clears the upper halves of the AVX registers (`vzeroupper`) on the calling thread, when the CPU has AVX.
+pub(crate) fn clean_vector_state() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: `zero_upper` needs AVX, detected just above; `vzeroupper` only zeroes bits 128 and up of the
+        // vector registers, which hold no live value across a function call in the Rust ABI.
+        #[allow(
+            unsafe_code,
+            reason = "calling a target_feature function after feature detection"
+        )]
+        unsafe {
+            zero_upper();
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn zero_upper() {
+    std::arch::x86_64::_mm256_zeroupper();
+}
+
+/// [`clean_vector_state`] on the calling thread and on every thread of the current rayon pool.
+pub(crate) fn clean_vector_state_everywhere() {
+    clean_vector_state();
+    rayon::broadcast(|_| clean_vector_state());
+}
