@@ -6,13 +6,11 @@
 //! evaluation. The runners-up are the other representations' first sizes that met the target.
 
 use crate::SurveyError;
-use crate::representation::{Model, Representation, fit_representation};
+use crate::representation::Model;
 use crate::scene::Scene;
-use crate::sweep::{Row, Status, SurveyOptions, reconstruct, render, representations, scene_ssim};
-use crate::timing::{eval_ns, timing_directions};
-use serde_json::Value;
-use sfr_core::metrics::error_metrics;
-use std::time::{Duration, Instant};
+use crate::sweep::{Measured, Row, SurveyOptions, measure, representations};
+use crate::timing::timing_directions;
+use std::time::Duration;
 
 /// What the target bounds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,68 +78,6 @@ pub struct Selection {
     pub tried: Vec<Row>,
 }
 
-fn measure_row(
-    representation: Representation,
-    size: u32,
-    scene: &Scene,
-    options: &SurveyOptions,
-    budget: Duration,
-    timing_dirs: &[[f64; 3]],
-) -> (Row, Option<Model>) {
-    let start = Instant::now();
-    let fitted = fit_representation(representation, size, scene, options);
-    let fit_ms = start.elapsed().as_secs_f64() * 1e3;
-    let mut row = Row {
-        input: scene.name.clone(),
-        domain: scene.domain.name(),
-        representation: representation.name(),
-        kind: representation.kind(),
-        size_name: representation.size_name(),
-        size,
-        floats: representation.floats(size),
-        status: Status::Failed,
-        failure: None,
-        warnings: vec![],
-        rmse: None,
-        relative_rmse: None,
-        max_error: None,
-        ssim: None,
-        eval_ns: None,
-        fit_ms: Some(fit_ms),
-        pareto: false,
-        parameters: Value::Null,
-        details: Value::Null,
-    };
-    match fitted {
-        Err(reason) => {
-            row.failure = Some(reason);
-            (row, None)
-        }
-        Ok(fit) => {
-            let recon = reconstruct(&fit.model, scene);
-            if recon.iter().any(|v| !v.is_finite()) {
-                row.failure = Some("the reconstruction is not finite".into());
-                return (row, None);
-            }
-            let e = error_metrics(scene.samples.values(), &recon, 1, scene.samples.weights());
-            row.rmse = Some(e.rmse);
-            row.relative_rmse = Some(e.relative_rmse);
-            row.max_error = Some(e.max_error);
-            row.ssim = render(scene, &recon).and_then(|im| scene_ssim(scene, &im));
-            row.eval_ns = Some(eval_ns(&fit.model, timing_dirs, budget));
-            row.status = if fit.warnings.is_empty() {
-                Status::Ok
-            } else {
-                Status::Warning
-            };
-            row.warnings = fit.warnings;
-            row.parameters = fit.parameters;
-            row.details = fit.details;
-            (row, Some(fit.model))
-        }
-    }
-}
-
 /// Picks the smallest representation (fewest floats; ties: faster evaluation) among `options.representations`
 /// (empty: all that fit the scene's domain) whose `metric` error is at most `target`.
 pub fn select(
@@ -173,7 +109,8 @@ pub fn select(
             if best.is_some_and(|b| r.floats(size) > b) {
                 break;
             }
-            let (row, model) = measure_row(r, size, scene, options, budget, &timing_dirs);
+            let Measured { row, model, .. } =
+                measure(r, size, scene, options, budget, &timing_dirs);
             progress(&row);
             tried.push(row.clone());
             if let (Some(e), Some(model)) = (metric.error(&row), model)

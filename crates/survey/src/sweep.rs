@@ -249,6 +249,108 @@ pub fn mark_pareto(rows: &mut [Row]) {
     }
 }
 
+/// One representation at one size, fitted and measured.
+pub struct Measured {
+    /// The row (failed, with the reason, when there is no model).
+    pub row: Row,
+    /// The model, when the fit worked and its reconstruction is finite.
+    pub model: Option<Model>,
+    /// The reconstruction in the scene's image layout (image scenes with a model).
+    pub rendered: Option<EnvImage>,
+}
+
+/// Fits `representation` at `size` (a panic is caught and reported as the row's failure), reconstructs it at
+/// every sample, measures it, and times its evaluation at `timing_dirs` for `budget`.
+pub fn measure(
+    representation: Representation,
+    size: u32,
+    scene: &Scene,
+    options: &SurveyOptions,
+    budget: Duration,
+    timing_dirs: &[[f64; 3]],
+) -> Measured {
+    let start = Instant::now();
+    let fitted = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        fit_representation(representation, size, scene, options)
+    }))
+    .unwrap_or_else(|p| Err(format!("internal error (panic): {}", panic_message(&*p))));
+    let fit_ms = start.elapsed().as_secs_f64() * 1e3;
+    let mut row = Row {
+        input: scene.name.clone(),
+        domain: scene.domain.name(),
+        representation: representation.name(),
+        kind: representation.kind(),
+        size_name: representation.size_name(),
+        size,
+        floats: representation.floats(size),
+        status: Status::Failed,
+        failure: None,
+        warnings: vec![],
+        rmse: None,
+        relative_rmse: None,
+        max_error: None,
+        ssim: None,
+        eval_ns: None,
+        fit_ms: None,
+        pareto: false,
+        parameters: Value::Null,
+        details: Value::Null,
+    };
+    let fit = match fitted {
+        Err(reason) => {
+            row.failure = Some(reason);
+            return Measured {
+                row,
+                model: None,
+                rendered: None,
+            };
+        }
+        Ok(fit) => fit,
+    };
+    row.parameters = fit.parameters;
+    row.details = fit.details;
+    row.warnings = fit.warnings;
+    row.fit_ms = Some(fit_ms);
+    let recon = reconstruct(&fit.model, scene);
+    if let Some(i) = recon.iter().position(|v| !v.is_finite()) {
+        row.failure = Some(format!(
+            "the reconstruction is not finite at sample {i} ({})",
+            recon[i]
+        ));
+        return Measured {
+            row,
+            model: None,
+            rendered: None,
+        };
+    }
+    let e = error_metrics(scene.samples.values(), &recon, 1, scene.samples.weights());
+    row.rmse = Some(e.rmse);
+    row.relative_rmse = Some(e.relative_rmse);
+    row.max_error = Some(e.max_error);
+    let rendered = render(scene, &recon);
+    row.ssim = rendered.as_ref().and_then(|im| scene_ssim(scene, im));
+    row.eval_ns = Some(eval_ns(&fit.model, timing_dirs, budget));
+    row.status = if row.warnings.is_empty() {
+        Status::Ok
+    } else {
+        Status::Warning
+    };
+    Measured {
+        row,
+        model: Some(fit.model),
+        rendered,
+    }
+}
+
+/// The timing budget per row: `options.timing_budget`, else 20 ms (2 ms quick).
+pub fn timing_budget(options: &SurveyOptions) -> Duration {
+    options.timing_budget.unwrap_or(if options.quick {
+        Duration::from_millis(2)
+    } else {
+        Duration::from_millis(20)
+    })
+}
+
 /// Runs the survey. `progress` is called after each row.
 pub fn run(
     scene: &Scene,
@@ -256,84 +358,21 @@ pub fn run(
     progress: &(dyn Fn(&Row) + Sync),
 ) -> Result<Survey, SurveyError> {
     let jobs = jobs(scene, options)?;
-    let budget = options.timing_budget.unwrap_or(if options.quick {
-        Duration::from_millis(2)
-    } else {
-        Duration::from_millis(20)
-    });
+    let budget = timing_budget(options);
     let timing_dirs = timing_directions(scene);
-    let weights = scene.samples.weights();
     let mut rows = Vec::with_capacity(jobs.len());
     let mut sheet = Vec::new();
     for (representation, size) in jobs {
-        let start = Instant::now();
-        let fitted = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            fit_representation(representation, size, scene, options)
-        }))
-        .unwrap_or_else(|p| Err(format!("internal error (panic): {}", panic_message(&*p))));
-        let fit_ms = start.elapsed().as_secs_f64() * 1e3;
-        let mut row = Row {
-            input: scene.name.clone(),
-            domain: scene.domain.name(),
-            representation: representation.name(),
-            kind: representation.kind(),
-            size_name: representation.size_name(),
-            size,
-            floats: representation.floats(size),
-            status: Status::Failed,
-            failure: None,
-            warnings: vec![],
-            rmse: None,
-            relative_rmse: None,
-            max_error: None,
-            ssim: None,
-            eval_ns: None,
-            fit_ms: None,
-            pareto: false,
-            parameters: Value::Null,
-            details: Value::Null,
-        };
-        match fitted {
-            Err(reason) => row.failure = Some(reason),
-            Ok(fit) => {
-                row.parameters = fit.parameters;
-                row.details = fit.details;
-                row.warnings = fit.warnings;
-                row.fit_ms = Some(fit_ms);
-                let recon = reconstruct(&fit.model, scene);
-                if let Some(i) = recon.iter().position(|v| !v.is_finite()) {
-                    row.failure = Some(format!(
-                        "the reconstruction is not finite at sample {i} ({})",
-                        recon[i]
-                    ));
-                } else {
-                    let e = error_metrics(scene.samples.values(), &recon, 1, weights);
-                    row.rmse = Some(e.rmse);
-                    row.relative_rmse = Some(e.relative_rmse);
-                    row.max_error = Some(e.max_error);
-                    let rendered = render(scene, &recon);
-                    row.ssim = rendered.as_ref().and_then(|im| scene_ssim(scene, im));
-                    row.eval_ns = Some(eval_ns(&fit.model, &timing_dirs, budget));
-                    row.status = if row.warnings.is_empty() {
-                        Status::Ok
-                    } else {
-                        Status::Warning
-                    };
-                    if size == sheet_size(representation, options.quick, options.sheet_floats)
-                        && let Some(image) = rendered
-                    {
-                        sheet.push(SheetEntry {
-                            label: format!(
-                                "{} ({} floats)",
-                                representation.label(size),
-                                row.floats
-                            ),
-                            row: rows.len(),
-                            image,
-                        });
-                    }
-                }
-            }
+        let Measured { row, rendered, .. } =
+            measure(representation, size, scene, options, budget, &timing_dirs);
+        if size == sheet_size(representation, options.quick, options.sheet_floats)
+            && let Some(image) = rendered
+        {
+            sheet.push(SheetEntry {
+                label: format!("{} ({} floats)", representation.label(size), row.floats),
+                row: rows.len(),
+                image,
+            });
         }
         progress(&row);
         rows.push(row);
