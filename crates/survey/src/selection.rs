@@ -1,7 +1,7 @@
 //! Model selection: the smallest representation that meets an error target.
 //!
 //! Every candidate representation is fitted at its sizes in ascending order until one meets the target (the
-//! sweep of [`Representation::sizes`], full, not quick); sizes with more floats than the best choice found so
+//! sweep of [`Representation::sizes`](crate::representation::Representation::sizes), full, not quick); sizes with more floats than the best choice found so
 //! far are not tried, since they cannot win. The choice has the fewest stored floats; ties go to the faster
 //! evaluation. The runners-up are the other representations' first sizes that met the target.
 
