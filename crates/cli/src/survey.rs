@@ -65,7 +65,17 @@ fn scene_of(
     let scene = match &input.image {
         Some(image) => Scene::from_image(name, image, domain, input.record.clone()),
         None => Scene::from_samples(name, &input.samples, domain).map(|mut s| {
-            s.source = input.record.clone();
+            let outside = s.source["outside_domain"].as_u64().unwrap_or(0);
+            if outside > 0 {
+                eprintln!(
+                    "note: {}: {outside} samples lie outside the {} and are left out",
+                    path.display(),
+                    s.domain.name()
+                );
+            }
+            let mut source = input.record.clone();
+            source["outside_domain"] = outside.into();
+            s.source = source;
             s
         }),
     };

@@ -330,6 +330,31 @@ fn several_inputs_give_one_folder_each_and_a_summary() {
     ]));
     assert_eq!(report["inputs"].as_array().unwrap().len(), 2);
     assert_eq!(check_folder(&out.join("a"), false)["domain"], "sphere");
+    // a sphere of samples surveyed on the hemisphere: the lower half is left out, with a note
+    let out2 = tmp("survey-half");
+    let run = sfr(&[
+        "survey",
+        "--quick",
+        "--input",
+        a.to_str().unwrap(),
+        "--domain",
+        "hemisphere",
+        "--family",
+        "hsh",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("300 samples lie outside the hemisphere"),
+        "{stderr}"
+    );
+    let half = ok_json(&run);
+    assert_eq!(half["inputs"][0]["domain"], "hemisphere");
+    assert_eq!(
+        read_json(&out2.join("a/survey.json"))["source"]["outside_domain"],
+        300
+    );
     assert_eq!(check_folder(&out.join("b"), false)["domain"], "hemisphere");
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
     assert!(

@@ -100,7 +100,8 @@ impl Scene {
     }
 
     /// The luminance of a sample set on `domain` (default: the upper hemisphere when every sample has `z >= 0`,
-    /// else the sphere); samples outside the domain are dropped.
+    /// else the sphere); samples outside the domain are left out, and their number is recorded in
+    /// [`Scene::source`] as `outside_domain`.
     pub fn from_samples(
         name: &str,
         samples: &Samples,
@@ -132,15 +133,19 @@ impl Scene {
                 domain.name()
             )));
         }
-        let samples = Samples::new(dirs, values, 1, Some(weights))
+        let dirs_len = dirs.len();
+        let kept = Samples::new(dirs, values, 1, Some(weights))
             .map_err(|e| SurveyError::EmptyScene(format!("{name}: {e}")))?;
         Ok(Scene {
             name: name.to_string(),
             domain,
-            samples,
+            samples: kept,
             image: None,
             pixels: vec![],
-            source: json!({"name": name, "kind": "samples"}),
+            source: json!({
+                "name": name, "kind": "samples",
+                "outside_domain": samples.len() - dirs_len,
+            }),
         })
     }
 
