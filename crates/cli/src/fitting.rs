@@ -3,7 +3,7 @@
 use serde_json::{Value, json};
 use sfr_core::fit::{FitMethod, FitOptions, FittedBasis, Window, fit, sloan_strength_for_minimum};
 use sfr_core::image::{EnvImage, EquirectConvention, Projection, UpAxis};
-use sfr_core::metrics::{error_metrics, ssim};
+use sfr_core::metrics::{error_metrics, tone_mapped_ssim};
 use sfr_core::model::{BasisModel, MetricsRecord};
 use sfr_core::tonemap::ToneMap;
 use sfr_core::{Basis, Domain, Family, Samples};
@@ -174,20 +174,7 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
                     .is_some_and(|d| in_domain(&d))
             })
             .collect();
-        let tone = ToneMap::from_reference(&image.data, image.channels, &mask);
-        let lum = |img: &EnvImage| -> Vec<f64> {
-            img.data
-                .chunks_exact(img.channels)
-                .map(|p| tone.display(p))
-                .collect()
-        };
-        ssim(
-            &lum(image),
-            &lum(&rendered),
-            image.width,
-            image.height,
-            &mask,
-        )
+        tone_mapped_ssim(image, &rendered, &mask)
     });
     MetricsRecord {
         rmse: e.rmse,

@@ -21,22 +21,14 @@ pub struct EmArgs<'a> {
 }
 
 /// Images may hold negative pixels (DWAB ringing); EM needs f >= 0: clamp them and say so on stderr.
-fn clamp_negative(samples: Samples) -> Result<Samples, String> {
-    let negative = samples.values().iter().filter(|v| **v < 0.0).count();
-    if negative == 0 {
-        return Ok(samples);
+fn clamp_negative(samples: Samples) -> Samples {
+    let (clamped, negative) = samples.clamp_negative();
+    if negative > 0 {
+        eprintln!(
+            "note: clamped {negative} negative pixel values to 0 (EM fits non-negative functions)"
+        );
     }
-    eprintln!(
-        "note: clamped {negative} negative pixel values to 0 (EM fits non-negative functions)"
-    );
-    let values = samples.values().iter().map(|v| v.max(0.0)).collect();
-    Samples::new(
-        samples.dirs().to_vec(),
-        values,
-        samples.channels(),
-        Some(samples.weights().to_vec()),
-    )
-    .map_err(|e| e.to_string())
+    clamped
 }
 
 /// `sfr em`: fits a mixture and writes its model file; returns the JSON report.
@@ -66,7 +58,7 @@ pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
     }
     let input = read_input(args.input, &args.layout)?;
     let samples = if input.image.is_some() {
-        clamp_negative(input.samples)?
+        clamp_negative(input.samples)
     } else {
         input.samples
     };

@@ -173,14 +173,19 @@ pub fn survey_command(args: &SurveyArgs<'_>) -> Result<String, String> {
             scenes.push(scene_of(path, domain, &args.layout, &name)?);
         }
     }
-    for scene in &scenes {
-        jobs(scene, &options).map_err(|e| format!("{}: {e}", scene.name))?;
-    }
+    // the sweep of every scene is validated before the first fit; its length sizes the progress bar
+    let counts = scenes
+        .iter()
+        .map(|scene| {
+            jobs(scene, &options)
+                .map(|j| j.len())
+                .map_err(|e| format!("{}: {e}", scene.name))
+        })
+        .collect::<Result<Vec<usize>, String>>()?;
     let command = command_line();
     let mut surveys = vec![];
     let mut report_inputs = vec![];
-    for scene in &scenes {
-        let n = jobs(scene, &options).map_err(|e| e.to_string())?.len();
+    for (scene, n) in scenes.iter().zip(counts) {
         let progress = bar(n, &scene.name);
         let survey = run(scene, &options, &|row: &Row| {
             progress.set_message(format!(

@@ -16,6 +16,9 @@
 //! assert_eq!(ssim(&a[..100], &a[..100], 10, 10, &[true; 100]), None);
 //! ```
 
+use crate::image::EnvImage;
+use crate::tonemap::ToneMap;
+
 /// Errors of a reconstruction against the original, over the samples with positive weight.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ErrorMetrics {
@@ -130,6 +133,38 @@ fn gaussian_taps() -> [f64; SSIM_WINDOW] {
     }
     let sum: f64 = g.iter().sum();
     g.map(|v| v / sum)
+}
+
+/// [`ssim`] of two images of one layout as sfr compares them: both mapped to display luminance with the one
+/// tone mapping ([`ToneMap::from_reference`] of `reference` over `mask`, then [`ToneMap::display`]), averaged
+/// over the pixels of `mask`.
+///
+/// # Panics
+/// If the two images differ in size or `mask` does not have one entry per pixel.
+pub fn tone_mapped_ssim(
+    reference: &EnvImage,
+    reconstruction: &EnvImage,
+    mask: &[bool],
+) -> Option<f64> {
+    assert_eq!(
+        (reference.width, reference.height),
+        (reconstruction.width, reconstruction.height),
+        "tone_mapped_ssim: the images differ in size"
+    );
+    let tone = ToneMap::from_reference(&reference.data, reference.channels, mask);
+    let display = |img: &EnvImage| -> Vec<f64> {
+        img.data
+            .chunks_exact(img.channels)
+            .map(|p| tone.display(p))
+            .collect()
+    };
+    ssim(
+        &display(reference),
+        &display(reconstruction),
+        reference.width,
+        reference.height,
+        mask,
+    )
 }
 
 /// Mean SSIM (Wang, Bovik, Sheikh and Simoncelli 2004) of two single-channel images.

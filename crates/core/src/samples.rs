@@ -253,6 +253,27 @@ impl Samples {
     pub fn weights(&self) -> &[f64] {
         &self.weights
     }
+
+    /// The same samples with every negative value set to 0, and how many values were negative (EM fits
+    /// non-negative functions; images decoded from lossy EXR carry small negative ringing).
+    ///
+    /// ```
+    /// use sfr_core::Samples;
+    /// let s = Samples::new(vec![[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]], vec![-0.5, 2.0], 1, None).unwrap();
+    /// let (clamped, negative) = s.clamp_negative();
+    /// assert_eq!((clamped.values(), negative), (&[0.0, 2.0][..], 1));
+    /// ```
+    pub fn clamp_negative(&self) -> (Samples, usize) {
+        let mut out = self.clone();
+        let mut negative = 0;
+        for v in &mut out.values {
+            if *v < 0.0 {
+                *v = 0.0;
+                negative += 1;
+            }
+        }
+        (out, negative)
+    }
 }
 
 #[cfg(test)]

@@ -193,23 +193,6 @@ fn subsample(samples: &Samples, max: usize) -> Result<(Samples, usize), String> 
         .map_err(|e| e.to_string())
 }
 
-/// The scene's values with negatives clamped to 0 (EM fits non-negative functions), and how many were.
-fn clamped(samples: &Samples) -> Result<(Samples, usize), String> {
-    let negative = samples.values().iter().filter(|v| **v < 0.0).count();
-    if negative == 0 {
-        return Ok((samples.clone(), 0));
-    }
-    let values = samples.values().iter().map(|v| v.max(0.0)).collect();
-    Samples::new(
-        samples.dirs().to_vec(),
-        values,
-        1,
-        Some(samples.weights().to_vec()),
-    )
-    .map(|s| (s, negative))
-    .map_err(|e| e.to_string())
-}
-
 /// Fits `representation` at `size` to the scene: weighted least squares for bases (no window, no
 /// regularization), EM with `size` components for mixtures, with the seed, iteration cap and sample cap of
 /// `options` (see [`SurveyOptions`]). The error is the reason, as text.
@@ -244,7 +227,7 @@ pub fn fit_representation(
         }
         Representation::Mixture(kind) => {
             let (samples, stride) = subsample(&scene.samples, options.em_max_samples)?;
-            let (samples, negative) = clamped(&samples)?;
+            let (samples, negative) = samples.clamp_negative();
             let mut warnings = vec![];
             if negative > 0 {
                 warnings.push(format!(

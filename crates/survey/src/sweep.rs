@@ -10,8 +10,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
 use sfr_core::image::EnvImage;
-use sfr_core::metrics::{error_metrics, ssim};
-use sfr_core::tonemap::ToneMap;
+use sfr_core::metrics::{error_metrics, tone_mapped_ssim};
 use std::time::{Duration, Instant};
 
 /// What to survey and how.
@@ -195,21 +194,7 @@ pub fn render(scene: &Scene, recon: &[f64]) -> Option<EnvImage> {
 /// SSIM of two one-channel images of the scene after the scene's tone mapping, over the domain's pixels.
 pub fn scene_ssim(scene: &Scene, rendered: &EnvImage) -> Option<f64> {
     let image = scene.image.as_ref()?;
-    let mask = scene.mask();
-    let tone = ToneMap::from_reference(&image.data, 1, &mask);
-    let display = |im: &EnvImage| -> Vec<f64> {
-        im.data
-            .iter()
-            .map(|v| tone.display(std::slice::from_ref(v)))
-            .collect()
-    };
-    ssim(
-        &display(image),
-        &display(rendered),
-        image.width,
-        image.height,
-        &mask,
-    )
+    tone_mapped_ssim(image, rendered, &scene.mask())
 }
 
 fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
