@@ -500,6 +500,37 @@ fn auto(
     best
 }
 
+/// Runs each proposed move to convergence, in order, and returns the first whose BIC is below `best_bic`, with
+/// one event per decision: `{accepted}: k components, log-likelihood ℓ, BIC old -> new` or
+/// `{rejected} rejected: BIC new >= old`. Candidates are built lazily, only as far as needed.
+fn first_improving_move(
+    data: &Data,
+    kind: LobeKind,
+    options: &EmOptions,
+    best_bic: f64,
+    events: &mut Vec<String>,
+    moves: impl Iterator<Item = (em::Model, String, String)>,
+) -> Option<(em::Run, f64)> {
+    for (candidate, accepted, rejected) in moves {
+        let mut ev = Vec::new();
+        let r = em::run(data, candidate, options, &mut ev);
+        let b = em::bic(r.ll, kind, r.model.len(), data.n_eff);
+        if b < best_bic {
+            events.extend(ev);
+            events.push(format!(
+                "{accepted}: {} components, log-likelihood {:.6e}, BIC {best_bic:.6e} -> {b:.6e}",
+                r.model.len(),
+                r.ll
+            ));
+            return Some((r, b));
+        }
+        events.push(format!(
+            "{rejected} rejected: BIC {b:.6e} >= {best_bic:.6e}"
+        ));
+    }
+    None
+}
+
 /// Splits while a split lowers the BIC (and the count is below `max`). Returns whether any split was accepted.
 fn split_phase(
     data: &Data,
@@ -516,34 +547,19 @@ fn split_phase(
         let k = best.model.len();
         let mut order: Vec<usize> = (0..k).collect();
         order.sort_by(|&i, &j| mom.own_ll[i].total_cmp(&mom.own_ll[j]).then(i.cmp(&j)));
-        let mut accepted = None;
-        for &i in order.iter().take(SPLIT_CANDIDATES) {
-            if !(mom.n[i] > 0.0) {
-                continue;
-            }
-            let cand = em::split(&best.model, i, &mom);
-            let mut ev = Vec::new();
-            let r = em::run(data, cand, options, &mut ev);
-            let b = em::bic(r.ll, kind, r.model.len(), data.n_eff);
-            if b < *best_bic {
-                events.extend(ev);
-                events.push(format!(
-                    "split component {i} (contribution {:.4e} to -log-likelihood): {} components, \
-                     log-likelihood {:.6e}, BIC {:.6e} < {:.6e}",
-                    -mom.own_ll[i],
-                    r.model.len(),
-                    r.ll,
-                    b,
-                    *best_bic
-                ));
-                accepted = Some((r, b));
-                break;
-            }
-            events.push(format!(
-                "split of component {i} rejected: BIC {b:.6e} >= {:.6e}",
-                *best_bic
-            ));
-        }
+        let moves = order
+            .iter()
+            .take(SPLIT_CANDIDATES)
+            .filter(|&&i| mom.n[i] > 0.0)
+            .map(|&i| {
+                let what = format!(
+                    "split component {i} (contribution {:.4e} to -log-likelihood)",
+                    -mom.own_ll[i]
+                );
+                let rejected = format!("split of component {i}");
+                (em::split(&best.model, i, &mom), what, rejected)
+            });
+        let accepted = first_improving_move(data, kind, options, *best_bic, events, moves);
         match accepted {
             Some((r, b)) => {
                 *best = r;
@@ -580,29 +596,14 @@ fn merge_phase(
         let mut resp = vec![0.0; data.dirs.len() * k];
         let mom = em::e_step(data, &best.model, Some(&mut resp), kind.is_anisotropic());
         let pairs = em::overlaps(data, &resp, k);
-        let mut accepted = None;
-        for &(o, i, j) in pairs.iter().take(MERGE_CANDIDATES) {
-            let cand = em::merge(data, &best.model, i, j, &mom, &resp, options);
-            let mut ev = Vec::new();
-            let r = em::run(data, cand, options, &mut ev);
-            let b = em::bic(r.ll, kind, r.model.len(), data.n_eff);
-            if b < *best_bic {
-                events.extend(ev);
-                events.push(format!(
-                    "merged components {i} and {j} (overlap {o:.3}): {} components, log-likelihood {:.6e}, \
-                     BIC {:.6e} -> {b:.6e}",
-                    r.model.len(),
-                    r.ll,
-                    *best_bic
-                ));
-                accepted = Some((r, b));
-                break;
-            }
-            events.push(format!(
-                "merge of components {i} and {j} (overlap {o:.3}) rejected: BIC {b:.6e} >= {:.6e}",
-                *best_bic
-            ));
-        }
+        let moves = pairs.iter().take(MERGE_CANDIDATES).map(|&(o, i, j)| {
+            (
+                em::merge(data, &best.model, i, j, &mom, &resp, options),
+                format!("merged components {i} and {j} (overlap {o:.3})"),
+                format!("merge of components {i} and {j} (overlap {o:.3})"),
+            )
+        });
+        let accepted = first_improving_move(data, kind, options, *best_bic, events, moves);
         match accepted {
             Some((r, b)) => {
                 *best = r;
