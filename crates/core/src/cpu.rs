@@ -2,10 +2,12 @@
 //!
 //! faer's AVX-512 kernels (used by the least-squares fit) return with the upper halves of the vector registers
 //! still in use. Until something clears them, every legacy-SSE instruction on that thread pays a transition
-//! penalty: glibc's `exp` measured 5 ns before a degree-5 least-squares fit and 150 ns after it on the
-//! development machine (an Intel Xeon with AVX-512), so evaluating a lobe mixture became 15 times slower — also
-//! on threads created afterwards, which inherit the register state. [`clean_vector_state`] executes `vzeroupper`;
-//! the fit calls it on every thread that ran faer code. A test (`tests/tests/stability.rs`,
+//! penalty: `cargo run --release -p sfr-core --example vector_state` times glibc's `exp` before and after a
+//! degree-5 least-squares fit; with the call below removed from `fit.rs` it printed 4.75 ns and 142 ns on the
+//! development machine (an Intel Xeon with AVX-512); `sfr survey --family sh --family vmf --domain sphere` then
+//! reported 154 ns instead of 11 ns for one vMF lobe (the `eval_ns` of its rows after the SH fits). Threads
+//! created afterwards inherit the register state, so a fresh thread does not help. [`clean_vector_state`]
+//! executes `vzeroupper`; the fit calls it on every thread that ran faer code. A test (`tests/tests/stability.rs`,
 //! `least_squares_leaves_a_clean_vector_state`) reads the processor's in-use state (`xgetbv` with `ecx = 1`).
 
 /// Clears the upper halves of the AVX registers (`vzeroupper`) on the calling thread, when the CPU has AVX.
