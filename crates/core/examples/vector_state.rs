@@ -42,5 +42,7 @@ fn main() {
     let basis = Basis::new(Family::Sh, 5).expect("degree 5 exists");
     fit(&samples, &basis, &options).expect("the fit works");
     let after = exp_ns();
-    println!("f64::exp: {before:.2} ns before a degree-5 least-squares fit, {after:.2} ns after it");
+    println!(
+        "f64::exp: {before:.2} ns before a degree-5 least-squares fit, {after:.2} ns after it"
+    );
 }

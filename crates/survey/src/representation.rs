@@ -178,10 +178,11 @@ pub struct Fit {
 }
 
 /// Every `k`-th sample with its weight times `k`, the smallest `k` that leaves at most `max` samples.
-fn subsample(samples: &Samples, max: usize) -> Result<(Samples, usize), String> {
+/// `None` (stride 1) when there are at most `max` samples already.
+fn subsample(samples: &Samples, max: usize) -> Result<(Option<Samples>, usize), String> {
     let n = samples.len();
     if n <= max.max(1) {
-        return Ok((samples.clone(), 1));
+        return Ok((None, 1));
     }
     let k = n.div_ceil(max.max(1));
     let pick = (0..n).step_by(k);
@@ -189,7 +190,7 @@ fn subsample(samples: &Samples, max: usize) -> Result<(Samples, usize), String> 
     let values = pick.clone().map(|i| samples.values()[i]).collect();
     let weights = pick.map(|i| samples.weights()[i] * k as f64).collect();
     Samples::new(dirs, values, 1, Some(weights))
-        .map(|s| (s, k))
+        .map(|s| (Some(s), k))
         .map_err(|e| e.to_string())
 }
 
@@ -226,8 +227,8 @@ pub fn fit_representation(
             })
         }
         Representation::Mixture(kind) => {
-            let (samples, stride) = subsample(&scene.samples, options.em_max_samples)?;
-            let (samples, negative) = samples.clamp_negative();
+            let (subset, stride) = subsample(&scene.samples, options.em_max_samples)?;
+            let (samples, negative) = subset.as_ref().unwrap_or(&scene.samples).clamp_negative();
             let mut warnings = vec![];
             if negative > 0 {
                 warnings.push(format!(
