@@ -119,22 +119,14 @@ pub fn parse_window(text: &str) -> Result<(Window, bool), String> {
     }
 }
 
-/// Reconstruction values at every sample (0 outside the family's domain).
+/// Reconstruction values at every sample (0 outside the family's domain), by the fused batched kernel.
 fn reconstruct(fitted: &FittedBasis, samples: &Samples) -> Vec<f64> {
     use rayon::prelude::*;
     let ch = samples.channels();
-    let family = fitted.basis.family();
     let mut out = vec![0.0; samples.len() * ch];
-    out.par_chunks_mut(ch)
-        .zip(samples.dirs().par_iter())
-        .for_each_init(
-            || vec![0.0; fitted.basis.len()],
-            |scratch, (o, d)| {
-                if let Ok(u) = sfr_core::direction_in_domain(family, *d) {
-                    fitted.eval_unit(u, scratch, o);
-                }
-            },
-        );
+    out.par_chunks_mut(4096 * ch)
+        .zip(samples.dirs().par_chunks(4096))
+        .for_each(|(o, d)| fitted.eval_many(d, o));
     out
 }
 
@@ -184,23 +176,27 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
     }
 }
 
-/// Renders a fitted basis in the layout of `like` (0 outside the family's domain).
+/// Renders a fitted basis in the layout of `like` (0 outside the family's domain), row by row through the
+/// fused batched kernel.
 pub fn render_like(fitted: &FittedBasis, like: &EnvImage) -> EnvImage {
-    let family = fitted.basis.family();
+    use rayon::prelude::*;
     let channels = fitted.coefficients.len();
-    let n = fitted.basis.len();
-    thread_local! {
-        static SCRATCH: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+    let mut out = like.like(channels);
+    let width = like.width;
+    if width == 0 {
+        return out;
     }
-    like.render(channels, |d, out| {
-        match sfr_core::direction_in_domain(family, d) {
-            Ok(u) => SCRATCH.with_borrow_mut(|scratch| {
-                scratch.resize(n, 0.0);
-                fitted.eval_unit(u, scratch, out);
-            }),
-            Err(_) => out.iter_mut().for_each(|o| *o = 0.0),
-        }
-    })
+    out.data
+        .par_chunks_mut(width * channels)
+        .enumerate()
+        .for_each(|(row, line)| {
+            // a pixel without a direction (outside a matcap's disc) gets a NaN direction, which evaluates to 0
+            let d: Vec<[f64; 3]> = (0..width)
+                .map(|col| like.direction(col, row).unwrap_or([f64::NAN; 3]))
+                .collect();
+            fitted.eval_many(&d, line);
+        });
+    out
 }
 
 /// Everything `sfr fit` takes.

@@ -3,6 +3,7 @@
 //! [`GENERATED_MAX_DEGREE`](crate::GENERATED_MAX_DEGREE) and through the runtime [`Recurrence`] beyond.
 
 use crate::HORIZON_TOLERANCE;
+use crate::batch::BatchLevel;
 use crate::family::{Domain, Family};
 #[cfg(target_arch = "x86_64")]
 use crate::generated::EvalUnchecked;
@@ -43,6 +44,25 @@ pub enum BasisError {
     NonFiniteDirection([f64; 3]),
     /// The direction is the zero vector.
     ZeroDirection,
+    /// Slices that must have one length do not.
+    LengthMismatch {
+        /// Which slices.
+        what: &'static str,
+        /// The length of the first.
+        expected: usize,
+        /// The length of the one that differs.
+        got: usize,
+    },
+    /// A direction given to a batched evaluation is not unit length, not finite, or below the horizon of a
+    /// hemispherical family (batched calls do not normalize).
+    NotUnitInDomain {
+        /// Its index.
+        index: usize,
+        /// The direction.
+        direction: [f64; 3],
+    },
+    /// The CPU (or this build) has no kernels of the requested batch level.
+    BatchLevelUnavailable(crate::BatchLevel),
     /// The direction is below the horizon of a hemispherical family (`z < -HORIZON_TOLERANCE` after
     /// normalization).
     BelowHorizon {
@@ -84,6 +104,20 @@ impl fmt::Display for BasisError {
             }
             BasisError::NonFiniteDirection(d) => write!(f, "direction {d:?} is not finite"),
             BasisError::ZeroDirection => f.write_str("direction is the zero vector"),
+            BasisError::LengthMismatch {
+                what,
+                expected,
+                got,
+            } => write!(f, "{what} differ in length ({expected} and {got})"),
+            BasisError::NotUnitInDomain { index, direction } => write!(
+                f,
+                "direction {index} {direction:?} is not a unit vector in the basis's domain"
+            ),
+            BasisError::BatchLevelUnavailable(level) => write!(
+                f,
+                "this CPU or build has no '{}' batch kernels",
+                level.name()
+            ),
             BasisError::BelowHorizon { family, z } => {
                 write!(
                     f,
@@ -266,6 +300,7 @@ pub struct Basis {
     family: Family,
     degree: u32,
     engine: Engine,
+    batch: BatchLevel,
 }
 
 /// Positions of `h6` within `hbasis` degree 2.
@@ -300,7 +335,24 @@ impl Basis {
             family,
             degree,
             engine,
+            batch: BatchLevel::detect(),
         })
+    }
+
+    /// The instruction set of the batched kernels ([`Basis::eval_batch`] and the fused kernels): the widest
+    /// this CPU runs unless changed by [`Basis::at_batch_level`].
+    pub fn batch_level(&self) -> BatchLevel {
+        self.batch
+    }
+
+    /// The same basis with batched kernels of `level` (for comparisons, benchmarks and tests); an error if
+    /// this CPU or build lacks them ([`BatchLevel::available`]).
+    pub fn at_batch_level(mut self, level: BatchLevel) -> Result<Basis, BasisError> {
+        if !BatchLevel::available().contains(&level) {
+            return Err(BasisError::BatchLevelUnavailable(level));
+        }
+        self.batch = level;
+        Ok(self)
     }
 
     /// The same basis restricted to the baseline instruction set (for comparisons and benchmarks; the default

@@ -218,6 +218,88 @@ impl FittedBasis {
         Ok(())
     }
 
+    /// The expansion's values at many directions, `out[i·C + c]` for `C` channels, through the fused batched
+    /// reconstruction ([`Basis::reconstruct_batch`]). Each direction is brought to the domain like
+    /// [`Basis::eval`] does (normalized; slightly below the horizon clamped); one that is not finite, zero, or
+    /// below the horizon of a hemispherical family gets 0 in every channel. Sequential (callers parallelize
+    /// over chunks).
+    ///
+    /// ```
+    /// use sfr_core::{Basis, Family, fit::{FittedBasis, FitMethod, Window}};
+    /// let fitted = FittedBasis {
+    ///     basis: Basis::new(Family::Hsh, 1).unwrap(),
+    ///     coefficients: vec![vec![1.0, 0.0, 0.0, 0.0]],
+    ///     method: FitMethod::Projection,
+    ///     regularization: 0.0,
+    ///     window: Window::None,
+    ///     condition: None,
+    ///     samples_used: 0,
+    /// };
+    /// let mut out = [f64::NAN; 2];
+    /// fitted.eval_many(&[[0.0, 0.0, 2.0], [0.0, 0.0, -1.0]], &mut out);
+    /// assert!((out[0] - 1.0 / (2.0 * core::f64::consts::PI).sqrt()).abs() < 1e-15);
+    /// assert_eq!(out[1], 0.0); // below the horizon of a hemispherical basis
+    /// ```
+    ///
+    /// # Panics
+    /// If `out.len() != dirs.len() · channels`.
+    pub fn eval_many(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
+        const CHUNK: usize = 1024;
+        let ch = self.coefficients.len();
+        assert_eq!(out.len(), dirs.len() * ch, "out.len()");
+        let n = self.basis.len();
+        let coefficients: Vec<f64> = (0..n * ch)
+            .map(|i| self.coefficients[i % ch][i / ch])
+            .collect();
+        let family = self.basis.family();
+        let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
+        let mut slots = Vec::new();
+        let mut values = Vec::new();
+        for (chunk, out) in dirs.chunks(CHUNK).zip(out.chunks_mut(CHUNK * ch)) {
+            x.clear();
+            y.clear();
+            z.clear();
+            slots.clear();
+            for (i, d) in chunk.iter().enumerate() {
+                match crate::direction_in_domain(family, *d) {
+                    Ok(u) => {
+                        x.push(u[0]);
+                        y.push(u[1]);
+                        z.push(u[2]);
+                        slots.push(i);
+                    }
+                    Err(_) => out[i * ch..(i + 1) * ch].fill(0.0),
+                }
+            }
+            if slots.len() == chunk.len() {
+                self.basis
+                    .reconstruct_batch(&coefficients, ch, &x, &y, &z, out);
+            } else {
+                values.resize(slots.len() * ch, 0.0);
+                self.basis
+                    .reconstruct_batch(&coefficients, ch, &x, &y, &z, &mut values);
+                for (j, &i) in slots.iter().enumerate() {
+                    out[i * ch..(i + 1) * ch].copy_from_slice(&values[j * ch..(j + 1) * ch]);
+                }
+            }
+        }
+    }
+
+    /// [`FittedBasis::eval_many`] at unit directions in the domain given as structure of arrays (unchecked:
+    /// values unspecified otherwise), `out[i·C + c]`.
+    ///
+    /// # Panics
+    /// If the lengths disagree.
+    pub fn eval_many_unit(&self, x: &[f64], y: &[f64], z: &[f64], out: &mut [f64]) {
+        let ch = self.coefficients.len();
+        let n = self.basis.len();
+        let coefficients: Vec<f64> = (0..n * ch)
+            .map(|i| self.coefficients[i % ch][i / ch])
+            .collect();
+        self.basis
+            .reconstruct_batch(&coefficients, ch, x, y, z, out);
+    }
+
     /// The expansion's value at a unit direction in the domain, one per channel.
     pub fn eval_unit(&self, d: [f64; 3], scratch: &mut [f64], out: &mut [f64]) {
         self.basis.eval_unit(d, scratch);
@@ -370,7 +452,8 @@ pub fn sloan_strength_for_minimum(
     Some(10f64.powf(hi))
 }
 
-/// Projection, accumulated in parallel: `c_k = (A / Σw) Σ w f B_k`.
+/// Projection, accumulated in parallel: `c_k = (A / Σw) Σ w f B_k`, by the fused batched kernel
+/// ([`Basis::project_batch`]) over chunks of 4096 samples.
 fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
     let n = basis.len();
     let ch = samples.channels();
@@ -381,21 +464,20 @@ fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
     let (sums, wsum) = used
         .par_chunks(4096)
         .map(|chunk| {
-            let mut acc = vec![0.0; n * ch];
-            let mut wsum = 0.0;
-            let mut b = vec![0.0; n];
+            let mut xyz = [const { Vec::new() }; 3];
+            let mut values = Vec::with_capacity(chunk.len() * ch);
+            let mut weights = Vec::with_capacity(chunk.len());
             for &i in chunk {
-                let w = samples.weights()[i];
-                basis.eval_unit(clamp_to_domain(samples.dirs()[i], basis.family()), &mut b);
-                wsum += w;
-                for c in 0..ch {
-                    let wf = w * samples.values()[i * ch + c];
-                    for (a, bk) in acc[c * n..(c + 1) * n].iter_mut().zip(&b) {
-                        *a += wf * bk;
-                    }
+                let d = clamp_to_domain(samples.dirs()[i], basis.family());
+                for (c, v) in xyz.iter_mut().zip(d) {
+                    c.push(v);
                 }
+                weights.push(samples.weights()[i]);
+                values.extend_from_slice(&samples.values()[i * ch..(i + 1) * ch]);
             }
-            (acc, wsum)
+            let mut acc = vec![0.0; n * ch];
+            basis.project_batch(&values, &weights, ch, &xyz[0], &xyz[1], &xyz[2], &mut acc);
+            (acc, weights.iter().sum::<f64>())
         })
         // collected in chunk order and summed sequentially: the result does not depend on how rayon split
         // the work (a parallel `reduce` would add in a scheduling-dependent order)
@@ -406,8 +488,9 @@ fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
             (a, wa + wb)
         });
     let scale = area / wsum;
+    // the kernel's sums are interleaved by channel: sums[k·ch + c]
     (0..ch)
-        .map(|c| sums[c * n..(c + 1) * n].iter().map(|s| s * scale).collect())
+        .map(|c| (0..n).map(|k| sums[k * ch + c] * scale).collect())
         .collect()
 }
 

@@ -16,6 +16,7 @@
 //! ```
 
 mod basis;
+mod batch;
 mod cpu;
 mod family;
 #[rustfmt::skip]
@@ -32,6 +33,7 @@ mod samples;
 pub mod tonemap;
 
 pub use basis::{Basis, BasisError, direction_in_domain};
+pub use batch::{BLOCK, BasisBlocks, BatchFloat, BatchLevel, Row};
 pub use family::{Domain, Family, UnknownFamily};
 pub use generated::{MAX_DEGREE as GENERATED_MAX_DEGREE, Ops};
 pub use samples::{SampleError, Samples};
@@ -45,6 +47,16 @@ pub mod ops {
     pub use crate::generated::makhotkin_orthogonal::OPS as MAKHOTKIN_ORTHOGONAL;
     pub use crate::generated::sh::OPS as SH;
     pub use crate::generated::zernike::OPS as ZERNIKE;
+    /// The batched evaluators' counts per lane vector (`fma` counted apart from `mul` and `add`).
+    pub mod batch {
+        pub use crate::generated::hbasis::batch::OPS as HBASIS;
+        pub use crate::generated::hsh::batch::OPS as HSH;
+        pub use crate::generated::makhotkin::batch::OPS as MAKHOTKIN;
+        pub use crate::generated::makhotkin_modified::batch::OPS as MAKHOTKIN_MODIFIED;
+        pub use crate::generated::makhotkin_orthogonal::batch::OPS as MAKHOTKIN_ORTHOGONAL;
+        pub use crate::generated::sh::batch::OPS as SH;
+        pub use crate::generated::zernike::batch::OPS as ZERNIKE;
+    }
 }
 
 /// Directions with `z >= -HORIZON_TOLERANCE` are accepted by hemispherical families (and clamped to `z = 0`);

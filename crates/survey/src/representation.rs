@@ -149,9 +149,15 @@ impl Model {
     pub fn eval_many(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
         match self {
             Model::Basis(fitted) => {
-                let mut scratch = vec![0.0; fitted.basis.len()];
-                for (d, o) in dirs.iter().zip(out.iter_mut()) {
-                    fitted.eval_unit(*d, &mut scratch, std::slice::from_mut(o));
+                // the fused batched reconstruction over structure-of-arrays chunks
+                let mut xyz = [const { Vec::new() }; 3];
+                for (chunk, out) in dirs.chunks(4096).zip(out.chunks_mut(4096)) {
+                    for (c, v) in xyz.iter_mut().enumerate() {
+                        v.clear();
+                        v.extend(chunk.iter().map(|d| d[c]));
+                    }
+                    let n = chunk.len();
+                    fitted.eval_many_unit(&xyz[0], &xyz[1], &xyz[2], &mut out[..n]);
                 }
             }
             Model::Mixture(m) => {

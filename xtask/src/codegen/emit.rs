@@ -56,6 +56,8 @@ pub struct Ops {
     pub div: u32,
     /// Square roots.
     pub sqrt: u32,
+    /// Fused multiply-adds (batched code only: `a * b ± c` contracted).
+    pub fma: u32,
 }
 
 fn ident(name: &str) -> Ident {
@@ -82,6 +84,9 @@ enum Factor {
 
 struct Emitter {
     prec: Prec,
+    /// Batched code: values are lane vectors `V`, constants `V::splat(c)`, `a * b ± c` contracted to
+    /// `V::mul_add` and friends, outputs go to `out.put(index, value)`.
+    vector: bool,
     stmts: Vec<TokenStream>,
     /// Stores, emitted last in index order (contiguous stores keep LLVM's SLP vectorizer from gathering values
     /// across recurrence chains with shuffles).
@@ -92,6 +97,161 @@ struct Emitter {
 impl Emitter {
     /// Renders a signed sum, counting its operations. Zero terms must not be passed.
     fn sum(&mut self, terms: &[Term]) -> TokenStream {
+        if self.vector {
+            self.vector_sum(terms)
+        } else {
+            self.scalar_sum(terms)
+        }
+    }
+
+    /// A literal of the emitted type: `c` in scalar code, `V::splat(c)` in batched code (`negative`: `-c`).
+    fn constant(&self, magnitude: f64, negative: bool) -> TokenStream {
+        let lit = self.prec.lit(magnitude);
+        let lit = if negative { quote!(-#lit) } else { lit };
+        if self.vector {
+            quote!(V::splat(#lit))
+        } else {
+            lit
+        }
+    }
+
+    /// The factors of one term as tokens, the constant first (its sign folded in when `fold_sign`), and
+    /// whether a sign remains to be applied.
+    fn vector_parts(&mut self, term: &Term, fold_sign: bool) -> (Vec<TokenStream>, bool) {
+        let value = term.coef.as_ref().map(|c| self.prec.round(c));
+        let mut negative = value.is_some_and(|v| v < 0.0);
+        let mut parts = Vec::new();
+        if let Some(v) = value
+            && (v.abs() != 1.0 || term.factors.is_empty())
+        {
+            let fold = fold_sign && negative;
+            parts.push(self.constant(v.abs(), fold));
+            if fold {
+                negative = false;
+            }
+        }
+        for f in &term.factors {
+            parts.push(match f {
+                Factor::Var(v) => {
+                    let v = ident(v);
+                    quote!(#v)
+                }
+                Factor::Sum(inner) => {
+                    let inner = self.vector_sum(inner);
+                    quote!((#inner))
+                }
+            });
+        }
+        (parts, negative)
+    }
+
+    /// Batched form of [`Emitter::scalar_sum`]: left to right like the scalar code, each product term added
+    /// with one fused multiply-add (`acc + a b` -> `V::mul_add(a, b, acc)`), and a leading product followed by a
+    /// bare value contracted the same way.
+    fn vector_sum(&mut self, terms: &[Term]) -> TokenStream {
+        fn product(parts: &[TokenStream]) -> TokenStream {
+            parts
+                .iter()
+                .cloned()
+                .reduce(|a, b| quote!(#a * #b))
+                .expect("non-empty term")
+        }
+        enum Acc {
+            /// `±(prefix · last)`, not yet rounded: a following bare value contracts into it.
+            Pending(TokenStream, TokenStream, bool),
+            Done(TokenStream),
+        }
+        // A leading product over later terms: `T0 + rest` as one FMA with the rest as the addend. In the
+        // recurrences T0 holds the newest value (`(α z) p_{k-1}`) and the rest older ones (`γ p_{k-2}`), so
+        // the chain's latency per step is one FMA: the rest is ready before p_{k-1} is.
+        if terms.len() >= 2 {
+            let (parts, negative) = self.vector_parts(&terms[0], true);
+            let n = parts.len();
+            if n >= 2 {
+                self.ops.mul += n as u32 - 2;
+                self.ops.fma += 1;
+                let rest = self.vector_sum(&terms[1..]);
+                let a = product(&parts[..n - 1]);
+                let b = &parts[n - 1];
+                return if negative {
+                    quote!(V::neg_mul_add(#a, #b, #rest))
+                } else {
+                    quote!(V::mul_add(#a, #b, #rest))
+                };
+            }
+        }
+        let mut acc: Option<Acc> = None;
+        for (i, term) in terms.iter().enumerate() {
+            let (parts, negative) = self.vector_parts(term, i == 0);
+            let n = parts.len();
+            acc = Some(match acc {
+                None => {
+                    self.ops.mul += n as u32 - 1;
+                    if n >= 2 && terms.len() > 1 {
+                        let prefix = product(&parts[..n - 1]);
+                        Acc::Pending(prefix, parts[n - 1].clone(), negative)
+                    } else {
+                        let p = product(&parts);
+                        Acc::Done(if negative { quote!(-(#p)) } else { p })
+                    }
+                }
+                Some(Acc::Pending(a, b, neg0)) if n == 1 => {
+                    self.ops.fma += 1;
+                    self.ops.mul -= 1;
+                    let c = &parts[0];
+                    Acc::Done(match (neg0, negative) {
+                        (false, false) => quote!(V::mul_add(#a, #b, #c)),
+                        (false, true) => quote!(V::mul_sub(#a, #b, #c)),
+                        (true, false) => quote!(V::neg_mul_add(#a, #b, #c)),
+                        (true, true) => quote!(V::neg_mul_sub(#a, #b, #c)),
+                    })
+                }
+                Some(prev) => {
+                    let prev = match prev {
+                        Acc::Pending(a, b, neg0) => {
+                            if neg0 {
+                                quote!(-(#a * #b))
+                            } else {
+                                quote!(#a * #b)
+                            }
+                        }
+                        Acc::Done(t) => t,
+                    };
+                    if n >= 2 {
+                        self.ops.mul += n as u32 - 2;
+                        self.ops.fma += 1;
+                        let a = product(&parts[..n - 1]);
+                        let b = &parts[n - 1];
+                        Acc::Done(if negative {
+                            quote!(V::neg_mul_add(#a, #b, #prev))
+                        } else {
+                            quote!(V::mul_add(#a, #b, #prev))
+                        })
+                    } else {
+                        self.ops.add += 1;
+                        let c = &parts[0];
+                        Acc::Done(if negative {
+                            quote!(#prev - #c)
+                        } else {
+                            quote!(#prev + #c)
+                        })
+                    }
+                }
+            });
+        }
+        match acc.expect("non-empty sum") {
+            Acc::Pending(a, b, neg) => {
+                if neg {
+                    quote!(-(#a * #b))
+                } else {
+                    quote!(#a * #b)
+                }
+            }
+            Acc::Done(t) => t,
+        }
+    }
+
+    fn scalar_sum(&mut self, terms: &[Term]) -> TokenStream {
         let mut out = TokenStream::new();
         for (i, term) in terms.iter().enumerate() {
             let value = term.coef.as_ref().map(|c| self.prec.round(c));
@@ -110,7 +270,7 @@ impl Emitter {
                         quote!(#v)
                     }
                     Factor::Sum(inner) => {
-                        let inner = self.sum(inner);
+                        let inner = self.scalar_sum(inner);
                         quote!((#inner))
                     }
                 });
@@ -145,7 +305,12 @@ impl Emitter {
     fn store(&mut self, index: usize, terms: &[Term]) {
         let rhs = self.sum(terms);
         let i = Literal::usize_unsuffixed(index);
-        self.stores.push((index, quote!(out[#i] = #rhs;)));
+        if self.vector {
+            // batched code hands each value on where it is computed
+            self.stmts.push(quote!(out.put(#i, #rhs);));
+        } else {
+            self.stores.push((index, quote!(out[#i] = #rhs;)));
+        }
     }
 }
 
@@ -193,15 +358,22 @@ fn chain_arg(chain: &Chain) -> (Arg, Vec<Step>) {
     (Arg::Z, steps)
 }
 
-/// Emits one evaluator: `fn {ident}{degree}_{prec}(x, y, z, out)`.
-pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops) {
+/// The statements of one evaluator (scalar or batched), their operation count, and the parameter names
+/// (`_x` where unused).
+struct Body {
+    stmts: Vec<TokenStream>,
+    ops: Ops,
+    params: [Ident; 3],
+}
+
+fn body(spec: &FamilySpec, degree: u32, prec: Prec, vector: bool) -> Body {
     let mut e = Emitter {
         prec,
+        vector,
         stmts: Vec::new(),
         stores: Vec::new(),
         ops: Ops::default(),
     };
-    let count = (spec.count)(degree);
     let chains: Vec<Chain> = spec
         .chains
         .iter()
@@ -222,7 +394,7 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
         match spec.azimuth {
             Azimuth::Plain => ("x", "y"),
             Azimuth::SqrtZOver1pZ | Azimuth::InvSqrt1pZ => {
-                let one = prec.lit(1.0);
+                let one = e.constant(1.0, false);
                 let rhs = if spec.azimuth == Azimuth::SqrtZOver1pZ {
                     quote!((z / (#one + z)).sqrt())
                 } else {
@@ -234,6 +406,22 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
                 e.stmts.push(quote!(let r = #rhs;));
                 e.let_sum("xs", &[term(None, vec![var("x"), var("r")])]);
                 e.let_sum("ys", &[term(None, vec![var("y"), var("r")])]);
+                ("xs", "ys")
+            }
+            Azimuth::Unit if vector => {
+                let (one, zero) = (e.constant(1.0, false), e.constant(0.0, false));
+                e.ops.mul += 3;
+                e.ops.fma += 1;
+                e.ops.div += 1;
+                e.ops.sqrt += 1;
+                e.stmts.push(quote! {
+                    // φ is undefined at the pole; take φ = 0 there (lane by lane).
+                    let rho2 = V::mul_add(x, x, y * y);
+                    let off_pole = V::gt(rho2, #zero);
+                    let inv = #one / rho2.sqrt();
+                    let xs = V::select(off_pole, x * inv, #one);
+                    let ys = V::select(off_pole, y * inv, #zero);
+                });
                 ("xs", "ys")
             }
             Azimuth::Unit => {
@@ -444,7 +632,7 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
         }
     }
     if uses_t {
-        let one = prec.lit(1.0);
+        let one = e.constant(1.0, false);
         e.ops.add += 1;
         e.ops.div += 1;
         e.stmts.insert(0, quote!(let t = #one / (#one + z);));
@@ -468,11 +656,24 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
             ident(&format!("_{v}"))
         }
     };
-    let (px, py, pz) = (param("x"), param("y"), param("z"));
+    Body {
+        stmts: body,
+        ops: e.ops,
+        params: [param("x"), param("y"), param("z")],
+    }
+}
+
+/// Emits one evaluator: `fn {ident}{degree}_{prec}(x, y, z, out)`.
+pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops) {
+    let Body {
+        stmts: body,
+        ops,
+        params: [px, py, pz],
+    } = self::body(spec, degree, prec, false);
+    let count = (spec.count)(degree);
     let ty = prec.ty();
     let fname = ident(&format!("{}{}_{}", spec.ident, degree, prec.suffix()));
     let n = Literal::usize_unsuffixed(count);
-    let ops = e.ops;
     let doc = format!(
         " {} up to degree {degree}, `{}`: {count} values; {} mul, {} add, {} div, {} sqrt.",
         spec.name,
@@ -491,4 +692,54 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
         }
     };
     (tokens, ops)
+}
+
+/// Emits one batched evaluator: the same expansion over lane vectors, as the body of
+/// `impl Body<{prec}> for {Ident}{degree}` (`fn eval<V: Lanes<Elem = prec>, S: Sink<V>>(x, y, z, out)`).
+pub fn batch_impl(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops) {
+    let Body {
+        stmts,
+        ops,
+        params: [px, py, pz],
+    } = body(spec, degree, prec, true);
+    let count = (spec.count)(degree);
+    let ty = prec.ty();
+    let name = batch_type(spec, degree);
+    let n = Literal::usize_unsuffixed(count);
+    let doc = format!(
+        " {} up to degree {degree}, `{}` lanes: {count} values; {} fma, {} mul, {} add, {} div, {} sqrt.",
+        spec.name,
+        prec.suffix(),
+        ops.fma,
+        ops.mul,
+        ops.add,
+        ops.div,
+        ops.sqrt
+    );
+    let tokens = quote! {
+        impl Body<#ty> for #name {
+            const N: usize = #n;
+            #[doc = #doc]
+            #[inline(always)]
+            fn eval<V: Lanes<Elem = #ty>, S: Sink<V>>(#px: V, #py: V, #pz: V, out: &mut S) {
+                #(#stmts)*
+            }
+        }
+    };
+    (tokens, ops)
+}
+
+/// The marker type of a batched evaluator: `Sh8` for `sh` degree 8.
+pub fn batch_type(spec: &FamilySpec, degree: u32) -> Ident {
+    let camel: String = spec
+        .ident
+        .split('_')
+        .map(|w| {
+            let mut c = w.chars();
+            c.next()
+                .map(|f| f.to_ascii_uppercase().to_string() + c.as_str())
+                .unwrap_or_default()
+        })
+        .collect();
+    ident(&format!("{camel}{degree}"))
 }

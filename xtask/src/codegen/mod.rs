@@ -38,8 +38,8 @@ fn format(tokens: TokenStream) -> String {
 }
 
 fn ops_literal(ops: &Ops) -> TokenStream {
-    let (m, a, d, s) = (ops.mul, ops.add, ops.div, ops.sqrt);
-    quote!(Ops { mul: #m, add: #a, div: #d, sqrt: #s })
+    let (m, a, d, s, f) = (ops.mul, ops.add, ops.div, ops.sqrt, ops.fma);
+    quote!(Ops { mul: #m, add: #a, div: #d, sqrt: #s, fma: #f })
 }
 
 fn f32_fn_name(spec: &bases::FamilySpec, degree: u32) -> Ident {
@@ -53,7 +53,22 @@ fn family_file(spec: &bases::FamilySpec) -> String {
     let mut ops_rows = Vec::new();
     let mut f32_names = Vec::new();
     let mut f64_names = Vec::new();
+    let mut batch_types = Vec::new();
+    let mut batch_impls = Vec::new();
+    let mut batch_ops = Vec::new();
+    let mut batch_docs = Vec::new();
     for degree in 0..=MAX_DEGREE {
+        let (b32, bops32) = emit::batch_impl(spec, degree, Prec::F32);
+        let (b64, bops64) = emit::batch_impl(spec, degree, Prec::F64);
+        assert_eq!(
+            bops32, bops64,
+            "f32 and f64 batched evaluators have the same structure"
+        );
+        batch_impls.push(b32);
+        batch_impls.push(b64);
+        batch_ops.push(ops_literal(&bops64));
+        batch_types.push(emit::batch_type(spec, degree));
+        batch_docs.push(format!(" {} up to degree {degree}.", spec.name));
         let (f64_fn, ops64) = emit::function(spec, degree, Prec::F64);
         let (f32_fn, ops32) = emit::function(spec, degree, Prec::F32);
         assert_eq!(
@@ -78,6 +93,7 @@ fn family_file(spec: &bases::FamilySpec) -> String {
         ));
     }
     let n = Literal::usize_unsuffixed(MAX_DEGREE as usize + 1);
+    let degrees: Vec<Literal> = (0..=MAX_DEGREE).map(Literal::u32_unsuffixed).collect();
     let module_doc = format!(
         " {}: straight-line evaluators for degrees 0..={MAX_DEGREE}.",
         spec.title
@@ -102,6 +118,27 @@ fn family_file(spec: &bases::FamilySpec) -> String {
             #(#avx2_fns)*
             /// `f32` AVX2 evaluators indexed by degree.
             pub(crate) const F32: [EvalUnchecked<f32>; #n] = [#(#f32_names),*];
+        }
+        /// Batched evaluators: the same expansions over lane vectors (`crate::batch::Lanes`), products and sums
+        /// contracted to fused multiply-adds, values handed to a `crate::batch::Sink` in index order.
+        pub(crate) mod batch {
+            #![allow(unused_parens, reason = "a parenthesized sum may end up a function argument")]
+            use super::super::Ops;
+            use crate::batch::{Body, Lanes, Sink, Visit};
+            #(#[doc = #batch_docs] pub(crate) struct #batch_types;)*
+            #(#batch_impls)*
+            /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.
+            pub const OPS: [Ops; #n] = [#(#batch_ops),*];
+            /// Runs `op` with the batched evaluator of `degree` (at most `MAX_DEGREE`).
+            pub(crate) fn visit<T, O: Visit<T>>(degree: u32, op: O) -> O::Output
+            where
+                #(#batch_types: Body<T>,)*
+            {
+                match degree {
+                    #(#degrees => op.visit::<#batch_types>(),)*
+                    _ => unreachable!("degree {degree} has no generated evaluator"),
+                }
+            }
         }
     })
 }
@@ -132,6 +169,8 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
             pub div: u32,
             /// Square roots.
             pub sqrt: u32,
+            /// Fused multiply-adds (batched evaluators only; each also counts as one FP operation).
+            pub fma: u32,
         }
         #(#[doc = #docs] pub mod #mods;)*
     })

@@ -1864,66 +1864,77 @@ pub const OPS: [Ops; 11] = [
         add: 0u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 5u32,
         add: 2u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 17u32,
         add: 6u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 33u32,
         add: 10u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 54u32,
         add: 15u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 80u32,
         add: 21u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 111u32,
         add: 28u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 147u32,
         add: 36u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 188u32,
         add: 45u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 234u32,
         add: 55u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 285u32,
         add: 66u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
 ];
 /// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
@@ -1989,4 +2000,3190 @@ pub(crate) mod avx2 {
         hsh9_f32,
         hsh10_f32,
     ];
+}
+/// Batched evaluators: the same expansions over lane vectors (`crate::batch::Lanes`), products and sums
+/// contracted to fused multiply-adds, values handed to a `crate::batch::Sink` in index order.
+pub(crate) mod batch {
+    #![allow(
+        unused_parens,
+        reason = "a parenthesized sum may end up a function argument"
+    )]
+    use super::super::Ops;
+    use crate::batch::{Body, Lanes, Sink, Visit};
+    /// hsh up to degree 0.
+    pub(crate) struct Hsh0;
+    /// hsh up to degree 1.
+    pub(crate) struct Hsh1;
+    /// hsh up to degree 2.
+    pub(crate) struct Hsh2;
+    /// hsh up to degree 3.
+    pub(crate) struct Hsh3;
+    /// hsh up to degree 4.
+    pub(crate) struct Hsh4;
+    /// hsh up to degree 5.
+    pub(crate) struct Hsh5;
+    /// hsh up to degree 6.
+    pub(crate) struct Hsh6;
+    /// hsh up to degree 7.
+    pub(crate) struct Hsh7;
+    /// hsh up to degree 8.
+    pub(crate) struct Hsh8;
+    /// hsh up to degree 9.
+    pub(crate) struct Hsh9;
+    /// hsh up to degree 10.
+    pub(crate) struct Hsh10;
+    impl Body<f32> for Hsh0 {
+        const N: usize = 1;
+        /// hsh up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.3989423));
+        }
+    }
+    impl Body<f64> for Hsh0 {
+        const N: usize = 1;
+        /// hsh up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.3989422804014327));
+        }
+    }
+    impl Body<f32> for Hsh1 {
+        const N: usize = 4;
+        /// hsh up to degree 1, `f32` lanes: 4 values; 1 fma, 4 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let p1_0 = V::mul_add(V::splat(1.3819766), z, V::splat(-0.6909883));
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+        }
+    }
+    impl Body<f64> for Hsh1 {
+        const N: usize = 4;
+        /// hsh up to degree 1, `f64` lanes: 4 values; 1 fma, 4 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let p1_0 = V::mul_add(
+                V::splat(1.381976597885342),
+                z,
+                V::splat(-0.690988298942671),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+        }
+    }
+    impl Body<f32> for Hsh2 {
+        const N: usize = 9;
+        /// hsh up to degree 2, `f32` lanes: 9 values; 5 fma, 12 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            let p2_1 = V::mul_add(V::splat(-6.180387), z, V::splat(3.0901935));
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+        }
+    }
+    impl Body<f64> for Hsh2 {
+        const N: usize = 9;
+        /// hsh up to degree 2, `f64` lanes: 9 values; 5 fma, 12 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            let p2_1 = V::mul_add(
+                V::splat(-6.180387232371033),
+                z,
+                V::splat(3.0901936161855166),
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+        }
+    }
+    impl Body<f32> for Hsh3 {
+        const N: usize = 16;
+        /// hsh up to degree 3, `f32` lanes: 16 values; 9 fma, 24 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * u,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            let p2_1 = V::splat(-3.0901935) * u;
+            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            let p3_2 = V::mul_add(V::splat(16.351768), z, V::splat(-8.175884));
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(15, V::splat(-6.675581) * c3);
+            out.put(9, V::splat(-6.675581) * s3);
+        }
+    }
+    impl Body<f64> for Hsh3 {
+        const N: usize = 16;
+        /// hsh up to degree 3, `f64` lanes: 16 values; 9 fma, 24 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * u,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * u,
+                p2_1,
+                V::splat(1.2927207364566027),
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(16.351767622932517),
+                z,
+                V::splat(-8.175883811466258),
+            );
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(15, V::splat(-6.6755811781245455) * c3);
+            out.put(9, V::splat(-6.6755811781245455) * s3);
+        }
+    }
+    impl Body<f32> for Hsh4 {
+        const N: usize = 25;
+        /// hsh up to degree 4, `f32` lanes: 25 values; 14 fma, 40 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * u,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * u,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            let p2_1 = V::splat(-3.0901935) * u;
+            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * u,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            let p3_2 = V::splat(8.175884) * u;
+            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            let p4_3 = V::mul_add(V::splat(-40.053486), z, V::splat(20.026743));
+            out.put(15, V::splat(-6.675581) * c3);
+            out.put(9, V::splat(-6.675581) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(24, V::splat(14.161046) * c4);
+            out.put(16, V::splat(14.161046) * s4);
+        }
+    }
+    impl Body<f64> for Hsh4 {
+        const N: usize = 25;
+        /// hsh up to degree 4, `f64` lanes: 25 values; 14 fma, 40 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * u,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * u,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * u,
+                p2_1,
+                V::splat(1.2927207364566027),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * u,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            let p3_2 = V::splat(8.175883811466258) * u;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * u,
+                p3_2,
+                V::splat(-2.676186174229157),
+            );
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(-40.05348706874727),
+                z,
+                V::splat(20.026743534373637),
+            );
+            out.put(15, V::splat(-6.6755811781245455) * c3);
+            out.put(9, V::splat(-6.6755811781245455) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(24, V::splat(14.161046158239444) * c4);
+            out.put(16, V::splat(14.161046158239444) * s4);
+        }
+    }
+    impl Body<f32> for Hsh5 {
+        const N: usize = 36;
+        /// hsh up to degree 5, `f32` lanes: 36 values; 20 fma, 60 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * u,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * u,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * u,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            let p2_1 = V::splat(-3.0901935) * u;
+            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * u,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * u,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            let p3_2 = V::splat(8.175884) * u;
+            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * u,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            let p4_3 = V::splat(-20.026743) * u;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            out.put(15, V::splat(-6.675581) * c3);
+            out.put(9, V::splat(-6.675581) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            let p5_4 = V::mul_add(V::splat(93.933754), z, V::splat(-46.966877));
+            out.put(24, V::splat(14.161046) * c4);
+            out.put(16, V::splat(14.161046) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(35, V::splat(-29.70446) * c5);
+            out.put(25, V::splat(-29.70446) * s5);
+        }
+    }
+    impl Body<f64> for Hsh5 {
+        const N: usize = 36;
+        /// hsh up to degree 5, `f64` lanes: 36 values; 20 fma, 60 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * u,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * u,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * u,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * u,
+                p2_1,
+                V::splat(1.2927207364566027),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * u,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * u,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            let p3_2 = V::splat(8.175883811466258) * u;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * u,
+                p3_2,
+                V::splat(-2.676186174229157),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * u,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * u,
+                p4_3,
+                V::splat(5.535099506349443),
+            );
+            out.put(15, V::splat(-6.6755811781245455) * c3);
+            out.put(9, V::splat(-6.6755811781245455) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(93.93375349156807),
+                z,
+                V::splat(-46.966876745784035),
+            );
+            out.put(24, V::splat(14.161046158239444) * c4);
+            out.put(16, V::splat(14.161046158239444) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(35, V::splat(-29.70446102021492) * c5);
+            out.put(25, V::splat(-29.70446102021492) * s5);
+        }
+    }
+    impl Body<f32> for Hsh6 {
+        const N: usize = 49;
+        /// hsh up to degree 6, `f32` lanes: 49 values; 27 fma, 84 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * u,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * u,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * u,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * u,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            let p2_1 = V::splat(-3.0901935) * u;
+            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * u,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * u,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * u,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            let p3_2 = V::splat(8.175884) * u;
+            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * u,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * u,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            let p4_3 = V::splat(-20.026743) * u;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * u,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            out.put(15, V::splat(-6.675581) * c3);
+            out.put(9, V::splat(-6.675581) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            let p5_4 = V::splat(46.966877) * u;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            out.put(24, V::splat(14.161046) * c4);
+            out.put(16, V::splat(14.161046) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            let p6_5 = V::mul_add(V::splat(-214.20192), z, V::splat(107.10096));
+            out.put(35, V::splat(-29.70446) * c5);
+            out.put(25, V::splat(-29.70446) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(48, V::splat(61.834766) * c6);
+            out.put(36, V::splat(61.834766) * s6);
+        }
+    }
+    impl Body<f64> for Hsh6 {
+        const N: usize = 49;
+        /// hsh up to degree 6, `f64` lanes: 49 values; 27 fma, 84 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * u,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * u,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * u,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * u,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * u,
+                p2_1,
+                V::splat(1.2927207364566027),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * u,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * u,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * u,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            let p3_2 = V::splat(8.175883811466258) * u;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * u,
+                p3_2,
+                V::splat(-2.676186174229157),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * u,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * u,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * u,
+                p4_3,
+                V::splat(5.535099506349443),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * u,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            out.put(15, V::splat(-6.6755811781245455) * c3);
+            out.put(9, V::splat(-6.6755811781245455) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            let p5_4 = V::splat(46.966876745784035) * u;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * u,
+                p5_4,
+                V::splat(-11.417000411327937),
+            );
+            out.put(24, V::splat(14.161046158239444) * c4);
+            out.put(16, V::splat(14.161046158239444) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(-214.20191463681252),
+                z,
+                V::splat(107.10095731840626),
+            );
+            out.put(35, V::splat(-29.70446102021492) * c5);
+            out.put(25, V::splat(-29.70446102021492) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(48, V::splat(61.83476653824848) * c6);
+            out.put(36, V::splat(61.83476653824848) * s6);
+        }
+    }
+    impl Body<f32> for Hsh7 {
+        const N: usize = 64;
+        /// hsh up to degree 7, `f32` lanes: 64 values; 35 fma, 112 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * u,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * u,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * u,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * u,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914) * u,
+                p6_0,
+                V::splat(-1.0009272) * p5_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            let p2_1 = V::splat(-3.0901935) * u;
+            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * u,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * u,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * u,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644) * u,
+                p6_1,
+                V::splat(-0.9971551) * p5_1,
+            );
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            out.put(57, p7_1 * xs);
+            out.put(55, p7_1 * ys);
+            let p3_2 = V::splat(8.175884) * u;
+            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * u,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * u,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.081666) * u,
+                p6_2,
+                V::splat(-0.9847319) * p5_2,
+            );
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            let p4_3 = V::splat(-20.026743) * u;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * u,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.20794) * u,
+                p6_3,
+                V::splat(-0.9594032) * p5_3,
+            );
+            out.put(15, V::splat(-6.675581) * c3);
+            out.put(9, V::splat(-6.675581) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            let p5_4 = V::splat(46.966877) * u;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            let p7_4 = V::mul_add(
+                V::splat(2.4308622) * u,
+                p6_4,
+                V::splat(-0.90909094) * p5_4,
+            );
+            out.put(24, V::splat(14.161046) * c4);
+            out.put(16, V::splat(14.161046) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            let p6_5 = V::splat(-107.10096) * u;
+            let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
+            out.put(35, V::splat(-29.70446) * c5);
+            out.put(25, V::splat(-29.70446) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            let p7_6 = V::mul_add(V::splat(478.97003), z, V::splat(-239.48502));
+            out.put(48, V::splat(61.834766) * c6);
+            out.put(36, V::splat(61.834766) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(63, V::splat(-128.01013) * c7);
+            out.put(49, V::splat(-128.01013) * s7);
+        }
+    }
+    impl Body<f64> for Hsh7 {
+        const N: usize = 64;
+        /// hsh up to degree 7, `f64` lanes: 64 values; 35 fma, 112 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * u,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * u,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * u,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * u,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914348241344) * u,
+                p6_0,
+                V::splat(-1.000927213921958) * p5_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * u,
+                p2_1,
+                V::splat(1.2927207364566027),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * u,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * u,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * u,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644370746373) * u,
+                p6_1,
+                V::splat(-0.9971550440218321) * p5_1,
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            out.put(57, p7_1 * xs);
+            out.put(55, p7_1 * ys);
+            let p3_2 = V::splat(8.175883811466258) * u;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * u,
+                p3_2,
+                V::splat(-2.676186174229157),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * u,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * u,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.0816659994661326) * u,
+                p6_2,
+                V::splat(-0.9847319278346619) * p5_2,
+            );
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * u,
+                p4_3,
+                V::splat(5.535099506349443),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * u,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.207940216581962) * u,
+                p6_3,
+                V::splat(-0.959403223600247) * p5_3,
+            );
+            out.put(15, V::splat(-6.6755811781245455) * c3);
+            out.put(9, V::splat(-6.6755811781245455) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            let p5_4 = V::splat(46.966876745784035) * u;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * u,
+                p5_4,
+                V::splat(-11.417000411327937),
+            );
+            let p7_4 = V::mul_add(
+                V::splat(2.4308621740219887) * u,
+                p6_4,
+                V::splat(-0.9090909090909091) * p5_4,
+            );
+            out.put(24, V::splat(14.161046158239444) * c4);
+            out.put(16, V::splat(14.161046158239444) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            let p6_5 = V::splat(-107.10095731840626) * u;
+            let p7_5 = V::mul_add(
+                V::splat(2.850438562747845) * u,
+                p6_5,
+                V::splat(23.483438372892017),
+            );
+            out.put(35, V::splat(-29.70446102021492) * c5);
+            out.put(25, V::splat(-29.70446102021492) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(478.97004203852),
+                z,
+                V::splat(-239.48502101926),
+            );
+            out.put(48, V::splat(61.83476653824848) * c6);
+            out.put(36, V::splat(61.83476653824848) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(63, V::splat(-128.01012827406097) * c7);
+            out.put(49, V::splat(-128.01012827406097) * s7);
+        }
+    }
+    impl Body<f32> for Hsh8 {
+        const N: usize = 81;
+        /// hsh up to degree 8, `f32` lanes: 81 values; 44 fma, 144 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * u,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * u,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * u,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * u,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914) * u,
+                p6_0,
+                V::splat(-1.0009272) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.9960899) * u,
+                p7_0,
+                V::splat(-1.0006008) * p6_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            let p2_1 = V::splat(-3.0901935) * u;
+            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * u,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * u,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * u,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644) * u,
+                p6_1,
+                V::splat(-0.9971551) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.0118694) * u,
+                p7_1,
+                V::splat(-0.9981668) * p6_1,
+            );
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            out.put(57, p7_1 * xs);
+            out.put(55, p7_1 * ys);
+            out.put(73, p8_1 * xs);
+            out.put(71, p8_1 * ys);
+            let p3_2 = V::splat(8.175884) * u;
+            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * u,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * u,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.081666) * u,
+                p6_2,
+                V::splat(-0.9847319) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528) * u,
+                p7_2,
+                V::splat(-0.9903379) * p6_2,
+            );
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            let p4_3 = V::splat(-20.026743) * u;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * u,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.20794) * u,
+                p6_3,
+                V::splat(-0.9594032) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.1532216) * u,
+                p7_3,
+                V::splat(-0.9752174) * p6_3,
+            );
+            out.put(15, V::splat(-6.675581) * c3);
+            out.put(9, V::splat(-6.675581) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            let p5_4 = V::splat(46.966877) * u;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            let p7_4 = V::mul_add(
+                V::splat(2.4308622) * u,
+                p6_4,
+                V::splat(-0.90909094) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.304886) * u,
+                p7_4,
+                V::splat(-0.9481764) * p6_4,
+            );
+            out.put(24, V::splat(14.161046) * c4);
+            out.put(16, V::splat(14.161046) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            let p6_5 = V::splat(-107.10096) * u;
+            let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
+            let p8_5 = V::mul_add(
+                V::splat(2.5570416) * u,
+                p7_5,
+                V::splat(-0.8970695) * p6_5,
+            );
+            out.put(35, V::splat(-29.70446) * c5);
+            out.put(25, V::splat(-29.70446) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            let p7_6 = V::splat(239.48502) * u;
+            let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
+            out.put(48, V::splat(61.834766) * c6);
+            out.put(36, V::splat(61.834766) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            let p8_7 = V::mul_add(V::splat(-1055.5985), z, V::splat(527.79926));
+            out.put(63, V::splat(-128.01013) * c7);
+            out.put(49, V::splat(-128.01013) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(80, V::splat(263.89963) * c8);
+            out.put(64, V::splat(263.89963) * s8);
+        }
+    }
+    impl Body<f64> for Hsh8 {
+        const N: usize = 81;
+        /// hsh up to degree 8, `f64` lanes: 81 values; 44 fma, 144 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * u,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * u,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * u,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * u,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914348241344) * u,
+                p6_0,
+                V::splat(-1.000927213921958) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.996089927833914) * u,
+                p7_0,
+                V::splat(-1.0006007810695148) * p6_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * u,
+                p2_1,
+                V::splat(1.2927207364566027),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * u,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * u,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * u,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644370746373) * u,
+                p6_1,
+                V::splat(-0.9971550440218321) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.011869540407391) * u,
+                p7_1,
+                V::splat(-0.9981668178901743) * p6_1,
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            out.put(57, p7_1 * xs);
+            out.put(55, p7_1 * ys);
+            out.put(73, p8_1 * xs);
+            out.put(71, p8_1 * ys);
+            let p3_2 = V::splat(8.175883811466258) * u;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * u,
+                p3_2,
+                V::splat(-2.676186174229157),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * u,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * u,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.0816659994661326) * u,
+                p6_2,
+                V::splat(-0.9847319278346619) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528128088303) * u,
+                p7_2,
+                V::splat(-0.9903379376602871) * p6_2,
+            );
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * u,
+                p4_3,
+                V::splat(5.535099506349443),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * u,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.207940216581962) * u,
+                p6_3,
+                V::splat(-0.959403223600247) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.15322168769582) * u,
+                p7_3,
+                V::splat(-0.9752173865600178) * p6_3,
+            );
+            out.put(15, V::splat(-6.6755811781245455) * c3);
+            out.put(9, V::splat(-6.6755811781245455) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            let p5_4 = V::splat(46.966876745784035) * u;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * u,
+                p5_4,
+                V::splat(-11.417000411327937),
+            );
+            let p7_4 = V::mul_add(
+                V::splat(2.4308621740219887) * u,
+                p6_4,
+                V::splat(-0.9090909090909091) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.3048861143232218) * u,
+                p7_4,
+                V::splat(-0.9481763873554654) * p6_4,
+            );
+            out.put(24, V::splat(14.161046158239444) * c4);
+            out.put(16, V::splat(14.161046158239444) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            let p6_5 = V::splat(-107.10095731840626) * u;
+            let p7_5 = V::mul_add(
+                V::splat(2.850438562747845) * u,
+                p6_5,
+                V::splat(23.483438372892017),
+            );
+            let p8_5 = V::mul_add(
+                V::splat(2.557041559783794) * u,
+                p7_5,
+                V::splat(-0.8970695222838924) * p6_5,
+            );
+            out.put(35, V::splat(-29.70446102021492) * c5);
+            out.put(25, V::splat(-29.70446102021492) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            let p7_6 = V::splat(239.48502101926) * u;
+            let p8_6 = V::mul_add(
+                V::splat(3.017804310611087) * u,
+                p7_6,
+                V::splat(-48.181261917247305),
+            );
+            out.put(48, V::splat(61.83476653824848) * c6);
+            out.put(36, V::splat(61.83476653824848) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            let p8_7 = V::mul_add(
+                V::splat(-1055.5985600456384),
+                z,
+                V::splat(527.7992800228192),
+            );
+            out.put(63, V::splat(-128.01012827406097) * c7);
+            out.put(49, V::splat(-128.01012827406097) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(80, V::splat(263.8996400114096) * c8);
+            out.put(64, V::splat(263.8996400114096) * s8);
+        }
+    }
+    impl Body<f32> for Hsh9 {
+        const N: usize = 100;
+        /// hsh up to degree 9, `f32` lanes: 100 values; 54 fma, 180 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * u,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * u,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * u,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * u,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914) * u,
+                p6_0,
+                V::splat(-1.0009272) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.9960899) * u,
+                p7_0,
+                V::splat(-1.0006008) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                V::splat(1.9969112) * u,
+                p8_0,
+                V::splat(-1.0004114) * p7_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            let p2_1 = V::splat(-3.0901935) * u;
+            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * u,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * u,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * u,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644) * u,
+                p6_1,
+                V::splat(-0.9971551) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.0118694) * u,
+                p7_1,
+                V::splat(-0.9981668) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                V::splat(2.0093532) * u,
+                p8_1,
+                V::splat(-0.9987492) * p7_1,
+            );
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            out.put(57, p7_1 * xs);
+            out.put(55, p7_1 * ys);
+            out.put(73, p8_1 * xs);
+            out.put(71, p8_1 * ys);
+            out.put(91, p9_1 * xs);
+            out.put(89, p9_1 * ys);
+            let p3_2 = V::splat(8.175884) * u;
+            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * u,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * u,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.081666) * u,
+                p6_2,
+                V::splat(-0.9847319) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528) * u,
+                p7_2,
+                V::splat(-0.9903379) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                V::splat(2.0481224) * u,
+                p8_2,
+                V::splat(-0.9934853) * p7_2,
+            );
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            out.put(92, p9_2 * c2);
+            out.put(88, p9_2 * s2);
+            let p4_3 = V::splat(-20.026743) * u;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * u,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.20794) * u,
+                p6_3,
+                V::splat(-0.9594032) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.1532216) * u,
+                p7_3,
+                V::splat(-0.9752174) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                V::splat(2.1180441) * u,
+                p8_3,
+                V::splat(-0.98366284) * p7_3,
+            );
+            out.put(15, V::splat(-6.675581) * c3);
+            out.put(9, V::splat(-6.675581) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            out.put(93, p9_3 * c3);
+            out.put(87, p9_3 * s3);
+            let p5_4 = V::splat(46.966877) * u;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            let p7_4 = V::mul_add(
+                V::splat(2.4308622) * u,
+                p6_4,
+                V::splat(-0.90909094) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.304886) * u,
+                p7_4,
+                V::splat(-0.9481764) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                V::splat(2.2291772) * u,
+                p8_4,
+                V::splat(-0.96715283) * p7_4,
+            );
+            out.put(24, V::splat(14.161046) * c4);
+            out.put(16, V::splat(14.161046) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            out.put(94, p9_4 * c4);
+            out.put(86, p9_4 * s4);
+            let p6_5 = V::splat(-107.10096) * u;
+            let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
+            let p8_5 = V::mul_add(
+                V::splat(2.5570416) * u,
+                p7_5,
+                V::splat(-0.8970695) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                V::splat(2.4016364) * u,
+                p8_5,
+                V::splat(-0.9392246) * p7_5,
+            );
+            out.put(35, V::splat(-29.70446) * c5);
+            out.put(25, V::splat(-29.70446) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            out.put(95, p9_5 * c5);
+            out.put(85, p9_5 * s5);
+            let p7_6 = V::splat(239.48502) * u;
+            let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
+            let p9_6 = V::mul_add(
+                V::splat(2.6791375) * u,
+                p8_6,
+                V::splat(-0.8877771) * p7_6,
+            );
+            out.put(48, V::splat(61.834766) * c6);
+            out.put(36, V::splat(61.834766) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            out.put(96, p9_6 * c6);
+            out.put(84, p9_6 * s6);
+            let p8_7 = V::splat(-527.79926) * u;
+            let p9_7 = V::mul_add(V::splat(3.1770663) * u, p8_7, V::splat(98.63843));
+            out.put(63, V::splat(-128.01013) * c7);
+            out.put(49, V::splat(-128.01013) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(97, p9_7 * c7);
+            out.put(83, p9_7 * s7);
+            let p9_8 = V::mul_add(V::splat(2300.6238), z, V::splat(-1150.3119));
+            out.put(80, V::splat(263.89963) * c8);
+            out.put(64, V::splat(263.89963) * s8);
+            out.put(98, p9_8 * c8);
+            out.put(82, p9_8 * s8);
+            out.put(99, V::splat(-542.2622) * c9);
+            out.put(81, V::splat(-542.2622) * s9);
+        }
+    }
+    impl Body<f64> for Hsh9 {
+        const N: usize = 100;
+        /// hsh up to degree 9, `f64` lanes: 100 values; 54 fma, 180 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * u,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * u,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * u,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * u,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914348241344) * u,
+                p6_0,
+                V::splat(-1.000927213921958) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.996089927833914) * u,
+                p7_0,
+                V::splat(-1.0006007810695148) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                V::splat(1.9969111950679366) * u,
+                p8_0,
+                V::splat(-1.0004114379931337) * p7_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * u,
+                p2_1,
+                V::splat(1.2927207364566027),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * u,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * u,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * u,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644370746373) * u,
+                p6_1,
+                V::splat(-0.9971550440218321) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.011869540407391) * u,
+                p7_1,
+                V::splat(-0.9981668178901743) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                V::splat(2.009353129741012) * u,
+                p8_1,
+                V::splat(-0.998749217771909) * p7_1,
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            out.put(57, p7_1 * xs);
+            out.put(55, p7_1 * ys);
+            out.put(73, p8_1 * xs);
+            out.put(71, p8_1 * ys);
+            out.put(91, p9_1 * xs);
+            out.put(89, p9_1 * ys);
+            let p3_2 = V::splat(8.175883811466258) * u;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * u,
+                p3_2,
+                V::splat(-2.676186174229157),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * u,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * u,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.0816659994661326) * u,
+                p6_2,
+                V::splat(-0.9847319278346619) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528128088303) * u,
+                p7_2,
+                V::splat(-0.9903379376602871) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                V::splat(2.048122358357819) * u,
+                p8_2,
+                V::splat(-0.993485272670404) * p7_2,
+            );
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            out.put(92, p9_2 * c2);
+            out.put(88, p9_2 * s2);
+            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * u,
+                p4_3,
+                V::splat(5.535099506349443),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * u,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.207940216581962) * u,
+                p6_3,
+                V::splat(-0.959403223600247) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.15322168769582) * u,
+                p7_3,
+                V::splat(-0.9752173865600178) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                V::splat(2.1180441711898057) * u,
+                p8_3,
+                V::splat(-0.9836628449792096) * p7_3,
+            );
+            out.put(15, V::splat(-6.6755811781245455) * c3);
+            out.put(9, V::splat(-6.6755811781245455) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            out.put(93, p9_3 * c3);
+            out.put(87, p9_3 * s3);
+            let p5_4 = V::splat(46.966876745784035) * u;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * u,
+                p5_4,
+                V::splat(-11.417000411327937),
+            );
+            let p7_4 = V::mul_add(
+                V::splat(2.4308621740219887) * u,
+                p6_4,
+                V::splat(-0.9090909090909091) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.3048861143232218) * u,
+                p7_4,
+                V::splat(-0.9481763873554654) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                V::splat(2.229177150706235) * u,
+                p8_4,
+                V::splat(-0.9671528397231822) * p7_4,
+            );
+            out.put(24, V::splat(14.161046158239444) * c4);
+            out.put(16, V::splat(14.161046158239444) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            out.put(94, p9_4 * c4);
+            out.put(86, p9_4 * s4);
+            let p6_5 = V::splat(-107.10095731840626) * u;
+            let p7_5 = V::mul_add(
+                V::splat(2.850438562747845) * u,
+                p6_5,
+                V::splat(23.483438372892017),
+            );
+            let p8_5 = V::mul_add(
+                V::splat(2.557041559783794) * u,
+                p7_5,
+                V::splat(-0.8970695222838924) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                V::splat(2.401636346922061) * u,
+                p8_5,
+                V::splat(-0.9392246042043709) * p7_5,
+            );
+            out.put(35, V::splat(-29.70446102021492) * c5);
+            out.put(25, V::splat(-29.70446102021492) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            out.put(95, p9_5 * c5);
+            out.put(85, p9_5 * s5);
+            let p7_6 = V::splat(239.48502101926) * u;
+            let p8_6 = V::mul_add(
+                V::splat(3.017804310611087) * u,
+                p7_6,
+                V::splat(-48.181261917247305),
+            );
+            let p9_6 = V::mul_add(
+                V::splat(2.679137506321349) * u,
+                p8_6,
+                V::splat(-0.8877770824639191) * p7_6,
+            );
+            out.put(48, V::splat(61.83476653824848) * c6);
+            out.put(36, V::splat(61.83476653824848) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            out.put(96, p9_6 * c6);
+            out.put(84, p9_6 * s6);
+            let p8_7 = V::splat(-527.7992800228192) * u;
+            let p9_7 = V::mul_add(
+                V::splat(3.1770662567847086) * u,
+                p8_7,
+                V::splat(98.63842840680954),
+            );
+            out.put(63, V::splat(-128.01012827406097) * c7);
+            out.put(49, V::splat(-128.01012827406097) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(97, p9_7 * c7);
+            out.put(83, p9_7 * s7);
+            let p9_8 = V::mul_add(
+                V::splat(2300.6237240929945),
+                z,
+                V::splat(-1150.3118620464973),
+            );
+            out.put(80, V::splat(263.8996400114096) * c8);
+            out.put(64, V::splat(263.8996400114096) * s8);
+            out.put(98, p9_8 * c8);
+            out.put(82, p9_8 * s8);
+            out.put(99, V::splat(-542.2622120882684) * c9);
+            out.put(81, V::splat(-542.2622120882684) * s9);
+        }
+    }
+    impl Body<f32> for Hsh10 {
+        const N: usize = 121;
+        /// hsh up to degree 10, `f32` lanes: 121 values; 65 fma, 220 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.6909883) * u;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * u,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * u,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * u,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * u,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914) * u,
+                p6_0,
+                V::splat(-1.0009272) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.9960899) * u,
+                p7_0,
+                V::splat(-1.0006008) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                V::splat(1.9969112) * u,
+                p8_0,
+                V::splat(-1.0004114) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                V::splat(1.9974984) * u,
+                p9_0,
+                V::splat(-1.0002941) * p8_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::splat(-3.0901935) * u;
+            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * u,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * u,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * u,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644) * u,
+                p6_1,
+                V::splat(-0.9971551) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.0118694) * u,
+                p7_1,
+                V::splat(-0.9981668) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                V::splat(2.0093532) * u,
+                p8_1,
+                V::splat(-0.9987492) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                V::splat(2.0075614) * u,
+                p9_1,
+                V::splat(-0.9991083) * p8_1,
+            );
+            out.put(3, V::splat(-1.3819766) * xs);
+            out.put(1, V::splat(-1.3819766) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            out.put(57, p7_1 * xs);
+            out.put(55, p7_1 * ys);
+            out.put(73, p8_1 * xs);
+            out.put(71, p8_1 * ys);
+            out.put(91, p9_1 * xs);
+            out.put(89, p9_1 * ys);
+            out.put(111, p10_1 * xs);
+            out.put(109, p10_1 * ys);
+            let p3_2 = V::splat(8.175884) * u;
+            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * u,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * u,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.081666) * u,
+                p6_2,
+                V::splat(-0.9847319) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528) * u,
+                p7_2,
+                V::splat(-0.9903379) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                V::splat(2.0481224) * u,
+                p8_2,
+                V::splat(-0.9934853) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                V::splat(2.0386884) * u,
+                p9_2,
+                V::splat(-0.9953938) * p8_2,
+            );
+            out.put(8, V::splat(3.0901935) * c2);
+            out.put(4, V::splat(3.0901935) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            out.put(92, p9_2 * c2);
+            out.put(88, p9_2 * s2);
+            out.put(112, p10_2 * c2);
+            out.put(108, p10_2 * s2);
+            let p4_3 = V::splat(-20.026743) * u;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * u,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.20794) * u,
+                p6_3,
+                V::splat(-0.9594032) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.1532216) * u,
+                p7_3,
+                V::splat(-0.9752174) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                V::splat(2.1180441) * u,
+                p8_3,
+                V::splat(-0.98366284) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                V::splat(2.0939474) * u,
+                p9_3,
+                V::splat(-0.9886231) * p8_3,
+            );
+            out.put(15, V::splat(-6.675581) * c3);
+            out.put(9, V::splat(-6.675581) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            out.put(93, p9_3 * c3);
+            out.put(87, p9_3 * s3);
+            out.put(113, p10_3 * c3);
+            out.put(107, p10_3 * s3);
+            let p5_4 = V::splat(46.966877) * u;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            let p7_4 = V::mul_add(
+                V::splat(2.4308622) * u,
+                p6_4,
+                V::splat(-0.90909094) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.304886) * u,
+                p7_4,
+                V::splat(-0.9481764) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                V::splat(2.2291772) * u,
+                p8_4,
+                V::splat(-0.96715283) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                V::splat(2.1794496) * u,
+                p9_4,
+                V::splat(-0.97769237) * p8_4,
+            );
+            out.put(24, V::splat(14.161046) * c4);
+            out.put(16, V::splat(14.161046) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            out.put(94, p9_4 * c4);
+            out.put(86, p9_4 * s4);
+            out.put(114, p10_4 * c4);
+            out.put(106, p10_4 * s4);
+            let p6_5 = V::splat(-107.10096) * u;
+            let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
+            let p8_5 = V::mul_add(
+                V::splat(2.5570416) * u,
+                p7_5,
+                V::splat(-0.8970695) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                V::splat(2.4016364) * u,
+                p8_5,
+                V::splat(-0.9392246) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                V::splat(2.3065126) * u,
+                p9_5,
+                V::splat(-0.96039206) * p8_5,
+            );
+            out.put(35, V::splat(-29.70446) * c5);
+            out.put(25, V::splat(-29.70446) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            out.put(95, p9_5 * c5);
+            out.put(85, p9_5 * s5);
+            out.put(115, p10_5 * c5);
+            out.put(105, p10_5 * s5);
+            let p7_6 = V::splat(239.48502) * u;
+            let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
+            let p9_6 = V::mul_add(
+                V::splat(2.6791375) * u,
+                p8_6,
+                V::splat(-0.8877771) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                V::splat(2.4968731) * u,
+                p9_6,
+                V::splat(-0.931969) * p8_6,
+            );
+            out.put(48, V::splat(61.834766) * c6);
+            out.put(36, V::splat(61.834766) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            out.put(96, p9_6 * c6);
+            out.put(84, p9_6 * s6);
+            out.put(116, p10_6 * c6);
+            out.put(104, p10_6 * s6);
+            let p8_7 = V::splat(-527.79926) * u;
+            let p9_7 = V::mul_add(V::splat(3.1770663) * u, p8_7, V::splat(98.63843));
+            let p10_7 = V::mul_add(
+                V::splat(2.7970574) * u,
+                p9_7,
+                V::splat(-0.88039) * p8_7,
+            );
+            out.put(63, V::splat(-128.01013) * c7);
+            out.put(49, V::splat(-128.01013) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(97, p9_7 * c7);
+            out.put(83, p9_7 * s7);
+            out.put(117, p10_7 * c7);
+            out.put(103, p10_7 * s7);
+            let p9_8 = V::splat(1150.3119) * u;
+            let p10_8 = V::mul_add(V::splat(3.329164) * u, p9_8, V::splat(-201.55669));
+            out.put(80, V::splat(263.89963) * c8);
+            out.put(64, V::splat(263.89963) * s8);
+            out.put(98, p9_8 * c8);
+            out.put(82, p9_8 * s8);
+            out.put(118, p10_8 * c8);
+            out.put(102, p10_8 * s8);
+            let p10_9 = V::mul_add(V::splat(-4969.915), z, V::splat(2484.9575));
+            out.put(99, V::splat(-542.2622) * c9);
+            out.put(81, V::splat(-542.2622) * s9);
+            out.put(119, p10_9 * c9);
+            out.put(101, p10_9 * s9);
+            out.put(120, V::splat(1111.3069) * c10);
+            out.put(100, V::splat(1111.3069) * s10);
+        }
+    }
+    impl Body<f64> for Hsh10 {
+        const N: usize = 121;
+        /// hsh up to degree 10, `f64` lanes: 121 values; 65 fma, 220 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p1_0 = V::splat(0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * u,
+                p1_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * u,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * u,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * u,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * u,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914348241344) * u,
+                p6_0,
+                V::splat(-1.000927213921958) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.996089927833914) * u,
+                p7_0,
+                V::splat(-1.0006007810695148) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                V::splat(1.9969111950679366) * u,
+                p8_0,
+                V::splat(-1.0004114379931337) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                V::splat(1.997498435543818) * u,
+                p9_0,
+                V::splat(-1.0002940744071804) * p8_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * u,
+                p2_1,
+                V::splat(1.2927207364566027),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * u,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * u,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * u,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644370746373) * u,
+                p6_1,
+                V::splat(-0.9971550440218321) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.011869540407391) * u,
+                p7_1,
+                V::splat(-0.9981668178901743) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                V::splat(2.009353129741012) * u,
+                p8_1,
+                V::splat(-0.998749217771909) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                V::splat(2.0075614636426526) * u,
+                p9_1,
+                V::splat(-0.9991083368712845) * p8_1,
+            );
+            out.put(3, V::splat(-1.381976597885342) * xs);
+            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put(7, p2_1 * xs);
+            out.put(5, p2_1 * ys);
+            out.put(13, p3_1 * xs);
+            out.put(11, p3_1 * ys);
+            out.put(21, p4_1 * xs);
+            out.put(19, p4_1 * ys);
+            out.put(31, p5_1 * xs);
+            out.put(29, p5_1 * ys);
+            out.put(43, p6_1 * xs);
+            out.put(41, p6_1 * ys);
+            out.put(57, p7_1 * xs);
+            out.put(55, p7_1 * ys);
+            out.put(73, p8_1 * xs);
+            out.put(71, p8_1 * ys);
+            out.put(91, p9_1 * xs);
+            out.put(89, p9_1 * ys);
+            out.put(111, p10_1 * xs);
+            out.put(109, p10_1 * ys);
+            let p3_2 = V::splat(8.175883811466258) * u;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * u,
+                p3_2,
+                V::splat(-2.676186174229157),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * u,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * u,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.0816659994661326) * u,
+                p6_2,
+                V::splat(-0.9847319278346619) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528128088303) * u,
+                p7_2,
+                V::splat(-0.9903379376602871) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                V::splat(2.048122358357819) * u,
+                p8_2,
+                V::splat(-0.993485272670404) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                V::splat(2.038688303787511) * u,
+                p9_2,
+                V::splat(-0.9953938032404118) * p8_2,
+            );
+            out.put(8, V::splat(3.0901936161855166) * c2);
+            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            out.put(92, p9_2 * c2);
+            out.put(88, p9_2 * s2);
+            out.put(112, p10_2 * c2);
+            out.put(108, p10_2 * s2);
+            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * u,
+                p4_3,
+                V::splat(5.535099506349443),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * u,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.207940216581962) * u,
+                p6_3,
+                V::splat(-0.959403223600247) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.15322168769582) * u,
+                p7_3,
+                V::splat(-0.9752173865600178) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                V::splat(2.1180441711898057) * u,
+                p8_3,
+                V::splat(-0.9836628449792096) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                V::splat(2.0939473213563384) * u,
+                p9_3,
+                V::splat(-0.9886230654859615) * p8_3,
+            );
+            out.put(15, V::splat(-6.6755811781245455) * c3);
+            out.put(9, V::splat(-6.6755811781245455) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            out.put(93, p9_3 * c3);
+            out.put(87, p9_3 * s3);
+            out.put(113, p10_3 * c3);
+            out.put(107, p10_3 * s3);
+            let p5_4 = V::splat(46.966876745784035) * u;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * u,
+                p5_4,
+                V::splat(-11.417000411327937),
+            );
+            let p7_4 = V::mul_add(
+                V::splat(2.4308621740219887) * u,
+                p6_4,
+                V::splat(-0.9090909090909091) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.3048861143232218) * u,
+                p7_4,
+                V::splat(-0.9481763873554654) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                V::splat(2.229177150706235) * u,
+                p8_4,
+                V::splat(-0.9671528397231822) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                V::splat(2.179449471770337) * u,
+                p9_4,
+                V::splat(-0.9776923610938036) * p8_4,
+            );
+            out.put(24, V::splat(14.161046158239444) * c4);
+            out.put(16, V::splat(14.161046158239444) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            out.put(94, p9_4 * c4);
+            out.put(86, p9_4 * s4);
+            out.put(114, p10_4 * c4);
+            out.put(106, p10_4 * s4);
+            let p6_5 = V::splat(-107.10095731840626) * u;
+            let p7_5 = V::mul_add(
+                V::splat(2.850438562747845) * u,
+                p6_5,
+                V::splat(23.483438372892017),
+            );
+            let p8_5 = V::mul_add(
+                V::splat(2.557041559783794) * u,
+                p7_5,
+                V::splat(-0.8970695222838924) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                V::splat(2.401636346922061) * u,
+                p8_5,
+                V::splat(-0.9392246042043709) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                V::splat(2.3065125189341593) * u,
+                p9_5,
+                V::splat(-0.9603920767980495) * p8_5,
+            );
+            out.put(35, V::splat(-29.70446102021492) * c5);
+            out.put(25, V::splat(-29.70446102021492) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            out.put(95, p9_5 * c5);
+            out.put(85, p9_5 * s5);
+            out.put(115, p10_5 * c5);
+            out.put(105, p10_5 * s5);
+            let p7_6 = V::splat(239.48502101926) * u;
+            let p8_6 = V::mul_add(
+                V::splat(3.017804310611087) * u,
+                p7_6,
+                V::splat(-48.181261917247305),
+            );
+            let p9_6 = V::mul_add(
+                V::splat(2.679137506321349) * u,
+                p8_6,
+                V::splat(-0.8877770824639191) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                V::splat(2.496873044429772) * u,
+                p9_6,
+                V::splat(-0.9319689782769532) * p8_6,
+            );
+            out.put(48, V::splat(61.83476653824848) * c6);
+            out.put(36, V::splat(61.83476653824848) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            out.put(96, p9_6 * c6);
+            out.put(84, p9_6 * s6);
+            out.put(116, p10_6 * c6);
+            out.put(104, p10_6 * s6);
+            let p8_7 = V::splat(-527.7992800228192) * u;
+            let p9_7 = V::mul_add(
+                V::splat(3.1770662567847086) * u,
+                p8_7,
+                V::splat(98.63842840680954),
+            );
+            let p10_7 = V::mul_add(
+                V::splat(2.7970572771691153) * u,
+                p9_7,
+                V::splat(-0.8803899733585745) * p8_7,
+            );
+            out.put(63, V::splat(-128.01012827406097) * c7);
+            out.put(49, V::splat(-128.01012827406097) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(97, p9_7 * c7);
+            out.put(83, p9_7 * s7);
+            out.put(117, p10_7 * c7);
+            out.put(103, p10_7 * s7);
+            let p9_8 = V::splat(1150.3118620464973) * u;
+            let p10_8 = V::mul_add(
+                V::splat(3.3291640592396963) * u,
+                p9_8,
+                V::splat(-201.55667937064686),
+            );
+            out.put(80, V::splat(263.8996400114096) * c8);
+            out.put(64, V::splat(263.8996400114096) * s8);
+            out.put(98, p9_8 * c8);
+            out.put(82, p9_8 * s8);
+            out.put(118, p10_8 * c8);
+            out.put(102, p10_8 * s8);
+            let p10_9 = V::mul_add(
+                V::splat(-4969.915266817375),
+                z,
+                V::splat(2484.9576334086873),
+            );
+            out.put(99, V::splat(-542.2622120882684) * c9);
+            out.put(81, V::splat(-542.2622120882684) * s9);
+            out.put(119, p10_9 * c9);
+            out.put(101, p10_9 * s9);
+            out.put(120, V::splat(1111.3068379017654) * c10);
+            out.put(100, V::splat(1111.3068379017654) * s10);
+        }
+    }
+    /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.
+    pub const OPS: [Ops; 11] = [
+        Ops {
+            mul: 0u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 0u32,
+        },
+        Ops {
+            mul: 4u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 1u32,
+        },
+        Ops {
+            mul: 12u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 5u32,
+        },
+        Ops {
+            mul: 24u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 9u32,
+        },
+        Ops {
+            mul: 40u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 14u32,
+        },
+        Ops {
+            mul: 60u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 20u32,
+        },
+        Ops {
+            mul: 84u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 27u32,
+        },
+        Ops {
+            mul: 112u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 35u32,
+        },
+        Ops {
+            mul: 144u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 44u32,
+        },
+        Ops {
+            mul: 180u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 54u32,
+        },
+        Ops {
+            mul: 220u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 65u32,
+        },
+    ];
+    /// Runs `op` with the batched evaluator of `degree` (at most `MAX_DEGREE`).
+    pub(crate) fn visit<T, O: Visit<T>>(degree: u32, op: O) -> O::Output
+    where
+        Hsh0: Body<T>,
+        Hsh1: Body<T>,
+        Hsh2: Body<T>,
+        Hsh3: Body<T>,
+        Hsh4: Body<T>,
+        Hsh5: Body<T>,
+        Hsh6: Body<T>,
+        Hsh7: Body<T>,
+        Hsh8: Body<T>,
+        Hsh9: Body<T>,
+        Hsh10: Body<T>,
+    {
+        match degree {
+            0 => op.visit::<Hsh0>(),
+            1 => op.visit::<Hsh1>(),
+            2 => op.visit::<Hsh2>(),
+            3 => op.visit::<Hsh3>(),
+            4 => op.visit::<Hsh4>(),
+            5 => op.visit::<Hsh5>(),
+            6 => op.visit::<Hsh6>(),
+            7 => op.visit::<Hsh7>(),
+            8 => op.visit::<Hsh8>(),
+            9 => op.visit::<Hsh9>(),
+            10 => op.visit::<Hsh10>(),
+            _ => unreachable!("degree {degree} has no generated evaluator"),
+        }
+    }
 }

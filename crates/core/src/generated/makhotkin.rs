@@ -1954,66 +1954,77 @@ pub const OPS: [Ops; 11] = [
         add: 0u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 5u32,
         add: 2u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 16u32,
         add: 7u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 32u32,
         add: 14u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 53u32,
         add: 23u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 79u32,
         add: 34u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 110u32,
         add: 47u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 146u32,
         add: 62u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 187u32,
         add: 79u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 233u32,
         add: 98u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 284u32,
         add: 119u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
 ];
 /// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
@@ -2079,4 +2090,4088 @@ pub(crate) mod avx2 {
         makhotkin9_f32,
         makhotkin10_f32,
     ];
+}
+/// Batched evaluators: the same expansions over lane vectors (`crate::batch::Lanes`), products and sums
+/// contracted to fused multiply-adds, values handed to a `crate::batch::Sink` in index order.
+pub(crate) mod batch {
+    #![allow(
+        unused_parens,
+        reason = "a parenthesized sum may end up a function argument"
+    )]
+    use super::super::Ops;
+    use crate::batch::{Body, Lanes, Sink, Visit};
+    /// makhotkin up to degree 0.
+    pub(crate) struct Makhotkin0;
+    /// makhotkin up to degree 1.
+    pub(crate) struct Makhotkin1;
+    /// makhotkin up to degree 2.
+    pub(crate) struct Makhotkin2;
+    /// makhotkin up to degree 3.
+    pub(crate) struct Makhotkin3;
+    /// makhotkin up to degree 4.
+    pub(crate) struct Makhotkin4;
+    /// makhotkin up to degree 5.
+    pub(crate) struct Makhotkin5;
+    /// makhotkin up to degree 6.
+    pub(crate) struct Makhotkin6;
+    /// makhotkin up to degree 7.
+    pub(crate) struct Makhotkin7;
+    /// makhotkin up to degree 8.
+    pub(crate) struct Makhotkin8;
+    /// makhotkin up to degree 9.
+    pub(crate) struct Makhotkin9;
+    /// makhotkin up to degree 10.
+    pub(crate) struct Makhotkin10;
+    impl Body<f32> for Makhotkin0 {
+        const N: usize = 1;
+        /// makhotkin up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.3989423));
+        }
+    }
+    impl Body<f64> for Makhotkin0 {
+        const N: usize = 1;
+        /// makhotkin up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.3989422804014327));
+        }
+    }
+    impl Body<f32> for Makhotkin1 {
+        const N: usize = 4;
+        /// makhotkin up to degree 1, `f32` lanes: 4 values; 1 fma, 4 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+        }
+    }
+    impl Body<f64> for Makhotkin1 {
+        const N: usize = 4;
+        /// makhotkin up to degree 1, `f64` lanes: 4 values; 1 fma, 4 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+        }
+    }
+    impl Body<f32> for Makhotkin2 {
+        const N: usize = 9;
+        /// makhotkin up to degree 2, `f32` lanes: 9 values; 6 fma, 10 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+        }
+    }
+    impl Body<f64> for Makhotkin2 {
+        const N: usize = 9;
+        /// makhotkin up to degree 2, `f64` lanes: 9 values; 6 fma, 10 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+        }
+    }
+    impl Body<f32> for Makhotkin3 {
+        const N: usize = 16;
+        /// makhotkin up to degree 3, `f32` lanes: 16 values; 13 fma, 19 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                p2_1,
+                V::splat(-0.8652542),
+            );
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(9, V::splat(6.675581) * c3);
+            out.put(15, V::splat(6.675581) * s3);
+        }
+    }
+    impl Body<f64> for Makhotkin3 {
+        const N: usize = 16;
+        /// makhotkin up to degree 3, `f64` lanes: 16 values; 13 fma, 19 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8340579025361627),
+                    z,
+                    V::splat(-2.081345718519631),
+                )),
+                p2_1,
+                V::splat(-0.8652542125319447),
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(15.295678028289107),
+                z,
+                V::splat(-8.740387444736633),
+            );
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(9, V::splat(6.6755811781245455) * c3);
+            out.put(15, V::splat(6.6755811781245455) * s3);
+        }
+    }
+    impl Body<f32> for Makhotkin4 {
+        const N: usize = 25;
+        /// makhotkin up to degree 4, `f32` lanes: 25 values; 22 fma, 31 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                p2_1,
+                V::splat(-0.8652542),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                p3_1,
+                V::splat(-0.7423075) * p2_1,
+            );
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                p3_2,
+                V::splat(-2.0147326),
+            );
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            out.put(9, V::splat(6.675581) * c3);
+            out.put(15, V::splat(6.675581) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(16, V::splat(14.161046) * c4);
+            out.put(24, V::splat(14.161046) * s4);
+        }
+    }
+    impl Body<f64> for Makhotkin4 {
+        const N: usize = 25;
+        /// makhotkin up to degree 4, `f64` lanes: 25 values; 22 fma, 31 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8340579025361627),
+                    z,
+                    V::splat(-2.081345718519631),
+                )),
+                p2_1,
+                V::splat(-0.8652542125319447),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.794733192202055),
+                    z,
+                    V::splat(-1.9877173863915527),
+                )),
+                p3_1,
+                V::splat(-0.7423074889580903) * p2_1,
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(15.295678028289107),
+                z,
+                V::splat(-8.740387444736633),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302822993603817),
+                    z,
+                    V::splat(-2.322158440992536),
+                )),
+                p3_2,
+                V::splat(-2.0147325037617265),
+            );
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(37.99807421080277),
+                z,
+                V::splat(-21.11004122822376),
+            );
+            out.put(9, V::splat(6.6755811781245455) * c3);
+            out.put(15, V::splat(6.6755811781245455) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(16, V::splat(14.161046158239444) * c4);
+            out.put(24, V::splat(14.161046158239444) * s4);
+        }
+    }
+    impl Body<f32> for Makhotkin5 {
+        const N: usize = 36;
+        /// makhotkin up to degree 5, `f32` lanes: 36 values; 33 fma, 46 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                p2_1,
+                V::splat(-0.8652542),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                p3_1,
+                V::splat(-0.7423075) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                p4_1,
+                V::splat(-0.8001323) * p3_1,
+            );
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                p3_2,
+                V::splat(-2.0147326),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                p4_2,
+                V::splat(-0.76218945) * p3_2,
+            );
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                p4_3,
+                V::splat(-4.4412208),
+            );
+            out.put(9, V::splat(6.675581) * c3);
+            out.put(15, V::splat(6.675581) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            out.put(16, V::splat(14.161046) * c4);
+            out.put(24, V::splat(14.161046) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(25, V::splat(29.70446) * c5);
+            out.put(35, V::splat(29.70446) * s5);
+        }
+    }
+    impl Body<f64> for Makhotkin5 {
+        const N: usize = 36;
+        /// makhotkin up to degree 5, `f64` lanes: 36 values; 33 fma, 46 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8340579025361627),
+                    z,
+                    V::splat(-2.081345718519631),
+                )),
+                p2_1,
+                V::splat(-0.8652542125319447),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.794733192202055),
+                    z,
+                    V::splat(-1.9877173863915527),
+                )),
+                p3_1,
+                V::splat(-0.7423074889580903) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.795360576382948),
+                    z,
+                    V::splat(-1.9551857514700035),
+                )),
+                p4_1,
+                V::splat(-0.8001322641986387) * p3_1,
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(15.295678028289107),
+                z,
+                V::splat(-8.740387444736633),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302822993603817),
+                    z,
+                    V::splat(-2.322158440992536),
+                )),
+                p3_2,
+                V::splat(-2.0147325037617265),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.099457958749614),
+                    z,
+                    V::splat(-2.1532506449997975),
+                )),
+                p4_2,
+                V::splat(-0.7621894676761732) * p3_2,
+            );
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(37.99807421080277),
+                z,
+                V::splat(-21.11004122822376),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.733646312031287),
+                    z,
+                    V::splat(-2.534174288259174),
+                )),
+                p4_3,
+                V::splat(-4.441220835858215),
+            );
+            out.put(9, V::splat(6.6755811781245455) * c3);
+            out.put(15, V::splat(6.6755811781245455) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(89.93472192612884),
+                z,
+                V::splat(-49.055302868797554),
+            );
+            out.put(16, V::splat(14.161046158239444) * c4);
+            out.put(24, V::splat(14.161046158239444) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(25, V::splat(29.70446102021492) * c5);
+            out.put(35, V::splat(29.70446102021492) * s5);
+        }
+    }
+    impl Body<f32> for Makhotkin6 {
+        const N: usize = 49;
+        /// makhotkin up to degree 6, `f32` lanes: 49 values; 46 fma, 64 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                p2_1,
+                V::splat(-0.8652542),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                p3_1,
+                V::splat(-0.7423075) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                p4_1,
+                V::splat(-0.8001323) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                p5_1,
+                V::splat(-0.83567166) * p4_1,
+            );
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                p3_2,
+                V::splat(-2.0147326),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                p4_2,
+                V::splat(-0.76218945) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                p5_2,
+                V::splat(-0.815532) * p4_2,
+            );
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                p4_3,
+                V::splat(-4.4412208),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                p5_3,
+                V::splat(-0.77368164) * p4_3,
+            );
+            out.put(9, V::splat(6.675581) * c3);
+            out.put(15, V::splat(6.675581) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                p5_4,
+                V::splat(-9.536097),
+            );
+            out.put(16, V::splat(14.161046) * c4);
+            out.put(24, V::splat(14.161046) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
+            out.put(25, V::splat(29.70446) * c5);
+            out.put(35, V::splat(29.70446) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(36, V::splat(61.834766) * c6);
+            out.put(48, V::splat(61.834766) * s6);
+        }
+    }
+    impl Body<f64> for Makhotkin6 {
+        const N: usize = 49;
+        /// makhotkin up to degree 6, `f64` lanes: 49 values; 46 fma, 64 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8340579025361627),
+                    z,
+                    V::splat(-2.081345718519631),
+                )),
+                p2_1,
+                V::splat(-0.8652542125319447),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.794733192202055),
+                    z,
+                    V::splat(-1.9877173863915527),
+                )),
+                p3_1,
+                V::splat(-0.7423074889580903) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.795360576382948),
+                    z,
+                    V::splat(-1.9551857514700035),
+                )),
+                p4_1,
+                V::splat(-0.8001322641986387) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8060102844992794),
+                    z,
+                    V::splat(-1.9429283270520796),
+                )),
+                p5_1,
+                V::splat(-0.8356716504931925) * p4_1,
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(15.295678028289107),
+                z,
+                V::splat(-8.740387444736633),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302822993603817),
+                    z,
+                    V::splat(-2.322158440992536),
+                )),
+                p3_2,
+                V::splat(-2.0147325037617265),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.099457958749614),
+                    z,
+                    V::splat(-2.1532506449997975),
+                )),
+                p4_2,
+                V::splat(-0.7621894676761732) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                p5_2,
+                V::splat(-0.8155320246773277) * p4_2,
+            );
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(37.99807421080277),
+                z,
+                V::splat(-21.11004122822376),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.733646312031287),
+                    z,
+                    V::splat(-2.534174288259174),
+                )),
+                p4_3,
+                V::splat(-4.441220835858215),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.394802124588286),
+                    z,
+                    V::splat(-2.3049661492595908),
+                )),
+                p5_3,
+                V::splat(-0.7736816108367003) * p4_3,
+            );
+            out.put(9, V::splat(6.6755811781245455) * c3);
+            out.put(15, V::splat(6.6755811781245455) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(89.93472192612884),
+                z,
+                V::splat(-49.055302868797554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.132023220686198),
+                    z,
+                    V::splat(-2.727508844560497),
+                )),
+                p5_4,
+                V::splat(-9.536096720472095),
+            );
+            out.put(16, V::splat(14.161046158239444) * c4);
+            out.put(24, V::splat(14.161046158239444) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(206.41012970764785),
+                z,
+                V::splat(-111.14391599642578),
+            );
+            out.put(25, V::splat(29.70446102021492) * c5);
+            out.put(35, V::splat(29.70446102021492) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(36, V::splat(61.83476653824848) * c6);
+            out.put(48, V::splat(61.83476653824848) * s6);
+        }
+    }
+    impl Body<f32> for Makhotkin7 {
+        const N: usize = 64;
+        /// makhotkin up to degree 7, `f32` lanes: 64 values; 61 fma, 85 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                p6_0,
+                V::splat(-0.86538464) * p5_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                p2_1,
+                V::splat(-0.8652542),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                p3_1,
+                V::splat(-0.7423075) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                p4_1,
+                V::splat(-0.8001323) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                p5_1,
+                V::splat(-0.83567166) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(3.818813), z, V::splat(-1.938782))),
+                p6_1,
+                V::splat(-0.8600261) * p5_1,
+            );
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                p3_2,
+                V::splat(-2.0147326),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                p4_2,
+                V::splat(-0.76218945) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                p5_2,
+                V::splat(-0.815532) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(3.968627), z, V::splat(-2.0351932))),
+                p6_2,
+                V::splat(-0.8479003) * p5_2,
+            );
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                p4_3,
+                V::splat(-4.4412208),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                p5_3,
+                V::splat(-0.77368164) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(4.230571), z, V::splat(-2.1912186))),
+                p6_3,
+                V::splat(-0.82511187) * p5_3,
+            );
+            out.put(9, V::splat(6.675581) * c3);
+            out.put(15, V::splat(6.675581) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                p5_4,
+                V::splat(-9.536097),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(4.6770716), z, V::splat(-2.4464684))),
+                p6_4,
+                V::splat(-0.78115755) * p5_4,
+            );
+            out.put(16, V::splat(14.161046) * c4);
+            out.put(24, V::splat(14.161046) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
+                p6_5,
+                V::splat(-20.165276),
+            );
+            out.put(25, V::splat(29.70446) * c5);
+            out.put(35, V::splat(29.70446) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
+            out.put(36, V::splat(61.834766) * c6);
+            out.put(48, V::splat(61.834766) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(49, V::splat(128.01013) * c7);
+            out.put(63, V::splat(128.01013) * s7);
+        }
+    }
+    impl Body<f64> for Makhotkin7 {
+        const N: usize = 64;
+        /// makhotkin up to degree 7, `f64` lanes: 64 values; 61 fma, 85 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                p6_0,
+                V::splat(-0.8653846153846154) * p5_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8340579025361627),
+                    z,
+                    V::splat(-2.081345718519631),
+                )),
+                p2_1,
+                V::splat(-0.8652542125319447),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.794733192202055),
+                    z,
+                    V::splat(-1.9877173863915527),
+                )),
+                p3_1,
+                V::splat(-0.7423074889580903) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.795360576382948),
+                    z,
+                    V::splat(-1.9551857514700035),
+                )),
+                p4_1,
+                V::splat(-0.8001322641986387) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8060102844992794),
+                    z,
+                    V::splat(-1.9429283270520796),
+                )),
+                p5_1,
+                V::splat(-0.8356716504931925) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8188130791298667),
+                    z,
+                    V::splat(-1.9387820247890093),
+                )),
+                p6_1,
+                V::splat(-0.8600261451922268) * p5_1,
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(15.295678028289107),
+                z,
+                V::splat(-8.740387444736633),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302822993603817),
+                    z,
+                    V::splat(-2.322158440992536),
+                )),
+                p3_2,
+                V::splat(-2.0147325037617265),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.099457958749614),
+                    z,
+                    V::splat(-2.1532506449997975),
+                )),
+                p4_2,
+                V::splat(-0.7621894676761732) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                p5_2,
+                V::splat(-0.8155320246773277) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.968626966596886),
+                    z,
+                    V::splat(-2.0351933162035314),
+                )),
+                p6_2,
+                V::splat(-0.8479002955787924) * p5_2,
+            );
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(37.99807421080277),
+                z,
+                V::splat(-21.11004122822376),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.733646312031287),
+                    z,
+                    V::splat(-2.534174288259174),
+                )),
+                p4_3,
+                V::splat(-4.441220835858215),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.394802124588286),
+                    z,
+                    V::splat(-2.3049661492595908),
+                )),
+                p5_3,
+                V::splat(-0.7736816108367003) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.230570561133247),
+                    z,
+                    V::splat(-2.191218598330553),
+                )),
+                p6_3,
+                V::splat(-0.8251118560779164) * p5_3,
+            );
+            out.put(9, V::splat(6.6755811781245455) * c3);
+            out.put(15, V::splat(6.6755811781245455) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(89.93472192612884),
+                z,
+                V::splat(-49.055302868797554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.132023220686198),
+                    z,
+                    V::splat(-2.727508844560497),
+                )),
+                p5_4,
+                V::splat(-9.536096720472095),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.677071733467427),
+                    z,
+                    V::splat(-2.4464682913521925),
+                )),
+                p6_4,
+                V::splat(-0.7811575389073039) * p5_4,
+            );
+            out.put(16, V::splat(14.161046158239444) * c4);
+            out.put(24, V::splat(14.161046158239444) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(206.41012970764785),
+                z,
+                V::splat(-111.14391599642578),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.503495392790071),
+                    z,
+                    V::splat(-2.906974489525012),
+                )),
+                p6_5,
+                V::splat(-20.16527570185635),
+            );
+            out.put(25, V::splat(29.70446102021492) * c5);
+            out.put(35, V::splat(29.70446102021492) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(463.76074903686356),
+                z,
+                V::splat(-247.33906615299392),
+            );
+            out.put(36, V::splat(61.83476653824848) * c6);
+            out.put(48, V::splat(61.83476653824848) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(49, V::splat(128.01012827406097) * c7);
+            out.put(63, V::splat(128.01012827406097) * s7);
+        }
+    }
+    impl Body<f32> for Makhotkin8 {
+        const N: usize = 81;
+        /// makhotkin up to degree 8, `f32` lanes: 81 values; 78 fma, 109 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                p6_0,
+                V::splat(-0.86538464) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                p7_0,
+                V::splat(-0.88148147) * p6_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                p2_1,
+                V::splat(-0.8652542),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                p3_1,
+                V::splat(-0.7423075) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                p4_1,
+                V::splat(-0.8001323) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                p5_1,
+                V::splat(-0.83567166) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(3.818813), z, V::splat(-1.938782))),
+                p6_1,
+                V::splat(-0.8600261) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(3.831366), z, V::splat(-1.9382204))),
+                p7_1,
+                V::splat(-0.8778762) * p6_1,
+            );
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                p3_2,
+                V::splat(-2.0147326),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                p4_2,
+                V::splat(-0.76218945) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                p5_2,
+                V::splat(-0.815532) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(3.968627), z, V::splat(-2.0351932))),
+                p6_2,
+                V::splat(-0.8479003) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(3.9457603), z, V::splat(-2.011564))),
+                p7_2,
+                V::splat(-0.86995834) * p6_2,
+            );
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                p4_3,
+                V::splat(-4.4412208),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                p5_3,
+                V::splat(-0.77368164) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(4.230571), z, V::splat(-2.1912186))),
+                p6_3,
+                V::splat(-0.82511187) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(4.138348), z, V::splat(-2.125975))),
+                p7_3,
+                V::splat(-0.85592586) * p6_3,
+            );
+            out.put(9, V::splat(6.675581) * c3);
+            out.put(15, V::splat(6.675581) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                p5_4,
+                V::splat(-9.536097),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(4.6770716), z, V::splat(-2.4464684))),
+                p6_4,
+                V::splat(-0.78115755) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(4.445299), z, V::splat(-2.301096))),
+                p7_4,
+                V::splat(-0.8316393) * p6_4,
+            );
+            out.put(16, V::splat(14.161046) * c4);
+            out.put(24, V::splat(14.161046) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
+                p6_5,
+                V::splat(-20.165276),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(4.9462724), z, V::splat(-2.5798204))),
+                p7_5,
+                V::splat(-0.7864072) * p6_5,
+            );
+            out.put(25, V::splat(29.70446) * c5);
+            out.put(35, V::splat(29.70446) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
+                p7_6,
+                V::splat(-42.22032),
+            );
+            out.put(36, V::splat(61.834766) * c6);
+            out.put(48, V::splat(61.834766) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
+            out.put(49, V::splat(128.01013) * c7);
+            out.put(63, V::splat(128.01013) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(64, V::splat(263.89963) * c8);
+            out.put(80, V::splat(263.89963) * s8);
+        }
+    }
+    impl Body<f64> for Makhotkin8 {
+        const N: usize = 81;
+        /// makhotkin up to degree 8, `f64` lanes: 81 values; 78 fma, 109 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                p6_0,
+                V::splat(-0.8653846153846154) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7777777777777777),
+                    z,
+                    V::splat(-1.8962962962962964),
+                )),
+                p7_0,
+                V::splat(-0.8814814814814815) * p6_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8340579025361627),
+                    z,
+                    V::splat(-2.081345718519631),
+                )),
+                p2_1,
+                V::splat(-0.8652542125319447),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.794733192202055),
+                    z,
+                    V::splat(-1.9877173863915527),
+                )),
+                p3_1,
+                V::splat(-0.7423074889580903) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.795360576382948),
+                    z,
+                    V::splat(-1.9551857514700035),
+                )),
+                p4_1,
+                V::splat(-0.8001322641986387) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8060102844992794),
+                    z,
+                    V::splat(-1.9429283270520796),
+                )),
+                p5_1,
+                V::splat(-0.8356716504931925) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8188130791298667),
+                    z,
+                    V::splat(-1.9387820247890093),
+                )),
+                p6_1,
+                V::splat(-0.8600261451922268) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.831365954769275),
+                    z,
+                    V::splat(-1.938220424177398),
+                )),
+                p7_1,
+                V::splat(-0.8778762251403478) * p6_1,
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(15.295678028289107),
+                z,
+                V::splat(-8.740387444736633),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302822993603817),
+                    z,
+                    V::splat(-2.322158440992536),
+                )),
+                p3_2,
+                V::splat(-2.0147325037617265),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.099457958749614),
+                    z,
+                    V::splat(-2.1532506449997975),
+                )),
+                p4_2,
+                V::splat(-0.7621894676761732) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                p5_2,
+                V::splat(-0.8155320246773277) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.968626966596886),
+                    z,
+                    V::splat(-2.0351933162035314),
+                )),
+                p6_2,
+                V::splat(-0.8479002955787924) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.9457602016624844),
+                    z,
+                    V::splat(-2.011564024376953),
+                )),
+                p7_2,
+                V::splat(-0.8699583522245834) * p6_2,
+            );
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(37.99807421080277),
+                z,
+                V::splat(-21.11004122822376),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.733646312031287),
+                    z,
+                    V::splat(-2.534174288259174),
+                )),
+                p4_3,
+                V::splat(-4.441220835858215),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.394802124588286),
+                    z,
+                    V::splat(-2.3049661492595908),
+                )),
+                p5_3,
+                V::splat(-0.7736816108367003) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.230570561133247),
+                    z,
+                    V::splat(-2.191218598330553),
+                )),
+                p6_3,
+                V::splat(-0.8251118560779164) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.138348212261255),
+                    z,
+                    V::splat(-2.125974963945978),
+                )),
+                p7_3,
+                V::splat(-0.8559258457938645) * p6_3,
+            );
+            out.put(9, V::splat(6.6755811781245455) * c3);
+            out.put(15, V::splat(6.6755811781245455) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(89.93472192612884),
+                z,
+                V::splat(-49.055302868797554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.132023220686198),
+                    z,
+                    V::splat(-2.727508844560497),
+                )),
+                p5_4,
+                V::splat(-9.536096720472095),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.677071733467427),
+                    z,
+                    V::splat(-2.4464682913521925),
+                )),
+                p6_4,
+                V::splat(-0.7811575389073039) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.445299063132172),
+                    z,
+                    V::splat(-2.3010959856213593),
+                )),
+                p7_4,
+                V::splat(-0.8316393037993886) * p6_4,
+            );
+            out.put(16, V::splat(14.161046158239444) * c4);
+            out.put(24, V::splat(14.161046158239444) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(206.41012970764785),
+                z,
+                V::splat(-111.14391599642578),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.503495392790071),
+                    z,
+                    V::splat(-2.906974489525012),
+                )),
+                p6_5,
+                V::splat(-20.16527570185635),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.946272178682494),
+                    z,
+                    V::splat(-2.579820391234399),
+                )),
+                p7_5,
+                V::splat(-0.7864071553538724) * p6_5,
+            );
+            out.put(25, V::splat(29.70446102021492) * c5);
+            out.put(35, V::splat(29.70446102021492) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(463.76074903686356),
+                z,
+                V::splat(-247.33906615299392),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.852508167602319),
+                    z,
+                    V::splat(-3.0754356645439636),
+                )),
+                p7_6,
+                V::splat(-42.220322224136204),
+            );
+            out.put(36, V::splat(61.83476653824848) * c6);
+            out.put(48, V::splat(61.83476653824848) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            let p8_7 = V::mul_add(
+                V::splat(1025.8574039823475),
+                z,
+                V::splat(-543.1009785788899),
+            );
+            out.put(49, V::splat(128.01012827406097) * c7);
+            out.put(63, V::splat(128.01012827406097) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(64, V::splat(263.8996400114096) * c8);
+            out.put(80, V::splat(263.8996400114096) * s8);
+        }
+    }
+    impl Body<f32> for Makhotkin9 {
+        const N: usize = 100;
+        /// makhotkin up to degree 9, `f32` lanes: 100 values; 97 fma, 136 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                p6_0,
+                V::splat(-0.86538464) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                p7_0,
+                V::splat(-0.88148147) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058824))),
+                p8_0,
+                V::splat(-0.89411765) * p7_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                p2_1,
+                V::splat(-0.8652542),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                p3_1,
+                V::splat(-0.7423075) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                p4_1,
+                V::splat(-0.8001323) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                p5_1,
+                V::splat(-0.83567166) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(3.818813), z, V::splat(-1.938782))),
+                p6_1,
+                V::splat(-0.8600261) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(3.831366), z, V::splat(-1.9382204))),
+                p7_1,
+                V::splat(-0.8778762) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8429391), z, V::splat(-1.939316))),
+                p8_1,
+                V::splat(-0.8915739) * p7_1,
+            );
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            out.put(89, p9_1 * xs);
+            out.put(91, p9_1 * ys);
+            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                p3_2,
+                V::splat(-2.0147326),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                p4_2,
+                V::splat(-0.76218945) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                p5_2,
+                V::splat(-0.815532) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(3.968627), z, V::splat(-2.0351932))),
+                p6_2,
+                V::splat(-0.8479003) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(3.9457603), z, V::splat(-2.011564))),
+                p7_2,
+                V::splat(-0.86995834) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(V::splat(3.9333737), z, V::splat(-1.9971309))),
+                p8_2,
+                V::splat(-0.8860985) * p7_2,
+            );
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            out.put(88, p9_2 * c2);
+            out.put(92, p9_2 * s2);
+            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                p4_3,
+                V::splat(-4.4412208),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                p5_3,
+                V::splat(-0.77368164) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(4.230571), z, V::splat(-2.1912186))),
+                p6_3,
+                V::splat(-0.82511187) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(4.138348), z, V::splat(-2.125975))),
+                p7_3,
+                V::splat(-0.85592586) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(V::splat(4.081855), z, V::splat(-2.085158))),
+                p8_3,
+                V::splat(-0.87675446) * p7_3,
+            );
+            out.put(9, V::splat(6.675581) * c3);
+            out.put(15, V::splat(6.675581) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            out.put(87, p9_3 * c3);
+            out.put(93, p9_3 * s3);
+            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                p5_4,
+                V::splat(-9.536097),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(4.6770716), z, V::splat(-2.4464684))),
+                p6_4,
+                V::splat(-0.78115755) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(4.445299), z, V::splat(-2.301096))),
+                p7_4,
+                V::splat(-0.8316393) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(V::splat(4.308795), z, V::splat(-2.2144272))),
+                p8_4,
+                V::splat(-0.8615933) * p7_4,
+            );
+            out.put(16, V::splat(14.161046) * c4);
+            out.put(24, V::splat(14.161046) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            out.put(86, p9_4 * c4);
+            out.put(94, p9_4 * s4);
+            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
+                p6_5,
+                V::splat(-20.165276),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(4.9462724), z, V::splat(-2.5798204))),
+                p7_5,
+                V::splat(-0.7864072) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(4.6540303), z, V::splat(-2.4062634))),
+                p8_5,
+                V::splat(-0.83637047) * p7_5,
+            );
+            out.put(25, V::splat(29.70446) * c5);
+            out.put(35, V::splat(29.70446) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            out.put(85, p9_5 * c5);
+            out.put(95, p9_5 * s5);
+            let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
+                p7_6,
+                V::splat(-42.22032),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(V::splat(5.2033644), z, V::splat(-2.7063937))),
+                p8_6,
+                V::splat(-0.79029584) * p7_6,
+            );
+            out.put(36, V::splat(61.834766) * c6);
+            out.put(48, V::splat(61.834766) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            out.put(84, p9_6 * c6);
+            out.put(96, p9_6 * s6);
+            let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
+            let p9_7 = V::mul_add(
+                (V::mul_add(V::splat(6.182518), z, V::splat(-3.2348158))),
+                p8_7,
+                V::splat(-87.78384),
+            );
+            out.put(49, V::splat(128.01013) * c7);
+            out.put(63, V::splat(128.01013) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(83, p9_7 * c7);
+            out.put(97, p9_7 * s7);
+            let p9_8 = V::mul_add(V::splat(2242.3706), z, V::splat(-1180.1951));
+            out.put(64, V::splat(263.89963) * c8);
+            out.put(80, V::splat(263.89963) * s8);
+            out.put(82, p9_8 * c8);
+            out.put(98, p9_8 * s8);
+            out.put(81, V::splat(542.2622) * c9);
+            out.put(99, V::splat(542.2622) * s9);
+        }
+    }
+    impl Body<f64> for Makhotkin9 {
+        const N: usize = 100;
+        /// makhotkin up to degree 9, `f64` lanes: 100 values; 97 fma, 136 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                p6_0,
+                V::splat(-0.8653846153846154) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7777777777777777),
+                    z,
+                    V::splat(-1.8962962962962964),
+                )),
+                p7_0,
+                V::splat(-0.8814814814814815) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058823529411764))),
+                p8_0,
+                V::splat(-0.8941176470588236) * p7_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8340579025361627),
+                    z,
+                    V::splat(-2.081345718519631),
+                )),
+                p2_1,
+                V::splat(-0.8652542125319447),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.794733192202055),
+                    z,
+                    V::splat(-1.9877173863915527),
+                )),
+                p3_1,
+                V::splat(-0.7423074889580903) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.795360576382948),
+                    z,
+                    V::splat(-1.9551857514700035),
+                )),
+                p4_1,
+                V::splat(-0.8001322641986387) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8060102844992794),
+                    z,
+                    V::splat(-1.9429283270520796),
+                )),
+                p5_1,
+                V::splat(-0.8356716504931925) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8188130791298667),
+                    z,
+                    V::splat(-1.9387820247890093),
+                )),
+                p6_1,
+                V::splat(-0.8600261451922268) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.831365954769275),
+                    z,
+                    V::splat(-1.938220424177398),
+                )),
+                p7_1,
+                V::splat(-0.8778762251403478) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.84293921604048),
+                    z,
+                    V::splat(-1.9393160749677965),
+                )),
+                p8_1,
+                V::splat(-0.891573921713638) * p7_1,
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            out.put(89, p9_1 * xs);
+            out.put(91, p9_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(15.295678028289107),
+                z,
+                V::splat(-8.740387444736633),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302822993603817),
+                    z,
+                    V::splat(-2.322158440992536),
+                )),
+                p3_2,
+                V::splat(-2.0147325037617265),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.099457958749614),
+                    z,
+                    V::splat(-2.1532506449997975),
+                )),
+                p4_2,
+                V::splat(-0.7621894676761732) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                p5_2,
+                V::splat(-0.8155320246773277) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.968626966596886),
+                    z,
+                    V::splat(-2.0351933162035314),
+                )),
+                p6_2,
+                V::splat(-0.8479002955787924) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.9457602016624844),
+                    z,
+                    V::splat(-2.011564024376953),
+                )),
+                p7_2,
+                V::splat(-0.8699583522245834) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.933373688251419),
+                    z,
+                    V::splat(-1.997130912920225),
+                )),
+                p8_2,
+                V::splat(-0.8860984927217498) * p7_2,
+            );
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            out.put(88, p9_2 * c2);
+            out.put(92, p9_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(37.99807421080277),
+                z,
+                V::splat(-21.11004122822376),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.733646312031287),
+                    z,
+                    V::splat(-2.534174288259174),
+                )),
+                p4_3,
+                V::splat(-4.441220835858215),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.394802124588286),
+                    z,
+                    V::splat(-2.3049661492595908),
+                )),
+                p5_3,
+                V::splat(-0.7736816108367003) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.230570561133247),
+                    z,
+                    V::splat(-2.191218598330553),
+                )),
+                p6_3,
+                V::splat(-0.8251118560779164) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.138348212261255),
+                    z,
+                    V::splat(-2.125974963945978),
+                )),
+                p7_3,
+                V::splat(-0.8559258457938645) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.0818547820247675),
+                    z,
+                    V::splat(-2.0851580155854075),
+                )),
+                p8_3,
+                V::splat(-0.8767544865001169) * p7_3,
+            );
+            out.put(9, V::splat(6.6755811781245455) * c3);
+            out.put(15, V::splat(6.6755811781245455) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            out.put(87, p9_3 * c3);
+            out.put(93, p9_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(89.93472192612884),
+                z,
+                V::splat(-49.055302868797554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.132023220686198),
+                    z,
+                    V::splat(-2.727508844560497),
+                )),
+                p5_4,
+                V::splat(-9.536096720472095),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.677071733467427),
+                    z,
+                    V::splat(-2.4464682913521925),
+                )),
+                p6_4,
+                V::splat(-0.7811575389073039) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.445299063132172),
+                    z,
+                    V::splat(-2.3010959856213593),
+                )),
+                p7_4,
+                V::splat(-0.8316393037993886) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.308794992305191),
+                    z,
+                    V::splat(-2.2144271477481783),
+                )),
+                p8_4,
+                V::splat(-0.86159332336608) * p7_4,
+            );
+            out.put(16, V::splat(14.161046158239444) * c4);
+            out.put(24, V::splat(14.161046158239444) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            out.put(86, p9_4 * c4);
+            out.put(94, p9_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(206.41012970764785),
+                z,
+                V::splat(-111.14391599642578),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.503495392790071),
+                    z,
+                    V::splat(-2.906974489525012),
+                )),
+                p6_5,
+                V::splat(-20.16527570185635),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.946272178682494),
+                    z,
+                    V::splat(-2.579820391234399),
+                )),
+                p7_5,
+                V::splat(-0.7864071553538724) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.654030511288038),
+                    z,
+                    V::splat(-2.4062634532046516),
+                )),
+                p8_5,
+                V::splat(-0.8363704746906457) * p7_5,
+            );
+            out.put(25, V::splat(29.70446102021492) * c5);
+            out.put(35, V::splat(29.70446102021492) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            out.put(85, p9_5 * c5);
+            out.put(95, p9_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(463.76074903686356),
+                z,
+                V::splat(-247.33906615299392),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.852508167602319),
+                    z,
+                    V::splat(-3.0754356645439636),
+                )),
+                p7_6,
+                V::splat(-42.220322224136204),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.203364296299078),
+                    z,
+                    V::splat(-2.7063938135549384),
+                )),
+                p8_6,
+                V::splat(-0.7902958142673179) * p7_6,
+            );
+            out.put(36, V::splat(61.83476653824848) * c6);
+            out.put(48, V::splat(61.83476653824848) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            out.put(84, p9_6 * c6);
+            out.put(96, p9_6 * s6);
+            let p8_7 = V::mul_add(
+                V::splat(1025.8574039823475),
+                z,
+                V::splat(-543.1009785788899),
+            );
+            let p9_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.182518047831701),
+                    z,
+                    V::splat(-3.2348159445311375),
+                )),
+                p8_7,
+                V::splat(-87.78383272834104),
+            );
+            out.put(49, V::splat(128.01012827406097) * c7);
+            out.put(63, V::splat(128.01012827406097) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(83, p9_7 * c7);
+            out.put(97, p9_7 * s7);
+            let p9_8 = V::mul_add(
+                V::splat(2242.3706303522936),
+                z,
+                V::splat(-1180.1950686064704),
+            );
+            out.put(64, V::splat(263.8996400114096) * c8);
+            out.put(80, V::splat(263.8996400114096) * s8);
+            out.put(82, p9_8 * c8);
+            out.put(98, p9_8 * s8);
+            out.put(81, V::splat(542.2622120882684) * c9);
+            out.put(99, V::splat(542.2622120882684) * s9);
+        }
+    }
+    impl Body<f32> for Makhotkin10 {
+        const N: usize = 121;
+        /// makhotkin up to degree 10, `f32` lanes: 121 values; 118 fma, 166 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                p6_0,
+                V::splat(-0.86538464) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                p7_0,
+                V::splat(-0.88148147) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058824))),
+                p8_0,
+                V::splat(-0.89411765) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8181818), z, V::splat(-1.9138756))),
+                p9_0,
+                V::splat(-0.90430623) * p8_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                p2_1,
+                V::splat(-0.8652542),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                p3_1,
+                V::splat(-0.7423075) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                p4_1,
+                V::splat(-0.8001323) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                p5_1,
+                V::splat(-0.83567166) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(3.818813), z, V::splat(-1.938782))),
+                p6_1,
+                V::splat(-0.8600261) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(3.831366), z, V::splat(-1.9382204))),
+                p7_1,
+                V::splat(-0.8778762) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8429391), z, V::splat(-1.939316))),
+                p8_1,
+                V::splat(-0.8915739) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                (V::mul_add(V::splat(3.8533733), z, V::splat(-1.941173))),
+                p9_1,
+                V::splat(-0.9024436) * p8_1,
+            );
+            out.put(1, V::splat(1.3819766) * xs);
+            out.put(3, V::splat(1.3819766) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            out.put(89, p9_1 * xs);
+            out.put(91, p9_1 * ys);
+            out.put(109, p10_1 * xs);
+            out.put(111, p10_1 * ys);
+            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                p3_2,
+                V::splat(-2.0147326),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                p4_2,
+                V::splat(-0.76218945) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                p5_2,
+                V::splat(-0.815532) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(3.968627), z, V::splat(-2.0351932))),
+                p6_2,
+                V::splat(-0.8479003) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(3.9457603), z, V::splat(-2.011564))),
+                p7_2,
+                V::splat(-0.86995834) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(V::splat(3.9333737), z, V::splat(-1.9971309))),
+                p8_2,
+                V::splat(-0.8860985) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(V::splat(3.9267774), z, V::splat(-1.9879925))),
+                p9_2,
+                V::splat(-0.89849067) * p8_2,
+            );
+            out.put(4, V::splat(3.0901935) * c2);
+            out.put(8, V::splat(3.0901935) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            out.put(88, p9_2 * c2);
+            out.put(92, p9_2 * s2);
+            out.put(108, p10_2 * c2);
+            out.put(112, p10_2 * s2);
+            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                p4_3,
+                V::splat(-4.4412208),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                p5_3,
+                V::splat(-0.77368164) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(4.230571), z, V::splat(-2.1912186))),
+                p6_3,
+                V::splat(-0.82511187) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(4.138348), z, V::splat(-2.125975))),
+                p7_3,
+                V::splat(-0.85592586) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(V::splat(4.081855), z, V::splat(-2.085158))),
+                p8_3,
+                V::splat(-0.87675446) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                (V::mul_add(V::splat(4.0451994), z, V::splat(-2.0580838))),
+                p9_3,
+                V::splat(-0.8919179) * p8_3,
+            );
+            out.put(9, V::splat(6.675581) * c3);
+            out.put(15, V::splat(6.675581) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            out.put(87, p9_3 * c3);
+            out.put(93, p9_3 * s3);
+            out.put(107, p10_3 * c3);
+            out.put(113, p10_3 * s3);
+            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                p5_4,
+                V::splat(-9.536097),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(4.6770716), z, V::splat(-2.4464684))),
+                p6_4,
+                V::splat(-0.78115755) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(4.445299), z, V::splat(-2.301096))),
+                p7_4,
+                V::splat(-0.8316393) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(V::splat(4.308795), z, V::splat(-2.2144272))),
+                p8_4,
+                V::splat(-0.8615933) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(V::splat(4.221159), z, V::splat(-2.1581864))),
+                p9_4,
+                V::splat(-0.881695) * p8_4,
+            );
+            out.put(16, V::splat(14.161046) * c4);
+            out.put(24, V::splat(14.161046) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            out.put(86, p9_4 * c4);
+            out.put(94, p9_4 * s4);
+            out.put(106, p10_4 * c4);
+            out.put(114, p10_4 * s4);
+            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
+                p6_5,
+                V::splat(-20.165276),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(4.9462724), z, V::splat(-2.5798204))),
+                p7_5,
+                V::splat(-0.7864072) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(4.6540303), z, V::splat(-2.4062634))),
+                p8_5,
+                V::splat(-0.83637047) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                (V::mul_add(V::splat(4.477215), z, V::splat(-2.3003235))),
+                p9_5,
+                V::splat(-0.8658073) * p8_5,
+            );
+            out.put(25, V::splat(29.70446) * c5);
+            out.put(35, V::splat(29.70446) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            out.put(85, p9_5 * c5);
+            out.put(95, p9_5 * s5);
+            out.put(105, p10_5 * c5);
+            out.put(115, p10_5 * s5);
+            let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
+                p7_6,
+                V::splat(-42.22032),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(V::splat(5.2033644), z, V::splat(-2.7063937))),
+                p8_6,
+                V::splat(-0.79029584) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(V::splat(4.8562217), z, V::splat(-2.5072222))),
+                p9_6,
+                V::splat(-0.83995646) * p8_6,
+            );
+            out.put(36, V::splat(61.834766) * c6);
+            out.put(48, V::splat(61.834766) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            out.put(84, p9_6 * c6);
+            out.put(96, p9_6 * s6);
+            out.put(104, p10_6 * c6);
+            out.put(116, p10_6 * s6);
+            let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
+            let p9_7 = V::mul_add(
+                (V::mul_add(V::splat(6.182518), z, V::splat(-3.2348158))),
+                p8_7,
+                V::splat(-87.78384),
+            );
+            let p10_7 = V::mul_add(
+                (V::mul_add(V::splat(5.4494925), z, V::splat(-2.8271804))),
+                p9_7,
+                V::splat(-0.7932922) * p8_7,
+            );
+            out.put(49, V::splat(128.01013) * c7);
+            out.put(63, V::splat(128.01013) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(83, p9_7 * c7);
+            out.put(97, p9_7 * s7);
+            out.put(103, p10_7 * c7);
+            out.put(117, p10_7 * s7);
+            let p9_8 = V::mul_add(V::splat(2242.3706), z, V::splat(-1180.1951));
+            let p10_8 = V::mul_add(
+                (V::mul_add(V::splat(6.4962263), z, V::splat(-3.386504))),
+                p9_8,
+                V::splat(-181.58244),
+            );
+            out.put(64, V::splat(263.89963) * c8);
+            out.put(80, V::splat(263.89963) * s8);
+            out.put(82, p9_8 * c8);
+            out.put(98, p9_8 * s8);
+            out.put(102, p10_8 * c8);
+            out.put(118, p10_8 * s8);
+            let p10_9 = V::mul_add(V::splat(4855.649), z, V::splat(-2543.4353));
+            out.put(81, V::splat(542.2622) * c9);
+            out.put(99, V::splat(542.2622) * s9);
+            out.put(101, p10_9 * c9);
+            out.put(119, p10_9 * s9);
+            out.put(100, V::splat(1111.3069) * c10);
+            out.put(120, V::splat(1111.3069) * s10);
+        }
+    }
+    impl Body<f64> for Makhotkin10 {
+        const N: usize = 121;
+        /// makhotkin up to degree 10, `f64` lanes: 121 values; 118 fma, 166 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                p6_0,
+                V::splat(-0.8653846153846154) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7777777777777777),
+                    z,
+                    V::splat(-1.8962962962962964),
+                )),
+                p7_0,
+                V::splat(-0.8814814814814815) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058823529411764))),
+                p8_0,
+                V::splat(-0.8941176470588236) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8181818181818183),
+                    z,
+                    V::splat(-1.9138755980861244),
+                )),
+                p9_0,
+                V::splat(-0.9043062200956937) * p8_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::mul_add(
+                V::splat(5.641895835477563),
+                z,
+                V::splat(-3.385137501286538),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8340579025361627),
+                    z,
+                    V::splat(-2.081345718519631),
+                )),
+                p2_1,
+                V::splat(-0.8652542125319447),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.794733192202055),
+                    z,
+                    V::splat(-1.9877173863915527),
+                )),
+                p3_1,
+                V::splat(-0.7423074889580903) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.795360576382948),
+                    z,
+                    V::splat(-1.9551857514700035),
+                )),
+                p4_1,
+                V::splat(-0.8001322641986387) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8060102844992794),
+                    z,
+                    V::splat(-1.9429283270520796),
+                )),
+                p5_1,
+                V::splat(-0.8356716504931925) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8188130791298667),
+                    z,
+                    V::splat(-1.9387820247890093),
+                )),
+                p6_1,
+                V::splat(-0.8600261451922268) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.831365954769275),
+                    z,
+                    V::splat(-1.938220424177398),
+                )),
+                p7_1,
+                V::splat(-0.8778762251403478) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.84293921604048),
+                    z,
+                    V::splat(-1.9393160749677965),
+                )),
+                p8_1,
+                V::splat(-0.891573921713638) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.853373177942262),
+                    z,
+                    V::splat(-1.941172954301741),
+                )),
+                p9_1,
+                V::splat(-0.902443589446434) * p8_1,
+            );
+            out.put(1, V::splat(1.381976597885342) * xs);
+            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            out.put(89, p9_1 * xs);
+            out.put(91, p9_1 * ys);
+            out.put(109, p10_1 * xs);
+            out.put(111, p10_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(15.295678028289107),
+                z,
+                V::splat(-8.740387444736633),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302822993603817),
+                    z,
+                    V::splat(-2.322158440992536),
+                )),
+                p3_2,
+                V::splat(-2.0147325037617265),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.099457958749614),
+                    z,
+                    V::splat(-2.1532506449997975),
+                )),
+                p4_2,
+                V::splat(-0.7621894676761732) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                p5_2,
+                V::splat(-0.8155320246773277) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.968626966596886),
+                    z,
+                    V::splat(-2.0351933162035314),
+                )),
+                p6_2,
+                V::splat(-0.8479002955787924) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.9457602016624844),
+                    z,
+                    V::splat(-2.011564024376953),
+                )),
+                p7_2,
+                V::splat(-0.8699583522245834) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.933373688251419),
+                    z,
+                    V::splat(-1.997130912920225),
+                )),
+                p8_2,
+                V::splat(-0.8860984927217498) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.9267773580355203),
+                    z,
+                    V::splat(-1.9879925471758775),
+                )),
+                p9_2,
+                V::splat(-0.8984906856899864) * p8_2,
+            );
+            out.put(4, V::splat(3.0901936161855166) * c2);
+            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            out.put(88, p9_2 * c2);
+            out.put(92, p9_2 * s2);
+            out.put(108, p10_2 * c2);
+            out.put(112, p10_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(37.99807421080277),
+                z,
+                V::splat(-21.11004122822376),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.733646312031287),
+                    z,
+                    V::splat(-2.534174288259174),
+                )),
+                p4_3,
+                V::splat(-4.441220835858215),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.394802124588286),
+                    z,
+                    V::splat(-2.3049661492595908),
+                )),
+                p5_3,
+                V::splat(-0.7736816108367003) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.230570561133247),
+                    z,
+                    V::splat(-2.191218598330553),
+                )),
+                p6_3,
+                V::splat(-0.8251118560779164) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.138348212261255),
+                    z,
+                    V::splat(-2.125974963945978),
+                )),
+                p7_3,
+                V::splat(-0.8559258457938645) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.0818547820247675),
+                    z,
+                    V::splat(-2.0851580155854075),
+                )),
+                p8_3,
+                V::splat(-0.8767544865001169) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.0451991747794525),
+                    z,
+                    V::splat(-2.0580837906772653),
+                )),
+                p9_3,
+                V::splat(-0.8919178784443628) * p8_3,
+            );
+            out.put(9, V::splat(6.6755811781245455) * c3);
+            out.put(15, V::splat(6.6755811781245455) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            out.put(87, p9_3 * c3);
+            out.put(93, p9_3 * s3);
+            out.put(107, p10_3 * c3);
+            out.put(113, p10_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(89.93472192612884),
+                z,
+                V::splat(-49.055302868797554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.132023220686198),
+                    z,
+                    V::splat(-2.727508844560497),
+                )),
+                p5_4,
+                V::splat(-9.536096720472095),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.677071733467427),
+                    z,
+                    V::splat(-2.4464682913521925),
+                )),
+                p6_4,
+                V::splat(-0.7811575389073039) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.445299063132172),
+                    z,
+                    V::splat(-2.3010959856213593),
+                )),
+                p7_4,
+                V::splat(-0.8316393037993886) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.308794992305191),
+                    z,
+                    V::splat(-2.2144271477481783),
+                )),
+                p8_4,
+                V::splat(-0.86159332336608) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.221158824088691),
+                    z,
+                    V::splat(-2.158186466451361),
+                )),
+                p9_4,
+                V::splat(-0.8816949862929884) * p8_4,
+            );
+            out.put(16, V::splat(14.161046158239444) * c4);
+            out.put(24, V::splat(14.161046158239444) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            out.put(86, p9_4 * c4);
+            out.put(94, p9_4 * s4);
+            out.put(106, p10_4 * c4);
+            out.put(114, p10_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(206.41012970764785),
+                z,
+                V::splat(-111.14391599642578),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.503495392790071),
+                    z,
+                    V::splat(-2.906974489525012),
+                )),
+                p6_5,
+                V::splat(-20.16527570185635),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.946272178682494),
+                    z,
+                    V::splat(-2.579820391234399),
+                )),
+                p7_5,
+                V::splat(-0.7864071553538724) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.654030511288038),
+                    z,
+                    V::splat(-2.4062634532046516),
+                )),
+                p8_5,
+                V::splat(-0.8363704746906457) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.477215043467819),
+                    z,
+                    V::splat(-2.3003235185736917),
+                )),
+                p9_5,
+                V::splat(-0.8658072888322866) * p8_5,
+            );
+            out.put(25, V::splat(29.70446102021492) * c5);
+            out.put(35, V::splat(29.70446102021492) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            out.put(85, p9_5 * c5);
+            out.put(95, p9_5 * s5);
+            out.put(105, p10_5 * c5);
+            out.put(115, p10_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(463.76074903686356),
+                z,
+                V::splat(-247.33906615299392),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.852508167602319),
+                    z,
+                    V::splat(-3.0754356645439636),
+                )),
+                p7_6,
+                V::splat(-42.220322224136204),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.203364296299078),
+                    z,
+                    V::splat(-2.7063938135549384),
+                )),
+                p8_6,
+                V::splat(-0.7902958142673179) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.856221545660243),
+                    z,
+                    V::splat(-2.507222151393509),
+                )),
+                p9_6,
+                V::splat(-0.839956447831806) * p8_6,
+            );
+            out.put(36, V::splat(61.83476653824848) * c6);
+            out.put(48, V::splat(61.83476653824848) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            out.put(84, p9_6 * c6);
+            out.put(96, p9_6 * s6);
+            out.put(104, p10_6 * c6);
+            out.put(116, p10_6 * s6);
+            let p8_7 = V::mul_add(
+                V::splat(1025.8574039823475),
+                z,
+                V::splat(-543.1009785788899),
+            );
+            let p9_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.182518047831701),
+                    z,
+                    V::splat(-3.2348159445311375),
+                )),
+                p8_7,
+                V::splat(-87.78383272834104),
+            );
+            let p10_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.449492609130661),
+                    z,
+                    V::splat(-2.827180376165531),
+                )),
+                p9_7,
+                V::splat(-0.793292200730039) * p8_7,
+            );
+            out.put(49, V::splat(128.01012827406097) * c7);
+            out.put(63, V::splat(128.01012827406097) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(83, p9_7 * c7);
+            out.put(97, p9_7 * s7);
+            out.put(103, p10_7 * c7);
+            out.put(117, p10_7 * s7);
+            let p9_8 = V::mul_add(
+                V::splat(2242.3706303522936),
+                z,
+                V::splat(-1180.1950686064704),
+            );
+            let p10_8 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.496226361342333),
+                    z,
+                    V::splat(-3.386503967817557),
+                )),
+                p9_8,
+                V::splat(-181.58244433123204),
+            );
+            out.put(64, V::splat(263.8996400114096) * c8);
+            out.put(80, V::splat(263.8996400114096) * s8);
+            out.put(82, p9_8 * c8);
+            out.put(98, p9_8 * s8);
+            out.put(102, p10_8 * c8);
+            out.put(118, p10_8 * s8);
+            let p10_9 = V::mul_add(
+                V::splat(4855.649066931464),
+                z,
+                V::splat(-2543.435225535529),
+            );
+            out.put(81, V::splat(542.2622120882684) * c9);
+            out.put(99, V::splat(542.2622120882684) * s9);
+            out.put(101, p10_9 * c9);
+            out.put(119, p10_9 * s9);
+            out.put(100, V::splat(1111.3068379017654) * c10);
+            out.put(120, V::splat(1111.3068379017654) * s10);
+        }
+    }
+    /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.
+    pub const OPS: [Ops; 11] = [
+        Ops {
+            mul: 0u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 0u32,
+        },
+        Ops {
+            mul: 4u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 1u32,
+        },
+        Ops {
+            mul: 10u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 6u32,
+        },
+        Ops {
+            mul: 19u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 13u32,
+        },
+        Ops {
+            mul: 31u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 22u32,
+        },
+        Ops {
+            mul: 46u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 33u32,
+        },
+        Ops {
+            mul: 64u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 46u32,
+        },
+        Ops {
+            mul: 85u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 61u32,
+        },
+        Ops {
+            mul: 109u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 78u32,
+        },
+        Ops {
+            mul: 136u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 97u32,
+        },
+        Ops {
+            mul: 166u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 118u32,
+        },
+    ];
+    /// Runs `op` with the batched evaluator of `degree` (at most `MAX_DEGREE`).
+    pub(crate) fn visit<T, O: Visit<T>>(degree: u32, op: O) -> O::Output
+    where
+        Makhotkin0: Body<T>,
+        Makhotkin1: Body<T>,
+        Makhotkin2: Body<T>,
+        Makhotkin3: Body<T>,
+        Makhotkin4: Body<T>,
+        Makhotkin5: Body<T>,
+        Makhotkin6: Body<T>,
+        Makhotkin7: Body<T>,
+        Makhotkin8: Body<T>,
+        Makhotkin9: Body<T>,
+        Makhotkin10: Body<T>,
+    {
+        match degree {
+            0 => op.visit::<Makhotkin0>(),
+            1 => op.visit::<Makhotkin1>(),
+            2 => op.visit::<Makhotkin2>(),
+            3 => op.visit::<Makhotkin3>(),
+            4 => op.visit::<Makhotkin4>(),
+            5 => op.visit::<Makhotkin5>(),
+            6 => op.visit::<Makhotkin6>(),
+            7 => op.visit::<Makhotkin7>(),
+            8 => op.visit::<Makhotkin8>(),
+            9 => op.visit::<Makhotkin9>(),
+            10 => op.visit::<Makhotkin10>(),
+            _ => unreachable!("degree {degree} has no generated evaluator"),
+        }
+    }
 }

@@ -2049,66 +2049,77 @@ pub const OPS: [Ops; 11] = [
         add: 0u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 7u32,
         add: 2u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 18u32,
         add: 7u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 34u32,
         add: 14u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 55u32,
         add: 23u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 81u32,
         add: 34u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 112u32,
         add: 47u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 148u32,
         add: 62u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 189u32,
         add: 79u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 235u32,
         add: 98u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 286u32,
         add: 119u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
 ];
 /// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
@@ -2174,4 +2185,4148 @@ pub(crate) mod avx2 {
         makhotkin_modified9_f32,
         makhotkin_modified10_f32,
     ];
+}
+/// Batched evaluators: the same expansions over lane vectors (`crate::batch::Lanes`), products and sums
+/// contracted to fused multiply-adds, values handed to a `crate::batch::Sink` in index order.
+pub(crate) mod batch {
+    #![allow(
+        unused_parens,
+        reason = "a parenthesized sum may end up a function argument"
+    )]
+    use super::super::Ops;
+    use crate::batch::{Body, Lanes, Sink, Visit};
+    /// makhotkin-modified up to degree 0.
+    pub(crate) struct MakhotkinModified0;
+    /// makhotkin-modified up to degree 1.
+    pub(crate) struct MakhotkinModified1;
+    /// makhotkin-modified up to degree 2.
+    pub(crate) struct MakhotkinModified2;
+    /// makhotkin-modified up to degree 3.
+    pub(crate) struct MakhotkinModified3;
+    /// makhotkin-modified up to degree 4.
+    pub(crate) struct MakhotkinModified4;
+    /// makhotkin-modified up to degree 5.
+    pub(crate) struct MakhotkinModified5;
+    /// makhotkin-modified up to degree 6.
+    pub(crate) struct MakhotkinModified6;
+    /// makhotkin-modified up to degree 7.
+    pub(crate) struct MakhotkinModified7;
+    /// makhotkin-modified up to degree 8.
+    pub(crate) struct MakhotkinModified8;
+    /// makhotkin-modified up to degree 9.
+    pub(crate) struct MakhotkinModified9;
+    /// makhotkin-modified up to degree 10.
+    pub(crate) struct MakhotkinModified10;
+    impl Body<f32> for MakhotkinModified0 {
+        const N: usize = 1;
+        /// makhotkin-modified up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.3989423));
+        }
+    }
+    impl Body<f64> for MakhotkinModified0 {
+        const N: usize = 1;
+        /// makhotkin-modified up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.3989422804014327));
+        }
+    }
+    impl Body<f32> for MakhotkinModified1 {
+        const N: usize = 4;
+        /// makhotkin-modified up to degree 1, `f32` lanes: 4 values; 2 fma, 5 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+        }
+    }
+    impl Body<f64> for MakhotkinModified1 {
+        const N: usize = 4;
+        /// makhotkin-modified up to degree 1, `f64` lanes: 4 values; 2 fma, 5 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+        }
+    }
+    impl Body<f32> for MakhotkinModified2 {
+        const N: usize = 9;
+        /// makhotkin-modified up to degree 2, `f32` lanes: 9 values; 7 fma, 11 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+        }
+    }
+    impl Body<f64> for MakhotkinModified2 {
+        const N: usize = 9;
+        /// makhotkin-modified up to degree 2, `f64` lanes: 9 values; 7 fma, 11 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+        }
+    }
+    impl Body<f32> for MakhotkinModified3 {
+        const N: usize = 16;
+        /// makhotkin-modified up to degree 3, `f32` lanes: 16 values; 14 fma, 20 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                p2_1,
+                V::splat(-0.23124892),
+            );
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(9, V::splat(0.5641896) * c3);
+            out.put(15, V::splat(0.5641896) * s3);
+        }
+    }
+    impl Body<f64> for MakhotkinModified3 {
+        const N: usize = 16;
+        /// makhotkin-modified up to degree 3, `f64` lanes: 16 values; 14 fma, 20 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1304951684997055),
+                    z,
+                    V::splat(-1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(-0.23124891541124432),
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(1.8971953646008266),
+                z,
+                V::splat(-1.084111636914758),
+            );
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(9, V::splat(0.5641895835477563) * c3);
+            out.put(15, V::splat(0.5641895835477563) * s3);
+        }
+    }
+    impl Body<f32> for MakhotkinModified4 {
+        const N: usize = 25;
+        /// makhotkin-modified up to degree 4, `f32` lanes: 25 values; 23 fma, 32 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                p2_1,
+                V::splat(-0.23124892),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                p3_1,
+                V::splat(-0.50709254) * p2_1,
+            );
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                p3_2,
+                V::splat(-0.17562626),
+            );
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            out.put(9, V::splat(0.5641896) * c3);
+            out.put(15, V::splat(0.5641896) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(16, V::splat(0.5641896) * c4);
+            out.put(24, V::splat(0.5641896) * s4);
+        }
+    }
+    impl Body<f64> for MakhotkinModified4 {
+        const N: usize = 25;
+        /// makhotkin-modified up to degree 4, `f64` lanes: 25 values; 23 fma, 32 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1304951684997055),
+                    z,
+                    V::splat(-1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(-0.23124891541124432),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1749015732775088),
+                    z,
+                    V::splat(-1.6630436812405998),
+                )),
+                p3_1,
+                V::splat(-0.50709255283711) * p2_1,
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(1.8971953646008266),
+                z,
+                V::splat(-1.084111636914758),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0240029774813206),
+                    z,
+                    V::splat(-1.632001606894681),
+                )),
+                p3_2,
+                V::splat(-0.17562625810459162),
+            );
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(1.9191925676063077),
+                z,
+                V::splat(-1.0662180931146155),
+            );
+            out.put(9, V::splat(0.5641895835477563) * c3);
+            out.put(15, V::splat(0.5641895835477563) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(16, V::splat(0.5641895835477563) * c4);
+            out.put(24, V::splat(0.5641895835477563) * s4);
+        }
+    }
+    impl Body<f32> for MakhotkinModified5 {
+        const N: usize = 36;
+        /// makhotkin-modified up to degree 5, `f32` lanes: 36 values; 34 fma, 47 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                p2_1,
+                V::splat(-0.23124892),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                p3_1,
+                V::splat(-0.50709254) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                p4_1,
+                V::splat(-0.57263714) * p3_1,
+            );
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                p3_2,
+                V::splat(-0.17562626),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                p4_2,
+                V::splat(-0.39178884) * p3_2,
+            );
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                p4_3,
+                V::splat(-0.1398853),
+            );
+            out.put(9, V::splat(0.5641896) * c3);
+            out.put(15, V::splat(0.5641896) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            out.put(16, V::splat(0.5641896) * c4);
+            out.put(24, V::splat(0.5641896) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(25, V::splat(0.5641896) * c5);
+            out.put(35, V::splat(0.5641896) * s5);
+        }
+    }
+    impl Body<f64> for MakhotkinModified5 {
+        const N: usize = 36;
+        /// makhotkin-modified up to degree 5, `f64` lanes: 36 values; 34 fma, 47 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1304951684997055),
+                    z,
+                    V::splat(-1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(-0.23124891541124432),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1749015732775088),
+                    z,
+                    V::splat(-1.6630436812405998),
+                )),
+                p3_1,
+                V::splat(-0.50709255283711) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.246547348555254),
+                    z,
+                    V::splat(-1.6724637856193734),
+                )),
+                p4_1,
+                V::splat(-0.5726371269248889) * p3_1,
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(1.8971953646008266),
+                z,
+                V::splat(-1.084111636914758),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0240029774813206),
+                    z,
+                    V::splat(-1.632001606894681),
+                )),
+                p3_2,
+                V::splat(-0.17562625810459162),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9983810747730786),
+                    z,
+                    V::splat(-1.5749072311939403),
+                )),
+                p4_2,
+                V::splat(-0.391788846198531) * p3_2,
+            );
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(1.9191925676063077),
+                z,
+                V::splat(-1.0662180931146155),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9519471149645153),
+                    z,
+                    V::splat(-1.5803353241729223),
+                )),
+                p4_3,
+                V::splat(-0.13988530772856247),
+            );
+            out.put(9, V::splat(0.5641895835477563) * c3);
+            out.put(15, V::splat(0.5641895835477563) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(1.9306232378700259),
+                z,
+                V::splat(-1.0530672206563778),
+            );
+            out.put(16, V::splat(0.5641895835477563) * c4);
+            out.put(24, V::splat(0.5641895835477563) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(25, V::splat(0.5641895835477563) * c5);
+            out.put(35, V::splat(0.5641895835477563) * s5);
+        }
+    }
+    impl Body<f32> for MakhotkinModified6 {
+        const N: usize = 49;
+        /// makhotkin-modified up to degree 6, `f32` lanes: 49 values; 47 fma, 65 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                p2_1,
+                V::splat(-0.23124892),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                p3_1,
+                V::splat(-0.50709254) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                p4_1,
+                V::splat(-0.57263714) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                p5_1,
+                V::splat(-0.6228729) * p4_1,
+            );
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                p3_2,
+                V::splat(-0.17562626),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                p4_2,
+                V::splat(-0.39178884) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                p5_2,
+                V::splat(-0.4522172) * p4_2,
+            );
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                p4_3,
+                V::splat(-0.1398853),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                p5_3,
+                V::splat(-0.31691855) * p4_3,
+            );
+            out.put(9, V::splat(0.5641896) * c3);
+            out.put(15, V::splat(0.5641896) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
+                p5_4,
+                V::splat(-0.11565917),
+            );
+            out.put(16, V::splat(0.5641896) * c4);
+            out.put(24, V::splat(0.5641896) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
+            out.put(25, V::splat(0.5641896) * c5);
+            out.put(35, V::splat(0.5641896) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(36, V::splat(0.5641896) * c6);
+            out.put(48, V::splat(0.5641896) * s6);
+        }
+    }
+    impl Body<f64> for MakhotkinModified6 {
+        const N: usize = 49;
+        /// makhotkin-modified up to degree 6, `f64` lanes: 49 values; 47 fma, 65 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1304951684997055),
+                    z,
+                    V::splat(-1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(-0.23124891541124432),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1749015732775088),
+                    z,
+                    V::splat(-1.6630436812405998),
+                )),
+                p3_1,
+                V::splat(-0.50709255283711) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.246547348555254),
+                    z,
+                    V::splat(-1.6724637856193734),
+                )),
+                p4_1,
+                V::splat(-0.5726371269248889) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3163854870042924),
+                    z,
+                    V::splat(-1.6929800038553382),
+                )),
+                p5_1,
+                V::splat(-0.6228728724574081) * p4_1,
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(1.8971953646008266),
+                z,
+                V::splat(-1.084111636914758),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0240029774813206),
+                    z,
+                    V::splat(-1.632001606894681),
+                )),
+                p3_2,
+                V::splat(-0.17562625810459162),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9983810747730786),
+                    z,
+                    V::splat(-1.5749072311939403),
+                )),
+                p4_2,
+                V::splat(-0.391788846198531) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.041545879172873),
+                    z,
+                    V::splat(-1.5739468185929553),
+                )),
+                p5_2,
+                V::splat(-0.45221720341318944) * p4_2,
+            );
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(1.9191925676063077),
+                z,
+                V::splat(-1.0662180931146155),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9519471149645153),
+                    z,
+                    V::splat(-1.5803353241729223),
+                )),
+                p4_3,
+                V::splat(-0.13988530772856247),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.886768291899834),
+                    z,
+                    V::splat(-1.5140393139334793),
+                )),
+                p5_3,
+                V::splat(-0.31691853709753226) * p4_3,
+            );
+            out.put(9, V::splat(0.5641895835477563) * c3);
+            out.put(15, V::splat(0.5641895835477563) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(1.9306232378700259),
+                z,
+                V::splat(-1.0530672206563778),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.899531956242802),
+                    z,
+                    V::splat(-1.54100999073044),
+                )),
+                p5_4,
+                V::splat(-0.1156591688774605),
+            );
+            out.put(16, V::splat(0.5641895835477563) * c4);
+            out.put(24, V::splat(0.5641895835477563) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(1.9372907976789833),
+                z,
+                V::splat(-1.0431565833656065),
+            );
+            out.put(25, V::splat(0.5641895835477563) * c5);
+            out.put(35, V::splat(0.5641895835477563) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(36, V::splat(0.5641895835477563) * c6);
+            out.put(48, V::splat(0.5641895835477563) * s6);
+        }
+    }
+    impl Body<f32> for MakhotkinModified7 {
+        const N: usize = 64;
+        /// makhotkin-modified up to degree 7, `f32` lanes: 64 values; 62 fma, 86 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                p6_0,
+                V::splat(-0.86538464) * p5_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                p2_1,
+                V::splat(-0.23124892),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                p3_1,
+                V::splat(-0.50709254) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                p4_1,
+                V::splat(-0.57263714) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                p5_1,
+                V::splat(-0.6228729) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3783197), z, V::splat(-1.7151469))),
+                p6_1,
+                V::splat(-0.66294736) * p5_1,
+            );
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                p3_2,
+                V::splat(-0.17562626),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                p4_2,
+                V::splat(-0.39178884) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                p5_2,
+                V::splat(-0.4522172) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(3.1010098), z, V::splat(-1.5902615))),
+                p6_2,
+                V::splat(-0.50228864) * p5_2,
+            );
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                p4_3,
+                V::splat(-0.1398853),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                p5_3,
+                V::splat(-0.31691855) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9102738), z, V::splat(-1.5073725))),
+                p6_3,
+                V::splat(-0.37283814) * p5_3,
+            );
+            out.put(9, V::splat(0.5641896) * c3);
+            out.put(15, V::splat(0.5641896) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
+                p5_4,
+                V::splat(-0.11565917),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8092449), z, V::splat(-1.4694512))),
+                p6_4,
+                V::splat(-0.26509008) * p5_4,
+            );
+            out.put(16, V::splat(0.5641896) * c4);
+            out.put(24, V::splat(0.5641896) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
+                p6_5,
+                V::splat(-0.098347306),
+            );
+            out.put(25, V::splat(0.5641896) * c5);
+            out.put(35, V::splat(0.5641896) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
+            out.put(36, V::splat(0.5641896) * c6);
+            out.put(48, V::splat(0.5641896) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(49, V::splat(0.5641896) * c7);
+            out.put(63, V::splat(0.5641896) * s7);
+        }
+    }
+    impl Body<f64> for MakhotkinModified7 {
+        const N: usize = 64;
+        /// makhotkin-modified up to degree 7, `f64` lanes: 64 values; 62 fma, 86 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                p6_0,
+                V::splat(-0.8653846153846154) * p5_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1304951684997055),
+                    z,
+                    V::splat(-1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(-0.23124891541124432),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1749015732775088),
+                    z,
+                    V::splat(-1.6630436812405998),
+                )),
+                p3_1,
+                V::splat(-0.50709255283711) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.246547348555254),
+                    z,
+                    V::splat(-1.6724637856193734),
+                )),
+                p4_1,
+                V::splat(-0.5726371269248889) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3163854870042924),
+                    z,
+                    V::splat(-1.6929800038553382),
+                )),
+                p5_1,
+                V::splat(-0.6228728724574081) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.378319623460881),
+                    z,
+                    V::splat(-1.7151468857570626),
+                )),
+                p6_1,
+                V::splat(-0.6629473473199687) * p5_1,
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(1.8971953646008266),
+                z,
+                V::splat(-1.084111636914758),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0240029774813206),
+                    z,
+                    V::splat(-1.632001606894681),
+                )),
+                p3_2,
+                V::splat(-0.17562625810459162),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9983810747730786),
+                    z,
+                    V::splat(-1.5749072311939403),
+                )),
+                p4_2,
+                V::splat(-0.391788846198531) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.041545879172873),
+                    z,
+                    V::splat(-1.5739468185929553),
+                )),
+                p5_2,
+                V::splat(-0.45221720341318944) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1010099132650852),
+                    z,
+                    V::splat(-1.590261493982095),
+                )),
+                p6_2,
+                V::splat(-0.5022886112821943) * p5_2,
+            );
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(1.9191925676063077),
+                z,
+                V::splat(-1.0662180931146155),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9519471149645153),
+                    z,
+                    V::splat(-1.5803353241729223),
+                )),
+                p4_3,
+                V::splat(-0.13988530772856247),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.886768291899834),
+                    z,
+                    V::splat(-1.5140393139334793),
+                )),
+                p5_3,
+                V::splat(-0.31691853709753226) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.910273747739425),
+                    z,
+                    V::splat(-1.5073725565214458),
+                )),
+                p6_3,
+                V::splat(-0.3728381350172782) * p5_3,
+            );
+            out.put(9, V::splat(0.5641895835477563) * c3);
+            out.put(15, V::splat(0.5641895835477563) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(1.9306232378700259),
+                z,
+                V::splat(-1.0530672206563778),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.899531956242802),
+                    z,
+                    V::splat(-1.54100999073044),
+                )),
+                p5_4,
+                V::splat(-0.1156591688774605),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8092448081814125),
+                    z,
+                    V::splat(-1.4694511304333542),
+                )),
+                p6_4,
+                V::splat(-0.2650900770311924) * p5_4,
+            );
+            out.put(16, V::splat(0.5641895835477563) * c4);
+            out.put(24, V::splat(0.5641895835477563) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(1.9372907976789833),
+                z,
+                V::splat(-1.0431565833656065),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.859783226301781),
+                    z,
+                    V::splat(-1.5105521656876075),
+                )),
+                p6_5,
+                V::splat(-0.09834730877522758),
+            );
+            out.put(25, V::splat(0.5641895835477563) * c5);
+            out.put(35, V::splat(0.5641895835477563) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(1.941509510276027),
+                z,
+                V::splat(-1.035471738813881),
+            );
+            out.put(36, V::splat(0.5641895835477563) * c6);
+            out.put(48, V::splat(0.5641895835477563) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(49, V::splat(0.5641895835477563) * c7);
+            out.put(63, V::splat(0.5641895835477563) * s7);
+        }
+    }
+    impl Body<f32> for MakhotkinModified8 {
+        const N: usize = 81;
+        /// makhotkin-modified up to degree 8, `f32` lanes: 81 values; 79 fma, 110 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                p6_0,
+                V::splat(-0.86538464) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                p7_0,
+                V::splat(-0.88148147) * p6_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                p2_1,
+                V::splat(-0.23124892),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                p3_1,
+                V::splat(-0.50709254) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                p4_1,
+                V::splat(-0.57263714) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                p5_1,
+                V::splat(-0.6228729) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3783197), z, V::splat(-1.7151469))),
+                p6_1,
+                V::splat(-0.66294736) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(3.4318552), z, V::splat(-1.736115))),
+                p7_1,
+                V::splat(-0.69563425) * p6_1,
+            );
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                p3_2,
+                V::splat(-0.17562626),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                p4_2,
+                V::splat(-0.39178884) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                p5_2,
+                V::splat(-0.4522172) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(3.1010098), z, V::splat(-1.5902615))),
+                p6_2,
+                V::splat(-0.50228864) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(3.1613922), z, V::splat(-1.6116902))),
+                p7_2,
+                V::splat(-0.54463935) * p6_2,
+            );
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                p4_3,
+                V::splat(-0.1398853),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                p5_3,
+                V::splat(-0.31691855) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9102738), z, V::splat(-1.5073725))),
+                p6_3,
+                V::splat(-0.37283814) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9590423), z, V::splat(-1.5201354))),
+                p7_3,
+                V::splat(-0.42101267) * p6_3,
+            );
+            out.put(9, V::splat(0.5641896) * c3);
+            out.put(15, V::splat(0.5641896) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
+                p5_4,
+                V::splat(-0.11565917),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8092449), z, V::splat(-1.4694512))),
+                p6_4,
+                V::splat(-0.26509008) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8185012), z, V::splat(-1.4589889))),
+                p7_4,
+                V::splat(-0.3167144) * p6_4,
+            );
+            out.put(16, V::splat(0.5641896) * c4);
+            out.put(24, V::splat(0.5641896) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
+                p6_5,
+                V::splat(-0.098347306),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(2.7520428), z, V::splat(-1.4353793))),
+                p7_5,
+                V::splat(-0.22736266) * p6_5,
+            );
+            out.put(25, V::splat(0.5641896) * c5);
+            out.put(35, V::splat(0.5641896) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
+                p7_6,
+                V::splat(-0.08542984),
+            );
+            out.put(36, V::splat(0.5641896) * c6);
+            out.put(48, V::splat(0.5641896) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
+            out.put(49, V::splat(0.5641896) * c7);
+            out.put(63, V::splat(0.5641896) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(64, V::splat(0.5641896) * c8);
+            out.put(80, V::splat(0.5641896) * s8);
+        }
+    }
+    impl Body<f64> for MakhotkinModified8 {
+        const N: usize = 81;
+        /// makhotkin-modified up to degree 8, `f64` lanes: 81 values; 79 fma, 110 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                p6_0,
+                V::splat(-0.8653846153846154) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7777777777777777),
+                    z,
+                    V::splat(-1.8962962962962964),
+                )),
+                p7_0,
+                V::splat(-0.8814814814814815) * p6_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1304951684997055),
+                    z,
+                    V::splat(-1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(-0.23124891541124432),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1749015732775088),
+                    z,
+                    V::splat(-1.6630436812405998),
+                )),
+                p3_1,
+                V::splat(-0.50709255283711) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.246547348555254),
+                    z,
+                    V::splat(-1.6724637856193734),
+                )),
+                p4_1,
+                V::splat(-0.5726371269248889) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3163854870042924),
+                    z,
+                    V::splat(-1.6929800038553382),
+                )),
+                p5_1,
+                V::splat(-0.6228728724574081) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.378319623460881),
+                    z,
+                    V::splat(-1.7151468857570626),
+                )),
+                p6_1,
+                V::splat(-0.6629473473199687) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.431855201172708),
+                    z,
+                    V::splat(-1.736114984122664),
+                )),
+                p7_1,
+                V::splat(-0.6956342262598829) * p6_1,
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(1.8971953646008266),
+                z,
+                V::splat(-1.084111636914758),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0240029774813206),
+                    z,
+                    V::splat(-1.632001606894681),
+                )),
+                p3_2,
+                V::splat(-0.17562625810459162),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9983810747730786),
+                    z,
+                    V::splat(-1.5749072311939403),
+                )),
+                p4_2,
+                V::splat(-0.391788846198531) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.041545879172873),
+                    z,
+                    V::splat(-1.5739468185929553),
+                )),
+                p5_2,
+                V::splat(-0.45221720341318944) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1010099132650852),
+                    z,
+                    V::splat(-1.590261493982095),
+                )),
+                p6_2,
+                V::splat(-0.5022886112821943) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1613922029807258),
+                    z,
+                    V::splat(-1.6116901426960564),
+                )),
+                p7_2,
+                V::splat(-0.5446393645090098) * p6_2,
+            );
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(1.9191925676063077),
+                z,
+                V::splat(-1.0662180931146155),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9519471149645153),
+                    z,
+                    V::splat(-1.5803353241729223),
+                )),
+                p4_3,
+                V::splat(-0.13988530772856247),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.886768291899834),
+                    z,
+                    V::splat(-1.5140393139334793),
+                )),
+                p5_3,
+                V::splat(-0.31691853709753226) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.910273747739425),
+                    z,
+                    V::splat(-1.5073725565214458),
+                )),
+                p6_3,
+                V::splat(-0.3728381350172782) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.959042267763341),
+                    z,
+                    V::splat(-1.5201354395176379),
+                )),
+                p7_3,
+                V::splat(-0.4210126814824571) * p6_3,
+            );
+            out.put(9, V::splat(0.5641895835477563) * c3);
+            out.put(15, V::splat(0.5641895835477563) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(1.9306232378700259),
+                z,
+                V::splat(-1.0530672206563778),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.899531956242802),
+                    z,
+                    V::splat(-1.54100999073044),
+                )),
+                p5_4,
+                V::splat(-0.1156591688774605),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8092448081814125),
+                    z,
+                    V::splat(-1.4694511304333542),
+                )),
+                p6_4,
+                V::splat(-0.2650900770311924) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8185012778806584),
+                    z,
+                    V::splat(-1.458988896785282),
+                )),
+                p7_4,
+                V::splat(-0.31671440326955663) * p6_4,
+            );
+            out.put(16, V::splat(0.5641895835477563) * c4);
+            out.put(24, V::splat(0.5641895835477563) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(1.9372907976789833),
+                z,
+                V::splat(-1.0431565833656065),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.859783226301781),
+                    z,
+                    V::splat(-1.5105521656876075),
+                )),
+                p6_5,
+                V::splat(-0.09834730877522758),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.7520428421059755),
+                    z,
+                    V::splat(-1.4353792078435088),
+                )),
+                p7_5,
+                V::splat(-0.2273626610065359) * p6_5,
+            );
+            out.put(25, V::splat(0.5641895835477563) * c5);
+            out.put(35, V::splat(0.5641895835477563) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(1.941509510276027),
+                z,
+                V::splat(-1.035471738813881),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8286847111157187),
+                    z,
+                    V::splat(-1.48644608348826),
+                )),
+                p7_6,
+                V::splat(-0.08542983972761099),
+            );
+            out.put(36, V::splat(0.5641895835477563) * c6);
+            out.put(48, V::splat(0.5641895835477563) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            let p8_7 = V::mul_add(
+                V::splat(1.9443443495449788),
+                z,
+                V::splat(-1.029358773288518),
+            );
+            out.put(49, V::splat(0.5641895835477563) * c7);
+            out.put(63, V::splat(0.5641895835477563) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(64, V::splat(0.5641895835477563) * c8);
+            out.put(80, V::splat(0.5641895835477563) * s8);
+        }
+    }
+    impl Body<f32> for MakhotkinModified9 {
+        const N: usize = 100;
+        /// makhotkin-modified up to degree 9, `f32` lanes: 100 values; 98 fma, 137 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                p6_0,
+                V::splat(-0.86538464) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                p7_0,
+                V::splat(-0.88148147) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058824))),
+                p8_0,
+                V::splat(-0.89411765) * p7_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                p2_1,
+                V::splat(-0.23124892),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                p3_1,
+                V::splat(-0.50709254) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                p4_1,
+                V::splat(-0.57263714) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                p5_1,
+                V::splat(-0.6228729) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3783197), z, V::splat(-1.7151469))),
+                p6_1,
+                V::splat(-0.66294736) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(3.4318552), z, V::splat(-1.736115))),
+                p7_1,
+                V::splat(-0.69563425) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(V::splat(3.477908), z, V::splat(-1.7551053))),
+                p8_1,
+                V::splat(-0.7227486) * p7_1,
+            );
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            out.put(89, p9_1 * xs);
+            out.put(91, p9_1 * ys);
+            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                p3_2,
+                V::splat(-0.17562626),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                p4_2,
+                V::splat(-0.39178884) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                p5_2,
+                V::splat(-0.4522172) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(3.1010098), z, V::splat(-1.5902615))),
+                p6_2,
+                V::splat(-0.50228864) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(3.1613922), z, V::splat(-1.6116902))),
+                p7_2,
+                V::splat(-0.54463935) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(V::splat(3.2178788), z, V::splat(-1.6338456))),
+                p8_2,
+                V::splat(-0.58081007) * p7_2,
+            );
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            out.put(88, p9_2 * c2);
+            out.put(92, p9_2 * s2);
+            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                p4_3,
+                V::splat(-0.1398853),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                p5_3,
+                V::splat(-0.31691855) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9102738), z, V::splat(-1.5073725))),
+                p6_3,
+                V::splat(-0.37283814) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9590423), z, V::splat(-1.5201354))),
+                p7_3,
+                V::splat(-0.42101267) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(V::splat(3.0138552), z, V::splat(-1.5395855))),
+                p8_3,
+                V::splat(-0.46287844) * p7_3,
+            );
+            out.put(9, V::splat(0.5641896) * c3);
+            out.put(15, V::splat(0.5641896) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            out.put(87, p9_3 * c3);
+            out.put(93, p9_3 * s3);
+            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
+                p5_4,
+                V::splat(-0.11565917),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8092449), z, V::splat(-1.4694512))),
+                p6_4,
+                V::splat(-0.26509008) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8185012), z, V::splat(-1.4589889))),
+                p7_4,
+                V::splat(-0.3167144) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(V::splat(2.85791), z, V::splat(-1.468771))),
+                p8_4,
+                V::splat(-0.36233667) * p7_4,
+            );
+            out.put(16, V::splat(0.5641896) * c4);
+            out.put(24, V::splat(0.5641896) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            out.put(86, p9_4 * c4);
+            out.put(94, p9_4 * s4);
+            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
+                p6_5,
+                V::splat(-0.098347306),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(2.7520428), z, V::splat(-1.4353793))),
+                p7_5,
+                V::splat(-0.22736266) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(2.750343), z, V::splat(-1.4220041))),
+                p8_5,
+                V::splat(-0.27500054) * p7_5,
+            );
+            out.put(25, V::splat(0.5641896) * c5);
+            out.put(35, V::splat(0.5641896) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            out.put(85, p9_5 * c5);
+            out.put(95, p9_5 * s5);
+            let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
+                p7_6,
+                V::splat(-0.08542984),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(V::splat(2.7080157), z, V::splat(-1.4085035))),
+                p8_6,
+                V::splat(-0.19879211) * p7_6,
+            );
+            out.put(36, V::splat(0.5641896) * c6);
+            out.put(48, V::splat(0.5641896) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            out.put(84, p9_6 * c6);
+            out.put(96, p9_6 * s6);
+            let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
+            let p9_7 = V::mul_add(
+                (V::mul_add(V::splat(2.803736), z, V::splat(-1.4669702))),
+                p8_7,
+                V::splat(-0.07545229),
+            );
+            out.put(49, V::splat(0.5641896) * c7);
+            out.put(63, V::splat(0.5641896) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(83, p9_7 * c7);
+            out.put(97, p9_7 * s7);
+            let p9_8 = V::mul_add(V::splat(1.9463395), z, V::splat(-1.0243893));
+            out.put(64, V::splat(0.5641896) * c8);
+            out.put(80, V::splat(0.5641896) * s8);
+            out.put(82, p9_8 * c8);
+            out.put(98, p9_8 * s8);
+            out.put(81, V::splat(0.5641896) * c9);
+            out.put(99, V::splat(0.5641896) * s9);
+        }
+    }
+    impl Body<f64> for MakhotkinModified9 {
+        const N: usize = 100;
+        /// makhotkin-modified up to degree 9, `f64` lanes: 100 values; 98 fma, 137 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                p6_0,
+                V::splat(-0.8653846153846154) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7777777777777777),
+                    z,
+                    V::splat(-1.8962962962962964),
+                )),
+                p7_0,
+                V::splat(-0.8814814814814815) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058823529411764))),
+                p8_0,
+                V::splat(-0.8941176470588236) * p7_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1304951684997055),
+                    z,
+                    V::splat(-1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(-0.23124891541124432),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1749015732775088),
+                    z,
+                    V::splat(-1.6630436812405998),
+                )),
+                p3_1,
+                V::splat(-0.50709255283711) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.246547348555254),
+                    z,
+                    V::splat(-1.6724637856193734),
+                )),
+                p4_1,
+                V::splat(-0.5726371269248889) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3163854870042924),
+                    z,
+                    V::splat(-1.6929800038553382),
+                )),
+                p5_1,
+                V::splat(-0.6228728724574081) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.378319623460881),
+                    z,
+                    V::splat(-1.7151468857570626),
+                )),
+                p6_1,
+                V::splat(-0.6629473473199687) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.431855201172708),
+                    z,
+                    V::splat(-1.736114984122664),
+                )),
+                p7_1,
+                V::splat(-0.6956342262598829) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.4779080142873466),
+                    z,
+                    V::splat(-1.755105282751819),
+                )),
+                p8_1,
+                V::splat(-0.7227485895867295) * p7_1,
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            out.put(89, p9_1 * xs);
+            out.put(91, p9_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(1.8971953646008266),
+                z,
+                V::splat(-1.084111636914758),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0240029774813206),
+                    z,
+                    V::splat(-1.632001606894681),
+                )),
+                p3_2,
+                V::splat(-0.17562625810459162),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9983810747730786),
+                    z,
+                    V::splat(-1.5749072311939403),
+                )),
+                p4_2,
+                V::splat(-0.391788846198531) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.041545879172873),
+                    z,
+                    V::splat(-1.5739468185929553),
+                )),
+                p5_2,
+                V::splat(-0.45221720341318944) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1010099132650852),
+                    z,
+                    V::splat(-1.590261493982095),
+                )),
+                p6_2,
+                V::splat(-0.5022886112821943) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1613922029807258),
+                    z,
+                    V::splat(-1.6116901426960564),
+                )),
+                p7_2,
+                V::splat(-0.5446393645090098) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.217878774869758),
+                    z,
+                    V::splat(-1.633845569902911),
+                )),
+                p8_2,
+                V::splat(-0.5808100980576886) * p7_2,
+            );
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            out.put(88, p9_2 * c2);
+            out.put(92, p9_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(1.9191925676063077),
+                z,
+                V::splat(-1.0662180931146155),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9519471149645153),
+                    z,
+                    V::splat(-1.5803353241729223),
+                )),
+                p4_3,
+                V::splat(-0.13988530772856247),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.886768291899834),
+                    z,
+                    V::splat(-1.5140393139334793),
+                )),
+                p5_3,
+                V::splat(-0.31691853709753226) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.910273747739425),
+                    z,
+                    V::splat(-1.5073725565214458),
+                )),
+                p6_3,
+                V::splat(-0.3728381350172782) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.959042267763341),
+                    z,
+                    V::splat(-1.5201354395176379),
+                )),
+                p7_3,
+                V::splat(-0.4210126814824571) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0138551574606534),
+                    z,
+                    V::splat(-1.5395854519535845),
+                )),
+                p8_3,
+                V::splat(-0.4628784498188207) * p7_3,
+            );
+            out.put(9, V::splat(0.5641895835477563) * c3);
+            out.put(15, V::splat(0.5641895835477563) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            out.put(87, p9_3 * c3);
+            out.put(93, p9_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(1.9306232378700259),
+                z,
+                V::splat(-1.0530672206563778),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.899531956242802),
+                    z,
+                    V::splat(-1.54100999073044),
+                )),
+                p5_4,
+                V::splat(-0.1156591688774605),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8092448081814125),
+                    z,
+                    V::splat(-1.4694511304333542),
+                )),
+                p6_4,
+                V::splat(-0.2650900770311924) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8185012778806584),
+                    z,
+                    V::splat(-1.458988896785282),
+                )),
+                p7_4,
+                V::splat(-0.31671440326955663) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.857909830072952),
+                    z,
+                    V::splat(-1.4687709962604028),
+                )),
+                p8_4,
+                V::splat(-0.3623366526147683) * p7_4,
+            );
+            out.put(16, V::splat(0.5641895835477563) * c4);
+            out.put(24, V::splat(0.5641895835477563) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            out.put(86, p9_4 * c4);
+            out.put(94, p9_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(1.9372907976789833),
+                z,
+                V::splat(-1.0431565833656065),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.859783226301781),
+                    z,
+                    V::splat(-1.5105521656876075),
+                )),
+                p6_5,
+                V::splat(-0.09834730877522758),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.7520428421059755),
+                    z,
+                    V::splat(-1.4353792078435088),
+                )),
+                p7_5,
+                V::splat(-0.2273626610065359) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.7503431561099028),
+                    z,
+                    V::splat(-1.422004046657442),
+                )),
+                p8_5,
+                V::splat(-0.2750005296163594) * p7_5,
+            );
+            out.put(25, V::splat(0.5641895835477563) * c5);
+            out.put(35, V::splat(0.5641895835477563) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            out.put(85, p9_5 * c5);
+            out.put(95, p9_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(1.941509510276027),
+                z,
+                V::splat(-1.035471738813881),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8286847111157187),
+                    z,
+                    V::splat(-1.48644608348826),
+                )),
+                p7_6,
+                V::splat(-0.08542983972761099),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.708015729504988),
+                    z,
+                    V::splat(-1.4085035373276718),
+                )),
+                p8_6,
+                V::splat(-0.19879211137140934) * p7_6,
+            );
+            out.put(36, V::splat(0.5641895835477563) * c6);
+            out.put(48, V::splat(0.5641895835477563) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            out.put(84, p9_6 * c6);
+            out.put(96, p9_6 * s6);
+            let p8_7 = V::mul_add(
+                V::splat(1.9443443495449788),
+                z,
+                V::splat(-1.029358773288518),
+            );
+            let p9_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.803735980656952),
+                    z,
+                    V::splat(-1.4669702189815013),
+                )),
+                p8_7,
+                V::splat(-0.0754522935862463),
+            );
+            out.put(49, V::splat(0.5641895835477563) * c7);
+            out.put(63, V::splat(0.5641895835477563) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(83, p9_7 * c7);
+            out.put(97, p9_7 * s7);
+            let p9_8 = V::mul_add(
+                V::splat(1.9463394967658718),
+                z,
+                V::splat(-1.024389208824143),
+            );
+            out.put(64, V::splat(0.5641895835477563) * c8);
+            out.put(80, V::splat(0.5641895835477563) * s8);
+            out.put(82, p9_8 * c8);
+            out.put(98, p9_8 * s8);
+            out.put(81, V::splat(0.5641895835477563) * c9);
+            out.put(99, V::splat(0.5641895835477563) * s9);
+        }
+    }
+    impl Body<f32> for MakhotkinModified10 {
+        const N: usize = 121;
+        /// makhotkin-modified up to degree 10, `f32` lanes: 121 values; 119 fma, 167 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                p1_0,
+                V::splat(-0.2216346),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                p3_0,
+                V::splat(-0.7714286) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                p4_0,
+                V::splat(-0.8148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                p5_0,
+                V::splat(-0.84415585) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                p6_0,
+                V::splat(-0.86538464) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                p7_0,
+                V::splat(-0.88148147) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058824))),
+                p8_0,
+                V::splat(-0.89411765) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8181818), z, V::splat(-1.9138756))),
+                p9_0,
+                V::splat(-0.90430623) * p8_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                p2_1,
+                V::splat(-0.23124892),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                p3_1,
+                V::splat(-0.50709254) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                p4_1,
+                V::splat(-0.57263714) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                p5_1,
+                V::splat(-0.6228729) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(3.3783197), z, V::splat(-1.7151469))),
+                p6_1,
+                V::splat(-0.66294736) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(3.4318552), z, V::splat(-1.736115))),
+                p7_1,
+                V::splat(-0.69563425) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(V::splat(3.477908), z, V::splat(-1.7551053))),
+                p8_1,
+                V::splat(-0.7227486) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                (V::mul_add(V::splat(3.5176322), z, V::splat(-1.7720404))),
+                p9_1,
+                V::splat(-0.74556243) * p8_1,
+            );
+            out.put(1, V::splat(0.5641896) * xs);
+            out.put(3, V::splat(0.5641896) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            out.put(89, p9_1 * xs);
+            out.put(91, p9_1 * ys);
+            out.put(109, p10_1 * xs);
+            out.put(111, p10_1 * ys);
+            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                p3_2,
+                V::splat(-0.17562626),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                p4_2,
+                V::splat(-0.39178884) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                p5_2,
+                V::splat(-0.4522172) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(3.1010098), z, V::splat(-1.5902615))),
+                p6_2,
+                V::splat(-0.50228864) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(3.1613922), z, V::splat(-1.6116902))),
+                p7_2,
+                V::splat(-0.54463935) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(V::splat(3.2178788), z, V::splat(-1.6338456))),
+                p8_2,
+                V::splat(-0.58081007) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(V::splat(3.269188), z, V::splat(-1.6550777))),
+                p9_2,
+                V::splat(-0.6119581) * p8_2,
+            );
+            out.put(4, V::splat(0.5641896) * c2);
+            out.put(8, V::splat(0.5641896) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            out.put(88, p9_2 * c2);
+            out.put(92, p9_2 * s2);
+            out.put(108, p10_2 * c2);
+            out.put(112, p10_2 * s2);
+            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                p4_3,
+                V::splat(-0.1398853),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                p5_3,
+                V::splat(-0.31691855) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9102738), z, V::splat(-1.5073725))),
+                p6_3,
+                V::splat(-0.37283814) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(2.9590423), z, V::splat(-1.5201354))),
+                p7_3,
+                V::splat(-0.42101267) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(V::splat(3.0138552), z, V::splat(-1.5395855))),
+                p8_3,
+                V::splat(-0.46287844) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                (V::mul_add(V::splat(3.0679958), z, V::splat(-1.5609101))),
+                p9_3,
+                V::splat(-0.49946442) * p8_3,
+            );
+            out.put(9, V::splat(0.5641896) * c3);
+            out.put(15, V::splat(0.5641896) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            out.put(87, p9_3 * c3);
+            out.put(93, p9_3 * s3);
+            out.put(107, p10_3 * c3);
+            out.put(113, p10_3 * s3);
+            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
+                p5_4,
+                V::splat(-0.11565917),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8092449), z, V::splat(-1.4694512))),
+                p6_4,
+                V::splat(-0.26509008) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(2.8185012), z, V::splat(-1.4589889))),
+                p7_4,
+                V::splat(-0.3167144) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(V::splat(2.85791), z, V::splat(-1.468771))),
+                p8_4,
+                V::splat(-0.36233667) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(V::splat(2.9065096), z, V::splat(-1.486035))),
+                p9_4,
+                V::splat(-0.40267172) * p8_4,
+            );
+            out.put(16, V::splat(0.5641896) * c4);
+            out.put(24, V::splat(0.5641896) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            out.put(86, p9_4 * c4);
+            out.put(94, p9_4 * s4);
+            out.put(106, p10_4 * c4);
+            out.put(114, p10_4 * s4);
+            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
+                p6_5,
+                V::splat(-0.098347306),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(2.7520428), z, V::splat(-1.4353793))),
+                p7_5,
+                V::splat(-0.22736266) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(2.750343), z, V::splat(-1.4220041))),
+                p8_5,
+                V::splat(-0.27500054) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                (V::mul_add(V::splat(2.7817562), z, V::splat(-1.4292231))),
+                p9_5,
+                V::splat(-0.3178996) * p8_5,
+            );
+            out.put(25, V::splat(0.5641896) * c5);
+            out.put(35, V::splat(0.5641896) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            out.put(85, p9_5 * c5);
+            out.put(95, p9_5 * s5);
+            out.put(105, p10_5 * c5);
+            out.put(115, p10_5 * s5);
+            let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
+                p7_6,
+                V::splat(-0.08542984),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(V::splat(2.7080157), z, V::splat(-1.4085035))),
+                p8_6,
+                V::splat(-0.19879211) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(V::splat(2.697528), z, V::splat(-1.3927087))),
+                p9_6,
+                V::splat(-0.24282375) * p8_6,
+            );
+            out.put(36, V::splat(0.5641896) * c6);
+            out.put(48, V::splat(0.5641896) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            out.put(84, p9_6 * c6);
+            out.put(96, p9_6 * s6);
+            out.put(104, p10_6 * c6);
+            out.put(116, p10_6 * s6);
+            let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
+            let p9_7 = V::mul_add(
+                (V::mul_add(V::splat(2.803736), z, V::splat(-1.4669702))),
+                p8_7,
+                V::splat(-0.07545229),
+            );
+            let p10_7 = V::mul_add(
+                (V::mul_add(V::splat(2.6730492), z, V::splat(-1.3867699))),
+                p9_7,
+                V::splat(-0.17646386) * p8_7,
+            );
+            out.put(49, V::splat(0.5641896) * c7);
+            out.put(63, V::splat(0.5641896) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(83, p9_7 * c7);
+            out.put(97, p9_7 * s7);
+            out.put(103, p10_7 * c7);
+            out.put(117, p10_7 * s7);
+            let p9_8 = V::mul_add(V::splat(1.9463395), z, V::splat(-1.0243893));
+            let p10_8 = V::mul_add(
+                (V::mul_add(V::splat(2.7833028), z, V::splat(-1.4509448))),
+                p9_8,
+                V::splat(-0.06752807),
+            );
+            out.put(64, V::splat(0.5641896) * c8);
+            out.put(80, V::splat(0.5641896) * s8);
+            out.put(82, p9_8 * c8);
+            out.put(98, p9_8 * s8);
+            out.put(102, p10_8 * c8);
+            out.put(118, p10_8 * s8);
+            let p10_9 = V::mul_add(V::splat(1.9477961), z, V::splat(-1.0202742));
+            out.put(81, V::splat(0.5641896) * c9);
+            out.put(99, V::splat(0.5641896) * s9);
+            out.put(101, p10_9 * c9);
+            out.put(119, p10_9 * s9);
+            out.put(100, V::splat(0.5641896) * c10);
+            out.put(120, V::splat(0.5641896) * s10);
+        }
+    }
+    impl Body<f64> for MakhotkinModified10 {
+        const N: usize = 121;
+        /// makhotkin-modified up to degree 10, `f64` lanes: 121 values; 119 fma, 167 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(0.0));
+            let inv = V::splat(1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let p1_0 = V::mul_add(
+                V::splat(1.196826841204298),
+                z,
+                V::splat(-0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3333333333333335),
+                    z,
+                    V::splat(-1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(-0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                p2_0,
+                V::splat(-0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                p3_0,
+                V::splat(-0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.6666666666666665),
+                    z,
+                    V::splat(-1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(-0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7142857142857144),
+                    z,
+                    V::splat(-1.87012987012987),
+                )),
+                p5_0,
+                V::splat(-0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                p6_0,
+                V::splat(-0.8653846153846154) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.7777777777777777),
+                    z,
+                    V::splat(-1.8962962962962964),
+                )),
+                p7_0,
+                V::splat(-0.8814814814814815) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058823529411764))),
+                p8_0,
+                V::splat(-0.8941176470588236) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.8181818181818183),
+                    z,
+                    V::splat(-1.9138755980861244),
+                )),
+                p9_0,
+                V::splat(-0.9043062200956937) * p8_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::mul_add(
+                V::splat(1.8467439092237181),
+                z,
+                V::splat(-1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1304951684997055),
+                    z,
+                    V::splat(-1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(-0.23124891541124432),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1749015732775088),
+                    z,
+                    V::splat(-1.6630436812405998),
+                )),
+                p3_1,
+                V::splat(-0.50709255283711) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.246547348555254),
+                    z,
+                    V::splat(-1.6724637856193734),
+                )),
+                p4_1,
+                V::splat(-0.5726371269248889) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.3163854870042924),
+                    z,
+                    V::splat(-1.6929800038553382),
+                )),
+                p5_1,
+                V::splat(-0.6228728724574081) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.378319623460881),
+                    z,
+                    V::splat(-1.7151468857570626),
+                )),
+                p6_1,
+                V::splat(-0.6629473473199687) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.431855201172708),
+                    z,
+                    V::splat(-1.736114984122664),
+                )),
+                p7_1,
+                V::splat(-0.6956342262598829) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.4779080142873466),
+                    z,
+                    V::splat(-1.755105282751819),
+                )),
+                p8_1,
+                V::splat(-0.7227485895867295) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.5176323534072425),
+                    z,
+                    V::splat(-1.7720403584833475),
+                )),
+                p9_1,
+                V::splat(-0.7455624337149396) * p8_1,
+            );
+            out.put(1, V::splat(0.5641895835477563) * xs);
+            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put(5, p2_1 * xs);
+            out.put(7, p2_1 * ys);
+            out.put(11, p3_1 * xs);
+            out.put(13, p3_1 * ys);
+            out.put(19, p4_1 * xs);
+            out.put(21, p4_1 * ys);
+            out.put(29, p5_1 * xs);
+            out.put(31, p5_1 * ys);
+            out.put(41, p6_1 * xs);
+            out.put(43, p6_1 * ys);
+            out.put(55, p7_1 * xs);
+            out.put(57, p7_1 * ys);
+            out.put(71, p8_1 * xs);
+            out.put(73, p8_1 * ys);
+            out.put(89, p9_1 * xs);
+            out.put(91, p9_1 * ys);
+            out.put(109, p10_1 * xs);
+            out.put(111, p10_1 * ys);
+            let p3_2 = V::mul_add(
+                V::splat(1.8971953646008266),
+                z,
+                V::splat(-1.084111636914758),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0240029774813206),
+                    z,
+                    V::splat(-1.632001606894681),
+                )),
+                p3_2,
+                V::splat(-0.17562625810459162),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9983810747730786),
+                    z,
+                    V::splat(-1.5749072311939403),
+                )),
+                p4_2,
+                V::splat(-0.391788846198531) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.041545879172873),
+                    z,
+                    V::splat(-1.5739468185929553),
+                )),
+                p5_2,
+                V::splat(-0.45221720341318944) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1010099132650852),
+                    z,
+                    V::splat(-1.590261493982095),
+                )),
+                p6_2,
+                V::splat(-0.5022886112821943) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.1613922029807258),
+                    z,
+                    V::splat(-1.6116901426960564),
+                )),
+                p7_2,
+                V::splat(-0.5446393645090098) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.217878774869758),
+                    z,
+                    V::splat(-1.633845569902911),
+                )),
+                p8_2,
+                V::splat(-0.5808100980576886) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.2691880084730545),
+                    z,
+                    V::splat(-1.6550776383748296),
+                )),
+                p9_2,
+                V::splat(-0.6119580741662263) * p8_2,
+            );
+            out.put(4, V::splat(0.5641895835477563) * c2);
+            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put(10, p3_2 * c2);
+            out.put(14, p3_2 * s2);
+            out.put(18, p4_2 * c2);
+            out.put(22, p4_2 * s2);
+            out.put(28, p5_2 * c2);
+            out.put(32, p5_2 * s2);
+            out.put(40, p6_2 * c2);
+            out.put(44, p6_2 * s2);
+            out.put(54, p7_2 * c2);
+            out.put(58, p7_2 * s2);
+            out.put(70, p8_2 * c2);
+            out.put(74, p8_2 * s2);
+            out.put(88, p9_2 * c2);
+            out.put(92, p9_2 * s2);
+            out.put(108, p10_2 * c2);
+            out.put(112, p10_2 * s2);
+            let p4_3 = V::mul_add(
+                V::splat(1.9191925676063077),
+                z,
+                V::splat(-1.0662180931146155),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.9519471149645153),
+                    z,
+                    V::splat(-1.5803353241729223),
+                )),
+                p4_3,
+                V::splat(-0.13988530772856247),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.886768291899834),
+                    z,
+                    V::splat(-1.5140393139334793),
+                )),
+                p5_3,
+                V::splat(-0.31691853709753226) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.910273747739425),
+                    z,
+                    V::splat(-1.5073725565214458),
+                )),
+                p6_3,
+                V::splat(-0.3728381350172782) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.959042267763341),
+                    z,
+                    V::splat(-1.5201354395176379),
+                )),
+                p7_3,
+                V::splat(-0.4210126814824571) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.0138551574606534),
+                    z,
+                    V::splat(-1.5395854519535845),
+                )),
+                p8_3,
+                V::splat(-0.4628784498188207) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(3.067995813819107),
+                    z,
+                    V::splat(-1.5609101508904228),
+                )),
+                p9_3,
+                V::splat(-0.4994644117109556) * p8_3,
+            );
+            out.put(9, V::splat(0.5641895835477563) * c3);
+            out.put(15, V::splat(0.5641895835477563) * s3);
+            out.put(17, p4_3 * c3);
+            out.put(23, p4_3 * s3);
+            out.put(27, p5_3 * c3);
+            out.put(33, p5_3 * s3);
+            out.put(39, p6_3 * c3);
+            out.put(45, p6_3 * s3);
+            out.put(53, p7_3 * c3);
+            out.put(59, p7_3 * s3);
+            out.put(69, p8_3 * c3);
+            out.put(75, p8_3 * s3);
+            out.put(87, p9_3 * c3);
+            out.put(93, p9_3 * s3);
+            out.put(107, p10_3 * c3);
+            out.put(113, p10_3 * s3);
+            let p5_4 = V::mul_add(
+                V::splat(1.9306232378700259),
+                z,
+                V::splat(-1.0530672206563778),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.899531956242802),
+                    z,
+                    V::splat(-1.54100999073044),
+                )),
+                p5_4,
+                V::splat(-0.1156591688774605),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8092448081814125),
+                    z,
+                    V::splat(-1.4694511304333542),
+                )),
+                p6_4,
+                V::splat(-0.2650900770311924) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8185012778806584),
+                    z,
+                    V::splat(-1.458988896785282),
+                )),
+                p7_4,
+                V::splat(-0.31671440326955663) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.857909830072952),
+                    z,
+                    V::splat(-1.4687709962604028),
+                )),
+                p8_4,
+                V::splat(-0.3623366526147683) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.90650965419876),
+                    z,
+                    V::splat(-1.4860350111692908),
+                )),
+                p9_4,
+                V::splat(-0.4026717284179779) * p8_4,
+            );
+            out.put(16, V::splat(0.5641895835477563) * c4);
+            out.put(24, V::splat(0.5641895835477563) * s4);
+            out.put(26, p5_4 * c4);
+            out.put(34, p5_4 * s4);
+            out.put(38, p6_4 * c4);
+            out.put(46, p6_4 * s4);
+            out.put(52, p7_4 * c4);
+            out.put(60, p7_4 * s4);
+            out.put(68, p8_4 * c4);
+            out.put(76, p8_4 * s4);
+            out.put(86, p9_4 * c4);
+            out.put(94, p9_4 * s4);
+            out.put(106, p10_4 * c4);
+            out.put(114, p10_4 * s4);
+            let p6_5 = V::mul_add(
+                V::splat(1.9372907976789833),
+                z,
+                V::splat(-1.0431565833656065),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.859783226301781),
+                    z,
+                    V::splat(-1.5105521656876075),
+                )),
+                p6_5,
+                V::splat(-0.09834730877522758),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.7520428421059755),
+                    z,
+                    V::splat(-1.4353792078435088),
+                )),
+                p7_5,
+                V::splat(-0.2273626610065359) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.7503431561099028),
+                    z,
+                    V::splat(-1.422004046657442),
+                )),
+                p8_5,
+                V::splat(-0.2750005296163594) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.781756151785651),
+                    z,
+                    V::splat(-1.4292230855039059),
+                )),
+                p9_5,
+                V::splat(-0.3178996119403165) * p8_5,
+            );
+            out.put(25, V::splat(0.5641895835477563) * c5);
+            out.put(35, V::splat(0.5641895835477563) * s5);
+            out.put(37, p6_5 * c5);
+            out.put(47, p6_5 * s5);
+            out.put(51, p7_5 * c5);
+            out.put(61, p7_5 * s5);
+            out.put(67, p8_5 * c5);
+            out.put(77, p8_5 * s5);
+            out.put(85, p9_5 * c5);
+            out.put(95, p9_5 * s5);
+            out.put(105, p10_5 * c5);
+            out.put(115, p10_5 * s5);
+            let p7_6 = V::mul_add(
+                V::splat(1.941509510276027),
+                z,
+                V::splat(-1.035471738813881),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.8286847111157187),
+                    z,
+                    V::splat(-1.48644608348826),
+                )),
+                p7_6,
+                V::splat(-0.08542983972761099),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.708015729504988),
+                    z,
+                    V::splat(-1.4085035373276718),
+                )),
+                p8_6,
+                V::splat(-0.19879211137140934) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.697527844591525),
+                    z,
+                    V::splat(-1.3927086114933689),
+                )),
+                p9_6,
+                V::splat(-0.24282375071240564) * p8_6,
+            );
+            out.put(36, V::splat(0.5641895835477563) * c6);
+            out.put(48, V::splat(0.5641895835477563) * s6);
+            out.put(50, p7_6 * c6);
+            out.put(62, p7_6 * s6);
+            out.put(66, p8_6 * c6);
+            out.put(78, p8_6 * s6);
+            out.put(84, p9_6 * c6);
+            out.put(96, p9_6 * s6);
+            out.put(104, p10_6 * c6);
+            out.put(116, p10_6 * s6);
+            let p8_7 = V::mul_add(
+                V::splat(1.9443443495449788),
+                z,
+                V::splat(-1.029358773288518),
+            );
+            let p9_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.803735980656952),
+                    z,
+                    V::splat(-1.4669702189815013),
+                )),
+                p8_7,
+                V::splat(-0.0754522935862463),
+            );
+            let p10_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.6730491397150256),
+                    z,
+                    V::splat(-1.3867698544386222),
+                )),
+                p9_7,
+                V::splat(-0.17646386269863326) * p8_7,
+            );
+            out.put(49, V::splat(0.5641895835477563) * c7);
+            out.put(63, V::splat(0.5641895835477563) * s7);
+            out.put(65, p8_7 * c7);
+            out.put(79, p8_7 * s7);
+            out.put(83, p9_7 * c7);
+            out.put(97, p9_7 * s7);
+            out.put(103, p10_7 * c7);
+            out.put(117, p10_7 * s7);
+            let p9_8 = V::mul_add(
+                V::splat(1.9463394967658718),
+                z,
+                V::splat(-1.024389208824143),
+            );
+            let p10_8 = V::mul_add(
+                (V::mul_add(
+                    V::splat(2.7833026904436093),
+                    z,
+                    V::splat(-1.4509447609330093),
+                )),
+                p9_8,
+                V::splat(-0.06752807149693352),
+            );
+            out.put(64, V::splat(0.5641895835477563) * c8);
+            out.put(80, V::splat(0.5641895835477563) * s8);
+            out.put(82, p9_8 * c8);
+            out.put(98, p9_8 * s8);
+            out.put(102, p10_8 * c8);
+            out.put(118, p10_8 * s8);
+            let p10_9 = V::mul_add(
+                V::splat(1.9477961198531304),
+                z,
+                V::splat(-1.0202741580183063),
+            );
+            out.put(81, V::splat(0.5641895835477563) * c9);
+            out.put(99, V::splat(0.5641895835477563) * s9);
+            out.put(101, p10_9 * c9);
+            out.put(119, p10_9 * s9);
+            out.put(100, V::splat(0.5641895835477563) * c10);
+            out.put(120, V::splat(0.5641895835477563) * s10);
+        }
+    }
+    /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.
+    pub const OPS: [Ops; 11] = [
+        Ops {
+            mul: 0u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 0u32,
+        },
+        Ops {
+            mul: 5u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 2u32,
+        },
+        Ops {
+            mul: 11u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 7u32,
+        },
+        Ops {
+            mul: 20u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 14u32,
+        },
+        Ops {
+            mul: 32u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 23u32,
+        },
+        Ops {
+            mul: 47u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 34u32,
+        },
+        Ops {
+            mul: 65u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 47u32,
+        },
+        Ops {
+            mul: 86u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 62u32,
+        },
+        Ops {
+            mul: 110u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 79u32,
+        },
+        Ops {
+            mul: 137u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 98u32,
+        },
+        Ops {
+            mul: 167u32,
+            add: 0u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 119u32,
+        },
+    ];
+    /// Runs `op` with the batched evaluator of `degree` (at most `MAX_DEGREE`).
+    pub(crate) fn visit<T, O: Visit<T>>(degree: u32, op: O) -> O::Output
+    where
+        MakhotkinModified0: Body<T>,
+        MakhotkinModified1: Body<T>,
+        MakhotkinModified2: Body<T>,
+        MakhotkinModified3: Body<T>,
+        MakhotkinModified4: Body<T>,
+        MakhotkinModified5: Body<T>,
+        MakhotkinModified6: Body<T>,
+        MakhotkinModified7: Body<T>,
+        MakhotkinModified8: Body<T>,
+        MakhotkinModified9: Body<T>,
+        MakhotkinModified10: Body<T>,
+    {
+        match degree {
+            0 => op.visit::<MakhotkinModified0>(),
+            1 => op.visit::<MakhotkinModified1>(),
+            2 => op.visit::<MakhotkinModified2>(),
+            3 => op.visit::<MakhotkinModified3>(),
+            4 => op.visit::<MakhotkinModified4>(),
+            5 => op.visit::<MakhotkinModified5>(),
+            6 => op.visit::<MakhotkinModified6>(),
+            7 => op.visit::<MakhotkinModified7>(),
+            8 => op.visit::<MakhotkinModified8>(),
+            9 => op.visit::<MakhotkinModified9>(),
+            10 => op.visit::<MakhotkinModified10>(),
+            _ => unreachable!("degree {degree} has no generated evaluator"),
+        }
+    }
 }

@@ -2204,66 +2204,77 @@ pub const OPS: [Ops; 11] = [
         add: 0u32,
         div: 0u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 9u32,
         add: 2u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 23u32,
         add: 7u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 42u32,
         add: 14u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 66u32,
         add: 23u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 95u32,
         add: 34u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 129u32,
         add: 47u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 168u32,
         add: 62u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 212u32,
         add: 79u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 261u32,
         add: 98u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
     Ops {
         mul: 315u32,
         add: 119u32,
         div: 1u32,
         sqrt: 2u32,
+        fma: 0u32,
     },
 ];
 /// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
@@ -2329,4 +2340,4418 @@ pub(crate) mod avx2 {
         makhotkin_orthogonal9_f32,
         makhotkin_orthogonal10_f32,
     ];
+}
+/// Batched evaluators: the same expansions over lane vectors (`crate::batch::Lanes`), products and sums
+/// contracted to fused multiply-adds, values handed to a `crate::batch::Sink` in index order.
+pub(crate) mod batch {
+    #![allow(
+        unused_parens,
+        reason = "a parenthesized sum may end up a function argument"
+    )]
+    use super::super::Ops;
+    use crate::batch::{Body, Lanes, Sink, Visit};
+    /// makhotkin-orthogonal up to degree 0.
+    pub(crate) struct MakhotkinOrthogonal0;
+    /// makhotkin-orthogonal up to degree 1.
+    pub(crate) struct MakhotkinOrthogonal1;
+    /// makhotkin-orthogonal up to degree 2.
+    pub(crate) struct MakhotkinOrthogonal2;
+    /// makhotkin-orthogonal up to degree 3.
+    pub(crate) struct MakhotkinOrthogonal3;
+    /// makhotkin-orthogonal up to degree 4.
+    pub(crate) struct MakhotkinOrthogonal4;
+    /// makhotkin-orthogonal up to degree 5.
+    pub(crate) struct MakhotkinOrthogonal5;
+    /// makhotkin-orthogonal up to degree 6.
+    pub(crate) struct MakhotkinOrthogonal6;
+    /// makhotkin-orthogonal up to degree 7.
+    pub(crate) struct MakhotkinOrthogonal7;
+    /// makhotkin-orthogonal up to degree 8.
+    pub(crate) struct MakhotkinOrthogonal8;
+    /// makhotkin-orthogonal up to degree 9.
+    pub(crate) struct MakhotkinOrthogonal9;
+    /// makhotkin-orthogonal up to degree 10.
+    pub(crate) struct MakhotkinOrthogonal10;
+    impl Body<f32> for MakhotkinOrthogonal0 {
+        const N: usize = 1;
+        /// makhotkin-orthogonal up to degree 0, `f32` lanes: 1 values; 0 fma, 1 mul, 0 add, 0 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, z: V, out: &mut S) {
+            let sz = z.sqrt();
+            out.put(0, V::splat(0.5641896) * sz);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal0 {
+        const N: usize = 1;
+        /// makhotkin-orthogonal up to degree 0, `f64` lanes: 1 values; 0 fma, 1 mul, 0 add, 0 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, z: V, out: &mut S) {
+            let sz = z.sqrt();
+            out.put(0, V::splat(0.5641895835477563) * sz);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal1 {
+        const N: usize = 4;
+        /// makhotkin-orthogonal up to degree 1, `f32` lanes: 4 values; 1 fma, 8 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal1 {
+        const N: usize = 4;
+        /// makhotkin-orthogonal up to degree 1, `f64` lanes: 4 values; 1 fma, 8 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal2 {
+        const N: usize = 9;
+        /// makhotkin-orthogonal up to degree 2, `f32` lanes: 9 values; 6 fma, 17 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal2 {
+        const N: usize = 9;
+        /// makhotkin-orthogonal up to degree 2, `f64` lanes: 9 values; 6 fma, 17 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal3 {
+        const N: usize = 16;
+        /// makhotkin-orthogonal up to degree 3, `f32` lanes: 16 values; 13 fma, 29 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                p2_0,
+                V::splat(-0.98994946) * p1_0,
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                p2_1,
+                V::splat(-1.7305084),
+            );
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(9, V::splat(9.440698) * cz3);
+            out.put(15, V::splat(9.440698) * sz3);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal3 {
+        const N: usize = 16;
+        /// makhotkin-orthogonal up to degree 3, `f64` lanes: 16 values; 13 fma, 29 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(-0.9899494936611666) * p1_0,
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(-1.7305084250638894),
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            let p3_2 = V::mul_add(
+                V::splat(24.977737626138797),
+                z,
+                V::splat(-14.27299292922217),
+            );
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(9, V::splat(9.440697438826296) * cz3);
+            out.put(15, V::splat(9.440697438826296) * sz3);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal4 {
+        const N: usize = 25;
+        /// makhotkin-orthogonal up to degree 4, `f32` lanes: 25 values; 22 fma, 44 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                p2_0,
+                V::splat(-0.98994946) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                p3_0,
+                V::splat(-0.99591) * p2_0,
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                p2_1,
+                V::splat(-1.7305084),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                p3_1,
+                V::splat(-0.95831484) * p2_1,
+            );
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                p3_2,
+                V::splat(-3.6783814),
+            );
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            out.put(9, V::splat(9.440698) * cz3);
+            out.put(15, V::splat(9.440698) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(16, V::splat(20.026743) * cz4);
+            out.put(24, V::splat(20.026743) * sz4);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal4 {
+        const N: usize = 25;
+        /// makhotkin-orthogonal up to degree 4, `f64` lanes: 25 values; 22 fma, 44 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(-0.9899494936611666) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.024922359499621),
+                    z,
+                    V::splat(-2.0444050079998077),
+                )),
+                p3_0,
+                V::splat(-0.9959100033104786) * p2_0,
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(-1.7305084250638894),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.2223355980148636),
+                )),
+                p3_1,
+                V::splat(-0.9583148474999099) * p2_1,
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            let p3_2 = V::mul_add(
+                V::splat(24.977737626138797),
+                z,
+                V::splat(-14.27299292922217),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.810702354423639),
+                    z,
+                    V::splat(-2.5962520642921225),
+                )),
+                p3_2,
+                V::splat(-3.6783814654971985),
+            );
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            let p4_3 = V::mul_add(
+                V::splat(60.08023060312091),
+                z,
+                V::splat(-33.37790589062273),
+            );
+            out.put(9, V::splat(9.440697438826296) * cz3);
+            out.put(15, V::splat(9.440697438826296) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(16, V::splat(20.026743534373637) * cz4);
+            out.put(24, V::splat(20.026743534373637) * sz4);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal5 {
+        const N: usize = 36;
+        /// makhotkin-orthogonal up to degree 5, `f32` lanes: 36 values; 33 fma, 62 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                p2_0,
+                V::splat(-0.98994946) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                p3_0,
+                V::splat(-0.99591) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                p4_0,
+                V::splat(-0.99794024) * p3_0,
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                p2_1,
+                V::splat(-1.7305084),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                p3_1,
+                V::splat(-0.95831484) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                p4_1,
+                V::splat(-0.9799579) * p3_1,
+            );
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                p3_2,
+                V::splat(-3.6783814),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                p4_2,
+                V::splat(-0.93348765) * p3_2,
+            );
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                p4_3,
+                V::splat(-7.69242),
+            );
+            out.put(9, V::splat(9.440698) * cz3);
+            out.put(15, V::splat(9.440698) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            out.put(16, V::splat(20.026743) * cz4);
+            out.put(24, V::splat(20.026743) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(25, V::splat(42.008453) * cz5);
+            out.put(35, V::splat(42.008453) * sz5);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal5 {
+        const N: usize = 36;
+        /// makhotkin-orthogonal up to degree 5, `f64` lanes: 36 values; 33 fma, 62 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(-0.9899494936611666) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.024922359499621),
+                    z,
+                    V::splat(-2.0444050079998077),
+                )),
+                p3_0,
+                V::splat(-0.9959100033104786) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.016632088371218),
+                    z,
+                    V::splat(-2.0286020648339487),
+                )),
+                p4_0,
+                V::splat(-0.9979402655783318) * p3_0,
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(-1.7305084250638894),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.2223355980148636),
+                )),
+                p3_1,
+                V::splat(-0.9583148474999099) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.157609203101499),
+                    z,
+                    V::splat(-2.141798680385621),
+                )),
+                p4_1,
+                V::splat(-0.9799578870122228) * p3_1,
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            let p3_2 = V::mul_add(
+                V::splat(24.977737626138797),
+                z,
+                V::splat(-14.27299292922217),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.810702354423639),
+                    z,
+                    V::splat(-2.5962520642921225),
+                )),
+                p3_2,
+                V::splat(-3.6783814654971985),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.4907311951024935),
+                    z,
+                    V::splat(-2.358767900457875),
+                )),
+                p4_2,
+                V::splat(-0.9334876415650786) * p3_2,
+            );
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            let p4_3 = V::mul_add(
+                V::splat(60.08023060312091),
+                z,
+                V::splat(-33.37790589062273),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.185449728701348),
+                    z,
+                    V::splat(-2.776048844658298),
+                )),
+                p4_3,
+                V::splat(-7.692420135339945),
+            );
+            out.put(9, V::splat(9.440697438826296) * cz3);
+            out.put(15, V::splat(9.440697438826296) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            let p5_4 = V::mul_add(
+                V::splat(139.32627210627683),
+                z,
+                V::splat(-75.99614842160554),
+            );
+            out.put(16, V::splat(20.026743534373637) * cz4);
+            out.put(24, V::splat(20.026743534373637) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(25, V::splat(42.00845163777089) * cz5);
+            out.put(35, V::splat(42.00845163777089) * sz5);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal6 {
+        const N: usize = 49;
+        /// makhotkin-orthogonal up to degree 6, `f32` lanes: 49 values; 46 fma, 83 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                p2_0,
+                V::splat(-0.98994946) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                p3_0,
+                V::splat(-0.99591) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                p4_0,
+                V::splat(-0.99794024) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                p5_0,
+                V::splat(-0.99881864) * p4_0,
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                p2_1,
+                V::splat(-1.7305084),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                p3_1,
+                V::splat(-0.95831484) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                p4_1,
+                V::splat(-0.9799579) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                p5_1,
+                V::splat(-0.98878) * p4_1,
+            );
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                p3_2,
+                V::splat(-3.6783814),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                p4_2,
+                V::splat(-0.93348765) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                p5_2,
+                V::splat(-0.9649505) * p4_2,
+            );
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                p4_3,
+                V::splat(-7.69242),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                p5_3,
+                V::splat(-0.91543245) * p4_3,
+            );
+            out.put(9, V::splat(9.440698) * cz3);
+            out.put(15, V::splat(9.440698) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                p5_4,
+                V::splat(-15.956942),
+            );
+            out.put(16, V::splat(20.026743) * cz4);
+            out.put(24, V::splat(20.026743) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
+            out.put(25, V::splat(42.008453) * cz5);
+            out.put(35, V::splat(42.008453) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(36, V::splat(87.44756) * cz6);
+            out.put(48, V::splat(87.44756) * sz6);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal6 {
+        const N: usize = 49;
+        /// makhotkin-orthogonal up to degree 6, `f64` lanes: 49 values; 46 fma, 83 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(-0.9899494936611666) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.024922359499621),
+                    z,
+                    V::splat(-2.0444050079998077),
+                )),
+                p3_0,
+                V::splat(-0.9959100033104786) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.016632088371218),
+                    z,
+                    V::splat(-2.0286020648339487),
+                )),
+                p4_0,
+                V::splat(-0.9979402655783318) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.011887099014389),
+                    z,
+                    V::splat(-2.019971126776476),
+                )),
+                p5_0,
+                V::splat(-0.9988186646791559) * p4_0,
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(-1.7305084250638894),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.2223355980148636),
+                )),
+                p3_1,
+                V::splat(-0.9583148474999099) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.157609203101499),
+                    z,
+                    V::splat(-2.141798680385621),
+                )),
+                p4_1,
+                V::splat(-0.9799578870122228) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.110960958218893),
+                    z,
+                    V::splat(-2.098602447202652),
+                )),
+                p5_1,
+                V::splat(-0.9887800313584529) * p4_1,
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            let p3_2 = V::mul_add(
+                V::splat(24.977737626138797),
+                z,
+                V::splat(-14.27299292922217),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.810702354423639),
+                    z,
+                    V::splat(-2.5962520642921225),
+                )),
+                p3_2,
+                V::splat(-3.6783814654971985),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.4907311951024935),
+                    z,
+                    V::splat(-2.358767900457875),
+                )),
+                p4_2,
+                V::splat(-0.9334876415650786) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.333333333333333),
+                    z,
+                    V::splat(-2.242424242424242),
+                )),
+                p5_2,
+                V::splat(-0.9649505047327671) * p4_2,
+            );
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            let p4_3 = V::mul_add(
+                V::splat(60.08023060312091),
+                z,
+                V::splat(-33.37790589062273),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.185449728701348),
+                    z,
+                    V::splat(-2.776048844658298),
+                )),
+                p4_3,
+                V::splat(-7.692420135339945),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.74692883171144),
+                    z,
+                    V::splat(-2.489647988659846),
+                )),
+                p5_3,
+                V::splat(-0.9154324272853894) * p4_3,
+            );
+            out.put(9, V::splat(9.440697438826296) * cz3);
+            out.put(15, V::splat(9.440697438826296) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            let p5_4 = V::mul_add(
+                V::splat(139.32627210627683),
+                z,
+                V::splat(-75.99614842160554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.5432186252458715),
+                    z,
+                    V::splat(-2.946046262368435),
+                )),
+                p5_4,
+                V::splat(-15.956941870363387),
+            );
+            out.put(16, V::splat(20.026743534373637) * cz4);
+            out.put(24, V::splat(20.026743534373637) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            let p6_5 = V::mul_add(
+                V::splat(315.2966811969832),
+                z,
+                V::splat(-169.7751360291448),
+            );
+            out.put(25, V::splat(42.00845163777089) * cz5);
+            out.put(35, V::splat(42.00845163777089) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(36, V::splat(87.44756546456503) * cz6);
+            out.put(48, V::splat(87.44756546456503) * sz6);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal7 {
+        const N: usize = 64;
+        /// makhotkin-orthogonal up to degree 7, `f32` lanes: 64 values; 61 fma, 107 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                p2_0,
+                V::splat(-0.98994946) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                p3_0,
+                V::splat(-0.99591) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                p4_0,
+                V::splat(-0.99794024) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                p5_0,
+                V::splat(-0.99881864) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(4.008919), z, V::splat(-2.0147386))),
+                p6_0,
+                V::splat(-0.99926007) * p5_0,
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                p2_1,
+                V::splat(-1.7305084),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                p3_1,
+                V::splat(-0.95831484) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                p4_1,
+                V::splat(-0.9799579) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                p5_1,
+                V::splat(-0.98878) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.0726452))),
+                p6_1,
+                V::splat(-0.9930726) * p5_1,
+            );
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            out.put(55, p7_1 * cz1);
+            out.put(57, p7_1 * sz1);
+            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                p3_2,
+                V::splat(-3.6783814),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                p4_2,
+                V::splat(-0.93348765) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                p5_2,
+                V::splat(-0.9649505) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.175713))),
+                p6_2,
+                V::splat(-0.9790709) * p5_2,
+            );
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            out.put(54, p7_2 * cz2);
+            out.put(58, p7_2 * sz2);
+            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                p4_3,
+                V::splat(-7.69242),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                p5_3,
+                V::splat(-0.91543245) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(4.5226703), z, V::splat(-2.3425112))),
+                p6_3,
+                V::splat(-0.9527571) * p5_3,
+            );
+            out.put(9, V::splat(9.440698) * cz3);
+            out.put(15, V::splat(9.440698) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            out.put(53, p7_3 * cz3);
+            out.put(59, p7_3 * sz3);
+            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                p5_4,
+                V::splat(-15.956942),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846))),
+                p6_4,
+                V::splat(-0.90200305) * p5_4,
+            );
+            out.put(16, V::splat(20.026743) * cz4);
+            out.put(24, V::splat(20.026743) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            out.put(52, p7_4 * cz4);
+            out.put(60, p7_4 * sz4);
+            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
+                p6_5,
+                V::splat(-32.929756),
+            );
+            out.put(25, V::splat(42.008453) * cz5);
+            out.put(35, V::splat(42.008453) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(51, p7_5 * cz5);
+            out.put(61, p7_5 * sz5);
+            let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
+            out.put(36, V::splat(87.44756) * cz6);
+            out.put(48, V::splat(87.44756) * sz6);
+            out.put(50, p7_6 * cz6);
+            out.put(62, p7_6 * sz6);
+            out.put(49, V::splat(181.03366) * cz7);
+            out.put(63, V::splat(181.03366) * sz7);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal7 {
+        const N: usize = 64;
+        /// makhotkin-orthogonal up to degree 7, `f64` lanes: 64 values; 61 fma, 107 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(-0.9899494936611666) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.024922359499621),
+                    z,
+                    V::splat(-2.0444050079998077),
+                )),
+                p3_0,
+                V::splat(-0.9959100033104786) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.016632088371218),
+                    z,
+                    V::splat(-2.0286020648339487),
+                )),
+                p4_0,
+                V::splat(-0.9979402655783318) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.011887099014389),
+                    z,
+                    V::splat(-2.019971126776476),
+                )),
+                p5_0,
+                V::splat(-0.9988186646791559) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.008918628686366),
+                    z,
+                    V::splat(-2.014738592878276),
+                )),
+                p6_0,
+                V::splat(-0.9992600812897369) * p5_0,
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(-1.7305084250638894),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.2223355980148636),
+                )),
+                p3_1,
+                V::splat(-0.9583148474999099) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.157609203101499),
+                    z,
+                    V::splat(-2.141798680385621),
+                )),
+                p4_1,
+                V::splat(-0.9799578870122228) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.110960958218893),
+                    z,
+                    V::splat(-2.098602447202652),
+                )),
+                p5_1,
+                V::splat(-0.9887800313584529) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.0726451669703816),
+                )),
+                p6_1,
+                V::splat(-0.9930726528736966) * p5_1,
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            out.put(55, p7_1 * cz1);
+            out.put(57, p7_1 * sz1);
+            let p3_2 = V::mul_add(
+                V::splat(24.977737626138797),
+                z,
+                V::splat(-14.27299292922217),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.810702354423639),
+                    z,
+                    V::splat(-2.5962520642921225),
+                )),
+                p3_2,
+                V::splat(-3.6783814654971985),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.4907311951024935),
+                    z,
+                    V::splat(-2.358767900457875),
+                )),
+                p4_2,
+                V::splat(-0.9334876415650786) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.333333333333333),
+                    z,
+                    V::splat(-2.242424242424242),
+                )),
+                p5_2,
+                V::splat(-0.9649505047327671) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.1757131728816845),
+                )),
+                p6_2,
+                V::splat(-0.9790709277967581) * p5_2,
+            );
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            out.put(54, p7_2 * cz2);
+            out.put(58, p7_2 * sz2);
+            let p4_3 = V::mul_add(
+                V::splat(60.08023060312091),
+                z,
+                V::splat(-33.37790589062273),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.185449728701348),
+                    z,
+                    V::splat(-2.776048844658298),
+                )),
+                p4_3,
+                V::splat(-7.692420135339945),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.74692883171144),
+                    z,
+                    V::splat(-2.489647988659846),
+                )),
+                p5_3,
+                V::splat(-0.9154324272853894) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.522670168666455),
+                    z,
+                    V::splat(-2.342511215565702),
+                )),
+                p6_3,
+                V::splat(-0.9527571044362736) * p5_3,
+            );
+            out.put(9, V::splat(9.440697438826296) * cz3);
+            out.put(15, V::splat(9.440697438826296) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            out.put(53, p7_3 * cz3);
+            out.put(59, p7_3 * sz3);
+            let p5_4 = V::mul_add(
+                V::splat(139.32627210627683),
+                z,
+                V::splat(-75.99614842160554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.5432186252458715),
+                    z,
+                    V::splat(-2.946046262368435),
+                )),
+                p5_4,
+                V::splat(-15.956941870363387),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846153846154))),
+                p6_4,
+                V::splat(-0.9020030307352749) * p5_4,
+            );
+            out.put(16, V::splat(20.026743534373637) * cz4);
+            out.put(24, V::splat(20.026743534373637) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            out.put(52, p7_4 * cz4);
+            out.put(60, p7_4 * sz4);
+            let p6_5 = V::mul_add(
+                V::splat(315.2966811969832),
+                z,
+                V::splat(-169.7751360291448),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.883484054145521),
+                    z,
+                    V::splat(-3.1076864491127623),
+                )),
+                p6_5,
+                V::splat(-32.92975732806132),
+            );
+            out.put(25, V::splat(42.00845163777089) * cz5);
+            out.put(35, V::splat(42.00845163777089) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(51, p7_5 * cz5);
+            out.put(61, p7_5 * sz5);
+            let p7_6 = V::mul_add(
+                V::splat(701.1403484483305),
+                z,
+                V::splat(-373.94151917244295),
+            );
+            out.put(36, V::splat(87.44756546456503) * cz6);
+            out.put(48, V::splat(87.44756546456503) * sz6);
+            out.put(50, p7_6 * cz6);
+            out.put(62, p7_6 * sz6);
+            out.put(49, V::splat(181.03365952629662) * cz7);
+            out.put(63, V::splat(181.03365952629662) * sz7);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal8 {
+        const N: usize = 81;
+        /// makhotkin-orthogonal up to degree 8, `f32` lanes: 81 values; 78 fma, 134 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                p2_0,
+                V::splat(-0.98994946) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                p3_0,
+                V::splat(-0.99591) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                p4_0,
+                V::splat(-0.99794024) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                p5_0,
+                V::splat(-0.99881864) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(4.008919), z, V::splat(-2.0147386))),
+                p6_0,
+                V::splat(-0.99926007) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0069385), z, V::splat(-2.0113258))),
+                p7_0,
+                V::splat(-0.99950606) * p6_0,
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            out.put(72, p8_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                p2_1,
+                V::splat(-1.7305084),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                p3_1,
+                V::splat(-0.95831484) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                p4_1,
+                V::splat(-0.9799579) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                p5_1,
+                V::splat(-0.98878) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.0726452))),
+                p6_1,
+                V::splat(-0.9930726) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(4.0637774), z, V::splat(-2.0557933))),
+                p7_1,
+                V::splat(-0.9954181) * p6_1,
+            );
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            out.put(55, p7_1 * cz1);
+            out.put(57, p7_1 * sz1);
+            out.put(71, p8_1 * cz1);
+            out.put(73, p8_1 * sz1);
+            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                p3_2,
+                V::splat(-3.6783814),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                p4_2,
+                V::splat(-0.93348765) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                p5_2,
+                V::splat(-0.9649505) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.175713))),
+                p6_2,
+                V::splat(-0.9790709) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(4.1851106), z, V::splat(-2.133586))),
+                p7_2,
+                V::splat(-0.98644006) * p6_2,
+            );
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            out.put(54, p7_2 * cz2);
+            out.put(58, p7_2 * sz2);
+            out.put(70, p8_2 * cz2);
+            out.put(74, p8_2 * sz2);
+            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                p4_3,
+                V::splat(-7.69242),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                p5_3,
+                V::splat(-0.91543245) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(4.5226703), z, V::splat(-2.3425112))),
+                p6_3,
+                V::splat(-0.9527571) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(4.389381), z, V::splat(-2.254937))),
+                p7_3,
+                V::splat(-0.97052866) * p6_3,
+            );
+            out.put(9, V::splat(9.440698) * cz3);
+            out.put(15, V::splat(9.440698) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            out.put(53, p7_3 * cz3);
+            out.put(59, p7_3 * sz3);
+            out.put(69, p8_3 * cz3);
+            out.put(75, p8_3 * sz3);
+            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                p5_4,
+                V::splat(-15.956942),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846))),
+                p6_4,
+                V::splat(-0.90200305) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(4.7149515), z, V::splat(-2.440681))),
+                p7_4,
+                V::splat(-0.94299036) * p6_4,
+            );
+            out.put(16, V::splat(20.026743) * cz4);
+            out.put(24, V::splat(20.026743) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            out.put(52, p7_4 * cz4);
+            out.put(60, p7_4 * sz4);
+            out.put(68, p8_4 * cz4);
+            out.put(76, p8_4 * sz4);
+            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
+                p6_5,
+                V::splat(-32.929756),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(5.246314), z, V::splat(-2.7363126))),
+                p7_5,
+                V::splat(-0.8917019) * p6_5,
+            );
+            out.put(25, V::splat(42.008453) * cz5);
+            out.put(35, V::splat(42.008453) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(51, p7_5 * cz5);
+            out.put(61, p7_5 * sz5);
+            out.put(67, p8_5 * cz5);
+            out.put(77, p8_5 * sz5);
+            let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
+                p7_6,
+                V::splat(-67.70313),
+            );
+            out.put(36, V::splat(87.44756) * cz6);
+            out.put(48, V::splat(87.44756) * sz6);
+            out.put(50, p7_6 * cz6);
+            out.put(62, p7_6 * sz6);
+            out.put(66, p8_6 * cz6);
+            out.put(78, p8_6 * sz6);
+            let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
+            out.put(49, V::splat(181.03366) * cz7);
+            out.put(63, V::splat(181.03366) * sz7);
+            out.put(65, p8_7 * cz7);
+            out.put(79, p8_7 * sz7);
+            out.put(64, V::splat(373.21045) * cz8);
+            out.put(80, V::splat(373.21045) * sz8);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal8 {
+        const N: usize = 81;
+        /// makhotkin-orthogonal up to degree 8, `f64` lanes: 81 values; 78 fma, 134 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(-0.9899494936611666) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.024922359499621),
+                    z,
+                    V::splat(-2.0444050079998077),
+                )),
+                p3_0,
+                V::splat(-0.9959100033104786) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.016632088371218),
+                    z,
+                    V::splat(-2.0286020648339487),
+                )),
+                p4_0,
+                V::splat(-0.9979402655783318) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.011887099014389),
+                    z,
+                    V::splat(-2.019971126776476),
+                )),
+                p5_0,
+                V::splat(-0.9988186646791559) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.008918628686366),
+                    z,
+                    V::splat(-2.014738592878276),
+                )),
+                p6_0,
+                V::splat(-0.9992600812897369) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.006938426723769),
+                    z,
+                    V::splat(-2.0113259553750686),
+                )),
+                p7_0,
+                V::splat(-0.9995060508466231) * p6_0,
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            out.put(72, p8_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(-1.7305084250638894),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.2223355980148636),
+                )),
+                p3_1,
+                V::splat(-0.9583148474999099) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.157609203101499),
+                    z,
+                    V::splat(-2.141798680385621),
+                )),
+                p4_1,
+                V::splat(-0.9799578870122228) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.110960958218893),
+                    z,
+                    V::splat(-2.098602447202652),
+                )),
+                p5_1,
+                V::splat(-0.9887800313584529) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.0726451669703816),
+                )),
+                p6_1,
+                V::splat(-0.9930726528736966) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.063777271736939),
+                    z,
+                    V::splat(-2.055793208055157),
+                )),
+                p7_1,
+                V::splat(-0.9954180744075039) * p6_1,
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            out.put(55, p7_1 * cz1);
+            out.put(57, p7_1 * sz1);
+            out.put(71, p8_1 * cz1);
+            out.put(73, p8_1 * sz1);
+            let p3_2 = V::mul_add(
+                V::splat(24.977737626138797),
+                z,
+                V::splat(-14.27299292922217),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.810702354423639),
+                    z,
+                    V::splat(-2.5962520642921225),
+                )),
+                p3_2,
+                V::splat(-3.6783814654971985),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.4907311951024935),
+                    z,
+                    V::splat(-2.358767900457875),
+                )),
+                p4_2,
+                V::splat(-0.9334876415650786) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.333333333333333),
+                    z,
+                    V::splat(-2.242424242424242),
+                )),
+                p5_2,
+                V::splat(-0.9649505047327671) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.1757131728816845),
+                )),
+                p6_2,
+                V::splat(-0.9790709277967581) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.185110693297313),
+                    z,
+                    V::splat(-2.133585843641767),
+                )),
+                p7_2,
+                V::splat(-0.9864400504156211) * p6_2,
+            );
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            out.put(54, p7_2 * cz2);
+            out.put(58, p7_2 * sz2);
+            out.put(70, p8_2 * cz2);
+            out.put(74, p8_2 * sz2);
+            let p4_3 = V::mul_add(
+                V::splat(60.08023060312091),
+                z,
+                V::splat(-33.37790589062273),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.185449728701348),
+                    z,
+                    V::splat(-2.776048844658298),
+                )),
+                p4_3,
+                V::splat(-7.692420135339945),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.74692883171144),
+                    z,
+                    V::splat(-2.489647988659846),
+                )),
+                p5_3,
+                V::splat(-0.9154324272853894) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.522670168666455),
+                    z,
+                    V::splat(-2.342511215565702),
+                )),
+                p6_3,
+                V::splat(-0.9527571044362736) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.389381125701739),
+                    z,
+                    V::splat(-2.2549369704585405),
+                )),
+                p7_3,
+                V::splat(-0.9705286837213652) * p6_3,
+            );
+            out.put(9, V::splat(9.440697438826296) * cz3);
+            out.put(15, V::splat(9.440697438826296) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            out.put(53, p7_3 * cz3);
+            out.put(59, p7_3 * sz3);
+            out.put(69, p8_3 * cz3);
+            out.put(75, p8_3 * sz3);
+            let p5_4 = V::mul_add(
+                V::splat(139.32627210627683),
+                z,
+                V::splat(-75.99614842160554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.5432186252458715),
+                    z,
+                    V::splat(-2.946046262368435),
+                )),
+                p5_4,
+                V::splat(-15.956941870363387),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846153846154))),
+                p6_4,
+                V::splat(-0.9020030307352749) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.714951667914447),
+                    z,
+                    V::splat(-2.440680863391008),
+                )),
+                p7_4,
+                V::splat(-0.9429903335828895) * p6_4,
+            );
+            out.put(16, V::splat(20.026743534373637) * cz4);
+            out.put(24, V::splat(20.026743534373637) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            out.put(52, p7_4 * cz4);
+            out.put(60, p7_4 * sz4);
+            out.put(68, p8_4 * cz4);
+            out.put(76, p8_4 * sz4);
+            let p6_5 = V::mul_add(
+                V::splat(315.2966811969832),
+                z,
+                V::splat(-169.7751360291448),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.883484054145521),
+                    z,
+                    V::splat(-3.1076864491127623),
+                )),
+                p6_5,
+                V::splat(-32.92975732806132),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.246313898711125),
+                    z,
+                    V::splat(-2.7363127393277633),
+                )),
+                p7_5,
+                V::splat(-0.8917018981320356) * p6_5,
+            );
+            out.put(25, V::splat(42.00845163777089) * cz5);
+            out.put(35, V::splat(42.00845163777089) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(51, p7_5 * cz5);
+            out.put(61, p7_5 * sz5);
+            out.put(67, p8_5 * cz5);
+            out.put(77, p8_5 * sz5);
+            let p7_6 = V::mul_add(
+                V::splat(701.1403484483305),
+                z,
+                V::splat(-373.94151917244295),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.207522318391883),
+                    z,
+                    V::splat(-3.261992120252989),
+                )),
+                p7_6,
+                V::splat(-67.70313450939224),
+            );
+            out.put(36, V::splat(87.44756546456503) * cz6);
+            out.put(48, V::splat(87.44756546456503) * sz6);
+            out.put(50, p7_6 * cz6);
+            out.put(62, p7_6 * sz6);
+            out.put(66, p8_6 * cz6);
+            out.put(78, p8_6 * sz6);
+            let p8_7 = V::mul_add(
+                V::splat(1538.7861059735212),
+                z,
+                V::splat(-814.6514678683347),
+            );
+            out.put(49, V::splat(181.03365952629662) * cz7);
+            out.put(63, V::splat(181.03365952629662) * sz7);
+            out.put(65, p8_7 * cz7);
+            out.put(79, p8_7 * sz7);
+            out.put(64, V::splat(373.2104500095129) * cz8);
+            out.put(80, V::splat(373.2104500095129) * sz8);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal9 {
+        const N: usize = 100;
+        /// makhotkin-orthogonal up to degree 9, `f32` lanes: 100 values; 97 fma, 164 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                p2_0,
+                V::splat(-0.98994946) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                p3_0,
+                V::splat(-0.99591) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                p4_0,
+                V::splat(-0.99794024) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                p5_0,
+                V::splat(-0.99881864) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(4.008919), z, V::splat(-2.0147386))),
+                p6_0,
+                V::splat(-0.99926007) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0069385), z, V::splat(-2.0113258))),
+                p7_0,
+                V::splat(-0.99950606) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(4.005552), z, V::splat(-2.0089765))),
+                p8_0,
+                V::splat(-0.99965394) * p7_0,
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            out.put(72, p8_0 * sz);
+            out.put(90, p9_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                p2_1,
+                V::splat(-1.7305084),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                p3_1,
+                V::splat(-0.95831484) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                p4_1,
+                V::splat(-0.9799579) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                p5_1,
+                V::splat(-0.98878) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.0726452))),
+                p6_1,
+                V::splat(-0.9930726) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(4.0637774), z, V::splat(-2.0557933))),
+                p7_1,
+                V::splat(-0.9954181) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(V::splat(4.0508137), z, V::splat(-2.0442185))),
+                p8_1,
+                V::splat(-0.99680996) * p7_1,
+            );
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            out.put(55, p7_1 * cz1);
+            out.put(57, p7_1 * sz1);
+            out.put(71, p8_1 * cz1);
+            out.put(73, p8_1 * sz1);
+            out.put(89, p9_1 * cz1);
+            out.put(91, p9_1 * sz1);
+            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                p3_2,
+                V::splat(-3.6783814),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                p4_2,
+                V::splat(-0.93348765) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                p5_2,
+                V::splat(-0.9649505) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.175713))),
+                p6_2,
+                V::splat(-0.9790709) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(4.1851106), z, V::splat(-2.133586))),
+                p7_2,
+                V::splat(-0.98644006) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(V::splat(4.14614), z, V::splat(-2.1051607))),
+                p8_2,
+                V::splat(-0.9906882) * p7_2,
+            );
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            out.put(54, p7_2 * cz2);
+            out.put(58, p7_2 * sz2);
+            out.put(70, p8_2 * cz2);
+            out.put(74, p8_2 * sz2);
+            out.put(88, p9_2 * cz2);
+            out.put(92, p9_2 * sz2);
+            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                p4_3,
+                V::splat(-7.69242),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                p5_3,
+                V::splat(-0.91543245) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(4.5226703), z, V::splat(-2.3425112))),
+                p6_3,
+                V::splat(-0.9527571) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(4.389381), z, V::splat(-2.254937))),
+                p7_3,
+                V::splat(-0.97052866) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(V::splat(4.302653), z, V::splat(-2.1979496))),
+                p8_3,
+                V::splat(-0.9802413) * p7_3,
+            );
+            out.put(9, V::splat(9.440698) * cz3);
+            out.put(15, V::splat(9.440698) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            out.put(53, p7_3 * cz3);
+            out.put(59, p7_3 * sz3);
+            out.put(69, p8_3 * cz3);
+            out.put(75, p8_3 * sz3);
+            out.put(87, p9_3 * cz3);
+            out.put(93, p9_3 * sz3);
+            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                p5_4,
+                V::splat(-15.956942),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846))),
+                p6_4,
+                V::splat(-0.90200305) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(4.7149515), z, V::splat(-2.440681))),
+                p7_4,
+                V::splat(-0.94299036) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(V::splat(4.5418687), z, V::splat(-2.334211))),
+                p8_4,
+                V::splat(-0.96329063) * p7_4,
+            );
+            out.put(16, V::splat(20.026743) * cz4);
+            out.put(24, V::splat(20.026743) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            out.put(52, p7_4 * cz4);
+            out.put(60, p7_4 * sz4);
+            out.put(68, p8_4 * cz4);
+            out.put(76, p8_4 * sz4);
+            out.put(86, p9_4 * cz4);
+            out.put(94, p9_4 * sz4);
+            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
+                p6_5,
+                V::splat(-32.929756),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(5.246314), z, V::splat(-2.7363126))),
+                p7_5,
+                V::splat(-0.8917019) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(4.905779), z, V::splat(-2.5364244))),
+                p8_5,
+                V::splat(-0.9350906) * p7_5,
+            );
+            out.put(25, V::splat(42.008453) * cz5);
+            out.put(35, V::splat(42.008453) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(51, p7_5 * cz5);
+            out.put(61, p7_5 * sz5);
+            out.put(67, p8_5 * cz5);
+            out.put(77, p8_5 * sz5);
+            out.put(85, p9_5 * cz5);
+            out.put(95, p9_5 * sz5);
+            let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
+                p7_6,
+                V::splat(-67.70313),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(V::splat(5.4848275), z, V::splat(-2.8527896))),
+                p8_6,
+                V::splat(-0.8835776) * p7_6,
+            );
+            out.put(36, V::splat(87.44756) * cz6);
+            out.put(48, V::splat(87.44756) * sz6);
+            out.put(50, p7_6 * cz6);
+            out.put(62, p7_6 * sz6);
+            out.put(66, p8_6 * cz6);
+            out.put(78, p8_6 * sz6);
+            out.put(84, p9_6 * cz6);
+            out.put(96, p9_6 * sz6);
+            let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
+            let p9_7 = V::mul_add(
+                (V::mul_add(V::splat(6.5169463), z, V::splat(-3.4097953))),
+                p8_7,
+                V::splat(-138.79843),
+            );
+            out.put(49, V::splat(181.03366) * cz7);
+            out.put(63, V::splat(181.03366) * sz7);
+            out.put(65, p8_7 * cz7);
+            out.put(79, p8_7 * sz7);
+            out.put(83, p9_7 * cz7);
+            out.put(97, p9_7 * sz7);
+            let p9_8 = V::mul_add(V::splat(3342.7288), z, V::splat(-1759.3309));
+            out.put(64, V::splat(373.21045) * cz8);
+            out.put(80, V::splat(373.21045) * sz8);
+            out.put(82, p9_8 * cz8);
+            out.put(98, p9_8 * sz8);
+            out.put(81, V::splat(766.8746) * cz9);
+            out.put(99, V::splat(766.8746) * sz9);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal9 {
+        const N: usize = 100;
+        /// makhotkin-orthogonal up to degree 9, `f64` lanes: 100 values; 97 fma, 164 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(-0.9899494936611666) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.024922359499621),
+                    z,
+                    V::splat(-2.0444050079998077),
+                )),
+                p3_0,
+                V::splat(-0.9959100033104786) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.016632088371218),
+                    z,
+                    V::splat(-2.0286020648339487),
+                )),
+                p4_0,
+                V::splat(-0.9979402655783318) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.011887099014389),
+                    z,
+                    V::splat(-2.019971126776476),
+                )),
+                p5_0,
+                V::splat(-0.9988186646791559) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.008918628686366),
+                    z,
+                    V::splat(-2.014738592878276),
+                )),
+                p6_0,
+                V::splat(-0.9992600812897369) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.006938426723769),
+                    z,
+                    V::splat(-2.0113259553750686),
+                )),
+                p7_0,
+                V::splat(-0.9995060508466231) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.005551702879947),
+                    z,
+                    V::splat(-2.0089763958716764),
+                )),
+                p8_0,
+                V::splat(-0.9996539193528472) * p7_0,
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            out.put(72, p8_0 * sz);
+            out.put(90, p9_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(-1.7305084250638894),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.2223355980148636),
+                )),
+                p3_1,
+                V::splat(-0.9583148474999099) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.157609203101499),
+                    z,
+                    V::splat(-2.141798680385621),
+                )),
+                p4_1,
+                V::splat(-0.9799578870122228) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.110960958218893),
+                    z,
+                    V::splat(-2.098602447202652),
+                )),
+                p5_1,
+                V::splat(-0.9887800313584529) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.0726451669703816),
+                )),
+                p6_1,
+                V::splat(-0.9930726528736966) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.063777271736939),
+                    z,
+                    V::splat(-2.055793208055157),
+                )),
+                p7_1,
+                V::splat(-0.9954180744075039) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.050813610756598),
+                    z,
+                    V::splat(-2.0442186332920294),
+                )),
+                p8_1,
+                V::splat(-0.9968099479588852) * p7_1,
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            out.put(55, p7_1 * cz1);
+            out.put(57, p7_1 * sz1);
+            out.put(71, p8_1 * cz1);
+            out.put(73, p8_1 * sz1);
+            out.put(89, p9_1 * cz1);
+            out.put(91, p9_1 * sz1);
+            let p3_2 = V::mul_add(
+                V::splat(24.977737626138797),
+                z,
+                V::splat(-14.27299292922217),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.810702354423639),
+                    z,
+                    V::splat(-2.5962520642921225),
+                )),
+                p3_2,
+                V::splat(-3.6783814654971985),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.4907311951024935),
+                    z,
+                    V::splat(-2.358767900457875),
+                )),
+                p4_2,
+                V::splat(-0.9334876415650786) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.333333333333333),
+                    z,
+                    V::splat(-2.242424242424242),
+                )),
+                p5_2,
+                V::splat(-0.9649505047327671) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.1757131728816845),
+                )),
+                p6_2,
+                V::splat(-0.9790709277967581) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.185110693297313),
+                    z,
+                    V::splat(-2.133585843641767),
+                )),
+                p7_2,
+                V::splat(-0.9864400504156211) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.1461399144838555),
+                    z,
+                    V::splat(-2.105160823453103),
+                )),
+                p8_2,
+                V::splat(-0.9906882322429675) * p7_2,
+            );
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            out.put(54, p7_2 * cz2);
+            out.put(58, p7_2 * sz2);
+            out.put(70, p8_2 * cz2);
+            out.put(74, p8_2 * sz2);
+            out.put(88, p9_2 * cz2);
+            out.put(92, p9_2 * sz2);
+            let p4_3 = V::mul_add(
+                V::splat(60.08023060312091),
+                z,
+                V::splat(-33.37790589062273),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.185449728701348),
+                    z,
+                    V::splat(-2.776048844658298),
+                )),
+                p4_3,
+                V::splat(-7.692420135339945),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.74692883171144),
+                    z,
+                    V::splat(-2.489647988659846),
+                )),
+                p5_3,
+                V::splat(-0.9154324272853894) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.522670168666455),
+                    z,
+                    V::splat(-2.342511215565702),
+                )),
+                p6_3,
+                V::splat(-0.9527571044362736) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.389381125701739),
+                    z,
+                    V::splat(-2.2549369704585405),
+                )),
+                p7_3,
+                V::splat(-0.9705286837213652) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302652729749464),
+                    z,
+                    V::splat(-2.1979495368689212),
+                )),
+                p8_3,
+                V::splat(-0.9802413156960915) * p7_3,
+            );
+            out.put(9, V::splat(9.440697438826296) * cz3);
+            out.put(15, V::splat(9.440697438826296) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            out.put(53, p7_3 * cz3);
+            out.put(59, p7_3 * sz3);
+            out.put(69, p8_3 * cz3);
+            out.put(75, p8_3 * sz3);
+            out.put(87, p9_3 * cz3);
+            out.put(93, p9_3 * sz3);
+            let p5_4 = V::mul_add(
+                V::splat(139.32627210627683),
+                z,
+                V::splat(-75.99614842160554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.5432186252458715),
+                    z,
+                    V::splat(-2.946046262368435),
+                )),
+                p5_4,
+                V::splat(-15.956941870363387),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846153846154))),
+                p6_4,
+                V::splat(-0.9020030307352749) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.714951667914447),
+                    z,
+                    V::splat(-2.440680863391008),
+                )),
+                p7_4,
+                V::splat(-0.9429903335828895) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.541868715470696),
+                    z,
+                    V::splat(-2.334211166464816),
+                )),
+                p8_4,
+                V::splat(-0.9632906200032564) * p7_4,
+            );
+            out.put(16, V::splat(20.026743534373637) * cz4);
+            out.put(24, V::splat(20.026743534373637) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            out.put(52, p7_4 * cz4);
+            out.put(60, p7_4 * sz4);
+            out.put(68, p8_4 * cz4);
+            out.put(76, p8_4 * sz4);
+            out.put(86, p9_4 * cz4);
+            out.put(94, p9_4 * sz4);
+            let p6_5 = V::mul_add(
+                V::splat(315.2966811969832),
+                z,
+                V::splat(-169.7751360291448),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.883484054145521),
+                    z,
+                    V::splat(-3.1076864491127623),
+                )),
+                p6_5,
+                V::splat(-32.92975732806132),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.246313898711125),
+                    z,
+                    V::splat(-2.7363127393277633),
+                )),
+                p7_5,
+                V::splat(-0.8917018981320356) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.905778905196061),
+                    z,
+                    V::splat(-2.53642438751623),
+                )),
+                p8_5,
+                V::splat(-0.9350906178910257) * p7_5,
+            );
+            out.put(25, V::splat(42.00845163777089) * cz5);
+            out.put(35, V::splat(42.00845163777089) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(51, p7_5 * cz5);
+            out.put(61, p7_5 * sz5);
+            out.put(67, p8_5 * cz5);
+            out.put(77, p8_5 * sz5);
+            out.put(85, p9_5 * cz5);
+            out.put(95, p9_5 * sz5);
+            let p7_6 = V::mul_add(
+                V::splat(701.1403484483305),
+                z,
+                V::splat(-373.94151917244295),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.207522318391883),
+                    z,
+                    V::splat(-3.261992120252989),
+                )),
+                p7_6,
+                V::splat(-67.70313450939224),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.484827557301445),
+                    z,
+                    V::splat(-2.8527895654075626),
+                )),
+                p8_6,
+                V::splat(-0.8835775815176354) * p7_6,
+            );
+            out.put(36, V::splat(87.44756546456503) * cz6);
+            out.put(48, V::splat(87.44756546456503) * sz6);
+            out.put(50, p7_6 * cz6);
+            out.put(62, p7_6 * sz6);
+            out.put(66, p8_6 * cz6);
+            out.put(78, p8_6 * sz6);
+            out.put(84, p9_6 * cz6);
+            out.put(96, p9_6 * sz6);
+            let p8_7 = V::mul_add(
+                V::splat(1538.7861059735212),
+                z,
+                V::splat(-814.6514678683347),
+            );
+            let p9_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.516946235415336),
+                    z,
+                    V::splat(-3.409795398715764),
+                )),
+                p8_7,
+                V::splat(-138.79842658039533),
+            );
+            out.put(49, V::splat(181.03365952629662) * cz7);
+            out.put(63, V::splat(181.03365952629662) * sz7);
+            out.put(65, p8_7 * cz7);
+            out.put(79, p8_7 * sz7);
+            out.put(83, p9_7 * cz7);
+            out.put(97, p9_7 * sz7);
+            let p9_8 = V::mul_add(
+                V::splat(3342.7287734778547),
+                z,
+                V::splat(-1759.3309334093972),
+            );
+            out.put(64, V::splat(373.2104500095129) * cz8);
+            out.put(80, V::splat(373.2104500095129) * sz8);
+            out.put(82, p9_8 * cz8);
+            out.put(98, p9_8 * sz8);
+            out.put(81, V::splat(766.8745746976648) * cz9);
+            out.put(99, V::splat(766.8745746976648) * sz9);
+        }
+    }
+    impl Body<f32> for MakhotkinOrthogonal10 {
+        const N: usize = 121;
+        /// makhotkin-orthogonal up to degree 10, `f32` lanes: 121 values; 118 fma, 197 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let cz10 = c10 * sz;
+            let sz10 = s10 * sz;
+            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                p1_0,
+                V::splat(-0.5428917),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                p2_0,
+                V::splat(-0.98994946) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                p3_0,
+                V::splat(-0.99591) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                p4_0,
+                V::splat(-0.99794024) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                p5_0,
+                V::splat(-0.99881864) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(4.008919), z, V::splat(-2.0147386))),
+                p6_0,
+                V::splat(-0.99926007) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(V::splat(4.0069385), z, V::splat(-2.0113258))),
+                p7_0,
+                V::splat(-0.99950606) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(4.005552), z, V::splat(-2.0089765))),
+                p8_0,
+                V::splat(-0.99965394) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                (V::mul_add(V::splat(4.004543), z, V::splat(-2.0072896))),
+                p9_0,
+                V::splat(-0.9997482) * p8_0,
+            );
+            out.put(0, V::splat(0.5641896) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            out.put(72, p8_0 * sz);
+            out.put(90, p9_0 * sz);
+            out.put(110, p10_0 * sz);
+            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p3_1 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                p2_1,
+                V::splat(-1.7305084),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                p3_1,
+                V::splat(-0.95831484) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                p4_1,
+                V::splat(-0.9799579) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                p5_1,
+                V::splat(-0.98878) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(4.082483), z, V::splat(-2.0726452))),
+                p6_1,
+                V::splat(-0.9930726) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(V::splat(4.0637774), z, V::splat(-2.0557933))),
+                p7_1,
+                V::splat(-0.9954181) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(V::splat(4.0508137), z, V::splat(-2.0442185))),
+                p8_1,
+                V::splat(-0.99680996) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                (V::mul_add(V::splat(4.041452), z, V::splat(-2.0359194))),
+                p9_1,
+                V::splat(-0.99768895) * p8_1,
+            );
+            out.put(1, V::splat(1.9544101) * cz1);
+            out.put(3, V::splat(1.9544101) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            out.put(55, p7_1 * cz1);
+            out.put(57, p7_1 * sz1);
+            out.put(71, p8_1 * cz1);
+            out.put(73, p8_1 * sz1);
+            out.put(89, p9_1 * cz1);
+            out.put(91, p9_1 * sz1);
+            out.put(109, p10_1 * cz1);
+            out.put(111, p10_1 * sz1);
+            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                p3_2,
+                V::splat(-3.6783814),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                p4_2,
+                V::splat(-0.93348765) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                p5_2,
+                V::splat(-0.9649505) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.175713))),
+                p6_2,
+                V::splat(-0.9790709) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(4.1851106), z, V::splat(-2.133586))),
+                p7_2,
+                V::splat(-0.98644006) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(V::splat(4.14614), z, V::splat(-2.1051607))),
+                p8_2,
+                V::splat(-0.9906882) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(V::splat(4.1184387), z, V::splat(-2.085024))),
+                p9_2,
+                V::splat(-0.99331886) * p8_2,
+            );
+            out.put(4, V::splat(4.370194) * cz2);
+            out.put(8, V::splat(4.370194) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            out.put(54, p7_2 * cz2);
+            out.put(58, p7_2 * sz2);
+            out.put(70, p8_2 * cz2);
+            out.put(74, p8_2 * sz2);
+            out.put(88, p9_2 * cz2);
+            out.put(92, p9_2 * sz2);
+            out.put(108, p10_2 * cz2);
+            out.put(112, p10_2 * sz2);
+            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                p4_3,
+                V::splat(-7.69242),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                p5_3,
+                V::splat(-0.91543245) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(4.5226703), z, V::splat(-2.3425112))),
+                p6_3,
+                V::splat(-0.9527571) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(V::splat(4.389381), z, V::splat(-2.254937))),
+                p7_3,
+                V::splat(-0.97052866) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(V::splat(4.302653), z, V::splat(-2.1979496))),
+                p8_3,
+                V::splat(-0.9802413) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.1585364))),
+                p9_3,
+                V::splat(-0.98605233) * p8_3,
+            );
+            out.put(9, V::splat(9.440698) * cz3);
+            out.put(15, V::splat(9.440698) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            out.put(53, p7_3 * cz3);
+            out.put(59, p7_3 * sz3);
+            out.put(69, p8_3 * cz3);
+            out.put(75, p8_3 * sz3);
+            out.put(87, p9_3 * cz3);
+            out.put(93, p9_3 * sz3);
+            out.put(107, p10_3 * cz3);
+            out.put(113, p10_3 * sz3);
+            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                p5_4,
+                V::splat(-15.956942),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846))),
+                p6_4,
+                V::splat(-0.90200305) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(4.7149515), z, V::splat(-2.440681))),
+                p7_4,
+                V::splat(-0.94299036) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(V::splat(4.5418687), z, V::splat(-2.334211))),
+                p8_4,
+                V::splat(-0.96329063) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(V::splat(4.427189), z, V::splat(-2.263525))),
+                p9_4,
+                V::splat(-0.97475046) * p8_4,
+            );
+            out.put(16, V::splat(20.026743) * cz4);
+            out.put(24, V::splat(20.026743) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            out.put(52, p7_4 * cz4);
+            out.put(60, p7_4 * sz4);
+            out.put(68, p8_4 * cz4);
+            out.put(76, p8_4 * sz4);
+            out.put(86, p9_4 * cz4);
+            out.put(94, p9_4 * sz4);
+            out.put(106, p10_4 * cz4);
+            out.put(114, p10_4 * sz4);
+            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
+                p6_5,
+                V::splat(-32.929756),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(V::splat(5.246314), z, V::splat(-2.7363126))),
+                p7_5,
+                V::splat(-0.8917019) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(4.905779), z, V::splat(-2.5364244))),
+                p8_5,
+                V::splat(-0.9350906) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                (V::mul_add(V::splat(4.6957426), z, V::splat(-2.4125996))),
+                p9_5,
+                V::splat(-0.957186) * p8_5,
+            );
+            out.put(25, V::splat(42.008453) * cz5);
+            out.put(35, V::splat(42.008453) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(51, p7_5 * cz5);
+            out.put(61, p7_5 * sz5);
+            out.put(67, p8_5 * cz5);
+            out.put(77, p8_5 * sz5);
+            out.put(85, p9_5 * cz5);
+            out.put(95, p9_5 * sz5);
+            out.put(105, p10_5 * cz5);
+            out.put(115, p10_5 * sz5);
+            let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
+                p7_6,
+                V::splat(-67.70313),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(V::splat(5.4848275), z, V::splat(-2.8527896))),
+                p8_6,
+                V::splat(-0.8835776) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(V::splat(5.093248), z, V::splat(-2.6295967))),
+                p9_6,
+                V::splat(-0.9286068) * p8_6,
+            );
+            out.put(36, V::splat(87.44756) * cz6);
+            out.put(48, V::splat(87.44756) * sz6);
+            out.put(50, p7_6 * cz6);
+            out.put(62, p7_6 * sz6);
+            out.put(66, p8_6 * cz6);
+            out.put(78, p8_6 * sz6);
+            out.put(84, p9_6 * cz6);
+            out.put(96, p9_6 * sz6);
+            out.put(104, p10_6 * cz6);
+            out.put(116, p10_6 * sz6);
+            let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
+            let p9_7 = V::mul_add(
+                (V::mul_add(V::splat(6.5169463), z, V::splat(-3.4097953))),
+                p8_7,
+                V::splat(-138.79843),
+            );
+            let p10_7 = V::mul_add(
+                (V::mul_add(V::splat(5.715476), z, V::splat(-2.9651718))),
+                p9_7,
+                V::splat(-0.8770175) * p8_7,
+            );
+            out.put(49, V::splat(181.03366) * cz7);
+            out.put(63, V::splat(181.03366) * sz7);
+            out.put(65, p8_7 * cz7);
+            out.put(79, p8_7 * sz7);
+            out.put(83, p9_7 * cz7);
+            out.put(97, p9_7 * sz7);
+            out.put(103, p10_7 * cz7);
+            out.put(117, p10_7 * sz7);
+            let p9_8 = V::mul_add(V::splat(3342.7288), z, V::splat(-1759.3309));
+            let p10_8 = V::mul_add(
+                (V::mul_add(V::splat(6.8132997), z, V::splat(-3.5517952))),
+                p9_8,
+                V::splat(-283.89905),
+            );
+            out.put(64, V::splat(373.21045) * cz8);
+            out.put(80, V::splat(373.21045) * sz8);
+            out.put(82, p9_8 * cz8);
+            out.put(98, p9_8 * sz8);
+            out.put(102, p10_8 * cz8);
+            out.put(118, p10_8 * sz8);
+            let p10_9 = V::mul_add(V::splat(7202.0913), z, V::splat(-3772.5242));
+            out.put(81, V::splat(766.8746) * cz9);
+            out.put(99, V::splat(766.8746) * sz9);
+            out.put(101, p10_9 * cz9);
+            out.put(119, p10_9 * sz9);
+            out.put(100, V::splat(1571.6252) * cz10);
+            out.put(120, V::splat(1571.6252) * sz10);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal10 {
+        const N: usize = 121;
+        /// makhotkin-orthogonal up to degree 10, `f64` lanes: 121 values; 118 fma, 197 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = (z / (V::splat(1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let cz10 = c10 * sz;
+            let sz10 = s10 * sz;
+            let p1_0 = V::mul_add(
+                V::splat(2.393653682408596),
+                z,
+                V::splat(-1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(-0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(-0.9899494936611666) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.024922359499621),
+                    z,
+                    V::splat(-2.0444050079998077),
+                )),
+                p3_0,
+                V::splat(-0.9959100033104786) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.016632088371218),
+                    z,
+                    V::splat(-2.0286020648339487),
+                )),
+                p4_0,
+                V::splat(-0.9979402655783318) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.011887099014389),
+                    z,
+                    V::splat(-2.019971126776476),
+                )),
+                p5_0,
+                V::splat(-0.9988186646791559) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.008918628686366),
+                    z,
+                    V::splat(-2.014738592878276),
+                )),
+                p6_0,
+                V::splat(-0.9992600812897369) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.006938426723769),
+                    z,
+                    V::splat(-2.0113259553750686),
+                )),
+                p7_0,
+                V::splat(-0.9995060508466231) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.005551702879947),
+                    z,
+                    V::splat(-2.0089763958716764),
+                )),
+                p8_0,
+                V::splat(-0.9996539193528472) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.004542874831488),
+                    z,
+                    V::splat(-2.007289661569668),
+                )),
+                p9_0,
+                V::splat(-0.9997481425473215) * p8_0,
+            );
+            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            out.put(72, p8_0 * sz);
+            out.put(90, p9_0 * sz);
+            out.put(110, p10_0 * sz);
+            let p2_1 = V::mul_add(
+                V::splat(9.772050238058398),
+                z,
+                V::splat(-5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(-1.7305084250638894),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.2223355980148636),
+                )),
+                p3_1,
+                V::splat(-0.9583148474999099) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.157609203101499),
+                    z,
+                    V::splat(-2.141798680385621),
+                )),
+                p4_1,
+                V::splat(-0.9799578870122228) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.110960958218893),
+                    z,
+                    V::splat(-2.098602447202652),
+                )),
+                p5_1,
+                V::splat(-0.9887800313584529) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.08248290463863),
+                    z,
+                    V::splat(-2.0726451669703816),
+                )),
+                p6_1,
+                V::splat(-0.9930726528736966) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.063777271736939),
+                    z,
+                    V::splat(-2.055793208055157),
+                )),
+                p7_1,
+                V::splat(-0.9954180744075039) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.050813610756598),
+                    z,
+                    V::splat(-2.0442186332920294),
+                )),
+                p8_1,
+                V::splat(-0.9968099479588852) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.041451884327381),
+                    z,
+                    V::splat(-2.035919370300259),
+                )),
+                p9_1,
+                V::splat(-0.9976889268851179) * p8_1,
+            );
+            out.put(1, V::splat(1.9544100476116797) * cz1);
+            out.put(3, V::splat(1.9544100476116797) * sz1);
+            out.put(5, p2_1 * cz1);
+            out.put(7, p2_1 * sz1);
+            out.put(11, p3_1 * cz1);
+            out.put(13, p3_1 * sz1);
+            out.put(19, p4_1 * cz1);
+            out.put(21, p4_1 * sz1);
+            out.put(29, p5_1 * cz1);
+            out.put(31, p5_1 * sz1);
+            out.put(41, p6_1 * cz1);
+            out.put(43, p6_1 * sz1);
+            out.put(55, p7_1 * cz1);
+            out.put(57, p7_1 * sz1);
+            out.put(71, p8_1 * cz1);
+            out.put(73, p8_1 * sz1);
+            out.put(89, p9_1 * cz1);
+            out.put(91, p9_1 * sz1);
+            out.put(109, p10_1 * cz1);
+            out.put(111, p10_1 * sz1);
+            let p3_2 = V::mul_add(
+                V::splat(24.977737626138797),
+                z,
+                V::splat(-14.27299292922217),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.810702354423639),
+                    z,
+                    V::splat(-2.5962520642921225),
+                )),
+                p3_2,
+                V::splat(-3.6783814654971985),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.4907311951024935),
+                    z,
+                    V::splat(-2.358767900457875),
+                )),
+                p4_2,
+                V::splat(-0.9334876415650786) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.333333333333333),
+                    z,
+                    V::splat(-2.242424242424242),
+                )),
+                p5_2,
+                V::splat(-0.9649505047327671) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.1757131728816845),
+                )),
+                p6_2,
+                V::splat(-0.9790709277967581) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.185110693297313),
+                    z,
+                    V::splat(-2.133585843641767),
+                )),
+                p7_2,
+                V::splat(-0.9864400504156211) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.1461399144838555),
+                    z,
+                    V::splat(-2.105160823453103),
+                )),
+                p8_2,
+                V::splat(-0.9906882322429675) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.118438837901865),
+                    z,
+                    V::splat(-2.0850241735743777),
+                )),
+                p9_2,
+                V::splat(-0.9933188273542768) * p8_2,
+            );
+            out.put(4, V::splat(4.370193722368317) * cz2);
+            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put(10, p3_2 * cz2);
+            out.put(14, p3_2 * sz2);
+            out.put(18, p4_2 * cz2);
+            out.put(22, p4_2 * sz2);
+            out.put(28, p5_2 * cz2);
+            out.put(32, p5_2 * sz2);
+            out.put(40, p6_2 * cz2);
+            out.put(44, p6_2 * sz2);
+            out.put(54, p7_2 * cz2);
+            out.put(58, p7_2 * sz2);
+            out.put(70, p8_2 * cz2);
+            out.put(74, p8_2 * sz2);
+            out.put(88, p9_2 * cz2);
+            out.put(92, p9_2 * sz2);
+            out.put(108, p10_2 * cz2);
+            out.put(112, p10_2 * sz2);
+            let p4_3 = V::mul_add(
+                V::splat(60.08023060312091),
+                z,
+                V::splat(-33.37790589062273),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.185449728701348),
+                    z,
+                    V::splat(-2.776048844658298),
+                )),
+                p4_3,
+                V::splat(-7.692420135339945),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.74692883171144),
+                    z,
+                    V::splat(-2.489647988659846),
+                )),
+                p5_3,
+                V::splat(-0.9154324272853894) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.522670168666455),
+                    z,
+                    V::splat(-2.342511215565702),
+                )),
+                p6_3,
+                V::splat(-0.9527571044362736) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.389381125701739),
+                    z,
+                    V::splat(-2.2549369704585405),
+                )),
+                p7_3,
+                V::splat(-0.9705286837213652) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.302652729749464),
+                    z,
+                    V::splat(-2.1979495368689212),
+                )),
+                p8_3,
+                V::splat(-0.9802413156960915) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.242640687119285),
+                    z,
+                    V::splat(-2.158536489937882),
+                )),
+                p9_3,
+                V::splat(-0.9860523155365892) * p8_3,
+            );
+            out.put(9, V::splat(9.440697438826296) * cz3);
+            out.put(15, V::splat(9.440697438826296) * sz3);
+            out.put(17, p4_3 * cz3);
+            out.put(23, p4_3 * sz3);
+            out.put(27, p5_3 * cz3);
+            out.put(33, p5_3 * sz3);
+            out.put(39, p6_3 * cz3);
+            out.put(45, p6_3 * sz3);
+            out.put(53, p7_3 * cz3);
+            out.put(59, p7_3 * sz3);
+            out.put(69, p8_3 * cz3);
+            out.put(75, p8_3 * sz3);
+            out.put(87, p9_3 * cz3);
+            out.put(93, p9_3 * sz3);
+            out.put(107, p10_3 * cz3);
+            out.put(113, p10_3 * sz3);
+            let p5_4 = V::mul_add(
+                V::splat(139.32627210627683),
+                z,
+                V::splat(-75.99614842160554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.5432186252458715),
+                    z,
+                    V::splat(-2.946046262368435),
+                )),
+                p5_4,
+                V::splat(-15.956941870363387),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846153846154))),
+                p6_4,
+                V::splat(-0.9020030307352749) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.714951667914447),
+                    z,
+                    V::splat(-2.440680863391008),
+                )),
+                p7_4,
+                V::splat(-0.9429903335828895) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.541868715470696),
+                    z,
+                    V::splat(-2.334211166464816),
+                )),
+                p8_4,
+                V::splat(-0.9632906200032564) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.427188724235731),
+                    z,
+                    V::splat(-2.263525062015261),
+                )),
+                p9_4,
+                V::splat(-0.9747504830237965) * p8_4,
+            );
+            out.put(16, V::splat(20.026743534373637) * cz4);
+            out.put(24, V::splat(20.026743534373637) * sz4);
+            out.put(26, p5_4 * cz4);
+            out.put(34, p5_4 * sz4);
+            out.put(38, p6_4 * cz4);
+            out.put(46, p6_4 * sz4);
+            out.put(52, p7_4 * cz4);
+            out.put(60, p7_4 * sz4);
+            out.put(68, p8_4 * cz4);
+            out.put(76, p8_4 * sz4);
+            out.put(86, p9_4 * cz4);
+            out.put(94, p9_4 * sz4);
+            out.put(106, p10_4 * cz4);
+            out.put(114, p10_4 * sz4);
+            let p6_5 = V::mul_add(
+                V::splat(315.2966811969832),
+                z,
+                V::splat(-169.7751360291448),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.883484054145521),
+                    z,
+                    V::splat(-3.1076864491127623),
+                )),
+                p6_5,
+                V::splat(-32.92975732806132),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.246313898711125),
+                    z,
+                    V::splat(-2.7363127393277633),
+                )),
+                p7_5,
+                V::splat(-0.8917018981320356) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.905778905196061),
+                    z,
+                    V::splat(-2.53642438751623),
+                )),
+                p8_5,
+                V::splat(-0.9350906178910257) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(4.695742752749559),
+                    z,
+                    V::splat(-2.4125996599339836),
+                )),
+                p9_5,
+                V::splat(-0.9571859726038532) * p8_5,
+            );
+            out.put(25, V::splat(42.00845163777089) * cz5);
+            out.put(35, V::splat(42.00845163777089) * sz5);
+            out.put(37, p6_5 * cz5);
+            out.put(47, p6_5 * sz5);
+            out.put(51, p7_5 * cz5);
+            out.put(61, p7_5 * sz5);
+            out.put(67, p8_5 * cz5);
+            out.put(77, p8_5 * sz5);
+            out.put(85, p9_5 * cz5);
+            out.put(95, p9_5 * sz5);
+            out.put(105, p10_5 * cz5);
+            out.put(115, p10_5 * sz5);
+            let p7_6 = V::mul_add(
+                V::splat(701.1403484483305),
+                z,
+                V::splat(-373.94151917244295),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.207522318391883),
+                    z,
+                    V::splat(-3.261992120252989),
+                )),
+                p7_6,
+                V::splat(-67.70313450939224),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.484827557301445),
+                    z,
+                    V::splat(-2.8527895654075626),
+                )),
+                p8_6,
+                V::splat(-0.8835775815176354) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.093248125762992),
+                    z,
+                    V::splat(-2.6295967767097155),
+                )),
+                p9_6,
+                V::splat(-0.9286067925659434) * p8_6,
+            );
+            out.put(36, V::splat(87.44756546456503) * cz6);
+            out.put(48, V::splat(87.44756546456503) * sz6);
+            out.put(50, p7_6 * cz6);
+            out.put(62, p7_6 * sz6);
+            out.put(66, p8_6 * cz6);
+            out.put(78, p8_6 * sz6);
+            out.put(84, p9_6 * cz6);
+            out.put(96, p9_6 * sz6);
+            out.put(104, p10_6 * cz6);
+            out.put(116, p10_6 * sz6);
+            let p8_7 = V::mul_add(
+                V::splat(1538.7861059735212),
+                z,
+                V::splat(-814.6514678683347),
+            );
+            let p9_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.516946235415336),
+                    z,
+                    V::splat(-3.409795398715764),
+                )),
+                p8_7,
+                V::splat(-138.79842658039533),
+            );
+            let p10_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(5.715476066494082),
+                    z,
+                    V::splat(-2.965171793895426),
+                )),
+                p9_7,
+                V::splat(-0.8770175263122798) * p8_7,
+            );
+            out.put(49, V::splat(181.03365952629662) * cz7);
+            out.put(63, V::splat(181.03365952629662) * sz7);
+            out.put(65, p8_7 * cz7);
+            out.put(79, p8_7 * sz7);
+            out.put(83, p9_7 * cz7);
+            out.put(97, p9_7 * sz7);
+            out.put(103, p10_7 * cz7);
+            out.put(117, p10_7 * sz7);
+            let p9_8 = V::mul_add(
+                V::splat(3342.7287734778547),
+                z,
+                V::splat(-1759.3309334093972),
+            );
+            let p10_8 = V::mul_add(
+                (V::mul_add(
+                    V::splat(6.813299687492027),
+                    z,
+                    V::splat(-3.55179532581038),
+                )),
+                p9_8,
+                V::splat(-283.89905286615715),
+            );
+            out.put(64, V::splat(373.2104500095129) * cz8);
+            out.put(80, V::splat(373.2104500095129) * sz8);
+            out.put(82, p9_8 * cz8);
+            out.put(98, p9_8 * sz8);
+            out.put(102, p10_8 * cz8);
+            out.put(118, p10_8 * sz8);
+            let p10_9 = V::mul_add(
+                V::splat(7202.091452808919),
+                z,
+                V::splat(-3772.524094328481),
+            );
+            out.put(81, V::splat(766.8745746976648) * cz9);
+            out.put(99, V::splat(766.8745746976648) * sz9);
+            out.put(101, p10_9 * cz9);
+            out.put(119, p10_9 * sz9);
+            out.put(100, V::splat(1571.6252021186356) * cz10);
+            out.put(120, V::splat(1571.6252021186356) * sz10);
+        }
+    }
+    /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.
+    pub const OPS: [Ops; 11] = [
+        Ops {
+            mul: 1u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 1u32,
+            fma: 0u32,
+        },
+        Ops {
+            mul: 8u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 1u32,
+        },
+        Ops {
+            mul: 17u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 6u32,
+        },
+        Ops {
+            mul: 29u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 13u32,
+        },
+        Ops {
+            mul: 44u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 22u32,
+        },
+        Ops {
+            mul: 62u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 33u32,
+        },
+        Ops {
+            mul: 83u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 46u32,
+        },
+        Ops {
+            mul: 107u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 61u32,
+        },
+        Ops {
+            mul: 134u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 78u32,
+        },
+        Ops {
+            mul: 164u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 97u32,
+        },
+        Ops {
+            mul: 197u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 2u32,
+            fma: 118u32,
+        },
+    ];
+    /// Runs `op` with the batched evaluator of `degree` (at most `MAX_DEGREE`).
+    pub(crate) fn visit<T, O: Visit<T>>(degree: u32, op: O) -> O::Output
+    where
+        MakhotkinOrthogonal0: Body<T>,
+        MakhotkinOrthogonal1: Body<T>,
+        MakhotkinOrthogonal2: Body<T>,
+        MakhotkinOrthogonal3: Body<T>,
+        MakhotkinOrthogonal4: Body<T>,
+        MakhotkinOrthogonal5: Body<T>,
+        MakhotkinOrthogonal6: Body<T>,
+        MakhotkinOrthogonal7: Body<T>,
+        MakhotkinOrthogonal8: Body<T>,
+        MakhotkinOrthogonal9: Body<T>,
+        MakhotkinOrthogonal10: Body<T>,
+    {
+        match degree {
+            0 => op.visit::<MakhotkinOrthogonal0>(),
+            1 => op.visit::<MakhotkinOrthogonal1>(),
+            2 => op.visit::<MakhotkinOrthogonal2>(),
+            3 => op.visit::<MakhotkinOrthogonal3>(),
+            4 => op.visit::<MakhotkinOrthogonal4>(),
+            5 => op.visit::<MakhotkinOrthogonal5>(),
+            6 => op.visit::<MakhotkinOrthogonal6>(),
+            7 => op.visit::<MakhotkinOrthogonal7>(),
+            8 => op.visit::<MakhotkinOrthogonal8>(),
+            9 => op.visit::<MakhotkinOrthogonal9>(),
+            10 => op.visit::<MakhotkinOrthogonal10>(),
+            _ => unreachable!("degree {degree} has no generated evaluator"),
+        }
+    }
 }

@@ -20,6 +20,8 @@ pub struct Ops {
     pub div: u32,
     /// Square roots.
     pub sqrt: u32,
+    /// Fused multiply-adds (batched evaluators only; each also counts as one FP operation).
+    pub fma: u32,
 }
 /// Real spherical harmonics (seed §2.1), whole sphere, Condon-Shortley phase
 pub mod sh;

@@ -1786,66 +1786,77 @@ pub const OPS: [Ops; 11] = [
         add: 0u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 3u32,
         add: 0u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 14u32,
         add: 3u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 30u32,
         add: 7u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 51u32,
         add: 12u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 77u32,
         add: 18u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 108u32,
         add: 25u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 144u32,
         add: 33u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 185u32,
         add: 42u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 231u32,
         add: 52u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 282u32,
         add: 63u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
 ];
 /// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
@@ -1911,4 +1922,3072 @@ pub(crate) mod avx2 {
         sh9_f32,
         sh10_f32,
     ];
+}
+/// Batched evaluators: the same expansions over lane vectors (`crate::batch::Lanes`), products and sums
+/// contracted to fused multiply-adds, values handed to a `crate::batch::Sink` in index order.
+pub(crate) mod batch {
+    #![allow(
+        unused_parens,
+        reason = "a parenthesized sum may end up a function argument"
+    )]
+    use super::super::Ops;
+    use crate::batch::{Body, Lanes, Sink, Visit};
+    /// sh up to degree 0.
+    pub(crate) struct Sh0;
+    /// sh up to degree 1.
+    pub(crate) struct Sh1;
+    /// sh up to degree 2.
+    pub(crate) struct Sh2;
+    /// sh up to degree 3.
+    pub(crate) struct Sh3;
+    /// sh up to degree 4.
+    pub(crate) struct Sh4;
+    /// sh up to degree 5.
+    pub(crate) struct Sh5;
+    /// sh up to degree 6.
+    pub(crate) struct Sh6;
+    /// sh up to degree 7.
+    pub(crate) struct Sh7;
+    /// sh up to degree 8.
+    pub(crate) struct Sh8;
+    /// sh up to degree 9.
+    pub(crate) struct Sh9;
+    /// sh up to degree 10.
+    pub(crate) struct Sh10;
+    impl Body<f32> for Sh0 {
+        const N: usize = 1;
+        /// sh up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.2820948));
+        }
+    }
+    impl Body<f64> for Sh0 {
+        const N: usize = 1;
+        /// sh up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.28209479177387814));
+        }
+    }
+    impl Body<f32> for Sh1 {
+        const N: usize = 4;
+        /// sh up to degree 1, `f32` lanes: 4 values; 0 fma, 3 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let p1_0 = V::splat(0.48860252) * z;
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+        }
+    }
+    impl Body<f64> for Sh1 {
+        const N: usize = 4;
+        /// sh up to degree 1, `f64` lanes: 4 values; 0 fma, 3 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+        }
+    }
+    impl Body<f32> for Sh2 {
+        const N: usize = 9;
+        /// sh up to degree 2, `f32` lanes: 9 values; 3 fma, 11 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+        }
+    }
+    impl Body<f64> for Sh2 {
+        const N: usize = 9;
+        /// sh up to degree 2, `f64` lanes: 9 values; 3 fma, 11 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+        }
+    }
+    impl Body<f32> for Sh3 {
+        const N: usize = 16;
+        /// sh up to degree 3, `f32` lanes: 16 values; 7 fma, 23 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * z,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            let p3_2 = V::splat(1.4453057) * z;
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(15, V::splat(-0.5900436) * c3);
+            out.put(9, V::splat(-0.5900436) * s3);
+        }
+    }
+    impl Body<f64> for Sh3 {
+        const N: usize = 16;
+        /// sh up to degree 3, `f64` lanes: 16 values; 7 fma, 23 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * z,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * z,
+                p2_1,
+                V::splat(0.4570457994644657),
+            );
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            let p3_2 = V::splat(1.4453057213202771) * z;
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(15, V::splat(-0.5900435899266435) * c3);
+            out.put(9, V::splat(-0.5900435899266435) * s3);
+        }
+    }
+    impl Body<f32> for Sh4 {
+        const N: usize = 25;
+        /// sh up to degree 4, `f32` lanes: 25 values; 12 fma, 39 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * z,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * z,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * z,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            let p3_2 = V::splat(1.4453057) * z;
+            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            let p4_3 = V::splat(-1.7701308) * z;
+            out.put(15, V::splat(-0.5900436) * c3);
+            out.put(9, V::splat(-0.5900436) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(24, V::splat(0.6258357) * c4);
+            out.put(16, V::splat(0.6258357) * s4);
+        }
+    }
+    impl Body<f64> for Sh4 {
+        const N: usize = 25;
+        /// sh up to degree 4, `f64` lanes: 25 values; 12 fma, 39 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * z,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * z,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * z,
+                p2_1,
+                V::splat(0.4570457994644657),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * z,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * z,
+                p3_2,
+                V::splat(-0.47308734787878),
+            );
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            let p4_3 = V::splat(-1.7701307697799304) * z;
+            out.put(15, V::splat(-0.5900435899266435) * c3);
+            out.put(9, V::splat(-0.5900435899266435) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(24, V::splat(0.6258357354491761) * c4);
+            out.put(16, V::splat(0.6258357354491761) * s4);
+        }
+    }
+    impl Body<f32> for Sh5 {
+        const N: usize = 36;
+        /// sh up to degree 5, `f32` lanes: 36 values; 18 fma, 59 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * z,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * z,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * z,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * z,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * z,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            let p3_2 = V::splat(1.4453057) * z;
+            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * z,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            let p4_3 = V::splat(-1.7701308) * z;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            out.put(15, V::splat(-0.5900436) * c3);
+            out.put(9, V::splat(-0.5900436) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            let p5_4 = V::splat(2.0756624) * z;
+            out.put(24, V::splat(0.6258357) * c4);
+            out.put(16, V::splat(0.6258357) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(35, V::splat(-0.6563821) * c5);
+            out.put(25, V::splat(-0.6563821) * s5);
+        }
+    }
+    impl Body<f64> for Sh5 {
+        const N: usize = 36;
+        /// sh up to degree 5, `f64` lanes: 36 values; 18 fma, 59 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * z,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * z,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * z,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * z,
+                p2_1,
+                V::splat(0.4570457994644657),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * z,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * z,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * z,
+                p3_2,
+                V::splat(-0.47308734787878),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * z,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * z,
+                p4_3,
+                V::splat(0.4892382994352504),
+            );
+            out.put(15, V::splat(-0.5900435899266435) * c3);
+            out.put(9, V::splat(-0.5900435899266435) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            let p5_4 = V::splat(2.075662314881041) * z;
+            out.put(24, V::splat(0.6258357354491761) * c4);
+            out.put(16, V::splat(0.6258357354491761) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(35, V::splat(-0.6563820568401701) * c5);
+            out.put(25, V::splat(-0.6563820568401701) * s5);
+        }
+    }
+    impl Body<f32> for Sh6 {
+        const N: usize = 49;
+        /// sh up to degree 6, `f32` lanes: 49 values; 25 fma, 83 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * z,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * z,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * z,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * z,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * z,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * z,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * z,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            let p3_2 = V::splat(1.4453057) * z;
+            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * z,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * z,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            let p4_3 = V::splat(-1.7701308) * z;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * z,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            out.put(15, V::splat(-0.5900436) * c3);
+            out.put(9, V::splat(-0.5900436) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            let p5_4 = V::splat(2.0756624) * z;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            out.put(24, V::splat(0.6258357) * c4);
+            out.put(16, V::splat(0.6258357) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            let p6_5 = V::splat(-2.366619) * z;
+            out.put(35, V::splat(-0.6563821) * c5);
+            out.put(25, V::splat(-0.6563821) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(48, V::splat(0.6831841) * c6);
+            out.put(36, V::splat(0.6831841) * s6);
+        }
+    }
+    impl Body<f64> for Sh6 {
+        const N: usize = 49;
+        /// sh up to degree 6, `f64` lanes: 49 values; 25 fma, 83 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * z,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * z,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * z,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * z,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * z,
+                p2_1,
+                V::splat(0.4570457994644657),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * z,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * z,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * z,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * z,
+                p3_2,
+                V::splat(-0.47308734787878),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * z,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * z,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * z,
+                p4_3,
+                V::splat(0.4892382994352504),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * z,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            out.put(15, V::splat(-0.5900435899266435) * c3);
+            out.put(9, V::splat(-0.5900435899266435) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            let p5_4 = V::splat(2.075662314881041) * z;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * z,
+                p5_4,
+                V::splat(-0.5045649007287242),
+            );
+            out.put(24, V::splat(0.6258357354491761) * c4);
+            out.put(16, V::splat(0.6258357354491761) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            let p6_5 = V::splat(-2.366619162231752) * z;
+            out.put(35, V::splat(-0.6563820568401701) * c5);
+            out.put(25, V::splat(-0.6563820568401701) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(48, V::splat(0.6831841051919143) * c6);
+            out.put(36, V::splat(0.6831841051919143) * s6);
+        }
+    }
+    impl Body<f32> for Sh7 {
+        const N: usize = 64;
+        /// sh up to degree 7, `f32` lanes: 64 values; 33 fma, 111 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * z,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * z,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * z,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * z,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914) * z,
+                p6_0,
+                V::splat(-1.0009272) * p5_0,
+            );
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * z,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * z,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * z,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644) * z,
+                p6_1,
+                V::splat(-0.9971551) * p5_1,
+            );
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            out.put(57, p7_1 * x);
+            out.put(55, p7_1 * y);
+            let p3_2 = V::splat(1.4453057) * z;
+            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * z,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * z,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.081666) * z,
+                p6_2,
+                V::splat(-0.9847319) * p5_2,
+            );
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            let p4_3 = V::splat(-1.7701308) * z;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * z,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.20794) * z,
+                p6_3,
+                V::splat(-0.9594032) * p5_3,
+            );
+            out.put(15, V::splat(-0.5900436) * c3);
+            out.put(9, V::splat(-0.5900436) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            let p5_4 = V::splat(2.0756624) * z;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            let p7_4 = V::mul_add(
+                V::splat(2.4308622) * z,
+                p6_4,
+                V::splat(-0.90909094) * p5_4,
+            );
+            out.put(24, V::splat(0.6258357) * c4);
+            out.put(16, V::splat(0.6258357) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            let p6_5 = V::splat(-2.366619) * z;
+            let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
+            out.put(35, V::splat(-0.6563821) * c5);
+            out.put(25, V::splat(-0.6563821) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            let p7_6 = V::splat(2.6459606) * z;
+            out.put(48, V::splat(0.6831841) * c6);
+            out.put(36, V::splat(0.6831841) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(63, V::splat(-0.70716274) * c7);
+            out.put(49, V::splat(-0.70716274) * s7);
+        }
+    }
+    impl Body<f64> for Sh7 {
+        const N: usize = 64;
+        /// sh up to degree 7, `f64` lanes: 64 values; 33 fma, 111 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * z,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * z,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * z,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * z,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914348241344) * z,
+                p6_0,
+                V::splat(-1.000927213921958) * p5_0,
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * z,
+                p2_1,
+                V::splat(0.4570457994644657),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * z,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * z,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * z,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644370746373) * z,
+                p6_1,
+                V::splat(-0.9971550440218321) * p5_1,
+            );
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            out.put(57, p7_1 * x);
+            out.put(55, p7_1 * y);
+            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * z,
+                p3_2,
+                V::splat(-0.47308734787878),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * z,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * z,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.0816659994661326) * z,
+                p6_2,
+                V::splat(-0.9847319278346619) * p5_2,
+            );
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * z,
+                p4_3,
+                V::splat(0.4892382994352504),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * z,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.207940216581962) * z,
+                p6_3,
+                V::splat(-0.959403223600247) * p5_3,
+            );
+            out.put(15, V::splat(-0.5900435899266435) * c3);
+            out.put(9, V::splat(-0.5900435899266435) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            let p5_4 = V::splat(2.075662314881041) * z;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * z,
+                p5_4,
+                V::splat(-0.5045649007287242),
+            );
+            let p7_4 = V::mul_add(
+                V::splat(2.4308621740219887) * z,
+                p6_4,
+                V::splat(-0.9090909090909091) * p5_4,
+            );
+            out.put(24, V::splat(0.6258357354491761) * c4);
+            out.put(16, V::splat(0.6258357354491761) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            let p6_5 = V::splat(-2.366619162231752) * z;
+            let p7_5 = V::mul_add(
+                V::splat(2.850438562747845) * z,
+                p6_5,
+                V::splat(0.5189155787202603),
+            );
+            out.put(35, V::splat(-0.6563820568401701) * c5);
+            out.put(25, V::splat(-0.6563820568401701) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            let p7_6 = V::splat(2.6459606618019) * z;
+            out.put(48, V::splat(0.6831841051919143) * c6);
+            out.put(36, V::splat(0.6831841051919143) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(63, V::splat(-0.7071627325245962) * c7);
+            out.put(49, V::splat(-0.7071627325245962) * s7);
+        }
+    }
+    impl Body<f32> for Sh8 {
+        const N: usize = 81;
+        /// sh up to degree 8, `f32` lanes: 81 values; 42 fma, 143 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * z,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * z,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * z,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * z,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914) * z,
+                p6_0,
+                V::splat(-1.0009272) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.9960899) * z,
+                p7_0,
+                V::splat(-1.0006008) * p6_0,
+            );
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * z,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * z,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * z,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644) * z,
+                p6_1,
+                V::splat(-0.9971551) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.0118694) * z,
+                p7_1,
+                V::splat(-0.9981668) * p6_1,
+            );
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            out.put(57, p7_1 * x);
+            out.put(55, p7_1 * y);
+            out.put(73, p8_1 * x);
+            out.put(71, p8_1 * y);
+            let p3_2 = V::splat(1.4453057) * z;
+            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * z,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * z,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.081666) * z,
+                p6_2,
+                V::splat(-0.9847319) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528) * z,
+                p7_2,
+                V::splat(-0.9903379) * p6_2,
+            );
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            let p4_3 = V::splat(-1.7701308) * z;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * z,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.20794) * z,
+                p6_3,
+                V::splat(-0.9594032) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.1532216) * z,
+                p7_3,
+                V::splat(-0.9752174) * p6_3,
+            );
+            out.put(15, V::splat(-0.5900436) * c3);
+            out.put(9, V::splat(-0.5900436) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            let p5_4 = V::splat(2.0756624) * z;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            let p7_4 = V::mul_add(
+                V::splat(2.4308622) * z,
+                p6_4,
+                V::splat(-0.90909094) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.304886) * z,
+                p7_4,
+                V::splat(-0.9481764) * p6_4,
+            );
+            out.put(24, V::splat(0.6258357) * c4);
+            out.put(16, V::splat(0.6258357) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            let p6_5 = V::splat(-2.366619) * z;
+            let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
+            let p8_5 = V::mul_add(
+                V::splat(2.5570416) * z,
+                p7_5,
+                V::splat(-0.8970695) * p6_5,
+            );
+            out.put(35, V::splat(-0.6563821) * c5);
+            out.put(25, V::splat(-0.6563821) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            let p7_6 = V::splat(2.6459606) * z;
+            let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
+            out.put(48, V::splat(0.6831841) * c6);
+            out.put(36, V::splat(0.6831841) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            let p8_7 = V::splat(-2.9157066) * z;
+            out.put(63, V::splat(-0.70716274) * c7);
+            out.put(49, V::splat(-0.70716274) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(80, V::splat(0.72892666) * c8);
+            out.put(64, V::splat(0.72892666) * s8);
+        }
+    }
+    impl Body<f64> for Sh8 {
+        const N: usize = 81;
+        /// sh up to degree 8, `f64` lanes: 81 values; 42 fma, 143 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * z,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * z,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * z,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * z,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914348241344) * z,
+                p6_0,
+                V::splat(-1.000927213921958) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.996089927833914) * z,
+                p7_0,
+                V::splat(-1.0006007810695148) * p6_0,
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * z,
+                p2_1,
+                V::splat(0.4570457994644657),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * z,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * z,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * z,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644370746373) * z,
+                p6_1,
+                V::splat(-0.9971550440218321) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.011869540407391) * z,
+                p7_1,
+                V::splat(-0.9981668178901743) * p6_1,
+            );
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            out.put(57, p7_1 * x);
+            out.put(55, p7_1 * y);
+            out.put(73, p8_1 * x);
+            out.put(71, p8_1 * y);
+            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * z,
+                p3_2,
+                V::splat(-0.47308734787878),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * z,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * z,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.0816659994661326) * z,
+                p6_2,
+                V::splat(-0.9847319278346619) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528128088303) * z,
+                p7_2,
+                V::splat(-0.9903379376602871) * p6_2,
+            );
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * z,
+                p4_3,
+                V::splat(0.4892382994352504),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * z,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.207940216581962) * z,
+                p6_3,
+                V::splat(-0.959403223600247) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.15322168769582) * z,
+                p7_3,
+                V::splat(-0.9752173865600178) * p6_3,
+            );
+            out.put(15, V::splat(-0.5900435899266435) * c3);
+            out.put(9, V::splat(-0.5900435899266435) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            let p5_4 = V::splat(2.075662314881041) * z;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * z,
+                p5_4,
+                V::splat(-0.5045649007287242),
+            );
+            let p7_4 = V::mul_add(
+                V::splat(2.4308621740219887) * z,
+                p6_4,
+                V::splat(-0.9090909090909091) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.3048861143232218) * z,
+                p7_4,
+                V::splat(-0.9481763873554654) * p6_4,
+            );
+            out.put(24, V::splat(0.6258357354491761) * c4);
+            out.put(16, V::splat(0.6258357354491761) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            let p6_5 = V::splat(-2.366619162231752) * z;
+            let p7_5 = V::mul_add(
+                V::splat(2.850438562747845) * z,
+                p6_5,
+                V::splat(0.5189155787202603),
+            );
+            let p8_5 = V::mul_add(
+                V::splat(2.557041559783794) * z,
+                p7_5,
+                V::splat(-0.8970695222838924) * p6_5,
+            );
+            out.put(35, V::splat(-0.6563820568401701) * c5);
+            out.put(25, V::splat(-0.6563820568401701) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            let p7_6 = V::splat(2.6459606618019) * z;
+            let p8_6 = V::mul_add(
+                V::splat(3.017804310611087) * z,
+                p7_6,
+                V::splat(-0.5323327660595426),
+            );
+            out.put(48, V::splat(0.6831841051919143) * c6);
+            out.put(36, V::splat(0.6831841051919143) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            let p8_7 = V::splat(-2.9157066406993195) * z;
+            out.put(63, V::splat(-0.7071627325245962) * c7);
+            out.put(49, V::splat(-0.7071627325245962) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(80, V::splat(0.7289266601748299) * c8);
+            out.put(64, V::splat(0.7289266601748299) * s8);
+        }
+    }
+    impl Body<f32> for Sh9 {
+        const N: usize = 100;
+        /// sh up to degree 9, `f32` lanes: 100 values; 52 fma, 179 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * z,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * z,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * z,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * z,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914) * z,
+                p6_0,
+                V::splat(-1.0009272) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.9960899) * z,
+                p7_0,
+                V::splat(-1.0006008) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                V::splat(1.9969112) * z,
+                p8_0,
+                V::splat(-1.0004114) * p7_0,
+            );
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * z,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * z,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * z,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644) * z,
+                p6_1,
+                V::splat(-0.9971551) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.0118694) * z,
+                p7_1,
+                V::splat(-0.9981668) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                V::splat(2.0093532) * z,
+                p8_1,
+                V::splat(-0.9987492) * p7_1,
+            );
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            out.put(57, p7_1 * x);
+            out.put(55, p7_1 * y);
+            out.put(73, p8_1 * x);
+            out.put(71, p8_1 * y);
+            out.put(91, p9_1 * x);
+            out.put(89, p9_1 * y);
+            let p3_2 = V::splat(1.4453057) * z;
+            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * z,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * z,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.081666) * z,
+                p6_2,
+                V::splat(-0.9847319) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528) * z,
+                p7_2,
+                V::splat(-0.9903379) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                V::splat(2.0481224) * z,
+                p8_2,
+                V::splat(-0.9934853) * p7_2,
+            );
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            out.put(92, p9_2 * c2);
+            out.put(88, p9_2 * s2);
+            let p4_3 = V::splat(-1.7701308) * z;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * z,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.20794) * z,
+                p6_3,
+                V::splat(-0.9594032) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.1532216) * z,
+                p7_3,
+                V::splat(-0.9752174) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                V::splat(2.1180441) * z,
+                p8_3,
+                V::splat(-0.98366284) * p7_3,
+            );
+            out.put(15, V::splat(-0.5900436) * c3);
+            out.put(9, V::splat(-0.5900436) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            out.put(93, p9_3 * c3);
+            out.put(87, p9_3 * s3);
+            let p5_4 = V::splat(2.0756624) * z;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            let p7_4 = V::mul_add(
+                V::splat(2.4308622) * z,
+                p6_4,
+                V::splat(-0.90909094) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.304886) * z,
+                p7_4,
+                V::splat(-0.9481764) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                V::splat(2.2291772) * z,
+                p8_4,
+                V::splat(-0.96715283) * p7_4,
+            );
+            out.put(24, V::splat(0.6258357) * c4);
+            out.put(16, V::splat(0.6258357) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            out.put(94, p9_4 * c4);
+            out.put(86, p9_4 * s4);
+            let p6_5 = V::splat(-2.366619) * z;
+            let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
+            let p8_5 = V::mul_add(
+                V::splat(2.5570416) * z,
+                p7_5,
+                V::splat(-0.8970695) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                V::splat(2.4016364) * z,
+                p8_5,
+                V::splat(-0.9392246) * p7_5,
+            );
+            out.put(35, V::splat(-0.6563821) * c5);
+            out.put(25, V::splat(-0.6563821) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            out.put(95, p9_5 * c5);
+            out.put(85, p9_5 * s5);
+            let p7_6 = V::splat(2.6459606) * z;
+            let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
+            let p9_6 = V::mul_add(
+                V::splat(2.6791375) * z,
+                p8_6,
+                V::splat(-0.8877771) * p7_6,
+            );
+            out.put(48, V::splat(0.6831841) * c6);
+            out.put(36, V::splat(0.6831841) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            out.put(96, p9_6 * c6);
+            out.put(84, p9_6 * s6);
+            let p8_7 = V::splat(-2.9157066) * z;
+            let p9_7 = V::mul_add(V::splat(3.1770663) * z, p8_7, V::splat(0.5449055));
+            out.put(63, V::splat(-0.70716274) * c7);
+            out.put(49, V::splat(-0.70716274) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(97, p9_7 * c7);
+            out.put(83, p9_7 * s7);
+            let p9_8 = V::splat(3.1773176) * z;
+            out.put(80, V::splat(0.72892666) * c8);
+            out.put(64, V::splat(0.72892666) * s8);
+            out.put(98, p9_8 * c8);
+            out.put(82, p9_8 * s8);
+            out.put(99, V::splat(-0.74890095) * c9);
+            out.put(81, V::splat(-0.74890095) * s9);
+        }
+    }
+    impl Body<f64> for Sh9 {
+        const N: usize = 100;
+        /// sh up to degree 9, `f64` lanes: 100 values; 52 fma, 179 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * z,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * z,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * z,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * z,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914348241344) * z,
+                p6_0,
+                V::splat(-1.000927213921958) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.996089927833914) * z,
+                p7_0,
+                V::splat(-1.0006007810695148) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                V::splat(1.9969111950679366) * z,
+                p8_0,
+                V::splat(-1.0004114379931337) * p7_0,
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * z,
+                p2_1,
+                V::splat(0.4570457994644657),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * z,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * z,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * z,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644370746373) * z,
+                p6_1,
+                V::splat(-0.9971550440218321) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.011869540407391) * z,
+                p7_1,
+                V::splat(-0.9981668178901743) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                V::splat(2.009353129741012) * z,
+                p8_1,
+                V::splat(-0.998749217771909) * p7_1,
+            );
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            out.put(57, p7_1 * x);
+            out.put(55, p7_1 * y);
+            out.put(73, p8_1 * x);
+            out.put(71, p8_1 * y);
+            out.put(91, p9_1 * x);
+            out.put(89, p9_1 * y);
+            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * z,
+                p3_2,
+                V::splat(-0.47308734787878),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * z,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * z,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.0816659994661326) * z,
+                p6_2,
+                V::splat(-0.9847319278346619) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528128088303) * z,
+                p7_2,
+                V::splat(-0.9903379376602871) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                V::splat(2.048122358357819) * z,
+                p8_2,
+                V::splat(-0.993485272670404) * p7_2,
+            );
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            out.put(92, p9_2 * c2);
+            out.put(88, p9_2 * s2);
+            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * z,
+                p4_3,
+                V::splat(0.4892382994352504),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * z,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.207940216581962) * z,
+                p6_3,
+                V::splat(-0.959403223600247) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.15322168769582) * z,
+                p7_3,
+                V::splat(-0.9752173865600178) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                V::splat(2.1180441711898057) * z,
+                p8_3,
+                V::splat(-0.9836628449792096) * p7_3,
+            );
+            out.put(15, V::splat(-0.5900435899266435) * c3);
+            out.put(9, V::splat(-0.5900435899266435) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            out.put(93, p9_3 * c3);
+            out.put(87, p9_3 * s3);
+            let p5_4 = V::splat(2.075662314881041) * z;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * z,
+                p5_4,
+                V::splat(-0.5045649007287242),
+            );
+            let p7_4 = V::mul_add(
+                V::splat(2.4308621740219887) * z,
+                p6_4,
+                V::splat(-0.9090909090909091) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.3048861143232218) * z,
+                p7_4,
+                V::splat(-0.9481763873554654) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                V::splat(2.229177150706235) * z,
+                p8_4,
+                V::splat(-0.9671528397231822) * p7_4,
+            );
+            out.put(24, V::splat(0.6258357354491761) * c4);
+            out.put(16, V::splat(0.6258357354491761) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            out.put(94, p9_4 * c4);
+            out.put(86, p9_4 * s4);
+            let p6_5 = V::splat(-2.366619162231752) * z;
+            let p7_5 = V::mul_add(
+                V::splat(2.850438562747845) * z,
+                p6_5,
+                V::splat(0.5189155787202603),
+            );
+            let p8_5 = V::mul_add(
+                V::splat(2.557041559783794) * z,
+                p7_5,
+                V::splat(-0.8970695222838924) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                V::splat(2.401636346922061) * z,
+                p8_5,
+                V::splat(-0.9392246042043709) * p7_5,
+            );
+            out.put(35, V::splat(-0.6563820568401701) * c5);
+            out.put(25, V::splat(-0.6563820568401701) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            out.put(95, p9_5 * c5);
+            out.put(85, p9_5 * s5);
+            let p7_6 = V::splat(2.6459606618019) * z;
+            let p8_6 = V::mul_add(
+                V::splat(3.017804310611087) * z,
+                p7_6,
+                V::splat(-0.5323327660595426),
+            );
+            let p9_6 = V::mul_add(
+                V::splat(2.679137506321349) * z,
+                p8_6,
+                V::splat(-0.8877770824639191) * p7_6,
+            );
+            out.put(48, V::splat(0.6831841051919143) * c6);
+            out.put(36, V::splat(0.6831841051919143) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            out.put(96, p9_6 * c6);
+            out.put(84, p9_6 * s6);
+            let p8_7 = V::splat(-2.9157066406993195) * z;
+            let p9_7 = V::mul_add(
+                V::splat(3.1770662567847086) * z,
+                p8_7,
+                V::splat(0.5449054813440531),
+            );
+            out.put(63, V::splat(-0.7071627325245962) * c7);
+            out.put(49, V::splat(-0.7071627325245962) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(97, p9_7 * c7);
+            out.put(83, p9_7 * s7);
+            let p9_8 = V::splat(3.1773176489546975) * z;
+            out.put(80, V::splat(0.7289266601748299) * c8);
+            out.put(64, V::splat(0.7289266601748299) * s8);
+            out.put(98, p9_8 * c8);
+            out.put(82, p9_8 * s8);
+            out.put(99, V::splat(-0.7489009518531883) * c9);
+            out.put(81, V::splat(-0.7489009518531883) * s9);
+        }
+    }
+    impl Body<f32> for Sh10 {
+        const N: usize = 121;
+        /// sh up to degree 10, `f32` lanes: 121 values; 63 fma, 219 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            let c10 = V::mul_add(c9, x, -(s9 * y));
+            let s10 = V::mul_add(c9, y, s9 * x);
+            let p1_0 = V::splat(0.48860252) * z;
+            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+            let p3_0 = V::mul_add(
+                V::splat(1.9720266) * z,
+                p2_0,
+                V::splat(-1.0183501) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.9843135) * z,
+                p3_0,
+                V::splat(-1.0062306) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.9899749) * z,
+                p4_0,
+                V::splat(-1.002853) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434) * z,
+                p5_0,
+                V::splat(-1.001542) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914) * z,
+                p6_0,
+                V::splat(-1.0009272) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.9960899) * z,
+                p7_0,
+                V::splat(-1.0006008) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                V::splat(1.9969112) * z,
+                p8_0,
+                V::splat(-1.0004114) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                V::splat(1.9974984) * z,
+                p9_0,
+                V::splat(-1.0002941) * p8_0,
+            );
+            out.put(0, V::splat(0.2820948));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::splat(-1.0925485) * z;
+            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p4_1 = V::mul_add(
+                V::splat(2.04939) * z,
+                p3_1,
+                V::splat(-0.9797959) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.0310097) * z,
+                p4_1,
+                V::splat(-0.9910312) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.021315) * z,
+                p5_1,
+                V::splat(-0.9952267) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644) * z,
+                p6_1,
+                V::splat(-0.9971551) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.0118694) * z,
+                p7_1,
+                V::splat(-0.9981668) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                V::splat(2.0093532) * z,
+                p8_1,
+                V::splat(-0.9987492) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                V::splat(2.0075614) * z,
+                p9_1,
+                V::splat(-0.9991083) * p8_1,
+            );
+            out.put(3, V::splat(-0.48860252) * x);
+            out.put(1, V::splat(-0.48860252) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            out.put(57, p7_1 * x);
+            out.put(55, p7_1 * y);
+            out.put(73, p8_1 * x);
+            out.put(71, p8_1 * y);
+            out.put(91, p9_1 * x);
+            out.put(89, p9_1 * y);
+            out.put(111, p10_1 * x);
+            out.put(109, p10_1 * y);
+            let p3_2 = V::splat(1.4453057) * z;
+            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p5_2 = V::mul_add(
+                V::splat(2.1712406) * z,
+                p4_2,
+                V::splat(-0.9476071) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.113942) * z,
+                p5_2,
+                V::splat(-0.9736101) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.081666) * z,
+                p6_2,
+                V::splat(-0.9847319) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528) * z,
+                p7_2,
+                V::splat(-0.9903379) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                V::splat(2.0481224) * z,
+                p8_2,
+                V::splat(-0.9934853) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                V::splat(2.0386884) * z,
+                p9_2,
+                V::splat(-0.9953938) * p8_2,
+            );
+            out.put(8, V::splat(0.54627424) * c2);
+            out.put(4, V::splat(0.54627424) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            out.put(92, p9_2 * c2);
+            out.put(88, p9_2 * s2);
+            out.put(112, p10_2 * c2);
+            out.put(108, p10_2 * s2);
+            let p4_3 = V::splat(-1.7701308) * z;
+            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p6_3 = V::mul_add(
+                V::splat(2.3013682) * z,
+                p5_3,
+                V::splat(-0.9251849) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.20794) * z,
+                p6_3,
+                V::splat(-0.9594032) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.1532216) * z,
+                p7_3,
+                V::splat(-0.9752174) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                V::splat(2.1180441) * z,
+                p8_3,
+                V::splat(-0.98366284) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                V::splat(2.0939474) * z,
+                p9_3,
+                V::splat(-0.9886231) * p8_3,
+            );
+            out.put(15, V::splat(-0.5900436) * c3);
+            out.put(9, V::splat(-0.5900436) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            out.put(93, p9_3 * c3);
+            out.put(87, p9_3 * s3);
+            out.put(113, p10_3 * c3);
+            out.put(107, p10_3 * s3);
+            let p5_4 = V::splat(2.0756624) * z;
+            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            let p7_4 = V::mul_add(
+                V::splat(2.4308622) * z,
+                p6_4,
+                V::splat(-0.90909094) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.304886) * z,
+                p7_4,
+                V::splat(-0.9481764) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                V::splat(2.2291772) * z,
+                p8_4,
+                V::splat(-0.96715283) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                V::splat(2.1794496) * z,
+                p9_4,
+                V::splat(-0.97769237) * p8_4,
+            );
+            out.put(24, V::splat(0.6258357) * c4);
+            out.put(16, V::splat(0.6258357) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            out.put(94, p9_4 * c4);
+            out.put(86, p9_4 * s4);
+            out.put(114, p10_4 * c4);
+            out.put(106, p10_4 * s4);
+            let p6_5 = V::splat(-2.366619) * z;
+            let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
+            let p8_5 = V::mul_add(
+                V::splat(2.5570416) * z,
+                p7_5,
+                V::splat(-0.8970695) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                V::splat(2.4016364) * z,
+                p8_5,
+                V::splat(-0.9392246) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                V::splat(2.3065126) * z,
+                p9_5,
+                V::splat(-0.96039206) * p8_5,
+            );
+            out.put(35, V::splat(-0.6563821) * c5);
+            out.put(25, V::splat(-0.6563821) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            out.put(95, p9_5 * c5);
+            out.put(85, p9_5 * s5);
+            out.put(115, p10_5 * c5);
+            out.put(105, p10_5 * s5);
+            let p7_6 = V::splat(2.6459606) * z;
+            let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
+            let p9_6 = V::mul_add(
+                V::splat(2.6791375) * z,
+                p8_6,
+                V::splat(-0.8877771) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                V::splat(2.4968731) * z,
+                p9_6,
+                V::splat(-0.931969) * p8_6,
+            );
+            out.put(48, V::splat(0.6831841) * c6);
+            out.put(36, V::splat(0.6831841) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            out.put(96, p9_6 * c6);
+            out.put(84, p9_6 * s6);
+            out.put(116, p10_6 * c6);
+            out.put(104, p10_6 * s6);
+            let p8_7 = V::splat(-2.9157066) * z;
+            let p9_7 = V::mul_add(V::splat(3.1770663) * z, p8_7, V::splat(0.5449055));
+            let p10_7 = V::mul_add(
+                V::splat(2.7970574) * z,
+                p9_7,
+                V::splat(-0.88039) * p8_7,
+            );
+            out.put(63, V::splat(-0.70716274) * c7);
+            out.put(49, V::splat(-0.70716274) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(97, p9_7 * c7);
+            out.put(83, p9_7 * s7);
+            out.put(117, p10_7 * c7);
+            out.put(103, p10_7 * s7);
+            let p9_8 = V::splat(3.1773176) * z;
+            let p10_8 = V::mul_add(V::splat(3.329164) * z, p9_8, V::splat(-0.55672693));
+            out.put(80, V::splat(0.72892666) * c8);
+            out.put(64, V::splat(0.72892666) * s8);
+            out.put(98, p9_8 * c8);
+            out.put(82, p9_8 * s8);
+            out.put(118, p10_8 * c8);
+            out.put(102, p10_8 * s8);
+            let p10_9 = V::splat(-3.4318953) * z;
+            out.put(99, V::splat(-0.74890095) * c9);
+            out.put(81, V::splat(-0.74890095) * s9);
+            out.put(119, p10_9 * c9);
+            out.put(101, p10_9 * s9);
+            out.put(120, V::splat(0.76739514) * c10);
+            out.put(100, V::splat(0.76739514) * s10);
+        }
+    }
+    impl Body<f64> for Sh10 {
+        const N: usize = 121;
+        /// sh up to degree 10, `f64` lanes: 121 values; 63 fma, 219 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            let c10 = V::mul_add(c9, x, -(s9 * y));
+            let s10 = V::mul_add(c9, y, s9 * x);
+            let p1_0 = V::splat(0.4886025119029199) * z;
+            let p2_0 = V::mul_add(
+                V::splat(1.9364916731037085) * z,
+                p1_0,
+                V::splat(-0.31539156525252),
+            );
+            let p3_0 = V::mul_add(
+                V::splat(1.9720265943665387) * z,
+                p2_0,
+                V::splat(-1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                V::splat(1.984313483298443) * z,
+                p3_0,
+                V::splat(-1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                V::splat(1.98997487421324) * z,
+                p4_0,
+                V::splat(-1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                V::splat(1.9930434571835662) * z,
+                p5_0,
+                V::splat(-1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                V::splat(1.9948914348241344) * z,
+                p6_0,
+                V::splat(-1.000927213921958) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(1.996089927833914) * z,
+                p7_0,
+                V::splat(-1.0006007810695148) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                V::splat(1.9969111950679366) * z,
+                p8_0,
+                V::splat(-1.0004114379931337) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                V::splat(1.997498435543818) * z,
+                p9_0,
+                V::splat(-1.0002940744071804) * p8_0,
+            );
+            out.put(0, V::splat(0.28209479177387814));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p3_1 = V::mul_add(
+                V::splat(2.091650066335189) * z,
+                p2_1,
+                V::splat(0.4570457994644657),
+            );
+            let p4_1 = V::mul_add(
+                V::splat(2.04939015319192) * z,
+                p3_1,
+                V::splat(-0.9797958971132712) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                V::splat(2.03100960115899) * z,
+                p4_1,
+                V::splat(-0.9910312089651149) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                V::splat(2.0213149892370277) * z,
+                p5_1,
+                V::splat(-0.9952267030562386) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                V::splat(2.0155644370746373) * z,
+                p6_1,
+                V::splat(-0.9971550440218321) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                V::splat(2.011869540407391) * z,
+                p7_1,
+                V::splat(-0.9981668178901743) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                V::splat(2.009353129741012) * z,
+                p8_1,
+                V::splat(-0.998749217771909) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                V::splat(2.0075614636426526) * z,
+                p9_1,
+                V::splat(-0.9991083368712845) * p8_1,
+            );
+            out.put(3, V::splat(-0.4886025119029199) * x);
+            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put(7, p2_1 * x);
+            out.put(5, p2_1 * y);
+            out.put(13, p3_1 * x);
+            out.put(11, p3_1 * y);
+            out.put(21, p4_1 * x);
+            out.put(19, p4_1 * y);
+            out.put(31, p5_1 * x);
+            out.put(29, p5_1 * y);
+            out.put(43, p6_1 * x);
+            out.put(41, p6_1 * y);
+            out.put(57, p7_1 * x);
+            out.put(55, p7_1 * y);
+            out.put(73, p8_1 * x);
+            out.put(71, p8_1 * y);
+            out.put(91, p9_1 * x);
+            out.put(89, p9_1 * y);
+            out.put(111, p10_1 * x);
+            out.put(109, p10_1 * y);
+            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p4_2 = V::mul_add(
+                V::splat(2.29128784747792) * z,
+                p3_2,
+                V::splat(-0.47308734787878),
+            );
+            let p5_2 = V::mul_add(
+                V::splat(2.1712405933672376) * z,
+                p4_2,
+                V::splat(-0.9476070829586857) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                V::splat(2.1139418156609704) * z,
+                p5_2,
+                V::splat(-0.9736101204623269) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                V::splat(2.0816659994661326) * z,
+                p6_2,
+                V::splat(-0.9847319278346619) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                V::splat(2.0615528128088303) * z,
+                p7_2,
+                V::splat(-0.9903379376602871) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                V::splat(2.048122358357819) * z,
+                p8_2,
+                V::splat(-0.993485272670404) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                V::splat(2.038688303787511) * z,
+                p9_2,
+                V::splat(-0.9953938032404118) * p8_2,
+            );
+            out.put(8, V::splat(0.5462742152960396) * c2);
+            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put(14, p3_2 * c2);
+            out.put(10, p3_2 * s2);
+            out.put(22, p4_2 * c2);
+            out.put(18, p4_2 * s2);
+            out.put(32, p5_2 * c2);
+            out.put(28, p5_2 * s2);
+            out.put(44, p6_2 * c2);
+            out.put(40, p6_2 * s2);
+            out.put(58, p7_2 * c2);
+            out.put(54, p7_2 * s2);
+            out.put(74, p8_2 * c2);
+            out.put(70, p8_2 * s2);
+            out.put(92, p9_2 * c2);
+            out.put(88, p9_2 * s2);
+            out.put(112, p10_2 * c2);
+            out.put(108, p10_2 * s2);
+            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p5_3 = V::mul_add(
+                V::splat(2.48746859276655) * z,
+                p4_3,
+                V::splat(0.4892382994352504),
+            );
+            let p6_3 = V::mul_add(
+                V::splat(2.3013683530231086) * z,
+                p5_3,
+                V::splat(-0.9251848886516145) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                V::splat(2.207940216581962) * z,
+                p6_3,
+                V::splat(-0.959403223600247) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                V::splat(2.15322168769582) * z,
+                p7_3,
+                V::splat(-0.9752173865600178) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                V::splat(2.1180441711898057) * z,
+                p8_3,
+                V::splat(-0.9836628449792096) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                V::splat(2.0939473213563384) * z,
+                p9_3,
+                V::splat(-0.9886230654859615) * p8_3,
+            );
+            out.put(15, V::splat(-0.5900435899266435) * c3);
+            out.put(9, V::splat(-0.5900435899266435) * s3);
+            out.put(23, p4_3 * c3);
+            out.put(17, p4_3 * s3);
+            out.put(33, p5_3 * c3);
+            out.put(27, p5_3 * s3);
+            out.put(45, p6_3 * c3);
+            out.put(39, p6_3 * s3);
+            out.put(59, p7_3 * c3);
+            out.put(53, p7_3 * s3);
+            out.put(75, p8_3 * c3);
+            out.put(69, p8_3 * s3);
+            out.put(93, p9_3 * c3);
+            out.put(87, p9_3 * s3);
+            out.put(113, p10_3 * c3);
+            out.put(107, p10_3 * s3);
+            let p5_4 = V::splat(2.075662314881041) * z;
+            let p6_4 = V::mul_add(
+                V::splat(2.6739483914241875) * z,
+                p5_4,
+                V::splat(-0.5045649007287242),
+            );
+            let p7_4 = V::mul_add(
+                V::splat(2.4308621740219887) * z,
+                p6_4,
+                V::splat(-0.9090909090909091) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                V::splat(2.3048861143232218) * z,
+                p7_4,
+                V::splat(-0.9481763873554654) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                V::splat(2.229177150706235) * z,
+                p8_4,
+                V::splat(-0.9671528397231822) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                V::splat(2.179449471770337) * z,
+                p9_4,
+                V::splat(-0.9776923610938036) * p8_4,
+            );
+            out.put(24, V::splat(0.6258357354491761) * c4);
+            out.put(16, V::splat(0.6258357354491761) * s4);
+            out.put(34, p5_4 * c4);
+            out.put(26, p5_4 * s4);
+            out.put(46, p6_4 * c4);
+            out.put(38, p6_4 * s4);
+            out.put(60, p7_4 * c4);
+            out.put(52, p7_4 * s4);
+            out.put(76, p8_4 * c4);
+            out.put(68, p8_4 * s4);
+            out.put(94, p9_4 * c4);
+            out.put(86, p9_4 * s4);
+            out.put(114, p10_4 * c4);
+            out.put(106, p10_4 * s4);
+            let p6_5 = V::splat(-2.366619162231752) * z;
+            let p7_5 = V::mul_add(
+                V::splat(2.850438562747845) * z,
+                p6_5,
+                V::splat(0.5189155787202603),
+            );
+            let p8_5 = V::mul_add(
+                V::splat(2.557041559783794) * z,
+                p7_5,
+                V::splat(-0.8970695222838924) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                V::splat(2.401636346922061) * z,
+                p8_5,
+                V::splat(-0.9392246042043709) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                V::splat(2.3065125189341593) * z,
+                p9_5,
+                V::splat(-0.9603920767980495) * p8_5,
+            );
+            out.put(35, V::splat(-0.6563820568401701) * c5);
+            out.put(25, V::splat(-0.6563820568401701) * s5);
+            out.put(47, p6_5 * c5);
+            out.put(37, p6_5 * s5);
+            out.put(61, p7_5 * c5);
+            out.put(51, p7_5 * s5);
+            out.put(77, p8_5 * c5);
+            out.put(67, p8_5 * s5);
+            out.put(95, p9_5 * c5);
+            out.put(85, p9_5 * s5);
+            out.put(115, p10_5 * c5);
+            out.put(105, p10_5 * s5);
+            let p7_6 = V::splat(2.6459606618019) * z;
+            let p8_6 = V::mul_add(
+                V::splat(3.017804310611087) * z,
+                p7_6,
+                V::splat(-0.5323327660595426),
+            );
+            let p9_6 = V::mul_add(
+                V::splat(2.679137506321349) * z,
+                p8_6,
+                V::splat(-0.8877770824639191) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                V::splat(2.496873044429772) * z,
+                p9_6,
+                V::splat(-0.9319689782769532) * p8_6,
+            );
+            out.put(48, V::splat(0.6831841051919143) * c6);
+            out.put(36, V::splat(0.6831841051919143) * s6);
+            out.put(62, p7_6 * c6);
+            out.put(50, p7_6 * s6);
+            out.put(78, p8_6 * c6);
+            out.put(66, p8_6 * s6);
+            out.put(96, p9_6 * c6);
+            out.put(84, p9_6 * s6);
+            out.put(116, p10_6 * c6);
+            out.put(104, p10_6 * s6);
+            let p8_7 = V::splat(-2.9157066406993195) * z;
+            let p9_7 = V::mul_add(
+                V::splat(3.1770662567847086) * z,
+                p8_7,
+                V::splat(0.5449054813440531),
+            );
+            let p10_7 = V::mul_add(
+                V::splat(2.7970572771691153) * z,
+                p9_7,
+                V::splat(-0.8803899733585745) * p8_7,
+            );
+            out.put(63, V::splat(-0.7071627325245962) * c7);
+            out.put(49, V::splat(-0.7071627325245962) * s7);
+            out.put(79, p8_7 * c7);
+            out.put(65, p8_7 * s7);
+            out.put(97, p9_7 * c7);
+            out.put(83, p9_7 * s7);
+            out.put(117, p10_7 * c7);
+            out.put(103, p10_7 * s7);
+            let p9_8 = V::splat(3.1773176489546975) * z;
+            let p10_8 = V::mul_add(
+                V::splat(3.3291640592396963) * z,
+                p9_8,
+                V::splat(-0.5567269327204184),
+            );
+            out.put(80, V::splat(0.7289266601748299) * c8);
+            out.put(64, V::splat(0.7289266601748299) * s8);
+            out.put(98, p9_8 * c8);
+            out.put(82, p9_8 * s8);
+            out.put(118, p10_8 * c8);
+            out.put(102, p10_8 * s8);
+            let p10_9 = V::splat(-3.4318952998917145) * z;
+            out.put(99, V::splat(-0.7489009518531883) * c9);
+            out.put(81, V::splat(-0.7489009518531883) * s9);
+            out.put(119, p10_9 * c9);
+            out.put(101, p10_9 * s9);
+            out.put(120, V::splat(0.76739511822199) * c10);
+            out.put(100, V::splat(0.76739511822199) * s10);
+        }
+    }
+    /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.
+    pub const OPS: [Ops; 11] = [
+        Ops {
+            mul: 0u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 0u32,
+        },
+        Ops {
+            mul: 3u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 0u32,
+        },
+        Ops {
+            mul: 11u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 3u32,
+        },
+        Ops {
+            mul: 23u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 7u32,
+        },
+        Ops {
+            mul: 39u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 12u32,
+        },
+        Ops {
+            mul: 59u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 18u32,
+        },
+        Ops {
+            mul: 83u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 25u32,
+        },
+        Ops {
+            mul: 111u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 33u32,
+        },
+        Ops {
+            mul: 143u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 42u32,
+        },
+        Ops {
+            mul: 179u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 52u32,
+        },
+        Ops {
+            mul: 219u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 63u32,
+        },
+    ];
+    /// Runs `op` with the batched evaluator of `degree` (at most `MAX_DEGREE`).
+    pub(crate) fn visit<T, O: Visit<T>>(degree: u32, op: O) -> O::Output
+    where
+        Sh0: Body<T>,
+        Sh1: Body<T>,
+        Sh2: Body<T>,
+        Sh3: Body<T>,
+        Sh4: Body<T>,
+        Sh5: Body<T>,
+        Sh6: Body<T>,
+        Sh7: Body<T>,
+        Sh8: Body<T>,
+        Sh9: Body<T>,
+        Sh10: Body<T>,
+    {
+        match degree {
+            0 => op.visit::<Sh0>(),
+            1 => op.visit::<Sh1>(),
+            2 => op.visit::<Sh2>(),
+            3 => op.visit::<Sh3>(),
+            4 => op.visit::<Sh4>(),
+            5 => op.visit::<Sh5>(),
+            6 => op.visit::<Sh6>(),
+            7 => op.visit::<Sh7>(),
+            8 => op.visit::<Sh8>(),
+            9 => op.visit::<Sh9>(),
+            10 => op.visit::<Sh10>(),
+            _ => unreachable!("degree {degree} has no generated evaluator"),
+        }
+    }
 }

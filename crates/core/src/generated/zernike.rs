@@ -1185,66 +1185,77 @@ pub const OPS: [Ops; 11] = [
         add: 0u32,
         div: 0u32,
         sqrt: 0u32,
+        fma: 0u32,
     },
     Ops {
         mul: 4u32,
         add: 1u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 11u32,
         add: 4u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 20u32,
         add: 7u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 32u32,
         add: 11u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 45u32,
         add: 16u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 61u32,
         add: 22u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 79u32,
         add: 29u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 100u32,
         add: 37u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 123u32,
         add: 46u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
     Ops {
         mul: 149u32,
         add: 56u32,
         div: 1u32,
         sqrt: 1u32,
+        fma: 0u32,
     },
 ];
 /// The `f32` evaluators compiled with AVX2 and FMA enabled (VEX encoding, wider SLP vectors; no FMA
@@ -1310,4 +1321,1976 @@ pub(crate) mod avx2 {
         zernike9_f32,
         zernike10_f32,
     ];
+}
+/// Batched evaluators: the same expansions over lane vectors (`crate::batch::Lanes`), products and sums
+/// contracted to fused multiply-adds, values handed to a `crate::batch::Sink` in index order.
+pub(crate) mod batch {
+    #![allow(
+        unused_parens,
+        reason = "a parenthesized sum may end up a function argument"
+    )]
+    use super::super::Ops;
+    use crate::batch::{Body, Lanes, Sink, Visit};
+    /// zernike up to degree 0.
+    pub(crate) struct Zernike0;
+    /// zernike up to degree 1.
+    pub(crate) struct Zernike1;
+    /// zernike up to degree 2.
+    pub(crate) struct Zernike2;
+    /// zernike up to degree 3.
+    pub(crate) struct Zernike3;
+    /// zernike up to degree 4.
+    pub(crate) struct Zernike4;
+    /// zernike up to degree 5.
+    pub(crate) struct Zernike5;
+    /// zernike up to degree 6.
+    pub(crate) struct Zernike6;
+    /// zernike up to degree 7.
+    pub(crate) struct Zernike7;
+    /// zernike up to degree 8.
+    pub(crate) struct Zernike8;
+    /// zernike up to degree 9.
+    pub(crate) struct Zernike9;
+    /// zernike up to degree 10.
+    pub(crate) struct Zernike10;
+    impl Body<f32> for Zernike0 {
+        const N: usize = 1;
+        /// zernike up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.3989423));
+        }
+    }
+    impl Body<f64> for Zernike0 {
+        const N: usize = 1;
+        /// zernike up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
+            out.put(0, V::splat(0.3989422804014327));
+        }
+    }
+    impl Body<f32> for Zernike1 {
+        const N: usize = 3;
+        /// zernike up to degree 1, `f32` lanes: 3 values; 0 fma, 4 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            out.put(0, V::splat(0.3989423));
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+        }
+    }
+    impl Body<f64> for Zernike1 {
+        const N: usize = 3;
+        /// zernike up to degree 1, `f64` lanes: 3 values; 0 fma, 4 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+        }
+    }
+    impl Body<f32> for Zernike2 {
+        const N: usize = 6;
+        /// zernike up to degree 2, `f32` lanes: 6 values; 3 fma, 8 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let p2_0 = V::mul_add(V::splat(-1.3819766), z, V::splat(0.6909883));
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+        }
+    }
+    impl Body<f64> for Zernike2 {
+        const N: usize = 6;
+        /// zernike up to degree 2, `f64` lanes: 6 values; 3 fma, 8 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let p2_0 = V::mul_add(
+                V::splat(-1.381976597885342),
+                z,
+                V::splat(0.690988298942671),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+        }
+    }
+    impl Body<f32> for Zernike3 {
+        const N: usize = 10;
+        /// zernike up to degree 3, `f32` lanes: 10 values; 6 fma, 14 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let p2_0 = V::mul_add(V::splat(-1.3819766), z, V::splat(0.6909883));
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+            out.put(9, V::splat(1.1283792) * c3);
+            out.put(6, V::splat(1.1283792) * s3);
+        }
+    }
+    impl Body<f64> for Zernike3 {
+        const N: usize = 10;
+        /// zernike up to degree 3, `f64` lanes: 10 values; 6 fma, 14 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let p2_0 = V::mul_add(
+                V::splat(-1.381976597885342),
+                z,
+                V::splat(0.690988298942671),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            let p3_1 = V::mul_add(
+                V::splat(-3.385137501286538),
+                z,
+                V::splat(1.1283791670955126),
+            );
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put(9, V::splat(1.1283791670955126) * c3);
+            out.put(6, V::splat(1.1283791670955126) * s3);
+        }
+    }
+    impl Body<f32> for Zernike4 {
+        const N: usize = 15;
+        /// zernike up to degree 4, `f32` lanes: 15 values; 10 fma, 22 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.6909883) * u;
+            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(9, V::splat(1.1283792) * c3);
+            out.put(6, V::splat(1.1283792) * s3);
+            out.put(14, V::splat(1.2615663) * c4);
+            out.put(10, V::splat(1.2615663) * s4);
+        }
+    }
+    impl Body<f64> for Zernike4 {
+        const N: usize = 15;
+        /// zernike up to degree 4, `f64` lanes: 15 values; 10 fma, 22 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.690988298942671) * u;
+            let p4_0 = V::mul_add(
+                V::splat(-1.9364916731037085) * u,
+                p2_0,
+                V::splat(-0.4460310290381928),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            let p3_1 = V::mul_add(
+                V::splat(-3.385137501286538),
+                z,
+                V::splat(1.1283791670955126),
+            );
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            let p4_2 = V::mul_add(
+                V::splat(-5.04626504404032),
+                z,
+                V::splat(1.26156626101008),
+            );
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(9, V::splat(1.1283791670955126) * c3);
+            out.put(6, V::splat(1.1283791670955126) * s3);
+            out.put(14, V::splat(1.26156626101008) * c4);
+            out.put(10, V::splat(1.26156626101008) * s4);
+        }
+    }
+    impl Body<f32> for Zernike5 {
+        const N: usize = 21;
+        /// zernike up to degree 5, `f32` lanes: 21 values; 15 fma, 30 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.6909883) * u;
+            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                p3_1,
+                V::splat(-0.76776475),
+            );
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            out.put(9, V::splat(1.1283792) * c3);
+            out.put(6, V::splat(1.1283792) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(14, V::splat(1.2615663) * c4);
+            out.put(10, V::splat(1.2615663) * s4);
+            out.put(20, V::splat(1.3819766) * c5);
+            out.put(15, V::splat(1.3819766) * s5);
+        }
+    }
+    impl Body<f64> for Zernike5 {
+        const N: usize = 21;
+        /// zernike up to degree 5, `f64` lanes: 21 values; 15 fma, 30 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.690988298942671) * u;
+            let p4_0 = V::mul_add(
+                V::splat(-1.9364916731037085) * u,
+                p2_0,
+                V::splat(-0.4460310290381928),
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            let p3_1 = V::mul_add(
+                V::splat(-3.385137501286538),
+                z,
+                V::splat(1.1283791670955126),
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.08248290463863),
+                    z,
+                    V::splat(1.9051586888313607),
+                )),
+                p3_1,
+                V::splat(-0.7677647766029677),
+            );
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            let p4_2 = V::mul_add(
+                V::splat(-5.04626504404032),
+                z,
+                V::splat(1.26156626101008),
+            );
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            let p5_3 = V::mul_add(
+                V::splat(-6.90988298942671),
+                z,
+                V::splat(1.381976597885342),
+            );
+            out.put(9, V::splat(1.1283791670955126) * c3);
+            out.put(6, V::splat(1.1283791670955126) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(14, V::splat(1.26156626101008) * c4);
+            out.put(10, V::splat(1.26156626101008) * s4);
+            out.put(20, V::splat(1.381976597885342) * c5);
+            out.put(15, V::splat(1.381976597885342) * s5);
+        }
+    }
+    impl Body<f32> for Zernike6 {
+        const N: usize = 28;
+        /// zernike up to degree 6, `f32` lanes: 28 values; 21 fma, 40 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.6909883) * u;
+            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720266) * u,
+                p4_0,
+                V::splat(-1.0183501) * p2_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                p3_1,
+                V::splat(-0.76776475),
+            );
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                p4_2,
+                V::splat(-0.83964676),
+            );
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            out.put(9, V::splat(1.1283792) * c3);
+            out.put(6, V::splat(1.1283792) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
+            out.put(14, V::splat(1.2615663) * c4);
+            out.put(10, V::splat(1.2615663) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            out.put(20, V::splat(1.3819766) * c5);
+            out.put(15, V::splat(1.3819766) * s5);
+            out.put(27, V::splat(1.4927053) * c6);
+            out.put(21, V::splat(1.4927053) * s6);
+        }
+    }
+    impl Body<f64> for Zernike6 {
+        const N: usize = 28;
+        /// zernike up to degree 6, `f64` lanes: 28 values; 21 fma, 40 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.690988298942671) * u;
+            let p4_0 = V::mul_add(
+                V::splat(-1.9364916731037085) * u,
+                p2_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720265943665387) * u,
+                p4_0,
+                V::splat(-1.0183501544346312) * p2_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            let p3_1 = V::mul_add(
+                V::splat(-3.385137501286538),
+                z,
+                V::splat(1.1283791670955126),
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.08248290463863),
+                    z,
+                    V::splat(1.9051586888313607),
+                )),
+                p3_1,
+                V::splat(-0.7677647766029677),
+            );
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            let p4_2 = V::mul_add(
+                V::splat(-5.04626504404032),
+                z,
+                V::splat(1.26156626101008),
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.437059837324712),
+                    z,
+                    V::splat(1.84877493221863),
+                )),
+                p4_2,
+                V::splat(-0.8396467483277597),
+            );
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            let p5_3 = V::mul_add(
+                V::splat(-6.90988298942671),
+                z,
+                V::splat(1.381976597885342),
+            );
+            out.put(9, V::splat(1.1283791670955126) * c3);
+            out.put(6, V::splat(1.1283791670955126) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            let p6_4 = V::mul_add(
+                V::splat(-8.95623198216277),
+                z,
+                V::splat(1.4927053303604616),
+            );
+            out.put(14, V::splat(1.26156626101008) * c4);
+            out.put(10, V::splat(1.26156626101008) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            out.put(20, V::splat(1.381976597885342) * c5);
+            out.put(15, V::splat(1.381976597885342) * s5);
+            out.put(27, V::splat(1.4927053303604616) * c6);
+            out.put(21, V::splat(1.4927053303604616) * s6);
+        }
+    }
+    impl Body<f32> for Zernike7 {
+        const N: usize = 36;
+        /// zernike up to degree 7, `f32` lanes: 36 values; 28 fma, 51 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.6909883) * u;
+            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720266) * u,
+                p4_0,
+                V::splat(-1.0183501) * p2_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                p3_1,
+                V::splat(-0.76776475),
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.041452), z, V::splat(1.9629909))),
+                p5_1,
+                V::splat(-0.98994946) * p3_1,
+            );
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            out.put(32, p7_1 * xs);
+            out.put(31, p7_1 * ys);
+            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                p4_2,
+                V::splat(-0.83964676),
+            );
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
+                p5_3,
+                V::splat(-0.8936307),
+            );
+            out.put(9, V::splat(1.1283792) * c3);
+            out.put(6, V::splat(1.1283792) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(33, p7_3 * c3);
+            out.put(30, p7_3 * s3);
+            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
+            out.put(14, V::splat(1.2615663) * c4);
+            out.put(10, V::splat(1.2615663) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
+            out.put(20, V::splat(1.3819766) * c5);
+            out.put(15, V::splat(1.3819766) * s5);
+            out.put(34, p7_5 * c5);
+            out.put(29, p7_5 * s5);
+            out.put(27, V::splat(1.4927053) * c6);
+            out.put(21, V::splat(1.4927053) * s6);
+            out.put(35, V::splat(1.5957692) * c7);
+            out.put(28, V::splat(1.5957692) * s7);
+        }
+    }
+    impl Body<f64> for Zernike7 {
+        const N: usize = 36;
+        /// zernike up to degree 7, `f64` lanes: 36 values; 28 fma, 51 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.690988298942671) * u;
+            let p4_0 = V::mul_add(
+                V::splat(-1.9364916731037085) * u,
+                p2_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720265943665387) * u,
+                p4_0,
+                V::splat(-1.0183501544346312) * p2_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            let p3_1 = V::mul_add(
+                V::splat(-3.385137501286538),
+                z,
+                V::splat(1.1283791670955126),
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.08248290463863),
+                    z,
+                    V::splat(1.9051586888313607),
+                )),
+                p3_1,
+                V::splat(-0.7677647766029677),
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.041451884327381),
+                    z,
+                    V::splat(1.9629909152447276),
+                )),
+                p5_1,
+                V::splat(-0.9899494936611666) * p3_1,
+            );
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            out.put(32, p7_1 * xs);
+            out.put(31, p7_1 * ys);
+            let p4_2 = V::mul_add(
+                V::splat(-5.04626504404032),
+                z,
+                V::splat(1.26156626101008),
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.437059837324712),
+                    z,
+                    V::splat(1.84877493221863),
+                )),
+                p4_2,
+                V::splat(-0.8396467483277597),
+            );
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            let p5_3 = V::mul_add(
+                V::splat(-6.90988298942671),
+                z,
+                V::splat(1.381976597885342),
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.849742261192857),
+                    z,
+                    V::splat(1.8013328398716324),
+                )),
+                p5_3,
+                V::splat(-0.8936307080992092),
+            );
+            out.put(9, V::splat(1.1283791670955126) * c3);
+            out.put(6, V::splat(1.1283791670955126) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(33, p7_3 * c3);
+            out.put(30, p7_3 * s3);
+            let p6_4 = V::mul_add(
+                V::splat(-8.95623198216277),
+                z,
+                V::splat(1.4927053303604616),
+            );
+            out.put(14, V::splat(1.26156626101008) * c4);
+            out.put(10, V::splat(1.26156626101008) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            let p7_5 = V::mul_add(
+                V::splat(-11.170383851240114),
+                z,
+                V::splat(1.5957691216057308),
+            );
+            out.put(20, V::splat(1.381976597885342) * c5);
+            out.put(15, V::splat(1.381976597885342) * s5);
+            out.put(34, p7_5 * c5);
+            out.put(29, p7_5 * s5);
+            out.put(27, V::splat(1.4927053303604616) * c6);
+            out.put(21, V::splat(1.4927053303604616) * s6);
+            out.put(35, V::splat(1.5957691216057308) * c7);
+            out.put(28, V::splat(1.5957691216057308) * s7);
+        }
+    }
+    impl Body<f32> for Zernike8 {
+        const N: usize = 45;
+        /// zernike up to degree 8, `f32` lanes: 45 values; 36 fma, 64 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.6909883) * u;
+            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720266) * u,
+                p4_0,
+                V::splat(-1.0183501) * p2_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(-1.9843135) * u,
+                p6_0,
+                V::splat(-1.0062306) * p4_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            out.put(40, p8_0);
+            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                p3_1,
+                V::splat(-0.76776475),
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.041452), z, V::splat(1.9629909))),
+                p5_1,
+                V::splat(-0.98994946) * p3_1,
+            );
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            out.put(32, p7_1 * xs);
+            out.put(31, p7_1 * ys);
+            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                p4_2,
+                V::splat(-0.83964676),
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.233202), z, V::splat(1.9402176))),
+                p6_2,
+                V::splat(-0.95405567) * p4_2,
+            );
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            out.put(41, p8_2 * c2);
+            out.put(39, p8_2 * s2);
+            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
+                p5_3,
+                V::splat(-0.8936307),
+            );
+            out.put(9, V::splat(1.1283792) * c3);
+            out.put(6, V::splat(1.1283792) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(33, p7_3 * c3);
+            out.put(30, p7_3 * s3);
+            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
+                p6_4,
+                V::splat(-0.94031596),
+            );
+            out.put(14, V::splat(1.2615663) * c4);
+            out.put(10, V::splat(1.2615663) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            out.put(42, p8_4 * c4);
+            out.put(38, p8_4 * s4);
+            let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
+            out.put(20, V::splat(1.3819766) * c5);
+            out.put(15, V::splat(1.3819766) * s5);
+            out.put(34, p7_5 * c5);
+            out.put(29, p7_5 * s5);
+            let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
+            out.put(27, V::splat(1.4927053) * c6);
+            out.put(21, V::splat(1.4927053) * s6);
+            out.put(43, p8_6 * c6);
+            out.put(37, p8_6 * s6);
+            out.put(35, V::splat(1.5957692) * c7);
+            out.put(28, V::splat(1.5957692) * s7);
+            out.put(44, V::splat(1.6925688) * c8);
+            out.put(36, V::splat(1.6925688) * s8);
+        }
+    }
+    impl Body<f64> for Zernike8 {
+        const N: usize = 45;
+        /// zernike up to degree 8, `f64` lanes: 45 values; 36 fma, 64 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.690988298942671) * u;
+            let p4_0 = V::mul_add(
+                V::splat(-1.9364916731037085) * u,
+                p2_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720265943665387) * u,
+                p4_0,
+                V::splat(-1.0183501544346312) * p2_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(-1.984313483298443) * u,
+                p6_0,
+                V::splat(-1.0062305898749053) * p4_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            out.put(40, p8_0);
+            let p3_1 = V::mul_add(
+                V::splat(-3.385137501286538),
+                z,
+                V::splat(1.1283791670955126),
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.08248290463863),
+                    z,
+                    V::splat(1.9051586888313607),
+                )),
+                p3_1,
+                V::splat(-0.7677647766029677),
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.041451884327381),
+                    z,
+                    V::splat(1.9629909152447276),
+                )),
+                p5_1,
+                V::splat(-0.9899494936611666) * p3_1,
+            );
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            out.put(32, p7_1 * xs);
+            out.put(31, p7_1 * ys);
+            let p4_2 = V::mul_add(
+                V::splat(-5.04626504404032),
+                z,
+                V::splat(1.26156626101008),
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.437059837324712),
+                    z,
+                    V::splat(1.84877493221863),
+                )),
+                p4_2,
+                V::splat(-0.8396467483277597),
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.233202097703345),
+                    z,
+                    V::splat(1.940217628114033),
+                )),
+                p6_2,
+                V::splat(-0.9540556703999102) * p4_2,
+            );
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            out.put(41, p8_2 * c2);
+            out.put(39, p8_2 * s2);
+            let p5_3 = V::mul_add(
+                V::splat(-6.90988298942671),
+                z,
+                V::splat(1.381976597885342),
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.849742261192857),
+                    z,
+                    V::splat(1.8013328398716324),
+                )),
+                p5_3,
+                V::splat(-0.8936307080992092),
+            );
+            out.put(9, V::splat(1.1283791670955126) * c3);
+            out.put(6, V::splat(1.1283791670955126) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(33, p7_3 * c3);
+            out.put(30, p7_3 * s3);
+            let p6_4 = V::mul_add(
+                V::splat(-8.95623198216277),
+                z,
+                V::splat(1.4927053303604616),
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-5.291502622129181),
+                    z,
+                    V::splat(1.7638342073763937),
+                )),
+                p6_4,
+                V::splat(-0.9403159725795938),
+            );
+            out.put(14, V::splat(1.26156626101008) * c4);
+            out.put(10, V::splat(1.26156626101008) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            out.put(42, p8_4 * c4);
+            out.put(38, p8_4 * s4);
+            let p7_5 = V::mul_add(
+                V::splat(-11.170383851240114),
+                z,
+                V::splat(1.5957691216057308),
+            );
+            out.put(20, V::splat(1.381976597885342) * c5);
+            out.put(15, V::splat(1.381976597885342) * s5);
+            out.put(34, p7_5 * c5);
+            out.put(29, p7_5 * s5);
+            let p8_6 = V::mul_add(
+                V::splat(-13.540550005146152),
+                z,
+                V::splat(1.692568750643269),
+            );
+            out.put(27, V::splat(1.4927053303604616) * c6);
+            out.put(21, V::splat(1.4927053303604616) * s6);
+            out.put(43, p8_6 * c6);
+            out.put(37, p8_6 * s6);
+            out.put(35, V::splat(1.5957691216057308) * c7);
+            out.put(28, V::splat(1.5957691216057308) * s7);
+            out.put(44, V::splat(1.692568750643269) * c8);
+            out.put(36, V::splat(1.692568750643269) * s8);
+        }
+    }
+    impl Body<f32> for Zernike9 {
+        const N: usize = 55;
+        /// zernike up to degree 9, `f32` lanes: 55 values; 45 fma, 78 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.6909883) * u;
+            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720266) * u,
+                p4_0,
+                V::splat(-1.0183501) * p2_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(-1.9843135) * u,
+                p6_0,
+                V::splat(-1.0062306) * p4_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            out.put(40, p8_0);
+            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                p3_1,
+                V::splat(-0.76776475),
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.041452), z, V::splat(1.9629909))),
+                p5_1,
+                V::splat(-0.98994946) * p3_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.0249224), z, V::splat(1.9805174))),
+                p7_1,
+                V::splat(-0.99591) * p5_1,
+            );
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            out.put(32, p7_1 * xs);
+            out.put(31, p7_1 * ys);
+            out.put(50, p9_1 * xs);
+            out.put(49, p9_1 * ys);
+            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                p4_2,
+                V::splat(-0.83964676),
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.233202), z, V::splat(1.9402176))),
+                p6_2,
+                V::splat(-0.95405567) * p4_2,
+            );
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            out.put(41, p8_2 * c2);
+            out.put(39, p8_2 * s2);
+            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
+                p5_3,
+                V::splat(-0.8936307),
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(V::splat(-4.472136), z, V::splat(1.9166297))),
+                p7_3,
+                V::splat(-0.92213887) * p5_3,
+            );
+            out.put(9, V::splat(1.1283792) * c3);
+            out.put(6, V::splat(1.1283792) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(33, p7_3 * c3);
+            out.put(30, p7_3 * s3);
+            out.put(51, p9_3 * c3);
+            out.put(48, p9_3 * s3);
+            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
+                p6_4,
+                V::splat(-0.94031596),
+            );
+            out.put(14, V::splat(1.2615663) * c4);
+            out.put(10, V::splat(1.2615663) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            out.put(42, p8_4 * c4);
+            out.put(38, p8_4 * s4);
+            let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(-5.749889), z, V::splat(1.7340935))),
+                p7_5,
+                V::splat(-0.9830888),
+            );
+            out.put(20, V::splat(1.3819766) * c5);
+            out.put(15, V::splat(1.3819766) * s5);
+            out.put(34, p7_5 * c5);
+            out.put(29, p7_5 * s5);
+            out.put(52, p9_5 * c5);
+            out.put(47, p9_5 * s5);
+            let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
+            out.put(27, V::splat(1.4927053) * c6);
+            out.put(21, V::splat(1.4927053) * s6);
+            out.put(43, p8_6 * c6);
+            out.put(37, p8_6 * s6);
+            let p9_7 = V::mul_add(V::splat(-16.057117), z, V::splat(1.7841241));
+            out.put(35, V::splat(1.5957692) * c7);
+            out.put(28, V::splat(1.5957692) * s7);
+            out.put(53, p9_7 * c7);
+            out.put(46, p9_7 * s7);
+            out.put(44, V::splat(1.6925688) * c8);
+            out.put(36, V::splat(1.6925688) * s8);
+            out.put(54, V::splat(1.7841241) * c9);
+            out.put(45, V::splat(1.7841241) * s9);
+        }
+    }
+    impl Body<f64> for Zernike9 {
+        const N: usize = 55;
+        /// zernike up to degree 9, `f64` lanes: 55 values; 45 fma, 78 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.690988298942671) * u;
+            let p4_0 = V::mul_add(
+                V::splat(-1.9364916731037085) * u,
+                p2_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720265943665387) * u,
+                p4_0,
+                V::splat(-1.0183501544346312) * p2_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(-1.984313483298443) * u,
+                p6_0,
+                V::splat(-1.0062305898749053) * p4_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            out.put(40, p8_0);
+            let p3_1 = V::mul_add(
+                V::splat(-3.385137501286538),
+                z,
+                V::splat(1.1283791670955126),
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.08248290463863),
+                    z,
+                    V::splat(1.9051586888313607),
+                )),
+                p3_1,
+                V::splat(-0.7677647766029677),
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.041451884327381),
+                    z,
+                    V::splat(1.9629909152447276),
+                )),
+                p5_1,
+                V::splat(-0.9899494936611666) * p3_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.024922359499621),
+                    z,
+                    V::splat(1.9805173514998138),
+                )),
+                p7_1,
+                V::splat(-0.9959100033104786) * p5_1,
+            );
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            out.put(32, p7_1 * xs);
+            out.put(31, p7_1 * ys);
+            out.put(50, p9_1 * xs);
+            out.put(49, p9_1 * ys);
+            let p4_2 = V::mul_add(
+                V::splat(-5.04626504404032),
+                z,
+                V::splat(1.26156626101008),
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.437059837324712),
+                    z,
+                    V::splat(1.84877493221863),
+                )),
+                p4_2,
+                V::splat(-0.8396467483277597),
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.233202097703345),
+                    z,
+                    V::splat(1.940217628114033),
+                )),
+                p6_2,
+                V::splat(-0.9540556703999102) * p4_2,
+            );
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            out.put(41, p8_2 * c2);
+            out.put(39, p8_2 * s2);
+            let p5_3 = V::mul_add(
+                V::splat(-6.90988298942671),
+                z,
+                V::splat(1.381976597885342),
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.849742261192857),
+                    z,
+                    V::splat(1.8013328398716324),
+                )),
+                p5_3,
+                V::splat(-0.8936307080992092),
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.47213595499958),
+                    z,
+                    V::splat(1.9166296949998198),
+                )),
+                p7_3,
+                V::splat(-0.9221388919541469) * p5_3,
+            );
+            out.put(9, V::splat(1.1283791670955126) * c3);
+            out.put(6, V::splat(1.1283791670955126) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(33, p7_3 * c3);
+            out.put(30, p7_3 * s3);
+            out.put(51, p9_3 * c3);
+            out.put(48, p9_3 * s3);
+            let p6_4 = V::mul_add(
+                V::splat(-8.95623198216277),
+                z,
+                V::splat(1.4927053303604616),
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-5.291502622129181),
+                    z,
+                    V::splat(1.7638342073763937),
+                )),
+                p6_4,
+                V::splat(-0.9403159725795938),
+            );
+            out.put(14, V::splat(1.26156626101008) * c4);
+            out.put(10, V::splat(1.26156626101008) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            out.put(42, p8_4 * c4);
+            out.put(38, p8_4 * s4);
+            let p7_5 = V::mul_add(
+                V::splat(-11.170383851240114),
+                z,
+                V::splat(1.5957691216057308),
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-5.7498890849994595),
+                    z,
+                    V::splat(1.7340935335712655),
+                )),
+                p7_5,
+                V::splat(-0.9830887986964248),
+            );
+            out.put(20, V::splat(1.381976597885342) * c5);
+            out.put(15, V::splat(1.381976597885342) * s5);
+            out.put(34, p7_5 * c5);
+            out.put(29, p7_5 * s5);
+            out.put(52, p9_5 * c5);
+            out.put(47, p9_5 * s5);
+            let p8_6 = V::mul_add(
+                V::splat(-13.540550005146152),
+                z,
+                V::splat(1.692568750643269),
+            );
+            out.put(27, V::splat(1.4927053303604616) * c6);
+            out.put(21, V::splat(1.4927053303604616) * s6);
+            out.put(43, p8_6 * c6);
+            out.put(37, p8_6 * s6);
+            let p9_7 = V::mul_add(
+                V::splat(-16.05711704537494),
+                z,
+                V::splat(1.7841241161527712),
+            );
+            out.put(35, V::splat(1.5957691216057308) * c7);
+            out.put(28, V::splat(1.5957691216057308) * s7);
+            out.put(53, p9_7 * c7);
+            out.put(46, p9_7 * s7);
+            out.put(44, V::splat(1.692568750643269) * c8);
+            out.put(36, V::splat(1.692568750643269) * s8);
+            out.put(54, V::splat(1.7841241161527712) * c9);
+            out.put(45, V::splat(1.7841241161527712) * s9);
+        }
+    }
+    impl Body<f32> for Zernike10 {
+        const N: usize = 66;
+        /// zernike up to degree 10, `f32` lanes: 66 values; 55 fma, 94 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.6909883) * u;
+            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720266) * u,
+                p4_0,
+                V::splat(-1.0183501) * p2_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(-1.9843135) * u,
+                p6_0,
+                V::splat(-1.0062306) * p4_0,
+            );
+            let p10_0 = V::mul_add(
+                V::splat(-1.9899749) * u,
+                p8_0,
+                V::splat(-1.002853) * p6_0,
+            );
+            out.put(0, V::splat(0.3989423));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            out.put(40, p8_0);
+            out.put(60, p10_0);
+            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                p3_1,
+                V::splat(-0.76776475),
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.041452), z, V::splat(1.9629909))),
+                p5_1,
+                V::splat(-0.98994946) * p3_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(V::splat(-4.0249224), z, V::splat(1.9805174))),
+                p7_1,
+                V::splat(-0.99591) * p5_1,
+            );
+            out.put(2, V::splat(0.7978846) * xs);
+            out.put(1, V::splat(0.7978846) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            out.put(32, p7_1 * xs);
+            out.put(31, p7_1 * ys);
+            out.put(50, p9_1 * xs);
+            out.put(49, p9_1 * ys);
+            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p6_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                p4_2,
+                V::splat(-0.83964676),
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.233202), z, V::splat(1.9402176))),
+                p6_2,
+                V::splat(-0.95405567) * p4_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(V::splat(-4.145781), z, V::splat(1.9692459))),
+                p8_2,
+                V::splat(-0.9793487) * p6_2,
+            );
+            out.put(5, V::splat(0.97720504) * c2);
+            out.put(3, V::splat(0.97720504) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            out.put(41, p8_2 * c2);
+            out.put(39, p8_2 * s2);
+            out.put(61, p10_2 * c2);
+            out.put(59, p10_2 * s2);
+            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            let p7_3 = V::mul_add(
+                (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
+                p5_3,
+                V::splat(-0.8936307),
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(V::splat(-4.472136), z, V::splat(1.9166297))),
+                p7_3,
+                V::splat(-0.92213887) * p5_3,
+            );
+            out.put(9, V::splat(1.1283792) * c3);
+            out.put(6, V::splat(1.1283792) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(33, p7_3 * c3);
+            out.put(30, p7_3 * s3);
+            out.put(51, p9_3 * c3);
+            out.put(48, p9_3 * s3);
+            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
+            let p8_4 = V::mul_add(
+                (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
+                p6_4,
+                V::splat(-0.94031596),
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(V::splat(-4.738035), z, V::splat(1.8952142))),
+                p8_4,
+                V::splat(-0.8954045) * p6_4,
+            );
+            out.put(14, V::splat(1.2615663) * c4);
+            out.put(10, V::splat(1.2615663) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            out.put(42, p8_4 * c4);
+            out.put(38, p8_4 * s4);
+            out.put(62, p10_4 * c4);
+            out.put(58, p10_4 * s4);
+            let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(-5.749889), z, V::splat(1.7340935))),
+                p7_5,
+                V::splat(-0.9830888),
+            );
+            out.put(20, V::splat(1.3819766) * c5);
+            out.put(15, V::splat(1.3819766) * s5);
+            out.put(34, p7_5 * c5);
+            out.put(29, p7_5 * s5);
+            out.put(52, p9_5 * c5);
+            out.put(47, p9_5 * s5);
+            let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
+            let p10_6 = V::mul_add(
+                (V::mul_add(V::splat(-6.2186713), z, V::splat(1.7101346))),
+                p8_6,
+                V::splat(-1.0233153),
+            );
+            out.put(27, V::splat(1.4927053) * c6);
+            out.put(21, V::splat(1.4927053) * s6);
+            out.put(43, p8_6 * c6);
+            out.put(37, p8_6 * s6);
+            out.put(63, p10_6 * c6);
+            out.put(57, p10_6 * s6);
+            let p9_7 = V::mul_add(V::splat(-16.057117), z, V::splat(1.7841241));
+            out.put(35, V::splat(1.5957692) * c7);
+            out.put(28, V::splat(1.5957692) * s7);
+            out.put(53, p9_7 * c7);
+            out.put(46, p9_7 * s7);
+            let p10_8 = V::mul_add(V::splat(-18.712051), z, V::splat(1.8712052));
+            out.put(44, V::splat(1.6925688) * c8);
+            out.put(36, V::splat(1.6925688) * s8);
+            out.put(64, p10_8 * c8);
+            out.put(56, p10_8 * s8);
+            out.put(54, V::splat(1.7841241) * c9);
+            out.put(45, V::splat(1.7841241) * s9);
+            out.put(65, V::splat(1.8712052) * c10);
+            out.put(55, V::splat(1.8712052) * s10);
+        }
+    }
+    impl Body<f64> for Zernike10 {
+        const N: usize = 66;
+        /// zernike up to degree 10, `f64` lanes: 66 values; 55 fma, 94 mul, 1 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
+            let p2_0 = V::splat(-0.690988298942671) * u;
+            let p4_0 = V::mul_add(
+                V::splat(-1.9364916731037085) * u,
+                p2_0,
+                V::splat(-0.4460310290381928),
+            );
+            let p6_0 = V::mul_add(
+                V::splat(-1.9720265943665387) * u,
+                p4_0,
+                V::splat(-1.0183501544346312) * p2_0,
+            );
+            let p8_0 = V::mul_add(
+                V::splat(-1.984313483298443) * u,
+                p6_0,
+                V::splat(-1.0062305898749053) * p4_0,
+            );
+            let p10_0 = V::mul_add(
+                V::splat(-1.98997487421324) * u,
+                p8_0,
+                V::splat(-1.002853072844814) * p6_0,
+            );
+            out.put(0, V::splat(0.3989422804014327));
+            out.put(4, p2_0);
+            out.put(12, p4_0);
+            out.put(24, p6_0);
+            out.put(40, p8_0);
+            out.put(60, p10_0);
+            let p3_1 = V::mul_add(
+                V::splat(-3.385137501286538),
+                z,
+                V::splat(1.1283791670955126),
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.08248290463863),
+                    z,
+                    V::splat(1.9051586888313607),
+                )),
+                p3_1,
+                V::splat(-0.7677647766029677),
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.041451884327381),
+                    z,
+                    V::splat(1.9629909152447276),
+                )),
+                p5_1,
+                V::splat(-0.9899494936611666) * p3_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.024922359499621),
+                    z,
+                    V::splat(1.9805173514998138),
+                )),
+                p7_1,
+                V::splat(-0.9959100033104786) * p5_1,
+            );
+            out.put(2, V::splat(0.7978845608028654) * xs);
+            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put(8, p3_1 * xs);
+            out.put(7, p3_1 * ys);
+            out.put(18, p5_1 * xs);
+            out.put(17, p5_1 * ys);
+            out.put(32, p7_1 * xs);
+            out.put(31, p7_1 * ys);
+            out.put(50, p9_1 * xs);
+            out.put(49, p9_1 * ys);
+            let p4_2 = V::mul_add(
+                V::splat(-5.04626504404032),
+                z,
+                V::splat(1.26156626101008),
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.437059837324712),
+                    z,
+                    V::splat(1.84877493221863),
+                )),
+                p4_2,
+                V::splat(-0.8396467483277597),
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.233202097703345),
+                    z,
+                    V::splat(1.940217628114033),
+                )),
+                p6_2,
+                V::splat(-0.9540556703999102) * p4_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.14578098794425),
+                    z,
+                    V::splat(1.9692459692735187),
+                )),
+                p8_2,
+                V::splat(-0.9793487039500136) * p6_2,
+            );
+            out.put(5, V::splat(0.9772050238058398) * c2);
+            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put(13, p4_2 * c2);
+            out.put(11, p4_2 * s2);
+            out.put(25, p6_2 * c2);
+            out.put(23, p6_2 * s2);
+            out.put(41, p8_2 * c2);
+            out.put(39, p8_2 * s2);
+            out.put(61, p10_2 * c2);
+            out.put(59, p10_2 * s2);
+            let p5_3 = V::mul_add(
+                V::splat(-6.90988298942671),
+                z,
+                V::splat(1.381976597885342),
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.849742261192857),
+                    z,
+                    V::splat(1.8013328398716324),
+                )),
+                p5_3,
+                V::splat(-0.8936307080992092),
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.47213595499958),
+                    z,
+                    V::splat(1.9166296949998198),
+                )),
+                p7_3,
+                V::splat(-0.9221388919541469) * p5_3,
+            );
+            out.put(9, V::splat(1.1283791670955126) * c3);
+            out.put(6, V::splat(1.1283791670955126) * s3);
+            out.put(19, p5_3 * c3);
+            out.put(16, p5_3 * s3);
+            out.put(33, p7_3 * c3);
+            out.put(30, p7_3 * s3);
+            out.put(51, p9_3 * c3);
+            out.put(48, p9_3 * s3);
+            let p6_4 = V::mul_add(
+                V::splat(-8.95623198216277),
+                z,
+                V::splat(1.4927053303604616),
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-5.291502622129181),
+                    z,
+                    V::splat(1.7638342073763937),
+                )),
+                p6_4,
+                V::splat(-0.9403159725795938),
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-4.738035414793428),
+                    z,
+                    V::splat(1.8952141659173714),
+                )),
+                p8_4,
+                V::splat(-0.8954045293257268) * p6_4,
+            );
+            out.put(14, V::splat(1.26156626101008) * c4);
+            out.put(10, V::splat(1.26156626101008) * s4);
+            out.put(26, p6_4 * c4);
+            out.put(22, p6_4 * s4);
+            out.put(42, p8_4 * c4);
+            out.put(38, p8_4 * s4);
+            out.put(62, p10_4 * c4);
+            out.put(58, p10_4 * s4);
+            let p7_5 = V::mul_add(
+                V::splat(-11.170383851240114),
+                z,
+                V::splat(1.5957691216057308),
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-5.7498890849994595),
+                    z,
+                    V::splat(1.7340935335712655),
+                )),
+                p7_5,
+                V::splat(-0.9830887986964248),
+            );
+            out.put(20, V::splat(1.381976597885342) * c5);
+            out.put(15, V::splat(1.381976597885342) * s5);
+            out.put(34, p7_5 * c5);
+            out.put(29, p7_5 * s5);
+            out.put(52, p9_5 * c5);
+            out.put(47, p9_5 * s5);
+            let p8_6 = V::mul_add(
+                V::splat(-13.540550005146152),
+                z,
+                V::splat(1.692568750643269),
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(-6.218671481916375),
+                    z,
+                    V::splat(1.710134657527003),
+                )),
+                p8_6,
+                V::splat(-1.0233153214674564),
+            );
+            out.put(27, V::splat(1.4927053303604616) * c6);
+            out.put(21, V::splat(1.4927053303604616) * s6);
+            out.put(43, p8_6 * c6);
+            out.put(37, p8_6 * s6);
+            out.put(63, p10_6 * c6);
+            out.put(57, p10_6 * s6);
+            let p9_7 = V::mul_add(
+                V::splat(-16.05711704537494),
+                z,
+                V::splat(1.7841241161527712),
+            );
+            out.put(35, V::splat(1.5957691216057308) * c7);
+            out.put(28, V::splat(1.5957691216057308) * s7);
+            out.put(53, p9_7 * c7);
+            out.put(46, p9_7 * s7);
+            let p10_8 = V::mul_add(
+                V::splat(-18.712051592547777),
+                z,
+                V::splat(1.8712051592547776),
+            );
+            out.put(44, V::splat(1.692568750643269) * c8);
+            out.put(36, V::splat(1.692568750643269) * s8);
+            out.put(64, p10_8 * c8);
+            out.put(56, p10_8 * s8);
+            out.put(54, V::splat(1.7841241161527712) * c9);
+            out.put(45, V::splat(1.7841241161527712) * s9);
+            out.put(65, V::splat(1.8712051592547776) * c10);
+            out.put(55, V::splat(1.8712051592547776) * s10);
+        }
+    }
+    /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.
+    pub const OPS: [Ops; 11] = [
+        Ops {
+            mul: 0u32,
+            add: 0u32,
+            div: 0u32,
+            sqrt: 0u32,
+            fma: 0u32,
+        },
+        Ops {
+            mul: 4u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 0u32,
+        },
+        Ops {
+            mul: 8u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 3u32,
+        },
+        Ops {
+            mul: 14u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 6u32,
+        },
+        Ops {
+            mul: 22u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 10u32,
+        },
+        Ops {
+            mul: 30u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 15u32,
+        },
+        Ops {
+            mul: 40u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 21u32,
+        },
+        Ops {
+            mul: 51u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 28u32,
+        },
+        Ops {
+            mul: 64u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 36u32,
+        },
+        Ops {
+            mul: 78u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 45u32,
+        },
+        Ops {
+            mul: 94u32,
+            add: 1u32,
+            div: 1u32,
+            sqrt: 1u32,
+            fma: 55u32,
+        },
+    ];
+    /// Runs `op` with the batched evaluator of `degree` (at most `MAX_DEGREE`).
+    pub(crate) fn visit<T, O: Visit<T>>(degree: u32, op: O) -> O::Output
+    where
+        Zernike0: Body<T>,
+        Zernike1: Body<T>,
+        Zernike2: Body<T>,
+        Zernike3: Body<T>,
+        Zernike4: Body<T>,
+        Zernike5: Body<T>,
+        Zernike6: Body<T>,
+        Zernike7: Body<T>,
+        Zernike8: Body<T>,
+        Zernike9: Body<T>,
+        Zernike10: Body<T>,
+    {
+        match degree {
+            0 => op.visit::<Zernike0>(),
+            1 => op.visit::<Zernike1>(),
+            2 => op.visit::<Zernike2>(),
+            3 => op.visit::<Zernike3>(),
+            4 => op.visit::<Zernike4>(),
+            5 => op.visit::<Zernike5>(),
+            6 => op.visit::<Zernike6>(),
+            7 => op.visit::<Zernike7>(),
+            8 => op.visit::<Zernike8>(),
+            9 => op.visit::<Zernike9>(),
+            10 => op.visit::<Zernike10>(),
+            _ => unreachable!("degree {degree} has no generated evaluator"),
+        }
+    }
 }

@@ -1,0 +1,307 @@
+//! Batched evaluation (issue 6): the scalar generated code, the batched kernels at every instruction set this
+//! CPU runs, the fused reconstruction, and the `sphrs` crate, side by side in one run, each figure next to
+//! its operation-count floor; then the projection of a 1024x512 map. Prints the tables of `BENCHMARKS.md`:
+//!
+//! ```text
+//! cargo bench -p sfr-core --bench batch_eval          # SFR_BENCH_FAMILY=sh to run one family
+//! ```
+//!
+//! Method: `SFR_BENCH_N` (default 64) fixed pseudo-random directions of the family's domain as structure of
+//! arrays; each figure is the minimum over 9 samples (each at least 20 ms) of the mean time per direction.
+//! The output of materialized evaluation (`BasisBlocks`, 64 x 81 x 4 B = 20 KiB at SH degree 8 f32, 31 KiB at
+//! degree 10) is reused across calls and stays in L1, where the store floor applies; with more directions the
+//! output streams to L2 and its bandwidth sets the time (`SFR_BENCH_N=1024`, `BENCHMARKS.md`).
+//!
+//! Floor of a level with `W` lanes per vector, in cycles per direction: the larger of the arithmetic floor
+//! `(fma + mul + add) / (2 W) + 4 (div + sqrt) / W` (two FMA-capable ports; the batched code's own operation
+//! counts, `sfr_core::ops::batch`) and, for materialized output, the store floor `functions / W` (one vector
+//! store per cycle). Cycles are converted at the clock measured in the same run by a dependent chain of
+//! integer rotate-and-add (2 cycles per step), not the nominal one.
+
+use sfr_core::{Basis, BasisBlocks, BatchLevel, Family, Ops};
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+fn directions(hemisphere: bool, n: usize) -> [Vec<f64>; 3] {
+    let mut s: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..n {
+        let zz = if hemisphere {
+            next()
+        } else {
+            2.0 * next() - 1.0
+        };
+        let phi = 2.0 * std::f64::consts::PI * next();
+        let r = (1.0 - zz * zz).sqrt();
+        x.push(r * phi.cos());
+        y.push(r * phi.sin());
+        z.push(zz);
+    }
+    [x, y, z]
+}
+
+/// Minimum over 9 samples of ns per direction of `f` (which handles `per_call` directions).
+fn time(per_call: usize, mut f: impl FnMut()) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..9 {
+        let start = Instant::now();
+        let mut calls = 0u64;
+        while start.elapsed() < Duration::from_millis(20) {
+            f();
+            calls += 1;
+        }
+        let ns = start.elapsed().as_nanos() as f64 / (calls as f64 * per_call as f64);
+        best = best.min(ns);
+    }
+    best
+}
+
+/// The core clock in GHz: a dependent chain of `rotate_left(1)` then `wrapping_add` (1 cycle each on any
+/// x86-64 core; LLVM cannot shorten the chain), best of 9.
+fn measured_ghz() -> f64 {
+    const STEPS: u64 = 50_000_000;
+    let mut best = f64::INFINITY;
+    for _ in 0..9 {
+        let mut x = black_box(0x9E37_79B9_7F4A_7C15u64);
+        let c = black_box(0x2545_F491_4F6C_DD1Du64);
+        let start = Instant::now();
+        for _ in 0..STEPS {
+            x = x.rotate_left(1).wrapping_add(c);
+        }
+        black_box(x);
+        best = best.min(start.elapsed().as_nanos() as f64);
+    }
+    2.0 * STEPS as f64 / best
+}
+
+fn nominal_ghz() -> f64 {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("cpu MHz"))
+                .and_then(|l| l.split(':').nth(1)?.trim().parse().ok())
+        })
+        .map_or(f64::NAN, |mhz: f64| mhz / 1000.0)
+}
+
+/// Arithmetic floor in cycles per direction with `lanes` lanes.
+fn arith_cycles(ops: Ops, lanes: usize) -> f64 {
+    let w = lanes as f64;
+    f64::from(ops.fma + ops.mul + ops.add) / (2.0 * w) + 4.0 * f64::from(ops.div + ops.sqrt) / w
+}
+
+fn batch_ops(family: Family, degree: u32) -> Ops {
+    use sfr_core::ops::batch::*;
+    let d = degree as usize;
+    match family {
+        Family::Sh => SH[d],
+        Family::Hsh => HSH[d],
+        Family::HBasis => HBASIS[d],
+        Family::Zernike => ZERNIKE[d],
+        Family::Makhotkin => MAKHOTKIN[d],
+        Family::MakhotkinOrthogonal => MAKHOTKIN_ORTHOGONAL[d],
+        Family::MakhotkinModified => MAKHOTKIN_MODIFIED[d],
+        Family::H4 | Family::H6 => unreachable!("not benchmarked"),
+    }
+}
+
+fn main() {
+    // `cargo test --benches` runs bench binaries without `--bench`; keep that quick.
+    if !std::env::args().any(|a| a == "--bench") {
+        println!("batch_eval: run with `cargo bench -p sfr-core --bench batch_eval`");
+        return;
+    }
+    let only = std::env::var("SFR_BENCH_FAMILY").ok();
+    let n: usize = std::env::var("SFR_BENCH_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(64);
+    let ghz = measured_ghz();
+    let levels = BatchLevel::available();
+    let widest = *levels.last().expect("a level");
+    println!(
+        "clock: {ghz:.2} GHz measured (nominal {:.2} GHz); levels: {}; {n} directions",
+        nominal_ghz(),
+        levels
+            .iter()
+            .map(|l| l.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!();
+    let mut header = "| family | L | n | fma+mul+add | div+sqrt | scalar f32 ns |".to_owned();
+    let mut rule = "|---|---|---|---|---|---|".to_owned();
+    for l in &levels {
+        header += &format!(" {} f32 ns (x floor) |", l.name());
+        rule += "---|";
+    }
+    header += &format!(
+        " {} f64 ns (x floor) | fused f32 ns (x eval) | sphrs f32 ns | sphrs / batched |",
+        widest.name()
+    );
+    rule += "---|---|---|---|";
+    println!("{header}\n{rule}");
+
+    let mut cases: Vec<(Family, Vec<u32>)> = vec![(Family::Sh, (2..=10).collect())];
+    for f in [
+        Family::Hsh,
+        Family::HBasis,
+        Family::Zernike,
+        Family::Makhotkin,
+        Family::MakhotkinOrthogonal,
+        Family::MakhotkinModified,
+    ] {
+        cases.push((f, vec![4, 8]));
+    }
+    for (family, degrees) in cases {
+        if only.as_deref().is_some_and(|o| o != family.name()) {
+            continue;
+        }
+        let [x, y, z] = directions(family.domain() != sfr_core::Domain::Sphere, n);
+        let [xf, yf, zf] = [&x, &y, &z].map(|v| v.iter().map(|&c| c as f32).collect::<Vec<f32>>());
+        for degree in degrees {
+            let basis = Basis::new(family, degree).expect("basis");
+            let nf = basis.len();
+            let ops = batch_ops(family, degree);
+            let mut row = format!(
+                "| {family} | {degree} | {nf} | {} | {} |",
+                ops.fma + ops.mul + ops.add,
+                ops.div + ops.sqrt
+            );
+            // scalar generated f32 code, one direction at a time
+            let mut one = vec![0.0f32; nf];
+            let t_scalar = time(n, || {
+                for i in 0..n {
+                    basis.eval_unit_f32([xf[i], yf[i], zf[i]], &mut one);
+                    black_box(&mut one);
+                }
+            });
+            row += &format!(" {t_scalar:.2} |");
+            let mut out32 = BasisBlocks::new();
+            let mut t_widest = f64::NAN;
+            for &level in &levels {
+                let b = basis.clone().at_batch_level(level).expect("available");
+                let t = time(n, || {
+                    b.eval_batch_unit(black_box(&xf), &yf, &zf, &mut out32);
+                    black_box(&mut out32);
+                });
+                let w = level.lanes_f32();
+                let floor = arith_cycles(ops, w).max(nf as f64 / w as f64) / ghz;
+                row += &format!(" {t:.2} ({:.2}) |", t / floor);
+                t_widest = t;
+            }
+            let b = basis.clone().at_batch_level(widest).expect("available");
+            let mut out64 = BasisBlocks::new();
+            let t64 = time(n, || {
+                b.eval_batch_unit(black_box(&x), &y, &z, &mut out64);
+                black_box(&mut out64);
+            });
+            let w64 = widest.lanes_f32() / 2;
+            let floor64 = arith_cycles(ops, w64.max(1)).max(nf as f64 / w64.max(1) as f64) / ghz;
+            row += &format!(" {t64:.2} ({:.2}) |", t64 / floor64);
+            let coef: Vec<f32> = (0..nf).map(|k| 1.0 / (1.0 + k as f32)).collect();
+            let mut rec = vec![0.0f32; n];
+            let t_fused = time(n, || {
+                b.reconstruct_batch(black_box(&coef), 1, &xf, &yf, &zf, &mut rec);
+                black_box(&mut rec);
+            });
+            row += &format!(" {t_fused:.2} ({:.2}) |", t_fused / t_widest);
+            if family == Family::Sh {
+                let set = sphrs::HarmonicsSet::new(degree as usize, sphrs::RealSH::Spherical);
+                let coords: Vec<sphrs::Coordinates<f32>> = (0..n)
+                    .map(|i| sphrs::Coordinates::cartesian(xf[i], yf[i], zf[i]))
+                    .collect();
+                let t = time(n, || {
+                    for c in &coords {
+                        black_box(set.eval(black_box(c)));
+                    }
+                });
+                row += &format!(" {t:.1} | {:.0}x |", t / t_widest);
+            } else {
+                row += " - | - |";
+            }
+            println!("{row}");
+        }
+    }
+
+    if only.as_deref().is_some_and(|o| o != "sh") {
+        return;
+    }
+    // Projection of a 1024x512 equirectangular map onto SH degree 8: every pixel centre, its solid angle as
+    // weight, a smooth value per channel.
+    println!();
+    println!(
+        "| projection, 1024x512 map, SH 8 | precision | channels | ns / pixel | ms / map | x eval floor |"
+    );
+    println!("|---|---|---|---|---|---|");
+    let (w, h) = (1024usize, 512usize);
+    let mut dirs = [Vec::new(), Vec::new(), Vec::new()];
+    let mut weights = Vec::new();
+    for r in 0..h {
+        let theta = (r as f64 + 0.5) / h as f64 * std::f64::consts::PI;
+        let dw = 2.0 * std::f64::consts::PI / w as f64
+            * ((r as f64 / h as f64 * std::f64::consts::PI).cos()
+                - ((r + 1) as f64 / h as f64 * std::f64::consts::PI).cos());
+        for c in 0..w {
+            let phi = (c as f64 + 0.5) / w as f64 * 2.0 * std::f64::consts::PI;
+            dirs[0].push(theta.sin() * phi.cos());
+            dirs[1].push(theta.sin() * phi.sin());
+            dirs[2].push(theta.cos());
+            weights.push(dw);
+        }
+    }
+    let npx = w * h;
+    let sh8 = Basis::new(Family::Sh, 8)
+        .expect("basis")
+        .at_batch_level(widest)
+        .expect("available");
+    let ops = batch_ops(Family::Sh, 8);
+    let lanes = widest.lanes_f32();
+    for (precision, lanes) in [("f32", lanes), ("f64", lanes / 2)] {
+        let floor = arith_cycles(ops, lanes).max(81.0 / lanes as f64) / ghz;
+        for channels in [1usize, 3] {
+            let values: Vec<f64> = (0..npx * channels)
+                .map(|i| 1.0 + dirs[2][i / channels] * (i % channels) as f64)
+                .collect();
+            let mut sums = vec![0.0; 81 * channels];
+            let t = if precision == "f32" {
+                let [x, y, z] = [&dirs[0], &dirs[1], &dirs[2]]
+                    .map(|v| v.iter().map(|&c| c as f32).collect::<Vec<f32>>());
+                let v32: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+                let w32: Vec<f32> = weights.iter().map(|&v| v as f32).collect();
+                time(npx, || {
+                    sums.fill(0.0);
+                    sh8.project_batch(black_box(&v32), &w32, channels, &x, &y, &z, &mut sums);
+                    black_box(&mut sums);
+                })
+            } else {
+                time(npx, || {
+                    sums.fill(0.0);
+                    sh8.project_batch(
+                        black_box(&values),
+                        &weights,
+                        channels,
+                        &dirs[0],
+                        &dirs[1],
+                        &dirs[2],
+                        &mut sums,
+                    );
+                    black_box(&mut sums);
+                })
+            };
+            println!(
+                "| {} | {precision} | {channels} | {t:.2} | {:.2} | {:.2} |",
+                widest.name(),
+                t * npx as f64 * 1e-6,
+                t / floor
+            );
+        }
+    }
+}

@@ -1,0 +1,401 @@
+//! Lane vectors: the arithmetic the batched evaluators are generic over, one type per instruction set and
+//! precision (SSE2 `__m128`/`__m128d`, AVX2 `__m256`/`__m256d`, AVX-512 `__m512`/`__m512d`, and a one-lane
+//! portable type for other architectures).
+//!
+//! Every method is `#[inline(always)]` and wraps one `core::arch` intrinsic. The x86 types are only ever
+//! created inside the `#[target_feature]` drivers of `super::drive`, which run after run-time detection of
+//! the features; there each method inlines to one instruction. `mul_add` and friends are single fused
+//! operations on the AVX2 and AVX-512 types and a multiplication followed by an addition on the SSE2 and
+//! portable types (never a software fma).
+#![allow(
+    unsafe_code,
+    reason = "intrinsics of the instruction set the driver calling them was compiled for"
+)]
+
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// A vector of `W` lanes of `Elem`.
+pub(crate) trait Lanes:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// The scalar type of a lane.
+    type Elem: Copy;
+    /// A lane mask of a comparison.
+    type Mask: Copy;
+    /// Number of lanes.
+    const W: usize;
+    /// Every lane `v`.
+    fn splat(v: Self::Elem) -> Self;
+    /// Loads `s[..W]` (panics if shorter).
+    fn load(s: &[Self::Elem]) -> Self;
+    /// Stores into `s[..W]` (panics if shorter).
+    fn store(self, s: &mut [Self::Elem]);
+    /// `self * b + c`.
+    fn mul_add(self, b: Self, c: Self) -> Self;
+    /// `self * b - c`.
+    #[allow(
+        dead_code,
+        reason = "emitted when a generated sum needs it; none does at present"
+    )]
+    fn mul_sub(self, b: Self, c: Self) -> Self;
+    /// `c - self * b`.
+    #[allow(
+        dead_code,
+        reason = "emitted when a generated sum needs it; none does at present"
+    )]
+    fn neg_mul_add(self, b: Self, c: Self) -> Self;
+    /// `-(self * b) - c`.
+    #[allow(
+        dead_code,
+        reason = "emitted when a generated sum needs it; none does at present"
+    )]
+    fn neg_mul_sub(self, b: Self, c: Self) -> Self;
+    /// Square root of each lane.
+    fn sqrt(self) -> Self;
+    /// `self > o`, lane by lane (false for NaN).
+    fn gt(self, o: Self) -> Self::Mask;
+    /// `a` where `m` is set, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+/// One lane of `f32` or `f64`: the portable path (architectures without a vector implementation here).
+#[derive(Clone, Copy, Debug)]
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+pub(crate) struct Scalar<T>(pub(crate) T);
+
+macro_rules! scalar_ops {
+    ($t:ty) => {
+        impl Add for Scalar<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                Scalar(self.0 + o.0)
+            }
+        }
+        impl Sub for Scalar<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                Scalar(self.0 - o.0)
+            }
+        }
+        impl Mul for Scalar<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                Scalar(self.0 * o.0)
+            }
+        }
+        impl Div for Scalar<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                Scalar(self.0 / o.0)
+            }
+        }
+        impl Neg for Scalar<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                Scalar(-self.0)
+            }
+        }
+        impl Lanes for Scalar<$t> {
+            type Elem = $t;
+            type Mask = bool;
+            const W: usize = 1;
+            #[inline(always)]
+            fn splat(v: $t) -> Self {
+                Scalar(v)
+            }
+            #[inline(always)]
+            fn load(s: &[$t]) -> Self {
+                Scalar(s[0])
+            }
+            #[inline(always)]
+            fn store(self, s: &mut [$t]) {
+                s[0] = self.0;
+            }
+            #[inline(always)]
+            fn mul_add(self, b: Self, c: Self) -> Self {
+                Scalar(self.0 * b.0 + c.0)
+            }
+            #[inline(always)]
+            fn mul_sub(self, b: Self, c: Self) -> Self {
+                Scalar(self.0 * b.0 - c.0)
+            }
+            #[inline(always)]
+            fn neg_mul_add(self, b: Self, c: Self) -> Self {
+                Scalar(c.0 - self.0 * b.0)
+            }
+            #[inline(always)]
+            fn neg_mul_sub(self, b: Self, c: Self) -> Self {
+                Scalar(-(self.0 * b.0) - c.0)
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                Scalar(self.0.sqrt())
+            }
+            #[inline(always)]
+            fn gt(self, o: Self) -> bool {
+                self.0 > o.0
+            }
+            #[inline(always)]
+            fn select(m: bool, a: Self, b: Self) -> Self {
+                if m { a } else { b }
+            }
+        }
+    };
+}
+scalar_ops!(f32);
+scalar_ops!(f64);
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::*;
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::Lanes;
+    use core::arch::x86_64::*;
+    use core::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Operator traits of one vector type (SAFETY for every `unsafe` below: see the module doc; the type is
+    /// only used inside a driver compiled for its instruction set, after detection).
+    macro_rules! vector_ops {
+        ($v:ident, $add:ident, $sub:ident, $mul:ident, $div:ident, |$na:ident| $neg:expr) => {
+            impl Add for $v {
+                type Output = Self;
+                #[inline(always)]
+                fn add(self, o: Self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $add(self.0, o.0) })
+                }
+            }
+            impl Sub for $v {
+                type Output = Self;
+                #[inline(always)]
+                fn sub(self, o: Self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $sub(self.0, o.0) })
+                }
+            }
+            impl Mul for $v {
+                type Output = Self;
+                #[inline(always)]
+                fn mul(self, o: Self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $mul(self.0, o.0) })
+                }
+            }
+            impl Div for $v {
+                type Output = Self;
+                #[inline(always)]
+                fn div(self, o: Self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $div(self.0, o.0) })
+                }
+            }
+            impl Neg for $v {
+                type Output = Self;
+                #[inline(always)]
+                fn neg(self) -> Self {
+                    let $na = self;
+                    $neg
+                }
+            }
+        };
+    }
+
+    /// SSE2, 4 × f32.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F32x4(__m128);
+    /// SSE2, 2 × f64.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F64x2(__m128d);
+    /// AVX2 + FMA, 8 × f32.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F32x8(__m256);
+    /// AVX2 + FMA, 4 × f64.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F64x4(__m256d);
+    /// AVX-512F, 16 × f32.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F32x16(__m512);
+    /// AVX-512F, 8 × f64.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F64x8(__m512d);
+
+    vector_ops!(F32x4, _mm_add_ps, _mm_sub_ps, _mm_mul_ps, _mm_div_ps, |a| {
+        // SAFETY: module doc
+        F32x4(unsafe { _mm_xor_ps(a.0, _mm_set1_ps(-0.0)) })
+    });
+    vector_ops!(F64x2, _mm_add_pd, _mm_sub_pd, _mm_mul_pd, _mm_div_pd, |a| {
+        // SAFETY: module doc
+        F64x2(unsafe { _mm_xor_pd(a.0, _mm_set1_pd(-0.0)) })
+    });
+    vector_ops!(
+        F32x8,
+        _mm256_add_ps,
+        _mm256_sub_ps,
+        _mm256_mul_ps,
+        _mm256_div_ps,
+        |a| {
+            // SAFETY: module doc
+            F32x8(unsafe { _mm256_xor_ps(a.0, _mm256_set1_ps(-0.0)) })
+        }
+    );
+    vector_ops!(
+        F64x4,
+        _mm256_add_pd,
+        _mm256_sub_pd,
+        _mm256_mul_pd,
+        _mm256_div_pd,
+        |a| {
+            // SAFETY: module doc
+            F64x4(unsafe { _mm256_xor_pd(a.0, _mm256_set1_pd(-0.0)) })
+        }
+    );
+    vector_ops!(
+        F32x16,
+        _mm512_add_ps,
+        _mm512_sub_ps,
+        _mm512_mul_ps,
+        _mm512_div_ps,
+        |a| {
+            // SAFETY: module doc
+            F32x16(unsafe {
+                _mm512_castsi512_ps(_mm512_xor_si512(
+                    _mm512_castps_si512(a.0),
+                    _mm512_set1_epi32(i32::MIN),
+                ))
+            })
+        }
+    );
+    vector_ops!(
+        F64x8,
+        _mm512_add_pd,
+        _mm512_sub_pd,
+        _mm512_mul_pd,
+        _mm512_div_pd,
+        |a| {
+            // SAFETY: module doc
+            F64x8(unsafe {
+                _mm512_castsi512_pd(_mm512_xor_si512(
+                    _mm512_castpd_si512(a.0),
+                    _mm512_set1_epi64(i64::MIN),
+                ))
+            })
+        }
+    );
+
+    /// `Lanes` of one vector type. The four multiply-add forms are single FMA instructions, or (SSE2) a
+    /// multiplication and an addition.
+    macro_rules! lanes {
+        (
+            $v:ident, $t:ty, $w:expr, mask $m:ty,
+            $set1:ident, $loadu:ident, $storeu:ident, $sqrt:ident,
+            gt |$ga:ident, $gb:ident| $gt:expr, select |$sm:ident, $sa:ident, $sb:ident| $sel:expr,
+            fma |$fa:ident, $fb:ident, $fc:ident| $fmadd:expr, $fmsub:expr, $fnmadd:expr, $fnmsub:expr
+        ) => {
+            impl Lanes for $v {
+                type Elem = $t;
+                type Mask = $m;
+                const W: usize = $w;
+                #[inline(always)]
+                fn splat(v: $t) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $set1(v) })
+                }
+                #[inline(always)]
+                fn load(s: &[$t]) -> Self {
+                    let s = &s[..$w];
+                    // SAFETY: `s` holds W lanes (checked above); unaligned load; module doc
+                    $v(unsafe { $loadu(s.as_ptr().cast()) })
+                }
+                #[inline(always)]
+                fn store(self, s: &mut [$t]) {
+                    let s = &mut s[..$w];
+                    // SAFETY: `s` holds W lanes (checked above); unaligned store; module doc
+                    unsafe { $storeu(s.as_mut_ptr().cast(), self.0) }
+                }
+                #[inline(always)]
+                fn mul_add(self, $fb: Self, $fc: Self) -> Self {
+                    let $fa = self;
+                    $fmadd
+                }
+                #[inline(always)]
+                fn mul_sub(self, $fb: Self, $fc: Self) -> Self {
+                    let $fa = self;
+                    $fmsub
+                }
+                #[inline(always)]
+                fn neg_mul_add(self, $fb: Self, $fc: Self) -> Self {
+                    let $fa = self;
+                    $fnmadd
+                }
+                #[inline(always)]
+                fn neg_mul_sub(self, $fb: Self, $fc: Self) -> Self {
+                    let $fa = self;
+                    $fnmsub
+                }
+                #[inline(always)]
+                fn sqrt(self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $sqrt(self.0) })
+                }
+                #[inline(always)]
+                fn gt(self, $gb: Self) -> $m {
+                    let $ga = self;
+                    $gt
+                }
+                #[inline(always)]
+                fn select($sm: $m, $sa: Self, $sb: Self) -> Self {
+                    $sel
+                }
+            }
+        };
+    }
+
+    // SSE2: no FMA (multiply, then add, exactly as the scalar code rounds); select by and/andnot/or.
+    lanes!(F32x4, f32, 4, mask F32x4, _mm_set1_ps, _mm_loadu_ps, _mm_storeu_ps, _mm_sqrt_ps,
+        gt |a, b| F32x4(unsafe { _mm_cmpgt_ps(a.0, b.0) }),
+        select |m, a, b| F32x4(unsafe { _mm_or_ps(_mm_and_ps(m.0, a.0), _mm_andnot_ps(m.0, b.0)) }),
+        fma |a, b, c| a * b + c, a * b - c, c - a * b, -(a * b) - c);
+    lanes!(F64x2, f64, 2, mask F64x2, _mm_set1_pd, _mm_loadu_pd, _mm_storeu_pd, _mm_sqrt_pd,
+        gt |a, b| F64x2(unsafe { _mm_cmpgt_pd(a.0, b.0) }),
+        select |m, a, b| F64x2(unsafe { _mm_or_pd(_mm_and_pd(m.0, a.0), _mm_andnot_pd(m.0, b.0)) }),
+        fma |a, b, c| a * b + c, a * b - c, c - a * b, -(a * b) - c);
+    lanes!(F32x8, f32, 8, mask F32x8, _mm256_set1_ps, _mm256_loadu_ps, _mm256_storeu_ps, _mm256_sqrt_ps,
+        gt |a, b| F32x8(unsafe { _mm256_cmp_ps::<_CMP_GT_OQ>(a.0, b.0) }),
+        select |m, a, b| F32x8(unsafe { _mm256_blendv_ps(b.0, a.0, m.0) }),
+        fma |a, b, c| F32x8(unsafe { _mm256_fmadd_ps(a.0, b.0, c.0) }),
+            F32x8(unsafe { _mm256_fmsub_ps(a.0, b.0, c.0) }),
+            F32x8(unsafe { _mm256_fnmadd_ps(a.0, b.0, c.0) }),
+            F32x8(unsafe { _mm256_fnmsub_ps(a.0, b.0, c.0) }));
+    lanes!(F64x4, f64, 4, mask F64x4, _mm256_set1_pd, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_sqrt_pd,
+        gt |a, b| F64x4(unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(a.0, b.0) }),
+        select |m, a, b| F64x4(unsafe { _mm256_blendv_pd(b.0, a.0, m.0) }),
+        fma |a, b, c| F64x4(unsafe { _mm256_fmadd_pd(a.0, b.0, c.0) }),
+            F64x4(unsafe { _mm256_fmsub_pd(a.0, b.0, c.0) }),
+            F64x4(unsafe { _mm256_fnmadd_pd(a.0, b.0, c.0) }),
+            F64x4(unsafe { _mm256_fnmsub_pd(a.0, b.0, c.0) }));
+    lanes!(F32x16, f32, 16, mask __mmask16, _mm512_set1_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_sqrt_ps,
+        gt |a, b| unsafe { _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a.0, b.0) },
+        select |m, a, b| F32x16(unsafe { _mm512_mask_blend_ps(m, b.0, a.0) }),
+        fma |a, b, c| F32x16(unsafe { _mm512_fmadd_ps(a.0, b.0, c.0) }),
+            F32x16(unsafe { _mm512_fmsub_ps(a.0, b.0, c.0) }),
+            F32x16(unsafe { _mm512_fnmadd_ps(a.0, b.0, c.0) }),
+            F32x16(unsafe { _mm512_fnmsub_ps(a.0, b.0, c.0) }));
+    lanes!(F64x8, f64, 8, mask __mmask8, _mm512_set1_pd, _mm512_loadu_pd, _mm512_storeu_pd, _mm512_sqrt_pd,
+        gt |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(a.0, b.0) },
+        select |m, a, b| F64x8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) }),
+        fma |a, b, c| F64x8(unsafe { _mm512_fmadd_pd(a.0, b.0, c.0) }),
+            F64x8(unsafe { _mm512_fmsub_pd(a.0, b.0, c.0) }),
+            F64x8(unsafe { _mm512_fnmadd_pd(a.0, b.0, c.0) }),
+            F64x8(unsafe { _mm512_fnmsub_pd(a.0, b.0, c.0) }));
+}
