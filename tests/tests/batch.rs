@@ -303,7 +303,7 @@ fn bad_batched_input_is_a_typed_error_and_writes_nothing() {
         "{e}"
     );
     let e = b
-        .eval_batch_f32(&[0.5], &[0.0], &[0.5], &mut BasisBlocks::new())
+        .eval_batch(&[0.5f32], &[0.0], &[0.5], &mut BasisBlocks::new())
         .unwrap_err();
     assert!(e.to_string().contains("not a unit vector"), "{e}");
     // no clamping in batched calls: a hemispherical family needs z >= 0

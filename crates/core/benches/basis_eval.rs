@@ -14,57 +14,11 @@
 
 use sfr_core::recurrence::Recurrence;
 use sfr_core::{Basis, Family, Ops};
+mod common;
+
+use common::time;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
-
-fn directions(hemisphere: bool) -> Vec<[f64; 3]> {
-    let mut s: u64 = 0x2545_F491_4F6C_DD1D;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    (0..1024)
-        .map(|_| {
-            let z = if hemisphere {
-                next()
-            } else {
-                2.0 * next() - 1.0
-            };
-            let phi = 2.0 * std::f64::consts::PI * next();
-            let r = (1.0 - z * z).sqrt();
-            [r * phi.cos(), r * phi.sin(), z]
-        })
-        .collect()
-}
-
-/// Minimum over samples of ns per call of `f` (which evaluates `per_call` directions).
-fn time(per_call: usize, mut f: impl FnMut()) -> f64 {
-    let mut best = f64::INFINITY;
-    for _ in 0..9 {
-        let start = Instant::now();
-        let mut calls = 0u64;
-        while start.elapsed() < Duration::from_millis(20) {
-            f();
-            calls += 1;
-        }
-        let ns = start.elapsed().as_nanos() as f64 / (calls as f64 * per_call as f64);
-        best = best.min(ns);
-    }
-    best
-}
-
-fn clock_ghz() -> f64 {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("cpu MHz"))
-                .and_then(|l| l.split(':').nth(1)?.trim().parse().ok())
-        })
-        .map_or(3.0, |mhz: f64| mhz / 1000.0)
-}
 
 fn floor_ns(ops: Ops, stores: usize, ghz: f64) -> f64 {
     let cycles = f64::from(ops.mul + ops.add) / 2.0 + 4.0 * f64::from(ops.div + ops.sqrt);
@@ -85,7 +39,7 @@ fn main() {
         warm.eval_unit(black_box([0.0, 0.6, 0.8]), &mut scratch);
         black_box(&mut scratch);
     }
-    let ghz = clock_ghz();
+    let ghz = common::nominal_ghz().unwrap_or(3.0);
     println!("clock (nominal, /proc/cpuinfo): {ghz:.2} GHz");
     let level = Basis::new(Family::Sh, 2).unwrap().dispatch();
     println!("dispatch level of the default f32 kernels: {level}");
@@ -108,7 +62,7 @@ fn main() {
         if only.as_deref().is_some_and(|f| f != family.name()) {
             continue;
         }
-        let dirs = directions(family != Family::Sh);
+        let dirs = common::directions(family != Family::Sh, 1024);
         let dirs32: Vec<[f32; 3]> = dirs.iter().map(|d| d.map(|c| c as f32)).collect();
         for degree in degrees {
             let basis = Basis::new(family, degree).unwrap();

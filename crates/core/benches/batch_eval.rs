@@ -19,47 +19,16 @@
 //! integer rotate-and-add (2 cycles per step), not the nominal one.
 
 use sfr_core::{Basis, BasisBlocks, BatchLevel, Family, Ops};
+mod common;
+
+use common::time;
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
+/// `n` fixed directions of the domain as structure of arrays.
 fn directions(hemisphere: bool, n: usize) -> [Vec<f64>; 3] {
-    let mut s: u64 = 0x2545_F491_4F6C_DD1D;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
-    for _ in 0..n {
-        let zz = if hemisphere {
-            next()
-        } else {
-            2.0 * next() - 1.0
-        };
-        let phi = 2.0 * std::f64::consts::PI * next();
-        let r = (1.0 - zz * zz).sqrt();
-        x.push(r * phi.cos());
-        y.push(r * phi.sin());
-        z.push(zz);
-    }
-    [x, y, z]
-}
-
-/// Minimum over 9 samples of ns per direction of `f` (which handles `per_call` directions).
-fn time(per_call: usize, mut f: impl FnMut()) -> f64 {
-    let mut best = f64::INFINITY;
-    for _ in 0..9 {
-        let start = Instant::now();
-        let mut calls = 0u64;
-        while start.elapsed() < Duration::from_millis(20) {
-            f();
-            calls += 1;
-        }
-        let ns = start.elapsed().as_nanos() as f64 / (calls as f64 * per_call as f64);
-        best = best.min(ns);
-    }
-    best
+    let d = common::directions(hemisphere, n);
+    [0, 1, 2].map(|c| d.iter().map(|v| v[c]).collect())
 }
 
 /// The core clock in GHz: a dependent chain of `rotate_left(1)` then `wrapping_add` (1 cycle each on any
@@ -78,17 +47,6 @@ fn measured_ghz() -> f64 {
         best = best.min(start.elapsed().as_nanos() as f64);
     }
     2.0 * STEPS as f64 / best
-}
-
-fn nominal_ghz() -> f64 {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("cpu MHz"))
-                .and_then(|l| l.split(':').nth(1)?.trim().parse().ok())
-        })
-        .map_or(f64::NAN, |mhz: f64| mhz / 1000.0)
 }
 
 /// Arithmetic floor in cycles per direction with `lanes` lanes.
@@ -127,8 +85,8 @@ fn main() {
     let levels = BatchLevel::available();
     let widest = *levels.last().expect("a level");
     println!(
-        "clock: {ghz:.2} GHz measured (nominal {:.2} GHz); levels: {}; {n} directions",
-        nominal_ghz(),
+        "clock: {ghz:.2} GHz measured (nominal {}); levels: {}; {n} directions",
+        common::nominal_ghz().map_or("unknown".to_owned(), |g| format!("{g:.2} GHz")),
         levels
             .iter()
             .map(|l| l.name())

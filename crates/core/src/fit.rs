@@ -247,10 +247,7 @@ impl FittedBasis {
         const CHUNK: usize = 1024;
         let ch = self.coefficients.len();
         assert_eq!(out.len(), dirs.len() * ch, "out.len()");
-        let n = self.basis.len();
-        let coefficients: Vec<f64> = (0..n * ch)
-            .map(|i| self.coefficients[i % ch][i / ch])
-            .collect();
+        let coefficients = self.interleaved_coefficients();
         let family = self.basis.family();
         let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
         let mut slots = Vec::new();
@@ -291,13 +288,17 @@ impl FittedBasis {
     /// # Panics
     /// If the lengths disagree.
     pub fn eval_many_unit(&self, x: &[f64], y: &[f64], z: &[f64], out: &mut [f64]) {
-        let ch = self.coefficients.len();
-        let n = self.basis.len();
-        let coefficients: Vec<f64> = (0..n * ch)
-            .map(|i| self.coefficients[i % ch][i / ch])
-            .collect();
+        let coefficients = self.interleaved_coefficients();
         self.basis
-            .reconstruct_batch(&coefficients, ch, x, y, z, out);
+            .reconstruct_batch(&coefficients, self.coefficients.len(), x, y, z, out);
+    }
+
+    /// The coefficients in the order of the batched kernels: `[k · channels + c]`.
+    fn interleaved_coefficients(&self) -> Vec<f64> {
+        let ch = self.coefficients.len();
+        (0..self.basis.len() * ch)
+            .map(|i| self.coefficients[i % ch][i / ch])
+            .collect()
     }
 
     /// The expansion's value at a unit direction in the domain, one per channel.

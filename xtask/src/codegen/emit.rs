@@ -116,8 +116,8 @@ impl Emitter {
     }
 
     /// The factors of one term as tokens, the constant first (its sign folded in when `fold_sign`), and
-    /// whether a sign remains to be applied.
-    fn vector_parts(&mut self, term: &Term, fold_sign: bool) -> (Vec<TokenStream>, bool) {
+    /// whether a sign remains to be applied. Factors that are sums are rendered by [`Emitter::sum`].
+    fn term_parts(&mut self, term: &Term, fold_sign: bool) -> (Vec<TokenStream>, bool) {
         let value = term.coef.as_ref().map(|c| self.prec.round(c));
         let mut negative = value.is_some_and(|v| v < 0.0);
         let mut parts = Vec::new();
@@ -137,7 +137,7 @@ impl Emitter {
                     quote!(#v)
                 }
                 Factor::Sum(inner) => {
-                    let inner = self.vector_sum(inner);
+                    let inner = self.sum(inner);
                     quote!((#inner))
                 }
             });
@@ -145,9 +145,10 @@ impl Emitter {
         (parts, negative)
     }
 
-    /// Batched form of [`Emitter::scalar_sum`]: left to right like the scalar code, each product term added
-    /// with one fused multiply-add (`acc + a b` -> `V::mul_add(a, b, acc)`), and a leading product followed by a
-    /// bare value contracted the same way.
+    /// Batched form of [`Emitter::scalar_sum`]. A sum whose first term is a product is one FMA with the rest
+    /// of the sum as the addend: in the recurrences the first term holds the newest value (`(α z) p_{k-1}`) and
+    /// the rest older ones (`γ p_{k-2}`), so each recurrence step costs one FMA of latency (the rest is ready
+    /// before p_{k-1} is). Otherwise left to right, each later product term added by one FMA.
     fn vector_sum(&mut self, terms: &[Term]) -> TokenStream {
         fn product(parts: &[TokenStream]) -> TokenStream {
             parts
@@ -156,125 +157,51 @@ impl Emitter {
                 .reduce(|a, b| quote!(#a * #b))
                 .expect("non-empty term")
         }
-        enum Acc {
-            /// `±(prefix · last)`, not yet rounded: a following bare value contracts into it.
-            Pending(TokenStream, TokenStream, bool),
-            Done(TokenStream),
+        let (parts, negative) = self.term_parts(&terms[0], true);
+        let n = parts.len();
+        if terms.len() >= 2 && n >= 2 {
+            self.ops.mul += n as u32 - 2;
+            self.ops.fma += 1;
+            let rest = self.vector_sum(&terms[1..]);
+            let (a, b) = (product(&parts[..n - 1]), &parts[n - 1]);
+            return if negative {
+                quote!(V::neg_mul_add(#a, #b, #rest))
+            } else {
+                quote!(V::mul_add(#a, #b, #rest))
+            };
         }
-        // A leading product over later terms: `T0 + rest` as one FMA with the rest as the addend. In the
-        // recurrences T0 holds the newest value (`(α z) p_{k-1}`) and the rest older ones (`γ p_{k-2}`), so
-        // the chain's latency per step is one FMA: the rest is ready before p_{k-1} is.
-        if terms.len() >= 2 {
-            let (parts, negative) = self.vector_parts(&terms[0], true);
+        self.ops.mul += n as u32 - 1;
+        let first = product(&parts);
+        let mut acc = if negative { quote!(-(#first)) } else { first };
+        for term in &terms[1..] {
+            let (parts, negative) = self.term_parts(term, false);
             let n = parts.len();
-            if n >= 2 {
+            acc = if n >= 2 {
                 self.ops.mul += n as u32 - 2;
                 self.ops.fma += 1;
-                let rest = self.vector_sum(&terms[1..]);
-                let a = product(&parts[..n - 1]);
-                let b = &parts[n - 1];
-                return if negative {
-                    quote!(V::neg_mul_add(#a, #b, #rest))
+                let (a, b) = (product(&parts[..n - 1]), &parts[n - 1]);
+                if negative {
+                    quote!(V::neg_mul_add(#a, #b, #acc))
                 } else {
-                    quote!(V::mul_add(#a, #b, #rest))
-                };
-            }
-        }
-        let mut acc: Option<Acc> = None;
-        for (i, term) in terms.iter().enumerate() {
-            let (parts, negative) = self.vector_parts(term, i == 0);
-            let n = parts.len();
-            acc = Some(match acc {
-                None => {
-                    self.ops.mul += n as u32 - 1;
-                    if n >= 2 && terms.len() > 1 {
-                        let prefix = product(&parts[..n - 1]);
-                        Acc::Pending(prefix, parts[n - 1].clone(), negative)
-                    } else {
-                        let p = product(&parts);
-                        Acc::Done(if negative { quote!(-(#p)) } else { p })
-                    }
+                    quote!(V::mul_add(#a, #b, #acc))
                 }
-                Some(Acc::Pending(a, b, neg0)) if n == 1 => {
-                    self.ops.fma += 1;
-                    self.ops.mul -= 1;
-                    let c = &parts[0];
-                    Acc::Done(match (neg0, negative) {
-                        (false, false) => quote!(V::mul_add(#a, #b, #c)),
-                        (false, true) => quote!(V::mul_sub(#a, #b, #c)),
-                        (true, false) => quote!(V::neg_mul_add(#a, #b, #c)),
-                        (true, true) => quote!(V::neg_mul_sub(#a, #b, #c)),
-                    })
-                }
-                Some(prev) => {
-                    let prev = match prev {
-                        Acc::Pending(a, b, neg0) => {
-                            if neg0 {
-                                quote!(-(#a * #b))
-                            } else {
-                                quote!(#a * #b)
-                            }
-                        }
-                        Acc::Done(t) => t,
-                    };
-                    if n >= 2 {
-                        self.ops.mul += n as u32 - 2;
-                        self.ops.fma += 1;
-                        let a = product(&parts[..n - 1]);
-                        let b = &parts[n - 1];
-                        Acc::Done(if negative {
-                            quote!(V::neg_mul_add(#a, #b, #prev))
-                        } else {
-                            quote!(V::mul_add(#a, #b, #prev))
-                        })
-                    } else {
-                        self.ops.add += 1;
-                        let c = &parts[0];
-                        Acc::Done(if negative {
-                            quote!(#prev - #c)
-                        } else {
-                            quote!(#prev + #c)
-                        })
-                    }
-                }
-            });
-        }
-        match acc.expect("non-empty sum") {
-            Acc::Pending(a, b, neg) => {
-                if neg {
-                    quote!(-(#a * #b))
+            } else {
+                self.ops.add += 1;
+                let c = &parts[0];
+                if negative {
+                    quote!(#acc - #c)
                 } else {
-                    quote!(#a * #b)
+                    quote!(#acc + #c)
                 }
-            }
-            Acc::Done(t) => t,
+            };
         }
+        acc
     }
 
     fn scalar_sum(&mut self, terms: &[Term]) -> TokenStream {
         let mut out = TokenStream::new();
         for (i, term) in terms.iter().enumerate() {
-            let value = term.coef.as_ref().map(|c| self.prec.round(c));
-            let negative = value.is_some_and(|v| v < 0.0);
-            let magnitude = value.map(f64::abs);
-            let mut parts: Vec<TokenStream> = Vec::new();
-            if let Some(m) = magnitude
-                && (m != 1.0 || term.factors.is_empty())
-            {
-                parts.push(self.prec.lit(m));
-            }
-            for f in &term.factors {
-                parts.push(match f {
-                    Factor::Var(v) => {
-                        let v = ident(v);
-                        quote!(#v)
-                    }
-                    Factor::Sum(inner) => {
-                        let inner = self.scalar_sum(inner);
-                        quote!((#inner))
-                    }
-                });
-            }
+            let (parts, negative) = self.term_parts(term, false);
             self.ops.mul += parts.len() as u32 - 1;
             let product = parts
                 .into_iter()

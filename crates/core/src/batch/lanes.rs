@@ -37,24 +37,12 @@ pub(crate) trait Lanes:
     fn store(self, s: &mut [Self::Elem]);
     /// `self * b + c`.
     fn mul_add(self, b: Self, c: Self) -> Self;
-    /// `self * b - c`.
-    #[allow(
-        dead_code,
-        reason = "emitted when a generated sum needs it; none does at present"
-    )]
-    fn mul_sub(self, b: Self, c: Self) -> Self;
     /// `c - self * b`.
     #[allow(
         dead_code,
         reason = "emitted when a generated sum needs it; none does at present"
     )]
     fn neg_mul_add(self, b: Self, c: Self) -> Self;
-    /// `-(self * b) - c`.
-    #[allow(
-        dead_code,
-        reason = "emitted when a generated sum needs it; none does at present"
-    )]
-    fn neg_mul_sub(self, b: Self, c: Self) -> Self;
     /// Square root of each lane.
     fn sqrt(self) -> Self;
     /// `self > o`, lane by lane (false for NaN).
@@ -126,16 +114,8 @@ macro_rules! scalar_ops {
                 Scalar(self.0 * b.0 + c.0)
             }
             #[inline(always)]
-            fn mul_sub(self, b: Self, c: Self) -> Self {
-                Scalar(self.0 * b.0 - c.0)
-            }
-            #[inline(always)]
             fn neg_mul_add(self, b: Self, c: Self) -> Self {
                 Scalar(c.0 - self.0 * b.0)
-            }
-            #[inline(always)]
-            fn neg_mul_sub(self, b: Self, c: Self) -> Self {
-                Scalar(-(self.0 * b.0) - c.0)
             }
             #[inline(always)]
             fn sqrt(self) -> Self {
@@ -293,14 +273,14 @@ mod x86 {
         }
     );
 
-    /// `Lanes` of one vector type. The four multiply-add forms are single FMA instructions, or (SSE2) a
+    /// `Lanes` of one vector type. The two multiply-add forms are single FMA instructions, or (SSE2) a
     /// multiplication and an addition.
     macro_rules! lanes {
         (
             $v:ident, $t:ty, $w:expr, mask $m:ty,
             $set1:ident, $loadu:ident, $storeu:ident, $sqrt:ident,
             gt |$ga:ident, $gb:ident| $gt:expr, select |$sm:ident, $sa:ident, $sb:ident| $sel:expr,
-            fma |$fa:ident, $fb:ident, $fc:ident| $fmadd:expr, $fmsub:expr, $fnmadd:expr, $fnmsub:expr
+            fma |$fa:ident, $fb:ident, $fc:ident| $fmadd:expr, $fnmadd:expr
         ) => {
             impl Lanes for $v {
                 type Elem = $t;
@@ -329,19 +309,9 @@ mod x86 {
                     $fmadd
                 }
                 #[inline(always)]
-                fn mul_sub(self, $fb: Self, $fc: Self) -> Self {
-                    let $fa = self;
-                    $fmsub
-                }
-                #[inline(always)]
                 fn neg_mul_add(self, $fb: Self, $fc: Self) -> Self {
                     let $fa = self;
                     $fnmadd
-                }
-                #[inline(always)]
-                fn neg_mul_sub(self, $fb: Self, $fc: Self) -> Self {
-                    let $fa = self;
-                    $fnmsub
                 }
                 #[inline(always)]
                 fn sqrt(self) -> Self {
@@ -365,37 +335,29 @@ mod x86 {
     lanes!(F32x4, f32, 4, mask F32x4, _mm_set1_ps, _mm_loadu_ps, _mm_storeu_ps, _mm_sqrt_ps,
         gt |a, b| F32x4(unsafe { _mm_cmpgt_ps(a.0, b.0) }),
         select |m, a, b| F32x4(unsafe { _mm_or_ps(_mm_and_ps(m.0, a.0), _mm_andnot_ps(m.0, b.0)) }),
-        fma |a, b, c| a * b + c, a * b - c, c - a * b, -(a * b) - c);
+        fma |a, b, c| a * b + c, c - a * b);
     lanes!(F64x2, f64, 2, mask F64x2, _mm_set1_pd, _mm_loadu_pd, _mm_storeu_pd, _mm_sqrt_pd,
         gt |a, b| F64x2(unsafe { _mm_cmpgt_pd(a.0, b.0) }),
         select |m, a, b| F64x2(unsafe { _mm_or_pd(_mm_and_pd(m.0, a.0), _mm_andnot_pd(m.0, b.0)) }),
-        fma |a, b, c| a * b + c, a * b - c, c - a * b, -(a * b) - c);
+        fma |a, b, c| a * b + c, c - a * b);
     lanes!(F32x8, f32, 8, mask F32x8, _mm256_set1_ps, _mm256_loadu_ps, _mm256_storeu_ps, _mm256_sqrt_ps,
         gt |a, b| F32x8(unsafe { _mm256_cmp_ps::<_CMP_GT_OQ>(a.0, b.0) }),
         select |m, a, b| F32x8(unsafe { _mm256_blendv_ps(b.0, a.0, m.0) }),
         fma |a, b, c| F32x8(unsafe { _mm256_fmadd_ps(a.0, b.0, c.0) }),
-            F32x8(unsafe { _mm256_fmsub_ps(a.0, b.0, c.0) }),
-            F32x8(unsafe { _mm256_fnmadd_ps(a.0, b.0, c.0) }),
-            F32x8(unsafe { _mm256_fnmsub_ps(a.0, b.0, c.0) }));
+            F32x8(unsafe { _mm256_fnmadd_ps(a.0, b.0, c.0) }));
     lanes!(F64x4, f64, 4, mask F64x4, _mm256_set1_pd, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_sqrt_pd,
         gt |a, b| F64x4(unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(a.0, b.0) }),
         select |m, a, b| F64x4(unsafe { _mm256_blendv_pd(b.0, a.0, m.0) }),
         fma |a, b, c| F64x4(unsafe { _mm256_fmadd_pd(a.0, b.0, c.0) }),
-            F64x4(unsafe { _mm256_fmsub_pd(a.0, b.0, c.0) }),
-            F64x4(unsafe { _mm256_fnmadd_pd(a.0, b.0, c.0) }),
-            F64x4(unsafe { _mm256_fnmsub_pd(a.0, b.0, c.0) }));
+            F64x4(unsafe { _mm256_fnmadd_pd(a.0, b.0, c.0) }));
     lanes!(F32x16, f32, 16, mask __mmask16, _mm512_set1_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_sqrt_ps,
         gt |a, b| unsafe { _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a.0, b.0) },
         select |m, a, b| F32x16(unsafe { _mm512_mask_blend_ps(m, b.0, a.0) }),
         fma |a, b, c| F32x16(unsafe { _mm512_fmadd_ps(a.0, b.0, c.0) }),
-            F32x16(unsafe { _mm512_fmsub_ps(a.0, b.0, c.0) }),
-            F32x16(unsafe { _mm512_fnmadd_ps(a.0, b.0, c.0) }),
-            F32x16(unsafe { _mm512_fnmsub_ps(a.0, b.0, c.0) }));
+            F32x16(unsafe { _mm512_fnmadd_ps(a.0, b.0, c.0) }));
     lanes!(F64x8, f64, 8, mask __mmask8, _mm512_set1_pd, _mm512_loadu_pd, _mm512_storeu_pd, _mm512_sqrt_pd,
         gt |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(a.0, b.0) },
         select |m, a, b| F64x8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) }),
         fma |a, b, c| F64x8(unsafe { _mm512_fmadd_pd(a.0, b.0, c.0) }),
-            F64x8(unsafe { _mm512_fmsub_pd(a.0, b.0, c.0) }),
-            F64x8(unsafe { _mm512_fnmadd_pd(a.0, b.0, c.0) }),
-            F64x8(unsafe { _mm512_fnmsub_pd(a.0, b.0, c.0) }));
+            F64x8(unsafe { _mm512_fnmadd_pd(a.0, b.0, c.0) }));
 }

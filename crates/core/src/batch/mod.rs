@@ -457,7 +457,8 @@ fn tile_vector<T: Elem, V: Lanes<Elem = T>>(rows: &[Row<T>], n_fn: usize, p: usi
     V::load(&rows[(p / per_block) * n_fn + k].0[(p % per_block) * V::W..])
 }
 
-/// `Σ_k c_{k,ch} B_k` for the `G` vectors of a tile from `p0` on, two partial sums (even and odd `k`) each.
+/// `Σ_k c_{k,ch} B_k` for the `G` (at most 4) vectors of a tile from `p0` on, two partial sums (even and odd
+/// `k`) each; entries past `G` are zero.
 #[inline(always)]
 fn dot<T: Elem, V: Lanes<Elem = T>, const C: usize, const G: usize>(
     rows: &[Row<T>],
@@ -530,18 +531,13 @@ fn reconstruct_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
         let vectors = (end - start).div_ceil(V::W);
         let mut p0 = 0;
         while p0 < vectors {
-            let g = (vectors - p0).min(4);
-            let sums: [[V; 4]; C] = if g == 4 {
+            // four vectors at a time; the last few of a partial tile one by one
+            let g = if vectors - p0 >= 4 { 4 } else { 1 };
+            let sums = if g == 4 {
                 dot::<T, V, C, 4>(rows, n_fn, p0, coefficients)
             } else {
-                let one = dot::<T, V, C, 1>(rows, n_fn, p0, coefficients);
-                let mut s = [[V::splat(T::ZERO); 4]; C];
-                for c in 0..C {
-                    s[c][0] = one[c][0];
-                }
-                s
+                dot::<T, V, C, 1>(rows, n_fn, p0, coefficients)
             };
-            let g = if g == 4 { 4 } else { 1 };
             for j in 0..g {
                 let p = p0 + j;
                 let o = start + (p / per_block) * BLOCK + (p % per_block) * V::W;
@@ -818,39 +814,26 @@ impl Basis {
     }
 
     /// Evaluates every function at each unit direction `(x[i], y[i], z[i])` into `out` (resized; see
-    /// [`BasisBlocks`] for the layout), vectorized across directions at the widest instruction set of the CPU
-    /// ([`Basis::batch_level`]). Any length works, 0 included.
+    /// [`BasisBlocks`] for the layout), in `f32` or `f64`, vectorized across directions at the widest
+    /// instruction set of the CPU ([`Basis::batch_level`]). Any length works, 0 included.
     ///
     /// Errors: slices of different lengths, or a direction that is not unit length (to 1e-12 in `f64`, 1e-6
     /// in `f32`, in |d|²), not finite, or with `z < 0` for a hemispherical family (not clamped, unlike
     /// [`Basis::eval`]; [`BasisError::NotUnitInDomain`] names the first). Nothing is written then.
     /// [`Basis::eval_batch_unit`] skips these checks.
-    pub fn eval_batch(
+    pub fn eval_batch<T: BatchFloat>(
         &self,
-        x: &[f64],
-        y: &[f64],
-        z: &[f64],
-        out: &mut BasisBlocks<f64>,
+        x: &[T],
+        y: &[T],
+        z: &[T],
+        out: &mut BasisBlocks<T>,
     ) -> Result<(), BasisError> {
         check_dirs(self, x, y, z)?;
         self.eval_batch_unit(x, y, z, out);
         Ok(())
     }
 
-    /// `f32` version of [`Basis::eval_batch`].
-    pub fn eval_batch_f32(
-        &self,
-        x: &[f32],
-        y: &[f32],
-        z: &[f32],
-        out: &mut BasisBlocks<f32>,
-    ) -> Result<(), BasisError> {
-        check_dirs(self, x, y, z)?;
-        self.eval_batch_unit(x, y, z, out);
-        Ok(())
-    }
-
-    /// [`Basis::eval_batch`] (either precision) at directions the caller guarantees to be unit and in the
+    /// [`Basis::eval_batch`] at directions the caller guarantees to be unit and in the
     /// domain (values unspecified, possibly NaN, otherwise). Panics if the slices differ in length.
     pub fn eval_batch_unit<T: BatchFloat>(
         &self,
