@@ -578,6 +578,8 @@ fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
     let zero = V::splat(T::ZERO);
     let mut acc = [[zero; C]; MAX_FUNCTIONS];
     let acc = &mut acc[..n_fn];
+    // weight times value per channel for every vector of a tile; entries 0..vectors are set for each tile
+    let mut wf = [[zero; MAX_VECTORS]; C];
     let n = d.x.len();
     let mut chunk_start = 0;
     while chunk_start < n {
@@ -593,19 +595,18 @@ fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
             unsafe {
                 kernel(d.range(start..end), rows)
             };
-            // weight times value per channel for every vector of the tile (0 past the end)
+            // (0 in lanes past the end)
             let per_block = BLOCK / V::W;
             let vectors = blocks * per_block;
-            let mut wf = [[zero; MAX_VECTORS]; C];
             for p in 0..vectors {
                 let o = start + p * V::W;
-                let mut lanes = [[T::ZERO; BLOCK]; C];
                 let valid = end.saturating_sub(o).min(V::W);
                 if C == 1 && valid == V::W {
                     // the product in T equals the f64 product rounded to T (exact in f64 for f32 inputs)
                     wf[0][p] = V::load(&weights[o..]) * V::load(&values[o..]);
                     continue;
                 }
+                let mut lanes = [[T::ZERO; BLOCK]; C];
                 for i in 0..valid {
                     let w: f64 = weights[o + i].into();
                     for c in 0..C {
