@@ -4,6 +4,7 @@
 #
 #   scripts/kernel_asm.sh                      # f32 SH degree 8 at AVX-512
 #   scripts/kernel_asm.sh f64 hsh::batch::Hsh8 avx2
+#   scripts/kernel_asm.sh f32 sh::batch::Sh8 avx512 3     # the in-body reconstruction of 3 channels
 #
 # Needs binutils (nm, objdump), perl and llvm-mca (Debian: llvm). Builds into target/asm with v0 symbol mangling,
 # which keeps the generic arguments in the symbol names.
@@ -11,11 +12,16 @@ set -euo pipefail
 T=${1:-f32}
 K=${2:-sh::batch::Sh8}
 L=${3:-avx512}
+C=${4:-}   # empty: the evaluation kernel; 1 or 3: the in-body reconstruction of that many channels
 MCPU=${MCPU:-sapphirerapids}
 export CARGO_TARGET_DIR=target/asm RUSTFLAGS="-C symbol-mangling-version=v0"
 cargo bench -q -p sfr-core --bench batch_eval --no-run 2>/dev/null
 BIN=$(ls -t target/asm/release/deps/batch_eval-* | grep -v '\.d$' | head -1)
-SYM="sfr_core::batch::eval_${L}::<${T}, sfr_core::generated::${K}>"
+if [ -z "$C" ]; then
+    SYM="sfr_core::batch::eval_${L}::<${T}, sfr_core::generated::${K}>"
+else
+    SYM="sfr_core::batch::reconstruct::reconstruct_${L}::<${T}, sfr_core::generated::${K}, ${C}>"
+fi
 read -r ADDR SIZE < <(nm -S -C "$BIN" | awk -v s="$SYM" '{n=$0; sub(/^[^ ]+ [^ ]+ [^ ]+ /, "", n)} n == s {print $1, $2; exit}')
 if [ -z "${ADDR:-}" ]; then echo "no symbol $SYM" >&2; exit 1; fi
 START=$((16#$ADDR)); END=$((START + 16#$SIZE))

@@ -216,6 +216,7 @@ fn main() {
         }
     }
     let npx = w * h;
+    let grid = sfr_core::LatLong::equirect(w, h).expect("grid");
     let sh8 = Basis::new(Family::Sh, 8)
         .expect("basis")
         .at_batch_level(widest)
@@ -255,7 +256,30 @@ fn main() {
                 })
             };
             println!(
-                "| {} | {precision} | {channels} | {t:.2} | {:.2} | {:.2} |",
+                "| {} `project_batch` | {precision} | {channels} | {t:.2} | {:.2} | {:.2} |",
+                widest.name(),
+                t * npx as f64 * 1e-6,
+                t / floor
+            );
+            // the same map as a latitude-longitude grid (separation of variables)
+            let t = if precision == "f32" {
+                let v32: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+                time(npx, || {
+                    sums.fill(0.0);
+                    sh8.project_lat_long(&grid, black_box(&v32), channels, &mut sums)
+                        .expect("grid");
+                    black_box(&mut sums);
+                })
+            } else {
+                time(npx, || {
+                    sums.fill(0.0);
+                    sh8.project_lat_long(&grid, black_box(&values), channels, &mut sums)
+                        .expect("grid");
+                    black_box(&mut sums);
+                })
+            };
+            println!(
+                "| {} `project_lat_long` | {precision} | {channels} | {t:.2} | {:.2} | {:.2} |",
                 widest.name(),
                 t * npx as f64 * 1e-6,
                 t / floor

@@ -63,6 +63,21 @@ pub enum BasisError {
     },
     /// The CPU (or this build) has no kernels of the requested batch level.
     BatchLevelUnavailable(crate::BatchLevel),
+    /// A latitude-longitude grid ([`crate::LatLong`]) without rows or columns, with a row whose polar angle is
+    /// outside `[0, π]` (or below the horizon of a hemispherical family) or whose weight is negative or not
+    /// finite, or with an azimuth that is not finite.
+    BadGrid {
+        /// Rows of the grid.
+        rows: usize,
+        /// Columns of the grid.
+        columns: usize,
+        /// The first bad row, if a row is bad.
+        bad_row: Option<usize>,
+        /// The first bad column, if a column is bad.
+        bad_column: Option<usize>,
+    },
+    /// A channel count outside what the call handles (1 to 4 for grids).
+    BadChannelCount(usize),
     /// The direction is below the horizon of a hemispherical family (`z < -HORIZON_TOLERANCE` after
     /// normalization).
     BelowHorizon {
@@ -113,6 +128,28 @@ impl fmt::Display for BasisError {
                 f,
                 "direction {index} {direction:?} is not a unit vector in the basis's domain"
             ),
+            BasisError::BadGrid {
+                rows,
+                columns,
+                bad_row,
+                bad_column,
+            } => {
+                write!(
+                    f,
+                    "bad latitude-longitude grid of {rows} rows and {columns} columns"
+                )?;
+                if let Some(j) = bad_row {
+                    write!(
+                        f,
+                        ": row {j} has a polar angle outside the domain or a bad weight"
+                    )?;
+                }
+                if let Some(i) = bad_column {
+                    write!(f, ": column {i} has a non-finite azimuth")?;
+                }
+                Ok(())
+            }
+            BasisError::BadChannelCount(c) => write!(f, "{c} channels; 1 to 4 are supported"),
             BasisError::BatchLevelUnavailable(level) => write!(
                 f,
                 "this CPU or build has no '{}' batch kernels",

@@ -7,6 +7,7 @@
 //! and the final `n x n` system is solved through the SVD of `R₁₁`, which also gives the condition number and
 //! the numerical rank. This avoids the normal equations, whose condition number is the square of the problem's.
 
+use crate::LatLong;
 use crate::basis::{Basis, BasisError};
 use crate::family::{Domain, Family};
 use crate::samples::Samples;
@@ -453,8 +454,8 @@ pub fn sloan_strength_for_minimum(
     Some(10f64.powf(hi))
 }
 
-/// Projection, accumulated in parallel: `c_k = (A / Σw) Σ w f B_k`, by the fused batched kernel
-/// ([`Basis::project_batch`]) over chunks of 4096 samples.
+/// Projection, accumulated in parallel: `c_k = (A / Σw) Σ w f B_k`, by separation of variables when the
+/// samples are the pixels of a latitude-longitude grid, else by the fused batched kernel.
 fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
     let n = basis.len();
     let ch = samples.channels();
@@ -462,8 +463,75 @@ fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
         Domain::Sphere => 4.0 * core::f64::consts::PI,
         Domain::UpperHemisphere => 2.0 * core::f64::consts::PI,
     };
-    let (sums, wsum) = used
-        .par_chunks(4096)
+    let (sums, wsum) = match project_grid(samples, basis, used) {
+        Some(s) => s,
+        None => project_samples(samples, basis, used),
+    };
+    let scale = area / wsum;
+    // the kernel's sums are interleaved by channel: sums[k·ch + c]
+    (0..ch)
+        .map(|c| (0..n).map(|k| sums[k * ch + c] * scale).collect())
+        .collect()
+}
+
+/// The projection sums and the weight sum over the used samples of a latitude-longitude grid
+/// ([`Samples::lat_long`]) by separation of variables ([`Basis::project_lat_long`]), bands of 16 rows in
+/// parallel, summed in band order; `None` unless the used samples are whole rows of the grid, all in the
+/// domain.
+fn project_grid(samples: &Samples, basis: &Basis, used: &[usize]) -> Option<(Vec<f64>, f64)> {
+    const BAND: usize = 16;
+    let grid = samples.lat_long()?;
+    let columns = grid.phi().len();
+    let ch = samples.channels();
+    // used rows: every column of the row used (`used` is increasing)
+    let mut rows = Vec::new();
+    for whole in used.chunks(columns) {
+        let j = whole[0] / columns;
+        if whole.len() != columns
+            || whole[0] % columns != 0
+            || whole[columns - 1] != (j + 1) * columns - 1
+        {
+            return None;
+        }
+        rows.push(j);
+    }
+    let bands: Vec<Option<(Vec<f64>, f64)>> = rows
+        .par_chunks(BAND)
+        .map(|band| {
+            let pick = |v: &[f64]| band.iter().map(|&j| v[j]).collect::<Vec<f64>>();
+            let sub = LatLong::new(
+                pick(grid.theta()),
+                grid.phi().to_vec(),
+                pick(grid.row_weights()),
+            )
+            .ok()?;
+            let mut values = Vec::with_capacity(sub.len() * ch);
+            for &j in band {
+                values
+                    .extend_from_slice(&samples.values()[j * columns * ch..(j + 1) * columns * ch]);
+            }
+            let mut acc = vec![0.0; basis.len() * ch];
+            basis.project_lat_long(&sub, &values, ch, &mut acc).ok()?;
+            let wsum = sub.row_weights().iter().sum::<f64>() * columns as f64;
+            Some((acc, wsum))
+        })
+        .collect();
+    let mut sums = vec![0.0; basis.len() * ch];
+    let mut wsum = 0.0;
+    for band in bands {
+        let (acc, w) = band?;
+        sums.iter_mut().zip(&acc).for_each(|(s, a)| *s += a);
+        wsum += w;
+    }
+    Some((sums, wsum))
+}
+
+/// The projection sums and the weight sum over arbitrary samples, by the fused batched kernel
+/// ([`Basis::project_batch`]) over chunks of 4096 samples in parallel, summed in chunk order.
+fn project_samples(samples: &Samples, basis: &Basis, used: &[usize]) -> (Vec<f64>, f64) {
+    let n = basis.len();
+    let ch = samples.channels();
+    used.par_chunks(4096)
         .map(|chunk| {
             let mut xyz = [const { Vec::new() }; 3];
             let mut values = Vec::with_capacity(chunk.len() * ch);
@@ -487,12 +555,7 @@ fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
         .fold((vec![0.0; n * ch], 0.0), |(mut a, wa), (b, wb)| {
             a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
             (a, wa + wb)
-        });
-    let scale = area / wsum;
-    // the kernel's sums are interleaved by channel: sums[k·ch + c]
-    (0..ch)
-        .map(|c| (0..n).map(|k| sums[k * ch + c] * scale).collect())
-        .collect()
+        })
 }
 
 /// The upper-triangular factor of a stacked matrix, at most `cols` rows.

@@ -458,7 +458,28 @@ impl EnvImage {
             values.extend_from_slice(&self.data[k..k + c]);
             weights.push(w);
         }
-        Ok(Samples::new(dirs, values, c, Some(weights))?)
+        let samples = Samples::new(dirs, values, c, Some(weights))?;
+        Ok(match self.lat_long() {
+            // the pixels of an equirect image are the grid's, row by row (same formulas)
+            Some(grid) if grid.len() == samples.len() => samples.on_lat_long(grid)?,
+            _ => samples,
+        })
+    }
+
+    /// The latitude-longitude grid of an equirect image's pixel centres and solid angles.
+    pub fn lat_long(&self) -> Option<crate::LatLong> {
+        let Projection::Equirect(c) = self.projection else {
+            return None;
+        };
+        let (w, h) = (self.width as f64, self.height as f64);
+        let theta = (0..self.height)
+            .map(|j| PI * (j as f64 + 0.5) / h)
+            .collect();
+        let phi = (0..self.width)
+            .map(|i| c.phi_at_left + c.phi_per_width * (i as f64 + 0.5) / w)
+            .collect();
+        let weights = (0..self.height).map(|j| self.solid_angle(0, j)).collect();
+        crate::LatLong::new(theta, phi, weights).ok()
     }
 
     /// `(col, row)` of the samples of [`EnvImage::to_samples`], in the same order.

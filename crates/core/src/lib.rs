@@ -33,7 +33,7 @@ mod samples;
 pub mod tonemap;
 
 pub use basis::{Basis, BasisError, direction_in_domain};
-pub use batch::{BLOCK, BasisBlocks, BatchFloat, BatchLevel, Row};
+pub use batch::{BLOCK, BasisBlocks, BatchFloat, BatchLevel, LatLong, Row};
 pub use family::{Domain, Family, UnknownFamily};
 pub use generated::{MAX_DEGREE as GENERATED_MAX_DEGREE, Ops};
 pub use samples::{SampleError, Samples};

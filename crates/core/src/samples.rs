@@ -46,6 +46,12 @@ pub enum SampleError {
     },
     /// The file could not be read.
     Io(String),
+    /// Sample `index` is not pixel `index` of the latitude-longitude grid it was said to lie on (direction
+    /// off by more than 1e-12, or another weight), or the grid has another number of pixels.
+    NotOnGrid {
+        /// Position of the first sample that differs (the grid's pixel count if the counts differ).
+        index: usize,
+    },
 }
 
 impl fmt::Display for SampleError {
@@ -74,6 +80,12 @@ impl fmt::Display for SampleError {
             SampleError::AllZeroWeights => f.write_str("all sample weights are zero"),
             SampleError::Csv { line, message } => write!(f, "CSV line {line}: {message}"),
             SampleError::Io(e) => write!(f, "{e}"),
+            SampleError::NotOnGrid { index } => {
+                write!(
+                    f,
+                    "sample {index} is not the matching pixel of the latitude-longitude grid"
+                )
+            }
         }
     }
 }
@@ -89,6 +101,8 @@ pub struct Samples {
     values: Vec<f64>,
     channels: usize,
     weights: Vec<f64>,
+    /// The grid the samples are the pixels of, row by row, if they are (projection then separates variables).
+    lat_long: Option<crate::LatLong>,
 }
 
 impl Samples {
@@ -153,6 +167,7 @@ impl Samples {
             values,
             channels,
             weights,
+            lat_long: None,
         })
     }
 
@@ -252,6 +267,51 @@ impl Samples {
     /// Weights (solid angles for image samples).
     pub fn weights(&self) -> &[f64] {
         &self.weights
+    }
+
+    /// The same samples, known to be the pixels of `grid` row by row: sample `j · columns + i` at direction
+    /// `(sin θ_j cos φ_i, sin θ_j sin φ_i, cos θ_j)` (to 1e-12) with weight `row_weights[j]`. Fitting by
+    /// projection then uses [`crate::Basis::project_lat_long`]. Errors with [`SampleError::NotOnGrid`] if not.
+    ///
+    /// ```
+    /// use sfr_core::{LatLong, Samples};
+    /// let g = LatLong::equirect(4, 2).unwrap();
+    /// let mut dirs = Vec::new();
+    /// for &t in g.theta() {
+    ///     for &p in g.phi() {
+    ///         dirs.push([t.sin() * p.cos(), t.sin() * p.sin(), t.cos()]);
+    ///     }
+    /// }
+    /// let w: Vec<f64> = (0..8).map(|i| g.row_weights()[i / 4]).collect();
+    /// let s = Samples::new(dirs, vec![1.0; 8], 1, Some(w)).unwrap().on_lat_long(g).unwrap();
+    /// assert!(s.lat_long().is_some());
+    /// ```
+    pub fn on_lat_long(mut self, grid: crate::LatLong) -> Result<Samples, SampleError> {
+        if grid.len() != self.len() {
+            return Err(SampleError::NotOnGrid {
+                index: grid.len().min(self.len()),
+            });
+        }
+        let columns = grid.phi().len();
+        let azimuths: Vec<(f64, f64)> = grid.phi().iter().map(|p| p.sin_cos()).collect();
+        for (j, (&theta, &w)) in grid.theta().iter().zip(grid.row_weights()).enumerate() {
+            let (st, ct) = theta.sin_cos();
+            for (i, &(sp, cp)) in azimuths.iter().enumerate() {
+                let index = j * columns + i;
+                let d = self.dirs[index];
+                let want = [st * cp, st * sp, ct];
+                if self.weights[index] != w || (0..3).any(|c| (d[c] - want[c]).abs() > 1e-12) {
+                    return Err(SampleError::NotOnGrid { index });
+                }
+            }
+        }
+        self.lat_long = Some(grid);
+        Ok(self)
+    }
+
+    /// The latitude-longitude grid these samples are the pixels of, if [`Samples::on_lat_long`] said so.
+    pub fn lat_long(&self) -> Option<&crate::LatLong> {
+        self.lat_long.as_ref()
     }
 
     /// The same samples with every negative value set to 0, and how many values were negative (EM fits

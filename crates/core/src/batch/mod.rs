@@ -23,6 +23,10 @@
 )]
 
 mod lanes;
+mod latlong;
+mod reconstruct;
+
+pub use latlong::LatLong;
 
 use crate::basis::{Basis, BasisError};
 use crate::family::{Domain, Family};
@@ -803,6 +807,37 @@ impl Basis {
         T::visit_family(self.family(), self.degree(), KernelOf(self.batch_level()))
     }
 
+    /// Reconstruction of one or three channels: inside the evaluator where this level has such kernels
+    /// ([`reconstruct`]), else by tiles.
+    fn reconstruct_fused<T: Elem>(
+        &self,
+        channels: usize,
+        dirs: Dirs<'_, T>,
+        coefficients: &[T],
+        out: &mut [T],
+    ) {
+        let (family, degree, level) = (self.family(), self.degree(), self.batch_level());
+        let kernel = if channels == 3 {
+            T::visit_family(family, degree, reconstruct::ReconstructOf::<3>(level))
+        } else {
+            T::visit_family(family, degree, reconstruct::ReconstructOf::<1>(level))
+        };
+        match kernel {
+            Some(kernel) => {
+                let mut padded: reconstruct::Coefficients<T> =
+                    [T::ZERO; MAX_FUNCTIONS * reconstruct::MAX_CHANNELS];
+                padded[..coefficients.len()].copy_from_slice(coefficients);
+                // SAFETY: `ReconstructOf` returns kernels of this Basis's level only, which
+                // `BatchLevel::detect`/`available` vouched for
+                #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
+                unsafe {
+                    kernel(dirs, &padded, out)
+                };
+            }
+            None => self.run_fused(channels, dirs, Fused::Reconstruct { coefficients, out }),
+        }
+    }
+
     /// Runs a fused job of one or three channels.
     fn run_fused<T: Elem>(&self, channels: usize, dirs: Dirs<'_, T>, job: Fused<'_, T>) {
         let (level, kernel, n) = (self.batch_level(), self.kernel::<T>(), self.len());
@@ -923,21 +958,14 @@ impl Basis {
                 }
             }
         } else if channels == 1 || channels == 3 {
-            self.run_fused(channels, dirs, Fused::Reconstruct { coefficients, out });
+            self.reconstruct_fused(channels, dirs, coefficients, out);
         } else {
             let mut one = vec![T::default(); n];
             for c in 0..channels {
                 let coef: Vec<T> = (0..self.len())
                     .map(|k| coefficients[k * channels + c])
                     .collect();
-                self.run_fused(
-                    1,
-                    dirs,
-                    Fused::Reconstruct {
-                        coefficients: &coef,
-                        out: &mut one,
-                    },
-                );
+                self.reconstruct_fused(1, dirs, &coef, &mut one);
                 for (i, v) in one.iter().enumerate() {
                     out[i * channels + c] = *v;
                 }

@@ -1,0 +1,156 @@
+//! Fused reconstruction inside the evaluator: `Σ_k c_k B_k` with each basis value multiplied into the channel
+//! sums the moment the generated body computes it, so no value is stored or read back. One kernel per
+//! (family, degree, precision, channels ∈ {1, 3}) at the FMA levels (AVX2 and AVX-512) only, which bounds the
+//! code this adds (616 instances); SSE2 and the portable path keep the tiled kernel of `super`, whose code is
+//! shared by every family.
+//!
+//! Per vector of directions and channel the sink keeps [`CHAINS`] partial sums, filled round robin in the
+//! order the body hands values out: one long chain of dependent FMAs (81 at SH degree 8, 4 cycles each) would
+//! make the sum, not the evaluation, the critical path.
+
+#[cfg(target_arch = "x86_64")]
+use super::BatchLevel;
+use super::{BLOCK, Body, Dirs, Elem, Lanes, MAX_FUNCTIONS, Sink, Visit};
+
+/// Partial sums per channel.
+const CHAINS: usize = 4;
+
+/// The most channels a kernel of this module serves.
+pub(super) const MAX_CHANNELS: usize = 3;
+
+/// Coefficients `c[k·C + c]`, padded to the largest basis: every index a kernel forms is a constant below the
+/// length, so no access is bounds checked at run time.
+pub(super) type Coefficients<T> = [T; MAX_FUNCTIONS * MAX_CHANNELS];
+
+/// Multiplies each value into `C` channel sums.
+struct Accumulate<'a, V: Lanes, const C: usize> {
+    coefficients: &'a Coefficients<V::Elem>,
+    sums: [[V; CHAINS]; C],
+    /// Values received so far (a constant at every call once the body is inlined).
+    count: usize,
+}
+
+impl<V: Lanes, const C: usize> Sink<V> for Accumulate<'_, V, C> {
+    #[inline(always)]
+    fn put(&mut self, k: usize, v: V) {
+        let j = self.count % CHAINS;
+        self.count += 1;
+        for c in 0..C {
+            self.sums[c][j] = V::splat(self.coefficients[k * C + c]).mul_add(v, self.sums[c][j]);
+        }
+    }
+}
+
+/// `Σ_k c_{k,ch} B_k` at one vector of directions, per channel.
+#[inline(always)]
+fn sums<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
+    x: V,
+    y: V,
+    z: V,
+    coefficients: &Coefficients<T>,
+) -> [V; C] {
+    let zero = V::splat(T::ZERO);
+    let mut sink = Accumulate::<V, C> {
+        coefficients,
+        sums: [[zero; CHAINS]; C],
+        count: 0,
+    };
+    K::eval(x, y, z, &mut sink);
+    // (a loop, not a closure: a closure would be compiled without the caller's target features)
+    let mut out = [zero; C];
+    for c in 0..C {
+        let s = sink.sums[c];
+        let mut t = s[0];
+        for v in &s[1..] {
+            t = t + *v;
+        }
+        out[c] = t;
+    }
+    out
+}
+
+/// Writes the `valid` first lanes of `s` as `out[(o + i)·C + c]`.
+#[inline(always)]
+fn write<T: Elem, V: Lanes<Elem = T>, const C: usize>(
+    s: [V; C],
+    out: &mut [T],
+    o: usize,
+    valid: usize,
+) {
+    if C == 1 && valid == V::W {
+        s[0].store(&mut out[o..]);
+        return;
+    }
+    let mut lanes = [[T::ZERO; BLOCK]; C];
+    for c in 0..C {
+        s[c].store(&mut lanes[c]);
+    }
+    let out = &mut out[o * C..(o + valid) * C];
+    for (i, px) in out.chunks_exact_mut(C).enumerate() {
+        for c in 0..C {
+            px[c] = lanes[c][i];
+        }
+    }
+}
+
+/// `out[i·C + c] = Σ_k c[k·C + c] B_k(d_i)` for every direction; the last vector's missing lanes are
+/// evaluated at `(0, 0, 1)` and not written.
+#[inline(always)]
+fn reconstruct<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
+    d: Dirs<'_, T>,
+    coefficients: &Coefficients<T>,
+    out: &mut [T],
+) {
+    let n = d.x.len();
+    let mut o = 0;
+    while o + V::W <= n {
+        let (x, y, z) = (V::load(&d.x[o..]), V::load(&d.y[o..]), V::load(&d.z[o..]));
+        write::<T, V, C>(sums::<T, K, V, C>(x, y, z, coefficients), out, o, V::W);
+        o += V::W;
+    }
+    if o < n {
+        let p = super::padded(d.x, d.y, d.z, o);
+        let (x, y, z) = (V::load(&p[0]), V::load(&p[1]), V::load(&p[2]));
+        write::<T, V, C>(sums::<T, K, V, C>(x, y, z, coefficients), out, o, n - o);
+    }
+}
+
+/// A kernel of this module; `unsafe` because its instruction set must be present.
+pub(super) type ReconstructFn<T> = unsafe fn(Dirs<'_, T>, &Coefficients<T>, &mut [T]);
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn reconstruct_avx2<T: Elem, K: Body<T>, const C: usize>(
+    d: Dirs<'_, T>,
+    coefficients: &Coefficients<T>,
+    out: &mut [T],
+) {
+    reconstruct::<T, K, T::Avx2, C>(d, coefficients, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn reconstruct_avx512<T: Elem, K: Body<T>, const C: usize>(
+    d: Dirs<'_, T>,
+    coefficients: &Coefficients<T>,
+    out: &mut [T],
+) {
+    reconstruct::<T, K, T::Avx512, C>(d, coefficients, out);
+}
+
+/// Picks the in-body reconstruction kernel of a level and channel count, if there is one.
+pub(super) struct ReconstructOf<const C: usize>(pub(super) super::BatchLevel);
+
+impl<T: Elem, const C: usize> Visit<T> for ReconstructOf<C> {
+    type Output = Option<ReconstructFn<T>>;
+    fn visit<K: Body<T>>(self) -> Option<ReconstructFn<T>> {
+        const { assert!(C <= MAX_CHANNELS) };
+        match self.0 {
+            #[cfg(target_arch = "x86_64")]
+            BatchLevel::Avx2 => Some(reconstruct_avx2::<T, K, C>),
+            #[cfg(target_arch = "x86_64")]
+            BatchLevel::Avx512 => Some(reconstruct_avx512::<T, K, C>),
+            _ => None,
+        }
+    }
+}
