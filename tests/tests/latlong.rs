@@ -4,7 +4,11 @@
 //! of the column chunk, poles and horizon rows, arbitrary azimuths. A wrong azimuthal convention (sine and
 //! cosine swapped, a wrong order) moves a sum by the size of the sum, a lane or residue error likewise.
 
-use sfr_core::{Basis, BasisError, BatchLevel, Domain, Family, GENERATED_MAX_DEGREE, LatLong};
+use sfr_core::fit::{FitMethod, FitOptions, fit};
+use sfr_core::image::{EnvImage, EquirectConvention, Projection};
+use sfr_core::{
+    Basis, BasisError, BatchLevel, Domain, Family, GENERATED_MAX_DEGREE, LatLong, Samples,
+};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 fn bases() -> Vec<Basis> {
@@ -199,4 +203,69 @@ fn bad_grids_and_lengths_are_typed_errors_and_add_nothing() {
     );
     assert!(e.unwrap_err().to_string().contains("row 2"));
     assert!(out.iter().all(|&v| v == 0.0));
+}
+
+#[test]
+fn fitting_an_equirect_image_by_projection_takes_the_grid_and_agrees_with_the_sample_path() {
+    // a smooth RGB map; its samples carry the grid, a copy without it takes `project_batch`
+    let (w, h) = (96usize, 48usize);
+    let data: Vec<f64> = (0..w * h * 3)
+        .map(|i| {
+            let (px, c) = (i / 3, i % 3);
+            let (col, row) = (px % w, px / w);
+            1.0 + 0.5 * ((col as f64 * 0.13 + c as f64).sin() * (row as f64 * 0.21).cos())
+        })
+        .collect();
+    let image = EnvImage::new(
+        w,
+        h,
+        3,
+        data,
+        Projection::Equirect(EquirectConvention::blender()),
+    )
+    .unwrap();
+    let on_grid = image.to_samples();
+    assert!(
+        on_grid.lat_long().is_some(),
+        "equirect samples carry their grid"
+    );
+    let plain = Samples::new(
+        on_grid.dirs().to_vec(),
+        on_grid.values().to_vec(),
+        3,
+        Some(on_grid.weights().to_vec()),
+    )
+    .unwrap();
+    assert!(plain.lat_long().is_none());
+    let options = FitOptions {
+        method: FitMethod::Projection,
+        ..FitOptions::default()
+    };
+    // sphere: every row; hemisphere: the upper half of the rows
+    for basis in [
+        Basis::new(Family::Sh, 8).unwrap(),
+        Basis::new(Family::Hsh, 5).unwrap(),
+        Basis::new(Family::Zernike, 6).unwrap(),
+    ] {
+        let a = fit(&on_grid, &basis, &options).unwrap();
+        let b = fit(&plain, &basis, &options).unwrap();
+        assert_eq!(a.samples_used, b.samples_used);
+        let scale = b
+            .coefficients
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, c| m.max(c.abs()));
+        for (ca, cb) in a
+            .coefficients
+            .iter()
+            .flatten()
+            .zip(b.coefficients.iter().flatten())
+        {
+            assert!(
+                (ca - cb).abs() <= 1e-12 * scale,
+                "{}: {ca} vs {cb}",
+                basis.name()
+            );
+        }
+    }
 }

@@ -1,6 +1,7 @@
 //! Batched evaluation (issue 6): the scalar generated code, the batched kernels at every instruction set this
 //! CPU runs, the fused reconstruction, and the `sphrs` crate, side by side in one run, each figure next to
-//! its operation-count floor; then the projection of a 1024x512 map. Prints the tables of `BENCHMARKS.md`:
+//! its operation-count floor; then the projection of a 1024x512 map, by `project_batch` over its pixels and by
+//! `project_lat_long` over its grid. Prints the tables of `BENCHMARKS.md`:
 //!
 //! ```text
 //! cargo bench -p sfr-core --bench batch_eval          # SFR_BENCH_FAMILY=sh to run one family
@@ -200,23 +201,19 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|");
     let (w, h) = (1024usize, 512usize);
+    let grid = sfr_core::LatLong::equirect(w, h).expect("grid");
+    let npx = grid.len();
+    // the grid's pixels as samples, row by row, for `project_batch`
     let mut dirs = [Vec::new(), Vec::new(), Vec::new()];
     let mut weights = Vec::new();
-    for r in 0..h {
-        let theta = (r as f64 + 0.5) / h as f64 * std::f64::consts::PI;
-        let dw = 2.0 * std::f64::consts::PI / w as f64
-            * ((r as f64 / h as f64 * std::f64::consts::PI).cos()
-                - ((r + 1) as f64 / h as f64 * std::f64::consts::PI).cos());
-        for c in 0..w {
-            let phi = (c as f64 + 0.5) / w as f64 * 2.0 * std::f64::consts::PI;
+    for (&theta, &dw) in grid.theta().iter().zip(grid.row_weights()) {
+        for &phi in grid.phi() {
             dirs[0].push(theta.sin() * phi.cos());
             dirs[1].push(theta.sin() * phi.sin());
             dirs[2].push(theta.cos());
             weights.push(dw);
         }
     }
-    let npx = w * h;
-    let grid = sfr_core::LatLong::equirect(w, h).expect("grid");
     let sh8 = Basis::new(Family::Sh, 8)
         .expect("basis")
         .at_batch_level(widest)

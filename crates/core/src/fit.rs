@@ -476,43 +476,36 @@ fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
 
 /// The projection sums and the weight sum over the used samples of a latitude-longitude grid
 /// ([`Samples::lat_long`]) by separation of variables ([`Basis::project_lat_long`]), bands of 16 rows in
-/// parallel, summed in band order; `None` unless the used samples are whole rows of the grid, all in the
-/// domain.
+/// parallel, summed in band order; `None` unless the used samples are a run of whole rows of the grid (all
+/// of a spherical map, the upper rows for a hemispherical family), all in the domain.
 fn project_grid(samples: &Samples, basis: &Basis, used: &[usize]) -> Option<(Vec<f64>, f64)> {
     const BAND: usize = 16;
     let grid = samples.lat_long()?;
     let columns = grid.phi().len();
     let ch = samples.channels();
-    // used rows: every column of the row used (`used` is increasing)
-    let mut rows = Vec::new();
-    for whole in used.chunks(columns) {
-        let j = whole[0] / columns;
-        if whole.len() != columns
-            || whole[0] % columns != 0
-            || whole[columns - 1] != (j + 1) * columns - 1
-        {
-            return None;
-        }
-        rows.push(j);
+    // `used` is increasing: its first, last and count tell whether it is rows first..first + count
+    let (&start, &last) = (used.first()?, used.last()?);
+    let first = start / columns;
+    let count = used.len() / columns;
+    if start % columns != 0 || used.len() % columns != 0 || last + 1 != (first + count) * columns {
+        return None;
     }
-    let bands: Vec<Option<(Vec<f64>, f64)>> = rows
-        .par_chunks(BAND)
-        .map(|band| {
-            let pick = |v: &[f64]| band.iter().map(|&j| v[j]).collect::<Vec<f64>>();
-            let sub = LatLong::new(
-                pick(grid.theta()),
+    let bands: Vec<Option<(Vec<f64>, f64)>> = (first..first + count)
+        .step_by(BAND)
+        .collect::<Vec<_>>()
+        .into_par_iter()
+        .map(|j0| {
+            let rows = j0..(j0 + BAND).min(first + count);
+            let band = LatLong::new(
+                grid.theta()[rows.clone()].to_vec(),
                 grid.phi().to_vec(),
-                pick(grid.row_weights()),
+                grid.row_weights()[rows.clone()].to_vec(),
             )
             .ok()?;
-            let mut values = Vec::with_capacity(sub.len() * ch);
-            for &j in band {
-                values
-                    .extend_from_slice(&samples.values()[j * columns * ch..(j + 1) * columns * ch]);
-            }
+            let values = &samples.values()[rows.start * columns * ch..rows.end * columns * ch];
             let mut acc = vec![0.0; basis.len() * ch];
-            basis.project_lat_long(&sub, &values, ch, &mut acc).ok()?;
-            let wsum = sub.row_weights().iter().sum::<f64>() * columns as f64;
+            basis.project_lat_long(&band, values, ch, &mut acc).ok()?;
+            let wsum = band.row_weights().iter().sum::<f64>() * columns as f64;
             Some((acc, wsum))
         })
         .collect();

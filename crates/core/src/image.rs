@@ -398,8 +398,7 @@ impl EnvImage {
                 let theta0 = PI * row as f64 / h;
                 let theta1 = PI * (row + 1) as f64 / h;
                 let dphi = (c.phi_per_width / w).abs();
-                let omega =
-                    dphi * 2.0 * (0.5 * (theta0 + theta1)).sin() * (0.5 * (theta1 - theta0)).sin();
+                let omega = crate::batch::ring_solid_angle(dphi, theta0, theta1);
                 if omega.is_nan() || omega <= 0.0 {
                     return None;
                 }

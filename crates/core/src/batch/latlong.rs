@@ -96,7 +96,7 @@ impl LatLong {
         let theta = (0..height).map(|j| PI * (j as f64 + 0.5) / h).collect();
         let phi = (0..width).map(|i| TAU * (i as f64 + 0.5) / w).collect();
         let weights = (0..height)
-            .map(|j| TAU / w * ((PI * j as f64 / h).cos() - (PI * (j + 1) as f64 / h).cos()))
+            .map(|j| ring_solid_angle(TAU / w, PI * j as f64 / h, PI * (j + 1) as f64 / h))
             .collect();
         LatLong::new(theta, phi, weights)
     }
@@ -125,6 +125,12 @@ impl LatLong {
     pub fn is_empty(&self) -> bool {
         false
     }
+}
+
+/// The solid angle of the part of the ring `θ0 <= θ <= θ1` that spans `dphi` of azimuth,
+/// `dphi (cos θ0 - cos θ1)`, written as a product without the cancellation near the poles.
+pub(crate) fn ring_solid_angle(dphi: f64, theta0: f64, theta1: f64) -> f64 {
+    dphi * 2.0 * (0.5 * (theta0 + theta1)).sin() * (0.5 * (theta1 - theta0)).sin()
 }
 
 /// The azimuthal factor of function `(l, m)`: its order `a = |m|` and whether it is `sin aφ` (else `cos aφ`,
@@ -296,9 +302,10 @@ impl Basis {
     /// let ones = vec![1.0f32; g.len()];
     /// let mut sums = vec![0.0; sh.len()];
     /// sh.project_lat_long(&g, &ones, 1, &mut sums)?;
-    /// // ∫ Y00 dω = √(4π); the other functions integrate to 0
+    /// // ∫ Y00 dω = √(4π) over the exact pixel solid angles; the functions with m != 0 sum to 0 over
+    /// // every ring of 64 evenly spaced azimuths
     /// assert!((sums[0] - (4.0 * std::f64::consts::PI).sqrt()).abs() < 1e-5);
-    /// assert!(sums[1..].iter().all(|s| s.abs() < 1e-5));
+    /// assert!((0..sh.len()).all(|k| sh.lm(k).1 == 0 || sums[k].abs() < 1e-5));
     /// # Ok::<(), sfr_core::BasisError>(())
     /// ```
     ///

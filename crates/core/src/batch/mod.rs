@@ -27,6 +27,7 @@ mod latlong;
 mod reconstruct;
 
 pub use latlong::LatLong;
+pub(crate) use latlong::ring_solid_angle;
 
 use crate::basis::{Basis, BasisError};
 use crate::family::{Domain, Family};

@@ -1,7 +1,7 @@
 //! Fused reconstruction inside the evaluator: `Σ_k c_k B_k` with each basis value multiplied into the channel
 //! sums the moment the generated body computes it, so no value is stored or read back. One kernel per
 //! (family, degree, precision, channels ∈ {1, 3}) at the FMA levels (AVX2 and AVX-512) only, which bounds the
-//! code this adds (616 instances); SSE2 and the portable path keep the tiled kernel of `super`, whose code is
+//! code this adds (78 bodies x 2 precisions x 2 levels x 2 channel counts = 624 instances); SSE2 and the portable path keep the tiled kernel of `super`, whose code is
 //! shared by every family.
 //!
 //! Per vector of directions and channel the sink keeps [`CHAINS`] partial sums, filled round robin in the
