@@ -487,7 +487,10 @@ fn project_grid(samples: &Samples, basis: &Basis, used: &[usize]) -> Option<(Vec
     let (&start, &last) = (used.first()?, used.last()?);
     let first = start / columns;
     let count = used.len() / columns;
-    if start % columns != 0 || used.len() % columns != 0 || last + 1 != (first + count) * columns {
+    if !start.is_multiple_of(columns)
+        || !used.len().is_multiple_of(columns)
+        || last + 1 != (first + count) * columns
+    {
         return None;
     }
     let bands: Vec<Option<(Vec<f64>, f64)>> = (first..first + count)
