@@ -17,7 +17,8 @@
 //! `(fma + mul + add) / (2 W) + 4 (div + sqrt) / W` (two FMA-capable ports; the batched code's own operation
 //! counts, `sfr_core::ops::batch`) and, for materialized output, the store floor `functions / W` (one vector
 //! store per cycle). Cycles are converted at the clock measured in the same run by a dependent chain of
-//! integer rotate-and-add (2 cycles per step), not the nominal one.
+//! integer rotate-and-add (2 cycles per step), not the nominal one, with that level's vector FMAs running
+//! beside the chain (the core lowers its clock under 512-bit arithmetic).
 
 use sfr_core::{Basis, BasisBlocks, BatchLevel, Family, Ops};
 mod common;
@@ -48,6 +49,78 @@ fn measured_ghz() -> f64 {
         best = best.min(start.elapsed().as_nanos() as f64);
     }
     2.0 * STEPS as f64 / best
+}
+
+/// The core clock in GHz while the level's vector FMAs run (cores lower it under 512-bit arithmetic: on this
+/// VM 3.32 against 3.54 GHz): the chain of [`measured_ghz`] with 64 independent FMAs of the level's width
+/// interleaved per 64 cycles, best of 9; the plain clock for levels without FMA.
+fn measured_ghz_under(level: BatchLevel) -> f64 {
+    const ITERS: u64 = 2_000_000;
+    #[cfg(target_arch = "x86_64")]
+    #[allow(
+        unsafe_code,
+        reason = "inline assembly of an instruction set detected at run time"
+    )]
+    {
+        let run: Option<unsafe fn(u64)> = match level {
+            BatchLevel::Avx512 => Some(chain_with_fma::zmm),
+            BatchLevel::Avx2 => Some(chain_with_fma::ymm),
+            _ => None,
+        };
+        if let Some(run) = run {
+            let mut best = f64::INFINITY;
+            for _ in 0..9 {
+                let start = Instant::now();
+                // SAFETY: the level is available, so its instruction set was detected
+                unsafe { run(ITERS) };
+                best = best.min(start.elapsed().as_nanos() as f64);
+            }
+            return 64.0 * ITERS as f64 / best;
+        }
+    }
+    let _ = level;
+    measured_ghz()
+}
+
+/// 64 dependent integer steps (one cycle each) with 64 independent vector FMAs per iteration (one per cycle,
+/// half of what two FMA ports take, so the chain sets the time).
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code, reason = "inline assembly")]
+mod chain_with_fma {
+    macro_rules! chain {
+        ($name:ident, $feature:literal, $r:literal) => {
+            #[target_feature(enable = $feature)]
+            pub unsafe fn $name(iters: u64) {
+                // SAFETY: registers are declared; the caller checked the instruction set
+                unsafe {
+                    core::arch::asm!(
+                        concat!("vxorps ", $r, "8, ", $r, "8, ", $r, "8"),
+                        "2:",
+                        ".rept 8",
+                        "rol {x}, 1", "add {x}, {c}", "rol {x}, 1", "add {x}, {c}",
+                        "rol {x}, 1", "add {x}, {c}", "rol {x}, 1", "add {x}, {c}",
+                        concat!("vfmadd231ps ", $r, "0, ", $r, "8, ", $r, "8"),
+                        concat!("vfmadd231ps ", $r, "1, ", $r, "8, ", $r, "8"),
+                        concat!("vfmadd231ps ", $r, "2, ", $r, "8, ", $r, "8"),
+                        concat!("vfmadd231ps ", $r, "3, ", $r, "8, ", $r, "8"),
+                        concat!("vfmadd231ps ", $r, "4, ", $r, "8, ", $r, "8"),
+                        concat!("vfmadd231ps ", $r, "5, ", $r, "8, ", $r, "8"),
+                        concat!("vfmadd231ps ", $r, "6, ", $r, "8, ", $r, "8"),
+                        concat!("vfmadd231ps ", $r, "7, ", $r, "8, ", $r, "8"),
+                        ".endr",
+                        "dec {n}", "jnz 2b",
+                        "vzeroupper",
+                        x = inout(reg) 1u64 => _, c = in(reg) 12345u64, n = inout(reg) iters => _,
+                        out("xmm0") _, out("xmm1") _, out("xmm2") _, out("xmm3") _,
+                        out("xmm4") _, out("xmm5") _, out("xmm6") _, out("xmm7") _, out("xmm8") _,
+                        options(nostack, nomem),
+                    );
+                }
+            }
+        };
+    }
+    chain!(zmm, "avx512f", "zmm");
+    chain!(ymm, "avx2,fma", "ymm");
 }
 
 /// Arithmetic floor in cycles per direction with `lanes` lanes.
@@ -85,12 +158,15 @@ fn main() {
     let ghz = measured_ghz();
     let levels = BatchLevel::available();
     let widest = *levels.last().expect("a level");
+    let level_ghz: Vec<f64> = levels.iter().map(|&l| measured_ghz_under(l)).collect();
+    let widest_ghz = *level_ghz.last().expect("a level");
     println!(
-        "clock: {ghz:.2} GHz measured (nominal {}); levels: {}; {n} directions",
+        "clock: {ghz:.2} GHz measured (nominal {}); under each level's vector FMAs: {}; {n} directions",
         common::nominal_ghz().map_or("unknown".to_owned(), |g| format!("{g:.2} GHz")),
         levels
             .iter()
-            .map(|l| l.name())
+            .zip(&level_ghz)
+            .map(|(l, g)| format!("{} {g:.2} GHz", l.name()))
             .collect::<Vec<_>>()
             .join(", ")
     );
@@ -145,7 +221,7 @@ fn main() {
             row += &format!(" {t_scalar:.2} |");
             let mut out32 = BasisBlocks::new();
             let mut t_widest = f64::NAN;
-            for &level in &levels {
+            for (&level, &ghz) in levels.iter().zip(&level_ghz) {
                 let b = basis.clone().at_batch_level(level).expect("available");
                 let t = time(n, || {
                     b.eval_batch_unit(black_box(&xf), &yf, &zf, &mut out32);
@@ -163,7 +239,8 @@ fn main() {
                 black_box(&mut out64);
             });
             let w64 = widest.lanes_f32() / 2;
-            let floor64 = arith_cycles(ops, w64.max(1)).max(nf as f64 / w64.max(1) as f64) / ghz;
+            let floor64 =
+                arith_cycles(ops, w64.max(1)).max(nf as f64 / w64.max(1) as f64) / widest_ghz;
             row += &format!(" {t64:.2} ({:.2}) |", t64 / floor64);
             let coef: Vec<f32> = (0..nf).map(|k| 1.0 / (1.0 + k as f32)).collect();
             let mut rec = vec![0.0f32; n];
@@ -221,7 +298,7 @@ fn main() {
     let ops = batch_ops(Family::Sh, 8);
     let lanes = widest.lanes_f32();
     for (precision, lanes) in [("f32", lanes), ("f64", lanes / 2)] {
-        let floor = arith_cycles(ops, lanes).max(81.0 / lanes as f64) / ghz;
+        let floor = arith_cycles(ops, lanes).max(81.0 / lanes as f64) / widest_ghz;
         for channels in [1usize, 3] {
             let values: Vec<f64> = (0..npx * channels)
                 .map(|i| 1.0 + dirs[2][i / channels] * (i % channels) as f64)

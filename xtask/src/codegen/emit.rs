@@ -241,6 +241,47 @@ impl Emitter {
     }
 }
 
+impl Emitter {
+    /// Batched code: hands the sink the pair `value · cos`, `value · sin` of one order as
+    /// `out.put_pair(cos_index, sin_index, value, cos, sin)` (the materializing sink forms both products, the
+    /// reconstructing one sums `value` times the coefficients and multiplies by `cos` and `sin` once per
+    /// order, in `out.end_order`). False (nothing emitted) in scalar code and where `value` is ±1.
+    fn pair(
+        &mut self,
+        cos_index: usize,
+        sin_index: usize,
+        value: &Val,
+        cos: &str,
+        sin: &str,
+    ) -> bool {
+        if !self.vector {
+            return false;
+        }
+        let r = match value {
+            Val::Const(c) => {
+                let v = self.prec.round(c);
+                if v.abs() == 1.0 {
+                    return false;
+                }
+                self.constant(v.abs(), v < 0.0)
+            }
+            Val::Var(v) => {
+                let v = ident(v);
+                quote!(#v)
+            }
+        };
+        // the two products of the materializing sink
+        self.ops.mul += 2;
+        let (ic, is) = (
+            Literal::usize_unsuffixed(cos_index),
+            Literal::usize_unsuffixed(sin_index),
+        );
+        let (c, s) = (ident(cos), ident(sin));
+        self.stmts.push(quote!(out.put_pair(#ic, #is, #r, #c, #s);));
+        true
+    }
+}
+
 fn var(name: &str) -> Factor {
     Factor::Var(name.to_owned())
 }
@@ -375,53 +416,69 @@ fn body(spec: &FamilySpec, degree: u32, prec: Prec, vector: bool) -> Body {
         e.ops.sqrt += 1;
         e.stmts.push(quote!(let sz = z.sqrt();));
     }
-    let mut cos_name = vec![String::new(); degree as usize + 1];
-    let mut sin_name = vec![String::new(); degree as usize + 1];
-    // (x + i y)^m, one factor at a time (c_m = c_{m-1} x - s_{m-1} y). Binary splitting has fewer operations and
-    // a shorter dependency chain, but measured 15-20 % slower in f32 (LLVM's SLP vectorizer packs it worse).
-    for m in 1..=degree as usize {
-        let (c, s) = if m == 1 {
-            (xs.to_owned(), ys.to_owned())
-        } else {
-            let (pc, ps) = if m == 2 {
+    let sqrt_z = spec.sqrt_z;
+    // the names of cos(mφ) and sin(mφ) (times √z where the family has it)
+    let trig_name = |m: usize| -> (String, String) {
+        match (sqrt_z, m) {
+            (true, _) => (format!("cz{m}"), format!("sz{m}")),
+            (false, 1) => (xs.to_owned(), ys.to_owned()),
+            (false, _) => (format!("c{m}"), format!("s{m}")),
+        }
+    };
+    // (x + i y)^m, one factor at a time (c_m = c_{m-1} x - s_{m-1} y), emitted through `upto`. Binary splitting
+    // has fewer operations and a shorter dependency chain, but measured 15-20 % slower in f32 (LLVM's SLP
+    // vectorizer packs it worse).
+    let powers = |e: &mut Emitter, from: usize, upto: usize| {
+        for m in from..=upto {
+            let (c, s) = if m == 1 {
                 (xs.to_owned(), ys.to_owned())
             } else {
-                (format!("c{}", m - 1), format!("s{}", m - 1))
+                let (pc, ps) = if m == 2 {
+                    (xs.to_owned(), ys.to_owned())
+                } else {
+                    (format!("c{}", m - 1), format!("s{}", m - 1))
+                };
+                let (c, s) = (format!("c{m}"), format!("s{m}"));
+                let minus = Some(Surd::rational(q(-1)));
+                e.let_sum(
+                    &c,
+                    &[
+                        term(None, vec![var(&pc), var(xs)]),
+                        term(minus, vec![var(&ps), var(ys)]),
+                    ],
+                );
+                e.let_sum(
+                    &s,
+                    &[
+                        term(None, vec![var(&pc), var(ys)]),
+                        term(None, vec![var(&ps), var(xs)]),
+                    ],
+                );
+                (c, s)
             };
-            let (c, s) = (format!("c{m}"), format!("s{m}"));
-            let minus = Some(Surd::rational(q(-1)));
-            e.let_sum(
-                &c,
-                &[
-                    term(None, vec![var(&pc), var(xs)]),
-                    term(minus, vec![var(&ps), var(ys)]),
-                ],
-            );
-            e.let_sum(
-                &s,
-                &[
-                    term(None, vec![var(&pc), var(ys)]),
-                    term(None, vec![var(&ps), var(xs)]),
-                ],
-            );
-            (c, s)
-        };
-        if spec.sqrt_z {
-            let (cz, szn) = (format!("cz{m}"), format!("sz{m}"));
-            e.let_sum(&cz, &[term(None, vec![var(&c), var("sz")])]);
-            e.let_sum(&szn, &[term(None, vec![var(&s), var("sz")])]);
-            cos_name[m] = cz;
-            sin_name[m] = szn;
-        } else {
-            cos_name[m] = c;
-            sin_name[m] = s;
+            if sqrt_z {
+                let (cz, szn) = trig_name(m);
+                e.let_sum(&cz, &[term(None, vec![var(&c), var("sz")])]);
+                e.let_sum(&szn, &[term(None, vec![var(&s), var("sz")])]);
+            }
         }
+    };
+    // Scalar code computes every power up front. Batched code computes each just before the first chain of its
+    // order: with all 2L powers live at once, the sums of the in-body reconstruction spill (32 vector
+    // registers at AVX-512, 16 at AVX2).
+    let mut emitted = 0;
+    if !vector {
+        powers(&mut e, 1, degree as usize);
+        emitted = degree as usize;
     }
-
     let mut uses_t = false;
     let mut shifted_declared = false;
-    for chain in &chains {
+    for (ci, chain) in chains.iter().enumerate() {
         let m = chain.m;
+        if m as usize > emitted {
+            powers(&mut e, emitted + 1, m as usize);
+            emitted = m as usize;
+        }
         let single = chain.outputs.len() == 1
             && !chain.steps.is_empty()
             && matches!(chain.arg, Arg::Affine(..));
@@ -553,9 +610,18 @@ fn body(spec: &FamilySpec, degree: u32, prec: Prec, vector: bool) -> Body {
                 } else {
                     ((spec.index)(l, m as i32), (spec.index)(l, -(m as i32)))
                 };
-                e.store(cos_index, &[times(&value, &[&cos_name[m as usize]])]);
-                e.store(sin_index, &[times(&value, &[&sin_name[m as usize]])]);
+                let (cos_name, sin_name) = trig_name(m as usize);
+                if !e.pair(cos_index, sin_index, &value, &cos_name, &sin_name) {
+                    e.store(cos_index, &[times(&value, &[&cos_name])]);
+                    e.store(sin_index, &[times(&value, &[&sin_name])]);
+                }
             }
+        }
+        // the sink folds the pairs of an order into its sums once the order's last chain is done
+        if e.vector && m > 0 && chains.get(ci + 1).is_none_or(|next| next.m != m) {
+            let (cos_name, sin_name) = trig_name(m as usize);
+            let (c, s) = (ident(&cos_name), ident(&sin_name));
+            e.stmts.push(quote!(out.end_order(#c, #s);));
         }
     }
     if uses_t {

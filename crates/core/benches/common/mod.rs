@@ -26,15 +26,28 @@ pub fn directions(hemisphere: bool, n: usize) -> Vec<[f64; 3]> {
 }
 
 /// Minimum over 9 samples (each at least 20 ms) of ns per direction of `f`, which handles `per_call`
-/// directions per call.
+/// directions per call. The clock is read twice per sample, around a count of calls fixed beforehand (one
+/// `Instant::now` costs 38 ns on this VM, 0.6 ns per direction of a 64-direction call if read per call).
 pub fn time(per_call: usize, mut f: impl FnMut()) -> f64 {
+    // calls per sample: doubled until a run takes 2 ms, then scaled to 20 ms
+    let mut calls = 1u64;
+    let per_call_ns = loop {
+        let start = Instant::now();
+        for _ in 0..calls {
+            f();
+        }
+        let t = start.elapsed();
+        if t >= Duration::from_millis(2) {
+            break t.as_nanos() as f64 / calls as f64;
+        }
+        calls *= 2;
+    };
+    let calls = ((20e6 / per_call_ns).ceil() as u64).max(1);
     let mut best = f64::INFINITY;
     for _ in 0..9 {
         let start = Instant::now();
-        let mut calls = 0u64;
-        while start.elapsed() < Duration::from_millis(20) {
+        for _ in 0..calls {
             f();
-            calls += 1;
         }
         let ns = start.elapsed().as_nanos() as f64 / (calls as f64 * per_call as f64);
         best = best.min(ns);

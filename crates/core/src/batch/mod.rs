@@ -48,10 +48,26 @@ const MAX_FUNCTIONS: usize = 121;
 /// Directions accumulated in the working precision before the projection adds them into its `f64` sums.
 const PROJECTION_CHUNK: usize = 2048;
 
-/// Receives the values of one evaluation, in index order.
-pub(crate) trait Sink<V> {
+/// Receives the values of one evaluation (in the order the body computes them, not index order).
+///
+/// Functions of azimuthal order `m > 0` come in pairs `r · cos_m`, `r · sin_m` with the trig factors
+/// `(cos_m, sin_m)` shared by every pair of the order (`r` the radial factor of one degree): a sink that
+/// only needs linear combinations of the values (the fused reconstruction) sums the `r` and multiplies by
+/// `cos_m` and `sin_m` once per order, at [`Sink::end_order`], which follows the order's last pair.
+pub(crate) trait Sink<V: Lanes> {
     /// The value of function `k` at the current lanes.
     fn put(&mut self, k: usize, v: V);
+    /// The values `r · cos` of function `cos_k` and `r · sin` of `sin_k`.
+    #[inline(always)]
+    fn put_pair(&mut self, cos_k: usize, sin_k: usize, r: V, cos: V, sin: V) {
+        self.put(cos_k, r * cos);
+        self.put(sin_k, r * sin);
+    }
+    /// The pairs with the trig factors `(cos, sin)` are all handed over.
+    #[inline(always)]
+    fn end_order(&mut self, cos: V, sin: V) {
+        let _ = (cos, sin);
+    }
 }
 
 /// A batched evaluator (a generated marker type per family and degree).
@@ -76,7 +92,7 @@ struct H6;
 /// Passes the `h6` subset of `hbasis` degree 2 on, renumbered.
 struct H6Subset<'a, S>(&'a mut S);
 
-impl<V, S: Sink<V>> Sink<V> for H6Subset<'_, S> {
+impl<V: Lanes, S: Sink<V>> Sink<V> for H6Subset<'_, S> {
     #[inline(always)]
     fn put(&mut self, k: usize, v: V) {
         match k {
@@ -825,14 +841,11 @@ impl Basis {
         };
         match kernel {
             Some(kernel) => {
-                let mut padded: reconstruct::Coefficients<T> =
-                    [T::ZERO; MAX_FUNCTIONS * reconstruct::MAX_CHANNELS];
-                padded[..coefficients.len()].copy_from_slice(coefficients);
                 // SAFETY: `ReconstructOf` returns kernels of this Basis's level only, which
                 // `BatchLevel::detect`/`available` vouched for
                 #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
                 unsafe {
-                    kernel(dirs, &padded, out)
+                    kernel(dirs, coefficients, out)
                 };
             }
             None => self.run_fused(channels, dirs, Fused::Reconstruct { coefficients, out }),

@@ -10,7 +10,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::BatchLevel;
-use super::{BLOCK, Body, Dirs, Elem, Lanes, MAX_FUNCTIONS, Sink, Visit};
+use super::{BLOCK, Body, Dirs, Elem, Lanes, Sink, Visit};
 
 /// Partial sums per channel.
 const CHAINS: usize = 4;
@@ -18,16 +18,37 @@ const CHAINS: usize = 4;
 /// The most channels a kernel of this module serves.
 pub(super) const MAX_CHANNELS: usize = 3;
 
-/// Coefficients `c[k·C + c]`, padded to the largest basis: every index a kernel forms is a constant below the
-/// length, so no access is bounds checked at run time.
-pub(super) type Coefficients<T> = [T; MAX_FUNCTIONS * MAX_CHANNELS];
+/// The same slice, through `black_box`, which the optimizer cannot see through: called once per vector of directions,
+/// it keeps LLVM from hoisting the coefficient broadcasts out of the direction loop, which would cost one
+/// 64-byte spill per coefficient per call (81 at SH degree 8; they cannot stay in registers) before the loop,
+/// against one broadcast load per coefficient and vector inside it.
+#[inline(always)]
+fn opaque<T>(s: &[T]) -> &[T] {
+    core::hint::black_box(s)
+}
 
-/// Multiplies each value into `C` channel sums.
+/// Multiplies each value into `C` channel sums. The pairs of an order are summed without their trig factors,
+/// `A_c = Σ_l c_{(l,m),c} r_l` and `B_c = Σ_l c_{(l,-m),c} r_l`, then folded in as `cos_m A_c + sin_m B_c`:
+/// per pair two FMAs per channel instead of two products and two FMAs per channel.
 struct Accumulate<'a, V: Lanes, const C: usize> {
-    coefficients: &'a Coefficients<V::Elem>,
+    /// `c[k·C + c]`, at least `N·C` of them (checked before the direction loop, so that the constant indices
+    /// of the inlined body are not bounds checked).
+    coefficients: &'a [V::Elem],
     sums: [[V; CHAINS]; C],
-    /// Values received so far (a constant at every call once the body is inlined).
+    /// Values (and folded orders) received so far (a constant at every call once the body is inlined).
     count: usize,
+    /// `A_c, B_c` of the open order.
+    pending: [[V; 2]; C],
+    /// Pairs of the open order so far (a constant once inlined).
+    pairs: usize,
+}
+
+impl<V: Lanes, const C: usize> Accumulate<'_, V, C> {
+    /// Adds `a · b` to the next partial sum of channel `c` (the same one for every channel).
+    #[inline(always)]
+    fn add(&mut self, c: usize, j: usize, a: V, b: V) {
+        self.sums[c][j] = a.mul_add(b, self.sums[c][j]);
+    }
 }
 
 impl<V: Lanes, const C: usize> Sink<V> for Accumulate<'_, V, C> {
@@ -36,7 +57,41 @@ impl<V: Lanes, const C: usize> Sink<V> for Accumulate<'_, V, C> {
         let j = self.count % CHAINS;
         self.count += 1;
         for c in 0..C {
-            self.sums[c][j] = V::splat(self.coefficients[k * C + c]).mul_add(v, self.sums[c][j]);
+            self.add(c, j, V::splat(self.coefficients[k * C + c]), v);
+        }
+    }
+
+    #[inline(always)]
+    fn put_pair(&mut self, cos_k: usize, sin_k: usize, r: V, _cos: V, _sin: V) {
+        for c in 0..C {
+            let (a, b) = (
+                V::splat(self.coefficients[cos_k * C + c]),
+                V::splat(self.coefficients[sin_k * C + c]),
+            );
+            self.pending[c] = if self.pairs == 0 {
+                [a * r, b * r]
+            } else {
+                [
+                    a.mul_add(r, self.pending[c][0]),
+                    b.mul_add(r, self.pending[c][1]),
+                ]
+            };
+        }
+        self.pairs += 1;
+    }
+
+    #[inline(always)]
+    fn end_order(&mut self, cos: V, sin: V) {
+        if self.pairs == 0 {
+            return;
+        }
+        self.pairs = 0;
+        let (j0, j1) = (self.count % CHAINS, (self.count + 1) % CHAINS);
+        self.count += 2;
+        for c in 0..C {
+            let [a, b] = self.pending[c];
+            self.add(c, j0, a, cos);
+            self.add(c, j1, b, sin);
         }
     }
 }
@@ -47,13 +102,15 @@ fn sums<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
     x: V,
     y: V,
     z: V,
-    coefficients: &Coefficients<T>,
+    coefficients: &[T],
 ) -> [V; C] {
     let zero = V::splat(T::ZERO);
     let mut sink = Accumulate::<V, C> {
-        coefficients,
+        coefficients: opaque(coefficients),
         sums: [[zero; CHAINS]; C],
         count: 0,
+        pending: [[zero; 2]; C],
+        pairs: 0,
     };
     K::eval(x, y, z, &mut sink);
     // (a loop, not a closure: a closure would be compiled without the caller's target features)
@@ -98,9 +155,10 @@ fn write<T: Elem, V: Lanes<Elem = T>, const C: usize>(
 #[inline(always)]
 fn reconstruct<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
     d: Dirs<'_, T>,
-    coefficients: &Coefficients<T>,
+    coefficients: &[T],
     out: &mut [T],
 ) {
+    assert!(coefficients.len() >= K::N * C, "coefficients");
     let n = d.x.len();
     let mut o = 0;
     while o + V::W <= n {
@@ -116,13 +174,13 @@ fn reconstruct<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
 }
 
 /// A kernel of this module; `unsafe` because its instruction set must be present.
-pub(super) type ReconstructFn<T> = unsafe fn(Dirs<'_, T>, &Coefficients<T>, &mut [T]);
+pub(super) type ReconstructFn<T> = unsafe fn(Dirs<'_, T>, &[T], &mut [T]);
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn reconstruct_avx2<T: Elem, K: Body<T>, const C: usize>(
     d: Dirs<'_, T>,
-    coefficients: &Coefficients<T>,
+    coefficients: &[T],
     out: &mut [T],
 ) {
     reconstruct::<T, K, T::Avx2, C>(d, coefficients, out);
@@ -132,7 +190,7 @@ fn reconstruct_avx2<T: Elem, K: Body<T>, const C: usize>(
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 fn reconstruct_avx512<T: Elem, K: Body<T>, const C: usize>(
     d: Dirs<'_, T>,
-    coefficients: &Coefficients<T>,
+    coefficients: &[T],
     out: &mut [T],
 ) {
     reconstruct::<T, K, T::Avx512, C>(d, coefficients, out);

@@ -3932,8 +3932,8 @@ pub(crate) mod batch {
             let p1_0 = V::mul_add(V::splat(1.3819766), z, V::splat(-0.6909883));
             out.put(0, V::splat(0.3989423));
             out.put(2, p1_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
+            out.end_order(x, y);
         }
     }
     impl Body<f64> for Hbasis1 {
@@ -3948,8 +3948,8 @@ pub(crate) mod batch {
             );
             out.put(0, V::splat(0.3989422804014327));
             out.put(2, p1_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.end_order(x, y);
         }
     }
     impl Body<f32> for Hbasis2 {
@@ -3958,24 +3958,23 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
             out.put(0, V::splat(0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f64> for Hbasis2 {
@@ -3984,8 +3983,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -3996,8 +3993,7 @@ pub(crate) mod batch {
             out.put(0, V::splat(0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -4006,10 +4002,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f32> for Hbasis3 {
@@ -4018,10 +4016,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -4034,16 +4028,17 @@ pub(crate) mod batch {
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p3_1_1 = V::splat(-1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
@@ -4054,15 +4049,17 @@ pub(crate) mod batch {
             let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
             let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476) * c3);
-            out.put(9, V::splat(-0.8344476) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f64> for Hbasis3 {
@@ -4071,10 +4068,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -4091,8 +4084,7 @@ pub(crate) mod batch {
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -4101,10 +4093,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -4123,8 +4117,8 @@ pub(crate) mod batch {
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(
                 V::splat(3.224058132719852),
                 z,
@@ -4136,10 +4130,12 @@ pub(crate) mod batch {
                 V::splat(0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476472655682) * c3);
-            out.put(9, V::splat(-0.8344476472655682) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f32> for Hbasis4 {
@@ -4148,12 +4144,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -4172,16 +4162,17 @@ pub(crate) mod batch {
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p3_1_1 = V::splat(-1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
@@ -4192,15 +4183,17 @@ pub(crate) mod batch {
             let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
             let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476) * c3);
-            out.put(9, V::splat(-0.8344476) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p4_1_1 = V::splat(-1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
@@ -4216,8 +4209,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p4_2_1 = V::splat(2.043971) * u4_2;
             let p4_2_2 = V::mul_add(
@@ -4227,17 +4220,19 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
             let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850654) * c4);
-            out.put(16, V::splat(0.8850654) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f64> for Hbasis4 {
@@ -4246,12 +4241,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -4274,8 +4263,7 @@ pub(crate) mod batch {
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -4284,10 +4272,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -4306,8 +4296,8 @@ pub(crate) mod batch {
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(
                 V::splat(3.224058132719852),
                 z,
@@ -4319,10 +4309,12 @@ pub(crate) mod batch {
                 V::splat(0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476472655682) * c3);
-            out.put(9, V::splat(-0.8344476472655682) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -4342,8 +4334,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -4357,8 +4349,8 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
                 V::splat(-3.755014412695057),
                 z,
@@ -4368,10 +4360,12 @@ pub(crate) mod batch {
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850653848899652) * c4);
-            out.put(16, V::splat(0.8850653848899652) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f32> for Hbasis5 {
@@ -4380,14 +4374,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -4412,16 +4398,17 @@ pub(crate) mod batch {
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p3_1_1 = V::splat(-1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
@@ -4432,15 +4419,17 @@ pub(crate) mod batch {
             let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
             let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476) * c3);
-            out.put(9, V::splat(-0.8344476) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p4_1_1 = V::splat(-1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
@@ -4456,8 +4445,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p4_2_1 = V::splat(2.043971) * u4_2;
             let p4_2_2 = V::mul_add(
@@ -4467,17 +4456,19 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
             let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850654) * c4);
-            out.put(16, V::splat(0.8850654) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
             let p5_1_1 = V::splat(-1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
@@ -4498,8 +4489,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
             let p5_2_1 = V::splat(2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
@@ -4514,8 +4505,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
             let p5_3_1 = V::splat(-2.5033429) * u5_3;
             let p5_3_2 = V::mul_add(
@@ -4527,16 +4518,18 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
             let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644) * c5);
-            out.put(25, V::splat(-0.9282644) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f64> for Hbasis5 {
@@ -4545,14 +4538,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -4581,8 +4566,7 @@ pub(crate) mod batch {
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -4591,10 +4575,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -4613,8 +4599,8 @@ pub(crate) mod batch {
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(
                 V::splat(3.224058132719852),
                 z,
@@ -4626,10 +4612,12 @@ pub(crate) mod batch {
                 V::splat(0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476472655682) * c3);
-            out.put(9, V::splat(-0.8344476472655682) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -4649,8 +4637,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -4664,8 +4652,8 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
                 V::splat(-3.755014412695057),
                 z,
@@ -4675,10 +4663,12 @@ pub(crate) mod batch {
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850653848899652) * c4);
-            out.put(16, V::splat(0.8850653848899652) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(
                 V::splat(1.894427190999916),
                 z,
@@ -4703,8 +4693,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(
                 V::splat(1.7745966692414834),
                 z,
@@ -4723,8 +4713,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(
                 V::splat(1.6324555320336758),
                 z,
@@ -4740,8 +4730,8 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
                 V::splat(4.2481939102918425),
                 z,
@@ -4750,10 +4740,12 @@ pub(crate) mod batch {
             let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644068817163) * c5);
-            out.put(25, V::splat(-0.9282644068817163) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f32> for Hbasis6 {
@@ -4762,16 +4754,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -4802,16 +4784,17 @@ pub(crate) mod batch {
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p3_1_1 = V::splat(-1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
@@ -4822,15 +4805,17 @@ pub(crate) mod batch {
             let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
             let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476) * c3);
-            out.put(9, V::splat(-0.8344476) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p4_1_1 = V::splat(-1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
@@ -4846,8 +4831,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p4_2_1 = V::splat(2.043971) * u4_2;
             let p4_2_2 = V::mul_add(
@@ -4857,17 +4842,19 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
             let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850654) * c4);
-            out.put(16, V::splat(0.8850654) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
             let p5_1_1 = V::splat(-1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
@@ -4888,8 +4875,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
             let p5_2_1 = V::splat(2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
@@ -4904,8 +4891,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
             let p5_3_1 = V::splat(-2.5033429) * u5_3;
             let p5_3_2 = V::mul_add(
@@ -4917,16 +4904,18 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
             let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644) * c5);
-            out.put(25, V::splat(-0.9282644) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
             let p6_1_1 = V::splat(-1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
@@ -4952,8 +4941,8 @@ pub(crate) mod batch {
             let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p6_2_1 = V::splat(2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
@@ -4973,8 +4962,8 @@ pub(crate) mod batch {
             );
             let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p6_3_1 = V::splat(-2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
@@ -4991,8 +4980,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
             let p6_4_1 = V::splat(2.9354298) * u6_4;
             let p6_4_2 = V::mul_add(
@@ -5003,17 +4992,19 @@ pub(crate) mod batch {
             let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
             let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682) * c6);
-            out.put(36, V::splat(0.9661682) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f64> for Hbasis6 {
@@ -5022,16 +5013,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -5066,8 +5047,7 @@ pub(crate) mod batch {
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -5076,10 +5056,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -5098,8 +5080,8 @@ pub(crate) mod batch {
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(
                 V::splat(3.224058132719852),
                 z,
@@ -5111,10 +5093,12 @@ pub(crate) mod batch {
                 V::splat(0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476472655682) * c3);
-            out.put(9, V::splat(-0.8344476472655682) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -5134,8 +5118,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -5149,8 +5133,8 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
                 V::splat(-3.755014412695057),
                 z,
@@ -5160,10 +5144,12 @@ pub(crate) mod batch {
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850653848899652) * c4);
-            out.put(16, V::splat(0.8850653848899652) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(
                 V::splat(1.894427190999916),
                 z,
@@ -5188,8 +5174,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(
                 V::splat(1.7745966692414834),
                 z,
@@ -5208,8 +5194,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(
                 V::splat(1.6324555320336758),
                 z,
@@ -5225,8 +5211,8 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
                 V::splat(4.2481939102918425),
                 z,
@@ -5235,10 +5221,12 @@ pub(crate) mod batch {
             let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644068817163) * c5);
-            out.put(25, V::splat(-0.9282644068817163) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(
                 V::splat(1.9128709291752768),
                 z,
@@ -5272,8 +5260,8 @@ pub(crate) mod batch {
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -5301,8 +5289,8 @@ pub(crate) mod batch {
                 V::splat(0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -5323,8 +5311,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(
                 V::splat(1.5773502691896257),
                 z,
@@ -5343,8 +5331,8 @@ pub(crate) mod batch {
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
                 V::splat(-4.713273126584024),
                 z,
@@ -5358,10 +5346,12 @@ pub(crate) mod batch {
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682271601325) * c6);
-            out.put(36, V::splat(0.9661682271601325) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f32> for Hbasis7 {
@@ -5370,18 +5360,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -5418,16 +5396,17 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p3_1_1 = V::splat(-1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
@@ -5438,15 +5417,17 @@ pub(crate) mod batch {
             let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
             let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476) * c3);
-            out.put(9, V::splat(-0.8344476) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p4_1_1 = V::splat(-1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
@@ -5462,8 +5443,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p4_2_1 = V::splat(2.043971) * u4_2;
             let p4_2_2 = V::mul_add(
@@ -5473,17 +5454,19 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
             let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850654) * c4);
-            out.put(16, V::splat(0.8850654) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
             let p5_1_1 = V::splat(-1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
@@ -5504,8 +5487,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
             let p5_2_1 = V::splat(2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
@@ -5520,8 +5503,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
             let p5_3_1 = V::splat(-2.5033429) * u5_3;
             let p5_3_2 = V::mul_add(
@@ -5533,16 +5516,18 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
             let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644) * c5);
-            out.put(25, V::splat(-0.9282644) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
             let p6_1_1 = V::splat(-1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
@@ -5568,8 +5553,8 @@ pub(crate) mod batch {
             let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p6_2_1 = V::splat(2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
@@ -5589,8 +5574,8 @@ pub(crate) mod batch {
             );
             let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p6_3_1 = V::splat(-2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
@@ -5607,8 +5592,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
             let p6_4_1 = V::splat(2.9354298) * u6_4;
             let p6_4_2 = V::mul_add(
@@ -5619,17 +5604,19 @@ pub(crate) mod batch {
             let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
             let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682) * c6);
-            out.put(36, V::splat(0.9661682) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.end_order(c6, s6);
             let u7_1 = V::mul_add(V::splat(1.9258201), z, V::splat(-0.9258201));
             let p7_1_1 = V::splat(-1.5450968) * u7_1;
             let p7_1_2 = V::mul_add(
@@ -5660,8 +5647,8 @@ pub(crate) mod batch {
             let v7_1 = (V::mul_add(V::splat(3.7087831), z, V::splat(0.14285715))) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
-            out.put(57, q7_1 * x);
-            out.put(55, q7_1 * y);
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
             let u7_2 = V::mul_add(V::splat(1.8451543), z, V::splat(-0.8451542));
             let p7_2_1 = V::splat(2.043971) * u7_2;
             let p7_2_2 = V::mul_add(
@@ -5686,8 +5673,8 @@ pub(crate) mod batch {
             );
             let v7_2 = (V::mul_add(V::splat(3.4045942), z, V::splat(0.2857143))) * t;
             let q7_2 = p7_2_5 * v7_2;
-            out.put(58, q7_2 * c2);
-            out.put(54, q7_2 * s2);
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
             let u7_3 = V::mul_add(V::splat(1.755929), z, V::splat(-0.75592893));
             let p7_3_1 = V::splat(-2.5033429) * u7_3;
             let p7_3_2 = V::mul_add(
@@ -5709,8 +5696,8 @@ pub(crate) mod batch {
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
-            out.put(59, q7_3 * c3);
-            out.put(53, q7_3 * s3);
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
             let u7_4 = V::mul_add(V::splat(1.6546537), z, V::splat(-0.65465367));
             let p7_4_1 = V::splat(2.9354298) * u7_4;
             let p7_4_2 = V::mul_add(
@@ -5726,8 +5713,8 @@ pub(crate) mod batch {
             let v7_4 = (V::mul_add(V::splat(2.7378788), z, V::splat(0.5714286))) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
-            out.put(60, q7_4 * c4);
-            out.put(52, q7_4 * s4);
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
             let u7_5 = V::mul_add(V::splat(1.5345225), z, V::splat(-0.5345225));
             let p7_5_1 = V::splat(-3.346905) * u7_5;
             let p7_5_2 = V::mul_add(
@@ -5739,16 +5726,18 @@ pub(crate) mod batch {
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
-            out.put(61, q7_5 * c5);
-            out.put(51, q7_5 * s5);
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(V::splat(5.156279), z, V::splat(-1.4143255));
             let v7_6 = (V::mul_add(V::splat(1.8987861), z, V::splat(0.85714287))) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
-            out.put(62, q7_6 * c6);
-            out.put(50, q7_6 * s6);
-            out.put(63, V::splat(-1.0000792) * c7);
-            out.put(49, V::splat(-1.0000792) * s7);
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-1.0000792), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f64> for Hbasis7 {
@@ -5757,18 +5746,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -5809,8 +5786,7 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -5819,10 +5795,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -5841,8 +5819,8 @@ pub(crate) mod batch {
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(
                 V::splat(3.224058132719852),
                 z,
@@ -5854,10 +5832,12 @@ pub(crate) mod batch {
                 V::splat(0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476472655682) * c3);
-            out.put(9, V::splat(-0.8344476472655682) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -5877,8 +5857,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -5892,8 +5872,8 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
                 V::splat(-3.755014412695057),
                 z,
@@ -5903,10 +5883,12 @@ pub(crate) mod batch {
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850653848899652) * c4);
-            out.put(16, V::splat(0.8850653848899652) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(
                 V::splat(1.894427190999916),
                 z,
@@ -5931,8 +5913,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(
                 V::splat(1.7745966692414834),
                 z,
@@ -5951,8 +5933,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(
                 V::splat(1.6324555320336758),
                 z,
@@ -5968,8 +5950,8 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
                 V::splat(4.2481939102918425),
                 z,
@@ -5978,10 +5960,12 @@ pub(crate) mod batch {
             let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644068817163) * c5);
-            out.put(25, V::splat(-0.9282644068817163) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(
                 V::splat(1.9128709291752768),
                 z,
@@ -6015,8 +5999,8 @@ pub(crate) mod batch {
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -6044,8 +6028,8 @@ pub(crate) mod batch {
                 V::splat(0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -6066,8 +6050,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(
                 V::splat(1.5773502691896257),
                 z,
@@ -6086,8 +6070,8 @@ pub(crate) mod batch {
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
                 V::splat(-4.713273126584024),
                 z,
@@ -6101,10 +6085,12 @@ pub(crate) mod batch {
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682271601325) * c6);
-            out.put(36, V::splat(0.9661682271601325) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.end_order(c6, s6);
             let u7_1 = V::mul_add(
                 V::splat(1.9258200997725514),
                 z,
@@ -6143,8 +6129,8 @@ pub(crate) mod batch {
             )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
-            out.put(57, q7_1 * x);
-            out.put(55, q7_1 * y);
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
             let u7_2 = V::mul_add(
                 V::splat(1.8451542547285167),
                 z,
@@ -6177,8 +6163,8 @@ pub(crate) mod batch {
                 V::splat(0.2857142857142857),
             )) * t;
             let q7_2 = p7_2_5 * v7_2;
-            out.put(58, q7_2 * c2);
-            out.put(54, q7_2 * s2);
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
             let u7_3 = V::mul_add(
                 V::splat(1.7559289460184544),
                 z,
@@ -6208,8 +6194,8 @@ pub(crate) mod batch {
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
-            out.put(59, q7_3 * c3);
-            out.put(53, q7_3 * s3);
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
             let u7_4 = V::mul_add(
                 V::splat(1.654653670707977),
                 z,
@@ -6233,8 +6219,8 @@ pub(crate) mod batch {
             )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
-            out.put(60, q7_4 * c4);
-            out.put(52, q7_4 * s4);
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
             let u7_5 = V::mul_add(
                 V::splat(1.5345224838248488),
                 z,
@@ -6254,8 +6240,8 @@ pub(crate) mod batch {
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
-            out.put(61, q7_5 * c5);
-            out.put(51, q7_5 * s5);
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(
                 V::splat(5.15627891847513),
                 z,
@@ -6268,10 +6254,12 @@ pub(crate) mod batch {
             )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
-            out.put(62, q7_6 * c6);
-            out.put(50, q7_6 * s6);
-            out.put(63, V::splat(-1.0000791271411014) * c7);
-            out.put(49, V::splat(-1.0000791271411014) * s7);
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-1.0000791271411014), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f32> for Hbasis8 {
@@ -6280,20 +6268,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -6336,16 +6310,17 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p3_1_1 = V::splat(-1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
@@ -6356,15 +6331,17 @@ pub(crate) mod batch {
             let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
             let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476) * c3);
-            out.put(9, V::splat(-0.8344476) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p4_1_1 = V::splat(-1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
@@ -6380,8 +6357,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p4_2_1 = V::splat(2.043971) * u4_2;
             let p4_2_2 = V::mul_add(
@@ -6391,17 +6368,19 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
             let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850654) * c4);
-            out.put(16, V::splat(0.8850654) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
             let p5_1_1 = V::splat(-1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
@@ -6422,8 +6401,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
             let p5_2_1 = V::splat(2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
@@ -6438,8 +6417,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
             let p5_3_1 = V::splat(-2.5033429) * u5_3;
             let p5_3_2 = V::mul_add(
@@ -6451,16 +6430,18 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
             let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644) * c5);
-            out.put(25, V::splat(-0.9282644) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
             let p6_1_1 = V::splat(-1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
@@ -6486,8 +6467,8 @@ pub(crate) mod batch {
             let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p6_2_1 = V::splat(2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
@@ -6507,8 +6488,8 @@ pub(crate) mod batch {
             );
             let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p6_3_1 = V::splat(-2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
@@ -6525,8 +6506,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
             let p6_4_1 = V::splat(2.9354298) * u6_4;
             let p6_4_2 = V::mul_add(
@@ -6537,17 +6518,19 @@ pub(crate) mod batch {
             let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
             let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682) * c6);
-            out.put(36, V::splat(0.9661682) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.end_order(c6, s6);
             let u7_1 = V::mul_add(V::splat(1.9258201), z, V::splat(-0.9258201));
             let p7_1_1 = V::splat(-1.5450968) * u7_1;
             let p7_1_2 = V::mul_add(
@@ -6578,8 +6561,8 @@ pub(crate) mod batch {
             let v7_1 = (V::mul_add(V::splat(3.7087831), z, V::splat(0.14285715))) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
-            out.put(57, q7_1 * x);
-            out.put(55, q7_1 * y);
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
             let u7_2 = V::mul_add(V::splat(1.8451543), z, V::splat(-0.8451542));
             let p7_2_1 = V::splat(2.043971) * u7_2;
             let p7_2_2 = V::mul_add(
@@ -6604,8 +6587,8 @@ pub(crate) mod batch {
             );
             let v7_2 = (V::mul_add(V::splat(3.4045942), z, V::splat(0.2857143))) * t;
             let q7_2 = p7_2_5 * v7_2;
-            out.put(58, q7_2 * c2);
-            out.put(54, q7_2 * s2);
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
             let u7_3 = V::mul_add(V::splat(1.755929), z, V::splat(-0.75592893));
             let p7_3_1 = V::splat(-2.5033429) * u7_3;
             let p7_3_2 = V::mul_add(
@@ -6627,8 +6610,8 @@ pub(crate) mod batch {
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
-            out.put(59, q7_3 * c3);
-            out.put(53, q7_3 * s3);
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
             let u7_4 = V::mul_add(V::splat(1.6546537), z, V::splat(-0.65465367));
             let p7_4_1 = V::splat(2.9354298) * u7_4;
             let p7_4_2 = V::mul_add(
@@ -6644,8 +6627,8 @@ pub(crate) mod batch {
             let v7_4 = (V::mul_add(V::splat(2.7378788), z, V::splat(0.5714286))) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
-            out.put(60, q7_4 * c4);
-            out.put(52, q7_4 * s4);
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
             let u7_5 = V::mul_add(V::splat(1.5345225), z, V::splat(-0.5345225));
             let p7_5_1 = V::splat(-3.346905) * u7_5;
             let p7_5_2 = V::mul_add(
@@ -6657,16 +6640,18 @@ pub(crate) mod batch {
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
-            out.put(61, q7_5 * c5);
-            out.put(51, q7_5 * s5);
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(V::splat(5.156279), z, V::splat(-1.4143255));
             let v7_6 = (V::mul_add(V::splat(1.8987861), z, V::splat(0.85714287))) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
-            out.put(62, q7_6 * c6);
-            out.put(50, q7_6 * s6);
-            out.put(63, V::splat(-1.0000792) * c7);
-            out.put(49, V::splat(-1.0000792) * s7);
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-1.0000792), c7, s7);
+            out.end_order(c7, s7);
             let u8_1 = V::mul_add(V::splat(1.9354143), z, V::splat(-0.9354144));
             let p8_1_1 = V::splat(-1.5450968) * u8_1;
             let p8_1_2 = V::mul_add(
@@ -6702,8 +6687,8 @@ pub(crate) mod batch {
             let v8_1 = (V::mul_add(V::splat(3.7458286), z, V::splat(0.125))) * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
-            out.put(73, q8_1 * x);
-            out.put(71, q8_1 * y);
+            out.put_pair(73, 71, q8_1, x, y);
+            out.end_order(x, y);
             let u8_2 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p8_2_1 = V::splat(2.043971) * u8_2;
             let p8_2_2 = V::mul_add(
@@ -6733,8 +6718,8 @@ pub(crate) mod batch {
             );
             let v8_2 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
-            out.put(74, q8_2 * c2);
-            out.put(70, q8_2 * s2);
+            out.put_pair(74, 70, q8_2, c2, s2);
+            out.end_order(c2, s2);
             let u8_3 = V::mul_add(V::splat(1.7905694), z, V::splat(-0.7905694));
             let p8_3_1 = V::splat(-2.5033429) * u8_3;
             let p8_3_2 = V::mul_add(
@@ -6761,8 +6746,8 @@ pub(crate) mod batch {
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
-            out.put(75, q8_3 * c3);
-            out.put(69, q8_3 * s3);
+            out.put_pair(75, 69, q8_3, c3, s3);
+            out.end_order(c3, s3);
             let u8_4 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p8_4_1 = V::splat(2.9354298) * u8_4;
             let p8_4_2 = V::mul_add(
@@ -6783,8 +6768,8 @@ pub(crate) mod batch {
             let v8_4 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
-            out.put(76, q8_4 * c4);
-            out.put(68, q8_4 * s4);
+            out.put_pair(76, 68, q8_4, c4, s4);
+            out.end_order(c4, s4);
             let u8_5 = V::mul_add(V::splat(1.6123724), z, V::splat(-0.61237246));
             let p8_5_1 = V::splat(-3.346905) * u8_5;
             let p8_5_2 = V::mul_add(
@@ -6801,8 +6786,8 @@ pub(crate) mod batch {
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
-            out.put(77, q8_5 * c5);
-            out.put(67, q8_5 * s5);
+            out.put_pair(77, 67, q8_5, c5, s5);
+            out.end_order(c5, s5);
             let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
             let p8_6_1 = V::splat(3.7419534) * u8_6;
             let p8_6_2 = V::mul_add(
@@ -6813,17 +6798,19 @@ pub(crate) mod batch {
             let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
-            out.put(78, q8_6 * c6);
-            out.put(66, q8_6 * s6);
+            out.put_pair(78, 66, q8_6, c6, s6);
+            out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(V::splat(-5.581285), z, V::splat(1.4578533));
             let v8_7 = (V::mul_add(V::splat(1.8321068), z, V::splat(0.875))) * t;
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
-            out.put(79, q8_7 * c7);
-            out.put(65, q8_7 * s7);
-            out.put(80, V::splat(1.0308579) * c8);
-            out.put(64, V::splat(1.0308579) * s8);
+            out.put_pair(79, 65, q8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(1.0308579), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f64> for Hbasis8 {
@@ -6832,20 +6819,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -6892,8 +6865,7 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -6902,10 +6874,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -6924,8 +6898,8 @@ pub(crate) mod batch {
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(
                 V::splat(3.224058132719852),
                 z,
@@ -6937,10 +6911,12 @@ pub(crate) mod batch {
                 V::splat(0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476472655682) * c3);
-            out.put(9, V::splat(-0.8344476472655682) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -6960,8 +6936,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -6975,8 +6951,8 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
                 V::splat(-3.755014412695057),
                 z,
@@ -6986,10 +6962,12 @@ pub(crate) mod batch {
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850653848899652) * c4);
-            out.put(16, V::splat(0.8850653848899652) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(
                 V::splat(1.894427190999916),
                 z,
@@ -7014,8 +6992,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(
                 V::splat(1.7745966692414834),
                 z,
@@ -7034,8 +7012,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(
                 V::splat(1.6324555320336758),
                 z,
@@ -7051,8 +7029,8 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
                 V::splat(4.2481939102918425),
                 z,
@@ -7061,10 +7039,12 @@ pub(crate) mod batch {
             let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644068817163) * c5);
-            out.put(25, V::splat(-0.9282644068817163) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(
                 V::splat(1.9128709291752768),
                 z,
@@ -7098,8 +7078,8 @@ pub(crate) mod batch {
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -7127,8 +7107,8 @@ pub(crate) mod batch {
                 V::splat(0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -7149,8 +7129,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(
                 V::splat(1.5773502691896257),
                 z,
@@ -7169,8 +7149,8 @@ pub(crate) mod batch {
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
                 V::splat(-4.713273126584024),
                 z,
@@ -7184,10 +7164,12 @@ pub(crate) mod batch {
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682271601325) * c6);
-            out.put(36, V::splat(0.9661682271601325) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.end_order(c6, s6);
             let u7_1 = V::mul_add(
                 V::splat(1.9258200997725514),
                 z,
@@ -7226,8 +7208,8 @@ pub(crate) mod batch {
             )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
-            out.put(57, q7_1 * x);
-            out.put(55, q7_1 * y);
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
             let u7_2 = V::mul_add(
                 V::splat(1.8451542547285167),
                 z,
@@ -7260,8 +7242,8 @@ pub(crate) mod batch {
                 V::splat(0.2857142857142857),
             )) * t;
             let q7_2 = p7_2_5 * v7_2;
-            out.put(58, q7_2 * c2);
-            out.put(54, q7_2 * s2);
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
             let u7_3 = V::mul_add(
                 V::splat(1.7559289460184544),
                 z,
@@ -7291,8 +7273,8 @@ pub(crate) mod batch {
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
-            out.put(59, q7_3 * c3);
-            out.put(53, q7_3 * s3);
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
             let u7_4 = V::mul_add(
                 V::splat(1.654653670707977),
                 z,
@@ -7316,8 +7298,8 @@ pub(crate) mod batch {
             )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
-            out.put(60, q7_4 * c4);
-            out.put(52, q7_4 * s4);
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
             let u7_5 = V::mul_add(
                 V::splat(1.5345224838248488),
                 z,
@@ -7337,8 +7319,8 @@ pub(crate) mod batch {
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
-            out.put(61, q7_5 * c5);
-            out.put(51, q7_5 * s5);
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(
                 V::splat(5.15627891847513),
                 z,
@@ -7351,10 +7333,12 @@ pub(crate) mod batch {
             )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
-            out.put(62, q7_6 * c6);
-            out.put(50, q7_6 * s6);
-            out.put(63, V::splat(-1.0000791271411014) * c7);
-            out.put(49, V::splat(-1.0000791271411014) * s7);
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-1.0000791271411014), c7, s7);
+            out.end_order(c7, s7);
             let u8_1 = V::mul_add(
                 V::splat(1.9354143466934854),
                 z,
@@ -7394,8 +7378,8 @@ pub(crate) mod batch {
             let v8_1 = (V::mul_add(V::splat(3.745828693386971), z, V::splat(0.125))) * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
-            out.put(73, q8_1 * x);
-            out.put(71, q8_1 * y);
+            out.put_pair(73, 71, q8_1, x, y);
+            out.end_order(x, y);
             let u8_2 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -7429,8 +7413,8 @@ pub(crate) mod batch {
             );
             let v8_2 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
-            out.put(74, q8_2 * c2);
-            out.put(70, q8_2 * s2);
+            out.put_pair(74, 70, q8_2, c2, s2);
+            out.end_order(c2, s2);
             let u8_3 = V::mul_add(
                 V::splat(1.7905694150420948),
                 z,
@@ -7462,8 +7446,8 @@ pub(crate) mod batch {
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
-            out.put(75, q8_3 * c3);
-            out.put(69, q8_3 * s3);
+            out.put_pair(75, 69, q8_3, c3, s3);
+            out.end_order(c3, s3);
             let u8_4 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -7488,8 +7472,8 @@ pub(crate) mod batch {
             let v8_4 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
-            out.put(76, q8_4 * c4);
-            out.put(68, q8_4 * s4);
+            out.put_pair(76, 68, q8_4, c4, s4);
+            out.end_order(c4, s4);
             let u8_5 = V::mul_add(
                 V::splat(1.6123724356957945),
                 z,
@@ -7510,8 +7494,8 @@ pub(crate) mod batch {
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
-            out.put(77, q8_5 * c5);
-            out.put(67, q8_5 * s5);
+            out.put_pair(77, 67, q8_5, c5, s5);
+            out.end_order(c5, s5);
             let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
             let p8_6_1 = V::splat(3.7419534534259373) * u8_6;
             let p8_6_2 = V::mul_add(
@@ -7522,8 +7506,8 @@ pub(crate) mod batch {
             let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
-            out.put(78, q8_6 * c6);
-            out.put(66, q8_6 * s6);
+            out.put_pair(78, 66, q8_6, c6, s6);
+            out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(
                 V::splat(-5.581285195527935),
                 z,
@@ -7534,10 +7518,12 @@ pub(crate) mod batch {
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
-            out.put(79, q8_7 * c7);
-            out.put(65, q8_7 * s7);
-            out.put(80, V::splat(1.0308579687945687) * c8);
-            out.put(64, V::splat(1.0308579687945687) * s8);
+            out.put_pair(79, 65, q8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(1.0308579687945687), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f32> for Hbasis9 {
@@ -7546,22 +7532,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -7610,16 +7580,17 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p3_1_1 = V::splat(-1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
@@ -7630,15 +7601,17 @@ pub(crate) mod batch {
             let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
             let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476) * c3);
-            out.put(9, V::splat(-0.8344476) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p4_1_1 = V::splat(-1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
@@ -7654,8 +7627,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p4_2_1 = V::splat(2.043971) * u4_2;
             let p4_2_2 = V::mul_add(
@@ -7665,17 +7638,19 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
             let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850654) * c4);
-            out.put(16, V::splat(0.8850654) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
             let p5_1_1 = V::splat(-1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
@@ -7696,8 +7671,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
             let p5_2_1 = V::splat(2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
@@ -7712,8 +7687,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
             let p5_3_1 = V::splat(-2.5033429) * u5_3;
             let p5_3_2 = V::mul_add(
@@ -7725,16 +7700,18 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
             let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644) * c5);
-            out.put(25, V::splat(-0.9282644) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
             let p6_1_1 = V::splat(-1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
@@ -7760,8 +7737,8 @@ pub(crate) mod batch {
             let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p6_2_1 = V::splat(2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
@@ -7781,8 +7758,8 @@ pub(crate) mod batch {
             );
             let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p6_3_1 = V::splat(-2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
@@ -7799,8 +7776,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
             let p6_4_1 = V::splat(2.9354298) * u6_4;
             let p6_4_2 = V::mul_add(
@@ -7811,17 +7788,19 @@ pub(crate) mod batch {
             let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
             let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682) * c6);
-            out.put(36, V::splat(0.9661682) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.end_order(c6, s6);
             let u7_1 = V::mul_add(V::splat(1.9258201), z, V::splat(-0.9258201));
             let p7_1_1 = V::splat(-1.5450968) * u7_1;
             let p7_1_2 = V::mul_add(
@@ -7852,8 +7831,8 @@ pub(crate) mod batch {
             let v7_1 = (V::mul_add(V::splat(3.7087831), z, V::splat(0.14285715))) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
-            out.put(57, q7_1 * x);
-            out.put(55, q7_1 * y);
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
             let u7_2 = V::mul_add(V::splat(1.8451543), z, V::splat(-0.8451542));
             let p7_2_1 = V::splat(2.043971) * u7_2;
             let p7_2_2 = V::mul_add(
@@ -7878,8 +7857,8 @@ pub(crate) mod batch {
             );
             let v7_2 = (V::mul_add(V::splat(3.4045942), z, V::splat(0.2857143))) * t;
             let q7_2 = p7_2_5 * v7_2;
-            out.put(58, q7_2 * c2);
-            out.put(54, q7_2 * s2);
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
             let u7_3 = V::mul_add(V::splat(1.755929), z, V::splat(-0.75592893));
             let p7_3_1 = V::splat(-2.5033429) * u7_3;
             let p7_3_2 = V::mul_add(
@@ -7901,8 +7880,8 @@ pub(crate) mod batch {
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
-            out.put(59, q7_3 * c3);
-            out.put(53, q7_3 * s3);
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
             let u7_4 = V::mul_add(V::splat(1.6546537), z, V::splat(-0.65465367));
             let p7_4_1 = V::splat(2.9354298) * u7_4;
             let p7_4_2 = V::mul_add(
@@ -7918,8 +7897,8 @@ pub(crate) mod batch {
             let v7_4 = (V::mul_add(V::splat(2.7378788), z, V::splat(0.5714286))) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
-            out.put(60, q7_4 * c4);
-            out.put(52, q7_4 * s4);
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
             let u7_5 = V::mul_add(V::splat(1.5345225), z, V::splat(-0.5345225));
             let p7_5_1 = V::splat(-3.346905) * u7_5;
             let p7_5_2 = V::mul_add(
@@ -7931,16 +7910,18 @@ pub(crate) mod batch {
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
-            out.put(61, q7_5 * c5);
-            out.put(51, q7_5 * s5);
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(V::splat(5.156279), z, V::splat(-1.4143255));
             let v7_6 = (V::mul_add(V::splat(1.8987861), z, V::splat(0.85714287))) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
-            out.put(62, q7_6 * c6);
-            out.put(50, q7_6 * s6);
-            out.put(63, V::splat(-1.0000792) * c7);
-            out.put(49, V::splat(-1.0000792) * s7);
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-1.0000792), c7, s7);
+            out.end_order(c7, s7);
             let u8_1 = V::mul_add(V::splat(1.9354143), z, V::splat(-0.9354144));
             let p8_1_1 = V::splat(-1.5450968) * u8_1;
             let p8_1_2 = V::mul_add(
@@ -7976,8 +7957,8 @@ pub(crate) mod batch {
             let v8_1 = (V::mul_add(V::splat(3.7458286), z, V::splat(0.125))) * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
-            out.put(73, q8_1 * x);
-            out.put(71, q8_1 * y);
+            out.put_pair(73, 71, q8_1, x, y);
+            out.end_order(x, y);
             let u8_2 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p8_2_1 = V::splat(2.043971) * u8_2;
             let p8_2_2 = V::mul_add(
@@ -8007,8 +7988,8 @@ pub(crate) mod batch {
             );
             let v8_2 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
-            out.put(74, q8_2 * c2);
-            out.put(70, q8_2 * s2);
+            out.put_pair(74, 70, q8_2, c2, s2);
+            out.end_order(c2, s2);
             let u8_3 = V::mul_add(V::splat(1.7905694), z, V::splat(-0.7905694));
             let p8_3_1 = V::splat(-2.5033429) * u8_3;
             let p8_3_2 = V::mul_add(
@@ -8035,8 +8016,8 @@ pub(crate) mod batch {
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
-            out.put(75, q8_3 * c3);
-            out.put(69, q8_3 * s3);
+            out.put_pair(75, 69, q8_3, c3, s3);
+            out.end_order(c3, s3);
             let u8_4 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p8_4_1 = V::splat(2.9354298) * u8_4;
             let p8_4_2 = V::mul_add(
@@ -8057,8 +8038,8 @@ pub(crate) mod batch {
             let v8_4 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
-            out.put(76, q8_4 * c4);
-            out.put(68, q8_4 * s4);
+            out.put_pair(76, 68, q8_4, c4, s4);
+            out.end_order(c4, s4);
             let u8_5 = V::mul_add(V::splat(1.6123724), z, V::splat(-0.61237246));
             let p8_5_1 = V::splat(-3.346905) * u8_5;
             let p8_5_2 = V::mul_add(
@@ -8075,8 +8056,8 @@ pub(crate) mod batch {
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
-            out.put(77, q8_5 * c5);
-            out.put(67, q8_5 * s5);
+            out.put_pair(77, 67, q8_5, c5, s5);
+            out.end_order(c5, s5);
             let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
             let p8_6_1 = V::splat(3.7419534) * u8_6;
             let p8_6_2 = V::mul_add(
@@ -8087,17 +8068,19 @@ pub(crate) mod batch {
             let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
-            out.put(78, q8_6 * c6);
-            out.put(66, q8_6 * s6);
+            out.put_pair(78, 66, q8_6, c6, s6);
+            out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(V::splat(-5.581285), z, V::splat(1.4578533));
             let v8_7 = (V::mul_add(V::splat(1.8321068), z, V::splat(0.875))) * t;
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
-            out.put(79, q8_7 * c7);
-            out.put(65, q8_7 * s7);
-            out.put(80, V::splat(1.0308579) * c8);
-            out.put(64, V::splat(1.0308579) * s8);
+            out.put_pair(79, 65, q8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(1.0308579), c8, s8);
+            out.end_order(c8, s8);
             let u9_1 = V::mul_add(V::splat(1.942809), z, V::splat(-0.94280905));
             let p9_1_1 = V::splat(-1.5450968) * u9_1;
             let p9_1_2 = V::mul_add(
@@ -8138,8 +8121,8 @@ pub(crate) mod batch {
             let v9_1 = (V::mul_add(V::splat(3.774507), z, V::splat(0.11111111))) * t;
             let w9_1 = v9_1.sqrt();
             let q9_1 = p9_1_8 * w9_1;
-            out.put(91, q9_1 * x);
-            out.put(89, q9_1 * y);
+            out.put_pair(91, 89, q9_1, x, y);
+            out.end_order(x, y);
             let u9_2 = V::mul_add(V::splat(1.8819171), z, V::splat(-0.8819171));
             let p9_2_1 = V::splat(2.043971) * u9_2;
             let p9_2_2 = V::mul_add(
@@ -8174,8 +8157,8 @@ pub(crate) mod batch {
             );
             let v9_2 = (V::mul_add(V::splat(3.541612), z, V::splat(0.22222222))) * t;
             let q9_2 = p9_2_7 * v9_2;
-            out.put(92, q9_2 * c2);
-            out.put(88, q9_2 * s2);
+            out.put_pair(92, 88, q9_2, c2, s2);
+            out.end_order(c2, s2);
             let u9_3 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p9_3_1 = V::splat(-2.5033429) * u9_3;
             let p9_3_2 = V::mul_add(
@@ -8207,8 +8190,8 @@ pub(crate) mod batch {
             let w9_3 = v9_3.sqrt();
             let g9_3 = v9_3 * w9_3;
             let q9_3 = p9_3_6 * g9_3;
-            out.put(93, q9_3 * c3);
-            out.put(87, q9_3 * s3);
+            out.put_pair(93, 87, q9_3, c3, s3);
+            out.end_order(c3, s3);
             let u9_4 = V::mul_add(V::splat(1.745356), z, V::splat(-0.74535596));
             let p9_4_1 = V::splat(2.9354298) * u9_4;
             let p9_4_2 = V::mul_add(
@@ -8234,8 +8217,8 @@ pub(crate) mod batch {
             let v9_4 = (V::mul_add(V::splat(3.0462675), z, V::splat(0.44444445))) * t;
             let g9_4 = v9_4 * v9_4;
             let q9_4 = p9_4_5 * g9_4;
-            out.put(94, q9_4 * c4);
-            out.put(86, q9_4 * s4);
+            out.put_pair(94, 86, q9_4, c4, s4);
+            out.end_order(c4, s4);
             let u9_5 = V::mul_add(V::splat(1.6666666), z, V::splat(-0.6666667));
             let p9_5_1 = V::splat(-3.346905) * u9_5;
             let p9_5_2 = V::mul_add(
@@ -8257,8 +8240,8 @@ pub(crate) mod batch {
             let w9_5 = v9_5.sqrt();
             let g9_5 = v9_5 * v9_5 * w9_5;
             let q9_5 = p9_5_4 * g9_5;
-            out.put(95, q9_5 * c5);
-            out.put(85, q9_5 * s5);
+            out.put_pair(95, 85, q9_5, c5, s5);
+            out.end_order(c5, s5);
             let u9_6 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
             let p9_6_1 = V::splat(3.7419534) * u9_6;
             let p9_6_2 = V::mul_add(
@@ -8274,8 +8257,8 @@ pub(crate) mod batch {
             let v9_6 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let g9_6 = v9_6 * v9_6 * v9_6;
             let q9_6 = p9_6_3 * g9_6;
-            out.put(96, q9_6 * c6);
-            out.put(84, q9_6 * s6);
+            out.put_pair(96, 84, q9_6, c6, s6);
+            out.end_order(c6, s6);
             let u9_7 = V::mul_add(V::splat(1.4714046), z, V::splat(-0.47140452));
             let p9_7_1 = V::splat(-4.1234317) * u9_7;
             let p9_7_2 = V::mul_add(
@@ -8287,16 +8270,18 @@ pub(crate) mod batch {
             let w9_7 = v9_7.sqrt();
             let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
             let q9_7 = p9_7_2 * g9_7;
-            out.put(97, q9_7 * c7);
-            out.put(83, q9_7 * s7);
+            out.put_pair(97, 83, q9_7, c7, s7);
+            out.end_order(c7, s7);
             let p9_8_1 = V::mul_add(V::splat(5.9912076), z, V::splat(-1.4978019));
             let v9_8 = (V::mul_add(V::splat(1.7777778), z, V::splat(0.8888889))) * t;
             let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
             let q9_8 = p9_8_1 * g9_8;
-            out.put(98, q9_8 * c8);
-            out.put(82, q9_8 * s8);
-            out.put(99, V::splat(-1.0591059) * c9);
-            out.put(81, V::splat(-1.0591059) * s9);
+            out.put_pair(98, 82, q9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            out.put_pair(99, 81, V::splat(-1.0591059), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f64> for Hbasis9 {
@@ -8305,22 +8290,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -8373,8 +8342,7 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -8383,10 +8351,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -8405,8 +8375,8 @@ pub(crate) mod batch {
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(
                 V::splat(3.224058132719852),
                 z,
@@ -8418,10 +8388,12 @@ pub(crate) mod batch {
                 V::splat(0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476472655682) * c3);
-            out.put(9, V::splat(-0.8344476472655682) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -8441,8 +8413,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -8456,8 +8428,8 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
                 V::splat(-3.755014412695057),
                 z,
@@ -8467,10 +8439,12 @@ pub(crate) mod batch {
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850653848899652) * c4);
-            out.put(16, V::splat(0.8850653848899652) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(
                 V::splat(1.894427190999916),
                 z,
@@ -8495,8 +8469,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(
                 V::splat(1.7745966692414834),
                 z,
@@ -8515,8 +8489,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(
                 V::splat(1.6324555320336758),
                 z,
@@ -8532,8 +8506,8 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
                 V::splat(4.2481939102918425),
                 z,
@@ -8542,10 +8516,12 @@ pub(crate) mod batch {
             let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644068817163) * c5);
-            out.put(25, V::splat(-0.9282644068817163) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(
                 V::splat(1.9128709291752768),
                 z,
@@ -8579,8 +8555,8 @@ pub(crate) mod batch {
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -8608,8 +8584,8 @@ pub(crate) mod batch {
                 V::splat(0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -8630,8 +8606,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(
                 V::splat(1.5773502691896257),
                 z,
@@ -8650,8 +8626,8 @@ pub(crate) mod batch {
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
                 V::splat(-4.713273126584024),
                 z,
@@ -8665,10 +8641,12 @@ pub(crate) mod batch {
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682271601325) * c6);
-            out.put(36, V::splat(0.9661682271601325) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.end_order(c6, s6);
             let u7_1 = V::mul_add(
                 V::splat(1.9258200997725514),
                 z,
@@ -8707,8 +8685,8 @@ pub(crate) mod batch {
             )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
-            out.put(57, q7_1 * x);
-            out.put(55, q7_1 * y);
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
             let u7_2 = V::mul_add(
                 V::splat(1.8451542547285167),
                 z,
@@ -8741,8 +8719,8 @@ pub(crate) mod batch {
                 V::splat(0.2857142857142857),
             )) * t;
             let q7_2 = p7_2_5 * v7_2;
-            out.put(58, q7_2 * c2);
-            out.put(54, q7_2 * s2);
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
             let u7_3 = V::mul_add(
                 V::splat(1.7559289460184544),
                 z,
@@ -8772,8 +8750,8 @@ pub(crate) mod batch {
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
-            out.put(59, q7_3 * c3);
-            out.put(53, q7_3 * s3);
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
             let u7_4 = V::mul_add(
                 V::splat(1.654653670707977),
                 z,
@@ -8797,8 +8775,8 @@ pub(crate) mod batch {
             )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
-            out.put(60, q7_4 * c4);
-            out.put(52, q7_4 * s4);
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
             let u7_5 = V::mul_add(
                 V::splat(1.5345224838248488),
                 z,
@@ -8818,8 +8796,8 @@ pub(crate) mod batch {
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
-            out.put(61, q7_5 * c5);
-            out.put(51, q7_5 * s5);
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(
                 V::splat(5.15627891847513),
                 z,
@@ -8832,10 +8810,12 @@ pub(crate) mod batch {
             )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
-            out.put(62, q7_6 * c6);
-            out.put(50, q7_6 * s6);
-            out.put(63, V::splat(-1.0000791271411014) * c7);
-            out.put(49, V::splat(-1.0000791271411014) * s7);
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-1.0000791271411014), c7, s7);
+            out.end_order(c7, s7);
             let u8_1 = V::mul_add(
                 V::splat(1.9354143466934854),
                 z,
@@ -8875,8 +8855,8 @@ pub(crate) mod batch {
             let v8_1 = (V::mul_add(V::splat(3.745828693386971), z, V::splat(0.125))) * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
-            out.put(73, q8_1 * x);
-            out.put(71, q8_1 * y);
+            out.put_pair(73, 71, q8_1, x, y);
+            out.end_order(x, y);
             let u8_2 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -8910,8 +8890,8 @@ pub(crate) mod batch {
             );
             let v8_2 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
-            out.put(74, q8_2 * c2);
-            out.put(70, q8_2 * s2);
+            out.put_pair(74, 70, q8_2, c2, s2);
+            out.end_order(c2, s2);
             let u8_3 = V::mul_add(
                 V::splat(1.7905694150420948),
                 z,
@@ -8943,8 +8923,8 @@ pub(crate) mod batch {
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
-            out.put(75, q8_3 * c3);
-            out.put(69, q8_3 * s3);
+            out.put_pair(75, 69, q8_3, c3, s3);
+            out.end_order(c3, s3);
             let u8_4 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -8969,8 +8949,8 @@ pub(crate) mod batch {
             let v8_4 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
-            out.put(76, q8_4 * c4);
-            out.put(68, q8_4 * s4);
+            out.put_pair(76, 68, q8_4, c4, s4);
+            out.end_order(c4, s4);
             let u8_5 = V::mul_add(
                 V::splat(1.6123724356957945),
                 z,
@@ -8991,8 +8971,8 @@ pub(crate) mod batch {
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
-            out.put(77, q8_5 * c5);
-            out.put(67, q8_5 * s5);
+            out.put_pair(77, 67, q8_5, c5, s5);
+            out.end_order(c5, s5);
             let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
             let p8_6_1 = V::splat(3.7419534534259373) * u8_6;
             let p8_6_2 = V::mul_add(
@@ -9003,8 +8983,8 @@ pub(crate) mod batch {
             let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
-            out.put(78, q8_6 * c6);
-            out.put(66, q8_6 * s6);
+            out.put_pair(78, 66, q8_6, c6, s6);
+            out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(
                 V::splat(-5.581285195527935),
                 z,
@@ -9015,10 +8995,12 @@ pub(crate) mod batch {
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
-            out.put(79, q8_7 * c7);
-            out.put(65, q8_7 * s7);
-            out.put(80, V::splat(1.0308579687945687) * c8);
-            out.put(64, V::splat(1.0308579687945687) * s8);
+            out.put_pair(79, 65, q8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(1.0308579687945687), c8, s8);
+            out.end_order(c8, s8);
             let u9_1 = V::mul_add(
                 V::splat(1.9428090415820634),
                 z,
@@ -9067,8 +9049,8 @@ pub(crate) mod batch {
             )) * t;
             let w9_1 = v9_1.sqrt();
             let q9_1 = p9_1_8 * w9_1;
-            out.put(91, q9_1 * x);
-            out.put(89, q9_1 * y);
+            out.put_pair(91, 89, q9_1, x, y);
+            out.end_order(x, y);
             let u9_2 = V::mul_add(
                 V::splat(1.8819171036881968),
                 z,
@@ -9111,8 +9093,8 @@ pub(crate) mod batch {
                 V::splat(0.2222222222222222),
             )) * t;
             let q9_2 = p9_2_7 * v9_2;
-            out.put(92, q9_2 * c2);
-            out.put(88, q9_2 * s2);
+            out.put_pair(92, 88, q9_2, c2, s2);
+            out.end_order(c2, s2);
             let u9_3 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -9152,8 +9134,8 @@ pub(crate) mod batch {
             let w9_3 = v9_3.sqrt();
             let g9_3 = v9_3 * w9_3;
             let q9_3 = p9_3_6 * g9_3;
-            out.put(93, q9_3 * c3);
-            out.put(87, q9_3 * s3);
+            out.put_pair(93, 87, q9_3, c3, s3);
+            out.end_order(c3, s3);
             let u9_4 = V::mul_add(
                 V::splat(1.74535599249993),
                 z,
@@ -9187,8 +9169,8 @@ pub(crate) mod batch {
             )) * t;
             let g9_4 = v9_4 * v9_4;
             let q9_4 = p9_4_5 * g9_4;
-            out.put(94, q9_4 * c4);
-            out.put(86, q9_4 * s4);
+            out.put_pair(94, 86, q9_4, c4, s4);
+            out.end_order(c4, s4);
             let u9_5 = V::mul_add(
                 V::splat(1.6666666666666667),
                 z,
@@ -9218,8 +9200,8 @@ pub(crate) mod batch {
             let w9_5 = v9_5.sqrt();
             let g9_5 = v9_5 * v9_5 * w9_5;
             let q9_5 = p9_5_4 * g9_5;
-            out.put(95, q9_5 * c5);
-            out.put(85, q9_5 * s5);
+            out.put_pair(95, 85, q9_5, c5, s5);
+            out.end_order(c5, s5);
             let u9_6 = V::mul_add(
                 V::splat(1.5773502691896257),
                 z,
@@ -9243,8 +9225,8 @@ pub(crate) mod batch {
             )) * t;
             let g9_6 = v9_6 * v9_6 * v9_6;
             let q9_6 = p9_6_3 * g9_6;
-            out.put(96, q9_6 * c6);
-            out.put(84, q9_6 * s6);
+            out.put_pair(96, 84, q9_6, c6, s6);
+            out.end_order(c6, s6);
             let u9_7 = V::mul_add(
                 V::splat(1.4714045207910318),
                 z,
@@ -9264,8 +9246,8 @@ pub(crate) mod batch {
             let w9_7 = v9_7.sqrt();
             let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
             let q9_7 = p9_7_2 * g9_7;
-            out.put(97, q9_7 * c7);
-            out.put(83, q9_7 * s7);
+            out.put_pair(97, 83, q9_7, c7, s7);
+            out.end_order(c7, s7);
             let p9_8_1 = V::mul_add(
                 V::splat(5.991207614825506),
                 z,
@@ -9278,10 +9260,12 @@ pub(crate) mod batch {
             )) * t;
             let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
             let q9_8 = p9_8_1 * g9_8;
-            out.put(98, q9_8 * c8);
-            out.put(82, q9_8 * s8);
-            out.put(99, V::splat(-1.0591058829848992) * c9);
-            out.put(81, V::splat(-1.0591058829848992) * s9);
+            out.put_pair(98, 82, q9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            out.put_pair(99, 81, V::splat(-1.0591058829848992), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f32> for Hbasis10 {
@@ -9290,24 +9274,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
-            let c10 = V::mul_add(c9, x, -(s9 * y));
-            let s10 = V::mul_add(c9, y, s9 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -9362,16 +9328,17 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            out.put(3, V::splat(-0.6909883) * x);
-            out.put(1, V::splat(-0.6909883) * y);
+            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
             let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
             let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484) * c2);
-            out.put(4, V::splat(0.7725484) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p3_1_1 = V::splat(-1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
@@ -9382,15 +9349,17 @@ pub(crate) mod batch {
             let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
             let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476) * c3);
-            out.put(9, V::splat(-0.8344476) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p4_1_1 = V::splat(-1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
@@ -9406,8 +9375,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p4_2_1 = V::splat(2.043971) * u4_2;
             let p4_2_2 = V::mul_add(
@@ -9417,17 +9386,19 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
             let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850654) * c4);
-            out.put(16, V::splat(0.8850654) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
             let p5_1_1 = V::splat(-1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
@@ -9448,8 +9419,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
             let p5_2_1 = V::splat(2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
@@ -9464,8 +9435,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
             let p5_3_1 = V::splat(-2.5033429) * u5_3;
             let p5_3_2 = V::mul_add(
@@ -9477,16 +9448,18 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
             let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644) * c5);
-            out.put(25, V::splat(-0.9282644) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
             let p6_1_1 = V::splat(-1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
@@ -9512,8 +9485,8 @@ pub(crate) mod batch {
             let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p6_2_1 = V::splat(2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
@@ -9533,8 +9506,8 @@ pub(crate) mod batch {
             );
             let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p6_3_1 = V::splat(-2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
@@ -9551,8 +9524,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
             let p6_4_1 = V::splat(2.9354298) * u6_4;
             let p6_4_2 = V::mul_add(
@@ -9563,17 +9536,19 @@ pub(crate) mod batch {
             let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
             let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682) * c6);
-            out.put(36, V::splat(0.9661682) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.end_order(c6, s6);
             let u7_1 = V::mul_add(V::splat(1.9258201), z, V::splat(-0.9258201));
             let p7_1_1 = V::splat(-1.5450968) * u7_1;
             let p7_1_2 = V::mul_add(
@@ -9604,8 +9579,8 @@ pub(crate) mod batch {
             let v7_1 = (V::mul_add(V::splat(3.7087831), z, V::splat(0.14285715))) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
-            out.put(57, q7_1 * x);
-            out.put(55, q7_1 * y);
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
             let u7_2 = V::mul_add(V::splat(1.8451543), z, V::splat(-0.8451542));
             let p7_2_1 = V::splat(2.043971) * u7_2;
             let p7_2_2 = V::mul_add(
@@ -9630,8 +9605,8 @@ pub(crate) mod batch {
             );
             let v7_2 = (V::mul_add(V::splat(3.4045942), z, V::splat(0.2857143))) * t;
             let q7_2 = p7_2_5 * v7_2;
-            out.put(58, q7_2 * c2);
-            out.put(54, q7_2 * s2);
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
             let u7_3 = V::mul_add(V::splat(1.755929), z, V::splat(-0.75592893));
             let p7_3_1 = V::splat(-2.5033429) * u7_3;
             let p7_3_2 = V::mul_add(
@@ -9653,8 +9628,8 @@ pub(crate) mod batch {
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
-            out.put(59, q7_3 * c3);
-            out.put(53, q7_3 * s3);
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
             let u7_4 = V::mul_add(V::splat(1.6546537), z, V::splat(-0.65465367));
             let p7_4_1 = V::splat(2.9354298) * u7_4;
             let p7_4_2 = V::mul_add(
@@ -9670,8 +9645,8 @@ pub(crate) mod batch {
             let v7_4 = (V::mul_add(V::splat(2.7378788), z, V::splat(0.5714286))) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
-            out.put(60, q7_4 * c4);
-            out.put(52, q7_4 * s4);
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
             let u7_5 = V::mul_add(V::splat(1.5345225), z, V::splat(-0.5345225));
             let p7_5_1 = V::splat(-3.346905) * u7_5;
             let p7_5_2 = V::mul_add(
@@ -9683,16 +9658,18 @@ pub(crate) mod batch {
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
-            out.put(61, q7_5 * c5);
-            out.put(51, q7_5 * s5);
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(V::splat(5.156279), z, V::splat(-1.4143255));
             let v7_6 = (V::mul_add(V::splat(1.8987861), z, V::splat(0.85714287))) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
-            out.put(62, q7_6 * c6);
-            out.put(50, q7_6 * s6);
-            out.put(63, V::splat(-1.0000792) * c7);
-            out.put(49, V::splat(-1.0000792) * s7);
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-1.0000792), c7, s7);
+            out.end_order(c7, s7);
             let u8_1 = V::mul_add(V::splat(1.9354143), z, V::splat(-0.9354144));
             let p8_1_1 = V::splat(-1.5450968) * u8_1;
             let p8_1_2 = V::mul_add(
@@ -9728,8 +9705,8 @@ pub(crate) mod batch {
             let v8_1 = (V::mul_add(V::splat(3.7458286), z, V::splat(0.125))) * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
-            out.put(73, q8_1 * x);
-            out.put(71, q8_1 * y);
+            out.put_pair(73, 71, q8_1, x, y);
+            out.end_order(x, y);
             let u8_2 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
             let p8_2_1 = V::splat(2.043971) * u8_2;
             let p8_2_2 = V::mul_add(
@@ -9759,8 +9736,8 @@ pub(crate) mod batch {
             );
             let v8_2 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
-            out.put(74, q8_2 * c2);
-            out.put(70, q8_2 * s2);
+            out.put_pair(74, 70, q8_2, c2, s2);
+            out.end_order(c2, s2);
             let u8_3 = V::mul_add(V::splat(1.7905694), z, V::splat(-0.7905694));
             let p8_3_1 = V::splat(-2.5033429) * u8_3;
             let p8_3_2 = V::mul_add(
@@ -9787,8 +9764,8 @@ pub(crate) mod batch {
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
-            out.put(75, q8_3 * c3);
-            out.put(69, q8_3 * s3);
+            out.put_pair(75, 69, q8_3, c3, s3);
+            out.end_order(c3, s3);
             let u8_4 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p8_4_1 = V::splat(2.9354298) * u8_4;
             let p8_4_2 = V::mul_add(
@@ -9809,8 +9786,8 @@ pub(crate) mod batch {
             let v8_4 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
-            out.put(76, q8_4 * c4);
-            out.put(68, q8_4 * s4);
+            out.put_pair(76, 68, q8_4, c4, s4);
+            out.end_order(c4, s4);
             let u8_5 = V::mul_add(V::splat(1.6123724), z, V::splat(-0.61237246));
             let p8_5_1 = V::splat(-3.346905) * u8_5;
             let p8_5_2 = V::mul_add(
@@ -9827,8 +9804,8 @@ pub(crate) mod batch {
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
-            out.put(77, q8_5 * c5);
-            out.put(67, q8_5 * s5);
+            out.put_pair(77, 67, q8_5, c5, s5);
+            out.end_order(c5, s5);
             let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
             let p8_6_1 = V::splat(3.7419534) * u8_6;
             let p8_6_2 = V::mul_add(
@@ -9839,17 +9816,19 @@ pub(crate) mod batch {
             let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
-            out.put(78, q8_6 * c6);
-            out.put(66, q8_6 * s6);
+            out.put_pair(78, 66, q8_6, c6, s6);
+            out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(V::splat(-5.581285), z, V::splat(1.4578533));
             let v8_7 = (V::mul_add(V::splat(1.8321068), z, V::splat(0.875))) * t;
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
-            out.put(79, q8_7 * c7);
-            out.put(65, q8_7 * s7);
-            out.put(80, V::splat(1.0308579) * c8);
-            out.put(64, V::splat(1.0308579) * s8);
+            out.put_pair(79, 65, q8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(1.0308579), c8, s8);
+            out.end_order(c8, s8);
             let u9_1 = V::mul_add(V::splat(1.942809), z, V::splat(-0.94280905));
             let p9_1_1 = V::splat(-1.5450968) * u9_1;
             let p9_1_2 = V::mul_add(
@@ -9890,8 +9869,8 @@ pub(crate) mod batch {
             let v9_1 = (V::mul_add(V::splat(3.774507), z, V::splat(0.11111111))) * t;
             let w9_1 = v9_1.sqrt();
             let q9_1 = p9_1_8 * w9_1;
-            out.put(91, q9_1 * x);
-            out.put(89, q9_1 * y);
+            out.put_pair(91, 89, q9_1, x, y);
+            out.end_order(x, y);
             let u9_2 = V::mul_add(V::splat(1.8819171), z, V::splat(-0.8819171));
             let p9_2_1 = V::splat(2.043971) * u9_2;
             let p9_2_2 = V::mul_add(
@@ -9926,8 +9905,8 @@ pub(crate) mod batch {
             );
             let v9_2 = (V::mul_add(V::splat(3.541612), z, V::splat(0.22222222))) * t;
             let q9_2 = p9_2_7 * v9_2;
-            out.put(92, q9_2 * c2);
-            out.put(88, q9_2 * s2);
+            out.put_pair(92, 88, q9_2, c2, s2);
+            out.end_order(c2, s2);
             let u9_3 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
             let p9_3_1 = V::splat(-2.5033429) * u9_3;
             let p9_3_2 = V::mul_add(
@@ -9959,8 +9938,8 @@ pub(crate) mod batch {
             let w9_3 = v9_3.sqrt();
             let g9_3 = v9_3 * w9_3;
             let q9_3 = p9_3_6 * g9_3;
-            out.put(93, q9_3 * c3);
-            out.put(87, q9_3 * s3);
+            out.put_pair(93, 87, q9_3, c3, s3);
+            out.end_order(c3, s3);
             let u9_4 = V::mul_add(V::splat(1.745356), z, V::splat(-0.74535596));
             let p9_4_1 = V::splat(2.9354298) * u9_4;
             let p9_4_2 = V::mul_add(
@@ -9986,8 +9965,8 @@ pub(crate) mod batch {
             let v9_4 = (V::mul_add(V::splat(3.0462675), z, V::splat(0.44444445))) * t;
             let g9_4 = v9_4 * v9_4;
             let q9_4 = p9_4_5 * g9_4;
-            out.put(94, q9_4 * c4);
-            out.put(86, q9_4 * s4);
+            out.put_pair(94, 86, q9_4, c4, s4);
+            out.end_order(c4, s4);
             let u9_5 = V::mul_add(V::splat(1.6666666), z, V::splat(-0.6666667));
             let p9_5_1 = V::splat(-3.346905) * u9_5;
             let p9_5_2 = V::mul_add(
@@ -10009,8 +9988,8 @@ pub(crate) mod batch {
             let w9_5 = v9_5.sqrt();
             let g9_5 = v9_5 * v9_5 * w9_5;
             let q9_5 = p9_5_4 * g9_5;
-            out.put(95, q9_5 * c5);
-            out.put(85, q9_5 * s5);
+            out.put_pair(95, 85, q9_5, c5, s5);
+            out.end_order(c5, s5);
             let u9_6 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
             let p9_6_1 = V::splat(3.7419534) * u9_6;
             let p9_6_2 = V::mul_add(
@@ -10026,8 +10005,8 @@ pub(crate) mod batch {
             let v9_6 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
             let g9_6 = v9_6 * v9_6 * v9_6;
             let q9_6 = p9_6_3 * g9_6;
-            out.put(96, q9_6 * c6);
-            out.put(84, q9_6 * s6);
+            out.put_pair(96, 84, q9_6, c6, s6);
+            out.end_order(c6, s6);
             let u9_7 = V::mul_add(V::splat(1.4714046), z, V::splat(-0.47140452));
             let p9_7_1 = V::splat(-4.1234317) * u9_7;
             let p9_7_2 = V::mul_add(
@@ -10039,16 +10018,18 @@ pub(crate) mod batch {
             let w9_7 = v9_7.sqrt();
             let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
             let q9_7 = p9_7_2 * g9_7;
-            out.put(97, q9_7 * c7);
-            out.put(83, q9_7 * s7);
+            out.put_pair(97, 83, q9_7, c7, s7);
+            out.end_order(c7, s7);
             let p9_8_1 = V::mul_add(V::splat(5.9912076), z, V::splat(-1.4978019));
             let v9_8 = (V::mul_add(V::splat(1.7777778), z, V::splat(0.8888889))) * t;
             let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
             let q9_8 = p9_8_1 * g9_8;
-            out.put(98, q9_8 * c8);
-            out.put(82, q9_8 * s8);
-            out.put(99, V::splat(-1.0591059) * c9);
-            out.put(81, V::splat(-1.0591059) * s9);
+            out.put_pair(98, 82, q9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            out.put_pair(99, 81, V::splat(-1.0591059), c9, s9);
+            out.end_order(c9, s9);
             let u10_1 = V::mul_add(V::splat(1.9486833), z, V::splat(-0.9486833));
             let p10_1_1 = V::splat(-1.5450968) * u10_1;
             let p10_1_2 = V::mul_add(
@@ -10094,8 +10075,8 @@ pub(crate) mod batch {
             let v10_1 = (V::mul_add(V::splat(3.7973666), z, V::splat(0.1))) * t;
             let w10_1 = v10_1.sqrt();
             let q10_1 = p10_1_9 * w10_1;
-            out.put(111, q10_1 * x);
-            out.put(109, q10_1 * y);
+            out.put_pair(111, 109, q10_1, x, y);
+            out.end_order(x, y);
             let u10_2 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
             let p10_2_1 = V::splat(2.043971) * u10_2;
             let p10_2_2 = V::mul_add(
@@ -10135,8 +10116,8 @@ pub(crate) mod batch {
             );
             let v10_2 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
             let q10_2 = p10_2_8 * v10_2;
-            out.put(112, q10_2 * c2);
-            out.put(108, q10_2 * s2);
+            out.put_pair(112, 108, q10_2, c2, s2);
+            out.end_order(c2, s2);
             let u10_3 = V::mul_add(V::splat(1.83666), z, V::splat(-0.83666));
             let p10_3_1 = V::splat(-2.5033429) * u10_3;
             let p10_3_2 = V::mul_add(
@@ -10173,8 +10154,8 @@ pub(crate) mod batch {
             let w10_3 = v10_3.sqrt();
             let g10_3 = v10_3 * w10_3;
             let q10_3 = p10_3_7 * g10_3;
-            out.put(113, q10_3 * c3);
-            out.put(107, q10_3 * s3);
+            out.put_pair(113, 107, q10_3, c3, s3);
+            out.end_order(c3, s3);
             let u10_4 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
             let p10_4_1 = V::splat(2.9354298) * u10_4;
             let p10_4_2 = V::mul_add(
@@ -10205,8 +10186,8 @@ pub(crate) mod batch {
             let v10_4 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
             let g10_4 = v10_4 * v10_4;
             let q10_4 = p10_4_6 * g10_4;
-            out.put(114, q10_4 * c4);
-            out.put(106, q10_4 * s4);
+            out.put_pair(114, 106, q10_4, c4, s4);
+            out.end_order(c4, s4);
             let u10_5 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
             let p10_5_1 = V::splat(-3.346905) * u10_5;
             let p10_5_2 = V::mul_add(
@@ -10233,8 +10214,8 @@ pub(crate) mod batch {
             let w10_5 = v10_5.sqrt();
             let g10_5 = v10_5 * v10_5 * w10_5;
             let q10_5 = p10_5_5 * g10_5;
-            out.put(115, q10_5 * c5);
-            out.put(105, q10_5 * s5);
+            out.put_pair(115, 105, q10_5, c5, s5);
+            out.end_order(c5, s5);
             let u10_6 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
             let p10_6_1 = V::splat(3.7419534) * u10_6;
             let p10_6_2 = V::mul_add(
@@ -10255,8 +10236,8 @@ pub(crate) mod batch {
             let v10_6 = (V::mul_add(V::splat(2.664911), z, V::splat(0.6))) * t;
             let g10_6 = v10_6 * v10_6 * v10_6;
             let q10_6 = p10_6_4 * g10_6;
-            out.put(116, q10_6 * c6);
-            out.put(104, q10_6 * s6);
+            out.put_pair(116, 104, q10_6, c6, s6);
+            out.end_order(c6, s6);
             let u10_7 = V::mul_add(V::splat(1.5477226), z, V::splat(-0.5477226));
             let p10_7_1 = V::splat(-4.1234317) * u10_7;
             let p10_7_2 = V::mul_add(
@@ -10273,8 +10254,8 @@ pub(crate) mod batch {
             let w10_7 = v10_7.sqrt();
             let g10_7 = v10_7 * v10_7 * v10_7 * w10_7;
             let q10_7 = p10_7_3 * g10_7;
-            out.put(117, q10_7 * c7);
-            out.put(103, q10_7 * s7);
+            out.put_pair(117, 103, q10_7, c7, s7);
+            out.end_order(c7, s7);
             let u10_8 = V::mul_add(V::splat(1.4472136), z, V::splat(-0.4472136));
             let p10_8_1 = V::splat(4.493406) * u10_8;
             let p10_8_2 = V::mul_add(
@@ -10285,17 +10266,19 @@ pub(crate) mod batch {
             let v10_8 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
             let g10_8 = v10_8 * v10_8 * v10_8 * v10_8;
             let q10_8 = p10_8_2 * g10_8;
-            out.put(118, q10_8 * c8);
-            out.put(102, q10_8 * s8);
+            out.put_pair(118, 102, q10_8, c8, s8);
+            out.end_order(c8, s8);
             let p10_9_1 = V::mul_add(V::splat(-6.388223), z, V::splat(1.5347903));
             let v10_9 = (V::mul_add(V::splat(1.7324555), z, V::splat(0.9))) * t;
             let w10_9 = v10_9.sqrt();
             let g10_9 = v10_9 * v10_9 * v10_9 * v10_9 * w10_9;
             let q10_9 = p10_9_1 * g10_9;
-            out.put(119, q10_9 * c9);
-            out.put(101, q10_9 * s9);
-            out.put(120, V::splat(1.0852606) * c10);
-            out.put(100, V::splat(1.0852606) * s10);
+            out.put_pair(119, 101, q10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, x, -(s9 * y));
+            let s10 = V::mul_add(c9, y, s9 * x);
+            out.put_pair(120, 100, V::splat(1.0852606), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     impl Body<f64> for Hbasis10 {
@@ -10304,24 +10287,6 @@ pub(crate) mod batch {
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
             let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
-            let c10 = V::mul_add(c9, x, -(s9 * y));
-            let s10 = V::mul_add(c9, y, s9 * x);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -10380,8 +10345,7 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            out.put(3, V::splat(-0.690988298942671) * x);
-            out.put(1, V::splat(-0.690988298942671) * y);
+            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
                 V::splat(-2.6376452386848372),
                 z,
@@ -10390,10 +10354,12 @@ pub(crate) mod batch {
             let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
-            out.put(7, q2_1 * x);
-            out.put(5, q2_1 * y);
-            out.put(8, V::splat(0.7725484040463791) * c2);
-            out.put(4, V::splat(0.7725484040463791) * s2);
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
             let u3_1 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -10412,8 +10378,8 @@ pub(crate) mod batch {
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
-            out.put(13, q3_1 * x);
-            out.put(11, q3_1 * y);
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
             let p3_2_1 = V::mul_add(
                 V::splat(3.224058132719852),
                 z,
@@ -10425,10 +10391,12 @@ pub(crate) mod batch {
                 V::splat(0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
-            out.put(14, q3_2 * c2);
-            out.put(10, q3_2 * s2);
-            out.put(15, V::splat(-0.8344476472655682) * c3);
-            out.put(9, V::splat(-0.8344476472655682) * s3);
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
             let u4_1 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -10448,8 +10416,8 @@ pub(crate) mod batch {
             let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
-            out.put(21, q4_1 * x);
-            out.put(19, q4_1 * y);
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
             let u4_2 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -10463,8 +10431,8 @@ pub(crate) mod batch {
             );
             let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
-            out.put(22, q4_2 * c2);
-            out.put(18, q4_2 * s2);
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
                 V::splat(-3.755014412695057),
                 z,
@@ -10474,10 +10442,12 @@ pub(crate) mod batch {
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
-            out.put(23, q4_3 * c3);
-            out.put(17, q4_3 * s3);
-            out.put(24, V::splat(0.8850653848899652) * c4);
-            out.put(16, V::splat(0.8850653848899652) * s4);
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.end_order(c4, s4);
             let u5_1 = V::mul_add(
                 V::splat(1.894427190999916),
                 z,
@@ -10502,8 +10472,8 @@ pub(crate) mod batch {
             let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
-            out.put(31, q5_1 * x);
-            out.put(29, q5_1 * y);
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
             let u5_2 = V::mul_add(
                 V::splat(1.7745966692414834),
                 z,
@@ -10522,8 +10492,8 @@ pub(crate) mod batch {
             );
             let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
-            out.put(32, q5_2 * c2);
-            out.put(28, q5_2 * s2);
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
             let u5_3 = V::mul_add(
                 V::splat(1.6324555320336758),
                 z,
@@ -10539,8 +10509,8 @@ pub(crate) mod batch {
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
-            out.put(33, q5_3 * c3);
-            out.put(27, q5_3 * s3);
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
                 V::splat(4.2481939102918425),
                 z,
@@ -10549,10 +10519,12 @@ pub(crate) mod batch {
             let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
-            out.put(34, q5_4 * c4);
-            out.put(26, q5_4 * s4);
-            out.put(35, V::splat(-0.9282644068817163) * c5);
-            out.put(25, V::splat(-0.9282644068817163) * s5);
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.end_order(c5, s5);
             let u6_1 = V::mul_add(
                 V::splat(1.9128709291752768),
                 z,
@@ -10586,8 +10558,8 @@ pub(crate) mod batch {
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
-            out.put(43, q6_1 * x);
-            out.put(41, q6_1 * y);
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
             let u6_2 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -10615,8 +10587,8 @@ pub(crate) mod batch {
                 V::splat(0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
-            out.put(44, q6_2 * c2);
-            out.put(40, q6_2 * s2);
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
             let u6_3 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -10637,8 +10609,8 @@ pub(crate) mod batch {
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
-            out.put(45, q6_3 * c3);
-            out.put(39, q6_3 * s3);
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
             let u6_4 = V::mul_add(
                 V::splat(1.5773502691896257),
                 z,
@@ -10657,8 +10629,8 @@ pub(crate) mod batch {
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
-            out.put(46, q6_4 * c4);
-            out.put(38, q6_4 * s4);
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
                 V::splat(-4.713273126584024),
                 z,
@@ -10672,10 +10644,12 @@ pub(crate) mod batch {
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
-            out.put(47, q6_5 * c5);
-            out.put(37, q6_5 * s5);
-            out.put(48, V::splat(0.9661682271601325) * c6);
-            out.put(36, V::splat(0.9661682271601325) * s6);
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.end_order(c6, s6);
             let u7_1 = V::mul_add(
                 V::splat(1.9258200997725514),
                 z,
@@ -10714,8 +10688,8 @@ pub(crate) mod batch {
             )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
-            out.put(57, q7_1 * x);
-            out.put(55, q7_1 * y);
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
             let u7_2 = V::mul_add(
                 V::splat(1.8451542547285167),
                 z,
@@ -10748,8 +10722,8 @@ pub(crate) mod batch {
                 V::splat(0.2857142857142857),
             )) * t;
             let q7_2 = p7_2_5 * v7_2;
-            out.put(58, q7_2 * c2);
-            out.put(54, q7_2 * s2);
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
             let u7_3 = V::mul_add(
                 V::splat(1.7559289460184544),
                 z,
@@ -10779,8 +10753,8 @@ pub(crate) mod batch {
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
-            out.put(59, q7_3 * c3);
-            out.put(53, q7_3 * s3);
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
             let u7_4 = V::mul_add(
                 V::splat(1.654653670707977),
                 z,
@@ -10804,8 +10778,8 @@ pub(crate) mod batch {
             )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
-            out.put(60, q7_4 * c4);
-            out.put(52, q7_4 * s4);
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
             let u7_5 = V::mul_add(
                 V::splat(1.5345224838248488),
                 z,
@@ -10825,8 +10799,8 @@ pub(crate) mod batch {
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
-            out.put(61, q7_5 * c5);
-            out.put(51, q7_5 * s5);
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(
                 V::splat(5.15627891847513),
                 z,
@@ -10839,10 +10813,12 @@ pub(crate) mod batch {
             )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
-            out.put(62, q7_6 * c6);
-            out.put(50, q7_6 * s6);
-            out.put(63, V::splat(-1.0000791271411014) * c7);
-            out.put(49, V::splat(-1.0000791271411014) * s7);
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-1.0000791271411014), c7, s7);
+            out.end_order(c7, s7);
             let u8_1 = V::mul_add(
                 V::splat(1.9354143466934854),
                 z,
@@ -10882,8 +10858,8 @@ pub(crate) mod batch {
             let v8_1 = (V::mul_add(V::splat(3.745828693386971), z, V::splat(0.125))) * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
-            out.put(73, q8_1 * x);
-            out.put(71, q8_1 * y);
+            out.put_pair(73, 71, q8_1, x, y);
+            out.end_order(x, y);
             let u8_2 = V::mul_add(
                 V::splat(1.8660254037844386),
                 z,
@@ -10917,8 +10893,8 @@ pub(crate) mod batch {
             );
             let v8_2 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
-            out.put(74, q8_2 * c2);
-            out.put(70, q8_2 * s2);
+            out.put_pair(74, 70, q8_2, c2, s2);
+            out.end_order(c2, s2);
             let u8_3 = V::mul_add(
                 V::splat(1.7905694150420948),
                 z,
@@ -10950,8 +10926,8 @@ pub(crate) mod batch {
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
-            out.put(75, q8_3 * c3);
-            out.put(69, q8_3 * s3);
+            out.put_pair(75, 69, q8_3, c3, s3);
+            out.end_order(c3, s3);
             let u8_4 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -10976,8 +10952,8 @@ pub(crate) mod batch {
             let v8_4 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
-            out.put(76, q8_4 * c4);
-            out.put(68, q8_4 * s4);
+            out.put_pair(76, 68, q8_4, c4, s4);
+            out.end_order(c4, s4);
             let u8_5 = V::mul_add(
                 V::splat(1.6123724356957945),
                 z,
@@ -10998,8 +10974,8 @@ pub(crate) mod batch {
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
-            out.put(77, q8_5 * c5);
-            out.put(67, q8_5 * s5);
+            out.put_pair(77, 67, q8_5, c5, s5);
+            out.end_order(c5, s5);
             let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
             let p8_6_1 = V::splat(3.7419534534259373) * u8_6;
             let p8_6_2 = V::mul_add(
@@ -11010,8 +10986,8 @@ pub(crate) mod batch {
             let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
-            out.put(78, q8_6 * c6);
-            out.put(66, q8_6 * s6);
+            out.put_pair(78, 66, q8_6, c6, s6);
+            out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(
                 V::splat(-5.581285195527935),
                 z,
@@ -11022,10 +10998,12 @@ pub(crate) mod batch {
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
-            out.put(79, q8_7 * c7);
-            out.put(65, q8_7 * s7);
-            out.put(80, V::splat(1.0308579687945687) * c8);
-            out.put(64, V::splat(1.0308579687945687) * s8);
+            out.put_pair(79, 65, q8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(1.0308579687945687), c8, s8);
+            out.end_order(c8, s8);
             let u9_1 = V::mul_add(
                 V::splat(1.9428090415820634),
                 z,
@@ -11074,8 +11052,8 @@ pub(crate) mod batch {
             )) * t;
             let w9_1 = v9_1.sqrt();
             let q9_1 = p9_1_8 * w9_1;
-            out.put(91, q9_1 * x);
-            out.put(89, q9_1 * y);
+            out.put_pair(91, 89, q9_1, x, y);
+            out.end_order(x, y);
             let u9_2 = V::mul_add(
                 V::splat(1.8819171036881968),
                 z,
@@ -11118,8 +11096,8 @@ pub(crate) mod batch {
                 V::splat(0.2222222222222222),
             )) * t;
             let q9_2 = p9_2_7 * v9_2;
-            out.put(92, q9_2 * c2);
-            out.put(88, q9_2 * s2);
+            out.put_pair(92, 88, q9_2, c2, s2);
+            out.end_order(c2, s2);
             let u9_3 = V::mul_add(
                 V::splat(1.816496580927726),
                 z,
@@ -11159,8 +11137,8 @@ pub(crate) mod batch {
             let w9_3 = v9_3.sqrt();
             let g9_3 = v9_3 * w9_3;
             let q9_3 = p9_3_6 * g9_3;
-            out.put(93, q9_3 * c3);
-            out.put(87, q9_3 * s3);
+            out.put_pair(93, 87, q9_3, c3, s3);
+            out.end_order(c3, s3);
             let u9_4 = V::mul_add(
                 V::splat(1.74535599249993),
                 z,
@@ -11194,8 +11172,8 @@ pub(crate) mod batch {
             )) * t;
             let g9_4 = v9_4 * v9_4;
             let q9_4 = p9_4_5 * g9_4;
-            out.put(94, q9_4 * c4);
-            out.put(86, q9_4 * s4);
+            out.put_pair(94, 86, q9_4, c4, s4);
+            out.end_order(c4, s4);
             let u9_5 = V::mul_add(
                 V::splat(1.6666666666666667),
                 z,
@@ -11225,8 +11203,8 @@ pub(crate) mod batch {
             let w9_5 = v9_5.sqrt();
             let g9_5 = v9_5 * v9_5 * w9_5;
             let q9_5 = p9_5_4 * g9_5;
-            out.put(95, q9_5 * c5);
-            out.put(85, q9_5 * s5);
+            out.put_pair(95, 85, q9_5, c5, s5);
+            out.end_order(c5, s5);
             let u9_6 = V::mul_add(
                 V::splat(1.5773502691896257),
                 z,
@@ -11250,8 +11228,8 @@ pub(crate) mod batch {
             )) * t;
             let g9_6 = v9_6 * v9_6 * v9_6;
             let q9_6 = p9_6_3 * g9_6;
-            out.put(96, q9_6 * c6);
-            out.put(84, q9_6 * s6);
+            out.put_pair(96, 84, q9_6, c6, s6);
+            out.end_order(c6, s6);
             let u9_7 = V::mul_add(
                 V::splat(1.4714045207910318),
                 z,
@@ -11271,8 +11249,8 @@ pub(crate) mod batch {
             let w9_7 = v9_7.sqrt();
             let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
             let q9_7 = p9_7_2 * g9_7;
-            out.put(97, q9_7 * c7);
-            out.put(83, q9_7 * s7);
+            out.put_pair(97, 83, q9_7, c7, s7);
+            out.end_order(c7, s7);
             let p9_8_1 = V::mul_add(
                 V::splat(5.991207614825506),
                 z,
@@ -11285,10 +11263,12 @@ pub(crate) mod batch {
             )) * t;
             let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
             let q9_8 = p9_8_1 * g9_8;
-            out.put(98, q9_8 * c8);
-            out.put(82, q9_8 * s8);
-            out.put(99, V::splat(-1.0591058829848992) * c9);
-            out.put(81, V::splat(-1.0591058829848992) * s9);
+            out.put_pair(98, 82, q9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            out.put_pair(99, 81, V::splat(-1.0591058829848992), c9, s9);
+            out.end_order(c9, s9);
             let u10_1 = V::mul_add(
                 V::splat(1.9486832980505138),
                 z,
@@ -11338,8 +11318,8 @@ pub(crate) mod batch {
             let v10_1 = (V::mul_add(V::splat(3.7973665961010274), z, V::splat(0.1))) * t;
             let w10_1 = v10_1.sqrt();
             let q10_1 = p10_1_9 * w10_1;
-            out.put(111, q10_1 * x);
-            out.put(109, q10_1 * y);
+            out.put_pair(111, 109, q10_1, x, y);
+            out.end_order(x, y);
             let u10_2 = V::mul_add(
                 V::splat(1.894427190999916),
                 z,
@@ -11383,8 +11363,8 @@ pub(crate) mod batch {
             );
             let v10_2 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
             let q10_2 = p10_2_8 * v10_2;
-            out.put(112, q10_2 * c2);
-            out.put(108, q10_2 * s2);
+            out.put_pair(112, 108, q10_2, c2, s2);
+            out.end_order(c2, s2);
             let u10_3 = V::mul_add(
                 V::splat(1.8366600265340756),
                 z,
@@ -11425,8 +11405,8 @@ pub(crate) mod batch {
             let w10_3 = v10_3.sqrt();
             let g10_3 = v10_3 * w10_3;
             let q10_3 = p10_3_7 * g10_3;
-            out.put(113, q10_3 * c3);
-            out.put(107, q10_3 * s3);
+            out.put_pair(113, 107, q10_3, c3, s3);
+            out.end_order(c3, s3);
             let u10_4 = V::mul_add(
                 V::splat(1.7745966692414834),
                 z,
@@ -11461,8 +11441,8 @@ pub(crate) mod batch {
             let v10_4 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
             let g10_4 = v10_4 * v10_4;
             let q10_4 = p10_4_6 * g10_4;
-            out.put(114, q10_4 * c4);
-            out.put(106, q10_4 * s4);
+            out.put_pair(114, 106, q10_4, c4, s4);
+            out.end_order(c4, s4);
             let u10_5 = V::mul_add(
                 V::splat(1.7071067811865475),
                 z,
@@ -11493,8 +11473,8 @@ pub(crate) mod batch {
             let w10_5 = v10_5.sqrt();
             let g10_5 = v10_5 * v10_5 * w10_5;
             let q10_5 = p10_5_5 * g10_5;
-            out.put(115, q10_5 * c5);
-            out.put(105, q10_5 * s5);
+            out.put_pair(115, 105, q10_5, c5, s5);
+            out.end_order(c5, s5);
             let u10_6 = V::mul_add(
                 V::splat(1.6324555320336758),
                 z,
@@ -11519,8 +11499,8 @@ pub(crate) mod batch {
             let v10_6 = (V::mul_add(V::splat(2.664911064067352), z, V::splat(0.6))) * t;
             let g10_6 = v10_6 * v10_6 * v10_6;
             let q10_6 = p10_6_4 * g10_6;
-            out.put(116, q10_6 * c6);
-            out.put(104, q10_6 * s6);
+            out.put_pair(116, 104, q10_6, c6, s6);
+            out.end_order(c6, s6);
             let u10_7 = V::mul_add(
                 V::splat(1.547722557505166),
                 z,
@@ -11541,8 +11521,8 @@ pub(crate) mod batch {
             let w10_7 = v10_7.sqrt();
             let g10_7 = v10_7 * v10_7 * v10_7 * w10_7;
             let q10_7 = p10_7_3 * g10_7;
-            out.put(117, q10_7 * c7);
-            out.put(103, q10_7 * s7);
+            out.put_pair(117, 103, q10_7, c7, s7);
+            out.end_order(c7, s7);
             let u10_8 = V::mul_add(
                 V::splat(1.4472135954999579),
                 z,
@@ -11557,8 +11537,8 @@ pub(crate) mod batch {
             let v10_8 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
             let g10_8 = v10_8 * v10_8 * v10_8 * v10_8;
             let q10_8 = p10_8_2 * g10_8;
-            out.put(118, q10_8 * c8);
-            out.put(102, q10_8 * s8);
+            out.put_pair(118, 102, q10_8, c8, s8);
+            out.end_order(c8, s8);
             let p10_9_1 = V::mul_add(
                 V::splat(-6.3882231141953225),
                 z,
@@ -11568,10 +11548,12 @@ pub(crate) mod batch {
             let w10_9 = v10_9.sqrt();
             let g10_9 = v10_9 * v10_9 * v10_9 * v10_9 * w10_9;
             let q10_9 = p10_9_1 * g10_9;
-            out.put(119, q10_9 * c9);
-            out.put(101, q10_9 * s9);
-            out.put(120, V::splat(1.0852605838884428) * c10);
-            out.put(100, V::splat(1.0852605838884428) * s10);
+            out.put_pair(119, 101, q10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, x, -(s9 * y));
+            let s10 = V::mul_add(c9, y, s9 * x);
+            out.put_pair(120, 100, V::splat(1.0852605838884428), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.

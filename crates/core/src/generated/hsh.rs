@@ -2059,8 +2059,8 @@ pub(crate) mod batch {
             let p1_0 = V::mul_add(V::splat(1.3819766), z, V::splat(-0.6909883));
             out.put(0, V::splat(0.3989423));
             out.put(2, p1_0);
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.end_order(xs, ys);
         }
     }
     impl Body<f64> for Hsh1 {
@@ -2078,8 +2078,8 @@ pub(crate) mod batch {
             );
             out.put(0, V::splat(0.3989422804014327));
             out.put(2, p1_0);
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.end_order(xs, ys);
         }
     }
     impl Body<f32> for Hsh2 {
@@ -2090,8 +2090,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -2099,12 +2097,13 @@ pub(crate) mod batch {
             out.put(2, p1_0);
             out.put(6, p2_0);
             let p2_1 = V::mul_add(V::splat(-6.180387), z, V::splat(3.0901935));
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f64> for Hsh2 {
@@ -2115,8 +2114,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -2132,12 +2129,13 @@ pub(crate) mod batch {
                 z,
                 V::splat(3.0901936161855166),
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f32> for Hsh3 {
@@ -2148,10 +2146,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -2166,19 +2160,20 @@ pub(crate) mod batch {
             out.put(12, p3_0);
             let p2_1 = V::splat(-3.0901935) * u;
             let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(16.351768), z, V::splat(-8.175884));
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(15, V::splat(-6.675581) * c3);
-            out.put(9, V::splat(-6.675581) * s3);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f64> for Hsh3 {
@@ -2189,10 +2184,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -2215,23 +2206,24 @@ pub(crate) mod batch {
                 p2_1,
                 V::splat(1.2927207364566027),
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(16.351767622932517),
                 z,
                 V::splat(-8.175883811466258),
             );
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(15, V::splat(-6.6755811781245455) * c3);
-            out.put(9, V::splat(-6.6755811781245455) * s3);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f32> for Hsh4 {
@@ -2242,12 +2234,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -2273,29 +2259,29 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.9797959) * p2_1,
             );
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175884) * u;
             let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(-40.053486), z, V::splat(20.026743));
-            out.put(15, V::splat(-6.675581) * c3);
-            out.put(9, V::splat(-6.675581) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(24, V::splat(14.161046) * c4);
-            out.put(16, V::splat(14.161046) * s4);
+            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f64> for Hsh4 {
@@ -2306,12 +2292,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -2345,37 +2325,37 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.9797958971132712) * p2_1,
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175883811466258) * u;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * u,
                 p3_2,
                 V::splat(-2.676186174229157),
             );
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(-40.05348706874727),
                 z,
                 V::splat(20.026743534373637),
             );
-            out.put(15, V::splat(-6.6755811781245455) * c3);
-            out.put(9, V::splat(-6.6755811781245455) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(24, V::splat(14.161046158239444) * c4);
-            out.put(16, V::splat(14.161046158239444) * s4);
+            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f32> for Hsh5 {
@@ -2386,14 +2366,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -2430,16 +2402,14 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.9910312) * p3_1,
             );
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175884) * u;
             let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
             let p5_2 = V::mul_add(
@@ -2447,29 +2417,29 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.9476071) * p3_2,
             );
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743) * u;
             let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
-            out.put(15, V::splat(-6.675581) * c3);
-            out.put(9, V::splat(-6.675581) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(93.933754), z, V::splat(-46.966877));
-            out.put(24, V::splat(14.161046) * c4);
-            out.put(16, V::splat(14.161046) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(35, V::splat(-29.70446) * c5);
-            out.put(25, V::splat(-29.70446) * s5);
+            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f64> for Hsh5 {
@@ -2480,14 +2450,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -2532,16 +2494,14 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.9910312089651149) * p3_1,
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175883811466258) * u;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * u,
@@ -2553,37 +2513,37 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.9476070829586857) * p3_2,
             );
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743534373637) * u;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * u,
                 p4_3,
                 V::splat(5.535099506349443),
             );
-            out.put(15, V::splat(-6.6755811781245455) * c3);
-            out.put(9, V::splat(-6.6755811781245455) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(93.93375349156807),
                 z,
                 V::splat(-46.966876745784035),
             );
-            out.put(24, V::splat(14.161046158239444) * c4);
-            out.put(16, V::splat(14.161046158239444) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(35, V::splat(-29.70446102021492) * c5);
-            out.put(25, V::splat(-29.70446102021492) * s5);
+            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f32> for Hsh6 {
@@ -2594,16 +2554,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -2651,18 +2601,15 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.9952267) * p4_1,
             );
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175884) * u;
             let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
             let p5_2 = V::mul_add(
@@ -2675,16 +2622,14 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.9736101) * p4_2,
             );
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743) * u;
             let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
             let p6_3 = V::mul_add(
@@ -2692,29 +2637,29 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.9251849) * p4_3,
             );
-            out.put(15, V::splat(-6.675581) * c3);
-            out.put(9, V::splat(-6.675581) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966877) * u;
             let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
-            out.put(24, V::splat(14.161046) * c4);
-            out.put(16, V::splat(14.161046) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(-214.20192), z, V::splat(107.10096));
-            out.put(35, V::splat(-29.70446) * c5);
-            out.put(25, V::splat(-29.70446) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(48, V::splat(61.834766) * c6);
-            out.put(36, V::splat(61.834766) * s6);
+            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f64> for Hsh6 {
@@ -2725,16 +2670,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -2790,18 +2725,15 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.9952267030562386) * p4_1,
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175883811466258) * u;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * u,
@@ -2818,16 +2750,14 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.9736101204623269) * p4_2,
             );
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743534373637) * u;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * u,
@@ -2839,37 +2769,37 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.9251848886516145) * p4_3,
             );
-            out.put(15, V::splat(-6.6755811781245455) * c3);
-            out.put(9, V::splat(-6.6755811781245455) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966876745784035) * u;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * u,
                 p5_4,
                 V::splat(-11.417000411327937),
             );
-            out.put(24, V::splat(14.161046158239444) * c4);
-            out.put(16, V::splat(14.161046158239444) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(-214.20191463681252),
                 z,
                 V::splat(107.10095731840626),
             );
-            out.put(35, V::splat(-29.70446102021492) * c5);
-            out.put(25, V::splat(-29.70446102021492) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(48, V::splat(61.83476653824848) * c6);
-            out.put(36, V::splat(61.83476653824848) * s6);
+            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f32> for Hsh7 {
@@ -2880,18 +2810,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -2950,20 +2868,16 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.9971551) * p5_1,
             );
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
-            out.put(57, p7_1 * xs);
-            out.put(55, p7_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.put_pair(57, 55, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175884) * u;
             let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
             let p5_2 = V::mul_add(
@@ -2981,18 +2895,15 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.9847319) * p5_2,
             );
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743) * u;
             let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
             let p6_3 = V::mul_add(
@@ -3005,16 +2916,14 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.9594032) * p5_3,
             );
-            out.put(15, V::splat(-6.675581) * c3);
-            out.put(9, V::splat(-6.675581) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966877) * u;
             let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
             let p7_4 = V::mul_add(
@@ -3022,29 +2931,29 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.90909094) * p5_4,
             );
-            out.put(24, V::splat(14.161046) * c4);
-            out.put(16, V::splat(14.161046) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::splat(-107.10096) * u;
             let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
-            out.put(35, V::splat(-29.70446) * c5);
-            out.put(25, V::splat(-29.70446) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
+            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(478.97003), z, V::splat(-239.48502));
-            out.put(48, V::splat(61.834766) * c6);
-            out.put(36, V::splat(61.834766) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(63, V::splat(-128.01013) * c7);
-            out.put(49, V::splat(-128.01013) * s7);
+            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(63, 49, V::splat(-128.01013), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f64> for Hsh7 {
@@ -3055,18 +2964,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -3133,20 +3030,16 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.9971550440218321) * p5_1,
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
-            out.put(57, p7_1 * xs);
-            out.put(55, p7_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.put_pair(57, 55, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175883811466258) * u;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * u,
@@ -3168,18 +3061,15 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.9847319278346619) * p5_2,
             );
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743534373637) * u;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * u,
@@ -3196,16 +3086,14 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.959403223600247) * p5_3,
             );
-            out.put(15, V::splat(-6.6755811781245455) * c3);
-            out.put(9, V::splat(-6.6755811781245455) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966876745784035) * u;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * u,
@@ -3217,37 +3105,37 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.9090909090909091) * p5_4,
             );
-            out.put(24, V::splat(14.161046158239444) * c4);
-            out.put(16, V::splat(14.161046158239444) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::splat(-107.10095731840626) * u;
             let p7_5 = V::mul_add(
                 V::splat(2.850438562747845) * u,
                 p6_5,
                 V::splat(23.483438372892017),
             );
-            out.put(35, V::splat(-29.70446102021492) * c5);
-            out.put(25, V::splat(-29.70446102021492) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
+            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(478.97004203852),
                 z,
                 V::splat(-239.48502101926),
             );
-            out.put(48, V::splat(61.83476653824848) * c6);
-            out.put(36, V::splat(61.83476653824848) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(63, V::splat(-128.01012827406097) * c7);
-            out.put(49, V::splat(-128.01012827406097) * s7);
+            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(63, 49, V::splat(-128.01012827406097), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f32> for Hsh8 {
@@ -3258,20 +3146,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -3341,22 +3215,17 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.9981668) * p6_1,
             );
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
-            out.put(57, p7_1 * xs);
-            out.put(55, p7_1 * ys);
-            out.put(73, p8_1 * xs);
-            out.put(71, p8_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.put_pair(57, 55, p7_1, xs, ys);
+            out.put_pair(73, 71, p8_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175884) * u;
             let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
             let p5_2 = V::mul_add(
@@ -3379,20 +3248,16 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.9903379) * p6_2,
             );
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743) * u;
             let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
             let p6_3 = V::mul_add(
@@ -3410,18 +3275,15 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.9752174) * p6_3,
             );
-            out.put(15, V::splat(-6.675581) * c3);
-            out.put(9, V::splat(-6.675581) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966877) * u;
             let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
             let p7_4 = V::mul_add(
@@ -3434,16 +3296,14 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.9481764) * p6_4,
             );
-            out.put(24, V::splat(14.161046) * c4);
-            out.put(16, V::splat(14.161046) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::splat(-107.10096) * u;
             let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
             let p8_5 = V::mul_add(
@@ -3451,29 +3311,29 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.8970695) * p6_5,
             );
-            out.put(35, V::splat(-29.70446) * c5);
-            out.put(25, V::splat(-29.70446) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
+            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::splat(239.48502) * u;
             let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
-            out.put(48, V::splat(61.834766) * c6);
-            out.put(36, V::splat(61.834766) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
+            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(V::splat(-1055.5985), z, V::splat(527.79926));
-            out.put(63, V::splat(-128.01013) * c7);
-            out.put(49, V::splat(-128.01013) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(80, V::splat(263.89963) * c8);
-            out.put(64, V::splat(263.89963) * s8);
+            out.put_pair(63, 49, V::splat(-128.01013), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(80, 64, V::splat(263.89963), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f64> for Hsh8 {
@@ -3484,20 +3344,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -3575,22 +3421,17 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.9981668178901743) * p6_1,
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
-            out.put(57, p7_1 * xs);
-            out.put(55, p7_1 * ys);
-            out.put(73, p8_1 * xs);
-            out.put(71, p8_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.put_pair(57, 55, p7_1, xs, ys);
+            out.put_pair(73, 71, p8_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175883811466258) * u;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * u,
@@ -3617,20 +3458,16 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.9903379376602871) * p6_2,
             );
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743534373637) * u;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * u,
@@ -3652,18 +3489,15 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.9752173865600178) * p6_3,
             );
-            out.put(15, V::splat(-6.6755811781245455) * c3);
-            out.put(9, V::splat(-6.6755811781245455) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966876745784035) * u;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * u,
@@ -3680,16 +3514,14 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.9481763873554654) * p6_4,
             );
-            out.put(24, V::splat(14.161046158239444) * c4);
-            out.put(16, V::splat(14.161046158239444) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::splat(-107.10095731840626) * u;
             let p7_5 = V::mul_add(
                 V::splat(2.850438562747845) * u,
@@ -3701,37 +3533,37 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.8970695222838924) * p6_5,
             );
-            out.put(35, V::splat(-29.70446102021492) * c5);
-            out.put(25, V::splat(-29.70446102021492) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
+            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::splat(239.48502101926) * u;
             let p8_6 = V::mul_add(
                 V::splat(3.017804310611087) * u,
                 p7_6,
                 V::splat(-48.181261917247305),
             );
-            out.put(48, V::splat(61.83476653824848) * c6);
-            out.put(36, V::splat(61.83476653824848) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
+            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
                 V::splat(-1055.5985600456384),
                 z,
                 V::splat(527.7992800228192),
             );
-            out.put(63, V::splat(-128.01012827406097) * c7);
-            out.put(49, V::splat(-128.01012827406097) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(80, V::splat(263.8996400114096) * c8);
-            out.put(64, V::splat(263.8996400114096) * s8);
+            out.put_pair(63, 49, V::splat(-128.01012827406097), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(80, 64, V::splat(263.8996400114096), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f32> for Hsh9 {
@@ -3742,22 +3574,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -3838,24 +3654,18 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.9987492) * p7_1,
             );
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
-            out.put(57, p7_1 * xs);
-            out.put(55, p7_1 * ys);
-            out.put(73, p8_1 * xs);
-            out.put(71, p8_1 * ys);
-            out.put(91, p9_1 * xs);
-            out.put(89, p9_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.put_pair(57, 55, p7_1, xs, ys);
+            out.put_pair(73, 71, p8_1, xs, ys);
+            out.put_pair(91, 89, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175884) * u;
             let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
             let p5_2 = V::mul_add(
@@ -3883,22 +3693,17 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.9934853) * p7_2,
             );
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
-            out.put(92, p9_2 * c2);
-            out.put(88, p9_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.put_pair(92, 88, p9_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743) * u;
             let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
             let p6_3 = V::mul_add(
@@ -3921,20 +3726,16 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.98366284) * p7_3,
             );
-            out.put(15, V::splat(-6.675581) * c3);
-            out.put(9, V::splat(-6.675581) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
-            out.put(93, p9_3 * c3);
-            out.put(87, p9_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.put_pair(93, 87, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966877) * u;
             let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
             let p7_4 = V::mul_add(
@@ -3952,18 +3753,15 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.96715283) * p7_4,
             );
-            out.put(24, V::splat(14.161046) * c4);
-            out.put(16, V::splat(14.161046) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
-            out.put(94, p9_4 * c4);
-            out.put(86, p9_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.put_pair(94, 86, p9_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::splat(-107.10096) * u;
             let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
             let p8_5 = V::mul_add(
@@ -3976,16 +3774,14 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.9392246) * p7_5,
             );
-            out.put(35, V::splat(-29.70446) * c5);
-            out.put(25, V::splat(-29.70446) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
-            out.put(95, p9_5 * c5);
-            out.put(85, p9_5 * s5);
+            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.put_pair(95, 85, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::splat(239.48502) * u;
             let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
             let p9_6 = V::mul_add(
@@ -3993,29 +3789,29 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.8877771) * p7_6,
             );
-            out.put(48, V::splat(61.834766) * c6);
-            out.put(36, V::splat(61.834766) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
-            out.put(96, p9_6 * c6);
-            out.put(84, p9_6 * s6);
+            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.put_pair(96, 84, p9_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::splat(-527.79926) * u;
             let p9_7 = V::mul_add(V::splat(3.1770663) * u, p8_7, V::splat(98.63843));
-            out.put(63, V::splat(-128.01013) * c7);
-            out.put(49, V::splat(-128.01013) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(97, p9_7 * c7);
-            out.put(83, p9_7 * s7);
+            out.put_pair(63, 49, V::splat(-128.01013), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.put_pair(97, 83, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(V::splat(2300.6238), z, V::splat(-1150.3119));
-            out.put(80, V::splat(263.89963) * c8);
-            out.put(64, V::splat(263.89963) * s8);
-            out.put(98, p9_8 * c8);
-            out.put(82, p9_8 * s8);
-            out.put(99, V::splat(-542.2622) * c9);
-            out.put(81, V::splat(-542.2622) * s9);
+            out.put_pair(80, 64, V::splat(263.89963), c8, s8);
+            out.put_pair(98, 82, p9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(99, 81, V::splat(-542.2622), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f64> for Hsh9 {
@@ -4026,22 +3822,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -4130,24 +3910,18 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.998749217771909) * p7_1,
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
-            out.put(57, p7_1 * xs);
-            out.put(55, p7_1 * ys);
-            out.put(73, p8_1 * xs);
-            out.put(71, p8_1 * ys);
-            out.put(91, p9_1 * xs);
-            out.put(89, p9_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.put_pair(57, 55, p7_1, xs, ys);
+            out.put_pair(73, 71, p8_1, xs, ys);
+            out.put_pair(91, 89, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175883811466258) * u;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * u,
@@ -4179,22 +3953,17 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.993485272670404) * p7_2,
             );
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
-            out.put(92, p9_2 * c2);
-            out.put(88, p9_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.put_pair(92, 88, p9_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743534373637) * u;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * u,
@@ -4221,20 +3990,16 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.9836628449792096) * p7_3,
             );
-            out.put(15, V::splat(-6.6755811781245455) * c3);
-            out.put(9, V::splat(-6.6755811781245455) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
-            out.put(93, p9_3 * c3);
-            out.put(87, p9_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.put_pair(93, 87, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966876745784035) * u;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * u,
@@ -4256,18 +4021,15 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.9671528397231822) * p7_4,
             );
-            out.put(24, V::splat(14.161046158239444) * c4);
-            out.put(16, V::splat(14.161046158239444) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
-            out.put(94, p9_4 * c4);
-            out.put(86, p9_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.put_pair(94, 86, p9_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::splat(-107.10095731840626) * u;
             let p7_5 = V::mul_add(
                 V::splat(2.850438562747845) * u,
@@ -4284,16 +4046,14 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.9392246042043709) * p7_5,
             );
-            out.put(35, V::splat(-29.70446102021492) * c5);
-            out.put(25, V::splat(-29.70446102021492) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
-            out.put(95, p9_5 * c5);
-            out.put(85, p9_5 * s5);
+            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.put_pair(95, 85, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::splat(239.48502101926) * u;
             let p8_6 = V::mul_add(
                 V::splat(3.017804310611087) * u,
@@ -4305,37 +4065,37 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.8877770824639191) * p7_6,
             );
-            out.put(48, V::splat(61.83476653824848) * c6);
-            out.put(36, V::splat(61.83476653824848) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
-            out.put(96, p9_6 * c6);
-            out.put(84, p9_6 * s6);
+            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.put_pair(96, 84, p9_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::splat(-527.7992800228192) * u;
             let p9_7 = V::mul_add(
                 V::splat(3.1770662567847086) * u,
                 p8_7,
                 V::splat(98.63842840680954),
             );
-            out.put(63, V::splat(-128.01012827406097) * c7);
-            out.put(49, V::splat(-128.01012827406097) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(97, p9_7 * c7);
-            out.put(83, p9_7 * s7);
+            out.put_pair(63, 49, V::splat(-128.01012827406097), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.put_pair(97, 83, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
                 V::splat(2300.6237240929945),
                 z,
                 V::splat(-1150.3118620464973),
             );
-            out.put(80, V::splat(263.8996400114096) * c8);
-            out.put(64, V::splat(263.8996400114096) * s8);
-            out.put(98, p9_8 * c8);
-            out.put(82, p9_8 * s8);
-            out.put(99, V::splat(-542.2622120882684) * c9);
-            out.put(81, V::splat(-542.2622120882684) * s9);
+            out.put_pair(80, 64, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(98, 82, p9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(99, 81, V::splat(-542.2622120882684), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f32> for Hsh10 {
@@ -4346,24 +4106,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.6909883) * u;
             let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
@@ -4455,26 +4197,19 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.9991083) * p8_1,
             );
-            out.put(3, V::splat(-1.3819766) * xs);
-            out.put(1, V::splat(-1.3819766) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
-            out.put(57, p7_1 * xs);
-            out.put(55, p7_1 * ys);
-            out.put(73, p8_1 * xs);
-            out.put(71, p8_1 * ys);
-            out.put(91, p9_1 * xs);
-            out.put(89, p9_1 * ys);
-            out.put(111, p10_1 * xs);
-            out.put(109, p10_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.put_pair(57, 55, p7_1, xs, ys);
+            out.put_pair(73, 71, p8_1, xs, ys);
+            out.put_pair(91, 89, p9_1, xs, ys);
+            out.put_pair(111, 109, p10_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175884) * u;
             let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
             let p5_2 = V::mul_add(
@@ -4507,24 +4242,18 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.9953938) * p8_2,
             );
-            out.put(8, V::splat(3.0901935) * c2);
-            out.put(4, V::splat(3.0901935) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
-            out.put(92, p9_2 * c2);
-            out.put(88, p9_2 * s2);
-            out.put(112, p10_2 * c2);
-            out.put(108, p10_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.put_pair(92, 88, p9_2, c2, s2);
+            out.put_pair(112, 108, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743) * u;
             let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
             let p6_3 = V::mul_add(
@@ -4552,22 +4281,17 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.9886231) * p8_3,
             );
-            out.put(15, V::splat(-6.675581) * c3);
-            out.put(9, V::splat(-6.675581) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
-            out.put(93, p9_3 * c3);
-            out.put(87, p9_3 * s3);
-            out.put(113, p10_3 * c3);
-            out.put(107, p10_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.put_pair(93, 87, p9_3, c3, s3);
+            out.put_pair(113, 107, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966877) * u;
             let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
             let p7_4 = V::mul_add(
@@ -4590,20 +4314,16 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.97769237) * p8_4,
             );
-            out.put(24, V::splat(14.161046) * c4);
-            out.put(16, V::splat(14.161046) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
-            out.put(94, p9_4 * c4);
-            out.put(86, p9_4 * s4);
-            out.put(114, p10_4 * c4);
-            out.put(106, p10_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.put_pair(94, 86, p9_4, c4, s4);
+            out.put_pair(114, 106, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::splat(-107.10096) * u;
             let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
             let p8_5 = V::mul_add(
@@ -4621,18 +4341,15 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.96039206) * p8_5,
             );
-            out.put(35, V::splat(-29.70446) * c5);
-            out.put(25, V::splat(-29.70446) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
-            out.put(95, p9_5 * c5);
-            out.put(85, p9_5 * s5);
-            out.put(115, p10_5 * c5);
-            out.put(105, p10_5 * s5);
+            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.put_pair(95, 85, p9_5, c5, s5);
+            out.put_pair(115, 105, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::splat(239.48502) * u;
             let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
             let p9_6 = V::mul_add(
@@ -4645,16 +4362,14 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.931969) * p8_6,
             );
-            out.put(48, V::splat(61.834766) * c6);
-            out.put(36, V::splat(61.834766) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
-            out.put(96, p9_6 * c6);
-            out.put(84, p9_6 * s6);
-            out.put(116, p10_6 * c6);
-            out.put(104, p10_6 * s6);
+            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.put_pair(96, 84, p9_6, c6, s6);
+            out.put_pair(116, 104, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::splat(-527.79926) * u;
             let p9_7 = V::mul_add(V::splat(3.1770663) * u, p8_7, V::splat(98.63843));
             let p10_7 = V::mul_add(
@@ -4662,29 +4377,29 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.88039) * p8_7,
             );
-            out.put(63, V::splat(-128.01013) * c7);
-            out.put(49, V::splat(-128.01013) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(97, p9_7 * c7);
-            out.put(83, p9_7 * s7);
-            out.put(117, p10_7 * c7);
-            out.put(103, p10_7 * s7);
+            out.put_pair(63, 49, V::splat(-128.01013), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.put_pair(97, 83, p9_7, c7, s7);
+            out.put_pair(117, 103, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::splat(1150.3119) * u;
             let p10_8 = V::mul_add(V::splat(3.329164) * u, p9_8, V::splat(-201.55669));
-            out.put(80, V::splat(263.89963) * c8);
-            out.put(64, V::splat(263.89963) * s8);
-            out.put(98, p9_8 * c8);
-            out.put(82, p9_8 * s8);
-            out.put(118, p10_8 * c8);
-            out.put(102, p10_8 * s8);
+            out.put_pair(80, 64, V::splat(263.89963), c8, s8);
+            out.put_pair(98, 82, p9_8, c8, s8);
+            out.put_pair(118, 102, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(V::splat(-4969.915), z, V::splat(2484.9575));
-            out.put(99, V::splat(-542.2622) * c9);
-            out.put(81, V::splat(-542.2622) * s9);
-            out.put(119, p10_9 * c9);
-            out.put(101, p10_9 * s9);
-            out.put(120, V::splat(1111.3069) * c10);
-            out.put(100, V::splat(1111.3069) * s10);
+            out.put_pair(99, 81, V::splat(-542.2622), c9, s9);
+            out.put_pair(119, 101, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(120, 100, V::splat(1111.3069), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     impl Body<f64> for Hsh10 {
@@ -4695,24 +4410,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p1_0 = V::splat(0.690988298942671) * u;
             let p2_0 = V::mul_add(
@@ -4812,26 +4509,19 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.9991083368712845) * p8_1,
             );
-            out.put(3, V::splat(-1.381976597885342) * xs);
-            out.put(1, V::splat(-1.381976597885342) * ys);
-            out.put(7, p2_1 * xs);
-            out.put(5, p2_1 * ys);
-            out.put(13, p3_1 * xs);
-            out.put(11, p3_1 * ys);
-            out.put(21, p4_1 * xs);
-            out.put(19, p4_1 * ys);
-            out.put(31, p5_1 * xs);
-            out.put(29, p5_1 * ys);
-            out.put(43, p6_1 * xs);
-            out.put(41, p6_1 * ys);
-            out.put(57, p7_1 * xs);
-            out.put(55, p7_1 * ys);
-            out.put(73, p8_1 * xs);
-            out.put(71, p8_1 * ys);
-            out.put(91, p9_1 * xs);
-            out.put(89, p9_1 * ys);
-            out.put(111, p10_1 * xs);
-            out.put(109, p10_1 * ys);
+            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(7, 5, p2_1, xs, ys);
+            out.put_pair(13, 11, p3_1, xs, ys);
+            out.put_pair(21, 19, p4_1, xs, ys);
+            out.put_pair(31, 29, p5_1, xs, ys);
+            out.put_pair(43, 41, p6_1, xs, ys);
+            out.put_pair(57, 55, p7_1, xs, ys);
+            out.put_pair(73, 71, p8_1, xs, ys);
+            out.put_pair(91, 89, p9_1, xs, ys);
+            out.put_pair(111, 109, p10_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::splat(8.175883811466258) * u;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * u,
@@ -4868,24 +4558,18 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.9953938032404118) * p8_2,
             );
-            out.put(8, V::splat(3.0901936161855166) * c2);
-            out.put(4, V::splat(3.0901936161855166) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
-            out.put(92, p9_2 * c2);
-            out.put(88, p9_2 * s2);
-            out.put(112, p10_2 * c2);
-            out.put(108, p10_2 * s2);
+            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.put_pair(92, 88, p9_2, c2, s2);
+            out.put_pair(112, 108, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::splat(-20.026743534373637) * u;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * u,
@@ -4917,22 +4601,17 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.9886230654859615) * p8_3,
             );
-            out.put(15, V::splat(-6.6755811781245455) * c3);
-            out.put(9, V::splat(-6.6755811781245455) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
-            out.put(93, p9_3 * c3);
-            out.put(87, p9_3 * s3);
-            out.put(113, p10_3 * c3);
-            out.put(107, p10_3 * s3);
+            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.put_pair(93, 87, p9_3, c3, s3);
+            out.put_pair(113, 107, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::splat(46.966876745784035) * u;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * u,
@@ -4959,20 +4638,16 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.9776923610938036) * p8_4,
             );
-            out.put(24, V::splat(14.161046158239444) * c4);
-            out.put(16, V::splat(14.161046158239444) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
-            out.put(94, p9_4 * c4);
-            out.put(86, p9_4 * s4);
-            out.put(114, p10_4 * c4);
-            out.put(106, p10_4 * s4);
+            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.put_pair(94, 86, p9_4, c4, s4);
+            out.put_pair(114, 106, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::splat(-107.10095731840626) * u;
             let p7_5 = V::mul_add(
                 V::splat(2.850438562747845) * u,
@@ -4994,18 +4669,15 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.9603920767980495) * p8_5,
             );
-            out.put(35, V::splat(-29.70446102021492) * c5);
-            out.put(25, V::splat(-29.70446102021492) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
-            out.put(95, p9_5 * c5);
-            out.put(85, p9_5 * s5);
-            out.put(115, p10_5 * c5);
-            out.put(105, p10_5 * s5);
+            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.put_pair(95, 85, p9_5, c5, s5);
+            out.put_pair(115, 105, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::splat(239.48502101926) * u;
             let p8_6 = V::mul_add(
                 V::splat(3.017804310611087) * u,
@@ -5022,16 +4694,14 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.9319689782769532) * p8_6,
             );
-            out.put(48, V::splat(61.83476653824848) * c6);
-            out.put(36, V::splat(61.83476653824848) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
-            out.put(96, p9_6 * c6);
-            out.put(84, p9_6 * s6);
-            out.put(116, p10_6 * c6);
-            out.put(104, p10_6 * s6);
+            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.put_pair(96, 84, p9_6, c6, s6);
+            out.put_pair(116, 104, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::splat(-527.7992800228192) * u;
             let p9_7 = V::mul_add(
                 V::splat(3.1770662567847086) * u,
@@ -5043,37 +4713,37 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.8803899733585745) * p8_7,
             );
-            out.put(63, V::splat(-128.01012827406097) * c7);
-            out.put(49, V::splat(-128.01012827406097) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(97, p9_7 * c7);
-            out.put(83, p9_7 * s7);
-            out.put(117, p10_7 * c7);
-            out.put(103, p10_7 * s7);
+            out.put_pair(63, 49, V::splat(-128.01012827406097), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.put_pair(97, 83, p9_7, c7, s7);
+            out.put_pair(117, 103, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::splat(1150.3118620464973) * u;
             let p10_8 = V::mul_add(
                 V::splat(3.3291640592396963) * u,
                 p9_8,
                 V::splat(-201.55667937064686),
             );
-            out.put(80, V::splat(263.8996400114096) * c8);
-            out.put(64, V::splat(263.8996400114096) * s8);
-            out.put(98, p9_8 * c8);
-            out.put(82, p9_8 * s8);
-            out.put(118, p10_8 * c8);
-            out.put(102, p10_8 * s8);
+            out.put_pair(80, 64, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(98, 82, p9_8, c8, s8);
+            out.put_pair(118, 102, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(
                 V::splat(-4969.915266817375),
                 z,
                 V::splat(2484.9576334086873),
             );
-            out.put(99, V::splat(-542.2622120882684) * c9);
-            out.put(81, V::splat(-542.2622120882684) * s9);
-            out.put(119, p10_9 * c9);
-            out.put(101, p10_9 * s9);
-            out.put(120, V::splat(1111.3068379017654) * c10);
-            out.put(100, V::splat(1111.3068379017654) * s10);
+            out.put_pair(99, 81, V::splat(-542.2622120882684), c9, s9);
+            out.put_pair(119, 101, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(120, 100, V::splat(1111.3068379017654), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.

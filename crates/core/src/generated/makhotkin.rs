@@ -2149,8 +2149,8 @@ pub(crate) mod batch {
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             out.put(0, V::splat(0.3989423));
             out.put(2, p1_0);
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.end_order(xs, ys);
         }
     }
     impl Body<f64> for Makhotkin1 {
@@ -2168,8 +2168,8 @@ pub(crate) mod batch {
             );
             out.put(0, V::splat(0.3989422804014327));
             out.put(2, p1_0);
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.end_order(xs, ys);
         }
     }
     impl Body<f32> for Makhotkin2 {
@@ -2180,8 +2180,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2192,12 +2190,13 @@ pub(crate) mod batch {
             out.put(2, p1_0);
             out.put(6, p2_0);
             let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f64> for Makhotkin2 {
@@ -2208,8 +2207,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -2232,12 +2229,13 @@ pub(crate) mod batch {
                 z,
                 V::splat(-3.385137501286538),
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f32> for Makhotkin3 {
@@ -2248,10 +2246,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2273,19 +2267,20 @@ pub(crate) mod batch {
                 p2_1,
                 V::splat(-0.8652542),
             );
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(9, V::splat(6.675581) * c3);
-            out.put(15, V::splat(6.675581) * s3);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f64> for Makhotkin3 {
@@ -2296,10 +2291,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -2337,23 +2328,24 @@ pub(crate) mod batch {
                 p2_1,
                 V::splat(-0.8652542125319447),
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(15.295678028289107),
                 z,
                 V::splat(-8.740387444736633),
             );
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(9, V::splat(6.6755811781245455) * c3);
-            out.put(15, V::splat(6.6755811781245455) * s3);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f32> for Makhotkin4 {
@@ -2364,12 +2356,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2402,33 +2388,33 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.7423075) * p2_1,
             );
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
                 p3_2,
                 V::splat(-2.0147326),
             );
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
-            out.put(9, V::splat(6.675581) * c3);
-            out.put(15, V::splat(6.675581) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(16, V::splat(14.161046) * c4);
-            out.put(24, V::splat(14.161046) * s4);
+            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f64> for Makhotkin4 {
@@ -2439,12 +2425,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -2497,14 +2477,13 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.7423074889580903) * p2_1,
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(15.295678028289107),
                 z,
@@ -2519,23 +2498,24 @@ pub(crate) mod batch {
                 p3_2,
                 V::splat(-2.0147325037617265),
             );
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(37.99807421080277),
                 z,
                 V::splat(-21.11004122822376),
             );
-            out.put(9, V::splat(6.6755811781245455) * c3);
-            out.put(15, V::splat(6.6755811781245455) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(16, V::splat(14.161046158239444) * c4);
-            out.put(24, V::splat(14.161046158239444) * s4);
+            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f32> for Makhotkin5 {
@@ -2546,14 +2526,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2597,16 +2569,14 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.8001323) * p3_1,
             );
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
@@ -2618,33 +2588,33 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.76218945) * p3_2,
             );
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
                 p4_3,
                 V::splat(-4.4412208),
             );
-            out.put(9, V::splat(6.675581) * c3);
-            out.put(15, V::splat(6.675581) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
+            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
-            out.put(16, V::splat(14.161046) * c4);
-            out.put(24, V::splat(14.161046) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(25, V::splat(29.70446) * c5);
-            out.put(35, V::splat(29.70446) * s5);
+            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f64> for Makhotkin5 {
@@ -2655,14 +2625,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -2734,16 +2696,14 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.8001322641986387) * p3_1,
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(15.295678028289107),
                 z,
@@ -2767,14 +2727,13 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.7621894676761732) * p3_2,
             );
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(37.99807421080277),
                 z,
@@ -2789,23 +2748,24 @@ pub(crate) mod batch {
                 p4_3,
                 V::splat(-4.441220835858215),
             );
-            out.put(9, V::splat(6.6755811781245455) * c3);
-            out.put(15, V::splat(6.6755811781245455) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
+            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(89.93472192612884),
                 z,
                 V::splat(-49.055302868797554),
             );
-            out.put(16, V::splat(14.161046158239444) * c4);
-            out.put(24, V::splat(14.161046158239444) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(25, V::splat(29.70446102021492) * c5);
-            out.put(35, V::splat(29.70446102021492) * s5);
+            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f32> for Makhotkin6 {
@@ -2816,16 +2776,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2880,18 +2830,15 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.83567166) * p4_1,
             );
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
@@ -2908,16 +2855,14 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.815532) * p4_2,
             );
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
@@ -2929,33 +2874,33 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.77368164) * p4_3,
             );
-            out.put(9, V::splat(6.675581) * c3);
-            out.put(15, V::splat(6.675581) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
+            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
                 p5_4,
                 V::splat(-9.536097),
             );
-            out.put(16, V::splat(14.161046) * c4);
-            out.put(24, V::splat(14.161046) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
-            out.put(25, V::splat(29.70446) * c5);
-            out.put(35, V::splat(29.70446) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(36, V::splat(61.834766) * c6);
-            out.put(48, V::splat(61.834766) * s6);
+            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f64> for Makhotkin6 {
@@ -2966,16 +2911,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -3066,18 +3001,15 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.8356716504931925) * p4_1,
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(15.295678028289107),
                 z,
@@ -3106,16 +3038,14 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.8155320246773277) * p4_2,
             );
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(37.99807421080277),
                 z,
@@ -3139,14 +3069,13 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.7736816108367003) * p4_3,
             );
-            out.put(9, V::splat(6.6755811781245455) * c3);
-            out.put(15, V::splat(6.6755811781245455) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
+            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(89.93472192612884),
                 z,
@@ -3161,23 +3090,24 @@ pub(crate) mod batch {
                 p5_4,
                 V::splat(-9.536096720472095),
             );
-            out.put(16, V::splat(14.161046158239444) * c4);
-            out.put(24, V::splat(14.161046158239444) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(206.41012970764785),
                 z,
                 V::splat(-111.14391599642578),
             );
-            out.put(25, V::splat(29.70446102021492) * c5);
-            out.put(35, V::splat(29.70446102021492) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(36, V::splat(61.83476653824848) * c6);
-            out.put(48, V::splat(61.83476653824848) * s6);
+            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f32> for Makhotkin7 {
@@ -3188,18 +3118,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -3265,20 +3183,16 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.8600261) * p5_1,
             );
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
@@ -3300,18 +3214,15 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.8479003) * p5_2,
             );
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
@@ -3328,16 +3239,14 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.82511187) * p5_3,
             );
-            out.put(9, V::splat(6.675581) * c3);
-            out.put(15, V::splat(6.675581) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
+            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
@@ -3349,33 +3258,33 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.78115755) * p5_4,
             );
-            out.put(16, V::splat(14.161046) * c4);
-            out.put(24, V::splat(14.161046) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
                 p6_5,
                 V::splat(-20.165276),
             );
-            out.put(25, V::splat(29.70446) * c5);
-            out.put(35, V::splat(29.70446) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
+            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
-            out.put(36, V::splat(61.834766) * c6);
-            out.put(48, V::splat(61.834766) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(49, V::splat(128.01013) * c7);
-            out.put(63, V::splat(128.01013) * s7);
+            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(49, 63, V::splat(128.01013), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f64> for Makhotkin7 {
@@ -3386,18 +3295,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -3503,20 +3400,16 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.8600261451922268) * p5_1,
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(15.295678028289107),
                 z,
@@ -3554,18 +3447,15 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.8479002955787924) * p5_2,
             );
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(37.99807421080277),
                 z,
@@ -3598,16 +3488,14 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.8251118560779164) * p5_3,
             );
-            out.put(9, V::splat(6.6755811781245455) * c3);
-            out.put(15, V::splat(6.6755811781245455) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
+            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(89.93472192612884),
                 z,
@@ -3631,14 +3519,13 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.7811575389073039) * p5_4,
             );
-            out.put(16, V::splat(14.161046158239444) * c4);
-            out.put(24, V::splat(14.161046158239444) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(206.41012970764785),
                 z,
@@ -3653,23 +3540,24 @@ pub(crate) mod batch {
                 p6_5,
                 V::splat(-20.16527570185635),
             );
-            out.put(25, V::splat(29.70446102021492) * c5);
-            out.put(35, V::splat(29.70446102021492) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
+            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(463.76074903686356),
                 z,
                 V::splat(-247.33906615299392),
             );
-            out.put(36, V::splat(61.83476653824848) * c6);
-            out.put(48, V::splat(61.83476653824848) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(49, V::splat(128.01012827406097) * c7);
-            out.put(63, V::splat(128.01012827406097) * s7);
+            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(49, 63, V::splat(128.01012827406097), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f32> for Makhotkin8 {
@@ -3680,20 +3568,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -3770,22 +3644,17 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.8778762) * p6_1,
             );
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
@@ -3812,20 +3681,16 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.86995834) * p6_2,
             );
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
@@ -3847,18 +3712,15 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.85592586) * p6_3,
             );
-            out.put(9, V::splat(6.675581) * c3);
-            out.put(15, V::splat(6.675581) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
+            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
@@ -3875,16 +3737,14 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.8316393) * p6_4,
             );
-            out.put(16, V::splat(14.161046) * c4);
-            out.put(24, V::splat(14.161046) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
@@ -3896,33 +3756,33 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.7864072) * p6_5,
             );
-            out.put(25, V::splat(29.70446) * c5);
-            out.put(35, V::splat(29.70446) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
+            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
                 p7_6,
                 V::splat(-42.22032),
             );
-            out.put(36, V::splat(61.834766) * c6);
-            out.put(48, V::splat(61.834766) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
+            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
-            out.put(49, V::splat(128.01013) * c7);
-            out.put(63, V::splat(128.01013) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(64, V::splat(263.89963) * c8);
-            out.put(80, V::splat(263.89963) * s8);
+            out.put_pair(49, 63, V::splat(128.01013), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(64, 80, V::splat(263.89963), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f64> for Makhotkin8 {
@@ -3933,20 +3793,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -4071,22 +3917,17 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.8778762251403478) * p6_1,
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(15.295678028289107),
                 z,
@@ -4133,20 +3974,16 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.8699583522245834) * p6_2,
             );
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(37.99807421080277),
                 z,
@@ -4188,18 +4025,15 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.8559258457938645) * p6_3,
             );
-            out.put(9, V::splat(6.6755811781245455) * c3);
-            out.put(15, V::splat(6.6755811781245455) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
+            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(89.93472192612884),
                 z,
@@ -4232,16 +4066,14 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.8316393037993886) * p6_4,
             );
-            out.put(16, V::splat(14.161046158239444) * c4);
-            out.put(24, V::splat(14.161046158239444) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(206.41012970764785),
                 z,
@@ -4265,14 +4097,13 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.7864071553538724) * p6_5,
             );
-            out.put(25, V::splat(29.70446102021492) * c5);
-            out.put(35, V::splat(29.70446102021492) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
+            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(463.76074903686356),
                 z,
@@ -4287,23 +4118,24 @@ pub(crate) mod batch {
                 p7_6,
                 V::splat(-42.220322224136204),
             );
-            out.put(36, V::splat(61.83476653824848) * c6);
-            out.put(48, V::splat(61.83476653824848) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
+            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
                 V::splat(1025.8574039823475),
                 z,
                 V::splat(-543.1009785788899),
             );
-            out.put(49, V::splat(128.01012827406097) * c7);
-            out.put(63, V::splat(128.01012827406097) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(64, V::splat(263.8996400114096) * c8);
-            out.put(80, V::splat(263.8996400114096) * s8);
+            out.put_pair(49, 63, V::splat(128.01012827406097), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(64, 80, V::splat(263.8996400114096), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f32> for Makhotkin9 {
@@ -4314,22 +4146,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -4417,24 +4233,18 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.8915739) * p7_1,
             );
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
-            out.put(89, p9_1 * xs);
-            out.put(91, p9_1 * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
@@ -4466,22 +4276,17 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.8860985) * p7_2,
             );
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
-            out.put(88, p9_2 * c2);
-            out.put(92, p9_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
@@ -4508,20 +4313,16 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.87675446) * p7_3,
             );
-            out.put(9, V::splat(6.675581) * c3);
-            out.put(15, V::splat(6.675581) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
-            out.put(87, p9_3 * c3);
-            out.put(93, p9_3 * s3);
+            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
@@ -4543,18 +4344,15 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.8615933) * p7_4,
             );
-            out.put(16, V::splat(14.161046) * c4);
-            out.put(24, V::splat(14.161046) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
-            out.put(86, p9_4 * c4);
-            out.put(94, p9_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
@@ -4571,16 +4369,14 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.83637047) * p7_5,
             );
-            out.put(25, V::splat(29.70446) * c5);
-            out.put(35, V::splat(29.70446) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
-            out.put(85, p9_5 * c5);
-            out.put(95, p9_5 * s5);
+            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
@@ -4592,33 +4388,33 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.79029584) * p7_6,
             );
-            out.put(36, V::splat(61.834766) * c6);
-            out.put(48, V::splat(61.834766) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
-            out.put(84, p9_6 * c6);
-            out.put(96, p9_6 * s6);
+            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
             let p9_7 = V::mul_add(
                 (V::mul_add(V::splat(6.182518), z, V::splat(-3.2348158))),
                 p8_7,
                 V::splat(-87.78384),
             );
-            out.put(49, V::splat(128.01013) * c7);
-            out.put(63, V::splat(128.01013) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(83, p9_7 * c7);
-            out.put(97, p9_7 * s7);
+            out.put_pair(49, 63, V::splat(128.01013), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(V::splat(2242.3706), z, V::splat(-1180.1951));
-            out.put(64, V::splat(263.89963) * c8);
-            out.put(80, V::splat(263.89963) * s8);
-            out.put(82, p9_8 * c8);
-            out.put(98, p9_8 * s8);
-            out.put(81, V::splat(542.2622) * c9);
-            out.put(99, V::splat(542.2622) * s9);
+            out.put_pair(64, 80, V::splat(263.89963), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(81, 99, V::splat(542.2622), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f64> for Makhotkin9 {
@@ -4629,22 +4425,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -4784,24 +4564,18 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.891573921713638) * p7_1,
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
-            out.put(89, p9_1 * xs);
-            out.put(91, p9_1 * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(15.295678028289107),
                 z,
@@ -4857,22 +4631,17 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.8860984927217498) * p7_2,
             );
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
-            out.put(88, p9_2 * c2);
-            out.put(92, p9_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(37.99807421080277),
                 z,
@@ -4923,20 +4692,16 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.8767544865001169) * p7_3,
             );
-            out.put(9, V::splat(6.6755811781245455) * c3);
-            out.put(15, V::splat(6.6755811781245455) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
-            out.put(87, p9_3 * c3);
-            out.put(93, p9_3 * s3);
+            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(89.93472192612884),
                 z,
@@ -4978,18 +4743,15 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.86159332336608) * p7_4,
             );
-            out.put(16, V::splat(14.161046158239444) * c4);
-            out.put(24, V::splat(14.161046158239444) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
-            out.put(86, p9_4 * c4);
-            out.put(94, p9_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(206.41012970764785),
                 z,
@@ -5022,16 +4784,14 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.8363704746906457) * p7_5,
             );
-            out.put(25, V::splat(29.70446102021492) * c5);
-            out.put(35, V::splat(29.70446102021492) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
-            out.put(85, p9_5 * c5);
-            out.put(95, p9_5 * s5);
+            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(463.76074903686356),
                 z,
@@ -5055,14 +4815,13 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.7902958142673179) * p7_6,
             );
-            out.put(36, V::splat(61.83476653824848) * c6);
-            out.put(48, V::splat(61.83476653824848) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
-            out.put(84, p9_6 * c6);
-            out.put(96, p9_6 * s6);
+            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
                 V::splat(1025.8574039823475),
                 z,
@@ -5077,23 +4836,24 @@ pub(crate) mod batch {
                 p8_7,
                 V::splat(-87.78383272834104),
             );
-            out.put(49, V::splat(128.01012827406097) * c7);
-            out.put(63, V::splat(128.01012827406097) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(83, p9_7 * c7);
-            out.put(97, p9_7 * s7);
+            out.put_pair(49, 63, V::splat(128.01012827406097), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
                 V::splat(2242.3706303522936),
                 z,
                 V::splat(-1180.1950686064704),
             );
-            out.put(64, V::splat(263.8996400114096) * c8);
-            out.put(80, V::splat(263.8996400114096) * s8);
-            out.put(82, p9_8 * c8);
-            out.put(98, p9_8 * s8);
-            out.put(81, V::splat(542.2622120882684) * c9);
-            out.put(99, V::splat(542.2622120882684) * s9);
+            out.put_pair(64, 80, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(81, 99, V::splat(542.2622120882684), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f32> for Makhotkin10 {
@@ -5104,24 +4864,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -5220,26 +4962,19 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.9024436) * p8_1,
             );
-            out.put(1, V::splat(1.3819766) * xs);
-            out.put(3, V::splat(1.3819766) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
-            out.put(89, p9_1 * xs);
-            out.put(91, p9_1 * ys);
-            out.put(109, p10_1 * xs);
-            out.put(111, p10_1 * ys);
+            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.put_pair(109, 111, p10_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
@@ -5276,24 +5011,18 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.89849067) * p8_2,
             );
-            out.put(4, V::splat(3.0901935) * c2);
-            out.put(8, V::splat(3.0901935) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
-            out.put(88, p9_2 * c2);
-            out.put(92, p9_2 * s2);
-            out.put(108, p10_2 * c2);
-            out.put(112, p10_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.put_pair(108, 112, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
@@ -5325,22 +5054,17 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.8919179) * p8_3,
             );
-            out.put(9, V::splat(6.675581) * c3);
-            out.put(15, V::splat(6.675581) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
-            out.put(87, p9_3 * c3);
-            out.put(93, p9_3 * s3);
-            out.put(107, p10_3 * c3);
-            out.put(113, p10_3 * s3);
+            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.put_pair(107, 113, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
@@ -5367,20 +5091,16 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.881695) * p8_4,
             );
-            out.put(16, V::splat(14.161046) * c4);
-            out.put(24, V::splat(14.161046) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
-            out.put(86, p9_4 * c4);
-            out.put(94, p9_4 * s4);
-            out.put(106, p10_4 * c4);
-            out.put(114, p10_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.put_pair(106, 114, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
@@ -5402,18 +5122,15 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.8658073) * p8_5,
             );
-            out.put(25, V::splat(29.70446) * c5);
-            out.put(35, V::splat(29.70446) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
-            out.put(85, p9_5 * c5);
-            out.put(95, p9_5 * s5);
-            out.put(105, p10_5 * c5);
-            out.put(115, p10_5 * s5);
+            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.put_pair(105, 115, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
@@ -5430,16 +5147,14 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.83995646) * p8_6,
             );
-            out.put(36, V::splat(61.834766) * c6);
-            out.put(48, V::splat(61.834766) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
-            out.put(84, p9_6 * c6);
-            out.put(96, p9_6 * s6);
-            out.put(104, p10_6 * c6);
-            out.put(116, p10_6 * s6);
+            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.put_pair(104, 116, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
             let p9_7 = V::mul_add(
                 (V::mul_add(V::splat(6.182518), z, V::splat(-3.2348158))),
@@ -5451,33 +5166,33 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.7932922) * p8_7,
             );
-            out.put(49, V::splat(128.01013) * c7);
-            out.put(63, V::splat(128.01013) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(83, p9_7 * c7);
-            out.put(97, p9_7 * s7);
-            out.put(103, p10_7 * c7);
-            out.put(117, p10_7 * s7);
+            out.put_pair(49, 63, V::splat(128.01013), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.put_pair(103, 117, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(V::splat(2242.3706), z, V::splat(-1180.1951));
             let p10_8 = V::mul_add(
                 (V::mul_add(V::splat(6.4962263), z, V::splat(-3.386504))),
                 p9_8,
                 V::splat(-181.58244),
             );
-            out.put(64, V::splat(263.89963) * c8);
-            out.put(80, V::splat(263.89963) * s8);
-            out.put(82, p9_8 * c8);
-            out.put(98, p9_8 * s8);
-            out.put(102, p10_8 * c8);
-            out.put(118, p10_8 * s8);
+            out.put_pair(64, 80, V::splat(263.89963), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.put_pair(102, 118, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(V::splat(4855.649), z, V::splat(-2543.4353));
-            out.put(81, V::splat(542.2622) * c9);
-            out.put(99, V::splat(542.2622) * s9);
-            out.put(101, p10_9 * c9);
-            out.put(119, p10_9 * s9);
-            out.put(100, V::splat(1111.3069) * c10);
-            out.put(120, V::splat(1111.3069) * s10);
+            out.put_pair(81, 99, V::splat(542.2622), c9, s9);
+            out.put_pair(101, 119, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(100, 120, V::splat(1111.3069), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     impl Body<f64> for Makhotkin10 {
@@ -5488,24 +5203,6 @@ pub(crate) mod batch {
             let r = (z / (V::splat(1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -5664,26 +5361,19 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.902443589446434) * p8_1,
             );
-            out.put(1, V::splat(1.381976597885342) * xs);
-            out.put(3, V::splat(1.381976597885342) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
-            out.put(89, p9_1 * xs);
-            out.put(91, p9_1 * ys);
-            out.put(109, p10_1 * xs);
-            out.put(111, p10_1 * ys);
+            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.put_pair(109, 111, p10_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(15.295678028289107),
                 z,
@@ -5748,24 +5438,18 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.8984906856899864) * p8_2,
             );
-            out.put(4, V::splat(3.0901936161855166) * c2);
-            out.put(8, V::splat(3.0901936161855166) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
-            out.put(88, p9_2 * c2);
-            out.put(92, p9_2 * s2);
-            out.put(108, p10_2 * c2);
-            out.put(112, p10_2 * s2);
+            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.put_pair(108, 112, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(37.99807421080277),
                 z,
@@ -5825,22 +5509,17 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.8919178784443628) * p8_3,
             );
-            out.put(9, V::splat(6.6755811781245455) * c3);
-            out.put(15, V::splat(6.6755811781245455) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
-            out.put(87, p9_3 * c3);
-            out.put(93, p9_3 * s3);
-            out.put(107, p10_3 * c3);
-            out.put(113, p10_3 * s3);
+            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.put_pair(107, 113, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(89.93472192612884),
                 z,
@@ -5891,20 +5570,16 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.8816949862929884) * p8_4,
             );
-            out.put(16, V::splat(14.161046158239444) * c4);
-            out.put(24, V::splat(14.161046158239444) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
-            out.put(86, p9_4 * c4);
-            out.put(94, p9_4 * s4);
-            out.put(106, p10_4 * c4);
-            out.put(114, p10_4 * s4);
+            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.put_pair(106, 114, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(206.41012970764785),
                 z,
@@ -5946,18 +5621,15 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.8658072888322866) * p8_5,
             );
-            out.put(25, V::splat(29.70446102021492) * c5);
-            out.put(35, V::splat(29.70446102021492) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
-            out.put(85, p9_5 * c5);
-            out.put(95, p9_5 * s5);
-            out.put(105, p10_5 * c5);
-            out.put(115, p10_5 * s5);
+            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.put_pair(105, 115, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(463.76074903686356),
                 z,
@@ -5990,16 +5662,14 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.839956447831806) * p8_6,
             );
-            out.put(36, V::splat(61.83476653824848) * c6);
-            out.put(48, V::splat(61.83476653824848) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
-            out.put(84, p9_6 * c6);
-            out.put(96, p9_6 * s6);
-            out.put(104, p10_6 * c6);
-            out.put(116, p10_6 * s6);
+            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.put_pair(104, 116, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
                 V::splat(1025.8574039823475),
                 z,
@@ -6023,14 +5693,13 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.793292200730039) * p8_7,
             );
-            out.put(49, V::splat(128.01012827406097) * c7);
-            out.put(63, V::splat(128.01012827406097) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(83, p9_7 * c7);
-            out.put(97, p9_7 * s7);
-            out.put(103, p10_7 * c7);
-            out.put(117, p10_7 * s7);
+            out.put_pair(49, 63, V::splat(128.01012827406097), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.put_pair(103, 117, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
                 V::splat(2242.3706303522936),
                 z,
@@ -6045,23 +5714,24 @@ pub(crate) mod batch {
                 p9_8,
                 V::splat(-181.58244433123204),
             );
-            out.put(64, V::splat(263.8996400114096) * c8);
-            out.put(80, V::splat(263.8996400114096) * s8);
-            out.put(82, p9_8 * c8);
-            out.put(98, p9_8 * s8);
-            out.put(102, p10_8 * c8);
-            out.put(118, p10_8 * s8);
+            out.put_pair(64, 80, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.put_pair(102, 118, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(
                 V::splat(4855.649066931464),
                 z,
                 V::splat(-2543.435225535529),
             );
-            out.put(81, V::splat(542.2622120882684) * c9);
-            out.put(99, V::splat(542.2622120882684) * s9);
-            out.put(101, p10_9 * c9);
-            out.put(119, p10_9 * s9);
-            out.put(100, V::splat(1111.3068379017654) * c10);
-            out.put(120, V::splat(1111.3068379017654) * s10);
+            out.put_pair(81, 99, V::splat(542.2622120882684), c9, s9);
+            out.put_pair(101, 119, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(100, 120, V::splat(1111.3068379017654), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.

@@ -2246,8 +2246,8 @@ pub(crate) mod batch {
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             out.put(0, V::splat(0.3989423));
             out.put(2, p1_0);
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.end_order(xs, ys);
         }
     }
     impl Body<f64> for MakhotkinModified1 {
@@ -2267,8 +2267,8 @@ pub(crate) mod batch {
             );
             out.put(0, V::splat(0.3989422804014327));
             out.put(2, p1_0);
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.end_order(xs, ys);
         }
     }
     impl Body<f32> for MakhotkinModified2 {
@@ -2281,8 +2281,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2293,12 +2291,13 @@ pub(crate) mod batch {
             out.put(2, p1_0);
             out.put(6, p2_0);
             let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f64> for MakhotkinModified2 {
@@ -2311,8 +2310,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -2335,12 +2332,13 @@ pub(crate) mod batch {
                 z,
                 V::splat(-1.1080463455342309),
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f32> for MakhotkinModified3 {
@@ -2353,10 +2351,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2378,19 +2372,20 @@ pub(crate) mod batch {
                 p2_1,
                 V::splat(-0.23124892),
             );
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(9, V::splat(0.5641896) * c3);
-            out.put(15, V::splat(0.5641896) * s3);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f64> for MakhotkinModified3 {
@@ -2403,10 +2398,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -2444,23 +2435,24 @@ pub(crate) mod batch {
                 p2_1,
                 V::splat(-0.23124891541124432),
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(1.8971953646008266),
                 z,
                 V::splat(-1.084111636914758),
             );
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(9, V::splat(0.5641895835477563) * c3);
-            out.put(15, V::splat(0.5641895835477563) * s3);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f32> for MakhotkinModified4 {
@@ -2473,12 +2465,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2511,33 +2497,33 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.50709254) * p2_1,
             );
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
                 p3_2,
                 V::splat(-0.17562626),
             );
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
-            out.put(9, V::splat(0.5641896) * c3);
-            out.put(15, V::splat(0.5641896) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(16, V::splat(0.5641896) * c4);
-            out.put(24, V::splat(0.5641896) * s4);
+            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f64> for MakhotkinModified4 {
@@ -2550,12 +2536,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -2608,14 +2588,13 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.50709255283711) * p2_1,
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(1.8971953646008266),
                 z,
@@ -2630,23 +2609,24 @@ pub(crate) mod batch {
                 p3_2,
                 V::splat(-0.17562625810459162),
             );
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(1.9191925676063077),
                 z,
                 V::splat(-1.0662180931146155),
             );
-            out.put(9, V::splat(0.5641895835477563) * c3);
-            out.put(15, V::splat(0.5641895835477563) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(16, V::splat(0.5641895835477563) * c4);
-            out.put(24, V::splat(0.5641895835477563) * s4);
+            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f32> for MakhotkinModified5 {
@@ -2659,14 +2639,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2710,16 +2682,14 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.57263714) * p3_1,
             );
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
@@ -2731,33 +2701,33 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.39178884) * p3_2,
             );
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
                 p4_3,
                 V::splat(-0.1398853),
             );
-            out.put(9, V::splat(0.5641896) * c3);
-            out.put(15, V::splat(0.5641896) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
-            out.put(16, V::splat(0.5641896) * c4);
-            out.put(24, V::splat(0.5641896) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(25, V::splat(0.5641896) * c5);
-            out.put(35, V::splat(0.5641896) * s5);
+            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f64> for MakhotkinModified5 {
@@ -2770,14 +2740,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -2849,16 +2811,14 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.5726371269248889) * p3_1,
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(1.8971953646008266),
                 z,
@@ -2882,14 +2842,13 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.391788846198531) * p3_2,
             );
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(1.9191925676063077),
                 z,
@@ -2904,23 +2863,24 @@ pub(crate) mod batch {
                 p4_3,
                 V::splat(-0.13988530772856247),
             );
-            out.put(9, V::splat(0.5641895835477563) * c3);
-            out.put(15, V::splat(0.5641895835477563) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(1.9306232378700259),
                 z,
                 V::splat(-1.0530672206563778),
             );
-            out.put(16, V::splat(0.5641895835477563) * c4);
-            out.put(24, V::splat(0.5641895835477563) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(25, V::splat(0.5641895835477563) * c5);
-            out.put(35, V::splat(0.5641895835477563) * s5);
+            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f32> for MakhotkinModified6 {
@@ -2933,16 +2893,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -2997,18 +2947,15 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.6228729) * p4_1,
             );
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
@@ -3025,16 +2972,14 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.4522172) * p4_2,
             );
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
@@ -3046,33 +2991,33 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.31691855) * p4_3,
             );
-            out.put(9, V::splat(0.5641896) * c3);
-            out.put(15, V::splat(0.5641896) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
                 p5_4,
                 V::splat(-0.11565917),
             );
-            out.put(16, V::splat(0.5641896) * c4);
-            out.put(24, V::splat(0.5641896) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
-            out.put(25, V::splat(0.5641896) * c5);
-            out.put(35, V::splat(0.5641896) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(36, V::splat(0.5641896) * c6);
-            out.put(48, V::splat(0.5641896) * s6);
+            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f64> for MakhotkinModified6 {
@@ -3085,16 +3030,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -3185,18 +3120,15 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.6228728724574081) * p4_1,
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(1.8971953646008266),
                 z,
@@ -3229,16 +3161,14 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.45221720341318944) * p4_2,
             );
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(1.9191925676063077),
                 z,
@@ -3262,14 +3192,13 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.31691853709753226) * p4_3,
             );
-            out.put(9, V::splat(0.5641895835477563) * c3);
-            out.put(15, V::splat(0.5641895835477563) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(1.9306232378700259),
                 z,
@@ -3284,23 +3213,24 @@ pub(crate) mod batch {
                 p5_4,
                 V::splat(-0.1156591688774605),
             );
-            out.put(16, V::splat(0.5641895835477563) * c4);
-            out.put(24, V::splat(0.5641895835477563) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(1.9372907976789833),
                 z,
                 V::splat(-1.0431565833656065),
             );
-            out.put(25, V::splat(0.5641895835477563) * c5);
-            out.put(35, V::splat(0.5641895835477563) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(36, V::splat(0.5641895835477563) * c6);
-            out.put(48, V::splat(0.5641895835477563) * s6);
+            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f32> for MakhotkinModified7 {
@@ -3313,18 +3243,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -3390,20 +3308,16 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.66294736) * p5_1,
             );
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
@@ -3425,18 +3339,15 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.50228864) * p5_2,
             );
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
@@ -3453,16 +3364,14 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.37283814) * p5_3,
             );
-            out.put(9, V::splat(0.5641896) * c3);
-            out.put(15, V::splat(0.5641896) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
@@ -3474,33 +3383,33 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.26509008) * p5_4,
             );
-            out.put(16, V::splat(0.5641896) * c4);
-            out.put(24, V::splat(0.5641896) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
                 p6_5,
                 V::splat(-0.098347306),
             );
-            out.put(25, V::splat(0.5641896) * c5);
-            out.put(35, V::splat(0.5641896) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
+            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
-            out.put(36, V::splat(0.5641896) * c6);
-            out.put(48, V::splat(0.5641896) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(49, V::splat(0.5641896) * c7);
-            out.put(63, V::splat(0.5641896) * s7);
+            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(49, 63, V::splat(0.5641896), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f64> for MakhotkinModified7 {
@@ -3513,18 +3422,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -3630,20 +3527,16 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.6629473473199687) * p5_1,
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(1.8971953646008266),
                 z,
@@ -3685,18 +3578,15 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.5022886112821943) * p5_2,
             );
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(1.9191925676063077),
                 z,
@@ -3729,16 +3619,14 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.3728381350172782) * p5_3,
             );
-            out.put(9, V::splat(0.5641895835477563) * c3);
-            out.put(15, V::splat(0.5641895835477563) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(1.9306232378700259),
                 z,
@@ -3762,14 +3650,13 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.2650900770311924) * p5_4,
             );
-            out.put(16, V::splat(0.5641895835477563) * c4);
-            out.put(24, V::splat(0.5641895835477563) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(1.9372907976789833),
                 z,
@@ -3784,23 +3671,24 @@ pub(crate) mod batch {
                 p6_5,
                 V::splat(-0.09834730877522758),
             );
-            out.put(25, V::splat(0.5641895835477563) * c5);
-            out.put(35, V::splat(0.5641895835477563) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
+            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(1.941509510276027),
                 z,
                 V::splat(-1.035471738813881),
             );
-            out.put(36, V::splat(0.5641895835477563) * c6);
-            out.put(48, V::splat(0.5641895835477563) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(49, V::splat(0.5641895835477563) * c7);
-            out.put(63, V::splat(0.5641895835477563) * s7);
+            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(49, 63, V::splat(0.5641895835477563), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f32> for MakhotkinModified8 {
@@ -3813,20 +3701,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -3903,22 +3777,17 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.69563425) * p6_1,
             );
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
@@ -3945,20 +3814,16 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.54463935) * p6_2,
             );
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
@@ -3980,18 +3845,15 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.42101267) * p6_3,
             );
-            out.put(9, V::splat(0.5641896) * c3);
-            out.put(15, V::splat(0.5641896) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
@@ -4008,16 +3870,14 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.3167144) * p6_4,
             );
-            out.put(16, V::splat(0.5641896) * c4);
-            out.put(24, V::splat(0.5641896) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
@@ -4029,33 +3889,33 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.22736266) * p6_5,
             );
-            out.put(25, V::splat(0.5641896) * c5);
-            out.put(35, V::splat(0.5641896) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
+            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
                 p7_6,
                 V::splat(-0.08542984),
             );
-            out.put(36, V::splat(0.5641896) * c6);
-            out.put(48, V::splat(0.5641896) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
+            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
-            out.put(49, V::splat(0.5641896) * c7);
-            out.put(63, V::splat(0.5641896) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(64, V::splat(0.5641896) * c8);
-            out.put(80, V::splat(0.5641896) * s8);
+            out.put_pair(49, 63, V::splat(0.5641896), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(64, 80, V::splat(0.5641896), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f64> for MakhotkinModified8 {
@@ -4068,20 +3928,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -4206,22 +4052,17 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.6956342262598829) * p6_1,
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(1.8971953646008266),
                 z,
@@ -4272,20 +4113,16 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.5446393645090098) * p6_2,
             );
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(1.9191925676063077),
                 z,
@@ -4327,18 +4164,15 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.4210126814824571) * p6_3,
             );
-            out.put(9, V::splat(0.5641895835477563) * c3);
-            out.put(15, V::splat(0.5641895835477563) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(1.9306232378700259),
                 z,
@@ -4371,16 +4205,14 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.31671440326955663) * p6_4,
             );
-            out.put(16, V::splat(0.5641895835477563) * c4);
-            out.put(24, V::splat(0.5641895835477563) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(1.9372907976789833),
                 z,
@@ -4404,14 +4236,13 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.2273626610065359) * p6_5,
             );
-            out.put(25, V::splat(0.5641895835477563) * c5);
-            out.put(35, V::splat(0.5641895835477563) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
+            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(1.941509510276027),
                 z,
@@ -4426,23 +4257,24 @@ pub(crate) mod batch {
                 p7_6,
                 V::splat(-0.08542983972761099),
             );
-            out.put(36, V::splat(0.5641895835477563) * c6);
-            out.put(48, V::splat(0.5641895835477563) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
+            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
                 V::splat(1.9443443495449788),
                 z,
                 V::splat(-1.029358773288518),
             );
-            out.put(49, V::splat(0.5641895835477563) * c7);
-            out.put(63, V::splat(0.5641895835477563) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(64, V::splat(0.5641895835477563) * c8);
-            out.put(80, V::splat(0.5641895835477563) * s8);
+            out.put_pair(49, 63, V::splat(0.5641895835477563), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(64, 80, V::splat(0.5641895835477563), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f32> for MakhotkinModified9 {
@@ -4455,22 +4287,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -4558,24 +4374,18 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.7227486) * p7_1,
             );
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
-            out.put(89, p9_1 * xs);
-            out.put(91, p9_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
@@ -4607,22 +4417,17 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.58081007) * p7_2,
             );
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
-            out.put(88, p9_2 * c2);
-            out.put(92, p9_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
@@ -4649,20 +4454,16 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.46287844) * p7_3,
             );
-            out.put(9, V::splat(0.5641896) * c3);
-            out.put(15, V::splat(0.5641896) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
-            out.put(87, p9_3 * c3);
-            out.put(93, p9_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
@@ -4684,18 +4485,15 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.36233667) * p7_4,
             );
-            out.put(16, V::splat(0.5641896) * c4);
-            out.put(24, V::splat(0.5641896) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
-            out.put(86, p9_4 * c4);
-            out.put(94, p9_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
@@ -4712,16 +4510,14 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.27500054) * p7_5,
             );
-            out.put(25, V::splat(0.5641896) * c5);
-            out.put(35, V::splat(0.5641896) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
-            out.put(85, p9_5 * c5);
-            out.put(95, p9_5 * s5);
+            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
@@ -4733,33 +4529,33 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.19879211) * p7_6,
             );
-            out.put(36, V::splat(0.5641896) * c6);
-            out.put(48, V::splat(0.5641896) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
-            out.put(84, p9_6 * c6);
-            out.put(96, p9_6 * s6);
+            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
             let p9_7 = V::mul_add(
                 (V::mul_add(V::splat(2.803736), z, V::splat(-1.4669702))),
                 p8_7,
                 V::splat(-0.07545229),
             );
-            out.put(49, V::splat(0.5641896) * c7);
-            out.put(63, V::splat(0.5641896) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(83, p9_7 * c7);
-            out.put(97, p9_7 * s7);
+            out.put_pair(49, 63, V::splat(0.5641896), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(V::splat(1.9463395), z, V::splat(-1.0243893));
-            out.put(64, V::splat(0.5641896) * c8);
-            out.put(80, V::splat(0.5641896) * s8);
-            out.put(82, p9_8 * c8);
-            out.put(98, p9_8 * s8);
-            out.put(81, V::splat(0.5641896) * c9);
-            out.put(99, V::splat(0.5641896) * s9);
+            out.put_pair(64, 80, V::splat(0.5641896), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(81, 99, V::splat(0.5641896), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f64> for MakhotkinModified9 {
@@ -4772,22 +4568,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -4927,24 +4707,18 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.7227485895867295) * p7_1,
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
-            out.put(89, p9_1 * xs);
-            out.put(91, p9_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(1.8971953646008266),
                 z,
@@ -5004,22 +4778,17 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.5808100980576886) * p7_2,
             );
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
-            out.put(88, p9_2 * c2);
-            out.put(92, p9_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(1.9191925676063077),
                 z,
@@ -5070,20 +4839,16 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.4628784498188207) * p7_3,
             );
-            out.put(9, V::splat(0.5641895835477563) * c3);
-            out.put(15, V::splat(0.5641895835477563) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
-            out.put(87, p9_3 * c3);
-            out.put(93, p9_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(1.9306232378700259),
                 z,
@@ -5125,18 +4890,15 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.3623366526147683) * p7_4,
             );
-            out.put(16, V::splat(0.5641895835477563) * c4);
-            out.put(24, V::splat(0.5641895835477563) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
-            out.put(86, p9_4 * c4);
-            out.put(94, p9_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(1.9372907976789833),
                 z,
@@ -5169,16 +4931,14 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.2750005296163594) * p7_5,
             );
-            out.put(25, V::splat(0.5641895835477563) * c5);
-            out.put(35, V::splat(0.5641895835477563) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
-            out.put(85, p9_5 * c5);
-            out.put(95, p9_5 * s5);
+            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(1.941509510276027),
                 z,
@@ -5202,14 +4962,13 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.19879211137140934) * p7_6,
             );
-            out.put(36, V::splat(0.5641895835477563) * c6);
-            out.put(48, V::splat(0.5641895835477563) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
-            out.put(84, p9_6 * c6);
-            out.put(96, p9_6 * s6);
+            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
                 V::splat(1.9443443495449788),
                 z,
@@ -5224,23 +4983,24 @@ pub(crate) mod batch {
                 p8_7,
                 V::splat(-0.0754522935862463),
             );
-            out.put(49, V::splat(0.5641895835477563) * c7);
-            out.put(63, V::splat(0.5641895835477563) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(83, p9_7 * c7);
-            out.put(97, p9_7 * s7);
+            out.put_pair(49, 63, V::splat(0.5641895835477563), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
                 V::splat(1.9463394967658718),
                 z,
                 V::splat(-1.024389208824143),
             );
-            out.put(64, V::splat(0.5641895835477563) * c8);
-            out.put(80, V::splat(0.5641895835477563) * s8);
-            out.put(82, p9_8 * c8);
-            out.put(98, p9_8 * s8);
-            out.put(81, V::splat(0.5641895835477563) * c9);
-            out.put(99, V::splat(0.5641895835477563) * s9);
+            out.put_pair(64, 80, V::splat(0.5641895835477563), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(81, 99, V::splat(0.5641895835477563), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f32> for MakhotkinModified10 {
@@ -5253,24 +5013,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
             let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
@@ -5369,26 +5111,19 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.74556243) * p8_1,
             );
-            out.put(1, V::splat(0.5641896) * xs);
-            out.put(3, V::splat(0.5641896) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
-            out.put(89, p9_1 * xs);
-            out.put(91, p9_1 * ys);
-            out.put(109, p10_1 * xs);
-            out.put(111, p10_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.put_pair(109, 111, p10_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
@@ -5425,24 +5160,18 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.6119581) * p8_2,
             );
-            out.put(4, V::splat(0.5641896) * c2);
-            out.put(8, V::splat(0.5641896) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
-            out.put(88, p9_2 * c2);
-            out.put(92, p9_2 * s2);
-            out.put(108, p10_2 * c2);
-            out.put(112, p10_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.put_pair(108, 112, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
@@ -5474,22 +5203,17 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.49946442) * p8_3,
             );
-            out.put(9, V::splat(0.5641896) * c3);
-            out.put(15, V::splat(0.5641896) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
-            out.put(87, p9_3 * c3);
-            out.put(93, p9_3 * s3);
-            out.put(107, p10_3 * c3);
-            out.put(113, p10_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.put_pair(107, 113, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
@@ -5516,20 +5240,16 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.40267172) * p8_4,
             );
-            out.put(16, V::splat(0.5641896) * c4);
-            out.put(24, V::splat(0.5641896) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
-            out.put(86, p9_4 * c4);
-            out.put(94, p9_4 * s4);
-            out.put(106, p10_4 * c4);
-            out.put(114, p10_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.put_pair(106, 114, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
@@ -5551,18 +5271,15 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.3178996) * p8_5,
             );
-            out.put(25, V::splat(0.5641896) * c5);
-            out.put(35, V::splat(0.5641896) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
-            out.put(85, p9_5 * c5);
-            out.put(95, p9_5 * s5);
-            out.put(105, p10_5 * c5);
-            out.put(115, p10_5 * s5);
+            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.put_pair(105, 115, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
@@ -5579,16 +5296,14 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.24282375) * p8_6,
             );
-            out.put(36, V::splat(0.5641896) * c6);
-            out.put(48, V::splat(0.5641896) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
-            out.put(84, p9_6 * c6);
-            out.put(96, p9_6 * s6);
-            out.put(104, p10_6 * c6);
-            out.put(116, p10_6 * s6);
+            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.put_pair(104, 116, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
             let p9_7 = V::mul_add(
                 (V::mul_add(V::splat(2.803736), z, V::splat(-1.4669702))),
@@ -5600,33 +5315,33 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.17646386) * p8_7,
             );
-            out.put(49, V::splat(0.5641896) * c7);
-            out.put(63, V::splat(0.5641896) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(83, p9_7 * c7);
-            out.put(97, p9_7 * s7);
-            out.put(103, p10_7 * c7);
-            out.put(117, p10_7 * s7);
+            out.put_pair(49, 63, V::splat(0.5641896), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.put_pair(103, 117, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(V::splat(1.9463395), z, V::splat(-1.0243893));
             let p10_8 = V::mul_add(
                 (V::mul_add(V::splat(2.7833028), z, V::splat(-1.4509448))),
                 p9_8,
                 V::splat(-0.06752807),
             );
-            out.put(64, V::splat(0.5641896) * c8);
-            out.put(80, V::splat(0.5641896) * s8);
-            out.put(82, p9_8 * c8);
-            out.put(98, p9_8 * s8);
-            out.put(102, p10_8 * c8);
-            out.put(118, p10_8 * s8);
+            out.put_pair(64, 80, V::splat(0.5641896), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.put_pair(102, 118, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(V::splat(1.9477961), z, V::splat(-1.0202742));
-            out.put(81, V::splat(0.5641896) * c9);
-            out.put(99, V::splat(0.5641896) * s9);
-            out.put(101, p10_9 * c9);
-            out.put(119, p10_9 * s9);
-            out.put(100, V::splat(0.5641896) * c10);
-            out.put(120, V::splat(0.5641896) * s10);
+            out.put_pair(81, 99, V::splat(0.5641896), c9, s9);
+            out.put_pair(101, 119, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(100, 120, V::splat(0.5641896), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     impl Body<f64> for MakhotkinModified10 {
@@ -5639,24 +5354,6 @@ pub(crate) mod batch {
             let inv = V::splat(1.0) / rho2.sqrt();
             let xs = V::select(off_pole, x * inv, V::splat(1.0));
             let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
             let p1_0 = V::mul_add(
                 V::splat(1.196826841204298),
                 z,
@@ -5815,26 +5512,19 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.7455624337149396) * p8_1,
             );
-            out.put(1, V::splat(0.5641895835477563) * xs);
-            out.put(3, V::splat(0.5641895835477563) * ys);
-            out.put(5, p2_1 * xs);
-            out.put(7, p2_1 * ys);
-            out.put(11, p3_1 * xs);
-            out.put(13, p3_1 * ys);
-            out.put(19, p4_1 * xs);
-            out.put(21, p4_1 * ys);
-            out.put(29, p5_1 * xs);
-            out.put(31, p5_1 * ys);
-            out.put(41, p6_1 * xs);
-            out.put(43, p6_1 * ys);
-            out.put(55, p7_1 * xs);
-            out.put(57, p7_1 * ys);
-            out.put(71, p8_1 * xs);
-            out.put(73, p8_1 * ys);
-            out.put(89, p9_1 * xs);
-            out.put(91, p9_1 * ys);
-            out.put(109, p10_1 * xs);
-            out.put(111, p10_1 * ys);
+            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.put_pair(109, 111, p10_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
                 V::splat(1.8971953646008266),
                 z,
@@ -5903,24 +5593,18 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.6119580741662263) * p8_2,
             );
-            out.put(4, V::splat(0.5641895835477563) * c2);
-            out.put(8, V::splat(0.5641895835477563) * s2);
-            out.put(10, p3_2 * c2);
-            out.put(14, p3_2 * s2);
-            out.put(18, p4_2 * c2);
-            out.put(22, p4_2 * s2);
-            out.put(28, p5_2 * c2);
-            out.put(32, p5_2 * s2);
-            out.put(40, p6_2 * c2);
-            out.put(44, p6_2 * s2);
-            out.put(54, p7_2 * c2);
-            out.put(58, p7_2 * s2);
-            out.put(70, p8_2 * c2);
-            out.put(74, p8_2 * s2);
-            out.put(88, p9_2 * c2);
-            out.put(92, p9_2 * s2);
-            out.put(108, p10_2 * c2);
-            out.put(112, p10_2 * s2);
+            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.put_pair(108, 112, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
                 V::splat(1.9191925676063077),
                 z,
@@ -5980,22 +5664,17 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.4994644117109556) * p8_3,
             );
-            out.put(9, V::splat(0.5641895835477563) * c3);
-            out.put(15, V::splat(0.5641895835477563) * s3);
-            out.put(17, p4_3 * c3);
-            out.put(23, p4_3 * s3);
-            out.put(27, p5_3 * c3);
-            out.put(33, p5_3 * s3);
-            out.put(39, p6_3 * c3);
-            out.put(45, p6_3 * s3);
-            out.put(53, p7_3 * c3);
-            out.put(59, p7_3 * s3);
-            out.put(69, p8_3 * c3);
-            out.put(75, p8_3 * s3);
-            out.put(87, p9_3 * c3);
-            out.put(93, p9_3 * s3);
-            out.put(107, p10_3 * c3);
-            out.put(113, p10_3 * s3);
+            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.put_pair(107, 113, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
                 V::splat(1.9306232378700259),
                 z,
@@ -6046,20 +5725,16 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.4026717284179779) * p8_4,
             );
-            out.put(16, V::splat(0.5641895835477563) * c4);
-            out.put(24, V::splat(0.5641895835477563) * s4);
-            out.put(26, p5_4 * c4);
-            out.put(34, p5_4 * s4);
-            out.put(38, p6_4 * c4);
-            out.put(46, p6_4 * s4);
-            out.put(52, p7_4 * c4);
-            out.put(60, p7_4 * s4);
-            out.put(68, p8_4 * c4);
-            out.put(76, p8_4 * s4);
-            out.put(86, p9_4 * c4);
-            out.put(94, p9_4 * s4);
-            out.put(106, p10_4 * c4);
-            out.put(114, p10_4 * s4);
+            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.put_pair(106, 114, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
                 V::splat(1.9372907976789833),
                 z,
@@ -6101,18 +5776,15 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.3178996119403165) * p8_5,
             );
-            out.put(25, V::splat(0.5641895835477563) * c5);
-            out.put(35, V::splat(0.5641895835477563) * s5);
-            out.put(37, p6_5 * c5);
-            out.put(47, p6_5 * s5);
-            out.put(51, p7_5 * c5);
-            out.put(61, p7_5 * s5);
-            out.put(67, p8_5 * c5);
-            out.put(77, p8_5 * s5);
-            out.put(85, p9_5 * c5);
-            out.put(95, p9_5 * s5);
-            out.put(105, p10_5 * c5);
-            out.put(115, p10_5 * s5);
+            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.put_pair(105, 115, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
                 V::splat(1.941509510276027),
                 z,
@@ -6145,16 +5817,14 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.24282375071240564) * p8_6,
             );
-            out.put(36, V::splat(0.5641895835477563) * c6);
-            out.put(48, V::splat(0.5641895835477563) * s6);
-            out.put(50, p7_6 * c6);
-            out.put(62, p7_6 * s6);
-            out.put(66, p8_6 * c6);
-            out.put(78, p8_6 * s6);
-            out.put(84, p9_6 * c6);
-            out.put(96, p9_6 * s6);
-            out.put(104, p10_6 * c6);
-            out.put(116, p10_6 * s6);
+            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.put_pair(104, 116, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
                 V::splat(1.9443443495449788),
                 z,
@@ -6178,14 +5848,13 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.17646386269863326) * p8_7,
             );
-            out.put(49, V::splat(0.5641895835477563) * c7);
-            out.put(63, V::splat(0.5641895835477563) * s7);
-            out.put(65, p8_7 * c7);
-            out.put(79, p8_7 * s7);
-            out.put(83, p9_7 * c7);
-            out.put(97, p9_7 * s7);
-            out.put(103, p10_7 * c7);
-            out.put(117, p10_7 * s7);
+            out.put_pair(49, 63, V::splat(0.5641895835477563), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.put_pair(103, 117, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
                 V::splat(1.9463394967658718),
                 z,
@@ -6200,23 +5869,24 @@ pub(crate) mod batch {
                 p9_8,
                 V::splat(-0.06752807149693352),
             );
-            out.put(64, V::splat(0.5641895835477563) * c8);
-            out.put(80, V::splat(0.5641895835477563) * s8);
-            out.put(82, p9_8 * c8);
-            out.put(98, p9_8 * s8);
-            out.put(102, p10_8 * c8);
-            out.put(118, p10_8 * s8);
+            out.put_pair(64, 80, V::splat(0.5641895835477563), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.put_pair(102, 118, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(
                 V::splat(1.9477961198531304),
                 z,
                 V::splat(-1.0202741580183063),
             );
-            out.put(81, V::splat(0.5641895835477563) * c9);
-            out.put(99, V::splat(0.5641895835477563) * s9);
-            out.put(101, p10_9 * c9);
-            out.put(119, p10_9 * s9);
-            out.put(100, V::splat(0.5641895835477563) * c10);
-            out.put(120, V::splat(0.5641895835477563) * s10);
+            out.put_pair(81, 99, V::splat(0.5641895835477563), c9, s9);
+            out.put_pair(101, 119, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(100, 120, V::splat(0.5641895835477563), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.

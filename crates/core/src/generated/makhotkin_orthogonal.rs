@@ -2399,13 +2399,13 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             out.put(0, V::splat(0.5641896) * sz);
             out.put(2, p1_0 * sz);
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.end_order(cz1, sz1);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal1 {
@@ -2417,8 +2417,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -2426,8 +2424,10 @@ pub(crate) mod batch {
             );
             out.put(0, V::splat(0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.end_order(cz1, sz1);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal2 {
@@ -2439,12 +2439,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -2454,13 +2448,18 @@ pub(crate) mod batch {
             out.put(0, V::splat(0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.end_order(cz2, sz2);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal2 {
@@ -2472,12 +2471,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -2495,17 +2488,22 @@ pub(crate) mod batch {
             out.put(0, V::splat(0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
                 V::splat(-5.863230142835039),
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.end_order(cz2, sz2);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal3 {
@@ -2517,16 +2515,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -2542,25 +2530,32 @@ pub(crate) mod batch {
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
             let p3_1 = V::mul_add(
                 (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
                 p2_1,
                 V::splat(-1.7305084),
             );
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(9, V::splat(9.440698) * cz3);
-            out.put(15, V::splat(9.440698) * sz3);
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.end_order(cz3, sz3);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal3 {
@@ -2572,16 +2567,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -2609,6 +2594,8 @@ pub(crate) mod batch {
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
@@ -2623,23 +2610,28 @@ pub(crate) mod batch {
                 p2_1,
                 V::splat(-1.7305084250638894),
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
                 V::splat(24.977737626138797),
                 z,
                 V::splat(-14.27299292922217),
             );
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(9, V::splat(9.440697438826296) * cz3);
-            out.put(15, V::splat(9.440697438826296) * sz3);
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.end_order(cz3, sz3);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal4 {
@@ -2651,20 +2643,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -2686,6 +2664,8 @@ pub(crate) mod batch {
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
             out.put(20, p4_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
             let p3_1 = V::mul_add(
                 (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
@@ -2697,33 +2677,39 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.95831484) * p2_1,
             );
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
                 p3_2,
                 V::splat(-3.6783814),
             );
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
-            out.put(9, V::splat(9.440698) * cz3);
-            out.put(15, V::splat(9.440698) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(16, V::splat(20.026743) * cz4);
-            out.put(24, V::splat(20.026743) * sz4);
+            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.end_order(cz4, sz4);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal4 {
@@ -2735,20 +2721,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -2786,6 +2758,8 @@ pub(crate) mod batch {
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
             out.put(20, p4_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
@@ -2809,14 +2783,15 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.9583148474999099) * p2_1,
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
                 V::splat(24.977737626138797),
                 z,
@@ -2831,23 +2806,28 @@ pub(crate) mod batch {
                 p3_2,
                 V::splat(-3.6783814654971985),
             );
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
                 V::splat(60.08023060312091),
                 z,
                 V::splat(-33.37790589062273),
             );
-            out.put(9, V::splat(9.440697438826296) * cz3);
-            out.put(15, V::splat(9.440697438826296) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(16, V::splat(20.026743534373637) * cz4);
-            out.put(24, V::splat(20.026743534373637) * sz4);
+            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.end_order(cz4, sz4);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal5 {
@@ -2859,24 +2839,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -2904,6 +2866,8 @@ pub(crate) mod batch {
             out.put(12, p3_0 * sz);
             out.put(20, p4_0 * sz);
             out.put(30, p5_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
             let p3_1 = V::mul_add(
                 (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
@@ -2920,16 +2884,16 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.9799579) * p3_1,
             );
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
@@ -2941,33 +2905,39 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.93348765) * p3_2,
             );
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
                 p4_3,
                 V::splat(-7.69242),
             );
-            out.put(9, V::splat(9.440698) * cz3);
-            out.put(15, V::splat(9.440698) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
-            out.put(16, V::splat(20.026743) * cz4);
-            out.put(24, V::splat(20.026743) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(25, V::splat(42.008453) * cz5);
-            out.put(35, V::splat(42.008453) * sz5);
+            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.end_order(cz5, sz5);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal5 {
@@ -2979,24 +2949,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -3044,6 +2996,8 @@ pub(crate) mod batch {
             out.put(12, p3_0 * sz);
             out.put(20, p4_0 * sz);
             out.put(30, p5_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
@@ -3076,16 +3030,16 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.9799578870122228) * p3_1,
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
                 V::splat(24.977737626138797),
                 z,
@@ -3109,14 +3063,15 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.9334876415650786) * p3_2,
             );
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
                 V::splat(60.08023060312091),
                 z,
@@ -3131,23 +3086,28 @@ pub(crate) mod batch {
                 p4_3,
                 V::splat(-7.692420135339945),
             );
-            out.put(9, V::splat(9.440697438826296) * cz3);
-            out.put(15, V::splat(9.440697438826296) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
                 V::splat(139.32627210627683),
                 z,
                 V::splat(-75.99614842160554),
             );
-            out.put(16, V::splat(20.026743534373637) * cz4);
-            out.put(24, V::splat(20.026743534373637) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(25, V::splat(42.00845163777089) * cz5);
-            out.put(35, V::splat(42.00845163777089) * sz5);
+            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.end_order(cz5, sz5);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal6 {
@@ -3159,28 +3119,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -3214,6 +3152,8 @@ pub(crate) mod batch {
             out.put(20, p4_0 * sz);
             out.put(30, p5_0 * sz);
             out.put(42, p6_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
             let p3_1 = V::mul_add(
                 (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
@@ -3235,18 +3175,17 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.98878) * p4_1,
             );
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
@@ -3263,16 +3202,16 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.9649505) * p4_2,
             );
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
@@ -3284,33 +3223,39 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.91543245) * p4_3,
             );
-            out.put(9, V::splat(9.440698) * cz3);
-            out.put(15, V::splat(9.440698) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
                 p5_4,
                 V::splat(-15.956942),
             );
-            out.put(16, V::splat(20.026743) * cz4);
-            out.put(24, V::splat(20.026743) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
-            out.put(25, V::splat(42.008453) * cz5);
-            out.put(35, V::splat(42.008453) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(36, V::splat(87.44756) * cz6);
-            out.put(48, V::splat(87.44756) * sz6);
+            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            out.end_order(cz6, sz6);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal6 {
@@ -3322,28 +3267,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -3401,6 +3324,8 @@ pub(crate) mod batch {
             out.put(20, p4_0 * sz);
             out.put(30, p5_0 * sz);
             out.put(42, p6_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
@@ -3442,18 +3367,17 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.9887800313584529) * p4_1,
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
                 V::splat(24.977737626138797),
                 z,
@@ -3486,16 +3410,16 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.9649505047327671) * p4_2,
             );
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
                 V::splat(60.08023060312091),
                 z,
@@ -3519,14 +3443,15 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.9154324272853894) * p4_3,
             );
-            out.put(9, V::splat(9.440697438826296) * cz3);
-            out.put(15, V::splat(9.440697438826296) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
                 V::splat(139.32627210627683),
                 z,
@@ -3541,23 +3466,28 @@ pub(crate) mod batch {
                 p5_4,
                 V::splat(-15.956941870363387),
             );
-            out.put(16, V::splat(20.026743534373637) * cz4);
-            out.put(24, V::splat(20.026743534373637) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
                 V::splat(315.2966811969832),
                 z,
                 V::splat(-169.7751360291448),
             );
-            out.put(25, V::splat(42.00845163777089) * cz5);
-            out.put(35, V::splat(42.00845163777089) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(36, V::splat(87.44756546456503) * cz6);
-            out.put(48, V::splat(87.44756546456503) * sz6);
+            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.end_order(cz6, sz6);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal7 {
@@ -3569,32 +3499,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -3634,6 +3538,8 @@ pub(crate) mod batch {
             out.put(30, p5_0 * sz);
             out.put(42, p6_0 * sz);
             out.put(56, p7_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
             let p3_1 = V::mul_add(
                 (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
@@ -3660,20 +3566,18 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.9930726) * p5_1,
             );
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
-            out.put(55, p7_1 * cz1);
-            out.put(57, p7_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
@@ -3695,18 +3599,17 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.9790709) * p5_2,
             );
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
-            out.put(54, p7_2 * cz2);
-            out.put(58, p7_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
@@ -3723,16 +3626,16 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.9527571) * p5_3,
             );
-            out.put(9, V::splat(9.440698) * cz3);
-            out.put(15, V::splat(9.440698) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
-            out.put(53, p7_3 * cz3);
-            out.put(59, p7_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
@@ -3744,33 +3647,39 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.90200305) * p5_4,
             );
-            out.put(16, V::splat(20.026743) * cz4);
-            out.put(24, V::splat(20.026743) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
-            out.put(52, p7_4 * cz4);
-            out.put(60, p7_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
                 p6_5,
                 V::splat(-32.929756),
             );
-            out.put(25, V::splat(42.008453) * cz5);
-            out.put(35, V::splat(42.008453) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(51, p7_5 * cz5);
-            out.put(61, p7_5 * sz5);
+            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
             let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
-            out.put(36, V::splat(87.44756) * cz6);
-            out.put(48, V::splat(87.44756) * sz6);
-            out.put(50, p7_6 * cz6);
-            out.put(62, p7_6 * sz6);
-            out.put(49, V::splat(181.03366) * cz7);
-            out.put(63, V::splat(181.03366) * sz7);
+            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            out.put_pair(49, 63, V::splat(181.03366), cz7, sz7);
+            out.end_order(cz7, sz7);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal7 {
@@ -3782,32 +3691,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -3875,6 +3758,8 @@ pub(crate) mod batch {
             out.put(30, p5_0 * sz);
             out.put(42, p6_0 * sz);
             out.put(56, p7_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
@@ -3925,20 +3810,18 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.9930726528736966) * p5_1,
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
-            out.put(55, p7_1 * cz1);
-            out.put(57, p7_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
                 V::splat(24.977737626138797),
                 z,
@@ -3980,18 +3863,17 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.9790709277967581) * p5_2,
             );
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
-            out.put(54, p7_2 * cz2);
-            out.put(58, p7_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
                 V::splat(60.08023060312091),
                 z,
@@ -4024,16 +3906,16 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.9527571044362736) * p5_3,
             );
-            out.put(9, V::splat(9.440697438826296) * cz3);
-            out.put(15, V::splat(9.440697438826296) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
-            out.put(53, p7_3 * cz3);
-            out.put(59, p7_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
                 V::splat(139.32627210627683),
                 z,
@@ -4053,14 +3935,15 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.9020030307352749) * p5_4,
             );
-            out.put(16, V::splat(20.026743534373637) * cz4);
-            out.put(24, V::splat(20.026743534373637) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
-            out.put(52, p7_4 * cz4);
-            out.put(60, p7_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
                 V::splat(315.2966811969832),
                 z,
@@ -4075,23 +3958,28 @@ pub(crate) mod batch {
                 p6_5,
                 V::splat(-32.92975732806132),
             );
-            out.put(25, V::splat(42.00845163777089) * cz5);
-            out.put(35, V::splat(42.00845163777089) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(51, p7_5 * cz5);
-            out.put(61, p7_5 * sz5);
+            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
             let p7_6 = V::mul_add(
                 V::splat(701.1403484483305),
                 z,
                 V::splat(-373.94151917244295),
             );
-            out.put(36, V::splat(87.44756546456503) * cz6);
-            out.put(48, V::splat(87.44756546456503) * sz6);
-            out.put(50, p7_6 * cz6);
-            out.put(62, p7_6 * sz6);
-            out.put(49, V::splat(181.03365952629662) * cz7);
-            out.put(63, V::splat(181.03365952629662) * sz7);
+            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            out.put_pair(49, 63, V::splat(181.03365952629662), cz7, sz7);
+            out.end_order(cz7, sz7);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal8 {
@@ -4103,36 +3991,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let cz8 = c8 * sz;
-            let sz8 = s8 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -4178,6 +4036,8 @@ pub(crate) mod batch {
             out.put(42, p6_0 * sz);
             out.put(56, p7_0 * sz);
             out.put(72, p8_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
             let p3_1 = V::mul_add(
                 (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
@@ -4209,22 +4069,19 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.9954181) * p6_1,
             );
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
-            out.put(55, p7_1 * cz1);
-            out.put(57, p7_1 * sz1);
-            out.put(71, p8_1 * cz1);
-            out.put(73, p8_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.put_pair(71, 73, p8_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
@@ -4251,20 +4108,18 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.98644006) * p6_2,
             );
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
-            out.put(54, p7_2 * cz2);
-            out.put(58, p7_2 * sz2);
-            out.put(70, p8_2 * cz2);
-            out.put(74, p8_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.put_pair(70, 74, p8_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
@@ -4286,18 +4141,17 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.97052866) * p6_3,
             );
-            out.put(9, V::splat(9.440698) * cz3);
-            out.put(15, V::splat(9.440698) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
-            out.put(53, p7_3 * cz3);
-            out.put(59, p7_3 * sz3);
-            out.put(69, p8_3 * cz3);
-            out.put(75, p8_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.put_pair(69, 75, p8_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
@@ -4314,16 +4168,16 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.94299036) * p6_4,
             );
-            out.put(16, V::splat(20.026743) * cz4);
-            out.put(24, V::splat(20.026743) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
-            out.put(52, p7_4 * cz4);
-            out.put(60, p7_4 * sz4);
-            out.put(68, p8_4 * cz4);
-            out.put(76, p8_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.put_pair(68, 76, p8_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
@@ -4335,33 +4189,39 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.8917019) * p6_5,
             );
-            out.put(25, V::splat(42.008453) * cz5);
-            out.put(35, V::splat(42.008453) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(51, p7_5 * cz5);
-            out.put(61, p7_5 * sz5);
-            out.put(67, p8_5 * cz5);
-            out.put(77, p8_5 * sz5);
+            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.put_pair(67, 77, p8_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
             let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
                 p7_6,
                 V::splat(-67.70313),
             );
-            out.put(36, V::splat(87.44756) * cz6);
-            out.put(48, V::splat(87.44756) * sz6);
-            out.put(50, p7_6 * cz6);
-            out.put(62, p7_6 * sz6);
-            out.put(66, p8_6 * cz6);
-            out.put(78, p8_6 * sz6);
+            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.put_pair(66, 78, p8_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
             let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
-            out.put(49, V::splat(181.03366) * cz7);
-            out.put(63, V::splat(181.03366) * sz7);
-            out.put(65, p8_7 * cz7);
-            out.put(79, p8_7 * sz7);
-            out.put(64, V::splat(373.21045) * cz8);
-            out.put(80, V::splat(373.21045) * sz8);
+            out.put_pair(49, 63, V::splat(181.03366), cz7, sz7);
+            out.put_pair(65, 79, p8_7, cz7, sz7);
+            out.end_order(cz7, sz7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            out.put_pair(64, 80, V::splat(373.21045), cz8, sz8);
+            out.end_order(cz8, sz8);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal8 {
@@ -4373,36 +4233,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let cz8 = c8 * sz;
-            let sz8 = s8 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -4480,6 +4310,8 @@ pub(crate) mod batch {
             out.put(42, p6_0 * sz);
             out.put(56, p7_0 * sz);
             out.put(72, p8_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
@@ -4539,22 +4371,19 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.9954180744075039) * p6_1,
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
-            out.put(55, p7_1 * cz1);
-            out.put(57, p7_1 * sz1);
-            out.put(71, p8_1 * cz1);
-            out.put(73, p8_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.put_pair(71, 73, p8_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
                 V::splat(24.977737626138797),
                 z,
@@ -4605,20 +4434,18 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.9864400504156211) * p6_2,
             );
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
-            out.put(54, p7_2 * cz2);
-            out.put(58, p7_2 * sz2);
-            out.put(70, p8_2 * cz2);
-            out.put(74, p8_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.put_pair(70, 74, p8_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
                 V::splat(60.08023060312091),
                 z,
@@ -4660,18 +4487,17 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.9705286837213652) * p6_3,
             );
-            out.put(9, V::splat(9.440697438826296) * cz3);
-            out.put(15, V::splat(9.440697438826296) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
-            out.put(53, p7_3 * cz3);
-            out.put(59, p7_3 * sz3);
-            out.put(69, p8_3 * cz3);
-            out.put(75, p8_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.put_pair(69, 75, p8_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
                 V::splat(139.32627210627683),
                 z,
@@ -4700,16 +4526,16 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.9429903335828895) * p6_4,
             );
-            out.put(16, V::splat(20.026743534373637) * cz4);
-            out.put(24, V::splat(20.026743534373637) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
-            out.put(52, p7_4 * cz4);
-            out.put(60, p7_4 * sz4);
-            out.put(68, p8_4 * cz4);
-            out.put(76, p8_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.put_pair(68, 76, p8_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
                 V::splat(315.2966811969832),
                 z,
@@ -4733,14 +4559,15 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.8917018981320356) * p6_5,
             );
-            out.put(25, V::splat(42.00845163777089) * cz5);
-            out.put(35, V::splat(42.00845163777089) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(51, p7_5 * cz5);
-            out.put(61, p7_5 * sz5);
-            out.put(67, p8_5 * cz5);
-            out.put(77, p8_5 * sz5);
+            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.put_pair(67, 77, p8_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
             let p7_6 = V::mul_add(
                 V::splat(701.1403484483305),
                 z,
@@ -4755,23 +4582,28 @@ pub(crate) mod batch {
                 p7_6,
                 V::splat(-67.70313450939224),
             );
-            out.put(36, V::splat(87.44756546456503) * cz6);
-            out.put(48, V::splat(87.44756546456503) * sz6);
-            out.put(50, p7_6 * cz6);
-            out.put(62, p7_6 * sz6);
-            out.put(66, p8_6 * cz6);
-            out.put(78, p8_6 * sz6);
+            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.put_pair(66, 78, p8_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
             let p8_7 = V::mul_add(
                 V::splat(1538.7861059735212),
                 z,
                 V::splat(-814.6514678683347),
             );
-            out.put(49, V::splat(181.03365952629662) * cz7);
-            out.put(63, V::splat(181.03365952629662) * sz7);
-            out.put(65, p8_7 * cz7);
-            out.put(79, p8_7 * sz7);
-            out.put(64, V::splat(373.2104500095129) * cz8);
-            out.put(80, V::splat(373.2104500095129) * sz8);
+            out.put_pair(49, 63, V::splat(181.03365952629662), cz7, sz7);
+            out.put_pair(65, 79, p8_7, cz7, sz7);
+            out.end_order(cz7, sz7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            out.put_pair(64, 80, V::splat(373.2104500095129), cz8, sz8);
+            out.end_order(cz8, sz8);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal9 {
@@ -4783,40 +4615,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let cz8 = c8 * sz;
-            let sz8 = s8 * sz;
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let cz9 = c9 * sz;
-            let sz9 = s9 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -4868,6 +4666,8 @@ pub(crate) mod batch {
             out.put(56, p7_0 * sz);
             out.put(72, p8_0 * sz);
             out.put(90, p9_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
             let p3_1 = V::mul_add(
                 (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
@@ -4904,24 +4704,20 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.99680996) * p7_1,
             );
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
-            out.put(55, p7_1 * cz1);
-            out.put(57, p7_1 * sz1);
-            out.put(71, p8_1 * cz1);
-            out.put(73, p8_1 * sz1);
-            out.put(89, p9_1 * cz1);
-            out.put(91, p9_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.put_pair(71, 73, p8_1, cz1, sz1);
+            out.put_pair(89, 91, p9_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
@@ -4953,22 +4749,19 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.9906882) * p7_2,
             );
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
-            out.put(54, p7_2 * cz2);
-            out.put(58, p7_2 * sz2);
-            out.put(70, p8_2 * cz2);
-            out.put(74, p8_2 * sz2);
-            out.put(88, p9_2 * cz2);
-            out.put(92, p9_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.put_pair(70, 74, p8_2, cz2, sz2);
+            out.put_pair(88, 92, p9_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
@@ -4995,20 +4788,18 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.9802413) * p7_3,
             );
-            out.put(9, V::splat(9.440698) * cz3);
-            out.put(15, V::splat(9.440698) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
-            out.put(53, p7_3 * cz3);
-            out.put(59, p7_3 * sz3);
-            out.put(69, p8_3 * cz3);
-            out.put(75, p8_3 * sz3);
-            out.put(87, p9_3 * cz3);
-            out.put(93, p9_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.put_pair(69, 75, p8_3, cz3, sz3);
+            out.put_pair(87, 93, p9_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
@@ -5030,18 +4821,17 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.96329063) * p7_4,
             );
-            out.put(16, V::splat(20.026743) * cz4);
-            out.put(24, V::splat(20.026743) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
-            out.put(52, p7_4 * cz4);
-            out.put(60, p7_4 * sz4);
-            out.put(68, p8_4 * cz4);
-            out.put(76, p8_4 * sz4);
-            out.put(86, p9_4 * cz4);
-            out.put(94, p9_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.put_pair(68, 76, p8_4, cz4, sz4);
+            out.put_pair(86, 94, p9_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
@@ -5058,16 +4848,16 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.9350906) * p7_5,
             );
-            out.put(25, V::splat(42.008453) * cz5);
-            out.put(35, V::splat(42.008453) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(51, p7_5 * cz5);
-            out.put(61, p7_5 * sz5);
-            out.put(67, p8_5 * cz5);
-            out.put(77, p8_5 * sz5);
-            out.put(85, p9_5 * cz5);
-            out.put(95, p9_5 * sz5);
+            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.put_pair(67, 77, p8_5, cz5, sz5);
+            out.put_pair(85, 95, p9_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
             let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
@@ -5079,33 +4869,39 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.8835776) * p7_6,
             );
-            out.put(36, V::splat(87.44756) * cz6);
-            out.put(48, V::splat(87.44756) * sz6);
-            out.put(50, p7_6 * cz6);
-            out.put(62, p7_6 * sz6);
-            out.put(66, p8_6 * cz6);
-            out.put(78, p8_6 * sz6);
-            out.put(84, p9_6 * cz6);
-            out.put(96, p9_6 * sz6);
+            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.put_pair(66, 78, p8_6, cz6, sz6);
+            out.put_pair(84, 96, p9_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
             let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
             let p9_7 = V::mul_add(
                 (V::mul_add(V::splat(6.5169463), z, V::splat(-3.4097953))),
                 p8_7,
                 V::splat(-138.79843),
             );
-            out.put(49, V::splat(181.03366) * cz7);
-            out.put(63, V::splat(181.03366) * sz7);
-            out.put(65, p8_7 * cz7);
-            out.put(79, p8_7 * sz7);
-            out.put(83, p9_7 * cz7);
-            out.put(97, p9_7 * sz7);
+            out.put_pair(49, 63, V::splat(181.03366), cz7, sz7);
+            out.put_pair(65, 79, p8_7, cz7, sz7);
+            out.put_pair(83, 97, p9_7, cz7, sz7);
+            out.end_order(cz7, sz7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
             let p9_8 = V::mul_add(V::splat(3342.7288), z, V::splat(-1759.3309));
-            out.put(64, V::splat(373.21045) * cz8);
-            out.put(80, V::splat(373.21045) * sz8);
-            out.put(82, p9_8 * cz8);
-            out.put(98, p9_8 * sz8);
-            out.put(81, V::splat(766.8746) * cz9);
-            out.put(99, V::splat(766.8746) * sz9);
+            out.put_pair(64, 80, V::splat(373.21045), cz8, sz8);
+            out.put_pair(82, 98, p9_8, cz8, sz8);
+            out.end_order(cz8, sz8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
+            out.put_pair(81, 99, V::splat(766.8746), cz9, sz9);
+            out.end_order(cz9, sz9);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal9 {
@@ -5117,40 +4913,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let cz8 = c8 * sz;
-            let sz8 = s8 * sz;
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let cz9 = c9 * sz;
-            let sz9 = s9 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -5238,6 +5000,8 @@ pub(crate) mod batch {
             out.put(56, p7_0 * sz);
             out.put(72, p8_0 * sz);
             out.put(90, p9_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
@@ -5306,24 +5070,20 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.9968099479588852) * p7_1,
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
-            out.put(55, p7_1 * cz1);
-            out.put(57, p7_1 * sz1);
-            out.put(71, p8_1 * cz1);
-            out.put(73, p8_1 * sz1);
-            out.put(89, p9_1 * cz1);
-            out.put(91, p9_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.put_pair(71, 73, p8_1, cz1, sz1);
+            out.put_pair(89, 91, p9_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
                 V::splat(24.977737626138797),
                 z,
@@ -5383,22 +5143,19 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.9906882322429675) * p7_2,
             );
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
-            out.put(54, p7_2 * cz2);
-            out.put(58, p7_2 * sz2);
-            out.put(70, p8_2 * cz2);
-            out.put(74, p8_2 * sz2);
-            out.put(88, p9_2 * cz2);
-            out.put(92, p9_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.put_pair(70, 74, p8_2, cz2, sz2);
+            out.put_pair(88, 92, p9_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
                 V::splat(60.08023060312091),
                 z,
@@ -5449,20 +5206,18 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.9802413156960915) * p7_3,
             );
-            out.put(9, V::splat(9.440697438826296) * cz3);
-            out.put(15, V::splat(9.440697438826296) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
-            out.put(53, p7_3 * cz3);
-            out.put(59, p7_3 * sz3);
-            out.put(69, p8_3 * cz3);
-            out.put(75, p8_3 * sz3);
-            out.put(87, p9_3 * cz3);
-            out.put(93, p9_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.put_pair(69, 75, p8_3, cz3, sz3);
+            out.put_pair(87, 93, p9_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
                 V::splat(139.32627210627683),
                 z,
@@ -5500,18 +5255,17 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.9632906200032564) * p7_4,
             );
-            out.put(16, V::splat(20.026743534373637) * cz4);
-            out.put(24, V::splat(20.026743534373637) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
-            out.put(52, p7_4 * cz4);
-            out.put(60, p7_4 * sz4);
-            out.put(68, p8_4 * cz4);
-            out.put(76, p8_4 * sz4);
-            out.put(86, p9_4 * cz4);
-            out.put(94, p9_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.put_pair(68, 76, p8_4, cz4, sz4);
+            out.put_pair(86, 94, p9_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
                 V::splat(315.2966811969832),
                 z,
@@ -5544,16 +5298,16 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.9350906178910257) * p7_5,
             );
-            out.put(25, V::splat(42.00845163777089) * cz5);
-            out.put(35, V::splat(42.00845163777089) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(51, p7_5 * cz5);
-            out.put(61, p7_5 * sz5);
-            out.put(67, p8_5 * cz5);
-            out.put(77, p8_5 * sz5);
-            out.put(85, p9_5 * cz5);
-            out.put(95, p9_5 * sz5);
+            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.put_pair(67, 77, p8_5, cz5, sz5);
+            out.put_pair(85, 95, p9_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
             let p7_6 = V::mul_add(
                 V::splat(701.1403484483305),
                 z,
@@ -5577,14 +5331,15 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.8835775815176354) * p7_6,
             );
-            out.put(36, V::splat(87.44756546456503) * cz6);
-            out.put(48, V::splat(87.44756546456503) * sz6);
-            out.put(50, p7_6 * cz6);
-            out.put(62, p7_6 * sz6);
-            out.put(66, p8_6 * cz6);
-            out.put(78, p8_6 * sz6);
-            out.put(84, p9_6 * cz6);
-            out.put(96, p9_6 * sz6);
+            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.put_pair(66, 78, p8_6, cz6, sz6);
+            out.put_pair(84, 96, p9_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
             let p8_7 = V::mul_add(
                 V::splat(1538.7861059735212),
                 z,
@@ -5599,23 +5354,28 @@ pub(crate) mod batch {
                 p8_7,
                 V::splat(-138.79842658039533),
             );
-            out.put(49, V::splat(181.03365952629662) * cz7);
-            out.put(63, V::splat(181.03365952629662) * sz7);
-            out.put(65, p8_7 * cz7);
-            out.put(79, p8_7 * sz7);
-            out.put(83, p9_7 * cz7);
-            out.put(97, p9_7 * sz7);
+            out.put_pair(49, 63, V::splat(181.03365952629662), cz7, sz7);
+            out.put_pair(65, 79, p8_7, cz7, sz7);
+            out.put_pair(83, 97, p9_7, cz7, sz7);
+            out.end_order(cz7, sz7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
             let p9_8 = V::mul_add(
                 V::splat(3342.7287734778547),
                 z,
                 V::splat(-1759.3309334093972),
             );
-            out.put(64, V::splat(373.2104500095129) * cz8);
-            out.put(80, V::splat(373.2104500095129) * sz8);
-            out.put(82, p9_8 * cz8);
-            out.put(98, p9_8 * sz8);
-            out.put(81, V::splat(766.8745746976648) * cz9);
-            out.put(99, V::splat(766.8745746976648) * sz9);
+            out.put_pair(64, 80, V::splat(373.2104500095129), cz8, sz8);
+            out.put_pair(82, 98, p9_8, cz8, sz8);
+            out.end_order(cz8, sz8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
+            out.put_pair(81, 99, V::splat(766.8745746976648), cz9, sz9);
+            out.end_order(cz9, sz9);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal10 {
@@ -5627,44 +5387,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let cz8 = c8 * sz;
-            let sz8 = s8 * sz;
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let cz9 = c9 * sz;
-            let sz9 = s9 * sz;
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
-            let cz10 = c10 * sz;
-            let sz10 = s10 * sz;
             let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
             let p2_0 = V::mul_add(
                 (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
@@ -5722,6 +5444,8 @@ pub(crate) mod batch {
             out.put(72, p8_0 * sz);
             out.put(90, p9_0 * sz);
             out.put(110, p10_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
             let p3_1 = V::mul_add(
                 (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
@@ -5763,26 +5487,21 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.99768895) * p8_1,
             );
-            out.put(1, V::splat(1.9544101) * cz1);
-            out.put(3, V::splat(1.9544101) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
-            out.put(55, p7_1 * cz1);
-            out.put(57, p7_1 * sz1);
-            out.put(71, p8_1 * cz1);
-            out.put(73, p8_1 * sz1);
-            out.put(89, p9_1 * cz1);
-            out.put(91, p9_1 * sz1);
-            out.put(109, p10_1 * cz1);
-            out.put(111, p10_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.put_pair(71, 73, p8_1, cz1, sz1);
+            out.put_pair(89, 91, p9_1, cz1, sz1);
+            out.put_pair(109, 111, p10_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
             let p4_2 = V::mul_add(
                 (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
@@ -5819,24 +5538,20 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.99331886) * p8_2,
             );
-            out.put(4, V::splat(4.370194) * cz2);
-            out.put(8, V::splat(4.370194) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
-            out.put(54, p7_2 * cz2);
-            out.put(58, p7_2 * sz2);
-            out.put(70, p8_2 * cz2);
-            out.put(74, p8_2 * sz2);
-            out.put(88, p9_2 * cz2);
-            out.put(92, p9_2 * sz2);
-            out.put(108, p10_2 * cz2);
-            out.put(112, p10_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.put_pair(70, 74, p8_2, cz2, sz2);
+            out.put_pair(88, 92, p9_2, cz2, sz2);
+            out.put_pair(108, 112, p10_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
             let p5_3 = V::mul_add(
                 (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
@@ -5868,22 +5583,19 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.98605233) * p8_3,
             );
-            out.put(9, V::splat(9.440698) * cz3);
-            out.put(15, V::splat(9.440698) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
-            out.put(53, p7_3 * cz3);
-            out.put(59, p7_3 * sz3);
-            out.put(69, p8_3 * cz3);
-            out.put(75, p8_3 * sz3);
-            out.put(87, p9_3 * cz3);
-            out.put(93, p9_3 * sz3);
-            out.put(107, p10_3 * cz3);
-            out.put(113, p10_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.put_pair(69, 75, p8_3, cz3, sz3);
+            out.put_pair(87, 93, p9_3, cz3, sz3);
+            out.put_pair(107, 113, p10_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
             let p6_4 = V::mul_add(
                 (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
@@ -5910,20 +5622,18 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.97475046) * p8_4,
             );
-            out.put(16, V::splat(20.026743) * cz4);
-            out.put(24, V::splat(20.026743) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
-            out.put(52, p7_4 * cz4);
-            out.put(60, p7_4 * sz4);
-            out.put(68, p8_4 * cz4);
-            out.put(76, p8_4 * sz4);
-            out.put(86, p9_4 * cz4);
-            out.put(94, p9_4 * sz4);
-            out.put(106, p10_4 * cz4);
-            out.put(114, p10_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.put_pair(68, 76, p8_4, cz4, sz4);
+            out.put_pair(86, 94, p9_4, cz4, sz4);
+            out.put_pair(106, 114, p10_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
             let p7_5 = V::mul_add(
                 (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
@@ -5945,18 +5655,17 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.957186) * p8_5,
             );
-            out.put(25, V::splat(42.008453) * cz5);
-            out.put(35, V::splat(42.008453) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(51, p7_5 * cz5);
-            out.put(61, p7_5 * sz5);
-            out.put(67, p8_5 * cz5);
-            out.put(77, p8_5 * sz5);
-            out.put(85, p9_5 * cz5);
-            out.put(95, p9_5 * sz5);
-            out.put(105, p10_5 * cz5);
-            out.put(115, p10_5 * sz5);
+            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.put_pair(67, 77, p8_5, cz5, sz5);
+            out.put_pair(85, 95, p9_5, cz5, sz5);
+            out.put_pair(105, 115, p10_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
             let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
             let p8_6 = V::mul_add(
                 (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
@@ -5973,16 +5682,16 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.9286068) * p8_6,
             );
-            out.put(36, V::splat(87.44756) * cz6);
-            out.put(48, V::splat(87.44756) * sz6);
-            out.put(50, p7_6 * cz6);
-            out.put(62, p7_6 * sz6);
-            out.put(66, p8_6 * cz6);
-            out.put(78, p8_6 * sz6);
-            out.put(84, p9_6 * cz6);
-            out.put(96, p9_6 * sz6);
-            out.put(104, p10_6 * cz6);
-            out.put(116, p10_6 * sz6);
+            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.put_pair(66, 78, p8_6, cz6, sz6);
+            out.put_pair(84, 96, p9_6, cz6, sz6);
+            out.put_pair(104, 116, p10_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
             let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
             let p9_7 = V::mul_add(
                 (V::mul_add(V::splat(6.5169463), z, V::splat(-3.4097953))),
@@ -5994,33 +5703,39 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.8770175) * p8_7,
             );
-            out.put(49, V::splat(181.03366) * cz7);
-            out.put(63, V::splat(181.03366) * sz7);
-            out.put(65, p8_7 * cz7);
-            out.put(79, p8_7 * sz7);
-            out.put(83, p9_7 * cz7);
-            out.put(97, p9_7 * sz7);
-            out.put(103, p10_7 * cz7);
-            out.put(117, p10_7 * sz7);
+            out.put_pair(49, 63, V::splat(181.03366), cz7, sz7);
+            out.put_pair(65, 79, p8_7, cz7, sz7);
+            out.put_pair(83, 97, p9_7, cz7, sz7);
+            out.put_pair(103, 117, p10_7, cz7, sz7);
+            out.end_order(cz7, sz7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
             let p9_8 = V::mul_add(V::splat(3342.7288), z, V::splat(-1759.3309));
             let p10_8 = V::mul_add(
                 (V::mul_add(V::splat(6.8132997), z, V::splat(-3.5517952))),
                 p9_8,
                 V::splat(-283.89905),
             );
-            out.put(64, V::splat(373.21045) * cz8);
-            out.put(80, V::splat(373.21045) * sz8);
-            out.put(82, p9_8 * cz8);
-            out.put(98, p9_8 * sz8);
-            out.put(102, p10_8 * cz8);
-            out.put(118, p10_8 * sz8);
+            out.put_pair(64, 80, V::splat(373.21045), cz8, sz8);
+            out.put_pair(82, 98, p9_8, cz8, sz8);
+            out.put_pair(102, 118, p10_8, cz8, sz8);
+            out.end_order(cz8, sz8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
             let p10_9 = V::mul_add(V::splat(7202.0913), z, V::splat(-3772.5242));
-            out.put(81, V::splat(766.8746) * cz9);
-            out.put(99, V::splat(766.8746) * sz9);
-            out.put(101, p10_9 * cz9);
-            out.put(119, p10_9 * sz9);
-            out.put(100, V::splat(1571.6252) * cz10);
-            out.put(120, V::splat(1571.6252) * sz10);
+            out.put_pair(81, 99, V::splat(766.8746), cz9, sz9);
+            out.put_pair(101, 119, p10_9, cz9, sz9);
+            out.end_order(cz9, sz9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let cz10 = c10 * sz;
+            let sz10 = s10 * sz;
+            out.put_pair(100, 120, V::splat(1571.6252), cz10, sz10);
+            out.end_order(cz10, sz10);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal10 {
@@ -6032,44 +5747,6 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let cz8 = c8 * sz;
-            let sz8 = s8 * sz;
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let cz9 = c9 * sz;
-            let sz9 = s9 * sz;
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
-            let cz10 = c10 * sz;
-            let sz10 = s10 * sz;
             let p1_0 = V::mul_add(
                 V::splat(2.393653682408596),
                 z,
@@ -6167,6 +5844,8 @@ pub(crate) mod batch {
             out.put(72, p8_0 * sz);
             out.put(90, p9_0 * sz);
             out.put(110, p10_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
             let p2_1 = V::mul_add(
                 V::splat(9.772050238058398),
                 z,
@@ -6244,26 +5923,21 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.9976889268851179) * p8_1,
             );
-            out.put(1, V::splat(1.9544100476116797) * cz1);
-            out.put(3, V::splat(1.9544100476116797) * sz1);
-            out.put(5, p2_1 * cz1);
-            out.put(7, p2_1 * sz1);
-            out.put(11, p3_1 * cz1);
-            out.put(13, p3_1 * sz1);
-            out.put(19, p4_1 * cz1);
-            out.put(21, p4_1 * sz1);
-            out.put(29, p5_1 * cz1);
-            out.put(31, p5_1 * sz1);
-            out.put(41, p6_1 * cz1);
-            out.put(43, p6_1 * sz1);
-            out.put(55, p7_1 * cz1);
-            out.put(57, p7_1 * sz1);
-            out.put(71, p8_1 * cz1);
-            out.put(73, p8_1 * sz1);
-            out.put(89, p9_1 * cz1);
-            out.put(91, p9_1 * sz1);
-            out.put(109, p10_1 * cz1);
-            out.put(111, p10_1 * sz1);
+            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.put_pair(71, 73, p8_1, cz1, sz1);
+            out.put_pair(89, 91, p9_1, cz1, sz1);
+            out.put_pair(109, 111, p10_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
                 V::splat(24.977737626138797),
                 z,
@@ -6332,24 +6006,20 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.9933188273542768) * p8_2,
             );
-            out.put(4, V::splat(4.370193722368317) * cz2);
-            out.put(8, V::splat(4.370193722368317) * sz2);
-            out.put(10, p3_2 * cz2);
-            out.put(14, p3_2 * sz2);
-            out.put(18, p4_2 * cz2);
-            out.put(22, p4_2 * sz2);
-            out.put(28, p5_2 * cz2);
-            out.put(32, p5_2 * sz2);
-            out.put(40, p6_2 * cz2);
-            out.put(44, p6_2 * sz2);
-            out.put(54, p7_2 * cz2);
-            out.put(58, p7_2 * sz2);
-            out.put(70, p8_2 * cz2);
-            out.put(74, p8_2 * sz2);
-            out.put(88, p9_2 * cz2);
-            out.put(92, p9_2 * sz2);
-            out.put(108, p10_2 * cz2);
-            out.put(112, p10_2 * sz2);
+            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.put_pair(70, 74, p8_2, cz2, sz2);
+            out.put_pair(88, 92, p9_2, cz2, sz2);
+            out.put_pair(108, 112, p10_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
                 V::splat(60.08023060312091),
                 z,
@@ -6409,22 +6079,19 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.9860523155365892) * p8_3,
             );
-            out.put(9, V::splat(9.440697438826296) * cz3);
-            out.put(15, V::splat(9.440697438826296) * sz3);
-            out.put(17, p4_3 * cz3);
-            out.put(23, p4_3 * sz3);
-            out.put(27, p5_3 * cz3);
-            out.put(33, p5_3 * sz3);
-            out.put(39, p6_3 * cz3);
-            out.put(45, p6_3 * sz3);
-            out.put(53, p7_3 * cz3);
-            out.put(59, p7_3 * sz3);
-            out.put(69, p8_3 * cz3);
-            out.put(75, p8_3 * sz3);
-            out.put(87, p9_3 * cz3);
-            out.put(93, p9_3 * sz3);
-            out.put(107, p10_3 * cz3);
-            out.put(113, p10_3 * sz3);
+            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.put_pair(69, 75, p8_3, cz3, sz3);
+            out.put_pair(87, 93, p9_3, cz3, sz3);
+            out.put_pair(107, 113, p10_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
                 V::splat(139.32627210627683),
                 z,
@@ -6471,20 +6138,18 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.9747504830237965) * p8_4,
             );
-            out.put(16, V::splat(20.026743534373637) * cz4);
-            out.put(24, V::splat(20.026743534373637) * sz4);
-            out.put(26, p5_4 * cz4);
-            out.put(34, p5_4 * sz4);
-            out.put(38, p6_4 * cz4);
-            out.put(46, p6_4 * sz4);
-            out.put(52, p7_4 * cz4);
-            out.put(60, p7_4 * sz4);
-            out.put(68, p8_4 * cz4);
-            out.put(76, p8_4 * sz4);
-            out.put(86, p9_4 * cz4);
-            out.put(94, p9_4 * sz4);
-            out.put(106, p10_4 * cz4);
-            out.put(114, p10_4 * sz4);
+            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.put_pair(68, 76, p8_4, cz4, sz4);
+            out.put_pair(86, 94, p9_4, cz4, sz4);
+            out.put_pair(106, 114, p10_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
                 V::splat(315.2966811969832),
                 z,
@@ -6526,18 +6191,17 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.9571859726038532) * p8_5,
             );
-            out.put(25, V::splat(42.00845163777089) * cz5);
-            out.put(35, V::splat(42.00845163777089) * sz5);
-            out.put(37, p6_5 * cz5);
-            out.put(47, p6_5 * sz5);
-            out.put(51, p7_5 * cz5);
-            out.put(61, p7_5 * sz5);
-            out.put(67, p8_5 * cz5);
-            out.put(77, p8_5 * sz5);
-            out.put(85, p9_5 * cz5);
-            out.put(95, p9_5 * sz5);
-            out.put(105, p10_5 * cz5);
-            out.put(115, p10_5 * sz5);
+            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.put_pair(67, 77, p8_5, cz5, sz5);
+            out.put_pair(85, 95, p9_5, cz5, sz5);
+            out.put_pair(105, 115, p10_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
             let p7_6 = V::mul_add(
                 V::splat(701.1403484483305),
                 z,
@@ -6570,16 +6234,16 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.9286067925659434) * p8_6,
             );
-            out.put(36, V::splat(87.44756546456503) * cz6);
-            out.put(48, V::splat(87.44756546456503) * sz6);
-            out.put(50, p7_6 * cz6);
-            out.put(62, p7_6 * sz6);
-            out.put(66, p8_6 * cz6);
-            out.put(78, p8_6 * sz6);
-            out.put(84, p9_6 * cz6);
-            out.put(96, p9_6 * sz6);
-            out.put(104, p10_6 * cz6);
-            out.put(116, p10_6 * sz6);
+            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.put_pair(66, 78, p8_6, cz6, sz6);
+            out.put_pair(84, 96, p9_6, cz6, sz6);
+            out.put_pair(104, 116, p10_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
             let p8_7 = V::mul_add(
                 V::splat(1538.7861059735212),
                 z,
@@ -6603,14 +6267,15 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.8770175263122798) * p8_7,
             );
-            out.put(49, V::splat(181.03365952629662) * cz7);
-            out.put(63, V::splat(181.03365952629662) * sz7);
-            out.put(65, p8_7 * cz7);
-            out.put(79, p8_7 * sz7);
-            out.put(83, p9_7 * cz7);
-            out.put(97, p9_7 * sz7);
-            out.put(103, p10_7 * cz7);
-            out.put(117, p10_7 * sz7);
+            out.put_pair(49, 63, V::splat(181.03365952629662), cz7, sz7);
+            out.put_pair(65, 79, p8_7, cz7, sz7);
+            out.put_pair(83, 97, p9_7, cz7, sz7);
+            out.put_pair(103, 117, p10_7, cz7, sz7);
+            out.end_order(cz7, sz7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
             let p9_8 = V::mul_add(
                 V::splat(3342.7287734778547),
                 z,
@@ -6625,23 +6290,28 @@ pub(crate) mod batch {
                 p9_8,
                 V::splat(-283.89905286615715),
             );
-            out.put(64, V::splat(373.2104500095129) * cz8);
-            out.put(80, V::splat(373.2104500095129) * sz8);
-            out.put(82, p9_8 * cz8);
-            out.put(98, p9_8 * sz8);
-            out.put(102, p10_8 * cz8);
-            out.put(118, p10_8 * sz8);
+            out.put_pair(64, 80, V::splat(373.2104500095129), cz8, sz8);
+            out.put_pair(82, 98, p9_8, cz8, sz8);
+            out.put_pair(102, 118, p10_8, cz8, sz8);
+            out.end_order(cz8, sz8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
             let p10_9 = V::mul_add(
                 V::splat(7202.091452808919),
                 z,
                 V::splat(-3772.524094328481),
             );
-            out.put(81, V::splat(766.8745746976648) * cz9);
-            out.put(99, V::splat(766.8745746976648) * sz9);
-            out.put(101, p10_9 * cz9);
-            out.put(119, p10_9 * sz9);
-            out.put(100, V::splat(1571.6252021186356) * cz10);
-            out.put(120, V::splat(1571.6252021186356) * sz10);
+            out.put_pair(81, 99, V::splat(766.8745746976648), cz9, sz9);
+            out.put_pair(101, 119, p10_9, cz9, sz9);
+            out.end_order(cz9, sz9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let cz10 = c10 * sz;
+            let sz10 = s10 * sz;
+            out.put_pair(100, 120, V::splat(1571.6252021186356), cz10, sz10);
+            out.end_order(cz10, sz10);
         }
     }
     /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.

@@ -1978,8 +1978,8 @@ pub(crate) mod batch {
             let p1_0 = V::splat(0.48860252) * z;
             out.put(0, V::splat(0.2820948));
             out.put(2, p1_0);
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.end_order(x, y);
         }
     }
     impl Body<f64> for Sh1 {
@@ -1990,8 +1990,8 @@ pub(crate) mod batch {
             let p1_0 = V::splat(0.4886025119029199) * z;
             out.put(0, V::splat(0.28209479177387814));
             out.put(2, p1_0);
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.end_order(x, y);
         }
     }
     impl Body<f32> for Sh2 {
@@ -1999,20 +1999,19 @@ pub(crate) mod batch {
         /// sh up to degree 2, `f32` lanes: 9 values; 3 fma, 11 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             out.put(0, V::splat(0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             let p2_1 = V::splat(-1.0925485) * z;
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f64> for Sh2 {
@@ -2020,8 +2019,6 @@ pub(crate) mod batch {
         /// sh up to degree 2, `f64` lanes: 9 values; 3 fma, 11 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -2032,12 +2029,13 @@ pub(crate) mod batch {
             out.put(2, p1_0);
             out.put(6, p2_0);
             let p2_1 = V::splat(-1.0925484305920792) * z;
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f32> for Sh3 {
@@ -2045,10 +2043,6 @@ pub(crate) mod batch {
         /// sh up to degree 3, `f32` lanes: 16 values; 7 fma, 23 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             let p3_0 = V::mul_add(
@@ -2062,19 +2056,20 @@ pub(crate) mod batch {
             out.put(12, p3_0);
             let p2_1 = V::splat(-1.0925485) * z;
             let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057) * z;
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(15, V::splat(-0.5900436) * c3);
-            out.put(9, V::splat(-0.5900436) * s3);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f64> for Sh3 {
@@ -2082,10 +2077,6 @@ pub(crate) mod batch {
         /// sh up to degree 3, `f64` lanes: 16 values; 7 fma, 23 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -2107,19 +2098,20 @@ pub(crate) mod batch {
                 p2_1,
                 V::splat(0.4570457994644657),
             );
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057213202771) * z;
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(15, V::splat(-0.5900435899266435) * c3);
-            out.put(9, V::splat(-0.5900435899266435) * s3);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f32> for Sh4 {
@@ -2127,12 +2119,6 @@ pub(crate) mod batch {
         /// sh up to degree 4, `f32` lanes: 25 values; 12 fma, 39 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             let p3_0 = V::mul_add(
@@ -2157,29 +2143,29 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.9797959) * p2_1,
             );
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057) * z;
             let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701308) * z;
-            out.put(15, V::splat(-0.5900436) * c3);
-            out.put(9, V::splat(-0.5900436) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(24, V::splat(0.6258357) * c4);
-            out.put(16, V::splat(0.6258357) * s4);
+            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f64> for Sh4 {
@@ -2187,12 +2173,6 @@ pub(crate) mod batch {
         /// sh up to degree 4, `f64` lanes: 25 values; 12 fma, 39 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -2225,33 +2205,33 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.9797958971132712) * p2_1,
             );
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057213202771) * z;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * z,
                 p3_2,
                 V::splat(-0.47308734787878),
             );
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701307697799304) * z;
-            out.put(15, V::splat(-0.5900435899266435) * c3);
-            out.put(9, V::splat(-0.5900435899266435) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(24, V::splat(0.6258357354491761) * c4);
-            out.put(16, V::splat(0.6258357354491761) * s4);
+            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f32> for Sh5 {
@@ -2259,14 +2239,6 @@ pub(crate) mod batch {
         /// sh up to degree 5, `f32` lanes: 36 values; 18 fma, 59 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             let p3_0 = V::mul_add(
@@ -2302,16 +2274,14 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.9910312) * p3_1,
             );
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057) * z;
             let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
             let p5_2 = V::mul_add(
@@ -2319,29 +2289,29 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.9476071) * p3_2,
             );
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701308) * z;
             let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
-            out.put(15, V::splat(-0.5900436) * c3);
-            out.put(9, V::splat(-0.5900436) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.0756624) * z;
-            out.put(24, V::splat(0.6258357) * c4);
-            out.put(16, V::splat(0.6258357) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(35, V::splat(-0.6563821) * c5);
-            out.put(25, V::splat(-0.6563821) * s5);
+            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f64> for Sh5 {
@@ -2349,14 +2319,6 @@ pub(crate) mod batch {
         /// sh up to degree 5, `f64` lanes: 36 values; 18 fma, 59 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -2400,16 +2362,14 @@ pub(crate) mod batch {
                 p4_1,
                 V::splat(-0.9910312089651149) * p3_1,
             );
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057213202771) * z;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * z,
@@ -2421,33 +2381,33 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.9476070829586857) * p3_2,
             );
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701307697799304) * z;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * z,
                 p4_3,
                 V::splat(0.4892382994352504),
             );
-            out.put(15, V::splat(-0.5900435899266435) * c3);
-            out.put(9, V::splat(-0.5900435899266435) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.075662314881041) * z;
-            out.put(24, V::splat(0.6258357354491761) * c4);
-            out.put(16, V::splat(0.6258357354491761) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(35, V::splat(-0.6563820568401701) * c5);
-            out.put(25, V::splat(-0.6563820568401701) * s5);
+            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f32> for Sh6 {
@@ -2455,16 +2415,6 @@ pub(crate) mod batch {
         /// sh up to degree 6, `f32` lanes: 49 values; 25 fma, 83 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             let p3_0 = V::mul_add(
@@ -2511,18 +2461,15 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.9952267) * p4_1,
             );
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057) * z;
             let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
             let p5_2 = V::mul_add(
@@ -2535,16 +2482,14 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.9736101) * p4_2,
             );
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701308) * z;
             let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
             let p6_3 = V::mul_add(
@@ -2552,29 +2497,29 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.9251849) * p4_3,
             );
-            out.put(15, V::splat(-0.5900436) * c3);
-            out.put(9, V::splat(-0.5900436) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.0756624) * z;
             let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
-            out.put(24, V::splat(0.6258357) * c4);
-            out.put(16, V::splat(0.6258357) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619) * z;
-            out.put(35, V::splat(-0.6563821) * c5);
-            out.put(25, V::splat(-0.6563821) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(48, V::splat(0.6831841) * c6);
-            out.put(36, V::splat(0.6831841) * s6);
+            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f64> for Sh6 {
@@ -2582,16 +2527,6 @@ pub(crate) mod batch {
         /// sh up to degree 6, `f64` lanes: 49 values; 25 fma, 83 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -2646,18 +2581,15 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.9952267030562386) * p4_1,
             );
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057213202771) * z;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * z,
@@ -2674,16 +2606,14 @@ pub(crate) mod batch {
                 p5_2,
                 V::splat(-0.9736101204623269) * p4_2,
             );
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701307697799304) * z;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * z,
@@ -2695,33 +2625,33 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.9251848886516145) * p4_3,
             );
-            out.put(15, V::splat(-0.5900435899266435) * c3);
-            out.put(9, V::splat(-0.5900435899266435) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.075662314881041) * z;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * z,
                 p5_4,
                 V::splat(-0.5045649007287242),
             );
-            out.put(24, V::splat(0.6258357354491761) * c4);
-            out.put(16, V::splat(0.6258357354491761) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619162231752) * z;
-            out.put(35, V::splat(-0.6563820568401701) * c5);
-            out.put(25, V::splat(-0.6563820568401701) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(48, V::splat(0.6831841051919143) * c6);
-            out.put(36, V::splat(0.6831841051919143) * s6);
+            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f32> for Sh7 {
@@ -2729,18 +2659,6 @@ pub(crate) mod batch {
         /// sh up to degree 7, `f32` lanes: 64 values; 33 fma, 111 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             let p3_0 = V::mul_add(
@@ -2798,20 +2716,16 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.9971551) * p5_1,
             );
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
-            out.put(57, p7_1 * x);
-            out.put(55, p7_1 * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.put_pair(57, 55, p7_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057) * z;
             let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
             let p5_2 = V::mul_add(
@@ -2829,18 +2743,15 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.9847319) * p5_2,
             );
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701308) * z;
             let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
             let p6_3 = V::mul_add(
@@ -2853,16 +2764,14 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.9594032) * p5_3,
             );
-            out.put(15, V::splat(-0.5900436) * c3);
-            out.put(9, V::splat(-0.5900436) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.0756624) * z;
             let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
             let p7_4 = V::mul_add(
@@ -2870,29 +2779,29 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.90909094) * p5_4,
             );
-            out.put(24, V::splat(0.6258357) * c4);
-            out.put(16, V::splat(0.6258357) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619) * z;
             let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
-            out.put(35, V::splat(-0.6563821) * c5);
-            out.put(25, V::splat(-0.6563821) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
+            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
             let p7_6 = V::splat(2.6459606) * z;
-            out.put(48, V::splat(0.6831841) * c6);
-            out.put(36, V::splat(0.6831841) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(63, V::splat(-0.70716274) * c7);
-            out.put(49, V::splat(-0.70716274) * s7);
+            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-0.70716274), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f64> for Sh7 {
@@ -2900,18 +2809,6 @@ pub(crate) mod batch {
         /// sh up to degree 7, `f64` lanes: 64 values; 33 fma, 111 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -2977,20 +2874,16 @@ pub(crate) mod batch {
                 p6_1,
                 V::splat(-0.9971550440218321) * p5_1,
             );
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
-            out.put(57, p7_1 * x);
-            out.put(55, p7_1 * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.put_pair(57, 55, p7_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057213202771) * z;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * z,
@@ -3012,18 +2905,15 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.9847319278346619) * p5_2,
             );
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701307697799304) * z;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * z,
@@ -3040,16 +2930,14 @@ pub(crate) mod batch {
                 p6_3,
                 V::splat(-0.959403223600247) * p5_3,
             );
-            out.put(15, V::splat(-0.5900435899266435) * c3);
-            out.put(9, V::splat(-0.5900435899266435) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.075662314881041) * z;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * z,
@@ -3061,33 +2949,33 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.9090909090909091) * p5_4,
             );
-            out.put(24, V::splat(0.6258357354491761) * c4);
-            out.put(16, V::splat(0.6258357354491761) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619162231752) * z;
             let p7_5 = V::mul_add(
                 V::splat(2.850438562747845) * z,
                 p6_5,
                 V::splat(0.5189155787202603),
             );
-            out.put(35, V::splat(-0.6563820568401701) * c5);
-            out.put(25, V::splat(-0.6563820568401701) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
+            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
             let p7_6 = V::splat(2.6459606618019) * z;
-            out.put(48, V::splat(0.6831841051919143) * c6);
-            out.put(36, V::splat(0.6831841051919143) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(63, V::splat(-0.7071627325245962) * c7);
-            out.put(49, V::splat(-0.7071627325245962) * s7);
+            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(-0.7071627325245962), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f32> for Sh8 {
@@ -3095,20 +2983,6 @@ pub(crate) mod batch {
         /// sh up to degree 8, `f32` lanes: 81 values; 42 fma, 143 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             let p3_0 = V::mul_add(
@@ -3177,22 +3051,17 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.9981668) * p6_1,
             );
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
-            out.put(57, p7_1 * x);
-            out.put(55, p7_1 * y);
-            out.put(73, p8_1 * x);
-            out.put(71, p8_1 * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.put_pair(57, 55, p7_1, x, y);
+            out.put_pair(73, 71, p8_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057) * z;
             let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
             let p5_2 = V::mul_add(
@@ -3215,20 +3084,16 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.9903379) * p6_2,
             );
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701308) * z;
             let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
             let p6_3 = V::mul_add(
@@ -3246,18 +3111,15 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.9752174) * p6_3,
             );
-            out.put(15, V::splat(-0.5900436) * c3);
-            out.put(9, V::splat(-0.5900436) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.0756624) * z;
             let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
             let p7_4 = V::mul_add(
@@ -3270,16 +3132,14 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.9481764) * p6_4,
             );
-            out.put(24, V::splat(0.6258357) * c4);
-            out.put(16, V::splat(0.6258357) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619) * z;
             let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
             let p8_5 = V::mul_add(
@@ -3287,29 +3147,29 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.8970695) * p6_5,
             );
-            out.put(35, V::splat(-0.6563821) * c5);
-            out.put(25, V::splat(-0.6563821) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
+            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
             let p7_6 = V::splat(2.6459606) * z;
             let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
-            out.put(48, V::splat(0.6831841) * c6);
-            out.put(36, V::splat(0.6831841) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
+            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
             let p8_7 = V::splat(-2.9157066) * z;
-            out.put(63, V::splat(-0.70716274) * c7);
-            out.put(49, V::splat(-0.70716274) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(80, V::splat(0.72892666) * c8);
-            out.put(64, V::splat(0.72892666) * s8);
+            out.put_pair(63, 49, V::splat(-0.70716274), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(0.72892666), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f64> for Sh8 {
@@ -3317,20 +3177,6 @@ pub(crate) mod batch {
         /// sh up to degree 8, `f64` lanes: 81 values; 42 fma, 143 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -3407,22 +3253,17 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.9981668178901743) * p6_1,
             );
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
-            out.put(57, p7_1 * x);
-            out.put(55, p7_1 * y);
-            out.put(73, p8_1 * x);
-            out.put(71, p8_1 * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.put_pair(57, 55, p7_1, x, y);
+            out.put_pair(73, 71, p8_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057213202771) * z;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * z,
@@ -3449,20 +3290,16 @@ pub(crate) mod batch {
                 p7_2,
                 V::splat(-0.9903379376602871) * p6_2,
             );
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701307697799304) * z;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * z,
@@ -3484,18 +3321,15 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.9752173865600178) * p6_3,
             );
-            out.put(15, V::splat(-0.5900435899266435) * c3);
-            out.put(9, V::splat(-0.5900435899266435) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.075662314881041) * z;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * z,
@@ -3512,16 +3346,14 @@ pub(crate) mod batch {
                 p7_4,
                 V::splat(-0.9481763873554654) * p6_4,
             );
-            out.put(24, V::splat(0.6258357354491761) * c4);
-            out.put(16, V::splat(0.6258357354491761) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619162231752) * z;
             let p7_5 = V::mul_add(
                 V::splat(2.850438562747845) * z,
@@ -3533,33 +3365,33 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.8970695222838924) * p6_5,
             );
-            out.put(35, V::splat(-0.6563820568401701) * c5);
-            out.put(25, V::splat(-0.6563820568401701) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
+            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
             let p7_6 = V::splat(2.6459606618019) * z;
             let p8_6 = V::mul_add(
                 V::splat(3.017804310611087) * z,
                 p7_6,
                 V::splat(-0.5323327660595426),
             );
-            out.put(48, V::splat(0.6831841051919143) * c6);
-            out.put(36, V::splat(0.6831841051919143) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
+            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
             let p8_7 = V::splat(-2.9157066406993195) * z;
-            out.put(63, V::splat(-0.7071627325245962) * c7);
-            out.put(49, V::splat(-0.7071627325245962) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(80, V::splat(0.7289266601748299) * c8);
-            out.put(64, V::splat(0.7289266601748299) * s8);
+            out.put_pair(63, 49, V::splat(-0.7071627325245962), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(0.7289266601748299), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f32> for Sh9 {
@@ -3567,22 +3399,6 @@ pub(crate) mod batch {
         /// sh up to degree 9, `f32` lanes: 100 values; 52 fma, 179 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             let p3_0 = V::mul_add(
@@ -3662,24 +3478,18 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.9987492) * p7_1,
             );
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
-            out.put(57, p7_1 * x);
-            out.put(55, p7_1 * y);
-            out.put(73, p8_1 * x);
-            out.put(71, p8_1 * y);
-            out.put(91, p9_1 * x);
-            out.put(89, p9_1 * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.put_pair(57, 55, p7_1, x, y);
+            out.put_pair(73, 71, p8_1, x, y);
+            out.put_pair(91, 89, p9_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057) * z;
             let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
             let p5_2 = V::mul_add(
@@ -3707,22 +3517,17 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.9934853) * p7_2,
             );
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
-            out.put(92, p9_2 * c2);
-            out.put(88, p9_2 * s2);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.put_pair(92, 88, p9_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701308) * z;
             let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
             let p6_3 = V::mul_add(
@@ -3745,20 +3550,16 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.98366284) * p7_3,
             );
-            out.put(15, V::splat(-0.5900436) * c3);
-            out.put(9, V::splat(-0.5900436) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
-            out.put(93, p9_3 * c3);
-            out.put(87, p9_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.put_pair(93, 87, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.0756624) * z;
             let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
             let p7_4 = V::mul_add(
@@ -3776,18 +3577,15 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.96715283) * p7_4,
             );
-            out.put(24, V::splat(0.6258357) * c4);
-            out.put(16, V::splat(0.6258357) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
-            out.put(94, p9_4 * c4);
-            out.put(86, p9_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.put_pair(94, 86, p9_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619) * z;
             let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
             let p8_5 = V::mul_add(
@@ -3800,16 +3598,14 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.9392246) * p7_5,
             );
-            out.put(35, V::splat(-0.6563821) * c5);
-            out.put(25, V::splat(-0.6563821) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
-            out.put(95, p9_5 * c5);
-            out.put(85, p9_5 * s5);
+            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.put_pair(95, 85, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
             let p7_6 = V::splat(2.6459606) * z;
             let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
             let p9_6 = V::mul_add(
@@ -3817,29 +3613,29 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.8877771) * p7_6,
             );
-            out.put(48, V::splat(0.6831841) * c6);
-            out.put(36, V::splat(0.6831841) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
-            out.put(96, p9_6 * c6);
-            out.put(84, p9_6 * s6);
+            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.put_pair(96, 84, p9_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
             let p8_7 = V::splat(-2.9157066) * z;
             let p9_7 = V::mul_add(V::splat(3.1770663) * z, p8_7, V::splat(0.5449055));
-            out.put(63, V::splat(-0.70716274) * c7);
-            out.put(49, V::splat(-0.70716274) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(97, p9_7 * c7);
-            out.put(83, p9_7 * s7);
+            out.put_pair(63, 49, V::splat(-0.70716274), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.put_pair(97, 83, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
             let p9_8 = V::splat(3.1773176) * z;
-            out.put(80, V::splat(0.72892666) * c8);
-            out.put(64, V::splat(0.72892666) * s8);
-            out.put(98, p9_8 * c8);
-            out.put(82, p9_8 * s8);
-            out.put(99, V::splat(-0.74890095) * c9);
-            out.put(81, V::splat(-0.74890095) * s9);
+            out.put_pair(80, 64, V::splat(0.72892666), c8, s8);
+            out.put_pair(98, 82, p9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            out.put_pair(99, 81, V::splat(-0.74890095), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f64> for Sh9 {
@@ -3847,22 +3643,6 @@ pub(crate) mod batch {
         /// sh up to degree 9, `f64` lanes: 100 values; 52 fma, 179 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -3950,24 +3730,18 @@ pub(crate) mod batch {
                 p8_1,
                 V::splat(-0.998749217771909) * p7_1,
             );
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
-            out.put(57, p7_1 * x);
-            out.put(55, p7_1 * y);
-            out.put(73, p8_1 * x);
-            out.put(71, p8_1 * y);
-            out.put(91, p9_1 * x);
-            out.put(89, p9_1 * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.put_pair(57, 55, p7_1, x, y);
+            out.put_pair(73, 71, p8_1, x, y);
+            out.put_pair(91, 89, p9_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057213202771) * z;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * z,
@@ -3999,22 +3773,17 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.993485272670404) * p7_2,
             );
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
-            out.put(92, p9_2 * c2);
-            out.put(88, p9_2 * s2);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.put_pair(92, 88, p9_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701307697799304) * z;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * z,
@@ -4041,20 +3810,16 @@ pub(crate) mod batch {
                 p8_3,
                 V::splat(-0.9836628449792096) * p7_3,
             );
-            out.put(15, V::splat(-0.5900435899266435) * c3);
-            out.put(9, V::splat(-0.5900435899266435) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
-            out.put(93, p9_3 * c3);
-            out.put(87, p9_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.put_pair(93, 87, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.075662314881041) * z;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * z,
@@ -4076,18 +3841,15 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.9671528397231822) * p7_4,
             );
-            out.put(24, V::splat(0.6258357354491761) * c4);
-            out.put(16, V::splat(0.6258357354491761) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
-            out.put(94, p9_4 * c4);
-            out.put(86, p9_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.put_pair(94, 86, p9_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619162231752) * z;
             let p7_5 = V::mul_add(
                 V::splat(2.850438562747845) * z,
@@ -4104,16 +3866,14 @@ pub(crate) mod batch {
                 p8_5,
                 V::splat(-0.9392246042043709) * p7_5,
             );
-            out.put(35, V::splat(-0.6563820568401701) * c5);
-            out.put(25, V::splat(-0.6563820568401701) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
-            out.put(95, p9_5 * c5);
-            out.put(85, p9_5 * s5);
+            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.put_pair(95, 85, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
             let p7_6 = V::splat(2.6459606618019) * z;
             let p8_6 = V::mul_add(
                 V::splat(3.017804310611087) * z,
@@ -4125,33 +3885,33 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-0.8877770824639191) * p7_6,
             );
-            out.put(48, V::splat(0.6831841051919143) * c6);
-            out.put(36, V::splat(0.6831841051919143) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
-            out.put(96, p9_6 * c6);
-            out.put(84, p9_6 * s6);
+            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.put_pair(96, 84, p9_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
             let p8_7 = V::splat(-2.9157066406993195) * z;
             let p9_7 = V::mul_add(
                 V::splat(3.1770662567847086) * z,
                 p8_7,
                 V::splat(0.5449054813440531),
             );
-            out.put(63, V::splat(-0.7071627325245962) * c7);
-            out.put(49, V::splat(-0.7071627325245962) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(97, p9_7 * c7);
-            out.put(83, p9_7 * s7);
+            out.put_pair(63, 49, V::splat(-0.7071627325245962), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.put_pair(97, 83, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
             let p9_8 = V::splat(3.1773176489546975) * z;
-            out.put(80, V::splat(0.7289266601748299) * c8);
-            out.put(64, V::splat(0.7289266601748299) * s8);
-            out.put(98, p9_8 * c8);
-            out.put(82, p9_8 * s8);
-            out.put(99, V::splat(-0.7489009518531883) * c9);
-            out.put(81, V::splat(-0.7489009518531883) * s9);
+            out.put_pair(80, 64, V::splat(0.7289266601748299), c8, s8);
+            out.put_pair(98, 82, p9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            out.put_pair(99, 81, V::splat(-0.7489009518531883), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f32> for Sh10 {
@@ -4159,24 +3919,6 @@ pub(crate) mod batch {
         /// sh up to degree 10, `f32` lanes: 121 values; 63 fma, 219 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
-            let c10 = V::mul_add(c9, x, -(s9 * y));
-            let s10 = V::mul_add(c9, y, s9 * x);
             let p1_0 = V::splat(0.48860252) * z;
             let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
             let p3_0 = V::mul_add(
@@ -4267,26 +4009,19 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.9991083) * p8_1,
             );
-            out.put(3, V::splat(-0.48860252) * x);
-            out.put(1, V::splat(-0.48860252) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
-            out.put(57, p7_1 * x);
-            out.put(55, p7_1 * y);
-            out.put(73, p8_1 * x);
-            out.put(71, p8_1 * y);
-            out.put(91, p9_1 * x);
-            out.put(89, p9_1 * y);
-            out.put(111, p10_1 * x);
-            out.put(109, p10_1 * y);
+            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.put_pair(57, 55, p7_1, x, y);
+            out.put_pair(73, 71, p8_1, x, y);
+            out.put_pair(91, 89, p9_1, x, y);
+            out.put_pair(111, 109, p10_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057) * z;
             let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
             let p5_2 = V::mul_add(
@@ -4319,24 +4054,18 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.9953938) * p8_2,
             );
-            out.put(8, V::splat(0.54627424) * c2);
-            out.put(4, V::splat(0.54627424) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
-            out.put(92, p9_2 * c2);
-            out.put(88, p9_2 * s2);
-            out.put(112, p10_2 * c2);
-            out.put(108, p10_2 * s2);
+            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.put_pair(92, 88, p9_2, c2, s2);
+            out.put_pair(112, 108, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701308) * z;
             let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
             let p6_3 = V::mul_add(
@@ -4364,22 +4093,17 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.9886231) * p8_3,
             );
-            out.put(15, V::splat(-0.5900436) * c3);
-            out.put(9, V::splat(-0.5900436) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
-            out.put(93, p9_3 * c3);
-            out.put(87, p9_3 * s3);
-            out.put(113, p10_3 * c3);
-            out.put(107, p10_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.put_pair(93, 87, p9_3, c3, s3);
+            out.put_pair(113, 107, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.0756624) * z;
             let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
             let p7_4 = V::mul_add(
@@ -4402,20 +4126,16 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.97769237) * p8_4,
             );
-            out.put(24, V::splat(0.6258357) * c4);
-            out.put(16, V::splat(0.6258357) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
-            out.put(94, p9_4 * c4);
-            out.put(86, p9_4 * s4);
-            out.put(114, p10_4 * c4);
-            out.put(106, p10_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.put_pair(94, 86, p9_4, c4, s4);
+            out.put_pair(114, 106, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619) * z;
             let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
             let p8_5 = V::mul_add(
@@ -4433,18 +4153,15 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.96039206) * p8_5,
             );
-            out.put(35, V::splat(-0.6563821) * c5);
-            out.put(25, V::splat(-0.6563821) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
-            out.put(95, p9_5 * c5);
-            out.put(85, p9_5 * s5);
-            out.put(115, p10_5 * c5);
-            out.put(105, p10_5 * s5);
+            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.put_pair(95, 85, p9_5, c5, s5);
+            out.put_pair(115, 105, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
             let p7_6 = V::splat(2.6459606) * z;
             let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
             let p9_6 = V::mul_add(
@@ -4457,16 +4174,14 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.931969) * p8_6,
             );
-            out.put(48, V::splat(0.6831841) * c6);
-            out.put(36, V::splat(0.6831841) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
-            out.put(96, p9_6 * c6);
-            out.put(84, p9_6 * s6);
-            out.put(116, p10_6 * c6);
-            out.put(104, p10_6 * s6);
+            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.put_pair(96, 84, p9_6, c6, s6);
+            out.put_pair(116, 104, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
             let p8_7 = V::splat(-2.9157066) * z;
             let p9_7 = V::mul_add(V::splat(3.1770663) * z, p8_7, V::splat(0.5449055));
             let p10_7 = V::mul_add(
@@ -4474,29 +4189,29 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.88039) * p8_7,
             );
-            out.put(63, V::splat(-0.70716274) * c7);
-            out.put(49, V::splat(-0.70716274) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(97, p9_7 * c7);
-            out.put(83, p9_7 * s7);
-            out.put(117, p10_7 * c7);
-            out.put(103, p10_7 * s7);
+            out.put_pair(63, 49, V::splat(-0.70716274), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.put_pair(97, 83, p9_7, c7, s7);
+            out.put_pair(117, 103, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
             let p9_8 = V::splat(3.1773176) * z;
             let p10_8 = V::mul_add(V::splat(3.329164) * z, p9_8, V::splat(-0.55672693));
-            out.put(80, V::splat(0.72892666) * c8);
-            out.put(64, V::splat(0.72892666) * s8);
-            out.put(98, p9_8 * c8);
-            out.put(82, p9_8 * s8);
-            out.put(118, p10_8 * c8);
-            out.put(102, p10_8 * s8);
+            out.put_pair(80, 64, V::splat(0.72892666), c8, s8);
+            out.put_pair(98, 82, p9_8, c8, s8);
+            out.put_pair(118, 102, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
             let p10_9 = V::splat(-3.4318953) * z;
-            out.put(99, V::splat(-0.74890095) * c9);
-            out.put(81, V::splat(-0.74890095) * s9);
-            out.put(119, p10_9 * c9);
-            out.put(101, p10_9 * s9);
-            out.put(120, V::splat(0.76739514) * c10);
-            out.put(100, V::splat(0.76739514) * s10);
+            out.put_pair(99, 81, V::splat(-0.74890095), c9, s9);
+            out.put_pair(119, 101, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, x, -(s9 * y));
+            let s10 = V::mul_add(c9, y, s9 * x);
+            out.put_pair(120, 100, V::splat(0.76739514), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     impl Body<f64> for Sh10 {
@@ -4504,24 +4219,6 @@ pub(crate) mod batch {
         /// sh up to degree 10, `f64` lanes: 121 values; 63 fma, 219 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
         fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
-            let c10 = V::mul_add(c9, x, -(s9 * y));
-            let s10 = V::mul_add(c9, y, s9 * x);
             let p1_0 = V::splat(0.4886025119029199) * z;
             let p2_0 = V::mul_add(
                 V::splat(1.9364916731037085) * z,
@@ -4620,26 +4317,19 @@ pub(crate) mod batch {
                 p9_1,
                 V::splat(-0.9991083368712845) * p8_1,
             );
-            out.put(3, V::splat(-0.4886025119029199) * x);
-            out.put(1, V::splat(-0.4886025119029199) * y);
-            out.put(7, p2_1 * x);
-            out.put(5, p2_1 * y);
-            out.put(13, p3_1 * x);
-            out.put(11, p3_1 * y);
-            out.put(21, p4_1 * x);
-            out.put(19, p4_1 * y);
-            out.put(31, p5_1 * x);
-            out.put(29, p5_1 * y);
-            out.put(43, p6_1 * x);
-            out.put(41, p6_1 * y);
-            out.put(57, p7_1 * x);
-            out.put(55, p7_1 * y);
-            out.put(73, p8_1 * x);
-            out.put(71, p8_1 * y);
-            out.put(91, p9_1 * x);
-            out.put(89, p9_1 * y);
-            out.put(111, p10_1 * x);
-            out.put(109, p10_1 * y);
+            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(7, 5, p2_1, x, y);
+            out.put_pair(13, 11, p3_1, x, y);
+            out.put_pair(21, 19, p4_1, x, y);
+            out.put_pair(31, 29, p5_1, x, y);
+            out.put_pair(43, 41, p6_1, x, y);
+            out.put_pair(57, 55, p7_1, x, y);
+            out.put_pair(73, 71, p8_1, x, y);
+            out.put_pair(91, 89, p9_1, x, y);
+            out.put_pair(111, 109, p10_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
             let p3_2 = V::splat(1.4453057213202771) * z;
             let p4_2 = V::mul_add(
                 V::splat(2.29128784747792) * z,
@@ -4676,24 +4366,18 @@ pub(crate) mod batch {
                 p9_2,
                 V::splat(-0.9953938032404118) * p8_2,
             );
-            out.put(8, V::splat(0.5462742152960396) * c2);
-            out.put(4, V::splat(0.5462742152960396) * s2);
-            out.put(14, p3_2 * c2);
-            out.put(10, p3_2 * s2);
-            out.put(22, p4_2 * c2);
-            out.put(18, p4_2 * s2);
-            out.put(32, p5_2 * c2);
-            out.put(28, p5_2 * s2);
-            out.put(44, p6_2 * c2);
-            out.put(40, p6_2 * s2);
-            out.put(58, p7_2 * c2);
-            out.put(54, p7_2 * s2);
-            out.put(74, p8_2 * c2);
-            out.put(70, p8_2 * s2);
-            out.put(92, p9_2 * c2);
-            out.put(88, p9_2 * s2);
-            out.put(112, p10_2 * c2);
-            out.put(108, p10_2 * s2);
+            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(14, 10, p3_2, c2, s2);
+            out.put_pair(22, 18, p4_2, c2, s2);
+            out.put_pair(32, 28, p5_2, c2, s2);
+            out.put_pair(44, 40, p6_2, c2, s2);
+            out.put_pair(58, 54, p7_2, c2, s2);
+            out.put_pair(74, 70, p8_2, c2, s2);
+            out.put_pair(92, 88, p9_2, c2, s2);
+            out.put_pair(112, 108, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
             let p4_3 = V::splat(-1.7701307697799304) * z;
             let p5_3 = V::mul_add(
                 V::splat(2.48746859276655) * z,
@@ -4725,22 +4409,17 @@ pub(crate) mod batch {
                 p9_3,
                 V::splat(-0.9886230654859615) * p8_3,
             );
-            out.put(15, V::splat(-0.5900435899266435) * c3);
-            out.put(9, V::splat(-0.5900435899266435) * s3);
-            out.put(23, p4_3 * c3);
-            out.put(17, p4_3 * s3);
-            out.put(33, p5_3 * c3);
-            out.put(27, p5_3 * s3);
-            out.put(45, p6_3 * c3);
-            out.put(39, p6_3 * s3);
-            out.put(59, p7_3 * c3);
-            out.put(53, p7_3 * s3);
-            out.put(75, p8_3 * c3);
-            out.put(69, p8_3 * s3);
-            out.put(93, p9_3 * c3);
-            out.put(87, p9_3 * s3);
-            out.put(113, p10_3 * c3);
-            out.put(107, p10_3 * s3);
+            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(23, 17, p4_3, c3, s3);
+            out.put_pair(33, 27, p5_3, c3, s3);
+            out.put_pair(45, 39, p6_3, c3, s3);
+            out.put_pair(59, 53, p7_3, c3, s3);
+            out.put_pair(75, 69, p8_3, c3, s3);
+            out.put_pair(93, 87, p9_3, c3, s3);
+            out.put_pair(113, 107, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
             let p5_4 = V::splat(2.075662314881041) * z;
             let p6_4 = V::mul_add(
                 V::splat(2.6739483914241875) * z,
@@ -4767,20 +4446,16 @@ pub(crate) mod batch {
                 p9_4,
                 V::splat(-0.9776923610938036) * p8_4,
             );
-            out.put(24, V::splat(0.6258357354491761) * c4);
-            out.put(16, V::splat(0.6258357354491761) * s4);
-            out.put(34, p5_4 * c4);
-            out.put(26, p5_4 * s4);
-            out.put(46, p6_4 * c4);
-            out.put(38, p6_4 * s4);
-            out.put(60, p7_4 * c4);
-            out.put(52, p7_4 * s4);
-            out.put(76, p8_4 * c4);
-            out.put(68, p8_4 * s4);
-            out.put(94, p9_4 * c4);
-            out.put(86, p9_4 * s4);
-            out.put(114, p10_4 * c4);
-            out.put(106, p10_4 * s4);
+            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(34, 26, p5_4, c4, s4);
+            out.put_pair(46, 38, p6_4, c4, s4);
+            out.put_pair(60, 52, p7_4, c4, s4);
+            out.put_pair(76, 68, p8_4, c4, s4);
+            out.put_pair(94, 86, p9_4, c4, s4);
+            out.put_pair(114, 106, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
             let p6_5 = V::splat(-2.366619162231752) * z;
             let p7_5 = V::mul_add(
                 V::splat(2.850438562747845) * z,
@@ -4802,18 +4477,15 @@ pub(crate) mod batch {
                 p9_5,
                 V::splat(-0.9603920767980495) * p8_5,
             );
-            out.put(35, V::splat(-0.6563820568401701) * c5);
-            out.put(25, V::splat(-0.6563820568401701) * s5);
-            out.put(47, p6_5 * c5);
-            out.put(37, p6_5 * s5);
-            out.put(61, p7_5 * c5);
-            out.put(51, p7_5 * s5);
-            out.put(77, p8_5 * c5);
-            out.put(67, p8_5 * s5);
-            out.put(95, p9_5 * c5);
-            out.put(85, p9_5 * s5);
-            out.put(115, p10_5 * c5);
-            out.put(105, p10_5 * s5);
+            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(47, 37, p6_5, c5, s5);
+            out.put_pair(61, 51, p7_5, c5, s5);
+            out.put_pair(77, 67, p8_5, c5, s5);
+            out.put_pair(95, 85, p9_5, c5, s5);
+            out.put_pair(115, 105, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
             let p7_6 = V::splat(2.6459606618019) * z;
             let p8_6 = V::mul_add(
                 V::splat(3.017804310611087) * z,
@@ -4830,16 +4502,14 @@ pub(crate) mod batch {
                 p9_6,
                 V::splat(-0.9319689782769532) * p8_6,
             );
-            out.put(48, V::splat(0.6831841051919143) * c6);
-            out.put(36, V::splat(0.6831841051919143) * s6);
-            out.put(62, p7_6 * c6);
-            out.put(50, p7_6 * s6);
-            out.put(78, p8_6 * c6);
-            out.put(66, p8_6 * s6);
-            out.put(96, p9_6 * c6);
-            out.put(84, p9_6 * s6);
-            out.put(116, p10_6 * c6);
-            out.put(104, p10_6 * s6);
+            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.put_pair(62, 50, p7_6, c6, s6);
+            out.put_pair(78, 66, p8_6, c6, s6);
+            out.put_pair(96, 84, p9_6, c6, s6);
+            out.put_pair(116, 104, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
             let p8_7 = V::splat(-2.9157066406993195) * z;
             let p9_7 = V::mul_add(
                 V::splat(3.1770662567847086) * z,
@@ -4851,33 +4521,33 @@ pub(crate) mod batch {
                 p9_7,
                 V::splat(-0.8803899733585745) * p8_7,
             );
-            out.put(63, V::splat(-0.7071627325245962) * c7);
-            out.put(49, V::splat(-0.7071627325245962) * s7);
-            out.put(79, p8_7 * c7);
-            out.put(65, p8_7 * s7);
-            out.put(97, p9_7 * c7);
-            out.put(83, p9_7 * s7);
-            out.put(117, p10_7 * c7);
-            out.put(103, p10_7 * s7);
+            out.put_pair(63, 49, V::splat(-0.7071627325245962), c7, s7);
+            out.put_pair(79, 65, p8_7, c7, s7);
+            out.put_pair(97, 83, p9_7, c7, s7);
+            out.put_pair(117, 103, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
             let p9_8 = V::splat(3.1773176489546975) * z;
             let p10_8 = V::mul_add(
                 V::splat(3.3291640592396963) * z,
                 p9_8,
                 V::splat(-0.5567269327204184),
             );
-            out.put(80, V::splat(0.7289266601748299) * c8);
-            out.put(64, V::splat(0.7289266601748299) * s8);
-            out.put(98, p9_8 * c8);
-            out.put(82, p9_8 * s8);
-            out.put(118, p10_8 * c8);
-            out.put(102, p10_8 * s8);
+            out.put_pair(80, 64, V::splat(0.7289266601748299), c8, s8);
+            out.put_pair(98, 82, p9_8, c8, s8);
+            out.put_pair(118, 102, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
             let p10_9 = V::splat(-3.4318952998917145) * z;
-            out.put(99, V::splat(-0.7489009518531883) * c9);
-            out.put(81, V::splat(-0.7489009518531883) * s9);
-            out.put(119, p10_9 * c9);
-            out.put(101, p10_9 * s9);
-            out.put(120, V::splat(0.76739511822199) * c10);
-            out.put(100, V::splat(0.76739511822199) * s10);
+            out.put_pair(99, 81, V::splat(-0.7489009518531883), c9, s9);
+            out.put_pair(119, 101, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, x, -(s9 * y));
+            let s10 = V::mul_add(c9, y, s9 * x);
+            out.put_pair(120, 100, V::splat(0.76739511822199), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.

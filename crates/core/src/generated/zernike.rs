@@ -1378,8 +1378,8 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             out.put(0, V::splat(0.3989423));
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.end_order(xs, ys);
         }
     }
     impl Body<f64> for Zernike1 {
@@ -1391,8 +1391,8 @@ pub(crate) mod batch {
             let xs = x * r;
             let ys = y * r;
             out.put(0, V::splat(0.3989422804014327));
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.end_order(xs, ys);
         }
     }
     impl Body<f32> for Zernike2 {
@@ -1403,15 +1403,15 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
             let p2_0 = V::mul_add(V::splat(-1.3819766), z, V::splat(0.6909883));
             out.put(0, V::splat(0.3989423));
             out.put(4, p2_0);
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f64> for Zernike2 {
@@ -1422,8 +1422,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
             let p2_0 = V::mul_add(
                 V::splat(-1.381976597885342),
                 z,
@@ -1431,10 +1429,12 @@ pub(crate) mod batch {
             );
             out.put(0, V::splat(0.3989422804014327));
             out.put(4, p2_0);
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.end_order(c2, s2);
         }
     }
     impl Body<f32> for Zernike3 {
@@ -1445,22 +1445,21 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p2_0 = V::mul_add(V::splat(-1.3819766), z, V::splat(0.6909883));
             out.put(0, V::splat(0.3989423));
             out.put(4, p2_0);
             let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
-            out.put(9, V::splat(1.1283792) * c3);
-            out.put(6, V::splat(1.1283792) * s3);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f64> for Zernike3 {
@@ -1471,10 +1470,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p2_0 = V::mul_add(
                 V::splat(-1.381976597885342),
                 z,
@@ -1487,14 +1482,17 @@ pub(crate) mod batch {
                 z,
                 V::splat(1.1283791670955126),
             );
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
-            out.put(9, V::splat(1.1283791670955126) * c3);
-            out.put(6, V::splat(1.1283791670955126) * s3);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.end_order(c3, s3);
         }
     }
     impl Body<f32> for Zernike4 {
@@ -1505,12 +1503,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.6909883) * u;
             let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
@@ -1518,19 +1510,23 @@ pub(crate) mod batch {
             out.put(4, p2_0);
             out.put(12, p4_0);
             let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(9, V::splat(1.1283792) * c3);
-            out.put(6, V::splat(1.1283792) * s3);
-            out.put(14, V::splat(1.2615663) * c4);
-            out.put(10, V::splat(1.2615663) * s4);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f64> for Zernike4 {
@@ -1541,12 +1537,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.690988298942671) * u;
             let p4_0 = V::mul_add(
@@ -1562,23 +1552,27 @@ pub(crate) mod batch {
                 z,
                 V::splat(1.1283791670955126),
             );
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
                 V::splat(-5.04626504404032),
                 z,
                 V::splat(1.26156626101008),
             );
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(9, V::splat(1.1283791670955126) * c3);
-            out.put(6, V::splat(1.1283791670955126) * s3);
-            out.put(14, V::splat(1.26156626101008) * c4);
-            out.put(10, V::splat(1.26156626101008) * s4);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.end_order(c4, s4);
         }
     }
     impl Body<f32> for Zernike5 {
@@ -1589,14 +1583,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.6909883) * u;
             let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
@@ -1609,26 +1595,30 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.76776475),
             );
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
-            out.put(9, V::splat(1.1283792) * c3);
-            out.put(6, V::splat(1.1283792) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(14, V::splat(1.2615663) * c4);
-            out.put(10, V::splat(1.2615663) * s4);
-            out.put(20, V::splat(1.3819766) * c5);
-            out.put(15, V::splat(1.3819766) * s5);
+            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f64> for Zernike5 {
@@ -1639,14 +1629,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.690988298942671) * u;
             let p4_0 = V::mul_add(
@@ -1671,34 +1653,38 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.7677647766029677),
             );
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
                 V::splat(-5.04626504404032),
                 z,
                 V::splat(1.26156626101008),
             );
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
                 V::splat(-6.90988298942671),
                 z,
                 V::splat(1.381976597885342),
             );
-            out.put(9, V::splat(1.1283791670955126) * c3);
-            out.put(6, V::splat(1.1283791670955126) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(14, V::splat(1.26156626101008) * c4);
-            out.put(10, V::splat(1.26156626101008) * s4);
-            out.put(20, V::splat(1.381976597885342) * c5);
-            out.put(15, V::splat(1.381976597885342) * s5);
+            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.end_order(c5, s5);
         }
     }
     impl Body<f32> for Zernike6 {
@@ -1709,16 +1695,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.6909883) * u;
             let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
@@ -1737,38 +1713,42 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.76776475),
             );
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
             let p6_2 = V::mul_add(
                 (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
                 p4_2,
                 V::splat(-0.83964676),
             );
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
-            out.put(9, V::splat(1.1283792) * c3);
-            out.put(6, V::splat(1.1283792) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
-            out.put(14, V::splat(1.2615663) * c4);
-            out.put(10, V::splat(1.2615663) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
-            out.put(20, V::splat(1.3819766) * c5);
-            out.put(15, V::splat(1.3819766) * s5);
-            out.put(27, V::splat(1.4927053) * c6);
-            out.put(21, V::splat(1.4927053) * s6);
+            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f64> for Zernike6 {
@@ -1779,16 +1759,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.690988298942671) * u;
             let p4_0 = V::mul_add(
@@ -1819,12 +1789,12 @@ pub(crate) mod batch {
                 p3_1,
                 V::splat(-0.7677647766029677),
             );
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
                 V::splat(-5.04626504404032),
                 z,
@@ -1839,34 +1809,38 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.8396467483277597),
             );
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
                 V::splat(-6.90988298942671),
                 z,
                 V::splat(1.381976597885342),
             );
-            out.put(9, V::splat(1.1283791670955126) * c3);
-            out.put(6, V::splat(1.1283791670955126) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
                 V::splat(-8.95623198216277),
                 z,
                 V::splat(1.4927053303604616),
             );
-            out.put(14, V::splat(1.26156626101008) * c4);
-            out.put(10, V::splat(1.26156626101008) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
-            out.put(20, V::splat(1.381976597885342) * c5);
-            out.put(15, V::splat(1.381976597885342) * s5);
-            out.put(27, V::splat(1.4927053303604616) * c6);
-            out.put(21, V::splat(1.4927053303604616) * s6);
+            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.end_order(c6, s6);
         }
     }
     impl Body<f32> for Zernike7 {
@@ -1877,18 +1851,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.6909883) * u;
             let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
@@ -1912,52 +1874,55 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.98994946) * p3_1,
             );
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
-            out.put(32, p7_1 * xs);
-            out.put(31, p7_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.put_pair(32, 31, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
             let p6_2 = V::mul_add(
                 (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
                 p4_2,
                 V::splat(-0.83964676),
             );
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
             let p7_3 = V::mul_add(
                 (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
                 p5_3,
                 V::splat(-0.8936307),
             );
-            out.put(9, V::splat(1.1283792) * c3);
-            out.put(6, V::splat(1.1283792) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(33, p7_3 * c3);
-            out.put(30, p7_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.put_pair(33, 30, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
-            out.put(14, V::splat(1.2615663) * c4);
-            out.put(10, V::splat(1.2615663) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
+            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
-            out.put(20, V::splat(1.3819766) * c5);
-            out.put(15, V::splat(1.3819766) * s5);
-            out.put(34, p7_5 * c5);
-            out.put(29, p7_5 * s5);
-            out.put(27, V::splat(1.4927053) * c6);
-            out.put(21, V::splat(1.4927053) * s6);
-            out.put(35, V::splat(1.5957692) * c7);
-            out.put(28, V::splat(1.5957692) * s7);
+            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            out.put_pair(34, 29, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(35, 28, V::splat(1.5957692), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f64> for Zernike7 {
@@ -1968,18 +1933,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.690988298942671) * u;
             let p4_0 = V::mul_add(
@@ -2019,14 +1972,13 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.9899494936611666) * p3_1,
             );
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
-            out.put(32, p7_1 * xs);
-            out.put(31, p7_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.put_pair(32, 31, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
                 V::splat(-5.04626504404032),
                 z,
@@ -2041,12 +1993,12 @@ pub(crate) mod batch {
                 p4_2,
                 V::splat(-0.8396467483277597),
             );
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
                 V::splat(-6.90988298942671),
                 z,
@@ -2061,34 +2013,38 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.8936307080992092),
             );
-            out.put(9, V::splat(1.1283791670955126) * c3);
-            out.put(6, V::splat(1.1283791670955126) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(33, p7_3 * c3);
-            out.put(30, p7_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.put_pair(33, 30, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
                 V::splat(-8.95623198216277),
                 z,
                 V::splat(1.4927053303604616),
             );
-            out.put(14, V::splat(1.26156626101008) * c4);
-            out.put(10, V::splat(1.26156626101008) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
+            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(
                 V::splat(-11.170383851240114),
                 z,
                 V::splat(1.5957691216057308),
             );
-            out.put(20, V::splat(1.381976597885342) * c5);
-            out.put(15, V::splat(1.381976597885342) * s5);
-            out.put(34, p7_5 * c5);
-            out.put(29, p7_5 * s5);
-            out.put(27, V::splat(1.4927053303604616) * c6);
-            out.put(21, V::splat(1.4927053303604616) * s6);
-            out.put(35, V::splat(1.5957691216057308) * c7);
-            out.put(28, V::splat(1.5957691216057308) * s7);
+            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(34, 29, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(35, 28, V::splat(1.5957691216057308), c7, s7);
+            out.end_order(c7, s7);
         }
     }
     impl Body<f32> for Zernike8 {
@@ -2099,20 +2055,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.6909883) * u;
             let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
@@ -2142,14 +2084,13 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.98994946) * p3_1,
             );
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
-            out.put(32, p7_1 * xs);
-            out.put(31, p7_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.put_pair(32, 31, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
             let p6_2 = V::mul_add(
                 (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
@@ -2161,52 +2102,55 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.95405567) * p4_2,
             );
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
-            out.put(41, p8_2 * c2);
-            out.put(39, p8_2 * s2);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.put_pair(41, 39, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
             let p7_3 = V::mul_add(
                 (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
                 p5_3,
                 V::splat(-0.8936307),
             );
-            out.put(9, V::splat(1.1283792) * c3);
-            out.put(6, V::splat(1.1283792) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(33, p7_3 * c3);
-            out.put(30, p7_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.put_pair(33, 30, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
             let p8_4 = V::mul_add(
                 (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
                 p6_4,
                 V::splat(-0.94031596),
             );
-            out.put(14, V::splat(1.2615663) * c4);
-            out.put(10, V::splat(1.2615663) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
-            out.put(42, p8_4 * c4);
-            out.put(38, p8_4 * s4);
+            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.put_pair(42, 38, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
-            out.put(20, V::splat(1.3819766) * c5);
-            out.put(15, V::splat(1.3819766) * s5);
-            out.put(34, p7_5 * c5);
-            out.put(29, p7_5 * s5);
+            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            out.put_pair(34, 29, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
-            out.put(27, V::splat(1.4927053) * c6);
-            out.put(21, V::splat(1.4927053) * s6);
-            out.put(43, p8_6 * c6);
-            out.put(37, p8_6 * s6);
-            out.put(35, V::splat(1.5957692) * c7);
-            out.put(28, V::splat(1.5957692) * s7);
-            out.put(44, V::splat(1.6925688) * c8);
-            out.put(36, V::splat(1.6925688) * s8);
+            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            out.put_pair(43, 37, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(35, 28, V::splat(1.5957692), c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(44, 36, V::splat(1.6925688), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f64> for Zernike8 {
@@ -2217,20 +2161,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.690988298942671) * u;
             let p4_0 = V::mul_add(
@@ -2276,14 +2206,13 @@ pub(crate) mod batch {
                 p5_1,
                 V::splat(-0.9899494936611666) * p3_1,
             );
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
-            out.put(32, p7_1 * xs);
-            out.put(31, p7_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.put_pair(32, 31, p7_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
                 V::splat(-5.04626504404032),
                 z,
@@ -2307,14 +2236,13 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.9540556703999102) * p4_2,
             );
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
-            out.put(41, p8_2 * c2);
-            out.put(39, p8_2 * s2);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.put_pair(41, 39, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
                 V::splat(-6.90988298942671),
                 z,
@@ -2329,12 +2257,12 @@ pub(crate) mod batch {
                 p5_3,
                 V::splat(-0.8936307080992092),
             );
-            out.put(9, V::splat(1.1283791670955126) * c3);
-            out.put(6, V::splat(1.1283791670955126) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(33, p7_3 * c3);
-            out.put(30, p7_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.put_pair(33, 30, p7_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
                 V::splat(-8.95623198216277),
                 z,
@@ -2349,34 +2277,38 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.9403159725795938),
             );
-            out.put(14, V::splat(1.26156626101008) * c4);
-            out.put(10, V::splat(1.26156626101008) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
-            out.put(42, p8_4 * c4);
-            out.put(38, p8_4 * s4);
+            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.put_pair(42, 38, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(
                 V::splat(-11.170383851240114),
                 z,
                 V::splat(1.5957691216057308),
             );
-            out.put(20, V::splat(1.381976597885342) * c5);
-            out.put(15, V::splat(1.381976597885342) * s5);
-            out.put(34, p7_5 * c5);
-            out.put(29, p7_5 * s5);
+            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(34, 29, p7_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(
                 V::splat(-13.540550005146152),
                 z,
                 V::splat(1.692568750643269),
             );
-            out.put(27, V::splat(1.4927053303604616) * c6);
-            out.put(21, V::splat(1.4927053303604616) * s6);
-            out.put(43, p8_6 * c6);
-            out.put(37, p8_6 * s6);
-            out.put(35, V::splat(1.5957691216057308) * c7);
-            out.put(28, V::splat(1.5957691216057308) * s7);
-            out.put(44, V::splat(1.692568750643269) * c8);
-            out.put(36, V::splat(1.692568750643269) * s8);
+            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.put_pair(43, 37, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            out.put_pair(35, 28, V::splat(1.5957691216057308), c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(44, 36, V::splat(1.692568750643269), c8, s8);
+            out.end_order(c8, s8);
         }
     }
     impl Body<f32> for Zernike9 {
@@ -2387,22 +2319,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.6909883) * u;
             let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
@@ -2437,16 +2353,14 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.99591) * p5_1,
             );
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
-            out.put(32, p7_1 * xs);
-            out.put(31, p7_1 * ys);
-            out.put(50, p9_1 * xs);
-            out.put(49, p9_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.put_pair(32, 31, p7_1, xs, ys);
+            out.put_pair(50, 49, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
             let p6_2 = V::mul_add(
                 (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
@@ -2458,14 +2372,13 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.95405567) * p4_2,
             );
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
-            out.put(41, p8_2 * c2);
-            out.put(39, p8_2 * s2);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.put_pair(41, 39, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
             let p7_3 = V::mul_add(
                 (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
@@ -2477,52 +2390,55 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.92213887) * p5_3,
             );
-            out.put(9, V::splat(1.1283792) * c3);
-            out.put(6, V::splat(1.1283792) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(33, p7_3 * c3);
-            out.put(30, p7_3 * s3);
-            out.put(51, p9_3 * c3);
-            out.put(48, p9_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.put_pair(33, 30, p7_3, c3, s3);
+            out.put_pair(51, 48, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
             let p8_4 = V::mul_add(
                 (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
                 p6_4,
                 V::splat(-0.94031596),
             );
-            out.put(14, V::splat(1.2615663) * c4);
-            out.put(10, V::splat(1.2615663) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
-            out.put(42, p8_4 * c4);
-            out.put(38, p8_4 * s4);
+            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.put_pair(42, 38, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
             let p9_5 = V::mul_add(
                 (V::mul_add(V::splat(-5.749889), z, V::splat(1.7340935))),
                 p7_5,
                 V::splat(-0.9830888),
             );
-            out.put(20, V::splat(1.3819766) * c5);
-            out.put(15, V::splat(1.3819766) * s5);
-            out.put(34, p7_5 * c5);
-            out.put(29, p7_5 * s5);
-            out.put(52, p9_5 * c5);
-            out.put(47, p9_5 * s5);
+            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            out.put_pair(34, 29, p7_5, c5, s5);
+            out.put_pair(52, 47, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
-            out.put(27, V::splat(1.4927053) * c6);
-            out.put(21, V::splat(1.4927053) * s6);
-            out.put(43, p8_6 * c6);
-            out.put(37, p8_6 * s6);
+            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            out.put_pair(43, 37, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p9_7 = V::mul_add(V::splat(-16.057117), z, V::splat(1.7841241));
-            out.put(35, V::splat(1.5957692) * c7);
-            out.put(28, V::splat(1.5957692) * s7);
-            out.put(53, p9_7 * c7);
-            out.put(46, p9_7 * s7);
-            out.put(44, V::splat(1.6925688) * c8);
-            out.put(36, V::splat(1.6925688) * s8);
-            out.put(54, V::splat(1.7841241) * c9);
-            out.put(45, V::splat(1.7841241) * s9);
+            out.put_pair(35, 28, V::splat(1.5957692), c7, s7);
+            out.put_pair(53, 46, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(44, 36, V::splat(1.6925688), c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(54, 45, V::splat(1.7841241), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f64> for Zernike9 {
@@ -2533,22 +2449,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.690988298942671) * u;
             let p4_0 = V::mul_add(
@@ -2603,16 +2503,14 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.9959100033104786) * p5_1,
             );
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
-            out.put(32, p7_1 * xs);
-            out.put(31, p7_1 * ys);
-            out.put(50, p9_1 * xs);
-            out.put(49, p9_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.put_pair(32, 31, p7_1, xs, ys);
+            out.put_pair(50, 49, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
                 V::splat(-5.04626504404032),
                 z,
@@ -2636,14 +2534,13 @@ pub(crate) mod batch {
                 p6_2,
                 V::splat(-0.9540556703999102) * p4_2,
             );
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
-            out.put(41, p8_2 * c2);
-            out.put(39, p8_2 * s2);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.put_pair(41, 39, p8_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
                 V::splat(-6.90988298942671),
                 z,
@@ -2667,14 +2564,13 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.9221388919541469) * p5_3,
             );
-            out.put(9, V::splat(1.1283791670955126) * c3);
-            out.put(6, V::splat(1.1283791670955126) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(33, p7_3 * c3);
-            out.put(30, p7_3 * s3);
-            out.put(51, p9_3 * c3);
-            out.put(48, p9_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.put_pair(33, 30, p7_3, c3, s3);
+            out.put_pair(51, 48, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
                 V::splat(-8.95623198216277),
                 z,
@@ -2689,12 +2585,12 @@ pub(crate) mod batch {
                 p6_4,
                 V::splat(-0.9403159725795938),
             );
-            out.put(14, V::splat(1.26156626101008) * c4);
-            out.put(10, V::splat(1.26156626101008) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
-            out.put(42, p8_4 * c4);
-            out.put(38, p8_4 * s4);
+            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.put_pair(42, 38, p8_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(
                 V::splat(-11.170383851240114),
                 z,
@@ -2709,34 +2605,38 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.9830887986964248),
             );
-            out.put(20, V::splat(1.381976597885342) * c5);
-            out.put(15, V::splat(1.381976597885342) * s5);
-            out.put(34, p7_5 * c5);
-            out.put(29, p7_5 * s5);
-            out.put(52, p9_5 * c5);
-            out.put(47, p9_5 * s5);
+            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(34, 29, p7_5, c5, s5);
+            out.put_pair(52, 47, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(
                 V::splat(-13.540550005146152),
                 z,
                 V::splat(1.692568750643269),
             );
-            out.put(27, V::splat(1.4927053303604616) * c6);
-            out.put(21, V::splat(1.4927053303604616) * s6);
-            out.put(43, p8_6 * c6);
-            out.put(37, p8_6 * s6);
+            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.put_pair(43, 37, p8_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p9_7 = V::mul_add(
                 V::splat(-16.05711704537494),
                 z,
                 V::splat(1.7841241161527712),
             );
-            out.put(35, V::splat(1.5957691216057308) * c7);
-            out.put(28, V::splat(1.5957691216057308) * s7);
-            out.put(53, p9_7 * c7);
-            out.put(46, p9_7 * s7);
-            out.put(44, V::splat(1.692568750643269) * c8);
-            out.put(36, V::splat(1.692568750643269) * s8);
-            out.put(54, V::splat(1.7841241161527712) * c9);
-            out.put(45, V::splat(1.7841241161527712) * s9);
+            out.put_pair(35, 28, V::splat(1.5957691216057308), c7, s7);
+            out.put_pair(53, 46, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            out.put_pair(44, 36, V::splat(1.692568750643269), c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(54, 45, V::splat(1.7841241161527712), c9, s9);
+            out.end_order(c9, s9);
         }
     }
     impl Body<f32> for Zernike10 {
@@ -2747,24 +2647,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.6909883) * u;
             let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
@@ -2805,16 +2687,14 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.99591) * p5_1,
             );
-            out.put(2, V::splat(0.7978846) * xs);
-            out.put(1, V::splat(0.7978846) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
-            out.put(32, p7_1 * xs);
-            out.put(31, p7_1 * ys);
-            out.put(50, p9_1 * xs);
-            out.put(49, p9_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.put_pair(32, 31, p7_1, xs, ys);
+            out.put_pair(50, 49, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
             let p6_2 = V::mul_add(
                 (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
@@ -2831,16 +2711,14 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.9793487) * p6_2,
             );
-            out.put(5, V::splat(0.97720504) * c2);
-            out.put(3, V::splat(0.97720504) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
-            out.put(41, p8_2 * c2);
-            out.put(39, p8_2 * s2);
-            out.put(61, p10_2 * c2);
-            out.put(59, p10_2 * s2);
+            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.put_pair(41, 39, p8_2, c2, s2);
+            out.put_pair(61, 59, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
             let p7_3 = V::mul_add(
                 (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
@@ -2852,14 +2730,13 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.92213887) * p5_3,
             );
-            out.put(9, V::splat(1.1283792) * c3);
-            out.put(6, V::splat(1.1283792) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(33, p7_3 * c3);
-            out.put(30, p7_3 * s3);
-            out.put(51, p9_3 * c3);
-            out.put(48, p9_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.put_pair(33, 30, p7_3, c3, s3);
+            out.put_pair(51, 48, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
             let p8_4 = V::mul_add(
                 (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
@@ -2871,52 +2748,55 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.8954045) * p6_4,
             );
-            out.put(14, V::splat(1.2615663) * c4);
-            out.put(10, V::splat(1.2615663) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
-            out.put(42, p8_4 * c4);
-            out.put(38, p8_4 * s4);
-            out.put(62, p10_4 * c4);
-            out.put(58, p10_4 * s4);
+            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.put_pair(42, 38, p8_4, c4, s4);
+            out.put_pair(62, 58, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
             let p9_5 = V::mul_add(
                 (V::mul_add(V::splat(-5.749889), z, V::splat(1.7340935))),
                 p7_5,
                 V::splat(-0.9830888),
             );
-            out.put(20, V::splat(1.3819766) * c5);
-            out.put(15, V::splat(1.3819766) * s5);
-            out.put(34, p7_5 * c5);
-            out.put(29, p7_5 * s5);
-            out.put(52, p9_5 * c5);
-            out.put(47, p9_5 * s5);
+            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            out.put_pair(34, 29, p7_5, c5, s5);
+            out.put_pair(52, 47, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
             let p10_6 = V::mul_add(
                 (V::mul_add(V::splat(-6.2186713), z, V::splat(1.7101346))),
                 p8_6,
                 V::splat(-1.0233153),
             );
-            out.put(27, V::splat(1.4927053) * c6);
-            out.put(21, V::splat(1.4927053) * s6);
-            out.put(43, p8_6 * c6);
-            out.put(37, p8_6 * s6);
-            out.put(63, p10_6 * c6);
-            out.put(57, p10_6 * s6);
+            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            out.put_pair(43, 37, p8_6, c6, s6);
+            out.put_pair(63, 57, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p9_7 = V::mul_add(V::splat(-16.057117), z, V::splat(1.7841241));
-            out.put(35, V::splat(1.5957692) * c7);
-            out.put(28, V::splat(1.5957692) * s7);
-            out.put(53, p9_7 * c7);
-            out.put(46, p9_7 * s7);
+            out.put_pair(35, 28, V::splat(1.5957692), c7, s7);
+            out.put_pair(53, 46, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p10_8 = V::mul_add(V::splat(-18.712051), z, V::splat(1.8712052));
-            out.put(44, V::splat(1.6925688) * c8);
-            out.put(36, V::splat(1.6925688) * s8);
-            out.put(64, p10_8 * c8);
-            out.put(56, p10_8 * s8);
-            out.put(54, V::splat(1.7841241) * c9);
-            out.put(45, V::splat(1.7841241) * s9);
-            out.put(65, V::splat(1.8712052) * c10);
-            out.put(55, V::splat(1.8712052) * s10);
+            out.put_pair(44, 36, V::splat(1.6925688), c8, s8);
+            out.put_pair(64, 56, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(54, 45, V::splat(1.7841241), c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(65, 55, V::splat(1.8712052), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     impl Body<f64> for Zernike10 {
@@ -2927,24 +2807,6 @@ pub(crate) mod batch {
             let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
             let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
             let p2_0 = V::splat(-0.690988298942671) * u;
             let p4_0 = V::mul_add(
@@ -3005,16 +2867,14 @@ pub(crate) mod batch {
                 p7_1,
                 V::splat(-0.9959100033104786) * p5_1,
             );
-            out.put(2, V::splat(0.7978845608028654) * xs);
-            out.put(1, V::splat(0.7978845608028654) * ys);
-            out.put(8, p3_1 * xs);
-            out.put(7, p3_1 * ys);
-            out.put(18, p5_1 * xs);
-            out.put(17, p5_1 * ys);
-            out.put(32, p7_1 * xs);
-            out.put(31, p7_1 * ys);
-            out.put(50, p9_1 * xs);
-            out.put(49, p9_1 * ys);
+            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(8, 7, p3_1, xs, ys);
+            out.put_pair(18, 17, p5_1, xs, ys);
+            out.put_pair(32, 31, p7_1, xs, ys);
+            out.put_pair(50, 49, p9_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
                 V::splat(-5.04626504404032),
                 z,
@@ -3047,16 +2907,14 @@ pub(crate) mod batch {
                 p8_2,
                 V::splat(-0.9793487039500136) * p6_2,
             );
-            out.put(5, V::splat(0.9772050238058398) * c2);
-            out.put(3, V::splat(0.9772050238058398) * s2);
-            out.put(13, p4_2 * c2);
-            out.put(11, p4_2 * s2);
-            out.put(25, p6_2 * c2);
-            out.put(23, p6_2 * s2);
-            out.put(41, p8_2 * c2);
-            out.put(39, p8_2 * s2);
-            out.put(61, p10_2 * c2);
-            out.put(59, p10_2 * s2);
+            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(13, 11, p4_2, c2, s2);
+            out.put_pair(25, 23, p6_2, c2, s2);
+            out.put_pair(41, 39, p8_2, c2, s2);
+            out.put_pair(61, 59, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
                 V::splat(-6.90988298942671),
                 z,
@@ -3080,14 +2938,13 @@ pub(crate) mod batch {
                 p7_3,
                 V::splat(-0.9221388919541469) * p5_3,
             );
-            out.put(9, V::splat(1.1283791670955126) * c3);
-            out.put(6, V::splat(1.1283791670955126) * s3);
-            out.put(19, p5_3 * c3);
-            out.put(16, p5_3 * s3);
-            out.put(33, p7_3 * c3);
-            out.put(30, p7_3 * s3);
-            out.put(51, p9_3 * c3);
-            out.put(48, p9_3 * s3);
+            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(19, 16, p5_3, c3, s3);
+            out.put_pair(33, 30, p7_3, c3, s3);
+            out.put_pair(51, 48, p9_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
                 V::splat(-8.95623198216277),
                 z,
@@ -3111,14 +2968,13 @@ pub(crate) mod batch {
                 p8_4,
                 V::splat(-0.8954045293257268) * p6_4,
             );
-            out.put(14, V::splat(1.26156626101008) * c4);
-            out.put(10, V::splat(1.26156626101008) * s4);
-            out.put(26, p6_4 * c4);
-            out.put(22, p6_4 * s4);
-            out.put(42, p8_4 * c4);
-            out.put(38, p8_4 * s4);
-            out.put(62, p10_4 * c4);
-            out.put(58, p10_4 * s4);
+            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(26, 22, p6_4, c4, s4);
+            out.put_pair(42, 38, p8_4, c4, s4);
+            out.put_pair(62, 58, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(
                 V::splat(-11.170383851240114),
                 z,
@@ -3133,12 +2989,12 @@ pub(crate) mod batch {
                 p7_5,
                 V::splat(-0.9830887986964248),
             );
-            out.put(20, V::splat(1.381976597885342) * c5);
-            out.put(15, V::splat(1.381976597885342) * s5);
-            out.put(34, p7_5 * c5);
-            out.put(29, p7_5 * s5);
-            out.put(52, p9_5 * c5);
-            out.put(47, p9_5 * s5);
+            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(34, 29, p7_5, c5, s5);
+            out.put_pair(52, 47, p9_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(
                 V::splat(-13.540550005146152),
                 z,
@@ -3153,34 +3009,38 @@ pub(crate) mod batch {
                 p8_6,
                 V::splat(-1.0233153214674564),
             );
-            out.put(27, V::splat(1.4927053303604616) * c6);
-            out.put(21, V::splat(1.4927053303604616) * s6);
-            out.put(43, p8_6 * c6);
-            out.put(37, p8_6 * s6);
-            out.put(63, p10_6 * c6);
-            out.put(57, p10_6 * s6);
+            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.put_pair(43, 37, p8_6, c6, s6);
+            out.put_pair(63, 57, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
             let p9_7 = V::mul_add(
                 V::splat(-16.05711704537494),
                 z,
                 V::splat(1.7841241161527712),
             );
-            out.put(35, V::splat(1.5957691216057308) * c7);
-            out.put(28, V::splat(1.5957691216057308) * s7);
-            out.put(53, p9_7 * c7);
-            out.put(46, p9_7 * s7);
+            out.put_pair(35, 28, V::splat(1.5957691216057308), c7, s7);
+            out.put_pair(53, 46, p9_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
             let p10_8 = V::mul_add(
                 V::splat(-18.712051592547777),
                 z,
                 V::splat(1.8712051592547776),
             );
-            out.put(44, V::splat(1.692568750643269) * c8);
-            out.put(36, V::splat(1.692568750643269) * s8);
-            out.put(64, p10_8 * c8);
-            out.put(56, p10_8 * s8);
-            out.put(54, V::splat(1.7841241161527712) * c9);
-            out.put(45, V::splat(1.7841241161527712) * s9);
-            out.put(65, V::splat(1.8712051592547776) * c10);
-            out.put(55, V::splat(1.8712051592547776) * s10);
+            out.put_pair(44, 36, V::splat(1.692568750643269), c8, s8);
+            out.put_pair(64, 56, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            out.put_pair(54, 45, V::splat(1.7841241161527712), c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(65, 55, V::splat(1.8712051592547776), c10, s10);
+            out.end_order(c10, s10);
         }
     }
     /// Arithmetic each batched evaluator performs per lane vector, indexed by degree.
