@@ -149,141 +149,204 @@ fn azimuthal(family: Family, m: i32) -> (usize, bool) {
 /// Bytes of the factor table per chunk of columns: a chunk stays in L1 while every row passes over it.
 const CHUNK_BYTES: usize = 24 * 1024;
 
-/// Chunks are a multiple of this many columns: a whole number of vector groups (`R` vectors of `W` lanes)
-/// for every channel count and lane count, so that only a row's last chunk has a scalar tail.
-const CHUNK_COLUMNS: usize = 96;
+/// Rows per band (the buffers of a band: at most 16 · 3 · 18 · 16 · 8 B = 110 KiB of vector sums and
+/// 16 · 3 · 336 · 4 B = 63 KiB of planar values at degree 8).
+const BAND: usize = 4;
 
-/// Rows per band (the buffers of a band: at most 16 · 18 · 3 · 16 · 8 B = 110 KiB at degree 8).
-const BAND: usize = 16;
-
-/// Factor rows per pass over a chunk (the sums of a pass live in registers: `GROUP · R` vectors).
+/// Factor rows per pass over a chunk.
 const GROUP: usize = 6;
+
+/// Rows one pass of the AVX-512 kernel sums together: their `4 · GROUP` sums and the `GROUP` factors of a
+/// column take 30 of the 32 vector registers, and each factor loaded serves 4 rows (one row at a time, the
+/// kernel would wait on loads: `GROUP + 1` per `GROUP` FMAs). Narrower levels (16 registers) take one row.
+const ROWS_AVX512: usize = 4;
 
 /// Lanes of `T` at `level`.
 fn lanes<T>(level: super::BatchLevel) -> usize {
     (level.lanes_f32() * 4 / size_of::<T>()).max(1)
 }
 
-/// Adds one chunk of a row to its vector sums: `vsums[(t·R + r)·BLOCK + l] += Σ_p values[p·W + l] ·
-/// table[t][p·W + l]` over the vectors `p ≡ r (mod R)` of whole groups, where `table` rows are `stride` long
-/// and hold each factor repeated `C` times (`table[t · stride + i·C + c] = T_t(φ_i)`); the elements past the
-/// whole groups go to `tail[t · C + c]` in `f64`. `R · W` is a multiple of `C`, so lane `l` of a residue `r`
-/// always holds channel `(r W + l) mod C`.
+/// Adds one chunk of `RB` rows of one channel to their vector sums: `vsums[r·vs + t·W + l] += Σ_p
+/// planes[r][p·W + l] · table[t·tstride + p·W + l]` over the whole vectors `p` of the chunk, for `t <
+/// factors` rounded up to whole groups (the table's padding rows are zero); the columns past the whole
+/// vectors go to `tail[r·rs + t·ts]` in `f64`.
 #[inline(always)]
-fn row_sums<T: Elem, V: Lanes<Elem = T>, const C: usize, const R: usize>(
-    values: &[T],
+#[allow(clippy::too_many_arguments, reason = "strides of three buffers")]
+fn block_sums<T: Elem, V: Lanes<Elem = T>, const RB: usize>(
+    planes: [&[T]; RB],
     table: &[T],
-    stride: usize,
+    tstride: usize,
     factors: usize,
     vsums: &mut [T],
+    vs: usize,
     tail: &mut [f64],
+    (rs, ts): (usize, usize),
 ) {
-    let len = values.len();
-    let vectors = len / V::W / R * R;
-    let vsums = &mut vsums[..factors.div_ceil(GROUP) * GROUP * R * BLOCK];
+    let n = planes[0].len();
+    let vecs = n / V::W;
     let mut t0 = 0;
     while t0 < factors {
-        let mut acc = [[V::splat(T::ZERO); R]; GROUP];
-        for (g, a) in acc.iter_mut().enumerate() {
-            for (r, v) in a.iter_mut().enumerate() {
-                *v = V::load(&vsums[((t0 + g) * R + r) * BLOCK..]);
+        let mut acc = [[V::splat(T::ZERO); GROUP]; RB];
+        for (r, a) in acc.iter_mut().enumerate() {
+            for (g, v) in a.iter_mut().enumerate() {
+                *v = V::load(&vsums[r * vs + (t0 + g) * V::W..]);
             }
         }
-        let rows: [&[T]; GROUP] = core::array::from_fn(|g| &table[(t0 + g) * stride..][..len]);
+        let rows: [&[T]; GROUP] = core::array::from_fn(|g| &table[(t0 + g) * tstride..][..n]);
+        let planes: [&[T]; RB] = core::array::from_fn(|r| &planes[r][..n]);
         let mut p = 0;
-        while p < vectors {
-            for r in 0..R {
-                let o = (p + r) * V::W;
-                let v = V::load(&values[o..]);
-                for (g, a) in acc.iter_mut().enumerate() {
-                    a[r] = v.mul_add(V::load(&rows[g][o..]), a[r]);
+        while p < vecs {
+            let o = p * V::W;
+            // (loops, not closures: a closure would be compiled without the caller's target features)
+            let mut f = [V::splat(T::ZERO); GROUP];
+            for (g, x) in f.iter_mut().enumerate() {
+                *x = V::load(&rows[g][o..]);
+            }
+            for (r, a) in acc.iter_mut().enumerate() {
+                let v = V::load(&planes[r][o..]);
+                for (x, fg) in a.iter_mut().zip(&f) {
+                    *x = v.mul_add(*fg, *x);
                 }
             }
-            p += R;
+            p += 1;
         }
-        for (g, a) in acc.iter().enumerate() {
-            for (r, v) in a.iter().enumerate() {
-                v.store(&mut vsums[((t0 + g) * R + r) * BLOCK..]);
+        for (r, a) in acc.iter().enumerate() {
+            for (g, v) in a.iter().enumerate() {
+                v.store(&mut vsums[r * vs + (t0 + g) * V::W..]);
             }
         }
-        for g in 0..GROUP.min(factors - t0) {
-            for o in vectors * V::W..len {
-                tail[(t0 + g) * C + o % C] += values[o].into() * rows[g][o].into();
+        for (g, row) in rows.iter().enumerate().take(factors - t0) {
+            for (r, plane) in planes.iter().enumerate() {
+                for o in vecs * V::W..n {
+                    tail[r * rs + (t0 + g) * ts] += plane[o].into() * row[o].into();
+                }
             }
         }
         t0 += GROUP;
     }
 }
 
-/// A row-sum kernel dispatcher of one channel count.
-type RowSums<T> = fn(super::BatchLevel, &[T], &[T], usize, usize, &mut [T], &mut [f64]);
-
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn row_sums_avx2<T: Elem, const C: usize, const R: usize>(
-    v: &[T],
+#[allow(clippy::too_many_arguments, reason = "strides of three buffers")]
+fn block_sums_avx2<T: Elem, const RB: usize>(
+    p: [&[T]; RB],
     t: &[T],
     s: usize,
     f: usize,
-    vs: &mut [T],
+    v: &mut [T],
+    vs: usize,
     tail: &mut [f64],
+    st: (usize, usize),
 ) {
-    row_sums::<T, T::Avx2, C, R>(v, t, s, f, vs, tail);
+    block_sums::<T, T::Avx2, RB>(p, t, s, f, v, vs, tail, st);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn row_sums_avx512<T: Elem, const C: usize, const R: usize>(
-    v: &[T],
+#[allow(clippy::too_many_arguments, reason = "strides of three buffers")]
+fn block_sums_avx512<T: Elem, const RB: usize>(
+    p: [&[T]; RB],
     t: &[T],
     s: usize,
     f: usize,
-    vs: &mut [T],
+    v: &mut [T],
+    vs: usize,
     tail: &mut [f64],
+    st: (usize, usize),
 ) {
-    row_sums::<T, T::Avx512, C, R>(v, t, s, f, vs, tail);
+    block_sums::<T, T::Avx512, RB>(p, t, s, f, v, vs, tail, st);
 }
 
-/// Runs the row sums of `C` channels at `level`.
+/// Runs [`block_sums`] at `level`.
 #[allow(
     unsafe_code,
     reason = "calling target_feature functions after feature detection"
 )]
-fn run_row_sums<T: Elem, const C: usize, const R: usize>(
+#[allow(clippy::too_many_arguments, reason = "strides of three buffers")]
+fn run_block_sums<T: Elem, const RB: usize>(
     level: super::BatchLevel,
-    values: &[T],
-    table: &[T],
-    stride: usize,
-    factors: usize,
-    vsums: &mut [T],
+    p: [&[T]; RB],
+    t: &[T],
+    s: usize,
+    f: usize,
+    v: &mut [T],
+    vs: usize,
     tail: &mut [f64],
+    st: (usize, usize),
 ) {
     match level {
         // SAFETY: a `Basis` holds `Avx2` only if `BatchLevel::detect` found avx2 and fma.
         #[cfg(target_arch = "x86_64")]
-        BatchLevel::Avx2 => unsafe {
-            row_sums_avx2::<T, C, R>(values, table, stride, factors, vsums, tail)
-        },
+        BatchLevel::Avx2 => unsafe { block_sums_avx2::<T, RB>(p, t, s, f, v, vs, tail, st) },
         // SAFETY: a `Basis` holds `Avx512` only if `BatchLevel::detect` found avx512f, avx512vl, avx2, fma.
         #[cfg(target_arch = "x86_64")]
-        BatchLevel::Avx512 => unsafe {
-            row_sums_avx512::<T, C, R>(values, table, stride, factors, vsums, tail)
-        },
+        BatchLevel::Avx512 => unsafe { block_sums_avx512::<T, RB>(p, t, s, f, v, vs, tail, st) },
         #[cfg(target_arch = "x86_64")]
-        _ => row_sums::<T, T::Sse, C, R>(values, table, stride, factors, vsums, tail),
+        _ => block_sums::<T, T::Sse, RB>(p, t, s, f, v, vs, tail, st),
         #[cfg(not(target_arch = "x86_64"))]
-        _ => row_sums::<T, T::Portable, C, R>(values, table, stride, factors, vsums, tail),
+        _ => block_sums::<T, T::Portable, RB>(p, t, s, f, v, vs, tail, st),
     }
 }
 
-/// The row sums of `channels` (1 to 4) and their residue count `R`; `R · W` is a multiple of `C` at every
-/// lane count `W` (1 included).
-fn row_sums_of<T: Elem>(channels: usize) -> (RowSums<T>, usize) {
+/// Copies the columns `start..start + n` of `rows` rows of interleaved values (`C` channels, rows `stride`
+/// values apart) into planes: `planar[(j·C + c)·n + i] = values[j·stride + (start + i)·C + c]`.
+fn deinterleave<T: Copy, const C: usize>(
+    values: &[T],
+    stride: usize,
+    rows: usize,
+    start: usize,
+    n: usize,
+    planar: &mut [T],
+) {
+    for j in 0..rows {
+        let src = &values[j * stride + start * C..][..n * C];
+        let dst = &mut planar[j * C * n..][..C * n];
+        for (i, px) in src.chunks_exact(C).enumerate() {
+            for c in 0..C {
+                dst[c * n + i] = px[c];
+            }
+        }
+    }
+}
+
+/// [`deinterleave`] of a run-time channel count (2 to 4).
+type Deinterleave<T> = fn(&[T], usize, usize, usize, usize, &mut [T]);
+
+fn deinterleave_of<T: Copy>(channels: usize) -> Deinterleave<T> {
     match channels {
-        1 => (run_row_sums::<T, 1, 2>, 2),
-        2 => (run_row_sums::<T, 2, 2>, 2),
-        3 => (run_row_sums::<T, 3, 3>, 3),
-        _ => (run_row_sums::<T, 4, 4>, 4),
+        2 => deinterleave::<T, 2>,
+        3 => deinterleave::<T, 3>,
+        _ => deinterleave::<T, 4>,
+    }
+}
+
+/// `n` zeros in `storage` from a 64-byte boundary on (vector loads of the kernels never split a cache line;
+/// the rows and offsets they load from are multiples of 64 bytes).
+fn aligned_zeros<T: Elem>(storage: &mut Vec<T>, n: usize) -> &mut [T] {
+    let spare = 64 / size_of::<T>();
+    *storage = vec![T::ZERO; n + spare];
+    let off = storage.as_ptr().align_offset(64);
+    let off = if off <= spare { off } else { 0 };
+    &mut storage[off..off + n]
+}
+
+/// `f[t·ts] += Σ_l v[t·w + l]` for `t < factors`: a row's vector sums of one channel into `f64`, over four
+/// independent partial sums.
+fn reduce<T: Elem>(v: &[T], w: usize, factors: usize, f: &mut [f64], ts: usize) {
+    for t in 0..factors {
+        let lanes = &v[t * w..][..w];
+        let mut acc = [0.0f64; 4];
+        let mut quads = lanes.chunks_exact(4);
+        for q in &mut quads {
+            for (a, x) in acc.iter_mut().zip(q) {
+                *a += (*x).into();
+            }
+        }
+        for x in quads.remainder() {
+            acc[0] += (*x).into();
+        }
+        f[t * ts] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
     }
 }
 
@@ -350,14 +413,15 @@ impl Basis {
         let order = self.degree() as usize;
         let factors = 2 * order + 1;
         // factor t: 0 -> 1, 2a - 1 -> cos aφ, 2a -> sin aφ; by the angle-addition recurrence in f64 (error
-        // about a·eps), each value repeated per channel; rows padded to a whole number of passes with zeros
+        // about a·eps); rows padded with zeros to whole groups
+        // table rows one cache line (f32) or two (f64) longer than a row: at a power-of-two width the factor
+        // rows of a chunk would otherwise lie a multiple of 4 KiB apart and evict each other from the same L1
+        // sets
         let stride = columns * channels;
-        // table rows one cache line (f32) or two (f64) longer than a row of values: at a power-of-two width
-        // the factor rows of a chunk would otherwise lie a multiple of 4 KiB apart and evict each other from
-        // the same L1 sets
-        let tstride = stride + BLOCK;
+        let tstride = columns.div_ceil(BLOCK) * BLOCK + BLOCK;
         let padded_factors = factors.div_ceil(GROUP) * GROUP;
-        let mut table = vec![T::ZERO; padded_factors * tstride];
+        let mut table_storage = Vec::new();
+        let table = aligned_zeros::<T>(&mut table_storage, padded_factors * tstride);
         for (i, &phi) in grid.phi.iter().enumerate() {
             let (s1, c1) = phi.sin_cos();
             let (mut c, mut s) = (1.0f64, 0.0f64);
@@ -371,75 +435,137 @@ impl Basis {
                 } else {
                     s
                 };
-                for ch in 0..channels {
-                    table[t * tstride + i * channels + ch] = T::from_f64(v);
-                }
+                table[t * tstride + i] = T::from_f64(v);
             }
         }
         // rows in bands, so that every buffer below is small and reused (a buffer of all rows would be
         // fresh memory each call, and its page faults would cost more than the sums)
-        let (sums, residues) = row_sums_of::<T>(channels);
         let level = self.batch_level();
         let w = lanes::<T>(level);
-        let per_row = padded_factors * residues * BLOCK;
-        let chunk = (CHUNK_BYTES / (padded_factors * channels * size_of::<T>() * CHUNK_COLUMNS))
-            .max(1)
-            * CHUNK_COLUMNS
-            * channels;
-        // the channel of lane l of residue r (a table: a division per value would cost more than the sums)
-        let channel: Vec<usize> = (0..residues * w).map(|i| i % channels).collect();
-        let kinds: Vec<(usize, bool)> = self
+        #[cfg(target_arch = "x86_64")]
+        let block_rows = if level == BatchLevel::Avx512 {
+            ROWS_AVX512
+        } else {
+            1
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let block_rows = 1;
+        // vector sums of one row and channel
+        let vs = padded_factors * w;
+        // columns per chunk: a multiple of every lane count
+        let chunk = (CHUNK_BYTES / (padded_factors * size_of::<T>()) / BLOCK).max(1) * BLOCK;
+        // per function: the azimuth (index a) at which its factor is 1, and the factor's row of the table
+        let plan: Vec<(usize, usize)> = self
             .indices()
-            .map(|(_, m)| azimuthal(self.family(), m))
+            .map(|(_, m)| match azimuthal(self.family(), m) {
+                (0, _) => (0, 0),
+                (a, true) => (a, 2 * a),
+                (a, false) => (0, 2 * a - 1),
+            })
             .collect();
-        let mut vsums = vec![T::ZERO; BAND * per_row];
+        // (sin φ, cos φ) of those azimuths: φ = 0 and φ = π / 2a
+        let azimuths: Vec<(f64, f64)> = (0..=order)
+            .map(|a| {
+                if a == 0 {
+                    (0.0, 1.0)
+                } else {
+                    (core::f64::consts::FRAC_PI_2 / a as f64).sin_cos()
+                }
+            })
+            .collect();
+        let mut vsums_storage = Vec::new();
+        let vsums = aligned_zeros::<T>(&mut vsums_storage, BAND * channels * vs);
         let mut fourier = vec![0.0f64; BAND * factors * channels];
+        // the planes of one block of rows (L1 with the factor table's chunk: 4 · 3 · 336 · 4 B = 16 KiB)
+        let mut planar_storage = Vec::new();
+        let planar = aligned_zeros::<T>(
+            &mut planar_storage,
+            if channels > 1 {
+                ROWS_AVX512 * channels * chunk.min(columns)
+            } else {
+                0
+            },
+        );
+        let deinterleave = deinterleave_of::<T>(channels);
         let mut dirs = [const { Vec::new() }; 3];
         let mut radial = super::BasisBlocks::<f64>::new();
         for band in (0..rows).step_by(BAND) {
             let band_rows = BAND.min(rows - band);
-            // F[j][t][c]: vector sums per row in T over chunks of columns, reduced once per row in f64
+            // F[j][t][c]: vector sums per row and channel in T over chunks of columns, reduced once per row
+            // in f64; the rows of a band in blocks that share the factor loads
             vsums.fill(T::ZERO);
             fourier.fill(0.0);
             let mut start = 0;
-            while start < stride {
-                let end = (start + chunk).min(stride);
-                for j in 0..band_rows {
-                    sums(
-                        level,
-                        &values[(band + j) * stride..][start..end],
-                        &table[start..],
-                        tstride,
-                        factors,
-                        &mut vsums[j * per_row..][..per_row],
-                        &mut fourier[j * factors * channels..][..factors * channels],
-                    );
-                }
-                start = end;
-            }
-            for j in 0..band_rows {
-                let f = &mut fourier[j * factors * channels..][..factors * channels];
-                let v = &vsums[j * per_row..];
-                for t in 0..factors {
-                    for r in 0..residues {
-                        let lanes = &v[(t * residues + r) * BLOCK..][..w];
-                        for (l, x) in lanes.iter().enumerate() {
-                            f[t * channels + channel[r * w + l]] += (*x).into();
+            while start < columns {
+                let n = chunk.min(columns - start);
+                let table = &table[start..];
+                let mut j = 0;
+                while j < band_rows {
+                    let rb = if block_rows <= band_rows - j {
+                        block_rows
+                    } else {
+                        1
+                    };
+                    let block = &values[(band + j) * stride..(band + j + rb) * stride];
+                    // the plane of channel c of row r of the block
+                    let (src, src_stride): (&[T], usize) = if channels == 1 {
+                        (&block[start..], columns)
+                    } else {
+                        deinterleave(block, stride, rb, start, n, planar);
+                        (&*planar, channels * n)
+                    };
+                    for c in 0..channels {
+                        let plane = |r: usize| &src[r * src_stride + c * n..][..n];
+                        let sums = &mut vsums[(j * channels + c) * vs..];
+                        let tail = &mut fourier[j * factors * channels + c..];
+                        let strides = (factors * channels, channels);
+                        if rb == ROWS_AVX512 {
+                            let planes: [&[T]; ROWS_AVX512] = core::array::from_fn(plane);
+                            run_block_sums(
+                                level,
+                                planes,
+                                table,
+                                tstride,
+                                factors,
+                                sums,
+                                channels * vs,
+                                tail,
+                                strides,
+                            );
+                        } else {
+                            run_block_sums(
+                                level,
+                                [plane(0)],
+                                table,
+                                tstride,
+                                factors,
+                                sums,
+                                channels * vs,
+                                tail,
+                                strides,
+                            );
                         }
                     }
+                    j += rb;
+                }
+                start += n;
+            }
+            for j in 0..band_rows {
+                for c in 0..channels {
+                    reduce(
+                        &vsums[(j * channels + c) * vs..][..vs],
+                        w,
+                        factors,
+                        &mut fourier[j * factors * channels + c..],
+                        channels,
+                    );
                 }
             }
             // radial parts: the basis at φ = 0 and at φ = π / 2a, a = 1..=A, of every row
             dirs.iter_mut().for_each(Vec::clear);
             for &theta in &grid.theta[band..band + band_rows] {
                 let (st, ct) = theta.sin_cos();
-                for a in 0..=order {
-                    let phi = if a == 0 {
-                        0.0
-                    } else {
-                        core::f64::consts::FRAC_PI_2 / a as f64
-                    };
-                    let (sp, cp) = phi.sin_cos();
+                for &(sp, cp) in &azimuths {
                     dirs[0].push(st * cp);
                     dirs[1].push(st * sp);
                     dirs[2].push(ct);
@@ -448,24 +574,20 @@ impl Basis {
             self.eval_batch_unit(&dirs[0], &dirs[1], &dirs[2], &mut radial);
             for j in 0..band_rows {
                 let weight = grid.row_weights[band + j];
-                let f = &fourier[j * factors * channels..];
+                let f = &fourier[j * factors * channels..][..factors * channels];
                 // a row at a pole is one direction: there B_k does not factor for a family that is
                 // discontinuous at the pole (makhotkin-modified takes φ = 0 there), but the sum is
                 // B_k(pole) Σ_i f
                 let st = grid.theta[band + j].sin();
                 let pole = st * st == 0.0;
-                for (k, &(a, sine)) in kinds.iter().enumerate() {
+                for (k, (&(dir, t), o)) in
+                    plan.iter().zip(out.chunks_exact_mut(channels)).enumerate()
+                {
                     // R_k(θ_j) = B_k at the azimuth where its factor is 1
-                    let r = radial.get(j * (order + 1) + if sine { a } else { 0 }, k) * weight;
-                    let t = if a == 0 || pole {
-                        0
-                    } else if sine {
-                        2 * a
-                    } else {
-                        2 * a - 1
-                    };
-                    for c in 0..channels {
-                        out[k * channels + c] += r * f[t * channels + c];
+                    let r = radial.get(j * (order + 1) + dir, k) * weight;
+                    let f = &f[if pole { 0 } else { t * channels }..][..channels];
+                    for (x, fc) in o.iter_mut().zip(f) {
+                        *x += r * fc;
                     }
                 }
             }
