@@ -158,8 +158,9 @@ fn main() {
     let ghz = measured_ghz();
     let levels = BatchLevel::available();
     let widest = *levels.last().expect("a level");
-    let level_ghz: Vec<f64> = levels.iter().map(|&l| measured_ghz_under(l)).collect();
-    let widest_ghz = *level_ghz.last().expect("a level");
+    // the clocks are measured again before every row and the highest reading kept: a reading taken while the
+    // host runs something else on this core is low, and would put figures below their floor
+    let mut level_ghz: Vec<f64> = levels.iter().map(|&l| measured_ghz_under(l)).collect();
     println!(
         "clock: {ghz:.2} GHz measured (nominal {}); under each level's vector FMAs: {}; {n} directions",
         common::nominal_ghz().map_or("unknown".to_owned(), |g| format!("{g:.2} GHz")),
@@ -202,6 +203,10 @@ fn main() {
         let [x, y, z] = directions(family.domain() != sfr_core::Domain::Sphere, n);
         let [xf, yf, zf] = [&x, &y, &z].map(|v| v.iter().map(|&c| c as f32).collect::<Vec<f32>>());
         for degree in degrees {
+            for (g, &l) in level_ghz.iter_mut().zip(&levels) {
+                *g = g.max(measured_ghz_under(l));
+            }
+            let widest_ghz = *level_ghz.last().expect("a level");
             let basis = Basis::new(family, degree).expect("basis");
             let nf = basis.len();
             let ops = batch_ops(family, degree);
@@ -272,6 +277,11 @@ fn main() {
     }
     // Projection of a 1024x512 equirectangular map onto SH degree 8: every pixel centre, its solid angle as
     // weight, a smooth value per channel.
+    let widest_ghz = *level_ghz.last().expect("a level");
+    println!();
+    println!(
+        "clock under the widest level's FMAs, highest reading of the run: {widest_ghz:.2} GHz"
+    );
     println!();
     println!(
         "| projection, 1024x512 map, SH 8 | precision | channels | ns / pixel | ms / map | x eval floor |"
