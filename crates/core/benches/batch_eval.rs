@@ -123,6 +123,18 @@ mod chain_with_fma {
     chain!(ymm, "avx2,fma", "ymm");
 }
 
+/// Cost in ns of one `Instant::elapsed` (a clock read), mean of 10⁶.
+fn clock_read_ns() -> f64 {
+    const N: u32 = 1_000_000;
+    let start = Instant::now();
+    let mut s = 0u128;
+    for _ in 0..N {
+        s = s.wrapping_add(std::hint::black_box(start.elapsed()).as_nanos());
+    }
+    std::hint::black_box(s);
+    start.elapsed().as_nanos() as f64 / f64::from(N)
+}
+
 /// Arithmetic floor in cycles per direction with `lanes` lanes.
 fn arith_cycles(ops: Ops, lanes: usize) -> f64 {
     let w = lanes as f64;
@@ -162,14 +174,15 @@ fn main() {
     // host runs something else on this core is low, and would put figures below their floor
     let mut level_ghz: Vec<f64> = levels.iter().map(|&l| measured_ghz_under(l)).collect();
     println!(
-        "clock: {ghz:.2} GHz measured (nominal {}); under each level's vector FMAs: {}; {n} directions",
+        "clock: {ghz:.2} GHz measured (nominal {}); under each level's vector FMAs: {}; {n} directions; one clock read {:.0} ns",
         common::nominal_ghz().map_or("unknown".to_owned(), |g| format!("{g:.2} GHz")),
         levels
             .iter()
             .zip(&level_ghz)
             .map(|(l, g)| format!("{} {g:.2} GHz", l.name()))
             .collect::<Vec<_>>()
-            .join(", ")
+            .join(", "),
+        clock_read_ns()
     );
     println!();
     let mut header = "| family | L | n | fma+mul+add | div+sqrt | scalar f32 ns |".to_owned();

@@ -149,8 +149,8 @@ fn azimuthal(family: Family, m: i32) -> (usize, bool) {
 /// Bytes of the factor table per chunk of columns: a chunk stays in L1 while every row passes over it.
 const CHUNK_BYTES: usize = 24 * 1024;
 
-/// Rows per band (the buffers of a band: at most 16 · 3 · 18 · 16 · 8 B = 110 KiB of vector sums and
-/// 16 · 3 · 336 · 4 B = 63 KiB of planar values at degree 8).
+/// Rows per band: one block of the AVX-512 kernel (the vector sums of a band: at most 4 · 3 · 18 · 16 · 8 B =
+/// 28 KiB at degree 8).
 const BAND: usize = 4;
 
 /// Factor rows per pass over a chunk.
