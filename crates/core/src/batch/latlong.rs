@@ -23,6 +23,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::BatchLevel;
+use super::lanes::Split3;
 use super::{BLOCK, Elem, Lanes};
 use crate::basis::{Basis, BasisError};
 use crate::family::{Domain, Family};
@@ -310,14 +311,68 @@ fn deinterleave<T: Copy, const C: usize>(
     }
 }
 
-/// [`deinterleave`] of a run-time channel count (2 to 4).
-type Deinterleave<T> = fn(&[T], usize, usize, usize, usize, &mut [T]);
+/// [`deinterleave`] of three channels on the lanes of `V`: three vector loads, a split in registers and three
+/// vector stores per `W` pixels (the scalar loop moves one value at a time); [`Split3::split3`].
+#[inline(always)]
+fn deinterleave3<T: Elem, V: Split3<Elem = T>>(
+    values: &[T],
+    stride: usize,
+    rows: usize,
+    start: usize,
+    n: usize,
+    planar: &mut [T],
+) {
+    let vecs = n / V::W;
+    for j in 0..rows {
+        let src = &values[j * stride + start * 3..][..n * 3];
+        let dst = &mut planar[j * 3 * n..][..3 * n];
+        let mut p = 0;
+        while p < vecs {
+            let o = p * V::W;
+            let px = &src[3 * o..];
+            let [a, b, c] =
+                V::split3([V::load(px), V::load(&px[V::W..]), V::load(&px[2 * V::W..])]);
+            a.store(&mut dst[o..]);
+            b.store(&mut dst[n + o..]);
+            c.store(&mut dst[2 * n + o..]);
+            p += 1;
+        }
+        for i in vecs * V::W..n {
+            for c in 0..3 {
+                dst[c * n + i] = src[3 * i + c];
+            }
+        }
+    }
+}
 
-fn deinterleave_of<T: Copy>(channels: usize) -> Deinterleave<T> {
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn deinterleave3_avx512<T: Elem>(v: &[T], s: usize, r: usize, a: usize, n: usize, p: &mut [T]) {
+    deinterleave3::<T, T::Avx512>(v, s, r, a, n, p);
+}
+
+/// [`deinterleave`] of a run-time channel count (2 to 4) at `level`: three channels at AVX-512 by
+/// [`deinterleave3`], the rest by the scalar loop.
+#[allow(
+    unsafe_code,
+    reason = "calling a target_feature function after feature detection"
+)]
+fn run_deinterleave<T: Elem>(
+    level: super::BatchLevel,
+    channels: usize,
+    (values, stride, rows): (&[T], usize, usize),
+    (start, n): (usize, usize),
+    planar: &mut [T],
+) {
     match channels {
-        2 => deinterleave::<T, 2>,
-        3 => deinterleave::<T, 3>,
-        _ => deinterleave::<T, 4>,
+        // SAFETY: a `Basis` holds `Avx512` only if `BatchLevel::detect` found avx512f, avx512vl, avx2, fma.
+        #[cfg(target_arch = "x86_64")]
+        3 if level == BatchLevel::Avx512 => unsafe {
+            deinterleave3_avx512(values, stride, rows, start, n, planar)
+        },
+        2 => deinterleave::<T, 2>(values, stride, rows, start, n, planar),
+        3 => deinterleave::<T, 3>(values, stride, rows, start, n, planar),
+        _ => deinterleave::<T, 4>(values, stride, rows, start, n, planar),
     }
 }
 
@@ -331,22 +386,81 @@ fn aligned_zeros<T: Elem>(storage: &mut Vec<T>, n: usize) -> &mut [T] {
     &mut storage[off..off + n]
 }
 
-/// `f[t·ts] += Σ_l v[t·w + l]` for `t < factors`: a row's vector sums of one channel into `f64`, over four
-/// independent partial sums.
-fn reduce<T: Elem>(v: &[T], w: usize, factors: usize, f: &mut [f64], ts: usize) {
+/// `f[t·ts] += Σ_l v[t·W + l]` for `t < factors`: a row's vector sums of one channel into `f64`, over
+/// `min(W, 8)` independent partial sums (lanes `l` and `l + 8` into the same one; at a constant `W` the loop
+/// is straight-line vector code).
+#[inline(always)]
+fn reduce<T: Elem, const W: usize>(v: &[T], factors: usize, f: &mut [f64], ts: usize) {
     for t in 0..factors {
-        let lanes = &v[t * w..][..w];
-        let mut acc = [0.0f64; 4];
-        let mut quads = lanes.chunks_exact(4);
-        for q in &mut quads {
-            for (a, x) in acc.iter_mut().zip(q) {
-                *a += (*x).into();
+        let lanes: &[T; W] = v[t * W..][..W].try_into().expect("W lanes");
+        let mut acc = [0.0f64; 8];
+        for (l, x) in lanes.iter().enumerate() {
+            acc[l % 8] += (*x).into();
+        }
+        f[t * ts] +=
+            ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn reduce_avx512<T: Elem, const W: usize>(v: &[T], factors: usize, f: &mut [f64], ts: usize) {
+    reduce::<T, W>(v, factors, f, ts);
+}
+
+/// [`reduce`] at `level` (vectorized on 512-bit registers at AVX-512).
+#[allow(
+    unsafe_code,
+    reason = "calling a target_feature function after feature detection"
+)]
+fn run_reduce<T: Elem>(
+    level: super::BatchLevel,
+    v: &[T],
+    w: usize,
+    factors: usize,
+    f: &mut [f64],
+    ts: usize,
+) {
+    match (level, w) {
+        // SAFETY: a `Basis` holds `Avx512` only if `BatchLevel::detect` found avx512f, avx512vl, avx2, fma.
+        #[cfg(target_arch = "x86_64")]
+        (BatchLevel::Avx512, 16) => unsafe { reduce_avx512::<T, 16>(v, factors, f, ts) },
+        // SAFETY: as above
+        #[cfg(target_arch = "x86_64")]
+        (BatchLevel::Avx512, _) => unsafe { reduce_avx512::<T, 8>(v, factors, f, ts) },
+        (_, 8) => reduce::<T, 8>(v, factors, f, ts),
+        (_, 4) => reduce::<T, 4>(v, factors, f, ts),
+        (_, 2) => reduce::<T, 2>(v, factors, f, ts),
+        _ => reduce::<T, 1>(v, factors, f, ts),
+    }
+}
+
+/// `out[k·C + c] += Σ_j w_j R_k(θ_j) F_j[t_k·C + c]` over the rows `j` of a band: `radial` holds `B_k` at
+/// the `per_row` azimuths of each row (`R_k` is the one at `dir_k`), `fourier` the rows' sums `F_j` (`factors
+/// · C` each), `plan[k] = (dir_k, t_k)`; a pole row takes the plain sum `t = 0` (see the caller).
+fn contract<const C: usize>(
+    radial: &super::BasisBlocks<f64>,
+    plan: &[(usize, usize)],
+    per_row: usize,
+    (fourier, factors): (&[f64], usize),
+    rows: &[(f64, bool)],
+    out: &mut [f64],
+) {
+    let nf = plan.len();
+    let radial = radial.rows();
+    for (k, (&(dir, t), o)) in plan.iter().zip(out.chunks_exact_mut(C)).enumerate() {
+        let mut acc = [0.0f64; C];
+        for (j, &(weight, pole)) in rows.iter().enumerate() {
+            let i = j * per_row + dir;
+            let r = radial[(i / BLOCK) * nf + k].0[i % BLOCK] * weight;
+            let f = &fourier[j * factors * C + if pole { 0 } else { t * C }..][..C];
+            for (a, fc) in acc.iter_mut().zip(f) {
+                *a += r * fc;
             }
         }
-        for x in quads.remainder() {
-            acc[0] += (*x).into();
+        for (x, a) in o.iter_mut().zip(acc) {
+            *x += a;
         }
-        f[t * ts] += (acc[0] + acc[1]) + (acc[2] + acc[3]);
     }
 }
 
@@ -486,7 +600,6 @@ impl Basis {
                 0
             },
         );
-        let deinterleave = deinterleave_of::<T>(channels);
         let mut dirs = [const { Vec::new() }; 3];
         let mut radial = super::BasisBlocks::<f64>::new();
         for band in (0..rows).step_by(BAND) {
@@ -511,7 +624,7 @@ impl Basis {
                     let (src, src_stride): (&[T], usize) = if channels == 1 {
                         (&block[start..], columns)
                     } else {
-                        deinterleave(block, stride, rb, start, n, planar);
+                        run_deinterleave(level, channels, (block, stride, rb), (start, n), planar);
                         (&*planar, channels * n)
                     };
                     for c in 0..channels {
@@ -552,7 +665,8 @@ impl Basis {
             }
             for j in 0..band_rows {
                 for c in 0..channels {
-                    reduce(
+                    run_reduce(
+                        level,
                         &vsums[(j * channels + c) * vs..][..vs],
                         w,
                         factors,
@@ -572,25 +686,27 @@ impl Basis {
                 }
             }
             self.eval_batch_unit(&dirs[0], &dirs[1], &dirs[2], &mut radial);
-            for j in 0..band_rows {
-                let weight = grid.row_weights[band + j];
-                let f = &fourier[j * factors * channels..][..factors * channels];
-                // a row at a pole is one direction: there B_k does not factor for a family that is
-                // discontinuous at the pole (makhotkin-modified takes φ = 0 there), but the sum is
-                // B_k(pole) Σ_i f
-                let st = grid.theta[band + j].sin();
-                let pole = st * st == 0.0;
-                for (k, (&(dir, t), o)) in
-                    plan.iter().zip(out.chunks_exact_mut(channels)).enumerate()
-                {
-                    // R_k(θ_j) = B_k at the azimuth where its factor is 1
-                    let r = radial.get(j * (order + 1) + dir, k) * weight;
-                    let f = &f[if pole { 0 } else { t * channels }..][..channels];
-                    for (x, fc) in o.iter_mut().zip(f) {
-                        *x += r * fc;
-                    }
-                }
-            }
+            // a row at a pole is one direction: there B_k does not factor for a family that is discontinuous
+            // at the pole (makhotkin-modified takes φ = 0 there), but the sum is B_k(pole) Σ_i f
+            let band_weights: [(f64, bool); BAND] = core::array::from_fn(|j| {
+                let j = (band + j).min(rows - 1);
+                let st = grid.theta[j].sin();
+                (grid.row_weights[j], st * st == 0.0)
+            });
+            let contract = match channels {
+                1 => contract::<1>,
+                2 => contract::<2>,
+                3 => contract::<3>,
+                _ => contract::<4>,
+            };
+            contract(
+                &radial,
+                &plan,
+                order + 1,
+                (&fourier, factors),
+                &band_weights[..band_rows],
+                out,
+            );
         }
         Ok(())
     }
