@@ -59,6 +59,13 @@ pub(crate) trait Split3: Lanes {
     fn split3(v: [Self; 3]) -> [Self; 3];
 }
 
+/// Vectors whose lanes sum into one `f64` in registers (AVX-512: widened to 8 × f64, then a reduction tree).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+pub(crate) trait LaneSum: Lanes {
+    /// `Σ_l self[l]` in `f64` (every lane converted exactly, the sum in some order).
+    fn sum_f64(self) -> f64;
+}
+
 /// The two permutes of [`Split3::split3`] on `W` lanes, for lane `i` of channel `c`: element `3i + c` comes
 /// from the first two vectors (`first`: its index among their `2W` lanes) or from the third (`second`: `W`
 /// plus its lane there; lanes already filled keep their own index `i`, from the first permute's result).
@@ -162,7 +169,7 @@ pub(crate) use x86::*;
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{Lanes, Split3};
+    use super::{LaneSum, Lanes, Split3};
     use core::arch::x86_64::*;
     use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -412,6 +419,27 @@ mod x86 {
                 c += 1;
             }
             out
+        }
+    }
+
+    impl LaneSum for F32x16 {
+        #[inline(always)]
+        fn sum_f64(self) -> f64 {
+            // SAFETY: module doc
+            unsafe {
+                let lo = _mm512_cvtps_pd(_mm512_castps512_ps256(self.0));
+                let hi = _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(
+                    _mm512_castps_pd(self.0),
+                )));
+                _mm512_reduce_add_pd(_mm512_add_pd(lo, hi))
+            }
+        }
+    }
+    impl LaneSum for F64x8 {
+        #[inline(always)]
+        fn sum_f64(self) -> f64 {
+            // SAFETY: module doc
+            unsafe { _mm512_reduce_add_pd(self.0) }
         }
     }
 

@@ -23,7 +23,7 @@
 
 #[cfg(target_arch = "x86_64")]
 use super::BatchLevel;
-use super::lanes::Split3;
+use super::lanes::{LaneSum, Split3};
 use super::{BLOCK, Elem, Lanes};
 use crate::basis::{Basis, BasisError};
 use crate::family::{Domain, Family};
@@ -402,13 +402,21 @@ fn reduce<T: Elem, const W: usize>(v: &[T], factors: usize, f: &mut [f64], ts: u
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn reduce_avx512<T: Elem, const W: usize>(v: &[T], factors: usize, f: &mut [f64], ts: usize) {
-    reduce::<T, W>(v, factors, f, ts);
+/// [`reduce`] on vectors of `V` whose lanes sum in registers ([`LaneSum`]).
+#[inline(always)]
+fn reduce_lanes<T: Elem, V: LaneSum<Elem = T>>(v: &[T], factors: usize, f: &mut [f64], ts: usize) {
+    for t in 0..factors {
+        f[t * ts] += V::load(&v[t * V::W..]).sum_f64();
+    }
 }
 
-/// [`reduce`] at `level` (vectorized on 512-bit registers at AVX-512).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+fn reduce_avx512<T: Elem>(v: &[T], factors: usize, f: &mut [f64], ts: usize) {
+    reduce_lanes::<T, T::Avx512>(v, factors, f, ts);
+}
+
+/// [`reduce`] at `level` (at AVX-512 each factor's lanes summed in registers, [`reduce_lanes`]).
 #[allow(
     unsafe_code,
     reason = "calling a target_feature function after feature detection"
@@ -422,12 +430,10 @@ fn run_reduce<T: Elem>(
     ts: usize,
 ) {
     match (level, w) {
-        // SAFETY: a `Basis` holds `Avx512` only if `BatchLevel::detect` found avx512f, avx512vl, avx2, fma.
+        // SAFETY: a `Basis` holds `Avx512` only if `BatchLevel::detect` found avx512f, avx512vl, avx2, fma;
+        // its vector sums have `T::Avx512::W` lanes (`lanes`)
         #[cfg(target_arch = "x86_64")]
-        (BatchLevel::Avx512, 16) => unsafe { reduce_avx512::<T, 16>(v, factors, f, ts) },
-        // SAFETY: as above
-        #[cfg(target_arch = "x86_64")]
-        (BatchLevel::Avx512, _) => unsafe { reduce_avx512::<T, 8>(v, factors, f, ts) },
+        (BatchLevel::Avx512, _) => unsafe { reduce_avx512::<T>(v, factors, f, ts) },
         (_, 8) => reduce::<T, 8>(v, factors, f, ts),
         (_, 4) => reduce::<T, 4>(v, factors, f, ts),
         (_, 2) => reduce::<T, 2>(v, factors, f, ts),

@@ -280,7 +280,7 @@ pub(crate) trait Elem: Copy + Default + Into<f64> + 'static {
     #[cfg(target_arch = "x86_64")]
     type Avx2: Lanes<Elem = Self>;
     #[cfg(target_arch = "x86_64")]
-    type Avx512: Lanes<Elem = Self> + lanes::Split3;
+    type Avx512: Lanes<Elem = Self> + lanes::Split3 + lanes::LaneSum;
     #[cfg(not(target_arch = "x86_64"))]
     type Portable: Lanes<Elem = Self>;
     const ZERO: Self;
