@@ -2,7 +2,8 @@
 //! precision (SSE2 `__m128`/`__m128d`, AVX2 `__m256`/`__m256d`, AVX-512 `__m512`/`__m512d`, and a one-lane
 //! portable type for other architectures).
 //!
-//! Every method is `#[inline(always)]` and wraps one `core::arch` intrinsic. The x86 types are only ever
+//! Every method is `#[inline(always)]` and wraps one `core::arch` intrinsic (those of [`Split3`] and
+//! [`LaneSum`], AVX-512 only, a few). The x86 types are only ever
 //! created inside the `#[target_feature]` drivers of `super::drive`, which run after run-time detection of
 //! the features; there each method inlines to one instruction. `mul_add` and friends are single fused
 //! operations on the AVX2 and AVX-512 types and a multiplication followed by an addition on the SSE2 and
