@@ -27,8 +27,8 @@ pub fn directions(hemisphere: bool, n: usize) -> Vec<[f64; 3]> {
 
 /// Minimum over 9 samples (each at least 20 ms) of ns per direction of `f`, which handles `per_call`
 /// directions per call. The clock is read twice per sample, around a count of calls fixed beforehand (one
-/// `Instant::now` costs about 38 ns on this VM, as the `batch_eval` bench prints, 0.6 ns per direction of a 64-direction call
-/// if read per call).
+/// clock read costs 26-38 ns on this VM, as the `batch_eval` bench prints: 0.4-0.6 ns per direction of a
+/// 64-direction call if read per call).
 pub fn time(per_call: usize, mut f: impl FnMut()) -> f64 {
     // calls per sample: doubled until a run takes 2 ms, then scaled to 20 ms
     let mut calls = 1u64;

@@ -381,47 +381,15 @@ mod x86 {
         fma |a, b, c| F64x4(unsafe { _mm256_fmadd_pd(a.0, b.0, c.0) }),
             F64x4(unsafe { _mm256_fnmadd_pd(a.0, b.0, c.0) }));
     lanes!(F32x16, f32, 16, mask __mmask16, _mm512_set1_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_sqrt_ps,
-    gt |a, b| unsafe { _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a.0, b.0) },
-    select |m, a, b| F32x16(unsafe { _mm512_mask_blend_ps(m, b.0, a.0) }),
-    fma |a, b, c| F32x16(unsafe { _mm512_fmadd_ps(a.0, b.0, c.0) }),
-        F32x16(unsafe { _mm512_fnmadd_ps(a.0, b.0, c.0) }));
-    impl Split3 for F32x16 {
-        #[inline(always)]
-        fn split3(v: [Self; 3]) -> [Self; 3] {
-            // (no closure: it would be compiled without the caller's target features)
-            let mut out = v;
-            let mut c = 0;
-            while c < 3 {
-                // SAFETY: module doc
-                let t = unsafe { _mm512_permutex2var_ps(v[0].0, SPLIT3_F32[c][0], v[1].0) };
-                // SAFETY: module doc
-                out[c] = F32x16(unsafe { _mm512_permutex2var_ps(t, SPLIT3_F32[c][1], v[2].0) });
-                c += 1;
-            }
-            out
-        }
-    }
+        gt |a, b| unsafe { _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a.0, b.0) },
+        select |m, a, b| F32x16(unsafe { _mm512_mask_blend_ps(m, b.0, a.0) }),
+        fma |a, b, c| F32x16(unsafe { _mm512_fmadd_ps(a.0, b.0, c.0) }),
+            F32x16(unsafe { _mm512_fnmadd_ps(a.0, b.0, c.0) }));
     lanes!(F64x8, f64, 8, mask __mmask8, _mm512_set1_pd, _mm512_loadu_pd, _mm512_storeu_pd, _mm512_sqrt_pd,
-    gt |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(a.0, b.0) },
-    select |m, a, b| F64x8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) }),
-    fma |a, b, c| F64x8(unsafe { _mm512_fmadd_pd(a.0, b.0, c.0) }),
-        F64x8(unsafe { _mm512_fnmadd_pd(a.0, b.0, c.0) }));
-    impl Split3 for F64x8 {
-        #[inline(always)]
-        fn split3(v: [Self; 3]) -> [Self; 3] {
-            // (no closure: it would be compiled without the caller's target features)
-            let mut out = v;
-            let mut c = 0;
-            while c < 3 {
-                // SAFETY: module doc
-                let t = unsafe { _mm512_permutex2var_pd(v[0].0, SPLIT3_F64[c][0], v[1].0) };
-                // SAFETY: module doc
-                out[c] = F64x8(unsafe { _mm512_permutex2var_pd(t, SPLIT3_F64[c][1], v[2].0) });
-                c += 1;
-            }
-            out
-        }
-    }
+        gt |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(a.0, b.0) },
+        select |m, a, b| F64x8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) }),
+        fma |a, b, c| F64x8(unsafe { _mm512_fmadd_pd(a.0, b.0, c.0) }),
+            F64x8(unsafe { _mm512_fnmadd_pd(a.0, b.0, c.0) }));
 
     impl LaneSum for F32x16 {
         #[inline(always)]
@@ -444,36 +412,43 @@ mod x86 {
         }
     }
 
-    /// Index vectors of the two permutes of `split3` per channel, 16 × f32 lanes ([`super::split3_index`]).
-    const SPLIT3_F32: [[__m512i; 2]; 3] = {
-        let mut m = [[[0i32; 16]; 2]; 3];
-        let mut c = 0;
-        while c < 3 {
-            let mut i = 0;
-            while i < 16 {
-                m[c][0][i] = super::split3_index(16, c, i, false) as i32;
-                m[c][1][i] = super::split3_index(16, c, i, true) as i32;
-                i += 1;
+    /// [`Split3`] of one AVX-512 type: two two-source permutes per channel, their index vectors built at
+    /// compile time from [`super::split3_index`] (`$i` the lane-sized integer of the type).
+    macro_rules! split3 {
+        ($v:ident, $i:ty, $w:expr, $permute:ident) => {
+            impl Split3 for $v {
+                #[inline(always)]
+                fn split3(v: [Self; 3]) -> [Self; 3] {
+                    const INDEX: [[__m512i; 2]; 3] = {
+                        let mut m = [[[0 as $i; $w]; 2]; 3];
+                        let mut c = 0;
+                        while c < 3 {
+                            let mut i = 0;
+                            while i < $w {
+                                m[c][0][i] = super::split3_index($w, c, i, false) as $i;
+                                m[c][1][i] = super::split3_index($w, c, i, true) as $i;
+                                i += 1;
+                            }
+                            c += 1;
+                        }
+                        // SAFETY: [$i; $w] and __m512i are both 64 plain bytes
+                        unsafe { core::mem::transmute::<[[[$i; $w]; 2]; 3], [[__m512i; 2]; 3]>(m) }
+                    };
+                    // (no closure: it would be compiled without the caller's target features)
+                    let mut out = v;
+                    let mut c = 0;
+                    while c < 3 {
+                        // SAFETY: module doc
+                        let t = unsafe { $permute(v[0].0, INDEX[c][0], v[1].0) };
+                        // SAFETY: module doc
+                        out[c] = $v(unsafe { $permute(t, INDEX[c][1], v[2].0) });
+                        c += 1;
+                    }
+                    out
+                }
             }
-            c += 1;
-        }
-        // SAFETY: [i32; 16] and __m512i are both 64 plain bytes
-        unsafe { core::mem::transmute::<[[[i32; 16]; 2]; 3], [[__m512i; 2]; 3]>(m) }
-    };
-    /// The same for 8 × f64 lanes.
-    const SPLIT3_F64: [[__m512i; 2]; 3] = {
-        let mut m = [[[0i64; 8]; 2]; 3];
-        let mut c = 0;
-        while c < 3 {
-            let mut i = 0;
-            while i < 8 {
-                m[c][0][i] = super::split3_index(8, c, i, false) as i64;
-                m[c][1][i] = super::split3_index(8, c, i, true) as i64;
-                i += 1;
-            }
-            c += 1;
-        }
-        // SAFETY: [i64; 8] and __m512i are both 64 plain bytes
-        unsafe { core::mem::transmute::<[[[i64; 8]; 2]; 3], [[__m512i; 2]; 3]>(m) }
-    };
+        };
+    }
+    split3!(F32x16, i32, 16, _mm512_permutex2var_ps);
+    split3!(F64x8, i64, 8, _mm512_permutex2var_pd);
 }

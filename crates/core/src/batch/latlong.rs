@@ -150,8 +150,8 @@ fn azimuthal(family: Family, m: i32) -> (usize, bool) {
 /// Bytes of the factor table per chunk of columns: a chunk stays in L1 while every row passes over it.
 const CHUNK_BYTES: usize = 24 * 1024;
 
-/// Rows per band: one block of the AVX-512 kernel (the vector sums of a band: at most 4 · 3 · 18 · 16 · 8 B =
-/// 28 KiB at degree 8).
+/// Rows per band: one block of the AVX-512 kernel (the vector sums of a band: at most 4 rows · 4 channels · 18
+/// factors · 64 B = 18 KiB at degree 8).
 const BAND: usize = 4;
 
 /// Factor rows per pass over a chunk.
@@ -167,33 +167,41 @@ fn lanes<T>(level: super::BatchLevel) -> usize {
     (level.lanes_f32() * 4 / size_of::<T>()).max(1)
 }
 
+/// The factor table of a chunk and the sums of one channel of a block of rows that [`block_sums`] adds to:
+/// vector sums `vsums[r·vs + t·W + l]` of row `r`, and `f64` sums `tail[r·rs + t·ts]` of the columns past the
+/// whole vectors.
+struct ChunkSums<'a, T> {
+    table: &'a [T],
+    tstride: usize,
+    factors: usize,
+    vsums: &'a mut [T],
+    vs: usize,
+    tail: &'a mut [f64],
+    rs: usize,
+    ts: usize,
+}
+
 /// Adds one chunk of `RB` rows of one channel to their vector sums: `vsums[r·vs + t·W + l] += Σ_p
 /// planes[r][p·W + l] · table[t·tstride + p·W + l]` over the whole vectors `p` of the chunk, for `t <
 /// factors` rounded up to whole groups (the table's padding rows are zero); the columns past the whole
 /// vectors go to `tail[r·rs + t·ts]` in `f64`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments, reason = "strides of three buffers")]
 fn block_sums<T: Elem, V: Lanes<Elem = T>, const RB: usize>(
     planes: [&[T]; RB],
-    table: &[T],
-    tstride: usize,
-    factors: usize,
-    vsums: &mut [T],
-    vs: usize,
-    tail: &mut [f64],
-    (rs, ts): (usize, usize),
+    s: &mut ChunkSums<'_, T>,
 ) {
+    let (vs, rs, ts) = (s.vs, s.rs, s.ts);
     let n = planes[0].len();
     let vecs = n / V::W;
     let mut t0 = 0;
-    while t0 < factors {
+    while t0 < s.factors {
         let mut acc = [[V::splat(T::ZERO); GROUP]; RB];
         for (r, a) in acc.iter_mut().enumerate() {
             for (g, v) in a.iter_mut().enumerate() {
-                *v = V::load(&vsums[r * vs + (t0 + g) * V::W..]);
+                *v = V::load(&s.vsums[r * vs + (t0 + g) * V::W..]);
             }
         }
-        let rows: [&[T]; GROUP] = core::array::from_fn(|g| &table[(t0 + g) * tstride..][..n]);
+        let rows: [&[T]; GROUP] = core::array::from_fn(|g| &s.table[(t0 + g) * s.tstride..][..n]);
         let planes: [&[T]; RB] = core::array::from_fn(|r| &planes[r][..n]);
         let mut p = 0;
         while p < vecs {
@@ -213,13 +221,13 @@ fn block_sums<T: Elem, V: Lanes<Elem = T>, const RB: usize>(
         }
         for (r, a) in acc.iter().enumerate() {
             for (g, v) in a.iter().enumerate() {
-                v.store(&mut vsums[r * vs + (t0 + g) * V::W..]);
+                v.store(&mut s.vsums[r * vs + (t0 + g) * V::W..]);
             }
         }
-        for (g, row) in rows.iter().enumerate().take(factors - t0) {
+        for (g, row) in rows.iter().enumerate().take(s.factors - t0) {
             for (r, plane) in planes.iter().enumerate() {
                 for o in vecs * V::W..n {
-                    tail[r * rs + (t0 + g) * ts] += plane[o].into() * row[o].into();
+                    s.tail[r * rs + (t0 + g) * ts] += plane[o].into() * row[o].into();
                 }
             }
         }
@@ -229,34 +237,14 @@ fn block_sums<T: Elem, V: Lanes<Elem = T>, const RB: usize>(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments, reason = "strides of three buffers")]
-fn block_sums_avx2<T: Elem, const RB: usize>(
-    p: [&[T]; RB],
-    t: &[T],
-    s: usize,
-    f: usize,
-    v: &mut [T],
-    vs: usize,
-    tail: &mut [f64],
-    st: (usize, usize),
-) {
-    block_sums::<T, T::Avx2, RB>(p, t, s, f, v, vs, tail, st);
+fn block_sums_avx2<T: Elem, const RB: usize>(p: [&[T]; RB], s: &mut ChunkSums<'_, T>) {
+    block_sums::<T, T::Avx2, RB>(p, s);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-#[allow(clippy::too_many_arguments, reason = "strides of three buffers")]
-fn block_sums_avx512<T: Elem, const RB: usize>(
-    p: [&[T]; RB],
-    t: &[T],
-    s: usize,
-    f: usize,
-    v: &mut [T],
-    vs: usize,
-    tail: &mut [f64],
-    st: (usize, usize),
-) {
-    block_sums::<T, T::Avx512, RB>(p, t, s, f, v, vs, tail, st);
+fn block_sums_avx512<T: Elem, const RB: usize>(p: [&[T]; RB], s: &mut ChunkSums<'_, T>) {
+    block_sums::<T, T::Avx512, RB>(p, s);
 }
 
 /// Runs [`block_sums`] at `level`.
@@ -264,29 +252,22 @@ fn block_sums_avx512<T: Elem, const RB: usize>(
     unsafe_code,
     reason = "calling target_feature functions after feature detection"
 )]
-#[allow(clippy::too_many_arguments, reason = "strides of three buffers")]
 fn run_block_sums<T: Elem, const RB: usize>(
     level: super::BatchLevel,
     p: [&[T]; RB],
-    t: &[T],
-    s: usize,
-    f: usize,
-    v: &mut [T],
-    vs: usize,
-    tail: &mut [f64],
-    st: (usize, usize),
+    s: &mut ChunkSums<'_, T>,
 ) {
     match level {
         // SAFETY: a `Basis` holds `Avx2` only if `BatchLevel::detect` found avx2 and fma.
         #[cfg(target_arch = "x86_64")]
-        BatchLevel::Avx2 => unsafe { block_sums_avx2::<T, RB>(p, t, s, f, v, vs, tail, st) },
+        BatchLevel::Avx2 => unsafe { block_sums_avx2::<T, RB>(p, s) },
         // SAFETY: a `Basis` holds `Avx512` only if `BatchLevel::detect` found avx512f, avx512vl, avx2, fma.
         #[cfg(target_arch = "x86_64")]
-        BatchLevel::Avx512 => unsafe { block_sums_avx512::<T, RB>(p, t, s, f, v, vs, tail, st) },
+        BatchLevel::Avx512 => unsafe { block_sums_avx512::<T, RB>(p, s) },
         #[cfg(target_arch = "x86_64")]
-        _ => block_sums::<T, T::Sse, RB>(p, t, s, f, v, vs, tail, st),
+        _ => block_sums::<T, T::Sse, RB>(p, s),
         #[cfg(not(target_arch = "x86_64"))]
-        _ => block_sums::<T, T::Portable, RB>(p, t, s, f, v, vs, tail, st),
+        _ => block_sums::<T, T::Portable, RB>(p, s),
     }
 }
 
@@ -424,12 +405,11 @@ fn reduce_avx512<T: Elem>(v: &[T], factors: usize, f: &mut [f64], ts: usize) {
 fn run_reduce<T: Elem>(
     level: super::BatchLevel,
     v: &[T],
-    w: usize,
     factors: usize,
     f: &mut [f64],
     ts: usize,
 ) {
-    match (level, w) {
+    match (level, lanes::<T>(level)) {
         // SAFETY: a `Basis` holds `Avx512` only if `BatchLevel::detect` found avx512f, avx512vl, avx2, fma;
         // its vector sums have `T::Avx512::W` lanes (`lanes`)
         #[cfg(target_arch = "x86_64")]
@@ -635,34 +615,21 @@ impl Basis {
                     };
                     for c in 0..channels {
                         let plane = |r: usize| &src[r * src_stride + c * n..][..n];
-                        let sums = &mut vsums[(j * channels + c) * vs..];
-                        let tail = &mut fourier[j * factors * channels + c..];
-                        let strides = (factors * channels, channels);
+                        let mut sums = ChunkSums {
+                            table,
+                            tstride,
+                            factors,
+                            vsums: &mut vsums[(j * channels + c) * vs..],
+                            vs: channels * vs,
+                            tail: &mut fourier[j * factors * channels + c..],
+                            rs: factors * channels,
+                            ts: channels,
+                        };
                         if rb == ROWS_AVX512 {
                             let planes: [&[T]; ROWS_AVX512] = core::array::from_fn(plane);
-                            run_block_sums(
-                                level,
-                                planes,
-                                table,
-                                tstride,
-                                factors,
-                                sums,
-                                channels * vs,
-                                tail,
-                                strides,
-                            );
+                            run_block_sums(level, planes, &mut sums);
                         } else {
-                            run_block_sums(
-                                level,
-                                [plane(0)],
-                                table,
-                                tstride,
-                                factors,
-                                sums,
-                                channels * vs,
-                                tail,
-                                strides,
-                            );
+                            run_block_sums(level, [plane(0)], &mut sums);
                         }
                     }
                     j += rb;
@@ -674,7 +641,6 @@ impl Basis {
                     run_reduce(
                         level,
                         &vsums[(j * channels + c) * vs..][..vs],
-                        w,
                         factors,
                         &mut fourier[j * factors * channels + c..],
                         channels,
@@ -694,11 +660,11 @@ impl Basis {
             self.eval_batch_unit(&dirs[0], &dirs[1], &dirs[2], &mut radial);
             // a row at a pole is one direction: there B_k does not factor for a family that is discontinuous
             // at the pole (makhotkin-modified takes φ = 0 there), but the sum is B_k(pole) Σ_i f
-            let band_weights: [(f64, bool); BAND] = core::array::from_fn(|j| {
-                let j = (band + j).min(rows - 1);
-                let st = grid.theta[j].sin();
-                (grid.row_weights[j], st * st == 0.0)
-            });
+            let mut band_weights = [(0.0, false); BAND];
+            for (j, bw) in band_weights[..band_rows].iter_mut().enumerate() {
+                let st = grid.theta[band + j].sin();
+                *bw = (grid.row_weights[band + j], st * st == 0.0);
+            }
             let contract = match channels {
                 1 => contract::<1>,
                 2 => contract::<2>,
