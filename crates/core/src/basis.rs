@@ -3,7 +3,7 @@
 //! [`GENERATED_MAX_DEGREE`](crate::GENERATED_MAX_DEGREE) and through the runtime [`Recurrence`] beyond.
 
 use crate::HORIZON_TOLERANCE;
-use crate::batch::BatchLevel;
+use crate::batch::{BatchLevel, Kernels};
 use crate::family::{Domain, Family};
 #[cfg(target_arch = "x86_64")]
 use crate::generated::EvalUnchecked;
@@ -338,6 +338,8 @@ pub struct Basis {
     degree: u32,
     engine: Engine,
     batch: BatchLevel,
+    /// The batched kernels of a generated basis at `batch`.
+    kernels: Option<Kernels>,
 }
 
 /// Positions of `h6` within `hbasis` degree 2.
@@ -368,11 +370,14 @@ impl Basis {
         } else {
             Engine::Runtime(Box::new(Recurrence::new(family, degree)))
         };
+        let batch = BatchLevel::detect();
+        let kernels = (degree <= generated::MAX_DEGREE).then(|| Kernels::of(family, degree, batch));
         Ok(Basis {
             family,
             degree,
             engine,
-            batch: BatchLevel::detect(),
+            batch,
+            kernels,
         })
     }
 
@@ -382,6 +387,11 @@ impl Basis {
         self.batch
     }
 
+    /// The batched kernels of a generated basis at its level.
+    pub(crate) fn batch_kernels(&self) -> Option<&Kernels> {
+        self.kernels.as_ref()
+    }
+
     /// The same basis with batched kernels of `level` (for comparisons, benchmarks and tests); an error if
     /// this CPU or build lacks them ([`BatchLevel::available`]).
     pub fn at_batch_level(mut self, level: BatchLevel) -> Result<Basis, BasisError> {
@@ -389,6 +399,9 @@ impl Basis {
             return Err(BasisError::BatchLevelUnavailable(level));
         }
         self.batch = level;
+        if self.kernels.is_some() {
+            self.kernels = Some(Kernels::of(self.family, self.degree, level));
+        }
         Ok(self)
     }
 

@@ -146,9 +146,13 @@ impl Emitter {
     }
 
     /// Batched form of [`Emitter::scalar_sum`]. A sum whose first term is a product is one FMA with the rest
-    /// of the sum as the addend: in the recurrences the first term holds the newest value (`(α z) p_{k-1}`) and
-    /// the rest older ones (`γ p_{k-2}`), so each recurrence step costs one FMA of latency (the rest is ready
-    /// before p_{k-1} is). Otherwise left to right, each later product term added by one FMA.
+    /// of the sum as the addend: in the recurrences the first term holds the newest value (`α z p_{k-1}`) and
+    /// the rest older ones (`γ p_{k-2}`). Such a step (a first term of a constant and two variables, a rest
+    /// with a variable) is emitted as `mul_add(z · p_{k-1}, α, rest)`: the constant is the multiplicand,
+    /// which AVX-512 reads as a broadcast memory operand, so the FMA reads two vector registers, not three.
+    /// The form `(α z) · p_{k-1}` has one FMA of latency per step but ran slower at SH degree 8, f32,
+    /// AVX-512 (the stores of the values seem to compete with three-source FMAs for register reads;
+    /// `docs/SIMD.md`). Otherwise left to right, each later product term added by one FMA.
     fn vector_sum(&mut self, terms: &[Term]) -> TokenStream {
         fn product(parts: &[TokenStream]) -> TokenStream {
             parts
@@ -163,7 +167,11 @@ impl Emitter {
             self.ops.mul += n as u32 - 2;
             self.ops.fma += 1;
             let rest = self.vector_sum(&terms[1..]);
-            let (a, b) = (product(&parts[..n - 1]), &parts[n - 1]);
+            let (a, b) = if self.is_step(terms) {
+                (product(&parts[1..]), &parts[0])
+            } else {
+                (product(&parts[..n - 1]), &parts[n - 1])
+            };
             return if negative {
                 quote!(V::neg_mul_add(#a, #b, #rest))
             } else {
@@ -198,10 +206,28 @@ impl Emitter {
         acc
     }
 
+    /// A recurrence step `α z p_{k-1} + γ p_{k-2}`: two terms, the first a constant (not ±1) times two
+    /// variables, the second with a variable (not a first step, whose rest is a constant). Its first product is
+    /// formed as `(z p_{k-1}) α` in scalar and batched code alike, so that the code without FMA (scalar, SSE2,
+    /// portable) rounds the same.
+    fn is_step(&self, terms: &[Term]) -> bool {
+        terms.len() == 2
+            && terms[0].factors.len() == 2
+            && terms[0]
+                .coef
+                .as_ref()
+                .is_some_and(|c| self.prec.round(c).abs() != 1.0)
+            && !terms[1].factors.is_empty()
+    }
+
     fn scalar_sum(&mut self, terms: &[Term]) -> TokenStream {
         let mut out = TokenStream::new();
+        let step = self.is_step(terms);
         for (i, term) in terms.iter().enumerate() {
-            let (parts, negative) = self.term_parts(term, false);
+            let (mut parts, negative) = self.term_parts(term, false);
+            if i == 0 && step {
+                parts.rotate_left(1);
+            }
             self.ops.mul += parts.len() as u32 - 1;
             let product = parts
                 .into_iter()

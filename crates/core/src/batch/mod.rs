@@ -290,10 +290,12 @@ pub(crate) trait Elem: Copy + Default + Into<f64> + 'static {
     fn with_tile<R>(f: impl FnOnce(&mut Vec<Row<Self>>) -> R) -> R;
     /// Runs `op` with the evaluator of `(family, degree)`, `degree` at most the generated maximum.
     fn visit_family<O: Visit<Self>>(family: Family, degree: u32, op: O) -> O::Output;
+    /// This precision's kernel of `k`.
+    fn kernel_of(k: &Kernels) -> EvalRows<Self>;
 }
 
 macro_rules! elem {
-    ($t:ty, $sse:ident, $avx2:ident, $avx512:ident) => {
+    ($t:ident, $sse:ident, $avx2:ident, $avx512:ident) => {
         impl Elem for $t {
             #[cfg(target_arch = "x86_64")]
             type Sse = $sse;
@@ -314,6 +316,10 @@ macro_rules! elem {
                     static TILE: core::cell::RefCell<Vec<Row<$t>>> = const { core::cell::RefCell::new(Vec::new()) };
                 }
                 TILE.with_borrow_mut(f)
+            }
+            #[inline(always)]
+            fn kernel_of(k: &Kernels) -> EvalRows<$t> {
+                k.$t
             }
             fn visit_family<O: Visit<$t>>(family: Family, degree: u32, op: O) -> O::Output {
                 use generated::*;
@@ -364,7 +370,7 @@ impl<V: Lanes> Sink<V> for Store<'_, V::Elem> {
 
 /// Unit directions as structure of arrays, all of one length.
 #[derive(Clone, Copy)]
-struct Dirs<'a, T> {
+pub(crate) struct Dirs<'a, T> {
     x: &'a [T],
     y: &'a [T],
     z: &'a [T],
@@ -384,23 +390,30 @@ impl<'a, T> Dirs<'a, T> {
 /// lanes evaluated at `(0, 0, 1)`). Inlined into one `#[target_feature]` function per instruction set.
 #[inline(always)]
 fn eval_rows<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-    let n = d.x.len();
-    let full = n / BLOCK;
-    let mut b = 0;
-    while b < full {
-        let block = &mut rows[b * K::N..][..K::N];
+    // whole blocks by exact chunks: their lengths are constants to LLVM, so the loop has no bounds checks
+    let (xs, ys, zs) = (
+        d.x.chunks_exact(BLOCK),
+        d.y.chunks_exact(BLOCK),
+        d.z.chunks_exact(BLOCK),
+    );
+    let full = xs.len();
+    let (whole, last) = rows.split_at_mut(full * K::N);
+    for (((block, x), y), z) in whole.chunks_exact_mut(K::N).zip(xs).zip(ys).zip(zs) {
+        let (x, y, z): (&[T; BLOCK], &[T; BLOCK], &[T; BLOCK]) = (
+            x.try_into().expect("a whole block"),
+            y.try_into().expect("a whole block"),
+            z.try_into().expect("a whole block"),
+        );
         let mut off = 0;
         while off < BLOCK {
-            let o = b * BLOCK + off;
-            let (x, y, z) = (V::load(&d.x[o..]), V::load(&d.y[o..]), V::load(&d.z[o..]));
+            let (x, y, z) = (V::load(&x[off..]), V::load(&y[off..]), V::load(&z[off..]));
             K::eval(x, y, z, &mut Store { rows: block, off });
             off += V::W;
         }
-        b += 1;
     }
-    if full * BLOCK < n {
+    if full * BLOCK < d.x.len() {
         let p = padded(d.x, d.y, d.z, full * BLOCK);
-        let block = &mut rows[full * K::N..][..K::N];
+        let block = &mut last[..K::N];
         let mut off = 0;
         while off < BLOCK {
             let (x, y, z) = (
@@ -458,6 +471,31 @@ impl<T: Elem> Visit<T> for KernelOf {
             #[allow(unreachable_patterns, reason = "levels of other architectures")]
             _ => unreachable!("a Basis only holds a level this build compiled and this CPU runs"),
         }
+    }
+}
+
+/// The evaluation kernels of one generated basis at one level, both precisions, looked up once when the
+/// basis or its level is set, so that a call goes straight to its kernel.
+#[derive(Clone, Copy)]
+pub(crate) struct Kernels {
+    f32: EvalRows<f32>,
+    f64: EvalRows<f64>,
+}
+
+impl Kernels {
+    /// The kernels of `(family, degree)` at `level`; `degree` at most the generated maximum and `level` one
+    /// this CPU runs (the caller's checks; a kernel is only called through a [`Basis`] holding `level`).
+    pub(crate) fn of(family: Family, degree: u32, level: BatchLevel) -> Kernels {
+        Kernels {
+            f32: f32::visit_family(family, degree, KernelOf(level)),
+            f64: f64::visit_family(family, degree, KernelOf(level)),
+        }
+    }
+}
+
+impl core::fmt::Debug for Kernels {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("Kernels { .. }")
     }
 }
 
@@ -819,9 +857,9 @@ fn check_dirs<T: Elem>(basis: &Basis, x: &[T], y: &[T], z: &[T]) -> Result<(), B
 }
 
 impl Basis {
-    /// The generated kernel of this basis at its batch level.
+    /// The generated kernel of this basis at its batch level. Panics for a runtime basis.
     fn kernel<T: Elem>(&self) -> EvalRows<T> {
-        T::visit_family(self.family(), self.degree(), KernelOf(self.batch_level()))
+        T::kernel_of(self.batch_kernels().expect("a generated basis"))
     }
 
     /// Reconstruction of one or three channels: inside the evaluator where this level has such kernels
