@@ -390,20 +390,15 @@ impl<'a, T> Dirs<'a, T> {
 /// lanes evaluated at `(0, 0, 1)`). Inlined into one `#[target_feature]` function per instruction set.
 #[inline(always)]
 fn eval_rows<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-    // whole blocks by exact chunks: their lengths are constants to LLVM, so the loop has no bounds checks
+    // whole blocks as arrays: their lengths are constants to LLVM, so the loop has no bounds checks
     let (xs, ys, zs) = (
-        d.x.chunks_exact(BLOCK),
-        d.y.chunks_exact(BLOCK),
-        d.z.chunks_exact(BLOCK),
+        d.x.as_chunks::<BLOCK>().0,
+        d.y.as_chunks::<BLOCK>().0,
+        d.z.as_chunks::<BLOCK>().0,
     );
     let full = xs.len();
     let (whole, last) = rows.split_at_mut(full * K::N);
     for (((block, x), y), z) in whole.chunks_exact_mut(K::N).zip(xs).zip(ys).zip(zs) {
-        let (x, y, z): (&[T; BLOCK], &[T; BLOCK], &[T; BLOCK]) = (
-            x.try_into().expect("a whole block"),
-            y.try_into().expect("a whole block"),
-            z.try_into().expect("a whole block"),
-        );
         let mut off = 0;
         while off < BLOCK {
             let (x, y, z) = (V::load(&x[off..]), V::load(&y[off..]), V::load(&z[off..]));
