@@ -7,7 +7,8 @@
 #   scripts/kernel_asm.sh f32 sh::batch::Sh8 avx512 3     # the in-body reconstruction of 3 channels
 #
 # Needs binutils (nm, objdump), perl and llvm-mca (Debian: llvm). Builds into target/asm with v0 symbol mangling,
-# which keeps the generic arguments in the symbol names.
+# which keeps the generic arguments in the symbol names. With LOOP_OUT=FILE the loop's instructions are also
+# written to FILE (scripts/kernel_replay.sh times them).
 set -euo pipefail
 T=${1:-f32}
 K=${2:-sh::batch::Sh8}
@@ -49,4 +50,5 @@ echo "  fma: $(grep -c 'vf[n]*m[a-z]*[0-9]*p[sd]' "$LOOP" || true)  mul: $(grep 
 echo "  vector stores: $(grep -cE '^vmov[a-z]* +%[xyz]mm[0-9]+,.*\(' "$LOOP" || true)" \
      " stack accesses (spills, reloads): $(grep -c '(%rsp)' "$LOOP" || true)  calls: $(grep -c '^call' "$LOOP" || true)"
 llvm-mca -mcpu="$MCPU" -iterations=100 "$LOOP" 2>/dev/null | sed -n '1,9p'
+if [ -n "${LOOP_OUT:-}" ]; then cp "$LOOP" "$LOOP_OUT"; fi
 rm -f "$ALL" "$LOOP"

@@ -8,7 +8,8 @@
 //! ```
 //!
 //! Method: `SFR_BENCH_N` (default 64) fixed pseudo-random directions of the family's domain as structure of
-//! arrays; each figure is the minimum over 9 samples (each at least 20 ms) of the mean time per direction.
+//! arrays; the whole run is made `SFR_BENCH_PASSES` times (default 5), and each figure is the minimum over
+//! the passes of the minimum over 9 samples (each at least 20 ms) of the mean time per direction.
 //! The output of materialized evaluation (`BasisBlocks`, 64 x 81 x 4 B = 20 KiB at SH degree 8 f32, 31 KiB at
 //! degree 10) is reused across calls and stays in L1, where the store floor applies; with more directions the
 //! output streams to L2 and its bandwidth sets the time (`SFR_BENCH_N=1024`, `BENCHMARKS.md`).
@@ -156,6 +157,170 @@ fn batch_ops(family: Family, degree: u32) -> Ops {
     }
 }
 
+/// The timings of one table row (ns per direction), kept as the minimum over the passes.
+#[derive(Clone)]
+struct EvalTimes {
+    scalar: f64,
+    /// one per available level, narrowest first
+    levels: Vec<f64>,
+    /// the widest level in `f64`
+    wide_f64: f64,
+    fused: f64,
+    sphrs: Option<f64>,
+}
+
+impl EvalTimes {
+    fn keep_min(&mut self, other: &EvalTimes) {
+        self.scalar = self.scalar.min(other.scalar);
+        for (a, b) in self.levels.iter_mut().zip(&other.levels) {
+            *a = a.min(*b);
+        }
+        self.wide_f64 = self.wide_f64.min(other.wide_f64);
+        self.fused = self.fused.min(other.fused);
+        self.sphrs = self.sphrs.zip(other.sphrs).map(|(a, b)| a.min(b));
+    }
+}
+
+/// One pass over a row: the scalar code, every level in `f32`, the widest in `f64`, the fused
+/// reconstruction and (for SH) `sphrs`, at `n` fixed directions.
+fn measure_row(family: Family, degree: u32, n: usize, levels: &[BatchLevel]) -> EvalTimes {
+    let widest = *levels.last().expect("a level");
+    let [x, y, z] = directions(family.domain() != sfr_core::Domain::Sphere, n);
+    let [xf, yf, zf] = [&x, &y, &z].map(|v| v.iter().map(|&c| c as f32).collect::<Vec<f32>>());
+    let basis = Basis::new(family, degree).expect("basis");
+    let nf = basis.len();
+    // scalar generated f32 code, one direction at a time
+    let mut one = vec![0.0f32; nf];
+    let scalar = time(n, || {
+        for i in 0..n {
+            basis.eval_unit_f32([xf[i], yf[i], zf[i]], &mut one);
+            black_box(&mut one);
+        }
+    });
+    let mut out32 = BasisBlocks::new();
+    let per_level = levels
+        .iter()
+        .map(|&level| {
+            let b = basis.clone().at_batch_level(level).expect("available");
+            time(n, || {
+                b.eval_batch_unit(black_box(&xf), &yf, &zf, &mut out32);
+                black_box(&mut out32);
+            })
+        })
+        .collect();
+    let b = basis.clone().at_batch_level(widest).expect("available");
+    let mut out64 = BasisBlocks::new();
+    let wide_f64 = time(n, || {
+        b.eval_batch_unit(black_box(&x), &y, &z, &mut out64);
+        black_box(&mut out64);
+    });
+    let coef: Vec<f32> = (0..nf).map(|k| 1.0 / (1.0 + k as f32)).collect();
+    let mut rec = vec![0.0f32; n];
+    let fused = time(n, || {
+        b.reconstruct_batch(black_box(&coef), 1, &xf, &yf, &zf, &mut rec);
+        black_box(&mut rec);
+    });
+    let sphrs = (family == Family::Sh).then(|| {
+        let set = sphrs::HarmonicsSet::new(degree as usize, sphrs::RealSH::Spherical);
+        let coords: Vec<sphrs::Coordinates<f32>> = (0..n)
+            .map(|i| sphrs::Coordinates::cartesian(xf[i], yf[i], zf[i]))
+            .collect();
+        time(n, || {
+            for c in &coords {
+                black_box(set.eval(black_box(c)));
+            }
+        })
+    });
+    EvalTimes {
+        scalar,
+        levels: per_level,
+        wide_f64,
+        fused,
+        sphrs,
+    }
+}
+
+/// The projection cases of the second table: (kernel, precision, channels).
+const PROJECTIONS: [(&str, &str, usize); 8] = [
+    ("project_batch", "f32", 1),
+    ("project_lat_long", "f32", 1),
+    ("project_batch", "f32", 3),
+    ("project_lat_long", "f32", 3),
+    ("project_batch", "f64", 1),
+    ("project_lat_long", "f64", 1),
+    ("project_batch", "f64", 3),
+    ("project_lat_long", "f64", 3),
+];
+
+/// One pass over the projection cases: ns per pixel of each, in the order of [`PROJECTIONS`].
+/// Projection of a 1024x512 equirectangular map onto SH degree 8: every pixel centre, its solid angle as
+/// weight, a smooth value per channel.
+fn measure_projections(widest: BatchLevel) -> Vec<f64> {
+    let (w, h) = (1024usize, 512usize);
+    let grid = sfr_core::LatLong::equirect(w, h).expect("grid");
+    let npx = grid.len();
+    // the grid's pixels as samples, row by row, for `project_batch`
+    let mut dirs = [Vec::new(), Vec::new(), Vec::new()];
+    let mut weights = Vec::new();
+    for (&theta, &dw) in grid.theta().iter().zip(grid.row_weights()) {
+        for &phi in grid.phi() {
+            dirs[0].push(theta.sin() * phi.cos());
+            dirs[1].push(theta.sin() * phi.sin());
+            dirs[2].push(theta.cos());
+            weights.push(dw);
+        }
+    }
+    let sh8 = Basis::new(Family::Sh, 8)
+        .expect("basis")
+        .at_batch_level(widest)
+        .expect("available");
+    let [x32, y32, z32] =
+        [&dirs[0], &dirs[1], &dirs[2]].map(|v| v.iter().map(|&c| c as f32).collect::<Vec<f32>>());
+    let w32: Vec<f32> = weights.iter().map(|&v| v as f32).collect();
+    PROJECTIONS
+        .iter()
+        .map(|&(kernel, precision, channels)| {
+            let values: Vec<f64> = (0..npx * channels)
+                .map(|i| 1.0 + dirs[2][i / channels] * (i % channels) as f64)
+                .collect();
+            let v32: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+            let mut sums = vec![0.0; 81 * channels];
+            match (kernel, precision) {
+                ("project_batch", "f32") => time(npx, || {
+                    sums.fill(0.0);
+                    sh8.project_batch(black_box(&v32), &w32, channels, &x32, &y32, &z32, &mut sums);
+                    black_box(&mut sums);
+                }),
+                ("project_batch", _) => time(npx, || {
+                    sums.fill(0.0);
+                    sh8.project_batch(
+                        black_box(&values),
+                        &weights,
+                        channels,
+                        &dirs[0],
+                        &dirs[1],
+                        &dirs[2],
+                        &mut sums,
+                    );
+                    black_box(&mut sums);
+                }),
+                (_, "f32") => time(npx, || {
+                    sums.fill(0.0);
+                    sh8.project_lat_long(&grid, black_box(&v32), channels, &mut sums)
+                        .expect("grid");
+                    black_box(&mut sums);
+                }),
+                _ => time(npx, || {
+                    sums.fill(0.0);
+                    sh8.project_lat_long(&grid, black_box(&values), channels, &mut sums)
+                        .expect("grid");
+                    black_box(&mut sums);
+                }),
+            }
+        })
+        .collect()
+}
+
 fn main() {
     // `cargo test --benches` runs bench binaries without `--bench`; keep that quick.
     if !std::env::args().any(|a| a == "--bench") {
@@ -167,14 +332,56 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(64);
+    let passes: usize = std::env::var("SFR_BENCH_PASSES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(5)
+        .max(1);
     let ghz = measured_ghz();
     let levels = BatchLevel::available();
     let widest = *levels.last().expect("a level");
-    // the clocks are measured again before every row and the highest reading kept: a reading taken while the
-    // host runs something else on this core is low, and would put figures below their floor
+
+    let mut cases: Vec<(Family, u32)> = (2..=10).map(|d| (Family::Sh, d)).collect();
+    for f in [
+        Family::Hsh,
+        Family::HBasis,
+        Family::Zernike,
+        Family::Makhotkin,
+        Family::MakhotkinOrthogonal,
+        Family::MakhotkinModified,
+    ] {
+        cases.extend([(f, 4), (f, 8)]);
+    }
+    cases.retain(|(f, _)| only.as_deref().is_none_or(|o| o == f.name()));
+    let project = only.as_deref().is_none_or(|o| o == "sh");
+
+    // The whole run is repeated `passes` times and each cell keeps its minimum: a disturbance of the host
+    // (this VM shares its cores) lasting longer than one cell's samples then costs a pass, not the figure.
+    // The clocks are measured again before every row and the highest reading of the run kept: a reading
+    // taken while the host runs something else on this core is low, and would put figures below their floor.
     let mut level_ghz: Vec<f64> = levels.iter().map(|&l| measured_ghz_under(l)).collect();
+    let mut rows: Vec<Option<EvalTimes>> = vec![None; cases.len()];
+    let mut projections = vec![f64::INFINITY; PROJECTIONS.len()];
+    for _ in 0..passes {
+        for (row, &(family, degree)) in rows.iter_mut().zip(&cases) {
+            for (g, &l) in level_ghz.iter_mut().zip(&levels) {
+                *g = g.max(measured_ghz_under(l));
+            }
+            let t = measure_row(family, degree, n, &levels);
+            match row {
+                Some(r) => r.keep_min(&t),
+                None => *row = Some(t),
+            }
+        }
+        if project {
+            for (p, t) in projections.iter_mut().zip(measure_projections(widest)) {
+                *p = p.min(t);
+            }
+        }
+    }
+
     println!(
-        "clock: {ghz:.2} GHz measured (nominal {}); under each level's vector FMAs: {}; {n} directions; one clock read {:.0} ns",
+        "clock: {ghz:.2} GHz measured (nominal {}); under each level's vector FMAs, highest reading of the run: {}; {n} directions; {passes} passes, each cell the minimum; one clock read {:.0} ns",
         common::nominal_ghz().map_or("unknown".to_owned(), |g| format!("{g:.2} GHz")),
         levels
             .iter()
@@ -197,100 +404,42 @@ fn main() {
     );
     rule += "---|---|---|---|";
     println!("{header}\n{rule}");
-
-    let mut cases: Vec<(Family, Vec<u32>)> = vec![(Family::Sh, (2..=10).collect())];
-    for f in [
-        Family::Hsh,
-        Family::HBasis,
-        Family::Zernike,
-        Family::Makhotkin,
-        Family::MakhotkinOrthogonal,
-        Family::MakhotkinModified,
-    ] {
-        cases.push((f, vec![4, 8]));
-    }
-    for (family, degrees) in cases {
-        if only.as_deref().is_some_and(|o| o != family.name()) {
-            continue;
+    let widest_ghz = *level_ghz.last().expect("a level");
+    for (t, &(family, degree)) in rows.iter().zip(&cases) {
+        let t = t.as_ref().expect("measured");
+        let nf = family.len(degree);
+        let ops = batch_ops(family, degree);
+        let mut row = format!(
+            "| {family} | {degree} | {nf} | {} | {} | {:.2} |",
+            ops.fma + ops.mul + ops.add,
+            ops.div + ops.sqrt,
+            t.scalar
+        );
+        for ((&level, &ghz), &tl) in levels.iter().zip(&level_ghz).zip(&t.levels) {
+            let w = level.lanes_f32();
+            let floor = arith_cycles(ops, w).max(nf as f64 / w as f64) / ghz;
+            row += &format!(" {tl:.2} ({:.2}) |", tl / floor);
         }
-        let [x, y, z] = directions(family.domain() != sfr_core::Domain::Sphere, n);
-        let [xf, yf, zf] = [&x, &y, &z].map(|v| v.iter().map(|&c| c as f32).collect::<Vec<f32>>());
-        for degree in degrees {
-            for (g, &l) in level_ghz.iter_mut().zip(&levels) {
-                *g = g.max(measured_ghz_under(l));
-            }
-            let widest_ghz = *level_ghz.last().expect("a level");
-            let basis = Basis::new(family, degree).expect("basis");
-            let nf = basis.len();
-            let ops = batch_ops(family, degree);
-            let mut row = format!(
-                "| {family} | {degree} | {nf} | {} | {} |",
-                ops.fma + ops.mul + ops.add,
-                ops.div + ops.sqrt
-            );
-            // scalar generated f32 code, one direction at a time
-            let mut one = vec![0.0f32; nf];
-            let t_scalar = time(n, || {
-                for i in 0..n {
-                    basis.eval_unit_f32([xf[i], yf[i], zf[i]], &mut one);
-                    black_box(&mut one);
-                }
-            });
-            row += &format!(" {t_scalar:.2} |");
-            let mut out32 = BasisBlocks::new();
-            let mut t_widest = f64::NAN;
-            for (&level, &ghz) in levels.iter().zip(&level_ghz) {
-                let b = basis.clone().at_batch_level(level).expect("available");
-                let t = time(n, || {
-                    b.eval_batch_unit(black_box(&xf), &yf, &zf, &mut out32);
-                    black_box(&mut out32);
-                });
-                let w = level.lanes_f32();
-                let floor = arith_cycles(ops, w).max(nf as f64 / w as f64) / ghz;
-                row += &format!(" {t:.2} ({:.2}) |", t / floor);
-                t_widest = t;
-            }
-            let b = basis.clone().at_batch_level(widest).expect("available");
-            let mut out64 = BasisBlocks::new();
-            let t64 = time(n, || {
-                b.eval_batch_unit(black_box(&x), &y, &z, &mut out64);
-                black_box(&mut out64);
-            });
-            let w64 = widest.lanes_f32() / 2;
-            let floor64 =
-                arith_cycles(ops, w64.max(1)).max(nf as f64 / w64.max(1) as f64) / widest_ghz;
-            row += &format!(" {t64:.2} ({:.2}) |", t64 / floor64);
-            let coef: Vec<f32> = (0..nf).map(|k| 1.0 / (1.0 + k as f32)).collect();
-            let mut rec = vec![0.0f32; n];
-            let t_fused = time(n, || {
-                b.reconstruct_batch(black_box(&coef), 1, &xf, &yf, &zf, &mut rec);
-                black_box(&mut rec);
-            });
-            row += &format!(" {t_fused:.2} ({:.2}) |", t_fused / t_widest);
-            if family == Family::Sh {
-                let set = sphrs::HarmonicsSet::new(degree as usize, sphrs::RealSH::Spherical);
-                let coords: Vec<sphrs::Coordinates<f32>> = (0..n)
-                    .map(|i| sphrs::Coordinates::cartesian(xf[i], yf[i], zf[i]))
-                    .collect();
-                let t = time(n, || {
-                    for c in &coords {
-                        black_box(set.eval(black_box(c)));
-                    }
-                });
-                row += &format!(" {t:.1} | {:.0}x |", t / t_widest);
-            } else {
-                row += " - | - |";
-            }
-            println!("{row}");
+        let w64 = (widest.lanes_f32() / 2).max(1);
+        let floor64 = arith_cycles(ops, w64).max(nf as f64 / w64 as f64) / widest_ghz;
+        let t_widest = *t.levels.last().expect("a level");
+        row += &format!(
+            " {:.2} ({:.2}) | {:.2} ({:.2}) |",
+            t.wide_f64,
+            t.wide_f64 / floor64,
+            t.fused,
+            t.fused / t_widest
+        );
+        match t.sphrs {
+            Some(s) => row += &format!(" {s:.1} | {:.0}x |", s / t_widest),
+            None => row += " - | - |",
         }
+        println!("{row}");
     }
 
-    if only.as_deref().is_some_and(|o| o != "sh") {
+    if !project {
         return;
     }
-    // Projection of a 1024x512 equirectangular map onto SH degree 8: every pixel centre, its solid angle as
-    // weight, a smooth value per channel.
-    let widest_ghz = *level_ghz.last().expect("a level");
     println!();
     println!(
         "clock under the widest level's FMAs, highest reading of the run: {widest_ghz:.2} GHz"
@@ -300,87 +449,20 @@ fn main() {
         "| projection, 1024x512 map, SH 8 | precision | channels | ns / pixel | ms / map | x eval floor |"
     );
     println!("|---|---|---|---|---|---|");
-    let (w, h) = (1024usize, 512usize);
-    let grid = sfr_core::LatLong::equirect(w, h).expect("grid");
-    let npx = grid.len();
-    // the grid's pixels as samples, row by row, for `project_batch`
-    let mut dirs = [Vec::new(), Vec::new(), Vec::new()];
-    let mut weights = Vec::new();
-    for (&theta, &dw) in grid.theta().iter().zip(grid.row_weights()) {
-        for &phi in grid.phi() {
-            dirs[0].push(theta.sin() * phi.cos());
-            dirs[1].push(theta.sin() * phi.sin());
-            dirs[2].push(theta.cos());
-            weights.push(dw);
-        }
-    }
-    let sh8 = Basis::new(Family::Sh, 8)
-        .expect("basis")
-        .at_batch_level(widest)
-        .expect("available");
     let ops = batch_ops(Family::Sh, 8);
-    let lanes = widest.lanes_f32();
-    for (precision, lanes) in [("f32", lanes), ("f64", lanes / 2)] {
+    let npx = 1024.0 * 512.0;
+    for (&(kernel, precision, channels), &t) in PROJECTIONS.iter().zip(&projections) {
+        let lanes = if precision == "f32" {
+            widest.lanes_f32()
+        } else {
+            widest.lanes_f32() / 2
+        };
         let floor = arith_cycles(ops, lanes).max(81.0 / lanes as f64) / widest_ghz;
-        for channels in [1usize, 3] {
-            let values: Vec<f64> = (0..npx * channels)
-                .map(|i| 1.0 + dirs[2][i / channels] * (i % channels) as f64)
-                .collect();
-            let mut sums = vec![0.0; 81 * channels];
-            let t = if precision == "f32" {
-                let [x, y, z] = [&dirs[0], &dirs[1], &dirs[2]]
-                    .map(|v| v.iter().map(|&c| c as f32).collect::<Vec<f32>>());
-                let v32: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-                let w32: Vec<f32> = weights.iter().map(|&v| v as f32).collect();
-                time(npx, || {
-                    sums.fill(0.0);
-                    sh8.project_batch(black_box(&v32), &w32, channels, &x, &y, &z, &mut sums);
-                    black_box(&mut sums);
-                })
-            } else {
-                time(npx, || {
-                    sums.fill(0.0);
-                    sh8.project_batch(
-                        black_box(&values),
-                        &weights,
-                        channels,
-                        &dirs[0],
-                        &dirs[1],
-                        &dirs[2],
-                        &mut sums,
-                    );
-                    black_box(&mut sums);
-                })
-            };
-            println!(
-                "| {} `project_batch` | {precision} | {channels} | {t:.2} | {:.2} | {:.2} |",
-                widest.name(),
-                t * npx as f64 * 1e-6,
-                t / floor
-            );
-            // the same map as a latitude-longitude grid (separation of variables)
-            let t = if precision == "f32" {
-                let v32: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-                time(npx, || {
-                    sums.fill(0.0);
-                    sh8.project_lat_long(&grid, black_box(&v32), channels, &mut sums)
-                        .expect("grid");
-                    black_box(&mut sums);
-                })
-            } else {
-                time(npx, || {
-                    sums.fill(0.0);
-                    sh8.project_lat_long(&grid, black_box(&values), channels, &mut sums)
-                        .expect("grid");
-                    black_box(&mut sums);
-                })
-            };
-            println!(
-                "| {} `project_lat_long` | {precision} | {channels} | {t:.2} | {:.2} | {:.2} |",
-                widest.name(),
-                t * npx as f64 * 1e-6,
-                t / floor
-            );
-        }
+        println!(
+            "| {} `{kernel}` | {precision} | {channels} | {t:.2} | {:.2} | {:.2} |",
+            widest.name(),
+            t * npx * 1e-6,
+            t / floor
+        );
     }
 }

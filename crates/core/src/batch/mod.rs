@@ -232,11 +232,16 @@ impl<T: Copy + Default> BasisBlocks<T> {
         }
     }
 
+    /// Sizes the buffer for `directions` x `functions`; nothing is written when it already has that shape
+    /// (a reused buffer: the stores would cost evaluation time, whose limit is the store port).
+    #[inline]
     fn reset(&mut self, directions: usize, functions: usize) {
-        self.directions = directions;
-        self.functions = functions;
-        self.rows
-            .resize(directions.div_ceil(BLOCK) * functions, Row::default());
+        if self.directions != directions || self.functions != functions {
+            self.directions = directions;
+            self.functions = functions;
+            self.rows
+                .resize(directions.div_ceil(BLOCK) * functions, Row::default());
+        }
     }
 
     /// Number of directions evaluated.
@@ -377,6 +382,18 @@ pub(crate) struct Dirs<'a, T> {
 }
 
 impl<'a, T> Dirs<'a, T> {
+    /// Runs `kernel` at these directions.
+    ///
+    /// # Safety
+    /// The kernel's instruction set must be present (`KernelOf` serves only levels that
+    /// [`BatchLevel::detect`]/[`BatchLevel::available`] vouched for).
+    #[inline(always)]
+    #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
+    unsafe fn run(self, kernel: EvalRows<T>, rows: &mut [Row<T>]) {
+        // SAFETY: the caller's
+        unsafe { kernel(self.x, self.y, self.z, rows) }
+    }
+
     fn range(self, r: core::ops::Range<usize>) -> Dirs<'a, T> {
         Dirs {
             x: &self.x[r.clone()],
@@ -386,10 +403,14 @@ impl<'a, T> Dirs<'a, T> {
     }
 }
 
-/// Evaluates `K` at every direction into `rows` (`ceil(n / BLOCK) · K::N` rows; the last block's missing
-/// lanes evaluated at `(0, 0, 1)`). Inlined into one `#[target_feature]` function per instruction set.
+/// Evaluates `K` at the whole blocks of directions into `rows` and returns the rows of the last, partial
+/// block if there is one (`ceil(n / BLOCK) · K::N` rows in all). Inlined into one `#[target_feature]` function
+/// per instruction set.
 #[inline(always)]
-fn eval_rows<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
+fn eval_blocks<'r, T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
+    d: Dirs<'_, T>,
+    rows: &'r mut [Row<T>],
+) -> Option<&'r mut [Row<T>]> {
     // whole blocks as arrays: their lengths are constants to LLVM, so the loop has no bounds checks
     let (xs, ys, zs) = (
         d.x.as_chunks::<BLOCK>().0,
@@ -406,47 +427,81 @@ fn eval_rows<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(d: Dirs<'_, T>, rows: &mut
             off += V::W;
         }
     }
-    if full * BLOCK < d.x.len() {
-        let p = padded(d.x, d.y, d.z, full * BLOCK);
-        let block = &mut last[..K::N];
-        let mut off = 0;
-        while off < BLOCK {
-            let (x, y, z) = (
-                V::load(&p[0][off..]),
-                V::load(&p[1][off..]),
-                V::load(&p[2][off..]),
-            );
-            K::eval(x, y, z, &mut Store { rows: block, off });
-            off += V::W;
-        }
+    (full * BLOCK < d.x.len()).then_some(last)
+}
+
+/// Evaluates `K` at the last, partial block (the directions after the whole blocks, padded with
+/// `(0, 0, 1)`) into its rows. Inlined into a function of its own per instruction set, apart from the
+/// loop over whole blocks, whose call then saves and restores no registers.
+#[inline(always)]
+fn eval_tail<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
+    let p = padded(d.x, d.y, d.z, d.x.len() / BLOCK * BLOCK);
+    let block = &mut rows[..K::N];
+    let mut off = 0;
+    while off < BLOCK {
+        let (x, y, z) = (
+            V::load(&p[0][off..]),
+            V::load(&p[1][off..]),
+            V::load(&p[2][off..]),
+        );
+        K::eval(x, y, z, &mut Store { rows: block, off });
+        off += V::W;
     }
 }
 
-/// A kernel: evaluates unit directions into rows (the caller sized them); `unsafe` because the instruction
-/// set it was compiled for must be present (checked by [`BatchLevel::detect`] before one is taken).
-type EvalRows<T> = unsafe fn(Dirs<'_, T>, &mut [Row<T>]);
+/// A kernel: evaluates unit directions `x`, `y`, `z` (of one length) into rows (the caller sized them);
+/// `unsafe` because the instruction set it was compiled for must be present (checked by
+/// [`BatchLevel::detect`] before one is taken). The directions are three slices, not a [`Dirs`], so that
+/// they are passed in registers: every store of a call counts, in a loop whose limit is the store port.
+type EvalRows<T> = unsafe fn(&[T], &[T], &[T], &mut [Row<T>]);
 
-#[cfg(target_arch = "x86_64")]
-fn eval_sse2<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-    eval_rows::<T, K, T::Sse>(d, rows);
+/// The kernel and its tail function of one level.
+macro_rules! level_kernel {
+    ($(#[$cfg:meta])* $eval:ident, $tail:ident, $lanes:ident $(, $feature:literal)?) => {
+        $(#[$cfg])*
+        $(#[target_feature(enable = $feature)])?
+        fn $eval<T: Elem, K: Body<T>>(x: &[T], y: &[T], z: &[T], rows: &mut [Row<T>]) {
+            let d = Dirs { x, y, z };
+            if let Some(last) = eval_blocks::<T, K, T::$lanes>(d, rows) {
+                $tail::<T, K>(d, last);
+            }
+        }
+
+        $(#[$cfg])*
+        $(#[target_feature(enable = $feature)])?
+        #[inline(never)]
+        fn $tail<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
+            eval_tail::<T, K, T::$lanes>(d, rows);
+        }
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn eval_avx2<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-    eval_rows::<T, K, T::Avx2>(d, rows);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
-fn eval_avx512<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-    eval_rows::<T, K, T::Avx512>(d, rows);
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-fn eval_portable<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-    eval_rows::<T, K, T::Portable>(d, rows);
-}
+level_kernel!(
+    #[cfg(target_arch = "x86_64")]
+    eval_sse2,
+    tail_sse2,
+    Sse
+);
+level_kernel!(
+    #[cfg(target_arch = "x86_64")]
+    eval_avx2,
+    tail_avx2,
+    Avx2,
+    "avx2,fma"
+);
+level_kernel!(
+    #[cfg(target_arch = "x86_64")]
+    eval_avx512,
+    tail_avx512,
+    Avx512,
+    "avx512f,avx512vl,avx2,fma"
+);
+level_kernel!(
+    #[cfg(not(target_arch = "x86_64"))]
+    eval_portable,
+    tail_portable,
+    Portable
+);
 
 /// Picks the kernel of a level (the visitor of [`Elem::visit_family`]).
 struct KernelOf(BatchLevel);
@@ -578,7 +633,7 @@ fn reconstruct_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
         // SAFETY: the kernel's instruction set is present (`KernelOf` is only asked for detected levels)
         #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
         unsafe {
-            kernel(d.range(start..end), rows)
+            d.range(start..end).run(kernel, rows)
         };
         // the tile's vectors in groups of 4: one coefficient broadcast serves 4 row loads
         let per_block = BLOCK / V::W;
@@ -647,7 +702,7 @@ fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
             // SAFETY: as in `reconstruct_rows`
             #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
             unsafe {
-                kernel(d.range(start..end), rows)
+                d.range(start..end).run(kernel, rows)
             };
             // (0 in lanes past the end)
             let per_block = BLOCK / V::W;
@@ -918,6 +973,7 @@ impl Basis {
 
     /// [`Basis::eval_batch`] at directions the caller guarantees to be unit and in the
     /// domain (values unspecified, possibly NaN, otherwise). Panics if the slices differ in length.
+    #[inline]
     pub fn eval_batch_unit<T: BatchFloat>(
         &self,
         x: &[T],
@@ -930,27 +986,35 @@ impl Basis {
             "x, y, z lengths differ"
         );
         out.reset(x.len(), self.len());
-        let dirs = Dirs { x, y, z };
-        if self.is_generated() {
-            let kernel = self.kernel::<T>();
+        match self.batch_kernels() {
             // SAFETY: the kernel's instruction set was detected (`KernelOf` serves only this Basis's level,
             // which `BatchLevel::detect`/`available` vouched for)
             #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
-            unsafe {
-                kernel(dirs, &mut out.rows)
+            Some(k) => unsafe { Dirs { x, y, z }.run(T::kernel_of(k), &mut out.rows) },
+            None => self.eval_batch_runtime(x, y, z, out),
+        }
+    }
+
+    /// [`Basis::eval_batch_unit`] of a basis without generated code (degrees past
+    /// [`GENERATED_MAX_DEGREE`](crate::GENERATED_MAX_DEGREE)): the runtime recurrence, one direction at a time.
+    #[inline(never)]
+    fn eval_batch_runtime<T: BatchFloat>(
+        &self,
+        x: &[T],
+        y: &[T],
+        z: &[T],
+        out: &mut BasisBlocks<T>,
+    ) {
+        let mut v = vec![0.0f64; self.len()];
+        for i in 0..x.len().div_ceil(BLOCK) * BLOCK {
+            let d = if i < x.len() {
+                [x[i].into(), y[i].into(), z[i].into()]
+            } else {
+                [0.0, 0.0, 1.0]
             };
-        } else {
-            let mut v = vec![0.0f64; self.len()];
-            for i in 0..x.len().div_ceil(BLOCK) * BLOCK {
-                let d = if i < x.len() {
-                    [x[i].into(), y[i].into(), z[i].into()]
-                } else {
-                    [0.0, 0.0, 1.0]
-                };
-                self.eval_unit(d, &mut v);
-                for (k, vk) in v.iter().enumerate() {
-                    out.rows[(i / BLOCK) * self.len() + k].0[i % BLOCK] = T::from_f64(*vk);
-                }
+            self.eval_unit(d, &mut v);
+            for (k, vk) in v.iter().enumerate() {
+                out.rows[(i / BLOCK) * self.len() + k].0[i % BLOCK] = T::from_f64(*vk);
             }
         }
     }
