@@ -52,8 +52,17 @@ elif len(compares) == 1 and not counters:
     control = {idx: 0, limit: steps[idx]}
 else:
     sys.exit(f"{loop_file}: expected one `dec %reg` or one `cmp %reg,%reg` as loop control")
+
+
+def wide_gpr(r):
+    """The 64-bit name of a general register (`esi` -> `rsi`, `r8d` -> `r8`)."""
+    if r.startswith("e"):
+        return "r" + r[1:]
+    return re.sub(r"^(r\d+)[dwb]$", r"\1", r)
+
+
 gprs = sorted(
-    {r for l in lines for r in re.findall(r"%(r\w+|e\w+)", l)} - {"rip", "rsp"} - set(control)
+    {wide_gpr(r) for l in lines for r in re.findall(r"%(r\w+|e\w+)", l)} - {"rip", "rsp"} - set(control)
 )
 # registers used as index (second register of a memory operand) start at 0, the others at a region each
 index = sorted({m for l in lines for m in re.findall(r"\(%\w+,%(\w+)", l)} - set(control))
@@ -74,20 +83,19 @@ spare = [r for r in range(32) if r not in written]
 n_arith = sum(is_arith(l) for l in lines)
 n_store = sum(is_store(l) for l in lines)
 
-slots = {}
+slot = iter(range(1 << 30))
 
 
-def constant(m):
-    key = len(slots)
-    slots[key] = True
-    return f"{(key % 1024) * 4}(%{CST})"
+def constant(_operand):
+    """The next slot of the constant table (one per memory operand; the values do not change the timing)."""
+    return f"{(next(slot) % 1024) * 4}(%{CST})"
 
 
 def body(variant):
     out = []
     for l in lines:
         if not is_vector(l):
-            out.append(l)  # loop control (its `dec` sets the flags of the branch)
+            out.append(l)  # loop control (its `dec` or `cmp` sets the flags of the branch)
             continue
         if variant == "no_stores" and is_store(l):
             continue
