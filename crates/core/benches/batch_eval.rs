@@ -341,16 +341,12 @@ fn main() {
     let levels = BatchLevel::available();
     let widest = *levels.last().expect("a level");
 
+    // SH at degrees 2..=10, every other family of free degree (not h4, h6) at 4 and 8
     let mut cases: Vec<(Family, u32)> = (2..=10).map(|d| (Family::Sh, d)).collect();
-    for f in [
-        Family::Hsh,
-        Family::HBasis,
-        Family::Zernike,
-        Family::Makhotkin,
-        Family::MakhotkinOrthogonal,
-        Family::MakhotkinModified,
-    ] {
-        cases.extend([(f, 4), (f, 8)]);
+    for f in Family::ALL {
+        if f != Family::Sh && f.fixed_degree().is_none() {
+            cases.extend([(f, 4), (f, 8)]);
+        }
     }
     cases.retain(|(f, _)| only.as_deref().is_none_or(|o| o == f.name()));
     let project = only.as_deref().is_none_or(|o| o == "sh");
