@@ -390,8 +390,23 @@ impl<'a, T> Dirs<'a, T> {
     #[inline(always)]
     #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
     unsafe fn run(self, kernel: EvalRows<T>, rows: &mut [Row<T>]) {
-        // SAFETY: the caller's
-        unsafe { kernel(self.x, self.y, self.z, rows) }
+        let n = self.x.len();
+        assert!(
+            self.y.len() == n && self.z.len() == n,
+            "x, y, z lengths differ"
+        );
+        // SAFETY: the instruction set: the caller's; the pointers: x, y, z hold n directions, rows
+        // `rows.len()` rows, and `rows` is borrowed mutably apart from them
+        unsafe {
+            kernel(
+                n,
+                self.x.as_ptr(),
+                self.y.as_ptr(),
+                self.z.as_ptr(),
+                rows.as_mut_ptr(),
+                rows.len(),
+            )
+        }
     }
 
     fn range(self, r: core::ops::Range<usize>) -> Dirs<'a, T> {
@@ -430,12 +445,12 @@ fn eval_blocks<'r, T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
     (full * BLOCK < d.x.len()).then_some(last)
 }
 
-/// Evaluates `K` at the last, partial block (the directions after the whole blocks, padded with
-/// `(0, 0, 1)`) into its rows. Inlined into a function of its own per instruction set, apart from the
-/// loop over whole blocks, whose call then saves and restores no registers.
+/// Evaluates `K` at the last, partial block (fewer than `BLOCK` directions, padded with `(0, 0, 1)`) into
+/// its rows. Inlined into a function of its own per instruction set, apart from the loop over whole blocks,
+/// which then saves and restores at most one register.
 #[inline(always)]
 fn eval_tail<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-    let p = padded(d.x, d.y, d.z, d.x.len() / BLOCK * BLOCK);
+    let p = padded(d.x, d.y, d.z, 0);
     let block = &mut rows[..K::N];
     let mut off = 0;
     while off < BLOCK {
@@ -449,29 +464,58 @@ fn eval_tail<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(d: Dirs<'_, T>, rows: &mut
     }
 }
 
-/// A kernel: evaluates unit directions `x`, `y`, `z` (of one length) into rows (the caller sized them);
-/// `unsafe` because the instruction set it was compiled for must be present (checked by
-/// [`BatchLevel::detect`] before one is taken). The directions are three slices, not a [`Dirs`], so that
-/// they are passed in registers: every store of a call counts, in a loop whose limit is the store port.
-type EvalRows<T> = unsafe fn(&[T], &[T], &[T], &mut [Row<T>]);
+/// A kernel: `kernel(n, x, y, z, rows, rows_len)` evaluates the `n` unit directions `x[i]`, `y[i]`, `z[i]`
+/// into the `rows_len` rows at `rows` (at least `ceil(n / BLOCK)` times the basis' functions; it panics if
+/// fewer). Called through [`Dirs::run`].
+///
+/// # Safety
+/// The instruction set it was compiled for must be present (checked by [`BatchLevel::detect`] before one is
+/// taken); `x`, `y` and `z` must be valid for `n` reads and `rows` for `rows_len` rows of writes, not
+/// overlapping them.
+///
+/// Raw parts rather than four slices: six arguments, all in registers. Slices would take eight, two of them
+/// on the stack, and the kernel would keep them across its loop on the stack too; every store of a call
+/// counts, in a loop held by its stores (`docs/SIMD.md`).
+type EvalRows<T> = unsafe fn(usize, *const T, *const T, *const T, *mut Row<T>, usize);
 
 /// The kernel and its tail function of one level.
 macro_rules! level_kernel {
     ($(#[$cfg:meta])* $eval:ident, $tail:ident, $lanes:ident $(, $feature:literal)?) => {
         $(#[$cfg])*
         $(#[target_feature(enable = $feature)])?
-        fn $eval<T: Elem, K: Body<T>>(x: &[T], y: &[T], z: &[T], rows: &mut [Row<T>]) {
-            let d = Dirs { x, y, z };
-            if let Some(last) = eval_blocks::<T, K, T::$lanes>(d, rows) {
-                $tail::<T, K>(d, last);
+        #[allow(unsafe_code, reason = "the slices of a kernel's raw arguments")]
+        unsafe fn $eval<T: Elem, K: Body<T>>(
+            n: usize,
+            x: *const T,
+            y: *const T,
+            z: *const T,
+            rows: *mut Row<T>,
+            rows_len: usize,
+        ) {
+            // SAFETY: the caller's (`EvalRows`): x, y, z are valid for n reads, rows for rows_len rows of
+            // writes, apart from them
+            let (x, y, z, rows) = unsafe {
+                (
+                    core::slice::from_raw_parts(x, n),
+                    core::slice::from_raw_parts(y, n),
+                    core::slice::from_raw_parts(z, n),
+                    core::slice::from_raw_parts_mut(rows, rows_len),
+                )
+            };
+            let rows = &mut rows[..n.div_ceil(BLOCK) * K::N];
+            if let Some(last) = eval_blocks::<T, K, T::$lanes>(Dirs { x, y, z }, rows) {
+                let s = n / BLOCK * BLOCK;
+                $tail::<T, K>(&x[s..], &y[s..], &z[s..], last);
             }
         }
 
+        /// The last, partial block: its directions (fewer than `BLOCK`) and its rows. Four slices, which
+        /// the kernel passes from registers only when there is a partial block.
         $(#[$cfg])*
         $(#[target_feature(enable = $feature)])?
         #[inline(never)]
-        fn $tail<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-            eval_tail::<T, K, T::$lanes>(d, rows);
+        fn $tail<T: Elem, K: Body<T>>(x: &[T], y: &[T], z: &[T], rows: &mut [Row<T>]) {
+            eval_tail::<T, K, T::$lanes>(Dirs { x, y, z }, rows);
         }
     };
 }
