@@ -19,6 +19,8 @@ cycles, changes when the stores are added.
 """
 import sys
 
+from asm_clock import C_NOW, C_READ_CLOCK, clock_asm
+
 N_OPS = 185
 STORE_COUNTS = (0, 40, 81)
 KINDS = {
@@ -63,14 +65,7 @@ def main():
     variants.append(("probe_chain", "40 imul chain alone (120 cycles)", 0))
     asm.append(loop("probe_chain_mul_81", "mul", 81, chain=40))
     variants.append(("probe_chain_mul_81", "40 imul chain beside mul, 81 stores (120 cycles)", 0))
-    # the clock, as scripts/kernel_replay.py: 64 dependent integer steps (1 cycle each) beside 64 independent
-    # vector FMAs per iteration
-    asm += [".globl replay_clock", "replay_clock:", "mov $1, %rax", "mov $12345, %rcx",
-            "vxorps %zmm8, %zmm8, %zmm8", "3:"]
-    for _ in range(8):
-        asm += ["rol $1, %rax", "add %rcx, %rax"] * 4
-        asm += [f"vfmadd231ps %zmm8, %zmm8, %zmm{i}" for i in range(8)]
-    asm += ["dec %rdi", "jne 3b", "vzeroupper", "ret", ""]
+    asm += clock_asm("zmm") + [""]
     with open(f"{out}/probe.S", "w") as f:
         f.write("\n".join(asm))
     decl = "\n".join(f"void {v[0]}(uint64_t, float *, float *);" for v in variants)
@@ -82,7 +77,7 @@ def main():
 #include <time.h>
 {decl}
 void replay_clock(uint64_t);
-static double now(void) {{ struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }}
+{C_NOW}
 struct variant {{ void (*f)(uint64_t, float *, float *); const char *name; double floor; }};
 static const struct variant vs[] = {{
 {table}
@@ -97,7 +92,7 @@ int main(void) {{
     // passes over every variant, each keeping its minimum (this VM shares its cores), and the highest
     // reading of the clock under 512-bit FMAs
     for (int pass = 0; pass < PASSES; pass++) {{
-        for (int r = 0; r < 9; r++) {{ double t0 = now(); replay_clock(2000000); double g = 64.0 * 2000000 / (now() - t0); if (g > ghz) ghz = g; }}
+        {C_READ_CLOCK}
         for (int k = 0; k < N; k++) {{
             double t0 = now(); vs[k].f(ITERS, mem, cst); double t = (now() - t0) / ITERS;
             if (t < best[k]) best[k] = t;

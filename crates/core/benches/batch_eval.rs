@@ -136,11 +136,18 @@ fn clock_read_ns() -> f64 {
     start.elapsed().as_nanos() as f64 / f64::from(N)
 }
 
-/// Arithmetic floor in cycles per direction with `lanes` lanes.
-fn arith_cycles(ops: Ops, lanes: usize) -> f64 {
+/// The floor in ns per direction of a kernel of `ops` writing `functions` values with `lanes` lanes at
+/// `ghz`: the larger of its arithmetic (two FMA ports, a division or square root 4 cycles) and its stores
+/// (one vector per cycle).
+fn floor_ns(ops: Ops, functions: usize, lanes: usize, ghz: f64) -> f64 {
     let w = lanes as f64;
-    f64::from(ops.fma + ops.mul + ops.add) / (2.0 * w) + 4.0 * f64::from(ops.div + ops.sqrt) / w
+    let arith = f64::from(ops.fma + ops.mul + ops.add) / (2.0 * w)
+        + 4.0 * f64::from(ops.div + ops.sqrt) / w;
+    arith.max(functions as f64 / w) / ghz
 }
+
+/// The map of the projection table: width and height of the equirectangular grid.
+const MAP: (usize, usize) = (1024, 512);
 
 fn batch_ops(family: Family, degree: u32) -> Ops {
     use sfr_core::ops::batch::*;
@@ -256,8 +263,7 @@ const PROJECTIONS: [(&str, &str, usize); 8] = [
 /// Projection of a 1024x512 equirectangular map onto SH degree 8: every pixel centre, its solid angle as
 /// weight, a smooth value per channel.
 fn measure_projections(widest: BatchLevel) -> Vec<f64> {
-    let (w, h) = (1024usize, 512usize);
-    let grid = sfr_core::LatLong::equirect(w, h).expect("grid");
+    let grid = sfr_core::LatLong::equirect(MAP.0, MAP.1).expect("grid");
     let npx = grid.len();
     // the grid's pixels as samples, row by row, for `project_batch`
     let mut dirs = [Vec::new(), Vec::new(), Vec::new()];
@@ -284,7 +290,7 @@ fn measure_projections(widest: BatchLevel) -> Vec<f64> {
                 .map(|i| 1.0 + dirs[2][i / channels] * (i % channels) as f64)
                 .collect();
             let v32: Vec<f32> = values.iter().map(|&v| v as f32).collect();
-            let mut sums = vec![0.0; 81 * channels];
+            let mut sums = vec![0.0; sh8.len() * channels];
             match (kernel, precision) {
                 ("project_batch", "f32") => time(npx, || {
                     sums.fill(0.0);
@@ -413,11 +419,11 @@ fn main() {
         );
         for ((&level, &ghz), &tl) in levels.iter().zip(&level_ghz).zip(&t.levels) {
             let w = level.lanes_f32();
-            let floor = arith_cycles(ops, w).max(nf as f64 / w as f64) / ghz;
+            let floor = floor_ns(ops, nf, w, ghz);
             row += &format!(" {tl:.2} ({:.2}) |", tl / floor);
         }
         let w64 = (widest.lanes_f32() / 2).max(1);
-        let floor64 = arith_cycles(ops, w64).max(nf as f64 / w64 as f64) / widest_ghz;
+        let floor64 = floor_ns(ops, nf, w64, widest_ghz);
         let t_widest = *t.levels.last().expect("a level");
         row += &format!(
             " {:.2} ({:.2}) | {:.2} ({:.2}) |",
@@ -446,14 +452,14 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|");
     let ops = batch_ops(Family::Sh, 8);
-    let npx = 1024.0 * 512.0;
+    let npx = (MAP.0 * MAP.1) as f64;
     for (&(kernel, precision, channels), &t) in PROJECTIONS.iter().zip(&projections) {
         let lanes = if precision == "f32" {
             widest.lanes_f32()
         } else {
             widest.lanes_f32() / 2
         };
-        let floor = arith_cycles(ops, lanes).max(81.0 / lanes as f64) / widest_ghz;
+        let floor = floor_ns(ops, Family::Sh.len(8), lanes, widest_ghz);
         println!(
             "| {} `{kernel}` | {precision} | {channels} | {t:.2} | {:.2} | {:.2} |",
             widest.name(),
