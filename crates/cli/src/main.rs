@@ -49,6 +49,12 @@ enum Command {
         /// The contact sheet shows each representation at the size closest to this many floats.
         #[arg(long, default_value_t = 16)]
         sheet_floats: usize,
+        /// Mixture amplitudes after EM: amplitudes (non-negative least squares against the scene) or none (EM's).
+        #[arg(long, default_value = "amplitudes")]
+        refine: String,
+        /// EM settings of the mixture rows (defaults: those of `SurveyOptions`).
+        #[command(flatten)]
+        em: SurveyEmArgs,
         /// Layout of image inputs.
         #[command(flatten)]
         layout: LayoutArgs,
@@ -124,6 +130,10 @@ enum Command {
         /// Cap for --components auto.
         #[arg(long, default_value_t = 8)]
         max_components: usize,
+        /// Amplitudes after EM: amplitudes (non-negative least squares against the input's values, the best
+        /// function for the fitted lobes) or none (EM's own, the best density).
+        #[arg(long, default_value = "amplitudes")]
+        refine: String,
         /// Seed of the deterministic initialization.
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -170,6 +180,20 @@ enum Command {
         #[command(flatten)]
         layout: LayoutArgs,
     },
+}
+
+/// The EM settings of the survey's mixture rows.
+#[derive(clap::Args, Debug)]
+struct SurveyEmArgs {
+    /// Iteration cap of each EM fit.
+    #[arg(long)]
+    em_iterations: Option<usize>,
+    /// EM fits at most this many samples (every k-th, its weight times k); errors are measured at every sample.
+    #[arg(long)]
+    em_samples: Option<usize>,
+    /// EM convergence tolerance (relative change of the mean log-likelihood).
+    #[arg(long)]
+    em_tolerance: Option<f64>,
 }
 
 /// How an image input is laid out (shared by `fit`, `em` and `render --like`).
@@ -314,6 +338,8 @@ fn main() -> ExitCode {
             families,
             seed,
             sheet_floats,
+            refine,
+            em,
             layout,
         } => survey::survey_command(&survey::SurveyArgs {
             inputs: &input,
@@ -323,6 +349,10 @@ fn main() -> ExitCode {
             families: &families,
             seed,
             sheet_floats,
+            refine: &refine,
+            em_iterations: em.em_iterations,
+            em_samples: em.em_samples,
+            em_tolerance: em.em_tolerance,
             layout: layout.into(),
         }),
         Command::Fit {
@@ -378,6 +408,7 @@ fn main() -> ExitCode {
             lobe,
             components,
             max_components,
+            refine,
             seed,
             layout,
             out,
@@ -386,6 +417,7 @@ fn main() -> ExitCode {
             lobe: &lobe,
             components: &components,
             max_components,
+            refine: &refine,
             seed,
             layout: layout.into(),
             out: &out,

@@ -5,7 +5,7 @@ use serde_json::json;
 use sfr_core::Samples;
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::Mixture;
-use sfr_em::{Components, EmOptions, fit_mixture};
+use sfr_em::{Components, EmOptions, Refine, fit_amplitudes, fit_mixture};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -15,6 +15,7 @@ pub struct EmArgs<'a> {
     pub lobe: &'a str,
     pub components: &'a str,
     pub max_components: usize,
+    pub refine: &'a str,
     pub seed: u64,
     pub layout: Layout,
     pub out: &'a Path,
@@ -50,6 +51,7 @@ pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
             }
         },
     };
+    let refine: Refine = args.refine.parse().map_err(|e| format!("--refine: {e}"))?;
     if args.max_components == 0 {
         return Err("--max-components must be at least 1".into());
     }
@@ -69,17 +71,41 @@ pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
     };
     let progress = crate::progress::Spinner::start("fitting a mixture");
     let result = fit_mixture(&samples, kind, &options).map_err(|e| e.to_string())?;
-    progress.finish();
-    let fit = json!({
+    let mut fit = json!({
         "method": "em", "log_likelihood": result.log_likelihood, "n_eff": result.n_eff, "bic": result.bic,
         "iterations": result.iterations, "converged": result.converged, "events": result.events, "seed": args.seed,
+        "refine": refine.name(),
     });
-    result
-        .mixture
+    let mixture = match refine {
+        Refine::None => result.mixture,
+        Refine::Amplitudes => {
+            let refit = fit_amplitudes(&samples, &result.mixture).map_err(|e| e.to_string())?;
+            fit["em_rmse"] = json!(refit.start_rmse);
+            fit["rmse"] = json!(refit.rmse);
+            fit["amplitudes_kept_from_em"] = json!(refit.kept_start);
+            refit.mixture
+        }
+    };
+    progress.finish();
+    if result.stopped_at_cap {
+        eprintln!(
+            "note: --components auto stopped at the cap of {} components while the BIC still falls; \
+             raise --max-components to allow more",
+            args.max_components
+        );
+    }
+    for &i in &result.sharpness_at_limit {
+        eprintln!(
+            "note: component {i} ended with its sharpness at a limit of the {} range ({:e})",
+            kind.name(),
+            mixture.lobes[i].sharpness[0]
+        );
+    }
+    mixture
         .save_with(args.out, Some(fit.clone()), Some(input.record))
         .map_err(|e| e.to_string())?;
     Ok(json!({
-        "model": args.out.display().to_string(), "lobe": kind.name(), "components": result.mixture.len(), "fit": fit,
+        "model": args.out.display().to_string(), "lobe": kind.name(), "components": mixture.len(), "fit": fit,
     })
     .to_string())
 }

@@ -21,6 +21,10 @@ pub struct SurveyArgs<'a> {
     pub families: &'a [String],
     pub seed: u64,
     pub sheet_floats: usize,
+    pub refine: &'a str,
+    pub em_iterations: Option<usize>,
+    pub em_samples: Option<usize>,
+    pub em_tolerance: Option<f64>,
     pub layout: Layout,
 }
 
@@ -145,8 +149,25 @@ pub fn survey_command(args: &SurveyArgs<'_>) -> Result<String, String> {
         quick: args.quick,
         seed: args.seed,
         sheet_floats: args.sheet_floats,
+        refine: args.refine.parse().map_err(|e| format!("--refine: {e}"))?,
         ..SurveyOptions::default()
     };
+    let mut options = options;
+    if let Some(n) = args.em_iterations {
+        options.em_iterations = n;
+    }
+    if let Some(n) = args.em_samples {
+        if n == 0 {
+            return Err("--em-samples must be at least 1".into());
+        }
+        options.em_max_samples = n;
+    }
+    if let Some(t) = args.em_tolerance {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(format!("--em-tolerance must be finite and >= 0, not {t}"));
+        }
+        options.em_tolerance = t;
+    }
     // every scene is read and validated before the first fit
     let mut scenes = vec![];
     if args.inputs.is_empty() {

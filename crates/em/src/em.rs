@@ -735,7 +735,76 @@ pub(crate) struct Run {
     pub history: Vec<f64>,
 }
 
-/// EM from `model` until the relative change of the mean log-likelihood is at most the tolerance.
+/// A run stops when its best log-likelihood has not risen by the tolerance in this many iterations (EM on lobes
+/// whose M-step is moment matching rather than maximum likelihood, such as Beckmann's, can cycle without
+/// converging).
+const STALL: usize = 30;
+
+/// Growth factor of the over-relaxation step `η` after each step that raised the likelihood.
+const OVERRELAX_GROWTH: f64 = 1.5;
+/// Largest over-relaxation step.
+const OVERRELAX_MAX: f64 = 8.0;
+
+/// `from + η (to - from)` for every parameter, kept valid: weights clamped at 0 and renormalized, axes and
+/// tangents renormalized (the tangent of `to` flipped onto `from`'s side: `t` and `-t` are one lobe), sharpness
+/// interpolated in log space where both are positive and clamped to `bounds`. `None` when the component counts
+/// differ, or when a lobe cannot be built (the plain step is taken then).
+fn extrapolate(from: &Model, to: &Model, eta: f64, bounds: (f64, f64)) -> Option<Model> {
+    if from.len() != to.len() || from.kind != to.kind {
+        return None;
+    }
+    let lerp = |a: f64, b: f64| a + eta * (b - a);
+    let mut weights: Vec<f64> = from
+        .weights
+        .iter()
+        .zip(&to.weights)
+        .map(|(&a, &b)| lerp(a, b).max(0.0))
+        .collect();
+    if !(weights.iter().sum::<f64>() > 0.0) {
+        return None;
+    }
+    normalize_weights(&mut weights);
+    let kind = to.kind;
+    let mut lobes = Vec::with_capacity(to.len());
+    for (l0, l1) in from.lobes.iter().zip(&to.lobes) {
+        let v = |a: [f64; 3], b: [f64; 3]| [lerp(a[0], b[0]), lerp(a[1], b[1]), lerp(a[2], b[2])];
+        let axis = v(l0.frame.axis, l1.frame.axis);
+        let frame = if kind.is_anisotropic() {
+            let t1 = l1.frame.tangent;
+            let t1 = if dot(l0.frame.tangent, t1) < 0.0 {
+                t1.map(|c| -c)
+            } else {
+                t1
+            };
+            Frame::new(axis, v(l0.frame.tangent, t1)).ok()?
+        } else {
+            let n = normalize(axis)?;
+            Frame::from_axis(n)
+        };
+        let mut sharpness = [0.0; 2];
+        for j in 0..2 {
+            let (a, b) = (l0.sharpness[j], l1.sharpness[j]);
+            let s = if a > 0.0 && b > 0.0 {
+                (a.ln() + eta * (b.ln() - a.ln())).exp()
+            } else {
+                lerp(a, b)
+            };
+            sharpness[j] = s.clamp(bounds.0, bounds.1);
+        }
+        lobes.push(Lobe::new(kind, frame, sharpness).ok()?);
+    }
+    Some(Model {
+        kind,
+        weights,
+        lobes,
+    })
+}
+
+/// EM from `model` until the relative change of the mean log-likelihood is at most the tolerance, with the
+/// adaptive over-relaxation of Salakhutdinov and Roweis ("Adaptive overrelaxed bound optimization methods",
+/// ICML 2003) when `opts.overrelax` is set: the step is `θ + η (F(θ) - θ)`, `η` grows by 1.5 (up to 8) after
+/// every step that raised the likelihood and returns to 1, with the plain step `F(θ)` taken instead, after one
+/// that lowered it.
 pub(crate) fn run(
     data: &Data,
     mut model: Model,
@@ -749,6 +818,13 @@ pub(crate) fn run(
     let mut skip_test = false;
     let stores = model.kind != LobeKind::Vmf;
     let mut resp = Vec::new();
+    let bounds = sharpness_bounds(model.kind, opts.sharpness_cap);
+    // over-relaxation (docs/EM.md, "Iteration and convergence"): the step taken is θ + η (F(θ) - θ); `pending`
+    // holds the plain step F(θ) and ln L(θ) while an extrapolated model waits for its E-step
+    let mut eta = 1.0;
+    let mut pending: Option<(Model, f64)> = None;
+    let mut best: Option<(f64, Model)> = None;
+    let mut best_at = 0;
     loop {
         let k = model.len();
         if stores {
@@ -761,6 +837,17 @@ pub(crate) fn run(
             model.kind.is_anisotropic(),
         );
         let ll = mom.ll;
+        if let Some((plain, ll_from)) = pending.take() {
+            if ll < ll_from || !ll.is_finite() {
+                // the extrapolated step lowered the likelihood: take the plain EM step instead
+                model = plain;
+                eta = 1.0;
+                continue;
+            }
+            eta = (eta * OVERRELAX_GROWTH).min(OVERRELAX_MAX);
+        } else if history.last().is_some_and(|&prev| ll >= prev) {
+            eta = (eta * OVERRELAX_GROWTH).min(OVERRELAX_MAX);
+        }
         if let Some(&prev) = history.last() {
             let (a, b) = (ll / data.n_eff, prev / data.n_eff);
             if !skip_test && (a - b).abs() <= opts.tolerance * a.abs().max(1.0) {
@@ -770,14 +857,40 @@ pub(crate) fn run(
             }
         }
         history.push(ll);
+        // the best model seen; a run whose best has not risen by the tolerance in STALL iterations stops there
+        if ll.is_finite() && best.as_ref().is_none_or(|b| ll > b.0) {
+            let gain = best
+                .as_ref()
+                .map_or(f64::INFINITY, |b| (ll - b.0) / data.n_eff);
+            if gain > opts.tolerance * (ll / data.n_eff).abs().max(1.0) {
+                best_at = iterations;
+            }
+            best = Some((ll, model.clone()));
+        }
+        if iterations >= best_at + STALL {
+            events.push(format!(
+                "iteration {iterations}: stalled (the log-likelihood has not risen by the tolerance in {STALL} \
+                 iterations); the best model seen is kept"
+            ));
+            break;
+        }
         if iterations >= opts.max_iterations {
             break;
         }
         iterations += 1;
         let r = &resp;
         let soft = move |s: usize, i: usize| r[s * k + i];
+        let from = (opts.overrelax && eta > 1.0).then(|| model.clone());
         let empty = m_step(data, &mut model, &mom, &soft, opts);
         skip_test = false;
+        if empty.is_empty()
+            && let Some(from) = from
+            && let Some(x) = extrapolate(&from, &model, eta, bounds)
+        {
+            pending = Some((std::mem::replace(&mut model, x), ll));
+        } else if !empty.is_empty() {
+            eta = 1.0;
+        }
         if !empty.is_empty() {
             // reseed one empty component per iteration at the worst-explained sample, remove the rest once the
             // budget is spent
@@ -814,7 +927,14 @@ pub(crate) fn run(
             }
         }
     }
-    let ll = *history.last().expect("at least one E-step");
+    let mut ll = *history.last().expect("at least one E-step");
+    if !converged
+        && let Some((best_ll, best_model)) = best
+        && best_ll > ll
+    {
+        ll = best_ll;
+        model = best_model;
+    }
     Run {
         model,
         ll,

@@ -29,10 +29,13 @@ use sfr_core::Samples;
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::Mixture;
 
+pub mod amplitudes;
 mod batch;
 mod em;
 pub mod estimators;
 pub mod rng;
+
+pub use amplitudes::{AmplitudeFit, fit_amplitudes};
 
 use em::Data;
 
@@ -109,6 +112,9 @@ pub struct EmOptions {
     pub sharpness_cap: Option<f64>,
     /// MAP priors.
     pub prior: Prior,
+    /// Adaptive over-relaxation of the EM steps (docs/EM.md, "Iteration and convergence"): the same fixed
+    /// points in fewer iterations, every accepted step raising the likelihood. Default `true`.
+    pub overrelax: bool,
 }
 
 impl Default for EmOptions {
@@ -120,6 +126,7 @@ impl Default for EmOptions {
             seed: 0,
             sharpness_cap: None,
             prior: Prior::default(),
+            overrelax: true,
         }
     }
 }
@@ -143,8 +150,50 @@ pub struct EmResult {
     pub converged: bool,
     /// Log-likelihood after each E-step of the final run.
     pub history: Vec<f64>,
-    /// Why components were added, removed, merged or reseeded, in order.
+    /// Why components were added, removed, merged or reseeded, in order; also each component whose sharpness
+    /// ended at a limit of its range and a [`Components::Auto`] search stopped by its cap.
     pub events: Vec<String>,
+    /// The components whose sharpness ended at a limit of the kind's range or of the sharpness cap (not at a
+    /// natural zero: a uniform vMF or cosine lobe is not clamped). Such a lobe is as sharp or as wide as EM may
+    /// make it; its fit is suspect (for Beckmann, λ at its upper limit puts the mass near the lobe's horizon).
+    pub sharpness_at_limit: Vec<usize>,
+    /// Whether a [`Components::Auto`] search stopped at its cap although the last split had lowered the BIC:
+    /// more components would probably be chosen with a higher cap.
+    pub stopped_at_cap: bool,
+}
+
+/// How the amplitudes of a mixture fitted by EM are chosen (docs/EM.md, "Amplitudes").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Refine {
+    /// EM's own: component weight times the total mass (the best *density*).
+    None,
+    /// Non-negative least squares against the samples' values with the lobes fixed ([`fit_amplitudes`]): the best
+    /// *function* for those lobes, never worse in weighted RMSE than EM's. The default.
+    #[default]
+    Amplitudes,
+}
+
+impl Refine {
+    /// `none` or `amplitudes`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Refine::None => "none",
+            Refine::Amplitudes => "amplitudes",
+        }
+    }
+}
+
+impl core::str::FromStr for Refine {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "none" => Ok(Refine::None),
+            "amplitudes" => Ok(Refine::Amplitudes),
+            _ => Err(format!(
+                "unknown refinement '{s}' (known: none, amplitudes)"
+            )),
+        }
+    }
 }
 
 /// Why EM refused the input.
@@ -320,7 +369,14 @@ pub fn fit_mixture_with(
         }
         Components::Auto { max } => auto(&data, kind, max.min(n), options, &mut events),
     };
-    Ok(finish(&data, kind, scale, run, events))
+    Ok(finish(
+        &data,
+        kind,
+        options.sharpness_cap,
+        scale,
+        run,
+        events,
+    ))
 }
 
 /// Refines a given mixture: EM from `start` (its kind, weights and lobes; the weights are renormalized), then
@@ -337,6 +393,54 @@ pub fn refine_mixture(
     start: &Mixture,
     options: &EmOptions,
 ) -> Result<EmResult, EmError> {
+    let kind = start.kind;
+    let (data, scale, model) = from_start(samples, start, options)?;
+    let mut events = Vec::new();
+    let mut best = em::run(&data, model, options, &mut events);
+    let mut best_bic = em::bic(best.ll, kind, best.model.len(), data.n_eff);
+    events.push(format!(
+        "start: {} components from the given mixture, log-likelihood {:.6e}, BIC {:.6e}",
+        best.model.len(),
+        best.ll,
+        best_bic
+    ));
+    merge_phase(&data, kind, options, &mut best, &mut best_bic, &mut events);
+    Ok(finish(
+        &data,
+        kind,
+        options.sharpness_cap,
+        scale,
+        best,
+        events,
+    ))
+}
+
+/// EM from a given mixture with its component count held (no splits, no merges; `options.components` is
+/// ignored): a warm start, e.g. from a smaller fit grown by [`grown_start`]. Errors: those of [`refine_mixture`].
+pub fn fit_mixture_from(
+    samples: &Samples,
+    start: &Mixture,
+    options: &EmOptions,
+) -> Result<EmResult, EmError> {
+    let (data, scale, model) = from_start(samples, start, options)?;
+    let mut events = Vec::new();
+    let run = em::run(&data, model, options, &mut events);
+    Ok(finish(
+        &data,
+        start.kind,
+        options.sharpness_cap,
+        scale,
+        run,
+        events,
+    ))
+}
+
+/// The checks of [`refine_mixture`] and [`fit_mixture_from`], the prepared data and the starting model.
+fn from_start(
+    samples: &Samples,
+    start: &Mixture,
+    options: &EmOptions,
+) -> Result<(Data, f64, em::Model), EmError> {
     let kind = start.kind;
     check_options(kind, options)?;
     let bad = |m: &str| Err(EmError::InvalidOptions(format!("start mixture: {m}")));
@@ -361,28 +465,72 @@ pub fn refine_mixture(
         return bad("every lobe must be of the mixture's kind with sharpness in the kind's range");
     }
     let (data, scale) = prepare(samples, EStep::Batched)?;
-    let mut events = Vec::new();
     let model = em::Model {
         kind,
         weights: start.weights.iter().map(|w| w / total).collect(),
         lobes: start.lobes.clone(),
     };
-    let mut best = em::run(&data, model, options, &mut events);
-    let mut best_bic = em::bic(best.ll, kind, best.model.len(), data.n_eff);
-    events.push(format!(
-        "start: {} components from the given mixture, log-likelihood {:.6e}, BIC {:.6e}",
-        best.model.len(),
-        best.ll,
-        best_bic
-    ));
-    merge_phase(&data, kind, options, &mut best, &mut best_bic, &mut events);
-    Ok(finish(&data, kind, scale, best, events))
+    Ok((data, scale, model))
+}
+
+/// A start for a `k`-component fit grown from a smaller `mixture`: its lobes, then new lobes on the samples
+/// where the weighted residual `w_s (f_s - value(d_s))` of the mixture is largest (of the luminance for several
+/// channels), each at least 10° from the axes already placed, with the sharpness of the heaviest lobe. Every
+/// component gets weight `1/k` (EM re-estimates them at once). Returns `mixture` itself when `k <= len` and
+/// fewer lobes than asked when the samples offer too few separated directions.
+pub fn grown_start(samples: &Samples, mixture: &Mixture, k: usize) -> Mixture {
+    let mut lobes = mixture.lobes.clone();
+    if k <= lobes.len() {
+        return mixture.clone();
+    }
+    let prepared = mixture.prepared();
+    let c = samples.channels();
+    let mut residual: Vec<(f64, usize)> = samples
+        .dirs()
+        .iter()
+        .zip(samples.values().chunks(c))
+        .zip(samples.weights())
+        .enumerate()
+        .map(|(s, ((d, v), w))| (w * (luminance(v) - prepared.value_unit(*d)), s))
+        .filter(|(r, _)| *r > 0.0)
+        .collect();
+    residual.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+    let heaviest = (0..mixture.len())
+        .max_by(|&i, &j| {
+            mixture.weights[i]
+                .total_cmp(&mixture.weights[j])
+                .then(j.cmp(&i))
+        })
+        .map_or([1.0, 1.0], |i| mixture.lobes[i].sharpness);
+    let min_cos = 10f64.to_radians().cos();
+    for &(_, s) in &residual {
+        if lobes.len() >= k {
+            break;
+        }
+        let d = samples.dirs()[s];
+        if lobes.iter().any(|l| em::dot(l.frame.axis, d) > min_cos) {
+            continue;
+        }
+        if let Ok(l) =
+            sfr_core::lobes::Lobe::new(mixture.kind, sfr_core::lobes::Frame::from_axis(d), heaviest)
+        {
+            lobes.push(l);
+        }
+    }
+    let n = lobes.len();
+    Mixture {
+        kind: mixture.kind,
+        weights: vec![1.0 / n as f64; n],
+        lobes,
+        scale: mixture.scale,
+    }
 }
 
 /// The result of the final run, exact duplicates merged.
 fn finish(
     data: &Data,
     kind: LobeKind,
+    cap: Option<f64>,
     scale: f64,
     run: em::Run,
     mut events: Vec<String>,
@@ -390,6 +538,28 @@ fn finish(
     let mut model = run.model;
     em::merge_duplicates(&mut model, &mut events);
     let bic = em::bic(run.ll, kind, model.len(), data.n_eff);
+    let (lo, hi) = em::sharpness_bounds(kind, cap);
+    let near = |s: f64, limit: f64| (s - limit).abs() <= 1e-9 * limit.abs();
+    let mut sharpness_at_limit = Vec::new();
+    for (i, l) in model.lobes.iter().enumerate() {
+        let used = if kind.is_anisotropic() { 2 } else { 1 };
+        if let Some(&s) = l.sharpness[..used]
+            .iter()
+            .find(|&&s| near(s, hi) || (lo > 0.0 && near(s, lo)))
+        {
+            let which = if near(s, hi) { "upper" } else { "lower" };
+            events.push(format!(
+                "component {i}: sharpness {s:e} ended at the {which} limit of [{lo:e}, {hi:e}]"
+            ));
+            sharpness_at_limit.push(i);
+        }
+    }
+    // the last split phase's verdict decides
+    let stopped_at_cap = events
+        .iter()
+        .rev()
+        .find(|e| e.starts_with("stop at "))
+        .is_some_and(|e| e.contains("still falls"));
     EmResult {
         mixture: Mixture {
             kind,
@@ -404,6 +574,8 @@ fn finish(
         converged: run.converged,
         history: run.history,
         events,
+        sharpness_at_limit,
+        stopped_at_cap,
     }
 }
 
@@ -542,6 +714,7 @@ fn split_phase(
     events: &mut Vec<String>,
 ) -> bool {
     let mut any = false;
+    let mut last_gain = None;
     while best.model.len() < max {
         let mom = em::e_step(data, &best.model, None, true);
         let k = best.model.len();
@@ -562,18 +735,26 @@ fn split_phase(
         let accepted = first_improving_move(data, kind, options, *best_bic, events, moves);
         match accepted {
             Some((r, b)) => {
+                last_gain = Some((*best_bic, b));
                 *best = r;
                 *best_bic = b;
                 any = true;
             }
             None => {
+                last_gain = None;
                 events.push(format!("stop at {k} components: no split lowers the BIC"));
                 break;
             }
         }
     }
     if best.model.len() >= max {
-        events.push(format!("stop at the cap of {max} components"));
+        match last_gain {
+            Some((from, to)) => events.push(format!(
+                "stop at the cap of {max} components while the BIC still falls (the last split lowered it \
+                 from {from:.6e} to {to:.6e}); a higher cap would probably add components"
+            )),
+            None => events.push(format!("stop at the cap of {max} components")),
+        }
     }
     any
 }

@@ -15,7 +15,7 @@ use sfr_core::fit::{FitMethod, FitOptions, FittedBasis, Window, fit};
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::Mixture;
 use sfr_core::{Basis, Domain, Family, Samples};
-use sfr_em::{Components, EmOptions, fit_mixture};
+use sfr_em::{Components, EmOptions, Refine, fit_amplitudes, fit_mixture};
 
 /// A kind of representation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -201,13 +201,17 @@ fn subsample(samples: &Samples, max: usize) -> Result<(Option<Samples>, usize), 
 }
 
 /// Fits `representation` at `size` to the scene: weighted least squares for bases (no window, no
-/// regularization), EM with `size` components for mixtures, with the seed, iteration cap and sample cap of
-/// `options` (see [`SurveyOptions`]). The error is the reason, as text.
+/// regularization), EM with `size` components for mixtures, with the seed, iteration cap, tolerance and sample
+/// cap of `options` (see [`SurveyOptions`]), then the amplitudes by non-negative least squares against every
+/// sample ([`SurveyOptions::refine`]). A mixture is fitted from two starts when `warm` holds a smaller mixture
+/// of the same kind (k-means++, and `warm` grown by [`sfr_em::grown_start`]); the one with the lower RMSE is
+/// kept and both are recorded in the details. The error is the reason, as text.
 pub fn fit_representation(
     representation: Representation,
     size: u32,
     scene: &Scene,
     options: &SurveyOptions,
+    warm: Option<&Mixture>,
 ) -> Result<Fit, String> {
     let seed = options.seed;
     match representation {
@@ -245,9 +249,39 @@ pub fn fit_representation(
                 components: Components::Fixed(size as usize),
                 seed,
                 max_iterations: options.em_iterations,
+                tolerance: options.em_tolerance,
                 ..EmOptions::default()
             };
-            let result = fit_mixture(&samples, kind, &em).map_err(|e| e.to_string())?;
+            // two starts: k-means++ and, when a smaller fit of the same kind is given, that fit grown by new
+            // lobes at its largest residuals; the row keeps the one with the lower RMSE at every sample
+            let cold = fit_mixture(&samples, kind, &em).map_err(|e| e.to_string())?;
+            let mut candidates = vec![("k-means++".to_string(), cold)];
+            if let Some(previous) = warm.filter(|m| m.kind == kind && m.len() < size as usize) {
+                let start = sfr_em::grown_start(&samples, previous, size as usize);
+                if start.len() == size as usize {
+                    let grown = sfr_em::fit_mixture_from(&samples, &start, &em)
+                        .map_err(|e| e.to_string())?;
+                    candidates.push((format!("grown from {} components", previous.len()), grown));
+                }
+            }
+            let mut scored = vec![];
+            for (start, result) in candidates {
+                let refit =
+                    fit_amplitudes(&scene.samples, &result.mixture).map_err(|e| e.to_string())?;
+                let rmse = match options.refine {
+                    Refine::None => refit.start_rmse,
+                    Refine::Amplitudes => refit.rmse,
+                };
+                scored.push((rmse, start, result, refit));
+            }
+            let start_rmse: Vec<Value> = scored
+                .iter()
+                .map(|(rmse, start, ..)| json!({"start": start, "rmse": rmse}))
+                .collect();
+            let (_, start, result, refit) = scored
+                .into_iter()
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .expect("at least the k-means++ start");
             if !result.converged {
                 warnings.push(format!(
                     "EM did not converge in {} iterations",
@@ -260,17 +294,38 @@ pub fn fit_representation(
                     result.mixture.len()
                 ));
             }
+            for &i in &result.sharpness_at_limit {
+                let l = &result.mixture.lobes[i];
+                warnings.push(format!(
+                    "component {i}: sharpness {:e} ended at a limit of the {} range",
+                    l.sharpness[0],
+                    kind.name()
+                ));
+            }
+            let mut details = json!({
+                "log_likelihood": result.log_likelihood, "bic": result.bic, "n_eff": result.n_eff,
+                "iterations": result.iterations, "converged": result.converged,
+                "components_kept": result.mixture.len(), "events": result.events,
+                "start": start, "starts": start_rmse, "em_rmse": refit.start_rmse,
+            });
+            let mixture = match options.refine {
+                Refine::None => result.mixture,
+                Refine::Amplitudes => {
+                    details["refit_rmse"] = json!(refit.rmse);
+                    details["amplitudes_kept_from_em"] = json!(refit.kept_start);
+                    details["components_active"] =
+                        json!(refit.amplitudes.iter().filter(|&&a| a > 0.0).count());
+                    refit.mixture
+                }
+            };
             Ok(Fit {
                 parameters: json!({
                     "method": "em", "seed": seed, "max_iterations": em.max_iterations,
                     "tolerance": em.tolerance, "samples": samples.len(), "sample_stride": stride,
+                    "refine": options.refine.name(),
                 }),
-                details: json!({
-                    "log_likelihood": result.log_likelihood, "bic": result.bic, "n_eff": result.n_eff,
-                    "iterations": result.iterations, "converged": result.converged,
-                    "components_kept": result.mixture.len(), "events": result.events,
-                }),
-                model: Model::Mixture(result.mixture),
+                details,
+                model: Model::Mixture(mixture),
                 warnings,
             })
         }

@@ -110,7 +110,7 @@ pub fn select(
                 break;
             }
             let Measured { row, model, .. } =
-                measure(r, size, scene, options, budget, &timing_dirs);
+                measure(r, size, scene, options, budget, &timing_dirs, None);
             progress(&row);
             tried.push(row.clone());
             if let (Some(e), Some(model)) = (metric.error(&row), model)

@@ -11,6 +11,8 @@ use serde::Serialize;
 use serde_json::Value;
 use sfr_core::image::EnvImage;
 use sfr_core::metrics::{error_metrics, tone_mapped_ssim};
+use sfr_core::mixture::Mixture;
+use sfr_em::Refine;
 use std::time::{Duration, Instant};
 
 /// What to survey and how.
@@ -32,6 +34,11 @@ pub struct SurveyOptions {
     /// EM fits at most this many samples (default 65536): every k-th sample, its weight times k (a coarser
     /// quadrature of the same integral); errors are still measured at every sample.
     pub em_max_samples: usize,
+    /// Convergence tolerance of every EM fit ([`sfr_em::EmOptions::tolerance`]; default 1e-7).
+    pub em_tolerance: f64,
+    /// How mixture amplitudes are chosen after EM (default [`Refine::Amplitudes`]: non-negative least squares
+    /// against every sample of the scene; EM's own RMSE is kept in the row's details).
+    pub refine: Refine,
 }
 
 impl Default for SurveyOptions {
@@ -44,6 +51,8 @@ impl Default for SurveyOptions {
             sheet_floats: 16,
             em_iterations: 500,
             em_max_samples: 65536,
+            em_tolerance: 1e-7,
+            refine: Refine::Amplitudes,
         }
     }
 }
@@ -244,8 +253,9 @@ pub struct Measured {
     pub rendered: Option<EnvImage>,
 }
 
-/// Fits `representation` at `size` (a panic is caught and reported as the row's failure), reconstructs it at
-/// every sample, measures it, and times its evaluation at `timing_dirs` for `budget`.
+/// Fits `representation` at `size` (a panic is caught and reported as the row's failure; `warm`: a smaller
+/// mixture of the same kind to grow, see [`fit_representation`]), reconstructs it at every sample, measures it,
+/// and times its evaluation at `timing_dirs` for `budget`.
 pub fn measure(
     representation: Representation,
     size: u32,
@@ -253,10 +263,11 @@ pub fn measure(
     options: &SurveyOptions,
     budget: Duration,
     timing_dirs: &[[f64; 3]],
+    warm: Option<&Mixture>,
 ) -> Measured {
     let start = Instant::now();
     let fitted = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        fit_representation(representation, size, scene, options)
+        fit_representation(representation, size, scene, options, warm)
     }))
     .unwrap_or_else(|p| Err(format!("internal error (panic): {}", panic_message(&*p))));
     let fit_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -347,9 +358,26 @@ pub fn run(
     let timing_dirs = timing_directions(scene);
     let mut rows = Vec::with_capacity(jobs.len());
     let mut sheet = Vec::new();
+    // the last mixture fitted, grown into the next size of its kind
+    let mut warm: Option<Mixture> = None;
     for (representation, size) in jobs {
-        let Measured { row, rendered, .. } =
-            measure(representation, size, scene, options, budget, &timing_dirs);
+        let Measured {
+            row,
+            rendered,
+            model,
+        } = measure(
+            representation,
+            size,
+            scene,
+            options,
+            budget,
+            &timing_dirs,
+            warm.as_ref(),
+        );
+        warm = match model {
+            Some(Model::Mixture(m)) => Some(m),
+            _ => None,
+        };
         if size == sheet_size(representation, options.quick, options.sheet_floats)
             && let Some(image) = rendered
         {

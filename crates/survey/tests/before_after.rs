@@ -1,0 +1,60 @@
+//! The default quick survey against the one before mixture amplitudes were refitted and EM was accelerated
+//! (`tests/data/survey_before_quick.json`, with the command that made it), on both domains of the embedded
+//! scene: basis rows unchanged; mixture rows better by a factor of at least 1.25 in geometric mean, and no
+//! mixture row worse by more than 5 % (faster EM ends some fits in other local optima; docs/SURVEY.md lists the
+//! rows that lose).
+
+use serde_json::Value;
+use sfr_core::Domain;
+use sfr_survey::scene::Scene;
+use sfr_survey::sweep::{SurveyOptions, run};
+use std::time::Duration;
+
+#[test]
+fn no_row_of_the_quick_survey_is_worse_than_before() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/survey_before_quick.json"
+    );
+    let before: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let options = SurveyOptions {
+        quick: true,
+        timing_budget: Some(Duration::from_micros(100)),
+        ..SurveyOptions::default()
+    };
+    let mut worse = vec![];
+    let mut log_ratio = vec![];
+    for (name, domain) in [
+        ("sphere", Domain::Sphere),
+        ("hemisphere", Domain::UpperHemisphere),
+    ] {
+        let scene = Scene::default_scene(domain);
+        let survey = run(&scene, &options, &|_| {}).unwrap();
+        let rows = before["domains"][name].as_array().unwrap();
+        assert_eq!(rows.len(), survey.rows.len(), "{name}: the sweep changed");
+        for (old, new) in rows.iter().zip(&survey.rows) {
+            assert_eq!(old["representation"], new.representation);
+            assert_eq!(old["size"], new.size);
+            let (was, now) = (old["rmse"].as_f64().unwrap(), new.rmse.unwrap());
+            let allowed = if new.kind == "basis" {
+                // fitted as before: equal to rounding
+                1.0 + 1e-12
+            } else {
+                log_ratio.push((now / was).ln());
+                1.05
+            };
+            if now > was * allowed {
+                worse.push(format!(
+                    "{name} {} {}: RMSE {was} -> {now}",
+                    new.representation, new.size
+                ));
+            }
+        }
+    }
+    assert!(worse.is_empty(), "rows got worse:\n{}", worse.join("\n"));
+    let mean = (log_ratio.iter().sum::<f64>() / log_ratio.len() as f64).exp();
+    assert!(
+        mean <= 0.8,
+        "mixture rows: geometric mean of RMSE after/before {mean}"
+    );
+}
