@@ -321,13 +321,10 @@ struct Shape {
     t1: f64,
 }
 
-/// `ln z` from local coordinates with full relative accuracy near the pole.
+/// `ln z` from local coordinates with full relative accuracy near the pole: the E-step's inline logarithm
+/// (`batch::ln_cos`, within 4e-16 of `f64::ln`; libm's `log1p` here took a quarter of a cosine fit's time).
 fn ln_cos(s2: f64, z: f64) -> f64 {
-    if z > 0.5 {
-        (-s2 / (1.0 + z)).ln_1p()
-    } else {
-        z.ln()
-    }
+    crate::batch::ln_cos::<false>(s2, z)
 }
 
 #[inline]

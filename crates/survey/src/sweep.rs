@@ -20,11 +20,12 @@ use std::time::{Duration, Instant};
 pub struct SurveyOptions {
     /// The representations to compare; empty means every one that fits the scene's domain.
     pub representations: Vec<Representation>,
-    /// Shorter sweeps ([`Representation::sizes`]) and timing (2 ms per row instead of 20).
+    /// Shorter sweeps ([`Representation::sizes`]) and timing (2 ms per row instead of 5).
     pub quick: bool,
     /// Seed of every EM initialization.
     pub seed: u64,
-    /// Timing budget per row; `None`: 20 ms (2 ms quick).
+    /// Timing budget per row; `None`: 5 ms (2 ms quick): five rounds of at least 1 ms over the same 4096
+    /// directions, the best kept.
     pub timing_budget: Option<Duration>,
     /// The contact sheet shows each representation at the size closest to this many floats (default 16).
     pub sheet_floats: usize,
@@ -34,7 +35,9 @@ pub struct SurveyOptions {
     /// EM fits at most this many samples (default 65536): every k-th sample, its weight times k (a coarser
     /// quadrature of the same integral); errors are still measured at every sample.
     pub em_max_samples: usize,
-    /// Convergence tolerance of every EM fit ([`sfr_em::EmOptions::tolerance`]; default 1e-7).
+    /// Convergence tolerance of every EM fit ([`sfr_em::EmOptions::tolerance`]; default 1e-6, ten times that
+    /// of `sfr-em`: the survey refits the amplitudes afterwards, and the last digits of the likelihood move no row
+    /// by more than a few per cent while costing a third of the time).
     pub em_tolerance: f64,
     /// How mixture amplitudes are chosen after EM (default [`Refine::Amplitudes`]: non-negative least squares
     /// against every sample of the scene; EM's own RMSE is kept in the row's details).
@@ -51,7 +54,7 @@ impl Default for SurveyOptions {
             sheet_floats: 16,
             em_iterations: 500,
             em_max_samples: 65536,
-            em_tolerance: 1e-7,
+            em_tolerance: 1e-6,
             refine: Refine::Amplitudes,
         }
     }
@@ -338,12 +341,12 @@ pub fn measure(
     }
 }
 
-/// The timing budget per row: `options.timing_budget`, else 20 ms (2 ms quick).
+/// The timing budget per row: `options.timing_budget`, else 5 ms (2 ms quick).
 pub fn timing_budget(options: &SurveyOptions) -> Duration {
     options.timing_budget.unwrap_or(if options.quick {
         Duration::from_millis(2)
     } else {
-        Duration::from_millis(20)
+        Duration::from_millis(5)
     })
 }
 
