@@ -34,6 +34,7 @@ mod batch;
 mod em;
 pub mod estimators;
 pub mod rng;
+pub mod sg;
 
 pub use amplitudes::{AmplitudeFit, fit_amplitudes};
 

@@ -5,7 +5,8 @@
 //! - a basis of degree `l`: its number of coefficients ([`Family::len`]), e.g. `(l + 1)²` for SH;
 //! - a mixture of `K` isotropic lobes (cosine, Beckmann, vMF, Gaussian A): `4K` (an amplitude — the weight times
 //!   the mixture's total — a unit axis as two angles, a sharpness);
-//! - a mixture of `K` anisotropic lobes: `6K` (amplitude, a rotation as three angles, two sharpnesses).
+//! - a mixture of `K` anisotropic lobes: `6K` (amplitude, a rotation as three angles, two sharpnesses);
+//! - the spherical Gaussian basis of `K` lobes: `K` (the amplitudes; axes and sharpness follow from `K`).
 
 use crate::SurveyError;
 use crate::scene::Scene;
@@ -24,17 +25,22 @@ pub enum Representation {
     Basis(Family),
     /// A mixture of lobes of one kind.
     Mixture(LobeKind),
+    /// The fixed-lobe spherical Gaussian basis (`sfr_em::sg`): `K` lobes on a Fibonacci lattice of the domain,
+    /// one sharpness from `K`, amplitudes by non-negative least squares.
+    SphericalGaussians,
 }
 
 /// Condition numbers above this are reported as ill-conditioning (the fit still solves through the SVD).
 pub const ILL_CONDITIONED: f64 = 1e8;
 
 impl Representation {
-    /// Every representation, bases first (documentation order), then the lobe kinds.
+    /// Every representation, bases first (documentation order), the spherical Gaussian basis, then the lobe
+    /// kinds.
     pub fn all() -> Vec<Representation> {
         Family::ALL
             .iter()
             .map(|&f| Representation::Basis(f))
+            .chain(std::iter::once(Representation::SphericalGaussians))
             .chain(LobeKind::ALL.iter().map(|&k| Representation::Mixture(k)))
             .collect()
     }
@@ -54,28 +60,30 @@ impl Representation {
             Representation::Basis(f) => {
                 f.domain() == Domain::Sphere || domain == Domain::UpperHemisphere
             }
-            Representation::Mixture(_) => true,
+            Representation::Mixture(_) | Representation::SphericalGaussians => true,
         }
     }
 
-    /// The CLI name: the family's or the lobe's.
+    /// The CLI name: the family's or the lobe's, `sg` for spherical Gaussians.
     pub fn name(self) -> &'static str {
         match self {
             Representation::Basis(f) => f.name(),
             Representation::Mixture(k) => k.name(),
+            Representation::SphericalGaussians => "sg",
         }
     }
 
-    /// `"basis"` or `"mixture"`.
+    /// `"basis"` (a linear family: the polynomial bases and spherical Gaussians) or `"mixture"`.
     pub fn kind(self) -> &'static str {
         match self {
-            Representation::Basis(_) => "basis",
+            Representation::Basis(_) | Representation::SphericalGaussians => "basis",
             Representation::Mixture(_) => "mixture",
         }
     }
 
     /// The sizes swept: degrees `0..=10` (quick: `0..=5`) for bases (the one degree of `h4` and `h6`),
-    /// component counts `1, 2, 4, 8, 16` (quick: `1, 2, 3`) for mixtures.
+    /// lobe counts `4, 9, 16, 25, 36, 64, 100, 121` (quick: `4, 9, 16`) for spherical Gaussians, component counts
+    /// `1, 2, 4, 8, 16` (quick: `1, 2, 3`) for mixtures.
     pub fn sizes(self, quick: bool) -> Vec<u32> {
         match self {
             Representation::Basis(f) => match f.fixed_degree() {
@@ -89,6 +97,13 @@ impl Representation {
                     vec![1, 2, 4, 8, 16]
                 }
             }
+            Representation::SphericalGaussians => {
+                if quick {
+                    vec![4, 9, 16]
+                } else {
+                    vec![4, 9, 16, 25, 36, 64, 100, 121]
+                }
+            }
         }
     }
 
@@ -97,13 +112,15 @@ impl Representation {
         match self {
             Representation::Basis(f) => f.len(size),
             Representation::Mixture(k) => size as usize * if k.is_anisotropic() { 6 } else { 4 },
+            Representation::SphericalGaussians => size as usize,
         }
     }
 
-    /// What `size` means: `"degree"` or `"components"`.
+    /// What `size` means: `"degree"`, `"lobes"` or `"components"`.
     pub fn size_name(self) -> &'static str {
         match self {
             Representation::Basis(_) => "degree",
+            Representation::SphericalGaussians => "lobes",
             Representation::Mixture(_) => "components",
         }
     }
@@ -114,6 +131,7 @@ impl Representation {
             Representation::Basis(f) if f.fixed_degree().is_some() => f.name().to_string(),
             Representation::Basis(f) => format!("{} {size}", f.name()),
             Representation::Mixture(k) => format!("{} x{size}", k.name()),
+            Representation::SphericalGaussians => format!("sg {size}"),
         }
     }
 }
@@ -127,6 +145,9 @@ impl std::str::FromStr for Representation {
         }
         if let Ok(k) = s.parse::<LobeKind>() {
             return Ok(Representation::Mixture(k));
+        }
+        if s == "sg" {
+            return Ok(Representation::SphericalGaussians);
         }
         Err(SurveyError::UnknownRepresentation(s.to_string()))
     }
@@ -236,6 +257,21 @@ pub fn fit_representation(
                 warnings,
             })
         }
+        Representation::SphericalGaussians => {
+            let k = size as usize;
+            let fit =
+                sfr_em::sg::fit_sg(&scene.samples, k, scene.domain).map_err(|e| e.to_string())?;
+            let sharpness = sfr_em::sg::neighbour_sharpness(k, scene.domain);
+            Ok(Fit {
+                parameters: json!({"method": "nnls", "lobes": k, "sharpness": sharpness, "lattice": "fibonacci"}),
+                details: json!({
+                    "rmse": fit.rmse,
+                    "lobes_active": fit.amplitudes.iter().filter(|&&a| a > 0.0).count(),
+                }),
+                model: Model::Mixture(fit.mixture),
+                warnings: vec![],
+            })
+        }
         Representation::Mixture(kind) => {
             let (subset, stride) = subsample(&scene.samples, options.em_max_samples)?;
             let (samples, negative) = subset.as_ref().unwrap_or(&scene.samples).clamp_negative();
@@ -342,10 +378,10 @@ mod tests {
             assert_eq!(r.name().parse::<Representation>(), Ok(r));
         }
         assert!("spherical-wavelets".parse::<Representation>().is_err());
-        assert_eq!(Representation::all_for(Domain::Sphere).len(), 1 + 6);
+        assert_eq!(Representation::all_for(Domain::Sphere).len(), 1 + 1 + 6);
         assert_eq!(
             Representation::all_for(Domain::UpperHemisphere).len(),
-            9 + 6
+            9 + 1 + 6
         );
     }
 

@@ -377,8 +377,8 @@ pub fn run(
             &timing_dirs,
             warm.as_ref(),
         );
-        warm = match model {
-            Some(Model::Mixture(m)) => Some(m),
+        warm = match (representation, model) {
+            (Representation::Mixture(_), Some(Model::Mixture(m))) => Some(m),
             _ => None,
         };
         if size == sheet_size(representation, options.quick, options.sheet_floats)

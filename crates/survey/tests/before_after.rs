@@ -31,10 +31,18 @@ fn no_row_of_the_quick_survey_is_worse_than_before() {
         let scene = Scene::default_scene(domain);
         let survey = run(&scene, &options, &|_| {}).unwrap();
         let rows = before["domains"][name].as_array().unwrap();
-        assert_eq!(rows.len(), survey.rows.len(), "{name}: the sweep changed");
-        for (old, new) in rows.iter().zip(&survey.rows) {
-            assert_eq!(old["representation"], new.representation);
-            assert_eq!(old["size"], new.size);
+        for old in rows {
+            // every recorded row is still surveyed; rows of representations added since have no before
+            let new = survey
+                .rows
+                .iter()
+                .find(|r| old["representation"] == r.representation && old["size"] == r.size)
+                .unwrap_or_else(|| {
+                    panic!(
+                        "{name}: {} {} is no longer surveyed",
+                        old["representation"], old["size"]
+                    )
+                });
             let (was, now) = (old["rmse"].as_f64().unwrap(), new.rmse.unwrap());
             let allowed = if new.kind == "basis" {
                 // fitted as before: equal to rounding
