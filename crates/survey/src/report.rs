@@ -42,12 +42,60 @@ pub fn best_within(rows: &[Row], budget: usize) -> Option<&Row> {
         })
 }
 
+/// Above this relative RMSE in every row, RMSE cannot rank a scene's representations: all of them leave nearly
+/// the whole squared error (a small, very bright source such as a sun dominates it), and the reports rank by SSIM.
+pub const RMSE_CANNOT_RANK: f64 = 0.9;
+
+/// What the reports rank a scene's rows by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ranking {
+    /// Lowest RMSE (the default).
+    Rmse,
+    /// Highest SSIM: every row leaves relative RMSE above [`RMSE_CANNOT_RANK`] and the scene is an image.
+    Ssim,
+}
+
+/// [`Ranking::Ssim`] when every measured row leaves relative RMSE above [`RMSE_CANNOT_RANK`] and the rows have
+/// SSIM (image scenes), else [`Ranking::Rmse`].
+pub fn ranking(rows: &[Row]) -> Ranking {
+    let measured: Vec<&Row> = rows.iter().filter(|r| r.relative_rmse.is_some()).collect();
+    let hopeless = !measured.is_empty()
+        && measured
+            .iter()
+            .all(|r| r.relative_rmse.is_some_and(|e| e > RMSE_CANNOT_RANK));
+    if hopeless && measured.iter().any(|r| r.ssim.is_some()) {
+        Ranking::Ssim
+    } else {
+        Ranking::Rmse
+    }
+}
+
+/// The best row within `budget` floats under `ranking`: [`best_within`] for RMSE, the highest SSIM otherwise.
+pub fn best_within_by(rows: &[Row], budget: usize, ranking: Ranking) -> Option<&Row> {
+    match ranking {
+        Ranking::Rmse => best_within(rows, budget),
+        Ranking::Ssim => rows
+            .iter()
+            .filter(|r| r.floats <= budget && r.ssim.is_some())
+            .max_by(|a, b| {
+                a.ssim
+                    .unwrap()
+                    .total_cmp(&b.ssim.unwrap())
+                    .then(b.floats.cmp(&a.floats))
+            }),
+    }
+}
+
 /// `survey.json`: the survey, every row with every field.
 pub fn survey_json(survey: &Survey, command: &str) -> Value {
     let mut v = serde_json::to_value(survey).expect("rows serialize");
     v["format"] = json!("sfr-survey");
     v["version"] = json!(1);
     v["command"] = json!(command);
+    v["ranked_by"] = json!(match ranking(&survey.rows) {
+        Ranking::Rmse => "rmse",
+        Ranking::Ssim => "ssim",
+    });
     v["notes"] = json!([
         "the survey fits the luminance (one channel) of colour input; sizes are stored floats per channel",
         "eval_ns and fit_ms are measurements of this run on this machine; every other field is deterministic",
@@ -76,11 +124,22 @@ pub fn survey_markdown(survey: &Survey, command: &str) -> String {
          tone-mapped luminance images; evaluation time is ns per direction on one thread (a measurement). \
          ★ marks the best representation for its size: none with at most as many floats leaves a lower RMSE.\n"
     );
-    let _ = writeln!(s, "## Smallest error within a size budget\n");
+    let rank = ranking(&survey.rows);
+    if rank == Ranking::Ssim {
+        let _ = writeln!(
+            s,
+            "**RMSE cannot rank the representations of this scene**: every one leaves a relative RMSE above \
+             {RMSE_CANNOT_RANK} (nearly all of the squared error; a small, very bright source such as a sun \
+             dominates it). The budget table ranks them by SSIM instead (highest first).\n"
+        );
+        let _ = writeln!(s, "## Highest SSIM within a size budget\n");
+    } else {
+        let _ = writeln!(s, "## Smallest error within a size budget\n");
+    }
     let _ = writeln!(s, "| floats ≤ | best | floats | RMSE | rel. RMSE | SSIM |");
     let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|");
     for budget in BUDGETS {
-        if let Some(r) = best_within(&survey.rows, budget) {
+        if let Some(r) = best_within_by(&survey.rows, budget, rank) {
             let _ = writeln!(
                 s,
                 "| {budget} | {} {} {} | {} | {} | {} | {} |",
@@ -132,7 +191,8 @@ pub fn summary_json(surveys: &[Survey]) -> Value {
         "inputs": surveys.iter().map(|s| json!({
             "input": s.input, "domain": s.domain, "rows": s.rows.len(),
             "failed": s.rows.iter().filter(|r| r.status == Status::Failed).count(),
-            "best_within": BUDGETS.iter().filter_map(|&b| best_within(&s.rows, b).map(|r| json!({
+            "ranked_by": match ranking(&s.rows) { Ranking::Rmse => "rmse", Ranking::Ssim => "ssim" },
+            "best_within": BUDGETS.iter().filter_map(|&b| best_within_by(&s.rows, b, ranking(&s.rows)).map(|r| json!({
                 "budget": b, "representation": r.representation, "size": r.size, "floats": r.floats,
                 "rmse": r.rmse, "ssim": r.ssim,
             }))).collect::<Vec<_>>(),
@@ -145,7 +205,7 @@ pub fn summary_markdown(surveys: &[Survey], command: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# Survey summary\n\nMade by `{command}`. Each cell: the representation with the lowest RMSE within the budget (stored floats per channel), and that RMSE.\n"
+        "# Survey summary\n\nMade by `{command}`. Each cell: the representation with the lowest RMSE within the budget (stored floats per channel), and that RMSE; on a scene where every row leaves relative RMSE above 0.9, the one with the highest SSIM.\n"
     );
     let _ = write!(s, "| floats ≤ |");
     for survey in surveys {
@@ -159,7 +219,17 @@ pub fn summary_markdown(surveys: &[Survey], command: &str) -> String {
     for budget in BUDGETS {
         let _ = write!(s, "| {budget} |");
         for survey in surveys {
-            match best_within(&survey.rows, budget) {
+            let rank = ranking(&survey.rows);
+            match best_within_by(&survey.rows, budget, rank) {
+                Some(r) if rank == Ranking::Ssim => {
+                    let _ = write!(
+                        s,
+                        " {} {} (SSIM {}) |",
+                        r.representation,
+                        r.size,
+                        opt(r.ssim)
+                    );
+                }
                 Some(r) => {
                     let _ = write!(s, " {} {} ({}) |", r.representation, r.size, opt(r.rmse));
                 }
@@ -173,7 +243,47 @@ pub fn summary_markdown(surveys: &[Survey], command: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::sig;
+    use super::{Ranking, ranking, sig};
+    use crate::sweep::{Row, Status};
+
+    fn row(rel: f64, ssim: Option<f64>) -> Row {
+        Row {
+            input: "x".into(),
+            domain: "sphere",
+            representation: "sh",
+            kind: "basis",
+            size_name: "degree",
+            size: 1,
+            floats: 4,
+            status: Status::Ok,
+            failure: None,
+            warnings: vec![],
+            rmse: Some(rel),
+            relative_rmse: Some(rel),
+            max_error: None,
+            ssim,
+            eval_ns: None,
+            fit_ms: None,
+            pareto: false,
+            parameters: serde_json::Value::Null,
+            details: serde_json::Value::Null,
+        }
+    }
+
+    #[test]
+    fn ssim_ranks_only_when_every_row_is_hopeless() {
+        assert_eq!(
+            ranking(&[row(0.95, Some(0.5)), row(0.99, Some(0.4))]),
+            Ranking::Ssim
+        );
+        assert_eq!(
+            ranking(&[row(0.95, Some(0.5)), row(0.5, Some(0.4))]),
+            Ranking::Rmse
+        );
+        // samples scenes have no SSIM
+        assert_eq!(ranking(&[row(0.95, None)]), Ranking::Rmse);
+        assert_eq!(ranking(&[]), Ranking::Rmse);
+    }
 
     #[test]
     fn three_significant_digits() {
