@@ -428,7 +428,13 @@ fn main() -> ExitCode {
             out,
             like,
             layout,
-        } => fitting::render_command(&model, &out, like.as_deref(), layout.into()),
+        } => {
+            if mixture::is_mixture_file(&model) {
+                mixture::render_command(&model, &out, like.as_deref(), layout.into())
+            } else {
+                fitting::render_command(&model, &out, like.as_deref(), layout.into())
+            }
+        }
     };
     match result {
         Ok(json) => {

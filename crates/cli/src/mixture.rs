@@ -130,7 +130,85 @@ pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
         return Err("direction must be a finite nonzero vector".into());
     }
     let d = dir.map(|c| c / n);
-    Ok(json!({ "values": [mixture.value(d)], "pdf": mixture.pdf(d) }).to_string())
+    let mut values = vec![0.0; mixture.channels()];
+    mixture.value_channels(d, &mut values);
+    Ok(json!({ "values": values, "pdf": mixture.pdf(d) }).to_string())
+}
+
+/// `sfr render` of a mixture model: every channel of its colour (one channel without), on the `--like` image's
+/// layout or a 1024x512 equirectangular map; with `--like`, the error against that image when the channel counts
+/// agree.
+pub fn render_command(
+    model: &Path,
+    out: &Path,
+    like: Option<&Path>,
+    layout: Layout,
+) -> Result<String, String> {
+    use sfr_core::image::{EnvImage, EquirectConvention, Projection};
+    use sfr_core::tonemap::ToneMap;
+    let mixture = load(model)?;
+    let ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    if !["exr", "hdr", "png"].contains(&ext.as_str()) {
+        return Err(format!(
+            "--out must end in .exr, .hdr or .png, not '{}'",
+            out.display()
+        ));
+    }
+    let channels = mixture.channels();
+    let mut metrics = None;
+    let (template, tone) = match like {
+        Some(path) => {
+            let input = read_input(path, &layout)?;
+            let Some(image) = input.image else {
+                return Err("--like must be an image, not a sample file".into());
+            };
+            let s = &input.samples;
+            if s.channels() == channels {
+                let mut recon = vec![0.0; s.len() * channels];
+                for (d, r) in s.dirs().iter().zip(recon.chunks_exact_mut(channels)) {
+                    mixture.value_channels(*d, r);
+                }
+                let e = sfr_core::metrics::error_metrics(s.values(), &recon, channels, s.weights());
+                metrics = Some(
+                    json!({"rmse": e.rmse, "relative_rmse": e.relative_rmse, "max_error": e.max_error}),
+                );
+            }
+            let tone = ToneMap::from_reference(&image.data, image.channels, &image.domain_mask());
+            (image, Some(tone))
+        }
+        None => {
+            let (w, h) = (1024, 512);
+            let blank = EnvImage {
+                width: w,
+                height: h,
+                channels: 1,
+                data: vec![0.0; w * h],
+                projection: Projection::Equirect(EquirectConvention::blender()),
+            };
+            (blank, None)
+        }
+    };
+    let image = template.render(channels, |d, px| mixture.value_channels(d, px));
+    if let Some(v) = image.data.iter().find(|v| !v.is_finite()) {
+        return Err(format!(
+            "the mixture evaluates to {v} somewhere on the image; nothing written"
+        ));
+    }
+    let tone = tone.unwrap_or_else(|| {
+        ToneMap::from_reference(&image.data, image.channels, &image.domain_mask())
+    });
+    image
+        .save(out, &tone)
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(json!({
+        "out": out.display().to_string(), "width": image.width, "height": image.height,
+        "channels": channels, "metrics": metrics,
+    })
+    .to_string())
 }
 
 /// `sfr sample`: `n` directions with their pdf, as CSV on stdout.

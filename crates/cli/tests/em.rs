@@ -156,3 +156,95 @@ fn bad_input_is_one_line_and_non_zero() {
     }
     assert!(!out.exists(), "a failed command wrote its output");
 }
+
+/// The sunset map copied into the survey's test data (CC0; crates/survey/tests/data/README.md).
+fn sunset() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../survey/tests/data/sunset_512x256.exr")
+        .display()
+        .to_string()
+}
+
+#[test]
+fn em_on_colour_input_writes_colour_that_eval_and_render_reproduce() {
+    let model = tmp("sunset_vmf.json");
+    let fit = common::ok_json(&sfr(&[
+        "em",
+        "--input",
+        &sunset(),
+        "--lobe",
+        "vmf",
+        "--components",
+        "3",
+        "--out",
+        model.to_str().unwrap(),
+    ]));
+    // the refit never loses to EM's own amplitudes
+    let (rmse, em_rmse) = (
+        fit["fit"]["rmse"].as_f64().unwrap(),
+        fit["fit"]["em_rmse"].as_f64().unwrap(),
+    );
+    assert!(rmse <= em_rmse, "{rmse} > {em_rmse}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    assert_eq!(doc["version"], 2);
+    assert_eq!(doc["colour"]["channels"], 3);
+    // eval: three channels; a sunset is redder near its sun than its sky is
+    let v = common::ok_json(&sfr(&[
+        "eval",
+        "--model",
+        model.to_str().unwrap(),
+        "--dir",
+        "0,0,1",
+    ]));
+    assert_eq!(v["values"].as_array().unwrap().len(), 3);
+    // render like the input: a colour image with its error against the input
+    let out = tmp("sunset_vmf.exr");
+    let r = common::ok_json(&sfr(&[
+        "render",
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--like",
+        &sunset(),
+    ]));
+    assert_eq!(r["channels"], 3);
+    let rel = r["metrics"]["relative_rmse"].as_f64().unwrap();
+    assert!(rel > 0.0 && rel <= 1.0, "{rel}");
+    assert!(out.exists());
+    // --refine none keeps EM's scalar amplitudes: no colour
+    let plain = tmp("sunset_vmf_plain.json");
+    common::ok_json(&sfr(&[
+        "em",
+        "--input",
+        &sunset(),
+        "--lobe",
+        "vmf",
+        "--components",
+        "3",
+        "--refine",
+        "none",
+        "--out",
+        plain.to_str().unwrap(),
+    ]));
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plain).unwrap()).unwrap();
+    assert_eq!(doc["version"], 1);
+    assert!(doc.get("colour").is_none());
+}
+
+#[test]
+fn bad_refine_is_a_one_line_error() {
+    assert_one_line_error(&[
+        "em",
+        "--input",
+        &sunset(),
+        "--lobe",
+        "vmf",
+        "--refine",
+        "l3",
+        "--out",
+        tmp("never.json").to_str().unwrap(),
+    ]);
+}

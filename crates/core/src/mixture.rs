@@ -7,6 +7,9 @@
 //!  "scale": 3.2, "fit": {...}, "input": {...}}
 //! ```
 //!
+//! A colour mixture (version [`COLOUR_VERSION`], 2) adds `"colour": {"channels": 3, "amplitudes": [[r, g, b],
+//! ...]}`, one row per component ([`Colour`]); files of version 1 (no colour) still load.
+//!
 //! The bitangent is not stored: it is `axis × tangent` (as for every frame built by [`Frame::new`] and
 //! [`Frame::from_axis`], so those round-trip bit for bit). `fit` and `input` are optional free-form records. Loading checks the format tag, version and kind, the lobe name,
 //! that every number is finite, that the weights are non-negative and sum to 1 within [`WEIGHT_SUM_TOLERANCE`], that
@@ -49,7 +52,25 @@ pub struct Mixture {
     pub lobes: Vec<Lobe>,
     /// Total mass: the integral of [`Mixture::value`].
     pub scale: f64,
+    /// Per-channel amplitudes with the lobe shapes shared (a colour mixture), if any: see [`Colour`].
+    pub colour: Option<Colour>,
 }
+
+/// The colour of a mixture: channel `c` of the represented function is `Σ_i amplitudes[i·channels + c] p_i(d)`,
+/// with the mixture's lobes `p_i` (normalized densities), so each amplitude is the integral of its component's
+/// term in that channel. The scalar [`Mixture::value`] (`scale · Σ w_i p_i`) is the luminance or the channel the
+/// lobes were fitted to; [`Mixture::value_channels`] gives the colour.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Colour {
+    /// Number of channels, 1 to 4.
+    pub channels: usize,
+    /// Component-major amplitudes, `channels` per component: finite and non-negative.
+    pub amplitudes: Vec<f64>,
+}
+
+/// The model format version of a mixture file with colour (one without it is written as
+/// [`crate::model::VERSION`]); both are read.
+pub const COLOUR_VERSION: u32 = 2;
 
 /// Why a mixture or mixture model file was rejected.
 #[derive(Clone, Debug, PartialEq)]
@@ -119,6 +140,9 @@ pub enum MixtureError {
         /// Its length.
         len: usize,
     },
+    /// The colour record has a bad channel count, the wrong number of amplitudes, or an amplitude that is not
+    /// finite and non-negative.
+    BadColour(String),
     /// A component's lobe is invalid (sharpness out of range, frame).
     Lobe {
         /// Component.
@@ -137,7 +161,7 @@ impl fmt::Display for MixtureError {
             MixtureError::UnsupportedVersion(v) => {
                 write!(
                     f,
-                    "model format version {v} is not supported (this is {VERSION})"
+                    "model format version {v} is not supported (mixtures: {VERSION} and {COLOUR_VERSION})"
                 )
             }
             MixtureError::UnsupportedKind(k) => write!(f, "model kind '{k}' is not a mixture"),
@@ -173,6 +197,7 @@ impl fmt::Display for MixtureError {
             MixtureError::SharpnessLength { component, len } => {
                 write!(f, "component {component}: sharpness has {len} values")
             }
+            MixtureError::BadColour(m) => write!(f, "mixture colour: {m}"),
             MixtureError::Lobe { component, error } => write!(f, "component {component}: {error}"),
         }
     }
@@ -189,9 +214,17 @@ struct Document {
     components: Vec<Component>,
     scale: f64,
     #[serde(default)]
+    colour: Option<ColourDocument>,
+    #[serde(default)]
     fit: Option<Value>,
     #[serde(default)]
     input: Option<Value>,
+}
+
+#[derive(Deserialize)]
+struct ColourDocument {
+    channels: usize,
+    amplitudes: Vec<Vec<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -257,7 +290,70 @@ impl Mixture {
             weights,
             lobes,
             scale,
+            colour: None,
         })
+    }
+
+    /// The mixture with per-channel amplitudes (`amplitudes[i·channels + c]`, see [`Colour`]).
+    ///
+    /// Errors: [`MixtureError::BadColour`] for a channel count outside 1..=4, a length other than
+    /// `len() · channels`, or an amplitude that is not finite and non-negative.
+    pub fn with_colour(
+        mut self,
+        channels: usize,
+        amplitudes: Vec<f64>,
+    ) -> Result<Mixture, MixtureError> {
+        if !(1..=4).contains(&channels) {
+            return Err(MixtureError::BadColour(format!(
+                "{channels} channels (1 to 4 are supported)"
+            )));
+        }
+        if amplitudes.len() != self.len() * channels {
+            return Err(MixtureError::BadColour(format!(
+                "{} amplitudes for {} components of {channels} channels",
+                amplitudes.len(),
+                self.len()
+            )));
+        }
+        if let Some(a) = amplitudes.iter().find(|a| !(a.is_finite() && **a >= 0.0)) {
+            return Err(MixtureError::BadColour(format!(
+                "amplitude {a} is not finite and >= 0"
+            )));
+        }
+        self.colour = Some(Colour {
+            channels,
+            amplitudes,
+        });
+        Ok(self)
+    }
+
+    /// Channels of [`Mixture::value_channels`]: the colour's, or 1.
+    pub fn channels(&self) -> usize {
+        self.colour.as_ref().map_or(1, |c| c.channels)
+    }
+
+    /// The represented function in every channel at direction `d` (normalized here) into `out[..channels()]`:
+    /// the colour where there is one, else [`Mixture::value`].
+    ///
+    /// # Panics
+    /// If `out` is shorter than [`Mixture::channels`].
+    pub fn value_channels(&self, d: [f64; 3], out: &mut [f64]) {
+        match &self.colour {
+            None => out[0] = self.value(d),
+            Some(c) => {
+                out[..c.channels].fill(0.0);
+                for (i, l) in self.lobes.iter().enumerate() {
+                    let a = &c.amplitudes[i * c.channels..(i + 1) * c.channels];
+                    if a.iter().all(|&a| a == 0.0) {
+                        continue;
+                    }
+                    let p = l.pdf(d);
+                    for (o, a) in out.iter_mut().zip(a) {
+                        *o += a * p;
+                    }
+                }
+            }
+        }
     }
 
     /// Number of components.
@@ -364,12 +460,18 @@ impl Mixture {
             .collect();
         let mut doc = json!({
             "format": FORMAT,
-            "version": VERSION,
+            "version": if self.colour.is_some() { COLOUR_VERSION } else { VERSION },
             "kind": "mixture",
             "lobe": self.kind.name(),
             "components": components,
             "scale": self.scale,
         });
+        if let Some(c) = &self.colour {
+            doc["colour"] = json!({
+                "channels": c.channels,
+                "amplitudes": c.amplitudes.chunks(c.channels).collect::<Vec<_>>(),
+            });
+        }
         if let Some(fit) = fit {
             doc["fit"] = fit;
         }
@@ -395,6 +497,7 @@ impl Mixture {
         }
         if let Some(v) = value.get("version").and_then(Value::as_u64)
             && v != u64::from(VERSION)
+            && v != u64::from(COLOUR_VERSION)
         {
             return Err(MixtureError::UnsupportedVersion(
                 u32::try_from(v).unwrap_or(u32::MAX),
@@ -407,7 +510,13 @@ impl Mixture {
         }
         let doc: Document =
             serde_json::from_value(value).map_err(|e| MixtureError::Parse(e.to_string()))?;
-        debug_assert!(doc.format == FORMAT && doc.version == VERSION && doc.kind == "mixture");
+        debug_assert!(doc.format == FORMAT && doc.kind == "mixture");
+        if doc.colour.is_some() && doc.version < COLOUR_VERSION {
+            return Err(MixtureError::BadColour(format!(
+                "a colour record needs format version {COLOUR_VERSION}, the file says {}",
+                doc.version
+            )));
+        }
         let kind: LobeKind = doc.lobe.parse().map_err(MixtureError::UnknownLobe)?;
         if !doc.scale.is_finite() || doc.scale < 0.0 {
             return Err(MixtureError::BadScale(doc.scale));
@@ -484,7 +593,16 @@ impl Mixture {
             weights.push(c.weight);
             lobes.push(lobe);
         }
-        let mixture = Mixture::new(kind, weights, lobes, doc.scale)?;
+        let mut mixture = Mixture::new(kind, weights, lobes, doc.scale)?;
+        if let Some(c) = doc.colour {
+            if c.amplitudes.iter().any(|a| a.len() != c.channels) {
+                return Err(MixtureError::BadColour(format!(
+                    "every component needs {} amplitudes",
+                    c.channels
+                )));
+            }
+            mixture = mixture.with_colour(c.channels, c.amplitudes.concat())?;
+        }
         Ok(MixtureModel {
             mixture,
             fit: doc.fit,
@@ -551,6 +669,55 @@ mod tests {
 
     fn mixture(kind: LobeKind) -> Mixture {
         Mixture::new(kind, vec![0.5, 0.3, 0.2], lobes(kind), 2.5).unwrap()
+    }
+
+    #[test]
+    fn colour_round_trips_and_evaluates_per_channel() {
+        let m = mixture(LobeKind::Vmf)
+            .with_colour(3, vec![1.0, 0.5, 0.0, 0.2, 0.2, 0.2, 0.0, 0.0, 3.0])
+            .unwrap();
+        let text = m.to_json().to_string();
+        assert!(text.contains("\"version\":2"));
+        let back = Mixture::from_json(&text).unwrap();
+        assert_eq!(back, m);
+        let d = [0.3, -0.4, 0.866];
+        let mut out = [0.0; 3];
+        back.value_channels(d, &mut out);
+        let p: Vec<f64> = m.lobes.iter().map(|l| l.pdf(d)).collect();
+        assert!((out[0] - (p[0] + 0.2 * p[1])).abs() < 1e-14 * out[0]);
+        assert!((out[2] - (0.2 * p[1] + 3.0 * p[2])).abs() < 1e-14 * out[2]);
+        // no colour: one channel, the value; version 1 files still load
+        let plain = mixture(LobeKind::Vmf);
+        let mut one = [0.0];
+        plain.value_channels(d, &mut one);
+        assert_eq!(one[0], plain.value(d));
+        assert_eq!(plain.channels(), 1);
+        assert!(plain.to_json().to_string().contains("\"version\":1"));
+        // bad colour records are typed errors
+        assert!(matches!(
+            mixture(LobeKind::Vmf).with_colour(3, vec![1.0; 8]),
+            Err(MixtureError::BadColour(_))
+        ));
+        assert!(matches!(
+            mixture(LobeKind::Vmf).with_colour(5, vec![1.0; 15]),
+            Err(MixtureError::BadColour(_))
+        ));
+        assert!(matches!(
+            mixture(LobeKind::Vmf).with_colour(1, vec![1.0, -1.0, 0.0]),
+            Err(MixtureError::BadColour(_))
+        ));
+        let mut doc = m.to_json();
+        doc["version"] = serde_json::json!(1);
+        assert!(matches!(
+            Mixture::from_json(&doc.to_string()),
+            Err(MixtureError::BadColour(_))
+        ));
+        let mut doc = m.to_json();
+        doc["colour"]["amplitudes"][1] = serde_json::json!([1.0, 2.0]);
+        assert!(matches!(
+            Mixture::from_json(&doc.to_string()),
+            Err(MixtureError::BadColour(_))
+        ));
     }
 
     /// Mixture pdf integrated over the sphere: the sum of per-lobe quadratures in each lobe's frame.
@@ -728,8 +895,8 @@ mod tests {
             MixtureError::NotAModel(_)
         ));
         assert!(matches!(
-            bad(&|v| set(v, "/version", json!(2))),
-            MixtureError::UnsupportedVersion(2)
+            bad(&|v| set(v, "/version", json!(3))),
+            MixtureError::UnsupportedVersion(3)
         ));
         assert!(matches!(
             bad(&|v| set(v, "/kind", json!("basis"))),

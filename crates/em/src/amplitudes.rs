@@ -41,7 +41,9 @@ const CHUNK: usize = 4096;
 #[derive(Clone, Debug)]
 pub struct AmplitudeFit {
     /// The mixture with the fitted amplitudes: `scale = Σ a_i`, `weights = a / Σ a` (a component whose amplitude
-    /// is 0 keeps weight 0; when every amplitude is 0 the weights are the start's and the scale is 0).
+    /// is 0 keeps weight 0; when every amplitude is 0 the weights are the start's and the scale is 0); for samples
+    /// of several channels also its colour ([`sfr_core::mixture::Colour`]) from
+    /// [`AmplitudeFit::channel_amplitudes`].
     pub mixture: Mixture,
     /// The fitted amplitude of each component for the fitted target (the value itself for one channel, its
     /// [`luminance`] for several).
@@ -190,12 +192,25 @@ pub fn fit_amplitudes(samples: &Samples, mixture: &Mixture) -> Result<AmplitudeF
             weights: amplitudes.iter().map(|a| a / total).collect(),
             lobes: mixture.lobes.clone(),
             scale: total,
+            colour: None,
         }
     } else {
         Mixture {
             scale: 0.0,
+            colour: None,
             ..mixture.clone()
         }
+    };
+    // several channels: the colour, each channel's own amplitudes on the shared lobes
+    let mixture = if c > 1 {
+        let per_component: Vec<f64> = (0..k)
+            .flat_map(|i| channel_amplitudes.iter().map(move |a| a[i]))
+            .collect();
+        mixture
+            .with_colour(c, per_component)
+            .map_err(|e| EmError::InvalidOptions(format!("amplitude fit: {e}")))?
+    } else {
+        mixture
     };
     Ok(AmplitudeFit {
         mixture,

@@ -482,7 +482,10 @@ fn from_start(
 pub fn grown_start(samples: &Samples, mixture: &Mixture, k: usize) -> Mixture {
     let mut lobes = mixture.lobes.clone();
     if k <= lobes.len() {
-        return mixture.clone();
+        return Mixture {
+            colour: None,
+            ..mixture.clone()
+        };
     }
     let prepared = mixture.prepared();
     let c = samples.channels();
@@ -524,6 +527,7 @@ pub fn grown_start(samples: &Samples, mixture: &Mixture, k: usize) -> Mixture {
         weights: vec![1.0 / n as f64; n],
         lobes,
         scale: mixture.scale,
+        colour: None,
     }
 }
 
@@ -567,6 +571,7 @@ fn finish(
             weights: model.weights,
             lobes: model.lobes,
             scale,
+            colour: None,
         },
         log_likelihood: run.ll,
         n_eff: data.n_eff,

@@ -78,6 +78,7 @@ pub fn sg_lobes(k: usize, domain: Domain) -> Result<Mixture, EmError> {
         weights: vec![1.0 / k as f64; k],
         lobes,
         scale: 1.0,
+        colour: None,
     })
 }
 
