@@ -213,6 +213,9 @@ pub struct FitArgs<'a> {
 
 /// `sfr fit`: returns the JSON report.
 pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
+    if args.basis == "sg" {
+        return fit_sg_command(args);
+    }
     let family: Family = args
         .basis
         .parse()
@@ -262,6 +265,56 @@ pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
         "condition": fitted.condition, "samples_used": fitted.samples_used, "metrics": metrics,
     });
     Ok(report.to_string())
+}
+
+/// `sfr fit --basis sg --degree K`: the `K`-lobe spherical Gaussian basis (`sfr_em::sg`) of the input's domain
+/// (the hemisphere for matcaps and for samples with z >= 0, else the sphere), every channel's amplitudes by
+/// non-negative least squares; written as a (colour) mixture model.
+fn fit_sg_command(args: &FitArgs<'_>) -> Result<String, String> {
+    let k = args
+        .degree
+        .ok_or("--degree is required for 'sg': the number of lobes")? as usize;
+    if !(1..=10_000).contains(&k) {
+        return Err(format!(
+            "--degree for 'sg' is a lobe count from 1 to 10000, not {k}"
+        ));
+    }
+    if args.method != "lsq" || args.window != "none" || args.regularization != 0.0 {
+        return Err("'sg' is fitted by non-negative least squares: --method, --window and --regularization do not apply".into());
+    }
+    if args.out.exists() && args.out.canonicalize().ok() == args.input.canonicalize().ok() {
+        return Err("--out would overwrite the input".into());
+    }
+    let input = read_input(args.input, &args.layout)?;
+    let hemisphere = match &input.image {
+        Some(image) => image.projection == sfr_core::image::Projection::Matcap,
+        None => input
+            .samples
+            .dirs()
+            .iter()
+            .all(|d| d[2] >= -sfr_core::HORIZON_TOLERANCE),
+    };
+    let domain = if hemisphere {
+        Domain::UpperHemisphere
+    } else {
+        Domain::Sphere
+    };
+    let progress = crate::progress::Spinner::start("fitting");
+    let fit = sfr_em::sg::fit_sg(&input.samples, k, domain).map_err(|e| e.to_string())?;
+    progress.finish();
+    let sharpness = sfr_em::sg::neighbour_sharpness(k, domain);
+    let record = json!({
+        "method": "nnls", "basis": "sg", "lobes": k, "domain": domain.name(), "sharpness": sharpness,
+        "rmse": fit.rmse,
+    });
+    fit.mixture
+        .save_with(args.out, Some(record.clone()), Some(input.record))
+        .map_err(|e| e.to_string())?;
+    Ok(json!({
+        "model": args.out.display().to_string(), "basis": "sg", "lobes": k, "domain": domain.name(),
+        "channels": fit.mixture.channels(), "fit": record,
+    })
+    .to_string())
 }
 
 fn load_model(path: &Path) -> Result<FittedBasis, String> {

@@ -79,7 +79,7 @@ enum Command {
         /// Input file: equirectangular or matcap image, or samples CSV.
         #[arg(long)]
         input: PathBuf,
-        /// Basis family (not with --max-rmse).
+        /// Basis family (not with --max-rmse), or sg: the fixed-lobe spherical Gaussian basis (--degree = lobes).
         #[arg(long)]
         basis: Option<String>,
         /// Model selection: the largest accepted error (of --metric, on the luminance).
@@ -97,7 +97,7 @@ enum Command {
         /// With --max-rmse: seed of the EM initializations.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Degree (h4 and h6 have a fixed one).
+        /// Degree (h4 and h6 have a fixed one); for sg the number of lobes.
         #[arg(long)]
         degree: Option<u32>,
         /// projection (orthonormal families only) or lsq.

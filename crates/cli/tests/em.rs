@@ -248,3 +248,50 @@ fn bad_refine_is_a_one_line_error() {
         tmp("never.json").to_str().unwrap(),
     ]);
 }
+
+#[test]
+fn sg_basis_fits_colour_and_renders() {
+    let model = tmp("sunset_sg.json");
+    let fit = common::ok_json(&sfr(&[
+        "fit",
+        "--input",
+        &sunset(),
+        "--basis",
+        "sg",
+        "--degree",
+        "16",
+        "--out",
+        model.to_str().unwrap(),
+    ]));
+    assert_eq!(fit["lobes"], 16);
+    assert_eq!(fit["domain"], "sphere");
+    assert_eq!(fit["channels"], 3);
+    let v = common::ok_json(&sfr(&[
+        "eval",
+        "--model",
+        model.to_str().unwrap(),
+        "--dir",
+        "0,0,1",
+    ]));
+    assert_eq!(v["values"].as_array().unwrap().len(), 3);
+    let r = common::ok_json(&sfr(&[
+        "render",
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        tmp("sunset_sg.png").to_str().unwrap(),
+        "--like",
+        &sunset(),
+    ]));
+    let rel = r["metrics"]["relative_rmse"].as_f64().unwrap();
+    assert!(rel > 0.0 && rel <= 1.0, "{rel}");
+    assert_one_line_error(&[
+        "fit",
+        "--input",
+        &sunset(),
+        "--basis",
+        "sg",
+        "--out",
+        tmp("never_sg.json").to_str().unwrap(),
+    ]);
+}
