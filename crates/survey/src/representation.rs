@@ -319,10 +319,15 @@ pub fn fit_representation(
                 .min_by(|a, b| a.0.total_cmp(&b.0))
                 .expect("at least the k-means++ start");
             if !result.converged {
-                warnings.push(format!(
-                    "EM did not converge in {} iterations",
-                    result.iterations
-                ));
+                let stalled = result.events.iter().any(|e| e.contains("stalled"));
+                warnings.push(if stalled {
+                    format!(
+                        "EM stalled after {} iterations (the likelihood stopped rising; the best model seen kept)",
+                        result.iterations
+                    )
+                } else {
+                    format!("EM did not converge in {} iterations", result.iterations)
+                });
             }
             if result.mixture.len() < size as usize {
                 warnings.push(format!(
