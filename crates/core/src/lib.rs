@@ -38,6 +38,16 @@ pub use family::{Domain, Family, UnknownFamily};
 pub use generated::{MAX_DEGREE as GENERATED_MAX_DEGREE, Ops};
 pub use samples::{SampleError, Samples};
 
+/// The vectorized `exp` and `ln` of the batched mixture kernels as scalar functions over `f64`/`f32` with a
+/// `const FMA: bool` (contract with `mul_add`: only inside a function compiled with the `fma` target
+/// feature), for auto-vectorized loops elsewhere (the EM E-step); algorithms and accuracy in
+/// `docs/SIMD.md`, "Mixtures". Not a stable API.
+#[doc(hidden)]
+pub mod expln {
+    pub use crate::batch::OpCount;
+    pub use crate::batch::expln::{exp_f32, exp_f64, ln_cos_f32, ln_cos_f64, ln_f32, ln_f64};
+}
+
 /// Generated evaluators' operation counts by family and degree (for benchmarks and docs).
 pub mod ops {
     pub use crate::generated::hbasis::OPS as HBASIS;

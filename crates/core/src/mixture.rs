@@ -26,6 +26,7 @@
 //! # Ok::<(), sfr_core::mixture::MixtureError>(())
 //! ```
 
+pub use crate::batch::{MixtureBatch, MixtureBatchError};
 use crate::lobes::{Frame, Lobe, LobeError, LobeKind};
 use crate::model::{FORMAT, VERSION};
 use core::fmt;

@@ -39,10 +39,6 @@ pub(crate) trait Lanes:
     /// `self * b + c`.
     fn mul_add(self, b: Self, c: Self) -> Self;
     /// `c - self * b`.
-    #[allow(
-        dead_code,
-        reason = "emitted when a generated sum needs it; none does at present"
-    )]
     fn neg_mul_add(self, b: Self, c: Self) -> Self;
     /// Square root of each lane.
     fn sqrt(self) -> Self;
@@ -50,6 +46,24 @@ pub(crate) trait Lanes:
     fn gt(self, o: Self) -> Self::Mask;
     /// `a` where `m` is set, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+/// The lane operations of the vectorized `exp` and `ln` (`super::expln`): a maximum and operations on the bits
+/// of each lane as an unsigned integer of the lane's width (for building `2^n` in the exponent field and reading
+/// a float's exponent and mantissa). Each is one instruction (with free register casts) on the x86 types.
+pub(crate) trait LaneBits: Lanes {
+    /// The larger of `self` and `o` per lane; `o` where either is NaN (x86 `max` semantics).
+    fn max(self, o: Self) -> Self;
+    /// Bitwise and of the lanes' bits.
+    fn bits_and(self, o: Self) -> Self;
+    /// Bitwise or of the lanes' bits.
+    fn bits_or(self, o: Self) -> Self;
+    /// Wrapping integer sum of the lanes' bits (32- or 64-bit lanes).
+    fn bits_add(self, o: Self) -> Self;
+    /// The lanes' bits shifted left by the mantissa width (23 for `f32`, 52 for `f64`), zeros shifted in.
+    fn shl_mantissa(self) -> Self;
+    /// The lanes' bits shifted right (logically) by the mantissa width.
+    fn shr_mantissa(self) -> Self;
 }
 
 /// Vectors that deinterleave three channels in registers (two two-source permutes per channel: AVX-512).
@@ -165,12 +179,135 @@ macro_rules! scalar_ops {
 scalar_ops!(f32);
 scalar_ops!(f64);
 
+/// One lane of `f32` or `f64` whose `mul_add` is the fused `T::mul_add`: for code compiled where FMA is an
+/// instruction (the scalar `exp`/`ln` of `super::expln` with `FMA = true`, inside a caller's
+/// `#[target_feature(enable = "fma")]` function); elsewhere a software fma.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ScalarFma<T>(pub(crate) T);
+
+macro_rules! scalar_fma_ops {
+    ($t:ty) => {
+        impl Add for ScalarFma<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                ScalarFma(self.0 + o.0)
+            }
+        }
+        impl Sub for ScalarFma<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                ScalarFma(self.0 - o.0)
+            }
+        }
+        impl Mul for ScalarFma<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                ScalarFma(self.0 * o.0)
+            }
+        }
+        impl Div for ScalarFma<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                ScalarFma(self.0 / o.0)
+            }
+        }
+        impl Neg for ScalarFma<$t> {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                ScalarFma(-self.0)
+            }
+        }
+        impl Lanes for ScalarFma<$t> {
+            type Elem = $t;
+            type Mask = bool;
+            const W: usize = 1;
+            #[inline(always)]
+            fn splat(v: $t) -> Self {
+                ScalarFma(v)
+            }
+            #[inline(always)]
+            fn load(s: &[$t]) -> Self {
+                ScalarFma(s[0])
+            }
+            #[inline(always)]
+            fn store(self, s: &mut [$t]) {
+                s[0] = self.0;
+            }
+            #[inline(always)]
+            fn mul_add(self, b: Self, c: Self) -> Self {
+                ScalarFma(self.0.mul_add(b.0, c.0))
+            }
+            #[inline(always)]
+            fn neg_mul_add(self, b: Self, c: Self) -> Self {
+                ScalarFma((-self.0).mul_add(b.0, c.0))
+            }
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                ScalarFma(self.0.sqrt())
+            }
+            #[inline(always)]
+            fn gt(self, o: Self) -> bool {
+                self.0 > o.0
+            }
+            #[inline(always)]
+            fn select(m: bool, a: Self, b: Self) -> Self {
+                if m { a } else { b }
+            }
+        }
+    };
+}
+scalar_fma_ops!(f32);
+scalar_fma_ops!(f64);
+
+/// [`LaneBits`] of the one-lane types, through `to_bits`/`from_bits`.
+macro_rules! scalar_bits {
+    ($s:ident, $t:ty, $mant:expr) => {
+        impl LaneBits for $s<$t> {
+            #[inline(always)]
+            fn max(self, o: Self) -> Self {
+                if self.0 > o.0 { self } else { o }
+            }
+            #[inline(always)]
+            fn bits_and(self, o: Self) -> Self {
+                $s(<$t>::from_bits(self.0.to_bits() & o.0.to_bits()))
+            }
+            #[inline(always)]
+            fn bits_or(self, o: Self) -> Self {
+                $s(<$t>::from_bits(self.0.to_bits() | o.0.to_bits()))
+            }
+            #[inline(always)]
+            fn bits_add(self, o: Self) -> Self {
+                $s(<$t>::from_bits(
+                    self.0.to_bits().wrapping_add(o.0.to_bits()),
+                ))
+            }
+            #[inline(always)]
+            fn shl_mantissa(self) -> Self {
+                $s(<$t>::from_bits(self.0.to_bits() << $mant))
+            }
+            #[inline(always)]
+            fn shr_mantissa(self) -> Self {
+                $s(<$t>::from_bits(self.0.to_bits() >> $mant))
+            }
+        }
+    };
+}
+scalar_bits!(Scalar, f32, 23);
+scalar_bits!(Scalar, f64, 52);
+scalar_bits!(ScalarFma, f32, 23);
+scalar_bits!(ScalarFma, f64, 52);
+
 #[cfg(target_arch = "x86_64")]
 pub(crate) use x86::*;
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{LaneSum, Lanes, Split3};
+    use super::{LaneBits, LaneSum, Lanes, Split3};
     use core::arch::x86_64::*;
     use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -390,6 +527,123 @@ mod x86 {
         select |m, a, b| F64x8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) }),
         fma |a, b, c| F64x8(unsafe { _mm512_fmadd_pd(a.0, b.0, c.0) }),
             F64x8(unsafe { _mm512_fnmadd_pd(a.0, b.0, c.0) }));
+
+    /// [`LaneBits`] of one vector type: `$i` its integer vector, `$to`/`$from` the (free) casts to and from it.
+    macro_rules! bits {
+        ($v:ident, $i:ty, $to:ident, $from:ident, $max:ident, $and:ident, $or:ident, $add:ident,
+         $shl:ident, $shr:ident, $mant:literal) => {
+            impl LaneBits for $v {
+                #[inline(always)]
+                fn max(self, o: Self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $max(self.0, o.0) })
+                }
+                #[inline(always)]
+                fn bits_and(self, o: Self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $from($and($to(self.0), $to(o.0))) })
+                }
+                #[inline(always)]
+                fn bits_or(self, o: Self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $from($or($to(self.0), $to(o.0))) })
+                }
+                #[inline(always)]
+                fn bits_add(self, o: Self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $from($add($to(self.0), $to(o.0))) })
+                }
+                #[inline(always)]
+                fn shl_mantissa(self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $from($shl::<$mant>($to(self.0))) })
+                }
+                #[inline(always)]
+                fn shr_mantissa(self) -> Self {
+                    // SAFETY: module doc
+                    $v(unsafe { $from($shr::<$mant>($to(self.0))) })
+                }
+            }
+        };
+    }
+    bits!(
+        F32x4,
+        __m128i,
+        _mm_castps_si128,
+        _mm_castsi128_ps,
+        _mm_max_ps,
+        _mm_and_si128,
+        _mm_or_si128,
+        _mm_add_epi32,
+        _mm_slli_epi32,
+        _mm_srli_epi32,
+        23
+    );
+    bits!(
+        F64x2,
+        __m128i,
+        _mm_castpd_si128,
+        _mm_castsi128_pd,
+        _mm_max_pd,
+        _mm_and_si128,
+        _mm_or_si128,
+        _mm_add_epi64,
+        _mm_slli_epi64,
+        _mm_srli_epi64,
+        52
+    );
+    bits!(
+        F32x8,
+        __m256i,
+        _mm256_castps_si256,
+        _mm256_castsi256_ps,
+        _mm256_max_ps,
+        _mm256_and_si256,
+        _mm256_or_si256,
+        _mm256_add_epi32,
+        _mm256_slli_epi32,
+        _mm256_srli_epi32,
+        23
+    );
+    bits!(
+        F64x4,
+        __m256i,
+        _mm256_castpd_si256,
+        _mm256_castsi256_pd,
+        _mm256_max_pd,
+        _mm256_and_si256,
+        _mm256_or_si256,
+        _mm256_add_epi64,
+        _mm256_slli_epi64,
+        _mm256_srli_epi64,
+        52
+    );
+    bits!(
+        F32x16,
+        __m512i,
+        _mm512_castps_si512,
+        _mm512_castsi512_ps,
+        _mm512_max_ps,
+        _mm512_and_si512,
+        _mm512_or_si512,
+        _mm512_add_epi32,
+        _mm512_slli_epi32,
+        _mm512_srli_epi32,
+        23
+    );
+    bits!(
+        F64x8,
+        __m512i,
+        _mm512_castpd_si512,
+        _mm512_castsi512_pd,
+        _mm512_max_pd,
+        _mm512_and_si512,
+        _mm512_or_si512,
+        _mm512_add_epi64,
+        _mm512_slli_epi64,
+        _mm512_srli_epi64,
+        52
+    );
 
     impl LaneSum for F32x16 {
         #[inline(always)]

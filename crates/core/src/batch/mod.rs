@@ -22,12 +22,17 @@
     reason = "loops over lanes, channels and tile vectors index several arrays at once"
 )]
 
+mod count;
+pub(crate) mod expln;
 mod lanes;
 mod latlong;
+mod mixture;
 mod reconstruct;
 
+pub use count::OpCount;
 pub use latlong::LatLong;
 pub(crate) use latlong::ring_solid_angle;
+pub use mixture::{MixtureBatch, MixtureBatchError};
 
 use crate::basis::{Basis, BasisError};
 use crate::family::{Domain, Family};
@@ -279,17 +284,15 @@ impl<T: Copy + Default> BasisBlocks<T> {
 }
 
 /// Scalar types with batched kernels: `f32` and `f64`.
-pub(crate) trait Elem: Copy + Default + Into<f64> + 'static {
+pub(crate) trait Elem: Copy + Default + Into<f64> + expln::Consts + 'static {
     #[cfg(target_arch = "x86_64")]
-    type Sse: Lanes<Elem = Self>;
+    type Sse: lanes::LaneBits<Elem = Self>;
     #[cfg(target_arch = "x86_64")]
-    type Avx2: Lanes<Elem = Self>;
+    type Avx2: lanes::LaneBits<Elem = Self>;
     #[cfg(target_arch = "x86_64")]
-    type Avx512: Lanes<Elem = Self> + lanes::Split3 + lanes::LaneSum;
+    type Avx512: lanes::LaneBits<Elem = Self> + lanes::Split3 + lanes::LaneSum;
     #[cfg(not(target_arch = "x86_64"))]
-    type Portable: Lanes<Elem = Self>;
-    const ZERO: Self;
-    const ONE: Self;
+    type Portable: lanes::LaneBits<Elem = Self>;
     fn from_f64(v: f64) -> Self;
     /// Runs `f` with this thread's tile buffer of the fused kernels (grown on first use, then reused).
     fn with_tile<R>(f: impl FnOnce(&mut Vec<Row<Self>>) -> R) -> R;
@@ -310,8 +313,6 @@ macro_rules! elem {
             type Avx512 = $avx512;
             #[cfg(not(target_arch = "x86_64"))]
             type Portable = Scalar<$t>;
-            const ZERO: $t = 0.0;
-            const ONE: $t = 1.0;
             #[inline(always)]
             fn from_f64(v: f64) -> $t {
                 v as $t
@@ -1216,6 +1217,6 @@ mod sealed {
     private_bounds,
     reason = "sealed: the kernels exist for f32 and f64 only"
 )]
-pub trait BatchFloat: sealed::Sealed + Elem {}
+pub trait BatchFloat: sealed::Sealed + Elem + mixture::MixElem {}
 impl BatchFloat for f32 {}
 impl BatchFloat for f64 {}
