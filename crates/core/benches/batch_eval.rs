@@ -24,7 +24,7 @@
 use sfr_core::{Basis, BasisBlocks, BatchLevel, Family, Ops};
 mod common;
 
-use common::time;
+use common::{measured_ghz, measured_ghz_under, time};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -32,96 +32,6 @@ use std::time::Instant;
 fn directions(hemisphere: bool, n: usize) -> [Vec<f64>; 3] {
     let d = common::directions(hemisphere, n);
     [0, 1, 2].map(|c| d.iter().map(|v| v[c]).collect())
-}
-
-/// The core clock in GHz: a dependent chain of `rotate_left(1)` then `wrapping_add` (1 cycle each on any
-/// x86-64 core; LLVM cannot shorten the chain), best of 9.
-fn measured_ghz() -> f64 {
-    const STEPS: u64 = 50_000_000;
-    let mut best = f64::INFINITY;
-    for _ in 0..9 {
-        let mut x = black_box(0x9E37_79B9_7F4A_7C15u64);
-        let c = black_box(0x2545_F491_4F6C_DD1Du64);
-        let start = Instant::now();
-        for _ in 0..STEPS {
-            x = x.rotate_left(1).wrapping_add(c);
-        }
-        black_box(x);
-        best = best.min(start.elapsed().as_nanos() as f64);
-    }
-    2.0 * STEPS as f64 / best
-}
-
-/// The core clock in GHz while the level's vector FMAs run (cores lower it under 512-bit arithmetic: on this
-/// VM 3.32 against 3.54 GHz): the chain of [`measured_ghz`] with 64 independent FMAs of the level's width
-/// interleaved per 64 cycles, best of 9; the plain clock for levels without FMA.
-fn measured_ghz_under(level: BatchLevel) -> f64 {
-    const ITERS: u64 = 2_000_000;
-    #[cfg(target_arch = "x86_64")]
-    #[allow(
-        unsafe_code,
-        reason = "inline assembly of an instruction set detected at run time"
-    )]
-    {
-        let run: Option<unsafe fn(u64)> = match level {
-            BatchLevel::Avx512 => Some(chain_with_fma::zmm),
-            BatchLevel::Avx2 => Some(chain_with_fma::ymm),
-            _ => None,
-        };
-        if let Some(run) = run {
-            let mut best = f64::INFINITY;
-            for _ in 0..9 {
-                let start = Instant::now();
-                // SAFETY: the level is available, so its instruction set was detected
-                unsafe { run(ITERS) };
-                best = best.min(start.elapsed().as_nanos() as f64);
-            }
-            return 64.0 * ITERS as f64 / best;
-        }
-    }
-    let _ = level;
-    measured_ghz()
-}
-
-/// 64 dependent integer steps (one cycle each) with 64 independent vector FMAs per iteration (one per cycle,
-/// half of what two FMA ports take, so the chain sets the time).
-#[cfg(target_arch = "x86_64")]
-#[allow(unsafe_code, reason = "inline assembly")]
-mod chain_with_fma {
-    macro_rules! chain {
-        ($name:ident, $feature:literal, $r:literal) => {
-            #[target_feature(enable = $feature)]
-            pub unsafe fn $name(iters: u64) {
-                // SAFETY: registers are declared; the caller checked the instruction set
-                unsafe {
-                    core::arch::asm!(
-                        concat!("vxorps ", $r, "8, ", $r, "8, ", $r, "8"),
-                        "2:",
-                        ".rept 8",
-                        "rol {x}, 1", "add {x}, {c}", "rol {x}, 1", "add {x}, {c}",
-                        "rol {x}, 1", "add {x}, {c}", "rol {x}, 1", "add {x}, {c}",
-                        concat!("vfmadd231ps ", $r, "0, ", $r, "8, ", $r, "8"),
-                        concat!("vfmadd231ps ", $r, "1, ", $r, "8, ", $r, "8"),
-                        concat!("vfmadd231ps ", $r, "2, ", $r, "8, ", $r, "8"),
-                        concat!("vfmadd231ps ", $r, "3, ", $r, "8, ", $r, "8"),
-                        concat!("vfmadd231ps ", $r, "4, ", $r, "8, ", $r, "8"),
-                        concat!("vfmadd231ps ", $r, "5, ", $r, "8, ", $r, "8"),
-                        concat!("vfmadd231ps ", $r, "6, ", $r, "8, ", $r, "8"),
-                        concat!("vfmadd231ps ", $r, "7, ", $r, "8, ", $r, "8"),
-                        ".endr",
-                        "dec {n}", "jnz 2b",
-                        "vzeroupper",
-                        x = inout(reg) 1u64 => _, c = in(reg) 12345u64, n = inout(reg) iters => _,
-                        out("xmm0") _, out("xmm1") _, out("xmm2") _, out("xmm3") _,
-                        out("xmm4") _, out("xmm5") _, out("xmm6") _, out("xmm7") _, out("xmm8") _,
-                        options(nostack, nomem),
-                    );
-                }
-            }
-        };
-    }
-    chain!(zmm, "avx512f", "zmm");
-    chain!(ymm, "avx2,fma", "ymm");
 }
 
 /// Cost in ns of one `Instant::elapsed` (a clock read), mean of 10⁶.
