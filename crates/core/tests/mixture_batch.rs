@@ -362,6 +362,44 @@ fn errors_are_typed_and_write_nothing() {
     let e = b.value_batch(&[0.0f32, 0.0], &[0.0, 0.0], &[0.0, 1.0], &mut out32);
     assert_eq!(e, Err(MixtureBatchError::ZeroDirection { index: 0 }));
     assert_eq!(out32, [5.0; 2]);
+    // a bad or non-unit direction anywhere in a long call (the vector part of the check and its tail)
+    for level in BatchLevel::available() {
+        let b = m.prepared_batch().at_batch_level(level).unwrap();
+        for at in [0, 5, 17, 38, 39] {
+            let (mut x, y, mut z) = (vec![0.0f64; 40], vec![0.0f64; 40], vec![1.0f64; 40]);
+            let mut out = vec![5.0; 40];
+            z[at] = 0.0;
+            let e = b.value_batch(&x, &y, &z, &mut out);
+            assert_eq!(e, Err(MixtureBatchError::ZeroDirection { index: at }));
+            x[at] = f64::NAN;
+            let e = b.value_batch(&x, &y, &z, &mut out);
+            assert!(
+                matches!(e, Err(MixtureBatchError::NonFiniteDirection { index, .. }) if index == at)
+            );
+            assert!(out.iter().all(|&v| v == 5.0));
+            x[at] = 0.0;
+            z[at] = 1.0 + 1e-9; // non-unit beyond 1e-12 in f64: normalized
+            b.value_batch(&x, &y, &z, &mut out).unwrap();
+            let want = m.value([0.0, 0.0, 1.0]);
+            assert!(
+                out.iter().all(|&v| (v - want).abs() <= 1e-13 * want),
+                "{level:?} {at}"
+            );
+            let (xf, yf, mut zf) = (vec![0.0f32; 40], vec![0.0f32; 40], vec![1.0f32; 40]);
+            let mut outf = vec![5.0f32; 40];
+            zf[at] = f32::INFINITY;
+            let e = b.value_batch(&xf, &yf, &zf, &mut outf);
+            assert!(
+                matches!(e, Err(MixtureBatchError::NonFiniteDirection { index, .. }) if index == at)
+            );
+            zf[at] = 2.0;
+            b.value_batch(&xf, &yf, &zf, &mut outf).unwrap();
+            assert!(
+                outf.iter()
+                    .all(|&v| (f64::from(v) - want).abs() <= 1e-5 * want)
+            );
+        }
+    }
     // tiny and huge finite directions are normalized, not errors
     let (x, y, z) = ([1e-200, 0.0], [0.0, 1e200], [1e-200, 1e200]);
     b.value_batch(&x, &y, &z, &mut out[..2]).unwrap();

@@ -2,7 +2,7 @@
 //! batch level, `f32` and `f64`), ported from the batched E-step of `sfr-em` (`crates/em/src/batch.rs`).
 //!
 //! - `exp`: Cody-Waite range reduction `t = n ln 2 + r`, `|r| <= ln 2 / 2` (the two-part `ln 2` of Cephes),
-//!   then the Taylor polynomial of `e^r` (degree 12 in `f64`, truncation below `(ln 2 / 2)^13 / 13!` =
+//!   then the Taylor polynomial of `e^r` by Estrin's scheme ([`poly`]; degree 12 in `f64`, truncation below `(ln 2 / 2)^13 / 13!` =
 //!   1.7e-16; degree 7 in `f32`, below `(ln 2 / 2)^8 / 8! · √2` = 7.3e-9, a sixteenth of an `f32` ulp), times
 //!   `2^n` built in the exponent field (`n` read from the low bits of `t · log2 e + 1.5 · 2^p`, no rounding
 //!   instruction). Arguments at or below [`Consts::EXP_LO`] (-708 / -87, also `-∞` and NaN) give exactly 0, above
@@ -185,6 +185,53 @@ impl Consts for f32 {
     const NEG_TINY: f32 = -f32::from_bits(1);
 }
 
+/// `Σ_k a_k x^k` with the coefficients `c` highest degree first (`a_k = c[len - 1 - k]`; 5, 8, 10 or 13 of them), by
+/// Estrin's scheme: pairs `a_2k + a_2k+1 x`, then pairs of those with `x²`, `x⁴`, ...: the same `len - 1`
+/// FMAs as Horner's rule plus `⌈log2 len⌉ - 1` squarings, in a dependency chain of `⌈log2 len⌉` FMAs instead of
+/// `len - 1` (the kernels' exponentials are chains of latency, not of throughput).
+#[inline(always)]
+pub(crate) fn poly<V: Lanes>(x: V, c: &[V::Elem]) -> V {
+    // written out per length (the lengths of `Consts`): a loop over an array of vectors stays in memory;
+    // macros, not closures (a closure would be compiled without the caller's target features)
+    macro_rules! a {
+        ($k:expr) => {
+            V::splat(c[c.len() - 1 - $k])
+        };
+    }
+    macro_rules! pair {
+        ($k:expr) => {
+            a!($k + 1).mul_add(x, a!($k))
+        };
+    }
+    let x2 = x * x;
+    match c.len() {
+        5 => {
+            let q = pair!(2).mul_add(x2, pair!(0));
+            a!(4).mul_add(x2 * x2, q)
+        }
+        8 => {
+            let q0 = pair!(2).mul_add(x2, pair!(0));
+            let q1 = pair!(6).mul_add(x2, pair!(4));
+            q1.mul_add(x2 * x2, q0)
+        }
+        10 => {
+            let x4 = x2 * x2;
+            let q0 = pair!(2).mul_add(x2, pair!(0));
+            let q1 = pair!(6).mul_add(x2, pair!(4));
+            pair!(8).mul_add(x4 * x4, q1.mul_add(x4, q0))
+        }
+        13 => {
+            let x4 = x2 * x2;
+            let q0 = pair!(2).mul_add(x2, pair!(0));
+            let q1 = pair!(6).mul_add(x2, pair!(4));
+            let q2 = pair!(10).mul_add(x2, pair!(8));
+            let r1 = a!(12).mul_add(x4, q2);
+            r1.mul_add(x4 * x4, q1.mul_add(x4, q0))
+        }
+        n => unreachable!("no Estrin scheme written for {n} coefficients"),
+    }
+}
+
 /// `e^t = p · s` as its two factors: `p = e^r` (the polynomial) and `s = 2^n`, with `s = 0` where
 /// `t <= EXP_LO` or `t` is NaN. No overflow check: `t` must not exceed `EXP_HI` (the mixture kernel's
 /// log-densities are below 14; [`exp`] checks). A caller summing exponentials adds `p · s` with one FMA.
@@ -200,11 +247,7 @@ where
     let n = k - c(V::Elem::SHIFT);
     let r = n.neg_mul_add(c(V::Elem::LN2_C1), tc);
     let r = n.neg_mul_add(c(V::Elem::LN2_C2), r);
-    let poly = V::Elem::EXP_POLY;
-    let mut p = c(poly[0]);
-    for &a in &poly[1..] {
-        p = p.mul_add(r, c(a));
-    }
+    let p = poly(r, V::Elem::EXP_POLY);
     // the low bits of k are SHIFT's (zero) plus n: (n + bias) << p is 2^n
     let two_n = k.bits_add(c(V::Elem::BIAS_BITS)).shl_mantissa();
     (p, V::select(t.gt(lo), two_n, c(V::Elem::ZERO)))
@@ -247,17 +290,12 @@ where
 
 /// `e ln 2 + 2 atanh(s)`.
 #[inline(always)]
-fn combine<V: Lanes>(e: V, s: V) -> V
+pub(crate) fn combine<V: Lanes>(e: V, s: V) -> V
 where
     V::Elem: Consts,
 {
     let c = V::splat;
-    let s2 = s * s;
-    let poly = V::Elem::ATANH_POLY;
-    let mut p = c(poly[0]);
-    for &a in &poly[1..] {
-        p = p.mul_add(s2, c(a));
-    }
+    let p = poly(s * s, V::Elem::ATANH_POLY);
     e.mul_add(c(V::Elem::LN2_HI), e.mul_add(c(V::Elem::LN2_LO), s * p))
 }
 
@@ -280,13 +318,26 @@ pub(crate) fn ln_near<V: LaneBits>(z: V, num: V, den: V) -> V
 where
     V::Elem: Consts,
 {
+    let (e, num, den) = ln_near_parts(z, num, den);
+    combine(e, num / den)
+}
+
+/// [`ln_near`] before its division: `(e, num, den)` with `ln z = combine(e, num / den)`, for a caller that
+/// shares one division among several quotients. `den` is in `[1.7, 4]` for `0 < z <= 1`.
+#[inline(always)]
+pub(crate) fn ln_near_parts<V: LaneBits>(z: V, num: V, den: V) -> (V, V, V)
+where
+    V::Elem: Consts,
+{
     let c = V::splat;
     let (m, e) = split(z);
     let near = z.gt(c(V::Elem::FRAC_1_SQRT_2));
     let one = c(V::Elem::ONE);
-    let num = V::select(near, num, m - one);
-    let den = V::select(near, den, m + one);
-    combine(V::select(near, c(V::Elem::ZERO), e), num / den)
+    (
+        V::select(near, c(V::Elem::ZERO), e),
+        V::select(near, num, m - one),
+        V::select(near, den, m + one),
+    )
 }
 
 /// `ln z` of a local direction with `z > 0` and `s2 = x² + y²` (`ln cos θ`), relative accuracy near the pole.

@@ -30,6 +30,7 @@ const GAUSSIAN_A: u8 = 5;
 /// Direction vectors per step of the kernel loop: each lobe's constants are broadcast once per 4 vectors,
 /// and the 4 exponentials are independent chains.
 const GROUP: usize = 4;
+const _: () = assert!(GROUP == 4, "`group` is written out for 4 vectors");
 
 /// The largest `GROUP · W` (AVX-512 `f32`): the padded last step.
 const MAX_STEP: usize = 64;
@@ -122,38 +123,57 @@ where
             // κ (cos θ - 1) = -(κ/2) |a - d|²
             l.p.neg_mul_add(dist2(l.a, x, y, z), l.c)
         }
-        COSINE | BECKMANN | GAUSSIAN_A => {
+        COSINE | GAUSSIAN_A => {
             let lz = dot(l.a, x, y, z);
             let u = dist2(l.a, x, y, z);
             let ln_cos = expln::ln_near(lz, u, u - four);
-            let v = match K {
-                COSINE => l.p.mul_add(ln_cos, l.c),
-                BECKMANN => {
-                    // sin²θ = (1 - z)(1 + z) = (u/2)(1 + z)
-                    let s2 = u * lz.mul_add(half, half);
-                    three.neg_mul_add(ln_cos, l.p.neg_mul_add(s2 / (lz * lz), l.c))
-                }
-                _ => {
-                    let s2 = u * lz.mul_add(half, half);
-                    l.p.neg_mul_add(s2, l.c + ln_cos)
-                }
+            let v = if K == COSINE {
+                l.p.mul_add(ln_cos, l.c)
+            } else {
+                // sin²θ = (1 - z)(1 + z) = (u/2)(1 + z)
+                let s2 = u * lz.mul_add(half, half);
+                l.p.neg_mul_add(s2, l.c + ln_cos)
             };
             V::select(lz.gt(l.zlim), v, neg_inf)
+        }
+        BECKMANN => {
+            let lz = dot(l.a, x, y, z);
+            let u = dist2(l.a, x, y, z);
+            let s2 = u * lz.mul_add(half, half);
+            // tan²θ = s2 / z² and ln's num / den with one division (z² underflowing: NaN, whose exp is 0,
+            // the limit there)
+            let (e, num, den) = expln::ln_near_parts(lz, u, u - four);
+            let z2 = lz * lz;
+            let r = c(V::Elem::ONE) / (z2 * den);
+            let ln_cos = expln::combine(e, num * (z2 * r));
+            let t2 = s2 * (den * r);
+            let v = three.neg_mul_add(ln_cos, l.p.neg_mul_add(t2, l.c));
+            V::select(lz.gt(zero), v, neg_inf)
         }
         _ => {
             let (lx, ly, lz) = (dot(l.t, x, y, z), dot(l.b, x, y, z), dot(l.a, x, y, z));
             let (x2, y2) = (lx * lx, ly * ly);
             let s2 = x2 + y2;
-            let ln_cos = expln::ln_cos(s2, lz);
+            let two = c(V::Elem::TWO);
+            let (e, num, den) = expln::ln_near_parts(lz, -s2, two.mul_add(lz, two) - s2);
             let aniso = l.p.mul_add(x2, l.q * y2);
             if K == COSINE_ANISO {
-                // exponent α cos²φ + β sin²φ (α at the pole); exponent 0: the support is z >= 0
-                let e = V::select(s2.gt(zero), aniso / s2, l.p);
-                let v = e.mul_add(ln_cos, l.c);
-                let zlim = V::select(e.gt(zero), zero, c(V::Elem::NEG_TINY));
+                // exponent α cos²φ + β sin²φ (α at the pole); exponent 0: the support is z >= 0. One
+                // division for the exponent and ln's quotient: s2 kept >= the smallest normal, so that
+                // at the pole (num = 0) the quotient is 0, not 0 · ∞
+                let s2n = s2.max(c(V::Elem::MIN_NORMAL));
+                let r = c(V::Elem::ONE) / (s2n * den);
+                let ex = V::select(s2.gt(zero), aniso * (den * r), l.p);
+                let ln_cos = expln::combine(e, num * (s2n * r));
+                let v = ex.mul_add(ln_cos, l.c);
+                let zlim = V::select(ex.gt(zero), zero, c(V::Elem::NEG_TINY));
                 V::select(lz.gt(zlim), v, neg_inf)
             } else {
-                let v = three.neg_mul_add(ln_cos, l.c - aniso / (lz * lz));
+                // as Beckmann: one division for (α x² + β y²) / z² and ln's quotient
+                let z2 = lz * lz;
+                let r = c(V::Elem::ONE) / (z2 * den);
+                let ln_cos = expln::combine(e, num * (z2 * r));
+                let v = three.neg_mul_add(ln_cos, l.c - aniso * (den * r));
                 V::select(lz.gt(zero), v, neg_inf)
             }
         }
@@ -179,16 +199,19 @@ fn group<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
     for i in 0..n {
         let l = Lobe {
             c: V::splat(c[i]),
-            a: [0, 1, 2].map(|k| V::splat(a[k][i])),
-            t: [0, 1, 2].map(|k| V::splat(t[k][i])),
-            b: [0, 1, 2].map(|k| V::splat(b[k][i])),
+            a: [V::splat(a[0][i]), V::splat(a[1][i]), V::splat(a[2][i])],
+            t: [V::splat(t[0][i]), V::splat(t[1][i]), V::splat(t[2][i])],
+            b: [V::splat(b[0][i]), V::splat(b[1][i]), V::splat(b[2][i])],
             p: V::splat(p[i]),
             q: V::splat(q[i]),
             zlim: V::splat(zl[i]),
         };
-        for j in 0..GROUP {
-            acc[j] = lobe::<V, K>(&l, x[j], y[j], z[j], acc[j]);
-        }
+        // written out: LLVM keeps a loop over the group rolled (the body is long), with the group's
+        // vectors in memory; four calls with constant indices keep them in registers
+        acc[0] = lobe::<V, K>(&l, x[0], y[0], z[0], acc[0]);
+        acc[1] = lobe::<V, K>(&l, x[1], y[1], z[1], acc[1]);
+        acc[2] = lobe::<V, K>(&l, x[2], y[2], z[2], acc[2]);
+        acc[3] = lobe::<V, K>(&l, x[3], y[3], z[3], acc[3]);
     }
     acc
 }
@@ -209,7 +232,15 @@ fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
     let s = V::splat(scale);
     let mut start = 0;
     while start + step <= n {
-        let ld = |v: &[T]| core::array::from_fn(|j| V::load(&v[start + j * V::W..]));
+        let ld = |v: &[T]| {
+            let v = &v[start..];
+            [
+                V::load(v),
+                V::load(&v[V::W..]),
+                V::load(&v[2 * V::W..]),
+                V::load(&v[3 * V::W..]),
+            ]
+        };
         let acc = group::<T, V, K>(prm, ld(x), ld(y), ld(z));
         for (j, a) in acc.iter().enumerate() {
             (*a * s).store(&mut out[start + j * V::W..]);
@@ -224,7 +255,14 @@ fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
         p[0][..rem].copy_from_slice(&x[start..]);
         p[1][..rem].copy_from_slice(&y[start..]);
         p[2][..rem].copy_from_slice(&z[start..]);
-        let ld = |v: &[T; MAX_STEP]| core::array::from_fn(|j| V::load(&v[j * V::W..]));
+        let ld = |v: &[T; MAX_STEP]| {
+            [
+                V::load(v),
+                V::load(&v[V::W..]),
+                V::load(&v[2 * V::W..]),
+                V::load(&v[3 * V::W..]),
+            ]
+        };
         let acc = group::<T, V, K>(prm, ld(&p[0]), ld(&p[1]), ld(&p[2]));
         let mut o = [T::ZERO; MAX_STEP];
         for (j, a) in acc.iter().enumerate() {
@@ -241,8 +279,45 @@ fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
 /// The instruction set it was compiled for must be present ([`BatchLevel::available`]).
 type Kernel<T> = unsafe fn(&Params<T>, T, &[T], &[T], &[T], &mut [T]);
 
+/// Whether every direction is unit length to within the type's rounding (|d|² to 1e-12 in `f64`, 1e-6 in `f32`,
+/// as `Basis::eval_batch`): false also for NaN, infinite and zero ones (their comparison fails). No early exit.
+#[inline(always)]
+fn all_unit<T: Elem, V: LaneBits<Elem = T>>(x: &[T], y: &[T], z: &[T]) -> bool {
+    let n = x.len();
+    let (y, z) = (&y[..n], &z[..n]);
+    let tol = if size_of::<T>() == 4 { 1e-6 } else { 1e-12 };
+    let (tol2, one) = (V::splat(T::from_f64(tol * tol)), V::splat(T::ONE));
+    let mut bad = V::splat(T::ZERO);
+    let mut i = 0;
+    while i + V::W <= n {
+        let (a, b, c) = (V::load(&x[i..]), V::load(&y[i..]), V::load(&z[i..]));
+        let dev = a.mul_add(a, b.mul_add(b, c * c)) - one;
+        bad = V::select(tol2.gt(dev * dev), bad, one);
+        i += V::W;
+    }
+    let mut lanes = [T::ZERO; 16];
+    bad.store(&mut lanes);
+    let mut ok = lanes[..V::W].iter().all(|&v| v.into() == 0.0);
+    for j in i..n {
+        let (a, b, c): (f64, f64, f64) = (x[j].into(), y[j].into(), z[j].into());
+        let dev = a * a + b * b + c * c - 1.0;
+        ok &= dev * dev < tol * tol;
+    }
+    ok
+}
+
+/// [`all_unit`] compiled for one level (same safety contract as [`Kernel`]).
+type Check<T> = unsafe fn(&[T], &[T], &[T]) -> bool;
+
 macro_rules! level_kernel {
-    ($(#[$cfg:meta])* $name:ident, $lanes:ident $(, $feature:literal)?) => {
+    ($(#[$cfg:meta])* $name:ident, $check:ident, $lanes:ident $(, $feature:literal)?) => {
+        $(#[$cfg])*
+        $(#[target_feature(enable = $feature)])?
+        #[allow(unsafe_code, reason = "a kernel of an instruction set detected at run time")]
+        unsafe fn $check<T: Elem>(x: &[T], y: &[T], z: &[T]) -> bool {
+            all_unit::<T, T::$lanes>(x, y, z)
+        }
+
         $(#[$cfg])*
         $(#[target_feature(enable = $feature)])?
         #[allow(unsafe_code, reason = "a kernel of an instruction set detected at run time")]
@@ -261,25 +336,45 @@ macro_rules! level_kernel {
 level_kernel!(
     #[cfg(target_arch = "x86_64")]
     mix_sse2,
+    check_sse2,
     Sse
 );
 level_kernel!(
     #[cfg(target_arch = "x86_64")]
     mix_avx2,
+    check_avx2,
     Avx2,
     "avx2,fma"
 );
 level_kernel!(
     #[cfg(target_arch = "x86_64")]
     mix_avx512,
+    check_avx512,
     Avx512,
     "avx512f,avx512vl,avx2,fma"
 );
 level_kernel!(
     #[cfg(not(target_arch = "x86_64"))]
     mix_portable,
+    check_portable,
     Portable
 );
+
+/// The direction check of `level` (a level this build compiled).
+fn check<T: Elem>(level: BatchLevel) -> Check<T> {
+    match level {
+        #[cfg(target_arch = "x86_64")]
+        BatchLevel::Sse2 => check_sse2::<T>,
+        #[cfg(target_arch = "x86_64")]
+        BatchLevel::Avx2 => check_avx2::<T>,
+        #[cfg(target_arch = "x86_64")]
+        BatchLevel::Avx512 => check_avx512::<T>,
+        #[cfg(not(target_arch = "x86_64"))]
+        BatchLevel::Portable => check_portable::<T>,
+        #[allow(unreachable_patterns, reason = "levels of other architectures")]
+        _ => unreachable!("only levels of BatchLevel::available"),
+    }
+}
 
 /// The kernel of `kind` at `level` (a level this build compiled).
 fn kernel<T: Elem>(kind: LobeKind, level: BatchLevel) -> Kernel<T> {
@@ -403,6 +498,8 @@ pub struct MixtureBatch {
     f64: Params<f64>,
     k32: Kernel<f32>,
     k64: Kernel<f64>,
+    c32: Check<f32>,
+    c64: Check<f64>,
 }
 
 impl fmt::Debug for MixtureBatch {
@@ -421,6 +518,7 @@ pub(crate) trait MixElem: Elem {
     /// The lane type that counts operations ([`MixtureBatch::lobe_ops`]).
     type Count: LaneBits<Elem = Self>;
     fn parts(m: &MixtureBatch) -> (&Params<Self>, Kernel<Self>);
+    fn check(m: &MixtureBatch) -> Check<Self>;
 }
 
 impl MixElem for f32 {
@@ -428,12 +526,18 @@ impl MixElem for f32 {
     fn parts(m: &MixtureBatch) -> (&Params<f32>, Kernel<f32>) {
         (&m.f32, m.k32)
     }
+    fn check(m: &MixtureBatch) -> Check<f32> {
+        m.c32
+    }
 }
 
 impl MixElem for f64 {
     type Count = Counted<f64>;
     fn parts(m: &MixtureBatch) -> (&Params<f64>, Kernel<f64>) {
         (&m.f64, m.k64)
+    }
+    fn check(m: &MixtureBatch) -> Check<f64> {
+        m.c64
     }
 }
 
@@ -449,6 +553,8 @@ impl Mixture {
             f64: Params::new(self),
             k32: kernel(self.kind, level),
             k64: kernel(self.kind, level),
+            c32: check(level),
+            c64: check(level),
         }
     }
 }
@@ -483,6 +589,8 @@ impl MixtureBatch {
         self.level = level;
         self.k32 = kernel(self.kind, level);
         self.k64 = kernel(self.kind, level);
+        self.c32 = check(level);
+        self.c64 = check(level);
         Ok(self)
     }
 
@@ -516,7 +624,10 @@ impl MixtureBatch {
                 got: out.len(),
             });
         }
-        if all_unit(x, y, z) {
+        // SAFETY: the check is of this MixtureBatch's level, which `BatchLevel::detect`/`available` vouched for
+        #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
+        let unit = unsafe { T::check(self)(x, y, z) };
+        if unit {
             self.value_batch_unit(x, y, z, out);
             return Ok(());
         }
@@ -568,21 +679,6 @@ impl MixtureBatch {
             LobeKind::GaussianA => one::<T, GAUSSIAN_A>(),
         }
     }
-}
-
-/// Whether every direction is unit length to within the type's rounding (|d|² to 1e-12 in `f64`, 1e-6 in
-/// `f32`, as `Basis::eval_batch`); false also for NaN, infinite and zero ones. No early exit: a loop LLVM
-/// vectorizes.
-#[inline]
-fn all_unit<T: BatchFloat>(x: &[T], y: &[T], z: &[T]) -> bool {
-    let tol = if size_of::<T>() == 4 { 1e-6 } else { 1e-12 };
-    let mut ok = true;
-    for ((&a, &b), &c) in x.iter().zip(y).zip(z) {
-        let (a, b, c): (f64, f64, f64) = (a.into(), b.into(), c.into());
-        let len2 = a * a + b * b + c * c;
-        ok &= (len2 - 1.0).abs() <= tol;
-    }
-    ok
 }
 
 /// The directions normalized in `f64` (scaled by their largest coordinate first, so that no square
