@@ -216,6 +216,18 @@ fn group<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
     acc
 }
 
+/// The `GROUP` vectors at the start of `v` (a function, not a closure: a closure is not inlined into the
+/// `#[target_feature]` kernel, and three calls per step cost more than one lobe's arithmetic).
+#[inline(always)]
+fn load4<V: Lanes>(v: &[V::Elem]) -> [V; GROUP] {
+    [
+        V::load(v),
+        V::load(&v[V::W..]),
+        V::load(&v[2 * V::W..]),
+        V::load(&v[3 * V::W..]),
+    ]
+}
+
 /// `out[i] = scale · Σ w p(d_i)` for unit directions; inlined into one `#[target_feature]` function per level.
 #[inline(always)]
 fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
@@ -232,16 +244,8 @@ fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
     let s = V::splat(scale);
     let mut start = 0;
     while start + step <= n {
-        let ld = |v: &[T]| {
-            let v = &v[start..];
-            [
-                V::load(v),
-                V::load(&v[V::W..]),
-                V::load(&v[2 * V::W..]),
-                V::load(&v[3 * V::W..]),
-            ]
-        };
-        let acc = group::<T, V, K>(prm, ld(x), ld(y), ld(z));
+        let (xs, ys, zs) = (&x[start..], &y[start..], &z[start..]);
+        let acc = group::<T, V, K>(prm, load4(xs), load4(ys), load4(zs));
         for (j, a) in acc.iter().enumerate() {
             (*a * s).store(&mut out[start + j * V::W..]);
         }
@@ -255,15 +259,7 @@ fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
         p[0][..rem].copy_from_slice(&x[start..]);
         p[1][..rem].copy_from_slice(&y[start..]);
         p[2][..rem].copy_from_slice(&z[start..]);
-        let ld = |v: &[T; MAX_STEP]| {
-            [
-                V::load(v),
-                V::load(&v[V::W..]),
-                V::load(&v[2 * V::W..]),
-                V::load(&v[3 * V::W..]),
-            ]
-        };
-        let acc = group::<T, V, K>(prm, ld(&p[0]), ld(&p[1]), ld(&p[2]));
+        let acc = group::<T, V, K>(prm, load4(&p[0]), load4(&p[1]), load4(&p[2]));
         let mut o = [T::ZERO; MAX_STEP];
         for (j, a) in acc.iter().enumerate() {
             (*a * s).store(&mut o[j * V::W..]);
