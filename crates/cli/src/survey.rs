@@ -300,7 +300,7 @@ pub fn select_command(args: &SelectArgs<'_>) -> Result<String, String> {
         Model::Basis(fitted) => BasisModel::from_fit(fitted, Some(metrics), input_record)
             .save(args.out)
             .map_err(|e| e.to_string())?,
-        Model::Mixture(mixture) => mixture
+        Model::Mixture(mixture, _) => mixture
             .save_with(
                 args.out,
                 Some(json!({"method": "em", "selected_by": metric.name(), "target": args.target, "details": c.details})),

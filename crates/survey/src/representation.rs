@@ -14,7 +14,7 @@ use crate::sweep::SurveyOptions;
 use serde_json::{Value, json};
 use sfr_core::fit::{FitMethod, FitOptions, FittedBasis, Window, fit};
 use sfr_core::lobes::LobeKind;
-use sfr_core::mixture::Mixture;
+use sfr_core::mixture::{Mixture, MixtureBatch};
 use sfr_core::{Basis, Domain, Family, Samples};
 use sfr_em::{Components, EmOptions, Refine, fit_amplitudes, fit_mixture};
 
@@ -158,33 +158,37 @@ impl std::str::FromStr for Representation {
 pub enum Model {
     /// A basis expansion (one channel).
     Basis(FittedBasis),
-    /// A mixture (its value: total times pdf).
-    Mixture(Mixture),
+    /// A mixture (its value: total times pdf), with its batched evaluator prepared once.
+    Mixture(Mixture, MixtureBatch),
 }
 
 impl Model {
-    /// Values at unit directions in the scene's domain, sequentially (one thread), into `out`.
+    /// A mixture model, its batched evaluator prepared ([`Mixture::prepared_batch`]).
+    pub fn mixture(m: Mixture) -> Model {
+        let batch = m.prepared_batch();
+        Model::Mixture(m, batch)
+    }
+
+    /// Values at unit directions in the scene's domain, sequentially (one thread), into `out`: the fused
+    /// batched reconstruction for bases, the batched mixture kernels for mixtures (both f64, structure of
+    /// arrays, at the widest instruction set of the CPU).
     ///
     /// # Panics
     /// If `out` is shorter than `dirs`.
     pub fn eval_many(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
-        match self {
-            Model::Basis(fitted) => {
-                // the fused batched reconstruction over structure-of-arrays chunks
-                let mut xyz = [const { Vec::new() }; 3];
-                for (chunk, out) in dirs.chunks(4096).zip(out.chunks_mut(4096)) {
-                    for (c, v) in xyz.iter_mut().enumerate() {
-                        v.clear();
-                        v.extend(chunk.iter().map(|d| d[c]));
-                    }
-                    let n = chunk.len();
+        let mut xyz = [const { Vec::new() }; 3];
+        for (chunk, out) in dirs.chunks(4096).zip(out.chunks_mut(4096)) {
+            for (c, v) in xyz.iter_mut().enumerate() {
+                v.clear();
+                v.extend(chunk.iter().map(|d| d[c]));
+            }
+            let n = chunk.len();
+            match self {
+                Model::Basis(fitted) => {
                     fitted.eval_many_unit(&xyz[0], &xyz[1], &xyz[2], &mut out[..n]);
                 }
-            }
-            Model::Mixture(m) => {
-                let m = m.prepared();
-                for (d, o) in dirs.iter().zip(out.iter_mut()) {
-                    *o = m.value_unit(*d);
+                Model::Mixture(_, batch) => {
+                    batch.value_batch_unit(&xyz[0], &xyz[1], &xyz[2], &mut out[..n]);
                 }
             }
         }
@@ -268,7 +272,7 @@ pub fn fit_representation(
                     "rmse": fit.rmse,
                     "lobes_active": fit.amplitudes.iter().filter(|&&a| a > 0.0).count(),
                 }),
-                model: Model::Mixture(fit.mixture),
+                model: Model::mixture(fit.mixture),
                 warnings: vec![],
             })
         }
@@ -366,7 +370,7 @@ pub fn fit_representation(
                     "refine": options.refine.name(),
                 }),
                 details,
-                model: Model::Mixture(mixture),
+                model: Model::mixture(mixture),
                 warnings,
             })
         }

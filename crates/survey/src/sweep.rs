@@ -378,7 +378,7 @@ pub fn run(
             warm.as_ref(),
         );
         warm = match (representation, model) {
-            (Representation::Mixture(_), Some(Model::Mixture(m))) => Some(m),
+            (Representation::Mixture(_), Some(Model::Mixture(m, _))) => Some(m),
             _ => None,
         };
         if size == sheet_size(representation, options.quick, options.sheet_floats)

@@ -47,7 +47,7 @@ fn fitted_amplitudes_are_never_worse_than_em_on_real_maps() {
                         .unwrap_or_else(|e| panic!("{} {kind} x{k}: {e}", scene.name));
                 let em_rmse = fit.details["em_rmse"].as_f64().unwrap();
                 let refit = fit.details["refit_rmse"].as_f64().unwrap();
-                let Model::Mixture(m) = &fit.model else {
+                let Model::Mixture(m, _) = &fit.model else {
                     panic!("a mixture row holds a mixture")
                 };
                 assert!(m.scale.is_finite() && m.scale >= 0.0);
