@@ -131,7 +131,7 @@ pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
     }
     let d = dir.map(|c| c / n);
     let mut values = vec![0.0; mixture.channels()];
-    mixture.value_channels(d, &mut values);
+    eval_channels(&channel_batches(&mixture), &[Some(d)], &mut values);
     Ok(json!({ "values": values, "pdf": mixture.pdf(d) }).to_string())
 }
 
@@ -169,9 +169,8 @@ pub fn render_command(
             let s = &input.samples;
             if s.channels() == channels {
                 let mut recon = vec![0.0; s.len() * channels];
-                for (d, r) in s.dirs().iter().zip(recon.chunks_exact_mut(channels)) {
-                    mixture.value_channels(*d, r);
-                }
+                let dirs: Vec<Option<[f64; 3]>> = s.dirs().iter().map(|&d| Some(d)).collect();
+                eval_channels(&channel_batches(&mixture), &dirs, &mut recon);
                 let e = sfr_core::metrics::error_metrics(s.values(), &recon, channels, s.weights());
                 metrics = Some(
                     json!({"rmse": e.rmse, "relative_rmse": e.relative_rmse, "max_error": e.max_error}),
@@ -192,7 +191,22 @@ pub fn render_command(
             (blank, None)
         }
     };
-    let image = template.render(channels, |d, px| mixture.value_channels(d, px));
+    // row by row through the batched kernels, in parallel over rows
+    let batches = channel_batches(&mixture);
+    let mut image = template.like(channels);
+    {
+        use rayon::prelude::*;
+        let width = template.width.max(1);
+        image
+            .data
+            .par_chunks_mut(width * channels)
+            .enumerate()
+            .for_each(|(row, line)| {
+                let dirs: Vec<Option<[f64; 3]>> =
+                    (0..width).map(|col| template.direction(col, row)).collect();
+                eval_channels(&batches, &dirs, line);
+            });
+    }
     if let Some(v) = image.data.iter().find(|v| !v.is_finite()) {
         return Err(format!(
             "the mixture evaluates to {v} somewhere on the image; nothing written"
@@ -209,6 +223,59 @@ pub fn render_command(
         "channels": channels, "metrics": metrics,
     })
     .to_string())
+}
+
+/// One scalar mixture per channel sharing the lobes (`Mixture::value_channels` as mixtures), each with its
+/// batched evaluator: the colour evaluated by the batched kernels.
+fn channel_batches(m: &Mixture) -> Vec<sfr_core::mixture::MixtureBatch> {
+    match &m.colour {
+        None => vec![m.prepared_batch()],
+        Some(c) => (0..c.channels)
+            .map(|ch| {
+                let a: Vec<f64> = (0..m.len())
+                    .map(|i| c.amplitudes[i * c.channels + ch])
+                    .collect();
+                let total: f64 = a.iter().sum();
+                let one = Mixture {
+                    weights: if total > 0.0 {
+                        a.iter().map(|v| v / total).collect()
+                    } else {
+                        m.weights.clone()
+                    },
+                    scale: total,
+                    colour: None,
+                    ..m.clone()
+                };
+                one.prepared_batch()
+            })
+            .collect(),
+    }
+}
+
+/// Every channel of `m` at unit directions `dirs` (interleaved into `out`, `channels` per direction) by the
+/// batched kernels; `None` entries (pixels without a direction) get 0.
+fn eval_channels(
+    batches: &[sfr_core::mixture::MixtureBatch],
+    dirs: &[Option<[f64; 3]>],
+    out: &mut [f64],
+) {
+    let c = batches.len();
+    let pick: Vec<usize> = (0..dirs.len()).filter(|&i| dirs[i].is_some()).collect();
+    let [mut x, mut y, mut z] = [const { Vec::new() }; 3];
+    for &i in &pick {
+        let d = dirs[i].expect("picked");
+        x.push(d[0]);
+        y.push(d[1]);
+        z.push(d[2]);
+    }
+    out.fill(0.0);
+    let mut v = vec![0.0; pick.len()];
+    for (ch, b) in batches.iter().enumerate() {
+        b.value_batch_unit(&x, &y, &z, &mut v);
+        for (&i, &value) in pick.iter().zip(&v) {
+            out[i * c + ch] = value;
+        }
+    }
 }
 
 /// `sfr sample`: `n` directions with their pdf, as CSV on stdout.

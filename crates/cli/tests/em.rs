@@ -198,6 +198,14 @@ fn em_on_colour_input_writes_colour_that_eval_and_render_reproduce() {
         "0,0,1",
     ]));
     assert_eq!(v["values"].as_array().unwrap().len(), 3);
+    // the batched kernels behind eval agree with the library's scalar colour evaluation
+    let m = sfr_core::mixture::Mixture::load(&model).unwrap();
+    let mut want = [0.0; 3];
+    m.value_channels([0.0, 0.0, 1.0], &mut want);
+    for (got, want) in v["values"].as_array().unwrap().iter().zip(want) {
+        let got = got.as_f64().unwrap();
+        assert!((got - want).abs() <= 1e-12 * want.abs().max(1e-300), "{got} vs {want}");
+    }
     // render like the input: a colour image with its error against the input
     let out = tmp("sunset_vmf.exr");
     let r = common::ok_json(&sfr(&[
