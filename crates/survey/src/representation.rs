@@ -159,14 +159,14 @@ pub enum Model {
     /// A basis expansion (one channel).
     Basis(FittedBasis),
     /// A mixture (its value: total times pdf), with its batched evaluator prepared once.
-    Mixture(Mixture, MixtureBatch),
+    Mixture(Mixture, Box<MixtureBatch>),
 }
 
 impl Model {
     /// A mixture model, its batched evaluator prepared ([`Mixture::prepared_batch`]).
     pub fn mixture(m: Mixture) -> Model {
         let batch = m.prepared_batch();
-        Model::Mixture(m, batch)
+        Model::Mixture(m, Box::new(batch))
     }
 
     /// Values at unit directions in the scene's domain, sequentially (one thread), into `out`: the fused
