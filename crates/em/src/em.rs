@@ -6,6 +6,7 @@ use sfr_core::lobes::{Frame, Lobe, LobeKind};
 
 use crate::batch::{Isa, Soa};
 use crate::estimators::{gaussian_a_lambda, gaussian_a_mean_sin2, vmf_kappa, vmf_mean_cos};
+use crate::mstep::Resp;
 use crate::rng::SplitMix64;
 use crate::{EStep, EmOptions, Prior};
 
@@ -314,11 +315,11 @@ fn hard_moments(data: &Data, assign: &[u32], k: usize, want_m2: bool) -> Moments
 
 /// Statistics of the sharpness M-step in the new frames: `(Σ a h, Σ a h T₀, Σ a h T₁)` over samples inside the new
 /// domain, with `T` the kind's sufficient statistic (docs/EM.md).
-#[derive(Clone, Copy, Default, Debug)]
-struct Shape {
-    w: f64,
-    t0: f64,
-    t1: f64,
+#[derive(Clone, Copy, Default, Debug, PartialEq)]
+pub(crate) struct Shape {
+    pub w: f64,
+    pub t0: f64,
+    pub t1: f64,
 }
 
 /// `ln z` from local coordinates with full relative accuracy near the pole: the E-step's inline logarithm
@@ -351,7 +352,20 @@ fn shape_term(kind: LobeKind, l: [f64; 3]) -> Option<(f64, f64)> {
     })
 }
 
-fn shape_stats(
+/// The sharpness statistics of every component in its new frame: the batched pass ([`crate::mstep`]) or the
+/// scalar reference, as `data.estep` says.
+fn shape_stats(data: &Data, frames: &[Frame], kind: LobeKind, resp: Resp) -> Vec<Shape> {
+    match data.estep {
+        EStep::Batched => crate::mstep::shape_stats(&data.soa, frames, kind, resp, Isa::detect()),
+        EStep::Scalar => {
+            let k = frames.len();
+            shape_stats_scalar(data, frames, kind, &|s, i| resp.h(s, i, k))
+        }
+    }
+}
+
+/// The scalar sharpness statistics, one sample and one component at a time: the reference of the batched pass.
+pub(crate) fn shape_stats_scalar(
     data: &Data,
     frames: &[Frame],
     kind: LobeKind,
@@ -498,7 +512,7 @@ pub(crate) fn m_step(
     data: &Data,
     model: &mut Model,
     mom: &Moments,
-    resp: &(dyn Fn(usize, usize) -> f64 + Sync),
+    resp: Resp,
     opts: &EmOptions,
 ) -> Vec<usize> {
     let k = model.len();
@@ -712,8 +726,7 @@ pub(crate) fn initialize(data: &Data, kind: LobeKind, k: usize, opts: &EmOptions
         lobes,
     };
     let mom = hard_moments(data, &assign, k, kind.is_anisotropic());
-    let hard = |s: usize, i: usize| f64::from(u8::from(assign[s] as usize == i));
-    let empty = m_step(data, &mut model, &mom, &hard, opts);
+    let empty = m_step(data, &mut model, &mom, Resp::Hard(&assign), opts);
     // a centre that lost every sample in the Lloyd steps is dropped
     for &i in empty.iter().rev() {
         if model.len() > 1 {
@@ -875,10 +888,8 @@ pub(crate) fn run(
             break;
         }
         iterations += 1;
-        let r = &resp;
-        let soft = move |s: usize, i: usize| r[s * k + i];
         let from = (opts.overrelax && eta > 1.0).then(|| model.clone());
-        let empty = m_step(data, &mut model, &mom, &soft, opts);
+        let empty = m_step(data, &mut model, &mom, Resp::Soft(&resp), opts);
         skip_test = false;
         if empty.is_empty()
             && let Some(from) = from
@@ -1077,11 +1088,15 @@ pub(crate) fn merge(
         m.m2[i][q] += mom.m2[j][q];
     }
     m.ll = mom.ll;
-    let h = |s: usize, c: usize| {
-        let r = &resp[s * k..(s + 1) * k];
-        if c == i { r[i] + r[j] } else { r[old[c]] }
-    };
-    m_step(data, &mut out, &m, &h, opts);
+    // the responsibilities of the k - 1 components (the merged one h_i + h_j)
+    let h: Vec<f64> = resp
+        .par_chunks(k)
+        .flat_map_iter(|r| {
+            old.iter()
+                .map(move |&o| if o == i { r[i] + r[j] } else { r[o] })
+        })
+        .collect();
+    m_step(data, &mut out, &m, Resp::Soft(&h), opts);
     out
 }
 
@@ -1198,7 +1213,7 @@ mod tests {
                 lobes: vec![l0],
             };
             let all = hard_moments(&data, &vec![0; n], 1, true);
-            m_step(&data, &mut one, &all, &|_, _| 1.0, &opts);
+            m_step(&data, &mut one, &all, Resp::Hard(&vec![0; n]), &opts);
             assert_eq!(merged.len(), 1);
             assert!((merged.weights[0] - 1.0).abs() < 1e-15);
             let (a, b) = (merged.lobes[0], one.lobes[0]);

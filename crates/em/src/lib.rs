@@ -33,6 +33,7 @@ pub mod amplitudes;
 mod batch;
 mod em;
 pub mod estimators;
+mod mstep;
 pub mod rng;
 
 pub use amplitudes::{AmplitudeFit, fit_amplitudes};
