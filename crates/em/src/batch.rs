@@ -378,7 +378,7 @@ struct Acc {
 }
 
 /// One chunk of samples `[start, end)` (padded indices, multiples of [`SUB`]): the partial moments, and the
-/// responsibilities of its real samples into `resp` (row-major, `k` per sample) when given.
+/// responsibilities into `resp` (the chunk's part, laid out as `em::resp_index` says; padded lanes 0) when given.
 ///
 /// Each sub-block of [`SUB`] samples runs in passes over all components: log-densities and their maximum, the
 /// exponentials and their sum, the per-sample log-likelihood, the moments. The first three are loops of
@@ -490,11 +490,11 @@ fn chunk<const F: bool, const M2: bool>(
         }
         let real = SUB.min(soa.n.saturating_sub(j0));
         if let Some(r) = resp.as_deref_mut() {
-            for j in 0..real {
-                let row = &mut r[(j0 - start + j) * k..(j0 - start + j + 1) * k];
-                for (ri, ei) in row.iter_mut().zip(&e) {
-                    *ri = ei[j];
-                }
+            // one array per component (`em::resp_index`), padded lanes 0
+            let blk = &mut r[(j0 - start) * k..(j0 - start + SUB) * k];
+            for (ri, ei) in blk.chunks_exact_mut(SUB).zip(&e) {
+                ri[..real].copy_from_slice(&ei[..real]);
+                ri[real..].fill(0.0);
             }
         }
         for j in 0..real {
@@ -822,8 +822,8 @@ mod tests {
     fn compare(isa: Isa, d: &Data, m: &Model, ctx: &str) {
         let k = m.len();
         let n = d.dirs.len();
-        let mut r0 = vec![0.0; n * k];
-        let mut r1 = vec![f64::NAN; n * k];
+        let mut r0 = vec![0.0; crate::em::resp_len(n, k)];
+        let mut r1 = vec![f64::NAN; crate::em::resp_len(n, k)];
         let want = e_step_scalar(d, m, Some(&mut r0), true);
         let got = e_step(d, m, Some(&mut r1), true, isa);
         let got_no_resp = e_step(d, m, None, true, isa);
@@ -863,15 +863,18 @@ mod tests {
         }
         let ws = sc.get(want.worst.1).map_or(0.0, |s| s.0);
         close(got.worst.0, want.worst.0, 1e-13 * (ws + 1e3), "worst");
-        for (s, (a, b)) in r1.iter().zip(&r0).enumerate() {
+        for (q, (a, b)) in r1.iter().zip(&r0).enumerate() {
+            // the sample of entry q (`em::resp_index`); padded entries are 0 in both
+            let s = (q / (SUB * k)) * SUB + q % SUB;
+            let sc_s = sc.get(s).map_or(0.0, |v| v.1);
             // |∂h_i/∂l_j| ≤ 1: the responsibility differs by at most Σ_j |Δl_j| over the contributing terms
             assert!(
-                (a - b).abs() <= 1e-13 * (1.0 + sc[s / k].1),
-                "{ctx} responsibility {s}: batched {a:e} vs scalar {b:e}"
+                (a - b).abs() <= 1e-13 * (1.0 + sc_s),
+                "{ctx} responsibility {q} (sample {s}): batched {a:e} vs scalar {b:e}"
             );
             // exactly zero outside the lobe's domain (and for the zero-weight component)
             if *b == 0.0 {
-                assert_eq!(*a, 0.0, "{ctx} responsibility {s} must be exactly 0");
+                assert_eq!(*a, 0.0, "{ctx} responsibility {q} must be exactly 0");
             }
         }
     }

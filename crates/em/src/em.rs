@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 
-use crate::batch::{Isa, Soa};
+use crate::batch::{Isa, SUB, Soa};
 use crate::estimators::{gaussian_a_lambda, gaussian_a_mean_sin2, vmf_kappa, vmf_mean_cos};
 use crate::mstep::Resp;
 use crate::rng::SplitMix64;
@@ -16,6 +16,19 @@ pub(crate) const BLOCK: usize = 4096;
 
 /// `ln p` used for a sample outside the domain of every component (only possible with hemispherical lobes).
 pub(crate) const LN_FLOOR: f64 = -700.0;
+
+/// Responsibilities are stored in blocks of [`SUB`] samples, component-major inside a block (`SUB` values of
+/// component 0, then of component 1, ...): the batched E-step writes, and the batched M-step reads, one array per
+/// component without a transposition. The buffer holds [`resp_len`] values (the samples padded to a multiple of
+/// `SUB`; padded entries are 0).
+pub(crate) fn resp_index(s: usize, i: usize, k: usize) -> usize {
+    (s / SUB) * SUB * k + i * SUB + s % SUB
+}
+
+/// The length of a responsibility buffer for `n` samples and `k` components (see [`resp_index`]).
+pub(crate) fn resp_len(n: usize, k: usize) -> usize {
+    n.div_ceil(SUB) * SUB * k
+}
 
 /// Components whose responsibility mass is at most this fraction of `n_eff` are empty.
 const EMPTY_FRACTION: f64 = 1e-9;
@@ -204,7 +217,7 @@ impl Evaluator {
 }
 
 /// The E-step: responsibilities in log space (log-sum-exp), the weighted log-likelihood and the moments.
-/// `resp` (n·k) receives the responsibilities when given. Runs the batched kernel ([`crate::batch`]) or the
+/// `resp` ([`resp_len`], laid out as [`resp_index`] says) receives the responsibilities when given. Runs the batched kernel ([`crate::batch`]) or the
 /// scalar reference, as `data.estep` says.
 pub(crate) fn e_step(
     data: &Data,
@@ -237,7 +250,7 @@ pub(crate) fn e_step_scalar(
             let mx = l.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             let lnp = if mx == f64::NEG_INFINITY {
                 if let Some(r) = r.as_deref_mut() {
-                    r[j * k..(j + 1) * k].fill(0.0);
+                    (0..k).for_each(|i| r[resp_index(j, i, k)] = 0.0);
                 }
                 LN_FLOOR
             } else {
@@ -255,7 +268,7 @@ pub(crate) fn e_step_scalar(
                 for (i, (e, lwp)) in l.iter().zip(&lv).enumerate() {
                     let h = e * inv;
                     if let Some(r) = r.as_deref_mut() {
-                        r[j * k + i] = h;
+                        r[resp_index(j, i, k)] = h;
                     }
                     if h > 0.0 {
                         let ah = a * h;
@@ -838,7 +851,7 @@ pub(crate) fn run(
     loop {
         let k = model.len();
         if stores {
-            resp.resize(data.dirs.len() * k, 0.0);
+            resp.resize(resp_len(data.dirs.len(), k), 0.0);
         }
         let mom = e_step(
             data,
@@ -1000,7 +1013,7 @@ pub(crate) fn split(model: &Model, i: usize, mom: &Moments) -> Model {
     out
 }
 
-/// Responsibility overlaps of every pair of components, from responsibilities `resp` (n·k, row-major):
+/// Responsibility overlaps of every pair of components, from responsibilities `resp` (as [`resp_index`]):
 /// `O_ij = Σ a h_i h_j / sqrt(Σ a h_i² · Σ a h_j²)` (a cosine similarity of the responsibility vectors in the
 /// `a`-weighted inner product: 1 when the two components claim the samples in the same proportions, 0 when they
 /// share none; 0 when either is empty). Returned as `(overlap, i, j)` with `i < j`, sorted by decreasing
@@ -1011,8 +1024,11 @@ pub(crate) fn overlaps(data: &Data, resp: &[f64], k: usize) -> Vec<(f64, usize, 
         .into_par_iter()
         .map(|b| {
             let mut g = vec![0.0; k * k];
+            let mut h = vec![0.0; k];
             for s in b * BLOCK..((b + 1) * BLOCK).min(n) {
-                let h = &resp[s * k..(s + 1) * k];
+                h.iter_mut()
+                    .enumerate()
+                    .for_each(|(i, v)| *v = resp[resp_index(s, i, k)]);
                 let a = data.a[s];
                 for i in 0..k {
                     let ah = a * h[i];
@@ -1090,10 +1106,18 @@ pub(crate) fn merge(
     m.ll = mom.ll;
     // the responsibilities of the k - 1 components (the merged one h_i + h_j)
     let h: Vec<f64> = resp
-        .par_chunks(k)
+        .par_chunks(SUB * k)
         .flat_map_iter(|r| {
-            old.iter()
-                .map(move |&o| if o == i { r[i] + r[j] } else { r[o] })
+            let comp = |c: usize| &r[c * SUB..(c + 1) * SUB];
+            old.iter().flat_map(move |&o| {
+                (0..SUB).map(move |q| {
+                    if o == i {
+                        comp(i)[q] + comp(j)[q]
+                    } else {
+                        comp(o)[q]
+                    }
+                })
+            })
         })
         .collect();
     m_step(data, &mut out, &m, Resp::Soft(&h), opts);
@@ -1197,7 +1221,7 @@ mod tests {
                 weights: vec![0.6, 0.4],
                 lobes: vec![l0, l1],
             };
-            let mut resp = vec![0.0; n * 2];
+            let mut resp = vec![0.0; resp_len(n, 2)];
             let mom = e_step(&data, &two, Some(&mut resp), true);
             let o = overlaps(&data, &resp, 2);
             assert_eq!(o.len(), 1);

@@ -775,7 +775,7 @@ fn merge_phase(
     let mut any = false;
     while best.model.len() > 1 {
         let k = best.model.len();
-        let mut resp = vec![0.0; data.dirs.len() * k];
+        let mut resp = vec![0.0; em::resp_len(data.dirs.len(), k)];
         let mom = em::e_step(data, &best.model, Some(&mut resp), kind.is_anisotropic());
         let pairs = em::overlaps(data, &resp, k);
         let moves = pairs.iter().take(MERGE_CANDIDATES).map(|&(o, i, j)| {

@@ -3,9 +3,9 @@
 //! [`SUB`] samples × all components, compiled for the same instruction sets as the E-step ([`crate::batch`]) and
 //! chosen by the same [`Isa`]. The scalar pass `em::shape_stats_scalar` is the reference it is tested against.
 //!
-//! Per sub-block the responsibilities are first transposed from the row-major `n·k` matrix into one array of
-//! [`SUB`] lanes per component; a component whose lanes are all exactly 0 (outside its domain, or more than 40
-//! below the best log-density in the E-step) is skipped. The local coordinates are computed with the operations
+//! The responsibilities are stored as one array of [`SUB`] lanes per component and sub-block
+//! (`em::resp_index`), as the E-step writes them; a component whose lanes are all exactly 0 in a sub-block
+//! (outside its domain, or more than 40 below the best log-density in the E-step) is skipped. The local coordinates are computed with the operations
 //! of `Frame::to_local` (plain products and sums, no FMA), so they are bit-identical to the reference's and every
 //! domain decision (`z > 0`) is the same; the terms then differ only by the FMA in `ln cos θ` (< 1e-15 relative)
 //! and the order of the sums (8 lanes in sample order, then lane order, then block order: fixed, independent of
@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use sfr_core::lobes::{Frame, LobeKind};
 
 use crate::batch::{Isa, LANES, SUB, Soa, fma, ln_cos};
-use crate::em::{BLOCK, Shape};
+use crate::em::{BLOCK, Shape, resp_index};
 
 type V = [f64; LANES];
 type S = [f64; SUB];
@@ -23,7 +23,7 @@ type S = [f64; SUB];
 /// The responsibilities an M-step reads.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Resp<'a> {
-    /// Soft: `h[s·k + i]` (row-major, `k` per sample).
+    /// Soft: in blocks of [`SUB`] samples, component-major (`em::resp_index`).
     Soft(&'a [f64]),
     /// Hard: each sample wholly to the component `assign[s]`.
     Hard(&'a [u32]),
@@ -34,7 +34,7 @@ impl Resp<'_> {
     #[inline]
     pub fn h(&self, s: usize, i: usize, k: usize) -> f64 {
         match self {
-            Resp::Soft(r) => r[s * k + i],
+            Resp::Soft(r) => r[resp_index(s, i, k)],
             Resp::Hard(a) => f64::from(u8::from(a[s] as usize == i)),
         }
     }
@@ -149,7 +149,10 @@ fn chunk<const F: bool>(
     let zero: V = [0.0; LANES];
     // per component: Σ w, Σ w T₀, Σ w T₁ in lanes
     let mut acc = vec![[zero; 3]; k];
-    let mut hb = vec![[0.0; SUB]; k];
+    let mut hb = match resp {
+        Resp::Hard(_) => vec![[0.0; SUB]; k],
+        Resp::Soft(_) => Vec::new(),
+    };
     let (mut w, mut t0, mut t1) = ([0.0; SUB], [0.0; SUB], [0.0; SUB]);
     let mut j0 = start;
     while j0 < end {
@@ -158,27 +161,20 @@ fn chunk<const F: bool>(
         let z: &S = soa.z[j0..j0 + SUB].try_into().expect("SUB");
         let a: &S = soa.a[j0..j0 + SUB].try_into().expect("SUB");
         let real = SUB.min(soa.n.saturating_sub(j0));
-        // the sub-block's responsibilities, one array per component (padded lanes 0)
-        match resp {
-            Resp::Soft(r) => {
-                let rows = &r[j0 * k..(j0 + real) * k];
-                for (j, row) in rows.chunks_exact(k).enumerate() {
-                    for (hi, &v) in hb.iter_mut().zip(row) {
-                        hi[j] = v;
-                    }
-                }
-                if real < SUB {
-                    hb.iter_mut().for_each(|hi| hi[real..].fill(0.0));
-                }
-            }
-            Resp::Hard(assign) => {
-                hb.iter_mut().for_each(|hi| hi.fill(0.0));
-                for (j, &c) in assign[j0..j0 + real].iter().enumerate() {
-                    hb[c as usize][j] = 1.0;
-                }
+        // hard responsibilities as one array per component (padded lanes 0); soft ones are stored so
+        if let Resp::Hard(assign) = resp {
+            hb.iter_mut().for_each(|hi| hi.fill(0.0));
+            for (j, &c) in assign[j0..j0 + real].iter().enumerate() {
+                hb[c as usize][j] = 1.0;
             }
         }
-        for ((f, hi), acc) in frames.iter().zip(&hb).zip(acc.iter_mut()) {
+        for (i, (f, acc)) in frames.iter().zip(acc.iter_mut()).enumerate() {
+            let hi: &S = match resp {
+                Resp::Soft(r) => r[j0 * k + i * SUB..j0 * k + (i + 1) * SUB]
+                    .try_into()
+                    .expect("SUB"),
+                Resp::Hard(_) => &hb[i],
+            };
             // skip a component with no positive responsibility in the sub-block (its terms would all be 0)
             let any = hi.iter().fold(false, |any, &v| any | (v > 0.0));
             if !any {
@@ -308,7 +304,7 @@ pub(crate) fn shape_stats(
 mod tests {
     use super::*;
     use crate::EStep;
-    use crate::em::{Data, normalize, shape_stats_scalar};
+    use crate::em::{Data, normalize, resp_len, shape_stats_scalar};
     use crate::rng::SplitMix64;
 
     /// `k` frames about +z (axes within ~37° of it), frame 0 exactly the world frame (its horizon sample
@@ -352,16 +348,20 @@ mod tests {
     /// Soft responsibilities (rows summing to 1) with about a third exactly 0, and component `k - 1` exactly 0
     /// on the second sub-block (a skipped component).
     fn soft(n: usize, k: usize, rng: &mut SplitMix64) -> Vec<f64> {
-        let mut r = vec![0.0; n * k];
+        let mut r = vec![0.0; resp_len(n, k)];
         for s in 0..n {
-            let row = &mut r[s * k..(s + 1) * k];
-            for (i, h) in row.iter_mut().enumerate() {
-                let off = rng.uniform() < 0.35 || (i == k - 1 && s / SUB == 1);
-                *h = if off { 0.0 } else { rng.uniform() };
-            }
+            let mut row: Vec<f64> = (0..k)
+                .map(|i| {
+                    let off = rng.uniform() < 0.35 || (i == k - 1 && s / SUB == 1);
+                    if off { 0.0 } else { rng.uniform() }
+                })
+                .collect();
             let t: f64 = row.iter().sum();
             if t > 0.0 {
                 row.iter_mut().for_each(|h| *h /= t);
+            }
+            for (i, h) in row.into_iter().enumerate() {
+                r[resp_index(s, i, k)] = h;
             }
         }
         r
@@ -412,7 +412,8 @@ mod tests {
                         let ctx = format!("{kind} {isa:?} n={n} k={k}");
                         let r = soft(n, k, &mut rng);
                         let got = shape_stats(&d.soa, &fr, kind, Resp::Soft(&r), isa);
-                        let want = shape_stats_scalar(&d, &fr, kind, &|s, i| r[s * k + i]);
+                        let want =
+                            shape_stats_scalar(&d, &fr, kind, &|s, i| r[resp_index(s, i, k)]);
                         compare(&got, &want, kind, &format!("{ctx} soft"));
                         let assign: Vec<u32> =
                             (0..n).map(|s| ((s * 7 + s / 3) % k) as u32).collect();
