@@ -5,7 +5,7 @@
 //! AVX2 + FMA and portable (no FMA, no `mul_add`), the best chosen once at runtime. The scalar E-step in
 //! [`crate::em::e_step_scalar`] is the reference it is tested against.
 //!
-//! Precision: f64 throughout (docs/EM.md, "Batched E-step"): the E-step's log-densities `c + κ μ·d` reach
+//! Precision: f64 throughout (docs/EM.md, "Batched E-step and M-step"): the E-step's log-densities `c + κ μ·d` reach
 //! |κ| = 1e6, where an f32 dot product would carry an absolute error of ~0.06 in `ln p`; with f64 and AVX-512 the
 //! lanes are as wide as f32 with AVX2, and the results agree with the scalar reference to ~1e-15 relative.
 

@@ -53,14 +53,17 @@ pub enum Components {
     },
 }
 
-/// The E-step implementation (docs/EM.md, "Batched E-step").
+/// The E-step implementation, and with it that of the M-step's pass over the samples (docs/EM.md, "Batched
+/// E-step and M-step").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum EStep {
-    /// Blocks of 8 samples × all components in structure-of-arrays, vectorized `exp`/`ln`, AVX-512 or AVX2 + FMA
-    /// chosen at runtime (portable code otherwise). The default.
+    /// Blocks of 128 samples × all components in structure-of-arrays, vectorized `exp`/`ln`, AVX-512 or AVX2 +
+    /// FMA chosen at runtime (portable code otherwise), for the E-step and the M-step's sharpness statistics.
+    /// The default.
     #[default]
     Batched,
-    /// One sample at a time with `f64::exp`: the reference implementation, kept for comparisons.
+    /// One sample at a time with `f64::exp` (and the scalar sharpness statistics): the reference
+    /// implementation, kept for comparisons.
     Scalar,
 }
 
