@@ -4,8 +4,9 @@
 use rayon::prelude::*;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 
-use crate::batch::{Isa, Soa};
+use crate::batch::{Isa, SUB, Soa};
 use crate::estimators::{gaussian_a_lambda, gaussian_a_mean_sin2, vmf_kappa, vmf_mean_cos};
+use crate::mstep::Resp;
 use crate::rng::SplitMix64;
 use crate::{EStep, EmOptions, Prior};
 
@@ -15,6 +16,19 @@ pub(crate) const BLOCK: usize = 4096;
 
 /// `ln p` used for a sample outside the domain of every component (only possible with hemispherical lobes).
 pub(crate) const LN_FLOOR: f64 = -700.0;
+
+/// Responsibilities are stored in blocks of [`SUB`] samples, component-major inside a block (`SUB` values of
+/// component 0, then of component 1, ...): the batched E-step writes, and the batched M-step reads, one array per
+/// component without a transposition. The buffer holds [`resp_len`] values (the samples padded to a multiple of
+/// `SUB`; padded entries are 0).
+pub(crate) fn resp_index(s: usize, i: usize, k: usize) -> usize {
+    (s / SUB) * SUB * k + i * SUB + s % SUB
+}
+
+/// The length of a responsibility buffer for `n` samples and `k` components (see [`resp_index`]).
+pub(crate) fn resp_len(n: usize, k: usize) -> usize {
+    n.div_ceil(SUB) * SUB * k
+}
 
 /// Components whose responsibility mass is at most this fraction of `n_eff` are empty.
 const EMPTY_FRACTION: f64 = 1e-9;
@@ -203,7 +217,7 @@ impl Evaluator {
 }
 
 /// The E-step: responsibilities in log space (log-sum-exp), the weighted log-likelihood and the moments.
-/// `resp` (n·k) receives the responsibilities when given. Runs the batched kernel ([`crate::batch`]) or the
+/// `resp` ([`resp_len`], laid out as [`resp_index`] says) receives the responsibilities when given. Runs the batched kernel ([`crate::batch`]) or the
 /// scalar reference, as `data.estep` says.
 pub(crate) fn e_step(
     data: &Data,
@@ -236,7 +250,7 @@ pub(crate) fn e_step_scalar(
             let mx = l.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             let lnp = if mx == f64::NEG_INFINITY {
                 if let Some(r) = r.as_deref_mut() {
-                    r[j * k..(j + 1) * k].fill(0.0);
+                    (0..k).for_each(|i| r[resp_index(j, i, k)] = 0.0);
                 }
                 LN_FLOOR
             } else {
@@ -254,7 +268,7 @@ pub(crate) fn e_step_scalar(
                 for (i, (e, lwp)) in l.iter().zip(&lv).enumerate() {
                     let h = e * inv;
                     if let Some(r) = r.as_deref_mut() {
-                        r[j * k + i] = h;
+                        r[resp_index(j, i, k)] = h;
                     }
                     if h > 0.0 {
                         let ah = a * h;
@@ -314,11 +328,11 @@ fn hard_moments(data: &Data, assign: &[u32], k: usize, want_m2: bool) -> Moments
 
 /// Statistics of the sharpness M-step in the new frames: `(Σ a h, Σ a h T₀, Σ a h T₁)` over samples inside the new
 /// domain, with `T` the kind's sufficient statistic (docs/EM.md).
-#[derive(Clone, Copy, Default, Debug)]
-struct Shape {
-    w: f64,
-    t0: f64,
-    t1: f64,
+#[derive(Clone, Copy, Default, Debug, PartialEq)]
+pub(crate) struct Shape {
+    pub w: f64,
+    pub t0: f64,
+    pub t1: f64,
 }
 
 /// `ln z` from local coordinates with full relative accuracy near the pole: the E-step's inline logarithm
@@ -351,7 +365,20 @@ fn shape_term(kind: LobeKind, l: [f64; 3]) -> Option<(f64, f64)> {
     })
 }
 
-fn shape_stats(
+/// The sharpness statistics of every component in its new frame: the batched pass ([`crate::mstep`]) or the
+/// scalar reference, as `data.estep` says.
+fn shape_stats(data: &Data, frames: &[Frame], kind: LobeKind, resp: Resp) -> Vec<Shape> {
+    match data.estep {
+        EStep::Batched => crate::mstep::shape_stats(&data.soa, frames, kind, resp, Isa::detect()),
+        EStep::Scalar => {
+            let k = frames.len();
+            shape_stats_scalar(data, frames, kind, &|s, i| resp.h(s, i, k))
+        }
+    }
+}
+
+/// The scalar sharpness statistics, one sample and one component at a time: the reference of the batched pass.
+pub(crate) fn shape_stats_scalar(
     data: &Data,
     frames: &[Frame],
     kind: LobeKind,
@@ -498,7 +525,7 @@ pub(crate) fn m_step(
     data: &Data,
     model: &mut Model,
     mom: &Moments,
-    resp: &(dyn Fn(usize, usize) -> f64 + Sync),
+    resp: Resp,
     opts: &EmOptions,
 ) -> Vec<usize> {
     let k = model.len();
@@ -712,8 +739,7 @@ pub(crate) fn initialize(data: &Data, kind: LobeKind, k: usize, opts: &EmOptions
         lobes,
     };
     let mom = hard_moments(data, &assign, k, kind.is_anisotropic());
-    let hard = |s: usize, i: usize| f64::from(u8::from(assign[s] as usize == i));
-    let empty = m_step(data, &mut model, &mom, &hard, opts);
+    let empty = m_step(data, &mut model, &mom, Resp::Hard(&assign), opts);
     // a centre that lost every sample in the Lloyd steps is dropped
     for &i in empty.iter().rev() {
         if model.len() > 1 {
@@ -825,7 +851,7 @@ pub(crate) fn run(
     loop {
         let k = model.len();
         if stores {
-            resp.resize(data.dirs.len() * k, 0.0);
+            resp.resize(resp_len(data.dirs.len(), k), 0.0);
         }
         let mom = e_step(
             data,
@@ -875,10 +901,8 @@ pub(crate) fn run(
             break;
         }
         iterations += 1;
-        let r = &resp;
-        let soft = move |s: usize, i: usize| r[s * k + i];
         let from = (opts.overrelax && eta > 1.0).then(|| model.clone());
-        let empty = m_step(data, &mut model, &mom, &soft, opts);
+        let empty = m_step(data, &mut model, &mom, Resp::Soft(&resp), opts);
         skip_test = false;
         if empty.is_empty()
             && let Some(from) = from
@@ -989,7 +1013,7 @@ pub(crate) fn split(model: &Model, i: usize, mom: &Moments) -> Model {
     out
 }
 
-/// Responsibility overlaps of every pair of components, from responsibilities `resp` (n·k, row-major):
+/// Responsibility overlaps of every pair of components, from responsibilities `resp` (as [`resp_index`]):
 /// `O_ij = Σ a h_i h_j / sqrt(Σ a h_i² · Σ a h_j²)` (a cosine similarity of the responsibility vectors in the
 /// `a`-weighted inner product: 1 when the two components claim the samples in the same proportions, 0 when they
 /// share none; 0 when either is empty). Returned as `(overlap, i, j)` with `i < j`, sorted by decreasing
@@ -1000,8 +1024,11 @@ pub(crate) fn overlaps(data: &Data, resp: &[f64], k: usize) -> Vec<(f64, usize, 
         .into_par_iter()
         .map(|b| {
             let mut g = vec![0.0; k * k];
+            let mut h = vec![0.0; k];
             for s in b * BLOCK..((b + 1) * BLOCK).min(n) {
-                let h = &resp[s * k..(s + 1) * k];
+                h.iter_mut()
+                    .enumerate()
+                    .for_each(|(i, v)| *v = resp[resp_index(s, i, k)]);
                 let a = data.a[s];
                 for i in 0..k {
                     let ah = a * h[i];
@@ -1077,11 +1104,23 @@ pub(crate) fn merge(
         m.m2[i][q] += mom.m2[j][q];
     }
     m.ll = mom.ll;
-    let h = |s: usize, c: usize| {
-        let r = &resp[s * k..(s + 1) * k];
-        if c == i { r[i] + r[j] } else { r[old[c]] }
-    };
-    m_step(data, &mut out, &m, &h, opts);
+    // the responsibilities of the k - 1 components (the merged one h_i + h_j)
+    let h: Vec<f64> = resp
+        .par_chunks(SUB * k)
+        .flat_map_iter(|r| {
+            let comp = |c: usize| &r[c * SUB..(c + 1) * SUB];
+            old.iter().flat_map(move |&o| {
+                (0..SUB).map(move |q| {
+                    if o == i {
+                        comp(i)[q] + comp(j)[q]
+                    } else {
+                        comp(o)[q]
+                    }
+                })
+            })
+        })
+        .collect();
+    m_step(data, &mut out, &m, Resp::Soft(&h), opts);
     out
 }
 
@@ -1182,7 +1221,7 @@ mod tests {
                 weights: vec![0.6, 0.4],
                 lobes: vec![l0, l1],
             };
-            let mut resp = vec![0.0; n * 2];
+            let mut resp = vec![0.0; resp_len(n, 2)];
             let mom = e_step(&data, &two, Some(&mut resp), true);
             let o = overlaps(&data, &resp, 2);
             assert_eq!(o.len(), 1);
@@ -1198,7 +1237,7 @@ mod tests {
                 lobes: vec![l0],
             };
             let all = hard_moments(&data, &vec![0; n], 1, true);
-            m_step(&data, &mut one, &all, &|_, _| 1.0, &opts);
+            m_step(&data, &mut one, &all, Resp::Hard(&vec![0; n]), &opts);
             assert_eq!(merged.len(), 1);
             assert!((merged.weights[0] - 1.0).abs() < 1e-15);
             let (a, b) = (merged.lobes[0], one.lobes[0]);

@@ -33,6 +33,7 @@ pub mod amplitudes;
 mod batch;
 mod em;
 pub mod estimators;
+mod mstep;
 pub mod rng;
 pub mod sg;
 
@@ -53,14 +54,17 @@ pub enum Components {
     },
 }
 
-/// The E-step implementation (docs/EM.md, "Batched E-step").
+/// The E-step implementation, and with it that of the M-step's pass over the samples (docs/EM.md, "Batched
+/// E-step and M-step").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum EStep {
-    /// Blocks of 8 samples × all components in structure-of-arrays, vectorized `exp`/`ln`, AVX-512 or AVX2 + FMA
-    /// chosen at runtime (portable code otherwise). The default.
+    /// Blocks of 128 samples × all components in structure-of-arrays, vectorized `exp`/`ln`, AVX-512 or AVX2 +
+    /// FMA chosen at runtime (portable code otherwise), for the E-step and the M-step's sharpness statistics.
+    /// The default.
     #[default]
     Batched,
-    /// One sample at a time with `f64::exp`: the reference implementation, kept for comparisons.
+    /// One sample at a time with `f64::exp` (and the scalar sharpness statistics): the reference
+    /// implementation, kept for comparisons.
     Scalar,
 }
 
@@ -780,7 +784,7 @@ fn merge_phase(
     let mut any = false;
     while best.model.len() > 1 {
         let k = best.model.len();
-        let mut resp = vec![0.0; data.dirs.len() * k];
+        let mut resp = vec![0.0; em::resp_len(data.dirs.len(), k)];
         let mom = em::e_step(data, &best.model, Some(&mut resp), kind.is_anisotropic());
         let pairs = em::overlaps(data, &resp, k);
         let moves = pairs.iter().take(MERGE_CANDIDATES).map(|&(o, i, j)| {
