@@ -1,4 +1,4 @@
-//! Batched evaluation (issue 6): the scalar generated code, the batched kernels at every instruction set this
+//! Batched evaluation: the scalar generated code, the batched kernels at every instruction set this
 //! CPU runs, the fused reconstruction, and the `sphrs` crate, side by side in one run, each figure next to
 //! its operation-count floor; then the projection of a 1024x512 map, by `project_batch` over its pixels and by
 //! `project_lat_long` over its grid. Prints the tables of `BENCHMARKS.md`:
