@@ -204,7 +204,10 @@ fn em_on_colour_input_writes_colour_that_eval_and_render_reproduce() {
     m.value_channels([0.0, 0.0, 1.0], &mut want);
     for (got, want) in v["values"].as_array().unwrap().iter().zip(want) {
         let got = got.as_f64().unwrap();
-        assert!((got - want).abs() <= 1e-12 * want.abs().max(1e-300), "{got} vs {want}");
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs().max(1e-300),
+            "{got} vs {want}"
+        );
     }
     // render like the input: a colour image with its error against the input
     let out = tmp("sunset_vmf.exr");
