@@ -26,7 +26,8 @@ pub struct Input {
     pub record: Value,
 }
 
-fn extension(path: &Path) -> String {
+/// The lower-case extension of `path` ("" without one).
+pub fn extension(path: &Path) -> String {
     path.extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")

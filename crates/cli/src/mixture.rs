@@ -147,11 +147,7 @@ pub fn render_command(
     use sfr_core::image::{EnvImage, EquirectConvention, Projection};
     use sfr_core::tonemap::ToneMap;
     let mixture = load(model)?;
-    let ext = out
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .unwrap_or_default();
+    let ext = crate::fitting::extension(out);
     if !["exr", "hdr", "png"].contains(&ext.as_str()) {
         return Err(format!(
             "--out must end in .exr, .hdr or .png, not '{}'",

@@ -150,40 +150,41 @@ pub fn fit_amplitudes(samples: &Samples, mixture: &Mixture) -> Result<AmplitudeF
     };
     let kept_start = !(objective(&fitted) < objective(&start));
     let amplitudes = if kept_start { start.clone() } else { fitted };
-    let rmse_of = |a: &[f64]| -> f64 {
-        let parts: Vec<(f64, f64)> = (0..dirs.len())
-            .into_par_iter()
-            .step_by(CHUNK)
-            .map(|s0| {
-                let (mut se, mut w_sum) = (0.0, 0.0);
-                for s in s0..(s0 + CHUNK).min(dirs.len()) {
-                    let w = weights[s];
-                    if w <= 0.0 {
-                        continue;
-                    }
-                    let v: f64 = lobes
-                        .iter()
-                        .zip(a)
-                        .filter(|(_, a)| **a > 0.0)
-                        .map(|(l, a)| a * l.ln_pdf_unit(dirs[s]).exp())
-                        .sum();
-                    let e = v - target(s, lum);
-                    se += w * e * e;
-                    w_sum += w;
+    // one pass for both RMSEs: each lobe's density is evaluated once per sample
+    let parts: Vec<[f64; 3]> = (0..dirs.len())
+        .into_par_iter()
+        .step_by(CHUNK)
+        .map(|s0| {
+            let mut acc = [0.0; 3]; // squared errors of the start and of the fit, Σ w
+            for s in s0..(s0 + CHUNK).min(dirs.len()) {
+                let w = weights[s];
+                if w <= 0.0 {
+                    continue;
                 }
-                (se, w_sum)
-            })
-            .collect();
-        let (se, w_sum) = parts
-            .iter()
-            .fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
-        (se / w_sum).sqrt()
-    };
-    let start_rmse = rmse_of(&start);
+                let (mut v_start, mut v_fit) = (0.0, 0.0);
+                for ((l, a0), a1) in lobes.iter().zip(&start).zip(&amplitudes) {
+                    if *a0 > 0.0 || *a1 > 0.0 {
+                        let p = l.ln_pdf_unit(dirs[s]).exp();
+                        v_start += a0 * p;
+                        v_fit += a1 * p;
+                    }
+                }
+                let f = target(s, lum);
+                acc[0] += w * (v_start - f) * (v_start - f);
+                acc[1] += w * (v_fit - f) * (v_fit - f);
+                acc[2] += w;
+            }
+            acc
+        })
+        .collect();
+    let [se_start, se_fit, w_sum] = parts
+        .iter()
+        .fold([0.0; 3], |t, p| [t[0] + p[0], t[1] + p[1], t[2] + p[2]]);
+    let start_rmse = (se_start / w_sum).sqrt();
     let rmse = if kept_start {
         start_rmse
     } else {
-        rmse_of(&amplitudes)
+        (se_fit / w_sum).sqrt()
     };
     let total: f64 = amplitudes.iter().sum();
     let mixture = if total > 0.0 {
