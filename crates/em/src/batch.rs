@@ -130,114 +130,25 @@ pub(crate) fn fma<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
 /// the batched E-step uses the same cut so the two agree.
 const EXP_CUT: f64 = -40.0;
 
-/// `e^t` for `t ≤ 0`, exactly 0 for `t < -40` (also for `-∞`). Range reduction `t = n ln 2 + r`, `|r| ≤ ln 2 / 2`
-/// (Cody–Waite split of ln 2, as in Cephes), then the degree-12 Taylor polynomial of `e^r` (truncation error
-/// `(ln 2/2)^13/13! < 1.7e-16`) and `2^n` built in the exponent bits. Measured max relative error against
-/// `f64::exp` over `[-40, 0]`: below 4e-16, i.e. 2 ulp (test `exp_matches_std`).
+/// `e^t` for `t ≤ 0`, exactly 0 for `t < -40` (also for `-∞`): the shared vectorizable [`sfr_core::expln`]
+/// with the E-step's cut, so that the batched and scalar paths agree.
 #[inline(always)]
 pub(crate) fn exp_neg<const F: bool>(t: f64) -> f64 {
-    const LOG2E: f64 = std::f64::consts::LOG2_E;
-    // 1.5·2^52: adding it rounds to an integer and leaves that integer in the low mantissa bits
-    const SHIFT: f64 = 6_755_399_441_055_744.0;
-    const C1: f64 = 6.931_457_519_531_25e-1; // ln 2 high part: n·C1 is exact for |n| < 2^11
-    const C2: f64 = 1.428_606_820_309_417_232_12e-6;
-    const P: [f64; 13] = [
-        1.0 / 479_001_600.0,
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ];
-    let x = if t < EXP_CUT { EXP_CUT } else { t };
-    let k = fma::<F>(x, LOG2E, SHIFT);
-    let n = k - SHIFT;
-    let r = fma::<F>(-n, C1, x);
-    let r = fma::<F>(-n, C2, r);
-    let mut p = P[0];
-    for &c in &P[1..] {
-        p = fma::<F>(p, r, c);
-    }
-    let bits = k
-        .to_bits()
-        .wrapping_sub(SHIFT.to_bits())
-        .wrapping_add(1023)
-        .wrapping_shl(52);
-    let v = p * f64::from_bits(bits);
+    let v = sfr_core::expln::exp_f64::<F>(if t < EXP_CUT { EXP_CUT } else { t });
     if t < EXP_CUT { 0.0 } else { v }
 }
 
-/// `2 atanh(s) = ln((1+s)/(1-s))` for `|s| ≤ (√2-1)/(√2+1) ≈ 0.1716`: the odd series up to `s^19` (truncation
-/// `s^20/21 < 3e-17` relative).
-#[inline(always)]
-fn two_atanh<const F: bool>(s: f64) -> f64 {
-    let s2 = s * s;
-    let mut p = 1.0 / 19.0;
-    for c in [
-        1.0 / 17.0,
-        1.0 / 15.0,
-        1.0 / 13.0,
-        1.0 / 11.0,
-        1.0 / 9.0,
-        1.0 / 7.0,
-        1.0 / 5.0,
-        1.0 / 3.0,
-        1.0,
-    ] {
-        p = fma::<F>(p, s2, c);
-    }
-    2.0 * s * p
-}
-
-const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
-
-/// `x = m 2^e` with `m ∈ [√½, √2)` for finite `x > 0` (subnormals included): `(m, e as f64)`.
-#[inline(always)]
-fn split(x: f64) -> (f64, f64) {
-    const TWO52: f64 = 4_503_599_627_370_496.0;
-    let tiny = x < f64::MIN_POSITIVE;
-    let x = if tiny {
-        x * 18_014_398_509_481_984.0
-    } else {
-        x
-    }; // 2^54
-    let bits = x.to_bits();
-    let field = (bits >> 52) & 0x7ff;
-    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-    let e = f64::from_bits(0x4330_0000_0000_0000 | field) - TWO52 - 1023.0;
-    let e = if tiny { e - 54.0 } else { e };
-    let big = m > std::f64::consts::SQRT_2;
-    (if big { 0.5 * m } else { m }, if big { e + 1.0 } else { e })
-}
-
-/// `ln x` for finite `x > 0` (garbage otherwise: callers select). Max relative error against `f64::ln` below
-/// 4e-16 away from 1, absolute below 2e-16 near 1 (test `ln_matches_std`).
+/// `ln x` for finite `x > 0` ([`sfr_core::expln::ln_f64`]; garbage otherwise: callers select).
 #[inline(always)]
 pub(crate) fn ln_pos<const F: bool>(x: f64) -> f64 {
-    let (m, e) = split(x);
-    let s = (m - 1.0) / (m + 1.0);
-    fma::<F>(e, LN2_HI, fma::<F>(e, LN2_LO, two_atanh::<F>(s)))
+    sfr_core::expln::ln_f64::<F>(x)
 }
 
-/// `ln z` for a local direction with `z > 0`, `s2 = x² + y²`: like the scalar `ln_cos`, relative accuracy near
-/// the pole (`z - 1 = -s2/(1+z)` for `z > √½`).
+/// `ln z` for a local direction with `z > 0`, `s2 = x² + y²`, relative accuracy near the pole
+/// ([`sfr_core::expln::ln_cos_f64`]).
 #[inline(always)]
 pub(crate) fn ln_cos<const F: bool>(s2: f64, z: f64) -> f64 {
-    let (m, e) = split(z);
-    let near = z > std::f64::consts::FRAC_1_SQRT_2;
-    // near the pole s = f/(2+f) with f = z - 1 = -s2/(1+z)
-    let num = if near { -s2 } else { m - 1.0 };
-    let den = if near { 2.0 * (1.0 + z) - s2 } else { m + 1.0 };
-    let e = if near { 0.0 } else { e };
-    fma::<F>(e, LN2_HI, fma::<F>(e, LN2_LO, two_atanh::<F>(num / den)))
+    sfr_core::expln::ln_cos_f64::<F>(s2, z)
 }
 
 /// Per-component constants of the log-densities `ln(w_i p_i)`.
@@ -666,7 +577,11 @@ mod tests {
                     (g / x.exp() - 1.0).abs()
                 })
                 .fold(0.0, f64::max);
-            assert!(worst < 4e-16, "exp max relative error {worst:e} (fma {f})");
+            // 2 ulp of 1 (2^-51 = 4.44e-16): the bound the shared `expln` documents
+            assert!(
+                worst <= 4.45e-16,
+                "exp max relative error {worst:e} (fma {f})"
+            );
         }
         for t in [-40.000001, -41.0, -700.0, -1e300, f64::NEG_INFINITY] {
             assert_eq!(exp_neg::<true>(t), 0.0);
