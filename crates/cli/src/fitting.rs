@@ -1,7 +1,9 @@
 //! `sfr fit`, `sfr eval`, `sfr render`: argument handling and I/O around `sfr_core::fit`.
 
 use serde_json::{Value, json};
-use sfr_core::fit::{FitMethod, FitOptions, FittedBasis, Window, fit, sloan_strength_for_minimum};
+use sfr_core::fit::{
+    FitMethod, FitOptions, FittedBasis, Window, fit_within, sloan_strength_for_minimum,
+};
 use sfr_core::image::{EnvImage, EquirectConvention, Projection, UpAxis};
 use sfr_core::metrics::{error_metrics, tone_mapped_ssim};
 use sfr_core::model::{BasisModel, MetricsRecord};
@@ -17,6 +19,37 @@ pub struct Layout {
     pub convention: String,
     /// `z` or `y`.
     pub up: String,
+    /// The layout flags given on the command line (they apply to images only).
+    pub given: Vec<&'static str>,
+}
+
+/// The largest magnitude of an input value or weight (`1e100`): squares and weighted sums of squares of up to
+/// ~1e100 samples stay finite in `f64`, so fits and metrics cannot overflow.
+pub const MAX_MAGNITUDE: f64 = 1e100;
+
+/// Refuses values or weights beyond [`MAX_MAGNITUDE`], naming the first one.
+pub fn check_magnitudes(samples: &Samples) -> Result<(), String> {
+    let ch = samples.channels();
+    if let Some(i) = samples
+        .values()
+        .iter()
+        .position(|v| v.abs() > MAX_MAGNITUDE)
+    {
+        return Err(format!(
+            "value {:e} (sample {}) is beyond the supported magnitude {MAX_MAGNITUDE:e}: squares and sums would \
+             overflow; scale the input down",
+            samples.values()[i],
+            i / ch + 1
+        ));
+    }
+    if let Some(i) = samples.weights().iter().position(|w| *w > MAX_MAGNITUDE) {
+        return Err(format!(
+            "weight {:e} (sample {}) is beyond the supported magnitude {MAX_MAGNITUDE:e}: scale the weights down",
+            samples.weights()[i],
+            i + 1
+        ));
+    }
+    Ok(())
 }
 
 /// The input: samples, and the image they came from if any.
@@ -40,8 +73,15 @@ pub fn read_input(path: &Path, layout: &Layout) -> Result<Input, String> {
         return Err(format!("input file {} does not exist", path.display()));
     }
     if extension(path) == "csv" {
+        if let Some(flag) = layout.given.first() {
+            return Err(format!(
+                "{flag} describes an image's layout and does not apply to the samples CSV {}",
+                path.display()
+            ));
+        }
         let samples =
             Samples::from_csv_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        check_magnitudes(&samples).map_err(|e| format!("{}: {e}", path.display()))?;
         let record = json!({"path": path.display().to_string(), "kind": "samples", "samples": samples.len()});
         return Ok(Input {
             samples,
@@ -167,7 +207,7 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
                     .is_some_and(|d| in_domain(&d))
             })
             .collect();
-        tone_mapped_ssim(image, &rendered, &mask)
+        tone_mapped_ssim(image, &rendered, &mask).filter(|s| s.is_finite())
     });
     MetricsRecord {
         rmse: e.rmse,
@@ -175,6 +215,19 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
         max_error: e.max_error,
         ssim,
     }
+}
+
+/// Error metrics as report JSON; the relative RMSE is left out when it is undefined (a zero reference with a
+/// nonzero reconstruction), never written as `null`.
+pub fn metrics_json(e: &sfr_core::metrics::ErrorMetrics, ssim: Option<f64>) -> Value {
+    let mut v = json!({"rmse": e.rmse, "max_error": e.max_error});
+    if e.relative_rmse.is_finite() {
+        v["relative_rmse"] = json!(e.relative_rmse);
+    }
+    if let Some(s) = ssim.filter(|s| s.is_finite()) {
+        v["ssim"] = json!(s);
+    }
+    v
 }
 
 /// Renders a fitted basis in the layout of `like` (0 outside the family's domain), row by row through the
@@ -232,9 +285,7 @@ pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
         other => return Err(format!("--method must be projection or lsq, not '{other}'")),
     };
     let (window, solve_sloan) = parse_window(args.window)?;
-    if args.out.exists() && args.out.canonicalize().ok() == args.input.canonicalize().ok() {
-        return Err("--out would overwrite the input".into());
-    }
+    crate::io::Inputs::new([args.input]).check_output(args.out, "--out")?;
     let input = read_input(args.input, &args.layout)?;
     let progress = crate::progress::Spinner::start("fitting");
     let options = FitOptions {
@@ -242,7 +293,11 @@ pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
         regularization: args.regularization,
         window,
     };
-    let mut fitted = fit(&input.samples, &basis, &options).map_err(|e| e.to_string())?;
+    let limit = crate::io::memory_limit()?;
+    let mut fitted = fit_within(&input.samples, &basis, &options, limit).map_err(|e| match e {
+        sfr_core::fit::FitError::MemoryLimit { .. } => format!("{e} (SFR_MEMORY_LIMIT)"),
+        e => e.to_string(),
+    })?;
     if solve_sloan {
         if family != Family::Sh {
             return Err(format!(
@@ -258,7 +313,7 @@ pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
     let metrics = measure(&fitted, &input);
     progress.finish();
     let model = BasisModel::from_fit(&fitted, Some(metrics.clone()), input.record.clone());
-    model.save(args.out).map_err(|e| e.to_string())?;
+    crate::io::write_file(args.out, |tmp| model.save(tmp).map_err(|e| e.to_string()))?;
     let report = json!({
         "model": args.out.display().to_string(), "basis": family.name(), "degree": degree,
         "coefficients": basis.len(), "channels": fitted.coefficients.len(), "method": method.name(),
@@ -283,9 +338,7 @@ fn fit_sg_command(args: &FitArgs<'_>) -> Result<String, String> {
     if args.method != "lsq" || args.window != "none" || args.regularization != 0.0 {
         return Err("'sg' is fitted by non-negative least squares: --method, --window and --regularization do not apply".into());
     }
-    if args.out.exists() && args.out.canonicalize().ok() == args.input.canonicalize().ok() {
-        return Err("--out would overwrite the input".into());
-    }
+    crate::io::Inputs::new([args.input]).check_output(args.out, "--out")?;
     let input = read_input(args.input, &args.layout)?;
     let hemisphere = match &input.image {
         Some(image) => image.projection == sfr_core::image::Projection::Matcap,
@@ -308,9 +361,11 @@ fn fit_sg_command(args: &FitArgs<'_>) -> Result<String, String> {
         "method": "nnls", "basis": "sg", "lobes": k, "domain": domain.name(), "sharpness": sharpness,
         "rmse": fit.rmse,
     });
-    fit.mixture
-        .save_with(args.out, Some(record.clone()), Some(input.record))
-        .map_err(|e| e.to_string())?;
+    crate::io::write_file(args.out, |tmp| {
+        fit.mixture
+            .save_with(tmp, Some(record.clone()), Some(input.record))
+            .map_err(|e| e.to_string())
+    })?;
     Ok(json!({
         "model": args.out.display().to_string(), "basis": "sg", "lobes": k, "domain": domain.name(),
         "channels": fit.mixture.channels(), "fit": record,
@@ -318,10 +373,60 @@ fn fit_sg_command(args: &FitArgs<'_>) -> Result<String, String> {
     .to_string())
 }
 
+/// The checks of a render's `--out` before anything is read: a known image extension, not an input.
+pub fn check_render_out(out: &Path, model: &Path, like: Option<&Path>) -> Result<(), String> {
+    let ext = extension(out);
+    if !["exr", "hdr", "png"].contains(&ext.as_str()) {
+        return Err(format!(
+            "--out must end in .exr, .hdr or .png, not '{}'",
+            out.display()
+        ));
+    }
+    crate::io::Inputs::new([model].into_iter().chain(like)).check_output(out, "--out")
+}
+
+/// Writes a rendered image atomically, tone-mapped by `tone` (or by its own log-average), after checking that
+/// every pixel is finite and, for `.exr` and `.hdr`, within the `f32` range they store.
+pub fn save_render(image: &EnvImage, tone: Option<ToneMap>, out: &Path) -> Result<(), String> {
+    let largest = image.data.iter().fold(0.0f64, |m, v| {
+        if v.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(v.abs())
+        }
+    });
+    if !largest.is_finite() || (extension(out) != "png" && largest > f64::from(f32::MAX)) {
+        return Err(format!(
+            "the render reaches {largest:e}, beyond the f32 range of an image file (the model's coefficients are \
+             too large)"
+        ));
+    }
+    let tone = tone.unwrap_or_else(|| {
+        ToneMap::from_reference(&image.data, image.channels, &image.domain_mask())
+    });
+    crate::io::write_file(out, |tmp| {
+        image
+            .save(tmp, &tone)
+            .map_err(|e| format!("{}: {e}", out.display()))
+    })
+}
+
 fn load_model(path: &Path) -> Result<FittedBasis, String> {
     BasisModel::load(path)
         .and_then(|m| m.to_fitted())
         .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Refuses an evaluation that overflowed (a model with coefficients near the `f64` limit).
+pub fn check_finite_values(values: &[f64], pdf: f64) -> Result<(), String> {
+    if values.iter().all(|v| v.is_finite()) && pdf.is_finite() {
+        Ok(())
+    } else {
+        Err(
+            "the model's value overflows f64 at this direction (its coefficients are too large)"
+                .into(),
+        )
+    }
 }
 
 /// `sfr eval --model`: `{"values": [...]}`.
@@ -331,6 +436,7 @@ pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
     let mut scratch = vec![0.0; fitted.basis.len()];
     let mut values = vec![0.0; fitted.coefficients.len()];
     fitted.eval_unit(d, &mut scratch, &mut values);
+    check_finite_values(&values, 0.0)?;
     Ok(json!({ "values": values }).to_string())
 }
 
@@ -341,14 +447,8 @@ pub fn render_command(
     like: Option<&Path>,
     layout: Layout,
 ) -> Result<String, String> {
+    check_render_out(out, model, like)?;
     let fitted = load_model(model)?;
-    let ext = extension(out);
-    if !["exr", "hdr", "png"].contains(&ext.as_str()) {
-        return Err(format!(
-            "--out must end in .exr, .hdr or .png, not '{}'",
-            out.display()
-        ));
-    }
     let mut metrics = None;
     let (template, tone) = match like {
         Some(path) => {
@@ -385,12 +485,7 @@ pub fn render_command(
         }
     };
     let image = render_like(&fitted, &template);
-    let tone = tone.unwrap_or_else(|| {
-        ToneMap::from_reference(&image.data, image.channels, &image.domain_mask())
-    });
-    image
-        .save(out, &tone)
-        .map_err(|e| format!("{}: {e}", out.display()))?;
+    save_render(&image, tone, out)?;
     Ok(
         json!({"out": out.display().to_string(), "width": image.width, "height": image.height, "metrics": metrics})
             .to_string(),

@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod fitting;
+mod io;
 mod mixture;
 mod progress;
 mod survey;
@@ -196,26 +197,35 @@ struct SurveyEmArgs {
     em_tolerance: Option<f64>,
 }
 
-/// How an image input is laid out (shared by `fit`, `em` and `render --like`).
+/// How an image input is laid out (shared by `fit`, `em`, `survey` and `render --like`); an error for a samples CSV.
 #[derive(clap::Args, Debug)]
 struct LayoutArgs {
-    /// Image layout: auto (square = matcap, else equirect), equirect, matcap.
-    #[arg(long, default_value = "auto")]
-    projection: String,
-    /// Equirectangular convention: auto (.exr: blender, .hdr: radiance), blender, radiance.
-    #[arg(long, default_value = "auto")]
-    convention: String,
-    /// The image's up axis: z or y.
-    #[arg(long, default_value = "z")]
-    up: String,
+    /// Image layout: auto (square = matcap, else equirect; the default), equirect, matcap.
+    #[arg(long)]
+    projection: Option<String>,
+    /// Equirectangular convention: auto (.exr: blender, .hdr: radiance; the default), blender, radiance.
+    #[arg(long)]
+    convention: Option<String>,
+    /// The image's up axis: z (the default) or y.
+    #[arg(long)]
+    up: Option<String>,
 }
 
 impl From<LayoutArgs> for fitting::Layout {
     fn from(a: LayoutArgs) -> Self {
+        let given = [
+            ("--projection", a.projection.is_some()),
+            ("--convention", a.convention.is_some()),
+            ("--up", a.up.is_some()),
+        ]
+        .into_iter()
+        .filter_map(|(flag, on)| on.then_some(flag))
+        .collect();
         fitting::Layout {
-            projection: a.projection,
-            convention: a.convention,
-            up: a.up,
+            projection: a.projection.unwrap_or_else(|| "auto".into()),
+            convention: a.convention.unwrap_or_else(|| "auto".into()),
+            up: a.up.unwrap_or_else(|| "z".into()),
+            given,
         }
     }
 }
@@ -284,10 +294,11 @@ fn basis_command(
         }
         Precision::F32 => {
             let mut values = vec![0.0f32; basis.len()];
-            // the direction is validated in f64 before it is rounded to f32
-            sfr_core::direction_in_domain(family, d).map_err(|e| e.to_string())?;
+            // validated and normalized in f64 before it is rounded to f32, so that both precisions accept the same
+            // directions (1e308,1e308,1e308 and 1e-320,0,0 are finite nonzero vectors)
+            let u = sfr_core::direction_in_domain(family, d).map_err(|e| e.to_string())?;
             basis
-                .eval_f32(d.map(|c| c as f32), &mut values)
+                .eval_f32(u.map(|c| c as f32), &mut values)
                 .map_err(|e| e.to_string())?;
             serde_json::to_string(&BasisOutput {
                 basis: family.name(),
@@ -307,18 +318,20 @@ fn main() -> ExitCode {
         Err(e) => {
             use clap::error::ErrorKind;
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-                print!("{e}");
-                return ExitCode::SUCCESS;
+                return match io::print_stdout(e.to_string().trim_end()) {
+                    Ok(()) => ExitCode::SUCCESS,
+                    Err(message) => fail(&message),
+                };
             }
             if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
                 eprint!("{e}");
                 return ExitCode::from(2);
             }
-            // one line: clap's first line names the problem
+            // one line: clap's first line names the problem (long values shortened)
             let text = e.to_string();
             eprintln!(
                 "{}",
-                text.lines().next().unwrap_or("error: invalid arguments")
+                io::one_line(text.lines().next().unwrap_or("error: invalid arguments"))
             );
             return ExitCode::from(2);
         }
@@ -396,13 +409,12 @@ fn main() -> ExitCode {
                 out: &out,
             }),
         },
-        Command::Eval { model, dir } => parse_dir(&dir).and_then(|d| {
-            if mixture::is_mixture_file(&model) {
-                mixture::eval_command(&model, d)
-            } else {
-                fitting::eval_command(&model, d)
-            }
-        }),
+        Command::Eval { model, dir } => {
+            parse_dir(&dir).and_then(|d| match mixture::model_kind(&model)? {
+                mixture::ModelKind::Mixture => mixture::eval_command(&model, d),
+                mixture::ModelKind::Basis => fitting::eval_command(&model, d),
+            })
+        }
         Command::Em {
             input,
             lobe,
@@ -428,24 +440,26 @@ fn main() -> ExitCode {
             out,
             like,
             layout,
-        } => {
-            if mixture::is_mixture_file(&model) {
+        } => match mixture::model_kind(&model) {
+            Ok(mixture::ModelKind::Mixture) => {
                 mixture::render_command(&model, &out, like.as_deref(), layout.into())
-            } else {
+            }
+            Ok(mixture::ModelKind::Basis) => {
                 fitting::render_command(&model, &out, like.as_deref(), layout.into())
             }
-        }
+            Err(e) => Err(e),
+        },
     };
-    match result {
-        Ok(json) => {
-            println!("{json}");
-            ExitCode::SUCCESS
-        }
-        Err(message) => {
-            eprintln!("error: {message}");
-            ExitCode::FAILURE
-        }
+    match result.and_then(|json| io::print_stdout(&json)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => fail(&message),
     }
+}
+
+/// Prints `error: MESSAGE` as one bounded line on stderr; the failure exit status.
+fn fail(message: &str) -> ExitCode {
+    eprintln!("error: {}", io::one_line(message));
+    ExitCode::FAILURE
 }
 
 #[cfg(test)]

@@ -6,7 +6,6 @@ use sfr_core::Samples;
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::Mixture;
 use sfr_em::{Components, EmOptions, Refine, fit_amplitudes, fit_mixture};
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// Everything `sfr em` takes.
@@ -32,6 +31,10 @@ fn clamp_negative(samples: Samples) -> Samples {
     clamped
 }
 
+/// The most lobes `sfr em` fits: each EM iteration costs samples x components lobe evaluations, so this bounds a
+/// run on a 1024x512 map at a few minutes.
+pub const MAX_COMPONENTS: usize = 256;
+
 /// `sfr em`: fits a mixture and writes its model file; returns the JSON report.
 pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
     let kind: LobeKind = args
@@ -43,21 +46,25 @@ pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
             max: args.max_components,
         },
         k => match k.parse::<usize>() {
-            Ok(k) if k >= 1 => Components::Fixed(k),
+            Ok(k) if (1..=MAX_COMPONENTS).contains(&k) => Components::Fixed(k),
             _ => {
                 return Err(format!(
-                    "--components must be a positive count or 'auto', not '{k}'"
+                    "--components must be a count from 1 to {MAX_COMPONENTS} or 'auto', not '{k}'"
                 ));
             }
         },
     };
+    if args.max_components > MAX_COMPONENTS {
+        return Err(format!(
+            "--max-components must be at most {MAX_COMPONENTS}, not {}",
+            args.max_components
+        ));
+    }
     let refine: Refine = args.refine.parse().map_err(|e| format!("--refine: {e}"))?;
     if args.max_components == 0 {
         return Err("--max-components must be at least 1".into());
     }
-    if args.out.exists() && args.out.canonicalize().ok() == args.input.canonicalize().ok() {
-        return Err("--out would overwrite the input".into());
-    }
+    crate::io::Inputs::new([args.input]).check_output(args.out, "--out")?;
     let input = read_input(args.input, &args.layout)?;
     let samples = if input.image.is_some() {
         clamp_negative(input.samples)
@@ -101,21 +108,56 @@ pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
             mixture.lobes[i].sharpness[0]
         );
     }
-    mixture
-        .save_with(args.out, Some(fit.clone()), Some(input.record))
-        .map_err(|e| e.to_string())?;
+    crate::io::write_file(args.out, |tmp| {
+        mixture
+            .save_with(tmp, Some(fit.clone()), Some(input.record))
+            .map_err(|e| e.to_string())
+    })?;
     Ok(json!({
         "model": args.out.display().to_string(), "lobe": kind.name(), "components": mixture.len(), "fit": fit,
     })
     .to_string())
 }
 
-/// Whether a model file holds a mixture (rather than a basis expansion).
-pub fn is_mixture_file(path: &Path) -> bool {
-    std::fs::read_to_string(path)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .is_some_and(|v| v.get("kind").and_then(|k| k.as_str()) == Some("mixture"))
+/// The largest model file read, in bytes (a degree-100 SH fit of 3 channels is ~0.7 MB).
+pub const MAX_MODEL_BYTES: u64 = 1 << 28;
+
+/// What a model file holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelKind {
+    /// A basis expansion (`sfr fit`).
+    Basis,
+    /// A lobe mixture (`sfr em`, `sfr fit --basis sg`).
+    Mixture,
+}
+
+/// Reads a model file's `kind`, with an error naming what is wrong if it is not a model file.
+pub fn model_kind(path: &Path) -> Result<ModelKind, String> {
+    let size = std::fs::metadata(path)
+        .map_err(|e| format!("{}: cannot read the model: {e}", path.display()))?
+        .len();
+    if size > MAX_MODEL_BYTES {
+        return Err(format!(
+            "{}: {size} bytes is larger than any model file (limit {MAX_MODEL_BYTES})",
+            path.display()
+        ));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read the model: {e}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(text.trim_start_matches('\u{feff}'))
+        .map_err(|e| format!("{}: not a JSON model file: {e}", path.display()))?;
+    match v.get("kind").and_then(|k| k.as_str()) {
+        Some("basis") => Ok(ModelKind::Basis),
+        Some("mixture") => Ok(ModelKind::Mixture),
+        Some(other) => Err(format!(
+            "{}: unknown model kind '{other}' (basis or mixture)",
+            path.display()
+        )),
+        None => Err(format!(
+            "{}: not a model file: no \"kind\" field (basis or mixture)",
+            path.display()
+        )),
+    }
 }
 
 fn load(path: &Path) -> Result<Mixture, String> {
@@ -125,14 +167,13 @@ fn load(path: &Path) -> Result<Mixture, String> {
 /// `sfr eval` on a mixture: the value (scale times pdf) and the pdf.
 pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
     let mixture = load(model)?;
-    let n = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
-    if n == 0.0 || !n.is_finite() {
-        return Err("direction must be a finite nonzero vector".into());
-    }
-    let d = dir.map(|c| c / n);
+    // normalized like every other direction (scaled first: 1e308,1e308,1e308 is a direction)
+    let d = sfr_core::direction_in_domain(sfr_core::Family::Sh, dir).map_err(|e| e.to_string())?;
     let mut values = vec![0.0; mixture.channels()];
     eval_channels(&channel_batches(&mixture), &[Some(d)], &mut values);
-    Ok(json!({ "values": values, "pdf": mixture.pdf(d) }).to_string())
+    let pdf = mixture.pdf(d);
+    crate::fitting::check_finite_values(&values, pdf)?;
+    Ok(json!({ "values": values, "pdf": pdf }).to_string())
 }
 
 /// `sfr render` of a mixture model: every channel of its colour (one channel without), on the `--like` image's
@@ -146,14 +187,8 @@ pub fn render_command(
 ) -> Result<String, String> {
     use sfr_core::image::{EnvImage, EquirectConvention, Projection};
     use sfr_core::tonemap::ToneMap;
+    crate::fitting::check_render_out(out, model, like)?;
     let mixture = load(model)?;
-    let ext = crate::fitting::extension(out);
-    if !["exr", "hdr", "png"].contains(&ext.as_str()) {
-        return Err(format!(
-            "--out must end in .exr, .hdr or .png, not '{}'",
-            out.display()
-        ));
-    }
     let channels = mixture.channels();
     let mut metrics = None;
     let (template, tone) = match like {
@@ -168,9 +203,7 @@ pub fn render_command(
                 let dirs: Vec<Option<[f64; 3]>> = s.dirs().iter().map(|&d| Some(d)).collect();
                 eval_channels(&channel_batches(&mixture), &dirs, &mut recon);
                 let e = sfr_core::metrics::error_metrics(s.values(), &recon, channels, s.weights());
-                metrics = Some(
-                    json!({"rmse": e.rmse, "relative_rmse": e.relative_rmse, "max_error": e.max_error}),
-                );
+                metrics = Some(crate::fitting::metrics_json(&e, None));
             }
             let tone = ToneMap::from_reference(&image.data, image.channels, &image.domain_mask());
             (image, Some(tone))
@@ -203,17 +236,7 @@ pub fn render_command(
                 eval_channels(&batches, &dirs, line);
             });
     }
-    if let Some(v) = image.data.iter().find(|v| !v.is_finite()) {
-        return Err(format!(
-            "the mixture evaluates to {v} somewhere on the image; nothing written"
-        ));
-    }
-    let tone = tone.unwrap_or_else(|| {
-        ToneMap::from_reference(&image.data, image.channels, &image.domain_mask())
-    });
-    image
-        .save(out, &tone)
-        .map_err(|e| format!("{}: {e}", out.display()))?;
+    crate::fitting::save_render(&image, tone, out)?;
     Ok(json!({
         "out": out.display().to_string(), "width": image.width, "height": image.height,
         "channels": channels, "metrics": metrics,
@@ -274,7 +297,7 @@ fn eval_channels(
     }
 }
 
-/// `sfr sample`: `n` directions with their pdf, as CSV on stdout.
+/// `sfr sample`: `n` directions with their pdf, streamed as CSV on stdout (constant memory for any `n`).
 pub fn sample_command(model: &Path, n: usize, seed: u64) -> Result<String, String> {
     let mixture = load(model)?;
     if n == 0 {
@@ -282,11 +305,12 @@ pub fn sample_command(model: &Path, n: usize, seed: u64) -> Result<String, Strin
     }
     let mut rng = sfr_em::rng::SplitMix64::new(seed);
     let mut uniform = move || rng.uniform();
-    let mut out = String::from("x,y,z,pdf\n");
+    let mut out = crate::io::Stdout::new();
+    out.write(format_args!("x,y,z,pdf\n"))?;
     for _ in 0..n {
         let (d, pdf) = mixture.sample([uniform(), uniform(), uniform()]);
-        let _ = writeln!(out, "{},{},{},{}", d[0], d[1], d[2], pdf);
+        out.write(format_args!("{},{},{},{}\n", d[0], d[1], d[2], pdf))?;
     }
-    out.pop();
-    Ok(out)
+    out.flush()?;
+    Ok(String::new())
 }

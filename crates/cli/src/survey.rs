@@ -102,17 +102,16 @@ fn bar(n: usize, what: &str) -> indicatif::ProgressBar {
 }
 
 fn write(path: &Path, text: &str) -> Result<(), String> {
-    std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    crate::io::write_text(path, text)
 }
 
-/// Writes one survey's files into `dir`; returns their paths.
+/// Writes one survey's files into `dir` (a fresh folder); returns their names.
 fn write_survey(
     survey: &Survey,
     scene: &Scene,
     dir: &Path,
     command: &str,
 ) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let mut files = vec![];
     let json_path = dir.join("survey.json");
     let text = serde_json::to_string_pretty(&report::survey_json(survey, command))
@@ -143,6 +142,16 @@ pub fn survey_command(args: &SurveyArgs<'_>) -> Result<String, String> {
         if !input.exists() {
             return Err(format!("input file {} does not exist", input.display()));
         }
+    }
+    let inputs = crate::io::Inputs::new(args.inputs.iter().map(PathBuf::as_path));
+    for name in ["summary.json", "summary.md"] {
+        inputs.check_output(&args.out.join(name), "--out")?;
+    }
+    if args.out.is_file() {
+        return Err(format!(
+            "--out {} is a file, not a folder",
+            args.out.display()
+        ));
     }
     let options = SurveyOptions {
         representations,
@@ -191,6 +200,7 @@ pub fn survey_command(args: &SurveyArgs<'_>) -> Result<String, String> {
                 k += 1;
             }
             names.push(name.clone());
+            inputs.check_folder(&args.out.join(&name), "--out")?;
             scenes.push(scene_of(path, domain, &args.layout, &name)?);
         }
     }
@@ -217,8 +227,15 @@ pub fn survey_command(args: &SurveyArgs<'_>) -> Result<String, String> {
         })
         .map_err(|e| format!("{}: {e}", scene.name))?;
         progress.finish_and_clear();
+        std::fs::create_dir_all(args.out)
+            .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
         let dir = args.out.join(&scene.name);
-        let files = write_survey(&survey, scene, &dir, &command)?;
+        // the folder appears whole or not at all: a killed survey leaves the previous results intact
+        let files: Vec<PathBuf> =
+            crate::io::write_folder(&dir, |tmp| write_survey(&survey, scene, tmp, &command))?
+                .into_iter()
+                .filter_map(|f| f.file_name().map(|n| dir.join(n)))
+                .collect();
         report_inputs.push(json!({
             "input": scene.name, "domain": scene.domain.name(), "rows": survey.rows.len(),
             "failed": survey.rows.iter().filter(|r| r.status == Status::Failed).map(|r| format!(
@@ -268,9 +285,7 @@ pub fn select_command(args: &SelectArgs<'_>) -> Result<String, String> {
     }
     let domain = parse_domain(args.domain)?;
     let representations = parse_representations(args.families)?;
-    if args.out.exists() && args.out.canonicalize().ok() == args.input.canonicalize().ok() {
-        return Err("--out would overwrite the input".into());
-    }
+    crate::io::Inputs::new([args.input]).check_output(args.out, "--out")?;
     let name = args
         .input
         .file_stem()
@@ -288,26 +303,35 @@ pub fn select_command(args: &SelectArgs<'_>) -> Result<String, String> {
         select(&scene, metric, args.target, &options, &|_| {}).map_err(|e| e.to_string())?;
     progress.finish();
     let c = &selection.chosen;
+    let (Some(rmse), Some(max_error)) = (c.rmse, c.max_error) else {
+        return Err(format!(
+            "the chosen {} {} {} has no error metrics",
+            c.representation, c.size_name, c.size
+        ));
+    };
     let metrics = MetricsRecord {
-        rmse: c.rmse.unwrap_or(f64::NAN),
-        relative_rmse: c.relative_rmse.unwrap_or(f64::NAN),
-        max_error: c.max_error.unwrap_or(f64::NAN),
-        ssim: c.ssim,
+        rmse,
+        // undefined for a zero scene: left out of the file
+        relative_rmse: c.relative_rmse.unwrap_or(f64::INFINITY),
+        max_error,
+        ssim: c.ssim.filter(|s| s.is_finite()),
     };
     let input_record =
         json!({"source": scene.source, "channel": "luminance", "domain": scene.domain.name()});
-    match &selection.model {
+    crate::io::write_file(args.out, |tmp| {
+        match &selection.model {
         Model::Basis(fitted) => BasisModel::from_fit(fitted, Some(metrics), input_record)
-            .save(args.out)
-            .map_err(|e| e.to_string())?,
+            .save(tmp)
+            .map_err(|e| e.to_string()),
         Model::Mixture(mixture, _) => mixture
             .save_with(
-                args.out,
+                tmp,
                 Some(json!({"method": "em", "selected_by": metric.name(), "target": args.target, "details": c.details})),
                 Some(input_record),
             )
-            .map_err(|e| e.to_string())?,
+            .map_err(|e| e.to_string()),
     }
+    })?;
     let error = metric.error(c).unwrap_or(f64::NAN);
     Ok(json!({
         "model": args.out.display().to_string(),

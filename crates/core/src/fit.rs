@@ -136,6 +136,24 @@ pub enum FitError {
     BadRegularization(f64),
     /// The linear algebra failed (SVD did not converge).
     Solver(String),
+    /// The fit would need more memory than allowed ([`fit_within`], [`memory_estimate`]).
+    MemoryLimit {
+        /// Estimated peak bytes.
+        needed: u64,
+        /// The limit in bytes.
+        limit: u64,
+        /// Number of coefficients.
+        coefficients: usize,
+    },
+    /// Projection with fewer samples than coefficients: the data cannot determine them.
+    TooFewSamples {
+        /// Samples with positive weight in the domain.
+        samples: usize,
+        /// Number of coefficients.
+        coefficients: usize,
+    },
+    /// The coefficients overflow `f64` (input values near the `f64` limit).
+    Overflow,
 }
 
 impl fmt::Display for FitError {
@@ -166,6 +184,29 @@ impl fmt::Display for FitError {
                 write!(f, "regularization {l} must be finite and >= 0")
             }
             FitError::Solver(e) => write!(f, "linear solver failed: {e}"),
+            FitError::MemoryLimit {
+                needed,
+                limit,
+                coefficients,
+            } => write!(
+                f,
+                "fitting {coefficients} coefficients needs about {:.1} GB, above the memory limit of {:.1} GB: \
+                 lower the degree or raise the limit",
+                *needed as f64 / 1e9,
+                *limit as f64 / 1e9
+            ),
+            FitError::TooFewSamples {
+                samples,
+                coefficients,
+            } => write!(
+                f,
+                "projection onto {coefficients} coefficients needs at least as many samples, not {samples}: lower \
+                 the degree or add samples"
+            ),
+            FitError::Overflow => write!(
+                f,
+                "the coefficients overflow f64: the input values are too large; scale them down"
+            ),
         }
     }
 }
@@ -348,6 +389,76 @@ pub fn fit(
     basis: &Basis,
     options: &FitOptions,
 ) -> Result<FittedBasis, FitError> {
+    fit_within(samples, basis, options, DEFAULT_MEMORY_LIMIT)
+}
+
+/// The memory limit of [`fit`]: 4 GiB.
+pub const DEFAULT_MEMORY_LIMIT: u64 = 4 << 30;
+
+/// Estimated peak bytes of a fit of `coefficients` functions and `channels` channels to `samples` samples
+/// (those with positive weight in the domain) on `threads` threads; what [`fit_within`] checks before it allocates.
+///
+/// - Least squares (tall-skinny QR): each thread factors a block of `b = max(8 (n + c), 1024)` rows of `n + c`
+///   columns (twice that with the factorization's workspace), every block's triangular factor is kept until the
+///   merge tree combines them (three factors per merge and thread), and the SVD of the `n x n` factor needs four
+///   `n x n` matrices: `8 [2 T b (n + c) + ⌈s / b⌉ (n + c)² + 3 T (n + c)² + 4 n²]` bytes.
+/// - Projection: the partial sums of every parallel piece (`n c` per piece) and the per-thread tables of the batched
+///   kernels, measured at 8 KiB per function and thread (peak RSS of degrees 50, 100 and 200 on a 1024x512 map).
+///
+/// ```
+/// use sfr_core::fit::{memory_estimate, FitMethod};
+/// // SH degree 100 (10201 functions) by least squares on a 1024x512 map: tens of gigabytes
+/// assert!(memory_estimate(10_201, 3, 524_288, FitMethod::LeastSquares, 2) > 20 << 30);
+/// assert!(memory_estimate(9, 3, 524_288, FitMethod::LeastSquares, 2) < 1 << 30);
+/// ```
+pub fn memory_estimate(
+    coefficients: usize,
+    channels: usize,
+    samples: usize,
+    method: FitMethod,
+    threads: usize,
+) -> u64 {
+    let (n, t, s) = (
+        coefficients as u128,
+        threads.max(1) as u128,
+        samples as u128,
+    );
+    let cols = n + channels as u128;
+    let bytes = match method {
+        FitMethod::LeastSquares => {
+            let b = (8 * cols).max(1024);
+            let blocks = s.div_ceil(b).max(1);
+            8 * (2 * t * b.min(s.max(1)) * cols
+                + blocks * cols * cols
+                + 3 * t * cols * cols
+                + 4 * n * n)
+        }
+        FitMethod::Projection => {
+            let pieces = s.div_ceil(4096).max(1) + t;
+            8 * n * channels as u128 * pieces + 8192 * n * t
+        }
+    };
+    bytes.min(u64::MAX as u128) as u64
+}
+
+/// [`fit`] with a memory limit in bytes: a fit whose [`memory_estimate`] exceeds it is refused before anything
+/// large is allocated ([`FitError::MemoryLimit`]); so is one that the data cannot determine (least squares without
+/// regularization, or projection, with fewer samples than coefficients).
+///
+/// ```
+/// use sfr_core::{Basis, Family, Samples, fit::{fit_within, FitError, FitOptions}};
+/// let samples = Samples::new(vec![[0.0, 0.0, 1.0]; 500], vec![1.0; 500], 1, None).unwrap();
+/// // SH degree 1000 has 1002001 coefficients: refused at once, not gigabytes later
+/// let basis = Basis::new(Family::Sh, 1000).unwrap();
+/// let e = fit_within(&samples, &basis, &FitOptions::default(), 1 << 30).unwrap_err();
+/// assert!(matches!(e, FitError::RankDeficient { rank: 500, .. }));
+/// ```
+pub fn fit_within(
+    samples: &Samples,
+    basis: &Basis,
+    options: &FitOptions,
+    memory_limit: u64,
+) -> Result<FittedBasis, FitError> {
     let family = basis.family();
     if options.window != Window::None && family != Family::Sh {
         return Err(FitError::WindowNotSupported { family });
@@ -358,6 +469,38 @@ pub fn fit(
     let used = in_domain(samples, family);
     if used.is_empty() {
         return Err(FitError::NoSamplesInDomain { family });
+    }
+    let n = basis.len();
+    if used.len() < n {
+        match options.method {
+            FitMethod::LeastSquares if options.regularization == 0.0 => {
+                return Err(FitError::RankDeficient {
+                    rank: used.len(),
+                    coefficients: n,
+                });
+            }
+            FitMethod::Projection => {
+                return Err(FitError::TooFewSamples {
+                    samples: used.len(),
+                    coefficients: n,
+                });
+            }
+            FitMethod::LeastSquares => {}
+        }
+    }
+    let needed = memory_estimate(
+        n,
+        samples.channels(),
+        used.len(),
+        options.method,
+        rayon::current_num_threads(),
+    );
+    if needed > memory_limit {
+        return Err(FitError::MemoryLimit {
+            needed,
+            limit: memory_limit,
+            coefficients: n,
+        });
     }
     let (mut coefficients, condition) = match options.method {
         FitMethod::Projection => {
@@ -374,6 +517,9 @@ pub fn fit(
             (c, Some(cond))
         }
     };
+    if coefficients.iter().flatten().any(|c| !c.is_finite()) {
+        return Err(FitError::Overflow);
+    }
     let mut fitted = FittedBasis {
         basis: basis.clone(),
         coefficients: std::mem::take(&mut coefficients),

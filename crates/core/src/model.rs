@@ -44,12 +44,22 @@ pub struct FitRecord {
 pub struct MetricsRecord {
     /// Solid-angle-weighted RMSE over the family's domain.
     pub rmse: f64,
-    /// RMSE relative to the input's weighted RMS.
+    /// RMSE relative to the input's weighted RMS; left out of the file when undefined (a zero input with a
+    /// nonzero reconstruction: [`crate::metrics::error_metrics`] gives `+∞`), and `+∞` when read back so.
+    #[serde(skip_serializing_if = "undefined_ratio", default = "infinite_ratio")]
     pub relative_rmse: f64,
     /// Largest absolute error over samples and channels.
     pub max_error: f64,
     /// SSIM of the tone-mapped luminance images (image inputs only).
     pub ssim: Option<f64>,
+}
+
+fn undefined_ratio(v: &f64) -> bool {
+    !v.is_finite()
+}
+
+fn infinite_ratio() -> f64 {
+    f64::INFINITY
 }
 
 /// A fitted basis expansion as stored on disk.
