@@ -215,6 +215,11 @@ pub enum EmError {
     },
     /// Every effective weight `f_s w_s` is zero.
     ZeroTotalWeight,
+    /// An effective weight `f_s w_s` (luminance times weight), or their sum, overflows `f64`.
+    Overflow {
+        /// The first sample whose weight overflows, or `None` when only the sum does.
+        index: Option<usize>,
+    },
     /// An option is out of range.
     InvalidOptions(String),
 }
@@ -233,6 +238,14 @@ impl fmt::Display for EmError {
             EmError::ZeroTotalWeight => {
                 f.write_str("every sample has zero value or zero weight; nothing to fit")
             }
+            EmError::Overflow { index: Some(i) } => write!(
+                f,
+                "sample {i}: value times weight overflows f64; scale the input down"
+            ),
+            EmError::Overflow { index: None } => write!(
+                f,
+                "the sum of values times weights overflows f64; scale the input down"
+            ),
             EmError::InvalidOptions(m) => write!(f, "invalid EM options: {m}"),
         }
     }
@@ -307,13 +320,19 @@ fn prepare(samples: &Samples, estep: EStep) -> Result<(Data, f64), EmError> {
             });
         }
         let e = luminance(v) * w;
-        if e > 0.0 && e.is_finite() {
+        if e.is_infinite() {
+            return Err(EmError::Overflow { index: Some(index) });
+        }
+        if e > 0.0 {
             dirs.push(*d);
             a.push(e);
         }
     }
     let total: f64 = a.iter().sum();
-    if dirs.is_empty() || !(total > 0.0 && total.is_finite()) {
+    if total.is_infinite() {
+        return Err(EmError::Overflow { index: None });
+    }
+    if dirs.is_empty() || !(total > 0.0) {
         return Err(EmError::ZeroTotalWeight);
     }
     // rescale by the largest weight first so that the sum of squares cannot overflow or underflow

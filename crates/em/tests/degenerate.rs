@@ -95,6 +95,28 @@ fn one_sample_and_more_components_than_samples() {
 }
 
 #[test]
+fn weights_that_overflow_are_an_error_not_dropped() {
+    // 1e308 values times weight 10 used to be skipped as "not finite", leaving "zero total weight"
+    let s = Samples::new(
+        vec![[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]],
+        vec![1.0, 1e308],
+        1,
+        Some(vec![1.0, 10.0]),
+    )
+    .unwrap();
+    assert_eq!(
+        fit_mixture(&s, LobeKind::Vmf, &opts(1)).unwrap_err(),
+        EmError::Overflow { index: Some(1) }
+    );
+    // each finite, the sum not
+    let s = Samples::new(vec![[0.0, 0.0, 1.0]; 3], vec![1e308; 3], 1, None).unwrap();
+    assert_eq!(
+        fit_mixture(&s, LobeKind::Vmf, &opts(1)).unwrap_err(),
+        EmError::Overflow { index: None }
+    );
+}
+
+#[test]
 fn zero_total_weight_and_negative_values() {
     let s = Samples::new(vec![[0.0, 0.0, 1.0]; 3], vec![0.0; 3], 1, None).unwrap();
     assert_eq!(
