@@ -157,12 +157,9 @@ fn bad_input_is_one_line_and_non_zero() {
     assert!(!out.exists(), "a failed command wrote its output");
 }
 
-/// The sunset map copied into the survey's test data (CC0; crates/survey/tests/data/README.md).
+/// Poly Haven's sunset map copied into the repository (CC0; tests/data/real/README.md).
 fn sunset() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../survey/tests/data/sunset_512x256.exr")
-        .display()
-        .to_string()
+    common::data("envmaps/polyhaven-512/sunset.exr")
 }
 
 #[test]

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{assert_one_line_error, ok_json, sfr, shared, tmp};
+use common::{assert_one_line_error, data, ok_json, sfr, tmp};
 use std::path::Path;
 
 /// A CSV of an SH degree-1 function on a grid of directions.
@@ -78,7 +78,7 @@ fn fit_real_maps_reports_metrics() {
     let v = ok_json(&sfr(&[
         "fit",
         "--input",
-        &shared("matcaps/blender/basic_1.exr"),
+        &data("matcaps/blender/basic_1.exr"),
         "--basis",
         "zernike",
         "--degree",
@@ -97,7 +97,7 @@ fn fit_real_maps_reports_metrics() {
         "--out",
         png.to_str().unwrap(),
         "--like",
-        &shared("matcaps/blender/basic_1.exr"),
+        &data("matcaps/blender/basic_1.exr"),
     ]));
     assert_eq!(r["metrics"]["ssim"].as_f64(), Some(ssim), "{r}");
     assert_eq!(r["metrics"]["rmse"], v["metrics"]["rmse"]);
@@ -105,7 +105,7 @@ fn fit_real_maps_reports_metrics() {
     let v = ok_json(&sfr(&[
         "fit",
         "--input",
-        &shared("envmaps/polyhaven-512/studio.exr"),
+        &data("envmaps/polyhaven-512/studio.exr"),
         "--basis",
         "sh",
         "--degree",

@@ -10,21 +10,22 @@ use sfr_survey::scene::{Scene, downsample};
 use sfr_survey::sweep::{SurveyOptions, reconstruct};
 use std::path::Path;
 
-fn data(name: &str) -> std::path::PathBuf {
+/// A real map copied into the repository (`tests/data/real/`, provenance and licences in its README).
+fn data(rel: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(name)
+        .join("../../tests/data/real")
+        .join(rel)
 }
 
 /// The embedded interior on the sphere, a low sun (downsampled to 128x64) and a matcap (on the hemisphere).
 fn scenes() -> Vec<Scene> {
     let sunset = EnvImage::load(
-        &data("sunset_512x256.exr"),
+        &data("envmaps/polyhaven-512/sunset.exr"),
         EnvImage::projection_default_for(Path::new("x.exr")),
     )
     .unwrap();
     let sunset = downsample(&sunset, 4).unwrap();
-    let matcap = EnvImage::load(&data("matcap_basic_1.exr"), Projection::Matcap).unwrap();
+    let matcap = EnvImage::load(&data("matcaps/blender/basic_1.exr"), Projection::Matcap).unwrap();
     vec![
         Scene::default_scene(Domain::Sphere),
         Scene::from_image("sunset", &sunset, None, serde_json::Value::Null).unwrap(),

@@ -19,10 +19,10 @@ pub fn tmp(name: &str) -> PathBuf {
     dir.join(name)
 }
 
-/// A file of `../shared/data` (beside the checkout, as in CI).
-pub fn shared(rel: &str) -> String {
+/// A real map copied into the repository (`tests/data/real/`, provenance and licences in its README).
+pub fn data(rel: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data")
+        .join("../../tests/data/real")
         .join(rel)
         .display()
         .to_string()
