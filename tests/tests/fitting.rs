@@ -8,8 +8,9 @@ use sfr_core::fit::{FitMethod, FitOptions, fit};
 use sfr_core::image::{EnvImage, EquirectConvention, Projection};
 use sfr_core::{Basis, Family};
 
-fn shared(rel: &str) -> std::path::PathBuf {
-    root().join("../shared/data").join(rel)
+/// A real map copied into the repository (`tests/data/real/`, provenance and licences in its README).
+fn data(rel: &str) -> std::path::PathBuf {
+    root().join("tests/data/real").join(rel)
 }
 
 /// An equirectangular map of `Σ c_k Y_k` (SH degree 3) at `width x width/2`, values at pixel centres.
@@ -82,9 +83,11 @@ fn projection_and_least_squares_agree_on_a_band_limited_map_at_two_resolutions()
 
 #[test]
 fn sh_fits_of_the_blender_environments_improve_with_degree() {
-    for name in ["city", "forest", "interior", "night", "studio", "sunrise"] {
+    // two of the six Blender environments, the ones copied into the repository: an outdoor map with a tiny, very
+    // bright sun (the hard case for a polynomial basis) and a soft indoor one
+    for name in ["city", "studio"] {
         let image = EnvImage::load(
-            &shared(&format!("envmaps/blender/{name}.exr")),
+            &data(&format!("envmaps/blender/{name}.exr")),
             Projection::Equirect(EquirectConvention::blender()),
         )
         .unwrap();
@@ -116,16 +119,7 @@ fn sh_fits_of_the_blender_environments_improve_with_degree() {
 
 #[test]
 fn a_hemispherical_family_fits_a_matcap() {
-    let path = shared("matcaps/blender/basic_1.exr");
-    let path = if path.exists() {
-        path
-    } else {
-        std::fs::read_dir(shared("matcaps/blender"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .find(|p| p.extension().is_some_and(|e| e == "exr"))
-            .unwrap()
-    };
+    let path = data("matcaps/blender/basic_1.exr");
     let image = EnvImage::load(&path, Projection::Matcap).unwrap();
     let samples = image.to_samples();
     let mut previous = f64::INFINITY;
@@ -173,7 +167,7 @@ fn city_sh2_matches_the_independent_golden_values() {
     )
     .unwrap();
     let image = EnvImage::load(
-        &shared("envmaps/blender/city.exr"),
+        &data("envmaps/blender/city.exr"),
         Projection::Equirect(EquirectConvention::blender()),
     )
     .unwrap();

@@ -11,12 +11,9 @@ use std::path::Path;
 
 #[test]
 fn the_embedded_scene_is_reproducible() {
+    // Poly Haven's apartment.exr, copied into the repository (tests/data/real/README.md)
     let source = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/envmaps/polyhaven-512/apartment.exr");
-    if !source.exists() {
-        eprintln!("skipped: {} is not present", source.display());
-        return;
-    }
+        .join("../../tests/data/real/envmaps/polyhaven-512/apartment.exr");
     let image =
         EnvImage::load(&source, Projection::Equirect(EquirectConvention::blender())).unwrap();
     let small = downsample(&image, 2).unwrap();
