@@ -7,7 +7,7 @@
 //!
 //! The 512x256 map is downsampled by 2 (solid-angle-weighted block means, `sfr_survey::scene::downsample`)
 //! and written as Radiance RGBE. A test (`tests/survey.rs`, `the_embedded_scene_is_reproducible`) redoes this
-//! when `../shared/data` is present and compares.
+//! from the repository's copy of the map (`tests/data/real/envmaps/polyhaven-512/apartment.exr`) and compares.
 
 use sfr_core::image::{EnvImage, EquirectConvention, Projection};
 use sfr_core::tonemap::ToneMap;
