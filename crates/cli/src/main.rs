@@ -235,24 +235,9 @@ struct BasisOutput<V: Serialize> {
     values: Vec<V>,
 }
 
-/// Parses `X,Y,Z` into three finite numbers.
+/// Parses `X,Y,Z` into the unit vector of three finite numbers, not all zero (`sfr_core::parse_direction`).
 fn parse_dir(text: &str) -> Result<[f64; 3], String> {
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    if parts.len() != 3 {
-        return Err(format!(
-            "direction '{text}' must be three comma-separated numbers X,Y,Z"
-        ));
-    }
-    let mut d = [0.0; 3];
-    for (slot, part) in d.iter_mut().zip(&parts) {
-        *slot = part
-            .parse::<f64>()
-            .map_err(|_| format!("direction component '{part}' is not a number"))?;
-        if !slot.is_finite() {
-            return Err(format!("direction component '{part}' is not finite"));
-        }
-    }
-    Ok(d)
+    sfr_core::parse_direction(text).map_err(|e| e.to_string())
 }
 
 fn basis_command(

@@ -191,22 +191,11 @@ impl Family {
 /// assert_eq!(direction_in_domain(Family::Sh, [0.0; 3]), Err(BasisError::ZeroDirection));
 /// ```
 pub fn direction_in_domain(family: Family, d: [f64; 3]) -> Result<[f64; 3], BasisError> {
-    if !d.iter().all(|c| c.is_finite()) {
-        return Err(BasisError::NonFiniteDirection(d));
-    }
-    let scale = d.iter().fold(0.0f64, |a, c| a.max(c.abs()));
-    if scale == 0.0 {
-        return Err(BasisError::ZeroDirection);
-    }
-    let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    let mut u = if (len2 - 1.0).abs() <= 4.0 * f64::EPSILON {
-        d
-    } else {
-        // scale first so that huge or tiny components neither overflow nor underflow
-        let s = d.map(|c| c / scale);
-        let len = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt();
-        s.map(|c| c / len)
-    };
+    // the one rule for directions (finite, not all zero, normalized without overflow or underflow)
+    let mut u = crate::direction::unit_direction(d).map_err(|e| match e {
+        crate::DirectionError::Zero => BasisError::ZeroDirection,
+        _ => BasisError::NonFiniteDirection(d),
+    })?;
     if family.domain() == Domain::UpperHemisphere && u[2] < 0.0 {
         if u[2] < -HORIZON_TOLERANCE {
             return Err(BasisError::BelowHorizon { family, z: u[2] });

@@ -22,8 +22,10 @@
 //!   agrees pixel by pixel, `rim_moments_match_quadrature`).
 //!
 //! Files: OpenEXR (`.exr`, read and written with the `exr` crate, which decodes DWAB) and Radiance RGBE
-//! (`.hdr`, read and written with the `image` crate); PNG (`.png`, 8-bit sRGB through a [`ToneMap`]) is written
-//! only.
+//! (`.hdr`, read and written with the `image` crate); PNG (`.png`) is written as 8-bit sRGB through a
+//! [`ToneMap`] and read as sRGB display values (decoded to linear, the tone mapping not inverted). Readers
+//! take [`ReadLimits`] ([`EnvImage::load_with`], [`EnvImage::decode`] for bytes in memory): a header that
+//! claims more pixels than the limit is refused before anything of its size is allocated.
 //!
 //! ```
 //! use sfr_core::image::{EnvImage, EquirectConvention, Projection};
@@ -47,13 +49,13 @@
 use core::f64::consts::{FRAC_PI_2, PI, TAU};
 use core::fmt;
 use std::fs::File;
-use std::io::{BufReader, BufWriter};
+use std::io::{BufRead, BufReader, BufWriter, Cursor, Seek, SeekFrom};
 use std::path::Path;
 
 use rayon::prelude::*;
 
 use crate::tonemap::ToneMap;
-use crate::{SampleError, Samples};
+use crate::{ReadLimits, SampleError, Samples};
 
 /// Which axis of the file's own frame is "up".
 ///
@@ -165,6 +167,53 @@ pub enum Projection {
     Matcap,
 }
 
+/// The file formats [`EnvImage::load`] and [`EnvImage::decode`] read.
+///
+/// ```
+/// use sfr_core::image::ImageFormat;
+/// use std::path::Path;
+/// assert_eq!(ImageFormat::from_path(Path::new("sky.HDR")), Some(ImageFormat::Hdr));
+/// assert_eq!(ImageFormat::from_extension("pic"), Some(ImageFormat::Hdr));
+/// assert_eq!(ImageFormat::from_extension("jpg"), None);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ImageFormat {
+    /// OpenEXR (`.exr`).
+    Exr,
+    /// Radiance RGBE (`.hdr`, `.pic`).
+    Hdr,
+    /// PNG (`.png`), 8 or 16 bits, sRGB.
+    Png,
+}
+
+impl ImageFormat {
+    /// The format of an extension (without the dot, case-insensitive).
+    pub fn from_extension(extension: &str) -> Option<ImageFormat> {
+        match extension.to_ascii_lowercase().as_str() {
+            "exr" => Some(ImageFormat::Exr),
+            "hdr" | "pic" => Some(ImageFormat::Hdr),
+            "png" => Some(ImageFormat::Png),
+            _ => None,
+        }
+    }
+
+    /// The format of a path by its extension.
+    pub fn from_path(path: &Path) -> Option<ImageFormat> {
+        extension(path)
+            .as_deref()
+            .and_then(ImageFormat::from_extension)
+    }
+
+    /// `"OpenEXR"`, `"Radiance HDR"` or `"PNG"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ImageFormat::Exr => "OpenEXR",
+            ImageFormat::Hdr => "Radiance HDR",
+            ImageFormat::Png => "PNG",
+        }
+    }
+}
+
 /// Why an image could not be read, built or written. `Display` is one line.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ImageError {
@@ -206,6 +255,18 @@ pub enum ImageError {
     },
     /// The samples could not be built.
     Samples(SampleError),
+    /// The file's header claims more pixels than [`ReadLimits::max_pixels`] (or, counting every channel,
+    /// more than `4 · max_pixels` samples); it was refused before anything of that size was allocated.
+    TooLarge {
+        /// Width claimed by the header.
+        width: u64,
+        /// Height claimed by the header.
+        height: u64,
+        /// Channels in the file.
+        channels: u64,
+        /// The limit.
+        max_pixels: u64,
+    },
 }
 
 impl fmt::Display for ImageError {
@@ -234,6 +295,21 @@ impl fmt::Display for ImageError {
                 )
             }
             ImageError::Samples(e) => write!(f, "{e}"),
+            ImageError::TooLarge {
+                width,
+                height,
+                channels,
+                max_pixels,
+            } => {
+                write!(f, "the image claims {width}x{height} pixels")?;
+                if *channels > 4 {
+                    write!(f, " of {channels} channels")?;
+                }
+                write!(
+                    f,
+                    ", above the limit of {max_pixels} pixels of up to 4 channels (ReadLimits::max_pixels)"
+                )
+            }
         }
     }
 }
@@ -320,28 +396,69 @@ impl EnvImage {
         })
     }
 
-    /// Reads an image by its extension (case-insensitive):
+    /// Reads an image by its extension (case-insensitive, [`ImageFormat::from_path`]) with the default
+    /// [`ReadLimits`] ([`EnvImage::load_with`]):
     ///
     /// - `.exr` with the `exr` crate (any compression it decodes, DWAB included; the first valid layer at full
     ///   resolution): channels `R`, `G`, `B` in that order whatever their order in the file (a layer prefix such
     ///   as `diffuse.R` is accepted), `A` and others ignored; a file with `Y` and no `R,G,B`, or with a single
     ///   channel, gives 1 channel. f16, f32 and u32 samples are converted to f64.
     /// - `.hdr` / `.pic` (Radiance RGBE) with the `image` crate: 3 channels.
+    /// - `.png` (8 or 16 bits, any colour type) with the `image` crate: grey (with or without alpha) gives 1
+    ///   channel, colour 3 (alpha dropped); the stored values are taken as sRGB-encoded display values in
+    ///   `[0, 1]` and decoded to linear ones by the sRGB transfer function (a PNG written by
+    ///   [`EnvImage::save`] loads as its tone-mapped values: the tone mapping is not inverted).
     ///
     /// Fails with a typed error, never a panic, on a missing or unreadable file, a corrupt file, another
-    /// extension, a subsampled or cropped (data window != display window) EXR, non-finite values, and a
-    /// non-square image given [`Projection::Matcap`].
+    /// extension, a subsampled or cropped (data window != display window) EXR, non-finite values, a
+    /// non-square image given [`Projection::Matcap`], and a header claiming more than the limits allow
+    /// ([`ImageError::TooLarge`]).
     pub fn load(path: &Path, projection: Projection) -> Result<EnvImage, ImageError> {
-        let (width, height, channels, data) = match extension(path).as_deref() {
-            Some("exr") => read_exr(path)?,
-            Some("hdr" | "pic") => read_hdr(path)?,
-            _ => {
-                return Err(ImageError::UnsupportedFormat(format!(
-                    "{}: expected .exr or .hdr",
-                    path.display()
-                )));
-            }
-        };
+        EnvImage::load_with(path, projection, &ReadLimits::default())
+    }
+
+    /// [`EnvImage::load`] with explicit limits: the header's size is checked against
+    /// [`ReadLimits::max_pixels`] before anything proportional to it is allocated.
+    pub fn load_with(
+        path: &Path,
+        projection: Projection,
+        limits: &ReadLimits,
+    ) -> Result<EnvImage, ImageError> {
+        let format = ImageFormat::from_path(path).ok_or_else(|| {
+            ImageError::UnsupportedFormat(format!(
+                "{}: expected .exr, .hdr or .png",
+                path.display()
+            ))
+        })?;
+        let file = File::open(path).map_err(|e| io_error(path.display(), &e))?;
+        let source = path.display().to_string();
+        let (width, height, channels, data) =
+            read_image(BufReader::new(file), format, &source, limits)?;
+        EnvImage::new(width, height, channels, data, projection)
+    }
+
+    /// Decodes an image held in memory, with the same rules and errors as [`EnvImage::load_with`] (messages
+    /// name the format instead of a path).
+    ///
+    /// ```
+    /// use sfr_core::ReadLimits;
+    /// use sfr_core::image::{EnvImage, EquirectConvention, ImageError, ImageFormat, Projection};
+    /// let p = Projection::Equirect(EquirectConvention::radiance());
+    /// // a Radiance header claiming 100000 x 100000 pixels, without data: refused before decoding
+    /// let hostile = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 100000 +X 100000\n";
+    /// let e = EnvImage::decode(hostile, ImageFormat::Hdr, p, &ReadLimits::default()).unwrap_err();
+    /// assert!(matches!(e, ImageError::TooLarge { width: 100000, height: 100000, .. }));
+    /// assert!(EnvImage::decode(b"not an image", ImageFormat::Exr, p, &ReadLimits::default()).is_err());
+    /// ```
+    pub fn decode(
+        bytes: &[u8],
+        format: ImageFormat,
+        projection: Projection,
+        limits: &ReadLimits,
+    ) -> Result<EnvImage, ImageError> {
+        let source = format!("in-memory {}", format.name());
+        let (width, height, channels, data) =
+            read_image(Cursor::new(bytes), format, &source, limits)?;
         EnvImage::new(width, height, channels, data, projection)
     }
 
@@ -618,7 +735,7 @@ impl EnvImage {
         Image::from_layer(layer)
             .write()
             .to_file(path)
-            .map_err(|e| exr_error(path, e))
+            .map_err(|e| exr_error(path.display(), e))
     }
 
     fn write_hdr(&self, path: &Path) -> Result<(), ImageError> {
@@ -659,12 +776,12 @@ impl EnvImage {
                 })
             })
             .collect();
-        let file = File::create(path).map_err(|e| io_error(path, &e))?;
+        let file = File::create(path).map_err(|e| io_error(path.display(), &e))?;
         let mut writer = BufWriter::new(file);
         ::image::codecs::hdr::HdrEncoder::new(&mut writer)
             .encode(&pixels, self.width, self.height)
-            .map_err(|e| image_error(path, e))?;
-        std::io::Write::flush(&mut writer).map_err(|e| io_error(path, &e))
+            .map_err(|e| image_error(path.display(), e))?;
+        std::io::Write::flush(&mut writer).map_err(|e| io_error(path.display(), &e))
     }
 
     fn write_png(&self, path: &Path, tonemap: &ToneMap) -> Result<(), ImageError> {
@@ -688,12 +805,12 @@ impl EnvImage {
             }
         };
         let bytes: Vec<u8> = self.data.iter().map(|&v| tonemap.srgb8(v)).collect();
-        let file = File::create(path).map_err(|e| io_error(path, &e))?;
+        let file = File::create(path).map_err(|e| io_error(path.display(), &e))?;
         let mut writer = BufWriter::new(file);
         ::image::codecs::png::PngEncoder::new(&mut writer)
             .write_image(&bytes, w, h, color)
-            .map_err(|e| image_error(path, e))?;
-        std::io::Write::flush(&mut writer).map_err(|e| io_error(path, &e))
+            .map_err(|e| image_error(path.display(), e))?;
+        std::io::Write::flush(&mut writer).map_err(|e| io_error(path.display(), &e))
     }
 }
 
@@ -704,49 +821,100 @@ fn extension(path: &Path) -> Option<String> {
         .map(str::to_ascii_lowercase)
 }
 
-fn io_error(path: &Path, e: &std::io::Error) -> ImageError {
-    ImageError::Io(format!("{}: {e}", path.display()))
+fn io_error(source: impl fmt::Display, e: &std::io::Error) -> ImageError {
+    ImageError::Io(format!("{source}: {e}"))
 }
 
-fn exr_error(path: &Path, e: exr::error::Error) -> ImageError {
+fn exr_error(source: impl fmt::Display, e: exr::error::Error) -> ImageError {
     match e {
         exr::error::Error::Io(e) if e.kind() != std::io::ErrorKind::UnexpectedEof => {
-            io_error(path, &e)
+            io_error(source, &e)
         }
         exr::error::Error::NotSupported(m) => {
-            ImageError::UnsupportedFormat(format!("{}: {m}", path.display()))
+            ImageError::UnsupportedFormat(format!("{source}: {m}"))
         }
-        e => ImageError::Decode(format!("{} as OpenEXR: {e}", path.display())),
+        e => ImageError::Decode(format!("{source} as OpenEXR: {e}")),
     }
 }
 
-fn image_error(path: &Path, e: ::image::ImageError) -> ImageError {
+fn image_error(source: impl fmt::Display, e: ::image::ImageError) -> ImageError {
     match e {
         ::image::ImageError::IoError(e) if e.kind() != std::io::ErrorKind::UnexpectedEof => {
-            io_error(path, &e)
+            io_error(source, &e)
         }
         ::image::ImageError::Unsupported(m) => {
-            ImageError::UnsupportedFormat(format!("{}: {m}", path.display()))
+            ImageError::UnsupportedFormat(format!("{source}: {m}"))
         }
-        e => ImageError::Decode(format!("{}: {e}", path.display())),
+        e => ImageError::Decode(format!("{source}: {e}")),
     }
 }
 
 /// Width, height, channels and row-major values.
 type Decoded = (usize, usize, usize, Vec<f64>);
 
-fn read_exr(path: &Path) -> Result<Decoded, ImageError> {
+/// Decodes `reader` as `format`; `source` names it in messages.
+fn read_image<R: BufRead + Seek>(
+    reader: R,
+    format: ImageFormat,
+    source: &str,
+    limits: &ReadLimits,
+) -> Result<Decoded, ImageError> {
+    match format {
+        ImageFormat::Exr => read_exr(reader, source, limits),
+        ImageFormat::Hdr => read_hdr(reader, source, limits),
+        ImageFormat::Png => read_png(reader, source, limits),
+    }
+}
+
+/// The size a header claims against the limits: `width × height <= max_pixels`, and at most
+/// `4 · max_pixels` samples over all `channels`.
+fn check_size(
+    width: u64,
+    height: u64,
+    channels: u64,
+    limits: &ReadLimits,
+) -> Result<(), ImageError> {
+    let pixels = u128::from(width) * u128::from(height);
+    let max = u128::from(limits.max_pixels);
+    if pixels > max || pixels * u128::from(channels) > 4 * max {
+        return Err(ImageError::TooLarge {
+            width,
+            height,
+            channels,
+            max_pixels: limits.max_pixels,
+        });
+    }
+    Ok(())
+}
+
+fn read_exr<R: BufRead + Seek>(
+    mut reader: R,
+    source: &str,
+    limits: &ReadLimits,
+) -> Result<Decoded, ImageError> {
     use exr::prelude::{FlatSamples, ReadChannels, ReadLayers};
-    // open the file ourselves so that a missing file is an I/O error, not a decoding one
-    let file = File::open(path).map_err(|e| io_error(path, &e))?;
+    // the headers first: every layer's claimed size against the limits, before any pixel is allocated
+    let meta = exr::meta::MetaData::read_from_buffered(&mut reader, false)
+        .map_err(|e| exr_error(source, e))?;
+    for header in meta.headers.iter() {
+        check_size(
+            header.layer_size.0 as u64,
+            header.layer_size.1 as u64,
+            header.channels.list.len() as u64,
+            limits,
+        )?;
+    }
+    reader
+        .seek(SeekFrom::Start(0))
+        .map_err(|e| io_error(source, &e))?;
     let image = exr::prelude::read()
         .no_deep_data()
         .largest_resolution_level()
         .all_channels()
         .first_valid_layer()
         .all_attributes()
-        .from_buffered(BufReader::new(file))
-        .map_err(|e| exr_error(path, e))?;
+        .from_buffered(reader)
+        .map_err(|e| exr_error(source, e))?;
     let layer = &image.layer_data;
     let (width, height) = (layer.size.0, layer.size.1);
     let display = image.attributes.display_window;
@@ -756,10 +924,8 @@ fn read_exr(path: &Path) -> Result<Decoded, ImageError> {
         || display.position.1 != layer.attributes.layer_position.1
     {
         return Err(ImageError::UnsupportedFormat(format!(
-            "{}: the data window ({width}x{height}) differs from the display window ({}x{})",
-            path.display(),
-            display.size.0,
-            display.size.1
+            "{source}: the data window ({width}x{height}) differs from the display window ({}x{})",
+            display.size.0, display.size.1
         )));
     }
     let list = &layer.channel_data.list;
@@ -770,11 +936,15 @@ fn read_exr(path: &Path) -> Result<Decoded, ImageError> {
         (_, _, _, Some(y)) => vec![y],
         _ if list.len() == 1 => vec![0],
         _ => {
-            let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
+            let names: Vec<String> = list
+                .iter()
+                .map(|c| crate::direction::shorten(&c.name.to_string()))
+                .take(8)
+                .collect();
             return Err(ImageError::UnsupportedFormat(format!(
-                "{}: no R,G,B or Y channels (found {})",
-                path.display(),
-                names.join(",")
+                "{source}: no R,G,B or Y channels (found {}{})",
+                names.join(","),
+                if list.len() > 8 { ",…" } else { "" }
             )));
         }
     };
@@ -788,9 +958,8 @@ fn read_exr(path: &Path) -> Result<Decoded, ImageError> {
         let channel = &list[index];
         if channel.sampling.0 != 1 || channel.sampling.1 != 1 || channel.sample_data.len() != n {
             return Err(ImageError::UnsupportedFormat(format!(
-                "{}: channel {} is subsampled",
-                path.display(),
-                channel.name
+                "{source}: channel {} is subsampled",
+                crate::direction::shorten(&channel.name.to_string())
             )));
         }
         let out = data.iter_mut().skip(k).step_by(channels);
@@ -803,11 +972,18 @@ fn read_exr(path: &Path) -> Result<Decoded, ImageError> {
     Ok((width, height, channels, data))
 }
 
-fn read_hdr(path: &Path) -> Result<Decoded, ImageError> {
-    let file = File::open(path).map_err(|e| io_error(path, &e))?;
-    let decoder = ::image::codecs::hdr::HdrDecoder::new(BufReader::new(file))
-        .map_err(|e| image_error(path, e))?;
-    let image = ::image::DynamicImage::from_decoder(decoder).map_err(|e| image_error(path, e))?;
+fn read_hdr<R: BufRead + Seek>(
+    reader: R,
+    source: &str,
+    limits: &ReadLimits,
+) -> Result<Decoded, ImageError> {
+    use ::image::ImageDecoder;
+    // `new` reads the header only: its size is checked before the pixels are allocated
+    let decoder =
+        ::image::codecs::hdr::HdrDecoder::new(reader).map_err(|e| image_error(source, e))?;
+    let (w, h) = decoder.dimensions();
+    check_size(u64::from(w), u64::from(h), 3, limits)?;
+    let image = ::image::DynamicImage::from_decoder(decoder).map_err(|e| image_error(source, e))?;
     let rgb = image.into_rgb32f();
     let (width, height) = (rgb.width() as usize, rgb.height() as usize);
     if width == 0 || height == 0 {
@@ -815,6 +991,55 @@ fn read_hdr(path: &Path) -> Result<Decoded, ImageError> {
     }
     let data = rgb.into_raw().into_iter().map(f64::from).collect();
     Ok((width, height, 3, data))
+}
+
+/// The sRGB transfer function's inverse: an encoded value in `[0, 1]` to a linear one.
+fn srgb_to_linear(c: f32) -> f64 {
+    let c = f64::from(c);
+    if c <= 0.040_45 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn read_png<R: BufRead + Seek>(
+    reader: R,
+    source: &str,
+    limits: &ReadLimits,
+) -> Result<Decoded, ImageError> {
+    use ::image::ImageDecoder;
+    // the decoder's own allocation bound: the decoded pixels (at most 8 bytes each, RGBA16) and its buffers
+    let mut image_limits = ::image::Limits::default();
+    image_limits.max_alloc = Some(limits.max_pixels.saturating_mul(16).max(1 << 26));
+    // `with_limits` reads the header only: its size is checked before the pixels are allocated
+    let decoder = ::image::codecs::png::PngDecoder::with_limits(reader, image_limits)
+        .map_err(|e| image_error(source, e))?;
+    let (w, h) = decoder.dimensions();
+    let channels = u64::from(decoder.color_type().channel_count());
+    check_size(u64::from(w), u64::from(h), channels, limits)?;
+    let image = ::image::DynamicImage::from_decoder(decoder).map_err(|e| image_error(source, e))?;
+    let (width, height) = (image.width() as usize, image.height() as usize);
+    if width == 0 || height == 0 {
+        return Err(ImageError::Empty);
+    }
+    Ok(if image.color().has_color() {
+        let raw = image.into_rgb32f().into_raw();
+        (
+            width,
+            height,
+            3,
+            raw.into_iter().map(srgb_to_linear).collect(),
+        )
+    } else {
+        let raw = image.to_luma32f().into_raw();
+        (
+            width,
+            height,
+            1,
+            raw.into_iter().map(srgb_to_linear).collect(),
+        )
+    })
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -1411,11 +1636,30 @@ mod tests {
         img.save(&path, &ToneMap { exposure: 0.5 }).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert_eq!(&bytes[1..4], b"PNG");
-        // PNG is write-only
-        assert!(matches!(
-            EnvImage::load(&path, Projection::Matcap),
-            Err(ImageError::UnsupportedFormat(_))
-        ));
+        // and reads back as its sRGB values decoded to linear (the tone mapping is not inverted)
+        let tone = ToneMap { exposure: 0.5 };
+        let back = EnvImage::load(&path, Projection::Matcap).unwrap();
+        assert_eq!((back.width, back.height, back.channels), (16, 16, 3));
+        for (v, b) in img.data.iter().zip(&back.data) {
+            let want = srgb_to_linear(f32::from(tone.srgb8(*v)) / 255.0);
+            assert!((b - want).abs() < 1e-6, "{v} {b} {want}");
+        }
+        let bytes = std::fs::read(&path).unwrap();
+        let decoded = EnvImage::decode(
+            &bytes,
+            ImageFormat::Png,
+            Projection::Matcap,
+            &ReadLimits::DEFAULT,
+        )
+        .unwrap();
+        assert_eq!(decoded, back);
+        std::fs::remove_file(&path).unwrap();
+        // grey
+        let grey = img.render(1, |d, out| out[0] = d[2]);
+        grey.save(&path, &tone).unwrap();
+        let back = EnvImage::load(&path, Projection::Matcap).unwrap();
+        assert_eq!(back.channels, 1);
+        assert!(back.data.iter().all(|v| (0.0..=1.0).contains(v)));
         std::fs::remove_file(&path).unwrap();
         let four = EnvImage::new(2, 2, 4, vec![0.0; 16], Projection::Matcap).unwrap();
         for ext in ["png", "exr", "hdr"] {
@@ -1652,5 +1896,213 @@ mod tests {
             };
             assert!(angle(other.direction(col, row).unwrap(), sun).to_degrees() > 5.0 * pixel);
         }
+    }
+
+    /// An uncompressed scanline OpenEXR header with one float channel `Y` claiming `width x height` pixels,
+    /// without offset table or data (`fuzz/corpus/decode_exr/huge_header.exr` is this at 100000 x 100000).
+    pub(crate) fn exr_header(width: i32, height: i32) -> Vec<u8> {
+        fn attribute(out: &mut Vec<u8>, name: &str, kind: &str, value: &[u8]) {
+            out.extend_from_slice(name.as_bytes());
+            out.push(0);
+            out.extend_from_slice(kind.as_bytes());
+            out.push(0);
+            out.extend_from_slice(&(value.len() as i32).to_le_bytes());
+            out.extend_from_slice(value);
+        }
+        let mut bytes = vec![0x76, 0x2f, 0x31, 0x01, 2, 0, 0, 0];
+        // channel Y: FLOAT, linear 0, reserved, sampling 1 x 1; then the list's terminator
+        let mut channels = b"Y\0".to_vec();
+        channels.extend_from_slice(&2i32.to_le_bytes());
+        channels.extend_from_slice(&[0, 0, 0, 0]);
+        channels.extend_from_slice(&1i32.to_le_bytes());
+        channels.extend_from_slice(&1i32.to_le_bytes());
+        channels.push(0);
+        attribute(&mut bytes, "channels", "chlist", &channels);
+        attribute(&mut bytes, "compression", "compression", &[0]);
+        let mut window = Vec::new();
+        for v in [0, 0, width - 1, height - 1] {
+            window.extend_from_slice(&i32::to_le_bytes(v));
+        }
+        attribute(&mut bytes, "dataWindow", "box2i", &window);
+        attribute(&mut bytes, "displayWindow", "box2i", &window);
+        attribute(&mut bytes, "lineOrder", "lineOrder", &[0]);
+        attribute(&mut bytes, "pixelAspectRatio", "float", &1f32.to_le_bytes());
+        attribute(&mut bytes, "screenWindowCenter", "v2f", &[0; 8]);
+        attribute(
+            &mut bytes,
+            "screenWindowWidth",
+            "float",
+            &1f32.to_le_bytes(),
+        );
+        bytes.push(0);
+        bytes
+    }
+
+    #[test]
+    fn hostile_headers_are_refused_before_allocation() {
+        let p = Projection::Equirect(EquirectConvention::radiance());
+        let limits = ReadLimits::DEFAULT;
+        // 100000 x 100000 claimed, no data: a typed error naming the size, not an abort
+        let exr = exr_header(100_000, 100_000);
+        let hdr = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 100000 +X 100000\n";
+        assert_eq!(hdr.len(), 55);
+        for (bytes, format, channels) in [
+            (&exr[..], ImageFormat::Exr, 1),
+            (&hdr[..], ImageFormat::Hdr, 3),
+        ] {
+            let e = EnvImage::decode(bytes, format, p, &limits).unwrap_err();
+            assert_eq!(
+                e,
+                ImageError::TooLarge {
+                    width: 100_000,
+                    height: 100_000,
+                    channels,
+                    max_pixels: 1 << 27
+                }
+            );
+            let text = e.to_string();
+            assert!(
+                text.contains("100000x100000") && text.contains("134217728"),
+                "{text}"
+            );
+            // and from a file
+            let path = temp_path(&format!(
+                "huge.{}",
+                if format == ImageFormat::Exr {
+                    "exr"
+                } else {
+                    "hdr"
+                }
+            ));
+            std::fs::write(&path, bytes).unwrap();
+            assert_eq!(EnvImage::load(&path, p).unwrap_err(), e);
+            std::fs::remove_file(&path).unwrap();
+        }
+        // a PNG header (IHDR) claiming 100000 x 100000 RGB
+        let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+        let mut ihdr = b"IHDR".to_vec();
+        ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+        ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+        ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
+        png.extend_from_slice(&13u32.to_be_bytes());
+        png.extend_from_slice(&ihdr);
+        png.extend_from_slice(&crc32(&ihdr).to_be_bytes());
+        // the decoder reads the header up to the first data chunk: one empty zlib stream, then the end
+        for (kind, data) in [
+            (&b"IDAT"[..], &b"\x78\x9c\x03\x00\x00\x00\x00\x01"[..]),
+            (b"IEND", b""),
+        ] {
+            let body = [kind, data].concat();
+            png.extend_from_slice(&(data.len() as u32).to_be_bytes());
+            png.extend_from_slice(&body);
+            png.extend_from_slice(&crc32(&body).to_be_bytes());
+        }
+        let e = EnvImage::decode(&png, ImageFormat::Png, p, &limits).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ImageError::TooLarge {
+                    width: 100_000,
+                    height: 100_000,
+                    channels: 3,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        // within the limit, the missing data is a decoding error
+        let e = EnvImage::decode(&exr_header(64, 32), ImageFormat::Exr, p, &limits).unwrap_err();
+        assert!(matches!(e, ImageError::Decode(_)), "{e:?}");
+        // a smaller limit refuses a real file
+        let city = data_dir().join("envmaps/blender/city.exr");
+        let small = ReadLimits {
+            max_pixels: 1024 * 512 - 1,
+            ..limits
+        };
+        assert!(matches!(
+            EnvImage::load_with(&city, p, &small),
+            Err(ImageError::TooLarge {
+                width: 1024,
+                height: 512,
+                ..
+            })
+        ));
+        let exact = ReadLimits {
+            max_pixels: 1024 * 512,
+            ..limits
+        };
+        assert!(EnvImage::load_with(&city, p, &exact).is_ok());
+        // more channels than 4 count against the limit
+        assert_eq!(
+            check_size(
+                100,
+                100,
+                9,
+                &ReadLimits {
+                    max_pixels: 20_000,
+                    ..limits
+                }
+            ),
+            Err(ImageError::TooLarge {
+                width: 100,
+                height: 100,
+                channels: 9,
+                max_pixels: 20_000
+            })
+        );
+        assert!(
+            check_size(
+                100,
+                100,
+                8,
+                &ReadLimits {
+                    max_pixels: 20_000,
+                    ..limits
+                }
+            )
+            .is_ok()
+        );
+        assert!(check_size(u64::MAX, u64::MAX, u64::MAX, &limits).is_err());
+    }
+
+    /// CRC-32 (ISO-HDLC) of PNG chunks.
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut crc = !0u32;
+        for &b in bytes {
+            crc ^= u32::from(b);
+            for _ in 0..8 {
+                crc = if crc & 1 == 1 {
+                    (crc >> 1) ^ 0xEDB8_8320
+                } else {
+                    crc >> 1
+                };
+            }
+        }
+        !crc
+    }
+
+    #[test]
+    fn every_shared_image_loads_with_the_default_limits() {
+        let mut n = 0;
+        for dir in [
+            "envmaps/blender",
+            "envmaps/polyhaven-512",
+            "matcaps/blender",
+            "skies/radiance",
+        ] {
+            for entry in std::fs::read_dir(data_dir().join(dir)).unwrap() {
+                let path = entry.unwrap().path();
+                if ImageFormat::from_path(&path).is_none() {
+                    continue;
+                }
+                let bytes = std::fs::read(&path).unwrap();
+                let format = ImageFormat::from_path(&path).unwrap();
+                let p = EnvImage::projection_default_for(&path);
+                let img = EnvImage::decode(&bytes, format, p, &ReadLimits::DEFAULT).unwrap();
+                assert!(img.width * img.height <= 1 << 19, "{}", path.display());
+                n += 1;
+            }
+        }
+        assert_eq!(n, 41);
     }
 }

@@ -18,11 +18,13 @@
 mod basis;
 mod batch;
 mod cpu;
+mod direction;
 mod family;
 #[rustfmt::skip]
 mod generated;
 pub mod fit;
 pub mod image;
+mod limits;
 pub mod lobes;
 pub mod metrics;
 pub mod mixture;
@@ -34,8 +36,10 @@ pub mod tonemap;
 
 pub use basis::{Basis, BasisError, direction_in_domain};
 pub use batch::{BLOCK, BasisBlocks, BatchFloat, BatchLevel, LatLong, Row};
+pub use direction::{DirectionError, parse_direction, unit_direction};
 pub use family::{Domain, Family, UnknownFamily};
 pub use generated::{MAX_DEGREE as GENERATED_MAX_DEGREE, Ops};
+pub use limits::ReadLimits;
 pub use samples::{SampleError, Samples};
 
 /// The vectorized `exp` and `ln` of the batched mixture kernels as scalar functions over `f64`/`f32` with a

@@ -464,10 +464,13 @@ impl Lobe {
     /// The unit local coordinates of a world direction (normalized here), or `None` for a zero or non-finite one.
     fn local(&self, d: [f64; 3]) -> Option<[f64; 3]> {
         let n = norm(d);
-        if !(n.is_finite() && n > 0.0) {
-            return None;
-        }
-        Some(self.frame.to_local(scale(d, 1.0 / n)))
+        let u = if n.is_finite() && n >= 1e-150 {
+            scale(d, 1.0 / n)
+        } else {
+            // huge or tiny: the rule of `sfr_core::unit_direction` (any finite vector but zero)
+            crate::direction::normalize(d)?
+        };
+        Some(self.frame.to_local(u))
     }
 
     /// The normalized density per unit solid angle at direction `d` (normalized here); 0 outside the domain (below
