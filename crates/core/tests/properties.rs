@@ -100,7 +100,7 @@ fn mutated(seed: &'static [u8]) -> impl Strategy<Value = Vec<u8>> {
 }
 
 proptest! {
-    #![proptest_config(config(256))]
+    #![proptest_config(config(1024))]
 
     #[test]
     fn csv_of_any_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
