@@ -49,7 +49,7 @@
 use core::f64::consts::{FRAC_PI_2, PI, TAU};
 use core::fmt;
 use std::fs::File;
-use std::io::{BufRead, BufReader, BufWriter, Cursor, Seek, SeekFrom};
+use std::io::{BufRead, BufReader, BufWriter, Cursor, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -1003,6 +1003,37 @@ fn srgb_to_linear(c: f32) -> f64 {
     }
 }
 
+/// Refuses a PNG with a `PLTE` chunk that is empty, longer than 256 entries or not a whole number of RGB
+/// entries (the PNG specification forbids them): png 0.18 panics on such a palette when it expands it (an
+/// out-of-range slice in `create_rgba_palette`, found by the `decode_png` fuzz target). Walks the chunk
+/// headers only, seeking over the data; leaves the reader at the start.
+fn check_png_palette<R: Read + Seek>(reader: &mut R, source: &str) -> Result<(), ImageError> {
+    let mut signature = [0u8; 8];
+    if reader.read_exact(&mut signature).is_ok() {
+        let mut head = [0u8; 8];
+        while reader.read_exact(&mut head).is_ok() {
+            let len = u32::from_be_bytes([head[0], head[1], head[2], head[3]]);
+            let kind = &head[4..8];
+            if kind == b"PLTE" && (len == 0 || len % 3 != 0 || len > 768) {
+                return Err(ImageError::Decode(format!(
+                    "{source}: the PLTE chunk has {len} bytes, not 3 to 768 in whole RGB entries"
+                )));
+            }
+            if kind == b"IEND" {
+                break;
+            }
+            // the data and the CRC
+            reader
+                .seek(SeekFrom::Current(i64::from(len) + 4))
+                .map_err(|e| io_error(source, &e))?;
+        }
+    }
+    reader
+        .seek(SeekFrom::Start(0))
+        .map_err(|e| io_error(source, &e))?;
+    Ok(())
+}
+
 fn read_png<R: BufRead + Seek>(
     reader: R,
     source: &str,
@@ -1012,6 +1043,8 @@ fn read_png<R: BufRead + Seek>(
     // the decoder's own allocation bound: the decoded pixels (at most 8 bytes each, RGBA16) and its buffers
     let mut image_limits = ::image::Limits::default();
     image_limits.max_alloc = Some(limits.max_pixels.saturating_mul(16).max(1 << 26));
+    let mut reader = reader;
+    check_png_palette(&mut reader, source)?;
     // `with_limits` reads the header only: its size is checked before the pixels are allocated
     let decoder = ::image::codecs::png::PngDecoder::with_limits(reader, image_limits)
         .map_err(|e| image_error(source, e))?;
@@ -2104,5 +2137,46 @@ mod tests {
             }
         }
         assert_eq!(n, 41);
+    }
+
+    #[test]
+    fn png_with_a_bad_palette_is_refused_not_a_panic() {
+        // found by the decode_png fuzz target: a PLTE chunk of 1 byte made png 0.18 panic while expanding the
+        // palette (fuzz/corpus/decode_png/crash-plte-length-1.png); here a 2 x 2 palette image built alike
+        let p = Projection::Equirect(EquirectConvention::radiance());
+        let chunk = |kind: &[u8], data: &[u8]| {
+            let body = [kind, data].concat();
+            let mut out = (data.len() as u32).to_be_bytes().to_vec();
+            out.extend_from_slice(&body);
+            out.extend_from_slice(&crc32(&body).to_be_bytes());
+            out
+        };
+        // zlib of the two rows [0, 0, 0] (filter byte, two indices)
+        let idat = [120, 156, 99, 96, 0, 1, 0, 0, 6, 0, 1];
+        for (palette, ok) in [
+            (&[2u8][..], false),
+            (&[][..], false),
+            (&[1, 2, 3, 4][..], false),
+            (&[9, 9, 9][..], true),
+        ] {
+            let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+            png.extend(chunk(b"IHDR", &[0, 0, 0, 2, 0, 0, 0, 2, 8, 3, 0, 0, 0]));
+            png.extend(chunk(b"PLTE", palette));
+            png.extend(chunk(b"IDAT", &idat));
+            png.extend(chunk(b"IEND", b""));
+            let result = EnvImage::decode(&png, ImageFormat::Png, p, &ReadLimits::DEFAULT);
+            assert_eq!(result.is_ok(), ok, "{palette:?}: {result:?}");
+            if !ok {
+                assert!(
+                    matches!(result, Err(ImageError::Decode(ref m)) if m.contains("PLTE")),
+                    "{result:?}"
+                );
+            }
+        }
+        let crash = include_bytes!("../../../fuzz/corpus/decode_png/crash-plte-length-1.png");
+        assert!(matches!(
+            EnvImage::decode(crash, ImageFormat::Png, p, &ReadLimits::DEFAULT),
+            Err(ImageError::Decode(_))
+        ));
     }
 }
