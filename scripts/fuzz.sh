@@ -56,7 +56,7 @@ for t in "${targets[@]}"; do
     set +e
     cargo fuzz run -s "$sanitizer" "$t" "$corpus" -- "${limit[@]}" -max_len=$max_len \
         -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10 -print_final_stats=1 \
-        -artifact_prefix="$artifacts/" 2>&1 | tee "$log" | grep -E "^#[0-9]+.*(pulse|DONE)|ERROR|panicked" || true
+        -artifact_prefix="$artifacts/" 2>&1 | tee "$log" | grep -E "^#[0-9]+.*(pulse|DONE)|ERROR|panicked"
     status=${PIPESTATUS[0]}
     set -e
     runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -1)

@@ -179,7 +179,7 @@ impl fmt::Display for UnknownFamily {
         write!(
             f,
             "unknown basis family '{}' (known: {})",
-            self.0,
+            crate::direction::shorten(&self.0),
             names.join(", ")
         )
     }

@@ -108,7 +108,12 @@ pub struct UnknownLobe(pub String);
 impl fmt::Display for UnknownLobe {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let names: Vec<&str> = LobeKind::ALL.iter().map(|k| k.name()).collect();
-        write!(f, "unknown lobe '{}' (known: {})", self.0, names.join(", "))
+        write!(
+            f,
+            "unknown lobe '{}' (known: {})",
+            crate::direction::shorten(&self.0),
+            names.join(", ")
+        )
     }
 }
 

@@ -158,14 +158,26 @@ impl fmt::Display for MixtureError {
         match self {
             MixtureError::Io(e) => write!(f, "{e}"),
             MixtureError::Parse(e) => write!(f, "not a valid mixture model file: {e}"),
-            MixtureError::NotAModel(t) => write!(f, "not an sfr model file (format '{t}')"),
+            MixtureError::NotAModel(t) => {
+                write!(
+                    f,
+                    "not an sfr model file (format '{}')",
+                    crate::direction::shorten(t)
+                )
+            }
             MixtureError::UnsupportedVersion(v) => {
                 write!(
                     f,
                     "model format version {v} is not supported (mixtures: {VERSION} and {COLOUR_VERSION})"
                 )
             }
-            MixtureError::UnsupportedKind(k) => write!(f, "model kind '{k}' is not a mixture"),
+            MixtureError::UnsupportedKind(k) => {
+                write!(
+                    f,
+                    "model kind '{}' is not a mixture",
+                    crate::direction::shorten(k)
+                )
+            }
             MixtureError::UnknownLobe(e) => write!(f, "{e}"),
             MixtureError::Empty => f.write_str("mixture has no components"),
             MixtureError::LengthMismatch { weights, lobes } => {
@@ -879,6 +891,34 @@ mod tests {
             "components": [{"weight": 1, "axis": [0, 0, 1], "sharpness": [4]}]}"#;
         let m = Mixture::from_json(text).unwrap();
         assert_eq!(m.lobes[0].sharpness, [4.0, 4.0]);
+    }
+
+    #[test]
+    fn messages_quoting_the_file_are_one_short_line() {
+        // found by the mixture_json fuzz target: a format tag with line breaks was echoed whole
+        let crash = r#"{"format": "sfr-m3)3a\nel\\m43ba\nel33a\n3odel", "verzsioj": 1, "kijd": "mixture", "lnts": [{"weight":[0]}]}"#;
+        let e = Mixture::from_json(crash).unwrap_err();
+        assert!(matches!(e, MixtureError::NotAModel(_)), "{e:?}");
+        let long = "x\n".repeat(1000);
+        for text in [
+            format!(r#"{{"format": "{long}"}}"#),
+            format!(r#"{{"format": "sfr-model", "kind": "{long}"}}"#),
+            format!(
+                r#"{{"format": "sfr-model", "version": 1, "kind": "mixture", "lobe": "{long}", "scale": 1, "components": []}}"#
+            ),
+        ] {
+            let m = Mixture::from_json(&text).unwrap_err().to_string();
+            assert!(!m.contains('\n') && m.chars().count() < 200, "{m}");
+            let b = crate::model::BasisModel::from_json(&text)
+                .unwrap_err()
+                .to_string();
+            assert!(!b.contains('\n') && b.chars().count() < 200, "{b}");
+        }
+        let unknown = crate::model::ModelError::UnknownFamily(long.clone()).to_string();
+        assert!(
+            !unknown.contains('\n') && unknown.chars().count() < 120,
+            "{unknown}"
+        );
     }
 
     #[test]

@@ -128,15 +128,37 @@ impl fmt::Display for ModelError {
         match self {
             ModelError::Io(e) => write!(f, "{e}"),
             ModelError::Parse(e) => write!(f, "not a valid model file: {e}"),
-            ModelError::NotAModel(t) => write!(f, "not an sfr model file (format '{t}')"),
+            ModelError::NotAModel(t) => {
+                write!(
+                    f,
+                    "not an sfr model file (format '{}')",
+                    crate::direction::shorten(t)
+                )
+            }
             ModelError::UnsupportedVersion(v) => write!(
                 f,
                 "model format version {v} is not supported (this is {VERSION})"
             ),
-            ModelError::UnsupportedKind(k) => write!(f, "model kind '{k}' is not supported here"),
-            ModelError::UnknownFamily(n) => write!(f, "model names unknown family '{n}'"),
+            ModelError::UnsupportedKind(k) => {
+                write!(
+                    f,
+                    "model kind '{}' is not supported here",
+                    crate::direction::shorten(k)
+                )
+            }
+            ModelError::UnknownFamily(n) => {
+                write!(
+                    f,
+                    "model names unknown family '{}'",
+                    crate::direction::shorten(n)
+                )
+            }
             ModelError::BadDegree { family, degree } => {
-                write!(f, "degree {degree} is out of range for '{family}'")
+                write!(
+                    f,
+                    "degree {degree} is out of range for '{}'",
+                    crate::direction::shorten(family)
+                )
             }
             ModelError::BadChannels(c) => write!(f, "model has {c} channels; 1 to 4 are supported"),
             ModelError::WrongCoefficientCount {
