@@ -603,7 +603,7 @@ fn errors_name_the_problem_in_one_short_line() {
         "--dir",
         &format!("{digits},0,0"),
     ]);
-    assert!(e.len() < 200 && e.contains("(100000 characters)"), "{e}");
+    assert!(e.len() < 200 && e.contains("not finite"), "{e}");
     let name = "x".repeat(100_000);
     let e = error_line(&["basis", &name, "--degree", "1", "--dir", "0,0,1"]);
     assert!(e.len() < 500, "{} characters", e.len());
@@ -618,6 +618,19 @@ fn errors_name_the_problem_in_one_short_line() {
         s(&tmp("nm.png")),
     ]);
     assert!(e.contains("no \"kind\" field"), "{e}");
+    // "channels": 5 with 3 rows said "model has 3 channels"
+    let (_, model) = map();
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    m["channels"] = serde_json::json!(5);
+    let five = tmp("five-channels.json");
+    std::fs::write(&five, m.to_string()).unwrap();
+    let e = error_line(&["eval", "--model", s(&five), "--dir", "0,0,1"]);
+    assert!(e.contains("model has 5 channels; 1 to 4"), "{e}");
+    m["channels"] = serde_json::json!(2);
+    std::fs::write(&five, m.to_string()).unwrap();
+    let e = error_line(&["eval", "--model", s(&five), "--dir", "0,0,1"]);
+    assert!(e.contains("\"channels\": 2 but holds 1 rows"), "{e}");
     let e = error_line(&["eval", "--model", s(&tmp("absent.json")), "--dir", "0,0,1"]);
     assert!(e.contains("cannot read the model"), "{e}");
 }
@@ -703,4 +716,90 @@ fn both_precisions_accept_the_same_directions() {
             ]);
         }
     }
+}
+
+/// A committed fuzz seed (`fuzz/corpus/`, written by `fuzz/seeds.py`).
+fn seed(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/corpus")
+        .join(rel)
+}
+
+#[test]
+fn huge_header_images_are_refused() {
+    // the 55-byte Radiance file and an uncompressed EXR header claiming 100000x100000 pixels used to abort
+    let hdr = tmp("huge.hdr");
+    std::fs::write(
+        &hdr,
+        b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 100000 +X 100000\n",
+    )
+    .unwrap();
+    let exr = tmp("huge.exr");
+    std::fs::copy(seed("decode_exr/huge_header.exr"), &exr).unwrap();
+    let png = tmp("huge.png");
+    std::fs::copy(seed("decode_png/huge_header.png"), &png).unwrap();
+    let out = tmp("huge-image.json");
+    for image in [&hdr, &exr, &png] {
+        let e = error_line(&[
+            "fit",
+            "--input",
+            s(image),
+            "--basis",
+            "sh",
+            "--degree",
+            "1",
+            "--out",
+            s(&out),
+        ]);
+        assert!(e.contains("100000") && e.contains("134217728"), "{e}");
+        let e = error_line(&[
+            "survey",
+            "--input",
+            s(image),
+            "--out",
+            s(&tmp("huge-survey")),
+        ]);
+        assert!(e.contains("100000"), "{e}");
+    }
+}
+
+#[test]
+fn an_endless_csv_line_is_refused() {
+    // a CSV that never ends a line was read until memory ran out; 1 MB without a line break stands for it
+    let path = tmp("endless.csv");
+    std::fs::write(&path, "1,".repeat(500_000)).unwrap();
+    let e = error_line(&[
+        "fit",
+        "--input",
+        s(&path),
+        "--basis",
+        "sh",
+        "--degree",
+        "1",
+        "--out",
+        s(&tmp("endless.json")),
+    ]);
+    assert!(e.contains("line 1") && e.contains("65536"), "{e}");
+}
+
+#[test]
+fn a_csv_with_a_byte_order_mark_is_read() {
+    let path = tmp("bom.csv");
+    let mut text = String::from("\u{feff}x,y,z,value\n");
+    for d in fibonacci(50) {
+        text.push_str(&format!("{},{},{},{}\n", d[0], d[1], d[2], 1.0 + d[2]));
+    }
+    std::fs::write(&path, text).unwrap();
+    let v = ok_json(&sfr(&[
+        "fit",
+        "--input",
+        s(&path),
+        "--basis",
+        "sh",
+        "--degree",
+        "1",
+        "--out",
+        s(&tmp("bom.json")),
+    ]));
+    assert_eq!(v["samples_used"], 50);
 }

@@ -111,8 +111,15 @@ pub enum ModelError {
         /// The degree in the file.
         degree: u32,
     },
-    /// Channels must be 1..=4 and match the coefficient rows.
+    /// Channels must be 1..=4.
     BadChannels(usize),
+    /// The `channels` field disagrees with the number of coefficient rows.
+    ChannelRows {
+        /// The `channels` field.
+        channels: usize,
+        /// Coefficient rows in the file.
+        rows: usize,
+    },
     /// A channel has the wrong number of coefficients.
     WrongCoefficientCount {
         /// Channel.
@@ -171,6 +178,10 @@ impl fmt::Display for ModelError {
                 )
             }
             ModelError::BadChannels(c) => write!(f, "model has {c} channels; 1 to 4 are supported"),
+            ModelError::ChannelRows { channels, rows } => write!(
+                f,
+                "model says \"channels\": {channels} but holds {rows} rows of coefficients"
+            ),
             ModelError::WrongCoefficientCount {
                 channel,
                 expected,
@@ -243,8 +254,14 @@ impl BasisModel {
             family: self.family.clone(),
             degree: self.degree,
         })?;
-        if !(1..=4).contains(&self.channels) || self.coefficients.len() != self.channels {
-            return Err(ModelError::BadChannels(self.coefficients.len()));
+        if !(1..=4).contains(&self.channels) {
+            return Err(ModelError::BadChannels(self.channels));
+        }
+        if self.coefficients.len() != self.channels {
+            return Err(ModelError::ChannelRows {
+                channels: self.channels,
+                rows: self.coefficients.len(),
+            });
         }
         for (channel, row) in self.coefficients.iter().enumerate() {
             if row.len() != basis.len() {
