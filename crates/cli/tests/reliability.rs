@@ -353,29 +353,30 @@ fn values_that_would_overflow_are_refused_not_written_as_null() {
     assert!(!out.exists());
 }
 
+/// A copy of the model file `model` with every coefficient set to `value`, written as `name`.
+fn with_coefficients(model: &Path, value: f64, name: &str) -> PathBuf {
+    let mut m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model).unwrap()).unwrap();
+    for row in m["coefficients"].as_array_mut().unwrap() {
+        for c in row.as_array_mut().unwrap() {
+            *c = serde_json::json!(value);
+        }
+    }
+    let path = tmp(name);
+    std::fs::write(&path, m.to_string()).unwrap();
+    path
+}
+
 #[test]
 fn models_that_overflow_are_not_rendered_or_evaluated_to_inf() {
     let (_, model) = map();
-    let mut m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
-    for row in m["coefficients"].as_array_mut().unwrap() {
-        for c in row.as_array_mut().unwrap() {
-            *c = serde_json::json!(1e308);
-        }
-    }
-    let huge = tmp("huge-model.json");
-    std::fs::write(&huge, m.to_string()).unwrap();
+    let huge = with_coefficients(&model, 1e308, "huge-model.json");
     let out = tmp("huge-render.exr");
     // the EXR held inf pixels that sfr could not read back
     let e = error_line(&["render", "--model", s(&huge), "--out", s(&out)]);
     assert!(e.contains("beyond the f32 range"), "{e}");
     assert!(!out.exists());
-    for row in m["coefficients"].as_array_mut().unwrap() {
-        for c in row.as_array_mut().unwrap() {
-            *c = serde_json::json!(f64::MAX);
-        }
-    }
-    std::fs::write(&huge, m.to_string()).unwrap();
+    let huge = with_coefficients(&model, f64::MAX, "max-model.json");
     let e = error_line(&["eval", "--model", s(&huge), "--dir", "0,0,1"]);
     assert!(e.contains("overflows"), "{e}");
 }
@@ -383,15 +384,7 @@ fn models_that_overflow_are_not_rendered_or_evaluated_to_inf() {
 #[test]
 fn metrics_against_a_zero_image_hold_no_null() {
     let (_, model) = map();
-    let mut m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
-    for row in m["coefficients"].as_array_mut().unwrap() {
-        for c in row.as_array_mut().unwrap() {
-            *c = serde_json::json!(0.0);
-        }
-    }
-    let zero_model = tmp("zero-model.json");
-    std::fs::write(&zero_model, m.to_string()).unwrap();
+    let zero_model = with_coefficients(&model, 0.0, "zero-model.json");
     let zero = tmp("zero.exr");
     ok_json(&sfr(&[
         "render",
