@@ -2139,8 +2139,8 @@ mod tests {
                 n += 1;
             }
         }
-        // the 11 maps of tests/data/real (every one of the 41 in ../shared/data loads too: scripts/fuzz.sh seeds
-        // its corpora with them)
+        // the 11 maps of tests/data/real (the 41 of the shared data folder load too: scripts/fuzz.sh seeds its
+        // corpora with them)
         assert_eq!(n, 11);
     }
 
