@@ -182,7 +182,7 @@ fn pipe_checked(result: std::io::Result<()>) -> Result<(), String> {
     }
 }
 
-/// Buffered stdout for streamed output ([`Stdout::line`]); a broken pipe exits quietly.
+/// Buffered stdout for streamed output ([`Stdout::write`]); a broken pipe exits quietly.
 pub struct Stdout {
     out: std::io::BufWriter<std::io::StdoutLock<'static>>,
 }
