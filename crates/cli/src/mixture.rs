@@ -167,8 +167,8 @@ fn load(path: &Path) -> Result<Mixture, String> {
 /// `sfr eval` on a mixture: the value (scale times pdf) and the pdf.
 pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
     let mixture = load(model)?;
-    // normalized like every other direction (scaled first: 1e308,1e308,1e308 is a direction)
-    let d = sfr_core::direction_in_domain(sfr_core::Family::Sh, dir).map_err(|e| e.to_string())?;
+    // the one direction rule of the library (scaled first: 1e308,1e308,1e308 is a direction)
+    let d = sfr_core::unit_direction(dir).map_err(|e| e.to_string())?;
     let mut values = vec![0.0; mixture.channels()];
     eval_channels(&channel_batches(&mixture), &[Some(d)], &mut values);
     let pdf = mixture.pdf(d);
