@@ -1,13 +1,13 @@
-//! `Samples::from_csv_with` of arbitrary bytes: never a panic; on success a validated sample set (unit
+//! `sfr_io::samples::read_csv_with` of arbitrary bytes: never a panic; on success a validated sample set (unit
 //! directions, finite values, finite weights >= 0 not all zero, 1 to 4 channels); a line beyond the limit is
 //! `LineTooLong`.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use sfr_core::{SampleError, Samples};
+use sfr_io::samples::CsvError;
 
 fuzz_target!(|data: &[u8]| {
-    match Samples::from_csv_with(data, &sfr_fuzz::LIMITS) {
+    match sfr_io::samples::read_csv_with(data, &sfr_fuzz::LIMITS) {
         Ok(s) => {
             assert!(s.len() > 0 && (1..=4).contains(&s.channels()));
             assert_eq!(s.values().len(), s.len() * s.channels());
@@ -20,7 +20,7 @@ fuzz_target!(|data: &[u8]| {
             assert!(s.weights().iter().all(|w| w.is_finite() && *w >= 0.0));
             assert!(s.weights().iter().any(|w| *w > 0.0));
         }
-        Err(SampleError::LineTooLong {
+        Err(CsvError::LineTooLong {
             line,
             max_line_bytes,
         }) => {

@@ -9,7 +9,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
     };
-    match Mixture::parse_model(text) {
+    match sfr_io::mixture::parse(text) {
         Ok(model) => {
             let m: Mixture = model.mixture;
             assert!(!m.is_empty());

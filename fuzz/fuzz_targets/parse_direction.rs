@@ -3,7 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use sfr_core::{Samples, parse_direction, unit_direction};
+use sfr_core::{parse_direction, unit_direction};
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else {
@@ -32,7 +32,7 @@ fuzz_target!(|data: &[u8]| {
     }
     if !text.contains(['\n', '\r']) {
         let csv = format!("x,y,z,value\n{text},1\n");
-        let from_csv = Samples::from_csv(csv.as_bytes());
+        let from_csv = sfr_io::samples::read_csv(csv.as_bytes());
         assert_eq!(
             from_csv.is_ok(),
             parsed.is_ok(),

@@ -1,7 +1,8 @@
 //! What the image targets share: the limits they decode with, and the post-conditions of a decoded image.
 
-use sfr_core::ReadLimits;
-use sfr_core::image::{EnvImage, EquirectConvention, ImageFormat, Projection};
+use sfr_io::ReadLimits;
+use sfr_core::image::{EquirectConvention, Projection};
+use sfr_io::image::ImageFormat;
 
 /// Small enough that every accepted input decodes in microseconds to milliseconds (and that a claim beyond it
 /// must be refused before allocation: `scripts/fuzz.sh` runs with `-malloc_limit_mb`), large enough for the
@@ -11,11 +12,11 @@ pub const LIMITS: ReadLimits = ReadLimits {
     max_line_bytes: 1 << 10,
 };
 
-/// Decodes `data` as `format` and checks what [`EnvImage::decode`] promises on success: a size within the
+/// Decodes `data` as `format` and checks what [`sfr_io::image::decode`] promises on success: a size within the
 /// limits, 1 or 3 channels, consistent lengths, finite values, and valid samples.
 pub fn decode_image(data: &[u8], format: ImageFormat) {
     let projection = Projection::Equirect(EquirectConvention::radiance());
-    let Ok(img) = EnvImage::decode(data, format, projection, &LIMITS) else {
+    let Ok(img) = sfr_io::image::decode(data, format, projection, &LIMITS) else {
         return;
     };
     let pixels = img.width * img.height;

@@ -4,9 +4,9 @@
 mod common;
 
 use common::root;
-use sfr_core::fit::{FitMethod, FitOptions, fit};
 use sfr_core::image::{EnvImage, EquirectConvention, Projection};
 use sfr_core::{Basis, Family};
+use sfr_fit::{FitMethod, FitOptions, fit};
 
 /// A real map copied into the repository (`tests/data/real/`, provenance and licences in its README).
 fn data(rel: &str) -> std::path::PathBuf {
@@ -86,7 +86,7 @@ fn sh_fits_of_the_blender_environments_improve_with_degree() {
     // two of the six Blender environments, the ones copied into the repository: an outdoor map with a tiny, very
     // bright sun (the hard case for a polynomial basis) and a soft indoor one
     for name in ["city", "studio"] {
-        let image = EnvImage::load(
+        let image = sfr_io::image::load(
             &data(&format!("envmaps/blender/{name}.exr")),
             Projection::Equirect(EquirectConvention::blender()),
         )
@@ -120,7 +120,7 @@ fn sh_fits_of_the_blender_environments_improve_with_degree() {
 #[test]
 fn a_hemispherical_family_fits_a_matcap() {
     let path = data("matcaps/blender/basic_1.exr");
-    let image = EnvImage::load(&path, Projection::Matcap).unwrap();
+    let image = sfr_io::image::load(&path, Projection::Matcap).unwrap();
     let samples = image.to_samples();
     let mut previous = f64::INFINITY;
     for degree in [1, 3, 6] {
@@ -130,7 +130,7 @@ fn a_hemispherical_family_fits_a_matcap() {
             &FitOptions::default(),
         )
         .unwrap();
-        let m = sfr_core::metrics::error_metrics(
+        let m = sfr_fit::metrics::error_metrics(
             samples.values(),
             &reconstruct(&fitted, &samples),
             3,
@@ -150,7 +150,7 @@ fn a_hemispherical_family_fits_a_matcap() {
     );
 }
 
-fn reconstruct(fitted: &sfr_core::fit::FittedBasis, samples: &sfr_core::Samples) -> Vec<f64> {
+fn reconstruct(fitted: &sfr_fit::FittedBasis, samples: &sfr_core::Samples) -> Vec<f64> {
     let mut scratch = vec![0.0; fitted.basis.len()];
     let mut out = vec![0.0; samples.len() * samples.channels()];
     for (o, d) in out.chunks_exact_mut(samples.channels()).zip(samples.dirs()) {
@@ -166,7 +166,7 @@ fn city_sh2_matches_the_independent_golden_values() {
         &std::fs::read_to_string(root().join("tests/data/golden_sh2_city.json")).unwrap(),
     )
     .unwrap();
-    let image = EnvImage::load(
+    let image = sfr_io::image::load(
         &data("envmaps/blender/city.exr"),
         Projection::Equirect(EquirectConvention::blender()),
     )

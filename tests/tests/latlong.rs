@@ -4,11 +4,11 @@
 //! of the column chunk, poles and horizon rows, arbitrary azimuths. A wrong azimuthal convention (sine and
 //! cosine swapped, a wrong order) moves a sum by the size of the sum, a lane or residue error likewise.
 
-use sfr_core::fit::{FitMethod, FitOptions, fit};
 use sfr_core::image::{EnvImage, EquirectConvention, Projection};
 use sfr_core::{
     Basis, BasisError, BatchLevel, Domain, Family, GENERATED_MAX_DEGREE, LatLong, Samples,
 };
+use sfr_fit::{FitMethod, FitOptions, fit};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 fn bases() -> Vec<Basis> {

@@ -205,7 +205,7 @@ fn avx_upper_state_in_use() -> Option<bool> {
 #[test]
 fn least_squares_leaves_a_clean_vector_state() {
     use sfr_core::Samples;
-    use sfr_core::fit::{FitMethod, FitOptions, fit};
+    use sfr_fit::{FitMethod, FitOptions, fit};
     if avx_upper_state_in_use().is_none() {
         eprintln!("skipped: this CPU cannot report its AVX state");
         return;

@@ -1,14 +1,12 @@
-//! `sfr fit`, `sfr eval`, `sfr render`: argument handling and I/O around `sfr_core::fit`.
+//! `sfr fit`, `sfr eval`, `sfr render`: argument handling and I/O around `sfr_fit`.
 
 use serde_json::{Value, json};
-use sfr_core::fit::{
-    FitMethod, FitOptions, FittedBasis, Window, fit_within, sloan_strength_for_minimum,
-};
 use sfr_core::image::{EnvImage, EquirectConvention, Projection, UpAxis};
-use sfr_core::metrics::{error_metrics, tone_mapped_ssim};
-use sfr_core::model::{BasisModel, MetricsRecord};
 use sfr_core::tonemap::ToneMap;
 use sfr_core::{Basis, Domain, Family, Samples};
+use sfr_fit::metrics::{error_metrics, tone_mapped_ssim};
+use sfr_fit::{FitMethod, FitOptions, FittedBasis, Window, fit_within, sloan_strength_for_minimum};
+use sfr_io::model::{BasisModel, MetricsRecord};
 use std::path::Path;
 
 /// Options of the input's layout.
@@ -80,7 +78,7 @@ pub fn read_input(path: &Path, layout: &Layout) -> Result<Input, String> {
             ));
         }
         let samples =
-            Samples::from_csv_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            sfr_io::samples::read_csv_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
         check_magnitudes(&samples).map_err(|e| format!("{}: {e}", path.display()))?;
         let record = json!({"path": path.display().to_string(), "kind": "samples", "samples": samples.len()});
         return Ok(Input {
@@ -89,7 +87,7 @@ pub fn read_input(path: &Path, layout: &Layout) -> Result<Input, String> {
             record,
         });
     }
-    let mut projection = EnvImage::projection_default_for(path);
+    let mut projection = sfr_io::image::default_projection(path);
     let up = match layout.up.as_str() {
         "z" => UpAxis::Z,
         "y" => UpAxis::Y,
@@ -120,10 +118,10 @@ pub fn read_input(path: &Path, layout: &Layout) -> Result<Input, String> {
         }
     };
     let mut image =
-        EnvImage::load(path, projection).map_err(|e| format!("{}: {e}", path.display()))?;
+        sfr_io::image::load(path, projection).map_err(|e| format!("{}: {e}", path.display()))?;
     if layout.projection == "auto" && image.width == image.height {
         // a square image is a matcap (the unit disk); equirectangular maps are 2:1
-        image = EnvImage::load(path, Projection::Matcap)
+        image = sfr_io::image::load(path, Projection::Matcap)
             .map_err(|e| format!("{}: {e}", path.display()))?;
     }
     let kind = match image.projection {
@@ -219,7 +217,7 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
 
 /// Error metrics as report JSON; the relative RMSE is left out when it is undefined (a zero reference with a
 /// nonzero reconstruction), never written as `null`.
-pub fn metrics_json(e: &sfr_core::metrics::ErrorMetrics, ssim: Option<f64>) -> Value {
+pub fn metrics_json(e: &sfr_fit::metrics::ErrorMetrics, ssim: Option<f64>) -> Value {
     let mut v = json!({"rmse": e.rmse, "max_error": e.max_error});
     if e.relative_rmse.is_finite() {
         v["relative_rmse"] = json!(e.relative_rmse);
@@ -295,7 +293,7 @@ pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
     };
     let limit = crate::io::memory_limit()?;
     let mut fitted = fit_within(&input.samples, &basis, &options, limit).map_err(|e| match e {
-        sfr_core::fit::FitError::MemoryLimit { .. } => format!("{e} (SFR_MEMORY_LIMIT)"),
+        sfr_fit::FitError::MemoryLimit { .. } => format!("{e} (SFR_MEMORY_LIMIT)"),
         e => e.to_string(),
     })?;
     if solve_sloan {
@@ -362,8 +360,7 @@ fn fit_sg_command(args: &FitArgs<'_>) -> Result<String, String> {
         "rmse": fit.rmse,
     });
     crate::io::write_file(args.out, |tmp| {
-        fit.mixture
-            .save_with(tmp, Some(record.clone()), Some(input.record))
+        sfr_io::mixture::save_with(&fit.mixture, tmp, Some(record.clone()), Some(input.record))
             .map_err(|e| e.to_string())
     })?;
     Ok(json!({
@@ -405,9 +402,7 @@ pub fn save_render(image: &EnvImage, tone: Option<ToneMap>, out: &Path) -> Resul
         ToneMap::from_reference(&image.data, image.channels, &image.domain_mask())
     });
     crate::io::write_file(out, |tmp| {
-        image
-            .save(tmp, &tone)
-            .map_err(|e| format!("{}: {e}", out.display()))
+        sfr_io::image::save(image, tmp, &tone).map_err(|e| format!("{}: {e}", out.display()))
     })
 }
 

@@ -258,10 +258,10 @@ pub fn one_line(message: &str) -> String {
 }
 
 /// The memory limit of fits in bytes: `SFR_MEMORY_LIMIT` (bytes, or with a K, M or G suffix: powers of 1024) or
-/// [`sfr_core::fit::DEFAULT_MEMORY_LIMIT`] (4 GiB).
+/// [`sfr_fit::DEFAULT_MEMORY_LIMIT`] (4 GiB).
 pub fn memory_limit() -> Result<u64, String> {
     match std::env::var("SFR_MEMORY_LIMIT") {
-        Err(_) => Ok(sfr_core::fit::DEFAULT_MEMORY_LIMIT),
+        Err(_) => Ok(sfr_fit::DEFAULT_MEMORY_LIMIT),
         Ok(text) => parse_bytes(&text).ok_or_else(|| {
             format!(
                 "SFR_MEMORY_LIMIT must be a byte count such as 8G, 512M or 1000000, not '{}'",

@@ -109,8 +109,7 @@ pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
         );
     }
     crate::io::write_file(args.out, |tmp| {
-        mixture
-            .save_with(tmp, Some(fit.clone()), Some(input.record))
+        sfr_io::mixture::save_with(&mixture, tmp, Some(fit.clone()), Some(input.record))
             .map_err(|e| e.to_string())
     })?;
     Ok(json!({
@@ -161,7 +160,7 @@ pub fn model_kind(path: &Path) -> Result<ModelKind, String> {
 }
 
 fn load(path: &Path) -> Result<Mixture, String> {
-    Mixture::load(path).map_err(|e| format!("{}: {e}", path.display()))
+    sfr_io::mixture::load(path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// `sfr eval` on a mixture: the value (scale times pdf) and the pdf.
@@ -202,7 +201,7 @@ pub fn render_command(
                 let mut recon = vec![0.0; s.len() * channels];
                 let dirs: Vec<Option<[f64; 3]>> = s.dirs().iter().map(|&d| Some(d)).collect();
                 eval_channels(&channel_batches(&mixture), &dirs, &mut recon);
-                let e = sfr_core::metrics::error_metrics(s.values(), &recon, channels, s.weights());
+                let e = sfr_fit::metrics::error_metrics(s.values(), &recon, channels, s.weights());
                 metrics = Some(crate::fitting::metrics_json(&e, None));
             }
             let tone = ToneMap::from_reference(&image.data, image.channels, &image.domain_mask());

@@ -3,7 +3,7 @@
 use crate::fitting::{Layout, read_input};
 use serde_json::{Value, json};
 use sfr_core::Domain;
-use sfr_core::model::{BasisModel, MetricsRecord};
+use sfr_io::model::{BasisModel, MetricsRecord};
 use sfr_survey::representation::{Model, Representation};
 use sfr_survey::scene::Scene;
 use sfr_survey::selection::{Metric, select};
@@ -323,8 +323,8 @@ pub fn select_command(args: &SelectArgs<'_>) -> Result<String, String> {
         Model::Basis(fitted) => BasisModel::from_fit(fitted, Some(metrics), input_record)
             .save(tmp)
             .map_err(|e| e.to_string()),
-        Model::Mixture(mixture, _) => mixture
-            .save_with(
+        Model::Mixture(mixture, _) => sfr_io::mixture::save_with(
+                mixture,
                 tmp,
                 Some(json!({"method": "em", "selected_by": metric.name(), "target": args.target, "details": c.details})),
                 Some(input_record),

@@ -196,7 +196,7 @@ fn em_on_colour_input_writes_colour_that_eval_and_render_reproduce() {
     ]));
     assert_eq!(v["values"].as_array().unwrap().len(), 3);
     // the batched kernels behind eval agree with the library's scalar colour evaluation
-    let m = sfr_core::mixture::Mixture::load(&model).unwrap();
+    let m = sfr_io::mixture::load(&model).unwrap();
     let mut want = [0.0; 3];
     m.value_channels([0.0, 0.0, 1.0], &mut want);
     for (got, want) in v["values"].as_array().unwrap().iter().zip(want) {

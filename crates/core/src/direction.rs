@@ -60,9 +60,9 @@ impl fmt::Display for DirectionError {
 
 impl std::error::Error for DirectionError {}
 
-/// `text` cut to at most [`QUOTE_CHARS`] characters (on a character boundary), with `…` if it was cut, and
+/// `text` cut to at most `QUOTE_CHARS` (40) characters (on a character boundary), with `…` if it was cut, and
 /// control characters shown as `?`, so that error messages stay one short line.
-pub(crate) fn shorten(text: &str) -> String {
+pub fn shorten(text: &str) -> String {
     let mut out: String = text
         .chars()
         .take(QUOTE_CHARS)

@@ -17,18 +17,14 @@
 
 mod basis;
 mod batch;
-mod cpu;
 mod direction;
+pub mod expansion;
 mod family;
 #[rustfmt::skip]
 mod generated;
-pub mod fit;
 pub mod image;
-mod limits;
 pub mod lobes;
-pub mod metrics;
 pub mod mixture;
-pub mod model;
 pub mod quadrature;
 pub mod recurrence;
 mod samples;
@@ -39,8 +35,13 @@ pub use batch::{BLOCK, BasisBlocks, BatchFloat, BatchLevel, LatLong, Row};
 pub use direction::{DirectionError, parse_direction, unit_direction};
 pub use family::{Domain, Family, UnknownFamily};
 pub use generated::{MAX_DEGREE as GENERATED_MAX_DEGREE, Ops};
-pub use limits::ReadLimits;
 pub use samples::{SampleError, Samples};
+
+/// Error-message helpers shared with the readers of `sfr-io`. Not a stable API.
+#[doc(hidden)]
+pub mod text {
+    pub use crate::direction::shorten;
+}
 
 /// The vectorized `exp` and `ln` of the batched mixture kernels as scalar functions over `f64`/`f32` with a
 /// `const FMA: bool` (contract with `mul_add`: only inside a function compiled with the `fma` target

@@ -1,13 +1,10 @@
 //! Weighted samples of a spherical function: directions, values with one or more channels, weights.
 
 use core::fmt;
-use std::io::{BufRead, Read};
-use std::path::Path;
-
-use crate::ReadLimits;
 
 /// Why a sample set is rejected.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum SampleError {
     /// The set has no sample.
     Empty,
@@ -39,22 +36,6 @@ pub enum SampleError {
     },
     /// Every weight is zero.
     AllZeroWeights,
-    /// A CSV line could not be read.
-    Csv {
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong.
-        message: String,
-    },
-    /// The file could not be read.
-    Io(String),
-    /// A CSV line is longer than [`ReadLimits::max_line_bytes`] (it was not read further).
-    LineTooLong {
-        /// 1-based line number.
-        line: usize,
-        /// The limit, in bytes without the line ending.
-        max_line_bytes: usize,
-    },
     /// Sample `index` is not pixel `index` of the latitude-longitude grid it was said to lie on (direction
     /// off by more than 1e-12, or another weight), or the grid has another number of pixels.
     NotOnGrid {
@@ -87,15 +68,6 @@ impl fmt::Display for SampleError {
                 )
             }
             SampleError::AllZeroWeights => f.write_str("all sample weights are zero"),
-            SampleError::Csv { line, message } => write!(f, "CSV line {line}: {message}"),
-            SampleError::Io(e) => write!(f, "{e}"),
-            SampleError::LineTooLong {
-                line,
-                max_line_bytes,
-            } => write!(
-                f,
-                "CSV line {line} is longer than {max_line_bytes} bytes (ReadLimits::max_line_bytes)"
-            ),
             SampleError::NotOnGrid { index } => {
                 write!(
                     f,
@@ -182,104 +154,6 @@ impl Samples {
             weights,
             lat_long: None,
         })
-    }
-
-    /// Reads `x,y,z,value[,g,b][,weight]` with a header line naming the columns: `x,y,z` then either `value`
-    /// or `r,g,b` (or any 1..=4 value columns), and optionally a last column named `weight`; with the default
-    /// [`ReadLimits`] ([`Samples::from_csv_with`]).
-    pub fn from_csv_path(path: impl AsRef<Path>) -> Result<Samples, SampleError> {
-        let path = path.as_ref();
-        let file = std::fs::File::open(path)
-            .map_err(|e| SampleError::Io(format!("{}: {e}", path.display())))?;
-        Samples::from_csv(std::io::BufReader::new(file))
-    }
-
-    /// [`Samples::from_csv_path`] from any reader, with the default [`ReadLimits`].
-    pub fn from_csv(reader: impl BufRead) -> Result<Samples, SampleError> {
-        Samples::from_csv_with(reader, &ReadLimits::default())
-    }
-
-    /// [`Samples::from_csv`] with explicit limits: a line longer than `limits.max_line_bytes` (without its
-    /// `\n` or `\r\n`) is [`SampleError::LineTooLong`], and no more than that (plus 2 bytes) of one line is
-    /// ever buffered, so input without line breaks cannot exhaust memory. Lines must be UTF-8; a leading
-    /// UTF-8 byte order mark is skipped; blank lines are ignored; fields may have spaces around them. Every
-    /// direction must be finite and not all zero (any magnitude: [`crate::unit_direction`]'s rule), every value
-    /// and weight finite, weights `>= 0`.
-    ///
-    /// ```
-    /// use sfr_core::{ReadLimits, SampleError, Samples};
-    /// let csv = "\u{feff}x,y,z,value\r\n1e308,1e308,1e308,2\r\n\r\n1e-320,0,0,3\n";
-    /// let s = Samples::from_csv_with(csv.as_bytes(), &ReadLimits::default())?;
-    /// assert_eq!((s.len(), s.dirs()[1]), (2, [1.0, 0.0, 0.0]));
-    /// let tight = ReadLimits { max_line_bytes: 12, ..ReadLimits::default() };
-    /// assert_eq!(
-    ///     Samples::from_csv_with("x,y,z,value\n0.5,0.5,0.5,1.25\n".as_bytes(), &tight),
-    ///     Err(SampleError::LineTooLong { line: 2, max_line_bytes: 12 })
-    /// );
-    /// # Ok::<(), SampleError>(())
-    /// ```
-    pub fn from_csv_with(
-        reader: impl BufRead,
-        limits: &ReadLimits,
-    ) -> Result<Samples, SampleError> {
-        let mut lines = CsvLines {
-            reader,
-            max: limits.max_line_bytes,
-            buf: Vec::new(),
-            number: 0,
-        };
-        let (header_line, names) = loop {
-            match lines.next_line()? {
-                None => return Err(SampleError::Empty),
-                Some((i, line)) => {
-                    if !line.trim().is_empty() {
-                        let names: Vec<String> = line
-                            .split(',')
-                            .map(|s| s.trim().to_ascii_lowercase())
-                            .collect();
-                        break (i, names);
-                    }
-                }
-            }
-        };
-        if names.len() < 4 || names[..3] != ["x", "y", "z"] {
-            return Err(SampleError::Csv {
-                line: header_line,
-                message: "header must start with x,y,z".into(),
-            });
-        }
-        let has_weight = names.last().is_some_and(|n| n == "weight");
-        let channels = names.len() - 3 - usize::from(has_weight);
-        if !(1..=4).contains(&channels) {
-            return Err(SampleError::BadChannelCount(channels));
-        }
-        let (mut dirs, mut values, mut weights) = (Vec::new(), Vec::new(), Vec::new());
-        let mut nums = Vec::with_capacity(names.len());
-        while let Some((i, line)) = lines.next_line()? {
-            if line.trim().is_empty() {
-                continue;
-            }
-            let count = line.split(',').count();
-            if count != names.len() {
-                return Err(SampleError::Csv {
-                    line: i,
-                    message: format!("{count} fields, the header has {}", names.len()),
-                });
-            }
-            nums.clear();
-            for f in line.split(',').map(str::trim) {
-                nums.push(f.parse::<f64>().map_err(|_| SampleError::Csv {
-                    line: i,
-                    message: format!("'{}' is not a number", crate::direction::shorten(f)),
-                })?);
-            }
-            dirs.push([nums[0], nums[1], nums[2]]);
-            values.extend_from_slice(&nums[3..3 + channels]);
-            if has_weight {
-                weights.push(nums[3 + channels]);
-            }
-        }
-        Samples::new(dirs, values, channels, has_weight.then_some(weights))
     }
 
     /// Number of samples.
@@ -376,182 +250,5 @@ impl Samples {
             }
         }
         (out, negative)
-    }
-}
-
-/// The lines of a CSV input, each read through a `take` bound so that at most `max + 2` bytes of one line are
-/// ever buffered.
-struct CsvLines<R> {
-    reader: R,
-    max: usize,
-    buf: Vec<u8>,
-    /// 1-based number of the last line read.
-    number: usize,
-}
-
-impl<R: BufRead> CsvLines<R> {
-    /// The next line (its 1-based number and its text without `\n`, `\r\n` or a leading byte order mark),
-    /// `None` at the end of the input.
-    fn next_line(&mut self) -> Result<Option<(usize, &str)>, SampleError> {
-        self.buf.clear();
-        // the line, its `\r\n`, and nothing more
-        let bound = u64::try_from(self.max)
-            .unwrap_or(u64::MAX)
-            .saturating_add(2);
-        let n = (&mut self.reader)
-            .take(bound)
-            .read_until(b'\n', &mut self.buf)
-            .map_err(|e| SampleError::Io(e.to_string()))?;
-        if n == 0 {
-            return Ok(None);
-        }
-        self.number += 1;
-        let mut line = self.buf.as_slice();
-        if let Some(rest) = line.strip_suffix(b"\n") {
-            line = rest;
-        }
-        if let Some(rest) = line.strip_suffix(b"\r") {
-            line = rest;
-        }
-        if line.len() > self.max {
-            return Err(SampleError::LineTooLong {
-                line: self.number,
-                max_line_bytes: self.max,
-            });
-        }
-        if self.number == 1
-            && let Some(rest) = line.strip_prefix(b"\xef\xbb\xbf")
-        {
-            line = rest;
-        }
-        let text = std::str::from_utf8(line).map_err(|_| SampleError::Csv {
-            line: self.number,
-            message: "not UTF-8 text".into(),
-        })?;
-        Ok(Some((self.number, text)))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn csv_round_trip_and_errors() {
-        let s =
-            Samples::from_csv("x,y,z,r,g,b,weight\n0,0,1,1,2,3,0.5\n1,0,0,4,5,6,1\n".as_bytes())
-                .unwrap();
-        assert_eq!((s.len(), s.channels()), (2, 3));
-        assert_eq!(s.values(), &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
-        assert_eq!(s.weights(), &[0.5, 1.0]);
-        let s = Samples::from_csv("x,y,z,value\n0,0,1,7\n".as_bytes()).unwrap();
-        assert_eq!((s.channels(), s.weights()), (1, &[1.0][..]));
-        for bad in [
-            "",
-            "a,b,c,d\n",
-            "x,y,z,value\n0,0,1\n",
-            "x,y,z,value\n0,0,0,1\n",
-            "x,y,z,value\n0,0,1,nan\n",
-            "x,y,z,value,weight\n0,0,1,1,-1\n",
-            "x,y,z,value,weight\n0,0,1,1,0\n",
-            "x,y,z,value\n0,0,1,abc\n",
-            "x,y,z,value\n",
-        ] {
-            assert!(Samples::from_csv(bad.as_bytes()).is_err(), "{bad:?}");
-        }
-    }
-
-    #[test]
-    fn csv_without_line_breaks_is_refused_after_the_limit() {
-        // an endless line (an infinite reader): refused, not read until memory runs out
-        let endless = std::io::BufReader::new(std::io::repeat(b'7'));
-        assert_eq!(
-            Samples::from_csv(endless),
-            Err(SampleError::LineTooLong {
-                line: 1,
-                max_line_bytes: ReadLimits::DEFAULT.max_line_bytes
-            })
-        );
-        let rows = std::io::BufReader::new(
-            "x,y,z,value\n0,0,1,"
-                .as_bytes()
-                .chain(std::io::repeat(b'1')),
-        );
-        let e = Samples::from_csv(rows).unwrap_err();
-        assert_eq!(
-            e,
-            SampleError::LineTooLong {
-                line: 2,
-                max_line_bytes: 65536
-            }
-        );
-        assert!(e.to_string().contains("line 2") && e.to_string().contains("65536"));
-        // a line of exactly the limit is read, with either line ending, and at the end without one
-        let limits = ReadLimits {
-            max_line_bytes: 11,
-            ..ReadLimits::DEFAULT
-        };
-        for csv in [
-            "x,y,z,value\n0,0,1,1.5\n",
-            "x,y,z,value\r\n0,0,1,01.5\r\n",
-            "x,y,z,value\r\n0,0,1,1.5",
-            "x,y,z,value\n0,0,1,001.5\r",
-        ] {
-            let s = Samples::from_csv_with(csv.as_bytes(), &limits).unwrap();
-            assert_eq!(s.values(), &[1.5], "{csv:?}");
-        }
-        for (csv, line) in [
-            ("x,y,z,value \n0,0,1,1.5\n", 1),
-            ("x,y,z,value\n0,0,1,0001.5\r\n", 2),
-            ("x,y,z,value\n\n0,0,1,001.50", 3),
-        ] {
-            assert_eq!(
-                Samples::from_csv_with(csv.as_bytes(), &limits),
-                Err(SampleError::LineTooLong {
-                    line,
-                    max_line_bytes: 11
-                }),
-                "{csv:?}"
-            );
-        }
-    }
-
-    #[test]
-    fn csv_bom_extreme_directions_and_bad_text() {
-        let s = Samples::from_csv("\u{feff}x,y,z,value\n0,0,1,7\n".as_bytes()).unwrap();
-        assert_eq!(s.values(), &[7.0]);
-        // a BOM elsewhere is not a header
-        assert!(Samples::from_csv("\n\u{feff}x,y,z,value\n0,0,1,7\n".as_bytes()).is_err());
-        // finite nonzero directions of any magnitude
-        let s = Samples::from_csv(
-            "x,y,z,value\n1e308,1e308,1e308,1\n1e-320,0,0,2\n-5e-324,0,0,3\n0,-1.7976931348623157e308,0,4\n"
-                .as_bytes(),
-        )
-        .unwrap();
-        let r = 1.0 / 3f64.sqrt();
-        assert!(s.dirs()[0].iter().all(|c| (c - r).abs() < 1e-15));
-        assert_eq!(
-            &s.dirs()[1..],
-            &[[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
-        );
-        // and the same rule as the direction parser
-        for d in ["0,0,0", "0,0,1e999", "nan,0,1", "inf,0,0"] {
-            let csv = format!("x,y,z,value\n{d},1\n");
-            let from_csv = Samples::from_csv(csv.as_bytes()).is_ok();
-            assert_eq!(from_csv, crate::parse_direction(d).is_ok(), "{d}");
-            assert!(!from_csv, "{d}");
-        }
-        // not UTF-8: a typed error with the line
-        assert_eq!(
-            Samples::from_csv(&b"x,y,z,value\n0,0,1,\xff\n"[..]),
-            Err(SampleError::Csv {
-                line: 2,
-                message: "not UTF-8 text".into()
-            })
-        );
-        // a long bad field is not echoed whole
-        let long = format!("x,y,z,value\n0,0,1,{}\n", "a".repeat(5000));
-        let e = Samples::from_csv(long.as_bytes()).unwrap_err().to_string();
-        assert!(e.len() < 100, "{e}");
     }
 }

@@ -9,7 +9,7 @@
 //! and written as Radiance RGBE. A test (`tests/survey.rs`, `the_embedded_scene_is_reproducible`) redoes this
 //! from the repository's copy of the map (`tests/data/real/envmaps/polyhaven-512/apartment.exr`) and compares.
 
-use sfr_core::image::{EnvImage, EquirectConvention, Projection};
+use sfr_core::image::{EquirectConvention, Projection};
 use sfr_core::tonemap::ToneMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,12 +20,11 @@ fn main() -> ExitCode {
         eprintln!("usage: default_scene INPUT.exr OUTPUT.hdr");
         return ExitCode::FAILURE;
     };
-    let result = EnvImage::load(input, Projection::Equirect(EquirectConvention::blender()))
+    let result = sfr_io::image::load(input, Projection::Equirect(EquirectConvention::blender()))
         .map_err(|e| e.to_string())
         .and_then(|image| sfr_survey::scene::downsample(&image, 2))
         .and_then(|small| {
-            small
-                .save(output, &ToneMap { exposure: 1.0 })
+            sfr_io::image::save(&small, output, &ToneMap { exposure: 1.0 })
                 .map_err(|e| e.to_string())
                 .map(|()| small)
         });

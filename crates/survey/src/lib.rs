@@ -1,5 +1,5 @@
 //! The sfr survey: fit every representation of a spherical function, over a sweep of sizes, and compare how much
-//! error each leaves ([RMSE, SSIM](sfr_core::metrics)) for how many stored numbers and how fast it evaluates. It is
+//! error each leaves ([RMSE, SSIM](sfr_fit::metrics)) for how many stored numbers and how fast it evaluates. It is
 //! the seed's own experiment (its Figure 2) run on the user's data.
 //!
 //! - [`scene`]: the function surveyed — the luminance of an image or a sample set, restricted to a domain;

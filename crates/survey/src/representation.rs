@@ -12,11 +12,11 @@ use crate::SurveyError;
 use crate::scene::Scene;
 use crate::sweep::SurveyOptions;
 use serde_json::{Value, json};
-use sfr_core::fit::{FitMethod, FitOptions, FittedBasis, Window, fit};
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::{Mixture, MixtureBatch};
 use sfr_core::{Basis, Domain, Family, Samples};
 use sfr_em::{Components, EmOptions, Refine, fit_amplitudes, fit_mixture};
+use sfr_fit::{FitMethod, FitOptions, FittedBasis, Window, fit};
 
 /// A kind of representation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

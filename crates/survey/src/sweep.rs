@@ -10,9 +10,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
 use sfr_core::image::EnvImage;
-use sfr_core::metrics::{error_metrics, tone_mapped_ssim};
 use sfr_core::mixture::Mixture;
 use sfr_em::Refine;
+use sfr_fit::metrics::{error_metrics, tone_mapped_ssim};
 use std::time::{Duration, Instant};
 
 /// What to survey and how.

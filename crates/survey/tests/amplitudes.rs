@@ -2,9 +2,9 @@
 //! own amplitudes, never worse than the zero function, and the RMSE the fit reports is the one measured.
 
 use sfr_core::Domain;
-use sfr_core::image::{EnvImage, Projection};
+use sfr_core::image::Projection;
 use sfr_core::lobes::LobeKind;
-use sfr_core::metrics::error_metrics;
+use sfr_fit::metrics::error_metrics;
 use sfr_survey::representation::{Model, Representation, fit_representation};
 use sfr_survey::scene::{Scene, downsample};
 use sfr_survey::sweep::{SurveyOptions, reconstruct};
@@ -19,13 +19,14 @@ fn data(rel: &str) -> std::path::PathBuf {
 
 /// The embedded interior on the sphere, a low sun (downsampled to 128x64) and a matcap (on the hemisphere).
 fn scenes() -> Vec<Scene> {
-    let sunset = EnvImage::load(
+    let sunset = sfr_io::image::load(
         &data("envmaps/polyhaven-512/sunset.exr"),
-        EnvImage::projection_default_for(Path::new("x.exr")),
+        sfr_io::image::default_projection(Path::new("x.exr")),
     )
     .unwrap();
     let sunset = downsample(&sunset, 4).unwrap();
-    let matcap = EnvImage::load(&data("matcaps/blender/basic_1.exr"), Projection::Matcap).unwrap();
+    let matcap =
+        sfr_io::image::load(&data("matcaps/blender/basic_1.exr"), Projection::Matcap).unwrap();
     vec![
         Scene::default_scene(Domain::Sphere),
         Scene::from_image("sunset", &sunset, None, serde_json::Value::Null).unwrap(),

@@ -1,7 +1,7 @@
 //! The survey library: determinism, the embedded scene's provenance, Pareto marks.
 
 use sfr_core::Domain;
-use sfr_core::image::{EnvImage, EquirectConvention, Projection};
+use sfr_core::image::{EquirectConvention, Projection};
 use sfr_core::lobes::LobeKind;
 use sfr_core::tonemap::ToneMap;
 use sfr_survey::representation::Representation;
@@ -15,10 +15,10 @@ fn the_embedded_scene_is_reproducible() {
     let source = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../tests/data/real/envmaps/polyhaven-512/apartment.exr");
     let image =
-        EnvImage::load(&source, Projection::Equirect(EquirectConvention::blender())).unwrap();
+        sfr_io::image::load(&source, Projection::Equirect(EquirectConvention::blender())).unwrap();
     let small = downsample(&image, 2).unwrap();
     let out = std::env::temp_dir().join(format!("sfr-scene-{}.hdr", std::process::id()));
-    small.save(&out, &ToneMap { exposure: 1.0 }).unwrap();
+    sfr_io::image::save(&small, &out, &ToneMap { exposure: 1.0 }).unwrap();
     let bytes = std::fs::read(&out).unwrap();
     let _ = std::fs::remove_file(&out);
     assert!(

@@ -5,14 +5,14 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::Config;
-use sfr_core::fit::{FitMethod, FitOptions, fit};
-use sfr_core::image::{EnvImage, EquirectConvention, ImageFormat, Projection};
+use sfr_core::image::{EquirectConvention, Projection};
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::Mixture;
-use sfr_core::model::BasisModel;
-use sfr_core::{
-    Basis, BasisBlocks, BasisError, Family, ReadLimits, Samples, parse_direction, unit_direction,
-};
+use sfr_core::{Basis, BasisBlocks, BasisError, Family, Samples, parse_direction, unit_direction};
+use sfr_fit::{FitMethod, FitOptions, fit};
+use sfr_io::ReadLimits;
+use sfr_io::image::ImageFormat;
+use sfr_io::model::BasisModel;
 
 /// Small limits: the readers' work stays bounded whatever a mutated header claims.
 const LIMITS: ReadLimits = ReadLimits {
@@ -58,19 +58,17 @@ fn is_unit(d: [f64; 3], tol: f64) -> bool {
         && ((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() - 1.0).abs() <= tol
 }
 
-const EXR_SEED: &[u8] = include_bytes!("../../../fuzz/corpus/decode_exr/rgb_half_zip_8x4.exr");
-const EXR_SEED_FLAT: &[u8] =
-    include_bytes!("../../../fuzz/corpus/decode_exr/rgb_float_none_4x2.exr");
-const HDR_SEED: &[u8] = include_bytes!("../../../fuzz/corpus/decode_hdr/rle_8x2.hdr");
-const PNG_SEED: &[u8] = include_bytes!("../../../fuzz/corpus/decode_png/rgb8_4x2.png");
-const BASIS_SEED: &str = include_str!("../../../fuzz/corpus/basis_model_json/hsh1_rgb.json");
-const MIXTURE_SEED: &str =
-    include_str!("../../../fuzz/corpus/mixture_json/cosine_aniso2_colour.json");
+const EXR_SEED: &[u8] = include_bytes!("../../fuzz/corpus/decode_exr/rgb_half_zip_8x4.exr");
+const EXR_SEED_FLAT: &[u8] = include_bytes!("../../fuzz/corpus/decode_exr/rgb_float_none_4x2.exr");
+const HDR_SEED: &[u8] = include_bytes!("../../fuzz/corpus/decode_hdr/rle_8x2.hdr");
+const PNG_SEED: &[u8] = include_bytes!("../../fuzz/corpus/decode_png/rgb8_4x2.png");
+const BASIS_SEED: &str = include_str!("../../fuzz/corpus/basis_model_json/hsh1_rgb.json");
+const MIXTURE_SEED: &str = include_str!("../../fuzz/corpus/mixture_json/cosine_aniso2_colour.json");
 
 /// Decodes and checks what a successful decode promises.
 fn check_decode(bytes: &[u8], format: ImageFormat) {
     let p = Projection::Equirect(EquirectConvention::radiance());
-    if let Ok(img) = EnvImage::decode(bytes, format, p, &LIMITS) {
+    if let Ok(img) = sfr_io::image::decode(bytes, format, p, &LIMITS) {
         let n = img.width * img.height;
         assert!(n > 0 && n as u64 <= LIMITS.max_pixels);
         assert!(img.channels == 1 || img.channels == 3);
@@ -104,7 +102,7 @@ proptest! {
 
     #[test]
     fn csv_of_any_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
-        if let Ok(s) = Samples::from_csv_with(&bytes[..], &LIMITS) {
+        if let Ok(s) = sfr_io::samples::read_csv_with(&bytes[..], &LIMITS) {
             prop_assert!(s.dirs().iter().all(|&d| is_unit(d, 1e-12)));
             prop_assert!(s.values().iter().all(|v| v.is_finite()));
             prop_assert!(s.weights().iter().all(|w| w.is_finite() && *w >= 0.0));
@@ -114,7 +112,7 @@ proptest! {
     #[test]
     fn csv_of_csv_like_text(text in "[xyzvalue,0-9eE.+\\- \n\r\u{feff}]{0,200}") {
         let csv = format!("x,y,z,value\n{text}");
-        if let Ok(s) = Samples::from_csv_with(csv.as_bytes(), &LIMITS) {
+        if let Ok(s) = sfr_io::samples::read_csv_with(csv.as_bytes(), &LIMITS) {
             prop_assert!(s.dirs().iter().all(|&d| is_unit(d, 1e-12)));
         }
     }
@@ -125,7 +123,7 @@ proptest! {
         for (d, v) in &rows {
             csv += &format!("{:e},{:e},{:e},{:e}\n", d[0], d[1], d[2], v);
         }
-        let parsed = Samples::from_csv(csv.as_bytes());
+        let parsed = sfr_io::samples::read_csv(csv.as_bytes());
         // valid exactly when every direction is (the one rule), and then the same unit vectors
         let dirs: Vec<_> = rows.iter().map(|(d, _)| unit_direction(*d)).collect();
         prop_assert_eq!(parsed.is_ok(), dirs.iter().all(Result::is_ok));
@@ -188,7 +186,7 @@ proptest! {
     #[test]
     fn model_readers_of_any_text(text in "\\PC{0,120}") {
         let _ = BasisModel::from_json(&text);
-        let _ = Mixture::from_json(&text);
+        let _ = sfr_io::mixture::from_json(&text);
     }
 
     #[test]
@@ -205,7 +203,7 @@ proptest! {
                 if let Ok(m) = BasisModel::from_json(&text) {
                     prop_assert!(m.coefficients.iter().flatten().all(|c| c.is_finite()));
                 }
-            } else if let Ok(m) = Mixture::from_json(&text) {
+            } else if let Ok(m) = sfr_io::mixture::from_json(&text) {
                 for d in [[0.0, 0.0, 1.0], [0.3, -0.4, 0.2], [1e300, 1e300, -1e300]] {
                     let p = m.pdf(d);
                     prop_assert!(p.is_finite() && p >= 0.0, "{} at {:?}", p, d);

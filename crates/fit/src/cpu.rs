@@ -2,7 +2,7 @@
 //!
 //! faer's AVX-512 kernels (used by the least-squares fit) return with the upper halves of the vector registers
 //! still in use. Until something clears them, every legacy-SSE instruction on that thread pays a transition
-//! penalty: `cargo run --release -p sfr-core --example vector_state` times glibc's `exp` before and after a
+//! penalty: `cargo run --release -p sfr-fit --example vector_state` times glibc's `exp` before and after a
 //! degree-5 least-squares fit; with the call below removed from `fit.rs` it printed 4.75 ns and 142 ns on the
 //! development machine (an Intel Xeon with AVX-512); `sfr survey --family sh --family vmf --domain sphere` then
 //! reported 154 ns instead of 11 ns for one vMF lobe (the `eval_ns` of its rows after the SH fits). Threads

@@ -3,10 +3,10 @@
 //! - [`error_metrics`]: solid-angle-weighted RMSE, relative RMSE and maximum error over the samples of the
 //!   family's domain (the caller gives samples outside the domain weight 0);
 //! - [`ssim`]: mean structural similarity (Wang et al. 2004) of two single-channel images, e.g. the tone-mapped
-//!   display luminance of [`crate::tonemap`], averaged over a mask (the domain's pixels).
+//!   display luminance of [`sfr_core::tonemap`], averaged over a mask (the domain's pixels).
 //!
 //! ```
-//! use sfr_core::metrics::{error_metrics, ssim};
+//! use sfr_fit::metrics::{error_metrics, ssim};
 //! let m = error_metrics(&[1.0, 2.0], &[1.0, 1.0], 1, &[1.0, 3.0]);
 //! assert_eq!(m.max_error, 1.0);
 //! let (w, h) = (16, 12);
@@ -16,8 +16,8 @@
 //! assert_eq!(ssim(&a[..100], &a[..100], 10, 10, &[true; 100]), None);
 //! ```
 
-use crate::image::EnvImage;
-use crate::tonemap::ToneMap;
+use sfr_core::image::EnvImage;
+use sfr_core::tonemap::ToneMap;
 
 /// Errors of a reconstruction against the original, over the samples with positive weight.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -41,7 +41,7 @@ pub struct ErrorMetrics {
 /// - `max_error = max |a_ic - b_ic|`.
 ///
 /// When no sample has a positive weight there is nothing to compare and every field is 0. The values are assumed
-/// finite (as [`crate::Samples`] guarantees); a NaN in a counted sample propagates.
+/// finite (as [`sfr_core::Samples`] guarantees); a NaN in a counted sample propagates.
 ///
 /// # Panics
 /// If `channels` is 0, `original` and `reconstruction` differ in length, or their length is not

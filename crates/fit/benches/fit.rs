@@ -3,13 +3,13 @@
 //! (evaluating the basis at every sample, with the same rayon parallelism, measured in the same run).
 //!
 //! ```text
-//! cargo bench -p sfr-core --bench fit
+//! cargo bench -p sfr-fit --bench fit
 //! ```
 
 use rayon::prelude::*;
-use sfr_core::fit::{FitMethod, FitOptions, fit};
-use sfr_core::image::{EnvImage, EquirectConvention, Projection};
+use sfr_core::image::{EquirectConvention, Projection};
 use sfr_core::{Basis, Family, Samples};
+use sfr_fit::{FitMethod, FitOptions, fit};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -45,7 +45,7 @@ fn eval_floor_ms(samples: &Samples, basis: &Basis) -> f64 {
 
 fn main() {
     if !std::env::args().any(|a| a == "--bench") {
-        println!("fit: run with `cargo bench -p sfr-core --bench fit`");
+        println!("fit: run with `cargo bench -p sfr-fit --bench fit`");
         return;
     }
     let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
@@ -53,7 +53,7 @@ fn main() {
     println!();
     println!("| task | samples | coefficients | fit ms | evaluation floor ms | fit / floor |");
     println!("|---|---|---|---|---|---|");
-    let city = EnvImage::load(
+    let city = sfr_io::image::load(
         &data.join("envmaps/blender/city.exr"),
         Projection::Equirect(EquirectConvention::blender()),
     )
@@ -79,7 +79,7 @@ fn main() {
             ms / floor
         );
     }
-    let matcap = EnvImage::load(
+    let matcap = sfr_io::image::load(
         &data.join("matcaps/blender/basic_1.exr"),
         Projection::Matcap,
     )

@@ -1,8 +1,8 @@
 //! How much a reader may take from its input before it refuses: image sizes claimed by headers, CSV line
 //! lengths. Every reader checks the claim before it allocates anything proportional to it.
 
-/// Bounds on what the input readers accept ([`crate::image::EnvImage::load_with`],
-/// [`crate::image::EnvImage::decode`], [`crate::Samples::from_csv_with`]). Input beyond a bound is a typed
+/// Bounds on what the input readers accept ([`crate::image::load_with`],
+/// [`crate::image::decode`], [`crate::samples::read_csv_with`]). Input beyond a bound is a typed
 /// error naming the claim and the bound, returned before any allocation proportional to the claim.
 ///
 /// The defaults ([`ReadLimits::DEFAULT`]) take every real map of the shared data (the largest is 1024 x 512,
@@ -21,7 +21,7 @@
 /// Raise a bound for larger inputs by building the struct (its fields are public):
 ///
 /// ```
-/// use sfr_core::ReadLimits;
+/// use sfr_io::ReadLimits;
 /// let big = ReadLimits { max_pixels: 1 << 30, ..ReadLimits::default() };
 /// assert_eq!(big.max_line_bytes, 65536);
 /// assert_eq!(ReadLimits::default(), ReadLimits::DEFAULT);

@@ -1,16 +1,16 @@
-//! How long `f64::exp` takes on this thread before and after a least-squares fit (see `crates/core/src/cpu.rs`):
+//! How long `f64::exp` takes on this thread before and after a least-squares fit (see `crates/fit/src/cpu.rs`):
 //!
 //! ```text
-//! cargo run --release -p sfr-core --example vector_state
+//! cargo run --release -p sfr-fit --example vector_state
 //! ```
 //!
 //! With the fit's `clean_vector_state_everywhere` call in place the two figures agree; with that call removed
-//! from `fit.rs`, faer's AVX-512 kernels leave a dirty upper register state and the second figure is about 30
+//! from `lib.rs`, faer's AVX-512 kernels leave a dirty upper register state and the second figure is about 30
 //! times the first on an AVX-512 CPU (the figures quoted in `cpu.rs`).
 
-use sfr_core::fit::{FitMethod, FitOptions, fit};
 use sfr_core::quadrature::SphereQuadrature;
 use sfr_core::{Basis, Family, Samples};
+use sfr_fit::{FitMethod, FitOptions, fit};
 use std::hint::black_box;
 use std::time::Instant;
 

@@ -7,81 +7,14 @@
 //! and the final `n x n` system is solved through the SVD of `R₁₁`, which also gives the condition number and
 //! the numerical rank. This avoids the normal equations, whose condition number is the square of the problem's.
 
-use crate::LatLong;
-use crate::basis::{Basis, BasisError};
-use crate::family::{Domain, Family};
-use crate::samples::Samples;
+mod cpu;
+pub mod metrics;
+
 use core::fmt;
 use faer::Mat;
 use rayon::prelude::*;
-
-/// How coefficients are computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FitMethod {
-    /// `c_k = (A / Σw) Σ w f B_k` with `A` the domain's area (4π or 2π): exact for quadrature weights.
-    Projection,
-    /// Weighted linear least squares.
-    LeastSquares,
-}
-
-impl FitMethod {
-    /// `"projection"` or `"lsq"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            FitMethod::Projection => "projection",
-            FitMethod::LeastSquares => "lsq",
-        }
-    }
-}
-
-/// Per-band attenuation of SH coefficients against ringing (Sloan 2008, "Stupid Spherical Harmonics Tricks").
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Window {
-    /// No windowing.
-    None,
-    /// `h_l = (1 + cos(π l / (L + 1))) / 2`.
-    Hann,
-    /// Lanczos sigma factors `h_l = sinc(l / (L + 1))`.
-    Lanczos,
-    /// `h_l = 1 / (1 + λ l² (l + 1)²)`, the minimizer of `‖f - g‖² + λ ‖Δg‖²` (Sloan 2008).
-    Sloan {
-        /// The strength λ.
-        lambda: f64,
-    },
-}
-
-impl Window {
-    /// The factor for band `l` of a degree-`degree` expansion.
-    pub fn factor(self, l: u32, degree: u32) -> f64 {
-        let x = f64::from(l) / f64::from(degree + 1);
-        match self {
-            Window::None => 1.0,
-            Window::Hann => 0.5 * (1.0 + (core::f64::consts::PI * x).cos()),
-            Window::Lanczos => {
-                if l == 0 {
-                    1.0
-                } else {
-                    let px = core::f64::consts::PI * x;
-                    px.sin() / px
-                }
-            }
-            Window::Sloan { lambda } => {
-                let l = f64::from(l);
-                1.0 / (1.0 + lambda * l * l * (l + 1.0) * (l + 1.0))
-            }
-        }
-    }
-
-    /// `"none"`, `"hann"`, `"lanczos"` or `"sloan"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Window::None => "none",
-            Window::Hann => "hann",
-            Window::Lanczos => "lanczos",
-            Window::Sloan { .. } => "sloan",
-        }
-    }
-}
+pub use sfr_core::expansion::{FitMethod, FittedBasis, Window, WindowNotSupported};
+use sfr_core::{Basis, BasisError, Domain, Family, LatLong, Samples};
 
 /// What [`fit`] should do.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -213,142 +146,15 @@ impl fmt::Display for FitError {
 
 impl std::error::Error for FitError {}
 
+impl From<WindowNotSupported> for FitError {
+    fn from(e: WindowNotSupported) -> Self {
+        FitError::WindowNotSupported { family: e.family }
+    }
+}
+
 impl From<BasisError> for FitError {
     fn from(e: BasisError) -> Self {
         FitError::Basis(e)
-    }
-}
-
-/// A fitted expansion: coefficients per channel, and how they were obtained.
-#[derive(Clone, Debug)]
-pub struct FittedBasis {
-    /// The basis.
-    pub basis: Basis,
-    /// `coefficients[channel][k]`.
-    pub coefficients: Vec<Vec<f64>>,
-    /// The method used.
-    pub method: FitMethod,
-    /// Tikhonov weight used.
-    pub regularization: f64,
-    /// The window applied after fitting.
-    pub window: Window,
-    /// Condition number of the weighted design matrix (least squares only).
-    pub condition: Option<f64>,
-    /// Samples that lay in the family's domain and were used.
-    pub samples_used: usize,
-}
-
-impl FittedBasis {
-    /// Multiplies band l by the window's factor and records the window (SH only; once).
-    pub fn apply_window(&mut self, window: Window) -> Result<(), FitError> {
-        if window == Window::None {
-            return Ok(());
-        }
-        if self.basis.family() != Family::Sh {
-            return Err(FitError::WindowNotSupported {
-                family: self.basis.family(),
-            });
-        }
-        let degree = self.basis.degree();
-        for (k, (l, _)) in self.basis.indices().enumerate() {
-            let h = window.factor(l, degree);
-            for c in &mut self.coefficients {
-                c[k] *= h;
-            }
-        }
-        self.window = window;
-        Ok(())
-    }
-
-    /// The expansion's values at many directions, `out[i·C + c]` for `C` channels, through the fused batched
-    /// reconstruction ([`Basis::reconstruct_batch`]). Each direction is brought to the domain like
-    /// [`Basis::eval`] does (normalized; slightly below the horizon clamped); one that is not finite, zero, or
-    /// below the horizon of a hemispherical family gets 0 in every channel. Sequential (callers parallelize
-    /// over chunks).
-    ///
-    /// ```
-    /// use sfr_core::{Basis, Family, fit::{FittedBasis, FitMethod, Window}};
-    /// let fitted = FittedBasis {
-    ///     basis: Basis::new(Family::Hsh, 1).unwrap(),
-    ///     coefficients: vec![vec![1.0, 0.0, 0.0, 0.0]],
-    ///     method: FitMethod::Projection,
-    ///     regularization: 0.0,
-    ///     window: Window::None,
-    ///     condition: None,
-    ///     samples_used: 0,
-    /// };
-    /// let mut out = [f64::NAN; 2];
-    /// fitted.eval_many(&[[0.0, 0.0, 2.0], [0.0, 0.0, -1.0]], &mut out);
-    /// assert!((out[0] - 1.0 / (2.0 * core::f64::consts::PI).sqrt()).abs() < 1e-15);
-    /// assert_eq!(out[1], 0.0); // below the horizon of a hemispherical basis
-    /// ```
-    ///
-    /// # Panics
-    /// If `out.len() != dirs.len() · channels`.
-    pub fn eval_many(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
-        const CHUNK: usize = 1024;
-        let ch = self.coefficients.len();
-        assert_eq!(out.len(), dirs.len() * ch, "out.len()");
-        let coefficients = self.interleaved_coefficients();
-        let family = self.basis.family();
-        let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
-        let mut slots = Vec::new();
-        let mut values = Vec::new();
-        for (chunk, out) in dirs.chunks(CHUNK).zip(out.chunks_mut(CHUNK * ch)) {
-            x.clear();
-            y.clear();
-            z.clear();
-            slots.clear();
-            for (i, d) in chunk.iter().enumerate() {
-                match crate::direction_in_domain(family, *d) {
-                    Ok(u) => {
-                        x.push(u[0]);
-                        y.push(u[1]);
-                        z.push(u[2]);
-                        slots.push(i);
-                    }
-                    Err(_) => out[i * ch..(i + 1) * ch].fill(0.0),
-                }
-            }
-            if slots.len() == chunk.len() {
-                self.basis
-                    .reconstruct_batch(&coefficients, ch, &x, &y, &z, out);
-            } else {
-                values.resize(slots.len() * ch, 0.0);
-                self.basis
-                    .reconstruct_batch(&coefficients, ch, &x, &y, &z, &mut values);
-                for (j, &i) in slots.iter().enumerate() {
-                    out[i * ch..(i + 1) * ch].copy_from_slice(&values[j * ch..(j + 1) * ch]);
-                }
-            }
-        }
-    }
-
-    /// [`FittedBasis::eval_many`] at unit directions in the domain given as structure of arrays (unchecked:
-    /// values unspecified otherwise), `out[i·C + c]`.
-    ///
-    /// # Panics
-    /// If the lengths disagree.
-    pub fn eval_many_unit(&self, x: &[f64], y: &[f64], z: &[f64], out: &mut [f64]) {
-        let coefficients = self.interleaved_coefficients();
-        self.basis
-            .reconstruct_batch(&coefficients, self.coefficients.len(), x, y, z, out);
-    }
-
-    /// The coefficients in the order of the batched kernels: `[k · channels + c]`.
-    fn interleaved_coefficients(&self) -> Vec<f64> {
-        let ch = self.coefficients.len();
-        (0..self.basis.len() * ch)
-            .map(|i| self.coefficients[i % ch][i / ch])
-            .collect()
-    }
-
-    /// The expansion's value at a unit direction in the domain, one per channel.
-    pub fn eval_unit(&self, d: [f64; 3], scratch: &mut [f64], out: &mut [f64]) {
-        self.basis.eval_unit(d, scratch);
-        for (o, c) in out.iter_mut().zip(&self.coefficients) {
-            *o = c.iter().zip(scratch.iter()).map(|(a, b)| a * b).sum();
-        }
     }
 }
 
@@ -358,7 +164,7 @@ fn in_domain(samples: &Samples, family: Family) -> Vec<usize> {
         .filter(|&i| {
             samples.weights()[i] > 0.0
                 && (family.domain() == Domain::Sphere
-                    || samples.dirs()[i][2] >= -crate::HORIZON_TOLERANCE)
+                    || samples.dirs()[i][2] >= -sfr_core::HORIZON_TOLERANCE)
         })
         .collect()
 }
@@ -375,7 +181,8 @@ fn clamp_to_domain(d: [f64; 3], family: Family) -> [f64; 3] {
 /// lower hemisphere of an environment map does not count).
 ///
 /// ```
-/// use sfr_core::{Basis, Family, Samples, fit::{fit, FitOptions}};
+/// use sfr_core::{Basis, Family, Samples};
+/// use sfr_fit::{fit, FitOptions};
 /// use sfr_core::quadrature::SphereQuadrature;
 /// // f = 2 Y_0^0 + 0.5 Y_1^0 sampled on an exact quadrature grid
 /// let q = SphereQuadrature::sphere(8, 8);
@@ -406,7 +213,7 @@ pub const DEFAULT_MEMORY_LIMIT: u64 = 4 << 30;
 ///   kernels, measured at 8 KiB per function and thread (peak RSS of degrees 50, 100 and 200 on a 1024x512 map).
 ///
 /// ```
-/// use sfr_core::fit::{memory_estimate, FitMethod};
+/// use sfr_fit::{memory_estimate, FitMethod};
 /// // SH degree 100 (10201 functions) by least squares on a 1024x512 map: tens of gigabytes
 /// assert!(memory_estimate(10_201, 3, 524_288, FitMethod::LeastSquares, 2) > 20 << 30);
 /// assert!(memory_estimate(9, 3, 524_288, FitMethod::LeastSquares, 2) < 1 << 30);
@@ -446,7 +253,8 @@ pub fn memory_estimate(
 /// regularization, or projection, with fewer samples than coefficients).
 ///
 /// ```
-/// use sfr_core::{Basis, Family, Samples, fit::{fit_within, FitError, FitOptions}};
+/// use sfr_core::{Basis, Family, Samples};
+/// use sfr_fit::{fit_within, FitError, FitOptions};
 /// let samples = Samples::new(vec![[0.0, 0.0, 1.0]; 500], vec![1.0; 500], 1, None).unwrap();
 /// // SH degree 1000 has 1002001 coefficients: refused at once, not gigabytes later
 /// let basis = Basis::new(Family::Sh, 1000).unwrap();
@@ -805,7 +613,7 @@ fn least_squares(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::quadrature::SphereQuadrature;
+    use sfr_core::quadrature::SphereQuadrature;
 
     fn band_limited(basis: &Basis, quad: &SphereQuadrature, coeffs: &[f64]) -> Samples {
         let mut b = vec![0.0; basis.len()];

@@ -1,15 +1,16 @@
 //! The committed fuzz seeds (`fuzz/corpus/<target>/`) through their readers, in the normal test suite: the
 //! crafted valid files parse, the hostile headers are refused with a typed error, and no input panics.
 
-use sfr_core::image::{EnvImage, EquirectConvention, ImageError, ImageFormat, Projection};
-use sfr_core::mixture::Mixture;
-use sfr_core::model::BasisModel;
-use sfr_core::{ReadLimits, Samples, parse_direction};
+use sfr_core::image::{EquirectConvention, Projection};
+use sfr_core::parse_direction;
+use sfr_io::ReadLimits;
+use sfr_io::image::{ImageFileError, ImageFormat};
+use sfr_io::model::BasisModel;
 use std::path::PathBuf;
 
 fn corpus(target: &str) -> Vec<(String, Vec<u8>)> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fuzz/corpus")
+        .join("../fuzz/corpus")
         .join(target);
     let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
@@ -40,7 +41,7 @@ fn image_seeds() {
         ("decode_png", ImageFormat::Png),
     ] {
         for (name, bytes) in corpus(target) {
-            let result = EnvImage::decode(&bytes, format, p, &ReadLimits::DEFAULT);
+            let result = sfr_io::image::decode(&bytes, format, p, &ReadLimits::DEFAULT);
             println!(
                 "{target}/{name}: {:?}",
                 result.as_ref().map(|i| (i.width, i.height, i.channels))
@@ -49,7 +50,7 @@ fn image_seeds() {
                 assert!(
                     matches!(
                         result,
-                        Err(ImageError::TooLarge {
+                        Err(ImageFileError::TooLarge {
                             width: 100_000,
                             height: 100_000,
                             ..
@@ -68,7 +69,7 @@ fn image_seeds() {
 #[test]
 fn text_seeds() {
     for (name, bytes) in corpus("csv") {
-        let result = Samples::from_csv(&bytes[..]);
+        let result = sfr_io::samples::read_csv(&bytes[..]);
         assert_eq!(result.is_err(), must_fail(&name), "csv/{name}: {result:?}");
     }
     for (name, bytes) in corpus("basis_model_json") {
@@ -80,7 +81,7 @@ fn text_seeds() {
         );
     }
     for (name, bytes) in corpus("mixture_json") {
-        let result = Mixture::from_json(&String::from_utf8_lossy(&bytes));
+        let result = sfr_io::mixture::from_json(&String::from_utf8_lossy(&bytes));
         assert_eq!(
             result.is_err(),
             must_fail(&name),

@@ -12,11 +12,12 @@
 //! coefficient count of every channel against the family's function count at that degree, and that every number
 //! is finite; each failure is a [`ModelError`].
 
-use crate::basis::Basis;
-use crate::family::Family;
-use crate::fit::{FitMethod, FittedBasis, Window};
 use core::fmt;
 use serde::{Deserialize, Serialize};
+use sfr_core::expansion::{FitMethod, FittedBasis, Window};
+use sfr_core::mixture::MixtureError;
+use sfr_core::text::shorten;
+use sfr_core::{Basis, Family};
 use std::path::Path;
 
 /// The format tag of every sfr model file.
@@ -45,7 +46,7 @@ pub struct MetricsRecord {
     /// Solid-angle-weighted RMSE over the family's domain.
     pub rmse: f64,
     /// RMSE relative to the input's weighted RMS; left out of the file when undefined (a zero input with a
-    /// nonzero reconstruction: [`crate::metrics::error_metrics`] gives `+∞`), and `+∞` when read back so.
+    /// nonzero reconstruction: `sfr_fit::metrics::error_metrics` gives `+∞`), and `+∞` when read back so.
     #[serde(skip_serializing_if = "undefined_ratio", default = "infinite_ratio")]
     pub relative_rmse: f64,
     /// Largest absolute error over samples and channels.
@@ -89,11 +90,17 @@ pub struct BasisModel {
     pub input: serde_json::Value,
 }
 
-/// Why a model file was rejected.
-#[derive(Clone, Debug, PartialEq)]
+/// Why a model file (of either kind) was rejected.
+#[derive(Debug)]
+#[non_exhaustive]
 pub enum ModelError {
     /// The file could not be read or written.
-    Io(String),
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
     /// Not JSON, or not the expected structure.
     Parse(String),
     /// The format tag is not `sfr-model`.
@@ -138,43 +145,50 @@ pub enum ModelError {
         /// Position.
         index: usize,
     },
+    /// A mixture file whose mixture is invalid.
+    Mixture(MixtureError),
+}
+
+impl ModelError {
+    pub(crate) fn io(path: &Path, source: std::io::Error) -> ModelError {
+        ModelError::Io {
+            path: path.display().to_string(),
+            source,
+        }
+    }
+}
+
+impl From<MixtureError> for ModelError {
+    fn from(e: MixtureError) -> Self {
+        ModelError::Mixture(e)
+    }
 }
 
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ModelError::Io(e) => write!(f, "{e}"),
+            ModelError::Io { path, source } => write!(f, "{path}: {source}"),
             ModelError::Parse(e) => write!(f, "not a valid model file: {e}"),
             ModelError::NotAModel(t) => {
-                write!(
-                    f,
-                    "not an sfr model file (format '{}')",
-                    crate::direction::shorten(t)
-                )
+                write!(f, "not an sfr model file (format '{}')", shorten(t))
             }
             ModelError::UnsupportedVersion(v) => write!(
                 f,
-                "model format version {v} is not supported (this is {VERSION})"
+                "model format version {v} is not supported (basis models: {VERSION}; mixtures: {VERSION}, and \
+                 {} with colour)",
+                crate::mixture::COLOUR_VERSION
             ),
             ModelError::UnsupportedKind(k) => {
-                write!(
-                    f,
-                    "model kind '{}' is not supported here",
-                    crate::direction::shorten(k)
-                )
+                write!(f, "model kind '{}' is not supported here", shorten(k))
             }
             ModelError::UnknownFamily(n) => {
-                write!(
-                    f,
-                    "model names unknown family '{}'",
-                    crate::direction::shorten(n)
-                )
+                write!(f, "model names unknown family '{}'", shorten(n))
             }
             ModelError::BadDegree { family, degree } => {
                 write!(
                     f,
                     "degree {degree} is out of range for '{}'",
-                    crate::direction::shorten(family)
+                    shorten(family)
                 )
             }
             ModelError::BadChannels(c) => write!(f, "model has {c} channels; 1 to 4 are supported"),
@@ -198,11 +212,20 @@ impl fmt::Display for ModelError {
             ModelError::NonFinite { channel, index } => {
                 write!(f, "coefficient {index} of channel {channel} is not finite")
             }
+            ModelError::Mixture(e) => e.fmt(f),
         }
     }
 }
 
-impl std::error::Error for ModelError {}
+impl std::error::Error for ModelError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ModelError::Io { source, .. } => Some(source),
+            ModelError::Mixture(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 impl BasisModel {
     /// Builds the record of a fit.
@@ -326,8 +349,7 @@ impl BasisModel {
     /// Reads and validates a model file.
     pub fn load(path: impl AsRef<Path>) -> Result<BasisModel, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ModelError::Io(format!("{}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
         BasisModel::from_json(&text)
     }
 
@@ -336,8 +358,56 @@ impl BasisModel {
         let path = path.as_ref();
         let text =
             serde_json::to_string_pretty(self).map_err(|e| ModelError::Parse(e.to_string()))?;
-        std::fs::write(path, text + "\n")
-            .map_err(|e| ModelError::Io(format!("{}: {e}", path.display())))
+        std::fs::write(path, text + "\n").map_err(|e| ModelError::io(path, e))
+    }
+}
+
+/// A model file of either kind, as [`Model::load`] reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Model {
+    /// `kind: basis`: a basis expansion.
+    Basis(BasisModel),
+    /// `kind: mixture`: a lobe mixture with its records ([`crate::mixture`]).
+    Mixture(crate::mixture::MixtureModel),
+}
+
+impl Model {
+    /// Parses and validates a model document of either kind, chosen by its `kind` field; the JSON is parsed
+    /// once.
+    ///
+    /// ```
+    /// use sfr_io::model::{Model, ModelError};
+    /// let text = r#"{"format": "sfr-model", "version": 1, "kind": "mixture", "lobe": "vmf", "scale": 1.0,
+    ///     "components": [{"weight": 1.0, "axis": [0, 0, 1], "sharpness": [4.0]}]}"#;
+    /// assert!(matches!(Model::from_json(text)?, Model::Mixture(_)));
+    /// assert!(matches!(Model::from_json("{}"), Err(ModelError::NotAModel(_))));
+    /// # Ok::<(), ModelError>(())
+    /// ```
+    pub fn from_json(text: &str) -> Result<Model, ModelError> {
+        let value: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| ModelError::Parse(e.to_string()))?;
+        match value.get("format").and_then(serde_json::Value::as_str) {
+            Some(FORMAT) => {}
+            Some(other) => return Err(ModelError::NotAModel(other.to_owned())),
+            None => return Err(ModelError::NotAModel("none".to_owned())),
+        }
+        match value.get("kind").and_then(serde_json::Value::as_str) {
+            Some("mixture") => Ok(Model::Mixture(crate::mixture::from_value(value)?)),
+            Some("basis") | None => {
+                let model: BasisModel =
+                    serde_json::from_value(value).map_err(|e| ModelError::Parse(e.to_string()))?;
+                model.validate()?;
+                Ok(Model::Basis(model))
+            }
+            Some(other) => Err(ModelError::UnsupportedKind(other.to_owned())),
+        }
+    }
+
+    /// Reads and validates a model file of either kind.
+    pub fn load(path: impl AsRef<Path>) -> Result<Model, ModelError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::io(path, e))?;
+        Model::from_json(&text)
     }
 }
 
