@@ -8,7 +8,7 @@
 #
 # Needs binutils (nm, objdump), perl and llvm-mca (Debian: llvm). Builds into target/asm with v0 symbol mangling,
 # which keeps the generic arguments in the symbol names. With LOOP_OUT=FILE the loop's instructions are also
-# written to FILE (scripts/kernel_replay.sh times them).
+# written to FILE.
 set -euo pipefail
 T=${1:-f32}
 K=${2:-sh::batch::Sh8}
