@@ -777,7 +777,7 @@ pub(crate) mod tests {
             let projected = integrate(&|v| d(v) * v[2].max(0.0), &frame, false);
             let plain = integrate(&d, &frame, false);
             assert!((projected - 1.0).abs() < 1e-9, "∫ D cos θ = {projected}");
-            // ∫ D dω = e^{1/λ²} E1(1/λ²)/λ² ≠ 1
+            // ∫ D dω = 1 + (λ/2) √π e^{1/λ²} erfc(1/λ) ≠ 1 (ERRATA.md, scripts/errata_figures.py)
             assert!((plain - 1.0).abs() > 1e-3, "λ = {lambda}: ∫ D dω = {plain}");
         }
         for (a, b) in [(1.0, 10.0), (5.0, 50.0)] {
