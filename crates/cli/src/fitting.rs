@@ -406,12 +406,6 @@ pub fn save_render(image: &EnvImage, tone: Option<ToneMap>, out: &Path) -> Resul
     })
 }
 
-fn load_model(path: &Path) -> Result<FittedBasis, String> {
-    BasisModel::load(path)
-        .and_then(|m| m.to_fitted())
-        .map_err(|e| format!("{}: {e}", path.display()))
-}
-
 /// Refuses an evaluation that overflowed (a model with coefficients near the `f64` limit).
 pub fn check_finite_values(values: &[f64], pdf: f64) -> Result<(), String> {
     if values.iter().all(|v| v.is_finite()) && pdf.is_finite() {
@@ -425,8 +419,7 @@ pub fn check_finite_values(values: &[f64], pdf: f64) -> Result<(), String> {
 }
 
 /// `sfr eval --model`: `{"values": [...]}`.
-pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
-    let fitted = load_model(model)?;
+pub fn eval_command(fitted: &FittedBasis, dir: [f64; 3]) -> Result<String, String> {
     let d = sfr_core::direction_in_domain(fitted.basis.family(), dir).map_err(|e| e.to_string())?;
     let mut scratch = vec![0.0; fitted.basis.len()];
     let mut values = vec![0.0; fitted.coefficients.len()];
@@ -435,15 +428,13 @@ pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
     Ok(json!({ "values": values }).to_string())
 }
 
-/// `sfr render`: writes an image of the model.
+/// `sfr render`: writes an image of the model. The caller has checked `out` ([`check_render_out`]).
 pub fn render_command(
-    model: &Path,
+    fitted: &FittedBasis,
     out: &Path,
     like: Option<&Path>,
     layout: Layout,
 ) -> Result<String, String> {
-    check_render_out(out, model, like)?;
-    let fitted = load_model(model)?;
     let mut metrics = None;
     let (template, tone) = match like {
         Some(path) => {
@@ -453,7 +444,7 @@ pub fn render_command(
             }
             if input.samples.channels() == fitted.coefficients.len() {
                 // the model against the image it is rendered like
-                metrics = Some(measure(&fitted, &input));
+                metrics = Some(measure(fitted, &input));
             }
             let image = input.image.expect("checked above");
             let tone = ToneMap::from_reference(&image.data, image.channels, &image.domain_mask());
@@ -479,7 +470,7 @@ pub fn render_command(
             (blank.like(fitted.coefficients.len()), None)
         }
     };
-    let image = render_like(&fitted, &template);
+    let image = render_like(fitted, &template);
     save_render(&image, tone, out)?;
     Ok(
         json!({"out": out.display().to_string(), "width": image.width, "height": image.height, "metrics": metrics})

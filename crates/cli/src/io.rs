@@ -284,6 +284,25 @@ fn parse_bytes(text: &str) -> Option<u64> {
     digits.trim().parse::<u64>().ok()?.checked_mul(1 << shift)
 }
 
+/// The largest model file read, in bytes (a degree-100 SH fit of 3 channels is about 0.7 MB).
+pub const MAX_MODEL_BYTES: u64 = 1 << 28;
+
+/// Reads a model file of either kind once (at most [`MAX_MODEL_BYTES`]), with errors naming the file.
+pub fn read_model(path: &Path) -> Result<sfr_io::model::Model, String> {
+    let size = std::fs::metadata(path)
+        .map_err(|e| format!("{}: cannot read the model: {e}", path.display()))?
+        .len();
+    if size > MAX_MODEL_BYTES {
+        return Err(format!(
+            "{}: {size} bytes is larger than any model file (limit {MAX_MODEL_BYTES})",
+            path.display()
+        ));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read the model: {e}", path.display()))?;
+    sfr_io::model::Model::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -4,8 +4,10 @@
 
 use clap::{Parser, Subcommand, ValueEnum};
 use serde::Serialize;
+use sfr_core::expansion::FittedBasis;
 use sfr_core::{Basis, Family};
-use std::path::PathBuf;
+use sfr_io::model::{BasisModel, Model};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 mod fitting;
@@ -395,9 +397,9 @@ fn main() -> ExitCode {
             }),
         },
         Command::Eval { model, dir } => {
-            parse_dir(&dir).and_then(|d| match mixture::model_kind(&model)? {
-                mixture::ModelKind::Mixture => mixture::eval_command(&model, d),
-                mixture::ModelKind::Basis => fitting::eval_command(&model, d),
+            parse_dir(&dir).and_then(|d| match io::read_model(&model)? {
+                Model::Mixture(m) => mixture::eval_command(&m.mixture, d),
+                Model::Basis(b) => fitting::eval_command(&fitted(&model, &b)?, d),
             })
         }
         Command::Em {
@@ -425,20 +427,31 @@ fn main() -> ExitCode {
             out,
             like,
             layout,
-        } => match mixture::model_kind(&model) {
-            Ok(mixture::ModelKind::Mixture) => {
-                mixture::render_command(&model, &out, like.as_deref(), layout.into())
-            }
-            Ok(mixture::ModelKind::Basis) => {
-                fitting::render_command(&model, &out, like.as_deref(), layout.into())
-            }
-            Err(e) => Err(e),
-        },
+        } => fitting::check_render_out(&out, &model, like.as_deref())
+            .and_then(|()| io::read_model(&model))
+            .and_then(|m| match m {
+                Model::Mixture(m) => {
+                    mixture::render_command(&m.mixture, &out, like.as_deref(), layout.into())
+                }
+                Model::Basis(b) => fitting::render_command(
+                    &fitted(&model, &b)?,
+                    &out,
+                    like.as_deref(),
+                    layout.into(),
+                ),
+            }),
     };
     match result.and_then(|json| io::print_stdout(&json)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(message) => fail(&message),
     }
+}
+
+/// The expansion of a basis model read from `path`.
+fn fitted(path: &Path, model: &BasisModel) -> Result<FittedBasis, String> {
+    model
+        .to_fitted()
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// Prints `error: MESSAGE` as one bounded line on stderr; the failure exit status.

@@ -6,6 +6,7 @@ use sfr_core::Samples;
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::Mixture;
 use sfr_em::{Components, EmOptions, Refine, fit_amplitudes, fit_mixture};
+use sfr_io::model::Model;
 use std::path::Path;
 
 /// Everything `sfr em` takes.
@@ -118,58 +119,24 @@ pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
     .to_string())
 }
 
-/// The largest model file read, in bytes (a degree-100 SH fit of 3 channels is ~0.7 MB).
-pub const MAX_MODEL_BYTES: u64 = 1 << 28;
-
-/// What a model file holds.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ModelKind {
-    /// A basis expansion (`sfr fit`).
-    Basis,
-    /// A lobe mixture (`sfr em`, `sfr fit --basis sg`).
-    Mixture,
-}
-
-/// Reads a model file's `kind`, with an error naming what is wrong if it is not a model file.
-pub fn model_kind(path: &Path) -> Result<ModelKind, String> {
-    let size = std::fs::metadata(path)
-        .map_err(|e| format!("{}: cannot read the model: {e}", path.display()))?
-        .len();
-    if size > MAX_MODEL_BYTES {
-        return Err(format!(
-            "{}: {size} bytes is larger than any model file (limit {MAX_MODEL_BYTES})",
-            path.display()
-        ));
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("{}: cannot read the model: {e}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(text.trim_start_matches('\u{feff}'))
-        .map_err(|e| format!("{}: not a JSON model file: {e}", path.display()))?;
-    match v.get("kind").and_then(|k| k.as_str()) {
-        Some("basis") => Ok(ModelKind::Basis),
-        Some("mixture") => Ok(ModelKind::Mixture),
-        Some(other) => Err(format!(
-            "{}: unknown model kind '{other}' (basis or mixture)",
-            path.display()
-        )),
-        None => Err(format!(
-            "{}: not a model file: no \"kind\" field (basis or mixture)",
+/// The mixture of a model file (read by [`crate::io::read_model`]); a basis model is an error naming the
+/// command that needs a mixture.
+fn load(path: &Path, command: &str) -> Result<Mixture, String> {
+    match crate::io::read_model(path)? {
+        Model::Mixture(m) => Ok(m.mixture),
+        Model::Basis(_) => Err(format!(
+            "{}: a basis model; sfr {command} needs a mixture model (sfr em, sfr fit --basis sg)",
             path.display()
         )),
     }
-}
-
-fn load(path: &Path) -> Result<Mixture, String> {
-    sfr_io::mixture::load(path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// `sfr eval` on a mixture: the value (scale times pdf) and the pdf.
-pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
-    let mixture = load(model)?;
+pub fn eval_command(mixture: &Mixture, dir: [f64; 3]) -> Result<String, String> {
     // the one direction rule of the library (scaled first: 1e308,1e308,1e308 is a direction)
     let d = sfr_core::unit_direction(dir).map_err(|e| e.to_string())?;
     let mut values = vec![0.0; mixture.channels()];
-    eval_channels(&channel_batches(&mixture), &[Some(d)], &mut values);
+    eval_channels(&channel_batches(mixture), &[Some(d)], &mut values);
     let pdf = mixture.pdf(d);
     crate::fitting::check_finite_values(&values, pdf)?;
     Ok(json!({ "values": values, "pdf": pdf }).to_string())
@@ -177,17 +144,15 @@ pub fn eval_command(model: &Path, dir: [f64; 3]) -> Result<String, String> {
 
 /// `sfr render` of a mixture model: every channel of its colour (one channel without), on the `--like` image's
 /// layout or a 1024x512 equirectangular map; with `--like`, the error against that image when the channel counts
-/// agree.
+/// agree. The caller has checked `out` ([`crate::fitting::check_render_out`]).
 pub fn render_command(
-    model: &Path,
+    mixture: &Mixture,
     out: &Path,
     like: Option<&Path>,
     layout: Layout,
 ) -> Result<String, String> {
     use sfr_core::image::{EnvImage, EquirectConvention, Projection};
     use sfr_core::tonemap::ToneMap;
-    crate::fitting::check_render_out(out, model, like)?;
-    let mixture = load(model)?;
     let channels = mixture.channels();
     let mut metrics = None;
     let (template, tone) = match like {
@@ -200,7 +165,7 @@ pub fn render_command(
             if s.channels() == channels {
                 let mut recon = vec![0.0; s.len() * channels];
                 let dirs: Vec<Option<[f64; 3]>> = s.dirs().iter().map(|&d| Some(d)).collect();
-                eval_channels(&channel_batches(&mixture), &dirs, &mut recon);
+                eval_channels(&channel_batches(mixture), &dirs, &mut recon);
                 let e = sfr_fit::metrics::error_metrics(s.values(), &recon, channels, s.weights());
                 metrics = Some(crate::fitting::metrics_json(&e, None));
             }
@@ -220,7 +185,7 @@ pub fn render_command(
         }
     };
     // row by row through the batched kernels, in parallel over rows
-    let batches = channel_batches(&mixture);
+    let batches = channel_batches(mixture);
     let mut image = template.like(channels);
     {
         use rayon::prelude::*;
@@ -298,7 +263,7 @@ fn eval_channels(
 
 /// `sfr sample`: `n` directions with their pdf, streamed as CSV on stdout (constant memory for any `n`).
 pub fn sample_command(model: &Path, n: usize, seed: u64) -> Result<String, String> {
-    let mixture = load(model)?;
+    let mixture = load(model, "sample")?;
     if n == 0 {
         return Err("-n must be at least 1".into());
     }

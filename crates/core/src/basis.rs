@@ -279,22 +279,41 @@ macro_rules! tables {
     };
 }
 
-fn tables(family: Family) -> Tables {
-    match family {
+/// The generated tables of `family`, `None` when its cargo feature is off.
+fn tables(family: Family) -> Option<Tables> {
+    Some(match family {
+        #[cfg(feature = "sh")]
         Family::Sh => tables!(sh),
+        #[cfg(feature = "hsh")]
         Family::Hsh => tables!(hsh),
+        #[cfg(feature = "hbasis")]
         Family::HBasis | Family::H4 | Family::H6 => tables!(hbasis),
+        #[cfg(feature = "zernike")]
         Family::Zernike => tables!(zernike),
+        #[cfg(feature = "makhotkin")]
         Family::Makhotkin => tables!(makhotkin),
+        #[cfg(feature = "makhotkin")]
         Family::MakhotkinOrthogonal => tables!(makhotkin_orthogonal),
+        #[cfg(feature = "makhotkin")]
         Family::MakhotkinModified => tables!(makhotkin_modified),
-    }
+        #[allow(
+            unreachable_patterns,
+            reason = "reached when a family's feature is off"
+        )]
+        _ => return None,
+    })
+}
+
+/// Whether `(family, degree)` runs generated code: a degree within the generated range, of a family whose
+/// cargo feature is on.
+pub(crate) fn is_generated(family: Family, degree: u32) -> bool {
+    degree <= generated::MAX_DEGREE && tables(family).is_some()
 }
 
 /// The generated engine of (family, degree). `f32` uses the AVX2 + FMA kernels if allowed and available;
 /// `f64` always uses the portable kernels, which measured as fast or faster (BENCHMARKS.md).
 fn generated_engine(family: Family, degree: u32, allow_avx2: bool) -> Engine {
-    let t = tables(family);
+    let t = tables(family).expect("generated_engine is called for built families only");
     let d = degree as usize;
     let mut f32 = Kernel::Portable(t.f32[d]);
     #[cfg(target_arch = "x86_64")]
@@ -354,13 +373,18 @@ impl Basis {
                 max: family.max_degree(),
             });
         }
-        let engine = if degree <= generated::MAX_DEGREE {
+        let generated = is_generated(family, degree);
+        let engine = if generated {
             generated_engine(family, degree, true)
         } else {
             Engine::Runtime(Box::new(Recurrence::new(family, degree)))
         };
         let batch = BatchLevel::detect();
-        let kernels = (degree <= generated::MAX_DEGREE).then(|| Kernels::of(family, degree, batch));
+        let kernels = if generated {
+            Kernels::of(family, degree, batch)
+        } else {
+            None
+        };
         Ok(Basis {
             family,
             degree,
@@ -389,7 +413,7 @@ impl Basis {
         }
         self.batch = level;
         if self.kernels.is_some() {
-            self.kernels = Some(Kernels::of(self.family, self.degree, level));
+            self.kernels = Kernels::of(self.family, self.degree, level);
         }
         Ok(self)
     }

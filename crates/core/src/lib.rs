@@ -55,21 +55,35 @@ pub mod expln {
 
 /// Generated evaluators' operation counts by family and degree (for benchmarks and docs).
 pub mod ops {
+    #[cfg(feature = "hbasis")]
     pub use crate::generated::hbasis::OPS as HBASIS;
+    #[cfg(feature = "hsh")]
     pub use crate::generated::hsh::OPS as HSH;
+    #[cfg(feature = "makhotkin")]
     pub use crate::generated::makhotkin::OPS as MAKHOTKIN;
+    #[cfg(feature = "makhotkin")]
     pub use crate::generated::makhotkin_modified::OPS as MAKHOTKIN_MODIFIED;
+    #[cfg(feature = "makhotkin")]
     pub use crate::generated::makhotkin_orthogonal::OPS as MAKHOTKIN_ORTHOGONAL;
+    #[cfg(feature = "sh")]
     pub use crate::generated::sh::OPS as SH;
+    #[cfg(feature = "zernike")]
     pub use crate::generated::zernike::OPS as ZERNIKE;
     /// The batched evaluators' counts per lane vector (`fma` counted apart from `mul` and `add`).
     pub mod batch {
+        #[cfg(feature = "hbasis")]
         pub use crate::generated::hbasis::batch::OPS as HBASIS;
+        #[cfg(feature = "hsh")]
         pub use crate::generated::hsh::batch::OPS as HSH;
+        #[cfg(feature = "makhotkin")]
         pub use crate::generated::makhotkin::batch::OPS as MAKHOTKIN;
+        #[cfg(feature = "makhotkin")]
         pub use crate::generated::makhotkin_modified::batch::OPS as MAKHOTKIN_MODIFIED;
+        #[cfg(feature = "makhotkin")]
         pub use crate::generated::makhotkin_orthogonal::batch::OPS as MAKHOTKIN_ORTHOGONAL;
+        #[cfg(feature = "sh")]
         pub use crate::generated::sh::batch::OPS as SH;
+        #[cfg(feature = "zernike")]
         pub use crate::generated::zernike::batch::OPS as ZERNIKE;
     }
 }

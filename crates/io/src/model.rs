@@ -107,8 +107,10 @@ pub enum ModelError {
     NotAModel(String),
     /// A version this build does not read.
     UnsupportedVersion(u32),
-    /// A kind other than `basis`.
+    /// A kind other than `basis` (or, for [`Model`], other than `basis` and `mixture`).
     UnsupportedKind(String),
+    /// A model document without a `kind` field.
+    NoKind,
     /// An unknown family.
     UnknownFamily(String),
     /// Degree out of range for the family.
@@ -178,8 +180,13 @@ impl fmt::Display for ModelError {
                  {} with colour)",
                 crate::mixture::COLOUR_VERSION
             ),
-            ModelError::UnsupportedKind(k) => {
-                write!(f, "model kind '{}' is not supported here", shorten(k))
+            ModelError::UnsupportedKind(k) => write!(
+                f,
+                "model kind '{}' is not supported here (sfr models are basis or mixture)",
+                shorten(k)
+            ),
+            ModelError::NoKind => {
+                f.write_str("not a model file: no \"kind\" field (basis or mixture)")
             }
             ModelError::UnknownFamily(n) => {
                 write!(f, "model names unknown family '{}'", shorten(n))
@@ -373,7 +380,7 @@ pub enum Model {
 
 impl Model {
     /// Parses and validates a model document of either kind, chosen by its `kind` field; the JSON is parsed
-    /// once.
+    /// once, a leading byte order mark skipped.
     ///
     /// ```
     /// use sfr_io::model::{Model, ModelError};
@@ -384,6 +391,7 @@ impl Model {
     /// # Ok::<(), ModelError>(())
     /// ```
     pub fn from_json(text: &str) -> Result<Model, ModelError> {
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| ModelError::Parse(e.to_string()))?;
         match value.get("format").and_then(serde_json::Value::as_str) {
@@ -393,7 +401,8 @@ impl Model {
         }
         match value.get("kind").and_then(serde_json::Value::as_str) {
             Some("mixture") => Ok(Model::Mixture(crate::mixture::from_value(value)?)),
-            Some("basis") | None => {
+            None => Err(ModelError::NoKind),
+            Some("basis") => {
                 let model: BasisModel =
                     serde_json::from_value(value).map_err(|e| ModelError::Parse(e.to_string()))?;
                 model.validate()?;

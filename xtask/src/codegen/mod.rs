@@ -149,6 +149,7 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
         .map(|s| Ident::new(s.ident, Span::call_site()))
         .collect();
     let docs: Vec<String> = specs.iter().map(|s| format!(" {}", s.title)).collect();
+    let features: Vec<&str> = specs.iter().map(|s| feature(s.ident)).collect();
     let max = MAX_DEGREE;
     format(quote! {
         //! Straight-line evaluators of every basis family, generated from exact recurrences.
@@ -172,8 +173,21 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
             /// Fused multiply-adds (batched evaluators only; each also counts as one FP operation).
             pub fma: u32,
         }
-        #(#[doc = #docs] pub mod #mods;)*
+        #(#[doc = #docs] #[cfg(feature = #features)] pub mod #mods;)*
     })
+}
+
+/// The cargo feature of sfr-core that builds a family's generated module: its name, the three Makhotkin
+/// variants under one.
+fn feature(ident: &str) -> &'static str {
+    match ident {
+        "sh" => "sh",
+        "hsh" => "hsh",
+        "hbasis" => "hbasis",
+        "zernike" => "zernike",
+        i if i.starts_with("makhotkin") => "makhotkin",
+        other => panic!("no cargo feature for the generated family {other}"),
+    }
 }
 
 /// Every generated file, by path relative to the workspace root.

@@ -41,6 +41,18 @@ pub(crate) trait Lanes:
     /// `c - self * b`.
     fn neg_mul_add(self, b: Self, c: Self) -> Self;
     /// Square root of each lane.
+    #[cfg_attr(
+        not(any(
+            feature = "hsh",
+            feature = "hbasis",
+            feature = "zernike",
+            feature = "makhotkin"
+        )),
+        allow(
+            dead_code,
+            reason = "only the generated bodies of the hemispherical families take roots"
+        )
+    )]
     fn sqrt(self) -> Self;
     /// `self > o`, lane by lane (false for NaN).
     fn gt(self, o: Self) -> Self::Mask;

@@ -92,11 +92,14 @@ pub(crate) trait Visit<T> {
 }
 
 /// `h6`: `hbasis` degree 2 without its functions 5, 6 and 7 (the positions of `H6_FROM_HBASIS`).
+#[cfg(feature = "hbasis")]
 struct H6;
 
 /// Passes the `h6` subset of `hbasis` degree 2 on, renumbered.
+#[cfg(feature = "hbasis")]
 struct H6Subset<'a, S>(&'a mut S);
 
+#[cfg(feature = "hbasis")]
 impl<V: Lanes, S: Sink<V>> Sink<V> for H6Subset<'_, S> {
     #[inline(always)]
     fn put(&mut self, k: usize, v: V) {
@@ -108,6 +111,7 @@ impl<V: Lanes, S: Sink<V>> Sink<V> for H6Subset<'_, S> {
     }
 }
 
+#[cfg(feature = "hbasis")]
 impl<T> Body<T> for H6
 where
     generated::hbasis::batch::Hbasis2: Body<T>,
@@ -297,7 +301,8 @@ pub(crate) trait Elem: Copy + Default + Into<f64> + expln::Consts + 'static {
     /// Runs `f` with this thread's tile buffer of the fused kernels (grown on first use, then reused).
     fn with_tile<R>(f: impl FnOnce(&mut Vec<Row<Self>>) -> R) -> R;
     /// Runs `op` with the evaluator of `(family, degree)`, `degree` at most the generated maximum.
-    fn visit_family<O: Visit<Self>>(family: Family, degree: u32, op: O) -> O::Output;
+    /// `op` with the batched evaluator of `(family, degree)`; `None` when the family's feature is off.
+    fn visit_family<O: Visit<Self>>(family: Family, degree: u32, op: O) -> Option<O::Output>;
     /// This precision's kernel of `k`.
     fn kernel_of(k: &Kernels) -> EvalRows<Self>;
 }
@@ -327,18 +332,30 @@ macro_rules! elem {
             fn kernel_of(k: &Kernels) -> EvalRows<$t> {
                 k.$t
             }
-            fn visit_family<O: Visit<$t>>(family: Family, degree: u32, op: O) -> O::Output {
+            fn visit_family<O: Visit<$t>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
+                #[allow(unused_imports, reason = "unused when every family's feature is off")]
                 use generated::*;
-                match family {
+                let _ = (degree, &op);
+                Some(match family {
+                    #[cfg(feature = "sh")]
                     Family::Sh => sh::batch::visit(degree, op),
+                    #[cfg(feature = "hsh")]
                     Family::Hsh => hsh::batch::visit(degree, op),
+                    #[cfg(feature = "hbasis")]
                     Family::HBasis | Family::H4 => hbasis::batch::visit(degree, op),
+                    #[cfg(feature = "hbasis")]
                     Family::H6 => op.visit::<H6>(),
+                    #[cfg(feature = "zernike")]
                     Family::Zernike => zernike::batch::visit(degree, op),
+                    #[cfg(feature = "makhotkin")]
                     Family::Makhotkin => makhotkin::batch::visit(degree, op),
+                    #[cfg(feature = "makhotkin")]
                     Family::MakhotkinOrthogonal => makhotkin_orthogonal::batch::visit(degree, op),
+                    #[cfg(feature = "makhotkin")]
                     Family::MakhotkinModified => makhotkin_modified::batch::visit(degree, op),
-                }
+                    #[allow(unreachable_patterns, reason = "reached when a family's feature is off")]
+                    _ => return None,
+                })
             }
         }
     };
@@ -580,11 +597,11 @@ pub(crate) struct Kernels {
 impl Kernels {
     /// The kernels of `(family, degree)` at `level`; `degree` at most the generated maximum and `level` one
     /// this CPU runs (the caller's checks; a kernel is only called through a [`Basis`] holding `level`).
-    pub(crate) fn of(family: Family, degree: u32, level: BatchLevel) -> Kernels {
-        Kernels {
-            f32: f32::visit_family(family, degree, KernelOf(level)),
-            f64: f64::visit_family(family, degree, KernelOf(level)),
-        }
+    pub(crate) fn of(family: Family, degree: u32, level: BatchLevel) -> Option<Kernels> {
+        Some(Kernels {
+            f32: f32::visit_family(family, degree, KernelOf(level))?,
+            f64: f64::visit_family(family, degree, KernelOf(level))?,
+        })
     }
 }
 
@@ -968,9 +985,9 @@ impl Basis {
     ) {
         let (family, degree, level) = (self.family(), self.degree(), self.batch_level());
         let kernel = if channels == 3 {
-            T::visit_family(family, degree, reconstruct::ReconstructOf::<3>(level))
+            T::visit_family(family, degree, reconstruct::ReconstructOf::<3>(level)).flatten()
         } else {
-            T::visit_family(family, degree, reconstruct::ReconstructOf::<1>(level))
+            T::visit_family(family, degree, reconstruct::ReconstructOf::<1>(level)).flatten()
         };
         match kernel {
             Some(kernel) => {

@@ -24,16 +24,23 @@ pub struct Ops {
     pub fma: u32,
 }
 /// Real spherical harmonics (seed §2.1), whole sphere, Condon-Shortley phase
+#[cfg(feature = "sh")]
 pub mod sh;
 /// Hemispherical harmonics (Gautron et al. 2004; seed §2.2), upper hemisphere
+#[cfg(feature = "hsh")]
 pub mod hsh;
 /// Generalized H basis (Habel and Wimmer 2010, generalized in the survey; seed §2.3), upper hemisphere
+#[cfg(feature = "hbasis")]
 pub mod hbasis;
 /// Zernike polynomials lifted to the hemisphere (seed §2.4), ρ = √2 sin(θ/2)
+#[cfg(feature = "zernike")]
 pub mod zernike;
 /// Makhotkin's hemispherical basis (Makhotkin 1996; seed §2.5)
+#[cfg(feature = "makhotkin")]
 pub mod makhotkin;
 /// Makhotkin's basis orthogonalized by √z (seed §2.5), orthonormal on the hemisphere
+#[cfg(feature = "makhotkin")]
 pub mod makhotkin_orthogonal;
 /// The seed's modified Makhotkin basis M̌ (seed §2.5), φ = 0 at the pole
+#[cfg(feature = "makhotkin")]
 pub mod makhotkin_modified;
