@@ -6,7 +6,8 @@
 //! contraction: equal bits), AVX2 and AVX-512 contract `a · b ± c` into one rounding, which moves a value by a
 //! few such units. The bound `FMA_UNITS` is 4x the largest deviation measured over these inputs.
 
-use sfr_core::{BLOCK, Basis, BasisBlocks, BatchLevel, Domain, Family, GENERATED_MAX_DEGREE};
+use sfr_core::batch::{BLOCK, BatchError, UnitDirs, WeightedValues};
+use sfr_core::{Basis, BasisBlocks, BatchLevel, Domain, Family, GENERATED_MAX_DEGREE};
 
 /// Largest measured deviation of the contracted kernels over these inputs: 27 units (f32), 33 (f64); the test
 /// prints it. 4x margin.
@@ -114,9 +115,11 @@ fn batched_evaluation_agrees_with_scalar_code_at_every_level_degree_and_tail() {
             for &n in &lengths {
                 let d = &all[..n];
                 let [x, y, z] = soa(d, |v| v);
-                b.eval_batch(&x, &y, &z, &mut out64).unwrap();
+                b.eval_batch(&UnitDirs::new(&x, &y, &z).unwrap(), &mut out64)
+                    .unwrap();
                 let [xf, yf, zf] = soa(d, |v| v as f32);
-                b.eval_batch_unit(&xf, &yf, &zf, &mut out32);
+                b.eval_batch(&UnitDirs::new(&xf, &yf, &zf).unwrap(), &mut out32)
+                    .unwrap();
                 assert_eq!((out64.directions(), out64.functions()), (n, n_fn));
                 assert_eq!(out64.rows().len(), n.div_ceil(BLOCK) * n_fn);
                 let (mut want, mut got) = (vec![0.0; n_fn], vec![0.0; n_fn]);
@@ -207,9 +210,24 @@ fn fused_reconstruction_and_projection_agree_with_the_materialized_values() {
                         }
                     }
                     let mut got_r = vec![f64::NAN; n * channels];
-                    b.reconstruct_batch(&coef, channels, &x, &y, &z, &mut got_r);
+                    b.reconstruct_batch(
+                        &coef,
+                        channels,
+                        &UnitDirs::new(&x, &y, &z).unwrap(),
+                        &mut got_r,
+                    )
+                    .unwrap();
                     let mut got_p = vec![0.0; n_fn * channels];
-                    b.project_batch(&values, &weights, channels, &x, &y, &z, &mut got_p);
+                    b.project_batch(
+                        WeightedValues {
+                            values: &values,
+                            weights: &weights,
+                            channels,
+                        },
+                        &UnitDirs::new(&x, &y, &z).unwrap(),
+                        &mut got_p,
+                    )
+                    .unwrap();
                     // a sum of products in another order, over values a few units apart: within
                     // (terms + FMA_UNITS) eps of the sum of magnitudes
                     let terms = (n_fn.max(n) as f64) + FMA_UNITS;
@@ -235,7 +253,13 @@ fn fused_reconstruction_and_projection_agree_with_the_materialized_values() {
                     let [xf, yf, zf] = soa(&d, |v| v as f32);
                     let coef32: Vec<f32> = coef.iter().map(|&c| c as f32).collect();
                     let mut got32 = vec![f32::NAN; n * channels];
-                    b.reconstruct_batch(&coef32, channels, &xf, &yf, &zf, &mut got32);
+                    b.reconstruct_batch(
+                        &coef32,
+                        channels,
+                        &UnitDirs::new(&xf, &yf, &zf).unwrap(),
+                        &mut got32,
+                    )
+                    .unwrap();
                     for (i, ((w, g), m)) in want_r.iter().zip(&got32).zip(&bound_r).enumerate() {
                         assert!(
                             (w - f64::from(*g)).abs() <= 1e-5 * m.max(1e-30) + 1e-6,
@@ -248,7 +272,16 @@ fn fused_reconstruction_and_projection_agree_with_the_materialized_values() {
                     let v32: Vec<f32> = values.iter().map(|&v| v as f32).collect();
                     let w32: Vec<f32> = weights.iter().map(|&v| v as f32).collect();
                     let mut got_p32 = vec![0.0; n_fn * channels];
-                    b.project_batch(&v32, &w32, channels, &xf, &yf, &zf, &mut got_p32);
+                    b.project_batch(
+                        WeightedValues {
+                            values: &v32,
+                            weights: &w32,
+                            channels,
+                        },
+                        &UnitDirs::new(&xf, &yf, &zf).unwrap(),
+                        &mut got_p32,
+                    )
+                    .unwrap();
                     for (k, ((w, g), m)) in want_p.iter().zip(&got_p32).zip(&bound_p).enumerate() {
                         assert!(
                             (w - g).abs() <= 1e-5 * m.max(1e-30) + 1e-6,
@@ -271,9 +304,27 @@ fn projection_adds_to_the_sums_it_is_given() {
     let [x, y, z] = soa(&d, |v| v);
     let (values, weights) = (vec![1.5; 40], vec![0.5; 40]);
     let mut once = vec![0.0; 16];
-    b.project_batch(&values, &weights, 1, &x, &y, &z, &mut once);
+    b.project_batch(
+        WeightedValues {
+            values: &values,
+            weights: &weights,
+            channels: 1,
+        },
+        &UnitDirs::new(&x, &y, &z).unwrap(),
+        &mut once,
+    )
+    .unwrap();
     let mut twice = once.clone();
-    b.project_batch(&values, &weights, 1, &x, &y, &z, &mut twice);
+    b.project_batch(
+        WeightedValues {
+            values: &values,
+            weights: &weights,
+            channels: 1,
+        },
+        &UnitDirs::new(&x, &y, &z).unwrap(),
+        &mut twice,
+    )
+    .unwrap();
     for (a, t) in once.iter().zip(&twice) {
         assert!((2.0 * a - t).abs() <= 1e-14 * a.abs().max(1.0));
     }
@@ -284,37 +335,91 @@ fn bad_batched_input_is_a_typed_error_and_writes_nothing() {
     use sfr_core::BasisError;
     let b = Basis::new(Family::Hsh, 2).unwrap();
     let mut out = BasisBlocks::new();
-    let e = b
-        .eval_batch(&[0.0, 1.0], &[0.0], &[1.0, 0.0], &mut out)
-        .unwrap_err();
-    assert!(matches!(e, BasisError::LengthMismatch { .. }), "{e}");
-    let e = b
-        .eval_batch(&[0.0, 0.0], &[0.0, 0.0], &[1.0, -1.0], &mut out)
-        .unwrap_err();
+    let e = UnitDirs::new(&[0.0, 1.0], &[0.0], &[1.0, 0.0]).unwrap_err();
+    assert!(matches!(e, BatchError::LengthMismatch { .. }), "{e}");
+    let below = UnitDirs::new(&[0.0, 0.0], &[0.0, 0.0], &[1.0, -1.0]).unwrap();
+    let e = b.eval_batch(&below, &mut out).unwrap_err();
     assert!(
-        matches!(e, BasisError::NotUnitInDomain { index: 1, .. }),
+        matches!(e, BatchError::BelowHorizon { index: 1, .. }),
         "{e}"
     );
-    let e = b
-        .eval_batch(&[0.0, f64::NAN], &[0.0, 0.0], &[1.0, 1.0], &mut out)
-        .unwrap_err();
-    assert!(
-        matches!(e, BasisError::NotUnitInDomain { index: 1, .. }),
-        "{e}"
-    );
-    let e = b
-        .eval_batch(&[0.5f32], &[0.0], &[0.5], &mut BasisBlocks::new())
-        .unwrap_err();
+    // the sphere takes it
+    Basis::new(Family::Sh, 2)
+        .unwrap()
+        .eval_batch(&below, &mut BasisBlocks::new())
+        .unwrap();
+    let e = UnitDirs::new(&[0.0, f64::NAN], &[0.0, 0.0], &[1.0, 1.0]).unwrap_err();
+    assert!(matches!(e, BatchError::NotUnit { index: 1, .. }), "{e}");
+    let e = UnitDirs::new(&[0.5f32], &[0.0], &[0.5]).unwrap_err();
     assert!(e.to_string().contains("not a unit vector"), "{e}");
     // no clamping in batched calls: a hemispherical family needs z >= 0
     let e = b
-        .eval_batch(&[1.0], &[0.0], &[-1e-9], &mut out)
+        .eval_batch(&UnitDirs::new(&[1.0], &[0.0], &[-1e-9]).unwrap(), &mut out)
         .unwrap_err();
     assert!(
-        matches!(e, BasisError::NotUnitInDomain { index: 0, .. }),
+        matches!(e, BatchError::BelowHorizon { index: 0, .. }),
         "{e}"
     );
     assert_eq!(out.directions(), 0, "nothing written");
+    // the fused calls check their lengths instead of panicking
+    let up = UnitDirs::new(&[0.0, 0.6], &[0.0, 0.0], &[1.0, 0.8]).unwrap();
+    let mut two = [f64::NAN; 2];
+    let e = b
+        .reconstruct_batch(&[1.0; 8], 1, &up, &mut two)
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            BatchError::LengthMismatch {
+                what: "coefficients",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let e = b
+        .reconstruct_batch(&[1.0; 9], 1, &up, &mut [0.0; 3])
+        .unwrap_err();
+    assert!(
+        matches!(e, BatchError::LengthMismatch { what: "out", .. }),
+        "{e}"
+    );
+    let e = b.reconstruct_batch(&[], 0, &up, &mut two).unwrap_err();
+    assert!(matches!(e, BatchError::BadChannelCount(0)), "{e}");
+    assert!(two.iter().all(|v| v.is_nan()), "nothing written");
+    let samples = WeightedValues {
+        values: &[1.0, 2.0],
+        weights: &[1.0],
+        channels: 1,
+    };
+    let mut sums = [0.0; 9];
+    let e = b.project_batch(samples, &up, &mut sums).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            BatchError::LengthMismatch {
+                what: "weights",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let e = b
+        .project_batch(
+            WeightedValues {
+                values: &[1.0, 2.0],
+                weights: &[1.0, 1.0],
+                channels: 1,
+            },
+            &below,
+            &mut sums,
+        )
+        .unwrap_err();
+    assert!(
+        matches!(e, BatchError::BelowHorizon { index: 1, .. }),
+        "{e}"
+    );
+    assert_eq!(sums, [0.0; 9], "nothing added");
     // a level this build or CPU lacks is refused
     let missing = [
         BatchLevel::Portable,
@@ -328,6 +433,7 @@ fn bad_batched_input_is_a_typed_error_and_writes_nothing() {
     let e = b.clone().at_batch_level(missing).unwrap_err();
     assert!(matches!(e, BasisError::BatchLevelUnavailable(_)), "{e}");
     // empty input is fine
-    b.eval_batch(&[], &[], &[], &mut out).unwrap();
+    b.eval_batch(&UnitDirs::<f64>::new(&[], &[], &[]).unwrap(), &mut out)
+        .unwrap();
     assert_eq!(out.rows().len(), 0);
 }

@@ -4,10 +4,9 @@
 //! of the column chunk, poles and horizon rows, arbitrary azimuths. A wrong azimuthal convention (sine and
 //! cosine swapped, a wrong order) moves a sum by the size of the sum, a lane or residue error likewise.
 
+use sfr_core::batch::BatchError;
 use sfr_core::image::{EnvImage, EquirectConvention, Projection};
-use sfr_core::{
-    Basis, BasisError, BatchLevel, Domain, Family, GENERATED_MAX_DEGREE, LatLong, Samples,
-};
+use sfr_core::{Basis, BatchLevel, Domain, Family, GENERATED_MAX_DEGREE, LatLong, Samples};
 use sfr_fit::{FitMethod, FitOptions, fit};
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -146,47 +145,47 @@ fn lat_long_projection_adds_and_integrates_the_equirect_sphere() {
 fn bad_grids_and_lengths_are_typed_errors_and_add_nothing() {
     assert!(matches!(
         LatLong::new(vec![], vec![0.0], vec![]),
-        Err(BasisError::BadGrid { rows: 0, .. })
+        Err(BatchError::BadGrid { rows: 0, .. })
     ));
     assert!(matches!(
         LatLong::new(vec![0.1, 4.0], vec![0.0], vec![1.0, 1.0]),
-        Err(BasisError::BadGrid {
+        Err(BatchError::BadGrid {
             bad_row: Some(1),
             ..
         })
     ));
     assert!(matches!(
         LatLong::new(vec![0.1], vec![f64::NAN], vec![1.0]),
-        Err(BasisError::BadGrid {
+        Err(BatchError::BadGrid {
             bad_column: Some(0),
             ..
         })
     ));
     assert!(matches!(
         LatLong::new(vec![0.1], vec![0.0], vec![-1.0]),
-        Err(BasisError::BadGrid {
+        Err(BatchError::BadGrid {
             bad_row: Some(0),
             ..
         })
     ));
     assert!(matches!(
         LatLong::new(vec![0.1], vec![0.0], vec![1.0, 2.0]),
-        Err(BasisError::LengthMismatch { .. })
+        Err(BatchError::LengthMismatch { .. })
     ));
     let g = LatLong::equirect(8, 4).unwrap();
     let sh = Basis::new(Family::Sh, 2).unwrap();
     let mut out = vec![0.0; 9];
     for channels in [0usize, 5] {
         let e = sh.project_lat_long(&g, &vec![1.0; 32 * channels], channels, &mut out);
-        assert_eq!(e, Err(BasisError::BadChannelCount(channels)));
+        assert_eq!(e, Err(BatchError::BadChannelCount(channels)));
     }
     assert!(matches!(
         sh.project_lat_long(&g, &[1.0; 31], 1, &mut out),
-        Err(BasisError::LengthMismatch { .. })
+        Err(BatchError::LengthMismatch { .. })
     ));
     assert!(matches!(
         sh.project_lat_long(&g, &[1.0; 32], 1, &mut out[..8]),
-        Err(BasisError::LengthMismatch { .. })
+        Err(BatchError::LengthMismatch { .. })
     ));
     // the equirect grid reaches below the horizon of a hemispherical family
     let hsh = Basis::new(Family::Hsh, 2).unwrap();
@@ -194,7 +193,7 @@ fn bad_grids_and_lengths_are_typed_errors_and_add_nothing() {
     assert!(
         matches!(
             e,
-            Err(BasisError::BadGrid {
+            Err(BatchError::BadGrid {
                 bad_row: Some(2),
                 ..
             })

@@ -5,6 +5,7 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::Config;
+use sfr_core::batch::{BatchError, UnitDirs};
 use sfr_core::image::{EquirectConvention, Projection};
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::Mixture;
@@ -276,7 +277,7 @@ proptest! {
         let y: Vec<f64> = dirs.iter().map(|d| d[1]).collect();
         let z: Vec<f64> = dirs.iter().map(|d| d[2]).collect();
         let mut out = BasisBlocks::new();
-        match basis.eval_batch(&x, &y, &z, &mut out) {
+        match UnitDirs::new(&x, &y, &z).and_then(|d| basis.eval_batch(&d, &mut out)) {
             Ok(()) => {
                 for i in 0..dirs.len() {
                     for k in 0..basis.len() {
@@ -284,12 +285,12 @@ proptest! {
                     }
                 }
             }
-            Err(e) => prop_assert!(matches!(e, BasisError::NotUnitInDomain { .. }), "{:?}", e),
+            Err(e) => prop_assert!(matches!(e, BatchError::NotUnit { .. } | BatchError::BelowHorizon { .. }), "{:?}", e),
         }
         let (x, y, z): (Vec<f32>, Vec<f32>, Vec<f32>) =
             (x.iter().map(|&v| v as f32).collect(), y.iter().map(|&v| v as f32).collect(), z.iter().map(|&v| v as f32).collect());
         let mut out = BasisBlocks::new();
-        if basis.eval_batch(&x, &y, &z, &mut out).is_ok() {
+        if UnitDirs::new(&x, &y, &z).and_then(|d| basis.eval_batch(&d, &mut out)).is_ok() {
             for i in 0..dirs.len() {
                 for k in 0..basis.len() {
                     prop_assert!(out.get(i, k).is_finite());

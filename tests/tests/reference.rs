@@ -148,8 +148,11 @@ fn dispatched_kernels_are_bit_identical_to_portable_ones() {
         };
         for degree in degrees {
             let fast = Basis::new(family, degree).unwrap();
-            let base = fast.clone().portable();
-            assert_eq!(base.dispatch(), "portable");
+            let base = fast
+                .clone()
+                .at_batch_level(sfr_core::BatchLevel::baseline())
+                .unwrap();
+            assert_eq!(base.batch_level(), sfr_core::BatchLevel::baseline());
             let (mut a, mut b) = (vec![0.0; fast.len()], vec![0.0; fast.len()]);
             let (mut a32, mut b32) = (vec![0.0f32; fast.len()], vec![0.0f32; fast.len()]);
             for d in directions(family.domain(), 64, 11) {

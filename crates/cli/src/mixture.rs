@@ -136,7 +136,7 @@ pub fn eval_command(mixture: &Mixture, dir: [f64; 3]) -> Result<String, String> 
     // the one direction rule of the library (scaled first: 1e308,1e308,1e308 is a direction)
     let d = sfr_core::unit_direction(dir).map_err(|e| e.to_string())?;
     let mut values = vec![0.0; mixture.channels()];
-    eval_channels(&channel_batches(mixture), &[Some(d)], &mut values);
+    eval_channels(&channel_batches(mixture), &[Some(d)], &mut values)?;
     let pdf = mixture.pdf(d);
     crate::fitting::check_finite_values(&values, pdf)?;
     Ok(json!({ "values": values, "pdf": pdf }).to_string())
@@ -165,7 +165,7 @@ pub fn render_command(
             if s.channels() == channels {
                 let mut recon = vec![0.0; s.len() * channels];
                 let dirs: Vec<Option<[f64; 3]>> = s.dirs().iter().map(|&d| Some(d)).collect();
-                eval_channels(&channel_batches(mixture), &dirs, &mut recon);
+                eval_channels(&channel_batches(mixture), &dirs, &mut recon)?;
                 let e = sfr_fit::metrics::error_metrics(s.values(), &recon, channels, s.weights());
                 metrics = Some(crate::fitting::metrics_json(&e, None));
             }
@@ -194,11 +194,11 @@ pub fn render_command(
             .data
             .par_chunks_mut(width * channels)
             .enumerate()
-            .for_each(|(row, line)| {
+            .try_for_each(|(row, line)| {
                 let dirs: Vec<Option<[f64; 3]>> =
                     (0..width).map(|col| template.direction(col, row)).collect();
-                eval_channels(&batches, &dirs, line);
-            });
+                eval_channels(&batches, &dirs, line)
+            })?;
     }
     crate::fitting::save_render(&image, tone, out)?;
     Ok(json!({
@@ -241,7 +241,7 @@ fn eval_channels(
     batches: &[sfr_core::mixture::MixtureBatch],
     dirs: &[Option<[f64; 3]>],
     out: &mut [f64],
-) {
+) -> Result<(), String> {
     let c = batches.len();
     let pick: Vec<usize> = (0..dirs.len()).filter(|&i| dirs[i].is_some()).collect();
     let [mut x, mut y, mut z] = [const { Vec::new() }; 3];
@@ -254,11 +254,13 @@ fn eval_channels(
     out.fill(0.0);
     let mut v = vec![0.0; pick.len()];
     for (ch, b) in batches.iter().enumerate() {
-        b.value_batch_unit(&x, &y, &z, &mut v);
+        b.value_batch(&x, &y, &z, &mut v)
+            .map_err(|e| e.to_string())?;
         for (&i, &value) in pick.iter().zip(&v) {
             out[i * c + ch] = value;
         }
     }
+    Ok(())
 }
 
 /// `sfr sample`: `n` directions with their pdf, streamed as CSV on stdout (constant memory for any `n`).

@@ -13,7 +13,7 @@
 //! and one store per value per cycle; clock from `/proc/cpuinfo` (nominal, so the ratio is approximate).
 
 use sfr_core::recurrence::Recurrence;
-use sfr_core::{Basis, Family, Ops};
+use sfr_core::{Basis, BatchLevel, Family, Ops};
 mod common;
 
 use common::time;
@@ -41,7 +41,12 @@ fn main() {
     }
     let ghz = common::nominal_ghz().unwrap_or(3.0);
     println!("clock (nominal, /proc/cpuinfo): {ghz:.2} GHz");
-    let level = Basis::new(Family::Sh, 2).unwrap().dispatch();
+    // the scalar f32 evaluators run AVX2 + FMA code from that batch level up
+    let level = if Basis::new(Family::Sh, 2).unwrap().batch_level() >= BatchLevel::Avx2 {
+        "avx2+fma"
+    } else {
+        "portable"
+    };
     println!("dispatch level of the default f32 kernels: {level}");
     println!();
     println!(
@@ -76,7 +81,10 @@ fn main() {
                     black_box(&mut out32);
                 }
             });
-            let portable = basis.clone().portable();
+            let portable = basis
+                .clone()
+                .at_batch_level(BatchLevel::baseline())
+                .expect("the baseline runs everywhere");
             let tp32 = time(dirs.len(), || {
                 for d in &dirs32 {
                     portable.eval_unit_f32(black_box(*d), &mut out32);

@@ -21,6 +21,7 @@
 //! integer rotate-and-add (2 cycles per step), not the nominal one, with that level's vector FMAs running
 //! beside the chain (the core lowers its clock under 512-bit arithmetic).
 
+use sfr_core::batch::{UnitDirs, WeightedValues};
 use sfr_core::{Basis, BasisBlocks, BatchLevel, Family, Ops};
 mod common;
 
@@ -115,12 +116,15 @@ fn measure_row(family: Family, degree: u32, n: usize, levels: &[BatchLevel]) -> 
         }
     });
     let mut out32 = BasisBlocks::new();
+    let dirs32 = UnitDirs::new(&xf, &yf, &zf).expect("unit directions");
+    let dirs64 = UnitDirs::new(&x, &y, &z).expect("unit directions");
     let per_level = levels
         .iter()
         .map(|&level| {
             let b = basis.clone().at_batch_level(level).expect("available");
             time(n, || {
-                b.eval_batch_unit(black_box(&xf), &yf, &zf, &mut out32);
+                b.eval_batch(black_box(&dirs32), &mut out32)
+                    .expect("in the domain");
                 black_box(&mut out32);
             })
         })
@@ -128,13 +132,15 @@ fn measure_row(family: Family, degree: u32, n: usize, levels: &[BatchLevel]) -> 
     let b = basis.clone().at_batch_level(widest).expect("available");
     let mut out64 = BasisBlocks::new();
     let wide_f64 = time(n, || {
-        b.eval_batch_unit(black_box(&x), &y, &z, &mut out64);
+        b.eval_batch(black_box(&dirs64), &mut out64)
+            .expect("in the domain");
         black_box(&mut out64);
     });
     let coef: Vec<f32> = (0..nf).map(|k| 1.0 / (1.0 + k as f32)).collect();
     let mut rec = vec![0.0f32; n];
     let fused = time(n, || {
-        b.reconstruct_batch(black_box(&coef), 1, &xf, &yf, &zf, &mut rec);
+        b.reconstruct_batch(black_box(&coef), 1, &dirs32, &mut rec)
+            .expect("in the domain");
         black_box(&mut rec);
     });
     let sphrs = (family == Family::Sh).then(|| {
@@ -193,6 +199,8 @@ fn measure_projections(widest: BatchLevel) -> Vec<f64> {
     let [x32, y32, z32] =
         [&dirs[0], &dirs[1], &dirs[2]].map(|v| v.iter().map(|&c| c as f32).collect::<Vec<f32>>());
     let w32: Vec<f32> = weights.iter().map(|&v| v as f32).collect();
+    let dirs32 = UnitDirs::new(&x32, &y32, &z32).expect("unit directions");
+    let dirs64 = UnitDirs::new(&dirs[0], &dirs[1], &dirs[2]).expect("unit directions");
     PROJECTIONS
         .iter()
         .map(|&(kernel, precision, channels)| {
@@ -204,20 +212,24 @@ fn measure_projections(widest: BatchLevel) -> Vec<f64> {
             match (kernel, precision) {
                 ("project_batch", "f32") => time(npx, || {
                     sums.fill(0.0);
-                    sh8.project_batch(black_box(&v32), &w32, channels, &x32, &y32, &z32, &mut sums);
+                    let samples = WeightedValues {
+                        values: black_box(&v32),
+                        weights: &w32,
+                        channels,
+                    };
+                    sh8.project_batch(samples, &dirs32, &mut sums)
+                        .expect("lengths agree");
                     black_box(&mut sums);
                 }),
                 ("project_batch", _) => time(npx, || {
                     sums.fill(0.0);
-                    sh8.project_batch(
-                        black_box(&values),
-                        &weights,
+                    let samples = WeightedValues {
+                        values: black_box(&values),
+                        weights: &weights,
                         channels,
-                        &dirs[0],
-                        &dirs[1],
-                        &dirs[2],
-                        &mut sums,
-                    );
+                    };
+                    sh8.project_batch(samples, &dirs64, &mut sums)
+                        .expect("lengths agree");
                     black_box(&mut sums);
                 }),
                 (_, "f32") => time(npx, || {

@@ -20,6 +20,7 @@
 //! are left out. Cycles are converted at the clock measured under that level's vector FMAs.
 
 use sfr_core::BatchLevel;
+use sfr_core::batch::UnitDirs;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::{Mixture, MixtureBatch};
 mod common;
@@ -78,13 +79,16 @@ fn measure(m: &Mixture, level: BatchLevel, n: usize) -> Times {
     let b = m.prepared_batch().at_batch_level(level).expect("available");
     let mut o32 = vec![0.0f32; n];
     let mut o64 = vec![0.0f64; n];
+    let dirs32 = UnitDirs::new(&xf, &yf, &zf).expect("unit directions");
+    let dirs64 = UnitDirs::new(&x, &y, &z).expect("unit directions");
     let f32_checked = time(n, || {
         b.value_batch(black_box(&xf), &yf, &zf, &mut o32)
             .expect("valid");
         black_box(&mut o32);
     });
     let f32_unit = time(n, || {
-        b.value_batch_unit(black_box(&xf), &yf, &zf, &mut o32);
+        b.value_batch_unit(black_box(&dirs32), &mut o32)
+            .expect("out fits");
         black_box(&mut o32);
     });
     let f64_checked = time(n, || {
@@ -93,7 +97,8 @@ fn measure(m: &Mixture, level: BatchLevel, n: usize) -> Times {
         black_box(&mut o64);
     });
     let f64_unit = time(n, || {
-        b.value_batch_unit(black_box(&x), &y, &z, &mut o64);
+        b.value_batch_unit(black_box(&dirs64), &mut o64)
+            .expect("out fits");
         black_box(&mut o64);
     });
     Times {

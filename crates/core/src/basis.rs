@@ -12,8 +12,9 @@ use crate::recurrence::Recurrence;
 use core::fmt;
 use glam::{DVec3, Vec3};
 
-/// Why a basis could not be built or evaluated.
+/// Why a basis could not be built or evaluated at a direction (batched calls: [`crate::batch::BatchError`]).
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum BasisError {
     /// The degree is above what sfr evaluates for this family.
     DegreeTooHigh {
@@ -44,40 +45,8 @@ pub enum BasisError {
     NonFiniteDirection([f64; 3]),
     /// The direction is the zero vector.
     ZeroDirection,
-    /// Slices that must have one length do not.
-    LengthMismatch {
-        /// Which slices.
-        what: &'static str,
-        /// The length of the first.
-        expected: usize,
-        /// The length of the one that differs.
-        got: usize,
-    },
-    /// A direction given to a batched evaluation is not unit length, not finite, or below the horizon of a
-    /// hemispherical family (batched calls do not normalize).
-    NotUnitInDomain {
-        /// Its index.
-        index: usize,
-        /// The direction.
-        direction: [f64; 3],
-    },
     /// The CPU (or this build) has no kernels of the requested batch level.
     BatchLevelUnavailable(crate::BatchLevel),
-    /// A latitude-longitude grid ([`crate::LatLong`]) without rows or columns, with a row whose polar angle is
-    /// outside `[0, π]` (or below the horizon of a hemispherical family) or whose weight is negative or not
-    /// finite, or with an azimuth that is not finite.
-    BadGrid {
-        /// Rows of the grid.
-        rows: usize,
-        /// Columns of the grid.
-        columns: usize,
-        /// The first bad row, if a row is bad.
-        bad_row: Option<usize>,
-        /// The first bad column, if a column is bad.
-        bad_column: Option<usize>,
-    },
-    /// A channel count outside what the call handles (1 to 4 for grids).
-    BadChannelCount(usize),
     /// The direction is below the horizon of a hemispherical family (`z < -HORIZON_TOLERANCE` after
     /// normalization).
     BelowHorizon {
@@ -119,37 +88,6 @@ impl fmt::Display for BasisError {
             }
             BasisError::NonFiniteDirection(d) => write!(f, "direction {d:?} is not finite"),
             BasisError::ZeroDirection => f.write_str("direction is the zero vector"),
-            BasisError::LengthMismatch {
-                what,
-                expected,
-                got,
-            } => write!(f, "{what} differ in length ({expected} and {got})"),
-            BasisError::NotUnitInDomain { index, direction } => write!(
-                f,
-                "direction {index} {direction:?} is not a unit vector in the basis's domain"
-            ),
-            BasisError::BadGrid {
-                rows,
-                columns,
-                bad_row,
-                bad_column,
-            } => {
-                write!(
-                    f,
-                    "bad latitude-longitude grid of {rows} rows and {columns} columns"
-                )?;
-                if let Some(j) = bad_row {
-                    write!(
-                        f,
-                        ": row {j} has a polar angle outside the domain or a bad weight"
-                    )?;
-                }
-                if let Some(i) = bad_column {
-                    write!(f, ": column {i} has a non-finite azimuth")?;
-                }
-                Ok(())
-            }
-            BasisError::BadChannelCount(c) => write!(f, "{c} channels; 1 to 4 are supported"),
             BasisError::BatchLevelUnavailable(level) => write!(
                 f,
                 "this CPU or build has no '{}' batch kernels",
@@ -229,14 +167,6 @@ impl<T> Kernel<T> {
                 reason = "calling a target_feature function after feature detection"
             )]
             Kernel::Avx2(f) => unsafe { f(x, y, z, out) },
-        }
-    }
-
-    fn name(self) -> &'static str {
-        match self {
-            Kernel::Portable(_) => "portable",
-            #[cfg(target_arch = "x86_64")]
-            Kernel::Avx2(_) => "avx2+fma",
         }
     }
 }
@@ -405,8 +335,10 @@ impl Basis {
         self.kernels.as_ref()
     }
 
-    /// The same basis with batched kernels of `level` (for comparisons, benchmarks and tests); an error if
-    /// this CPU or build lacks them ([`BatchLevel::available`]).
+    /// The same basis at instruction-set `level` (for comparisons, benchmarks and tests): the batched kernels
+    /// of that level, and the scalar `f32` evaluator compiled with AVX2 + FMA only from [`BatchLevel::Avx2`]
+    /// up (results are bit-identical either way); an error if this CPU or build lacks the level
+    /// ([`BatchLevel::available`]). [`BatchLevel::baseline`] restricts a basis to the baseline instruction set.
     pub fn at_batch_level(mut self, level: BatchLevel) -> Result<Basis, BasisError> {
         if !BatchLevel::available().contains(&level) {
             return Err(BasisError::BatchLevelUnavailable(level));
@@ -414,26 +346,9 @@ impl Basis {
         self.batch = level;
         if self.kernels.is_some() {
             self.kernels = Kernels::of(self.family, self.degree, level);
+            self.engine = generated_engine(self.family, self.degree, level >= BatchLevel::Avx2);
         }
         Ok(self)
-    }
-
-    /// The same basis restricted to the baseline instruction set (for comparisons and benchmarks; the default
-    /// picks AVX2 + FMA kernels where the CPU has them, with bit-identical results).
-    pub fn portable(mut self) -> Basis {
-        if self.is_generated() {
-            self.engine = generated_engine(self.family, self.degree, false);
-        }
-        self
-    }
-
-    /// The instruction set of the `f32` evaluator in use: `"portable"`, `"avx2+fma"`, or `"runtime"`
-    /// (recurrence). The `f64` evaluator is always the portable one.
-    pub fn dispatch(&self) -> &'static str {
-        match &self.engine {
-            Engine::Generated { f32, .. } => f32.name(),
-            Engine::Runtime(_) => "runtime",
-        }
     }
 
     /// The family.

@@ -3,6 +3,7 @@
 //! is the `sfr-fit` crate's job; storing them, `sfr-io`'s.
 
 use crate::basis::Basis;
+use crate::batch::{BatchError, UnitDirs};
 use crate::family::Family;
 use core::fmt;
 
@@ -187,11 +188,11 @@ impl FittedBasis {
             }
             if slots.len() == chunk.len() {
                 self.basis
-                    .reconstruct_batch(&coefficients, ch, &x, &y, &z, out);
+                    .reconstruct_unchecked(&coefficients, ch, &x, &y, &z, out);
             } else {
                 values.resize(slots.len() * ch, 0.0);
                 self.basis
-                    .reconstruct_batch(&coefficients, ch, &x, &y, &z, &mut values);
+                    .reconstruct_unchecked(&coefficients, ch, &x, &y, &z, &mut values);
                 for (j, &i) in slots.iter().enumerate() {
                     out[i * ch..(i + 1) * ch].copy_from_slice(&values[j * ch..(j + 1) * ch]);
                 }
@@ -199,15 +200,13 @@ impl FittedBasis {
         }
     }
 
-    /// [`FittedBasis::eval_many`] at unit directions in the domain given as structure of arrays (unchecked:
-    /// values unspecified otherwise), `out[i·C + c]`.
-    ///
-    /// # Panics
-    /// If the lengths disagree.
-    pub fn eval_many_unit(&self, x: &[f64], y: &[f64], z: &[f64], out: &mut [f64]) {
+    /// The expansion at checked unit directions, `out[i·C + c]` for `C` channels, through
+    /// [`Basis::reconstruct_batch`] (its errors: `out` of the wrong length, a direction below the horizon of a
+    /// hemispherical family).
+    pub fn eval_batch(&self, dirs: &UnitDirs<'_, f64>, out: &mut [f64]) -> Result<(), BatchError> {
         let coefficients = self.interleaved_coefficients();
         self.basis
-            .reconstruct_batch(&coefficients, self.coefficients.len(), x, y, z, out);
+            .reconstruct_batch(&coefficients, self.coefficients.len(), dirs, out)
     }
 
     /// The coefficients in the order of the batched kernels: `[k · channels + c]`.

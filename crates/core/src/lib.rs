@@ -16,7 +16,7 @@
 //! ```
 
 mod basis;
-mod batch;
+pub mod batch;
 mod direction;
 pub mod expansion;
 mod family;
@@ -31,7 +31,7 @@ mod samples;
 pub mod tonemap;
 
 pub use basis::{Basis, BasisError, direction_in_domain};
-pub use batch::{BLOCK, BasisBlocks, BatchFloat, BatchLevel, LatLong, Row};
+pub use batch::{BasisBlocks, BatchFloat, BatchLevel, LatLong};
 pub use direction::{DirectionError, parse_direction, unit_direction};
 pub use family::{Domain, Family, UnknownFamily};
 pub use generated::{MAX_DEGREE as GENERATED_MAX_DEGREE, Ops};

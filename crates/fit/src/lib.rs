@@ -13,6 +13,7 @@ pub mod metrics;
 use core::fmt;
 use faer::Mat;
 use rayon::prelude::*;
+use sfr_core::batch::{UnitDirs, WeightedValues};
 pub use sfr_core::expansion::{FitMethod, FittedBasis, Window, WindowNotSupported};
 use sfr_core::{Basis, BasisError, Domain, Family, LatLong, Samples};
 
@@ -495,7 +496,17 @@ fn project_samples(samples: &Samples, basis: &Basis, used: &[usize]) -> (Vec<f64
                 values.extend_from_slice(&samples.values()[i * ch..(i + 1) * ch]);
             }
             let mut acc = vec![0.0; n * ch];
-            basis.project_batch(&values, &weights, ch, &xyz[0], &xyz[1], &xyz[2], &mut acc);
+            // directions from validated samples, clamped onto the domain: unit to rounding
+            let dirs =
+                UnitDirs::new(&xyz[0], &xyz[1], &xyz[2]).expect("sample directions are unit");
+            let samples = WeightedValues {
+                values: &values,
+                weights: &weights,
+                channels: ch,
+            };
+            basis
+                .project_batch(samples, &dirs, &mut acc)
+                .expect("lengths and domain agree by construction");
             (acc, weights.iter().sum::<f64>())
         })
         // collected in chunk order and summed sequentially: the result does not depend on how rayon split

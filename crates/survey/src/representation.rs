@@ -12,6 +12,7 @@ use crate::SurveyError;
 use crate::scene::Scene;
 use crate::sweep::SurveyOptions;
 use serde_json::{Value, json};
+use sfr_core::batch::{BatchError, UnitDirs};
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::{Mixture, MixtureBatch};
 use sfr_core::{Basis, Domain, Family, Samples};
@@ -169,30 +170,29 @@ impl Model {
         Model::Mixture(m, Box::new(batch))
     }
 
-    /// Values at unit directions in the scene's domain, sequentially (one thread), into `out`: the fused
-    /// batched reconstruction for bases, the batched mixture kernels for mixtures (both f64, structure of
-    /// arrays, at the widest instruction set of the CPU).
-    ///
-    /// # Panics
-    /// If `out` is shorter than `dirs`.
-    pub fn eval_many(&self, dirs: &[[f64; 3]], out: &mut [f64]) {
-        let mut xyz = [const { Vec::new() }; 3];
-        for (chunk, out) in dirs.chunks(4096).zip(out.chunks_mut(4096)) {
-            for (c, v) in xyz.iter_mut().enumerate() {
-                v.clear();
-                v.extend(chunk.iter().map(|d| d[c]));
-            }
-            let n = chunk.len();
-            match self {
-                Model::Basis(fitted) => {
-                    fitted.eval_many_unit(&xyz[0], &xyz[1], &xyz[2], &mut out[..n]);
-                }
-                Model::Mixture(_, batch) => {
-                    batch.value_batch_unit(&xyz[0], &xyz[1], &xyz[2], &mut out[..n]);
-                }
-            }
+    /// Values at checked unit directions in the scene's domain, sequentially (one thread), into `out`: the
+    /// fused batched reconstruction for bases, the batched mixture kernels for mixtures (both f64, structure of
+    /// arrays, at the widest instruction set of the CPU). Errors: `out` shorter than `dirs`, a direction below
+    /// the horizon of a hemispherical basis.
+    pub fn eval_batch(&self, dirs: &UnitDirs<'_, f64>, out: &mut [f64]) -> Result<(), BatchError> {
+        let got = out.len();
+        let out = out
+            .get_mut(..dirs.len())
+            .ok_or(BatchError::LengthMismatch {
+                what: "out",
+                expected: dirs.len(),
+                got,
+            })?;
+        match self {
+            Model::Basis(fitted) => fitted.eval_batch(dirs, out),
+            Model::Mixture(_, batch) => batch.value_batch_unit(dirs, out),
         }
     }
+}
+
+/// Directions as structure of arrays, for [`UnitDirs`].
+pub fn soa(dirs: &[[f64; 3]]) -> [Vec<f64>; 3] {
+    [0, 1, 2].map(|c| dirs.iter().map(|d| d[c]).collect())
 }
 
 /// A fit and what it reported.

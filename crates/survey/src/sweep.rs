@@ -9,6 +9,7 @@ use crate::timing::{eval_ns, timing_directions};
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
+use sfr_core::batch::UnitDirs;
 use sfr_core::image::EnvImage;
 use sfr_core::mixture::Mixture;
 use sfr_em::Refine;
@@ -183,13 +184,20 @@ pub fn jobs(
     Ok(jobs)
 }
 
-/// The model's values at every sample of the scene (in parallel, deterministic).
+/// The model's values at every sample of the scene (in parallel, deterministic); NaN where a chunk of samples
+/// was refused (a direction below the horizon of a hemispherical basis), which the row reports as a failure.
 pub fn reconstruct(model: &Model, scene: &Scene) -> Vec<f64> {
     let dirs = scene.samples.dirs();
     let mut out = vec![0.0; dirs.len()];
     out.par_chunks_mut(1024)
         .zip(dirs.par_chunks(1024))
-        .for_each(|(o, d)| model.eval_many(d, o));
+        .for_each(|(o, d)| {
+            let [x, y, z] = crate::representation::soa(d);
+            let done = UnitDirs::new(&x, &y, &z).and_then(|dirs| model.eval_batch(&dirs, o));
+            if done.is_err() {
+                o.fill(f64::NAN);
+            }
+        });
     out
 }
 

@@ -8,6 +8,7 @@
 
 use crate::representation::Model;
 use crate::scene::Scene;
+use sfr_core::batch::UnitDirs;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -22,13 +23,20 @@ pub fn timing_directions(scene: &Scene) -> Vec<[f64; 3]> {
 }
 
 /// Nanoseconds per direction to evaluate `model` at `dirs` (best of 5 rounds of `budget / 5` each), on the
-/// calling thread.
+/// calling thread, the directions given to it as checked structure of arrays ([`UnitDirs`]); NaN when there
+/// is none or the model refuses them.
 pub fn eval_ns(model: &Model, dirs: &[[f64; 3]], budget: Duration) -> f64 {
     if dirs.is_empty() {
         return f64::NAN;
     }
+    let [x, y, z] = crate::representation::soa(dirs);
+    let Ok(dirs) = UnitDirs::new(&x, &y, &z) else {
+        return f64::NAN;
+    };
     let mut out = vec![0.0; dirs.len()];
-    model.eval_many(dirs, &mut out);
+    if model.eval_batch(&dirs, &mut out).is_err() {
+        return f64::NAN;
+    }
     black_box(&out);
     let round = budget / 5;
     let mut best = f64::INFINITY;
@@ -36,7 +44,7 @@ pub fn eval_ns(model: &Model, dirs: &[[f64; 3]], budget: Duration) -> f64 {
         let start = Instant::now();
         let mut passes = 0u32;
         loop {
-            model.eval_many(black_box(dirs), &mut out);
+            let _ = model.eval_batch(black_box(&dirs), &mut out);
             black_box(&out);
             passes += 1;
             if start.elapsed() >= round {

@@ -21,11 +21,12 @@
 //! chunks whose table of factors stays in L1 while every row passes over it; each row keeps its vector sums
 //! in the working precision from chunk to chunk and reduces them into `f64` once.
 
+use super::BatchError;
 #[cfg(target_arch = "x86_64")]
 use super::BatchLevel;
 use super::lanes::{LaneSum, Split3};
 use super::{BLOCK, Elem, Lanes};
-use crate::basis::{Basis, BasisError};
+use crate::basis::Basis;
 use crate::family::{Domain, Family};
 
 /// A latitude-longitude grid: `rows` polar angles `θ_j` (from +z), `columns` azimuths `φ_i`, and one weight
@@ -54,9 +55,9 @@ impl LatLong {
         theta: Vec<f64>,
         phi: Vec<f64>,
         row_weights: Vec<f64>,
-    ) -> Result<LatLong, BasisError> {
+    ) -> Result<LatLong, BatchError> {
         if row_weights.len() != theta.len() {
-            return Err(BasisError::LengthMismatch {
+            return Err(BatchError::LengthMismatch {
                 what: "theta and row_weights",
                 expected: theta.len(),
                 got: row_weights.len(),
@@ -75,7 +76,7 @@ impl LatLong {
             || bad_phi.is_some()
             || bad_weight.is_some()
         {
-            return Err(BasisError::BadGrid {
+            return Err(BatchError::BadGrid {
                 rows: theta.len(),
                 columns: phi.len(),
                 bad_row: bad_theta.or(bad_weight),
@@ -91,7 +92,7 @@ impl LatLong {
 
     /// The pixel centres of a `width x height` equirectangular image with the azimuth `2π (i + 0.5) / width`
     /// and `θ = π (j + 0.5) / height`, weighted by the exact solid angle of the pixel.
-    pub fn equirect(width: usize, height: usize) -> Result<LatLong, BasisError> {
+    pub fn equirect(width: usize, height: usize) -> Result<LatLong, BatchError> {
         use core::f64::consts::{PI, TAU};
         let (w, h) = (width as f64, height as f64);
         let theta = (0..height).map(|j| PI * (j as f64 + 0.5) / h).collect();
@@ -469,32 +470,32 @@ impl Basis {
     /// // every ring of 64 evenly spaced azimuths
     /// assert!((sums[0] - (4.0 * std::f64::consts::PI).sqrt()).abs() < 1e-5);
     /// assert!((0..sh.len()).all(|k| sh.lm(k).1 == 0 || sums[k].abs() < 1e-5));
-    /// # Ok::<(), sfr_core::BasisError>(())
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     ///
-    /// Errors: `channels` outside 1..=4 ([`BasisError::BadChannelCount`]), `values`/`out` of the wrong length
-    /// ([`BasisError::LengthMismatch`]), a row below the horizon (`θ > π/2`) for a hemispherical family
-    /// ([`BasisError::BadGrid`]). Nothing is added then.
+    /// Errors: `channels` outside 1..=4 ([`BatchError::BadChannelCount`]), `values`/`out` of the wrong length
+    /// ([`BatchError::LengthMismatch`]), a row below the horizon (`θ > π/2`) for a hemispherical family
+    /// ([`BatchError::BadGrid`]). Nothing is added then.
     pub fn project_lat_long<T: super::BatchFloat>(
         &self,
         grid: &LatLong,
         values: &[T],
         channels: usize,
         out: &mut [f64],
-    ) -> Result<(), BasisError> {
+    ) -> Result<(), BatchError> {
         let (rows, columns) = (grid.theta.len(), grid.phi.len());
         if !(1..=4).contains(&channels) {
-            return Err(BasisError::BadChannelCount(channels));
+            return Err(BatchError::BadChannelCount(channels));
         }
         if values.len() != grid.len() * channels {
-            return Err(BasisError::LengthMismatch {
+            return Err(BatchError::LengthMismatch {
                 what: "values and grid pixels times channels",
                 expected: grid.len() * channels,
                 got: values.len(),
             });
         }
         if out.len() != self.len() * channels {
-            return Err(BasisError::LengthMismatch {
+            return Err(BatchError::LengthMismatch {
                 what: "out and functions times channels",
                 expected: self.len() * channels,
                 got: out.len(),
@@ -503,7 +504,7 @@ impl Basis {
         if self.domain() == Domain::UpperHemisphere
             && let Some(j) = grid.theta.iter().position(|t| t.cos() < 0.0)
         {
-            return Err(BasisError::BadGrid {
+            return Err(BatchError::BadGrid {
                 rows,
                 columns,
                 bad_row: Some(j),
@@ -657,7 +658,7 @@ impl Basis {
                     dirs[2].push(ct);
                 }
             }
-            self.eval_batch_unit(&dirs[0], &dirs[1], &dirs[2], &mut radial);
+            self.eval_blocks(&dirs[0], &dirs[1], &dirs[2], &mut radial);
             // a row at a pole is one direction: there B_k does not factor for a family that is discontinuous
             // at the pole (makhotkin-modified takes φ = 0 there), but the sum is B_k(pole) Σ_i f
             let mut band_weights = [(0.0, false); BAND];

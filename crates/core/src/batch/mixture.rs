@@ -14,6 +14,7 @@
 use super::count::{Counted, OpCount, counted};
 use super::expln::{self, Consts};
 use super::lanes::{LaneBits, Lanes};
+use super::{BatchError, UnitDirs};
 use super::{BatchFloat, BatchLevel, Elem};
 use crate::lobes::LobeKind;
 use crate::mixture::Mixture;
@@ -624,21 +625,37 @@ impl MixtureBatch {
         #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
         let unit = unsafe { T::check(self)(x, y, z) };
         if unit {
-            self.value_batch_unit(x, y, z, out);
+            self.value_unchecked(x, y, z, out);
             return Ok(());
         }
         let [nx, ny, nz] = normalized(x, y, z)?;
-        self.value_batch_unit(&nx, &ny, &nz, out);
+        self.value_unchecked(&nx, &ny, &nz, out);
         Ok(())
     }
 
-    /// [`MixtureBatch::value_batch`] at directions the caller guarantees to be unit (values unspecified, never
-    /// undefined behaviour, otherwise). Panics if `x`, `y`, `z` differ in length or `out` is shorter.
+    /// [`MixtureBatch::value_batch`] at directions checked once as [`UnitDirs`] (no normalization pass):
+    /// `out[i]` for `i < dirs.len()`; [`BatchError::LengthMismatch`] if `out` is shorter.
     #[inline]
-    pub fn value_batch_unit<T: BatchFloat>(&self, x: &[T], y: &[T], z: &[T], out: &mut [T]) {
-        let n = x.len();
-        assert!(y.len() == n && z.len() == n, "x, y, z lengths differ");
-        assert!(out.len() >= n, "out shorter than the directions");
+    pub fn value_batch_unit<T: BatchFloat>(
+        &self,
+        dirs: &UnitDirs<'_, T>,
+        out: &mut [T],
+    ) -> Result<(), BatchError> {
+        if out.len() < dirs.len() {
+            return Err(BatchError::LengthMismatch {
+                what: "out",
+                expected: dirs.len(),
+                got: out.len(),
+            });
+        }
+        self.value_unchecked(dirs.x(), dirs.y(), dirs.z(), out);
+        Ok(())
+    }
+
+    /// The kernel at unit directions given as slices of one length, `out` at least as long.
+    #[inline]
+    fn value_unchecked<T: BatchFloat>(&self, x: &[T], y: &[T], z: &[T], out: &mut [T]) {
+        debug_assert!(y.len() == x.len() && z.len() == x.len() && out.len() >= x.len());
         let (params, kernel) = T::parts(self);
         // SAFETY: the kernel is of this MixtureBatch's level, which `BatchLevel::detect`/`available` vouched for
         #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]

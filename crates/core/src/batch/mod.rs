@@ -1,7 +1,7 @@
 //! Batched evaluation: many directions at a time, vectorized across directions.
 //!
-//! The generator emits every evaluator a second time as a body generic over lane vectors ([`Lanes`]): the
-//! same expansion, with `a · b ± c` contracted to fused multiply-adds and every value handed to a [`Sink`] in
+//! The generator emits every evaluator a second time as a body generic over lane vectors (`Lanes`): the
+//! same expansion, with `a · b ± c` contracted to fused multiply-adds and every value handed to a `Sink` in
 //! index order (`generated/*::batch`). A sink decides what a value becomes, so one body serves three
 //! kernels without ever materializing the basis matrix of a fused one:
 //!
@@ -23,6 +23,7 @@
 )]
 
 mod count;
+mod dirs;
 pub(crate) mod expln;
 mod lanes;
 mod latlong;
@@ -30,11 +31,12 @@ mod mixture;
 mod reconstruct;
 
 pub use count::OpCount;
+pub use dirs::{BatchError, UnitDirs, WeightedValues};
 pub use latlong::LatLong;
 pub(crate) use latlong::ring_solid_angle;
 pub use mixture::{MixtureBatch, MixtureBatchError};
 
-use crate::basis::{Basis, BasisError};
+use crate::basis::Basis;
 use crate::family::{Domain, Family};
 use crate::generated;
 pub(crate) use lanes::Lanes;
@@ -157,6 +159,16 @@ impl BatchLevel {
         })
     }
 
+    /// The baseline of this architecture, which every CPU of it runs: [`BatchLevel::Sse2`] on x86-64,
+    /// [`BatchLevel::Portable`] elsewhere.
+    pub fn baseline() -> BatchLevel {
+        if cfg!(target_arch = "x86_64") {
+            BatchLevel::Sse2
+        } else {
+            BatchLevel::Portable
+        }
+    }
+
     /// Every level this build has kernels for and this CPU runs, narrowest first.
     pub fn available() -> Vec<BatchLevel> {
         let best = BatchLevel::detect();
@@ -207,17 +219,17 @@ impl BatchLevel {
 /// hold the basis at `(0, 0, 1)`.
 ///
 /// ```
-/// use sfr_core::{Basis, BasisBlocks, Family};
+/// use sfr_core::{Basis, BasisBlocks, Family, batch::UnitDirs};
 /// let sh = Basis::new(Family::Sh, 2)?;
 /// let (x, y, z) = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]);
 /// let mut values = BasisBlocks::new();
-/// sh.eval_batch(&x, &y, &z, &mut values)?;
+/// sh.eval_batch(&UnitDirs::new(&x, &y, &z)?, &mut values)?;
 /// let mut one = [0.0; 9];
 /// sh.eval([1.0, 0.0, 0.0], &mut one)?; // direction 1 is (x[1], y[1], z[1])
 /// for k in 0..9 {
 ///     assert!((values.get(1, k) - one[k]).abs() < 1e-15);
 /// }
-/// # Ok::<(), sfr_core::BasisError>(())
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Clone, Debug, Default)]
 pub struct BasisBlocks<T> {
@@ -941,31 +953,17 @@ fn run_fused<T: Elem, const C: usize>(
 // ---------------------------------------------------------------------------------------------------------
 // The public API
 
-/// Why a batched call was refused.
-fn check_dirs<T: Elem>(basis: &Basis, x: &[T], y: &[T], z: &[T]) -> Result<(), BasisError> {
-    if x.len() != y.len() || x.len() != z.len() {
-        return Err(BasisError::LengthMismatch {
-            what: "x, y and z",
-            expected: x.len(),
-            got: if y.len() != x.len() { y.len() } else { z.len() },
-        });
+/// [`BatchError::LengthMismatch`] unless `got == expected`.
+fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), BatchError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(BatchError::LengthMismatch {
+            what,
+            expected,
+            got,
+        })
     }
-    // unit length to within the rounding of the type (about 8 ulp of |d|² for f32 inputs of f32
-    // computations), finite, in the domain: batched calls do not clamp, so a hemispherical family needs z >= 0
-    // (square roots of z)
-    let tol = if size_of::<T>() == 4 { 1e-6 } else { 1e-12 };
-    let hemisphere = basis.domain() == Domain::UpperHemisphere;
-    for i in 0..x.len() {
-        let (a, b, c): (f64, f64, f64) = (x[i].into(), y[i].into(), z[i].into());
-        let len2 = a * a + b * b + c * c;
-        if len2.is_nan() || (len2 - 1.0).abs() > tol || (hemisphere && c < 0.0) {
-            return Err(BasisError::NotUnitInDomain {
-                index: i,
-                direction: [a, b, c],
-            });
-        }
-    }
-    Ok(())
 }
 
 impl Basis {
@@ -1013,40 +1011,53 @@ impl Basis {
         }
     }
 
-    /// Evaluates every function at each unit direction `(x[i], y[i], z[i])` into `out` (resized; see
-    /// [`BasisBlocks`] for the layout), in `f32` or `f64`, vectorized across directions at the widest
-    /// instruction set of the CPU ([`Basis::batch_level`]). Any length works, 0 included.
+    /// Refuses directions below the horizon of a hemispherical basis.
+    fn check_domain<T: BatchFloat>(&self, dirs: &UnitDirs<'_, T>) -> Result<(), BatchError> {
+        if self.domain() == Domain::UpperHemisphere {
+            dirs.check_upper()
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Evaluates every function at each direction into `out` (resized; see [`BasisBlocks`] for the layout), in
+    /// `f32` or `f64`, vectorized across directions at this basis's instruction set ([`Basis::batch_level`]).
+    /// Any number of directions works, 0 included. The directions were checked when `dirs` was built
+    /// ([`UnitDirs::new`]); a hemispherical basis refuses one below the horizon
+    /// ([`BatchError::BelowHorizon`], not clamped, unlike [`Basis::eval`]), and nothing is written then.
     ///
-    /// Errors: slices of different lengths, or a direction that is not unit length (to 1e-12 in `f64`, 1e-6
-    /// in `f32`, in |d|²), not finite, or with `z < 0` for a hemispherical family (not clamped, unlike
-    /// [`Basis::eval`]; [`BasisError::NotUnitInDomain`] names the first). Nothing is written then.
-    /// [`Basis::eval_batch_unit`] skips these checks.
+    /// ```
+    /// use sfr_core::{Basis, BasisBlocks, Family, batch::UnitDirs};
+    /// let sh = Basis::new(Family::Sh, 2)?;
+    /// let dirs = UnitDirs::new(&[0.0, 1.0, 0.0], &[0.0, 0.0, 1.0], &[1.0, 0.0, 0.0])?;
+    /// let mut values = BasisBlocks::new();
+    /// sh.eval_batch(&dirs, &mut values)?;
+    /// let mut one = [0.0; 9];
+    /// sh.eval([1.0, 0.0, 0.0], &mut one)?; // direction 1
+    /// assert!((0..9).all(|k| (values.get(1, k) - one[k]).abs() < 1e-15));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn eval_batch<T: BatchFloat>(
         &self,
-        x: &[T],
-        y: &[T],
-        z: &[T],
+        dirs: &UnitDirs<'_, T>,
         out: &mut BasisBlocks<T>,
-    ) -> Result<(), BasisError> {
-        check_dirs(self, x, y, z)?;
-        self.eval_batch_unit(x, y, z, out);
+    ) -> Result<(), BatchError> {
+        self.check_domain(dirs)?;
+        self.eval_blocks(dirs.x(), dirs.y(), dirs.z(), out);
         Ok(())
     }
 
-    /// [`Basis::eval_batch`] at directions the caller guarantees to be unit and in the
-    /// domain (values unspecified, possibly NaN, otherwise). Panics if the slices differ in length.
+    /// [`Basis::eval_batch`] at directions the caller guarantees to be unit and in the domain (values
+    /// unspecified otherwise), as slices of one length.
     #[inline]
-    pub fn eval_batch_unit<T: BatchFloat>(
+    pub(crate) fn eval_blocks<T: BatchFloat>(
         &self,
         x: &[T],
         y: &[T],
         z: &[T],
         out: &mut BasisBlocks<T>,
     ) {
-        assert!(
-            x.len() == y.len() && x.len() == z.len(),
-            "x, y, z lengths differ"
-        );
+        debug_assert!(x.len() == y.len() && x.len() == z.len());
         out.reset(x.len(), self.len());
         match self.batch_kernels() {
             // SAFETY: the kernel's instruction set was detected (`KernelOf` serves only this Basis's level,
@@ -1057,7 +1068,7 @@ impl Basis {
         }
     }
 
-    /// [`Basis::eval_batch_unit`] of a basis without generated code (degrees past
+    /// [`Basis::eval_blocks`] of a basis without generated code (degrees past
     /// [`GENERATED_MAX_DEGREE`](crate::GENERATED_MAX_DEGREE)): the runtime recurrence, one direction at a time.
     #[inline(never)]
     fn eval_batch_runtime<T: BatchFloat>(
@@ -1082,25 +1093,44 @@ impl Basis {
     }
 
     /// The value of a fitted model, `out[i·C + c] = Σ_k coefficients[k·C + c] · B_k(d_i)` for `C = channels`
-    /// (coefficients and output interleaved by channel, like RGB pixels), at unit directions in the domain
-    /// (values unspecified otherwise), without materializing the basis values: each is multiplied into the
-    /// channel sums as soon as it is computed. One and three channels run fused kernels; other counts run
-    /// one channel at a time.
+    /// (coefficients and output interleaved by channel, like RGB pixels), without materializing the basis
+    /// values: each is multiplied into the channel sums as soon as it is computed. One and three channels run
+    /// fused kernels; other counts run one channel at a time.
     ///
     /// ```
-    /// use sfr_core::{Basis, Family};
+    /// use sfr_core::{Basis, Family, batch::UnitDirs};
     /// let sh = Basis::new(Family::Sh, 1)?;
     /// let c = [1.0, 0.0, 2.0, 0.0]; // Y00 + 2 Y10
     /// let mut out = [0.0; 2];
-    /// sh.reconstruct_batch(&c, 1, &[0.0, 0.0], &[0.0, 0.0], &[1.0, -1.0], &mut out);
+    /// sh.reconstruct_batch(&c, 1, &UnitDirs::new(&[0.0, 0.0], &[0.0, 0.0], &[1.0, -1.0])?, &mut out)?;
     /// let (y00, y10) = (0.5 / core::f64::consts::PI.sqrt(), 0.5 * (3.0 / core::f64::consts::PI).sqrt());
     /// assert!((out[0] - (y00 + 2.0 * y10)).abs() < 1e-15 && (out[1] - (y00 - 2.0 * y10)).abs() < 1e-15);
-    /// # Ok::<(), sfr_core::BasisError>(())
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     ///
-    /// Panics if the lengths disagree (`coefficients.len() != len() · channels`, `out.len() != n · channels`,
-    /// or x, y, z of different lengths) or `channels == 0`.
+    /// Errors (nothing written): `channels == 0` ([`BatchError::BadChannelCount`]),
+    /// `coefficients.len() != len() · channels` or `out.len() != dirs.len() · channels`
+    /// ([`BatchError::LengthMismatch`]), a direction below the horizon of a hemispherical basis.
     pub fn reconstruct_batch<T: BatchFloat>(
+        &self,
+        coefficients: &[T],
+        channels: usize,
+        dirs: &UnitDirs<'_, T>,
+        out: &mut [T],
+    ) -> Result<(), BatchError> {
+        let n = dirs.len();
+        if channels == 0 {
+            return Err(BatchError::BadChannelCount(0));
+        }
+        check_len("coefficients", self.len() * channels, coefficients.len())?;
+        check_len("out", n * channels, out.len())?;
+        self.check_domain(dirs)?;
+        self.reconstruct_unchecked(coefficients, channels, dirs.x(), dirs.y(), dirs.z(), out);
+        Ok(())
+    }
+
+    /// [`Basis::reconstruct_batch`] with every check done by the caller.
+    pub(crate) fn reconstruct_unchecked<T: BatchFloat>(
         &self,
         coefficients: &[T],
         channels: usize,
@@ -1110,14 +1140,6 @@ impl Basis {
         out: &mut [T],
     ) {
         let n = x.len();
-        assert!(y.len() == n && z.len() == n, "x, y, z lengths differ");
-        assert!(channels > 0, "no channels");
-        assert_eq!(
-            coefficients.len(),
-            self.len() * channels,
-            "coefficients.len()"
-        );
-        assert_eq!(out.len(), n * channels, "out.len()");
         let dirs = Dirs { x, y, z };
         if !self.is_generated() {
             let mut v = vec![0.0f64; self.len()];
@@ -1147,37 +1169,39 @@ impl Basis {
     }
 
     /// Adds the projection sums `out[k·C + c] += Σ_i weights[i] · values[i·C + c] · B_k(d_i)` (`C = channels`,
-    /// values interleaved by channel) over unit directions in the domain, without materializing the basis
-    /// values. Products are formed in `T`, summed in `T` over at most 2048 directions per lane, then in
-    /// `f64`. One and three channels run fused kernels; other counts run one channel at a time.
+    /// values interleaved by channel) over the directions, without materializing the basis values. Products
+    /// are formed in `T`, summed in `T` over at most 2048 directions per lane, then in `f64`. One and three
+    /// channels run fused kernels; other counts run one channel at a time.
     ///
     /// ```
-    /// use sfr_core::{Basis, Family};
+    /// use sfr_core::{Basis, Family, batch::{UnitDirs, WeightedValues}};
     /// let sh = Basis::new(Family::Sh, 0)?;
+    /// let dirs = UnitDirs::new(&[1.0, 0.0], &[0.0, 0.0], &[0.0, 1.0])?;
+    /// let samples = WeightedValues { values: &[2.0, 4.0], weights: &[0.5, 0.25], channels: 1 };
     /// let mut sums = [0.0];
-    /// sh.project_batch(&[2.0, 4.0], &[0.5, 0.25], 1, &[1.0, 0.0], &[0.0, 0.0], &[0.0, 1.0], &mut sums);
+    /// sh.project_batch(samples, &dirs, &mut sums)?;
     /// assert!((sums[0] - 2.0 * 0.5 / core::f64::consts::PI.sqrt()).abs() < 1e-15);
-    /// # Ok::<(), sfr_core::BasisError>(())
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     ///
-    /// Panics if the lengths disagree or `channels == 0`.
-    #[allow(clippy::too_many_arguments, reason = "three coordinate slices")]
+    /// Errors (nothing added): `channels == 0`, `values`, `weights` or `out` of the wrong length
+    /// ([`BatchError::LengthMismatch`]), a direction below the horizon of a hemispherical basis.
     pub fn project_batch<T: BatchFloat>(
         &self,
-        values: &[T],
-        weights: &[T],
-        channels: usize,
-        x: &[T],
-        y: &[T],
-        z: &[T],
+        samples: WeightedValues<'_, T>,
+        dirs: &UnitDirs<'_, T>,
         out: &mut [f64],
-    ) {
-        let n = x.len();
-        assert!(y.len() == n && z.len() == n, "x, y, z lengths differ");
-        assert!(channels > 0, "no channels");
-        assert_eq!(values.len(), n * channels, "values.len()");
-        assert_eq!(weights.len(), n, "weights.len()");
-        assert_eq!(out.len(), self.len() * channels, "out.len()");
+    ) -> Result<(), BatchError> {
+        let (n, channels) = (dirs.len(), samples.channels);
+        if channels == 0 {
+            return Err(BatchError::BadChannelCount(0));
+        }
+        check_len("values", n * channels, samples.values.len())?;
+        check_len("weights", n, samples.weights.len())?;
+        check_len("out", self.len() * channels, out.len())?;
+        self.check_domain(dirs)?;
+        let (values, weights) = (samples.values, samples.weights);
+        let (x, y, z) = (dirs.x(), dirs.y(), dirs.z());
         let dirs = Dirs { x, y, z };
         if !self.is_generated() {
             let mut v = vec![0.0f64; self.len()];
@@ -1220,6 +1244,7 @@ impl Basis {
                 }
             }
         }
+        Ok(())
     }
 }
 
