@@ -174,8 +174,7 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
     let family = fitted.basis.family();
     let s = &input.samples;
     let recon = reconstruct(fitted, s);
-    let in_domain =
-        |d: &[f64; 3]| family.domain() == Domain::Sphere || d[2] >= -sfr_core::HORIZON_TOLERANCE;
+    let in_domain = |d: &[f64; 3]| family.domain().contains(*d);
     let weights: Vec<f64> = s
         .dirs()
         .iter()
@@ -344,7 +343,7 @@ fn fit_sg_command(args: &FitArgs<'_>) -> Result<String, String> {
             .samples
             .dirs()
             .iter()
-            .all(|d| d[2] >= -sfr_core::HORIZON_TOLERANCE),
+            .all(|d| Domain::UpperHemisphere.contains(*d)),
     };
     let domain = if hemisphere {
         Domain::UpperHemisphere

@@ -12,6 +12,7 @@ const QUOTE_CHARS: usize = 40;
 /// Why a direction was rejected ([`unit_direction`], [`parse_direction`]). `Display` is one line and quotes
 /// at most about 40 characters of the input.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum DirectionError {
     /// The text does not have three comma-separated parts.
     WrongCount {

@@ -23,6 +23,29 @@ impl Domain {
             Domain::UpperHemisphere => "hemisphere",
         }
     }
+
+    /// Whether unit direction `d` lies in the domain: always on the sphere; on the hemisphere when
+    /// `z >= -HORIZON_TOLERANCE` (the one "in the domain" rule of fitting, the survey and the CLI).
+    ///
+    /// ```
+    /// use sfr_core::Domain;
+    /// assert!(Domain::UpperHemisphere.contains([1.0, 0.0, -1e-13]));
+    /// assert!(!Domain::UpperHemisphere.contains([0.0, 0.6, -0.8]));
+    /// assert_eq!(Domain::UpperHemisphere.clamp([1.0, 0.0, -1e-13]), [1.0, 0.0, 0.0]);
+    /// ```
+    pub fn contains(self, d: [f64; 3]) -> bool {
+        self == Domain::Sphere || d[2] >= -crate::HORIZON_TOLERANCE
+    }
+
+    /// `d` onto the domain: a hemispherical direction with `z < 0` (within the tolerance of
+    /// [`Domain::contains`]) gets `z = 0`; anything else is returned as given.
+    pub fn clamp(self, d: [f64; 3]) -> [f64; 3] {
+        if self == Domain::UpperHemisphere && d[2] < 0.0 {
+            [d[0], d[1], 0.0]
+        } else {
+            d
+        }
+    }
 }
 
 /// A polynomial basis family of the seed (§2).

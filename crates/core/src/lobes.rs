@@ -131,6 +131,7 @@ impl FromStr for LobeKind {
 
 /// Why a lobe or frame was rejected.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum LobeError {
     /// A sharpness value is NaN or infinite.
     NonFiniteSharpness {
@@ -480,13 +481,15 @@ impl Lobe {
 
     /// The normalized density per unit solid angle at direction `d` (normalized here); 0 outside the domain (below
     /// the horizon of hemispherical kinds) and for a zero or non-finite `d`.
-    pub fn pdf(&self, d: [f64; 3]) -> f64 {
+    pub fn pdf(&self, d: impl Into<glam::DVec3>) -> f64 {
+        let d = d.into().to_array();
         self.ln_pdf(d).exp()
     }
 
     /// `ln` of [`Lobe::pdf`]: `f64::NEG_INFINITY` outside the domain, finite inside it at every sharpness in range
     /// (also where the density underflows).
-    pub fn ln_pdf(&self, d: [f64; 3]) -> f64 {
+    pub fn ln_pdf(&self, d: impl Into<glam::DVec3>) -> f64 {
+        let d = d.into().to_array();
         match self.local(d) {
             Some(l) => self.ln_pdf_local(l),
             None => f64::NEG_INFINITY,

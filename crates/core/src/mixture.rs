@@ -261,7 +261,8 @@ impl Mixture {
     ///
     /// # Panics
     /// If `out` is shorter than [`Mixture::channels`].
-    pub fn value_channels(&self, d: [f64; 3], out: &mut [f64]) {
+    pub fn value_channels(&self, d: impl Into<glam::DVec3>, out: &mut [f64]) {
+        let d = d.into().to_array();
         match &self.colour {
             None => out[0] = self.value(d),
             Some(c) => {
@@ -291,7 +292,8 @@ impl Mixture {
     }
 
     /// The mixture density `Σ_i w_i p_i(d)` per unit solid angle.
-    pub fn pdf(&self, d: [f64; 3]) -> f64 {
+    pub fn pdf(&self, d: impl Into<glam::DVec3>) -> f64 {
+        let d = d.into().to_array();
         self.weights
             .iter()
             .zip(&self.lobes)
@@ -302,23 +304,34 @@ impl Mixture {
 
     /// `ln` of [`Mixture::pdf`] by log-sum-exp (finite where any component's log-density is, even when every
     /// density underflows); `f64::NEG_INFINITY` outside every component's domain.
-    pub fn ln_pdf(&self, d: [f64; 3]) -> f64 {
-        let terms: Vec<f64> = self
-            .weights
-            .iter()
-            .zip(&self.lobes)
-            .filter(|(w, _)| **w > 0.0)
-            .map(|(w, l)| w.ln() + l.ln_pdf(d))
-            .collect();
-        let max = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    pub fn ln_pdf(&self, d: impl Into<glam::DVec3>) -> f64 {
+        let d = d.into().to_array();
+        // log-sum-exp in one pass without allocating: the running maximum rescales the running sum
+        let (mut max, mut sum) = (f64::NEG_INFINITY, 0.0);
+        for (w, l) in self.weights.iter().zip(&self.lobes) {
+            if *w <= 0.0 {
+                continue;
+            }
+            let t = w.ln() + l.ln_pdf(d);
+            if t == f64::NEG_INFINITY {
+                continue;
+            }
+            if t > max {
+                sum = sum * (max - t).exp() + 1.0;
+                max = t;
+            } else {
+                sum += (t - max).exp();
+            }
+        }
         if max == f64::NEG_INFINITY {
             return max;
         }
-        max + terms.iter().map(|t| (t - max).exp()).sum::<f64>().ln()
+        max + sum.ln()
     }
 
     /// `scale · pdf(d)`: the represented function.
-    pub fn value(&self, d: [f64; 3]) -> f64 {
+    pub fn value(&self, d: impl Into<glam::DVec3>) -> f64 {
+        let d = d.into().to_array();
         self.scale * self.pdf(d)
     }
 

@@ -9,8 +9,6 @@
 //! |κ| = 1e6, where an f32 dot product would carry an absolute error of ~0.06 in `ln p`; with f64 and AVX-512 the
 //! lanes are as wide as f32 with AVX2, and the results agree with the scalar reference to ~1e-15 relative.
 
-use std::sync::OnceLock;
-
 use rayon::prelude::*;
 use sfr_core::lobes::LobeKind;
 
@@ -79,28 +77,16 @@ pub(crate) enum Isa {
 }
 
 impl Isa {
-    /// The best instruction set of this CPU, detected once.
+    /// The best instruction set of this CPU: sfr-core's one detector ([`sfr_core::BatchLevel::detect`],
+    /// which checks every feature these kernels enable: AVX-512 F/DQ/VL/BW, AVX2, FMA).
     pub fn detect() -> Isa {
-        static ISA: OnceLock<Isa> = OnceLock::new();
-        *ISA.get_or_init(|| {
+        match sfr_core::BatchLevel::detect() {
             #[cfg(target_arch = "x86_64")]
-            {
-                use std::arch::is_x86_feature_detected as has;
-                if has!("avx512f")
-                    && has!("avx512dq")
-                    && has!("avx512vl")
-                    && has!("avx512bw")
-                    && has!("avx2")
-                    && has!("fma")
-                {
-                    return Isa::Avx512;
-                }
-                if has!("avx2") && has!("fma") {
-                    return Isa::Avx2;
-                }
-            }
-            Isa::Portable
-        })
+            sfr_core::BatchLevel::Avx512 => Isa::Avx512,
+            #[cfg(target_arch = "x86_64")]
+            sfr_core::BatchLevel::Avx2 => Isa::Avx2,
+            _ => Isa::Portable,
+        }
     }
 
     /// Every instruction set this CPU can run (for the tests).

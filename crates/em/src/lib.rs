@@ -203,6 +203,7 @@ impl core::str::FromStr for Refine {
 
 /// Why EM refused the input.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum EmError {
     /// A sample value is negative (EM fits densities: it needs `f >= 0`).
     NegativeValue {

@@ -40,6 +40,7 @@ impl Default for FitOptions {
 
 /// Why a fit failed.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum FitError {
     /// The basis could not be built.
     Basis(BasisError),
@@ -145,7 +146,14 @@ impl fmt::Display for FitError {
     }
 }
 
-impl std::error::Error for FitError {}
+impl std::error::Error for FitError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            FitError::Basis(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 impl From<WindowNotSupported> for FitError {
     fn from(e: WindowNotSupported) -> Self {
@@ -159,23 +167,15 @@ impl From<BasisError> for FitError {
     }
 }
 
-/// Samples in the family's domain with positive weight: (direction clamped onto the domain, index).
+/// Samples in the family's domain with positive weight, by index.
 fn in_domain(samples: &Samples, family: Family) -> Vec<usize> {
     (0..samples.len())
-        .filter(|&i| {
-            samples.weights()[i] > 0.0
-                && (family.domain() == Domain::Sphere
-                    || samples.dirs()[i][2] >= -sfr_core::HORIZON_TOLERANCE)
-        })
+        .filter(|&i| samples.weights()[i] > 0.0 && family.domain().contains(samples.dirs()[i]))
         .collect()
 }
 
 fn clamp_to_domain(d: [f64; 3], family: Family) -> [f64; 3] {
-    if family.domain() == Domain::UpperHemisphere && d[2] < 0.0 {
-        [d[0], d[1], 0.0]
-    } else {
-        d
-    }
+    family.domain().clamp(d)
 }
 
 /// Fits `basis` to the samples that lie in its domain (others are ignored; for a hemispherical family the

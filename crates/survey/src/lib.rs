@@ -48,6 +48,7 @@ use core::fmt;
 /// Why a survey or a selection could not run at all (a failure of one representation is recorded in its row
 /// instead).
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum SurveyError {
     /// A representation name that is neither a basis family nor a lobe kind.
     UnknownRepresentation(String),

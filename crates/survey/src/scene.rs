@@ -9,7 +9,7 @@
 use crate::SurveyError;
 use serde_json::{Value, json};
 use sfr_core::image::{EnvImage, EquirectConvention, Projection};
-use sfr_core::{Domain, HORIZON_TOLERANCE, Samples};
+use sfr_core::{Domain, Samples};
 
 /// The embedded default scene: Poly Haven's `apartment.exr` (CC0, an interior with windows), downsampled to
 /// 256x128, Radiance RGBE. Provenance, licence and the command that made it: `crates/survey/data/README.md`.
@@ -37,7 +37,7 @@ pub struct Scene {
 
 /// Whether a direction lies in `domain` (within the horizon tolerance for the hemisphere).
 pub fn in_domain(domain: Domain, d: &[f64; 3]) -> bool {
-    domain == Domain::Sphere || d[2] >= -HORIZON_TOLERANCE
+    domain.contains(*d)
 }
 
 fn luminance(v: &[f64]) -> f64 {

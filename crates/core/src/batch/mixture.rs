@@ -403,6 +403,7 @@ fn kernel<T: Elem>(kind: LobeKind, level: BatchLevel) -> Kernel<T> {
 
 /// Why a batched mixture evaluation or a change of its level was refused.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum MixtureBatchError {
     /// Slices that must have one length do not.
     LengthMismatch {

@@ -134,7 +134,7 @@ pub enum BatchLevel {
     Sse2,
     /// AVX2 with FMA: 8 `f32` or 4 `f64` lanes, fused multiply-adds.
     Avx2,
-    /// AVX-512F (with AVX2 and FMA): 16 `f32` or 8 `f64` lanes, fused multiply-adds.
+    /// AVX-512 F, VL, DQ and BW (with AVX2 and FMA): 16 `f32` or 8 `f64` lanes, fused multiply-adds.
     Avx512,
 }
 
@@ -147,7 +147,8 @@ impl BatchLevel {
             {
                 use std::arch::is_x86_feature_detected as has;
                 if has!("avx2") && has!("fma") {
-                    if has!("avx512f") && has!("avx512vl") {
+                    // DQ and BW too: the one detector of the workspace (sfr-em's AVX-512 kernels use them)
+                    if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
                         return BatchLevel::Avx512;
                     }
                     return BatchLevel::Avx2;
