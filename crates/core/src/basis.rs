@@ -234,16 +234,14 @@ fn tables(family: Family) -> Option<Tables> {
     })
 }
 
-/// Whether `(family, degree)` runs generated code: a degree within the generated range, of a family whose
-/// cargo feature is on.
-pub(crate) fn is_generated(family: Family, degree: u32) -> bool {
-    degree <= generated::MAX_DEGREE && tables(family).is_some()
-}
-
-/// The generated engine of (family, degree). `f32` uses the AVX2 + FMA kernels if allowed and available;
-/// `f64` always uses the portable kernels, which measured as fast or faster (BENCHMARKS.md).
-fn generated_engine(family: Family, degree: u32, allow_avx2: bool) -> Engine {
-    let t = tables(family).expect("generated_engine is called for built families only");
+/// The generated engine of (family, degree), `None` above the generated degrees or when the family's cargo
+/// feature is off. `f32` uses the AVX2 + FMA kernels if allowed and available; `f64` always uses the portable
+/// kernels, which measured as fast or faster (BENCHMARKS.md).
+fn generated_engine(family: Family, degree: u32, allow_avx2: bool) -> Option<Engine> {
+    if degree > generated::MAX_DEGREE {
+        return None;
+    }
+    let t = tables(family)?;
     let d = degree as usize;
     let mut f32 = Kernel::Portable(t.f32[d]);
     #[cfg(target_arch = "x86_64")]
@@ -251,11 +249,11 @@ fn generated_engine(family: Family, degree: u32, allow_avx2: bool) -> Engine {
         f32 = Kernel::Avx2(t.avx2_f32[d]);
     }
     let _ = allow_avx2;
-    Engine::Generated {
+    Some(Engine::Generated {
         f32,
         f64: Kernel::Portable(t.f64[d]),
         ops: t.ops[d],
-    }
+    })
 }
 
 /// A basis family at a degree: its metadata and its evaluators.
@@ -303,17 +301,13 @@ impl Basis {
                 max: family.max_degree(),
             });
         }
-        let generated = is_generated(family, degree);
-        let engine = if generated {
-            generated_engine(family, degree, true)
-        } else {
-            Engine::Runtime(Box::new(Recurrence::new(family, degree)))
-        };
         let batch = BatchLevel::detect();
-        let kernels = if generated {
-            Kernels::of(family, degree, batch)
-        } else {
-            None
+        let (engine, kernels) = match generated_engine(family, degree, true) {
+            Some(engine) => (engine, Kernels::of(family, degree, batch)),
+            None => (
+                Engine::Runtime(Box::new(Recurrence::new(family, degree))),
+                None,
+            ),
         };
         Ok(Basis {
             family,
@@ -346,7 +340,11 @@ impl Basis {
         self.batch = level;
         if self.kernels.is_some() {
             self.kernels = Kernels::of(self.family, self.degree, level);
-            self.engine = generated_engine(self.family, self.degree, level >= BatchLevel::Avx2);
+            if let Some(engine) =
+                generated_engine(self.family, self.degree, level >= BatchLevel::Avx2)
+            {
+                self.engine = engine;
+            }
         }
         Ok(self)
     }

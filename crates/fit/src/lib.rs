@@ -174,10 +174,6 @@ fn in_domain(samples: &Samples, family: Family) -> Vec<usize> {
         .collect()
 }
 
-fn clamp_to_domain(d: [f64; 3], family: Family) -> [f64; 3] {
-    family.domain().clamp(d)
-}
-
 /// Fits `basis` to the samples that lie in its domain (others are ignored; for a hemispherical family the
 /// lower hemisphere of an environment map does not count).
 ///
@@ -361,10 +357,9 @@ pub fn sloan_strength_for_minimum(
         .par_iter()
         .map(|&i| {
             let mut b = vec![0.0; fitted.basis.len()];
-            fitted.basis.eval_unit(
-                clamp_to_domain(samples.dirs()[i], fitted.basis.family()),
-                &mut b,
-            );
+            fitted
+                .basis
+                .eval_unit(fitted.basis.domain().clamp(samples.dirs()[i]), &mut b);
             b
         })
         .collect();
@@ -488,7 +483,7 @@ fn project_samples(samples: &Samples, basis: &Basis, used: &[usize]) -> (Vec<f64
             let mut values = Vec::with_capacity(chunk.len() * ch);
             let mut weights = Vec::with_capacity(chunk.len());
             for &i in chunk {
-                let d = clamp_to_domain(samples.dirs()[i], basis.family());
+                let d = basis.domain().clamp(samples.dirs()[i]);
                 for (c, v) in xyz.iter_mut().zip(d) {
                     c.push(v);
                 }
@@ -565,7 +560,7 @@ fn least_squares(
         let mut m = Mat::<f64>::zeros(chunk.len(), cols);
         for (row, &i) in chunk.iter().enumerate() {
             let sw = samples.weights()[i].sqrt();
-            basis.eval_unit(clamp_to_domain(samples.dirs()[i], basis.family()), &mut b);
+            basis.eval_unit(basis.domain().clamp(samples.dirs()[i]), &mut b);
             for k in 0..n {
                 m[(row, k)] = sw * b[k];
             }

@@ -91,21 +91,6 @@ impl<'a, T: Copy + Into<f64>> UnitDirs<'a, T> {
         self.below
     }
 
-    /// Directions `range` of these (still checked: a part of a checked set).
-    pub fn slice(&self, range: core::ops::Range<usize>) -> UnitDirs<'a, T> {
-        // the first below the horizon overall is at or past the first in `range`, if `range` has one
-        let below = self
-            .below
-            .filter(|&b| b < range.end)
-            .and_then(|_| range.clone().position(|i| self.z[i].into() < 0.0));
-        UnitDirs {
-            x: &self.x[range.clone()],
-            y: &self.y[range.clone()],
-            z: &self.z[range],
-            below,
-        }
-    }
-
     /// [`BatchError::BelowHorizon`] for the first direction below the horizon, if there is one.
     pub(crate) fn check_upper(&self) -> Result<(), BatchError> {
         match self.below {
