@@ -39,7 +39,7 @@ fn projection_and_least_squares_agree_on_a_band_limited_map_at_two_resolutions()
     let basis = Basis::new(Family::Sh, 3).unwrap();
     let mut errors = Vec::new();
     for width in [256, 1024] {
-        let samples = band_limited_map(width, &truth).to_samples();
+        let samples = band_limited_map(width, &truth).to_samples().unwrap();
         let lsq = fit(&samples, &basis, &FitOptions::default()).unwrap();
         let proj = fit(
             &samples,
@@ -58,15 +58,15 @@ fn projection_and_least_squares_agree_on_a_band_limited_map_at_two_resolutions()
         };
         // least squares through the pixel centres is exact for a band-limited function
         assert!(
-            err(&lsq.coefficients[0]) < 1e-10,
+            err(&lsq.coefficients()[0]) < 1e-10,
             "lsq at {width}: {:e}",
-            err(&lsq.coefficients[0])
+            err(&lsq.coefficients()[0])
         );
         // projection carries the midpoint-rule error of the pixel grid, O(1/W²)
-        errors.push(err(&proj.coefficients[0]));
-        let diff = lsq.coefficients[0]
+        errors.push(err(&proj.coefficients()[0]));
+        let diff = lsq.coefficients()[0]
             .iter()
-            .zip(&proj.coefficients[0])
+            .zip(&proj.coefficients()[0])
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(
@@ -91,7 +91,7 @@ fn sh_fits_of_the_blender_environments_improve_with_degree() {
             Projection::Equirect(EquirectConvention::blender()),
         )
         .unwrap();
-        let samples = image.to_samples();
+        let samples = image.to_samples().unwrap();
         let mut last = f64::INFINITY;
         for degree in 0..=10 {
             let basis = Basis::new(Family::Sh, degree).unwrap();
@@ -101,7 +101,7 @@ fn sh_fits_of_the_blender_environments_improve_with_degree() {
             let mut rss = 0.0;
             for (i, d) in samples.dirs().iter().enumerate() {
                 basis.eval_unit(*d, &mut b);
-                for (c, coeffs) in fitted.coefficients.iter().enumerate() {
+                for (c, coeffs) in fitted.coefficients().iter().enumerate() {
                     let r = samples.values()[i * 3 + c]
                         - coeffs.iter().zip(&b).map(|(x, y)| x * y).sum::<f64>();
                     rss += samples.weights()[i] * r * r;
@@ -121,7 +121,7 @@ fn sh_fits_of_the_blender_environments_improve_with_degree() {
 fn a_hemispherical_family_fits_a_matcap() {
     let path = data("matcaps/blender/basic_1.exr");
     let image = sfr_io::image::load(&path, Projection::Matcap).unwrap();
-    let samples = image.to_samples();
+    let samples = image.to_samples().unwrap();
     let mut previous = f64::INFINITY;
     for degree in [1, 3, 6] {
         let fitted = fit(
@@ -151,10 +151,10 @@ fn a_hemispherical_family_fits_a_matcap() {
 }
 
 fn reconstruct(fitted: &sfr_fit::FittedBasis, samples: &sfr_core::Samples) -> Vec<f64> {
-    let mut scratch = vec![0.0; fitted.basis.len()];
+    let mut scratch = vec![0.0; fitted.basis().len()];
     let mut out = vec![0.0; samples.len() * samples.channels()];
     for (o, d) in out.chunks_exact_mut(samples.channels()).zip(samples.dirs()) {
-        let d = sfr_core::direction_in_domain(fitted.basis.family(), *d).unwrap();
+        let d = sfr_core::direction_in_domain(fitted.basis().family(), *d).unwrap();
         fitted.eval_unit(d, &mut scratch, o);
     }
     out
@@ -184,13 +184,13 @@ fn city_sh2_matches_the_independent_golden_values() {
         );
         for c in 0..3 {
             assert_eq!(
-                image.data[(j * image.width + i) * 3 + c],
+                image.data()[(j * image.width() + i) * 3 + c],
                 p["rgb"][c].as_f64().unwrap(),
                 "pixel ({i}, {j})"
             );
         }
     }
-    let samples = image.to_samples();
+    let samples = image.to_samples().unwrap();
     let basis = Basis::new(Family::Sh, 2).unwrap();
     // DWAB decoders differ in ~130 of 524288 values by up to 0.0117 (golden notes); each moves a coefficient by
     // at most |Δf| w max|Y| = 0.0117 * 3.8e-5 * 0.63, so all of them together by < 4e-5.
@@ -211,7 +211,7 @@ fn city_sh2_matches_the_independent_golden_values() {
         for c in 0..3 {
             for k in 0..9 {
                 let want = golden[key][c][k].as_f64().unwrap();
-                let got = fitted.coefficients[c][k];
+                let got = fitted.coefficients()[c][k];
                 assert!(
                     (got - want).abs() < DECODER,
                     "{key} channel {c} k {k}: {got} vs {want}"

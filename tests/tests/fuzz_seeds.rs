@@ -44,7 +44,9 @@ fn image_seeds() {
             let result = sfr_io::image::decode(&bytes, format, p, &ReadLimits::DEFAULT);
             println!(
                 "{target}/{name}: {:?}",
-                result.as_ref().map(|i| (i.width, i.height, i.channels))
+                result
+                    .as_ref()
+                    .map(|i| (i.width(), i.height(), i.channels()))
             );
             if name.starts_with("huge_") {
                 assert!(
@@ -60,7 +62,7 @@ fn image_seeds() {
                 );
             } else if !must_fail(&name) {
                 let img = result.unwrap_or_else(|e| panic!("{target}/{name}: {e}"));
-                assert!(img.data.iter().all(|v| v.is_finite()));
+                assert!(img.data().iter().all(|v| v.is_finite()));
             }
         }
     }

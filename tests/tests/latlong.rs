@@ -223,7 +223,7 @@ fn fitting_an_equirect_image_by_projection_takes_the_grid_and_agrees_with_the_sa
         Projection::Equirect(EquirectConvention::blender()),
     )
     .unwrap();
-    let on_grid = image.to_samples();
+    let on_grid = image.to_samples().unwrap();
     assert!(
         on_grid.lat_long().is_some(),
         "equirect samples carry their grid"
@@ -248,17 +248,17 @@ fn fitting_an_equirect_image_by_projection_takes_the_grid_and_agrees_with_the_sa
     ] {
         let a = fit(&on_grid, &basis, &options).unwrap();
         let b = fit(&plain, &basis, &options).unwrap();
-        assert_eq!(a.samples_used, b.samples_used);
+        assert_eq!(a.info().samples_used, b.info().samples_used);
         let scale = b
-            .coefficients
+            .coefficients()
             .iter()
             .flatten()
             .fold(0.0f64, |m, c| m.max(c.abs()));
         for (ca, cb) in a
-            .coefficients
+            .coefficients()
             .iter()
             .flatten()
-            .zip(b.coefficients.iter().flatten())
+            .zip(b.coefficients().iter().flatten())
         {
             assert!(
                 (ca - cb).abs() <= 1e-12 * scale,

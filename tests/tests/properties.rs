@@ -70,11 +70,11 @@ const MIXTURE_SEED: &str = include_str!("../../fuzz/corpus/mixture_json/cosine_a
 fn check_decode(bytes: &[u8], format: ImageFormat) {
     let p = Projection::Equirect(EquirectConvention::radiance());
     if let Ok(img) = sfr_io::image::decode(bytes, format, p, &LIMITS) {
-        let n = img.width * img.height;
+        let n = img.width() * img.height();
         assert!(n > 0 && n as u64 <= LIMITS.max_pixels);
-        assert!(img.channels == 1 || img.channels == 3);
-        assert_eq!(img.data.len(), n * img.channels);
-        assert!(img.data.iter().all(|v| v.is_finite()));
+        assert!(img.channels() == 1 || img.channels() == 3);
+        assert_eq!(img.data().len(), n * img.channels());
+        assert!(img.data().iter().all(|v| v.is_finite()));
     }
 }
 
@@ -386,8 +386,8 @@ proptest! {
         };
         if let Ok(fitted) = fit(&set, &basis, &options) {
             prop_assert!(
-                fitted.coefficients.iter().flatten().all(|c| c.is_finite()),
-                "{:?}", fitted.coefficients
+                fitted.coefficients().iter().flatten().all(|c| c.is_finite()),
+                "{:?}", fitted.coefficients()
             );
         }
     }

@@ -119,19 +119,21 @@ pub fn read_input(path: &Path, layout: &Layout) -> Result<Input, String> {
     };
     let mut image =
         sfr_io::image::load(path, projection).map_err(|e| format!("{}: {e}", path.display()))?;
-    if layout.projection == "auto" && image.width == image.height {
+    if layout.projection == "auto" && image.width() == image.height() {
         // a square image is a matcap (the unit disk); equirectangular maps are 2:1
         image = sfr_io::image::load(path, Projection::Matcap)
             .map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    let kind = match image.projection {
+    let kind = match image.projection() {
         Projection::Matcap => "matcap",
         Projection::Equirect(_) => "equirect",
     };
-    let samples = image.to_samples();
+    let samples = image
+        .to_samples()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     let record = json!({
-        "path": path.display().to_string(), "kind": kind, "width": image.width, "height": image.height,
-        "channels": image.channels, "convention": format!("{:?}", image.projection), "samples": samples.len(),
+        "path": path.display().to_string(), "kind": kind, "width": image.width(), "height": image.height(),
+        "channels": image.channels(), "convention": format!("{:?}", image.projection()), "samples": samples.len(),
     });
     Ok(Input {
         samples,
@@ -171,7 +173,7 @@ fn reconstruct(fitted: &FittedBasis, samples: &Samples) -> Vec<f64> {
 
 /// Metrics over the family's domain: weighted RMSE etc. at the samples, SSIM on the image if there is one.
 pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
-    let family = fitted.basis.family();
+    let family = fitted.basis().family();
     let s = &input.samples;
     let recon = reconstruct(fitted, s);
     let in_domain = |d: &[f64; 3]| family.domain().contains(*d);
@@ -191,8 +193,8 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
             .into_iter()
             .zip(recon.chunks_exact(s.channels()))
         {
-            let p = (row * image.width + col) * s.channels();
-            rendered.data[p..p + s.channels()].copy_from_slice(r);
+            let p = (row * image.width() + col) * s.channels();
+            rendered.data_mut()[p..p + s.channels()].copy_from_slice(r);
         }
         let mask: Vec<bool> = image
             .domain_mask()
@@ -200,7 +202,7 @@ pub fn measure(fitted: &FittedBasis, input: &Input) -> MetricsRecord {
             .enumerate()
             .map(|(p, &m)| {
                 m && image
-                    .direction(p % image.width, p / image.width)
+                    .direction(p % image.width(), p / image.width())
                     .is_some_and(|d| in_domain(&d))
             })
             .collect();
@@ -231,13 +233,13 @@ pub fn metrics_json(e: &sfr_fit::metrics::ErrorMetrics, ssim: Option<f64>) -> Va
 /// fused batched kernel.
 pub fn render_like(fitted: &FittedBasis, like: &EnvImage) -> EnvImage {
     use rayon::prelude::*;
-    let channels = fitted.coefficients.len();
+    let channels = fitted.coefficients().len();
     let mut out = like.like(channels);
-    let width = like.width;
+    let width = like.width();
     if width == 0 {
         return out;
     }
-    out.data
+    out.data_mut()
         .par_chunks_mut(width * channels)
         .enumerate()
         .for_each(|(row, line)| {
@@ -313,9 +315,9 @@ pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
     crate::io::write_file(args.out, |tmp| model.save(tmp).map_err(|e| e.to_string()))?;
     let report = json!({
         "model": args.out.display().to_string(), "basis": family.name(), "degree": degree,
-        "coefficients": basis.len(), "channels": fitted.coefficients.len(), "method": method.name(),
-        "window": fitted.window.name(), "window_strength": model.fit.window_strength,
-        "condition": fitted.condition, "samples_used": fitted.samples_used, "metrics": metrics,
+        "coefficients": basis.len(), "channels": fitted.coefficients().len(), "method": method.name(),
+        "window": fitted.window().name(), "window_strength": model.fit.window_strength,
+        "condition": fitted.info().condition, "samples_used": fitted.info().samples_used, "metrics": metrics,
     });
     Ok(report.to_string())
 }
@@ -338,7 +340,7 @@ fn fit_sg_command(args: &FitArgs<'_>) -> Result<String, String> {
     crate::io::Inputs::new([args.input]).check_output(args.out, "--out")?;
     let input = read_input(args.input, &args.layout)?;
     let hemisphere = match &input.image {
-        Some(image) => image.projection == sfr_core::image::Projection::Matcap,
+        Some(image) => image.projection() == sfr_core::image::Projection::Matcap,
         None => input
             .samples
             .dirs()
@@ -384,7 +386,7 @@ pub fn check_render_out(out: &Path, model: &Path, like: Option<&Path>) -> Result
 /// Writes a rendered image atomically, tone-mapped by `tone` (or by its own log-average), after checking that
 /// every pixel is finite and, for `.exr` and `.hdr`, within the `f32` range they store.
 pub fn save_render(image: &EnvImage, tone: Option<ToneMap>, out: &Path) -> Result<(), String> {
-    let largest = image.data.iter().fold(0.0f64, |m, v| {
+    let largest = image.data().iter().fold(0.0f64, |m, v| {
         if v.is_nan() {
             f64::INFINITY
         } else {
@@ -398,7 +400,7 @@ pub fn save_render(image: &EnvImage, tone: Option<ToneMap>, out: &Path) -> Resul
         ));
     }
     let tone = tone.unwrap_or_else(|| {
-        ToneMap::from_reference(&image.data, image.channels, &image.domain_mask())
+        ToneMap::from_reference(image.data(), image.channels(), &image.domain_mask())
     });
     crate::io::write_file(out, |tmp| {
         sfr_io::image::save(image, tmp, &tone).map_err(|e| format!("{}: {e}", out.display()))
@@ -419,9 +421,10 @@ pub fn check_finite_values(values: &[f64], pdf: f64) -> Result<(), String> {
 
 /// `sfr eval --model`: `{"values": [...]}`.
 pub fn eval_command(fitted: &FittedBasis, dir: [f64; 3]) -> Result<String, String> {
-    let d = sfr_core::direction_in_domain(fitted.basis.family(), dir).map_err(|e| e.to_string())?;
-    let mut scratch = vec![0.0; fitted.basis.len()];
-    let mut values = vec![0.0; fitted.coefficients.len()];
+    let d =
+        sfr_core::direction_in_domain(fitted.basis().family(), dir).map_err(|e| e.to_string())?;
+    let mut scratch = vec![0.0; fitted.basis().len()];
+    let mut values = vec![0.0; fitted.coefficients().len()];
     fitted.eval_unit(d, &mut scratch, &mut values);
     check_finite_values(&values, 0.0)?;
     Ok(json!({ "values": values }).to_string())
@@ -441,16 +444,17 @@ pub fn render_command(
             if input.image.is_none() {
                 return Err("--like must be an image, not a sample file".into());
             }
-            if input.samples.channels() == fitted.coefficients.len() {
+            if input.samples.channels() == fitted.coefficients().len() {
                 // the model against the image it is rendered like
                 metrics = Some(measure(fitted, &input));
             }
             let image = input.image.expect("checked above");
-            let tone = ToneMap::from_reference(&image.data, image.channels, &image.domain_mask());
-            (image.like(fitted.coefficients.len()), Some(tone))
+            let tone =
+                ToneMap::from_reference(image.data(), image.channels(), &image.domain_mask());
+            (image.like(fitted.coefficients().len()), Some(tone))
         }
         None => {
-            let projection = match fitted.basis.domain() {
+            let projection = match fitted.basis().domain() {
                 Domain::Sphere => Projection::Equirect(EquirectConvention::blender()),
                 Domain::UpperHemisphere => Projection::Matcap,
             };
@@ -459,20 +463,15 @@ pub fn render_command(
             } else {
                 (1024, 512)
             };
-            let blank = EnvImage {
-                width: w,
-                height: h,
-                channels: 1,
-                data: vec![0.0; w * h],
-                projection,
-            };
-            (blank.like(fitted.coefficients.len()), None)
+            let blank =
+                EnvImage::new(w, h, 1, vec![0.0; w * h], projection).expect("a valid blank image");
+            (blank.like(fitted.coefficients().len()), None)
         }
     };
     let image = render_like(fitted, &template);
     save_render(&image, tone, out)?;
     Ok(
-        json!({"out": out.display().to_string(), "width": image.width, "height": image.height, "metrics": metrics})
+        json!({"out": out.display().to_string(), "width": image.width(), "height": image.height(), "metrics": metrics})
             .to_string(),
     )
 }

@@ -81,7 +81,7 @@ pub fn em_command(args: &EmArgs<'_>) -> Result<String, String> {
     let result = fit_mixture(&samples, kind, &options).map_err(|e| e.to_string())?;
     let mut fit = json!({
         "method": "em", "log_likelihood": result.log_likelihood, "n_eff": result.n_eff, "bic": result.bic,
-        "iterations": result.iterations, "converged": result.converged, "events": result.events, "seed": args.seed,
+        "iterations": result.iterations, "converged": result.converged, "events": result.events.iter().map(ToString::to_string).collect::<Vec<_>>(), "seed": args.seed,
         "refine": refine.name(),
     });
     let mixture = match refine {
@@ -169,18 +169,20 @@ pub fn render_command(
                 let e = sfr_fit::metrics::error_metrics(s.values(), &recon, channels, s.weights());
                 metrics = Some(crate::fitting::metrics_json(&e, None));
             }
-            let tone = ToneMap::from_reference(&image.data, image.channels, &image.domain_mask());
+            let tone =
+                ToneMap::from_reference(image.data(), image.channels(), &image.domain_mask());
             (image, Some(tone))
         }
         None => {
             let (w, h) = (1024, 512);
-            let blank = EnvImage {
-                width: w,
-                height: h,
-                channels: 1,
-                data: vec![0.0; w * h],
-                projection: Projection::Equirect(EquirectConvention::blender()),
-            };
+            let blank = EnvImage::new(
+                w,
+                h,
+                1,
+                vec![0.0; w * h],
+                Projection::Equirect(EquirectConvention::blender()),
+            )
+            .expect("a valid blank image");
             (blank, None)
         }
     };
@@ -189,9 +191,9 @@ pub fn render_command(
     let mut image = template.like(channels);
     {
         use rayon::prelude::*;
-        let width = template.width.max(1);
+        let width = template.width().max(1);
         image
-            .data
+            .data_mut()
             .par_chunks_mut(width * channels)
             .enumerate()
             .try_for_each(|(row, line)| {
@@ -202,7 +204,7 @@ pub fn render_command(
     }
     crate::fitting::save_render(&image, tone, out)?;
     Ok(json!({
-        "out": out.display().to_string(), "width": image.width, "height": image.height,
+        "out": out.display().to_string(), "width": image.width(), "height": image.height(),
         "channels": channels, "metrics": metrics,
     })
     .to_string())

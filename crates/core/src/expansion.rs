@@ -95,26 +95,172 @@ impl fmt::Display for WindowNotSupported {
 
 impl std::error::Error for WindowNotSupported {}
 
-/// A fitted expansion: coefficients per channel, and how they were obtained.
-#[derive(Clone, Debug)]
-pub struct FittedBasis {
-    /// The basis.
-    pub basis: Basis,
-    /// `coefficients[channel][k]`.
-    pub coefficients: Vec<Vec<f64>>,
+/// How an expansion's coefficients were obtained: plain data recorded beside them (model files store it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FitInfo {
     /// The method used.
     pub method: FitMethod,
     /// Tikhonov weight used.
     pub regularization: f64,
-    /// The window applied after fitting.
-    pub window: Window,
     /// Condition number of the weighted design matrix (least squares only).
     pub condition: Option<f64>,
     /// Samples that lay in the family's domain and were used.
     pub samples_used: usize,
 }
 
+impl Default for FitInfo {
+    /// A projection with no regularization, no condition number and no samples recorded.
+    fn default() -> FitInfo {
+        FitInfo {
+            method: FitMethod::Projection,
+            regularization: 0.0,
+            condition: None,
+            samples_used: 0,
+        }
+    }
+}
+
+/// Coefficients that cannot form an expansion ([`FittedBasis::new`]).
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum ExpansionError {
+    /// No channel was given.
+    NoChannels,
+    /// A channel does not have one coefficient per basis function.
+    WrongLength {
+        /// The channel.
+        channel: usize,
+        /// The basis's function count.
+        expected: usize,
+        /// The channel's coefficient count.
+        got: usize,
+    },
+    /// A coefficient is NaN or infinite.
+    NonFinite {
+        /// The channel.
+        channel: usize,
+        /// Index of the coefficient.
+        index: usize,
+    },
+}
+
+impl fmt::Display for ExpansionError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            ExpansionError::NoChannels => write!(f, "an expansion needs at least one channel"),
+            ExpansionError::WrongLength {
+                channel,
+                expected,
+                got,
+            } => write!(
+                f,
+                "channel {channel} has {got} coefficients, the basis has {expected} functions"
+            ),
+            ExpansionError::NonFinite { channel, index } => {
+                write!(f, "coefficient {index} of channel {channel} is not finite")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ExpansionError {}
+
+/// A fitted expansion: coefficients per channel in a basis, and how they were obtained. Built by
+/// [`FittedBasis::new`], which checks that every channel has one finite coefficient per basis function, so
+/// every method here works on any value of the type.
+///
+/// ```
+/// use sfr_core::{Basis, Family, expansion::{ExpansionError, FittedBasis}};
+/// let basis = Basis::new(Family::Sh, 1).unwrap();
+/// let fitted = FittedBasis::new(basis.clone(), vec![vec![1.0, 0.0, 0.5, 0.0]]).unwrap();
+/// assert_eq!((fitted.channels(), fitted.coefficients()[0][2]), (1, 0.5));
+/// assert_eq!(
+///     FittedBasis::new(basis, vec![vec![1.0; 3]]).unwrap_err(),
+///     ExpansionError::WrongLength { channel: 0, expected: 4, got: 3 }
+/// );
+/// ```
+#[derive(Clone, Debug)]
+pub struct FittedBasis {
+    basis: Basis,
+    /// `coefficients[channel][k]`.
+    coefficients: Vec<Vec<f64>>,
+    info: FitInfo,
+    /// The window applied after fitting.
+    window: Window,
+}
+
 impl FittedBasis {
+    /// An expansion with `coefficients[channel][k]` in `basis`, recorded as a projection with no window
+    /// ([`FittedBasis::with_info`] and [`FittedBasis::with_window_applied`] record more).
+    pub fn new(basis: Basis, coefficients: Vec<Vec<f64>>) -> Result<FittedBasis, ExpansionError> {
+        if coefficients.is_empty() {
+            return Err(ExpansionError::NoChannels);
+        }
+        for (channel, c) in coefficients.iter().enumerate() {
+            if c.len() != basis.len() {
+                return Err(ExpansionError::WrongLength {
+                    channel,
+                    expected: basis.len(),
+                    got: c.len(),
+                });
+            }
+            if let Some(index) = c.iter().position(|v| !v.is_finite()) {
+                return Err(ExpansionError::NonFinite { channel, index });
+            }
+        }
+        Ok(FittedBasis {
+            basis,
+            coefficients,
+            info: FitInfo::default(),
+            window: Window::None,
+        })
+    }
+
+    /// The same expansion recorded as obtained by `info`.
+    #[must_use]
+    pub fn with_info(mut self, info: FitInfo) -> FittedBasis {
+        self.info = info;
+        self
+    }
+
+    /// The same coefficients recorded as already windowed by `window` (a model file's): nothing is multiplied.
+    /// [`FittedBasis::apply_window`] multiplies.
+    #[must_use]
+    pub fn with_window_applied(mut self, window: Window) -> FittedBasis {
+        self.window = window;
+        self
+    }
+
+    /// The basis.
+    pub fn basis(&self) -> &Basis {
+        &self.basis
+    }
+
+    /// `coefficients()[channel][k]`: one row of [`Basis::len`] coefficients per channel.
+    pub fn coefficients(&self) -> &[Vec<f64>] {
+        &self.coefficients
+    }
+
+    /// The coefficients as `[channel][k]`, consuming the expansion.
+    pub fn into_coefficients(self) -> Vec<Vec<f64>> {
+        self.coefficients
+    }
+
+    /// Channels (at least one).
+    pub fn channels(&self) -> usize {
+        self.coefficients.len()
+    }
+
+    /// How the coefficients were obtained.
+    pub fn info(&self) -> &FitInfo {
+        &self.info
+    }
+
+    /// The window applied after fitting.
+    pub fn window(&self) -> Window {
+        self.window
+    }
+
     /// Multiplies band l by the window's factor and records the window (SH only; once).
     pub fn apply_window(&mut self, window: Window) -> Result<(), WindowNotSupported> {
         if window == Window::None {
@@ -143,16 +289,8 @@ impl FittedBasis {
     /// over chunks).
     ///
     /// ```
-    /// use sfr_core::{Basis, Family, expansion::{FittedBasis, FitMethod, Window}};
-    /// let fitted = FittedBasis {
-    ///     basis: Basis::new(Family::Hsh, 1).unwrap(),
-    ///     coefficients: vec![vec![1.0, 0.0, 0.0, 0.0]],
-    ///     method: FitMethod::Projection,
-    ///     regularization: 0.0,
-    ///     window: Window::None,
-    ///     condition: None,
-    ///     samples_used: 0,
-    /// };
+    /// use sfr_core::{Basis, Family, expansion::FittedBasis};
+    /// let fitted = FittedBasis::new(Basis::new(Family::Hsh, 1).unwrap(), vec![vec![1.0, 0.0, 0.0, 0.0]]).unwrap();
     /// let mut out = [f64::NAN; 2];
     /// fitted.eval_many(&[[0.0, 0.0, 2.0], [0.0, 0.0, -1.0]], &mut out);
     /// assert!((out[0] - 1.0 / (2.0 * core::f64::consts::PI).sqrt()).abs() < 1e-15);

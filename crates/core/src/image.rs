@@ -240,22 +240,18 @@ impl From<SampleError> for ImageError {
 
 /// A pixel grid with a projection: environment map or matcap.
 ///
-/// `data` is row-major, row 0 at the top, `channels` values per pixel (RGB = 3; 1 channel is allowed).
-/// Images made by [`EnvImage::new`] (and so by `sfr-io`'s readers) have consistent sizes and finite values; the fields
-/// are public, and the geometric methods take any sizes without panicking (a non-square matcap is stretched
-/// onto the disk), but [`EnvImage::to_samples`] panics where the samples would be invalid (see there).
+/// The values are row-major, row 0 at the top, [`EnvImage::channels`] values per pixel (RGB = 3; 1 channel is
+/// allowed). Built by [`EnvImage::new`] (and so by `sfr-io`'s readers), which checks the sizes, so every
+/// method works on any value of the type; the values can be changed in place ([`EnvImage::data_mut`]), the
+/// sizes cannot.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvImage {
-    /// Pixels per row.
-    pub width: usize,
-    /// Rows.
-    pub height: usize,
-    /// Values per pixel.
-    pub channels: usize,
+    width: usize,
+    height: usize,
+    channels: usize,
     /// `width * height * channels` values, row-major, row 0 at the top.
-    pub data: Vec<f64>,
-    /// Pixel -> direction.
-    pub projection: Projection,
+    data: Vec<f64>,
+    projection: Projection,
 }
 
 impl EnvImage {
@@ -310,6 +306,51 @@ impl EnvImage {
             data,
             projection,
         })
+    }
+
+    /// Pixels per row.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Rows.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Values per pixel.
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    /// Pixel to direction.
+    pub fn projection(&self) -> Projection {
+        self.projection
+    }
+
+    /// The `width · height · channels` values, row-major, row 0 at the top.
+    pub fn data(&self) -> &[f64] {
+        &self.data
+    }
+
+    /// The values, to change in place (their count is fixed). [`EnvImage::to_samples`] checks that they are
+    /// finite.
+    pub fn data_mut(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
+
+    /// The values, consuming the image.
+    pub fn into_data(self) -> Vec<f64> {
+        self.data
+    }
+
+    /// The values of pixel `(col, row)`, or `None` outside the image.
+    pub fn pixel_values(&self, col: usize, row: usize) -> Option<&[f64]> {
+        if col >= self.width || row >= self.height {
+            return None;
+        }
+        let k = (row * self.width + col) * self.channels;
+        Some(&self.data[k..k + self.channels])
     }
 
     /// The direction of pixel `(col, row)` as a sample: the pixel centre, except for matcap pixels that cross
@@ -371,26 +412,9 @@ impl EnvImage {
     /// rim), its `channels` values, and its solid angle as the weight, so that weighted sums approximate
     /// integrals over the sphere (equirect) or the upper hemisphere (matcap).
     ///
-    /// # Panics
-    /// Where [`EnvImage::try_to_samples`] fails: `channels` not in 1..=4, `data` of the wrong length, a
-    /// non-finite value, or no pixel in the domain. Images from [`EnvImage::new`] (and `sfr-io`'s readers) with
-    /// 1 to 4 channels never panic here.
-    pub fn to_samples(&self) -> Samples {
-        match self.try_to_samples() {
-            Ok(s) => s,
-            Err(e) => panic!("EnvImage::to_samples: {e}"),
-        }
-    }
-
-    /// [`EnvImage::to_samples`] with the failure as a value.
-    pub fn try_to_samples(&self) -> Result<Samples, ImageError> {
-        let expected = self.width * self.height * self.channels;
-        if self.data.len() != expected {
-            return Err(ImageError::LengthMismatch {
-                expected,
-                got: self.data.len(),
-            });
-        }
+    /// Fails when `channels` is not in 1..=4 (the limit of [`Samples`]), when a value is not finite, or when no
+    /// pixel lies in the domain.
+    pub fn to_samples(&self) -> Result<Samples, ImageError> {
         let pixels = self.geometry();
         if pixels.is_empty() {
             return Err(ImageError::Empty);
@@ -473,7 +497,7 @@ impl EnvImage {
     /// use sfr_core::image::{EnvImage, EquirectConvention, Projection};
     /// let env = EnvImage::new(16, 8, 3, vec![0.0; 384], Projection::Equirect(EquirectConvention::radiance()))?;
     /// let z = env.render(1, |d, out| out[0] = d[2]);
-    /// assert!(z.data[0] > 0.9 && z.data[16 * 8 - 1] < -0.9); // top row looks up, bottom row down
+    /// assert!(z.data()[0] > 0.9 && z.data()[16 * 8 - 1] < -0.9); // top row looks up, bottom row down
     /// # Ok::<(), sfr_core::image::ImageError>(())
     /// ```
     pub fn render(&self, channels: usize, f: impl Fn([f64; 3], &mut [f64]) + Sync) -> EnvImage {
@@ -954,7 +978,7 @@ mod tests {
             Projection::Matcap,
         )
         .unwrap();
-        let s = img.to_samples();
+        let s = img.to_samples().unwrap();
         let pixels = img.sample_pixels();
         assert_eq!(s.len(), pixels.len());
         assert_eq!(s.channels(), 3);
@@ -981,20 +1005,11 @@ mod tests {
         }
         assert!(img.like(1).data.iter().all(|&v| v == 0.0));
         // bad images: typed failures
-        let bad = EnvImage {
-            channels: 5,
-            data: vec![0.0; 180],
-            ..img.clone()
-        };
-        assert!(matches!(bad.try_to_samples(), Err(ImageError::Samples(_))));
-        let short = EnvImage {
-            data: vec![0.0; 3],
-            ..img.clone()
-        };
-        assert!(matches!(
-            short.try_to_samples(),
-            Err(ImageError::LengthMismatch { .. })
-        ));
+        let bad = EnvImage::new(6, 6, 5, vec![0.0; 180], Projection::Matcap).unwrap();
+        assert!(matches!(bad.to_samples(), Err(ImageError::Samples(_))));
+        let mut nan = img.clone();
+        nan.data_mut()[7] = f64::NAN;
+        assert!(matches!(nan.to_samples(), Err(ImageError::Samples(_))));
         assert!(matches!(
             EnvImage::new(2, 2, 1, vec![0.0, f64::NAN, 0.0, 0.0], Projection::Matcap),
             Err(ImageError::NonFinite { col: 1, row: 0 })

@@ -8,7 +8,7 @@ use crate::batch::{Isa, SUB, Soa};
 use crate::estimators::{gaussian_a_lambda, gaussian_a_mean_sin2, vmf_kappa, vmf_mean_cos};
 use crate::mstep::Resp;
 use crate::rng::SplitMix64;
-use crate::{EStep, EmOptions, Prior};
+use crate::{EStep, EmEvent, EmOptions, Prior};
 
 /// Samples per block of the parallel passes; block partial sums are added in block order, so results do not
 /// depend on the number of threads.
@@ -832,7 +832,7 @@ pub(crate) fn run(
     data: &Data,
     mut model: Model,
     opts: &EmOptions,
-    events: &mut Vec<String>,
+    events: &mut Vec<EmEvent>,
 ) -> Run {
     let mut history: Vec<f64> = Vec::new();
     let mut converged = false;
@@ -891,10 +891,10 @@ pub(crate) fn run(
             best = Some((ll, model.clone()));
         }
         if iterations >= best_at + STALL {
-            events.push(format!(
-                "iteration {iterations}: stalled (the log-likelihood has not risen by the tolerance in {STALL} \
-                 iterations); the best model seen is kept"
-            ));
+            events.push(EmEvent::Stalled {
+                iteration: iterations,
+                window: STALL,
+            });
             break;
         }
         if iterations >= opts.max_iterations {
@@ -926,11 +926,12 @@ pub(crate) fn run(
                         model.lobes[i] = l;
                         model.weights[i] = 1.0 / k as f64;
                         normalize_weights(&mut model.weights);
-                        events.push(format!(
-                            "iteration {iterations}: component {i} was empty; reseeded at sample {} (the \
-                             worst explained, ln p = {:.3})",
-                            mom.worst.1, mom.worst.0
-                        ));
+                        events.push(EmEvent::Reseeded {
+                            iteration: iterations,
+                            component: i,
+                            sample: mom.worst.1,
+                            ln_p: mom.worst.0,
+                        });
                         skip_test = true;
                         continue;
                     }
@@ -940,9 +941,10 @@ pub(crate) fn run(
                 }
             }
             for &i in to_remove.iter().rev() {
-                events.push(format!(
-                    "iteration {iterations}: component {i} was empty and the reseed budget is spent; removed"
-                ));
+                events.push(EmEvent::Removed {
+                    iteration: iterations,
+                    component: i,
+                });
                 model.remove(i);
                 skip_test = true;
             }
@@ -1125,7 +1127,7 @@ pub(crate) fn merge(
 }
 
 /// Merges components with the same lobe (axes within ~4.5e-8 rad, sharpness within 1e-9 relative).
-pub(crate) fn merge_duplicates(model: &mut Model, events: &mut Vec<String>) {
+pub(crate) fn merge_duplicates(model: &mut Model, events: &mut Vec<EmEvent>) {
     let mut i = 0;
     while i < model.len() {
         let mut j = i + 1;
@@ -1140,10 +1142,11 @@ pub(crate) fn merge_duplicates(model: &mut Model, events: &mut Vec<String>) {
                 model.weights[i] += w;
                 model.lobes.remove(j);
                 model.weights.remove(j);
-                events.push(format!(
-                    "components {i} and {j} coincide; merged (weight {:.4})",
-                    model.weights[i]
-                ));
+                events.push(EmEvent::DuplicatesMerged {
+                    first: i,
+                    second: j,
+                    weight: model.weights[i],
+                });
             } else {
                 j += 1;
             }
@@ -1185,7 +1188,10 @@ mod tests {
         };
         let mut events = Vec::new();
         let r = run(&data, model, &EmOptions::default(), &mut events);
-        assert!(events.iter().any(|e| e.contains("reseeded")), "{events:?}");
+        assert!(
+            events.iter().any(|e| matches!(e, EmEvent::Reseeded { .. })),
+            "{events:?}"
+        );
         assert!(r.ll.is_finite());
         assert!(r.model.lobes.iter().all(|l| l.frame.axis[2] > 0.0));
         assert!(r.model.weights.iter().all(|w| w.is_finite()));

@@ -33,11 +33,13 @@ pub mod amplitudes;
 mod batch;
 mod em;
 pub mod estimators;
+mod events;
 mod mstep;
 pub mod rng;
 pub mod sg;
 
 pub use amplitudes::{AmplitudeFit, fit_amplitudes};
+pub use events::{EmEvent, Move};
 
 use em::Data;
 
@@ -157,7 +159,7 @@ pub struct EmResult {
     pub history: Vec<f64>,
     /// Why components were added, removed, merged or reseeded, in order; also each component whose sharpness
     /// ended at a limit of its range and a [`Components::Auto`] search stopped by its cap.
-    pub events: Vec<String>,
+    pub events: Vec<EmEvent>,
     /// The components whose sharpness ended at a limit of the kind's range or of the sharpness cap (not at a
     /// natural zero: a uniform vMF or cosine lobe is not clamped). Such a lobe is as sharp or as wide as EM may
     /// make it; its fit is suspect (for Beckmann, λ at its upper limit puts the mass near the lobe's horizon).
@@ -375,20 +377,20 @@ pub fn fit_mixture_with(
     let run = match options.components {
         Components::Fixed(k) => {
             let k = if k > n {
-                events.push(format!(
-                    "{k} components requested but only {n} samples have positive weight; using at most {n}"
-                ));
+                events.push(EmEvent::FewerSamplesThanComponents {
+                    requested: k,
+                    samples: n,
+                });
                 n
             } else {
                 k
             };
             let model = em::initialize(&data, kind, k, options);
             if model.len() < k {
-                events.push(format!(
-                    "the samples have only {} distinct directions; fitting {} components instead of {k}",
-                    model.len(),
-                    model.len()
-                ));
+                events.push(EmEvent::FewerDirectionsThanComponents {
+                    requested: k,
+                    distinct: model.len(),
+                });
             }
             em::run(&data, model, options, &mut events)
         }
@@ -423,12 +425,12 @@ pub fn refine_mixture(
     let mut events = Vec::new();
     let mut best = em::run(&data, model, options, &mut events);
     let mut best_bic = em::bic(best.ll, kind, best.model.len(), data.n_eff);
-    events.push(format!(
-        "start: {} components from the given mixture, log-likelihood {:.6e}, BIC {:.6e}",
-        best.model.len(),
-        best.ll,
-        best_bic
-    ));
+    events.push(EmEvent::Start {
+        components: best.model.len(),
+        given: true,
+        log_likelihood: best.ll,
+        bic: best_bic,
+    });
     merge_phase(&data, kind, options, &mut best, &mut best_bic, &mut events);
     Ok(finish(
         &data,
@@ -562,7 +564,7 @@ fn finish(
     cap: Option<f64>,
     scale: f64,
     run: em::Run,
-    mut events: Vec<String>,
+    mut events: Vec<EmEvent>,
 ) -> EmResult {
     let mut model = run.model;
     em::merge_duplicates(&mut model, &mut events);
@@ -576,10 +578,13 @@ fn finish(
             .iter()
             .find(|&&s| near(s, hi) || (lo > 0.0 && near(s, lo)))
         {
-            let which = if near(s, hi) { "upper" } else { "lower" };
-            events.push(format!(
-                "component {i}: sharpness {s:e} ended at the {which} limit of [{lo:e}, {hi:e}]"
-            ));
+            events.push(EmEvent::SharpnessAtLimit {
+                component: i,
+                sharpness: s,
+                upper: near(s, hi),
+                lo,
+                hi,
+            });
             sharpness_at_limit.push(i);
         }
     }
@@ -587,8 +592,21 @@ fn finish(
     let stopped_at_cap = events
         .iter()
         .rev()
-        .find(|e| e.starts_with("stop at "))
-        .is_some_and(|e| e.contains("still falls"));
+        .find(|e| {
+            matches!(
+                e,
+                EmEvent::StoppedAtCap { .. } | EmEvent::NoSplitLowersBic { .. }
+            )
+        })
+        .is_some_and(|e| {
+            matches!(
+                e,
+                EmEvent::StoppedAtCap {
+                    still_falling: Some(_),
+                    ..
+                }
+            )
+        });
     EmResult {
         mixture: Mixture {
             kind,
@@ -680,15 +698,17 @@ fn auto(
     kind: LobeKind,
     max: usize,
     options: &EmOptions,
-    events: &mut Vec<String>,
+    events: &mut Vec<EmEvent>,
 ) -> em::Run {
     let init = em::initialize(data, kind, 1, options);
     let mut best = em::run(data, init, options, events);
     let mut best_bic = em::bic(best.ll, kind, best.model.len(), data.n_eff);
-    events.push(format!(
-        "start: 1 component, log-likelihood {:.6e}, BIC {:.6e}",
-        best.ll, best_bic
-    ));
+    events.push(EmEvent::Start {
+        components: 1,
+        given: false,
+        log_likelihood: best.ll,
+        bic: best_bic,
+    });
     for round in 0..ROUNDS {
         let split = split_phase(data, kind, max, options, &mut best, &mut best_bic, events);
         if round > 0 && !split {
@@ -710,25 +730,29 @@ fn first_improving_move(
     kind: LobeKind,
     options: &EmOptions,
     best_bic: f64,
-    events: &mut Vec<String>,
-    moves: impl Iterator<Item = (em::Model, String, String)>,
+    events: &mut Vec<EmEvent>,
+    moves: impl Iterator<Item = (em::Model, Move)>,
 ) -> Option<(em::Run, f64)> {
-    for (candidate, accepted, rejected) in moves {
+    for (candidate, proposed) in moves {
         let mut ev = Vec::new();
         let r = em::run(data, candidate, options, &mut ev);
         let b = em::bic(r.ll, kind, r.model.len(), data.n_eff);
         if b < best_bic {
             events.extend(ev);
-            events.push(format!(
-                "{accepted}: {} components, log-likelihood {:.6e}, BIC {best_bic:.6e} -> {b:.6e}",
-                r.model.len(),
-                r.ll
-            ));
+            events.push(EmEvent::MoveAccepted {
+                accepted: proposed,
+                components: r.model.len(),
+                log_likelihood: r.ll,
+                bic_before: best_bic,
+                bic_after: b,
+            });
             return Some((r, b));
         }
-        events.push(format!(
-            "{rejected} rejected: BIC {b:.6e} >= {best_bic:.6e}"
-        ));
+        events.push(EmEvent::MoveRejected {
+            proposed,
+            bic: b,
+            best_bic,
+        });
     }
     None
 }
@@ -741,7 +765,7 @@ fn split_phase(
     options: &EmOptions,
     best: &mut em::Run,
     best_bic: &mut f64,
-    events: &mut Vec<String>,
+    events: &mut Vec<EmEvent>,
 ) -> bool {
     let mut any = false;
     let mut last_gain = None;
@@ -755,12 +779,11 @@ fn split_phase(
             .take(SPLIT_CANDIDATES)
             .filter(|&&i| mom.n[i] > 0.0)
             .map(|&i| {
-                let what = format!(
-                    "split component {i} (contribution {:.4e} to -log-likelihood)",
-                    -mom.own_ll[i]
-                );
-                let rejected = format!("split of component {i}");
-                (em::split(&best.model, i, &mom), what, rejected)
+                let proposed = Move::Split {
+                    component: i,
+                    contribution: -mom.own_ll[i],
+                };
+                (em::split(&best.model, i, &mom), proposed)
             });
         let accepted = first_improving_move(data, kind, options, *best_bic, events, moves);
         match accepted {
@@ -772,19 +795,16 @@ fn split_phase(
             }
             None => {
                 last_gain = None;
-                events.push(format!("stop at {k} components: no split lowers the BIC"));
+                events.push(EmEvent::NoSplitLowersBic { components: k });
                 break;
             }
         }
     }
     if best.model.len() >= max {
-        match last_gain {
-            Some((from, to)) => events.push(format!(
-                "stop at the cap of {max} components while the BIC still falls (the last split lowered it \
-                 from {from:.6e} to {to:.6e}); a higher cap would probably add components"
-            )),
-            None => events.push(format!("stop at the cap of {max} components")),
-        }
+        events.push(EmEvent::StoppedAtCap {
+            cap: max,
+            still_falling: last_gain,
+        });
     }
     any
 }
@@ -799,7 +819,7 @@ fn merge_phase(
     options: &EmOptions,
     best: &mut em::Run,
     best_bic: &mut f64,
-    events: &mut Vec<String>,
+    events: &mut Vec<EmEvent>,
 ) -> bool {
     let mut any = false;
     while best.model.len() > 1 {
@@ -810,8 +830,11 @@ fn merge_phase(
         let moves = pairs.iter().take(MERGE_CANDIDATES).map(|&(o, i, j)| {
             (
                 em::merge(data, &best.model, i, j, &mom, &resp, options),
-                format!("merged components {i} and {j} (overlap {o:.3})"),
-                format!("merge of components {i} and {j} (overlap {o:.3})"),
+                Move::Merge {
+                    first: i,
+                    second: j,
+                    overlap: o,
+                },
             )
         });
         let accepted = first_improving_move(data, kind, options, *best_bic, events, moves);
@@ -822,7 +845,7 @@ fn merge_phase(
                 any = true;
             }
             None => {
-                events.push(format!("keep {k} components: no merge lowers the BIC"));
+                events.push(EmEvent::NoMergeLowersBic { components: k });
                 break;
             }
         }

@@ -5,7 +5,9 @@ use sfr_core::lobes::LobeKind;
 use sfr_core::lobes::{Frame, Lobe};
 use sfr_core::mixture::Mixture;
 use sfr_em::rng::SplitMix64;
-use sfr_em::{Components, EmError, EmOptions, EmResult, Prior, fit_mixture, refine_mixture};
+use sfr_em::{
+    Components, EmError, EmEvent, EmOptions, EmResult, Prior, fit_mixture, refine_mixture,
+};
 
 fn opts(k: usize) -> EmOptions {
     EmOptions {
@@ -43,7 +45,9 @@ fn all_samples_in_one_direction() {
             assert!((a[0] * d[0] + a[1] * d[1] + a[2] * d[2]) / n > 1.0 - 1e-12);
             if k == 3 {
                 assert!(
-                    r.events.iter().any(|e| e.contains("distinct")),
+                    r.events
+                        .iter()
+                        .any(|e| matches!(e, EmEvent::FewerDirectionsThanComponents { .. })),
                     "{:?}",
                     r.events
                 );
@@ -78,7 +82,11 @@ fn one_sample_and_more_components_than_samples() {
         let r = fit_mixture(&one, kind, &opts(4)).unwrap();
         finite(&r);
         assert_eq!(r.mixture.lobes.len(), 1);
-        assert!(r.events.iter().any(|e| e.contains("only 1 samples")));
+        assert!(
+            r.events
+                .iter()
+                .any(|e| matches!(e, EmEvent::FewerSamplesThanComponents { samples: 1, .. }))
+        );
         let two = Samples::new(
             vec![[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
             vec![1.0, 3.0, 0.0],

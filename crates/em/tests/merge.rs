@@ -6,7 +6,7 @@ use sfr_core::Samples;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::Mixture;
 use sfr_em::rng::SplitMix64;
-use sfr_em::{Components, EmOptions, EmResult, fit_mixture, refine_mixture};
+use sfr_em::{Components, EmEvent, EmOptions, EmResult, Move, fit_mixture, refine_mixture};
 
 fn unit(v: [f64; 3]) -> [f64; 3] {
     let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -79,16 +79,37 @@ fn recovery(truth: &Mixture, fit: &EmResult) -> (f64, f64) {
     (a, s)
 }
 
-/// The overlaps quoted by the merge events matching `what` ("merged" or "rejected").
-fn overlaps(events: &[String], what: &str) -> Vec<f64> {
+/// The overlaps of the merges accepted (`accepted`) or rejected (`!accepted`), in order.
+fn overlaps(events: &[EmEvent], accepted: bool) -> Vec<f64> {
     events
         .iter()
-        .filter(|e| e.contains("merge") && e.contains(what))
-        .map(|e| {
-            let rest = &e[e.find("(overlap ").expect("overlap quoted") + 9..];
-            rest[..rest.find(')').unwrap()].parse().unwrap()
+        .filter_map(|e| match (e, accepted) {
+            (
+                EmEvent::MoveAccepted {
+                    accepted: Move::Merge { overlap, .. },
+                    ..
+                },
+                true,
+            )
+            | (
+                EmEvent::MoveRejected {
+                    proposed: Move::Merge { overlap, .. },
+                    ..
+                },
+                false,
+            ) => Some(*overlap),
+            _ => None,
         })
         .collect()
+}
+
+/// The events one per line, for failure messages.
+fn lines(events: &[EmEvent]) -> String {
+    events
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// A 4-component start (each true lobe replaced by two copies tilted ±4°, of the true κ) on samples of two
@@ -112,8 +133,8 @@ fn overcomplete_start_is_merged_to_two_lobes() {
     let start = Mixture::new(LobeKind::Vmf, vec![0.3, 0.3, 0.2, 0.2], lobes, 1.0).unwrap();
     let o = EmOptions::default();
     let fit = refine_mixture(&samples, &start, &o).unwrap();
-    println!("{}", fit.events.join("\n"));
-    let merged = overlaps(&fit.events, "merged components");
+    println!("{}", lines(&fit.events));
+    let merged = overlaps(&fit.events, true);
     assert_eq!(merged.len(), 2, "{:#?}", fit.events);
     assert!(merged.iter().all(|&v| v > 0.5), "{merged:?}");
     let (a, s) = recovery(&truth, &fit);
@@ -135,7 +156,7 @@ fn overcomplete_start_is_merged_to_two_lobes() {
     .unwrap();
     assert_eq!(four.mixture.lobes.len(), 4);
     let fit = refine_mixture(&samples, &four.mixture, &o).unwrap();
-    println!("{}", fit.events.join("\n"));
+    println!("{}", lines(&fit.events));
     let (a, s) = recovery(&truth, &fit);
     println!(
         "refine from Fixed(4): axis error {a:.4}°, κ error {:.3} %",
@@ -149,9 +170,17 @@ fn overcomplete_start_is_merged_to_two_lobes() {
     let (a, s) = recovery(&truth, &auto);
     assert!(a < 1.0 && s < 0.03, "{a}° {s}");
     assert!(
-        auto.events
-            .iter()
-            .any(|e| e.contains("merge of components 0 and 1")),
+        auto.events.iter().any(|e| matches!(
+            e,
+            EmEvent::MoveRejected {
+                proposed: Move::Merge {
+                    first: 0,
+                    second: 1,
+                    ..
+                },
+                ..
+            }
+        )),
         "{:#?}",
         auto.events
     );
@@ -178,22 +207,18 @@ fn distinct_nearby_lobes_are_not_merged() {
     let samples = samples_from(&truth, 80_000, 5);
     let o = EmOptions::default();
     let fit = refine_mixture(&samples, &truth, &o).unwrap();
-    println!("{}", fit.events.join("\n"));
-    assert!(
-        overlaps(&fit.events, "merged").is_empty(),
-        "{:#?}",
-        fit.events
-    );
-    let rejected = overlaps(&fit.events, "rejected");
+    println!("{}", lines(&fit.events));
+    assert!(overlaps(&fit.events, true).is_empty(), "{:#?}", fit.events);
+    let rejected = overlaps(&fit.events, false);
     assert_eq!(rejected.len(), 1, "{:#?}", fit.events);
     assert!(rejected[0] > 0.01, "overlap {}", rejected[0]);
     let (a, s) = recovery(&truth, &fit);
     assert!(a < 1.0 && s < 0.03, "{a}° {s}");
 
     let auto = fit_mixture(&samples, LobeKind::Vmf, &o).unwrap();
-    println!("{}", auto.events.join("\n"));
+    println!("{}", lines(&auto.events));
     assert!(
-        overlaps(&auto.events, "merged").is_empty(),
+        overlaps(&auto.events, true).is_empty(),
         "{:#?}",
         auto.events
     );
@@ -252,14 +277,20 @@ fn merge_phase_is_independent_of_the_thread_count() {
     // the merge phase ran in each
     for r in [&a.0, &a.1, &a.2] {
         assert!(
-            r.events.iter().any(|e| e.contains("merge")),
+            r.events.iter().any(|e| matches!(
+                e,
+                EmEvent::MoveAccepted {
+                    accepted: Move::Merge { .. },
+                    ..
+                } | EmEvent::MoveRejected {
+                    proposed: Move::Merge { .. },
+                    ..
+                } | EmEvent::NoMergeLowersBic { .. }
+                    | EmEvent::DuplicatesMerged { .. }
+            )),
             "{:#?}",
             r.events
         );
     }
-    assert!(
-        !overlaps(&a.2.events, "merged").is_empty(),
-        "{:#?}",
-        a.2.events
-    );
+    assert!(!overlaps(&a.2.events, true).is_empty(), "{:#?}", a.2.events);
 }

@@ -5,7 +5,7 @@ use sfr_core::Samples;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::Mixture;
 use sfr_em::rng::SplitMix64;
-use sfr_em::{Components, EmOptions, EmResult, fit_mixture};
+use sfr_em::{Components, EmEvent, EmOptions, EmResult, fit_mixture};
 
 fn unit(v: [f64; 3]) -> [f64; 3] {
     let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
@@ -220,7 +220,7 @@ fn auto_chooses_the_generating_count() {
     let n = dirs.len();
     let samples = Samples::new(dirs, vec![1.0; n], 1, None).unwrap();
     let fit = fit_mixture(&samples, LobeKind::Vmf, &EmOptions::default()).unwrap();
-    println!("{}", fit.events.join("\n"));
+    println!("{:#?}", fit.events);
     assert_eq!(fit.mixture.lobes.len(), 3, "{:?}", fit.events);
     let (a, s, w) = compare(&truth, &fit);
     assert!(a < 1.0 && s < 0.03 && w < 0.02);
@@ -234,7 +234,11 @@ fn auto_chooses_the_generating_count() {
     let samples = Samples::new(dirs, vec![1.0; n], 1, None).unwrap();
     let fit = fit_mixture(&samples, LobeKind::Vmf, &EmOptions::default()).unwrap();
     assert_eq!(fit.mixture.lobes.len(), 1, "{:?}", fit.events);
-    assert!(fit.events.iter().any(|e| e.contains("rejected")));
+    assert!(
+        fit.events
+            .iter()
+            .any(|e| matches!(e, EmEvent::MoveRejected { .. }))
+    );
 }
 
 #[test]

@@ -58,7 +58,7 @@ fn main() {
         Projection::Equirect(EquirectConvention::blender()),
     )
     .expect("shared/data/envmaps/blender/city.exr");
-    let samples = city.to_samples();
+    let samples = city.to_samples().unwrap();
     let sh8 = Basis::new(Family::Sh, 8).unwrap();
     let floor = eval_floor_ms(&samples, &sh8);
     for (method, name) in [
@@ -84,7 +84,7 @@ fn main() {
         Projection::Matcap,
     )
     .expect("matcap");
-    let samples = matcap.to_samples();
+    let samples = matcap.to_samples().unwrap();
     for family in [Family::Hsh, Family::Zernike, Family::Makhotkin] {
         let basis = Basis::new(family, 8).unwrap();
         let floor = eval_floor_ms(&samples, &basis);

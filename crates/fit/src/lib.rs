@@ -14,7 +14,7 @@ use core::fmt;
 use faer::Mat;
 use rayon::prelude::*;
 use sfr_core::batch::{UnitDirs, WeightedValues};
-pub use sfr_core::expansion::{FitMethod, FittedBasis, Window, WindowNotSupported};
+pub use sfr_core::expansion::{FitInfo, FitMethod, FittedBasis, Window, WindowNotSupported};
 use sfr_core::{Basis, BasisError, Domain, Family, LatLong, Samples};
 
 /// What [`fit`] should do.
@@ -186,7 +186,7 @@ fn in_domain(samples: &Samples, family: Family) -> Vec<usize> {
 /// let values: Vec<f64> = q.dirs.iter().map(|d| 2.0 * 0.28209479177387814 + 0.5 * 0.4886025119029199 * d[2]).collect();
 /// let samples = Samples::new(q.dirs.clone(), values, 1, Some(q.weights.clone())).unwrap();
 /// let fitted = fit(&samples, &Basis::new(Family::Sh, 2).unwrap(), &FitOptions::default()).unwrap();
-/// assert!((fitted.coefficients[0][0] - 2.0).abs() < 1e-12 && (fitted.coefficients[0][2] - 0.5).abs() < 1e-12);
+/// assert!((fitted.coefficients()[0][0] - 2.0).abs() < 1e-12 && (fitted.coefficients()[0][2] - 0.5).abs() < 1e-12);
 /// ```
 pub fn fit(
     samples: &Samples,
@@ -325,15 +325,14 @@ pub fn fit_within(
     if coefficients.iter().flatten().any(|c| !c.is_finite()) {
         return Err(FitError::Overflow);
     }
-    let mut fitted = FittedBasis {
-        basis: basis.clone(),
-        coefficients: std::mem::take(&mut coefficients),
-        method: options.method,
-        regularization: options.regularization,
-        window: Window::None,
-        condition,
-        samples_used: used.len(),
-    };
+    let mut fitted = FittedBasis::new(basis.clone(), std::mem::take(&mut coefficients))
+        .map_err(|_| FitError::Overflow)?
+        .with_info(FitInfo {
+            method: options.method,
+            regularization: options.regularization,
+            condition,
+            samples_used: used.len(),
+        });
     fitted.apply_window(options.window)?;
     Ok(fitted)
 }
@@ -348,24 +347,24 @@ pub fn sloan_strength_for_minimum(
     target_min: f64,
 ) -> Option<f64> {
     let stride = (samples.len() / 20_000).max(1);
-    let picks: Vec<usize> = in_domain(samples, fitted.basis.family())
+    let picks: Vec<usize> = in_domain(samples, fitted.basis().family())
         .into_iter()
         .step_by(stride)
         .collect();
-    let degree = fitted.basis.degree();
+    let degree = fitted.basis().degree();
     let values: Vec<Vec<f64>> = picks
         .par_iter()
         .map(|&i| {
-            let mut b = vec![0.0; fitted.basis.len()];
+            let mut b = vec![0.0; fitted.basis().len()];
             fitted
-                .basis
-                .eval_unit(fitted.basis.domain().clamp(samples.dirs()[i]), &mut b);
+                .basis()
+                .eval_unit(fitted.basis().domain().clamp(samples.dirs()[i]), &mut b);
             b
         })
         .collect();
     let min_with = |lambda: f64| -> f64 {
         let h: Vec<f64> = fitted
-            .basis
+            .basis()
             .indices()
             .map(|(l, _)| Window::Sloan { lambda }.factor(l, degree))
             .collect();
@@ -373,7 +372,7 @@ pub fn sloan_strength_for_minimum(
             .par_iter()
             .map(|b| {
                 fitted
-                    .coefficients
+                    .coefficients()
                     .iter()
                     .map(|c| {
                         c.iter()
@@ -659,7 +658,7 @@ mod tests {
             let truth = pseudo_random(basis.len(), 42 + u64::from(degree));
             let samples = band_limited(&basis, &quad, &truth);
             let lsq = fit(&samples, &basis, &FitOptions::default()).unwrap();
-            let err = lsq.coefficients[0]
+            let err = lsq.coefficients()[0]
                 .iter()
                 .zip(&truth)
                 .map(|(a, b)| (a - b).abs())
@@ -668,7 +667,7 @@ mod tests {
             assert!(
                 err < tol,
                 "{family} lsq: {err:e} (condition {:?})",
-                lsq.condition
+                lsq.info().condition
             );
             if family.is_orthonormal() {
                 let opts = FitOptions {
@@ -676,7 +675,7 @@ mod tests {
                     ..FitOptions::default()
                 };
                 let proj = fit(&samples, &basis, &opts).unwrap();
-                let err = proj.coefficients[0]
+                let err = proj.coefficients()[0]
                     .iter()
                     .zip(&truth)
                     .map(|(a, b)| (a - b).abs())
@@ -722,7 +721,7 @@ mod tests {
             ..FitOptions::default()
         };
         let f = fit(&s, &basis, &opts).unwrap();
-        assert!(f.coefficients[0].iter().all(|c| c.is_finite()));
+        assert!(f.coefficients()[0].iter().all(|c| c.is_finite()));
         // a hemispherical family with every sample below the horizon
         let s = Samples::new(vec![[0.0, 0.0, -1.0]; 10], vec![1.0; 10], 1, None).unwrap();
         let hsh = Basis::new(Family::Hsh, 2).unwrap();
@@ -772,10 +771,10 @@ mod tests {
             };
             let a = one
                 .install(|| fit(&samples, &b, &opts).unwrap())
-                .coefficients;
+                .into_coefficients();
             let c = four
                 .install(|| fit(&samples, &b, &opts).unwrap())
-                .coefficients;
+                .into_coefficients();
             assert_eq!(a, c, "{family} {method:?}");
         }
     }

@@ -147,22 +147,22 @@ pub fn tone_mapped_ssim(
     mask: &[bool],
 ) -> Option<f64> {
     assert_eq!(
-        (reference.width, reference.height),
-        (reconstruction.width, reconstruction.height),
+        (reference.width(), reference.height()),
+        (reconstruction.width(), reconstruction.height()),
         "tone_mapped_ssim: the images differ in size"
     );
-    let tone = ToneMap::from_reference(&reference.data, reference.channels, mask);
+    let tone = ToneMap::from_reference(reference.data(), reference.channels(), mask);
     let display = |img: &EnvImage| -> Vec<f64> {
-        img.data
-            .chunks_exact(img.channels)
+        img.data()
+            .chunks_exact(img.channels())
             .map(|p| tone.display(p))
             .collect()
     };
     ssim(
         &display(reference),
         &display(reconstruction),
-        reference.width,
-        reference.height,
+        reference.width(),
+        reference.height(),
         mask,
     )
 }

@@ -247,14 +247,14 @@ pub fn default_projection(path: &Path) -> Projection {
 ///
 /// `tonemap` is used for PNG only.
 pub fn save(image: &EnvImage, path: &Path, tonemap: &ToneMap) -> Result<(), ImageFileError> {
-    if image.width == 0 || image.height == 0 {
+    if image.width() == 0 || image.height() == 0 {
         return Err(ImageError::Empty.into());
     }
-    let expected = image.width * image.height * image.channels;
-    if image.data.len() != expected {
+    let expected = image.width() * image.height() * image.channels();
+    if image.data().len() != expected {
         return Err(ImageFileError::Image(ImageError::LengthMismatch {
             expected,
-            got: image.data.len(),
+            got: image.data().len(),
         }));
     }
     match extension(path).as_deref() {
@@ -271,8 +271,8 @@ pub fn save(image: &EnvImage, path: &Path, tonemap: &ToneMap) -> Result<(), Imag
 /// One channel as f32, row-major.
 fn channel_f32(image: &EnvImage, k: usize) -> Vec<f32> {
     image
-        .data
-        .chunks_exact(image.channels)
+        .data()
+        .chunks_exact(image.channels())
         .map(|p| p[k] as f32)
         .collect()
 }
@@ -282,7 +282,7 @@ fn write_exr(image: &EnvImage, path: &Path) -> Result<(), ImageFileError> {
         AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes,
         WritableImage,
     };
-    let names: &[&str] = match image.channels {
+    let names: &[&str] = match image.channels() {
         1 => &["Y"],
         3 => &["R", "G", "B"],
         channels => {
@@ -298,7 +298,7 @@ fn write_exr(image: &EnvImage, path: &Path) -> Result<(), ImageFileError> {
         .map(|(k, name)| AnyChannel::new(*name, FlatSamples::F32(channel_f32(image, k))))
         .collect();
     let layer = Layer::new(
-        (image.width, image.height),
+        (image.width(), image.height()),
         LayerAttributes::default(),
         Encoding::SMALL_LOSSLESS,
         AnyChannels::sort(list),
@@ -310,7 +310,7 @@ fn write_exr(image: &EnvImage, path: &Path) -> Result<(), ImageFileError> {
 }
 
 fn write_hdr(image: &EnvImage, path: &Path) -> Result<(), ImageFileError> {
-    let c = image.channels;
+    let c = image.channels();
     if c != 1 && c != 3 {
         return Err(ImageFileError::UnsupportedChannels {
             channels: c,
@@ -329,7 +329,7 @@ fn write_hdr(image: &EnvImage, path: &Path) -> Result<(), ImageFileError> {
         }
     };
     let pixels: Vec<::image::Rgb<f32>> = image
-        .data
+        .data()
         .chunks_exact(c)
         .map(|p| {
             let rgb = if c == 1 {
@@ -350,14 +350,14 @@ fn write_hdr(image: &EnvImage, path: &Path) -> Result<(), ImageFileError> {
     let file = File::create(path).map_err(|e| io_error(path.display(), e))?;
     let mut writer = BufWriter::new(file);
     ::image::codecs::hdr::HdrEncoder::new(&mut writer)
-        .encode(&pixels, image.width, image.height)
+        .encode(&pixels, image.width(), image.height())
         .map_err(|e| image_error(path.display(), e))?;
     std::io::Write::flush(&mut writer).map_err(|e| io_error(path.display(), e))
 }
 
 fn write_png(image: &EnvImage, path: &Path, tonemap: &ToneMap) -> Result<(), ImageFileError> {
     use ::image::ImageEncoder;
-    let color = match image.channels {
+    let color = match image.channels() {
         1 => ::image::ExtendedColorType::L8,
         3 => ::image::ExtendedColorType::Rgb8,
         channels => {
@@ -367,7 +367,7 @@ fn write_png(image: &EnvImage, path: &Path, tonemap: &ToneMap) -> Result<(), Ima
             });
         }
     };
-    let (w, h) = match (u32::try_from(image.width), u32::try_from(image.height)) {
+    let (w, h) = match (u32::try_from(image.width()), u32::try_from(image.height())) {
         (Ok(w), Ok(h)) => (w, h),
         _ => {
             return Err(ImageFileError::UnsupportedFormat(
@@ -375,7 +375,7 @@ fn write_png(image: &EnvImage, path: &Path, tonemap: &ToneMap) -> Result<(), Ima
             ));
         }
     };
-    let bytes: Vec<u8> = image.data.iter().map(|&v| tonemap.srgb8(v)).collect();
+    let bytes: Vec<u8> = image.data().iter().map(|&v| tonemap.srgb8(v)).collect();
     let file = File::create(path).map_err(|e| io_error(path.display(), e))?;
     let mut writer = BufWriter::new(file);
     ::image::codecs::png::PngEncoder::new(&mut writer)
@@ -694,20 +694,20 @@ mod tests {
         let img = test_image(Projection::Equirect(EquirectConvention::blender()), 37, 19);
         let path = temp_path("round.exr");
         save(&img, &path, &ToneMap { exposure: 1.0 }).unwrap();
-        let back = load(&path, img.projection).unwrap();
-        assert_eq!((back.width, back.height, back.channels), (37, 19, 3));
-        for (a, b) in img.data.iter().zip(&back.data) {
+        let back = load(&path, img.projection()).unwrap();
+        assert_eq!((back.width(), back.height(), back.channels()), (37, 19, 3));
+        for (a, b) in img.data().iter().zip(back.data()) {
             assert_eq!(*b, f64::from(*a as f32));
         }
         // one channel: Y
         let grey = img.render(1, |d, out| out[0] = d[2] + 2.0);
         save(&grey, &path, &ToneMap { exposure: 1.0 }).unwrap();
-        let back = load(&path, img.projection).unwrap();
-        assert_eq!(back.channels, 1);
+        let back = load(&path, img.projection()).unwrap();
+        assert_eq!(back.channels(), 1);
         assert!(
-            back.data
+            back.data()
                 .iter()
-                .zip(&grey.data)
+                .zip(grey.data())
                 .all(|(a, b)| (a - b).abs() < 1e-6)
         );
         std::fs::remove_file(&path).unwrap();
@@ -718,9 +718,9 @@ mod tests {
         let img = test_image(Projection::Equirect(EquirectConvention::radiance()), 40, 20);
         let path = temp_path("round.HDR");
         save(&img, &path, &ToneMap { exposure: 1.0 }).unwrap();
-        let back = load(&path, img.projection).unwrap();
-        assert_eq!((back.width, back.height, back.channels), (40, 20, 3));
-        for (a, b) in img.data.chunks(3).zip(back.data.chunks(3)) {
+        let back = load(&path, img.projection()).unwrap();
+        assert_eq!((back.width(), back.height(), back.channels()), (40, 20, 3));
+        for (a, b) in img.data().chunks(3).zip(back.data().chunks(3)) {
             let m = a.iter().copied().fold(0.0, f64::max);
             for (x, y) in a.iter().zip(b) {
                 // RGBE: 8-bit mantissa shared with the pixel's largest channel, truncated
@@ -736,42 +736,40 @@ mod tests {
                 -1.0, 1e-40, 0.5, 2.0, 0.0, 1.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0,
                 12.0,
             ],
-            img.projection,
+            img.projection(),
         )
         .unwrap();
         save(&grey, &path, &ToneMap { exposure: 1.0 }).unwrap();
-        let back = load(&path, img.projection).unwrap();
-        assert_eq!(back.channels, 3);
+        let back = load(&path, img.projection()).unwrap();
+        assert_eq!(back.channels(), 3);
         assert_eq!(
-            &back.data[..9],
+            &back.data()[..9],
             &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.5]
         );
         // values beyond RGBE's range are capped, not wrapped
-        let huge = EnvImage {
-            data: vec![
-                1e39,
-                3e38,
-                f64::INFINITY,
-                1.0,
-                2.0,
-                3.0,
-                4.0,
-                5.0,
-                6.0,
-                7.0,
-                8.0,
-                9.0,
-                10.0,
-                11.0,
-                12.0,
-                13.0,
-            ],
-            ..grey.clone()
-        };
+        let mut huge = grey.clone();
+        huge.data_mut().copy_from_slice(&[
+            1e39,
+            3e38,
+            f64::INFINITY,
+            1.0,
+            2.0,
+            3.0,
+            4.0,
+            5.0,
+            6.0,
+            7.0,
+            8.0,
+            9.0,
+            10.0,
+            11.0,
+            12.0,
+            13.0,
+        ]);
         save(&huge, &path, &ToneMap { exposure: 1.0 }).unwrap();
-        let back = load(&path, img.projection).unwrap();
+        let back = load(&path, img.projection()).unwrap();
         for k in 0..3 {
-            assert!(back.data[3 * k] > 1.6e38, "{:?}", &back.data[..9]);
+            assert!(back.data()[3 * k] > 1.6e38, "{:?}", &back.data()[..9]);
         }
         std::fs::remove_file(&path).unwrap();
     }
@@ -786,8 +784,8 @@ mod tests {
         // and reads back as its sRGB values decoded to linear (the tone mapping is not inverted)
         let tone = ToneMap { exposure: 0.5 };
         let back = load(&path, Projection::Matcap).unwrap();
-        assert_eq!((back.width, back.height, back.channels), (16, 16, 3));
-        for (v, b) in img.data.iter().zip(&back.data) {
+        assert_eq!((back.width(), back.height(), back.channels()), (16, 16, 3));
+        for (v, b) in img.data().iter().zip(back.data()) {
             let want = srgb_to_linear(f32::from(tone.srgb8(*v)) / 255.0);
             assert!((b - want).abs() < 1e-6, "{v} {b} {want}");
         }
@@ -805,8 +803,8 @@ mod tests {
         let grey = img.render(1, |d, out| out[0] = d[2]);
         save(&grey, &path, &tone).unwrap();
         let back = load(&path, Projection::Matcap).unwrap();
-        assert_eq!(back.channels, 1);
-        assert!(back.data.iter().all(|v| (0.0..=1.0).contains(v)));
+        assert_eq!(back.channels(), 1);
+        assert!(back.data().iter().all(|v| (0.0..=1.0).contains(v)));
         std::fs::remove_file(&path).unwrap();
         let four = EnvImage::new(2, 2, 4, vec![0.0; 16], Projection::Matcap).unwrap();
         for ext in ["png", "exr", "hdr"] {
@@ -897,7 +895,7 @@ mod tests {
 
     fn stats(img: &EnvImage) -> (f64, f64, usize, usize) {
         let (mut lo, mut hi, mut at) = (f64::INFINITY, f64::NEG_INFINITY, 0);
-        for (k, p) in img.data.chunks(img.channels).enumerate() {
+        for (k, p) in img.data().chunks(img.channels()).enumerate() {
             let l = sfr_core::tonemap::luminance(p);
             lo = lo.min(p.iter().copied().fold(f64::INFINITY, f64::min));
             if l > hi {
@@ -905,7 +903,7 @@ mod tests {
                 at = k;
             }
         }
-        (lo, hi, at % img.width, at / img.width)
+        (lo, hi, at % img.width(), at / img.width())
     }
 
     #[test]
@@ -916,8 +914,8 @@ mod tests {
         for name in ["city", "studio"] {
             let path = dir.join(format!("{name}.exr"));
             let img = load(&path, default_projection(&path)).unwrap();
-            assert_eq!((img.width, img.height, img.channels), (1024, 512, 3));
-            assert!(img.data.iter().all(|v| v.is_finite()));
+            assert_eq!((img.width(), img.height(), img.channels()), (1024, 512, 3));
+            assert!(img.data().iter().all(|v| v.is_finite()));
             let (lo, hi, col, row) = stats(&img);
             let d = img.direction(col, row).unwrap();
             let elevation = d[2].asin().to_degrees();
@@ -938,7 +936,7 @@ mod tests {
     fn real_polyhaven_envmap() {
         let path = data_dir().join("envmaps/polyhaven-512/sky.exr");
         let img = load(&path, default_projection(&path)).unwrap();
-        assert_eq!((img.width, img.height, img.channels), (512, 256, 3));
+        assert_eq!((img.width(), img.height(), img.channels()), (512, 256, 3));
         let (lo, hi, col, row) = stats(&img);
         println!("polyhaven sky.exr (half): min {lo:.1}, max luminance {hi:.1} at ({col}, {row})");
     }
@@ -951,13 +949,13 @@ mod tests {
         let names = ["basic_1.exr", "metal_lead.exr", "check_normal+y.exr"].map(|n| dir.join(n));
         for path in names {
             let img = load(&path, Projection::Matcap).unwrap();
-            assert_eq!((img.width, img.height, img.channels), (512, 512, 3));
-            assert!(img.data.iter().all(|v| v.is_finite()));
-            let s = img.to_samples();
+            assert_eq!((img.width(), img.height(), img.channels()), (512, 512, 3));
+            assert!(img.data().iter().all(|v| v.is_finite()));
+            let s = img.to_samples().unwrap();
             let total: f64 = s.weights().iter().sum();
             assert!((total - TAU).abs() < 1e-10);
             // what is outside the disk in the file (the corners)
-            let corner = &img.data[..3];
+            let corner = &img.data()[..3];
             let (lo, hi, col, row) = stats(&img);
             println!(
                 "{}: min {lo:.4}, max luminance {hi:.4} at ({col}, {row}), corner pixel {corner:?}, {} samples",
@@ -986,8 +984,8 @@ mod tests {
             if d[2] < 0.5 {
                 continue; // the rim is soft in this matcap
             }
-            let k = (row * img.width + col) * 3;
-            let n = [0, 1, 2].map(|c| 2.0 * srgb(img.data[k + c]) - 1.0);
+            let k = (row * img.width() + col) * 3;
+            let n = [0, 1, 2].map(|c| 2.0 * srgb(img.data()[k + c]) - 1.0);
             errors.push(angle(n, d).to_degrees());
         }
         errors.sort_by(f64::total_cmp);
@@ -1031,23 +1029,34 @@ mod tests {
         ] {
             let path = dir.join(hdr);
             let img = load(&path, default_projection(&path)).unwrap();
-            assert!(img.data.iter().all(|v| v.is_finite()));
+            assert!(img.data().iter().all(|v| v.is_finite()));
             let (lo, hi, col, row) = stats(&img);
             let d = img.direction(col, row).unwrap();
             let sun = rad_sun(&dir.join(rad));
             let err = angle(d, sun).to_degrees();
-            let pixel = 360.0 / img.width as f64;
+            let pixel = 360.0 / img.width() as f64;
             println!(
                 "{hdr} ({}x{}): min {lo:.4}, max luminance {hi:.4e} at (col {col}, row {row}) -> \
                  [{:.4}, {:.4}, {:.4}]; {rad} sun [{:.4}, {:.4}, {:.4}]; {err:.3} deg apart (pixel {pixel:.3} deg)",
-                img.width, img.height, d[0], d[1], d[2], sun[0], sun[1], sun[2]
+                img.width(),
+                img.height(),
+                d[0],
+                d[1],
+                d[2],
+                sun[0],
+                sun[1],
+                sun[2]
             );
             assert!(err < 1.5 * pixel, "{hdr}: {err} deg");
             // and under Blender's convention it would not be there
-            let other = EnvImage {
-                projection: Projection::Equirect(EquirectConvention::blender()),
-                ..img.clone()
-            };
+            let other = EnvImage::new(
+                img.width(),
+                img.height(),
+                img.channels(),
+                img.data().to_vec(),
+                Projection::Equirect(EquirectConvention::blender()),
+            )
+            .unwrap();
             assert!(angle(other.direction(col, row).unwrap(), sun).to_degrees() > 5.0 * pixel);
         }
     }
@@ -1256,7 +1265,7 @@ mod tests {
                 let format = ImageFormat::from_path(&path).unwrap();
                 let p = default_projection(&path);
                 let img = decode(&bytes, format, p, &ReadLimits::DEFAULT).unwrap();
-                assert!(img.width * img.height <= 1 << 19, "{}", path.display());
+                assert!(img.width() * img.height() <= 1 << 19, "{}", path.display());
                 n += 1;
             }
         }

@@ -16,7 +16,7 @@
 //!             "condition": null}, "metrics": null, "input": null}"#;
 //! let Model::Basis(model) = Model::from_json(text)? else { unreachable!() };
 //! let fitted = model.to_fitted()?;
-//! assert_eq!(fitted.coefficients[0][0], 2.0);
+//! assert_eq!(fitted.coefficients()[0][0], 2.0);
 //! # Ok::<(), sfr_io::model::ModelError>(())
 //! ```
 

@@ -14,7 +14,7 @@
 
 use core::fmt;
 use serde::{Deserialize, Serialize};
-use sfr_core::expansion::{FitMethod, FittedBasis, Window};
+use sfr_core::expansion::{ExpansionError, FitInfo, FitMethod, FittedBasis, Window};
 use sfr_core::mixture::MixtureError;
 use sfr_core::text::shorten;
 use sfr_core::{Basis, Family};
@@ -160,6 +160,27 @@ impl ModelError {
     }
 }
 
+impl From<ExpansionError> for ModelError {
+    fn from(e: ExpansionError) -> Self {
+        match e {
+            ExpansionError::WrongLength {
+                channel,
+                expected,
+                got,
+            } => ModelError::WrongCoefficientCount {
+                channel,
+                expected,
+                got,
+            },
+            ExpansionError::NonFinite { channel, index } => {
+                ModelError::NonFinite { channel, index }
+            }
+            // `channels` is checked to be 1..=4 before
+            _ => ModelError::BadChannels(0),
+        }
+    }
+}
+
 impl From<MixtureError> for ModelError {
     fn from(e: MixtureError) -> Self {
         ModelError::Mixture(e)
@@ -245,20 +266,20 @@ impl BasisModel {
             format: FORMAT.into(),
             version: VERSION,
             kind: "basis".into(),
-            family: fitted.basis.name().into(),
-            degree: fitted.basis.degree(),
-            channels: fitted.coefficients.len(),
-            index: fitted.basis.indices().collect(),
-            coefficients: fitted.coefficients.clone(),
+            family: fitted.basis().name().into(),
+            degree: fitted.basis().degree(),
+            channels: fitted.coefficients().len(),
+            index: fitted.basis().indices().collect(),
+            coefficients: fitted.coefficients().to_vec(),
             fit: FitRecord {
-                method: fitted.method.name().into(),
-                regularization: fitted.regularization,
-                window: fitted.window.name().into(),
-                window_strength: match fitted.window {
+                method: fitted.info().method.name().into(),
+                regularization: fitted.info().regularization,
+                window: fitted.window().name().into(),
+                window_strength: match fitted.window() {
                     Window::Sloan { lambda } => Some(lambda),
                     _ => None,
                 },
-                condition: fitted.condition,
+                condition: fitted.info().condition,
             },
             metrics,
             input,
@@ -327,15 +348,14 @@ impl BasisModel {
             },
             _ => Window::None,
         };
-        Ok(FittedBasis {
-            basis,
-            coefficients: self.coefficients.clone(),
-            method,
-            regularization: self.fit.regularization,
-            window,
-            condition: self.fit.condition,
-            samples_used: 0,
-        })
+        Ok(FittedBasis::new(basis, self.coefficients.clone())?
+            .with_info(FitInfo {
+                method,
+                regularization: self.fit.regularization,
+                condition: self.fit.condition,
+                samples_used: 0,
+            })
+            .with_window_applied(window))
     }
 
     /// Parses and validates JSON text.
@@ -426,15 +446,14 @@ mod tests {
 
     fn model() -> BasisModel {
         let basis = Basis::new(Family::Sh, 1).unwrap();
-        let fitted = FittedBasis {
-            basis,
-            coefficients: vec![vec![1.0, 0.0, 0.5, 0.0]],
-            method: FitMethod::LeastSquares,
-            regularization: 0.0,
-            window: Window::None,
-            condition: Some(1.0),
-            samples_used: 10,
-        };
+        let fitted = FittedBasis::new(basis, vec![vec![1.0, 0.0, 0.5, 0.0]])
+            .unwrap()
+            .with_info(FitInfo {
+                method: FitMethod::LeastSquares,
+                regularization: 0.0,
+                condition: Some(1.0),
+                samples_used: 10,
+            });
         BasisModel::from_fit(&fitted, None, serde_json::json!({"path": "x.csv"}))
     }
 

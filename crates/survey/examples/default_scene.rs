@@ -33,8 +33,8 @@ fn main() -> ExitCode {
             println!(
                 "wrote {} ({}x{})",
                 output.display(),
-                small.width,
-                small.height
+                small.width(),
+                small.height()
             );
             ExitCode::SUCCESS
         }

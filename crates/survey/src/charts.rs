@@ -501,9 +501,9 @@ pub fn write_contact_sheet(
     path: &Path,
 ) -> Result<(), SurveyError> {
     register_font()?;
-    let tone = ToneMap::from_reference(&scene_image.data, 1, mask);
-    let rows = row_range(scene_image.width, mask);
-    let (src_w, src_h) = (scene_image.width, rows.len().max(1));
+    let tone = ToneMap::from_reference(scene_image.data(), 1, mask);
+    let rows = row_range(scene_image.width(), mask);
+    let (src_w, src_h) = (scene_image.width(), rows.len().max(1));
     let tile_w = 320usize;
     let tile_h = (tile_w * src_h).div_ceil(src_w).min(320);
     let label_h = 44usize;
@@ -543,7 +543,7 @@ pub fn write_contact_sheet(
                 let sx = (tx * src_w / tile_w).min(src_w - 1);
                 let p = sy * src_w + sx;
                 let g = if mask[p] {
-                    tone.srgb8(img.data[p])
+                    tone.srgb8(img.data()[p])
                 } else {
                     255
                 };

@@ -249,14 +249,14 @@ pub fn fit_representation(
             };
             let fitted = fit(&scene.samples, &basis, &options).map_err(|e| e.to_string())?;
             let mut warnings = vec![];
-            if let Some(c) = fitted.condition
+            if let Some(c) = fitted.info().condition
                 && c > ILL_CONDITIONED
             {
                 warnings.push(format!("ill-conditioned: condition number {c:.3e}"));
             }
             Ok(Fit {
                 parameters: json!({"method": "lsq", "regularization": 0.0, "window": "none"}),
-                details: json!({"condition": fitted.condition, "samples_used": fitted.samples_used}),
+                details: json!({"condition": fitted.info().condition, "samples_used": fitted.info().samples_used}),
                 model: Model::Basis(fitted),
                 warnings,
             })
@@ -323,7 +323,10 @@ pub fn fit_representation(
                 .min_by(|a, b| a.0.total_cmp(&b.0))
                 .expect("at least the k-means++ start");
             if !result.converged {
-                let stalled = result.events.iter().any(|e| e.contains("stalled"));
+                let stalled = result
+                    .events
+                    .iter()
+                    .any(|e| matches!(e, sfr_em::EmEvent::Stalled { .. }));
                 warnings.push(if stalled {
                     format!(
                         "EM stalled after {} iterations (the likelihood stopped rising; the best model seen kept)",
@@ -350,7 +353,7 @@ pub fn fit_representation(
             let mut details = json!({
                 "log_likelihood": result.log_likelihood, "bic": result.bic, "n_eff": result.n_eff,
                 "iterations": result.iterations, "converged": result.converged,
-                "components_kept": result.mixture.len(), "events": result.events,
+                "components_kept": result.mixture.len(), "events": result.events.iter().map(ToString::to_string).collect::<Vec<_>>(),
                 "start": start, "starts": start_rmse, "em_rmse": refit.start_rmse,
             });
             let mixture = match options.refine {

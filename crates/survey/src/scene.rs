@@ -53,7 +53,7 @@ impl Scene {
         domain: Option<Domain>,
         source: Value,
     ) -> Result<Scene, SurveyError> {
-        let natural = match image.projection {
+        let natural = match image.projection() {
             Projection::Matcap => Domain::UpperHemisphere,
             Projection::Equirect(_) => Domain::Sphere,
         };
@@ -63,19 +63,19 @@ impl Scene {
                 "{name} is a matcap (a hemisphere); it cannot be surveyed on the sphere"
             )));
         }
-        let c = image.channels;
+        let c = image.channels();
         let mut lum = image.like(1);
         let (mut dirs, mut values, mut weights, mut pixels) = (vec![], vec![], vec![], vec![]);
         for (col, row) in image.sample_pixels() {
-            let p = row * image.width + col;
+            let p = row * image.width() + col;
             let Some(d) = image.direction(col, row) else {
                 continue;
             };
             if !in_domain(domain, &d) {
                 continue;
             }
-            let v = luminance(&image.data[p * c..(p + 1) * c]);
-            lum.data[p] = v;
+            let v = luminance(&image.data()[p * c..(p + 1) * c]);
+            lum.data_mut()[p] = v;
             dirs.push(d);
             values.push(v);
             weights.push(image.solid_angle(col, row));
@@ -156,7 +156,7 @@ impl Scene {
             "name": DEFAULT_SCENE_NAME, "kind": "embedded",
             "file": "crates/survey/data/apartment_256x128.hdr",
             "derived_from": "npm @pmndrs/assets 1.7.0 hdri/apartment.exr.js (Poly Haven, CC0-1.0)",
-            "width": image.width, "height": image.height,
+            "width": image.width(), "height": image.height(),
         });
         let name = format!("{DEFAULT_SCENE_NAME}-{}", domain.name());
         Scene::from_image(&name, &image, Some(domain), source)
@@ -165,7 +165,7 @@ impl Scene {
 
     /// Whether pixel `p` of [`Scene::image`] belongs to the scene (has a sample).
     pub fn mask(&self) -> Vec<bool> {
-        let mut mask = vec![false; self.image.as_ref().map_or(0, |i| i.width * i.height)];
+        let mut mask = vec![false; self.image.as_ref().map_or(0, |i| i.width() * i.height())];
         for &p in &self.pixels {
             mask[p] = true;
         }
@@ -197,16 +197,24 @@ pub fn default_image() -> EnvImage {
 /// solid-angle-weighted mean of its `factor x factor` block (so the integral over every block is kept). Used to
 /// make the embedded default scene (`cargo run -p sfr-survey --example default_scene`).
 pub fn downsample(image: &EnvImage, factor: usize) -> Result<EnvImage, String> {
-    if !matches!(image.projection, Projection::Equirect(_)) {
+    if !matches!(image.projection(), Projection::Equirect(_)) {
         return Err("only equirectangular maps are downsampled".into());
     }
-    if factor == 0 || !image.width.is_multiple_of(factor) || !image.height.is_multiple_of(factor) {
+    if factor == 0
+        || !image.width().is_multiple_of(factor)
+        || !image.height().is_multiple_of(factor)
+    {
         return Err(format!(
             "{}x{} is not divisible by {factor}",
-            image.width, image.height
+            image.width(),
+            image.height()
         ));
     }
-    let (w, h, c) = (image.width / factor, image.height / factor, image.channels);
+    let (w, h, c) = (
+        image.width() / factor,
+        image.height() / factor,
+        image.channels(),
+    );
     let mut data = vec![0.0; w * h * c];
     for row in 0..h {
         for col in 0..w {
@@ -215,8 +223,8 @@ pub fn downsample(image: &EnvImage, factor: usize) -> Result<EnvImage, String> {
             for r in row * factor..(row + 1) * factor {
                 for q in col * factor..(col + 1) * factor {
                     let omega = image.solid_angle(q, r);
-                    let p = (r * image.width + q) * c;
-                    for (s, v) in sum.iter_mut().zip(&image.data[p..p + c]) {
+                    let p = (r * image.width() + q) * c;
+                    for (s, v) in sum.iter_mut().zip(&image.data()[p..p + c]) {
                         *s += omega * v;
                     }
                     total += omega;
@@ -228,7 +236,7 @@ pub fn downsample(image: &EnvImage, factor: usize) -> Result<EnvImage, String> {
             }
         }
     }
-    EnvImage::new(w, h, c, data, image.projection).map_err(|e| e.to_string())
+    EnvImage::new(w, h, c, data, image.projection()).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
@@ -251,11 +259,11 @@ mod tests {
     fn downsampling_keeps_block_integrals() {
         let image = default_image();
         let small = downsample(&image, 4).unwrap();
-        assert_eq!((small.width, small.height), (64, 32));
+        assert_eq!((small.width(), small.height()), (64, 32));
         let integral = |im: &EnvImage| -> f64 {
-            (0..im.height)
-                .flat_map(|r| (0..im.width).map(move |q| (q, r)))
-                .map(|(q, r)| im.solid_angle(q, r) * im.data[(r * im.width + q) * 3 + 1])
+            (0..im.height())
+                .flat_map(|r| (0..im.width()).map(move |q| (q, r)))
+                .map(|(q, r)| im.solid_angle(q, r) * im.data()[(r * im.width() + q) * 3 + 1])
                 .sum()
         };
         let (a, b) = (integral(&image), integral(&small));

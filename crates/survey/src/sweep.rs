@@ -206,7 +206,7 @@ pub fn render(scene: &Scene, recon: &[f64]) -> Option<EnvImage> {
     let image = scene.image.as_ref()?;
     let mut out = image.like(1);
     for (&p, &v) in scene.pixels.iter().zip(recon) {
-        out.data[p] = v;
+        out.data_mut()[p] = v;
     }
     Some(out)
 }
