@@ -271,7 +271,7 @@ pub fn sample_command(model: &Path, n: usize, seed: u64) -> Result<String, Strin
     if n == 0 {
         return Err("-n must be at least 1".into());
     }
-    let mut rng = sfr_em::rng::SplitMix64::new(seed);
+    let mut rng = sfr_core::rng::SplitMix64::new(seed);
     let mut uniform = move || rng.uniform();
     let mut out = crate::io::Stdout::new();
     out.write(format_args!("x,y,z,pdf\n"))?;

@@ -573,21 +573,7 @@ pub(crate) mod tests {
     use super::*;
     use crate::quadrature::gauss_legendre;
 
-    /// SplitMix64: a fixed-seed generator for the sampling tests.
-    pub(crate) struct Rng(pub u64);
-
-    impl Rng {
-        pub(crate) fn next_u64(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^ (z >> 31)
-        }
-        pub(crate) fn uniform(&mut self) -> f64 {
-            (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-        }
-    }
+    pub(crate) use crate::rng::SplitMix64 as Rng;
 
     /// Composite Gauss-Legendre on `[a, b]`: `pieces` equal parts, `n` nodes each.
     fn composite(a: f64, b: f64, pieces: usize, n: usize, out: &mut Vec<(f64, f64)>) {
@@ -877,7 +863,7 @@ pub(crate) mod tests {
             }
         }
         let mut counts = vec![0.0; nr * NPHI];
-        let mut rng = Rng(seed);
+        let mut rng = Rng::new(seed);
         for _ in 0..n {
             let d = sampler.sample([rng.uniform(), rng.uniform()]);
             assert!((norm(d) - 1.0).abs() < 1e-12, "{d:?}");
@@ -1104,7 +1090,7 @@ pub(crate) mod tests {
 
     #[test]
     fn frames() {
-        let mut rng = Rng(3);
+        let mut rng = Rng::new(3);
         for i in 0..2000 {
             let v = [
                 rng.uniform() - 0.5,

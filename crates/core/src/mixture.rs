@@ -452,7 +452,7 @@ mod tests {
                 1.0,
             )
             .unwrap();
-            let mut rng = Rng(11);
+            let mut rng = Rng::new(11);
             let n = 200_000;
             let mut counts = [0usize; 4];
             for _ in 0..n {

@@ -20,27 +20,7 @@ use sfr_core::expln;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::{Mixture, MixtureBatch, MixtureBatchError};
 
-/// SplitMix64.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-    fn unit(&mut self) -> [f64; 3] {
-        let z = 2.0 * self.uniform() - 1.0;
-        let (s, c) = (2.0 * std::f64::consts::PI * self.uniform()).sin_cos();
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        [r * c, r * s, z]
-    }
-}
+use sfr_core::rng::SplitMix64 as Rng;
 
 fn norm(d: [f64; 3]) -> [f64; 3] {
     let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -66,7 +46,7 @@ fn grid(kind: LobeKind) -> Vec<f64> {
 
 fn random_lobe(kind: LobeKind, rng: &mut Rng, sharpness: [f64; 2]) -> Lobe {
     let frame = loop {
-        if let Ok(f) = Frame::new(rng.unit(), rng.unit()) {
+        if let Ok(f) = Frame::new(rng.unit_vector(), rng.unit_vector()) {
             break f;
         }
     };
@@ -144,7 +124,7 @@ fn directions(m: &Mixture, rng: &mut Rng) -> Vec<[f64; 3]> {
         }
     }
     for _ in 0..64 {
-        d.push(rng.unit());
+        d.push(rng.unit_vector());
     }
     d
 }
@@ -219,7 +199,7 @@ fn check(m: &Mixture, batch: &MixtureBatch, dirs: &[[f64; 3]], scale_input: f64)
 
 #[test]
 fn batched_equals_scalar_for_every_kind_level_and_precision() {
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     let levels = BatchLevel::available();
     for kind in LobeKind::ALL {
         let mut worst: f64 = 0.0;
@@ -272,10 +252,10 @@ fn exponent_zero_cosine_lobes_include_their_horizon() {
 
 #[test]
 fn every_length_and_tail() {
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     for kind in LobeKind::ALL {
         let m = &mixtures(kind, &mut rng)[grid(kind).len() + 1]; // 4 lobes
-        let dirs: Vec<[f64; 3]> = (0..200).map(|_| rng.unit()).collect();
+        let dirs: Vec<[f64; 3]> = (0..200).map(|_| rng.unit_vector()).collect();
         for level in BatchLevel::available() {
             let b = m.prepared_batch().at_batch_level(level).unwrap();
             for n in (0..=70).chain([127, 128, 129, 200]) {
@@ -311,7 +291,7 @@ fn every_length_and_tail() {
 
 #[test]
 fn errors_are_typed_and_write_nothing() {
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let m = &mixtures(LobeKind::Vmf, &mut rng)[0];
     let b = m.prepared_batch();
     let mut out = [5.0f64; 4];
@@ -451,7 +431,7 @@ fn exp_args(lo: f64, hi: f64, rng: &mut Rng) -> Vec<f64> {
 
 #[test]
 fn exp_matches_std() {
-    let mut rng = Rng(5);
+    let mut rng = Rng::new(5);
     // f64 over [-708, 709]: relative error in units of f64::EPSILON
     let mut worst = [0.0f64; 2];
     for t in exp_args(-707.999_999, 709.0, &mut rng) {
@@ -504,7 +484,7 @@ fn exp_matches_std() {
 
 #[test]
 fn ln_matches_std() {
-    let mut rng = Rng(9);
+    let mut rng = Rng::new(9);
     // log-uniform over the whole positive range, subnormals included, and around 1
     let mut xs: Vec<f64> = (0..300_000)
         .map(|_| (rng.uniform() * 1400.0 - 720.0).exp2())

@@ -13,8 +13,8 @@
 use sfr_core::Samples;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::Mixture;
+use sfr_core::rng::SplitMix64;
 use sfr_em::bench_support::time_em_run;
-use sfr_em::rng::SplitMix64;
 use sfr_em::{Components, EStep, EmOptions};
 
 fn truth(kind: LobeKind, k: usize) -> Mixture {

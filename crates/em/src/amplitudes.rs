@@ -348,7 +348,7 @@ mod tests {
 
     #[test]
     fn nnls_matches_brute_force_on_random_problems() {
-        let mut rng = crate::rng::SplitMix64::new(7);
+        let mut rng = sfr_core::rng::SplitMix64::new(7);
         for trial in 0..200 {
             let n = 1 + trial % 6;
             let rows = n + 3;

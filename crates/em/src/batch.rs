@@ -614,9 +614,9 @@ mod tests {
     }
 
     use crate::em::e_step_scalar;
-    use crate::rng::SplitMix64;
     use crate::{EStep, em::Data};
     use sfr_core::lobes::{Frame, Lobe};
+    use sfr_core::rng::SplitMix64;
 
     fn sharpness(kind: LobeKind, i: usize) -> [f64; 2] {
         let v = [[40.0, 150.0], [300.0, 20.0], [2.0, 1e4]][i % 3];

@@ -7,8 +7,8 @@ use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use crate::batch::{Isa, SUB, Soa};
 use crate::estimators::{gaussian_a_lambda, gaussian_a_mean_sin2, vmf_kappa, vmf_mean_cos};
 use crate::mstep::Resp;
-use crate::rng::SplitMix64;
 use crate::{EStep, EmEvent, EmOptions, Prior};
+use sfr_core::rng::SplitMix64;
 
 /// Samples per block of the parallel passes; block partial sums are added in block order, so results do not
 /// depend on the number of threads.

@@ -35,7 +35,6 @@ mod em;
 pub mod estimators;
 mod events;
 mod mstep;
-pub mod rng;
 pub mod sg;
 
 pub use amplitudes::{AmplitudeFit, fit_amplitudes};

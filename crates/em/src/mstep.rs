@@ -305,7 +305,7 @@ mod tests {
     use super::*;
     use crate::EStep;
     use crate::em::{Data, normalize, resp_len, shape_stats_scalar};
-    use crate::rng::SplitMix64;
+    use sfr_core::rng::SplitMix64;
 
     /// `k` frames about +z (axes within ~37° of it), frame 0 exactly the world frame (its horizon sample
     /// `(1, 0, 0)` has local z = 0 exactly).

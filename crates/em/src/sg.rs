@@ -132,7 +132,7 @@ mod tests {
     fn a_function_in_the_span_is_fitted_exactly() {
         // f = 2 G_0 + 0.5 G_3 sampled on a quadrature-like set: NNLS recovers it to rounding
         let basis = sg_lobes(9, Domain::Sphere).unwrap();
-        let mut rng = crate::rng::SplitMix64::new(3);
+        let mut rng = sfr_core::rng::SplitMix64::new(3);
         let dirs: Vec<[f64; 3]> = (0..4000).map(|_| rng.unit_vector()).collect();
         let g = |i: usize, d: [f64; 3]| basis.lobes[i].pdf(d);
         let values: Vec<f64> = dirs

@@ -4,7 +4,7 @@ use sfr_core::Samples;
 use sfr_core::lobes::LobeKind;
 use sfr_core::lobes::{Frame, Lobe};
 use sfr_core::mixture::Mixture;
-use sfr_em::rng::SplitMix64;
+use sfr_core::rng::SplitMix64;
 use sfr_em::{
     Components, EmError, EmEvent, EmOptions, EmResult, Prior, fit_mixture, refine_mixture,
 };

@@ -4,7 +4,7 @@
 use sfr_core::Samples;
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::Mixture;
-use sfr_em::rng::SplitMix64;
+use sfr_core::rng::SplitMix64;
 use sfr_em::{Components, EmEvent, EmOptions, EmResult, fit_mixture};
 
 fn unit(v: [f64; 3]) -> [f64; 3] {

@@ -63,24 +63,13 @@ pub fn reference(family: &str) -> Reference {
     }
 }
 
-/// Deterministic pseudo-random unit directions in a family's domain (xorshift; no dependency).
+/// Deterministic pseudo-random unit directions, uniform in a family's domain (sfr-core's SplitMix64).
 pub fn directions(domain: Domain, n: usize, seed: u64) -> Vec<[f64; 3]> {
-    let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-    let mut next = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = sfr_core::rng::SplitMix64::new(seed);
     (0..n)
-        .map(|_| {
-            let z = match domain {
-                Domain::Sphere => 2.0 * next() - 1.0,
-                Domain::UpperHemisphere => next(),
-            };
-            let phi = 2.0 * std::f64::consts::PI * next();
-            let r = (1.0 - z * z).max(0.0).sqrt();
-            [r * phi.cos(), r * phi.sin(), z]
+        .map(|_| match domain {
+            Domain::Sphere => rng.unit_vector(),
+            Domain::UpperHemisphere => rng.upper_unit_vector(),
         })
         .collect()
 }

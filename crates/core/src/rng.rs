@@ -1,7 +1,16 @@
-//! A small self-contained, seedable pseudo-random generator (SplitMix64, Steele et al. 2014) for the
-//! deterministic initialization and for tests; no `rand` dependency.
+//! The one seedable pseudo-random generator of sfr (SplitMix64, Steele, Lea and Flood, "Fast splittable
+//! pseudorandom number generators", OOPSLA 2014): EM's deterministic initialization, lobe sampling with a
+//! seed, and every test's random directions; no `rand` dependency.
 
 /// SplitMix64: 64 bits of state, period 2^64, passes BigCrush; the same seed always gives the same stream.
+///
+/// ```
+/// use sfr_core::rng::SplitMix64;
+/// let mut rng = SplitMix64::new(7);
+/// let d = rng.unit_vector();
+/// assert!(((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) - 1.0).abs() < 1e-15);
+/// assert_eq!(SplitMix64::new(7).unit_vector(), d);
+/// ```
 #[derive(Clone, Debug)]
 pub struct SplitMix64(u64);
 
@@ -25,9 +34,20 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// A uniformly distributed unit vector (Marsaglia-style: `z` uniform in `[-1, 1]`, azimuth uniform).
+    /// A uniformly distributed unit vector (Archimedes: `z` uniform in `[-1, 1]`, azimuth uniform).
     pub fn unit_vector(&mut self) -> [f64; 3] {
         let z = 2.0 * self.uniform() - 1.0;
+        self.at_height(z)
+    }
+
+    /// A uniformly distributed unit vector of the upper hemisphere `z >= 0`.
+    pub fn upper_unit_vector(&mut self) -> [f64; 3] {
+        let z = self.uniform();
+        self.at_height(z)
+    }
+
+    /// A unit vector of height `z` and uniform azimuth.
+    fn at_height(&mut self, z: f64) -> [f64; 3] {
         let phi = 2.0 * core::f64::consts::PI * self.uniform();
         let r = (1.0 - z * z).max(0.0).sqrt();
         [r * phi.cos(), r * phi.sin(), z]
