@@ -4,7 +4,7 @@
 //! cargo run --release -p sfr-fit --example vector_state
 //! ```
 //!
-//! With the fit's `clean_vector_state_everywhere` call in place the two figures agree; with that call removed
+//! With the fit's `faer_call` guard in place the two figures agree; with the guard removed
 //! from `lib.rs`, faer's AVX-512 kernels leave a dirty upper register state and the second figure is about 30
 //! times the first on an AVX-512 CPU (the figures quoted in `cpu.rs`).
 

@@ -7,7 +7,8 @@
 //! development machine (an Intel Xeon with AVX-512); `sfr survey --family sh --family vmf --domain sphere` then
 //! reported 154 ns instead of 11 ns for one vMF lobe (the `eval_ns` of its rows after the SH fits). Threads
 //! created afterwards inherit the register state, so a fresh thread does not help. [`clean_vector_state`]
-//! executes `vzeroupper`; the fit calls it on every thread that ran faer code. A test (`tests/tests/stability.rs`,
+//! executes `vzeroupper`; the fit runs it right after each of its faer calls ([`faer_call`]), on the thread that
+//! made the call (faer is built without its own thread pool, so its code runs only there). A test (`tests/tests/stability.rs`,
 //! `least_squares_leaves_a_clean_vector_state`) reads the processor's in-use state (`xgetbv` with `ecx = 1`).
 
 /// Clears the upper halves of the AVX registers (`vzeroupper`) on the calling thread, when the CPU has AVX.
@@ -33,7 +34,10 @@ fn zero_upper() {
 }
 
 /// [`clean_vector_state`] on the calling thread and on every thread of the current rayon pool.
-pub(crate) fn clean_vector_state_everywhere() {
+/// `f()` (a call into faer), then [`clean_vector_state`] on the same thread: every faer call of the fit goes
+/// through here, so no thread is left dirty and no other thread is disturbed.
+pub(crate) fn faer_call<R>(f: impl FnOnce() -> R) -> R {
+    let r = f();
     clean_vector_state();
-    rayon::broadcast(|_| clean_vector_state());
+    r
 }

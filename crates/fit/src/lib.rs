@@ -315,10 +315,8 @@ pub fn fit_within(
             (project(samples, basis, &used), None)
         }
         FitMethod::LeastSquares => {
-            let solved = least_squares(samples, basis, &used, options.regularization);
-            // faer's kernels leave a dirty AVX state behind, which slows later SSE code 15x (crate::cpu)
-            crate::cpu::clean_vector_state_everywhere();
-            let (c, cond) = solved?;
+            // (each faer call cleans the AVX state it leaves behind, which slows later SSE code 15x: crate::cpu)
+            let (c, cond) = least_squares(samples, basis, &used, options.regularization)?;
             (c, Some(cond))
         }
     };
@@ -516,7 +514,7 @@ fn project_samples(samples: &Samples, basis: &Basis, used: &[usize]) -> (Vec<f64
 /// The upper-triangular factor of a stacked matrix, at most `cols` rows.
 /// (`thin_R` has min(rows, cols) rows.)
 fn triangular_factor(m: &Mat<f64>) -> Mat<f64> {
-    m.qr().thin_R().to_owned()
+    crate::cpu::faer_call(|| m.qr().thin_R().to_owned())
 }
 
 fn stack(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
@@ -579,9 +577,8 @@ fn least_squares(
     }
     // R = [[R11, R12], [0, R22]]: minimize ‖R11 c - R12‖² + λ‖c‖² through the SVD of R11.
     let r11 = Mat::from_fn(n, n, |i, j| r[(i, j)]);
-    let svd = r11
-        .thin_svd()
-        .map_err(|e| FitError::Solver(format!("{e:?}")))?;
+    let svd =
+        crate::cpu::faer_call(|| r11.thin_svd()).map_err(|e| FitError::Solver(format!("{e:?}")))?;
     let s: Vec<f64> = (0..n).map(|i| svd.S().column_vector()[i]).collect();
     let smax = s.iter().cloned().fold(0.0, f64::max);
     let smin = s.iter().cloned().fold(f64::INFINITY, f64::min);
