@@ -433,70 +433,50 @@ fn chunk_any<const F: bool>(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx512bw,avx2,fma")]
-fn chunk_avx512(
-    pr: &Params,
-    soa: &Soa,
-    start: usize,
-    end: usize,
-    resp: Option<&mut [f64]>,
-    m2: bool,
-) -> Moments {
-    chunk_any::<true>(pr, soa, start, end, resp, m2)
+/// `$run(isa, args..)`: the `#[inline(always)]` function `$body::<FMA>(args..)` compiled once per instruction
+/// set (AVX-512 and AVX2 with `FMA = true` under their target features, the baseline with `FMA = false`) and
+/// called at `isa`: the per-level wrappers of the E-step and M-step passes, written once.
+macro_rules! per_isa {
+    ($(#[$doc:meta])* fn $run:ident($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty => $body:ident) => {
+        $(#[$doc])*
+        fn $run(isa: Isa, $($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx512bw,avx2,fma")]
+            fn avx512($($arg: $ty),*) -> $ret {
+                $body::<true>($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2,fma")]
+            fn avx2($($arg: $ty),*) -> $ret {
+                $body::<true>($($arg),*)
+            }
+            match isa {
+                // SAFETY: `Isa::Avx512` is only made by `Isa::detect` (and the tests' `available`, which derives
+                // from it) after sfr-core's detector found every feature `avx512` enables on this CPU
+                #[cfg(target_arch = "x86_64")]
+                #[allow(unsafe_code, reason = "calling a target_feature function after feature detection")]
+                Isa::Avx512 => unsafe { avx512($($arg),*) },
+                // SAFETY: `Isa::Avx2` likewise only after avx2 and fma were detected
+                #[cfg(target_arch = "x86_64")]
+                #[allow(unsafe_code, reason = "calling a target_feature function after feature detection")]
+                Isa::Avx2 => unsafe { avx2($($arg),*) },
+                Isa::Portable => $body::<false>($($arg),*),
+            }
+        }
+    };
 }
+pub(crate) use per_isa;
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn chunk_avx2(
-    pr: &Params,
-    soa: &Soa,
-    start: usize,
-    end: usize,
-    resp: Option<&mut [f64]>,
-    m2: bool,
-) -> Moments {
-    chunk_any::<true>(pr, soa, start, end, resp, m2)
-}
-
-fn chunk_portable(
-    pr: &Params,
-    soa: &Soa,
-    start: usize,
-    end: usize,
-    resp: Option<&mut [f64]>,
-    m2: bool,
-) -> Moments {
-    chunk_any::<false>(pr, soa, start, end, resp, m2)
-}
-
-fn run_chunk(
-    isa: Isa,
-    pr: &Params,
-    soa: &Soa,
-    start: usize,
-    end: usize,
-    resp: Option<&mut [f64]>,
-    m2: bool,
-) -> Moments {
-    match isa {
-        // SAFETY: `Isa::Avx512` and `Isa::Avx2` are only produced by `Isa::detect` (and the tests' `available`,
-        // which derives from it) after `is_x86_feature_detected!` found every enabled feature on this CPU; the
-        // functions are otherwise ordinary safe functions.
-        #[cfg(target_arch = "x86_64")]
-        #[allow(
-            unsafe_code,
-            reason = "calling a target_feature function after feature detection"
-        )]
-        Isa::Avx512 => unsafe { chunk_avx512(pr, soa, start, end, resp, m2) },
-        #[cfg(target_arch = "x86_64")]
-        #[allow(
-            unsafe_code,
-            reason = "calling a target_feature function after feature detection"
-        )]
-        Isa::Avx2 => unsafe { chunk_avx2(pr, soa, start, end, resp, m2) },
-        Isa::Portable => chunk_portable(pr, soa, start, end, resp, m2),
-    }
+per_isa! {
+    /// [`chunk_any`] at `isa`.
+    fn run_chunk(
+        pr: &Params,
+        soa: &Soa,
+        start: usize,
+        end: usize,
+        resp: Option<&mut [f64]>,
+        m2: bool,
+    ) -> Moments => chunk_any
 }
 
 /// The batched E-step (same contract as [`crate::em::e_step_scalar`]): chunks of [`BLOCK`] samples in parallel,

@@ -205,70 +205,16 @@ fn chunk<const F: bool>(
         .collect()
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx512bw,avx2,fma")]
-fn chunk_avx512(
-    kind: LobeKind,
-    frames: &[Frame],
-    soa: &Soa,
-    start: usize,
-    end: usize,
-    resp: Resp,
-) -> Vec<Shape> {
-    chunk::<true>(kind, frames, soa, start, end, resp)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn chunk_avx2(
-    kind: LobeKind,
-    frames: &[Frame],
-    soa: &Soa,
-    start: usize,
-    end: usize,
-    resp: Resp,
-) -> Vec<Shape> {
-    chunk::<true>(kind, frames, soa, start, end, resp)
-}
-
-fn chunk_portable(
-    kind: LobeKind,
-    frames: &[Frame],
-    soa: &Soa,
-    start: usize,
-    end: usize,
-    resp: Resp,
-) -> Vec<Shape> {
-    chunk::<false>(kind, frames, soa, start, end, resp)
-}
-
-fn run_chunk(
-    isa: Isa,
-    kind: LobeKind,
-    frames: &[Frame],
-    soa: &Soa,
-    start: usize,
-    end: usize,
-    resp: Resp,
-) -> Vec<Shape> {
-    match isa {
-        // SAFETY: as in `batch::run_chunk`: `Isa::Avx512` and `Isa::Avx2` are only produced by `Isa::detect`
-        // (and the tests' `available`, which derives from it) after `is_x86_feature_detected!` found every
-        // enabled feature on this CPU; the functions are otherwise ordinary safe functions.
-        #[cfg(target_arch = "x86_64")]
-        #[allow(
-            unsafe_code,
-            reason = "calling a target_feature function after feature detection"
-        )]
-        Isa::Avx512 => unsafe { chunk_avx512(kind, frames, soa, start, end, resp) },
-        #[cfg(target_arch = "x86_64")]
-        #[allow(
-            unsafe_code,
-            reason = "calling a target_feature function after feature detection"
-        )]
-        Isa::Avx2 => unsafe { chunk_avx2(kind, frames, soa, start, end, resp) },
-        Isa::Portable => chunk_portable(kind, frames, soa, start, end, resp),
-    }
+crate::batch::per_isa! {
+    /// [`chunk`] at `isa`.
+    fn run_chunk(
+        kind: LobeKind,
+        frames: &[Frame],
+        soa: &Soa,
+        start: usize,
+        end: usize,
+        resp: Resp,
+    ) -> Vec<Shape> => chunk
 }
 
 /// The batched sharpness statistics (same contract as `em::shape_stats_scalar`): chunks of [`BLOCK`] samples in
