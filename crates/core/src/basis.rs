@@ -188,52 +188,6 @@ enum Engine {
     Runtime(Box<Recurrence>),
 }
 
-/// A family's generated tables: portable evaluators, AVX2 evaluators, operation counts.
-struct Tables {
-    f32: &'static [Eval<f32>],
-    f64: &'static [Eval<f64>],
-    #[cfg(target_arch = "x86_64")]
-    avx2_f32: &'static [EvalUnchecked<f32>],
-    ops: &'static [Ops],
-}
-
-macro_rules! tables {
-    ($module:ident) => {
-        Tables {
-            f32: &generated::$module::F32,
-            f64: &generated::$module::F64,
-            #[cfg(target_arch = "x86_64")]
-            avx2_f32: &generated::$module::avx2::F32,
-            ops: &generated::$module::OPS,
-        }
-    };
-}
-
-/// The generated tables of `family`, `None` when its cargo feature is off.
-fn tables(family: Family) -> Option<Tables> {
-    Some(match family {
-        #[cfg(feature = "sh")]
-        Family::Sh => tables!(sh),
-        #[cfg(feature = "hsh")]
-        Family::Hsh => tables!(hsh),
-        #[cfg(feature = "hbasis")]
-        Family::HBasis | Family::H4 | Family::H6 => tables!(hbasis),
-        #[cfg(feature = "zernike")]
-        Family::Zernike => tables!(zernike),
-        #[cfg(feature = "makhotkin")]
-        Family::Makhotkin => tables!(makhotkin),
-        #[cfg(feature = "makhotkin")]
-        Family::MakhotkinOrthogonal => tables!(makhotkin_orthogonal),
-        #[cfg(feature = "makhotkin")]
-        Family::MakhotkinModified => tables!(makhotkin_modified),
-        #[allow(
-            unreachable_patterns,
-            reason = "reached when a family's feature is off"
-        )]
-        _ => return None,
-    })
-}
-
 /// The generated engine of (family, degree), `None` above the generated degrees or when the family's cargo
 /// feature is off. `f32` uses the AVX2 + FMA kernels if allowed and available; `f64` always uses the portable
 /// kernels, which measured as fast or faster (BENCHMARKS.md).
@@ -241,7 +195,7 @@ fn generated_engine(family: Family, degree: u32, allow_avx2: bool) -> Option<Eng
     if degree > generated::MAX_DEGREE {
         return None;
     }
-    let t = tables(family)?;
+    let t = generated::tables(family)?;
     let d = degree as usize;
     let mut f32 = Kernel::Portable(t.f32[d]);
     #[cfg(target_arch = "x86_64")]

@@ -28,7 +28,7 @@
 //! use sfr_core::image::{EnvImage, EquirectConvention, Projection};
 //! // a constant 8 x 4 environment: the weights of its samples integrate the constant over the sphere
 //! let env = EnvImage::new(8, 4, 1, vec![1.0; 32], Projection::Equirect(EquirectConvention::radiance()))?;
-//! let samples = env.to_samples();
+//! let samples = env.to_samples()?;
 //! let total: f64 = samples.weights().iter().sum();
 //! assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-12);
 //!
@@ -38,7 +38,7 @@
 //! assert_eq!(matcap.solid_angle(0, 0), 0.0);
 //! let n = matcap.sample_pixels().len();
 //! assert!(n > 50 && n < 64);
-//! let total: f64 = matcap.to_samples().weights().iter().sum();
+//! let total: f64 = matcap.to_samples()?.weights().iter().sum();
 //! assert!((total - 2.0 * std::f64::consts::PI).abs() < 1e-13);
 //! # Ok::<(), sfr_core::image::ImageError>(())
 //! ```

@@ -8,7 +8,7 @@
 //! use sfr_core::image::{EquirectConvention, Projection};
 //! use std::path::Path;
 //! let env = sfr_io::image::load(Path::new("city.exr"), Projection::Equirect(EquirectConvention::blender()))?;
-//! let samples = env.to_samples();
+//! let samples = env.to_samples()?;
 //! # Ok::<(), sfr_io::image::ImageFileError>(())
 //! ```
 

@@ -109,7 +109,7 @@ impl Emitter {
         let lit = self.prec.lit(magnitude);
         let lit = if negative { quote!(-#lit) } else { lit };
         if self.vector {
-            quote!(V::splat(#lit))
+            quote!(V::splat(tok, #lit))
         } else {
             lit
         }
@@ -714,13 +714,22 @@ pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops
 }
 
 /// Emits one batched evaluator: the same expansion over lane vectors, as the body of
-/// `impl Body<{prec}> for {Ident}{degree}` (`fn eval<V: Lanes<Elem = prec>, S: Sink<V>>(x, y, z, out)`).
+/// `impl Body<{prec}> for {Ident}{degree}` (`fn eval<V: Lanes<Elem = prec>, S: Sink<V>>(tok, x, y, z, out)`, `tok` the
+/// instruction-set token that constants are broadcast with).
 pub fn batch_impl(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops) {
     let Body {
         stmts,
         ops,
         params: [px, py, pz],
     } = body(spec, degree, prec, true);
+    // the proof of the instruction set that every constant's broadcast takes
+    let pt = ident(
+        if stmts.iter().any(|s| s.to_string().contains("splat (tok ,")) {
+            "tok"
+        } else {
+            "_tok"
+        },
+    );
     let count = (spec.count)(degree);
     let ty = prec.ty();
     let name = batch_type(spec, degree);
@@ -740,7 +749,7 @@ pub fn batch_impl(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, O
             const N: usize = #n;
             #[doc = #doc]
             #[inline(always)]
-            fn eval<V: Lanes<Elem = #ty>, S: Sink<V>>(#px: V, #py: V, #pz: V, out: &mut S) {
+            fn eval<V: Lanes<Elem = #ty>, S: Sink<V>>(#pt: V::Token, #px: V, #py: V, #pz: V, out: &mut S) {
                 #(#stmts)*
             }
         }

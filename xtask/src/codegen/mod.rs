@@ -151,8 +151,53 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
     let docs: Vec<String> = specs.iter().map(|s| format!(" {}", s.title)).collect();
     let features: Vec<&str> = specs.iter().map(|s| feature(s.ident)).collect();
     let max = MAX_DEGREE;
+    // the dispatch tables: `Family` variant -> module, per cargo feature
+    let mut table_arms = Vec::new();
+    let mut visit_arms = Vec::new();
+    for (spec, feat) in specs.iter().zip(&features) {
+        let module = Ident::new(spec.ident, Span::call_site());
+        for v in variants(spec.ident) {
+            let variant = Ident::new(v, Span::call_site());
+            table_arms.push(quote! {
+                #[cfg(feature = #feat)]
+                Family::#variant => Tables {
+                    f32: &#module::F32,
+                    f64: &#module::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &#module::avx2::F32,
+                    ops: &#module::OPS,
+                },
+            });
+            // h6 is a subset of hbasis degree 2 (`crate::batch::H6` renumbers it)
+            visit_arms.push(if *v == "H6" {
+                quote! { #[cfg(feature = #feat)] Family::#variant => op.visit::<crate::batch::H6>(), }
+            } else {
+                quote! { #[cfg(feature = #feat)] Family::#variant => #module::batch::visit(degree, op), }
+            });
+        }
+    }
+    let visit_fns: Vec<TokenStream> = ["f32", "f64"]
+        .iter()
+        .map(|t| {
+            let name = Ident::new(&format!("visit_family_{t}"), Span::call_site());
+            let ty = Ident::new(t, Span::call_site());
+            let doc = format!(" `op` with the batched `{t}` evaluator of `(family, degree)`, `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.");
+            quote! {
+                #[doc = #doc]
+                pub(crate) fn #name<O: crate::batch::Visit<#ty>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
+                    let _ = (degree, &op);
+                    Some(match family {
+                        #(#visit_arms)*
+                        #[allow(unreachable_patterns, reason = "reached when a family's feature is off")]
+                        _ => return None,
+                    })
+                }
+            }
+        })
+        .collect();
     format(quote! {
         //! Straight-line evaluators of every basis family, generated from exact recurrences.
+        use crate::family::Family;
         /// The highest degree with a generated evaluator.
         pub const MAX_DEGREE: u32 = #max;
         /// A generated evaluator: unit direction `(x, y, z)`, output slice of at least the family's count.
@@ -174,7 +219,45 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
             pub fma: u32,
         }
         #(#[doc = #docs] #[cfg(feature = #features)] pub mod #mods;)*
+        /// A family's generated tables, indexed by degree: portable evaluators, AVX2 evaluators, operation
+        /// counts.
+        pub(crate) struct Tables {
+            /// `f32` evaluators.
+            pub(crate) f32: &'static [Eval<f32>],
+            /// `f64` evaluators.
+            pub(crate) f64: &'static [Eval<f64>],
+            /// `f32` evaluators compiled for AVX2 and FMA.
+            #[cfg(target_arch = "x86_64")]
+            pub(crate) avx2_f32: &'static [EvalUnchecked<f32>],
+            /// Arithmetic per direction.
+            pub(crate) ops: &'static [Ops],
+        }
+        /// The generated tables of `family`, `None` when its cargo feature is off (`h4` and `h6` are read from
+        /// `hbasis`'s).
+        pub(crate) fn tables(family: Family) -> Option<Tables> {
+            Some(match family {
+                #(#table_arms)*
+                #[allow(unreachable_patterns, reason = "reached when a family's feature is off")]
+                _ => return None,
+            })
+        }
+        #(#visit_fns)*
     })
+}
+
+/// The `Family` variants evaluated by a generated module: the family itself, and for `hbasis` the original H
+/// bases, which are its subsets. A new family's module needs its line here (the generator stops otherwise).
+fn variants(ident: &str) -> &'static [&'static str] {
+    match ident {
+        "sh" => &["Sh"],
+        "hsh" => &["Hsh"],
+        "hbasis" => &["HBasis", "H4", "H6"],
+        "zernike" => &["Zernike"],
+        "makhotkin" => &["Makhotkin"],
+        "makhotkin_orthogonal" => &["MakhotkinOrthogonal"],
+        "makhotkin_modified" => &["MakhotkinModified"],
+        other => panic!("no Family variant for the generated family {other}"),
+    }
 }
 
 /// The cargo feature of sfr-core that builds a family's generated module: its name, the three Makhotkin

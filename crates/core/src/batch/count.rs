@@ -7,7 +7,7 @@
     reason = "each operator also counts itself"
 )]
 
-use super::lanes::{LaneBits, Lanes};
+use super::lanes::{Free, LaneBits, Lanes};
 use core::cell::Cell;
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -90,12 +90,16 @@ macro_rules! counted {
         impl Lanes for Counted<$t> {
             type Elem = $t;
             type Mask = bool;
+            type Token = Free;
             const W: usize = 1;
-            fn splat(v: $t) -> Self {
+            fn splat(_: Free, v: $t) -> Self {
                 Counted(v)
             }
-            fn load(s: &[$t]) -> Self {
+            fn load(_: Free, s: &[$t]) -> Self {
                 Counted(s[0])
+            }
+            fn token(self) -> Free {
+                Free
             }
             fn store(self, s: &mut [$t]) {
                 s[0] = self.0;

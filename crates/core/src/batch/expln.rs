@@ -195,7 +195,7 @@ pub(crate) fn poly<V: Lanes>(x: V, c: &[V::Elem]) -> V {
     // macros, not closures (a closure would be compiled without the caller's target features)
     macro_rules! a {
         ($k:expr) => {
-            V::splat(c[c.len() - 1 - $k])
+            V::splat(x.token(), c[c.len() - 1 - $k])
         };
     }
     macro_rules! pair {
@@ -240,17 +240,17 @@ pub(crate) fn exp_parts<V: LaneBits>(t: V) -> (V, V)
 where
     V::Elem: Consts,
 {
-    let c = V::splat;
-    let lo = c(V::Elem::EXP_LO);
+    let tk = t.token();
+    let lo = V::splat(tk, V::Elem::EXP_LO);
     let tc = t.max(lo);
-    let k = tc.mul_add(c(V::Elem::LOG2E), c(V::Elem::SHIFT));
-    let n = k - c(V::Elem::SHIFT);
-    let r = n.neg_mul_add(c(V::Elem::LN2_C1), tc);
-    let r = n.neg_mul_add(c(V::Elem::LN2_C2), r);
+    let k = tc.mul_add(V::splat(tk, V::Elem::LOG2E), V::splat(tk, V::Elem::SHIFT));
+    let n = k - V::splat(tk, V::Elem::SHIFT);
+    let r = n.neg_mul_add(V::splat(tk, V::Elem::LN2_C1), tc);
+    let r = n.neg_mul_add(V::splat(tk, V::Elem::LN2_C2), r);
     let p = poly(r, V::Elem::EXP_POLY);
     // the low bits of k are SHIFT's (zero) plus n: (n + bias) << p is 2^n
-    let two_n = k.bits_add(c(V::Elem::BIAS_BITS)).shl_mantissa();
-    (p, V::select(t.gt(lo), two_n, c(V::Elem::ZERO)))
+    let two_n = k.bits_add(V::splat(tk, V::Elem::BIAS_BITS)).shl_mantissa();
+    (p, V::select(t.gt(lo), two_n, V::splat(tk, V::Elem::ZERO)))
 }
 
 /// `e^t`: 0 at or below `EXP_LO` (and for `-∞`, NaN), `+∞` above `EXP_HI`.
@@ -261,8 +261,8 @@ where
 {
     let (p, s) = exp_parts(t);
     V::select(
-        t.gt(V::splat(V::Elem::EXP_HI)),
-        V::splat(V::Elem::INFINITY),
+        t.gt(V::splat(t.token(), V::Elem::EXP_HI)),
+        V::splat(t.token(), V::Elem::INFINITY),
         p * s,
     )
 }
@@ -273,18 +273,23 @@ fn split<V: LaneBits>(x: V) -> (V, V)
 where
     V::Elem: Consts,
 {
-    let c = V::splat;
-    let tiny = c(V::Elem::MIN_NORMAL).gt(x);
-    let x = V::select(tiny, x * c(V::Elem::SUBNORMAL_SCALE), x);
+    let tk = x.token();
+    let tiny = V::splat(tk, V::Elem::MIN_NORMAL).gt(x);
+    let x = V::select(tiny, x * V::splat(tk, V::Elem::SUBNORMAL_SCALE), x);
     let m = x
-        .bits_and(c(V::Elem::MANTISSA_BITS))
-        .bits_or(c(V::Elem::ONE));
-    let e = x.shr_mantissa().bits_or(c(V::Elem::TWO_P)) - c(V::Elem::TWO_P_BIAS);
-    let e = e - V::select(tiny, c(V::Elem::SUBNORMAL_EXP), c(V::Elem::ZERO));
-    let big = m.gt(c(V::Elem::SQRT_2));
+        .bits_and(V::splat(tk, V::Elem::MANTISSA_BITS))
+        .bits_or(V::splat(tk, V::Elem::ONE));
+    let e =
+        x.shr_mantissa().bits_or(V::splat(tk, V::Elem::TWO_P)) - V::splat(tk, V::Elem::TWO_P_BIAS);
+    let e = e - V::select(
+        tiny,
+        V::splat(tk, V::Elem::SUBNORMAL_EXP),
+        V::splat(tk, V::Elem::ZERO),
+    );
+    let big = m.gt(V::splat(tk, V::Elem::SQRT_2));
     (
-        V::select(big, m * c(V::Elem::HALF), m),
-        V::select(big, e + c(V::Elem::ONE), e),
+        V::select(big, m * V::splat(tk, V::Elem::HALF), m),
+        V::select(big, e + V::splat(tk, V::Elem::ONE), e),
     )
 }
 
@@ -294,9 +299,12 @@ pub(crate) fn combine<V: Lanes>(e: V, s: V) -> V
 where
     V::Elem: Consts,
 {
-    let c = V::splat;
+    let tk = e.token();
     let p = poly(s * s, V::Elem::ATANH_POLY);
-    e.mul_add(c(V::Elem::LN2_HI), e.mul_add(c(V::Elem::LN2_LO), s * p))
+    e.mul_add(
+        V::splat(tk, V::Elem::LN2_HI),
+        e.mul_add(V::splat(tk, V::Elem::LN2_LO), s * p),
+    )
 }
 
 /// `ln x` for finite `x > 0`; a finite, unspecified value for any other input.
@@ -306,7 +314,7 @@ where
     V::Elem: Consts,
 {
     let (m, e) = split(x);
-    let one = V::splat(V::Elem::ONE);
+    let one = V::splat(x.token(), V::Elem::ONE);
     combine(e, (m - one) / (m + one))
 }
 
@@ -329,12 +337,12 @@ pub(crate) fn ln_near_parts<V: LaneBits>(z: V, num: V, den: V) -> (V, V, V)
 where
     V::Elem: Consts,
 {
-    let c = V::splat;
+    let tk = z.token();
     let (m, e) = split(z);
-    let near = z.gt(c(V::Elem::FRAC_1_SQRT_2));
-    let one = c(V::Elem::ONE);
+    let near = z.gt(V::splat(tk, V::Elem::FRAC_1_SQRT_2));
+    let one = V::splat(tk, V::Elem::ONE);
     (
-        V::select(near, c(V::Elem::ZERO), e),
+        V::select(near, V::splat(tk, V::Elem::ZERO), e),
         V::select(near, num, m - one),
         V::select(near, den, m + one),
     )
@@ -346,7 +354,7 @@ pub(crate) fn ln_cos<V: LaneBits>(s2: V, z: V) -> V
 where
     V::Elem: Consts,
 {
-    let two = V::splat(V::Elem::TWO);
+    let two = V::splat(z.token(), V::Elem::TWO);
     ln_near(z, -s2, two.mul_add(z, two) - s2)
 }
 

@@ -3,17 +3,90 @@
 //! portable type for other architectures).
 //!
 //! Every method is `#[inline(always)]` and wraps one `core::arch` intrinsic (those of [`Split3`] and
-//! [`LaneSum`], AVX-512 only, a few). The x86 types are only ever
-//! created inside the `#[target_feature]` drivers of `super::drive`, which run after run-time detection of
-//! the features; there each method inlines to one instruction. `mul_add` and friends are single fused
-//! operations on the AVX2 and AVX-512 types and a multiplication followed by an addition on the SSE2 and
-//! portable types (never a software fma).
+//! [`LaneSum`], AVX-512 only, a few). `mul_add` and friends are single fused operations on the AVX2 and
+//! AVX-512 types and a multiplication followed by an addition on the SSE2 and portable types (never a
+//! software fma).
+//!
+//! **Why the intrinsics are sound.** A vector can only be made from an instruction-set token
+//! ([`Lanes::splat`], [`Lanes::load`] take one; every other method takes a vector already made), and a token
+//! only by run-time detection ([`Avx2Fma::detect`], [`Avx512::detect`]) or by [`Avx2Fma::here`] /
+//! [`Avx512::here`], which are `#[target_feature]` functions: the compiler lets only code compiled for those
+//! features call them without `unsafe`, and such code only runs where its caller proved the features (its
+//! own call is `unsafe`, after detection). SSE2 is part of x86-64, so its token is free. So a value of a lane
+//! type is itself the proof that the CPU executes its instructions, and every `unsafe` below that says
+//! "token" relies on that and nothing else.
 #![allow(
     unsafe_code,
-    reason = "intrinsics of the instruction set the driver calling them was compiled for"
+    reason = "intrinsics of the instruction set whose token the vector carries"
 )]
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// The token of the types that need no instruction set beyond the target's (portable, counting): free.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Free;
+
+/// Proof that this CPU executes SSE2: free, SSE2 being part of x86-64.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Sse2(());
+
+#[cfg(target_arch = "x86_64")]
+impl Sse2 {
+    /// The token (SSE2 is in every x86-64 CPU).
+    #[inline(always)]
+    pub(crate) const fn new() -> Sse2 {
+        Sse2(())
+    }
+}
+
+/// Proof that this CPU executes AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Avx2Fma(());
+
+#[cfg(target_arch = "x86_64")]
+impl Avx2Fma {
+    /// The token, if the CPU has AVX2 and FMA.
+    pub(crate) fn detect() -> Option<Avx2Fma> {
+        (is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")).then_some(Avx2Fma(()))
+    }
+
+    /// The token, in code compiled for AVX2 and FMA (callable without `unsafe` only from there).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    pub(crate) fn here() -> Avx2Fma {
+        Avx2Fma(())
+    }
+}
+
+/// Proof that this CPU executes AVX-512 F and VL (and AVX2 and FMA), what the AVX-512 lane types use.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Avx512(());
+
+#[cfg(target_arch = "x86_64")]
+impl Avx512 {
+    /// The token, if the CPU has AVX-512 F, VL, DQ and BW, AVX2 and FMA (DQ and BW for sfr-em's kernels,
+    /// which take their level from [`BatchLevel::detect`](super::BatchLevel::detect)).
+    pub(crate) fn detect() -> Option<Avx512> {
+        (is_x86_feature_detected!("avx512f")
+            && is_x86_feature_detected!("avx512vl")
+            && is_x86_feature_detected!("avx512dq")
+            && is_x86_feature_detected!("avx512bw")
+            && is_x86_feature_detected!("avx2")
+            && is_x86_feature_detected!("fma"))
+        .then_some(Avx512(()))
+    }
+
+    /// The token, in code compiled for AVX-512 F and VL, AVX2 and FMA (callable without `unsafe` only from
+    /// there).
+    #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+    #[inline]
+    pub(crate) fn here() -> Avx512 {
+        Avx512(())
+    }
+}
 
 /// A vector of `W` lanes of `Elem`.
 pub(crate) trait Lanes:
@@ -28,12 +101,16 @@ pub(crate) trait Lanes:
     type Elem: Copy;
     /// A lane mask of a comparison.
     type Mask: Copy;
+    /// The proof of the instruction set that a vector of this type needs ([`Free`] for the one-lane types).
+    type Token: Copy;
     /// Number of lanes.
     const W: usize;
     /// Every lane `v`.
-    fn splat(v: Self::Elem) -> Self;
+    fn splat(t: Self::Token, v: Self::Elem) -> Self;
     /// Loads `s[..W]` (panics if shorter).
-    fn load(s: &[Self::Elem]) -> Self;
+    fn load(t: Self::Token, s: &[Self::Elem]) -> Self;
+    /// The token this vector was made with.
+    fn token(self) -> Self::Token;
     /// Stores into `s[..W]` (panics if shorter).
     fn store(self, s: &mut [Self::Elem]);
     /// `self * b + c`.
@@ -152,14 +229,19 @@ macro_rules! scalar_ops {
         impl Lanes for Scalar<$t> {
             type Elem = $t;
             type Mask = bool;
+            type Token = Free;
             const W: usize = 1;
             #[inline(always)]
-            fn splat(v: $t) -> Self {
+            fn splat(_: Free, v: $t) -> Self {
                 Scalar(v)
             }
             #[inline(always)]
-            fn load(s: &[$t]) -> Self {
+            fn load(_: Free, s: &[$t]) -> Self {
                 Scalar(s[0])
+            }
+            #[inline(always)]
+            fn token(self) -> Free {
+                Free
             }
             #[inline(always)]
             fn store(self, s: &mut [$t]) {
@@ -237,14 +319,19 @@ macro_rules! scalar_fma_ops {
         impl Lanes for ScalarFma<$t> {
             type Elem = $t;
             type Mask = bool;
+            type Token = Free;
             const W: usize = 1;
             #[inline(always)]
-            fn splat(v: $t) -> Self {
+            fn splat(_: Free, v: $t) -> Self {
                 ScalarFma(v)
             }
             #[inline(always)]
-            fn load(s: &[$t]) -> Self {
+            fn load(_: Free, s: &[$t]) -> Self {
                 ScalarFma(s[0])
+            }
+            #[inline(always)]
+            fn token(self) -> Free {
+                Free
             }
             #[inline(always)]
             fn store(self, s: &mut [$t]) {
@@ -319,19 +406,18 @@ pub(crate) use x86::*;
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{LaneBits, LaneSum, Lanes, Split3};
+    use super::{Avx2Fma, Avx512, LaneBits, LaneSum, Lanes, Split3, Sse2};
     use core::arch::x86_64::*;
     use core::ops::{Add, Div, Mul, Neg, Sub};
 
-    /// Operator traits of one vector type (SAFETY for every `unsafe` below: see the module doc; the type is
-    /// only used inside a driver compiled for its instruction set, after detection).
+    /// Operator traits of one vector type.
     macro_rules! vector_ops {
         ($v:ident, $add:ident, $sub:ident, $mul:ident, $div:ident, |$na:ident| $neg:expr) => {
             impl Add for $v {
                 type Output = Self;
                 #[inline(always)]
                 fn add(self, o: Self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $add(self.0, o.0) })
                 }
             }
@@ -339,7 +425,7 @@ mod x86 {
                 type Output = Self;
                 #[inline(always)]
                 fn sub(self, o: Self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $sub(self.0, o.0) })
                 }
             }
@@ -347,7 +433,7 @@ mod x86 {
                 type Output = Self;
                 #[inline(always)]
                 fn mul(self, o: Self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $mul(self.0, o.0) })
                 }
             }
@@ -355,7 +441,7 @@ mod x86 {
                 type Output = Self;
                 #[inline(always)]
                 fn div(self, o: Self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $div(self.0, o.0) })
                 }
             }
@@ -390,11 +476,11 @@ mod x86 {
     pub(crate) struct F64x8(__m512d);
 
     vector_ops!(F32x4, _mm_add_ps, _mm_sub_ps, _mm_mul_ps, _mm_div_ps, |a| {
-        // SAFETY: module doc
+        // SAFETY: `self` proves the instruction set (module doc)
         F32x4(unsafe { _mm_xor_ps(a.0, _mm_set1_ps(-0.0)) })
     });
     vector_ops!(F64x2, _mm_add_pd, _mm_sub_pd, _mm_mul_pd, _mm_div_pd, |a| {
-        // SAFETY: module doc
+        // SAFETY: `self` proves the instruction set (module doc)
         F64x2(unsafe { _mm_xor_pd(a.0, _mm_set1_pd(-0.0)) })
     });
     vector_ops!(
@@ -404,7 +490,8 @@ mod x86 {
         _mm256_mul_ps,
         _mm256_div_ps,
         |a| {
-            // SAFETY: module doc
+            // SAFETY: `self` proves the instruction set (module doc)
+            // SAFETY: the operands prove the instruction set (module doc)
             F32x8(unsafe { _mm256_xor_ps(a.0, _mm256_set1_ps(-0.0)) })
         }
     );
@@ -415,7 +502,8 @@ mod x86 {
         _mm256_mul_pd,
         _mm256_div_pd,
         |a| {
-            // SAFETY: module doc
+            // SAFETY: `self` proves the instruction set (module doc)
+            // SAFETY: the operands prove the instruction set (module doc)
             F64x4(unsafe { _mm256_xor_pd(a.0, _mm256_set1_pd(-0.0)) })
         }
     );
@@ -426,7 +514,8 @@ mod x86 {
         _mm512_mul_ps,
         _mm512_div_ps,
         |a| {
-            // SAFETY: module doc
+            // SAFETY: `self` proves the instruction set (module doc)
+            // SAFETY: the operands prove the instruction set (module doc)
             F32x16(unsafe {
                 _mm512_castsi512_ps(_mm512_xor_si512(
                     _mm512_castps_si512(a.0),
@@ -442,7 +531,8 @@ mod x86 {
         _mm512_mul_pd,
         _mm512_div_pd,
         |a| {
-            // SAFETY: module doc
+            // SAFETY: `self` proves the instruction set (module doc)
+            // SAFETY: the operands prove the instruction set (module doc)
             F64x8(unsafe {
                 _mm512_castsi512_pd(_mm512_xor_si512(
                     _mm512_castpd_si512(a.0),
@@ -456,7 +546,7 @@ mod x86 {
     /// multiplication and an addition.
     macro_rules! lanes {
         (
-            $v:ident, $t:ty, $w:expr, mask $m:ty,
+            $v:ident, $t:ty, $w:expr, token $tok:ident, mask $m:ty,
             $set1:ident, $loadu:ident, $storeu:ident, $sqrt:ident,
             gt |$ga:ident, $gb:ident| $gt:expr, select |$sm:ident, $sa:ident, $sb:ident| $sel:expr,
             fma |$fa:ident, $fb:ident, $fc:ident| $fmadd:expr, $fnmadd:expr
@@ -464,22 +554,29 @@ mod x86 {
             impl Lanes for $v {
                 type Elem = $t;
                 type Mask = $m;
+                type Token = $tok;
                 const W: usize = $w;
                 #[inline(always)]
-                fn splat(v: $t) -> Self {
-                    // SAFETY: module doc
+                fn splat(_: $tok, v: $t) -> Self {
+                    // SAFETY: the token proves the instruction set (module doc)
                     $v(unsafe { $set1(v) })
                 }
                 #[inline(always)]
-                fn load(s: &[$t]) -> Self {
+                fn load(_: $tok, s: &[$t]) -> Self {
                     let s = &s[..$w];
-                    // SAFETY: `s` holds W lanes (checked above); unaligned load; module doc
+                    // SAFETY: the token proves the instruction set (module doc); `s` holds W lanes (checked
+                    // above), and the load is unaligned
                     $v(unsafe { $loadu(s.as_ptr().cast()) })
+                }
+                #[inline(always)]
+                fn token(self) -> $tok {
+                    $tok(())
                 }
                 #[inline(always)]
                 fn store(self, s: &mut [$t]) {
                     let s = &mut s[..$w];
-                    // SAFETY: `s` holds W lanes (checked above); unaligned store; module doc
+                    // SAFETY: `self` proves the instruction set (module doc); `s` holds W lanes (checked
+                    // above), and the store is unaligned
                     unsafe { $storeu(s.as_mut_ptr().cast(), self.0) }
                 }
                 #[inline(always)]
@@ -494,7 +591,7 @@ mod x86 {
                 }
                 #[inline(always)]
                 fn sqrt(self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $sqrt(self.0) })
                 }
                 #[inline(always)]
@@ -511,33 +608,53 @@ mod x86 {
     }
 
     // SSE2: no FMA (multiply, then add, exactly as the scalar code rounds); select by and/andnot/or.
-    lanes!(F32x4, f32, 4, mask F32x4, _mm_set1_ps, _mm_loadu_ps, _mm_storeu_ps, _mm_sqrt_ps,
+    lanes!(F32x4, f32, 4, token Sse2, mask F32x4, _mm_set1_ps, _mm_loadu_ps, _mm_storeu_ps, _mm_sqrt_ps,
+        // SAFETY: the operands prove the instruction set (module doc)
         gt |a, b| F32x4(unsafe { _mm_cmpgt_ps(a.0, b.0) }),
+        // SAFETY: the operands prove the instruction set (module doc)
         select |m, a, b| F32x4(unsafe { _mm_or_ps(_mm_and_ps(m.0, a.0), _mm_andnot_ps(m.0, b.0)) }),
         fma |a, b, c| a * b + c, c - a * b);
-    lanes!(F64x2, f64, 2, mask F64x2, _mm_set1_pd, _mm_loadu_pd, _mm_storeu_pd, _mm_sqrt_pd,
+    lanes!(F64x2, f64, 2, token Sse2, mask F64x2, _mm_set1_pd, _mm_loadu_pd, _mm_storeu_pd, _mm_sqrt_pd,
+        // SAFETY: the operands prove the instruction set (module doc)
         gt |a, b| F64x2(unsafe { _mm_cmpgt_pd(a.0, b.0) }),
+        // SAFETY: the operands prove the instruction set (module doc)
         select |m, a, b| F64x2(unsafe { _mm_or_pd(_mm_and_pd(m.0, a.0), _mm_andnot_pd(m.0, b.0)) }),
         fma |a, b, c| a * b + c, c - a * b);
-    lanes!(F32x8, f32, 8, mask F32x8, _mm256_set1_ps, _mm256_loadu_ps, _mm256_storeu_ps, _mm256_sqrt_ps,
+    lanes!(F32x8, f32, 8, token Avx2Fma, mask F32x8, _mm256_set1_ps, _mm256_loadu_ps, _mm256_storeu_ps, _mm256_sqrt_ps,
+        // SAFETY: the operands prove the instruction set (module doc)
         gt |a, b| F32x8(unsafe { _mm256_cmp_ps::<_CMP_GT_OQ>(a.0, b.0) }),
+        // SAFETY: the operands prove the instruction set (module doc)
         select |m, a, b| F32x8(unsafe { _mm256_blendv_ps(b.0, a.0, m.0) }),
+        // SAFETY: the operands prove the instruction set (module doc)
         fma |a, b, c| F32x8(unsafe { _mm256_fmadd_ps(a.0, b.0, c.0) }),
+            // SAFETY: the operands prove the instruction set (module doc)
             F32x8(unsafe { _mm256_fnmadd_ps(a.0, b.0, c.0) }));
-    lanes!(F64x4, f64, 4, mask F64x4, _mm256_set1_pd, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_sqrt_pd,
+    lanes!(F64x4, f64, 4, token Avx2Fma, mask F64x4, _mm256_set1_pd, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_sqrt_pd,
+        // SAFETY: the operands prove the instruction set (module doc)
         gt |a, b| F64x4(unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(a.0, b.0) }),
+        // SAFETY: the operands prove the instruction set (module doc)
         select |m, a, b| F64x4(unsafe { _mm256_blendv_pd(b.0, a.0, m.0) }),
+        // SAFETY: the operands prove the instruction set (module doc)
         fma |a, b, c| F64x4(unsafe { _mm256_fmadd_pd(a.0, b.0, c.0) }),
+            // SAFETY: the operands prove the instruction set (module doc)
             F64x4(unsafe { _mm256_fnmadd_pd(a.0, b.0, c.0) }));
-    lanes!(F32x16, f32, 16, mask __mmask16, _mm512_set1_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_sqrt_ps,
+    lanes!(F32x16, f32, 16, token Avx512, mask __mmask16, _mm512_set1_ps, _mm512_loadu_ps, _mm512_storeu_ps, _mm512_sqrt_ps,
+        // SAFETY: the operands prove the instruction set (module doc)
         gt |a, b| unsafe { _mm512_cmp_ps_mask::<_CMP_GT_OQ>(a.0, b.0) },
+        // SAFETY: the operands prove the instruction set (module doc)
         select |m, a, b| F32x16(unsafe { _mm512_mask_blend_ps(m, b.0, a.0) }),
+        // SAFETY: the operands prove the instruction set (module doc)
         fma |a, b, c| F32x16(unsafe { _mm512_fmadd_ps(a.0, b.0, c.0) }),
+            // SAFETY: the operands prove the instruction set (module doc)
             F32x16(unsafe { _mm512_fnmadd_ps(a.0, b.0, c.0) }));
-    lanes!(F64x8, f64, 8, mask __mmask8, _mm512_set1_pd, _mm512_loadu_pd, _mm512_storeu_pd, _mm512_sqrt_pd,
+    lanes!(F64x8, f64, 8, token Avx512, mask __mmask8, _mm512_set1_pd, _mm512_loadu_pd, _mm512_storeu_pd, _mm512_sqrt_pd,
+        // SAFETY: the operands prove the instruction set (module doc)
         gt |a, b| unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(a.0, b.0) },
+        // SAFETY: the operands prove the instruction set (module doc)
         select |m, a, b| F64x8(unsafe { _mm512_mask_blend_pd(m, b.0, a.0) }),
+        // SAFETY: the operands prove the instruction set (module doc)
         fma |a, b, c| F64x8(unsafe { _mm512_fmadd_pd(a.0, b.0, c.0) }),
+            // SAFETY: the operands prove the instruction set (module doc)
             F64x8(unsafe { _mm512_fnmadd_pd(a.0, b.0, c.0) }));
 
     /// [`LaneBits`] of one vector type: `$i` its integer vector, `$to`/`$from` the (free) casts to and from it.
@@ -547,32 +664,32 @@ mod x86 {
             impl LaneBits for $v {
                 #[inline(always)]
                 fn max(self, o: Self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $max(self.0, o.0) })
                 }
                 #[inline(always)]
                 fn bits_and(self, o: Self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $from($and($to(self.0), $to(o.0))) })
                 }
                 #[inline(always)]
                 fn bits_or(self, o: Self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $from($or($to(self.0), $to(o.0))) })
                 }
                 #[inline(always)]
                 fn bits_add(self, o: Self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $from($add($to(self.0), $to(o.0))) })
                 }
                 #[inline(always)]
                 fn shl_mantissa(self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $from($shl::<$mant>($to(self.0))) })
                 }
                 #[inline(always)]
                 fn shr_mantissa(self) -> Self {
-                    // SAFETY: module doc
+                    // SAFETY: `self` proves the instruction set (module doc)
                     $v(unsafe { $from($shr::<$mant>($to(self.0))) })
                 }
             }
@@ -660,7 +777,7 @@ mod x86 {
     impl LaneSum for F32x16 {
         #[inline(always)]
         fn sum_f64(self) -> f64 {
-            // SAFETY: module doc
+            // SAFETY: `self` proves the instruction set (module doc)
             unsafe {
                 let lo = _mm512_cvtps_pd(_mm512_castps512_ps256(self.0));
                 let hi = _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd::<1>(
@@ -673,7 +790,7 @@ mod x86 {
     impl LaneSum for F64x8 {
         #[inline(always)]
         fn sum_f64(self) -> f64 {
-            // SAFETY: module doc
+            // SAFETY: `self` proves the instruction set (module doc)
             unsafe { _mm512_reduce_add_pd(self.0) }
         }
     }
@@ -704,9 +821,9 @@ mod x86 {
                     let mut out = v;
                     let mut c = 0;
                     while c < 3 {
-                        // SAFETY: module doc
+                        // SAFETY: `self` proves the instruction set (module doc)
                         let t = unsafe { $permute(v[0].0, INDEX[c][0], v[1].0) };
-                        // SAFETY: module doc
+                        // SAFETY: `self` proves the instruction set (module doc)
                         out[c] = $v(unsafe { $permute(t, INDEX[c][1], v[2].0) });
                         c += 1;
                     }

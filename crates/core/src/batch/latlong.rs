@@ -188,6 +188,7 @@ struct ChunkSums<'a, T> {
 /// vectors go to `tail[r·rs + t·ts]` in `f64`.
 #[inline(always)]
 fn block_sums<T: Elem, V: Lanes<Elem = T>, const RB: usize>(
+    tok: V::Token,
     planes: [&[T]; RB],
     s: &mut ChunkSums<'_, T>,
 ) {
@@ -196,10 +197,10 @@ fn block_sums<T: Elem, V: Lanes<Elem = T>, const RB: usize>(
     let vecs = n / V::W;
     let mut t0 = 0;
     while t0 < s.factors {
-        let mut acc = [[V::splat(T::ZERO); GROUP]; RB];
+        let mut acc = [[V::splat(tok, T::ZERO); GROUP]; RB];
         for (r, a) in acc.iter_mut().enumerate() {
             for (g, v) in a.iter_mut().enumerate() {
-                *v = V::load(&s.vsums[r * vs + (t0 + g) * V::W..]);
+                *v = V::load(tok, &s.vsums[r * vs + (t0 + g) * V::W..]);
             }
         }
         let rows: [&[T]; GROUP] = core::array::from_fn(|g| &s.table[(t0 + g) * s.tstride..][..n]);
@@ -208,12 +209,12 @@ fn block_sums<T: Elem, V: Lanes<Elem = T>, const RB: usize>(
         while p < vecs {
             let o = p * V::W;
             // (loops, not closures: a closure would be compiled without the caller's target features)
-            let mut f = [V::splat(T::ZERO); GROUP];
+            let mut f = [V::splat(tok, T::ZERO); GROUP];
             for (g, x) in f.iter_mut().enumerate() {
-                *x = V::load(&rows[g][o..]);
+                *x = V::load(tok, &rows[g][o..]);
             }
             for (r, a) in acc.iter_mut().enumerate() {
-                let v = V::load(&planes[r][o..]);
+                let v = V::load(tok, &planes[r][o..]);
                 for (x, fg) in a.iter_mut().zip(&f) {
                     *x = v.mul_add(*fg, *x);
                 }
@@ -239,13 +240,13 @@ fn block_sums<T: Elem, V: Lanes<Elem = T>, const RB: usize>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn block_sums_avx2<T: Elem, const RB: usize>(p: [&[T]; RB], s: &mut ChunkSums<'_, T>) {
-    block_sums::<T, T::Avx2, RB>(p, s);
+    block_sums::<T, T::Avx2, RB>(super::lanes::Avx2Fma::here(), p, s);
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 fn block_sums_avx512<T: Elem, const RB: usize>(p: [&[T]; RB], s: &mut ChunkSums<'_, T>) {
-    block_sums::<T, T::Avx512, RB>(p, s);
+    block_sums::<T, T::Avx512, RB>(super::lanes::Avx512::here(), p, s);
 }
 
 /// Runs [`block_sums`] at `level`.
@@ -266,9 +267,9 @@ fn run_block_sums<T: Elem, const RB: usize>(
         #[cfg(target_arch = "x86_64")]
         BatchLevel::Avx512 => unsafe { block_sums_avx512::<T, RB>(p, s) },
         #[cfg(target_arch = "x86_64")]
-        _ => block_sums::<T, T::Sse, RB>(p, s),
+        _ => block_sums::<T, T::Sse, RB>(super::lanes::Sse2::new(), p, s),
         #[cfg(not(target_arch = "x86_64"))]
-        _ => block_sums::<T, T::Portable, RB>(p, s),
+        _ => block_sums::<T, T::Portable, RB>(super::lanes::Free, p, s),
     }
 }
 
@@ -297,6 +298,7 @@ fn deinterleave<T: Copy, const C: usize>(
 /// vector stores per `W` pixels (the scalar loop moves one value at a time); [`Split3::split3`].
 #[inline(always)]
 fn deinterleave3<T: Elem, V: Split3<Elem = T>>(
+    tok: V::Token,
     values: &[T],
     stride: usize,
     rows: usize,
@@ -312,8 +314,11 @@ fn deinterleave3<T: Elem, V: Split3<Elem = T>>(
         while p < vecs {
             let o = p * V::W;
             let px = &src[3 * o..];
-            let [a, b, c] =
-                V::split3([V::load(px), V::load(&px[V::W..]), V::load(&px[2 * V::W..])]);
+            let [a, b, c] = V::split3([
+                V::load(tok, px),
+                V::load(tok, &px[V::W..]),
+                V::load(tok, &px[2 * V::W..]),
+            ]);
             a.store(&mut dst[o..]);
             b.store(&mut dst[n + o..]);
             c.store(&mut dst[2 * n + o..]);
@@ -330,7 +335,7 @@ fn deinterleave3<T: Elem, V: Split3<Elem = T>>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 fn deinterleave3_avx512<T: Elem>(v: &[T], s: usize, r: usize, a: usize, n: usize, p: &mut [T]) {
-    deinterleave3::<T, T::Avx512>(v, s, r, a, n, p);
+    deinterleave3::<T, T::Avx512>(super::lanes::Avx512::here(), v, s, r, a, n, p);
 }
 
 /// [`deinterleave`] of a run-time channel count (2 to 4) at `level`: three channels at AVX-512 by
@@ -386,16 +391,22 @@ fn reduce<T: Elem, const W: usize>(v: &[T], factors: usize, f: &mut [f64], ts: u
 
 /// [`reduce`] on vectors of `V` whose lanes sum in registers ([`LaneSum`]).
 #[inline(always)]
-fn reduce_lanes<T: Elem, V: LaneSum<Elem = T>>(v: &[T], factors: usize, f: &mut [f64], ts: usize) {
+fn reduce_lanes<T: Elem, V: LaneSum<Elem = T>>(
+    tok: V::Token,
+    v: &[T],
+    factors: usize,
+    f: &mut [f64],
+    ts: usize,
+) {
     for t in 0..factors {
-        f[t * ts] += V::load(&v[t * V::W..]).sum_f64();
+        f[t * ts] += V::load(tok, &v[t * V::W..]).sum_f64();
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
 fn reduce_avx512<T: Elem>(v: &[T], factors: usize, f: &mut [f64], ts: usize) {
-    reduce_lanes::<T, T::Avx512>(v, factors, f, ts);
+    reduce_lanes::<T, T::Avx512>(super::lanes::Avx512::here(), v, factors, f, ts);
 }
 
 /// [`reduce`] at `level` (at AVX-512 each factor's lanes summed in registers, [`reduce_lanes`]).

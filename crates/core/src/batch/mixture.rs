@@ -13,7 +13,7 @@
 
 use super::count::{Counted, OpCount, counted};
 use super::expln::{self, Consts};
-use super::lanes::{LaneBits, Lanes};
+use super::lanes::{Free, LaneBits, Lanes};
 use super::{BatchError, UnitDirs};
 use super::{BatchFloat, BatchLevel, Elem};
 use crate::lobes::LobeKind;
@@ -113,12 +113,12 @@ fn lobe<V: LaneBits, const K: u8>(l: &Lobe<V>, x: V, y: V, z: V, acc: V) -> V
 where
     V::Elem: Consts,
 {
-    let c = V::splat;
-    let zero = c(V::Elem::ZERO);
-    let neg_inf = c(V::Elem::NEG_INFINITY);
-    let three = c(V::Elem::THREE);
-    let four = c(V::Elem::FOUR);
-    let half = c(V::Elem::HALF);
+    let tk = x.token();
+    let zero = V::splat(tk, V::Elem::ZERO);
+    let neg_inf = V::splat(tk, V::Elem::NEG_INFINITY);
+    let three = V::splat(tk, V::Elem::THREE);
+    let four = V::splat(tk, V::Elem::FOUR);
+    let half = V::splat(tk, V::Elem::HALF);
     let ln = match K {
         VMF => {
             // κ (cos θ - 1) = -(κ/2) |a - d|²
@@ -145,7 +145,7 @@ where
             // the limit there)
             let (e, num, den) = expln::ln_near_parts(lz, u, u - four);
             let z2 = lz * lz;
-            let r = c(V::Elem::ONE) / (z2 * den);
+            let r = V::splat(tk, V::Elem::ONE) / (z2 * den);
             let ln_cos = expln::combine(e, num * (z2 * r));
             let t2 = s2 * (den * r);
             let v = three.neg_mul_add(ln_cos, l.p.neg_mul_add(t2, l.c));
@@ -155,24 +155,24 @@ where
             let (lx, ly, lz) = (dot(l.t, x, y, z), dot(l.b, x, y, z), dot(l.a, x, y, z));
             let (x2, y2) = (lx * lx, ly * ly);
             let s2 = x2 + y2;
-            let two = c(V::Elem::TWO);
+            let two = V::splat(tk, V::Elem::TWO);
             let (e, num, den) = expln::ln_near_parts(lz, -s2, two.mul_add(lz, two) - s2);
             let aniso = l.p.mul_add(x2, l.q * y2);
             if K == COSINE_ANISO {
                 // exponent α cos²φ + β sin²φ (α at the pole); exponent 0: the support is z >= 0. One
                 // division for the exponent and ln's quotient: s2 kept >= the smallest normal, so that
                 // at the pole (num = 0) the quotient is 0, not 0 · ∞
-                let s2n = s2.max(c(V::Elem::MIN_NORMAL));
-                let r = c(V::Elem::ONE) / (s2n * den);
+                let s2n = s2.max(V::splat(tk, V::Elem::MIN_NORMAL));
+                let r = V::splat(tk, V::Elem::ONE) / (s2n * den);
                 let ex = V::select(s2.gt(zero), aniso * (den * r), l.p);
                 let ln_cos = expln::combine(e, num * (s2n * r));
                 let v = ex.mul_add(ln_cos, l.c);
-                let zlim = V::select(ex.gt(zero), zero, c(V::Elem::NEG_TINY));
+                let zlim = V::select(ex.gt(zero), zero, V::splat(tk, V::Elem::NEG_TINY));
                 V::select(lz.gt(zlim), v, neg_inf)
             } else {
                 // as Beckmann: one division for (α x² + β y²) / z² and ln's quotient
                 let z2 = lz * lz;
-                let r = c(V::Elem::ONE) / (z2 * den);
+                let r = V::splat(tk, V::Elem::ONE) / (z2 * den);
                 let ln_cos = expln::combine(e, num * (z2 * r));
                 let v = three.neg_mul_add(ln_cos, l.c - aniso * (den * r));
                 V::select(lz.gt(zero), v, neg_inf)
@@ -186,6 +186,7 @@ where
 /// `Σ_i w_i p_i` at `GROUP` vectors of directions.
 #[inline(always)]
 fn group<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
+    tok: V::Token,
     prm: &Params<T>,
     x: [V; GROUP],
     y: [V; GROUP],
@@ -196,16 +197,28 @@ fn group<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
     let a = [&prm.a[0][..n], &prm.a[1][..n], &prm.a[2][..n]];
     let t = [&prm.t[0][..n], &prm.t[1][..n], &prm.t[2][..n]];
     let b = [&prm.b[0][..n], &prm.b[1][..n], &prm.b[2][..n]];
-    let mut acc = [V::splat(T::ZERO); GROUP];
+    let mut acc = [V::splat(tok, T::ZERO); GROUP];
     for i in 0..n {
         let l = Lobe {
-            c: V::splat(c[i]),
-            a: [V::splat(a[0][i]), V::splat(a[1][i]), V::splat(a[2][i])],
-            t: [V::splat(t[0][i]), V::splat(t[1][i]), V::splat(t[2][i])],
-            b: [V::splat(b[0][i]), V::splat(b[1][i]), V::splat(b[2][i])],
-            p: V::splat(p[i]),
-            q: V::splat(q[i]),
-            zlim: V::splat(zl[i]),
+            c: V::splat(tok, c[i]),
+            a: [
+                V::splat(tok, a[0][i]),
+                V::splat(tok, a[1][i]),
+                V::splat(tok, a[2][i]),
+            ],
+            t: [
+                V::splat(tok, t[0][i]),
+                V::splat(tok, t[1][i]),
+                V::splat(tok, t[2][i]),
+            ],
+            b: [
+                V::splat(tok, b[0][i]),
+                V::splat(tok, b[1][i]),
+                V::splat(tok, b[2][i]),
+            ],
+            p: V::splat(tok, p[i]),
+            q: V::splat(tok, q[i]),
+            zlim: V::splat(tok, zl[i]),
         };
         // written out: LLVM keeps a loop over the group rolled (the body is long), with the group's
         // vectors in memory; four calls with constant indices keep them in registers
@@ -220,18 +233,19 @@ fn group<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
 /// The `GROUP` vectors at the start of `v` (a function, not a closure: a closure is not inlined into the
 /// `#[target_feature]` kernel, and three calls per step cost more than one lobe's arithmetic).
 #[inline(always)]
-fn load4<V: Lanes>(v: &[V::Elem]) -> [V; GROUP] {
+fn load4<V: Lanes>(tok: V::Token, v: &[V::Elem]) -> [V; GROUP] {
     [
-        V::load(v),
-        V::load(&v[V::W..]),
-        V::load(&v[2 * V::W..]),
-        V::load(&v[3 * V::W..]),
+        V::load(tok, v),
+        V::load(tok, &v[V::W..]),
+        V::load(tok, &v[2 * V::W..]),
+        V::load(tok, &v[3 * V::W..]),
     ]
 }
 
 /// `out[i] = scale · Σ w p(d_i)` for unit directions; inlined into one `#[target_feature]` function per level.
 #[inline(always)]
 fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
+    tok: V::Token,
     prm: &Params<T>,
     scale: T,
     x: &[T],
@@ -242,11 +256,11 @@ fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
     let n = x.len();
     let (y, z, out) = (&y[..n], &z[..n], &mut out[..n]);
     let step = GROUP * V::W;
-    let s = V::splat(scale);
+    let s = V::splat(tok, scale);
     let mut start = 0;
     while start + step <= n {
         let (xs, ys, zs) = (&x[start..], &y[start..], &z[start..]);
-        let acc = group::<T, V, K>(prm, load4(xs), load4(ys), load4(zs));
+        let acc = group::<T, V, K>(tok, prm, load4(tok, xs), load4(tok, ys), load4(tok, zs));
         for (j, a) in acc.iter().enumerate() {
             (*a * s).store(&mut out[start + j * V::W..]);
         }
@@ -260,7 +274,13 @@ fn run<T: Elem, V: LaneBits<Elem = T>, const K: u8>(
         p[0][..rem].copy_from_slice(&x[start..]);
         p[1][..rem].copy_from_slice(&y[start..]);
         p[2][..rem].copy_from_slice(&z[start..]);
-        let acc = group::<T, V, K>(prm, load4(&p[0]), load4(&p[1]), load4(&p[2]));
+        let acc = group::<T, V, K>(
+            tok,
+            prm,
+            load4(tok, &p[0]),
+            load4(tok, &p[1]),
+            load4(tok, &p[2]),
+        );
         let mut o = [T::ZERO; MAX_STEP];
         for (j, a) in acc.iter().enumerate() {
             (*a * s).store(&mut o[j * V::W..]);
@@ -279,15 +299,19 @@ type Kernel<T> = unsafe fn(&Params<T>, T, &[T], &[T], &[T], &mut [T]);
 /// Whether every direction is unit length to within the type's rounding (|d|² to 1e-12 in `f64`, 1e-6 in `f32`,
 /// as `Basis::eval_batch`): false also for NaN, infinite and zero ones (their comparison fails). No early exit.
 #[inline(always)]
-fn all_unit<T: Elem, V: LaneBits<Elem = T>>(x: &[T], y: &[T], z: &[T]) -> bool {
+fn all_unit<T: Elem, V: LaneBits<Elem = T>>(tok: V::Token, x: &[T], y: &[T], z: &[T]) -> bool {
     let n = x.len();
     let (y, z) = (&y[..n], &z[..n]);
     let tol = if size_of::<T>() == 4 { 1e-6 } else { 1e-12 };
-    let (tol2, one) = (V::splat(T::from_f64(tol * tol)), V::splat(T::ONE));
-    let mut bad = V::splat(T::ZERO);
+    let (tol2, one) = (V::splat(tok, T::from_f64(tol * tol)), V::splat(tok, T::ONE));
+    let mut bad = V::splat(tok, T::ZERO);
     let mut i = 0;
     while i + V::W <= n {
-        let (a, b, c) = (V::load(&x[i..]), V::load(&y[i..]), V::load(&z[i..]));
+        let (a, b, c) = (
+            V::load(tok, &x[i..]),
+            V::load(tok, &y[i..]),
+            V::load(tok, &z[i..]),
+        );
         let dev = a.mul_add(a, b.mul_add(b, c * c)) - one;
         bad = V::select(tol2.gt(dev * dev), bad, one);
         i += V::W;
@@ -307,12 +331,12 @@ fn all_unit<T: Elem, V: LaneBits<Elem = T>>(x: &[T], y: &[T], z: &[T]) -> bool {
 type Check<T> = unsafe fn(&[T], &[T], &[T]) -> bool;
 
 macro_rules! level_kernel {
-    ($(#[$cfg:meta])* $name:ident, $check:ident, $lanes:ident $(, $feature:literal)?) => {
+    ($(#[$cfg:meta])* $name:ident, $check:ident, $lanes:ident, $token:expr $(, $feature:literal)?) => {
         $(#[$cfg])*
         $(#[target_feature(enable = $feature)])?
         #[allow(unsafe_code, reason = "a kernel of an instruction set detected at run time")]
         unsafe fn $check<T: Elem>(x: &[T], y: &[T], z: &[T]) -> bool {
-            all_unit::<T, T::$lanes>(x, y, z)
+            all_unit::<T, T::$lanes>($token, x, y, z)
         }
 
         $(#[$cfg])*
@@ -326,7 +350,7 @@ macro_rules! level_kernel {
             z: &[T],
             out: &mut [T],
         ) {
-            run::<T, T::$lanes, K>(prm, scale, x, y, z, out);
+            run::<T, T::$lanes, K>($token, prm, scale, x, y, z, out);
         }
     };
 }
@@ -334,13 +358,15 @@ level_kernel!(
     #[cfg(target_arch = "x86_64")]
     mix_sse2,
     check_sse2,
-    Sse
+    Sse,
+    super::lanes::Sse2::new()
 );
 level_kernel!(
     #[cfg(target_arch = "x86_64")]
     mix_avx2,
     check_avx2,
     Avx2,
+    super::lanes::Avx2Fma::here(),
     "avx2,fma"
 );
 level_kernel!(
@@ -348,13 +374,15 @@ level_kernel!(
     mix_avx512,
     check_avx512,
     Avx512,
+    super::lanes::Avx512::here(),
     "avx512f,avx512vl,avx2,fma"
 );
 level_kernel!(
     #[cfg(not(target_arch = "x86_64"))]
     mix_portable,
     check_portable,
-    Portable
+    Portable,
+    super::lanes::Free
 );
 
 /// The direction check of `level` (a level this build compiled).
@@ -514,7 +542,7 @@ impl fmt::Debug for MixtureBatch {
 /// The precisions' parts of a [`MixtureBatch`].
 pub(crate) trait MixElem: Elem {
     /// The lane type that counts operations ([`MixtureBatch::lobe_ops`]).
-    type Count: LaneBits<Elem = Self>;
+    type Count: LaneBits<Elem = Self, Token = Free>;
     fn parts(m: &MixtureBatch) -> (&Params<Self>, Kernel<Self>);
     fn check(m: &MixtureBatch) -> Check<Self>;
 }
@@ -670,7 +698,7 @@ impl MixtureBatch {
     #[doc(hidden)]
     pub fn lobe_ops<T: BatchFloat>(kind: LobeKind) -> OpCount {
         fn one<T: MixElem, const K: u8>() -> OpCount {
-            let v = |f: f64| T::Count::splat(T::from_f64(f));
+            let v = |f: f64| T::Count::splat(Free, T::from_f64(f));
             let l = Lobe {
                 c: v(-1.0),
                 a: [v(0.0), v(0.0), v(1.0)],

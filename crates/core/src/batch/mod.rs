@@ -82,7 +82,8 @@ pub(crate) trait Body<T> {
     /// Number of functions.
     const N: usize;
     /// Evaluates at the unit directions `(x, y, z)` of each lane, handing function `k`'s values to `out`.
-    fn eval<V: Lanes<Elem = T>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S);
+    /// `tok` proves the instruction set of `V` (every constant is broadcast with it).
+    fn eval<V: Lanes<Elem = T>, S: Sink<V>>(tok: V::Token, x: V, y: V, z: V, out: &mut S);
 }
 
 /// An operation run with the batched evaluator of a (family, degree) known only at run time.
@@ -95,7 +96,7 @@ pub(crate) trait Visit<T> {
 
 /// `h6`: `hbasis` degree 2 without its functions 5, 6 and 7 (the positions of `H6_FROM_HBASIS`).
 #[cfg(feature = "hbasis")]
-struct H6;
+pub(crate) struct H6;
 
 /// Passes the `h6` subset of `hbasis` degree 2 on, renumbered.
 #[cfg(feature = "hbasis")]
@@ -120,8 +121,8 @@ where
 {
     const N: usize = 6;
     #[inline(always)]
-    fn eval<V: Lanes<Elem = T>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-        generated::hbasis::batch::Hbasis2::eval(x, y, z, &mut H6Subset(out));
+    fn eval<V: Lanes<Elem = T>, S: Sink<V>>(tok: V::Token, x: V, y: V, z: V, out: &mut S) {
+        generated::hbasis::batch::Hbasis2::eval(tok, x, y, z, &mut H6Subset(out));
     }
 }
 
@@ -145,15 +146,14 @@ impl BatchLevel {
         *LEVEL.get_or_init(|| {
             #[cfg(target_arch = "x86_64")]
             {
-                use std::arch::is_x86_feature_detected as has;
-                if has!("avx2") && has!("fma") {
-                    // DQ and BW too: the one detector of the workspace (sfr-em's AVX-512 kernels use them)
-                    if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx512bw") {
-                        return BatchLevel::Avx512;
-                    }
-                    return BatchLevel::Avx2;
+                // the tokens' detection: the one detector of the workspace
+                if lanes::Avx512::detect().is_some() {
+                    BatchLevel::Avx512
+                } else if lanes::Avx2Fma::detect().is_some() {
+                    BatchLevel::Avx2
+                } else {
+                    BatchLevel::Sse2
                 }
-                BatchLevel::Sse2
             }
             #[cfg(not(target_arch = "x86_64"))]
             BatchLevel::Portable
@@ -303,13 +303,15 @@ impl<T: Copy + Default> BasisBlocks<T> {
 /// Scalar types with batched kernels: `f32` and `f64`.
 pub(crate) trait Elem: Copy + Default + Into<f64> + expln::Consts + 'static {
     #[cfg(target_arch = "x86_64")]
-    type Sse: lanes::LaneBits<Elem = Self>;
+    type Sse: lanes::LaneBits<Elem = Self, Token = lanes::Sse2>;
     #[cfg(target_arch = "x86_64")]
-    type Avx2: lanes::LaneBits<Elem = Self>;
+    type Avx2: lanes::LaneBits<Elem = Self, Token = lanes::Avx2Fma>;
     #[cfg(target_arch = "x86_64")]
-    type Avx512: lanes::LaneBits<Elem = Self> + lanes::Split3 + lanes::LaneSum;
+    type Avx512: lanes::LaneBits<Elem = Self, Token = lanes::Avx512>
+        + lanes::Split3
+        + lanes::LaneSum;
     #[cfg(not(target_arch = "x86_64"))]
-    type Portable: lanes::LaneBits<Elem = Self>;
+    type Portable: lanes::LaneBits<Elem = Self, Token = lanes::Free>;
     fn from_f64(v: f64) -> Self;
     /// Runs `f` with this thread's tile buffer of the fused kernels (grown on first use, then reused).
     fn with_tile<R>(f: impl FnOnce(&mut Vec<Row<Self>>) -> R) -> R;
@@ -321,7 +323,7 @@ pub(crate) trait Elem: Copy + Default + Into<f64> + expln::Consts + 'static {
 }
 
 macro_rules! elem {
-    ($t:ident, $sse:ident, $avx2:ident, $avx512:ident) => {
+    ($t:ident, $visit:ident, $sse:ident, $avx2:ident, $avx512:ident) => {
         impl Elem for $t {
             #[cfg(target_arch = "x86_64")]
             type Sse = $sse;
@@ -346,35 +348,13 @@ macro_rules! elem {
                 k.$t
             }
             fn visit_family<O: Visit<$t>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
-                #[allow(unused_imports, reason = "unused when every family's feature is off")]
-                use generated::*;
-                let _ = (degree, &op);
-                Some(match family {
-                    #[cfg(feature = "sh")]
-                    Family::Sh => sh::batch::visit(degree, op),
-                    #[cfg(feature = "hsh")]
-                    Family::Hsh => hsh::batch::visit(degree, op),
-                    #[cfg(feature = "hbasis")]
-                    Family::HBasis | Family::H4 => hbasis::batch::visit(degree, op),
-                    #[cfg(feature = "hbasis")]
-                    Family::H6 => op.visit::<H6>(),
-                    #[cfg(feature = "zernike")]
-                    Family::Zernike => zernike::batch::visit(degree, op),
-                    #[cfg(feature = "makhotkin")]
-                    Family::Makhotkin => makhotkin::batch::visit(degree, op),
-                    #[cfg(feature = "makhotkin")]
-                    Family::MakhotkinOrthogonal => makhotkin_orthogonal::batch::visit(degree, op),
-                    #[cfg(feature = "makhotkin")]
-                    Family::MakhotkinModified => makhotkin_modified::batch::visit(degree, op),
-                    #[allow(unreachable_patterns, reason = "reached when a family's feature is off")]
-                    _ => return None,
-                })
+                generated::$visit(family, degree, op)
             }
         }
     };
 }
-elem!(f32, F32x4, F32x8, F32x16);
-elem!(f64, F64x2, F64x4, F64x8);
+elem!(f32, visit_family_f32, F32x4, F32x8, F32x16);
+elem!(f64, visit_family_f64, F64x2, F64x4, F64x8);
 
 /// The directions of one block, padded with `(0, 0, 1)` (valid in every family's domain) past `n`.
 #[inline(always)]
@@ -426,18 +406,8 @@ impl<'a, T> Dirs<'a, T> {
             self.y.len() == n && self.z.len() == n,
             "x, y, z lengths differ"
         );
-        // SAFETY: the instruction set: the caller's; the pointers: x, y, z hold n directions, rows
-        // `rows.len()` rows, and `rows` is borrowed mutably apart from them
-        unsafe {
-            kernel(
-                n,
-                self.x.as_ptr(),
-                self.y.as_ptr(),
-                self.z.as_ptr(),
-                rows.as_mut_ptr(),
-                rows.len(),
-            )
-        }
+        // SAFETY: the instruction set is present: the caller's contract
+        unsafe { kernel(self, rows) }
     }
 
     fn range(self, r: core::ops::Range<usize>) -> Dirs<'a, T> {
@@ -454,6 +424,7 @@ impl<'a, T> Dirs<'a, T> {
 /// per instruction set.
 #[inline(always)]
 fn eval_blocks<'r, T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
+    tok: V::Token,
     d: Dirs<'_, T>,
     rows: &'r mut [Row<T>],
 ) -> Option<&'r mut [Row<T>]> {
@@ -468,8 +439,12 @@ fn eval_blocks<'r, T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
     for (((block, x), y), z) in whole.chunks_exact_mut(K::N).zip(xs).zip(ys).zip(zs) {
         let mut off = 0;
         while off < BLOCK {
-            let (x, y, z) = (V::load(&x[off..]), V::load(&y[off..]), V::load(&z[off..]));
-            K::eval(x, y, z, &mut Store { rows: block, off });
+            let (x, y, z) = (
+                V::load(tok, &x[off..]),
+                V::load(tok, &y[off..]),
+                V::load(tok, &z[off..]),
+            );
+            K::eval(tok, x, y, z, &mut Store { rows: block, off });
             off += V::W;
         }
     }
@@ -480,73 +455,55 @@ fn eval_blocks<'r, T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
 /// its rows. Inlined into a function of its own per instruction set, apart from the loop over whole blocks,
 /// which then saves and restores at most one register.
 #[inline(always)]
-fn eval_tail<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
+fn eval_tail<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
+    tok: V::Token,
+    d: Dirs<'_, T>,
+    rows: &mut [Row<T>],
+) {
     let p = padded(d.x, d.y, d.z, 0);
     let block = &mut rows[..K::N];
     let mut off = 0;
     while off < BLOCK {
         let (x, y, z) = (
-            V::load(&p[0][off..]),
-            V::load(&p[1][off..]),
-            V::load(&p[2][off..]),
+            V::load(tok, &p[0][off..]),
+            V::load(tok, &p[1][off..]),
+            V::load(tok, &p[2][off..]),
         );
-        K::eval(x, y, z, &mut Store { rows: block, off });
+        K::eval(tok, x, y, z, &mut Store { rows: block, off });
         off += V::W;
     }
 }
 
-/// A kernel: `kernel(n, x, y, z, rows, rows_len)` evaluates the `n` unit directions `x[i]`, `y[i]`, `z[i]`
-/// into the `rows_len` rows at `rows` (at least `ceil(n / BLOCK)` times the basis' functions; it panics if
-/// fewer). Called through [`Dirs::run`].
+/// A kernel: `kernel(dirs, rows)` evaluates the unit directions `dirs` into `rows` (at least
+/// `ceil(n / BLOCK)` times the basis' functions; it panics if fewer). Called through [`Dirs::run`].
 ///
 /// # Safety
 /// The instruction set it was compiled for must be present (checked by [`BatchLevel::detect`] before one is
-/// taken); `x`, `y` and `z` must be valid for `n` reads and `rows` for `rows_len` rows of writes, not
-/// overlapping them.
-///
-/// Raw parts rather than four slices: six arguments, all in registers. Slices would take eight, two of them
-/// on the stack, and the kernel would keep them across its loop on the stack too; every store of a call
-/// counts, in a loop held by its stores (`docs/SIMD.md`).
-type EvalRows<T> = unsafe fn(usize, *const T, *const T, *const T, *mut Row<T>, usize);
+/// taken).
+type EvalRows<T> = for<'a, 'b> unsafe fn(Dirs<'a, T>, &'b mut [Row<T>]);
 
-/// The kernel and its tail function of one level.
+/// The kernel and its tail function of one level: `$token` makes the level's token, which the compiler
+/// allows only inside a function compiled for the level's features.
 macro_rules! level_kernel {
-    ($(#[$cfg:meta])* $eval:ident, $tail:ident, $lanes:ident $(, $feature:literal)?) => {
+    ($(#[$cfg:meta])* $eval:ident, $tail:ident, $lanes:ident, $token:expr $(, $feature:literal)?) => {
         $(#[$cfg])*
         $(#[target_feature(enable = $feature)])?
-        #[allow(unsafe_code, reason = "the slices of a kernel's raw arguments")]
-        unsafe fn $eval<T: Elem, K: Body<T>>(
-            n: usize,
-            x: *const T,
-            y: *const T,
-            z: *const T,
-            rows: *mut Row<T>,
-            rows_len: usize,
-        ) {
-            // SAFETY: the caller's (`EvalRows`): x, y, z are valid for n reads, rows for rows_len rows of
-            // writes, apart from them
-            let (x, y, z, rows) = unsafe {
-                (
-                    core::slice::from_raw_parts(x, n),
-                    core::slice::from_raw_parts(y, n),
-                    core::slice::from_raw_parts(z, n),
-                    core::slice::from_raw_parts_mut(rows, rows_len),
-                )
-            };
-            let rows = &mut rows[..n.div_ceil(BLOCK) * K::N];
-            if let Some(last) = eval_blocks::<T, K, T::$lanes>(Dirs { x, y, z }, rows) {
-                let s = n / BLOCK * BLOCK;
-                $tail::<T, K>(&x[s..], &y[s..], &z[s..], last);
+        #[allow(unsafe_code, reason = "a kernel of an instruction set detected at run time")]
+        unsafe fn $eval<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
+            let tok = $token;
+            let rows = &mut rows[..d.x.len().div_ceil(BLOCK) * K::N];
+            if let Some(last) = eval_blocks::<T, K, T::$lanes>(tok, d, rows) {
+                let s = d.x.len() / BLOCK * BLOCK;
+                $tail::<T, K>(d.range(s..d.x.len()), last);
             }
         }
 
-        /// The last, partial block: its directions (fewer than `BLOCK`) and its rows. Four slices, which
-        /// the kernel passes from registers only when there is a partial block.
+        /// The last, partial block: its directions (fewer than `BLOCK`) and its rows.
         $(#[$cfg])*
         $(#[target_feature(enable = $feature)])?
         #[inline(never)]
-        fn $tail<T: Elem, K: Body<T>>(x: &[T], y: &[T], z: &[T], rows: &mut [Row<T>]) {
-            eval_tail::<T, K, T::$lanes>(Dirs { x, y, z }, rows);
+        fn $tail<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
+            eval_tail::<T, K, T::$lanes>($token, d, rows);
         }
     };
 }
@@ -555,13 +512,15 @@ level_kernel!(
     #[cfg(target_arch = "x86_64")]
     eval_sse2,
     tail_sse2,
-    Sse
+    Sse,
+    lanes::Sse2::new()
 );
 level_kernel!(
     #[cfg(target_arch = "x86_64")]
     eval_avx2,
     tail_avx2,
     Avx2,
+    lanes::Avx2Fma::here(),
     "avx2,fma"
 );
 level_kernel!(
@@ -569,13 +528,15 @@ level_kernel!(
     eval_avx512,
     tail_avx512,
     Avx512,
+    lanes::Avx512::here(),
     "avx512f,avx512vl,avx2,fma"
 );
 level_kernel!(
     #[cfg(not(target_arch = "x86_64"))]
     eval_portable,
     tail_portable,
-    Portable
+    Portable,
+    lanes::Free
 );
 
 /// Picks the kernel of a level (the visitor of [`Elem::visit_family`]).
@@ -636,21 +597,31 @@ const fn tile_blocks<T>() -> usize {
 
 /// Row `k` of vector `p` of a tile (vectors numbered across blocks).
 #[inline(always)]
-fn tile_vector<T: Elem, V: Lanes<Elem = T>>(rows: &[Row<T>], n_fn: usize, p: usize, k: usize) -> V {
+fn tile_vector<T: Elem, V: Lanes<Elem = T>>(
+    tok: V::Token,
+    rows: &[Row<T>],
+    n_fn: usize,
+    p: usize,
+    k: usize,
+) -> V {
     let per_block = BLOCK / V::W;
-    V::load(&rows[(p / per_block) * n_fn + k].0[(p % per_block) * V::W..])
+    V::load(
+        tok,
+        &rows[(p / per_block) * n_fn + k].0[(p % per_block) * V::W..],
+    )
 }
 
 /// `Σ_k c_{k,ch} B_k` for the `G` (at most 4) vectors of a tile from `p0` on, two partial sums (even and odd
 /// `k`) each; entries past `G` are zero.
 #[inline(always)]
 fn dot<T: Elem, V: Lanes<Elem = T>, const C: usize, const G: usize>(
+    tok: V::Token,
     rows: &[Row<T>],
     n_fn: usize,
     p0: usize,
     coefficients: &[T],
 ) -> [[V; 4]; C] {
-    let zero = V::splat(T::ZERO);
+    let zero = V::splat(tok, T::ZERO);
     let mut even = [[zero; G]; C];
     let mut odd = [[zero; G]; C];
     let mut k = 0;
@@ -658,12 +629,12 @@ fn dot<T: Elem, V: Lanes<Elem = T>, const C: usize, const G: usize>(
         let mut v0 = [zero; G];
         let mut v1 = [zero; G];
         for j in 0..G {
-            v0[j] = tile_vector::<T, V>(rows, n_fn, p0 + j, k);
-            v1[j] = tile_vector::<T, V>(rows, n_fn, p0 + j, k + 1);
+            v0[j] = tile_vector::<T, V>(tok, rows, n_fn, p0 + j, k);
+            v1[j] = tile_vector::<T, V>(tok, rows, n_fn, p0 + j, k + 1);
         }
         for c in 0..C {
-            let c0 = V::splat(coefficients[k * C + c]);
-            let c1 = V::splat(coefficients[(k + 1) * C + c]);
+            let c0 = V::splat(tok, coefficients[k * C + c]);
+            let c1 = V::splat(tok, coefficients[(k + 1) * C + c]);
             for j in 0..G {
                 even[c][j] = c0.mul_add(v0[j], even[c][j]);
                 odd[c][j] = c1.mul_add(v1[j], odd[c][j]);
@@ -673,9 +644,9 @@ fn dot<T: Elem, V: Lanes<Elem = T>, const C: usize, const G: usize>(
     }
     if k < n_fn {
         for j in 0..G {
-            let v = tile_vector::<T, V>(rows, n_fn, p0 + j, k);
+            let v = tile_vector::<T, V>(tok, rows, n_fn, p0 + j, k);
             for c in 0..C {
-                even[c][j] = V::splat(coefficients[k * C + c]).mul_add(v, even[c][j]);
+                even[c][j] = V::splat(tok, coefficients[k * C + c]).mul_add(v, even[c][j]);
             }
         }
     }
@@ -691,6 +662,7 @@ fn dot<T: Elem, V: Lanes<Elem = T>, const C: usize, const G: usize>(
 /// `out[i·C + c] = Σ_k coefficients[k·C + c] · B_k(d_i)`.
 #[inline(always)]
 fn reconstruct_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
+    tok: V::Token,
     kernel: EvalRows<T>,
     n_fn: usize,
     d: Dirs<'_, T>,
@@ -718,9 +690,9 @@ fn reconstruct_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
             // four vectors at a time; the last few of a partial tile one by one
             let g = if vectors - p0 >= 4 { 4 } else { 1 };
             let sums = if g == 4 {
-                dot::<T, V, C, 4>(rows, n_fn, p0, coefficients)
+                dot::<T, V, C, 4>(tok, rows, n_fn, p0, coefficients)
             } else {
-                dot::<T, V, C, 1>(rows, n_fn, p0, coefficients)
+                dot::<T, V, C, 1>(tok, rows, n_fn, p0, coefficients)
             };
             for j in 0..g {
                 let p = p0 + j;
@@ -748,7 +720,12 @@ fn reconstruct_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
 
 /// `out[k·C + c] += Σ_i w_i f_{i,c} B_k(d_i)`.
 #[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "an inlined kernel body: the token is zero-sized, the rest its operands"
+)]
 fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
+    tok: V::Token,
     kernel: EvalRows<T>,
     n_fn: usize,
     d: Dirs<'_, T>,
@@ -759,7 +736,7 @@ fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
 ) {
     const MAX_VECTORS: usize = 64;
     let tile = tile_blocks::<T>() * BLOCK;
-    let zero = V::splat(T::ZERO);
+    let zero = V::splat(tok, T::ZERO);
     let mut acc = [[zero; C]; MAX_FUNCTIONS];
     let acc = &mut acc[..n_fn];
     // weight times value per channel for every vector of a tile; entries 0..vectors are set for each tile
@@ -787,7 +764,7 @@ fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
                 let valid = end.saturating_sub(o).min(V::W);
                 if C == 1 && valid == V::W {
                     // the product in T equals the f64 product rounded to T (exact in f64 for f32 inputs)
-                    wf[0][p] = V::load(&weights[o..]) * V::load(&values[o..]);
+                    wf[0][p] = V::load(tok, &weights[o..]) * V::load(tok, &values[o..]);
                     continue;
                 }
                 let mut lanes = [[T::ZERO; BLOCK]; C];
@@ -799,7 +776,7 @@ fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
                     }
                 }
                 for c in 0..C {
-                    wf[c][p] = V::load(&lanes[c]);
+                    wf[c][p] = V::load(tok, &lanes[c]);
                 }
             }
             let full = tile_blocks::<T>() * per_block;
@@ -810,13 +787,13 @@ fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
                         let (mut s0, mut s1) = (a[c], zero);
                         let mut p = 0;
                         while p + 2 <= full {
-                            s0 = wf[c][p].mul_add(tile_vector::<T, V>(rows, n_fn, p, k), s0);
-                            s1 =
-                                wf[c][p + 1].mul_add(tile_vector::<T, V>(rows, n_fn, p + 1, k), s1);
+                            s0 = wf[c][p].mul_add(tile_vector::<T, V>(tok, rows, n_fn, p, k), s0);
+                            s1 = wf[c][p + 1]
+                                .mul_add(tile_vector::<T, V>(tok, rows, n_fn, p + 1, k), s1);
                             p += 2;
                         }
                         if p < full {
-                            s0 = wf[c][p].mul_add(tile_vector::<T, V>(rows, n_fn, p, k), s0);
+                            s0 = wf[c][p].mul_add(tile_vector::<T, V>(tok, rows, n_fn, p, k), s0);
                         }
                         a[c] = s0 + s1;
                     }
@@ -826,7 +803,7 @@ fn project_rows<T: Elem, V: Lanes<Elem = T>, const C: usize>(
                     for c in 0..C {
                         let mut s = a[c];
                         for p in 0..vectors {
-                            s = wf[c][p].mul_add(tile_vector::<T, V>(rows, n_fn, p, k), s);
+                            s = wf[c][p].mul_add(tile_vector::<T, V>(tok, rows, n_fn, p, k), s);
                         }
                         a[c] = s;
                     }
@@ -860,6 +837,7 @@ enum Fused<'a, T> {
 
 #[inline(always)]
 fn fused<T: Elem, V: Lanes<Elem = T>, const C: usize>(
+    tok: V::Token,
     kernel: EvalRows<T>,
     n_fn: usize,
     d: Dirs<'_, T>,
@@ -868,13 +846,13 @@ fn fused<T: Elem, V: Lanes<Elem = T>, const C: usize>(
 ) {
     match job {
         Fused::Reconstruct { coefficients, out } => {
-            reconstruct_rows::<T, V, C>(kernel, n_fn, d, coefficients, out, buf);
+            reconstruct_rows::<T, V, C>(tok, kernel, n_fn, d, coefficients, out, buf);
         }
         Fused::Project {
             values,
             weights,
             out,
-        } => project_rows::<T, V, C>(kernel, n_fn, d, values, weights, out, buf),
+        } => project_rows::<T, V, C>(tok, kernel, n_fn, d, values, weights, out, buf),
     }
 }
 
@@ -886,7 +864,7 @@ fn fused_sse2<T: Elem, const C: usize>(
     j: Fused<'_, T>,
     buf: &mut [Row<T>],
 ) {
-    fused::<T, T::Sse, C>(k, n, d, j, buf);
+    fused::<T, T::Sse, C>(lanes::Sse2::new(), k, n, d, j, buf);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -898,7 +876,7 @@ fn fused_avx2<T: Elem, const C: usize>(
     j: Fused<'_, T>,
     buf: &mut [Row<T>],
 ) {
-    fused::<T, T::Avx2, C>(k, n, d, j, buf);
+    fused::<T, T::Avx2, C>(lanes::Avx2Fma::here(), k, n, d, j, buf);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -910,7 +888,7 @@ fn fused_avx512<T: Elem, const C: usize>(
     j: Fused<'_, T>,
     buf: &mut [Row<T>],
 ) {
-    fused::<T, T::Avx512, C>(k, n, d, j, buf);
+    fused::<T, T::Avx512, C>(lanes::Avx512::here(), k, n, d, j, buf);
 }
 
 /// Runs a fused job with `C` channels at `level`.
@@ -944,7 +922,9 @@ fn run_fused<T: Elem, const C: usize>(
             #[cfg(target_arch = "x86_64")]
             BatchLevel::Avx512 => unsafe { fused_avx512::<T, C>(kernel, n_fn, d, job, buf) },
             #[cfg(not(target_arch = "x86_64"))]
-            BatchLevel::Portable => fused::<T, T::Portable, C>(kernel, n_fn, d, job, buf),
+            BatchLevel::Portable => {
+                fused::<T, T::Portable, C>(lanes::Free, kernel, n_fn, d, job, buf)
+            }
             #[allow(unreachable_patterns, reason = "levels of other architectures")]
             _ => unreachable!("a Basis only holds a level this build compiled and this CPU runs"),
         }

@@ -57,7 +57,7 @@ impl<V: Lanes, const C: usize> Sink<V> for Accumulate<'_, V, C> {
         let j = self.count % CHAINS;
         self.count += 1;
         for c in 0..C {
-            self.add(c, j, V::splat(self.coefficients[k * C + c]), v);
+            self.add(c, j, V::splat(v.token(), self.coefficients[k * C + c]), v);
         }
     }
 
@@ -65,8 +65,8 @@ impl<V: Lanes, const C: usize> Sink<V> for Accumulate<'_, V, C> {
     fn put_pair(&mut self, cos_k: usize, sin_k: usize, r: V, _cos: V, _sin: V) {
         for c in 0..C {
             let (a, b) = (
-                V::splat(self.coefficients[cos_k * C + c]),
-                V::splat(self.coefficients[sin_k * C + c]),
+                V::splat(r.token(), self.coefficients[cos_k * C + c]),
+                V::splat(r.token(), self.coefficients[sin_k * C + c]),
             );
             self.pending[c] = if self.pairs == 0 {
                 [a * r, b * r]
@@ -99,12 +99,13 @@ impl<V: Lanes, const C: usize> Sink<V> for Accumulate<'_, V, C> {
 /// `Σ_k c_{k,ch} B_k` at one vector of directions, per channel.
 #[inline(always)]
 fn sums<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
+    tok: V::Token,
     x: V,
     y: V,
     z: V,
     coefficients: &[T],
 ) -> [V; C] {
-    let zero = V::splat(T::ZERO);
+    let zero = V::splat(tok, T::ZERO);
     let mut sink = Accumulate::<V, C> {
         coefficients: opaque(coefficients),
         sums: [[zero; CHAINS]; C],
@@ -112,7 +113,7 @@ fn sums<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
         pending: [[zero; 2]; C],
         pairs: 0,
     };
-    K::eval(x, y, z, &mut sink);
+    K::eval(tok, x, y, z, &mut sink);
     // (a loop, not a closure: a closure would be compiled without the caller's target features)
     let mut out = [zero; C];
     for c in 0..C {
@@ -154,6 +155,7 @@ fn write<T: Elem, V: Lanes<Elem = T>, const C: usize>(
 /// evaluated at `(0, 0, 1)` and not written.
 #[inline(always)]
 fn reconstruct<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
+    tok: V::Token,
     d: Dirs<'_, T>,
     coefficients: &[T],
     out: &mut [T],
@@ -162,14 +164,27 @@ fn reconstruct<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
     let n = d.x.len();
     let mut o = 0;
     while o + V::W <= n {
-        let (x, y, z) = (V::load(&d.x[o..]), V::load(&d.y[o..]), V::load(&d.z[o..]));
-        write::<T, V, C>(sums::<T, K, V, C>(x, y, z, coefficients), out, o, V::W);
+        let (x, y, z) = (
+            V::load(tok, &d.x[o..]),
+            V::load(tok, &d.y[o..]),
+            V::load(tok, &d.z[o..]),
+        );
+        write::<T, V, C>(sums::<T, K, V, C>(tok, x, y, z, coefficients), out, o, V::W);
         o += V::W;
     }
     if o < n {
         let p = super::padded(d.x, d.y, d.z, o);
-        let (x, y, z) = (V::load(&p[0]), V::load(&p[1]), V::load(&p[2]));
-        write::<T, V, C>(sums::<T, K, V, C>(x, y, z, coefficients), out, o, n - o);
+        let (x, y, z) = (
+            V::load(tok, &p[0]),
+            V::load(tok, &p[1]),
+            V::load(tok, &p[2]),
+        );
+        write::<T, V, C>(
+            sums::<T, K, V, C>(tok, x, y, z, coefficients),
+            out,
+            o,
+            n - o,
+        );
     }
 }
 
@@ -183,7 +198,7 @@ fn reconstruct_avx2<T: Elem, K: Body<T>, const C: usize>(
     coefficients: &[T],
     out: &mut [T],
 ) {
-    reconstruct::<T, K, T::Avx2, C>(d, coefficients, out);
+    reconstruct::<T, K, T::Avx2, C>(super::lanes::Avx2Fma::here(), d, coefficients, out);
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -193,7 +208,7 @@ fn reconstruct_avx512<T: Elem, K: Body<T>, const C: usize>(
     coefficients: &[T],
     out: &mut [T],
 ) {
-    reconstruct::<T, K, T::Avx512, C>(d, coefficients, out);
+    reconstruct::<T, K, T::Avx512, C>(super::lanes::Avx512::here(), d, coefficients, out);
 }
 
 /// Picks the in-body reconstruction kernel of a level and channel count, if there is one.

@@ -3912,27 +3912,49 @@ pub(crate) mod batch {
         const N: usize = 1;
         /// hbasis up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989423));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989423));
         }
     }
     impl Body<f64> for Hbasis0 {
         const N: usize = 1;
         /// hbasis up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989422804014327));
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989422804014327));
         }
     }
     impl Body<f32> for Hbasis1 {
         const N: usize = 4;
         /// hbasis up to degree 1, `f32` lanes: 4 values; 1 fma, 2 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::mul_add(V::splat(1.3819766), z, V::splat(-0.6909883));
-            out.put(0, V::splat(0.3989423));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.3819766),
+                z,
+                V::splat(tok, -0.6909883),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
             out.end_order(x, y);
         }
     }
@@ -3940,15 +3962,21 @@ pub(crate) mod batch {
         const N: usize = 4;
         /// hbasis up to degree 1, `f64` lanes: 4 values; 1 fma, 2 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let p1_0 = V::mul_add(
-                V::splat(1.381976597885342),
+                V::splat(tok, 1.381976597885342),
                 z,
-                V::splat(-0.690988298942671),
+                V::splat(tok, -0.690988298942671),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             out.end_order(x, y);
         }
     }
@@ -3956,24 +3984,38 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// hbasis up to degree 2, `f32` lanes: 9 values; 6 fma, 12 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
-            out.put(0, V::splat(0.3989423));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452),
+                z,
+                V::splat(tok, 1.0925485),
+            );
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -3981,32 +4023,42 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// hbasis up to degree 2, `f64` lanes: 9 values; 6 fma, 12 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452386848372),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925484305920792),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -4014,51 +4066,81 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// hbasis up to degree 3, `f32` lanes: 16 values; 14 fma, 28 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452),
+                z,
+                V::splat(tok, 1.0925485),
+            );
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
-            let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p3_1_1 = V::splat(-1.5450968) * u3_1;
-            let p3_1_2 = V::mul_add(
-                V::splat(2.09165) * u3_1,
-                p3_1_1,
-                V::splat(0.6463604),
+            let u3_1 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
             );
-            let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let p3_1_1 = V::splat(tok, -1.5450968) * u3_1;
+            let p3_1_2 = V::mul_add(
+                V::splat(tok, 2.09165) * u3_1,
+                p3_1_1,
+                V::splat(tok, 0.6463604),
+            );
+            let v3_1 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
-            let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
-            let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p3_2_1 = V::mul_add(
+                V::splat(tok, 3.2240582),
+                z,
+                V::splat(tok, -1.1800872),
+            );
+            let v3_2 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -4066,75 +4148,85 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// hbasis up to degree 3, `f64` lanes: 16 values; 14 fma, 28 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452386848372),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925484305920792),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
             out.end_order(c2, s2);
             let u3_1 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p3_1_1 = V::splat(-1.5450968080927583) * u3_1;
+            let p3_1_1 = V::splat(tok, -1.5450968080927583) * u3_1;
             let p3_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u3_1,
+                V::splat(tok, 2.091650066335189) * u3_1,
                 p3_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let v3_1 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
             let p3_2_1 = V::mul_add(
-                V::splat(3.224058132719852),
+                V::splat(tok, 3.224058132719852),
                 z,
-                V::splat(-1.180087179853287),
+                V::splat(tok, -1.180087179853287),
             );
             let v3_2 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476472655682), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -4142,88 +4234,130 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// hbasis up to degree 4, `f32` lanes: 25 values; 26 fma, 53 mul, 1 add, 1 div, 4 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452),
+                z,
+                V::splat(tok, 1.0925485),
+            );
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
-            let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p3_1_1 = V::splat(-1.5450968) * u3_1;
-            let p3_1_2 = V::mul_add(
-                V::splat(2.09165) * u3_1,
-                p3_1_1,
-                V::splat(0.6463604),
+            let u3_1 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
             );
-            let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let p3_1_1 = V::splat(tok, -1.5450968) * u3_1;
+            let p3_1_2 = V::mul_add(
+                V::splat(tok, 2.09165) * u3_1,
+                p3_1_1,
+                V::splat(tok, 0.6463604),
+            );
+            let v3_1 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
-            let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
-            let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p3_2_1 = V::mul_add(
+                V::splat(tok, 3.2240582),
+                z,
+                V::splat(tok, -1.1800872),
+            );
+            let v3_2 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476), c3, s3);
             out.end_order(c3, s3);
-            let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p4_1_1 = V::splat(-1.5450968) * u4_1;
+            let u4_1 = V::mul_add(
+                V::splat(tok, 1.8660254),
+                z,
+                V::splat(tok, -0.8660254),
+            );
+            let p4_1_1 = V::splat(tok, -1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.09165) * u4_1,
+                V::splat(tok, 2.09165) * u4_1,
                 p4_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p4_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
-            let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p4_2_1 = V::splat(2.043971) * u4_2;
-            let p4_2_2 = V::mul_add(
-                V::splat(2.291288) * u4_2,
-                p4_2_1,
-                V::splat(-0.6690465),
+            let u4_2 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
             );
-            let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let p4_2_1 = V::splat(tok, 2.043971) * u4_2;
+            let p4_2_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u4_2,
+                p4_2_1,
+                V::splat(tok, -0.6690465),
+            );
+            let v4_2 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
-            let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let p4_3_1 = V::mul_add(
+                V::splat(tok, -3.7550144),
+                z,
+                V::splat(tok, 1.2516714),
+            );
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -4231,7 +4365,7 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850654), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -4239,124 +4373,142 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// hbasis up to degree 4, `f64` lanes: 25 values; 26 fma, 53 mul, 1 add, 1 div, 4 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452386848372),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925484305920792),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
             out.end_order(c2, s2);
             let u3_1 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p3_1_1 = V::splat(-1.5450968080927583) * u3_1;
+            let p3_1_1 = V::splat(tok, -1.5450968080927583) * u3_1;
             let p3_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u3_1,
+                V::splat(tok, 2.091650066335189) * u3_1,
                 p3_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let v3_1 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
             let p3_2_1 = V::mul_add(
-                V::splat(3.224058132719852),
+                V::splat(tok, 3.224058132719852),
                 z,
-                V::splat(-1.180087179853287),
+                V::splat(tok, -1.180087179853287),
             );
             let v3_2 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476472655682), c3, s3);
             out.end_order(c3, s3);
             let u4_1 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254037844386),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254037844386),
             );
-            let p4_1_1 = V::splat(-1.5450968080927583) * u4_1;
+            let p4_1_1 = V::splat(tok, -1.5450968080927583) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u4_1,
+                V::splat(tok, 2.091650066335189) * u4_1,
                 p4_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p4_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
             let u4_2 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p4_2_1 = V::splat(2.0439709528665646) * u4_2;
+            let p4_2_1 = V::splat(tok, 2.0439709528665646) * u4_2;
             let p4_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u4_2,
+                V::splat(tok, 2.29128784747792) * u4_2,
                 p4_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
-            let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v4_2 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
-                V::splat(-3.755014412695057),
+                V::splat(tok, -3.755014412695057),
                 z,
-                V::splat(1.2516714708983523),
+                V::splat(tok, 1.2516714708983523),
             );
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -4364,7 +4516,7 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850653848899652), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -4372,94 +4524,136 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// hbasis up to degree 5, `f32` lanes: 36 values; 43 fma, 89 mul, 1 add, 1 div, 6 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452),
+                z,
+                V::splat(tok, 1.0925485),
+            );
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
-            let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p3_1_1 = V::splat(-1.5450968) * u3_1;
-            let p3_1_2 = V::mul_add(
-                V::splat(2.09165) * u3_1,
-                p3_1_1,
-                V::splat(0.6463604),
+            let u3_1 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
             );
-            let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let p3_1_1 = V::splat(tok, -1.5450968) * u3_1;
+            let p3_1_2 = V::mul_add(
+                V::splat(tok, 2.09165) * u3_1,
+                p3_1_1,
+                V::splat(tok, 0.6463604),
+            );
+            let v3_1 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
-            let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
-            let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p3_2_1 = V::mul_add(
+                V::splat(tok, 3.2240582),
+                z,
+                V::splat(tok, -1.1800872),
+            );
+            let v3_2 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476), c3, s3);
             out.end_order(c3, s3);
-            let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p4_1_1 = V::splat(-1.5450968) * u4_1;
+            let u4_1 = V::mul_add(
+                V::splat(tok, 1.8660254),
+                z,
+                V::splat(tok, -0.8660254),
+            );
+            let p4_1_1 = V::splat(tok, -1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.09165) * u4_1,
+                V::splat(tok, 2.09165) * u4_1,
                 p4_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p4_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
-            let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p4_2_1 = V::splat(2.043971) * u4_2;
-            let p4_2_2 = V::mul_add(
-                V::splat(2.291288) * u4_2,
-                p4_2_1,
-                V::splat(-0.6690465),
+            let u4_2 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
             );
-            let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let p4_2_1 = V::splat(tok, 2.043971) * u4_2;
+            let p4_2_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u4_2,
+                p4_2_1,
+                V::splat(tok, -0.6690465),
+            );
+            let v4_2 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
-            let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let p4_3_1 = V::mul_add(
+                V::splat(tok, -3.7550144),
+                z,
+                V::splat(tok, 1.2516714),
+            );
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -4467,68 +4661,84 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850654), c4, s4);
             out.end_order(c4, s4);
-            let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
-            let p5_1_1 = V::splat(-1.5450968) * u5_1;
+            let u5_1 = V::mul_add(
+                V::splat(tok, 1.8944272),
+                z,
+                V::splat(tok, -0.8944272),
+            );
+            let p5_1_1 = V::splat(tok, -1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.09165) * u5_1,
+                V::splat(tok, 2.09165) * u5_1,
                 p5_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p5_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p5_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(V::splat(tok, 3.5888543), z, V::splat(tok, 0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
-            let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
-            let p5_2_1 = V::splat(2.043971) * u5_2;
+            let u5_2 = V::mul_add(
+                V::splat(tok, 1.7745967),
+                z,
+                V::splat(tok, -0.7745967),
+            );
+            let p5_2_1 = V::splat(tok, 2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.291288) * u5_2,
+                V::splat(tok, 2.291288) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p5_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(V::splat(tok, 3.1491933), z, V::splat(tok, 0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
-            let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
-            let p5_3_1 = V::splat(-2.5033429) * u5_3;
-            let p5_3_2 = V::mul_add(
-                V::splat(2.4874685) * u5_3,
-                p5_3_1,
-                V::splat(0.69188744),
+            let u5_3 = V::mul_add(
+                V::splat(tok, 1.6324556),
+                z,
+                V::splat(tok, -0.6324555),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911), z, V::splat(0.6))) * t;
+            let p5_3_1 = V::splat(tok, -2.5033429) * u5_3;
+            let p5_3_2 = V::mul_add(
+                V::splat(tok, 2.4874685) * u5_3,
+                p5_3_1,
+                V::splat(tok, 0.69188744),
+            );
+            let v5_3 = (V::mul_add(V::splat(tok, 2.664911), z, V::splat(tok, 0.6))) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
-            let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
-            let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
+            let p5_4_1 = V::mul_add(
+                V::splat(tok, 4.2481937),
+                z,
+                V::splat(tok, -1.3127642),
+            );
+            let v5_4 = (V::mul_add(V::splat(tok, 2.094427), z, V::splat(tok, 0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -4536,130 +4746,148 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// hbasis up to degree 5, `f64` lanes: 36 values; 43 fma, 89 mul, 1 add, 1 div, 6 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452386848372),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925484305920792),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
             out.end_order(c2, s2);
             let u3_1 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p3_1_1 = V::splat(-1.5450968080927583) * u3_1;
+            let p3_1_1 = V::splat(tok, -1.5450968080927583) * u3_1;
             let p3_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u3_1,
+                V::splat(tok, 2.091650066335189) * u3_1,
                 p3_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let v3_1 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
             let p3_2_1 = V::mul_add(
-                V::splat(3.224058132719852),
+                V::splat(tok, 3.224058132719852),
                 z,
-                V::splat(-1.180087179853287),
+                V::splat(tok, -1.180087179853287),
             );
             let v3_2 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476472655682), c3, s3);
             out.end_order(c3, s3);
             let u4_1 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254037844386),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254037844386),
             );
-            let p4_1_1 = V::splat(-1.5450968080927583) * u4_1;
+            let p4_1_1 = V::splat(tok, -1.5450968080927583) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u4_1,
+                V::splat(tok, 2.091650066335189) * u4_1,
                 p4_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p4_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
             let u4_2 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p4_2_1 = V::splat(2.0439709528665646) * u4_2;
+            let p4_2_1 = V::splat(tok, 2.0439709528665646) * u4_2;
             let p4_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u4_2,
+                V::splat(tok, 2.29128784747792) * u4_2,
                 p4_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
-            let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v4_2 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
-                V::splat(-3.755014412695057),
+                V::splat(tok, -3.755014412695057),
                 z,
-                V::splat(1.2516714708983523),
+                V::splat(tok, 1.2516714708983523),
             );
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -4667,84 +4895,100 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850653848899652), c4, s4);
             out.end_order(c4, s4);
             let u5_1 = V::mul_add(
-                V::splat(1.894427190999916),
+                V::splat(tok, 1.894427190999916),
                 z,
-                V::splat(-0.8944271909999159),
+                V::splat(tok, -0.8944271909999159),
             );
-            let p5_1_1 = V::splat(-1.5450968080927583) * u5_1;
+            let p5_1_1 = V::splat(tok, -1.5450968080927583) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u5_1,
+                V::splat(tok, 2.091650066335189) * u5_1,
                 p5_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p5_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p5_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(
+                V::splat(tok, 3.5888543819998318),
+                z,
+                V::splat(tok, 0.2),
+            )) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
             let u5_2 = V::mul_add(
-                V::splat(1.7745966692414834),
+                V::splat(tok, 1.7745966692414834),
                 z,
-                V::splat(-0.7745966692414834),
+                V::splat(tok, -0.7745966692414834),
             );
-            let p5_2_1 = V::splat(2.0439709528665646) * u5_2;
+            let p5_2_1 = V::splat(tok, 2.0439709528665646) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u5_2,
+                V::splat(tok, 2.29128784747792) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p5_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(
+                V::splat(tok, 3.149193338482967),
+                z,
+                V::splat(tok, 0.4),
+            )) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
             let u5_3 = V::mul_add(
-                V::splat(1.6324555320336758),
+                V::splat(tok, 1.6324555320336758),
                 z,
-                V::splat(-0.6324555320336759),
+                V::splat(tok, -0.6324555320336759),
             );
-            let p5_3_1 = V::splat(-2.5033429417967046) * u5_3;
+            let p5_3_1 = V::splat(tok, -2.5033429417967046) * u5_3;
             let p5_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u5_3,
+                V::splat(tok, 2.48746859276655) * u5_3,
                 p5_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911064067352), z, V::splat(0.6))) * t;
+            let v5_3 = (V::mul_add(
+                V::splat(tok, 2.664911064067352),
+                z,
+                V::splat(tok, 0.6),
+            )) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
-                V::splat(4.2481939102918425),
+                V::splat(tok, 4.2481939102918425),
                 z,
-                V::splat(-1.3127641136803403),
+                V::splat(tok, -1.3127641136803403),
             );
-            let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
+            let v5_4 = (V::mul_add(
+                V::splat(tok, 2.094427190999916),
+                z,
+                V::splat(tok, 0.8),
+            )) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644068817163), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -4752,100 +4996,142 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// hbasis up to degree 6, `f32` lanes: 49 values; 66 fma, 139 mul, 1 add, 1 div, 9 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452),
+                z,
+                V::splat(tok, 1.0925485),
+            );
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
-            let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p3_1_1 = V::splat(-1.5450968) * u3_1;
-            let p3_1_2 = V::mul_add(
-                V::splat(2.09165) * u3_1,
-                p3_1_1,
-                V::splat(0.6463604),
+            let u3_1 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
             );
-            let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let p3_1_1 = V::splat(tok, -1.5450968) * u3_1;
+            let p3_1_2 = V::mul_add(
+                V::splat(tok, 2.09165) * u3_1,
+                p3_1_1,
+                V::splat(tok, 0.6463604),
+            );
+            let v3_1 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
-            let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
-            let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p3_2_1 = V::mul_add(
+                V::splat(tok, 3.2240582),
+                z,
+                V::splat(tok, -1.1800872),
+            );
+            let v3_2 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476), c3, s3);
             out.end_order(c3, s3);
-            let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p4_1_1 = V::splat(-1.5450968) * u4_1;
+            let u4_1 = V::mul_add(
+                V::splat(tok, 1.8660254),
+                z,
+                V::splat(tok, -0.8660254),
+            );
+            let p4_1_1 = V::splat(tok, -1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.09165) * u4_1,
+                V::splat(tok, 2.09165) * u4_1,
                 p4_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p4_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
-            let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p4_2_1 = V::splat(2.043971) * u4_2;
-            let p4_2_2 = V::mul_add(
-                V::splat(2.291288) * u4_2,
-                p4_2_1,
-                V::splat(-0.6690465),
+            let u4_2 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
             );
-            let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let p4_2_1 = V::splat(tok, 2.043971) * u4_2;
+            let p4_2_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u4_2,
+                p4_2_1,
+                V::splat(tok, -0.6690465),
+            );
+            let v4_2 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
-            let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let p4_3_1 = V::mul_add(
+                V::splat(tok, -3.7550144),
+                z,
+                V::splat(tok, 1.2516714),
+            );
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -4853,149 +5139,201 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850654), c4, s4);
             out.end_order(c4, s4);
-            let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
-            let p5_1_1 = V::splat(-1.5450968) * u5_1;
+            let u5_1 = V::mul_add(
+                V::splat(tok, 1.8944272),
+                z,
+                V::splat(tok, -0.8944272),
+            );
+            let p5_1_1 = V::splat(tok, -1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.09165) * u5_1,
+                V::splat(tok, 2.09165) * u5_1,
                 p5_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p5_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p5_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(V::splat(tok, 3.5888543), z, V::splat(tok, 0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
-            let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
-            let p5_2_1 = V::splat(2.043971) * u5_2;
+            let u5_2 = V::mul_add(
+                V::splat(tok, 1.7745967),
+                z,
+                V::splat(tok, -0.7745967),
+            );
+            let p5_2_1 = V::splat(tok, 2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.291288) * u5_2,
+                V::splat(tok, 2.291288) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p5_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(V::splat(tok, 3.1491933), z, V::splat(tok, 0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
-            let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
-            let p5_3_1 = V::splat(-2.5033429) * u5_3;
-            let p5_3_2 = V::mul_add(
-                V::splat(2.4874685) * u5_3,
-                p5_3_1,
-                V::splat(0.69188744),
+            let u5_3 = V::mul_add(
+                V::splat(tok, 1.6324556),
+                z,
+                V::splat(tok, -0.6324555),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911), z, V::splat(0.6))) * t;
+            let p5_3_1 = V::splat(tok, -2.5033429) * u5_3;
+            let p5_3_2 = V::mul_add(
+                V::splat(tok, 2.4874685) * u5_3,
+                p5_3_1,
+                V::splat(tok, 0.69188744),
+            );
+            let v5_3 = (V::mul_add(V::splat(tok, 2.664911), z, V::splat(tok, 0.6))) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
-            let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
-            let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
+            let p5_4_1 = V::mul_add(
+                V::splat(tok, 4.2481937),
+                z,
+                V::splat(tok, -1.3127642),
+            );
+            let v5_4 = (V::mul_add(V::splat(tok, 2.094427), z, V::splat(tok, 0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644), c5, s5);
             out.end_order(c5, s5);
-            let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
-            let p6_1_1 = V::splat(-1.5450968) * u6_1;
+            let u6_1 = V::mul_add(
+                V::splat(tok, 1.9128709),
+                z,
+                V::splat(tok, -0.91287094),
+            );
+            let p6_1_1 = V::splat(tok, -1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.09165) * u6_1,
+                V::splat(tok, 2.09165) * u6_1,
                 p6_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p6_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p6_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p6_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p6_1_3,
             );
-            let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
+            let v6_1 = (V::mul_add(
+                V::splat(tok, 3.6590753),
+                z,
+                V::splat(tok, 0.16666667),
+            )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
-            let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p6_2_1 = V::splat(2.043971) * u6_2;
+            let u6_2 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
+            );
+            let p6_2_1 = V::splat(tok, 2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.291288) * u6_2,
+                V::splat(tok, 2.291288) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p6_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p6_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p6_2_2,
             );
-            let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let v6_2 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
-            let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p6_3_1 = V::splat(-2.5033429) * u6_3;
+            let u6_3 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
+            );
+            let p6_3_1 = V::splat(tok, -2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.4874685) * u6_3,
+                V::splat(tok, 2.4874685) * u6_3,
                 p6_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p6_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
-            let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
-            let p6_4_1 = V::splat(2.9354298) * u6_4;
-            let p6_4_2 = V::mul_add(
-                V::splat(2.6739483) * u6_4,
-                p6_4_1,
-                V::splat(-0.71356255),
+            let u6_4 = V::mul_add(
+                V::splat(tok, 1.5773503),
+                z,
+                V::splat(tok, -0.57735026),
             );
-            let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p6_4_1 = V::splat(tok, 2.9354298) * u6_4;
+            let p6_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483) * u6_4,
+                p6_4_1,
+                V::splat(tok, -0.71356255),
+            );
+            let v6_4 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
-            let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
-            let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
+            let p6_5_1 = V::mul_add(
+                V::splat(tok, -4.713273),
+                z,
+                V::splat(tok, 1.3663682),
+            );
+            let v6_5 = (V::mul_add(
+                V::splat(tok, 1.9831632),
+                z,
+                V::splat(tok, 0.8333333),
+            )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
@@ -5003,7 +5341,7 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -5011,136 +5349,154 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// hbasis up to degree 6, `f64` lanes: 49 values; 66 fma, 139 mul, 1 add, 1 div, 9 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452386848372),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925484305920792),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
             out.end_order(c2, s2);
             let u3_1 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p3_1_1 = V::splat(-1.5450968080927583) * u3_1;
+            let p3_1_1 = V::splat(tok, -1.5450968080927583) * u3_1;
             let p3_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u3_1,
+                V::splat(tok, 2.091650066335189) * u3_1,
                 p3_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let v3_1 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
             let p3_2_1 = V::mul_add(
-                V::splat(3.224058132719852),
+                V::splat(tok, 3.224058132719852),
                 z,
-                V::splat(-1.180087179853287),
+                V::splat(tok, -1.180087179853287),
             );
             let v3_2 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476472655682), c3, s3);
             out.end_order(c3, s3);
             let u4_1 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254037844386),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254037844386),
             );
-            let p4_1_1 = V::splat(-1.5450968080927583) * u4_1;
+            let p4_1_1 = V::splat(tok, -1.5450968080927583) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u4_1,
+                V::splat(tok, 2.091650066335189) * u4_1,
                 p4_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p4_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
             let u4_2 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p4_2_1 = V::splat(2.0439709528665646) * u4_2;
+            let p4_2_1 = V::splat(tok, 2.0439709528665646) * u4_2;
             let p4_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u4_2,
+                V::splat(tok, 2.29128784747792) * u4_2,
                 p4_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
-            let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v4_2 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
-                V::splat(-3.755014412695057),
+                V::splat(tok, -3.755014412695057),
                 z,
-                V::splat(1.2516714708983523),
+                V::splat(tok, 1.2516714708983523),
             );
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -5148,200 +5504,220 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850653848899652), c4, s4);
             out.end_order(c4, s4);
             let u5_1 = V::mul_add(
-                V::splat(1.894427190999916),
+                V::splat(tok, 1.894427190999916),
                 z,
-                V::splat(-0.8944271909999159),
+                V::splat(tok, -0.8944271909999159),
             );
-            let p5_1_1 = V::splat(-1.5450968080927583) * u5_1;
+            let p5_1_1 = V::splat(tok, -1.5450968080927583) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u5_1,
+                V::splat(tok, 2.091650066335189) * u5_1,
                 p5_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p5_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p5_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(
+                V::splat(tok, 3.5888543819998318),
+                z,
+                V::splat(tok, 0.2),
+            )) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
             let u5_2 = V::mul_add(
-                V::splat(1.7745966692414834),
+                V::splat(tok, 1.7745966692414834),
                 z,
-                V::splat(-0.7745966692414834),
+                V::splat(tok, -0.7745966692414834),
             );
-            let p5_2_1 = V::splat(2.0439709528665646) * u5_2;
+            let p5_2_1 = V::splat(tok, 2.0439709528665646) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u5_2,
+                V::splat(tok, 2.29128784747792) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p5_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(
+                V::splat(tok, 3.149193338482967),
+                z,
+                V::splat(tok, 0.4),
+            )) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
             let u5_3 = V::mul_add(
-                V::splat(1.6324555320336758),
+                V::splat(tok, 1.6324555320336758),
                 z,
-                V::splat(-0.6324555320336759),
+                V::splat(tok, -0.6324555320336759),
             );
-            let p5_3_1 = V::splat(-2.5033429417967046) * u5_3;
+            let p5_3_1 = V::splat(tok, -2.5033429417967046) * u5_3;
             let p5_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u5_3,
+                V::splat(tok, 2.48746859276655) * u5_3,
                 p5_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911064067352), z, V::splat(0.6))) * t;
+            let v5_3 = (V::mul_add(
+                V::splat(tok, 2.664911064067352),
+                z,
+                V::splat(tok, 0.6),
+            )) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
-                V::splat(4.2481939102918425),
+                V::splat(tok, 4.2481939102918425),
                 z,
-                V::splat(-1.3127641136803403),
+                V::splat(tok, -1.3127641136803403),
             );
-            let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
+            let v5_4 = (V::mul_add(
+                V::splat(tok, 2.094427190999916),
+                z,
+                V::splat(tok, 0.8),
+            )) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644068817163), c5, s5);
             out.end_order(c5, s5);
             let u6_1 = V::mul_add(
-                V::splat(1.9128709291752768),
+                V::splat(tok, 1.9128709291752768),
                 z,
-                V::splat(-0.9128709291752769),
+                V::splat(tok, -0.9128709291752769),
             );
-            let p6_1_1 = V::splat(-1.5450968080927583) * u6_1;
+            let p6_1_1 = V::splat(tok, -1.5450968080927583) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u6_1,
+                V::splat(tok, 2.091650066335189) * u6_1,
                 p6_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p6_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p6_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p6_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p6_1_3,
             );
             let v6_1 = (V::mul_add(
-                V::splat(3.659075191683887),
+                V::splat(tok, 3.659075191683887),
                 z,
-                V::splat(0.16666666666666666),
+                V::splat(tok, 0.16666666666666666),
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
             let u6_2 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p6_2_1 = V::splat(2.0439709528665646) * u6_2;
+            let p6_2_1 = V::splat(tok, 2.0439709528665646) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u6_2,
+                V::splat(tok, 2.29128784747792) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p6_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p6_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p6_2_2,
             );
             let v6_2 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
             let u6_3 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p6_3_1 = V::splat(-2.5033429417967046) * u6_3;
+            let p6_3_1 = V::splat(tok, -2.5033429417967046) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u6_3,
+                V::splat(tok, 2.48746859276655) * u6_3,
                 p6_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p6_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
             let u6_4 = V::mul_add(
-                V::splat(1.5773502691896257),
+                V::splat(tok, 1.5773502691896257),
                 z,
-                V::splat(-0.5773502691896257),
+                V::splat(tok, -0.5773502691896257),
             );
-            let p6_4_1 = V::splat(2.935429796611502) * u6_4;
+            let p6_4_1 = V::splat(tok, 2.935429796611502) * u6_4;
             let p6_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u6_4,
+                V::splat(tok, 2.6739483914241875) * u6_4,
                 p6_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let v6_4 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
-                V::splat(-4.713273126584024),
+                V::splat(tok, -4.713273126584024),
                 z,
-                V::splat(1.3663682103838286),
+                V::splat(tok, 1.3663682103838286),
             );
             let v6_5 = (V::mul_add(
-                V::splat(1.9831632475943928),
+                V::splat(tok, 1.9831632475943928),
                 z,
-                V::splat(0.8333333333333334),
+                V::splat(tok, 0.8333333333333334),
             )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
@@ -5350,7 +5726,7 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682271601325), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -5358,37 +5734,47 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// hbasis up to degree 7, `f32` lanes: 64 values; 96 fma, 205 mul, 1 add, 1 div, 12 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -5396,68 +5782,100 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452),
+                z,
+                V::splat(tok, 1.0925485),
+            );
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
-            let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p3_1_1 = V::splat(-1.5450968) * u3_1;
-            let p3_1_2 = V::mul_add(
-                V::splat(2.09165) * u3_1,
-                p3_1_1,
-                V::splat(0.6463604),
+            let u3_1 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
             );
-            let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let p3_1_1 = V::splat(tok, -1.5450968) * u3_1;
+            let p3_1_2 = V::mul_add(
+                V::splat(tok, 2.09165) * u3_1,
+                p3_1_1,
+                V::splat(tok, 0.6463604),
+            );
+            let v3_1 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
-            let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
-            let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p3_2_1 = V::mul_add(
+                V::splat(tok, 3.2240582),
+                z,
+                V::splat(tok, -1.1800872),
+            );
+            let v3_2 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476), c3, s3);
             out.end_order(c3, s3);
-            let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p4_1_1 = V::splat(-1.5450968) * u4_1;
+            let u4_1 = V::mul_add(
+                V::splat(tok, 1.8660254),
+                z,
+                V::splat(tok, -0.8660254),
+            );
+            let p4_1_1 = V::splat(tok, -1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.09165) * u4_1,
+                V::splat(tok, 2.09165) * u4_1,
                 p4_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p4_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
-            let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p4_2_1 = V::splat(2.043971) * u4_2;
-            let p4_2_2 = V::mul_add(
-                V::splat(2.291288) * u4_2,
-                p4_2_1,
-                V::splat(-0.6690465),
+            let u4_2 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
             );
-            let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let p4_2_1 = V::splat(tok, 2.043971) * u4_2;
+            let p4_2_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u4_2,
+                p4_2_1,
+                V::splat(tok, -0.6690465),
+            );
+            let v4_2 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
-            let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let p4_3_1 = V::mul_add(
+                V::splat(tok, -3.7550144),
+                z,
+                V::splat(tok, 1.2516714),
+            );
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -5465,149 +5883,201 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850654), c4, s4);
             out.end_order(c4, s4);
-            let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
-            let p5_1_1 = V::splat(-1.5450968) * u5_1;
+            let u5_1 = V::mul_add(
+                V::splat(tok, 1.8944272),
+                z,
+                V::splat(tok, -0.8944272),
+            );
+            let p5_1_1 = V::splat(tok, -1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.09165) * u5_1,
+                V::splat(tok, 2.09165) * u5_1,
                 p5_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p5_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p5_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(V::splat(tok, 3.5888543), z, V::splat(tok, 0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
-            let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
-            let p5_2_1 = V::splat(2.043971) * u5_2;
+            let u5_2 = V::mul_add(
+                V::splat(tok, 1.7745967),
+                z,
+                V::splat(tok, -0.7745967),
+            );
+            let p5_2_1 = V::splat(tok, 2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.291288) * u5_2,
+                V::splat(tok, 2.291288) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p5_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(V::splat(tok, 3.1491933), z, V::splat(tok, 0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
-            let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
-            let p5_3_1 = V::splat(-2.5033429) * u5_3;
-            let p5_3_2 = V::mul_add(
-                V::splat(2.4874685) * u5_3,
-                p5_3_1,
-                V::splat(0.69188744),
+            let u5_3 = V::mul_add(
+                V::splat(tok, 1.6324556),
+                z,
+                V::splat(tok, -0.6324555),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911), z, V::splat(0.6))) * t;
+            let p5_3_1 = V::splat(tok, -2.5033429) * u5_3;
+            let p5_3_2 = V::mul_add(
+                V::splat(tok, 2.4874685) * u5_3,
+                p5_3_1,
+                V::splat(tok, 0.69188744),
+            );
+            let v5_3 = (V::mul_add(V::splat(tok, 2.664911), z, V::splat(tok, 0.6))) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
-            let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
-            let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
+            let p5_4_1 = V::mul_add(
+                V::splat(tok, 4.2481937),
+                z,
+                V::splat(tok, -1.3127642),
+            );
+            let v5_4 = (V::mul_add(V::splat(tok, 2.094427), z, V::splat(tok, 0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644), c5, s5);
             out.end_order(c5, s5);
-            let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
-            let p6_1_1 = V::splat(-1.5450968) * u6_1;
+            let u6_1 = V::mul_add(
+                V::splat(tok, 1.9128709),
+                z,
+                V::splat(tok, -0.91287094),
+            );
+            let p6_1_1 = V::splat(tok, -1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.09165) * u6_1,
+                V::splat(tok, 2.09165) * u6_1,
                 p6_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p6_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p6_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p6_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p6_1_3,
             );
-            let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
+            let v6_1 = (V::mul_add(
+                V::splat(tok, 3.6590753),
+                z,
+                V::splat(tok, 0.16666667),
+            )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
-            let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p6_2_1 = V::splat(2.043971) * u6_2;
+            let u6_2 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
+            );
+            let p6_2_1 = V::splat(tok, 2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.291288) * u6_2,
+                V::splat(tok, 2.291288) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p6_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p6_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p6_2_2,
             );
-            let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let v6_2 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
-            let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p6_3_1 = V::splat(-2.5033429) * u6_3;
+            let u6_3 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
+            );
+            let p6_3_1 = V::splat(tok, -2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.4874685) * u6_3,
+                V::splat(tok, 2.4874685) * u6_3,
                 p6_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p6_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
-            let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
-            let p6_4_1 = V::splat(2.9354298) * u6_4;
-            let p6_4_2 = V::mul_add(
-                V::splat(2.6739483) * u6_4,
-                p6_4_1,
-                V::splat(-0.71356255),
+            let u6_4 = V::mul_add(
+                V::splat(tok, 1.5773503),
+                z,
+                V::splat(tok, -0.57735026),
             );
-            let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p6_4_1 = V::splat(tok, 2.9354298) * u6_4;
+            let p6_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483) * u6_4,
+                p6_4_1,
+                V::splat(tok, -0.71356255),
+            );
+            let v6_4 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
-            let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
-            let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
+            let p6_5_1 = V::mul_add(
+                V::splat(tok, -4.713273),
+                z,
+                V::splat(tok, 1.3663682),
+            );
+            let v6_5 = (V::mul_add(
+                V::splat(tok, 1.9831632),
+                z,
+                V::splat(tok, 0.8333333),
+            )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
@@ -5615,128 +6085,176 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682), c6, s6);
             out.end_order(c6, s6);
-            let u7_1 = V::mul_add(V::splat(1.9258201), z, V::splat(-0.9258201));
-            let p7_1_1 = V::splat(-1.5450968) * u7_1;
+            let u7_1 = V::mul_add(
+                V::splat(tok, 1.9258201),
+                z,
+                V::splat(tok, -0.9258201),
+            );
+            let p7_1_1 = V::splat(tok, -1.5450968) * u7_1;
             let p7_1_2 = V::mul_add(
-                V::splat(2.09165) * u7_1,
+                V::splat(tok, 2.09165) * u7_1,
                 p7_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p7_1_3 = V::mul_add(
                 u7_1 * p7_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p7_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p7_1_1,
             );
             let p7_1_4 = V::mul_add(
                 u7_1 * p7_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p7_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p7_1_2,
             );
             let p7_1_5 = V::mul_add(
                 u7_1 * p7_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p7_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p7_1_3,
             );
             let p7_1_6 = V::mul_add(
                 u7_1 * p7_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p7_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p7_1_4,
             );
-            let v7_1 = (V::mul_add(V::splat(3.7087831), z, V::splat(0.14285715))) * t;
+            let v7_1 = (V::mul_add(
+                V::splat(tok, 3.7087831),
+                z,
+                V::splat(tok, 0.14285715),
+            )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
             out.put_pair(57, 55, q7_1, x, y);
             out.end_order(x, y);
-            let u7_2 = V::mul_add(V::splat(1.8451543), z, V::splat(-0.8451542));
-            let p7_2_1 = V::splat(2.043971) * u7_2;
+            let u7_2 = V::mul_add(
+                V::splat(tok, 1.8451543),
+                z,
+                V::splat(tok, -0.8451542),
+            );
+            let p7_2_1 = V::splat(tok, 2.043971) * u7_2;
             let p7_2_2 = V::mul_add(
-                V::splat(2.291288) * u7_2,
+                V::splat(tok, 2.291288) * u7_2,
                 p7_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p7_2_3 = V::mul_add(
                 u7_2 * p7_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p7_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p7_2_1,
             );
             let p7_2_4 = V::mul_add(
                 u7_2 * p7_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p7_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p7_2_2,
             );
             let p7_2_5 = V::mul_add(
                 u7_2 * p7_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p7_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p7_2_3,
             );
-            let v7_2 = (V::mul_add(V::splat(3.4045942), z, V::splat(0.2857143))) * t;
+            let v7_2 = (V::mul_add(
+                V::splat(tok, 3.4045942),
+                z,
+                V::splat(tok, 0.2857143),
+            )) * t;
             let q7_2 = p7_2_5 * v7_2;
             out.put_pair(58, 54, q7_2, c2, s2);
             out.end_order(c2, s2);
-            let u7_3 = V::mul_add(V::splat(1.755929), z, V::splat(-0.75592893));
-            let p7_3_1 = V::splat(-2.5033429) * u7_3;
+            let u7_3 = V::mul_add(
+                V::splat(tok, 1.755929),
+                z,
+                V::splat(tok, -0.75592893),
+            );
+            let p7_3_1 = V::splat(tok, -2.5033429) * u7_3;
             let p7_3_2 = V::mul_add(
-                V::splat(2.4874685) * u7_3,
+                V::splat(tok, 2.4874685) * u7_3,
                 p7_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p7_3_3 = V::mul_add(
                 u7_3 * p7_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p7_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p7_3_1,
             );
             let p7_3_4 = V::mul_add(
                 u7_3 * p7_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p7_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p7_3_2,
             );
-            let v7_3 = (V::mul_add(V::splat(3.0832865), z, V::splat(0.42857143))) * t;
+            let v7_3 = (V::mul_add(
+                V::splat(tok, 3.0832865),
+                z,
+                V::splat(tok, 0.42857143),
+            )) * t;
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
             out.put_pair(59, 53, q7_3, c3, s3);
             out.end_order(c3, s3);
-            let u7_4 = V::mul_add(V::splat(1.6546537), z, V::splat(-0.65465367));
-            let p7_4_1 = V::splat(2.9354298) * u7_4;
+            let u7_4 = V::mul_add(
+                V::splat(tok, 1.6546537),
+                z,
+                V::splat(tok, -0.65465367),
+            );
+            let p7_4_1 = V::splat(tok, 2.9354298) * u7_4;
             let p7_4_2 = V::mul_add(
-                V::splat(2.6739483) * u7_4,
+                V::splat(tok, 2.6739483) * u7_4,
                 p7_4_1,
-                V::splat(-0.71356255),
+                V::splat(tok, -0.71356255),
             );
             let p7_4_3 = V::mul_add(
                 u7_4 * p7_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p7_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p7_4_1,
             );
-            let v7_4 = (V::mul_add(V::splat(2.7378788), z, V::splat(0.5714286))) * t;
+            let v7_4 = (V::mul_add(
+                V::splat(tok, 2.7378788),
+                z,
+                V::splat(tok, 0.5714286),
+            )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
             out.put_pair(60, 52, q7_4, c4, s4);
             out.end_order(c4, s4);
-            let u7_5 = V::mul_add(V::splat(1.5345225), z, V::splat(-0.5345225));
-            let p7_5_1 = V::splat(-3.346905) * u7_5;
-            let p7_5_2 = V::mul_add(
-                V::splat(2.8504386) * u7_5,
-                p7_5_1,
-                V::splat(0.73385745),
+            let u7_5 = V::mul_add(
+                V::splat(tok, 1.5345225),
+                z,
+                V::splat(tok, -0.5345225),
             );
-            let v7_5 = (V::mul_add(V::splat(2.3547592), z, V::splat(0.71428573))) * t;
+            let p7_5_1 = V::splat(tok, -3.346905) * u7_5;
+            let p7_5_2 = V::mul_add(
+                V::splat(tok, 2.8504386) * u7_5,
+                p7_5_1,
+                V::splat(tok, 0.73385745),
+            );
+            let v7_5 = (V::mul_add(
+                V::splat(tok, 2.3547592),
+                z,
+                V::splat(tok, 0.71428573),
+            )) * t;
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
             out.put_pair(61, 51, q7_5, c5, s5);
             out.end_order(c5, s5);
-            let p7_6_1 = V::mul_add(V::splat(5.156279), z, V::splat(-1.4143255));
-            let v7_6 = (V::mul_add(V::splat(1.8987861), z, V::splat(0.85714287))) * t;
+            let p7_6_1 = V::mul_add(
+                V::splat(tok, 5.156279),
+                z,
+                V::splat(tok, -1.4143255),
+            );
+            let v7_6 = (V::mul_add(
+                V::splat(tok, 1.8987861),
+                z,
+                V::splat(tok, 0.85714287),
+            )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
             out.put_pair(62, 50, q7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-1.0000792), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -1.0000792), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -5744,41 +6262,47 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// hbasis up to degree 7, `f64` lanes: 64 values; 96 fma, 205 mul, 1 add, 1 div, 12 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -5786,100 +6310,112 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452386848372),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925484305920792),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
             out.end_order(c2, s2);
             let u3_1 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p3_1_1 = V::splat(-1.5450968080927583) * u3_1;
+            let p3_1_1 = V::splat(tok, -1.5450968080927583) * u3_1;
             let p3_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u3_1,
+                V::splat(tok, 2.091650066335189) * u3_1,
                 p3_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let v3_1 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
             let p3_2_1 = V::mul_add(
-                V::splat(3.224058132719852),
+                V::splat(tok, 3.224058132719852),
                 z,
-                V::splat(-1.180087179853287),
+                V::splat(tok, -1.180087179853287),
             );
             let v3_2 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476472655682), c3, s3);
             out.end_order(c3, s3);
             let u4_1 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254037844386),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254037844386),
             );
-            let p4_1_1 = V::splat(-1.5450968080927583) * u4_1;
+            let p4_1_1 = V::splat(tok, -1.5450968080927583) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u4_1,
+                V::splat(tok, 2.091650066335189) * u4_1,
                 p4_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p4_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
             let u4_2 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p4_2_1 = V::splat(2.0439709528665646) * u4_2;
+            let p4_2_1 = V::splat(tok, 2.0439709528665646) * u4_2;
             let p4_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u4_2,
+                V::splat(tok, 2.29128784747792) * u4_2,
                 p4_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
-            let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v4_2 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
-                V::splat(-3.755014412695057),
+                V::splat(tok, -3.755014412695057),
                 z,
-                V::splat(1.2516714708983523),
+                V::splat(tok, 1.2516714708983523),
             );
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -5887,200 +6423,220 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850653848899652), c4, s4);
             out.end_order(c4, s4);
             let u5_1 = V::mul_add(
-                V::splat(1.894427190999916),
+                V::splat(tok, 1.894427190999916),
                 z,
-                V::splat(-0.8944271909999159),
+                V::splat(tok, -0.8944271909999159),
             );
-            let p5_1_1 = V::splat(-1.5450968080927583) * u5_1;
+            let p5_1_1 = V::splat(tok, -1.5450968080927583) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u5_1,
+                V::splat(tok, 2.091650066335189) * u5_1,
                 p5_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p5_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p5_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(
+                V::splat(tok, 3.5888543819998318),
+                z,
+                V::splat(tok, 0.2),
+            )) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
             let u5_2 = V::mul_add(
-                V::splat(1.7745966692414834),
+                V::splat(tok, 1.7745966692414834),
                 z,
-                V::splat(-0.7745966692414834),
+                V::splat(tok, -0.7745966692414834),
             );
-            let p5_2_1 = V::splat(2.0439709528665646) * u5_2;
+            let p5_2_1 = V::splat(tok, 2.0439709528665646) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u5_2,
+                V::splat(tok, 2.29128784747792) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p5_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(
+                V::splat(tok, 3.149193338482967),
+                z,
+                V::splat(tok, 0.4),
+            )) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
             let u5_3 = V::mul_add(
-                V::splat(1.6324555320336758),
+                V::splat(tok, 1.6324555320336758),
                 z,
-                V::splat(-0.6324555320336759),
+                V::splat(tok, -0.6324555320336759),
             );
-            let p5_3_1 = V::splat(-2.5033429417967046) * u5_3;
+            let p5_3_1 = V::splat(tok, -2.5033429417967046) * u5_3;
             let p5_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u5_3,
+                V::splat(tok, 2.48746859276655) * u5_3,
                 p5_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911064067352), z, V::splat(0.6))) * t;
+            let v5_3 = (V::mul_add(
+                V::splat(tok, 2.664911064067352),
+                z,
+                V::splat(tok, 0.6),
+            )) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
-                V::splat(4.2481939102918425),
+                V::splat(tok, 4.2481939102918425),
                 z,
-                V::splat(-1.3127641136803403),
+                V::splat(tok, -1.3127641136803403),
             );
-            let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
+            let v5_4 = (V::mul_add(
+                V::splat(tok, 2.094427190999916),
+                z,
+                V::splat(tok, 0.8),
+            )) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644068817163), c5, s5);
             out.end_order(c5, s5);
             let u6_1 = V::mul_add(
-                V::splat(1.9128709291752768),
+                V::splat(tok, 1.9128709291752768),
                 z,
-                V::splat(-0.9128709291752769),
+                V::splat(tok, -0.9128709291752769),
             );
-            let p6_1_1 = V::splat(-1.5450968080927583) * u6_1;
+            let p6_1_1 = V::splat(tok, -1.5450968080927583) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u6_1,
+                V::splat(tok, 2.091650066335189) * u6_1,
                 p6_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p6_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p6_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p6_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p6_1_3,
             );
             let v6_1 = (V::mul_add(
-                V::splat(3.659075191683887),
+                V::splat(tok, 3.659075191683887),
                 z,
-                V::splat(0.16666666666666666),
+                V::splat(tok, 0.16666666666666666),
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
             let u6_2 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p6_2_1 = V::splat(2.0439709528665646) * u6_2;
+            let p6_2_1 = V::splat(tok, 2.0439709528665646) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u6_2,
+                V::splat(tok, 2.29128784747792) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p6_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p6_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p6_2_2,
             );
             let v6_2 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
             let u6_3 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p6_3_1 = V::splat(-2.5033429417967046) * u6_3;
+            let p6_3_1 = V::splat(tok, -2.5033429417967046) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u6_3,
+                V::splat(tok, 2.48746859276655) * u6_3,
                 p6_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p6_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
             let u6_4 = V::mul_add(
-                V::splat(1.5773502691896257),
+                V::splat(tok, 1.5773502691896257),
                 z,
-                V::splat(-0.5773502691896257),
+                V::splat(tok, -0.5773502691896257),
             );
-            let p6_4_1 = V::splat(2.935429796611502) * u6_4;
+            let p6_4_1 = V::splat(tok, 2.935429796611502) * u6_4;
             let p6_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u6_4,
+                V::splat(tok, 2.6739483914241875) * u6_4,
                 p6_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let v6_4 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
-                V::splat(-4.713273126584024),
+                V::splat(tok, -4.713273126584024),
                 z,
-                V::splat(1.3663682103838286),
+                V::splat(tok, 1.3663682103838286),
             );
             let v6_5 = (V::mul_add(
-                V::splat(1.9831632475943928),
+                V::splat(tok, 1.9831632475943928),
                 z,
-                V::splat(0.8333333333333334),
+                V::splat(tok, 0.8333333333333334),
             )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
@@ -6089,107 +6645,107 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682271601325), c6, s6);
             out.end_order(c6, s6);
             let u7_1 = V::mul_add(
-                V::splat(1.9258200997725514),
+                V::splat(tok, 1.9258200997725514),
                 z,
-                V::splat(-0.9258200997725514),
+                V::splat(tok, -0.9258200997725514),
             );
-            let p7_1_1 = V::splat(-1.5450968080927583) * u7_1;
+            let p7_1_1 = V::splat(tok, -1.5450968080927583) * u7_1;
             let p7_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u7_1,
+                V::splat(tok, 2.091650066335189) * u7_1,
                 p7_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p7_1_3 = V::mul_add(
                 u7_1 * p7_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p7_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p7_1_1,
             );
             let p7_1_4 = V::mul_add(
                 u7_1 * p7_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p7_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p7_1_2,
             );
             let p7_1_5 = V::mul_add(
                 u7_1 * p7_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p7_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p7_1_3,
             );
             let p7_1_6 = V::mul_add(
                 u7_1 * p7_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p7_1_4,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p7_1_4,
             );
             let v7_1 = (V::mul_add(
-                V::splat(3.70878305668796),
+                V::splat(tok, 3.70878305668796),
                 z,
-                V::splat(0.14285714285714285),
+                V::splat(tok, 0.14285714285714285),
             )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
             out.put_pair(57, 55, q7_1, x, y);
             out.end_order(x, y);
             let u7_2 = V::mul_add(
-                V::splat(1.8451542547285167),
+                V::splat(tok, 1.8451542547285167),
                 z,
-                V::splat(-0.8451542547285166),
+                V::splat(tok, -0.8451542547285166),
             );
-            let p7_2_1 = V::splat(2.0439709528665646) * u7_2;
+            let p7_2_1 = V::splat(tok, 2.0439709528665646) * u7_2;
             let p7_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u7_2,
+                V::splat(tok, 2.29128784747792) * u7_2,
                 p7_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p7_2_3 = V::mul_add(
                 u7_2 * p7_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p7_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p7_2_1,
             );
             let p7_2_4 = V::mul_add(
                 u7_2 * p7_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p7_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p7_2_2,
             );
             let p7_2_5 = V::mul_add(
                 u7_2 * p7_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p7_2_3,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p7_2_3,
             );
             let v7_2 = (V::mul_add(
-                V::splat(3.4045942237427473),
+                V::splat(tok, 3.4045942237427473),
                 z,
-                V::splat(0.2857142857142857),
+                V::splat(tok, 0.2857142857142857),
             )) * t;
             let q7_2 = p7_2_5 * v7_2;
             out.put_pair(58, 54, q7_2, c2, s2);
             out.end_order(c2, s2);
             let u7_3 = V::mul_add(
-                V::splat(1.7559289460184544),
+                V::splat(tok, 1.7559289460184544),
                 z,
-                V::splat(-0.7559289460184545),
+                V::splat(tok, -0.7559289460184545),
             );
-            let p7_3_1 = V::splat(-2.5033429417967046) * u7_3;
+            let p7_3_1 = V::splat(tok, -2.5033429417967046) * u7_3;
             let p7_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u7_3,
+                V::splat(tok, 2.48746859276655) * u7_3,
                 p7_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p7_3_3 = V::mul_add(
                 u7_3 * p7_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p7_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p7_3_1,
             );
             let p7_3_4 = V::mul_add(
                 u7_3 * p7_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p7_3_2,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p7_3_2,
             );
             let v7_3 = (V::mul_add(
-                V::splat(3.0832864634654804),
+                V::splat(tok, 3.0832864634654804),
                 z,
-                V::splat(0.42857142857142855),
+                V::splat(tok, 0.42857142857142855),
             )) * t;
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
@@ -6197,45 +6753,45 @@ pub(crate) mod batch {
             out.put_pair(59, 53, q7_3, c3, s3);
             out.end_order(c3, s3);
             let u7_4 = V::mul_add(
-                V::splat(1.654653670707977),
+                V::splat(tok, 1.654653670707977),
                 z,
-                V::splat(-0.6546536707079772),
+                V::splat(tok, -0.6546536707079772),
             );
-            let p7_4_1 = V::splat(2.935429796611502) * u7_4;
+            let p7_4_1 = V::splat(tok, 2.935429796611502) * u7_4;
             let p7_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u7_4,
+                V::splat(tok, 2.6739483914241875) * u7_4,
                 p7_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let p7_4_3 = V::mul_add(
                 u7_4 * p7_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p7_4_1,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p7_4_1,
             );
             let v7_4 = (V::mul_add(
-                V::splat(2.737878769987383),
+                V::splat(tok, 2.737878769987383),
                 z,
-                V::splat(0.5714285714285714),
+                V::splat(tok, 0.5714285714285714),
             )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
             out.put_pair(60, 52, q7_4, c4, s4);
             out.end_order(c4, s4);
             let u7_5 = V::mul_add(
-                V::splat(1.5345224838248488),
+                V::splat(tok, 1.5345224838248488),
                 z,
-                V::splat(-0.5345224838248488),
+                V::splat(tok, -0.5345224838248488),
             );
-            let p7_5_1 = V::splat(-3.3469049162001956) * u7_5;
+            let p7_5_1 = V::splat(tok, -3.3469049162001956) * u7_5;
             let p7_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u7_5,
+                V::splat(tok, 2.850438562747845) * u7_5,
                 p7_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.7338574491528755),
             );
             let v7_5 = (V::mul_add(
-                V::splat(2.354759253363983),
+                V::splat(tok, 2.354759253363983),
                 z,
-                V::splat(0.7142857142857143),
+                V::splat(tok, 0.7142857142857143),
             )) * t;
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
@@ -6243,14 +6799,14 @@ pub(crate) mod batch {
             out.put_pair(61, 51, q7_5, c5, s5);
             out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(
-                V::splat(5.15627891847513),
+                V::splat(tok, 5.15627891847513),
                 z,
-                V::splat(-1.4143254650491923),
+                V::splat(tok, -1.4143254650491923),
             );
             let v7_6 = (V::mul_add(
-                V::splat(1.8987860888755974),
+                V::splat(tok, 1.8987860888755974),
                 z,
-                V::splat(0.8571428571428571),
+                V::splat(tok, 0.8571428571428571),
             )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
@@ -6258,7 +6814,7 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-1.0000791271411014), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -1.0000791271411014), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -6266,42 +6822,52 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// hbasis up to degree 8, `f32` lanes: 81 values; 134 fma, 290 mul, 1 add, 1 div, 16 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -6310,68 +6876,100 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452),
+                z,
+                V::splat(tok, 1.0925485),
+            );
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
-            let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p3_1_1 = V::splat(-1.5450968) * u3_1;
-            let p3_1_2 = V::mul_add(
-                V::splat(2.09165) * u3_1,
-                p3_1_1,
-                V::splat(0.6463604),
+            let u3_1 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
             );
-            let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let p3_1_1 = V::splat(tok, -1.5450968) * u3_1;
+            let p3_1_2 = V::mul_add(
+                V::splat(tok, 2.09165) * u3_1,
+                p3_1_1,
+                V::splat(tok, 0.6463604),
+            );
+            let v3_1 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
-            let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
-            let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p3_2_1 = V::mul_add(
+                V::splat(tok, 3.2240582),
+                z,
+                V::splat(tok, -1.1800872),
+            );
+            let v3_2 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476), c3, s3);
             out.end_order(c3, s3);
-            let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p4_1_1 = V::splat(-1.5450968) * u4_1;
+            let u4_1 = V::mul_add(
+                V::splat(tok, 1.8660254),
+                z,
+                V::splat(tok, -0.8660254),
+            );
+            let p4_1_1 = V::splat(tok, -1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.09165) * u4_1,
+                V::splat(tok, 2.09165) * u4_1,
                 p4_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p4_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
-            let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p4_2_1 = V::splat(2.043971) * u4_2;
-            let p4_2_2 = V::mul_add(
-                V::splat(2.291288) * u4_2,
-                p4_2_1,
-                V::splat(-0.6690465),
+            let u4_2 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
             );
-            let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let p4_2_1 = V::splat(tok, 2.043971) * u4_2;
+            let p4_2_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u4_2,
+                p4_2_1,
+                V::splat(tok, -0.6690465),
+            );
+            let v4_2 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
-            let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let p4_3_1 = V::mul_add(
+                V::splat(tok, -3.7550144),
+                z,
+                V::splat(tok, 1.2516714),
+            );
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -6379,149 +6977,201 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850654), c4, s4);
             out.end_order(c4, s4);
-            let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
-            let p5_1_1 = V::splat(-1.5450968) * u5_1;
+            let u5_1 = V::mul_add(
+                V::splat(tok, 1.8944272),
+                z,
+                V::splat(tok, -0.8944272),
+            );
+            let p5_1_1 = V::splat(tok, -1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.09165) * u5_1,
+                V::splat(tok, 2.09165) * u5_1,
                 p5_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p5_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p5_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(V::splat(tok, 3.5888543), z, V::splat(tok, 0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
-            let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
-            let p5_2_1 = V::splat(2.043971) * u5_2;
+            let u5_2 = V::mul_add(
+                V::splat(tok, 1.7745967),
+                z,
+                V::splat(tok, -0.7745967),
+            );
+            let p5_2_1 = V::splat(tok, 2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.291288) * u5_2,
+                V::splat(tok, 2.291288) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p5_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(V::splat(tok, 3.1491933), z, V::splat(tok, 0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
-            let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
-            let p5_3_1 = V::splat(-2.5033429) * u5_3;
-            let p5_3_2 = V::mul_add(
-                V::splat(2.4874685) * u5_3,
-                p5_3_1,
-                V::splat(0.69188744),
+            let u5_3 = V::mul_add(
+                V::splat(tok, 1.6324556),
+                z,
+                V::splat(tok, -0.6324555),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911), z, V::splat(0.6))) * t;
+            let p5_3_1 = V::splat(tok, -2.5033429) * u5_3;
+            let p5_3_2 = V::mul_add(
+                V::splat(tok, 2.4874685) * u5_3,
+                p5_3_1,
+                V::splat(tok, 0.69188744),
+            );
+            let v5_3 = (V::mul_add(V::splat(tok, 2.664911), z, V::splat(tok, 0.6))) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
-            let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
-            let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
+            let p5_4_1 = V::mul_add(
+                V::splat(tok, 4.2481937),
+                z,
+                V::splat(tok, -1.3127642),
+            );
+            let v5_4 = (V::mul_add(V::splat(tok, 2.094427), z, V::splat(tok, 0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644), c5, s5);
             out.end_order(c5, s5);
-            let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
-            let p6_1_1 = V::splat(-1.5450968) * u6_1;
+            let u6_1 = V::mul_add(
+                V::splat(tok, 1.9128709),
+                z,
+                V::splat(tok, -0.91287094),
+            );
+            let p6_1_1 = V::splat(tok, -1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.09165) * u6_1,
+                V::splat(tok, 2.09165) * u6_1,
                 p6_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p6_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p6_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p6_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p6_1_3,
             );
-            let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
+            let v6_1 = (V::mul_add(
+                V::splat(tok, 3.6590753),
+                z,
+                V::splat(tok, 0.16666667),
+            )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
-            let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p6_2_1 = V::splat(2.043971) * u6_2;
+            let u6_2 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
+            );
+            let p6_2_1 = V::splat(tok, 2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.291288) * u6_2,
+                V::splat(tok, 2.291288) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p6_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p6_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p6_2_2,
             );
-            let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let v6_2 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
-            let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p6_3_1 = V::splat(-2.5033429) * u6_3;
+            let u6_3 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
+            );
+            let p6_3_1 = V::splat(tok, -2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.4874685) * u6_3,
+                V::splat(tok, 2.4874685) * u6_3,
                 p6_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p6_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
-            let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
-            let p6_4_1 = V::splat(2.9354298) * u6_4;
-            let p6_4_2 = V::mul_add(
-                V::splat(2.6739483) * u6_4,
-                p6_4_1,
-                V::splat(-0.71356255),
+            let u6_4 = V::mul_add(
+                V::splat(tok, 1.5773503),
+                z,
+                V::splat(tok, -0.57735026),
             );
-            let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p6_4_1 = V::splat(tok, 2.9354298) * u6_4;
+            let p6_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483) * u6_4,
+                p6_4_1,
+                V::splat(tok, -0.71356255),
+            );
+            let v6_4 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
-            let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
-            let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
+            let p6_5_1 = V::mul_add(
+                V::splat(tok, -4.713273),
+                z,
+                V::splat(tok, 1.3663682),
+            );
+            let v6_5 = (V::mul_add(
+                V::splat(tok, 1.9831632),
+                z,
+                V::splat(tok, 0.8333333),
+            )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
@@ -6529,279 +7179,355 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682), c6, s6);
             out.end_order(c6, s6);
-            let u7_1 = V::mul_add(V::splat(1.9258201), z, V::splat(-0.9258201));
-            let p7_1_1 = V::splat(-1.5450968) * u7_1;
+            let u7_1 = V::mul_add(
+                V::splat(tok, 1.9258201),
+                z,
+                V::splat(tok, -0.9258201),
+            );
+            let p7_1_1 = V::splat(tok, -1.5450968) * u7_1;
             let p7_1_2 = V::mul_add(
-                V::splat(2.09165) * u7_1,
+                V::splat(tok, 2.09165) * u7_1,
                 p7_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p7_1_3 = V::mul_add(
                 u7_1 * p7_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p7_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p7_1_1,
             );
             let p7_1_4 = V::mul_add(
                 u7_1 * p7_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p7_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p7_1_2,
             );
             let p7_1_5 = V::mul_add(
                 u7_1 * p7_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p7_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p7_1_3,
             );
             let p7_1_6 = V::mul_add(
                 u7_1 * p7_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p7_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p7_1_4,
             );
-            let v7_1 = (V::mul_add(V::splat(3.7087831), z, V::splat(0.14285715))) * t;
+            let v7_1 = (V::mul_add(
+                V::splat(tok, 3.7087831),
+                z,
+                V::splat(tok, 0.14285715),
+            )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
             out.put_pair(57, 55, q7_1, x, y);
             out.end_order(x, y);
-            let u7_2 = V::mul_add(V::splat(1.8451543), z, V::splat(-0.8451542));
-            let p7_2_1 = V::splat(2.043971) * u7_2;
+            let u7_2 = V::mul_add(
+                V::splat(tok, 1.8451543),
+                z,
+                V::splat(tok, -0.8451542),
+            );
+            let p7_2_1 = V::splat(tok, 2.043971) * u7_2;
             let p7_2_2 = V::mul_add(
-                V::splat(2.291288) * u7_2,
+                V::splat(tok, 2.291288) * u7_2,
                 p7_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p7_2_3 = V::mul_add(
                 u7_2 * p7_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p7_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p7_2_1,
             );
             let p7_2_4 = V::mul_add(
                 u7_2 * p7_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p7_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p7_2_2,
             );
             let p7_2_5 = V::mul_add(
                 u7_2 * p7_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p7_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p7_2_3,
             );
-            let v7_2 = (V::mul_add(V::splat(3.4045942), z, V::splat(0.2857143))) * t;
+            let v7_2 = (V::mul_add(
+                V::splat(tok, 3.4045942),
+                z,
+                V::splat(tok, 0.2857143),
+            )) * t;
             let q7_2 = p7_2_5 * v7_2;
             out.put_pair(58, 54, q7_2, c2, s2);
             out.end_order(c2, s2);
-            let u7_3 = V::mul_add(V::splat(1.755929), z, V::splat(-0.75592893));
-            let p7_3_1 = V::splat(-2.5033429) * u7_3;
+            let u7_3 = V::mul_add(
+                V::splat(tok, 1.755929),
+                z,
+                V::splat(tok, -0.75592893),
+            );
+            let p7_3_1 = V::splat(tok, -2.5033429) * u7_3;
             let p7_3_2 = V::mul_add(
-                V::splat(2.4874685) * u7_3,
+                V::splat(tok, 2.4874685) * u7_3,
                 p7_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p7_3_3 = V::mul_add(
                 u7_3 * p7_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p7_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p7_3_1,
             );
             let p7_3_4 = V::mul_add(
                 u7_3 * p7_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p7_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p7_3_2,
             );
-            let v7_3 = (V::mul_add(V::splat(3.0832865), z, V::splat(0.42857143))) * t;
+            let v7_3 = (V::mul_add(
+                V::splat(tok, 3.0832865),
+                z,
+                V::splat(tok, 0.42857143),
+            )) * t;
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
             out.put_pair(59, 53, q7_3, c3, s3);
             out.end_order(c3, s3);
-            let u7_4 = V::mul_add(V::splat(1.6546537), z, V::splat(-0.65465367));
-            let p7_4_1 = V::splat(2.9354298) * u7_4;
+            let u7_4 = V::mul_add(
+                V::splat(tok, 1.6546537),
+                z,
+                V::splat(tok, -0.65465367),
+            );
+            let p7_4_1 = V::splat(tok, 2.9354298) * u7_4;
             let p7_4_2 = V::mul_add(
-                V::splat(2.6739483) * u7_4,
+                V::splat(tok, 2.6739483) * u7_4,
                 p7_4_1,
-                V::splat(-0.71356255),
+                V::splat(tok, -0.71356255),
             );
             let p7_4_3 = V::mul_add(
                 u7_4 * p7_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p7_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p7_4_1,
             );
-            let v7_4 = (V::mul_add(V::splat(2.7378788), z, V::splat(0.5714286))) * t;
+            let v7_4 = (V::mul_add(
+                V::splat(tok, 2.7378788),
+                z,
+                V::splat(tok, 0.5714286),
+            )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
             out.put_pair(60, 52, q7_4, c4, s4);
             out.end_order(c4, s4);
-            let u7_5 = V::mul_add(V::splat(1.5345225), z, V::splat(-0.5345225));
-            let p7_5_1 = V::splat(-3.346905) * u7_5;
-            let p7_5_2 = V::mul_add(
-                V::splat(2.8504386) * u7_5,
-                p7_5_1,
-                V::splat(0.73385745),
+            let u7_5 = V::mul_add(
+                V::splat(tok, 1.5345225),
+                z,
+                V::splat(tok, -0.5345225),
             );
-            let v7_5 = (V::mul_add(V::splat(2.3547592), z, V::splat(0.71428573))) * t;
+            let p7_5_1 = V::splat(tok, -3.346905) * u7_5;
+            let p7_5_2 = V::mul_add(
+                V::splat(tok, 2.8504386) * u7_5,
+                p7_5_1,
+                V::splat(tok, 0.73385745),
+            );
+            let v7_5 = (V::mul_add(
+                V::splat(tok, 2.3547592),
+                z,
+                V::splat(tok, 0.71428573),
+            )) * t;
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
             out.put_pair(61, 51, q7_5, c5, s5);
             out.end_order(c5, s5);
-            let p7_6_1 = V::mul_add(V::splat(5.156279), z, V::splat(-1.4143255));
-            let v7_6 = (V::mul_add(V::splat(1.8987861), z, V::splat(0.85714287))) * t;
+            let p7_6_1 = V::mul_add(
+                V::splat(tok, 5.156279),
+                z,
+                V::splat(tok, -1.4143255),
+            );
+            let v7_6 = (V::mul_add(
+                V::splat(tok, 1.8987861),
+                z,
+                V::splat(tok, 0.85714287),
+            )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
             out.put_pair(62, 50, q7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-1.0000792), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -1.0000792), c7, s7);
             out.end_order(c7, s7);
-            let u8_1 = V::mul_add(V::splat(1.9354143), z, V::splat(-0.9354144));
-            let p8_1_1 = V::splat(-1.5450968) * u8_1;
+            let u8_1 = V::mul_add(
+                V::splat(tok, 1.9354143),
+                z,
+                V::splat(tok, -0.9354144),
+            );
+            let p8_1_1 = V::splat(tok, -1.5450968) * u8_1;
             let p8_1_2 = V::mul_add(
-                V::splat(2.09165) * u8_1,
+                V::splat(tok, 2.09165) * u8_1,
                 p8_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p8_1_3 = V::mul_add(
                 u8_1 * p8_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p8_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p8_1_1,
             );
             let p8_1_4 = V::mul_add(
                 u8_1 * p8_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p8_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p8_1_2,
             );
             let p8_1_5 = V::mul_add(
                 u8_1 * p8_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p8_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p8_1_3,
             );
             let p8_1_6 = V::mul_add(
                 u8_1 * p8_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p8_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p8_1_4,
             );
             let p8_1_7 = V::mul_add(
                 u8_1 * p8_1_6,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p8_1_5,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p8_1_5,
             );
-            let v8_1 = (V::mul_add(V::splat(3.7458286), z, V::splat(0.125))) * t;
+            let v8_1 = (V::mul_add(V::splat(tok, 3.7458286), z, V::splat(tok, 0.125)))
+                * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
             out.put_pair(73, 71, q8_1, x, y);
             out.end_order(x, y);
-            let u8_2 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p8_2_1 = V::splat(2.043971) * u8_2;
+            let u8_2 = V::mul_add(
+                V::splat(tok, 1.8660254),
+                z,
+                V::splat(tok, -0.8660254),
+            );
+            let p8_2_1 = V::splat(tok, 2.043971) * u8_2;
             let p8_2_2 = V::mul_add(
-                V::splat(2.291288) * u8_2,
+                V::splat(tok, 2.291288) * u8_2,
                 p8_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p8_2_3 = V::mul_add(
                 u8_2 * p8_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p8_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p8_2_1,
             );
             let p8_2_4 = V::mul_add(
                 u8_2 * p8_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p8_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p8_2_2,
             );
             let p8_2_5 = V::mul_add(
                 u8_2 * p8_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p8_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p8_2_3,
             );
             let p8_2_6 = V::mul_add(
                 u8_2 * p8_2_5,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p8_2_4,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p8_2_4,
             );
-            let v8_2 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
+            let v8_2 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
             out.put_pair(74, 70, q8_2, c2, s2);
             out.end_order(c2, s2);
-            let u8_3 = V::mul_add(V::splat(1.7905694), z, V::splat(-0.7905694));
-            let p8_3_1 = V::splat(-2.5033429) * u8_3;
+            let u8_3 = V::mul_add(
+                V::splat(tok, 1.7905694),
+                z,
+                V::splat(tok, -0.7905694),
+            );
+            let p8_3_1 = V::splat(tok, -2.5033429) * u8_3;
             let p8_3_2 = V::mul_add(
-                V::splat(2.4874685) * u8_3,
+                V::splat(tok, 2.4874685) * u8_3,
                 p8_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p8_3_3 = V::mul_add(
                 u8_3 * p8_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p8_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p8_3_1,
             );
             let p8_3_4 = V::mul_add(
                 u8_3 * p8_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p8_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p8_3_2,
             );
             let p8_3_5 = V::mul_add(
                 u8_3 * p8_3_4,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p8_3_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p8_3_3,
             );
-            let v8_3 = (V::mul_add(V::splat(3.2061388), z, V::splat(0.375))) * t;
+            let v8_3 = (V::mul_add(V::splat(tok, 3.2061388), z, V::splat(tok, 0.375)))
+                * t;
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
             out.put_pair(75, 69, q8_3, c3, s3);
             out.end_order(c3, s3);
-            let u8_4 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p8_4_1 = V::splat(2.9354298) * u8_4;
+            let u8_4 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
+            );
+            let p8_4_1 = V::splat(tok, 2.9354298) * u8_4;
             let p8_4_2 = V::mul_add(
-                V::splat(2.6739483) * u8_4,
+                V::splat(tok, 2.6739483) * u8_4,
                 p8_4_1,
-                V::splat(-0.71356255),
+                V::splat(tok, -0.71356255),
             );
             let p8_4_3 = V::mul_add(
                 u8_4 * p8_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p8_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p8_4_1,
             );
             let p8_4_4 = V::mul_add(
                 u8_4 * p8_4_3,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p8_4_2,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p8_4_2,
             );
-            let v8_4 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let v8_4 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
             out.put_pair(76, 68, q8_4, c4, s4);
             out.end_order(c4, s4);
-            let u8_5 = V::mul_add(V::splat(1.6123724), z, V::splat(-0.61237246));
-            let p8_5_1 = V::splat(-3.346905) * u8_5;
+            let u8_5 = V::mul_add(
+                V::splat(tok, 1.6123724),
+                z,
+                V::splat(tok, -0.61237246),
+            );
+            let p8_5_1 = V::splat(tok, -3.346905) * u8_5;
             let p8_5_2 = V::mul_add(
-                V::splat(2.8504386) * u8_5,
+                V::splat(tok, 2.8504386) * u8_5,
                 p8_5_1,
-                V::splat(0.73385745),
+                V::splat(tok, 0.73385745),
             );
             let p8_5_3 = V::mul_add(
                 u8_5 * p8_5_2,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p8_5_1,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p8_5_1,
             );
-            let v8_5 = (V::mul_add(V::splat(2.5997448), z, V::splat(0.625))) * t;
+            let v8_5 = (V::mul_add(V::splat(tok, 2.5997448), z, V::splat(tok, 0.625)))
+                * t;
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
             out.put_pair(77, 67, q8_5, c5, s5);
             out.end_order(c5, s5);
-            let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
-            let p8_6_1 = V::splat(3.7419534) * u8_6;
+            let u8_6 = V::mul_add(V::splat(tok, 1.5), z, V::splat(tok, -0.5));
+            let p8_6_1 = V::splat(tok, 3.7419534) * u8_6;
             let p8_6_2 = V::mul_add(
-                V::splat(3.0178044) * u8_6,
+                V::splat(tok, 3.0178044) * u8_6,
                 p8_6_1,
-                V::splat(-0.75283223),
+                V::splat(tok, -0.75283223),
             );
-            let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v8_6 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
             out.put_pair(78, 66, q8_6, c6, s6);
             out.end_order(c6, s6);
-            let p8_7_1 = V::mul_add(V::splat(-5.581285), z, V::splat(1.4578533));
-            let v8_7 = (V::mul_add(V::splat(1.8321068), z, V::splat(0.875))) * t;
+            let p8_7_1 = V::mul_add(
+                V::splat(tok, -5.581285),
+                z,
+                V::splat(tok, 1.4578533),
+            );
+            let v8_7 = (V::mul_add(V::splat(tok, 1.8321068), z, V::splat(tok, 0.875)))
+                * t;
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
@@ -6809,7 +7535,7 @@ pub(crate) mod batch {
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            out.put_pair(80, 64, V::splat(1.0308579), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 1.0308579), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -6817,46 +7543,52 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// hbasis up to degree 8, `f64` lanes: 81 values; 134 fma, 290 mul, 1 add, 1 div, 16 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -6865,100 +7597,112 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452386848372),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925484305920792),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
             out.end_order(c2, s2);
             let u3_1 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p3_1_1 = V::splat(-1.5450968080927583) * u3_1;
+            let p3_1_1 = V::splat(tok, -1.5450968080927583) * u3_1;
             let p3_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u3_1,
+                V::splat(tok, 2.091650066335189) * u3_1,
                 p3_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let v3_1 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
             let p3_2_1 = V::mul_add(
-                V::splat(3.224058132719852),
+                V::splat(tok, 3.224058132719852),
                 z,
-                V::splat(-1.180087179853287),
+                V::splat(tok, -1.180087179853287),
             );
             let v3_2 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476472655682), c3, s3);
             out.end_order(c3, s3);
             let u4_1 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254037844386),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254037844386),
             );
-            let p4_1_1 = V::splat(-1.5450968080927583) * u4_1;
+            let p4_1_1 = V::splat(tok, -1.5450968080927583) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u4_1,
+                V::splat(tok, 2.091650066335189) * u4_1,
                 p4_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p4_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
             let u4_2 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p4_2_1 = V::splat(2.0439709528665646) * u4_2;
+            let p4_2_1 = V::splat(tok, 2.0439709528665646) * u4_2;
             let p4_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u4_2,
+                V::splat(tok, 2.29128784747792) * u4_2,
                 p4_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
-            let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v4_2 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
-                V::splat(-3.755014412695057),
+                V::splat(tok, -3.755014412695057),
                 z,
-                V::splat(1.2516714708983523),
+                V::splat(tok, 1.2516714708983523),
             );
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -6966,200 +7710,220 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850653848899652), c4, s4);
             out.end_order(c4, s4);
             let u5_1 = V::mul_add(
-                V::splat(1.894427190999916),
+                V::splat(tok, 1.894427190999916),
                 z,
-                V::splat(-0.8944271909999159),
+                V::splat(tok, -0.8944271909999159),
             );
-            let p5_1_1 = V::splat(-1.5450968080927583) * u5_1;
+            let p5_1_1 = V::splat(tok, -1.5450968080927583) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u5_1,
+                V::splat(tok, 2.091650066335189) * u5_1,
                 p5_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p5_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p5_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(
+                V::splat(tok, 3.5888543819998318),
+                z,
+                V::splat(tok, 0.2),
+            )) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
             let u5_2 = V::mul_add(
-                V::splat(1.7745966692414834),
+                V::splat(tok, 1.7745966692414834),
                 z,
-                V::splat(-0.7745966692414834),
+                V::splat(tok, -0.7745966692414834),
             );
-            let p5_2_1 = V::splat(2.0439709528665646) * u5_2;
+            let p5_2_1 = V::splat(tok, 2.0439709528665646) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u5_2,
+                V::splat(tok, 2.29128784747792) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p5_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(
+                V::splat(tok, 3.149193338482967),
+                z,
+                V::splat(tok, 0.4),
+            )) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
             let u5_3 = V::mul_add(
-                V::splat(1.6324555320336758),
+                V::splat(tok, 1.6324555320336758),
                 z,
-                V::splat(-0.6324555320336759),
+                V::splat(tok, -0.6324555320336759),
             );
-            let p5_3_1 = V::splat(-2.5033429417967046) * u5_3;
+            let p5_3_1 = V::splat(tok, -2.5033429417967046) * u5_3;
             let p5_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u5_3,
+                V::splat(tok, 2.48746859276655) * u5_3,
                 p5_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911064067352), z, V::splat(0.6))) * t;
+            let v5_3 = (V::mul_add(
+                V::splat(tok, 2.664911064067352),
+                z,
+                V::splat(tok, 0.6),
+            )) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
-                V::splat(4.2481939102918425),
+                V::splat(tok, 4.2481939102918425),
                 z,
-                V::splat(-1.3127641136803403),
+                V::splat(tok, -1.3127641136803403),
             );
-            let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
+            let v5_4 = (V::mul_add(
+                V::splat(tok, 2.094427190999916),
+                z,
+                V::splat(tok, 0.8),
+            )) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644068817163), c5, s5);
             out.end_order(c5, s5);
             let u6_1 = V::mul_add(
-                V::splat(1.9128709291752768),
+                V::splat(tok, 1.9128709291752768),
                 z,
-                V::splat(-0.9128709291752769),
+                V::splat(tok, -0.9128709291752769),
             );
-            let p6_1_1 = V::splat(-1.5450968080927583) * u6_1;
+            let p6_1_1 = V::splat(tok, -1.5450968080927583) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u6_1,
+                V::splat(tok, 2.091650066335189) * u6_1,
                 p6_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p6_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p6_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p6_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p6_1_3,
             );
             let v6_1 = (V::mul_add(
-                V::splat(3.659075191683887),
+                V::splat(tok, 3.659075191683887),
                 z,
-                V::splat(0.16666666666666666),
+                V::splat(tok, 0.16666666666666666),
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
             let u6_2 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p6_2_1 = V::splat(2.0439709528665646) * u6_2;
+            let p6_2_1 = V::splat(tok, 2.0439709528665646) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u6_2,
+                V::splat(tok, 2.29128784747792) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p6_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p6_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p6_2_2,
             );
             let v6_2 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
             let u6_3 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p6_3_1 = V::splat(-2.5033429417967046) * u6_3;
+            let p6_3_1 = V::splat(tok, -2.5033429417967046) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u6_3,
+                V::splat(tok, 2.48746859276655) * u6_3,
                 p6_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p6_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
             let u6_4 = V::mul_add(
-                V::splat(1.5773502691896257),
+                V::splat(tok, 1.5773502691896257),
                 z,
-                V::splat(-0.5773502691896257),
+                V::splat(tok, -0.5773502691896257),
             );
-            let p6_4_1 = V::splat(2.935429796611502) * u6_4;
+            let p6_4_1 = V::splat(tok, 2.935429796611502) * u6_4;
             let p6_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u6_4,
+                V::splat(tok, 2.6739483914241875) * u6_4,
                 p6_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let v6_4 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
-                V::splat(-4.713273126584024),
+                V::splat(tok, -4.713273126584024),
                 z,
-                V::splat(1.3663682103838286),
+                V::splat(tok, 1.3663682103838286),
             );
             let v6_5 = (V::mul_add(
-                V::splat(1.9831632475943928),
+                V::splat(tok, 1.9831632475943928),
                 z,
-                V::splat(0.8333333333333334),
+                V::splat(tok, 0.8333333333333334),
             )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
@@ -7168,107 +7932,107 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682271601325), c6, s6);
             out.end_order(c6, s6);
             let u7_1 = V::mul_add(
-                V::splat(1.9258200997725514),
+                V::splat(tok, 1.9258200997725514),
                 z,
-                V::splat(-0.9258200997725514),
+                V::splat(tok, -0.9258200997725514),
             );
-            let p7_1_1 = V::splat(-1.5450968080927583) * u7_1;
+            let p7_1_1 = V::splat(tok, -1.5450968080927583) * u7_1;
             let p7_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u7_1,
+                V::splat(tok, 2.091650066335189) * u7_1,
                 p7_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p7_1_3 = V::mul_add(
                 u7_1 * p7_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p7_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p7_1_1,
             );
             let p7_1_4 = V::mul_add(
                 u7_1 * p7_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p7_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p7_1_2,
             );
             let p7_1_5 = V::mul_add(
                 u7_1 * p7_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p7_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p7_1_3,
             );
             let p7_1_6 = V::mul_add(
                 u7_1 * p7_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p7_1_4,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p7_1_4,
             );
             let v7_1 = (V::mul_add(
-                V::splat(3.70878305668796),
+                V::splat(tok, 3.70878305668796),
                 z,
-                V::splat(0.14285714285714285),
+                V::splat(tok, 0.14285714285714285),
             )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
             out.put_pair(57, 55, q7_1, x, y);
             out.end_order(x, y);
             let u7_2 = V::mul_add(
-                V::splat(1.8451542547285167),
+                V::splat(tok, 1.8451542547285167),
                 z,
-                V::splat(-0.8451542547285166),
+                V::splat(tok, -0.8451542547285166),
             );
-            let p7_2_1 = V::splat(2.0439709528665646) * u7_2;
+            let p7_2_1 = V::splat(tok, 2.0439709528665646) * u7_2;
             let p7_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u7_2,
+                V::splat(tok, 2.29128784747792) * u7_2,
                 p7_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p7_2_3 = V::mul_add(
                 u7_2 * p7_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p7_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p7_2_1,
             );
             let p7_2_4 = V::mul_add(
                 u7_2 * p7_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p7_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p7_2_2,
             );
             let p7_2_5 = V::mul_add(
                 u7_2 * p7_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p7_2_3,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p7_2_3,
             );
             let v7_2 = (V::mul_add(
-                V::splat(3.4045942237427473),
+                V::splat(tok, 3.4045942237427473),
                 z,
-                V::splat(0.2857142857142857),
+                V::splat(tok, 0.2857142857142857),
             )) * t;
             let q7_2 = p7_2_5 * v7_2;
             out.put_pair(58, 54, q7_2, c2, s2);
             out.end_order(c2, s2);
             let u7_3 = V::mul_add(
-                V::splat(1.7559289460184544),
+                V::splat(tok, 1.7559289460184544),
                 z,
-                V::splat(-0.7559289460184545),
+                V::splat(tok, -0.7559289460184545),
             );
-            let p7_3_1 = V::splat(-2.5033429417967046) * u7_3;
+            let p7_3_1 = V::splat(tok, -2.5033429417967046) * u7_3;
             let p7_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u7_3,
+                V::splat(tok, 2.48746859276655) * u7_3,
                 p7_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p7_3_3 = V::mul_add(
                 u7_3 * p7_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p7_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p7_3_1,
             );
             let p7_3_4 = V::mul_add(
                 u7_3 * p7_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p7_3_2,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p7_3_2,
             );
             let v7_3 = (V::mul_add(
-                V::splat(3.0832864634654804),
+                V::splat(tok, 3.0832864634654804),
                 z,
-                V::splat(0.42857142857142855),
+                V::splat(tok, 0.42857142857142855),
             )) * t;
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
@@ -7276,45 +8040,45 @@ pub(crate) mod batch {
             out.put_pair(59, 53, q7_3, c3, s3);
             out.end_order(c3, s3);
             let u7_4 = V::mul_add(
-                V::splat(1.654653670707977),
+                V::splat(tok, 1.654653670707977),
                 z,
-                V::splat(-0.6546536707079772),
+                V::splat(tok, -0.6546536707079772),
             );
-            let p7_4_1 = V::splat(2.935429796611502) * u7_4;
+            let p7_4_1 = V::splat(tok, 2.935429796611502) * u7_4;
             let p7_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u7_4,
+                V::splat(tok, 2.6739483914241875) * u7_4,
                 p7_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let p7_4_3 = V::mul_add(
                 u7_4 * p7_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p7_4_1,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p7_4_1,
             );
             let v7_4 = (V::mul_add(
-                V::splat(2.737878769987383),
+                V::splat(tok, 2.737878769987383),
                 z,
-                V::splat(0.5714285714285714),
+                V::splat(tok, 0.5714285714285714),
             )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
             out.put_pair(60, 52, q7_4, c4, s4);
             out.end_order(c4, s4);
             let u7_5 = V::mul_add(
-                V::splat(1.5345224838248488),
+                V::splat(tok, 1.5345224838248488),
                 z,
-                V::splat(-0.5345224838248488),
+                V::splat(tok, -0.5345224838248488),
             );
-            let p7_5_1 = V::splat(-3.3469049162001956) * u7_5;
+            let p7_5_1 = V::splat(tok, -3.3469049162001956) * u7_5;
             let p7_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u7_5,
+                V::splat(tok, 2.850438562747845) * u7_5,
                 p7_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.7338574491528755),
             );
             let v7_5 = (V::mul_add(
-                V::splat(2.354759253363983),
+                V::splat(tok, 2.354759253363983),
                 z,
-                V::splat(0.7142857142857143),
+                V::splat(tok, 0.7142857142857143),
             )) * t;
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
@@ -7322,14 +8086,14 @@ pub(crate) mod batch {
             out.put_pair(61, 51, q7_5, c5, s5);
             out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(
-                V::splat(5.15627891847513),
+                V::splat(tok, 5.15627891847513),
                 z,
-                V::splat(-1.4143254650491923),
+                V::splat(tok, -1.4143254650491923),
             );
             let v7_6 = (V::mul_add(
-                V::splat(1.8987860888755974),
+                V::splat(tok, 1.8987860888755974),
                 z,
-                V::splat(0.8571428571428571),
+                V::splat(tok, 0.8571428571428571),
             )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
@@ -7337,184 +8101,206 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-1.0000791271411014), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -1.0000791271411014), c7, s7);
             out.end_order(c7, s7);
             let u8_1 = V::mul_add(
-                V::splat(1.9354143466934854),
+                V::splat(tok, 1.9354143466934854),
                 z,
-                V::splat(-0.9354143466934853),
+                V::splat(tok, -0.9354143466934853),
             );
-            let p8_1_1 = V::splat(-1.5450968080927583) * u8_1;
+            let p8_1_1 = V::splat(tok, -1.5450968080927583) * u8_1;
             let p8_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u8_1,
+                V::splat(tok, 2.091650066335189) * u8_1,
                 p8_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p8_1_3 = V::mul_add(
                 u8_1 * p8_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p8_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p8_1_1,
             );
             let p8_1_4 = V::mul_add(
                 u8_1 * p8_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p8_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p8_1_2,
             );
             let p8_1_5 = V::mul_add(
                 u8_1 * p8_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p8_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p8_1_3,
             );
             let p8_1_6 = V::mul_add(
                 u8_1 * p8_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p8_1_4,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p8_1_4,
             );
             let p8_1_7 = V::mul_add(
                 u8_1 * p8_1_6,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p8_1_5,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p8_1_5,
             );
-            let v8_1 = (V::mul_add(V::splat(3.745828693386971), z, V::splat(0.125))) * t;
+            let v8_1 = (V::mul_add(
+                V::splat(tok, 3.745828693386971),
+                z,
+                V::splat(tok, 0.125),
+            )) * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
             out.put_pair(73, 71, q8_1, x, y);
             out.end_order(x, y);
             let u8_2 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254037844386),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254037844386),
             );
-            let p8_2_1 = V::splat(2.0439709528665646) * u8_2;
+            let p8_2_1 = V::splat(tok, 2.0439709528665646) * u8_2;
             let p8_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u8_2,
+                V::splat(tok, 2.29128784747792) * u8_2,
                 p8_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p8_2_3 = V::mul_add(
                 u8_2 * p8_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p8_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p8_2_1,
             );
             let p8_2_4 = V::mul_add(
                 u8_2 * p8_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p8_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p8_2_2,
             );
             let p8_2_5 = V::mul_add(
                 u8_2 * p8_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p8_2_3,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p8_2_3,
             );
             let p8_2_6 = V::mul_add(
                 u8_2 * p8_2_5,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p8_2_4,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p8_2_4,
             );
-            let v8_2 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v8_2 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
             let q8_2 = p8_2_6 * v8_2;
             out.put_pair(74, 70, q8_2, c2, s2);
             out.end_order(c2, s2);
             let u8_3 = V::mul_add(
-                V::splat(1.7905694150420948),
+                V::splat(tok, 1.7905694150420948),
                 z,
-                V::splat(-0.7905694150420949),
+                V::splat(tok, -0.7905694150420949),
             );
-            let p8_3_1 = V::splat(-2.5033429417967046) * u8_3;
+            let p8_3_1 = V::splat(tok, -2.5033429417967046) * u8_3;
             let p8_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u8_3,
+                V::splat(tok, 2.48746859276655) * u8_3,
                 p8_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p8_3_3 = V::mul_add(
                 u8_3 * p8_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p8_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p8_3_1,
             );
             let p8_3_4 = V::mul_add(
                 u8_3 * p8_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p8_3_2,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p8_3_2,
             );
             let p8_3_5 = V::mul_add(
                 u8_3 * p8_3_4,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p8_3_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p8_3_3,
             );
-            let v8_3 = (V::mul_add(V::splat(3.2061388300841895), z, V::splat(0.375)))
-                * t;
+            let v8_3 = (V::mul_add(
+                V::splat(tok, 3.2061388300841895),
+                z,
+                V::splat(tok, 0.375),
+            )) * t;
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
             out.put_pair(75, 69, q8_3, c3, s3);
             out.end_order(c3, s3);
             let u8_4 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p8_4_1 = V::splat(2.935429796611502) * u8_4;
+            let p8_4_1 = V::splat(tok, 2.935429796611502) * u8_4;
             let p8_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u8_4,
+                V::splat(tok, 2.6739483914241875) * u8_4,
                 p8_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let p8_4_3 = V::mul_add(
                 u8_4 * p8_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p8_4_1,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p8_4_1,
             );
             let p8_4_4 = V::mul_add(
                 u8_4 * p8_4_3,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p8_4_2,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p8_4_2,
             );
-            let v8_4 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v8_4 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
             out.put_pair(76, 68, q8_4, c4, s4);
             out.end_order(c4, s4);
             let u8_5 = V::mul_add(
-                V::splat(1.6123724356957945),
+                V::splat(tok, 1.6123724356957945),
                 z,
-                V::splat(-0.6123724356957945),
+                V::splat(tok, -0.6123724356957945),
             );
-            let p8_5_1 = V::splat(-3.3469049162001956) * u8_5;
+            let p8_5_1 = V::splat(tok, -3.3469049162001956) * u8_5;
             let p8_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u8_5,
+                V::splat(tok, 2.850438562747845) * u8_5,
                 p8_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.7338574491528755),
             );
             let p8_5_3 = V::mul_add(
                 u8_5 * p8_5_2,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p8_5_1,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p8_5_1,
             );
-            let v8_5 = (V::mul_add(V::splat(2.599744871391589), z, V::splat(0.625))) * t;
+            let v8_5 = (V::mul_add(
+                V::splat(tok, 2.599744871391589),
+                z,
+                V::splat(tok, 0.625),
+            )) * t;
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
             out.put_pair(77, 67, q8_5, c5, s5);
             out.end_order(c5, s5);
-            let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
-            let p8_6_1 = V::splat(3.7419534534259373) * u8_6;
+            let u8_6 = V::mul_add(V::splat(tok, 1.5), z, V::splat(tok, -0.5));
+            let p8_6_1 = V::splat(tok, 3.7419534534259373) * u8_6;
             let p8_6_2 = V::mul_add(
-                V::splat(3.017804310611087) * u8_6,
+                V::splat(tok, 3.017804310611087) * u8_6,
                 p8_6_1,
-                V::splat(-0.7528322174569891),
+                V::splat(tok, -0.7528322174569891),
             );
-            let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v8_6 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
             out.put_pair(78, 66, q8_6, c6, s6);
             out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(
-                V::splat(-5.581285195527935),
+                V::splat(tok, -5.581285195527935),
                 z,
-                V::splat(1.4578533203496598),
+                V::splat(tok, 1.4578533203496598),
             );
-            let v8_7 = (V::mul_add(V::splat(1.8321067811865475), z, V::splat(0.875)))
-                * t;
+            let v8_7 = (V::mul_add(
+                V::splat(tok, 1.8321067811865475),
+                z,
+                V::splat(tok, 0.875),
+            )) * t;
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
@@ -7522,7 +8308,7 @@ pub(crate) mod batch {
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            out.put_pair(80, 64, V::splat(1.0308579687945687), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 1.0308579687945687), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -7530,47 +8316,57 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// hbasis up to degree 9, `f32` lanes: 100 values; 181 fma, 396 mul, 1 add, 1 div, 20 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
             let p9_0 = V::mul_add(
                 u * p8_0,
-                V::splat(1.9969112),
-                V::splat(-1.0004114) * p7_0,
+                V::splat(tok, 1.9969112),
+                V::splat(tok, -1.0004114) * p7_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -7580,68 +8376,100 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452),
+                z,
+                V::splat(tok, 1.0925485),
+            );
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
-            let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p3_1_1 = V::splat(-1.5450968) * u3_1;
-            let p3_1_2 = V::mul_add(
-                V::splat(2.09165) * u3_1,
-                p3_1_1,
-                V::splat(0.6463604),
+            let u3_1 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
             );
-            let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let p3_1_1 = V::splat(tok, -1.5450968) * u3_1;
+            let p3_1_2 = V::mul_add(
+                V::splat(tok, 2.09165) * u3_1,
+                p3_1_1,
+                V::splat(tok, 0.6463604),
+            );
+            let v3_1 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
-            let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
-            let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p3_2_1 = V::mul_add(
+                V::splat(tok, 3.2240582),
+                z,
+                V::splat(tok, -1.1800872),
+            );
+            let v3_2 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476), c3, s3);
             out.end_order(c3, s3);
-            let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p4_1_1 = V::splat(-1.5450968) * u4_1;
+            let u4_1 = V::mul_add(
+                V::splat(tok, 1.8660254),
+                z,
+                V::splat(tok, -0.8660254),
+            );
+            let p4_1_1 = V::splat(tok, -1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.09165) * u4_1,
+                V::splat(tok, 2.09165) * u4_1,
                 p4_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p4_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
-            let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p4_2_1 = V::splat(2.043971) * u4_2;
-            let p4_2_2 = V::mul_add(
-                V::splat(2.291288) * u4_2,
-                p4_2_1,
-                V::splat(-0.6690465),
+            let u4_2 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
             );
-            let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let p4_2_1 = V::splat(tok, 2.043971) * u4_2;
+            let p4_2_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u4_2,
+                p4_2_1,
+                V::splat(tok, -0.6690465),
+            );
+            let v4_2 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
-            let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let p4_3_1 = V::mul_add(
+                V::splat(tok, -3.7550144),
+                z,
+                V::splat(tok, 1.2516714),
+            );
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -7649,149 +8477,201 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850654), c4, s4);
             out.end_order(c4, s4);
-            let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
-            let p5_1_1 = V::splat(-1.5450968) * u5_1;
+            let u5_1 = V::mul_add(
+                V::splat(tok, 1.8944272),
+                z,
+                V::splat(tok, -0.8944272),
+            );
+            let p5_1_1 = V::splat(tok, -1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.09165) * u5_1,
+                V::splat(tok, 2.09165) * u5_1,
                 p5_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p5_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p5_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(V::splat(tok, 3.5888543), z, V::splat(tok, 0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
-            let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
-            let p5_2_1 = V::splat(2.043971) * u5_2;
+            let u5_2 = V::mul_add(
+                V::splat(tok, 1.7745967),
+                z,
+                V::splat(tok, -0.7745967),
+            );
+            let p5_2_1 = V::splat(tok, 2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.291288) * u5_2,
+                V::splat(tok, 2.291288) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p5_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(V::splat(tok, 3.1491933), z, V::splat(tok, 0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
-            let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
-            let p5_3_1 = V::splat(-2.5033429) * u5_3;
-            let p5_3_2 = V::mul_add(
-                V::splat(2.4874685) * u5_3,
-                p5_3_1,
-                V::splat(0.69188744),
+            let u5_3 = V::mul_add(
+                V::splat(tok, 1.6324556),
+                z,
+                V::splat(tok, -0.6324555),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911), z, V::splat(0.6))) * t;
+            let p5_3_1 = V::splat(tok, -2.5033429) * u5_3;
+            let p5_3_2 = V::mul_add(
+                V::splat(tok, 2.4874685) * u5_3,
+                p5_3_1,
+                V::splat(tok, 0.69188744),
+            );
+            let v5_3 = (V::mul_add(V::splat(tok, 2.664911), z, V::splat(tok, 0.6))) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
-            let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
-            let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
+            let p5_4_1 = V::mul_add(
+                V::splat(tok, 4.2481937),
+                z,
+                V::splat(tok, -1.3127642),
+            );
+            let v5_4 = (V::mul_add(V::splat(tok, 2.094427), z, V::splat(tok, 0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644), c5, s5);
             out.end_order(c5, s5);
-            let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
-            let p6_1_1 = V::splat(-1.5450968) * u6_1;
+            let u6_1 = V::mul_add(
+                V::splat(tok, 1.9128709),
+                z,
+                V::splat(tok, -0.91287094),
+            );
+            let p6_1_1 = V::splat(tok, -1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.09165) * u6_1,
+                V::splat(tok, 2.09165) * u6_1,
                 p6_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p6_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p6_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p6_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p6_1_3,
             );
-            let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
+            let v6_1 = (V::mul_add(
+                V::splat(tok, 3.6590753),
+                z,
+                V::splat(tok, 0.16666667),
+            )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
-            let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p6_2_1 = V::splat(2.043971) * u6_2;
+            let u6_2 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
+            );
+            let p6_2_1 = V::splat(tok, 2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.291288) * u6_2,
+                V::splat(tok, 2.291288) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p6_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p6_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p6_2_2,
             );
-            let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let v6_2 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
-            let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p6_3_1 = V::splat(-2.5033429) * u6_3;
+            let u6_3 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
+            );
+            let p6_3_1 = V::splat(tok, -2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.4874685) * u6_3,
+                V::splat(tok, 2.4874685) * u6_3,
                 p6_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p6_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
-            let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
-            let p6_4_1 = V::splat(2.9354298) * u6_4;
-            let p6_4_2 = V::mul_add(
-                V::splat(2.6739483) * u6_4,
-                p6_4_1,
-                V::splat(-0.71356255),
+            let u6_4 = V::mul_add(
+                V::splat(tok, 1.5773503),
+                z,
+                V::splat(tok, -0.57735026),
             );
-            let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let p6_4_1 = V::splat(tok, 2.9354298) * u6_4;
+            let p6_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483) * u6_4,
+                p6_4_1,
+                V::splat(tok, -0.71356255),
+            );
+            let v6_4 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
-            let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
-            let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
+            let p6_5_1 = V::mul_add(
+                V::splat(tok, -4.713273),
+                z,
+                V::splat(tok, 1.3663682),
+            );
+            let v6_5 = (V::mul_add(
+                V::splat(tok, 1.9831632),
+                z,
+                V::splat(tok, 0.8333333),
+            )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
             let q6_5 = p6_5_1 * g6_5;
@@ -7799,279 +8679,355 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682), c6, s6);
             out.end_order(c6, s6);
-            let u7_1 = V::mul_add(V::splat(1.9258201), z, V::splat(-0.9258201));
-            let p7_1_1 = V::splat(-1.5450968) * u7_1;
+            let u7_1 = V::mul_add(
+                V::splat(tok, 1.9258201),
+                z,
+                V::splat(tok, -0.9258201),
+            );
+            let p7_1_1 = V::splat(tok, -1.5450968) * u7_1;
             let p7_1_2 = V::mul_add(
-                V::splat(2.09165) * u7_1,
+                V::splat(tok, 2.09165) * u7_1,
                 p7_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p7_1_3 = V::mul_add(
                 u7_1 * p7_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p7_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p7_1_1,
             );
             let p7_1_4 = V::mul_add(
                 u7_1 * p7_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p7_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p7_1_2,
             );
             let p7_1_5 = V::mul_add(
                 u7_1 * p7_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p7_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p7_1_3,
             );
             let p7_1_6 = V::mul_add(
                 u7_1 * p7_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p7_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p7_1_4,
             );
-            let v7_1 = (V::mul_add(V::splat(3.7087831), z, V::splat(0.14285715))) * t;
+            let v7_1 = (V::mul_add(
+                V::splat(tok, 3.7087831),
+                z,
+                V::splat(tok, 0.14285715),
+            )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
             out.put_pair(57, 55, q7_1, x, y);
             out.end_order(x, y);
-            let u7_2 = V::mul_add(V::splat(1.8451543), z, V::splat(-0.8451542));
-            let p7_2_1 = V::splat(2.043971) * u7_2;
+            let u7_2 = V::mul_add(
+                V::splat(tok, 1.8451543),
+                z,
+                V::splat(tok, -0.8451542),
+            );
+            let p7_2_1 = V::splat(tok, 2.043971) * u7_2;
             let p7_2_2 = V::mul_add(
-                V::splat(2.291288) * u7_2,
+                V::splat(tok, 2.291288) * u7_2,
                 p7_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p7_2_3 = V::mul_add(
                 u7_2 * p7_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p7_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p7_2_1,
             );
             let p7_2_4 = V::mul_add(
                 u7_2 * p7_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p7_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p7_2_2,
             );
             let p7_2_5 = V::mul_add(
                 u7_2 * p7_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p7_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p7_2_3,
             );
-            let v7_2 = (V::mul_add(V::splat(3.4045942), z, V::splat(0.2857143))) * t;
+            let v7_2 = (V::mul_add(
+                V::splat(tok, 3.4045942),
+                z,
+                V::splat(tok, 0.2857143),
+            )) * t;
             let q7_2 = p7_2_5 * v7_2;
             out.put_pair(58, 54, q7_2, c2, s2);
             out.end_order(c2, s2);
-            let u7_3 = V::mul_add(V::splat(1.755929), z, V::splat(-0.75592893));
-            let p7_3_1 = V::splat(-2.5033429) * u7_3;
+            let u7_3 = V::mul_add(
+                V::splat(tok, 1.755929),
+                z,
+                V::splat(tok, -0.75592893),
+            );
+            let p7_3_1 = V::splat(tok, -2.5033429) * u7_3;
             let p7_3_2 = V::mul_add(
-                V::splat(2.4874685) * u7_3,
+                V::splat(tok, 2.4874685) * u7_3,
                 p7_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p7_3_3 = V::mul_add(
                 u7_3 * p7_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p7_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p7_3_1,
             );
             let p7_3_4 = V::mul_add(
                 u7_3 * p7_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p7_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p7_3_2,
             );
-            let v7_3 = (V::mul_add(V::splat(3.0832865), z, V::splat(0.42857143))) * t;
+            let v7_3 = (V::mul_add(
+                V::splat(tok, 3.0832865),
+                z,
+                V::splat(tok, 0.42857143),
+            )) * t;
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
             let q7_3 = p7_3_4 * g7_3;
             out.put_pair(59, 53, q7_3, c3, s3);
             out.end_order(c3, s3);
-            let u7_4 = V::mul_add(V::splat(1.6546537), z, V::splat(-0.65465367));
-            let p7_4_1 = V::splat(2.9354298) * u7_4;
+            let u7_4 = V::mul_add(
+                V::splat(tok, 1.6546537),
+                z,
+                V::splat(tok, -0.65465367),
+            );
+            let p7_4_1 = V::splat(tok, 2.9354298) * u7_4;
             let p7_4_2 = V::mul_add(
-                V::splat(2.6739483) * u7_4,
+                V::splat(tok, 2.6739483) * u7_4,
                 p7_4_1,
-                V::splat(-0.71356255),
+                V::splat(tok, -0.71356255),
             );
             let p7_4_3 = V::mul_add(
                 u7_4 * p7_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p7_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p7_4_1,
             );
-            let v7_4 = (V::mul_add(V::splat(2.7378788), z, V::splat(0.5714286))) * t;
+            let v7_4 = (V::mul_add(
+                V::splat(tok, 2.7378788),
+                z,
+                V::splat(tok, 0.5714286),
+            )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
             out.put_pair(60, 52, q7_4, c4, s4);
             out.end_order(c4, s4);
-            let u7_5 = V::mul_add(V::splat(1.5345225), z, V::splat(-0.5345225));
-            let p7_5_1 = V::splat(-3.346905) * u7_5;
-            let p7_5_2 = V::mul_add(
-                V::splat(2.8504386) * u7_5,
-                p7_5_1,
-                V::splat(0.73385745),
+            let u7_5 = V::mul_add(
+                V::splat(tok, 1.5345225),
+                z,
+                V::splat(tok, -0.5345225),
             );
-            let v7_5 = (V::mul_add(V::splat(2.3547592), z, V::splat(0.71428573))) * t;
+            let p7_5_1 = V::splat(tok, -3.346905) * u7_5;
+            let p7_5_2 = V::mul_add(
+                V::splat(tok, 2.8504386) * u7_5,
+                p7_5_1,
+                V::splat(tok, 0.73385745),
+            );
+            let v7_5 = (V::mul_add(
+                V::splat(tok, 2.3547592),
+                z,
+                V::splat(tok, 0.71428573),
+            )) * t;
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
             let q7_5 = p7_5_2 * g7_5;
             out.put_pair(61, 51, q7_5, c5, s5);
             out.end_order(c5, s5);
-            let p7_6_1 = V::mul_add(V::splat(5.156279), z, V::splat(-1.4143255));
-            let v7_6 = (V::mul_add(V::splat(1.8987861), z, V::splat(0.85714287))) * t;
+            let p7_6_1 = V::mul_add(
+                V::splat(tok, 5.156279),
+                z,
+                V::splat(tok, -1.4143255),
+            );
+            let v7_6 = (V::mul_add(
+                V::splat(tok, 1.8987861),
+                z,
+                V::splat(tok, 0.85714287),
+            )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
             out.put_pair(62, 50, q7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-1.0000792), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -1.0000792), c7, s7);
             out.end_order(c7, s7);
-            let u8_1 = V::mul_add(V::splat(1.9354143), z, V::splat(-0.9354144));
-            let p8_1_1 = V::splat(-1.5450968) * u8_1;
+            let u8_1 = V::mul_add(
+                V::splat(tok, 1.9354143),
+                z,
+                V::splat(tok, -0.9354144),
+            );
+            let p8_1_1 = V::splat(tok, -1.5450968) * u8_1;
             let p8_1_2 = V::mul_add(
-                V::splat(2.09165) * u8_1,
+                V::splat(tok, 2.09165) * u8_1,
                 p8_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p8_1_3 = V::mul_add(
                 u8_1 * p8_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p8_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p8_1_1,
             );
             let p8_1_4 = V::mul_add(
                 u8_1 * p8_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p8_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p8_1_2,
             );
             let p8_1_5 = V::mul_add(
                 u8_1 * p8_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p8_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p8_1_3,
             );
             let p8_1_6 = V::mul_add(
                 u8_1 * p8_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p8_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p8_1_4,
             );
             let p8_1_7 = V::mul_add(
                 u8_1 * p8_1_6,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p8_1_5,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p8_1_5,
             );
-            let v8_1 = (V::mul_add(V::splat(3.7458286), z, V::splat(0.125))) * t;
+            let v8_1 = (V::mul_add(V::splat(tok, 3.7458286), z, V::splat(tok, 0.125)))
+                * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
             out.put_pair(73, 71, q8_1, x, y);
             out.end_order(x, y);
-            let u8_2 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p8_2_1 = V::splat(2.043971) * u8_2;
+            let u8_2 = V::mul_add(
+                V::splat(tok, 1.8660254),
+                z,
+                V::splat(tok, -0.8660254),
+            );
+            let p8_2_1 = V::splat(tok, 2.043971) * u8_2;
             let p8_2_2 = V::mul_add(
-                V::splat(2.291288) * u8_2,
+                V::splat(tok, 2.291288) * u8_2,
                 p8_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p8_2_3 = V::mul_add(
                 u8_2 * p8_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p8_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p8_2_1,
             );
             let p8_2_4 = V::mul_add(
                 u8_2 * p8_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p8_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p8_2_2,
             );
             let p8_2_5 = V::mul_add(
                 u8_2 * p8_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p8_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p8_2_3,
             );
             let p8_2_6 = V::mul_add(
                 u8_2 * p8_2_5,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p8_2_4,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p8_2_4,
             );
-            let v8_2 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
+            let v8_2 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
             out.put_pair(74, 70, q8_2, c2, s2);
             out.end_order(c2, s2);
-            let u8_3 = V::mul_add(V::splat(1.7905694), z, V::splat(-0.7905694));
-            let p8_3_1 = V::splat(-2.5033429) * u8_3;
+            let u8_3 = V::mul_add(
+                V::splat(tok, 1.7905694),
+                z,
+                V::splat(tok, -0.7905694),
+            );
+            let p8_3_1 = V::splat(tok, -2.5033429) * u8_3;
             let p8_3_2 = V::mul_add(
-                V::splat(2.4874685) * u8_3,
+                V::splat(tok, 2.4874685) * u8_3,
                 p8_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p8_3_3 = V::mul_add(
                 u8_3 * p8_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p8_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p8_3_1,
             );
             let p8_3_4 = V::mul_add(
                 u8_3 * p8_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p8_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p8_3_2,
             );
             let p8_3_5 = V::mul_add(
                 u8_3 * p8_3_4,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p8_3_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p8_3_3,
             );
-            let v8_3 = (V::mul_add(V::splat(3.2061388), z, V::splat(0.375))) * t;
+            let v8_3 = (V::mul_add(V::splat(tok, 3.2061388), z, V::splat(tok, 0.375)))
+                * t;
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
             out.put_pair(75, 69, q8_3, c3, s3);
             out.end_order(c3, s3);
-            let u8_4 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p8_4_1 = V::splat(2.9354298) * u8_4;
+            let u8_4 = V::mul_add(
+                V::splat(tok, 1.7071068),
+                z,
+                V::splat(tok, -0.70710677),
+            );
+            let p8_4_1 = V::splat(tok, 2.9354298) * u8_4;
             let p8_4_2 = V::mul_add(
-                V::splat(2.6739483) * u8_4,
+                V::splat(tok, 2.6739483) * u8_4,
                 p8_4_1,
-                V::splat(-0.71356255),
+                V::splat(tok, -0.71356255),
             );
             let p8_4_3 = V::mul_add(
                 u8_4 * p8_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p8_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p8_4_1,
             );
             let p8_4_4 = V::mul_add(
                 u8_4 * p8_4_3,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p8_4_2,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p8_4_2,
             );
-            let v8_4 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
+            let v8_4 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
             out.put_pair(76, 68, q8_4, c4, s4);
             out.end_order(c4, s4);
-            let u8_5 = V::mul_add(V::splat(1.6123724), z, V::splat(-0.61237246));
-            let p8_5_1 = V::splat(-3.346905) * u8_5;
+            let u8_5 = V::mul_add(
+                V::splat(tok, 1.6123724),
+                z,
+                V::splat(tok, -0.61237246),
+            );
+            let p8_5_1 = V::splat(tok, -3.346905) * u8_5;
             let p8_5_2 = V::mul_add(
-                V::splat(2.8504386) * u8_5,
+                V::splat(tok, 2.8504386) * u8_5,
                 p8_5_1,
-                V::splat(0.73385745),
+                V::splat(tok, 0.73385745),
             );
             let p8_5_3 = V::mul_add(
                 u8_5 * p8_5_2,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p8_5_1,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p8_5_1,
             );
-            let v8_5 = (V::mul_add(V::splat(2.5997448), z, V::splat(0.625))) * t;
+            let v8_5 = (V::mul_add(V::splat(tok, 2.5997448), z, V::splat(tok, 0.625)))
+                * t;
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
             out.put_pair(77, 67, q8_5, c5, s5);
             out.end_order(c5, s5);
-            let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
-            let p8_6_1 = V::splat(3.7419534) * u8_6;
+            let u8_6 = V::mul_add(V::splat(tok, 1.5), z, V::splat(tok, -0.5));
+            let p8_6_1 = V::splat(tok, 3.7419534) * u8_6;
             let p8_6_2 = V::mul_add(
-                V::splat(3.0178044) * u8_6,
+                V::splat(tok, 3.0178044) * u8_6,
                 p8_6_1,
-                V::splat(-0.75283223),
+                V::splat(tok, -0.75283223),
             );
-            let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v8_6 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
             out.put_pair(78, 66, q8_6, c6, s6);
             out.end_order(c6, s6);
-            let p8_7_1 = V::mul_add(V::splat(-5.581285), z, V::splat(1.4578533));
-            let v8_7 = (V::mul_add(V::splat(1.8321068), z, V::splat(0.875))) * t;
+            let p8_7_1 = V::mul_add(
+                V::splat(tok, -5.581285),
+                z,
+                V::splat(tok, 1.4578533),
+            );
+            let v8_7 = (V::mul_add(V::splat(tok, 1.8321068), z, V::splat(tok, 0.875)))
+                * t;
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
@@ -8079,208 +9035,272 @@ pub(crate) mod batch {
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            out.put_pair(80, 64, V::splat(1.0308579), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 1.0308579), c8, s8);
             out.end_order(c8, s8);
-            let u9_1 = V::mul_add(V::splat(1.942809), z, V::splat(-0.94280905));
-            let p9_1_1 = V::splat(-1.5450968) * u9_1;
+            let u9_1 = V::mul_add(
+                V::splat(tok, 1.942809),
+                z,
+                V::splat(tok, -0.94280905),
+            );
+            let p9_1_1 = V::splat(tok, -1.5450968) * u9_1;
             let p9_1_2 = V::mul_add(
-                V::splat(2.09165) * u9_1,
+                V::splat(tok, 2.09165) * u9_1,
                 p9_1_1,
-                V::splat(0.6463604),
+                V::splat(tok, 0.6463604),
             );
             let p9_1_3 = V::mul_add(
                 u9_1 * p9_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p9_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p9_1_1,
             );
             let p9_1_4 = V::mul_add(
                 u9_1 * p9_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p9_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p9_1_2,
             );
             let p9_1_5 = V::mul_add(
                 u9_1 * p9_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p9_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p9_1_3,
             );
             let p9_1_6 = V::mul_add(
                 u9_1 * p9_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p9_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p9_1_4,
             );
             let p9_1_7 = V::mul_add(
                 u9_1 * p9_1_6,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p9_1_5,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p9_1_5,
             );
             let p9_1_8 = V::mul_add(
                 u9_1 * p9_1_7,
-                V::splat(2.0093532),
-                V::splat(-0.9987492) * p9_1_6,
+                V::splat(tok, 2.0093532),
+                V::splat(tok, -0.9987492) * p9_1_6,
             );
-            let v9_1 = (V::mul_add(V::splat(3.774507), z, V::splat(0.11111111))) * t;
+            let v9_1 = (V::mul_add(
+                V::splat(tok, 3.774507),
+                z,
+                V::splat(tok, 0.11111111),
+            )) * t;
             let w9_1 = v9_1.sqrt();
             let q9_1 = p9_1_8 * w9_1;
             out.put_pair(91, 89, q9_1, x, y);
             out.end_order(x, y);
-            let u9_2 = V::mul_add(V::splat(1.8819171), z, V::splat(-0.8819171));
-            let p9_2_1 = V::splat(2.043971) * u9_2;
+            let u9_2 = V::mul_add(
+                V::splat(tok, 1.8819171),
+                z,
+                V::splat(tok, -0.8819171),
+            );
+            let p9_2_1 = V::splat(tok, 2.043971) * u9_2;
             let p9_2_2 = V::mul_add(
-                V::splat(2.291288) * u9_2,
+                V::splat(tok, 2.291288) * u9_2,
                 p9_2_1,
-                V::splat(-0.6690465),
+                V::splat(tok, -0.6690465),
             );
             let p9_2_3 = V::mul_add(
                 u9_2 * p9_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p9_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p9_2_1,
             );
             let p9_2_4 = V::mul_add(
                 u9_2 * p9_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p9_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p9_2_2,
             );
             let p9_2_5 = V::mul_add(
                 u9_2 * p9_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p9_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p9_2_3,
             );
             let p9_2_6 = V::mul_add(
                 u9_2 * p9_2_5,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p9_2_4,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p9_2_4,
             );
             let p9_2_7 = V::mul_add(
                 u9_2 * p9_2_6,
-                V::splat(2.0481224),
-                V::splat(-0.9934853) * p9_2_5,
+                V::splat(tok, 2.0481224),
+                V::splat(tok, -0.9934853) * p9_2_5,
             );
-            let v9_2 = (V::mul_add(V::splat(3.541612), z, V::splat(0.22222222))) * t;
+            let v9_2 = (V::mul_add(
+                V::splat(tok, 3.541612),
+                z,
+                V::splat(tok, 0.22222222),
+            )) * t;
             let q9_2 = p9_2_7 * v9_2;
             out.put_pair(92, 88, q9_2, c2, s2);
             out.end_order(c2, s2);
-            let u9_3 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p9_3_1 = V::splat(-2.5033429) * u9_3;
+            let u9_3 = V::mul_add(
+                V::splat(tok, 1.8164966),
+                z,
+                V::splat(tok, -0.8164966),
+            );
+            let p9_3_1 = V::splat(tok, -2.5033429) * u9_3;
             let p9_3_2 = V::mul_add(
-                V::splat(2.4874685) * u9_3,
+                V::splat(tok, 2.4874685) * u9_3,
                 p9_3_1,
-                V::splat(0.69188744),
+                V::splat(tok, 0.69188744),
             );
             let p9_3_3 = V::mul_add(
                 u9_3 * p9_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p9_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p9_3_1,
             );
             let p9_3_4 = V::mul_add(
                 u9_3 * p9_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p9_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p9_3_2,
             );
             let p9_3_5 = V::mul_add(
                 u9_3 * p9_3_4,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p9_3_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p9_3_3,
             );
             let p9_3_6 = V::mul_add(
                 u9_3 * p9_3_5,
-                V::splat(2.1180441),
-                V::splat(-0.98366284) * p9_3_4,
+                V::splat(tok, 2.1180441),
+                V::splat(tok, -0.98366284) * p9_3_4,
             );
-            let v9_3 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
+            let v9_3 = (V::mul_add(
+                V::splat(tok, 3.2996597),
+                z,
+                V::splat(tok, 0.33333334),
+            )) * t;
             let w9_3 = v9_3.sqrt();
             let g9_3 = v9_3 * w9_3;
             let q9_3 = p9_3_6 * g9_3;
             out.put_pair(93, 87, q9_3, c3, s3);
             out.end_order(c3, s3);
-            let u9_4 = V::mul_add(V::splat(1.745356), z, V::splat(-0.74535596));
-            let p9_4_1 = V::splat(2.9354298) * u9_4;
+            let u9_4 = V::mul_add(
+                V::splat(tok, 1.745356),
+                z,
+                V::splat(tok, -0.74535596),
+            );
+            let p9_4_1 = V::splat(tok, 2.9354298) * u9_4;
             let p9_4_2 = V::mul_add(
-                V::splat(2.6739483) * u9_4,
+                V::splat(tok, 2.6739483) * u9_4,
                 p9_4_1,
-                V::splat(-0.71356255),
+                V::splat(tok, -0.71356255),
             );
             let p9_4_3 = V::mul_add(
                 u9_4 * p9_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p9_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p9_4_1,
             );
             let p9_4_4 = V::mul_add(
                 u9_4 * p9_4_3,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p9_4_2,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p9_4_2,
             );
             let p9_4_5 = V::mul_add(
                 u9_4 * p9_4_4,
-                V::splat(2.2291772),
-                V::splat(-0.96715283) * p9_4_3,
+                V::splat(tok, 2.2291772),
+                V::splat(tok, -0.96715283) * p9_4_3,
             );
-            let v9_4 = (V::mul_add(V::splat(3.0462675), z, V::splat(0.44444445))) * t;
+            let v9_4 = (V::mul_add(
+                V::splat(tok, 3.0462675),
+                z,
+                V::splat(tok, 0.44444445),
+            )) * t;
             let g9_4 = v9_4 * v9_4;
             let q9_4 = p9_4_5 * g9_4;
             out.put_pair(94, 86, q9_4, c4, s4);
             out.end_order(c4, s4);
-            let u9_5 = V::mul_add(V::splat(1.6666666), z, V::splat(-0.6666667));
-            let p9_5_1 = V::splat(-3.346905) * u9_5;
+            let u9_5 = V::mul_add(
+                V::splat(tok, 1.6666666),
+                z,
+                V::splat(tok, -0.6666667),
+            );
+            let p9_5_1 = V::splat(tok, -3.346905) * u9_5;
             let p9_5_2 = V::mul_add(
-                V::splat(2.8504386) * u9_5,
+                V::splat(tok, 2.8504386) * u9_5,
                 p9_5_1,
-                V::splat(0.73385745),
+                V::splat(tok, 0.73385745),
             );
             let p9_5_3 = V::mul_add(
                 u9_5 * p9_5_2,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p9_5_1,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p9_5_1,
             );
             let p9_5_4 = V::mul_add(
                 u9_5 * p9_5_3,
-                V::splat(2.4016364),
-                V::splat(-0.9392246) * p9_5_2,
+                V::splat(tok, 2.4016364),
+                V::splat(tok, -0.9392246) * p9_5_2,
             );
-            let v9_5 = (V::mul_add(V::splat(2.7777777), z, V::splat(0.5555556))) * t;
+            let v9_5 = (V::mul_add(
+                V::splat(tok, 2.7777777),
+                z,
+                V::splat(tok, 0.5555556),
+            )) * t;
             let w9_5 = v9_5.sqrt();
             let g9_5 = v9_5 * v9_5 * w9_5;
             let q9_5 = p9_5_4 * g9_5;
             out.put_pair(95, 85, q9_5, c5, s5);
             out.end_order(c5, s5);
-            let u9_6 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
-            let p9_6_1 = V::splat(3.7419534) * u9_6;
+            let u9_6 = V::mul_add(
+                V::splat(tok, 1.5773503),
+                z,
+                V::splat(tok, -0.57735026),
+            );
+            let p9_6_1 = V::splat(tok, 3.7419534) * u9_6;
             let p9_6_2 = V::mul_add(
-                V::splat(3.0178044) * u9_6,
+                V::splat(tok, 3.0178044) * u9_6,
                 p9_6_1,
-                V::splat(-0.75283223),
+                V::splat(tok, -0.75283223),
             );
             let p9_6_3 = V::mul_add(
                 u9_6 * p9_6_2,
-                V::splat(2.6791375),
-                V::splat(-0.8877771) * p9_6_1,
+                V::splat(tok, 2.6791375),
+                V::splat(tok, -0.8877771) * p9_6_1,
             );
-            let v9_6 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
+            let v9_6 = (V::mul_add(
+                V::splat(tok, 2.4880338),
+                z,
+                V::splat(tok, 0.6666667),
+            )) * t;
             let g9_6 = v9_6 * v9_6 * v9_6;
             let q9_6 = p9_6_3 * g9_6;
             out.put_pair(96, 84, q9_6, c6, s6);
             out.end_order(c6, s6);
-            let u9_7 = V::mul_add(V::splat(1.4714046), z, V::splat(-0.47140452));
-            let p9_7_1 = V::splat(-4.1234317) * u9_7;
-            let p9_7_2 = V::mul_add(
-                V::splat(3.1770663) * u9_7,
-                p9_7_1,
-                V::splat(0.7706127),
+            let u9_7 = V::mul_add(
+                V::splat(tok, 1.4714046),
+                z,
+                V::splat(tok, -0.47140452),
             );
-            let v9_7 = (V::mul_add(V::splat(2.1650312), z, V::splat(0.7777778))) * t;
+            let p9_7_1 = V::splat(tok, -4.1234317) * u9_7;
+            let p9_7_2 = V::mul_add(
+                V::splat(tok, 3.1770663) * u9_7,
+                p9_7_1,
+                V::splat(tok, 0.7706127),
+            );
+            let v9_7 = (V::mul_add(
+                V::splat(tok, 2.1650312),
+                z,
+                V::splat(tok, 0.7777778),
+            )) * t;
             let w9_7 = v9_7.sqrt();
             let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
             let q9_7 = p9_7_2 * g9_7;
             out.put_pair(97, 83, q9_7, c7, s7);
             out.end_order(c7, s7);
-            let p9_8_1 = V::mul_add(V::splat(5.9912076), z, V::splat(-1.4978019));
-            let v9_8 = (V::mul_add(V::splat(1.7777778), z, V::splat(0.8888889))) * t;
+            let p9_8_1 = V::mul_add(
+                V::splat(tok, 5.9912076),
+                z,
+                V::splat(tok, -1.4978019),
+            );
+            let v9_8 = (V::mul_add(
+                V::splat(tok, 1.7777778),
+                z,
+                V::splat(tok, 0.8888889),
+            )) * t;
             let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
             let q9_8 = p9_8_1 * g9_8;
             out.put_pair(98, 82, q9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, x, -(s8 * y));
             let s9 = V::mul_add(c8, y, s8 * x);
-            out.put_pair(99, 81, V::splat(-1.0591059), c9, s9);
+            out.put_pair(99, 81, V::splat(tok, -1.0591059), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -8288,51 +9308,57 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// hbasis up to degree 9, `f64` lanes: 100 values; 181 fma, 396 mul, 1 add, 1 div, 20 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
             );
             let p9_0 = V::mul_add(
                 u * p8_0,
-                V::splat(1.9969111950679366),
-                V::splat(-1.0004114379931337) * p7_0,
+                V::splat(tok, 1.9969111950679366),
+                V::splat(tok, -1.0004114379931337) * p7_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -8342,100 +9368,112 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452386848372),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925484305920792),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
             out.end_order(c2, s2);
             let u3_1 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p3_1_1 = V::splat(-1.5450968080927583) * u3_1;
+            let p3_1_1 = V::splat(tok, -1.5450968080927583) * u3_1;
             let p3_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u3_1,
+                V::splat(tok, 2.091650066335189) * u3_1,
                 p3_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let v3_1 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
             let p3_2_1 = V::mul_add(
-                V::splat(3.224058132719852),
+                V::splat(tok, 3.224058132719852),
                 z,
-                V::splat(-1.180087179853287),
+                V::splat(tok, -1.180087179853287),
             );
             let v3_2 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476472655682), c3, s3);
             out.end_order(c3, s3);
             let u4_1 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254037844386),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254037844386),
             );
-            let p4_1_1 = V::splat(-1.5450968080927583) * u4_1;
+            let p4_1_1 = V::splat(tok, -1.5450968080927583) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u4_1,
+                V::splat(tok, 2.091650066335189) * u4_1,
                 p4_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p4_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
             let u4_2 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p4_2_1 = V::splat(2.0439709528665646) * u4_2;
+            let p4_2_1 = V::splat(tok, 2.0439709528665646) * u4_2;
             let p4_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u4_2,
+                V::splat(tok, 2.29128784747792) * u4_2,
                 p4_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
-            let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v4_2 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
-                V::splat(-3.755014412695057),
+                V::splat(tok, -3.755014412695057),
                 z,
-                V::splat(1.2516714708983523),
+                V::splat(tok, 1.2516714708983523),
             );
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -8443,200 +9481,220 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850653848899652), c4, s4);
             out.end_order(c4, s4);
             let u5_1 = V::mul_add(
-                V::splat(1.894427190999916),
+                V::splat(tok, 1.894427190999916),
                 z,
-                V::splat(-0.8944271909999159),
+                V::splat(tok, -0.8944271909999159),
             );
-            let p5_1_1 = V::splat(-1.5450968080927583) * u5_1;
+            let p5_1_1 = V::splat(tok, -1.5450968080927583) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u5_1,
+                V::splat(tok, 2.091650066335189) * u5_1,
                 p5_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p5_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p5_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(
+                V::splat(tok, 3.5888543819998318),
+                z,
+                V::splat(tok, 0.2),
+            )) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
             let u5_2 = V::mul_add(
-                V::splat(1.7745966692414834),
+                V::splat(tok, 1.7745966692414834),
                 z,
-                V::splat(-0.7745966692414834),
+                V::splat(tok, -0.7745966692414834),
             );
-            let p5_2_1 = V::splat(2.0439709528665646) * u5_2;
+            let p5_2_1 = V::splat(tok, 2.0439709528665646) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u5_2,
+                V::splat(tok, 2.29128784747792) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p5_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(
+                V::splat(tok, 3.149193338482967),
+                z,
+                V::splat(tok, 0.4),
+            )) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
             let u5_3 = V::mul_add(
-                V::splat(1.6324555320336758),
+                V::splat(tok, 1.6324555320336758),
                 z,
-                V::splat(-0.6324555320336759),
+                V::splat(tok, -0.6324555320336759),
             );
-            let p5_3_1 = V::splat(-2.5033429417967046) * u5_3;
+            let p5_3_1 = V::splat(tok, -2.5033429417967046) * u5_3;
             let p5_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u5_3,
+                V::splat(tok, 2.48746859276655) * u5_3,
                 p5_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911064067352), z, V::splat(0.6))) * t;
+            let v5_3 = (V::mul_add(
+                V::splat(tok, 2.664911064067352),
+                z,
+                V::splat(tok, 0.6),
+            )) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
-                V::splat(4.2481939102918425),
+                V::splat(tok, 4.2481939102918425),
                 z,
-                V::splat(-1.3127641136803403),
+                V::splat(tok, -1.3127641136803403),
             );
-            let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
+            let v5_4 = (V::mul_add(
+                V::splat(tok, 2.094427190999916),
+                z,
+                V::splat(tok, 0.8),
+            )) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644068817163), c5, s5);
             out.end_order(c5, s5);
             let u6_1 = V::mul_add(
-                V::splat(1.9128709291752768),
+                V::splat(tok, 1.9128709291752768),
                 z,
-                V::splat(-0.9128709291752769),
+                V::splat(tok, -0.9128709291752769),
             );
-            let p6_1_1 = V::splat(-1.5450968080927583) * u6_1;
+            let p6_1_1 = V::splat(tok, -1.5450968080927583) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u6_1,
+                V::splat(tok, 2.091650066335189) * u6_1,
                 p6_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p6_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p6_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p6_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p6_1_3,
             );
             let v6_1 = (V::mul_add(
-                V::splat(3.659075191683887),
+                V::splat(tok, 3.659075191683887),
                 z,
-                V::splat(0.16666666666666666),
+                V::splat(tok, 0.16666666666666666),
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
             let u6_2 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p6_2_1 = V::splat(2.0439709528665646) * u6_2;
+            let p6_2_1 = V::splat(tok, 2.0439709528665646) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u6_2,
+                V::splat(tok, 2.29128784747792) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p6_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p6_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p6_2_2,
             );
             let v6_2 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
             let u6_3 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p6_3_1 = V::splat(-2.5033429417967046) * u6_3;
+            let p6_3_1 = V::splat(tok, -2.5033429417967046) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u6_3,
+                V::splat(tok, 2.48746859276655) * u6_3,
                 p6_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p6_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
             let u6_4 = V::mul_add(
-                V::splat(1.5773502691896257),
+                V::splat(tok, 1.5773502691896257),
                 z,
-                V::splat(-0.5773502691896257),
+                V::splat(tok, -0.5773502691896257),
             );
-            let p6_4_1 = V::splat(2.935429796611502) * u6_4;
+            let p6_4_1 = V::splat(tok, 2.935429796611502) * u6_4;
             let p6_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u6_4,
+                V::splat(tok, 2.6739483914241875) * u6_4,
                 p6_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let v6_4 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
-                V::splat(-4.713273126584024),
+                V::splat(tok, -4.713273126584024),
                 z,
-                V::splat(1.3663682103838286),
+                V::splat(tok, 1.3663682103838286),
             );
             let v6_5 = (V::mul_add(
-                V::splat(1.9831632475943928),
+                V::splat(tok, 1.9831632475943928),
                 z,
-                V::splat(0.8333333333333334),
+                V::splat(tok, 0.8333333333333334),
             )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
@@ -8645,107 +9703,107 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682271601325), c6, s6);
             out.end_order(c6, s6);
             let u7_1 = V::mul_add(
-                V::splat(1.9258200997725514),
+                V::splat(tok, 1.9258200997725514),
                 z,
-                V::splat(-0.9258200997725514),
+                V::splat(tok, -0.9258200997725514),
             );
-            let p7_1_1 = V::splat(-1.5450968080927583) * u7_1;
+            let p7_1_1 = V::splat(tok, -1.5450968080927583) * u7_1;
             let p7_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u7_1,
+                V::splat(tok, 2.091650066335189) * u7_1,
                 p7_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p7_1_3 = V::mul_add(
                 u7_1 * p7_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p7_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p7_1_1,
             );
             let p7_1_4 = V::mul_add(
                 u7_1 * p7_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p7_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p7_1_2,
             );
             let p7_1_5 = V::mul_add(
                 u7_1 * p7_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p7_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p7_1_3,
             );
             let p7_1_6 = V::mul_add(
                 u7_1 * p7_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p7_1_4,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p7_1_4,
             );
             let v7_1 = (V::mul_add(
-                V::splat(3.70878305668796),
+                V::splat(tok, 3.70878305668796),
                 z,
-                V::splat(0.14285714285714285),
+                V::splat(tok, 0.14285714285714285),
             )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
             out.put_pair(57, 55, q7_1, x, y);
             out.end_order(x, y);
             let u7_2 = V::mul_add(
-                V::splat(1.8451542547285167),
+                V::splat(tok, 1.8451542547285167),
                 z,
-                V::splat(-0.8451542547285166),
+                V::splat(tok, -0.8451542547285166),
             );
-            let p7_2_1 = V::splat(2.0439709528665646) * u7_2;
+            let p7_2_1 = V::splat(tok, 2.0439709528665646) * u7_2;
             let p7_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u7_2,
+                V::splat(tok, 2.29128784747792) * u7_2,
                 p7_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p7_2_3 = V::mul_add(
                 u7_2 * p7_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p7_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p7_2_1,
             );
             let p7_2_4 = V::mul_add(
                 u7_2 * p7_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p7_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p7_2_2,
             );
             let p7_2_5 = V::mul_add(
                 u7_2 * p7_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p7_2_3,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p7_2_3,
             );
             let v7_2 = (V::mul_add(
-                V::splat(3.4045942237427473),
+                V::splat(tok, 3.4045942237427473),
                 z,
-                V::splat(0.2857142857142857),
+                V::splat(tok, 0.2857142857142857),
             )) * t;
             let q7_2 = p7_2_5 * v7_2;
             out.put_pair(58, 54, q7_2, c2, s2);
             out.end_order(c2, s2);
             let u7_3 = V::mul_add(
-                V::splat(1.7559289460184544),
+                V::splat(tok, 1.7559289460184544),
                 z,
-                V::splat(-0.7559289460184545),
+                V::splat(tok, -0.7559289460184545),
             );
-            let p7_3_1 = V::splat(-2.5033429417967046) * u7_3;
+            let p7_3_1 = V::splat(tok, -2.5033429417967046) * u7_3;
             let p7_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u7_3,
+                V::splat(tok, 2.48746859276655) * u7_3,
                 p7_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p7_3_3 = V::mul_add(
                 u7_3 * p7_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p7_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p7_3_1,
             );
             let p7_3_4 = V::mul_add(
                 u7_3 * p7_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p7_3_2,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p7_3_2,
             );
             let v7_3 = (V::mul_add(
-                V::splat(3.0832864634654804),
+                V::splat(tok, 3.0832864634654804),
                 z,
-                V::splat(0.42857142857142855),
+                V::splat(tok, 0.42857142857142855),
             )) * t;
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
@@ -8753,45 +9811,45 @@ pub(crate) mod batch {
             out.put_pair(59, 53, q7_3, c3, s3);
             out.end_order(c3, s3);
             let u7_4 = V::mul_add(
-                V::splat(1.654653670707977),
+                V::splat(tok, 1.654653670707977),
                 z,
-                V::splat(-0.6546536707079772),
+                V::splat(tok, -0.6546536707079772),
             );
-            let p7_4_1 = V::splat(2.935429796611502) * u7_4;
+            let p7_4_1 = V::splat(tok, 2.935429796611502) * u7_4;
             let p7_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u7_4,
+                V::splat(tok, 2.6739483914241875) * u7_4,
                 p7_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let p7_4_3 = V::mul_add(
                 u7_4 * p7_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p7_4_1,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p7_4_1,
             );
             let v7_4 = (V::mul_add(
-                V::splat(2.737878769987383),
+                V::splat(tok, 2.737878769987383),
                 z,
-                V::splat(0.5714285714285714),
+                V::splat(tok, 0.5714285714285714),
             )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
             out.put_pair(60, 52, q7_4, c4, s4);
             out.end_order(c4, s4);
             let u7_5 = V::mul_add(
-                V::splat(1.5345224838248488),
+                V::splat(tok, 1.5345224838248488),
                 z,
-                V::splat(-0.5345224838248488),
+                V::splat(tok, -0.5345224838248488),
             );
-            let p7_5_1 = V::splat(-3.3469049162001956) * u7_5;
+            let p7_5_1 = V::splat(tok, -3.3469049162001956) * u7_5;
             let p7_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u7_5,
+                V::splat(tok, 2.850438562747845) * u7_5,
                 p7_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.7338574491528755),
             );
             let v7_5 = (V::mul_add(
-                V::splat(2.354759253363983),
+                V::splat(tok, 2.354759253363983),
                 z,
-                V::splat(0.7142857142857143),
+                V::splat(tok, 0.7142857142857143),
             )) * t;
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
@@ -8799,14 +9857,14 @@ pub(crate) mod batch {
             out.put_pair(61, 51, q7_5, c5, s5);
             out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(
-                V::splat(5.15627891847513),
+                V::splat(tok, 5.15627891847513),
                 z,
-                V::splat(-1.4143254650491923),
+                V::splat(tok, -1.4143254650491923),
             );
             let v7_6 = (V::mul_add(
-                V::splat(1.8987860888755974),
+                V::splat(tok, 1.8987860888755974),
                 z,
-                V::splat(0.8571428571428571),
+                V::splat(tok, 0.8571428571428571),
             )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
@@ -8814,184 +9872,206 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-1.0000791271411014), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -1.0000791271411014), c7, s7);
             out.end_order(c7, s7);
             let u8_1 = V::mul_add(
-                V::splat(1.9354143466934854),
+                V::splat(tok, 1.9354143466934854),
                 z,
-                V::splat(-0.9354143466934853),
+                V::splat(tok, -0.9354143466934853),
             );
-            let p8_1_1 = V::splat(-1.5450968080927583) * u8_1;
+            let p8_1_1 = V::splat(tok, -1.5450968080927583) * u8_1;
             let p8_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u8_1,
+                V::splat(tok, 2.091650066335189) * u8_1,
                 p8_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p8_1_3 = V::mul_add(
                 u8_1 * p8_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p8_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p8_1_1,
             );
             let p8_1_4 = V::mul_add(
                 u8_1 * p8_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p8_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p8_1_2,
             );
             let p8_1_5 = V::mul_add(
                 u8_1 * p8_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p8_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p8_1_3,
             );
             let p8_1_6 = V::mul_add(
                 u8_1 * p8_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p8_1_4,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p8_1_4,
             );
             let p8_1_7 = V::mul_add(
                 u8_1 * p8_1_6,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p8_1_5,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p8_1_5,
             );
-            let v8_1 = (V::mul_add(V::splat(3.745828693386971), z, V::splat(0.125))) * t;
+            let v8_1 = (V::mul_add(
+                V::splat(tok, 3.745828693386971),
+                z,
+                V::splat(tok, 0.125),
+            )) * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
             out.put_pair(73, 71, q8_1, x, y);
             out.end_order(x, y);
             let u8_2 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254037844386),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254037844386),
             );
-            let p8_2_1 = V::splat(2.0439709528665646) * u8_2;
+            let p8_2_1 = V::splat(tok, 2.0439709528665646) * u8_2;
             let p8_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u8_2,
+                V::splat(tok, 2.29128784747792) * u8_2,
                 p8_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p8_2_3 = V::mul_add(
                 u8_2 * p8_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p8_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p8_2_1,
             );
             let p8_2_4 = V::mul_add(
                 u8_2 * p8_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p8_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p8_2_2,
             );
             let p8_2_5 = V::mul_add(
                 u8_2 * p8_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p8_2_3,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p8_2_3,
             );
             let p8_2_6 = V::mul_add(
                 u8_2 * p8_2_5,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p8_2_4,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p8_2_4,
             );
-            let v8_2 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v8_2 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
             let q8_2 = p8_2_6 * v8_2;
             out.put_pair(74, 70, q8_2, c2, s2);
             out.end_order(c2, s2);
             let u8_3 = V::mul_add(
-                V::splat(1.7905694150420948),
+                V::splat(tok, 1.7905694150420948),
                 z,
-                V::splat(-0.7905694150420949),
+                V::splat(tok, -0.7905694150420949),
             );
-            let p8_3_1 = V::splat(-2.5033429417967046) * u8_3;
+            let p8_3_1 = V::splat(tok, -2.5033429417967046) * u8_3;
             let p8_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u8_3,
+                V::splat(tok, 2.48746859276655) * u8_3,
                 p8_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p8_3_3 = V::mul_add(
                 u8_3 * p8_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p8_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p8_3_1,
             );
             let p8_3_4 = V::mul_add(
                 u8_3 * p8_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p8_3_2,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p8_3_2,
             );
             let p8_3_5 = V::mul_add(
                 u8_3 * p8_3_4,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p8_3_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p8_3_3,
             );
-            let v8_3 = (V::mul_add(V::splat(3.2061388300841895), z, V::splat(0.375)))
-                * t;
+            let v8_3 = (V::mul_add(
+                V::splat(tok, 3.2061388300841895),
+                z,
+                V::splat(tok, 0.375),
+            )) * t;
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
             let q8_3 = p8_3_5 * g8_3;
             out.put_pair(75, 69, q8_3, c3, s3);
             out.end_order(c3, s3);
             let u8_4 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071067811865475),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.7071067811865476),
             );
-            let p8_4_1 = V::splat(2.935429796611502) * u8_4;
+            let p8_4_1 = V::splat(tok, 2.935429796611502) * u8_4;
             let p8_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u8_4,
+                V::splat(tok, 2.6739483914241875) * u8_4,
                 p8_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let p8_4_3 = V::mul_add(
                 u8_4 * p8_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p8_4_1,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p8_4_1,
             );
             let p8_4_4 = V::mul_add(
                 u8_4 * p8_4_3,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p8_4_2,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p8_4_2,
             );
-            let v8_4 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v8_4 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
             out.put_pair(76, 68, q8_4, c4, s4);
             out.end_order(c4, s4);
             let u8_5 = V::mul_add(
-                V::splat(1.6123724356957945),
+                V::splat(tok, 1.6123724356957945),
                 z,
-                V::splat(-0.6123724356957945),
+                V::splat(tok, -0.6123724356957945),
             );
-            let p8_5_1 = V::splat(-3.3469049162001956) * u8_5;
+            let p8_5_1 = V::splat(tok, -3.3469049162001956) * u8_5;
             let p8_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u8_5,
+                V::splat(tok, 2.850438562747845) * u8_5,
                 p8_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.7338574491528755),
             );
             let p8_5_3 = V::mul_add(
                 u8_5 * p8_5_2,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p8_5_1,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p8_5_1,
             );
-            let v8_5 = (V::mul_add(V::splat(2.599744871391589), z, V::splat(0.625))) * t;
+            let v8_5 = (V::mul_add(
+                V::splat(tok, 2.599744871391589),
+                z,
+                V::splat(tok, 0.625),
+            )) * t;
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
             out.put_pair(77, 67, q8_5, c5, s5);
             out.end_order(c5, s5);
-            let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
-            let p8_6_1 = V::splat(3.7419534534259373) * u8_6;
+            let u8_6 = V::mul_add(V::splat(tok, 1.5), z, V::splat(tok, -0.5));
+            let p8_6_1 = V::splat(tok, 3.7419534534259373) * u8_6;
             let p8_6_2 = V::mul_add(
-                V::splat(3.017804310611087) * u8_6,
+                V::splat(tok, 3.017804310611087) * u8_6,
                 p8_6_1,
-                V::splat(-0.7528322174569891),
+                V::splat(tok, -0.7528322174569891),
             );
-            let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v8_6 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
             out.put_pair(78, 66, q8_6, c6, s6);
             out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(
-                V::splat(-5.581285195527935),
+                V::splat(tok, -5.581285195527935),
                 z,
-                V::splat(1.4578533203496598),
+                V::splat(tok, 1.4578533203496598),
             );
-            let v8_7 = (V::mul_add(V::splat(1.8321067811865475), z, V::splat(0.875)))
-                * t;
+            let v8_7 = (V::mul_add(
+                V::splat(tok, 1.8321067811865475),
+                z,
+                V::splat(tok, 0.875),
+            )) * t;
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
             let q8_7 = p8_7_1 * g8_7;
@@ -8999,137 +10079,137 @@ pub(crate) mod batch {
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            out.put_pair(80, 64, V::splat(1.0308579687945687), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 1.0308579687945687), c8, s8);
             out.end_order(c8, s8);
             let u9_1 = V::mul_add(
-                V::splat(1.9428090415820634),
+                V::splat(tok, 1.9428090415820634),
                 z,
-                V::splat(-0.9428090415820634),
+                V::splat(tok, -0.9428090415820634),
             );
-            let p9_1_1 = V::splat(-1.5450968080927583) * u9_1;
+            let p9_1_1 = V::splat(tok, -1.5450968080927583) * u9_1;
             let p9_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u9_1,
+                V::splat(tok, 2.091650066335189) * u9_1,
                 p9_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463603682283013),
             );
             let p9_1_3 = V::mul_add(
                 u9_1 * p9_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p9_1_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p9_1_1,
             );
             let p9_1_4 = V::mul_add(
                 u9_1 * p9_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p9_1_2,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p9_1_2,
             );
             let p9_1_5 = V::mul_add(
                 u9_1 * p9_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p9_1_3,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p9_1_3,
             );
             let p9_1_6 = V::mul_add(
                 u9_1 * p9_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p9_1_4,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p9_1_4,
             );
             let p9_1_7 = V::mul_add(
                 u9_1 * p9_1_6,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p9_1_5,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p9_1_5,
             );
             let p9_1_8 = V::mul_add(
                 u9_1 * p9_1_7,
-                V::splat(2.009353129741012),
-                V::splat(-0.998749217771909) * p9_1_6,
+                V::splat(tok, 2.009353129741012),
+                V::splat(tok, -0.998749217771909) * p9_1_6,
             );
             let v9_1 = (V::mul_add(
-                V::splat(3.7745069720530156),
+                V::splat(tok, 3.7745069720530156),
                 z,
-                V::splat(0.1111111111111111),
+                V::splat(tok, 0.1111111111111111),
             )) * t;
             let w9_1 = v9_1.sqrt();
             let q9_1 = p9_1_8 * w9_1;
             out.put_pair(91, 89, q9_1, x, y);
             out.end_order(x, y);
             let u9_2 = V::mul_add(
-                V::splat(1.8819171036881968),
+                V::splat(tok, 1.8819171036881968),
                 z,
-                V::splat(-0.8819171036881969),
+                V::splat(tok, -0.8819171036881969),
             );
-            let p9_2_1 = V::splat(2.0439709528665646) * u9_2;
+            let p9_2_1 = V::splat(tok, 2.0439709528665646) * u9_2;
             let p9_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u9_2,
+                V::splat(tok, 2.29128784747792) * u9_2,
                 p9_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465435572892),
             );
             let p9_2_3 = V::mul_add(
                 u9_2 * p9_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p9_2_1,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p9_2_1,
             );
             let p9_2_4 = V::mul_add(
                 u9_2 * p9_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p9_2_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p9_2_2,
             );
             let p9_2_5 = V::mul_add(
                 u9_2 * p9_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p9_2_3,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p9_2_3,
             );
             let p9_2_6 = V::mul_add(
                 u9_2 * p9_2_5,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p9_2_4,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p9_2_4,
             );
             let p9_2_7 = V::mul_add(
                 u9_2 * p9_2_6,
-                V::splat(2.048122358357819),
-                V::splat(-0.993485272670404) * p9_2_5,
+                V::splat(tok, 2.048122358357819),
+                V::splat(tok, -0.993485272670404) * p9_2_5,
             );
             let v9_2 = (V::mul_add(
-                V::splat(3.5416119851541716),
+                V::splat(tok, 3.5416119851541716),
                 z,
-                V::splat(0.2222222222222222),
+                V::splat(tok, 0.2222222222222222),
             )) * t;
             let q9_2 = p9_2_7 * v9_2;
             out.put_pair(92, 88, q9_2, c2, s2);
             out.end_order(c2, s2);
             let u9_3 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.816496580927726),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.816496580927726),
             );
-            let p9_3_1 = V::splat(-2.5033429417967046) * u9_3;
+            let p9_3_1 = V::splat(tok, -2.5033429417967046) * u9_3;
             let p9_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u9_3,
+                V::splat(tok, 2.48746859276655) * u9_3,
                 p9_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.6918874382936804),
             );
             let p9_3_3 = V::mul_add(
                 u9_3 * p9_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p9_3_1,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p9_3_1,
             );
             let p9_3_4 = V::mul_add(
                 u9_3 * p9_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p9_3_2,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p9_3_2,
             );
             let p9_3_5 = V::mul_add(
                 u9_3 * p9_3_4,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p9_3_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p9_3_3,
             );
             let p9_3_6 = V::mul_add(
                 u9_3 * p9_3_5,
-                V::splat(2.1180441711898057),
-                V::splat(-0.9836628449792096) * p9_3_4,
+                V::splat(tok, 2.1180441711898057),
+                V::splat(tok, -0.9836628449792096) * p9_3_4,
             );
             let v9_3 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996598285221186),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.3333333333333333),
             )) * t;
             let w9_3 = v9_3.sqrt();
             let g9_3 = v9_3 * w9_3;
@@ -9137,65 +10217,65 @@ pub(crate) mod batch {
             out.put_pair(93, 87, q9_3, c3, s3);
             out.end_order(c3, s3);
             let u9_4 = V::mul_add(
-                V::splat(1.74535599249993),
+                V::splat(tok, 1.74535599249993),
                 z,
-                V::splat(-0.7453559924999299),
+                V::splat(tok, -0.7453559924999299),
             );
-            let p9_4_1 = V::splat(2.935429796611502) * u9_4;
+            let p9_4_1 = V::splat(tok, 2.935429796611502) * u9_4;
             let p9_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u9_4,
+                V::splat(tok, 2.6739483914241875) * u9_4,
                 p9_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.713562525707996),
             );
             let p9_4_3 = V::mul_add(
                 u9_4 * p9_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p9_4_1,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p9_4_1,
             );
             let p9_4_4 = V::mul_add(
                 u9_4 * p9_4_3,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p9_4_2,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p9_4_2,
             );
             let p9_4_5 = V::mul_add(
                 u9_4 * p9_4_4,
-                V::splat(2.229177150706235),
-                V::splat(-0.9671528397231822) * p9_4_3,
+                V::splat(tok, 2.229177150706235),
+                V::splat(tok, -0.9671528397231822) * p9_4_3,
             );
             let v9_4 = (V::mul_add(
-                V::splat(3.0462675405554154),
+                V::splat(tok, 3.0462675405554154),
                 z,
-                V::splat(0.4444444444444444),
+                V::splat(tok, 0.4444444444444444),
             )) * t;
             let g9_4 = v9_4 * v9_4;
             let q9_4 = p9_4_5 * g9_4;
             out.put_pair(94, 86, q9_4, c4, s4);
             out.end_order(c4, s4);
             let u9_5 = V::mul_add(
-                V::splat(1.6666666666666667),
+                V::splat(tok, 1.6666666666666667),
                 z,
-                V::splat(-0.6666666666666666),
+                V::splat(tok, -0.6666666666666666),
             );
-            let p9_5_1 = V::splat(-3.3469049162001956) * u9_5;
+            let p9_5_1 = V::splat(tok, -3.3469049162001956) * u9_5;
             let p9_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u9_5,
+                V::splat(tok, 2.850438562747845) * u9_5,
                 p9_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.7338574491528755),
             );
             let p9_5_3 = V::mul_add(
                 u9_5 * p9_5_2,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p9_5_1,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p9_5_1,
             );
             let p9_5_4 = V::mul_add(
                 u9_5 * p9_5_3,
-                V::splat(2.401636346922061),
-                V::splat(-0.9392246042043709) * p9_5_2,
+                V::splat(tok, 2.401636346922061),
+                V::splat(tok, -0.9392246042043709) * p9_5_2,
             );
             let v9_5 = (V::mul_add(
-                V::splat(2.7777777777777777),
+                V::splat(tok, 2.7777777777777777),
                 z,
-                V::splat(0.5555555555555556),
+                V::splat(tok, 0.5555555555555556),
             )) * t;
             let w9_5 = v9_5.sqrt();
             let g9_5 = v9_5 * v9_5 * w9_5;
@@ -9203,45 +10283,45 @@ pub(crate) mod batch {
             out.put_pair(95, 85, q9_5, c5, s5);
             out.end_order(c5, s5);
             let u9_6 = V::mul_add(
-                V::splat(1.5773502691896257),
+                V::splat(tok, 1.5773502691896257),
                 z,
-                V::splat(-0.5773502691896257),
+                V::splat(tok, -0.5773502691896257),
             );
-            let p9_6_1 = V::splat(3.7419534534259373) * u9_6;
+            let p9_6_1 = V::splat(tok, 3.7419534534259373) * u9_6;
             let p9_6_2 = V::mul_add(
-                V::splat(3.017804310611087) * u9_6,
+                V::splat(tok, 3.017804310611087) * u9_6,
                 p9_6_1,
-                V::splat(-0.7528322174569891),
+                V::splat(tok, -0.7528322174569891),
             );
             let p9_6_3 = V::mul_add(
                 u9_6 * p9_6_2,
-                V::splat(2.679137506321349),
-                V::splat(-0.8877770824639191) * p9_6_1,
+                V::splat(tok, 2.679137506321349),
+                V::splat(tok, -0.8877770824639191) * p9_6_1,
             );
             let v9_6 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.488033871712585),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666666666666666),
             )) * t;
             let g9_6 = v9_6 * v9_6 * v9_6;
             let q9_6 = p9_6_3 * g9_6;
             out.put_pair(96, 84, q9_6, c6, s6);
             out.end_order(c6, s6);
             let u9_7 = V::mul_add(
-                V::splat(1.4714045207910318),
+                V::splat(tok, 1.4714045207910318),
                 z,
-                V::splat(-0.4714045207910317),
+                V::splat(tok, -0.4714045207910317),
             );
-            let p9_7_1 = V::splat(-4.123431875178275) * u9_7;
+            let p9_7_1 = V::splat(tok, -4.123431875178275) * u9_7;
             let p9_7_2 = V::mul_add(
-                V::splat(3.1770662567847086) * u9_7,
+                V::splat(tok, 3.1770662567847086) * u9_7,
                 p9_7_1,
-                V::splat(0.7706127219281995),
+                V::splat(tok, 0.7706127219281995),
             );
             let v9_7 = (V::mul_add(
-                V::splat(2.1650312638042855),
+                V::splat(tok, 2.1650312638042855),
                 z,
-                V::splat(0.7777777777777778),
+                V::splat(tok, 0.7777777777777778),
             )) * t;
             let w9_7 = v9_7.sqrt();
             let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
@@ -9249,14 +10329,14 @@ pub(crate) mod batch {
             out.put_pair(97, 83, q9_7, c7, s7);
             out.end_order(c7, s7);
             let p9_8_1 = V::mul_add(
-                V::splat(5.991207614825506),
+                V::splat(tok, 5.991207614825506),
                 z,
-                V::splat(-1.4978019037063766),
+                V::splat(tok, -1.4978019037063766),
             );
             let v9_8 = (V::mul_add(
-                V::splat(1.7777777777777777),
+                V::splat(tok, 1.7777777777777777),
                 z,
-                V::splat(0.8888888888888888),
+                V::splat(tok, 0.8888888888888888),
             )) * t;
             let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
             let q9_8 = p9_8_1 * g9_8;
@@ -9264,7 +10344,7 @@ pub(crate) mod batch {
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, x, -(s8 * y));
             let s9 = V::mul_add(c8, y, s8 * x);
-            out.put_pair(99, 81, V::splat(-1.0591058829848992), c9, s9);
+            out.put_pair(99, 81, V::splat(tok, -1.0591058829848992), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -9272,1069 +10352,62 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// hbasis up to degree 10, `f32` lanes: 121 values; 238 fma, 526 mul, 1 add, 1 div, 25 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
-            let p3_0 = V::mul_add(
-                u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
-            );
-            let p4_0 = V::mul_add(
-                u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
-            );
-            let p5_0 = V::mul_add(
-                u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
-            );
-            let p6_0 = V::mul_add(
-                u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
-            );
-            let p7_0 = V::mul_add(
-                u * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
-            );
-            let p8_0 = V::mul_add(
-                u * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
-            );
-            let p9_0 = V::mul_add(
-                u * p8_0,
-                V::splat(1.9969112),
-                V::splat(-1.0004114) * p7_0,
-            );
-            let p10_0 = V::mul_add(
-                u * p9_0,
-                V::splat(1.9974984),
-                V::splat(-1.0002941) * p8_0,
-            );
-            out.put(0, V::splat(0.3989423));
-            out.put(2, p1_0);
-            out.put(6, p2_0);
-            out.put(12, p3_0);
-            out.put(20, p4_0);
-            out.put(30, p5_0);
-            out.put(42, p6_0);
-            out.put(56, p7_0);
-            out.put(72, p8_0);
-            out.put(90, p9_0);
-            out.put(110, p10_0);
-            out.put_pair(3, 1, V::splat(-0.6909883), x, y);
-            let p2_1_1 = V::mul_add(V::splat(-2.6376452), z, V::splat(1.0925485));
-            let v2_1 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
-            let w2_1 = v2_1.sqrt();
-            let q2_1 = p2_1_1 * w2_1;
-            out.put_pair(7, 5, q2_1, x, y);
-            out.end_order(x, y);
-            let c2 = V::mul_add(x, x, -(y * y));
-            let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484), c2, s2);
-            out.end_order(c2, s2);
-            let u3_1 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p3_1_1 = V::splat(-1.5450968) * u3_1;
-            let p3_1_2 = V::mul_add(
-                V::splat(2.09165) * u3_1,
-                p3_1_1,
-                V::splat(0.6463604),
-            );
-            let v3_1 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
-            let w3_1 = v3_1.sqrt();
-            let q3_1 = p3_1_2 * w3_1;
-            out.put_pair(13, 11, q3_1, x, y);
-            out.end_order(x, y);
-            let p3_2_1 = V::mul_add(V::splat(3.2240582), z, V::splat(-1.1800872));
-            let v3_2 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
-            let q3_2 = p3_2_1 * v3_2;
-            out.put_pair(14, 10, q3_2, c2, s2);
-            out.end_order(c2, s2);
-            let c3 = V::mul_add(c2, x, -(s2 * y));
-            let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476), c3, s3);
-            out.end_order(c3, s3);
-            let u4_1 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p4_1_1 = V::splat(-1.5450968) * u4_1;
-            let p4_1_2 = V::mul_add(
-                V::splat(2.09165) * u4_1,
-                p4_1_1,
-                V::splat(0.6463604),
-            );
-            let p4_1_3 = V::mul_add(
-                u4_1 * p4_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p4_1_1,
-            );
-            let v4_1 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
-            let w4_1 = v4_1.sqrt();
-            let q4_1 = p4_1_3 * w4_1;
-            out.put_pair(21, 19, q4_1, x, y);
-            out.end_order(x, y);
-            let u4_2 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p4_2_1 = V::splat(2.043971) * u4_2;
-            let p4_2_2 = V::mul_add(
-                V::splat(2.291288) * u4_2,
-                p4_2_1,
-                V::splat(-0.6690465),
-            );
-            let v4_2 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
-            let q4_2 = p4_2_2 * v4_2;
-            out.put_pair(22, 18, q4_2, c2, s2);
-            out.end_order(c2, s2);
-            let p4_3_1 = V::mul_add(V::splat(-3.7550144), z, V::splat(1.2516714));
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
-            let w4_3 = v4_3.sqrt();
-            let g4_3 = v4_3 * w4_3;
-            let q4_3 = p4_3_1 * g4_3;
-            out.put_pair(23, 17, q4_3, c3, s3);
-            out.end_order(c3, s3);
-            let c4 = V::mul_add(c3, x, -(s3 * y));
-            let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850654), c4, s4);
-            out.end_order(c4, s4);
-            let u5_1 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
-            let p5_1_1 = V::splat(-1.5450968) * u5_1;
-            let p5_1_2 = V::mul_add(
-                V::splat(2.09165) * u5_1,
-                p5_1_1,
-                V::splat(0.6463604),
-            );
-            let p5_1_3 = V::mul_add(
-                u5_1 * p5_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p5_1_1,
-            );
-            let p5_1_4 = V::mul_add(
-                u5_1 * p5_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p5_1_2,
-            );
-            let v5_1 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
-            let w5_1 = v5_1.sqrt();
-            let q5_1 = p5_1_4 * w5_1;
-            out.put_pair(31, 29, q5_1, x, y);
-            out.end_order(x, y);
-            let u5_2 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
-            let p5_2_1 = V::splat(2.043971) * u5_2;
-            let p5_2_2 = V::mul_add(
-                V::splat(2.291288) * u5_2,
-                p5_2_1,
-                V::splat(-0.6690465),
-            );
-            let p5_2_3 = V::mul_add(
-                u5_2 * p5_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p5_2_1,
-            );
-            let v5_2 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
-            let q5_2 = p5_2_3 * v5_2;
-            out.put_pair(32, 28, q5_2, c2, s2);
-            out.end_order(c2, s2);
-            let u5_3 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
-            let p5_3_1 = V::splat(-2.5033429) * u5_3;
-            let p5_3_2 = V::mul_add(
-                V::splat(2.4874685) * u5_3,
-                p5_3_1,
-                V::splat(0.69188744),
-            );
-            let v5_3 = (V::mul_add(V::splat(2.664911), z, V::splat(0.6))) * t;
-            let w5_3 = v5_3.sqrt();
-            let g5_3 = v5_3 * w5_3;
-            let q5_3 = p5_3_2 * g5_3;
-            out.put_pair(33, 27, q5_3, c3, s3);
-            out.end_order(c3, s3);
-            let p5_4_1 = V::mul_add(V::splat(4.2481937), z, V::splat(-1.3127642));
-            let v5_4 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
-            let g5_4 = v5_4 * v5_4;
-            let q5_4 = p5_4_1 * g5_4;
-            out.put_pair(34, 26, q5_4, c4, s4);
-            out.end_order(c4, s4);
-            let c5 = V::mul_add(c4, x, -(s4 * y));
-            let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644), c5, s5);
-            out.end_order(c5, s5);
-            let u6_1 = V::mul_add(V::splat(1.9128709), z, V::splat(-0.91287094));
-            let p6_1_1 = V::splat(-1.5450968) * u6_1;
-            let p6_1_2 = V::mul_add(
-                V::splat(2.09165) * u6_1,
-                p6_1_1,
-                V::splat(0.6463604),
-            );
-            let p6_1_3 = V::mul_add(
-                u6_1 * p6_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p6_1_1,
-            );
-            let p6_1_4 = V::mul_add(
-                u6_1 * p6_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p6_1_2,
-            );
-            let p6_1_5 = V::mul_add(
-                u6_1 * p6_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p6_1_3,
-            );
-            let v6_1 = (V::mul_add(V::splat(3.6590753), z, V::splat(0.16666667))) * t;
-            let w6_1 = v6_1.sqrt();
-            let q6_1 = p6_1_5 * w6_1;
-            out.put_pair(43, 41, q6_1, x, y);
-            out.end_order(x, y);
-            let u6_2 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p6_2_1 = V::splat(2.043971) * u6_2;
-            let p6_2_2 = V::mul_add(
-                V::splat(2.291288) * u6_2,
-                p6_2_1,
-                V::splat(-0.6690465),
-            );
-            let p6_2_3 = V::mul_add(
-                u6_2 * p6_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p6_2_1,
-            );
-            let p6_2_4 = V::mul_add(
-                u6_2 * p6_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p6_2_2,
-            );
-            let v6_2 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
-            let q6_2 = p6_2_4 * v6_2;
-            out.put_pair(44, 40, q6_2, c2, s2);
-            out.end_order(c2, s2);
-            let u6_3 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p6_3_1 = V::splat(-2.5033429) * u6_3;
-            let p6_3_2 = V::mul_add(
-                V::splat(2.4874685) * u6_3,
-                p6_3_1,
-                V::splat(0.69188744),
-            );
-            let p6_3_3 = V::mul_add(
-                u6_3 * p6_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p6_3_1,
-            );
-            let v6_3 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
-            let w6_3 = v6_3.sqrt();
-            let g6_3 = v6_3 * w6_3;
-            let q6_3 = p6_3_3 * g6_3;
-            out.put_pair(45, 39, q6_3, c3, s3);
-            out.end_order(c3, s3);
-            let u6_4 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
-            let p6_4_1 = V::splat(2.9354298) * u6_4;
-            let p6_4_2 = V::mul_add(
-                V::splat(2.6739483) * u6_4,
-                p6_4_1,
-                V::splat(-0.71356255),
-            );
-            let v6_4 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
-            let g6_4 = v6_4 * v6_4;
-            let q6_4 = p6_4_2 * g6_4;
-            out.put_pair(46, 38, q6_4, c4, s4);
-            out.end_order(c4, s4);
-            let p6_5_1 = V::mul_add(V::splat(-4.713273), z, V::splat(1.3663682));
-            let v6_5 = (V::mul_add(V::splat(1.9831632), z, V::splat(0.8333333))) * t;
-            let w6_5 = v6_5.sqrt();
-            let g6_5 = v6_5 * v6_5 * w6_5;
-            let q6_5 = p6_5_1 * g6_5;
-            out.put_pair(47, 37, q6_5, c5, s5);
-            out.end_order(c5, s5);
-            let c6 = V::mul_add(c5, x, -(s5 * y));
-            let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682), c6, s6);
-            out.end_order(c6, s6);
-            let u7_1 = V::mul_add(V::splat(1.9258201), z, V::splat(-0.9258201));
-            let p7_1_1 = V::splat(-1.5450968) * u7_1;
-            let p7_1_2 = V::mul_add(
-                V::splat(2.09165) * u7_1,
-                p7_1_1,
-                V::splat(0.6463604),
-            );
-            let p7_1_3 = V::mul_add(
-                u7_1 * p7_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p7_1_1,
-            );
-            let p7_1_4 = V::mul_add(
-                u7_1 * p7_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p7_1_2,
-            );
-            let p7_1_5 = V::mul_add(
-                u7_1 * p7_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p7_1_3,
-            );
-            let p7_1_6 = V::mul_add(
-                u7_1 * p7_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p7_1_4,
-            );
-            let v7_1 = (V::mul_add(V::splat(3.7087831), z, V::splat(0.14285715))) * t;
-            let w7_1 = v7_1.sqrt();
-            let q7_1 = p7_1_6 * w7_1;
-            out.put_pair(57, 55, q7_1, x, y);
-            out.end_order(x, y);
-            let u7_2 = V::mul_add(V::splat(1.8451543), z, V::splat(-0.8451542));
-            let p7_2_1 = V::splat(2.043971) * u7_2;
-            let p7_2_2 = V::mul_add(
-                V::splat(2.291288) * u7_2,
-                p7_2_1,
-                V::splat(-0.6690465),
-            );
-            let p7_2_3 = V::mul_add(
-                u7_2 * p7_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p7_2_1,
-            );
-            let p7_2_4 = V::mul_add(
-                u7_2 * p7_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p7_2_2,
-            );
-            let p7_2_5 = V::mul_add(
-                u7_2 * p7_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p7_2_3,
-            );
-            let v7_2 = (V::mul_add(V::splat(3.4045942), z, V::splat(0.2857143))) * t;
-            let q7_2 = p7_2_5 * v7_2;
-            out.put_pair(58, 54, q7_2, c2, s2);
-            out.end_order(c2, s2);
-            let u7_3 = V::mul_add(V::splat(1.755929), z, V::splat(-0.75592893));
-            let p7_3_1 = V::splat(-2.5033429) * u7_3;
-            let p7_3_2 = V::mul_add(
-                V::splat(2.4874685) * u7_3,
-                p7_3_1,
-                V::splat(0.69188744),
-            );
-            let p7_3_3 = V::mul_add(
-                u7_3 * p7_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p7_3_1,
-            );
-            let p7_3_4 = V::mul_add(
-                u7_3 * p7_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p7_3_2,
-            );
-            let v7_3 = (V::mul_add(V::splat(3.0832865), z, V::splat(0.42857143))) * t;
-            let w7_3 = v7_3.sqrt();
-            let g7_3 = v7_3 * w7_3;
-            let q7_3 = p7_3_4 * g7_3;
-            out.put_pair(59, 53, q7_3, c3, s3);
-            out.end_order(c3, s3);
-            let u7_4 = V::mul_add(V::splat(1.6546537), z, V::splat(-0.65465367));
-            let p7_4_1 = V::splat(2.9354298) * u7_4;
-            let p7_4_2 = V::mul_add(
-                V::splat(2.6739483) * u7_4,
-                p7_4_1,
-                V::splat(-0.71356255),
-            );
-            let p7_4_3 = V::mul_add(
-                u7_4 * p7_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p7_4_1,
-            );
-            let v7_4 = (V::mul_add(V::splat(2.7378788), z, V::splat(0.5714286))) * t;
-            let g7_4 = v7_4 * v7_4;
-            let q7_4 = p7_4_3 * g7_4;
-            out.put_pair(60, 52, q7_4, c4, s4);
-            out.end_order(c4, s4);
-            let u7_5 = V::mul_add(V::splat(1.5345225), z, V::splat(-0.5345225));
-            let p7_5_1 = V::splat(-3.346905) * u7_5;
-            let p7_5_2 = V::mul_add(
-                V::splat(2.8504386) * u7_5,
-                p7_5_1,
-                V::splat(0.73385745),
-            );
-            let v7_5 = (V::mul_add(V::splat(2.3547592), z, V::splat(0.71428573))) * t;
-            let w7_5 = v7_5.sqrt();
-            let g7_5 = v7_5 * v7_5 * w7_5;
-            let q7_5 = p7_5_2 * g7_5;
-            out.put_pair(61, 51, q7_5, c5, s5);
-            out.end_order(c5, s5);
-            let p7_6_1 = V::mul_add(V::splat(5.156279), z, V::splat(-1.4143255));
-            let v7_6 = (V::mul_add(V::splat(1.8987861), z, V::splat(0.85714287))) * t;
-            let g7_6 = v7_6 * v7_6 * v7_6;
-            let q7_6 = p7_6_1 * g7_6;
-            out.put_pair(62, 50, q7_6, c6, s6);
-            out.end_order(c6, s6);
-            let c7 = V::mul_add(c6, x, -(s6 * y));
-            let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-1.0000792), c7, s7);
-            out.end_order(c7, s7);
-            let u8_1 = V::mul_add(V::splat(1.9354143), z, V::splat(-0.9354144));
-            let p8_1_1 = V::splat(-1.5450968) * u8_1;
-            let p8_1_2 = V::mul_add(
-                V::splat(2.09165) * u8_1,
-                p8_1_1,
-                V::splat(0.6463604),
-            );
-            let p8_1_3 = V::mul_add(
-                u8_1 * p8_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p8_1_1,
-            );
-            let p8_1_4 = V::mul_add(
-                u8_1 * p8_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p8_1_2,
-            );
-            let p8_1_5 = V::mul_add(
-                u8_1 * p8_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p8_1_3,
-            );
-            let p8_1_6 = V::mul_add(
-                u8_1 * p8_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p8_1_4,
-            );
-            let p8_1_7 = V::mul_add(
-                u8_1 * p8_1_6,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p8_1_5,
-            );
-            let v8_1 = (V::mul_add(V::splat(3.7458286), z, V::splat(0.125))) * t;
-            let w8_1 = v8_1.sqrt();
-            let q8_1 = p8_1_7 * w8_1;
-            out.put_pair(73, 71, q8_1, x, y);
-            out.end_order(x, y);
-            let u8_2 = V::mul_add(V::splat(1.8660254), z, V::splat(-0.8660254));
-            let p8_2_1 = V::splat(2.043971) * u8_2;
-            let p8_2_2 = V::mul_add(
-                V::splat(2.291288) * u8_2,
-                p8_2_1,
-                V::splat(-0.6690465),
-            );
-            let p8_2_3 = V::mul_add(
-                u8_2 * p8_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p8_2_1,
-            );
-            let p8_2_4 = V::mul_add(
-                u8_2 * p8_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p8_2_2,
-            );
-            let p8_2_5 = V::mul_add(
-                u8_2 * p8_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p8_2_3,
-            );
-            let p8_2_6 = V::mul_add(
-                u8_2 * p8_2_5,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p8_2_4,
-            );
-            let v8_2 = (V::mul_add(V::splat(3.482051), z, V::splat(0.25))) * t;
-            let q8_2 = p8_2_6 * v8_2;
-            out.put_pair(74, 70, q8_2, c2, s2);
-            out.end_order(c2, s2);
-            let u8_3 = V::mul_add(V::splat(1.7905694), z, V::splat(-0.7905694));
-            let p8_3_1 = V::splat(-2.5033429) * u8_3;
-            let p8_3_2 = V::mul_add(
-                V::splat(2.4874685) * u8_3,
-                p8_3_1,
-                V::splat(0.69188744),
-            );
-            let p8_3_3 = V::mul_add(
-                u8_3 * p8_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p8_3_1,
-            );
-            let p8_3_4 = V::mul_add(
-                u8_3 * p8_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p8_3_2,
-            );
-            let p8_3_5 = V::mul_add(
-                u8_3 * p8_3_4,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p8_3_3,
-            );
-            let v8_3 = (V::mul_add(V::splat(3.2061388), z, V::splat(0.375))) * t;
-            let w8_3 = v8_3.sqrt();
-            let g8_3 = v8_3 * w8_3;
-            let q8_3 = p8_3_5 * g8_3;
-            out.put_pair(75, 69, q8_3, c3, s3);
-            out.end_order(c3, s3);
-            let u8_4 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p8_4_1 = V::splat(2.9354298) * u8_4;
-            let p8_4_2 = V::mul_add(
-                V::splat(2.6739483) * u8_4,
-                p8_4_1,
-                V::splat(-0.71356255),
-            );
-            let p8_4_3 = V::mul_add(
-                u8_4 * p8_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p8_4_1,
-            );
-            let p8_4_4 = V::mul_add(
-                u8_4 * p8_4_3,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p8_4_2,
-            );
-            let v8_4 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
-            let g8_4 = v8_4 * v8_4;
-            let q8_4 = p8_4_4 * g8_4;
-            out.put_pair(76, 68, q8_4, c4, s4);
-            out.end_order(c4, s4);
-            let u8_5 = V::mul_add(V::splat(1.6123724), z, V::splat(-0.61237246));
-            let p8_5_1 = V::splat(-3.346905) * u8_5;
-            let p8_5_2 = V::mul_add(
-                V::splat(2.8504386) * u8_5,
-                p8_5_1,
-                V::splat(0.73385745),
-            );
-            let p8_5_3 = V::mul_add(
-                u8_5 * p8_5_2,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p8_5_1,
-            );
-            let v8_5 = (V::mul_add(V::splat(2.5997448), z, V::splat(0.625))) * t;
-            let w8_5 = v8_5.sqrt();
-            let g8_5 = v8_5 * v8_5 * w8_5;
-            let q8_5 = p8_5_3 * g8_5;
-            out.put_pair(77, 67, q8_5, c5, s5);
-            out.end_order(c5, s5);
-            let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
-            let p8_6_1 = V::splat(3.7419534) * u8_6;
-            let p8_6_2 = V::mul_add(
-                V::splat(3.0178044) * u8_6,
-                p8_6_1,
-                V::splat(-0.75283223),
-            );
-            let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
-            let g8_6 = v8_6 * v8_6 * v8_6;
-            let q8_6 = p8_6_2 * g8_6;
-            out.put_pair(78, 66, q8_6, c6, s6);
-            out.end_order(c6, s6);
-            let p8_7_1 = V::mul_add(V::splat(-5.581285), z, V::splat(1.4578533));
-            let v8_7 = (V::mul_add(V::splat(1.8321068), z, V::splat(0.875))) * t;
-            let w8_7 = v8_7.sqrt();
-            let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
-            let q8_7 = p8_7_1 * g8_7;
-            out.put_pair(79, 65, q8_7, c7, s7);
-            out.end_order(c7, s7);
-            let c8 = V::mul_add(c7, x, -(s7 * y));
-            let s8 = V::mul_add(c7, y, s7 * x);
-            out.put_pair(80, 64, V::splat(1.0308579), c8, s8);
-            out.end_order(c8, s8);
-            let u9_1 = V::mul_add(V::splat(1.942809), z, V::splat(-0.94280905));
-            let p9_1_1 = V::splat(-1.5450968) * u9_1;
-            let p9_1_2 = V::mul_add(
-                V::splat(2.09165) * u9_1,
-                p9_1_1,
-                V::splat(0.6463604),
-            );
-            let p9_1_3 = V::mul_add(
-                u9_1 * p9_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p9_1_1,
-            );
-            let p9_1_4 = V::mul_add(
-                u9_1 * p9_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p9_1_2,
-            );
-            let p9_1_5 = V::mul_add(
-                u9_1 * p9_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p9_1_3,
-            );
-            let p9_1_6 = V::mul_add(
-                u9_1 * p9_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p9_1_4,
-            );
-            let p9_1_7 = V::mul_add(
-                u9_1 * p9_1_6,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p9_1_5,
-            );
-            let p9_1_8 = V::mul_add(
-                u9_1 * p9_1_7,
-                V::splat(2.0093532),
-                V::splat(-0.9987492) * p9_1_6,
-            );
-            let v9_1 = (V::mul_add(V::splat(3.774507), z, V::splat(0.11111111))) * t;
-            let w9_1 = v9_1.sqrt();
-            let q9_1 = p9_1_8 * w9_1;
-            out.put_pair(91, 89, q9_1, x, y);
-            out.end_order(x, y);
-            let u9_2 = V::mul_add(V::splat(1.8819171), z, V::splat(-0.8819171));
-            let p9_2_1 = V::splat(2.043971) * u9_2;
-            let p9_2_2 = V::mul_add(
-                V::splat(2.291288) * u9_2,
-                p9_2_1,
-                V::splat(-0.6690465),
-            );
-            let p9_2_3 = V::mul_add(
-                u9_2 * p9_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p9_2_1,
-            );
-            let p9_2_4 = V::mul_add(
-                u9_2 * p9_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p9_2_2,
-            );
-            let p9_2_5 = V::mul_add(
-                u9_2 * p9_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p9_2_3,
-            );
-            let p9_2_6 = V::mul_add(
-                u9_2 * p9_2_5,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p9_2_4,
-            );
-            let p9_2_7 = V::mul_add(
-                u9_2 * p9_2_6,
-                V::splat(2.0481224),
-                V::splat(-0.9934853) * p9_2_5,
-            );
-            let v9_2 = (V::mul_add(V::splat(3.541612), z, V::splat(0.22222222))) * t;
-            let q9_2 = p9_2_7 * v9_2;
-            out.put_pair(92, 88, q9_2, c2, s2);
-            out.end_order(c2, s2);
-            let u9_3 = V::mul_add(V::splat(1.8164966), z, V::splat(-0.8164966));
-            let p9_3_1 = V::splat(-2.5033429) * u9_3;
-            let p9_3_2 = V::mul_add(
-                V::splat(2.4874685) * u9_3,
-                p9_3_1,
-                V::splat(0.69188744),
-            );
-            let p9_3_3 = V::mul_add(
-                u9_3 * p9_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p9_3_1,
-            );
-            let p9_3_4 = V::mul_add(
-                u9_3 * p9_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p9_3_2,
-            );
-            let p9_3_5 = V::mul_add(
-                u9_3 * p9_3_4,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p9_3_3,
-            );
-            let p9_3_6 = V::mul_add(
-                u9_3 * p9_3_5,
-                V::splat(2.1180441),
-                V::splat(-0.98366284) * p9_3_4,
-            );
-            let v9_3 = (V::mul_add(V::splat(3.2996597), z, V::splat(0.33333334))) * t;
-            let w9_3 = v9_3.sqrt();
-            let g9_3 = v9_3 * w9_3;
-            let q9_3 = p9_3_6 * g9_3;
-            out.put_pair(93, 87, q9_3, c3, s3);
-            out.end_order(c3, s3);
-            let u9_4 = V::mul_add(V::splat(1.745356), z, V::splat(-0.74535596));
-            let p9_4_1 = V::splat(2.9354298) * u9_4;
-            let p9_4_2 = V::mul_add(
-                V::splat(2.6739483) * u9_4,
-                p9_4_1,
-                V::splat(-0.71356255),
-            );
-            let p9_4_3 = V::mul_add(
-                u9_4 * p9_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p9_4_1,
-            );
-            let p9_4_4 = V::mul_add(
-                u9_4 * p9_4_3,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p9_4_2,
-            );
-            let p9_4_5 = V::mul_add(
-                u9_4 * p9_4_4,
-                V::splat(2.2291772),
-                V::splat(-0.96715283) * p9_4_3,
-            );
-            let v9_4 = (V::mul_add(V::splat(3.0462675), z, V::splat(0.44444445))) * t;
-            let g9_4 = v9_4 * v9_4;
-            let q9_4 = p9_4_5 * g9_4;
-            out.put_pair(94, 86, q9_4, c4, s4);
-            out.end_order(c4, s4);
-            let u9_5 = V::mul_add(V::splat(1.6666666), z, V::splat(-0.6666667));
-            let p9_5_1 = V::splat(-3.346905) * u9_5;
-            let p9_5_2 = V::mul_add(
-                V::splat(2.8504386) * u9_5,
-                p9_5_1,
-                V::splat(0.73385745),
-            );
-            let p9_5_3 = V::mul_add(
-                u9_5 * p9_5_2,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p9_5_1,
-            );
-            let p9_5_4 = V::mul_add(
-                u9_5 * p9_5_3,
-                V::splat(2.4016364),
-                V::splat(-0.9392246) * p9_5_2,
-            );
-            let v9_5 = (V::mul_add(V::splat(2.7777777), z, V::splat(0.5555556))) * t;
-            let w9_5 = v9_5.sqrt();
-            let g9_5 = v9_5 * v9_5 * w9_5;
-            let q9_5 = p9_5_4 * g9_5;
-            out.put_pair(95, 85, q9_5, c5, s5);
-            out.end_order(c5, s5);
-            let u9_6 = V::mul_add(V::splat(1.5773503), z, V::splat(-0.57735026));
-            let p9_6_1 = V::splat(3.7419534) * u9_6;
-            let p9_6_2 = V::mul_add(
-                V::splat(3.0178044) * u9_6,
-                p9_6_1,
-                V::splat(-0.75283223),
-            );
-            let p9_6_3 = V::mul_add(
-                u9_6 * p9_6_2,
-                V::splat(2.6791375),
-                V::splat(-0.8877771) * p9_6_1,
-            );
-            let v9_6 = (V::mul_add(V::splat(2.4880338), z, V::splat(0.6666667))) * t;
-            let g9_6 = v9_6 * v9_6 * v9_6;
-            let q9_6 = p9_6_3 * g9_6;
-            out.put_pair(96, 84, q9_6, c6, s6);
-            out.end_order(c6, s6);
-            let u9_7 = V::mul_add(V::splat(1.4714046), z, V::splat(-0.47140452));
-            let p9_7_1 = V::splat(-4.1234317) * u9_7;
-            let p9_7_2 = V::mul_add(
-                V::splat(3.1770663) * u9_7,
-                p9_7_1,
-                V::splat(0.7706127),
-            );
-            let v9_7 = (V::mul_add(V::splat(2.1650312), z, V::splat(0.7777778))) * t;
-            let w9_7 = v9_7.sqrt();
-            let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
-            let q9_7 = p9_7_2 * g9_7;
-            out.put_pair(97, 83, q9_7, c7, s7);
-            out.end_order(c7, s7);
-            let p9_8_1 = V::mul_add(V::splat(5.9912076), z, V::splat(-1.4978019));
-            let v9_8 = (V::mul_add(V::splat(1.7777778), z, V::splat(0.8888889))) * t;
-            let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
-            let q9_8 = p9_8_1 * g9_8;
-            out.put_pair(98, 82, q9_8, c8, s8);
-            out.end_order(c8, s8);
-            let c9 = V::mul_add(c8, x, -(s8 * y));
-            let s9 = V::mul_add(c8, y, s8 * x);
-            out.put_pair(99, 81, V::splat(-1.0591059), c9, s9);
-            out.end_order(c9, s9);
-            let u10_1 = V::mul_add(V::splat(1.9486833), z, V::splat(-0.9486833));
-            let p10_1_1 = V::splat(-1.5450968) * u10_1;
-            let p10_1_2 = V::mul_add(
-                V::splat(2.09165) * u10_1,
-                p10_1_1,
-                V::splat(0.6463604),
-            );
-            let p10_1_3 = V::mul_add(
-                u10_1 * p10_1_2,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p10_1_1,
-            );
-            let p10_1_4 = V::mul_add(
-                u10_1 * p10_1_3,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p10_1_2,
-            );
-            let p10_1_5 = V::mul_add(
-                u10_1 * p10_1_4,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p10_1_3,
-            );
-            let p10_1_6 = V::mul_add(
-                u10_1 * p10_1_5,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p10_1_4,
-            );
-            let p10_1_7 = V::mul_add(
-                u10_1 * p10_1_6,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p10_1_5,
-            );
-            let p10_1_8 = V::mul_add(
-                u10_1 * p10_1_7,
-                V::splat(2.0093532),
-                V::splat(-0.9987492) * p10_1_6,
-            );
-            let p10_1_9 = V::mul_add(
-                u10_1 * p10_1_8,
-                V::splat(2.0075614),
-                V::splat(-0.9991083) * p10_1_7,
-            );
-            let v10_1 = (V::mul_add(V::splat(3.7973666), z, V::splat(0.1))) * t;
-            let w10_1 = v10_1.sqrt();
-            let q10_1 = p10_1_9 * w10_1;
-            out.put_pair(111, 109, q10_1, x, y);
-            out.end_order(x, y);
-            let u10_2 = V::mul_add(V::splat(1.8944272), z, V::splat(-0.8944272));
-            let p10_2_1 = V::splat(2.043971) * u10_2;
-            let p10_2_2 = V::mul_add(
-                V::splat(2.291288) * u10_2,
-                p10_2_1,
-                V::splat(-0.6690465),
-            );
-            let p10_2_3 = V::mul_add(
-                u10_2 * p10_2_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p10_2_1,
-            );
-            let p10_2_4 = V::mul_add(
-                u10_2 * p10_2_3,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p10_2_2,
-            );
-            let p10_2_5 = V::mul_add(
-                u10_2 * p10_2_4,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p10_2_3,
-            );
-            let p10_2_6 = V::mul_add(
-                u10_2 * p10_2_5,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p10_2_4,
-            );
-            let p10_2_7 = V::mul_add(
-                u10_2 * p10_2_6,
-                V::splat(2.0481224),
-                V::splat(-0.9934853) * p10_2_5,
-            );
-            let p10_2_8 = V::mul_add(
-                u10_2 * p10_2_7,
-                V::splat(2.0386884),
-                V::splat(-0.9953938) * p10_2_6,
-            );
-            let v10_2 = (V::mul_add(V::splat(3.5888543), z, V::splat(0.2))) * t;
-            let q10_2 = p10_2_8 * v10_2;
-            out.put_pair(112, 108, q10_2, c2, s2);
-            out.end_order(c2, s2);
-            let u10_3 = V::mul_add(V::splat(1.83666), z, V::splat(-0.83666));
-            let p10_3_1 = V::splat(-2.5033429) * u10_3;
-            let p10_3_2 = V::mul_add(
-                V::splat(2.4874685) * u10_3,
-                p10_3_1,
-                V::splat(0.69188744),
-            );
-            let p10_3_3 = V::mul_add(
-                u10_3 * p10_3_2,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p10_3_1,
-            );
-            let p10_3_4 = V::mul_add(
-                u10_3 * p10_3_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p10_3_2,
-            );
-            let p10_3_5 = V::mul_add(
-                u10_3 * p10_3_4,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p10_3_3,
-            );
-            let p10_3_6 = V::mul_add(
-                u10_3 * p10_3_5,
-                V::splat(2.1180441),
-                V::splat(-0.98366284) * p10_3_4,
-            );
-            let p10_3_7 = V::mul_add(
-                u10_3 * p10_3_6,
-                V::splat(2.0939474),
-                V::splat(-0.9886231) * p10_3_5,
-            );
-            let v10_3 = (V::mul_add(V::splat(3.37332), z, V::splat(0.3))) * t;
-            let w10_3 = v10_3.sqrt();
-            let g10_3 = v10_3 * w10_3;
-            let q10_3 = p10_3_7 * g10_3;
-            out.put_pair(113, 107, q10_3, c3, s3);
-            out.end_order(c3, s3);
-            let u10_4 = V::mul_add(V::splat(1.7745967), z, V::splat(-0.7745967));
-            let p10_4_1 = V::splat(2.9354298) * u10_4;
-            let p10_4_2 = V::mul_add(
-                V::splat(2.6739483) * u10_4,
-                p10_4_1,
-                V::splat(-0.71356255),
-            );
-            let p10_4_3 = V::mul_add(
-                u10_4 * p10_4_2,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p10_4_1,
-            );
-            let p10_4_4 = V::mul_add(
-                u10_4 * p10_4_3,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p10_4_2,
-            );
-            let p10_4_5 = V::mul_add(
-                u10_4 * p10_4_4,
-                V::splat(2.2291772),
-                V::splat(-0.96715283) * p10_4_3,
-            );
-            let p10_4_6 = V::mul_add(
-                u10_4 * p10_4_5,
-                V::splat(2.1794496),
-                V::splat(-0.97769237) * p10_4_4,
-            );
-            let v10_4 = (V::mul_add(V::splat(3.1491933), z, V::splat(0.4))) * t;
-            let g10_4 = v10_4 * v10_4;
-            let q10_4 = p10_4_6 * g10_4;
-            out.put_pair(114, 106, q10_4, c4, s4);
-            out.end_order(c4, s4);
-            let u10_5 = V::mul_add(V::splat(1.7071068), z, V::splat(-0.70710677));
-            let p10_5_1 = V::splat(-3.346905) * u10_5;
-            let p10_5_2 = V::mul_add(
-                V::splat(2.8504386) * u10_5,
-                p10_5_1,
-                V::splat(0.73385745),
-            );
-            let p10_5_3 = V::mul_add(
-                u10_5 * p10_5_2,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p10_5_1,
-            );
-            let p10_5_4 = V::mul_add(
-                u10_5 * p10_5_3,
-                V::splat(2.4016364),
-                V::splat(-0.9392246) * p10_5_2,
-            );
-            let p10_5_5 = V::mul_add(
-                u10_5 * p10_5_4,
-                V::splat(2.3065126),
-                V::splat(-0.96039206) * p10_5_3,
-            );
-            let v10_5 = (V::mul_add(V::splat(2.9142137), z, V::splat(0.5))) * t;
-            let w10_5 = v10_5.sqrt();
-            let g10_5 = v10_5 * v10_5 * w10_5;
-            let q10_5 = p10_5_5 * g10_5;
-            out.put_pair(115, 105, q10_5, c5, s5);
-            out.end_order(c5, s5);
-            let u10_6 = V::mul_add(V::splat(1.6324556), z, V::splat(-0.6324555));
-            let p10_6_1 = V::splat(3.7419534) * u10_6;
-            let p10_6_2 = V::mul_add(
-                V::splat(3.0178044) * u10_6,
-                p10_6_1,
-                V::splat(-0.75283223),
-            );
-            let p10_6_3 = V::mul_add(
-                u10_6 * p10_6_2,
-                V::splat(2.6791375),
-                V::splat(-0.8877771) * p10_6_1,
-            );
-            let p10_6_4 = V::mul_add(
-                u10_6 * p10_6_3,
-                V::splat(2.4968731),
-                V::splat(-0.931969) * p10_6_2,
-            );
-            let v10_6 = (V::mul_add(V::splat(2.664911), z, V::splat(0.6))) * t;
-            let g10_6 = v10_6 * v10_6 * v10_6;
-            let q10_6 = p10_6_4 * g10_6;
-            out.put_pair(116, 104, q10_6, c6, s6);
-            out.end_order(c6, s6);
-            let u10_7 = V::mul_add(V::splat(1.5477226), z, V::splat(-0.5477226));
-            let p10_7_1 = V::splat(-4.1234317) * u10_7;
-            let p10_7_2 = V::mul_add(
-                V::splat(3.1770663) * u10_7,
-                p10_7_1,
-                V::splat(0.7706127),
-            );
-            let p10_7_3 = V::mul_add(
-                u10_7 * p10_7_2,
-                V::splat(2.7970574),
-                V::splat(-0.88039) * p10_7_1,
-            );
-            let v10_7 = (V::mul_add(V::splat(2.395445), z, V::splat(0.7))) * t;
-            let w10_7 = v10_7.sqrt();
-            let g10_7 = v10_7 * v10_7 * v10_7 * w10_7;
-            let q10_7 = p10_7_3 * g10_7;
-            out.put_pair(117, 103, q10_7, c7, s7);
-            out.end_order(c7, s7);
-            let u10_8 = V::mul_add(V::splat(1.4472136), z, V::splat(-0.4472136));
-            let p10_8_1 = V::splat(4.493406) * u10_8;
-            let p10_8_2 = V::mul_add(
-                V::splat(3.329164) * u10_8,
-                p10_8_1,
-                V::splat(-0.7873308),
-            );
-            let v10_8 = (V::mul_add(V::splat(2.094427), z, V::splat(0.8))) * t;
-            let g10_8 = v10_8 * v10_8 * v10_8 * v10_8;
-            let q10_8 = p10_8_2 * g10_8;
-            out.put_pair(118, 102, q10_8, c8, s8);
-            out.end_order(c8, s8);
-            let p10_9_1 = V::mul_add(V::splat(-6.388223), z, V::splat(1.5347903));
-            let v10_9 = (V::mul_add(V::splat(1.7324555), z, V::splat(0.9))) * t;
-            let w10_9 = v10_9.sqrt();
-            let g10_9 = v10_9 * v10_9 * v10_9 * v10_9 * w10_9;
-            let q10_9 = p10_9_1 * g10_9;
-            out.put_pair(119, 101, q10_9, c9, s9);
-            out.end_order(c9, s9);
-            let c10 = V::mul_add(c9, x, -(s9 * y));
-            let s10 = V::mul_add(c9, y, s9 * x);
-            out.put_pair(120, 100, V::splat(1.0852606), c10, s10);
-            out.end_order(c10, s10);
-        }
-    }
-    impl Body<f64> for Hbasis10 {
-        const N: usize = 121;
-        /// hbasis up to degree 10, `f64` lanes: 121 values; 238 fma, 526 mul, 1 add, 1 div, 25 sqrt.
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let t = V::splat(1.0) / (V::splat(1.0) + z);
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364917) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.44603103),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
             let p9_0 = V::mul_add(
                 u * p8_0,
-                V::splat(1.9969111950679366),
-                V::splat(-1.0004114379931337) * p7_0,
+                V::splat(tok, 1.9969112),
+                V::splat(tok, -1.0004114) * p7_0,
             );
             let p10_0 = V::mul_add(
                 u * p9_0,
-                V::splat(1.997498435543818),
-                V::splat(-1.0002940744071804) * p8_0,
+                V::splat(tok, 1.9974984),
+                V::splat(tok, -1.0002941) * p8_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -10345,100 +10418,100 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            out.put_pair(3, 1, V::splat(-0.690988298942671), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.6909883), x, y);
             let p2_1_1 = V::mul_add(
-                V::splat(-2.6376452386848372),
+                V::splat(tok, -2.6376452),
                 z,
-                V::splat(1.0925484305920792),
+                V::splat(tok, 1.0925485),
             );
-            let v2_1 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v2_1 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w2_1 = v2_1.sqrt();
             let q2_1 = p2_1_1 * w2_1;
             out.put_pair(7, 5, q2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.7725484040463791), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484), c2, s2);
             out.end_order(c2, s2);
             let u3_1 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.8164966),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.8164966),
             );
-            let p3_1_1 = V::splat(-1.5450968080927583) * u3_1;
+            let p3_1_1 = V::splat(tok, -1.5450968) * u3_1;
             let p3_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u3_1,
+                V::splat(tok, 2.09165) * u3_1,
                 p3_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463604),
             );
             let v3_1 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996597),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.33333334),
             )) * t;
             let w3_1 = v3_1.sqrt();
             let q3_1 = p3_1_2 * w3_1;
             out.put_pair(13, 11, q3_1, x, y);
             out.end_order(x, y);
             let p3_2_1 = V::mul_add(
-                V::splat(3.224058132719852),
+                V::splat(tok, 3.2240582),
                 z,
-                V::splat(-1.180087179853287),
+                V::splat(tok, -1.1800872),
             );
             let v3_2 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.4880338),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666667),
             )) * t;
             let q3_2 = p3_2_1 * v3_2;
             out.put_pair(14, 10, q3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.8344476472655682), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476), c3, s3);
             out.end_order(c3, s3);
             let u4_1 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254),
             );
-            let p4_1_1 = V::splat(-1.5450968080927583) * u4_1;
+            let p4_1_1 = V::splat(tok, -1.5450968) * u4_1;
             let p4_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u4_1,
+                V::splat(tok, 2.09165) * u4_1,
                 p4_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463604),
             );
             let p4_1_3 = V::mul_add(
                 u4_1 * p4_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p4_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p4_1_1,
             );
-            let v4_1 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v4_1 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let w4_1 = v4_1.sqrt();
             let q4_1 = p4_1_3 * w4_1;
             out.put_pair(21, 19, q4_1, x, y);
             out.end_order(x, y);
             let u4_2 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071068),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.70710677),
             );
-            let p4_2_1 = V::splat(2.0439709528665646) * u4_2;
+            let p4_2_1 = V::splat(tok, 2.043971) * u4_2;
             let p4_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u4_2,
+                V::splat(tok, 2.291288) * u4_2,
                 p4_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465),
             );
-            let v4_2 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v4_2 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let q4_2 = p4_2_2 * v4_2;
             out.put_pair(22, 18, q4_2, c2, s2);
             out.end_order(c2, s2);
             let p4_3_1 = V::mul_add(
-                V::splat(-3.755014412695057),
+                V::splat(tok, -3.7550144),
                 z,
-                V::splat(1.2516714708983523),
+                V::splat(tok, 1.2516714),
             );
-            let v4_3 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let w4_3 = v4_3.sqrt();
             let g4_3 = v4_3 * w4_3;
             let q4_3 = p4_3_1 * g4_3;
@@ -10446,200 +10519,200 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.8850653848899652), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.8850654), c4, s4);
             out.end_order(c4, s4);
             let u5_1 = V::mul_add(
-                V::splat(1.894427190999916),
+                V::splat(tok, 1.8944272),
                 z,
-                V::splat(-0.8944271909999159),
+                V::splat(tok, -0.8944272),
             );
-            let p5_1_1 = V::splat(-1.5450968080927583) * u5_1;
+            let p5_1_1 = V::splat(tok, -1.5450968) * u5_1;
             let p5_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u5_1,
+                V::splat(tok, 2.09165) * u5_1,
                 p5_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463604),
             );
             let p5_1_3 = V::mul_add(
                 u5_1 * p5_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p5_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p5_1_1,
             );
             let p5_1_4 = V::mul_add(
                 u5_1 * p5_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p5_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p5_1_2,
             );
-            let v5_1 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
+            let v5_1 = (V::mul_add(V::splat(tok, 3.5888543), z, V::splat(tok, 0.2))) * t;
             let w5_1 = v5_1.sqrt();
             let q5_1 = p5_1_4 * w5_1;
             out.put_pair(31, 29, q5_1, x, y);
             out.end_order(x, y);
             let u5_2 = V::mul_add(
-                V::splat(1.7745966692414834),
+                V::splat(tok, 1.7745967),
                 z,
-                V::splat(-0.7745966692414834),
+                V::splat(tok, -0.7745967),
             );
-            let p5_2_1 = V::splat(2.0439709528665646) * u5_2;
+            let p5_2_1 = V::splat(tok, 2.043971) * u5_2;
             let p5_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u5_2,
+                V::splat(tok, 2.291288) * u5_2,
                 p5_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465),
             );
             let p5_2_3 = V::mul_add(
                 u5_2 * p5_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p5_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p5_2_1,
             );
-            let v5_2 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
+            let v5_2 = (V::mul_add(V::splat(tok, 3.1491933), z, V::splat(tok, 0.4))) * t;
             let q5_2 = p5_2_3 * v5_2;
             out.put_pair(32, 28, q5_2, c2, s2);
             out.end_order(c2, s2);
             let u5_3 = V::mul_add(
-                V::splat(1.6324555320336758),
+                V::splat(tok, 1.6324556),
                 z,
-                V::splat(-0.6324555320336759),
+                V::splat(tok, -0.6324555),
             );
-            let p5_3_1 = V::splat(-2.5033429417967046) * u5_3;
+            let p5_3_1 = V::splat(tok, -2.5033429) * u5_3;
             let p5_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u5_3,
+                V::splat(tok, 2.4874685) * u5_3,
                 p5_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.69188744),
             );
-            let v5_3 = (V::mul_add(V::splat(2.664911064067352), z, V::splat(0.6))) * t;
+            let v5_3 = (V::mul_add(V::splat(tok, 2.664911), z, V::splat(tok, 0.6))) * t;
             let w5_3 = v5_3.sqrt();
             let g5_3 = v5_3 * w5_3;
             let q5_3 = p5_3_2 * g5_3;
             out.put_pair(33, 27, q5_3, c3, s3);
             out.end_order(c3, s3);
             let p5_4_1 = V::mul_add(
-                V::splat(4.2481939102918425),
+                V::splat(tok, 4.2481937),
                 z,
-                V::splat(-1.3127641136803403),
+                V::splat(tok, -1.3127642),
             );
-            let v5_4 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
+            let v5_4 = (V::mul_add(V::splat(tok, 2.094427), z, V::splat(tok, 0.8))) * t;
             let g5_4 = v5_4 * v5_4;
             let q5_4 = p5_4_1 * g5_4;
             out.put_pair(34, 26, q5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.9282644068817163), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644), c5, s5);
             out.end_order(c5, s5);
             let u6_1 = V::mul_add(
-                V::splat(1.9128709291752768),
+                V::splat(tok, 1.9128709),
                 z,
-                V::splat(-0.9128709291752769),
+                V::splat(tok, -0.91287094),
             );
-            let p6_1_1 = V::splat(-1.5450968080927583) * u6_1;
+            let p6_1_1 = V::splat(tok, -1.5450968) * u6_1;
             let p6_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u6_1,
+                V::splat(tok, 2.09165) * u6_1,
                 p6_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463604),
             );
             let p6_1_3 = V::mul_add(
                 u6_1 * p6_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p6_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p6_1_1,
             );
             let p6_1_4 = V::mul_add(
                 u6_1 * p6_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p6_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p6_1_2,
             );
             let p6_1_5 = V::mul_add(
                 u6_1 * p6_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p6_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p6_1_3,
             );
             let v6_1 = (V::mul_add(
-                V::splat(3.659075191683887),
+                V::splat(tok, 3.6590753),
                 z,
-                V::splat(0.16666666666666666),
+                V::splat(tok, 0.16666667),
             )) * t;
             let w6_1 = v6_1.sqrt();
             let q6_1 = p6_1_5 * w6_1;
             out.put_pair(43, 41, q6_1, x, y);
             out.end_order(x, y);
             let u6_2 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.8164966),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.8164966),
             );
-            let p6_2_1 = V::splat(2.0439709528665646) * u6_2;
+            let p6_2_1 = V::splat(tok, 2.043971) * u6_2;
             let p6_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u6_2,
+                V::splat(tok, 2.291288) * u6_2,
                 p6_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465),
             );
             let p6_2_3 = V::mul_add(
                 u6_2 * p6_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p6_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p6_2_1,
             );
             let p6_2_4 = V::mul_add(
                 u6_2 * p6_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p6_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p6_2_2,
             );
             let v6_2 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996597),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.33333334),
             )) * t;
             let q6_2 = p6_2_4 * v6_2;
             out.put_pair(44, 40, q6_2, c2, s2);
             out.end_order(c2, s2);
             let u6_3 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071068),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.70710677),
             );
-            let p6_3_1 = V::splat(-2.5033429417967046) * u6_3;
+            let p6_3_1 = V::splat(tok, -2.5033429) * u6_3;
             let p6_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u6_3,
+                V::splat(tok, 2.4874685) * u6_3,
                 p6_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.69188744),
             );
             let p6_3_3 = V::mul_add(
                 u6_3 * p6_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p6_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p6_3_1,
             );
-            let v6_3 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v6_3 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let w6_3 = v6_3.sqrt();
             let g6_3 = v6_3 * w6_3;
             let q6_3 = p6_3_3 * g6_3;
             out.put_pair(45, 39, q6_3, c3, s3);
             out.end_order(c3, s3);
             let u6_4 = V::mul_add(
-                V::splat(1.5773502691896257),
+                V::splat(tok, 1.5773503),
                 z,
-                V::splat(-0.5773502691896257),
+                V::splat(tok, -0.57735026),
             );
-            let p6_4_1 = V::splat(2.935429796611502) * u6_4;
+            let p6_4_1 = V::splat(tok, 2.9354298) * u6_4;
             let p6_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u6_4,
+                V::splat(tok, 2.6739483) * u6_4,
                 p6_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.71356255),
             );
             let v6_4 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.4880338),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666667),
             )) * t;
             let g6_4 = v6_4 * v6_4;
             let q6_4 = p6_4_2 * g6_4;
             out.put_pair(46, 38, q6_4, c4, s4);
             out.end_order(c4, s4);
             let p6_5_1 = V::mul_add(
-                V::splat(-4.713273126584024),
+                V::splat(tok, -4.713273),
                 z,
-                V::splat(1.3663682103838286),
+                V::splat(tok, 1.3663682),
             );
             let v6_5 = (V::mul_add(
-                V::splat(1.9831632475943928),
+                V::splat(tok, 1.9831632),
                 z,
-                V::splat(0.8333333333333334),
+                V::splat(tok, 0.8333333),
             )) * t;
             let w6_5 = v6_5.sqrt();
             let g6_5 = v6_5 * v6_5 * w6_5;
@@ -10648,107 +10721,107 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.9661682271601325), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682), c6, s6);
             out.end_order(c6, s6);
             let u7_1 = V::mul_add(
-                V::splat(1.9258200997725514),
+                V::splat(tok, 1.9258201),
                 z,
-                V::splat(-0.9258200997725514),
+                V::splat(tok, -0.9258201),
             );
-            let p7_1_1 = V::splat(-1.5450968080927583) * u7_1;
+            let p7_1_1 = V::splat(tok, -1.5450968) * u7_1;
             let p7_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u7_1,
+                V::splat(tok, 2.09165) * u7_1,
                 p7_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463604),
             );
             let p7_1_3 = V::mul_add(
                 u7_1 * p7_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p7_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p7_1_1,
             );
             let p7_1_4 = V::mul_add(
                 u7_1 * p7_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p7_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p7_1_2,
             );
             let p7_1_5 = V::mul_add(
                 u7_1 * p7_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p7_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p7_1_3,
             );
             let p7_1_6 = V::mul_add(
                 u7_1 * p7_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p7_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p7_1_4,
             );
             let v7_1 = (V::mul_add(
-                V::splat(3.70878305668796),
+                V::splat(tok, 3.7087831),
                 z,
-                V::splat(0.14285714285714285),
+                V::splat(tok, 0.14285715),
             )) * t;
             let w7_1 = v7_1.sqrt();
             let q7_1 = p7_1_6 * w7_1;
             out.put_pair(57, 55, q7_1, x, y);
             out.end_order(x, y);
             let u7_2 = V::mul_add(
-                V::splat(1.8451542547285167),
+                V::splat(tok, 1.8451543),
                 z,
-                V::splat(-0.8451542547285166),
+                V::splat(tok, -0.8451542),
             );
-            let p7_2_1 = V::splat(2.0439709528665646) * u7_2;
+            let p7_2_1 = V::splat(tok, 2.043971) * u7_2;
             let p7_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u7_2,
+                V::splat(tok, 2.291288) * u7_2,
                 p7_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465),
             );
             let p7_2_3 = V::mul_add(
                 u7_2 * p7_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p7_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p7_2_1,
             );
             let p7_2_4 = V::mul_add(
                 u7_2 * p7_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p7_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p7_2_2,
             );
             let p7_2_5 = V::mul_add(
                 u7_2 * p7_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p7_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p7_2_3,
             );
             let v7_2 = (V::mul_add(
-                V::splat(3.4045942237427473),
+                V::splat(tok, 3.4045942),
                 z,
-                V::splat(0.2857142857142857),
+                V::splat(tok, 0.2857143),
             )) * t;
             let q7_2 = p7_2_5 * v7_2;
             out.put_pair(58, 54, q7_2, c2, s2);
             out.end_order(c2, s2);
             let u7_3 = V::mul_add(
-                V::splat(1.7559289460184544),
+                V::splat(tok, 1.755929),
                 z,
-                V::splat(-0.7559289460184545),
+                V::splat(tok, -0.75592893),
             );
-            let p7_3_1 = V::splat(-2.5033429417967046) * u7_3;
+            let p7_3_1 = V::splat(tok, -2.5033429) * u7_3;
             let p7_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u7_3,
+                V::splat(tok, 2.4874685) * u7_3,
                 p7_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.69188744),
             );
             let p7_3_3 = V::mul_add(
                 u7_3 * p7_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p7_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p7_3_1,
             );
             let p7_3_4 = V::mul_add(
                 u7_3 * p7_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p7_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p7_3_2,
             );
             let v7_3 = (V::mul_add(
-                V::splat(3.0832864634654804),
+                V::splat(tok, 3.0832865),
                 z,
-                V::splat(0.42857142857142855),
+                V::splat(tok, 0.42857143),
             )) * t;
             let w7_3 = v7_3.sqrt();
             let g7_3 = v7_3 * w7_3;
@@ -10756,45 +10829,45 @@ pub(crate) mod batch {
             out.put_pair(59, 53, q7_3, c3, s3);
             out.end_order(c3, s3);
             let u7_4 = V::mul_add(
-                V::splat(1.654653670707977),
+                V::splat(tok, 1.6546537),
                 z,
-                V::splat(-0.6546536707079772),
+                V::splat(tok, -0.65465367),
             );
-            let p7_4_1 = V::splat(2.935429796611502) * u7_4;
+            let p7_4_1 = V::splat(tok, 2.9354298) * u7_4;
             let p7_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u7_4,
+                V::splat(tok, 2.6739483) * u7_4,
                 p7_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.71356255),
             );
             let p7_4_3 = V::mul_add(
                 u7_4 * p7_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p7_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p7_4_1,
             );
             let v7_4 = (V::mul_add(
-                V::splat(2.737878769987383),
+                V::splat(tok, 2.7378788),
                 z,
-                V::splat(0.5714285714285714),
+                V::splat(tok, 0.5714286),
             )) * t;
             let g7_4 = v7_4 * v7_4;
             let q7_4 = p7_4_3 * g7_4;
             out.put_pair(60, 52, q7_4, c4, s4);
             out.end_order(c4, s4);
             let u7_5 = V::mul_add(
-                V::splat(1.5345224838248488),
+                V::splat(tok, 1.5345225),
                 z,
-                V::splat(-0.5345224838248488),
+                V::splat(tok, -0.5345225),
             );
-            let p7_5_1 = V::splat(-3.3469049162001956) * u7_5;
+            let p7_5_1 = V::splat(tok, -3.346905) * u7_5;
             let p7_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u7_5,
+                V::splat(tok, 2.8504386) * u7_5,
                 p7_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.73385745),
             );
             let v7_5 = (V::mul_add(
-                V::splat(2.354759253363983),
+                V::splat(tok, 2.3547592),
                 z,
-                V::splat(0.7142857142857143),
+                V::splat(tok, 0.71428573),
             )) * t;
             let w7_5 = v7_5.sqrt();
             let g7_5 = v7_5 * v7_5 * w7_5;
@@ -10802,14 +10875,14 @@ pub(crate) mod batch {
             out.put_pair(61, 51, q7_5, c5, s5);
             out.end_order(c5, s5);
             let p7_6_1 = V::mul_add(
-                V::splat(5.15627891847513),
+                V::splat(tok, 5.156279),
                 z,
-                V::splat(-1.4143254650491923),
+                V::splat(tok, -1.4143255),
             );
             let v7_6 = (V::mul_add(
-                V::splat(1.8987860888755974),
+                V::splat(tok, 1.8987861),
                 z,
-                V::splat(0.8571428571428571),
+                V::splat(tok, 0.85714287),
             )) * t;
             let g7_6 = v7_6 * v7_6 * v7_6;
             let q7_6 = p7_6_1 * g7_6;
@@ -10817,111 +10890,112 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-1.0000791271411014), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -1.0000792), c7, s7);
             out.end_order(c7, s7);
             let u8_1 = V::mul_add(
-                V::splat(1.9354143466934854),
+                V::splat(tok, 1.9354143),
                 z,
-                V::splat(-0.9354143466934853),
+                V::splat(tok, -0.9354144),
             );
-            let p8_1_1 = V::splat(-1.5450968080927583) * u8_1;
+            let p8_1_1 = V::splat(tok, -1.5450968) * u8_1;
             let p8_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u8_1,
+                V::splat(tok, 2.09165) * u8_1,
                 p8_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463604),
             );
             let p8_1_3 = V::mul_add(
                 u8_1 * p8_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p8_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p8_1_1,
             );
             let p8_1_4 = V::mul_add(
                 u8_1 * p8_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p8_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p8_1_2,
             );
             let p8_1_5 = V::mul_add(
                 u8_1 * p8_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p8_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p8_1_3,
             );
             let p8_1_6 = V::mul_add(
                 u8_1 * p8_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p8_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p8_1_4,
             );
             let p8_1_7 = V::mul_add(
                 u8_1 * p8_1_6,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p8_1_5,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p8_1_5,
             );
-            let v8_1 = (V::mul_add(V::splat(3.745828693386971), z, V::splat(0.125))) * t;
+            let v8_1 = (V::mul_add(V::splat(tok, 3.7458286), z, V::splat(tok, 0.125)))
+                * t;
             let w8_1 = v8_1.sqrt();
             let q8_1 = p8_1_7 * w8_1;
             out.put_pair(73, 71, q8_1, x, y);
             out.end_order(x, y);
             let u8_2 = V::mul_add(
-                V::splat(1.8660254037844386),
+                V::splat(tok, 1.8660254),
                 z,
-                V::splat(-0.8660254037844386),
+                V::splat(tok, -0.8660254),
             );
-            let p8_2_1 = V::splat(2.0439709528665646) * u8_2;
+            let p8_2_1 = V::splat(tok, 2.043971) * u8_2;
             let p8_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u8_2,
+                V::splat(tok, 2.291288) * u8_2,
                 p8_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465),
             );
             let p8_2_3 = V::mul_add(
                 u8_2 * p8_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p8_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p8_2_1,
             );
             let p8_2_4 = V::mul_add(
                 u8_2 * p8_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p8_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p8_2_2,
             );
             let p8_2_5 = V::mul_add(
                 u8_2 * p8_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p8_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p8_2_3,
             );
             let p8_2_6 = V::mul_add(
                 u8_2 * p8_2_5,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p8_2_4,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p8_2_4,
             );
-            let v8_2 = (V::mul_add(V::splat(3.482050807568877), z, V::splat(0.25))) * t;
+            let v8_2 = (V::mul_add(V::splat(tok, 3.482051), z, V::splat(tok, 0.25))) * t;
             let q8_2 = p8_2_6 * v8_2;
             out.put_pair(74, 70, q8_2, c2, s2);
             out.end_order(c2, s2);
             let u8_3 = V::mul_add(
-                V::splat(1.7905694150420948),
+                V::splat(tok, 1.7905694),
                 z,
-                V::splat(-0.7905694150420949),
+                V::splat(tok, -0.7905694),
             );
-            let p8_3_1 = V::splat(-2.5033429417967046) * u8_3;
+            let p8_3_1 = V::splat(tok, -2.5033429) * u8_3;
             let p8_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u8_3,
+                V::splat(tok, 2.4874685) * u8_3,
                 p8_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.69188744),
             );
             let p8_3_3 = V::mul_add(
                 u8_3 * p8_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p8_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p8_3_1,
             );
             let p8_3_4 = V::mul_add(
                 u8_3 * p8_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p8_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p8_3_2,
             );
             let p8_3_5 = V::mul_add(
                 u8_3 * p8_3_4,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p8_3_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p8_3_3,
             );
-            let v8_3 = (V::mul_add(V::splat(3.2061388300841895), z, V::splat(0.375)))
+            let v8_3 = (V::mul_add(V::splat(tok, 3.2061388), z, V::splat(tok, 0.375)))
                 * t;
             let w8_3 = v8_3.sqrt();
             let g8_3 = v8_3 * w8_3;
@@ -10929,71 +11003,72 @@ pub(crate) mod batch {
             out.put_pair(75, 69, q8_3, c3, s3);
             out.end_order(c3, s3);
             let u8_4 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071068),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.70710677),
             );
-            let p8_4_1 = V::splat(2.935429796611502) * u8_4;
+            let p8_4_1 = V::splat(tok, 2.9354298) * u8_4;
             let p8_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u8_4,
+                V::splat(tok, 2.6739483) * u8_4,
                 p8_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.71356255),
             );
             let p8_4_3 = V::mul_add(
                 u8_4 * p8_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p8_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p8_4_1,
             );
             let p8_4_4 = V::mul_add(
                 u8_4 * p8_4_3,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p8_4_2,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p8_4_2,
             );
-            let v8_4 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v8_4 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5))) * t;
             let g8_4 = v8_4 * v8_4;
             let q8_4 = p8_4_4 * g8_4;
             out.put_pair(76, 68, q8_4, c4, s4);
             out.end_order(c4, s4);
             let u8_5 = V::mul_add(
-                V::splat(1.6123724356957945),
+                V::splat(tok, 1.6123724),
                 z,
-                V::splat(-0.6123724356957945),
+                V::splat(tok, -0.61237246),
             );
-            let p8_5_1 = V::splat(-3.3469049162001956) * u8_5;
+            let p8_5_1 = V::splat(tok, -3.346905) * u8_5;
             let p8_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u8_5,
+                V::splat(tok, 2.8504386) * u8_5,
                 p8_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.73385745),
             );
             let p8_5_3 = V::mul_add(
                 u8_5 * p8_5_2,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p8_5_1,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p8_5_1,
             );
-            let v8_5 = (V::mul_add(V::splat(2.599744871391589), z, V::splat(0.625))) * t;
+            let v8_5 = (V::mul_add(V::splat(tok, 2.5997448), z, V::splat(tok, 0.625)))
+                * t;
             let w8_5 = v8_5.sqrt();
             let g8_5 = v8_5 * v8_5 * w8_5;
             let q8_5 = p8_5_3 * g8_5;
             out.put_pair(77, 67, q8_5, c5, s5);
             out.end_order(c5, s5);
-            let u8_6 = V::mul_add(V::splat(1.5), z, V::splat(-0.5));
-            let p8_6_1 = V::splat(3.7419534534259373) * u8_6;
+            let u8_6 = V::mul_add(V::splat(tok, 1.5), z, V::splat(tok, -0.5));
+            let p8_6_1 = V::splat(tok, 3.7419534) * u8_6;
             let p8_6_2 = V::mul_add(
-                V::splat(3.017804310611087) * u8_6,
+                V::splat(tok, 3.0178044) * u8_6,
                 p8_6_1,
-                V::splat(-0.7528322174569891),
+                V::splat(tok, -0.75283223),
             );
-            let v8_6 = (V::mul_add(V::splat(2.25), z, V::splat(0.75))) * t;
+            let v8_6 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
             let g8_6 = v8_6 * v8_6 * v8_6;
             let q8_6 = p8_6_2 * g8_6;
             out.put_pair(78, 66, q8_6, c6, s6);
             out.end_order(c6, s6);
             let p8_7_1 = V::mul_add(
-                V::splat(-5.581285195527935),
+                V::splat(tok, -5.581285),
                 z,
-                V::splat(1.4578533203496598),
+                V::splat(tok, 1.4578533),
             );
-            let v8_7 = (V::mul_add(V::splat(1.8321067811865475), z, V::splat(0.875)))
+            let v8_7 = (V::mul_add(V::splat(tok, 1.8321068), z, V::splat(tok, 0.875)))
                 * t;
             let w8_7 = v8_7.sqrt();
             let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
@@ -11002,137 +11077,137 @@ pub(crate) mod batch {
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            out.put_pair(80, 64, V::splat(1.0308579687945687), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 1.0308579), c8, s8);
             out.end_order(c8, s8);
             let u9_1 = V::mul_add(
-                V::splat(1.9428090415820634),
+                V::splat(tok, 1.942809),
                 z,
-                V::splat(-0.9428090415820634),
+                V::splat(tok, -0.94280905),
             );
-            let p9_1_1 = V::splat(-1.5450968080927583) * u9_1;
+            let p9_1_1 = V::splat(tok, -1.5450968) * u9_1;
             let p9_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u9_1,
+                V::splat(tok, 2.09165) * u9_1,
                 p9_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463604),
             );
             let p9_1_3 = V::mul_add(
                 u9_1 * p9_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p9_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p9_1_1,
             );
             let p9_1_4 = V::mul_add(
                 u9_1 * p9_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p9_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p9_1_2,
             );
             let p9_1_5 = V::mul_add(
                 u9_1 * p9_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p9_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p9_1_3,
             );
             let p9_1_6 = V::mul_add(
                 u9_1 * p9_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p9_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p9_1_4,
             );
             let p9_1_7 = V::mul_add(
                 u9_1 * p9_1_6,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p9_1_5,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p9_1_5,
             );
             let p9_1_8 = V::mul_add(
                 u9_1 * p9_1_7,
-                V::splat(2.009353129741012),
-                V::splat(-0.998749217771909) * p9_1_6,
+                V::splat(tok, 2.0093532),
+                V::splat(tok, -0.9987492) * p9_1_6,
             );
             let v9_1 = (V::mul_add(
-                V::splat(3.7745069720530156),
+                V::splat(tok, 3.774507),
                 z,
-                V::splat(0.1111111111111111),
+                V::splat(tok, 0.11111111),
             )) * t;
             let w9_1 = v9_1.sqrt();
             let q9_1 = p9_1_8 * w9_1;
             out.put_pair(91, 89, q9_1, x, y);
             out.end_order(x, y);
             let u9_2 = V::mul_add(
-                V::splat(1.8819171036881968),
+                V::splat(tok, 1.8819171),
                 z,
-                V::splat(-0.8819171036881969),
+                V::splat(tok, -0.8819171),
             );
-            let p9_2_1 = V::splat(2.0439709528665646) * u9_2;
+            let p9_2_1 = V::splat(tok, 2.043971) * u9_2;
             let p9_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u9_2,
+                V::splat(tok, 2.291288) * u9_2,
                 p9_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465),
             );
             let p9_2_3 = V::mul_add(
                 u9_2 * p9_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p9_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p9_2_1,
             );
             let p9_2_4 = V::mul_add(
                 u9_2 * p9_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p9_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p9_2_2,
             );
             let p9_2_5 = V::mul_add(
                 u9_2 * p9_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p9_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p9_2_3,
             );
             let p9_2_6 = V::mul_add(
                 u9_2 * p9_2_5,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p9_2_4,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p9_2_4,
             );
             let p9_2_7 = V::mul_add(
                 u9_2 * p9_2_6,
-                V::splat(2.048122358357819),
-                V::splat(-0.993485272670404) * p9_2_5,
+                V::splat(tok, 2.0481224),
+                V::splat(tok, -0.9934853) * p9_2_5,
             );
             let v9_2 = (V::mul_add(
-                V::splat(3.5416119851541716),
+                V::splat(tok, 3.541612),
                 z,
-                V::splat(0.2222222222222222),
+                V::splat(tok, 0.22222222),
             )) * t;
             let q9_2 = p9_2_7 * v9_2;
             out.put_pair(92, 88, q9_2, c2, s2);
             out.end_order(c2, s2);
             let u9_3 = V::mul_add(
-                V::splat(1.816496580927726),
+                V::splat(tok, 1.8164966),
                 z,
-                V::splat(-0.816496580927726),
+                V::splat(tok, -0.8164966),
             );
-            let p9_3_1 = V::splat(-2.5033429417967046) * u9_3;
+            let p9_3_1 = V::splat(tok, -2.5033429) * u9_3;
             let p9_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u9_3,
+                V::splat(tok, 2.4874685) * u9_3,
                 p9_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.69188744),
             );
             let p9_3_3 = V::mul_add(
                 u9_3 * p9_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p9_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p9_3_1,
             );
             let p9_3_4 = V::mul_add(
                 u9_3 * p9_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p9_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p9_3_2,
             );
             let p9_3_5 = V::mul_add(
                 u9_3 * p9_3_4,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p9_3_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p9_3_3,
             );
             let p9_3_6 = V::mul_add(
                 u9_3 * p9_3_5,
-                V::splat(2.1180441711898057),
-                V::splat(-0.9836628449792096) * p9_3_4,
+                V::splat(tok, 2.1180441),
+                V::splat(tok, -0.98366284) * p9_3_4,
             );
             let v9_3 = (V::mul_add(
-                V::splat(3.2996598285221186),
+                V::splat(tok, 3.2996597),
                 z,
-                V::splat(0.3333333333333333),
+                V::splat(tok, 0.33333334),
             )) * t;
             let w9_3 = v9_3.sqrt();
             let g9_3 = v9_3 * w9_3;
@@ -11140,65 +11215,65 @@ pub(crate) mod batch {
             out.put_pair(93, 87, q9_3, c3, s3);
             out.end_order(c3, s3);
             let u9_4 = V::mul_add(
-                V::splat(1.74535599249993),
+                V::splat(tok, 1.745356),
                 z,
-                V::splat(-0.7453559924999299),
+                V::splat(tok, -0.74535596),
             );
-            let p9_4_1 = V::splat(2.935429796611502) * u9_4;
+            let p9_4_1 = V::splat(tok, 2.9354298) * u9_4;
             let p9_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u9_4,
+                V::splat(tok, 2.6739483) * u9_4,
                 p9_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.71356255),
             );
             let p9_4_3 = V::mul_add(
                 u9_4 * p9_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p9_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p9_4_1,
             );
             let p9_4_4 = V::mul_add(
                 u9_4 * p9_4_3,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p9_4_2,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p9_4_2,
             );
             let p9_4_5 = V::mul_add(
                 u9_4 * p9_4_4,
-                V::splat(2.229177150706235),
-                V::splat(-0.9671528397231822) * p9_4_3,
+                V::splat(tok, 2.2291772),
+                V::splat(tok, -0.96715283) * p9_4_3,
             );
             let v9_4 = (V::mul_add(
-                V::splat(3.0462675405554154),
+                V::splat(tok, 3.0462675),
                 z,
-                V::splat(0.4444444444444444),
+                V::splat(tok, 0.44444445),
             )) * t;
             let g9_4 = v9_4 * v9_4;
             let q9_4 = p9_4_5 * g9_4;
             out.put_pair(94, 86, q9_4, c4, s4);
             out.end_order(c4, s4);
             let u9_5 = V::mul_add(
-                V::splat(1.6666666666666667),
+                V::splat(tok, 1.6666666),
                 z,
-                V::splat(-0.6666666666666666),
+                V::splat(tok, -0.6666667),
             );
-            let p9_5_1 = V::splat(-3.3469049162001956) * u9_5;
+            let p9_5_1 = V::splat(tok, -3.346905) * u9_5;
             let p9_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u9_5,
+                V::splat(tok, 2.8504386) * u9_5,
                 p9_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.73385745),
             );
             let p9_5_3 = V::mul_add(
                 u9_5 * p9_5_2,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p9_5_1,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p9_5_1,
             );
             let p9_5_4 = V::mul_add(
                 u9_5 * p9_5_3,
-                V::splat(2.401636346922061),
-                V::splat(-0.9392246042043709) * p9_5_2,
+                V::splat(tok, 2.4016364),
+                V::splat(tok, -0.9392246) * p9_5_2,
             );
             let v9_5 = (V::mul_add(
-                V::splat(2.7777777777777777),
+                V::splat(tok, 2.7777777),
                 z,
-                V::splat(0.5555555555555556),
+                V::splat(tok, 0.5555556),
             )) * t;
             let w9_5 = v9_5.sqrt();
             let g9_5 = v9_5 * v9_5 * w9_5;
@@ -11206,45 +11281,45 @@ pub(crate) mod batch {
             out.put_pair(95, 85, q9_5, c5, s5);
             out.end_order(c5, s5);
             let u9_6 = V::mul_add(
-                V::splat(1.5773502691896257),
+                V::splat(tok, 1.5773503),
                 z,
-                V::splat(-0.5773502691896257),
+                V::splat(tok, -0.57735026),
             );
-            let p9_6_1 = V::splat(3.7419534534259373) * u9_6;
+            let p9_6_1 = V::splat(tok, 3.7419534) * u9_6;
             let p9_6_2 = V::mul_add(
-                V::splat(3.017804310611087) * u9_6,
+                V::splat(tok, 3.0178044) * u9_6,
                 p9_6_1,
-                V::splat(-0.7528322174569891),
+                V::splat(tok, -0.75283223),
             );
             let p9_6_3 = V::mul_add(
                 u9_6 * p9_6_2,
-                V::splat(2.679137506321349),
-                V::splat(-0.8877770824639191) * p9_6_1,
+                V::splat(tok, 2.6791375),
+                V::splat(tok, -0.8877771) * p9_6_1,
             );
             let v9_6 = (V::mul_add(
-                V::splat(2.488033871712585),
+                V::splat(tok, 2.4880338),
                 z,
-                V::splat(0.6666666666666666),
+                V::splat(tok, 0.6666667),
             )) * t;
             let g9_6 = v9_6 * v9_6 * v9_6;
             let q9_6 = p9_6_3 * g9_6;
             out.put_pair(96, 84, q9_6, c6, s6);
             out.end_order(c6, s6);
             let u9_7 = V::mul_add(
-                V::splat(1.4714045207910318),
+                V::splat(tok, 1.4714046),
                 z,
-                V::splat(-0.4714045207910317),
+                V::splat(tok, -0.47140452),
             );
-            let p9_7_1 = V::splat(-4.123431875178275) * u9_7;
+            let p9_7_1 = V::splat(tok, -4.1234317) * u9_7;
             let p9_7_2 = V::mul_add(
-                V::splat(3.1770662567847086) * u9_7,
+                V::splat(tok, 3.1770663) * u9_7,
                 p9_7_1,
-                V::splat(0.7706127219281995),
+                V::splat(tok, 0.7706127),
             );
             let v9_7 = (V::mul_add(
-                V::splat(2.1650312638042855),
+                V::splat(tok, 2.1650312),
                 z,
-                V::splat(0.7777777777777778),
+                V::splat(tok, 0.7777778),
             )) * t;
             let w9_7 = v9_7.sqrt();
             let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
@@ -11252,14 +11327,14 @@ pub(crate) mod batch {
             out.put_pair(97, 83, q9_7, c7, s7);
             out.end_order(c7, s7);
             let p9_8_1 = V::mul_add(
-                V::splat(5.991207614825506),
+                V::splat(tok, 5.9912076),
                 z,
-                V::splat(-1.4978019037063766),
+                V::splat(tok, -1.4978019),
             );
             let v9_8 = (V::mul_add(
-                V::splat(1.7777777777777777),
+                V::splat(tok, 1.7777778),
                 z,
-                V::splat(0.8888888888888888),
+                V::splat(tok, 0.8888889),
             )) * t;
             let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
             let q9_8 = p9_8_1 * g9_8;
@@ -11267,284 +11342,285 @@ pub(crate) mod batch {
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, x, -(s8 * y));
             let s9 = V::mul_add(c8, y, s8 * x);
-            out.put_pair(99, 81, V::splat(-1.0591058829848992), c9, s9);
+            out.put_pair(99, 81, V::splat(tok, -1.0591059), c9, s9);
             out.end_order(c9, s9);
             let u10_1 = V::mul_add(
-                V::splat(1.9486832980505138),
+                V::splat(tok, 1.9486833),
                 z,
-                V::splat(-0.9486832980505138),
+                V::splat(tok, -0.9486833),
             );
-            let p10_1_1 = V::splat(-1.5450968080927583) * u10_1;
+            let p10_1_1 = V::splat(tok, -1.5450968) * u10_1;
             let p10_1_2 = V::mul_add(
-                V::splat(2.091650066335189) * u10_1,
+                V::splat(tok, 2.09165) * u10_1,
                 p10_1_1,
-                V::splat(0.6463603682283013),
+                V::splat(tok, 0.6463604),
             );
             let p10_1_3 = V::mul_add(
                 u10_1 * p10_1_2,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p10_1_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p10_1_1,
             );
             let p10_1_4 = V::mul_add(
                 u10_1 * p10_1_3,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p10_1_2,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p10_1_2,
             );
             let p10_1_5 = V::mul_add(
                 u10_1 * p10_1_4,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p10_1_3,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p10_1_3,
             );
             let p10_1_6 = V::mul_add(
                 u10_1 * p10_1_5,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p10_1_4,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p10_1_4,
             );
             let p10_1_7 = V::mul_add(
                 u10_1 * p10_1_6,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p10_1_5,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p10_1_5,
             );
             let p10_1_8 = V::mul_add(
                 u10_1 * p10_1_7,
-                V::splat(2.009353129741012),
-                V::splat(-0.998749217771909) * p10_1_6,
+                V::splat(tok, 2.0093532),
+                V::splat(tok, -0.9987492) * p10_1_6,
             );
             let p10_1_9 = V::mul_add(
                 u10_1 * p10_1_8,
-                V::splat(2.0075614636426526),
-                V::splat(-0.9991083368712845) * p10_1_7,
+                V::splat(tok, 2.0075614),
+                V::splat(tok, -0.9991083) * p10_1_7,
             );
-            let v10_1 = (V::mul_add(V::splat(3.7973665961010274), z, V::splat(0.1))) * t;
+            let v10_1 = (V::mul_add(V::splat(tok, 3.7973666), z, V::splat(tok, 0.1)))
+                * t;
             let w10_1 = v10_1.sqrt();
             let q10_1 = p10_1_9 * w10_1;
             out.put_pair(111, 109, q10_1, x, y);
             out.end_order(x, y);
             let u10_2 = V::mul_add(
-                V::splat(1.894427190999916),
+                V::splat(tok, 1.8944272),
                 z,
-                V::splat(-0.8944271909999159),
+                V::splat(tok, -0.8944272),
             );
-            let p10_2_1 = V::splat(2.0439709528665646) * u10_2;
+            let p10_2_1 = V::splat(tok, 2.043971) * u10_2;
             let p10_2_2 = V::mul_add(
-                V::splat(2.29128784747792) * u10_2,
+                V::splat(tok, 2.291288) * u10_2,
                 p10_2_1,
-                V::splat(-0.6690465435572892),
+                V::splat(tok, -0.6690465),
             );
             let p10_2_3 = V::mul_add(
                 u10_2 * p10_2_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p10_2_1,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p10_2_1,
             );
             let p10_2_4 = V::mul_add(
                 u10_2 * p10_2_3,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p10_2_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p10_2_2,
             );
             let p10_2_5 = V::mul_add(
                 u10_2 * p10_2_4,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p10_2_3,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p10_2_3,
             );
             let p10_2_6 = V::mul_add(
                 u10_2 * p10_2_5,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p10_2_4,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p10_2_4,
             );
             let p10_2_7 = V::mul_add(
                 u10_2 * p10_2_6,
-                V::splat(2.048122358357819),
-                V::splat(-0.993485272670404) * p10_2_5,
+                V::splat(tok, 2.0481224),
+                V::splat(tok, -0.9934853) * p10_2_5,
             );
             let p10_2_8 = V::mul_add(
                 u10_2 * p10_2_7,
-                V::splat(2.038688303787511),
-                V::splat(-0.9953938032404118) * p10_2_6,
+                V::splat(tok, 2.0386884),
+                V::splat(tok, -0.9953938) * p10_2_6,
             );
-            let v10_2 = (V::mul_add(V::splat(3.5888543819998318), z, V::splat(0.2))) * t;
+            let v10_2 = (V::mul_add(V::splat(tok, 3.5888543), z, V::splat(tok, 0.2)))
+                * t;
             let q10_2 = p10_2_8 * v10_2;
             out.put_pair(112, 108, q10_2, c2, s2);
             out.end_order(c2, s2);
-            let u10_3 = V::mul_add(
-                V::splat(1.8366600265340756),
-                z,
-                V::splat(-0.8366600265340756),
-            );
-            let p10_3_1 = V::splat(-2.5033429417967046) * u10_3;
+            let u10_3 = V::mul_add(V::splat(tok, 1.83666), z, V::splat(tok, -0.83666));
+            let p10_3_1 = V::splat(tok, -2.5033429) * u10_3;
             let p10_3_2 = V::mul_add(
-                V::splat(2.48746859276655) * u10_3,
+                V::splat(tok, 2.4874685) * u10_3,
                 p10_3_1,
-                V::splat(0.6918874382936804),
+                V::splat(tok, 0.69188744),
             );
             let p10_3_3 = V::mul_add(
                 u10_3 * p10_3_2,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p10_3_1,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p10_3_1,
             );
             let p10_3_4 = V::mul_add(
                 u10_3 * p10_3_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p10_3_2,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p10_3_2,
             );
             let p10_3_5 = V::mul_add(
                 u10_3 * p10_3_4,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p10_3_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p10_3_3,
             );
             let p10_3_6 = V::mul_add(
                 u10_3 * p10_3_5,
-                V::splat(2.1180441711898057),
-                V::splat(-0.9836628449792096) * p10_3_4,
+                V::splat(tok, 2.1180441),
+                V::splat(tok, -0.98366284) * p10_3_4,
             );
             let p10_3_7 = V::mul_add(
                 u10_3 * p10_3_6,
-                V::splat(2.0939473213563384),
-                V::splat(-0.9886230654859615) * p10_3_5,
+                V::splat(tok, 2.0939474),
+                V::splat(tok, -0.9886231) * p10_3_5,
             );
-            let v10_3 = (V::mul_add(V::splat(3.3733200530681513), z, V::splat(0.3))) * t;
+            let v10_3 = (V::mul_add(V::splat(tok, 3.37332), z, V::splat(tok, 0.3))) * t;
             let w10_3 = v10_3.sqrt();
             let g10_3 = v10_3 * w10_3;
             let q10_3 = p10_3_7 * g10_3;
             out.put_pair(113, 107, q10_3, c3, s3);
             out.end_order(c3, s3);
             let u10_4 = V::mul_add(
-                V::splat(1.7745966692414834),
+                V::splat(tok, 1.7745967),
                 z,
-                V::splat(-0.7745966692414834),
+                V::splat(tok, -0.7745967),
             );
-            let p10_4_1 = V::splat(2.935429796611502) * u10_4;
+            let p10_4_1 = V::splat(tok, 2.9354298) * u10_4;
             let p10_4_2 = V::mul_add(
-                V::splat(2.6739483914241875) * u10_4,
+                V::splat(tok, 2.6739483) * u10_4,
                 p10_4_1,
-                V::splat(-0.713562525707996),
+                V::splat(tok, -0.71356255),
             );
             let p10_4_3 = V::mul_add(
                 u10_4 * p10_4_2,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p10_4_1,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p10_4_1,
             );
             let p10_4_4 = V::mul_add(
                 u10_4 * p10_4_3,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p10_4_2,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p10_4_2,
             );
             let p10_4_5 = V::mul_add(
                 u10_4 * p10_4_4,
-                V::splat(2.229177150706235),
-                V::splat(-0.9671528397231822) * p10_4_3,
+                V::splat(tok, 2.2291772),
+                V::splat(tok, -0.96715283) * p10_4_3,
             );
             let p10_4_6 = V::mul_add(
                 u10_4 * p10_4_5,
-                V::splat(2.179449471770337),
-                V::splat(-0.9776923610938036) * p10_4_4,
+                V::splat(tok, 2.1794496),
+                V::splat(tok, -0.97769237) * p10_4_4,
             );
-            let v10_4 = (V::mul_add(V::splat(3.149193338482967), z, V::splat(0.4))) * t;
+            let v10_4 = (V::mul_add(V::splat(tok, 3.1491933), z, V::splat(tok, 0.4)))
+                * t;
             let g10_4 = v10_4 * v10_4;
             let q10_4 = p10_4_6 * g10_4;
             out.put_pair(114, 106, q10_4, c4, s4);
             out.end_order(c4, s4);
             let u10_5 = V::mul_add(
-                V::splat(1.7071067811865475),
+                V::splat(tok, 1.7071068),
                 z,
-                V::splat(-0.7071067811865476),
+                V::splat(tok, -0.70710677),
             );
-            let p10_5_1 = V::splat(-3.3469049162001956) * u10_5;
+            let p10_5_1 = V::splat(tok, -3.346905) * u10_5;
             let p10_5_2 = V::mul_add(
-                V::splat(2.850438562747845) * u10_5,
+                V::splat(tok, 2.8504386) * u10_5,
                 p10_5_1,
-                V::splat(0.7338574491528755),
+                V::splat(tok, 0.73385745),
             );
             let p10_5_3 = V::mul_add(
                 u10_5 * p10_5_2,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p10_5_1,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p10_5_1,
             );
             let p10_5_4 = V::mul_add(
                 u10_5 * p10_5_3,
-                V::splat(2.401636346922061),
-                V::splat(-0.9392246042043709) * p10_5_2,
+                V::splat(tok, 2.4016364),
+                V::splat(tok, -0.9392246) * p10_5_2,
             );
             let p10_5_5 = V::mul_add(
                 u10_5 * p10_5_4,
-                V::splat(2.3065125189341593),
-                V::splat(-0.9603920767980495) * p10_5_3,
+                V::splat(tok, 2.3065126),
+                V::splat(tok, -0.96039206) * p10_5_3,
             );
-            let v10_5 = (V::mul_add(V::splat(2.914213562373095), z, V::splat(0.5))) * t;
+            let v10_5 = (V::mul_add(V::splat(tok, 2.9142137), z, V::splat(tok, 0.5)))
+                * t;
             let w10_5 = v10_5.sqrt();
             let g10_5 = v10_5 * v10_5 * w10_5;
             let q10_5 = p10_5_5 * g10_5;
             out.put_pair(115, 105, q10_5, c5, s5);
             out.end_order(c5, s5);
             let u10_6 = V::mul_add(
-                V::splat(1.6324555320336758),
+                V::splat(tok, 1.6324556),
                 z,
-                V::splat(-0.6324555320336759),
+                V::splat(tok, -0.6324555),
             );
-            let p10_6_1 = V::splat(3.7419534534259373) * u10_6;
+            let p10_6_1 = V::splat(tok, 3.7419534) * u10_6;
             let p10_6_2 = V::mul_add(
-                V::splat(3.017804310611087) * u10_6,
+                V::splat(tok, 3.0178044) * u10_6,
                 p10_6_1,
-                V::splat(-0.7528322174569891),
+                V::splat(tok, -0.75283223),
             );
             let p10_6_3 = V::mul_add(
                 u10_6 * p10_6_2,
-                V::splat(2.679137506321349),
-                V::splat(-0.8877770824639191) * p10_6_1,
+                V::splat(tok, 2.6791375),
+                V::splat(tok, -0.8877771) * p10_6_1,
             );
             let p10_6_4 = V::mul_add(
                 u10_6 * p10_6_3,
-                V::splat(2.496873044429772),
-                V::splat(-0.9319689782769532) * p10_6_2,
+                V::splat(tok, 2.4968731),
+                V::splat(tok, -0.931969) * p10_6_2,
             );
-            let v10_6 = (V::mul_add(V::splat(2.664911064067352), z, V::splat(0.6))) * t;
+            let v10_6 = (V::mul_add(V::splat(tok, 2.664911), z, V::splat(tok, 0.6))) * t;
             let g10_6 = v10_6 * v10_6 * v10_6;
             let q10_6 = p10_6_4 * g10_6;
             out.put_pair(116, 104, q10_6, c6, s6);
             out.end_order(c6, s6);
             let u10_7 = V::mul_add(
-                V::splat(1.547722557505166),
+                V::splat(tok, 1.5477226),
                 z,
-                V::splat(-0.5477225575051661),
+                V::splat(tok, -0.5477226),
             );
-            let p10_7_1 = V::splat(-4.123431875178275) * u10_7;
+            let p10_7_1 = V::splat(tok, -4.1234317) * u10_7;
             let p10_7_2 = V::mul_add(
-                V::splat(3.1770662567847086) * u10_7,
+                V::splat(tok, 3.1770663) * u10_7,
                 p10_7_1,
-                V::splat(0.7706127219281995),
+                V::splat(tok, 0.7706127),
             );
             let p10_7_3 = V::mul_add(
                 u10_7 * p10_7_2,
-                V::splat(2.7970572771691153),
-                V::splat(-0.8803899733585745) * p10_7_1,
+                V::splat(tok, 2.7970574),
+                V::splat(tok, -0.88039) * p10_7_1,
             );
-            let v10_7 = (V::mul_add(V::splat(2.3954451150103324), z, V::splat(0.7))) * t;
+            let v10_7 = (V::mul_add(V::splat(tok, 2.395445), z, V::splat(tok, 0.7))) * t;
             let w10_7 = v10_7.sqrt();
             let g10_7 = v10_7 * v10_7 * v10_7 * w10_7;
             let q10_7 = p10_7_3 * g10_7;
             out.put_pair(117, 103, q10_7, c7, s7);
             out.end_order(c7, s7);
             let u10_8 = V::mul_add(
-                V::splat(1.4472135954999579),
+                V::splat(tok, 1.4472136),
                 z,
-                V::splat(-0.4472135954999579),
+                V::splat(tok, -0.4472136),
             );
-            let p10_8_1 = V::splat(4.49340571111913) * u10_8;
+            let p10_8_1 = V::splat(tok, 4.493406) * u10_8;
             let p10_8_2 = V::mul_add(
-                V::splat(3.3291640592396963) * u10_8,
+                V::splat(tok, 3.329164) * u10_8,
                 p10_8_1,
-                V::splat(-0.7873307787915893),
+                V::splat(tok, -0.7873308),
             );
-            let v10_8 = (V::mul_add(V::splat(2.094427190999916), z, V::splat(0.8))) * t;
+            let v10_8 = (V::mul_add(V::splat(tok, 2.094427), z, V::splat(tok, 0.8))) * t;
             let g10_8 = v10_8 * v10_8 * v10_8 * v10_8;
             let q10_8 = p10_8_2 * g10_8;
             out.put_pair(118, 102, q10_8, c8, s8);
             out.end_order(c8, s8);
             let p10_9_1 = V::mul_add(
-                V::splat(-6.3882231141953225),
+                V::splat(tok, -6.388223),
                 z,
-                V::splat(1.53479023644398),
+                V::splat(tok, 1.5347903),
             );
-            let v10_9 = (V::mul_add(V::splat(1.7324555320336759), z, V::splat(0.9))) * t;
+            let v10_9 = (V::mul_add(V::splat(tok, 1.7324555), z, V::splat(tok, 0.9)))
+                * t;
             let w10_9 = v10_9.sqrt();
             let g10_9 = v10_9 * v10_9 * v10_9 * v10_9 * w10_9;
             let q10_9 = p10_9_1 * g10_9;
@@ -11552,7 +11628,1378 @@ pub(crate) mod batch {
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, x, -(s9 * y));
             let s10 = V::mul_add(c9, y, s9 * x);
-            out.put_pair(120, 100, V::splat(1.0852605838884428), c10, s10);
+            out.put_pair(120, 100, V::splat(tok, 1.0852606), c10, s10);
+            out.end_order(c10, s10);
+        }
+    }
+    impl Body<f64> for Hbasis10 {
+        const N: usize = 121;
+        /// hbasis up to degree 10, `f64` lanes: 121 values; 238 fma, 526 mul, 1 add, 1 div, 25 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let t = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z);
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364916731037085) * u,
+                p1_0,
+                V::splat(tok, -0.4460310290381928),
+            );
+            let p3_0 = V::mul_add(
+                u * p2_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                u * p3_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                u * p4_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                u * p5_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                u * p6_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                u * p7_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                u * p8_0,
+                V::splat(tok, 1.9969111950679366),
+                V::splat(tok, -1.0004114379931337) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                u * p9_0,
+                V::splat(tok, 1.997498435543818),
+                V::splat(tok, -1.0002940744071804) * p8_0,
+            );
+            out.put(0, V::splat(tok, 0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            out.put_pair(3, 1, V::splat(tok, -0.690988298942671), x, y);
+            let p2_1_1 = V::mul_add(
+                V::splat(tok, -2.6376452386848372),
+                z,
+                V::splat(tok, 1.0925484305920792),
+            );
+            let v2_1 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
+            let w2_1 = v2_1.sqrt();
+            let q2_1 = p2_1_1 * w2_1;
+            out.put_pair(7, 5, q2_1, x, y);
+            out.end_order(x, y);
+            let c2 = V::mul_add(x, x, -(y * y));
+            let s2 = V::mul_add(x, y, y * x);
+            out.put_pair(8, 4, V::splat(tok, 0.7725484040463791), c2, s2);
+            out.end_order(c2, s2);
+            let u3_1 = V::mul_add(
+                V::splat(tok, 1.816496580927726),
+                z,
+                V::splat(tok, -0.816496580927726),
+            );
+            let p3_1_1 = V::splat(tok, -1.5450968080927583) * u3_1;
+            let p3_1_2 = V::mul_add(
+                V::splat(tok, 2.091650066335189) * u3_1,
+                p3_1_1,
+                V::splat(tok, 0.6463603682283013),
+            );
+            let v3_1 = (V::mul_add(
+                V::splat(tok, 3.2996598285221186),
+                z,
+                V::splat(tok, 0.3333333333333333),
+            )) * t;
+            let w3_1 = v3_1.sqrt();
+            let q3_1 = p3_1_2 * w3_1;
+            out.put_pair(13, 11, q3_1, x, y);
+            out.end_order(x, y);
+            let p3_2_1 = V::mul_add(
+                V::splat(tok, 3.224058132719852),
+                z,
+                V::splat(tok, -1.180087179853287),
+            );
+            let v3_2 = (V::mul_add(
+                V::splat(tok, 2.488033871712585),
+                z,
+                V::splat(tok, 0.6666666666666666),
+            )) * t;
+            let q3_2 = p3_2_1 * v3_2;
+            out.put_pair(14, 10, q3_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, x, -(s2 * y));
+            let s3 = V::mul_add(c2, y, s2 * x);
+            out.put_pair(15, 9, V::splat(tok, -0.8344476472655682), c3, s3);
+            out.end_order(c3, s3);
+            let u4_1 = V::mul_add(
+                V::splat(tok, 1.8660254037844386),
+                z,
+                V::splat(tok, -0.8660254037844386),
+            );
+            let p4_1_1 = V::splat(tok, -1.5450968080927583) * u4_1;
+            let p4_1_2 = V::mul_add(
+                V::splat(tok, 2.091650066335189) * u4_1,
+                p4_1_1,
+                V::splat(tok, 0.6463603682283013),
+            );
+            let p4_1_3 = V::mul_add(
+                u4_1 * p4_1_2,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p4_1_1,
+            );
+            let v4_1 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
+            let w4_1 = v4_1.sqrt();
+            let q4_1 = p4_1_3 * w4_1;
+            out.put_pair(21, 19, q4_1, x, y);
+            out.end_order(x, y);
+            let u4_2 = V::mul_add(
+                V::splat(tok, 1.7071067811865475),
+                z,
+                V::splat(tok, -0.7071067811865476),
+            );
+            let p4_2_1 = V::splat(tok, 2.0439709528665646) * u4_2;
+            let p4_2_2 = V::mul_add(
+                V::splat(tok, 2.29128784747792) * u4_2,
+                p4_2_1,
+                V::splat(tok, -0.6690465435572892),
+            );
+            let v4_2 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
+            let q4_2 = p4_2_2 * v4_2;
+            out.put_pair(22, 18, q4_2, c2, s2);
+            out.end_order(c2, s2);
+            let p4_3_1 = V::mul_add(
+                V::splat(tok, -3.755014412695057),
+                z,
+                V::splat(tok, 1.2516714708983523),
+            );
+            let v4_3 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
+            let w4_3 = v4_3.sqrt();
+            let g4_3 = v4_3 * w4_3;
+            let q4_3 = p4_3_1 * g4_3;
+            out.put_pair(23, 17, q4_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, x, -(s3 * y));
+            let s4 = V::mul_add(c3, y, s3 * x);
+            out.put_pair(24, 16, V::splat(tok, 0.8850653848899652), c4, s4);
+            out.end_order(c4, s4);
+            let u5_1 = V::mul_add(
+                V::splat(tok, 1.894427190999916),
+                z,
+                V::splat(tok, -0.8944271909999159),
+            );
+            let p5_1_1 = V::splat(tok, -1.5450968080927583) * u5_1;
+            let p5_1_2 = V::mul_add(
+                V::splat(tok, 2.091650066335189) * u5_1,
+                p5_1_1,
+                V::splat(tok, 0.6463603682283013),
+            );
+            let p5_1_3 = V::mul_add(
+                u5_1 * p5_1_2,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p5_1_1,
+            );
+            let p5_1_4 = V::mul_add(
+                u5_1 * p5_1_3,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p5_1_2,
+            );
+            let v5_1 = (V::mul_add(
+                V::splat(tok, 3.5888543819998318),
+                z,
+                V::splat(tok, 0.2),
+            )) * t;
+            let w5_1 = v5_1.sqrt();
+            let q5_1 = p5_1_4 * w5_1;
+            out.put_pair(31, 29, q5_1, x, y);
+            out.end_order(x, y);
+            let u5_2 = V::mul_add(
+                V::splat(tok, 1.7745966692414834),
+                z,
+                V::splat(tok, -0.7745966692414834),
+            );
+            let p5_2_1 = V::splat(tok, 2.0439709528665646) * u5_2;
+            let p5_2_2 = V::mul_add(
+                V::splat(tok, 2.29128784747792) * u5_2,
+                p5_2_1,
+                V::splat(tok, -0.6690465435572892),
+            );
+            let p5_2_3 = V::mul_add(
+                u5_2 * p5_2_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p5_2_1,
+            );
+            let v5_2 = (V::mul_add(
+                V::splat(tok, 3.149193338482967),
+                z,
+                V::splat(tok, 0.4),
+            )) * t;
+            let q5_2 = p5_2_3 * v5_2;
+            out.put_pair(32, 28, q5_2, c2, s2);
+            out.end_order(c2, s2);
+            let u5_3 = V::mul_add(
+                V::splat(tok, 1.6324555320336758),
+                z,
+                V::splat(tok, -0.6324555320336759),
+            );
+            let p5_3_1 = V::splat(tok, -2.5033429417967046) * u5_3;
+            let p5_3_2 = V::mul_add(
+                V::splat(tok, 2.48746859276655) * u5_3,
+                p5_3_1,
+                V::splat(tok, 0.6918874382936804),
+            );
+            let v5_3 = (V::mul_add(
+                V::splat(tok, 2.664911064067352),
+                z,
+                V::splat(tok, 0.6),
+            )) * t;
+            let w5_3 = v5_3.sqrt();
+            let g5_3 = v5_3 * w5_3;
+            let q5_3 = p5_3_2 * g5_3;
+            out.put_pair(33, 27, q5_3, c3, s3);
+            out.end_order(c3, s3);
+            let p5_4_1 = V::mul_add(
+                V::splat(tok, 4.2481939102918425),
+                z,
+                V::splat(tok, -1.3127641136803403),
+            );
+            let v5_4 = (V::mul_add(
+                V::splat(tok, 2.094427190999916),
+                z,
+                V::splat(tok, 0.8),
+            )) * t;
+            let g5_4 = v5_4 * v5_4;
+            let q5_4 = p5_4_1 * g5_4;
+            out.put_pair(34, 26, q5_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, x, -(s4 * y));
+            let s5 = V::mul_add(c4, y, s4 * x);
+            out.put_pair(35, 25, V::splat(tok, -0.9282644068817163), c5, s5);
+            out.end_order(c5, s5);
+            let u6_1 = V::mul_add(
+                V::splat(tok, 1.9128709291752768),
+                z,
+                V::splat(tok, -0.9128709291752769),
+            );
+            let p6_1_1 = V::splat(tok, -1.5450968080927583) * u6_1;
+            let p6_1_2 = V::mul_add(
+                V::splat(tok, 2.091650066335189) * u6_1,
+                p6_1_1,
+                V::splat(tok, 0.6463603682283013),
+            );
+            let p6_1_3 = V::mul_add(
+                u6_1 * p6_1_2,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p6_1_1,
+            );
+            let p6_1_4 = V::mul_add(
+                u6_1 * p6_1_3,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p6_1_2,
+            );
+            let p6_1_5 = V::mul_add(
+                u6_1 * p6_1_4,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p6_1_3,
+            );
+            let v6_1 = (V::mul_add(
+                V::splat(tok, 3.659075191683887),
+                z,
+                V::splat(tok, 0.16666666666666666),
+            )) * t;
+            let w6_1 = v6_1.sqrt();
+            let q6_1 = p6_1_5 * w6_1;
+            out.put_pair(43, 41, q6_1, x, y);
+            out.end_order(x, y);
+            let u6_2 = V::mul_add(
+                V::splat(tok, 1.816496580927726),
+                z,
+                V::splat(tok, -0.816496580927726),
+            );
+            let p6_2_1 = V::splat(tok, 2.0439709528665646) * u6_2;
+            let p6_2_2 = V::mul_add(
+                V::splat(tok, 2.29128784747792) * u6_2,
+                p6_2_1,
+                V::splat(tok, -0.6690465435572892),
+            );
+            let p6_2_3 = V::mul_add(
+                u6_2 * p6_2_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p6_2_1,
+            );
+            let p6_2_4 = V::mul_add(
+                u6_2 * p6_2_3,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p6_2_2,
+            );
+            let v6_2 = (V::mul_add(
+                V::splat(tok, 3.2996598285221186),
+                z,
+                V::splat(tok, 0.3333333333333333),
+            )) * t;
+            let q6_2 = p6_2_4 * v6_2;
+            out.put_pair(44, 40, q6_2, c2, s2);
+            out.end_order(c2, s2);
+            let u6_3 = V::mul_add(
+                V::splat(tok, 1.7071067811865475),
+                z,
+                V::splat(tok, -0.7071067811865476),
+            );
+            let p6_3_1 = V::splat(tok, -2.5033429417967046) * u6_3;
+            let p6_3_2 = V::mul_add(
+                V::splat(tok, 2.48746859276655) * u6_3,
+                p6_3_1,
+                V::splat(tok, 0.6918874382936804),
+            );
+            let p6_3_3 = V::mul_add(
+                u6_3 * p6_3_2,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p6_3_1,
+            );
+            let v6_3 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
+            let w6_3 = v6_3.sqrt();
+            let g6_3 = v6_3 * w6_3;
+            let q6_3 = p6_3_3 * g6_3;
+            out.put_pair(45, 39, q6_3, c3, s3);
+            out.end_order(c3, s3);
+            let u6_4 = V::mul_add(
+                V::splat(tok, 1.5773502691896257),
+                z,
+                V::splat(tok, -0.5773502691896257),
+            );
+            let p6_4_1 = V::splat(tok, 2.935429796611502) * u6_4;
+            let p6_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483914241875) * u6_4,
+                p6_4_1,
+                V::splat(tok, -0.713562525707996),
+            );
+            let v6_4 = (V::mul_add(
+                V::splat(tok, 2.488033871712585),
+                z,
+                V::splat(tok, 0.6666666666666666),
+            )) * t;
+            let g6_4 = v6_4 * v6_4;
+            let q6_4 = p6_4_2 * g6_4;
+            out.put_pair(46, 38, q6_4, c4, s4);
+            out.end_order(c4, s4);
+            let p6_5_1 = V::mul_add(
+                V::splat(tok, -4.713273126584024),
+                z,
+                V::splat(tok, 1.3663682103838286),
+            );
+            let v6_5 = (V::mul_add(
+                V::splat(tok, 1.9831632475943928),
+                z,
+                V::splat(tok, 0.8333333333333334),
+            )) * t;
+            let w6_5 = v6_5.sqrt();
+            let g6_5 = v6_5 * v6_5 * w6_5;
+            let q6_5 = p6_5_1 * g6_5;
+            out.put_pair(47, 37, q6_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, x, -(s5 * y));
+            let s6 = V::mul_add(c5, y, s5 * x);
+            out.put_pair(48, 36, V::splat(tok, 0.9661682271601325), c6, s6);
+            out.end_order(c6, s6);
+            let u7_1 = V::mul_add(
+                V::splat(tok, 1.9258200997725514),
+                z,
+                V::splat(tok, -0.9258200997725514),
+            );
+            let p7_1_1 = V::splat(tok, -1.5450968080927583) * u7_1;
+            let p7_1_2 = V::mul_add(
+                V::splat(tok, 2.091650066335189) * u7_1,
+                p7_1_1,
+                V::splat(tok, 0.6463603682283013),
+            );
+            let p7_1_3 = V::mul_add(
+                u7_1 * p7_1_2,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p7_1_1,
+            );
+            let p7_1_4 = V::mul_add(
+                u7_1 * p7_1_3,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p7_1_2,
+            );
+            let p7_1_5 = V::mul_add(
+                u7_1 * p7_1_4,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p7_1_3,
+            );
+            let p7_1_6 = V::mul_add(
+                u7_1 * p7_1_5,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p7_1_4,
+            );
+            let v7_1 = (V::mul_add(
+                V::splat(tok, 3.70878305668796),
+                z,
+                V::splat(tok, 0.14285714285714285),
+            )) * t;
+            let w7_1 = v7_1.sqrt();
+            let q7_1 = p7_1_6 * w7_1;
+            out.put_pair(57, 55, q7_1, x, y);
+            out.end_order(x, y);
+            let u7_2 = V::mul_add(
+                V::splat(tok, 1.8451542547285167),
+                z,
+                V::splat(tok, -0.8451542547285166),
+            );
+            let p7_2_1 = V::splat(tok, 2.0439709528665646) * u7_2;
+            let p7_2_2 = V::mul_add(
+                V::splat(tok, 2.29128784747792) * u7_2,
+                p7_2_1,
+                V::splat(tok, -0.6690465435572892),
+            );
+            let p7_2_3 = V::mul_add(
+                u7_2 * p7_2_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p7_2_1,
+            );
+            let p7_2_4 = V::mul_add(
+                u7_2 * p7_2_3,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p7_2_2,
+            );
+            let p7_2_5 = V::mul_add(
+                u7_2 * p7_2_4,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p7_2_3,
+            );
+            let v7_2 = (V::mul_add(
+                V::splat(tok, 3.4045942237427473),
+                z,
+                V::splat(tok, 0.2857142857142857),
+            )) * t;
+            let q7_2 = p7_2_5 * v7_2;
+            out.put_pair(58, 54, q7_2, c2, s2);
+            out.end_order(c2, s2);
+            let u7_3 = V::mul_add(
+                V::splat(tok, 1.7559289460184544),
+                z,
+                V::splat(tok, -0.7559289460184545),
+            );
+            let p7_3_1 = V::splat(tok, -2.5033429417967046) * u7_3;
+            let p7_3_2 = V::mul_add(
+                V::splat(tok, 2.48746859276655) * u7_3,
+                p7_3_1,
+                V::splat(tok, 0.6918874382936804),
+            );
+            let p7_3_3 = V::mul_add(
+                u7_3 * p7_3_2,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p7_3_1,
+            );
+            let p7_3_4 = V::mul_add(
+                u7_3 * p7_3_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p7_3_2,
+            );
+            let v7_3 = (V::mul_add(
+                V::splat(tok, 3.0832864634654804),
+                z,
+                V::splat(tok, 0.42857142857142855),
+            )) * t;
+            let w7_3 = v7_3.sqrt();
+            let g7_3 = v7_3 * w7_3;
+            let q7_3 = p7_3_4 * g7_3;
+            out.put_pair(59, 53, q7_3, c3, s3);
+            out.end_order(c3, s3);
+            let u7_4 = V::mul_add(
+                V::splat(tok, 1.654653670707977),
+                z,
+                V::splat(tok, -0.6546536707079772),
+            );
+            let p7_4_1 = V::splat(tok, 2.935429796611502) * u7_4;
+            let p7_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483914241875) * u7_4,
+                p7_4_1,
+                V::splat(tok, -0.713562525707996),
+            );
+            let p7_4_3 = V::mul_add(
+                u7_4 * p7_4_2,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p7_4_1,
+            );
+            let v7_4 = (V::mul_add(
+                V::splat(tok, 2.737878769987383),
+                z,
+                V::splat(tok, 0.5714285714285714),
+            )) * t;
+            let g7_4 = v7_4 * v7_4;
+            let q7_4 = p7_4_3 * g7_4;
+            out.put_pair(60, 52, q7_4, c4, s4);
+            out.end_order(c4, s4);
+            let u7_5 = V::mul_add(
+                V::splat(tok, 1.5345224838248488),
+                z,
+                V::splat(tok, -0.5345224838248488),
+            );
+            let p7_5_1 = V::splat(tok, -3.3469049162001956) * u7_5;
+            let p7_5_2 = V::mul_add(
+                V::splat(tok, 2.850438562747845) * u7_5,
+                p7_5_1,
+                V::splat(tok, 0.7338574491528755),
+            );
+            let v7_5 = (V::mul_add(
+                V::splat(tok, 2.354759253363983),
+                z,
+                V::splat(tok, 0.7142857142857143),
+            )) * t;
+            let w7_5 = v7_5.sqrt();
+            let g7_5 = v7_5 * v7_5 * w7_5;
+            let q7_5 = p7_5_2 * g7_5;
+            out.put_pair(61, 51, q7_5, c5, s5);
+            out.end_order(c5, s5);
+            let p7_6_1 = V::mul_add(
+                V::splat(tok, 5.15627891847513),
+                z,
+                V::splat(tok, -1.4143254650491923),
+            );
+            let v7_6 = (V::mul_add(
+                V::splat(tok, 1.8987860888755974),
+                z,
+                V::splat(tok, 0.8571428571428571),
+            )) * t;
+            let g7_6 = v7_6 * v7_6 * v7_6;
+            let q7_6 = p7_6_1 * g7_6;
+            out.put_pair(62, 50, q7_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, x, -(s6 * y));
+            let s7 = V::mul_add(c6, y, s6 * x);
+            out.put_pair(63, 49, V::splat(tok, -1.0000791271411014), c7, s7);
+            out.end_order(c7, s7);
+            let u8_1 = V::mul_add(
+                V::splat(tok, 1.9354143466934854),
+                z,
+                V::splat(tok, -0.9354143466934853),
+            );
+            let p8_1_1 = V::splat(tok, -1.5450968080927583) * u8_1;
+            let p8_1_2 = V::mul_add(
+                V::splat(tok, 2.091650066335189) * u8_1,
+                p8_1_1,
+                V::splat(tok, 0.6463603682283013),
+            );
+            let p8_1_3 = V::mul_add(
+                u8_1 * p8_1_2,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p8_1_1,
+            );
+            let p8_1_4 = V::mul_add(
+                u8_1 * p8_1_3,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p8_1_2,
+            );
+            let p8_1_5 = V::mul_add(
+                u8_1 * p8_1_4,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p8_1_3,
+            );
+            let p8_1_6 = V::mul_add(
+                u8_1 * p8_1_5,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p8_1_4,
+            );
+            let p8_1_7 = V::mul_add(
+                u8_1 * p8_1_6,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p8_1_5,
+            );
+            let v8_1 = (V::mul_add(
+                V::splat(tok, 3.745828693386971),
+                z,
+                V::splat(tok, 0.125),
+            )) * t;
+            let w8_1 = v8_1.sqrt();
+            let q8_1 = p8_1_7 * w8_1;
+            out.put_pair(73, 71, q8_1, x, y);
+            out.end_order(x, y);
+            let u8_2 = V::mul_add(
+                V::splat(tok, 1.8660254037844386),
+                z,
+                V::splat(tok, -0.8660254037844386),
+            );
+            let p8_2_1 = V::splat(tok, 2.0439709528665646) * u8_2;
+            let p8_2_2 = V::mul_add(
+                V::splat(tok, 2.29128784747792) * u8_2,
+                p8_2_1,
+                V::splat(tok, -0.6690465435572892),
+            );
+            let p8_2_3 = V::mul_add(
+                u8_2 * p8_2_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p8_2_1,
+            );
+            let p8_2_4 = V::mul_add(
+                u8_2 * p8_2_3,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p8_2_2,
+            );
+            let p8_2_5 = V::mul_add(
+                u8_2 * p8_2_4,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p8_2_3,
+            );
+            let p8_2_6 = V::mul_add(
+                u8_2 * p8_2_5,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p8_2_4,
+            );
+            let v8_2 = (V::mul_add(
+                V::splat(tok, 3.482050807568877),
+                z,
+                V::splat(tok, 0.25),
+            )) * t;
+            let q8_2 = p8_2_6 * v8_2;
+            out.put_pair(74, 70, q8_2, c2, s2);
+            out.end_order(c2, s2);
+            let u8_3 = V::mul_add(
+                V::splat(tok, 1.7905694150420948),
+                z,
+                V::splat(tok, -0.7905694150420949),
+            );
+            let p8_3_1 = V::splat(tok, -2.5033429417967046) * u8_3;
+            let p8_3_2 = V::mul_add(
+                V::splat(tok, 2.48746859276655) * u8_3,
+                p8_3_1,
+                V::splat(tok, 0.6918874382936804),
+            );
+            let p8_3_3 = V::mul_add(
+                u8_3 * p8_3_2,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p8_3_1,
+            );
+            let p8_3_4 = V::mul_add(
+                u8_3 * p8_3_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p8_3_2,
+            );
+            let p8_3_5 = V::mul_add(
+                u8_3 * p8_3_4,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p8_3_3,
+            );
+            let v8_3 = (V::mul_add(
+                V::splat(tok, 3.2061388300841895),
+                z,
+                V::splat(tok, 0.375),
+            )) * t;
+            let w8_3 = v8_3.sqrt();
+            let g8_3 = v8_3 * w8_3;
+            let q8_3 = p8_3_5 * g8_3;
+            out.put_pair(75, 69, q8_3, c3, s3);
+            out.end_order(c3, s3);
+            let u8_4 = V::mul_add(
+                V::splat(tok, 1.7071067811865475),
+                z,
+                V::splat(tok, -0.7071067811865476),
+            );
+            let p8_4_1 = V::splat(tok, 2.935429796611502) * u8_4;
+            let p8_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483914241875) * u8_4,
+                p8_4_1,
+                V::splat(tok, -0.713562525707996),
+            );
+            let p8_4_3 = V::mul_add(
+                u8_4 * p8_4_2,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p8_4_1,
+            );
+            let p8_4_4 = V::mul_add(
+                u8_4 * p8_4_3,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p8_4_2,
+            );
+            let v8_4 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
+            let g8_4 = v8_4 * v8_4;
+            let q8_4 = p8_4_4 * g8_4;
+            out.put_pair(76, 68, q8_4, c4, s4);
+            out.end_order(c4, s4);
+            let u8_5 = V::mul_add(
+                V::splat(tok, 1.6123724356957945),
+                z,
+                V::splat(tok, -0.6123724356957945),
+            );
+            let p8_5_1 = V::splat(tok, -3.3469049162001956) * u8_5;
+            let p8_5_2 = V::mul_add(
+                V::splat(tok, 2.850438562747845) * u8_5,
+                p8_5_1,
+                V::splat(tok, 0.7338574491528755),
+            );
+            let p8_5_3 = V::mul_add(
+                u8_5 * p8_5_2,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p8_5_1,
+            );
+            let v8_5 = (V::mul_add(
+                V::splat(tok, 2.599744871391589),
+                z,
+                V::splat(tok, 0.625),
+            )) * t;
+            let w8_5 = v8_5.sqrt();
+            let g8_5 = v8_5 * v8_5 * w8_5;
+            let q8_5 = p8_5_3 * g8_5;
+            out.put_pair(77, 67, q8_5, c5, s5);
+            out.end_order(c5, s5);
+            let u8_6 = V::mul_add(V::splat(tok, 1.5), z, V::splat(tok, -0.5));
+            let p8_6_1 = V::splat(tok, 3.7419534534259373) * u8_6;
+            let p8_6_2 = V::mul_add(
+                V::splat(tok, 3.017804310611087) * u8_6,
+                p8_6_1,
+                V::splat(tok, -0.7528322174569891),
+            );
+            let v8_6 = (V::mul_add(V::splat(tok, 2.25), z, V::splat(tok, 0.75))) * t;
+            let g8_6 = v8_6 * v8_6 * v8_6;
+            let q8_6 = p8_6_2 * g8_6;
+            out.put_pair(78, 66, q8_6, c6, s6);
+            out.end_order(c6, s6);
+            let p8_7_1 = V::mul_add(
+                V::splat(tok, -5.581285195527935),
+                z,
+                V::splat(tok, 1.4578533203496598),
+            );
+            let v8_7 = (V::mul_add(
+                V::splat(tok, 1.8321067811865475),
+                z,
+                V::splat(tok, 0.875),
+            )) * t;
+            let w8_7 = v8_7.sqrt();
+            let g8_7 = v8_7 * v8_7 * v8_7 * w8_7;
+            let q8_7 = p8_7_1 * g8_7;
+            out.put_pair(79, 65, q8_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, x, -(s7 * y));
+            let s8 = V::mul_add(c7, y, s7 * x);
+            out.put_pair(80, 64, V::splat(tok, 1.0308579687945687), c8, s8);
+            out.end_order(c8, s8);
+            let u9_1 = V::mul_add(
+                V::splat(tok, 1.9428090415820634),
+                z,
+                V::splat(tok, -0.9428090415820634),
+            );
+            let p9_1_1 = V::splat(tok, -1.5450968080927583) * u9_1;
+            let p9_1_2 = V::mul_add(
+                V::splat(tok, 2.091650066335189) * u9_1,
+                p9_1_1,
+                V::splat(tok, 0.6463603682283013),
+            );
+            let p9_1_3 = V::mul_add(
+                u9_1 * p9_1_2,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p9_1_1,
+            );
+            let p9_1_4 = V::mul_add(
+                u9_1 * p9_1_3,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p9_1_2,
+            );
+            let p9_1_5 = V::mul_add(
+                u9_1 * p9_1_4,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p9_1_3,
+            );
+            let p9_1_6 = V::mul_add(
+                u9_1 * p9_1_5,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p9_1_4,
+            );
+            let p9_1_7 = V::mul_add(
+                u9_1 * p9_1_6,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p9_1_5,
+            );
+            let p9_1_8 = V::mul_add(
+                u9_1 * p9_1_7,
+                V::splat(tok, 2.009353129741012),
+                V::splat(tok, -0.998749217771909) * p9_1_6,
+            );
+            let v9_1 = (V::mul_add(
+                V::splat(tok, 3.7745069720530156),
+                z,
+                V::splat(tok, 0.1111111111111111),
+            )) * t;
+            let w9_1 = v9_1.sqrt();
+            let q9_1 = p9_1_8 * w9_1;
+            out.put_pair(91, 89, q9_1, x, y);
+            out.end_order(x, y);
+            let u9_2 = V::mul_add(
+                V::splat(tok, 1.8819171036881968),
+                z,
+                V::splat(tok, -0.8819171036881969),
+            );
+            let p9_2_1 = V::splat(tok, 2.0439709528665646) * u9_2;
+            let p9_2_2 = V::mul_add(
+                V::splat(tok, 2.29128784747792) * u9_2,
+                p9_2_1,
+                V::splat(tok, -0.6690465435572892),
+            );
+            let p9_2_3 = V::mul_add(
+                u9_2 * p9_2_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p9_2_1,
+            );
+            let p9_2_4 = V::mul_add(
+                u9_2 * p9_2_3,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p9_2_2,
+            );
+            let p9_2_5 = V::mul_add(
+                u9_2 * p9_2_4,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p9_2_3,
+            );
+            let p9_2_6 = V::mul_add(
+                u9_2 * p9_2_5,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p9_2_4,
+            );
+            let p9_2_7 = V::mul_add(
+                u9_2 * p9_2_6,
+                V::splat(tok, 2.048122358357819),
+                V::splat(tok, -0.993485272670404) * p9_2_5,
+            );
+            let v9_2 = (V::mul_add(
+                V::splat(tok, 3.5416119851541716),
+                z,
+                V::splat(tok, 0.2222222222222222),
+            )) * t;
+            let q9_2 = p9_2_7 * v9_2;
+            out.put_pair(92, 88, q9_2, c2, s2);
+            out.end_order(c2, s2);
+            let u9_3 = V::mul_add(
+                V::splat(tok, 1.816496580927726),
+                z,
+                V::splat(tok, -0.816496580927726),
+            );
+            let p9_3_1 = V::splat(tok, -2.5033429417967046) * u9_3;
+            let p9_3_2 = V::mul_add(
+                V::splat(tok, 2.48746859276655) * u9_3,
+                p9_3_1,
+                V::splat(tok, 0.6918874382936804),
+            );
+            let p9_3_3 = V::mul_add(
+                u9_3 * p9_3_2,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p9_3_1,
+            );
+            let p9_3_4 = V::mul_add(
+                u9_3 * p9_3_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p9_3_2,
+            );
+            let p9_3_5 = V::mul_add(
+                u9_3 * p9_3_4,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p9_3_3,
+            );
+            let p9_3_6 = V::mul_add(
+                u9_3 * p9_3_5,
+                V::splat(tok, 2.1180441711898057),
+                V::splat(tok, -0.9836628449792096) * p9_3_4,
+            );
+            let v9_3 = (V::mul_add(
+                V::splat(tok, 3.2996598285221186),
+                z,
+                V::splat(tok, 0.3333333333333333),
+            )) * t;
+            let w9_3 = v9_3.sqrt();
+            let g9_3 = v9_3 * w9_3;
+            let q9_3 = p9_3_6 * g9_3;
+            out.put_pair(93, 87, q9_3, c3, s3);
+            out.end_order(c3, s3);
+            let u9_4 = V::mul_add(
+                V::splat(tok, 1.74535599249993),
+                z,
+                V::splat(tok, -0.7453559924999299),
+            );
+            let p9_4_1 = V::splat(tok, 2.935429796611502) * u9_4;
+            let p9_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483914241875) * u9_4,
+                p9_4_1,
+                V::splat(tok, -0.713562525707996),
+            );
+            let p9_4_3 = V::mul_add(
+                u9_4 * p9_4_2,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p9_4_1,
+            );
+            let p9_4_4 = V::mul_add(
+                u9_4 * p9_4_3,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p9_4_2,
+            );
+            let p9_4_5 = V::mul_add(
+                u9_4 * p9_4_4,
+                V::splat(tok, 2.229177150706235),
+                V::splat(tok, -0.9671528397231822) * p9_4_3,
+            );
+            let v9_4 = (V::mul_add(
+                V::splat(tok, 3.0462675405554154),
+                z,
+                V::splat(tok, 0.4444444444444444),
+            )) * t;
+            let g9_4 = v9_4 * v9_4;
+            let q9_4 = p9_4_5 * g9_4;
+            out.put_pair(94, 86, q9_4, c4, s4);
+            out.end_order(c4, s4);
+            let u9_5 = V::mul_add(
+                V::splat(tok, 1.6666666666666667),
+                z,
+                V::splat(tok, -0.6666666666666666),
+            );
+            let p9_5_1 = V::splat(tok, -3.3469049162001956) * u9_5;
+            let p9_5_2 = V::mul_add(
+                V::splat(tok, 2.850438562747845) * u9_5,
+                p9_5_1,
+                V::splat(tok, 0.7338574491528755),
+            );
+            let p9_5_3 = V::mul_add(
+                u9_5 * p9_5_2,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p9_5_1,
+            );
+            let p9_5_4 = V::mul_add(
+                u9_5 * p9_5_3,
+                V::splat(tok, 2.401636346922061),
+                V::splat(tok, -0.9392246042043709) * p9_5_2,
+            );
+            let v9_5 = (V::mul_add(
+                V::splat(tok, 2.7777777777777777),
+                z,
+                V::splat(tok, 0.5555555555555556),
+            )) * t;
+            let w9_5 = v9_5.sqrt();
+            let g9_5 = v9_5 * v9_5 * w9_5;
+            let q9_5 = p9_5_4 * g9_5;
+            out.put_pair(95, 85, q9_5, c5, s5);
+            out.end_order(c5, s5);
+            let u9_6 = V::mul_add(
+                V::splat(tok, 1.5773502691896257),
+                z,
+                V::splat(tok, -0.5773502691896257),
+            );
+            let p9_6_1 = V::splat(tok, 3.7419534534259373) * u9_6;
+            let p9_6_2 = V::mul_add(
+                V::splat(tok, 3.017804310611087) * u9_6,
+                p9_6_1,
+                V::splat(tok, -0.7528322174569891),
+            );
+            let p9_6_3 = V::mul_add(
+                u9_6 * p9_6_2,
+                V::splat(tok, 2.679137506321349),
+                V::splat(tok, -0.8877770824639191) * p9_6_1,
+            );
+            let v9_6 = (V::mul_add(
+                V::splat(tok, 2.488033871712585),
+                z,
+                V::splat(tok, 0.6666666666666666),
+            )) * t;
+            let g9_6 = v9_6 * v9_6 * v9_6;
+            let q9_6 = p9_6_3 * g9_6;
+            out.put_pair(96, 84, q9_6, c6, s6);
+            out.end_order(c6, s6);
+            let u9_7 = V::mul_add(
+                V::splat(tok, 1.4714045207910318),
+                z,
+                V::splat(tok, -0.4714045207910317),
+            );
+            let p9_7_1 = V::splat(tok, -4.123431875178275) * u9_7;
+            let p9_7_2 = V::mul_add(
+                V::splat(tok, 3.1770662567847086) * u9_7,
+                p9_7_1,
+                V::splat(tok, 0.7706127219281995),
+            );
+            let v9_7 = (V::mul_add(
+                V::splat(tok, 2.1650312638042855),
+                z,
+                V::splat(tok, 0.7777777777777778),
+            )) * t;
+            let w9_7 = v9_7.sqrt();
+            let g9_7 = v9_7 * v9_7 * v9_7 * w9_7;
+            let q9_7 = p9_7_2 * g9_7;
+            out.put_pair(97, 83, q9_7, c7, s7);
+            out.end_order(c7, s7);
+            let p9_8_1 = V::mul_add(
+                V::splat(tok, 5.991207614825506),
+                z,
+                V::splat(tok, -1.4978019037063766),
+            );
+            let v9_8 = (V::mul_add(
+                V::splat(tok, 1.7777777777777777),
+                z,
+                V::splat(tok, 0.8888888888888888),
+            )) * t;
+            let g9_8 = v9_8 * v9_8 * v9_8 * v9_8;
+            let q9_8 = p9_8_1 * g9_8;
+            out.put_pair(98, 82, q9_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, x, -(s8 * y));
+            let s9 = V::mul_add(c8, y, s8 * x);
+            out.put_pair(99, 81, V::splat(tok, -1.0591058829848992), c9, s9);
+            out.end_order(c9, s9);
+            let u10_1 = V::mul_add(
+                V::splat(tok, 1.9486832980505138),
+                z,
+                V::splat(tok, -0.9486832980505138),
+            );
+            let p10_1_1 = V::splat(tok, -1.5450968080927583) * u10_1;
+            let p10_1_2 = V::mul_add(
+                V::splat(tok, 2.091650066335189) * u10_1,
+                p10_1_1,
+                V::splat(tok, 0.6463603682283013),
+            );
+            let p10_1_3 = V::mul_add(
+                u10_1 * p10_1_2,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p10_1_1,
+            );
+            let p10_1_4 = V::mul_add(
+                u10_1 * p10_1_3,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p10_1_2,
+            );
+            let p10_1_5 = V::mul_add(
+                u10_1 * p10_1_4,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p10_1_3,
+            );
+            let p10_1_6 = V::mul_add(
+                u10_1 * p10_1_5,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p10_1_4,
+            );
+            let p10_1_7 = V::mul_add(
+                u10_1 * p10_1_6,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p10_1_5,
+            );
+            let p10_1_8 = V::mul_add(
+                u10_1 * p10_1_7,
+                V::splat(tok, 2.009353129741012),
+                V::splat(tok, -0.998749217771909) * p10_1_6,
+            );
+            let p10_1_9 = V::mul_add(
+                u10_1 * p10_1_8,
+                V::splat(tok, 2.0075614636426526),
+                V::splat(tok, -0.9991083368712845) * p10_1_7,
+            );
+            let v10_1 = (V::mul_add(
+                V::splat(tok, 3.7973665961010274),
+                z,
+                V::splat(tok, 0.1),
+            )) * t;
+            let w10_1 = v10_1.sqrt();
+            let q10_1 = p10_1_9 * w10_1;
+            out.put_pair(111, 109, q10_1, x, y);
+            out.end_order(x, y);
+            let u10_2 = V::mul_add(
+                V::splat(tok, 1.894427190999916),
+                z,
+                V::splat(tok, -0.8944271909999159),
+            );
+            let p10_2_1 = V::splat(tok, 2.0439709528665646) * u10_2;
+            let p10_2_2 = V::mul_add(
+                V::splat(tok, 2.29128784747792) * u10_2,
+                p10_2_1,
+                V::splat(tok, -0.6690465435572892),
+            );
+            let p10_2_3 = V::mul_add(
+                u10_2 * p10_2_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p10_2_1,
+            );
+            let p10_2_4 = V::mul_add(
+                u10_2 * p10_2_3,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p10_2_2,
+            );
+            let p10_2_5 = V::mul_add(
+                u10_2 * p10_2_4,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p10_2_3,
+            );
+            let p10_2_6 = V::mul_add(
+                u10_2 * p10_2_5,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p10_2_4,
+            );
+            let p10_2_7 = V::mul_add(
+                u10_2 * p10_2_6,
+                V::splat(tok, 2.048122358357819),
+                V::splat(tok, -0.993485272670404) * p10_2_5,
+            );
+            let p10_2_8 = V::mul_add(
+                u10_2 * p10_2_7,
+                V::splat(tok, 2.038688303787511),
+                V::splat(tok, -0.9953938032404118) * p10_2_6,
+            );
+            let v10_2 = (V::mul_add(
+                V::splat(tok, 3.5888543819998318),
+                z,
+                V::splat(tok, 0.2),
+            )) * t;
+            let q10_2 = p10_2_8 * v10_2;
+            out.put_pair(112, 108, q10_2, c2, s2);
+            out.end_order(c2, s2);
+            let u10_3 = V::mul_add(
+                V::splat(tok, 1.8366600265340756),
+                z,
+                V::splat(tok, -0.8366600265340756),
+            );
+            let p10_3_1 = V::splat(tok, -2.5033429417967046) * u10_3;
+            let p10_3_2 = V::mul_add(
+                V::splat(tok, 2.48746859276655) * u10_3,
+                p10_3_1,
+                V::splat(tok, 0.6918874382936804),
+            );
+            let p10_3_3 = V::mul_add(
+                u10_3 * p10_3_2,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p10_3_1,
+            );
+            let p10_3_4 = V::mul_add(
+                u10_3 * p10_3_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p10_3_2,
+            );
+            let p10_3_5 = V::mul_add(
+                u10_3 * p10_3_4,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p10_3_3,
+            );
+            let p10_3_6 = V::mul_add(
+                u10_3 * p10_3_5,
+                V::splat(tok, 2.1180441711898057),
+                V::splat(tok, -0.9836628449792096) * p10_3_4,
+            );
+            let p10_3_7 = V::mul_add(
+                u10_3 * p10_3_6,
+                V::splat(tok, 2.0939473213563384),
+                V::splat(tok, -0.9886230654859615) * p10_3_5,
+            );
+            let v10_3 = (V::mul_add(
+                V::splat(tok, 3.3733200530681513),
+                z,
+                V::splat(tok, 0.3),
+            )) * t;
+            let w10_3 = v10_3.sqrt();
+            let g10_3 = v10_3 * w10_3;
+            let q10_3 = p10_3_7 * g10_3;
+            out.put_pair(113, 107, q10_3, c3, s3);
+            out.end_order(c3, s3);
+            let u10_4 = V::mul_add(
+                V::splat(tok, 1.7745966692414834),
+                z,
+                V::splat(tok, -0.7745966692414834),
+            );
+            let p10_4_1 = V::splat(tok, 2.935429796611502) * u10_4;
+            let p10_4_2 = V::mul_add(
+                V::splat(tok, 2.6739483914241875) * u10_4,
+                p10_4_1,
+                V::splat(tok, -0.713562525707996),
+            );
+            let p10_4_3 = V::mul_add(
+                u10_4 * p10_4_2,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p10_4_1,
+            );
+            let p10_4_4 = V::mul_add(
+                u10_4 * p10_4_3,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p10_4_2,
+            );
+            let p10_4_5 = V::mul_add(
+                u10_4 * p10_4_4,
+                V::splat(tok, 2.229177150706235),
+                V::splat(tok, -0.9671528397231822) * p10_4_3,
+            );
+            let p10_4_6 = V::mul_add(
+                u10_4 * p10_4_5,
+                V::splat(tok, 2.179449471770337),
+                V::splat(tok, -0.9776923610938036) * p10_4_4,
+            );
+            let v10_4 = (V::mul_add(
+                V::splat(tok, 3.149193338482967),
+                z,
+                V::splat(tok, 0.4),
+            )) * t;
+            let g10_4 = v10_4 * v10_4;
+            let q10_4 = p10_4_6 * g10_4;
+            out.put_pair(114, 106, q10_4, c4, s4);
+            out.end_order(c4, s4);
+            let u10_5 = V::mul_add(
+                V::splat(tok, 1.7071067811865475),
+                z,
+                V::splat(tok, -0.7071067811865476),
+            );
+            let p10_5_1 = V::splat(tok, -3.3469049162001956) * u10_5;
+            let p10_5_2 = V::mul_add(
+                V::splat(tok, 2.850438562747845) * u10_5,
+                p10_5_1,
+                V::splat(tok, 0.7338574491528755),
+            );
+            let p10_5_3 = V::mul_add(
+                u10_5 * p10_5_2,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p10_5_1,
+            );
+            let p10_5_4 = V::mul_add(
+                u10_5 * p10_5_3,
+                V::splat(tok, 2.401636346922061),
+                V::splat(tok, -0.9392246042043709) * p10_5_2,
+            );
+            let p10_5_5 = V::mul_add(
+                u10_5 * p10_5_4,
+                V::splat(tok, 2.3065125189341593),
+                V::splat(tok, -0.9603920767980495) * p10_5_3,
+            );
+            let v10_5 = (V::mul_add(
+                V::splat(tok, 2.914213562373095),
+                z,
+                V::splat(tok, 0.5),
+            )) * t;
+            let w10_5 = v10_5.sqrt();
+            let g10_5 = v10_5 * v10_5 * w10_5;
+            let q10_5 = p10_5_5 * g10_5;
+            out.put_pair(115, 105, q10_5, c5, s5);
+            out.end_order(c5, s5);
+            let u10_6 = V::mul_add(
+                V::splat(tok, 1.6324555320336758),
+                z,
+                V::splat(tok, -0.6324555320336759),
+            );
+            let p10_6_1 = V::splat(tok, 3.7419534534259373) * u10_6;
+            let p10_6_2 = V::mul_add(
+                V::splat(tok, 3.017804310611087) * u10_6,
+                p10_6_1,
+                V::splat(tok, -0.7528322174569891),
+            );
+            let p10_6_3 = V::mul_add(
+                u10_6 * p10_6_2,
+                V::splat(tok, 2.679137506321349),
+                V::splat(tok, -0.8877770824639191) * p10_6_1,
+            );
+            let p10_6_4 = V::mul_add(
+                u10_6 * p10_6_3,
+                V::splat(tok, 2.496873044429772),
+                V::splat(tok, -0.9319689782769532) * p10_6_2,
+            );
+            let v10_6 = (V::mul_add(
+                V::splat(tok, 2.664911064067352),
+                z,
+                V::splat(tok, 0.6),
+            )) * t;
+            let g10_6 = v10_6 * v10_6 * v10_6;
+            let q10_6 = p10_6_4 * g10_6;
+            out.put_pair(116, 104, q10_6, c6, s6);
+            out.end_order(c6, s6);
+            let u10_7 = V::mul_add(
+                V::splat(tok, 1.547722557505166),
+                z,
+                V::splat(tok, -0.5477225575051661),
+            );
+            let p10_7_1 = V::splat(tok, -4.123431875178275) * u10_7;
+            let p10_7_2 = V::mul_add(
+                V::splat(tok, 3.1770662567847086) * u10_7,
+                p10_7_1,
+                V::splat(tok, 0.7706127219281995),
+            );
+            let p10_7_3 = V::mul_add(
+                u10_7 * p10_7_2,
+                V::splat(tok, 2.7970572771691153),
+                V::splat(tok, -0.8803899733585745) * p10_7_1,
+            );
+            let v10_7 = (V::mul_add(
+                V::splat(tok, 2.3954451150103324),
+                z,
+                V::splat(tok, 0.7),
+            )) * t;
+            let w10_7 = v10_7.sqrt();
+            let g10_7 = v10_7 * v10_7 * v10_7 * w10_7;
+            let q10_7 = p10_7_3 * g10_7;
+            out.put_pair(117, 103, q10_7, c7, s7);
+            out.end_order(c7, s7);
+            let u10_8 = V::mul_add(
+                V::splat(tok, 1.4472135954999579),
+                z,
+                V::splat(tok, -0.4472135954999579),
+            );
+            let p10_8_1 = V::splat(tok, 4.49340571111913) * u10_8;
+            let p10_8_2 = V::mul_add(
+                V::splat(tok, 3.3291640592396963) * u10_8,
+                p10_8_1,
+                V::splat(tok, -0.7873307787915893),
+            );
+            let v10_8 = (V::mul_add(
+                V::splat(tok, 2.094427190999916),
+                z,
+                V::splat(tok, 0.8),
+            )) * t;
+            let g10_8 = v10_8 * v10_8 * v10_8 * v10_8;
+            let q10_8 = p10_8_2 * g10_8;
+            out.put_pair(118, 102, q10_8, c8, s8);
+            out.end_order(c8, s8);
+            let p10_9_1 = V::mul_add(
+                V::splat(tok, -6.3882231141953225),
+                z,
+                V::splat(tok, 1.53479023644398),
+            );
+            let v10_9 = (V::mul_add(
+                V::splat(tok, 1.7324555320336759),
+                z,
+                V::splat(tok, 0.9),
+            )) * t;
+            let w10_9 = v10_9.sqrt();
+            let g10_9 = v10_9 * v10_9 * v10_9 * v10_9 * w10_9;
+            let q10_9 = p10_9_1 * g10_9;
+            out.put_pair(119, 101, q10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, x, -(s9 * y));
+            let s10 = V::mul_add(c9, y, s9 * x);
+            out.put_pair(120, 100, V::splat(tok, 1.0852605838884428), c10, s10);
             out.end_order(c10, s10);
         }
     }

@@ -2036,30 +2036,52 @@ pub(crate) mod batch {
         const N: usize = 1;
         /// hsh up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989423));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989423));
         }
     }
     impl Body<f64> for Hsh0 {
         const N: usize = 1;
         /// hsh up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989422804014327));
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989422804014327));
         }
     }
     impl Body<f32> for Hsh1 {
         const N: usize = 4;
         /// hsh up to degree 1, `f32` lanes: 4 values; 1 fma, 4 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.3819766), z, V::splat(-0.6909883));
-            out.put(0, V::splat(0.3989423));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.3819766),
+                z,
+                V::splat(tok, -0.6909883),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.end_order(xs, ys);
         }
     }
@@ -2067,18 +2089,24 @@ pub(crate) mod batch {
         const N: usize = 4;
         /// hsh up to degree 1, `f64` lanes: 4 values; 1 fma, 4 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.381976597885342),
+                V::splat(tok, 1.381976597885342),
                 z,
-                V::splat(-0.690988298942671),
+                V::splat(tok, -0.690988298942671),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.end_order(xs, ys);
         }
     }
@@ -2086,23 +2114,33 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// hsh up to degree 2, `f32` lanes: 9 values; 5 fma, 12 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
-            out.put(0, V::splat(0.3989423));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            let p2_1 = V::mul_add(V::splat(-6.180387), z, V::splat(3.0901935));
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            let p2_1 = V::mul_add(V::splat(tok, -6.180387), z, V::splat(tok, 3.0901935));
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -2110,31 +2148,37 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// hsh up to degree 2, `f64` lanes: 9 values; 5 fma, 12 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             let p2_1 = V::mul_add(
-                V::splat(-6.180387232371033),
+                V::splat(tok, -6.180387232371033),
                 z,
-                V::splat(3.0901936161855166),
+                V::splat(tok, 3.0901936161855166),
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -2142,37 +2186,51 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// hsh up to degree 3, `f32` lanes: 16 values; 9 fma, 24 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            let p2_1 = V::splat(-3.0901935) * u;
-            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            let p2_1 = V::splat(tok, -3.0901935) * u;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * u,
+                p2_1,
+                V::splat(tok, 1.2927208),
+            );
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(16.351768), z, V::splat(-8.175884));
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            let p3_2 = V::mul_add(V::splat(tok, 16.351768), z, V::splat(tok, -8.175884));
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.675581), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -2180,49 +2238,55 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// hsh up to degree 3, `f64` lanes: 16 values; 9 fma, 24 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p2_1 = V::splat(tok, -3.0901936161855166) * u;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * u,
+                V::splat(tok, 2.091650066335189) * u,
                 p2_1,
-                V::splat(1.2927207364566027),
+                V::splat(tok, 1.2927207364566027),
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(16.351767622932517),
+                V::splat(tok, 16.351767622932517),
                 z,
-                V::splat(-8.175883811466258),
+                V::splat(tok, -8.175883811466258),
             );
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.6755811781245455), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -2230,57 +2294,79 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// hsh up to degree 4, `f32` lanes: 25 values; 14 fma, 40 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            let p2_1 = V::splat(-3.0901935) * u;
-            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p2_1 = V::splat(tok, -3.0901935) * u;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * u,
+                p2_1,
+                V::splat(tok, 1.2927208),
+            );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175884) * u;
-            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            let p3_2 = V::splat(tok, 8.175884) * u;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u,
+                p3_2,
+                V::splat(tok, -2.676186),
+            );
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(-40.053486), z, V::splat(20.026743));
-            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            let p4_3 = V::mul_add(
+                V::splat(tok, -40.053486),
+                z,
+                V::splat(tok, 20.026743),
+            );
+            out.put_pair(15, 9, V::splat(tok, -6.675581), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -2288,73 +2374,79 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// hsh up to degree 4, `f64` lanes: 25 values; 14 fma, 40 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p2_1 = V::splat(tok, -3.0901936161855166) * u;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * u,
+                V::splat(tok, 2.091650066335189) * u,
                 p2_1,
-                V::splat(1.2927207364566027),
+                V::splat(tok, 1.2927207364566027),
             );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175883811466258) * u;
+            let p3_2 = V::splat(tok, 8.175883811466258) * u;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * u,
+                V::splat(tok, 2.29128784747792) * u,
                 p3_2,
-                V::splat(-2.676186174229157),
+                V::splat(tok, -2.676186174229157),
             );
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(-40.05348706874727),
+                V::splat(tok, -40.05348706874727),
                 z,
-                V::splat(20.026743534373637),
+                V::splat(tok, 20.026743534373637),
             );
-            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.6755811781245455), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046158239444), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -2362,47 +2454,61 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// hsh up to degree 5, `f32` lanes: 36 values; 20 fma, 60 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            let p2_1 = V::splat(-3.0901935) * u;
-            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p2_1 = V::splat(tok, -3.0901935) * u;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * u,
+                p2_1,
+                V::splat(tok, 1.2927208),
+            );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -2410,35 +2516,47 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175884) * u;
-            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p3_2 = V::splat(tok, 8.175884) * u;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u,
+                p3_2,
+                V::splat(tok, -2.676186),
+            );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743) * u;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
-            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            let p4_3 = V::splat(tok, -20.026743) * u;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * u,
+                p4_3,
+                V::splat(tok, 5.5350995),
+            );
+            out.put_pair(15, 9, V::splat(tok, -6.675581), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(93.933754), z, V::splat(-46.966877));
-            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            let p5_4 = V::mul_add(
+                V::splat(tok, 93.933754),
+                z,
+                V::splat(tok, -46.966877),
+            );
+            out.put_pair(24, 16, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -2446,55 +2564,61 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// hsh up to degree 5, `f64` lanes: 36 values; 20 fma, 60 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p2_1 = V::splat(tok, -3.0901936161855166) * u;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * u,
+                V::splat(tok, 2.091650066335189) * u,
                 p2_1,
-                V::splat(1.2927207364566027),
+                V::splat(tok, 1.2927207364566027),
             );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -2502,47 +2626,47 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175883811466258) * u;
+            let p3_2 = V::splat(tok, 8.175883811466258) * u;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * u,
+                V::splat(tok, 2.29128784747792) * u,
                 p3_2,
-                V::splat(-2.676186174229157),
+                V::splat(tok, -2.676186174229157),
             );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p4_3 = V::splat(tok, -20.026743534373637) * u;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * u,
+                V::splat(tok, 2.48746859276655) * u,
                 p4_3,
-                V::splat(5.535099506349443),
+                V::splat(tok, 5.535099506349443),
             );
-            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.6755811781245455), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(93.93375349156807),
+                V::splat(tok, 93.93375349156807),
                 z,
-                V::splat(-46.966876745784035),
+                V::splat(tok, -46.966876745784035),
             );
-            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446102021492), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -2550,58 +2674,72 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// hsh up to degree 6, `f32` lanes: 49 values; 27 fma, 84 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            let p2_1 = V::splat(-3.0901935) * u;
-            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p2_1 = V::splat(tok, -3.0901935) * u;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * u,
+                p2_1,
+                V::splat(tok, 1.2927208),
+            );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -2610,19 +2748,23 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175884) * u;
-            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p3_2 = V::splat(tok, 8.175884) * u;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u,
+                p3_2,
+                V::splat(tok, -2.676186),
+            );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -2630,35 +2772,47 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743) * u;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p4_3 = V::splat(tok, -20.026743) * u;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * u,
+                p4_3,
+                V::splat(tok, 5.5350995),
+            );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
-            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.675581), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966877) * u;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
-            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            let p5_4 = V::splat(tok, 46.966877) * u;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * u,
+                p5_4,
+                V::splat(tok, -11.417001),
+            );
+            out.put_pair(24, 16, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(-214.20192), z, V::splat(107.10096));
-            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            let p6_5 = V::mul_add(
+                V::splat(tok, -214.20192),
+                z,
+                V::splat(tok, 107.10096),
+            );
+            out.put_pair(35, 25, V::splat(tok, -29.70446), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 61.834766), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -2666,66 +2820,72 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// hsh up to degree 6, `f64` lanes: 49 values; 27 fma, 84 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p2_1 = V::splat(tok, -3.0901936161855166) * u;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * u,
+                V::splat(tok, 2.091650066335189) * u,
                 p2_1,
-                V::splat(1.2927207364566027),
+                V::splat(tok, 1.2927207364566027),
             );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -2734,23 +2894,23 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175883811466258) * u;
+            let p3_2 = V::splat(tok, 8.175883811466258) * u;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * u,
+                V::splat(tok, 2.29128784747792) * u,
                 p3_2,
-                V::splat(-2.676186174229157),
+                V::splat(tok, -2.676186174229157),
             );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -2758,47 +2918,47 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p4_3 = V::splat(tok, -20.026743534373637) * u;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * u,
+                V::splat(tok, 2.48746859276655) * u,
                 p4_3,
-                V::splat(5.535099506349443),
+                V::splat(tok, 5.535099506349443),
             );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
-            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.6755811781245455), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966876745784035) * u;
+            let p5_4 = V::splat(tok, 46.966876745784035) * u;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * u,
+                V::splat(tok, 2.6739483914241875) * u,
                 p5_4,
-                V::splat(-11.417000411327937),
+                V::splat(tok, -11.417000411327937),
             );
-            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(-214.20191463681252),
+                V::splat(tok, -214.20191463681252),
                 z,
-                V::splat(107.10095731840626),
+                V::splat(tok, 107.10095731840626),
             );
-            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446102021492), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 61.83476653824848), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -2806,39 +2966,49 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// hsh up to degree 7, `f32` lanes: 64 values; 35 fma, 112 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -2846,29 +3016,33 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            let p2_1 = V::splat(-3.0901935) * u;
-            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p2_1 = V::splat(tok, -3.0901935) * u;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * u,
+                p2_1,
+                V::splat(tok, 1.2927208),
+            );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
             let p7_1 = V::mul_add(
                 u * p6_1,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p5_1,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p5_1,
             );
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -2878,24 +3052,28 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175884) * u;
-            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p3_2 = V::splat(tok, 8.175884) * u;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u,
+                p3_2,
+                V::splat(tok, -2.676186),
+            );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
             let p7_2 = V::mul_add(
                 u * p6_2,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p5_2,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p5_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -2904,19 +3082,23 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743) * u;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p4_3 = V::splat(tok, -20.026743) * u;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * u,
+                p4_3,
+                V::splat(tok, 5.5350995),
+            );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
             let p7_3 = V::mul_add(
                 u * p6_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p5_3,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p5_3,
             );
-            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.675581), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -2924,35 +3106,47 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966877) * u;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            let p5_4 = V::splat(tok, 46.966877) * u;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * u,
+                p5_4,
+                V::splat(tok, -11.417001),
+            );
             let p7_4 = V::mul_add(
                 u * p6_4,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p5_4,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p5_4,
             );
-            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::splat(-107.10096) * u;
-            let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
-            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            let p6_5 = V::splat(tok, -107.10096) * u;
+            let p7_5 = V::mul_add(
+                V::splat(tok, 2.8504386) * u,
+                p6_5,
+                V::splat(tok, 23.483438),
+            );
+            out.put_pair(35, 25, V::splat(tok, -29.70446), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(478.97003), z, V::splat(-239.48502));
-            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            let p7_6 = V::mul_add(
+                V::splat(tok, 478.97003),
+                z,
+                V::splat(tok, -239.48502),
+            );
+            out.put_pair(48, 36, V::splat(tok, 61.834766), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(63, 49, V::splat(-128.01013), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -128.01013), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -2960,43 +3154,49 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// hsh up to degree 7, `f64` lanes: 64 values; 35 fma, 112 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3004,33 +3204,33 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p2_1 = V::splat(tok, -3.0901936161855166) * u;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * u,
+                V::splat(tok, 2.091650066335189) * u,
                 p2_1,
-                V::splat(1.2927207364566027),
+                V::splat(tok, 1.2927207364566027),
             );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
             let p7_1 = V::mul_add(
                 u * p6_1,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p5_1,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p5_1,
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -3040,28 +3240,28 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175883811466258) * u;
+            let p3_2 = V::splat(tok, 8.175883811466258) * u;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * u,
+                V::splat(tok, 2.29128784747792) * u,
                 p3_2,
-                V::splat(-2.676186174229157),
+                V::splat(tok, -2.676186174229157),
             );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
             let p7_2 = V::mul_add(
                 u * p6_2,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p5_2,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p5_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3070,23 +3270,23 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p4_3 = V::splat(tok, -20.026743534373637) * u;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * u,
+                V::splat(tok, 2.48746859276655) * u,
                 p4_3,
-                V::splat(5.535099506349443),
+                V::splat(tok, 5.535099506349443),
             );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
             let p7_3 = V::mul_add(
                 u * p6_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p5_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p5_3,
             );
-            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.6755811781245455), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -3094,47 +3294,47 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966876745784035) * u;
+            let p5_4 = V::splat(tok, 46.966876745784035) * u;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * u,
+                V::splat(tok, 2.6739483914241875) * u,
                 p5_4,
-                V::splat(-11.417000411327937),
+                V::splat(tok, -11.417000411327937),
             );
             let p7_4 = V::mul_add(
                 u * p6_4,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p5_4,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p5_4,
             );
-            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::splat(-107.10095731840626) * u;
+            let p6_5 = V::splat(tok, -107.10095731840626) * u;
             let p7_5 = V::mul_add(
-                V::splat(2.850438562747845) * u,
+                V::splat(tok, 2.850438562747845) * u,
                 p6_5,
-                V::splat(23.483438372892017),
+                V::splat(tok, 23.483438372892017),
             );
-            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446102021492), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(478.97004203852),
+                V::splat(tok, 478.97004203852),
                 z,
-                V::splat(-239.48502101926),
+                V::splat(tok, -239.48502101926),
             );
-            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 61.83476653824848), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(63, 49, V::splat(-128.01012827406097), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -128.01012827406097), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -3142,44 +3342,54 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// hsh up to degree 8, `f32` lanes: 81 values; 44 fma, 144 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3188,34 +3398,38 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            let p2_1 = V::splat(-3.0901935) * u;
-            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p2_1 = V::splat(tok, -3.0901935) * u;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * u,
+                p2_1,
+                V::splat(tok, 1.2927208),
+            );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
             let p7_1 = V::mul_add(
                 u * p6_1,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p5_1,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p5_1,
             );
             let p8_1 = V::mul_add(
                 u * p7_1,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p6_1,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p6_1,
             );
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -3226,29 +3440,33 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175884) * u;
-            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p3_2 = V::splat(tok, 8.175884) * u;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u,
+                p3_2,
+                V::splat(tok, -2.676186),
+            );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
             let p7_2 = V::mul_add(
                 u * p6_2,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p5_2,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p5_2,
             );
             let p8_2 = V::mul_add(
                 u * p7_2,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p6_2,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p6_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3258,24 +3476,28 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743) * u;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p4_3 = V::splat(tok, -20.026743) * u;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * u,
+                p4_3,
+                V::splat(tok, 5.5350995),
+            );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
             let p7_3 = V::mul_add(
                 u * p6_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p5_3,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p5_3,
             );
             let p8_3 = V::mul_add(
                 u * p7_3,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p6_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p6_3,
             );
-            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.675581), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -3284,19 +3506,23 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966877) * u;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            let p5_4 = V::splat(tok, 46.966877) * u;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * u,
+                p5_4,
+                V::splat(tok, -11.417001),
+            );
             let p7_4 = V::mul_add(
                 u * p6_4,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p5_4,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p5_4,
             );
             let p8_4 = V::mul_add(
                 u * p7_4,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p6_4,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p6_4,
             );
-            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -3304,35 +3530,47 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::splat(-107.10096) * u;
-            let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
+            let p6_5 = V::splat(tok, -107.10096) * u;
+            let p7_5 = V::mul_add(
+                V::splat(tok, 2.8504386) * u,
+                p6_5,
+                V::splat(tok, 23.483438),
+            );
             let p8_5 = V::mul_add(
                 u * p7_5,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p6_5,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p6_5,
             );
-            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::splat(239.48502) * u;
-            let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
-            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            let p7_6 = V::splat(tok, 239.48502) * u;
+            let p8_6 = V::mul_add(
+                V::splat(tok, 3.0178044) * u,
+                p7_6,
+                V::splat(tok, -48.181263),
+            );
+            out.put_pair(48, 36, V::splat(tok, 61.834766), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::mul_add(V::splat(-1055.5985), z, V::splat(527.79926));
-            out.put_pair(63, 49, V::splat(-128.01013), c7, s7);
+            let p8_7 = V::mul_add(
+                V::splat(tok, -1055.5985),
+                z,
+                V::splat(tok, 527.79926),
+            );
+            out.put_pair(63, 49, V::splat(tok, -128.01013), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(80, 64, V::splat(263.89963), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 263.89963), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -3340,48 +3578,54 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// hsh up to degree 8, `f64` lanes: 81 values; 44 fma, 144 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3390,38 +3634,38 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p2_1 = V::splat(tok, -3.0901936161855166) * u;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * u,
+                V::splat(tok, 2.091650066335189) * u,
                 p2_1,
-                V::splat(1.2927207364566027),
+                V::splat(tok, 1.2927207364566027),
             );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
             let p7_1 = V::mul_add(
                 u * p6_1,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p5_1,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p5_1,
             );
             let p8_1 = V::mul_add(
                 u * p7_1,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p6_1,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p6_1,
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -3432,33 +3676,33 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175883811466258) * u;
+            let p3_2 = V::splat(tok, 8.175883811466258) * u;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * u,
+                V::splat(tok, 2.29128784747792) * u,
                 p3_2,
-                V::splat(-2.676186174229157),
+                V::splat(tok, -2.676186174229157),
             );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
             let p7_2 = V::mul_add(
                 u * p6_2,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p5_2,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p5_2,
             );
             let p8_2 = V::mul_add(
                 u * p7_2,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p6_2,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p6_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3468,28 +3712,28 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p4_3 = V::splat(tok, -20.026743534373637) * u;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * u,
+                V::splat(tok, 2.48746859276655) * u,
                 p4_3,
-                V::splat(5.535099506349443),
+                V::splat(tok, 5.535099506349443),
             );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
             let p7_3 = V::mul_add(
                 u * p6_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p5_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p5_3,
             );
             let p8_3 = V::mul_add(
                 u * p7_3,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p6_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p6_3,
             );
-            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.6755811781245455), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -3498,23 +3742,23 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966876745784035) * u;
+            let p5_4 = V::splat(tok, 46.966876745784035) * u;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * u,
+                V::splat(tok, 2.6739483914241875) * u,
                 p5_4,
-                V::splat(-11.417000411327937),
+                V::splat(tok, -11.417000411327937),
             );
             let p7_4 = V::mul_add(
                 u * p6_4,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p5_4,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p5_4,
             );
             let p8_4 = V::mul_add(
                 u * p7_4,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p6_4,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p6_4,
             );
-            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -3522,47 +3766,47 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::splat(-107.10095731840626) * u;
+            let p6_5 = V::splat(tok, -107.10095731840626) * u;
             let p7_5 = V::mul_add(
-                V::splat(2.850438562747845) * u,
+                V::splat(tok, 2.850438562747845) * u,
                 p6_5,
-                V::splat(23.483438372892017),
+                V::splat(tok, 23.483438372892017),
             );
             let p8_5 = V::mul_add(
                 u * p7_5,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p6_5,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p6_5,
             );
-            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446102021492), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::splat(239.48502101926) * u;
+            let p7_6 = V::splat(tok, 239.48502101926) * u;
             let p8_6 = V::mul_add(
-                V::splat(3.017804310611087) * u,
+                V::splat(tok, 3.017804310611087) * u,
                 p7_6,
-                V::splat(-48.181261917247305),
+                V::splat(tok, -48.181261917247305),
             );
-            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 61.83476653824848), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
-                V::splat(-1055.5985600456384),
+                V::splat(tok, -1055.5985600456384),
                 z,
-                V::splat(527.7992800228192),
+                V::splat(tok, 527.7992800228192),
             );
-            out.put_pair(63, 49, V::splat(-128.01012827406097), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -128.01012827406097), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(80, 64, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 263.8996400114096), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -3570,49 +3814,59 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// hsh up to degree 9, `f32` lanes: 100 values; 54 fma, 180 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
             let p9_0 = V::mul_add(
                 u * p8_0,
-                V::splat(1.9969112),
-                V::splat(-1.0004114) * p7_0,
+                V::splat(tok, 1.9969112),
+                V::splat(tok, -1.0004114) * p7_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3622,39 +3876,43 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            let p2_1 = V::splat(-3.0901935) * u;
-            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p2_1 = V::splat(tok, -3.0901935) * u;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * u,
+                p2_1,
+                V::splat(tok, 1.2927208),
+            );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
             let p7_1 = V::mul_add(
                 u * p6_1,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p5_1,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p5_1,
             );
             let p8_1 = V::mul_add(
                 u * p7_1,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p6_1,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p6_1,
             );
             let p9_1 = V::mul_add(
                 u * p8_1,
-                V::splat(2.0093532),
-                V::splat(-0.9987492) * p7_1,
+                V::splat(tok, 2.0093532),
+                V::splat(tok, -0.9987492) * p7_1,
             );
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -3666,34 +3924,38 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175884) * u;
-            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p3_2 = V::splat(tok, 8.175884) * u;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u,
+                p3_2,
+                V::splat(tok, -2.676186),
+            );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
             let p7_2 = V::mul_add(
                 u * p6_2,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p5_2,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p5_2,
             );
             let p8_2 = V::mul_add(
                 u * p7_2,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p6_2,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p6_2,
             );
             let p9_2 = V::mul_add(
                 u * p8_2,
-                V::splat(2.0481224),
-                V::splat(-0.9934853) * p7_2,
+                V::splat(tok, 2.0481224),
+                V::splat(tok, -0.9934853) * p7_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3704,29 +3966,33 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743) * u;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p4_3 = V::splat(tok, -20.026743) * u;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * u,
+                p4_3,
+                V::splat(tok, 5.5350995),
+            );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
             let p7_3 = V::mul_add(
                 u * p6_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p5_3,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p5_3,
             );
             let p8_3 = V::mul_add(
                 u * p7_3,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p6_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p6_3,
             );
             let p9_3 = V::mul_add(
                 u * p8_3,
-                V::splat(2.1180441),
-                V::splat(-0.98366284) * p7_3,
+                V::splat(tok, 2.1180441),
+                V::splat(tok, -0.98366284) * p7_3,
             );
-            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.675581), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -3736,24 +4002,28 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966877) * u;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            let p5_4 = V::splat(tok, 46.966877) * u;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * u,
+                p5_4,
+                V::splat(tok, -11.417001),
+            );
             let p7_4 = V::mul_add(
                 u * p6_4,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p5_4,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p5_4,
             );
             let p8_4 = V::mul_add(
                 u * p7_4,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p6_4,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p6_4,
             );
             let p9_4 = V::mul_add(
                 u * p8_4,
-                V::splat(2.2291772),
-                V::splat(-0.96715283) * p7_4,
+                V::splat(tok, 2.2291772),
+                V::splat(tok, -0.96715283) * p7_4,
             );
-            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -3762,19 +4032,23 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::splat(-107.10096) * u;
-            let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
+            let p6_5 = V::splat(tok, -107.10096) * u;
+            let p7_5 = V::mul_add(
+                V::splat(tok, 2.8504386) * u,
+                p6_5,
+                V::splat(tok, 23.483438),
+            );
             let p8_5 = V::mul_add(
                 u * p7_5,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p6_5,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p6_5,
             );
             let p9_5 = V::mul_add(
                 u * p8_5,
-                V::splat(2.4016364),
-                V::splat(-0.9392246) * p7_5,
+                V::splat(tok, 2.4016364),
+                V::splat(tok, -0.9392246) * p7_5,
             );
-            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
@@ -3782,35 +4056,47 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::splat(239.48502) * u;
-            let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
+            let p7_6 = V::splat(tok, 239.48502) * u;
+            let p8_6 = V::mul_add(
+                V::splat(tok, 3.0178044) * u,
+                p7_6,
+                V::splat(tok, -48.181263),
+            );
             let p9_6 = V::mul_add(
                 u * p8_6,
-                V::splat(2.6791375),
-                V::splat(-0.8877771) * p7_6,
+                V::splat(tok, 2.6791375),
+                V::splat(tok, -0.8877771) * p7_6,
             );
-            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 61.834766), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.put_pair(96, 84, p9_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::splat(-527.79926) * u;
-            let p9_7 = V::mul_add(V::splat(3.1770663) * u, p8_7, V::splat(98.63843));
-            out.put_pair(63, 49, V::splat(-128.01013), c7, s7);
+            let p8_7 = V::splat(tok, -527.79926) * u;
+            let p9_7 = V::mul_add(
+                V::splat(tok, 3.1770663) * u,
+                p8_7,
+                V::splat(tok, 98.63843),
+            );
+            out.put_pair(63, 49, V::splat(tok, -128.01013), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.put_pair(97, 83, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            let p9_8 = V::mul_add(V::splat(2300.6238), z, V::splat(-1150.3119));
-            out.put_pair(80, 64, V::splat(263.89963), c8, s8);
+            let p9_8 = V::mul_add(
+                V::splat(tok, 2300.6238),
+                z,
+                V::splat(tok, -1150.3119),
+            );
+            out.put_pair(80, 64, V::splat(tok, 263.89963), c8, s8);
             out.put_pair(98, 82, p9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(99, 81, V::splat(-542.2622), c9, s9);
+            out.put_pair(99, 81, V::splat(tok, -542.2622), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -3818,53 +4104,59 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// hsh up to degree 9, `f64` lanes: 100 values; 54 fma, 180 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
             );
             let p9_0 = V::mul_add(
                 u * p8_0,
-                V::splat(1.9969111950679366),
-                V::splat(-1.0004114379931337) * p7_0,
+                V::splat(tok, 1.9969111950679366),
+                V::splat(tok, -1.0004114379931337) * p7_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3874,43 +4166,43 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p2_1 = V::splat(tok, -3.0901936161855166) * u;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * u,
+                V::splat(tok, 2.091650066335189) * u,
                 p2_1,
-                V::splat(1.2927207364566027),
+                V::splat(tok, 1.2927207364566027),
             );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
             let p7_1 = V::mul_add(
                 u * p6_1,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p5_1,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p5_1,
             );
             let p8_1 = V::mul_add(
                 u * p7_1,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p6_1,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p6_1,
             );
             let p9_1 = V::mul_add(
                 u * p8_1,
-                V::splat(2.009353129741012),
-                V::splat(-0.998749217771909) * p7_1,
+                V::splat(tok, 2.009353129741012),
+                V::splat(tok, -0.998749217771909) * p7_1,
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -3922,38 +4214,38 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175883811466258) * u;
+            let p3_2 = V::splat(tok, 8.175883811466258) * u;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * u,
+                V::splat(tok, 2.29128784747792) * u,
                 p3_2,
-                V::splat(-2.676186174229157),
+                V::splat(tok, -2.676186174229157),
             );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
             let p7_2 = V::mul_add(
                 u * p6_2,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p5_2,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p5_2,
             );
             let p8_2 = V::mul_add(
                 u * p7_2,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p6_2,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p6_2,
             );
             let p9_2 = V::mul_add(
                 u * p8_2,
-                V::splat(2.048122358357819),
-                V::splat(-0.993485272670404) * p7_2,
+                V::splat(tok, 2.048122358357819),
+                V::splat(tok, -0.993485272670404) * p7_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3964,33 +4256,33 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p4_3 = V::splat(tok, -20.026743534373637) * u;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * u,
+                V::splat(tok, 2.48746859276655) * u,
                 p4_3,
-                V::splat(5.535099506349443),
+                V::splat(tok, 5.535099506349443),
             );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
             let p7_3 = V::mul_add(
                 u * p6_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p5_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p5_3,
             );
             let p8_3 = V::mul_add(
                 u * p7_3,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p6_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p6_3,
             );
             let p9_3 = V::mul_add(
                 u * p8_3,
-                V::splat(2.1180441711898057),
-                V::splat(-0.9836628449792096) * p7_3,
+                V::splat(tok, 2.1180441711898057),
+                V::splat(tok, -0.9836628449792096) * p7_3,
             );
-            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.6755811781245455), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -4000,28 +4292,28 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966876745784035) * u;
+            let p5_4 = V::splat(tok, 46.966876745784035) * u;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * u,
+                V::splat(tok, 2.6739483914241875) * u,
                 p5_4,
-                V::splat(-11.417000411327937),
+                V::splat(tok, -11.417000411327937),
             );
             let p7_4 = V::mul_add(
                 u * p6_4,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p5_4,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p5_4,
             );
             let p8_4 = V::mul_add(
                 u * p7_4,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p6_4,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p6_4,
             );
             let p9_4 = V::mul_add(
                 u * p8_4,
-                V::splat(2.229177150706235),
-                V::splat(-0.9671528397231822) * p7_4,
+                V::splat(tok, 2.229177150706235),
+                V::splat(tok, -0.9671528397231822) * p7_4,
             );
-            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -4030,23 +4322,23 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::splat(-107.10095731840626) * u;
+            let p6_5 = V::splat(tok, -107.10095731840626) * u;
             let p7_5 = V::mul_add(
-                V::splat(2.850438562747845) * u,
+                V::splat(tok, 2.850438562747845) * u,
                 p6_5,
-                V::splat(23.483438372892017),
+                V::splat(tok, 23.483438372892017),
             );
             let p8_5 = V::mul_add(
                 u * p7_5,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p6_5,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p6_5,
             );
             let p9_5 = V::mul_add(
                 u * p8_5,
-                V::splat(2.401636346922061),
-                V::splat(-0.9392246042043709) * p7_5,
+                V::splat(tok, 2.401636346922061),
+                V::splat(tok, -0.9392246042043709) * p7_5,
             );
-            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446102021492), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
@@ -4054,47 +4346,47 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::splat(239.48502101926) * u;
+            let p7_6 = V::splat(tok, 239.48502101926) * u;
             let p8_6 = V::mul_add(
-                V::splat(3.017804310611087) * u,
+                V::splat(tok, 3.017804310611087) * u,
                 p7_6,
-                V::splat(-48.181261917247305),
+                V::splat(tok, -48.181261917247305),
             );
             let p9_6 = V::mul_add(
                 u * p8_6,
-                V::splat(2.679137506321349),
-                V::splat(-0.8877770824639191) * p7_6,
+                V::splat(tok, 2.679137506321349),
+                V::splat(tok, -0.8877770824639191) * p7_6,
             );
-            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 61.83476653824848), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.put_pair(96, 84, p9_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::splat(-527.7992800228192) * u;
+            let p8_7 = V::splat(tok, -527.7992800228192) * u;
             let p9_7 = V::mul_add(
-                V::splat(3.1770662567847086) * u,
+                V::splat(tok, 3.1770662567847086) * u,
                 p8_7,
-                V::splat(98.63842840680954),
+                V::splat(tok, 98.63842840680954),
             );
-            out.put_pair(63, 49, V::splat(-128.01012827406097), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -128.01012827406097), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.put_pair(97, 83, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
-                V::splat(2300.6237240929945),
+                V::splat(tok, 2300.6237240929945),
                 z,
-                V::splat(-1150.3118620464973),
+                V::splat(tok, -1150.3118620464973),
             );
-            out.put_pair(80, 64, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 263.8996400114096), c8, s8);
             out.put_pair(98, 82, p9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(99, 81, V::splat(-542.2622120882684), c9, s9);
+            out.put_pair(99, 81, V::splat(tok, -542.2622120882684), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -4102,54 +4394,64 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// hsh up to degree 10, `f32` lanes: 121 values; 65 fma, 220 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.6909883) * u;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * u, p1_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.6909883) * u;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * u,
+                p1_0,
+                V::splat(tok, -0.44603103),
+            );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
             let p9_0 = V::mul_add(
                 u * p8_0,
-                V::splat(1.9969112),
-                V::splat(-1.0004114) * p7_0,
+                V::splat(tok, 1.9969112),
+                V::splat(tok, -1.0004114) * p7_0,
             );
             let p10_0 = V::mul_add(
                 u * p9_0,
-                V::splat(1.9974984),
-                V::splat(-1.0002941) * p8_0,
+                V::splat(tok, 1.9974984),
+                V::splat(tok, -1.0002941) * p8_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -4160,44 +4462,48 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            let p2_1 = V::splat(-3.0901935) * u;
-            let p3_1 = V::mul_add(V::splat(2.09165) * u, p2_1, V::splat(1.2927208));
+            let p2_1 = V::splat(tok, -3.0901935) * u;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * u,
+                p2_1,
+                V::splat(tok, 1.2927208),
+            );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
             let p7_1 = V::mul_add(
                 u * p6_1,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p5_1,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p5_1,
             );
             let p8_1 = V::mul_add(
                 u * p7_1,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p6_1,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p6_1,
             );
             let p9_1 = V::mul_add(
                 u * p8_1,
-                V::splat(2.0093532),
-                V::splat(-0.9987492) * p7_1,
+                V::splat(tok, 2.0093532),
+                V::splat(tok, -0.9987492) * p7_1,
             );
             let p10_1 = V::mul_add(
                 u * p9_1,
-                V::splat(2.0075614),
-                V::splat(-0.9991083) * p8_1,
+                V::splat(tok, 2.0075614),
+                V::splat(tok, -0.9991083) * p8_1,
             );
-            out.put_pair(3, 1, V::splat(-1.3819766), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.3819766), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -4210,39 +4516,43 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175884) * u;
-            let p4_2 = V::mul_add(V::splat(2.291288) * u, p3_2, V::splat(-2.676186));
+            let p3_2 = V::splat(tok, 8.175884) * u;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * u,
+                p3_2,
+                V::splat(tok, -2.676186),
+            );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
             let p7_2 = V::mul_add(
                 u * p6_2,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p5_2,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p5_2,
             );
             let p8_2 = V::mul_add(
                 u * p7_2,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p6_2,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p6_2,
             );
             let p9_2 = V::mul_add(
                 u * p8_2,
-                V::splat(2.0481224),
-                V::splat(-0.9934853) * p7_2,
+                V::splat(tok, 2.0481224),
+                V::splat(tok, -0.9934853) * p7_2,
             );
             let p10_2 = V::mul_add(
                 u * p9_2,
-                V::splat(2.0386884),
-                V::splat(-0.9953938) * p8_2,
+                V::splat(tok, 2.0386884),
+                V::splat(tok, -0.9953938) * p8_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901935), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -4254,34 +4564,38 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743) * u;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * u, p4_3, V::splat(5.5350995));
+            let p4_3 = V::splat(tok, -20.026743) * u;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * u,
+                p4_3,
+                V::splat(tok, 5.5350995),
+            );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
             let p7_3 = V::mul_add(
                 u * p6_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p5_3,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p5_3,
             );
             let p8_3 = V::mul_add(
                 u * p7_3,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p6_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p6_3,
             );
             let p9_3 = V::mul_add(
                 u * p8_3,
-                V::splat(2.1180441),
-                V::splat(-0.98366284) * p7_3,
+                V::splat(tok, 2.1180441),
+                V::splat(tok, -0.98366284) * p7_3,
             );
             let p10_3 = V::mul_add(
                 u * p9_3,
-                V::splat(2.0939474),
-                V::splat(-0.9886231) * p8_3,
+                V::splat(tok, 2.0939474),
+                V::splat(tok, -0.9886231) * p8_3,
             );
-            out.put_pair(15, 9, V::splat(-6.675581), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.675581), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -4292,29 +4606,33 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966877) * u;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * u, p5_4, V::splat(-11.417001));
+            let p5_4 = V::splat(tok, 46.966877) * u;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * u,
+                p5_4,
+                V::splat(tok, -11.417001),
+            );
             let p7_4 = V::mul_add(
                 u * p6_4,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p5_4,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p5_4,
             );
             let p8_4 = V::mul_add(
                 u * p7_4,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p6_4,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p6_4,
             );
             let p9_4 = V::mul_add(
                 u * p8_4,
-                V::splat(2.2291772),
-                V::splat(-0.96715283) * p7_4,
+                V::splat(tok, 2.2291772),
+                V::splat(tok, -0.96715283) * p7_4,
             );
             let p10_4 = V::mul_add(
                 u * p9_4,
-                V::splat(2.1794496),
-                V::splat(-0.97769237) * p8_4,
+                V::splat(tok, 2.1794496),
+                V::splat(tok, -0.97769237) * p8_4,
             );
-            out.put_pair(24, 16, V::splat(14.161046), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -4324,24 +4642,28 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::splat(-107.10096) * u;
-            let p7_5 = V::mul_add(V::splat(2.8504386) * u, p6_5, V::splat(23.483438));
+            let p6_5 = V::splat(tok, -107.10096) * u;
+            let p7_5 = V::mul_add(
+                V::splat(tok, 2.8504386) * u,
+                p6_5,
+                V::splat(tok, 23.483438),
+            );
             let p8_5 = V::mul_add(
                 u * p7_5,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p6_5,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p6_5,
             );
             let p9_5 = V::mul_add(
                 u * p8_5,
-                V::splat(2.4016364),
-                V::splat(-0.9392246) * p7_5,
+                V::splat(tok, 2.4016364),
+                V::splat(tok, -0.9392246) * p7_5,
             );
             let p10_5 = V::mul_add(
                 u * p9_5,
-                V::splat(2.3065126),
-                V::splat(-0.96039206) * p8_5,
+                V::splat(tok, 2.3065126),
+                V::splat(tok, -0.96039206) * p8_5,
             );
-            out.put_pair(35, 25, V::splat(-29.70446), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
@@ -4350,19 +4672,23 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::splat(239.48502) * u;
-            let p8_6 = V::mul_add(V::splat(3.0178044) * u, p7_6, V::splat(-48.181263));
+            let p7_6 = V::splat(tok, 239.48502) * u;
+            let p8_6 = V::mul_add(
+                V::splat(tok, 3.0178044) * u,
+                p7_6,
+                V::splat(tok, -48.181263),
+            );
             let p9_6 = V::mul_add(
                 u * p8_6,
-                V::splat(2.6791375),
-                V::splat(-0.8877771) * p7_6,
+                V::splat(tok, 2.6791375),
+                V::splat(tok, -0.8877771) * p7_6,
             );
             let p10_6 = V::mul_add(
                 u * p9_6,
-                V::splat(2.4968731),
-                V::splat(-0.931969) * p8_6,
+                V::splat(tok, 2.4968731),
+                V::splat(tok, -0.931969) * p8_6,
             );
-            out.put_pair(48, 36, V::splat(61.834766), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 61.834766), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.put_pair(96, 84, p9_6, c6, s6);
@@ -4370,35 +4696,47 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::splat(-527.79926) * u;
-            let p9_7 = V::mul_add(V::splat(3.1770663) * u, p8_7, V::splat(98.63843));
+            let p8_7 = V::splat(tok, -527.79926) * u;
+            let p9_7 = V::mul_add(
+                V::splat(tok, 3.1770663) * u,
+                p8_7,
+                V::splat(tok, 98.63843),
+            );
             let p10_7 = V::mul_add(
                 u * p9_7,
-                V::splat(2.7970574),
-                V::splat(-0.88039) * p8_7,
+                V::splat(tok, 2.7970574),
+                V::splat(tok, -0.88039) * p8_7,
             );
-            out.put_pair(63, 49, V::splat(-128.01013), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -128.01013), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.put_pair(97, 83, p9_7, c7, s7);
             out.put_pair(117, 103, p10_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            let p9_8 = V::splat(1150.3119) * u;
-            let p10_8 = V::mul_add(V::splat(3.329164) * u, p9_8, V::splat(-201.55669));
-            out.put_pair(80, 64, V::splat(263.89963), c8, s8);
+            let p9_8 = V::splat(tok, 1150.3119) * u;
+            let p10_8 = V::mul_add(
+                V::splat(tok, 3.329164) * u,
+                p9_8,
+                V::splat(tok, -201.55669),
+            );
+            out.put_pair(80, 64, V::splat(tok, 263.89963), c8, s8);
             out.put_pair(98, 82, p9_8, c8, s8);
             out.put_pair(118, 102, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            let p10_9 = V::mul_add(V::splat(-4969.915), z, V::splat(2484.9575));
-            out.put_pair(99, 81, V::splat(-542.2622), c9, s9);
+            let p10_9 = V::mul_add(
+                V::splat(tok, -4969.915),
+                z,
+                V::splat(tok, 2484.9575),
+            );
+            out.put_pair(99, 81, V::splat(tok, -542.2622), c9, s9);
             out.put_pair(119, 101, p10_9, c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, xs, -(s9 * ys));
             let s10 = V::mul_add(c9, ys, s9 * xs);
-            out.put_pair(120, 100, V::splat(1111.3069), c10, s10);
+            out.put_pair(120, 100, V::splat(tok, 1111.3069), c10, s10);
             out.end_order(c10, s10);
         }
     }
@@ -4406,58 +4744,64 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// hsh up to degree 10, `f64` lanes: 121 values; 65 fma, 220 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p1_0 = V::splat(0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p1_0 = V::splat(tok, 0.690988298942671) * u;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * u,
+                V::splat(tok, 1.9364916731037085) * u,
                 p1_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p3_0 = V::mul_add(
                 u * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 u * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 u * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 u * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 u * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
             let p8_0 = V::mul_add(
                 u * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
             );
             let p9_0 = V::mul_add(
                 u * p8_0,
-                V::splat(1.9969111950679366),
-                V::splat(-1.0004114379931337) * p7_0,
+                V::splat(tok, 1.9969111950679366),
+                V::splat(tok, -1.0004114379931337) * p7_0,
             );
             let p10_0 = V::mul_add(
                 u * p9_0,
-                V::splat(1.997498435543818),
-                V::splat(-1.0002940744071804) * p8_0,
+                V::splat(tok, 1.997498435543818),
+                V::splat(tok, -1.0002940744071804) * p8_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -4468,48 +4812,48 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            let p2_1 = V::splat(-3.0901936161855166) * u;
+            let p2_1 = V::splat(tok, -3.0901936161855166) * u;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * u,
+                V::splat(tok, 2.091650066335189) * u,
                 p2_1,
-                V::splat(1.2927207364566027),
+                V::splat(tok, 1.2927207364566027),
             );
             let p4_1 = V::mul_add(
                 u * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 u * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 u * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
             let p7_1 = V::mul_add(
                 u * p6_1,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p5_1,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p5_1,
             );
             let p8_1 = V::mul_add(
                 u * p7_1,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p6_1,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p6_1,
             );
             let p9_1 = V::mul_add(
                 u * p8_1,
-                V::splat(2.009353129741012),
-                V::splat(-0.998749217771909) * p7_1,
+                V::splat(tok, 2.009353129741012),
+                V::splat(tok, -0.998749217771909) * p7_1,
             );
             let p10_1 = V::mul_add(
                 u * p9_1,
-                V::splat(2.0075614636426526),
-                V::splat(-0.9991083368712845) * p8_1,
+                V::splat(tok, 2.0075614636426526),
+                V::splat(tok, -0.9991083368712845) * p8_1,
             );
-            out.put_pair(3, 1, V::splat(-1.381976597885342), xs, ys);
+            out.put_pair(3, 1, V::splat(tok, -1.381976597885342), xs, ys);
             out.put_pair(7, 5, p2_1, xs, ys);
             out.put_pair(13, 11, p3_1, xs, ys);
             out.put_pair(21, 19, p4_1, xs, ys);
@@ -4522,43 +4866,43 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::splat(8.175883811466258) * u;
+            let p3_2 = V::splat(tok, 8.175883811466258) * u;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * u,
+                V::splat(tok, 2.29128784747792) * u,
                 p3_2,
-                V::splat(-2.676186174229157),
+                V::splat(tok, -2.676186174229157),
             );
             let p5_2 = V::mul_add(
                 u * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 u * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
             let p7_2 = V::mul_add(
                 u * p6_2,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p5_2,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p5_2,
             );
             let p8_2 = V::mul_add(
                 u * p7_2,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p6_2,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p6_2,
             );
             let p9_2 = V::mul_add(
                 u * p8_2,
-                V::splat(2.048122358357819),
-                V::splat(-0.993485272670404) * p7_2,
+                V::splat(tok, 2.048122358357819),
+                V::splat(tok, -0.993485272670404) * p7_2,
             );
             let p10_2 = V::mul_add(
                 u * p9_2,
-                V::splat(2.038688303787511),
-                V::splat(-0.9953938032404118) * p8_2,
+                V::splat(tok, 2.038688303787511),
+                V::splat(tok, -0.9953938032404118) * p8_2,
             );
-            out.put_pair(8, 4, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -4570,38 +4914,38 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::splat(-20.026743534373637) * u;
+            let p4_3 = V::splat(tok, -20.026743534373637) * u;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * u,
+                V::splat(tok, 2.48746859276655) * u,
                 p4_3,
-                V::splat(5.535099506349443),
+                V::splat(tok, 5.535099506349443),
             );
             let p6_3 = V::mul_add(
                 u * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
             let p7_3 = V::mul_add(
                 u * p6_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p5_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p5_3,
             );
             let p8_3 = V::mul_add(
                 u * p7_3,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p6_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p6_3,
             );
             let p9_3 = V::mul_add(
                 u * p8_3,
-                V::splat(2.1180441711898057),
-                V::splat(-0.9836628449792096) * p7_3,
+                V::splat(tok, 2.1180441711898057),
+                V::splat(tok, -0.9836628449792096) * p7_3,
             );
             let p10_3 = V::mul_add(
                 u * p9_3,
-                V::splat(2.0939473213563384),
-                V::splat(-0.9886230654859615) * p8_3,
+                V::splat(tok, 2.0939473213563384),
+                V::splat(tok, -0.9886230654859615) * p8_3,
             );
-            out.put_pair(15, 9, V::splat(-6.6755811781245455), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -6.6755811781245455), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -4612,33 +4956,33 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::splat(46.966876745784035) * u;
+            let p5_4 = V::splat(tok, 46.966876745784035) * u;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * u,
+                V::splat(tok, 2.6739483914241875) * u,
                 p5_4,
-                V::splat(-11.417000411327937),
+                V::splat(tok, -11.417000411327937),
             );
             let p7_4 = V::mul_add(
                 u * p6_4,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p5_4,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p5_4,
             );
             let p8_4 = V::mul_add(
                 u * p7_4,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p6_4,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p6_4,
             );
             let p9_4 = V::mul_add(
                 u * p8_4,
-                V::splat(2.229177150706235),
-                V::splat(-0.9671528397231822) * p7_4,
+                V::splat(tok, 2.229177150706235),
+                V::splat(tok, -0.9671528397231822) * p7_4,
             );
             let p10_4 = V::mul_add(
                 u * p9_4,
-                V::splat(2.179449471770337),
-                V::splat(-0.9776923610938036) * p8_4,
+                V::splat(tok, 2.179449471770337),
+                V::splat(tok, -0.9776923610938036) * p8_4,
             );
-            out.put_pair(24, 16, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -4648,28 +4992,28 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::splat(-107.10095731840626) * u;
+            let p6_5 = V::splat(tok, -107.10095731840626) * u;
             let p7_5 = V::mul_add(
-                V::splat(2.850438562747845) * u,
+                V::splat(tok, 2.850438562747845) * u,
                 p6_5,
-                V::splat(23.483438372892017),
+                V::splat(tok, 23.483438372892017),
             );
             let p8_5 = V::mul_add(
                 u * p7_5,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p6_5,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p6_5,
             );
             let p9_5 = V::mul_add(
                 u * p8_5,
-                V::splat(2.401636346922061),
-                V::splat(-0.9392246042043709) * p7_5,
+                V::splat(tok, 2.401636346922061),
+                V::splat(tok, -0.9392246042043709) * p7_5,
             );
             let p10_5 = V::mul_add(
                 u * p9_5,
-                V::splat(2.3065125189341593),
-                V::splat(-0.9603920767980495) * p8_5,
+                V::splat(tok, 2.3065125189341593),
+                V::splat(tok, -0.9603920767980495) * p8_5,
             );
-            out.put_pair(35, 25, V::splat(-29.70446102021492), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -29.70446102021492), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
@@ -4678,23 +5022,23 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::splat(239.48502101926) * u;
+            let p7_6 = V::splat(tok, 239.48502101926) * u;
             let p8_6 = V::mul_add(
-                V::splat(3.017804310611087) * u,
+                V::splat(tok, 3.017804310611087) * u,
                 p7_6,
-                V::splat(-48.181261917247305),
+                V::splat(tok, -48.181261917247305),
             );
             let p9_6 = V::mul_add(
                 u * p8_6,
-                V::splat(2.679137506321349),
-                V::splat(-0.8877770824639191) * p7_6,
+                V::splat(tok, 2.679137506321349),
+                V::splat(tok, -0.8877770824639191) * p7_6,
             );
             let p10_6 = V::mul_add(
                 u * p9_6,
-                V::splat(2.496873044429772),
-                V::splat(-0.9319689782769532) * p8_6,
+                V::splat(tok, 2.496873044429772),
+                V::splat(tok, -0.9319689782769532) * p8_6,
             );
-            out.put_pair(48, 36, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 61.83476653824848), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.put_pair(96, 84, p9_6, c6, s6);
@@ -4702,47 +5046,47 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::splat(-527.7992800228192) * u;
+            let p8_7 = V::splat(tok, -527.7992800228192) * u;
             let p9_7 = V::mul_add(
-                V::splat(3.1770662567847086) * u,
+                V::splat(tok, 3.1770662567847086) * u,
                 p8_7,
-                V::splat(98.63842840680954),
+                V::splat(tok, 98.63842840680954),
             );
             let p10_7 = V::mul_add(
                 u * p9_7,
-                V::splat(2.7970572771691153),
-                V::splat(-0.8803899733585745) * p8_7,
+                V::splat(tok, 2.7970572771691153),
+                V::splat(tok, -0.8803899733585745) * p8_7,
             );
-            out.put_pair(63, 49, V::splat(-128.01012827406097), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -128.01012827406097), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.put_pair(97, 83, p9_7, c7, s7);
             out.put_pair(117, 103, p10_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            let p9_8 = V::splat(1150.3118620464973) * u;
+            let p9_8 = V::splat(tok, 1150.3118620464973) * u;
             let p10_8 = V::mul_add(
-                V::splat(3.3291640592396963) * u,
+                V::splat(tok, 3.3291640592396963) * u,
                 p9_8,
-                V::splat(-201.55667937064686),
+                V::splat(tok, -201.55667937064686),
             );
-            out.put_pair(80, 64, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 263.8996400114096), c8, s8);
             out.put_pair(98, 82, p9_8, c8, s8);
             out.put_pair(118, 102, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(
-                V::splat(-4969.915266817375),
+                V::splat(tok, -4969.915266817375),
                 z,
-                V::splat(2484.9576334086873),
+                V::splat(tok, 2484.9576334086873),
             );
-            out.put_pair(99, 81, V::splat(-542.2622120882684), c9, s9);
+            out.put_pair(99, 81, V::splat(tok, -542.2622120882684), c9, s9);
             out.put_pair(119, 101, p10_9, c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, xs, -(s9 * ys));
             let s10 = V::mul_add(c9, ys, s9 * xs);
-            out.put_pair(120, 100, V::splat(1111.3068379017654), c10, s10);
+            out.put_pair(120, 100, V::splat(tok, 1111.3068379017654), c10, s10);
             out.end_order(c10, s10);
         }
     }

@@ -2126,30 +2126,52 @@ pub(crate) mod batch {
         const N: usize = 1;
         /// makhotkin up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989423));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989423));
         }
     }
     impl Body<f64> for Makhotkin0 {
         const N: usize = 1;
         /// makhotkin up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989422804014327));
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989422804014327));
         }
     }
     impl Body<f32> for Makhotkin1 {
         const N: usize = 4;
         /// makhotkin up to degree 1, `f32` lanes: 4 values; 1 fma, 4 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
-            out.put(0, V::splat(0.3989423));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.end_order(xs, ys);
         }
     }
@@ -2157,18 +2179,24 @@ pub(crate) mod batch {
         const N: usize = 4;
         /// makhotkin up to degree 1, `f64` lanes: 4 values; 1 fma, 4 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.end_order(xs, ys);
         }
     }
@@ -2176,26 +2204,36 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// makhotkin up to degree 2, `f32` lanes: 9 values; 6 fma, 10 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
-            let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
-                p1_0,
-                V::splat(-0.2216346),
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
             );
-            out.put(0, V::splat(0.3989423));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
+                p1_0,
+                V::splat(tok, -0.2216346),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -2203,38 +2241,44 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// makhotkin up to degree 2, `f64` lanes: 9 values; 6 fma, 10 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -2242,44 +2286,54 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// makhotkin up to degree 3, `f32` lanes: 16 values; 13 fma, 19 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                (V::mul_add(V::splat(tok, 3.8340578), z, V::splat(tok, -2.0813458))),
                 p2_1,
-                V::splat(-0.8652542),
+                V::splat(tok, -0.8652542),
             );
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            let p3_2 = V::mul_add(V::splat(tok, 15.295678), z, V::splat(tok, -8.740388));
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.675581), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -2287,64 +2341,70 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// makhotkin up to degree 3, `f64` lanes: 16 values; 13 fma, 19 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8340579025361627),
+                    V::splat(tok, 3.8340579025361627),
                     z,
-                    V::splat(-2.081345718519631),
+                    V::splat(tok, -2.081345718519631),
                 )),
                 p2_1,
-                V::splat(-0.8652542125319447),
+                V::splat(tok, -0.8652542125319447),
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(15.295678028289107),
+                V::splat(tok, 15.295678028289107),
                 z,
-                V::splat(-8.740387444736633),
+                V::splat(tok, -8.740387444736633),
             );
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.6755811781245455), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -2352,68 +2412,78 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// makhotkin up to degree 4, `f32` lanes: 25 values; 22 fma, 31 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                (V::mul_add(V::splat(tok, 3.8340578), z, V::splat(tok, -2.0813458))),
                 p2_1,
-                V::splat(-0.8652542),
+                V::splat(tok, -0.8652542),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                (V::mul_add(V::splat(tok, 3.7947333), z, V::splat(tok, -1.9877174))),
                 p3_1,
-                V::splat(-0.7423075) * p2_1,
+                V::splat(tok, -0.7423075) * p2_1,
             );
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p3_2 = V::mul_add(V::splat(tok, 15.295678), z, V::splat(tok, -8.740388));
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                (V::mul_add(V::splat(tok, 4.302823), z, V::splat(tok, -2.3221583))),
                 p3_2,
-                V::splat(-2.0147326),
+                V::splat(tok, -2.0147326),
             );
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
-            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            let p4_3 = V::mul_add(V::splat(tok, 37.998074), z, V::splat(tok, -21.11004));
+            out.put_pair(9, 15, V::splat(tok, 6.675581), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -2421,63 +2491,69 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// makhotkin up to degree 4, `f64` lanes: 25 values; 22 fma, 31 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8340579025361627),
+                    V::splat(tok, 3.8340579025361627),
                     z,
-                    V::splat(-2.081345718519631),
+                    V::splat(tok, -2.081345718519631),
                 )),
                 p2_1,
-                V::splat(-0.8652542125319447),
+                V::splat(tok, -0.8652542125319447),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.794733192202055),
+                    V::splat(tok, 3.794733192202055),
                     z,
-                    V::splat(-1.9877173863915527),
+                    V::splat(tok, -1.9877173863915527),
                 )),
                 p3_1,
-                V::splat(-0.7423074889580903) * p2_1,
+                V::splat(tok, -0.7423074889580903) * p2_1,
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -2485,36 +2561,36 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(15.295678028289107),
+                V::splat(tok, 15.295678028289107),
                 z,
-                V::splat(-8.740387444736633),
+                V::splat(tok, -8.740387444736633),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.302822993603817),
+                    V::splat(tok, 4.302822993603817),
                     z,
-                    V::splat(-2.322158440992536),
+                    V::splat(tok, -2.322158440992536),
                 )),
                 p3_2,
-                V::splat(-2.0147325037617265),
+                V::splat(tok, -2.0147325037617265),
             );
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(37.99807421080277),
+                V::splat(tok, 37.99807421080277),
                 z,
-                V::splat(-21.11004122822376),
+                V::splat(tok, -21.11004122822376),
             );
-            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.6755811781245455), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046158239444), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -2522,54 +2598,64 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// makhotkin up to degree 5, `f32` lanes: 36 values; 33 fma, 46 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                (V::mul_add(V::splat(tok, 3.8340578), z, V::splat(tok, -2.0813458))),
                 p2_1,
-                V::splat(-0.8652542),
+                V::splat(tok, -0.8652542),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                (V::mul_add(V::splat(tok, 3.7947333), z, V::splat(tok, -1.9877174))),
                 p3_1,
-                V::splat(-0.7423075) * p2_1,
+                V::splat(tok, -0.7423075) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                (V::mul_add(V::splat(tok, 3.7953606), z, V::splat(tok, -1.9551858))),
                 p4_1,
-                V::splat(-0.8001323) * p3_1,
+                V::splat(tok, -0.8001323) * p3_1,
             );
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -2577,43 +2663,43 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p3_2 = V::mul_add(V::splat(tok, 15.295678), z, V::splat(tok, -8.740388));
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                (V::mul_add(V::splat(tok, 4.302823), z, V::splat(tok, -2.3221583))),
                 p3_2,
-                V::splat(-2.0147326),
+                V::splat(tok, -2.0147326),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                (V::mul_add(V::splat(tok, 4.0994577), z, V::splat(tok, -2.1532507))),
                 p4_2,
-                V::splat(-0.76218945) * p3_2,
+                V::splat(tok, -0.76218945) * p3_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p4_3 = V::mul_add(V::splat(tok, 37.998074), z, V::splat(tok, -21.11004));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                (V::mul_add(V::splat(tok, 4.7336464), z, V::splat(tok, -2.5341742))),
                 p4_3,
-                V::splat(-4.4412208),
+                V::splat(tok, -4.4412208),
             );
-            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.675581), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
-            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            let p5_4 = V::mul_add(V::splat(tok, 89.93472), z, V::splat(tok, -49.0553));
+            out.put_pair(16, 24, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -2621,82 +2707,88 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// makhotkin up to degree 5, `f64` lanes: 36 values; 33 fma, 46 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8340579025361627),
+                    V::splat(tok, 3.8340579025361627),
                     z,
-                    V::splat(-2.081345718519631),
+                    V::splat(tok, -2.081345718519631),
                 )),
                 p2_1,
-                V::splat(-0.8652542125319447),
+                V::splat(tok, -0.8652542125319447),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.794733192202055),
+                    V::splat(tok, 3.794733192202055),
                     z,
-                    V::splat(-1.9877173863915527),
+                    V::splat(tok, -1.9877173863915527),
                 )),
                 p3_1,
-                V::splat(-0.7423074889580903) * p2_1,
+                V::splat(tok, -0.7423074889580903) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.795360576382948),
+                    V::splat(tok, 3.795360576382948),
                     z,
-                    V::splat(-1.9551857514700035),
+                    V::splat(tok, -1.9551857514700035),
                 )),
                 p4_1,
-                V::splat(-0.8001322641986387) * p3_1,
+                V::splat(tok, -0.8001322641986387) * p3_1,
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -2705,29 +2797,29 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(15.295678028289107),
+                V::splat(tok, 15.295678028289107),
                 z,
-                V::splat(-8.740387444736633),
+                V::splat(tok, -8.740387444736633),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.302822993603817),
+                    V::splat(tok, 4.302822993603817),
                     z,
-                    V::splat(-2.322158440992536),
+                    V::splat(tok, -2.322158440992536),
                 )),
                 p3_2,
-                V::splat(-2.0147325037617265),
+                V::splat(tok, -2.0147325037617265),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.099457958749614),
+                    V::splat(tok, 4.099457958749614),
                     z,
-                    V::splat(-2.1532506449997975),
+                    V::splat(tok, -2.1532506449997975),
                 )),
                 p4_2,
-                V::splat(-0.7621894676761732) * p3_2,
+                V::splat(tok, -0.7621894676761732) * p3_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -2735,36 +2827,36 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(37.99807421080277),
+                V::splat(tok, 37.99807421080277),
                 z,
-                V::splat(-21.11004122822376),
+                V::splat(tok, -21.11004122822376),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.733646312031287),
+                    V::splat(tok, 4.733646312031287),
                     z,
-                    V::splat(-2.534174288259174),
+                    V::splat(tok, -2.534174288259174),
                 )),
                 p4_3,
-                V::splat(-4.441220835858215),
+                V::splat(tok, -4.441220835858215),
             );
-            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.6755811781245455), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(89.93472192612884),
+                V::splat(tok, 89.93472192612884),
                 z,
-                V::splat(-49.055302868797554),
+                V::splat(tok, -49.055302868797554),
             );
-            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446102021492), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -2772,65 +2864,75 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// makhotkin up to degree 6, `f32` lanes: 49 values; 46 fma, 64 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                (V::mul_add(V::splat(tok, 3.8340578), z, V::splat(tok, -2.0813458))),
                 p2_1,
-                V::splat(-0.8652542),
+                V::splat(tok, -0.8652542),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                (V::mul_add(V::splat(tok, 3.7947333), z, V::splat(tok, -1.9877174))),
                 p3_1,
-                V::splat(-0.7423075) * p2_1,
+                V::splat(tok, -0.7423075) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                (V::mul_add(V::splat(tok, 3.7953606), z, V::splat(tok, -1.9551858))),
                 p4_1,
-                V::splat(-0.8001323) * p3_1,
+                V::splat(tok, -0.8001323) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                (V::mul_add(V::splat(tok, 3.8060102), z, V::splat(tok, -1.9429283))),
                 p5_1,
-                V::splat(-0.83567166) * p4_1,
+                V::splat(tok, -0.83567166) * p4_1,
             );
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -2839,23 +2941,23 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p3_2 = V::mul_add(V::splat(tok, 15.295678), z, V::splat(tok, -8.740388));
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                (V::mul_add(V::splat(tok, 4.302823), z, V::splat(tok, -2.3221583))),
                 p3_2,
-                V::splat(-2.0147326),
+                V::splat(tok, -2.0147326),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                (V::mul_add(V::splat(tok, 4.0994577), z, V::splat(tok, -2.1532507))),
                 p4_2,
-                V::splat(-0.76218945) * p3_2,
+                V::splat(tok, -0.76218945) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0760815))),
                 p5_2,
-                V::splat(-0.815532) * p4_2,
+                V::splat(tok, -0.815532) * p4_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -2863,43 +2965,47 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p4_3 = V::mul_add(V::splat(tok, 37.998074), z, V::splat(tok, -21.11004));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                (V::mul_add(V::splat(tok, 4.7336464), z, V::splat(tok, -2.5341742))),
                 p4_3,
-                V::splat(-4.4412208),
+                V::splat(tok, -4.4412208),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                (V::mul_add(V::splat(tok, 4.394802), z, V::splat(tok, -2.3049662))),
                 p5_3,
-                V::splat(-0.77368164) * p4_3,
+                V::splat(tok, -0.77368164) * p4_3,
             );
-            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.675581), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p5_4 = V::mul_add(V::splat(tok, 89.93472), z, V::splat(tok, -49.0553));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                (V::mul_add(V::splat(tok, 5.1320233), z, V::splat(tok, -2.7275088))),
                 p5_4,
-                V::splat(-9.536097),
+                V::splat(tok, -9.536097),
             );
-            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
-            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            let p6_5 = V::mul_add(
+                V::splat(tok, 206.41013),
+                z,
+                V::splat(tok, -111.14391),
+            );
+            out.put_pair(25, 35, V::splat(tok, 29.70446), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 61.834766), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -2907,53 +3013,59 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// makhotkin up to degree 6, `f64` lanes: 49 values; 46 fma, 64 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -2961,47 +3073,47 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8340579025361627),
+                    V::splat(tok, 3.8340579025361627),
                     z,
-                    V::splat(-2.081345718519631),
+                    V::splat(tok, -2.081345718519631),
                 )),
                 p2_1,
-                V::splat(-0.8652542125319447),
+                V::splat(tok, -0.8652542125319447),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.794733192202055),
+                    V::splat(tok, 3.794733192202055),
                     z,
-                    V::splat(-1.9877173863915527),
+                    V::splat(tok, -1.9877173863915527),
                 )),
                 p3_1,
-                V::splat(-0.7423074889580903) * p2_1,
+                V::splat(tok, -0.7423074889580903) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.795360576382948),
+                    V::splat(tok, 3.795360576382948),
                     z,
-                    V::splat(-1.9551857514700035),
+                    V::splat(tok, -1.9551857514700035),
                 )),
                 p4_1,
-                V::splat(-0.8001322641986387) * p3_1,
+                V::splat(tok, -0.8001322641986387) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8060102844992794),
+                    V::splat(tok, 3.8060102844992794),
                     z,
-                    V::splat(-1.9429283270520796),
+                    V::splat(tok, -1.9429283270520796),
                 )),
                 p5_1,
-                V::splat(-0.8356716504931925) * p4_1,
+                V::splat(tok, -0.8356716504931925) * p4_1,
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3011,34 +3123,38 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(15.295678028289107),
+                V::splat(tok, 15.295678028289107),
                 z,
-                V::splat(-8.740387444736633),
+                V::splat(tok, -8.740387444736633),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.302822993603817),
+                    V::splat(tok, 4.302822993603817),
                     z,
-                    V::splat(-2.322158440992536),
+                    V::splat(tok, -2.322158440992536),
                 )),
                 p3_2,
-                V::splat(-2.0147325037617265),
+                V::splat(tok, -2.0147325037617265),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.099457958749614),
+                    V::splat(tok, 4.099457958749614),
                     z,
-                    V::splat(-2.1532506449997975),
+                    V::splat(tok, -2.1532506449997975),
                 )),
                 p4_2,
-                V::splat(-0.7621894676761732) * p3_2,
+                V::splat(tok, -0.7621894676761732) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                (V::mul_add(
+                    V::splat(tok, 4.011887099014389),
+                    z,
+                    V::splat(tok, -2.0760814358536),
+                )),
                 p5_2,
-                V::splat(-0.8155320246773277) * p4_2,
+                V::splat(tok, -0.8155320246773277) * p4_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3047,29 +3163,29 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(37.99807421080277),
+                V::splat(tok, 37.99807421080277),
                 z,
-                V::splat(-21.11004122822376),
+                V::splat(tok, -21.11004122822376),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.733646312031287),
+                    V::splat(tok, 4.733646312031287),
                     z,
-                    V::splat(-2.534174288259174),
+                    V::splat(tok, -2.534174288259174),
                 )),
                 p4_3,
-                V::splat(-4.441220835858215),
+                V::splat(tok, -4.441220835858215),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.394802124588286),
+                    V::splat(tok, 4.394802124588286),
                     z,
-                    V::splat(-2.3049661492595908),
+                    V::splat(tok, -2.3049661492595908),
                 )),
                 p5_3,
-                V::splat(-0.7736816108367003) * p4_3,
+                V::splat(tok, -0.7736816108367003) * p4_3,
             );
-            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.6755811781245455), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -3077,36 +3193,36 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(89.93472192612884),
+                V::splat(tok, 89.93472192612884),
                 z,
-                V::splat(-49.055302868797554),
+                V::splat(tok, -49.055302868797554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.132023220686198),
+                    V::splat(tok, 5.132023220686198),
                     z,
-                    V::splat(-2.727508844560497),
+                    V::splat(tok, -2.727508844560497),
                 )),
                 p5_4,
-                V::splat(-9.536096720472095),
+                V::splat(tok, -9.536096720472095),
             );
-            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(206.41012970764785),
+                V::splat(tok, 206.41012970764785),
                 z,
-                V::splat(-111.14391599642578),
+                V::splat(tok, -111.14391599642578),
             );
-            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446102021492), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 61.83476653824848), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -3114,42 +3230,52 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// makhotkin up to degree 7, `f32` lanes: 64 values; 61 fma, 85 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846154))),
                 p6_0,
-                V::splat(-0.86538464) * p5_0,
+                V::splat(tok, -0.86538464) * p5_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3157,33 +3283,33 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                (V::mul_add(V::splat(tok, 3.8340578), z, V::splat(tok, -2.0813458))),
                 p2_1,
-                V::splat(-0.8652542),
+                V::splat(tok, -0.8652542),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                (V::mul_add(V::splat(tok, 3.7947333), z, V::splat(tok, -1.9877174))),
                 p3_1,
-                V::splat(-0.7423075) * p2_1,
+                V::splat(tok, -0.7423075) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                (V::mul_add(V::splat(tok, 3.7953606), z, V::splat(tok, -1.9551858))),
                 p4_1,
-                V::splat(-0.8001323) * p3_1,
+                V::splat(tok, -0.8001323) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                (V::mul_add(V::splat(tok, 3.8060102), z, V::splat(tok, -1.9429283))),
                 p5_1,
-                V::splat(-0.83567166) * p4_1,
+                V::splat(tok, -0.83567166) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(3.818813), z, V::splat(-1.938782))),
+                (V::mul_add(V::splat(tok, 3.818813), z, V::splat(tok, -1.938782))),
                 p6_1,
-                V::splat(-0.8600261) * p5_1,
+                V::splat(tok, -0.8600261) * p5_1,
             );
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3193,28 +3319,28 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p3_2 = V::mul_add(V::splat(tok, 15.295678), z, V::splat(tok, -8.740388));
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                (V::mul_add(V::splat(tok, 4.302823), z, V::splat(tok, -2.3221583))),
                 p3_2,
-                V::splat(-2.0147326),
+                V::splat(tok, -2.0147326),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                (V::mul_add(V::splat(tok, 4.0994577), z, V::splat(tok, -2.1532507))),
                 p4_2,
-                V::splat(-0.76218945) * p3_2,
+                V::splat(tok, -0.76218945) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0760815))),
                 p5_2,
-                V::splat(-0.815532) * p4_2,
+                V::splat(tok, -0.815532) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(3.968627), z, V::splat(-2.0351932))),
+                (V::mul_add(V::splat(tok, 3.968627), z, V::splat(tok, -2.0351932))),
                 p6_2,
-                V::splat(-0.8479003) * p5_2,
+                V::splat(tok, -0.8479003) * p5_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3223,23 +3349,23 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p4_3 = V::mul_add(V::splat(tok, 37.998074), z, V::splat(tok, -21.11004));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                (V::mul_add(V::splat(tok, 4.7336464), z, V::splat(tok, -2.5341742))),
                 p4_3,
-                V::splat(-4.4412208),
+                V::splat(tok, -4.4412208),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                (V::mul_add(V::splat(tok, 4.394802), z, V::splat(tok, -2.3049662))),
                 p5_3,
-                V::splat(-0.77368164) * p4_3,
+                V::splat(tok, -0.77368164) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(4.230571), z, V::splat(-2.1912186))),
+                (V::mul_add(V::splat(tok, 4.230571), z, V::splat(tok, -2.1912186))),
                 p6_3,
-                V::splat(-0.82511187) * p5_3,
+                V::splat(tok, -0.82511187) * p5_3,
             );
-            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.675581), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -3247,43 +3373,51 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p5_4 = V::mul_add(V::splat(tok, 89.93472), z, V::splat(tok, -49.0553));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                (V::mul_add(V::splat(tok, 5.1320233), z, V::splat(tok, -2.7275088))),
                 p5_4,
-                V::splat(-9.536097),
+                V::splat(tok, -9.536097),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(4.6770716), z, V::splat(-2.4464684))),
+                (V::mul_add(V::splat(tok, 4.6770716), z, V::splat(tok, -2.4464684))),
                 p6_4,
-                V::splat(-0.78115755) * p5_4,
+                V::splat(tok, -0.78115755) * p5_4,
             );
-            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
-            let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
-                p6_5,
-                V::splat(-20.165276),
+            let p6_5 = V::mul_add(
+                V::splat(tok, 206.41013),
+                z,
+                V::splat(tok, -111.14391),
             );
-            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(tok, 5.503495), z, V::splat(tok, -2.9069746))),
+                p6_5,
+                V::splat(tok, -20.165276),
+            );
+            out.put_pair(25, 35, V::splat(tok, 29.70446), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
-            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            let p7_6 = V::mul_add(
+                V::splat(tok, 463.76074),
+                z,
+                V::splat(tok, -247.33907),
+            );
+            out.put_pair(36, 48, V::splat(tok, 61.834766), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(49, 63, V::splat(128.01013), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 128.01013), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -3291,58 +3425,64 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// makhotkin up to degree 7, `f64` lanes: 64 values; 61 fma, 85 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846153846153846))),
                 p6_0,
-                V::splat(-0.8653846153846154) * p5_0,
+                V::splat(tok, -0.8653846153846154) * p5_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3351,56 +3491,56 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8340579025361627),
+                    V::splat(tok, 3.8340579025361627),
                     z,
-                    V::splat(-2.081345718519631),
+                    V::splat(tok, -2.081345718519631),
                 )),
                 p2_1,
-                V::splat(-0.8652542125319447),
+                V::splat(tok, -0.8652542125319447),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.794733192202055),
+                    V::splat(tok, 3.794733192202055),
                     z,
-                    V::splat(-1.9877173863915527),
+                    V::splat(tok, -1.9877173863915527),
                 )),
                 p3_1,
-                V::splat(-0.7423074889580903) * p2_1,
+                V::splat(tok, -0.7423074889580903) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.795360576382948),
+                    V::splat(tok, 3.795360576382948),
                     z,
-                    V::splat(-1.9551857514700035),
+                    V::splat(tok, -1.9551857514700035),
                 )),
                 p4_1,
-                V::splat(-0.8001322641986387) * p3_1,
+                V::splat(tok, -0.8001322641986387) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8060102844992794),
+                    V::splat(tok, 3.8060102844992794),
                     z,
-                    V::splat(-1.9429283270520796),
+                    V::splat(tok, -1.9429283270520796),
                 )),
                 p5_1,
-                V::splat(-0.8356716504931925) * p4_1,
+                V::splat(tok, -0.8356716504931925) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8188130791298667),
+                    V::splat(tok, 3.8188130791298667),
                     z,
-                    V::splat(-1.9387820247890093),
+                    V::splat(tok, -1.9387820247890093),
                 )),
                 p6_1,
-                V::splat(-0.8600261451922268) * p5_1,
+                V::splat(tok, -0.8600261451922268) * p5_1,
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3411,43 +3551,47 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(15.295678028289107),
+                V::splat(tok, 15.295678028289107),
                 z,
-                V::splat(-8.740387444736633),
+                V::splat(tok, -8.740387444736633),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.302822993603817),
+                    V::splat(tok, 4.302822993603817),
                     z,
-                    V::splat(-2.322158440992536),
+                    V::splat(tok, -2.322158440992536),
                 )),
                 p3_2,
-                V::splat(-2.0147325037617265),
+                V::splat(tok, -2.0147325037617265),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.099457958749614),
+                    V::splat(tok, 4.099457958749614),
                     z,
-                    V::splat(-2.1532506449997975),
+                    V::splat(tok, -2.1532506449997975),
                 )),
                 p4_2,
-                V::splat(-0.7621894676761732) * p3_2,
+                V::splat(tok, -0.7621894676761732) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                (V::mul_add(
+                    V::splat(tok, 4.011887099014389),
+                    z,
+                    V::splat(tok, -2.0760814358536),
+                )),
                 p5_2,
-                V::splat(-0.8155320246773277) * p4_2,
+                V::splat(tok, -0.8155320246773277) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.968626966596886),
+                    V::splat(tok, 3.968626966596886),
                     z,
-                    V::splat(-2.0351933162035314),
+                    V::splat(tok, -2.0351933162035314),
                 )),
                 p6_2,
-                V::splat(-0.8479002955787924) * p5_2,
+                V::splat(tok, -0.8479002955787924) * p5_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3457,38 +3601,38 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(37.99807421080277),
+                V::splat(tok, 37.99807421080277),
                 z,
-                V::splat(-21.11004122822376),
+                V::splat(tok, -21.11004122822376),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.733646312031287),
+                    V::splat(tok, 4.733646312031287),
                     z,
-                    V::splat(-2.534174288259174),
+                    V::splat(tok, -2.534174288259174),
                 )),
                 p4_3,
-                V::splat(-4.441220835858215),
+                V::splat(tok, -4.441220835858215),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.394802124588286),
+                    V::splat(tok, 4.394802124588286),
                     z,
-                    V::splat(-2.3049661492595908),
+                    V::splat(tok, -2.3049661492595908),
                 )),
                 p5_3,
-                V::splat(-0.7736816108367003) * p4_3,
+                V::splat(tok, -0.7736816108367003) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.230570561133247),
+                    V::splat(tok, 4.230570561133247),
                     z,
-                    V::splat(-2.191218598330553),
+                    V::splat(tok, -2.191218598330553),
                 )),
                 p6_3,
-                V::splat(-0.8251118560779164) * p5_3,
+                V::splat(tok, -0.8251118560779164) * p5_3,
             );
-            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.6755811781245455), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -3497,29 +3641,29 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(89.93472192612884),
+                V::splat(tok, 89.93472192612884),
                 z,
-                V::splat(-49.055302868797554),
+                V::splat(tok, -49.055302868797554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.132023220686198),
+                    V::splat(tok, 5.132023220686198),
                     z,
-                    V::splat(-2.727508844560497),
+                    V::splat(tok, -2.727508844560497),
                 )),
                 p5_4,
-                V::splat(-9.536096720472095),
+                V::splat(tok, -9.536096720472095),
             );
             let p7_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.677071733467427),
+                    V::splat(tok, 4.677071733467427),
                     z,
-                    V::splat(-2.4464682913521925),
+                    V::splat(tok, -2.4464682913521925),
                 )),
                 p6_4,
-                V::splat(-0.7811575389073039) * p5_4,
+                V::splat(tok, -0.7811575389073039) * p5_4,
             );
-            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -3527,36 +3671,36 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(206.41012970764785),
+                V::splat(tok, 206.41012970764785),
                 z,
-                V::splat(-111.14391599642578),
+                V::splat(tok, -111.14391599642578),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.503495392790071),
+                    V::splat(tok, 5.503495392790071),
                     z,
-                    V::splat(-2.906974489525012),
+                    V::splat(tok, -2.906974489525012),
                 )),
                 p6_5,
-                V::splat(-20.16527570185635),
+                V::splat(tok, -20.16527570185635),
             );
-            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446102021492), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(463.76074903686356),
+                V::splat(tok, 463.76074903686356),
                 z,
-                V::splat(-247.33906615299392),
+                V::splat(tok, -247.33906615299392),
             );
-            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 61.83476653824848), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(49, 63, V::splat(128.01012827406097), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 128.01012827406097), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -3564,47 +3708,57 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// makhotkin up to degree 8, `f32` lanes: 81 values; 78 fma, 109 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846154))),
                 p6_0,
-                V::splat(-0.86538464) * p5_0,
+                V::splat(tok, -0.86538464) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                (V::mul_add(V::splat(tok, 3.7777777), z, V::splat(tok, -1.8962963))),
                 p7_0,
-                V::splat(-0.88148147) * p6_0,
+                V::splat(tok, -0.88148147) * p6_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3613,38 +3767,38 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                (V::mul_add(V::splat(tok, 3.8340578), z, V::splat(tok, -2.0813458))),
                 p2_1,
-                V::splat(-0.8652542),
+                V::splat(tok, -0.8652542),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                (V::mul_add(V::splat(tok, 3.7947333), z, V::splat(tok, -1.9877174))),
                 p3_1,
-                V::splat(-0.7423075) * p2_1,
+                V::splat(tok, -0.7423075) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                (V::mul_add(V::splat(tok, 3.7953606), z, V::splat(tok, -1.9551858))),
                 p4_1,
-                V::splat(-0.8001323) * p3_1,
+                V::splat(tok, -0.8001323) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                (V::mul_add(V::splat(tok, 3.8060102), z, V::splat(tok, -1.9429283))),
                 p5_1,
-                V::splat(-0.83567166) * p4_1,
+                V::splat(tok, -0.83567166) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(3.818813), z, V::splat(-1.938782))),
+                (V::mul_add(V::splat(tok, 3.818813), z, V::splat(tok, -1.938782))),
                 p6_1,
-                V::splat(-0.8600261) * p5_1,
+                V::splat(tok, -0.8600261) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(3.831366), z, V::splat(-1.9382204))),
+                (V::mul_add(V::splat(tok, 3.831366), z, V::splat(tok, -1.9382204))),
                 p7_1,
-                V::splat(-0.8778762) * p6_1,
+                V::splat(tok, -0.8778762) * p6_1,
             );
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3655,33 +3809,33 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p3_2 = V::mul_add(V::splat(tok, 15.295678), z, V::splat(tok, -8.740388));
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                (V::mul_add(V::splat(tok, 4.302823), z, V::splat(tok, -2.3221583))),
                 p3_2,
-                V::splat(-2.0147326),
+                V::splat(tok, -2.0147326),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                (V::mul_add(V::splat(tok, 4.0994577), z, V::splat(tok, -2.1532507))),
                 p4_2,
-                V::splat(-0.76218945) * p3_2,
+                V::splat(tok, -0.76218945) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0760815))),
                 p5_2,
-                V::splat(-0.815532) * p4_2,
+                V::splat(tok, -0.815532) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(3.968627), z, V::splat(-2.0351932))),
+                (V::mul_add(V::splat(tok, 3.968627), z, V::splat(tok, -2.0351932))),
                 p6_2,
-                V::splat(-0.8479003) * p5_2,
+                V::splat(tok, -0.8479003) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(3.9457603), z, V::splat(-2.011564))),
+                (V::mul_add(V::splat(tok, 3.9457603), z, V::splat(tok, -2.011564))),
                 p7_2,
-                V::splat(-0.86995834) * p6_2,
+                V::splat(tok, -0.86995834) * p6_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3691,28 +3845,28 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p4_3 = V::mul_add(V::splat(tok, 37.998074), z, V::splat(tok, -21.11004));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                (V::mul_add(V::splat(tok, 4.7336464), z, V::splat(tok, -2.5341742))),
                 p4_3,
-                V::splat(-4.4412208),
+                V::splat(tok, -4.4412208),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                (V::mul_add(V::splat(tok, 4.394802), z, V::splat(tok, -2.3049662))),
                 p5_3,
-                V::splat(-0.77368164) * p4_3,
+                V::splat(tok, -0.77368164) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(4.230571), z, V::splat(-2.1912186))),
+                (V::mul_add(V::splat(tok, 4.230571), z, V::splat(tok, -2.1912186))),
                 p6_3,
-                V::splat(-0.82511187) * p5_3,
+                V::splat(tok, -0.82511187) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(4.138348), z, V::splat(-2.125975))),
+                (V::mul_add(V::splat(tok, 4.138348), z, V::splat(tok, -2.125975))),
                 p7_3,
-                V::splat(-0.85592586) * p6_3,
+                V::splat(tok, -0.85592586) * p6_3,
             );
-            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.675581), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -3721,23 +3875,23 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p5_4 = V::mul_add(V::splat(tok, 89.93472), z, V::splat(tok, -49.0553));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                (V::mul_add(V::splat(tok, 5.1320233), z, V::splat(tok, -2.7275088))),
                 p5_4,
-                V::splat(-9.536097),
+                V::splat(tok, -9.536097),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(4.6770716), z, V::splat(-2.4464684))),
+                (V::mul_add(V::splat(tok, 4.6770716), z, V::splat(tok, -2.4464684))),
                 p6_4,
-                V::splat(-0.78115755) * p5_4,
+                V::splat(tok, -0.78115755) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(4.445299), z, V::splat(-2.301096))),
+                (V::mul_add(V::splat(tok, 4.445299), z, V::splat(tok, -2.301096))),
                 p7_4,
-                V::splat(-0.8316393) * p6_4,
+                V::splat(tok, -0.8316393) * p6_4,
             );
-            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -3745,43 +3899,55 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
+            let p6_5 = V::mul_add(
+                V::splat(tok, 206.41013),
+                z,
+                V::splat(tok, -111.14391),
+            );
             let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
+                (V::mul_add(V::splat(tok, 5.503495), z, V::splat(tok, -2.9069746))),
                 p6_5,
-                V::splat(-20.165276),
+                V::splat(tok, -20.165276),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(4.9462724), z, V::splat(-2.5798204))),
+                (V::mul_add(V::splat(tok, 4.9462724), z, V::splat(tok, -2.5798204))),
                 p7_5,
-                V::splat(-0.7864072) * p6_5,
+                V::splat(tok, -0.7864072) * p6_5,
             );
-            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
-            let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
-                p7_6,
-                V::splat(-42.22032),
+            let p7_6 = V::mul_add(
+                V::splat(tok, 463.76074),
+                z,
+                V::splat(tok, -247.33907),
             );
-            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(tok, 5.852508), z, V::splat(tok, -3.0754356))),
+                p7_6,
+                V::splat(tok, -42.22032),
+            );
+            out.put_pair(36, 48, V::splat(tok, 61.834766), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
-            out.put_pair(49, 63, V::splat(128.01013), c7, s7);
+            let p8_7 = V::mul_add(
+                V::splat(tok, 1025.8574),
+                z,
+                V::splat(tok, -543.10095),
+            );
+            out.put_pair(49, 63, V::splat(tok, 128.01013), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(64, 80, V::splat(263.89963), c8, s8);
+            out.put_pair(64, 80, V::splat(tok, 263.89963), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -3789,67 +3955,73 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// makhotkin up to degree 8, `f64` lanes: 81 values; 78 fma, 109 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846153846153846))),
                 p6_0,
-                V::splat(-0.8653846153846154) * p5_0,
+                V::splat(tok, -0.8653846153846154) * p5_0,
             );
             let p8_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7777777777777777),
+                    V::splat(tok, 3.7777777777777777),
                     z,
-                    V::splat(-1.8962962962962964),
+                    V::splat(tok, -1.8962962962962964),
                 )),
                 p7_0,
-                V::splat(-0.8814814814814815) * p6_0,
+                V::splat(tok, -0.8814814814814815) * p6_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3859,65 +4031,65 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8340579025361627),
+                    V::splat(tok, 3.8340579025361627),
                     z,
-                    V::splat(-2.081345718519631),
+                    V::splat(tok, -2.081345718519631),
                 )),
                 p2_1,
-                V::splat(-0.8652542125319447),
+                V::splat(tok, -0.8652542125319447),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.794733192202055),
+                    V::splat(tok, 3.794733192202055),
                     z,
-                    V::splat(-1.9877173863915527),
+                    V::splat(tok, -1.9877173863915527),
                 )),
                 p3_1,
-                V::splat(-0.7423074889580903) * p2_1,
+                V::splat(tok, -0.7423074889580903) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.795360576382948),
+                    V::splat(tok, 3.795360576382948),
                     z,
-                    V::splat(-1.9551857514700035),
+                    V::splat(tok, -1.9551857514700035),
                 )),
                 p4_1,
-                V::splat(-0.8001322641986387) * p3_1,
+                V::splat(tok, -0.8001322641986387) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8060102844992794),
+                    V::splat(tok, 3.8060102844992794),
                     z,
-                    V::splat(-1.9429283270520796),
+                    V::splat(tok, -1.9429283270520796),
                 )),
                 p5_1,
-                V::splat(-0.8356716504931925) * p4_1,
+                V::splat(tok, -0.8356716504931925) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8188130791298667),
+                    V::splat(tok, 3.8188130791298667),
                     z,
-                    V::splat(-1.9387820247890093),
+                    V::splat(tok, -1.9387820247890093),
                 )),
                 p6_1,
-                V::splat(-0.8600261451922268) * p5_1,
+                V::splat(tok, -0.8600261451922268) * p5_1,
             );
             let p8_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.831365954769275),
+                    V::splat(tok, 3.831365954769275),
                     z,
-                    V::splat(-1.938220424177398),
+                    V::splat(tok, -1.938220424177398),
                 )),
                 p7_1,
-                V::splat(-0.8778762251403478) * p6_1,
+                V::splat(tok, -0.8778762251403478) * p6_1,
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3929,52 +4101,56 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(15.295678028289107),
+                V::splat(tok, 15.295678028289107),
                 z,
-                V::splat(-8.740387444736633),
+                V::splat(tok, -8.740387444736633),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.302822993603817),
+                    V::splat(tok, 4.302822993603817),
                     z,
-                    V::splat(-2.322158440992536),
+                    V::splat(tok, -2.322158440992536),
                 )),
                 p3_2,
-                V::splat(-2.0147325037617265),
+                V::splat(tok, -2.0147325037617265),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.099457958749614),
+                    V::splat(tok, 4.099457958749614),
                     z,
-                    V::splat(-2.1532506449997975),
+                    V::splat(tok, -2.1532506449997975),
                 )),
                 p4_2,
-                V::splat(-0.7621894676761732) * p3_2,
+                V::splat(tok, -0.7621894676761732) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                (V::mul_add(
+                    V::splat(tok, 4.011887099014389),
+                    z,
+                    V::splat(tok, -2.0760814358536),
+                )),
                 p5_2,
-                V::splat(-0.8155320246773277) * p4_2,
+                V::splat(tok, -0.8155320246773277) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.968626966596886),
+                    V::splat(tok, 3.968626966596886),
                     z,
-                    V::splat(-2.0351933162035314),
+                    V::splat(tok, -2.0351933162035314),
                 )),
                 p6_2,
-                V::splat(-0.8479002955787924) * p5_2,
+                V::splat(tok, -0.8479002955787924) * p5_2,
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.9457602016624844),
+                    V::splat(tok, 3.9457602016624844),
                     z,
-                    V::splat(-2.011564024376953),
+                    V::splat(tok, -2.011564024376953),
                 )),
                 p7_2,
-                V::splat(-0.8699583522245834) * p6_2,
+                V::splat(tok, -0.8699583522245834) * p6_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3985,47 +4161,47 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(37.99807421080277),
+                V::splat(tok, 37.99807421080277),
                 z,
-                V::splat(-21.11004122822376),
+                V::splat(tok, -21.11004122822376),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.733646312031287),
+                    V::splat(tok, 4.733646312031287),
                     z,
-                    V::splat(-2.534174288259174),
+                    V::splat(tok, -2.534174288259174),
                 )),
                 p4_3,
-                V::splat(-4.441220835858215),
+                V::splat(tok, -4.441220835858215),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.394802124588286),
+                    V::splat(tok, 4.394802124588286),
                     z,
-                    V::splat(-2.3049661492595908),
+                    V::splat(tok, -2.3049661492595908),
                 )),
                 p5_3,
-                V::splat(-0.7736816108367003) * p4_3,
+                V::splat(tok, -0.7736816108367003) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.230570561133247),
+                    V::splat(tok, 4.230570561133247),
                     z,
-                    V::splat(-2.191218598330553),
+                    V::splat(tok, -2.191218598330553),
                 )),
                 p6_3,
-                V::splat(-0.8251118560779164) * p5_3,
+                V::splat(tok, -0.8251118560779164) * p5_3,
             );
             let p8_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.138348212261255),
+                    V::splat(tok, 4.138348212261255),
                     z,
-                    V::splat(-2.125974963945978),
+                    V::splat(tok, -2.125974963945978),
                 )),
                 p7_3,
-                V::splat(-0.8559258457938645) * p6_3,
+                V::splat(tok, -0.8559258457938645) * p6_3,
             );
-            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.6755811781245455), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -4035,38 +4211,38 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(89.93472192612884),
+                V::splat(tok, 89.93472192612884),
                 z,
-                V::splat(-49.055302868797554),
+                V::splat(tok, -49.055302868797554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.132023220686198),
+                    V::splat(tok, 5.132023220686198),
                     z,
-                    V::splat(-2.727508844560497),
+                    V::splat(tok, -2.727508844560497),
                 )),
                 p5_4,
-                V::splat(-9.536096720472095),
+                V::splat(tok, -9.536096720472095),
             );
             let p7_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.677071733467427),
+                    V::splat(tok, 4.677071733467427),
                     z,
-                    V::splat(-2.4464682913521925),
+                    V::splat(tok, -2.4464682913521925),
                 )),
                 p6_4,
-                V::splat(-0.7811575389073039) * p5_4,
+                V::splat(tok, -0.7811575389073039) * p5_4,
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.445299063132172),
+                    V::splat(tok, 4.445299063132172),
                     z,
-                    V::splat(-2.3010959856213593),
+                    V::splat(tok, -2.3010959856213593),
                 )),
                 p7_4,
-                V::splat(-0.8316393037993886) * p6_4,
+                V::splat(tok, -0.8316393037993886) * p6_4,
             );
-            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -4075,29 +4251,29 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(206.41012970764785),
+                V::splat(tok, 206.41012970764785),
                 z,
-                V::splat(-111.14391599642578),
+                V::splat(tok, -111.14391599642578),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.503495392790071),
+                    V::splat(tok, 5.503495392790071),
                     z,
-                    V::splat(-2.906974489525012),
+                    V::splat(tok, -2.906974489525012),
                 )),
                 p6_5,
-                V::splat(-20.16527570185635),
+                V::splat(tok, -20.16527570185635),
             );
             let p8_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.946272178682494),
+                    V::splat(tok, 4.946272178682494),
                     z,
-                    V::splat(-2.579820391234399),
+                    V::splat(tok, -2.579820391234399),
                 )),
                 p7_5,
-                V::splat(-0.7864071553538724) * p6_5,
+                V::splat(tok, -0.7864071553538724) * p6_5,
             );
-            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446102021492), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -4105,36 +4281,36 @@ pub(crate) mod batch {
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(463.76074903686356),
+                V::splat(tok, 463.76074903686356),
                 z,
-                V::splat(-247.33906615299392),
+                V::splat(tok, -247.33906615299392),
             );
             let p8_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.852508167602319),
+                    V::splat(tok, 5.852508167602319),
                     z,
-                    V::splat(-3.0754356645439636),
+                    V::splat(tok, -3.0754356645439636),
                 )),
                 p7_6,
-                V::splat(-42.220322224136204),
+                V::splat(tok, -42.220322224136204),
             );
-            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 61.83476653824848), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
-                V::splat(1025.8574039823475),
+                V::splat(tok, 1025.8574039823475),
                 z,
-                V::splat(-543.1009785788899),
+                V::splat(tok, -543.1009785788899),
             );
-            out.put_pair(49, 63, V::splat(128.01012827406097), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 128.01012827406097), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(64, 80, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(64, 80, V::splat(tok, 263.8996400114096), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -4142,52 +4318,62 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// makhotkin up to degree 9, `f32` lanes: 100 values; 97 fma, 136 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846154))),
                 p6_0,
-                V::splat(-0.86538464) * p5_0,
+                V::splat(tok, -0.86538464) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                (V::mul_add(V::splat(tok, 3.7777777), z, V::splat(tok, -1.8962963))),
                 p7_0,
-                V::splat(-0.88148147) * p6_0,
+                V::splat(tok, -0.88148147) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058824))),
+                (V::mul_add(V::splat(tok, 3.8), z, V::splat(tok, -1.9058824))),
                 p8_0,
-                V::splat(-0.89411765) * p7_0,
+                V::splat(tok, -0.89411765) * p7_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -4197,43 +4383,43 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                (V::mul_add(V::splat(tok, 3.8340578), z, V::splat(tok, -2.0813458))),
                 p2_1,
-                V::splat(-0.8652542),
+                V::splat(tok, -0.8652542),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                (V::mul_add(V::splat(tok, 3.7947333), z, V::splat(tok, -1.9877174))),
                 p3_1,
-                V::splat(-0.7423075) * p2_1,
+                V::splat(tok, -0.7423075) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                (V::mul_add(V::splat(tok, 3.7953606), z, V::splat(tok, -1.9551858))),
                 p4_1,
-                V::splat(-0.8001323) * p3_1,
+                V::splat(tok, -0.8001323) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                (V::mul_add(V::splat(tok, 3.8060102), z, V::splat(tok, -1.9429283))),
                 p5_1,
-                V::splat(-0.83567166) * p4_1,
+                V::splat(tok, -0.83567166) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(3.818813), z, V::splat(-1.938782))),
+                (V::mul_add(V::splat(tok, 3.818813), z, V::splat(tok, -1.938782))),
                 p6_1,
-                V::splat(-0.8600261) * p5_1,
+                V::splat(tok, -0.8600261) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(3.831366), z, V::splat(-1.9382204))),
+                (V::mul_add(V::splat(tok, 3.831366), z, V::splat(tok, -1.9382204))),
                 p7_1,
-                V::splat(-0.8778762) * p6_1,
+                V::splat(tok, -0.8778762) * p6_1,
             );
             let p9_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8429391), z, V::splat(-1.939316))),
+                (V::mul_add(V::splat(tok, 3.8429391), z, V::splat(tok, -1.939316))),
                 p8_1,
-                V::splat(-0.8915739) * p7_1,
+                V::splat(tok, -0.8915739) * p7_1,
             );
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -4245,38 +4431,38 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p3_2 = V::mul_add(V::splat(tok, 15.295678), z, V::splat(tok, -8.740388));
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                (V::mul_add(V::splat(tok, 4.302823), z, V::splat(tok, -2.3221583))),
                 p3_2,
-                V::splat(-2.0147326),
+                V::splat(tok, -2.0147326),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                (V::mul_add(V::splat(tok, 4.0994577), z, V::splat(tok, -2.1532507))),
                 p4_2,
-                V::splat(-0.76218945) * p3_2,
+                V::splat(tok, -0.76218945) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0760815))),
                 p5_2,
-                V::splat(-0.815532) * p4_2,
+                V::splat(tok, -0.815532) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(3.968627), z, V::splat(-2.0351932))),
+                (V::mul_add(V::splat(tok, 3.968627), z, V::splat(tok, -2.0351932))),
                 p6_2,
-                V::splat(-0.8479003) * p5_2,
+                V::splat(tok, -0.8479003) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(3.9457603), z, V::splat(-2.011564))),
+                (V::mul_add(V::splat(tok, 3.9457603), z, V::splat(tok, -2.011564))),
                 p7_2,
-                V::splat(-0.86995834) * p6_2,
+                V::splat(tok, -0.86995834) * p6_2,
             );
             let p9_2 = V::mul_add(
-                (V::mul_add(V::splat(3.9333737), z, V::splat(-1.9971309))),
+                (V::mul_add(V::splat(tok, 3.9333737), z, V::splat(tok, -1.9971309))),
                 p8_2,
-                V::splat(-0.8860985) * p7_2,
+                V::splat(tok, -0.8860985) * p7_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -4287,33 +4473,33 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p4_3 = V::mul_add(V::splat(tok, 37.998074), z, V::splat(tok, -21.11004));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                (V::mul_add(V::splat(tok, 4.7336464), z, V::splat(tok, -2.5341742))),
                 p4_3,
-                V::splat(-4.4412208),
+                V::splat(tok, -4.4412208),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                (V::mul_add(V::splat(tok, 4.394802), z, V::splat(tok, -2.3049662))),
                 p5_3,
-                V::splat(-0.77368164) * p4_3,
+                V::splat(tok, -0.77368164) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(4.230571), z, V::splat(-2.1912186))),
+                (V::mul_add(V::splat(tok, 4.230571), z, V::splat(tok, -2.1912186))),
                 p6_3,
-                V::splat(-0.82511187) * p5_3,
+                V::splat(tok, -0.82511187) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(4.138348), z, V::splat(-2.125975))),
+                (V::mul_add(V::splat(tok, 4.138348), z, V::splat(tok, -2.125975))),
                 p7_3,
-                V::splat(-0.85592586) * p6_3,
+                V::splat(tok, -0.85592586) * p6_3,
             );
             let p9_3 = V::mul_add(
-                (V::mul_add(V::splat(4.081855), z, V::splat(-2.085158))),
+                (V::mul_add(V::splat(tok, 4.081855), z, V::splat(tok, -2.085158))),
                 p8_3,
-                V::splat(-0.87675446) * p7_3,
+                V::splat(tok, -0.87675446) * p7_3,
             );
-            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.675581), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -4323,28 +4509,28 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p5_4 = V::mul_add(V::splat(tok, 89.93472), z, V::splat(tok, -49.0553));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                (V::mul_add(V::splat(tok, 5.1320233), z, V::splat(tok, -2.7275088))),
                 p5_4,
-                V::splat(-9.536097),
+                V::splat(tok, -9.536097),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(4.6770716), z, V::splat(-2.4464684))),
+                (V::mul_add(V::splat(tok, 4.6770716), z, V::splat(tok, -2.4464684))),
                 p6_4,
-                V::splat(-0.78115755) * p5_4,
+                V::splat(tok, -0.78115755) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(4.445299), z, V::splat(-2.301096))),
+                (V::mul_add(V::splat(tok, 4.445299), z, V::splat(tok, -2.301096))),
                 p7_4,
-                V::splat(-0.8316393) * p6_4,
+                V::splat(tok, -0.8316393) * p6_4,
             );
             let p9_4 = V::mul_add(
-                (V::mul_add(V::splat(4.308795), z, V::splat(-2.2144272))),
+                (V::mul_add(V::splat(tok, 4.308795), z, V::splat(tok, -2.2144272))),
                 p8_4,
-                V::splat(-0.8615933) * p7_4,
+                V::splat(tok, -0.8615933) * p7_4,
             );
-            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -4353,23 +4539,27 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
+            let p6_5 = V::mul_add(
+                V::splat(tok, 206.41013),
+                z,
+                V::splat(tok, -111.14391),
+            );
             let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
+                (V::mul_add(V::splat(tok, 5.503495), z, V::splat(tok, -2.9069746))),
                 p6_5,
-                V::splat(-20.165276),
+                V::splat(tok, -20.165276),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(4.9462724), z, V::splat(-2.5798204))),
+                (V::mul_add(V::splat(tok, 4.9462724), z, V::splat(tok, -2.5798204))),
                 p7_5,
-                V::splat(-0.7864072) * p6_5,
+                V::splat(tok, -0.7864072) * p6_5,
             );
             let p9_5 = V::mul_add(
-                (V::mul_add(V::splat(4.6540303), z, V::splat(-2.4062634))),
+                (V::mul_add(V::splat(tok, 4.6540303), z, V::splat(tok, -2.4062634))),
                 p8_5,
-                V::splat(-0.83637047) * p7_5,
+                V::splat(tok, -0.83637047) * p7_5,
             );
-            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -4377,43 +4567,55 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
+            let p7_6 = V::mul_add(
+                V::splat(tok, 463.76074),
+                z,
+                V::splat(tok, -247.33907),
+            );
             let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
+                (V::mul_add(V::splat(tok, 5.852508), z, V::splat(tok, -3.0754356))),
                 p7_6,
-                V::splat(-42.22032),
+                V::splat(tok, -42.22032),
             );
             let p9_6 = V::mul_add(
-                (V::mul_add(V::splat(5.2033644), z, V::splat(-2.7063937))),
+                (V::mul_add(V::splat(tok, 5.2033644), z, V::splat(tok, -2.7063937))),
                 p8_6,
-                V::splat(-0.79029584) * p7_6,
+                V::splat(tok, -0.79029584) * p7_6,
             );
-            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 61.834766), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.put_pair(84, 96, p9_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
-            let p9_7 = V::mul_add(
-                (V::mul_add(V::splat(6.182518), z, V::splat(-3.2348158))),
-                p8_7,
-                V::splat(-87.78384),
+            let p8_7 = V::mul_add(
+                V::splat(tok, 1025.8574),
+                z,
+                V::splat(tok, -543.10095),
             );
-            out.put_pair(49, 63, V::splat(128.01013), c7, s7);
+            let p9_7 = V::mul_add(
+                (V::mul_add(V::splat(tok, 6.182518), z, V::splat(tok, -3.2348158))),
+                p8_7,
+                V::splat(tok, -87.78384),
+            );
+            out.put_pair(49, 63, V::splat(tok, 128.01013), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.put_pair(83, 97, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            let p9_8 = V::mul_add(V::splat(2242.3706), z, V::splat(-1180.1951));
-            out.put_pair(64, 80, V::splat(263.89963), c8, s8);
+            let p9_8 = V::mul_add(
+                V::splat(tok, 2242.3706),
+                z,
+                V::splat(tok, -1180.1951),
+            );
+            out.put_pair(64, 80, V::splat(tok, 263.89963), c8, s8);
             out.put_pair(82, 98, p9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(81, 99, V::splat(542.2622), c9, s9);
+            out.put_pair(81, 99, V::splat(tok, 542.2622), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -4421,72 +4623,78 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// makhotkin up to degree 9, `f64` lanes: 100 values; 97 fma, 136 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846153846153846))),
                 p6_0,
-                V::splat(-0.8653846153846154) * p5_0,
+                V::splat(tok, -0.8653846153846154) * p5_0,
             );
             let p8_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7777777777777777),
+                    V::splat(tok, 3.7777777777777777),
                     z,
-                    V::splat(-1.8962962962962964),
+                    V::splat(tok, -1.8962962962962964),
                 )),
                 p7_0,
-                V::splat(-0.8814814814814815) * p6_0,
+                V::splat(tok, -0.8814814814814815) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058823529411764))),
+                (V::mul_add(V::splat(tok, 3.8), z, V::splat(tok, -1.9058823529411764))),
                 p8_0,
-                V::splat(-0.8941176470588236) * p7_0,
+                V::splat(tok, -0.8941176470588236) * p7_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -4497,74 +4705,74 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8340579025361627),
+                    V::splat(tok, 3.8340579025361627),
                     z,
-                    V::splat(-2.081345718519631),
+                    V::splat(tok, -2.081345718519631),
                 )),
                 p2_1,
-                V::splat(-0.8652542125319447),
+                V::splat(tok, -0.8652542125319447),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.794733192202055),
+                    V::splat(tok, 3.794733192202055),
                     z,
-                    V::splat(-1.9877173863915527),
+                    V::splat(tok, -1.9877173863915527),
                 )),
                 p3_1,
-                V::splat(-0.7423074889580903) * p2_1,
+                V::splat(tok, -0.7423074889580903) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.795360576382948),
+                    V::splat(tok, 3.795360576382948),
                     z,
-                    V::splat(-1.9551857514700035),
+                    V::splat(tok, -1.9551857514700035),
                 )),
                 p4_1,
-                V::splat(-0.8001322641986387) * p3_1,
+                V::splat(tok, -0.8001322641986387) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8060102844992794),
+                    V::splat(tok, 3.8060102844992794),
                     z,
-                    V::splat(-1.9429283270520796),
+                    V::splat(tok, -1.9429283270520796),
                 )),
                 p5_1,
-                V::splat(-0.8356716504931925) * p4_1,
+                V::splat(tok, -0.8356716504931925) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8188130791298667),
+                    V::splat(tok, 3.8188130791298667),
                     z,
-                    V::splat(-1.9387820247890093),
+                    V::splat(tok, -1.9387820247890093),
                 )),
                 p6_1,
-                V::splat(-0.8600261451922268) * p5_1,
+                V::splat(tok, -0.8600261451922268) * p5_1,
             );
             let p8_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.831365954769275),
+                    V::splat(tok, 3.831365954769275),
                     z,
-                    V::splat(-1.938220424177398),
+                    V::splat(tok, -1.938220424177398),
                 )),
                 p7_1,
-                V::splat(-0.8778762251403478) * p6_1,
+                V::splat(tok, -0.8778762251403478) * p6_1,
             );
             let p9_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.84293921604048),
+                    V::splat(tok, 3.84293921604048),
                     z,
-                    V::splat(-1.9393160749677965),
+                    V::splat(tok, -1.9393160749677965),
                 )),
                 p8_1,
-                V::splat(-0.891573921713638) * p7_1,
+                V::splat(tok, -0.891573921713638) * p7_1,
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -4577,61 +4785,65 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(15.295678028289107),
+                V::splat(tok, 15.295678028289107),
                 z,
-                V::splat(-8.740387444736633),
+                V::splat(tok, -8.740387444736633),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.302822993603817),
+                    V::splat(tok, 4.302822993603817),
                     z,
-                    V::splat(-2.322158440992536),
+                    V::splat(tok, -2.322158440992536),
                 )),
                 p3_2,
-                V::splat(-2.0147325037617265),
+                V::splat(tok, -2.0147325037617265),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.099457958749614),
+                    V::splat(tok, 4.099457958749614),
                     z,
-                    V::splat(-2.1532506449997975),
+                    V::splat(tok, -2.1532506449997975),
                 )),
                 p4_2,
-                V::splat(-0.7621894676761732) * p3_2,
+                V::splat(tok, -0.7621894676761732) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                (V::mul_add(
+                    V::splat(tok, 4.011887099014389),
+                    z,
+                    V::splat(tok, -2.0760814358536),
+                )),
                 p5_2,
-                V::splat(-0.8155320246773277) * p4_2,
+                V::splat(tok, -0.8155320246773277) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.968626966596886),
+                    V::splat(tok, 3.968626966596886),
                     z,
-                    V::splat(-2.0351933162035314),
+                    V::splat(tok, -2.0351933162035314),
                 )),
                 p6_2,
-                V::splat(-0.8479002955787924) * p5_2,
+                V::splat(tok, -0.8479002955787924) * p5_2,
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.9457602016624844),
+                    V::splat(tok, 3.9457602016624844),
                     z,
-                    V::splat(-2.011564024376953),
+                    V::splat(tok, -2.011564024376953),
                 )),
                 p7_2,
-                V::splat(-0.8699583522245834) * p6_2,
+                V::splat(tok, -0.8699583522245834) * p6_2,
             );
             let p9_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.933373688251419),
+                    V::splat(tok, 3.933373688251419),
                     z,
-                    V::splat(-1.997130912920225),
+                    V::splat(tok, -1.997130912920225),
                 )),
                 p8_2,
-                V::splat(-0.8860984927217498) * p7_2,
+                V::splat(tok, -0.8860984927217498) * p7_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -4643,56 +4855,56 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(37.99807421080277),
+                V::splat(tok, 37.99807421080277),
                 z,
-                V::splat(-21.11004122822376),
+                V::splat(tok, -21.11004122822376),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.733646312031287),
+                    V::splat(tok, 4.733646312031287),
                     z,
-                    V::splat(-2.534174288259174),
+                    V::splat(tok, -2.534174288259174),
                 )),
                 p4_3,
-                V::splat(-4.441220835858215),
+                V::splat(tok, -4.441220835858215),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.394802124588286),
+                    V::splat(tok, 4.394802124588286),
                     z,
-                    V::splat(-2.3049661492595908),
+                    V::splat(tok, -2.3049661492595908),
                 )),
                 p5_3,
-                V::splat(-0.7736816108367003) * p4_3,
+                V::splat(tok, -0.7736816108367003) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.230570561133247),
+                    V::splat(tok, 4.230570561133247),
                     z,
-                    V::splat(-2.191218598330553),
+                    V::splat(tok, -2.191218598330553),
                 )),
                 p6_3,
-                V::splat(-0.8251118560779164) * p5_3,
+                V::splat(tok, -0.8251118560779164) * p5_3,
             );
             let p8_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.138348212261255),
+                    V::splat(tok, 4.138348212261255),
                     z,
-                    V::splat(-2.125974963945978),
+                    V::splat(tok, -2.125974963945978),
                 )),
                 p7_3,
-                V::splat(-0.8559258457938645) * p6_3,
+                V::splat(tok, -0.8559258457938645) * p6_3,
             );
             let p9_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.0818547820247675),
+                    V::splat(tok, 4.0818547820247675),
                     z,
-                    V::splat(-2.0851580155854075),
+                    V::splat(tok, -2.0851580155854075),
                 )),
                 p8_3,
-                V::splat(-0.8767544865001169) * p7_3,
+                V::splat(tok, -0.8767544865001169) * p7_3,
             );
-            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.6755811781245455), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -4703,47 +4915,47 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(89.93472192612884),
+                V::splat(tok, 89.93472192612884),
                 z,
-                V::splat(-49.055302868797554),
+                V::splat(tok, -49.055302868797554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.132023220686198),
+                    V::splat(tok, 5.132023220686198),
                     z,
-                    V::splat(-2.727508844560497),
+                    V::splat(tok, -2.727508844560497),
                 )),
                 p5_4,
-                V::splat(-9.536096720472095),
+                V::splat(tok, -9.536096720472095),
             );
             let p7_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.677071733467427),
+                    V::splat(tok, 4.677071733467427),
                     z,
-                    V::splat(-2.4464682913521925),
+                    V::splat(tok, -2.4464682913521925),
                 )),
                 p6_4,
-                V::splat(-0.7811575389073039) * p5_4,
+                V::splat(tok, -0.7811575389073039) * p5_4,
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.445299063132172),
+                    V::splat(tok, 4.445299063132172),
                     z,
-                    V::splat(-2.3010959856213593),
+                    V::splat(tok, -2.3010959856213593),
                 )),
                 p7_4,
-                V::splat(-0.8316393037993886) * p6_4,
+                V::splat(tok, -0.8316393037993886) * p6_4,
             );
             let p9_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.308794992305191),
+                    V::splat(tok, 4.308794992305191),
                     z,
-                    V::splat(-2.2144271477481783),
+                    V::splat(tok, -2.2144271477481783),
                 )),
                 p8_4,
-                V::splat(-0.86159332336608) * p7_4,
+                V::splat(tok, -0.86159332336608) * p7_4,
             );
-            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -4753,38 +4965,38 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(206.41012970764785),
+                V::splat(tok, 206.41012970764785),
                 z,
-                V::splat(-111.14391599642578),
+                V::splat(tok, -111.14391599642578),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.503495392790071),
+                    V::splat(tok, 5.503495392790071),
                     z,
-                    V::splat(-2.906974489525012),
+                    V::splat(tok, -2.906974489525012),
                 )),
                 p6_5,
-                V::splat(-20.16527570185635),
+                V::splat(tok, -20.16527570185635),
             );
             let p8_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.946272178682494),
+                    V::splat(tok, 4.946272178682494),
                     z,
-                    V::splat(-2.579820391234399),
+                    V::splat(tok, -2.579820391234399),
                 )),
                 p7_5,
-                V::splat(-0.7864071553538724) * p6_5,
+                V::splat(tok, -0.7864071553538724) * p6_5,
             );
             let p9_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.654030511288038),
+                    V::splat(tok, 4.654030511288038),
                     z,
-                    V::splat(-2.4062634532046516),
+                    V::splat(tok, -2.4062634532046516),
                 )),
                 p8_5,
-                V::splat(-0.8363704746906457) * p7_5,
+                V::splat(tok, -0.8363704746906457) * p7_5,
             );
-            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446102021492), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -4793,29 +5005,29 @@ pub(crate) mod batch {
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(463.76074903686356),
+                V::splat(tok, 463.76074903686356),
                 z,
-                V::splat(-247.33906615299392),
+                V::splat(tok, -247.33906615299392),
             );
             let p8_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.852508167602319),
+                    V::splat(tok, 5.852508167602319),
                     z,
-                    V::splat(-3.0754356645439636),
+                    V::splat(tok, -3.0754356645439636),
                 )),
                 p7_6,
-                V::splat(-42.220322224136204),
+                V::splat(tok, -42.220322224136204),
             );
             let p9_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.203364296299078),
+                    V::splat(tok, 5.203364296299078),
                     z,
-                    V::splat(-2.7063938135549384),
+                    V::splat(tok, -2.7063938135549384),
                 )),
                 p8_6,
-                V::splat(-0.7902958142673179) * p7_6,
+                V::splat(tok, -0.7902958142673179) * p7_6,
             );
-            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 61.83476653824848), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.put_pair(84, 96, p9_6, c6, s6);
@@ -4823,36 +5035,36 @@ pub(crate) mod batch {
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
-                V::splat(1025.8574039823475),
+                V::splat(tok, 1025.8574039823475),
                 z,
-                V::splat(-543.1009785788899),
+                V::splat(tok, -543.1009785788899),
             );
             let p9_7 = V::mul_add(
                 (V::mul_add(
-                    V::splat(6.182518047831701),
+                    V::splat(tok, 6.182518047831701),
                     z,
-                    V::splat(-3.2348159445311375),
+                    V::splat(tok, -3.2348159445311375),
                 )),
                 p8_7,
-                V::splat(-87.78383272834104),
+                V::splat(tok, -87.78383272834104),
             );
-            out.put_pair(49, 63, V::splat(128.01012827406097), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 128.01012827406097), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.put_pair(83, 97, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
-                V::splat(2242.3706303522936),
+                V::splat(tok, 2242.3706303522936),
                 z,
-                V::splat(-1180.1950686064704),
+                V::splat(tok, -1180.1950686064704),
             );
-            out.put_pair(64, 80, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(64, 80, V::splat(tok, 263.8996400114096), c8, s8);
             out.put_pair(82, 98, p9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(81, 99, V::splat(542.2622120882684), c9, s9);
+            out.put_pair(81, 99, V::splat(tok, 542.2622120882684), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -4860,57 +5072,67 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// makhotkin up to degree 10, `f32` lanes: 121 values; 118 fma, 166 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846154))),
                 p6_0,
-                V::splat(-0.86538464) * p5_0,
+                V::splat(tok, -0.86538464) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                (V::mul_add(V::splat(tok, 3.7777777), z, V::splat(tok, -1.8962963))),
                 p7_0,
-                V::splat(-0.88148147) * p6_0,
+                V::splat(tok, -0.88148147) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058824))),
+                (V::mul_add(V::splat(tok, 3.8), z, V::splat(tok, -1.9058824))),
                 p8_0,
-                V::splat(-0.89411765) * p7_0,
+                V::splat(tok, -0.89411765) * p7_0,
             );
             let p10_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8181818), z, V::splat(-1.9138756))),
+                (V::mul_add(V::splat(tok, 3.8181818), z, V::splat(tok, -1.9138756))),
                 p9_0,
-                V::splat(-0.90430623) * p8_0,
+                V::splat(tok, -0.90430623) * p8_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -4921,48 +5143,48 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            let p2_1 = V::mul_add(V::splat(5.641896), z, V::splat(-3.3851376));
+            let p2_1 = V::mul_add(V::splat(tok, 5.641896), z, V::splat(tok, -3.3851376));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8340578), z, V::splat(-2.0813458))),
+                (V::mul_add(V::splat(tok, 3.8340578), z, V::splat(tok, -2.0813458))),
                 p2_1,
-                V::splat(-0.8652542),
+                V::splat(tok, -0.8652542),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7947333), z, V::splat(-1.9877174))),
+                (V::mul_add(V::splat(tok, 3.7947333), z, V::splat(tok, -1.9877174))),
                 p3_1,
-                V::splat(-0.7423075) * p2_1,
+                V::splat(tok, -0.7423075) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.7953606), z, V::splat(-1.9551858))),
+                (V::mul_add(V::splat(tok, 3.7953606), z, V::splat(tok, -1.9551858))),
                 p4_1,
-                V::splat(-0.8001323) * p3_1,
+                V::splat(tok, -0.8001323) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8060102), z, V::splat(-1.9429283))),
+                (V::mul_add(V::splat(tok, 3.8060102), z, V::splat(tok, -1.9429283))),
                 p5_1,
-                V::splat(-0.83567166) * p4_1,
+                V::splat(tok, -0.83567166) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(3.818813), z, V::splat(-1.938782))),
+                (V::mul_add(V::splat(tok, 3.818813), z, V::splat(tok, -1.938782))),
                 p6_1,
-                V::splat(-0.8600261) * p5_1,
+                V::splat(tok, -0.8600261) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(3.831366), z, V::splat(-1.9382204))),
+                (V::mul_add(V::splat(tok, 3.831366), z, V::splat(tok, -1.9382204))),
                 p7_1,
-                V::splat(-0.8778762) * p6_1,
+                V::splat(tok, -0.8778762) * p6_1,
             );
             let p9_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8429391), z, V::splat(-1.939316))),
+                (V::mul_add(V::splat(tok, 3.8429391), z, V::splat(tok, -1.939316))),
                 p8_1,
-                V::splat(-0.8915739) * p7_1,
+                V::splat(tok, -0.8915739) * p7_1,
             );
             let p10_1 = V::mul_add(
-                (V::mul_add(V::splat(3.8533733), z, V::splat(-1.941173))),
+                (V::mul_add(V::splat(tok, 3.8533733), z, V::splat(tok, -1.941173))),
                 p9_1,
-                V::splat(-0.9024436) * p8_1,
+                V::splat(tok, -0.9024436) * p8_1,
             );
-            out.put_pair(1, 3, V::splat(1.3819766), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.3819766), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -4975,43 +5197,43 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(15.295678), z, V::splat(-8.740388));
+            let p3_2 = V::mul_add(V::splat(tok, 15.295678), z, V::splat(tok, -8.740388));
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.302823), z, V::splat(-2.3221583))),
+                (V::mul_add(V::splat(tok, 4.302823), z, V::splat(tok, -2.3221583))),
                 p3_2,
-                V::splat(-2.0147326),
+                V::splat(tok, -2.0147326),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.0994577), z, V::splat(-2.1532507))),
+                (V::mul_add(V::splat(tok, 4.0994577), z, V::splat(tok, -2.1532507))),
                 p4_2,
-                V::splat(-0.76218945) * p3_2,
+                V::splat(tok, -0.76218945) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0760815))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0760815))),
                 p5_2,
-                V::splat(-0.815532) * p4_2,
+                V::splat(tok, -0.815532) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(3.968627), z, V::splat(-2.0351932))),
+                (V::mul_add(V::splat(tok, 3.968627), z, V::splat(tok, -2.0351932))),
                 p6_2,
-                V::splat(-0.8479003) * p5_2,
+                V::splat(tok, -0.8479003) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(3.9457603), z, V::splat(-2.011564))),
+                (V::mul_add(V::splat(tok, 3.9457603), z, V::splat(tok, -2.011564))),
                 p7_2,
-                V::splat(-0.86995834) * p6_2,
+                V::splat(tok, -0.86995834) * p6_2,
             );
             let p9_2 = V::mul_add(
-                (V::mul_add(V::splat(3.9333737), z, V::splat(-1.9971309))),
+                (V::mul_add(V::splat(tok, 3.9333737), z, V::splat(tok, -1.9971309))),
                 p8_2,
-                V::splat(-0.8860985) * p7_2,
+                V::splat(tok, -0.8860985) * p7_2,
             );
             let p10_2 = V::mul_add(
-                (V::mul_add(V::splat(3.9267774), z, V::splat(-1.9879925))),
+                (V::mul_add(V::splat(tok, 3.9267774), z, V::splat(tok, -1.9879925))),
                 p9_2,
-                V::splat(-0.89849067) * p8_2,
+                V::splat(tok, -0.89849067) * p8_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901935), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901935), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -5023,38 +5245,38 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(37.998074), z, V::splat(-21.11004));
+            let p4_3 = V::mul_add(V::splat(tok, 37.998074), z, V::splat(tok, -21.11004));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7336464), z, V::splat(-2.5341742))),
+                (V::mul_add(V::splat(tok, 4.7336464), z, V::splat(tok, -2.5341742))),
                 p4_3,
-                V::splat(-4.4412208),
+                V::splat(tok, -4.4412208),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.394802), z, V::splat(-2.3049662))),
+                (V::mul_add(V::splat(tok, 4.394802), z, V::splat(tok, -2.3049662))),
                 p5_3,
-                V::splat(-0.77368164) * p4_3,
+                V::splat(tok, -0.77368164) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(4.230571), z, V::splat(-2.1912186))),
+                (V::mul_add(V::splat(tok, 4.230571), z, V::splat(tok, -2.1912186))),
                 p6_3,
-                V::splat(-0.82511187) * p5_3,
+                V::splat(tok, -0.82511187) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(4.138348), z, V::splat(-2.125975))),
+                (V::mul_add(V::splat(tok, 4.138348), z, V::splat(tok, -2.125975))),
                 p7_3,
-                V::splat(-0.85592586) * p6_3,
+                V::splat(tok, -0.85592586) * p6_3,
             );
             let p9_3 = V::mul_add(
-                (V::mul_add(V::splat(4.081855), z, V::splat(-2.085158))),
+                (V::mul_add(V::splat(tok, 4.081855), z, V::splat(tok, -2.085158))),
                 p8_3,
-                V::splat(-0.87675446) * p7_3,
+                V::splat(tok, -0.87675446) * p7_3,
             );
             let p10_3 = V::mul_add(
-                (V::mul_add(V::splat(4.0451994), z, V::splat(-2.0580838))),
+                (V::mul_add(V::splat(tok, 4.0451994), z, V::splat(tok, -2.0580838))),
                 p9_3,
-                V::splat(-0.8919179) * p8_3,
+                V::splat(tok, -0.8919179) * p8_3,
             );
-            out.put_pair(9, 15, V::splat(6.675581), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.675581), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -5065,33 +5287,33 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(89.93472), z, V::splat(-49.0553));
+            let p5_4 = V::mul_add(V::splat(tok, 89.93472), z, V::splat(tok, -49.0553));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.1320233), z, V::splat(-2.7275088))),
+                (V::mul_add(V::splat(tok, 5.1320233), z, V::splat(tok, -2.7275088))),
                 p5_4,
-                V::splat(-9.536097),
+                V::splat(tok, -9.536097),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(4.6770716), z, V::splat(-2.4464684))),
+                (V::mul_add(V::splat(tok, 4.6770716), z, V::splat(tok, -2.4464684))),
                 p6_4,
-                V::splat(-0.78115755) * p5_4,
+                V::splat(tok, -0.78115755) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(4.445299), z, V::splat(-2.301096))),
+                (V::mul_add(V::splat(tok, 4.445299), z, V::splat(tok, -2.301096))),
                 p7_4,
-                V::splat(-0.8316393) * p6_4,
+                V::splat(tok, -0.8316393) * p6_4,
             );
             let p9_4 = V::mul_add(
-                (V::mul_add(V::splat(4.308795), z, V::splat(-2.2144272))),
+                (V::mul_add(V::splat(tok, 4.308795), z, V::splat(tok, -2.2144272))),
                 p8_4,
-                V::splat(-0.8615933) * p7_4,
+                V::splat(tok, -0.8615933) * p7_4,
             );
             let p10_4 = V::mul_add(
-                (V::mul_add(V::splat(4.221159), z, V::splat(-2.1581864))),
+                (V::mul_add(V::splat(tok, 4.221159), z, V::splat(tok, -2.1581864))),
                 p9_4,
-                V::splat(-0.881695) * p8_4,
+                V::splat(tok, -0.881695) * p8_4,
             );
-            out.put_pair(16, 24, V::splat(14.161046), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -5101,28 +5323,32 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(206.41013), z, V::splat(-111.14391));
+            let p6_5 = V::mul_add(
+                V::splat(tok, 206.41013),
+                z,
+                V::splat(tok, -111.14391),
+            );
             let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(5.503495), z, V::splat(-2.9069746))),
+                (V::mul_add(V::splat(tok, 5.503495), z, V::splat(tok, -2.9069746))),
                 p6_5,
-                V::splat(-20.165276),
+                V::splat(tok, -20.165276),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(4.9462724), z, V::splat(-2.5798204))),
+                (V::mul_add(V::splat(tok, 4.9462724), z, V::splat(tok, -2.5798204))),
                 p7_5,
-                V::splat(-0.7864072) * p6_5,
+                V::splat(tok, -0.7864072) * p6_5,
             );
             let p9_5 = V::mul_add(
-                (V::mul_add(V::splat(4.6540303), z, V::splat(-2.4062634))),
+                (V::mul_add(V::splat(tok, 4.6540303), z, V::splat(tok, -2.4062634))),
                 p8_5,
-                V::splat(-0.83637047) * p7_5,
+                V::splat(tok, -0.83637047) * p7_5,
             );
             let p10_5 = V::mul_add(
-                (V::mul_add(V::splat(4.477215), z, V::splat(-2.3003235))),
+                (V::mul_add(V::splat(tok, 4.477215), z, V::splat(tok, -2.3003235))),
                 p9_5,
-                V::splat(-0.8658073) * p8_5,
+                V::splat(tok, -0.8658073) * p8_5,
             );
-            out.put_pair(25, 35, V::splat(29.70446), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -5131,23 +5357,27 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(463.76074), z, V::splat(-247.33907));
+            let p7_6 = V::mul_add(
+                V::splat(tok, 463.76074),
+                z,
+                V::splat(tok, -247.33907),
+            );
             let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(5.852508), z, V::splat(-3.0754356))),
+                (V::mul_add(V::splat(tok, 5.852508), z, V::splat(tok, -3.0754356))),
                 p7_6,
-                V::splat(-42.22032),
+                V::splat(tok, -42.22032),
             );
             let p9_6 = V::mul_add(
-                (V::mul_add(V::splat(5.2033644), z, V::splat(-2.7063937))),
+                (V::mul_add(V::splat(tok, 5.2033644), z, V::splat(tok, -2.7063937))),
                 p8_6,
-                V::splat(-0.79029584) * p7_6,
+                V::splat(tok, -0.79029584) * p7_6,
             );
             let p10_6 = V::mul_add(
-                (V::mul_add(V::splat(4.8562217), z, V::splat(-2.5072222))),
+                (V::mul_add(V::splat(tok, 4.8562217), z, V::splat(tok, -2.5072222))),
                 p9_6,
-                V::splat(-0.83995646) * p8_6,
+                V::splat(tok, -0.83995646) * p8_6,
             );
-            out.put_pair(36, 48, V::splat(61.834766), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 61.834766), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.put_pair(84, 96, p9_6, c6, s6);
@@ -5155,43 +5385,55 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::mul_add(V::splat(1025.8574), z, V::splat(-543.10095));
+            let p8_7 = V::mul_add(
+                V::splat(tok, 1025.8574),
+                z,
+                V::splat(tok, -543.10095),
+            );
             let p9_7 = V::mul_add(
-                (V::mul_add(V::splat(6.182518), z, V::splat(-3.2348158))),
+                (V::mul_add(V::splat(tok, 6.182518), z, V::splat(tok, -3.2348158))),
                 p8_7,
-                V::splat(-87.78384),
+                V::splat(tok, -87.78384),
             );
             let p10_7 = V::mul_add(
-                (V::mul_add(V::splat(5.4494925), z, V::splat(-2.8271804))),
+                (V::mul_add(V::splat(tok, 5.4494925), z, V::splat(tok, -2.8271804))),
                 p9_7,
-                V::splat(-0.7932922) * p8_7,
+                V::splat(tok, -0.7932922) * p8_7,
             );
-            out.put_pair(49, 63, V::splat(128.01013), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 128.01013), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.put_pair(83, 97, p9_7, c7, s7);
             out.put_pair(103, 117, p10_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            let p9_8 = V::mul_add(V::splat(2242.3706), z, V::splat(-1180.1951));
-            let p10_8 = V::mul_add(
-                (V::mul_add(V::splat(6.4962263), z, V::splat(-3.386504))),
-                p9_8,
-                V::splat(-181.58244),
+            let p9_8 = V::mul_add(
+                V::splat(tok, 2242.3706),
+                z,
+                V::splat(tok, -1180.1951),
             );
-            out.put_pair(64, 80, V::splat(263.89963), c8, s8);
+            let p10_8 = V::mul_add(
+                (V::mul_add(V::splat(tok, 6.4962263), z, V::splat(tok, -3.386504))),
+                p9_8,
+                V::splat(tok, -181.58244),
+            );
+            out.put_pair(64, 80, V::splat(tok, 263.89963), c8, s8);
             out.put_pair(82, 98, p9_8, c8, s8);
             out.put_pair(102, 118, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            let p10_9 = V::mul_add(V::splat(4855.649), z, V::splat(-2543.4353));
-            out.put_pair(81, 99, V::splat(542.2622), c9, s9);
+            let p10_9 = V::mul_add(
+                V::splat(tok, 4855.649),
+                z,
+                V::splat(tok, -2543.4353),
+            );
+            out.put_pair(81, 99, V::splat(tok, 542.2622), c9, s9);
             out.put_pair(101, 119, p10_9, c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, xs, -(s9 * ys));
             let s10 = V::mul_add(c9, ys, s9 * xs);
-            out.put_pair(100, 120, V::splat(1111.3069), c10, s10);
+            out.put_pair(100, 120, V::splat(tok, 1111.3069), c10, s10);
             out.end_order(c10, s10);
         }
     }
@@ -5199,81 +5441,87 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// makhotkin up to degree 10, `f64` lanes: 121 values; 118 fma, 166 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846153846153846))),
                 p6_0,
-                V::splat(-0.8653846153846154) * p5_0,
+                V::splat(tok, -0.8653846153846154) * p5_0,
             );
             let p8_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7777777777777777),
+                    V::splat(tok, 3.7777777777777777),
                     z,
-                    V::splat(-1.8962962962962964),
+                    V::splat(tok, -1.8962962962962964),
                 )),
                 p7_0,
-                V::splat(-0.8814814814814815) * p6_0,
+                V::splat(tok, -0.8814814814814815) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058823529411764))),
+                (V::mul_add(V::splat(tok, 3.8), z, V::splat(tok, -1.9058823529411764))),
                 p8_0,
-                V::splat(-0.8941176470588236) * p7_0,
+                V::splat(tok, -0.8941176470588236) * p7_0,
             );
             let p10_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8181818181818183),
+                    V::splat(tok, 3.8181818181818183),
                     z,
-                    V::splat(-1.9138755980861244),
+                    V::splat(tok, -1.9138755980861244),
                 )),
                 p9_0,
-                V::splat(-0.9043062200956937) * p8_0,
+                V::splat(tok, -0.9043062200956937) * p8_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -5285,83 +5533,83 @@ pub(crate) mod batch {
             out.put(90, p9_0);
             out.put(110, p10_0);
             let p2_1 = V::mul_add(
-                V::splat(5.641895835477563),
+                V::splat(tok, 5.641895835477563),
                 z,
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8340579025361627),
+                    V::splat(tok, 3.8340579025361627),
                     z,
-                    V::splat(-2.081345718519631),
+                    V::splat(tok, -2.081345718519631),
                 )),
                 p2_1,
-                V::splat(-0.8652542125319447),
+                V::splat(tok, -0.8652542125319447),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.794733192202055),
+                    V::splat(tok, 3.794733192202055),
                     z,
-                    V::splat(-1.9877173863915527),
+                    V::splat(tok, -1.9877173863915527),
                 )),
                 p3_1,
-                V::splat(-0.7423074889580903) * p2_1,
+                V::splat(tok, -0.7423074889580903) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.795360576382948),
+                    V::splat(tok, 3.795360576382948),
                     z,
-                    V::splat(-1.9551857514700035),
+                    V::splat(tok, -1.9551857514700035),
                 )),
                 p4_1,
-                V::splat(-0.8001322641986387) * p3_1,
+                V::splat(tok, -0.8001322641986387) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8060102844992794),
+                    V::splat(tok, 3.8060102844992794),
                     z,
-                    V::splat(-1.9429283270520796),
+                    V::splat(tok, -1.9429283270520796),
                 )),
                 p5_1,
-                V::splat(-0.8356716504931925) * p4_1,
+                V::splat(tok, -0.8356716504931925) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.8188130791298667),
+                    V::splat(tok, 3.8188130791298667),
                     z,
-                    V::splat(-1.9387820247890093),
+                    V::splat(tok, -1.9387820247890093),
                 )),
                 p6_1,
-                V::splat(-0.8600261451922268) * p5_1,
+                V::splat(tok, -0.8600261451922268) * p5_1,
             );
             let p8_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.831365954769275),
+                    V::splat(tok, 3.831365954769275),
                     z,
-                    V::splat(-1.938220424177398),
+                    V::splat(tok, -1.938220424177398),
                 )),
                 p7_1,
-                V::splat(-0.8778762251403478) * p6_1,
+                V::splat(tok, -0.8778762251403478) * p6_1,
             );
             let p9_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.84293921604048),
+                    V::splat(tok, 3.84293921604048),
                     z,
-                    V::splat(-1.9393160749677965),
+                    V::splat(tok, -1.9393160749677965),
                 )),
                 p8_1,
-                V::splat(-0.891573921713638) * p7_1,
+                V::splat(tok, -0.891573921713638) * p7_1,
             );
             let p10_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.853373177942262),
+                    V::splat(tok, 3.853373177942262),
                     z,
-                    V::splat(-1.941172954301741),
+                    V::splat(tok, -1.941172954301741),
                 )),
                 p9_1,
-                V::splat(-0.902443589446434) * p8_1,
+                V::splat(tok, -0.902443589446434) * p8_1,
             );
-            out.put_pair(1, 3, V::splat(1.381976597885342), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 1.381976597885342), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -5375,70 +5623,74 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(15.295678028289107),
+                V::splat(tok, 15.295678028289107),
                 z,
-                V::splat(-8.740387444736633),
+                V::splat(tok, -8.740387444736633),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.302822993603817),
+                    V::splat(tok, 4.302822993603817),
                     z,
-                    V::splat(-2.322158440992536),
+                    V::splat(tok, -2.322158440992536),
                 )),
                 p3_2,
-                V::splat(-2.0147325037617265),
+                V::splat(tok, -2.0147325037617265),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.099457958749614),
+                    V::splat(tok, 4.099457958749614),
                     z,
-                    V::splat(-2.1532506449997975),
+                    V::splat(tok, -2.1532506449997975),
                 )),
                 p4_2,
-                V::splat(-0.7621894676761732) * p3_2,
+                V::splat(tok, -0.7621894676761732) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.011887099014389), z, V::splat(-2.0760814358536))),
+                (V::mul_add(
+                    V::splat(tok, 4.011887099014389),
+                    z,
+                    V::splat(tok, -2.0760814358536),
+                )),
                 p5_2,
-                V::splat(-0.8155320246773277) * p4_2,
+                V::splat(tok, -0.8155320246773277) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.968626966596886),
+                    V::splat(tok, 3.968626966596886),
                     z,
-                    V::splat(-2.0351933162035314),
+                    V::splat(tok, -2.0351933162035314),
                 )),
                 p6_2,
-                V::splat(-0.8479002955787924) * p5_2,
+                V::splat(tok, -0.8479002955787924) * p5_2,
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.9457602016624844),
+                    V::splat(tok, 3.9457602016624844),
                     z,
-                    V::splat(-2.011564024376953),
+                    V::splat(tok, -2.011564024376953),
                 )),
                 p7_2,
-                V::splat(-0.8699583522245834) * p6_2,
+                V::splat(tok, -0.8699583522245834) * p6_2,
             );
             let p9_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.933373688251419),
+                    V::splat(tok, 3.933373688251419),
                     z,
-                    V::splat(-1.997130912920225),
+                    V::splat(tok, -1.997130912920225),
                 )),
                 p8_2,
-                V::splat(-0.8860984927217498) * p7_2,
+                V::splat(tok, -0.8860984927217498) * p7_2,
             );
             let p10_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.9267773580355203),
+                    V::splat(tok, 3.9267773580355203),
                     z,
-                    V::splat(-1.9879925471758775),
+                    V::splat(tok, -1.9879925471758775),
                 )),
                 p9_2,
-                V::splat(-0.8984906856899864) * p8_2,
+                V::splat(tok, -0.8984906856899864) * p8_2,
             );
-            out.put_pair(4, 8, V::splat(3.0901936161855166), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 3.0901936161855166), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -5451,65 +5703,65 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(37.99807421080277),
+                V::splat(tok, 37.99807421080277),
                 z,
-                V::splat(-21.11004122822376),
+                V::splat(tok, -21.11004122822376),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.733646312031287),
+                    V::splat(tok, 4.733646312031287),
                     z,
-                    V::splat(-2.534174288259174),
+                    V::splat(tok, -2.534174288259174),
                 )),
                 p4_3,
-                V::splat(-4.441220835858215),
+                V::splat(tok, -4.441220835858215),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.394802124588286),
+                    V::splat(tok, 4.394802124588286),
                     z,
-                    V::splat(-2.3049661492595908),
+                    V::splat(tok, -2.3049661492595908),
                 )),
                 p5_3,
-                V::splat(-0.7736816108367003) * p4_3,
+                V::splat(tok, -0.7736816108367003) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.230570561133247),
+                    V::splat(tok, 4.230570561133247),
                     z,
-                    V::splat(-2.191218598330553),
+                    V::splat(tok, -2.191218598330553),
                 )),
                 p6_3,
-                V::splat(-0.8251118560779164) * p5_3,
+                V::splat(tok, -0.8251118560779164) * p5_3,
             );
             let p8_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.138348212261255),
+                    V::splat(tok, 4.138348212261255),
                     z,
-                    V::splat(-2.125974963945978),
+                    V::splat(tok, -2.125974963945978),
                 )),
                 p7_3,
-                V::splat(-0.8559258457938645) * p6_3,
+                V::splat(tok, -0.8559258457938645) * p6_3,
             );
             let p9_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.0818547820247675),
+                    V::splat(tok, 4.0818547820247675),
                     z,
-                    V::splat(-2.0851580155854075),
+                    V::splat(tok, -2.0851580155854075),
                 )),
                 p8_3,
-                V::splat(-0.8767544865001169) * p7_3,
+                V::splat(tok, -0.8767544865001169) * p7_3,
             );
             let p10_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.0451991747794525),
+                    V::splat(tok, 4.0451991747794525),
                     z,
-                    V::splat(-2.0580837906772653),
+                    V::splat(tok, -2.0580837906772653),
                 )),
                 p9_3,
-                V::splat(-0.8919178784443628) * p8_3,
+                V::splat(tok, -0.8919178784443628) * p8_3,
             );
-            out.put_pair(9, 15, V::splat(6.6755811781245455), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 6.6755811781245455), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -5521,56 +5773,56 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(89.93472192612884),
+                V::splat(tok, 89.93472192612884),
                 z,
-                V::splat(-49.055302868797554),
+                V::splat(tok, -49.055302868797554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.132023220686198),
+                    V::splat(tok, 5.132023220686198),
                     z,
-                    V::splat(-2.727508844560497),
+                    V::splat(tok, -2.727508844560497),
                 )),
                 p5_4,
-                V::splat(-9.536096720472095),
+                V::splat(tok, -9.536096720472095),
             );
             let p7_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.677071733467427),
+                    V::splat(tok, 4.677071733467427),
                     z,
-                    V::splat(-2.4464682913521925),
+                    V::splat(tok, -2.4464682913521925),
                 )),
                 p6_4,
-                V::splat(-0.7811575389073039) * p5_4,
+                V::splat(tok, -0.7811575389073039) * p5_4,
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.445299063132172),
+                    V::splat(tok, 4.445299063132172),
                     z,
-                    V::splat(-2.3010959856213593),
+                    V::splat(tok, -2.3010959856213593),
                 )),
                 p7_4,
-                V::splat(-0.8316393037993886) * p6_4,
+                V::splat(tok, -0.8316393037993886) * p6_4,
             );
             let p9_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.308794992305191),
+                    V::splat(tok, 4.308794992305191),
                     z,
-                    V::splat(-2.2144271477481783),
+                    V::splat(tok, -2.2144271477481783),
                 )),
                 p8_4,
-                V::splat(-0.86159332336608) * p7_4,
+                V::splat(tok, -0.86159332336608) * p7_4,
             );
             let p10_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.221158824088691),
+                    V::splat(tok, 4.221158824088691),
                     z,
-                    V::splat(-2.158186466451361),
+                    V::splat(tok, -2.158186466451361),
                 )),
                 p9_4,
-                V::splat(-0.8816949862929884) * p8_4,
+                V::splat(tok, -0.8816949862929884) * p8_4,
             );
-            out.put_pair(16, 24, V::splat(14.161046158239444), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 14.161046158239444), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -5581,47 +5833,47 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(206.41012970764785),
+                V::splat(tok, 206.41012970764785),
                 z,
-                V::splat(-111.14391599642578),
+                V::splat(tok, -111.14391599642578),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.503495392790071),
+                    V::splat(tok, 5.503495392790071),
                     z,
-                    V::splat(-2.906974489525012),
+                    V::splat(tok, -2.906974489525012),
                 )),
                 p6_5,
-                V::splat(-20.16527570185635),
+                V::splat(tok, -20.16527570185635),
             );
             let p8_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.946272178682494),
+                    V::splat(tok, 4.946272178682494),
                     z,
-                    V::splat(-2.579820391234399),
+                    V::splat(tok, -2.579820391234399),
                 )),
                 p7_5,
-                V::splat(-0.7864071553538724) * p6_5,
+                V::splat(tok, -0.7864071553538724) * p6_5,
             );
             let p9_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.654030511288038),
+                    V::splat(tok, 4.654030511288038),
                     z,
-                    V::splat(-2.4062634532046516),
+                    V::splat(tok, -2.4062634532046516),
                 )),
                 p8_5,
-                V::splat(-0.8363704746906457) * p7_5,
+                V::splat(tok, -0.8363704746906457) * p7_5,
             );
             let p10_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.477215043467819),
+                    V::splat(tok, 4.477215043467819),
                     z,
-                    V::splat(-2.3003235185736917),
+                    V::splat(tok, -2.3003235185736917),
                 )),
                 p9_5,
-                V::splat(-0.8658072888322866) * p8_5,
+                V::splat(tok, -0.8658072888322866) * p8_5,
             );
-            out.put_pair(25, 35, V::splat(29.70446102021492), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 29.70446102021492), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -5631,38 +5883,38 @@ pub(crate) mod batch {
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(463.76074903686356),
+                V::splat(tok, 463.76074903686356),
                 z,
-                V::splat(-247.33906615299392),
+                V::splat(tok, -247.33906615299392),
             );
             let p8_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.852508167602319),
+                    V::splat(tok, 5.852508167602319),
                     z,
-                    V::splat(-3.0754356645439636),
+                    V::splat(tok, -3.0754356645439636),
                 )),
                 p7_6,
-                V::splat(-42.220322224136204),
+                V::splat(tok, -42.220322224136204),
             );
             let p9_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.203364296299078),
+                    V::splat(tok, 5.203364296299078),
                     z,
-                    V::splat(-2.7063938135549384),
+                    V::splat(tok, -2.7063938135549384),
                 )),
                 p8_6,
-                V::splat(-0.7902958142673179) * p7_6,
+                V::splat(tok, -0.7902958142673179) * p7_6,
             );
             let p10_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.856221545660243),
+                    V::splat(tok, 4.856221545660243),
                     z,
-                    V::splat(-2.507222151393509),
+                    V::splat(tok, -2.507222151393509),
                 )),
                 p9_6,
-                V::splat(-0.839956447831806) * p8_6,
+                V::splat(tok, -0.839956447831806) * p8_6,
             );
-            out.put_pair(36, 48, V::splat(61.83476653824848), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 61.83476653824848), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.put_pair(84, 96, p9_6, c6, s6);
@@ -5671,29 +5923,29 @@ pub(crate) mod batch {
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
-                V::splat(1025.8574039823475),
+                V::splat(tok, 1025.8574039823475),
                 z,
-                V::splat(-543.1009785788899),
+                V::splat(tok, -543.1009785788899),
             );
             let p9_7 = V::mul_add(
                 (V::mul_add(
-                    V::splat(6.182518047831701),
+                    V::splat(tok, 6.182518047831701),
                     z,
-                    V::splat(-3.2348159445311375),
+                    V::splat(tok, -3.2348159445311375),
                 )),
                 p8_7,
-                V::splat(-87.78383272834104),
+                V::splat(tok, -87.78383272834104),
             );
             let p10_7 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.449492609130661),
+                    V::splat(tok, 5.449492609130661),
                     z,
-                    V::splat(-2.827180376165531),
+                    V::splat(tok, -2.827180376165531),
                 )),
                 p9_7,
-                V::splat(-0.793292200730039) * p8_7,
+                V::splat(tok, -0.793292200730039) * p8_7,
             );
-            out.put_pair(49, 63, V::splat(128.01012827406097), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 128.01012827406097), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.put_pair(83, 97, p9_7, c7, s7);
             out.put_pair(103, 117, p10_7, c7, s7);
@@ -5701,36 +5953,36 @@ pub(crate) mod batch {
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
-                V::splat(2242.3706303522936),
+                V::splat(tok, 2242.3706303522936),
                 z,
-                V::splat(-1180.1950686064704),
+                V::splat(tok, -1180.1950686064704),
             );
             let p10_8 = V::mul_add(
                 (V::mul_add(
-                    V::splat(6.496226361342333),
+                    V::splat(tok, 6.496226361342333),
                     z,
-                    V::splat(-3.386503967817557),
+                    V::splat(tok, -3.386503967817557),
                 )),
                 p9_8,
-                V::splat(-181.58244433123204),
+                V::splat(tok, -181.58244433123204),
             );
-            out.put_pair(64, 80, V::splat(263.8996400114096), c8, s8);
+            out.put_pair(64, 80, V::splat(tok, 263.8996400114096), c8, s8);
             out.put_pair(82, 98, p9_8, c8, s8);
             out.put_pair(102, 118, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(
-                V::splat(4855.649066931464),
+                V::splat(tok, 4855.649066931464),
                 z,
-                V::splat(-2543.435225535529),
+                V::splat(tok, -2543.435225535529),
             );
-            out.put_pair(81, 99, V::splat(542.2622120882684), c9, s9);
+            out.put_pair(81, 99, V::splat(tok, 542.2622120882684), c9, s9);
             out.put_pair(101, 119, p10_9, c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, xs, -(s9 * ys));
             let s10 = V::mul_add(c9, ys, s9 * xs);
-            out.put_pair(100, 120, V::splat(1111.3068379017654), c10, s10);
+            out.put_pair(100, 120, V::splat(tok, 1111.3068379017654), c10, s10);
             out.end_order(c10, s10);
         }
     }

@@ -2221,32 +2221,54 @@ pub(crate) mod batch {
         const N: usize = 1;
         /// makhotkin-modified up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989423));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989423));
         }
     }
     impl Body<f64> for MakhotkinModified0 {
         const N: usize = 1;
         /// makhotkin-modified up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989422804014327));
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989422804014327));
         }
     }
     impl Body<f32> for MakhotkinModified1 {
         const N: usize = 4;
         /// makhotkin-modified up to degree 1, `f32` lanes: 4 values; 2 fma, 5 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
-            out.put(0, V::splat(0.3989423));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.end_order(xs, ys);
         }
     }
@@ -2254,20 +2276,26 @@ pub(crate) mod batch {
         const N: usize = 4;
         /// makhotkin-modified up to degree 1, `f64` lanes: 4 values; 2 fma, 5 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.end_order(xs, ys);
         }
     }
@@ -2275,28 +2303,38 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// makhotkin-modified up to degree 2, `f32` lanes: 9 values; 7 fma, 11 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
-            let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
-                p1_0,
-                V::splat(-0.2216346),
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
             );
-            out.put(0, V::splat(0.3989423));
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
+                p1_0,
+                V::splat(tok, -0.2216346),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -2304,40 +2342,46 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// makhotkin-modified up to degree 2, `f64` lanes: 9 values; 7 fma, 11 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
+                V::splat(tok, 1.8467439092237181),
                 z,
-                V::splat(-1.1080463455342309),
+                V::splat(tok, -1.1080463455342309),
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -2345,46 +2389,60 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// makhotkin-modified up to degree 3, `f32` lanes: 16 values; 14 fma, 20 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                (V::mul_add(V::splat(tok, 3.130495), z, V::splat(tok, -1.6994116))),
                 p2_1,
-                V::splat(-0.23124892),
+                V::splat(tok, -0.23124892),
             );
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            let p3_2 = V::mul_add(
+                V::splat(tok, 1.8971953),
+                z,
+                V::splat(tok, -1.0841117),
+            );
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641896), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -2392,66 +2450,72 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// makhotkin-modified up to degree 3, `f64` lanes: 16 values; 14 fma, 20 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
+                V::splat(tok, 1.8467439092237181),
                 z,
-                V::splat(-1.1080463455342309),
+                V::splat(tok, -1.1080463455342309),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1304951684997055),
+                    V::splat(tok, 3.1304951684997055),
                     z,
-                    V::splat(-1.6994116628998401),
+                    V::splat(tok, -1.6994116628998401),
                 )),
                 p2_1,
-                V::splat(-0.23124891541124432),
+                V::splat(tok, -0.23124891541124432),
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(1.8971953646008266),
+                V::splat(tok, 1.8971953646008266),
                 z,
-                V::splat(-1.084111636914758),
+                V::splat(tok, -1.084111636914758),
             );
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641895835477563), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -2459,70 +2523,88 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// makhotkin-modified up to degree 4, `f32` lanes: 25 values; 23 fma, 32 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                (V::mul_add(V::splat(tok, 3.130495), z, V::splat(tok, -1.6994116))),
                 p2_1,
-                V::splat(-0.23124892),
+                V::splat(tok, -0.23124892),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                (V::mul_add(V::splat(tok, 3.1749015), z, V::splat(tok, -1.6630437))),
                 p3_1,
-                V::splat(-0.50709254) * p2_1,
+                V::splat(tok, -0.50709254) * p2_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
-            let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
-                p3_2,
-                V::splat(-0.17562626),
+            let p3_2 = V::mul_add(
+                V::splat(tok, 1.8971953),
+                z,
+                V::splat(tok, -1.0841117),
             );
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(tok, 3.024003), z, V::splat(tok, -1.6320016))),
+                p3_2,
+                V::splat(tok, -0.17562626),
+            );
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
-            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            let p4_3 = V::mul_add(
+                V::splat(tok, 1.9191926),
+                z,
+                V::splat(tok, -1.0662181),
+            );
+            out.put_pair(9, 15, V::splat(tok, 0.5641896), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641896), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -2530,65 +2612,71 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// makhotkin-modified up to degree 4, `f64` lanes: 25 values; 23 fma, 32 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
+                V::splat(tok, 1.8467439092237181),
                 z,
-                V::splat(-1.1080463455342309),
+                V::splat(tok, -1.1080463455342309),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1304951684997055),
+                    V::splat(tok, 3.1304951684997055),
                     z,
-                    V::splat(-1.6994116628998401),
+                    V::splat(tok, -1.6994116628998401),
                 )),
                 p2_1,
-                V::splat(-0.23124891541124432),
+                V::splat(tok, -0.23124891541124432),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1749015732775088),
+                    V::splat(tok, 3.1749015732775088),
                     z,
-                    V::splat(-1.6630436812405998),
+                    V::splat(tok, -1.6630436812405998),
                 )),
                 p3_1,
-                V::splat(-0.50709255283711) * p2_1,
+                V::splat(tok, -0.50709255283711) * p2_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -2596,36 +2684,36 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(1.8971953646008266),
+                V::splat(tok, 1.8971953646008266),
                 z,
-                V::splat(-1.084111636914758),
+                V::splat(tok, -1.084111636914758),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.0240029774813206),
+                    V::splat(tok, 3.0240029774813206),
                     z,
-                    V::splat(-1.632001606894681),
+                    V::splat(tok, -1.632001606894681),
                 )),
                 p3_2,
-                V::splat(-0.17562625810459162),
+                V::splat(tok, -0.17562625810459162),
             );
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(1.9191925676063077),
+                V::splat(tok, 1.9191925676063077),
                 z,
-                V::splat(-1.0662180931146155),
+                V::splat(tok, -1.0662180931146155),
             );
-            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641895835477563), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641895835477563), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -2633,56 +2721,66 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// makhotkin-modified up to degree 5, `f32` lanes: 36 values; 34 fma, 47 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                (V::mul_add(V::splat(tok, 3.130495), z, V::splat(tok, -1.6994116))),
                 p2_1,
-                V::splat(-0.23124892),
+                V::splat(tok, -0.23124892),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                (V::mul_add(V::splat(tok, 3.1749015), z, V::splat(tok, -1.6630437))),
                 p3_1,
-                V::splat(-0.50709254) * p2_1,
+                V::splat(tok, -0.50709254) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                (V::mul_add(V::splat(tok, 3.2465475), z, V::splat(tok, -1.6724638))),
                 p4_1,
-                V::splat(-0.57263714) * p3_1,
+                V::splat(tok, -0.57263714) * p3_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -2690,43 +2788,55 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 1.8971953),
+                z,
+                V::splat(tok, -1.0841117),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                (V::mul_add(V::splat(tok, 3.024003), z, V::splat(tok, -1.6320016))),
                 p3_2,
-                V::splat(-0.17562626),
+                V::splat(tok, -0.17562626),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                (V::mul_add(V::splat(tok, 2.9983811), z, V::splat(tok, -1.5749072))),
                 p4_2,
-                V::splat(-0.39178884) * p3_2,
+                V::splat(tok, -0.39178884) * p3_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
-            let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
-                p4_3,
-                V::splat(-0.1398853),
+            let p4_3 = V::mul_add(
+                V::splat(tok, 1.9191926),
+                z,
+                V::splat(tok, -1.0662181),
             );
-            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            let p5_3 = V::mul_add(
+                (V::mul_add(V::splat(tok, 2.9519472), z, V::splat(tok, -1.5803354))),
+                p4_3,
+                V::splat(tok, -0.1398853),
+            );
+            out.put_pair(9, 15, V::splat(tok, 0.5641896), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
-            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            let p5_4 = V::mul_add(
+                V::splat(tok, 1.9306233),
+                z,
+                V::splat(tok, -1.0530672),
+            );
+            out.put_pair(16, 24, V::splat(tok, 0.5641896), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641896), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -2734,84 +2844,90 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// makhotkin-modified up to degree 5, `f64` lanes: 36 values; 34 fma, 47 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
+                V::splat(tok, 1.8467439092237181),
                 z,
-                V::splat(-1.1080463455342309),
+                V::splat(tok, -1.1080463455342309),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1304951684997055),
+                    V::splat(tok, 3.1304951684997055),
                     z,
-                    V::splat(-1.6994116628998401),
+                    V::splat(tok, -1.6994116628998401),
                 )),
                 p2_1,
-                V::splat(-0.23124891541124432),
+                V::splat(tok, -0.23124891541124432),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1749015732775088),
+                    V::splat(tok, 3.1749015732775088),
                     z,
-                    V::splat(-1.6630436812405998),
+                    V::splat(tok, -1.6630436812405998),
                 )),
                 p3_1,
-                V::splat(-0.50709255283711) * p2_1,
+                V::splat(tok, -0.50709255283711) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.246547348555254),
+                    V::splat(tok, 3.246547348555254),
                     z,
-                    V::splat(-1.6724637856193734),
+                    V::splat(tok, -1.6724637856193734),
                 )),
                 p4_1,
-                V::splat(-0.5726371269248889) * p3_1,
+                V::splat(tok, -0.5726371269248889) * p3_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -2820,29 +2936,29 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(1.8971953646008266),
+                V::splat(tok, 1.8971953646008266),
                 z,
-                V::splat(-1.084111636914758),
+                V::splat(tok, -1.084111636914758),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.0240029774813206),
+                    V::splat(tok, 3.0240029774813206),
                     z,
-                    V::splat(-1.632001606894681),
+                    V::splat(tok, -1.632001606894681),
                 )),
                 p3_2,
-                V::splat(-0.17562625810459162),
+                V::splat(tok, -0.17562625810459162),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9983810747730786),
+                    V::splat(tok, 2.9983810747730786),
                     z,
-                    V::splat(-1.5749072311939403),
+                    V::splat(tok, -1.5749072311939403),
                 )),
                 p4_2,
-                V::splat(-0.391788846198531) * p3_2,
+                V::splat(tok, -0.391788846198531) * p3_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -2850,36 +2966,36 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(1.9191925676063077),
+                V::splat(tok, 1.9191925676063077),
                 z,
-                V::splat(-1.0662180931146155),
+                V::splat(tok, -1.0662180931146155),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9519471149645153),
+                    V::splat(tok, 2.9519471149645153),
                     z,
-                    V::splat(-1.5803353241729223),
+                    V::splat(tok, -1.5803353241729223),
                 )),
                 p4_3,
-                V::splat(-0.13988530772856247),
+                V::splat(tok, -0.13988530772856247),
             );
-            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641895835477563), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(1.9306232378700259),
+                V::splat(tok, 1.9306232378700259),
                 z,
-                V::splat(-1.0530672206563778),
+                V::splat(tok, -1.0530672206563778),
             );
-            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641895835477563), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641895835477563), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -2887,67 +3003,77 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// makhotkin-modified up to degree 6, `f32` lanes: 49 values; 47 fma, 65 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                (V::mul_add(V::splat(tok, 3.130495), z, V::splat(tok, -1.6994116))),
                 p2_1,
-                V::splat(-0.23124892),
+                V::splat(tok, -0.23124892),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                (V::mul_add(V::splat(tok, 3.1749015), z, V::splat(tok, -1.6630437))),
                 p3_1,
-                V::splat(-0.50709254) * p2_1,
+                V::splat(tok, -0.50709254) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                (V::mul_add(V::splat(tok, 3.2465475), z, V::splat(tok, -1.6724638))),
                 p4_1,
-                V::splat(-0.57263714) * p3_1,
+                V::splat(tok, -0.57263714) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                (V::mul_add(V::splat(tok, 3.3163855), z, V::splat(tok, -1.69298))),
                 p5_1,
-                V::splat(-0.6228729) * p4_1,
+                V::splat(tok, -0.6228729) * p4_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -2956,23 +3082,27 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 1.8971953),
+                z,
+                V::splat(tok, -1.0841117),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                (V::mul_add(V::splat(tok, 3.024003), z, V::splat(tok, -1.6320016))),
                 p3_2,
-                V::splat(-0.17562626),
+                V::splat(tok, -0.17562626),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                (V::mul_add(V::splat(tok, 2.9983811), z, V::splat(tok, -1.5749072))),
                 p4_2,
-                V::splat(-0.39178884) * p3_2,
+                V::splat(tok, -0.39178884) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                (V::mul_add(V::splat(tok, 3.0415459), z, V::splat(tok, -1.5739468))),
                 p5_2,
-                V::splat(-0.4522172) * p4_2,
+                V::splat(tok, -0.4522172) * p4_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -2980,43 +3110,55 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p4_3 = V::mul_add(
+                V::splat(tok, 1.9191926),
+                z,
+                V::splat(tok, -1.0662181),
+            );
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                (V::mul_add(V::splat(tok, 2.9519472), z, V::splat(tok, -1.5803354))),
                 p4_3,
-                V::splat(-0.1398853),
+                V::splat(tok, -0.1398853),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                (V::mul_add(V::splat(tok, 2.8867683), z, V::splat(tok, -1.5140393))),
                 p5_3,
-                V::splat(-0.31691855) * p4_3,
+                V::splat(tok, -0.31691855) * p4_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641896), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
-            let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
-                p5_4,
-                V::splat(-0.11565917),
+            let p5_4 = V::mul_add(
+                V::splat(tok, 1.9306233),
+                z,
+                V::splat(tok, -1.0530672),
             );
-            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            let p6_4 = V::mul_add(
+                (V::mul_add(V::splat(tok, 2.8995318), z, V::splat(tok, -1.54101))),
+                p5_4,
+                V::splat(tok, -0.11565917),
+            );
+            out.put_pair(16, 24, V::splat(tok, 0.5641896), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
-            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            let p6_5 = V::mul_add(
+                V::splat(tok, 1.9372908),
+                z,
+                V::splat(tok, -1.0431566),
+            );
+            out.put_pair(25, 35, V::splat(tok, 0.5641896), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 0.5641896), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -3024,55 +3166,61 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// makhotkin-modified up to degree 6, `f64` lanes: 49 values; 47 fma, 65 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3080,47 +3228,47 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
+                V::splat(tok, 1.8467439092237181),
                 z,
-                V::splat(-1.1080463455342309),
+                V::splat(tok, -1.1080463455342309),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1304951684997055),
+                    V::splat(tok, 3.1304951684997055),
                     z,
-                    V::splat(-1.6994116628998401),
+                    V::splat(tok, -1.6994116628998401),
                 )),
                 p2_1,
-                V::splat(-0.23124891541124432),
+                V::splat(tok, -0.23124891541124432),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1749015732775088),
+                    V::splat(tok, 3.1749015732775088),
                     z,
-                    V::splat(-1.6630436812405998),
+                    V::splat(tok, -1.6630436812405998),
                 )),
                 p3_1,
-                V::splat(-0.50709255283711) * p2_1,
+                V::splat(tok, -0.50709255283711) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.246547348555254),
+                    V::splat(tok, 3.246547348555254),
                     z,
-                    V::splat(-1.6724637856193734),
+                    V::splat(tok, -1.6724637856193734),
                 )),
                 p4_1,
-                V::splat(-0.5726371269248889) * p3_1,
+                V::splat(tok, -0.5726371269248889) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3163854870042924),
+                    V::splat(tok, 3.3163854870042924),
                     z,
-                    V::splat(-1.6929800038553382),
+                    V::splat(tok, -1.6929800038553382),
                 )),
                 p5_1,
-                V::splat(-0.6228728724574081) * p4_1,
+                V::splat(tok, -0.6228728724574081) * p4_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3130,38 +3278,38 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(1.8971953646008266),
+                V::splat(tok, 1.8971953646008266),
                 z,
-                V::splat(-1.084111636914758),
+                V::splat(tok, -1.084111636914758),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.0240029774813206),
+                    V::splat(tok, 3.0240029774813206),
                     z,
-                    V::splat(-1.632001606894681),
+                    V::splat(tok, -1.632001606894681),
                 )),
                 p3_2,
-                V::splat(-0.17562625810459162),
+                V::splat(tok, -0.17562625810459162),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9983810747730786),
+                    V::splat(tok, 2.9983810747730786),
                     z,
-                    V::splat(-1.5749072311939403),
+                    V::splat(tok, -1.5749072311939403),
                 )),
                 p4_2,
-                V::splat(-0.391788846198531) * p3_2,
+                V::splat(tok, -0.391788846198531) * p3_2,
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.041545879172873),
+                    V::splat(tok, 3.041545879172873),
                     z,
-                    V::splat(-1.5739468185929553),
+                    V::splat(tok, -1.5739468185929553),
                 )),
                 p5_2,
-                V::splat(-0.45221720341318944) * p4_2,
+                V::splat(tok, -0.45221720341318944) * p4_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3170,29 +3318,29 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(1.9191925676063077),
+                V::splat(tok, 1.9191925676063077),
                 z,
-                V::splat(-1.0662180931146155),
+                V::splat(tok, -1.0662180931146155),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9519471149645153),
+                    V::splat(tok, 2.9519471149645153),
                     z,
-                    V::splat(-1.5803353241729223),
+                    V::splat(tok, -1.5803353241729223),
                 )),
                 p4_3,
-                V::splat(-0.13988530772856247),
+                V::splat(tok, -0.13988530772856247),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.886768291899834),
+                    V::splat(tok, 2.886768291899834),
                     z,
-                    V::splat(-1.5140393139334793),
+                    V::splat(tok, -1.5140393139334793),
                 )),
                 p5_3,
-                V::splat(-0.31691853709753226) * p4_3,
+                V::splat(tok, -0.31691853709753226) * p4_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641895835477563), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -3200,36 +3348,36 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(1.9306232378700259),
+                V::splat(tok, 1.9306232378700259),
                 z,
-                V::splat(-1.0530672206563778),
+                V::splat(tok, -1.0530672206563778),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.899531956242802),
+                    V::splat(tok, 2.899531956242802),
                     z,
-                    V::splat(-1.54100999073044),
+                    V::splat(tok, -1.54100999073044),
                 )),
                 p5_4,
-                V::splat(-0.1156591688774605),
+                V::splat(tok, -0.1156591688774605),
             );
-            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641895835477563), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(1.9372907976789833),
+                V::splat(tok, 1.9372907976789833),
                 z,
-                V::splat(-1.0431565833656065),
+                V::splat(tok, -1.0431565833656065),
             );
-            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641895835477563), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 0.5641895835477563), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -3237,44 +3385,54 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// makhotkin-modified up to degree 7, `f32` lanes: 64 values; 62 fma, 86 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846154))),
                 p6_0,
-                V::splat(-0.86538464) * p5_0,
+                V::splat(tok, -0.86538464) * p5_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3282,33 +3440,33 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                (V::mul_add(V::splat(tok, 3.130495), z, V::splat(tok, -1.6994116))),
                 p2_1,
-                V::splat(-0.23124892),
+                V::splat(tok, -0.23124892),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                (V::mul_add(V::splat(tok, 3.1749015), z, V::splat(tok, -1.6630437))),
                 p3_1,
-                V::splat(-0.50709254) * p2_1,
+                V::splat(tok, -0.50709254) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                (V::mul_add(V::splat(tok, 3.2465475), z, V::splat(tok, -1.6724638))),
                 p4_1,
-                V::splat(-0.57263714) * p3_1,
+                V::splat(tok, -0.57263714) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                (V::mul_add(V::splat(tok, 3.3163855), z, V::splat(tok, -1.69298))),
                 p5_1,
-                V::splat(-0.6228729) * p4_1,
+                V::splat(tok, -0.6228729) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3783197), z, V::splat(-1.7151469))),
+                (V::mul_add(V::splat(tok, 3.3783197), z, V::splat(tok, -1.7151469))),
                 p6_1,
-                V::splat(-0.66294736) * p5_1,
+                V::splat(tok, -0.66294736) * p5_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3318,28 +3476,32 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 1.8971953),
+                z,
+                V::splat(tok, -1.0841117),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                (V::mul_add(V::splat(tok, 3.024003), z, V::splat(tok, -1.6320016))),
                 p3_2,
-                V::splat(-0.17562626),
+                V::splat(tok, -0.17562626),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                (V::mul_add(V::splat(tok, 2.9983811), z, V::splat(tok, -1.5749072))),
                 p4_2,
-                V::splat(-0.39178884) * p3_2,
+                V::splat(tok, -0.39178884) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                (V::mul_add(V::splat(tok, 3.0415459), z, V::splat(tok, -1.5739468))),
                 p5_2,
-                V::splat(-0.4522172) * p4_2,
+                V::splat(tok, -0.4522172) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(3.1010098), z, V::splat(-1.5902615))),
+                (V::mul_add(V::splat(tok, 3.1010098), z, V::splat(tok, -1.5902615))),
                 p6_2,
-                V::splat(-0.50228864) * p5_2,
+                V::splat(tok, -0.50228864) * p5_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3348,23 +3510,27 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p4_3 = V::mul_add(
+                V::splat(tok, 1.9191926),
+                z,
+                V::splat(tok, -1.0662181),
+            );
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                (V::mul_add(V::splat(tok, 2.9519472), z, V::splat(tok, -1.5803354))),
                 p4_3,
-                V::splat(-0.1398853),
+                V::splat(tok, -0.1398853),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                (V::mul_add(V::splat(tok, 2.8867683), z, V::splat(tok, -1.5140393))),
                 p5_3,
-                V::splat(-0.31691855) * p4_3,
+                V::splat(tok, -0.31691855) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9102738), z, V::splat(-1.5073725))),
+                (V::mul_add(V::splat(tok, 2.9102738), z, V::splat(tok, -1.5073725))),
                 p6_3,
-                V::splat(-0.37283814) * p5_3,
+                V::splat(tok, -0.37283814) * p5_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641896), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -3372,43 +3538,55 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            let p5_4 = V::mul_add(
+                V::splat(tok, 1.9306233),
+                z,
+                V::splat(tok, -1.0530672),
+            );
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
+                (V::mul_add(V::splat(tok, 2.8995318), z, V::splat(tok, -1.54101))),
                 p5_4,
-                V::splat(-0.11565917),
+                V::splat(tok, -0.11565917),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8092449), z, V::splat(-1.4694512))),
+                (V::mul_add(V::splat(tok, 2.8092449), z, V::splat(tok, -1.4694512))),
                 p6_4,
-                V::splat(-0.26509008) * p5_4,
+                V::splat(tok, -0.26509008) * p5_4,
             );
-            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641896), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
-            let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
-                p6_5,
-                V::splat(-0.098347306),
+            let p6_5 = V::mul_add(
+                V::splat(tok, 1.9372908),
+                z,
+                V::splat(tok, -1.0431566),
             );
-            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            let p7_5 = V::mul_add(
+                (V::mul_add(V::splat(tok, 2.8597832), z, V::splat(tok, -1.5105522))),
+                p6_5,
+                V::splat(tok, -0.098347306),
+            );
+            out.put_pair(25, 35, V::splat(tok, 0.5641896), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
-            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            let p7_6 = V::mul_add(
+                V::splat(tok, 1.9415095),
+                z,
+                V::splat(tok, -1.0354718),
+            );
+            out.put_pair(36, 48, V::splat(tok, 0.5641896), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(49, 63, V::splat(0.5641896), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 0.5641896), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -3416,60 +3594,66 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// makhotkin-modified up to degree 7, `f64` lanes: 64 values; 62 fma, 86 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846153846153846))),
                 p6_0,
-                V::splat(-0.8653846153846154) * p5_0,
+                V::splat(tok, -0.8653846153846154) * p5_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3478,56 +3662,56 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
+                V::splat(tok, 1.8467439092237181),
                 z,
-                V::splat(-1.1080463455342309),
+                V::splat(tok, -1.1080463455342309),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1304951684997055),
+                    V::splat(tok, 3.1304951684997055),
                     z,
-                    V::splat(-1.6994116628998401),
+                    V::splat(tok, -1.6994116628998401),
                 )),
                 p2_1,
-                V::splat(-0.23124891541124432),
+                V::splat(tok, -0.23124891541124432),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1749015732775088),
+                    V::splat(tok, 3.1749015732775088),
                     z,
-                    V::splat(-1.6630436812405998),
+                    V::splat(tok, -1.6630436812405998),
                 )),
                 p3_1,
-                V::splat(-0.50709255283711) * p2_1,
+                V::splat(tok, -0.50709255283711) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.246547348555254),
+                    V::splat(tok, 3.246547348555254),
                     z,
-                    V::splat(-1.6724637856193734),
+                    V::splat(tok, -1.6724637856193734),
                 )),
                 p4_1,
-                V::splat(-0.5726371269248889) * p3_1,
+                V::splat(tok, -0.5726371269248889) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3163854870042924),
+                    V::splat(tok, 3.3163854870042924),
                     z,
-                    V::splat(-1.6929800038553382),
+                    V::splat(tok, -1.6929800038553382),
                 )),
                 p5_1,
-                V::splat(-0.6228728724574081) * p4_1,
+                V::splat(tok, -0.6228728724574081) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.378319623460881),
+                    V::splat(tok, 3.378319623460881),
                     z,
-                    V::splat(-1.7151468857570626),
+                    V::splat(tok, -1.7151468857570626),
                 )),
                 p6_1,
-                V::splat(-0.6629473473199687) * p5_1,
+                V::splat(tok, -0.6629473473199687) * p5_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3538,47 +3722,47 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(1.8971953646008266),
+                V::splat(tok, 1.8971953646008266),
                 z,
-                V::splat(-1.084111636914758),
+                V::splat(tok, -1.084111636914758),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.0240029774813206),
+                    V::splat(tok, 3.0240029774813206),
                     z,
-                    V::splat(-1.632001606894681),
+                    V::splat(tok, -1.632001606894681),
                 )),
                 p3_2,
-                V::splat(-0.17562625810459162),
+                V::splat(tok, -0.17562625810459162),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9983810747730786),
+                    V::splat(tok, 2.9983810747730786),
                     z,
-                    V::splat(-1.5749072311939403),
+                    V::splat(tok, -1.5749072311939403),
                 )),
                 p4_2,
-                V::splat(-0.391788846198531) * p3_2,
+                V::splat(tok, -0.391788846198531) * p3_2,
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.041545879172873),
+                    V::splat(tok, 3.041545879172873),
                     z,
-                    V::splat(-1.5739468185929553),
+                    V::splat(tok, -1.5739468185929553),
                 )),
                 p5_2,
-                V::splat(-0.45221720341318944) * p4_2,
+                V::splat(tok, -0.45221720341318944) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1010099132650852),
+                    V::splat(tok, 3.1010099132650852),
                     z,
-                    V::splat(-1.590261493982095),
+                    V::splat(tok, -1.590261493982095),
                 )),
                 p6_2,
-                V::splat(-0.5022886112821943) * p5_2,
+                V::splat(tok, -0.5022886112821943) * p5_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3588,38 +3772,38 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(1.9191925676063077),
+                V::splat(tok, 1.9191925676063077),
                 z,
-                V::splat(-1.0662180931146155),
+                V::splat(tok, -1.0662180931146155),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9519471149645153),
+                    V::splat(tok, 2.9519471149645153),
                     z,
-                    V::splat(-1.5803353241729223),
+                    V::splat(tok, -1.5803353241729223),
                 )),
                 p4_3,
-                V::splat(-0.13988530772856247),
+                V::splat(tok, -0.13988530772856247),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.886768291899834),
+                    V::splat(tok, 2.886768291899834),
                     z,
-                    V::splat(-1.5140393139334793),
+                    V::splat(tok, -1.5140393139334793),
                 )),
                 p5_3,
-                V::splat(-0.31691853709753226) * p4_3,
+                V::splat(tok, -0.31691853709753226) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.910273747739425),
+                    V::splat(tok, 2.910273747739425),
                     z,
-                    V::splat(-1.5073725565214458),
+                    V::splat(tok, -1.5073725565214458),
                 )),
                 p6_3,
-                V::splat(-0.3728381350172782) * p5_3,
+                V::splat(tok, -0.3728381350172782) * p5_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641895835477563), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -3628,29 +3812,29 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(1.9306232378700259),
+                V::splat(tok, 1.9306232378700259),
                 z,
-                V::splat(-1.0530672206563778),
+                V::splat(tok, -1.0530672206563778),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.899531956242802),
+                    V::splat(tok, 2.899531956242802),
                     z,
-                    V::splat(-1.54100999073044),
+                    V::splat(tok, -1.54100999073044),
                 )),
                 p5_4,
-                V::splat(-0.1156591688774605),
+                V::splat(tok, -0.1156591688774605),
             );
             let p7_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.8092448081814125),
+                    V::splat(tok, 2.8092448081814125),
                     z,
-                    V::splat(-1.4694511304333542),
+                    V::splat(tok, -1.4694511304333542),
                 )),
                 p6_4,
-                V::splat(-0.2650900770311924) * p5_4,
+                V::splat(tok, -0.2650900770311924) * p5_4,
             );
-            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641895835477563), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -3658,36 +3842,36 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(1.9372907976789833),
+                V::splat(tok, 1.9372907976789833),
                 z,
-                V::splat(-1.0431565833656065),
+                V::splat(tok, -1.0431565833656065),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.859783226301781),
+                    V::splat(tok, 2.859783226301781),
                     z,
-                    V::splat(-1.5105521656876075),
+                    V::splat(tok, -1.5105521656876075),
                 )),
                 p6_5,
-                V::splat(-0.09834730877522758),
+                V::splat(tok, -0.09834730877522758),
             );
-            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641895835477563), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(1.941509510276027),
+                V::splat(tok, 1.941509510276027),
                 z,
-                V::splat(-1.035471738813881),
+                V::splat(tok, -1.035471738813881),
             );
-            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 0.5641895835477563), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(49, 63, V::splat(0.5641895835477563), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 0.5641895835477563), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -3695,49 +3879,59 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// makhotkin-modified up to degree 8, `f32` lanes: 81 values; 79 fma, 110 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846154))),
                 p6_0,
-                V::splat(-0.86538464) * p5_0,
+                V::splat(tok, -0.86538464) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                (V::mul_add(V::splat(tok, 3.7777777), z, V::splat(tok, -1.8962963))),
                 p7_0,
-                V::splat(-0.88148147) * p6_0,
+                V::splat(tok, -0.88148147) * p6_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3746,38 +3940,38 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                (V::mul_add(V::splat(tok, 3.130495), z, V::splat(tok, -1.6994116))),
                 p2_1,
-                V::splat(-0.23124892),
+                V::splat(tok, -0.23124892),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                (V::mul_add(V::splat(tok, 3.1749015), z, V::splat(tok, -1.6630437))),
                 p3_1,
-                V::splat(-0.50709254) * p2_1,
+                V::splat(tok, -0.50709254) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                (V::mul_add(V::splat(tok, 3.2465475), z, V::splat(tok, -1.6724638))),
                 p4_1,
-                V::splat(-0.57263714) * p3_1,
+                V::splat(tok, -0.57263714) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                (V::mul_add(V::splat(tok, 3.3163855), z, V::splat(tok, -1.69298))),
                 p5_1,
-                V::splat(-0.6228729) * p4_1,
+                V::splat(tok, -0.6228729) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3783197), z, V::splat(-1.7151469))),
+                (V::mul_add(V::splat(tok, 3.3783197), z, V::splat(tok, -1.7151469))),
                 p6_1,
-                V::splat(-0.66294736) * p5_1,
+                V::splat(tok, -0.66294736) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(3.4318552), z, V::splat(-1.736115))),
+                (V::mul_add(V::splat(tok, 3.4318552), z, V::splat(tok, -1.736115))),
                 p7_1,
-                V::splat(-0.69563425) * p6_1,
+                V::splat(tok, -0.69563425) * p6_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -3788,33 +3982,37 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 1.8971953),
+                z,
+                V::splat(tok, -1.0841117),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                (V::mul_add(V::splat(tok, 3.024003), z, V::splat(tok, -1.6320016))),
                 p3_2,
-                V::splat(-0.17562626),
+                V::splat(tok, -0.17562626),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                (V::mul_add(V::splat(tok, 2.9983811), z, V::splat(tok, -1.5749072))),
                 p4_2,
-                V::splat(-0.39178884) * p3_2,
+                V::splat(tok, -0.39178884) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                (V::mul_add(V::splat(tok, 3.0415459), z, V::splat(tok, -1.5739468))),
                 p5_2,
-                V::splat(-0.4522172) * p4_2,
+                V::splat(tok, -0.4522172) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(3.1010098), z, V::splat(-1.5902615))),
+                (V::mul_add(V::splat(tok, 3.1010098), z, V::splat(tok, -1.5902615))),
                 p6_2,
-                V::splat(-0.50228864) * p5_2,
+                V::splat(tok, -0.50228864) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(3.1613922), z, V::splat(-1.6116902))),
+                (V::mul_add(V::splat(tok, 3.1613922), z, V::splat(tok, -1.6116902))),
                 p7_2,
-                V::splat(-0.54463935) * p6_2,
+                V::splat(tok, -0.54463935) * p6_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -3824,28 +4022,32 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p4_3 = V::mul_add(
+                V::splat(tok, 1.9191926),
+                z,
+                V::splat(tok, -1.0662181),
+            );
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                (V::mul_add(V::splat(tok, 2.9519472), z, V::splat(tok, -1.5803354))),
                 p4_3,
-                V::splat(-0.1398853),
+                V::splat(tok, -0.1398853),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                (V::mul_add(V::splat(tok, 2.8867683), z, V::splat(tok, -1.5140393))),
                 p5_3,
-                V::splat(-0.31691855) * p4_3,
+                V::splat(tok, -0.31691855) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9102738), z, V::splat(-1.5073725))),
+                (V::mul_add(V::splat(tok, 2.9102738), z, V::splat(tok, -1.5073725))),
                 p6_3,
-                V::splat(-0.37283814) * p5_3,
+                V::splat(tok, -0.37283814) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9590423), z, V::splat(-1.5201354))),
+                (V::mul_add(V::splat(tok, 2.9590423), z, V::splat(tok, -1.5201354))),
                 p7_3,
-                V::splat(-0.42101267) * p6_3,
+                V::splat(tok, -0.42101267) * p6_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641896), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -3854,23 +4056,27 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            let p5_4 = V::mul_add(
+                V::splat(tok, 1.9306233),
+                z,
+                V::splat(tok, -1.0530672),
+            );
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
+                (V::mul_add(V::splat(tok, 2.8995318), z, V::splat(tok, -1.54101))),
                 p5_4,
-                V::splat(-0.11565917),
+                V::splat(tok, -0.11565917),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8092449), z, V::splat(-1.4694512))),
+                (V::mul_add(V::splat(tok, 2.8092449), z, V::splat(tok, -1.4694512))),
                 p6_4,
-                V::splat(-0.26509008) * p5_4,
+                V::splat(tok, -0.26509008) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8185012), z, V::splat(-1.4589889))),
+                (V::mul_add(V::splat(tok, 2.8185012), z, V::splat(tok, -1.4589889))),
                 p7_4,
-                V::splat(-0.3167144) * p6_4,
+                V::splat(tok, -0.3167144) * p6_4,
             );
-            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641896), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -3878,43 +4084,55 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
+            let p6_5 = V::mul_add(
+                V::splat(tok, 1.9372908),
+                z,
+                V::splat(tok, -1.0431566),
+            );
             let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
+                (V::mul_add(V::splat(tok, 2.8597832), z, V::splat(tok, -1.5105522))),
                 p6_5,
-                V::splat(-0.098347306),
+                V::splat(tok, -0.098347306),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(2.7520428), z, V::splat(-1.4353793))),
+                (V::mul_add(V::splat(tok, 2.7520428), z, V::splat(tok, -1.4353793))),
                 p7_5,
-                V::splat(-0.22736266) * p6_5,
+                V::splat(tok, -0.22736266) * p6_5,
             );
-            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641896), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
-            let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
-                p7_6,
-                V::splat(-0.08542984),
+            let p7_6 = V::mul_add(
+                V::splat(tok, 1.9415095),
+                z,
+                V::splat(tok, -1.0354718),
             );
-            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            let p8_6 = V::mul_add(
+                (V::mul_add(V::splat(tok, 2.8286848), z, V::splat(tok, -1.4864461))),
+                p7_6,
+                V::splat(tok, -0.08542984),
+            );
+            out.put_pair(36, 48, V::splat(tok, 0.5641896), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
-            out.put_pair(49, 63, V::splat(0.5641896), c7, s7);
+            let p8_7 = V::mul_add(
+                V::splat(tok, 1.9443444),
+                z,
+                V::splat(tok, -1.0293587),
+            );
+            out.put_pair(49, 63, V::splat(tok, 0.5641896), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(64, 80, V::splat(0.5641896), c8, s8);
+            out.put_pair(64, 80, V::splat(tok, 0.5641896), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -3922,69 +4140,75 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// makhotkin-modified up to degree 8, `f64` lanes: 81 values; 79 fma, 110 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846153846153846))),
                 p6_0,
-                V::splat(-0.8653846153846154) * p5_0,
+                V::splat(tok, -0.8653846153846154) * p5_0,
             );
             let p8_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7777777777777777),
+                    V::splat(tok, 3.7777777777777777),
                     z,
-                    V::splat(-1.8962962962962964),
+                    V::splat(tok, -1.8962962962962964),
                 )),
                 p7_0,
-                V::splat(-0.8814814814814815) * p6_0,
+                V::splat(tok, -0.8814814814814815) * p6_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3994,65 +4218,65 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
+                V::splat(tok, 1.8467439092237181),
                 z,
-                V::splat(-1.1080463455342309),
+                V::splat(tok, -1.1080463455342309),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1304951684997055),
+                    V::splat(tok, 3.1304951684997055),
                     z,
-                    V::splat(-1.6994116628998401),
+                    V::splat(tok, -1.6994116628998401),
                 )),
                 p2_1,
-                V::splat(-0.23124891541124432),
+                V::splat(tok, -0.23124891541124432),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1749015732775088),
+                    V::splat(tok, 3.1749015732775088),
                     z,
-                    V::splat(-1.6630436812405998),
+                    V::splat(tok, -1.6630436812405998),
                 )),
                 p3_1,
-                V::splat(-0.50709255283711) * p2_1,
+                V::splat(tok, -0.50709255283711) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.246547348555254),
+                    V::splat(tok, 3.246547348555254),
                     z,
-                    V::splat(-1.6724637856193734),
+                    V::splat(tok, -1.6724637856193734),
                 )),
                 p4_1,
-                V::splat(-0.5726371269248889) * p3_1,
+                V::splat(tok, -0.5726371269248889) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3163854870042924),
+                    V::splat(tok, 3.3163854870042924),
                     z,
-                    V::splat(-1.6929800038553382),
+                    V::splat(tok, -1.6929800038553382),
                 )),
                 p5_1,
-                V::splat(-0.6228728724574081) * p4_1,
+                V::splat(tok, -0.6228728724574081) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.378319623460881),
+                    V::splat(tok, 3.378319623460881),
                     z,
-                    V::splat(-1.7151468857570626),
+                    V::splat(tok, -1.7151468857570626),
                 )),
                 p6_1,
-                V::splat(-0.6629473473199687) * p5_1,
+                V::splat(tok, -0.6629473473199687) * p5_1,
             );
             let p8_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.431855201172708),
+                    V::splat(tok, 3.431855201172708),
                     z,
-                    V::splat(-1.736114984122664),
+                    V::splat(tok, -1.736114984122664),
                 )),
                 p7_1,
-                V::splat(-0.6956342262598829) * p6_1,
+                V::splat(tok, -0.6956342262598829) * p6_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -4064,56 +4288,56 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(1.8971953646008266),
+                V::splat(tok, 1.8971953646008266),
                 z,
-                V::splat(-1.084111636914758),
+                V::splat(tok, -1.084111636914758),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.0240029774813206),
+                    V::splat(tok, 3.0240029774813206),
                     z,
-                    V::splat(-1.632001606894681),
+                    V::splat(tok, -1.632001606894681),
                 )),
                 p3_2,
-                V::splat(-0.17562625810459162),
+                V::splat(tok, -0.17562625810459162),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9983810747730786),
+                    V::splat(tok, 2.9983810747730786),
                     z,
-                    V::splat(-1.5749072311939403),
+                    V::splat(tok, -1.5749072311939403),
                 )),
                 p4_2,
-                V::splat(-0.391788846198531) * p3_2,
+                V::splat(tok, -0.391788846198531) * p3_2,
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.041545879172873),
+                    V::splat(tok, 3.041545879172873),
                     z,
-                    V::splat(-1.5739468185929553),
+                    V::splat(tok, -1.5739468185929553),
                 )),
                 p5_2,
-                V::splat(-0.45221720341318944) * p4_2,
+                V::splat(tok, -0.45221720341318944) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1010099132650852),
+                    V::splat(tok, 3.1010099132650852),
                     z,
-                    V::splat(-1.590261493982095),
+                    V::splat(tok, -1.590261493982095),
                 )),
                 p6_2,
-                V::splat(-0.5022886112821943) * p5_2,
+                V::splat(tok, -0.5022886112821943) * p5_2,
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1613922029807258),
+                    V::splat(tok, 3.1613922029807258),
                     z,
-                    V::splat(-1.6116901426960564),
+                    V::splat(tok, -1.6116901426960564),
                 )),
                 p7_2,
-                V::splat(-0.5446393645090098) * p6_2,
+                V::splat(tok, -0.5446393645090098) * p6_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -4124,47 +4348,47 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(1.9191925676063077),
+                V::splat(tok, 1.9191925676063077),
                 z,
-                V::splat(-1.0662180931146155),
+                V::splat(tok, -1.0662180931146155),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9519471149645153),
+                    V::splat(tok, 2.9519471149645153),
                     z,
-                    V::splat(-1.5803353241729223),
+                    V::splat(tok, -1.5803353241729223),
                 )),
                 p4_3,
-                V::splat(-0.13988530772856247),
+                V::splat(tok, -0.13988530772856247),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.886768291899834),
+                    V::splat(tok, 2.886768291899834),
                     z,
-                    V::splat(-1.5140393139334793),
+                    V::splat(tok, -1.5140393139334793),
                 )),
                 p5_3,
-                V::splat(-0.31691853709753226) * p4_3,
+                V::splat(tok, -0.31691853709753226) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.910273747739425),
+                    V::splat(tok, 2.910273747739425),
                     z,
-                    V::splat(-1.5073725565214458),
+                    V::splat(tok, -1.5073725565214458),
                 )),
                 p6_3,
-                V::splat(-0.3728381350172782) * p5_3,
+                V::splat(tok, -0.3728381350172782) * p5_3,
             );
             let p8_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.959042267763341),
+                    V::splat(tok, 2.959042267763341),
                     z,
-                    V::splat(-1.5201354395176379),
+                    V::splat(tok, -1.5201354395176379),
                 )),
                 p7_3,
-                V::splat(-0.4210126814824571) * p6_3,
+                V::splat(tok, -0.4210126814824571) * p6_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641895835477563), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -4174,38 +4398,38 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(1.9306232378700259),
+                V::splat(tok, 1.9306232378700259),
                 z,
-                V::splat(-1.0530672206563778),
+                V::splat(tok, -1.0530672206563778),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.899531956242802),
+                    V::splat(tok, 2.899531956242802),
                     z,
-                    V::splat(-1.54100999073044),
+                    V::splat(tok, -1.54100999073044),
                 )),
                 p5_4,
-                V::splat(-0.1156591688774605),
+                V::splat(tok, -0.1156591688774605),
             );
             let p7_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.8092448081814125),
+                    V::splat(tok, 2.8092448081814125),
                     z,
-                    V::splat(-1.4694511304333542),
+                    V::splat(tok, -1.4694511304333542),
                 )),
                 p6_4,
-                V::splat(-0.2650900770311924) * p5_4,
+                V::splat(tok, -0.2650900770311924) * p5_4,
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.8185012778806584),
+                    V::splat(tok, 2.8185012778806584),
                     z,
-                    V::splat(-1.458988896785282),
+                    V::splat(tok, -1.458988896785282),
                 )),
                 p7_4,
-                V::splat(-0.31671440326955663) * p6_4,
+                V::splat(tok, -0.31671440326955663) * p6_4,
             );
-            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641895835477563), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -4214,29 +4438,29 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(1.9372907976789833),
+                V::splat(tok, 1.9372907976789833),
                 z,
-                V::splat(-1.0431565833656065),
+                V::splat(tok, -1.0431565833656065),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.859783226301781),
+                    V::splat(tok, 2.859783226301781),
                     z,
-                    V::splat(-1.5105521656876075),
+                    V::splat(tok, -1.5105521656876075),
                 )),
                 p6_5,
-                V::splat(-0.09834730877522758),
+                V::splat(tok, -0.09834730877522758),
             );
             let p8_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.7520428421059755),
+                    V::splat(tok, 2.7520428421059755),
                     z,
-                    V::splat(-1.4353792078435088),
+                    V::splat(tok, -1.4353792078435088),
                 )),
                 p7_5,
-                V::splat(-0.2273626610065359) * p6_5,
+                V::splat(tok, -0.2273626610065359) * p6_5,
             );
-            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641895835477563), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -4244,36 +4468,36 @@ pub(crate) mod batch {
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(1.941509510276027),
+                V::splat(tok, 1.941509510276027),
                 z,
-                V::splat(-1.035471738813881),
+                V::splat(tok, -1.035471738813881),
             );
             let p8_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.8286847111157187),
+                    V::splat(tok, 2.8286847111157187),
                     z,
-                    V::splat(-1.48644608348826),
+                    V::splat(tok, -1.48644608348826),
                 )),
                 p7_6,
-                V::splat(-0.08542983972761099),
+                V::splat(tok, -0.08542983972761099),
             );
-            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 0.5641895835477563), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
-                V::splat(1.9443443495449788),
+                V::splat(tok, 1.9443443495449788),
                 z,
-                V::splat(-1.029358773288518),
+                V::splat(tok, -1.029358773288518),
             );
-            out.put_pair(49, 63, V::splat(0.5641895835477563), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 0.5641895835477563), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(64, 80, V::splat(0.5641895835477563), c8, s8);
+            out.put_pair(64, 80, V::splat(tok, 0.5641895835477563), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -4281,54 +4505,64 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// makhotkin-modified up to degree 9, `f32` lanes: 100 values; 98 fma, 137 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.1968268),
+                z,
+                V::splat(tok, -0.7978846),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.2216346),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714286) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.84415585) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846154))),
                 p6_0,
-                V::splat(-0.86538464) * p5_0,
+                V::splat(tok, -0.86538464) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
+                (V::mul_add(V::splat(tok, 3.7777777), z, V::splat(tok, -1.8962963))),
                 p7_0,
-                V::splat(-0.88148147) * p6_0,
+                V::splat(tok, -0.88148147) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058824))),
+                (V::mul_add(V::splat(tok, 3.8), z, V::splat(tok, -1.9058824))),
                 p8_0,
-                V::splat(-0.89411765) * p7_0,
+                V::splat(tok, -0.89411765) * p7_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -4338,43 +4572,43 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
+                (V::mul_add(V::splat(tok, 3.130495), z, V::splat(tok, -1.6994116))),
                 p2_1,
-                V::splat(-0.23124892),
+                V::splat(tok, -0.23124892),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
+                (V::mul_add(V::splat(tok, 3.1749015), z, V::splat(tok, -1.6630437))),
                 p3_1,
-                V::splat(-0.50709254) * p2_1,
+                V::splat(tok, -0.50709254) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
+                (V::mul_add(V::splat(tok, 3.2465475), z, V::splat(tok, -1.6724638))),
                 p4_1,
-                V::splat(-0.57263714) * p3_1,
+                V::splat(tok, -0.57263714) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
+                (V::mul_add(V::splat(tok, 3.3163855), z, V::splat(tok, -1.69298))),
                 p5_1,
-                V::splat(-0.6228729) * p4_1,
+                V::splat(tok, -0.6228729) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3783197), z, V::splat(-1.7151469))),
+                (V::mul_add(V::splat(tok, 3.3783197), z, V::splat(tok, -1.7151469))),
                 p6_1,
-                V::splat(-0.66294736) * p5_1,
+                V::splat(tok, -0.66294736) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(3.4318552), z, V::splat(-1.736115))),
+                (V::mul_add(V::splat(tok, 3.4318552), z, V::splat(tok, -1.736115))),
                 p7_1,
-                V::splat(-0.69563425) * p6_1,
+                V::splat(tok, -0.69563425) * p6_1,
             );
             let p9_1 = V::mul_add(
-                (V::mul_add(V::splat(3.477908), z, V::splat(-1.7551053))),
+                (V::mul_add(V::splat(tok, 3.477908), z, V::splat(tok, -1.7551053))),
                 p8_1,
-                V::splat(-0.7227486) * p7_1,
+                V::splat(tok, -0.7227486) * p7_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -4386,38 +4620,42 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 1.8971953),
+                z,
+                V::splat(tok, -1.0841117),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
+                (V::mul_add(V::splat(tok, 3.024003), z, V::splat(tok, -1.6320016))),
                 p3_2,
-                V::splat(-0.17562626),
+                V::splat(tok, -0.17562626),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
+                (V::mul_add(V::splat(tok, 2.9983811), z, V::splat(tok, -1.5749072))),
                 p4_2,
-                V::splat(-0.39178884) * p3_2,
+                V::splat(tok, -0.39178884) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
+                (V::mul_add(V::splat(tok, 3.0415459), z, V::splat(tok, -1.5739468))),
                 p5_2,
-                V::splat(-0.4522172) * p4_2,
+                V::splat(tok, -0.4522172) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(3.1010098), z, V::splat(-1.5902615))),
+                (V::mul_add(V::splat(tok, 3.1010098), z, V::splat(tok, -1.5902615))),
                 p6_2,
-                V::splat(-0.50228864) * p5_2,
+                V::splat(tok, -0.50228864) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(3.1613922), z, V::splat(-1.6116902))),
+                (V::mul_add(V::splat(tok, 3.1613922), z, V::splat(tok, -1.6116902))),
                 p7_2,
-                V::splat(-0.54463935) * p6_2,
+                V::splat(tok, -0.54463935) * p6_2,
             );
             let p9_2 = V::mul_add(
-                (V::mul_add(V::splat(3.2178788), z, V::splat(-1.6338456))),
+                (V::mul_add(V::splat(tok, 3.2178788), z, V::splat(tok, -1.6338456))),
                 p8_2,
-                V::splat(-0.58081007) * p7_2,
+                V::splat(tok, -0.58081007) * p7_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -4428,33 +4666,37 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
+            let p4_3 = V::mul_add(
+                V::splat(tok, 1.9191926),
+                z,
+                V::splat(tok, -1.0662181),
+            );
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
+                (V::mul_add(V::splat(tok, 2.9519472), z, V::splat(tok, -1.5803354))),
                 p4_3,
-                V::splat(-0.1398853),
+                V::splat(tok, -0.1398853),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
+                (V::mul_add(V::splat(tok, 2.8867683), z, V::splat(tok, -1.5140393))),
                 p5_3,
-                V::splat(-0.31691855) * p4_3,
+                V::splat(tok, -0.31691855) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9102738), z, V::splat(-1.5073725))),
+                (V::mul_add(V::splat(tok, 2.9102738), z, V::splat(tok, -1.5073725))),
                 p6_3,
-                V::splat(-0.37283814) * p5_3,
+                V::splat(tok, -0.37283814) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9590423), z, V::splat(-1.5201354))),
+                (V::mul_add(V::splat(tok, 2.9590423), z, V::splat(tok, -1.5201354))),
                 p7_3,
-                V::splat(-0.42101267) * p6_3,
+                V::splat(tok, -0.42101267) * p6_3,
             );
             let p9_3 = V::mul_add(
-                (V::mul_add(V::splat(3.0138552), z, V::splat(-1.5395855))),
+                (V::mul_add(V::splat(tok, 3.0138552), z, V::splat(tok, -1.5395855))),
                 p8_3,
-                V::splat(-0.46287844) * p7_3,
+                V::splat(tok, -0.46287844) * p7_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641896), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -4464,28 +4706,32 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
+            let p5_4 = V::mul_add(
+                V::splat(tok, 1.9306233),
+                z,
+                V::splat(tok, -1.0530672),
+            );
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
+                (V::mul_add(V::splat(tok, 2.8995318), z, V::splat(tok, -1.54101))),
                 p5_4,
-                V::splat(-0.11565917),
+                V::splat(tok, -0.11565917),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8092449), z, V::splat(-1.4694512))),
+                (V::mul_add(V::splat(tok, 2.8092449), z, V::splat(tok, -1.4694512))),
                 p6_4,
-                V::splat(-0.26509008) * p5_4,
+                V::splat(tok, -0.26509008) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8185012), z, V::splat(-1.4589889))),
+                (V::mul_add(V::splat(tok, 2.8185012), z, V::splat(tok, -1.4589889))),
                 p7_4,
-                V::splat(-0.3167144) * p6_4,
+                V::splat(tok, -0.3167144) * p6_4,
             );
             let p9_4 = V::mul_add(
-                (V::mul_add(V::splat(2.85791), z, V::splat(-1.468771))),
+                (V::mul_add(V::splat(tok, 2.85791), z, V::splat(tok, -1.468771))),
                 p8_4,
-                V::splat(-0.36233667) * p7_4,
+                V::splat(tok, -0.36233667) * p7_4,
             );
-            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641896), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -4494,23 +4740,27 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
+            let p6_5 = V::mul_add(
+                V::splat(tok, 1.9372908),
+                z,
+                V::splat(tok, -1.0431566),
+            );
             let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
+                (V::mul_add(V::splat(tok, 2.8597832), z, V::splat(tok, -1.5105522))),
                 p6_5,
-                V::splat(-0.098347306),
+                V::splat(tok, -0.098347306),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(2.7520428), z, V::splat(-1.4353793))),
+                (V::mul_add(V::splat(tok, 2.7520428), z, V::splat(tok, -1.4353793))),
                 p7_5,
-                V::splat(-0.22736266) * p6_5,
+                V::splat(tok, -0.22736266) * p6_5,
             );
             let p9_5 = V::mul_add(
-                (V::mul_add(V::splat(2.750343), z, V::splat(-1.4220041))),
+                (V::mul_add(V::splat(tok, 2.750343), z, V::splat(tok, -1.4220041))),
                 p8_5,
-                V::splat(-0.27500054) * p7_5,
+                V::splat(tok, -0.27500054) * p7_5,
             );
-            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641896), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -4518,43 +4768,55 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
+            let p7_6 = V::mul_add(
+                V::splat(tok, 1.9415095),
+                z,
+                V::splat(tok, -1.0354718),
+            );
             let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
+                (V::mul_add(V::splat(tok, 2.8286848), z, V::splat(tok, -1.4864461))),
                 p7_6,
-                V::splat(-0.08542984),
+                V::splat(tok, -0.08542984),
             );
             let p9_6 = V::mul_add(
-                (V::mul_add(V::splat(2.7080157), z, V::splat(-1.4085035))),
+                (V::mul_add(V::splat(tok, 2.7080157), z, V::splat(tok, -1.4085035))),
                 p8_6,
-                V::splat(-0.19879211) * p7_6,
+                V::splat(tok, -0.19879211) * p7_6,
             );
-            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 0.5641896), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.put_pair(84, 96, p9_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
-            let p9_7 = V::mul_add(
-                (V::mul_add(V::splat(2.803736), z, V::splat(-1.4669702))),
-                p8_7,
-                V::splat(-0.07545229),
+            let p8_7 = V::mul_add(
+                V::splat(tok, 1.9443444),
+                z,
+                V::splat(tok, -1.0293587),
             );
-            out.put_pair(49, 63, V::splat(0.5641896), c7, s7);
+            let p9_7 = V::mul_add(
+                (V::mul_add(V::splat(tok, 2.803736), z, V::splat(tok, -1.4669702))),
+                p8_7,
+                V::splat(tok, -0.07545229),
+            );
+            out.put_pair(49, 63, V::splat(tok, 0.5641896), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.put_pair(83, 97, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            let p9_8 = V::mul_add(V::splat(1.9463395), z, V::splat(-1.0243893));
-            out.put_pair(64, 80, V::splat(0.5641896), c8, s8);
+            let p9_8 = V::mul_add(
+                V::splat(tok, 1.9463395),
+                z,
+                V::splat(tok, -1.0243893),
+            );
+            out.put_pair(64, 80, V::splat(tok, 0.5641896), c8, s8);
             out.put_pair(82, 98, p9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(81, 99, V::splat(0.5641896), c9, s9);
+            out.put_pair(81, 99, V::splat(tok, 0.5641896), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -4562,74 +4824,80 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// makhotkin-modified up to degree 9, `f64` lanes: 100 values; 98 fma, 137 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.196826841204298),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978845608028654),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3333333333333335),
+                    V::splat(tok, 3.3333333333333335),
                     z,
-                    V::splat(-1.7777777777777777),
+                    V::splat(tok, -1.7777777777777777),
                 )),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.22163460022301815),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.6666666666666665),
+                    V::splat(tok, 3.6666666666666665),
                     z,
-                    V::splat(-1.8518518518518519),
+                    V::splat(tok, -1.8518518518518519),
                 )),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7142857142857144),
+                    V::splat(tok, 3.7142857142857144),
                     z,
-                    V::splat(-1.87012987012987),
+                    V::splat(tok, -1.87012987012987),
                 )),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846153846153846))),
                 p6_0,
-                V::splat(-0.8653846153846154) * p5_0,
+                V::splat(tok, -0.8653846153846154) * p5_0,
             );
             let p8_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.7777777777777777),
+                    V::splat(tok, 3.7777777777777777),
                     z,
-                    V::splat(-1.8962962962962964),
+                    V::splat(tok, -1.8962962962962964),
                 )),
                 p7_0,
-                V::splat(-0.8814814814814815) * p6_0,
+                V::splat(tok, -0.8814814814814815) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058823529411764))),
+                (V::mul_add(V::splat(tok, 3.8), z, V::splat(tok, -1.9058823529411764))),
                 p8_0,
-                V::splat(-0.8941176470588236) * p7_0,
+                V::splat(tok, -0.8941176470588236) * p7_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -4640,74 +4908,74 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
+                V::splat(tok, 1.8467439092237181),
                 z,
-                V::splat(-1.1080463455342309),
+                V::splat(tok, -1.1080463455342309),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1304951684997055),
+                    V::splat(tok, 3.1304951684997055),
                     z,
-                    V::splat(-1.6994116628998401),
+                    V::splat(tok, -1.6994116628998401),
                 )),
                 p2_1,
-                V::splat(-0.23124891541124432),
+                V::splat(tok, -0.23124891541124432),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1749015732775088),
+                    V::splat(tok, 3.1749015732775088),
                     z,
-                    V::splat(-1.6630436812405998),
+                    V::splat(tok, -1.6630436812405998),
                 )),
                 p3_1,
-                V::splat(-0.50709255283711) * p2_1,
+                V::splat(tok, -0.50709255283711) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.246547348555254),
+                    V::splat(tok, 3.246547348555254),
                     z,
-                    V::splat(-1.6724637856193734),
+                    V::splat(tok, -1.6724637856193734),
                 )),
                 p4_1,
-                V::splat(-0.5726371269248889) * p3_1,
+                V::splat(tok, -0.5726371269248889) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.3163854870042924),
+                    V::splat(tok, 3.3163854870042924),
                     z,
-                    V::splat(-1.6929800038553382),
+                    V::splat(tok, -1.6929800038553382),
                 )),
                 p5_1,
-                V::splat(-0.6228728724574081) * p4_1,
+                V::splat(tok, -0.6228728724574081) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.378319623460881),
+                    V::splat(tok, 3.378319623460881),
                     z,
-                    V::splat(-1.7151468857570626),
+                    V::splat(tok, -1.7151468857570626),
                 )),
                 p6_1,
-                V::splat(-0.6629473473199687) * p5_1,
+                V::splat(tok, -0.6629473473199687) * p5_1,
             );
             let p8_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.431855201172708),
+                    V::splat(tok, 3.431855201172708),
                     z,
-                    V::splat(-1.736114984122664),
+                    V::splat(tok, -1.736114984122664),
                 )),
                 p7_1,
-                V::splat(-0.6956342262598829) * p6_1,
+                V::splat(tok, -0.6956342262598829) * p6_1,
             );
             let p9_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.4779080142873466),
+                    V::splat(tok, 3.4779080142873466),
                     z,
-                    V::splat(-1.755105282751819),
+                    V::splat(tok, -1.755105282751819),
                 )),
                 p8_1,
-                V::splat(-0.7227485895867295) * p7_1,
+                V::splat(tok, -0.7227485895867295) * p7_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -4720,65 +4988,65 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(1.8971953646008266),
+                V::splat(tok, 1.8971953646008266),
                 z,
-                V::splat(-1.084111636914758),
+                V::splat(tok, -1.084111636914758),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.0240029774813206),
+                    V::splat(tok, 3.0240029774813206),
                     z,
-                    V::splat(-1.632001606894681),
+                    V::splat(tok, -1.632001606894681),
                 )),
                 p3_2,
-                V::splat(-0.17562625810459162),
+                V::splat(tok, -0.17562625810459162),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9983810747730786),
+                    V::splat(tok, 2.9983810747730786),
                     z,
-                    V::splat(-1.5749072311939403),
+                    V::splat(tok, -1.5749072311939403),
                 )),
                 p4_2,
-                V::splat(-0.391788846198531) * p3_2,
+                V::splat(tok, -0.391788846198531) * p3_2,
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.041545879172873),
+                    V::splat(tok, 3.041545879172873),
                     z,
-                    V::splat(-1.5739468185929553),
+                    V::splat(tok, -1.5739468185929553),
                 )),
                 p5_2,
-                V::splat(-0.45221720341318944) * p4_2,
+                V::splat(tok, -0.45221720341318944) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1010099132650852),
+                    V::splat(tok, 3.1010099132650852),
                     z,
-                    V::splat(-1.590261493982095),
+                    V::splat(tok, -1.590261493982095),
                 )),
                 p6_2,
-                V::splat(-0.5022886112821943) * p5_2,
+                V::splat(tok, -0.5022886112821943) * p5_2,
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.1613922029807258),
+                    V::splat(tok, 3.1613922029807258),
                     z,
-                    V::splat(-1.6116901426960564),
+                    V::splat(tok, -1.6116901426960564),
                 )),
                 p7_2,
-                V::splat(-0.5446393645090098) * p6_2,
+                V::splat(tok, -0.5446393645090098) * p6_2,
             );
             let p9_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.217878774869758),
+                    V::splat(tok, 3.217878774869758),
                     z,
-                    V::splat(-1.633845569902911),
+                    V::splat(tok, -1.633845569902911),
                 )),
                 p8_2,
-                V::splat(-0.5808100980576886) * p7_2,
+                V::splat(tok, -0.5808100980576886) * p7_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -4790,56 +5058,56 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(1.9191925676063077),
+                V::splat(tok, 1.9191925676063077),
                 z,
-                V::splat(-1.0662180931146155),
+                V::splat(tok, -1.0662180931146155),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.9519471149645153),
+                    V::splat(tok, 2.9519471149645153),
                     z,
-                    V::splat(-1.5803353241729223),
+                    V::splat(tok, -1.5803353241729223),
                 )),
                 p4_3,
-                V::splat(-0.13988530772856247),
+                V::splat(tok, -0.13988530772856247),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.886768291899834),
+                    V::splat(tok, 2.886768291899834),
                     z,
-                    V::splat(-1.5140393139334793),
+                    V::splat(tok, -1.5140393139334793),
                 )),
                 p5_3,
-                V::splat(-0.31691853709753226) * p4_3,
+                V::splat(tok, -0.31691853709753226) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.910273747739425),
+                    V::splat(tok, 2.910273747739425),
                     z,
-                    V::splat(-1.5073725565214458),
+                    V::splat(tok, -1.5073725565214458),
                 )),
                 p6_3,
-                V::splat(-0.3728381350172782) * p5_3,
+                V::splat(tok, -0.3728381350172782) * p5_3,
             );
             let p8_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.959042267763341),
+                    V::splat(tok, 2.959042267763341),
                     z,
-                    V::splat(-1.5201354395176379),
+                    V::splat(tok, -1.5201354395176379),
                 )),
                 p7_3,
-                V::splat(-0.4210126814824571) * p6_3,
+                V::splat(tok, -0.4210126814824571) * p6_3,
             );
             let p9_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(3.0138551574606534),
+                    V::splat(tok, 3.0138551574606534),
                     z,
-                    V::splat(-1.5395854519535845),
+                    V::splat(tok, -1.5395854519535845),
                 )),
                 p8_3,
-                V::splat(-0.4628784498188207) * p7_3,
+                V::splat(tok, -0.4628784498188207) * p7_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641895835477563), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -4850,47 +5118,47 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(1.9306232378700259),
+                V::splat(tok, 1.9306232378700259),
                 z,
-                V::splat(-1.0530672206563778),
+                V::splat(tok, -1.0530672206563778),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.899531956242802),
+                    V::splat(tok, 2.899531956242802),
                     z,
-                    V::splat(-1.54100999073044),
+                    V::splat(tok, -1.54100999073044),
                 )),
                 p5_4,
-                V::splat(-0.1156591688774605),
+                V::splat(tok, -0.1156591688774605),
             );
             let p7_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.8092448081814125),
+                    V::splat(tok, 2.8092448081814125),
                     z,
-                    V::splat(-1.4694511304333542),
+                    V::splat(tok, -1.4694511304333542),
                 )),
                 p6_4,
-                V::splat(-0.2650900770311924) * p5_4,
+                V::splat(tok, -0.2650900770311924) * p5_4,
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.8185012778806584),
+                    V::splat(tok, 2.8185012778806584),
                     z,
-                    V::splat(-1.458988896785282),
+                    V::splat(tok, -1.458988896785282),
                 )),
                 p7_4,
-                V::splat(-0.31671440326955663) * p6_4,
+                V::splat(tok, -0.31671440326955663) * p6_4,
             );
             let p9_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.857909830072952),
+                    V::splat(tok, 2.857909830072952),
                     z,
-                    V::splat(-1.4687709962604028),
+                    V::splat(tok, -1.4687709962604028),
                 )),
                 p8_4,
-                V::splat(-0.3623366526147683) * p7_4,
+                V::splat(tok, -0.3623366526147683) * p7_4,
             );
-            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641895835477563), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -4900,38 +5168,38 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(1.9372907976789833),
+                V::splat(tok, 1.9372907976789833),
                 z,
-                V::splat(-1.0431565833656065),
+                V::splat(tok, -1.0431565833656065),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.859783226301781),
+                    V::splat(tok, 2.859783226301781),
                     z,
-                    V::splat(-1.5105521656876075),
+                    V::splat(tok, -1.5105521656876075),
                 )),
                 p6_5,
-                V::splat(-0.09834730877522758),
+                V::splat(tok, -0.09834730877522758),
             );
             let p8_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.7520428421059755),
+                    V::splat(tok, 2.7520428421059755),
                     z,
-                    V::splat(-1.4353792078435088),
+                    V::splat(tok, -1.4353792078435088),
                 )),
                 p7_5,
-                V::splat(-0.2273626610065359) * p6_5,
+                V::splat(tok, -0.2273626610065359) * p6_5,
             );
             let p9_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.7503431561099028),
+                    V::splat(tok, 2.7503431561099028),
                     z,
-                    V::splat(-1.422004046657442),
+                    V::splat(tok, -1.422004046657442),
                 )),
                 p8_5,
-                V::splat(-0.2750005296163594) * p7_5,
+                V::splat(tok, -0.2750005296163594) * p7_5,
             );
-            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641895835477563), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -4940,29 +5208,29 @@ pub(crate) mod batch {
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(1.941509510276027),
+                V::splat(tok, 1.941509510276027),
                 z,
-                V::splat(-1.035471738813881),
+                V::splat(tok, -1.035471738813881),
             );
             let p8_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.8286847111157187),
+                    V::splat(tok, 2.8286847111157187),
                     z,
-                    V::splat(-1.48644608348826),
+                    V::splat(tok, -1.48644608348826),
                 )),
                 p7_6,
-                V::splat(-0.08542983972761099),
+                V::splat(tok, -0.08542983972761099),
             );
             let p9_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.708015729504988),
+                    V::splat(tok, 2.708015729504988),
                     z,
-                    V::splat(-1.4085035373276718),
+                    V::splat(tok, -1.4085035373276718),
                 )),
                 p8_6,
-                V::splat(-0.19879211137140934) * p7_6,
+                V::splat(tok, -0.19879211137140934) * p7_6,
             );
-            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 0.5641895835477563), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.put_pair(84, 96, p9_6, c6, s6);
@@ -4970,36 +5238,36 @@ pub(crate) mod batch {
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
-                V::splat(1.9443443495449788),
+                V::splat(tok, 1.9443443495449788),
                 z,
-                V::splat(-1.029358773288518),
+                V::splat(tok, -1.029358773288518),
             );
             let p9_7 = V::mul_add(
                 (V::mul_add(
-                    V::splat(2.803735980656952),
+                    V::splat(tok, 2.803735980656952),
                     z,
-                    V::splat(-1.4669702189815013),
+                    V::splat(tok, -1.4669702189815013),
                 )),
                 p8_7,
-                V::splat(-0.0754522935862463),
+                V::splat(tok, -0.0754522935862463),
             );
-            out.put_pair(49, 63, V::splat(0.5641895835477563), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 0.5641895835477563), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.put_pair(83, 97, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
-                V::splat(1.9463394967658718),
+                V::splat(tok, 1.9463394967658718),
                 z,
-                V::splat(-1.024389208824143),
+                V::splat(tok, -1.024389208824143),
             );
-            out.put_pair(64, 80, V::splat(0.5641895835477563), c8, s8);
+            out.put_pair(64, 80, V::splat(tok, 0.5641895835477563), c8, s8);
             out.put_pair(82, 98, p9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(81, 99, V::splat(0.5641895835477563), c9, s9);
+            out.put_pair(81, 99, V::splat(tok, 0.5641895835477563), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -5007,424 +5275,69 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// makhotkin-modified up to degree 10, `f32` lanes: 121 values; 119 fma, 167 mul, 0 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
-            let p1_0 = V::mul_add(V::splat(1.1968268), z, V::splat(-0.7978846));
-            let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(3.3333333), z, V::splat(-1.7777778))),
-                p1_0,
-                V::splat(-0.2216346),
-            );
-            let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
-                p2_0,
-                V::splat(-0.7) * p1_0,
-            );
-            let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714))),
-                p3_0,
-                V::splat(-0.7714286) * p2_0,
-            );
-            let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6666667), z, V::splat(-1.8518518))),
-                p4_0,
-                V::splat(-0.8148148) * p3_0,
-            );
-            let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7142856), z, V::splat(-1.8701298))),
-                p5_0,
-                V::splat(-0.84415585) * p4_0,
-            );
-            let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846154))),
-                p6_0,
-                V::splat(-0.86538464) * p5_0,
-            );
-            let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(3.7777777), z, V::splat(-1.8962963))),
-                p7_0,
-                V::splat(-0.88148147) * p6_0,
-            );
-            let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058824))),
-                p8_0,
-                V::splat(-0.89411765) * p7_0,
-            );
-            let p10_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8181818), z, V::splat(-1.9138756))),
-                p9_0,
-                V::splat(-0.90430623) * p8_0,
-            );
-            out.put(0, V::splat(0.3989423));
-            out.put(2, p1_0);
-            out.put(6, p2_0);
-            out.put(12, p3_0);
-            out.put(20, p4_0);
-            out.put(30, p5_0);
-            out.put(42, p6_0);
-            out.put(56, p7_0);
-            out.put(72, p8_0);
-            out.put(90, p9_0);
-            out.put(110, p10_0);
-            let p2_1 = V::mul_add(V::splat(1.846744), z, V::splat(-1.1080463));
-            let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(3.130495), z, V::splat(-1.6994116))),
-                p2_1,
-                V::splat(-0.23124892),
-            );
-            let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(3.1749015), z, V::splat(-1.6630437))),
-                p3_1,
-                V::splat(-0.50709254) * p2_1,
-            );
-            let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(3.2465475), z, V::splat(-1.6724638))),
-                p4_1,
-                V::splat(-0.57263714) * p3_1,
-            );
-            let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3163855), z, V::splat(-1.69298))),
-                p5_1,
-                V::splat(-0.6228729) * p4_1,
-            );
-            let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(3.3783197), z, V::splat(-1.7151469))),
-                p6_1,
-                V::splat(-0.66294736) * p5_1,
-            );
-            let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(3.4318552), z, V::splat(-1.736115))),
-                p7_1,
-                V::splat(-0.69563425) * p6_1,
-            );
-            let p9_1 = V::mul_add(
-                (V::mul_add(V::splat(3.477908), z, V::splat(-1.7551053))),
-                p8_1,
-                V::splat(-0.7227486) * p7_1,
-            );
-            let p10_1 = V::mul_add(
-                (V::mul_add(V::splat(3.5176322), z, V::splat(-1.7720404))),
-                p9_1,
-                V::splat(-0.74556243) * p8_1,
-            );
-            out.put_pair(1, 3, V::splat(0.5641896), xs, ys);
-            out.put_pair(5, 7, p2_1, xs, ys);
-            out.put_pair(11, 13, p3_1, xs, ys);
-            out.put_pair(19, 21, p4_1, xs, ys);
-            out.put_pair(29, 31, p5_1, xs, ys);
-            out.put_pair(41, 43, p6_1, xs, ys);
-            out.put_pair(55, 57, p7_1, xs, ys);
-            out.put_pair(71, 73, p8_1, xs, ys);
-            out.put_pair(89, 91, p9_1, xs, ys);
-            out.put_pair(109, 111, p10_1, xs, ys);
-            out.end_order(xs, ys);
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let p3_2 = V::mul_add(V::splat(1.8971953), z, V::splat(-1.0841117));
-            let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(3.024003), z, V::splat(-1.6320016))),
-                p3_2,
-                V::splat(-0.17562626),
-            );
-            let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(2.9983811), z, V::splat(-1.5749072))),
-                p4_2,
-                V::splat(-0.39178884) * p3_2,
-            );
-            let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(3.0415459), z, V::splat(-1.5739468))),
-                p5_2,
-                V::splat(-0.4522172) * p4_2,
-            );
-            let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(3.1010098), z, V::splat(-1.5902615))),
-                p6_2,
-                V::splat(-0.50228864) * p5_2,
-            );
-            let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(3.1613922), z, V::splat(-1.6116902))),
-                p7_2,
-                V::splat(-0.54463935) * p6_2,
-            );
-            let p9_2 = V::mul_add(
-                (V::mul_add(V::splat(3.2178788), z, V::splat(-1.6338456))),
-                p8_2,
-                V::splat(-0.58081007) * p7_2,
-            );
-            let p10_2 = V::mul_add(
-                (V::mul_add(V::splat(3.269188), z, V::splat(-1.6550777))),
-                p9_2,
-                V::splat(-0.6119581) * p8_2,
-            );
-            out.put_pair(4, 8, V::splat(0.5641896), c2, s2);
-            out.put_pair(10, 14, p3_2, c2, s2);
-            out.put_pair(18, 22, p4_2, c2, s2);
-            out.put_pair(28, 32, p5_2, c2, s2);
-            out.put_pair(40, 44, p6_2, c2, s2);
-            out.put_pair(54, 58, p7_2, c2, s2);
-            out.put_pair(70, 74, p8_2, c2, s2);
-            out.put_pair(88, 92, p9_2, c2, s2);
-            out.put_pair(108, 112, p10_2, c2, s2);
-            out.end_order(c2, s2);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p4_3 = V::mul_add(V::splat(1.9191926), z, V::splat(-1.0662181));
-            let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9519472), z, V::splat(-1.5803354))),
-                p4_3,
-                V::splat(-0.1398853),
-            );
-            let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(2.8867683), z, V::splat(-1.5140393))),
-                p5_3,
-                V::splat(-0.31691855) * p4_3,
-            );
-            let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9102738), z, V::splat(-1.5073725))),
-                p6_3,
-                V::splat(-0.37283814) * p5_3,
-            );
-            let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(2.9590423), z, V::splat(-1.5201354))),
-                p7_3,
-                V::splat(-0.42101267) * p6_3,
-            );
-            let p9_3 = V::mul_add(
-                (V::mul_add(V::splat(3.0138552), z, V::splat(-1.5395855))),
-                p8_3,
-                V::splat(-0.46287844) * p7_3,
-            );
-            let p10_3 = V::mul_add(
-                (V::mul_add(V::splat(3.0679958), z, V::splat(-1.5609101))),
-                p9_3,
-                V::splat(-0.49946442) * p8_3,
-            );
-            out.put_pair(9, 15, V::splat(0.5641896), c3, s3);
-            out.put_pair(17, 23, p4_3, c3, s3);
-            out.put_pair(27, 33, p5_3, c3, s3);
-            out.put_pair(39, 45, p6_3, c3, s3);
-            out.put_pair(53, 59, p7_3, c3, s3);
-            out.put_pair(69, 75, p8_3, c3, s3);
-            out.put_pair(87, 93, p9_3, c3, s3);
-            out.put_pair(107, 113, p10_3, c3, s3);
-            out.end_order(c3, s3);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p5_4 = V::mul_add(V::splat(1.9306233), z, V::splat(-1.0530672));
-            let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8995318), z, V::splat(-1.54101))),
-                p5_4,
-                V::splat(-0.11565917),
-            );
-            let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8092449), z, V::splat(-1.4694512))),
-                p6_4,
-                V::splat(-0.26509008) * p5_4,
-            );
-            let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(2.8185012), z, V::splat(-1.4589889))),
-                p7_4,
-                V::splat(-0.3167144) * p6_4,
-            );
-            let p9_4 = V::mul_add(
-                (V::mul_add(V::splat(2.85791), z, V::splat(-1.468771))),
-                p8_4,
-                V::splat(-0.36233667) * p7_4,
-            );
-            let p10_4 = V::mul_add(
-                (V::mul_add(V::splat(2.9065096), z, V::splat(-1.486035))),
-                p9_4,
-                V::splat(-0.40267172) * p8_4,
-            );
-            out.put_pair(16, 24, V::splat(0.5641896), c4, s4);
-            out.put_pair(26, 34, p5_4, c4, s4);
-            out.put_pair(38, 46, p6_4, c4, s4);
-            out.put_pair(52, 60, p7_4, c4, s4);
-            out.put_pair(68, 76, p8_4, c4, s4);
-            out.put_pair(86, 94, p9_4, c4, s4);
-            out.put_pair(106, 114, p10_4, c4, s4);
-            out.end_order(c4, s4);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p6_5 = V::mul_add(V::splat(1.9372908), z, V::splat(-1.0431566));
-            let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(2.8597832), z, V::splat(-1.5105522))),
-                p6_5,
-                V::splat(-0.098347306),
-            );
-            let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(2.7520428), z, V::splat(-1.4353793))),
-                p7_5,
-                V::splat(-0.22736266) * p6_5,
-            );
-            let p9_5 = V::mul_add(
-                (V::mul_add(V::splat(2.750343), z, V::splat(-1.4220041))),
-                p8_5,
-                V::splat(-0.27500054) * p7_5,
-            );
-            let p10_5 = V::mul_add(
-                (V::mul_add(V::splat(2.7817562), z, V::splat(-1.4292231))),
-                p9_5,
-                V::splat(-0.3178996) * p8_5,
-            );
-            out.put_pair(25, 35, V::splat(0.5641896), c5, s5);
-            out.put_pair(37, 47, p6_5, c5, s5);
-            out.put_pair(51, 61, p7_5, c5, s5);
-            out.put_pair(67, 77, p8_5, c5, s5);
-            out.put_pair(85, 95, p9_5, c5, s5);
-            out.put_pair(105, 115, p10_5, c5, s5);
-            out.end_order(c5, s5);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p7_6 = V::mul_add(V::splat(1.9415095), z, V::splat(-1.0354718));
-            let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(2.8286848), z, V::splat(-1.4864461))),
-                p7_6,
-                V::splat(-0.08542984),
-            );
-            let p9_6 = V::mul_add(
-                (V::mul_add(V::splat(2.7080157), z, V::splat(-1.4085035))),
-                p8_6,
-                V::splat(-0.19879211) * p7_6,
-            );
-            let p10_6 = V::mul_add(
-                (V::mul_add(V::splat(2.697528), z, V::splat(-1.3927087))),
-                p9_6,
-                V::splat(-0.24282375) * p8_6,
-            );
-            out.put_pair(36, 48, V::splat(0.5641896), c6, s6);
-            out.put_pair(50, 62, p7_6, c6, s6);
-            out.put_pair(66, 78, p8_6, c6, s6);
-            out.put_pair(84, 96, p9_6, c6, s6);
-            out.put_pair(104, 116, p10_6, c6, s6);
-            out.end_order(c6, s6);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p8_7 = V::mul_add(V::splat(1.9443444), z, V::splat(-1.0293587));
-            let p9_7 = V::mul_add(
-                (V::mul_add(V::splat(2.803736), z, V::splat(-1.4669702))),
-                p8_7,
-                V::splat(-0.07545229),
-            );
-            let p10_7 = V::mul_add(
-                (V::mul_add(V::splat(2.6730492), z, V::splat(-1.3867699))),
-                p9_7,
-                V::splat(-0.17646386) * p8_7,
-            );
-            out.put_pair(49, 63, V::splat(0.5641896), c7, s7);
-            out.put_pair(65, 79, p8_7, c7, s7);
-            out.put_pair(83, 97, p9_7, c7, s7);
-            out.put_pair(103, 117, p10_7, c7, s7);
-            out.end_order(c7, s7);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let p9_8 = V::mul_add(V::splat(1.9463395), z, V::splat(-1.0243893));
-            let p10_8 = V::mul_add(
-                (V::mul_add(V::splat(2.7833028), z, V::splat(-1.4509448))),
-                p9_8,
-                V::splat(-0.06752807),
-            );
-            out.put_pair(64, 80, V::splat(0.5641896), c8, s8);
-            out.put_pair(82, 98, p9_8, c8, s8);
-            out.put_pair(102, 118, p10_8, c8, s8);
-            out.end_order(c8, s8);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let p10_9 = V::mul_add(V::splat(1.9477961), z, V::splat(-1.0202742));
-            out.put_pair(81, 99, V::splat(0.5641896), c9, s9);
-            out.put_pair(101, 119, p10_9, c9, s9);
-            out.end_order(c9, s9);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
-            out.put_pair(100, 120, V::splat(0.5641896), c10, s10);
-            out.end_order(c10, s10);
-        }
-    }
-    impl Body<f64> for MakhotkinModified10 {
-        const N: usize = 121;
-        /// makhotkin-modified up to degree 10, `f64` lanes: 121 values; 119 fma, 167 mul, 0 add, 1 div, 1 sqrt.
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let rho2 = V::mul_add(x, x, y * y);
-            let off_pole = V::gt(rho2, V::splat(0.0));
-            let inv = V::splat(1.0) / rho2.sqrt();
-            let xs = V::select(off_pole, x * inv, V::splat(1.0));
-            let ys = V::select(off_pole, y * inv, V::splat(0.0));
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
             let p1_0 = V::mul_add(
-                V::splat(1.196826841204298),
+                V::splat(tok, 1.1968268),
                 z,
-                V::splat(-0.7978845608028654),
+                V::splat(tok, -0.7978846),
             );
             let p2_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.3333333333333335),
-                    z,
-                    V::splat(-1.7777777777777777),
-                )),
+                (V::mul_add(V::splat(tok, 3.3333333), z, V::splat(tok, -1.7777778))),
                 p1_0,
-                V::splat(-0.22163460022301815),
+                V::splat(tok, -0.2216346),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(3.5), z, V::splat(-1.8))),
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
                 p2_0,
-                V::splat(-0.7) * p1_0,
+                V::splat(tok, -0.7) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(3.6), z, V::splat(-1.8285714285714285))),
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714))),
                 p3_0,
-                V::splat(-0.7714285714285715) * p2_0,
+                V::splat(tok, -0.7714286) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.6666666666666665),
-                    z,
-                    V::splat(-1.8518518518518519),
-                )),
+                (V::mul_add(V::splat(tok, 3.6666667), z, V::splat(tok, -1.8518518))),
                 p4_0,
-                V::splat(-0.8148148148148148) * p3_0,
+                V::splat(tok, -0.8148148) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.7142857142857144),
-                    z,
-                    V::splat(-1.87012987012987),
-                )),
+                (V::mul_add(V::splat(tok, 3.7142856), z, V::splat(tok, -1.8701298))),
                 p5_0,
-                V::splat(-0.8441558441558441) * p4_0,
+                V::splat(tok, -0.84415585) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(3.75), z, V::splat(-1.8846153846153846))),
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846154))),
                 p6_0,
-                V::splat(-0.8653846153846154) * p5_0,
+                V::splat(tok, -0.86538464) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.7777777777777777),
-                    z,
-                    V::splat(-1.8962962962962964),
-                )),
+                (V::mul_add(V::splat(tok, 3.7777777), z, V::splat(tok, -1.8962963))),
                 p7_0,
-                V::splat(-0.8814814814814815) * p6_0,
+                V::splat(tok, -0.88148147) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(3.8), z, V::splat(-1.9058823529411764))),
+                (V::mul_add(V::splat(tok, 3.8), z, V::splat(tok, -1.9058824))),
                 p8_0,
-                V::splat(-0.8941176470588236) * p7_0,
+                V::splat(tok, -0.89411765) * p7_0,
             );
             let p10_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.8181818181818183),
-                    z,
-                    V::splat(-1.9138755980861244),
-                )),
+                (V::mul_add(V::splat(tok, 3.8181818), z, V::splat(tok, -1.9138756))),
                 p9_0,
-                V::splat(-0.9043062200956937) * p8_0,
+                V::splat(tok, -0.90430623) * p8_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -5435,84 +5348,48 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            let p2_1 = V::mul_add(
-                V::splat(1.8467439092237181),
-                z,
-                V::splat(-1.1080463455342309),
-            );
+            let p2_1 = V::mul_add(V::splat(tok, 1.846744), z, V::splat(tok, -1.1080463));
             let p3_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.1304951684997055),
-                    z,
-                    V::splat(-1.6994116628998401),
-                )),
+                (V::mul_add(V::splat(tok, 3.130495), z, V::splat(tok, -1.6994116))),
                 p2_1,
-                V::splat(-0.23124891541124432),
+                V::splat(tok, -0.23124892),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.1749015732775088),
-                    z,
-                    V::splat(-1.6630436812405998),
-                )),
+                (V::mul_add(V::splat(tok, 3.1749015), z, V::splat(tok, -1.6630437))),
                 p3_1,
-                V::splat(-0.50709255283711) * p2_1,
+                V::splat(tok, -0.50709254) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.246547348555254),
-                    z,
-                    V::splat(-1.6724637856193734),
-                )),
+                (V::mul_add(V::splat(tok, 3.2465475), z, V::splat(tok, -1.6724638))),
                 p4_1,
-                V::splat(-0.5726371269248889) * p3_1,
+                V::splat(tok, -0.57263714) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.3163854870042924),
-                    z,
-                    V::splat(-1.6929800038553382),
-                )),
+                (V::mul_add(V::splat(tok, 3.3163855), z, V::splat(tok, -1.69298))),
                 p5_1,
-                V::splat(-0.6228728724574081) * p4_1,
+                V::splat(tok, -0.6228729) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.378319623460881),
-                    z,
-                    V::splat(-1.7151468857570626),
-                )),
+                (V::mul_add(V::splat(tok, 3.3783197), z, V::splat(tok, -1.7151469))),
                 p6_1,
-                V::splat(-0.6629473473199687) * p5_1,
+                V::splat(tok, -0.66294736) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.431855201172708),
-                    z,
-                    V::splat(-1.736114984122664),
-                )),
+                (V::mul_add(V::splat(tok, 3.4318552), z, V::splat(tok, -1.736115))),
                 p7_1,
-                V::splat(-0.6956342262598829) * p6_1,
+                V::splat(tok, -0.69563425) * p6_1,
             );
             let p9_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.4779080142873466),
-                    z,
-                    V::splat(-1.755105282751819),
-                )),
+                (V::mul_add(V::splat(tok, 3.477908), z, V::splat(tok, -1.7551053))),
                 p8_1,
-                V::splat(-0.7227485895867295) * p7_1,
+                V::splat(tok, -0.7227486) * p7_1,
             );
             let p10_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.5176323534072425),
-                    z,
-                    V::splat(-1.7720403584833475),
-                )),
+                (V::mul_add(V::splat(tok, 3.5176322), z, V::splat(tok, -1.7720404))),
                 p9_1,
-                V::splat(-0.7455624337149396) * p8_1,
+                V::splat(tok, -0.74556243) * p8_1,
             );
-            out.put_pair(1, 3, V::splat(0.5641895835477563), xs, ys);
+            out.put_pair(1, 3, V::splat(tok, 0.5641896), xs, ys);
             out.put_pair(5, 7, p2_1, xs, ys);
             out.put_pair(11, 13, p3_1, xs, ys);
             out.put_pair(19, 21, p4_1, xs, ys);
@@ -5526,74 +5403,46 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p3_2 = V::mul_add(
-                V::splat(1.8971953646008266),
+                V::splat(tok, 1.8971953),
                 z,
-                V::splat(-1.084111636914758),
+                V::splat(tok, -1.0841117),
             );
             let p4_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.0240029774813206),
-                    z,
-                    V::splat(-1.632001606894681),
-                )),
+                (V::mul_add(V::splat(tok, 3.024003), z, V::splat(tok, -1.6320016))),
                 p3_2,
-                V::splat(-0.17562625810459162),
+                V::splat(tok, -0.17562626),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.9983810747730786),
-                    z,
-                    V::splat(-1.5749072311939403),
-                )),
+                (V::mul_add(V::splat(tok, 2.9983811), z, V::splat(tok, -1.5749072))),
                 p4_2,
-                V::splat(-0.391788846198531) * p3_2,
+                V::splat(tok, -0.39178884) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.041545879172873),
-                    z,
-                    V::splat(-1.5739468185929553),
-                )),
+                (V::mul_add(V::splat(tok, 3.0415459), z, V::splat(tok, -1.5739468))),
                 p5_2,
-                V::splat(-0.45221720341318944) * p4_2,
+                V::splat(tok, -0.4522172) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.1010099132650852),
-                    z,
-                    V::splat(-1.590261493982095),
-                )),
+                (V::mul_add(V::splat(tok, 3.1010098), z, V::splat(tok, -1.5902615))),
                 p6_2,
-                V::splat(-0.5022886112821943) * p5_2,
+                V::splat(tok, -0.50228864) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.1613922029807258),
-                    z,
-                    V::splat(-1.6116901426960564),
-                )),
+                (V::mul_add(V::splat(tok, 3.1613922), z, V::splat(tok, -1.6116902))),
                 p7_2,
-                V::splat(-0.5446393645090098) * p6_2,
+                V::splat(tok, -0.54463935) * p6_2,
             );
             let p9_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.217878774869758),
-                    z,
-                    V::splat(-1.633845569902911),
-                )),
+                (V::mul_add(V::splat(tok, 3.2178788), z, V::splat(tok, -1.6338456))),
                 p8_2,
-                V::splat(-0.5808100980576886) * p7_2,
+                V::splat(tok, -0.58081007) * p7_2,
             );
             let p10_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.2691880084730545),
-                    z,
-                    V::splat(-1.6550776383748296),
-                )),
+                (V::mul_add(V::splat(tok, 3.269188), z, V::splat(tok, -1.6550777))),
                 p9_2,
-                V::splat(-0.6119580741662263) * p8_2,
+                V::splat(tok, -0.6119581) * p8_2,
             );
-            out.put_pair(4, 8, V::splat(0.5641895835477563), c2, s2);
+            out.put_pair(4, 8, V::splat(tok, 0.5641896), c2, s2);
             out.put_pair(10, 14, p3_2, c2, s2);
             out.put_pair(18, 22, p4_2, c2, s2);
             out.put_pair(28, 32, p5_2, c2, s2);
@@ -5606,65 +5455,41 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p4_3 = V::mul_add(
-                V::splat(1.9191925676063077),
+                V::splat(tok, 1.9191926),
                 z,
-                V::splat(-1.0662180931146155),
+                V::splat(tok, -1.0662181),
             );
             let p5_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.9519471149645153),
-                    z,
-                    V::splat(-1.5803353241729223),
-                )),
+                (V::mul_add(V::splat(tok, 2.9519472), z, V::splat(tok, -1.5803354))),
                 p4_3,
-                V::splat(-0.13988530772856247),
+                V::splat(tok, -0.1398853),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.886768291899834),
-                    z,
-                    V::splat(-1.5140393139334793),
-                )),
+                (V::mul_add(V::splat(tok, 2.8867683), z, V::splat(tok, -1.5140393))),
                 p5_3,
-                V::splat(-0.31691853709753226) * p4_3,
+                V::splat(tok, -0.31691855) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.910273747739425),
-                    z,
-                    V::splat(-1.5073725565214458),
-                )),
+                (V::mul_add(V::splat(tok, 2.9102738), z, V::splat(tok, -1.5073725))),
                 p6_3,
-                V::splat(-0.3728381350172782) * p5_3,
+                V::splat(tok, -0.37283814) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.959042267763341),
-                    z,
-                    V::splat(-1.5201354395176379),
-                )),
+                (V::mul_add(V::splat(tok, 2.9590423), z, V::splat(tok, -1.5201354))),
                 p7_3,
-                V::splat(-0.4210126814824571) * p6_3,
+                V::splat(tok, -0.42101267) * p6_3,
             );
             let p9_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.0138551574606534),
-                    z,
-                    V::splat(-1.5395854519535845),
-                )),
+                (V::mul_add(V::splat(tok, 3.0138552), z, V::splat(tok, -1.5395855))),
                 p8_3,
-                V::splat(-0.4628784498188207) * p7_3,
+                V::splat(tok, -0.46287844) * p7_3,
             );
             let p10_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(3.067995813819107),
-                    z,
-                    V::splat(-1.5609101508904228),
-                )),
+                (V::mul_add(V::splat(tok, 3.0679958), z, V::splat(tok, -1.5609101))),
                 p9_3,
-                V::splat(-0.4994644117109556) * p8_3,
+                V::splat(tok, -0.49946442) * p8_3,
             );
-            out.put_pair(9, 15, V::splat(0.5641895835477563), c3, s3);
+            out.put_pair(9, 15, V::splat(tok, 0.5641896), c3, s3);
             out.put_pair(17, 23, p4_3, c3, s3);
             out.put_pair(27, 33, p5_3, c3, s3);
             out.put_pair(39, 45, p6_3, c3, s3);
@@ -5676,56 +5501,36 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p5_4 = V::mul_add(
-                V::splat(1.9306232378700259),
+                V::splat(tok, 1.9306233),
                 z,
-                V::splat(-1.0530672206563778),
+                V::splat(tok, -1.0530672),
             );
             let p6_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.899531956242802),
-                    z,
-                    V::splat(-1.54100999073044),
-                )),
+                (V::mul_add(V::splat(tok, 2.8995318), z, V::splat(tok, -1.54101))),
                 p5_4,
-                V::splat(-0.1156591688774605),
+                V::splat(tok, -0.11565917),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.8092448081814125),
-                    z,
-                    V::splat(-1.4694511304333542),
-                )),
+                (V::mul_add(V::splat(tok, 2.8092449), z, V::splat(tok, -1.4694512))),
                 p6_4,
-                V::splat(-0.2650900770311924) * p5_4,
+                V::splat(tok, -0.26509008) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.8185012778806584),
-                    z,
-                    V::splat(-1.458988896785282),
-                )),
+                (V::mul_add(V::splat(tok, 2.8185012), z, V::splat(tok, -1.4589889))),
                 p7_4,
-                V::splat(-0.31671440326955663) * p6_4,
+                V::splat(tok, -0.3167144) * p6_4,
             );
             let p9_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.857909830072952),
-                    z,
-                    V::splat(-1.4687709962604028),
-                )),
+                (V::mul_add(V::splat(tok, 2.85791), z, V::splat(tok, -1.468771))),
                 p8_4,
-                V::splat(-0.3623366526147683) * p7_4,
+                V::splat(tok, -0.36233667) * p7_4,
             );
             let p10_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.90650965419876),
-                    z,
-                    V::splat(-1.4860350111692908),
-                )),
+                (V::mul_add(V::splat(tok, 2.9065096), z, V::splat(tok, -1.486035))),
                 p9_4,
-                V::splat(-0.4026717284179779) * p8_4,
+                V::splat(tok, -0.40267172) * p8_4,
             );
-            out.put_pair(16, 24, V::splat(0.5641895835477563), c4, s4);
+            out.put_pair(16, 24, V::splat(tok, 0.5641896), c4, s4);
             out.put_pair(26, 34, p5_4, c4, s4);
             out.put_pair(38, 46, p6_4, c4, s4);
             out.put_pair(52, 60, p7_4, c4, s4);
@@ -5736,47 +5541,31 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p6_5 = V::mul_add(
-                V::splat(1.9372907976789833),
+                V::splat(tok, 1.9372908),
                 z,
-                V::splat(-1.0431565833656065),
+                V::splat(tok, -1.0431566),
             );
             let p7_5 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.859783226301781),
-                    z,
-                    V::splat(-1.5105521656876075),
-                )),
+                (V::mul_add(V::splat(tok, 2.8597832), z, V::splat(tok, -1.5105522))),
                 p6_5,
-                V::splat(-0.09834730877522758),
+                V::splat(tok, -0.098347306),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.7520428421059755),
-                    z,
-                    V::splat(-1.4353792078435088),
-                )),
+                (V::mul_add(V::splat(tok, 2.7520428), z, V::splat(tok, -1.4353793))),
                 p7_5,
-                V::splat(-0.2273626610065359) * p6_5,
+                V::splat(tok, -0.22736266) * p6_5,
             );
             let p9_5 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.7503431561099028),
-                    z,
-                    V::splat(-1.422004046657442),
-                )),
+                (V::mul_add(V::splat(tok, 2.750343), z, V::splat(tok, -1.4220041))),
                 p8_5,
-                V::splat(-0.2750005296163594) * p7_5,
+                V::splat(tok, -0.27500054) * p7_5,
             );
             let p10_5 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.781756151785651),
-                    z,
-                    V::splat(-1.4292230855039059),
-                )),
+                (V::mul_add(V::splat(tok, 2.7817562), z, V::splat(tok, -1.4292231))),
                 p9_5,
-                V::splat(-0.3178996119403165) * p8_5,
+                V::splat(tok, -0.3178996) * p8_5,
             );
-            out.put_pair(25, 35, V::splat(0.5641895835477563), c5, s5);
+            out.put_pair(25, 35, V::splat(tok, 0.5641896), c5, s5);
             out.put_pair(37, 47, p6_5, c5, s5);
             out.put_pair(51, 61, p7_5, c5, s5);
             out.put_pair(67, 77, p8_5, c5, s5);
@@ -5786,38 +5575,26 @@ pub(crate) mod batch {
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p7_6 = V::mul_add(
-                V::splat(1.941509510276027),
+                V::splat(tok, 1.9415095),
                 z,
-                V::splat(-1.035471738813881),
+                V::splat(tok, -1.0354718),
             );
             let p8_6 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.8286847111157187),
-                    z,
-                    V::splat(-1.48644608348826),
-                )),
+                (V::mul_add(V::splat(tok, 2.8286848), z, V::splat(tok, -1.4864461))),
                 p7_6,
-                V::splat(-0.08542983972761099),
+                V::splat(tok, -0.08542984),
             );
             let p9_6 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.708015729504988),
-                    z,
-                    V::splat(-1.4085035373276718),
-                )),
+                (V::mul_add(V::splat(tok, 2.7080157), z, V::splat(tok, -1.4085035))),
                 p8_6,
-                V::splat(-0.19879211137140934) * p7_6,
+                V::splat(tok, -0.19879211) * p7_6,
             );
             let p10_6 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.697527844591525),
-                    z,
-                    V::splat(-1.3927086114933689),
-                )),
+                (V::mul_add(V::splat(tok, 2.697528), z, V::splat(tok, -1.3927087))),
                 p9_6,
-                V::splat(-0.24282375071240564) * p8_6,
+                V::splat(tok, -0.24282375) * p8_6,
             );
-            out.put_pair(36, 48, V::splat(0.5641895835477563), c6, s6);
+            out.put_pair(36, 48, V::splat(tok, 0.5641896), c6, s6);
             out.put_pair(50, 62, p7_6, c6, s6);
             out.put_pair(66, 78, p8_6, c6, s6);
             out.put_pair(84, 96, p9_6, c6, s6);
@@ -5826,29 +5603,21 @@ pub(crate) mod batch {
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p8_7 = V::mul_add(
-                V::splat(1.9443443495449788),
+                V::splat(tok, 1.9443444),
                 z,
-                V::splat(-1.029358773288518),
+                V::splat(tok, -1.0293587),
             );
             let p9_7 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.803735980656952),
-                    z,
-                    V::splat(-1.4669702189815013),
-                )),
+                (V::mul_add(V::splat(tok, 2.803736), z, V::splat(tok, -1.4669702))),
                 p8_7,
-                V::splat(-0.0754522935862463),
+                V::splat(tok, -0.07545229),
             );
             let p10_7 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.6730491397150256),
-                    z,
-                    V::splat(-1.3867698544386222),
-                )),
+                (V::mul_add(V::splat(tok, 2.6730492), z, V::splat(tok, -1.3867699))),
                 p9_7,
-                V::splat(-0.17646386269863326) * p8_7,
+                V::splat(tok, -0.17646386) * p8_7,
             );
-            out.put_pair(49, 63, V::splat(0.5641895835477563), c7, s7);
+            out.put_pair(49, 63, V::splat(tok, 0.5641896), c7, s7);
             out.put_pair(65, 79, p8_7, c7, s7);
             out.put_pair(83, 97, p9_7, c7, s7);
             out.put_pair(103, 117, p10_7, c7, s7);
@@ -5856,36 +5625,583 @@ pub(crate) mod batch {
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let p9_8 = V::mul_add(
-                V::splat(1.9463394967658718),
+                V::splat(tok, 1.9463395),
                 z,
-                V::splat(-1.024389208824143),
+                V::splat(tok, -1.0243893),
             );
             let p10_8 = V::mul_add(
-                (V::mul_add(
-                    V::splat(2.7833026904436093),
-                    z,
-                    V::splat(-1.4509447609330093),
-                )),
+                (V::mul_add(V::splat(tok, 2.7833028), z, V::splat(tok, -1.4509448))),
                 p9_8,
-                V::splat(-0.06752807149693352),
+                V::splat(tok, -0.06752807),
             );
-            out.put_pair(64, 80, V::splat(0.5641895835477563), c8, s8);
+            out.put_pair(64, 80, V::splat(tok, 0.5641896), c8, s8);
             out.put_pair(82, 98, p9_8, c8, s8);
             out.put_pair(102, 118, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
             let p10_9 = V::mul_add(
-                V::splat(1.9477961198531304),
+                V::splat(tok, 1.9477961),
                 z,
-                V::splat(-1.0202741580183063),
+                V::splat(tok, -1.0202742),
             );
-            out.put_pair(81, 99, V::splat(0.5641895835477563), c9, s9);
+            out.put_pair(81, 99, V::splat(tok, 0.5641896), c9, s9);
             out.put_pair(101, 119, p10_9, c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, xs, -(s9 * ys));
             let s10 = V::mul_add(c9, ys, s9 * xs);
-            out.put_pair(100, 120, V::splat(0.5641895835477563), c10, s10);
+            out.put_pair(100, 120, V::splat(tok, 0.5641896), c10, s10);
+            out.end_order(c10, s10);
+        }
+    }
+    impl Body<f64> for MakhotkinModified10 {
+        const N: usize = 121;
+        /// makhotkin-modified up to degree 10, `f64` lanes: 121 values; 119 fma, 167 mul, 0 add, 1 div, 1 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let rho2 = V::mul_add(x, x, y * y);
+            let off_pole = V::gt(rho2, V::splat(tok, 0.0));
+            let inv = V::splat(tok, 1.0) / rho2.sqrt();
+            let xs = V::select(off_pole, x * inv, V::splat(tok, 1.0));
+            let ys = V::select(off_pole, y * inv, V::splat(tok, 0.0));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 1.196826841204298),
+                z,
+                V::splat(tok, -0.7978845608028654),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.3333333333333335),
+                    z,
+                    V::splat(tok, -1.7777777777777777),
+                )),
+                p1_0,
+                V::splat(tok, -0.22163460022301815),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(V::splat(tok, 3.5), z, V::splat(tok, -1.8))),
+                p2_0,
+                V::splat(tok, -0.7) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(V::splat(tok, 3.6), z, V::splat(tok, -1.8285714285714285))),
+                p3_0,
+                V::splat(tok, -0.7714285714285715) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.6666666666666665),
+                    z,
+                    V::splat(tok, -1.8518518518518519),
+                )),
+                p4_0,
+                V::splat(tok, -0.8148148148148148) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.7142857142857144),
+                    z,
+                    V::splat(tok, -1.87012987012987),
+                )),
+                p5_0,
+                V::splat(tok, -0.8441558441558441) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(V::splat(tok, 3.75), z, V::splat(tok, -1.8846153846153846))),
+                p6_0,
+                V::splat(tok, -0.8653846153846154) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.7777777777777777),
+                    z,
+                    V::splat(tok, -1.8962962962962964),
+                )),
+                p7_0,
+                V::splat(tok, -0.8814814814814815) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(V::splat(tok, 3.8), z, V::splat(tok, -1.9058823529411764))),
+                p8_0,
+                V::splat(tok, -0.8941176470588236) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.8181818181818183),
+                    z,
+                    V::splat(tok, -1.9138755980861244),
+                )),
+                p9_0,
+                V::splat(tok, -0.9043062200956937) * p8_0,
+            );
+            out.put(0, V::splat(tok, 0.3989422804014327));
+            out.put(2, p1_0);
+            out.put(6, p2_0);
+            out.put(12, p3_0);
+            out.put(20, p4_0);
+            out.put(30, p5_0);
+            out.put(42, p6_0);
+            out.put(56, p7_0);
+            out.put(72, p8_0);
+            out.put(90, p9_0);
+            out.put(110, p10_0);
+            let p2_1 = V::mul_add(
+                V::splat(tok, 1.8467439092237181),
+                z,
+                V::splat(tok, -1.1080463455342309),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.1304951684997055),
+                    z,
+                    V::splat(tok, -1.6994116628998401),
+                )),
+                p2_1,
+                V::splat(tok, -0.23124891541124432),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.1749015732775088),
+                    z,
+                    V::splat(tok, -1.6630436812405998),
+                )),
+                p3_1,
+                V::splat(tok, -0.50709255283711) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.246547348555254),
+                    z,
+                    V::splat(tok, -1.6724637856193734),
+                )),
+                p4_1,
+                V::splat(tok, -0.5726371269248889) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.3163854870042924),
+                    z,
+                    V::splat(tok, -1.6929800038553382),
+                )),
+                p5_1,
+                V::splat(tok, -0.6228728724574081) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.378319623460881),
+                    z,
+                    V::splat(tok, -1.7151468857570626),
+                )),
+                p6_1,
+                V::splat(tok, -0.6629473473199687) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.431855201172708),
+                    z,
+                    V::splat(tok, -1.736114984122664),
+                )),
+                p7_1,
+                V::splat(tok, -0.6956342262598829) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.4779080142873466),
+                    z,
+                    V::splat(tok, -1.755105282751819),
+                )),
+                p8_1,
+                V::splat(tok, -0.7227485895867295) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.5176323534072425),
+                    z,
+                    V::splat(tok, -1.7720403584833475),
+                )),
+                p9_1,
+                V::splat(tok, -0.7455624337149396) * p8_1,
+            );
+            out.put_pair(1, 3, V::splat(tok, 0.5641895835477563), xs, ys);
+            out.put_pair(5, 7, p2_1, xs, ys);
+            out.put_pair(11, 13, p3_1, xs, ys);
+            out.put_pair(19, 21, p4_1, xs, ys);
+            out.put_pair(29, 31, p5_1, xs, ys);
+            out.put_pair(41, 43, p6_1, xs, ys);
+            out.put_pair(55, 57, p7_1, xs, ys);
+            out.put_pair(71, 73, p8_1, xs, ys);
+            out.put_pair(89, 91, p9_1, xs, ys);
+            out.put_pair(109, 111, p10_1, xs, ys);
+            out.end_order(xs, ys);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let p3_2 = V::mul_add(
+                V::splat(tok, 1.8971953646008266),
+                z,
+                V::splat(tok, -1.084111636914758),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.0240029774813206),
+                    z,
+                    V::splat(tok, -1.632001606894681),
+                )),
+                p3_2,
+                V::splat(tok, -0.17562625810459162),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.9983810747730786),
+                    z,
+                    V::splat(tok, -1.5749072311939403),
+                )),
+                p4_2,
+                V::splat(tok, -0.391788846198531) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.041545879172873),
+                    z,
+                    V::splat(tok, -1.5739468185929553),
+                )),
+                p5_2,
+                V::splat(tok, -0.45221720341318944) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.1010099132650852),
+                    z,
+                    V::splat(tok, -1.590261493982095),
+                )),
+                p6_2,
+                V::splat(tok, -0.5022886112821943) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.1613922029807258),
+                    z,
+                    V::splat(tok, -1.6116901426960564),
+                )),
+                p7_2,
+                V::splat(tok, -0.5446393645090098) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.217878774869758),
+                    z,
+                    V::splat(tok, -1.633845569902911),
+                )),
+                p8_2,
+                V::splat(tok, -0.5808100980576886) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.2691880084730545),
+                    z,
+                    V::splat(tok, -1.6550776383748296),
+                )),
+                p9_2,
+                V::splat(tok, -0.6119580741662263) * p8_2,
+            );
+            out.put_pair(4, 8, V::splat(tok, 0.5641895835477563), c2, s2);
+            out.put_pair(10, 14, p3_2, c2, s2);
+            out.put_pair(18, 22, p4_2, c2, s2);
+            out.put_pair(28, 32, p5_2, c2, s2);
+            out.put_pair(40, 44, p6_2, c2, s2);
+            out.put_pair(54, 58, p7_2, c2, s2);
+            out.put_pair(70, 74, p8_2, c2, s2);
+            out.put_pair(88, 92, p9_2, c2, s2);
+            out.put_pair(108, 112, p10_2, c2, s2);
+            out.end_order(c2, s2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let p4_3 = V::mul_add(
+                V::splat(tok, 1.9191925676063077),
+                z,
+                V::splat(tok, -1.0662180931146155),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.9519471149645153),
+                    z,
+                    V::splat(tok, -1.5803353241729223),
+                )),
+                p4_3,
+                V::splat(tok, -0.13988530772856247),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.886768291899834),
+                    z,
+                    V::splat(tok, -1.5140393139334793),
+                )),
+                p5_3,
+                V::splat(tok, -0.31691853709753226) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.910273747739425),
+                    z,
+                    V::splat(tok, -1.5073725565214458),
+                )),
+                p6_3,
+                V::splat(tok, -0.3728381350172782) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.959042267763341),
+                    z,
+                    V::splat(tok, -1.5201354395176379),
+                )),
+                p7_3,
+                V::splat(tok, -0.4210126814824571) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.0138551574606534),
+                    z,
+                    V::splat(tok, -1.5395854519535845),
+                )),
+                p8_3,
+                V::splat(tok, -0.4628784498188207) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 3.067995813819107),
+                    z,
+                    V::splat(tok, -1.5609101508904228),
+                )),
+                p9_3,
+                V::splat(tok, -0.4994644117109556) * p8_3,
+            );
+            out.put_pair(9, 15, V::splat(tok, 0.5641895835477563), c3, s3);
+            out.put_pair(17, 23, p4_3, c3, s3);
+            out.put_pair(27, 33, p5_3, c3, s3);
+            out.put_pair(39, 45, p6_3, c3, s3);
+            out.put_pair(53, 59, p7_3, c3, s3);
+            out.put_pair(69, 75, p8_3, c3, s3);
+            out.put_pair(87, 93, p9_3, c3, s3);
+            out.put_pair(107, 113, p10_3, c3, s3);
+            out.end_order(c3, s3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let p5_4 = V::mul_add(
+                V::splat(tok, 1.9306232378700259),
+                z,
+                V::splat(tok, -1.0530672206563778),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.899531956242802),
+                    z,
+                    V::splat(tok, -1.54100999073044),
+                )),
+                p5_4,
+                V::splat(tok, -0.1156591688774605),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.8092448081814125),
+                    z,
+                    V::splat(tok, -1.4694511304333542),
+                )),
+                p6_4,
+                V::splat(tok, -0.2650900770311924) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.8185012778806584),
+                    z,
+                    V::splat(tok, -1.458988896785282),
+                )),
+                p7_4,
+                V::splat(tok, -0.31671440326955663) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.857909830072952),
+                    z,
+                    V::splat(tok, -1.4687709962604028),
+                )),
+                p8_4,
+                V::splat(tok, -0.3623366526147683) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.90650965419876),
+                    z,
+                    V::splat(tok, -1.4860350111692908),
+                )),
+                p9_4,
+                V::splat(tok, -0.4026717284179779) * p8_4,
+            );
+            out.put_pair(16, 24, V::splat(tok, 0.5641895835477563), c4, s4);
+            out.put_pair(26, 34, p5_4, c4, s4);
+            out.put_pair(38, 46, p6_4, c4, s4);
+            out.put_pair(52, 60, p7_4, c4, s4);
+            out.put_pair(68, 76, p8_4, c4, s4);
+            out.put_pair(86, 94, p9_4, c4, s4);
+            out.put_pair(106, 114, p10_4, c4, s4);
+            out.end_order(c4, s4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let p6_5 = V::mul_add(
+                V::splat(tok, 1.9372907976789833),
+                z,
+                V::splat(tok, -1.0431565833656065),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.859783226301781),
+                    z,
+                    V::splat(tok, -1.5105521656876075),
+                )),
+                p6_5,
+                V::splat(tok, -0.09834730877522758),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.7520428421059755),
+                    z,
+                    V::splat(tok, -1.4353792078435088),
+                )),
+                p7_5,
+                V::splat(tok, -0.2273626610065359) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.7503431561099028),
+                    z,
+                    V::splat(tok, -1.422004046657442),
+                )),
+                p8_5,
+                V::splat(tok, -0.2750005296163594) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.781756151785651),
+                    z,
+                    V::splat(tok, -1.4292230855039059),
+                )),
+                p9_5,
+                V::splat(tok, -0.3178996119403165) * p8_5,
+            );
+            out.put_pair(25, 35, V::splat(tok, 0.5641895835477563), c5, s5);
+            out.put_pair(37, 47, p6_5, c5, s5);
+            out.put_pair(51, 61, p7_5, c5, s5);
+            out.put_pair(67, 77, p8_5, c5, s5);
+            out.put_pair(85, 95, p9_5, c5, s5);
+            out.put_pair(105, 115, p10_5, c5, s5);
+            out.end_order(c5, s5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let p7_6 = V::mul_add(
+                V::splat(tok, 1.941509510276027),
+                z,
+                V::splat(tok, -1.035471738813881),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.8286847111157187),
+                    z,
+                    V::splat(tok, -1.48644608348826),
+                )),
+                p7_6,
+                V::splat(tok, -0.08542983972761099),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.708015729504988),
+                    z,
+                    V::splat(tok, -1.4085035373276718),
+                )),
+                p8_6,
+                V::splat(tok, -0.19879211137140934) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.697527844591525),
+                    z,
+                    V::splat(tok, -1.3927086114933689),
+                )),
+                p9_6,
+                V::splat(tok, -0.24282375071240564) * p8_6,
+            );
+            out.put_pair(36, 48, V::splat(tok, 0.5641895835477563), c6, s6);
+            out.put_pair(50, 62, p7_6, c6, s6);
+            out.put_pair(66, 78, p8_6, c6, s6);
+            out.put_pair(84, 96, p9_6, c6, s6);
+            out.put_pair(104, 116, p10_6, c6, s6);
+            out.end_order(c6, s6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let p8_7 = V::mul_add(
+                V::splat(tok, 1.9443443495449788),
+                z,
+                V::splat(tok, -1.029358773288518),
+            );
+            let p9_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.803735980656952),
+                    z,
+                    V::splat(tok, -1.4669702189815013),
+                )),
+                p8_7,
+                V::splat(tok, -0.0754522935862463),
+            );
+            let p10_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.6730491397150256),
+                    z,
+                    V::splat(tok, -1.3867698544386222),
+                )),
+                p9_7,
+                V::splat(tok, -0.17646386269863326) * p8_7,
+            );
+            out.put_pair(49, 63, V::splat(tok, 0.5641895835477563), c7, s7);
+            out.put_pair(65, 79, p8_7, c7, s7);
+            out.put_pair(83, 97, p9_7, c7, s7);
+            out.put_pair(103, 117, p10_7, c7, s7);
+            out.end_order(c7, s7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let p9_8 = V::mul_add(
+                V::splat(tok, 1.9463394967658718),
+                z,
+                V::splat(tok, -1.024389208824143),
+            );
+            let p10_8 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 2.7833026904436093),
+                    z,
+                    V::splat(tok, -1.4509447609330093),
+                )),
+                p9_8,
+                V::splat(tok, -0.06752807149693352),
+            );
+            out.put_pair(64, 80, V::splat(tok, 0.5641895835477563), c8, s8);
+            out.put_pair(82, 98, p9_8, c8, s8);
+            out.put_pair(102, 118, p10_8, c8, s8);
+            out.end_order(c8, s8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let p10_9 = V::mul_add(
+                V::splat(tok, 1.9477961198531304),
+                z,
+                V::splat(tok, -1.0202741580183063),
+            );
+            out.put_pair(81, 99, V::splat(tok, 0.5641895835477563), c9, s9);
+            out.put_pair(101, 119, p10_9, c9, s9);
+            out.end_order(c9, s9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            out.put_pair(100, 120, V::splat(tok, 0.5641895835477563), c10, s10);
             out.end_order(c10, s10);
         }
     }

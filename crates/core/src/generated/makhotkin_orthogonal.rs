@@ -2376,35 +2376,57 @@ pub(crate) mod batch {
         const N: usize = 1;
         /// makhotkin-orthogonal up to degree 0, `f32` lanes: 1 values; 0 fma, 1 mul, 0 add, 0 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let sz = z.sqrt();
-            out.put(0, V::splat(0.5641896) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
         }
     }
     impl Body<f64> for MakhotkinOrthogonal0 {
         const N: usize = 1;
         /// makhotkin-orthogonal up to degree 0, `f64` lanes: 1 values; 0 fma, 1 mul, 0 add, 0 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, z: V, out: &mut S) {
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            z: V,
+            out: &mut S,
+        ) {
             let sz = z.sqrt();
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
         }
     }
     impl Body<f32> for MakhotkinOrthogonal1 {
         const N: usize = 4;
         /// makhotkin-orthogonal up to degree 1, `f32` lanes: 4 values; 1 fma, 8 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
-            out.put(0, V::splat(0.5641896) * sz);
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
+            );
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.end_order(cz1, sz1);
         }
     }
@@ -2412,21 +2434,27 @@ pub(crate) mod batch {
         const N: usize = 4;
         /// makhotkin-orthogonal up to degree 1, `f64` lanes: 4 values; 1 fma, 8 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.end_order(cz1, sz1);
         }
     }
@@ -2434,31 +2462,41 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// makhotkin-orthogonal up to degree 2, `f32` lanes: 9 values; 6 fma, 17 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
-            let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
-                p1_0,
-                V::splat(-0.5428917),
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
             );
-            out.put(0, V::splat(0.5641896) * sz);
+            let p2_0 = V::mul_add(
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
+                p1_0,
+                V::splat(tok, -0.5428917),
+            );
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.end_order(cz1, sz1);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.end_order(cz2, sz2);
         }
     }
@@ -2466,43 +2504,49 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// makhotkin-orthogonal up to degree 2, `f64` lanes: 9 values; 6 fma, 17 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.1773242158072694),
+                    V::splat(tok, -2.1773242158072694),
                 )),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428916798921333),
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
             let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
+                V::splat(tok, 9.772050238058398),
                 z,
-                V::splat(-5.863230142835039),
+                V::splat(tok, -5.863230142835039),
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.end_order(cz1, sz1);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
             out.end_order(cz2, sz2);
         }
     }
@@ -2510,35 +2554,45 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// makhotkin-orthogonal up to degree 3, `f32` lanes: 16 values; 13 fma, 29 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
                 p1_0,
-                V::splat(-0.5428917),
+                V::splat(tok, -0.5428917),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.078461))),
                 p2_0,
-                V::splat(-0.98994946) * p1_0,
+                V::splat(tok, -0.98994946) * p1_0,
             );
-            out.put(0, V::splat(0.5641896) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.403331))),
                 p2_1,
-                V::splat(-1.7305084),
+                V::splat(tok, -1.7305084),
             );
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.end_order(cz1, sz1);
@@ -2546,15 +2600,19 @@ pub(crate) mod batch {
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            let p3_2 = V::mul_add(
+                V::splat(tok, 24.977737),
+                z,
+                V::splat(tok, -14.272993),
+            );
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.end_order(cz2, sz2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440698), cz3, sz3);
             out.end_order(cz3, sz3);
         }
     }
@@ -2562,55 +2620,61 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// makhotkin-orthogonal up to degree 3, `f64` lanes: 16 values; 13 fma, 29 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.1773242158072694),
+                    V::splat(tok, -2.1773242158072694),
                 )),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428916798921333),
             );
             let p3_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.041451884327381),
+                    V::splat(tok, 4.041451884327381),
                     z,
-                    V::splat(-2.0784609690826525),
+                    V::splat(tok, -2.0784609690826525),
                 )),
                 p2_0,
-                V::splat(-0.9899494936611666) * p1_0,
+                V::splat(tok, -0.9899494936611666) * p1_0,
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
             let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
+                V::splat(tok, 9.772050238058398),
                 z,
-                V::splat(-5.863230142835039),
+                V::splat(tok, -5.863230142835039),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.427188724235731),
+                    V::splat(tok, 4.427188724235731),
                     z,
-                    V::splat(-2.4033310217279684),
+                    V::splat(tok, -2.4033310217279684),
                 )),
                 p2_1,
-                V::splat(-1.7305084250638894),
+                V::splat(tok, -1.7305084250638894),
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.end_order(cz1, sz1);
@@ -2619,18 +2683,18 @@ pub(crate) mod batch {
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
-                V::splat(24.977737626138797),
+                V::splat(tok, 24.977737626138797),
                 z,
-                V::splat(-14.27299292922217),
+                V::splat(tok, -14.27299292922217),
             );
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.end_order(cz2, sz2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440697438826296), cz3, sz3);
             out.end_order(cz3, sz3);
         }
     }
@@ -2638,46 +2702,56 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// makhotkin-orthogonal up to degree 4, `f32` lanes: 25 values; 22 fma, 44 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
                 p1_0,
-                V::splat(-0.5428917),
+                V::splat(tok, -0.5428917),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.078461))),
                 p2_0,
-                V::splat(-0.98994946) * p1_0,
+                V::splat(tok, -0.98994946) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                (V::mul_add(V::splat(tok, 4.0249224), z, V::splat(tok, -2.044405))),
                 p3_0,
-                V::splat(-0.99591) * p2_0,
+                V::splat(tok, -0.99591) * p2_0,
             );
-            out.put(0, V::splat(0.5641896) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
             out.put(20, p4_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.403331))),
                 p2_1,
-                V::splat(-1.7305084),
+                V::splat(tok, -1.7305084),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.2223356))),
                 p3_1,
-                V::splat(-0.95831484) * p2_1,
+                V::splat(tok, -0.95831484) * p2_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -2686,13 +2760,17 @@ pub(crate) mod batch {
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
-            let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
-                p3_2,
-                V::splat(-3.6783814),
+            let p3_2 = V::mul_add(
+                V::splat(tok, 24.977737),
+                z,
+                V::splat(tok, -14.272993),
             );
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            let p4_2 = V::mul_add(
+                (V::mul_add(V::splat(tok, 4.8107023), z, V::splat(tok, -2.596252))),
+                p3_2,
+                V::splat(tok, -3.6783814),
+            );
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.end_order(cz2, sz2);
@@ -2700,15 +2778,15 @@ pub(crate) mod batch {
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
-            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            let p4_3 = V::mul_add(V::splat(tok, 60.08023), z, V::splat(tok, -33.377907));
+            out.put_pair(9, 15, V::splat(tok, 9.440698), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.end_order(cz3, sz3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
-            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743), cz4, sz4);
             out.end_order(cz4, sz4);
         }
     }
@@ -2716,44 +2794,50 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// makhotkin-orthogonal up to degree 4, `f64` lanes: 25 values; 22 fma, 44 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.1773242158072694),
+                    V::splat(tok, -2.1773242158072694),
                 )),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428916798921333),
             );
             let p3_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.041451884327381),
+                    V::splat(tok, 4.041451884327381),
                     z,
-                    V::splat(-2.0784609690826525),
+                    V::splat(tok, -2.0784609690826525),
                 )),
                 p2_0,
-                V::splat(-0.9899494936611666) * p1_0,
+                V::splat(tok, -0.9899494936611666) * p1_0,
             );
             let p4_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.024922359499621),
+                    V::splat(tok, 4.024922359499621),
                     z,
-                    V::splat(-2.0444050079998077),
+                    V::splat(tok, -2.0444050079998077),
                 )),
                 p3_0,
-                V::splat(-0.9959100033104786) * p2_0,
+                V::splat(tok, -0.9959100033104786) * p2_0,
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -2761,29 +2845,29 @@ pub(crate) mod batch {
             let cz1 = xs * sz;
             let sz1 = ys * sz;
             let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
+                V::splat(tok, 9.772050238058398),
                 z,
-                V::splat(-5.863230142835039),
+                V::splat(tok, -5.863230142835039),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.427188724235731),
+                    V::splat(tok, 4.427188724235731),
                     z,
-                    V::splat(-2.4033310217279684),
+                    V::splat(tok, -2.4033310217279684),
                 )),
                 p2_1,
-                V::splat(-1.7305084250638894),
+                V::splat(tok, -1.7305084250638894),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.2223355980148636),
+                    V::splat(tok, -2.2223355980148636),
                 )),
                 p3_1,
-                V::splat(-0.9583148474999099) * p2_1,
+                V::splat(tok, -0.9583148474999099) * p2_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -2793,20 +2877,20 @@ pub(crate) mod batch {
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
-                V::splat(24.977737626138797),
+                V::splat(tok, 24.977737626138797),
                 z,
-                V::splat(-14.27299292922217),
+                V::splat(tok, -14.27299292922217),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.810702354423639),
+                    V::splat(tok, 4.810702354423639),
                     z,
-                    V::splat(-2.5962520642921225),
+                    V::splat(tok, -2.5962520642921225),
                 )),
                 p3_2,
-                V::splat(-3.6783814654971985),
+                V::splat(tok, -3.6783814654971985),
             );
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.end_order(cz2, sz2);
@@ -2815,18 +2899,18 @@ pub(crate) mod batch {
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
-                V::splat(60.08023060312091),
+                V::splat(tok, 60.08023060312091),
                 z,
-                V::splat(-33.37790589062273),
+                V::splat(tok, -33.37790589062273),
             );
-            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440697438826296), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.end_order(cz3, sz3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
-            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743534373637), cz4, sz4);
             out.end_order(cz4, sz4);
         }
     }
@@ -2834,33 +2918,43 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// makhotkin-orthogonal up to degree 5, `f32` lanes: 36 values; 33 fma, 62 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
                 p1_0,
-                V::splat(-0.5428917),
+                V::splat(tok, -0.5428917),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.078461))),
                 p2_0,
-                V::splat(-0.98994946) * p1_0,
+                V::splat(tok, -0.98994946) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                (V::mul_add(V::splat(tok, 4.0249224), z, V::splat(tok, -2.044405))),
                 p3_0,
-                V::splat(-0.99591) * p2_0,
+                V::splat(tok, -0.99591) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                (V::mul_add(V::splat(tok, 4.016632), z, V::splat(tok, -2.0286021))),
                 p4_0,
-                V::splat(-0.99794024) * p3_0,
+                V::splat(tok, -0.99794024) * p3_0,
             );
-            out.put(0, V::splat(0.5641896) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -2868,23 +2962,23 @@ pub(crate) mod batch {
             out.put(30, p5_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.403331))),
                 p2_1,
-                V::splat(-1.7305084),
+                V::splat(tok, -1.7305084),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.2223356))),
                 p3_1,
-                V::splat(-0.95831484) * p2_1,
+                V::splat(tok, -0.95831484) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                (V::mul_add(V::splat(tok, 4.157609), z, V::splat(tok, -2.1417987))),
                 p4_1,
-                V::splat(-0.9799579) * p3_1,
+                V::splat(tok, -0.9799579) * p3_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -2894,18 +2988,22 @@ pub(crate) mod batch {
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 24.977737),
+                z,
+                V::splat(tok, -14.272993),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                (V::mul_add(V::splat(tok, 4.8107023), z, V::splat(tok, -2.596252))),
                 p3_2,
-                V::splat(-3.6783814),
+                V::splat(tok, -3.6783814),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                (V::mul_add(V::splat(tok, 4.4907312), z, V::splat(tok, -2.358768))),
                 p4_2,
-                V::splat(-0.93348765) * p3_2,
+                V::splat(tok, -0.93348765) * p3_2,
             );
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -2914,13 +3012,13 @@ pub(crate) mod batch {
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p4_3 = V::mul_add(V::splat(tok, 60.08023), z, V::splat(tok, -33.377907));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                (V::mul_add(V::splat(tok, 5.1854496), z, V::splat(tok, -2.776049))),
                 p4_3,
-                V::splat(-7.69242),
+                V::splat(tok, -7.69242),
             );
-            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440698), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.end_order(cz3, sz3);
@@ -2928,15 +3026,15 @@ pub(crate) mod batch {
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
-            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
-            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            let p5_4 = V::mul_add(V::splat(tok, 139.32628), z, V::splat(tok, -75.99615));
+            out.put_pair(16, 24, V::splat(tok, 20.026743), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.end_order(cz4, sz4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
-            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.008453), cz5, sz5);
             out.end_order(cz5, sz5);
         }
     }
@@ -2944,53 +3042,59 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// makhotkin-orthogonal up to degree 5, `f64` lanes: 36 values; 33 fma, 62 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.1773242158072694),
+                    V::splat(tok, -2.1773242158072694),
                 )),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428916798921333),
             );
             let p3_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.041451884327381),
+                    V::splat(tok, 4.041451884327381),
                     z,
-                    V::splat(-2.0784609690826525),
+                    V::splat(tok, -2.0784609690826525),
                 )),
                 p2_0,
-                V::splat(-0.9899494936611666) * p1_0,
+                V::splat(tok, -0.9899494936611666) * p1_0,
             );
             let p4_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.024922359499621),
+                    V::splat(tok, 4.024922359499621),
                     z,
-                    V::splat(-2.0444050079998077),
+                    V::splat(tok, -2.0444050079998077),
                 )),
                 p3_0,
-                V::splat(-0.9959100033104786) * p2_0,
+                V::splat(tok, -0.9959100033104786) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.016632088371218),
+                    V::splat(tok, 4.016632088371218),
                     z,
-                    V::splat(-2.0286020648339487),
+                    V::splat(tok, -2.0286020648339487),
                 )),
                 p4_0,
-                V::splat(-0.9979402655783318) * p3_0,
+                V::splat(tok, -0.9979402655783318) * p3_0,
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -2999,38 +3103,38 @@ pub(crate) mod batch {
             let cz1 = xs * sz;
             let sz1 = ys * sz;
             let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
+                V::splat(tok, 9.772050238058398),
                 z,
-                V::splat(-5.863230142835039),
+                V::splat(tok, -5.863230142835039),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.427188724235731),
+                    V::splat(tok, 4.427188724235731),
                     z,
-                    V::splat(-2.4033310217279684),
+                    V::splat(tok, -2.4033310217279684),
                 )),
                 p2_1,
-                V::splat(-1.7305084250638894),
+                V::splat(tok, -1.7305084250638894),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.2223355980148636),
+                    V::splat(tok, -2.2223355980148636),
                 )),
                 p3_1,
-                V::splat(-0.9583148474999099) * p2_1,
+                V::splat(tok, -0.9583148474999099) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.157609203101499),
+                    V::splat(tok, 4.157609203101499),
                     z,
-                    V::splat(-2.141798680385621),
+                    V::splat(tok, -2.141798680385621),
                 )),
                 p4_1,
-                V::splat(-0.9799578870122228) * p3_1,
+                V::splat(tok, -0.9799578870122228) * p3_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -3041,29 +3145,29 @@ pub(crate) mod batch {
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
-                V::splat(24.977737626138797),
+                V::splat(tok, 24.977737626138797),
                 z,
-                V::splat(-14.27299292922217),
+                V::splat(tok, -14.27299292922217),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.810702354423639),
+                    V::splat(tok, 4.810702354423639),
                     z,
-                    V::splat(-2.5962520642921225),
+                    V::splat(tok, -2.5962520642921225),
                 )),
                 p3_2,
-                V::splat(-3.6783814654971985),
+                V::splat(tok, -3.6783814654971985),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.4907311951024935),
+                    V::splat(tok, 4.4907311951024935),
                     z,
-                    V::splat(-2.358767900457875),
+                    V::splat(tok, -2.358767900457875),
                 )),
                 p4_2,
-                V::splat(-0.9334876415650786) * p3_2,
+                V::splat(tok, -0.9334876415650786) * p3_2,
             );
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -3073,20 +3177,20 @@ pub(crate) mod batch {
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
-                V::splat(60.08023060312091),
+                V::splat(tok, 60.08023060312091),
                 z,
-                V::splat(-33.37790589062273),
+                V::splat(tok, -33.37790589062273),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.185449728701348),
+                    V::splat(tok, 5.185449728701348),
                     z,
-                    V::splat(-2.776048844658298),
+                    V::splat(tok, -2.776048844658298),
                 )),
                 p4_3,
-                V::splat(-7.692420135339945),
+                V::splat(tok, -7.692420135339945),
             );
-            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440697438826296), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.end_order(cz3, sz3);
@@ -3095,18 +3199,18 @@ pub(crate) mod batch {
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
-                V::splat(139.32627210627683),
+                V::splat(tok, 139.32627210627683),
                 z,
-                V::splat(-75.99614842160554),
+                V::splat(tok, -75.99614842160554),
             );
-            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743534373637), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.end_order(cz4, sz4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
-            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.00845163777089), cz5, sz5);
             out.end_order(cz5, sz5);
         }
     }
@@ -3114,38 +3218,48 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// makhotkin-orthogonal up to degree 6, `f32` lanes: 49 values; 46 fma, 83 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
                 p1_0,
-                V::splat(-0.5428917),
+                V::splat(tok, -0.5428917),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.078461))),
                 p2_0,
-                V::splat(-0.98994946) * p1_0,
+                V::splat(tok, -0.98994946) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                (V::mul_add(V::splat(tok, 4.0249224), z, V::splat(tok, -2.044405))),
                 p3_0,
-                V::splat(-0.99591) * p2_0,
+                V::splat(tok, -0.99591) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                (V::mul_add(V::splat(tok, 4.016632), z, V::splat(tok, -2.0286021))),
                 p4_0,
-                V::splat(-0.99794024) * p3_0,
+                V::splat(tok, -0.99794024) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0199711))),
                 p5_0,
-                V::splat(-0.99881864) * p4_0,
+                V::splat(tok, -0.99881864) * p4_0,
             );
-            out.put(0, V::splat(0.5641896) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -3154,28 +3268,28 @@ pub(crate) mod batch {
             out.put(42, p6_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.403331))),
                 p2_1,
-                V::splat(-1.7305084),
+                V::splat(tok, -1.7305084),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.2223356))),
                 p3_1,
-                V::splat(-0.95831484) * p2_1,
+                V::splat(tok, -0.95831484) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                (V::mul_add(V::splat(tok, 4.157609), z, V::splat(tok, -2.1417987))),
                 p4_1,
-                V::splat(-0.9799579) * p3_1,
+                V::splat(tok, -0.9799579) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                (V::mul_add(V::splat(tok, 4.110961), z, V::splat(tok, -2.0986025))),
                 p5_1,
-                V::splat(-0.98878) * p4_1,
+                V::splat(tok, -0.98878) * p4_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -3186,23 +3300,27 @@ pub(crate) mod batch {
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 24.977737),
+                z,
+                V::splat(tok, -14.272993),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                (V::mul_add(V::splat(tok, 4.8107023), z, V::splat(tok, -2.596252))),
                 p3_2,
-                V::splat(-3.6783814),
+                V::splat(tok, -3.6783814),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                (V::mul_add(V::splat(tok, 4.4907312), z, V::splat(tok, -2.358768))),
                 p4_2,
-                V::splat(-0.93348765) * p3_2,
+                V::splat(tok, -0.93348765) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                (V::mul_add(V::splat(tok, 4.3333335), z, V::splat(tok, -2.2424242))),
                 p5_2,
-                V::splat(-0.9649505) * p4_2,
+                V::splat(tok, -0.9649505) * p4_2,
             );
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -3212,18 +3330,18 @@ pub(crate) mod batch {
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p4_3 = V::mul_add(V::splat(tok, 60.08023), z, V::splat(tok, -33.377907));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                (V::mul_add(V::splat(tok, 5.1854496), z, V::splat(tok, -2.776049))),
                 p4_3,
-                V::splat(-7.69242),
+                V::splat(tok, -7.69242),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                (V::mul_add(V::splat(tok, 4.7469287), z, V::splat(tok, -2.489648))),
                 p5_3,
-                V::splat(-0.91543245) * p4_3,
+                V::splat(tok, -0.91543245) * p4_3,
             );
-            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440698), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -3232,13 +3350,13 @@ pub(crate) mod batch {
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
-            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p5_4 = V::mul_add(V::splat(tok, 139.32628), z, V::splat(tok, -75.99615));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                (V::mul_add(V::splat(tok, 5.5432186), z, V::splat(tok, -2.9460464))),
                 p5_4,
-                V::splat(-15.956942),
+                V::splat(tok, -15.956942),
             );
-            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.end_order(cz4, sz4);
@@ -3246,15 +3364,15 @@ pub(crate) mod batch {
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
-            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
-            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            let p6_5 = V::mul_add(V::splat(tok, 315.2967), z, V::splat(tok, -169.77513));
+            out.put_pair(25, 35, V::splat(tok, 42.008453), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.end_order(cz5, sz5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
-            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            out.put_pair(36, 48, V::splat(tok, 87.44756), cz6, sz6);
             out.end_order(cz6, sz6);
         }
     }
@@ -3262,62 +3380,68 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// makhotkin-orthogonal up to degree 6, `f64` lanes: 49 values; 46 fma, 83 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.1773242158072694),
+                    V::splat(tok, -2.1773242158072694),
                 )),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428916798921333),
             );
             let p3_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.041451884327381),
+                    V::splat(tok, 4.041451884327381),
                     z,
-                    V::splat(-2.0784609690826525),
+                    V::splat(tok, -2.0784609690826525),
                 )),
                 p2_0,
-                V::splat(-0.9899494936611666) * p1_0,
+                V::splat(tok, -0.9899494936611666) * p1_0,
             );
             let p4_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.024922359499621),
+                    V::splat(tok, 4.024922359499621),
                     z,
-                    V::splat(-2.0444050079998077),
+                    V::splat(tok, -2.0444050079998077),
                 )),
                 p3_0,
-                V::splat(-0.9959100033104786) * p2_0,
+                V::splat(tok, -0.9959100033104786) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.016632088371218),
+                    V::splat(tok, 4.016632088371218),
                     z,
-                    V::splat(-2.0286020648339487),
+                    V::splat(tok, -2.0286020648339487),
                 )),
                 p4_0,
-                V::splat(-0.9979402655783318) * p3_0,
+                V::splat(tok, -0.9979402655783318) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.011887099014389),
+                    V::splat(tok, 4.011887099014389),
                     z,
-                    V::splat(-2.019971126776476),
+                    V::splat(tok, -2.019971126776476),
                 )),
                 p5_0,
-                V::splat(-0.9988186646791559) * p4_0,
+                V::splat(tok, -0.9988186646791559) * p4_0,
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -3327,47 +3451,47 @@ pub(crate) mod batch {
             let cz1 = xs * sz;
             let sz1 = ys * sz;
             let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
+                V::splat(tok, 9.772050238058398),
                 z,
-                V::splat(-5.863230142835039),
+                V::splat(tok, -5.863230142835039),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.427188724235731),
+                    V::splat(tok, 4.427188724235731),
                     z,
-                    V::splat(-2.4033310217279684),
+                    V::splat(tok, -2.4033310217279684),
                 )),
                 p2_1,
-                V::splat(-1.7305084250638894),
+                V::splat(tok, -1.7305084250638894),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.2223355980148636),
+                    V::splat(tok, -2.2223355980148636),
                 )),
                 p3_1,
-                V::splat(-0.9583148474999099) * p2_1,
+                V::splat(tok, -0.9583148474999099) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.157609203101499),
+                    V::splat(tok, 4.157609203101499),
                     z,
-                    V::splat(-2.141798680385621),
+                    V::splat(tok, -2.141798680385621),
                 )),
                 p4_1,
-                V::splat(-0.9799578870122228) * p3_1,
+                V::splat(tok, -0.9799578870122228) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.110960958218893),
+                    V::splat(tok, 4.110960958218893),
                     z,
-                    V::splat(-2.098602447202652),
+                    V::splat(tok, -2.098602447202652),
                 )),
                 p5_1,
-                V::splat(-0.9887800313584529) * p4_1,
+                V::splat(tok, -0.9887800313584529) * p4_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -3379,38 +3503,38 @@ pub(crate) mod batch {
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
-                V::splat(24.977737626138797),
+                V::splat(tok, 24.977737626138797),
                 z,
-                V::splat(-14.27299292922217),
+                V::splat(tok, -14.27299292922217),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.810702354423639),
+                    V::splat(tok, 4.810702354423639),
                     z,
-                    V::splat(-2.5962520642921225),
+                    V::splat(tok, -2.5962520642921225),
                 )),
                 p3_2,
-                V::splat(-3.6783814654971985),
+                V::splat(tok, -3.6783814654971985),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.4907311951024935),
+                    V::splat(tok, 4.4907311951024935),
                     z,
-                    V::splat(-2.358767900457875),
+                    V::splat(tok, -2.358767900457875),
                 )),
                 p4_2,
-                V::splat(-0.9334876415650786) * p3_2,
+                V::splat(tok, -0.9334876415650786) * p3_2,
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.333333333333333),
+                    V::splat(tok, 4.333333333333333),
                     z,
-                    V::splat(-2.242424242424242),
+                    V::splat(tok, -2.242424242424242),
                 )),
                 p5_2,
-                V::splat(-0.9649505047327671) * p4_2,
+                V::splat(tok, -0.9649505047327671) * p4_2,
             );
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -3421,29 +3545,29 @@ pub(crate) mod batch {
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
-                V::splat(60.08023060312091),
+                V::splat(tok, 60.08023060312091),
                 z,
-                V::splat(-33.37790589062273),
+                V::splat(tok, -33.37790589062273),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.185449728701348),
+                    V::splat(tok, 5.185449728701348),
                     z,
-                    V::splat(-2.776048844658298),
+                    V::splat(tok, -2.776048844658298),
                 )),
                 p4_3,
-                V::splat(-7.692420135339945),
+                V::splat(tok, -7.692420135339945),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.74692883171144),
+                    V::splat(tok, 4.74692883171144),
                     z,
-                    V::splat(-2.489647988659846),
+                    V::splat(tok, -2.489647988659846),
                 )),
                 p5_3,
-                V::splat(-0.9154324272853894) * p4_3,
+                V::splat(tok, -0.9154324272853894) * p4_3,
             );
-            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440697438826296), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -3453,20 +3577,20 @@ pub(crate) mod batch {
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
-                V::splat(139.32627210627683),
+                V::splat(tok, 139.32627210627683),
                 z,
-                V::splat(-75.99614842160554),
+                V::splat(tok, -75.99614842160554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.5432186252458715),
+                    V::splat(tok, 5.5432186252458715),
                     z,
-                    V::splat(-2.946046262368435),
+                    V::splat(tok, -2.946046262368435),
                 )),
                 p5_4,
-                V::splat(-15.956941870363387),
+                V::splat(tok, -15.956941870363387),
             );
-            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743534373637), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.end_order(cz4, sz4);
@@ -3475,18 +3599,18 @@ pub(crate) mod batch {
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
-                V::splat(315.2966811969832),
+                V::splat(tok, 315.2966811969832),
                 z,
-                V::splat(-169.7751360291448),
+                V::splat(tok, -169.7751360291448),
             );
-            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.00845163777089), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.end_order(cz5, sz5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
-            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(36, 48, V::splat(tok, 87.44756546456503), cz6, sz6);
             out.end_order(cz6, sz6);
         }
     }
@@ -3494,43 +3618,53 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// makhotkin-orthogonal up to degree 7, `f32` lanes: 64 values; 61 fma, 107 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
                 p1_0,
-                V::splat(-0.5428917),
+                V::splat(tok, -0.5428917),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.078461))),
                 p2_0,
-                V::splat(-0.98994946) * p1_0,
+                V::splat(tok, -0.98994946) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                (V::mul_add(V::splat(tok, 4.0249224), z, V::splat(tok, -2.044405))),
                 p3_0,
-                V::splat(-0.99591) * p2_0,
+                V::splat(tok, -0.99591) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                (V::mul_add(V::splat(tok, 4.016632), z, V::splat(tok, -2.0286021))),
                 p4_0,
-                V::splat(-0.99794024) * p3_0,
+                V::splat(tok, -0.99794024) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0199711))),
                 p5_0,
-                V::splat(-0.99881864) * p4_0,
+                V::splat(tok, -0.99881864) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(4.008919), z, V::splat(-2.0147386))),
+                (V::mul_add(V::splat(tok, 4.008919), z, V::splat(tok, -2.0147386))),
                 p6_0,
-                V::splat(-0.99926007) * p5_0,
+                V::splat(tok, -0.99926007) * p5_0,
             );
-            out.put(0, V::splat(0.5641896) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -3540,33 +3674,33 @@ pub(crate) mod batch {
             out.put(56, p7_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.403331))),
                 p2_1,
-                V::splat(-1.7305084),
+                V::splat(tok, -1.7305084),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.2223356))),
                 p3_1,
-                V::splat(-0.95831484) * p2_1,
+                V::splat(tok, -0.95831484) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                (V::mul_add(V::splat(tok, 4.157609), z, V::splat(tok, -2.1417987))),
                 p4_1,
-                V::splat(-0.9799579) * p3_1,
+                V::splat(tok, -0.9799579) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                (V::mul_add(V::splat(tok, 4.110961), z, V::splat(tok, -2.0986025))),
                 p5_1,
-                V::splat(-0.98878) * p4_1,
+                V::splat(tok, -0.98878) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.0726452))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.0726452))),
                 p6_1,
-                V::splat(-0.9930726) * p5_1,
+                V::splat(tok, -0.9930726) * p5_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -3578,28 +3712,32 @@ pub(crate) mod batch {
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 24.977737),
+                z,
+                V::splat(tok, -14.272993),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                (V::mul_add(V::splat(tok, 4.8107023), z, V::splat(tok, -2.596252))),
                 p3_2,
-                V::splat(-3.6783814),
+                V::splat(tok, -3.6783814),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                (V::mul_add(V::splat(tok, 4.4907312), z, V::splat(tok, -2.358768))),
                 p4_2,
-                V::splat(-0.93348765) * p3_2,
+                V::splat(tok, -0.93348765) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                (V::mul_add(V::splat(tok, 4.3333335), z, V::splat(tok, -2.2424242))),
                 p5_2,
-                V::splat(-0.9649505) * p4_2,
+                V::splat(tok, -0.9649505) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.175713))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.175713))),
                 p6_2,
-                V::splat(-0.9790709) * p5_2,
+                V::splat(tok, -0.9790709) * p5_2,
             );
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -3610,23 +3748,23 @@ pub(crate) mod batch {
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p4_3 = V::mul_add(V::splat(tok, 60.08023), z, V::splat(tok, -33.377907));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                (V::mul_add(V::splat(tok, 5.1854496), z, V::splat(tok, -2.776049))),
                 p4_3,
-                V::splat(-7.69242),
+                V::splat(tok, -7.69242),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                (V::mul_add(V::splat(tok, 4.7469287), z, V::splat(tok, -2.489648))),
                 p5_3,
-                V::splat(-0.91543245) * p4_3,
+                V::splat(tok, -0.91543245) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(4.5226703), z, V::splat(-2.3425112))),
+                (V::mul_add(V::splat(tok, 4.5226703), z, V::splat(tok, -2.3425112))),
                 p6_3,
-                V::splat(-0.9527571) * p5_3,
+                V::splat(tok, -0.9527571) * p5_3,
             );
-            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440698), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -3636,18 +3774,18 @@ pub(crate) mod batch {
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
-            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p5_4 = V::mul_add(V::splat(tok, 139.32628), z, V::splat(tok, -75.99615));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                (V::mul_add(V::splat(tok, 5.5432186), z, V::splat(tok, -2.9460464))),
                 p5_4,
-                V::splat(-15.956942),
+                V::splat(tok, -15.956942),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846))),
+                (V::mul_add(V::splat(tok, 5.0), z, V::splat(tok, -2.6153846))),
                 p6_4,
-                V::splat(-0.90200305) * p5_4,
+                V::splat(tok, -0.90200305) * p5_4,
             );
-            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.put_pair(52, 60, p7_4, cz4, sz4);
@@ -3656,13 +3794,13 @@ pub(crate) mod batch {
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
-            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
+            let p6_5 = V::mul_add(V::splat(tok, 315.2967), z, V::splat(tok, -169.77513));
             let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
+                (V::mul_add(V::splat(tok, 5.883484), z, V::splat(tok, -3.1076865))),
                 p6_5,
-                V::splat(-32.929756),
+                V::splat(tok, -32.929756),
             );
-            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.008453), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.put_pair(51, 61, p7_5, cz5, sz5);
             out.end_order(cz5, sz5);
@@ -3670,15 +3808,15 @@ pub(crate) mod batch {
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
-            let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
-            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            let p7_6 = V::mul_add(V::splat(tok, 701.1403), z, V::splat(tok, -373.94153));
+            out.put_pair(36, 48, V::splat(tok, 87.44756), cz6, sz6);
             out.put_pair(50, 62, p7_6, cz6, sz6);
             out.end_order(cz6, sz6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let cz7 = c7 * sz;
             let sz7 = s7 * sz;
-            out.put_pair(49, 63, V::splat(181.03366), cz7, sz7);
+            out.put_pair(49, 63, V::splat(tok, 181.03366), cz7, sz7);
             out.end_order(cz7, sz7);
         }
     }
@@ -3686,71 +3824,77 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// makhotkin-orthogonal up to degree 7, `f64` lanes: 64 values; 61 fma, 107 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.1773242158072694),
+                    V::splat(tok, -2.1773242158072694),
                 )),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428916798921333),
             );
             let p3_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.041451884327381),
+                    V::splat(tok, 4.041451884327381),
                     z,
-                    V::splat(-2.0784609690826525),
+                    V::splat(tok, -2.0784609690826525),
                 )),
                 p2_0,
-                V::splat(-0.9899494936611666) * p1_0,
+                V::splat(tok, -0.9899494936611666) * p1_0,
             );
             let p4_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.024922359499621),
+                    V::splat(tok, 4.024922359499621),
                     z,
-                    V::splat(-2.0444050079998077),
+                    V::splat(tok, -2.0444050079998077),
                 )),
                 p3_0,
-                V::splat(-0.9959100033104786) * p2_0,
+                V::splat(tok, -0.9959100033104786) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.016632088371218),
+                    V::splat(tok, 4.016632088371218),
                     z,
-                    V::splat(-2.0286020648339487),
+                    V::splat(tok, -2.0286020648339487),
                 )),
                 p4_0,
-                V::splat(-0.9979402655783318) * p3_0,
+                V::splat(tok, -0.9979402655783318) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.011887099014389),
+                    V::splat(tok, 4.011887099014389),
                     z,
-                    V::splat(-2.019971126776476),
+                    V::splat(tok, -2.019971126776476),
                 )),
                 p5_0,
-                V::splat(-0.9988186646791559) * p4_0,
+                V::splat(tok, -0.9988186646791559) * p4_0,
             );
             let p7_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.008918628686366),
+                    V::splat(tok, 4.008918628686366),
                     z,
-                    V::splat(-2.014738592878276),
+                    V::splat(tok, -2.014738592878276),
                 )),
                 p6_0,
-                V::splat(-0.9992600812897369) * p5_0,
+                V::splat(tok, -0.9992600812897369) * p5_0,
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -3761,56 +3905,56 @@ pub(crate) mod batch {
             let cz1 = xs * sz;
             let sz1 = ys * sz;
             let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
+                V::splat(tok, 9.772050238058398),
                 z,
-                V::splat(-5.863230142835039),
+                V::splat(tok, -5.863230142835039),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.427188724235731),
+                    V::splat(tok, 4.427188724235731),
                     z,
-                    V::splat(-2.4033310217279684),
+                    V::splat(tok, -2.4033310217279684),
                 )),
                 p2_1,
-                V::splat(-1.7305084250638894),
+                V::splat(tok, -1.7305084250638894),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.2223355980148636),
+                    V::splat(tok, -2.2223355980148636),
                 )),
                 p3_1,
-                V::splat(-0.9583148474999099) * p2_1,
+                V::splat(tok, -0.9583148474999099) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.157609203101499),
+                    V::splat(tok, 4.157609203101499),
                     z,
-                    V::splat(-2.141798680385621),
+                    V::splat(tok, -2.141798680385621),
                 )),
                 p4_1,
-                V::splat(-0.9799578870122228) * p3_1,
+                V::splat(tok, -0.9799578870122228) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.110960958218893),
+                    V::splat(tok, 4.110960958218893),
                     z,
-                    V::splat(-2.098602447202652),
+                    V::splat(tok, -2.098602447202652),
                 )),
                 p5_1,
-                V::splat(-0.9887800313584529) * p4_1,
+                V::splat(tok, -0.9887800313584529) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.0726451669703816),
+                    V::splat(tok, -2.0726451669703816),
                 )),
                 p6_1,
-                V::splat(-0.9930726528736966) * p5_1,
+                V::splat(tok, -0.9930726528736966) * p5_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -3823,47 +3967,47 @@ pub(crate) mod batch {
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
-                V::splat(24.977737626138797),
+                V::splat(tok, 24.977737626138797),
                 z,
-                V::splat(-14.27299292922217),
+                V::splat(tok, -14.27299292922217),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.810702354423639),
+                    V::splat(tok, 4.810702354423639),
                     z,
-                    V::splat(-2.5962520642921225),
+                    V::splat(tok, -2.5962520642921225),
                 )),
                 p3_2,
-                V::splat(-3.6783814654971985),
+                V::splat(tok, -3.6783814654971985),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.4907311951024935),
+                    V::splat(tok, 4.4907311951024935),
                     z,
-                    V::splat(-2.358767900457875),
+                    V::splat(tok, -2.358767900457875),
                 )),
                 p4_2,
-                V::splat(-0.9334876415650786) * p3_2,
+                V::splat(tok, -0.9334876415650786) * p3_2,
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.333333333333333),
+                    V::splat(tok, 4.333333333333333),
                     z,
-                    V::splat(-2.242424242424242),
+                    V::splat(tok, -2.242424242424242),
                 )),
                 p5_2,
-                V::splat(-0.9649505047327671) * p4_2,
+                V::splat(tok, -0.9649505047327671) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.1757131728816845),
+                    V::splat(tok, -2.1757131728816845),
                 )),
                 p6_2,
-                V::splat(-0.9790709277967581) * p5_2,
+                V::splat(tok, -0.9790709277967581) * p5_2,
             );
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -3875,38 +4019,38 @@ pub(crate) mod batch {
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
-                V::splat(60.08023060312091),
+                V::splat(tok, 60.08023060312091),
                 z,
-                V::splat(-33.37790589062273),
+                V::splat(tok, -33.37790589062273),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.185449728701348),
+                    V::splat(tok, 5.185449728701348),
                     z,
-                    V::splat(-2.776048844658298),
+                    V::splat(tok, -2.776048844658298),
                 )),
                 p4_3,
-                V::splat(-7.692420135339945),
+                V::splat(tok, -7.692420135339945),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.74692883171144),
+                    V::splat(tok, 4.74692883171144),
                     z,
-                    V::splat(-2.489647988659846),
+                    V::splat(tok, -2.489647988659846),
                 )),
                 p5_3,
-                V::splat(-0.9154324272853894) * p4_3,
+                V::splat(tok, -0.9154324272853894) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.522670168666455),
+                    V::splat(tok, 4.522670168666455),
                     z,
-                    V::splat(-2.342511215565702),
+                    V::splat(tok, -2.342511215565702),
                 )),
                 p6_3,
-                V::splat(-0.9527571044362736) * p5_3,
+                V::splat(tok, -0.9527571044362736) * p5_3,
             );
-            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440697438826296), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -3917,25 +4061,25 @@ pub(crate) mod batch {
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
-                V::splat(139.32627210627683),
+                V::splat(tok, 139.32627210627683),
                 z,
-                V::splat(-75.99614842160554),
+                V::splat(tok, -75.99614842160554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.5432186252458715),
+                    V::splat(tok, 5.5432186252458715),
                     z,
-                    V::splat(-2.946046262368435),
+                    V::splat(tok, -2.946046262368435),
                 )),
                 p5_4,
-                V::splat(-15.956941870363387),
+                V::splat(tok, -15.956941870363387),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846153846154))),
+                (V::mul_add(V::splat(tok, 5.0), z, V::splat(tok, -2.6153846153846154))),
                 p6_4,
-                V::splat(-0.9020030307352749) * p5_4,
+                V::splat(tok, -0.9020030307352749) * p5_4,
             );
-            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743534373637), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.put_pair(52, 60, p7_4, cz4, sz4);
@@ -3945,20 +4089,20 @@ pub(crate) mod batch {
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
-                V::splat(315.2966811969832),
+                V::splat(tok, 315.2966811969832),
                 z,
-                V::splat(-169.7751360291448),
+                V::splat(tok, -169.7751360291448),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.883484054145521),
+                    V::splat(tok, 5.883484054145521),
                     z,
-                    V::splat(-3.1076864491127623),
+                    V::splat(tok, -3.1076864491127623),
                 )),
                 p6_5,
-                V::splat(-32.92975732806132),
+                V::splat(tok, -32.92975732806132),
             );
-            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.00845163777089), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.put_pair(51, 61, p7_5, cz5, sz5);
             out.end_order(cz5, sz5);
@@ -3967,18 +4111,18 @@ pub(crate) mod batch {
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
             let p7_6 = V::mul_add(
-                V::splat(701.1403484483305),
+                V::splat(tok, 701.1403484483305),
                 z,
-                V::splat(-373.94151917244295),
+                V::splat(tok, -373.94151917244295),
             );
-            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(36, 48, V::splat(tok, 87.44756546456503), cz6, sz6);
             out.put_pair(50, 62, p7_6, cz6, sz6);
             out.end_order(cz6, sz6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let cz7 = c7 * sz;
             let sz7 = s7 * sz;
-            out.put_pair(49, 63, V::splat(181.03365952629662), cz7, sz7);
+            out.put_pair(49, 63, V::splat(tok, 181.03365952629662), cz7, sz7);
             out.end_order(cz7, sz7);
         }
     }
@@ -3986,48 +4130,58 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// makhotkin-orthogonal up to degree 8, `f32` lanes: 81 values; 78 fma, 134 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
                 p1_0,
-                V::splat(-0.5428917),
+                V::splat(tok, -0.5428917),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.078461))),
                 p2_0,
-                V::splat(-0.98994946) * p1_0,
+                V::splat(tok, -0.98994946) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                (V::mul_add(V::splat(tok, 4.0249224), z, V::splat(tok, -2.044405))),
                 p3_0,
-                V::splat(-0.99591) * p2_0,
+                V::splat(tok, -0.99591) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                (V::mul_add(V::splat(tok, 4.016632), z, V::splat(tok, -2.0286021))),
                 p4_0,
-                V::splat(-0.99794024) * p3_0,
+                V::splat(tok, -0.99794024) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0199711))),
                 p5_0,
-                V::splat(-0.99881864) * p4_0,
+                V::splat(tok, -0.99881864) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(4.008919), z, V::splat(-2.0147386))),
+                (V::mul_add(V::splat(tok, 4.008919), z, V::splat(tok, -2.0147386))),
                 p6_0,
-                V::splat(-0.99926007) * p5_0,
+                V::splat(tok, -0.99926007) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0069385), z, V::splat(-2.0113258))),
+                (V::mul_add(V::splat(tok, 4.0069385), z, V::splat(tok, -2.0113258))),
                 p7_0,
-                V::splat(-0.99950606) * p6_0,
+                V::splat(tok, -0.99950606) * p6_0,
             );
-            out.put(0, V::splat(0.5641896) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -4038,38 +4192,38 @@ pub(crate) mod batch {
             out.put(72, p8_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.403331))),
                 p2_1,
-                V::splat(-1.7305084),
+                V::splat(tok, -1.7305084),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.2223356))),
                 p3_1,
-                V::splat(-0.95831484) * p2_1,
+                V::splat(tok, -0.95831484) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                (V::mul_add(V::splat(tok, 4.157609), z, V::splat(tok, -2.1417987))),
                 p4_1,
-                V::splat(-0.9799579) * p3_1,
+                V::splat(tok, -0.9799579) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                (V::mul_add(V::splat(tok, 4.110961), z, V::splat(tok, -2.0986025))),
                 p5_1,
-                V::splat(-0.98878) * p4_1,
+                V::splat(tok, -0.98878) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.0726452))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.0726452))),
                 p6_1,
-                V::splat(-0.9930726) * p5_1,
+                V::splat(tok, -0.9930726) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(4.0637774), z, V::splat(-2.0557933))),
+                (V::mul_add(V::splat(tok, 4.0637774), z, V::splat(tok, -2.0557933))),
                 p7_1,
-                V::splat(-0.9954181) * p6_1,
+                V::splat(tok, -0.9954181) * p6_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -4082,33 +4236,37 @@ pub(crate) mod batch {
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 24.977737),
+                z,
+                V::splat(tok, -14.272993),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                (V::mul_add(V::splat(tok, 4.8107023), z, V::splat(tok, -2.596252))),
                 p3_2,
-                V::splat(-3.6783814),
+                V::splat(tok, -3.6783814),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                (V::mul_add(V::splat(tok, 4.4907312), z, V::splat(tok, -2.358768))),
                 p4_2,
-                V::splat(-0.93348765) * p3_2,
+                V::splat(tok, -0.93348765) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                (V::mul_add(V::splat(tok, 4.3333335), z, V::splat(tok, -2.2424242))),
                 p5_2,
-                V::splat(-0.9649505) * p4_2,
+                V::splat(tok, -0.9649505) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.175713))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.175713))),
                 p6_2,
-                V::splat(-0.9790709) * p5_2,
+                V::splat(tok, -0.9790709) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(4.1851106), z, V::splat(-2.133586))),
+                (V::mul_add(V::splat(tok, 4.1851106), z, V::splat(tok, -2.133586))),
                 p7_2,
-                V::splat(-0.98644006) * p6_2,
+                V::splat(tok, -0.98644006) * p6_2,
             );
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -4120,28 +4278,28 @@ pub(crate) mod batch {
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p4_3 = V::mul_add(V::splat(tok, 60.08023), z, V::splat(tok, -33.377907));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                (V::mul_add(V::splat(tok, 5.1854496), z, V::splat(tok, -2.776049))),
                 p4_3,
-                V::splat(-7.69242),
+                V::splat(tok, -7.69242),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                (V::mul_add(V::splat(tok, 4.7469287), z, V::splat(tok, -2.489648))),
                 p5_3,
-                V::splat(-0.91543245) * p4_3,
+                V::splat(tok, -0.91543245) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(4.5226703), z, V::splat(-2.3425112))),
+                (V::mul_add(V::splat(tok, 4.5226703), z, V::splat(tok, -2.3425112))),
                 p6_3,
-                V::splat(-0.9527571) * p5_3,
+                V::splat(tok, -0.9527571) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(4.389381), z, V::splat(-2.254937))),
+                (V::mul_add(V::splat(tok, 4.389381), z, V::splat(tok, -2.254937))),
                 p7_3,
-                V::splat(-0.97052866) * p6_3,
+                V::splat(tok, -0.97052866) * p6_3,
             );
-            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440698), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -4152,23 +4310,23 @@ pub(crate) mod batch {
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
-            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p5_4 = V::mul_add(V::splat(tok, 139.32628), z, V::splat(tok, -75.99615));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                (V::mul_add(V::splat(tok, 5.5432186), z, V::splat(tok, -2.9460464))),
                 p5_4,
-                V::splat(-15.956942),
+                V::splat(tok, -15.956942),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846))),
+                (V::mul_add(V::splat(tok, 5.0), z, V::splat(tok, -2.6153846))),
                 p6_4,
-                V::splat(-0.90200305) * p5_4,
+                V::splat(tok, -0.90200305) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(4.7149515), z, V::splat(-2.440681))),
+                (V::mul_add(V::splat(tok, 4.7149515), z, V::splat(tok, -2.440681))),
                 p7_4,
-                V::splat(-0.94299036) * p6_4,
+                V::splat(tok, -0.94299036) * p6_4,
             );
-            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.put_pair(52, 60, p7_4, cz4, sz4);
@@ -4178,18 +4336,18 @@ pub(crate) mod batch {
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
-            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
+            let p6_5 = V::mul_add(V::splat(tok, 315.2967), z, V::splat(tok, -169.77513));
             let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
+                (V::mul_add(V::splat(tok, 5.883484), z, V::splat(tok, -3.1076865))),
                 p6_5,
-                V::splat(-32.929756),
+                V::splat(tok, -32.929756),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(5.246314), z, V::splat(-2.7363126))),
+                (V::mul_add(V::splat(tok, 5.246314), z, V::splat(tok, -2.7363126))),
                 p7_5,
-                V::splat(-0.8917019) * p6_5,
+                V::splat(tok, -0.8917019) * p6_5,
             );
-            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.008453), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.put_pair(51, 61, p7_5, cz5, sz5);
             out.put_pair(67, 77, p8_5, cz5, sz5);
@@ -4198,13 +4356,13 @@ pub(crate) mod batch {
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
-            let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
+            let p7_6 = V::mul_add(V::splat(tok, 701.1403), z, V::splat(tok, -373.94153));
             let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
+                (V::mul_add(V::splat(tok, 6.2075224), z, V::splat(tok, -3.2619922))),
                 p7_6,
-                V::splat(-67.70313),
+                V::splat(tok, -67.70313),
             );
-            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            out.put_pair(36, 48, V::splat(tok, 87.44756), cz6, sz6);
             out.put_pair(50, 62, p7_6, cz6, sz6);
             out.put_pair(66, 78, p8_6, cz6, sz6);
             out.end_order(cz6, sz6);
@@ -4212,15 +4370,15 @@ pub(crate) mod batch {
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let cz7 = c7 * sz;
             let sz7 = s7 * sz;
-            let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
-            out.put_pair(49, 63, V::splat(181.03366), cz7, sz7);
+            let p8_7 = V::mul_add(V::splat(tok, 1538.7861), z, V::splat(tok, -814.6515));
+            out.put_pair(49, 63, V::splat(tok, 181.03366), cz7, sz7);
             out.put_pair(65, 79, p8_7, cz7, sz7);
             out.end_order(cz7, sz7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let cz8 = c8 * sz;
             let sz8 = s8 * sz;
-            out.put_pair(64, 80, V::splat(373.21045), cz8, sz8);
+            out.put_pair(64, 80, V::splat(tok, 373.21045), cz8, sz8);
             out.end_order(cz8, sz8);
         }
     }
@@ -4228,80 +4386,86 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// makhotkin-orthogonal up to degree 8, `f64` lanes: 81 values; 78 fma, 134 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.1773242158072694),
+                    V::splat(tok, -2.1773242158072694),
                 )),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428916798921333),
             );
             let p3_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.041451884327381),
+                    V::splat(tok, 4.041451884327381),
                     z,
-                    V::splat(-2.0784609690826525),
+                    V::splat(tok, -2.0784609690826525),
                 )),
                 p2_0,
-                V::splat(-0.9899494936611666) * p1_0,
+                V::splat(tok, -0.9899494936611666) * p1_0,
             );
             let p4_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.024922359499621),
+                    V::splat(tok, 4.024922359499621),
                     z,
-                    V::splat(-2.0444050079998077),
+                    V::splat(tok, -2.0444050079998077),
                 )),
                 p3_0,
-                V::splat(-0.9959100033104786) * p2_0,
+                V::splat(tok, -0.9959100033104786) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.016632088371218),
+                    V::splat(tok, 4.016632088371218),
                     z,
-                    V::splat(-2.0286020648339487),
+                    V::splat(tok, -2.0286020648339487),
                 )),
                 p4_0,
-                V::splat(-0.9979402655783318) * p3_0,
+                V::splat(tok, -0.9979402655783318) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.011887099014389),
+                    V::splat(tok, 4.011887099014389),
                     z,
-                    V::splat(-2.019971126776476),
+                    V::splat(tok, -2.019971126776476),
                 )),
                 p5_0,
-                V::splat(-0.9988186646791559) * p4_0,
+                V::splat(tok, -0.9988186646791559) * p4_0,
             );
             let p7_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.008918628686366),
+                    V::splat(tok, 4.008918628686366),
                     z,
-                    V::splat(-2.014738592878276),
+                    V::splat(tok, -2.014738592878276),
                 )),
                 p6_0,
-                V::splat(-0.9992600812897369) * p5_0,
+                V::splat(tok, -0.9992600812897369) * p5_0,
             );
             let p8_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.006938426723769),
+                    V::splat(tok, 4.006938426723769),
                     z,
-                    V::splat(-2.0113259553750686),
+                    V::splat(tok, -2.0113259553750686),
                 )),
                 p7_0,
-                V::splat(-0.9995060508466231) * p6_0,
+                V::splat(tok, -0.9995060508466231) * p6_0,
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -4313,65 +4477,65 @@ pub(crate) mod batch {
             let cz1 = xs * sz;
             let sz1 = ys * sz;
             let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
+                V::splat(tok, 9.772050238058398),
                 z,
-                V::splat(-5.863230142835039),
+                V::splat(tok, -5.863230142835039),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.427188724235731),
+                    V::splat(tok, 4.427188724235731),
                     z,
-                    V::splat(-2.4033310217279684),
+                    V::splat(tok, -2.4033310217279684),
                 )),
                 p2_1,
-                V::splat(-1.7305084250638894),
+                V::splat(tok, -1.7305084250638894),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.2223355980148636),
+                    V::splat(tok, -2.2223355980148636),
                 )),
                 p3_1,
-                V::splat(-0.9583148474999099) * p2_1,
+                V::splat(tok, -0.9583148474999099) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.157609203101499),
+                    V::splat(tok, 4.157609203101499),
                     z,
-                    V::splat(-2.141798680385621),
+                    V::splat(tok, -2.141798680385621),
                 )),
                 p4_1,
-                V::splat(-0.9799578870122228) * p3_1,
+                V::splat(tok, -0.9799578870122228) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.110960958218893),
+                    V::splat(tok, 4.110960958218893),
                     z,
-                    V::splat(-2.098602447202652),
+                    V::splat(tok, -2.098602447202652),
                 )),
                 p5_1,
-                V::splat(-0.9887800313584529) * p4_1,
+                V::splat(tok, -0.9887800313584529) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.0726451669703816),
+                    V::splat(tok, -2.0726451669703816),
                 )),
                 p6_1,
-                V::splat(-0.9930726528736966) * p5_1,
+                V::splat(tok, -0.9930726528736966) * p5_1,
             );
             let p8_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.063777271736939),
+                    V::splat(tok, 4.063777271736939),
                     z,
-                    V::splat(-2.055793208055157),
+                    V::splat(tok, -2.055793208055157),
                 )),
                 p7_1,
-                V::splat(-0.9954180744075039) * p6_1,
+                V::splat(tok, -0.9954180744075039) * p6_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -4385,56 +4549,56 @@ pub(crate) mod batch {
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
-                V::splat(24.977737626138797),
+                V::splat(tok, 24.977737626138797),
                 z,
-                V::splat(-14.27299292922217),
+                V::splat(tok, -14.27299292922217),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.810702354423639),
+                    V::splat(tok, 4.810702354423639),
                     z,
-                    V::splat(-2.5962520642921225),
+                    V::splat(tok, -2.5962520642921225),
                 )),
                 p3_2,
-                V::splat(-3.6783814654971985),
+                V::splat(tok, -3.6783814654971985),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.4907311951024935),
+                    V::splat(tok, 4.4907311951024935),
                     z,
-                    V::splat(-2.358767900457875),
+                    V::splat(tok, -2.358767900457875),
                 )),
                 p4_2,
-                V::splat(-0.9334876415650786) * p3_2,
+                V::splat(tok, -0.9334876415650786) * p3_2,
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.333333333333333),
+                    V::splat(tok, 4.333333333333333),
                     z,
-                    V::splat(-2.242424242424242),
+                    V::splat(tok, -2.242424242424242),
                 )),
                 p5_2,
-                V::splat(-0.9649505047327671) * p4_2,
+                V::splat(tok, -0.9649505047327671) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.1757131728816845),
+                    V::splat(tok, -2.1757131728816845),
                 )),
                 p6_2,
-                V::splat(-0.9790709277967581) * p5_2,
+                V::splat(tok, -0.9790709277967581) * p5_2,
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.185110693297313),
+                    V::splat(tok, 4.185110693297313),
                     z,
-                    V::splat(-2.133585843641767),
+                    V::splat(tok, -2.133585843641767),
                 )),
                 p7_2,
-                V::splat(-0.9864400504156211) * p6_2,
+                V::splat(tok, -0.9864400504156211) * p6_2,
             );
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -4447,47 +4611,47 @@ pub(crate) mod batch {
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
-                V::splat(60.08023060312091),
+                V::splat(tok, 60.08023060312091),
                 z,
-                V::splat(-33.37790589062273),
+                V::splat(tok, -33.37790589062273),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.185449728701348),
+                    V::splat(tok, 5.185449728701348),
                     z,
-                    V::splat(-2.776048844658298),
+                    V::splat(tok, -2.776048844658298),
                 )),
                 p4_3,
-                V::splat(-7.692420135339945),
+                V::splat(tok, -7.692420135339945),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.74692883171144),
+                    V::splat(tok, 4.74692883171144),
                     z,
-                    V::splat(-2.489647988659846),
+                    V::splat(tok, -2.489647988659846),
                 )),
                 p5_3,
-                V::splat(-0.9154324272853894) * p4_3,
+                V::splat(tok, -0.9154324272853894) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.522670168666455),
+                    V::splat(tok, 4.522670168666455),
                     z,
-                    V::splat(-2.342511215565702),
+                    V::splat(tok, -2.342511215565702),
                 )),
                 p6_3,
-                V::splat(-0.9527571044362736) * p5_3,
+                V::splat(tok, -0.9527571044362736) * p5_3,
             );
             let p8_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.389381125701739),
+                    V::splat(tok, 4.389381125701739),
                     z,
-                    V::splat(-2.2549369704585405),
+                    V::splat(tok, -2.2549369704585405),
                 )),
                 p7_3,
-                V::splat(-0.9705286837213652) * p6_3,
+                V::splat(tok, -0.9705286837213652) * p6_3,
             );
-            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440697438826296), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -4499,34 +4663,34 @@ pub(crate) mod batch {
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
-                V::splat(139.32627210627683),
+                V::splat(tok, 139.32627210627683),
                 z,
-                V::splat(-75.99614842160554),
+                V::splat(tok, -75.99614842160554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.5432186252458715),
+                    V::splat(tok, 5.5432186252458715),
                     z,
-                    V::splat(-2.946046262368435),
+                    V::splat(tok, -2.946046262368435),
                 )),
                 p5_4,
-                V::splat(-15.956941870363387),
+                V::splat(tok, -15.956941870363387),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846153846154))),
+                (V::mul_add(V::splat(tok, 5.0), z, V::splat(tok, -2.6153846153846154))),
                 p6_4,
-                V::splat(-0.9020030307352749) * p5_4,
+                V::splat(tok, -0.9020030307352749) * p5_4,
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.714951667914447),
+                    V::splat(tok, 4.714951667914447),
                     z,
-                    V::splat(-2.440680863391008),
+                    V::splat(tok, -2.440680863391008),
                 )),
                 p7_4,
-                V::splat(-0.9429903335828895) * p6_4,
+                V::splat(tok, -0.9429903335828895) * p6_4,
             );
-            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743534373637), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.put_pair(52, 60, p7_4, cz4, sz4);
@@ -4537,29 +4701,29 @@ pub(crate) mod batch {
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
-                V::splat(315.2966811969832),
+                V::splat(tok, 315.2966811969832),
                 z,
-                V::splat(-169.7751360291448),
+                V::splat(tok, -169.7751360291448),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.883484054145521),
+                    V::splat(tok, 5.883484054145521),
                     z,
-                    V::splat(-3.1076864491127623),
+                    V::splat(tok, -3.1076864491127623),
                 )),
                 p6_5,
-                V::splat(-32.92975732806132),
+                V::splat(tok, -32.92975732806132),
             );
             let p8_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.246313898711125),
+                    V::splat(tok, 5.246313898711125),
                     z,
-                    V::splat(-2.7363127393277633),
+                    V::splat(tok, -2.7363127393277633),
                 )),
                 p7_5,
-                V::splat(-0.8917018981320356) * p6_5,
+                V::splat(tok, -0.8917018981320356) * p6_5,
             );
-            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.00845163777089), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.put_pair(51, 61, p7_5, cz5, sz5);
             out.put_pair(67, 77, p8_5, cz5, sz5);
@@ -4569,20 +4733,20 @@ pub(crate) mod batch {
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
             let p7_6 = V::mul_add(
-                V::splat(701.1403484483305),
+                V::splat(tok, 701.1403484483305),
                 z,
-                V::splat(-373.94151917244295),
+                V::splat(tok, -373.94151917244295),
             );
             let p8_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(6.207522318391883),
+                    V::splat(tok, 6.207522318391883),
                     z,
-                    V::splat(-3.261992120252989),
+                    V::splat(tok, -3.261992120252989),
                 )),
                 p7_6,
-                V::splat(-67.70313450939224),
+                V::splat(tok, -67.70313450939224),
             );
-            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(36, 48, V::splat(tok, 87.44756546456503), cz6, sz6);
             out.put_pair(50, 62, p7_6, cz6, sz6);
             out.put_pair(66, 78, p8_6, cz6, sz6);
             out.end_order(cz6, sz6);
@@ -4591,18 +4755,18 @@ pub(crate) mod batch {
             let cz7 = c7 * sz;
             let sz7 = s7 * sz;
             let p8_7 = V::mul_add(
-                V::splat(1538.7861059735212),
+                V::splat(tok, 1538.7861059735212),
                 z,
-                V::splat(-814.6514678683347),
+                V::splat(tok, -814.6514678683347),
             );
-            out.put_pair(49, 63, V::splat(181.03365952629662), cz7, sz7);
+            out.put_pair(49, 63, V::splat(tok, 181.03365952629662), cz7, sz7);
             out.put_pair(65, 79, p8_7, cz7, sz7);
             out.end_order(cz7, sz7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let cz8 = c8 * sz;
             let sz8 = s8 * sz;
-            out.put_pair(64, 80, V::splat(373.2104500095129), cz8, sz8);
+            out.put_pair(64, 80, V::splat(tok, 373.2104500095129), cz8, sz8);
             out.end_order(cz8, sz8);
         }
     }
@@ -4610,53 +4774,63 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// makhotkin-orthogonal up to degree 9, `f32` lanes: 100 values; 97 fma, 164 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.3936536),
+                z,
+                V::splat(tok, -1.5957692),
+            );
             let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
                 p1_0,
-                V::splat(-0.5428917),
+                V::splat(tok, -0.5428917),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.078461))),
                 p2_0,
-                V::splat(-0.98994946) * p1_0,
+                V::splat(tok, -0.98994946) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
+                (V::mul_add(V::splat(tok, 4.0249224), z, V::splat(tok, -2.044405))),
                 p3_0,
-                V::splat(-0.99591) * p2_0,
+                V::splat(tok, -0.99591) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
+                (V::mul_add(V::splat(tok, 4.016632), z, V::splat(tok, -2.0286021))),
                 p4_0,
-                V::splat(-0.99794024) * p3_0,
+                V::splat(tok, -0.99794024) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0199711))),
                 p5_0,
-                V::splat(-0.99881864) * p4_0,
+                V::splat(tok, -0.99881864) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(4.008919), z, V::splat(-2.0147386))),
+                (V::mul_add(V::splat(tok, 4.008919), z, V::splat(tok, -2.0147386))),
                 p6_0,
-                V::splat(-0.99926007) * p5_0,
+                V::splat(tok, -0.99926007) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0069385), z, V::splat(-2.0113258))),
+                (V::mul_add(V::splat(tok, 4.0069385), z, V::splat(tok, -2.0113258))),
                 p7_0,
-                V::splat(-0.99950606) * p6_0,
+                V::splat(tok, -0.99950606) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(4.005552), z, V::splat(-2.0089765))),
+                (V::mul_add(V::splat(tok, 4.005552), z, V::splat(tok, -2.0089765))),
                 p8_0,
-                V::splat(-0.99965394) * p7_0,
+                V::splat(tok, -0.99965394) * p7_0,
             );
-            out.put(0, V::splat(0.5641896) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -4668,43 +4842,43 @@ pub(crate) mod batch {
             out.put(90, p9_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
             let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.403331))),
                 p2_1,
-                V::splat(-1.7305084),
+                V::splat(tok, -1.7305084),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.2223356))),
                 p3_1,
-                V::splat(-0.95831484) * p2_1,
+                V::splat(tok, -0.95831484) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
+                (V::mul_add(V::splat(tok, 4.157609), z, V::splat(tok, -2.1417987))),
                 p4_1,
-                V::splat(-0.9799579) * p3_1,
+                V::splat(tok, -0.9799579) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
+                (V::mul_add(V::splat(tok, 4.110961), z, V::splat(tok, -2.0986025))),
                 p5_1,
-                V::splat(-0.98878) * p4_1,
+                V::splat(tok, -0.98878) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.0726452))),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.0726452))),
                 p6_1,
-                V::splat(-0.9930726) * p5_1,
+                V::splat(tok, -0.9930726) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(4.0637774), z, V::splat(-2.0557933))),
+                (V::mul_add(V::splat(tok, 4.0637774), z, V::splat(tok, -2.0557933))),
                 p7_1,
-                V::splat(-0.9954181) * p6_1,
+                V::splat(tok, -0.9954181) * p6_1,
             );
             let p9_1 = V::mul_add(
-                (V::mul_add(V::splat(4.0508137), z, V::splat(-2.0442185))),
+                (V::mul_add(V::splat(tok, 4.0508137), z, V::splat(tok, -2.0442185))),
                 p8_1,
-                V::splat(-0.99680996) * p7_1,
+                V::splat(tok, -0.99680996) * p7_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -4718,38 +4892,42 @@ pub(crate) mod batch {
             let s2 = V::mul_add(xs, ys, ys * xs);
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
-            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
+            let p3_2 = V::mul_add(
+                V::splat(tok, 24.977737),
+                z,
+                V::splat(tok, -14.272993),
+            );
             let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
+                (V::mul_add(V::splat(tok, 4.8107023), z, V::splat(tok, -2.596252))),
                 p3_2,
-                V::splat(-3.6783814),
+                V::splat(tok, -3.6783814),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
+                (V::mul_add(V::splat(tok, 4.4907312), z, V::splat(tok, -2.358768))),
                 p4_2,
-                V::splat(-0.93348765) * p3_2,
+                V::splat(tok, -0.93348765) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
+                (V::mul_add(V::splat(tok, 4.3333335), z, V::splat(tok, -2.2424242))),
                 p5_2,
-                V::splat(-0.9649505) * p4_2,
+                V::splat(tok, -0.9649505) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.175713))),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.175713))),
                 p6_2,
-                V::splat(-0.9790709) * p5_2,
+                V::splat(tok, -0.9790709) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(4.1851106), z, V::splat(-2.133586))),
+                (V::mul_add(V::splat(tok, 4.1851106), z, V::splat(tok, -2.133586))),
                 p7_2,
-                V::splat(-0.98644006) * p6_2,
+                V::splat(tok, -0.98644006) * p6_2,
             );
             let p9_2 = V::mul_add(
-                (V::mul_add(V::splat(4.14614), z, V::splat(-2.1051607))),
+                (V::mul_add(V::splat(tok, 4.14614), z, V::splat(tok, -2.1051607))),
                 p8_2,
-                V::splat(-0.9906882) * p7_2,
+                V::splat(tok, -0.9906882) * p7_2,
             );
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -4762,33 +4940,33 @@ pub(crate) mod batch {
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
+            let p4_3 = V::mul_add(V::splat(tok, 60.08023), z, V::splat(tok, -33.377907));
             let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
+                (V::mul_add(V::splat(tok, 5.1854496), z, V::splat(tok, -2.776049))),
                 p4_3,
-                V::splat(-7.69242),
+                V::splat(tok, -7.69242),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
+                (V::mul_add(V::splat(tok, 4.7469287), z, V::splat(tok, -2.489648))),
                 p5_3,
-                V::splat(-0.91543245) * p4_3,
+                V::splat(tok, -0.91543245) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(4.5226703), z, V::splat(-2.3425112))),
+                (V::mul_add(V::splat(tok, 4.5226703), z, V::splat(tok, -2.3425112))),
                 p6_3,
-                V::splat(-0.9527571) * p5_3,
+                V::splat(tok, -0.9527571) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(4.389381), z, V::splat(-2.254937))),
+                (V::mul_add(V::splat(tok, 4.389381), z, V::splat(tok, -2.254937))),
                 p7_3,
-                V::splat(-0.97052866) * p6_3,
+                V::splat(tok, -0.97052866) * p6_3,
             );
             let p9_3 = V::mul_add(
-                (V::mul_add(V::splat(4.302653), z, V::splat(-2.1979496))),
+                (V::mul_add(V::splat(tok, 4.302653), z, V::splat(tok, -2.1979496))),
                 p8_3,
-                V::splat(-0.9802413) * p7_3,
+                V::splat(tok, -0.9802413) * p7_3,
             );
-            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440698), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -4800,28 +4978,28 @@ pub(crate) mod batch {
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
-            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
+            let p5_4 = V::mul_add(V::splat(tok, 139.32628), z, V::splat(tok, -75.99615));
             let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
+                (V::mul_add(V::splat(tok, 5.5432186), z, V::splat(tok, -2.9460464))),
                 p5_4,
-                V::splat(-15.956942),
+                V::splat(tok, -15.956942),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846))),
+                (V::mul_add(V::splat(tok, 5.0), z, V::splat(tok, -2.6153846))),
                 p6_4,
-                V::splat(-0.90200305) * p5_4,
+                V::splat(tok, -0.90200305) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(4.7149515), z, V::splat(-2.440681))),
+                (V::mul_add(V::splat(tok, 4.7149515), z, V::splat(tok, -2.440681))),
                 p7_4,
-                V::splat(-0.94299036) * p6_4,
+                V::splat(tok, -0.94299036) * p6_4,
             );
             let p9_4 = V::mul_add(
-                (V::mul_add(V::splat(4.5418687), z, V::splat(-2.334211))),
+                (V::mul_add(V::splat(tok, 4.5418687), z, V::splat(tok, -2.334211))),
                 p8_4,
-                V::splat(-0.96329063) * p7_4,
+                V::splat(tok, -0.96329063) * p7_4,
             );
-            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.put_pair(52, 60, p7_4, cz4, sz4);
@@ -4832,23 +5010,23 @@ pub(crate) mod batch {
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
-            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
+            let p6_5 = V::mul_add(V::splat(tok, 315.2967), z, V::splat(tok, -169.77513));
             let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
+                (V::mul_add(V::splat(tok, 5.883484), z, V::splat(tok, -3.1076865))),
                 p6_5,
-                V::splat(-32.929756),
+                V::splat(tok, -32.929756),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(5.246314), z, V::splat(-2.7363126))),
+                (V::mul_add(V::splat(tok, 5.246314), z, V::splat(tok, -2.7363126))),
                 p7_5,
-                V::splat(-0.8917019) * p6_5,
+                V::splat(tok, -0.8917019) * p6_5,
             );
             let p9_5 = V::mul_add(
-                (V::mul_add(V::splat(4.905779), z, V::splat(-2.5364244))),
+                (V::mul_add(V::splat(tok, 4.905779), z, V::splat(tok, -2.5364244))),
                 p8_5,
-                V::splat(-0.9350906) * p7_5,
+                V::splat(tok, -0.9350906) * p7_5,
             );
-            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.008453), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.put_pair(51, 61, p7_5, cz5, sz5);
             out.put_pair(67, 77, p8_5, cz5, sz5);
@@ -4858,18 +5036,18 @@ pub(crate) mod batch {
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
-            let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
+            let p7_6 = V::mul_add(V::splat(tok, 701.1403), z, V::splat(tok, -373.94153));
             let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
+                (V::mul_add(V::splat(tok, 6.2075224), z, V::splat(tok, -3.2619922))),
                 p7_6,
-                V::splat(-67.70313),
+                V::splat(tok, -67.70313),
             );
             let p9_6 = V::mul_add(
-                (V::mul_add(V::splat(5.4848275), z, V::splat(-2.8527896))),
+                (V::mul_add(V::splat(tok, 5.4848275), z, V::splat(tok, -2.8527896))),
                 p8_6,
-                V::splat(-0.8835776) * p7_6,
+                V::splat(tok, -0.8835776) * p7_6,
             );
-            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
+            out.put_pair(36, 48, V::splat(tok, 87.44756), cz6, sz6);
             out.put_pair(50, 62, p7_6, cz6, sz6);
             out.put_pair(66, 78, p8_6, cz6, sz6);
             out.put_pair(84, 96, p9_6, cz6, sz6);
@@ -4878,13 +5056,13 @@ pub(crate) mod batch {
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let cz7 = c7 * sz;
             let sz7 = s7 * sz;
-            let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
+            let p8_7 = V::mul_add(V::splat(tok, 1538.7861), z, V::splat(tok, -814.6515));
             let p9_7 = V::mul_add(
-                (V::mul_add(V::splat(6.5169463), z, V::splat(-3.4097953))),
+                (V::mul_add(V::splat(tok, 6.5169463), z, V::splat(tok, -3.4097953))),
                 p8_7,
-                V::splat(-138.79843),
+                V::splat(tok, -138.79843),
             );
-            out.put_pair(49, 63, V::splat(181.03366), cz7, sz7);
+            out.put_pair(49, 63, V::splat(tok, 181.03366), cz7, sz7);
             out.put_pair(65, 79, p8_7, cz7, sz7);
             out.put_pair(83, 97, p9_7, cz7, sz7);
             out.end_order(cz7, sz7);
@@ -4892,15 +5070,19 @@ pub(crate) mod batch {
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let cz8 = c8 * sz;
             let sz8 = s8 * sz;
-            let p9_8 = V::mul_add(V::splat(3342.7288), z, V::splat(-1759.3309));
-            out.put_pair(64, 80, V::splat(373.21045), cz8, sz8);
+            let p9_8 = V::mul_add(
+                V::splat(tok, 3342.7288),
+                z,
+                V::splat(tok, -1759.3309),
+            );
+            out.put_pair(64, 80, V::splat(tok, 373.21045), cz8, sz8);
             out.put_pair(82, 98, p9_8, cz8, sz8);
             out.end_order(cz8, sz8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
             let cz9 = c9 * sz;
             let sz9 = s9 * sz;
-            out.put_pair(81, 99, V::splat(766.8746), cz9, sz9);
+            out.put_pair(81, 99, V::splat(tok, 766.8746), cz9, sz9);
             out.end_order(cz9, sz9);
         }
     }
@@ -4908,89 +5090,95 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// makhotkin-orthogonal up to degree 9, `f64` lanes: 100 values; 97 fma, 164 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.393653682408596),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957691216057308),
             );
             let p2_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.1773242158072694),
+                    V::splat(tok, -2.1773242158072694),
                 )),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428916798921333),
             );
             let p3_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.041451884327381),
+                    V::splat(tok, 4.041451884327381),
                     z,
-                    V::splat(-2.0784609690826525),
+                    V::splat(tok, -2.0784609690826525),
                 )),
                 p2_0,
-                V::splat(-0.9899494936611666) * p1_0,
+                V::splat(tok, -0.9899494936611666) * p1_0,
             );
             let p4_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.024922359499621),
+                    V::splat(tok, 4.024922359499621),
                     z,
-                    V::splat(-2.0444050079998077),
+                    V::splat(tok, -2.0444050079998077),
                 )),
                 p3_0,
-                V::splat(-0.9959100033104786) * p2_0,
+                V::splat(tok, -0.9959100033104786) * p2_0,
             );
             let p5_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.016632088371218),
+                    V::splat(tok, 4.016632088371218),
                     z,
-                    V::splat(-2.0286020648339487),
+                    V::splat(tok, -2.0286020648339487),
                 )),
                 p4_0,
-                V::splat(-0.9979402655783318) * p3_0,
+                V::splat(tok, -0.9979402655783318) * p3_0,
             );
             let p6_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.011887099014389),
+                    V::splat(tok, 4.011887099014389),
                     z,
-                    V::splat(-2.019971126776476),
+                    V::splat(tok, -2.019971126776476),
                 )),
                 p5_0,
-                V::splat(-0.9988186646791559) * p4_0,
+                V::splat(tok, -0.9988186646791559) * p4_0,
             );
             let p7_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.008918628686366),
+                    V::splat(tok, 4.008918628686366),
                     z,
-                    V::splat(-2.014738592878276),
+                    V::splat(tok, -2.014738592878276),
                 )),
                 p6_0,
-                V::splat(-0.9992600812897369) * p5_0,
+                V::splat(tok, -0.9992600812897369) * p5_0,
             );
             let p8_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.006938426723769),
+                    V::splat(tok, 4.006938426723769),
                     z,
-                    V::splat(-2.0113259553750686),
+                    V::splat(tok, -2.0113259553750686),
                 )),
                 p7_0,
-                V::splat(-0.9995060508466231) * p6_0,
+                V::splat(tok, -0.9995060508466231) * p6_0,
             );
             let p9_0 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.005551702879947),
+                    V::splat(tok, 4.005551702879947),
                     z,
-                    V::splat(-2.0089763958716764),
+                    V::splat(tok, -2.0089763958716764),
                 )),
                 p8_0,
-                V::splat(-0.9996539193528472) * p7_0,
+                V::splat(tok, -0.9996539193528472) * p7_0,
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -5003,74 +5191,74 @@ pub(crate) mod batch {
             let cz1 = xs * sz;
             let sz1 = ys * sz;
             let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
+                V::splat(tok, 9.772050238058398),
                 z,
-                V::splat(-5.863230142835039),
+                V::splat(tok, -5.863230142835039),
             );
             let p3_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.427188724235731),
+                    V::splat(tok, 4.427188724235731),
                     z,
-                    V::splat(-2.4033310217279684),
+                    V::splat(tok, -2.4033310217279684),
                 )),
                 p2_1,
-                V::splat(-1.7305084250638894),
+                V::splat(tok, -1.7305084250638894),
             );
             let p4_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.2223355980148636),
+                    V::splat(tok, -2.2223355980148636),
                 )),
                 p3_1,
-                V::splat(-0.9583148474999099) * p2_1,
+                V::splat(tok, -0.9583148474999099) * p2_1,
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.157609203101499),
+                    V::splat(tok, 4.157609203101499),
                     z,
-                    V::splat(-2.141798680385621),
+                    V::splat(tok, -2.141798680385621),
                 )),
                 p4_1,
-                V::splat(-0.9799578870122228) * p3_1,
+                V::splat(tok, -0.9799578870122228) * p3_1,
             );
             let p6_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.110960958218893),
+                    V::splat(tok, 4.110960958218893),
                     z,
-                    V::splat(-2.098602447202652),
+                    V::splat(tok, -2.098602447202652),
                 )),
                 p5_1,
-                V::splat(-0.9887800313584529) * p4_1,
+                V::splat(tok, -0.9887800313584529) * p4_1,
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.08248290463863),
+                    V::splat(tok, 4.08248290463863),
                     z,
-                    V::splat(-2.0726451669703816),
+                    V::splat(tok, -2.0726451669703816),
                 )),
                 p6_1,
-                V::splat(-0.9930726528736966) * p5_1,
+                V::splat(tok, -0.9930726528736966) * p5_1,
             );
             let p8_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.063777271736939),
+                    V::splat(tok, 4.063777271736939),
                     z,
-                    V::splat(-2.055793208055157),
+                    V::splat(tok, -2.055793208055157),
                 )),
                 p7_1,
-                V::splat(-0.9954180744075039) * p6_1,
+                V::splat(tok, -0.9954180744075039) * p6_1,
             );
             let p9_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.050813610756598),
+                    V::splat(tok, 4.050813610756598),
                     z,
-                    V::splat(-2.0442186332920294),
+                    V::splat(tok, -2.0442186332920294),
                 )),
                 p8_1,
-                V::splat(-0.9968099479588852) * p7_1,
+                V::splat(tok, -0.9968099479588852) * p7_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -5085,65 +5273,65 @@ pub(crate) mod batch {
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
-                V::splat(24.977737626138797),
+                V::splat(tok, 24.977737626138797),
                 z,
-                V::splat(-14.27299292922217),
+                V::splat(tok, -14.27299292922217),
             );
             let p4_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.810702354423639),
+                    V::splat(tok, 4.810702354423639),
                     z,
-                    V::splat(-2.5962520642921225),
+                    V::splat(tok, -2.5962520642921225),
                 )),
                 p3_2,
-                V::splat(-3.6783814654971985),
+                V::splat(tok, -3.6783814654971985),
             );
             let p5_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.4907311951024935),
+                    V::splat(tok, 4.4907311951024935),
                     z,
-                    V::splat(-2.358767900457875),
+                    V::splat(tok, -2.358767900457875),
                 )),
                 p4_2,
-                V::splat(-0.9334876415650786) * p3_2,
+                V::splat(tok, -0.9334876415650786) * p3_2,
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.333333333333333),
+                    V::splat(tok, 4.333333333333333),
                     z,
-                    V::splat(-2.242424242424242),
+                    V::splat(tok, -2.242424242424242),
                 )),
                 p5_2,
-                V::splat(-0.9649505047327671) * p4_2,
+                V::splat(tok, -0.9649505047327671) * p4_2,
             );
             let p7_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.242640687119285),
+                    V::splat(tok, 4.242640687119285),
                     z,
-                    V::splat(-2.1757131728816845),
+                    V::splat(tok, -2.1757131728816845),
                 )),
                 p6_2,
-                V::splat(-0.9790709277967581) * p5_2,
+                V::splat(tok, -0.9790709277967581) * p5_2,
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.185110693297313),
+                    V::splat(tok, 4.185110693297313),
                     z,
-                    V::splat(-2.133585843641767),
+                    V::splat(tok, -2.133585843641767),
                 )),
                 p7_2,
-                V::splat(-0.9864400504156211) * p6_2,
+                V::splat(tok, -0.9864400504156211) * p6_2,
             );
             let p9_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.1461399144838555),
+                    V::splat(tok, 4.1461399144838555),
                     z,
-                    V::splat(-2.105160823453103),
+                    V::splat(tok, -2.105160823453103),
                 )),
                 p8_2,
-                V::splat(-0.9906882322429675) * p7_2,
+                V::splat(tok, -0.9906882322429675) * p7_2,
             );
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -5157,56 +5345,56 @@ pub(crate) mod batch {
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
             let p4_3 = V::mul_add(
-                V::splat(60.08023060312091),
+                V::splat(tok, 60.08023060312091),
                 z,
-                V::splat(-33.37790589062273),
+                V::splat(tok, -33.37790589062273),
             );
             let p5_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.185449728701348),
+                    V::splat(tok, 5.185449728701348),
                     z,
-                    V::splat(-2.776048844658298),
+                    V::splat(tok, -2.776048844658298),
                 )),
                 p4_3,
-                V::splat(-7.692420135339945),
+                V::splat(tok, -7.692420135339945),
             );
             let p6_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.74692883171144),
+                    V::splat(tok, 4.74692883171144),
                     z,
-                    V::splat(-2.489647988659846),
+                    V::splat(tok, -2.489647988659846),
                 )),
                 p5_3,
-                V::splat(-0.9154324272853894) * p4_3,
+                V::splat(tok, -0.9154324272853894) * p4_3,
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.522670168666455),
+                    V::splat(tok, 4.522670168666455),
                     z,
-                    V::splat(-2.342511215565702),
+                    V::splat(tok, -2.342511215565702),
                 )),
                 p6_3,
-                V::splat(-0.9527571044362736) * p5_3,
+                V::splat(tok, -0.9527571044362736) * p5_3,
             );
             let p8_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.389381125701739),
+                    V::splat(tok, 4.389381125701739),
                     z,
-                    V::splat(-2.2549369704585405),
+                    V::splat(tok, -2.2549369704585405),
                 )),
                 p7_3,
-                V::splat(-0.9705286837213652) * p6_3,
+                V::splat(tok, -0.9705286837213652) * p6_3,
             );
             let p9_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.302652729749464),
+                    V::splat(tok, 4.302652729749464),
                     z,
-                    V::splat(-2.1979495368689212),
+                    V::splat(tok, -2.1979495368689212),
                 )),
                 p8_3,
-                V::splat(-0.9802413156960915) * p7_3,
+                V::splat(tok, -0.9802413156960915) * p7_3,
             );
-            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440697438826296), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -5219,43 +5407,43 @@ pub(crate) mod batch {
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
             let p5_4 = V::mul_add(
-                V::splat(139.32627210627683),
+                V::splat(tok, 139.32627210627683),
                 z,
-                V::splat(-75.99614842160554),
+                V::splat(tok, -75.99614842160554),
             );
             let p6_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.5432186252458715),
+                    V::splat(tok, 5.5432186252458715),
                     z,
-                    V::splat(-2.946046262368435),
+                    V::splat(tok, -2.946046262368435),
                 )),
                 p5_4,
-                V::splat(-15.956941870363387),
+                V::splat(tok, -15.956941870363387),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846153846154))),
+                (V::mul_add(V::splat(tok, 5.0), z, V::splat(tok, -2.6153846153846154))),
                 p6_4,
-                V::splat(-0.9020030307352749) * p5_4,
+                V::splat(tok, -0.9020030307352749) * p5_4,
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.714951667914447),
+                    V::splat(tok, 4.714951667914447),
                     z,
-                    V::splat(-2.440680863391008),
+                    V::splat(tok, -2.440680863391008),
                 )),
                 p7_4,
-                V::splat(-0.9429903335828895) * p6_4,
+                V::splat(tok, -0.9429903335828895) * p6_4,
             );
             let p9_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.541868715470696),
+                    V::splat(tok, 4.541868715470696),
                     z,
-                    V::splat(-2.334211166464816),
+                    V::splat(tok, -2.334211166464816),
                 )),
                 p8_4,
-                V::splat(-0.9632906200032564) * p7_4,
+                V::splat(tok, -0.9632906200032564) * p7_4,
             );
-            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743534373637), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.put_pair(52, 60, p7_4, cz4, sz4);
@@ -5267,38 +5455,38 @@ pub(crate) mod batch {
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
             let p6_5 = V::mul_add(
-                V::splat(315.2966811969832),
+                V::splat(tok, 315.2966811969832),
                 z,
-                V::splat(-169.7751360291448),
+                V::splat(tok, -169.7751360291448),
             );
             let p7_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.883484054145521),
+                    V::splat(tok, 5.883484054145521),
                     z,
-                    V::splat(-3.1076864491127623),
+                    V::splat(tok, -3.1076864491127623),
                 )),
                 p6_5,
-                V::splat(-32.92975732806132),
+                V::splat(tok, -32.92975732806132),
             );
             let p8_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.246313898711125),
+                    V::splat(tok, 5.246313898711125),
                     z,
-                    V::splat(-2.7363127393277633),
+                    V::splat(tok, -2.7363127393277633),
                 )),
                 p7_5,
-                V::splat(-0.8917018981320356) * p6_5,
+                V::splat(tok, -0.8917018981320356) * p6_5,
             );
             let p9_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(4.905778905196061),
+                    V::splat(tok, 4.905778905196061),
                     z,
-                    V::splat(-2.53642438751623),
+                    V::splat(tok, -2.53642438751623),
                 )),
                 p8_5,
-                V::splat(-0.9350906178910257) * p7_5,
+                V::splat(tok, -0.9350906178910257) * p7_5,
             );
-            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.00845163777089), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.put_pair(51, 61, p7_5, cz5, sz5);
             out.put_pair(67, 77, p8_5, cz5, sz5);
@@ -5309,29 +5497,29 @@ pub(crate) mod batch {
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
             let p7_6 = V::mul_add(
-                V::splat(701.1403484483305),
+                V::splat(tok, 701.1403484483305),
                 z,
-                V::splat(-373.94151917244295),
+                V::splat(tok, -373.94151917244295),
             );
             let p8_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(6.207522318391883),
+                    V::splat(tok, 6.207522318391883),
                     z,
-                    V::splat(-3.261992120252989),
+                    V::splat(tok, -3.261992120252989),
                 )),
                 p7_6,
-                V::splat(-67.70313450939224),
+                V::splat(tok, -67.70313450939224),
             );
             let p9_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(5.484827557301445),
+                    V::splat(tok, 5.484827557301445),
                     z,
-                    V::splat(-2.8527895654075626),
+                    V::splat(tok, -2.8527895654075626),
                 )),
                 p8_6,
-                V::splat(-0.8835775815176354) * p7_6,
+                V::splat(tok, -0.8835775815176354) * p7_6,
             );
-            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(36, 48, V::splat(tok, 87.44756546456503), cz6, sz6);
             out.put_pair(50, 62, p7_6, cz6, sz6);
             out.put_pair(66, 78, p8_6, cz6, sz6);
             out.put_pair(84, 96, p9_6, cz6, sz6);
@@ -5341,20 +5529,20 @@ pub(crate) mod batch {
             let cz7 = c7 * sz;
             let sz7 = s7 * sz;
             let p8_7 = V::mul_add(
-                V::splat(1538.7861059735212),
+                V::splat(tok, 1538.7861059735212),
                 z,
-                V::splat(-814.6514678683347),
+                V::splat(tok, -814.6514678683347),
             );
             let p9_7 = V::mul_add(
                 (V::mul_add(
-                    V::splat(6.516946235415336),
+                    V::splat(tok, 6.516946235415336),
                     z,
-                    V::splat(-3.409795398715764),
+                    V::splat(tok, -3.409795398715764),
                 )),
                 p8_7,
-                V::splat(-138.79842658039533),
+                V::splat(tok, -138.79842658039533),
             );
-            out.put_pair(49, 63, V::splat(181.03365952629662), cz7, sz7);
+            out.put_pair(49, 63, V::splat(tok, 181.03365952629662), cz7, sz7);
             out.put_pair(65, 79, p8_7, cz7, sz7);
             out.put_pair(83, 97, p9_7, cz7, sz7);
             out.end_order(cz7, sz7);
@@ -5363,18 +5551,18 @@ pub(crate) mod batch {
             let cz8 = c8 * sz;
             let sz8 = s8 * sz;
             let p9_8 = V::mul_add(
-                V::splat(3342.7287734778547),
+                V::splat(tok, 3342.7287734778547),
                 z,
-                V::splat(-1759.3309334093972),
+                V::splat(tok, -1759.3309334093972),
             );
-            out.put_pair(64, 80, V::splat(373.2104500095129), cz8, sz8);
+            out.put_pair(64, 80, V::splat(tok, 373.2104500095129), cz8, sz8);
             out.put_pair(82, 98, p9_8, cz8, sz8);
             out.end_order(cz8, sz8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
             let cz9 = c9 * sz;
             let sz9 = s9 * sz;
-            out.put_pair(81, 99, V::splat(766.8745746976648), cz9, sz9);
+            out.put_pair(81, 99, V::splat(tok, 766.8745746976648), cz9, sz9);
             out.end_order(cz9, sz9);
         }
     }
@@ -5382,458 +5570,68 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// makhotkin-orthogonal up to degree 10, `f32` lanes: 121 values; 118 fma, 197 mul, 1 add, 1 div, 2 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
-            let xs = x * r;
-            let ys = y * r;
-            let sz = z.sqrt();
-            let p1_0 = V::mul_add(V::splat(2.3936536), z, V::splat(-1.5957692));
-            let p2_0 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.1773243))),
-                p1_0,
-                V::splat(-0.5428917),
-            );
-            let p3_0 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.078461))),
-                p2_0,
-                V::splat(-0.98994946) * p1_0,
-            );
-            let p4_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0249224), z, V::splat(-2.044405))),
-                p3_0,
-                V::splat(-0.99591) * p2_0,
-            );
-            let p5_0 = V::mul_add(
-                (V::mul_add(V::splat(4.016632), z, V::splat(-2.0286021))),
-                p4_0,
-                V::splat(-0.99794024) * p3_0,
-            );
-            let p6_0 = V::mul_add(
-                (V::mul_add(V::splat(4.011887), z, V::splat(-2.0199711))),
-                p5_0,
-                V::splat(-0.99881864) * p4_0,
-            );
-            let p7_0 = V::mul_add(
-                (V::mul_add(V::splat(4.008919), z, V::splat(-2.0147386))),
-                p6_0,
-                V::splat(-0.99926007) * p5_0,
-            );
-            let p8_0 = V::mul_add(
-                (V::mul_add(V::splat(4.0069385), z, V::splat(-2.0113258))),
-                p7_0,
-                V::splat(-0.99950606) * p6_0,
-            );
-            let p9_0 = V::mul_add(
-                (V::mul_add(V::splat(4.005552), z, V::splat(-2.0089765))),
-                p8_0,
-                V::splat(-0.99965394) * p7_0,
-            );
-            let p10_0 = V::mul_add(
-                (V::mul_add(V::splat(4.004543), z, V::splat(-2.0072896))),
-                p9_0,
-                V::splat(-0.9997482) * p8_0,
-            );
-            out.put(0, V::splat(0.5641896) * sz);
-            out.put(2, p1_0 * sz);
-            out.put(6, p2_0 * sz);
-            out.put(12, p3_0 * sz);
-            out.put(20, p4_0 * sz);
-            out.put(30, p5_0 * sz);
-            out.put(42, p6_0 * sz);
-            out.put(56, p7_0 * sz);
-            out.put(72, p8_0 * sz);
-            out.put(90, p9_0 * sz);
-            out.put(110, p10_0 * sz);
-            let cz1 = xs * sz;
-            let sz1 = ys * sz;
-            let p2_1 = V::mul_add(V::splat(9.77205), z, V::splat(-5.86323));
-            let p3_1 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.403331))),
-                p2_1,
-                V::splat(-1.7305084),
-            );
-            let p4_1 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.2223356))),
-                p3_1,
-                V::splat(-0.95831484) * p2_1,
-            );
-            let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(4.157609), z, V::splat(-2.1417987))),
-                p4_1,
-                V::splat(-0.9799579) * p3_1,
-            );
-            let p6_1 = V::mul_add(
-                (V::mul_add(V::splat(4.110961), z, V::splat(-2.0986025))),
-                p5_1,
-                V::splat(-0.98878) * p4_1,
-            );
-            let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(4.082483), z, V::splat(-2.0726452))),
-                p6_1,
-                V::splat(-0.9930726) * p5_1,
-            );
-            let p8_1 = V::mul_add(
-                (V::mul_add(V::splat(4.0637774), z, V::splat(-2.0557933))),
-                p7_1,
-                V::splat(-0.9954181) * p6_1,
-            );
-            let p9_1 = V::mul_add(
-                (V::mul_add(V::splat(4.0508137), z, V::splat(-2.0442185))),
-                p8_1,
-                V::splat(-0.99680996) * p7_1,
-            );
-            let p10_1 = V::mul_add(
-                (V::mul_add(V::splat(4.041452), z, V::splat(-2.0359194))),
-                p9_1,
-                V::splat(-0.99768895) * p8_1,
-            );
-            out.put_pair(1, 3, V::splat(1.9544101), cz1, sz1);
-            out.put_pair(5, 7, p2_1, cz1, sz1);
-            out.put_pair(11, 13, p3_1, cz1, sz1);
-            out.put_pair(19, 21, p4_1, cz1, sz1);
-            out.put_pair(29, 31, p5_1, cz1, sz1);
-            out.put_pair(41, 43, p6_1, cz1, sz1);
-            out.put_pair(55, 57, p7_1, cz1, sz1);
-            out.put_pair(71, 73, p8_1, cz1, sz1);
-            out.put_pair(89, 91, p9_1, cz1, sz1);
-            out.put_pair(109, 111, p10_1, cz1, sz1);
-            out.end_order(cz1, sz1);
-            let c2 = V::mul_add(xs, xs, -(ys * ys));
-            let s2 = V::mul_add(xs, ys, ys * xs);
-            let cz2 = c2 * sz;
-            let sz2 = s2 * sz;
-            let p3_2 = V::mul_add(V::splat(24.977737), z, V::splat(-14.272993));
-            let p4_2 = V::mul_add(
-                (V::mul_add(V::splat(4.8107023), z, V::splat(-2.596252))),
-                p3_2,
-                V::splat(-3.6783814),
-            );
-            let p5_2 = V::mul_add(
-                (V::mul_add(V::splat(4.4907312), z, V::splat(-2.358768))),
-                p4_2,
-                V::splat(-0.93348765) * p3_2,
-            );
-            let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(4.3333335), z, V::splat(-2.2424242))),
-                p5_2,
-                V::splat(-0.9649505) * p4_2,
-            );
-            let p7_2 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.175713))),
-                p6_2,
-                V::splat(-0.9790709) * p5_2,
-            );
-            let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(4.1851106), z, V::splat(-2.133586))),
-                p7_2,
-                V::splat(-0.98644006) * p6_2,
-            );
-            let p9_2 = V::mul_add(
-                (V::mul_add(V::splat(4.14614), z, V::splat(-2.1051607))),
-                p8_2,
-                V::splat(-0.9906882) * p7_2,
-            );
-            let p10_2 = V::mul_add(
-                (V::mul_add(V::splat(4.1184387), z, V::splat(-2.085024))),
-                p9_2,
-                V::splat(-0.99331886) * p8_2,
-            );
-            out.put_pair(4, 8, V::splat(4.370194), cz2, sz2);
-            out.put_pair(10, 14, p3_2, cz2, sz2);
-            out.put_pair(18, 22, p4_2, cz2, sz2);
-            out.put_pair(28, 32, p5_2, cz2, sz2);
-            out.put_pair(40, 44, p6_2, cz2, sz2);
-            out.put_pair(54, 58, p7_2, cz2, sz2);
-            out.put_pair(70, 74, p8_2, cz2, sz2);
-            out.put_pair(88, 92, p9_2, cz2, sz2);
-            out.put_pair(108, 112, p10_2, cz2, sz2);
-            out.end_order(cz2, sz2);
-            let c3 = V::mul_add(c2, xs, -(s2 * ys));
-            let s3 = V::mul_add(c2, ys, s2 * xs);
-            let cz3 = c3 * sz;
-            let sz3 = s3 * sz;
-            let p4_3 = V::mul_add(V::splat(60.08023), z, V::splat(-33.377907));
-            let p5_3 = V::mul_add(
-                (V::mul_add(V::splat(5.1854496), z, V::splat(-2.776049))),
-                p4_3,
-                V::splat(-7.69242),
-            );
-            let p6_3 = V::mul_add(
-                (V::mul_add(V::splat(4.7469287), z, V::splat(-2.489648))),
-                p5_3,
-                V::splat(-0.91543245) * p4_3,
-            );
-            let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(4.5226703), z, V::splat(-2.3425112))),
-                p6_3,
-                V::splat(-0.9527571) * p5_3,
-            );
-            let p8_3 = V::mul_add(
-                (V::mul_add(V::splat(4.389381), z, V::splat(-2.254937))),
-                p7_3,
-                V::splat(-0.97052866) * p6_3,
-            );
-            let p9_3 = V::mul_add(
-                (V::mul_add(V::splat(4.302653), z, V::splat(-2.1979496))),
-                p8_3,
-                V::splat(-0.9802413) * p7_3,
-            );
-            let p10_3 = V::mul_add(
-                (V::mul_add(V::splat(4.2426405), z, V::splat(-2.1585364))),
-                p9_3,
-                V::splat(-0.98605233) * p8_3,
-            );
-            out.put_pair(9, 15, V::splat(9.440698), cz3, sz3);
-            out.put_pair(17, 23, p4_3, cz3, sz3);
-            out.put_pair(27, 33, p5_3, cz3, sz3);
-            out.put_pair(39, 45, p6_3, cz3, sz3);
-            out.put_pair(53, 59, p7_3, cz3, sz3);
-            out.put_pair(69, 75, p8_3, cz3, sz3);
-            out.put_pair(87, 93, p9_3, cz3, sz3);
-            out.put_pair(107, 113, p10_3, cz3, sz3);
-            out.end_order(cz3, sz3);
-            let c4 = V::mul_add(c3, xs, -(s3 * ys));
-            let s4 = V::mul_add(c3, ys, s3 * xs);
-            let cz4 = c4 * sz;
-            let sz4 = s4 * sz;
-            let p5_4 = V::mul_add(V::splat(139.32628), z, V::splat(-75.99615));
-            let p6_4 = V::mul_add(
-                (V::mul_add(V::splat(5.5432186), z, V::splat(-2.9460464))),
-                p5_4,
-                V::splat(-15.956942),
-            );
-            let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846))),
-                p6_4,
-                V::splat(-0.90200305) * p5_4,
-            );
-            let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(4.7149515), z, V::splat(-2.440681))),
-                p7_4,
-                V::splat(-0.94299036) * p6_4,
-            );
-            let p9_4 = V::mul_add(
-                (V::mul_add(V::splat(4.5418687), z, V::splat(-2.334211))),
-                p8_4,
-                V::splat(-0.96329063) * p7_4,
-            );
-            let p10_4 = V::mul_add(
-                (V::mul_add(V::splat(4.427189), z, V::splat(-2.263525))),
-                p9_4,
-                V::splat(-0.97475046) * p8_4,
-            );
-            out.put_pair(16, 24, V::splat(20.026743), cz4, sz4);
-            out.put_pair(26, 34, p5_4, cz4, sz4);
-            out.put_pair(38, 46, p6_4, cz4, sz4);
-            out.put_pair(52, 60, p7_4, cz4, sz4);
-            out.put_pair(68, 76, p8_4, cz4, sz4);
-            out.put_pair(86, 94, p9_4, cz4, sz4);
-            out.put_pair(106, 114, p10_4, cz4, sz4);
-            out.end_order(cz4, sz4);
-            let c5 = V::mul_add(c4, xs, -(s4 * ys));
-            let s5 = V::mul_add(c4, ys, s4 * xs);
-            let cz5 = c5 * sz;
-            let sz5 = s5 * sz;
-            let p6_5 = V::mul_add(V::splat(315.2967), z, V::splat(-169.77513));
-            let p7_5 = V::mul_add(
-                (V::mul_add(V::splat(5.883484), z, V::splat(-3.1076865))),
-                p6_5,
-                V::splat(-32.929756),
-            );
-            let p8_5 = V::mul_add(
-                (V::mul_add(V::splat(5.246314), z, V::splat(-2.7363126))),
-                p7_5,
-                V::splat(-0.8917019) * p6_5,
-            );
-            let p9_5 = V::mul_add(
-                (V::mul_add(V::splat(4.905779), z, V::splat(-2.5364244))),
-                p8_5,
-                V::splat(-0.9350906) * p7_5,
-            );
-            let p10_5 = V::mul_add(
-                (V::mul_add(V::splat(4.6957426), z, V::splat(-2.4125996))),
-                p9_5,
-                V::splat(-0.957186) * p8_5,
-            );
-            out.put_pair(25, 35, V::splat(42.008453), cz5, sz5);
-            out.put_pair(37, 47, p6_5, cz5, sz5);
-            out.put_pair(51, 61, p7_5, cz5, sz5);
-            out.put_pair(67, 77, p8_5, cz5, sz5);
-            out.put_pair(85, 95, p9_5, cz5, sz5);
-            out.put_pair(105, 115, p10_5, cz5, sz5);
-            out.end_order(cz5, sz5);
-            let c6 = V::mul_add(c5, xs, -(s5 * ys));
-            let s6 = V::mul_add(c5, ys, s5 * xs);
-            let cz6 = c6 * sz;
-            let sz6 = s6 * sz;
-            let p7_6 = V::mul_add(V::splat(701.1403), z, V::splat(-373.94153));
-            let p8_6 = V::mul_add(
-                (V::mul_add(V::splat(6.2075224), z, V::splat(-3.2619922))),
-                p7_6,
-                V::splat(-67.70313),
-            );
-            let p9_6 = V::mul_add(
-                (V::mul_add(V::splat(5.4848275), z, V::splat(-2.8527896))),
-                p8_6,
-                V::splat(-0.8835776) * p7_6,
-            );
-            let p10_6 = V::mul_add(
-                (V::mul_add(V::splat(5.093248), z, V::splat(-2.6295967))),
-                p9_6,
-                V::splat(-0.9286068) * p8_6,
-            );
-            out.put_pair(36, 48, V::splat(87.44756), cz6, sz6);
-            out.put_pair(50, 62, p7_6, cz6, sz6);
-            out.put_pair(66, 78, p8_6, cz6, sz6);
-            out.put_pair(84, 96, p9_6, cz6, sz6);
-            out.put_pair(104, 116, p10_6, cz6, sz6);
-            out.end_order(cz6, sz6);
-            let c7 = V::mul_add(c6, xs, -(s6 * ys));
-            let s7 = V::mul_add(c6, ys, s6 * xs);
-            let cz7 = c7 * sz;
-            let sz7 = s7 * sz;
-            let p8_7 = V::mul_add(V::splat(1538.7861), z, V::splat(-814.6515));
-            let p9_7 = V::mul_add(
-                (V::mul_add(V::splat(6.5169463), z, V::splat(-3.4097953))),
-                p8_7,
-                V::splat(-138.79843),
-            );
-            let p10_7 = V::mul_add(
-                (V::mul_add(V::splat(5.715476), z, V::splat(-2.9651718))),
-                p9_7,
-                V::splat(-0.8770175) * p8_7,
-            );
-            out.put_pair(49, 63, V::splat(181.03366), cz7, sz7);
-            out.put_pair(65, 79, p8_7, cz7, sz7);
-            out.put_pair(83, 97, p9_7, cz7, sz7);
-            out.put_pair(103, 117, p10_7, cz7, sz7);
-            out.end_order(cz7, sz7);
-            let c8 = V::mul_add(c7, xs, -(s7 * ys));
-            let s8 = V::mul_add(c7, ys, s7 * xs);
-            let cz8 = c8 * sz;
-            let sz8 = s8 * sz;
-            let p9_8 = V::mul_add(V::splat(3342.7288), z, V::splat(-1759.3309));
-            let p10_8 = V::mul_add(
-                (V::mul_add(V::splat(6.8132997), z, V::splat(-3.5517952))),
-                p9_8,
-                V::splat(-283.89905),
-            );
-            out.put_pair(64, 80, V::splat(373.21045), cz8, sz8);
-            out.put_pair(82, 98, p9_8, cz8, sz8);
-            out.put_pair(102, 118, p10_8, cz8, sz8);
-            out.end_order(cz8, sz8);
-            let c9 = V::mul_add(c8, xs, -(s8 * ys));
-            let s9 = V::mul_add(c8, ys, s8 * xs);
-            let cz9 = c9 * sz;
-            let sz9 = s9 * sz;
-            let p10_9 = V::mul_add(V::splat(7202.0913), z, V::splat(-3772.5242));
-            out.put_pair(81, 99, V::splat(766.8746), cz9, sz9);
-            out.put_pair(101, 119, p10_9, cz9, sz9);
-            out.end_order(cz9, sz9);
-            let c10 = V::mul_add(c9, xs, -(s9 * ys));
-            let s10 = V::mul_add(c9, ys, s9 * xs);
-            let cz10 = c10 * sz;
-            let sz10 = s10 * sz;
-            out.put_pair(100, 120, V::splat(1571.6252), cz10, sz10);
-            out.end_order(cz10, sz10);
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonal10 {
-        const N: usize = 121;
-        /// makhotkin-orthogonal up to degree 10, `f64` lanes: 121 values; 118 fma, 197 mul, 1 add, 1 div, 2 sqrt.
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = (z / (V::splat(1.0) + z)).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
             let xs = x * r;
             let ys = y * r;
             let sz = z.sqrt();
             let p1_0 = V::mul_add(
-                V::splat(2.393653682408596),
+                V::splat(tok, 2.3936536),
                 z,
-                V::splat(-1.5957691216057308),
+                V::splat(tok, -1.5957692),
             );
             let p2_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.08248290463863),
-                    z,
-                    V::splat(-2.1773242158072694),
-                )),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.1773243))),
                 p1_0,
-                V::splat(-0.5428916798921333),
+                V::splat(tok, -0.5428917),
             );
             let p3_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.041451884327381),
-                    z,
-                    V::splat(-2.0784609690826525),
-                )),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.078461))),
                 p2_0,
-                V::splat(-0.9899494936611666) * p1_0,
+                V::splat(tok, -0.98994946) * p1_0,
             );
             let p4_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.024922359499621),
-                    z,
-                    V::splat(-2.0444050079998077),
-                )),
+                (V::mul_add(V::splat(tok, 4.0249224), z, V::splat(tok, -2.044405))),
                 p3_0,
-                V::splat(-0.9959100033104786) * p2_0,
+                V::splat(tok, -0.99591) * p2_0,
             );
             let p5_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.016632088371218),
-                    z,
-                    V::splat(-2.0286020648339487),
-                )),
+                (V::mul_add(V::splat(tok, 4.016632), z, V::splat(tok, -2.0286021))),
                 p4_0,
-                V::splat(-0.9979402655783318) * p3_0,
+                V::splat(tok, -0.99794024) * p3_0,
             );
             let p6_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.011887099014389),
-                    z,
-                    V::splat(-2.019971126776476),
-                )),
+                (V::mul_add(V::splat(tok, 4.011887), z, V::splat(tok, -2.0199711))),
                 p5_0,
-                V::splat(-0.9988186646791559) * p4_0,
+                V::splat(tok, -0.99881864) * p4_0,
             );
             let p7_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.008918628686366),
-                    z,
-                    V::splat(-2.014738592878276),
-                )),
+                (V::mul_add(V::splat(tok, 4.008919), z, V::splat(tok, -2.0147386))),
                 p6_0,
-                V::splat(-0.9992600812897369) * p5_0,
+                V::splat(tok, -0.99926007) * p5_0,
             );
             let p8_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.006938426723769),
-                    z,
-                    V::splat(-2.0113259553750686),
-                )),
+                (V::mul_add(V::splat(tok, 4.0069385), z, V::splat(tok, -2.0113258))),
                 p7_0,
-                V::splat(-0.9995060508466231) * p6_0,
+                V::splat(tok, -0.99950606) * p6_0,
             );
             let p9_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.005551702879947),
-                    z,
-                    V::splat(-2.0089763958716764),
-                )),
+                (V::mul_add(V::splat(tok, 4.005552), z, V::splat(tok, -2.0089765))),
                 p8_0,
-                V::splat(-0.9996539193528472) * p7_0,
+                V::splat(tok, -0.99965394) * p7_0,
             );
             let p10_0 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.004542874831488),
-                    z,
-                    V::splat(-2.007289661569668),
-                )),
+                (V::mul_add(V::splat(tok, 4.004543), z, V::splat(tok, -2.0072896))),
                 p9_0,
-                V::splat(-0.9997481425473215) * p8_0,
+                V::splat(tok, -0.9997482) * p8_0,
             );
-            out.put(0, V::splat(0.5641895835477563) * sz);
+            out.put(0, V::splat(tok, 0.5641896) * sz);
             out.put(2, p1_0 * sz);
             out.put(6, p2_0 * sz);
             out.put(12, p3_0 * sz);
@@ -5846,84 +5644,48 @@ pub(crate) mod batch {
             out.put(110, p10_0 * sz);
             let cz1 = xs * sz;
             let sz1 = ys * sz;
-            let p2_1 = V::mul_add(
-                V::splat(9.772050238058398),
-                z,
-                V::splat(-5.863230142835039),
-            );
+            let p2_1 = V::mul_add(V::splat(tok, 9.77205), z, V::splat(tok, -5.86323));
             let p3_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.427188724235731),
-                    z,
-                    V::splat(-2.4033310217279684),
-                )),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.403331))),
                 p2_1,
-                V::splat(-1.7305084250638894),
+                V::splat(tok, -1.7305084),
             );
             let p4_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.242640687119285),
-                    z,
-                    V::splat(-2.2223355980148636),
-                )),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.2223356))),
                 p3_1,
-                V::splat(-0.9583148474999099) * p2_1,
+                V::splat(tok, -0.95831484) * p2_1,
             );
             let p5_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.157609203101499),
-                    z,
-                    V::splat(-2.141798680385621),
-                )),
+                (V::mul_add(V::splat(tok, 4.157609), z, V::splat(tok, -2.1417987))),
                 p4_1,
-                V::splat(-0.9799578870122228) * p3_1,
+                V::splat(tok, -0.9799579) * p3_1,
             );
             let p6_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.110960958218893),
-                    z,
-                    V::splat(-2.098602447202652),
-                )),
+                (V::mul_add(V::splat(tok, 4.110961), z, V::splat(tok, -2.0986025))),
                 p5_1,
-                V::splat(-0.9887800313584529) * p4_1,
+                V::splat(tok, -0.98878) * p4_1,
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.08248290463863),
-                    z,
-                    V::splat(-2.0726451669703816),
-                )),
+                (V::mul_add(V::splat(tok, 4.082483), z, V::splat(tok, -2.0726452))),
                 p6_1,
-                V::splat(-0.9930726528736966) * p5_1,
+                V::splat(tok, -0.9930726) * p5_1,
             );
             let p8_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.063777271736939),
-                    z,
-                    V::splat(-2.055793208055157),
-                )),
+                (V::mul_add(V::splat(tok, 4.0637774), z, V::splat(tok, -2.0557933))),
                 p7_1,
-                V::splat(-0.9954180744075039) * p6_1,
+                V::splat(tok, -0.9954181) * p6_1,
             );
             let p9_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.050813610756598),
-                    z,
-                    V::splat(-2.0442186332920294),
-                )),
+                (V::mul_add(V::splat(tok, 4.0508137), z, V::splat(tok, -2.0442185))),
                 p8_1,
-                V::splat(-0.9968099479588852) * p7_1,
+                V::splat(tok, -0.99680996) * p7_1,
             );
             let p10_1 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.041451884327381),
-                    z,
-                    V::splat(-2.035919370300259),
-                )),
+                (V::mul_add(V::splat(tok, 4.041452), z, V::splat(tok, -2.0359194))),
                 p9_1,
-                V::splat(-0.9976889268851179) * p8_1,
+                V::splat(tok, -0.99768895) * p8_1,
             );
-            out.put_pair(1, 3, V::splat(1.9544100476116797), cz1, sz1);
+            out.put_pair(1, 3, V::splat(tok, 1.9544101), cz1, sz1);
             out.put_pair(5, 7, p2_1, cz1, sz1);
             out.put_pair(11, 13, p3_1, cz1, sz1);
             out.put_pair(19, 21, p4_1, cz1, sz1);
@@ -5939,74 +5701,46 @@ pub(crate) mod batch {
             let cz2 = c2 * sz;
             let sz2 = s2 * sz;
             let p3_2 = V::mul_add(
-                V::splat(24.977737626138797),
+                V::splat(tok, 24.977737),
                 z,
-                V::splat(-14.27299292922217),
+                V::splat(tok, -14.272993),
             );
             let p4_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.810702354423639),
-                    z,
-                    V::splat(-2.5962520642921225),
-                )),
+                (V::mul_add(V::splat(tok, 4.8107023), z, V::splat(tok, -2.596252))),
                 p3_2,
-                V::splat(-3.6783814654971985),
+                V::splat(tok, -3.6783814),
             );
             let p5_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.4907311951024935),
-                    z,
-                    V::splat(-2.358767900457875),
-                )),
+                (V::mul_add(V::splat(tok, 4.4907312), z, V::splat(tok, -2.358768))),
                 p4_2,
-                V::splat(-0.9334876415650786) * p3_2,
+                V::splat(tok, -0.93348765) * p3_2,
             );
             let p6_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.333333333333333),
-                    z,
-                    V::splat(-2.242424242424242),
-                )),
+                (V::mul_add(V::splat(tok, 4.3333335), z, V::splat(tok, -2.2424242))),
                 p5_2,
-                V::splat(-0.9649505047327671) * p4_2,
+                V::splat(tok, -0.9649505) * p4_2,
             );
             let p7_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.242640687119285),
-                    z,
-                    V::splat(-2.1757131728816845),
-                )),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.175713))),
                 p6_2,
-                V::splat(-0.9790709277967581) * p5_2,
+                V::splat(tok, -0.9790709) * p5_2,
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.185110693297313),
-                    z,
-                    V::splat(-2.133585843641767),
-                )),
+                (V::mul_add(V::splat(tok, 4.1851106), z, V::splat(tok, -2.133586))),
                 p7_2,
-                V::splat(-0.9864400504156211) * p6_2,
+                V::splat(tok, -0.98644006) * p6_2,
             );
             let p9_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.1461399144838555),
-                    z,
-                    V::splat(-2.105160823453103),
-                )),
+                (V::mul_add(V::splat(tok, 4.14614), z, V::splat(tok, -2.1051607))),
                 p8_2,
-                V::splat(-0.9906882322429675) * p7_2,
+                V::splat(tok, -0.9906882) * p7_2,
             );
             let p10_2 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.118438837901865),
-                    z,
-                    V::splat(-2.0850241735743777),
-                )),
+                (V::mul_add(V::splat(tok, 4.1184387), z, V::splat(tok, -2.085024))),
                 p9_2,
-                V::splat(-0.9933188273542768) * p8_2,
+                V::splat(tok, -0.99331886) * p8_2,
             );
-            out.put_pair(4, 8, V::splat(4.370193722368317), cz2, sz2);
+            out.put_pair(4, 8, V::splat(tok, 4.370194), cz2, sz2);
             out.put_pair(10, 14, p3_2, cz2, sz2);
             out.put_pair(18, 22, p4_2, cz2, sz2);
             out.put_pair(28, 32, p5_2, cz2, sz2);
@@ -6020,66 +5754,38 @@ pub(crate) mod batch {
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let cz3 = c3 * sz;
             let sz3 = s3 * sz;
-            let p4_3 = V::mul_add(
-                V::splat(60.08023060312091),
-                z,
-                V::splat(-33.37790589062273),
-            );
+            let p4_3 = V::mul_add(V::splat(tok, 60.08023), z, V::splat(tok, -33.377907));
             let p5_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(5.185449728701348),
-                    z,
-                    V::splat(-2.776048844658298),
-                )),
+                (V::mul_add(V::splat(tok, 5.1854496), z, V::splat(tok, -2.776049))),
                 p4_3,
-                V::splat(-7.692420135339945),
+                V::splat(tok, -7.69242),
             );
             let p6_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.74692883171144),
-                    z,
-                    V::splat(-2.489647988659846),
-                )),
+                (V::mul_add(V::splat(tok, 4.7469287), z, V::splat(tok, -2.489648))),
                 p5_3,
-                V::splat(-0.9154324272853894) * p4_3,
+                V::splat(tok, -0.91543245) * p4_3,
             );
             let p7_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.522670168666455),
-                    z,
-                    V::splat(-2.342511215565702),
-                )),
+                (V::mul_add(V::splat(tok, 4.5226703), z, V::splat(tok, -2.3425112))),
                 p6_3,
-                V::splat(-0.9527571044362736) * p5_3,
+                V::splat(tok, -0.9527571) * p5_3,
             );
             let p8_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.389381125701739),
-                    z,
-                    V::splat(-2.2549369704585405),
-                )),
+                (V::mul_add(V::splat(tok, 4.389381), z, V::splat(tok, -2.254937))),
                 p7_3,
-                V::splat(-0.9705286837213652) * p6_3,
+                V::splat(tok, -0.97052866) * p6_3,
             );
             let p9_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.302652729749464),
-                    z,
-                    V::splat(-2.1979495368689212),
-                )),
+                (V::mul_add(V::splat(tok, 4.302653), z, V::splat(tok, -2.1979496))),
                 p8_3,
-                V::splat(-0.9802413156960915) * p7_3,
+                V::splat(tok, -0.9802413) * p7_3,
             );
             let p10_3 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.242640687119285),
-                    z,
-                    V::splat(-2.158536489937882),
-                )),
+                (V::mul_add(V::splat(tok, 4.2426405), z, V::splat(tok, -2.1585364))),
                 p9_3,
-                V::splat(-0.9860523155365892) * p8_3,
+                V::splat(tok, -0.98605233) * p8_3,
             );
-            out.put_pair(9, 15, V::splat(9.440697438826296), cz3, sz3);
+            out.put_pair(9, 15, V::splat(tok, 9.440698), cz3, sz3);
             out.put_pair(17, 23, p4_3, cz3, sz3);
             out.put_pair(27, 33, p5_3, cz3, sz3);
             out.put_pair(39, 45, p6_3, cz3, sz3);
@@ -6092,53 +5798,33 @@ pub(crate) mod batch {
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let cz4 = c4 * sz;
             let sz4 = s4 * sz;
-            let p5_4 = V::mul_add(
-                V::splat(139.32627210627683),
-                z,
-                V::splat(-75.99614842160554),
-            );
+            let p5_4 = V::mul_add(V::splat(tok, 139.32628), z, V::splat(tok, -75.99615));
             let p6_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(5.5432186252458715),
-                    z,
-                    V::splat(-2.946046262368435),
-                )),
+                (V::mul_add(V::splat(tok, 5.5432186), z, V::splat(tok, -2.9460464))),
                 p5_4,
-                V::splat(-15.956941870363387),
+                V::splat(tok, -15.956942),
             );
             let p7_4 = V::mul_add(
-                (V::mul_add(V::splat(5.0), z, V::splat(-2.6153846153846154))),
+                (V::mul_add(V::splat(tok, 5.0), z, V::splat(tok, -2.6153846))),
                 p6_4,
-                V::splat(-0.9020030307352749) * p5_4,
+                V::splat(tok, -0.90200305) * p5_4,
             );
             let p8_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.714951667914447),
-                    z,
-                    V::splat(-2.440680863391008),
-                )),
+                (V::mul_add(V::splat(tok, 4.7149515), z, V::splat(tok, -2.440681))),
                 p7_4,
-                V::splat(-0.9429903335828895) * p6_4,
+                V::splat(tok, -0.94299036) * p6_4,
             );
             let p9_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.541868715470696),
-                    z,
-                    V::splat(-2.334211166464816),
-                )),
+                (V::mul_add(V::splat(tok, 4.5418687), z, V::splat(tok, -2.334211))),
                 p8_4,
-                V::splat(-0.9632906200032564) * p7_4,
+                V::splat(tok, -0.96329063) * p7_4,
             );
             let p10_4 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.427188724235731),
-                    z,
-                    V::splat(-2.263525062015261),
-                )),
+                (V::mul_add(V::splat(tok, 4.427189), z, V::splat(tok, -2.263525))),
                 p9_4,
-                V::splat(-0.9747504830237965) * p8_4,
+                V::splat(tok, -0.97475046) * p8_4,
             );
-            out.put_pair(16, 24, V::splat(20.026743534373637), cz4, sz4);
+            out.put_pair(16, 24, V::splat(tok, 20.026743), cz4, sz4);
             out.put_pair(26, 34, p5_4, cz4, sz4);
             out.put_pair(38, 46, p6_4, cz4, sz4);
             out.put_pair(52, 60, p7_4, cz4, sz4);
@@ -6150,48 +5836,28 @@ pub(crate) mod batch {
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let cz5 = c5 * sz;
             let sz5 = s5 * sz;
-            let p6_5 = V::mul_add(
-                V::splat(315.2966811969832),
-                z,
-                V::splat(-169.7751360291448),
-            );
+            let p6_5 = V::mul_add(V::splat(tok, 315.2967), z, V::splat(tok, -169.77513));
             let p7_5 = V::mul_add(
-                (V::mul_add(
-                    V::splat(5.883484054145521),
-                    z,
-                    V::splat(-3.1076864491127623),
-                )),
+                (V::mul_add(V::splat(tok, 5.883484), z, V::splat(tok, -3.1076865))),
                 p6_5,
-                V::splat(-32.92975732806132),
+                V::splat(tok, -32.929756),
             );
             let p8_5 = V::mul_add(
-                (V::mul_add(
-                    V::splat(5.246313898711125),
-                    z,
-                    V::splat(-2.7363127393277633),
-                )),
+                (V::mul_add(V::splat(tok, 5.246314), z, V::splat(tok, -2.7363126))),
                 p7_5,
-                V::splat(-0.8917018981320356) * p6_5,
+                V::splat(tok, -0.8917019) * p6_5,
             );
             let p9_5 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.905778905196061),
-                    z,
-                    V::splat(-2.53642438751623),
-                )),
+                (V::mul_add(V::splat(tok, 4.905779), z, V::splat(tok, -2.5364244))),
                 p8_5,
-                V::splat(-0.9350906178910257) * p7_5,
+                V::splat(tok, -0.9350906) * p7_5,
             );
             let p10_5 = V::mul_add(
-                (V::mul_add(
-                    V::splat(4.695742752749559),
-                    z,
-                    V::splat(-2.4125996599339836),
-                )),
+                (V::mul_add(V::splat(tok, 4.6957426), z, V::splat(tok, -2.4125996))),
                 p9_5,
-                V::splat(-0.9571859726038532) * p8_5,
+                V::splat(tok, -0.957186) * p8_5,
             );
-            out.put_pair(25, 35, V::splat(42.00845163777089), cz5, sz5);
+            out.put_pair(25, 35, V::splat(tok, 42.008453), cz5, sz5);
             out.put_pair(37, 47, p6_5, cz5, sz5);
             out.put_pair(51, 61, p7_5, cz5, sz5);
             out.put_pair(67, 77, p8_5, cz5, sz5);
@@ -6202,39 +5868,23 @@ pub(crate) mod batch {
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let cz6 = c6 * sz;
             let sz6 = s6 * sz;
-            let p7_6 = V::mul_add(
-                V::splat(701.1403484483305),
-                z,
-                V::splat(-373.94151917244295),
-            );
+            let p7_6 = V::mul_add(V::splat(tok, 701.1403), z, V::splat(tok, -373.94153));
             let p8_6 = V::mul_add(
-                (V::mul_add(
-                    V::splat(6.207522318391883),
-                    z,
-                    V::splat(-3.261992120252989),
-                )),
+                (V::mul_add(V::splat(tok, 6.2075224), z, V::splat(tok, -3.2619922))),
                 p7_6,
-                V::splat(-67.70313450939224),
+                V::splat(tok, -67.70313),
             );
             let p9_6 = V::mul_add(
-                (V::mul_add(
-                    V::splat(5.484827557301445),
-                    z,
-                    V::splat(-2.8527895654075626),
-                )),
+                (V::mul_add(V::splat(tok, 5.4848275), z, V::splat(tok, -2.8527896))),
                 p8_6,
-                V::splat(-0.8835775815176354) * p7_6,
+                V::splat(tok, -0.8835776) * p7_6,
             );
             let p10_6 = V::mul_add(
-                (V::mul_add(
-                    V::splat(5.093248125762992),
-                    z,
-                    V::splat(-2.6295967767097155),
-                )),
+                (V::mul_add(V::splat(tok, 5.093248), z, V::splat(tok, -2.6295967))),
                 p9_6,
-                V::splat(-0.9286067925659434) * p8_6,
+                V::splat(tok, -0.9286068) * p8_6,
             );
-            out.put_pair(36, 48, V::splat(87.44756546456503), cz6, sz6);
+            out.put_pair(36, 48, V::splat(tok, 87.44756), cz6, sz6);
             out.put_pair(50, 62, p7_6, cz6, sz6);
             out.put_pair(66, 78, p8_6, cz6, sz6);
             out.put_pair(84, 96, p9_6, cz6, sz6);
@@ -6244,30 +5894,18 @@ pub(crate) mod batch {
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let cz7 = c7 * sz;
             let sz7 = s7 * sz;
-            let p8_7 = V::mul_add(
-                V::splat(1538.7861059735212),
-                z,
-                V::splat(-814.6514678683347),
-            );
+            let p8_7 = V::mul_add(V::splat(tok, 1538.7861), z, V::splat(tok, -814.6515));
             let p9_7 = V::mul_add(
-                (V::mul_add(
-                    V::splat(6.516946235415336),
-                    z,
-                    V::splat(-3.409795398715764),
-                )),
+                (V::mul_add(V::splat(tok, 6.5169463), z, V::splat(tok, -3.4097953))),
                 p8_7,
-                V::splat(-138.79842658039533),
+                V::splat(tok, -138.79843),
             );
             let p10_7 = V::mul_add(
-                (V::mul_add(
-                    V::splat(5.715476066494082),
-                    z,
-                    V::splat(-2.965171793895426),
-                )),
+                (V::mul_add(V::splat(tok, 5.715476), z, V::splat(tok, -2.9651718))),
                 p9_7,
-                V::splat(-0.8770175263122798) * p8_7,
+                V::splat(tok, -0.8770175) * p8_7,
             );
-            out.put_pair(49, 63, V::splat(181.03365952629662), cz7, sz7);
+            out.put_pair(49, 63, V::splat(tok, 181.03366), cz7, sz7);
             out.put_pair(65, 79, p8_7, cz7, sz7);
             out.put_pair(83, 97, p9_7, cz7, sz7);
             out.put_pair(103, 117, p10_7, cz7, sz7);
@@ -6277,20 +5915,16 @@ pub(crate) mod batch {
             let cz8 = c8 * sz;
             let sz8 = s8 * sz;
             let p9_8 = V::mul_add(
-                V::splat(3342.7287734778547),
+                V::splat(tok, 3342.7288),
                 z,
-                V::splat(-1759.3309334093972),
+                V::splat(tok, -1759.3309),
             );
             let p10_8 = V::mul_add(
-                (V::mul_add(
-                    V::splat(6.813299687492027),
-                    z,
-                    V::splat(-3.55179532581038),
-                )),
+                (V::mul_add(V::splat(tok, 6.8132997), z, V::splat(tok, -3.5517952))),
                 p9_8,
-                V::splat(-283.89905286615715),
+                V::splat(tok, -283.89905),
             );
-            out.put_pair(64, 80, V::splat(373.2104500095129), cz8, sz8);
+            out.put_pair(64, 80, V::splat(tok, 373.21045), cz8, sz8);
             out.put_pair(82, 98, p9_8, cz8, sz8);
             out.put_pair(102, 118, p10_8, cz8, sz8);
             out.end_order(cz8, sz8);
@@ -6299,18 +5933,600 @@ pub(crate) mod batch {
             let cz9 = c9 * sz;
             let sz9 = s9 * sz;
             let p10_9 = V::mul_add(
-                V::splat(7202.091452808919),
+                V::splat(tok, 7202.0913),
                 z,
-                V::splat(-3772.524094328481),
+                V::splat(tok, -3772.5242),
             );
-            out.put_pair(81, 99, V::splat(766.8745746976648), cz9, sz9);
+            out.put_pair(81, 99, V::splat(tok, 766.8746), cz9, sz9);
             out.put_pair(101, 119, p10_9, cz9, sz9);
             out.end_order(cz9, sz9);
             let c10 = V::mul_add(c9, xs, -(s9 * ys));
             let s10 = V::mul_add(c9, ys, s9 * xs);
             let cz10 = c10 * sz;
             let sz10 = s10 * sz;
-            out.put_pair(100, 120, V::splat(1571.6252021186356), cz10, sz10);
+            out.put_pair(100, 120, V::splat(tok, 1571.6252), cz10, sz10);
+            out.end_order(cz10, sz10);
+        }
+    }
+    impl Body<f64> for MakhotkinOrthogonal10 {
+        const N: usize = 121;
+        /// makhotkin-orthogonal up to degree 10, `f64` lanes: 121 values; 118 fma, 197 mul, 1 add, 1 div, 2 sqrt.
+        #[inline(always)]
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let xs = x * r;
+            let ys = y * r;
+            let sz = z.sqrt();
+            let p1_0 = V::mul_add(
+                V::splat(tok, 2.393653682408596),
+                z,
+                V::splat(tok, -1.5957691216057308),
+            );
+            let p2_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.08248290463863),
+                    z,
+                    V::splat(tok, -2.1773242158072694),
+                )),
+                p1_0,
+                V::splat(tok, -0.5428916798921333),
+            );
+            let p3_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.041451884327381),
+                    z,
+                    V::splat(tok, -2.0784609690826525),
+                )),
+                p2_0,
+                V::splat(tok, -0.9899494936611666) * p1_0,
+            );
+            let p4_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.024922359499621),
+                    z,
+                    V::splat(tok, -2.0444050079998077),
+                )),
+                p3_0,
+                V::splat(tok, -0.9959100033104786) * p2_0,
+            );
+            let p5_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.016632088371218),
+                    z,
+                    V::splat(tok, -2.0286020648339487),
+                )),
+                p4_0,
+                V::splat(tok, -0.9979402655783318) * p3_0,
+            );
+            let p6_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.011887099014389),
+                    z,
+                    V::splat(tok, -2.019971126776476),
+                )),
+                p5_0,
+                V::splat(tok, -0.9988186646791559) * p4_0,
+            );
+            let p7_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.008918628686366),
+                    z,
+                    V::splat(tok, -2.014738592878276),
+                )),
+                p6_0,
+                V::splat(tok, -0.9992600812897369) * p5_0,
+            );
+            let p8_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.006938426723769),
+                    z,
+                    V::splat(tok, -2.0113259553750686),
+                )),
+                p7_0,
+                V::splat(tok, -0.9995060508466231) * p6_0,
+            );
+            let p9_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.005551702879947),
+                    z,
+                    V::splat(tok, -2.0089763958716764),
+                )),
+                p8_0,
+                V::splat(tok, -0.9996539193528472) * p7_0,
+            );
+            let p10_0 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.004542874831488),
+                    z,
+                    V::splat(tok, -2.007289661569668),
+                )),
+                p9_0,
+                V::splat(tok, -0.9997481425473215) * p8_0,
+            );
+            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
+            out.put(2, p1_0 * sz);
+            out.put(6, p2_0 * sz);
+            out.put(12, p3_0 * sz);
+            out.put(20, p4_0 * sz);
+            out.put(30, p5_0 * sz);
+            out.put(42, p6_0 * sz);
+            out.put(56, p7_0 * sz);
+            out.put(72, p8_0 * sz);
+            out.put(90, p9_0 * sz);
+            out.put(110, p10_0 * sz);
+            let cz1 = xs * sz;
+            let sz1 = ys * sz;
+            let p2_1 = V::mul_add(
+                V::splat(tok, 9.772050238058398),
+                z,
+                V::splat(tok, -5.863230142835039),
+            );
+            let p3_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.427188724235731),
+                    z,
+                    V::splat(tok, -2.4033310217279684),
+                )),
+                p2_1,
+                V::splat(tok, -1.7305084250638894),
+            );
+            let p4_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.242640687119285),
+                    z,
+                    V::splat(tok, -2.2223355980148636),
+                )),
+                p3_1,
+                V::splat(tok, -0.9583148474999099) * p2_1,
+            );
+            let p5_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.157609203101499),
+                    z,
+                    V::splat(tok, -2.141798680385621),
+                )),
+                p4_1,
+                V::splat(tok, -0.9799578870122228) * p3_1,
+            );
+            let p6_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.110960958218893),
+                    z,
+                    V::splat(tok, -2.098602447202652),
+                )),
+                p5_1,
+                V::splat(tok, -0.9887800313584529) * p4_1,
+            );
+            let p7_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.08248290463863),
+                    z,
+                    V::splat(tok, -2.0726451669703816),
+                )),
+                p6_1,
+                V::splat(tok, -0.9930726528736966) * p5_1,
+            );
+            let p8_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.063777271736939),
+                    z,
+                    V::splat(tok, -2.055793208055157),
+                )),
+                p7_1,
+                V::splat(tok, -0.9954180744075039) * p6_1,
+            );
+            let p9_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.050813610756598),
+                    z,
+                    V::splat(tok, -2.0442186332920294),
+                )),
+                p8_1,
+                V::splat(tok, -0.9968099479588852) * p7_1,
+            );
+            let p10_1 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.041451884327381),
+                    z,
+                    V::splat(tok, -2.035919370300259),
+                )),
+                p9_1,
+                V::splat(tok, -0.9976889268851179) * p8_1,
+            );
+            out.put_pair(1, 3, V::splat(tok, 1.9544100476116797), cz1, sz1);
+            out.put_pair(5, 7, p2_1, cz1, sz1);
+            out.put_pair(11, 13, p3_1, cz1, sz1);
+            out.put_pair(19, 21, p4_1, cz1, sz1);
+            out.put_pair(29, 31, p5_1, cz1, sz1);
+            out.put_pair(41, 43, p6_1, cz1, sz1);
+            out.put_pair(55, 57, p7_1, cz1, sz1);
+            out.put_pair(71, 73, p8_1, cz1, sz1);
+            out.put_pair(89, 91, p9_1, cz1, sz1);
+            out.put_pair(109, 111, p10_1, cz1, sz1);
+            out.end_order(cz1, sz1);
+            let c2 = V::mul_add(xs, xs, -(ys * ys));
+            let s2 = V::mul_add(xs, ys, ys * xs);
+            let cz2 = c2 * sz;
+            let sz2 = s2 * sz;
+            let p3_2 = V::mul_add(
+                V::splat(tok, 24.977737626138797),
+                z,
+                V::splat(tok, -14.27299292922217),
+            );
+            let p4_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.810702354423639),
+                    z,
+                    V::splat(tok, -2.5962520642921225),
+                )),
+                p3_2,
+                V::splat(tok, -3.6783814654971985),
+            );
+            let p5_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.4907311951024935),
+                    z,
+                    V::splat(tok, -2.358767900457875),
+                )),
+                p4_2,
+                V::splat(tok, -0.9334876415650786) * p3_2,
+            );
+            let p6_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.333333333333333),
+                    z,
+                    V::splat(tok, -2.242424242424242),
+                )),
+                p5_2,
+                V::splat(tok, -0.9649505047327671) * p4_2,
+            );
+            let p7_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.242640687119285),
+                    z,
+                    V::splat(tok, -2.1757131728816845),
+                )),
+                p6_2,
+                V::splat(tok, -0.9790709277967581) * p5_2,
+            );
+            let p8_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.185110693297313),
+                    z,
+                    V::splat(tok, -2.133585843641767),
+                )),
+                p7_2,
+                V::splat(tok, -0.9864400504156211) * p6_2,
+            );
+            let p9_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.1461399144838555),
+                    z,
+                    V::splat(tok, -2.105160823453103),
+                )),
+                p8_2,
+                V::splat(tok, -0.9906882322429675) * p7_2,
+            );
+            let p10_2 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.118438837901865),
+                    z,
+                    V::splat(tok, -2.0850241735743777),
+                )),
+                p9_2,
+                V::splat(tok, -0.9933188273542768) * p8_2,
+            );
+            out.put_pair(4, 8, V::splat(tok, 4.370193722368317), cz2, sz2);
+            out.put_pair(10, 14, p3_2, cz2, sz2);
+            out.put_pair(18, 22, p4_2, cz2, sz2);
+            out.put_pair(28, 32, p5_2, cz2, sz2);
+            out.put_pair(40, 44, p6_2, cz2, sz2);
+            out.put_pair(54, 58, p7_2, cz2, sz2);
+            out.put_pair(70, 74, p8_2, cz2, sz2);
+            out.put_pair(88, 92, p9_2, cz2, sz2);
+            out.put_pair(108, 112, p10_2, cz2, sz2);
+            out.end_order(cz2, sz2);
+            let c3 = V::mul_add(c2, xs, -(s2 * ys));
+            let s3 = V::mul_add(c2, ys, s2 * xs);
+            let cz3 = c3 * sz;
+            let sz3 = s3 * sz;
+            let p4_3 = V::mul_add(
+                V::splat(tok, 60.08023060312091),
+                z,
+                V::splat(tok, -33.37790589062273),
+            );
+            let p5_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 5.185449728701348),
+                    z,
+                    V::splat(tok, -2.776048844658298),
+                )),
+                p4_3,
+                V::splat(tok, -7.692420135339945),
+            );
+            let p6_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.74692883171144),
+                    z,
+                    V::splat(tok, -2.489647988659846),
+                )),
+                p5_3,
+                V::splat(tok, -0.9154324272853894) * p4_3,
+            );
+            let p7_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.522670168666455),
+                    z,
+                    V::splat(tok, -2.342511215565702),
+                )),
+                p6_3,
+                V::splat(tok, -0.9527571044362736) * p5_3,
+            );
+            let p8_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.389381125701739),
+                    z,
+                    V::splat(tok, -2.2549369704585405),
+                )),
+                p7_3,
+                V::splat(tok, -0.9705286837213652) * p6_3,
+            );
+            let p9_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.302652729749464),
+                    z,
+                    V::splat(tok, -2.1979495368689212),
+                )),
+                p8_3,
+                V::splat(tok, -0.9802413156960915) * p7_3,
+            );
+            let p10_3 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.242640687119285),
+                    z,
+                    V::splat(tok, -2.158536489937882),
+                )),
+                p9_3,
+                V::splat(tok, -0.9860523155365892) * p8_3,
+            );
+            out.put_pair(9, 15, V::splat(tok, 9.440697438826296), cz3, sz3);
+            out.put_pair(17, 23, p4_3, cz3, sz3);
+            out.put_pair(27, 33, p5_3, cz3, sz3);
+            out.put_pair(39, 45, p6_3, cz3, sz3);
+            out.put_pair(53, 59, p7_3, cz3, sz3);
+            out.put_pair(69, 75, p8_3, cz3, sz3);
+            out.put_pair(87, 93, p9_3, cz3, sz3);
+            out.put_pair(107, 113, p10_3, cz3, sz3);
+            out.end_order(cz3, sz3);
+            let c4 = V::mul_add(c3, xs, -(s3 * ys));
+            let s4 = V::mul_add(c3, ys, s3 * xs);
+            let cz4 = c4 * sz;
+            let sz4 = s4 * sz;
+            let p5_4 = V::mul_add(
+                V::splat(tok, 139.32627210627683),
+                z,
+                V::splat(tok, -75.99614842160554),
+            );
+            let p6_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 5.5432186252458715),
+                    z,
+                    V::splat(tok, -2.946046262368435),
+                )),
+                p5_4,
+                V::splat(tok, -15.956941870363387),
+            );
+            let p7_4 = V::mul_add(
+                (V::mul_add(V::splat(tok, 5.0), z, V::splat(tok, -2.6153846153846154))),
+                p6_4,
+                V::splat(tok, -0.9020030307352749) * p5_4,
+            );
+            let p8_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.714951667914447),
+                    z,
+                    V::splat(tok, -2.440680863391008),
+                )),
+                p7_4,
+                V::splat(tok, -0.9429903335828895) * p6_4,
+            );
+            let p9_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.541868715470696),
+                    z,
+                    V::splat(tok, -2.334211166464816),
+                )),
+                p8_4,
+                V::splat(tok, -0.9632906200032564) * p7_4,
+            );
+            let p10_4 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.427188724235731),
+                    z,
+                    V::splat(tok, -2.263525062015261),
+                )),
+                p9_4,
+                V::splat(tok, -0.9747504830237965) * p8_4,
+            );
+            out.put_pair(16, 24, V::splat(tok, 20.026743534373637), cz4, sz4);
+            out.put_pair(26, 34, p5_4, cz4, sz4);
+            out.put_pair(38, 46, p6_4, cz4, sz4);
+            out.put_pair(52, 60, p7_4, cz4, sz4);
+            out.put_pair(68, 76, p8_4, cz4, sz4);
+            out.put_pair(86, 94, p9_4, cz4, sz4);
+            out.put_pair(106, 114, p10_4, cz4, sz4);
+            out.end_order(cz4, sz4);
+            let c5 = V::mul_add(c4, xs, -(s4 * ys));
+            let s5 = V::mul_add(c4, ys, s4 * xs);
+            let cz5 = c5 * sz;
+            let sz5 = s5 * sz;
+            let p6_5 = V::mul_add(
+                V::splat(tok, 315.2966811969832),
+                z,
+                V::splat(tok, -169.7751360291448),
+            );
+            let p7_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 5.883484054145521),
+                    z,
+                    V::splat(tok, -3.1076864491127623),
+                )),
+                p6_5,
+                V::splat(tok, -32.92975732806132),
+            );
+            let p8_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 5.246313898711125),
+                    z,
+                    V::splat(tok, -2.7363127393277633),
+                )),
+                p7_5,
+                V::splat(tok, -0.8917018981320356) * p6_5,
+            );
+            let p9_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.905778905196061),
+                    z,
+                    V::splat(tok, -2.53642438751623),
+                )),
+                p8_5,
+                V::splat(tok, -0.9350906178910257) * p7_5,
+            );
+            let p10_5 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 4.695742752749559),
+                    z,
+                    V::splat(tok, -2.4125996599339836),
+                )),
+                p9_5,
+                V::splat(tok, -0.9571859726038532) * p8_5,
+            );
+            out.put_pair(25, 35, V::splat(tok, 42.00845163777089), cz5, sz5);
+            out.put_pair(37, 47, p6_5, cz5, sz5);
+            out.put_pair(51, 61, p7_5, cz5, sz5);
+            out.put_pair(67, 77, p8_5, cz5, sz5);
+            out.put_pair(85, 95, p9_5, cz5, sz5);
+            out.put_pair(105, 115, p10_5, cz5, sz5);
+            out.end_order(cz5, sz5);
+            let c6 = V::mul_add(c5, xs, -(s5 * ys));
+            let s6 = V::mul_add(c5, ys, s5 * xs);
+            let cz6 = c6 * sz;
+            let sz6 = s6 * sz;
+            let p7_6 = V::mul_add(
+                V::splat(tok, 701.1403484483305),
+                z,
+                V::splat(tok, -373.94151917244295),
+            );
+            let p8_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 6.207522318391883),
+                    z,
+                    V::splat(tok, -3.261992120252989),
+                )),
+                p7_6,
+                V::splat(tok, -67.70313450939224),
+            );
+            let p9_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 5.484827557301445),
+                    z,
+                    V::splat(tok, -2.8527895654075626),
+                )),
+                p8_6,
+                V::splat(tok, -0.8835775815176354) * p7_6,
+            );
+            let p10_6 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 5.093248125762992),
+                    z,
+                    V::splat(tok, -2.6295967767097155),
+                )),
+                p9_6,
+                V::splat(tok, -0.9286067925659434) * p8_6,
+            );
+            out.put_pair(36, 48, V::splat(tok, 87.44756546456503), cz6, sz6);
+            out.put_pair(50, 62, p7_6, cz6, sz6);
+            out.put_pair(66, 78, p8_6, cz6, sz6);
+            out.put_pair(84, 96, p9_6, cz6, sz6);
+            out.put_pair(104, 116, p10_6, cz6, sz6);
+            out.end_order(cz6, sz6);
+            let c7 = V::mul_add(c6, xs, -(s6 * ys));
+            let s7 = V::mul_add(c6, ys, s6 * xs);
+            let cz7 = c7 * sz;
+            let sz7 = s7 * sz;
+            let p8_7 = V::mul_add(
+                V::splat(tok, 1538.7861059735212),
+                z,
+                V::splat(tok, -814.6514678683347),
+            );
+            let p9_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 6.516946235415336),
+                    z,
+                    V::splat(tok, -3.409795398715764),
+                )),
+                p8_7,
+                V::splat(tok, -138.79842658039533),
+            );
+            let p10_7 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 5.715476066494082),
+                    z,
+                    V::splat(tok, -2.965171793895426),
+                )),
+                p9_7,
+                V::splat(tok, -0.8770175263122798) * p8_7,
+            );
+            out.put_pair(49, 63, V::splat(tok, 181.03365952629662), cz7, sz7);
+            out.put_pair(65, 79, p8_7, cz7, sz7);
+            out.put_pair(83, 97, p9_7, cz7, sz7);
+            out.put_pair(103, 117, p10_7, cz7, sz7);
+            out.end_order(cz7, sz7);
+            let c8 = V::mul_add(c7, xs, -(s7 * ys));
+            let s8 = V::mul_add(c7, ys, s7 * xs);
+            let cz8 = c8 * sz;
+            let sz8 = s8 * sz;
+            let p9_8 = V::mul_add(
+                V::splat(tok, 3342.7287734778547),
+                z,
+                V::splat(tok, -1759.3309334093972),
+            );
+            let p10_8 = V::mul_add(
+                (V::mul_add(
+                    V::splat(tok, 6.813299687492027),
+                    z,
+                    V::splat(tok, -3.55179532581038),
+                )),
+                p9_8,
+                V::splat(tok, -283.89905286615715),
+            );
+            out.put_pair(64, 80, V::splat(tok, 373.2104500095129), cz8, sz8);
+            out.put_pair(82, 98, p9_8, cz8, sz8);
+            out.put_pair(102, 118, p10_8, cz8, sz8);
+            out.end_order(cz8, sz8);
+            let c9 = V::mul_add(c8, xs, -(s8 * ys));
+            let s9 = V::mul_add(c8, ys, s8 * xs);
+            let cz9 = c9 * sz;
+            let sz9 = s9 * sz;
+            let p10_9 = V::mul_add(
+                V::splat(tok, 7202.091452808919),
+                z,
+                V::splat(tok, -3772.524094328481),
+            );
+            out.put_pair(81, 99, V::splat(tok, 766.8745746976648), cz9, sz9);
+            out.put_pair(101, 119, p10_9, cz9, sz9);
+            out.end_order(cz9, sz9);
+            let c10 = V::mul_add(c9, xs, -(s9 * ys));
+            let s10 = V::mul_add(c9, ys, s9 * xs);
+            let cz10 = c10 * sz;
+            let sz10 = s10 * sz;
+            out.put_pair(100, 120, V::splat(tok, 1571.6252021186356), cz10, sz10);
             out.end_order(cz10, sz10);
         }
     }

@@ -3,6 +3,7 @@
 // test) fails when this file differs from what the generator writes.
 
 //! Straight-line evaluators of every basis family, generated from exact recurrences.
+use crate::family::Family;
 /// The highest degree with a generated evaluator.
 pub const MAX_DEGREE: u32 = 10u32;
 /// A generated evaluator: unit direction `(x, y, z)`, output slice of at least the family's count.
@@ -44,3 +45,189 @@ pub mod makhotkin_orthogonal;
 /// The seed's modified Makhotkin basis M̌ (seed §2.5), φ = 0 at the pole
 #[cfg(feature = "makhotkin")]
 pub mod makhotkin_modified;
+/// A family's generated tables, indexed by degree: portable evaluators, AVX2 evaluators, operation
+/// counts.
+pub(crate) struct Tables {
+    /// `f32` evaluators.
+    pub(crate) f32: &'static [Eval<f32>],
+    /// `f64` evaluators.
+    pub(crate) f64: &'static [Eval<f64>],
+    /// `f32` evaluators compiled for AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    pub(crate) avx2_f32: &'static [EvalUnchecked<f32>],
+    /// Arithmetic per direction.
+    pub(crate) ops: &'static [Ops],
+}
+/// The generated tables of `family`, `None` when its cargo feature is off (`h4` and `h6` are read from
+/// `hbasis`'s).
+pub(crate) fn tables(family: Family) -> Option<Tables> {
+    Some(
+        match family {
+            #[cfg(feature = "sh")]
+            Family::Sh => {
+                Tables {
+                    f32: &sh::F32,
+                    f64: &sh::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &sh::avx2::F32,
+                    ops: &sh::OPS,
+                }
+            }
+            #[cfg(feature = "hsh")]
+            Family::Hsh => {
+                Tables {
+                    f32: &hsh::F32,
+                    f64: &hsh::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &hsh::avx2::F32,
+                    ops: &hsh::OPS,
+                }
+            }
+            #[cfg(feature = "hbasis")]
+            Family::HBasis => {
+                Tables {
+                    f32: &hbasis::F32,
+                    f64: &hbasis::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &hbasis::avx2::F32,
+                    ops: &hbasis::OPS,
+                }
+            }
+            #[cfg(feature = "hbasis")]
+            Family::H4 => {
+                Tables {
+                    f32: &hbasis::F32,
+                    f64: &hbasis::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &hbasis::avx2::F32,
+                    ops: &hbasis::OPS,
+                }
+            }
+            #[cfg(feature = "hbasis")]
+            Family::H6 => {
+                Tables {
+                    f32: &hbasis::F32,
+                    f64: &hbasis::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &hbasis::avx2::F32,
+                    ops: &hbasis::OPS,
+                }
+            }
+            #[cfg(feature = "zernike")]
+            Family::Zernike => {
+                Tables {
+                    f32: &zernike::F32,
+                    f64: &zernike::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &zernike::avx2::F32,
+                    ops: &zernike::OPS,
+                }
+            }
+            #[cfg(feature = "makhotkin")]
+            Family::Makhotkin => {
+                Tables {
+                    f32: &makhotkin::F32,
+                    f64: &makhotkin::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &makhotkin::avx2::F32,
+                    ops: &makhotkin::OPS,
+                }
+            }
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinOrthogonal => {
+                Tables {
+                    f32: &makhotkin_orthogonal::F32,
+                    f64: &makhotkin_orthogonal::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &makhotkin_orthogonal::avx2::F32,
+                    ops: &makhotkin_orthogonal::OPS,
+                }
+            }
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinModified => {
+                Tables {
+                    f32: &makhotkin_modified::F32,
+                    f64: &makhotkin_modified::F64,
+                    #[cfg(target_arch = "x86_64")]
+                    avx2_f32: &makhotkin_modified::avx2::F32,
+                    ops: &makhotkin_modified::OPS,
+                }
+            }
+            #[allow(
+                unreachable_patterns,
+                reason = "reached when a family's feature is off"
+            )]
+            _ => return None,
+        },
+    )
+}
+/// `op` with the batched `f32` evaluator of `(family, degree)`, `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.
+pub(crate) fn visit_family_f32<O: crate::batch::Visit<f32>>(
+    family: Family,
+    degree: u32,
+    op: O,
+) -> Option<O::Output> {
+    let _ = (degree, &op);
+    Some(
+        match family {
+            #[cfg(feature = "sh")]
+            Family::Sh => sh::batch::visit(degree, op),
+            #[cfg(feature = "hsh")]
+            Family::Hsh => hsh::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::HBasis => hbasis::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::H4 => hbasis::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::H6 => op.visit::<crate::batch::H6>(),
+            #[cfg(feature = "zernike")]
+            Family::Zernike => zernike::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::Makhotkin => makhotkin::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinOrthogonal => makhotkin_orthogonal::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinModified => makhotkin_modified::batch::visit(degree, op),
+            #[allow(
+                unreachable_patterns,
+                reason = "reached when a family's feature is off"
+            )]
+            _ => return None,
+        },
+    )
+}
+/// `op` with the batched `f64` evaluator of `(family, degree)`, `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.
+pub(crate) fn visit_family_f64<O: crate::batch::Visit<f64>>(
+    family: Family,
+    degree: u32,
+    op: O,
+) -> Option<O::Output> {
+    let _ = (degree, &op);
+    Some(
+        match family {
+            #[cfg(feature = "sh")]
+            Family::Sh => sh::batch::visit(degree, op),
+            #[cfg(feature = "hsh")]
+            Family::Hsh => hsh::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::HBasis => hbasis::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::H4 => hbasis::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::H6 => op.visit::<crate::batch::H6>(),
+            #[cfg(feature = "zernike")]
+            Family::Zernike => zernike::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::Makhotkin => makhotkin::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinOrthogonal => makhotkin_orthogonal::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinModified => makhotkin_modified::batch::visit(degree, op),
+            #[allow(
+                unreachable_patterns,
+                reason = "reached when a family's feature is off"
+            )]
+            _ => return None,
+        },
+    )
+}

@@ -1958,27 +1958,45 @@ pub(crate) mod batch {
         const N: usize = 1;
         /// sh up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.2820948));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.2820948));
         }
     }
     impl Body<f64> for Sh0 {
         const N: usize = 1;
         /// sh up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.28209479177387814));
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.28209479177387814));
         }
     }
     impl Body<f32> for Sh1 {
         const N: usize = 4;
         /// sh up to degree 1, `f32` lanes: 4 values; 0 fma, 3 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            out.put(0, V::splat(0.2820948));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.end_order(x, y);
         }
     }
@@ -1986,11 +2004,17 @@ pub(crate) mod batch {
         const N: usize = 4;
         /// sh up to degree 1, `f64` lanes: 4 values; 0 fma, 3 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
-            out.put(0, V::splat(0.28209479177387814));
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.end_order(x, y);
         }
     }
@@ -1998,19 +2022,29 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// sh up to degree 2, `f32` lanes: 9 values; 3 fma, 11 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
-            out.put(0, V::splat(0.2820948));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -2018,23 +2052,29 @@ pub(crate) mod batch {
         const N: usize = 9;
         /// sh up to degree 2, `f64` lanes: 9 values; 3 fma, 11 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -2042,33 +2082,47 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// sh up to degree 3, `f32` lanes: 16 values; 7 fma, 23 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
-            out.put(0, V::splat(0.2820948));
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * z,
+                p2_1,
+                V::splat(tok, 0.4570458),
+            );
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057) * z;
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            let p3_2 = V::splat(tok, 1.4453057) * z;
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900436), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -2076,41 +2130,47 @@ pub(crate) mod batch {
         const N: usize = 16;
         /// sh up to degree 3, `f64` lanes: 16 values; 7 fma, 23 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * z,
+                V::splat(tok, 2.091650066335189) * z,
                 p2_1,
-                V::splat(0.4570457994644657),
+                V::splat(tok, 0.4570457994644657),
             );
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057213202771) * z;
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900435899266435), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -2118,53 +2178,71 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// sh up to degree 4, `f32` lanes: 25 values; 12 fma, 39 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
-            out.put(0, V::splat(0.2820948));
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * z,
+                p2_1,
+                V::splat(tok, 0.4570458),
+            );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057) * z;
-            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            let p3_2 = V::splat(tok, 1.4453057) * z;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * z,
+                p3_2,
+                V::splat(tok, -0.47308734),
+            );
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701308) * z;
-            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            let p4_3 = V::splat(tok, -1.7701308) * z;
+            out.put_pair(15, 9, V::splat(tok, -0.5900436), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -2172,65 +2250,71 @@ pub(crate) mod batch {
         const N: usize = 25;
         /// sh up to degree 4, `f64` lanes: 25 values; 12 fma, 39 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * z,
+                V::splat(tok, 2.091650066335189) * z,
                 p2_1,
-                V::splat(0.4570457994644657),
+                V::splat(tok, 0.4570457994644657),
             );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * z,
+                V::splat(tok, 2.29128784747792) * z,
                 p3_2,
-                V::splat(-0.47308734787878),
+                V::splat(tok, -0.47308734787878),
             );
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701307697799304) * z;
-            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            let p4_3 = V::splat(tok, -1.7701307697799304) * z;
+            out.put_pair(15, 9, V::splat(tok, -0.5900435899266435), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357354491761), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -2238,43 +2322,57 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// sh up to degree 5, `f32` lanes: 36 values; 18 fma, 59 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
-            out.put(0, V::splat(0.2820948));
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * z,
+                p2_1,
+                V::splat(tok, 0.4570458),
+            );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -2282,35 +2380,43 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057) * z;
-            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p3_2 = V::splat(tok, 1.4453057) * z;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * z,
+                p3_2,
+                V::splat(tok, -0.47308734),
+            );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701308) * z;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
-            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            let p4_3 = V::splat(tok, -1.7701308) * z;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * z,
+                p4_3,
+                V::splat(tok, 0.4892383),
+            );
+            out.put_pair(15, 9, V::splat(tok, -0.5900436), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.0756624) * z;
-            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            let p5_4 = V::splat(tok, 2.0756624) * z;
+            out.put_pair(24, 16, V::splat(tok, 0.6258357), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563821), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -2318,51 +2424,57 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// sh up to degree 5, `f64` lanes: 36 values; 18 fma, 59 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * z,
+                V::splat(tok, 2.091650066335189) * z,
                 p2_1,
-                V::splat(0.4570457994644657),
+                V::splat(tok, 0.4570457994644657),
             );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -2370,43 +2482,43 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * z,
+                V::splat(tok, 2.29128784747792) * z,
                 p3_2,
-                V::splat(-0.47308734787878),
+                V::splat(tok, -0.47308734787878),
             );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p4_3 = V::splat(tok, -1.7701307697799304) * z;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * z,
+                V::splat(tok, 2.48746859276655) * z,
                 p4_3,
-                V::splat(0.4892382994352504),
+                V::splat(tok, 0.4892382994352504),
             );
-            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900435899266435), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.075662314881041) * z;
-            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            let p5_4 = V::splat(tok, 2.075662314881041) * z;
+            out.put_pair(24, 16, V::splat(tok, 0.6258357354491761), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563820568401701), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -2414,54 +2526,68 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// sh up to degree 6, `f32` lanes: 49 values; 25 fma, 83 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
-            out.put(0, V::splat(0.2820948));
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * z,
+                p2_1,
+                V::splat(tok, 0.4570458),
+            );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -2470,19 +2596,23 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057) * z;
-            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p3_2 = V::splat(tok, 1.4453057) * z;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * z,
+                p3_2,
+                V::splat(tok, -0.47308734),
+            );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -2490,35 +2620,43 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701308) * z;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p4_3 = V::splat(tok, -1.7701308) * z;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * z,
+                p4_3,
+                V::splat(tok, 0.4892383),
+            );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900436), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.0756624) * z;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
-            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            let p5_4 = V::splat(tok, 2.0756624) * z;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * z,
+                p5_4,
+                V::splat(tok, -0.5045649),
+            );
+            out.put_pair(24, 16, V::splat(tok, 0.6258357), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619) * z;
-            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            let p6_5 = V::splat(tok, -2.366619) * z;
+            out.put_pair(35, 25, V::splat(tok, -0.6563821), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.6831841), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -2526,62 +2664,68 @@ pub(crate) mod batch {
         const N: usize = 49;
         /// sh up to degree 6, `f64` lanes: 49 values; 25 fma, 83 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
             out.put(20, p4_0);
             out.put(30, p5_0);
             out.put(42, p6_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * z,
+                V::splat(tok, 2.091650066335189) * z,
                 p2_1,
-                V::splat(0.4570457994644657),
+                V::splat(tok, 0.4570457994644657),
             );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -2590,23 +2734,23 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * z,
+                V::splat(tok, 2.29128784747792) * z,
                 p3_2,
-                V::splat(-0.47308734787878),
+                V::splat(tok, -0.47308734787878),
             );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -2614,43 +2758,43 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p4_3 = V::splat(tok, -1.7701307697799304) * z;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * z,
+                V::splat(tok, 2.48746859276655) * z,
                 p4_3,
-                V::splat(0.4892382994352504),
+                V::splat(tok, 0.4892382994352504),
             );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900435899266435), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.075662314881041) * z;
+            let p5_4 = V::splat(tok, 2.075662314881041) * z;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * z,
+                V::splat(tok, 2.6739483914241875) * z,
                 p5_4,
-                V::splat(-0.5045649007287242),
+                V::splat(tok, -0.5045649007287242),
             );
-            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357354491761), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619162231752) * z;
-            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            let p6_5 = V::splat(tok, -2.366619162231752) * z;
+            out.put_pair(35, 25, V::splat(tok, -0.6563820568401701), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.6831841051919143), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -2658,35 +2802,45 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// sh up to degree 7, `f32` lanes: 64 values; 33 fma, 111 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 z * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
-            out.put(0, V::splat(0.2820948));
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -2694,29 +2848,33 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * z,
+                p2_1,
+                V::splat(tok, 0.4570458),
+            );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
             let p7_1 = V::mul_add(
                 z * p6_1,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p5_1,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p5_1,
             );
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -2726,24 +2884,28 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057) * z;
-            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p3_2 = V::splat(tok, 1.4453057) * z;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * z,
+                p3_2,
+                V::splat(tok, -0.47308734),
+            );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
             let p7_2 = V::mul_add(
                 z * p6_2,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p5_2,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p5_2,
             );
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -2752,19 +2914,23 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701308) * z;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p4_3 = V::splat(tok, -1.7701308) * z;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * z,
+                p4_3,
+                V::splat(tok, 0.4892383),
+            );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
             let p7_3 = V::mul_add(
                 z * p6_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p5_3,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p5_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900436), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -2772,35 +2938,43 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.0756624) * z;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            let p5_4 = V::splat(tok, 2.0756624) * z;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * z,
+                p5_4,
+                V::splat(tok, -0.5045649),
+            );
             let p7_4 = V::mul_add(
                 z * p6_4,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p5_4,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p5_4,
             );
-            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619) * z;
-            let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
-            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            let p6_5 = V::splat(tok, -2.366619) * z;
+            let p7_5 = V::mul_add(
+                V::splat(tok, 2.8504386) * z,
+                p6_5,
+                V::splat(tok, 0.5189156),
+            );
+            out.put_pair(35, 25, V::splat(tok, -0.6563821), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            let p7_6 = V::splat(2.6459606) * z;
-            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            let p7_6 = V::splat(tok, 2.6459606) * z;
+            out.put_pair(48, 36, V::splat(tok, 0.6831841), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-0.70716274), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -0.70716274), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -2808,39 +2982,45 @@ pub(crate) mod batch {
         const N: usize = 64;
         /// sh up to degree 7, `f64` lanes: 64 values; 33 fma, 111 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 z * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -2848,33 +3028,33 @@ pub(crate) mod batch {
             out.put(30, p5_0);
             out.put(42, p6_0);
             out.put(56, p7_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * z,
+                V::splat(tok, 2.091650066335189) * z,
                 p2_1,
-                V::splat(0.4570457994644657),
+                V::splat(tok, 0.4570457994644657),
             );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
             let p7_1 = V::mul_add(
                 z * p6_1,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p5_1,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p5_1,
             );
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -2884,28 +3064,28 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * z,
+                V::splat(tok, 2.29128784747792) * z,
                 p3_2,
-                V::splat(-0.47308734787878),
+                V::splat(tok, -0.47308734787878),
             );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
             let p7_2 = V::mul_add(
                 z * p6_2,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p5_2,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p5_2,
             );
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -2914,23 +3094,23 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p4_3 = V::splat(tok, -1.7701307697799304) * z;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * z,
+                V::splat(tok, 2.48746859276655) * z,
                 p4_3,
-                V::splat(0.4892382994352504),
+                V::splat(tok, 0.4892382994352504),
             );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
             let p7_3 = V::mul_add(
                 z * p6_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p5_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p5_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900435899266435), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -2938,43 +3118,43 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.075662314881041) * z;
+            let p5_4 = V::splat(tok, 2.075662314881041) * z;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * z,
+                V::splat(tok, 2.6739483914241875) * z,
                 p5_4,
-                V::splat(-0.5045649007287242),
+                V::splat(tok, -0.5045649007287242),
             );
             let p7_4 = V::mul_add(
                 z * p6_4,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p5_4,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p5_4,
             );
-            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357354491761), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619162231752) * z;
+            let p6_5 = V::splat(tok, -2.366619162231752) * z;
             let p7_5 = V::mul_add(
-                V::splat(2.850438562747845) * z,
+                V::splat(tok, 2.850438562747845) * z,
                 p6_5,
-                V::splat(0.5189155787202603),
+                V::splat(tok, 0.5189155787202603),
             );
-            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563820568401701), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            let p7_6 = V::splat(2.6459606618019) * z;
-            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            let p7_6 = V::splat(tok, 2.6459606618019) * z;
+            out.put_pair(48, 36, V::splat(tok, 0.6831841051919143), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            out.put_pair(63, 49, V::splat(-0.7071627325245962), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -0.7071627325245962), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -2982,40 +3162,50 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// sh up to degree 8, `f32` lanes: 81 values; 42 fma, 143 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 z * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 z * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
-            out.put(0, V::splat(0.2820948));
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3024,34 +3214,38 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * z,
+                p2_1,
+                V::splat(tok, 0.4570458),
+            );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
             let p7_1 = V::mul_add(
                 z * p6_1,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p5_1,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p5_1,
             );
             let p8_1 = V::mul_add(
                 z * p7_1,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p6_1,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p6_1,
             );
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -3062,29 +3256,33 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057) * z;
-            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p3_2 = V::splat(tok, 1.4453057) * z;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * z,
+                p3_2,
+                V::splat(tok, -0.47308734),
+            );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
             let p7_2 = V::mul_add(
                 z * p6_2,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p5_2,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p5_2,
             );
             let p8_2 = V::mul_add(
                 z * p7_2,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p6_2,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p6_2,
             );
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3094,24 +3292,28 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701308) * z;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p4_3 = V::splat(tok, -1.7701308) * z;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * z,
+                p4_3,
+                V::splat(tok, 0.4892383),
+            );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
             let p7_3 = V::mul_add(
                 z * p6_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p5_3,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p5_3,
             );
             let p8_3 = V::mul_add(
                 z * p7_3,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p6_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p6_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900436), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -3120,19 +3322,23 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.0756624) * z;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            let p5_4 = V::splat(tok, 2.0756624) * z;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * z,
+                p5_4,
+                V::splat(tok, -0.5045649),
+            );
             let p7_4 = V::mul_add(
                 z * p6_4,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p5_4,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p5_4,
             );
             let p8_4 = V::mul_add(
                 z * p7_4,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p6_4,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p6_4,
             );
-            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -3140,35 +3346,43 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619) * z;
-            let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
+            let p6_5 = V::splat(tok, -2.366619) * z;
+            let p7_5 = V::mul_add(
+                V::splat(tok, 2.8504386) * z,
+                p6_5,
+                V::splat(tok, 0.5189156),
+            );
             let p8_5 = V::mul_add(
                 z * p7_5,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p6_5,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p6_5,
             );
-            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563821), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            let p7_6 = V::splat(2.6459606) * z;
-            let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
-            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            let p7_6 = V::splat(tok, 2.6459606) * z;
+            let p8_6 = V::mul_add(
+                V::splat(tok, 3.0178044) * z,
+                p7_6,
+                V::splat(tok, -0.5323328),
+            );
+            out.put_pair(48, 36, V::splat(tok, 0.6831841), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            let p8_7 = V::splat(-2.9157066) * z;
-            out.put_pair(63, 49, V::splat(-0.70716274), c7, s7);
+            let p8_7 = V::splat(tok, -2.9157066) * z;
+            out.put_pair(63, 49, V::splat(tok, -0.70716274), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            out.put_pair(80, 64, V::splat(0.72892666), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 0.72892666), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -3176,44 +3390,50 @@ pub(crate) mod batch {
         const N: usize = 81;
         /// sh up to degree 8, `f64` lanes: 81 values; 42 fma, 143 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 z * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
             let p8_0 = V::mul_add(
                 z * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3222,38 +3442,38 @@ pub(crate) mod batch {
             out.put(42, p6_0);
             out.put(56, p7_0);
             out.put(72, p8_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * z,
+                V::splat(tok, 2.091650066335189) * z,
                 p2_1,
-                V::splat(0.4570457994644657),
+                V::splat(tok, 0.4570457994644657),
             );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
             let p7_1 = V::mul_add(
                 z * p6_1,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p5_1,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p5_1,
             );
             let p8_1 = V::mul_add(
                 z * p7_1,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p6_1,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p6_1,
             );
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -3264,33 +3484,33 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * z,
+                V::splat(tok, 2.29128784747792) * z,
                 p3_2,
-                V::splat(-0.47308734787878),
+                V::splat(tok, -0.47308734787878),
             );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
             let p7_2 = V::mul_add(
                 z * p6_2,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p5_2,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p5_2,
             );
             let p8_2 = V::mul_add(
                 z * p7_2,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p6_2,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p6_2,
             );
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3300,28 +3520,28 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p4_3 = V::splat(tok, -1.7701307697799304) * z;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * z,
+                V::splat(tok, 2.48746859276655) * z,
                 p4_3,
-                V::splat(0.4892382994352504),
+                V::splat(tok, 0.4892382994352504),
             );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
             let p7_3 = V::mul_add(
                 z * p6_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p5_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p5_3,
             );
             let p8_3 = V::mul_add(
                 z * p7_3,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p6_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p6_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900435899266435), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -3330,23 +3550,23 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.075662314881041) * z;
+            let p5_4 = V::splat(tok, 2.075662314881041) * z;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * z,
+                V::splat(tok, 2.6739483914241875) * z,
                 p5_4,
-                V::splat(-0.5045649007287242),
+                V::splat(tok, -0.5045649007287242),
             );
             let p7_4 = V::mul_add(
                 z * p6_4,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p5_4,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p5_4,
             );
             let p8_4 = V::mul_add(
                 z * p7_4,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p6_4,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p6_4,
             );
-            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357354491761), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -3354,43 +3574,43 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619162231752) * z;
+            let p6_5 = V::splat(tok, -2.366619162231752) * z;
             let p7_5 = V::mul_add(
-                V::splat(2.850438562747845) * z,
+                V::splat(tok, 2.850438562747845) * z,
                 p6_5,
-                V::splat(0.5189155787202603),
+                V::splat(tok, 0.5189155787202603),
             );
             let p8_5 = V::mul_add(
                 z * p7_5,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p6_5,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p6_5,
             );
-            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563820568401701), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            let p7_6 = V::splat(2.6459606618019) * z;
+            let p7_6 = V::splat(tok, 2.6459606618019) * z;
             let p8_6 = V::mul_add(
-                V::splat(3.017804310611087) * z,
+                V::splat(tok, 3.017804310611087) * z,
                 p7_6,
-                V::splat(-0.5323327660595426),
+                V::splat(tok, -0.5323327660595426),
             );
-            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.6831841051919143), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            let p8_7 = V::splat(-2.9157066406993195) * z;
-            out.put_pair(63, 49, V::splat(-0.7071627325245962), c7, s7);
+            let p8_7 = V::splat(tok, -2.9157066406993195) * z;
+            out.put_pair(63, 49, V::splat(tok, -0.7071627325245962), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            out.put_pair(80, 64, V::splat(0.7289266601748299), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 0.7289266601748299), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -3398,45 +3618,55 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// sh up to degree 9, `f32` lanes: 100 values; 52 fma, 179 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 z * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 z * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
             let p9_0 = V::mul_add(
                 z * p8_0,
-                V::splat(1.9969112),
-                V::splat(-1.0004114) * p7_0,
+                V::splat(tok, 1.9969112),
+                V::splat(tok, -1.0004114) * p7_0,
             );
-            out.put(0, V::splat(0.2820948));
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3446,39 +3676,43 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * z,
+                p2_1,
+                V::splat(tok, 0.4570458),
+            );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
             let p7_1 = V::mul_add(
                 z * p6_1,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p5_1,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p5_1,
             );
             let p8_1 = V::mul_add(
                 z * p7_1,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p6_1,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p6_1,
             );
             let p9_1 = V::mul_add(
                 z * p8_1,
-                V::splat(2.0093532),
-                V::splat(-0.9987492) * p7_1,
+                V::splat(tok, 2.0093532),
+                V::splat(tok, -0.9987492) * p7_1,
             );
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -3490,34 +3724,38 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057) * z;
-            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p3_2 = V::splat(tok, 1.4453057) * z;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * z,
+                p3_2,
+                V::splat(tok, -0.47308734),
+            );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
             let p7_2 = V::mul_add(
                 z * p6_2,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p5_2,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p5_2,
             );
             let p8_2 = V::mul_add(
                 z * p7_2,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p6_2,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p6_2,
             );
             let p9_2 = V::mul_add(
                 z * p8_2,
-                V::splat(2.0481224),
-                V::splat(-0.9934853) * p7_2,
+                V::splat(tok, 2.0481224),
+                V::splat(tok, -0.9934853) * p7_2,
             );
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3528,29 +3766,33 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701308) * z;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p4_3 = V::splat(tok, -1.7701308) * z;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * z,
+                p4_3,
+                V::splat(tok, 0.4892383),
+            );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
             let p7_3 = V::mul_add(
                 z * p6_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p5_3,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p5_3,
             );
             let p8_3 = V::mul_add(
                 z * p7_3,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p6_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p6_3,
             );
             let p9_3 = V::mul_add(
                 z * p8_3,
-                V::splat(2.1180441),
-                V::splat(-0.98366284) * p7_3,
+                V::splat(tok, 2.1180441),
+                V::splat(tok, -0.98366284) * p7_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900436), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -3560,24 +3802,28 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.0756624) * z;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            let p5_4 = V::splat(tok, 2.0756624) * z;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * z,
+                p5_4,
+                V::splat(tok, -0.5045649),
+            );
             let p7_4 = V::mul_add(
                 z * p6_4,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p5_4,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p5_4,
             );
             let p8_4 = V::mul_add(
                 z * p7_4,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p6_4,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p6_4,
             );
             let p9_4 = V::mul_add(
                 z * p8_4,
-                V::splat(2.2291772),
-                V::splat(-0.96715283) * p7_4,
+                V::splat(tok, 2.2291772),
+                V::splat(tok, -0.96715283) * p7_4,
             );
-            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -3586,19 +3832,23 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619) * z;
-            let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
+            let p6_5 = V::splat(tok, -2.366619) * z;
+            let p7_5 = V::mul_add(
+                V::splat(tok, 2.8504386) * z,
+                p6_5,
+                V::splat(tok, 0.5189156),
+            );
             let p8_5 = V::mul_add(
                 z * p7_5,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p6_5,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p6_5,
             );
             let p9_5 = V::mul_add(
                 z * p8_5,
-                V::splat(2.4016364),
-                V::splat(-0.9392246) * p7_5,
+                V::splat(tok, 2.4016364),
+                V::splat(tok, -0.9392246) * p7_5,
             );
-            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563821), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
@@ -3606,35 +3856,43 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            let p7_6 = V::splat(2.6459606) * z;
-            let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
+            let p7_6 = V::splat(tok, 2.6459606) * z;
+            let p8_6 = V::mul_add(
+                V::splat(tok, 3.0178044) * z,
+                p7_6,
+                V::splat(tok, -0.5323328),
+            );
             let p9_6 = V::mul_add(
                 z * p8_6,
-                V::splat(2.6791375),
-                V::splat(-0.8877771) * p7_6,
+                V::splat(tok, 2.6791375),
+                V::splat(tok, -0.8877771) * p7_6,
             );
-            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.6831841), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.put_pair(96, 84, p9_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            let p8_7 = V::splat(-2.9157066) * z;
-            let p9_7 = V::mul_add(V::splat(3.1770663) * z, p8_7, V::splat(0.5449055));
-            out.put_pair(63, 49, V::splat(-0.70716274), c7, s7);
+            let p8_7 = V::splat(tok, -2.9157066) * z;
+            let p9_7 = V::mul_add(
+                V::splat(tok, 3.1770663) * z,
+                p8_7,
+                V::splat(tok, 0.5449055),
+            );
+            out.put_pair(63, 49, V::splat(tok, -0.70716274), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.put_pair(97, 83, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            let p9_8 = V::splat(3.1773176) * z;
-            out.put_pair(80, 64, V::splat(0.72892666), c8, s8);
+            let p9_8 = V::splat(tok, 3.1773176) * z;
+            out.put_pair(80, 64, V::splat(tok, 0.72892666), c8, s8);
             out.put_pair(98, 82, p9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, x, -(s8 * y));
             let s9 = V::mul_add(c8, y, s8 * x);
-            out.put_pair(99, 81, V::splat(-0.74890095), c9, s9);
+            out.put_pair(99, 81, V::splat(tok, -0.74890095), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -3642,49 +3900,55 @@ pub(crate) mod batch {
         const N: usize = 100;
         /// sh up to degree 9, `f64` lanes: 100 values; 52 fma, 179 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 z * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
             let p8_0 = V::mul_add(
                 z * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
             );
             let p9_0 = V::mul_add(
                 z * p8_0,
-                V::splat(1.9969111950679366),
-                V::splat(-1.0004114379931337) * p7_0,
+                V::splat(tok, 1.9969111950679366),
+                V::splat(tok, -1.0004114379931337) * p7_0,
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3694,43 +3958,43 @@ pub(crate) mod batch {
             out.put(56, p7_0);
             out.put(72, p8_0);
             out.put(90, p9_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * z,
+                V::splat(tok, 2.091650066335189) * z,
                 p2_1,
-                V::splat(0.4570457994644657),
+                V::splat(tok, 0.4570457994644657),
             );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
             let p7_1 = V::mul_add(
                 z * p6_1,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p5_1,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p5_1,
             );
             let p8_1 = V::mul_add(
                 z * p7_1,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p6_1,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p6_1,
             );
             let p9_1 = V::mul_add(
                 z * p8_1,
-                V::splat(2.009353129741012),
-                V::splat(-0.998749217771909) * p7_1,
+                V::splat(tok, 2.009353129741012),
+                V::splat(tok, -0.998749217771909) * p7_1,
             );
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -3742,38 +4006,38 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * z,
+                V::splat(tok, 2.29128784747792) * z,
                 p3_2,
-                V::splat(-0.47308734787878),
+                V::splat(tok, -0.47308734787878),
             );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
             let p7_2 = V::mul_add(
                 z * p6_2,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p5_2,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p5_2,
             );
             let p8_2 = V::mul_add(
                 z * p7_2,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p6_2,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p6_2,
             );
             let p9_2 = V::mul_add(
                 z * p8_2,
-                V::splat(2.048122358357819),
-                V::splat(-0.993485272670404) * p7_2,
+                V::splat(tok, 2.048122358357819),
+                V::splat(tok, -0.993485272670404) * p7_2,
             );
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -3784,33 +4048,33 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p4_3 = V::splat(tok, -1.7701307697799304) * z;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * z,
+                V::splat(tok, 2.48746859276655) * z,
                 p4_3,
-                V::splat(0.4892382994352504),
+                V::splat(tok, 0.4892382994352504),
             );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
             let p7_3 = V::mul_add(
                 z * p6_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p5_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p5_3,
             );
             let p8_3 = V::mul_add(
                 z * p7_3,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p6_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p6_3,
             );
             let p9_3 = V::mul_add(
                 z * p8_3,
-                V::splat(2.1180441711898057),
-                V::splat(-0.9836628449792096) * p7_3,
+                V::splat(tok, 2.1180441711898057),
+                V::splat(tok, -0.9836628449792096) * p7_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900435899266435), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -3820,28 +4084,28 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.075662314881041) * z;
+            let p5_4 = V::splat(tok, 2.075662314881041) * z;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * z,
+                V::splat(tok, 2.6739483914241875) * z,
                 p5_4,
-                V::splat(-0.5045649007287242),
+                V::splat(tok, -0.5045649007287242),
             );
             let p7_4 = V::mul_add(
                 z * p6_4,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p5_4,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p5_4,
             );
             let p8_4 = V::mul_add(
                 z * p7_4,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p6_4,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p6_4,
             );
             let p9_4 = V::mul_add(
                 z * p8_4,
-                V::splat(2.229177150706235),
-                V::splat(-0.9671528397231822) * p7_4,
+                V::splat(tok, 2.229177150706235),
+                V::splat(tok, -0.9671528397231822) * p7_4,
             );
-            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357354491761), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -3850,23 +4114,23 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619162231752) * z;
+            let p6_5 = V::splat(tok, -2.366619162231752) * z;
             let p7_5 = V::mul_add(
-                V::splat(2.850438562747845) * z,
+                V::splat(tok, 2.850438562747845) * z,
                 p6_5,
-                V::splat(0.5189155787202603),
+                V::splat(tok, 0.5189155787202603),
             );
             let p8_5 = V::mul_add(
                 z * p7_5,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p6_5,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p6_5,
             );
             let p9_5 = V::mul_add(
                 z * p8_5,
-                V::splat(2.401636346922061),
-                V::splat(-0.9392246042043709) * p7_5,
+                V::splat(tok, 2.401636346922061),
+                V::splat(tok, -0.9392246042043709) * p7_5,
             );
-            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563820568401701), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
@@ -3874,43 +4138,43 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            let p7_6 = V::splat(2.6459606618019) * z;
+            let p7_6 = V::splat(tok, 2.6459606618019) * z;
             let p8_6 = V::mul_add(
-                V::splat(3.017804310611087) * z,
+                V::splat(tok, 3.017804310611087) * z,
                 p7_6,
-                V::splat(-0.5323327660595426),
+                V::splat(tok, -0.5323327660595426),
             );
             let p9_6 = V::mul_add(
                 z * p8_6,
-                V::splat(2.679137506321349),
-                V::splat(-0.8877770824639191) * p7_6,
+                V::splat(tok, 2.679137506321349),
+                V::splat(tok, -0.8877770824639191) * p7_6,
             );
-            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.6831841051919143), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.put_pair(96, 84, p9_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            let p8_7 = V::splat(-2.9157066406993195) * z;
+            let p8_7 = V::splat(tok, -2.9157066406993195) * z;
             let p9_7 = V::mul_add(
-                V::splat(3.1770662567847086) * z,
+                V::splat(tok, 3.1770662567847086) * z,
                 p8_7,
-                V::splat(0.5449054813440531),
+                V::splat(tok, 0.5449054813440531),
             );
-            out.put_pair(63, 49, V::splat(-0.7071627325245962), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -0.7071627325245962), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.put_pair(97, 83, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            let p9_8 = V::splat(3.1773176489546975) * z;
-            out.put_pair(80, 64, V::splat(0.7289266601748299), c8, s8);
+            let p9_8 = V::splat(tok, 3.1773176489546975) * z;
+            out.put_pair(80, 64, V::splat(tok, 0.7289266601748299), c8, s8);
             out.put_pair(98, 82, p9_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, x, -(s8 * y));
             let s9 = V::mul_add(c8, y, s8 * x);
-            out.put_pair(99, 81, V::splat(-0.7489009518531883), c9, s9);
+            out.put_pair(99, 81, V::splat(tok, -0.7489009518531883), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -3918,50 +4182,60 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// sh up to degree 10, `f32` lanes: 121 values; 63 fma, 219 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.48860252) * z;
-            let p2_0 = V::mul_add(V::splat(1.9364917) * z, p1_0, V::splat(-0.31539157));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.48860252) * z;
+            let p2_0 = V::mul_add(
+                V::splat(tok, 1.9364917) * z,
+                p1_0,
+                V::splat(tok, -0.31539157),
+            );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720266),
-                V::splat(-1.0183501) * p1_0,
+                V::splat(tok, 1.9720266),
+                V::splat(tok, -1.0183501) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.9843135),
-                V::splat(-1.0062306) * p2_0,
+                V::splat(tok, 1.9843135),
+                V::splat(tok, -1.0062306) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.9899749),
-                V::splat(-1.002853) * p3_0,
+                V::splat(tok, 1.9899749),
+                V::splat(tok, -1.002853) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434),
-                V::splat(-1.001542) * p4_0,
+                V::splat(tok, 1.9930434),
+                V::splat(tok, -1.001542) * p4_0,
             );
             let p7_0 = V::mul_add(
                 z * p6_0,
-                V::splat(1.9948914),
-                V::splat(-1.0009272) * p5_0,
+                V::splat(tok, 1.9948914),
+                V::splat(tok, -1.0009272) * p5_0,
             );
             let p8_0 = V::mul_add(
                 z * p7_0,
-                V::splat(1.9960899),
-                V::splat(-1.0006008) * p6_0,
+                V::splat(tok, 1.9960899),
+                V::splat(tok, -1.0006008) * p6_0,
             );
             let p9_0 = V::mul_add(
                 z * p8_0,
-                V::splat(1.9969112),
-                V::splat(-1.0004114) * p7_0,
+                V::splat(tok, 1.9969112),
+                V::splat(tok, -1.0004114) * p7_0,
             );
             let p10_0 = V::mul_add(
                 z * p9_0,
-                V::splat(1.9974984),
-                V::splat(-1.0002941) * p8_0,
+                V::splat(tok, 1.9974984),
+                V::splat(tok, -1.0002941) * p8_0,
             );
-            out.put(0, V::splat(0.2820948));
+            out.put(0, V::splat(tok, 0.2820948));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -3972,44 +4246,48 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            let p2_1 = V::splat(-1.0925485) * z;
-            let p3_1 = V::mul_add(V::splat(2.09165) * z, p2_1, V::splat(0.4570458));
+            let p2_1 = V::splat(tok, -1.0925485) * z;
+            let p3_1 = V::mul_add(
+                V::splat(tok, 2.09165) * z,
+                p2_1,
+                V::splat(tok, 0.4570458),
+            );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939),
-                V::splat(-0.9797959) * p2_1,
+                V::splat(tok, 2.04939),
+                V::splat(tok, -0.9797959) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.0310097),
-                V::splat(-0.9910312) * p3_1,
+                V::splat(tok, 2.0310097),
+                V::splat(tok, -0.9910312) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.021315),
-                V::splat(-0.9952267) * p4_1,
+                V::splat(tok, 2.021315),
+                V::splat(tok, -0.9952267) * p4_1,
             );
             let p7_1 = V::mul_add(
                 z * p6_1,
-                V::splat(2.0155644),
-                V::splat(-0.9971551) * p5_1,
+                V::splat(tok, 2.0155644),
+                V::splat(tok, -0.9971551) * p5_1,
             );
             let p8_1 = V::mul_add(
                 z * p7_1,
-                V::splat(2.0118694),
-                V::splat(-0.9981668) * p6_1,
+                V::splat(tok, 2.0118694),
+                V::splat(tok, -0.9981668) * p6_1,
             );
             let p9_1 = V::mul_add(
                 z * p8_1,
-                V::splat(2.0093532),
-                V::splat(-0.9987492) * p7_1,
+                V::splat(tok, 2.0093532),
+                V::splat(tok, -0.9987492) * p7_1,
             );
             let p10_1 = V::mul_add(
                 z * p9_1,
-                V::splat(2.0075614),
-                V::splat(-0.9991083) * p8_1,
+                V::splat(tok, 2.0075614),
+                V::splat(tok, -0.9991083) * p8_1,
             );
-            out.put_pair(3, 1, V::splat(-0.48860252), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.48860252), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -4022,39 +4300,43 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057) * z;
-            let p4_2 = V::mul_add(V::splat(2.291288) * z, p3_2, V::splat(-0.47308734));
+            let p3_2 = V::splat(tok, 1.4453057) * z;
+            let p4_2 = V::mul_add(
+                V::splat(tok, 2.291288) * z,
+                p3_2,
+                V::splat(tok, -0.47308734),
+            );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712406),
-                V::splat(-0.9476071) * p3_2,
+                V::splat(tok, 2.1712406),
+                V::splat(tok, -0.9476071) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.113942),
-                V::splat(-0.9736101) * p4_2,
+                V::splat(tok, 2.113942),
+                V::splat(tok, -0.9736101) * p4_2,
             );
             let p7_2 = V::mul_add(
                 z * p6_2,
-                V::splat(2.081666),
-                V::splat(-0.9847319) * p5_2,
+                V::splat(tok, 2.081666),
+                V::splat(tok, -0.9847319) * p5_2,
             );
             let p8_2 = V::mul_add(
                 z * p7_2,
-                V::splat(2.0615528),
-                V::splat(-0.9903379) * p6_2,
+                V::splat(tok, 2.0615528),
+                V::splat(tok, -0.9903379) * p6_2,
             );
             let p9_2 = V::mul_add(
                 z * p8_2,
-                V::splat(2.0481224),
-                V::splat(-0.9934853) * p7_2,
+                V::splat(tok, 2.0481224),
+                V::splat(tok, -0.9934853) * p7_2,
             );
             let p10_2 = V::mul_add(
                 z * p9_2,
-                V::splat(2.0386884),
-                V::splat(-0.9953938) * p8_2,
+                V::splat(tok, 2.0386884),
+                V::splat(tok, -0.9953938) * p8_2,
             );
-            out.put_pair(8, 4, V::splat(0.54627424), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.54627424), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -4066,34 +4348,38 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701308) * z;
-            let p5_3 = V::mul_add(V::splat(2.4874685) * z, p4_3, V::splat(0.4892383));
+            let p4_3 = V::splat(tok, -1.7701308) * z;
+            let p5_3 = V::mul_add(
+                V::splat(tok, 2.4874685) * z,
+                p4_3,
+                V::splat(tok, 0.4892383),
+            );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013682),
-                V::splat(-0.9251849) * p4_3,
+                V::splat(tok, 2.3013682),
+                V::splat(tok, -0.9251849) * p4_3,
             );
             let p7_3 = V::mul_add(
                 z * p6_3,
-                V::splat(2.20794),
-                V::splat(-0.9594032) * p5_3,
+                V::splat(tok, 2.20794),
+                V::splat(tok, -0.9594032) * p5_3,
             );
             let p8_3 = V::mul_add(
                 z * p7_3,
-                V::splat(2.1532216),
-                V::splat(-0.9752174) * p6_3,
+                V::splat(tok, 2.1532216),
+                V::splat(tok, -0.9752174) * p6_3,
             );
             let p9_3 = V::mul_add(
                 z * p8_3,
-                V::splat(2.1180441),
-                V::splat(-0.98366284) * p7_3,
+                V::splat(tok, 2.1180441),
+                V::splat(tok, -0.98366284) * p7_3,
             );
             let p10_3 = V::mul_add(
                 z * p9_3,
-                V::splat(2.0939474),
-                V::splat(-0.9886231) * p8_3,
+                V::splat(tok, 2.0939474),
+                V::splat(tok, -0.9886231) * p8_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900436), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900436), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -4104,29 +4390,33 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.0756624) * z;
-            let p6_4 = V::mul_add(V::splat(2.6739483) * z, p5_4, V::splat(-0.5045649));
+            let p5_4 = V::splat(tok, 2.0756624) * z;
+            let p6_4 = V::mul_add(
+                V::splat(tok, 2.6739483) * z,
+                p5_4,
+                V::splat(tok, -0.5045649),
+            );
             let p7_4 = V::mul_add(
                 z * p6_4,
-                V::splat(2.4308622),
-                V::splat(-0.90909094) * p5_4,
+                V::splat(tok, 2.4308622),
+                V::splat(tok, -0.90909094) * p5_4,
             );
             let p8_4 = V::mul_add(
                 z * p7_4,
-                V::splat(2.304886),
-                V::splat(-0.9481764) * p6_4,
+                V::splat(tok, 2.304886),
+                V::splat(tok, -0.9481764) * p6_4,
             );
             let p9_4 = V::mul_add(
                 z * p8_4,
-                V::splat(2.2291772),
-                V::splat(-0.96715283) * p7_4,
+                V::splat(tok, 2.2291772),
+                V::splat(tok, -0.96715283) * p7_4,
             );
             let p10_4 = V::mul_add(
                 z * p9_4,
-                V::splat(2.1794496),
-                V::splat(-0.97769237) * p8_4,
+                V::splat(tok, 2.1794496),
+                V::splat(tok, -0.97769237) * p8_4,
             );
-            out.put_pair(24, 16, V::splat(0.6258357), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -4136,24 +4426,28 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619) * z;
-            let p7_5 = V::mul_add(V::splat(2.8504386) * z, p6_5, V::splat(0.5189156));
+            let p6_5 = V::splat(tok, -2.366619) * z;
+            let p7_5 = V::mul_add(
+                V::splat(tok, 2.8504386) * z,
+                p6_5,
+                V::splat(tok, 0.5189156),
+            );
             let p8_5 = V::mul_add(
                 z * p7_5,
-                V::splat(2.5570416),
-                V::splat(-0.8970695) * p6_5,
+                V::splat(tok, 2.5570416),
+                V::splat(tok, -0.8970695) * p6_5,
             );
             let p9_5 = V::mul_add(
                 z * p8_5,
-                V::splat(2.4016364),
-                V::splat(-0.9392246) * p7_5,
+                V::splat(tok, 2.4016364),
+                V::splat(tok, -0.9392246) * p7_5,
             );
             let p10_5 = V::mul_add(
                 z * p9_5,
-                V::splat(2.3065126),
-                V::splat(-0.96039206) * p8_5,
+                V::splat(tok, 2.3065126),
+                V::splat(tok, -0.96039206) * p8_5,
             );
-            out.put_pair(35, 25, V::splat(-0.6563821), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563821), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
@@ -4162,19 +4456,23 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            let p7_6 = V::splat(2.6459606) * z;
-            let p8_6 = V::mul_add(V::splat(3.0178044) * z, p7_6, V::splat(-0.5323328));
+            let p7_6 = V::splat(tok, 2.6459606) * z;
+            let p8_6 = V::mul_add(
+                V::splat(tok, 3.0178044) * z,
+                p7_6,
+                V::splat(tok, -0.5323328),
+            );
             let p9_6 = V::mul_add(
                 z * p8_6,
-                V::splat(2.6791375),
-                V::splat(-0.8877771) * p7_6,
+                V::splat(tok, 2.6791375),
+                V::splat(tok, -0.8877771) * p7_6,
             );
             let p10_6 = V::mul_add(
                 z * p9_6,
-                V::splat(2.4968731),
-                V::splat(-0.931969) * p8_6,
+                V::splat(tok, 2.4968731),
+                V::splat(tok, -0.931969) * p8_6,
             );
-            out.put_pair(48, 36, V::splat(0.6831841), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.6831841), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.put_pair(96, 84, p9_6, c6, s6);
@@ -4182,35 +4480,43 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            let p8_7 = V::splat(-2.9157066) * z;
-            let p9_7 = V::mul_add(V::splat(3.1770663) * z, p8_7, V::splat(0.5449055));
+            let p8_7 = V::splat(tok, -2.9157066) * z;
+            let p9_7 = V::mul_add(
+                V::splat(tok, 3.1770663) * z,
+                p8_7,
+                V::splat(tok, 0.5449055),
+            );
             let p10_7 = V::mul_add(
                 z * p9_7,
-                V::splat(2.7970574),
-                V::splat(-0.88039) * p8_7,
+                V::splat(tok, 2.7970574),
+                V::splat(tok, -0.88039) * p8_7,
             );
-            out.put_pair(63, 49, V::splat(-0.70716274), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -0.70716274), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.put_pair(97, 83, p9_7, c7, s7);
             out.put_pair(117, 103, p10_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            let p9_8 = V::splat(3.1773176) * z;
-            let p10_8 = V::mul_add(V::splat(3.329164) * z, p9_8, V::splat(-0.55672693));
-            out.put_pair(80, 64, V::splat(0.72892666), c8, s8);
+            let p9_8 = V::splat(tok, 3.1773176) * z;
+            let p10_8 = V::mul_add(
+                V::splat(tok, 3.329164) * z,
+                p9_8,
+                V::splat(tok, -0.55672693),
+            );
+            out.put_pair(80, 64, V::splat(tok, 0.72892666), c8, s8);
             out.put_pair(98, 82, p9_8, c8, s8);
             out.put_pair(118, 102, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, x, -(s8 * y));
             let s9 = V::mul_add(c8, y, s8 * x);
-            let p10_9 = V::splat(-3.4318953) * z;
-            out.put_pair(99, 81, V::splat(-0.74890095), c9, s9);
+            let p10_9 = V::splat(tok, -3.4318953) * z;
+            out.put_pair(99, 81, V::splat(tok, -0.74890095), c9, s9);
             out.put_pair(119, 101, p10_9, c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, x, -(s9 * y));
             let s10 = V::mul_add(c9, y, s9 * x);
-            out.put_pair(120, 100, V::splat(0.76739514), c10, s10);
+            out.put_pair(120, 100, V::splat(tok, 0.76739514), c10, s10);
             out.end_order(c10, s10);
         }
     }
@@ -4218,54 +4524,60 @@ pub(crate) mod batch {
         const N: usize = 121;
         /// sh up to degree 10, `f64` lanes: 121 values; 63 fma, 219 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let p1_0 = V::splat(0.4886025119029199) * z;
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
             let p2_0 = V::mul_add(
-                V::splat(1.9364916731037085) * z,
+                V::splat(tok, 1.9364916731037085) * z,
                 p1_0,
-                V::splat(-0.31539156525252),
+                V::splat(tok, -0.31539156525252),
             );
             let p3_0 = V::mul_add(
                 z * p2_0,
-                V::splat(1.9720265943665387),
-                V::splat(-1.0183501544346312) * p1_0,
+                V::splat(tok, 1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p1_0,
             );
             let p4_0 = V::mul_add(
                 z * p3_0,
-                V::splat(1.984313483298443),
-                V::splat(-1.0062305898749053) * p2_0,
+                V::splat(tok, 1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p2_0,
             );
             let p5_0 = V::mul_add(
                 z * p4_0,
-                V::splat(1.98997487421324),
-                V::splat(-1.002853072844814) * p3_0,
+                V::splat(tok, 1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p3_0,
             );
             let p6_0 = V::mul_add(
                 z * p5_0,
-                V::splat(1.9930434571835662),
-                V::splat(-1.0015420209622192) * p4_0,
+                V::splat(tok, 1.9930434571835662),
+                V::splat(tok, -1.0015420209622192) * p4_0,
             );
             let p7_0 = V::mul_add(
                 z * p6_0,
-                V::splat(1.9948914348241344),
-                V::splat(-1.000927213921958) * p5_0,
+                V::splat(tok, 1.9948914348241344),
+                V::splat(tok, -1.000927213921958) * p5_0,
             );
             let p8_0 = V::mul_add(
                 z * p7_0,
-                V::splat(1.996089927833914),
-                V::splat(-1.0006007810695148) * p6_0,
+                V::splat(tok, 1.996089927833914),
+                V::splat(tok, -1.0006007810695148) * p6_0,
             );
             let p9_0 = V::mul_add(
                 z * p8_0,
-                V::splat(1.9969111950679366),
-                V::splat(-1.0004114379931337) * p7_0,
+                V::splat(tok, 1.9969111950679366),
+                V::splat(tok, -1.0004114379931337) * p7_0,
             );
             let p10_0 = V::mul_add(
                 z * p9_0,
-                V::splat(1.997498435543818),
-                V::splat(-1.0002940744071804) * p8_0,
+                V::splat(tok, 1.997498435543818),
+                V::splat(tok, -1.0002940744071804) * p8_0,
             );
-            out.put(0, V::splat(0.28209479177387814));
+            out.put(0, V::splat(tok, 0.28209479177387814));
             out.put(2, p1_0);
             out.put(6, p2_0);
             out.put(12, p3_0);
@@ -4276,48 +4588,48 @@ pub(crate) mod batch {
             out.put(72, p8_0);
             out.put(90, p9_0);
             out.put(110, p10_0);
-            let p2_1 = V::splat(-1.0925484305920792) * z;
+            let p2_1 = V::splat(tok, -1.0925484305920792) * z;
             let p3_1 = V::mul_add(
-                V::splat(2.091650066335189) * z,
+                V::splat(tok, 2.091650066335189) * z,
                 p2_1,
-                V::splat(0.4570457994644657),
+                V::splat(tok, 0.4570457994644657),
             );
             let p4_1 = V::mul_add(
                 z * p3_1,
-                V::splat(2.04939015319192),
-                V::splat(-0.9797958971132712) * p2_1,
+                V::splat(tok, 2.04939015319192),
+                V::splat(tok, -0.9797958971132712) * p2_1,
             );
             let p5_1 = V::mul_add(
                 z * p4_1,
-                V::splat(2.03100960115899),
-                V::splat(-0.9910312089651149) * p3_1,
+                V::splat(tok, 2.03100960115899),
+                V::splat(tok, -0.9910312089651149) * p3_1,
             );
             let p6_1 = V::mul_add(
                 z * p5_1,
-                V::splat(2.0213149892370277),
-                V::splat(-0.9952267030562386) * p4_1,
+                V::splat(tok, 2.0213149892370277),
+                V::splat(tok, -0.9952267030562386) * p4_1,
             );
             let p7_1 = V::mul_add(
                 z * p6_1,
-                V::splat(2.0155644370746373),
-                V::splat(-0.9971550440218321) * p5_1,
+                V::splat(tok, 2.0155644370746373),
+                V::splat(tok, -0.9971550440218321) * p5_1,
             );
             let p8_1 = V::mul_add(
                 z * p7_1,
-                V::splat(2.011869540407391),
-                V::splat(-0.9981668178901743) * p6_1,
+                V::splat(tok, 2.011869540407391),
+                V::splat(tok, -0.9981668178901743) * p6_1,
             );
             let p9_1 = V::mul_add(
                 z * p8_1,
-                V::splat(2.009353129741012),
-                V::splat(-0.998749217771909) * p7_1,
+                V::splat(tok, 2.009353129741012),
+                V::splat(tok, -0.998749217771909) * p7_1,
             );
             let p10_1 = V::mul_add(
                 z * p9_1,
-                V::splat(2.0075614636426526),
-                V::splat(-0.9991083368712845) * p8_1,
+                V::splat(tok, 2.0075614636426526),
+                V::splat(tok, -0.9991083368712845) * p8_1,
             );
-            out.put_pair(3, 1, V::splat(-0.4886025119029199), x, y);
+            out.put_pair(3, 1, V::splat(tok, -0.4886025119029199), x, y);
             out.put_pair(7, 5, p2_1, x, y);
             out.put_pair(13, 11, p3_1, x, y);
             out.put_pair(21, 19, p4_1, x, y);
@@ -4330,43 +4642,43 @@ pub(crate) mod batch {
             out.end_order(x, y);
             let c2 = V::mul_add(x, x, -(y * y));
             let s2 = V::mul_add(x, y, y * x);
-            let p3_2 = V::splat(1.4453057213202771) * z;
+            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
             let p4_2 = V::mul_add(
-                V::splat(2.29128784747792) * z,
+                V::splat(tok, 2.29128784747792) * z,
                 p3_2,
-                V::splat(-0.47308734787878),
+                V::splat(tok, -0.47308734787878),
             );
             let p5_2 = V::mul_add(
                 z * p4_2,
-                V::splat(2.1712405933672376),
-                V::splat(-0.9476070829586857) * p3_2,
+                V::splat(tok, 2.1712405933672376),
+                V::splat(tok, -0.9476070829586857) * p3_2,
             );
             let p6_2 = V::mul_add(
                 z * p5_2,
-                V::splat(2.1139418156609704),
-                V::splat(-0.9736101204623269) * p4_2,
+                V::splat(tok, 2.1139418156609704),
+                V::splat(tok, -0.9736101204623269) * p4_2,
             );
             let p7_2 = V::mul_add(
                 z * p6_2,
-                V::splat(2.0816659994661326),
-                V::splat(-0.9847319278346619) * p5_2,
+                V::splat(tok, 2.0816659994661326),
+                V::splat(tok, -0.9847319278346619) * p5_2,
             );
             let p8_2 = V::mul_add(
                 z * p7_2,
-                V::splat(2.0615528128088303),
-                V::splat(-0.9903379376602871) * p6_2,
+                V::splat(tok, 2.0615528128088303),
+                V::splat(tok, -0.9903379376602871) * p6_2,
             );
             let p9_2 = V::mul_add(
                 z * p8_2,
-                V::splat(2.048122358357819),
-                V::splat(-0.993485272670404) * p7_2,
+                V::splat(tok, 2.048122358357819),
+                V::splat(tok, -0.993485272670404) * p7_2,
             );
             let p10_2 = V::mul_add(
                 z * p9_2,
-                V::splat(2.038688303787511),
-                V::splat(-0.9953938032404118) * p8_2,
+                V::splat(tok, 2.038688303787511),
+                V::splat(tok, -0.9953938032404118) * p8_2,
             );
-            out.put_pair(8, 4, V::splat(0.5462742152960396), c2, s2);
+            out.put_pair(8, 4, V::splat(tok, 0.5462742152960396), c2, s2);
             out.put_pair(14, 10, p3_2, c2, s2);
             out.put_pair(22, 18, p4_2, c2, s2);
             out.put_pair(32, 28, p5_2, c2, s2);
@@ -4378,38 +4690,38 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, x, -(s2 * y));
             let s3 = V::mul_add(c2, y, s2 * x);
-            let p4_3 = V::splat(-1.7701307697799304) * z;
+            let p4_3 = V::splat(tok, -1.7701307697799304) * z;
             let p5_3 = V::mul_add(
-                V::splat(2.48746859276655) * z,
+                V::splat(tok, 2.48746859276655) * z,
                 p4_3,
-                V::splat(0.4892382994352504),
+                V::splat(tok, 0.4892382994352504),
             );
             let p6_3 = V::mul_add(
                 z * p5_3,
-                V::splat(2.3013683530231086),
-                V::splat(-0.9251848886516145) * p4_3,
+                V::splat(tok, 2.3013683530231086),
+                V::splat(tok, -0.9251848886516145) * p4_3,
             );
             let p7_3 = V::mul_add(
                 z * p6_3,
-                V::splat(2.207940216581962),
-                V::splat(-0.959403223600247) * p5_3,
+                V::splat(tok, 2.207940216581962),
+                V::splat(tok, -0.959403223600247) * p5_3,
             );
             let p8_3 = V::mul_add(
                 z * p7_3,
-                V::splat(2.15322168769582),
-                V::splat(-0.9752173865600178) * p6_3,
+                V::splat(tok, 2.15322168769582),
+                V::splat(tok, -0.9752173865600178) * p6_3,
             );
             let p9_3 = V::mul_add(
                 z * p8_3,
-                V::splat(2.1180441711898057),
-                V::splat(-0.9836628449792096) * p7_3,
+                V::splat(tok, 2.1180441711898057),
+                V::splat(tok, -0.9836628449792096) * p7_3,
             );
             let p10_3 = V::mul_add(
                 z * p9_3,
-                V::splat(2.0939473213563384),
-                V::splat(-0.9886230654859615) * p8_3,
+                V::splat(tok, 2.0939473213563384),
+                V::splat(tok, -0.9886230654859615) * p8_3,
             );
-            out.put_pair(15, 9, V::splat(-0.5900435899266435), c3, s3);
+            out.put_pair(15, 9, V::splat(tok, -0.5900435899266435), c3, s3);
             out.put_pair(23, 17, p4_3, c3, s3);
             out.put_pair(33, 27, p5_3, c3, s3);
             out.put_pair(45, 39, p6_3, c3, s3);
@@ -4420,33 +4732,33 @@ pub(crate) mod batch {
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, x, -(s3 * y));
             let s4 = V::mul_add(c3, y, s3 * x);
-            let p5_4 = V::splat(2.075662314881041) * z;
+            let p5_4 = V::splat(tok, 2.075662314881041) * z;
             let p6_4 = V::mul_add(
-                V::splat(2.6739483914241875) * z,
+                V::splat(tok, 2.6739483914241875) * z,
                 p5_4,
-                V::splat(-0.5045649007287242),
+                V::splat(tok, -0.5045649007287242),
             );
             let p7_4 = V::mul_add(
                 z * p6_4,
-                V::splat(2.4308621740219887),
-                V::splat(-0.9090909090909091) * p5_4,
+                V::splat(tok, 2.4308621740219887),
+                V::splat(tok, -0.9090909090909091) * p5_4,
             );
             let p8_4 = V::mul_add(
                 z * p7_4,
-                V::splat(2.3048861143232218),
-                V::splat(-0.9481763873554654) * p6_4,
+                V::splat(tok, 2.3048861143232218),
+                V::splat(tok, -0.9481763873554654) * p6_4,
             );
             let p9_4 = V::mul_add(
                 z * p8_4,
-                V::splat(2.229177150706235),
-                V::splat(-0.9671528397231822) * p7_4,
+                V::splat(tok, 2.229177150706235),
+                V::splat(tok, -0.9671528397231822) * p7_4,
             );
             let p10_4 = V::mul_add(
                 z * p9_4,
-                V::splat(2.179449471770337),
-                V::splat(-0.9776923610938036) * p8_4,
+                V::splat(tok, 2.179449471770337),
+                V::splat(tok, -0.9776923610938036) * p8_4,
             );
-            out.put_pair(24, 16, V::splat(0.6258357354491761), c4, s4);
+            out.put_pair(24, 16, V::splat(tok, 0.6258357354491761), c4, s4);
             out.put_pair(34, 26, p5_4, c4, s4);
             out.put_pair(46, 38, p6_4, c4, s4);
             out.put_pair(60, 52, p7_4, c4, s4);
@@ -4456,28 +4768,28 @@ pub(crate) mod batch {
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, x, -(s4 * y));
             let s5 = V::mul_add(c4, y, s4 * x);
-            let p6_5 = V::splat(-2.366619162231752) * z;
+            let p6_5 = V::splat(tok, -2.366619162231752) * z;
             let p7_5 = V::mul_add(
-                V::splat(2.850438562747845) * z,
+                V::splat(tok, 2.850438562747845) * z,
                 p6_5,
-                V::splat(0.5189155787202603),
+                V::splat(tok, 0.5189155787202603),
             );
             let p8_5 = V::mul_add(
                 z * p7_5,
-                V::splat(2.557041559783794),
-                V::splat(-0.8970695222838924) * p6_5,
+                V::splat(tok, 2.557041559783794),
+                V::splat(tok, -0.8970695222838924) * p6_5,
             );
             let p9_5 = V::mul_add(
                 z * p8_5,
-                V::splat(2.401636346922061),
-                V::splat(-0.9392246042043709) * p7_5,
+                V::splat(tok, 2.401636346922061),
+                V::splat(tok, -0.9392246042043709) * p7_5,
             );
             let p10_5 = V::mul_add(
                 z * p9_5,
-                V::splat(2.3065125189341593),
-                V::splat(-0.9603920767980495) * p8_5,
+                V::splat(tok, 2.3065125189341593),
+                V::splat(tok, -0.9603920767980495) * p8_5,
             );
-            out.put_pair(35, 25, V::splat(-0.6563820568401701), c5, s5);
+            out.put_pair(35, 25, V::splat(tok, -0.6563820568401701), c5, s5);
             out.put_pair(47, 37, p6_5, c5, s5);
             out.put_pair(61, 51, p7_5, c5, s5);
             out.put_pair(77, 67, p8_5, c5, s5);
@@ -4486,23 +4798,23 @@ pub(crate) mod batch {
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, x, -(s5 * y));
             let s6 = V::mul_add(c5, y, s5 * x);
-            let p7_6 = V::splat(2.6459606618019) * z;
+            let p7_6 = V::splat(tok, 2.6459606618019) * z;
             let p8_6 = V::mul_add(
-                V::splat(3.017804310611087) * z,
+                V::splat(tok, 3.017804310611087) * z,
                 p7_6,
-                V::splat(-0.5323327660595426),
+                V::splat(tok, -0.5323327660595426),
             );
             let p9_6 = V::mul_add(
                 z * p8_6,
-                V::splat(2.679137506321349),
-                V::splat(-0.8877770824639191) * p7_6,
+                V::splat(tok, 2.679137506321349),
+                V::splat(tok, -0.8877770824639191) * p7_6,
             );
             let p10_6 = V::mul_add(
                 z * p9_6,
-                V::splat(2.496873044429772),
-                V::splat(-0.9319689782769532) * p8_6,
+                V::splat(tok, 2.496873044429772),
+                V::splat(tok, -0.9319689782769532) * p8_6,
             );
-            out.put_pair(48, 36, V::splat(0.6831841051919143), c6, s6);
+            out.put_pair(48, 36, V::splat(tok, 0.6831841051919143), c6, s6);
             out.put_pair(62, 50, p7_6, c6, s6);
             out.put_pair(78, 66, p8_6, c6, s6);
             out.put_pair(96, 84, p9_6, c6, s6);
@@ -4510,43 +4822,43 @@ pub(crate) mod batch {
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, x, -(s6 * y));
             let s7 = V::mul_add(c6, y, s6 * x);
-            let p8_7 = V::splat(-2.9157066406993195) * z;
+            let p8_7 = V::splat(tok, -2.9157066406993195) * z;
             let p9_7 = V::mul_add(
-                V::splat(3.1770662567847086) * z,
+                V::splat(tok, 3.1770662567847086) * z,
                 p8_7,
-                V::splat(0.5449054813440531),
+                V::splat(tok, 0.5449054813440531),
             );
             let p10_7 = V::mul_add(
                 z * p9_7,
-                V::splat(2.7970572771691153),
-                V::splat(-0.8803899733585745) * p8_7,
+                V::splat(tok, 2.7970572771691153),
+                V::splat(tok, -0.8803899733585745) * p8_7,
             );
-            out.put_pair(63, 49, V::splat(-0.7071627325245962), c7, s7);
+            out.put_pair(63, 49, V::splat(tok, -0.7071627325245962), c7, s7);
             out.put_pair(79, 65, p8_7, c7, s7);
             out.put_pair(97, 83, p9_7, c7, s7);
             out.put_pair(117, 103, p10_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, x, -(s7 * y));
             let s8 = V::mul_add(c7, y, s7 * x);
-            let p9_8 = V::splat(3.1773176489546975) * z;
+            let p9_8 = V::splat(tok, 3.1773176489546975) * z;
             let p10_8 = V::mul_add(
-                V::splat(3.3291640592396963) * z,
+                V::splat(tok, 3.3291640592396963) * z,
                 p9_8,
-                V::splat(-0.5567269327204184),
+                V::splat(tok, -0.5567269327204184),
             );
-            out.put_pair(80, 64, V::splat(0.7289266601748299), c8, s8);
+            out.put_pair(80, 64, V::splat(tok, 0.7289266601748299), c8, s8);
             out.put_pair(98, 82, p9_8, c8, s8);
             out.put_pair(118, 102, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, x, -(s8 * y));
             let s9 = V::mul_add(c8, y, s8 * x);
-            let p10_9 = V::splat(-3.4318952998917145) * z;
-            out.put_pair(99, 81, V::splat(-0.7489009518531883), c9, s9);
+            let p10_9 = V::splat(tok, -3.4318952998917145) * z;
+            out.put_pair(99, 81, V::splat(tok, -0.7489009518531883), c9, s9);
             out.put_pair(119, 101, p10_9, c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, x, -(s9 * y));
             let s10 = V::mul_add(c9, y, s9 * x);
-            out.put_pair(120, 100, V::splat(0.76739511822199), c10, s10);
+            out.put_pair(120, 100, V::splat(tok, 0.76739511822199), c10, s10);
             out.end_order(c10, s10);
         }
     }

@@ -1357,28 +1357,46 @@ pub(crate) mod batch {
         const N: usize = 1;
         /// zernike up to degree 0, `f32` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989423));
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989423));
         }
     }
     impl Body<f64> for Zernike0 {
         const N: usize = 1;
         /// zernike up to degree 0, `f64` lanes: 1 values; 0 fma, 0 mul, 0 add, 0 div, 0 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(_x: V, _y: V, _z: V, out: &mut S) {
-            out.put(0, V::splat(0.3989422804014327));
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            _x: V,
+            _y: V,
+            _z: V,
+            out: &mut S,
+        ) {
+            out.put(0, V::splat(tok, 0.3989422804014327));
         }
     }
     impl Body<f32> for Zernike1 {
         const N: usize = 3;
         /// zernike up to degree 1, `f32` lanes: 3 values; 0 fma, 4 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            out.put(0, V::splat(0.3989423));
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put(0, V::splat(tok, 0.3989423));
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.end_order(xs, ys);
         }
     }
@@ -1386,12 +1404,18 @@ pub(crate) mod batch {
         const N: usize = 3;
         /// zernike up to degree 1, `f64` lanes: 3 values; 0 fma, 4 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            out.put(0, V::splat(0.3989422804014327));
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put(0, V::splat(tok, 0.3989422804014327));
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.end_order(xs, ys);
         }
     }
@@ -1399,18 +1423,28 @@ pub(crate) mod batch {
         const N: usize = 6;
         /// zernike up to degree 2, `f32` lanes: 6 values; 3 fma, 8 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p2_0 = V::mul_add(V::splat(-1.3819766), z, V::splat(0.6909883));
-            out.put(0, V::splat(0.3989423));
+            let p2_0 = V::mul_add(
+                V::splat(tok, -1.3819766),
+                z,
+                V::splat(tok, 0.6909883),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -1418,22 +1452,28 @@ pub(crate) mod batch {
         const N: usize = 6;
         /// zernike up to degree 2, `f64` lanes: 6 values; 3 fma, 8 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p2_0 = V::mul_add(
-                V::splat(-1.381976597885342),
+                V::splat(tok, -1.381976597885342),
                 z,
-                V::splat(0.690988298942671),
+                V::splat(tok, 0.690988298942671),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.end_order(c2, s2);
         }
     }
@@ -1441,24 +1481,38 @@ pub(crate) mod batch {
         const N: usize = 10;
         /// zernike up to degree 3, `f32` lanes: 10 values; 6 fma, 14 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let p2_0 = V::mul_add(V::splat(-1.3819766), z, V::splat(0.6909883));
-            out.put(0, V::splat(0.3989423));
+            let p2_0 = V::mul_add(
+                V::splat(tok, -1.3819766),
+                z,
+                V::splat(tok, 0.6909883),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
-            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            let p3_1 = V::mul_add(
+                V::splat(tok, -3.3851376),
+                z,
+                V::splat(tok, 1.1283792),
+            );
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283792), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -1466,32 +1520,38 @@ pub(crate) mod batch {
         const N: usize = 10;
         /// zernike up to degree 3, `f64` lanes: 10 values; 6 fma, 14 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
             let p2_0 = V::mul_add(
-                V::splat(-1.381976597885342),
+                V::splat(tok, -1.381976597885342),
                 z,
-                V::splat(0.690988298942671),
+                V::splat(tok, 0.690988298942671),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
             let p3_1 = V::mul_add(
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
                 z,
-                V::splat(1.1283791670955126),
+                V::splat(tok, 1.1283791670955126),
             );
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283791670955126), c3, s3);
             out.end_order(c3, s3);
         }
     }
@@ -1499,33 +1559,47 @@ pub(crate) mod batch {
         const N: usize = 15;
         /// zernike up to degree 4, `f32` lanes: 15 values; 10 fma, 22 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.6909883) * u;
-            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
-            out.put(0, V::splat(0.3989423));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.6909883) * u;
+            let p4_0 = V::mul_add(
+                V::splat(tok, -1.9364917) * u,
+                p2_0,
+                V::splat(tok, -0.44603103),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
             out.put(12, p4_0);
-            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            let p3_1 = V::mul_add(
+                V::splat(tok, -3.3851376),
+                z,
+                V::splat(tok, 1.1283792),
+            );
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            let p4_2 = V::mul_add(V::splat(tok, -5.046265), z, V::splat(tok, 1.2615663));
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283792), c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.2615663), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -1533,45 +1607,51 @@ pub(crate) mod batch {
         const N: usize = 15;
         /// zernike up to degree 4, `f64` lanes: 15 values; 10 fma, 22 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.690988298942671) * u;
             let p4_0 = V::mul_add(
-                V::splat(-1.9364916731037085) * u,
+                V::splat(tok, -1.9364916731037085) * u,
                 p2_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
             out.put(12, p4_0);
             let p3_1 = V::mul_add(
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
                 z,
-                V::splat(1.1283791670955126),
+                V::splat(tok, 1.1283791670955126),
             );
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
-                V::splat(-5.04626504404032),
+                V::splat(tok, -5.04626504404032),
                 z,
-                V::splat(1.26156626101008),
+                V::splat(tok, 1.26156626101008),
             );
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283791670955126), c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.26156626101008), c4, s4);
             out.end_order(c4, s4);
         }
     }
@@ -1579,45 +1659,59 @@ pub(crate) mod batch {
         const N: usize = 21;
         /// zernike up to degree 5, `f32` lanes: 21 values; 15 fma, 30 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.6909883) * u;
-            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
-            out.put(0, V::splat(0.3989423));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.6909883) * u;
+            let p4_0 = V::mul_add(
+                V::splat(tok, -1.9364917) * u,
+                p2_0,
+                V::splat(tok, -0.44603103),
+            );
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
             out.put(12, p4_0);
-            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
-            let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
-                p3_1,
-                V::splat(-0.76776475),
+            let p3_1 = V::mul_add(
+                V::splat(tok, -3.3851376),
+                z,
+                V::splat(tok, 1.1283792),
             );
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(tok, -4.082483), z, V::splat(tok, 1.9051586))),
+                p3_1,
+                V::splat(tok, -0.76776475),
+            );
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            let p4_2 = V::mul_add(V::splat(tok, -5.046265), z, V::splat(tok, 1.2615663));
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
-            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            let p5_3 = V::mul_add(V::splat(tok, -6.909883), z, V::splat(tok, 1.3819766));
+            out.put_pair(9, 6, V::splat(tok, 1.1283792), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.2615663), c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            out.put_pair(20, 15, V::splat(tok, 1.3819766), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -1625,65 +1719,71 @@ pub(crate) mod batch {
         const N: usize = 21;
         /// zernike up to degree 5, `f64` lanes: 21 values; 15 fma, 30 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.690988298942671) * u;
             let p4_0 = V::mul_add(
-                V::splat(-1.9364916731037085) * u,
+                V::splat(tok, -1.9364916731037085) * u,
                 p2_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
             out.put(12, p4_0);
             let p3_1 = V::mul_add(
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
                 z,
-                V::splat(1.1283791670955126),
+                V::splat(tok, 1.1283791670955126),
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.08248290463863),
+                    V::splat(tok, -4.08248290463863),
                     z,
-                    V::splat(1.9051586888313607),
+                    V::splat(tok, 1.9051586888313607),
                 )),
                 p3_1,
-                V::splat(-0.7677647766029677),
+                V::splat(tok, -0.7677647766029677),
             );
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
-                V::splat(-5.04626504404032),
+                V::splat(tok, -5.04626504404032),
                 z,
-                V::splat(1.26156626101008),
+                V::splat(tok, 1.26156626101008),
             );
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
-                V::splat(-6.90988298942671),
+                V::splat(tok, -6.90988298942671),
                 z,
-                V::splat(1.381976597885342),
+                V::splat(tok, 1.381976597885342),
             );
-            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283791670955126), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.26156626101008), c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(20, 15, V::splat(tok, 1.381976597885342), c5, s5);
             out.end_order(c5, s5);
         }
     }
@@ -1691,63 +1791,77 @@ pub(crate) mod batch {
         const N: usize = 28;
         /// zernike up to degree 6, `f32` lanes: 28 values; 21 fma, 40 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.6909883) * u;
-            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.6909883) * u;
+            let p4_0 = V::mul_add(
+                V::splat(tok, -1.9364917) * u,
+                p2_0,
+                V::splat(tok, -0.44603103),
+            );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720266),
-                V::splat(-1.0183501) * p2_0,
+                V::splat(tok, -1.9720266),
+                V::splat(tok, -1.0183501) * p2_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
-            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
-            let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
-                p3_1,
-                V::splat(-0.76776475),
+            let p3_1 = V::mul_add(
+                V::splat(tok, -3.3851376),
+                z,
+                V::splat(tok, 1.1283792),
             );
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            let p5_1 = V::mul_add(
+                (V::mul_add(V::splat(tok, -4.082483), z, V::splat(tok, 1.9051586))),
+                p3_1,
+                V::splat(tok, -0.76776475),
+            );
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p4_2 = V::mul_add(V::splat(tok, -5.046265), z, V::splat(tok, 1.2615663));
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                (V::mul_add(V::splat(tok, -4.43706), z, V::splat(tok, 1.8487749))),
                 p4_2,
-                V::splat(-0.83964676),
+                V::splat(tok, -0.83964676),
             );
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
-            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            let p5_3 = V::mul_add(V::splat(tok, -6.909883), z, V::splat(tok, 1.3819766));
+            out.put_pair(9, 6, V::splat(tok, 1.1283792), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
-            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            let p6_4 = V::mul_add(V::splat(tok, -8.956232), z, V::splat(tok, 1.4927053));
+            out.put_pair(14, 10, V::splat(tok, 1.2615663), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            out.put_pair(20, 15, V::splat(tok, 1.3819766), c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            out.put_pair(27, 21, V::splat(tok, 1.4927053), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -1755,91 +1869,97 @@ pub(crate) mod batch {
         const N: usize = 28;
         /// zernike up to degree 6, `f64` lanes: 28 values; 21 fma, 40 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.690988298942671) * u;
             let p4_0 = V::mul_add(
-                V::splat(-1.9364916731037085) * u,
+                V::splat(tok, -1.9364916731037085) * u,
                 p2_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720265943665387),
-                V::splat(-1.0183501544346312) * p2_0,
+                V::splat(tok, -1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p2_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
             let p3_1 = V::mul_add(
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
                 z,
-                V::splat(1.1283791670955126),
+                V::splat(tok, 1.1283791670955126),
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.08248290463863),
+                    V::splat(tok, -4.08248290463863),
                     z,
-                    V::splat(1.9051586888313607),
+                    V::splat(tok, 1.9051586888313607),
                 )),
                 p3_1,
-                V::splat(-0.7677647766029677),
+                V::splat(tok, -0.7677647766029677),
             );
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
-                V::splat(-5.04626504404032),
+                V::splat(tok, -5.04626504404032),
                 z,
-                V::splat(1.26156626101008),
+                V::splat(tok, 1.26156626101008),
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.437059837324712),
+                    V::splat(tok, -4.437059837324712),
                     z,
-                    V::splat(1.84877493221863),
+                    V::splat(tok, 1.84877493221863),
                 )),
                 p4_2,
-                V::splat(-0.8396467483277597),
+                V::splat(tok, -0.8396467483277597),
             );
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
-                V::splat(-6.90988298942671),
+                V::splat(tok, -6.90988298942671),
                 z,
-                V::splat(1.381976597885342),
+                V::splat(tok, 1.381976597885342),
             );
-            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283791670955126), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
-                V::splat(-8.95623198216277),
+                V::splat(tok, -8.95623198216277),
                 z,
-                V::splat(1.4927053303604616),
+                V::splat(tok, 1.4927053303604616),
             );
-            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.26156626101008), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(20, 15, V::splat(tok, 1.381976597885342), c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.put_pair(27, 21, V::splat(tok, 1.4927053303604616), c6, s6);
             out.end_order(c6, s6);
         }
     }
@@ -1847,81 +1967,99 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// zernike up to degree 7, `f32` lanes: 36 values; 28 fma, 51 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.6909883) * u;
-            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.6909883) * u;
+            let p4_0 = V::mul_add(
+                V::splat(tok, -1.9364917) * u,
+                p2_0,
+                V::splat(tok, -0.44603103),
+            );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720266),
-                V::splat(-1.0183501) * p2_0,
+                V::splat(tok, -1.9720266),
+                V::splat(tok, -1.0183501) * p2_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
-            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p3_1 = V::mul_add(
+                V::splat(tok, -3.3851376),
+                z,
+                V::splat(tok, 1.1283792),
+            );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                (V::mul_add(V::splat(tok, -4.082483), z, V::splat(tok, 1.9051586))),
                 p3_1,
-                V::splat(-0.76776475),
+                V::splat(tok, -0.76776475),
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.041452), z, V::splat(1.9629909))),
+                (V::mul_add(V::splat(tok, -4.041452), z, V::splat(tok, 1.9629909))),
                 p5_1,
-                V::splat(-0.98994946) * p3_1,
+                V::splat(tok, -0.98994946) * p3_1,
             );
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.put_pair(32, 31, p7_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p4_2 = V::mul_add(V::splat(tok, -5.046265), z, V::splat(tok, 1.2615663));
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                (V::mul_add(V::splat(tok, -4.43706), z, V::splat(tok, 1.8487749))),
                 p4_2,
-                V::splat(-0.83964676),
+                V::splat(tok, -0.83964676),
             );
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            let p5_3 = V::mul_add(V::splat(tok, -6.909883), z, V::splat(tok, 1.3819766));
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
+                (V::mul_add(V::splat(tok, -4.8497424), z, V::splat(tok, 1.8013328))),
                 p5_3,
-                V::splat(-0.8936307),
+                V::splat(tok, -0.8936307),
             );
-            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283792), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.put_pair(33, 30, p7_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
-            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            let p6_4 = V::mul_add(V::splat(tok, -8.956232), z, V::splat(tok, 1.4927053));
+            out.put_pair(14, 10, V::splat(tok, 1.2615663), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
-            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            let p7_5 = V::mul_add(
+                V::splat(tok, -11.170383),
+                z,
+                V::splat(tok, 1.5957692),
+            );
+            out.put_pair(20, 15, V::splat(tok, 1.3819766), c5, s5);
             out.put_pair(34, 29, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            out.put_pair(27, 21, V::splat(tok, 1.4927053), c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(35, 28, V::splat(1.5957692), c7, s7);
+            out.put_pair(35, 28, V::splat(tok, 1.5957692), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -1929,50 +2067,56 @@ pub(crate) mod batch {
         const N: usize = 36;
         /// zernike up to degree 7, `f64` lanes: 36 values; 28 fma, 51 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.690988298942671) * u;
             let p4_0 = V::mul_add(
-                V::splat(-1.9364916731037085) * u,
+                V::splat(tok, -1.9364916731037085) * u,
                 p2_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720265943665387),
-                V::splat(-1.0183501544346312) * p2_0,
+                V::splat(tok, -1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p2_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
             let p3_1 = V::mul_add(
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
                 z,
-                V::splat(1.1283791670955126),
+                V::splat(tok, 1.1283791670955126),
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.08248290463863),
+                    V::splat(tok, -4.08248290463863),
                     z,
-                    V::splat(1.9051586888313607),
+                    V::splat(tok, 1.9051586888313607),
                 )),
                 p3_1,
-                V::splat(-0.7677647766029677),
+                V::splat(tok, -0.7677647766029677),
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.041451884327381),
+                    V::splat(tok, -4.041451884327381),
                     z,
-                    V::splat(1.9629909152447276),
+                    V::splat(tok, 1.9629909152447276),
                 )),
                 p5_1,
-                V::splat(-0.9899494936611666) * p3_1,
+                V::splat(tok, -0.9899494936611666) * p3_1,
             );
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.put_pair(32, 31, p7_1, xs, ys);
@@ -1980,70 +2124,70 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
-                V::splat(-5.04626504404032),
+                V::splat(tok, -5.04626504404032),
                 z,
-                V::splat(1.26156626101008),
+                V::splat(tok, 1.26156626101008),
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.437059837324712),
+                    V::splat(tok, -4.437059837324712),
                     z,
-                    V::splat(1.84877493221863),
+                    V::splat(tok, 1.84877493221863),
                 )),
                 p4_2,
-                V::splat(-0.8396467483277597),
+                V::splat(tok, -0.8396467483277597),
             );
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
-                V::splat(-6.90988298942671),
+                V::splat(tok, -6.90988298942671),
                 z,
-                V::splat(1.381976597885342),
+                V::splat(tok, 1.381976597885342),
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.849742261192857),
+                    V::splat(tok, -4.849742261192857),
                     z,
-                    V::splat(1.8013328398716324),
+                    V::splat(tok, 1.8013328398716324),
                 )),
                 p5_3,
-                V::splat(-0.8936307080992092),
+                V::splat(tok, -0.8936307080992092),
             );
-            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283791670955126), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.put_pair(33, 30, p7_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
-                V::splat(-8.95623198216277),
+                V::splat(tok, -8.95623198216277),
                 z,
-                V::splat(1.4927053303604616),
+                V::splat(tok, 1.4927053303604616),
             );
-            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.26156626101008), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(
-                V::splat(-11.170383851240114),
+                V::splat(tok, -11.170383851240114),
                 z,
-                V::splat(1.5957691216057308),
+                V::splat(tok, 1.5957691216057308),
             );
-            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(20, 15, V::splat(tok, 1.381976597885342), c5, s5);
             out.put_pair(34, 29, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.put_pair(27, 21, V::splat(tok, 1.4927053303604616), c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(35, 28, V::splat(1.5957691216057308), c7, s7);
+            out.put_pair(35, 28, V::splat(tok, 1.5957691216057308), c7, s7);
             out.end_order(c7, s7);
         }
     }
@@ -2051,105 +2195,123 @@ pub(crate) mod batch {
         const N: usize = 45;
         /// zernike up to degree 8, `f32` lanes: 45 values; 36 fma, 64 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.6909883) * u;
-            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.6909883) * u;
+            let p4_0 = V::mul_add(
+                V::splat(tok, -1.9364917) * u,
+                p2_0,
+                V::splat(tok, -0.44603103),
+            );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720266),
-                V::splat(-1.0183501) * p2_0,
+                V::splat(tok, -1.9720266),
+                V::splat(tok, -1.0183501) * p2_0,
             );
             let p8_0 = V::mul_add(
                 u * p6_0,
-                V::splat(-1.9843135),
-                V::splat(-1.0062306) * p4_0,
+                V::splat(tok, -1.9843135),
+                V::splat(tok, -1.0062306) * p4_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
             out.put(40, p8_0);
-            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p3_1 = V::mul_add(
+                V::splat(tok, -3.3851376),
+                z,
+                V::splat(tok, 1.1283792),
+            );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                (V::mul_add(V::splat(tok, -4.082483), z, V::splat(tok, 1.9051586))),
                 p3_1,
-                V::splat(-0.76776475),
+                V::splat(tok, -0.76776475),
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.041452), z, V::splat(1.9629909))),
+                (V::mul_add(V::splat(tok, -4.041452), z, V::splat(tok, 1.9629909))),
                 p5_1,
-                V::splat(-0.98994946) * p3_1,
+                V::splat(tok, -0.98994946) * p3_1,
             );
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.put_pair(32, 31, p7_1, xs, ys);
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p4_2 = V::mul_add(V::splat(tok, -5.046265), z, V::splat(tok, 1.2615663));
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                (V::mul_add(V::splat(tok, -4.43706), z, V::splat(tok, 1.8487749))),
                 p4_2,
-                V::splat(-0.83964676),
+                V::splat(tok, -0.83964676),
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.233202), z, V::splat(1.9402176))),
+                (V::mul_add(V::splat(tok, -4.233202), z, V::splat(tok, 1.9402176))),
                 p6_2,
-                V::splat(-0.95405567) * p4_2,
+                V::splat(tok, -0.95405567) * p4_2,
             );
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.put_pair(41, 39, p8_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            let p5_3 = V::mul_add(V::splat(tok, -6.909883), z, V::splat(tok, 1.3819766));
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
+                (V::mul_add(V::splat(tok, -4.8497424), z, V::splat(tok, 1.8013328))),
                 p5_3,
-                V::splat(-0.8936307),
+                V::splat(tok, -0.8936307),
             );
-            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283792), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.put_pair(33, 30, p7_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
+            let p6_4 = V::mul_add(V::splat(tok, -8.956232), z, V::splat(tok, 1.4927053));
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
+                (V::mul_add(V::splat(tok, -5.2915025), z, V::splat(tok, 1.7638342))),
                 p6_4,
-                V::splat(-0.94031596),
+                V::splat(tok, -0.94031596),
             );
-            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.2615663), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.put_pair(42, 38, p8_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
-            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            let p7_5 = V::mul_add(
+                V::splat(tok, -11.170383),
+                z,
+                V::splat(tok, 1.5957692),
+            );
+            out.put_pair(20, 15, V::splat(tok, 1.3819766), c5, s5);
             out.put_pair(34, 29, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
-            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            let p8_6 = V::mul_add(V::splat(tok, -13.54055), z, V::splat(tok, 1.6925688));
+            out.put_pair(27, 21, V::splat(tok, 1.4927053), c6, s6);
             out.put_pair(43, 37, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(35, 28, V::splat(1.5957692), c7, s7);
+            out.put_pair(35, 28, V::splat(tok, 1.5957692), c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(44, 36, V::splat(1.6925688), c8, s8);
+            out.put_pair(44, 36, V::splat(tok, 1.6925688), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -2157,56 +2319,62 @@ pub(crate) mod batch {
         const N: usize = 45;
         /// zernike up to degree 8, `f64` lanes: 45 values; 36 fma, 64 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.690988298942671) * u;
             let p4_0 = V::mul_add(
-                V::splat(-1.9364916731037085) * u,
+                V::splat(tok, -1.9364916731037085) * u,
                 p2_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720265943665387),
-                V::splat(-1.0183501544346312) * p2_0,
+                V::splat(tok, -1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p2_0,
             );
             let p8_0 = V::mul_add(
                 u * p6_0,
-                V::splat(-1.984313483298443),
-                V::splat(-1.0062305898749053) * p4_0,
+                V::splat(tok, -1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p4_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
             out.put(40, p8_0);
             let p3_1 = V::mul_add(
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
                 z,
-                V::splat(1.1283791670955126),
+                V::splat(tok, 1.1283791670955126),
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.08248290463863),
+                    V::splat(tok, -4.08248290463863),
                     z,
-                    V::splat(1.9051586888313607),
+                    V::splat(tok, 1.9051586888313607),
                 )),
                 p3_1,
-                V::splat(-0.7677647766029677),
+                V::splat(tok, -0.7677647766029677),
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.041451884327381),
+                    V::splat(tok, -4.041451884327381),
                     z,
-                    V::splat(1.9629909152447276),
+                    V::splat(tok, 1.9629909152447276),
                 )),
                 p5_1,
-                V::splat(-0.9899494936611666) * p3_1,
+                V::splat(tok, -0.9899494936611666) * p3_1,
             );
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.put_pair(32, 31, p7_1, xs, ys);
@@ -2214,29 +2382,29 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
-                V::splat(-5.04626504404032),
+                V::splat(tok, -5.04626504404032),
                 z,
-                V::splat(1.26156626101008),
+                V::splat(tok, 1.26156626101008),
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.437059837324712),
+                    V::splat(tok, -4.437059837324712),
                     z,
-                    V::splat(1.84877493221863),
+                    V::splat(tok, 1.84877493221863),
                 )),
                 p4_2,
-                V::splat(-0.8396467483277597),
+                V::splat(tok, -0.8396467483277597),
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.233202097703345),
+                    V::splat(tok, -4.233202097703345),
                     z,
-                    V::splat(1.940217628114033),
+                    V::splat(tok, 1.940217628114033),
                 )),
                 p6_2,
-                V::splat(-0.9540556703999102) * p4_2,
+                V::splat(tok, -0.9540556703999102) * p4_2,
             );
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.put_pair(41, 39, p8_2, c2, s2);
@@ -2244,70 +2412,70 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
-                V::splat(-6.90988298942671),
+                V::splat(tok, -6.90988298942671),
                 z,
-                V::splat(1.381976597885342),
+                V::splat(tok, 1.381976597885342),
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.849742261192857),
+                    V::splat(tok, -4.849742261192857),
                     z,
-                    V::splat(1.8013328398716324),
+                    V::splat(tok, 1.8013328398716324),
                 )),
                 p5_3,
-                V::splat(-0.8936307080992092),
+                V::splat(tok, -0.8936307080992092),
             );
-            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283791670955126), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.put_pair(33, 30, p7_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
-                V::splat(-8.95623198216277),
+                V::splat(tok, -8.95623198216277),
                 z,
-                V::splat(1.4927053303604616),
+                V::splat(tok, 1.4927053303604616),
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-5.291502622129181),
+                    V::splat(tok, -5.291502622129181),
                     z,
-                    V::splat(1.7638342073763937),
+                    V::splat(tok, 1.7638342073763937),
                 )),
                 p6_4,
-                V::splat(-0.9403159725795938),
+                V::splat(tok, -0.9403159725795938),
             );
-            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.26156626101008), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.put_pair(42, 38, p8_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(
-                V::splat(-11.170383851240114),
+                V::splat(tok, -11.170383851240114),
                 z,
-                V::splat(1.5957691216057308),
+                V::splat(tok, 1.5957691216057308),
             );
-            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(20, 15, V::splat(tok, 1.381976597885342), c5, s5);
             out.put_pair(34, 29, p7_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(
-                V::splat(-13.540550005146152),
+                V::splat(tok, -13.540550005146152),
                 z,
-                V::splat(1.692568750643269),
+                V::splat(tok, 1.692568750643269),
             );
-            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.put_pair(27, 21, V::splat(tok, 1.4927053303604616), c6, s6);
             out.put_pair(43, 37, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            out.put_pair(35, 28, V::splat(1.5957691216057308), c7, s7);
+            out.put_pair(35, 28, V::splat(tok, 1.5957691216057308), c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(44, 36, V::splat(1.692568750643269), c8, s8);
+            out.put_pair(44, 36, V::splat(tok, 1.692568750643269), c8, s8);
             out.end_order(c8, s8);
         }
     }
@@ -2315,45 +2483,59 @@ pub(crate) mod batch {
         const N: usize = 55;
         /// zernike up to degree 9, `f32` lanes: 55 values; 45 fma, 78 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.6909883) * u;
-            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.6909883) * u;
+            let p4_0 = V::mul_add(
+                V::splat(tok, -1.9364917) * u,
+                p2_0,
+                V::splat(tok, -0.44603103),
+            );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720266),
-                V::splat(-1.0183501) * p2_0,
+                V::splat(tok, -1.9720266),
+                V::splat(tok, -1.0183501) * p2_0,
             );
             let p8_0 = V::mul_add(
                 u * p6_0,
-                V::splat(-1.9843135),
-                V::splat(-1.0062306) * p4_0,
+                V::splat(tok, -1.9843135),
+                V::splat(tok, -1.0062306) * p4_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
             out.put(40, p8_0);
-            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p3_1 = V::mul_add(
+                V::splat(tok, -3.3851376),
+                z,
+                V::splat(tok, 1.1283792),
+            );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                (V::mul_add(V::splat(tok, -4.082483), z, V::splat(tok, 1.9051586))),
                 p3_1,
-                V::splat(-0.76776475),
+                V::splat(tok, -0.76776475),
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.041452), z, V::splat(1.9629909))),
+                (V::mul_add(V::splat(tok, -4.041452), z, V::splat(tok, 1.9629909))),
                 p5_1,
-                V::splat(-0.98994946) * p3_1,
+                V::splat(tok, -0.98994946) * p3_1,
             );
             let p9_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.0249224), z, V::splat(1.9805174))),
+                (V::mul_add(V::splat(tok, -4.0249224), z, V::splat(tok, 1.9805174))),
                 p7_1,
-                V::splat(-0.99591) * p5_1,
+                V::splat(tok, -0.99591) * p5_1,
             );
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.put_pair(32, 31, p7_1, xs, ys);
@@ -2361,83 +2543,91 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p4_2 = V::mul_add(V::splat(tok, -5.046265), z, V::splat(tok, 1.2615663));
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                (V::mul_add(V::splat(tok, -4.43706), z, V::splat(tok, 1.8487749))),
                 p4_2,
-                V::splat(-0.83964676),
+                V::splat(tok, -0.83964676),
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.233202), z, V::splat(1.9402176))),
+                (V::mul_add(V::splat(tok, -4.233202), z, V::splat(tok, 1.9402176))),
                 p6_2,
-                V::splat(-0.95405567) * p4_2,
+                V::splat(tok, -0.95405567) * p4_2,
             );
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.put_pair(41, 39, p8_2, c2, s2);
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            let p5_3 = V::mul_add(V::splat(tok, -6.909883), z, V::splat(tok, 1.3819766));
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
+                (V::mul_add(V::splat(tok, -4.8497424), z, V::splat(tok, 1.8013328))),
                 p5_3,
-                V::splat(-0.8936307),
+                V::splat(tok, -0.8936307),
             );
             let p9_3 = V::mul_add(
-                (V::mul_add(V::splat(-4.472136), z, V::splat(1.9166297))),
+                (V::mul_add(V::splat(tok, -4.472136), z, V::splat(tok, 1.9166297))),
                 p7_3,
-                V::splat(-0.92213887) * p5_3,
+                V::splat(tok, -0.92213887) * p5_3,
             );
-            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283792), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.put_pair(33, 30, p7_3, c3, s3);
             out.put_pair(51, 48, p9_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
+            let p6_4 = V::mul_add(V::splat(tok, -8.956232), z, V::splat(tok, 1.4927053));
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
+                (V::mul_add(V::splat(tok, -5.2915025), z, V::splat(tok, 1.7638342))),
                 p6_4,
-                V::splat(-0.94031596),
+                V::splat(tok, -0.94031596),
             );
-            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.2615663), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.put_pair(42, 38, p8_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
-            let p9_5 = V::mul_add(
-                (V::mul_add(V::splat(-5.749889), z, V::splat(1.7340935))),
-                p7_5,
-                V::splat(-0.9830888),
+            let p7_5 = V::mul_add(
+                V::splat(tok, -11.170383),
+                z,
+                V::splat(tok, 1.5957692),
             );
-            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(tok, -5.749889), z, V::splat(tok, 1.7340935))),
+                p7_5,
+                V::splat(tok, -0.9830888),
+            );
+            out.put_pair(20, 15, V::splat(tok, 1.3819766), c5, s5);
             out.put_pair(34, 29, p7_5, c5, s5);
             out.put_pair(52, 47, p9_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
-            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            let p8_6 = V::mul_add(V::splat(tok, -13.54055), z, V::splat(tok, 1.6925688));
+            out.put_pair(27, 21, V::splat(tok, 1.4927053), c6, s6);
             out.put_pair(43, 37, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p9_7 = V::mul_add(V::splat(-16.057117), z, V::splat(1.7841241));
-            out.put_pair(35, 28, V::splat(1.5957692), c7, s7);
+            let p9_7 = V::mul_add(
+                V::splat(tok, -16.057117),
+                z,
+                V::splat(tok, 1.7841241),
+            );
+            out.put_pair(35, 28, V::splat(tok, 1.5957692), c7, s7);
             out.put_pair(53, 46, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(44, 36, V::splat(1.6925688), c8, s8);
+            out.put_pair(44, 36, V::splat(tok, 1.6925688), c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(54, 45, V::splat(1.7841241), c9, s9);
+            out.put_pair(54, 45, V::splat(tok, 1.7841241), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -2445,65 +2635,71 @@ pub(crate) mod batch {
         const N: usize = 55;
         /// zernike up to degree 9, `f64` lanes: 55 values; 45 fma, 78 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.690988298942671) * u;
             let p4_0 = V::mul_add(
-                V::splat(-1.9364916731037085) * u,
+                V::splat(tok, -1.9364916731037085) * u,
                 p2_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720265943665387),
-                V::splat(-1.0183501544346312) * p2_0,
+                V::splat(tok, -1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p2_0,
             );
             let p8_0 = V::mul_add(
                 u * p6_0,
-                V::splat(-1.984313483298443),
-                V::splat(-1.0062305898749053) * p4_0,
+                V::splat(tok, -1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p4_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
             out.put(40, p8_0);
             let p3_1 = V::mul_add(
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
                 z,
-                V::splat(1.1283791670955126),
+                V::splat(tok, 1.1283791670955126),
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.08248290463863),
+                    V::splat(tok, -4.08248290463863),
                     z,
-                    V::splat(1.9051586888313607),
+                    V::splat(tok, 1.9051586888313607),
                 )),
                 p3_1,
-                V::splat(-0.7677647766029677),
+                V::splat(tok, -0.7677647766029677),
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.041451884327381),
+                    V::splat(tok, -4.041451884327381),
                     z,
-                    V::splat(1.9629909152447276),
+                    V::splat(tok, 1.9629909152447276),
                 )),
                 p5_1,
-                V::splat(-0.9899494936611666) * p3_1,
+                V::splat(tok, -0.9899494936611666) * p3_1,
             );
             let p9_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.024922359499621),
+                    V::splat(tok, -4.024922359499621),
                     z,
-                    V::splat(1.9805173514998138),
+                    V::splat(tok, 1.9805173514998138),
                 )),
                 p7_1,
-                V::splat(-0.9959100033104786) * p5_1,
+                V::splat(tok, -0.9959100033104786) * p5_1,
             );
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.put_pair(32, 31, p7_1, xs, ys);
@@ -2512,29 +2708,29 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
-                V::splat(-5.04626504404032),
+                V::splat(tok, -5.04626504404032),
                 z,
-                V::splat(1.26156626101008),
+                V::splat(tok, 1.26156626101008),
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.437059837324712),
+                    V::splat(tok, -4.437059837324712),
                     z,
-                    V::splat(1.84877493221863),
+                    V::splat(tok, 1.84877493221863),
                 )),
                 p4_2,
-                V::splat(-0.8396467483277597),
+                V::splat(tok, -0.8396467483277597),
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.233202097703345),
+                    V::splat(tok, -4.233202097703345),
                     z,
-                    V::splat(1.940217628114033),
+                    V::splat(tok, 1.940217628114033),
                 )),
                 p6_2,
-                V::splat(-0.9540556703999102) * p4_2,
+                V::splat(tok, -0.9540556703999102) * p4_2,
             );
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.put_pair(41, 39, p8_2, c2, s2);
@@ -2542,29 +2738,29 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
-                V::splat(-6.90988298942671),
+                V::splat(tok, -6.90988298942671),
                 z,
-                V::splat(1.381976597885342),
+                V::splat(tok, 1.381976597885342),
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.849742261192857),
+                    V::splat(tok, -4.849742261192857),
                     z,
-                    V::splat(1.8013328398716324),
+                    V::splat(tok, 1.8013328398716324),
                 )),
                 p5_3,
-                V::splat(-0.8936307080992092),
+                V::splat(tok, -0.8936307080992092),
             );
             let p9_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.47213595499958),
+                    V::splat(tok, -4.47213595499958),
                     z,
-                    V::splat(1.9166296949998198),
+                    V::splat(tok, 1.9166296949998198),
                 )),
                 p7_3,
-                V::splat(-0.9221388919541469) * p5_3,
+                V::splat(tok, -0.9221388919541469) * p5_3,
             );
-            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283791670955126), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.put_pair(33, 30, p7_3, c3, s3);
             out.put_pair(51, 48, p9_3, c3, s3);
@@ -2572,70 +2768,70 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
-                V::splat(-8.95623198216277),
+                V::splat(tok, -8.95623198216277),
                 z,
-                V::splat(1.4927053303604616),
+                V::splat(tok, 1.4927053303604616),
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-5.291502622129181),
+                    V::splat(tok, -5.291502622129181),
                     z,
-                    V::splat(1.7638342073763937),
+                    V::splat(tok, 1.7638342073763937),
                 )),
                 p6_4,
-                V::splat(-0.9403159725795938),
+                V::splat(tok, -0.9403159725795938),
             );
-            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.26156626101008), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.put_pair(42, 38, p8_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(
-                V::splat(-11.170383851240114),
+                V::splat(tok, -11.170383851240114),
                 z,
-                V::splat(1.5957691216057308),
+                V::splat(tok, 1.5957691216057308),
             );
             let p9_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-5.7498890849994595),
+                    V::splat(tok, -5.7498890849994595),
                     z,
-                    V::splat(1.7340935335712655),
+                    V::splat(tok, 1.7340935335712655),
                 )),
                 p7_5,
-                V::splat(-0.9830887986964248),
+                V::splat(tok, -0.9830887986964248),
             );
-            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(20, 15, V::splat(tok, 1.381976597885342), c5, s5);
             out.put_pair(34, 29, p7_5, c5, s5);
             out.put_pair(52, 47, p9_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(
-                V::splat(-13.540550005146152),
+                V::splat(tok, -13.540550005146152),
                 z,
-                V::splat(1.692568750643269),
+                V::splat(tok, 1.692568750643269),
             );
-            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.put_pair(27, 21, V::splat(tok, 1.4927053303604616), c6, s6);
             out.put_pair(43, 37, p8_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p9_7 = V::mul_add(
-                V::splat(-16.05711704537494),
+                V::splat(tok, -16.05711704537494),
                 z,
-                V::splat(1.7841241161527712),
+                V::splat(tok, 1.7841241161527712),
             );
-            out.put_pair(35, 28, V::splat(1.5957691216057308), c7, s7);
+            out.put_pair(35, 28, V::splat(tok, 1.5957691216057308), c7, s7);
             out.put_pair(53, 46, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            out.put_pair(44, 36, V::splat(1.692568750643269), c8, s8);
+            out.put_pair(44, 36, V::splat(tok, 1.692568750643269), c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(54, 45, V::splat(1.7841241161527712), c9, s9);
+            out.put_pair(54, 45, V::splat(tok, 1.7841241161527712), c9, s9);
             out.end_order(c9, s9);
         }
     }
@@ -2643,51 +2839,65 @@ pub(crate) mod batch {
         const N: usize = 66;
         /// zernike up to degree 10, `f32` lanes: 66 values; 55 fma, 94 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.6909883) * u;
-            let p4_0 = V::mul_add(V::splat(-1.9364917) * u, p2_0, V::splat(-0.44603103));
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.6909883) * u;
+            let p4_0 = V::mul_add(
+                V::splat(tok, -1.9364917) * u,
+                p2_0,
+                V::splat(tok, -0.44603103),
+            );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720266),
-                V::splat(-1.0183501) * p2_0,
+                V::splat(tok, -1.9720266),
+                V::splat(tok, -1.0183501) * p2_0,
             );
             let p8_0 = V::mul_add(
                 u * p6_0,
-                V::splat(-1.9843135),
-                V::splat(-1.0062306) * p4_0,
+                V::splat(tok, -1.9843135),
+                V::splat(tok, -1.0062306) * p4_0,
             );
             let p10_0 = V::mul_add(
                 u * p8_0,
-                V::splat(-1.9899749),
-                V::splat(-1.002853) * p6_0,
+                V::splat(tok, -1.9899749),
+                V::splat(tok, -1.002853) * p6_0,
             );
-            out.put(0, V::splat(0.3989423));
+            out.put(0, V::splat(tok, 0.3989423));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
             out.put(40, p8_0);
             out.put(60, p10_0);
-            let p3_1 = V::mul_add(V::splat(-3.3851376), z, V::splat(1.1283792));
+            let p3_1 = V::mul_add(
+                V::splat(tok, -3.3851376),
+                z,
+                V::splat(tok, 1.1283792),
+            );
             let p5_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.082483), z, V::splat(1.9051586))),
+                (V::mul_add(V::splat(tok, -4.082483), z, V::splat(tok, 1.9051586))),
                 p3_1,
-                V::splat(-0.76776475),
+                V::splat(tok, -0.76776475),
             );
             let p7_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.041452), z, V::splat(1.9629909))),
+                (V::mul_add(V::splat(tok, -4.041452), z, V::splat(tok, 1.9629909))),
                 p5_1,
-                V::splat(-0.98994946) * p3_1,
+                V::splat(tok, -0.98994946) * p3_1,
             );
             let p9_1 = V::mul_add(
-                (V::mul_add(V::splat(-4.0249224), z, V::splat(1.9805174))),
+                (V::mul_add(V::splat(tok, -4.0249224), z, V::splat(tok, 1.9805174))),
                 p7_1,
-                V::splat(-0.99591) * p5_1,
+                V::splat(tok, -0.99591) * p5_1,
             );
-            out.put_pair(2, 1, V::splat(0.7978846), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978846), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.put_pair(32, 31, p7_1, xs, ys);
@@ -2695,23 +2905,23 @@ pub(crate) mod batch {
             out.end_order(xs, ys);
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
-            let p4_2 = V::mul_add(V::splat(-5.046265), z, V::splat(1.2615663));
+            let p4_2 = V::mul_add(V::splat(tok, -5.046265), z, V::splat(tok, 1.2615663));
             let p6_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.43706), z, V::splat(1.8487749))),
+                (V::mul_add(V::splat(tok, -4.43706), z, V::splat(tok, 1.8487749))),
                 p4_2,
-                V::splat(-0.83964676),
+                V::splat(tok, -0.83964676),
             );
             let p8_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.233202), z, V::splat(1.9402176))),
+                (V::mul_add(V::splat(tok, -4.233202), z, V::splat(tok, 1.9402176))),
                 p6_2,
-                V::splat(-0.95405567) * p4_2,
+                V::splat(tok, -0.95405567) * p4_2,
             );
             let p10_2 = V::mul_add(
-                (V::mul_add(V::splat(-4.145781), z, V::splat(1.9692459))),
+                (V::mul_add(V::splat(tok, -4.145781), z, V::splat(tok, 1.9692459))),
                 p8_2,
-                V::splat(-0.9793487) * p6_2,
+                V::splat(tok, -0.9793487) * p6_2,
             );
-            out.put_pair(5, 3, V::splat(0.97720504), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.97720504), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.put_pair(41, 39, p8_2, c2, s2);
@@ -2719,83 +2929,95 @@ pub(crate) mod batch {
             out.end_order(c2, s2);
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
-            let p5_3 = V::mul_add(V::splat(-6.909883), z, V::splat(1.3819766));
+            let p5_3 = V::mul_add(V::splat(tok, -6.909883), z, V::splat(tok, 1.3819766));
             let p7_3 = V::mul_add(
-                (V::mul_add(V::splat(-4.8497424), z, V::splat(1.8013328))),
+                (V::mul_add(V::splat(tok, -4.8497424), z, V::splat(tok, 1.8013328))),
                 p5_3,
-                V::splat(-0.8936307),
+                V::splat(tok, -0.8936307),
             );
             let p9_3 = V::mul_add(
-                (V::mul_add(V::splat(-4.472136), z, V::splat(1.9166297))),
+                (V::mul_add(V::splat(tok, -4.472136), z, V::splat(tok, 1.9166297))),
                 p7_3,
-                V::splat(-0.92213887) * p5_3,
+                V::splat(tok, -0.92213887) * p5_3,
             );
-            out.put_pair(9, 6, V::splat(1.1283792), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283792), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.put_pair(33, 30, p7_3, c3, s3);
             out.put_pair(51, 48, p9_3, c3, s3);
             out.end_order(c3, s3);
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
-            let p6_4 = V::mul_add(V::splat(-8.956232), z, V::splat(1.4927053));
+            let p6_4 = V::mul_add(V::splat(tok, -8.956232), z, V::splat(tok, 1.4927053));
             let p8_4 = V::mul_add(
-                (V::mul_add(V::splat(-5.2915025), z, V::splat(1.7638342))),
+                (V::mul_add(V::splat(tok, -5.2915025), z, V::splat(tok, 1.7638342))),
                 p6_4,
-                V::splat(-0.94031596),
+                V::splat(tok, -0.94031596),
             );
             let p10_4 = V::mul_add(
-                (V::mul_add(V::splat(-4.738035), z, V::splat(1.8952142))),
+                (V::mul_add(V::splat(tok, -4.738035), z, V::splat(tok, 1.8952142))),
                 p8_4,
-                V::splat(-0.8954045) * p6_4,
+                V::splat(tok, -0.8954045) * p6_4,
             );
-            out.put_pair(14, 10, V::splat(1.2615663), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.2615663), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.put_pair(42, 38, p8_4, c4, s4);
             out.put_pair(62, 58, p10_4, c4, s4);
             out.end_order(c4, s4);
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
-            let p7_5 = V::mul_add(V::splat(-11.170383), z, V::splat(1.5957692));
-            let p9_5 = V::mul_add(
-                (V::mul_add(V::splat(-5.749889), z, V::splat(1.7340935))),
-                p7_5,
-                V::splat(-0.9830888),
+            let p7_5 = V::mul_add(
+                V::splat(tok, -11.170383),
+                z,
+                V::splat(tok, 1.5957692),
             );
-            out.put_pair(20, 15, V::splat(1.3819766), c5, s5);
+            let p9_5 = V::mul_add(
+                (V::mul_add(V::splat(tok, -5.749889), z, V::splat(tok, 1.7340935))),
+                p7_5,
+                V::splat(tok, -0.9830888),
+            );
+            out.put_pair(20, 15, V::splat(tok, 1.3819766), c5, s5);
             out.put_pair(34, 29, p7_5, c5, s5);
             out.put_pair(52, 47, p9_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
-            let p8_6 = V::mul_add(V::splat(-13.54055), z, V::splat(1.6925688));
+            let p8_6 = V::mul_add(V::splat(tok, -13.54055), z, V::splat(tok, 1.6925688));
             let p10_6 = V::mul_add(
-                (V::mul_add(V::splat(-6.2186713), z, V::splat(1.7101346))),
+                (V::mul_add(V::splat(tok, -6.2186713), z, V::splat(tok, 1.7101346))),
                 p8_6,
-                V::splat(-1.0233153),
+                V::splat(tok, -1.0233153),
             );
-            out.put_pair(27, 21, V::splat(1.4927053), c6, s6);
+            out.put_pair(27, 21, V::splat(tok, 1.4927053), c6, s6);
             out.put_pair(43, 37, p8_6, c6, s6);
             out.put_pair(63, 57, p10_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
-            let p9_7 = V::mul_add(V::splat(-16.057117), z, V::splat(1.7841241));
-            out.put_pair(35, 28, V::splat(1.5957692), c7, s7);
+            let p9_7 = V::mul_add(
+                V::splat(tok, -16.057117),
+                z,
+                V::splat(tok, 1.7841241),
+            );
+            out.put_pair(35, 28, V::splat(tok, 1.5957692), c7, s7);
             out.put_pair(53, 46, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
-            let p10_8 = V::mul_add(V::splat(-18.712051), z, V::splat(1.8712052));
-            out.put_pair(44, 36, V::splat(1.6925688), c8, s8);
+            let p10_8 = V::mul_add(
+                V::splat(tok, -18.712051),
+                z,
+                V::splat(tok, 1.8712052),
+            );
+            out.put_pair(44, 36, V::splat(tok, 1.6925688), c8, s8);
             out.put_pair(64, 56, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(54, 45, V::splat(1.7841241), c9, s9);
+            out.put_pair(54, 45, V::splat(tok, 1.7841241), c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, xs, -(s9 * ys));
             let s10 = V::mul_add(c9, ys, s9 * xs);
-            out.put_pair(65, 55, V::splat(1.8712052), c10, s10);
+            out.put_pair(65, 55, V::splat(tok, 1.8712052), c10, s10);
             out.end_order(c10, s10);
         }
     }
@@ -2803,71 +3025,77 @@ pub(crate) mod batch {
         const N: usize = 66;
         /// zernike up to degree 10, `f64` lanes: 66 values; 55 fma, 94 mul, 1 add, 1 div, 1 sqrt.
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(x: V, y: V, z: V, out: &mut S) {
-            let r = V::splat(1.0) / (V::splat(1.0) + z).sqrt();
+        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
+            tok: V::Token,
+            x: V,
+            y: V,
+            z: V,
+            out: &mut S,
+        ) {
+            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
             let xs = x * r;
             let ys = y * r;
-            let u = V::mul_add(V::splat(2.0), z, V::splat(-1.0));
-            let p2_0 = V::splat(-0.690988298942671) * u;
+            let u = V::mul_add(V::splat(tok, 2.0), z, V::splat(tok, -1.0));
+            let p2_0 = V::splat(tok, -0.690988298942671) * u;
             let p4_0 = V::mul_add(
-                V::splat(-1.9364916731037085) * u,
+                V::splat(tok, -1.9364916731037085) * u,
                 p2_0,
-                V::splat(-0.4460310290381928),
+                V::splat(tok, -0.4460310290381928),
             );
             let p6_0 = V::mul_add(
                 u * p4_0,
-                V::splat(-1.9720265943665387),
-                V::splat(-1.0183501544346312) * p2_0,
+                V::splat(tok, -1.9720265943665387),
+                V::splat(tok, -1.0183501544346312) * p2_0,
             );
             let p8_0 = V::mul_add(
                 u * p6_0,
-                V::splat(-1.984313483298443),
-                V::splat(-1.0062305898749053) * p4_0,
+                V::splat(tok, -1.984313483298443),
+                V::splat(tok, -1.0062305898749053) * p4_0,
             );
             let p10_0 = V::mul_add(
                 u * p8_0,
-                V::splat(-1.98997487421324),
-                V::splat(-1.002853072844814) * p6_0,
+                V::splat(tok, -1.98997487421324),
+                V::splat(tok, -1.002853072844814) * p6_0,
             );
-            out.put(0, V::splat(0.3989422804014327));
+            out.put(0, V::splat(tok, 0.3989422804014327));
             out.put(4, p2_0);
             out.put(12, p4_0);
             out.put(24, p6_0);
             out.put(40, p8_0);
             out.put(60, p10_0);
             let p3_1 = V::mul_add(
-                V::splat(-3.385137501286538),
+                V::splat(tok, -3.385137501286538),
                 z,
-                V::splat(1.1283791670955126),
+                V::splat(tok, 1.1283791670955126),
             );
             let p5_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.08248290463863),
+                    V::splat(tok, -4.08248290463863),
                     z,
-                    V::splat(1.9051586888313607),
+                    V::splat(tok, 1.9051586888313607),
                 )),
                 p3_1,
-                V::splat(-0.7677647766029677),
+                V::splat(tok, -0.7677647766029677),
             );
             let p7_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.041451884327381),
+                    V::splat(tok, -4.041451884327381),
                     z,
-                    V::splat(1.9629909152447276),
+                    V::splat(tok, 1.9629909152447276),
                 )),
                 p5_1,
-                V::splat(-0.9899494936611666) * p3_1,
+                V::splat(tok, -0.9899494936611666) * p3_1,
             );
             let p9_1 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.024922359499621),
+                    V::splat(tok, -4.024922359499621),
                     z,
-                    V::splat(1.9805173514998138),
+                    V::splat(tok, 1.9805173514998138),
                 )),
                 p7_1,
-                V::splat(-0.9959100033104786) * p5_1,
+                V::splat(tok, -0.9959100033104786) * p5_1,
             );
-            out.put_pair(2, 1, V::splat(0.7978845608028654), xs, ys);
+            out.put_pair(2, 1, V::splat(tok, 0.7978845608028654), xs, ys);
             out.put_pair(8, 7, p3_1, xs, ys);
             out.put_pair(18, 17, p5_1, xs, ys);
             out.put_pair(32, 31, p7_1, xs, ys);
@@ -2876,38 +3104,38 @@ pub(crate) mod batch {
             let c2 = V::mul_add(xs, xs, -(ys * ys));
             let s2 = V::mul_add(xs, ys, ys * xs);
             let p4_2 = V::mul_add(
-                V::splat(-5.04626504404032),
+                V::splat(tok, -5.04626504404032),
                 z,
-                V::splat(1.26156626101008),
+                V::splat(tok, 1.26156626101008),
             );
             let p6_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.437059837324712),
+                    V::splat(tok, -4.437059837324712),
                     z,
-                    V::splat(1.84877493221863),
+                    V::splat(tok, 1.84877493221863),
                 )),
                 p4_2,
-                V::splat(-0.8396467483277597),
+                V::splat(tok, -0.8396467483277597),
             );
             let p8_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.233202097703345),
+                    V::splat(tok, -4.233202097703345),
                     z,
-                    V::splat(1.940217628114033),
+                    V::splat(tok, 1.940217628114033),
                 )),
                 p6_2,
-                V::splat(-0.9540556703999102) * p4_2,
+                V::splat(tok, -0.9540556703999102) * p4_2,
             );
             let p10_2 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.14578098794425),
+                    V::splat(tok, -4.14578098794425),
                     z,
-                    V::splat(1.9692459692735187),
+                    V::splat(tok, 1.9692459692735187),
                 )),
                 p8_2,
-                V::splat(-0.9793487039500136) * p6_2,
+                V::splat(tok, -0.9793487039500136) * p6_2,
             );
-            out.put_pair(5, 3, V::splat(0.9772050238058398), c2, s2);
+            out.put_pair(5, 3, V::splat(tok, 0.9772050238058398), c2, s2);
             out.put_pair(13, 11, p4_2, c2, s2);
             out.put_pair(25, 23, p6_2, c2, s2);
             out.put_pair(41, 39, p8_2, c2, s2);
@@ -2916,29 +3144,29 @@ pub(crate) mod batch {
             let c3 = V::mul_add(c2, xs, -(s2 * ys));
             let s3 = V::mul_add(c2, ys, s2 * xs);
             let p5_3 = V::mul_add(
-                V::splat(-6.90988298942671),
+                V::splat(tok, -6.90988298942671),
                 z,
-                V::splat(1.381976597885342),
+                V::splat(tok, 1.381976597885342),
             );
             let p7_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.849742261192857),
+                    V::splat(tok, -4.849742261192857),
                     z,
-                    V::splat(1.8013328398716324),
+                    V::splat(tok, 1.8013328398716324),
                 )),
                 p5_3,
-                V::splat(-0.8936307080992092),
+                V::splat(tok, -0.8936307080992092),
             );
             let p9_3 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.47213595499958),
+                    V::splat(tok, -4.47213595499958),
                     z,
-                    V::splat(1.9166296949998198),
+                    V::splat(tok, 1.9166296949998198),
                 )),
                 p7_3,
-                V::splat(-0.9221388919541469) * p5_3,
+                V::splat(tok, -0.9221388919541469) * p5_3,
             );
-            out.put_pair(9, 6, V::splat(1.1283791670955126), c3, s3);
+            out.put_pair(9, 6, V::splat(tok, 1.1283791670955126), c3, s3);
             out.put_pair(19, 16, p5_3, c3, s3);
             out.put_pair(33, 30, p7_3, c3, s3);
             out.put_pair(51, 48, p9_3, c3, s3);
@@ -2946,29 +3174,29 @@ pub(crate) mod batch {
             let c4 = V::mul_add(c3, xs, -(s3 * ys));
             let s4 = V::mul_add(c3, ys, s3 * xs);
             let p6_4 = V::mul_add(
-                V::splat(-8.95623198216277),
+                V::splat(tok, -8.95623198216277),
                 z,
-                V::splat(1.4927053303604616),
+                V::splat(tok, 1.4927053303604616),
             );
             let p8_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-5.291502622129181),
+                    V::splat(tok, -5.291502622129181),
                     z,
-                    V::splat(1.7638342073763937),
+                    V::splat(tok, 1.7638342073763937),
                 )),
                 p6_4,
-                V::splat(-0.9403159725795938),
+                V::splat(tok, -0.9403159725795938),
             );
             let p10_4 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-4.738035414793428),
+                    V::splat(tok, -4.738035414793428),
                     z,
-                    V::splat(1.8952141659173714),
+                    V::splat(tok, 1.8952141659173714),
                 )),
                 p8_4,
-                V::splat(-0.8954045293257268) * p6_4,
+                V::splat(tok, -0.8954045293257268) * p6_4,
             );
-            out.put_pair(14, 10, V::splat(1.26156626101008), c4, s4);
+            out.put_pair(14, 10, V::splat(tok, 1.26156626101008), c4, s4);
             out.put_pair(26, 22, p6_4, c4, s4);
             out.put_pair(42, 38, p8_4, c4, s4);
             out.put_pair(62, 58, p10_4, c4, s4);
@@ -2976,70 +3204,70 @@ pub(crate) mod batch {
             let c5 = V::mul_add(c4, xs, -(s4 * ys));
             let s5 = V::mul_add(c4, ys, s4 * xs);
             let p7_5 = V::mul_add(
-                V::splat(-11.170383851240114),
+                V::splat(tok, -11.170383851240114),
                 z,
-                V::splat(1.5957691216057308),
+                V::splat(tok, 1.5957691216057308),
             );
             let p9_5 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-5.7498890849994595),
+                    V::splat(tok, -5.7498890849994595),
                     z,
-                    V::splat(1.7340935335712655),
+                    V::splat(tok, 1.7340935335712655),
                 )),
                 p7_5,
-                V::splat(-0.9830887986964248),
+                V::splat(tok, -0.9830887986964248),
             );
-            out.put_pair(20, 15, V::splat(1.381976597885342), c5, s5);
+            out.put_pair(20, 15, V::splat(tok, 1.381976597885342), c5, s5);
             out.put_pair(34, 29, p7_5, c5, s5);
             out.put_pair(52, 47, p9_5, c5, s5);
             out.end_order(c5, s5);
             let c6 = V::mul_add(c5, xs, -(s5 * ys));
             let s6 = V::mul_add(c5, ys, s5 * xs);
             let p8_6 = V::mul_add(
-                V::splat(-13.540550005146152),
+                V::splat(tok, -13.540550005146152),
                 z,
-                V::splat(1.692568750643269),
+                V::splat(tok, 1.692568750643269),
             );
             let p10_6 = V::mul_add(
                 (V::mul_add(
-                    V::splat(-6.218671481916375),
+                    V::splat(tok, -6.218671481916375),
                     z,
-                    V::splat(1.710134657527003),
+                    V::splat(tok, 1.710134657527003),
                 )),
                 p8_6,
-                V::splat(-1.0233153214674564),
+                V::splat(tok, -1.0233153214674564),
             );
-            out.put_pair(27, 21, V::splat(1.4927053303604616), c6, s6);
+            out.put_pair(27, 21, V::splat(tok, 1.4927053303604616), c6, s6);
             out.put_pair(43, 37, p8_6, c6, s6);
             out.put_pair(63, 57, p10_6, c6, s6);
             out.end_order(c6, s6);
             let c7 = V::mul_add(c6, xs, -(s6 * ys));
             let s7 = V::mul_add(c6, ys, s6 * xs);
             let p9_7 = V::mul_add(
-                V::splat(-16.05711704537494),
+                V::splat(tok, -16.05711704537494),
                 z,
-                V::splat(1.7841241161527712),
+                V::splat(tok, 1.7841241161527712),
             );
-            out.put_pair(35, 28, V::splat(1.5957691216057308), c7, s7);
+            out.put_pair(35, 28, V::splat(tok, 1.5957691216057308), c7, s7);
             out.put_pair(53, 46, p9_7, c7, s7);
             out.end_order(c7, s7);
             let c8 = V::mul_add(c7, xs, -(s7 * ys));
             let s8 = V::mul_add(c7, ys, s7 * xs);
             let p10_8 = V::mul_add(
-                V::splat(-18.712051592547777),
+                V::splat(tok, -18.712051592547777),
                 z,
-                V::splat(1.8712051592547776),
+                V::splat(tok, 1.8712051592547776),
             );
-            out.put_pair(44, 36, V::splat(1.692568750643269), c8, s8);
+            out.put_pair(44, 36, V::splat(tok, 1.692568750643269), c8, s8);
             out.put_pair(64, 56, p10_8, c8, s8);
             out.end_order(c8, s8);
             let c9 = V::mul_add(c8, xs, -(s8 * ys));
             let s9 = V::mul_add(c8, ys, s8 * xs);
-            out.put_pair(54, 45, V::splat(1.7841241161527712), c9, s9);
+            out.put_pair(54, 45, V::splat(tok, 1.7841241161527712), c9, s9);
             out.end_order(c9, s9);
             let c10 = V::mul_add(c9, xs, -(s9 * ys));
             let s10 = V::mul_add(c9, ys, s9 * xs);
-            out.put_pair(65, 55, V::splat(1.8712051592547776), c10, s10);
+            out.put_pair(65, 55, V::splat(tok, 1.8712051592547776), c10, s10);
             out.end_order(c10, s10);
         }
     }
