@@ -682,6 +682,12 @@ fn body(spec: &FamilySpec, degree: u32, prec: Prec, vector: bool) -> Body {
     }
 }
 
+/// The statements of the scalar evaluator of `spec` at `degree` in order (`let name = expr;` and
+/// `out[i] = expr;`), exactly as [`function`] emits them: the shader generator (`shader.rs`) translates them.
+pub fn scalar_statements(spec: &FamilySpec, degree: u32, prec: Prec) -> Vec<TokenStream> {
+    body(spec, degree, prec, false).stmts
+}
+
 /// Emits one evaluator: `fn {ident}{degree}_{prec}(x, y, z, out)`.
 pub fn function(spec: &FamilySpec, degree: u32, prec: Prec) -> (TokenStream, Ops) {
     let Body {

@@ -1,4 +1,5 @@
-//! `cargo codegen`: writes `crates/core/src/generated/`, one file per basis family plus `mod.rs`.
+//! `cargo codegen`: writes `crates/core/src/generated/`, one file per basis family plus `mod.rs`, and the
+//! shader programs' tables in `crates/shader/src/generated/` (`shader.rs`).
 //!
 //! Each generator is a pure function from the exact recurrences to file contents; all disk access is in
 //! [`run`], which either writes the files or, in check mode, fails when any differs or a stray file exists.
@@ -6,6 +7,7 @@
 pub mod bases;
 pub mod emit;
 pub mod exact;
+pub mod shader;
 
 use emit::{Ops, Prec};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
@@ -199,6 +201,7 @@ pub fn files() -> BTreeMap<PathBuf, String> {
     for spec in &specs {
         out.insert(dir.join(format!("{}.rs", spec.ident)), family_file(spec));
     }
+    out.extend(shader::files(&specs));
     out
 }
 
@@ -223,8 +226,25 @@ pub fn run(root: &Path, mode: Mode) -> Result<Vec<String>, std::io::Error> {
         }
     }
     // Stray files: anything in a generated folder that the generator did not write.
-    let dir = root.join("crates/core/src/generated");
-    for entry in std::fs::read_dir(&dir)? {
+    for dir in ["crates/core/src/generated", shader::DIR] {
+        stray(root, &root.join(dir), &wanted, mode, &mut problems)?;
+    }
+    Ok(problems)
+}
+
+/// Removes (write mode) or reports (check mode) the files in `dir` that the generator did not write.
+fn stray(
+    root: &Path,
+    dir: &Path,
+    wanted: &BTreeMap<PathBuf, String>,
+    mode: Mode,
+    problems: &mut Vec<String>,
+) -> Result<(), std::io::Error> {
+    if !dir.is_dir() {
+        // missing entirely: every wanted file in it is already reported stale (check) or was written (write)
+        return Ok(());
+    }
+    for entry in std::fs::read_dir(dir)? {
         let path = entry?.path();
         let rel = path.strip_prefix(root).expect("inside root").to_path_buf();
         if !wanted.contains_key(&rel) {
@@ -240,7 +260,7 @@ pub fn run(root: &Path, mode: Mode) -> Result<Vec<String>, std::io::Error> {
             }
         }
     }
-    Ok(problems)
+    Ok(())
 }
 
 #[cfg(test)]

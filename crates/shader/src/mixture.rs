@@ -1,0 +1,5 @@
+//! Lobe mixtures as shader code (evaluation and sampling).
+
+/// Placeholder.
+#[derive(Clone, Copy, Debug)]
+pub struct MixtureShader;
