@@ -26,7 +26,7 @@ pub mod program;
 use core::fmt;
 use core::str::FromStr;
 pub use interpret::{CompileError, Compiled, round_f16};
-pub use mixture::MixtureShader;
+pub use mixture::{MixtureSource, mixture_shader, mixture_uniforms};
 use print::Style;
 use program::{Program, Stmt};
 use sfr_core::{Domain, Family};

@@ -1,6 +1,7 @@
 //! Every emitted GLSL 4.50, GLSL ES 3.00 and HLSL program compiles with glslangValidator (Debian's
 //! `glslang-tools`): 79 programs x {f32, f16} x {evaluation, uniform reconstruction, baked reconstruction}
-//! per language, each with an entry point calling it (GLSL and HLSL compute shaders, GLSL ES a fragment
+//! per language, and 18 lobe-mixture modules (6 kinds x {baked scalar, baked colour, uniform colour}), each
+//! with an entry point calling it (GLSL and HLSL compute shaders, GLSL ES a fragment
 //! shader). Without glslangValidator the test is skipped with a message, unless `SFR_REQUIRE_GLSLANG=1`
 //! (CI) makes that a failure.
 
@@ -67,6 +68,12 @@ fn check(lang: Lang) {
     ));
     std::fs::create_dir_all(&dir).unwrap();
     let mut jobs: Vec<(String, PathBuf)> = Vec::new();
+    let ext = if lang == Lang::Hlsl { "hlsl" } else { "glsl" };
+    for (name, source) in common::mixture_modules(lang) {
+        let path = dir.join(format!("mixture_{name}.{ext}"));
+        std::fs::write(&path, source).unwrap();
+        jobs.push((name, path));
+    }
     for (family, degree) in all_programs() {
         for precision in Precision::ALL {
             let shader = BasisShader::new(family, degree, lang, precision).unwrap();
@@ -119,7 +126,7 @@ fn check(lang: Lang) {
         "{} {lang} modules compile with glslangValidator",
         jobs.len()
     );
-    assert_eq!(jobs.len(), 79 * 2 * 3);
+    assert_eq!(jobs.len(), 79 * 2 * 3 + 18);
 }
 
 #[test]

@@ -115,3 +115,15 @@ fn collect(e: &sfr_shader::program::Expr, out: &mut Vec<u32>) {
         Expr::Call(_, args) => args.iter().for_each(|a| collect(a, out)),
     }
 }
+
+/// Every mixture module (6 kinds x {baked scalar, baked colour, uniform colour}) validates.
+#[test]
+fn every_wgsl_mixture_validates() {
+    let modules = common::mixture_modules(Lang::Wgsl);
+    for (name, source) in &modules {
+        let parsed = naga::front::wgsl::parse_str(source)
+            .unwrap_or_else(|e| panic!("{name}: {}\n{source}", e.emit_to_string(source)));
+        validate(&parsed, name, source);
+    }
+    assert_eq!(modules.len(), 18);
+}

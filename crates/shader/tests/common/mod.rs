@@ -169,3 +169,83 @@ pub fn module(shader: &BasisShader, lang: Lang, precision: Precision, kind: Kind
         }
     }
 }
+
+/// Mixtures of every lobe kind to emit: three components (one of weight 0), scalar or with three channels.
+pub fn mixtures() -> Vec<sfr_core::mixture::Mixture> {
+    use sfr_core::lobes::{Frame, Lobe, LobeKind};
+    use sfr_core::mixture::Mixture;
+    let mut out = Vec::new();
+    for kind in LobeKind::ALL {
+        let s = match kind {
+            LobeKind::Beckmann => [[0.2, 0.2], [0.05, 0.05], [1.0, 1.0]],
+            LobeKind::BeckmannAniso | LobeKind::CosineAniso => {
+                [[10.0, 100.0], [400.0, 50.0], [2.0, 2.0]]
+            }
+            _ => [[20.0; 2], [300.0; 2], [2.0; 2]],
+        };
+        let frames = [
+            Frame::new([0.0, 0.0, 1.0], [1.0, 0.0, 0.0]).unwrap(),
+            Frame::new([0.6, 0.0, 0.8], [0.0, 1.0, 0.0]).unwrap(),
+            Frame::from_axis([-0.3, 0.9, 0.3]),
+        ];
+        let lobes: Vec<Lobe> = frames
+            .iter()
+            .zip(s)
+            .map(|(f, s)| Lobe::new(kind, *f, s).unwrap())
+            .collect();
+        let m = Mixture::new(kind, vec![0.7, 0.0, 0.3], lobes, 2.5).unwrap();
+        out.push(m.clone());
+        out.push(
+            m.with_colour(3, vec![1.0, 0.5, 0.25, 0.0, 0.0, 0.0, 0.2, 0.3, 0.4])
+                .unwrap(),
+        );
+    }
+    out
+}
+
+/// A module calling the mixture's three functions from an entry point, as [`module`] does for bases.
+pub fn mixture_module(code: &str, lang: Lang, channels: usize) -> String {
+    let first = if channels == 1 { "" } else { ".x" };
+    match lang {
+        Lang::Wgsl => format!(
+            "{code}\n@group(3) @binding(0) var<storage, read_write> sfr_out: array<f32>;\n@compute @workgroup_size(1)\nfn main() {{\n    let s = sfr_mixture_sample(vec2<f32>(0.3, 0.7));\n    sfr_out[0] = s.w + sfr_mixture_pdf(s.xyz) + sfr_mixture_value(s.xyz){first};\n}}\n"
+        ),
+        Lang::Glsl => format!(
+            "#version 450\n{code}\nlayout(local_size_x = 1) in;\nlayout(std430, binding = 7) buffer SfrOut {{\n    float sfr_out[];\n}};\nvoid main() {{\n    vec4 s = sfr_mixture_sample(vec2(0.3, 0.7));\n    sfr_out[0] = s.w + sfr_mixture_pdf(s.xyz) + sfr_mixture_value(s.xyz){first};\n}}\n"
+        ),
+        Lang::GlslEs => format!(
+            "#version 300 es\nprecision highp float;\n{code}\nout vec4 sfr_colour;\nvoid main() {{\n    vec4 s = sfr_mixture_sample(vec2(0.3, 0.7));\n    sfr_colour = vec4(s.w + sfr_mixture_pdf(s.xyz) + sfr_mixture_value(s.xyz){first});\n}}\n"
+        ),
+        Lang::Hlsl => format!(
+            "{code}\nRWStructuredBuffer<float> sfr_out : register(u7);\n[numthreads(1, 1, 1)]\nvoid main() {{\n    float4 s = sfr_mixture_sample(float2(0.3, 0.7));\n    sfr_out[0] = s.w + sfr_mixture_pdf(s.xyz) + sfr_mixture_value(s.xyz){first};\n}}\n"
+        ),
+    }
+}
+
+/// Every mixture module of a language: each kind baked (scalar and colour) and from a uniform buffer.
+pub fn mixture_modules(lang: Lang) -> Vec<(String, String)> {
+    use sfr_shader::mixture::{MixtureSource, mixture_shader};
+    let mut out = Vec::new();
+    for m in mixtures() {
+        let code = mixture_shader(&MixtureSource::Baked(&m), lang, Precision::F32).unwrap();
+        out.push((
+            format!("{}_baked_{}", m.kind.name(), m.channels()),
+            mixture_module(&code, lang, m.channels()),
+        ));
+        if m.channels() == 3 {
+            let source = MixtureSource::Uniform {
+                kind: m.kind,
+                components: 3,
+                channels: 3,
+                group: 0,
+                binding: 2,
+            };
+            let code = mixture_shader(&source, lang, Precision::F32).unwrap();
+            out.push((
+                format!("{}_uniform_3", m.kind.name()),
+                mixture_module(&code, lang, 3),
+            ));
+        }
+    }
+    out
+}
