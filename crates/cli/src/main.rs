@@ -14,6 +14,7 @@ mod fitting;
 mod io;
 mod mixture;
 mod progress;
+mod shader;
 mod survey;
 
 /// Evaluate, fit and compare spherical function representations.
@@ -167,6 +168,44 @@ enum Command {
         /// Direction X,Y,Z.
         #[arg(long, allow_hyphen_values = true)]
         dir: String,
+    },
+    /// Shader code (WGSL, GLSL, GLSL ES, HLSL) of a basis family (an evaluation and a reconstruction function,
+    /// coefficients from a uniform buffer), of a model file (coefficients or mixture baked in), or of a lobe
+    /// mixture read from a uniform buffer (--lobe); see docs/SHADERS.md.
+    Shader {
+        /// Basis family: sh, hsh, hbasis, h4, h6, zernike, makhotkin, makhotkin-orthogonal, makhotkin-modified.
+        #[arg(long)]
+        family: Option<String>,
+        /// Degree 0..=10 (h4 and h6 have a fixed degree, 1 and 2, which is the default for them).
+        #[arg(long)]
+        degree: Option<u32>,
+        /// wgsl, glsl (4.50), glsl-es (3.00) or hlsl.
+        #[arg(long)]
+        lang: String,
+        /// f32, or f16 (WGSL f16, GLSL float16_t, GLSL ES mediump, HLSL min16float; bases only).
+        #[arg(long, default_value = "f32")]
+        precision: String,
+        /// A model file (basis or mixture): its coefficients or lobes baked in as constants.
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// A lobe mixture read from a uniform buffer: cosine, cosine-aniso, beckmann, beckmann-aniso, vmf, gaussian-a.
+        #[arg(long)]
+        lobe: Option<String>,
+        /// With --lobe: the number of components.
+        #[arg(long)]
+        components: Option<usize>,
+        /// Channels of the reconstruction read from a uniform buffer (1 to 4).
+        #[arg(long, default_value_t = 1)]
+        channels: usize,
+        /// WGSL bind group of the uniform buffer.
+        #[arg(long, default_value_t = 0)]
+        group: u32,
+        /// Binding (HLSL register b) of the uniform buffer.
+        #[arg(long, default_value_t = 0)]
+        binding: u32,
+        /// Write the code to this file (atomically) instead of stdout.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Render a model to an image (.exr, .hdr, .png).
     Render {
@@ -422,6 +461,31 @@ fn main() -> ExitCode {
             out: &out,
         }),
         Command::Sample { model, n, seed } => mixture::sample_command(&model, n, seed),
+        Command::Shader {
+            family,
+            degree,
+            lang,
+            precision,
+            model,
+            lobe,
+            components,
+            channels,
+            group,
+            binding,
+            out,
+        } => shader::shader_command(&shader::ShaderArgs {
+            family: family.as_deref(),
+            degree,
+            lang: &lang,
+            precision: &precision,
+            model: model.as_deref(),
+            lobe: lobe.as_deref(),
+            components,
+            channels,
+            group,
+            binding,
+            out: out.as_deref(),
+        }),
         Command::Render {
             model,
             out,
