@@ -16,7 +16,7 @@ enum Op {
     Call(Func, Vec<Op>),
 }
 
-/// A program parsed once, ready to run many times ([`Compiled::run`]).
+/// A program parsed once, ready to run many times ([`Compiled::run_rounded`], [`Compiled::run_f32`]).
 #[derive(Clone, Debug)]
 pub struct Compiled {
     /// `(slot or output, expression)`: a statement writes slot `s` (`Ok(s)`) or output `i` (`Err(i)`).
@@ -145,6 +145,14 @@ fn eval(op: &Op, slots: &[f64], round: &dyn Fn(f64) -> f64) -> f64 {
         }
         Op::Call(Func::Sqrt, a) => round(eval(&a[0], slots, round).sqrt()),
         Op::Call(Func::Max, a) => eval(&a[0], slots, round).max(eval(&a[1], slots, round)),
+        // the GPU's transcendental functions are not correctly rounded either: f64 then rounded
+        Op::Call(Func::Exp, a) => round(eval(&a[0], slots, round).exp()),
+        Op::Call(Func::Log, a) => round(eval(&a[0], slots, round).ln()),
+        Op::Call(Func::Cos, a) => round(eval(&a[0], slots, round).cos()),
+        Op::Call(Func::Sin, a) => round(eval(&a[0], slots, round).sin()),
+        Op::Call(Func::Clamp, a) => eval(&a[0], slots, round)
+            .max(eval(&a[1], slots, round))
+            .min(eval(&a[2], slots, round)),
         Op::Call(Func::IfPos, a) => {
             let (c, t, f) = (
                 eval(&a[0], slots, round),

@@ -474,8 +474,14 @@ impl BasisShader {
             ),
             Lang::Glsl | Lang::GlslEs | Lang::Hlsl => {
                 let ty = s.scalar();
+                // HLSL splats a scalar by a cast (DXC rejects `float3(0.0)`)
+                let init = if s.lang == Lang::Hlsl {
+                    format!("({plain_value}){zero}")
+                } else {
+                    format!("{plain_value}({zero})")
+                };
                 format!(
-                    "{value} {name}({v3} d) {{\n    {ty} b[{n}];\n    {eval}(d, b);\n    {value} v = {plain_value}({zero});\n"
+                    "{value} {name}({v3} d) {{\n    {ty} b[{n}];\n    {eval}(d, b);\n    {value} v = {init};\n"
                 )
             }
         };

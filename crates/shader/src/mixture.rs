@@ -2,8 +2,10 @@
 //! mixture of one lobe kind (`sfr_core::lobes`), with the components' parameters baked in as constants or read
 //! from a uniform buffer laid out by [`mixture_uniforms`].
 //!
-//! The code is a template written once in a C-like form (`TEMPLATE`, the lobe kinds' snippets) and printed
-//! for each language; unlike the bases it is not generated from exact expressions. It computes in `f32` only
+//! The code is a template written once in a C-like form (`TEMPLATE`) around each lobe kind's density and
+//! sampling, written in the neutral syntax of [`crate::program`] ([`pdf_snippet`], [`sample_snippet`]) so that
+//! the tests run them on the CPU against `sfr_core::lobes`; unlike the bases it is not generated from exact
+//! expressions. It computes in `f32` only
 //! (exponentials of sharp lobes overflow `f16`).
 //!
 //! ```
@@ -17,7 +19,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::{Lang, Precision, ShaderError};
+use crate::print::Style;
+use crate::program::Stmt;
+use crate::{CompileError, Compiled, Lang, Precision, ShaderError};
 use sfr_core::lobes::LobeKind;
 use sfr_core::mixture::Mixture;
 
@@ -93,58 +97,162 @@ pub fn mixture_uniforms(m: &Mixture) -> Vec<[f32; 4]> {
 }
 
 /// The density of one lobe at local `x, y, z` (`s2 = x² + y²`, `c` the log-normalization, `[p, q]` the
-/// sharpness), as in `sfr_core::lobes` (`ln cos θ` by `log(z)`; 0 below the horizon of hemispherical kinds).
-fn pdf_snippet(kind: LobeKind) -> &'static str {
+/// sharpness), as in `sfr_core::lobes` (`ln cos θ` by `log(z)`; 0 below the horizon of hemispherical kinds),
+/// in the neutral syntax of [`crate::program`]: output 0 is the density.
+pub fn pdf_snippet(kind: LobeKind) -> &'static [Stmt] {
     match kind {
-        LobeKind::Cosine => {
-            "float v = exp(c + p * log(max(z, 1e-30)));\n    return sfr_sel(z > 0.0, v, 0.0);"
-        }
-        LobeKind::CosineAniso => {
-            "float e = sfr_sel(s2 > 0.0, (p * x * x + q * y * y) / max(s2, 1e-30), p);\n    float v = exp(c + e * log(max(z, 1e-30)));\n    return sfr_sel(z > 0.0, v, 0.0);"
-        }
-        LobeKind::Beckmann => {
-            "float zz = max(z, 1e-15);\n    float v = exp(c - s2 / (zz * zz) / (p * p) - 3.0 * log(zz));\n    return sfr_sel(z > 0.0, v, 0.0);"
-        }
-        LobeKind::BeckmannAniso => {
-            "float zz = max(z, 1e-15);\n    float v = exp(c - (p * x * x + q * y * y) / (zz * zz) - 3.0 * log(zz));\n    return sfr_sel(z > 0.0, v, 0.0);"
-        }
-        LobeKind::Vmf => {
-            "float zm1 = sfr_sel(z > 0.0, -s2 / (1.0 + z), z - 1.0);\n    return exp(c + p * zm1);"
-        }
-        LobeKind::GaussianA => {
-            "float v = z * exp(c - p * s2);\n    return sfr_sel(z > 0.0, v, 0.0);"
-        }
+        // on the horizon z = 0 the density is exp(c) at exponent 0, else 0 (as `Lobe::pdf`)
+        LobeKind::Cosine => &[
+            Stmt::Let("v", "exp(c + p * log(max(z, 1e-30)))"),
+            Stmt::Out(0, "ifpos(z, v, ifpos(-z, 0.0, ifpos(p, 0.0, exp(c))))"),
+        ],
+        LobeKind::CosineAniso => &[
+            Stmt::Let(
+                "e",
+                "ifpos(s2, (p * x * x + q * y * y) / max(s2, 1e-30), p)",
+            ),
+            Stmt::Let("v", "exp(c + e * log(max(z, 1e-30)))"),
+            Stmt::Out(0, "ifpos(z, v, ifpos(-z, 0.0, ifpos(e, 0.0, exp(c))))"),
+        ],
+        LobeKind::Beckmann => &[
+            Stmt::Let("zz", "max(z, 1e-15)"),
+            Stmt::Let("v", "exp(c - s2 / (zz * zz) / (p * p) - 3.0 * log(zz))"),
+            Stmt::Out(0, "ifpos(z, v, 0.0)"),
+        ],
+        LobeKind::BeckmannAniso => &[
+            Stmt::Let("zz", "max(z, 1e-15)"),
+            Stmt::Let(
+                "v",
+                "exp(c - (p * x * x + q * y * y) / (zz * zz) - 3.0 * log(zz))",
+            ),
+            Stmt::Out(0, "ifpos(z, v, 0.0)"),
+        ],
+        LobeKind::Vmf => &[
+            Stmt::Let("zm1", "ifpos(z, -s2 / (1.0 + z), z - 1.0)"),
+            Stmt::Out(0, "exp(c + p * zm1)"),
+        ],
+        LobeKind::GaussianA => &[
+            Stmt::Let("v", "z * exp(c - p * s2)"),
+            Stmt::Out(0, "ifpos(z, v, 0.0)"),
+        ],
     }
 }
 
-/// Inversion sampling of one lobe from `u0, u1` in `[0, 1)` into `cp, sp` (the azimuth's cosine and sine)
-/// and `z, st` (`cos θ`, `sin θ`), as `Lobe::sample`.
-fn sample_snippet(kind: LobeKind) -> String {
-    const ISO: &str =
-        "float phi = 6.283185307179586 * u1;\n    float cp = cos(phi);\n    float sp = sin(phi);\n";
-    const ANISO: &str = "float psi = 6.283185307179586 * u1;\n    float ax = sqrt(B) * cos(psi);\n    float ay = sqrt(A) * sin(psi);\n    float ar = sqrt(ax * ax + ay * ay);\n    float cp = ax / ar;\n    float sp = ay / ar;\n";
+/// The names of [`pdf_snippet`]'s inputs.
+pub const PDF_INPUTS: [&str; 7] = ["x", "y", "z", "s2", "c", "p", "q"];
+/// The names of [`sample_snippet`]'s inputs.
+pub const SAMPLE_INPUTS: [&str; 4] = ["u0", "u1", "p", "q"];
+/// The names of [`sample_snippet`]'s outputs.
+pub const SAMPLE_OUTPUTS: [&str; 4] = ["cp", "sp", "z", "st"];
+
+/// Inversion sampling of one lobe from `u0, u1` in `[0, 1)` (sharpness `[p, q]`) into the outputs `cp, sp`
+/// (the azimuth's cosine and sine) and `z, st` (`cos θ`, `sin θ`), as `Lobe::sample` (vMF and Gaussian A
+/// below sharpness 1e-4 by their limit), in the neutral syntax of [`crate::program`].
+pub fn sample_snippet(kind: LobeKind) -> &'static [Stmt] {
     match kind {
-        LobeKind::Cosine => {
-            format!(
-                "{ISO}    float a = log(1.0 - u0) / (p + 1.0);\n    float z = exp(a);\n    float st = sqrt(max((1.0 - z) * (1.0 + z), 0.0));"
-            )
-        }
-        LobeKind::CosineAniso => format!(
-            "float A = p + 1.0;\n    float B = q + 1.0;\n    {ANISO}    float e = p * cp * cp + q * sp * sp;\n    float a = log(1.0 - u0) / (e + 1.0);\n    float z = exp(a);\n    float st = sqrt(max((1.0 - z) * (1.0 + z), 0.0));"
-        ),
-        LobeKind::Beckmann => format!(
-            "{ISO}    float t2 = -(p * p) * log(1.0 - u0);\n    float r = sqrt(1.0 + t2);\n    float z = 1.0 / r;\n    float st = sqrt(t2) / r;"
-        ),
-        LobeKind::BeckmannAniso => format!(
-            "float A = p;\n    float B = q;\n    {ANISO}    float t2 = -log(1.0 - u0) / (p * cp * cp + q * sp * sp);\n    float r = sqrt(1.0 + t2);\n    float z = 1.0 / r;\n    float st = sqrt(t2) / r;"
-        ),
-        LobeKind::Vmf => format!(
-            "{ISO}    float tv = clamp(-log(1.0 + u0 * (exp(-2.0 * p) - 1.0)) / max(p, 1e-30), 0.0, 2.0);\n    float t = sfr_sel(p < 1e-4, 2.0 * u0, tv);\n    float z = 1.0 - t;\n    float st = sqrt(max(t * (2.0 - t), 0.0));"
-        ),
-        LobeKind::GaussianA => format!(
-            "{ISO}    float sv = clamp(-log(1.0 + u0 * (exp(-p) - 1.0)) / max(p, 1e-30), 0.0, 1.0);\n    float s2 = sfr_sel(p < 1e-4, u0, sv);\n    float z = sqrt(1.0 - s2);\n    float st = sqrt(s2);"
-        ),
+        LobeKind::Cosine => &[
+            Stmt::Let("phi", "6.283185307179586 * u1"),
+            Stmt::Let("a", "log(1.0 - u0) / (p + 1.0)"),
+            Stmt::Let("zv", "exp(a)"),
+            Stmt::Out(0, "cos(phi)"),
+            Stmt::Out(1, "sin(phi)"),
+            Stmt::Out(2, "zv"),
+            Stmt::Out(3, "sqrt(max((1.0 - zv) * (1.0 + zv), 0.0))"),
+        ],
+        LobeKind::CosineAniso => &[
+            Stmt::Let("psi", "6.283185307179586 * u1"),
+            Stmt::Let("ax", "sqrt(q + 1.0) * cos(psi)"),
+            Stmt::Let("ay", "sqrt(p + 1.0) * sin(psi)"),
+            Stmt::Let("ar", "sqrt(ax * ax + ay * ay)"),
+            Stmt::Let("cpv", "ax / ar"),
+            Stmt::Let("spv", "ay / ar"),
+            Stmt::Let("e", "p * cpv * cpv + q * spv * spv"),
+            Stmt::Let("a", "log(1.0 - u0) / (e + 1.0)"),
+            Stmt::Let("zv", "exp(a)"),
+            Stmt::Out(0, "cpv"),
+            Stmt::Out(1, "spv"),
+            Stmt::Out(2, "zv"),
+            Stmt::Out(3, "sqrt(max((1.0 - zv) * (1.0 + zv), 0.0))"),
+        ],
+        LobeKind::Beckmann => &[
+            Stmt::Let("phi", "6.283185307179586 * u1"),
+            Stmt::Let("t2", "-(p * p) * log(1.0 - u0)"),
+            Stmt::Let("r", "sqrt(1.0 + t2)"),
+            Stmt::Out(0, "cos(phi)"),
+            Stmt::Out(1, "sin(phi)"),
+            Stmt::Out(2, "1.0 / r"),
+            Stmt::Out(3, "sqrt(t2) / r"),
+        ],
+        LobeKind::BeckmannAniso => &[
+            Stmt::Let("psi", "6.283185307179586 * u1"),
+            Stmt::Let("ax", "sqrt(q) * cos(psi)"),
+            Stmt::Let("ay", "sqrt(p) * sin(psi)"),
+            Stmt::Let("ar", "sqrt(ax * ax + ay * ay)"),
+            Stmt::Let("cpv", "ax / ar"),
+            Stmt::Let("spv", "ay / ar"),
+            Stmt::Let("t2", "-log(1.0 - u0) / (p * cpv * cpv + q * spv * spv)"),
+            Stmt::Let("r", "sqrt(1.0 + t2)"),
+            Stmt::Out(0, "cpv"),
+            Stmt::Out(1, "spv"),
+            Stmt::Out(2, "1.0 / r"),
+            Stmt::Out(3, "sqrt(t2) / r"),
+        ],
+        LobeKind::Vmf => &[
+            Stmt::Let("phi", "6.283185307179586 * u1"),
+            Stmt::Let(
+                "tv",
+                "clamp(-log(1.0 + u0 * (exp(-2.0 * p) - 1.0)) / max(p, 1e-30), 0.0, 2.0)",
+            ),
+            Stmt::Let("t", "ifpos(0.0001 - p, 2.0 * u0, tv)"),
+            Stmt::Out(0, "cos(phi)"),
+            Stmt::Out(1, "sin(phi)"),
+            Stmt::Out(2, "1.0 - t"),
+            Stmt::Out(3, "sqrt(max(t * (2.0 - t), 0.0))"),
+        ],
+        LobeKind::GaussianA => &[
+            Stmt::Let("phi", "6.283185307179586 * u1"),
+            Stmt::Let(
+                "sv",
+                "clamp(-log(1.0 + u0 * (exp(-p) - 1.0)) / max(p, 1e-30), 0.0, 1.0)",
+            ),
+            Stmt::Let("s2v", "ifpos(0.0001 - p, u0, sv)"),
+            Stmt::Out(0, "cos(phi)"),
+            Stmt::Out(1, "sin(phi)"),
+            Stmt::Out(2, "sqrt(1.0 - s2v)"),
+            Stmt::Out(3, "sqrt(s2v)"),
+        ],
     }
+}
+
+/// [`pdf_snippet`] ready to run on the CPU (inputs [`PDF_INPUTS`]): the density the shader computes.
+pub fn pdf_cpu(kind: LobeKind) -> Result<Compiled, CompileError> {
+    crate::interpret::compile(&PDF_INPUTS, pdf_snippet(kind), 1)
+}
+
+/// [`sample_snippet`] ready to run on the CPU (inputs [`SAMPLE_INPUTS`], outputs [`SAMPLE_OUTPUTS`]).
+pub fn sample_cpu(kind: LobeKind) -> Result<Compiled, CompileError> {
+    crate::interpret::compile(&SAMPLE_INPUTS, sample_snippet(kind), 4)
+}
+
+/// A snippet as lines of `lang` (f32): locals declared; the outputs `return`ed (one) or declared by `names`.
+fn print_snippet(stmts: &[Stmt], lang: Lang, names: Option<&[&str]>) -> String {
+    let style = Style {
+        lang,
+        precision: Precision::F32,
+    };
+    let mut out = String::new();
+    for (k, s) in stmts.iter().enumerate() {
+        let line = match (*s, names) {
+            (Stmt::Let(name, e), _) => style.let_(name, &style.expr(e)),
+            (Stmt::Out(i, e), Some(names)) => style.let_(names[usize::from(i)], &style.expr(e)),
+            (Stmt::Out(_, e), None) => format!("return {};", style.expr(e)),
+        };
+        if k > 0 {
+            out.push_str("\n    ");
+        }
+        out.push_str(&line);
+    }
+    out
 }
 
 /// The template, C-like: `mut T name` is a variable, `T name` a constant local; `V` is the value type, `SWZ`
@@ -294,12 +402,18 @@ pub fn mixture_shader(
         _ => "",
     };
     let body = TEMPLATE
-        .replace("    PDF", &format!("    {}", pdf_snippet(kind)))
-        .replace("    SAMPLE", &format!("    {}", sample_snippet(kind)))
         .replace("SWZ", swz)
         .replace(" V ", &format!(" {value_c} "))
-        .replace("V(0.0)", &format!("{value_c}(0.0)"));
-    let (fn_lobe, fn_pdf, fn_value, fn_sample, for_i, for_k, sel) = match lang {
+        .replace(
+            "V(0.0)",
+            &if lang == Lang::Hlsl {
+                // HLSL splats a scalar by a cast (DXC rejects `float3(0.0)`)
+                format!("({value_c})0.0")
+            } else {
+                format!("{value_c}(0.0)")
+            },
+        );
+    let (fn_lobe, fn_pdf, fn_value, fn_sample, for_i, for_k) = match lang {
         Lang::Wgsl => (
             "fn sfr_mixture_lobe_pdf(i: i32, d: vec3<f32>) -> f32".to_owned(),
             "fn sfr_mixture_pdf(dir: vec3<f32>) -> f32".to_owned(),
@@ -310,8 +424,6 @@ pub fn mixture_shader(
             "fn sfr_mixture_sample(u: vec2<f32>) -> vec4<f32>".to_owned(),
             format!("for (var i = 0; i < {k}; i++)"),
             format!("for (var k = 0; k < {}; k++)", k - 1),
-            "fn sfr_sel(c: bool, a: f32, b: f32) -> f32 {\n    return select(b, a, c);\n}\n"
-                .to_owned(),
         ),
         _ => (
             "float sfr_mixture_lobe_pdf(int i, vec3 d)".to_owned(),
@@ -320,7 +432,6 @@ pub fn mixture_shader(
             "vec4 sfr_mixture_sample(vec2 u)".to_owned(),
             format!("for (int i = 0; i < {k}; i++)"),
             format!("for (int k = 0; k < {}; k++)", k - 1),
-            "float sfr_sel(bool c, float a, float b) {\n    return c ? a : b;\n}\n".to_owned(),
         ),
     };
     let body = body
@@ -330,13 +441,23 @@ pub fn mixture_shader(
         .replace("FN_SAMPLE", &fn_sample)
         .replace("FOR_I", &for_i)
         .replace("FOR_K", &for_k);
-    // the pdf is used by the sampler: declared first in C-like languages
-    let body = format!("{sel}{body}");
     let body = match lang {
         Lang::Wgsl => to_wgsl(&body),
         Lang::Hlsl => to_hlsl(&body),
         Lang::Glsl | Lang::GlslEs => body.replace("mut ", ""),
     };
+    let body = body
+        .replace(
+            "    PDF\n",
+            &format!("    {}\n", print_snippet(pdf_snippet(kind), lang, None)),
+        )
+        .replace(
+            "    SAMPLE\n",
+            &format!(
+                "    {}\n",
+                print_snippet(sample_snippet(kind), lang, Some(&SAMPLE_OUTPUTS))
+            ),
+        );
     Ok(format!(
         "// sfr-shader: a mixture of {k} {kind} lobes ({channels} channel{}), {lang} f32: density, value, sampling.\n// Printed from the templates of sfr-shader's mixture module (docs/SHADERS.md); regenerate, do not edit.\n{decl}{body}",
         if channels == 1 { "" } else { "s" },

@@ -129,6 +129,11 @@ impl Leaves for Style {
     fn call(&self, func: Func, args: &[String]) -> String {
         match func {
             Func::Sqrt => format!("sqrt({})", args[0]),
+            Func::Exp => format!("exp({})", args[0]),
+            Func::Log => format!("log({})", args[0]),
+            Func::Cos => format!("cos({})", args[0]),
+            Func::Sin => format!("sin({})", args[0]),
+            Func::Clamp => format!("clamp({}, {}, {})", args[0], args[1], args[2]),
             Func::Max => format!("max({}, {})", args[0], args[1]),
             Func::IfPos => {
                 let zero = self.literal(0.0);

@@ -3,9 +3,10 @@
 //!
 //! A program is a list of statements `name = expr` (a local) or `out[i] = expr` (basis value `i`). An
 //! expression is built from decimal constants (the shortest text that round-trips the correctly rounded `f64`),
-//! names (`x`, `y`, `z` and earlier locals), `+ - * /`, unary `-`, parentheses and three functions:
+//! names (`x`, `y`, `z` and earlier locals), `+ - * /`, unary `-`, parentheses and the functions
 //! `sqrt(a)`, `max(a, b)` and `ifpos(c, a, b)` (`a` where `c > 0`, else `b`; both sides are evaluated, and
-//! neither divides by zero or takes the root of a negative number in the programs).
+//! neither divides by zero or takes the root of a negative number in the programs). The lobe snippets of
+//! [`crate::mixture`] also use `exp`, `log`, `cos`, `sin` and `clamp(a, lo, hi)`.
 
 use core::fmt;
 
@@ -72,14 +73,24 @@ pub enum Func {
     Max,
     /// `ifpos(c, a, b)`: `a` if `c > 0`, else `b`.
     IfPos,
+    /// `exp(a)` (lobe snippets only).
+    Exp,
+    /// `log(a)`, the natural logarithm (lobe snippets only).
+    Log,
+    /// `cos(a)` (lobe snippets only).
+    Cos,
+    /// `sin(a)` (lobe snippets only).
+    Sin,
+    /// `clamp(a, lo, hi)` (lobe snippets only).
+    Clamp,
 }
 
 impl Func {
     fn arity(self) -> usize {
         match self {
-            Func::Sqrt => 1,
+            Func::Sqrt | Func::Exp | Func::Log | Func::Cos | Func::Sin => 1,
             Func::Max => 2,
-            Func::IfPos => 3,
+            Func::IfPos | Func::Clamp => 3,
         }
     }
 }
@@ -226,7 +237,12 @@ impl Parser {
                     "sqrt" => Func::Sqrt,
                     "max" => Func::Max,
                     "ifpos" => Func::IfPos,
-                    _ => return Err(self.err("sqrt, max or ifpos")),
+                    "exp" => Func::Exp,
+                    "log" => Func::Log,
+                    "cos" => Func::Cos,
+                    "sin" => Func::Sin,
+                    "clamp" => Func::Clamp,
+                    _ => return Err(self.err("a function name")),
                 };
                 self.pos += 1;
                 let mut args = vec![self.sum()?];
