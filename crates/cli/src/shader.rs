@@ -46,7 +46,7 @@ pub fn shader_command(a: &ShaderArgs<'_>) -> Result<String, String> {
                 let fitted = b
                     .to_fitted()
                     .map_err(|e| format!("{}: {e}", path.display()))?;
-                let (f, d) = (fitted.basis.family(), fitted.basis.degree());
+                let (f, d) = (fitted.basis().family(), fitted.basis().degree());
                 if family.is_some_and(|x| x != f) || a.degree.is_some_and(|x| x != d) {
                     return Err(format!(
                         "{} is a {f} model of degree {d}; drop --family/--degree or match them",
@@ -55,7 +55,7 @@ pub fn shader_command(a: &ShaderArgs<'_>) -> Result<String, String> {
                 }
                 let shader = BasisShader::new(f, d, lang, precision).map_err(|e| e.to_string())?;
                 let code = shader
-                    .reconstruct(&Coefficients::Baked(&fitted.coefficients))
+                    .reconstruct(&Coefficients::Baked(fitted.coefficients()))
                     .map_err(|e| e.to_string())?;
                 (code, format!("{f} degree {d}, baked"))
             }
