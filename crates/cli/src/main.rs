@@ -75,6 +75,10 @@ enum Command {
         /// Floating-point precision of the evaluation.
         #[arg(long, value_enum, default_value_t = Precision::F64)]
         precision: Precision,
+        /// Evaluate through the batched SIMD kernels (`Basis::eval_batch`, what the Python `Basis.eval`
+        /// runs) instead of the scalar code; the two may differ in the last bits (fused multiply-adds).
+        #[arg(long)]
+        batched: bool,
     },
     /// Fit a basis to an image (.exr, .hdr) or a samples CSV (columns x,y,z,value, optionally g,b and weight);
     /// or, with --max-rmse, pick the smallest representation that meets an error target.
@@ -252,11 +256,25 @@ fn parse_dir(text: &str) -> Result<[f64; 3], String> {
     sfr_core::parse_direction(text).map_err(|e| e.to_string())
 }
 
+/// The values at one unit direction in the domain through [`Basis::eval_batch`].
+fn eval_batched<T: sfr_core::BatchFloat>(basis: &Basis, u: [T; 3]) -> Result<Vec<T>, String> {
+    let dirs =
+        sfr_core::batch::UnitDirs::new(&u[..1], &u[1..2], &u[2..]).map_err(|e| e.to_string())?;
+    let mut blocks = sfr_core::BasisBlocks::new();
+    basis
+        .eval_batch(&dirs, &mut blocks)
+        .map_err(|e| e.to_string())?;
+    let mut values = vec![T::default(); basis.len()];
+    blocks.direction_into(0, &mut values);
+    Ok(values)
+}
+
 fn basis_command(
     name: &str,
     degree: Option<u32>,
     dir: &str,
     precision: Precision,
+    batched: bool,
 ) -> Result<String, String> {
     let family: Family = name
         .parse()
@@ -269,8 +287,16 @@ fn basis_command(
     let index: Vec<(u32, i32)> = basis.indices().collect();
     let json = match precision {
         Precision::F64 => {
-            let mut values = vec![0.0f64; basis.len()];
-            basis.eval(d, &mut values).map_err(|e| e.to_string())?;
+            let values = if batched {
+                eval_batched(
+                    &basis,
+                    sfr_core::direction_in_domain(family, d).map_err(|e| e.to_string())?,
+                )?
+            } else {
+                let mut values = vec![0.0f64; basis.len()];
+                basis.eval(d, &mut values).map_err(|e| e.to_string())?;
+                values
+            };
             serde_json::to_string(&BasisOutput {
                 basis: family.name(),
                 degree,
@@ -280,13 +306,18 @@ fn basis_command(
             })
         }
         Precision::F32 => {
-            let mut values = vec![0.0f32; basis.len()];
             // validated and normalized in f64 before it is rounded to f32, so that both precisions accept the same
             // directions (1e308,1e308,1e308 and 1e-320,0,0 are finite nonzero vectors)
             let u = sfr_core::direction_in_domain(family, d).map_err(|e| e.to_string())?;
-            basis
-                .eval_f32(u.map(|c| c as f32), &mut values)
-                .map_err(|e| e.to_string())?;
+            let values = if batched {
+                eval_batched(&basis, u.map(|c| c as f32))?
+            } else {
+                let mut values = vec![0.0f32; basis.len()];
+                basis
+                    .eval_f32(u.map(|c| c as f32), &mut values)
+                    .map_err(|e| e.to_string())?;
+                values
+            };
             serde_json::to_string(&BasisOutput {
                 basis: family.name(),
                 degree,
@@ -329,7 +360,8 @@ fn main() -> ExitCode {
             degree,
             dir,
             precision,
-        } => basis_command(&name, degree, &dir, precision),
+            batched,
+        } => basis_command(&name, degree, &dir, precision, batched),
         Command::Survey {
             input,
             domain,
