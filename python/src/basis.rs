@@ -131,7 +131,7 @@ impl PyBasis {
         self.basis.is_generated()
     }
 
-    /// The instruction set of the batched kernels (detected once): "avx512", "avx2", "sse2" or "portable".
+    /// The instruction set of the batched kernels (detected once): "avx512", "avx2+fma", "sse2" or "portable".
     #[getter]
     fn batch_level(&self) -> String {
         self.basis.batch_level().name().to_owned()

@@ -1,0 +1,196 @@
+"""Type stubs of sfr (the classes and functions are implemented in the native module sfr._sfr)."""
+
+from os import PathLike
+from typing import Any, Literal, TypeAlias, TypedDict, overload
+
+import numpy as np
+import numpy.typing as npt
+
+from ._errors import (
+    ArrayError as ArrayError,
+    BasisError as BasisError,
+    DirectionError as DirectionError,
+    FitError as FitError,
+    MixtureError as MixtureError,
+    ModelError as ModelError,
+    SfrError as SfrError,
+)
+
+_Path: TypeAlias = str | PathLike[str]
+_F32: TypeAlias = npt.NDArray[np.float32]
+_F64: TypeAlias = npt.NDArray[np.float64]
+_Dirs: TypeAlias = _F32 | _F64
+_ArrayLike: TypeAlias = npt.ArrayLike
+_Family: TypeAlias = Literal[
+    "sh", "hsh", "hbasis", "h4", "h6", "zernike", "makhotkin", "makhotkin-orthogonal", "makhotkin-modified"
+]
+_Lobe: TypeAlias = Literal["cosine", "cosine-aniso", "beckmann", "beckmann-aniso", "vmf", "gaussian-a"]
+_Method: TypeAlias = Literal["lsq", "projection"]
+_Window: TypeAlias = Literal["none", "hann", "lanczos", "sloan"]
+
+GENERATED_MAX_DEGREE: int
+"""The highest degree evaluated by generated straight-line code (runtime recurrences above)."""
+
+class Basis:
+    """A basis family at a degree: ``Basis("sh", 3)``; ``h4`` and ``h6`` need no degree.
+
+    Raises BasisError for an unknown family, a degree above the supported range or a missing degree.
+    """
+
+    def __init__(self, family: str, degree: int | None = None) -> None: ...
+    def __len__(self) -> int:
+        """Number of functions."""
+    @property
+    def family(self) -> str:
+        """The family's name."""
+    @property
+    def degree(self) -> int:
+        """The highest degree l."""
+    @property
+    def domain(self) -> Literal["sphere", "hemisphere"]:
+        """The domain: the sphere or the upper hemisphere (z >= 0)."""
+    @property
+    def is_generated(self) -> bool:
+        """Whether generated straight-line code evaluates it."""
+    @property
+    def batch_level(self) -> str:
+        """The batched kernels' instruction set: "avx512", "avx2+fma", "sse2" or "portable"."""
+    def indices(self) -> list[tuple[int, int]]:
+        """The (l, m) of every function in index order (docs/BASES.md)."""
+    def index_of(self, l: int, m: int) -> int | None:
+        """The index of function (l, m), or None."""
+    @overload
+    def eval(self, dirs: _F64) -> _F64: ...
+    @overload
+    def eval(self, dirs: _F32) -> _F32: ...
+    def eval(self, dirs: _Dirs) -> _Dirs:
+        """Every function at every direction: dirs (n, 3) float32/float64 -> (n, len) of the same dtype.
+
+        Directions are normalized (any finite nonzero vector); below the horizon of a hemispherical family by
+        more than 1e-12 raises DirectionError, closer is clamped. Raises ArrayError for a wrong shape or dtype.
+        """
+
+class Expansion:
+    """A basis expansion, coefficients per channel (from fit, fit_image or load_model)."""
+
+    @property
+    def basis(self) -> Basis:
+        """The basis."""
+    @property
+    def family(self) -> str:
+        """The family's name."""
+    @property
+    def degree(self) -> int:
+        """The degree."""
+    @property
+    def channels(self) -> int:
+        """Number of channels (1 to 4)."""
+    @property
+    def coefficients(self) -> _F64:
+        """The coefficients, (channels, len(basis)) float64 (a copy)."""
+    @property
+    def info(self) -> dict[str, Any]:
+        """method, regularization, window, condition (None for projection)."""
+    def eval(self, dirs: _Dirs) -> _F64:
+        """The expansion at every direction: (n, 3) -> (n, channels) float64 (directions as in Basis.eval)."""
+    def save(self, path: _Path) -> None:
+        """Writes the sfr model file (read by ``sfr eval --model``). Raises ModelError."""
+
+class Mixture:
+    """A mixture ``scale * sum_i w_i p_i(d)`` of lobes of one kind."""
+
+    def __init__(
+        self, kind: _Lobe | str, weights: _ArrayLike, axes: _ArrayLike, sharpness: _ArrayLike, scale: float = 1.0
+    ) -> None: ...
+    def __len__(self) -> int:
+        """Number of components."""
+    @property
+    def kind(self) -> str:
+        """The lobe kind."""
+    @property
+    def weights(self) -> _F64:
+        """Component weights (k,)."""
+    @property
+    def axes(self) -> _F64:
+        """Lobe axes (k, 3)."""
+    @property
+    def sharpness(self) -> _F64:
+        """Sharpness parameters (k, 2)."""
+    @property
+    def scale(self) -> float:
+        """Total mass."""
+    @property
+    def channels(self) -> int:
+        """Colour channels (1 for a scalar mixture)."""
+    def pdf(self, dirs: _Dirs) -> _F64:
+        """Density per unit solid angle, (n,); 0 outside the lobes' domain."""
+    def value(self, dirs: _Dirs) -> _F64:
+        """``scale * pdf``, (n,)."""
+    def value_channels(self, dirs: _Dirs) -> _F64:
+        """The colour, (n, channels)."""
+    def sample(self, n: int, seed: int = 0) -> tuple[_F64, _F64]:
+        """n directions (n, 3) and their pdf (n,); deterministic per seed (as ``sfr sample --seed``)."""
+    def save(self, path: _Path) -> None:
+        """Writes the sfr mixture model file. Raises ModelError."""
+
+class Event(TypedDict, total=False):
+    """One EM event: kind, message, and the event's own fields."""
+
+    kind: str
+    message: str
+
+class EmResult(TypedDict):
+    """fit_mixture's record of the fit."""
+
+    log_likelihood: float
+    bic: float
+    n_eff: float
+    iterations: int
+    converged: bool
+    history: list[float]
+    stopped_at_cap: bool
+    events: list[Event]
+
+def fit(
+    dirs: _ArrayLike,
+    values: _ArrayLike,
+    weights: _ArrayLike | None = None,
+    *,
+    family: _Family | str = "sh",
+    degree: int | None = None,
+    method: _Method = "lsq",
+    regularization: float = 0.0,
+    window: _Window = "none",
+    window_strength: float | None = None,
+) -> Expansion:
+    """Fits a basis expansion to samples: dirs (n, 3), values (n,) or (n, channels), weights (n,)."""
+
+def fit_image(
+    path: _Path,
+    family: _Family | str = "sh",
+    degree: int | None = None,
+    *,
+    projection: Literal["equirect", "equirect-blender", "equirect-radiance", "matcap"] = "equirect",
+    method: _Method = "lsq",
+    regularization: float = 0.0,
+    window: _Window = "none",
+    window_strength: float | None = None,
+) -> Expansion:
+    """Fits a basis expansion to an .exr, .hdr or .png image (pixels weighted by solid angle)."""
+
+def load_model(path: _Path) -> Expansion | Mixture:
+    """Reads an sfr model file of either kind. Raises ModelError."""
+
+def fit_mixture(
+    dirs: _ArrayLike,
+    values: _ArrayLike,
+    weights: _ArrayLike | None = None,
+    *,
+    kind: _Lobe | str = "vmf",
+    components: int | Literal["auto"] | None = None,
+    seed: int = 0,
+    max_components: int = 8,
+    max_iterations: int = 500,
+    tolerance: float = 1e-7,
+) -> tuple[Mixture, EmResult]:
+    """Fits a lobe mixture by EM (components None or "auto": chosen by BIC up to max_components)."""
