@@ -27,6 +27,7 @@ pub mod lobes;
 pub mod mixture;
 pub mod quadrature;
 pub mod recurrence;
+pub mod rotation;
 mod samples;
 pub mod tonemap;
 
