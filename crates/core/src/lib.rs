@@ -17,6 +17,7 @@
 
 mod basis;
 pub mod batch;
+pub mod convention;
 pub mod convolution;
 mod direction;
 pub mod expansion;
