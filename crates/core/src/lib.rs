@@ -27,6 +27,7 @@ mod generated;
 pub mod image;
 pub mod lobes;
 pub mod mixture;
+pub mod product;
 pub mod quadrature;
 pub mod recurrence;
 pub mod rotation;
