@@ -15,6 +15,7 @@ mod io;
 mod mixture;
 mod progress;
 mod survey;
+mod transform;
 
 /// Evaluate, fit and compare spherical function representations.
 #[derive(Parser, Debug)]
@@ -167,6 +168,49 @@ enum Command {
         /// Direction X,Y,Z.
         #[arg(long, allow_hyphen_values = true)]
         dir: String,
+    },
+    /// Rotate a basis model: g(w) = f(R^-1 w). Exact for sh and for rotations about z; other rotations of a
+    /// hemispherical family are a least-squares reprojection (f taken as 0 where R^-1 w is below the horizon),
+    /// reported with its relative residual.
+    Rotate {
+        /// Basis model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Rotation as a quaternion W,X,Y,Z (normalized).
+        #[arg(long, allow_hyphen_values = true)]
+        quat: Option<String>,
+        /// Rotation as Euler angles A,B,C in degrees: R = Rz(A) Ry(B) Rz(C).
+        #[arg(long, allow_hyphen_values = true)]
+        euler: Option<String>,
+        /// Model file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Convolve an sh model with a zonal kernel: cosine (irradiance), phong:N (normalized Phong lobe),
+    /// vmf:K (von Mises-Fisher density of sharpness K).
+    Convolve {
+        /// Basis model file (sh).
+        #[arg(long)]
+        model: PathBuf,
+        /// cosine, phong:N or vmf:K.
+        #[arg(long)]
+        kernel: String,
+        /// Model file to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Export an sh model's coefficients in another convention: orthonormal-cs (sfr's), orthonormal, 4pi,
+    /// 4pi-cs, schmidt, schmidt-cs, sphericart, threejs (degree 2).
+    Convert {
+        /// Basis model file (sh).
+        #[arg(long)]
+        model: PathBuf,
+        /// The target convention.
+        #[arg(long)]
+        to: String,
+        /// JSON file to write (format sfr-sh-coefficients).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Render a model to an image (.exr, .hdr, .png).
     Render {
@@ -421,6 +465,16 @@ fn main() -> ExitCode {
             layout: layout.into(),
             out: &out,
         }),
+        Command::Rotate {
+            model,
+            quat,
+            euler,
+            out,
+        } => transform::rotate_command(&model, quat.as_deref(), euler.as_deref(), &out),
+        Command::Convolve { model, kernel, out } => {
+            transform::convolve_command(&model, &kernel, &out)
+        }
+        Command::Convert { model, to, out } => transform::convert_command(&model, &to, &out),
         Command::Sample { model, n, seed } => mixture::sample_command(&model, n, seed),
         Command::Render {
             model,
