@@ -56,7 +56,7 @@ pub fn parse_rotation(quat: Option<&str>, euler: Option<&str>) -> Result<glam::D
             let v = parse_numbers(q, 4, "--quat", "W,X,Y,Z")?;
             let q = glam::DQuat::from_xyzw(v[1], v[2], v[3], v[0]);
             let n = q.length();
-            if !(n > 1e-150) {
+            if n.is_nan() || n <= 1e-150 {
                 return Err("--quat is the zero quaternion".into());
             }
             Ok(q / n)
