@@ -181,12 +181,13 @@ impl std::error::Error for ExpansionError {}
 /// ```
 #[derive(Clone, Debug)]
 pub struct FittedBasis {
-    basis: Basis,
+    // (crate-visible for the in-place operations of `rotation` and `convolution`, which keep the shape)
+    pub(crate) basis: Basis,
     /// `coefficients[channel][k]`.
-    coefficients: Vec<Vec<f64>>,
-    info: FitInfo,
+    pub(crate) coefficients: Vec<Vec<f64>>,
+    pub(crate) info: FitInfo,
     /// The window applied after fitting.
-    window: Window,
+    pub(crate) window: Window,
 }
 
 impl FittedBasis {

@@ -17,6 +17,8 @@
 
 mod basis;
 pub mod batch;
+pub mod convention;
+pub mod convolution;
 mod direction;
 pub mod expansion;
 mod family;
@@ -25,9 +27,11 @@ mod generated;
 pub mod image;
 pub mod lobes;
 pub mod mixture;
+pub mod product;
 pub mod quadrature;
 pub mod recurrence;
 pub mod rng;
+pub mod rotation;
 mod samples;
 pub mod tonemap;
 
