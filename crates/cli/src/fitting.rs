@@ -10,6 +10,7 @@ use sfr_io::model::{BasisModel, MetricsRecord};
 use std::path::Path;
 
 /// Options of the input's layout.
+#[derive(Clone)]
 pub struct Layout {
     /// `auto`, `equirect` or `matcap`.
     pub projection: String,
@@ -253,6 +254,7 @@ pub fn render_like(fitted: &FittedBasis, like: &EnvImage) -> EnvImage {
 }
 
 /// Everything `sfr fit` takes.
+#[derive(Clone)]
 pub struct FitArgs<'a> {
     pub input: &'a Path,
     pub basis: &'a str,
@@ -269,6 +271,28 @@ pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
     if args.basis == "sg" {
         return fit_sg_command(args);
     }
+    let (basis, options, solve_sloan) = fit_setup(args)?;
+    crate::io::Inputs::new([args.input]).check_output(args.out, "--out")?;
+    let input = read_input(args.input, &args.layout)?;
+    let progress = crate::progress::Spinner::start("fitting");
+    let limit = crate::io::memory_limit()?;
+    let mut fitted = fit_within(&input.samples, &basis, &options, limit).map_err(|e| match e {
+        sfr_fit::FitError::MemoryLimit { .. } => format!("{e} (SFR_MEMORY_LIMIT)"),
+        e => e.to_string(),
+    })?;
+    if solve_sloan {
+        solve_sloan_window(&mut fitted, &input.samples)?;
+    }
+    let metrics = measure(&fitted, &input);
+    progress.finish();
+    let model = BasisModel::from_fit(&fitted, Some(metrics.clone()), input.record.clone());
+    crate::io::write_file(args.out, |tmp| model.save(tmp).map_err(|e| e.to_string()))?;
+    Ok(fit_report(args.out, &fitted, &model, &metrics).to_string())
+}
+
+/// The basis, the fit options and whether the Sloan window's strength is to be solved for, from the arguments of
+/// `sfr fit` (any but `--basis sg`).
+pub fn fit_setup(args: &FitArgs<'_>) -> Result<(Basis, FitOptions, bool), String> {
     let family: Family = args
         .basis
         .parse()
@@ -284,42 +308,42 @@ pub fn fit_command(args: &FitArgs<'_>) -> Result<String, String> {
         other => return Err(format!("--method must be projection or lsq, not '{other}'")),
     };
     let (window, solve_sloan) = parse_window(args.window)?;
-    crate::io::Inputs::new([args.input]).check_output(args.out, "--out")?;
-    let input = read_input(args.input, &args.layout)?;
-    let progress = crate::progress::Spinner::start("fitting");
+    if solve_sloan && family != Family::Sh {
+        return Err(format!(
+            "windowing is defined for 'sh' only, not '{family}'"
+        ));
+    }
     let options = FitOptions {
         method,
         regularization: args.regularization,
         window,
     };
-    let limit = crate::io::memory_limit()?;
-    let mut fitted = fit_within(&input.samples, &basis, &options, limit).map_err(|e| match e {
-        sfr_fit::FitError::MemoryLimit { .. } => format!("{e} (SFR_MEMORY_LIMIT)"),
-        e => e.to_string(),
-    })?;
-    if solve_sloan {
-        if family != Family::Sh {
-            return Err(format!(
-                "windowing is defined for 'sh' only, not '{family}'"
-            ));
-        }
-        let lambda = sloan_strength_for_minimum(&fitted, &input.samples, 0.0)
-            .ok_or("no Sloan window strength up to 1e4 makes the reconstruction non-negative")?;
-        fitted
-            .apply_window(Window::Sloan { lambda })
-            .map_err(|e| e.to_string())?;
-    }
-    let metrics = measure(&fitted, &input);
-    progress.finish();
-    let model = BasisModel::from_fit(&fitted, Some(metrics.clone()), input.record.clone());
-    crate::io::write_file(args.out, |tmp| model.save(tmp).map_err(|e| e.to_string()))?;
-    let report = json!({
-        "model": args.out.display().to_string(), "basis": family.name(), "degree": degree,
-        "coefficients": basis.len(), "channels": fitted.coefficients().len(), "method": method.name(),
+    Ok((basis, options, solve_sloan))
+}
+
+/// `--window sloan`: the weakest Sloan window that makes the reconstruction non-negative at the samples.
+pub fn solve_sloan_window(fitted: &mut FittedBasis, samples: &Samples) -> Result<(), String> {
+    let lambda = sloan_strength_for_minimum(fitted, samples, 0.0)
+        .ok_or("no Sloan window strength up to 1e4 makes the reconstruction non-negative")?;
+    fitted
+        .apply_window(Window::Sloan { lambda })
+        .map_err(|e| e.to_string())
+}
+
+/// The JSON report of one fit written to `out`.
+pub fn fit_report(
+    out: &Path,
+    fitted: &FittedBasis,
+    model: &BasisModel,
+    metrics: &MetricsRecord,
+) -> Value {
+    let basis = fitted.basis();
+    json!({
+        "model": out.display().to_string(), "basis": basis.family().name(), "degree": basis.degree(),
+        "coefficients": basis.len(), "channels": fitted.coefficients().len(), "method": fitted.info().method.name(),
         "window": fitted.window().name(), "window_strength": model.fit.window_strength,
         "condition": fitted.info().condition, "samples_used": fitted.info().samples_used, "metrics": metrics,
-    });
-    Ok(report.to_string())
+    })
 }
 
 /// `sfr fit --basis sg --degree K`: the `K`-lobe spherical Gaussian basis (`sfr_em::sg`) of the input's domain

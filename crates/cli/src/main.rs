@@ -13,6 +13,7 @@ use std::process::ExitCode;
 mod fitting;
 mod io;
 mod mixture;
+mod probes;
 mod progress;
 mod shader;
 mod survey;
@@ -85,9 +86,11 @@ enum Command {
     /// Fit a basis to an image (.exr, .hdr) or a samples CSV (columns x,y,z,value, optionally g,b and weight);
     /// or, with --max-rmse, pick the smallest representation that meets an error target.
     Fit {
-        /// Input file: equirectangular or matcap image, or samples CSV.
-        #[arg(long)]
-        input: PathBuf,
+        /// Input file: equirectangular or matcap image, or samples CSV. Several inputs (repeat --input, or give
+        /// a folder of .exr, .hdr and .csv files) are fitted together, one model each in the --out folder, and
+        /// a summary is printed.
+        #[arg(long, required = true, num_args = 1..)]
+        input: Vec<PathBuf>,
         /// Basis family (not with --max-rmse), or sg: the fixed-lobe spherical Gaussian basis (--degree = lobes).
         #[arg(long)]
         basis: Option<String>,
@@ -121,7 +124,7 @@ enum Command {
         /// Layout of an image input.
         #[command(flatten)]
         layout: LayoutArgs,
-        /// Model file to write.
+        /// Model file to write (with several inputs: the folder of their models, created if missing).
         #[arg(long)]
         out: PathBuf,
     },
@@ -485,12 +488,32 @@ fn main() -> ExitCode {
             layout,
             out,
         } => match (max_rmse, basis) {
+            (max_rmse, basis) if input.len() > 1 || input[0].is_dir() => match (max_rmse, basis) {
+                (Some(_), _) => Err(
+                    "--max-rmse selects a representation for one input; give a single --input file"
+                        .into(),
+                ),
+                (None, None) => Err("--basis is required (or --max-rmse to select one)".into()),
+                (None, Some(basis)) => probes::fit_many_command(
+                    &input,
+                    &fitting::FitArgs {
+                        input: &input[0],
+                        basis: &basis,
+                        degree,
+                        method: &method,
+                        window: &window,
+                        regularization,
+                        layout: layout.into(),
+                        out: &out,
+                    },
+                ),
+            },
             (Some(_), Some(_)) => Err(
                 "--basis and --max-rmse exclude each other (restrict a selection with --family)"
                     .into(),
             ),
             (Some(target), None) => survey::select_command(&survey::SelectArgs {
-                input: &input,
+                input: &input[0],
                 target,
                 metric: &metric,
                 families: &families,
@@ -501,7 +524,7 @@ fn main() -> ExitCode {
             }),
             (None, None) => Err("--basis is required (or --max-rmse to select one)".into()),
             (None, Some(basis)) => fitting::fit_command(&fitting::FitArgs {
-                input: &input,
+                input: &input[0],
                 basis: &basis,
                 degree,
                 method: &method,

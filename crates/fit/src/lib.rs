@@ -9,6 +9,9 @@
 
 mod cpu;
 pub mod metrics;
+mod probes;
+
+pub use probes::{ProbeError, ProbeFitter};
 
 use core::fmt;
 use faer::Mat;
@@ -174,6 +177,69 @@ fn in_domain(samples: &Samples, family: Family) -> Vec<usize> {
         .collect()
 }
 
+/// The option checks of every fit: windows for SH only, a finite regularization >= 0.
+fn check_options(family: Family, options: &FitOptions) -> Result<(), FitError> {
+    if options.window != Window::None && family != Family::Sh {
+        return Err(FitError::WindowNotSupported { family });
+    }
+    if !(options.regularization.is_finite() && options.regularization >= 0.0) {
+        return Err(FitError::BadRegularization(options.regularization));
+    }
+    Ok(())
+}
+
+/// Whether `used` samples can determine `n` coefficients by the chosen method (regularized least squares can do
+/// with fewer).
+fn check_sample_count(
+    family: Family,
+    options: &FitOptions,
+    used: usize,
+    n: usize,
+) -> Result<(), FitError> {
+    if used == 0 {
+        return Err(FitError::NoSamplesInDomain { family });
+    }
+    if used < n {
+        match options.method {
+            FitMethod::LeastSquares if options.regularization == 0.0 => {
+                return Err(FitError::RankDeficient {
+                    rank: used,
+                    coefficients: n,
+                });
+            }
+            FitMethod::Projection => {
+                return Err(FitError::TooFewSamples {
+                    samples: used,
+                    coefficients: n,
+                });
+            }
+            FitMethod::LeastSquares => {}
+        }
+    }
+    Ok(())
+}
+
+/// The rank test and condition number of a least-squares problem from its singular values `s`: unregularized, a
+/// singular value below `1e-13` of the largest is a [`FitError::RankDeficient`]; returns the condition number.
+fn spectrum_condition(s: &[f64], lambda: f64) -> Result<f64, FitError> {
+    let n = s.len();
+    let smax = s.iter().cloned().fold(0.0, f64::max);
+    let smin = s.iter().cloned().fold(f64::INFINITY, f64::min);
+    let rank = s.iter().filter(|&&x| x > 1e-13 * smax).count();
+    if lambda == 0.0 && rank < n {
+        return Err(FitError::RankDeficient {
+            rank,
+            coefficients: n,
+        });
+    }
+    let condition = if lambda == 0.0 {
+        smax / smin
+    } else {
+        (smax * smax + lambda).sqrt() / (smin * smin + lambda).sqrt()
+    };
+    Ok(condition)
+}
+
 /// Fits `basis` to the samples that lie in its domain (others are ignored; for a hemispherical family the
 /// lower hemisphere of an environment map does not count).
 ///
@@ -265,34 +331,10 @@ pub fn fit_within(
     memory_limit: u64,
 ) -> Result<FittedBasis, FitError> {
     let family = basis.family();
-    if options.window != Window::None && family != Family::Sh {
-        return Err(FitError::WindowNotSupported { family });
-    }
-    if !(options.regularization.is_finite() && options.regularization >= 0.0) {
-        return Err(FitError::BadRegularization(options.regularization));
-    }
+    check_options(family, options)?;
     let used = in_domain(samples, family);
-    if used.is_empty() {
-        return Err(FitError::NoSamplesInDomain { family });
-    }
     let n = basis.len();
-    if used.len() < n {
-        match options.method {
-            FitMethod::LeastSquares if options.regularization == 0.0 => {
-                return Err(FitError::RankDeficient {
-                    rank: used.len(),
-                    coefficients: n,
-                });
-            }
-            FitMethod::Projection => {
-                return Err(FitError::TooFewSamples {
-                    samples: used.len(),
-                    coefficients: n,
-                });
-            }
-            FitMethod::LeastSquares => {}
-        }
-    }
+    check_sample_count(family, options, used.len(), n)?;
     let needed = memory_estimate(
         n,
         samples.channels(),
@@ -421,15 +463,10 @@ fn project(samples: &Samples, basis: &Basis, used: &[usize]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// The projection sums and the weight sum over the used samples of a latitude-longitude grid
-/// ([`Samples::lat_long`]) by separation of variables ([`Basis::project_lat_long`]), bands of 16 rows in
-/// parallel, summed in band order; `None` unless the used samples are a run of whole rows of the grid (all
-/// of a spherical map, the upper rows for a hemispherical family), all in the domain.
-fn project_grid(samples: &Samples, basis: &Basis, used: &[usize]) -> Option<(Vec<f64>, f64)> {
-    const BAND: usize = 16;
-    let grid = samples.lat_long()?;
-    let columns = grid.phi().len();
-    let ch = samples.channels();
+/// The rows `first..first + count` of the latitude-longitude grid that the samples lie on, if the used samples are
+/// exactly those rows (all of a spherical map, the upper rows for a hemispherical family).
+fn grid_rows(samples: &Samples, used: &[usize]) -> Option<(usize, usize)> {
+    let columns = samples.lat_long()?.phi().len();
     // `used` is increasing: its first, last and count tell whether it is rows first..first + count
     let (&start, &last) = (used.first()?, used.last()?);
     let first = start / columns;
@@ -440,6 +477,19 @@ fn project_grid(samples: &Samples, basis: &Basis, used: &[usize]) -> Option<(Vec
     {
         return None;
     }
+    Some((first, count))
+}
+
+/// The projection sums and the weight sum over the used samples of a latitude-longitude grid
+/// ([`Samples::lat_long`]) by separation of variables ([`Basis::project_lat_long`]), bands of 16 rows in
+/// parallel, summed in band order; `None` unless the used samples are a run of whole rows of the grid (all
+/// of a spherical map, the upper rows for a hemispherical family), all in the domain.
+fn project_grid(samples: &Samples, basis: &Basis, used: &[usize]) -> Option<(Vec<f64>, f64)> {
+    const BAND: usize = 16;
+    let grid = samples.lat_long()?;
+    let columns = grid.phi().len();
+    let ch = samples.channels();
+    let (first, count) = grid_rows(samples, used)?;
     let bands: Vec<Option<(Vec<f64>, f64)>> = (first..first + count)
         .step_by(BAND)
         .collect::<Vec<_>>()
@@ -580,20 +630,7 @@ fn least_squares(
     let svd =
         crate::cpu::faer_call(|| r11.thin_svd()).map_err(|e| FitError::Solver(format!("{e:?}")))?;
     let s: Vec<f64> = (0..n).map(|i| svd.S().column_vector()[i]).collect();
-    let smax = s.iter().cloned().fold(0.0, f64::max);
-    let smin = s.iter().cloned().fold(f64::INFINITY, f64::min);
-    let rank = s.iter().filter(|&&x| x > 1e-13 * smax).count();
-    if lambda == 0.0 && rank < n {
-        return Err(FitError::RankDeficient {
-            rank,
-            coefficients: n,
-        });
-    }
-    let condition = if lambda == 0.0 {
-        smax / smin
-    } else {
-        (smax * smax + lambda).sqrt() / (smin * smin + lambda).sqrt()
-    };
+    let condition = spectrum_condition(&s, lambda)?;
     let (u, v) = (svd.U(), svd.V());
     let coefficients = (0..ch)
         .map(|c| {
