@@ -1,7 +1,8 @@
 """sfr: spherical function representations (Python bindings of the Rust crates).
 
 Bases evaluated by batched SIMD kernels, fitting of basis expansions to samples and images, sfr model files,
-lobe mixtures and their EM fit. See ``python/README.md``.
+lobe mixtures and their EM fit; many probes at once (``fit_probes``, ``ProbeFitter``) and on a Dask cluster
+(``sfr.cluster``). See ``python/README.md``.
 """
 
 from ._errors import (
@@ -18,9 +19,12 @@ from ._sfr import (
     Basis,
     Expansion,
     Mixture,
+    ProbeFitter,
     fit,
     fit_image,
+    fit_images,
     fit_mixture,
+    fit_probes,
     load_model,
 )
 
@@ -35,9 +39,12 @@ __all__ = [
     "Mixture",
     "MixtureError",
     "ModelError",
+    "ProbeFitter",
     "SfrError",
     "fit",
     "fit_image",
+    "fit_images",
     "fit_mixture",
+    "fit_probes",
     "load_model",
 ]

@@ -1,5 +1,6 @@
 """Type stubs of sfr (the classes and functions are implemented in the native module sfr._sfr)."""
 
+from collections.abc import Sequence
 from os import PathLike
 from typing import Any, Literal, TypeAlias, TypedDict, overload
 
@@ -95,6 +96,38 @@ class Expansion:
         """The expansion at every direction: (n, 3) -> (n, channels) float64 (directions as in Basis.eval)."""
     def save(self, path: _Path) -> None:
         """Writes the sfr model file (read by ``sfr eval --model``). Raises ModelError."""
+    def to_json(self) -> str:
+        """The model file's JSON text (exact: floats round-trip)."""
+    @staticmethod
+    def from_json(text: str) -> Expansion:
+        """The expansion of a basis model's JSON text. Raises ModelError."""
+
+class ProbeFitter:
+    """The fit of one basis on one direction set, built once, then applied to any number of probes."""
+
+    def __init__(
+        self,
+        dirs: _ArrayLike,
+        weights: _ArrayLike | None = None,
+        *,
+        family: _Family | str = "sh",
+        degree: int | None = None,
+        method: _Method = "lsq",
+        regularization: float = 0.0,
+        window: _Window = "none",
+        window_strength: float | None = None,
+    ) -> None: ...
+    @property
+    def samples(self) -> int:
+        """Directions per probe."""
+    @property
+    def samples_used(self) -> int:
+        """Directions that count (positive weight, in the family's domain)."""
+    @property
+    def basis(self) -> Basis:
+        """The basis fitted."""
+    def fit(self, values: _ArrayLike) -> list[Expansion]:
+        """One expansion per probe: values (n_probes, n) or (n_probes, n, channels)."""
 
 class Mixture:
     """A mixture ``scale * sum_i w_i p_i(d)`` of lobes of one kind."""
@@ -177,6 +210,33 @@ def fit_image(
     window_strength: float | None = None,
 ) -> Expansion:
     """Fits a basis expansion to an .exr, .hdr or .png image (pixels weighted by solid angle)."""
+
+def fit_probes(
+    dirs: _ArrayLike,
+    values: _ArrayLike,
+    weights: _ArrayLike | None = None,
+    *,
+    family: _Family | str = "sh",
+    degree: int | None = None,
+    method: _Method = "lsq",
+    regularization: float = 0.0,
+    window: _Window = "none",
+    window_strength: float | None = None,
+) -> list[Expansion]:
+    """One expansion per probe on a shared direction set: values (n_probes, n) or (n_probes, n, channels)."""
+
+def fit_images(
+    paths: Sequence[_Path],
+    family: _Family | str = "sh",
+    degree: int | None = None,
+    *,
+    projection: Literal["equirect", "equirect-blender", "equirect-radiance", "matcap"] = "equirect",
+    method: _Method = "lsq",
+    regularization: float = 0.0,
+    window: _Window = "none",
+    window_strength: float | None = None,
+) -> list[Expansion]:
+    """One expansion per image file; images of one size and projection share one factored fit."""
 
 def load_model(path: _Path) -> Expansion | Mixture:
     """Reads an sfr model file of either kind. Raises ModelError."""

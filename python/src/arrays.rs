@@ -113,8 +113,9 @@ pub fn f64_array<'py>(obj: &Bound<'py, PyAny>, what: &str) -> Result<Bound<'py, 
     let np = py
         .import("numpy")
         .map_err(|e| Error::new(Class::Array, e))?;
+    // C-contiguous and aligned (an array unpickled from a byte stream, as Dask sends them, may not be aligned)
     let converted = np
-        .call_method1("ascontiguousarray", (obj, "float64"))
+        .call_method1("require", (obj, "float64", ["C", "A"]))
         .map_err(|e| Error::new(Class::Array, format!("{what}: {e}")))?;
     converted
         .cast_into::<PyArrayDyn<f64>>()

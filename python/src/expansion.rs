@@ -139,6 +139,26 @@ impl PyExpansion {
         Ok(())
     }
 
+    /// The sfr model file's JSON text (what `save` writes), exact: floats round-trip.
+    fn to_json(&self) -> PyResult<String> {
+        let model = BasisModel::from_fit(&self.fitted, None, self.input.clone());
+        Ok(serde_json::to_string(&model).map_err(|e| Error::new(Class::Model, e))?)
+    }
+
+    /// The expansion of a basis model's JSON text (what `to_json` gives). Raises ModelError.
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<PyExpansion> {
+        let model = BasisModel::from_json(text).map_err(Error::from)?;
+        let fitted = model.to_fitted().map_err(Error::from)?;
+        Ok(PyExpansion::new(fitted, model.input))
+    }
+
+    /// Pickling (for multiprocessing and Dask): through the model's JSON text.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let from_json = slf.get_type().getattr("from_json")?;
+        Ok((from_json, (slf.borrow().to_json()?,)))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Expansion('{}', {}, channels={})",
@@ -149,8 +169,26 @@ impl PyExpansion {
     }
 }
 
+/// The projection of an image file from the Python argument.
+pub fn image_projection(path: &std::path::Path, projection: &str) -> Result<Projection> {
+    Ok(match projection {
+        "equirect" => sfr_io::image::default_projection(path),
+        "equirect-blender" => Projection::Equirect(EquirectConvention::blender()),
+        "equirect-radiance" => Projection::Equirect(EquirectConvention::radiance()),
+        "matcap" => Projection::Matcap,
+        other => {
+            return Err(Error::new(
+                Class::Fit,
+                format!(
+                    "unknown projection '{other}' (equirect, equirect-blender, equirect-radiance, matcap)"
+                ),
+            ));
+        }
+    })
+}
+
 /// The fit options from the Python arguments.
-fn options(
+pub fn options(
     method: &str,
     regularization: f64,
     window: &str,
@@ -281,19 +319,7 @@ pub fn fit_image(
 ) -> PyResult<PyExpansion> {
     let basis = family_degree(family, degree)?;
     let options = options(method, regularization, window, window_strength)?;
-    let projection = match projection {
-        "equirect" => sfr_io::image::default_projection(&path),
-        "equirect-blender" => Projection::Equirect(EquirectConvention::blender()),
-        "equirect-radiance" => Projection::Equirect(EquirectConvention::radiance()),
-        "matcap" => Projection::Matcap,
-        other => {
-            return Err(Error::new(
-                Class::Fit,
-                format!("unknown projection '{other}' (equirect, equirect-blender, equirect-radiance, matcap)"),
-            )
-            .into());
-        }
-    };
+    let projection = image_projection(&path, projection)?;
     let fitted = py.detach(|| -> Result<FittedBasis> {
         let image = sfr_io::image::load(&path, projection)?;
         let samples = image.to_samples()?;

@@ -17,6 +17,7 @@ mod basis;
 mod errors;
 mod expansion;
 mod mixture;
+mod probes;
 
 use pyo3::prelude::*;
 
@@ -26,9 +27,12 @@ fn _sfr(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<basis::PyBasis>()?;
     m.add_class::<expansion::PyExpansion>()?;
     m.add_class::<mixture::PyMixture>()?;
+    m.add_class::<probes::PyProbeFitter>()?;
     m.add_function(wrap_pyfunction!(expansion::fit, m)?)?;
     m.add_function(wrap_pyfunction!(expansion::fit_image, m)?)?;
     m.add_function(wrap_pyfunction!(expansion::load_model, m)?)?;
+    m.add_function(wrap_pyfunction!(probes::fit_probes, m)?)?;
+    m.add_function(wrap_pyfunction!(probes::fit_images, m)?)?;
     m.add_function(wrap_pyfunction!(mixture::fit_mixture, m)?)?;
     m.add("GENERATED_MAX_DEGREE", sfr_core::GENERATED_MAX_DEGREE)?;
     Ok(())

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.special import sph_harm_y
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -73,3 +74,21 @@ def random_dirs(n, seed, hemisphere=False):
     if hemisphere:
         d[:, 2] = np.abs(d[:, 2])
     return d
+
+
+def real_sh_scipy(degree, dirs):
+    """sfr's real SH (docs/BASES.md) from scipy's complex ones: Condon-Shortley phase in both;
+    sqrt(2) Re Y_l^m for m > 0, sqrt(2) Im Y_l^|m| for m < 0; scipy's order is (l, m, polar, azimuth)."""
+    theta = np.arccos(np.clip(dirs[:, 2], -1.0, 1.0))
+    phi = np.arctan2(dirs[:, 1], dirs[:, 0])
+    cols = []
+    for l in range(degree + 1):
+        for m in range(-l, l + 1):
+            y = sph_harm_y(l, abs(m), theta, phi)
+            if m > 0:
+                cols.append(np.sqrt(2.0) * y.real)
+            elif m < 0:
+                cols.append(np.sqrt(2.0) * y.imag)
+            else:
+                cols.append(y.real)
+    return np.stack(cols, axis=1)

@@ -2,8 +2,7 @@
 
 import numpy as np
 import pytest
-from conftest import fibonacci_sphere, random_dirs
-from scipy.special import sph_harm_y
+from conftest import fibonacci_sphere, random_dirs, real_sh_scipy
 
 import sfr
 
@@ -35,22 +34,6 @@ def test_sh_indices_order():
     assert sfr.Basis("sh", 2).indices() == [(0, 0), (1, -1), (1, 0), (1, 1), (2, -2), (2, -1), (2, 0), (2, 1), (2, 2)]
 
 
-def real_sh_scipy(degree, dirs):
-    """sfr's real SH (docs/BASES.md) from scipy's complex ones: Condon-Shortley phase in both;
-    sqrt(2) Re Y_l^m for m > 0, sqrt(2) Im Y_l^|m| for m < 0; scipy's order is (l, m, polar, azimuth)."""
-    theta = np.arccos(np.clip(dirs[:, 2], -1.0, 1.0))
-    phi = np.arctan2(dirs[:, 1], dirs[:, 0])
-    cols = []
-    for l in range(degree + 1):
-        for m in range(-l, l + 1):
-            y = sph_harm_y(l, abs(m), theta, phi)
-            if m > 0:
-                cols.append(np.sqrt(2.0) * y.real)
-            elif m < 0:
-                cols.append(np.sqrt(2.0) * y.imag)
-            else:
-                cols.append(y.real)
-    return np.stack(cols, axis=1)
 
 
 @pytest.mark.parametrize("degree", [0, 1, 4, 10, 14])

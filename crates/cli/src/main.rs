@@ -87,7 +87,7 @@ enum Command {
     /// or, with --max-rmse, pick the smallest representation that meets an error target.
     Fit {
         /// Input file: equirectangular or matcap image, or samples CSV. Several inputs (repeat --input, or give
-        /// a folder of .exr, .hdr and .csv files) are fitted together, one model each in the --out folder, and
+        /// a folder of .exr, .hdr, .png and .csv files) are fitted together, one model each in the --out folder, and
         /// a summary is printed.
         #[arg(long, required = true, num_args = 1..)]
         input: Vec<PathBuf>,

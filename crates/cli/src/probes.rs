@@ -1,7 +1,7 @@
 //! `sfr fit` over many inputs (several `--input` files, or folders of them): one model per input in the `--out`
 //! folder and a summary. Inputs that share a direction set (images of one size and layout, sample files with the
-//! same directions and weights) are fitted together by one [`ProbeFitter`]: the basis is evaluated and the fit
-//! factored once for all of them.
+//! same directions and weights) are fitted together by one `ProbeFitter`: the basis is evaluated and the fit
+//! factored once for all of them (`sfr_fit::ProbeFitters`).
 
 use crate::fitting::{
     FitArgs, Input, fit_report, fit_setup, measure, read_input, solve_sloan_window,
@@ -9,7 +9,7 @@ use crate::fitting::{
 use rayon::prelude::*;
 use serde_json::{Value, json};
 use sfr_core::Samples;
-use sfr_fit::{FitError, ProbeFitter};
+use sfr_fit::{FitError, ProbeFitters};
 use sfr_io::model::BasisModel;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -17,7 +17,7 @@ use std::time::Instant;
 /// Inputs read and held in memory at a time (their values and the fitted models).
 const CHUNK: usize = 256;
 
-/// The files `paths` name: files as given, folders replaced by their `.exr`, `.hdr` and `.csv` files (sorted by
+/// The files `paths` name: files as given, folders replaced by their `.exr`, `.hdr`, `.png` and `.csv` files (sorted by
 /// name, not recursive).
 pub fn expand_inputs(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
     let mut files = Vec::new();
@@ -28,12 +28,15 @@ pub fn expand_inputs(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
                 .filter_map(|entry| entry.ok().map(|e| e.path()))
                 .filter(|p| {
                     p.is_file()
-                        && matches!(crate::fitting::extension(p).as_str(), "exr" | "hdr" | "csv")
+                        && matches!(
+                            crate::fitting::extension(p).as_str(),
+                            "exr" | "hdr" | "png" | "csv"
+                        )
                 })
                 .collect();
             if found.is_empty() {
                 return Err(format!(
-                    "the folder {} holds no .exr, .hdr or .csv file",
+                    "the folder {} holds no .exr, .hdr, .png or .csv file",
                     path.display()
                 ));
             }
@@ -107,80 +110,48 @@ pub fn fit_many_command(inputs: &[PathBuf], args: &FitArgs<'_>) -> Result<String
     let progress = crate::progress::Spinner::start("fitting");
     let start = Instant::now();
     // one fitter per direction set, kept across chunks
-    let mut fitters: Vec<(Samples, ProbeFitter)> = Vec::new();
+    let mut fitters = ProbeFitters::within(basis, options, limit);
     let mut fits = Vec::with_capacity(inputs.len());
     for (chunk, chunk_models) in inputs.chunks(CHUNK).zip(models.chunks(CHUNK)) {
         let read: Vec<Input> = chunk
             .par_iter()
             .map(|p| read_input(p, &args.layout))
             .collect::<Result<_, _>>()?;
-        // group the chunk's inputs by direction set
-        let mut groups: Vec<(usize, Vec<usize>)> = Vec::new();
-        for (i, input) in read.iter().enumerate() {
-            let s = &input.samples;
-            let found = fitters.iter().position(|(r, _)| {
-                r.channels() == s.channels() && r.dirs() == s.dirs() && r.weights() == s.weights()
-            });
-            let g = match found {
-                Some(g) => g,
-                None => {
-                    let fitter =
-                        ProbeFitter::within(s, &basis, &options, limit).map_err(|e| match e {
-                            FitError::MemoryLimit { .. } => {
-                                format!("{}: {e} (SFR_MEMORY_LIMIT)", chunk[i].display())
-                            }
-                            e => format!("{}: {e}", chunk[i].display()),
-                        })?;
-                    fitters.push((s.clone(), fitter));
-                    fitters.len() - 1
+        let sets: Vec<&Samples> = read.iter().map(|input| &input.samples).collect();
+        let fitted = fitters.fit(&sets).map_err(|e| match e.error {
+            FitError::MemoryLimit { .. } => format!(
+                "{}: {} (SFR_MEMORY_LIMIT)",
+                chunk[e.index].display(),
+                e.error
+            ),
+            _ => format!("{}: {}", chunk[e.index].display(), e.error),
+        })?;
+        let reports: Vec<Value> = fitted
+            .into_par_iter()
+            .enumerate()
+            .map(|(i, mut fitted)| {
+                let input = &read[i];
+                if solve_sloan {
+                    solve_sloan_window(&mut fitted, &input.samples)
+                        .map_err(|e| format!("{}: {e}", chunk[i].display()))?;
                 }
-            };
-            match groups.iter_mut().find(|(k, _)| *k == g) {
-                Some((_, members)) => members.push(i),
-                None => groups.push((g, vec![i])),
-            }
-        }
-        let mut chunk_fits: Vec<Option<Value>> = vec![None; chunk.len()];
-        for (g, members) in groups {
-            let fitter = &fitters[g].1;
-            let channels = read[members[0]].samples.channels();
-            let values: Vec<f64> = members
-                .iter()
-                .flat_map(|&i| read[i].samples.values().iter().copied())
-                .collect();
-            let fitted = fitter
-                .fit(&values, channels)
-                .map_err(|e| format!("{}: {e}", chunk[members[0]].display()))?;
-            let reports: Vec<(usize, Value)> = members
-                .par_iter()
-                .zip(fitted)
-                .map(|(&i, mut fitted)| {
-                    let input = &read[i];
-                    if solve_sloan {
-                        solve_sloan_window(&mut fitted, &input.samples)
-                            .map_err(|e| format!("{}: {e}", chunk[i].display()))?;
-                    }
-                    let metrics = measure(&fitted, input);
-                    let model =
-                        BasisModel::from_fit(&fitted, Some(metrics.clone()), input.record.clone());
-                    crate::io::write_file(&chunk_models[i], |tmp| {
-                        model.save(tmp).map_err(|e| e.to_string())
-                    })?;
-                    let mut report = fit_report(&chunk_models[i], &fitted, &model, &metrics);
-                    report["input"] = json!(chunk[i].display().to_string());
-                    Ok((i, report))
-                })
-                .collect::<Result<_, String>>()?;
-            for (i, report) in reports {
-                chunk_fits[i] = Some(report);
-            }
-        }
-        fits.extend(chunk_fits.into_iter().flatten());
+                let metrics = measure(&fitted, input);
+                let model =
+                    BasisModel::from_fit(&fitted, Some(metrics.clone()), input.record.clone());
+                crate::io::write_file(&chunk_models[i], |tmp| {
+                    model.save(tmp).map_err(|e| e.to_string())
+                })?;
+                let mut report = fit_report(&chunk_models[i], &fitted, &model, &metrics);
+                report["input"] = json!(chunk[i].display().to_string());
+                Ok(report)
+            })
+            .collect::<Result<_, String>>()?;
+        fits.extend(reports);
     }
     let seconds = start.elapsed().as_secs_f64();
     progress.finish();
     Ok(json!({
-        "inputs": inputs.len(), "direction_sets": fitters.len(), "seconds": seconds,
+        "inputs": inputs.len(), "direction_sets": fitters.direction_sets(), "seconds": seconds,
         "inputs_per_second": inputs.len() as f64 / seconds, "out": out.display().to_string(), "fits": fits,
     })
     .to_string())

@@ -36,7 +36,7 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|---|---|");
     let channels = 3;
-    for (w, h, probes) in [(64, 32, 512), (256, 128, 64)] {
+    for (w, h, probes) in [(64, 32, 512), (256, 128, 256)] {
         let image = EnvImage::new(
             w,
             h,

@@ -11,7 +11,7 @@ mod cpu;
 pub mod metrics;
 mod probes;
 
-pub use probes::{ProbeError, ProbeFitter};
+pub use probes::{ProbeError, ProbeFitter, ProbeFitters, SetError};
 
 use core::fmt;
 use faer::Mat;

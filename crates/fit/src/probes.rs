@@ -381,3 +381,116 @@ fn least_squares_operator(
     }
     Ok((p, condition))
 }
+
+/// Fitters kept by direction set, for fitting many sample sets of which several share one (a folder of maps of
+/// a few sizes): [`ProbeFitters::fit`] groups its inputs by directions, weights and channel count, builds a
+/// [`ProbeFitter`] for each direction set not seen before, and fits every group in one batch.
+///
+/// ```
+/// use sfr_core::{Basis, Family, Samples};
+/// use sfr_fit::{FitOptions, ProbeFitters};
+/// let dirs = vec![[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
+/// let set = |v: f64| Samples::new(dirs.clone(), vec![v; 6], 1, None).unwrap();
+/// let mut fitters = ProbeFitters::new(Basis::new(Family::Sh, 1).unwrap(), FitOptions::default());
+/// let fits = fitters.fit(&[&set(1.0), &set(2.0)]).unwrap();
+/// assert_eq!(fitters.direction_sets(), 1);
+/// assert!((fits[1].coefficients()[0][0] - 2.0 * fits[0].coefficients()[0][0]).abs() < 1e-14);
+/// ```
+#[derive(Debug)]
+pub struct ProbeFitters {
+    basis: Basis,
+    options: FitOptions,
+    memory_limit: u64,
+    fitters: Vec<(Samples, ProbeFitter)>,
+}
+
+/// Why one of the sample sets given to [`ProbeFitters::fit`] could not be fitted.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SetError {
+    /// Position of the sample set among the inputs.
+    pub index: usize,
+    /// What went wrong.
+    pub error: FitError,
+}
+
+impl core::fmt::Display for SetError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "sample set {}: {}", self.index, self.error)
+    }
+}
+
+impl std::error::Error for SetError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
+
+impl ProbeFitters {
+    /// No fitter yet; fits with `options` and the memory limit [`crate::DEFAULT_MEMORY_LIMIT`] per fitter.
+    pub fn new(basis: Basis, options: FitOptions) -> Self {
+        Self::within(basis, options, crate::DEFAULT_MEMORY_LIMIT)
+    }
+
+    /// [`ProbeFitters::new`] with a memory limit per fitter ([`ProbeFitter::within`]).
+    pub fn within(basis: Basis, options: FitOptions, memory_limit: u64) -> Self {
+        ProbeFitters {
+            basis,
+            options,
+            memory_limit,
+            fitters: Vec::new(),
+        }
+    }
+
+    /// Direction sets seen so far (fitters built).
+    pub fn direction_sets(&self) -> usize {
+        self.fitters.len()
+    }
+
+    /// Fits every sample set, in order; the fits of one direction set are one batch.
+    pub fn fit(&mut self, sets: &[&Samples]) -> Result<Vec<FittedBasis>, SetError> {
+        let mut groups: Vec<(usize, Vec<usize>)> = Vec::new();
+        for (index, s) in sets.iter().enumerate() {
+            let found = self.fitters.iter().position(|(r, _)| {
+                r.channels() == s.channels() && r.dirs() == s.dirs() && r.weights() == s.weights()
+            });
+            let g = match found {
+                Some(g) => g,
+                None => {
+                    let fitter =
+                        ProbeFitter::within(s, &self.basis, &self.options, self.memory_limit)
+                            .map_err(|error| SetError { index, error })?;
+                    self.fitters.push(((*s).clone(), fitter));
+                    self.fitters.len() - 1
+                }
+            };
+            match groups.iter_mut().find(|(k, _)| *k == g) {
+                Some((_, members)) => members.push(index),
+                None => groups.push((g, vec![index])),
+            }
+        }
+        let mut out: Vec<Option<FittedBasis>> = vec![None; sets.len()];
+        for (g, members) in groups {
+            let values: Vec<f64> = members
+                .iter()
+                .flat_map(|&i| sets[i].values().iter().copied())
+                .collect();
+            let fitted = self.fitters[g]
+                .1
+                .fit(&values, sets[members[0]].channels())
+                // the sets are validated samples of one length and channel count: only overflow can occur
+                .map_err(|e| SetError {
+                    index: match e {
+                        ProbeError::NonFinite { probe, .. } | ProbeError::Overflow { probe } => {
+                            members[probe]
+                        }
+                        _ => members[0],
+                    },
+                    error: FitError::Overflow,
+                })?;
+            for (i, f) in members.into_iter().zip(fitted) {
+                out[i] = Some(f);
+            }
+        }
+        Ok(out.into_iter().flatten().collect())
+    }
+}

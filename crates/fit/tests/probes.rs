@@ -305,3 +305,40 @@ fn bad_fits_are_refused_when_the_fitter_is_built() {
         Err(FitError::RankDeficient { rank: 1, .. })
     ));
 }
+
+#[test]
+fn a_probe_fits_the_same_alone_and_in_any_batch() {
+    // what lets a batch be split across processes (Dask) without changing a bit of the result
+    let q = quadrature(Domain::Sphere);
+    let grid = Samples::new(
+        q.dirs.clone(),
+        vec![0.0; q.dirs.len()],
+        1,
+        Some(q.weights.clone()),
+    )
+    .unwrap();
+    let per_probe = q.dirs.len() * 3;
+    let values = random_probes(&q.dirs, 70, 3, 13);
+    for method in [FitMethod::LeastSquares, FitMethod::Projection] {
+        let options = FitOptions {
+            method,
+            ..FitOptions::default()
+        };
+        let fitter =
+            ProbeFitter::new(&grid, &Basis::new(Family::Sh, 6).unwrap(), &options).unwrap();
+        let all = fitter.fit(&values, 3).unwrap();
+        for (start, len) in [(0, 1), (5, 2), (21, 22), (69, 1)] {
+            let part = fitter
+                .fit(&values[start * per_probe..(start + len) * per_probe], 3)
+                .unwrap();
+            for (i, f) in part.iter().enumerate() {
+                assert_eq!(
+                    f.coefficients(),
+                    all[start + i].coefficients(),
+                    "{method:?} probe {}",
+                    start + i
+                );
+            }
+        }
+    }
+}
