@@ -20,12 +20,15 @@ from ._sfr import (
     Expansion,
     Mixture,
     ProbeFitter,
+    error_metrics,
     fit,
     fit_image,
     fit_images,
     fit_mixture,
     fit_probes,
     load_model,
+    ssim,
+    survey,
 )
 
 __all__ = [
@@ -41,10 +44,13 @@ __all__ = [
     "ModelError",
     "ProbeFitter",
     "SfrError",
+    "error_metrics",
     "fit",
     "fit_image",
     "fit_images",
     "fit_mixture",
     "fit_probes",
     "load_model",
+    "ssim",
+    "survey",
 ]

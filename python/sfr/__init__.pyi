@@ -254,3 +254,26 @@ def fit_mixture(
     tolerance: float = 1e-7,
 ) -> tuple[Mixture, EmResult]:
     """Fits a lobe mixture by EM (components None or "auto": chosen by BIC up to max_components)."""
+
+def survey(
+    dirs: _ArrayLike | None = None,
+    values: _ArrayLike | None = None,
+    weights: _ArrayLike | None = None,
+    *,
+    image: _Path | None = None,
+    projection: Literal["equirect", "equirect-blender", "equirect-radiance", "matcap"] = "equirect",
+    domain: Literal["sphere", "hemisphere"] | None = None,
+    representations: Sequence[str] | None = None,
+    quick: bool = True,
+    seed: int = 0,
+    name: str | None = None,
+) -> dict[str, Any]:
+    """The survey of an image or samples: a dict with ``rows``, a list of dicts (the columns of survey.json)."""
+
+def error_metrics(
+    reference: _ArrayLike, reconstruction: _ArrayLike, weights: _ArrayLike | None = None
+) -> dict[str, float]:
+    """Weighted rmse, relative_rmse and max_error of a reconstruction, (n,) or (n, channels)."""
+
+def ssim(a: _ArrayLike, b: _ArrayLike, mask: _ArrayLike | None = None) -> float | None:
+    """Mean SSIM (Wang et al. 2004) of two (height, width) images over the valid region and the mask."""

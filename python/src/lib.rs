@@ -18,6 +18,7 @@ mod errors;
 mod expansion;
 mod mixture;
 mod probes;
+mod survey;
 
 use pyo3::prelude::*;
 
@@ -33,6 +34,9 @@ fn _sfr(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(expansion::load_model, m)?)?;
     m.add_function(wrap_pyfunction!(probes::fit_probes, m)?)?;
     m.add_function(wrap_pyfunction!(probes::fit_images, m)?)?;
+    m.add_function(wrap_pyfunction!(survey::survey, m)?)?;
+    m.add_function(wrap_pyfunction!(survey::error_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(survey::ssim, m)?)?;
     m.add_function(wrap_pyfunction!(mixture::fit_mixture, m)?)?;
     m.add("GENERATED_MAX_DEGREE", sfr_core::GENERATED_MAX_DEGREE)?;
     Ok(())
