@@ -211,6 +211,9 @@ enum Command {
         /// Binding (HLSL register b) of the uniform buffer.
         #[arg(long, default_value_t = 0)]
         binding: u32,
+        /// Also emit the gradient function (values and surface gradients, `sfr_F_gradient`; bases only).
+        #[arg(long)]
+        gradient: bool,
         /// Write the code to this file (atomically) instead of stdout.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -487,16 +490,30 @@ fn main() -> ExitCode {
             regularization,
             layout,
             out,
-        } => match (max_rmse, basis) {
-            (max_rmse, basis) if input.len() > 1 || input[0].is_dir() => match (max_rmse, basis) {
-                (Some(_), _) => Err(
+        } => {
+            let many = input.len() > 1 || input[0].is_dir();
+            match (max_rmse, basis) {
+                (Some(_), Some(_)) => Err(
+                    "--basis and --max-rmse exclude each other (restrict a selection with --family)"
+                        .into(),
+                ),
+                (Some(_), None) if many => Err(
                     "--max-rmse selects a representation for one input; give a single --input file"
                         .into(),
                 ),
+                (Some(target), None) => survey::select_command(&survey::SelectArgs {
+                    input: &input[0],
+                    target,
+                    metric: &metric,
+                    families: &families,
+                    domain: &domain,
+                    seed,
+                    layout: layout.into(),
+                    out: &out,
+                }),
                 (None, None) => Err("--basis is required (or --max-rmse to select one)".into()),
-                (None, Some(basis)) => probes::fit_many_command(
-                    &input,
-                    &fitting::FitArgs {
+                (None, Some(basis)) => {
+                    let args = fitting::FitArgs {
                         input: &input[0],
                         basis: &basis,
                         degree,
@@ -505,35 +522,15 @@ fn main() -> ExitCode {
                         regularization,
                         layout: layout.into(),
                         out: &out,
-                    },
-                ),
-            },
-            (Some(_), Some(_)) => Err(
-                "--basis and --max-rmse exclude each other (restrict a selection with --family)"
-                    .into(),
-            ),
-            (Some(target), None) => survey::select_command(&survey::SelectArgs {
-                input: &input[0],
-                target,
-                metric: &metric,
-                families: &families,
-                domain: &domain,
-                seed,
-                layout: layout.into(),
-                out: &out,
-            }),
-            (None, None) => Err("--basis is required (or --max-rmse to select one)".into()),
-            (None, Some(basis)) => fitting::fit_command(&fitting::FitArgs {
-                input: &input[0],
-                basis: &basis,
-                degree,
-                method: &method,
-                window: &window,
-                regularization,
-                layout: layout.into(),
-                out: &out,
-            }),
-        },
+                    };
+                    if many {
+                        probes::fit_many_command(&input, &args)
+                    } else {
+                        fitting::fit_command(&args)
+                    }
+                }
+            }
+        }
         Command::Eval { model, dir } => {
             parse_dir(&dir).and_then(|d| match io::read_model(&model)? {
                 Model::Mixture(m) => mixture::eval_command(&m.mixture, d),
@@ -581,6 +578,7 @@ fn main() -> ExitCode {
             channels,
             group,
             binding,
+            gradient,
             out,
         } => shader::shader_command(&shader::ShaderArgs {
             family: family.as_deref(),
@@ -593,6 +591,7 @@ fn main() -> ExitCode {
             channels,
             group,
             binding,
+            gradient,
             out: out.as_deref(),
         }),
         Command::Render {

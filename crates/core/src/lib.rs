@@ -15,6 +15,19 @@
 //! # Ok::<(), sfr_core::BasisError>(())
 //! ```
 
+// Without any family feature no generated kernel exists: the batched machinery that runs them is then unused,
+// and the dispatch over families has no arm (every family takes the runtime recurrences).
+#![cfg_attr(
+    not(any(
+        feature = "sh",
+        feature = "hsh",
+        feature = "hbasis",
+        feature = "zernike",
+        feature = "makhotkin"
+    )),
+    allow(dead_code, unreachable_code)
+)]
+
 mod basis;
 pub mod batch;
 pub mod convention;

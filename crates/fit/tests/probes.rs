@@ -66,6 +66,19 @@ fn batch_vs_single(
     worst
 }
 
+/// The spherical quadrature and its directions and weights as a direction set (values 0).
+fn sphere_grid() -> (SphereQuadrature, Samples) {
+    let q = quadrature(Domain::Sphere);
+    let grid = Samples::new(
+        q.dirs.clone(),
+        vec![0.0; q.dirs.len()],
+        1,
+        Some(q.weights.clone()),
+    )
+    .unwrap();
+    (q, grid)
+}
+
 fn quadrature(domain: Domain) -> SphereQuadrature {
     match domain {
         Domain::Sphere => SphereQuadrature::sphere(24, 48),
@@ -133,14 +146,7 @@ fn an_image_grid_with_a_hemispherical_family_uses_the_upper_rows() {
 
 #[test]
 fn windows_and_regularization_agree_with_single_fits() {
-    let q = quadrature(Domain::Sphere);
-    let grid = Samples::new(
-        q.dirs.clone(),
-        vec![0.0; q.dirs.len()],
-        1,
-        Some(q.weights.clone()),
-    )
-    .unwrap();
+    let (q, grid) = sphere_grid();
     let values = random_probes(&q.dirs, 3, 1, 3);
     let basis = Basis::new(Family::Sh, 8).unwrap();
     for options in [
@@ -165,14 +171,7 @@ fn windows_and_regularization_agree_with_single_fits() {
 
 #[test]
 fn the_batch_does_not_depend_on_the_thread_count() {
-    let q = quadrature(Domain::Sphere);
-    let grid = Samples::new(
-        q.dirs.clone(),
-        vec![0.0; q.dirs.len()],
-        1,
-        Some(q.weights.clone()),
-    )
-    .unwrap();
+    let (q, grid) = sphere_grid();
     // 70 probes x 3 channels: several column blocks
     let values = random_probes(&q.dirs, 70, 3, 5);
     let basis = Basis::new(Family::Sh, 6).unwrap();
@@ -196,9 +195,8 @@ fn the_batch_does_not_depend_on_the_thread_count() {
 
 #[test]
 fn bad_batches_are_typed_errors() {
-    let q = quadrature(Domain::Sphere);
+    let (q, grid) = sphere_grid();
     let m = q.dirs.len();
-    let grid = Samples::new(q.dirs.clone(), vec![0.0; m], 1, Some(q.weights.clone())).unwrap();
     let fitter = ProbeFitter::new(
         &grid,
         &Basis::new(Family::Sh, 4).unwrap(),
@@ -253,14 +251,7 @@ fn bad_batches_are_typed_errors() {
 
 #[test]
 fn bad_fits_are_refused_when_the_fitter_is_built() {
-    let q = quadrature(Domain::Sphere);
-    let grid = Samples::new(
-        q.dirs.clone(),
-        vec![0.0; q.dirs.len()],
-        1,
-        Some(q.weights.clone()),
-    )
-    .unwrap();
+    let (_, grid) = sphere_grid();
     let lsq = FitOptions::default();
     let projection = FitOptions {
         method: FitMethod::Projection,
@@ -309,14 +300,7 @@ fn bad_fits_are_refused_when_the_fitter_is_built() {
 #[test]
 fn a_probe_fits_the_same_alone_and_in_any_batch() {
     // what lets a batch be split across processes (Dask) without changing a bit of the result
-    let q = quadrature(Domain::Sphere);
-    let grid = Samples::new(
-        q.dirs.clone(),
-        vec![0.0; q.dirs.len()],
-        1,
-        Some(q.weights.clone()),
-    )
-    .unwrap();
+    let (q, grid) = sphere_grid();
     let per_probe = q.dirs.len() * 3;
     let values = random_probes(&q.dirs, 70, 3, 13);
     for method in [FitMethod::LeastSquares, FitMethod::Projection] {
