@@ -19,6 +19,7 @@ pub struct ShaderArgs<'a> {
     pub channels: usize,
     pub group: u32,
     pub binding: u32,
+    pub gradient: bool,
     pub out: Option<&'a Path>,
 }
 
@@ -57,9 +58,15 @@ pub fn shader_command(a: &ShaderArgs<'_>) -> Result<String, String> {
                 let code = shader
                     .reconstruct(&Coefficients::Baked(fitted.coefficients()))
                     .map_err(|e| e.to_string())?;
-                (code, format!("{f} degree {d}, baked"))
+                (
+                    with_gradient(code, &shader, a.gradient),
+                    format!("{f} degree {d}, baked"),
+                )
             }
             Model::Mixture(m) => {
+                if a.gradient {
+                    return Err("--gradient is for basis shaders, not mixtures".into());
+                }
                 if family.is_some() || a.degree.is_some() {
                     return Err(format!(
                         "{} is a mixture model: --family and --degree do not apply",
@@ -71,6 +78,9 @@ pub fn shader_command(a: &ShaderArgs<'_>) -> Result<String, String> {
                 (code, format!("{} mixture, baked", m.mixture.kind))
             }
         },
+        (None, Some(_)) if a.gradient => {
+            return Err("--gradient is for basis shaders, not mixtures".into());
+        }
         (None, Some(lobe)) => {
             let kind: LobeKind = lobe
                 .parse()
@@ -101,7 +111,10 @@ pub fn shader_command(a: &ShaderArgs<'_>) -> Result<String, String> {
                     binding: a.binding,
                 })
                 .map_err(|e| e.to_string())?;
-            (code, format!("{family} degree {degree}, uniform"))
+            (
+                with_gradient(code, &shader, a.gradient),
+                format!("{family} degree {degree}, uniform"),
+            )
         }
     };
     match a.out {
@@ -118,4 +131,13 @@ pub fn shader_command(a: &ShaderArgs<'_>) -> Result<String, String> {
             .map_err(|e| format!("cannot write JSON: {e}"))
         }
     }
+}
+
+/// `code` followed by the shader's gradient function when `gradient` (`--gradient`).
+fn with_gradient(mut code: String, shader: &BasisShader, gradient: bool) -> String {
+    if gradient {
+        code.push('\n');
+        code.push_str(&shader.gradient_function());
+    }
+    code
 }

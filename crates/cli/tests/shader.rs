@@ -132,6 +132,36 @@ fn families_and_lobes_from_uniforms() {
 }
 
 #[test]
+fn gradients_on_request() {
+    let code = stdout(&sfr(&[
+        "shader",
+        "--family",
+        "hsh",
+        "--degree",
+        "3",
+        "--lang",
+        "wgsl",
+        "--gradient",
+    ]));
+    assert!(code.contains("fn sfr_hsh3_reconstruct(d: vec3<f32>) -> f32"));
+    assert!(code.contains("fn sfr_hsh3_gradient(d: vec3<f32>) -> array<f32, 64>"));
+    let plain = stdout(&sfr(&[
+        "shader", "--family", "hsh", "--degree", "3", "--lang", "wgsl",
+    ]));
+    assert!(!plain.contains("_gradient"));
+    assert_one_line_error(&[
+        "shader",
+        "--lobe",
+        "vmf",
+        "--components",
+        "2",
+        "--lang",
+        "wgsl",
+        "--gradient",
+    ]);
+}
+
+#[test]
 fn bad_arguments_are_one_line_errors() {
     for args in [
         &[

@@ -206,6 +206,24 @@ pub fn program_of(family: Family, degree: u32) -> Result<&'static Program, Shade
         .ok_or(ShaderError::Degree { family, degree })
 }
 
+/// The gradient program of `family` at `degree`: `4 n` outputs, value `k` at `4k` and its surface gradient (the
+/// gradient of `f(d / |d|)` at the unit direction, tangent to the sphere) at `4k + 1 .. 4k + 3`, from the
+/// program of [`program_of`] by forward-mode differentiation in the generator (`docs/SHADERS.md`, "Gradients").
+///
+/// ```
+/// // Y_1^0 = sqrt(3 / 4π) z: its surface gradient at the equator (1, 0, 0) is sqrt(3 / 4π) (0, 0, 1)
+/// let g = sfr_shader::gradient_of(sfr_core::Family::Sh, 1)?.compile().unwrap();
+/// let mut out = [0.0f32; 16];
+/// g.run_f32([1.0, 0.0, 0.0], &mut out);
+/// assert!((out[8 + 3] - 0.48860252).abs() < 1e-7 && out[8 + 1].abs() < 1e-7);
+/// # Ok::<(), sfr_shader::ShaderError>(())
+/// ```
+pub fn gradient_of(family: Family, degree: u32) -> Result<&'static Program, ShaderError> {
+    generated::gradients(family.name())
+        .and_then(|ps| ps.iter().find(|p| p.degree == degree))
+        .ok_or(ShaderError::Degree { family, degree })
+}
+
 /// The direction rule of every emitted evaluator, from the inputs `dx, dy, dz` to the unit `x, y, z` the
 /// program reads. On the sphere: `d / |d|` (the zero vector gives NaN). On the upper hemisphere: `z` is first
 /// clamped to `max(z, 0)`, so a direction below the horizon is evaluated at the horizon direction of the same
@@ -343,9 +361,13 @@ impl BasisShader {
     }
 
     fn eval_function(&self) -> String {
+        self.function(&self.eval_name(), self.program)
+    }
+
+    /// `name(d)` computing the outputs of `program` after the direction preamble.
+    fn function(&self, name: &str, program: &Program) -> String {
         let s = self.style;
-        let n = self.program.len;
-        let name = self.eval_name();
+        let n = program.len;
         let ty = s.scalar();
         let v3 = s.vector(3);
         let mut out = match s.lang {
@@ -361,12 +383,46 @@ impl BasisShader {
             out.push_str(&format!("    {}\n", s.let_(v, &format!("d.{c}"))));
         }
         out.push_str(&s.stmts(preamble(self.family.domain()), "b", "    "));
-        out.push_str(&s.stmts(self.program.stmts, "b", "    "));
+        out.push_str(&s.stmts(program.stmts, "b", "    "));
         if s.lang == Lang::Wgsl {
             out.push_str("    return b;\n");
         }
         out.push_str("}\n");
         out
+    }
+
+    /// The name of the gradient function.
+    pub fn gradient_name(&self) -> String {
+        format!("{}_gradient", self.stem())
+    }
+
+    /// The gradient function, with the language's directives first: WGSL
+    /// `fn sfr_F_gradient(d: vec3<T>) -> array<T, 4N>`; GLSL and HLSL `void sfr_F_gradient(vec3 d, out float
+    /// b[4N])`. Entries `4k .. 4k + 3` are basis value `k` and its surface gradient at `d / |d|` (tangent to the
+    /// sphere; on the upper hemisphere at the clamped direction, as the evaluation). [`gradient_of`] has the
+    /// program; near the poles and the horizon some families' gradients are unbounded (`docs/SHADERS.md`).
+    pub fn gradient(&self) -> String {
+        let mut out = self.header("values and surface gradients");
+        out.push_str(&self.gradient_function());
+        out
+    }
+
+    /// The gradient function alone, without directives: to append to the code of [`BasisShader::eval`] or
+    /// [`BasisShader::reconstruct`] of the same shader.
+    pub fn gradient_function(&self) -> String {
+        let program = gradient_of(self.family, self.program.degree)
+            .expect("every program has a gradient program");
+        self.function(&self.gradient_name(), program)
+    }
+
+    /// What the emitted gradient function computes, on the CPU: preamble and gradient program, inputs
+    /// `dx, dy, dz`, `4 n` outputs.
+    pub fn cpu_gradient(&self) -> Result<Compiled, CompileError> {
+        let program = gradient_of(self.family, self.program.degree)
+            .expect("every program has a gradient program");
+        let mut stmts = preamble(self.family.domain()).to_vec();
+        stmts.extend_from_slice(program.stmts);
+        interpret::compile(&["dx", "dy", "dz"], &stmts, program.len)
     }
 
     /// The evaluation function and a reconstruction function `sfr_F_reconstruct(d) -> value` (a scalar for

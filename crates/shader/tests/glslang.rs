@@ -1,6 +1,6 @@
 //! Every emitted GLSL 4.50, GLSL ES 3.00 and HLSL program compiles with glslangValidator (Debian's
-//! `glslang-tools`): 79 programs x {f32, f16} x {evaluation, uniform reconstruction, baked reconstruction}
-//! per language, and 18 lobe-mixture modules (6 kinds x {baked scalar, baked colour, uniform colour}), each
+//! `glslang-tools`): 79 programs x {f32, f16} x {evaluation, uniform reconstruction, baked reconstruction,
+//! gradient} per language, and 18 lobe-mixture modules (6 kinds x {baked scalar, baked colour, uniform colour}), each
 //! with an entry point calling it (GLSL and HLSL compute shaders, GLSL ES a fragment
 //! shader). Without glslangValidator the test is skipped with a message, unless `SFR_REQUIRE_GLSLANG=1`
 //! (CI) makes that a failure.
@@ -126,7 +126,7 @@ fn check(lang: Lang) {
         "{} {lang} modules compile with glslangValidator",
         jobs.len()
     );
-    assert_eq!(jobs.len(), 79 * 2 * 3 + 18);
+    assert_eq!(jobs.len(), 79 * 2 * 4 + 18);
 }
 
 #[test]

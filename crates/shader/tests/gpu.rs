@@ -48,9 +48,9 @@ fn gpu() -> Result<Gpu, String> {
     })
 }
 
-/// A compute shader evaluating `shader` at every direction of a storage buffer into another, `n` values each.
-fn module_source(shader: &BasisShader) -> String {
-    let n = shader.len();
+/// A compute shader calling `function` (returning `n` values) of `code` at every direction of a storage buffer,
+/// into another.
+fn module_source(code: &str, function: &str, n: usize) -> String {
     format!(
         "{code}
 @group(0) @binding(0) var<storage, read> sfr_dirs: array<vec4<f32>>;
@@ -61,21 +61,19 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {{
     if (i >= arrayLength(&sfr_dirs)) {{
         return;
     }}
-    var b = {eval}(sfr_dirs[i].xyz);
+    var b = {function}(sfr_dirs[i].xyz);
     for (var k = 0u; k < {n}u; k++) {{
         sfr_values[i * {n}u + k] = b[k];
     }}
 }}
 ",
-        code = shader.eval(),
-        eval = shader.eval_name(),
     )
 }
 
-/// The shader's values at `dirs` (unit f32 directions), `dirs.len() x n`, read back from the device.
-fn run(gpu: &Gpu, shader: &BasisShader, dirs: &[[f32; 3]]) -> Vec<f32> {
-    let n = shader.len();
-    let source = module_source(shader);
+/// The `n` values of `function` of `code` at `dirs` (unit f32 directions), `dirs.len() x n`, read back from the
+/// device.
+fn run(gpu: &Gpu, code: &str, function: &str, n: usize, dirs: &[[f32; 3]]) -> Vec<f32> {
+    let source = module_source(code, function, n);
     let module = gpu
         .device
         .create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -152,10 +150,10 @@ fn run(gpu: &Gpu, shader: &BasisShader, dirs: &[[f32; 3]]) -> Vec<f32> {
         .collect()
 }
 
-#[test]
-fn wgsl_evaluation_on_a_vulkan_device_agrees_with_the_rust_f32_evaluators() {
-    let gpu = match gpu() {
-        Ok(g) => g,
+/// The device, or `None` (the test then passes with a message) unless `SFR_REQUIRE_VULKAN=1`.
+fn device_or_skip() -> Option<Gpu> {
+    match gpu() {
+        Ok(g) => Some(g),
         Err(why) if std::env::var("SFR_REQUIRE_VULKAN").as_deref() == Ok("1") => {
             panic!("SFR_REQUIRE_VULKAN=1 but {why} (install mesa-vulkan-drivers)")
         }
@@ -163,8 +161,15 @@ fn wgsl_evaluation_on_a_vulkan_device_agrees_with_the_rust_f32_evaluators() {
             eprintln!(
                 "skipped: {why} (install mesa-vulkan-drivers, or set SFR_REQUIRE_VULKAN=1 to fail)"
             );
-            return;
+            None
         }
+    }
+}
+
+#[test]
+fn wgsl_evaluation_on_a_vulkan_device_agrees_with_the_rust_f32_evaluators() {
+    let Some(gpu) = device_or_skip() else {
+        return;
     };
     eprintln!("device: {}", gpu.name);
     let all = directions(2000);
@@ -184,7 +189,13 @@ fn wgsl_evaluation_on_a_vulkan_device_agrees_with_the_rust_f32_evaluators() {
                 .filter(|d| family.domain() == Domain::Sphere || d[2] >= 0.0)
                 .map(|d| d.map(|c| c as f32))
                 .collect();
-            let got = run(&gpu, &shader, &dirs);
+            let got = run(
+                &gpu,
+                &shader.eval(),
+                &shader.eval_name(),
+                shader.len(),
+                &dirs,
+            );
             let n = basis.len();
             let cpu = shader.cpu().unwrap();
             let f32r = |v: f64| v as f32 as f64;
@@ -227,4 +238,55 @@ fn wgsl_evaluation_on_a_vulkan_device_agrees_with_the_rust_f32_evaluators() {
         worst.0, worst.1
     );
     assert_eq!(programs, 7 * 5 + 2);
+}
+
+/// The gradient functions on the device: every family at degrees 1, 3 and 6 (and `h4`, `h6`), at directions where
+/// every family's gradient is bounded (`tests/gradient.rs`), held to the accuracy of the gradient program run on
+/// the CPU in f32, against the same program in f64.
+#[test]
+fn wgsl_gradients_on_a_vulkan_device_agree_with_the_programs() {
+    let Some(gpu) = device_or_skip() else {
+        return;
+    };
+    let all = directions(1000);
+    let mut programs = 0;
+    for family in Family::ALL {
+        let degrees: Vec<u32> = match family.fixed_degree() {
+            Some(d) => vec![d],
+            None => vec![1, 3, 6],
+        };
+        for degree in degrees {
+            let shader = BasisShader::new(family, degree, Lang::Wgsl, Precision::F32).unwrap();
+            let dirs: Vec<[f32; 3]> = all
+                .iter()
+                .filter(|d| match family.domain() {
+                    Domain::Sphere => d[2].abs() < 0.98,
+                    Domain::UpperHemisphere => (0.05..0.98).contains(&d[2]),
+                })
+                .map(|d| d.map(|c| c as f32))
+                .collect();
+            let n = 4 * shader.len();
+            let got = run(&gpu, &shader.gradient(), &shader.gradient_name(), n, &dirs);
+            let cpu = shader.cpu_gradient().unwrap();
+            let f32r = |v: f64| v as f32 as f64;
+            let (mut exact, mut rounded) = (vec![0.0f64; n], vec![0.0f64; n]);
+            let (mut cpu_err, mut device_err) = (0.0f64, 0.0f64);
+            for (d, row) in dirs.iter().zip(got.chunks_exact(n)) {
+                let d64 = d.map(f64::from);
+                cpu.run_rounded(&d64, &|v| v, &mut exact);
+                cpu.run_rounded(&d64, &f32r, &mut rounded);
+                for k in 0..n {
+                    let scale = exact[k].abs().max(1.0);
+                    cpu_err = cpu_err.max((rounded[k] - exact[k]).abs() / scale);
+                    device_err = device_err.max((f64::from(row[k]) - exact[k]).abs() / scale);
+                }
+            }
+            assert!(
+                device_err <= 2.0 * cpu_err + f64::from(f32::EPSILON),
+                "{family} {degree} gradients: device error {device_err:.2e}, f32 CPU error {cpu_err:.2e}"
+            );
+            programs += 1;
+        }
+    }
+    assert_eq!(programs, 7 * 3 + 2);
 }

@@ -1,5 +1,5 @@
 //! Every emitted WGSL program parses and validates with naga: 79 programs (9 families, degrees 0..=10, `h4`
-//! and `h6` at their one degree) x {f32, f16} x {evaluation, uniform reconstruction, baked reconstruction},
+//! and `h6` at their one degree) x {f32, f16} x {evaluation, uniform reconstruction, baked reconstruction, gradient},
 //! each with a compute entry point calling it. The f32 GLSL 4.50 programs also go through naga's GLSL
 //! front end and validator.
 
@@ -36,7 +36,7 @@ fn every_wgsl_program_validates() {
         }
     }
     eprintln!("validated {count} WGSL modules");
-    assert_eq!(count, 79 * 2 * 3);
+    assert_eq!(count, 79 * 2 * 4);
 }
 
 #[test]
@@ -57,7 +57,7 @@ fn every_f32_glsl_program_validates_in_naga() {
         }
     }
     eprintln!("validated {count} GLSL modules with naga");
-    assert_eq!(count, 79 * 3);
+    assert_eq!(count, 79 * 4);
 }
 
 /// The f32 constants arrive in naga's IR exactly as the Rust f32 evaluator has them: every f32 literal of

@@ -7,6 +7,7 @@
 pub mod bases;
 pub mod emit;
 pub mod exact;
+pub mod gradient;
 pub mod shader;
 
 use emit::{Ops, Prec};

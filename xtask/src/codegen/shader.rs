@@ -23,7 +23,7 @@ const H6_FROM_HBASIS: [usize; 6] = [0, 1, 2, 3, 4, 8];
 
 /// One neutral statement: a local (`name = expr`) or an output (`out[index] = expr`).
 #[derive(Clone, Debug, PartialEq)]
-enum Stmt {
+pub enum Stmt {
     Let(String, String),
     Out(usize, String),
 }
@@ -227,7 +227,8 @@ fn stmt_tokens(s: &Stmt) -> TokenStream {
     }
 }
 
-/// One table file: `PROGRAMS`, the programs of `name` at `degrees` (in order).
+/// One table file: `PROGRAMS`, the programs of `name` at `degrees` (in order), and `GRADIENTS`, their gradient
+/// programs ([`super::gradient`]: value and surface gradient of every function).
 fn table_file(name: &str, title: &str, programs: &[(u32, usize, Vec<Stmt>)]) -> String {
     let doc = format!(
         " {title}: language-neutral straight-line programs (`docs/SHADERS.md`), degrees {}.",
@@ -237,26 +238,38 @@ fn table_file(name: &str, title: &str, programs: &[(u32, usize, Vec<Stmt>)]) -> 
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let mut names = Vec::new();
-    let items: Vec<TokenStream> = programs
-        .iter()
-        .map(|(degree, len, stmts)| {
-            let lets = stmts.iter().filter(|s| matches!(s, Stmt::Let(..))).count();
-            let doc = format!(" {name} up to degree {degree}: {len} values, {lets} locals.");
-            let body = stmts.iter().map(stmt_tokens);
-            let len = Literal::usize_unsuffixed(*len);
-            let item = proc_macro2::Ident::new(
-                &format!("{}{degree}", name.replace('-', "_").to_uppercase()),
-                proc_macro2::Span::call_site(),
-            );
-            let deg = Literal::u32_unsuffixed(*degree);
-            names.push(item.clone());
-            quote! {
-                #[doc = #doc]
-                const #item: Program = Program { family: #name, degree: #deg, len: #len, stmts: &[#(#body),*] };
-            }
-        })
-        .collect();
+    let item = |degree: u32, len: usize, stmts: &[Stmt], suffix: &str, what: &str| {
+        let lets = stmts.iter().filter(|s| matches!(s, Stmt::Let(..))).count();
+        let doc = format!(" {name} up to degree {degree}{what}: {len} values, {lets} locals.");
+        let body = stmts.iter().map(stmt_tokens);
+        let len = Literal::usize_unsuffixed(len);
+        let ident = proc_macro2::Ident::new(
+            &format!("{}{degree}{suffix}", name.replace('-', "_").to_uppercase()),
+            proc_macro2::Span::call_site(),
+        );
+        let deg = Literal::u32_unsuffixed(degree);
+        let tokens = quote! {
+            #[doc = #doc]
+            const #ident: Program = Program { family: #name, degree: #deg, len: #len, stmts: &[#(#body),*] };
+        };
+        (ident, tokens)
+    };
+    let (mut names, mut gradient_names, mut items) = (Vec::new(), Vec::new(), Vec::new());
+    for (degree, len, stmts) in programs {
+        let (ident, tokens) = item(*degree, *len, stmts, "", "");
+        names.push(ident);
+        items.push(tokens);
+        let g = super::gradient::gradient(stmts, *len);
+        let (ident, tokens) = item(
+            *degree,
+            4 * len,
+            &g,
+            "_GRADIENT",
+            ", values and surface gradients",
+        );
+        gradient_names.push(ident);
+        items.push(tokens);
+    }
     let n = Literal::usize_unsuffixed(programs.len());
     super::format(quote! {
         #![doc = #doc]
@@ -264,6 +277,8 @@ fn table_file(name: &str, title: &str, programs: &[(u32, usize, Vec<Stmt>)]) -> 
         #(#items)*
         /// The programs, by increasing degree.
         pub(crate) static PROGRAMS: [Program; #n] = [#(#names),*];
+        /// Their gradient programs: outputs `4k .. 4k + 3` are value `k` and its surface gradient.
+        pub(crate) static GRADIENTS: [Program; #n] = [#(#gradient_names),*];
     })
 }
 
@@ -281,6 +296,13 @@ fn mod_file(names: &[(String, String)]) -> String {
         pub(crate) fn programs(name: &str) -> Option<&'static [Program]> {
             match name {
                 #(#family_names => Some(&#mods::PROGRAMS),)*
+                _ => None,
+            }
+        }
+        /// The gradient programs of the family named `name`, by increasing degree.
+        pub(crate) fn gradients(name: &str) -> Option<&'static [Program]> {
+            match name {
+                #(#family_names => Some(&#mods::GRADIENTS),)*
                 _ => None,
             }
         }

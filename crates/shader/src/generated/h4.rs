@@ -17,5 +17,45 @@ const H41: Program = Program {
         Stmt::Out(3, "-0.690988298942671 * x"),
     ],
 };
+/// h4 up to degree 1, values and surface gradients: 16 values, 14 locals.
+const H41_GRADIENT: Program = Program {
+    family: "h4",
+    degree: 1,
+    len: 16,
+    stmts: &[
+        Stmt::Let("p1_0", "1.381976597885342 * z - 0.690988298942671"),
+        Stmt::Let("p1_0_gz", "1.381976597885342"),
+        Stmt::Out(0, "0.3989422804014327"),
+        Stmt::Out(1, "0.0"),
+        Stmt::Out(2, "0.0"),
+        Stmt::Out(3, "0.0"),
+        Stmt::Out(4, "-0.690988298942671 * y"),
+        Stmt::Let("o1_gx", "0.0"),
+        Stmt::Let("o1_gy", "-0.690988298942671"),
+        Stmt::Let("o1_gz", "0.0"),
+        Stmt::Let("o1_gd", "o1_gx * x + o1_gy * y + o1_gz * z"),
+        Stmt::Out(5, "o1_gx - o1_gd * x"),
+        Stmt::Out(6, "o1_gy - o1_gd * y"),
+        Stmt::Out(7, "o1_gz - o1_gd * z"),
+        Stmt::Out(8, "p1_0"),
+        Stmt::Let("o2_gx", "0.0"),
+        Stmt::Let("o2_gy", "0.0"),
+        Stmt::Let("o2_gz", "p1_0_gz"),
+        Stmt::Let("o2_gd", "o2_gx * x + o2_gy * y + o2_gz * z"),
+        Stmt::Out(9, "o2_gx - o2_gd * x"),
+        Stmt::Out(10, "o2_gy - o2_gd * y"),
+        Stmt::Out(11, "o2_gz - o2_gd * z"),
+        Stmt::Out(12, "-0.690988298942671 * x"),
+        Stmt::Let("o3_gx", "-0.690988298942671"),
+        Stmt::Let("o3_gy", "0.0"),
+        Stmt::Let("o3_gz", "0.0"),
+        Stmt::Let("o3_gd", "o3_gx * x + o3_gy * y + o3_gz * z"),
+        Stmt::Out(13, "o3_gx - o3_gd * x"),
+        Stmt::Out(14, "o3_gy - o3_gd * y"),
+        Stmt::Out(15, "o3_gz - o3_gd * z"),
+    ],
+};
 /// The programs, by increasing degree.
 pub(crate) static PROGRAMS: [Program; 1] = [H41];
+/// Their gradient programs: outputs `4k .. 4k + 3` are value `k` and its surface gradient.
+pub(crate) static GRADIENTS: [Program; 1] = [H41_GRADIENT];

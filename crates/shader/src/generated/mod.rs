@@ -28,3 +28,18 @@ pub(crate) fn programs(name: &str) -> Option<&'static [Program]> {
         _ => None,
     }
 }
+/// The gradient programs of the family named `name`, by increasing degree.
+pub(crate) fn gradients(name: &str) -> Option<&'static [Program]> {
+    match name {
+        "sh" => Some(&sh::GRADIENTS),
+        "hsh" => Some(&hsh::GRADIENTS),
+        "hbasis" => Some(&hbasis::GRADIENTS),
+        "h4" => Some(&h4::GRADIENTS),
+        "h6" => Some(&h6::GRADIENTS),
+        "zernike" => Some(&zernike::GRADIENTS),
+        "makhotkin" => Some(&makhotkin::GRADIENTS),
+        "makhotkin-orthogonal" => Some(&makhotkin_orthogonal::GRADIENTS),
+        "makhotkin-modified" => Some(&makhotkin_modified::GRADIENTS),
+        _ => None,
+    }
+}

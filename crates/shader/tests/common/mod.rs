@@ -67,9 +67,11 @@ pub enum Kind {
     Uniform,
     /// Reconstruction of one channel, coefficients baked in.
     Baked,
+    /// The gradient function (values and surface gradients).
+    Gradient,
 }
 
-pub const KINDS: [Kind; 3] = [Kind::Eval, Kind::Uniform, Kind::Baked];
+pub const KINDS: [Kind; 4] = [Kind::Eval, Kind::Uniform, Kind::Baked, Kind::Gradient];
 
 /// A complete shader module: the emitted code and a compute (fragment for GLSL ES) entry point `main`
 /// that calls it and stores the result.
@@ -90,7 +92,9 @@ pub fn module(shader: &BasisShader, lang: Lang, precision: Precision, kind: Kind
                 .reconstruct(&Coefficients::Baked(&c[..1]))
                 .expect("baked reconstruction")
         }
+        Kind::Gradient => shader.gradient(),
     };
+    let grad = shader.gradient_name();
     let f16 = precision == Precision::F16;
     let eval = shader.eval_name();
     let rec = shader.reconstruct_name();
@@ -109,6 +113,10 @@ pub fn module(shader: &BasisShader, lang: Lang, precision: Precision, kind: Kind
                     format!("let v = {rec}({dir});\n    sfr_out[0] = f32(v.x + v.y + v.z);")
                 }
                 Kind::Baked => format!("sfr_out[0] = f32({rec}({dir}));"),
+                Kind::Gradient => format!(
+                    "let g = {grad}({dir});\n    sfr_out[0] = f32(g[1]) + f32(g[{}]);",
+                    4 * n - 1
+                ),
             };
             format!(
                 "{code}\n@group(3) @binding(0) var<storage, read_write> sfr_out: array<f32>;\n@compute @workgroup_size(1)\nfn main() {{\n    {body}\n}}\n"
@@ -135,6 +143,11 @@ pub fn module(shader: &BasisShader, lang: Lang, precision: Precision, kind: Kind
                     format!("{v3} v = {rec}({dir});\n    float r = float(v.x + v.y + v.z);")
                 }
                 Kind::Baked => format!("float r = float({rec}({dir}));"),
+                Kind::Gradient => format!(
+                    "{t} g[{}];\n    {grad}({dir}, g);\n    float r = float(g[1]) + float(g[{}]);",
+                    4 * n,
+                    4 * n - 1
+                ),
             };
             if es {
                 format!(
@@ -162,6 +175,11 @@ pub fn module(shader: &BasisShader, lang: Lang, precision: Precision, kind: Kind
                     format!("{v3} v = {rec}({dir});\n    float r = (float)(v.x + v.y + v.z);")
                 }
                 Kind::Baked => format!("float r = (float){rec}({dir});"),
+                Kind::Gradient => format!(
+                    "{t} g[{}];\n    {grad}({dir}, g);\n    float r = (float)g[1] + (float)g[{}];",
+                    4 * n,
+                    4 * n - 1
+                ),
             };
             format!(
                 "{code}\nRWStructuredBuffer<float> sfr_out : register(u7);\n[numthreads(1, 1, 1)]\nvoid main() {{\n    {value}\n    sfr_out[0] = r;\n}}\n"
