@@ -22,9 +22,9 @@ else:
 
 @pytest.fixture(scope="module")
 def client():
-    # two worker processes under nannies (a killed worker is restarted), one thread each
+    # three worker processes under nannies (a killed worker is restarted), one thread each
     cluster = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+        n_workers=3, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
     )
     with cluster, distributed.Client(cluster) as c:
         yield c
@@ -61,16 +61,17 @@ def test_errors_are_those_of_the_local_call(client):
 
 
 def test_a_worker_killed_mid_job_costs_a_retry_not_the_job(client):
-    # SH degree 16 on 20000 directions: each worker's first task factors a 20000 x 289 system (about a second),
-    # so the job is still running when one worker is killed
-    dirs = random_dirs(20000, seed=5)
-    values = np.random.default_rng(6).normal(size=(48, 20000))
-    local = sfr.fit_probes(dirs, values, family="sh", degree=16)
+    # SH degree 20 on 30000 directions: each worker's first task factors a 30000 x 441 system (faer's SVD, one
+    # thread: about 1.5 s here, 40 times the 20 ms this test needs to see a task start and kill its worker), so
+    # the job is still running when one worker is killed
+    dirs = random_dirs(30000, seed=5)
+    values = np.random.default_rng(6).normal(size=(60, 30000))
+    local = sfr.fit_probes(dirs, values, family="sh", degree=20)
     result, failure = {}, {}
 
     def job():
         try:
-            result["fits"] = sfr.cluster.fit_probes(client, dirs, values, family="sh", degree=16, probes_per_task=2)
+            result["fits"] = sfr.cluster.fit_probes(client, dirs, values, family="sh", degree=20, probes_per_task=2)
         except Exception as e:  # reported below
             failure["error"] = e
 
@@ -92,5 +93,5 @@ def test_a_worker_killed_mid_job_costs_a_retry_not_the_job(client):
     assert not runner.is_alive() and not failure, failure
     np.testing.assert_array_equal(stacked(result["fits"]), stacked(local))
     # the killed process is gone; its nanny started a new one
-    client.wait_for_workers(2, timeout=60)
+    client.wait_for_workers(3, timeout=60)
     assert pids[victim] not in client.run(os.getpid).values()
