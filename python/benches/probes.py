@@ -4,6 +4,8 @@ Dask LocalCluster of 2 worker processes x 1 thread, with the share of the cluste
 
     python python/benches/probes.py            (the sfr package and dask[distributed] installed)
 
+Then the cost Dask adds per task: the same job in tasks of 1 and of 16 probes.
+
 Probes are equirect maps of 3 channels (random values: the cost does not depend on them), least squares with
 pixel solid angles as weights.
 """
@@ -78,6 +80,22 @@ def main():
                     f"| {w}x{h} | {degree} | {probes} | {probes / batch:.0f} | {probes / single:.0f} | "
                     f"{probes / np_time:.0f} | {probes / wall:.0f} | {100 * idle:.0f} % |"
                 )
+        # Dask's cost per task: the same job (256x128, degree 8) in tasks of 1 and of 16 probes; the extra wall
+        # time over the extra tasks
+        dirs, weights = equirect(256, 128)
+        values = np.random.default_rng(0).uniform(size=(256, 256 * 128, 3))
+        opts = {"family": "sh", "degree": 8}
+        sfr.cluster.fit_probes(client, dirs, values, weights, **opts)
+        walls = {}
+        for per_task in (1, 16):
+            walls[per_task] = best(
+                3, lambda: sfr.cluster.fit_probes(client, dirs, values, weights, probes_per_task=per_task, **opts)
+            )
+        print()
+        print(
+            f"Dask cost per task (256x128, SH 8, 256 probes): tasks of 1 {walls[1]:.2f} s, of 16 {walls[16]:.2f} s: "
+            f"{1e3 * (walls[1] - walls[16]) / (256 - 16):.1f} ms per extra task"
+        )
 
 
 if __name__ == "__main__":

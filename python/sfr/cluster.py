@@ -25,13 +25,13 @@ from typing import Any
 
 import numpy as np
 
+from ._errors import ArrayError
 from ._sfr import Expansion, ProbeFitter
 
 __all__ = ["default_probes_per_task", "fit_probes"]
 
-#: Values per task of :func:`default_probes_per_task`, in bytes. Dask's cost per task was measured at about 3 ms
-#: (docs/SCALING.md); 8 MB is about 10 probes of 256x128x3 float64, some 25 ms of fitting at SH degree 8, and
-#: a task of that size also amortizes the transfer of its values.
+#: Values per task of :func:`default_probes_per_task`, in bytes: 10 probes of 256x128x3 float64, on which Dask's
+#: cost per task (about 8 ms, ``python/benches/probes.py``) is about a tenth of the fit (docs/SCALING.md).
 TASK_BYTES = 8 << 20
 
 # per worker process: the fitters of the direction sets seen, by token (a few: jobs rarely mix many sets)
@@ -84,8 +84,8 @@ def fit_probes(
     if weights is not None:
         weights = np.ascontiguousarray(weights, dtype=np.float64)
     if values.ndim not in (2, 3):
-        # the same message and class as the local call, before anything is sent
-        ProbeFitter(dirs, weights, **options).fit(values)
+        # the local call's error, before anything is sent (and without factoring the fit here)
+        raise ArrayError(f"values must have shape (n_probes, n) or (n_probes, n, channels), not {values.shape}")
     n_probes = values.shape[0]
     if n_probes == 0:
         return []

@@ -9,7 +9,7 @@
 //! columns of `F`, run in fixed blocks of columns in parallel, so the result does not depend on the thread count.
 //! The coefficients agree with [`crate::fit`] on each probe to rounding (the sums run in another order).
 
-use crate::{FitError, FitInfo, FitMethod, FitOptions, FittedBasis, Window, in_domain};
+use crate::{FitError, FitInfo, FitMethod, FitOptions, FittedBasis, in_domain};
 use faer::Mat;
 use rayon::prelude::*;
 use sfr_core::{Basis, Domain, LatLong, Samples};
@@ -265,11 +265,9 @@ impl ProbeFitter {
                 let mut fitted = FittedBasis::new(self.basis.clone(), coefficients)
                     .map_err(|_| ProbeError::Overflow { probe })?
                     .with_info(info);
-                if self.options.window != Window::None {
-                    fitted.apply_window(self.options.window).expect(
-                        "the window was checked against the family when the fitter was built",
-                    );
-                }
+                fitted
+                    .apply_window(self.options.window)
+                    .expect("the window was checked against the family when the fitter was built");
                 Ok(fitted)
             })
             .collect()
