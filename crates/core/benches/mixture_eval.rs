@@ -7,16 +7,21 @@
 //! cargo bench -p sfr-core --bench mixture_eval          # SFR_BENCH_KIND=vmf to run one kind
 //! ```
 //!
+//! `SFR_BENCH_LEVEL` (`sse2`, `avx2+fma`, `avx512`) runs the kernels of a narrower level than the CPU's widest.
+//!
 //! Method: `SFR_BENCH_N` (default 256) fixed pseudo-random unit directions on the sphere as structure of
 //! arrays (in L1 with their output); lobes with random frames and mid-range sharpness; the whole run is made
 //! `SFR_BENCH_PASSES` times (default 3), each figure the minimum over the passes of the minimum over 9
 //! samples (each at least 20 ms) of the mean time per direction.
 //!
-//! Floor of a level with `W` lanes per vector, in cycles per direction: `lobes · (ops / (2 W) + 4 div / W)`,
-//! `ops` every vector operation of the kernel body per lobe (fma, mul, add, and the compares, selects, maxima
-//! and bit operations of `exp`/`ln` and the horizon masks, each one issue slot of the two vector pipes this
-//! floor models, as `batch_eval`'s), `div` its divisions (4 cycles each), counted by running the body on a
-//! counting lane type (`MixtureBatch::lobe_ops`); loads, broadcasts and the per-direction scale and store
+//! Floor of a level with `W` lanes per vector, in cycles per direction:
+//! `lobes · (max(ops / 2, mul / R) / W + 4 div / W)`, `ops` every vector operation of the kernel body per lobe
+//! (fma, mul, add, and the compares, selects, maxima and bit operations of `exp`/`ln` and the horizon masks,
+//! each one issue slot of the two vector pipes this floor models, as `batch_eval`'s), `mul` its FMAs and
+//! multiplies, `R` the vector FMAs the core issues per cycle at that width (measured, rounded to 1 or 2: a
+//! core that runs each 512-bit operation on two 256-bit halves, as AMD Zen 4, issues one), `div` its
+//! divisions (4 cycles each), counted by running the body on a counting lane type (`MixtureBatch::lobe_ops`);
+//! loads, broadcasts and the per-direction scale and store
 //! are left out. Cycles are converted at the clock measured under that level's vector FMAs.
 
 use sfr_core::BatchLevel;
@@ -47,12 +52,20 @@ fn mixture(kind: LobeKind, k: usize) -> Mixture {
     Mixture::new(kind, vec![1.0 / k as f64; k], lobes, 2.0).expect("mixture")
 }
 
-/// The floor in ns per direction of `lobes` lobes of `kind` in precision `T` with `lanes` lanes at `ghz`.
-fn floor_ns<T: sfr_core::BatchFloat>(kind: LobeKind, lobes: usize, lanes: usize, ghz: f64) -> f64 {
+/// The floor in ns per direction of `lobes` lobes of `kind` in precision `T` with `lanes` lanes at `ghz`, on a
+/// core issuing `fma_rate` vector multiplies and FMAs per cycle (two vector pipes in all).
+fn floor_ns<T: sfr_core::BatchFloat>(
+    kind: LobeKind,
+    lobes: usize,
+    lanes: usize,
+    ghz: f64,
+    fma_rate: f64,
+) -> f64 {
     let o = MixtureBatch::lobe_ops::<T>(kind);
     let w = lanes as f64;
-    let per_lobe =
-        f64::from(o.fma + o.mul + o.add + o.other) / (2.0 * w) + 4.0 * f64::from(o.div) / w;
+    let issue = f64::from(o.fma + o.mul + o.add + o.other) / (2.0 * w);
+    let multiplies = f64::from(o.fma + o.mul) / (fma_rate * w);
+    let per_lobe = issue.max(multiplies) + 4.0 * f64::from(o.div) / w;
     lobes as f64 * per_lobe / ghz
 }
 
@@ -126,7 +139,13 @@ fn main() {
         .and_then(|v| v.parse().ok())
         .unwrap_or(3)
         .max(1);
-    let level = BatchLevel::detect();
+    let level = match std::env::var("SFR_BENCH_LEVEL") {
+        Ok(name) => *BatchLevel::available()
+            .iter()
+            .find(|l| l.name() == name)
+            .unwrap_or_else(|| panic!("SFR_BENCH_LEVEL={name}: not a level this CPU runs")),
+        Err(_) => BatchLevel::detect(),
+    };
     let mut cases: Vec<(LobeKind, usize)> = Vec::new();
     for kind in LobeKind::ALL {
         if only.as_deref().is_none_or(|o| o == kind.name()) {
@@ -152,14 +171,22 @@ fn main() {
             });
         }
     }
+    // measured, rounded to whole pipes (two on most cores; one where 512-bit operations take both halves of
+    // two 256-bit pipes), at most two
+    let measured_rate = common::fma_per_cycle(level, ghz);
+    let fma_rate = measured_rate.map_or(2.0, |r| r.round().clamp(1.0, 2.0));
     println!(
-        "level {}; clock under its vector FMAs {ghz:.2} GHz (highest reading of the run; nominal {}); {n} directions; {passes} passes, each cell the minimum",
+        "level {}; clock under its vector FMAs {ghz:.2} GHz (highest reading of the run; nominal {}); {}; {n} directions; {passes} passes, each cell the minimum",
         level.name(),
-        common::nominal_ghz().map_or("unknown".to_owned(), |g| format!("{g:.2} GHz"))
+        common::nominal_ghz().map_or("unknown".to_owned(), |g| format!("{g:.2} GHz")),
+        measured_rate.map_or(
+            "FMA rate not measured (2 per cycle assumed)".to_owned(),
+            |r| format!("{r:.2} independent vector FMAs per cycle (the floor takes {fma_rate})")
+        ),
     );
     println!();
     println!(
-        "| kind | lobes | ops / lobe f32 (fma+mul+add, other, div) | ops / lobe f64 | scalar f64 ns | f32 ns (x floor) | f32 checked ns | f64 ns (x floor) | f64 checked ns | scalar / f64 |"
+        "| kind | lobes | ops / lobe f32 (fma+mul, add, other, div) | ops / lobe f64 | scalar f64 ns | f32 ns (x floor) | f32 checked ns | f64 ns (x floor) | f64 checked ns | scalar / f64 |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     let w32 = level.lanes_f32();
@@ -170,14 +197,16 @@ fn main() {
             MixtureBatch::lobe_ops::<f32>(kind),
             MixtureBatch::lobe_ops::<f64>(kind),
         );
-        let fl32 = floor_ns::<f32>(kind, k, w32, ghz);
-        let fl64 = floor_ns::<f64>(kind, k, w64, ghz);
+        let fl32 = floor_ns::<f32>(kind, k, w32, ghz, fma_rate);
+        let fl64 = floor_ns::<f64>(kind, k, w64, ghz, fma_rate);
         println!(
-            "| {kind} | {k} | {}, {}, {} | {}, {}, {} | {:.2} | {:.3} ({:.2}) | {:.3} | {:.3} ({:.2}) | {:.3} | {:.0}x |",
-            o32.fma + o32.mul + o32.add,
+            "| {kind} | {k} | {}+{}, {}, {} | {}+{}, {}, {} | {:.2} | {:.3} ({:.2}) | {:.3} | {:.3} ({:.2}) | {:.3} | {:.0}x |",
+            o32.fma + o32.mul,
+            o32.add,
             o32.other,
             o32.div,
-            o64.fma + o64.mul + o64.add,
+            o64.fma + o64.mul,
+            o64.add,
             o64.other,
             o64.div,
             t.scalar,

@@ -276,6 +276,21 @@ pub fn measure(
     timing_dirs: &[[f64; 3]],
     warm: Option<&Mixture>,
 ) -> Measured {
+    let mut measured = fit_and_measure(representation, size, scene, options, warm);
+    if let Some(model) = &measured.model {
+        measured.row.eval_ns = Some(eval_ns(model, timing_dirs, budget));
+    }
+    measured
+}
+
+/// [`measure`] without the timing: the row's `eval_ns` is left `None`.
+fn fit_and_measure(
+    representation: Representation,
+    size: u32,
+    scene: &Scene,
+    options: &SurveyOptions,
+    warm: Option<&Mixture>,
+) -> Measured {
     let start = Instant::now();
     let fitted = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         fit_representation(representation, size, scene, options, warm)
@@ -336,7 +351,6 @@ pub fn measure(
     row.max_error = Some(e.max_error);
     let rendered = render(scene, &recon);
     row.ssim = rendered.as_ref().and_then(|im| scene_ssim(scene, im));
-    row.eval_ns = Some(eval_ns(&fit.model, timing_dirs, budget));
     row.status = if row.warnings.is_empty() {
         Status::Ok
     } else {
@@ -358,7 +372,12 @@ pub fn timing_budget(options: &SurveyOptions) -> Duration {
     })
 }
 
-/// Runs the survey. `progress` is called after each row.
+/// Runs the survey. `progress` is called after each row's fit (from any thread; its `eval_ns` is not measured
+/// yet).
+///
+/// The representations are fitted in parallel, each one's sizes in ascending order (a mixture grows from the
+/// previous size); every fit's result depends only on its inputs, so the rows do not depend on the thread count.
+/// The evaluation times are measured afterwards, one row at a time, with no fit running beside them.
 pub fn run(
     scene: &Scene,
     options: &SurveyOptions,
@@ -367,39 +386,56 @@ pub fn run(
     let jobs = jobs(scene, options)?;
     let budget = timing_budget(options);
     let timing_dirs = timing_directions(scene);
-    let mut rows = Vec::with_capacity(jobs.len());
-    let mut sheet = Vec::new();
-    // the last mixture fitted, grown into the next size of its kind
-    let mut warm: Option<Mixture> = None;
+    // one chain per representation, in the order given
+    let mut chains: Vec<(Representation, Vec<u32>)> = vec![];
     for (representation, size) in jobs {
-        let Measured {
-            row,
+        match chains.last_mut() {
+            Some((r, sizes)) if *r == representation => sizes.push(size),
+            _ => chains.push((representation, vec![size])),
+        }
+    }
+    let fitted: Vec<Vec<Measured>> = chains
+        .par_iter()
+        .map(|(representation, sizes)| {
+            // the last mixture fitted, grown into the next size of its kind
+            let mut warm: Option<Mixture> = None;
+            let mut done = Vec::with_capacity(sizes.len());
+            for &size in sizes {
+                let measured =
+                    fit_and_measure(*representation, size, scene, options, warm.as_ref());
+                warm = match (representation, &measured.model) {
+                    (Representation::Mixture(_), Some(Model::Mixture(m, _))) => Some(m.clone()),
+                    _ => None,
+                };
+                progress(&measured.row);
+                done.push(measured);
+            }
+            done
+        })
+        .collect();
+    let mut rows = Vec::new();
+    let mut sheet = Vec::new();
+    for ((representation, _), chain) in chains.iter().zip(fitted) {
+        for Measured {
+            mut row,
             rendered,
             model,
-        } = measure(
-            representation,
-            size,
-            scene,
-            options,
-            budget,
-            &timing_dirs,
-            warm.as_ref(),
-        );
-        warm = match (representation, model) {
-            (Representation::Mixture(_), Some(Model::Mixture(m, _))) => Some(m),
-            _ => None,
-        };
-        if size == sheet_size(representation, options.quick, options.sheet_floats)
-            && let Some(image) = rendered
+        } in chain
         {
-            sheet.push(SheetEntry {
-                label: format!("{} ({} floats)", representation.label(size), row.floats),
-                row: rows.len(),
-                image,
-            });
+            if let Some(model) = &model {
+                row.eval_ns = Some(eval_ns(model, &timing_dirs, budget));
+            }
+            if row.size == sheet_size(*representation, options.quick, options.sheet_floats)
+                && let Some(image) = rendered
+            {
+                sheet.push(SheetEntry {
+                    label: format!("{} ({} floats)", representation.label(row.size), row.floats),
+                    row: rows.len(),
+                    image,
+                });
+            }
+            rows.push(row);
         }
-        progress(&row);
-        rows.push(row);
     }
     mark_pareto(&mut rows);
     Ok(Survey {

@@ -29,7 +29,7 @@ fn the_embedded_scene_is_reproducible() {
 }
 
 #[test]
-fn surveys_are_deterministic_apart_from_timings() {
+fn surveys_are_deterministic_apart_from_timings_at_any_thread_count() {
     let scene = Scene::default_scene(Domain::UpperHemisphere);
     let options = SurveyOptions {
         representations: vec![
@@ -47,11 +47,20 @@ fn surveys_are_deterministic_apart_from_timings() {
             row["fit_ms"] = serde_json::Value::Null;
         }
     };
-    let mut a = serde_json::to_value(run(&scene, &options, &|_| {}).unwrap()).unwrap();
-    let mut b = serde_json::to_value(run(&scene, &options, &|_| {}).unwrap()).unwrap();
-    strip(&mut a);
-    strip(&mut b);
-    assert_eq!(a, b);
+    // the representations are fitted in parallel: the rows may not depend on the thread count or the schedule
+    let in_pool = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut v =
+            serde_json::to_value(pool.install(|| run(&scene, &options, &|_| {})).unwrap()).unwrap();
+        strip(&mut v);
+        v
+    };
+    let one = in_pool(1);
+    assert_eq!(one, in_pool(1));
+    assert_eq!(one, in_pool(3));
 }
 
 #[test]

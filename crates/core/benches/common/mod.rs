@@ -160,3 +160,80 @@ mod chain_with_fma {
     chain!(zmm, "avx512f", "zmm");
     chain!(ymm, "avx2,fma", "ymm");
 }
+
+/// Vector FMAs issued per cycle at `level`'s width (`None` below AVX2): 12 independent accumulators (more than
+/// two ports times a 4-cycle latency keep busy), timed against `ghz`. A core with two full-width FMA ports
+/// reads 2; one that splits each 512-bit operation into two 256-bit halves reads about 1 at AVX-512.
+#[allow(dead_code, reason = "the mixture bench's, not every bench's")]
+pub fn fma_per_cycle(level: BatchLevel, ghz: f64) -> Option<f64> {
+    const ITERS: u64 = 1_000_000;
+    #[cfg(target_arch = "x86_64")]
+    #[allow(
+        unsafe_code,
+        reason = "inline assembly of an instruction set detected at run time"
+    )]
+    {
+        let run: unsafe fn(u64) = match level {
+            BatchLevel::Avx512 => fma_throughput::zmm,
+            BatchLevel::Avx2 => fma_throughput::ymm,
+            _ => return None,
+        };
+        let mut best = f64::INFINITY;
+        for _ in 0..9 {
+            let start = Instant::now();
+            // SAFETY: the level is available, so its instruction set was detected
+            unsafe { run(ITERS) };
+            best = best.min(start.elapsed().as_nanos() as f64);
+        }
+        return Some(96.0 * ITERS as f64 / (best * ghz));
+    }
+    #[allow(unreachable_code, reason = "other architectures")]
+    {
+        let _ = (level, ghz);
+        None
+    }
+}
+
+/// 96 vector FMAs per iteration on 12 independent accumulators.
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code, reason = "inline assembly")]
+#[allow(dead_code, reason = "the mixture bench's, not every bench's")]
+mod fma_throughput {
+    macro_rules! throughput {
+        ($name:ident, $feature:literal, $r:literal) => {
+            #[target_feature(enable = $feature)]
+            pub unsafe fn $name(iters: u64) {
+                // SAFETY: registers are declared; the caller checked the instruction set
+                unsafe {
+                    core::arch::asm!(
+                        concat!("vxorps ", $r, "12, ", $r, "12, ", $r, "12"),
+                        "2:",
+                        ".rept 8",
+                        concat!("vfmadd231ps ", $r, "0, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "1, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "2, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "3, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "4, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "5, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "6, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "7, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "8, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "9, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "10, ", $r, "12, ", $r, "12"),
+                        concat!("vfmadd231ps ", $r, "11, ", $r, "12, ", $r, "12"),
+                        ".endr",
+                        "dec {n}", "jnz 2b",
+                        "vzeroupper",
+                        n = inout(reg) iters => _,
+                        out("xmm0") _, out("xmm1") _, out("xmm2") _, out("xmm3") _,
+                        out("xmm4") _, out("xmm5") _, out("xmm6") _, out("xmm7") _, out("xmm8") _,
+                        out("xmm9") _, out("xmm10") _, out("xmm11") _, out("xmm12") _,
+                        options(nostack, nomem),
+                    );
+                }
+            }
+        };
+    }
+    throughput!(zmm, "avx512f", "zmm");
+    throughput!(ymm, "avx2,fma", "ymm");
+}
