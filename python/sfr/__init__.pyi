@@ -167,7 +167,8 @@ class Mixture:
         """Writes the sfr mixture model file. Raises ModelError."""
 
 class Event(TypedDict, total=False):
-    """One EM event: kind, message, and the event's own fields."""
+    """One EM event: kind (the variant's name in snake case), message, and the event's own fields (a move is a
+    dict whose "move" is "split" or "merge", beside its fields)."""
 
     kind: str
     message: str

@@ -10,7 +10,7 @@ use pyo3::types::{PyDict, PyList};
 use sfr_core::lobes::{Frame, Lobe, LobeKind};
 use sfr_core::mixture::Mixture;
 use sfr_core::unit_direction;
-use sfr_em::{Components, EmEvent, EmOptions, Move};
+use sfr_em::{Components, EmEvent, EmOptions};
 use std::path::PathBuf;
 
 /// `Mixture.sample`'s result: directions (n, 3) and their densities (n,).
@@ -245,135 +245,42 @@ impl PyMixture {
     }
 }
 
-fn move_name(m: &Move) -> &'static str {
-    match m {
-        Move::Split { .. } => "split",
-        Move::Merge { .. } => "merge",
-        _ => "other",
-    }
+/// A JSON value as the Python object `json.loads` would give.
+fn py_of_json<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
+    use serde_json::Value;
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Value::Number(n) => match (n.as_u64(), n.as_i64()) {
+            (Some(u), _) => u.into_pyobject(py)?.into_any(),
+            (None, Some(i)) => i.into_pyobject(py)?.into_any(),
+            _ => n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any(),
+        },
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Array(a) => {
+            let list = PyList::empty(py);
+            for x in a {
+                list.append(py_of_json(py, x)?)?;
+            }
+            list.into_any()
+        }
+        Value::Object(o) => {
+            let d = PyDict::new(py);
+            for (k, x) in o {
+                d.set_item(k, py_of_json(py, x)?)?;
+            }
+            d.into_any()
+        }
+    })
 }
 
-/// One EM event as a dict: `kind` (the variant's name in snake case), `message` (its Display) and its fields.
+/// One EM event as a dict: its serde form (`kind`, the variant's name in snake case, and its fields; a move
+/// as a dict whose `move` is `split` or `merge`) and `message` (its Display).
 fn event_dict<'py>(py: Python<'py>, event: &EmEvent) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+    let value = serde_json::to_value(event)
+        .map_err(|e| Error::new(Class::Fit, format!("cannot convert an EM event: {e}")))?;
+    let d = py_of_json(py, &value)?.downcast_into::<PyDict>()?;
     d.set_item("message", event.to_string())?;
-    let kind = match *event {
-        EmEvent::FewerSamplesThanComponents { requested, samples } => {
-            d.set_item("requested", requested)?;
-            d.set_item("samples", samples)?;
-            "fewer_samples_than_components"
-        }
-        EmEvent::FewerDirectionsThanComponents {
-            requested,
-            distinct,
-        } => {
-            d.set_item("requested", requested)?;
-            d.set_item("distinct", distinct)?;
-            "fewer_directions_than_components"
-        }
-        EmEvent::Stalled { iteration, window } => {
-            d.set_item("iteration", iteration)?;
-            d.set_item("window", window)?;
-            "stalled"
-        }
-        EmEvent::Reseeded {
-            iteration,
-            component,
-            sample,
-            ln_p,
-        } => {
-            d.set_item("iteration", iteration)?;
-            d.set_item("component", component)?;
-            d.set_item("sample", sample)?;
-            d.set_item("ln_p", ln_p)?;
-            "reseeded"
-        }
-        EmEvent::Removed {
-            iteration,
-            component,
-        } => {
-            d.set_item("iteration", iteration)?;
-            d.set_item("component", component)?;
-            "removed"
-        }
-        EmEvent::DuplicatesMerged {
-            first,
-            second,
-            weight,
-        } => {
-            d.set_item("first", first)?;
-            d.set_item("second", second)?;
-            d.set_item("weight", weight)?;
-            "duplicates_merged"
-        }
-        EmEvent::Start {
-            components,
-            given,
-            log_likelihood,
-            bic,
-        } => {
-            d.set_item("components", components)?;
-            d.set_item("given", given)?;
-            d.set_item("log_likelihood", log_likelihood)?;
-            d.set_item("bic", bic)?;
-            "start"
-        }
-        EmEvent::MoveAccepted {
-            accepted,
-            components,
-            log_likelihood,
-            bic_before,
-            bic_after,
-        } => {
-            d.set_item("move", move_name(&accepted))?;
-            d.set_item("move_message", accepted.to_string())?;
-            d.set_item("components", components)?;
-            d.set_item("log_likelihood", log_likelihood)?;
-            d.set_item("bic_before", bic_before)?;
-            d.set_item("bic_after", bic_after)?;
-            "move_accepted"
-        }
-        EmEvent::MoveRejected {
-            proposed,
-            bic,
-            best_bic,
-        } => {
-            d.set_item("move", move_name(&proposed))?;
-            d.set_item("move_message", proposed.to_string())?;
-            d.set_item("bic", bic)?;
-            d.set_item("best_bic", best_bic)?;
-            "move_rejected"
-        }
-        EmEvent::NoSplitLowersBic { components } => {
-            d.set_item("components", components)?;
-            "no_split_lowers_bic"
-        }
-        EmEvent::StoppedAtCap { cap, still_falling } => {
-            d.set_item("cap", cap)?;
-            d.set_item("still_falling", still_falling)?;
-            "stopped_at_cap"
-        }
-        EmEvent::NoMergeLowersBic { components } => {
-            d.set_item("components", components)?;
-            "no_merge_lowers_bic"
-        }
-        EmEvent::SharpnessAtLimit {
-            component,
-            sharpness,
-            upper,
-            lo,
-            hi,
-        } => {
-            d.set_item("component", component)?;
-            d.set_item("sharpness", sharpness)?;
-            d.set_item("upper", upper)?;
-            d.set_item("lo", lo)?;
-            d.set_item("hi", hi)?;
-            "sharpness_at_limit"
-        }
-        _ => "other",
-    };
-    d.set_item("kind", kind)?;
     Ok(d)
 }
 

@@ -344,7 +344,17 @@ impl EnvImage {
         self.data
     }
 
-    /// The values of pixel `(col, row)`, or `None` outside the image.
+    /// The values of pixel `(col, row)` (one per channel), or `None` outside the image.
+    ///
+    /// ```
+    /// use sfr_core::image::{EnvImage, EquirectConvention, Projection};
+    /// // 2x1 RGB, row-major: pixel (1, 0) holds the last three values
+    /// let data = vec![0.0, 0.1, 0.2, 1.0, 1.1, 1.2];
+    /// let im = EnvImage::new(2, 1, 3, data, Projection::Equirect(EquirectConvention::blender()))?;
+    /// assert_eq!(im.pixel_values(1, 0), Some(&[1.0, 1.1, 1.2][..]));
+    /// assert_eq!(im.pixel_values(2, 0), None);
+    /// # Ok::<(), sfr_core::image::ImageError>(())
+    /// ```
     pub fn pixel_values(&self, col: usize, row: usize) -> Option<&[f64]> {
         if col >= self.width || row >= self.height {
             return None;

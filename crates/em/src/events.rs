@@ -6,7 +6,10 @@ use core::fmt;
 
 /// A move proposed by the component-count search of [`Components::Auto`](crate::Components::Auto) or
 /// [`refine_mixture`](crate::refine_mixture).
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// Serialized as an object whose `move` is `split` or `merge`, beside the move's fields.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "move", rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum Move {
     /// Split `component`, whose contribution to the negative log-likelihood was `contribution`.
@@ -34,7 +37,11 @@ pub enum Move {
 /// let e = EmEvent::MoveRejected { proposed: Move::Split { component: 2, contribution: 10.0 }, bic: 5.0, best_bic: 4.0 };
 /// assert_eq!(e.to_string(), "split of component 2 rejected: BIC 5.000000e0 >= 4.000000e0");
 /// ```
-#[derive(Clone, Debug, PartialEq)]
+///
+/// Serialized (serde) as an object whose `kind` is the variant's name in snake case, beside its fields: the
+/// form the Python package hands out.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
 #[non_exhaustive]
 pub enum EmEvent {
     /// More components were requested than samples have positive weight; at most `samples` are fitted.

@@ -451,29 +451,6 @@ fn eval_blocks<'r, T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
     (full * BLOCK < d.x.len()).then_some(last)
 }
 
-/// Evaluates `K` at the last, partial block (fewer than `BLOCK` directions, padded with `(0, 0, 1)`) into
-/// its rows. Inlined into a function of its own per instruction set, apart from the loop over whole blocks,
-/// which then saves and restores at most one register.
-#[inline(always)]
-fn eval_tail<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
-    tok: V::Token,
-    d: Dirs<'_, T>,
-    rows: &mut [Row<T>],
-) {
-    let p = padded(d.x, d.y, d.z, 0);
-    let block = &mut rows[..K::N];
-    let mut off = 0;
-    while off < BLOCK {
-        let (x, y, z) = (
-            V::load(tok, &p[0][off..]),
-            V::load(tok, &p[1][off..]),
-            V::load(tok, &p[2][off..]),
-        );
-        K::eval(tok, x, y, z, &mut Store { rows: block, off });
-        off += V::W;
-    }
-}
-
 /// A kernel: `kernel(dirs, rows)` evaluates the unit directions `dirs` into `rows` (at least
 /// `ceil(n / BLOCK)` times the basis' functions; it panics if fewer). Called through [`Dirs::run`].
 ///
@@ -482,10 +459,11 @@ fn eval_tail<T: Elem, K: Body<T>, V: Lanes<Elem = T>>(
 /// taken).
 type EvalRows<T> = for<'a, 'b> unsafe fn(Dirs<'a, T>, &'b mut [Row<T>]);
 
-/// The kernel and its tail function of one level: `$token` makes the level's token, which the compiler
-/// allows only inside a function compiled for the level's features.
+/// The kernel of one level: `$token` makes the level's token, which the compiler allows only inside a function
+/// compiled for the level's features. The last, partial block is copied into a padded whole block and
+/// evaluated by a call of the kernel itself, so the body is compiled once per kernel, not twice.
 macro_rules! level_kernel {
-    ($(#[$cfg:meta])* $eval:ident, $tail:ident, $lanes:ident, $token:expr $(, $feature:literal)?) => {
+    ($(#[$cfg:meta])* $eval:ident, $lanes:ident, $token:expr $(, $feature:literal)?) => {
         $(#[$cfg])*
         $(#[target_feature(enable = $feature)])?
         #[allow(unsafe_code, reason = "a kernel of an instruction set detected at run time")]
@@ -493,17 +471,13 @@ macro_rules! level_kernel {
             let tok = $token;
             let rows = &mut rows[..d.x.len().div_ceil(BLOCK) * K::N];
             if let Some(last) = eval_blocks::<T, K, T::$lanes>(tok, d, rows) {
-                let s = d.x.len() / BLOCK * BLOCK;
-                $tail::<T, K>(d.range(s..d.x.len()), last);
+                // the directions past the whole blocks, padded with (0, 0, 1)
+                let p = padded(d.x, d.y, d.z, d.x.len() / BLOCK * BLOCK);
+                let whole = Dirs { x: &p[0], y: &p[1], z: &p[2] };
+                // SAFETY: this kernel runs, so its instruction set is present; `whole` is one block and
+                // `last` its `K::N` rows
+                unsafe { $eval::<T, K>(whole, last) };
             }
-        }
-
-        /// The last, partial block: its directions (fewer than `BLOCK`) and its rows.
-        $(#[$cfg])*
-        $(#[target_feature(enable = $feature)])?
-        #[inline(never)]
-        fn $tail<T: Elem, K: Body<T>>(d: Dirs<'_, T>, rows: &mut [Row<T>]) {
-            eval_tail::<T, K, T::$lanes>($token, d, rows);
         }
     };
 }
@@ -511,14 +485,12 @@ macro_rules! level_kernel {
 level_kernel!(
     #[cfg(target_arch = "x86_64")]
     eval_sse2,
-    tail_sse2,
     Sse,
     lanes::Sse2::new()
 );
 level_kernel!(
     #[cfg(target_arch = "x86_64")]
     eval_avx2,
-    tail_avx2,
     Avx2,
     lanes::Avx2Fma::here(),
     "avx2,fma"
@@ -526,7 +498,6 @@ level_kernel!(
 level_kernel!(
     #[cfg(target_arch = "x86_64")]
     eval_avx512,
-    tail_avx512,
     Avx512,
     lanes::Avx512::here(),
     "avx512f,avx512vl,avx2,fma"
@@ -534,7 +505,6 @@ level_kernel!(
 level_kernel!(
     #[cfg(not(target_arch = "x86_64"))]
     eval_portable,
-    tail_portable,
     Portable,
     lanes::Free
 );

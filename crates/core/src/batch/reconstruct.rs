@@ -151,15 +151,15 @@ fn write<T: Elem, V: Lanes<Elem = T>, const C: usize>(
     }
 }
 
-/// `out[i·C + c] = Σ_k c[k·C + c] B_k(d_i)` for every direction; the last vector's missing lanes are
-/// evaluated at `(0, 0, 1)` and not written.
+/// `out[i·C + c] = Σ_k c[k·C + c] B_k(d_i)` for the directions of every whole vector; returns where the
+/// directions past them start, if there are any ([`tail`] evaluates them).
 #[inline(always)]
 fn reconstruct<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
     tok: V::Token,
     d: Dirs<'_, T>,
     coefficients: &[T],
     out: &mut [T],
-) {
+) -> Option<usize> {
     assert!(coefficients.len() >= K::N * C, "coefficients");
     let n = d.x.len();
     let mut o = 0;
@@ -172,20 +172,35 @@ fn reconstruct<T: Elem, K: Body<T>, V: Lanes<Elem = T>, const C: usize>(
         write::<T, V, C>(sums::<T, K, V, C>(tok, x, y, z, coefficients), out, o, V::W);
         o += V::W;
     }
-    if o < n {
-        let p = super::padded(d.x, d.y, d.z, o);
-        let (x, y, z) = (
-            V::load(tok, &p[0]),
-            V::load(tok, &p[1]),
-            V::load(tok, &p[2]),
-        );
-        write::<T, V, C>(
-            sums::<T, K, V, C>(tok, x, y, z, coefficients),
-            out,
-            o,
-            n - o,
-        );
-    }
+    (o < n).then_some(o)
+}
+
+/// The directions of `d` from `start` on (fewer than `w`), padded with `(0, 0, 1)` to one vector of `w` lanes
+/// and reconstructed by `kernel` (the calling kernel itself: its body is compiled once, not twice); only
+/// their own values are written to `out`.
+///
+/// # Safety
+/// `kernel`'s instruction set must be present.
+#[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
+unsafe fn tail<T: Elem, const C: usize>(
+    kernel: ReconstructFn<T>,
+    w: usize,
+    d: Dirs<'_, T>,
+    start: usize,
+    coefficients: &[T],
+    out: &mut [T],
+) {
+    let p = super::padded(d.x, d.y, d.z, start);
+    let mut values = [T::ZERO; BLOCK * MAX_CHANNELS];
+    let lanes = Dirs {
+        x: &p[0][..w],
+        y: &p[1][..w],
+        z: &p[2][..w],
+    };
+    // SAFETY: the caller's contract
+    unsafe { kernel(lanes, coefficients, &mut values[..w * C]) };
+    let n = (d.x.len() - start) * C;
+    out[start * C..start * C + n].copy_from_slice(&values[..n]);
 }
 
 /// A kernel of this module; `unsafe` because its instruction set must be present.
@@ -193,22 +208,45 @@ pub(super) type ReconstructFn<T> = unsafe fn(Dirs<'_, T>, &[T], &mut [T]);
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
+#[allow(unsafe_code, reason = "calling itself for the last directions")]
 fn reconstruct_avx2<T: Elem, K: Body<T>, const C: usize>(
     d: Dirs<'_, T>,
     coefficients: &[T],
     out: &mut [T],
 ) {
-    reconstruct::<T, K, T::Avx2, C>(super::lanes::Avx2Fma::here(), d, coefficients, out);
+    if let Some(start) =
+        reconstruct::<T, K, T::Avx2, C>(super::lanes::Avx2Fma::here(), d, coefficients, out)
+    {
+        let w = <T::Avx2 as Lanes>::W;
+        // SAFETY: this kernel runs, so its instruction set is present
+        unsafe { tail::<T, C>(reconstruct_avx2::<T, K, C>, w, d, start, coefficients, out) };
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
+#[allow(unsafe_code, reason = "calling itself for the last directions")]
 fn reconstruct_avx512<T: Elem, K: Body<T>, const C: usize>(
     d: Dirs<'_, T>,
     coefficients: &[T],
     out: &mut [T],
 ) {
-    reconstruct::<T, K, T::Avx512, C>(super::lanes::Avx512::here(), d, coefficients, out);
+    if let Some(start) =
+        reconstruct::<T, K, T::Avx512, C>(super::lanes::Avx512::here(), d, coefficients, out)
+    {
+        let w = <T::Avx512 as Lanes>::W;
+        // SAFETY: this kernel runs, so its instruction set is present
+        unsafe {
+            tail::<T, C>(
+                reconstruct_avx512::<T, K, C>,
+                w,
+                d,
+                start,
+                coefficients,
+                out,
+            )
+        };
+    }
 }
 
 /// Picks the in-body reconstruction kernel of a level and channel count, if there is one.
