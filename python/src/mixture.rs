@@ -279,7 +279,7 @@ fn py_of_json<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py
 fn event_dict<'py>(py: Python<'py>, event: &EmEvent) -> PyResult<Bound<'py, PyDict>> {
     let value = serde_json::to_value(event)
         .map_err(|e| Error::new(Class::Fit, format!("cannot convert an EM event: {e}")))?;
-    let d = py_of_json(py, &value)?.downcast_into::<PyDict>()?;
+    let d = py_of_json(py, &value)?.cast_into::<PyDict>()?;
     d.set_item("message", event.to_string())?;
     Ok(d)
 }

@@ -55,6 +55,15 @@ pub enum BasisError {
         /// The normalized direction's z.
         z: f64,
     },
+    /// No gradient code for this basis (`Basis::gradient`): gradients are generated for degrees up to
+    /// [`GENERATED_MAX_DEGREE`](crate::GENERATED_MAX_DEGREE) and built with sfr-core's `gradient` feature
+    /// and the family's own.
+    NoGradient {
+        /// The family.
+        family: Family,
+        /// Its degree.
+        degree: u32,
+    },
 }
 
 impl fmt::Display for BasisError {
@@ -92,6 +101,12 @@ impl fmt::Display for BasisError {
                 f,
                 "this CPU or build has no '{}' batch kernels",
                 level.name()
+            ),
+            BasisError::NoGradient { family, degree } => write!(
+                f,
+                "no gradient code for '{family}' at degree {degree}: gradients are generated for degrees 0 to \
+                 {} with sfr-core's 'gradient' feature and the family's",
+                crate::GENERATED_MAX_DEGREE
             ),
             BasisError::BelowHorizon { family, z } => {
                 write!(
@@ -380,6 +395,40 @@ impl Basis {
         let d = direction_in_domain(self.family, d.into().to_array())?;
         self.eval_unit(d, out);
         Ok(())
+    }
+
+    /// Every function's value into `values[k]` and its surface gradient into `gradients[k]` at direction `d`:
+    /// [`Basis::gradient`] and [`Gradient::eval`](crate::gradient::Gradient::eval) in one call (keep the
+    /// [`Gradient`](crate::gradient::Gradient) for many calls). Cargo feature `gradient`.
+    ///
+    /// ```
+    /// use sfr_core::{Basis, Family};
+    /// let sh = Basis::new(Family::Sh, 2)?;
+    /// let (mut values, mut gradients) = ([0.0; 9], [[0.0; 3]; 9]);
+    /// sh.eval_gradient([1.0, 0.0, 0.0], &mut values, &mut gradients)?;
+    /// // Y_1^0 = c z rises towards +z at the equator, with slope c
+    /// assert!((gradients[2][2] - 0.4886025119029199).abs() < 1e-15);
+    /// # Ok::<(), sfr_core::BasisError>(())
+    /// ```
+    #[cfg(feature = "gradient")]
+    pub fn eval_gradient(
+        &self,
+        d: impl Into<DVec3>,
+        values: &mut [f64],
+        gradients: &mut [[f64; 3]],
+    ) -> Result<(), BasisError> {
+        self.gradient()?.eval(d, values, gradients)
+    }
+
+    /// [`Basis::eval_gradient`] in `f32`. Cargo feature `gradient`.
+    #[cfg(feature = "gradient")]
+    pub fn eval_gradient_f32(
+        &self,
+        d: impl Into<Vec3>,
+        values: &mut [f32],
+        gradients: &mut [[f32; 3]],
+    ) -> Result<(), BasisError> {
+        self.gradient()?.eval_f32(d, values, gradients)
     }
 
     /// Evaluates in `f32` with the generated `f32` code (the direction is checked and normalized in `f64`).

@@ -37,6 +37,8 @@ pub mod expansion;
 mod family;
 #[rustfmt::skip]
 mod generated;
+#[cfg(feature = "gradient")]
+pub mod gradient;
 pub mod image;
 pub mod lobes;
 pub mod mixture;

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 
 /// A parsed neutral expression.
 #[derive(Clone, Debug, PartialEq)]
-enum E {
+pub(crate) enum E {
     Num(String),
     Var(String),
     Neg(Box<E>),
@@ -115,7 +115,7 @@ impl Parser<'_> {
     }
 }
 
-fn parse(text: &str) -> E {
+pub(crate) fn parse(text: &str) -> E {
     let mut p = Parser {
         s: text.as_bytes(),
         at: 0,
@@ -125,7 +125,7 @@ fn parse(text: &str) -> E {
     e
 }
 
-fn precedence(e: &E) -> u8 {
+pub(crate) fn precedence(e: &E) -> u8 {
     match e {
         E::Bin('+' | '-', ..) => 1,
         E::Bin(..) => 2,

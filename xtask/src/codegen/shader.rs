@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 pub const DIR: &str = "crates/shader/src/generated";
 
 /// `h6`'s functions, as positions in `hbasis` degree 2 (the order of `Family::H6`).
-const H6_FROM_HBASIS: [usize; 6] = [0, 1, 2, 3, 4, 8];
+pub(crate) const H6_FROM_HBASIS: [usize; 6] = [0, 1, 2, 3, 4, 8];
 
 /// One neutral statement: a local (`name = expr`) or an output (`out[index] = expr`).
 #[derive(Clone, Debug, PartialEq)]
@@ -153,7 +153,7 @@ fn one(tokens: Vec<TokenTree>, literals: &mut Vec<String>) -> Vec<Stmt> {
 
 /// The neutral program of `spec` at `degree`, after checking that every `f64` constant rounds to the `f32`
 /// evaluator's constant at the same place.
-fn program(spec: &FamilySpec, degree: u32) -> Vec<Stmt> {
+pub(crate) fn program(spec: &FamilySpec, degree: u32) -> Vec<Stmt> {
     let mut lit64 = Vec::new();
     let mut lit32 = Vec::new();
     let stmts = translate(
@@ -183,7 +183,7 @@ fn program(spec: &FamilySpec, degree: u32) -> Vec<Stmt> {
 }
 
 /// Drops outputs not in `keep` (renumbered to their position in it) and the locals nothing uses any more.
-fn select(stmts: Vec<Stmt>, keep: &[usize]) -> Vec<Stmt> {
+pub(crate) fn select(stmts: Vec<Stmt>, keep: &[usize]) -> Vec<Stmt> {
     let stmts: Vec<Stmt> = stmts
         .into_iter()
         .filter_map(|s| match s {

@@ -318,12 +318,19 @@ pub(crate) trait Elem: Copy + Default + Into<f64> + expln::Consts + 'static {
     /// Runs `op` with the evaluator of `(family, degree)`, `degree` at most the generated maximum.
     /// `op` with the batched evaluator of `(family, degree)`; `None` when the family's feature is off.
     fn visit_family<O: Visit<Self>>(family: Family, degree: u32, op: O) -> Option<O::Output>;
+    /// `op` with the batched gradient evaluator of `(family, degree)`; `None` when the family's feature is off.
+    #[cfg(feature = "gradient")]
+    fn visit_gradient_family<O: Visit<Self>>(
+        family: Family,
+        degree: u32,
+        op: O,
+    ) -> Option<O::Output>;
     /// This precision's kernel of `k`.
     fn kernel_of(k: &Kernels) -> EvalRows<Self>;
 }
 
 macro_rules! elem {
-    ($t:ident, $visit:ident, $sse:ident, $avx2:ident, $avx512:ident) => {
+    ($t:ident, $visit:ident, $visit_gradient:ident, $sse:ident, $avx2:ident, $avx512:ident) => {
         impl Elem for $t {
             #[cfg(target_arch = "x86_64")]
             type Sse = $sse;
@@ -350,11 +357,29 @@ macro_rules! elem {
             fn visit_family<O: Visit<$t>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
                 generated::$visit(family, degree, op)
             }
+            #[cfg(feature = "gradient")]
+            fn visit_gradient_family<O: Visit<$t>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
+                generated::$visit_gradient(family, degree, op)
+            }
         }
     };
 }
-elem!(f32, visit_family_f32, F32x4, F32x8, F32x16);
-elem!(f64, visit_family_f64, F64x2, F64x4, F64x8);
+elem!(
+    f32,
+    visit_family_f32,
+    visit_gradient_family_f32,
+    F32x4,
+    F32x8,
+    F32x16
+);
+elem!(
+    f64,
+    visit_family_f64,
+    visit_gradient_family_f64,
+    F64x2,
+    F64x4,
+    F64x8
+);
 
 /// The directions of one block, padded with `(0, 0, 1)` (valid in every family's domain) past `n`.
 #[inline(always)]
@@ -546,6 +571,115 @@ impl Kernels {
             f32: f32::visit_family(family, degree, KernelOf(level))?,
             f64: f64::visit_family(family, degree, KernelOf(level))?,
         })
+    }
+}
+
+#[cfg(feature = "gradient")]
+impl Kernels {
+    /// The gradient kernels of `(family, degree)` at `level` (`4 n` functions: each value, then its
+    /// surface gradient), under the contract of [`Kernels::of`].
+    pub(crate) fn gradient_of(family: Family, degree: u32, level: BatchLevel) -> Option<Kernels> {
+        Some(Kernels {
+            f32: f32::visit_gradient_family(family, degree, KernelOf(level))?,
+            f64: f64::visit_gradient_family(family, degree, KernelOf(level))?,
+        })
+    }
+}
+
+/// A scalar gradient evaluator: unit direction `(x, y, z)`, then each function's value and surface gradient
+/// (slices at least the basis' length long).
+#[cfg(feature = "gradient")]
+pub(crate) type GradientEval<T> = fn(T, T, T, &mut [T], &mut [[T; 3]]);
+
+/// The scalar gradient evaluator of `(family, degree)` in precision `T`: the batched body on one lane
+/// ([`lanes::Scalar`]); `None` past the generated degrees or when the family's feature is off.
+#[cfg(feature = "gradient")]
+pub(crate) fn scalar_gradient<T: Elem>(family: Family, degree: u32) -> Option<GradientEval<T>>
+where
+    lanes::Scalar<T>: Lanes<Elem = T, Token = lanes::Free>,
+{
+    if degree > generated::MAX_DEGREE {
+        return None;
+    }
+    T::visit_gradient_family(family, degree, ScalarGradientOf)
+}
+
+/// Picks the one-lane gradient evaluator (the visitor of [`scalar_gradient`]).
+#[cfg(feature = "gradient")]
+struct ScalarGradientOf;
+
+#[cfg(feature = "gradient")]
+impl<T: Copy> Visit<T> for ScalarGradientOf
+where
+    lanes::Scalar<T>: Lanes<Elem = T, Token = lanes::Free>,
+{
+    type Output = GradientEval<T>;
+    fn visit<K: Body<T>>(self) -> GradientEval<T> {
+        scalar_gradient_of::<T, K>
+    }
+}
+
+/// Function `4k` of a gradient body into `values[k]`, `4k + 1 ..= 4k + 3` into `gradients[k]`.
+#[cfg(feature = "gradient")]
+struct SplitGradient<'a, T> {
+    values: &'a mut [T],
+    gradients: &'a mut [[T; 3]],
+}
+
+#[cfg(feature = "gradient")]
+impl<T: Copy> Sink<lanes::Scalar<T>> for SplitGradient<'_, T>
+where
+    lanes::Scalar<T>: Lanes<Elem = T>,
+{
+    #[inline(always)]
+    fn put(&mut self, k: usize, v: lanes::Scalar<T>) {
+        match k % 4 {
+            0 => self.values[k / 4] = v.0,
+            j => self.gradients[k / 4][j - 1] = v.0,
+        }
+    }
+}
+
+#[cfg(feature = "gradient")]
+fn scalar_gradient_of<T: Copy, K: Body<T>>(
+    x: T,
+    y: T,
+    z: T,
+    values: &mut [T],
+    gradients: &mut [[T; 3]],
+) where
+    lanes::Scalar<T>: Lanes<Elem = T, Token = lanes::Free>,
+{
+    let n = K::N / 4;
+    let mut sink = SplitGradient {
+        values: &mut values[..n],
+        gradients: &mut gradients[..n],
+    };
+    K::eval::<lanes::Scalar<T>, _>(
+        lanes::Free,
+        lanes::Scalar(x),
+        lanes::Scalar(y),
+        lanes::Scalar(z),
+        &mut sink,
+    );
+}
+
+#[cfg(feature = "gradient")]
+impl<T: BatchFloat> BasisBlocks<T> {
+    /// Evaluates the `functions` functions of the kernels `k` at `dirs` into these blocks (resized).
+    ///
+    /// # Safety
+    /// `k`'s instruction set must be present (kernels of a level that [`BatchLevel::available`] lists).
+    #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
+    pub(crate) unsafe fn fill(&mut self, k: &Kernels, dirs: &UnitDirs<'_, T>, functions: usize) {
+        self.reset(dirs.len(), functions);
+        let d = Dirs {
+            x: dirs.x(),
+            y: dirs.y(),
+            z: dirs.z(),
+        };
+        // SAFETY: the caller's contract
+        unsafe { d.run(T::kernel_of(k), &mut self.rows) }
     }
 }
 

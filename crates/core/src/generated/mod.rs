@@ -231,3 +231,104 @@ pub(crate) fn visit_family_f64<O: crate::batch::Visit<f64>>(
         },
     )
 }
+/// Real spherical harmonics (seed §2.1), whole sphere, Condon-Shortley phase: gradients
+#[cfg(all(feature = "gradient", feature = "sh"))]
+pub(crate) mod sh_gradient;
+/// Hemispherical harmonics (Gautron et al. 2004; seed §2.2), upper hemisphere: gradients
+#[cfg(all(feature = "gradient", feature = "hsh"))]
+pub(crate) mod hsh_gradient;
+/// Generalized H basis (Habel and Wimmer 2010, generalized in the survey; seed §2.3), upper hemisphere: gradients
+#[cfg(all(feature = "gradient", feature = "hbasis"))]
+pub(crate) mod hbasis_gradient;
+/// Zernike polynomials lifted to the hemisphere (seed §2.4), ρ = √2 sin(θ/2): gradients
+#[cfg(all(feature = "gradient", feature = "zernike"))]
+pub(crate) mod zernike_gradient;
+/// Makhotkin's hemispherical basis (Makhotkin 1996; seed §2.5): gradients
+#[cfg(all(feature = "gradient", feature = "makhotkin"))]
+pub(crate) mod makhotkin_gradient;
+/// Makhotkin's basis orthogonalized by √z (seed §2.5), orthonormal on the hemisphere: gradients
+#[cfg(all(feature = "gradient", feature = "makhotkin"))]
+pub(crate) mod makhotkin_orthogonal_gradient;
+/// The seed's modified Makhotkin basis M̌ (seed §2.5), φ = 0 at the pole: gradients
+#[cfg(all(feature = "gradient", feature = "makhotkin"))]
+pub(crate) mod makhotkin_modified_gradient;
+/// `op` with the batched `f32` gradient evaluator of `(family, degree)`, `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.
+#[cfg(feature = "gradient")]
+pub(crate) fn visit_gradient_family_f32<O: crate::batch::Visit<f32>>(
+    family: Family,
+    degree: u32,
+    op: O,
+) -> Option<O::Output> {
+    let _ = (degree, &op);
+    Some(
+        match family {
+            #[cfg(feature = "sh")]
+            Family::Sh => sh_gradient::batch::visit(degree, op),
+            #[cfg(feature = "hsh")]
+            Family::Hsh => hsh_gradient::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::HBasis => hbasis_gradient::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::H4 => hbasis_gradient::batch::visit(1, op),
+            #[cfg(feature = "hbasis")]
+            Family::H6 => op.visit::<hbasis_gradient::batch::H6Gradient>(),
+            #[cfg(feature = "zernike")]
+            Family::Zernike => zernike_gradient::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::Makhotkin => makhotkin_gradient::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinOrthogonal => {
+                makhotkin_orthogonal_gradient::batch::visit(degree, op)
+            }
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinModified => {
+                makhotkin_modified_gradient::batch::visit(degree, op)
+            }
+            #[allow(
+                unreachable_patterns,
+                reason = "reached when a family's feature is off"
+            )]
+            _ => return None,
+        },
+    )
+}
+/// `op` with the batched `f64` gradient evaluator of `(family, degree)`, `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.
+#[cfg(feature = "gradient")]
+pub(crate) fn visit_gradient_family_f64<O: crate::batch::Visit<f64>>(
+    family: Family,
+    degree: u32,
+    op: O,
+) -> Option<O::Output> {
+    let _ = (degree, &op);
+    Some(
+        match family {
+            #[cfg(feature = "sh")]
+            Family::Sh => sh_gradient::batch::visit(degree, op),
+            #[cfg(feature = "hsh")]
+            Family::Hsh => hsh_gradient::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::HBasis => hbasis_gradient::batch::visit(degree, op),
+            #[cfg(feature = "hbasis")]
+            Family::H4 => hbasis_gradient::batch::visit(1, op),
+            #[cfg(feature = "hbasis")]
+            Family::H6 => op.visit::<hbasis_gradient::batch::H6Gradient>(),
+            #[cfg(feature = "zernike")]
+            Family::Zernike => zernike_gradient::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::Makhotkin => makhotkin_gradient::batch::visit(degree, op),
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinOrthogonal => {
+                makhotkin_orthogonal_gradient::batch::visit(degree, op)
+            }
+            #[cfg(feature = "makhotkin")]
+            Family::MakhotkinModified => {
+                makhotkin_modified_gradient::batch::visit(degree, op)
+            }
+            #[allow(
+                unreachable_patterns,
+                reason = "reached when a family's feature is off"
+            )]
+            _ => return None,
+        },
+    )
+}
