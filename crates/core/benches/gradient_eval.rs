@@ -6,9 +6,10 @@
 //! cargo bench -p sfr-core --features gradient --bench gradient_eval   # SFR_BENCH_N, SFR_BENCH_PASSES
 //! ```
 //!
-//! Method: `SFR_BENCH_N` (default 4096) fixed pseudo-random unit directions of the family's domain, as
-//! structure of arrays; each figure the minimum over `SFR_BENCH_PASSES` passes (default 3) of the minimum
-//! over 9 samples (each at least 20 ms) of the mean time per direction.
+//! Method: `SFR_BENCH_N` (default 256, so that the output of four values per function stays in L2; at 4096
+//! directions SH degree 10 writes 16 MB in `f64` and memory sets the time) fixed pseudo-random unit directions
+//! of the family's domain, as structure of arrays; each figure the minimum over `SFR_BENCH_PASSES` passes
+//! (default 3) of the minimum over 9 samples (each at least 20 ms) of the mean time per direction.
 
 use sfr_core::batch::UnitDirs;
 use sfr_core::gradient::GradientBlocks;
@@ -85,7 +86,7 @@ fn main() {
     let n: usize = std::env::var("SFR_BENCH_N")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(4096);
+        .unwrap_or(256);
     let passes: usize = std::env::var("SFR_BENCH_PASSES")
         .ok()
         .and_then(|v| v.parse().ok())
