@@ -70,6 +70,24 @@ class Basis:
         Directions are normalized (any finite nonzero vector); below the horizon of a hemispherical family by
         more than 1e-12 raises DirectionError, closer is clamped. Raises ArrayError for a wrong shape or dtype.
         """
+    @overload
+    def gradient(self, dirs: _F64) -> tuple[_F64, _F64]: ...
+    @overload
+    def gradient(self, dirs: _F32) -> tuple[_F32, _F32]: ...
+    def gradient(self, dirs: _Dirs) -> tuple[_Dirs, _Dirs]:
+        """Values and surface gradients: dirs (n, 3) float32/float64 -> (values (n, len), gradients (n, len, 3)),
+        both of the dtype of dirs.
+
+        ``gradients[i, k]`` is the surface gradient of function k at the unit direction ``dirs[i] / |dirs[i]|``:
+        the tangent vector whose dot product with a unit tangent t is the function's derivative along the great
+        circle towards t: sphericart's gradients of its normalized harmonics (its SH are sfr's times (-1)^m, in
+        the same order; docs/GRADIENTS.md). The gradient of ``f(d / |d|)`` at a non-unit d is this divided by
+        |d|. Values equal ``eval``'s to rounding. Directions as for ``eval``; batched SIMD kernels, one thread,
+        without the GIL.
+
+        Raises BasisError for a basis without gradient code (degree above 10), ArrayError for a wrong shape or
+        dtype, DirectionError as ``eval``.
+        """
 
 class Expansion:
     """A basis expansion, coefficients per channel (from fit, fit_image or load_model)."""
