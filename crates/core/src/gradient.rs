@@ -29,7 +29,7 @@ use crate::batch::{
     BasisBlocks, BatchError, BatchFloat, BatchLevel, GradientEval, Kernels, UnitDirs,
     scalar_gradient,
 };
-use crate::{Basis, Domain, Family};
+use crate::{Basis, Family};
 use glam::{DVec3, Vec3};
 
 /// The gradient evaluators of one basis ([`Basis::gradient`]): scalar `f32` and `f64`, and batched at the
@@ -38,7 +38,6 @@ use glam::{DVec3, Vec3};
 pub struct Gradient {
     family: Family,
     degree: u32,
-    len: usize,
     level: BatchLevel,
     f32: GradientEval<f32>,
     f64: GradientEval<f64>,
@@ -61,11 +60,13 @@ impl Basis {
     pub fn gradient(&self) -> Result<Gradient, BasisError> {
         let (family, degree) = (self.family(), self.degree());
         let missing = BasisError::NoGradient { family, degree };
+        if degree > crate::GENERATED_MAX_DEGREE {
+            return Err(missing);
+        }
         let level = self.batch_level();
         Ok(Gradient {
             family,
             degree,
-            len: self.len(),
             level,
             f32: scalar_gradient(family, degree).ok_or(missing.clone())?,
             f64: scalar_gradient(family, degree).ok_or(missing.clone())?,
@@ -77,7 +78,7 @@ impl Basis {
 impl Gradient {
     /// Number of functions.
     pub fn len(&self) -> usize {
-        self.len
+        self.family.len(self.degree)
     }
 
     /// Always false: every basis has at least the constant function.
@@ -101,7 +102,7 @@ impl Gradient {
     }
 
     fn check(&self, values: usize, gradients: usize) -> Result<(), BasisError> {
-        let needed = self.len;
+        let needed = self.len();
         match values.min(gradients) {
             got if got < needed => Err(BasisError::OutputTooShort { needed, got }),
             _ => Ok(()),
@@ -158,16 +159,13 @@ impl Gradient {
         dirs: &UnitDirs<'_, T>,
         out: &mut GradientBlocks<T>,
     ) -> Result<(), BatchError> {
-        if self.family.domain() == Domain::UpperHemisphere {
-            dirs.check_upper()?;
-        }
+        dirs.check_in(self.family.domain())?;
         // SAFETY: the kernels are those of `self.level`, a level `Basis` took from detection or checked
         // against `BatchLevel::available`
         #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
         unsafe {
-            out.blocks.fill(&self.kernels, dirs, 4 * self.len)
+            out.blocks.fill(&self.kernels, dirs.into(), 4 * self.len())
         };
-        out.functions = self.len;
         Ok(())
     }
 }
@@ -177,7 +175,6 @@ impl Gradient {
 #[derive(Clone, Debug, Default)]
 pub struct GradientBlocks<T> {
     blocks: BasisBlocks<T>,
-    functions: usize,
 }
 
 impl<T: Copy + Default> GradientBlocks<T> {
@@ -185,7 +182,6 @@ impl<T: Copy + Default> GradientBlocks<T> {
     pub fn new() -> GradientBlocks<T> {
         GradientBlocks {
             blocks: BasisBlocks::new(),
-            functions: 0,
         }
     }
 
@@ -196,7 +192,7 @@ impl<T: Copy + Default> GradientBlocks<T> {
 
     /// Functions per direction.
     pub fn functions(&self) -> usize {
-        self.functions
+        self.blocks.functions() / 4
     }
 
     /// The value of function `k` at direction `i` (panics outside).

@@ -1,11 +1,13 @@
 //! The gradient programs (`gradient.rs`) as Rust for sfr-core: `crates/core/src/generated/{family}_gradient.rs`,
 //! behind sfr-core's cargo feature `gradient`.
 //!
-//! Each file holds, per degree, one evaluator generic over lane types (`impl Body<T> for
-//! {Family}Gradient{degree}`, `4 n` functions: value `k` at `4k`, its surface gradient at `4k + 1 ..= 4k + 3`),
-//! from the same neutral statements as the shader gradients, so the two agree by construction. sfr-core runs
-//! it on vectors (the batched kernels) and on its one-lane type (the scalar calls). Products that feed a sum
-//! are contracted to fused multiply-adds, as in the evaluators (`emit.rs`).
+//! Each file holds, per degree, one evaluator generic over the precision and the lane type (`impl<T: Elem>
+//! Body<T> for {Family}Gradient{degree}`, `4 n` functions: value `k` at `4k`, its surface gradient at
+//! `4k + 1 ..= 4k + 3`), from the same neutral statements as the shader gradients, so the two agree by
+//! construction. Its constants are the `f64` ones, rounded once more by `T::from_f64` in `f32`: the `f32`
+//! constants, as `shader::program` asserts for every one. sfr-core runs it on vectors (the batched kernels)
+//! and on its one-lane type (the scalar calls). Products that feed a sum are contracted to fused
+//! multiply-adds, as in the evaluators (`emit.rs`).
 
 use super::bases::FamilySpec;
 use super::gradient::{E, parse, precedence};
@@ -13,14 +15,10 @@ use super::shader::{H6_FROM_HBASIS, Stmt, program, select};
 use super::{HEADER, MAX_DEGREE};
 use std::fmt::Write as _;
 
-/// A constant of the neutral text in the target's precision (shortest text that round-trips).
-fn literal(text: &str, f32: bool) -> String {
+/// A constant of the neutral text as an `f64` literal (shortest text that round-trips).
+fn literal(text: &str) -> String {
     let v: f64 = text.parse().expect("a numeric literal");
-    let s = if f32 {
-        format!("{:?}", v as f32)
-    } else {
-        format!("{v:?}")
-    };
+    let s = format!("{v:?}");
     if s.contains(['.', 'e', 'E']) {
         s
     } else {
@@ -28,11 +26,11 @@ fn literal(text: &str, f32: bool) -> String {
     }
 }
 
-/// `e` as a Rust expression over lane vectors (`V: Lanes`, constants broadcast with `tok`) in `f32` or `f64`.
+/// `e` as a Rust expression over lane vectors (`V: Lanes<Elem = T>`, constants broadcast with `tok`).
 /// Operands are parenthesized where precedence needs it.
-fn rust(e: &E, f32: bool) -> String {
+fn rust(e: &E) -> String {
     let wrap = |a: &E, min: u8| {
-        let s = rust(a, f32);
+        let s = rust(a);
         if precedence(a) < min {
             format!("({s})")
         } else {
@@ -41,7 +39,7 @@ fn rust(e: &E, f32: bool) -> String {
     };
     // a method's receiver: a name, a broadcast constant and a call stand alone
     let recv = |a: &E| {
-        let s = rust(a, f32);
+        let s = rust(a);
         if matches!(a, E::Var(_) | E::Num(_) | E::Call(..)) {
             s
         } else {
@@ -49,7 +47,7 @@ fn rust(e: &E, f32: bool) -> String {
         }
     };
     match e {
-        E::Num(n) => format!("V::splat(tok, {})", literal(n, f32)),
+        E::Num(n) => format!("V::splat(tok, T::from_f64({}))", literal(n)),
         E::Var(v) => v.clone(),
         E::Neg(a) => format!("-{}", wrap(a, 4)),
         E::Bin(op, a, b) => {
@@ -57,23 +55,23 @@ fn rust(e: &E, f32: bool) -> String {
                 // contract a product into the sum
                 if let E::Bin('*', p, q) = &**a {
                     let c = if *op == '+' {
-                        rust(b, f32)
+                        rust(b)
                     } else {
                         format!("-{}", wrap(b, 4))
                     };
-                    return format!("{}.mul_add({}, {c})", recv(p), rust(q, f32));
+                    return format!("{}.mul_add({}, {c})", recv(p), rust(q));
                 }
                 if let E::Bin('*', p, q) = &**b {
                     let f = if *op == '+' { "mul_add" } else { "neg_mul_add" };
-                    return format!("{}.{f}({}, {})", recv(p), rust(q, f32), rust(a, f32));
+                    return format!("{}.{f}({}, {})", recv(p), rust(q), rust(a));
                 }
             }
             let p = precedence(e);
             let tight = matches!(op, '-' | '/');
             let right = if precedence(b) < p || (tight && precedence(b) == p) {
-                format!("({})", rust(b, f32))
+                format!("({})", rust(b))
             } else {
-                rust(b, f32)
+                rust(b)
             };
             format!("{} {op} {right}", wrap(a, p))
         }
@@ -82,16 +80,15 @@ fn rust(e: &E, f32: bool) -> String {
             ("max", [a, b]) => format!(
                 "V::select({}.gt({}), {}, {})",
                 recv(a),
-                rust(b, f32),
-                rust(a, f32),
-                rust(b, f32)
+                rust(b),
+                rust(a),
+                rust(b)
             ),
             ("ifpos", [c, a, b]) => format!(
-                "V::select({}.gt(V::splat(tok, {})), {}, {})",
+                "V::select({}.gt(V::splat(tok, T::from_f64(0.0))), {}, {})",
                 recv(c),
-                literal("0.0", f32),
-                rust(a, f32),
-                rust(b, f32)
+                rust(a),
+                rust(b)
             ),
             (other, _) => panic!("no Rust form for {other}"),
         },
@@ -123,25 +120,23 @@ fn params(stmts: &[Stmt]) -> [String; 3] {
     })
 }
 
-/// `impl Body<T> for {ty}`: `4 len` functions, handed to the sink in index order.
-fn batch_impl(out: &mut String, ty_name: &str, stmts: &[Stmt], len: usize, f32: bool) {
-    let ty = if f32 { "f32" } else { "f64" };
-    let t = f32;
+/// `impl<T: Elem> Body<T> for {ty}`: `4 len` functions, handed to the sink in index order.
+fn batch_impl(out: &mut String, ty_name: &str, stmts: &[Stmt], len: usize) {
     let [px, py, pz] = params(stmts);
     let mut body = String::new();
     for s in stmts {
         match s {
-            Stmt::Let(n, e) => writeln!(body, "let {n} = {};", rust(&parse(e), t)).unwrap(),
-            Stmt::Out(i, e) => writeln!(body, "out.put({i}, {});", rust(&parse(e), t)).unwrap(),
+            Stmt::Let(n, e) => writeln!(body, "let {n} = {};", rust(&parse(e))).unwrap(),
+            Stmt::Out(i, e) => writeln!(body, "out.put({i}, {});", rust(&parse(e))).unwrap(),
         }
     }
     let tok = if body.contains("tok") { "tok" } else { "_tok" };
-    writeln!(out, "impl Body<{ty}> for {ty_name} {{").unwrap();
+    writeln!(out, "impl<T: Elem> Body<T> for {ty_name} {{").unwrap();
     writeln!(out, "const N: usize = {};", 4 * len).unwrap();
     writeln!(out, "#[inline(always)]").unwrap();
     writeln!(
         out,
-        "fn eval<V: Lanes<Elem = {ty}>, S: Sink<V>>({tok}: V::Token, {px}: V, {py}: V, {pz}: V, out: &mut S) {{"
+        "fn eval<V: Lanes<Elem = T>, S: Sink<V>>({tok}: V::Token, {px}: V, {py}: V, {pz}: V, out: &mut S) {{"
     )
     .unwrap();
     out.push_str(&body);
@@ -177,8 +172,7 @@ pub fn family_file(spec: &FamilySpec) -> String {
     .unwrap();
     out.push_str(
         "#![allow(clippy::approx_constant, reason = \"exact expansions; some constants happen to be close to std's\")]\n\
-         #![allow(clippy::neg_multiply, reason = \"signs are folded into the emitted constants\")]\n\
-         #![allow(unused_parens, reason = \"operands are parenthesized by precedence, not by context\")]\n",
+         #![allow(clippy::neg_multiply, reason = \"signs are folded into the emitted constants\")]\n",
     );
     let mut programs: Vec<(String, u32, usize, Vec<Stmt>)> = (0..=MAX_DEGREE)
         .map(|d| {
@@ -191,8 +185,7 @@ pub fn family_file(spec: &FamilySpec) -> String {
             )
         })
         .collect();
-    let h6 = spec.ident == "hbasis";
-    if h6 {
+    if spec.ident == "hbasis" {
         programs.push((
             "h6".into(),
             2,
@@ -205,7 +198,7 @@ pub fn family_file(spec: &FamilySpec) -> String {
          /// `x`, `y`, `z` at `4k + 1 ..= 4k + 3`), handed to a `crate::batch::Sink` in index order.\n\
          pub(crate) mod batch {\n\
          #![allow(unused_parens, reason = \"a parenthesized operand may end up a function argument\")]\n\
-         use crate::batch::{Body, Lanes, Sink, Visit};\n",
+         use crate::batch::{Body, Elem, Lanes, Sink, Visit};\n",
     );
     let mut types = Vec::new();
     for (name, degree, len, stmts) in &programs {
@@ -219,9 +212,7 @@ pub fn family_file(spec: &FamilySpec) -> String {
             "/// `{name}`'s values and gradients.\npub(crate) struct {ty_name};"
         )
         .unwrap();
-        for f32 in [true, false] {
-            batch_impl(&mut out, &ty_name, stmts, *len, f32);
-        }
+        batch_impl(&mut out, &ty_name, stmts, *len);
         if name != "h6" {
             types.push(ty_name);
         }
@@ -257,21 +248,22 @@ mod tests {
 
     #[test]
     fn expressions_become_lane_code() {
-        let r = |t: &str| rust(&parse(t), false);
-        assert_eq!(r("-0.5 * y"), "-V::splat(tok, 0.5) * y");
+        let r = |t: &str| rust(&parse(t));
+        let c = |v: &str| format!("V::splat(tok, T::from_f64({v}))");
+        assert_eq!(r("-0.5 * y"), format!("-{} * y", c("0.5")));
         assert_eq!(r("a - (b - c)"), "a - (b - c)");
         assert_eq!(
             r("sqrt(z / (1.0 + z))"),
-            "(z / (V::splat(tok, 1.0) + z)).sqrt()"
+            format!("(z / ({} + z)).sqrt()", c("1.0"))
         );
-        assert_eq!(r("0.1 * z + p"), "V::splat(tok, 0.1).mul_add(z, p)");
+        assert_eq!(r("0.1 * z + p"), format!("{}.mul_add(z, p)", c("0.1")));
         assert_eq!(r("p - a * b"), "a.neg_mul_add(b, p)");
         assert_eq!(r("a * b - p"), "a.mul_add(b, -p)");
         assert_eq!(
             r("ifpos(rho2, x * inv, 1.0)"),
-            "V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0))"
+            format!("V::select(rho2.gt({}), x * inv, {})", c("0.0"), c("1.0"))
         );
-        assert_eq!(literal("0.4886025119029199", true), "0.48860252");
-        assert_eq!(literal("2", false), "2.0");
+        assert_eq!(literal("0.4886025119029199"), "0.4886025119029199");
+        assert_eq!(literal("2"), "2.0");
     }
 }

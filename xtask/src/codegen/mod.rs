@@ -157,7 +157,6 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
     let max = MAX_DEGREE;
     // the dispatch tables: `Family` variant -> module, per cargo feature
     let mut table_arms = Vec::new();
-    let mut visit_arms = Vec::new();
     for (spec, feat) in specs.iter().zip(&features) {
         let module = Ident::new(spec.ident, Span::call_site());
         for v in variants(spec.ident) {
@@ -172,27 +171,11 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
                     ops: &#module::OPS,
                 },
             });
-            // h6 is a subset of hbasis degree 2 (`crate::batch::H6` renumbers it)
-            visit_arms.push(if *v == "H6" {
-                quote! { #[cfg(feature = #feat)] Family::#variant => op.visit::<crate::batch::H6>(), }
-            } else {
-                quote! { #[cfg(feature = #feat)] Family::#variant => #module::batch::visit(degree, op), }
-            });
         }
     }
-    // the gradient dispatch: `Family` variant -> the batched gradient evaluator's visit
-    let mut grad_visit_arms = Vec::new();
-    for (spec, feat) in specs.iter().zip(&features) {
-        let module = Ident::new(&format!("{}_gradient", spec.ident), Span::call_site());
-        for v in variants(spec.ident) {
-            let variant = Ident::new(v, Span::call_site());
-            grad_visit_arms.push(match *v {
-                "H4" => quote! { #[cfg(feature = #feat)] Family::#variant => #module::batch::visit(1, op), },
-                "H6" => quote! { #[cfg(feature = #feat)] Family::#variant => op.visit::<#module::batch::H6Gradient>(), },
-                _ => quote! { #[cfg(feature = #feat)] Family::#variant => #module::batch::visit(degree, op), },
-            });
-        }
-    }
+    // h6 is a subset of hbasis degree 2 (`crate::batch::H6` renumbers it; the gradient module has its own)
+    let visit_arms = dispatch_arms(specs, "", "crate::batch::H6");
+    let grad_visit_arms = dispatch_arms(specs, "_gradient", "hbasis_gradient::batch::H6Gradient");
     let grad_mods: Vec<Ident> = specs
         .iter()
         .map(|s| Ident::new(&format!("{}_gradient", s.ident), Span::call_site()))
@@ -200,26 +183,6 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
     let grad_docs: Vec<String> = specs
         .iter()
         .map(|s| format!(" {}: gradients", s.title))
-        .collect();
-    let grad_fns: Vec<TokenStream> = ["f32", "f64"]
-        .iter()
-        .map(|t| {
-            let visit = Ident::new(&format!("visit_gradient_family_{t}"), Span::call_site());
-            let ty = Ident::new(t, Span::call_site());
-            let vdoc = format!(" `op` with the batched `{t}` gradient evaluator of `(family, degree)`, `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.");
-            quote! {
-                #[doc = #vdoc]
-                #[cfg(feature = "gradient")]
-                pub(crate) fn #visit<O: crate::batch::Visit<#ty>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
-                    let _ = (degree, &op);
-                    Some(match family {
-                        #(#grad_visit_arms)*
-                        #[allow(unreachable_patterns, reason = "reached when a family's feature is off")]
-                        _ => return None,
-                    })
-                }
-            }
-        })
         .collect();
     let visit_fns: Vec<TokenStream> = ["f32", "f64"]
         .iter()
@@ -288,8 +251,38 @@ fn mod_file(specs: &[bases::FamilySpec]) -> String {
         }
         #(#visit_fns)*
         #(#[doc = #grad_docs] #[cfg(all(feature = "gradient", feature = #features))] pub(crate) mod #grad_mods;)*
-        #(#grad_fns)*
+        /// `op` with the batched gradient evaluator of `(family, degree)` (one body for both precisions),
+        /// `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.
+        #[cfg(feature = "gradient")]
+        pub(crate) fn visit_gradient_family<T: crate::batch::Elem, O: crate::batch::Visit<T>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
+            let _ = (degree, &op);
+            Some(match family {
+                #(#grad_visit_arms)*
+                #[allow(unreachable_patterns, reason = "reached when a family's feature is off")]
+                _ => return None,
+            })
+        }
     })
+}
+
+/// The arms of a dispatch from `Family` to the batched evaluators of the modules `{family}{suffix}`, each
+/// under its family's cargo feature: `degree` picks the evaluator, and `h6` (a path) is `Family::H6`'s.
+fn dispatch_arms(specs: &[bases::FamilySpec], suffix: &str, h6: &str) -> Vec<TokenStream> {
+    let h6: TokenStream = h6.parse().expect("a path");
+    let mut arms = Vec::new();
+    for spec in specs {
+        let feat = feature(spec.ident);
+        let module = Ident::new(&format!("{}{suffix}", spec.ident), Span::call_site());
+        for v in variants(spec.ident) {
+            let variant = Ident::new(v, Span::call_site());
+            arms.push(if *v == "H6" {
+                quote! { #[cfg(feature = #feat)] Family::#variant => op.visit::<#h6>(), }
+            } else {
+                quote! { #[cfg(feature = #feat)] Family::#variant => #module::batch::visit(degree, op), }
+            });
+        }
+    }
+    arms
 }
 
 /// The `Family` variants evaluated by a generated module: the family itself, and for `hbasis` the original H

@@ -2,6 +2,7 @@
 //! weighted values to project ([`WeightedValues`]), and why a batched call refuses its input ([`BatchError`]).
 
 use super::BatchFloat;
+use crate::Domain;
 use core::fmt;
 
 /// Unit directions as structure of arrays (`x[i], y[i], z[i]`), checked once when built: the three slices have
@@ -91,10 +92,11 @@ impl<'a, T: Copy + Into<f64>> UnitDirs<'a, T> {
         self.below
     }
 
-    /// [`BatchError::BelowHorizon`] for the first direction below the horizon, if there is one.
-    pub(crate) fn check_upper(&self) -> Result<(), BatchError> {
+    /// [`BatchError::BelowHorizon`] for the first direction below the horizon, if there is one and `domain`
+    /// is the upper hemisphere.
+    pub(crate) fn check_in(&self, domain: Domain) -> Result<(), BatchError> {
         match self.below {
-            Some(index) => Err(BatchError::BelowHorizon {
+            Some(index) if domain == Domain::UpperHemisphere => Err(BatchError::BelowHorizon {
                 index,
                 direction: [
                     self.x[index].into(),
@@ -102,7 +104,7 @@ impl<'a, T: Copy + Into<f64>> UnitDirs<'a, T> {
                     self.z[index].into(),
                 ],
             }),
-            None => Ok(()),
+            _ => Ok(()),
         }
     }
 }

@@ -37,7 +37,7 @@ pub(crate) use latlong::ring_solid_angle;
 pub use mixture::{MixtureBatch, MixtureBatchError};
 
 use crate::basis::Basis;
-use crate::family::{Domain, Family};
+use crate::family::Family;
 use crate::generated;
 pub(crate) use lanes::Lanes;
 #[cfg(not(target_arch = "x86_64"))]
@@ -318,19 +318,12 @@ pub(crate) trait Elem: Copy + Default + Into<f64> + expln::Consts + 'static {
     /// Runs `op` with the evaluator of `(family, degree)`, `degree` at most the generated maximum.
     /// `op` with the batched evaluator of `(family, degree)`; `None` when the family's feature is off.
     fn visit_family<O: Visit<Self>>(family: Family, degree: u32, op: O) -> Option<O::Output>;
-    /// `op` with the batched gradient evaluator of `(family, degree)`; `None` when the family's feature is off.
-    #[cfg(feature = "gradient")]
-    fn visit_gradient_family<O: Visit<Self>>(
-        family: Family,
-        degree: u32,
-        op: O,
-    ) -> Option<O::Output>;
     /// This precision's kernel of `k`.
     fn kernel_of(k: &Kernels) -> EvalRows<Self>;
 }
 
 macro_rules! elem {
-    ($t:ident, $visit:ident, $visit_gradient:ident, $sse:ident, $avx2:ident, $avx512:ident) => {
+    ($t:ident, $visit:ident, $sse:ident, $avx2:ident, $avx512:ident) => {
         impl Elem for $t {
             #[cfg(target_arch = "x86_64")]
             type Sse = $sse;
@@ -357,29 +350,11 @@ macro_rules! elem {
             fn visit_family<O: Visit<$t>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
                 generated::$visit(family, degree, op)
             }
-            #[cfg(feature = "gradient")]
-            fn visit_gradient_family<O: Visit<$t>>(family: Family, degree: u32, op: O) -> Option<O::Output> {
-                generated::$visit_gradient(family, degree, op)
-            }
         }
     };
 }
-elem!(
-    f32,
-    visit_family_f32,
-    visit_gradient_family_f32,
-    F32x4,
-    F32x8,
-    F32x16
-);
-elem!(
-    f64,
-    visit_family_f64,
-    visit_gradient_family_f64,
-    F64x2,
-    F64x4,
-    F64x8
-);
+elem!(f32, visit_family_f32, F32x4, F32x8, F32x16);
+elem!(f64, visit_family_f64, F64x2, F64x4, F64x8);
 
 /// The directions of one block, padded with `(0, 0, 1)` (valid in every family's domain) past `n`.
 #[inline(always)]
@@ -415,6 +390,16 @@ pub(crate) struct Dirs<'a, T> {
     x: &'a [T],
     y: &'a [T],
     z: &'a [T],
+}
+
+impl<'a, T: BatchFloat> From<&UnitDirs<'a, T>> for Dirs<'a, T> {
+    fn from(d: &UnitDirs<'a, T>) -> Dirs<'a, T> {
+        Dirs {
+            x: d.x(),
+            y: d.y(),
+            z: d.z(),
+        }
+    }
 }
 
 impl<'a, T> Dirs<'a, T> {
@@ -580,8 +565,8 @@ impl Kernels {
     /// surface gradient), under the contract of [`Kernels::of`].
     pub(crate) fn gradient_of(family: Family, degree: u32, level: BatchLevel) -> Option<Kernels> {
         Some(Kernels {
-            f32: f32::visit_gradient_family(family, degree, KernelOf(level))?,
-            f64: f64::visit_gradient_family(family, degree, KernelOf(level))?,
+            f32: generated::visit_gradient_family::<f32, _>(family, degree, KernelOf(level))?,
+            f64: generated::visit_gradient_family::<f64, _>(family, degree, KernelOf(level))?,
         })
     }
 }
@@ -592,16 +577,14 @@ impl Kernels {
 pub(crate) type GradientEval<T> = fn(T, T, T, &mut [T], &mut [[T; 3]]);
 
 /// The scalar gradient evaluator of `(family, degree)` in precision `T`: the batched body on one lane
-/// ([`lanes::Scalar`]); `None` past the generated degrees or when the family's feature is off.
+/// ([`lanes::Scalar`]); `degree` at most the generated maximum (the caller's check), `None` when the family's
+/// feature is off.
 #[cfg(feature = "gradient")]
 pub(crate) fn scalar_gradient<T: Elem>(family: Family, degree: u32) -> Option<GradientEval<T>>
 where
     lanes::Scalar<T>: Lanes<Elem = T, Token = lanes::Free>,
 {
-    if degree > generated::MAX_DEGREE {
-        return None;
-    }
-    T::visit_gradient_family(family, degree, ScalarGradientOf)
+    generated::visit_gradient_family(family, degree, ScalarGradientOf)
 }
 
 /// Picks the one-lane gradient evaluator (the visitor of [`scalar_gradient`]).
@@ -664,20 +647,15 @@ fn scalar_gradient_of<T: Copy, K: Body<T>>(
     );
 }
 
-#[cfg(feature = "gradient")]
 impl<T: BatchFloat> BasisBlocks<T> {
-    /// Evaluates the `functions` functions of the kernels `k` at `dirs` into these blocks (resized).
+    /// Evaluates the `functions` functions of the kernels `k` at the directions `d` into these blocks
+    /// (resized).
     ///
     /// # Safety
     /// `k`'s instruction set must be present (kernels of a level that [`BatchLevel::available`] lists).
     #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
-    pub(crate) unsafe fn fill(&mut self, k: &Kernels, dirs: &UnitDirs<'_, T>, functions: usize) {
-        self.reset(dirs.len(), functions);
-        let d = Dirs {
-            x: dirs.x(),
-            y: dirs.y(),
-            z: dirs.z(),
-        };
+    pub(crate) unsafe fn fill(&mut self, k: &Kernels, d: Dirs<'_, T>, functions: usize) {
+        self.reset(d.x.len(), functions);
         // SAFETY: the caller's contract
         unsafe { d.run(T::kernel_of(k), &mut self.rows) }
     }
@@ -1096,15 +1074,6 @@ impl Basis {
         }
     }
 
-    /// Refuses directions below the horizon of a hemispherical basis.
-    fn check_domain<T: BatchFloat>(&self, dirs: &UnitDirs<'_, T>) -> Result<(), BatchError> {
-        if self.domain() == Domain::UpperHemisphere {
-            dirs.check_upper()
-        } else {
-            Ok(())
-        }
-    }
-
     /// Evaluates every function at each direction into `out` (resized; see [`BasisBlocks`] for the layout), in
     /// `f32` or `f64`, vectorized across directions at this basis's instruction set ([`Basis::batch_level`]).
     /// Any number of directions works, 0 included. The directions were checked when `dirs` was built
@@ -1127,7 +1096,7 @@ impl Basis {
         dirs: &UnitDirs<'_, T>,
         out: &mut BasisBlocks<T>,
     ) -> Result<(), BatchError> {
-        self.check_domain(dirs)?;
+        dirs.check_in(self.domain())?;
         self.eval_blocks(dirs.x(), dirs.y(), dirs.z(), out);
         Ok(())
     }
@@ -1143,13 +1112,15 @@ impl Basis {
         out: &mut BasisBlocks<T>,
     ) {
         debug_assert!(x.len() == y.len() && x.len() == z.len());
-        out.reset(x.len(), self.len());
         match self.batch_kernels() {
             // SAFETY: the kernel's instruction set was detected (`KernelOf` serves only this Basis's level,
             // which `BatchLevel::detect`/`available` vouched for)
             #[allow(unsafe_code, reason = "calling a kernel of a detected instruction set")]
-            Some(k) => unsafe { Dirs { x, y, z }.run(T::kernel_of(k), &mut out.rows) },
-            None => self.eval_batch_runtime(x, y, z, out),
+            Some(k) => unsafe { out.fill(k, Dirs { x, y, z }, self.len()) },
+            None => {
+                out.reset(x.len(), self.len());
+                self.eval_batch_runtime(x, y, z, out);
+            }
         }
     }
 
@@ -1209,7 +1180,7 @@ impl Basis {
         }
         check_len("coefficients", self.len() * channels, coefficients.len())?;
         check_len("out", n * channels, out.len())?;
-        self.check_domain(dirs)?;
+        dirs.check_in(self.domain())?;
         self.reconstruct_unchecked(coefficients, channels, dirs.x(), dirs.y(), dirs.z(), out);
         Ok(())
     }
@@ -1284,7 +1255,7 @@ impl Basis {
         check_len("values", n * channels, samples.values.len())?;
         check_len("weights", n, samples.weights.len())?;
         check_len("out", self.len() * channels, out.len())?;
-        self.check_domain(dirs)?;
+        dirs.check_in(self.domain())?;
         let (values, weights) = (samples.values, samples.weights);
         let (x, y, z) = (dirs.x(), dirs.y(), dirs.z());
         let dirs = Dirs { x, y, z };

@@ -8,10 +8,6 @@
     reason = "exact expansions; some constants happen to be close to std's"
 )]
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
-#![allow(
-    unused_parens,
-    reason = "operands are parenthesized by precedence, not by context"
-)]
 /// Batched gradient evaluators: `4 n` functions per direction (value `k` at `4k`, its surface gradient's
 /// `x`, `y`, `z` at `4k + 1 ..= 4k + 3`), handed to a `crate::batch::Sink` in index order.
 pub(crate) mod batch {
@@ -19,142 +15,76 @@ pub(crate) mod batch {
         unused_parens,
         reason = "a parenthesized operand may end up a function argument"
     )]
-    use crate::batch::{Body, Lanes, Sink, Visit};
+    use crate::batch::{Body, Elem, Lanes, Sink, Visit};
     /// `makhotkin0`'s values and gradients.
     pub(crate) struct MakhotkinGradient0;
-    impl Body<f32> for MakhotkinGradient0 {
+    impl<T: Elem> Body<T> for MakhotkinGradient0 {
         const N: usize = 4;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             _x: V,
             _y: V,
             _z: V,
             out: &mut S,
         ) {
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient0 {
-        const N: usize = 4;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            _x: V,
-            _y: V,
-            _z: V,
-            out: &mut S,
-        ) {
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
         }
     }
     /// `makhotkin1`'s values and gradients.
     pub(crate) struct MakhotkinGradient1;
-    impl Body<f32> for MakhotkinGradient1 {
+    impl<T: Elem> Body<T> for MakhotkinGradient1 {
         const N: usize = 16;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
             let ys = y * r;
             let ys_gy = r;
             let ys_gz = y * r_gz;
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient1 {
-        const N: usize = 16;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
@@ -163,20 +93,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin2`'s values and gradients.
     pub(crate) struct MakhotkinGradient2;
-    impl Body<f32> for MakhotkinGradient2 {
+    impl<T: Elem> Body<T> for MakhotkinGradient2 {
         const N: usize = 36;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -192,196 +124,86 @@ pub(crate) mod batch {
             let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
             let s2_gz = ys
                 .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient2 {
-        const N: usize = 36;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
@@ -390,20 +212,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin3`'s values and gradients.
     pub(crate) struct MakhotkinGradient3;
-    impl Body<f32> for MakhotkinGradient3 {
+    impl<T: Elem> Body<T> for MakhotkinGradient3 {
         const N: usize = 64;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -428,112 +252,120 @@ pub(crate) mod batch {
             let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
             let s3_gz = s2
                 .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            let p3_1 = (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542));
-            let p3_1_gz = V::splat(tok, 3.8340578)
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            let p3_1 = (V::splat(tok, T::from_f64(3.8340579025361627))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.8652542125319447)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.8340579025361627))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
+                    (V::splat(tok, T::from_f64(3.8340579025361627))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
                         * p2_1_gz,
                 );
-            let p3_2 = V::splat(tok, 15.295678).mul_add(z, -V::splat(tok, 8.740388));
-            let p3_2_gz = V::splat(tok, 15.295678);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p3_2 = V::splat(tok, T::from_f64(15.295678028289107))
+                .mul_add(z, -V::splat(tok, T::from_f64(8.740387444736633)));
+            let p3_2_gz = V::splat(tok, T::from_f64(15.295678028289107));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.675581) * c3);
-            let o9_gx = V::splat(tok, 6.675581) * c3_gx;
-            let o9_gy = V::splat(tok, 6.675581) * c3_gy;
-            let o9_gz = V::splat(tok, 6.675581) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(6.6755811781245455)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -548,22 +380,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * xs);
             let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * ys_gy;
             let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -578,213 +410,10 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.675581) * s3);
-            let o15_gx = V::splat(tok, 6.675581) * s3_gx;
-            let o15_gy = V::splat(tok, 6.675581) * s3_gy;
-            let o15_gz = V::splat(tok, 6.675581) * s3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient3 {
-        const N: usize = 64;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            let p3_1 = (V::splat(tok, 3.8340579025361627)
-                .mul_add(z, -V::splat(tok, 2.081345718519631)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542125319447));
-            let p3_1_gz = V::splat(tok, 3.8340579025361627)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.8340579025361627)
-                        .mul_add(z, -V::splat(tok, 2.081345718519631))) * p2_1_gz,
-                );
-            let p3_2 = V::splat(tok, 15.295678028289107)
-                .mul_add(z, -V::splat(tok, 8.740387444736633));
-            let p3_2_gz = V::splat(tok, 15.295678028289107);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.6755811781245455) * c3);
-            let o9_gx = V::splat(tok, 6.6755811781245455) * c3_gx;
-            let o9_gy = V::splat(tok, 6.6755811781245455) * c3_gy;
-            let o9_gz = V::splat(tok, 6.6755811781245455) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz.mul_add(c2, p3_2 * c2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz.mul_add(s2, p3_2 * s2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.6755811781245455) * s3);
-            let o15_gx = V::splat(tok, 6.6755811781245455) * s3_gx;
-            let o15_gy = V::splat(tok, 6.6755811781245455) * s3_gy;
-            let o15_gz = V::splat(tok, 6.6755811781245455) * s3_gz;
+            out.put(60, V::splat(tok, T::from_f64(6.6755811781245455)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -793,20 +422,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin4`'s values and gradients.
     pub(crate) struct MakhotkinGradient4;
-    impl Body<f32> for MakhotkinGradient4 {
+    impl<T: Elem> Body<T> for MakhotkinGradient4 {
         const N: usize = 100;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -840,146 +471,165 @@ pub(crate) mod batch {
             let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
             let s4_gz = s3
                 .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            let p3_1 = (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542));
-            let p3_1_gz = V::splat(tok, 3.8340578)
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            let p3_1 = (V::splat(tok, T::from_f64(3.8340579025361627))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.8652542125319447)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.8340579025361627))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
+                    (V::splat(tok, T::from_f64(3.8340579025361627))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.7947333).mul_add(z, -V::splat(tok, 1.9877174)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423075) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423075)
+            let p4_1 = (V::splat(tok, T::from_f64(3.794733192202055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9877173863915527))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.7423074889580903)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.7423074889580903))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.7947333)
+                    V::splat(tok, T::from_f64(3.794733192202055))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.7947333)
-                                .mul_add(z, -V::splat(tok, 1.9877174))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.794733192202055))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9877173863915527)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 15.295678).mul_add(z, -V::splat(tok, 8.740388));
-            let p3_2_gz = V::splat(tok, 15.295678);
-            let p4_2 = (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147326));
-            let p4_2_gz = V::splat(tok, 4.302823)
+            let p3_2 = V::splat(tok, T::from_f64(15.295678028289107))
+                .mul_add(z, -V::splat(tok, T::from_f64(8.740387444736633)));
+            let p3_2_gz = V::splat(tok, T::from_f64(15.295678028289107));
+            let p4_2 = (V::splat(tok, T::from_f64(4.302822993603817))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(2.0147325037617265)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.302822993603817))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
+                    (V::splat(tok, T::from_f64(4.302822993603817))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
                         * p3_2_gz,
                 );
-            let p4_3 = V::splat(tok, 37.998074).mul_add(z, -V::splat(tok, 21.11004));
-            let p4_3_gz = V::splat(tok, 37.998074);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p4_3 = V::splat(tok, T::from_f64(37.99807421080277))
+                .mul_add(z, -V::splat(tok, T::from_f64(21.11004122822376)));
+            let p4_3_gz = V::splat(tok, T::from_f64(37.99807421080277));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.675581) * c3);
-            let o9_gx = V::splat(tok, 6.675581) * c3_gx;
-            let o9_gy = V::splat(tok, 6.675581) * c3_gy;
-            let o9_gz = V::splat(tok, 6.675581) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(6.6755811781245455)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -994,22 +644,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * xs);
             let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * ys_gy;
             let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -1024,18 +674,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.675581) * s3);
-            let o15_gx = V::splat(tok, 6.675581) * s3_gx;
-            let o15_gy = V::splat(tok, 6.675581) * s3_gy;
-            let o15_gz = V::splat(tok, 6.675581) * s3_gz;
+            out.put(60, V::splat(tok, T::from_f64(6.6755811781245455)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046) * c4);
-            let o16_gx = V::splat(tok, 14.161046) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046) * c4_gz;
+            out.put(64, V::splat(tok, T::from_f64(14.161046158239444)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -1058,22 +708,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * xs);
             let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * ys_gy;
             let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -1096,332 +746,10 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046) * s4);
-            let o24_gx = V::splat(tok, 14.161046) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046) * s4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient4 {
-        const N: usize = 100;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            let p3_1 = (V::splat(tok, 3.8340579025361627)
-                .mul_add(z, -V::splat(tok, 2.081345718519631)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542125319447));
-            let p3_1_gz = V::splat(tok, 3.8340579025361627)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.8340579025361627)
-                        .mul_add(z, -V::splat(tok, 2.081345718519631))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.794733192202055)
-                .mul_add(z, -V::splat(tok, 1.9877173863915527)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423074889580903) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423074889580903)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.794733192202055)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.794733192202055)
-                                .mul_add(z, -V::splat(tok, 1.9877173863915527))) * p3_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 15.295678028289107)
-                .mul_add(z, -V::splat(tok, 8.740387444736633));
-            let p3_2_gz = V::splat(tok, 15.295678028289107);
-            let p4_2 = (V::splat(tok, 4.302822993603817)
-                .mul_add(z, -V::splat(tok, 2.322158440992536)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147325037617265));
-            let p4_2_gz = V::splat(tok, 4.302822993603817)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.302822993603817)
-                        .mul_add(z, -V::splat(tok, 2.322158440992536))) * p3_2_gz,
-                );
-            let p4_3 = V::splat(tok, 37.99807421080277)
-                .mul_add(z, -V::splat(tok, 21.11004122822376));
-            let p4_3_gz = V::splat(tok, 37.99807421080277);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.6755811781245455) * c3);
-            let o9_gx = V::splat(tok, 6.6755811781245455) * c3_gx;
-            let o9_gy = V::splat(tok, 6.6755811781245455) * c3_gy;
-            let o9_gz = V::splat(tok, 6.6755811781245455) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz.mul_add(c2, p3_2 * c2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz.mul_add(s2, p3_2 * s2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.6755811781245455) * s3);
-            let o15_gx = V::splat(tok, 6.6755811781245455) * s3_gx;
-            let o15_gy = V::splat(tok, 6.6755811781245455) * s3_gy;
-            let o15_gz = V::splat(tok, 6.6755811781245455) * s3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046158239444) * c4);
-            let o16_gx = V::splat(tok, 14.161046158239444) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046158239444) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046158239444) * c4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz.mul_add(c3, p4_3 * c3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz.mul_add(s3, p4_3 * s3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046158239444) * s4);
-            let o24_gx = V::splat(tok, 14.161046158239444) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046158239444) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046158239444) * s4_gz;
+            out.put(96, V::splat(tok, T::from_f64(14.161046158239444)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
@@ -1430,20 +758,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin5`'s values and gradients.
     pub(crate) struct MakhotkinGradient5;
-    impl Body<f32> for MakhotkinGradient5 {
+    impl<T: Elem> Body<T> for MakhotkinGradient5 {
         const N: usize = 144;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -1486,192 +816,226 @@ pub(crate) mod batch {
             let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
             let s5_gz = s4
                 .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            let p3_1 = (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542));
-            let p3_1_gz = V::splat(tok, 3.8340578)
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            let p3_1 = (V::splat(tok, T::from_f64(3.8340579025361627))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.8652542125319447)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.8340579025361627))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
+                    (V::splat(tok, T::from_f64(3.8340579025361627))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.7947333).mul_add(z, -V::splat(tok, 1.9877174)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423075) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423075)
+            let p4_1 = (V::splat(tok, T::from_f64(3.794733192202055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9877173863915527))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.7423074889580903)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.7423074889580903))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.7947333)
+                    V::splat(tok, T::from_f64(3.794733192202055))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.7947333)
-                                .mul_add(z, -V::splat(tok, 1.9877174))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.794733192202055))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9877173863915527)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.7953606).mul_add(z, -V::splat(tok, 1.9551858)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001323) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001323)
+            let p5_1 = (V::splat(tok, T::from_f64(3.795360576382948))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9551857514700035))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.8001322641986387)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.8001322641986387))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.7953606)
+                    V::splat(tok, T::from_f64(3.795360576382948))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.7953606)
-                                .mul_add(z, -V::splat(tok, 1.9551858))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.795360576382948))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9551857514700035)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 15.295678).mul_add(z, -V::splat(tok, 8.740388));
-            let p3_2_gz = V::splat(tok, 15.295678);
-            let p4_2 = (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147326));
-            let p4_2_gz = V::splat(tok, 4.302823)
+            let p3_2 = V::splat(tok, T::from_f64(15.295678028289107))
+                .mul_add(z, -V::splat(tok, T::from_f64(8.740387444736633)));
+            let p3_2_gz = V::splat(tok, T::from_f64(15.295678028289107));
+            let p4_2 = (V::splat(tok, T::from_f64(4.302822993603817))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(2.0147325037617265)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.302822993603817))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
+                    (V::splat(tok, T::from_f64(4.302822993603817))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.0994577).mul_add(z, -V::splat(tok, 2.1532507)))
-                .mul_add(p4_2, -(V::splat(tok, 0.76218945) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.76218945)
+            let p5_2 = (V::splat(tok, T::from_f64(4.099457958749614))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1532506449997975))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.7621894676761732)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.7621894676761732))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.0994577)
+                    V::splat(tok, T::from_f64(4.099457958749614))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.0994577)
-                                .mul_add(z, -V::splat(tok, 2.1532507))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.099457958749614))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1532506449997975)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 37.998074).mul_add(z, -V::splat(tok, 21.11004));
-            let p4_3_gz = V::splat(tok, 37.998074);
-            let p5_3 = (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
-                .mul_add(p4_3, -V::splat(tok, 4.4412208));
-            let p5_3_gz = V::splat(tok, 4.7336464)
+            let p4_3 = V::splat(tok, T::from_f64(37.99807421080277))
+                .mul_add(z, -V::splat(tok, T::from_f64(21.11004122822376)));
+            let p4_3_gz = V::splat(tok, T::from_f64(37.99807421080277));
+            let p5_3 = (V::splat(tok, T::from_f64(4.733646312031287))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(4.441220835858215)));
+            let p5_3_gz = V::splat(tok, T::from_f64(4.733646312031287))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
+                    (V::splat(tok, T::from_f64(4.733646312031287))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
                         * p4_3_gz,
                 );
-            let p5_4 = V::splat(tok, 89.93472).mul_add(z, -V::splat(tok, 49.0553));
-            let p5_4_gz = V::splat(tok, 89.93472);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p5_4 = V::splat(tok, T::from_f64(89.93472192612884))
+                .mul_add(z, -V::splat(tok, T::from_f64(49.055302868797554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(89.93472192612884));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.675581) * c3);
-            let o9_gx = V::splat(tok, 6.675581) * c3_gx;
-            let o9_gy = V::splat(tok, 6.675581) * c3_gy;
-            let o9_gz = V::splat(tok, 6.675581) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(6.6755811781245455)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -1686,22 +1050,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * xs);
             let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * ys_gy;
             let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -1716,18 +1080,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.675581) * s3);
-            let o15_gx = V::splat(tok, 6.675581) * s3_gx;
-            let o15_gy = V::splat(tok, 6.675581) * s3_gy;
-            let o15_gz = V::splat(tok, 6.675581) * s3_gz;
+            out.put(60, V::splat(tok, T::from_f64(6.6755811781245455)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046) * c4);
-            let o16_gx = V::splat(tok, 14.161046) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046) * c4_gz;
+            out.put(64, V::splat(tok, T::from_f64(14.161046158239444)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -1750,22 +1114,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * xs);
             let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * ys_gy;
             let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -1788,18 +1152,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046) * s4);
-            let o24_gx = V::splat(tok, 14.161046) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046) * s4_gz;
+            out.put(96, V::splat(tok, T::from_f64(14.161046158239444)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446) * c5);
-            let o25_gx = V::splat(tok, 29.70446) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446) * c5_gz;
+            out.put(100, V::splat(tok, T::from_f64(29.70446102021492)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -1830,22 +1194,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * xs);
             let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * ys_gy;
             let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -1876,480 +1240,10 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446) * s5);
-            let o35_gx = V::splat(tok, 29.70446) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446) * s5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient5 {
-        const N: usize = 144;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            let p3_1 = (V::splat(tok, 3.8340579025361627)
-                .mul_add(z, -V::splat(tok, 2.081345718519631)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542125319447));
-            let p3_1_gz = V::splat(tok, 3.8340579025361627)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.8340579025361627)
-                        .mul_add(z, -V::splat(tok, 2.081345718519631))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.794733192202055)
-                .mul_add(z, -V::splat(tok, 1.9877173863915527)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423074889580903) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423074889580903)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.794733192202055)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.794733192202055)
-                                .mul_add(z, -V::splat(tok, 1.9877173863915527))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.795360576382948)
-                .mul_add(z, -V::splat(tok, 1.9551857514700035)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001322641986387) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001322641986387)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.795360576382948)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.795360576382948)
-                                .mul_add(z, -V::splat(tok, 1.9551857514700035))) * p4_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 15.295678028289107)
-                .mul_add(z, -V::splat(tok, 8.740387444736633));
-            let p3_2_gz = V::splat(tok, 15.295678028289107);
-            let p4_2 = (V::splat(tok, 4.302822993603817)
-                .mul_add(z, -V::splat(tok, 2.322158440992536)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147325037617265));
-            let p4_2_gz = V::splat(tok, 4.302822993603817)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.302822993603817)
-                        .mul_add(z, -V::splat(tok, 2.322158440992536))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.099457958749614)
-                .mul_add(z, -V::splat(tok, 2.1532506449997975)))
-                .mul_add(p4_2, -(V::splat(tok, 0.7621894676761732) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.7621894676761732)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.099457958749614)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.099457958749614)
-                                .mul_add(z, -V::splat(tok, 2.1532506449997975))) * p4_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 37.99807421080277)
-                .mul_add(z, -V::splat(tok, 21.11004122822376));
-            let p4_3_gz = V::splat(tok, 37.99807421080277);
-            let p5_3 = (V::splat(tok, 4.733646312031287)
-                .mul_add(z, -V::splat(tok, 2.534174288259174)))
-                .mul_add(p4_3, -V::splat(tok, 4.441220835858215));
-            let p5_3_gz = V::splat(tok, 4.733646312031287)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 4.733646312031287)
-                        .mul_add(z, -V::splat(tok, 2.534174288259174))) * p4_3_gz,
-                );
-            let p5_4 = V::splat(tok, 89.93472192612884)
-                .mul_add(z, -V::splat(tok, 49.055302868797554));
-            let p5_4_gz = V::splat(tok, 89.93472192612884);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.6755811781245455) * c3);
-            let o9_gx = V::splat(tok, 6.6755811781245455) * c3_gx;
-            let o9_gy = V::splat(tok, 6.6755811781245455) * c3_gy;
-            let o9_gz = V::splat(tok, 6.6755811781245455) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz.mul_add(c2, p3_2 * c2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz.mul_add(s2, p3_2 * s2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.6755811781245455) * s3);
-            let o15_gx = V::splat(tok, 6.6755811781245455) * s3_gx;
-            let o15_gy = V::splat(tok, 6.6755811781245455) * s3_gy;
-            let o15_gz = V::splat(tok, 6.6755811781245455) * s3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046158239444) * c4);
-            let o16_gx = V::splat(tok, 14.161046158239444) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046158239444) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046158239444) * c4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz.mul_add(c3, p4_3 * c3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz.mul_add(s3, p4_3 * s3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046158239444) * s4);
-            let o24_gx = V::splat(tok, 14.161046158239444) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046158239444) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046158239444) * s4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446102021492) * c5);
-            let o25_gx = V::splat(tok, 29.70446102021492) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446102021492) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446102021492) * c5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz.mul_add(c4, p5_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz.mul_add(c2, p5_2 * c2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz.mul_add(s2, p5_2 * s2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz.mul_add(s4, p5_4 * s4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446102021492) * s5);
-            let o35_gx = V::splat(tok, 29.70446102021492) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446102021492) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446102021492) * s5_gz;
+            out.put(140, V::splat(tok, T::from_f64(29.70446102021492)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
@@ -2358,20 +1252,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin6`'s values and gradients.
     pub(crate) struct MakhotkinGradient6;
-    impl Body<f32> for MakhotkinGradient6 {
+    impl<T: Elem> Body<T> for MakhotkinGradient6 {
         const N: usize = 196;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -2423,250 +1319,299 @@ pub(crate) mod batch {
             let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
             let s6_gz = s5
                 .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            let p3_1 = (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542));
-            let p3_1_gz = V::splat(tok, 3.8340578)
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            let p3_1 = (V::splat(tok, T::from_f64(3.8340579025361627))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.8652542125319447)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.8340579025361627))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
+                    (V::splat(tok, T::from_f64(3.8340579025361627))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.7947333).mul_add(z, -V::splat(tok, 1.9877174)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423075) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423075)
+            let p4_1 = (V::splat(tok, T::from_f64(3.794733192202055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9877173863915527))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.7423074889580903)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.7423074889580903))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.7947333)
+                    V::splat(tok, T::from_f64(3.794733192202055))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.7947333)
-                                .mul_add(z, -V::splat(tok, 1.9877174))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.794733192202055))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9877173863915527)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.7953606).mul_add(z, -V::splat(tok, 1.9551858)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001323) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001323)
+            let p5_1 = (V::splat(tok, T::from_f64(3.795360576382948))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9551857514700035))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.8001322641986387)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.8001322641986387))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.7953606)
+                    V::splat(tok, T::from_f64(3.795360576382948))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.7953606)
-                                .mul_add(z, -V::splat(tok, 1.9551858))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.795360576382948))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9551857514700035)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.8060102).mul_add(z, -V::splat(tok, 1.9429283)))
-                .mul_add(p5_1, -(V::splat(tok, 0.83567166) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.83567166)
+            let p6_1 = (V::splat(tok, T::from_f64(3.8060102844992794))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9429283270520796))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.8356716504931925)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.8356716504931925))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.8060102)
+                    V::splat(tok, T::from_f64(3.8060102844992794))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.8060102)
-                                .mul_add(z, -V::splat(tok, 1.9429283))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.8060102844992794))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9429283270520796)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 15.295678).mul_add(z, -V::splat(tok, 8.740388));
-            let p3_2_gz = V::splat(tok, 15.295678);
-            let p4_2 = (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147326));
-            let p4_2_gz = V::splat(tok, 4.302823)
+            let p3_2 = V::splat(tok, T::from_f64(15.295678028289107))
+                .mul_add(z, -V::splat(tok, T::from_f64(8.740387444736633)));
+            let p3_2_gz = V::splat(tok, T::from_f64(15.295678028289107));
+            let p4_2 = (V::splat(tok, T::from_f64(4.302822993603817))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(2.0147325037617265)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.302822993603817))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
+                    (V::splat(tok, T::from_f64(4.302822993603817))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.0994577).mul_add(z, -V::splat(tok, 2.1532507)))
-                .mul_add(p4_2, -(V::splat(tok, 0.76218945) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.76218945)
+            let p5_2 = (V::splat(tok, T::from_f64(4.099457958749614))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1532506449997975))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.7621894676761732)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.7621894676761732))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.0994577)
+                    V::splat(tok, T::from_f64(4.099457958749614))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.0994577)
-                                .mul_add(z, -V::splat(tok, 2.1532507))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.099457958749614))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1532506449997975)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0760815)))
-                .mul_add(p5_2, -(V::splat(tok, 0.815532) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.815532)
+            let p6_2 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.8155320246773277)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.8155320246773277))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0760815))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                                * p5_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 37.998074).mul_add(z, -V::splat(tok, 21.11004));
-            let p4_3_gz = V::splat(tok, 37.998074);
-            let p5_3 = (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
-                .mul_add(p4_3, -V::splat(tok, 4.4412208));
-            let p5_3_gz = V::splat(tok, 4.7336464)
+            let p4_3 = V::splat(tok, T::from_f64(37.99807421080277))
+                .mul_add(z, -V::splat(tok, T::from_f64(21.11004122822376)));
+            let p4_3_gz = V::splat(tok, T::from_f64(37.99807421080277));
+            let p5_3 = (V::splat(tok, T::from_f64(4.733646312031287))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(4.441220835858215)));
+            let p5_3_gz = V::splat(tok, T::from_f64(4.733646312031287))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
+                    (V::splat(tok, T::from_f64(4.733646312031287))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.394802).mul_add(z, -V::splat(tok, 2.3049662)))
-                .mul_add(p5_3, -(V::splat(tok, 0.77368164) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.77368164)
+            let p6_3 = (V::splat(tok, T::from_f64(4.394802124588286))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3049661492595908))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.7736816108367003)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.7736816108367003))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.394802)
+                    V::splat(tok, T::from_f64(4.394802124588286))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.394802)
-                                .mul_add(z, -V::splat(tok, 2.3049662))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.394802124588286))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3049661492595908)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 89.93472).mul_add(z, -V::splat(tok, 49.0553));
-            let p5_4_gz = V::splat(tok, 89.93472);
-            let p6_4 = (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
-                .mul_add(p5_4, -V::splat(tok, 9.536097));
-            let p6_4_gz = V::splat(tok, 5.1320233)
+            let p5_4 = V::splat(tok, T::from_f64(89.93472192612884))
+                .mul_add(z, -V::splat(tok, T::from_f64(49.055302868797554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(89.93472192612884));
+            let p6_4 = (V::splat(tok, T::from_f64(5.132023220686198))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(9.536096720472095)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.132023220686198))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
+                    (V::splat(tok, T::from_f64(5.132023220686198))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
                         * p5_4_gz,
                 );
-            let p6_5 = V::splat(tok, 206.41013).mul_add(z, -V::splat(tok, 111.14391));
-            let p6_5_gz = V::splat(tok, 206.41013);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p6_5 = V::splat(tok, T::from_f64(206.41012970764785))
+                .mul_add(z, -V::splat(tok, T::from_f64(111.14391599642578)));
+            let p6_5_gz = V::splat(tok, T::from_f64(206.41012970764785));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.675581) * c3);
-            let o9_gx = V::splat(tok, 6.675581) * c3_gx;
-            let o9_gy = V::splat(tok, 6.675581) * c3_gy;
-            let o9_gz = V::splat(tok, 6.675581) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(6.6755811781245455)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -2681,22 +1626,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * xs);
             let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * ys_gy;
             let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -2711,18 +1656,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.675581) * s3);
-            let o15_gx = V::splat(tok, 6.675581) * s3_gx;
-            let o15_gy = V::splat(tok, 6.675581) * s3_gy;
-            let o15_gz = V::splat(tok, 6.675581) * s3_gz;
+            out.put(60, V::splat(tok, T::from_f64(6.6755811781245455)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046) * c4);
-            let o16_gx = V::splat(tok, 14.161046) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046) * c4_gz;
+            out.put(64, V::splat(tok, T::from_f64(14.161046158239444)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -2745,22 +1690,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * xs);
             let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * ys_gy;
             let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -2783,18 +1728,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046) * s4);
-            let o24_gx = V::splat(tok, 14.161046) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046) * s4_gz;
+            out.put(96, V::splat(tok, T::from_f64(14.161046158239444)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446) * c5);
-            let o25_gx = V::splat(tok, 29.70446) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446) * c5_gz;
+            out.put(100, V::splat(tok, T::from_f64(29.70446102021492)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -2825,22 +1770,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * xs);
             let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * ys_gy;
             let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -2871,18 +1816,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446) * s5);
-            let o35_gx = V::splat(tok, 29.70446) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446) * s5_gz;
+            out.put(140, V::splat(tok, T::from_f64(29.70446102021492)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.834766) * c6);
-            let o36_gx = V::splat(tok, 61.834766) * c6_gx;
-            let o36_gy = V::splat(tok, 61.834766) * c6_gy;
-            let o36_gz = V::splat(tok, 61.834766) * c6_gz;
+            out.put(144, V::splat(tok, T::from_f64(61.83476653824848)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -2921,22 +1866,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * xs);
             let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * ys_gy;
             let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -2975,657 +1920,10 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.834766) * s6);
-            let o48_gx = V::splat(tok, 61.834766) * s6_gx;
-            let o48_gy = V::splat(tok, 61.834766) * s6_gy;
-            let o48_gz = V::splat(tok, 61.834766) * s6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient6 {
-        const N: usize = 196;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            let p3_1 = (V::splat(tok, 3.8340579025361627)
-                .mul_add(z, -V::splat(tok, 2.081345718519631)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542125319447));
-            let p3_1_gz = V::splat(tok, 3.8340579025361627)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.8340579025361627)
-                        .mul_add(z, -V::splat(tok, 2.081345718519631))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.794733192202055)
-                .mul_add(z, -V::splat(tok, 1.9877173863915527)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423074889580903) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423074889580903)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.794733192202055)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.794733192202055)
-                                .mul_add(z, -V::splat(tok, 1.9877173863915527))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.795360576382948)
-                .mul_add(z, -V::splat(tok, 1.9551857514700035)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001322641986387) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001322641986387)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.795360576382948)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.795360576382948)
-                                .mul_add(z, -V::splat(tok, 1.9551857514700035))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.8060102844992794)
-                .mul_add(z, -V::splat(tok, 1.9429283270520796)))
-                .mul_add(p5_1, -(V::splat(tok, 0.8356716504931925) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.8356716504931925)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.8060102844992794)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.8060102844992794)
-                                .mul_add(z, -V::splat(tok, 1.9429283270520796))) * p5_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 15.295678028289107)
-                .mul_add(z, -V::splat(tok, 8.740387444736633));
-            let p3_2_gz = V::splat(tok, 15.295678028289107);
-            let p4_2 = (V::splat(tok, 4.302822993603817)
-                .mul_add(z, -V::splat(tok, 2.322158440992536)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147325037617265));
-            let p4_2_gz = V::splat(tok, 4.302822993603817)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.302822993603817)
-                        .mul_add(z, -V::splat(tok, 2.322158440992536))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.099457958749614)
-                .mul_add(z, -V::splat(tok, 2.1532506449997975)))
-                .mul_add(p4_2, -(V::splat(tok, 0.7621894676761732) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.7621894676761732)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.099457958749614)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.099457958749614)
-                                .mul_add(z, -V::splat(tok, 2.1532506449997975))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.0760814358536)))
-                .mul_add(p5_2, -(V::splat(tok, 0.8155320246773277) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.8155320246773277)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.0760814358536))) * p5_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 37.99807421080277)
-                .mul_add(z, -V::splat(tok, 21.11004122822376));
-            let p4_3_gz = V::splat(tok, 37.99807421080277);
-            let p5_3 = (V::splat(tok, 4.733646312031287)
-                .mul_add(z, -V::splat(tok, 2.534174288259174)))
-                .mul_add(p4_3, -V::splat(tok, 4.441220835858215));
-            let p5_3_gz = V::splat(tok, 4.733646312031287)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 4.733646312031287)
-                        .mul_add(z, -V::splat(tok, 2.534174288259174))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.394802124588286)
-                .mul_add(z, -V::splat(tok, 2.3049661492595908)))
-                .mul_add(p5_3, -(V::splat(tok, 0.7736816108367003) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.7736816108367003)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.394802124588286)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.394802124588286)
-                                .mul_add(z, -V::splat(tok, 2.3049661492595908))) * p5_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 89.93472192612884)
-                .mul_add(z, -V::splat(tok, 49.055302868797554));
-            let p5_4_gz = V::splat(tok, 89.93472192612884);
-            let p6_4 = (V::splat(tok, 5.132023220686198)
-                .mul_add(z, -V::splat(tok, 2.727508844560497)))
-                .mul_add(p5_4, -V::splat(tok, 9.536096720472095));
-            let p6_4_gz = V::splat(tok, 5.132023220686198)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.132023220686198)
-                        .mul_add(z, -V::splat(tok, 2.727508844560497))) * p5_4_gz,
-                );
-            let p6_5 = V::splat(tok, 206.41012970764785)
-                .mul_add(z, -V::splat(tok, 111.14391599642578));
-            let p6_5_gz = V::splat(tok, 206.41012970764785);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.6755811781245455) * c3);
-            let o9_gx = V::splat(tok, 6.6755811781245455) * c3_gx;
-            let o9_gy = V::splat(tok, 6.6755811781245455) * c3_gy;
-            let o9_gz = V::splat(tok, 6.6755811781245455) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz.mul_add(c2, p3_2 * c2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz.mul_add(s2, p3_2 * s2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.6755811781245455) * s3);
-            let o15_gx = V::splat(tok, 6.6755811781245455) * s3_gx;
-            let o15_gy = V::splat(tok, 6.6755811781245455) * s3_gy;
-            let o15_gz = V::splat(tok, 6.6755811781245455) * s3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046158239444) * c4);
-            let o16_gx = V::splat(tok, 14.161046158239444) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046158239444) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046158239444) * c4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz.mul_add(c3, p4_3 * c3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz.mul_add(s3, p4_3 * s3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046158239444) * s4);
-            let o24_gx = V::splat(tok, 14.161046158239444) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046158239444) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046158239444) * s4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446102021492) * c5);
-            let o25_gx = V::splat(tok, 29.70446102021492) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446102021492) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446102021492) * c5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz.mul_add(c4, p5_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz.mul_add(c2, p5_2 * c2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz.mul_add(s2, p5_2 * s2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz.mul_add(s4, p5_4 * s4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446102021492) * s5);
-            let o35_gx = V::splat(tok, 29.70446102021492) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446102021492) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446102021492) * s5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.83476653824848) * c6);
-            let o36_gx = V::splat(tok, 61.83476653824848) * c6_gx;
-            let o36_gy = V::splat(tok, 61.83476653824848) * c6_gy;
-            let o36_gz = V::splat(tok, 61.83476653824848) * c6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz.mul_add(c5, p6_5 * c5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz.mul_add(c3, p6_3 * c3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz.mul_add(s3, p6_3 * s3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz.mul_add(s5, p6_5 * s5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.83476653824848) * s6);
-            let o48_gx = V::splat(tok, 61.83476653824848) * s6_gx;
-            let o48_gy = V::splat(tok, 61.83476653824848) * s6_gy;
-            let o48_gz = V::splat(tok, 61.83476653824848) * s6_gz;
+            out.put(192, V::splat(tok, T::from_f64(61.83476653824848)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
@@ -3634,20 +1932,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin7`'s values and gradients.
     pub(crate) struct MakhotkinGradient7;
-    impl Body<f32> for MakhotkinGradient7 {
+    impl<T: Elem> Body<T> for MakhotkinGradient7 {
         const N: usize = 256;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -3708,320 +2008,390 @@ pub(crate) mod batch {
             let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
             let s7_gz = s6
                 .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                .mul_add(p6_0, -(V::splat(tok, 0.86538464) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.86538464)
+            let p7_0 = (V::splat(tok, T::from_f64(3.75))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8846153846153846))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.8653846153846154)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.8653846153846154))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 3.75)
+                    V::splat(tok, T::from_f64(3.75))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                                * p6_0_gz,
+                            (V::splat(tok, T::from_f64(3.75))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8846153846153846)),
+                                )) * p6_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            let p3_1 = (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542));
-            let p3_1_gz = V::splat(tok, 3.8340578)
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            let p3_1 = (V::splat(tok, T::from_f64(3.8340579025361627))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.8652542125319447)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.8340579025361627))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
+                    (V::splat(tok, T::from_f64(3.8340579025361627))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.7947333).mul_add(z, -V::splat(tok, 1.9877174)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423075) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423075)
+            let p4_1 = (V::splat(tok, T::from_f64(3.794733192202055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9877173863915527))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.7423074889580903)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.7423074889580903))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.7947333)
+                    V::splat(tok, T::from_f64(3.794733192202055))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.7947333)
-                                .mul_add(z, -V::splat(tok, 1.9877174))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.794733192202055))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9877173863915527)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.7953606).mul_add(z, -V::splat(tok, 1.9551858)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001323) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001323)
+            let p5_1 = (V::splat(tok, T::from_f64(3.795360576382948))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9551857514700035))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.8001322641986387)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.8001322641986387))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.7953606)
+                    V::splat(tok, T::from_f64(3.795360576382948))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.7953606)
-                                .mul_add(z, -V::splat(tok, 1.9551858))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.795360576382948))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9551857514700035)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.8060102).mul_add(z, -V::splat(tok, 1.9429283)))
-                .mul_add(p5_1, -(V::splat(tok, 0.83567166) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.83567166)
+            let p6_1 = (V::splat(tok, T::from_f64(3.8060102844992794))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9429283270520796))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.8356716504931925)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.8356716504931925))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.8060102)
+                    V::splat(tok, T::from_f64(3.8060102844992794))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.8060102)
-                                .mul_add(z, -V::splat(tok, 1.9429283))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.8060102844992794))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9429283270520796)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 3.818813).mul_add(z, -V::splat(tok, 1.938782)))
-                .mul_add(p6_1, -(V::splat(tok, 0.8600261) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.8600261)
+            let p7_1 = (V::splat(tok, T::from_f64(3.8188130791298667))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9387820247890093))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.8600261451922268)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.8600261451922268))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 3.818813)
+                    V::splat(tok, T::from_f64(3.8188130791298667))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 3.818813)
-                                .mul_add(z, -V::splat(tok, 1.938782))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(3.8188130791298667))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9387820247890093)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 15.295678).mul_add(z, -V::splat(tok, 8.740388));
-            let p3_2_gz = V::splat(tok, 15.295678);
-            let p4_2 = (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147326));
-            let p4_2_gz = V::splat(tok, 4.302823)
+            let p3_2 = V::splat(tok, T::from_f64(15.295678028289107))
+                .mul_add(z, -V::splat(tok, T::from_f64(8.740387444736633)));
+            let p3_2_gz = V::splat(tok, T::from_f64(15.295678028289107));
+            let p4_2 = (V::splat(tok, T::from_f64(4.302822993603817))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(2.0147325037617265)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.302822993603817))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
+                    (V::splat(tok, T::from_f64(4.302822993603817))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.0994577).mul_add(z, -V::splat(tok, 2.1532507)))
-                .mul_add(p4_2, -(V::splat(tok, 0.76218945) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.76218945)
+            let p5_2 = (V::splat(tok, T::from_f64(4.099457958749614))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1532506449997975))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.7621894676761732)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.7621894676761732))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.0994577)
+                    V::splat(tok, T::from_f64(4.099457958749614))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.0994577)
-                                .mul_add(z, -V::splat(tok, 2.1532507))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.099457958749614))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1532506449997975)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0760815)))
-                .mul_add(p5_2, -(V::splat(tok, 0.815532) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.815532)
+            let p6_2 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.8155320246773277)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.8155320246773277))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0760815))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                                * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 3.968627).mul_add(z, -V::splat(tok, 2.0351932)))
-                .mul_add(p6_2, -(V::splat(tok, 0.8479003) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.8479003)
+            let p7_2 = (V::splat(tok, T::from_f64(3.968626966596886))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0351933162035314))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.8479002955787924)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.8479002955787924))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 3.968627)
+                    V::splat(tok, T::from_f64(3.968626966596886))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 3.968627)
-                                .mul_add(z, -V::splat(tok, 2.0351932))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(3.968626966596886))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0351933162035314)),
+                                )) * p6_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 37.998074).mul_add(z, -V::splat(tok, 21.11004));
-            let p4_3_gz = V::splat(tok, 37.998074);
-            let p5_3 = (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
-                .mul_add(p4_3, -V::splat(tok, 4.4412208));
-            let p5_3_gz = V::splat(tok, 4.7336464)
+            let p4_3 = V::splat(tok, T::from_f64(37.99807421080277))
+                .mul_add(z, -V::splat(tok, T::from_f64(21.11004122822376)));
+            let p4_3_gz = V::splat(tok, T::from_f64(37.99807421080277));
+            let p5_3 = (V::splat(tok, T::from_f64(4.733646312031287))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(4.441220835858215)));
+            let p5_3_gz = V::splat(tok, T::from_f64(4.733646312031287))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
+                    (V::splat(tok, T::from_f64(4.733646312031287))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.394802).mul_add(z, -V::splat(tok, 2.3049662)))
-                .mul_add(p5_3, -(V::splat(tok, 0.77368164) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.77368164)
+            let p6_3 = (V::splat(tok, T::from_f64(4.394802124588286))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3049661492595908))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.7736816108367003)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.7736816108367003))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.394802)
+                    V::splat(tok, T::from_f64(4.394802124588286))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.394802)
-                                .mul_add(z, -V::splat(tok, 2.3049662))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.394802124588286))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3049661492595908)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 4.230571).mul_add(z, -V::splat(tok, 2.1912186)))
-                .mul_add(p6_3, -(V::splat(tok, 0.82511187) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.82511187)
+            let p7_3 = (V::splat(tok, T::from_f64(4.230570561133247))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.191218598330553))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.8251118560779164)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.8251118560779164))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 4.230571)
+                    V::splat(tok, T::from_f64(4.230570561133247))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 4.230571)
-                                .mul_add(z, -V::splat(tok, 2.1912186))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(4.230570561133247))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.191218598330553))))
+                                * p6_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 89.93472).mul_add(z, -V::splat(tok, 49.0553));
-            let p5_4_gz = V::splat(tok, 89.93472);
-            let p6_4 = (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
-                .mul_add(p5_4, -V::splat(tok, 9.536097));
-            let p6_4_gz = V::splat(tok, 5.1320233)
+            let p5_4 = V::splat(tok, T::from_f64(89.93472192612884))
+                .mul_add(z, -V::splat(tok, T::from_f64(49.055302868797554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(89.93472192612884));
+            let p6_4 = (V::splat(tok, T::from_f64(5.132023220686198))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(9.536096720472095)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.132023220686198))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
+                    (V::splat(tok, T::from_f64(5.132023220686198))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 4.6770716).mul_add(z, -V::splat(tok, 2.4464684)))
-                .mul_add(p6_4, -(V::splat(tok, 0.78115755) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.78115755)
+            let p7_4 = (V::splat(tok, T::from_f64(4.677071733467427))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4464682913521925))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.7811575389073039)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.7811575389073039))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 4.6770716)
+                    V::splat(tok, T::from_f64(4.677071733467427))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 4.6770716)
-                                .mul_add(z, -V::splat(tok, 2.4464684))) * p6_4_gz,
+                            (V::splat(tok, T::from_f64(4.677071733467427))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.4464682913521925)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 206.41013).mul_add(z, -V::splat(tok, 111.14391));
-            let p6_5_gz = V::splat(tok, 206.41013);
-            let p7_5 = (V::splat(tok, 5.503495).mul_add(z, -V::splat(tok, 2.9069746)))
-                .mul_add(p6_5, -V::splat(tok, 20.165276));
-            let p7_5_gz = V::splat(tok, 5.503495)
+            let p6_5 = V::splat(tok, T::from_f64(206.41012970764785))
+                .mul_add(z, -V::splat(tok, T::from_f64(111.14391599642578)));
+            let p6_5_gz = V::splat(tok, T::from_f64(206.41012970764785));
+            let p7_5 = (V::splat(tok, T::from_f64(5.503495392790071))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.906974489525012))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(20.16527570185635)));
+            let p7_5_gz = V::splat(tok, T::from_f64(5.503495392790071))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 5.503495).mul_add(z, -V::splat(tok, 2.9069746)))
+                    (V::splat(tok, T::from_f64(5.503495392790071))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.906974489525012))))
                         * p6_5_gz,
                 );
-            let p7_6 = V::splat(tok, 463.76074).mul_add(z, -V::splat(tok, 247.33907));
-            let p7_6_gz = V::splat(tok, 463.76074);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p7_6 = V::splat(tok, T::from_f64(463.76074903686356))
+                .mul_add(z, -V::splat(tok, T::from_f64(247.33906615299392)));
+            let p7_6_gz = V::splat(tok, T::from_f64(463.76074903686356));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.675581) * c3);
-            let o9_gx = V::splat(tok, 6.675581) * c3_gx;
-            let o9_gy = V::splat(tok, 6.675581) * c3_gy;
-            let o9_gz = V::splat(tok, 6.675581) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(6.6755811781245455)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -4036,22 +2406,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * xs);
             let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * ys_gy;
             let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -4066,18 +2436,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.675581) * s3);
-            let o15_gx = V::splat(tok, 6.675581) * s3_gx;
-            let o15_gy = V::splat(tok, 6.675581) * s3_gy;
-            let o15_gz = V::splat(tok, 6.675581) * s3_gz;
+            out.put(60, V::splat(tok, T::from_f64(6.6755811781245455)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046) * c4);
-            let o16_gx = V::splat(tok, 14.161046) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046) * c4_gz;
+            out.put(64, V::splat(tok, T::from_f64(14.161046158239444)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -4100,22 +2470,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * xs);
             let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * ys_gy;
             let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -4138,18 +2508,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046) * s4);
-            let o24_gx = V::splat(tok, 14.161046) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046) * s4_gz;
+            out.put(96, V::splat(tok, T::from_f64(14.161046158239444)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446) * c5);
-            let o25_gx = V::splat(tok, 29.70446) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446) * c5_gz;
+            out.put(100, V::splat(tok, T::from_f64(29.70446102021492)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -4180,22 +2550,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * xs);
             let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * ys_gy;
             let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -4226,18 +2596,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446) * s5);
-            let o35_gx = V::splat(tok, 29.70446) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446) * s5_gz;
+            out.put(140, V::splat(tok, T::from_f64(29.70446102021492)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.834766) * c6);
-            let o36_gx = V::splat(tok, 61.834766) * c6_gx;
-            let o36_gy = V::splat(tok, 61.834766) * c6_gy;
-            let o36_gz = V::splat(tok, 61.834766) * c6_gz;
+            out.put(144, V::splat(tok, T::from_f64(61.83476653824848)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -4276,22 +2646,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * xs);
             let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * ys_gy;
             let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -4330,18 +2700,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.834766) * s6);
-            let o48_gx = V::splat(tok, 61.834766) * s6_gx;
-            let o48_gy = V::splat(tok, 61.834766) * s6_gy;
-            let o48_gz = V::splat(tok, 61.834766) * s6_gz;
+            out.put(192, V::splat(tok, T::from_f64(61.83476653824848)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 128.01013) * c7);
-            let o49_gx = V::splat(tok, 128.01013) * c7_gx;
-            let o49_gy = V::splat(tok, 128.01013) * c7_gy;
-            let o49_gz = V::splat(tok, 128.01013) * c7_gz;
+            out.put(196, V::splat(tok, T::from_f64(128.01012827406097)) * c7);
+            let o49_gx = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gz;
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -4388,22 +2758,22 @@ pub(crate) mod batch {
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * xs);
             let o55_gx = p7_1 * xs_gx;
-            let o55_gy = V::splat(tok, 0.0);
+            let o55_gy = V::splat(tok, T::from_f64(0.0));
             let o55_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
             out.put(226, o56_gd.neg_mul_add(y, o56_gy));
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * ys);
-            let o57_gx = V::splat(tok, 0.0);
+            let o57_gx = V::splat(tok, T::from_f64(0.0));
             let o57_gy = p7_1 * ys_gy;
             let o57_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
@@ -4450,863 +2820,10 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 128.01013) * s7);
-            let o63_gx = V::splat(tok, 128.01013) * s7_gx;
-            let o63_gy = V::splat(tok, 128.01013) * s7_gy;
-            let o63_gz = V::splat(tok, 128.01013) * s7_gz;
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient7 {
-        const N: usize = 256;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 3.75)
-                .mul_add(z, -V::splat(tok, 1.8846153846153846)))
-                .mul_add(p6_0, -(V::splat(tok, 0.8653846153846154) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.8653846153846154)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 3.75)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 3.75)
-                                .mul_add(z, -V::splat(tok, 1.8846153846153846))) * p6_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            let p3_1 = (V::splat(tok, 3.8340579025361627)
-                .mul_add(z, -V::splat(tok, 2.081345718519631)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542125319447));
-            let p3_1_gz = V::splat(tok, 3.8340579025361627)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.8340579025361627)
-                        .mul_add(z, -V::splat(tok, 2.081345718519631))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.794733192202055)
-                .mul_add(z, -V::splat(tok, 1.9877173863915527)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423074889580903) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423074889580903)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.794733192202055)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.794733192202055)
-                                .mul_add(z, -V::splat(tok, 1.9877173863915527))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.795360576382948)
-                .mul_add(z, -V::splat(tok, 1.9551857514700035)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001322641986387) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001322641986387)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.795360576382948)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.795360576382948)
-                                .mul_add(z, -V::splat(tok, 1.9551857514700035))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.8060102844992794)
-                .mul_add(z, -V::splat(tok, 1.9429283270520796)))
-                .mul_add(p5_1, -(V::splat(tok, 0.8356716504931925) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.8356716504931925)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.8060102844992794)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.8060102844992794)
-                                .mul_add(z, -V::splat(tok, 1.9429283270520796))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 3.8188130791298667)
-                .mul_add(z, -V::splat(tok, 1.9387820247890093)))
-                .mul_add(p6_1, -(V::splat(tok, 0.8600261451922268) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.8600261451922268)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 3.8188130791298667)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 3.8188130791298667)
-                                .mul_add(z, -V::splat(tok, 1.9387820247890093))) * p6_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 15.295678028289107)
-                .mul_add(z, -V::splat(tok, 8.740387444736633));
-            let p3_2_gz = V::splat(tok, 15.295678028289107);
-            let p4_2 = (V::splat(tok, 4.302822993603817)
-                .mul_add(z, -V::splat(tok, 2.322158440992536)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147325037617265));
-            let p4_2_gz = V::splat(tok, 4.302822993603817)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.302822993603817)
-                        .mul_add(z, -V::splat(tok, 2.322158440992536))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.099457958749614)
-                .mul_add(z, -V::splat(tok, 2.1532506449997975)))
-                .mul_add(p4_2, -(V::splat(tok, 0.7621894676761732) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.7621894676761732)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.099457958749614)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.099457958749614)
-                                .mul_add(z, -V::splat(tok, 2.1532506449997975))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.0760814358536)))
-                .mul_add(p5_2, -(V::splat(tok, 0.8155320246773277) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.8155320246773277)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.0760814358536))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 3.968626966596886)
-                .mul_add(z, -V::splat(tok, 2.0351933162035314)))
-                .mul_add(p6_2, -(V::splat(tok, 0.8479002955787924) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.8479002955787924)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 3.968626966596886)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 3.968626966596886)
-                                .mul_add(z, -V::splat(tok, 2.0351933162035314))) * p6_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 37.99807421080277)
-                .mul_add(z, -V::splat(tok, 21.11004122822376));
-            let p4_3_gz = V::splat(tok, 37.99807421080277);
-            let p5_3 = (V::splat(tok, 4.733646312031287)
-                .mul_add(z, -V::splat(tok, 2.534174288259174)))
-                .mul_add(p4_3, -V::splat(tok, 4.441220835858215));
-            let p5_3_gz = V::splat(tok, 4.733646312031287)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 4.733646312031287)
-                        .mul_add(z, -V::splat(tok, 2.534174288259174))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.394802124588286)
-                .mul_add(z, -V::splat(tok, 2.3049661492595908)))
-                .mul_add(p5_3, -(V::splat(tok, 0.7736816108367003) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.7736816108367003)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.394802124588286)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.394802124588286)
-                                .mul_add(z, -V::splat(tok, 2.3049661492595908))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 4.230570561133247)
-                .mul_add(z, -V::splat(tok, 2.191218598330553)))
-                .mul_add(p6_3, -(V::splat(tok, 0.8251118560779164) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.8251118560779164)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 4.230570561133247)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 4.230570561133247)
-                                .mul_add(z, -V::splat(tok, 2.191218598330553))) * p6_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 89.93472192612884)
-                .mul_add(z, -V::splat(tok, 49.055302868797554));
-            let p5_4_gz = V::splat(tok, 89.93472192612884);
-            let p6_4 = (V::splat(tok, 5.132023220686198)
-                .mul_add(z, -V::splat(tok, 2.727508844560497)))
-                .mul_add(p5_4, -V::splat(tok, 9.536096720472095));
-            let p6_4_gz = V::splat(tok, 5.132023220686198)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.132023220686198)
-                        .mul_add(z, -V::splat(tok, 2.727508844560497))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 4.677071733467427)
-                .mul_add(z, -V::splat(tok, 2.4464682913521925)))
-                .mul_add(p6_4, -(V::splat(tok, 0.7811575389073039) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.7811575389073039)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 4.677071733467427)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 4.677071733467427)
-                                .mul_add(z, -V::splat(tok, 2.4464682913521925))) * p6_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 206.41012970764785)
-                .mul_add(z, -V::splat(tok, 111.14391599642578));
-            let p6_5_gz = V::splat(tok, 206.41012970764785);
-            let p7_5 = (V::splat(tok, 5.503495392790071)
-                .mul_add(z, -V::splat(tok, 2.906974489525012)))
-                .mul_add(p6_5, -V::splat(tok, 20.16527570185635));
-            let p7_5_gz = V::splat(tok, 5.503495392790071)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 5.503495392790071)
-                        .mul_add(z, -V::splat(tok, 2.906974489525012))) * p6_5_gz,
-                );
-            let p7_6 = V::splat(tok, 463.76074903686356)
-                .mul_add(z, -V::splat(tok, 247.33906615299392));
-            let p7_6_gz = V::splat(tok, 463.76074903686356);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.6755811781245455) * c3);
-            let o9_gx = V::splat(tok, 6.6755811781245455) * c3_gx;
-            let o9_gy = V::splat(tok, 6.6755811781245455) * c3_gy;
-            let o9_gz = V::splat(tok, 6.6755811781245455) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz.mul_add(c2, p3_2 * c2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz.mul_add(s2, p3_2 * s2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.6755811781245455) * s3);
-            let o15_gx = V::splat(tok, 6.6755811781245455) * s3_gx;
-            let o15_gy = V::splat(tok, 6.6755811781245455) * s3_gy;
-            let o15_gz = V::splat(tok, 6.6755811781245455) * s3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046158239444) * c4);
-            let o16_gx = V::splat(tok, 14.161046158239444) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046158239444) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046158239444) * c4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz.mul_add(c3, p4_3 * c3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz.mul_add(s3, p4_3 * s3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046158239444) * s4);
-            let o24_gx = V::splat(tok, 14.161046158239444) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046158239444) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046158239444) * s4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446102021492) * c5);
-            let o25_gx = V::splat(tok, 29.70446102021492) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446102021492) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446102021492) * c5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz.mul_add(c4, p5_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz.mul_add(c2, p5_2 * c2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz.mul_add(s2, p5_2 * s2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz.mul_add(s4, p5_4 * s4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446102021492) * s5);
-            let o35_gx = V::splat(tok, 29.70446102021492) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446102021492) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446102021492) * s5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.83476653824848) * c6);
-            let o36_gx = V::splat(tok, 61.83476653824848) * c6_gx;
-            let o36_gy = V::splat(tok, 61.83476653824848) * c6_gy;
-            let o36_gz = V::splat(tok, 61.83476653824848) * c6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz.mul_add(c5, p6_5 * c5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz.mul_add(c3, p6_3 * c3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz.mul_add(s3, p6_3 * s3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz.mul_add(s5, p6_5 * s5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.83476653824848) * s6);
-            let o48_gx = V::splat(tok, 61.83476653824848) * s6_gx;
-            let o48_gy = V::splat(tok, 61.83476653824848) * s6_gy;
-            let o48_gz = V::splat(tok, 61.83476653824848) * s6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 128.01012827406097) * c7);
-            let o49_gx = V::splat(tok, 128.01012827406097) * c7_gx;
-            let o49_gy = V::splat(tok, 128.01012827406097) * c7_gy;
-            let o49_gz = V::splat(tok, 128.01012827406097) * c7_gz;
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * c6);
-            let o50_gx = p7_6 * c6_gx;
-            let o50_gy = p7_6 * c6_gy;
-            let o50_gz = p7_6_gz.mul_add(c6, p7_6 * c6_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * c5);
-            let o51_gx = p7_5 * c5_gx;
-            let o51_gy = p7_5 * c5_gy;
-            let o51_gz = p7_5_gz.mul_add(c5, p7_5 * c5_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * c4);
-            let o52_gx = p7_4 * c4_gx;
-            let o52_gy = p7_4 * c4_gy;
-            let o52_gz = p7_4_gz.mul_add(c4, p7_4 * c4_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * c3);
-            let o53_gx = p7_3 * c3_gx;
-            let o53_gy = p7_3 * c3_gy;
-            let o53_gz = p7_3_gz.mul_add(c3, p7_3 * c3_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * c2);
-            let o54_gx = p7_2 * c2_gx;
-            let o54_gy = p7_2 * c2_gy;
-            let o54_gz = p7_2_gz.mul_add(c2, p7_2 * c2_gz);
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * xs);
-            let o55_gx = p7_1 * xs_gx;
-            let o55_gy = V::splat(tok, 0.0);
-            let o55_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * ys);
-            let o57_gx = V::splat(tok, 0.0);
-            let o57_gy = p7_1 * ys_gy;
-            let o57_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * s2);
-            let o58_gx = p7_2 * s2_gx;
-            let o58_gy = p7_2 * s2_gy;
-            let o58_gz = p7_2_gz.mul_add(s2, p7_2 * s2_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * s3);
-            let o59_gx = p7_3 * s3_gx;
-            let o59_gy = p7_3 * s3_gy;
-            let o59_gz = p7_3_gz.mul_add(s3, p7_3 * s3_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * s4);
-            let o60_gx = p7_4 * s4_gx;
-            let o60_gy = p7_4 * s4_gy;
-            let o60_gz = p7_4_gz.mul_add(s4, p7_4 * s4_gz);
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * s5);
-            let o61_gx = p7_5 * s5_gx;
-            let o61_gy = p7_5 * s5_gy;
-            let o61_gz = p7_5_gz.mul_add(s5, p7_5 * s5_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * s6);
-            let o62_gx = p7_6 * s6_gx;
-            let o62_gy = p7_6 * s6_gy;
-            let o62_gz = p7_6_gz.mul_add(s6, p7_6 * s6_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 128.01012827406097) * s7);
-            let o63_gx = V::splat(tok, 128.01012827406097) * s7_gx;
-            let o63_gy = V::splat(tok, 128.01012827406097) * s7_gy;
-            let o63_gz = V::splat(tok, 128.01012827406097) * s7_gz;
+            out.put(252, V::splat(tok, T::from_f64(128.01012827406097)) * s7);
+            let o63_gx = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gz;
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
@@ -5315,20 +2832,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin8`'s values and gradients.
     pub(crate) struct MakhotkinGradient8;
-    impl Body<f32> for MakhotkinGradient8 {
+    impl<T: Elem> Body<T> for MakhotkinGradient8 {
         const N: usize = 324;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -5398,402 +2917,491 @@ pub(crate) mod batch {
             let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
             let s8_gz = s7
                 .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                .mul_add(p6_0, -(V::splat(tok, 0.86538464) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.86538464)
+            let p7_0 = (V::splat(tok, T::from_f64(3.75))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8846153846153846))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.8653846153846154)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.8653846153846154))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 3.75)
+                    V::splat(tok, T::from_f64(3.75))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                                * p6_0_gz,
+                            (V::splat(tok, T::from_f64(3.75))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8846153846153846)),
+                                )) * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 3.7777777).mul_add(z, -V::splat(tok, 1.8962963)))
-                .mul_add(p7_0, -(V::splat(tok, 0.88148147) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.88148147)
+            let p8_0 = (V::splat(tok, T::from_f64(3.7777777777777777))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8962962962962964))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.8814814814814815)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.8814814814814815))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 3.7777777)
+                    V::splat(tok, T::from_f64(3.7777777777777777))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 3.7777777)
-                                .mul_add(z, -V::splat(tok, 1.8962963))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(3.7777777777777777))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8962962962962964)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            let p3_1 = (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542));
-            let p3_1_gz = V::splat(tok, 3.8340578)
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            let p3_1 = (V::splat(tok, T::from_f64(3.8340579025361627))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.8652542125319447)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.8340579025361627))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
+                    (V::splat(tok, T::from_f64(3.8340579025361627))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.7947333).mul_add(z, -V::splat(tok, 1.9877174)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423075) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423075)
+            let p4_1 = (V::splat(tok, T::from_f64(3.794733192202055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9877173863915527))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.7423074889580903)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.7423074889580903))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.7947333)
+                    V::splat(tok, T::from_f64(3.794733192202055))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.7947333)
-                                .mul_add(z, -V::splat(tok, 1.9877174))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.794733192202055))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9877173863915527)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.7953606).mul_add(z, -V::splat(tok, 1.9551858)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001323) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001323)
+            let p5_1 = (V::splat(tok, T::from_f64(3.795360576382948))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9551857514700035))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.8001322641986387)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.8001322641986387))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.7953606)
+                    V::splat(tok, T::from_f64(3.795360576382948))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.7953606)
-                                .mul_add(z, -V::splat(tok, 1.9551858))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.795360576382948))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9551857514700035)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.8060102).mul_add(z, -V::splat(tok, 1.9429283)))
-                .mul_add(p5_1, -(V::splat(tok, 0.83567166) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.83567166)
+            let p6_1 = (V::splat(tok, T::from_f64(3.8060102844992794))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9429283270520796))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.8356716504931925)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.8356716504931925))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.8060102)
+                    V::splat(tok, T::from_f64(3.8060102844992794))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.8060102)
-                                .mul_add(z, -V::splat(tok, 1.9429283))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.8060102844992794))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9429283270520796)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 3.818813).mul_add(z, -V::splat(tok, 1.938782)))
-                .mul_add(p6_1, -(V::splat(tok, 0.8600261) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.8600261)
+            let p7_1 = (V::splat(tok, T::from_f64(3.8188130791298667))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9387820247890093))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.8600261451922268)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.8600261451922268))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 3.818813)
+                    V::splat(tok, T::from_f64(3.8188130791298667))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 3.818813)
-                                .mul_add(z, -V::splat(tok, 1.938782))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(3.8188130791298667))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9387820247890093)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 3.831366).mul_add(z, -V::splat(tok, 1.9382204)))
-                .mul_add(p7_1, -(V::splat(tok, 0.8778762) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.8778762)
+            let p8_1 = (V::splat(tok, T::from_f64(3.831365954769275))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.938220424177398))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.8778762251403478)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.8778762251403478))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 3.831366)
+                    V::splat(tok, T::from_f64(3.831365954769275))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 3.831366)
-                                .mul_add(z, -V::splat(tok, 1.9382204))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(3.831365954769275))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.938220424177398))))
+                                * p7_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 15.295678).mul_add(z, -V::splat(tok, 8.740388));
-            let p3_2_gz = V::splat(tok, 15.295678);
-            let p4_2 = (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147326));
-            let p4_2_gz = V::splat(tok, 4.302823)
+            let p3_2 = V::splat(tok, T::from_f64(15.295678028289107))
+                .mul_add(z, -V::splat(tok, T::from_f64(8.740387444736633)));
+            let p3_2_gz = V::splat(tok, T::from_f64(15.295678028289107));
+            let p4_2 = (V::splat(tok, T::from_f64(4.302822993603817))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(2.0147325037617265)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.302822993603817))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
+                    (V::splat(tok, T::from_f64(4.302822993603817))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.0994577).mul_add(z, -V::splat(tok, 2.1532507)))
-                .mul_add(p4_2, -(V::splat(tok, 0.76218945) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.76218945)
+            let p5_2 = (V::splat(tok, T::from_f64(4.099457958749614))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1532506449997975))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.7621894676761732)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.7621894676761732))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.0994577)
+                    V::splat(tok, T::from_f64(4.099457958749614))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.0994577)
-                                .mul_add(z, -V::splat(tok, 2.1532507))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.099457958749614))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1532506449997975)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0760815)))
-                .mul_add(p5_2, -(V::splat(tok, 0.815532) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.815532)
+            let p6_2 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.8155320246773277)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.8155320246773277))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0760815))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                                * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 3.968627).mul_add(z, -V::splat(tok, 2.0351932)))
-                .mul_add(p6_2, -(V::splat(tok, 0.8479003) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.8479003)
+            let p7_2 = (V::splat(tok, T::from_f64(3.968626966596886))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0351933162035314))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.8479002955787924)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.8479002955787924))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 3.968627)
+                    V::splat(tok, T::from_f64(3.968626966596886))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 3.968627)
-                                .mul_add(z, -V::splat(tok, 2.0351932))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(3.968626966596886))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0351933162035314)),
+                                )) * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 3.9457603).mul_add(z, -V::splat(tok, 2.011564)))
-                .mul_add(p7_2, -(V::splat(tok, 0.86995834) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.86995834)
+            let p8_2 = (V::splat(tok, T::from_f64(3.9457602016624844))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.011564024376953))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.8699583522245834)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.8699583522245834))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 3.9457603)
+                    V::splat(tok, T::from_f64(3.9457602016624844))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 3.9457603)
-                                .mul_add(z, -V::splat(tok, 2.011564))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(3.9457602016624844))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.011564024376953))))
+                                * p7_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 37.998074).mul_add(z, -V::splat(tok, 21.11004));
-            let p4_3_gz = V::splat(tok, 37.998074);
-            let p5_3 = (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
-                .mul_add(p4_3, -V::splat(tok, 4.4412208));
-            let p5_3_gz = V::splat(tok, 4.7336464)
+            let p4_3 = V::splat(tok, T::from_f64(37.99807421080277))
+                .mul_add(z, -V::splat(tok, T::from_f64(21.11004122822376)));
+            let p4_3_gz = V::splat(tok, T::from_f64(37.99807421080277));
+            let p5_3 = (V::splat(tok, T::from_f64(4.733646312031287))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(4.441220835858215)));
+            let p5_3_gz = V::splat(tok, T::from_f64(4.733646312031287))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
+                    (V::splat(tok, T::from_f64(4.733646312031287))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.394802).mul_add(z, -V::splat(tok, 2.3049662)))
-                .mul_add(p5_3, -(V::splat(tok, 0.77368164) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.77368164)
+            let p6_3 = (V::splat(tok, T::from_f64(4.394802124588286))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3049661492595908))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.7736816108367003)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.7736816108367003))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.394802)
+                    V::splat(tok, T::from_f64(4.394802124588286))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.394802)
-                                .mul_add(z, -V::splat(tok, 2.3049662))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.394802124588286))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3049661492595908)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 4.230571).mul_add(z, -V::splat(tok, 2.1912186)))
-                .mul_add(p6_3, -(V::splat(tok, 0.82511187) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.82511187)
+            let p7_3 = (V::splat(tok, T::from_f64(4.230570561133247))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.191218598330553))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.8251118560779164)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.8251118560779164))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 4.230571)
+                    V::splat(tok, T::from_f64(4.230570561133247))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 4.230571)
-                                .mul_add(z, -V::splat(tok, 2.1912186))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(4.230570561133247))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.191218598330553))))
+                                * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 4.138348).mul_add(z, -V::splat(tok, 2.125975)))
-                .mul_add(p7_3, -(V::splat(tok, 0.85592586) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.85592586)
+            let p8_3 = (V::splat(tok, T::from_f64(4.138348212261255))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.125974963945978))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.8559258457938645)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.8559258457938645))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 4.138348)
+                    V::splat(tok, T::from_f64(4.138348212261255))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 4.138348)
-                                .mul_add(z, -V::splat(tok, 2.125975))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(4.138348212261255))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.125974963945978))))
+                                * p7_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 89.93472).mul_add(z, -V::splat(tok, 49.0553));
-            let p5_4_gz = V::splat(tok, 89.93472);
-            let p6_4 = (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
-                .mul_add(p5_4, -V::splat(tok, 9.536097));
-            let p6_4_gz = V::splat(tok, 5.1320233)
+            let p5_4 = V::splat(tok, T::from_f64(89.93472192612884))
+                .mul_add(z, -V::splat(tok, T::from_f64(49.055302868797554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(89.93472192612884));
+            let p6_4 = (V::splat(tok, T::from_f64(5.132023220686198))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(9.536096720472095)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.132023220686198))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
+                    (V::splat(tok, T::from_f64(5.132023220686198))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 4.6770716).mul_add(z, -V::splat(tok, 2.4464684)))
-                .mul_add(p6_4, -(V::splat(tok, 0.78115755) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.78115755)
+            let p7_4 = (V::splat(tok, T::from_f64(4.677071733467427))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4464682913521925))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.7811575389073039)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.7811575389073039))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 4.6770716)
+                    V::splat(tok, T::from_f64(4.677071733467427))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 4.6770716)
-                                .mul_add(z, -V::splat(tok, 2.4464684))) * p6_4_gz,
+                            (V::splat(tok, T::from_f64(4.677071733467427))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.4464682913521925)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 4.445299).mul_add(z, -V::splat(tok, 2.301096)))
-                .mul_add(p7_4, -(V::splat(tok, 0.8316393) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.8316393)
+            let p8_4 = (V::splat(tok, T::from_f64(4.445299063132172))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3010959856213593))))
+                .mul_add(p7_4, -(V::splat(tok, T::from_f64(0.8316393037993886)) * p6_4));
+            let p8_4_gz = V::splat(tok, T::from_f64(0.8316393037993886))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 4.445299)
+                    V::splat(tok, T::from_f64(4.445299063132172))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 4.445299)
-                                .mul_add(z, -V::splat(tok, 2.301096))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(4.445299063132172))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3010959856213593)),
+                                )) * p7_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 206.41013).mul_add(z, -V::splat(tok, 111.14391));
-            let p6_5_gz = V::splat(tok, 206.41013);
-            let p7_5 = (V::splat(tok, 5.503495).mul_add(z, -V::splat(tok, 2.9069746)))
-                .mul_add(p6_5, -V::splat(tok, 20.165276));
-            let p7_5_gz = V::splat(tok, 5.503495)
+            let p6_5 = V::splat(tok, T::from_f64(206.41012970764785))
+                .mul_add(z, -V::splat(tok, T::from_f64(111.14391599642578)));
+            let p6_5_gz = V::splat(tok, T::from_f64(206.41012970764785));
+            let p7_5 = (V::splat(tok, T::from_f64(5.503495392790071))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.906974489525012))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(20.16527570185635)));
+            let p7_5_gz = V::splat(tok, T::from_f64(5.503495392790071))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 5.503495).mul_add(z, -V::splat(tok, 2.9069746)))
+                    (V::splat(tok, T::from_f64(5.503495392790071))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.906974489525012))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 4.9462724).mul_add(z, -V::splat(tok, 2.5798204)))
-                .mul_add(p7_5, -(V::splat(tok, 0.7864072) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.7864072)
+            let p8_5 = (V::splat(tok, T::from_f64(4.946272178682494))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.579820391234399))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.7864071553538724)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.7864071553538724))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 4.9462724)
+                    V::splat(tok, T::from_f64(4.946272178682494))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 4.9462724)
-                                .mul_add(z, -V::splat(tok, 2.5798204))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(4.946272178682494))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.579820391234399))))
+                                * p7_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 463.76074).mul_add(z, -V::splat(tok, 247.33907));
-            let p7_6_gz = V::splat(tok, 463.76074);
-            let p8_6 = (V::splat(tok, 5.852508).mul_add(z, -V::splat(tok, 3.0754356)))
-                .mul_add(p7_6, -V::splat(tok, 42.22032));
-            let p8_6_gz = V::splat(tok, 5.852508)
+            let p7_6 = V::splat(tok, T::from_f64(463.76074903686356))
+                .mul_add(z, -V::splat(tok, T::from_f64(247.33906615299392)));
+            let p7_6_gz = V::splat(tok, T::from_f64(463.76074903686356));
+            let p8_6 = (V::splat(tok, T::from_f64(5.852508167602319))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.0754356645439636))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(42.220322224136204)));
+            let p8_6_gz = V::splat(tok, T::from_f64(5.852508167602319))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 5.852508).mul_add(z, -V::splat(tok, 3.0754356)))
+                    (V::splat(tok, T::from_f64(5.852508167602319))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.0754356645439636))))
                         * p7_6_gz,
                 );
-            let p8_7 = V::splat(tok, 1025.8574).mul_add(z, -V::splat(tok, 543.10095));
-            let p8_7_gz = V::splat(tok, 1025.8574);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p8_7 = V::splat(tok, T::from_f64(1025.8574039823475))
+                .mul_add(z, -V::splat(tok, T::from_f64(543.1009785788899)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1025.8574039823475));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.675581) * c3);
-            let o9_gx = V::splat(tok, 6.675581) * c3_gx;
-            let o9_gy = V::splat(tok, 6.675581) * c3_gy;
-            let o9_gz = V::splat(tok, 6.675581) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(6.6755811781245455)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -5808,22 +3416,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * xs);
             let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * ys_gy;
             let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -5838,18 +3446,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.675581) * s3);
-            let o15_gx = V::splat(tok, 6.675581) * s3_gx;
-            let o15_gy = V::splat(tok, 6.675581) * s3_gy;
-            let o15_gz = V::splat(tok, 6.675581) * s3_gz;
+            out.put(60, V::splat(tok, T::from_f64(6.6755811781245455)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046) * c4);
-            let o16_gx = V::splat(tok, 14.161046) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046) * c4_gz;
+            out.put(64, V::splat(tok, T::from_f64(14.161046158239444)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -5872,22 +3480,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * xs);
             let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * ys_gy;
             let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -5910,18 +3518,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046) * s4);
-            let o24_gx = V::splat(tok, 14.161046) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046) * s4_gz;
+            out.put(96, V::splat(tok, T::from_f64(14.161046158239444)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446) * c5);
-            let o25_gx = V::splat(tok, 29.70446) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446) * c5_gz;
+            out.put(100, V::splat(tok, T::from_f64(29.70446102021492)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -5952,22 +3560,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * xs);
             let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * ys_gy;
             let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -5998,18 +3606,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446) * s5);
-            let o35_gx = V::splat(tok, 29.70446) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446) * s5_gz;
+            out.put(140, V::splat(tok, T::from_f64(29.70446102021492)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.834766) * c6);
-            let o36_gx = V::splat(tok, 61.834766) * c6_gx;
-            let o36_gy = V::splat(tok, 61.834766) * c6_gy;
-            let o36_gz = V::splat(tok, 61.834766) * c6_gz;
+            out.put(144, V::splat(tok, T::from_f64(61.83476653824848)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -6048,22 +3656,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * xs);
             let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * ys_gy;
             let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -6102,18 +3710,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.834766) * s6);
-            let o48_gx = V::splat(tok, 61.834766) * s6_gx;
-            let o48_gy = V::splat(tok, 61.834766) * s6_gy;
-            let o48_gz = V::splat(tok, 61.834766) * s6_gz;
+            out.put(192, V::splat(tok, T::from_f64(61.83476653824848)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 128.01013) * c7);
-            let o49_gx = V::splat(tok, 128.01013) * c7_gx;
-            let o49_gy = V::splat(tok, 128.01013) * c7_gy;
-            let o49_gz = V::splat(tok, 128.01013) * c7_gz;
+            out.put(196, V::splat(tok, T::from_f64(128.01012827406097)) * c7);
+            let o49_gx = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gz;
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -6160,22 +3768,22 @@ pub(crate) mod batch {
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * xs);
             let o55_gx = p7_1 * xs_gx;
-            let o55_gy = V::splat(tok, 0.0);
+            let o55_gy = V::splat(tok, T::from_f64(0.0));
             let o55_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
             out.put(226, o56_gd.neg_mul_add(y, o56_gy));
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * ys);
-            let o57_gx = V::splat(tok, 0.0);
+            let o57_gx = V::splat(tok, T::from_f64(0.0));
             let o57_gy = p7_1 * ys_gy;
             let o57_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
@@ -6222,18 +3830,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 128.01013) * s7);
-            let o63_gx = V::splat(tok, 128.01013) * s7_gx;
-            let o63_gy = V::splat(tok, 128.01013) * s7_gy;
-            let o63_gz = V::splat(tok, 128.01013) * s7_gz;
+            out.put(252, V::splat(tok, T::from_f64(128.01012827406097)) * s7);
+            let o63_gx = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gz;
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 263.89963) * c8);
-            let o64_gx = V::splat(tok, 263.89963) * c8_gx;
-            let o64_gy = V::splat(tok, 263.89963) * c8_gy;
-            let o64_gz = V::splat(tok, 263.89963) * c8_gz;
+            out.put(256, V::splat(tok, T::from_f64(263.8996400114096)) * c8);
+            let o64_gx = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gz;
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -6288,22 +3896,22 @@ pub(crate) mod batch {
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * xs);
             let o71_gx = p8_1 * xs_gx;
-            let o71_gy = V::splat(tok, 0.0);
+            let o71_gy = V::splat(tok, T::from_f64(0.0));
             let o71_gz = p8_1_gz.mul_add(xs, p8_1 * xs_gz);
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
             out.put(285, o71_gd.neg_mul_add(x, o71_gx));
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
             out.put(290, o72_gd.neg_mul_add(y, o72_gy));
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * ys);
-            let o73_gx = V::splat(tok, 0.0);
+            let o73_gx = V::splat(tok, T::from_f64(0.0));
             let o73_gy = p8_1 * ys_gy;
             let o73_gz = p8_1_gz.mul_add(ys, p8_1 * ys_gz);
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
@@ -6358,1098 +3966,10 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 263.89963) * s8);
-            let o80_gx = V::splat(tok, 263.89963) * s8_gx;
-            let o80_gy = V::splat(tok, 263.89963) * s8_gy;
-            let o80_gz = V::splat(tok, 263.89963) * s8_gz;
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient8 {
-        const N: usize = 324;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 3.75)
-                .mul_add(z, -V::splat(tok, 1.8846153846153846)))
-                .mul_add(p6_0, -(V::splat(tok, 0.8653846153846154) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.8653846153846154)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 3.75)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 3.75)
-                                .mul_add(z, -V::splat(tok, 1.8846153846153846))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 3.7777777777777777)
-                .mul_add(z, -V::splat(tok, 1.8962962962962964)))
-                .mul_add(p7_0, -(V::splat(tok, 0.8814814814814815) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.8814814814814815)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 3.7777777777777777)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 3.7777777777777777)
-                                .mul_add(z, -V::splat(tok, 1.8962962962962964))) * p7_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            let p3_1 = (V::splat(tok, 3.8340579025361627)
-                .mul_add(z, -V::splat(tok, 2.081345718519631)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542125319447));
-            let p3_1_gz = V::splat(tok, 3.8340579025361627)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.8340579025361627)
-                        .mul_add(z, -V::splat(tok, 2.081345718519631))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.794733192202055)
-                .mul_add(z, -V::splat(tok, 1.9877173863915527)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423074889580903) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423074889580903)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.794733192202055)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.794733192202055)
-                                .mul_add(z, -V::splat(tok, 1.9877173863915527))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.795360576382948)
-                .mul_add(z, -V::splat(tok, 1.9551857514700035)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001322641986387) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001322641986387)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.795360576382948)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.795360576382948)
-                                .mul_add(z, -V::splat(tok, 1.9551857514700035))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.8060102844992794)
-                .mul_add(z, -V::splat(tok, 1.9429283270520796)))
-                .mul_add(p5_1, -(V::splat(tok, 0.8356716504931925) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.8356716504931925)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.8060102844992794)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.8060102844992794)
-                                .mul_add(z, -V::splat(tok, 1.9429283270520796))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 3.8188130791298667)
-                .mul_add(z, -V::splat(tok, 1.9387820247890093)))
-                .mul_add(p6_1, -(V::splat(tok, 0.8600261451922268) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.8600261451922268)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 3.8188130791298667)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 3.8188130791298667)
-                                .mul_add(z, -V::splat(tok, 1.9387820247890093))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 3.831365954769275)
-                .mul_add(z, -V::splat(tok, 1.938220424177398)))
-                .mul_add(p7_1, -(V::splat(tok, 0.8778762251403478) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.8778762251403478)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 3.831365954769275)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 3.831365954769275)
-                                .mul_add(z, -V::splat(tok, 1.938220424177398))) * p7_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 15.295678028289107)
-                .mul_add(z, -V::splat(tok, 8.740387444736633));
-            let p3_2_gz = V::splat(tok, 15.295678028289107);
-            let p4_2 = (V::splat(tok, 4.302822993603817)
-                .mul_add(z, -V::splat(tok, 2.322158440992536)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147325037617265));
-            let p4_2_gz = V::splat(tok, 4.302822993603817)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.302822993603817)
-                        .mul_add(z, -V::splat(tok, 2.322158440992536))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.099457958749614)
-                .mul_add(z, -V::splat(tok, 2.1532506449997975)))
-                .mul_add(p4_2, -(V::splat(tok, 0.7621894676761732) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.7621894676761732)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.099457958749614)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.099457958749614)
-                                .mul_add(z, -V::splat(tok, 2.1532506449997975))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.0760814358536)))
-                .mul_add(p5_2, -(V::splat(tok, 0.8155320246773277) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.8155320246773277)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.0760814358536))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 3.968626966596886)
-                .mul_add(z, -V::splat(tok, 2.0351933162035314)))
-                .mul_add(p6_2, -(V::splat(tok, 0.8479002955787924) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.8479002955787924)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 3.968626966596886)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 3.968626966596886)
-                                .mul_add(z, -V::splat(tok, 2.0351933162035314))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 3.9457602016624844)
-                .mul_add(z, -V::splat(tok, 2.011564024376953)))
-                .mul_add(p7_2, -(V::splat(tok, 0.8699583522245834) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.8699583522245834)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 3.9457602016624844)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 3.9457602016624844)
-                                .mul_add(z, -V::splat(tok, 2.011564024376953))) * p7_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 37.99807421080277)
-                .mul_add(z, -V::splat(tok, 21.11004122822376));
-            let p4_3_gz = V::splat(tok, 37.99807421080277);
-            let p5_3 = (V::splat(tok, 4.733646312031287)
-                .mul_add(z, -V::splat(tok, 2.534174288259174)))
-                .mul_add(p4_3, -V::splat(tok, 4.441220835858215));
-            let p5_3_gz = V::splat(tok, 4.733646312031287)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 4.733646312031287)
-                        .mul_add(z, -V::splat(tok, 2.534174288259174))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.394802124588286)
-                .mul_add(z, -V::splat(tok, 2.3049661492595908)))
-                .mul_add(p5_3, -(V::splat(tok, 0.7736816108367003) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.7736816108367003)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.394802124588286)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.394802124588286)
-                                .mul_add(z, -V::splat(tok, 2.3049661492595908))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 4.230570561133247)
-                .mul_add(z, -V::splat(tok, 2.191218598330553)))
-                .mul_add(p6_3, -(V::splat(tok, 0.8251118560779164) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.8251118560779164)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 4.230570561133247)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 4.230570561133247)
-                                .mul_add(z, -V::splat(tok, 2.191218598330553))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 4.138348212261255)
-                .mul_add(z, -V::splat(tok, 2.125974963945978)))
-                .mul_add(p7_3, -(V::splat(tok, 0.8559258457938645) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.8559258457938645)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 4.138348212261255)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 4.138348212261255)
-                                .mul_add(z, -V::splat(tok, 2.125974963945978))) * p7_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 89.93472192612884)
-                .mul_add(z, -V::splat(tok, 49.055302868797554));
-            let p5_4_gz = V::splat(tok, 89.93472192612884);
-            let p6_4 = (V::splat(tok, 5.132023220686198)
-                .mul_add(z, -V::splat(tok, 2.727508844560497)))
-                .mul_add(p5_4, -V::splat(tok, 9.536096720472095));
-            let p6_4_gz = V::splat(tok, 5.132023220686198)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.132023220686198)
-                        .mul_add(z, -V::splat(tok, 2.727508844560497))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 4.677071733467427)
-                .mul_add(z, -V::splat(tok, 2.4464682913521925)))
-                .mul_add(p6_4, -(V::splat(tok, 0.7811575389073039) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.7811575389073039)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 4.677071733467427)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 4.677071733467427)
-                                .mul_add(z, -V::splat(tok, 2.4464682913521925))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 4.445299063132172)
-                .mul_add(z, -V::splat(tok, 2.3010959856213593)))
-                .mul_add(p7_4, -(V::splat(tok, 0.8316393037993886) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.8316393037993886)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 4.445299063132172)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 4.445299063132172)
-                                .mul_add(z, -V::splat(tok, 2.3010959856213593))) * p7_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 206.41012970764785)
-                .mul_add(z, -V::splat(tok, 111.14391599642578));
-            let p6_5_gz = V::splat(tok, 206.41012970764785);
-            let p7_5 = (V::splat(tok, 5.503495392790071)
-                .mul_add(z, -V::splat(tok, 2.906974489525012)))
-                .mul_add(p6_5, -V::splat(tok, 20.16527570185635));
-            let p7_5_gz = V::splat(tok, 5.503495392790071)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 5.503495392790071)
-                        .mul_add(z, -V::splat(tok, 2.906974489525012))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 4.946272178682494)
-                .mul_add(z, -V::splat(tok, 2.579820391234399)))
-                .mul_add(p7_5, -(V::splat(tok, 0.7864071553538724) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.7864071553538724)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 4.946272178682494)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 4.946272178682494)
-                                .mul_add(z, -V::splat(tok, 2.579820391234399))) * p7_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 463.76074903686356)
-                .mul_add(z, -V::splat(tok, 247.33906615299392));
-            let p7_6_gz = V::splat(tok, 463.76074903686356);
-            let p8_6 = (V::splat(tok, 5.852508167602319)
-                .mul_add(z, -V::splat(tok, 3.0754356645439636)))
-                .mul_add(p7_6, -V::splat(tok, 42.220322224136204));
-            let p8_6_gz = V::splat(tok, 5.852508167602319)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 5.852508167602319)
-                        .mul_add(z, -V::splat(tok, 3.0754356645439636))) * p7_6_gz,
-                );
-            let p8_7 = V::splat(tok, 1025.8574039823475)
-                .mul_add(z, -V::splat(tok, 543.1009785788899));
-            let p8_7_gz = V::splat(tok, 1025.8574039823475);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.6755811781245455) * c3);
-            let o9_gx = V::splat(tok, 6.6755811781245455) * c3_gx;
-            let o9_gy = V::splat(tok, 6.6755811781245455) * c3_gy;
-            let o9_gz = V::splat(tok, 6.6755811781245455) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz.mul_add(c2, p3_2 * c2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz.mul_add(s2, p3_2 * s2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.6755811781245455) * s3);
-            let o15_gx = V::splat(tok, 6.6755811781245455) * s3_gx;
-            let o15_gy = V::splat(tok, 6.6755811781245455) * s3_gy;
-            let o15_gz = V::splat(tok, 6.6755811781245455) * s3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046158239444) * c4);
-            let o16_gx = V::splat(tok, 14.161046158239444) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046158239444) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046158239444) * c4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz.mul_add(c3, p4_3 * c3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz.mul_add(s3, p4_3 * s3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046158239444) * s4);
-            let o24_gx = V::splat(tok, 14.161046158239444) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046158239444) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046158239444) * s4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446102021492) * c5);
-            let o25_gx = V::splat(tok, 29.70446102021492) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446102021492) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446102021492) * c5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz.mul_add(c4, p5_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz.mul_add(c2, p5_2 * c2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz.mul_add(s2, p5_2 * s2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz.mul_add(s4, p5_4 * s4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446102021492) * s5);
-            let o35_gx = V::splat(tok, 29.70446102021492) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446102021492) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446102021492) * s5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.83476653824848) * c6);
-            let o36_gx = V::splat(tok, 61.83476653824848) * c6_gx;
-            let o36_gy = V::splat(tok, 61.83476653824848) * c6_gy;
-            let o36_gz = V::splat(tok, 61.83476653824848) * c6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz.mul_add(c5, p6_5 * c5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz.mul_add(c3, p6_3 * c3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz.mul_add(s3, p6_3 * s3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz.mul_add(s5, p6_5 * s5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.83476653824848) * s6);
-            let o48_gx = V::splat(tok, 61.83476653824848) * s6_gx;
-            let o48_gy = V::splat(tok, 61.83476653824848) * s6_gy;
-            let o48_gz = V::splat(tok, 61.83476653824848) * s6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 128.01012827406097) * c7);
-            let o49_gx = V::splat(tok, 128.01012827406097) * c7_gx;
-            let o49_gy = V::splat(tok, 128.01012827406097) * c7_gy;
-            let o49_gz = V::splat(tok, 128.01012827406097) * c7_gz;
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * c6);
-            let o50_gx = p7_6 * c6_gx;
-            let o50_gy = p7_6 * c6_gy;
-            let o50_gz = p7_6_gz.mul_add(c6, p7_6 * c6_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * c5);
-            let o51_gx = p7_5 * c5_gx;
-            let o51_gy = p7_5 * c5_gy;
-            let o51_gz = p7_5_gz.mul_add(c5, p7_5 * c5_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * c4);
-            let o52_gx = p7_4 * c4_gx;
-            let o52_gy = p7_4 * c4_gy;
-            let o52_gz = p7_4_gz.mul_add(c4, p7_4 * c4_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * c3);
-            let o53_gx = p7_3 * c3_gx;
-            let o53_gy = p7_3 * c3_gy;
-            let o53_gz = p7_3_gz.mul_add(c3, p7_3 * c3_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * c2);
-            let o54_gx = p7_2 * c2_gx;
-            let o54_gy = p7_2 * c2_gy;
-            let o54_gz = p7_2_gz.mul_add(c2, p7_2 * c2_gz);
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * xs);
-            let o55_gx = p7_1 * xs_gx;
-            let o55_gy = V::splat(tok, 0.0);
-            let o55_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * ys);
-            let o57_gx = V::splat(tok, 0.0);
-            let o57_gy = p7_1 * ys_gy;
-            let o57_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * s2);
-            let o58_gx = p7_2 * s2_gx;
-            let o58_gy = p7_2 * s2_gy;
-            let o58_gz = p7_2_gz.mul_add(s2, p7_2 * s2_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * s3);
-            let o59_gx = p7_3 * s3_gx;
-            let o59_gy = p7_3 * s3_gy;
-            let o59_gz = p7_3_gz.mul_add(s3, p7_3 * s3_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * s4);
-            let o60_gx = p7_4 * s4_gx;
-            let o60_gy = p7_4 * s4_gy;
-            let o60_gz = p7_4_gz.mul_add(s4, p7_4 * s4_gz);
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * s5);
-            let o61_gx = p7_5 * s5_gx;
-            let o61_gy = p7_5 * s5_gy;
-            let o61_gz = p7_5_gz.mul_add(s5, p7_5 * s5_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * s6);
-            let o62_gx = p7_6 * s6_gx;
-            let o62_gy = p7_6 * s6_gy;
-            let o62_gz = p7_6_gz.mul_add(s6, p7_6 * s6_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 128.01012827406097) * s7);
-            let o63_gx = V::splat(tok, 128.01012827406097) * s7_gx;
-            let o63_gy = V::splat(tok, 128.01012827406097) * s7_gy;
-            let o63_gz = V::splat(tok, 128.01012827406097) * s7_gz;
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 263.8996400114096) * c8);
-            let o64_gx = V::splat(tok, 263.8996400114096) * c8_gx;
-            let o64_gy = V::splat(tok, 263.8996400114096) * c8_gy;
-            let o64_gz = V::splat(tok, 263.8996400114096) * c8_gz;
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * c7);
-            let o65_gx = p8_7 * c7_gx;
-            let o65_gy = p8_7 * c7_gy;
-            let o65_gz = p8_7_gz.mul_add(c7, p8_7 * c7_gz);
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * c6);
-            let o66_gx = p8_6 * c6_gx;
-            let o66_gy = p8_6 * c6_gy;
-            let o66_gz = p8_6_gz.mul_add(c6, p8_6 * c6_gz);
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * c5);
-            let o67_gx = p8_5 * c5_gx;
-            let o67_gy = p8_5 * c5_gy;
-            let o67_gz = p8_5_gz.mul_add(c5, p8_5 * c5_gz);
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * c4);
-            let o68_gx = p8_4 * c4_gx;
-            let o68_gy = p8_4 * c4_gy;
-            let o68_gz = p8_4_gz.mul_add(c4, p8_4 * c4_gz);
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * c3);
-            let o69_gx = p8_3 * c3_gx;
-            let o69_gy = p8_3 * c3_gy;
-            let o69_gz = p8_3_gz.mul_add(c3, p8_3 * c3_gz);
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * c2);
-            let o70_gx = p8_2 * c2_gx;
-            let o70_gy = p8_2 * c2_gy;
-            let o70_gz = p8_2_gz.mul_add(c2, p8_2 * c2_gz);
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * xs);
-            let o71_gx = p8_1 * xs_gx;
-            let o71_gy = V::splat(tok, 0.0);
-            let o71_gz = p8_1_gz.mul_add(xs, p8_1 * xs_gz);
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * ys);
-            let o73_gx = V::splat(tok, 0.0);
-            let o73_gy = p8_1 * ys_gy;
-            let o73_gz = p8_1_gz.mul_add(ys, p8_1 * ys_gz);
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * s2);
-            let o74_gx = p8_2 * s2_gx;
-            let o74_gy = p8_2 * s2_gy;
-            let o74_gz = p8_2_gz.mul_add(s2, p8_2 * s2_gz);
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * s3);
-            let o75_gx = p8_3 * s3_gx;
-            let o75_gy = p8_3 * s3_gy;
-            let o75_gz = p8_3_gz.mul_add(s3, p8_3 * s3_gz);
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * s4);
-            let o76_gx = p8_4 * s4_gx;
-            let o76_gy = p8_4 * s4_gy;
-            let o76_gz = p8_4_gz.mul_add(s4, p8_4 * s4_gz);
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * s5);
-            let o77_gx = p8_5 * s5_gx;
-            let o77_gy = p8_5 * s5_gy;
-            let o77_gz = p8_5_gz.mul_add(s5, p8_5 * s5_gz);
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * s6);
-            let o78_gx = p8_6 * s6_gx;
-            let o78_gy = p8_6 * s6_gy;
-            let o78_gz = p8_6_gz.mul_add(s6, p8_6 * s6_gz);
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * s7);
-            let o79_gx = p8_7 * s7_gx;
-            let o79_gy = p8_7 * s7_gy;
-            let o79_gz = p8_7_gz.mul_add(s7, p8_7 * s7_gz);
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 263.8996400114096) * s8);
-            let o80_gx = V::splat(tok, 263.8996400114096) * s8_gx;
-            let o80_gy = V::splat(tok, 263.8996400114096) * s8_gy;
-            let o80_gz = V::splat(tok, 263.8996400114096) * s8_gz;
+            out.put(320, V::splat(tok, T::from_f64(263.8996400114096)) * s8);
+            let o80_gx = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gz;
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
@@ -7458,20 +3978,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin9`'s values and gradients.
     pub(crate) struct MakhotkinGradient9;
-    impl Body<f32> for MakhotkinGradient9 {
+    impl<T: Elem> Body<T> for MakhotkinGradient9 {
         const N: usize = 400;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -7550,496 +4072,614 @@ pub(crate) mod batch {
             let s9_gy = s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy));
             let s9_gz = s8
                 .mul_add(xs_gz, s8_gz.mul_add(xs, c8_gz.mul_add(ys, c8 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                .mul_add(p6_0, -(V::splat(tok, 0.86538464) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.86538464)
+            let p7_0 = (V::splat(tok, T::from_f64(3.75))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8846153846153846))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.8653846153846154)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.8653846153846154))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 3.75)
+                    V::splat(tok, T::from_f64(3.75))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                                * p6_0_gz,
+                            (V::splat(tok, T::from_f64(3.75))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8846153846153846)),
+                                )) * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 3.7777777).mul_add(z, -V::splat(tok, 1.8962963)))
-                .mul_add(p7_0, -(V::splat(tok, 0.88148147) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.88148147)
+            let p8_0 = (V::splat(tok, T::from_f64(3.7777777777777777))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8962962962962964))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.8814814814814815)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.8814814814814815))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 3.7777777)
+                    V::splat(tok, T::from_f64(3.7777777777777777))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 3.7777777)
-                                .mul_add(z, -V::splat(tok, 1.8962963))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(3.7777777777777777))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8962962962962964)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p9_0 = (V::splat(tok, 3.8).mul_add(z, -V::splat(tok, 1.9058824)))
-                .mul_add(p8_0, -(V::splat(tok, 0.89411765) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.89411765)
+            let p9_0 = (V::splat(tok, T::from_f64(3.8))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9058823529411764))))
+                .mul_add(p8_0, -(V::splat(tok, T::from_f64(0.8941176470588236)) * p7_0));
+            let p9_0_gz = V::splat(tok, T::from_f64(0.8941176470588236))
                 .neg_mul_add(
                     p7_0_gz,
-                    V::splat(tok, 3.8)
+                    V::splat(tok, T::from_f64(3.8))
                         .mul_add(
                             p8_0,
-                            (V::splat(tok, 3.8).mul_add(z, -V::splat(tok, 1.9058824)))
-                                * p8_0_gz,
+                            (V::splat(tok, T::from_f64(3.8))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9058823529411764)),
+                                )) * p8_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            let p3_1 = (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542));
-            let p3_1_gz = V::splat(tok, 3.8340578)
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            let p3_1 = (V::splat(tok, T::from_f64(3.8340579025361627))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.8652542125319447)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.8340579025361627))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
+                    (V::splat(tok, T::from_f64(3.8340579025361627))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.7947333).mul_add(z, -V::splat(tok, 1.9877174)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423075) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423075)
+            let p4_1 = (V::splat(tok, T::from_f64(3.794733192202055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9877173863915527))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.7423074889580903)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.7423074889580903))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.7947333)
+                    V::splat(tok, T::from_f64(3.794733192202055))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.7947333)
-                                .mul_add(z, -V::splat(tok, 1.9877174))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.794733192202055))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9877173863915527)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.7953606).mul_add(z, -V::splat(tok, 1.9551858)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001323) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001323)
+            let p5_1 = (V::splat(tok, T::from_f64(3.795360576382948))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9551857514700035))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.8001322641986387)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.8001322641986387))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.7953606)
+                    V::splat(tok, T::from_f64(3.795360576382948))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.7953606)
-                                .mul_add(z, -V::splat(tok, 1.9551858))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.795360576382948))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9551857514700035)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.8060102).mul_add(z, -V::splat(tok, 1.9429283)))
-                .mul_add(p5_1, -(V::splat(tok, 0.83567166) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.83567166)
+            let p6_1 = (V::splat(tok, T::from_f64(3.8060102844992794))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9429283270520796))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.8356716504931925)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.8356716504931925))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.8060102)
+                    V::splat(tok, T::from_f64(3.8060102844992794))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.8060102)
-                                .mul_add(z, -V::splat(tok, 1.9429283))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.8060102844992794))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9429283270520796)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 3.818813).mul_add(z, -V::splat(tok, 1.938782)))
-                .mul_add(p6_1, -(V::splat(tok, 0.8600261) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.8600261)
+            let p7_1 = (V::splat(tok, T::from_f64(3.8188130791298667))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9387820247890093))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.8600261451922268)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.8600261451922268))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 3.818813)
+                    V::splat(tok, T::from_f64(3.8188130791298667))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 3.818813)
-                                .mul_add(z, -V::splat(tok, 1.938782))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(3.8188130791298667))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9387820247890093)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 3.831366).mul_add(z, -V::splat(tok, 1.9382204)))
-                .mul_add(p7_1, -(V::splat(tok, 0.8778762) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.8778762)
+            let p8_1 = (V::splat(tok, T::from_f64(3.831365954769275))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.938220424177398))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.8778762251403478)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.8778762251403478))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 3.831366)
+                    V::splat(tok, T::from_f64(3.831365954769275))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 3.831366)
-                                .mul_add(z, -V::splat(tok, 1.9382204))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(3.831365954769275))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.938220424177398))))
+                                * p7_1_gz,
                         ),
                 );
-            let p9_1 = (V::splat(tok, 3.8429391).mul_add(z, -V::splat(tok, 1.939316)))
-                .mul_add(p8_1, -(V::splat(tok, 0.8915739) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.8915739)
+            let p9_1 = (V::splat(tok, T::from_f64(3.84293921604048))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9393160749677965))))
+                .mul_add(p8_1, -(V::splat(tok, T::from_f64(0.891573921713638)) * p7_1));
+            let p9_1_gz = V::splat(tok, T::from_f64(0.891573921713638))
                 .neg_mul_add(
                     p7_1_gz,
-                    V::splat(tok, 3.8429391)
+                    V::splat(tok, T::from_f64(3.84293921604048))
                         .mul_add(
                             p8_1,
-                            (V::splat(tok, 3.8429391)
-                                .mul_add(z, -V::splat(tok, 1.939316))) * p8_1_gz,
+                            (V::splat(tok, T::from_f64(3.84293921604048))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9393160749677965)),
+                                )) * p8_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 15.295678).mul_add(z, -V::splat(tok, 8.740388));
-            let p3_2_gz = V::splat(tok, 15.295678);
-            let p4_2 = (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147326));
-            let p4_2_gz = V::splat(tok, 4.302823)
+            let p3_2 = V::splat(tok, T::from_f64(15.295678028289107))
+                .mul_add(z, -V::splat(tok, T::from_f64(8.740387444736633)));
+            let p3_2_gz = V::splat(tok, T::from_f64(15.295678028289107));
+            let p4_2 = (V::splat(tok, T::from_f64(4.302822993603817))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(2.0147325037617265)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.302822993603817))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
+                    (V::splat(tok, T::from_f64(4.302822993603817))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.0994577).mul_add(z, -V::splat(tok, 2.1532507)))
-                .mul_add(p4_2, -(V::splat(tok, 0.76218945) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.76218945)
+            let p5_2 = (V::splat(tok, T::from_f64(4.099457958749614))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1532506449997975))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.7621894676761732)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.7621894676761732))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.0994577)
+                    V::splat(tok, T::from_f64(4.099457958749614))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.0994577)
-                                .mul_add(z, -V::splat(tok, 2.1532507))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.099457958749614))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1532506449997975)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0760815)))
-                .mul_add(p5_2, -(V::splat(tok, 0.815532) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.815532)
+            let p6_2 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.8155320246773277)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.8155320246773277))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0760815))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                                * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 3.968627).mul_add(z, -V::splat(tok, 2.0351932)))
-                .mul_add(p6_2, -(V::splat(tok, 0.8479003) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.8479003)
+            let p7_2 = (V::splat(tok, T::from_f64(3.968626966596886))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0351933162035314))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.8479002955787924)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.8479002955787924))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 3.968627)
+                    V::splat(tok, T::from_f64(3.968626966596886))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 3.968627)
-                                .mul_add(z, -V::splat(tok, 2.0351932))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(3.968626966596886))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0351933162035314)),
+                                )) * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 3.9457603).mul_add(z, -V::splat(tok, 2.011564)))
-                .mul_add(p7_2, -(V::splat(tok, 0.86995834) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.86995834)
+            let p8_2 = (V::splat(tok, T::from_f64(3.9457602016624844))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.011564024376953))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.8699583522245834)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.8699583522245834))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 3.9457603)
+                    V::splat(tok, T::from_f64(3.9457602016624844))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 3.9457603)
-                                .mul_add(z, -V::splat(tok, 2.011564))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(3.9457602016624844))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.011564024376953))))
+                                * p7_2_gz,
                         ),
                 );
-            let p9_2 = (V::splat(tok, 3.9333737).mul_add(z, -V::splat(tok, 1.9971309)))
-                .mul_add(p8_2, -(V::splat(tok, 0.8860985) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.8860985)
+            let p9_2 = (V::splat(tok, T::from_f64(3.933373688251419))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.997130912920225))))
+                .mul_add(p8_2, -(V::splat(tok, T::from_f64(0.8860984927217498)) * p7_2));
+            let p9_2_gz = V::splat(tok, T::from_f64(0.8860984927217498))
                 .neg_mul_add(
                     p7_2_gz,
-                    V::splat(tok, 3.9333737)
+                    V::splat(tok, T::from_f64(3.933373688251419))
                         .mul_add(
                             p8_2,
-                            (V::splat(tok, 3.9333737)
-                                .mul_add(z, -V::splat(tok, 1.9971309))) * p8_2_gz,
+                            (V::splat(tok, T::from_f64(3.933373688251419))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.997130912920225))))
+                                * p8_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 37.998074).mul_add(z, -V::splat(tok, 21.11004));
-            let p4_3_gz = V::splat(tok, 37.998074);
-            let p5_3 = (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
-                .mul_add(p4_3, -V::splat(tok, 4.4412208));
-            let p5_3_gz = V::splat(tok, 4.7336464)
+            let p4_3 = V::splat(tok, T::from_f64(37.99807421080277))
+                .mul_add(z, -V::splat(tok, T::from_f64(21.11004122822376)));
+            let p4_3_gz = V::splat(tok, T::from_f64(37.99807421080277));
+            let p5_3 = (V::splat(tok, T::from_f64(4.733646312031287))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(4.441220835858215)));
+            let p5_3_gz = V::splat(tok, T::from_f64(4.733646312031287))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
+                    (V::splat(tok, T::from_f64(4.733646312031287))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.394802).mul_add(z, -V::splat(tok, 2.3049662)))
-                .mul_add(p5_3, -(V::splat(tok, 0.77368164) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.77368164)
+            let p6_3 = (V::splat(tok, T::from_f64(4.394802124588286))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3049661492595908))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.7736816108367003)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.7736816108367003))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.394802)
+                    V::splat(tok, T::from_f64(4.394802124588286))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.394802)
-                                .mul_add(z, -V::splat(tok, 2.3049662))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.394802124588286))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3049661492595908)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 4.230571).mul_add(z, -V::splat(tok, 2.1912186)))
-                .mul_add(p6_3, -(V::splat(tok, 0.82511187) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.82511187)
+            let p7_3 = (V::splat(tok, T::from_f64(4.230570561133247))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.191218598330553))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.8251118560779164)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.8251118560779164))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 4.230571)
+                    V::splat(tok, T::from_f64(4.230570561133247))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 4.230571)
-                                .mul_add(z, -V::splat(tok, 2.1912186))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(4.230570561133247))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.191218598330553))))
+                                * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 4.138348).mul_add(z, -V::splat(tok, 2.125975)))
-                .mul_add(p7_3, -(V::splat(tok, 0.85592586) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.85592586)
+            let p8_3 = (V::splat(tok, T::from_f64(4.138348212261255))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.125974963945978))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.8559258457938645)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.8559258457938645))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 4.138348)
+                    V::splat(tok, T::from_f64(4.138348212261255))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 4.138348)
-                                .mul_add(z, -V::splat(tok, 2.125975))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(4.138348212261255))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.125974963945978))))
+                                * p7_3_gz,
                         ),
                 );
-            let p9_3 = (V::splat(tok, 4.081855).mul_add(z, -V::splat(tok, 2.085158)))
-                .mul_add(p8_3, -(V::splat(tok, 0.87675446) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.87675446)
+            let p9_3 = (V::splat(tok, T::from_f64(4.0818547820247675))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0851580155854075))))
+                .mul_add(p8_3, -(V::splat(tok, T::from_f64(0.8767544865001169)) * p7_3));
+            let p9_3_gz = V::splat(tok, T::from_f64(0.8767544865001169))
                 .neg_mul_add(
                     p7_3_gz,
-                    V::splat(tok, 4.081855)
+                    V::splat(tok, T::from_f64(4.0818547820247675))
                         .mul_add(
                             p8_3,
-                            (V::splat(tok, 4.081855)
-                                .mul_add(z, -V::splat(tok, 2.085158))) * p8_3_gz,
+                            (V::splat(tok, T::from_f64(4.0818547820247675))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0851580155854075)),
+                                )) * p8_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 89.93472).mul_add(z, -V::splat(tok, 49.0553));
-            let p5_4_gz = V::splat(tok, 89.93472);
-            let p6_4 = (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
-                .mul_add(p5_4, -V::splat(tok, 9.536097));
-            let p6_4_gz = V::splat(tok, 5.1320233)
+            let p5_4 = V::splat(tok, T::from_f64(89.93472192612884))
+                .mul_add(z, -V::splat(tok, T::from_f64(49.055302868797554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(89.93472192612884));
+            let p6_4 = (V::splat(tok, T::from_f64(5.132023220686198))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(9.536096720472095)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.132023220686198))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
+                    (V::splat(tok, T::from_f64(5.132023220686198))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 4.6770716).mul_add(z, -V::splat(tok, 2.4464684)))
-                .mul_add(p6_4, -(V::splat(tok, 0.78115755) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.78115755)
+            let p7_4 = (V::splat(tok, T::from_f64(4.677071733467427))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4464682913521925))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.7811575389073039)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.7811575389073039))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 4.6770716)
+                    V::splat(tok, T::from_f64(4.677071733467427))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 4.6770716)
-                                .mul_add(z, -V::splat(tok, 2.4464684))) * p6_4_gz,
+                            (V::splat(tok, T::from_f64(4.677071733467427))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.4464682913521925)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 4.445299).mul_add(z, -V::splat(tok, 2.301096)))
-                .mul_add(p7_4, -(V::splat(tok, 0.8316393) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.8316393)
+            let p8_4 = (V::splat(tok, T::from_f64(4.445299063132172))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3010959856213593))))
+                .mul_add(p7_4, -(V::splat(tok, T::from_f64(0.8316393037993886)) * p6_4));
+            let p8_4_gz = V::splat(tok, T::from_f64(0.8316393037993886))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 4.445299)
+                    V::splat(tok, T::from_f64(4.445299063132172))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 4.445299)
-                                .mul_add(z, -V::splat(tok, 2.301096))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(4.445299063132172))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3010959856213593)),
+                                )) * p7_4_gz,
                         ),
                 );
-            let p9_4 = (V::splat(tok, 4.308795).mul_add(z, -V::splat(tok, 2.2144272)))
-                .mul_add(p8_4, -(V::splat(tok, 0.8615933) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.8615933)
+            let p9_4 = (V::splat(tok, T::from_f64(4.308794992305191))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2144271477481783))))
+                .mul_add(p8_4, -(V::splat(tok, T::from_f64(0.86159332336608)) * p7_4));
+            let p9_4_gz = V::splat(tok, T::from_f64(0.86159332336608))
                 .neg_mul_add(
                     p7_4_gz,
-                    V::splat(tok, 4.308795)
+                    V::splat(tok, T::from_f64(4.308794992305191))
                         .mul_add(
                             p8_4,
-                            (V::splat(tok, 4.308795)
-                                .mul_add(z, -V::splat(tok, 2.2144272))) * p8_4_gz,
+                            (V::splat(tok, T::from_f64(4.308794992305191))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2144271477481783)),
+                                )) * p8_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 206.41013).mul_add(z, -V::splat(tok, 111.14391));
-            let p6_5_gz = V::splat(tok, 206.41013);
-            let p7_5 = (V::splat(tok, 5.503495).mul_add(z, -V::splat(tok, 2.9069746)))
-                .mul_add(p6_5, -V::splat(tok, 20.165276));
-            let p7_5_gz = V::splat(tok, 5.503495)
+            let p6_5 = V::splat(tok, T::from_f64(206.41012970764785))
+                .mul_add(z, -V::splat(tok, T::from_f64(111.14391599642578)));
+            let p6_5_gz = V::splat(tok, T::from_f64(206.41012970764785));
+            let p7_5 = (V::splat(tok, T::from_f64(5.503495392790071))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.906974489525012))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(20.16527570185635)));
+            let p7_5_gz = V::splat(tok, T::from_f64(5.503495392790071))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 5.503495).mul_add(z, -V::splat(tok, 2.9069746)))
+                    (V::splat(tok, T::from_f64(5.503495392790071))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.906974489525012))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 4.9462724).mul_add(z, -V::splat(tok, 2.5798204)))
-                .mul_add(p7_5, -(V::splat(tok, 0.7864072) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.7864072)
+            let p8_5 = (V::splat(tok, T::from_f64(4.946272178682494))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.579820391234399))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.7864071553538724)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.7864071553538724))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 4.9462724)
+                    V::splat(tok, T::from_f64(4.946272178682494))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 4.9462724)
-                                .mul_add(z, -V::splat(tok, 2.5798204))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(4.946272178682494))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.579820391234399))))
+                                * p7_5_gz,
                         ),
                 );
-            let p9_5 = (V::splat(tok, 4.6540303).mul_add(z, -V::splat(tok, 2.4062634)))
-                .mul_add(p8_5, -(V::splat(tok, 0.83637047) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.83637047)
+            let p9_5 = (V::splat(tok, T::from_f64(4.654030511288038))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4062634532046516))))
+                .mul_add(p8_5, -(V::splat(tok, T::from_f64(0.8363704746906457)) * p7_5));
+            let p9_5_gz = V::splat(tok, T::from_f64(0.8363704746906457))
                 .neg_mul_add(
                     p7_5_gz,
-                    V::splat(tok, 4.6540303)
+                    V::splat(tok, T::from_f64(4.654030511288038))
                         .mul_add(
                             p8_5,
-                            (V::splat(tok, 4.6540303)
-                                .mul_add(z, -V::splat(tok, 2.4062634))) * p8_5_gz,
+                            (V::splat(tok, T::from_f64(4.654030511288038))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.4062634532046516)),
+                                )) * p8_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 463.76074).mul_add(z, -V::splat(tok, 247.33907));
-            let p7_6_gz = V::splat(tok, 463.76074);
-            let p8_6 = (V::splat(tok, 5.852508).mul_add(z, -V::splat(tok, 3.0754356)))
-                .mul_add(p7_6, -V::splat(tok, 42.22032));
-            let p8_6_gz = V::splat(tok, 5.852508)
+            let p7_6 = V::splat(tok, T::from_f64(463.76074903686356))
+                .mul_add(z, -V::splat(tok, T::from_f64(247.33906615299392)));
+            let p7_6_gz = V::splat(tok, T::from_f64(463.76074903686356));
+            let p8_6 = (V::splat(tok, T::from_f64(5.852508167602319))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.0754356645439636))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(42.220322224136204)));
+            let p8_6_gz = V::splat(tok, T::from_f64(5.852508167602319))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 5.852508).mul_add(z, -V::splat(tok, 3.0754356)))
+                    (V::splat(tok, T::from_f64(5.852508167602319))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.0754356645439636))))
                         * p7_6_gz,
                 );
-            let p9_6 = (V::splat(tok, 5.2033644).mul_add(z, -V::splat(tok, 2.7063937)))
-                .mul_add(p8_6, -(V::splat(tok, 0.79029584) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.79029584)
+            let p9_6 = (V::splat(tok, T::from_f64(5.203364296299078))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.7063938135549384))))
+                .mul_add(p8_6, -(V::splat(tok, T::from_f64(0.7902958142673179)) * p7_6));
+            let p9_6_gz = V::splat(tok, T::from_f64(0.7902958142673179))
                 .neg_mul_add(
                     p7_6_gz,
-                    V::splat(tok, 5.2033644)
+                    V::splat(tok, T::from_f64(5.203364296299078))
                         .mul_add(
                             p8_6,
-                            (V::splat(tok, 5.2033644)
-                                .mul_add(z, -V::splat(tok, 2.7063937))) * p8_6_gz,
+                            (V::splat(tok, T::from_f64(5.203364296299078))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.7063938135549384)),
+                                )) * p8_6_gz,
                         ),
                 );
-            let p8_7 = V::splat(tok, 1025.8574).mul_add(z, -V::splat(tok, 543.10095));
-            let p8_7_gz = V::splat(tok, 1025.8574);
-            let p9_7 = (V::splat(tok, 6.182518).mul_add(z, -V::splat(tok, 3.2348158)))
-                .mul_add(p8_7, -V::splat(tok, 87.78384));
-            let p9_7_gz = V::splat(tok, 6.182518)
+            let p8_7 = V::splat(tok, T::from_f64(1025.8574039823475))
+                .mul_add(z, -V::splat(tok, T::from_f64(543.1009785788899)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1025.8574039823475));
+            let p9_7 = (V::splat(tok, T::from_f64(6.182518047831701))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.2348159445311375))))
+                .mul_add(p8_7, -V::splat(tok, T::from_f64(87.78383272834104)));
+            let p9_7_gz = V::splat(tok, T::from_f64(6.182518047831701))
                 .mul_add(
                     p8_7,
-                    (V::splat(tok, 6.182518).mul_add(z, -V::splat(tok, 3.2348158)))
+                    (V::splat(tok, T::from_f64(6.182518047831701))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.2348159445311375))))
                         * p8_7_gz,
                 );
-            let p9_8 = V::splat(tok, 2242.3706).mul_add(z, -V::splat(tok, 1180.1951));
-            let p9_8_gz = V::splat(tok, 2242.3706);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p9_8 = V::splat(tok, T::from_f64(2242.3706303522936))
+                .mul_add(z, -V::splat(tok, T::from_f64(1180.1950686064704)));
+            let p9_8_gz = V::splat(tok, T::from_f64(2242.3706303522936));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.675581) * c3);
-            let o9_gx = V::splat(tok, 6.675581) * c3_gx;
-            let o9_gy = V::splat(tok, 6.675581) * c3_gy;
-            let o9_gz = V::splat(tok, 6.675581) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(6.6755811781245455)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -8054,22 +4694,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * xs);
             let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * ys_gy;
             let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -8084,18 +4724,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.675581) * s3);
-            let o15_gx = V::splat(tok, 6.675581) * s3_gx;
-            let o15_gy = V::splat(tok, 6.675581) * s3_gy;
-            let o15_gz = V::splat(tok, 6.675581) * s3_gz;
+            out.put(60, V::splat(tok, T::from_f64(6.6755811781245455)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046) * c4);
-            let o16_gx = V::splat(tok, 14.161046) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046) * c4_gz;
+            out.put(64, V::splat(tok, T::from_f64(14.161046158239444)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -8118,22 +4758,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * xs);
             let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * ys_gy;
             let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -8156,18 +4796,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046) * s4);
-            let o24_gx = V::splat(tok, 14.161046) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046) * s4_gz;
+            out.put(96, V::splat(tok, T::from_f64(14.161046158239444)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446) * c5);
-            let o25_gx = V::splat(tok, 29.70446) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446) * c5_gz;
+            out.put(100, V::splat(tok, T::from_f64(29.70446102021492)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -8198,22 +4838,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * xs);
             let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * ys_gy;
             let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -8244,18 +4884,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446) * s5);
-            let o35_gx = V::splat(tok, 29.70446) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446) * s5_gz;
+            out.put(140, V::splat(tok, T::from_f64(29.70446102021492)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.834766) * c6);
-            let o36_gx = V::splat(tok, 61.834766) * c6_gx;
-            let o36_gy = V::splat(tok, 61.834766) * c6_gy;
-            let o36_gz = V::splat(tok, 61.834766) * c6_gz;
+            out.put(144, V::splat(tok, T::from_f64(61.83476653824848)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -8294,22 +4934,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * xs);
             let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * ys_gy;
             let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -8348,18 +4988,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.834766) * s6);
-            let o48_gx = V::splat(tok, 61.834766) * s6_gx;
-            let o48_gy = V::splat(tok, 61.834766) * s6_gy;
-            let o48_gz = V::splat(tok, 61.834766) * s6_gz;
+            out.put(192, V::splat(tok, T::from_f64(61.83476653824848)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 128.01013) * c7);
-            let o49_gx = V::splat(tok, 128.01013) * c7_gx;
-            let o49_gy = V::splat(tok, 128.01013) * c7_gy;
-            let o49_gz = V::splat(tok, 128.01013) * c7_gz;
+            out.put(196, V::splat(tok, T::from_f64(128.01012827406097)) * c7);
+            let o49_gx = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gz;
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -8406,22 +5046,22 @@ pub(crate) mod batch {
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * xs);
             let o55_gx = p7_1 * xs_gx;
-            let o55_gy = V::splat(tok, 0.0);
+            let o55_gy = V::splat(tok, T::from_f64(0.0));
             let o55_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
             out.put(226, o56_gd.neg_mul_add(y, o56_gy));
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * ys);
-            let o57_gx = V::splat(tok, 0.0);
+            let o57_gx = V::splat(tok, T::from_f64(0.0));
             let o57_gy = p7_1 * ys_gy;
             let o57_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
@@ -8468,18 +5108,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 128.01013) * s7);
-            let o63_gx = V::splat(tok, 128.01013) * s7_gx;
-            let o63_gy = V::splat(tok, 128.01013) * s7_gy;
-            let o63_gz = V::splat(tok, 128.01013) * s7_gz;
+            out.put(252, V::splat(tok, T::from_f64(128.01012827406097)) * s7);
+            let o63_gx = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gz;
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 263.89963) * c8);
-            let o64_gx = V::splat(tok, 263.89963) * c8_gx;
-            let o64_gy = V::splat(tok, 263.89963) * c8_gy;
-            let o64_gz = V::splat(tok, 263.89963) * c8_gz;
+            out.put(256, V::splat(tok, T::from_f64(263.8996400114096)) * c8);
+            let o64_gx = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gz;
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -8534,22 +5174,22 @@ pub(crate) mod batch {
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * xs);
             let o71_gx = p8_1 * xs_gx;
-            let o71_gy = V::splat(tok, 0.0);
+            let o71_gy = V::splat(tok, T::from_f64(0.0));
             let o71_gz = p8_1_gz.mul_add(xs, p8_1 * xs_gz);
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
             out.put(285, o71_gd.neg_mul_add(x, o71_gx));
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
             out.put(290, o72_gd.neg_mul_add(y, o72_gy));
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * ys);
-            let o73_gx = V::splat(tok, 0.0);
+            let o73_gx = V::splat(tok, T::from_f64(0.0));
             let o73_gy = p8_1 * ys_gy;
             let o73_gz = p8_1_gz.mul_add(ys, p8_1 * ys_gz);
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
@@ -8604,18 +5244,18 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 263.89963) * s8);
-            let o80_gx = V::splat(tok, 263.89963) * s8_gx;
-            let o80_gy = V::splat(tok, 263.89963) * s8_gy;
-            let o80_gz = V::splat(tok, 263.89963) * s8_gz;
+            out.put(320, V::splat(tok, T::from_f64(263.8996400114096)) * s8);
+            let o80_gx = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gz;
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
             out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 542.2622) * c9);
-            let o81_gx = V::splat(tok, 542.2622) * c9_gx;
-            let o81_gy = V::splat(tok, 542.2622) * c9_gy;
-            let o81_gz = V::splat(tok, 542.2622) * c9_gz;
+            out.put(324, V::splat(tok, T::from_f64(542.2622120882684)) * c9);
+            let o81_gx = V::splat(tok, T::from_f64(542.2622120882684)) * c9_gx;
+            let o81_gy = V::splat(tok, T::from_f64(542.2622120882684)) * c9_gy;
+            let o81_gz = V::splat(tok, T::from_f64(542.2622120882684)) * c9_gz;
             let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
             out.put(325, o81_gd.neg_mul_add(x, o81_gx));
             out.put(326, o81_gd.neg_mul_add(y, o81_gy));
@@ -8678,22 +5318,22 @@ pub(crate) mod batch {
             out.put(355, o88_gd.neg_mul_add(z, o88_gz));
             out.put(356, p9_1 * xs);
             let o89_gx = p9_1 * xs_gx;
-            let o89_gy = V::splat(tok, 0.0);
+            let o89_gy = V::splat(tok, T::from_f64(0.0));
             let o89_gz = p9_1_gz.mul_add(xs, p9_1 * xs_gz);
             let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
             out.put(357, o89_gd.neg_mul_add(x, o89_gx));
             out.put(358, o89_gd.neg_mul_add(y, o89_gy));
             out.put(359, o89_gd.neg_mul_add(z, o89_gz));
             out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
+            let o90_gx = V::splat(tok, T::from_f64(0.0));
+            let o90_gy = V::splat(tok, T::from_f64(0.0));
             let o90_gz = p9_0_gz;
             let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
             out.put(361, o90_gd.neg_mul_add(x, o90_gx));
             out.put(362, o90_gd.neg_mul_add(y, o90_gy));
             out.put(363, o90_gd.neg_mul_add(z, o90_gz));
             out.put(364, p9_1 * ys);
-            let o91_gx = V::splat(tok, 0.0);
+            let o91_gx = V::splat(tok, T::from_f64(0.0));
             let o91_gy = p9_1 * ys_gy;
             let o91_gz = p9_1_gz.mul_add(ys, p9_1 * ys_gz);
             let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
@@ -8756,1362 +5396,10 @@ pub(crate) mod batch {
             out.put(393, o98_gd.neg_mul_add(x, o98_gx));
             out.put(394, o98_gd.neg_mul_add(y, o98_gy));
             out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 542.2622) * s9);
-            let o99_gx = V::splat(tok, 542.2622) * s9_gx;
-            let o99_gy = V::splat(tok, 542.2622) * s9_gy;
-            let o99_gz = V::splat(tok, 542.2622) * s9_gz;
-            let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
-            out.put(397, o99_gd.neg_mul_add(x, o99_gx));
-            out.put(398, o99_gd.neg_mul_add(y, o99_gy));
-            out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient9 {
-        const N: usize = 400;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let c9 = c8.mul_add(xs, -(s8 * ys));
-            let c9_gx = s8_gx.neg_mul_add(ys, c8_gx.mul_add(xs, c8 * xs_gx));
-            let c9_gy = c8_gy.mul_add(xs, -(s8_gy.mul_add(ys, s8 * ys_gy)));
-            let c9_gz = c8_gz.mul_add(xs, c8 * xs_gz) - (s8_gz.mul_add(ys, s8 * ys_gz));
-            let s9 = c8.mul_add(ys, s8 * xs);
-            let s9_gx = s8.mul_add(xs_gx, c8_gx.mul_add(ys, s8_gx * xs));
-            let s9_gy = s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy));
-            let s9_gz = s8
-                .mul_add(xs_gz, s8_gz.mul_add(xs, c8_gz.mul_add(ys, c8 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 3.75)
-                .mul_add(z, -V::splat(tok, 1.8846153846153846)))
-                .mul_add(p6_0, -(V::splat(tok, 0.8653846153846154) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.8653846153846154)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 3.75)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 3.75)
-                                .mul_add(z, -V::splat(tok, 1.8846153846153846))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 3.7777777777777777)
-                .mul_add(z, -V::splat(tok, 1.8962962962962964)))
-                .mul_add(p7_0, -(V::splat(tok, 0.8814814814814815) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.8814814814814815)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 3.7777777777777777)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 3.7777777777777777)
-                                .mul_add(z, -V::splat(tok, 1.8962962962962964))) * p7_0_gz,
-                        ),
-                );
-            let p9_0 = (V::splat(tok, 3.8)
-                .mul_add(z, -V::splat(tok, 1.9058823529411764)))
-                .mul_add(p8_0, -(V::splat(tok, 0.8941176470588236) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.8941176470588236)
-                .neg_mul_add(
-                    p7_0_gz,
-                    V::splat(tok, 3.8)
-                        .mul_add(
-                            p8_0,
-                            (V::splat(tok, 3.8)
-                                .mul_add(z, -V::splat(tok, 1.9058823529411764))) * p8_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            let p3_1 = (V::splat(tok, 3.8340579025361627)
-                .mul_add(z, -V::splat(tok, 2.081345718519631)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542125319447));
-            let p3_1_gz = V::splat(tok, 3.8340579025361627)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.8340579025361627)
-                        .mul_add(z, -V::splat(tok, 2.081345718519631))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.794733192202055)
-                .mul_add(z, -V::splat(tok, 1.9877173863915527)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423074889580903) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423074889580903)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.794733192202055)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.794733192202055)
-                                .mul_add(z, -V::splat(tok, 1.9877173863915527))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.795360576382948)
-                .mul_add(z, -V::splat(tok, 1.9551857514700035)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001322641986387) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001322641986387)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.795360576382948)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.795360576382948)
-                                .mul_add(z, -V::splat(tok, 1.9551857514700035))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.8060102844992794)
-                .mul_add(z, -V::splat(tok, 1.9429283270520796)))
-                .mul_add(p5_1, -(V::splat(tok, 0.8356716504931925) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.8356716504931925)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.8060102844992794)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.8060102844992794)
-                                .mul_add(z, -V::splat(tok, 1.9429283270520796))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 3.8188130791298667)
-                .mul_add(z, -V::splat(tok, 1.9387820247890093)))
-                .mul_add(p6_1, -(V::splat(tok, 0.8600261451922268) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.8600261451922268)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 3.8188130791298667)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 3.8188130791298667)
-                                .mul_add(z, -V::splat(tok, 1.9387820247890093))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 3.831365954769275)
-                .mul_add(z, -V::splat(tok, 1.938220424177398)))
-                .mul_add(p7_1, -(V::splat(tok, 0.8778762251403478) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.8778762251403478)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 3.831365954769275)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 3.831365954769275)
-                                .mul_add(z, -V::splat(tok, 1.938220424177398))) * p7_1_gz,
-                        ),
-                );
-            let p9_1 = (V::splat(tok, 3.84293921604048)
-                .mul_add(z, -V::splat(tok, 1.9393160749677965)))
-                .mul_add(p8_1, -(V::splat(tok, 0.891573921713638) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.891573921713638)
-                .neg_mul_add(
-                    p7_1_gz,
-                    V::splat(tok, 3.84293921604048)
-                        .mul_add(
-                            p8_1,
-                            (V::splat(tok, 3.84293921604048)
-                                .mul_add(z, -V::splat(tok, 1.9393160749677965))) * p8_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 15.295678028289107)
-                .mul_add(z, -V::splat(tok, 8.740387444736633));
-            let p3_2_gz = V::splat(tok, 15.295678028289107);
-            let p4_2 = (V::splat(tok, 4.302822993603817)
-                .mul_add(z, -V::splat(tok, 2.322158440992536)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147325037617265));
-            let p4_2_gz = V::splat(tok, 4.302822993603817)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.302822993603817)
-                        .mul_add(z, -V::splat(tok, 2.322158440992536))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.099457958749614)
-                .mul_add(z, -V::splat(tok, 2.1532506449997975)))
-                .mul_add(p4_2, -(V::splat(tok, 0.7621894676761732) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.7621894676761732)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.099457958749614)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.099457958749614)
-                                .mul_add(z, -V::splat(tok, 2.1532506449997975))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.0760814358536)))
-                .mul_add(p5_2, -(V::splat(tok, 0.8155320246773277) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.8155320246773277)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.0760814358536))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 3.968626966596886)
-                .mul_add(z, -V::splat(tok, 2.0351933162035314)))
-                .mul_add(p6_2, -(V::splat(tok, 0.8479002955787924) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.8479002955787924)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 3.968626966596886)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 3.968626966596886)
-                                .mul_add(z, -V::splat(tok, 2.0351933162035314))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 3.9457602016624844)
-                .mul_add(z, -V::splat(tok, 2.011564024376953)))
-                .mul_add(p7_2, -(V::splat(tok, 0.8699583522245834) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.8699583522245834)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 3.9457602016624844)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 3.9457602016624844)
-                                .mul_add(z, -V::splat(tok, 2.011564024376953))) * p7_2_gz,
-                        ),
-                );
-            let p9_2 = (V::splat(tok, 3.933373688251419)
-                .mul_add(z, -V::splat(tok, 1.997130912920225)))
-                .mul_add(p8_2, -(V::splat(tok, 0.8860984927217498) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.8860984927217498)
-                .neg_mul_add(
-                    p7_2_gz,
-                    V::splat(tok, 3.933373688251419)
-                        .mul_add(
-                            p8_2,
-                            (V::splat(tok, 3.933373688251419)
-                                .mul_add(z, -V::splat(tok, 1.997130912920225))) * p8_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 37.99807421080277)
-                .mul_add(z, -V::splat(tok, 21.11004122822376));
-            let p4_3_gz = V::splat(tok, 37.99807421080277);
-            let p5_3 = (V::splat(tok, 4.733646312031287)
-                .mul_add(z, -V::splat(tok, 2.534174288259174)))
-                .mul_add(p4_3, -V::splat(tok, 4.441220835858215));
-            let p5_3_gz = V::splat(tok, 4.733646312031287)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 4.733646312031287)
-                        .mul_add(z, -V::splat(tok, 2.534174288259174))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.394802124588286)
-                .mul_add(z, -V::splat(tok, 2.3049661492595908)))
-                .mul_add(p5_3, -(V::splat(tok, 0.7736816108367003) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.7736816108367003)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.394802124588286)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.394802124588286)
-                                .mul_add(z, -V::splat(tok, 2.3049661492595908))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 4.230570561133247)
-                .mul_add(z, -V::splat(tok, 2.191218598330553)))
-                .mul_add(p6_3, -(V::splat(tok, 0.8251118560779164) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.8251118560779164)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 4.230570561133247)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 4.230570561133247)
-                                .mul_add(z, -V::splat(tok, 2.191218598330553))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 4.138348212261255)
-                .mul_add(z, -V::splat(tok, 2.125974963945978)))
-                .mul_add(p7_3, -(V::splat(tok, 0.8559258457938645) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.8559258457938645)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 4.138348212261255)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 4.138348212261255)
-                                .mul_add(z, -V::splat(tok, 2.125974963945978))) * p7_3_gz,
-                        ),
-                );
-            let p9_3 = (V::splat(tok, 4.0818547820247675)
-                .mul_add(z, -V::splat(tok, 2.0851580155854075)))
-                .mul_add(p8_3, -(V::splat(tok, 0.8767544865001169) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.8767544865001169)
-                .neg_mul_add(
-                    p7_3_gz,
-                    V::splat(tok, 4.0818547820247675)
-                        .mul_add(
-                            p8_3,
-                            (V::splat(tok, 4.0818547820247675)
-                                .mul_add(z, -V::splat(tok, 2.0851580155854075))) * p8_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 89.93472192612884)
-                .mul_add(z, -V::splat(tok, 49.055302868797554));
-            let p5_4_gz = V::splat(tok, 89.93472192612884);
-            let p6_4 = (V::splat(tok, 5.132023220686198)
-                .mul_add(z, -V::splat(tok, 2.727508844560497)))
-                .mul_add(p5_4, -V::splat(tok, 9.536096720472095));
-            let p6_4_gz = V::splat(tok, 5.132023220686198)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.132023220686198)
-                        .mul_add(z, -V::splat(tok, 2.727508844560497))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 4.677071733467427)
-                .mul_add(z, -V::splat(tok, 2.4464682913521925)))
-                .mul_add(p6_4, -(V::splat(tok, 0.7811575389073039) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.7811575389073039)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 4.677071733467427)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 4.677071733467427)
-                                .mul_add(z, -V::splat(tok, 2.4464682913521925))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 4.445299063132172)
-                .mul_add(z, -V::splat(tok, 2.3010959856213593)))
-                .mul_add(p7_4, -(V::splat(tok, 0.8316393037993886) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.8316393037993886)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 4.445299063132172)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 4.445299063132172)
-                                .mul_add(z, -V::splat(tok, 2.3010959856213593))) * p7_4_gz,
-                        ),
-                );
-            let p9_4 = (V::splat(tok, 4.308794992305191)
-                .mul_add(z, -V::splat(tok, 2.2144271477481783)))
-                .mul_add(p8_4, -(V::splat(tok, 0.86159332336608) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.86159332336608)
-                .neg_mul_add(
-                    p7_4_gz,
-                    V::splat(tok, 4.308794992305191)
-                        .mul_add(
-                            p8_4,
-                            (V::splat(tok, 4.308794992305191)
-                                .mul_add(z, -V::splat(tok, 2.2144271477481783))) * p8_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 206.41012970764785)
-                .mul_add(z, -V::splat(tok, 111.14391599642578));
-            let p6_5_gz = V::splat(tok, 206.41012970764785);
-            let p7_5 = (V::splat(tok, 5.503495392790071)
-                .mul_add(z, -V::splat(tok, 2.906974489525012)))
-                .mul_add(p6_5, -V::splat(tok, 20.16527570185635));
-            let p7_5_gz = V::splat(tok, 5.503495392790071)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 5.503495392790071)
-                        .mul_add(z, -V::splat(tok, 2.906974489525012))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 4.946272178682494)
-                .mul_add(z, -V::splat(tok, 2.579820391234399)))
-                .mul_add(p7_5, -(V::splat(tok, 0.7864071553538724) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.7864071553538724)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 4.946272178682494)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 4.946272178682494)
-                                .mul_add(z, -V::splat(tok, 2.579820391234399))) * p7_5_gz,
-                        ),
-                );
-            let p9_5 = (V::splat(tok, 4.654030511288038)
-                .mul_add(z, -V::splat(tok, 2.4062634532046516)))
-                .mul_add(p8_5, -(V::splat(tok, 0.8363704746906457) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.8363704746906457)
-                .neg_mul_add(
-                    p7_5_gz,
-                    V::splat(tok, 4.654030511288038)
-                        .mul_add(
-                            p8_5,
-                            (V::splat(tok, 4.654030511288038)
-                                .mul_add(z, -V::splat(tok, 2.4062634532046516))) * p8_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 463.76074903686356)
-                .mul_add(z, -V::splat(tok, 247.33906615299392));
-            let p7_6_gz = V::splat(tok, 463.76074903686356);
-            let p8_6 = (V::splat(tok, 5.852508167602319)
-                .mul_add(z, -V::splat(tok, 3.0754356645439636)))
-                .mul_add(p7_6, -V::splat(tok, 42.220322224136204));
-            let p8_6_gz = V::splat(tok, 5.852508167602319)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 5.852508167602319)
-                        .mul_add(z, -V::splat(tok, 3.0754356645439636))) * p7_6_gz,
-                );
-            let p9_6 = (V::splat(tok, 5.203364296299078)
-                .mul_add(z, -V::splat(tok, 2.7063938135549384)))
-                .mul_add(p8_6, -(V::splat(tok, 0.7902958142673179) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.7902958142673179)
-                .neg_mul_add(
-                    p7_6_gz,
-                    V::splat(tok, 5.203364296299078)
-                        .mul_add(
-                            p8_6,
-                            (V::splat(tok, 5.203364296299078)
-                                .mul_add(z, -V::splat(tok, 2.7063938135549384))) * p8_6_gz,
-                        ),
-                );
-            let p8_7 = V::splat(tok, 1025.8574039823475)
-                .mul_add(z, -V::splat(tok, 543.1009785788899));
-            let p8_7_gz = V::splat(tok, 1025.8574039823475);
-            let p9_7 = (V::splat(tok, 6.182518047831701)
-                .mul_add(z, -V::splat(tok, 3.2348159445311375)))
-                .mul_add(p8_7, -V::splat(tok, 87.78383272834104));
-            let p9_7_gz = V::splat(tok, 6.182518047831701)
-                .mul_add(
-                    p8_7,
-                    (V::splat(tok, 6.182518047831701)
-                        .mul_add(z, -V::splat(tok, 3.2348159445311375))) * p8_7_gz,
-                );
-            let p9_8 = V::splat(tok, 2242.3706303522936)
-                .mul_add(z, -V::splat(tok, 1180.1950686064704));
-            let p9_8_gz = V::splat(tok, 2242.3706303522936);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.6755811781245455) * c3);
-            let o9_gx = V::splat(tok, 6.6755811781245455) * c3_gx;
-            let o9_gy = V::splat(tok, 6.6755811781245455) * c3_gy;
-            let o9_gz = V::splat(tok, 6.6755811781245455) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz.mul_add(c2, p3_2 * c2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz.mul_add(s2, p3_2 * s2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.6755811781245455) * s3);
-            let o15_gx = V::splat(tok, 6.6755811781245455) * s3_gx;
-            let o15_gy = V::splat(tok, 6.6755811781245455) * s3_gy;
-            let o15_gz = V::splat(tok, 6.6755811781245455) * s3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046158239444) * c4);
-            let o16_gx = V::splat(tok, 14.161046158239444) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046158239444) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046158239444) * c4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz.mul_add(c3, p4_3 * c3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz.mul_add(s3, p4_3 * s3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046158239444) * s4);
-            let o24_gx = V::splat(tok, 14.161046158239444) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046158239444) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046158239444) * s4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446102021492) * c5);
-            let o25_gx = V::splat(tok, 29.70446102021492) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446102021492) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446102021492) * c5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz.mul_add(c4, p5_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz.mul_add(c2, p5_2 * c2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz.mul_add(s2, p5_2 * s2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz.mul_add(s4, p5_4 * s4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446102021492) * s5);
-            let o35_gx = V::splat(tok, 29.70446102021492) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446102021492) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446102021492) * s5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.83476653824848) * c6);
-            let o36_gx = V::splat(tok, 61.83476653824848) * c6_gx;
-            let o36_gy = V::splat(tok, 61.83476653824848) * c6_gy;
-            let o36_gz = V::splat(tok, 61.83476653824848) * c6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz.mul_add(c5, p6_5 * c5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz.mul_add(c3, p6_3 * c3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz.mul_add(s3, p6_3 * s3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz.mul_add(s5, p6_5 * s5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.83476653824848) * s6);
-            let o48_gx = V::splat(tok, 61.83476653824848) * s6_gx;
-            let o48_gy = V::splat(tok, 61.83476653824848) * s6_gy;
-            let o48_gz = V::splat(tok, 61.83476653824848) * s6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 128.01012827406097) * c7);
-            let o49_gx = V::splat(tok, 128.01012827406097) * c7_gx;
-            let o49_gy = V::splat(tok, 128.01012827406097) * c7_gy;
-            let o49_gz = V::splat(tok, 128.01012827406097) * c7_gz;
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * c6);
-            let o50_gx = p7_6 * c6_gx;
-            let o50_gy = p7_6 * c6_gy;
-            let o50_gz = p7_6_gz.mul_add(c6, p7_6 * c6_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * c5);
-            let o51_gx = p7_5 * c5_gx;
-            let o51_gy = p7_5 * c5_gy;
-            let o51_gz = p7_5_gz.mul_add(c5, p7_5 * c5_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * c4);
-            let o52_gx = p7_4 * c4_gx;
-            let o52_gy = p7_4 * c4_gy;
-            let o52_gz = p7_4_gz.mul_add(c4, p7_4 * c4_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * c3);
-            let o53_gx = p7_3 * c3_gx;
-            let o53_gy = p7_3 * c3_gy;
-            let o53_gz = p7_3_gz.mul_add(c3, p7_3 * c3_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * c2);
-            let o54_gx = p7_2 * c2_gx;
-            let o54_gy = p7_2 * c2_gy;
-            let o54_gz = p7_2_gz.mul_add(c2, p7_2 * c2_gz);
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * xs);
-            let o55_gx = p7_1 * xs_gx;
-            let o55_gy = V::splat(tok, 0.0);
-            let o55_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * ys);
-            let o57_gx = V::splat(tok, 0.0);
-            let o57_gy = p7_1 * ys_gy;
-            let o57_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * s2);
-            let o58_gx = p7_2 * s2_gx;
-            let o58_gy = p7_2 * s2_gy;
-            let o58_gz = p7_2_gz.mul_add(s2, p7_2 * s2_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * s3);
-            let o59_gx = p7_3 * s3_gx;
-            let o59_gy = p7_3 * s3_gy;
-            let o59_gz = p7_3_gz.mul_add(s3, p7_3 * s3_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * s4);
-            let o60_gx = p7_4 * s4_gx;
-            let o60_gy = p7_4 * s4_gy;
-            let o60_gz = p7_4_gz.mul_add(s4, p7_4 * s4_gz);
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * s5);
-            let o61_gx = p7_5 * s5_gx;
-            let o61_gy = p7_5 * s5_gy;
-            let o61_gz = p7_5_gz.mul_add(s5, p7_5 * s5_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * s6);
-            let o62_gx = p7_6 * s6_gx;
-            let o62_gy = p7_6 * s6_gy;
-            let o62_gz = p7_6_gz.mul_add(s6, p7_6 * s6_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 128.01012827406097) * s7);
-            let o63_gx = V::splat(tok, 128.01012827406097) * s7_gx;
-            let o63_gy = V::splat(tok, 128.01012827406097) * s7_gy;
-            let o63_gz = V::splat(tok, 128.01012827406097) * s7_gz;
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 263.8996400114096) * c8);
-            let o64_gx = V::splat(tok, 263.8996400114096) * c8_gx;
-            let o64_gy = V::splat(tok, 263.8996400114096) * c8_gy;
-            let o64_gz = V::splat(tok, 263.8996400114096) * c8_gz;
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * c7);
-            let o65_gx = p8_7 * c7_gx;
-            let o65_gy = p8_7 * c7_gy;
-            let o65_gz = p8_7_gz.mul_add(c7, p8_7 * c7_gz);
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * c6);
-            let o66_gx = p8_6 * c6_gx;
-            let o66_gy = p8_6 * c6_gy;
-            let o66_gz = p8_6_gz.mul_add(c6, p8_6 * c6_gz);
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * c5);
-            let o67_gx = p8_5 * c5_gx;
-            let o67_gy = p8_5 * c5_gy;
-            let o67_gz = p8_5_gz.mul_add(c5, p8_5 * c5_gz);
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * c4);
-            let o68_gx = p8_4 * c4_gx;
-            let o68_gy = p8_4 * c4_gy;
-            let o68_gz = p8_4_gz.mul_add(c4, p8_4 * c4_gz);
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * c3);
-            let o69_gx = p8_3 * c3_gx;
-            let o69_gy = p8_3 * c3_gy;
-            let o69_gz = p8_3_gz.mul_add(c3, p8_3 * c3_gz);
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * c2);
-            let o70_gx = p8_2 * c2_gx;
-            let o70_gy = p8_2 * c2_gy;
-            let o70_gz = p8_2_gz.mul_add(c2, p8_2 * c2_gz);
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * xs);
-            let o71_gx = p8_1 * xs_gx;
-            let o71_gy = V::splat(tok, 0.0);
-            let o71_gz = p8_1_gz.mul_add(xs, p8_1 * xs_gz);
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * ys);
-            let o73_gx = V::splat(tok, 0.0);
-            let o73_gy = p8_1 * ys_gy;
-            let o73_gz = p8_1_gz.mul_add(ys, p8_1 * ys_gz);
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * s2);
-            let o74_gx = p8_2 * s2_gx;
-            let o74_gy = p8_2 * s2_gy;
-            let o74_gz = p8_2_gz.mul_add(s2, p8_2 * s2_gz);
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * s3);
-            let o75_gx = p8_3 * s3_gx;
-            let o75_gy = p8_3 * s3_gy;
-            let o75_gz = p8_3_gz.mul_add(s3, p8_3 * s3_gz);
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * s4);
-            let o76_gx = p8_4 * s4_gx;
-            let o76_gy = p8_4 * s4_gy;
-            let o76_gz = p8_4_gz.mul_add(s4, p8_4 * s4_gz);
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * s5);
-            let o77_gx = p8_5 * s5_gx;
-            let o77_gy = p8_5 * s5_gy;
-            let o77_gz = p8_5_gz.mul_add(s5, p8_5 * s5_gz);
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * s6);
-            let o78_gx = p8_6 * s6_gx;
-            let o78_gy = p8_6 * s6_gy;
-            let o78_gz = p8_6_gz.mul_add(s6, p8_6 * s6_gz);
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * s7);
-            let o79_gx = p8_7 * s7_gx;
-            let o79_gy = p8_7 * s7_gy;
-            let o79_gz = p8_7_gz.mul_add(s7, p8_7 * s7_gz);
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 263.8996400114096) * s8);
-            let o80_gx = V::splat(tok, 263.8996400114096) * s8_gx;
-            let o80_gy = V::splat(tok, 263.8996400114096) * s8_gy;
-            let o80_gz = V::splat(tok, 263.8996400114096) * s8_gz;
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 542.2622120882684) * c9);
-            let o81_gx = V::splat(tok, 542.2622120882684) * c9_gx;
-            let o81_gy = V::splat(tok, 542.2622120882684) * c9_gy;
-            let o81_gz = V::splat(tok, 542.2622120882684) * c9_gz;
-            let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
-            out.put(325, o81_gd.neg_mul_add(x, o81_gx));
-            out.put(326, o81_gd.neg_mul_add(y, o81_gy));
-            out.put(327, o81_gd.neg_mul_add(z, o81_gz));
-            out.put(328, p9_8 * c8);
-            let o82_gx = p9_8 * c8_gx;
-            let o82_gy = p9_8 * c8_gy;
-            let o82_gz = p9_8_gz.mul_add(c8, p9_8 * c8_gz);
-            let o82_gd = o82_gz.mul_add(z, o82_gx.mul_add(x, o82_gy * y));
-            out.put(329, o82_gd.neg_mul_add(x, o82_gx));
-            out.put(330, o82_gd.neg_mul_add(y, o82_gy));
-            out.put(331, o82_gd.neg_mul_add(z, o82_gz));
-            out.put(332, p9_7 * c7);
-            let o83_gx = p9_7 * c7_gx;
-            let o83_gy = p9_7 * c7_gy;
-            let o83_gz = p9_7_gz.mul_add(c7, p9_7 * c7_gz);
-            let o83_gd = o83_gz.mul_add(z, o83_gx.mul_add(x, o83_gy * y));
-            out.put(333, o83_gd.neg_mul_add(x, o83_gx));
-            out.put(334, o83_gd.neg_mul_add(y, o83_gy));
-            out.put(335, o83_gd.neg_mul_add(z, o83_gz));
-            out.put(336, p9_6 * c6);
-            let o84_gx = p9_6 * c6_gx;
-            let o84_gy = p9_6 * c6_gy;
-            let o84_gz = p9_6_gz.mul_add(c6, p9_6 * c6_gz);
-            let o84_gd = o84_gz.mul_add(z, o84_gx.mul_add(x, o84_gy * y));
-            out.put(337, o84_gd.neg_mul_add(x, o84_gx));
-            out.put(338, o84_gd.neg_mul_add(y, o84_gy));
-            out.put(339, o84_gd.neg_mul_add(z, o84_gz));
-            out.put(340, p9_5 * c5);
-            let o85_gx = p9_5 * c5_gx;
-            let o85_gy = p9_5 * c5_gy;
-            let o85_gz = p9_5_gz.mul_add(c5, p9_5 * c5_gz);
-            let o85_gd = o85_gz.mul_add(z, o85_gx.mul_add(x, o85_gy * y));
-            out.put(341, o85_gd.neg_mul_add(x, o85_gx));
-            out.put(342, o85_gd.neg_mul_add(y, o85_gy));
-            out.put(343, o85_gd.neg_mul_add(z, o85_gz));
-            out.put(344, p9_4 * c4);
-            let o86_gx = p9_4 * c4_gx;
-            let o86_gy = p9_4 * c4_gy;
-            let o86_gz = p9_4_gz.mul_add(c4, p9_4 * c4_gz);
-            let o86_gd = o86_gz.mul_add(z, o86_gx.mul_add(x, o86_gy * y));
-            out.put(345, o86_gd.neg_mul_add(x, o86_gx));
-            out.put(346, o86_gd.neg_mul_add(y, o86_gy));
-            out.put(347, o86_gd.neg_mul_add(z, o86_gz));
-            out.put(348, p9_3 * c3);
-            let o87_gx = p9_3 * c3_gx;
-            let o87_gy = p9_3 * c3_gy;
-            let o87_gz = p9_3_gz.mul_add(c3, p9_3 * c3_gz);
-            let o87_gd = o87_gz.mul_add(z, o87_gx.mul_add(x, o87_gy * y));
-            out.put(349, o87_gd.neg_mul_add(x, o87_gx));
-            out.put(350, o87_gd.neg_mul_add(y, o87_gy));
-            out.put(351, o87_gd.neg_mul_add(z, o87_gz));
-            out.put(352, p9_2 * c2);
-            let o88_gx = p9_2 * c2_gx;
-            let o88_gy = p9_2 * c2_gy;
-            let o88_gz = p9_2_gz.mul_add(c2, p9_2 * c2_gz);
-            let o88_gd = o88_gz.mul_add(z, o88_gx.mul_add(x, o88_gy * y));
-            out.put(353, o88_gd.neg_mul_add(x, o88_gx));
-            out.put(354, o88_gd.neg_mul_add(y, o88_gy));
-            out.put(355, o88_gd.neg_mul_add(z, o88_gz));
-            out.put(356, p9_1 * xs);
-            let o89_gx = p9_1 * xs_gx;
-            let o89_gy = V::splat(tok, 0.0);
-            let o89_gz = p9_1_gz.mul_add(xs, p9_1 * xs_gz);
-            let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
-            out.put(357, o89_gd.neg_mul_add(x, o89_gx));
-            out.put(358, o89_gd.neg_mul_add(y, o89_gy));
-            out.put(359, o89_gd.neg_mul_add(z, o89_gz));
-            out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
-            let o90_gz = p9_0_gz;
-            let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
-            out.put(361, o90_gd.neg_mul_add(x, o90_gx));
-            out.put(362, o90_gd.neg_mul_add(y, o90_gy));
-            out.put(363, o90_gd.neg_mul_add(z, o90_gz));
-            out.put(364, p9_1 * ys);
-            let o91_gx = V::splat(tok, 0.0);
-            let o91_gy = p9_1 * ys_gy;
-            let o91_gz = p9_1_gz.mul_add(ys, p9_1 * ys_gz);
-            let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
-            out.put(365, o91_gd.neg_mul_add(x, o91_gx));
-            out.put(366, o91_gd.neg_mul_add(y, o91_gy));
-            out.put(367, o91_gd.neg_mul_add(z, o91_gz));
-            out.put(368, p9_2 * s2);
-            let o92_gx = p9_2 * s2_gx;
-            let o92_gy = p9_2 * s2_gy;
-            let o92_gz = p9_2_gz.mul_add(s2, p9_2 * s2_gz);
-            let o92_gd = o92_gz.mul_add(z, o92_gx.mul_add(x, o92_gy * y));
-            out.put(369, o92_gd.neg_mul_add(x, o92_gx));
-            out.put(370, o92_gd.neg_mul_add(y, o92_gy));
-            out.put(371, o92_gd.neg_mul_add(z, o92_gz));
-            out.put(372, p9_3 * s3);
-            let o93_gx = p9_3 * s3_gx;
-            let o93_gy = p9_3 * s3_gy;
-            let o93_gz = p9_3_gz.mul_add(s3, p9_3 * s3_gz);
-            let o93_gd = o93_gz.mul_add(z, o93_gx.mul_add(x, o93_gy * y));
-            out.put(373, o93_gd.neg_mul_add(x, o93_gx));
-            out.put(374, o93_gd.neg_mul_add(y, o93_gy));
-            out.put(375, o93_gd.neg_mul_add(z, o93_gz));
-            out.put(376, p9_4 * s4);
-            let o94_gx = p9_4 * s4_gx;
-            let o94_gy = p9_4 * s4_gy;
-            let o94_gz = p9_4_gz.mul_add(s4, p9_4 * s4_gz);
-            let o94_gd = o94_gz.mul_add(z, o94_gx.mul_add(x, o94_gy * y));
-            out.put(377, o94_gd.neg_mul_add(x, o94_gx));
-            out.put(378, o94_gd.neg_mul_add(y, o94_gy));
-            out.put(379, o94_gd.neg_mul_add(z, o94_gz));
-            out.put(380, p9_5 * s5);
-            let o95_gx = p9_5 * s5_gx;
-            let o95_gy = p9_5 * s5_gy;
-            let o95_gz = p9_5_gz.mul_add(s5, p9_5 * s5_gz);
-            let o95_gd = o95_gz.mul_add(z, o95_gx.mul_add(x, o95_gy * y));
-            out.put(381, o95_gd.neg_mul_add(x, o95_gx));
-            out.put(382, o95_gd.neg_mul_add(y, o95_gy));
-            out.put(383, o95_gd.neg_mul_add(z, o95_gz));
-            out.put(384, p9_6 * s6);
-            let o96_gx = p9_6 * s6_gx;
-            let o96_gy = p9_6 * s6_gy;
-            let o96_gz = p9_6_gz.mul_add(s6, p9_6 * s6_gz);
-            let o96_gd = o96_gz.mul_add(z, o96_gx.mul_add(x, o96_gy * y));
-            out.put(385, o96_gd.neg_mul_add(x, o96_gx));
-            out.put(386, o96_gd.neg_mul_add(y, o96_gy));
-            out.put(387, o96_gd.neg_mul_add(z, o96_gz));
-            out.put(388, p9_7 * s7);
-            let o97_gx = p9_7 * s7_gx;
-            let o97_gy = p9_7 * s7_gy;
-            let o97_gz = p9_7_gz.mul_add(s7, p9_7 * s7_gz);
-            let o97_gd = o97_gz.mul_add(z, o97_gx.mul_add(x, o97_gy * y));
-            out.put(389, o97_gd.neg_mul_add(x, o97_gx));
-            out.put(390, o97_gd.neg_mul_add(y, o97_gy));
-            out.put(391, o97_gd.neg_mul_add(z, o97_gz));
-            out.put(392, p9_8 * s8);
-            let o98_gx = p9_8 * s8_gx;
-            let o98_gy = p9_8 * s8_gy;
-            let o98_gz = p9_8_gz.mul_add(s8, p9_8 * s8_gz);
-            let o98_gd = o98_gz.mul_add(z, o98_gx.mul_add(x, o98_gy * y));
-            out.put(393, o98_gd.neg_mul_add(x, o98_gx));
-            out.put(394, o98_gd.neg_mul_add(y, o98_gy));
-            out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 542.2622120882684) * s9);
-            let o99_gx = V::splat(tok, 542.2622120882684) * s9_gx;
-            let o99_gy = V::splat(tok, 542.2622120882684) * s9_gy;
-            let o99_gz = V::splat(tok, 542.2622120882684) * s9_gz;
+            out.put(396, V::splat(tok, T::from_f64(542.2622120882684)) * s9);
+            let o99_gx = V::splat(tok, T::from_f64(542.2622120882684)) * s9_gx;
+            let o99_gy = V::splat(tok, T::from_f64(542.2622120882684)) * s9_gy;
+            let o99_gz = V::splat(tok, T::from_f64(542.2622120882684)) * s9_gz;
             let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
             out.put(397, o99_gd.neg_mul_add(x, o99_gx));
             out.put(398, o99_gd.neg_mul_add(y, o99_gy));
@@ -10120,20 +5408,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin10`'s values and gradients.
     pub(crate) struct MakhotkinGradient10;
-    impl Body<f32> for MakhotkinGradient10 {
+    impl<T: Elem> Body<T> for MakhotkinGradient10 {
         const N: usize = 484;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -10221,602 +5511,747 @@ pub(crate) mod batch {
             let s10_gy = s9_gy.mul_add(xs, c9_gy.mul_add(ys, c9 * ys_gy));
             let s10_gz = s9
                 .mul_add(xs_gz, s9_gz.mul_add(xs, c9_gz.mul_add(ys, c9 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                .mul_add(p6_0, -(V::splat(tok, 0.86538464) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.86538464)
+            let p7_0 = (V::splat(tok, T::from_f64(3.75))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8846153846153846))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.8653846153846154)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.8653846153846154))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 3.75)
+                    V::splat(tok, T::from_f64(3.75))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                                * p6_0_gz,
+                            (V::splat(tok, T::from_f64(3.75))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8846153846153846)),
+                                )) * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 3.7777777).mul_add(z, -V::splat(tok, 1.8962963)))
-                .mul_add(p7_0, -(V::splat(tok, 0.88148147) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.88148147)
+            let p8_0 = (V::splat(tok, T::from_f64(3.7777777777777777))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8962962962962964))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.8814814814814815)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.8814814814814815))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 3.7777777)
+                    V::splat(tok, T::from_f64(3.7777777777777777))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 3.7777777)
-                                .mul_add(z, -V::splat(tok, 1.8962963))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(3.7777777777777777))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8962962962962964)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p9_0 = (V::splat(tok, 3.8).mul_add(z, -V::splat(tok, 1.9058824)))
-                .mul_add(p8_0, -(V::splat(tok, 0.89411765) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.89411765)
+            let p9_0 = (V::splat(tok, T::from_f64(3.8))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9058823529411764))))
+                .mul_add(p8_0, -(V::splat(tok, T::from_f64(0.8941176470588236)) * p7_0));
+            let p9_0_gz = V::splat(tok, T::from_f64(0.8941176470588236))
                 .neg_mul_add(
                     p7_0_gz,
-                    V::splat(tok, 3.8)
+                    V::splat(tok, T::from_f64(3.8))
                         .mul_add(
                             p8_0,
-                            (V::splat(tok, 3.8).mul_add(z, -V::splat(tok, 1.9058824)))
-                                * p8_0_gz,
+                            (V::splat(tok, T::from_f64(3.8))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9058823529411764)),
+                                )) * p8_0_gz,
                         ),
                 );
-            let p10_0 = (V::splat(tok, 3.8181818).mul_add(z, -V::splat(tok, 1.9138756)))
-                .mul_add(p9_0, -(V::splat(tok, 0.90430623) * p8_0));
-            let p10_0_gz = V::splat(tok, 0.90430623)
+            let p10_0 = (V::splat(tok, T::from_f64(3.8181818181818183))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9138755980861244))))
+                .mul_add(p9_0, -(V::splat(tok, T::from_f64(0.9043062200956937)) * p8_0));
+            let p10_0_gz = V::splat(tok, T::from_f64(0.9043062200956937))
                 .neg_mul_add(
                     p8_0_gz,
-                    V::splat(tok, 3.8181818)
+                    V::splat(tok, T::from_f64(3.8181818181818183))
                         .mul_add(
                             p9_0,
-                            (V::splat(tok, 3.8181818)
-                                .mul_add(z, -V::splat(tok, 1.9138756))) * p9_0_gz,
+                            (V::splat(tok, T::from_f64(3.8181818181818183))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9138755980861244)),
+                                )) * p9_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 5.641896).mul_add(z, -V::splat(tok, 3.3851376));
-            let p2_1_gz = V::splat(tok, 5.641896);
-            let p3_1 = (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542));
-            let p3_1_gz = V::splat(tok, 3.8340578)
+            let p2_1 = V::splat(tok, T::from_f64(5.641895835477563))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.385137501286538)));
+            let p2_1_gz = V::splat(tok, T::from_f64(5.641895835477563));
+            let p3_1 = (V::splat(tok, T::from_f64(3.8340579025361627))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.8652542125319447)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.8340579025361627))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.8340578).mul_add(z, -V::splat(tok, 2.0813458)))
+                    (V::splat(tok, T::from_f64(3.8340579025361627))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.081345718519631))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.7947333).mul_add(z, -V::splat(tok, 1.9877174)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423075) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423075)
+            let p4_1 = (V::splat(tok, T::from_f64(3.794733192202055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9877173863915527))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.7423074889580903)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.7423074889580903))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.7947333)
+                    V::splat(tok, T::from_f64(3.794733192202055))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.7947333)
-                                .mul_add(z, -V::splat(tok, 1.9877174))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.794733192202055))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9877173863915527)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.7953606).mul_add(z, -V::splat(tok, 1.9551858)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001323) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001323)
+            let p5_1 = (V::splat(tok, T::from_f64(3.795360576382948))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9551857514700035))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.8001322641986387)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.8001322641986387))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.7953606)
+                    V::splat(tok, T::from_f64(3.795360576382948))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.7953606)
-                                .mul_add(z, -V::splat(tok, 1.9551858))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.795360576382948))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9551857514700035)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.8060102).mul_add(z, -V::splat(tok, 1.9429283)))
-                .mul_add(p5_1, -(V::splat(tok, 0.83567166) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.83567166)
+            let p6_1 = (V::splat(tok, T::from_f64(3.8060102844992794))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9429283270520796))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.8356716504931925)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.8356716504931925))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.8060102)
+                    V::splat(tok, T::from_f64(3.8060102844992794))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.8060102)
-                                .mul_add(z, -V::splat(tok, 1.9429283))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.8060102844992794))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9429283270520796)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 3.818813).mul_add(z, -V::splat(tok, 1.938782)))
-                .mul_add(p6_1, -(V::splat(tok, 0.8600261) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.8600261)
+            let p7_1 = (V::splat(tok, T::from_f64(3.8188130791298667))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9387820247890093))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.8600261451922268)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.8600261451922268))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 3.818813)
+                    V::splat(tok, T::from_f64(3.8188130791298667))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 3.818813)
-                                .mul_add(z, -V::splat(tok, 1.938782))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(3.8188130791298667))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9387820247890093)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 3.831366).mul_add(z, -V::splat(tok, 1.9382204)))
-                .mul_add(p7_1, -(V::splat(tok, 0.8778762) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.8778762)
+            let p8_1 = (V::splat(tok, T::from_f64(3.831365954769275))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.938220424177398))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.8778762251403478)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.8778762251403478))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 3.831366)
+                    V::splat(tok, T::from_f64(3.831365954769275))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 3.831366)
-                                .mul_add(z, -V::splat(tok, 1.9382204))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(3.831365954769275))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.938220424177398))))
+                                * p7_1_gz,
                         ),
                 );
-            let p9_1 = (V::splat(tok, 3.8429391).mul_add(z, -V::splat(tok, 1.939316)))
-                .mul_add(p8_1, -(V::splat(tok, 0.8915739) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.8915739)
+            let p9_1 = (V::splat(tok, T::from_f64(3.84293921604048))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9393160749677965))))
+                .mul_add(p8_1, -(V::splat(tok, T::from_f64(0.891573921713638)) * p7_1));
+            let p9_1_gz = V::splat(tok, T::from_f64(0.891573921713638))
                 .neg_mul_add(
                     p7_1_gz,
-                    V::splat(tok, 3.8429391)
+                    V::splat(tok, T::from_f64(3.84293921604048))
                         .mul_add(
                             p8_1,
-                            (V::splat(tok, 3.8429391)
-                                .mul_add(z, -V::splat(tok, 1.939316))) * p8_1_gz,
+                            (V::splat(tok, T::from_f64(3.84293921604048))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9393160749677965)),
+                                )) * p8_1_gz,
                         ),
                 );
-            let p10_1 = (V::splat(tok, 3.8533733).mul_add(z, -V::splat(tok, 1.941173)))
-                .mul_add(p9_1, -(V::splat(tok, 0.9024436) * p8_1));
-            let p10_1_gz = V::splat(tok, 0.9024436)
+            let p10_1 = (V::splat(tok, T::from_f64(3.853373177942262))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.941172954301741))))
+                .mul_add(p9_1, -(V::splat(tok, T::from_f64(0.902443589446434)) * p8_1));
+            let p10_1_gz = V::splat(tok, T::from_f64(0.902443589446434))
                 .neg_mul_add(
                     p8_1_gz,
-                    V::splat(tok, 3.8533733)
+                    V::splat(tok, T::from_f64(3.853373177942262))
                         .mul_add(
                             p9_1,
-                            (V::splat(tok, 3.8533733)
-                                .mul_add(z, -V::splat(tok, 1.941173))) * p9_1_gz,
+                            (V::splat(tok, T::from_f64(3.853373177942262))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.941172954301741))))
+                                * p9_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 15.295678).mul_add(z, -V::splat(tok, 8.740388));
-            let p3_2_gz = V::splat(tok, 15.295678);
-            let p4_2 = (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147326));
-            let p4_2_gz = V::splat(tok, 4.302823)
+            let p3_2 = V::splat(tok, T::from_f64(15.295678028289107))
+                .mul_add(z, -V::splat(tok, T::from_f64(8.740387444736633)));
+            let p3_2_gz = V::splat(tok, T::from_f64(15.295678028289107));
+            let p4_2 = (V::splat(tok, T::from_f64(4.302822993603817))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(2.0147325037617265)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.302822993603817))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.302823).mul_add(z, -V::splat(tok, 2.3221583)))
+                    (V::splat(tok, T::from_f64(4.302822993603817))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.322158440992536))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.0994577).mul_add(z, -V::splat(tok, 2.1532507)))
-                .mul_add(p4_2, -(V::splat(tok, 0.76218945) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.76218945)
+            let p5_2 = (V::splat(tok, T::from_f64(4.099457958749614))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1532506449997975))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.7621894676761732)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.7621894676761732))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.0994577)
+                    V::splat(tok, T::from_f64(4.099457958749614))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.0994577)
-                                .mul_add(z, -V::splat(tok, 2.1532507))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.099457958749614))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1532506449997975)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0760815)))
-                .mul_add(p5_2, -(V::splat(tok, 0.815532) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.815532)
+            let p6_2 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.8155320246773277)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.8155320246773277))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0760815))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.0760814358536))))
+                                * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 3.968627).mul_add(z, -V::splat(tok, 2.0351932)))
-                .mul_add(p6_2, -(V::splat(tok, 0.8479003) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.8479003)
+            let p7_2 = (V::splat(tok, T::from_f64(3.968626966596886))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0351933162035314))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.8479002955787924)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.8479002955787924))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 3.968627)
+                    V::splat(tok, T::from_f64(3.968626966596886))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 3.968627)
-                                .mul_add(z, -V::splat(tok, 2.0351932))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(3.968626966596886))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0351933162035314)),
+                                )) * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 3.9457603).mul_add(z, -V::splat(tok, 2.011564)))
-                .mul_add(p7_2, -(V::splat(tok, 0.86995834) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.86995834)
+            let p8_2 = (V::splat(tok, T::from_f64(3.9457602016624844))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.011564024376953))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.8699583522245834)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.8699583522245834))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 3.9457603)
+                    V::splat(tok, T::from_f64(3.9457602016624844))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 3.9457603)
-                                .mul_add(z, -V::splat(tok, 2.011564))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(3.9457602016624844))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.011564024376953))))
+                                * p7_2_gz,
                         ),
                 );
-            let p9_2 = (V::splat(tok, 3.9333737).mul_add(z, -V::splat(tok, 1.9971309)))
-                .mul_add(p8_2, -(V::splat(tok, 0.8860985) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.8860985)
+            let p9_2 = (V::splat(tok, T::from_f64(3.933373688251419))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.997130912920225))))
+                .mul_add(p8_2, -(V::splat(tok, T::from_f64(0.8860984927217498)) * p7_2));
+            let p9_2_gz = V::splat(tok, T::from_f64(0.8860984927217498))
                 .neg_mul_add(
                     p7_2_gz,
-                    V::splat(tok, 3.9333737)
+                    V::splat(tok, T::from_f64(3.933373688251419))
                         .mul_add(
                             p8_2,
-                            (V::splat(tok, 3.9333737)
-                                .mul_add(z, -V::splat(tok, 1.9971309))) * p8_2_gz,
+                            (V::splat(tok, T::from_f64(3.933373688251419))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.997130912920225))))
+                                * p8_2_gz,
                         ),
                 );
-            let p10_2 = (V::splat(tok, 3.9267774).mul_add(z, -V::splat(tok, 1.9879925)))
-                .mul_add(p9_2, -(V::splat(tok, 0.89849067) * p8_2));
-            let p10_2_gz = V::splat(tok, 0.89849067)
+            let p10_2 = (V::splat(tok, T::from_f64(3.9267773580355203))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9879925471758775))))
+                .mul_add(p9_2, -(V::splat(tok, T::from_f64(0.8984906856899864)) * p8_2));
+            let p10_2_gz = V::splat(tok, T::from_f64(0.8984906856899864))
                 .neg_mul_add(
                     p8_2_gz,
-                    V::splat(tok, 3.9267774)
+                    V::splat(tok, T::from_f64(3.9267773580355203))
                         .mul_add(
                             p9_2,
-                            (V::splat(tok, 3.9267774)
-                                .mul_add(z, -V::splat(tok, 1.9879925))) * p9_2_gz,
+                            (V::splat(tok, T::from_f64(3.9267773580355203))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9879925471758775)),
+                                )) * p9_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 37.998074).mul_add(z, -V::splat(tok, 21.11004));
-            let p4_3_gz = V::splat(tok, 37.998074);
-            let p5_3 = (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
-                .mul_add(p4_3, -V::splat(tok, 4.4412208));
-            let p5_3_gz = V::splat(tok, 4.7336464)
+            let p4_3 = V::splat(tok, T::from_f64(37.99807421080277))
+                .mul_add(z, -V::splat(tok, T::from_f64(21.11004122822376)));
+            let p4_3_gz = V::splat(tok, T::from_f64(37.99807421080277));
+            let p5_3 = (V::splat(tok, T::from_f64(4.733646312031287))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(4.441220835858215)));
+            let p5_3_gz = V::splat(tok, T::from_f64(4.733646312031287))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 4.7336464).mul_add(z, -V::splat(tok, 2.5341742)))
+                    (V::splat(tok, T::from_f64(4.733646312031287))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.534174288259174))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.394802).mul_add(z, -V::splat(tok, 2.3049662)))
-                .mul_add(p5_3, -(V::splat(tok, 0.77368164) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.77368164)
+            let p6_3 = (V::splat(tok, T::from_f64(4.394802124588286))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3049661492595908))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.7736816108367003)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.7736816108367003))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.394802)
+                    V::splat(tok, T::from_f64(4.394802124588286))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.394802)
-                                .mul_add(z, -V::splat(tok, 2.3049662))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.394802124588286))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3049661492595908)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 4.230571).mul_add(z, -V::splat(tok, 2.1912186)))
-                .mul_add(p6_3, -(V::splat(tok, 0.82511187) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.82511187)
+            let p7_3 = (V::splat(tok, T::from_f64(4.230570561133247))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.191218598330553))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.8251118560779164)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.8251118560779164))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 4.230571)
+                    V::splat(tok, T::from_f64(4.230570561133247))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 4.230571)
-                                .mul_add(z, -V::splat(tok, 2.1912186))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(4.230570561133247))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.191218598330553))))
+                                * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 4.138348).mul_add(z, -V::splat(tok, 2.125975)))
-                .mul_add(p7_3, -(V::splat(tok, 0.85592586) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.85592586)
+            let p8_3 = (V::splat(tok, T::from_f64(4.138348212261255))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.125974963945978))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.8559258457938645)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.8559258457938645))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 4.138348)
+                    V::splat(tok, T::from_f64(4.138348212261255))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 4.138348)
-                                .mul_add(z, -V::splat(tok, 2.125975))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(4.138348212261255))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.125974963945978))))
+                                * p7_3_gz,
                         ),
                 );
-            let p9_3 = (V::splat(tok, 4.081855).mul_add(z, -V::splat(tok, 2.085158)))
-                .mul_add(p8_3, -(V::splat(tok, 0.87675446) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.87675446)
+            let p9_3 = (V::splat(tok, T::from_f64(4.0818547820247675))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0851580155854075))))
+                .mul_add(p8_3, -(V::splat(tok, T::from_f64(0.8767544865001169)) * p7_3));
+            let p9_3_gz = V::splat(tok, T::from_f64(0.8767544865001169))
                 .neg_mul_add(
                     p7_3_gz,
-                    V::splat(tok, 4.081855)
+                    V::splat(tok, T::from_f64(4.0818547820247675))
                         .mul_add(
                             p8_3,
-                            (V::splat(tok, 4.081855)
-                                .mul_add(z, -V::splat(tok, 2.085158))) * p8_3_gz,
+                            (V::splat(tok, T::from_f64(4.0818547820247675))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0851580155854075)),
+                                )) * p8_3_gz,
                         ),
                 );
-            let p10_3 = (V::splat(tok, 4.0451994).mul_add(z, -V::splat(tok, 2.0580838)))
-                .mul_add(p9_3, -(V::splat(tok, 0.8919179) * p8_3));
-            let p10_3_gz = V::splat(tok, 0.8919179)
+            let p10_3 = (V::splat(tok, T::from_f64(4.0451991747794525))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0580837906772653))))
+                .mul_add(p9_3, -(V::splat(tok, T::from_f64(0.8919178784443628)) * p8_3));
+            let p10_3_gz = V::splat(tok, T::from_f64(0.8919178784443628))
                 .neg_mul_add(
                     p8_3_gz,
-                    V::splat(tok, 4.0451994)
+                    V::splat(tok, T::from_f64(4.0451991747794525))
                         .mul_add(
                             p9_3,
-                            (V::splat(tok, 4.0451994)
-                                .mul_add(z, -V::splat(tok, 2.0580838))) * p9_3_gz,
+                            (V::splat(tok, T::from_f64(4.0451991747794525))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0580837906772653)),
+                                )) * p9_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 89.93472).mul_add(z, -V::splat(tok, 49.0553));
-            let p5_4_gz = V::splat(tok, 89.93472);
-            let p6_4 = (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
-                .mul_add(p5_4, -V::splat(tok, 9.536097));
-            let p6_4_gz = V::splat(tok, 5.1320233)
+            let p5_4 = V::splat(tok, T::from_f64(89.93472192612884))
+                .mul_add(z, -V::splat(tok, T::from_f64(49.055302868797554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(89.93472192612884));
+            let p6_4 = (V::splat(tok, T::from_f64(5.132023220686198))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(9.536096720472095)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.132023220686198))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.1320233).mul_add(z, -V::splat(tok, 2.7275088)))
+                    (V::splat(tok, T::from_f64(5.132023220686198))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.727508844560497))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 4.6770716).mul_add(z, -V::splat(tok, 2.4464684)))
-                .mul_add(p6_4, -(V::splat(tok, 0.78115755) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.78115755)
+            let p7_4 = (V::splat(tok, T::from_f64(4.677071733467427))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4464682913521925))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.7811575389073039)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.7811575389073039))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 4.6770716)
+                    V::splat(tok, T::from_f64(4.677071733467427))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 4.6770716)
-                                .mul_add(z, -V::splat(tok, 2.4464684))) * p6_4_gz,
+                            (V::splat(tok, T::from_f64(4.677071733467427))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.4464682913521925)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 4.445299).mul_add(z, -V::splat(tok, 2.301096)))
-                .mul_add(p7_4, -(V::splat(tok, 0.8316393) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.8316393)
+            let p8_4 = (V::splat(tok, T::from_f64(4.445299063132172))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3010959856213593))))
+                .mul_add(p7_4, -(V::splat(tok, T::from_f64(0.8316393037993886)) * p6_4));
+            let p8_4_gz = V::splat(tok, T::from_f64(0.8316393037993886))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 4.445299)
+                    V::splat(tok, T::from_f64(4.445299063132172))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 4.445299)
-                                .mul_add(z, -V::splat(tok, 2.301096))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(4.445299063132172))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3010959856213593)),
+                                )) * p7_4_gz,
                         ),
                 );
-            let p9_4 = (V::splat(tok, 4.308795).mul_add(z, -V::splat(tok, 2.2144272)))
-                .mul_add(p8_4, -(V::splat(tok, 0.8615933) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.8615933)
+            let p9_4 = (V::splat(tok, T::from_f64(4.308794992305191))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2144271477481783))))
+                .mul_add(p8_4, -(V::splat(tok, T::from_f64(0.86159332336608)) * p7_4));
+            let p9_4_gz = V::splat(tok, T::from_f64(0.86159332336608))
                 .neg_mul_add(
                     p7_4_gz,
-                    V::splat(tok, 4.308795)
+                    V::splat(tok, T::from_f64(4.308794992305191))
                         .mul_add(
                             p8_4,
-                            (V::splat(tok, 4.308795)
-                                .mul_add(z, -V::splat(tok, 2.2144272))) * p8_4_gz,
+                            (V::splat(tok, T::from_f64(4.308794992305191))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2144271477481783)),
+                                )) * p8_4_gz,
                         ),
                 );
-            let p10_4 = (V::splat(tok, 4.221159).mul_add(z, -V::splat(tok, 2.1581864)))
-                .mul_add(p9_4, -(V::splat(tok, 0.881695) * p8_4));
-            let p10_4_gz = V::splat(tok, 0.881695)
+            let p10_4 = (V::splat(tok, T::from_f64(4.221158824088691))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.158186466451361))))
+                .mul_add(p9_4, -(V::splat(tok, T::from_f64(0.8816949862929884)) * p8_4));
+            let p10_4_gz = V::splat(tok, T::from_f64(0.8816949862929884))
                 .neg_mul_add(
                     p8_4_gz,
-                    V::splat(tok, 4.221159)
+                    V::splat(tok, T::from_f64(4.221158824088691))
                         .mul_add(
                             p9_4,
-                            (V::splat(tok, 4.221159)
-                                .mul_add(z, -V::splat(tok, 2.1581864))) * p9_4_gz,
+                            (V::splat(tok, T::from_f64(4.221158824088691))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.158186466451361))))
+                                * p9_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 206.41013).mul_add(z, -V::splat(tok, 111.14391));
-            let p6_5_gz = V::splat(tok, 206.41013);
-            let p7_5 = (V::splat(tok, 5.503495).mul_add(z, -V::splat(tok, 2.9069746)))
-                .mul_add(p6_5, -V::splat(tok, 20.165276));
-            let p7_5_gz = V::splat(tok, 5.503495)
+            let p6_5 = V::splat(tok, T::from_f64(206.41012970764785))
+                .mul_add(z, -V::splat(tok, T::from_f64(111.14391599642578)));
+            let p6_5_gz = V::splat(tok, T::from_f64(206.41012970764785));
+            let p7_5 = (V::splat(tok, T::from_f64(5.503495392790071))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.906974489525012))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(20.16527570185635)));
+            let p7_5_gz = V::splat(tok, T::from_f64(5.503495392790071))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 5.503495).mul_add(z, -V::splat(tok, 2.9069746)))
+                    (V::splat(tok, T::from_f64(5.503495392790071))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.906974489525012))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 4.9462724).mul_add(z, -V::splat(tok, 2.5798204)))
-                .mul_add(p7_5, -(V::splat(tok, 0.7864072) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.7864072)
+            let p8_5 = (V::splat(tok, T::from_f64(4.946272178682494))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.579820391234399))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.7864071553538724)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.7864071553538724))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 4.9462724)
+                    V::splat(tok, T::from_f64(4.946272178682494))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 4.9462724)
-                                .mul_add(z, -V::splat(tok, 2.5798204))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(4.946272178682494))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.579820391234399))))
+                                * p7_5_gz,
                         ),
                 );
-            let p9_5 = (V::splat(tok, 4.6540303).mul_add(z, -V::splat(tok, 2.4062634)))
-                .mul_add(p8_5, -(V::splat(tok, 0.83637047) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.83637047)
+            let p9_5 = (V::splat(tok, T::from_f64(4.654030511288038))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4062634532046516))))
+                .mul_add(p8_5, -(V::splat(tok, T::from_f64(0.8363704746906457)) * p7_5));
+            let p9_5_gz = V::splat(tok, T::from_f64(0.8363704746906457))
                 .neg_mul_add(
                     p7_5_gz,
-                    V::splat(tok, 4.6540303)
+                    V::splat(tok, T::from_f64(4.654030511288038))
                         .mul_add(
                             p8_5,
-                            (V::splat(tok, 4.6540303)
-                                .mul_add(z, -V::splat(tok, 2.4062634))) * p8_5_gz,
+                            (V::splat(tok, T::from_f64(4.654030511288038))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.4062634532046516)),
+                                )) * p8_5_gz,
                         ),
                 );
-            let p10_5 = (V::splat(tok, 4.477215).mul_add(z, -V::splat(tok, 2.3003235)))
-                .mul_add(p9_5, -(V::splat(tok, 0.8658073) * p8_5));
-            let p10_5_gz = V::splat(tok, 0.8658073)
+            let p10_5 = (V::splat(tok, T::from_f64(4.477215043467819))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.3003235185736917))))
+                .mul_add(p9_5, -(V::splat(tok, T::from_f64(0.8658072888322866)) * p8_5));
+            let p10_5_gz = V::splat(tok, T::from_f64(0.8658072888322866))
                 .neg_mul_add(
                     p8_5_gz,
-                    V::splat(tok, 4.477215)
+                    V::splat(tok, T::from_f64(4.477215043467819))
                         .mul_add(
                             p9_5,
-                            (V::splat(tok, 4.477215)
-                                .mul_add(z, -V::splat(tok, 2.3003235))) * p9_5_gz,
+                            (V::splat(tok, T::from_f64(4.477215043467819))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.3003235185736917)),
+                                )) * p9_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 463.76074).mul_add(z, -V::splat(tok, 247.33907));
-            let p7_6_gz = V::splat(tok, 463.76074);
-            let p8_6 = (V::splat(tok, 5.852508).mul_add(z, -V::splat(tok, 3.0754356)))
-                .mul_add(p7_6, -V::splat(tok, 42.22032));
-            let p8_6_gz = V::splat(tok, 5.852508)
+            let p7_6 = V::splat(tok, T::from_f64(463.76074903686356))
+                .mul_add(z, -V::splat(tok, T::from_f64(247.33906615299392)));
+            let p7_6_gz = V::splat(tok, T::from_f64(463.76074903686356));
+            let p8_6 = (V::splat(tok, T::from_f64(5.852508167602319))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.0754356645439636))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(42.220322224136204)));
+            let p8_6_gz = V::splat(tok, T::from_f64(5.852508167602319))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 5.852508).mul_add(z, -V::splat(tok, 3.0754356)))
+                    (V::splat(tok, T::from_f64(5.852508167602319))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.0754356645439636))))
                         * p7_6_gz,
                 );
-            let p9_6 = (V::splat(tok, 5.2033644).mul_add(z, -V::splat(tok, 2.7063937)))
-                .mul_add(p8_6, -(V::splat(tok, 0.79029584) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.79029584)
+            let p9_6 = (V::splat(tok, T::from_f64(5.203364296299078))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.7063938135549384))))
+                .mul_add(p8_6, -(V::splat(tok, T::from_f64(0.7902958142673179)) * p7_6));
+            let p9_6_gz = V::splat(tok, T::from_f64(0.7902958142673179))
                 .neg_mul_add(
                     p7_6_gz,
-                    V::splat(tok, 5.2033644)
+                    V::splat(tok, T::from_f64(5.203364296299078))
                         .mul_add(
                             p8_6,
-                            (V::splat(tok, 5.2033644)
-                                .mul_add(z, -V::splat(tok, 2.7063937))) * p8_6_gz,
+                            (V::splat(tok, T::from_f64(5.203364296299078))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.7063938135549384)),
+                                )) * p8_6_gz,
                         ),
                 );
-            let p10_6 = (V::splat(tok, 4.8562217).mul_add(z, -V::splat(tok, 2.5072222)))
-                .mul_add(p9_6, -(V::splat(tok, 0.83995646) * p8_6));
-            let p10_6_gz = V::splat(tok, 0.83995646)
+            let p10_6 = (V::splat(tok, T::from_f64(4.856221545660243))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.507222151393509))))
+                .mul_add(p9_6, -(V::splat(tok, T::from_f64(0.839956447831806)) * p8_6));
+            let p10_6_gz = V::splat(tok, T::from_f64(0.839956447831806))
                 .neg_mul_add(
                     p8_6_gz,
-                    V::splat(tok, 4.8562217)
+                    V::splat(tok, T::from_f64(4.856221545660243))
                         .mul_add(
                             p9_6,
-                            (V::splat(tok, 4.8562217)
-                                .mul_add(z, -V::splat(tok, 2.5072222))) * p9_6_gz,
+                            (V::splat(tok, T::from_f64(4.856221545660243))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.507222151393509))))
+                                * p9_6_gz,
                         ),
                 );
-            let p8_7 = V::splat(tok, 1025.8574).mul_add(z, -V::splat(tok, 543.10095));
-            let p8_7_gz = V::splat(tok, 1025.8574);
-            let p9_7 = (V::splat(tok, 6.182518).mul_add(z, -V::splat(tok, 3.2348158)))
-                .mul_add(p8_7, -V::splat(tok, 87.78384));
-            let p9_7_gz = V::splat(tok, 6.182518)
+            let p8_7 = V::splat(tok, T::from_f64(1025.8574039823475))
+                .mul_add(z, -V::splat(tok, T::from_f64(543.1009785788899)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1025.8574039823475));
+            let p9_7 = (V::splat(tok, T::from_f64(6.182518047831701))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.2348159445311375))))
+                .mul_add(p8_7, -V::splat(tok, T::from_f64(87.78383272834104)));
+            let p9_7_gz = V::splat(tok, T::from_f64(6.182518047831701))
                 .mul_add(
                     p8_7,
-                    (V::splat(tok, 6.182518).mul_add(z, -V::splat(tok, 3.2348158)))
+                    (V::splat(tok, T::from_f64(6.182518047831701))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.2348159445311375))))
                         * p8_7_gz,
                 );
-            let p10_7 = (V::splat(tok, 5.4494925).mul_add(z, -V::splat(tok, 2.8271804)))
-                .mul_add(p9_7, -(V::splat(tok, 0.7932922) * p8_7));
-            let p10_7_gz = V::splat(tok, 0.7932922)
+            let p10_7 = (V::splat(tok, T::from_f64(5.449492609130661))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.827180376165531))))
+                .mul_add(p9_7, -(V::splat(tok, T::from_f64(0.793292200730039)) * p8_7));
+            let p10_7_gz = V::splat(tok, T::from_f64(0.793292200730039))
                 .neg_mul_add(
                     p8_7_gz,
-                    V::splat(tok, 5.4494925)
+                    V::splat(tok, T::from_f64(5.449492609130661))
                         .mul_add(
                             p9_7,
-                            (V::splat(tok, 5.4494925)
-                                .mul_add(z, -V::splat(tok, 2.8271804))) * p9_7_gz,
+                            (V::splat(tok, T::from_f64(5.449492609130661))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.827180376165531))))
+                                * p9_7_gz,
                         ),
                 );
-            let p9_8 = V::splat(tok, 2242.3706).mul_add(z, -V::splat(tok, 1180.1951));
-            let p9_8_gz = V::splat(tok, 2242.3706);
-            let p10_8 = (V::splat(tok, 6.4962263).mul_add(z, -V::splat(tok, 3.386504)))
-                .mul_add(p9_8, -V::splat(tok, 181.58244));
-            let p10_8_gz = V::splat(tok, 6.4962263)
+            let p9_8 = V::splat(tok, T::from_f64(2242.3706303522936))
+                .mul_add(z, -V::splat(tok, T::from_f64(1180.1950686064704)));
+            let p9_8_gz = V::splat(tok, T::from_f64(2242.3706303522936));
+            let p10_8 = (V::splat(tok, T::from_f64(6.496226361342333))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.386503967817557))))
+                .mul_add(p9_8, -V::splat(tok, T::from_f64(181.58244433123204)));
+            let p10_8_gz = V::splat(tok, T::from_f64(6.496226361342333))
                 .mul_add(
                     p9_8,
-                    (V::splat(tok, 6.4962263).mul_add(z, -V::splat(tok, 3.386504)))
+                    (V::splat(tok, T::from_f64(6.496226361342333))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.386503967817557))))
                         * p9_8_gz,
                 );
-            let p10_9 = V::splat(tok, 4855.649).mul_add(z, -V::splat(tok, 2543.4353));
-            let p10_9_gz = V::splat(tok, 4855.649);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.3819766) * xs);
-            let o1_gx = V::splat(tok, 1.3819766) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.3819766) * xs_gz;
+            let p10_9 = V::splat(tok, T::from_f64(4855.649066931464))
+                .mul_add(z, -V::splat(tok, T::from_f64(2543.435225535529)));
+            let p10_9_gz = V::splat(tok, T::from_f64(4855.649066931464));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(1.381976597885342)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.381976597885342)) * xs_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.3819766) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.3819766) * ys_gy;
-            let o3_gz = V::splat(tok, 1.3819766) * ys_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.381976597885342)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.381976597885342)) * ys_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901935) * c2);
-            let o4_gx = V::splat(tok, 3.0901935) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901935) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901935) * c2_gz;
+            out.put(16, V::splat(tok, T::from_f64(3.0901936161855166)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * c2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * xs);
             let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * ys_gy;
             let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901935) * s2);
-            let o8_gx = V::splat(tok, 3.0901935) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901935) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901935) * s2_gz;
+            out.put(32, V::splat(tok, T::from_f64(3.0901936161855166)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(3.0901936161855166)) * s2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.675581) * c3);
-            let o9_gx = V::splat(tok, 6.675581) * c3_gx;
-            let o9_gy = V::splat(tok, 6.675581) * c3_gy;
-            let o9_gz = V::splat(tok, 6.675581) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(6.6755811781245455)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -10831,22 +6266,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * xs);
             let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * ys_gy;
             let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -10861,18 +6296,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.675581) * s3);
-            let o15_gx = V::splat(tok, 6.675581) * s3_gx;
-            let o15_gy = V::splat(tok, 6.675581) * s3_gy;
-            let o15_gz = V::splat(tok, 6.675581) * s3_gz;
+            out.put(60, V::splat(tok, T::from_f64(6.6755811781245455)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(6.6755811781245455)) * s3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046) * c4);
-            let o16_gx = V::splat(tok, 14.161046) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046) * c4_gz;
+            out.put(64, V::splat(tok, T::from_f64(14.161046158239444)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(14.161046158239444)) * c4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -10895,22 +6330,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * xs);
             let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * ys_gy;
             let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -10933,18 +6368,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046) * s4);
-            let o24_gx = V::splat(tok, 14.161046) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046) * s4_gz;
+            out.put(96, V::splat(tok, T::from_f64(14.161046158239444)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(14.161046158239444)) * s4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446) * c5);
-            let o25_gx = V::splat(tok, 29.70446) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446) * c5_gz;
+            out.put(100, V::splat(tok, T::from_f64(29.70446102021492)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(29.70446102021492)) * c5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -10975,22 +6410,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * xs);
             let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * ys_gy;
             let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -11021,18 +6456,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446) * s5);
-            let o35_gx = V::splat(tok, 29.70446) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446) * s5_gz;
+            out.put(140, V::splat(tok, T::from_f64(29.70446102021492)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(29.70446102021492)) * s5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.834766) * c6);
-            let o36_gx = V::splat(tok, 61.834766) * c6_gx;
-            let o36_gy = V::splat(tok, 61.834766) * c6_gy;
-            let o36_gz = V::splat(tok, 61.834766) * c6_gz;
+            out.put(144, V::splat(tok, T::from_f64(61.83476653824848)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(61.83476653824848)) * c6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -11071,22 +6506,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * xs);
             let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * ys_gy;
             let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -11125,18 +6560,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.834766) * s6);
-            let o48_gx = V::splat(tok, 61.834766) * s6_gx;
-            let o48_gy = V::splat(tok, 61.834766) * s6_gy;
-            let o48_gz = V::splat(tok, 61.834766) * s6_gz;
+            out.put(192, V::splat(tok, T::from_f64(61.83476653824848)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(61.83476653824848)) * s6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 128.01013) * c7);
-            let o49_gx = V::splat(tok, 128.01013) * c7_gx;
-            let o49_gy = V::splat(tok, 128.01013) * c7_gy;
-            let o49_gz = V::splat(tok, 128.01013) * c7_gz;
+            out.put(196, V::splat(tok, T::from_f64(128.01012827406097)) * c7);
+            let o49_gx = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(128.01012827406097)) * c7_gz;
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -11183,22 +6618,22 @@ pub(crate) mod batch {
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * xs);
             let o55_gx = p7_1 * xs_gx;
-            let o55_gy = V::splat(tok, 0.0);
+            let o55_gy = V::splat(tok, T::from_f64(0.0));
             let o55_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
             out.put(226, o56_gd.neg_mul_add(y, o56_gy));
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * ys);
-            let o57_gx = V::splat(tok, 0.0);
+            let o57_gx = V::splat(tok, T::from_f64(0.0));
             let o57_gy = p7_1 * ys_gy;
             let o57_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
@@ -11245,18 +6680,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 128.01013) * s7);
-            let o63_gx = V::splat(tok, 128.01013) * s7_gx;
-            let o63_gy = V::splat(tok, 128.01013) * s7_gy;
-            let o63_gz = V::splat(tok, 128.01013) * s7_gz;
+            out.put(252, V::splat(tok, T::from_f64(128.01012827406097)) * s7);
+            let o63_gx = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(128.01012827406097)) * s7_gz;
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 263.89963) * c8);
-            let o64_gx = V::splat(tok, 263.89963) * c8_gx;
-            let o64_gy = V::splat(tok, 263.89963) * c8_gy;
-            let o64_gz = V::splat(tok, 263.89963) * c8_gz;
+            out.put(256, V::splat(tok, T::from_f64(263.8996400114096)) * c8);
+            let o64_gx = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(263.8996400114096)) * c8_gz;
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -11311,22 +6746,22 @@ pub(crate) mod batch {
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * xs);
             let o71_gx = p8_1 * xs_gx;
-            let o71_gy = V::splat(tok, 0.0);
+            let o71_gy = V::splat(tok, T::from_f64(0.0));
             let o71_gz = p8_1_gz.mul_add(xs, p8_1 * xs_gz);
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
             out.put(285, o71_gd.neg_mul_add(x, o71_gx));
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
             out.put(290, o72_gd.neg_mul_add(y, o72_gy));
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * ys);
-            let o73_gx = V::splat(tok, 0.0);
+            let o73_gx = V::splat(tok, T::from_f64(0.0));
             let o73_gy = p8_1 * ys_gy;
             let o73_gz = p8_1_gz.mul_add(ys, p8_1 * ys_gz);
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
@@ -11381,18 +6816,18 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 263.89963) * s8);
-            let o80_gx = V::splat(tok, 263.89963) * s8_gx;
-            let o80_gy = V::splat(tok, 263.89963) * s8_gy;
-            let o80_gz = V::splat(tok, 263.89963) * s8_gz;
+            out.put(320, V::splat(tok, T::from_f64(263.8996400114096)) * s8);
+            let o80_gx = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(263.8996400114096)) * s8_gz;
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
             out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 542.2622) * c9);
-            let o81_gx = V::splat(tok, 542.2622) * c9_gx;
-            let o81_gy = V::splat(tok, 542.2622) * c9_gy;
-            let o81_gz = V::splat(tok, 542.2622) * c9_gz;
+            out.put(324, V::splat(tok, T::from_f64(542.2622120882684)) * c9);
+            let o81_gx = V::splat(tok, T::from_f64(542.2622120882684)) * c9_gx;
+            let o81_gy = V::splat(tok, T::from_f64(542.2622120882684)) * c9_gy;
+            let o81_gz = V::splat(tok, T::from_f64(542.2622120882684)) * c9_gz;
             let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
             out.put(325, o81_gd.neg_mul_add(x, o81_gx));
             out.put(326, o81_gd.neg_mul_add(y, o81_gy));
@@ -11455,22 +6890,22 @@ pub(crate) mod batch {
             out.put(355, o88_gd.neg_mul_add(z, o88_gz));
             out.put(356, p9_1 * xs);
             let o89_gx = p9_1 * xs_gx;
-            let o89_gy = V::splat(tok, 0.0);
+            let o89_gy = V::splat(tok, T::from_f64(0.0));
             let o89_gz = p9_1_gz.mul_add(xs, p9_1 * xs_gz);
             let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
             out.put(357, o89_gd.neg_mul_add(x, o89_gx));
             out.put(358, o89_gd.neg_mul_add(y, o89_gy));
             out.put(359, o89_gd.neg_mul_add(z, o89_gz));
             out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
+            let o90_gx = V::splat(tok, T::from_f64(0.0));
+            let o90_gy = V::splat(tok, T::from_f64(0.0));
             let o90_gz = p9_0_gz;
             let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
             out.put(361, o90_gd.neg_mul_add(x, o90_gx));
             out.put(362, o90_gd.neg_mul_add(y, o90_gy));
             out.put(363, o90_gd.neg_mul_add(z, o90_gz));
             out.put(364, p9_1 * ys);
-            let o91_gx = V::splat(tok, 0.0);
+            let o91_gx = V::splat(tok, T::from_f64(0.0));
             let o91_gy = p9_1 * ys_gy;
             let o91_gz = p9_1_gz.mul_add(ys, p9_1 * ys_gz);
             let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
@@ -11533,18 +6968,18 @@ pub(crate) mod batch {
             out.put(393, o98_gd.neg_mul_add(x, o98_gx));
             out.put(394, o98_gd.neg_mul_add(y, o98_gy));
             out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 542.2622) * s9);
-            let o99_gx = V::splat(tok, 542.2622) * s9_gx;
-            let o99_gy = V::splat(tok, 542.2622) * s9_gy;
-            let o99_gz = V::splat(tok, 542.2622) * s9_gz;
+            out.put(396, V::splat(tok, T::from_f64(542.2622120882684)) * s9);
+            let o99_gx = V::splat(tok, T::from_f64(542.2622120882684)) * s9_gx;
+            let o99_gy = V::splat(tok, T::from_f64(542.2622120882684)) * s9_gy;
+            let o99_gz = V::splat(tok, T::from_f64(542.2622120882684)) * s9_gz;
             let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
             out.put(397, o99_gd.neg_mul_add(x, o99_gx));
             out.put(398, o99_gd.neg_mul_add(y, o99_gy));
             out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-            out.put(400, V::splat(tok, 1111.3069) * c10);
-            let o100_gx = V::splat(tok, 1111.3069) * c10_gx;
-            let o100_gy = V::splat(tok, 1111.3069) * c10_gy;
-            let o100_gz = V::splat(tok, 1111.3069) * c10_gz;
+            out.put(400, V::splat(tok, T::from_f64(1111.3068379017654)) * c10);
+            let o100_gx = V::splat(tok, T::from_f64(1111.3068379017654)) * c10_gx;
+            let o100_gy = V::splat(tok, T::from_f64(1111.3068379017654)) * c10_gy;
+            let o100_gz = V::splat(tok, T::from_f64(1111.3068379017654)) * c10_gz;
             let o100_gd = o100_gz.mul_add(z, o100_gx.mul_add(x, o100_gy * y));
             out.put(401, o100_gd.neg_mul_add(x, o100_gx));
             out.put(402, o100_gd.neg_mul_add(y, o100_gy));
@@ -11615,22 +7050,22 @@ pub(crate) mod batch {
             out.put(435, o108_gd.neg_mul_add(z, o108_gz));
             out.put(436, p10_1 * xs);
             let o109_gx = p10_1 * xs_gx;
-            let o109_gy = V::splat(tok, 0.0);
+            let o109_gy = V::splat(tok, T::from_f64(0.0));
             let o109_gz = p10_1_gz.mul_add(xs, p10_1 * xs_gz);
             let o109_gd = o109_gz.mul_add(z, o109_gx.mul_add(x, o109_gy * y));
             out.put(437, o109_gd.neg_mul_add(x, o109_gx));
             out.put(438, o109_gd.neg_mul_add(y, o109_gy));
             out.put(439, o109_gd.neg_mul_add(z, o109_gz));
             out.put(440, p10_0);
-            let o110_gx = V::splat(tok, 0.0);
-            let o110_gy = V::splat(tok, 0.0);
+            let o110_gx = V::splat(tok, T::from_f64(0.0));
+            let o110_gy = V::splat(tok, T::from_f64(0.0));
             let o110_gz = p10_0_gz;
             let o110_gd = o110_gz.mul_add(z, o110_gx.mul_add(x, o110_gy * y));
             out.put(441, o110_gd.neg_mul_add(x, o110_gx));
             out.put(442, o110_gd.neg_mul_add(y, o110_gy));
             out.put(443, o110_gd.neg_mul_add(z, o110_gz));
             out.put(444, p10_1 * ys);
-            let o111_gx = V::splat(tok, 0.0);
+            let o111_gx = V::splat(tok, T::from_f64(0.0));
             let o111_gy = p10_1 * ys_gy;
             let o111_gz = p10_1_gz.mul_add(ys, p10_1 * ys_gz);
             let o111_gd = o111_gz.mul_add(z, o111_gx.mul_add(x, o111_gy * y));
@@ -11701,1655 +7136,10 @@ pub(crate) mod batch {
             out.put(477, o119_gd.neg_mul_add(x, o119_gx));
             out.put(478, o119_gd.neg_mul_add(y, o119_gy));
             out.put(479, o119_gd.neg_mul_add(z, o119_gz));
-            out.put(480, V::splat(tok, 1111.3069) * s10);
-            let o120_gx = V::splat(tok, 1111.3069) * s10_gx;
-            let o120_gy = V::splat(tok, 1111.3069) * s10_gy;
-            let o120_gz = V::splat(tok, 1111.3069) * s10_gz;
-            let o120_gd = o120_gz.mul_add(z, o120_gx.mul_add(x, o120_gy * y));
-            out.put(481, o120_gd.neg_mul_add(x, o120_gx));
-            out.put(482, o120_gd.neg_mul_add(y, o120_gy));
-            out.put(483, o120_gd.neg_mul_add(z, o120_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinGradient10 {
-        const N: usize = 484;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let c9 = c8.mul_add(xs, -(s8 * ys));
-            let c9_gx = s8_gx.neg_mul_add(ys, c8_gx.mul_add(xs, c8 * xs_gx));
-            let c9_gy = c8_gy.mul_add(xs, -(s8_gy.mul_add(ys, s8 * ys_gy)));
-            let c9_gz = c8_gz.mul_add(xs, c8 * xs_gz) - (s8_gz.mul_add(ys, s8 * ys_gz));
-            let s9 = c8.mul_add(ys, s8 * xs);
-            let s9_gx = s8.mul_add(xs_gx, c8_gx.mul_add(ys, s8_gx * xs));
-            let s9_gy = s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy));
-            let s9_gz = s8
-                .mul_add(xs_gz, s8_gz.mul_add(xs, c8_gz.mul_add(ys, c8 * ys_gz)));
-            let c10 = c9.mul_add(xs, -(s9 * ys));
-            let c10_gx = s9_gx.neg_mul_add(ys, c9_gx.mul_add(xs, c9 * xs_gx));
-            let c10_gy = c9_gy.mul_add(xs, -(s9_gy.mul_add(ys, s9 * ys_gy)));
-            let c10_gz = c9_gz.mul_add(xs, c9 * xs_gz) - (s9_gz.mul_add(ys, s9 * ys_gz));
-            let s10 = c9.mul_add(ys, s9 * xs);
-            let s10_gx = s9.mul_add(xs_gx, c9_gx.mul_add(ys, s9_gx * xs));
-            let s10_gy = s9_gy.mul_add(xs, c9_gy.mul_add(ys, c9 * ys_gy));
-            let s10_gz = s9
-                .mul_add(xs_gz, s9_gz.mul_add(xs, c9_gz.mul_add(ys, c9 * ys_gz)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 3.75)
-                .mul_add(z, -V::splat(tok, 1.8846153846153846)))
-                .mul_add(p6_0, -(V::splat(tok, 0.8653846153846154) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.8653846153846154)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 3.75)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 3.75)
-                                .mul_add(z, -V::splat(tok, 1.8846153846153846))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 3.7777777777777777)
-                .mul_add(z, -V::splat(tok, 1.8962962962962964)))
-                .mul_add(p7_0, -(V::splat(tok, 0.8814814814814815) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.8814814814814815)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 3.7777777777777777)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 3.7777777777777777)
-                                .mul_add(z, -V::splat(tok, 1.8962962962962964))) * p7_0_gz,
-                        ),
-                );
-            let p9_0 = (V::splat(tok, 3.8)
-                .mul_add(z, -V::splat(tok, 1.9058823529411764)))
-                .mul_add(p8_0, -(V::splat(tok, 0.8941176470588236) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.8941176470588236)
-                .neg_mul_add(
-                    p7_0_gz,
-                    V::splat(tok, 3.8)
-                        .mul_add(
-                            p8_0,
-                            (V::splat(tok, 3.8)
-                                .mul_add(z, -V::splat(tok, 1.9058823529411764))) * p8_0_gz,
-                        ),
-                );
-            let p10_0 = (V::splat(tok, 3.8181818181818183)
-                .mul_add(z, -V::splat(tok, 1.9138755980861244)))
-                .mul_add(p9_0, -(V::splat(tok, 0.9043062200956937) * p8_0));
-            let p10_0_gz = V::splat(tok, 0.9043062200956937)
-                .neg_mul_add(
-                    p8_0_gz,
-                    V::splat(tok, 3.8181818181818183)
-                        .mul_add(
-                            p9_0,
-                            (V::splat(tok, 3.8181818181818183)
-                                .mul_add(z, -V::splat(tok, 1.9138755980861244))) * p9_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 5.641895835477563)
-                .mul_add(z, -V::splat(tok, 3.385137501286538));
-            let p2_1_gz = V::splat(tok, 5.641895835477563);
-            let p3_1 = (V::splat(tok, 3.8340579025361627)
-                .mul_add(z, -V::splat(tok, 2.081345718519631)))
-                .mul_add(p2_1, -V::splat(tok, 0.8652542125319447));
-            let p3_1_gz = V::splat(tok, 3.8340579025361627)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.8340579025361627)
-                        .mul_add(z, -V::splat(tok, 2.081345718519631))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.794733192202055)
-                .mul_add(z, -V::splat(tok, 1.9877173863915527)))
-                .mul_add(p3_1, -(V::splat(tok, 0.7423074889580903) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.7423074889580903)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.794733192202055)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.794733192202055)
-                                .mul_add(z, -V::splat(tok, 1.9877173863915527))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.795360576382948)
-                .mul_add(z, -V::splat(tok, 1.9551857514700035)))
-                .mul_add(p4_1, -(V::splat(tok, 0.8001322641986387) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.8001322641986387)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.795360576382948)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.795360576382948)
-                                .mul_add(z, -V::splat(tok, 1.9551857514700035))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.8060102844992794)
-                .mul_add(z, -V::splat(tok, 1.9429283270520796)))
-                .mul_add(p5_1, -(V::splat(tok, 0.8356716504931925) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.8356716504931925)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.8060102844992794)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.8060102844992794)
-                                .mul_add(z, -V::splat(tok, 1.9429283270520796))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 3.8188130791298667)
-                .mul_add(z, -V::splat(tok, 1.9387820247890093)))
-                .mul_add(p6_1, -(V::splat(tok, 0.8600261451922268) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.8600261451922268)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 3.8188130791298667)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 3.8188130791298667)
-                                .mul_add(z, -V::splat(tok, 1.9387820247890093))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 3.831365954769275)
-                .mul_add(z, -V::splat(tok, 1.938220424177398)))
-                .mul_add(p7_1, -(V::splat(tok, 0.8778762251403478) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.8778762251403478)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 3.831365954769275)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 3.831365954769275)
-                                .mul_add(z, -V::splat(tok, 1.938220424177398))) * p7_1_gz,
-                        ),
-                );
-            let p9_1 = (V::splat(tok, 3.84293921604048)
-                .mul_add(z, -V::splat(tok, 1.9393160749677965)))
-                .mul_add(p8_1, -(V::splat(tok, 0.891573921713638) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.891573921713638)
-                .neg_mul_add(
-                    p7_1_gz,
-                    V::splat(tok, 3.84293921604048)
-                        .mul_add(
-                            p8_1,
-                            (V::splat(tok, 3.84293921604048)
-                                .mul_add(z, -V::splat(tok, 1.9393160749677965))) * p8_1_gz,
-                        ),
-                );
-            let p10_1 = (V::splat(tok, 3.853373177942262)
-                .mul_add(z, -V::splat(tok, 1.941172954301741)))
-                .mul_add(p9_1, -(V::splat(tok, 0.902443589446434) * p8_1));
-            let p10_1_gz = V::splat(tok, 0.902443589446434)
-                .neg_mul_add(
-                    p8_1_gz,
-                    V::splat(tok, 3.853373177942262)
-                        .mul_add(
-                            p9_1,
-                            (V::splat(tok, 3.853373177942262)
-                                .mul_add(z, -V::splat(tok, 1.941172954301741))) * p9_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 15.295678028289107)
-                .mul_add(z, -V::splat(tok, 8.740387444736633));
-            let p3_2_gz = V::splat(tok, 15.295678028289107);
-            let p4_2 = (V::splat(tok, 4.302822993603817)
-                .mul_add(z, -V::splat(tok, 2.322158440992536)))
-                .mul_add(p3_2, -V::splat(tok, 2.0147325037617265));
-            let p4_2_gz = V::splat(tok, 4.302822993603817)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.302822993603817)
-                        .mul_add(z, -V::splat(tok, 2.322158440992536))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.099457958749614)
-                .mul_add(z, -V::splat(tok, 2.1532506449997975)))
-                .mul_add(p4_2, -(V::splat(tok, 0.7621894676761732) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.7621894676761732)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.099457958749614)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.099457958749614)
-                                .mul_add(z, -V::splat(tok, 2.1532506449997975))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.0760814358536)))
-                .mul_add(p5_2, -(V::splat(tok, 0.8155320246773277) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.8155320246773277)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.0760814358536))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 3.968626966596886)
-                .mul_add(z, -V::splat(tok, 2.0351933162035314)))
-                .mul_add(p6_2, -(V::splat(tok, 0.8479002955787924) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.8479002955787924)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 3.968626966596886)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 3.968626966596886)
-                                .mul_add(z, -V::splat(tok, 2.0351933162035314))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 3.9457602016624844)
-                .mul_add(z, -V::splat(tok, 2.011564024376953)))
-                .mul_add(p7_2, -(V::splat(tok, 0.8699583522245834) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.8699583522245834)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 3.9457602016624844)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 3.9457602016624844)
-                                .mul_add(z, -V::splat(tok, 2.011564024376953))) * p7_2_gz,
-                        ),
-                );
-            let p9_2 = (V::splat(tok, 3.933373688251419)
-                .mul_add(z, -V::splat(tok, 1.997130912920225)))
-                .mul_add(p8_2, -(V::splat(tok, 0.8860984927217498) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.8860984927217498)
-                .neg_mul_add(
-                    p7_2_gz,
-                    V::splat(tok, 3.933373688251419)
-                        .mul_add(
-                            p8_2,
-                            (V::splat(tok, 3.933373688251419)
-                                .mul_add(z, -V::splat(tok, 1.997130912920225))) * p8_2_gz,
-                        ),
-                );
-            let p10_2 = (V::splat(tok, 3.9267773580355203)
-                .mul_add(z, -V::splat(tok, 1.9879925471758775)))
-                .mul_add(p9_2, -(V::splat(tok, 0.8984906856899864) * p8_2));
-            let p10_2_gz = V::splat(tok, 0.8984906856899864)
-                .neg_mul_add(
-                    p8_2_gz,
-                    V::splat(tok, 3.9267773580355203)
-                        .mul_add(
-                            p9_2,
-                            (V::splat(tok, 3.9267773580355203)
-                                .mul_add(z, -V::splat(tok, 1.9879925471758775))) * p9_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 37.99807421080277)
-                .mul_add(z, -V::splat(tok, 21.11004122822376));
-            let p4_3_gz = V::splat(tok, 37.99807421080277);
-            let p5_3 = (V::splat(tok, 4.733646312031287)
-                .mul_add(z, -V::splat(tok, 2.534174288259174)))
-                .mul_add(p4_3, -V::splat(tok, 4.441220835858215));
-            let p5_3_gz = V::splat(tok, 4.733646312031287)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 4.733646312031287)
-                        .mul_add(z, -V::splat(tok, 2.534174288259174))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.394802124588286)
-                .mul_add(z, -V::splat(tok, 2.3049661492595908)))
-                .mul_add(p5_3, -(V::splat(tok, 0.7736816108367003) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.7736816108367003)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.394802124588286)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.394802124588286)
-                                .mul_add(z, -V::splat(tok, 2.3049661492595908))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 4.230570561133247)
-                .mul_add(z, -V::splat(tok, 2.191218598330553)))
-                .mul_add(p6_3, -(V::splat(tok, 0.8251118560779164) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.8251118560779164)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 4.230570561133247)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 4.230570561133247)
-                                .mul_add(z, -V::splat(tok, 2.191218598330553))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 4.138348212261255)
-                .mul_add(z, -V::splat(tok, 2.125974963945978)))
-                .mul_add(p7_3, -(V::splat(tok, 0.8559258457938645) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.8559258457938645)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 4.138348212261255)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 4.138348212261255)
-                                .mul_add(z, -V::splat(tok, 2.125974963945978))) * p7_3_gz,
-                        ),
-                );
-            let p9_3 = (V::splat(tok, 4.0818547820247675)
-                .mul_add(z, -V::splat(tok, 2.0851580155854075)))
-                .mul_add(p8_3, -(V::splat(tok, 0.8767544865001169) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.8767544865001169)
-                .neg_mul_add(
-                    p7_3_gz,
-                    V::splat(tok, 4.0818547820247675)
-                        .mul_add(
-                            p8_3,
-                            (V::splat(tok, 4.0818547820247675)
-                                .mul_add(z, -V::splat(tok, 2.0851580155854075))) * p8_3_gz,
-                        ),
-                );
-            let p10_3 = (V::splat(tok, 4.0451991747794525)
-                .mul_add(z, -V::splat(tok, 2.0580837906772653)))
-                .mul_add(p9_3, -(V::splat(tok, 0.8919178784443628) * p8_3));
-            let p10_3_gz = V::splat(tok, 0.8919178784443628)
-                .neg_mul_add(
-                    p8_3_gz,
-                    V::splat(tok, 4.0451991747794525)
-                        .mul_add(
-                            p9_3,
-                            (V::splat(tok, 4.0451991747794525)
-                                .mul_add(z, -V::splat(tok, 2.0580837906772653))) * p9_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 89.93472192612884)
-                .mul_add(z, -V::splat(tok, 49.055302868797554));
-            let p5_4_gz = V::splat(tok, 89.93472192612884);
-            let p6_4 = (V::splat(tok, 5.132023220686198)
-                .mul_add(z, -V::splat(tok, 2.727508844560497)))
-                .mul_add(p5_4, -V::splat(tok, 9.536096720472095));
-            let p6_4_gz = V::splat(tok, 5.132023220686198)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.132023220686198)
-                        .mul_add(z, -V::splat(tok, 2.727508844560497))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 4.677071733467427)
-                .mul_add(z, -V::splat(tok, 2.4464682913521925)))
-                .mul_add(p6_4, -(V::splat(tok, 0.7811575389073039) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.7811575389073039)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 4.677071733467427)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 4.677071733467427)
-                                .mul_add(z, -V::splat(tok, 2.4464682913521925))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 4.445299063132172)
-                .mul_add(z, -V::splat(tok, 2.3010959856213593)))
-                .mul_add(p7_4, -(V::splat(tok, 0.8316393037993886) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.8316393037993886)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 4.445299063132172)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 4.445299063132172)
-                                .mul_add(z, -V::splat(tok, 2.3010959856213593))) * p7_4_gz,
-                        ),
-                );
-            let p9_4 = (V::splat(tok, 4.308794992305191)
-                .mul_add(z, -V::splat(tok, 2.2144271477481783)))
-                .mul_add(p8_4, -(V::splat(tok, 0.86159332336608) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.86159332336608)
-                .neg_mul_add(
-                    p7_4_gz,
-                    V::splat(tok, 4.308794992305191)
-                        .mul_add(
-                            p8_4,
-                            (V::splat(tok, 4.308794992305191)
-                                .mul_add(z, -V::splat(tok, 2.2144271477481783))) * p8_4_gz,
-                        ),
-                );
-            let p10_4 = (V::splat(tok, 4.221158824088691)
-                .mul_add(z, -V::splat(tok, 2.158186466451361)))
-                .mul_add(p9_4, -(V::splat(tok, 0.8816949862929884) * p8_4));
-            let p10_4_gz = V::splat(tok, 0.8816949862929884)
-                .neg_mul_add(
-                    p8_4_gz,
-                    V::splat(tok, 4.221158824088691)
-                        .mul_add(
-                            p9_4,
-                            (V::splat(tok, 4.221158824088691)
-                                .mul_add(z, -V::splat(tok, 2.158186466451361))) * p9_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 206.41012970764785)
-                .mul_add(z, -V::splat(tok, 111.14391599642578));
-            let p6_5_gz = V::splat(tok, 206.41012970764785);
-            let p7_5 = (V::splat(tok, 5.503495392790071)
-                .mul_add(z, -V::splat(tok, 2.906974489525012)))
-                .mul_add(p6_5, -V::splat(tok, 20.16527570185635));
-            let p7_5_gz = V::splat(tok, 5.503495392790071)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 5.503495392790071)
-                        .mul_add(z, -V::splat(tok, 2.906974489525012))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 4.946272178682494)
-                .mul_add(z, -V::splat(tok, 2.579820391234399)))
-                .mul_add(p7_5, -(V::splat(tok, 0.7864071553538724) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.7864071553538724)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 4.946272178682494)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 4.946272178682494)
-                                .mul_add(z, -V::splat(tok, 2.579820391234399))) * p7_5_gz,
-                        ),
-                );
-            let p9_5 = (V::splat(tok, 4.654030511288038)
-                .mul_add(z, -V::splat(tok, 2.4062634532046516)))
-                .mul_add(p8_5, -(V::splat(tok, 0.8363704746906457) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.8363704746906457)
-                .neg_mul_add(
-                    p7_5_gz,
-                    V::splat(tok, 4.654030511288038)
-                        .mul_add(
-                            p8_5,
-                            (V::splat(tok, 4.654030511288038)
-                                .mul_add(z, -V::splat(tok, 2.4062634532046516))) * p8_5_gz,
-                        ),
-                );
-            let p10_5 = (V::splat(tok, 4.477215043467819)
-                .mul_add(z, -V::splat(tok, 2.3003235185736917)))
-                .mul_add(p9_5, -(V::splat(tok, 0.8658072888322866) * p8_5));
-            let p10_5_gz = V::splat(tok, 0.8658072888322866)
-                .neg_mul_add(
-                    p8_5_gz,
-                    V::splat(tok, 4.477215043467819)
-                        .mul_add(
-                            p9_5,
-                            (V::splat(tok, 4.477215043467819)
-                                .mul_add(z, -V::splat(tok, 2.3003235185736917))) * p9_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 463.76074903686356)
-                .mul_add(z, -V::splat(tok, 247.33906615299392));
-            let p7_6_gz = V::splat(tok, 463.76074903686356);
-            let p8_6 = (V::splat(tok, 5.852508167602319)
-                .mul_add(z, -V::splat(tok, 3.0754356645439636)))
-                .mul_add(p7_6, -V::splat(tok, 42.220322224136204));
-            let p8_6_gz = V::splat(tok, 5.852508167602319)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 5.852508167602319)
-                        .mul_add(z, -V::splat(tok, 3.0754356645439636))) * p7_6_gz,
-                );
-            let p9_6 = (V::splat(tok, 5.203364296299078)
-                .mul_add(z, -V::splat(tok, 2.7063938135549384)))
-                .mul_add(p8_6, -(V::splat(tok, 0.7902958142673179) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.7902958142673179)
-                .neg_mul_add(
-                    p7_6_gz,
-                    V::splat(tok, 5.203364296299078)
-                        .mul_add(
-                            p8_6,
-                            (V::splat(tok, 5.203364296299078)
-                                .mul_add(z, -V::splat(tok, 2.7063938135549384))) * p8_6_gz,
-                        ),
-                );
-            let p10_6 = (V::splat(tok, 4.856221545660243)
-                .mul_add(z, -V::splat(tok, 2.507222151393509)))
-                .mul_add(p9_6, -(V::splat(tok, 0.839956447831806) * p8_6));
-            let p10_6_gz = V::splat(tok, 0.839956447831806)
-                .neg_mul_add(
-                    p8_6_gz,
-                    V::splat(tok, 4.856221545660243)
-                        .mul_add(
-                            p9_6,
-                            (V::splat(tok, 4.856221545660243)
-                                .mul_add(z, -V::splat(tok, 2.507222151393509))) * p9_6_gz,
-                        ),
-                );
-            let p8_7 = V::splat(tok, 1025.8574039823475)
-                .mul_add(z, -V::splat(tok, 543.1009785788899));
-            let p8_7_gz = V::splat(tok, 1025.8574039823475);
-            let p9_7 = (V::splat(tok, 6.182518047831701)
-                .mul_add(z, -V::splat(tok, 3.2348159445311375)))
-                .mul_add(p8_7, -V::splat(tok, 87.78383272834104));
-            let p9_7_gz = V::splat(tok, 6.182518047831701)
-                .mul_add(
-                    p8_7,
-                    (V::splat(tok, 6.182518047831701)
-                        .mul_add(z, -V::splat(tok, 3.2348159445311375))) * p8_7_gz,
-                );
-            let p10_7 = (V::splat(tok, 5.449492609130661)
-                .mul_add(z, -V::splat(tok, 2.827180376165531)))
-                .mul_add(p9_7, -(V::splat(tok, 0.793292200730039) * p8_7));
-            let p10_7_gz = V::splat(tok, 0.793292200730039)
-                .neg_mul_add(
-                    p8_7_gz,
-                    V::splat(tok, 5.449492609130661)
-                        .mul_add(
-                            p9_7,
-                            (V::splat(tok, 5.449492609130661)
-                                .mul_add(z, -V::splat(tok, 2.827180376165531))) * p9_7_gz,
-                        ),
-                );
-            let p9_8 = V::splat(tok, 2242.3706303522936)
-                .mul_add(z, -V::splat(tok, 1180.1950686064704));
-            let p9_8_gz = V::splat(tok, 2242.3706303522936);
-            let p10_8 = (V::splat(tok, 6.496226361342333)
-                .mul_add(z, -V::splat(tok, 3.386503967817557)))
-                .mul_add(p9_8, -V::splat(tok, 181.58244433123204));
-            let p10_8_gz = V::splat(tok, 6.496226361342333)
-                .mul_add(
-                    p9_8,
-                    (V::splat(tok, 6.496226361342333)
-                        .mul_add(z, -V::splat(tok, 3.386503967817557))) * p9_8_gz,
-                );
-            let p10_9 = V::splat(tok, 4855.649066931464)
-                .mul_add(z, -V::splat(tok, 2543.435225535529));
-            let p10_9_gz = V::splat(tok, 4855.649066931464);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 1.381976597885342) * xs);
-            let o1_gx = V::splat(tok, 1.381976597885342) * xs_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.381976597885342) * xs_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.381976597885342) * ys);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.381976597885342) * ys_gy;
-            let o3_gz = V::splat(tok, 1.381976597885342) * ys_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 3.0901936161855166) * c2);
-            let o4_gx = V::splat(tok, 3.0901936161855166) * c2_gx;
-            let o4_gy = V::splat(tok, 3.0901936161855166) * c2_gy;
-            let o4_gz = V::splat(tok, 3.0901936161855166) * c2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(xs, p2_1 * xs_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz.mul_add(ys, p2_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 3.0901936161855166) * s2);
-            let o8_gx = V::splat(tok, 3.0901936161855166) * s2_gx;
-            let o8_gy = V::splat(tok, 3.0901936161855166) * s2_gy;
-            let o8_gz = V::splat(tok, 3.0901936161855166) * s2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 6.6755811781245455) * c3);
-            let o9_gx = V::splat(tok, 6.6755811781245455) * c3_gx;
-            let o9_gy = V::splat(tok, 6.6755811781245455) * c3_gy;
-            let o9_gz = V::splat(tok, 6.6755811781245455) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz.mul_add(c2, p3_2 * c2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz.mul_add(s2, p3_2 * s2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 6.6755811781245455) * s3);
-            let o15_gx = V::splat(tok, 6.6755811781245455) * s3_gx;
-            let o15_gy = V::splat(tok, 6.6755811781245455) * s3_gy;
-            let o15_gz = V::splat(tok, 6.6755811781245455) * s3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 14.161046158239444) * c4);
-            let o16_gx = V::splat(tok, 14.161046158239444) * c4_gx;
-            let o16_gy = V::splat(tok, 14.161046158239444) * c4_gy;
-            let o16_gz = V::splat(tok, 14.161046158239444) * c4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz.mul_add(c3, p4_3 * c3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(xs, p4_1 * xs_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz.mul_add(ys, p4_1 * ys_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz.mul_add(s3, p4_3 * s3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 14.161046158239444) * s4);
-            let o24_gx = V::splat(tok, 14.161046158239444) * s4_gx;
-            let o24_gy = V::splat(tok, 14.161046158239444) * s4_gy;
-            let o24_gz = V::splat(tok, 14.161046158239444) * s4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 29.70446102021492) * c5);
-            let o25_gx = V::splat(tok, 29.70446102021492) * c5_gx;
-            let o25_gy = V::splat(tok, 29.70446102021492) * c5_gy;
-            let o25_gz = V::splat(tok, 29.70446102021492) * c5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz.mul_add(c4, p5_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz.mul_add(c2, p5_2 * c2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz.mul_add(s2, p5_2 * s2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz.mul_add(s4, p5_4 * s4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 29.70446102021492) * s5);
-            let o35_gx = V::splat(tok, 29.70446102021492) * s5_gx;
-            let o35_gy = V::splat(tok, 29.70446102021492) * s5_gy;
-            let o35_gz = V::splat(tok, 29.70446102021492) * s5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 61.83476653824848) * c6);
-            let o36_gx = V::splat(tok, 61.83476653824848) * c6_gx;
-            let o36_gy = V::splat(tok, 61.83476653824848) * c6_gy;
-            let o36_gz = V::splat(tok, 61.83476653824848) * c6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz.mul_add(c5, p6_5 * c5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz.mul_add(c3, p6_3 * c3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(xs, p6_1 * xs_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz.mul_add(ys, p6_1 * ys_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz.mul_add(s3, p6_3 * s3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz.mul_add(s5, p6_5 * s5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 61.83476653824848) * s6);
-            let o48_gx = V::splat(tok, 61.83476653824848) * s6_gx;
-            let o48_gy = V::splat(tok, 61.83476653824848) * s6_gy;
-            let o48_gz = V::splat(tok, 61.83476653824848) * s6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 128.01012827406097) * c7);
-            let o49_gx = V::splat(tok, 128.01012827406097) * c7_gx;
-            let o49_gy = V::splat(tok, 128.01012827406097) * c7_gy;
-            let o49_gz = V::splat(tok, 128.01012827406097) * c7_gz;
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * c6);
-            let o50_gx = p7_6 * c6_gx;
-            let o50_gy = p7_6 * c6_gy;
-            let o50_gz = p7_6_gz.mul_add(c6, p7_6 * c6_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * c5);
-            let o51_gx = p7_5 * c5_gx;
-            let o51_gy = p7_5 * c5_gy;
-            let o51_gz = p7_5_gz.mul_add(c5, p7_5 * c5_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * c4);
-            let o52_gx = p7_4 * c4_gx;
-            let o52_gy = p7_4 * c4_gy;
-            let o52_gz = p7_4_gz.mul_add(c4, p7_4 * c4_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * c3);
-            let o53_gx = p7_3 * c3_gx;
-            let o53_gy = p7_3 * c3_gy;
-            let o53_gz = p7_3_gz.mul_add(c3, p7_3 * c3_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * c2);
-            let o54_gx = p7_2 * c2_gx;
-            let o54_gy = p7_2 * c2_gy;
-            let o54_gz = p7_2_gz.mul_add(c2, p7_2 * c2_gz);
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * xs);
-            let o55_gx = p7_1 * xs_gx;
-            let o55_gy = V::splat(tok, 0.0);
-            let o55_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * ys);
-            let o57_gx = V::splat(tok, 0.0);
-            let o57_gy = p7_1 * ys_gy;
-            let o57_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * s2);
-            let o58_gx = p7_2 * s2_gx;
-            let o58_gy = p7_2 * s2_gy;
-            let o58_gz = p7_2_gz.mul_add(s2, p7_2 * s2_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * s3);
-            let o59_gx = p7_3 * s3_gx;
-            let o59_gy = p7_3 * s3_gy;
-            let o59_gz = p7_3_gz.mul_add(s3, p7_3 * s3_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * s4);
-            let o60_gx = p7_4 * s4_gx;
-            let o60_gy = p7_4 * s4_gy;
-            let o60_gz = p7_4_gz.mul_add(s4, p7_4 * s4_gz);
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * s5);
-            let o61_gx = p7_5 * s5_gx;
-            let o61_gy = p7_5 * s5_gy;
-            let o61_gz = p7_5_gz.mul_add(s5, p7_5 * s5_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * s6);
-            let o62_gx = p7_6 * s6_gx;
-            let o62_gy = p7_6 * s6_gy;
-            let o62_gz = p7_6_gz.mul_add(s6, p7_6 * s6_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 128.01012827406097) * s7);
-            let o63_gx = V::splat(tok, 128.01012827406097) * s7_gx;
-            let o63_gy = V::splat(tok, 128.01012827406097) * s7_gy;
-            let o63_gz = V::splat(tok, 128.01012827406097) * s7_gz;
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 263.8996400114096) * c8);
-            let o64_gx = V::splat(tok, 263.8996400114096) * c8_gx;
-            let o64_gy = V::splat(tok, 263.8996400114096) * c8_gy;
-            let o64_gz = V::splat(tok, 263.8996400114096) * c8_gz;
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * c7);
-            let o65_gx = p8_7 * c7_gx;
-            let o65_gy = p8_7 * c7_gy;
-            let o65_gz = p8_7_gz.mul_add(c7, p8_7 * c7_gz);
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * c6);
-            let o66_gx = p8_6 * c6_gx;
-            let o66_gy = p8_6 * c6_gy;
-            let o66_gz = p8_6_gz.mul_add(c6, p8_6 * c6_gz);
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * c5);
-            let o67_gx = p8_5 * c5_gx;
-            let o67_gy = p8_5 * c5_gy;
-            let o67_gz = p8_5_gz.mul_add(c5, p8_5 * c5_gz);
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * c4);
-            let o68_gx = p8_4 * c4_gx;
-            let o68_gy = p8_4 * c4_gy;
-            let o68_gz = p8_4_gz.mul_add(c4, p8_4 * c4_gz);
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * c3);
-            let o69_gx = p8_3 * c3_gx;
-            let o69_gy = p8_3 * c3_gy;
-            let o69_gz = p8_3_gz.mul_add(c3, p8_3 * c3_gz);
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * c2);
-            let o70_gx = p8_2 * c2_gx;
-            let o70_gy = p8_2 * c2_gy;
-            let o70_gz = p8_2_gz.mul_add(c2, p8_2 * c2_gz);
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * xs);
-            let o71_gx = p8_1 * xs_gx;
-            let o71_gy = V::splat(tok, 0.0);
-            let o71_gz = p8_1_gz.mul_add(xs, p8_1 * xs_gz);
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * ys);
-            let o73_gx = V::splat(tok, 0.0);
-            let o73_gy = p8_1 * ys_gy;
-            let o73_gz = p8_1_gz.mul_add(ys, p8_1 * ys_gz);
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * s2);
-            let o74_gx = p8_2 * s2_gx;
-            let o74_gy = p8_2 * s2_gy;
-            let o74_gz = p8_2_gz.mul_add(s2, p8_2 * s2_gz);
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * s3);
-            let o75_gx = p8_3 * s3_gx;
-            let o75_gy = p8_3 * s3_gy;
-            let o75_gz = p8_3_gz.mul_add(s3, p8_3 * s3_gz);
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * s4);
-            let o76_gx = p8_4 * s4_gx;
-            let o76_gy = p8_4 * s4_gy;
-            let o76_gz = p8_4_gz.mul_add(s4, p8_4 * s4_gz);
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * s5);
-            let o77_gx = p8_5 * s5_gx;
-            let o77_gy = p8_5 * s5_gy;
-            let o77_gz = p8_5_gz.mul_add(s5, p8_5 * s5_gz);
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * s6);
-            let o78_gx = p8_6 * s6_gx;
-            let o78_gy = p8_6 * s6_gy;
-            let o78_gz = p8_6_gz.mul_add(s6, p8_6 * s6_gz);
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * s7);
-            let o79_gx = p8_7 * s7_gx;
-            let o79_gy = p8_7 * s7_gy;
-            let o79_gz = p8_7_gz.mul_add(s7, p8_7 * s7_gz);
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 263.8996400114096) * s8);
-            let o80_gx = V::splat(tok, 263.8996400114096) * s8_gx;
-            let o80_gy = V::splat(tok, 263.8996400114096) * s8_gy;
-            let o80_gz = V::splat(tok, 263.8996400114096) * s8_gz;
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 542.2622120882684) * c9);
-            let o81_gx = V::splat(tok, 542.2622120882684) * c9_gx;
-            let o81_gy = V::splat(tok, 542.2622120882684) * c9_gy;
-            let o81_gz = V::splat(tok, 542.2622120882684) * c9_gz;
-            let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
-            out.put(325, o81_gd.neg_mul_add(x, o81_gx));
-            out.put(326, o81_gd.neg_mul_add(y, o81_gy));
-            out.put(327, o81_gd.neg_mul_add(z, o81_gz));
-            out.put(328, p9_8 * c8);
-            let o82_gx = p9_8 * c8_gx;
-            let o82_gy = p9_8 * c8_gy;
-            let o82_gz = p9_8_gz.mul_add(c8, p9_8 * c8_gz);
-            let o82_gd = o82_gz.mul_add(z, o82_gx.mul_add(x, o82_gy * y));
-            out.put(329, o82_gd.neg_mul_add(x, o82_gx));
-            out.put(330, o82_gd.neg_mul_add(y, o82_gy));
-            out.put(331, o82_gd.neg_mul_add(z, o82_gz));
-            out.put(332, p9_7 * c7);
-            let o83_gx = p9_7 * c7_gx;
-            let o83_gy = p9_7 * c7_gy;
-            let o83_gz = p9_7_gz.mul_add(c7, p9_7 * c7_gz);
-            let o83_gd = o83_gz.mul_add(z, o83_gx.mul_add(x, o83_gy * y));
-            out.put(333, o83_gd.neg_mul_add(x, o83_gx));
-            out.put(334, o83_gd.neg_mul_add(y, o83_gy));
-            out.put(335, o83_gd.neg_mul_add(z, o83_gz));
-            out.put(336, p9_6 * c6);
-            let o84_gx = p9_6 * c6_gx;
-            let o84_gy = p9_6 * c6_gy;
-            let o84_gz = p9_6_gz.mul_add(c6, p9_6 * c6_gz);
-            let o84_gd = o84_gz.mul_add(z, o84_gx.mul_add(x, o84_gy * y));
-            out.put(337, o84_gd.neg_mul_add(x, o84_gx));
-            out.put(338, o84_gd.neg_mul_add(y, o84_gy));
-            out.put(339, o84_gd.neg_mul_add(z, o84_gz));
-            out.put(340, p9_5 * c5);
-            let o85_gx = p9_5 * c5_gx;
-            let o85_gy = p9_5 * c5_gy;
-            let o85_gz = p9_5_gz.mul_add(c5, p9_5 * c5_gz);
-            let o85_gd = o85_gz.mul_add(z, o85_gx.mul_add(x, o85_gy * y));
-            out.put(341, o85_gd.neg_mul_add(x, o85_gx));
-            out.put(342, o85_gd.neg_mul_add(y, o85_gy));
-            out.put(343, o85_gd.neg_mul_add(z, o85_gz));
-            out.put(344, p9_4 * c4);
-            let o86_gx = p9_4 * c4_gx;
-            let o86_gy = p9_4 * c4_gy;
-            let o86_gz = p9_4_gz.mul_add(c4, p9_4 * c4_gz);
-            let o86_gd = o86_gz.mul_add(z, o86_gx.mul_add(x, o86_gy * y));
-            out.put(345, o86_gd.neg_mul_add(x, o86_gx));
-            out.put(346, o86_gd.neg_mul_add(y, o86_gy));
-            out.put(347, o86_gd.neg_mul_add(z, o86_gz));
-            out.put(348, p9_3 * c3);
-            let o87_gx = p9_3 * c3_gx;
-            let o87_gy = p9_3 * c3_gy;
-            let o87_gz = p9_3_gz.mul_add(c3, p9_3 * c3_gz);
-            let o87_gd = o87_gz.mul_add(z, o87_gx.mul_add(x, o87_gy * y));
-            out.put(349, o87_gd.neg_mul_add(x, o87_gx));
-            out.put(350, o87_gd.neg_mul_add(y, o87_gy));
-            out.put(351, o87_gd.neg_mul_add(z, o87_gz));
-            out.put(352, p9_2 * c2);
-            let o88_gx = p9_2 * c2_gx;
-            let o88_gy = p9_2 * c2_gy;
-            let o88_gz = p9_2_gz.mul_add(c2, p9_2 * c2_gz);
-            let o88_gd = o88_gz.mul_add(z, o88_gx.mul_add(x, o88_gy * y));
-            out.put(353, o88_gd.neg_mul_add(x, o88_gx));
-            out.put(354, o88_gd.neg_mul_add(y, o88_gy));
-            out.put(355, o88_gd.neg_mul_add(z, o88_gz));
-            out.put(356, p9_1 * xs);
-            let o89_gx = p9_1 * xs_gx;
-            let o89_gy = V::splat(tok, 0.0);
-            let o89_gz = p9_1_gz.mul_add(xs, p9_1 * xs_gz);
-            let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
-            out.put(357, o89_gd.neg_mul_add(x, o89_gx));
-            out.put(358, o89_gd.neg_mul_add(y, o89_gy));
-            out.put(359, o89_gd.neg_mul_add(z, o89_gz));
-            out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
-            let o90_gz = p9_0_gz;
-            let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
-            out.put(361, o90_gd.neg_mul_add(x, o90_gx));
-            out.put(362, o90_gd.neg_mul_add(y, o90_gy));
-            out.put(363, o90_gd.neg_mul_add(z, o90_gz));
-            out.put(364, p9_1 * ys);
-            let o91_gx = V::splat(tok, 0.0);
-            let o91_gy = p9_1 * ys_gy;
-            let o91_gz = p9_1_gz.mul_add(ys, p9_1 * ys_gz);
-            let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
-            out.put(365, o91_gd.neg_mul_add(x, o91_gx));
-            out.put(366, o91_gd.neg_mul_add(y, o91_gy));
-            out.put(367, o91_gd.neg_mul_add(z, o91_gz));
-            out.put(368, p9_2 * s2);
-            let o92_gx = p9_2 * s2_gx;
-            let o92_gy = p9_2 * s2_gy;
-            let o92_gz = p9_2_gz.mul_add(s2, p9_2 * s2_gz);
-            let o92_gd = o92_gz.mul_add(z, o92_gx.mul_add(x, o92_gy * y));
-            out.put(369, o92_gd.neg_mul_add(x, o92_gx));
-            out.put(370, o92_gd.neg_mul_add(y, o92_gy));
-            out.put(371, o92_gd.neg_mul_add(z, o92_gz));
-            out.put(372, p9_3 * s3);
-            let o93_gx = p9_3 * s3_gx;
-            let o93_gy = p9_3 * s3_gy;
-            let o93_gz = p9_3_gz.mul_add(s3, p9_3 * s3_gz);
-            let o93_gd = o93_gz.mul_add(z, o93_gx.mul_add(x, o93_gy * y));
-            out.put(373, o93_gd.neg_mul_add(x, o93_gx));
-            out.put(374, o93_gd.neg_mul_add(y, o93_gy));
-            out.put(375, o93_gd.neg_mul_add(z, o93_gz));
-            out.put(376, p9_4 * s4);
-            let o94_gx = p9_4 * s4_gx;
-            let o94_gy = p9_4 * s4_gy;
-            let o94_gz = p9_4_gz.mul_add(s4, p9_4 * s4_gz);
-            let o94_gd = o94_gz.mul_add(z, o94_gx.mul_add(x, o94_gy * y));
-            out.put(377, o94_gd.neg_mul_add(x, o94_gx));
-            out.put(378, o94_gd.neg_mul_add(y, o94_gy));
-            out.put(379, o94_gd.neg_mul_add(z, o94_gz));
-            out.put(380, p9_5 * s5);
-            let o95_gx = p9_5 * s5_gx;
-            let o95_gy = p9_5 * s5_gy;
-            let o95_gz = p9_5_gz.mul_add(s5, p9_5 * s5_gz);
-            let o95_gd = o95_gz.mul_add(z, o95_gx.mul_add(x, o95_gy * y));
-            out.put(381, o95_gd.neg_mul_add(x, o95_gx));
-            out.put(382, o95_gd.neg_mul_add(y, o95_gy));
-            out.put(383, o95_gd.neg_mul_add(z, o95_gz));
-            out.put(384, p9_6 * s6);
-            let o96_gx = p9_6 * s6_gx;
-            let o96_gy = p9_6 * s6_gy;
-            let o96_gz = p9_6_gz.mul_add(s6, p9_6 * s6_gz);
-            let o96_gd = o96_gz.mul_add(z, o96_gx.mul_add(x, o96_gy * y));
-            out.put(385, o96_gd.neg_mul_add(x, o96_gx));
-            out.put(386, o96_gd.neg_mul_add(y, o96_gy));
-            out.put(387, o96_gd.neg_mul_add(z, o96_gz));
-            out.put(388, p9_7 * s7);
-            let o97_gx = p9_7 * s7_gx;
-            let o97_gy = p9_7 * s7_gy;
-            let o97_gz = p9_7_gz.mul_add(s7, p9_7 * s7_gz);
-            let o97_gd = o97_gz.mul_add(z, o97_gx.mul_add(x, o97_gy * y));
-            out.put(389, o97_gd.neg_mul_add(x, o97_gx));
-            out.put(390, o97_gd.neg_mul_add(y, o97_gy));
-            out.put(391, o97_gd.neg_mul_add(z, o97_gz));
-            out.put(392, p9_8 * s8);
-            let o98_gx = p9_8 * s8_gx;
-            let o98_gy = p9_8 * s8_gy;
-            let o98_gz = p9_8_gz.mul_add(s8, p9_8 * s8_gz);
-            let o98_gd = o98_gz.mul_add(z, o98_gx.mul_add(x, o98_gy * y));
-            out.put(393, o98_gd.neg_mul_add(x, o98_gx));
-            out.put(394, o98_gd.neg_mul_add(y, o98_gy));
-            out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 542.2622120882684) * s9);
-            let o99_gx = V::splat(tok, 542.2622120882684) * s9_gx;
-            let o99_gy = V::splat(tok, 542.2622120882684) * s9_gy;
-            let o99_gz = V::splat(tok, 542.2622120882684) * s9_gz;
-            let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
-            out.put(397, o99_gd.neg_mul_add(x, o99_gx));
-            out.put(398, o99_gd.neg_mul_add(y, o99_gy));
-            out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-            out.put(400, V::splat(tok, 1111.3068379017654) * c10);
-            let o100_gx = V::splat(tok, 1111.3068379017654) * c10_gx;
-            let o100_gy = V::splat(tok, 1111.3068379017654) * c10_gy;
-            let o100_gz = V::splat(tok, 1111.3068379017654) * c10_gz;
-            let o100_gd = o100_gz.mul_add(z, o100_gx.mul_add(x, o100_gy * y));
-            out.put(401, o100_gd.neg_mul_add(x, o100_gx));
-            out.put(402, o100_gd.neg_mul_add(y, o100_gy));
-            out.put(403, o100_gd.neg_mul_add(z, o100_gz));
-            out.put(404, p10_9 * c9);
-            let o101_gx = p10_9 * c9_gx;
-            let o101_gy = p10_9 * c9_gy;
-            let o101_gz = p10_9_gz.mul_add(c9, p10_9 * c9_gz);
-            let o101_gd = o101_gz.mul_add(z, o101_gx.mul_add(x, o101_gy * y));
-            out.put(405, o101_gd.neg_mul_add(x, o101_gx));
-            out.put(406, o101_gd.neg_mul_add(y, o101_gy));
-            out.put(407, o101_gd.neg_mul_add(z, o101_gz));
-            out.put(408, p10_8 * c8);
-            let o102_gx = p10_8 * c8_gx;
-            let o102_gy = p10_8 * c8_gy;
-            let o102_gz = p10_8_gz.mul_add(c8, p10_8 * c8_gz);
-            let o102_gd = o102_gz.mul_add(z, o102_gx.mul_add(x, o102_gy * y));
-            out.put(409, o102_gd.neg_mul_add(x, o102_gx));
-            out.put(410, o102_gd.neg_mul_add(y, o102_gy));
-            out.put(411, o102_gd.neg_mul_add(z, o102_gz));
-            out.put(412, p10_7 * c7);
-            let o103_gx = p10_7 * c7_gx;
-            let o103_gy = p10_7 * c7_gy;
-            let o103_gz = p10_7_gz.mul_add(c7, p10_7 * c7_gz);
-            let o103_gd = o103_gz.mul_add(z, o103_gx.mul_add(x, o103_gy * y));
-            out.put(413, o103_gd.neg_mul_add(x, o103_gx));
-            out.put(414, o103_gd.neg_mul_add(y, o103_gy));
-            out.put(415, o103_gd.neg_mul_add(z, o103_gz));
-            out.put(416, p10_6 * c6);
-            let o104_gx = p10_6 * c6_gx;
-            let o104_gy = p10_6 * c6_gy;
-            let o104_gz = p10_6_gz.mul_add(c6, p10_6 * c6_gz);
-            let o104_gd = o104_gz.mul_add(z, o104_gx.mul_add(x, o104_gy * y));
-            out.put(417, o104_gd.neg_mul_add(x, o104_gx));
-            out.put(418, o104_gd.neg_mul_add(y, o104_gy));
-            out.put(419, o104_gd.neg_mul_add(z, o104_gz));
-            out.put(420, p10_5 * c5);
-            let o105_gx = p10_5 * c5_gx;
-            let o105_gy = p10_5 * c5_gy;
-            let o105_gz = p10_5_gz.mul_add(c5, p10_5 * c5_gz);
-            let o105_gd = o105_gz.mul_add(z, o105_gx.mul_add(x, o105_gy * y));
-            out.put(421, o105_gd.neg_mul_add(x, o105_gx));
-            out.put(422, o105_gd.neg_mul_add(y, o105_gy));
-            out.put(423, o105_gd.neg_mul_add(z, o105_gz));
-            out.put(424, p10_4 * c4);
-            let o106_gx = p10_4 * c4_gx;
-            let o106_gy = p10_4 * c4_gy;
-            let o106_gz = p10_4_gz.mul_add(c4, p10_4 * c4_gz);
-            let o106_gd = o106_gz.mul_add(z, o106_gx.mul_add(x, o106_gy * y));
-            out.put(425, o106_gd.neg_mul_add(x, o106_gx));
-            out.put(426, o106_gd.neg_mul_add(y, o106_gy));
-            out.put(427, o106_gd.neg_mul_add(z, o106_gz));
-            out.put(428, p10_3 * c3);
-            let o107_gx = p10_3 * c3_gx;
-            let o107_gy = p10_3 * c3_gy;
-            let o107_gz = p10_3_gz.mul_add(c3, p10_3 * c3_gz);
-            let o107_gd = o107_gz.mul_add(z, o107_gx.mul_add(x, o107_gy * y));
-            out.put(429, o107_gd.neg_mul_add(x, o107_gx));
-            out.put(430, o107_gd.neg_mul_add(y, o107_gy));
-            out.put(431, o107_gd.neg_mul_add(z, o107_gz));
-            out.put(432, p10_2 * c2);
-            let o108_gx = p10_2 * c2_gx;
-            let o108_gy = p10_2 * c2_gy;
-            let o108_gz = p10_2_gz.mul_add(c2, p10_2 * c2_gz);
-            let o108_gd = o108_gz.mul_add(z, o108_gx.mul_add(x, o108_gy * y));
-            out.put(433, o108_gd.neg_mul_add(x, o108_gx));
-            out.put(434, o108_gd.neg_mul_add(y, o108_gy));
-            out.put(435, o108_gd.neg_mul_add(z, o108_gz));
-            out.put(436, p10_1 * xs);
-            let o109_gx = p10_1 * xs_gx;
-            let o109_gy = V::splat(tok, 0.0);
-            let o109_gz = p10_1_gz.mul_add(xs, p10_1 * xs_gz);
-            let o109_gd = o109_gz.mul_add(z, o109_gx.mul_add(x, o109_gy * y));
-            out.put(437, o109_gd.neg_mul_add(x, o109_gx));
-            out.put(438, o109_gd.neg_mul_add(y, o109_gy));
-            out.put(439, o109_gd.neg_mul_add(z, o109_gz));
-            out.put(440, p10_0);
-            let o110_gx = V::splat(tok, 0.0);
-            let o110_gy = V::splat(tok, 0.0);
-            let o110_gz = p10_0_gz;
-            let o110_gd = o110_gz.mul_add(z, o110_gx.mul_add(x, o110_gy * y));
-            out.put(441, o110_gd.neg_mul_add(x, o110_gx));
-            out.put(442, o110_gd.neg_mul_add(y, o110_gy));
-            out.put(443, o110_gd.neg_mul_add(z, o110_gz));
-            out.put(444, p10_1 * ys);
-            let o111_gx = V::splat(tok, 0.0);
-            let o111_gy = p10_1 * ys_gy;
-            let o111_gz = p10_1_gz.mul_add(ys, p10_1 * ys_gz);
-            let o111_gd = o111_gz.mul_add(z, o111_gx.mul_add(x, o111_gy * y));
-            out.put(445, o111_gd.neg_mul_add(x, o111_gx));
-            out.put(446, o111_gd.neg_mul_add(y, o111_gy));
-            out.put(447, o111_gd.neg_mul_add(z, o111_gz));
-            out.put(448, p10_2 * s2);
-            let o112_gx = p10_2 * s2_gx;
-            let o112_gy = p10_2 * s2_gy;
-            let o112_gz = p10_2_gz.mul_add(s2, p10_2 * s2_gz);
-            let o112_gd = o112_gz.mul_add(z, o112_gx.mul_add(x, o112_gy * y));
-            out.put(449, o112_gd.neg_mul_add(x, o112_gx));
-            out.put(450, o112_gd.neg_mul_add(y, o112_gy));
-            out.put(451, o112_gd.neg_mul_add(z, o112_gz));
-            out.put(452, p10_3 * s3);
-            let o113_gx = p10_3 * s3_gx;
-            let o113_gy = p10_3 * s3_gy;
-            let o113_gz = p10_3_gz.mul_add(s3, p10_3 * s3_gz);
-            let o113_gd = o113_gz.mul_add(z, o113_gx.mul_add(x, o113_gy * y));
-            out.put(453, o113_gd.neg_mul_add(x, o113_gx));
-            out.put(454, o113_gd.neg_mul_add(y, o113_gy));
-            out.put(455, o113_gd.neg_mul_add(z, o113_gz));
-            out.put(456, p10_4 * s4);
-            let o114_gx = p10_4 * s4_gx;
-            let o114_gy = p10_4 * s4_gy;
-            let o114_gz = p10_4_gz.mul_add(s4, p10_4 * s4_gz);
-            let o114_gd = o114_gz.mul_add(z, o114_gx.mul_add(x, o114_gy * y));
-            out.put(457, o114_gd.neg_mul_add(x, o114_gx));
-            out.put(458, o114_gd.neg_mul_add(y, o114_gy));
-            out.put(459, o114_gd.neg_mul_add(z, o114_gz));
-            out.put(460, p10_5 * s5);
-            let o115_gx = p10_5 * s5_gx;
-            let o115_gy = p10_5 * s5_gy;
-            let o115_gz = p10_5_gz.mul_add(s5, p10_5 * s5_gz);
-            let o115_gd = o115_gz.mul_add(z, o115_gx.mul_add(x, o115_gy * y));
-            out.put(461, o115_gd.neg_mul_add(x, o115_gx));
-            out.put(462, o115_gd.neg_mul_add(y, o115_gy));
-            out.put(463, o115_gd.neg_mul_add(z, o115_gz));
-            out.put(464, p10_6 * s6);
-            let o116_gx = p10_6 * s6_gx;
-            let o116_gy = p10_6 * s6_gy;
-            let o116_gz = p10_6_gz.mul_add(s6, p10_6 * s6_gz);
-            let o116_gd = o116_gz.mul_add(z, o116_gx.mul_add(x, o116_gy * y));
-            out.put(465, o116_gd.neg_mul_add(x, o116_gx));
-            out.put(466, o116_gd.neg_mul_add(y, o116_gy));
-            out.put(467, o116_gd.neg_mul_add(z, o116_gz));
-            out.put(468, p10_7 * s7);
-            let o117_gx = p10_7 * s7_gx;
-            let o117_gy = p10_7 * s7_gy;
-            let o117_gz = p10_7_gz.mul_add(s7, p10_7 * s7_gz);
-            let o117_gd = o117_gz.mul_add(z, o117_gx.mul_add(x, o117_gy * y));
-            out.put(469, o117_gd.neg_mul_add(x, o117_gx));
-            out.put(470, o117_gd.neg_mul_add(y, o117_gy));
-            out.put(471, o117_gd.neg_mul_add(z, o117_gz));
-            out.put(472, p10_8 * s8);
-            let o118_gx = p10_8 * s8_gx;
-            let o118_gy = p10_8 * s8_gy;
-            let o118_gz = p10_8_gz.mul_add(s8, p10_8 * s8_gz);
-            let o118_gd = o118_gz.mul_add(z, o118_gx.mul_add(x, o118_gy * y));
-            out.put(473, o118_gd.neg_mul_add(x, o118_gx));
-            out.put(474, o118_gd.neg_mul_add(y, o118_gy));
-            out.put(475, o118_gd.neg_mul_add(z, o118_gz));
-            out.put(476, p10_9 * s9);
-            let o119_gx = p10_9 * s9_gx;
-            let o119_gy = p10_9 * s9_gy;
-            let o119_gz = p10_9_gz.mul_add(s9, p10_9 * s9_gz);
-            let o119_gd = o119_gz.mul_add(z, o119_gx.mul_add(x, o119_gy * y));
-            out.put(477, o119_gd.neg_mul_add(x, o119_gx));
-            out.put(478, o119_gd.neg_mul_add(y, o119_gy));
-            out.put(479, o119_gd.neg_mul_add(z, o119_gz));
-            out.put(480, V::splat(tok, 1111.3068379017654) * s10);
-            let o120_gx = V::splat(tok, 1111.3068379017654) * s10_gx;
-            let o120_gy = V::splat(tok, 1111.3068379017654) * s10_gy;
-            let o120_gz = V::splat(tok, 1111.3068379017654) * s10_gz;
+            out.put(480, V::splat(tok, T::from_f64(1111.3068379017654)) * s10);
+            let o120_gx = V::splat(tok, T::from_f64(1111.3068379017654)) * s10_gx;
+            let o120_gy = V::splat(tok, T::from_f64(1111.3068379017654)) * s10_gy;
+            let o120_gz = V::splat(tok, T::from_f64(1111.3068379017654)) * s10_gz;
             let o120_gd = o120_gz.mul_add(z, o120_gx.mul_add(x, o120_gy * y));
             out.put(481, o120_gd.neg_mul_add(x, o120_gx));
             out.put(482, o120_gd.neg_mul_add(y, o120_gy));

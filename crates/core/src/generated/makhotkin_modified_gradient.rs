@@ -8,10 +8,6 @@
     reason = "exact expansions; some constants happen to be close to std's"
 )]
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
-#![allow(
-    unused_parens,
-    reason = "operands are parenthesized by precedence, not by context"
-)]
 /// Batched gradient evaluators: `4 n` functions per direction (value `k` at `4k`, its surface gradient's
 /// `x`, `y`, `z` at `4k + 1 ..= 4k + 3`), handed to a `crate::batch::Sink` in index order.
 pub(crate) mod batch {
@@ -19,47 +15,31 @@ pub(crate) mod batch {
         unused_parens,
         reason = "a parenthesized operand may end up a function argument"
     )]
-    use crate::batch::{Body, Lanes, Sink, Visit};
+    use crate::batch::{Body, Elem, Lanes, Sink, Visit};
     /// `makhotkin_modified0`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient0;
-    impl Body<f32> for MakhotkinModifiedGradient0 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient0 {
         const N: usize = 4;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             _x: V,
             _y: V,
             _z: V,
             out: &mut S,
         ) {
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient0 {
-        const N: usize = 4;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            _x: V,
-            _y: V,
-            _z: V,
-            out: &mut S,
-        ) {
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
         }
     }
     /// `makhotkin_modified1`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient1;
-    impl Body<f32> for MakhotkinModifiedGradient1 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient1 {
         const N: usize = 16;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -69,160 +49,118 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient1 {
-        const N: usize = 16;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
@@ -231,10 +169,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified2`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient2;
-    impl Body<f32> for MakhotkinModifiedGradient2 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient2 {
         const N: usize = 36;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -244,46 +182,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -293,50 +275,54 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
             let s2_gy = ys
                 .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -350,8 +336,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -365,157 +351,10 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient2 {
-        const N: usize = 36;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
@@ -524,10 +363,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified3`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient3;
-    impl Body<f32> for MakhotkinModifiedGradient3 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient3 {
         const N: usize = 64;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -537,46 +376,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -594,72 +477,80 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
             let s3_gy = s2
                 .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            let p3_1 = (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124892));
-            let p3_1_gz = V::splat(tok, 3.130495)
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            let p3_1 = (V::splat(tok, T::from_f64(3.1304951684997055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.23124891541124432)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.1304951684997055))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
+                    (V::splat(tok, T::from_f64(3.1304951684997055))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
                         * p2_1_gz,
                 );
-            let p3_2 = V::splat(tok, 1.8971953).mul_add(z, -V::splat(tok, 1.0841117));
-            let p3_2_gz = V::splat(tok, 1.8971953);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p3_2 = V::splat(tok, T::from_f64(1.8971953646008266))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.084111636914758)));
+            let p3_2_gz = V::splat(tok, T::from_f64(1.8971953646008266));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -673,8 +564,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -688,18 +579,18 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641896) * c3);
-            let o9_gx = V::splat(tok, 0.5641896) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641896) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, V::splat(tok, T::from_f64(0.5641895835477563)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -721,8 +612,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -744,245 +635,10 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641896) * s3);
-            let o15_gx = V::splat(tok, 0.5641896) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641896) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient3 {
-        const N: usize = 64;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = c2_gx.mul_add(xs, c2 * xs_gx) - (s2_gx.mul_add(ys, s2 * ys_gx));
-            let c3_gy = c2_gy.mul_add(xs, c2 * xs_gy) - (s2_gy.mul_add(ys, s2 * ys_gy));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2
-                .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
-            let s3_gy = s2
-                .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            let p3_1 = (V::splat(tok, 3.1304951684997055)
-                .mul_add(z, -V::splat(tok, 1.6994116628998401)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124891541124432));
-            let p3_1_gz = V::splat(tok, 3.1304951684997055)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.1304951684997055)
-                        .mul_add(z, -V::splat(tok, 1.6994116628998401))) * p2_1_gz,
-                );
-            let p3_2 = V::splat(tok, 1.8971953646008266)
-                .mul_add(z, -V::splat(tok, 1.084111636914758));
-            let p3_2_gz = V::splat(tok, 1.8971953646008266);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641895835477563) * c3);
-            let o9_gx = V::splat(tok, 0.5641895835477563) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641895835477563) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz * c2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = p3_1 * xs_gy;
-            let o11_gz = p3_1_gz * xs;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = p3_1 * ys_gx;
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz * ys;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz * s2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641895835477563) * s3);
-            let o15_gx = V::splat(tok, 0.5641895835477563) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641895835477563) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, V::splat(tok, T::from_f64(0.5641895835477563)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -991,10 +647,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified4`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient4;
-    impl Body<f32> for MakhotkinModifiedGradient4 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient4 {
         const N: usize = 100;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -1004,46 +660,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -1069,106 +769,125 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, s3_gx.mul_add(xs, c3_gx.mul_add(ys, c3 * ys_gx)));
             let s4_gy = s3
                 .mul_add(xs_gy, s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            let p3_1 = (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124892));
-            let p3_1_gz = V::splat(tok, 3.130495)
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            let p3_1 = (V::splat(tok, T::from_f64(3.1304951684997055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.23124891541124432)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.1304951684997055))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
+                    (V::splat(tok, T::from_f64(3.1304951684997055))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.1749015).mul_add(z, -V::splat(tok, 1.6630437)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709254) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709254)
+            let p4_1 = (V::splat(tok, T::from_f64(3.1749015732775088))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6630436812405998))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.50709255283711)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.50709255283711))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.1749015)
+                    V::splat(tok, T::from_f64(3.1749015732775088))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.1749015)
-                                .mul_add(z, -V::splat(tok, 1.6630437))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.1749015732775088))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6630436812405998)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 1.8971953).mul_add(z, -V::splat(tok, 1.0841117));
-            let p3_2_gz = V::splat(tok, 1.8971953);
-            let p4_2 = (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562626));
-            let p4_2_gz = V::splat(tok, 3.024003)
+            let p3_2 = V::splat(tok, T::from_f64(1.8971953646008266))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.084111636914758)));
+            let p3_2_gz = V::splat(tok, T::from_f64(1.8971953646008266));
+            let p4_2 = (V::splat(tok, T::from_f64(3.0240029774813206))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.17562625810459162)));
+            let p4_2_gz = V::splat(tok, T::from_f64(3.0240029774813206))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
+                    (V::splat(tok, T::from_f64(3.0240029774813206))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
                         * p3_2_gz,
                 );
-            let p4_3 = V::splat(tok, 1.9191926).mul_add(z, -V::splat(tok, 1.0662181));
-            let p4_3_gz = V::splat(tok, 1.9191926);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p4_3 = V::splat(tok, T::from_f64(1.9191925676063077))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0662180931146155)));
+            let p4_3_gz = V::splat(tok, T::from_f64(1.9191925676063077));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -1182,8 +901,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -1197,18 +916,18 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641896) * c3);
-            let o9_gx = V::splat(tok, 0.5641896) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641896) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, V::splat(tok, T::from_f64(0.5641895835477563)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -1230,8 +949,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -1253,18 +972,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641896) * s3);
-            let o15_gx = V::splat(tok, 0.5641896) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641896) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, V::splat(tok, T::from_f64(0.5641895835477563)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641896) * c4);
-            let o16_gx = V::splat(tok, 0.5641896) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641896) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.5641895835477563)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -1294,8 +1013,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -1325,363 +1044,10 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641896) * s4);
-            let o24_gx = V::splat(tok, 0.5641896) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641896) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient4 {
-        const N: usize = 100;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = c2_gx.mul_add(xs, c2 * xs_gx) - (s2_gx.mul_add(ys, s2 * ys_gx));
-            let c3_gy = c2_gy.mul_add(xs, c2 * xs_gy) - (s2_gy.mul_add(ys, s2 * ys_gy));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2
-                .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
-            let s3_gy = s2
-                .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = c3_gx.mul_add(xs, c3 * xs_gx) - (s3_gx.mul_add(ys, s3 * ys_gx));
-            let c4_gy = c3_gy.mul_add(xs, c3 * xs_gy) - (s3_gy.mul_add(ys, s3 * ys_gy));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3
-                .mul_add(xs_gx, s3_gx.mul_add(xs, c3_gx.mul_add(ys, c3 * ys_gx)));
-            let s4_gy = s3
-                .mul_add(xs_gy, s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            let p3_1 = (V::splat(tok, 3.1304951684997055)
-                .mul_add(z, -V::splat(tok, 1.6994116628998401)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124891541124432));
-            let p3_1_gz = V::splat(tok, 3.1304951684997055)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.1304951684997055)
-                        .mul_add(z, -V::splat(tok, 1.6994116628998401))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.1749015732775088)
-                .mul_add(z, -V::splat(tok, 1.6630436812405998)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709255283711) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709255283711)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.1749015732775088)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.1749015732775088)
-                                .mul_add(z, -V::splat(tok, 1.6630436812405998))) * p3_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 1.8971953646008266)
-                .mul_add(z, -V::splat(tok, 1.084111636914758));
-            let p3_2_gz = V::splat(tok, 1.8971953646008266);
-            let p4_2 = (V::splat(tok, 3.0240029774813206)
-                .mul_add(z, -V::splat(tok, 1.632001606894681)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562625810459162));
-            let p4_2_gz = V::splat(tok, 3.0240029774813206)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 3.0240029774813206)
-                        .mul_add(z, -V::splat(tok, 1.632001606894681))) * p3_2_gz,
-                );
-            let p4_3 = V::splat(tok, 1.9191925676063077)
-                .mul_add(z, -V::splat(tok, 1.0662180931146155));
-            let p4_3_gz = V::splat(tok, 1.9191925676063077);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641895835477563) * c3);
-            let o9_gx = V::splat(tok, 0.5641895835477563) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641895835477563) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz * c2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = p3_1 * xs_gy;
-            let o11_gz = p3_1_gz * xs;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = p3_1 * ys_gx;
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz * ys;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz * s2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641895835477563) * s3);
-            let o15_gx = V::splat(tok, 0.5641895835477563) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641895835477563) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641895835477563) * c4);
-            let o16_gx = V::splat(tok, 0.5641895835477563) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641895835477563) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz * c3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz * c2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = p4_1 * xs_gy;
-            let o19_gz = p4_1_gz * xs;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = p4_1 * ys_gx;
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz * ys;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz * s2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz * s3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641895835477563) * s4);
-            let o24_gx = V::splat(tok, 0.5641895835477563) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641895835477563) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.5641895835477563)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
@@ -1690,10 +1056,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified5`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient5;
-    impl Body<f32> for MakhotkinModifiedGradient5 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient5 {
         const N: usize = 144;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -1703,46 +1069,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -1776,152 +1186,186 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, s4_gx.mul_add(xs, c4_gx.mul_add(ys, c4 * ys_gx)));
             let s5_gy = s4
                 .mul_add(xs_gy, s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            let p3_1 = (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124892));
-            let p3_1_gz = V::splat(tok, 3.130495)
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            let p3_1 = (V::splat(tok, T::from_f64(3.1304951684997055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.23124891541124432)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.1304951684997055))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
+                    (V::splat(tok, T::from_f64(3.1304951684997055))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.1749015).mul_add(z, -V::splat(tok, 1.6630437)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709254) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709254)
+            let p4_1 = (V::splat(tok, T::from_f64(3.1749015732775088))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6630436812405998))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.50709255283711)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.50709255283711))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.1749015)
+                    V::splat(tok, T::from_f64(3.1749015732775088))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.1749015)
-                                .mul_add(z, -V::splat(tok, 1.6630437))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.1749015732775088))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6630436812405998)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.2465475).mul_add(z, -V::splat(tok, 1.6724638)))
-                .mul_add(p4_1, -(V::splat(tok, 0.57263714) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.57263714)
+            let p5_1 = (V::splat(tok, T::from_f64(3.246547348555254))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6724637856193734))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.5726371269248889)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.5726371269248889))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.2465475)
+                    V::splat(tok, T::from_f64(3.246547348555254))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.2465475)
-                                .mul_add(z, -V::splat(tok, 1.6724638))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.246547348555254))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6724637856193734)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 1.8971953).mul_add(z, -V::splat(tok, 1.0841117));
-            let p3_2_gz = V::splat(tok, 1.8971953);
-            let p4_2 = (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562626));
-            let p4_2_gz = V::splat(tok, 3.024003)
+            let p3_2 = V::splat(tok, T::from_f64(1.8971953646008266))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.084111636914758)));
+            let p3_2_gz = V::splat(tok, T::from_f64(1.8971953646008266));
+            let p4_2 = (V::splat(tok, T::from_f64(3.0240029774813206))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.17562625810459162)));
+            let p4_2_gz = V::splat(tok, T::from_f64(3.0240029774813206))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
+                    (V::splat(tok, T::from_f64(3.0240029774813206))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 2.9983811).mul_add(z, -V::splat(tok, 1.5749072)))
-                .mul_add(p4_2, -(V::splat(tok, 0.39178884) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.39178884)
+            let p5_2 = (V::splat(tok, T::from_f64(2.9983810747730786))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5749072311939403))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.391788846198531)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.391788846198531))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 2.9983811)
+                    V::splat(tok, T::from_f64(2.9983810747730786))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 2.9983811)
-                                .mul_add(z, -V::splat(tok, 1.5749072))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(2.9983810747730786))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5749072311939403)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 1.9191926).mul_add(z, -V::splat(tok, 1.0662181));
-            let p4_3_gz = V::splat(tok, 1.9191926);
-            let p5_3 = (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
-                .mul_add(p4_3, -V::splat(tok, 0.1398853));
-            let p5_3_gz = V::splat(tok, 2.9519472)
+            let p4_3 = V::splat(tok, T::from_f64(1.9191925676063077))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0662180931146155)));
+            let p4_3_gz = V::splat(tok, T::from_f64(1.9191925676063077));
+            let p5_3 = (V::splat(tok, T::from_f64(2.9519471149645153))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(0.13988530772856247)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.9519471149645153))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
+                    (V::splat(tok, T::from_f64(2.9519471149645153))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
                         * p4_3_gz,
                 );
-            let p5_4 = V::splat(tok, 1.9306233).mul_add(z, -V::splat(tok, 1.0530672));
-            let p5_4_gz = V::splat(tok, 1.9306233);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p5_4 = V::splat(tok, T::from_f64(1.9306232378700259))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0530672206563778)));
+            let p5_4_gz = V::splat(tok, T::from_f64(1.9306232378700259));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -1935,8 +1379,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -1950,18 +1394,18 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641896) * c3);
-            let o9_gx = V::splat(tok, 0.5641896) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641896) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, V::splat(tok, T::from_f64(0.5641895835477563)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -1983,8 +1427,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -2006,18 +1450,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641896) * s3);
-            let o15_gx = V::splat(tok, 0.5641896) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641896) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, V::splat(tok, T::from_f64(0.5641895835477563)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641896) * c4);
-            let o16_gx = V::splat(tok, 0.5641896) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641896) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.5641895835477563)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -2047,8 +1491,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -2078,18 +1522,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641896) * s4);
-            let o24_gx = V::splat(tok, 0.5641896) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641896) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.5641895835477563)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641896) * c5);
-            let o25_gx = V::splat(tok, 0.5641896) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641896) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, V::splat(tok, T::from_f64(0.5641895835477563)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -2127,8 +1571,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -2166,510 +1610,10 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641896) * s5);
-            let o35_gx = V::splat(tok, 0.5641896) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641896) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient5 {
-        const N: usize = 144;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = c2_gx.mul_add(xs, c2 * xs_gx) - (s2_gx.mul_add(ys, s2 * ys_gx));
-            let c3_gy = c2_gy.mul_add(xs, c2 * xs_gy) - (s2_gy.mul_add(ys, s2 * ys_gy));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2
-                .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
-            let s3_gy = s2
-                .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = c3_gx.mul_add(xs, c3 * xs_gx) - (s3_gx.mul_add(ys, s3 * ys_gx));
-            let c4_gy = c3_gy.mul_add(xs, c3 * xs_gy) - (s3_gy.mul_add(ys, s3 * ys_gy));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3
-                .mul_add(xs_gx, s3_gx.mul_add(xs, c3_gx.mul_add(ys, c3 * ys_gx)));
-            let s4_gy = s3
-                .mul_add(xs_gy, s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = c4_gx.mul_add(xs, c4 * xs_gx) - (s4_gx.mul_add(ys, s4 * ys_gx));
-            let c5_gy = c4_gy.mul_add(xs, c4 * xs_gy) - (s4_gy.mul_add(ys, s4 * ys_gy));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4
-                .mul_add(xs_gx, s4_gx.mul_add(xs, c4_gx.mul_add(ys, c4 * ys_gx)));
-            let s5_gy = s4
-                .mul_add(xs_gy, s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            let p3_1 = (V::splat(tok, 3.1304951684997055)
-                .mul_add(z, -V::splat(tok, 1.6994116628998401)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124891541124432));
-            let p3_1_gz = V::splat(tok, 3.1304951684997055)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.1304951684997055)
-                        .mul_add(z, -V::splat(tok, 1.6994116628998401))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.1749015732775088)
-                .mul_add(z, -V::splat(tok, 1.6630436812405998)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709255283711) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709255283711)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.1749015732775088)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.1749015732775088)
-                                .mul_add(z, -V::splat(tok, 1.6630436812405998))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.246547348555254)
-                .mul_add(z, -V::splat(tok, 1.6724637856193734)))
-                .mul_add(p4_1, -(V::splat(tok, 0.5726371269248889) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.5726371269248889)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.246547348555254)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.246547348555254)
-                                .mul_add(z, -V::splat(tok, 1.6724637856193734))) * p4_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 1.8971953646008266)
-                .mul_add(z, -V::splat(tok, 1.084111636914758));
-            let p3_2_gz = V::splat(tok, 1.8971953646008266);
-            let p4_2 = (V::splat(tok, 3.0240029774813206)
-                .mul_add(z, -V::splat(tok, 1.632001606894681)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562625810459162));
-            let p4_2_gz = V::splat(tok, 3.0240029774813206)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 3.0240029774813206)
-                        .mul_add(z, -V::splat(tok, 1.632001606894681))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 2.9983810747730786)
-                .mul_add(z, -V::splat(tok, 1.5749072311939403)))
-                .mul_add(p4_2, -(V::splat(tok, 0.391788846198531) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.391788846198531)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 2.9983810747730786)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 2.9983810747730786)
-                                .mul_add(z, -V::splat(tok, 1.5749072311939403))) * p4_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 1.9191925676063077)
-                .mul_add(z, -V::splat(tok, 1.0662180931146155));
-            let p4_3_gz = V::splat(tok, 1.9191925676063077);
-            let p5_3 = (V::splat(tok, 2.9519471149645153)
-                .mul_add(z, -V::splat(tok, 1.5803353241729223)))
-                .mul_add(p4_3, -V::splat(tok, 0.13988530772856247));
-            let p5_3_gz = V::splat(tok, 2.9519471149645153)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 2.9519471149645153)
-                        .mul_add(z, -V::splat(tok, 1.5803353241729223))) * p4_3_gz,
-                );
-            let p5_4 = V::splat(tok, 1.9306232378700259)
-                .mul_add(z, -V::splat(tok, 1.0530672206563778));
-            let p5_4_gz = V::splat(tok, 1.9306232378700259);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641895835477563) * c3);
-            let o9_gx = V::splat(tok, 0.5641895835477563) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641895835477563) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz * c2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = p3_1 * xs_gy;
-            let o11_gz = p3_1_gz * xs;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = p3_1 * ys_gx;
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz * ys;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz * s2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641895835477563) * s3);
-            let o15_gx = V::splat(tok, 0.5641895835477563) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641895835477563) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641895835477563) * c4);
-            let o16_gx = V::splat(tok, 0.5641895835477563) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641895835477563) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz * c3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz * c2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = p4_1 * xs_gy;
-            let o19_gz = p4_1_gz * xs;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = p4_1 * ys_gx;
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz * ys;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz * s2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz * s3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641895835477563) * s4);
-            let o24_gx = V::splat(tok, 0.5641895835477563) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641895835477563) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641895835477563) * c5);
-            let o25_gx = V::splat(tok, 0.5641895835477563) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641895835477563) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz * c4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz * c3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz * c2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = p5_1 * xs_gy;
-            let o29_gz = p5_1_gz * xs;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = p5_1 * ys_gx;
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz * ys;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz * s2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz * s3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz * s4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641895835477563) * s5);
-            let o35_gx = V::splat(tok, 0.5641895835477563) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641895835477563) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, V::splat(tok, T::from_f64(0.5641895835477563)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
@@ -2678,10 +1622,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified6`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient6;
-    impl Body<f32> for MakhotkinModifiedGradient6 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient6 {
         const N: usize = 196;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -2691,46 +1635,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -2772,210 +1760,267 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, s5_gx.mul_add(xs, c5_gx.mul_add(ys, c5 * ys_gx)));
             let s6_gy = s5
                 .mul_add(xs_gy, s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            let p3_1 = (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124892));
-            let p3_1_gz = V::splat(tok, 3.130495)
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            let p3_1 = (V::splat(tok, T::from_f64(3.1304951684997055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.23124891541124432)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.1304951684997055))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
+                    (V::splat(tok, T::from_f64(3.1304951684997055))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.1749015).mul_add(z, -V::splat(tok, 1.6630437)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709254) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709254)
+            let p4_1 = (V::splat(tok, T::from_f64(3.1749015732775088))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6630436812405998))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.50709255283711)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.50709255283711))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.1749015)
+                    V::splat(tok, T::from_f64(3.1749015732775088))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.1749015)
-                                .mul_add(z, -V::splat(tok, 1.6630437))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.1749015732775088))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6630436812405998)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.2465475).mul_add(z, -V::splat(tok, 1.6724638)))
-                .mul_add(p4_1, -(V::splat(tok, 0.57263714) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.57263714)
+            let p5_1 = (V::splat(tok, T::from_f64(3.246547348555254))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6724637856193734))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.5726371269248889)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.5726371269248889))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.2465475)
+                    V::splat(tok, T::from_f64(3.246547348555254))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.2465475)
-                                .mul_add(z, -V::splat(tok, 1.6724638))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.246547348555254))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6724637856193734)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.3163855).mul_add(z, -V::splat(tok, 1.69298)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228729) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228729)
+            let p6_1 = (V::splat(tok, T::from_f64(3.3163854870042924))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6929800038553382))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.6228728724574081)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.6228728724574081))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.3163855)
+                    V::splat(tok, T::from_f64(3.3163854870042924))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.3163855)
-                                .mul_add(z, -V::splat(tok, 1.69298))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.3163854870042924))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6929800038553382)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 1.8971953).mul_add(z, -V::splat(tok, 1.0841117));
-            let p3_2_gz = V::splat(tok, 1.8971953);
-            let p4_2 = (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562626));
-            let p4_2_gz = V::splat(tok, 3.024003)
+            let p3_2 = V::splat(tok, T::from_f64(1.8971953646008266))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.084111636914758)));
+            let p3_2_gz = V::splat(tok, T::from_f64(1.8971953646008266));
+            let p4_2 = (V::splat(tok, T::from_f64(3.0240029774813206))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.17562625810459162)));
+            let p4_2_gz = V::splat(tok, T::from_f64(3.0240029774813206))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
+                    (V::splat(tok, T::from_f64(3.0240029774813206))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 2.9983811).mul_add(z, -V::splat(tok, 1.5749072)))
-                .mul_add(p4_2, -(V::splat(tok, 0.39178884) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.39178884)
+            let p5_2 = (V::splat(tok, T::from_f64(2.9983810747730786))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5749072311939403))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.391788846198531)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.391788846198531))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 2.9983811)
+                    V::splat(tok, T::from_f64(2.9983810747730786))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 2.9983811)
-                                .mul_add(z, -V::splat(tok, 1.5749072))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(2.9983810747730786))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5749072311939403)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 3.0415459).mul_add(z, -V::splat(tok, 1.5739468)))
-                .mul_add(p5_2, -(V::splat(tok, 0.4522172) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.4522172)
+            let p6_2 = (V::splat(tok, T::from_f64(3.041545879172873))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5739468185929553))))
+                .mul_add(
+                    p5_2,
+                    -(V::splat(tok, T::from_f64(0.45221720341318944)) * p4_2),
+                );
+            let p6_2_gz = V::splat(tok, T::from_f64(0.45221720341318944))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 3.0415459)
+                    V::splat(tok, T::from_f64(3.041545879172873))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 3.0415459)
-                                .mul_add(z, -V::splat(tok, 1.5739468))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(3.041545879172873))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5739468185929553)),
+                                )) * p5_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 1.9191926).mul_add(z, -V::splat(tok, 1.0662181));
-            let p4_3_gz = V::splat(tok, 1.9191926);
-            let p5_3 = (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
-                .mul_add(p4_3, -V::splat(tok, 0.1398853));
-            let p5_3_gz = V::splat(tok, 2.9519472)
+            let p4_3 = V::splat(tok, T::from_f64(1.9191925676063077))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0662180931146155)));
+            let p4_3_gz = V::splat(tok, T::from_f64(1.9191925676063077));
+            let p5_3 = (V::splat(tok, T::from_f64(2.9519471149645153))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(0.13988530772856247)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.9519471149645153))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
+                    (V::splat(tok, T::from_f64(2.9519471149645153))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 2.8867683).mul_add(z, -V::splat(tok, 1.5140393)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691855) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691855)
+            let p6_3 = (V::splat(tok, T::from_f64(2.886768291899834))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5140393139334793))))
+                .mul_add(
+                    p5_3,
+                    -(V::splat(tok, T::from_f64(0.31691853709753226)) * p4_3),
+                );
+            let p6_3_gz = V::splat(tok, T::from_f64(0.31691853709753226))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 2.8867683)
+                    V::splat(tok, T::from_f64(2.886768291899834))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 2.8867683)
-                                .mul_add(z, -V::splat(tok, 1.5140393))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(2.886768291899834))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5140393139334793)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 1.9306233).mul_add(z, -V::splat(tok, 1.0530672));
-            let p5_4_gz = V::splat(tok, 1.9306233);
-            let p6_4 = (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
-                .mul_add(p5_4, -V::splat(tok, 0.11565917));
-            let p6_4_gz = V::splat(tok, 2.8995318)
+            let p5_4 = V::splat(tok, T::from_f64(1.9306232378700259))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0530672206563778)));
+            let p5_4_gz = V::splat(tok, T::from_f64(1.9306232378700259));
+            let p6_4 = (V::splat(tok, T::from_f64(2.899531956242802))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.1156591688774605)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.899531956242802))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
+                    (V::splat(tok, T::from_f64(2.899531956242802))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
                         * p5_4_gz,
                 );
-            let p6_5 = V::splat(tok, 1.9372908).mul_add(z, -V::splat(tok, 1.0431566));
-            let p6_5_gz = V::splat(tok, 1.9372908);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p6_5 = V::splat(tok, T::from_f64(1.9372907976789833))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0431565833656065)));
+            let p6_5_gz = V::splat(tok, T::from_f64(1.9372907976789833));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -2989,8 +2034,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -3004,18 +2049,18 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641896) * c3);
-            let o9_gx = V::splat(tok, 0.5641896) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641896) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, V::splat(tok, T::from_f64(0.5641895835477563)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -3037,8 +2082,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -3060,18 +2105,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641896) * s3);
-            let o15_gx = V::splat(tok, 0.5641896) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641896) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, V::splat(tok, T::from_f64(0.5641895835477563)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641896) * c4);
-            let o16_gx = V::splat(tok, 0.5641896) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641896) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.5641895835477563)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -3101,8 +2146,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -3132,18 +2177,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641896) * s4);
-            let o24_gx = V::splat(tok, 0.5641896) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641896) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.5641895835477563)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641896) * c5);
-            let o25_gx = V::splat(tok, 0.5641896) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641896) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, V::splat(tok, T::from_f64(0.5641895835477563)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -3181,8 +2226,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -3220,18 +2265,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641896) * s5);
-            let o35_gx = V::splat(tok, 0.5641896) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641896) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, V::splat(tok, T::from_f64(0.5641895835477563)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641896) * c6);
-            let o36_gx = V::splat(tok, 0.5641896) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641896) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.5641895835477563)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -3277,8 +2322,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -3324,686 +2369,10 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641896) * s6);
-            let o48_gx = V::splat(tok, 0.5641896) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641896) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient6 {
-        const N: usize = 196;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = c2_gx.mul_add(xs, c2 * xs_gx) - (s2_gx.mul_add(ys, s2 * ys_gx));
-            let c3_gy = c2_gy.mul_add(xs, c2 * xs_gy) - (s2_gy.mul_add(ys, s2 * ys_gy));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2
-                .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
-            let s3_gy = s2
-                .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = c3_gx.mul_add(xs, c3 * xs_gx) - (s3_gx.mul_add(ys, s3 * ys_gx));
-            let c4_gy = c3_gy.mul_add(xs, c3 * xs_gy) - (s3_gy.mul_add(ys, s3 * ys_gy));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3
-                .mul_add(xs_gx, s3_gx.mul_add(xs, c3_gx.mul_add(ys, c3 * ys_gx)));
-            let s4_gy = s3
-                .mul_add(xs_gy, s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = c4_gx.mul_add(xs, c4 * xs_gx) - (s4_gx.mul_add(ys, s4 * ys_gx));
-            let c5_gy = c4_gy.mul_add(xs, c4 * xs_gy) - (s4_gy.mul_add(ys, s4 * ys_gy));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4
-                .mul_add(xs_gx, s4_gx.mul_add(xs, c4_gx.mul_add(ys, c4 * ys_gx)));
-            let s5_gy = s4
-                .mul_add(xs_gy, s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = c5_gx.mul_add(xs, c5 * xs_gx) - (s5_gx.mul_add(ys, s5 * ys_gx));
-            let c6_gy = c5_gy.mul_add(xs, c5 * xs_gy) - (s5_gy.mul_add(ys, s5 * ys_gy));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5
-                .mul_add(xs_gx, s5_gx.mul_add(xs, c5_gx.mul_add(ys, c5 * ys_gx)));
-            let s6_gy = s5
-                .mul_add(xs_gy, s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            let p3_1 = (V::splat(tok, 3.1304951684997055)
-                .mul_add(z, -V::splat(tok, 1.6994116628998401)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124891541124432));
-            let p3_1_gz = V::splat(tok, 3.1304951684997055)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.1304951684997055)
-                        .mul_add(z, -V::splat(tok, 1.6994116628998401))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.1749015732775088)
-                .mul_add(z, -V::splat(tok, 1.6630436812405998)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709255283711) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709255283711)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.1749015732775088)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.1749015732775088)
-                                .mul_add(z, -V::splat(tok, 1.6630436812405998))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.246547348555254)
-                .mul_add(z, -V::splat(tok, 1.6724637856193734)))
-                .mul_add(p4_1, -(V::splat(tok, 0.5726371269248889) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.5726371269248889)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.246547348555254)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.246547348555254)
-                                .mul_add(z, -V::splat(tok, 1.6724637856193734))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.3163854870042924)
-                .mul_add(z, -V::splat(tok, 1.6929800038553382)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228728724574081) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228728724574081)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.3163854870042924)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.3163854870042924)
-                                .mul_add(z, -V::splat(tok, 1.6929800038553382))) * p5_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 1.8971953646008266)
-                .mul_add(z, -V::splat(tok, 1.084111636914758));
-            let p3_2_gz = V::splat(tok, 1.8971953646008266);
-            let p4_2 = (V::splat(tok, 3.0240029774813206)
-                .mul_add(z, -V::splat(tok, 1.632001606894681)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562625810459162));
-            let p4_2_gz = V::splat(tok, 3.0240029774813206)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 3.0240029774813206)
-                        .mul_add(z, -V::splat(tok, 1.632001606894681))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 2.9983810747730786)
-                .mul_add(z, -V::splat(tok, 1.5749072311939403)))
-                .mul_add(p4_2, -(V::splat(tok, 0.391788846198531) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.391788846198531)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 2.9983810747730786)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 2.9983810747730786)
-                                .mul_add(z, -V::splat(tok, 1.5749072311939403))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 3.041545879172873)
-                .mul_add(z, -V::splat(tok, 1.5739468185929553)))
-                .mul_add(p5_2, -(V::splat(tok, 0.45221720341318944) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.45221720341318944)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 3.041545879172873)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 3.041545879172873)
-                                .mul_add(z, -V::splat(tok, 1.5739468185929553))) * p5_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 1.9191925676063077)
-                .mul_add(z, -V::splat(tok, 1.0662180931146155));
-            let p4_3_gz = V::splat(tok, 1.9191925676063077);
-            let p5_3 = (V::splat(tok, 2.9519471149645153)
-                .mul_add(z, -V::splat(tok, 1.5803353241729223)))
-                .mul_add(p4_3, -V::splat(tok, 0.13988530772856247));
-            let p5_3_gz = V::splat(tok, 2.9519471149645153)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 2.9519471149645153)
-                        .mul_add(z, -V::splat(tok, 1.5803353241729223))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 2.886768291899834)
-                .mul_add(z, -V::splat(tok, 1.5140393139334793)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691853709753226) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691853709753226)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 2.886768291899834)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 2.886768291899834)
-                                .mul_add(z, -V::splat(tok, 1.5140393139334793))) * p5_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 1.9306232378700259)
-                .mul_add(z, -V::splat(tok, 1.0530672206563778));
-            let p5_4_gz = V::splat(tok, 1.9306232378700259);
-            let p6_4 = (V::splat(tok, 2.899531956242802)
-                .mul_add(z, -V::splat(tok, 1.54100999073044)))
-                .mul_add(p5_4, -V::splat(tok, 0.1156591688774605));
-            let p6_4_gz = V::splat(tok, 2.899531956242802)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 2.899531956242802)
-                        .mul_add(z, -V::splat(tok, 1.54100999073044))) * p5_4_gz,
-                );
-            let p6_5 = V::splat(tok, 1.9372907976789833)
-                .mul_add(z, -V::splat(tok, 1.0431565833656065));
-            let p6_5_gz = V::splat(tok, 1.9372907976789833);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641895835477563) * c3);
-            let o9_gx = V::splat(tok, 0.5641895835477563) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641895835477563) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz * c2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = p3_1 * xs_gy;
-            let o11_gz = p3_1_gz * xs;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = p3_1 * ys_gx;
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz * ys;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz * s2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641895835477563) * s3);
-            let o15_gx = V::splat(tok, 0.5641895835477563) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641895835477563) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641895835477563) * c4);
-            let o16_gx = V::splat(tok, 0.5641895835477563) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641895835477563) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz * c3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz * c2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = p4_1 * xs_gy;
-            let o19_gz = p4_1_gz * xs;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = p4_1 * ys_gx;
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz * ys;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz * s2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz * s3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641895835477563) * s4);
-            let o24_gx = V::splat(tok, 0.5641895835477563) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641895835477563) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641895835477563) * c5);
-            let o25_gx = V::splat(tok, 0.5641895835477563) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641895835477563) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz * c4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz * c3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz * c2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = p5_1 * xs_gy;
-            let o29_gz = p5_1_gz * xs;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = p5_1 * ys_gx;
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz * ys;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz * s2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz * s3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz * s4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641895835477563) * s5);
-            let o35_gx = V::splat(tok, 0.5641895835477563) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641895835477563) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641895835477563) * c6);
-            let o36_gx = V::splat(tok, 0.5641895835477563) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641895835477563) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz * c5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz * c4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz * c3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz * c2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = p6_1 * xs_gy;
-            let o41_gz = p6_1_gz * xs;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = p6_1 * ys_gx;
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz * ys;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz * s2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz * s3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz * s4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz * s5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641895835477563) * s6);
-            let o48_gx = V::splat(tok, 0.5641895835477563) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641895835477563) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.5641895835477563)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
@@ -4012,10 +2381,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified7`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient7;
-    impl Body<f32> for MakhotkinModifiedGradient7 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient7 {
         const N: usize = 256;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -4025,46 +2394,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -4114,280 +2527,358 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, s6_gx.mul_add(xs, c6_gx.mul_add(ys, c6 * ys_gx)));
             let s7_gy = s6
                 .mul_add(xs_gy, s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                .mul_add(p6_0, -(V::splat(tok, 0.86538464) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.86538464)
+            let p7_0 = (V::splat(tok, T::from_f64(3.75))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8846153846153846))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.8653846153846154)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.8653846153846154))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 3.75)
+                    V::splat(tok, T::from_f64(3.75))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                                * p6_0_gz,
+                            (V::splat(tok, T::from_f64(3.75))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8846153846153846)),
+                                )) * p6_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            let p3_1 = (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124892));
-            let p3_1_gz = V::splat(tok, 3.130495)
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            let p3_1 = (V::splat(tok, T::from_f64(3.1304951684997055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.23124891541124432)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.1304951684997055))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
+                    (V::splat(tok, T::from_f64(3.1304951684997055))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.1749015).mul_add(z, -V::splat(tok, 1.6630437)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709254) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709254)
+            let p4_1 = (V::splat(tok, T::from_f64(3.1749015732775088))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6630436812405998))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.50709255283711)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.50709255283711))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.1749015)
+                    V::splat(tok, T::from_f64(3.1749015732775088))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.1749015)
-                                .mul_add(z, -V::splat(tok, 1.6630437))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.1749015732775088))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6630436812405998)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.2465475).mul_add(z, -V::splat(tok, 1.6724638)))
-                .mul_add(p4_1, -(V::splat(tok, 0.57263714) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.57263714)
+            let p5_1 = (V::splat(tok, T::from_f64(3.246547348555254))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6724637856193734))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.5726371269248889)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.5726371269248889))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.2465475)
+                    V::splat(tok, T::from_f64(3.246547348555254))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.2465475)
-                                .mul_add(z, -V::splat(tok, 1.6724638))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.246547348555254))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6724637856193734)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.3163855).mul_add(z, -V::splat(tok, 1.69298)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228729) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228729)
+            let p6_1 = (V::splat(tok, T::from_f64(3.3163854870042924))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6929800038553382))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.6228728724574081)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.6228728724574081))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.3163855)
+                    V::splat(tok, T::from_f64(3.3163854870042924))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.3163855)
-                                .mul_add(z, -V::splat(tok, 1.69298))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.3163854870042924))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6929800038553382)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 3.3783197).mul_add(z, -V::splat(tok, 1.7151469)))
-                .mul_add(p6_1, -(V::splat(tok, 0.66294736) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.66294736)
+            let p7_1 = (V::splat(tok, T::from_f64(3.378319623460881))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7151468857570626))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.6629473473199687)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.6629473473199687))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 3.3783197)
+                    V::splat(tok, T::from_f64(3.378319623460881))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 3.3783197)
-                                .mul_add(z, -V::splat(tok, 1.7151469))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(3.378319623460881))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.7151468857570626)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 1.8971953).mul_add(z, -V::splat(tok, 1.0841117));
-            let p3_2_gz = V::splat(tok, 1.8971953);
-            let p4_2 = (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562626));
-            let p4_2_gz = V::splat(tok, 3.024003)
+            let p3_2 = V::splat(tok, T::from_f64(1.8971953646008266))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.084111636914758)));
+            let p3_2_gz = V::splat(tok, T::from_f64(1.8971953646008266));
+            let p4_2 = (V::splat(tok, T::from_f64(3.0240029774813206))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.17562625810459162)));
+            let p4_2_gz = V::splat(tok, T::from_f64(3.0240029774813206))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
+                    (V::splat(tok, T::from_f64(3.0240029774813206))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 2.9983811).mul_add(z, -V::splat(tok, 1.5749072)))
-                .mul_add(p4_2, -(V::splat(tok, 0.39178884) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.39178884)
+            let p5_2 = (V::splat(tok, T::from_f64(2.9983810747730786))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5749072311939403))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.391788846198531)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.391788846198531))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 2.9983811)
+                    V::splat(tok, T::from_f64(2.9983810747730786))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 2.9983811)
-                                .mul_add(z, -V::splat(tok, 1.5749072))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(2.9983810747730786))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5749072311939403)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 3.0415459).mul_add(z, -V::splat(tok, 1.5739468)))
-                .mul_add(p5_2, -(V::splat(tok, 0.4522172) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.4522172)
+            let p6_2 = (V::splat(tok, T::from_f64(3.041545879172873))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5739468185929553))))
+                .mul_add(
+                    p5_2,
+                    -(V::splat(tok, T::from_f64(0.45221720341318944)) * p4_2),
+                );
+            let p6_2_gz = V::splat(tok, T::from_f64(0.45221720341318944))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 3.0415459)
+                    V::splat(tok, T::from_f64(3.041545879172873))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 3.0415459)
-                                .mul_add(z, -V::splat(tok, 1.5739468))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(3.041545879172873))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5739468185929553)),
+                                )) * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 3.1010098).mul_add(z, -V::splat(tok, 1.5902615)))
-                .mul_add(p6_2, -(V::splat(tok, 0.50228864) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.50228864)
+            let p7_2 = (V::splat(tok, T::from_f64(3.1010099132650852))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.590261493982095))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.5022886112821943)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.5022886112821943))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 3.1010098)
+                    V::splat(tok, T::from_f64(3.1010099132650852))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 3.1010098)
-                                .mul_add(z, -V::splat(tok, 1.5902615))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(3.1010099132650852))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.590261493982095))))
+                                * p6_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 1.9191926).mul_add(z, -V::splat(tok, 1.0662181));
-            let p4_3_gz = V::splat(tok, 1.9191926);
-            let p5_3 = (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
-                .mul_add(p4_3, -V::splat(tok, 0.1398853));
-            let p5_3_gz = V::splat(tok, 2.9519472)
+            let p4_3 = V::splat(tok, T::from_f64(1.9191925676063077))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0662180931146155)));
+            let p4_3_gz = V::splat(tok, T::from_f64(1.9191925676063077));
+            let p5_3 = (V::splat(tok, T::from_f64(2.9519471149645153))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(0.13988530772856247)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.9519471149645153))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
+                    (V::splat(tok, T::from_f64(2.9519471149645153))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 2.8867683).mul_add(z, -V::splat(tok, 1.5140393)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691855) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691855)
+            let p6_3 = (V::splat(tok, T::from_f64(2.886768291899834))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5140393139334793))))
+                .mul_add(
+                    p5_3,
+                    -(V::splat(tok, T::from_f64(0.31691853709753226)) * p4_3),
+                );
+            let p6_3_gz = V::splat(tok, T::from_f64(0.31691853709753226))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 2.8867683)
+                    V::splat(tok, T::from_f64(2.886768291899834))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 2.8867683)
-                                .mul_add(z, -V::splat(tok, 1.5140393))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(2.886768291899834))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5140393139334793)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 2.9102738).mul_add(z, -V::splat(tok, 1.5073725)))
-                .mul_add(p6_3, -(V::splat(tok, 0.37283814) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.37283814)
+            let p7_3 = (V::splat(tok, T::from_f64(2.910273747739425))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5073725565214458))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.3728381350172782)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.3728381350172782))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 2.9102738)
+                    V::splat(tok, T::from_f64(2.910273747739425))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 2.9102738)
-                                .mul_add(z, -V::splat(tok, 1.5073725))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(2.910273747739425))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5073725565214458)),
+                                )) * p6_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 1.9306233).mul_add(z, -V::splat(tok, 1.0530672));
-            let p5_4_gz = V::splat(tok, 1.9306233);
-            let p6_4 = (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
-                .mul_add(p5_4, -V::splat(tok, 0.11565917));
-            let p6_4_gz = V::splat(tok, 2.8995318)
+            let p5_4 = V::splat(tok, T::from_f64(1.9306232378700259))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0530672206563778)));
+            let p5_4_gz = V::splat(tok, T::from_f64(1.9306232378700259));
+            let p6_4 = (V::splat(tok, T::from_f64(2.899531956242802))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.1156591688774605)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.899531956242802))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
+                    (V::splat(tok, T::from_f64(2.899531956242802))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 2.8092449).mul_add(z, -V::splat(tok, 1.4694512)))
-                .mul_add(p6_4, -(V::splat(tok, 0.26509008) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.26509008)
+            let p7_4 = (V::splat(tok, T::from_f64(2.8092448081814125))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4694511304333542))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.2650900770311924)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.2650900770311924))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 2.8092449)
+                    V::splat(tok, T::from_f64(2.8092448081814125))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 2.8092449)
-                                .mul_add(z, -V::splat(tok, 1.4694512))) * p6_4_gz,
+                            (V::splat(tok, T::from_f64(2.8092448081814125))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4694511304333542)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 1.9372908).mul_add(z, -V::splat(tok, 1.0431566));
-            let p6_5_gz = V::splat(tok, 1.9372908);
-            let p7_5 = (V::splat(tok, 2.8597832).mul_add(z, -V::splat(tok, 1.5105522)))
-                .mul_add(p6_5, -V::splat(tok, 0.098347306));
-            let p7_5_gz = V::splat(tok, 2.8597832)
+            let p6_5 = V::splat(tok, T::from_f64(1.9372907976789833))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0431565833656065)));
+            let p6_5_gz = V::splat(tok, T::from_f64(1.9372907976789833));
+            let p7_5 = (V::splat(tok, T::from_f64(2.859783226301781))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5105521656876075))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(0.09834730877522758)));
+            let p7_5_gz = V::splat(tok, T::from_f64(2.859783226301781))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 2.8597832).mul_add(z, -V::splat(tok, 1.5105522)))
+                    (V::splat(tok, T::from_f64(2.859783226301781))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5105521656876075))))
                         * p6_5_gz,
                 );
-            let p7_6 = V::splat(tok, 1.9415095).mul_add(z, -V::splat(tok, 1.0354718));
-            let p7_6_gz = V::splat(tok, 1.9415095);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p7_6 = V::splat(tok, T::from_f64(1.941509510276027))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.035471738813881)));
+            let p7_6_gz = V::splat(tok, T::from_f64(1.941509510276027));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -4401,8 +2892,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -4416,18 +2907,18 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641896) * c3);
-            let o9_gx = V::splat(tok, 0.5641896) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641896) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, V::splat(tok, T::from_f64(0.5641895835477563)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -4449,8 +2940,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -4472,18 +2963,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641896) * s3);
-            let o15_gx = V::splat(tok, 0.5641896) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641896) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, V::splat(tok, T::from_f64(0.5641895835477563)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641896) * c4);
-            let o16_gx = V::splat(tok, 0.5641896) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641896) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.5641895835477563)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -4513,8 +3004,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -4544,18 +3035,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641896) * s4);
-            let o24_gx = V::splat(tok, 0.5641896) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641896) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.5641895835477563)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641896) * c5);
-            let o25_gx = V::splat(tok, 0.5641896) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641896) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, V::splat(tok, T::from_f64(0.5641895835477563)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -4593,8 +3084,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -4632,18 +3123,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641896) * s5);
-            let o35_gx = V::splat(tok, 0.5641896) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641896) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, V::splat(tok, T::from_f64(0.5641895835477563)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641896) * c6);
-            let o36_gx = V::splat(tok, 0.5641896) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641896) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.5641895835477563)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -4689,8 +3180,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -4736,18 +3227,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641896) * s6);
-            let o48_gx = V::splat(tok, 0.5641896) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641896) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.5641895835477563)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 0.5641896) * c7);
-            let o49_gx = V::splat(tok, 0.5641896) * c7_gx;
-            let o49_gy = V::splat(tok, 0.5641896) * c7_gy;
-            let o49_gz = V::splat(tok, 0.0);
+            out.put(196, V::splat(tok, T::from_f64(0.5641895835477563)) * c7);
+            let o49_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(0.0));
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -4801,8 +3292,8 @@ pub(crate) mod batch {
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
@@ -4856,891 +3347,10 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 0.5641896) * s7);
-            let o63_gx = V::splat(tok, 0.5641896) * s7_gx;
-            let o63_gy = V::splat(tok, 0.5641896) * s7_gy;
-            let o63_gz = V::splat(tok, 0.0);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient7 {
-        const N: usize = 256;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = c2_gx.mul_add(xs, c2 * xs_gx) - (s2_gx.mul_add(ys, s2 * ys_gx));
-            let c3_gy = c2_gy.mul_add(xs, c2 * xs_gy) - (s2_gy.mul_add(ys, s2 * ys_gy));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2
-                .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
-            let s3_gy = s2
-                .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = c3_gx.mul_add(xs, c3 * xs_gx) - (s3_gx.mul_add(ys, s3 * ys_gx));
-            let c4_gy = c3_gy.mul_add(xs, c3 * xs_gy) - (s3_gy.mul_add(ys, s3 * ys_gy));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3
-                .mul_add(xs_gx, s3_gx.mul_add(xs, c3_gx.mul_add(ys, c3 * ys_gx)));
-            let s4_gy = s3
-                .mul_add(xs_gy, s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = c4_gx.mul_add(xs, c4 * xs_gx) - (s4_gx.mul_add(ys, s4 * ys_gx));
-            let c5_gy = c4_gy.mul_add(xs, c4 * xs_gy) - (s4_gy.mul_add(ys, s4 * ys_gy));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4
-                .mul_add(xs_gx, s4_gx.mul_add(xs, c4_gx.mul_add(ys, c4 * ys_gx)));
-            let s5_gy = s4
-                .mul_add(xs_gy, s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = c5_gx.mul_add(xs, c5 * xs_gx) - (s5_gx.mul_add(ys, s5 * ys_gx));
-            let c6_gy = c5_gy.mul_add(xs, c5 * xs_gy) - (s5_gy.mul_add(ys, s5 * ys_gy));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5
-                .mul_add(xs_gx, s5_gx.mul_add(xs, c5_gx.mul_add(ys, c5 * ys_gx)));
-            let s6_gy = s5
-                .mul_add(xs_gy, s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = c6_gx.mul_add(xs, c6 * xs_gx) - (s6_gx.mul_add(ys, s6 * ys_gx));
-            let c7_gy = c6_gy.mul_add(xs, c6 * xs_gy) - (s6_gy.mul_add(ys, s6 * ys_gy));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6
-                .mul_add(xs_gx, s6_gx.mul_add(xs, c6_gx.mul_add(ys, c6 * ys_gx)));
-            let s7_gy = s6
-                .mul_add(xs_gy, s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 3.75)
-                .mul_add(z, -V::splat(tok, 1.8846153846153846)))
-                .mul_add(p6_0, -(V::splat(tok, 0.8653846153846154) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.8653846153846154)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 3.75)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 3.75)
-                                .mul_add(z, -V::splat(tok, 1.8846153846153846))) * p6_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            let p3_1 = (V::splat(tok, 3.1304951684997055)
-                .mul_add(z, -V::splat(tok, 1.6994116628998401)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124891541124432));
-            let p3_1_gz = V::splat(tok, 3.1304951684997055)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.1304951684997055)
-                        .mul_add(z, -V::splat(tok, 1.6994116628998401))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.1749015732775088)
-                .mul_add(z, -V::splat(tok, 1.6630436812405998)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709255283711) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709255283711)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.1749015732775088)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.1749015732775088)
-                                .mul_add(z, -V::splat(tok, 1.6630436812405998))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.246547348555254)
-                .mul_add(z, -V::splat(tok, 1.6724637856193734)))
-                .mul_add(p4_1, -(V::splat(tok, 0.5726371269248889) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.5726371269248889)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.246547348555254)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.246547348555254)
-                                .mul_add(z, -V::splat(tok, 1.6724637856193734))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.3163854870042924)
-                .mul_add(z, -V::splat(tok, 1.6929800038553382)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228728724574081) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228728724574081)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.3163854870042924)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.3163854870042924)
-                                .mul_add(z, -V::splat(tok, 1.6929800038553382))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 3.378319623460881)
-                .mul_add(z, -V::splat(tok, 1.7151468857570626)))
-                .mul_add(p6_1, -(V::splat(tok, 0.6629473473199687) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.6629473473199687)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 3.378319623460881)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 3.378319623460881)
-                                .mul_add(z, -V::splat(tok, 1.7151468857570626))) * p6_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 1.8971953646008266)
-                .mul_add(z, -V::splat(tok, 1.084111636914758));
-            let p3_2_gz = V::splat(tok, 1.8971953646008266);
-            let p4_2 = (V::splat(tok, 3.0240029774813206)
-                .mul_add(z, -V::splat(tok, 1.632001606894681)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562625810459162));
-            let p4_2_gz = V::splat(tok, 3.0240029774813206)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 3.0240029774813206)
-                        .mul_add(z, -V::splat(tok, 1.632001606894681))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 2.9983810747730786)
-                .mul_add(z, -V::splat(tok, 1.5749072311939403)))
-                .mul_add(p4_2, -(V::splat(tok, 0.391788846198531) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.391788846198531)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 2.9983810747730786)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 2.9983810747730786)
-                                .mul_add(z, -V::splat(tok, 1.5749072311939403))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 3.041545879172873)
-                .mul_add(z, -V::splat(tok, 1.5739468185929553)))
-                .mul_add(p5_2, -(V::splat(tok, 0.45221720341318944) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.45221720341318944)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 3.041545879172873)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 3.041545879172873)
-                                .mul_add(z, -V::splat(tok, 1.5739468185929553))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 3.1010099132650852)
-                .mul_add(z, -V::splat(tok, 1.590261493982095)))
-                .mul_add(p6_2, -(V::splat(tok, 0.5022886112821943) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.5022886112821943)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 3.1010099132650852)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 3.1010099132650852)
-                                .mul_add(z, -V::splat(tok, 1.590261493982095))) * p6_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 1.9191925676063077)
-                .mul_add(z, -V::splat(tok, 1.0662180931146155));
-            let p4_3_gz = V::splat(tok, 1.9191925676063077);
-            let p5_3 = (V::splat(tok, 2.9519471149645153)
-                .mul_add(z, -V::splat(tok, 1.5803353241729223)))
-                .mul_add(p4_3, -V::splat(tok, 0.13988530772856247));
-            let p5_3_gz = V::splat(tok, 2.9519471149645153)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 2.9519471149645153)
-                        .mul_add(z, -V::splat(tok, 1.5803353241729223))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 2.886768291899834)
-                .mul_add(z, -V::splat(tok, 1.5140393139334793)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691853709753226) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691853709753226)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 2.886768291899834)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 2.886768291899834)
-                                .mul_add(z, -V::splat(tok, 1.5140393139334793))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 2.910273747739425)
-                .mul_add(z, -V::splat(tok, 1.5073725565214458)))
-                .mul_add(p6_3, -(V::splat(tok, 0.3728381350172782) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.3728381350172782)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 2.910273747739425)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 2.910273747739425)
-                                .mul_add(z, -V::splat(tok, 1.5073725565214458))) * p6_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 1.9306232378700259)
-                .mul_add(z, -V::splat(tok, 1.0530672206563778));
-            let p5_4_gz = V::splat(tok, 1.9306232378700259);
-            let p6_4 = (V::splat(tok, 2.899531956242802)
-                .mul_add(z, -V::splat(tok, 1.54100999073044)))
-                .mul_add(p5_4, -V::splat(tok, 0.1156591688774605));
-            let p6_4_gz = V::splat(tok, 2.899531956242802)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 2.899531956242802)
-                        .mul_add(z, -V::splat(tok, 1.54100999073044))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 2.8092448081814125)
-                .mul_add(z, -V::splat(tok, 1.4694511304333542)))
-                .mul_add(p6_4, -(V::splat(tok, 0.2650900770311924) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.2650900770311924)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 2.8092448081814125)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 2.8092448081814125)
-                                .mul_add(z, -V::splat(tok, 1.4694511304333542))) * p6_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 1.9372907976789833)
-                .mul_add(z, -V::splat(tok, 1.0431565833656065));
-            let p6_5_gz = V::splat(tok, 1.9372907976789833);
-            let p7_5 = (V::splat(tok, 2.859783226301781)
-                .mul_add(z, -V::splat(tok, 1.5105521656876075)))
-                .mul_add(p6_5, -V::splat(tok, 0.09834730877522758));
-            let p7_5_gz = V::splat(tok, 2.859783226301781)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 2.859783226301781)
-                        .mul_add(z, -V::splat(tok, 1.5105521656876075))) * p6_5_gz,
-                );
-            let p7_6 = V::splat(tok, 1.941509510276027)
-                .mul_add(z, -V::splat(tok, 1.035471738813881));
-            let p7_6_gz = V::splat(tok, 1.941509510276027);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641895835477563) * c3);
-            let o9_gx = V::splat(tok, 0.5641895835477563) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641895835477563) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz * c2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = p3_1 * xs_gy;
-            let o11_gz = p3_1_gz * xs;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = p3_1 * ys_gx;
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz * ys;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz * s2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641895835477563) * s3);
-            let o15_gx = V::splat(tok, 0.5641895835477563) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641895835477563) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641895835477563) * c4);
-            let o16_gx = V::splat(tok, 0.5641895835477563) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641895835477563) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz * c3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz * c2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = p4_1 * xs_gy;
-            let o19_gz = p4_1_gz * xs;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = p4_1 * ys_gx;
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz * ys;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz * s2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz * s3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641895835477563) * s4);
-            let o24_gx = V::splat(tok, 0.5641895835477563) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641895835477563) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641895835477563) * c5);
-            let o25_gx = V::splat(tok, 0.5641895835477563) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641895835477563) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz * c4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz * c3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz * c2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = p5_1 * xs_gy;
-            let o29_gz = p5_1_gz * xs;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = p5_1 * ys_gx;
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz * ys;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz * s2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz * s3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz * s4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641895835477563) * s5);
-            let o35_gx = V::splat(tok, 0.5641895835477563) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641895835477563) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641895835477563) * c6);
-            let o36_gx = V::splat(tok, 0.5641895835477563) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641895835477563) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz * c5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz * c4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz * c3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz * c2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = p6_1 * xs_gy;
-            let o41_gz = p6_1_gz * xs;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = p6_1 * ys_gx;
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz * ys;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz * s2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz * s3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz * s4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz * s5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641895835477563) * s6);
-            let o48_gx = V::splat(tok, 0.5641895835477563) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641895835477563) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 0.5641895835477563) * c7);
-            let o49_gx = V::splat(tok, 0.5641895835477563) * c7_gx;
-            let o49_gy = V::splat(tok, 0.5641895835477563) * c7_gy;
-            let o49_gz = V::splat(tok, 0.0);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * c6);
-            let o50_gx = p7_6 * c6_gx;
-            let o50_gy = p7_6 * c6_gy;
-            let o50_gz = p7_6_gz * c6;
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * c5);
-            let o51_gx = p7_5 * c5_gx;
-            let o51_gy = p7_5 * c5_gy;
-            let o51_gz = p7_5_gz * c5;
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * c4);
-            let o52_gx = p7_4 * c4_gx;
-            let o52_gy = p7_4 * c4_gy;
-            let o52_gz = p7_4_gz * c4;
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * c3);
-            let o53_gx = p7_3 * c3_gx;
-            let o53_gy = p7_3 * c3_gy;
-            let o53_gz = p7_3_gz * c3;
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * c2);
-            let o54_gx = p7_2 * c2_gx;
-            let o54_gy = p7_2 * c2_gy;
-            let o54_gz = p7_2_gz * c2;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * xs);
-            let o55_gx = p7_1 * xs_gx;
-            let o55_gy = p7_1 * xs_gy;
-            let o55_gz = p7_1_gz * xs;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * ys);
-            let o57_gx = p7_1 * ys_gx;
-            let o57_gy = p7_1 * ys_gy;
-            let o57_gz = p7_1_gz * ys;
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * s2);
-            let o58_gx = p7_2 * s2_gx;
-            let o58_gy = p7_2 * s2_gy;
-            let o58_gz = p7_2_gz * s2;
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * s3);
-            let o59_gx = p7_3 * s3_gx;
-            let o59_gy = p7_3 * s3_gy;
-            let o59_gz = p7_3_gz * s3;
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * s4);
-            let o60_gx = p7_4 * s4_gx;
-            let o60_gy = p7_4 * s4_gy;
-            let o60_gz = p7_4_gz * s4;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * s5);
-            let o61_gx = p7_5 * s5_gx;
-            let o61_gy = p7_5 * s5_gy;
-            let o61_gz = p7_5_gz * s5;
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * s6);
-            let o62_gx = p7_6 * s6_gx;
-            let o62_gy = p7_6 * s6_gy;
-            let o62_gz = p7_6_gz * s6;
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 0.5641895835477563) * s7);
-            let o63_gx = V::splat(tok, 0.5641895835477563) * s7_gx;
-            let o63_gy = V::splat(tok, 0.5641895835477563) * s7_gy;
-            let o63_gz = V::splat(tok, 0.0);
+            out.put(252, V::splat(tok, T::from_f64(0.5641895835477563)) * s7);
+            let o63_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(0.0));
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
@@ -5749,10 +3359,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified8`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient8;
-    impl Body<f32> for MakhotkinModifiedGradient8 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient8 {
         const N: usize = 324;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -5762,46 +3372,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -5859,362 +3513,466 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, s7_gx.mul_add(xs, c7_gx.mul_add(ys, c7 * ys_gx)));
             let s8_gy = s7
                 .mul_add(xs_gy, s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                .mul_add(p6_0, -(V::splat(tok, 0.86538464) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.86538464)
+            let p7_0 = (V::splat(tok, T::from_f64(3.75))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8846153846153846))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.8653846153846154)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.8653846153846154))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 3.75)
+                    V::splat(tok, T::from_f64(3.75))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                                * p6_0_gz,
+                            (V::splat(tok, T::from_f64(3.75))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8846153846153846)),
+                                )) * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 3.7777777).mul_add(z, -V::splat(tok, 1.8962963)))
-                .mul_add(p7_0, -(V::splat(tok, 0.88148147) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.88148147)
+            let p8_0 = (V::splat(tok, T::from_f64(3.7777777777777777))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8962962962962964))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.8814814814814815)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.8814814814814815))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 3.7777777)
+                    V::splat(tok, T::from_f64(3.7777777777777777))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 3.7777777)
-                                .mul_add(z, -V::splat(tok, 1.8962963))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(3.7777777777777777))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8962962962962964)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            let p3_1 = (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124892));
-            let p3_1_gz = V::splat(tok, 3.130495)
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            let p3_1 = (V::splat(tok, T::from_f64(3.1304951684997055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.23124891541124432)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.1304951684997055))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
+                    (V::splat(tok, T::from_f64(3.1304951684997055))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.1749015).mul_add(z, -V::splat(tok, 1.6630437)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709254) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709254)
+            let p4_1 = (V::splat(tok, T::from_f64(3.1749015732775088))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6630436812405998))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.50709255283711)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.50709255283711))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.1749015)
+                    V::splat(tok, T::from_f64(3.1749015732775088))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.1749015)
-                                .mul_add(z, -V::splat(tok, 1.6630437))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.1749015732775088))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6630436812405998)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.2465475).mul_add(z, -V::splat(tok, 1.6724638)))
-                .mul_add(p4_1, -(V::splat(tok, 0.57263714) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.57263714)
+            let p5_1 = (V::splat(tok, T::from_f64(3.246547348555254))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6724637856193734))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.5726371269248889)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.5726371269248889))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.2465475)
+                    V::splat(tok, T::from_f64(3.246547348555254))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.2465475)
-                                .mul_add(z, -V::splat(tok, 1.6724638))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.246547348555254))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6724637856193734)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.3163855).mul_add(z, -V::splat(tok, 1.69298)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228729) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228729)
+            let p6_1 = (V::splat(tok, T::from_f64(3.3163854870042924))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6929800038553382))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.6228728724574081)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.6228728724574081))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.3163855)
+                    V::splat(tok, T::from_f64(3.3163854870042924))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.3163855)
-                                .mul_add(z, -V::splat(tok, 1.69298))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.3163854870042924))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6929800038553382)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 3.3783197).mul_add(z, -V::splat(tok, 1.7151469)))
-                .mul_add(p6_1, -(V::splat(tok, 0.66294736) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.66294736)
+            let p7_1 = (V::splat(tok, T::from_f64(3.378319623460881))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7151468857570626))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.6629473473199687)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.6629473473199687))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 3.3783197)
+                    V::splat(tok, T::from_f64(3.378319623460881))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 3.3783197)
-                                .mul_add(z, -V::splat(tok, 1.7151469))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(3.378319623460881))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.7151468857570626)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 3.4318552).mul_add(z, -V::splat(tok, 1.736115)))
-                .mul_add(p7_1, -(V::splat(tok, 0.69563425) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.69563425)
+            let p8_1 = (V::splat(tok, T::from_f64(3.431855201172708))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.736114984122664))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.6956342262598829)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.6956342262598829))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 3.4318552)
+                    V::splat(tok, T::from_f64(3.431855201172708))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 3.4318552)
-                                .mul_add(z, -V::splat(tok, 1.736115))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(3.431855201172708))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.736114984122664))))
+                                * p7_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 1.8971953).mul_add(z, -V::splat(tok, 1.0841117));
-            let p3_2_gz = V::splat(tok, 1.8971953);
-            let p4_2 = (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562626));
-            let p4_2_gz = V::splat(tok, 3.024003)
+            let p3_2 = V::splat(tok, T::from_f64(1.8971953646008266))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.084111636914758)));
+            let p3_2_gz = V::splat(tok, T::from_f64(1.8971953646008266));
+            let p4_2 = (V::splat(tok, T::from_f64(3.0240029774813206))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.17562625810459162)));
+            let p4_2_gz = V::splat(tok, T::from_f64(3.0240029774813206))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
+                    (V::splat(tok, T::from_f64(3.0240029774813206))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 2.9983811).mul_add(z, -V::splat(tok, 1.5749072)))
-                .mul_add(p4_2, -(V::splat(tok, 0.39178884) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.39178884)
+            let p5_2 = (V::splat(tok, T::from_f64(2.9983810747730786))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5749072311939403))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.391788846198531)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.391788846198531))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 2.9983811)
+                    V::splat(tok, T::from_f64(2.9983810747730786))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 2.9983811)
-                                .mul_add(z, -V::splat(tok, 1.5749072))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(2.9983810747730786))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5749072311939403)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 3.0415459).mul_add(z, -V::splat(tok, 1.5739468)))
-                .mul_add(p5_2, -(V::splat(tok, 0.4522172) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.4522172)
+            let p6_2 = (V::splat(tok, T::from_f64(3.041545879172873))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5739468185929553))))
+                .mul_add(
+                    p5_2,
+                    -(V::splat(tok, T::from_f64(0.45221720341318944)) * p4_2),
+                );
+            let p6_2_gz = V::splat(tok, T::from_f64(0.45221720341318944))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 3.0415459)
+                    V::splat(tok, T::from_f64(3.041545879172873))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 3.0415459)
-                                .mul_add(z, -V::splat(tok, 1.5739468))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(3.041545879172873))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5739468185929553)),
+                                )) * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 3.1010098).mul_add(z, -V::splat(tok, 1.5902615)))
-                .mul_add(p6_2, -(V::splat(tok, 0.50228864) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.50228864)
+            let p7_2 = (V::splat(tok, T::from_f64(3.1010099132650852))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.590261493982095))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.5022886112821943)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.5022886112821943))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 3.1010098)
+                    V::splat(tok, T::from_f64(3.1010099132650852))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 3.1010098)
-                                .mul_add(z, -V::splat(tok, 1.5902615))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(3.1010099132650852))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.590261493982095))))
+                                * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 3.1613922).mul_add(z, -V::splat(tok, 1.6116902)))
-                .mul_add(p7_2, -(V::splat(tok, 0.54463935) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.54463935)
+            let p8_2 = (V::splat(tok, T::from_f64(3.1613922029807258))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6116901426960564))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.5446393645090098)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.5446393645090098))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 3.1613922)
+                    V::splat(tok, T::from_f64(3.1613922029807258))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 3.1613922)
-                                .mul_add(z, -V::splat(tok, 1.6116902))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(3.1613922029807258))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6116901426960564)),
+                                )) * p7_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 1.9191926).mul_add(z, -V::splat(tok, 1.0662181));
-            let p4_3_gz = V::splat(tok, 1.9191926);
-            let p5_3 = (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
-                .mul_add(p4_3, -V::splat(tok, 0.1398853));
-            let p5_3_gz = V::splat(tok, 2.9519472)
+            let p4_3 = V::splat(tok, T::from_f64(1.9191925676063077))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0662180931146155)));
+            let p4_3_gz = V::splat(tok, T::from_f64(1.9191925676063077));
+            let p5_3 = (V::splat(tok, T::from_f64(2.9519471149645153))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(0.13988530772856247)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.9519471149645153))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
+                    (V::splat(tok, T::from_f64(2.9519471149645153))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 2.8867683).mul_add(z, -V::splat(tok, 1.5140393)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691855) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691855)
+            let p6_3 = (V::splat(tok, T::from_f64(2.886768291899834))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5140393139334793))))
+                .mul_add(
+                    p5_3,
+                    -(V::splat(tok, T::from_f64(0.31691853709753226)) * p4_3),
+                );
+            let p6_3_gz = V::splat(tok, T::from_f64(0.31691853709753226))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 2.8867683)
+                    V::splat(tok, T::from_f64(2.886768291899834))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 2.8867683)
-                                .mul_add(z, -V::splat(tok, 1.5140393))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(2.886768291899834))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5140393139334793)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 2.9102738).mul_add(z, -V::splat(tok, 1.5073725)))
-                .mul_add(p6_3, -(V::splat(tok, 0.37283814) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.37283814)
+            let p7_3 = (V::splat(tok, T::from_f64(2.910273747739425))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5073725565214458))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.3728381350172782)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.3728381350172782))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 2.9102738)
+                    V::splat(tok, T::from_f64(2.910273747739425))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 2.9102738)
-                                .mul_add(z, -V::splat(tok, 1.5073725))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(2.910273747739425))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5073725565214458)),
+                                )) * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 2.9590423).mul_add(z, -V::splat(tok, 1.5201354)))
-                .mul_add(p7_3, -(V::splat(tok, 0.42101267) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.42101267)
+            let p8_3 = (V::splat(tok, T::from_f64(2.959042267763341))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5201354395176379))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.4210126814824571)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.4210126814824571))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 2.9590423)
+                    V::splat(tok, T::from_f64(2.959042267763341))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 2.9590423)
-                                .mul_add(z, -V::splat(tok, 1.5201354))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(2.959042267763341))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5201354395176379)),
+                                )) * p7_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 1.9306233).mul_add(z, -V::splat(tok, 1.0530672));
-            let p5_4_gz = V::splat(tok, 1.9306233);
-            let p6_4 = (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
-                .mul_add(p5_4, -V::splat(tok, 0.11565917));
-            let p6_4_gz = V::splat(tok, 2.8995318)
+            let p5_4 = V::splat(tok, T::from_f64(1.9306232378700259))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0530672206563778)));
+            let p5_4_gz = V::splat(tok, T::from_f64(1.9306232378700259));
+            let p6_4 = (V::splat(tok, T::from_f64(2.899531956242802))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.1156591688774605)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.899531956242802))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
+                    (V::splat(tok, T::from_f64(2.899531956242802))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 2.8092449).mul_add(z, -V::splat(tok, 1.4694512)))
-                .mul_add(p6_4, -(V::splat(tok, 0.26509008) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.26509008)
+            let p7_4 = (V::splat(tok, T::from_f64(2.8092448081814125))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4694511304333542))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.2650900770311924)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.2650900770311924))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 2.8092449)
+                    V::splat(tok, T::from_f64(2.8092448081814125))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 2.8092449)
-                                .mul_add(z, -V::splat(tok, 1.4694512))) * p6_4_gz,
+                            (V::splat(tok, T::from_f64(2.8092448081814125))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4694511304333542)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 2.8185012).mul_add(z, -V::splat(tok, 1.4589889)))
-                .mul_add(p7_4, -(V::splat(tok, 0.3167144) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.3167144)
+            let p8_4 = (V::splat(tok, T::from_f64(2.8185012778806584))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.458988896785282))))
+                .mul_add(
+                    p7_4,
+                    -(V::splat(tok, T::from_f64(0.31671440326955663)) * p6_4),
+                );
+            let p8_4_gz = V::splat(tok, T::from_f64(0.31671440326955663))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 2.8185012)
+                    V::splat(tok, T::from_f64(2.8185012778806584))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 2.8185012)
-                                .mul_add(z, -V::splat(tok, 1.4589889))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(2.8185012778806584))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.458988896785282))))
+                                * p7_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 1.9372908).mul_add(z, -V::splat(tok, 1.0431566));
-            let p6_5_gz = V::splat(tok, 1.9372908);
-            let p7_5 = (V::splat(tok, 2.8597832).mul_add(z, -V::splat(tok, 1.5105522)))
-                .mul_add(p6_5, -V::splat(tok, 0.098347306));
-            let p7_5_gz = V::splat(tok, 2.8597832)
+            let p6_5 = V::splat(tok, T::from_f64(1.9372907976789833))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0431565833656065)));
+            let p6_5_gz = V::splat(tok, T::from_f64(1.9372907976789833));
+            let p7_5 = (V::splat(tok, T::from_f64(2.859783226301781))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5105521656876075))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(0.09834730877522758)));
+            let p7_5_gz = V::splat(tok, T::from_f64(2.859783226301781))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 2.8597832).mul_add(z, -V::splat(tok, 1.5105522)))
+                    (V::splat(tok, T::from_f64(2.859783226301781))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5105521656876075))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 2.7520428).mul_add(z, -V::splat(tok, 1.4353793)))
-                .mul_add(p7_5, -(V::splat(tok, 0.22736266) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.22736266)
+            let p8_5 = (V::splat(tok, T::from_f64(2.7520428421059755))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4353792078435088))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.2273626610065359)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.2273626610065359))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 2.7520428)
+                    V::splat(tok, T::from_f64(2.7520428421059755))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 2.7520428)
-                                .mul_add(z, -V::splat(tok, 1.4353793))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(2.7520428421059755))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4353792078435088)),
+                                )) * p7_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 1.9415095).mul_add(z, -V::splat(tok, 1.0354718));
-            let p7_6_gz = V::splat(tok, 1.9415095);
-            let p8_6 = (V::splat(tok, 2.8286848).mul_add(z, -V::splat(tok, 1.4864461)))
-                .mul_add(p7_6, -V::splat(tok, 0.08542984));
-            let p8_6_gz = V::splat(tok, 2.8286848)
+            let p7_6 = V::splat(tok, T::from_f64(1.941509510276027))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.035471738813881)));
+            let p7_6_gz = V::splat(tok, T::from_f64(1.941509510276027));
+            let p8_6 = (V::splat(tok, T::from_f64(2.8286847111157187))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.48644608348826))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(0.08542983972761099)));
+            let p8_6_gz = V::splat(tok, T::from_f64(2.8286847111157187))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 2.8286848).mul_add(z, -V::splat(tok, 1.4864461)))
+                    (V::splat(tok, T::from_f64(2.8286847111157187))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.48644608348826))))
                         * p7_6_gz,
                 );
-            let p8_7 = V::splat(tok, 1.9443444).mul_add(z, -V::splat(tok, 1.0293587));
-            let p8_7_gz = V::splat(tok, 1.9443444);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p8_7 = V::splat(tok, T::from_f64(1.9443443495449788))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.029358773288518)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1.9443443495449788));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -6228,8 +3986,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -6243,18 +4001,18 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641896) * c3);
-            let o9_gx = V::splat(tok, 0.5641896) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641896) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, V::splat(tok, T::from_f64(0.5641895835477563)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -6276,8 +4034,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -6299,18 +4057,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641896) * s3);
-            let o15_gx = V::splat(tok, 0.5641896) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641896) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, V::splat(tok, T::from_f64(0.5641895835477563)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641896) * c4);
-            let o16_gx = V::splat(tok, 0.5641896) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641896) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.5641895835477563)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -6340,8 +4098,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -6371,18 +4129,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641896) * s4);
-            let o24_gx = V::splat(tok, 0.5641896) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641896) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.5641895835477563)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641896) * c5);
-            let o25_gx = V::splat(tok, 0.5641896) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641896) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, V::splat(tok, T::from_f64(0.5641895835477563)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -6420,8 +4178,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -6459,18 +4217,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641896) * s5);
-            let o35_gx = V::splat(tok, 0.5641896) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641896) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, V::splat(tok, T::from_f64(0.5641895835477563)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641896) * c6);
-            let o36_gx = V::splat(tok, 0.5641896) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641896) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.5641895835477563)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -6516,8 +4274,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -6563,18 +4321,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641896) * s6);
-            let o48_gx = V::splat(tok, 0.5641896) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641896) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.5641895835477563)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 0.5641896) * c7);
-            let o49_gx = V::splat(tok, 0.5641896) * c7_gx;
-            let o49_gy = V::splat(tok, 0.5641896) * c7_gy;
-            let o49_gz = V::splat(tok, 0.0);
+            out.put(196, V::splat(tok, T::from_f64(0.5641895835477563)) * c7);
+            let o49_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(0.0));
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -6628,8 +4386,8 @@ pub(crate) mod batch {
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
@@ -6683,18 +4441,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 0.5641896) * s7);
-            let o63_gx = V::splat(tok, 0.5641896) * s7_gx;
-            let o63_gy = V::splat(tok, 0.5641896) * s7_gy;
-            let o63_gz = V::splat(tok, 0.0);
+            out.put(252, V::splat(tok, T::from_f64(0.5641895835477563)) * s7);
+            let o63_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(0.0));
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.5641896) * c8);
-            let o64_gx = V::splat(tok, 0.5641896) * c8_gx;
-            let o64_gy = V::splat(tok, 0.5641896) * c8_gy;
-            let o64_gz = V::splat(tok, 0.0);
+            out.put(256, V::splat(tok, T::from_f64(0.5641895835477563)) * c8);
+            let o64_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(0.0));
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -6756,8 +4514,8 @@ pub(crate) mod batch {
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
@@ -6819,1125 +4577,10 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.5641896) * s8);
-            let o80_gx = V::splat(tok, 0.5641896) * s8_gx;
-            let o80_gy = V::splat(tok, 0.5641896) * s8_gy;
-            let o80_gz = V::splat(tok, 0.0);
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient8 {
-        const N: usize = 324;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = c2_gx.mul_add(xs, c2 * xs_gx) - (s2_gx.mul_add(ys, s2 * ys_gx));
-            let c3_gy = c2_gy.mul_add(xs, c2 * xs_gy) - (s2_gy.mul_add(ys, s2 * ys_gy));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2
-                .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
-            let s3_gy = s2
-                .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = c3_gx.mul_add(xs, c3 * xs_gx) - (s3_gx.mul_add(ys, s3 * ys_gx));
-            let c4_gy = c3_gy.mul_add(xs, c3 * xs_gy) - (s3_gy.mul_add(ys, s3 * ys_gy));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3
-                .mul_add(xs_gx, s3_gx.mul_add(xs, c3_gx.mul_add(ys, c3 * ys_gx)));
-            let s4_gy = s3
-                .mul_add(xs_gy, s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = c4_gx.mul_add(xs, c4 * xs_gx) - (s4_gx.mul_add(ys, s4 * ys_gx));
-            let c5_gy = c4_gy.mul_add(xs, c4 * xs_gy) - (s4_gy.mul_add(ys, s4 * ys_gy));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4
-                .mul_add(xs_gx, s4_gx.mul_add(xs, c4_gx.mul_add(ys, c4 * ys_gx)));
-            let s5_gy = s4
-                .mul_add(xs_gy, s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = c5_gx.mul_add(xs, c5 * xs_gx) - (s5_gx.mul_add(ys, s5 * ys_gx));
-            let c6_gy = c5_gy.mul_add(xs, c5 * xs_gy) - (s5_gy.mul_add(ys, s5 * ys_gy));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5
-                .mul_add(xs_gx, s5_gx.mul_add(xs, c5_gx.mul_add(ys, c5 * ys_gx)));
-            let s6_gy = s5
-                .mul_add(xs_gy, s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = c6_gx.mul_add(xs, c6 * xs_gx) - (s6_gx.mul_add(ys, s6 * ys_gx));
-            let c7_gy = c6_gy.mul_add(xs, c6 * xs_gy) - (s6_gy.mul_add(ys, s6 * ys_gy));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6
-                .mul_add(xs_gx, s6_gx.mul_add(xs, c6_gx.mul_add(ys, c6 * ys_gx)));
-            let s7_gy = s6
-                .mul_add(xs_gy, s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = c7_gx.mul_add(xs, c7 * xs_gx) - (s7_gx.mul_add(ys, s7 * ys_gx));
-            let c8_gy = c7_gy.mul_add(xs, c7 * xs_gy) - (s7_gy.mul_add(ys, s7 * ys_gy));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7
-                .mul_add(xs_gx, s7_gx.mul_add(xs, c7_gx.mul_add(ys, c7 * ys_gx)));
-            let s8_gy = s7
-                .mul_add(xs_gy, s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 3.75)
-                .mul_add(z, -V::splat(tok, 1.8846153846153846)))
-                .mul_add(p6_0, -(V::splat(tok, 0.8653846153846154) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.8653846153846154)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 3.75)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 3.75)
-                                .mul_add(z, -V::splat(tok, 1.8846153846153846))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 3.7777777777777777)
-                .mul_add(z, -V::splat(tok, 1.8962962962962964)))
-                .mul_add(p7_0, -(V::splat(tok, 0.8814814814814815) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.8814814814814815)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 3.7777777777777777)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 3.7777777777777777)
-                                .mul_add(z, -V::splat(tok, 1.8962962962962964))) * p7_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            let p3_1 = (V::splat(tok, 3.1304951684997055)
-                .mul_add(z, -V::splat(tok, 1.6994116628998401)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124891541124432));
-            let p3_1_gz = V::splat(tok, 3.1304951684997055)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.1304951684997055)
-                        .mul_add(z, -V::splat(tok, 1.6994116628998401))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.1749015732775088)
-                .mul_add(z, -V::splat(tok, 1.6630436812405998)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709255283711) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709255283711)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.1749015732775088)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.1749015732775088)
-                                .mul_add(z, -V::splat(tok, 1.6630436812405998))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.246547348555254)
-                .mul_add(z, -V::splat(tok, 1.6724637856193734)))
-                .mul_add(p4_1, -(V::splat(tok, 0.5726371269248889) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.5726371269248889)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.246547348555254)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.246547348555254)
-                                .mul_add(z, -V::splat(tok, 1.6724637856193734))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.3163854870042924)
-                .mul_add(z, -V::splat(tok, 1.6929800038553382)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228728724574081) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228728724574081)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.3163854870042924)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.3163854870042924)
-                                .mul_add(z, -V::splat(tok, 1.6929800038553382))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 3.378319623460881)
-                .mul_add(z, -V::splat(tok, 1.7151468857570626)))
-                .mul_add(p6_1, -(V::splat(tok, 0.6629473473199687) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.6629473473199687)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 3.378319623460881)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 3.378319623460881)
-                                .mul_add(z, -V::splat(tok, 1.7151468857570626))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 3.431855201172708)
-                .mul_add(z, -V::splat(tok, 1.736114984122664)))
-                .mul_add(p7_1, -(V::splat(tok, 0.6956342262598829) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.6956342262598829)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 3.431855201172708)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 3.431855201172708)
-                                .mul_add(z, -V::splat(tok, 1.736114984122664))) * p7_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 1.8971953646008266)
-                .mul_add(z, -V::splat(tok, 1.084111636914758));
-            let p3_2_gz = V::splat(tok, 1.8971953646008266);
-            let p4_2 = (V::splat(tok, 3.0240029774813206)
-                .mul_add(z, -V::splat(tok, 1.632001606894681)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562625810459162));
-            let p4_2_gz = V::splat(tok, 3.0240029774813206)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 3.0240029774813206)
-                        .mul_add(z, -V::splat(tok, 1.632001606894681))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 2.9983810747730786)
-                .mul_add(z, -V::splat(tok, 1.5749072311939403)))
-                .mul_add(p4_2, -(V::splat(tok, 0.391788846198531) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.391788846198531)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 2.9983810747730786)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 2.9983810747730786)
-                                .mul_add(z, -V::splat(tok, 1.5749072311939403))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 3.041545879172873)
-                .mul_add(z, -V::splat(tok, 1.5739468185929553)))
-                .mul_add(p5_2, -(V::splat(tok, 0.45221720341318944) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.45221720341318944)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 3.041545879172873)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 3.041545879172873)
-                                .mul_add(z, -V::splat(tok, 1.5739468185929553))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 3.1010099132650852)
-                .mul_add(z, -V::splat(tok, 1.590261493982095)))
-                .mul_add(p6_2, -(V::splat(tok, 0.5022886112821943) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.5022886112821943)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 3.1010099132650852)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 3.1010099132650852)
-                                .mul_add(z, -V::splat(tok, 1.590261493982095))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 3.1613922029807258)
-                .mul_add(z, -V::splat(tok, 1.6116901426960564)))
-                .mul_add(p7_2, -(V::splat(tok, 0.5446393645090098) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.5446393645090098)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 3.1613922029807258)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 3.1613922029807258)
-                                .mul_add(z, -V::splat(tok, 1.6116901426960564))) * p7_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 1.9191925676063077)
-                .mul_add(z, -V::splat(tok, 1.0662180931146155));
-            let p4_3_gz = V::splat(tok, 1.9191925676063077);
-            let p5_3 = (V::splat(tok, 2.9519471149645153)
-                .mul_add(z, -V::splat(tok, 1.5803353241729223)))
-                .mul_add(p4_3, -V::splat(tok, 0.13988530772856247));
-            let p5_3_gz = V::splat(tok, 2.9519471149645153)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 2.9519471149645153)
-                        .mul_add(z, -V::splat(tok, 1.5803353241729223))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 2.886768291899834)
-                .mul_add(z, -V::splat(tok, 1.5140393139334793)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691853709753226) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691853709753226)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 2.886768291899834)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 2.886768291899834)
-                                .mul_add(z, -V::splat(tok, 1.5140393139334793))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 2.910273747739425)
-                .mul_add(z, -V::splat(tok, 1.5073725565214458)))
-                .mul_add(p6_3, -(V::splat(tok, 0.3728381350172782) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.3728381350172782)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 2.910273747739425)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 2.910273747739425)
-                                .mul_add(z, -V::splat(tok, 1.5073725565214458))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 2.959042267763341)
-                .mul_add(z, -V::splat(tok, 1.5201354395176379)))
-                .mul_add(p7_3, -(V::splat(tok, 0.4210126814824571) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.4210126814824571)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 2.959042267763341)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 2.959042267763341)
-                                .mul_add(z, -V::splat(tok, 1.5201354395176379))) * p7_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 1.9306232378700259)
-                .mul_add(z, -V::splat(tok, 1.0530672206563778));
-            let p5_4_gz = V::splat(tok, 1.9306232378700259);
-            let p6_4 = (V::splat(tok, 2.899531956242802)
-                .mul_add(z, -V::splat(tok, 1.54100999073044)))
-                .mul_add(p5_4, -V::splat(tok, 0.1156591688774605));
-            let p6_4_gz = V::splat(tok, 2.899531956242802)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 2.899531956242802)
-                        .mul_add(z, -V::splat(tok, 1.54100999073044))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 2.8092448081814125)
-                .mul_add(z, -V::splat(tok, 1.4694511304333542)))
-                .mul_add(p6_4, -(V::splat(tok, 0.2650900770311924) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.2650900770311924)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 2.8092448081814125)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 2.8092448081814125)
-                                .mul_add(z, -V::splat(tok, 1.4694511304333542))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 2.8185012778806584)
-                .mul_add(z, -V::splat(tok, 1.458988896785282)))
-                .mul_add(p7_4, -(V::splat(tok, 0.31671440326955663) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.31671440326955663)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 2.8185012778806584)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 2.8185012778806584)
-                                .mul_add(z, -V::splat(tok, 1.458988896785282))) * p7_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 1.9372907976789833)
-                .mul_add(z, -V::splat(tok, 1.0431565833656065));
-            let p6_5_gz = V::splat(tok, 1.9372907976789833);
-            let p7_5 = (V::splat(tok, 2.859783226301781)
-                .mul_add(z, -V::splat(tok, 1.5105521656876075)))
-                .mul_add(p6_5, -V::splat(tok, 0.09834730877522758));
-            let p7_5_gz = V::splat(tok, 2.859783226301781)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 2.859783226301781)
-                        .mul_add(z, -V::splat(tok, 1.5105521656876075))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 2.7520428421059755)
-                .mul_add(z, -V::splat(tok, 1.4353792078435088)))
-                .mul_add(p7_5, -(V::splat(tok, 0.2273626610065359) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.2273626610065359)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 2.7520428421059755)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 2.7520428421059755)
-                                .mul_add(z, -V::splat(tok, 1.4353792078435088))) * p7_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 1.941509510276027)
-                .mul_add(z, -V::splat(tok, 1.035471738813881));
-            let p7_6_gz = V::splat(tok, 1.941509510276027);
-            let p8_6 = (V::splat(tok, 2.8286847111157187)
-                .mul_add(z, -V::splat(tok, 1.48644608348826)))
-                .mul_add(p7_6, -V::splat(tok, 0.08542983972761099));
-            let p8_6_gz = V::splat(tok, 2.8286847111157187)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 2.8286847111157187)
-                        .mul_add(z, -V::splat(tok, 1.48644608348826))) * p7_6_gz,
-                );
-            let p8_7 = V::splat(tok, 1.9443443495449788)
-                .mul_add(z, -V::splat(tok, 1.029358773288518));
-            let p8_7_gz = V::splat(tok, 1.9443443495449788);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641895835477563) * c3);
-            let o9_gx = V::splat(tok, 0.5641895835477563) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641895835477563) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz * c2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = p3_1 * xs_gy;
-            let o11_gz = p3_1_gz * xs;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = p3_1 * ys_gx;
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz * ys;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz * s2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641895835477563) * s3);
-            let o15_gx = V::splat(tok, 0.5641895835477563) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641895835477563) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641895835477563) * c4);
-            let o16_gx = V::splat(tok, 0.5641895835477563) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641895835477563) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz * c3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz * c2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = p4_1 * xs_gy;
-            let o19_gz = p4_1_gz * xs;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = p4_1 * ys_gx;
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz * ys;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz * s2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz * s3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641895835477563) * s4);
-            let o24_gx = V::splat(tok, 0.5641895835477563) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641895835477563) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641895835477563) * c5);
-            let o25_gx = V::splat(tok, 0.5641895835477563) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641895835477563) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz * c4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz * c3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz * c2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = p5_1 * xs_gy;
-            let o29_gz = p5_1_gz * xs;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = p5_1 * ys_gx;
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz * ys;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz * s2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz * s3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz * s4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641895835477563) * s5);
-            let o35_gx = V::splat(tok, 0.5641895835477563) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641895835477563) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641895835477563) * c6);
-            let o36_gx = V::splat(tok, 0.5641895835477563) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641895835477563) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz * c5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz * c4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz * c3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz * c2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = p6_1 * xs_gy;
-            let o41_gz = p6_1_gz * xs;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = p6_1 * ys_gx;
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz * ys;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz * s2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz * s3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz * s4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz * s5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641895835477563) * s6);
-            let o48_gx = V::splat(tok, 0.5641895835477563) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641895835477563) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 0.5641895835477563) * c7);
-            let o49_gx = V::splat(tok, 0.5641895835477563) * c7_gx;
-            let o49_gy = V::splat(tok, 0.5641895835477563) * c7_gy;
-            let o49_gz = V::splat(tok, 0.0);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * c6);
-            let o50_gx = p7_6 * c6_gx;
-            let o50_gy = p7_6 * c6_gy;
-            let o50_gz = p7_6_gz * c6;
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * c5);
-            let o51_gx = p7_5 * c5_gx;
-            let o51_gy = p7_5 * c5_gy;
-            let o51_gz = p7_5_gz * c5;
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * c4);
-            let o52_gx = p7_4 * c4_gx;
-            let o52_gy = p7_4 * c4_gy;
-            let o52_gz = p7_4_gz * c4;
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * c3);
-            let o53_gx = p7_3 * c3_gx;
-            let o53_gy = p7_3 * c3_gy;
-            let o53_gz = p7_3_gz * c3;
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * c2);
-            let o54_gx = p7_2 * c2_gx;
-            let o54_gy = p7_2 * c2_gy;
-            let o54_gz = p7_2_gz * c2;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * xs);
-            let o55_gx = p7_1 * xs_gx;
-            let o55_gy = p7_1 * xs_gy;
-            let o55_gz = p7_1_gz * xs;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * ys);
-            let o57_gx = p7_1 * ys_gx;
-            let o57_gy = p7_1 * ys_gy;
-            let o57_gz = p7_1_gz * ys;
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * s2);
-            let o58_gx = p7_2 * s2_gx;
-            let o58_gy = p7_2 * s2_gy;
-            let o58_gz = p7_2_gz * s2;
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * s3);
-            let o59_gx = p7_3 * s3_gx;
-            let o59_gy = p7_3 * s3_gy;
-            let o59_gz = p7_3_gz * s3;
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * s4);
-            let o60_gx = p7_4 * s4_gx;
-            let o60_gy = p7_4 * s4_gy;
-            let o60_gz = p7_4_gz * s4;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * s5);
-            let o61_gx = p7_5 * s5_gx;
-            let o61_gy = p7_5 * s5_gy;
-            let o61_gz = p7_5_gz * s5;
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * s6);
-            let o62_gx = p7_6 * s6_gx;
-            let o62_gy = p7_6 * s6_gy;
-            let o62_gz = p7_6_gz * s6;
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 0.5641895835477563) * s7);
-            let o63_gx = V::splat(tok, 0.5641895835477563) * s7_gx;
-            let o63_gy = V::splat(tok, 0.5641895835477563) * s7_gy;
-            let o63_gz = V::splat(tok, 0.0);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.5641895835477563) * c8);
-            let o64_gx = V::splat(tok, 0.5641895835477563) * c8_gx;
-            let o64_gy = V::splat(tok, 0.5641895835477563) * c8_gy;
-            let o64_gz = V::splat(tok, 0.0);
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * c7);
-            let o65_gx = p8_7 * c7_gx;
-            let o65_gy = p8_7 * c7_gy;
-            let o65_gz = p8_7_gz * c7;
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * c6);
-            let o66_gx = p8_6 * c6_gx;
-            let o66_gy = p8_6 * c6_gy;
-            let o66_gz = p8_6_gz * c6;
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * c5);
-            let o67_gx = p8_5 * c5_gx;
-            let o67_gy = p8_5 * c5_gy;
-            let o67_gz = p8_5_gz * c5;
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * c4);
-            let o68_gx = p8_4 * c4_gx;
-            let o68_gy = p8_4 * c4_gy;
-            let o68_gz = p8_4_gz * c4;
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * c3);
-            let o69_gx = p8_3 * c3_gx;
-            let o69_gy = p8_3 * c3_gy;
-            let o69_gz = p8_3_gz * c3;
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * c2);
-            let o70_gx = p8_2 * c2_gx;
-            let o70_gy = p8_2 * c2_gy;
-            let o70_gz = p8_2_gz * c2;
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * xs);
-            let o71_gx = p8_1 * xs_gx;
-            let o71_gy = p8_1 * xs_gy;
-            let o71_gz = p8_1_gz * xs;
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * ys);
-            let o73_gx = p8_1 * ys_gx;
-            let o73_gy = p8_1 * ys_gy;
-            let o73_gz = p8_1_gz * ys;
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * s2);
-            let o74_gx = p8_2 * s2_gx;
-            let o74_gy = p8_2 * s2_gy;
-            let o74_gz = p8_2_gz * s2;
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * s3);
-            let o75_gx = p8_3 * s3_gx;
-            let o75_gy = p8_3 * s3_gy;
-            let o75_gz = p8_3_gz * s3;
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * s4);
-            let o76_gx = p8_4 * s4_gx;
-            let o76_gy = p8_4 * s4_gy;
-            let o76_gz = p8_4_gz * s4;
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * s5);
-            let o77_gx = p8_5 * s5_gx;
-            let o77_gy = p8_5 * s5_gy;
-            let o77_gz = p8_5_gz * s5;
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * s6);
-            let o78_gx = p8_6 * s6_gx;
-            let o78_gy = p8_6 * s6_gy;
-            let o78_gz = p8_6_gz * s6;
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * s7);
-            let o79_gx = p8_7 * s7_gx;
-            let o79_gy = p8_7 * s7_gy;
-            let o79_gz = p8_7_gz * s7;
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.5641895835477563) * s8);
-            let o80_gx = V::splat(tok, 0.5641895835477563) * s8_gx;
-            let o80_gy = V::splat(tok, 0.5641895835477563) * s8_gy;
-            let o80_gz = V::splat(tok, 0.0);
+            out.put(320, V::splat(tok, T::from_f64(0.5641895835477563)) * s8);
+            let o80_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(0.0));
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
@@ -7946,10 +4589,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified9`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient9;
-    impl Body<f32> for MakhotkinModifiedGradient9 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient9 {
         const N: usize = 400;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -7959,46 +4602,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -8064,456 +4751,588 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, s8_gx.mul_add(xs, c8_gx.mul_add(ys, c8 * ys_gx)));
             let s9_gy = s8
                 .mul_add(xs_gy, s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                .mul_add(p6_0, -(V::splat(tok, 0.86538464) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.86538464)
+            let p7_0 = (V::splat(tok, T::from_f64(3.75))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8846153846153846))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.8653846153846154)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.8653846153846154))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 3.75)
+                    V::splat(tok, T::from_f64(3.75))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                                * p6_0_gz,
+                            (V::splat(tok, T::from_f64(3.75))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8846153846153846)),
+                                )) * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 3.7777777).mul_add(z, -V::splat(tok, 1.8962963)))
-                .mul_add(p7_0, -(V::splat(tok, 0.88148147) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.88148147)
+            let p8_0 = (V::splat(tok, T::from_f64(3.7777777777777777))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8962962962962964))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.8814814814814815)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.8814814814814815))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 3.7777777)
+                    V::splat(tok, T::from_f64(3.7777777777777777))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 3.7777777)
-                                .mul_add(z, -V::splat(tok, 1.8962963))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(3.7777777777777777))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8962962962962964)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p9_0 = (V::splat(tok, 3.8).mul_add(z, -V::splat(tok, 1.9058824)))
-                .mul_add(p8_0, -(V::splat(tok, 0.89411765) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.89411765)
+            let p9_0 = (V::splat(tok, T::from_f64(3.8))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9058823529411764))))
+                .mul_add(p8_0, -(V::splat(tok, T::from_f64(0.8941176470588236)) * p7_0));
+            let p9_0_gz = V::splat(tok, T::from_f64(0.8941176470588236))
                 .neg_mul_add(
                     p7_0_gz,
-                    V::splat(tok, 3.8)
+                    V::splat(tok, T::from_f64(3.8))
                         .mul_add(
                             p8_0,
-                            (V::splat(tok, 3.8).mul_add(z, -V::splat(tok, 1.9058824)))
-                                * p8_0_gz,
+                            (V::splat(tok, T::from_f64(3.8))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9058823529411764)),
+                                )) * p8_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            let p3_1 = (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124892));
-            let p3_1_gz = V::splat(tok, 3.130495)
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            let p3_1 = (V::splat(tok, T::from_f64(3.1304951684997055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.23124891541124432)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.1304951684997055))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
+                    (V::splat(tok, T::from_f64(3.1304951684997055))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.1749015).mul_add(z, -V::splat(tok, 1.6630437)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709254) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709254)
+            let p4_1 = (V::splat(tok, T::from_f64(3.1749015732775088))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6630436812405998))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.50709255283711)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.50709255283711))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.1749015)
+                    V::splat(tok, T::from_f64(3.1749015732775088))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.1749015)
-                                .mul_add(z, -V::splat(tok, 1.6630437))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.1749015732775088))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6630436812405998)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.2465475).mul_add(z, -V::splat(tok, 1.6724638)))
-                .mul_add(p4_1, -(V::splat(tok, 0.57263714) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.57263714)
+            let p5_1 = (V::splat(tok, T::from_f64(3.246547348555254))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6724637856193734))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.5726371269248889)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.5726371269248889))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.2465475)
+                    V::splat(tok, T::from_f64(3.246547348555254))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.2465475)
-                                .mul_add(z, -V::splat(tok, 1.6724638))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.246547348555254))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6724637856193734)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.3163855).mul_add(z, -V::splat(tok, 1.69298)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228729) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228729)
+            let p6_1 = (V::splat(tok, T::from_f64(3.3163854870042924))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6929800038553382))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.6228728724574081)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.6228728724574081))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.3163855)
+                    V::splat(tok, T::from_f64(3.3163854870042924))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.3163855)
-                                .mul_add(z, -V::splat(tok, 1.69298))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.3163854870042924))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6929800038553382)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 3.3783197).mul_add(z, -V::splat(tok, 1.7151469)))
-                .mul_add(p6_1, -(V::splat(tok, 0.66294736) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.66294736)
+            let p7_1 = (V::splat(tok, T::from_f64(3.378319623460881))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7151468857570626))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.6629473473199687)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.6629473473199687))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 3.3783197)
+                    V::splat(tok, T::from_f64(3.378319623460881))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 3.3783197)
-                                .mul_add(z, -V::splat(tok, 1.7151469))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(3.378319623460881))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.7151468857570626)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 3.4318552).mul_add(z, -V::splat(tok, 1.736115)))
-                .mul_add(p7_1, -(V::splat(tok, 0.69563425) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.69563425)
+            let p8_1 = (V::splat(tok, T::from_f64(3.431855201172708))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.736114984122664))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.6956342262598829)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.6956342262598829))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 3.4318552)
+                    V::splat(tok, T::from_f64(3.431855201172708))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 3.4318552)
-                                .mul_add(z, -V::splat(tok, 1.736115))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(3.431855201172708))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.736114984122664))))
+                                * p7_1_gz,
                         ),
                 );
-            let p9_1 = (V::splat(tok, 3.477908).mul_add(z, -V::splat(tok, 1.7551053)))
-                .mul_add(p8_1, -(V::splat(tok, 0.7227486) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.7227486)
+            let p9_1 = (V::splat(tok, T::from_f64(3.4779080142873466))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.755105282751819))))
+                .mul_add(p8_1, -(V::splat(tok, T::from_f64(0.7227485895867295)) * p7_1));
+            let p9_1_gz = V::splat(tok, T::from_f64(0.7227485895867295))
                 .neg_mul_add(
                     p7_1_gz,
-                    V::splat(tok, 3.477908)
+                    V::splat(tok, T::from_f64(3.4779080142873466))
                         .mul_add(
                             p8_1,
-                            (V::splat(tok, 3.477908)
-                                .mul_add(z, -V::splat(tok, 1.7551053))) * p8_1_gz,
+                            (V::splat(tok, T::from_f64(3.4779080142873466))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.755105282751819))))
+                                * p8_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 1.8971953).mul_add(z, -V::splat(tok, 1.0841117));
-            let p3_2_gz = V::splat(tok, 1.8971953);
-            let p4_2 = (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562626));
-            let p4_2_gz = V::splat(tok, 3.024003)
+            let p3_2 = V::splat(tok, T::from_f64(1.8971953646008266))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.084111636914758)));
+            let p3_2_gz = V::splat(tok, T::from_f64(1.8971953646008266));
+            let p4_2 = (V::splat(tok, T::from_f64(3.0240029774813206))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.17562625810459162)));
+            let p4_2_gz = V::splat(tok, T::from_f64(3.0240029774813206))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
+                    (V::splat(tok, T::from_f64(3.0240029774813206))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 2.9983811).mul_add(z, -V::splat(tok, 1.5749072)))
-                .mul_add(p4_2, -(V::splat(tok, 0.39178884) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.39178884)
+            let p5_2 = (V::splat(tok, T::from_f64(2.9983810747730786))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5749072311939403))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.391788846198531)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.391788846198531))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 2.9983811)
+                    V::splat(tok, T::from_f64(2.9983810747730786))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 2.9983811)
-                                .mul_add(z, -V::splat(tok, 1.5749072))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(2.9983810747730786))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5749072311939403)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 3.0415459).mul_add(z, -V::splat(tok, 1.5739468)))
-                .mul_add(p5_2, -(V::splat(tok, 0.4522172) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.4522172)
+            let p6_2 = (V::splat(tok, T::from_f64(3.041545879172873))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5739468185929553))))
+                .mul_add(
+                    p5_2,
+                    -(V::splat(tok, T::from_f64(0.45221720341318944)) * p4_2),
+                );
+            let p6_2_gz = V::splat(tok, T::from_f64(0.45221720341318944))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 3.0415459)
+                    V::splat(tok, T::from_f64(3.041545879172873))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 3.0415459)
-                                .mul_add(z, -V::splat(tok, 1.5739468))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(3.041545879172873))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5739468185929553)),
+                                )) * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 3.1010098).mul_add(z, -V::splat(tok, 1.5902615)))
-                .mul_add(p6_2, -(V::splat(tok, 0.50228864) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.50228864)
+            let p7_2 = (V::splat(tok, T::from_f64(3.1010099132650852))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.590261493982095))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.5022886112821943)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.5022886112821943))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 3.1010098)
+                    V::splat(tok, T::from_f64(3.1010099132650852))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 3.1010098)
-                                .mul_add(z, -V::splat(tok, 1.5902615))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(3.1010099132650852))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.590261493982095))))
+                                * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 3.1613922).mul_add(z, -V::splat(tok, 1.6116902)))
-                .mul_add(p7_2, -(V::splat(tok, 0.54463935) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.54463935)
+            let p8_2 = (V::splat(tok, T::from_f64(3.1613922029807258))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6116901426960564))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.5446393645090098)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.5446393645090098))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 3.1613922)
+                    V::splat(tok, T::from_f64(3.1613922029807258))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 3.1613922)
-                                .mul_add(z, -V::splat(tok, 1.6116902))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(3.1613922029807258))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6116901426960564)),
+                                )) * p7_2_gz,
                         ),
                 );
-            let p9_2 = (V::splat(tok, 3.2178788).mul_add(z, -V::splat(tok, 1.6338456)))
-                .mul_add(p8_2, -(V::splat(tok, 0.58081007) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.58081007)
+            let p9_2 = (V::splat(tok, T::from_f64(3.217878774869758))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.633845569902911))))
+                .mul_add(p8_2, -(V::splat(tok, T::from_f64(0.5808100980576886)) * p7_2));
+            let p9_2_gz = V::splat(tok, T::from_f64(0.5808100980576886))
                 .neg_mul_add(
                     p7_2_gz,
-                    V::splat(tok, 3.2178788)
+                    V::splat(tok, T::from_f64(3.217878774869758))
                         .mul_add(
                             p8_2,
-                            (V::splat(tok, 3.2178788)
-                                .mul_add(z, -V::splat(tok, 1.6338456))) * p8_2_gz,
+                            (V::splat(tok, T::from_f64(3.217878774869758))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.633845569902911))))
+                                * p8_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 1.9191926).mul_add(z, -V::splat(tok, 1.0662181));
-            let p4_3_gz = V::splat(tok, 1.9191926);
-            let p5_3 = (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
-                .mul_add(p4_3, -V::splat(tok, 0.1398853));
-            let p5_3_gz = V::splat(tok, 2.9519472)
+            let p4_3 = V::splat(tok, T::from_f64(1.9191925676063077))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0662180931146155)));
+            let p4_3_gz = V::splat(tok, T::from_f64(1.9191925676063077));
+            let p5_3 = (V::splat(tok, T::from_f64(2.9519471149645153))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(0.13988530772856247)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.9519471149645153))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
+                    (V::splat(tok, T::from_f64(2.9519471149645153))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 2.8867683).mul_add(z, -V::splat(tok, 1.5140393)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691855) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691855)
+            let p6_3 = (V::splat(tok, T::from_f64(2.886768291899834))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5140393139334793))))
+                .mul_add(
+                    p5_3,
+                    -(V::splat(tok, T::from_f64(0.31691853709753226)) * p4_3),
+                );
+            let p6_3_gz = V::splat(tok, T::from_f64(0.31691853709753226))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 2.8867683)
+                    V::splat(tok, T::from_f64(2.886768291899834))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 2.8867683)
-                                .mul_add(z, -V::splat(tok, 1.5140393))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(2.886768291899834))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5140393139334793)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 2.9102738).mul_add(z, -V::splat(tok, 1.5073725)))
-                .mul_add(p6_3, -(V::splat(tok, 0.37283814) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.37283814)
+            let p7_3 = (V::splat(tok, T::from_f64(2.910273747739425))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5073725565214458))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.3728381350172782)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.3728381350172782))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 2.9102738)
+                    V::splat(tok, T::from_f64(2.910273747739425))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 2.9102738)
-                                .mul_add(z, -V::splat(tok, 1.5073725))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(2.910273747739425))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5073725565214458)),
+                                )) * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 2.9590423).mul_add(z, -V::splat(tok, 1.5201354)))
-                .mul_add(p7_3, -(V::splat(tok, 0.42101267) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.42101267)
+            let p8_3 = (V::splat(tok, T::from_f64(2.959042267763341))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5201354395176379))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.4210126814824571)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.4210126814824571))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 2.9590423)
+                    V::splat(tok, T::from_f64(2.959042267763341))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 2.9590423)
-                                .mul_add(z, -V::splat(tok, 1.5201354))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(2.959042267763341))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5201354395176379)),
+                                )) * p7_3_gz,
                         ),
                 );
-            let p9_3 = (V::splat(tok, 3.0138552).mul_add(z, -V::splat(tok, 1.5395855)))
-                .mul_add(p8_3, -(V::splat(tok, 0.46287844) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.46287844)
+            let p9_3 = (V::splat(tok, T::from_f64(3.0138551574606534))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5395854519535845))))
+                .mul_add(p8_3, -(V::splat(tok, T::from_f64(0.4628784498188207)) * p7_3));
+            let p9_3_gz = V::splat(tok, T::from_f64(0.4628784498188207))
                 .neg_mul_add(
                     p7_3_gz,
-                    V::splat(tok, 3.0138552)
+                    V::splat(tok, T::from_f64(3.0138551574606534))
                         .mul_add(
                             p8_3,
-                            (V::splat(tok, 3.0138552)
-                                .mul_add(z, -V::splat(tok, 1.5395855))) * p8_3_gz,
+                            (V::splat(tok, T::from_f64(3.0138551574606534))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5395854519535845)),
+                                )) * p8_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 1.9306233).mul_add(z, -V::splat(tok, 1.0530672));
-            let p5_4_gz = V::splat(tok, 1.9306233);
-            let p6_4 = (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
-                .mul_add(p5_4, -V::splat(tok, 0.11565917));
-            let p6_4_gz = V::splat(tok, 2.8995318)
+            let p5_4 = V::splat(tok, T::from_f64(1.9306232378700259))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0530672206563778)));
+            let p5_4_gz = V::splat(tok, T::from_f64(1.9306232378700259));
+            let p6_4 = (V::splat(tok, T::from_f64(2.899531956242802))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.1156591688774605)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.899531956242802))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
+                    (V::splat(tok, T::from_f64(2.899531956242802))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 2.8092449).mul_add(z, -V::splat(tok, 1.4694512)))
-                .mul_add(p6_4, -(V::splat(tok, 0.26509008) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.26509008)
+            let p7_4 = (V::splat(tok, T::from_f64(2.8092448081814125))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4694511304333542))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.2650900770311924)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.2650900770311924))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 2.8092449)
+                    V::splat(tok, T::from_f64(2.8092448081814125))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 2.8092449)
-                                .mul_add(z, -V::splat(tok, 1.4694512))) * p6_4_gz,
+                            (V::splat(tok, T::from_f64(2.8092448081814125))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4694511304333542)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 2.8185012).mul_add(z, -V::splat(tok, 1.4589889)))
-                .mul_add(p7_4, -(V::splat(tok, 0.3167144) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.3167144)
+            let p8_4 = (V::splat(tok, T::from_f64(2.8185012778806584))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.458988896785282))))
+                .mul_add(
+                    p7_4,
+                    -(V::splat(tok, T::from_f64(0.31671440326955663)) * p6_4),
+                );
+            let p8_4_gz = V::splat(tok, T::from_f64(0.31671440326955663))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 2.8185012)
+                    V::splat(tok, T::from_f64(2.8185012778806584))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 2.8185012)
-                                .mul_add(z, -V::splat(tok, 1.4589889))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(2.8185012778806584))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.458988896785282))))
+                                * p7_4_gz,
                         ),
                 );
-            let p9_4 = (V::splat(tok, 2.85791).mul_add(z, -V::splat(tok, 1.468771)))
-                .mul_add(p8_4, -(V::splat(tok, 0.36233667) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.36233667)
+            let p9_4 = (V::splat(tok, T::from_f64(2.857909830072952))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4687709962604028))))
+                .mul_add(p8_4, -(V::splat(tok, T::from_f64(0.3623366526147683)) * p7_4));
+            let p9_4_gz = V::splat(tok, T::from_f64(0.3623366526147683))
                 .neg_mul_add(
                     p7_4_gz,
-                    V::splat(tok, 2.85791)
+                    V::splat(tok, T::from_f64(2.857909830072952))
                         .mul_add(
                             p8_4,
-                            (V::splat(tok, 2.85791).mul_add(z, -V::splat(tok, 1.468771)))
-                                * p8_4_gz,
+                            (V::splat(tok, T::from_f64(2.857909830072952))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4687709962604028)),
+                                )) * p8_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 1.9372908).mul_add(z, -V::splat(tok, 1.0431566));
-            let p6_5_gz = V::splat(tok, 1.9372908);
-            let p7_5 = (V::splat(tok, 2.8597832).mul_add(z, -V::splat(tok, 1.5105522)))
-                .mul_add(p6_5, -V::splat(tok, 0.098347306));
-            let p7_5_gz = V::splat(tok, 2.8597832)
+            let p6_5 = V::splat(tok, T::from_f64(1.9372907976789833))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0431565833656065)));
+            let p6_5_gz = V::splat(tok, T::from_f64(1.9372907976789833));
+            let p7_5 = (V::splat(tok, T::from_f64(2.859783226301781))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5105521656876075))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(0.09834730877522758)));
+            let p7_5_gz = V::splat(tok, T::from_f64(2.859783226301781))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 2.8597832).mul_add(z, -V::splat(tok, 1.5105522)))
+                    (V::splat(tok, T::from_f64(2.859783226301781))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5105521656876075))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 2.7520428).mul_add(z, -V::splat(tok, 1.4353793)))
-                .mul_add(p7_5, -(V::splat(tok, 0.22736266) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.22736266)
+            let p8_5 = (V::splat(tok, T::from_f64(2.7520428421059755))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4353792078435088))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.2273626610065359)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.2273626610065359))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 2.7520428)
+                    V::splat(tok, T::from_f64(2.7520428421059755))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 2.7520428)
-                                .mul_add(z, -V::splat(tok, 1.4353793))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(2.7520428421059755))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4353792078435088)),
+                                )) * p7_5_gz,
                         ),
                 );
-            let p9_5 = (V::splat(tok, 2.750343).mul_add(z, -V::splat(tok, 1.4220041)))
-                .mul_add(p8_5, -(V::splat(tok, 0.27500054) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.27500054)
+            let p9_5 = (V::splat(tok, T::from_f64(2.7503431561099028))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.422004046657442))))
+                .mul_add(p8_5, -(V::splat(tok, T::from_f64(0.2750005296163594)) * p7_5));
+            let p9_5_gz = V::splat(tok, T::from_f64(0.2750005296163594))
                 .neg_mul_add(
                     p7_5_gz,
-                    V::splat(tok, 2.750343)
+                    V::splat(tok, T::from_f64(2.7503431561099028))
                         .mul_add(
                             p8_5,
-                            (V::splat(tok, 2.750343)
-                                .mul_add(z, -V::splat(tok, 1.4220041))) * p8_5_gz,
+                            (V::splat(tok, T::from_f64(2.7503431561099028))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.422004046657442))))
+                                * p8_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 1.9415095).mul_add(z, -V::splat(tok, 1.0354718));
-            let p7_6_gz = V::splat(tok, 1.9415095);
-            let p8_6 = (V::splat(tok, 2.8286848).mul_add(z, -V::splat(tok, 1.4864461)))
-                .mul_add(p7_6, -V::splat(tok, 0.08542984));
-            let p8_6_gz = V::splat(tok, 2.8286848)
+            let p7_6 = V::splat(tok, T::from_f64(1.941509510276027))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.035471738813881)));
+            let p7_6_gz = V::splat(tok, T::from_f64(1.941509510276027));
+            let p8_6 = (V::splat(tok, T::from_f64(2.8286847111157187))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.48644608348826))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(0.08542983972761099)));
+            let p8_6_gz = V::splat(tok, T::from_f64(2.8286847111157187))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 2.8286848).mul_add(z, -V::splat(tok, 1.4864461)))
+                    (V::splat(tok, T::from_f64(2.8286847111157187))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.48644608348826))))
                         * p7_6_gz,
                 );
-            let p9_6 = (V::splat(tok, 2.7080157).mul_add(z, -V::splat(tok, 1.4085035)))
-                .mul_add(p8_6, -(V::splat(tok, 0.19879211) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.19879211)
+            let p9_6 = (V::splat(tok, T::from_f64(2.708015729504988))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4085035373276718))))
+                .mul_add(
+                    p8_6,
+                    -(V::splat(tok, T::from_f64(0.19879211137140934)) * p7_6),
+                );
+            let p9_6_gz = V::splat(tok, T::from_f64(0.19879211137140934))
                 .neg_mul_add(
                     p7_6_gz,
-                    V::splat(tok, 2.7080157)
+                    V::splat(tok, T::from_f64(2.708015729504988))
                         .mul_add(
                             p8_6,
-                            (V::splat(tok, 2.7080157)
-                                .mul_add(z, -V::splat(tok, 1.4085035))) * p8_6_gz,
+                            (V::splat(tok, T::from_f64(2.708015729504988))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4085035373276718)),
+                                )) * p8_6_gz,
                         ),
                 );
-            let p8_7 = V::splat(tok, 1.9443444).mul_add(z, -V::splat(tok, 1.0293587));
-            let p8_7_gz = V::splat(tok, 1.9443444);
-            let p9_7 = (V::splat(tok, 2.803736).mul_add(z, -V::splat(tok, 1.4669702)))
-                .mul_add(p8_7, -V::splat(tok, 0.07545229));
-            let p9_7_gz = V::splat(tok, 2.803736)
+            let p8_7 = V::splat(tok, T::from_f64(1.9443443495449788))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.029358773288518)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1.9443443495449788));
+            let p9_7 = (V::splat(tok, T::from_f64(2.803735980656952))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4669702189815013))))
+                .mul_add(p8_7, -V::splat(tok, T::from_f64(0.0754522935862463)));
+            let p9_7_gz = V::splat(tok, T::from_f64(2.803735980656952))
                 .mul_add(
                     p8_7,
-                    (V::splat(tok, 2.803736).mul_add(z, -V::splat(tok, 1.4669702)))
+                    (V::splat(tok, T::from_f64(2.803735980656952))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.4669702189815013))))
                         * p8_7_gz,
                 );
-            let p9_8 = V::splat(tok, 1.9463395).mul_add(z, -V::splat(tok, 1.0243893));
-            let p9_8_gz = V::splat(tok, 1.9463395);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p9_8 = V::splat(tok, T::from_f64(1.9463394967658718))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.024389208824143)));
+            let p9_8_gz = V::splat(tok, T::from_f64(1.9463394967658718));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -8527,8 +5346,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -8542,18 +5361,18 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641896) * c3);
-            let o9_gx = V::splat(tok, 0.5641896) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641896) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, V::splat(tok, T::from_f64(0.5641895835477563)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -8575,8 +5394,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -8598,18 +5417,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641896) * s3);
-            let o15_gx = V::splat(tok, 0.5641896) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641896) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, V::splat(tok, T::from_f64(0.5641895835477563)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641896) * c4);
-            let o16_gx = V::splat(tok, 0.5641896) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641896) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.5641895835477563)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -8639,8 +5458,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -8670,18 +5489,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641896) * s4);
-            let o24_gx = V::splat(tok, 0.5641896) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641896) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.5641895835477563)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641896) * c5);
-            let o25_gx = V::splat(tok, 0.5641896) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641896) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, V::splat(tok, T::from_f64(0.5641895835477563)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -8719,8 +5538,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -8758,18 +5577,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641896) * s5);
-            let o35_gx = V::splat(tok, 0.5641896) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641896) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, V::splat(tok, T::from_f64(0.5641895835477563)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641896) * c6);
-            let o36_gx = V::splat(tok, 0.5641896) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641896) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.5641895835477563)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -8815,8 +5634,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -8862,18 +5681,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641896) * s6);
-            let o48_gx = V::splat(tok, 0.5641896) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641896) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.5641895835477563)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 0.5641896) * c7);
-            let o49_gx = V::splat(tok, 0.5641896) * c7_gx;
-            let o49_gy = V::splat(tok, 0.5641896) * c7_gy;
-            let o49_gz = V::splat(tok, 0.0);
+            out.put(196, V::splat(tok, T::from_f64(0.5641895835477563)) * c7);
+            let o49_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(0.0));
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -8927,8 +5746,8 @@ pub(crate) mod batch {
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
@@ -8982,18 +5801,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 0.5641896) * s7);
-            let o63_gx = V::splat(tok, 0.5641896) * s7_gx;
-            let o63_gy = V::splat(tok, 0.5641896) * s7_gy;
-            let o63_gz = V::splat(tok, 0.0);
+            out.put(252, V::splat(tok, T::from_f64(0.5641895835477563)) * s7);
+            let o63_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(0.0));
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.5641896) * c8);
-            let o64_gx = V::splat(tok, 0.5641896) * c8_gx;
-            let o64_gy = V::splat(tok, 0.5641896) * c8_gy;
-            let o64_gz = V::splat(tok, 0.0);
+            out.put(256, V::splat(tok, T::from_f64(0.5641895835477563)) * c8);
+            let o64_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(0.0));
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -9055,8 +5874,8 @@ pub(crate) mod batch {
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
@@ -9118,18 +5937,18 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.5641896) * s8);
-            let o80_gx = V::splat(tok, 0.5641896) * s8_gx;
-            let o80_gy = V::splat(tok, 0.5641896) * s8_gy;
-            let o80_gz = V::splat(tok, 0.0);
+            out.put(320, V::splat(tok, T::from_f64(0.5641895835477563)) * s8);
+            let o80_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(0.0));
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
             out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 0.5641896) * c9);
-            let o81_gx = V::splat(tok, 0.5641896) * c9_gx;
-            let o81_gy = V::splat(tok, 0.5641896) * c9_gy;
-            let o81_gz = V::splat(tok, 0.0);
+            out.put(324, V::splat(tok, T::from_f64(0.5641895835477563)) * c9);
+            let o81_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c9_gx;
+            let o81_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c9_gy;
+            let o81_gz = V::splat(tok, T::from_f64(0.0));
             let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
             out.put(325, o81_gd.neg_mul_add(x, o81_gx));
             out.put(326, o81_gd.neg_mul_add(y, o81_gy));
@@ -9199,8 +6018,8 @@ pub(crate) mod batch {
             out.put(358, o89_gd.neg_mul_add(y, o89_gy));
             out.put(359, o89_gd.neg_mul_add(z, o89_gz));
             out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
+            let o90_gx = V::splat(tok, T::from_f64(0.0));
+            let o90_gy = V::splat(tok, T::from_f64(0.0));
             let o90_gz = p9_0_gz;
             let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
             out.put(361, o90_gd.neg_mul_add(x, o90_gx));
@@ -9270,1388 +6089,10 @@ pub(crate) mod batch {
             out.put(393, o98_gd.neg_mul_add(x, o98_gx));
             out.put(394, o98_gd.neg_mul_add(y, o98_gy));
             out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 0.5641896) * s9);
-            let o99_gx = V::splat(tok, 0.5641896) * s9_gx;
-            let o99_gy = V::splat(tok, 0.5641896) * s9_gy;
-            let o99_gz = V::splat(tok, 0.0);
-            let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
-            out.put(397, o99_gd.neg_mul_add(x, o99_gx));
-            out.put(398, o99_gd.neg_mul_add(y, o99_gy));
-            out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient9 {
-        const N: usize = 400;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = c2_gx.mul_add(xs, c2 * xs_gx) - (s2_gx.mul_add(ys, s2 * ys_gx));
-            let c3_gy = c2_gy.mul_add(xs, c2 * xs_gy) - (s2_gy.mul_add(ys, s2 * ys_gy));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2
-                .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
-            let s3_gy = s2
-                .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = c3_gx.mul_add(xs, c3 * xs_gx) - (s3_gx.mul_add(ys, s3 * ys_gx));
-            let c4_gy = c3_gy.mul_add(xs, c3 * xs_gy) - (s3_gy.mul_add(ys, s3 * ys_gy));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3
-                .mul_add(xs_gx, s3_gx.mul_add(xs, c3_gx.mul_add(ys, c3 * ys_gx)));
-            let s4_gy = s3
-                .mul_add(xs_gy, s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = c4_gx.mul_add(xs, c4 * xs_gx) - (s4_gx.mul_add(ys, s4 * ys_gx));
-            let c5_gy = c4_gy.mul_add(xs, c4 * xs_gy) - (s4_gy.mul_add(ys, s4 * ys_gy));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4
-                .mul_add(xs_gx, s4_gx.mul_add(xs, c4_gx.mul_add(ys, c4 * ys_gx)));
-            let s5_gy = s4
-                .mul_add(xs_gy, s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = c5_gx.mul_add(xs, c5 * xs_gx) - (s5_gx.mul_add(ys, s5 * ys_gx));
-            let c6_gy = c5_gy.mul_add(xs, c5 * xs_gy) - (s5_gy.mul_add(ys, s5 * ys_gy));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5
-                .mul_add(xs_gx, s5_gx.mul_add(xs, c5_gx.mul_add(ys, c5 * ys_gx)));
-            let s6_gy = s5
-                .mul_add(xs_gy, s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = c6_gx.mul_add(xs, c6 * xs_gx) - (s6_gx.mul_add(ys, s6 * ys_gx));
-            let c7_gy = c6_gy.mul_add(xs, c6 * xs_gy) - (s6_gy.mul_add(ys, s6 * ys_gy));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6
-                .mul_add(xs_gx, s6_gx.mul_add(xs, c6_gx.mul_add(ys, c6 * ys_gx)));
-            let s7_gy = s6
-                .mul_add(xs_gy, s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = c7_gx.mul_add(xs, c7 * xs_gx) - (s7_gx.mul_add(ys, s7 * ys_gx));
-            let c8_gy = c7_gy.mul_add(xs, c7 * xs_gy) - (s7_gy.mul_add(ys, s7 * ys_gy));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7
-                .mul_add(xs_gx, s7_gx.mul_add(xs, c7_gx.mul_add(ys, c7 * ys_gx)));
-            let s8_gy = s7
-                .mul_add(xs_gy, s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy)));
-            let c9 = c8.mul_add(xs, -(s8 * ys));
-            let c9_gx = c8_gx.mul_add(xs, c8 * xs_gx) - (s8_gx.mul_add(ys, s8 * ys_gx));
-            let c9_gy = c8_gy.mul_add(xs, c8 * xs_gy) - (s8_gy.mul_add(ys, s8 * ys_gy));
-            let s9 = c8.mul_add(ys, s8 * xs);
-            let s9_gx = s8
-                .mul_add(xs_gx, s8_gx.mul_add(xs, c8_gx.mul_add(ys, c8 * ys_gx)));
-            let s9_gy = s8
-                .mul_add(xs_gy, s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 3.75)
-                .mul_add(z, -V::splat(tok, 1.8846153846153846)))
-                .mul_add(p6_0, -(V::splat(tok, 0.8653846153846154) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.8653846153846154)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 3.75)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 3.75)
-                                .mul_add(z, -V::splat(tok, 1.8846153846153846))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 3.7777777777777777)
-                .mul_add(z, -V::splat(tok, 1.8962962962962964)))
-                .mul_add(p7_0, -(V::splat(tok, 0.8814814814814815) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.8814814814814815)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 3.7777777777777777)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 3.7777777777777777)
-                                .mul_add(z, -V::splat(tok, 1.8962962962962964))) * p7_0_gz,
-                        ),
-                );
-            let p9_0 = (V::splat(tok, 3.8)
-                .mul_add(z, -V::splat(tok, 1.9058823529411764)))
-                .mul_add(p8_0, -(V::splat(tok, 0.8941176470588236) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.8941176470588236)
-                .neg_mul_add(
-                    p7_0_gz,
-                    V::splat(tok, 3.8)
-                        .mul_add(
-                            p8_0,
-                            (V::splat(tok, 3.8)
-                                .mul_add(z, -V::splat(tok, 1.9058823529411764))) * p8_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            let p3_1 = (V::splat(tok, 3.1304951684997055)
-                .mul_add(z, -V::splat(tok, 1.6994116628998401)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124891541124432));
-            let p3_1_gz = V::splat(tok, 3.1304951684997055)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.1304951684997055)
-                        .mul_add(z, -V::splat(tok, 1.6994116628998401))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.1749015732775088)
-                .mul_add(z, -V::splat(tok, 1.6630436812405998)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709255283711) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709255283711)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.1749015732775088)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.1749015732775088)
-                                .mul_add(z, -V::splat(tok, 1.6630436812405998))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.246547348555254)
-                .mul_add(z, -V::splat(tok, 1.6724637856193734)))
-                .mul_add(p4_1, -(V::splat(tok, 0.5726371269248889) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.5726371269248889)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.246547348555254)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.246547348555254)
-                                .mul_add(z, -V::splat(tok, 1.6724637856193734))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.3163854870042924)
-                .mul_add(z, -V::splat(tok, 1.6929800038553382)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228728724574081) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228728724574081)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.3163854870042924)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.3163854870042924)
-                                .mul_add(z, -V::splat(tok, 1.6929800038553382))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 3.378319623460881)
-                .mul_add(z, -V::splat(tok, 1.7151468857570626)))
-                .mul_add(p6_1, -(V::splat(tok, 0.6629473473199687) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.6629473473199687)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 3.378319623460881)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 3.378319623460881)
-                                .mul_add(z, -V::splat(tok, 1.7151468857570626))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 3.431855201172708)
-                .mul_add(z, -V::splat(tok, 1.736114984122664)))
-                .mul_add(p7_1, -(V::splat(tok, 0.6956342262598829) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.6956342262598829)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 3.431855201172708)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 3.431855201172708)
-                                .mul_add(z, -V::splat(tok, 1.736114984122664))) * p7_1_gz,
-                        ),
-                );
-            let p9_1 = (V::splat(tok, 3.4779080142873466)
-                .mul_add(z, -V::splat(tok, 1.755105282751819)))
-                .mul_add(p8_1, -(V::splat(tok, 0.7227485895867295) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.7227485895867295)
-                .neg_mul_add(
-                    p7_1_gz,
-                    V::splat(tok, 3.4779080142873466)
-                        .mul_add(
-                            p8_1,
-                            (V::splat(tok, 3.4779080142873466)
-                                .mul_add(z, -V::splat(tok, 1.755105282751819))) * p8_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 1.8971953646008266)
-                .mul_add(z, -V::splat(tok, 1.084111636914758));
-            let p3_2_gz = V::splat(tok, 1.8971953646008266);
-            let p4_2 = (V::splat(tok, 3.0240029774813206)
-                .mul_add(z, -V::splat(tok, 1.632001606894681)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562625810459162));
-            let p4_2_gz = V::splat(tok, 3.0240029774813206)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 3.0240029774813206)
-                        .mul_add(z, -V::splat(tok, 1.632001606894681))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 2.9983810747730786)
-                .mul_add(z, -V::splat(tok, 1.5749072311939403)))
-                .mul_add(p4_2, -(V::splat(tok, 0.391788846198531) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.391788846198531)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 2.9983810747730786)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 2.9983810747730786)
-                                .mul_add(z, -V::splat(tok, 1.5749072311939403))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 3.041545879172873)
-                .mul_add(z, -V::splat(tok, 1.5739468185929553)))
-                .mul_add(p5_2, -(V::splat(tok, 0.45221720341318944) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.45221720341318944)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 3.041545879172873)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 3.041545879172873)
-                                .mul_add(z, -V::splat(tok, 1.5739468185929553))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 3.1010099132650852)
-                .mul_add(z, -V::splat(tok, 1.590261493982095)))
-                .mul_add(p6_2, -(V::splat(tok, 0.5022886112821943) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.5022886112821943)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 3.1010099132650852)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 3.1010099132650852)
-                                .mul_add(z, -V::splat(tok, 1.590261493982095))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 3.1613922029807258)
-                .mul_add(z, -V::splat(tok, 1.6116901426960564)))
-                .mul_add(p7_2, -(V::splat(tok, 0.5446393645090098) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.5446393645090098)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 3.1613922029807258)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 3.1613922029807258)
-                                .mul_add(z, -V::splat(tok, 1.6116901426960564))) * p7_2_gz,
-                        ),
-                );
-            let p9_2 = (V::splat(tok, 3.217878774869758)
-                .mul_add(z, -V::splat(tok, 1.633845569902911)))
-                .mul_add(p8_2, -(V::splat(tok, 0.5808100980576886) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.5808100980576886)
-                .neg_mul_add(
-                    p7_2_gz,
-                    V::splat(tok, 3.217878774869758)
-                        .mul_add(
-                            p8_2,
-                            (V::splat(tok, 3.217878774869758)
-                                .mul_add(z, -V::splat(tok, 1.633845569902911))) * p8_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 1.9191925676063077)
-                .mul_add(z, -V::splat(tok, 1.0662180931146155));
-            let p4_3_gz = V::splat(tok, 1.9191925676063077);
-            let p5_3 = (V::splat(tok, 2.9519471149645153)
-                .mul_add(z, -V::splat(tok, 1.5803353241729223)))
-                .mul_add(p4_3, -V::splat(tok, 0.13988530772856247));
-            let p5_3_gz = V::splat(tok, 2.9519471149645153)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 2.9519471149645153)
-                        .mul_add(z, -V::splat(tok, 1.5803353241729223))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 2.886768291899834)
-                .mul_add(z, -V::splat(tok, 1.5140393139334793)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691853709753226) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691853709753226)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 2.886768291899834)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 2.886768291899834)
-                                .mul_add(z, -V::splat(tok, 1.5140393139334793))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 2.910273747739425)
-                .mul_add(z, -V::splat(tok, 1.5073725565214458)))
-                .mul_add(p6_3, -(V::splat(tok, 0.3728381350172782) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.3728381350172782)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 2.910273747739425)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 2.910273747739425)
-                                .mul_add(z, -V::splat(tok, 1.5073725565214458))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 2.959042267763341)
-                .mul_add(z, -V::splat(tok, 1.5201354395176379)))
-                .mul_add(p7_3, -(V::splat(tok, 0.4210126814824571) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.4210126814824571)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 2.959042267763341)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 2.959042267763341)
-                                .mul_add(z, -V::splat(tok, 1.5201354395176379))) * p7_3_gz,
-                        ),
-                );
-            let p9_3 = (V::splat(tok, 3.0138551574606534)
-                .mul_add(z, -V::splat(tok, 1.5395854519535845)))
-                .mul_add(p8_3, -(V::splat(tok, 0.4628784498188207) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.4628784498188207)
-                .neg_mul_add(
-                    p7_3_gz,
-                    V::splat(tok, 3.0138551574606534)
-                        .mul_add(
-                            p8_3,
-                            (V::splat(tok, 3.0138551574606534)
-                                .mul_add(z, -V::splat(tok, 1.5395854519535845))) * p8_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 1.9306232378700259)
-                .mul_add(z, -V::splat(tok, 1.0530672206563778));
-            let p5_4_gz = V::splat(tok, 1.9306232378700259);
-            let p6_4 = (V::splat(tok, 2.899531956242802)
-                .mul_add(z, -V::splat(tok, 1.54100999073044)))
-                .mul_add(p5_4, -V::splat(tok, 0.1156591688774605));
-            let p6_4_gz = V::splat(tok, 2.899531956242802)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 2.899531956242802)
-                        .mul_add(z, -V::splat(tok, 1.54100999073044))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 2.8092448081814125)
-                .mul_add(z, -V::splat(tok, 1.4694511304333542)))
-                .mul_add(p6_4, -(V::splat(tok, 0.2650900770311924) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.2650900770311924)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 2.8092448081814125)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 2.8092448081814125)
-                                .mul_add(z, -V::splat(tok, 1.4694511304333542))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 2.8185012778806584)
-                .mul_add(z, -V::splat(tok, 1.458988896785282)))
-                .mul_add(p7_4, -(V::splat(tok, 0.31671440326955663) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.31671440326955663)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 2.8185012778806584)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 2.8185012778806584)
-                                .mul_add(z, -V::splat(tok, 1.458988896785282))) * p7_4_gz,
-                        ),
-                );
-            let p9_4 = (V::splat(tok, 2.857909830072952)
-                .mul_add(z, -V::splat(tok, 1.4687709962604028)))
-                .mul_add(p8_4, -(V::splat(tok, 0.3623366526147683) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.3623366526147683)
-                .neg_mul_add(
-                    p7_4_gz,
-                    V::splat(tok, 2.857909830072952)
-                        .mul_add(
-                            p8_4,
-                            (V::splat(tok, 2.857909830072952)
-                                .mul_add(z, -V::splat(tok, 1.4687709962604028))) * p8_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 1.9372907976789833)
-                .mul_add(z, -V::splat(tok, 1.0431565833656065));
-            let p6_5_gz = V::splat(tok, 1.9372907976789833);
-            let p7_5 = (V::splat(tok, 2.859783226301781)
-                .mul_add(z, -V::splat(tok, 1.5105521656876075)))
-                .mul_add(p6_5, -V::splat(tok, 0.09834730877522758));
-            let p7_5_gz = V::splat(tok, 2.859783226301781)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 2.859783226301781)
-                        .mul_add(z, -V::splat(tok, 1.5105521656876075))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 2.7520428421059755)
-                .mul_add(z, -V::splat(tok, 1.4353792078435088)))
-                .mul_add(p7_5, -(V::splat(tok, 0.2273626610065359) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.2273626610065359)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 2.7520428421059755)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 2.7520428421059755)
-                                .mul_add(z, -V::splat(tok, 1.4353792078435088))) * p7_5_gz,
-                        ),
-                );
-            let p9_5 = (V::splat(tok, 2.7503431561099028)
-                .mul_add(z, -V::splat(tok, 1.422004046657442)))
-                .mul_add(p8_5, -(V::splat(tok, 0.2750005296163594) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.2750005296163594)
-                .neg_mul_add(
-                    p7_5_gz,
-                    V::splat(tok, 2.7503431561099028)
-                        .mul_add(
-                            p8_5,
-                            (V::splat(tok, 2.7503431561099028)
-                                .mul_add(z, -V::splat(tok, 1.422004046657442))) * p8_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 1.941509510276027)
-                .mul_add(z, -V::splat(tok, 1.035471738813881));
-            let p7_6_gz = V::splat(tok, 1.941509510276027);
-            let p8_6 = (V::splat(tok, 2.8286847111157187)
-                .mul_add(z, -V::splat(tok, 1.48644608348826)))
-                .mul_add(p7_6, -V::splat(tok, 0.08542983972761099));
-            let p8_6_gz = V::splat(tok, 2.8286847111157187)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 2.8286847111157187)
-                        .mul_add(z, -V::splat(tok, 1.48644608348826))) * p7_6_gz,
-                );
-            let p9_6 = (V::splat(tok, 2.708015729504988)
-                .mul_add(z, -V::splat(tok, 1.4085035373276718)))
-                .mul_add(p8_6, -(V::splat(tok, 0.19879211137140934) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.19879211137140934)
-                .neg_mul_add(
-                    p7_6_gz,
-                    V::splat(tok, 2.708015729504988)
-                        .mul_add(
-                            p8_6,
-                            (V::splat(tok, 2.708015729504988)
-                                .mul_add(z, -V::splat(tok, 1.4085035373276718))) * p8_6_gz,
-                        ),
-                );
-            let p8_7 = V::splat(tok, 1.9443443495449788)
-                .mul_add(z, -V::splat(tok, 1.029358773288518));
-            let p8_7_gz = V::splat(tok, 1.9443443495449788);
-            let p9_7 = (V::splat(tok, 2.803735980656952)
-                .mul_add(z, -V::splat(tok, 1.4669702189815013)))
-                .mul_add(p8_7, -V::splat(tok, 0.0754522935862463));
-            let p9_7_gz = V::splat(tok, 2.803735980656952)
-                .mul_add(
-                    p8_7,
-                    (V::splat(tok, 2.803735980656952)
-                        .mul_add(z, -V::splat(tok, 1.4669702189815013))) * p8_7_gz,
-                );
-            let p9_8 = V::splat(tok, 1.9463394967658718)
-                .mul_add(z, -V::splat(tok, 1.024389208824143));
-            let p9_8_gz = V::splat(tok, 1.9463394967658718);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641895835477563) * c3);
-            let o9_gx = V::splat(tok, 0.5641895835477563) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641895835477563) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz * c2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = p3_1 * xs_gy;
-            let o11_gz = p3_1_gz * xs;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = p3_1 * ys_gx;
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz * ys;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz * s2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641895835477563) * s3);
-            let o15_gx = V::splat(tok, 0.5641895835477563) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641895835477563) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641895835477563) * c4);
-            let o16_gx = V::splat(tok, 0.5641895835477563) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641895835477563) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz * c3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz * c2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = p4_1 * xs_gy;
-            let o19_gz = p4_1_gz * xs;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = p4_1 * ys_gx;
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz * ys;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz * s2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz * s3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641895835477563) * s4);
-            let o24_gx = V::splat(tok, 0.5641895835477563) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641895835477563) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641895835477563) * c5);
-            let o25_gx = V::splat(tok, 0.5641895835477563) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641895835477563) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz * c4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz * c3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz * c2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = p5_1 * xs_gy;
-            let o29_gz = p5_1_gz * xs;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = p5_1 * ys_gx;
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz * ys;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz * s2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz * s3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz * s4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641895835477563) * s5);
-            let o35_gx = V::splat(tok, 0.5641895835477563) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641895835477563) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641895835477563) * c6);
-            let o36_gx = V::splat(tok, 0.5641895835477563) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641895835477563) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz * c5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz * c4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz * c3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz * c2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = p6_1 * xs_gy;
-            let o41_gz = p6_1_gz * xs;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = p6_1 * ys_gx;
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz * ys;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz * s2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz * s3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz * s4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz * s5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641895835477563) * s6);
-            let o48_gx = V::splat(tok, 0.5641895835477563) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641895835477563) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 0.5641895835477563) * c7);
-            let o49_gx = V::splat(tok, 0.5641895835477563) * c7_gx;
-            let o49_gy = V::splat(tok, 0.5641895835477563) * c7_gy;
-            let o49_gz = V::splat(tok, 0.0);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * c6);
-            let o50_gx = p7_6 * c6_gx;
-            let o50_gy = p7_6 * c6_gy;
-            let o50_gz = p7_6_gz * c6;
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * c5);
-            let o51_gx = p7_5 * c5_gx;
-            let o51_gy = p7_5 * c5_gy;
-            let o51_gz = p7_5_gz * c5;
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * c4);
-            let o52_gx = p7_4 * c4_gx;
-            let o52_gy = p7_4 * c4_gy;
-            let o52_gz = p7_4_gz * c4;
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * c3);
-            let o53_gx = p7_3 * c3_gx;
-            let o53_gy = p7_3 * c3_gy;
-            let o53_gz = p7_3_gz * c3;
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * c2);
-            let o54_gx = p7_2 * c2_gx;
-            let o54_gy = p7_2 * c2_gy;
-            let o54_gz = p7_2_gz * c2;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * xs);
-            let o55_gx = p7_1 * xs_gx;
-            let o55_gy = p7_1 * xs_gy;
-            let o55_gz = p7_1_gz * xs;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * ys);
-            let o57_gx = p7_1 * ys_gx;
-            let o57_gy = p7_1 * ys_gy;
-            let o57_gz = p7_1_gz * ys;
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * s2);
-            let o58_gx = p7_2 * s2_gx;
-            let o58_gy = p7_2 * s2_gy;
-            let o58_gz = p7_2_gz * s2;
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * s3);
-            let o59_gx = p7_3 * s3_gx;
-            let o59_gy = p7_3 * s3_gy;
-            let o59_gz = p7_3_gz * s3;
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * s4);
-            let o60_gx = p7_4 * s4_gx;
-            let o60_gy = p7_4 * s4_gy;
-            let o60_gz = p7_4_gz * s4;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * s5);
-            let o61_gx = p7_5 * s5_gx;
-            let o61_gy = p7_5 * s5_gy;
-            let o61_gz = p7_5_gz * s5;
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * s6);
-            let o62_gx = p7_6 * s6_gx;
-            let o62_gy = p7_6 * s6_gy;
-            let o62_gz = p7_6_gz * s6;
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 0.5641895835477563) * s7);
-            let o63_gx = V::splat(tok, 0.5641895835477563) * s7_gx;
-            let o63_gy = V::splat(tok, 0.5641895835477563) * s7_gy;
-            let o63_gz = V::splat(tok, 0.0);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.5641895835477563) * c8);
-            let o64_gx = V::splat(tok, 0.5641895835477563) * c8_gx;
-            let o64_gy = V::splat(tok, 0.5641895835477563) * c8_gy;
-            let o64_gz = V::splat(tok, 0.0);
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * c7);
-            let o65_gx = p8_7 * c7_gx;
-            let o65_gy = p8_7 * c7_gy;
-            let o65_gz = p8_7_gz * c7;
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * c6);
-            let o66_gx = p8_6 * c6_gx;
-            let o66_gy = p8_6 * c6_gy;
-            let o66_gz = p8_6_gz * c6;
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * c5);
-            let o67_gx = p8_5 * c5_gx;
-            let o67_gy = p8_5 * c5_gy;
-            let o67_gz = p8_5_gz * c5;
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * c4);
-            let o68_gx = p8_4 * c4_gx;
-            let o68_gy = p8_4 * c4_gy;
-            let o68_gz = p8_4_gz * c4;
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * c3);
-            let o69_gx = p8_3 * c3_gx;
-            let o69_gy = p8_3 * c3_gy;
-            let o69_gz = p8_3_gz * c3;
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * c2);
-            let o70_gx = p8_2 * c2_gx;
-            let o70_gy = p8_2 * c2_gy;
-            let o70_gz = p8_2_gz * c2;
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * xs);
-            let o71_gx = p8_1 * xs_gx;
-            let o71_gy = p8_1 * xs_gy;
-            let o71_gz = p8_1_gz * xs;
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * ys);
-            let o73_gx = p8_1 * ys_gx;
-            let o73_gy = p8_1 * ys_gy;
-            let o73_gz = p8_1_gz * ys;
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * s2);
-            let o74_gx = p8_2 * s2_gx;
-            let o74_gy = p8_2 * s2_gy;
-            let o74_gz = p8_2_gz * s2;
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * s3);
-            let o75_gx = p8_3 * s3_gx;
-            let o75_gy = p8_3 * s3_gy;
-            let o75_gz = p8_3_gz * s3;
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * s4);
-            let o76_gx = p8_4 * s4_gx;
-            let o76_gy = p8_4 * s4_gy;
-            let o76_gz = p8_4_gz * s4;
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * s5);
-            let o77_gx = p8_5 * s5_gx;
-            let o77_gy = p8_5 * s5_gy;
-            let o77_gz = p8_5_gz * s5;
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * s6);
-            let o78_gx = p8_6 * s6_gx;
-            let o78_gy = p8_6 * s6_gy;
-            let o78_gz = p8_6_gz * s6;
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * s7);
-            let o79_gx = p8_7 * s7_gx;
-            let o79_gy = p8_7 * s7_gy;
-            let o79_gz = p8_7_gz * s7;
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.5641895835477563) * s8);
-            let o80_gx = V::splat(tok, 0.5641895835477563) * s8_gx;
-            let o80_gy = V::splat(tok, 0.5641895835477563) * s8_gy;
-            let o80_gz = V::splat(tok, 0.0);
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 0.5641895835477563) * c9);
-            let o81_gx = V::splat(tok, 0.5641895835477563) * c9_gx;
-            let o81_gy = V::splat(tok, 0.5641895835477563) * c9_gy;
-            let o81_gz = V::splat(tok, 0.0);
-            let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
-            out.put(325, o81_gd.neg_mul_add(x, o81_gx));
-            out.put(326, o81_gd.neg_mul_add(y, o81_gy));
-            out.put(327, o81_gd.neg_mul_add(z, o81_gz));
-            out.put(328, p9_8 * c8);
-            let o82_gx = p9_8 * c8_gx;
-            let o82_gy = p9_8 * c8_gy;
-            let o82_gz = p9_8_gz * c8;
-            let o82_gd = o82_gz.mul_add(z, o82_gx.mul_add(x, o82_gy * y));
-            out.put(329, o82_gd.neg_mul_add(x, o82_gx));
-            out.put(330, o82_gd.neg_mul_add(y, o82_gy));
-            out.put(331, o82_gd.neg_mul_add(z, o82_gz));
-            out.put(332, p9_7 * c7);
-            let o83_gx = p9_7 * c7_gx;
-            let o83_gy = p9_7 * c7_gy;
-            let o83_gz = p9_7_gz * c7;
-            let o83_gd = o83_gz.mul_add(z, o83_gx.mul_add(x, o83_gy * y));
-            out.put(333, o83_gd.neg_mul_add(x, o83_gx));
-            out.put(334, o83_gd.neg_mul_add(y, o83_gy));
-            out.put(335, o83_gd.neg_mul_add(z, o83_gz));
-            out.put(336, p9_6 * c6);
-            let o84_gx = p9_6 * c6_gx;
-            let o84_gy = p9_6 * c6_gy;
-            let o84_gz = p9_6_gz * c6;
-            let o84_gd = o84_gz.mul_add(z, o84_gx.mul_add(x, o84_gy * y));
-            out.put(337, o84_gd.neg_mul_add(x, o84_gx));
-            out.put(338, o84_gd.neg_mul_add(y, o84_gy));
-            out.put(339, o84_gd.neg_mul_add(z, o84_gz));
-            out.put(340, p9_5 * c5);
-            let o85_gx = p9_5 * c5_gx;
-            let o85_gy = p9_5 * c5_gy;
-            let o85_gz = p9_5_gz * c5;
-            let o85_gd = o85_gz.mul_add(z, o85_gx.mul_add(x, o85_gy * y));
-            out.put(341, o85_gd.neg_mul_add(x, o85_gx));
-            out.put(342, o85_gd.neg_mul_add(y, o85_gy));
-            out.put(343, o85_gd.neg_mul_add(z, o85_gz));
-            out.put(344, p9_4 * c4);
-            let o86_gx = p9_4 * c4_gx;
-            let o86_gy = p9_4 * c4_gy;
-            let o86_gz = p9_4_gz * c4;
-            let o86_gd = o86_gz.mul_add(z, o86_gx.mul_add(x, o86_gy * y));
-            out.put(345, o86_gd.neg_mul_add(x, o86_gx));
-            out.put(346, o86_gd.neg_mul_add(y, o86_gy));
-            out.put(347, o86_gd.neg_mul_add(z, o86_gz));
-            out.put(348, p9_3 * c3);
-            let o87_gx = p9_3 * c3_gx;
-            let o87_gy = p9_3 * c3_gy;
-            let o87_gz = p9_3_gz * c3;
-            let o87_gd = o87_gz.mul_add(z, o87_gx.mul_add(x, o87_gy * y));
-            out.put(349, o87_gd.neg_mul_add(x, o87_gx));
-            out.put(350, o87_gd.neg_mul_add(y, o87_gy));
-            out.put(351, o87_gd.neg_mul_add(z, o87_gz));
-            out.put(352, p9_2 * c2);
-            let o88_gx = p9_2 * c2_gx;
-            let o88_gy = p9_2 * c2_gy;
-            let o88_gz = p9_2_gz * c2;
-            let o88_gd = o88_gz.mul_add(z, o88_gx.mul_add(x, o88_gy * y));
-            out.put(353, o88_gd.neg_mul_add(x, o88_gx));
-            out.put(354, o88_gd.neg_mul_add(y, o88_gy));
-            out.put(355, o88_gd.neg_mul_add(z, o88_gz));
-            out.put(356, p9_1 * xs);
-            let o89_gx = p9_1 * xs_gx;
-            let o89_gy = p9_1 * xs_gy;
-            let o89_gz = p9_1_gz * xs;
-            let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
-            out.put(357, o89_gd.neg_mul_add(x, o89_gx));
-            out.put(358, o89_gd.neg_mul_add(y, o89_gy));
-            out.put(359, o89_gd.neg_mul_add(z, o89_gz));
-            out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
-            let o90_gz = p9_0_gz;
-            let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
-            out.put(361, o90_gd.neg_mul_add(x, o90_gx));
-            out.put(362, o90_gd.neg_mul_add(y, o90_gy));
-            out.put(363, o90_gd.neg_mul_add(z, o90_gz));
-            out.put(364, p9_1 * ys);
-            let o91_gx = p9_1 * ys_gx;
-            let o91_gy = p9_1 * ys_gy;
-            let o91_gz = p9_1_gz * ys;
-            let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
-            out.put(365, o91_gd.neg_mul_add(x, o91_gx));
-            out.put(366, o91_gd.neg_mul_add(y, o91_gy));
-            out.put(367, o91_gd.neg_mul_add(z, o91_gz));
-            out.put(368, p9_2 * s2);
-            let o92_gx = p9_2 * s2_gx;
-            let o92_gy = p9_2 * s2_gy;
-            let o92_gz = p9_2_gz * s2;
-            let o92_gd = o92_gz.mul_add(z, o92_gx.mul_add(x, o92_gy * y));
-            out.put(369, o92_gd.neg_mul_add(x, o92_gx));
-            out.put(370, o92_gd.neg_mul_add(y, o92_gy));
-            out.put(371, o92_gd.neg_mul_add(z, o92_gz));
-            out.put(372, p9_3 * s3);
-            let o93_gx = p9_3 * s3_gx;
-            let o93_gy = p9_3 * s3_gy;
-            let o93_gz = p9_3_gz * s3;
-            let o93_gd = o93_gz.mul_add(z, o93_gx.mul_add(x, o93_gy * y));
-            out.put(373, o93_gd.neg_mul_add(x, o93_gx));
-            out.put(374, o93_gd.neg_mul_add(y, o93_gy));
-            out.put(375, o93_gd.neg_mul_add(z, o93_gz));
-            out.put(376, p9_4 * s4);
-            let o94_gx = p9_4 * s4_gx;
-            let o94_gy = p9_4 * s4_gy;
-            let o94_gz = p9_4_gz * s4;
-            let o94_gd = o94_gz.mul_add(z, o94_gx.mul_add(x, o94_gy * y));
-            out.put(377, o94_gd.neg_mul_add(x, o94_gx));
-            out.put(378, o94_gd.neg_mul_add(y, o94_gy));
-            out.put(379, o94_gd.neg_mul_add(z, o94_gz));
-            out.put(380, p9_5 * s5);
-            let o95_gx = p9_5 * s5_gx;
-            let o95_gy = p9_5 * s5_gy;
-            let o95_gz = p9_5_gz * s5;
-            let o95_gd = o95_gz.mul_add(z, o95_gx.mul_add(x, o95_gy * y));
-            out.put(381, o95_gd.neg_mul_add(x, o95_gx));
-            out.put(382, o95_gd.neg_mul_add(y, o95_gy));
-            out.put(383, o95_gd.neg_mul_add(z, o95_gz));
-            out.put(384, p9_6 * s6);
-            let o96_gx = p9_6 * s6_gx;
-            let o96_gy = p9_6 * s6_gy;
-            let o96_gz = p9_6_gz * s6;
-            let o96_gd = o96_gz.mul_add(z, o96_gx.mul_add(x, o96_gy * y));
-            out.put(385, o96_gd.neg_mul_add(x, o96_gx));
-            out.put(386, o96_gd.neg_mul_add(y, o96_gy));
-            out.put(387, o96_gd.neg_mul_add(z, o96_gz));
-            out.put(388, p9_7 * s7);
-            let o97_gx = p9_7 * s7_gx;
-            let o97_gy = p9_7 * s7_gy;
-            let o97_gz = p9_7_gz * s7;
-            let o97_gd = o97_gz.mul_add(z, o97_gx.mul_add(x, o97_gy * y));
-            out.put(389, o97_gd.neg_mul_add(x, o97_gx));
-            out.put(390, o97_gd.neg_mul_add(y, o97_gy));
-            out.put(391, o97_gd.neg_mul_add(z, o97_gz));
-            out.put(392, p9_8 * s8);
-            let o98_gx = p9_8 * s8_gx;
-            let o98_gy = p9_8 * s8_gy;
-            let o98_gz = p9_8_gz * s8;
-            let o98_gd = o98_gz.mul_add(z, o98_gx.mul_add(x, o98_gy * y));
-            out.put(393, o98_gd.neg_mul_add(x, o98_gx));
-            out.put(394, o98_gd.neg_mul_add(y, o98_gy));
-            out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 0.5641895835477563) * s9);
-            let o99_gx = V::splat(tok, 0.5641895835477563) * s9_gx;
-            let o99_gy = V::splat(tok, 0.5641895835477563) * s9_gy;
-            let o99_gz = V::splat(tok, 0.0);
+            out.put(396, V::splat(tok, T::from_f64(0.5641895835477563)) * s9);
+            let o99_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s9_gx;
+            let o99_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s9_gy;
+            let o99_gz = V::splat(tok, T::from_f64(0.0));
             let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
             out.put(397, o99_gd.neg_mul_add(x, o99_gx));
             out.put(398, o99_gd.neg_mul_add(y, o99_gy));
@@ -10660,10 +6101,10 @@ pub(crate) mod batch {
     }
     /// `makhotkin_modified10`'s values and gradients.
     pub(crate) struct MakhotkinModifiedGradient10;
-    impl Body<f32> for MakhotkinModifiedGradient10 {
+    impl<T: Elem> Body<T> for MakhotkinModifiedGradient10 {
         const N: usize = 484;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -10673,46 +6114,90 @@ pub(crate) mod batch {
             let rho2 = x.mul_add(x, y * y);
             let rho2_gx = x + x;
             let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv = V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gx = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gx,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+            let inv_gy = -(V::splat(tok, T::from_f64(1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
+                    .sqrt() * V::splat(tok, T::from_f64(0.5))
+                * V::select(
+                    rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                    rho2_gy,
+                    V::splat(tok, T::from_f64(0.0)),
+                )
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
+                / V::select(
+                        rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                        rho2,
+                        V::splat(tok, T::from_f64(1.0)),
+                    )
                     .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
+            let xs = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                x * inv,
+                V::splat(tok, T::from_f64(1.0)),
+            );
             let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 x * inv_gy,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
+            let ys = V::select(
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
+                y * inv,
+                V::splat(tok, T::from_f64(0.0)),
+            );
             let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y * inv_gx,
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
+                rho2.gt(V::splat(tok, T::from_f64(0.0))),
                 y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
+                V::splat(tok, T::from_f64(0.0)),
             );
             let c2 = xs.mul_add(xs, -(ys * ys));
             let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
@@ -10786,562 +6271,735 @@ pub(crate) mod batch {
                 .mul_add(xs_gx, s9_gx.mul_add(xs, c9_gx.mul_add(ys, c9 * ys_gx)));
             let s10_gy = s9
                 .mul_add(xs_gy, s9_gy.mul_add(xs, c9_gy.mul_add(ys, c9 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.1968268).mul_add(z, -V::splat(tok, 0.7978846));
-            let p1_0_gz = V::splat(tok, 1.1968268);
-            let p2_0 = (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
-                .mul_add(p1_0, -V::splat(tok, 0.2216346));
-            let p2_0_gz = V::splat(tok, 3.3333333)
+            let p1_0 = V::splat(tok, T::from_f64(1.196826841204298))
+                .mul_add(z, -V::splat(tok, T::from_f64(0.7978845608028654)));
+            let p1_0_gz = V::splat(tok, T::from_f64(1.196826841204298));
+            let p2_0 = (V::splat(tok, T::from_f64(3.3333333333333335))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.22163460022301815)));
+            let p2_0_gz = V::splat(tok, T::from_f64(3.3333333333333335))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 3.3333333).mul_add(z, -V::splat(tok, 1.7777778)))
+                    (V::splat(tok, T::from_f64(3.3333333333333335))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.7777777777777777))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
+            let p3_0 = (V::splat(tok, T::from_f64(3.5))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.7)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.7))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 3.5)
+                    V::splat(tok, T::from_f64(3.5))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
+                            (V::splat(tok, T::from_f64(3.5))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.8)))) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714286) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714286)
+            let p4_0 = (V::splat(tok, T::from_f64(3.6))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8285714285714285))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.7714285714285715)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.7714285714285715))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 3.6)
+                    V::splat(tok, T::from_f64(3.6))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 3.6).mul_add(z, -V::splat(tok, 1.8285714)))
-                                * p3_0_gz,
+                            (V::splat(tok, T::from_f64(3.6))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8285714285714285)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 3.6666667).mul_add(z, -V::splat(tok, 1.8518518)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148)
+            let p5_0 = (V::splat(tok, T::from_f64(3.6666666666666665))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8518518518518519))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.8148148148148148)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.8148148148148148))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 3.6666667)
+                    V::splat(tok, T::from_f64(3.6666666666666665))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 3.6666667)
-                                .mul_add(z, -V::splat(tok, 1.8518518))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(3.6666666666666665))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8518518518518519)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 3.7142856).mul_add(z, -V::splat(tok, 1.8701298)))
-                .mul_add(p5_0, -(V::splat(tok, 0.84415585) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.84415585)
+            let p6_0 = (V::splat(tok, T::from_f64(3.7142857142857144))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.8441558441558441)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.8441558441558441))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 3.7142856)
+                    V::splat(tok, T::from_f64(3.7142857142857144))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 3.7142856)
-                                .mul_add(z, -V::splat(tok, 1.8701298))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(3.7142857142857144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.87012987012987))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                .mul_add(p6_0, -(V::splat(tok, 0.86538464) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.86538464)
+            let p7_0 = (V::splat(tok, T::from_f64(3.75))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8846153846153846))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.8653846153846154)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.8653846153846154))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 3.75)
+                    V::splat(tok, T::from_f64(3.75))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 3.75).mul_add(z, -V::splat(tok, 1.8846154)))
-                                * p6_0_gz,
+                            (V::splat(tok, T::from_f64(3.75))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8846153846153846)),
+                                )) * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 3.7777777).mul_add(z, -V::splat(tok, 1.8962963)))
-                .mul_add(p7_0, -(V::splat(tok, 0.88148147) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.88148147)
+            let p8_0 = (V::splat(tok, T::from_f64(3.7777777777777777))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.8962962962962964))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.8814814814814815)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.8814814814814815))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 3.7777777)
+                    V::splat(tok, T::from_f64(3.7777777777777777))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 3.7777777)
-                                .mul_add(z, -V::splat(tok, 1.8962963))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(3.7777777777777777))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.8962962962962964)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p9_0 = (V::splat(tok, 3.8).mul_add(z, -V::splat(tok, 1.9058824)))
-                .mul_add(p8_0, -(V::splat(tok, 0.89411765) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.89411765)
+            let p9_0 = (V::splat(tok, T::from_f64(3.8))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9058823529411764))))
+                .mul_add(p8_0, -(V::splat(tok, T::from_f64(0.8941176470588236)) * p7_0));
+            let p9_0_gz = V::splat(tok, T::from_f64(0.8941176470588236))
                 .neg_mul_add(
                     p7_0_gz,
-                    V::splat(tok, 3.8)
+                    V::splat(tok, T::from_f64(3.8))
                         .mul_add(
                             p8_0,
-                            (V::splat(tok, 3.8).mul_add(z, -V::splat(tok, 1.9058824)))
-                                * p8_0_gz,
+                            (V::splat(tok, T::from_f64(3.8))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9058823529411764)),
+                                )) * p8_0_gz,
                         ),
                 );
-            let p10_0 = (V::splat(tok, 3.8181818).mul_add(z, -V::splat(tok, 1.9138756)))
-                .mul_add(p9_0, -(V::splat(tok, 0.90430623) * p8_0));
-            let p10_0_gz = V::splat(tok, 0.90430623)
+            let p10_0 = (V::splat(tok, T::from_f64(3.8181818181818183))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.9138755980861244))))
+                .mul_add(p9_0, -(V::splat(tok, T::from_f64(0.9043062200956937)) * p8_0));
+            let p10_0_gz = V::splat(tok, T::from_f64(0.9043062200956937))
                 .neg_mul_add(
                     p8_0_gz,
-                    V::splat(tok, 3.8181818)
+                    V::splat(tok, T::from_f64(3.8181818181818183))
                         .mul_add(
                             p9_0,
-                            (V::splat(tok, 3.8181818)
-                                .mul_add(z, -V::splat(tok, 1.9138756))) * p9_0_gz,
+                            (V::splat(tok, T::from_f64(3.8181818181818183))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.9138755980861244)),
+                                )) * p9_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 1.846744).mul_add(z, -V::splat(tok, 1.1080463));
-            let p2_1_gz = V::splat(tok, 1.846744);
-            let p3_1 = (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124892));
-            let p3_1_gz = V::splat(tok, 3.130495)
+            let p2_1 = V::splat(tok, T::from_f64(1.8467439092237181))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.1080463455342309)));
+            let p2_1_gz = V::splat(tok, T::from_f64(1.8467439092237181));
+            let p3_1 = (V::splat(tok, T::from_f64(3.1304951684997055))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(0.23124891541124432)));
+            let p3_1_gz = V::splat(tok, T::from_f64(3.1304951684997055))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 3.130495).mul_add(z, -V::splat(tok, 1.6994116)))
+                    (V::splat(tok, T::from_f64(3.1304951684997055))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.6994116628998401))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 3.1749015).mul_add(z, -V::splat(tok, 1.6630437)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709254) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709254)
+            let p4_1 = (V::splat(tok, T::from_f64(3.1749015732775088))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6630436812405998))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.50709255283711)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.50709255283711))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 3.1749015)
+                    V::splat(tok, T::from_f64(3.1749015732775088))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 3.1749015)
-                                .mul_add(z, -V::splat(tok, 1.6630437))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(3.1749015732775088))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6630436812405998)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 3.2465475).mul_add(z, -V::splat(tok, 1.6724638)))
-                .mul_add(p4_1, -(V::splat(tok, 0.57263714) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.57263714)
+            let p5_1 = (V::splat(tok, T::from_f64(3.246547348555254))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6724637856193734))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.5726371269248889)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.5726371269248889))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 3.2465475)
+                    V::splat(tok, T::from_f64(3.246547348555254))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 3.2465475)
-                                .mul_add(z, -V::splat(tok, 1.6724638))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(3.246547348555254))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6724637856193734)),
+                                )) * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 3.3163855).mul_add(z, -V::splat(tok, 1.69298)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228729) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228729)
+            let p6_1 = (V::splat(tok, T::from_f64(3.3163854870042924))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6929800038553382))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.6228728724574081)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.6228728724574081))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 3.3163855)
+                    V::splat(tok, T::from_f64(3.3163854870042924))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 3.3163855)
-                                .mul_add(z, -V::splat(tok, 1.69298))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(3.3163854870042924))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6929800038553382)),
+                                )) * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 3.3783197).mul_add(z, -V::splat(tok, 1.7151469)))
-                .mul_add(p6_1, -(V::splat(tok, 0.66294736) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.66294736)
+            let p7_1 = (V::splat(tok, T::from_f64(3.378319623460881))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7151468857570626))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.6629473473199687)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.6629473473199687))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 3.3783197)
+                    V::splat(tok, T::from_f64(3.378319623460881))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 3.3783197)
-                                .mul_add(z, -V::splat(tok, 1.7151469))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(3.378319623460881))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.7151468857570626)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 3.4318552).mul_add(z, -V::splat(tok, 1.736115)))
-                .mul_add(p7_1, -(V::splat(tok, 0.69563425) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.69563425)
+            let p8_1 = (V::splat(tok, T::from_f64(3.431855201172708))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.736114984122664))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.6956342262598829)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.6956342262598829))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 3.4318552)
+                    V::splat(tok, T::from_f64(3.431855201172708))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 3.4318552)
-                                .mul_add(z, -V::splat(tok, 1.736115))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(3.431855201172708))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.736114984122664))))
+                                * p7_1_gz,
                         ),
                 );
-            let p9_1 = (V::splat(tok, 3.477908).mul_add(z, -V::splat(tok, 1.7551053)))
-                .mul_add(p8_1, -(V::splat(tok, 0.7227486) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.7227486)
+            let p9_1 = (V::splat(tok, T::from_f64(3.4779080142873466))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.755105282751819))))
+                .mul_add(p8_1, -(V::splat(tok, T::from_f64(0.7227485895867295)) * p7_1));
+            let p9_1_gz = V::splat(tok, T::from_f64(0.7227485895867295))
                 .neg_mul_add(
                     p7_1_gz,
-                    V::splat(tok, 3.477908)
+                    V::splat(tok, T::from_f64(3.4779080142873466))
                         .mul_add(
                             p8_1,
-                            (V::splat(tok, 3.477908)
-                                .mul_add(z, -V::splat(tok, 1.7551053))) * p8_1_gz,
+                            (V::splat(tok, T::from_f64(3.4779080142873466))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.755105282751819))))
+                                * p8_1_gz,
                         ),
                 );
-            let p10_1 = (V::splat(tok, 3.5176322).mul_add(z, -V::splat(tok, 1.7720404)))
-                .mul_add(p9_1, -(V::splat(tok, 0.74556243) * p8_1));
-            let p10_1_gz = V::splat(tok, 0.74556243)
+            let p10_1 = (V::splat(tok, T::from_f64(3.5176323534072425))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.7720403584833475))))
+                .mul_add(p9_1, -(V::splat(tok, T::from_f64(0.7455624337149396)) * p8_1));
+            let p10_1_gz = V::splat(tok, T::from_f64(0.7455624337149396))
                 .neg_mul_add(
                     p8_1_gz,
-                    V::splat(tok, 3.5176322)
+                    V::splat(tok, T::from_f64(3.5176323534072425))
                         .mul_add(
                             p9_1,
-                            (V::splat(tok, 3.5176322)
-                                .mul_add(z, -V::splat(tok, 1.7720404))) * p9_1_gz,
+                            (V::splat(tok, T::from_f64(3.5176323534072425))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.7720403584833475)),
+                                )) * p9_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 1.8971953).mul_add(z, -V::splat(tok, 1.0841117));
-            let p3_2_gz = V::splat(tok, 1.8971953);
-            let p4_2 = (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562626));
-            let p4_2_gz = V::splat(tok, 3.024003)
+            let p3_2 = V::splat(tok, T::from_f64(1.8971953646008266))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.084111636914758)));
+            let p3_2_gz = V::splat(tok, T::from_f64(1.8971953646008266));
+            let p4_2 = (V::splat(tok, T::from_f64(3.0240029774813206))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.17562625810459162)));
+            let p4_2_gz = V::splat(tok, T::from_f64(3.0240029774813206))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 3.024003).mul_add(z, -V::splat(tok, 1.6320016)))
+                    (V::splat(tok, T::from_f64(3.0240029774813206))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.632001606894681))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 2.9983811).mul_add(z, -V::splat(tok, 1.5749072)))
-                .mul_add(p4_2, -(V::splat(tok, 0.39178884) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.39178884)
+            let p5_2 = (V::splat(tok, T::from_f64(2.9983810747730786))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5749072311939403))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.391788846198531)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.391788846198531))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 2.9983811)
+                    V::splat(tok, T::from_f64(2.9983810747730786))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 2.9983811)
-                                .mul_add(z, -V::splat(tok, 1.5749072))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(2.9983810747730786))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5749072311939403)),
+                                )) * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 3.0415459).mul_add(z, -V::splat(tok, 1.5739468)))
-                .mul_add(p5_2, -(V::splat(tok, 0.4522172) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.4522172)
+            let p6_2 = (V::splat(tok, T::from_f64(3.041545879172873))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5739468185929553))))
+                .mul_add(
+                    p5_2,
+                    -(V::splat(tok, T::from_f64(0.45221720341318944)) * p4_2),
+                );
+            let p6_2_gz = V::splat(tok, T::from_f64(0.45221720341318944))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 3.0415459)
+                    V::splat(tok, T::from_f64(3.041545879172873))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 3.0415459)
-                                .mul_add(z, -V::splat(tok, 1.5739468))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(3.041545879172873))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5739468185929553)),
+                                )) * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 3.1010098).mul_add(z, -V::splat(tok, 1.5902615)))
-                .mul_add(p6_2, -(V::splat(tok, 0.50228864) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.50228864)
+            let p7_2 = (V::splat(tok, T::from_f64(3.1010099132650852))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.590261493982095))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.5022886112821943)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.5022886112821943))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 3.1010098)
+                    V::splat(tok, T::from_f64(3.1010099132650852))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 3.1010098)
-                                .mul_add(z, -V::splat(tok, 1.5902615))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(3.1010099132650852))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.590261493982095))))
+                                * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 3.1613922).mul_add(z, -V::splat(tok, 1.6116902)))
-                .mul_add(p7_2, -(V::splat(tok, 0.54463935) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.54463935)
+            let p8_2 = (V::splat(tok, T::from_f64(3.1613922029807258))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6116901426960564))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.5446393645090098)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.5446393645090098))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 3.1613922)
+                    V::splat(tok, T::from_f64(3.1613922029807258))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 3.1613922)
-                                .mul_add(z, -V::splat(tok, 1.6116902))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(3.1613922029807258))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6116901426960564)),
+                                )) * p7_2_gz,
                         ),
                 );
-            let p9_2 = (V::splat(tok, 3.2178788).mul_add(z, -V::splat(tok, 1.6338456)))
-                .mul_add(p8_2, -(V::splat(tok, 0.58081007) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.58081007)
+            let p9_2 = (V::splat(tok, T::from_f64(3.217878774869758))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.633845569902911))))
+                .mul_add(p8_2, -(V::splat(tok, T::from_f64(0.5808100980576886)) * p7_2));
+            let p9_2_gz = V::splat(tok, T::from_f64(0.5808100980576886))
                 .neg_mul_add(
                     p7_2_gz,
-                    V::splat(tok, 3.2178788)
+                    V::splat(tok, T::from_f64(3.217878774869758))
                         .mul_add(
                             p8_2,
-                            (V::splat(tok, 3.2178788)
-                                .mul_add(z, -V::splat(tok, 1.6338456))) * p8_2_gz,
+                            (V::splat(tok, T::from_f64(3.217878774869758))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.633845569902911))))
+                                * p8_2_gz,
                         ),
                 );
-            let p10_2 = (V::splat(tok, 3.269188).mul_add(z, -V::splat(tok, 1.6550777)))
-                .mul_add(p9_2, -(V::splat(tok, 0.6119581) * p8_2));
-            let p10_2_gz = V::splat(tok, 0.6119581)
+            let p10_2 = (V::splat(tok, T::from_f64(3.2691880084730545))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.6550776383748296))))
+                .mul_add(p9_2, -(V::splat(tok, T::from_f64(0.6119580741662263)) * p8_2));
+            let p10_2_gz = V::splat(tok, T::from_f64(0.6119580741662263))
                 .neg_mul_add(
                     p8_2_gz,
-                    V::splat(tok, 3.269188)
+                    V::splat(tok, T::from_f64(3.2691880084730545))
                         .mul_add(
                             p9_2,
-                            (V::splat(tok, 3.269188)
-                                .mul_add(z, -V::splat(tok, 1.6550777))) * p9_2_gz,
+                            (V::splat(tok, T::from_f64(3.2691880084730545))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.6550776383748296)),
+                                )) * p9_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 1.9191926).mul_add(z, -V::splat(tok, 1.0662181));
-            let p4_3_gz = V::splat(tok, 1.9191926);
-            let p5_3 = (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
-                .mul_add(p4_3, -V::splat(tok, 0.1398853));
-            let p5_3_gz = V::splat(tok, 2.9519472)
+            let p4_3 = V::splat(tok, T::from_f64(1.9191925676063077))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0662180931146155)));
+            let p4_3_gz = V::splat(tok, T::from_f64(1.9191925676063077));
+            let p5_3 = (V::splat(tok, T::from_f64(2.9519471149645153))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(0.13988530772856247)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.9519471149645153))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 2.9519472).mul_add(z, -V::splat(tok, 1.5803354)))
+                    (V::splat(tok, T::from_f64(2.9519471149645153))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5803353241729223))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 2.8867683).mul_add(z, -V::splat(tok, 1.5140393)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691855) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691855)
+            let p6_3 = (V::splat(tok, T::from_f64(2.886768291899834))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5140393139334793))))
+                .mul_add(
+                    p5_3,
+                    -(V::splat(tok, T::from_f64(0.31691853709753226)) * p4_3),
+                );
+            let p6_3_gz = V::splat(tok, T::from_f64(0.31691853709753226))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 2.8867683)
+                    V::splat(tok, T::from_f64(2.886768291899834))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 2.8867683)
-                                .mul_add(z, -V::splat(tok, 1.5140393))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(2.886768291899834))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5140393139334793)),
+                                )) * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 2.9102738).mul_add(z, -V::splat(tok, 1.5073725)))
-                .mul_add(p6_3, -(V::splat(tok, 0.37283814) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.37283814)
+            let p7_3 = (V::splat(tok, T::from_f64(2.910273747739425))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5073725565214458))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.3728381350172782)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.3728381350172782))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 2.9102738)
+                    V::splat(tok, T::from_f64(2.910273747739425))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 2.9102738)
-                                .mul_add(z, -V::splat(tok, 1.5073725))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(2.910273747739425))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5073725565214458)),
+                                )) * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 2.9590423).mul_add(z, -V::splat(tok, 1.5201354)))
-                .mul_add(p7_3, -(V::splat(tok, 0.42101267) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.42101267)
+            let p8_3 = (V::splat(tok, T::from_f64(2.959042267763341))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5201354395176379))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.4210126814824571)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.4210126814824571))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 2.9590423)
+                    V::splat(tok, T::from_f64(2.959042267763341))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 2.9590423)
-                                .mul_add(z, -V::splat(tok, 1.5201354))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(2.959042267763341))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5201354395176379)),
+                                )) * p7_3_gz,
                         ),
                 );
-            let p9_3 = (V::splat(tok, 3.0138552).mul_add(z, -V::splat(tok, 1.5395855)))
-                .mul_add(p8_3, -(V::splat(tok, 0.46287844) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.46287844)
+            let p9_3 = (V::splat(tok, T::from_f64(3.0138551574606534))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5395854519535845))))
+                .mul_add(p8_3, -(V::splat(tok, T::from_f64(0.4628784498188207)) * p7_3));
+            let p9_3_gz = V::splat(tok, T::from_f64(0.4628784498188207))
                 .neg_mul_add(
                     p7_3_gz,
-                    V::splat(tok, 3.0138552)
+                    V::splat(tok, T::from_f64(3.0138551574606534))
                         .mul_add(
                             p8_3,
-                            (V::splat(tok, 3.0138552)
-                                .mul_add(z, -V::splat(tok, 1.5395855))) * p8_3_gz,
+                            (V::splat(tok, T::from_f64(3.0138551574606534))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5395854519535845)),
+                                )) * p8_3_gz,
                         ),
                 );
-            let p10_3 = (V::splat(tok, 3.0679958).mul_add(z, -V::splat(tok, 1.5609101)))
-                .mul_add(p9_3, -(V::splat(tok, 0.49946442) * p8_3));
-            let p10_3_gz = V::splat(tok, 0.49946442)
+            let p10_3 = (V::splat(tok, T::from_f64(3.067995813819107))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5609101508904228))))
+                .mul_add(p9_3, -(V::splat(tok, T::from_f64(0.4994644117109556)) * p8_3));
+            let p10_3_gz = V::splat(tok, T::from_f64(0.4994644117109556))
                 .neg_mul_add(
                     p8_3_gz,
-                    V::splat(tok, 3.0679958)
+                    V::splat(tok, T::from_f64(3.067995813819107))
                         .mul_add(
                             p9_3,
-                            (V::splat(tok, 3.0679958)
-                                .mul_add(z, -V::splat(tok, 1.5609101))) * p9_3_gz,
+                            (V::splat(tok, T::from_f64(3.067995813819107))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.5609101508904228)),
+                                )) * p9_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 1.9306233).mul_add(z, -V::splat(tok, 1.0530672));
-            let p5_4_gz = V::splat(tok, 1.9306233);
-            let p6_4 = (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
-                .mul_add(p5_4, -V::splat(tok, 0.11565917));
-            let p6_4_gz = V::splat(tok, 2.8995318)
+            let p5_4 = V::splat(tok, T::from_f64(1.9306232378700259))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0530672206563778)));
+            let p5_4_gz = V::splat(tok, T::from_f64(1.9306232378700259));
+            let p6_4 = (V::splat(tok, T::from_f64(2.899531956242802))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.1156591688774605)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.899531956242802))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 2.8995318).mul_add(z, -V::splat(tok, 1.54101)))
+                    (V::splat(tok, T::from_f64(2.899531956242802))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.54100999073044))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 2.8092449).mul_add(z, -V::splat(tok, 1.4694512)))
-                .mul_add(p6_4, -(V::splat(tok, 0.26509008) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.26509008)
+            let p7_4 = (V::splat(tok, T::from_f64(2.8092448081814125))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4694511304333542))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.2650900770311924)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.2650900770311924))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 2.8092449)
+                    V::splat(tok, T::from_f64(2.8092448081814125))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 2.8092449)
-                                .mul_add(z, -V::splat(tok, 1.4694512))) * p6_4_gz,
+                            (V::splat(tok, T::from_f64(2.8092448081814125))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4694511304333542)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 2.8185012).mul_add(z, -V::splat(tok, 1.4589889)))
-                .mul_add(p7_4, -(V::splat(tok, 0.3167144) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.3167144)
+            let p8_4 = (V::splat(tok, T::from_f64(2.8185012778806584))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.458988896785282))))
+                .mul_add(
+                    p7_4,
+                    -(V::splat(tok, T::from_f64(0.31671440326955663)) * p6_4),
+                );
+            let p8_4_gz = V::splat(tok, T::from_f64(0.31671440326955663))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 2.8185012)
+                    V::splat(tok, T::from_f64(2.8185012778806584))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 2.8185012)
-                                .mul_add(z, -V::splat(tok, 1.4589889))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(2.8185012778806584))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.458988896785282))))
+                                * p7_4_gz,
                         ),
                 );
-            let p9_4 = (V::splat(tok, 2.85791).mul_add(z, -V::splat(tok, 1.468771)))
-                .mul_add(p8_4, -(V::splat(tok, 0.36233667) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.36233667)
+            let p9_4 = (V::splat(tok, T::from_f64(2.857909830072952))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4687709962604028))))
+                .mul_add(p8_4, -(V::splat(tok, T::from_f64(0.3623366526147683)) * p7_4));
+            let p9_4_gz = V::splat(tok, T::from_f64(0.3623366526147683))
                 .neg_mul_add(
                     p7_4_gz,
-                    V::splat(tok, 2.85791)
+                    V::splat(tok, T::from_f64(2.857909830072952))
                         .mul_add(
                             p8_4,
-                            (V::splat(tok, 2.85791).mul_add(z, -V::splat(tok, 1.468771)))
-                                * p8_4_gz,
+                            (V::splat(tok, T::from_f64(2.857909830072952))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4687709962604028)),
+                                )) * p8_4_gz,
                         ),
                 );
-            let p10_4 = (V::splat(tok, 2.9065096).mul_add(z, -V::splat(tok, 1.486035)))
-                .mul_add(p9_4, -(V::splat(tok, 0.40267172) * p8_4));
-            let p10_4_gz = V::splat(tok, 0.40267172)
+            let p10_4 = (V::splat(tok, T::from_f64(2.90650965419876))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4860350111692908))))
+                .mul_add(p9_4, -(V::splat(tok, T::from_f64(0.4026717284179779)) * p8_4));
+            let p10_4_gz = V::splat(tok, T::from_f64(0.4026717284179779))
                 .neg_mul_add(
                     p8_4_gz,
-                    V::splat(tok, 2.9065096)
+                    V::splat(tok, T::from_f64(2.90650965419876))
                         .mul_add(
                             p9_4,
-                            (V::splat(tok, 2.9065096)
-                                .mul_add(z, -V::splat(tok, 1.486035))) * p9_4_gz,
+                            (V::splat(tok, T::from_f64(2.90650965419876))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4860350111692908)),
+                                )) * p9_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 1.9372908).mul_add(z, -V::splat(tok, 1.0431566));
-            let p6_5_gz = V::splat(tok, 1.9372908);
-            let p7_5 = (V::splat(tok, 2.8597832).mul_add(z, -V::splat(tok, 1.5105522)))
-                .mul_add(p6_5, -V::splat(tok, 0.098347306));
-            let p7_5_gz = V::splat(tok, 2.8597832)
+            let p6_5 = V::splat(tok, T::from_f64(1.9372907976789833))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0431565833656065)));
+            let p6_5_gz = V::splat(tok, T::from_f64(1.9372907976789833));
+            let p7_5 = (V::splat(tok, T::from_f64(2.859783226301781))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5105521656876075))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(0.09834730877522758)));
+            let p7_5_gz = V::splat(tok, T::from_f64(2.859783226301781))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 2.8597832).mul_add(z, -V::splat(tok, 1.5105522)))
+                    (V::splat(tok, T::from_f64(2.859783226301781))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.5105521656876075))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 2.7520428).mul_add(z, -V::splat(tok, 1.4353793)))
-                .mul_add(p7_5, -(V::splat(tok, 0.22736266) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.22736266)
+            let p8_5 = (V::splat(tok, T::from_f64(2.7520428421059755))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4353792078435088))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.2273626610065359)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.2273626610065359))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 2.7520428)
+                    V::splat(tok, T::from_f64(2.7520428421059755))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 2.7520428)
-                                .mul_add(z, -V::splat(tok, 1.4353793))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(2.7520428421059755))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4353792078435088)),
+                                )) * p7_5_gz,
                         ),
                 );
-            let p9_5 = (V::splat(tok, 2.750343).mul_add(z, -V::splat(tok, 1.4220041)))
-                .mul_add(p8_5, -(V::splat(tok, 0.27500054) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.27500054)
+            let p9_5 = (V::splat(tok, T::from_f64(2.7503431561099028))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.422004046657442))))
+                .mul_add(p8_5, -(V::splat(tok, T::from_f64(0.2750005296163594)) * p7_5));
+            let p9_5_gz = V::splat(tok, T::from_f64(0.2750005296163594))
                 .neg_mul_add(
                     p7_5_gz,
-                    V::splat(tok, 2.750343)
+                    V::splat(tok, T::from_f64(2.7503431561099028))
                         .mul_add(
                             p8_5,
-                            (V::splat(tok, 2.750343)
-                                .mul_add(z, -V::splat(tok, 1.4220041))) * p8_5_gz,
+                            (V::splat(tok, T::from_f64(2.7503431561099028))
+                                .mul_add(z, -V::splat(tok, T::from_f64(1.422004046657442))))
+                                * p8_5_gz,
                         ),
                 );
-            let p10_5 = (V::splat(tok, 2.7817562).mul_add(z, -V::splat(tok, 1.4292231)))
-                .mul_add(p9_5, -(V::splat(tok, 0.3178996) * p8_5));
-            let p10_5_gz = V::splat(tok, 0.3178996)
+            let p10_5 = (V::splat(tok, T::from_f64(2.781756151785651))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4292230855039059))))
+                .mul_add(p9_5, -(V::splat(tok, T::from_f64(0.3178996119403165)) * p8_5));
+            let p10_5_gz = V::splat(tok, T::from_f64(0.3178996119403165))
                 .neg_mul_add(
                     p8_5_gz,
-                    V::splat(tok, 2.7817562)
+                    V::splat(tok, T::from_f64(2.781756151785651))
                         .mul_add(
                             p9_5,
-                            (V::splat(tok, 2.7817562)
-                                .mul_add(z, -V::splat(tok, 1.4292231))) * p9_5_gz,
+                            (V::splat(tok, T::from_f64(2.781756151785651))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4292230855039059)),
+                                )) * p9_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 1.9415095).mul_add(z, -V::splat(tok, 1.0354718));
-            let p7_6_gz = V::splat(tok, 1.9415095);
-            let p8_6 = (V::splat(tok, 2.8286848).mul_add(z, -V::splat(tok, 1.4864461)))
-                .mul_add(p7_6, -V::splat(tok, 0.08542984));
-            let p8_6_gz = V::splat(tok, 2.8286848)
+            let p7_6 = V::splat(tok, T::from_f64(1.941509510276027))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.035471738813881)));
+            let p7_6_gz = V::splat(tok, T::from_f64(1.941509510276027));
+            let p8_6 = (V::splat(tok, T::from_f64(2.8286847111157187))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.48644608348826))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(0.08542983972761099)));
+            let p8_6_gz = V::splat(tok, T::from_f64(2.8286847111157187))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 2.8286848).mul_add(z, -V::splat(tok, 1.4864461)))
+                    (V::splat(tok, T::from_f64(2.8286847111157187))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.48644608348826))))
                         * p7_6_gz,
                 );
-            let p9_6 = (V::splat(tok, 2.7080157).mul_add(z, -V::splat(tok, 1.4085035)))
-                .mul_add(p8_6, -(V::splat(tok, 0.19879211) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.19879211)
+            let p9_6 = (V::splat(tok, T::from_f64(2.708015729504988))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4085035373276718))))
+                .mul_add(
+                    p8_6,
+                    -(V::splat(tok, T::from_f64(0.19879211137140934)) * p7_6),
+                );
+            let p9_6_gz = V::splat(tok, T::from_f64(0.19879211137140934))
                 .neg_mul_add(
                     p7_6_gz,
-                    V::splat(tok, 2.7080157)
+                    V::splat(tok, T::from_f64(2.708015729504988))
                         .mul_add(
                             p8_6,
-                            (V::splat(tok, 2.7080157)
-                                .mul_add(z, -V::splat(tok, 1.4085035))) * p8_6_gz,
+                            (V::splat(tok, T::from_f64(2.708015729504988))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.4085035373276718)),
+                                )) * p8_6_gz,
                         ),
                 );
-            let p10_6 = (V::splat(tok, 2.697528).mul_add(z, -V::splat(tok, 1.3927087)))
-                .mul_add(p9_6, -(V::splat(tok, 0.24282375) * p8_6));
-            let p10_6_gz = V::splat(tok, 0.24282375)
+            let p10_6 = (V::splat(tok, T::from_f64(2.697527844591525))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.3927086114933689))))
+                .mul_add(
+                    p9_6,
+                    -(V::splat(tok, T::from_f64(0.24282375071240564)) * p8_6),
+                );
+            let p10_6_gz = V::splat(tok, T::from_f64(0.24282375071240564))
                 .neg_mul_add(
                     p8_6_gz,
-                    V::splat(tok, 2.697528)
+                    V::splat(tok, T::from_f64(2.697527844591525))
                         .mul_add(
                             p9_6,
-                            (V::splat(tok, 2.697528)
-                                .mul_add(z, -V::splat(tok, 1.3927087))) * p9_6_gz,
+                            (V::splat(tok, T::from_f64(2.697527844591525))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.3927086114933689)),
+                                )) * p9_6_gz,
                         ),
                 );
-            let p8_7 = V::splat(tok, 1.9443444).mul_add(z, -V::splat(tok, 1.0293587));
-            let p8_7_gz = V::splat(tok, 1.9443444);
-            let p9_7 = (V::splat(tok, 2.803736).mul_add(z, -V::splat(tok, 1.4669702)))
-                .mul_add(p8_7, -V::splat(tok, 0.07545229));
-            let p9_7_gz = V::splat(tok, 2.803736)
+            let p8_7 = V::splat(tok, T::from_f64(1.9443443495449788))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.029358773288518)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1.9443443495449788));
+            let p9_7 = (V::splat(tok, T::from_f64(2.803735980656952))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4669702189815013))))
+                .mul_add(p8_7, -V::splat(tok, T::from_f64(0.0754522935862463)));
+            let p9_7_gz = V::splat(tok, T::from_f64(2.803735980656952))
                 .mul_add(
                     p8_7,
-                    (V::splat(tok, 2.803736).mul_add(z, -V::splat(tok, 1.4669702)))
+                    (V::splat(tok, T::from_f64(2.803735980656952))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.4669702189815013))))
                         * p8_7_gz,
                 );
-            let p10_7 = (V::splat(tok, 2.6730492).mul_add(z, -V::splat(tok, 1.3867699)))
-                .mul_add(p9_7, -(V::splat(tok, 0.17646386) * p8_7));
-            let p10_7_gz = V::splat(tok, 0.17646386)
+            let p10_7 = (V::splat(tok, T::from_f64(2.6730491397150256))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.3867698544386222))))
+                .mul_add(
+                    p9_7,
+                    -(V::splat(tok, T::from_f64(0.17646386269863326)) * p8_7),
+                );
+            let p10_7_gz = V::splat(tok, T::from_f64(0.17646386269863326))
                 .neg_mul_add(
                     p8_7_gz,
-                    V::splat(tok, 2.6730492)
+                    V::splat(tok, T::from_f64(2.6730491397150256))
                         .mul_add(
                             p9_7,
-                            (V::splat(tok, 2.6730492)
-                                .mul_add(z, -V::splat(tok, 1.3867699))) * p9_7_gz,
+                            (V::splat(tok, T::from_f64(2.6730491397150256))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(1.3867698544386222)),
+                                )) * p9_7_gz,
                         ),
                 );
-            let p9_8 = V::splat(tok, 1.9463395).mul_add(z, -V::splat(tok, 1.0243893));
-            let p9_8_gz = V::splat(tok, 1.9463395);
-            let p10_8 = (V::splat(tok, 2.7833028).mul_add(z, -V::splat(tok, 1.4509448)))
-                .mul_add(p9_8, -V::splat(tok, 0.06752807));
-            let p10_8_gz = V::splat(tok, 2.7833028)
+            let p9_8 = V::splat(tok, T::from_f64(1.9463394967658718))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.024389208824143)));
+            let p9_8_gz = V::splat(tok, T::from_f64(1.9463394967658718));
+            let p10_8 = (V::splat(tok, T::from_f64(2.7833026904436093))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.4509447609330093))))
+                .mul_add(p9_8, -V::splat(tok, T::from_f64(0.06752807149693352)));
+            let p10_8_gz = V::splat(tok, T::from_f64(2.7833026904436093))
                 .mul_add(
                     p9_8,
-                    (V::splat(tok, 2.7833028).mul_add(z, -V::splat(tok, 1.4509448)))
+                    (V::splat(tok, T::from_f64(2.7833026904436093))
+                        .mul_add(z, -V::splat(tok, T::from_f64(1.4509447609330093))))
                         * p9_8_gz,
                 );
-            let p10_9 = V::splat(tok, 1.9477961).mul_add(z, -V::splat(tok, 1.0202742));
-            let p10_9_gz = V::splat(tok, 1.9477961);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641896) * xs);
-            let o1_gx = V::splat(tok, 0.5641896) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641896) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
+            let p10_9 = V::splat(tok, T::from_f64(1.9477961198531304))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0202741580183063)));
+            let p10_9_gz = V::splat(tok, T::from_f64(1.9477961198531304));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.5641895835477563)) * xs);
+            let o1_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * xs_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641896) * ys);
-            let o3_gx = V::splat(tok, 0.5641896) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641896) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, V::splat(tok, T::from_f64(0.5641895835477563)) * ys);
+            let o3_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * ys_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641896) * c2);
-            let o4_gx = V::splat(tok, 0.5641896) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641896) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5641895835477563)) * c2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
@@ -11355,8 +7013,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -11370,18 +7028,18 @@ pub(crate) mod batch {
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641896) * s2);
-            let o8_gx = V::splat(tok, 0.5641896) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641896) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5641895835477563)) * s2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641896) * c3);
-            let o9_gx = V::splat(tok, 0.5641896) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641896) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, V::splat(tok, T::from_f64(0.5641895835477563)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -11403,8 +7061,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -11426,18 +7084,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641896) * s3);
-            let o15_gx = V::splat(tok, 0.5641896) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641896) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, V::splat(tok, T::from_f64(0.5641895835477563)) * s3);
+            let o15_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641896) * c4);
-            let o16_gx = V::splat(tok, 0.5641896) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641896) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.5641895835477563)) * c4);
+            let o16_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -11467,8 +7125,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -11498,18 +7156,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641896) * s4);
-            let o24_gx = V::splat(tok, 0.5641896) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641896) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.5641895835477563)) * s4);
+            let o24_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641896) * c5);
-            let o25_gx = V::splat(tok, 0.5641896) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641896) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, V::splat(tok, T::from_f64(0.5641895835477563)) * c5);
+            let o25_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -11547,8 +7205,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -11586,18 +7244,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641896) * s5);
-            let o35_gx = V::splat(tok, 0.5641896) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641896) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, V::splat(tok, T::from_f64(0.5641895835477563)) * s5);
+            let o35_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641896) * c6);
-            let o36_gx = V::splat(tok, 0.5641896) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641896) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.5641895835477563)) * c6);
+            let o36_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -11643,8 +7301,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -11690,18 +7348,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641896) * s6);
-            let o48_gx = V::splat(tok, 0.5641896) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641896) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.5641895835477563)) * s6);
+            let o48_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 0.5641896) * c7);
-            let o49_gx = V::splat(tok, 0.5641896) * c7_gx;
-            let o49_gy = V::splat(tok, 0.5641896) * c7_gy;
-            let o49_gz = V::splat(tok, 0.0);
+            out.put(196, V::splat(tok, T::from_f64(0.5641895835477563)) * c7);
+            let o49_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(0.0));
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -11755,8 +7413,8 @@ pub(crate) mod batch {
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
@@ -11810,18 +7468,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 0.5641896) * s7);
-            let o63_gx = V::splat(tok, 0.5641896) * s7_gx;
-            let o63_gy = V::splat(tok, 0.5641896) * s7_gy;
-            let o63_gz = V::splat(tok, 0.0);
+            out.put(252, V::splat(tok, T::from_f64(0.5641895835477563)) * s7);
+            let o63_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(0.0));
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.5641896) * c8);
-            let o64_gx = V::splat(tok, 0.5641896) * c8_gx;
-            let o64_gy = V::splat(tok, 0.5641896) * c8_gy;
-            let o64_gz = V::splat(tok, 0.0);
+            out.put(256, V::splat(tok, T::from_f64(0.5641895835477563)) * c8);
+            let o64_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(0.0));
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -11883,8 +7541,8 @@ pub(crate) mod batch {
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
@@ -11946,18 +7604,18 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.5641896) * s8);
-            let o80_gx = V::splat(tok, 0.5641896) * s8_gx;
-            let o80_gy = V::splat(tok, 0.5641896) * s8_gy;
-            let o80_gz = V::splat(tok, 0.0);
+            out.put(320, V::splat(tok, T::from_f64(0.5641895835477563)) * s8);
+            let o80_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(0.0));
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
             out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 0.5641896) * c9);
-            let o81_gx = V::splat(tok, 0.5641896) * c9_gx;
-            let o81_gy = V::splat(tok, 0.5641896) * c9_gy;
-            let o81_gz = V::splat(tok, 0.0);
+            out.put(324, V::splat(tok, T::from_f64(0.5641895835477563)) * c9);
+            let o81_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c9_gx;
+            let o81_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c9_gy;
+            let o81_gz = V::splat(tok, T::from_f64(0.0));
             let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
             out.put(325, o81_gd.neg_mul_add(x, o81_gx));
             out.put(326, o81_gd.neg_mul_add(y, o81_gy));
@@ -12027,8 +7685,8 @@ pub(crate) mod batch {
             out.put(358, o89_gd.neg_mul_add(y, o89_gy));
             out.put(359, o89_gd.neg_mul_add(z, o89_gz));
             out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
+            let o90_gx = V::splat(tok, T::from_f64(0.0));
+            let o90_gy = V::splat(tok, T::from_f64(0.0));
             let o90_gz = p9_0_gz;
             let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
             out.put(361, o90_gd.neg_mul_add(x, o90_gx));
@@ -12098,18 +7756,18 @@ pub(crate) mod batch {
             out.put(393, o98_gd.neg_mul_add(x, o98_gx));
             out.put(394, o98_gd.neg_mul_add(y, o98_gy));
             out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 0.5641896) * s9);
-            let o99_gx = V::splat(tok, 0.5641896) * s9_gx;
-            let o99_gy = V::splat(tok, 0.5641896) * s9_gy;
-            let o99_gz = V::splat(tok, 0.0);
+            out.put(396, V::splat(tok, T::from_f64(0.5641895835477563)) * s9);
+            let o99_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s9_gx;
+            let o99_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s9_gy;
+            let o99_gz = V::splat(tok, T::from_f64(0.0));
             let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
             out.put(397, o99_gd.neg_mul_add(x, o99_gx));
             out.put(398, o99_gd.neg_mul_add(y, o99_gy));
             out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-            out.put(400, V::splat(tok, 0.5641896) * c10);
-            let o100_gx = V::splat(tok, 0.5641896) * c10_gx;
-            let o100_gy = V::splat(tok, 0.5641896) * c10_gy;
-            let o100_gz = V::splat(tok, 0.0);
+            out.put(400, V::splat(tok, T::from_f64(0.5641895835477563)) * c10);
+            let o100_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * c10_gx;
+            let o100_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * c10_gy;
+            let o100_gz = V::splat(tok, T::from_f64(0.0));
             let o100_gd = o100_gz.mul_add(z, o100_gx.mul_add(x, o100_gy * y));
             out.put(401, o100_gd.neg_mul_add(x, o100_gx));
             out.put(402, o100_gd.neg_mul_add(y, o100_gy));
@@ -12187,8 +7845,8 @@ pub(crate) mod batch {
             out.put(438, o109_gd.neg_mul_add(y, o109_gy));
             out.put(439, o109_gd.neg_mul_add(z, o109_gz));
             out.put(440, p10_0);
-            let o110_gx = V::splat(tok, 0.0);
-            let o110_gy = V::splat(tok, 0.0);
+            let o110_gx = V::splat(tok, T::from_f64(0.0));
+            let o110_gy = V::splat(tok, T::from_f64(0.0));
             let o110_gz = p10_0_gz;
             let o110_gd = o110_gz.mul_add(z, o110_gx.mul_add(x, o110_gy * y));
             out.put(441, o110_gd.neg_mul_add(x, o110_gx));
@@ -12266,1680 +7924,10 @@ pub(crate) mod batch {
             out.put(477, o119_gd.neg_mul_add(x, o119_gx));
             out.put(478, o119_gd.neg_mul_add(y, o119_gy));
             out.put(479, o119_gd.neg_mul_add(z, o119_gz));
-            out.put(480, V::splat(tok, 0.5641896) * s10);
-            let o120_gx = V::splat(tok, 0.5641896) * s10_gx;
-            let o120_gy = V::splat(tok, 0.5641896) * s10_gy;
-            let o120_gz = V::splat(tok, 0.0);
-            let o120_gd = o120_gz.mul_add(z, o120_gx.mul_add(x, o120_gy * y));
-            out.put(481, o120_gd.neg_mul_add(x, o120_gx));
-            out.put(482, o120_gd.neg_mul_add(y, o120_gy));
-            out.put(483, o120_gd.neg_mul_add(z, o120_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinModifiedGradient10 {
-        const N: usize = 484;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let rho2 = x.mul_add(x, y * y);
-            let rho2_gx = x + x;
-            let rho2_gy = y + y;
-            let inv = V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gx = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gx, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let inv_gy = -(V::splat(tok, 1.0)
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0)).sqrt()
-                * V::splat(tok, 0.5)
-                * V::select(rho2.gt(V::splat(tok, 0.0)), rho2_gy, V::splat(tok, 0.0))
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt())
-                / V::select(rho2.gt(V::splat(tok, 0.0)), rho2, V::splat(tok, 1.0))
-                    .sqrt();
-            let xs = V::select(rho2.gt(V::splat(tok, 0.0)), x * inv, V::splat(tok, 1.0));
-            let xs_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x.mul_add(inv_gx, inv),
-                V::splat(tok, 0.0),
-            );
-            let xs_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                x * inv_gy,
-                V::splat(tok, 0.0),
-            );
-            let ys = V::select(rho2.gt(V::splat(tok, 0.0)), y * inv, V::splat(tok, 0.0));
-            let ys_gx = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y * inv_gx,
-                V::splat(tok, 0.0),
-            );
-            let ys_gy = V::select(
-                rho2.gt(V::splat(tok, 0.0)),
-                y.mul_add(inv_gy, inv),
-                V::splat(tok, 0.0),
-            );
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx) - (ys_gx.mul_add(ys, ys * ys_gx));
-            let c2_gy = xs_gy.mul_add(xs, xs * xs_gy) - (ys_gy.mul_add(ys, ys * ys_gy));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = ys
-                .mul_add(xs_gx, ys_gx.mul_add(xs, xs_gx.mul_add(ys, xs * ys_gx)));
-            let s2_gy = ys
-                .mul_add(xs_gy, ys_gy.mul_add(xs, xs_gy.mul_add(ys, xs * ys_gy)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = c2_gx.mul_add(xs, c2 * xs_gx) - (s2_gx.mul_add(ys, s2 * ys_gx));
-            let c3_gy = c2_gy.mul_add(xs, c2 * xs_gy) - (s2_gy.mul_add(ys, s2 * ys_gy));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2
-                .mul_add(xs_gx, s2_gx.mul_add(xs, c2_gx.mul_add(ys, c2 * ys_gx)));
-            let s3_gy = s2
-                .mul_add(xs_gy, s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = c3_gx.mul_add(xs, c3 * xs_gx) - (s3_gx.mul_add(ys, s3 * ys_gx));
-            let c4_gy = c3_gy.mul_add(xs, c3 * xs_gy) - (s3_gy.mul_add(ys, s3 * ys_gy));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3
-                .mul_add(xs_gx, s3_gx.mul_add(xs, c3_gx.mul_add(ys, c3 * ys_gx)));
-            let s4_gy = s3
-                .mul_add(xs_gy, s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = c4_gx.mul_add(xs, c4 * xs_gx) - (s4_gx.mul_add(ys, s4 * ys_gx));
-            let c5_gy = c4_gy.mul_add(xs, c4 * xs_gy) - (s4_gy.mul_add(ys, s4 * ys_gy));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4
-                .mul_add(xs_gx, s4_gx.mul_add(xs, c4_gx.mul_add(ys, c4 * ys_gx)));
-            let s5_gy = s4
-                .mul_add(xs_gy, s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = c5_gx.mul_add(xs, c5 * xs_gx) - (s5_gx.mul_add(ys, s5 * ys_gx));
-            let c6_gy = c5_gy.mul_add(xs, c5 * xs_gy) - (s5_gy.mul_add(ys, s5 * ys_gy));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5
-                .mul_add(xs_gx, s5_gx.mul_add(xs, c5_gx.mul_add(ys, c5 * ys_gx)));
-            let s6_gy = s5
-                .mul_add(xs_gy, s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = c6_gx.mul_add(xs, c6 * xs_gx) - (s6_gx.mul_add(ys, s6 * ys_gx));
-            let c7_gy = c6_gy.mul_add(xs, c6 * xs_gy) - (s6_gy.mul_add(ys, s6 * ys_gy));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6
-                .mul_add(xs_gx, s6_gx.mul_add(xs, c6_gx.mul_add(ys, c6 * ys_gx)));
-            let s7_gy = s6
-                .mul_add(xs_gy, s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = c7_gx.mul_add(xs, c7 * xs_gx) - (s7_gx.mul_add(ys, s7 * ys_gx));
-            let c8_gy = c7_gy.mul_add(xs, c7 * xs_gy) - (s7_gy.mul_add(ys, s7 * ys_gy));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7
-                .mul_add(xs_gx, s7_gx.mul_add(xs, c7_gx.mul_add(ys, c7 * ys_gx)));
-            let s8_gy = s7
-                .mul_add(xs_gy, s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy)));
-            let c9 = c8.mul_add(xs, -(s8 * ys));
-            let c9_gx = c8_gx.mul_add(xs, c8 * xs_gx) - (s8_gx.mul_add(ys, s8 * ys_gx));
-            let c9_gy = c8_gy.mul_add(xs, c8 * xs_gy) - (s8_gy.mul_add(ys, s8 * ys_gy));
-            let s9 = c8.mul_add(ys, s8 * xs);
-            let s9_gx = s8
-                .mul_add(xs_gx, s8_gx.mul_add(xs, c8_gx.mul_add(ys, c8 * ys_gx)));
-            let s9_gy = s8
-                .mul_add(xs_gy, s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy)));
-            let c10 = c9.mul_add(xs, -(s9 * ys));
-            let c10_gx = c9_gx.mul_add(xs, c9 * xs_gx) - (s9_gx.mul_add(ys, s9 * ys_gx));
-            let c10_gy = c9_gy.mul_add(xs, c9 * xs_gy) - (s9_gy.mul_add(ys, s9 * ys_gy));
-            let s10 = c9.mul_add(ys, s9 * xs);
-            let s10_gx = s9
-                .mul_add(xs_gx, s9_gx.mul_add(xs, c9_gx.mul_add(ys, c9 * ys_gx)));
-            let s10_gy = s9
-                .mul_add(xs_gy, s9_gy.mul_add(xs, c9_gy.mul_add(ys, c9 * ys_gy)));
-            let p1_0 = V::splat(tok, 1.196826841204298)
-                .mul_add(z, -V::splat(tok, 0.7978845608028654));
-            let p1_0_gz = V::splat(tok, 1.196826841204298);
-            let p2_0 = (V::splat(tok, 3.3333333333333335)
-                .mul_add(z, -V::splat(tok, 1.7777777777777777)))
-                .mul_add(p1_0, -V::splat(tok, 0.22163460022301815));
-            let p2_0_gz = V::splat(tok, 3.3333333333333335)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 3.3333333333333335)
-                        .mul_add(z, -V::splat(tok, 1.7777777777777777))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                .mul_add(p2_0, -(V::splat(tok, 0.7) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.7)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 3.5)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 3.5).mul_add(z, -V::splat(tok, 1.8)))
-                                * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 3.6)
-                .mul_add(z, -V::splat(tok, 1.8285714285714285)))
-                .mul_add(p3_0, -(V::splat(tok, 0.7714285714285715) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.7714285714285715)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 3.6)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 3.6)
-                                .mul_add(z, -V::splat(tok, 1.8285714285714285))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 3.6666666666666665)
-                .mul_add(z, -V::splat(tok, 1.8518518518518519)))
-                .mul_add(p4_0, -(V::splat(tok, 0.8148148148148148) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.8148148148148148)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 3.6666666666666665)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 3.6666666666666665)
-                                .mul_add(z, -V::splat(tok, 1.8518518518518519))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 3.7142857142857144)
-                .mul_add(z, -V::splat(tok, 1.87012987012987)))
-                .mul_add(p5_0, -(V::splat(tok, 0.8441558441558441) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.8441558441558441)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 3.7142857142857144)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 3.7142857142857144)
-                                .mul_add(z, -V::splat(tok, 1.87012987012987))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 3.75)
-                .mul_add(z, -V::splat(tok, 1.8846153846153846)))
-                .mul_add(p6_0, -(V::splat(tok, 0.8653846153846154) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.8653846153846154)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 3.75)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 3.75)
-                                .mul_add(z, -V::splat(tok, 1.8846153846153846))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 3.7777777777777777)
-                .mul_add(z, -V::splat(tok, 1.8962962962962964)))
-                .mul_add(p7_0, -(V::splat(tok, 0.8814814814814815) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.8814814814814815)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 3.7777777777777777)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 3.7777777777777777)
-                                .mul_add(z, -V::splat(tok, 1.8962962962962964))) * p7_0_gz,
-                        ),
-                );
-            let p9_0 = (V::splat(tok, 3.8)
-                .mul_add(z, -V::splat(tok, 1.9058823529411764)))
-                .mul_add(p8_0, -(V::splat(tok, 0.8941176470588236) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.8941176470588236)
-                .neg_mul_add(
-                    p7_0_gz,
-                    V::splat(tok, 3.8)
-                        .mul_add(
-                            p8_0,
-                            (V::splat(tok, 3.8)
-                                .mul_add(z, -V::splat(tok, 1.9058823529411764))) * p8_0_gz,
-                        ),
-                );
-            let p10_0 = (V::splat(tok, 3.8181818181818183)
-                .mul_add(z, -V::splat(tok, 1.9138755980861244)))
-                .mul_add(p9_0, -(V::splat(tok, 0.9043062200956937) * p8_0));
-            let p10_0_gz = V::splat(tok, 0.9043062200956937)
-                .neg_mul_add(
-                    p8_0_gz,
-                    V::splat(tok, 3.8181818181818183)
-                        .mul_add(
-                            p9_0,
-                            (V::splat(tok, 3.8181818181818183)
-                                .mul_add(z, -V::splat(tok, 1.9138755980861244))) * p9_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 1.8467439092237181)
-                .mul_add(z, -V::splat(tok, 1.1080463455342309));
-            let p2_1_gz = V::splat(tok, 1.8467439092237181);
-            let p3_1 = (V::splat(tok, 3.1304951684997055)
-                .mul_add(z, -V::splat(tok, 1.6994116628998401)))
-                .mul_add(p2_1, -V::splat(tok, 0.23124891541124432));
-            let p3_1_gz = V::splat(tok, 3.1304951684997055)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 3.1304951684997055)
-                        .mul_add(z, -V::splat(tok, 1.6994116628998401))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 3.1749015732775088)
-                .mul_add(z, -V::splat(tok, 1.6630436812405998)))
-                .mul_add(p3_1, -(V::splat(tok, 0.50709255283711) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.50709255283711)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 3.1749015732775088)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 3.1749015732775088)
-                                .mul_add(z, -V::splat(tok, 1.6630436812405998))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 3.246547348555254)
-                .mul_add(z, -V::splat(tok, 1.6724637856193734)))
-                .mul_add(p4_1, -(V::splat(tok, 0.5726371269248889) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.5726371269248889)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 3.246547348555254)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 3.246547348555254)
-                                .mul_add(z, -V::splat(tok, 1.6724637856193734))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 3.3163854870042924)
-                .mul_add(z, -V::splat(tok, 1.6929800038553382)))
-                .mul_add(p5_1, -(V::splat(tok, 0.6228728724574081) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.6228728724574081)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 3.3163854870042924)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 3.3163854870042924)
-                                .mul_add(z, -V::splat(tok, 1.6929800038553382))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 3.378319623460881)
-                .mul_add(z, -V::splat(tok, 1.7151468857570626)))
-                .mul_add(p6_1, -(V::splat(tok, 0.6629473473199687) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.6629473473199687)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 3.378319623460881)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 3.378319623460881)
-                                .mul_add(z, -V::splat(tok, 1.7151468857570626))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 3.431855201172708)
-                .mul_add(z, -V::splat(tok, 1.736114984122664)))
-                .mul_add(p7_1, -(V::splat(tok, 0.6956342262598829) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.6956342262598829)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 3.431855201172708)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 3.431855201172708)
-                                .mul_add(z, -V::splat(tok, 1.736114984122664))) * p7_1_gz,
-                        ),
-                );
-            let p9_1 = (V::splat(tok, 3.4779080142873466)
-                .mul_add(z, -V::splat(tok, 1.755105282751819)))
-                .mul_add(p8_1, -(V::splat(tok, 0.7227485895867295) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.7227485895867295)
-                .neg_mul_add(
-                    p7_1_gz,
-                    V::splat(tok, 3.4779080142873466)
-                        .mul_add(
-                            p8_1,
-                            (V::splat(tok, 3.4779080142873466)
-                                .mul_add(z, -V::splat(tok, 1.755105282751819))) * p8_1_gz,
-                        ),
-                );
-            let p10_1 = (V::splat(tok, 3.5176323534072425)
-                .mul_add(z, -V::splat(tok, 1.7720403584833475)))
-                .mul_add(p9_1, -(V::splat(tok, 0.7455624337149396) * p8_1));
-            let p10_1_gz = V::splat(tok, 0.7455624337149396)
-                .neg_mul_add(
-                    p8_1_gz,
-                    V::splat(tok, 3.5176323534072425)
-                        .mul_add(
-                            p9_1,
-                            (V::splat(tok, 3.5176323534072425)
-                                .mul_add(z, -V::splat(tok, 1.7720403584833475))) * p9_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 1.8971953646008266)
-                .mul_add(z, -V::splat(tok, 1.084111636914758));
-            let p3_2_gz = V::splat(tok, 1.8971953646008266);
-            let p4_2 = (V::splat(tok, 3.0240029774813206)
-                .mul_add(z, -V::splat(tok, 1.632001606894681)))
-                .mul_add(p3_2, -V::splat(tok, 0.17562625810459162));
-            let p4_2_gz = V::splat(tok, 3.0240029774813206)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 3.0240029774813206)
-                        .mul_add(z, -V::splat(tok, 1.632001606894681))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 2.9983810747730786)
-                .mul_add(z, -V::splat(tok, 1.5749072311939403)))
-                .mul_add(p4_2, -(V::splat(tok, 0.391788846198531) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.391788846198531)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 2.9983810747730786)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 2.9983810747730786)
-                                .mul_add(z, -V::splat(tok, 1.5749072311939403))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 3.041545879172873)
-                .mul_add(z, -V::splat(tok, 1.5739468185929553)))
-                .mul_add(p5_2, -(V::splat(tok, 0.45221720341318944) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.45221720341318944)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 3.041545879172873)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 3.041545879172873)
-                                .mul_add(z, -V::splat(tok, 1.5739468185929553))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 3.1010099132650852)
-                .mul_add(z, -V::splat(tok, 1.590261493982095)))
-                .mul_add(p6_2, -(V::splat(tok, 0.5022886112821943) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.5022886112821943)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 3.1010099132650852)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 3.1010099132650852)
-                                .mul_add(z, -V::splat(tok, 1.590261493982095))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 3.1613922029807258)
-                .mul_add(z, -V::splat(tok, 1.6116901426960564)))
-                .mul_add(p7_2, -(V::splat(tok, 0.5446393645090098) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.5446393645090098)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 3.1613922029807258)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 3.1613922029807258)
-                                .mul_add(z, -V::splat(tok, 1.6116901426960564))) * p7_2_gz,
-                        ),
-                );
-            let p9_2 = (V::splat(tok, 3.217878774869758)
-                .mul_add(z, -V::splat(tok, 1.633845569902911)))
-                .mul_add(p8_2, -(V::splat(tok, 0.5808100980576886) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.5808100980576886)
-                .neg_mul_add(
-                    p7_2_gz,
-                    V::splat(tok, 3.217878774869758)
-                        .mul_add(
-                            p8_2,
-                            (V::splat(tok, 3.217878774869758)
-                                .mul_add(z, -V::splat(tok, 1.633845569902911))) * p8_2_gz,
-                        ),
-                );
-            let p10_2 = (V::splat(tok, 3.2691880084730545)
-                .mul_add(z, -V::splat(tok, 1.6550776383748296)))
-                .mul_add(p9_2, -(V::splat(tok, 0.6119580741662263) * p8_2));
-            let p10_2_gz = V::splat(tok, 0.6119580741662263)
-                .neg_mul_add(
-                    p8_2_gz,
-                    V::splat(tok, 3.2691880084730545)
-                        .mul_add(
-                            p9_2,
-                            (V::splat(tok, 3.2691880084730545)
-                                .mul_add(z, -V::splat(tok, 1.6550776383748296))) * p9_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 1.9191925676063077)
-                .mul_add(z, -V::splat(tok, 1.0662180931146155));
-            let p4_3_gz = V::splat(tok, 1.9191925676063077);
-            let p5_3 = (V::splat(tok, 2.9519471149645153)
-                .mul_add(z, -V::splat(tok, 1.5803353241729223)))
-                .mul_add(p4_3, -V::splat(tok, 0.13988530772856247));
-            let p5_3_gz = V::splat(tok, 2.9519471149645153)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 2.9519471149645153)
-                        .mul_add(z, -V::splat(tok, 1.5803353241729223))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 2.886768291899834)
-                .mul_add(z, -V::splat(tok, 1.5140393139334793)))
-                .mul_add(p5_3, -(V::splat(tok, 0.31691853709753226) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.31691853709753226)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 2.886768291899834)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 2.886768291899834)
-                                .mul_add(z, -V::splat(tok, 1.5140393139334793))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 2.910273747739425)
-                .mul_add(z, -V::splat(tok, 1.5073725565214458)))
-                .mul_add(p6_3, -(V::splat(tok, 0.3728381350172782) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.3728381350172782)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 2.910273747739425)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 2.910273747739425)
-                                .mul_add(z, -V::splat(tok, 1.5073725565214458))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 2.959042267763341)
-                .mul_add(z, -V::splat(tok, 1.5201354395176379)))
-                .mul_add(p7_3, -(V::splat(tok, 0.4210126814824571) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.4210126814824571)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 2.959042267763341)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 2.959042267763341)
-                                .mul_add(z, -V::splat(tok, 1.5201354395176379))) * p7_3_gz,
-                        ),
-                );
-            let p9_3 = (V::splat(tok, 3.0138551574606534)
-                .mul_add(z, -V::splat(tok, 1.5395854519535845)))
-                .mul_add(p8_3, -(V::splat(tok, 0.4628784498188207) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.4628784498188207)
-                .neg_mul_add(
-                    p7_3_gz,
-                    V::splat(tok, 3.0138551574606534)
-                        .mul_add(
-                            p8_3,
-                            (V::splat(tok, 3.0138551574606534)
-                                .mul_add(z, -V::splat(tok, 1.5395854519535845))) * p8_3_gz,
-                        ),
-                );
-            let p10_3 = (V::splat(tok, 3.067995813819107)
-                .mul_add(z, -V::splat(tok, 1.5609101508904228)))
-                .mul_add(p9_3, -(V::splat(tok, 0.4994644117109556) * p8_3));
-            let p10_3_gz = V::splat(tok, 0.4994644117109556)
-                .neg_mul_add(
-                    p8_3_gz,
-                    V::splat(tok, 3.067995813819107)
-                        .mul_add(
-                            p9_3,
-                            (V::splat(tok, 3.067995813819107)
-                                .mul_add(z, -V::splat(tok, 1.5609101508904228))) * p9_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 1.9306232378700259)
-                .mul_add(z, -V::splat(tok, 1.0530672206563778));
-            let p5_4_gz = V::splat(tok, 1.9306232378700259);
-            let p6_4 = (V::splat(tok, 2.899531956242802)
-                .mul_add(z, -V::splat(tok, 1.54100999073044)))
-                .mul_add(p5_4, -V::splat(tok, 0.1156591688774605));
-            let p6_4_gz = V::splat(tok, 2.899531956242802)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 2.899531956242802)
-                        .mul_add(z, -V::splat(tok, 1.54100999073044))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 2.8092448081814125)
-                .mul_add(z, -V::splat(tok, 1.4694511304333542)))
-                .mul_add(p6_4, -(V::splat(tok, 0.2650900770311924) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.2650900770311924)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 2.8092448081814125)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 2.8092448081814125)
-                                .mul_add(z, -V::splat(tok, 1.4694511304333542))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 2.8185012778806584)
-                .mul_add(z, -V::splat(tok, 1.458988896785282)))
-                .mul_add(p7_4, -(V::splat(tok, 0.31671440326955663) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.31671440326955663)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 2.8185012778806584)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 2.8185012778806584)
-                                .mul_add(z, -V::splat(tok, 1.458988896785282))) * p7_4_gz,
-                        ),
-                );
-            let p9_4 = (V::splat(tok, 2.857909830072952)
-                .mul_add(z, -V::splat(tok, 1.4687709962604028)))
-                .mul_add(p8_4, -(V::splat(tok, 0.3623366526147683) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.3623366526147683)
-                .neg_mul_add(
-                    p7_4_gz,
-                    V::splat(tok, 2.857909830072952)
-                        .mul_add(
-                            p8_4,
-                            (V::splat(tok, 2.857909830072952)
-                                .mul_add(z, -V::splat(tok, 1.4687709962604028))) * p8_4_gz,
-                        ),
-                );
-            let p10_4 = (V::splat(tok, 2.90650965419876)
-                .mul_add(z, -V::splat(tok, 1.4860350111692908)))
-                .mul_add(p9_4, -(V::splat(tok, 0.4026717284179779) * p8_4));
-            let p10_4_gz = V::splat(tok, 0.4026717284179779)
-                .neg_mul_add(
-                    p8_4_gz,
-                    V::splat(tok, 2.90650965419876)
-                        .mul_add(
-                            p9_4,
-                            (V::splat(tok, 2.90650965419876)
-                                .mul_add(z, -V::splat(tok, 1.4860350111692908))) * p9_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 1.9372907976789833)
-                .mul_add(z, -V::splat(tok, 1.0431565833656065));
-            let p6_5_gz = V::splat(tok, 1.9372907976789833);
-            let p7_5 = (V::splat(tok, 2.859783226301781)
-                .mul_add(z, -V::splat(tok, 1.5105521656876075)))
-                .mul_add(p6_5, -V::splat(tok, 0.09834730877522758));
-            let p7_5_gz = V::splat(tok, 2.859783226301781)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 2.859783226301781)
-                        .mul_add(z, -V::splat(tok, 1.5105521656876075))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 2.7520428421059755)
-                .mul_add(z, -V::splat(tok, 1.4353792078435088)))
-                .mul_add(p7_5, -(V::splat(tok, 0.2273626610065359) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.2273626610065359)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 2.7520428421059755)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 2.7520428421059755)
-                                .mul_add(z, -V::splat(tok, 1.4353792078435088))) * p7_5_gz,
-                        ),
-                );
-            let p9_5 = (V::splat(tok, 2.7503431561099028)
-                .mul_add(z, -V::splat(tok, 1.422004046657442)))
-                .mul_add(p8_5, -(V::splat(tok, 0.2750005296163594) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.2750005296163594)
-                .neg_mul_add(
-                    p7_5_gz,
-                    V::splat(tok, 2.7503431561099028)
-                        .mul_add(
-                            p8_5,
-                            (V::splat(tok, 2.7503431561099028)
-                                .mul_add(z, -V::splat(tok, 1.422004046657442))) * p8_5_gz,
-                        ),
-                );
-            let p10_5 = (V::splat(tok, 2.781756151785651)
-                .mul_add(z, -V::splat(tok, 1.4292230855039059)))
-                .mul_add(p9_5, -(V::splat(tok, 0.3178996119403165) * p8_5));
-            let p10_5_gz = V::splat(tok, 0.3178996119403165)
-                .neg_mul_add(
-                    p8_5_gz,
-                    V::splat(tok, 2.781756151785651)
-                        .mul_add(
-                            p9_5,
-                            (V::splat(tok, 2.781756151785651)
-                                .mul_add(z, -V::splat(tok, 1.4292230855039059))) * p9_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 1.941509510276027)
-                .mul_add(z, -V::splat(tok, 1.035471738813881));
-            let p7_6_gz = V::splat(tok, 1.941509510276027);
-            let p8_6 = (V::splat(tok, 2.8286847111157187)
-                .mul_add(z, -V::splat(tok, 1.48644608348826)))
-                .mul_add(p7_6, -V::splat(tok, 0.08542983972761099));
-            let p8_6_gz = V::splat(tok, 2.8286847111157187)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 2.8286847111157187)
-                        .mul_add(z, -V::splat(tok, 1.48644608348826))) * p7_6_gz,
-                );
-            let p9_6 = (V::splat(tok, 2.708015729504988)
-                .mul_add(z, -V::splat(tok, 1.4085035373276718)))
-                .mul_add(p8_6, -(V::splat(tok, 0.19879211137140934) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.19879211137140934)
-                .neg_mul_add(
-                    p7_6_gz,
-                    V::splat(tok, 2.708015729504988)
-                        .mul_add(
-                            p8_6,
-                            (V::splat(tok, 2.708015729504988)
-                                .mul_add(z, -V::splat(tok, 1.4085035373276718))) * p8_6_gz,
-                        ),
-                );
-            let p10_6 = (V::splat(tok, 2.697527844591525)
-                .mul_add(z, -V::splat(tok, 1.3927086114933689)))
-                .mul_add(p9_6, -(V::splat(tok, 0.24282375071240564) * p8_6));
-            let p10_6_gz = V::splat(tok, 0.24282375071240564)
-                .neg_mul_add(
-                    p8_6_gz,
-                    V::splat(tok, 2.697527844591525)
-                        .mul_add(
-                            p9_6,
-                            (V::splat(tok, 2.697527844591525)
-                                .mul_add(z, -V::splat(tok, 1.3927086114933689))) * p9_6_gz,
-                        ),
-                );
-            let p8_7 = V::splat(tok, 1.9443443495449788)
-                .mul_add(z, -V::splat(tok, 1.029358773288518));
-            let p8_7_gz = V::splat(tok, 1.9443443495449788);
-            let p9_7 = (V::splat(tok, 2.803735980656952)
-                .mul_add(z, -V::splat(tok, 1.4669702189815013)))
-                .mul_add(p8_7, -V::splat(tok, 0.0754522935862463));
-            let p9_7_gz = V::splat(tok, 2.803735980656952)
-                .mul_add(
-                    p8_7,
-                    (V::splat(tok, 2.803735980656952)
-                        .mul_add(z, -V::splat(tok, 1.4669702189815013))) * p8_7_gz,
-                );
-            let p10_7 = (V::splat(tok, 2.6730491397150256)
-                .mul_add(z, -V::splat(tok, 1.3867698544386222)))
-                .mul_add(p9_7, -(V::splat(tok, 0.17646386269863326) * p8_7));
-            let p10_7_gz = V::splat(tok, 0.17646386269863326)
-                .neg_mul_add(
-                    p8_7_gz,
-                    V::splat(tok, 2.6730491397150256)
-                        .mul_add(
-                            p9_7,
-                            (V::splat(tok, 2.6730491397150256)
-                                .mul_add(z, -V::splat(tok, 1.3867698544386222))) * p9_7_gz,
-                        ),
-                );
-            let p9_8 = V::splat(tok, 1.9463394967658718)
-                .mul_add(z, -V::splat(tok, 1.024389208824143));
-            let p9_8_gz = V::splat(tok, 1.9463394967658718);
-            let p10_8 = (V::splat(tok, 2.7833026904436093)
-                .mul_add(z, -V::splat(tok, 1.4509447609330093)))
-                .mul_add(p9_8, -V::splat(tok, 0.06752807149693352));
-            let p10_8_gz = V::splat(tok, 2.7833026904436093)
-                .mul_add(
-                    p9_8,
-                    (V::splat(tok, 2.7833026904436093)
-                        .mul_add(z, -V::splat(tok, 1.4509447609330093))) * p9_8_gz,
-                );
-            let p10_9 = V::splat(tok, 1.9477961198531304)
-                .mul_add(z, -V::splat(tok, 1.0202741580183063));
-            let p10_9_gz = V::splat(tok, 1.9477961198531304);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.5641895835477563) * xs);
-            let o1_gx = V::splat(tok, 0.5641895835477563) * xs_gx;
-            let o1_gy = V::splat(tok, 0.5641895835477563) * xs_gy;
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.5641895835477563) * ys);
-            let o3_gx = V::splat(tok, 0.5641895835477563) * ys_gx;
-            let o3_gy = V::splat(tok, 0.5641895835477563) * ys_gy;
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5641895835477563) * c2);
-            let o4_gx = V::splat(tok, 0.5641895835477563) * c2_gx;
-            let o4_gy = V::splat(tok, 0.5641895835477563) * c2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * xs);
-            let o5_gx = p2_1 * xs_gx;
-            let o5_gy = p2_1 * xs_gy;
-            let o5_gz = p2_1_gz * xs;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * ys);
-            let o7_gx = p2_1 * ys_gx;
-            let o7_gy = p2_1 * ys_gy;
-            let o7_gz = p2_1_gz * ys;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5641895835477563) * s2);
-            let o8_gx = V::splat(tok, 0.5641895835477563) * s2_gx;
-            let o8_gy = V::splat(tok, 0.5641895835477563) * s2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 0.5641895835477563) * c3);
-            let o9_gx = V::splat(tok, 0.5641895835477563) * c3_gx;
-            let o9_gy = V::splat(tok, 0.5641895835477563) * c3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * c2);
-            let o10_gx = p3_2 * c2_gx;
-            let o10_gy = p3_2 * c2_gy;
-            let o10_gz = p3_2_gz * c2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * xs);
-            let o11_gx = p3_1 * xs_gx;
-            let o11_gy = p3_1 * xs_gy;
-            let o11_gz = p3_1_gz * xs;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * ys);
-            let o13_gx = p3_1 * ys_gx;
-            let o13_gy = p3_1 * ys_gy;
-            let o13_gz = p3_1_gz * ys;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * s2);
-            let o14_gx = p3_2 * s2_gx;
-            let o14_gy = p3_2 * s2_gy;
-            let o14_gz = p3_2_gz * s2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 0.5641895835477563) * s3);
-            let o15_gx = V::splat(tok, 0.5641895835477563) * s3_gx;
-            let o15_gy = V::splat(tok, 0.5641895835477563) * s3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.5641895835477563) * c4);
-            let o16_gx = V::splat(tok, 0.5641895835477563) * c4_gx;
-            let o16_gy = V::splat(tok, 0.5641895835477563) * c4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * c3);
-            let o17_gx = p4_3 * c3_gx;
-            let o17_gy = p4_3 * c3_gy;
-            let o17_gz = p4_3_gz * c3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * c2);
-            let o18_gx = p4_2 * c2_gx;
-            let o18_gy = p4_2 * c2_gy;
-            let o18_gz = p4_2_gz * c2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * xs);
-            let o19_gx = p4_1 * xs_gx;
-            let o19_gy = p4_1 * xs_gy;
-            let o19_gz = p4_1_gz * xs;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * ys);
-            let o21_gx = p4_1 * ys_gx;
-            let o21_gy = p4_1 * ys_gy;
-            let o21_gz = p4_1_gz * ys;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * s2);
-            let o22_gx = p4_2 * s2_gx;
-            let o22_gy = p4_2 * s2_gy;
-            let o22_gz = p4_2_gz * s2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * s3);
-            let o23_gx = p4_3 * s3_gx;
-            let o23_gy = p4_3 * s3_gy;
-            let o23_gz = p4_3_gz * s3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.5641895835477563) * s4);
-            let o24_gx = V::splat(tok, 0.5641895835477563) * s4_gx;
-            let o24_gy = V::splat(tok, 0.5641895835477563) * s4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 0.5641895835477563) * c5);
-            let o25_gx = V::splat(tok, 0.5641895835477563) * c5_gx;
-            let o25_gy = V::splat(tok, 0.5641895835477563) * c5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * c4);
-            let o26_gx = p5_4 * c4_gx;
-            let o26_gy = p5_4 * c4_gy;
-            let o26_gz = p5_4_gz * c4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * c3);
-            let o27_gx = p5_3 * c3_gx;
-            let o27_gy = p5_3 * c3_gy;
-            let o27_gz = p5_3_gz * c3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * c2);
-            let o28_gx = p5_2 * c2_gx;
-            let o28_gy = p5_2 * c2_gy;
-            let o28_gz = p5_2_gz * c2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * xs);
-            let o29_gx = p5_1 * xs_gx;
-            let o29_gy = p5_1 * xs_gy;
-            let o29_gz = p5_1_gz * xs;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * ys);
-            let o31_gx = p5_1 * ys_gx;
-            let o31_gy = p5_1 * ys_gy;
-            let o31_gz = p5_1_gz * ys;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * s2);
-            let o32_gx = p5_2 * s2_gx;
-            let o32_gy = p5_2 * s2_gy;
-            let o32_gz = p5_2_gz * s2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * s3);
-            let o33_gx = p5_3 * s3_gx;
-            let o33_gy = p5_3 * s3_gy;
-            let o33_gz = p5_3_gz * s3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * s4);
-            let o34_gx = p5_4 * s4_gx;
-            let o34_gy = p5_4 * s4_gy;
-            let o34_gz = p5_4_gz * s4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 0.5641895835477563) * s5);
-            let o35_gx = V::splat(tok, 0.5641895835477563) * s5_gx;
-            let o35_gy = V::splat(tok, 0.5641895835477563) * s5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.5641895835477563) * c6);
-            let o36_gx = V::splat(tok, 0.5641895835477563) * c6_gx;
-            let o36_gy = V::splat(tok, 0.5641895835477563) * c6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * c5);
-            let o37_gx = p6_5 * c5_gx;
-            let o37_gy = p6_5 * c5_gy;
-            let o37_gz = p6_5_gz * c5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * c4);
-            let o38_gx = p6_4 * c4_gx;
-            let o38_gy = p6_4 * c4_gy;
-            let o38_gz = p6_4_gz * c4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * c3);
-            let o39_gx = p6_3 * c3_gx;
-            let o39_gy = p6_3 * c3_gy;
-            let o39_gz = p6_3_gz * c3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * c2);
-            let o40_gx = p6_2 * c2_gx;
-            let o40_gy = p6_2 * c2_gy;
-            let o40_gz = p6_2_gz * c2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * xs);
-            let o41_gx = p6_1 * xs_gx;
-            let o41_gy = p6_1 * xs_gy;
-            let o41_gz = p6_1_gz * xs;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * ys);
-            let o43_gx = p6_1 * ys_gx;
-            let o43_gy = p6_1 * ys_gy;
-            let o43_gz = p6_1_gz * ys;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * s2);
-            let o44_gx = p6_2 * s2_gx;
-            let o44_gy = p6_2 * s2_gy;
-            let o44_gz = p6_2_gz * s2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * s3);
-            let o45_gx = p6_3 * s3_gx;
-            let o45_gy = p6_3 * s3_gy;
-            let o45_gz = p6_3_gz * s3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * s4);
-            let o46_gx = p6_4 * s4_gx;
-            let o46_gy = p6_4 * s4_gy;
-            let o46_gz = p6_4_gz * s4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * s5);
-            let o47_gx = p6_5 * s5_gx;
-            let o47_gy = p6_5 * s5_gy;
-            let o47_gz = p6_5_gz * s5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.5641895835477563) * s6);
-            let o48_gx = V::splat(tok, 0.5641895835477563) * s6_gx;
-            let o48_gy = V::splat(tok, 0.5641895835477563) * s6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 0.5641895835477563) * c7);
-            let o49_gx = V::splat(tok, 0.5641895835477563) * c7_gx;
-            let o49_gy = V::splat(tok, 0.5641895835477563) * c7_gy;
-            let o49_gz = V::splat(tok, 0.0);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * c6);
-            let o50_gx = p7_6 * c6_gx;
-            let o50_gy = p7_6 * c6_gy;
-            let o50_gz = p7_6_gz * c6;
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * c5);
-            let o51_gx = p7_5 * c5_gx;
-            let o51_gy = p7_5 * c5_gy;
-            let o51_gz = p7_5_gz * c5;
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * c4);
-            let o52_gx = p7_4 * c4_gx;
-            let o52_gy = p7_4 * c4_gy;
-            let o52_gz = p7_4_gz * c4;
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * c3);
-            let o53_gx = p7_3 * c3_gx;
-            let o53_gy = p7_3 * c3_gy;
-            let o53_gz = p7_3_gz * c3;
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * c2);
-            let o54_gx = p7_2 * c2_gx;
-            let o54_gy = p7_2 * c2_gy;
-            let o54_gz = p7_2_gz * c2;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * xs);
-            let o55_gx = p7_1 * xs_gx;
-            let o55_gy = p7_1 * xs_gy;
-            let o55_gz = p7_1_gz * xs;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * ys);
-            let o57_gx = p7_1 * ys_gx;
-            let o57_gy = p7_1 * ys_gy;
-            let o57_gz = p7_1_gz * ys;
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * s2);
-            let o58_gx = p7_2 * s2_gx;
-            let o58_gy = p7_2 * s2_gy;
-            let o58_gz = p7_2_gz * s2;
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * s3);
-            let o59_gx = p7_3 * s3_gx;
-            let o59_gy = p7_3 * s3_gy;
-            let o59_gz = p7_3_gz * s3;
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * s4);
-            let o60_gx = p7_4 * s4_gx;
-            let o60_gy = p7_4 * s4_gy;
-            let o60_gz = p7_4_gz * s4;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * s5);
-            let o61_gx = p7_5 * s5_gx;
-            let o61_gy = p7_5 * s5_gy;
-            let o61_gz = p7_5_gz * s5;
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * s6);
-            let o62_gx = p7_6 * s6_gx;
-            let o62_gy = p7_6 * s6_gy;
-            let o62_gz = p7_6_gz * s6;
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 0.5641895835477563) * s7);
-            let o63_gx = V::splat(tok, 0.5641895835477563) * s7_gx;
-            let o63_gy = V::splat(tok, 0.5641895835477563) * s7_gy;
-            let o63_gz = V::splat(tok, 0.0);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.5641895835477563) * c8);
-            let o64_gx = V::splat(tok, 0.5641895835477563) * c8_gx;
-            let o64_gy = V::splat(tok, 0.5641895835477563) * c8_gy;
-            let o64_gz = V::splat(tok, 0.0);
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * c7);
-            let o65_gx = p8_7 * c7_gx;
-            let o65_gy = p8_7 * c7_gy;
-            let o65_gz = p8_7_gz * c7;
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * c6);
-            let o66_gx = p8_6 * c6_gx;
-            let o66_gy = p8_6 * c6_gy;
-            let o66_gz = p8_6_gz * c6;
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * c5);
-            let o67_gx = p8_5 * c5_gx;
-            let o67_gy = p8_5 * c5_gy;
-            let o67_gz = p8_5_gz * c5;
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * c4);
-            let o68_gx = p8_4 * c4_gx;
-            let o68_gy = p8_4 * c4_gy;
-            let o68_gz = p8_4_gz * c4;
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * c3);
-            let o69_gx = p8_3 * c3_gx;
-            let o69_gy = p8_3 * c3_gy;
-            let o69_gz = p8_3_gz * c3;
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * c2);
-            let o70_gx = p8_2 * c2_gx;
-            let o70_gy = p8_2 * c2_gy;
-            let o70_gz = p8_2_gz * c2;
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * xs);
-            let o71_gx = p8_1 * xs_gx;
-            let o71_gy = p8_1 * xs_gy;
-            let o71_gz = p8_1_gz * xs;
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * ys);
-            let o73_gx = p8_1 * ys_gx;
-            let o73_gy = p8_1 * ys_gy;
-            let o73_gz = p8_1_gz * ys;
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * s2);
-            let o74_gx = p8_2 * s2_gx;
-            let o74_gy = p8_2 * s2_gy;
-            let o74_gz = p8_2_gz * s2;
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * s3);
-            let o75_gx = p8_3 * s3_gx;
-            let o75_gy = p8_3 * s3_gy;
-            let o75_gz = p8_3_gz * s3;
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * s4);
-            let o76_gx = p8_4 * s4_gx;
-            let o76_gy = p8_4 * s4_gy;
-            let o76_gz = p8_4_gz * s4;
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * s5);
-            let o77_gx = p8_5 * s5_gx;
-            let o77_gy = p8_5 * s5_gy;
-            let o77_gz = p8_5_gz * s5;
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * s6);
-            let o78_gx = p8_6 * s6_gx;
-            let o78_gy = p8_6 * s6_gy;
-            let o78_gz = p8_6_gz * s6;
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * s7);
-            let o79_gx = p8_7 * s7_gx;
-            let o79_gy = p8_7 * s7_gy;
-            let o79_gz = p8_7_gz * s7;
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.5641895835477563) * s8);
-            let o80_gx = V::splat(tok, 0.5641895835477563) * s8_gx;
-            let o80_gy = V::splat(tok, 0.5641895835477563) * s8_gy;
-            let o80_gz = V::splat(tok, 0.0);
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 0.5641895835477563) * c9);
-            let o81_gx = V::splat(tok, 0.5641895835477563) * c9_gx;
-            let o81_gy = V::splat(tok, 0.5641895835477563) * c9_gy;
-            let o81_gz = V::splat(tok, 0.0);
-            let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
-            out.put(325, o81_gd.neg_mul_add(x, o81_gx));
-            out.put(326, o81_gd.neg_mul_add(y, o81_gy));
-            out.put(327, o81_gd.neg_mul_add(z, o81_gz));
-            out.put(328, p9_8 * c8);
-            let o82_gx = p9_8 * c8_gx;
-            let o82_gy = p9_8 * c8_gy;
-            let o82_gz = p9_8_gz * c8;
-            let o82_gd = o82_gz.mul_add(z, o82_gx.mul_add(x, o82_gy * y));
-            out.put(329, o82_gd.neg_mul_add(x, o82_gx));
-            out.put(330, o82_gd.neg_mul_add(y, o82_gy));
-            out.put(331, o82_gd.neg_mul_add(z, o82_gz));
-            out.put(332, p9_7 * c7);
-            let o83_gx = p9_7 * c7_gx;
-            let o83_gy = p9_7 * c7_gy;
-            let o83_gz = p9_7_gz * c7;
-            let o83_gd = o83_gz.mul_add(z, o83_gx.mul_add(x, o83_gy * y));
-            out.put(333, o83_gd.neg_mul_add(x, o83_gx));
-            out.put(334, o83_gd.neg_mul_add(y, o83_gy));
-            out.put(335, o83_gd.neg_mul_add(z, o83_gz));
-            out.put(336, p9_6 * c6);
-            let o84_gx = p9_6 * c6_gx;
-            let o84_gy = p9_6 * c6_gy;
-            let o84_gz = p9_6_gz * c6;
-            let o84_gd = o84_gz.mul_add(z, o84_gx.mul_add(x, o84_gy * y));
-            out.put(337, o84_gd.neg_mul_add(x, o84_gx));
-            out.put(338, o84_gd.neg_mul_add(y, o84_gy));
-            out.put(339, o84_gd.neg_mul_add(z, o84_gz));
-            out.put(340, p9_5 * c5);
-            let o85_gx = p9_5 * c5_gx;
-            let o85_gy = p9_5 * c5_gy;
-            let o85_gz = p9_5_gz * c5;
-            let o85_gd = o85_gz.mul_add(z, o85_gx.mul_add(x, o85_gy * y));
-            out.put(341, o85_gd.neg_mul_add(x, o85_gx));
-            out.put(342, o85_gd.neg_mul_add(y, o85_gy));
-            out.put(343, o85_gd.neg_mul_add(z, o85_gz));
-            out.put(344, p9_4 * c4);
-            let o86_gx = p9_4 * c4_gx;
-            let o86_gy = p9_4 * c4_gy;
-            let o86_gz = p9_4_gz * c4;
-            let o86_gd = o86_gz.mul_add(z, o86_gx.mul_add(x, o86_gy * y));
-            out.put(345, o86_gd.neg_mul_add(x, o86_gx));
-            out.put(346, o86_gd.neg_mul_add(y, o86_gy));
-            out.put(347, o86_gd.neg_mul_add(z, o86_gz));
-            out.put(348, p9_3 * c3);
-            let o87_gx = p9_3 * c3_gx;
-            let o87_gy = p9_3 * c3_gy;
-            let o87_gz = p9_3_gz * c3;
-            let o87_gd = o87_gz.mul_add(z, o87_gx.mul_add(x, o87_gy * y));
-            out.put(349, o87_gd.neg_mul_add(x, o87_gx));
-            out.put(350, o87_gd.neg_mul_add(y, o87_gy));
-            out.put(351, o87_gd.neg_mul_add(z, o87_gz));
-            out.put(352, p9_2 * c2);
-            let o88_gx = p9_2 * c2_gx;
-            let o88_gy = p9_2 * c2_gy;
-            let o88_gz = p9_2_gz * c2;
-            let o88_gd = o88_gz.mul_add(z, o88_gx.mul_add(x, o88_gy * y));
-            out.put(353, o88_gd.neg_mul_add(x, o88_gx));
-            out.put(354, o88_gd.neg_mul_add(y, o88_gy));
-            out.put(355, o88_gd.neg_mul_add(z, o88_gz));
-            out.put(356, p9_1 * xs);
-            let o89_gx = p9_1 * xs_gx;
-            let o89_gy = p9_1 * xs_gy;
-            let o89_gz = p9_1_gz * xs;
-            let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
-            out.put(357, o89_gd.neg_mul_add(x, o89_gx));
-            out.put(358, o89_gd.neg_mul_add(y, o89_gy));
-            out.put(359, o89_gd.neg_mul_add(z, o89_gz));
-            out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
-            let o90_gz = p9_0_gz;
-            let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
-            out.put(361, o90_gd.neg_mul_add(x, o90_gx));
-            out.put(362, o90_gd.neg_mul_add(y, o90_gy));
-            out.put(363, o90_gd.neg_mul_add(z, o90_gz));
-            out.put(364, p9_1 * ys);
-            let o91_gx = p9_1 * ys_gx;
-            let o91_gy = p9_1 * ys_gy;
-            let o91_gz = p9_1_gz * ys;
-            let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
-            out.put(365, o91_gd.neg_mul_add(x, o91_gx));
-            out.put(366, o91_gd.neg_mul_add(y, o91_gy));
-            out.put(367, o91_gd.neg_mul_add(z, o91_gz));
-            out.put(368, p9_2 * s2);
-            let o92_gx = p9_2 * s2_gx;
-            let o92_gy = p9_2 * s2_gy;
-            let o92_gz = p9_2_gz * s2;
-            let o92_gd = o92_gz.mul_add(z, o92_gx.mul_add(x, o92_gy * y));
-            out.put(369, o92_gd.neg_mul_add(x, o92_gx));
-            out.put(370, o92_gd.neg_mul_add(y, o92_gy));
-            out.put(371, o92_gd.neg_mul_add(z, o92_gz));
-            out.put(372, p9_3 * s3);
-            let o93_gx = p9_3 * s3_gx;
-            let o93_gy = p9_3 * s3_gy;
-            let o93_gz = p9_3_gz * s3;
-            let o93_gd = o93_gz.mul_add(z, o93_gx.mul_add(x, o93_gy * y));
-            out.put(373, o93_gd.neg_mul_add(x, o93_gx));
-            out.put(374, o93_gd.neg_mul_add(y, o93_gy));
-            out.put(375, o93_gd.neg_mul_add(z, o93_gz));
-            out.put(376, p9_4 * s4);
-            let o94_gx = p9_4 * s4_gx;
-            let o94_gy = p9_4 * s4_gy;
-            let o94_gz = p9_4_gz * s4;
-            let o94_gd = o94_gz.mul_add(z, o94_gx.mul_add(x, o94_gy * y));
-            out.put(377, o94_gd.neg_mul_add(x, o94_gx));
-            out.put(378, o94_gd.neg_mul_add(y, o94_gy));
-            out.put(379, o94_gd.neg_mul_add(z, o94_gz));
-            out.put(380, p9_5 * s5);
-            let o95_gx = p9_5 * s5_gx;
-            let o95_gy = p9_5 * s5_gy;
-            let o95_gz = p9_5_gz * s5;
-            let o95_gd = o95_gz.mul_add(z, o95_gx.mul_add(x, o95_gy * y));
-            out.put(381, o95_gd.neg_mul_add(x, o95_gx));
-            out.put(382, o95_gd.neg_mul_add(y, o95_gy));
-            out.put(383, o95_gd.neg_mul_add(z, o95_gz));
-            out.put(384, p9_6 * s6);
-            let o96_gx = p9_6 * s6_gx;
-            let o96_gy = p9_6 * s6_gy;
-            let o96_gz = p9_6_gz * s6;
-            let o96_gd = o96_gz.mul_add(z, o96_gx.mul_add(x, o96_gy * y));
-            out.put(385, o96_gd.neg_mul_add(x, o96_gx));
-            out.put(386, o96_gd.neg_mul_add(y, o96_gy));
-            out.put(387, o96_gd.neg_mul_add(z, o96_gz));
-            out.put(388, p9_7 * s7);
-            let o97_gx = p9_7 * s7_gx;
-            let o97_gy = p9_7 * s7_gy;
-            let o97_gz = p9_7_gz * s7;
-            let o97_gd = o97_gz.mul_add(z, o97_gx.mul_add(x, o97_gy * y));
-            out.put(389, o97_gd.neg_mul_add(x, o97_gx));
-            out.put(390, o97_gd.neg_mul_add(y, o97_gy));
-            out.put(391, o97_gd.neg_mul_add(z, o97_gz));
-            out.put(392, p9_8 * s8);
-            let o98_gx = p9_8 * s8_gx;
-            let o98_gy = p9_8 * s8_gy;
-            let o98_gz = p9_8_gz * s8;
-            let o98_gd = o98_gz.mul_add(z, o98_gx.mul_add(x, o98_gy * y));
-            out.put(393, o98_gd.neg_mul_add(x, o98_gx));
-            out.put(394, o98_gd.neg_mul_add(y, o98_gy));
-            out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 0.5641895835477563) * s9);
-            let o99_gx = V::splat(tok, 0.5641895835477563) * s9_gx;
-            let o99_gy = V::splat(tok, 0.5641895835477563) * s9_gy;
-            let o99_gz = V::splat(tok, 0.0);
-            let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
-            out.put(397, o99_gd.neg_mul_add(x, o99_gx));
-            out.put(398, o99_gd.neg_mul_add(y, o99_gy));
-            out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-            out.put(400, V::splat(tok, 0.5641895835477563) * c10);
-            let o100_gx = V::splat(tok, 0.5641895835477563) * c10_gx;
-            let o100_gy = V::splat(tok, 0.5641895835477563) * c10_gy;
-            let o100_gz = V::splat(tok, 0.0);
-            let o100_gd = o100_gz.mul_add(z, o100_gx.mul_add(x, o100_gy * y));
-            out.put(401, o100_gd.neg_mul_add(x, o100_gx));
-            out.put(402, o100_gd.neg_mul_add(y, o100_gy));
-            out.put(403, o100_gd.neg_mul_add(z, o100_gz));
-            out.put(404, p10_9 * c9);
-            let o101_gx = p10_9 * c9_gx;
-            let o101_gy = p10_9 * c9_gy;
-            let o101_gz = p10_9_gz * c9;
-            let o101_gd = o101_gz.mul_add(z, o101_gx.mul_add(x, o101_gy * y));
-            out.put(405, o101_gd.neg_mul_add(x, o101_gx));
-            out.put(406, o101_gd.neg_mul_add(y, o101_gy));
-            out.put(407, o101_gd.neg_mul_add(z, o101_gz));
-            out.put(408, p10_8 * c8);
-            let o102_gx = p10_8 * c8_gx;
-            let o102_gy = p10_8 * c8_gy;
-            let o102_gz = p10_8_gz * c8;
-            let o102_gd = o102_gz.mul_add(z, o102_gx.mul_add(x, o102_gy * y));
-            out.put(409, o102_gd.neg_mul_add(x, o102_gx));
-            out.put(410, o102_gd.neg_mul_add(y, o102_gy));
-            out.put(411, o102_gd.neg_mul_add(z, o102_gz));
-            out.put(412, p10_7 * c7);
-            let o103_gx = p10_7 * c7_gx;
-            let o103_gy = p10_7 * c7_gy;
-            let o103_gz = p10_7_gz * c7;
-            let o103_gd = o103_gz.mul_add(z, o103_gx.mul_add(x, o103_gy * y));
-            out.put(413, o103_gd.neg_mul_add(x, o103_gx));
-            out.put(414, o103_gd.neg_mul_add(y, o103_gy));
-            out.put(415, o103_gd.neg_mul_add(z, o103_gz));
-            out.put(416, p10_6 * c6);
-            let o104_gx = p10_6 * c6_gx;
-            let o104_gy = p10_6 * c6_gy;
-            let o104_gz = p10_6_gz * c6;
-            let o104_gd = o104_gz.mul_add(z, o104_gx.mul_add(x, o104_gy * y));
-            out.put(417, o104_gd.neg_mul_add(x, o104_gx));
-            out.put(418, o104_gd.neg_mul_add(y, o104_gy));
-            out.put(419, o104_gd.neg_mul_add(z, o104_gz));
-            out.put(420, p10_5 * c5);
-            let o105_gx = p10_5 * c5_gx;
-            let o105_gy = p10_5 * c5_gy;
-            let o105_gz = p10_5_gz * c5;
-            let o105_gd = o105_gz.mul_add(z, o105_gx.mul_add(x, o105_gy * y));
-            out.put(421, o105_gd.neg_mul_add(x, o105_gx));
-            out.put(422, o105_gd.neg_mul_add(y, o105_gy));
-            out.put(423, o105_gd.neg_mul_add(z, o105_gz));
-            out.put(424, p10_4 * c4);
-            let o106_gx = p10_4 * c4_gx;
-            let o106_gy = p10_4 * c4_gy;
-            let o106_gz = p10_4_gz * c4;
-            let o106_gd = o106_gz.mul_add(z, o106_gx.mul_add(x, o106_gy * y));
-            out.put(425, o106_gd.neg_mul_add(x, o106_gx));
-            out.put(426, o106_gd.neg_mul_add(y, o106_gy));
-            out.put(427, o106_gd.neg_mul_add(z, o106_gz));
-            out.put(428, p10_3 * c3);
-            let o107_gx = p10_3 * c3_gx;
-            let o107_gy = p10_3 * c3_gy;
-            let o107_gz = p10_3_gz * c3;
-            let o107_gd = o107_gz.mul_add(z, o107_gx.mul_add(x, o107_gy * y));
-            out.put(429, o107_gd.neg_mul_add(x, o107_gx));
-            out.put(430, o107_gd.neg_mul_add(y, o107_gy));
-            out.put(431, o107_gd.neg_mul_add(z, o107_gz));
-            out.put(432, p10_2 * c2);
-            let o108_gx = p10_2 * c2_gx;
-            let o108_gy = p10_2 * c2_gy;
-            let o108_gz = p10_2_gz * c2;
-            let o108_gd = o108_gz.mul_add(z, o108_gx.mul_add(x, o108_gy * y));
-            out.put(433, o108_gd.neg_mul_add(x, o108_gx));
-            out.put(434, o108_gd.neg_mul_add(y, o108_gy));
-            out.put(435, o108_gd.neg_mul_add(z, o108_gz));
-            out.put(436, p10_1 * xs);
-            let o109_gx = p10_1 * xs_gx;
-            let o109_gy = p10_1 * xs_gy;
-            let o109_gz = p10_1_gz * xs;
-            let o109_gd = o109_gz.mul_add(z, o109_gx.mul_add(x, o109_gy * y));
-            out.put(437, o109_gd.neg_mul_add(x, o109_gx));
-            out.put(438, o109_gd.neg_mul_add(y, o109_gy));
-            out.put(439, o109_gd.neg_mul_add(z, o109_gz));
-            out.put(440, p10_0);
-            let o110_gx = V::splat(tok, 0.0);
-            let o110_gy = V::splat(tok, 0.0);
-            let o110_gz = p10_0_gz;
-            let o110_gd = o110_gz.mul_add(z, o110_gx.mul_add(x, o110_gy * y));
-            out.put(441, o110_gd.neg_mul_add(x, o110_gx));
-            out.put(442, o110_gd.neg_mul_add(y, o110_gy));
-            out.put(443, o110_gd.neg_mul_add(z, o110_gz));
-            out.put(444, p10_1 * ys);
-            let o111_gx = p10_1 * ys_gx;
-            let o111_gy = p10_1 * ys_gy;
-            let o111_gz = p10_1_gz * ys;
-            let o111_gd = o111_gz.mul_add(z, o111_gx.mul_add(x, o111_gy * y));
-            out.put(445, o111_gd.neg_mul_add(x, o111_gx));
-            out.put(446, o111_gd.neg_mul_add(y, o111_gy));
-            out.put(447, o111_gd.neg_mul_add(z, o111_gz));
-            out.put(448, p10_2 * s2);
-            let o112_gx = p10_2 * s2_gx;
-            let o112_gy = p10_2 * s2_gy;
-            let o112_gz = p10_2_gz * s2;
-            let o112_gd = o112_gz.mul_add(z, o112_gx.mul_add(x, o112_gy * y));
-            out.put(449, o112_gd.neg_mul_add(x, o112_gx));
-            out.put(450, o112_gd.neg_mul_add(y, o112_gy));
-            out.put(451, o112_gd.neg_mul_add(z, o112_gz));
-            out.put(452, p10_3 * s3);
-            let o113_gx = p10_3 * s3_gx;
-            let o113_gy = p10_3 * s3_gy;
-            let o113_gz = p10_3_gz * s3;
-            let o113_gd = o113_gz.mul_add(z, o113_gx.mul_add(x, o113_gy * y));
-            out.put(453, o113_gd.neg_mul_add(x, o113_gx));
-            out.put(454, o113_gd.neg_mul_add(y, o113_gy));
-            out.put(455, o113_gd.neg_mul_add(z, o113_gz));
-            out.put(456, p10_4 * s4);
-            let o114_gx = p10_4 * s4_gx;
-            let o114_gy = p10_4 * s4_gy;
-            let o114_gz = p10_4_gz * s4;
-            let o114_gd = o114_gz.mul_add(z, o114_gx.mul_add(x, o114_gy * y));
-            out.put(457, o114_gd.neg_mul_add(x, o114_gx));
-            out.put(458, o114_gd.neg_mul_add(y, o114_gy));
-            out.put(459, o114_gd.neg_mul_add(z, o114_gz));
-            out.put(460, p10_5 * s5);
-            let o115_gx = p10_5 * s5_gx;
-            let o115_gy = p10_5 * s5_gy;
-            let o115_gz = p10_5_gz * s5;
-            let o115_gd = o115_gz.mul_add(z, o115_gx.mul_add(x, o115_gy * y));
-            out.put(461, o115_gd.neg_mul_add(x, o115_gx));
-            out.put(462, o115_gd.neg_mul_add(y, o115_gy));
-            out.put(463, o115_gd.neg_mul_add(z, o115_gz));
-            out.put(464, p10_6 * s6);
-            let o116_gx = p10_6 * s6_gx;
-            let o116_gy = p10_6 * s6_gy;
-            let o116_gz = p10_6_gz * s6;
-            let o116_gd = o116_gz.mul_add(z, o116_gx.mul_add(x, o116_gy * y));
-            out.put(465, o116_gd.neg_mul_add(x, o116_gx));
-            out.put(466, o116_gd.neg_mul_add(y, o116_gy));
-            out.put(467, o116_gd.neg_mul_add(z, o116_gz));
-            out.put(468, p10_7 * s7);
-            let o117_gx = p10_7 * s7_gx;
-            let o117_gy = p10_7 * s7_gy;
-            let o117_gz = p10_7_gz * s7;
-            let o117_gd = o117_gz.mul_add(z, o117_gx.mul_add(x, o117_gy * y));
-            out.put(469, o117_gd.neg_mul_add(x, o117_gx));
-            out.put(470, o117_gd.neg_mul_add(y, o117_gy));
-            out.put(471, o117_gd.neg_mul_add(z, o117_gz));
-            out.put(472, p10_8 * s8);
-            let o118_gx = p10_8 * s8_gx;
-            let o118_gy = p10_8 * s8_gy;
-            let o118_gz = p10_8_gz * s8;
-            let o118_gd = o118_gz.mul_add(z, o118_gx.mul_add(x, o118_gy * y));
-            out.put(473, o118_gd.neg_mul_add(x, o118_gx));
-            out.put(474, o118_gd.neg_mul_add(y, o118_gy));
-            out.put(475, o118_gd.neg_mul_add(z, o118_gz));
-            out.put(476, p10_9 * s9);
-            let o119_gx = p10_9 * s9_gx;
-            let o119_gy = p10_9 * s9_gy;
-            let o119_gz = p10_9_gz * s9;
-            let o119_gd = o119_gz.mul_add(z, o119_gx.mul_add(x, o119_gy * y));
-            out.put(477, o119_gd.neg_mul_add(x, o119_gx));
-            out.put(478, o119_gd.neg_mul_add(y, o119_gy));
-            out.put(479, o119_gd.neg_mul_add(z, o119_gz));
-            out.put(480, V::splat(tok, 0.5641895835477563) * s10);
-            let o120_gx = V::splat(tok, 0.5641895835477563) * s10_gx;
-            let o120_gy = V::splat(tok, 0.5641895835477563) * s10_gy;
-            let o120_gz = V::splat(tok, 0.0);
+            out.put(480, V::splat(tok, T::from_f64(0.5641895835477563)) * s10);
+            let o120_gx = V::splat(tok, T::from_f64(0.5641895835477563)) * s10_gx;
+            let o120_gy = V::splat(tok, T::from_f64(0.5641895835477563)) * s10_gy;
+            let o120_gz = V::splat(tok, T::from_f64(0.0));
             let o120_gd = o120_gz.mul_add(z, o120_gx.mul_add(x, o120_gy * y));
             out.put(481, o120_gd.neg_mul_add(x, o120_gx));
             out.put(482, o120_gd.neg_mul_add(y, o120_gy));

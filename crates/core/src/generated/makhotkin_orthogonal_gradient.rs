@@ -8,10 +8,6 @@
     reason = "exact expansions; some constants happen to be close to std's"
 )]
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
-#![allow(
-    unused_parens,
-    reason = "operands are parenthesized by precedence, not by context"
-)]
 /// Batched gradient evaluators: `4 n` functions per direction (value `k` at `4k`, its surface gradient's
 /// `x`, `y`, `z` at `4k + 1 ..= 4k + 3`), handed to a `crate::batch::Sink` in index order.
 pub(crate) mod batch {
@@ -19,13 +15,13 @@ pub(crate) mod batch {
         unused_parens,
         reason = "a parenthesized operand may end up a function argument"
     )]
-    use crate::batch::{Body, Lanes, Sink, Visit};
+    use crate::batch::{Body, Elem, Lanes, Sink, Visit};
     /// `makhotkin_orthogonal0`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient0;
-    impl Body<f32> for MakhotkinOrthogonalGradient0 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient0 {
         const N: usize = 4;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -33,33 +29,11 @@ pub(crate) mod batch {
             out: &mut S,
         ) {
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient0 {
-        const N: usize = 4;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
@@ -68,20 +42,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal1`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient1;
-    impl Body<f32> for MakhotkinOrthogonalGradient1 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient1 {
         const N: usize = 16;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -89,108 +65,44 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
             let sz1 = ys * sz;
             let sz1_gy = ys_gy * sz;
             let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient1 {
-        const N: usize = 16;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
@@ -199,20 +111,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal2`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient2;
-    impl Body<f32> for MakhotkinOrthogonalGradient2 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient2 {
         const N: usize = 36;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -220,7 +134,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -244,220 +158,90 @@ pub(crate) mod batch {
             let sz2_gx = s2_gx * sz;
             let sz2_gy = s2_gy * sz;
             let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient2 {
-        const N: usize = 36;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
@@ -466,20 +250,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal3`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient3;
-    impl Body<f32> for MakhotkinOrthogonalGradient3 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient3 {
         const N: usize = 64;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -487,7 +273,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -528,116 +314,127 @@ pub(crate) mod batch {
             let sz3_gx = s3_gx * sz;
             let sz3_gy = s3_gy * sz;
             let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.078461)))
-                .mul_add(p2_0, -(V::splat(tok, 0.98994946) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.98994946)
+            let p3_0 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0784609690826525))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.078461))) * p2_0_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0784609690826525)),
+                                )) * p2_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            let p3_1 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084));
-            let p3_1_gz = V::splat(tok, 4.427189)
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            let p3_1 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(1.7305084250638894)));
+            let p3_1_gz = V::splat(tok, T::from_f64(4.427188724235731))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
+                    (V::splat(tok, T::from_f64(4.427188724235731))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
                         * p2_1_gz,
                 );
-            let p3_2 = V::splat(tok, 24.977737).mul_add(z, -V::splat(tok, 14.272993));
-            let p3_2_gz = V::splat(tok, 24.977737);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p3_2 = V::splat(tok, T::from_f64(24.977737626138797))
+                .mul_add(z, -V::splat(tok, T::from_f64(14.27299292922217)));
+            let p3_2_gz = V::splat(tok, T::from_f64(24.977737626138797));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440698) * cz3);
-            let o9_gx = V::splat(tok, 9.440698) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440698) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440698) * cz3_gz;
+            out.put(36, V::splat(tok, T::from_f64(9.440697438826296)) * cz3);
+            let o9_gx = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -652,22 +449,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * cz1);
             let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * sz1_gy;
             let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -682,242 +479,10 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440698) * sz3);
-            let o15_gx = V::splat(tok, 9.440698) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440698) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440698) * sz3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient3 {
-        const N: usize = 64;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let cz3 = c3 * sz;
-            let cz3_gx = c3_gx * sz;
-            let cz3_gy = c3_gy * sz;
-            let cz3_gz = c3_gz.mul_add(sz, c3 * sz_gz);
-            let sz3 = s3 * sz;
-            let sz3_gx = s3_gx * sz;
-            let sz3_gy = s3_gy * sz;
-            let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.0784609690826525)))
-                .mul_add(p2_0, -(V::splat(tok, 0.9899494936611666) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.0784609690826525))) * p2_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            let p3_1 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.4033310217279684)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084250638894));
-            let p3_1_gz = V::splat(tok, 4.427188724235731)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 4.427188724235731)
-                        .mul_add(z, -V::splat(tok, 2.4033310217279684))) * p2_1_gz,
-                );
-            let p3_2 = V::splat(tok, 24.977737626138797)
-                .mul_add(z, -V::splat(tok, 14.27299292922217));
-            let p3_2_gz = V::splat(tok, 24.977737626138797);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440697438826296) * cz3);
-            let o9_gx = V::splat(tok, 9.440697438826296) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440697438826296) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440697438826296) * cz3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * cz2);
-            let o10_gx = p3_2 * cz2_gx;
-            let o10_gy = p3_2 * cz2_gy;
-            let o10_gz = p3_2_gz.mul_add(cz2, p3_2 * cz2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * cz1);
-            let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * sz1_gy;
-            let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * sz2);
-            let o14_gx = p3_2 * sz2_gx;
-            let o14_gy = p3_2 * sz2_gy;
-            let o14_gz = p3_2_gz.mul_add(sz2, p3_2 * sz2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440697438826296) * sz3);
-            let o15_gx = V::splat(tok, 9.440697438826296) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440697438826296) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440697438826296) * sz3_gz;
+            out.put(60, V::splat(tok, T::from_f64(9.440697438826296)) * sz3);
+            let o15_gx = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -926,20 +491,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal4`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient4;
-    impl Body<f32> for MakhotkinOrthogonalGradient4 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient4 {
         const N: usize = 100;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -947,7 +514,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -1005,150 +572,172 @@ pub(crate) mod batch {
             let sz4_gx = s4_gx * sz;
             let sz4_gy = s4_gy * sz;
             let sz4_gz = s4_gz.mul_add(sz, s4 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.078461)))
-                .mul_add(p2_0, -(V::splat(tok, 0.98994946) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.98994946)
+            let p3_0 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0784609690826525))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.078461))) * p2_0_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0784609690826525)),
+                                )) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 4.0249224).mul_add(z, -V::splat(tok, 2.044405)))
-                .mul_add(p3_0, -(V::splat(tok, 0.99591) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.99591)
+            let p4_0 = (V::splat(tok, T::from_f64(4.024922359499621))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0444050079998077))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 4.0249224)
+                    V::splat(tok, T::from_f64(4.024922359499621))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 4.0249224)
-                                .mul_add(z, -V::splat(tok, 2.044405))) * p3_0_gz,
+                            (V::splat(tok, T::from_f64(4.024922359499621))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0444050079998077)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            let p3_1 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084));
-            let p3_1_gz = V::splat(tok, 4.427189)
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            let p3_1 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(1.7305084250638894)));
+            let p3_1_gz = V::splat(tok, T::from_f64(4.427188724235731))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
+                    (V::splat(tok, T::from_f64(4.427188724235731))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.2223356)))
-                .mul_add(p3_1, -(V::splat(tok, 0.95831484) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.95831484)
+            let p4_1 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2223355980148636))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.9583148474999099)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.9583148474999099))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.2223356))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2223355980148636)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 24.977737).mul_add(z, -V::splat(tok, 14.272993));
-            let p3_2_gz = V::splat(tok, 24.977737);
-            let p4_2 = (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814));
-            let p4_2_gz = V::splat(tok, 4.8107023)
+            let p3_2 = V::splat(tok, T::from_f64(24.977737626138797))
+                .mul_add(z, -V::splat(tok, T::from_f64(14.27299292922217)));
+            let p3_2_gz = V::splat(tok, T::from_f64(24.977737626138797));
+            let p4_2 = (V::splat(tok, T::from_f64(4.810702354423639))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(3.6783814654971985)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.810702354423639))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
+                    (V::splat(tok, T::from_f64(4.810702354423639))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
                         * p3_2_gz,
                 );
-            let p4_3 = V::splat(tok, 60.08023).mul_add(z, -V::splat(tok, 33.377907));
-            let p4_3_gz = V::splat(tok, 60.08023);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p4_3 = V::splat(tok, T::from_f64(60.08023060312091))
+                .mul_add(z, -V::splat(tok, T::from_f64(33.37790589062273)));
+            let p4_3_gz = V::splat(tok, T::from_f64(60.08023060312091));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440698) * cz3);
-            let o9_gx = V::splat(tok, 9.440698) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440698) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440698) * cz3_gz;
+            out.put(36, V::splat(tok, T::from_f64(9.440697438826296)) * cz3);
+            let o9_gx = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -1163,22 +752,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * cz1);
             let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * sz1_gy;
             let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -1193,18 +782,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440698) * sz3);
-            let o15_gx = V::splat(tok, 9.440698) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440698) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440698) * sz3_gz;
+            out.put(60, V::splat(tok, T::from_f64(9.440697438826296)) * sz3);
+            let o15_gx = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743) * cz4);
-            let o16_gx = V::splat(tok, 20.026743) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743) * cz4_gz;
+            out.put(64, V::splat(tok, T::from_f64(20.026743534373637)) * cz4);
+            let o16_gx = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -1227,22 +816,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * cz1);
             let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * sz1_gy;
             let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -1265,369 +854,10 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743) * sz4);
-            let o24_gx = V::splat(tok, 20.026743) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743) * sz4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient4 {
-        const N: usize = 100;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let cz3 = c3 * sz;
-            let cz3_gx = c3_gx * sz;
-            let cz3_gy = c3_gy * sz;
-            let cz3_gz = c3_gz.mul_add(sz, c3 * sz_gz);
-            let sz3 = s3 * sz;
-            let sz3_gx = s3_gx * sz;
-            let sz3_gy = s3_gy * sz;
-            let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let cz4 = c4 * sz;
-            let cz4_gx = c4_gx * sz;
-            let cz4_gy = c4_gy * sz;
-            let cz4_gz = c4_gz.mul_add(sz, c4 * sz_gz);
-            let sz4 = s4 * sz;
-            let sz4_gx = s4_gx * sz;
-            let sz4_gy = s4_gy * sz;
-            let sz4_gz = s4_gz.mul_add(sz, s4 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.0784609690826525)))
-                .mul_add(p2_0, -(V::splat(tok, 0.9899494936611666) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.0784609690826525))) * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 4.024922359499621)
-                .mul_add(z, -V::splat(tok, 2.0444050079998077)))
-                .mul_add(p3_0, -(V::splat(tok, 0.9959100033104786) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 4.024922359499621)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 4.024922359499621)
-                                .mul_add(z, -V::splat(tok, 2.0444050079998077))) * p3_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            let p3_1 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.4033310217279684)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084250638894));
-            let p3_1_gz = V::splat(tok, 4.427188724235731)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 4.427188724235731)
-                        .mul_add(z, -V::splat(tok, 2.4033310217279684))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.2223355980148636)))
-                .mul_add(p3_1, -(V::splat(tok, 0.9583148474999099) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.9583148474999099)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.2223355980148636))) * p3_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 24.977737626138797)
-                .mul_add(z, -V::splat(tok, 14.27299292922217));
-            let p3_2_gz = V::splat(tok, 24.977737626138797);
-            let p4_2 = (V::splat(tok, 4.810702354423639)
-                .mul_add(z, -V::splat(tok, 2.5962520642921225)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814654971985));
-            let p4_2_gz = V::splat(tok, 4.810702354423639)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.810702354423639)
-                        .mul_add(z, -V::splat(tok, 2.5962520642921225))) * p3_2_gz,
-                );
-            let p4_3 = V::splat(tok, 60.08023060312091)
-                .mul_add(z, -V::splat(tok, 33.37790589062273));
-            let p4_3_gz = V::splat(tok, 60.08023060312091);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440697438826296) * cz3);
-            let o9_gx = V::splat(tok, 9.440697438826296) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440697438826296) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440697438826296) * cz3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * cz2);
-            let o10_gx = p3_2 * cz2_gx;
-            let o10_gy = p3_2 * cz2_gy;
-            let o10_gz = p3_2_gz.mul_add(cz2, p3_2 * cz2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * cz1);
-            let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * sz1_gy;
-            let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * sz2);
-            let o14_gx = p3_2 * sz2_gx;
-            let o14_gy = p3_2 * sz2_gy;
-            let o14_gz = p3_2_gz.mul_add(sz2, p3_2 * sz2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440697438826296) * sz3);
-            let o15_gx = V::splat(tok, 9.440697438826296) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440697438826296) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440697438826296) * sz3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743534373637) * cz4);
-            let o16_gx = V::splat(tok, 20.026743534373637) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743534373637) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743534373637) * cz4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * cz3);
-            let o17_gx = p4_3 * cz3_gx;
-            let o17_gy = p4_3 * cz3_gy;
-            let o17_gz = p4_3_gz.mul_add(cz3, p4_3 * cz3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * cz2);
-            let o18_gx = p4_2 * cz2_gx;
-            let o18_gy = p4_2 * cz2_gy;
-            let o18_gz = p4_2_gz.mul_add(cz2, p4_2 * cz2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * cz1);
-            let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * sz1_gy;
-            let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * sz2);
-            let o22_gx = p4_2 * sz2_gx;
-            let o22_gy = p4_2 * sz2_gy;
-            let o22_gz = p4_2_gz.mul_add(sz2, p4_2 * sz2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * sz3);
-            let o23_gx = p4_3 * sz3_gx;
-            let o23_gy = p4_3 * sz3_gy;
-            let o23_gz = p4_3_gz.mul_add(sz3, p4_3 * sz3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743534373637) * sz4);
-            let o24_gx = V::splat(tok, 20.026743534373637) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743534373637) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743534373637) * sz4_gz;
+            out.put(96, V::splat(tok, T::from_f64(20.026743534373637)) * sz4);
+            let o24_gx = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
@@ -1636,20 +866,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal5`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient5;
-    impl Body<f32> for MakhotkinOrthogonalGradient5 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient5 {
         const N: usize = 144;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -1657,7 +889,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -1732,196 +964,229 @@ pub(crate) mod batch {
             let sz5_gx = s5_gx * sz;
             let sz5_gy = s5_gy * sz;
             let sz5_gz = s5_gz.mul_add(sz, s5 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.078461)))
-                .mul_add(p2_0, -(V::splat(tok, 0.98994946) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.98994946)
+            let p3_0 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0784609690826525))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.078461))) * p2_0_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0784609690826525)),
+                                )) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 4.0249224).mul_add(z, -V::splat(tok, 2.044405)))
-                .mul_add(p3_0, -(V::splat(tok, 0.99591) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.99591)
+            let p4_0 = (V::splat(tok, T::from_f64(4.024922359499621))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0444050079998077))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 4.0249224)
+                    V::splat(tok, T::from_f64(4.024922359499621))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 4.0249224)
-                                .mul_add(z, -V::splat(tok, 2.044405))) * p3_0_gz,
+                            (V::splat(tok, T::from_f64(4.024922359499621))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0444050079998077)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 4.016632).mul_add(z, -V::splat(tok, 2.0286021)))
-                .mul_add(p4_0, -(V::splat(tok, 0.99794024) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.99794024)
+            let p5_0 = (V::splat(tok, T::from_f64(4.016632088371218))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0286020648339487))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.9979402655783318)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.9979402655783318))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 4.016632)
+                    V::splat(tok, T::from_f64(4.016632088371218))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 4.016632)
-                                .mul_add(z, -V::splat(tok, 2.0286021))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(4.016632088371218))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0286020648339487)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            let p3_1 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084));
-            let p3_1_gz = V::splat(tok, 4.427189)
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            let p3_1 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(1.7305084250638894)));
+            let p3_1_gz = V::splat(tok, T::from_f64(4.427188724235731))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
+                    (V::splat(tok, T::from_f64(4.427188724235731))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.2223356)))
-                .mul_add(p3_1, -(V::splat(tok, 0.95831484) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.95831484)
+            let p4_1 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2223355980148636))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.9583148474999099)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.9583148474999099))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.2223356))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2223355980148636)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 4.157609).mul_add(z, -V::splat(tok, 2.1417987)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799579) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799579)
+            let p5_1 = (V::splat(tok, T::from_f64(4.157609203101499))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.9799578870122228)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.9799578870122228))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 4.157609)
+                    V::splat(tok, T::from_f64(4.157609203101499))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 4.157609)
-                                .mul_add(z, -V::splat(tok, 2.1417987))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(4.157609203101499))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                                * p4_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 24.977737).mul_add(z, -V::splat(tok, 14.272993));
-            let p3_2_gz = V::splat(tok, 24.977737);
-            let p4_2 = (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814));
-            let p4_2_gz = V::splat(tok, 4.8107023)
+            let p3_2 = V::splat(tok, T::from_f64(24.977737626138797))
+                .mul_add(z, -V::splat(tok, T::from_f64(14.27299292922217)));
+            let p3_2_gz = V::splat(tok, T::from_f64(24.977737626138797));
+            let p4_2 = (V::splat(tok, T::from_f64(4.810702354423639))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(3.6783814654971985)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.810702354423639))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
+                    (V::splat(tok, T::from_f64(4.810702354423639))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.4907312).mul_add(z, -V::splat(tok, 2.358768)))
-                .mul_add(p4_2, -(V::splat(tok, 0.93348765) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.93348765)
+            let p5_2 = (V::splat(tok, T::from_f64(4.4907311951024935))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.9334876415650786)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.9334876415650786))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.4907312)
+                    V::splat(tok, T::from_f64(4.4907311951024935))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.4907312)
-                                .mul_add(z, -V::splat(tok, 2.358768))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.4907311951024935))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                                * p4_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 60.08023).mul_add(z, -V::splat(tok, 33.377907));
-            let p4_3_gz = V::splat(tok, 60.08023);
-            let p5_3 = (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
-                .mul_add(p4_3, -V::splat(tok, 7.69242));
-            let p5_3_gz = V::splat(tok, 5.1854496)
+            let p4_3 = V::splat(tok, T::from_f64(60.08023060312091))
+                .mul_add(z, -V::splat(tok, T::from_f64(33.37790589062273)));
+            let p4_3_gz = V::splat(tok, T::from_f64(60.08023060312091));
+            let p5_3 = (V::splat(tok, T::from_f64(5.185449728701348))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(7.692420135339945)));
+            let p5_3_gz = V::splat(tok, T::from_f64(5.185449728701348))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
+                    (V::splat(tok, T::from_f64(5.185449728701348))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
                         * p4_3_gz,
                 );
-            let p5_4 = V::splat(tok, 139.32628).mul_add(z, -V::splat(tok, 75.99615));
-            let p5_4_gz = V::splat(tok, 139.32628);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p5_4 = V::splat(tok, T::from_f64(139.32627210627683))
+                .mul_add(z, -V::splat(tok, T::from_f64(75.99614842160554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(139.32627210627683));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440698) * cz3);
-            let o9_gx = V::splat(tok, 9.440698) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440698) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440698) * cz3_gz;
+            out.put(36, V::splat(tok, T::from_f64(9.440697438826296)) * cz3);
+            let o9_gx = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -1936,22 +1201,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * cz1);
             let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * sz1_gy;
             let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -1966,18 +1231,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440698) * sz3);
-            let o15_gx = V::splat(tok, 9.440698) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440698) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440698) * sz3_gz;
+            out.put(60, V::splat(tok, T::from_f64(9.440697438826296)) * sz3);
+            let o15_gx = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743) * cz4);
-            let o16_gx = V::splat(tok, 20.026743) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743) * cz4_gz;
+            out.put(64, V::splat(tok, T::from_f64(20.026743534373637)) * cz4);
+            let o16_gx = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -2000,22 +1265,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * cz1);
             let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * sz1_gy;
             let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -2038,18 +1303,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743) * sz4);
-            let o24_gx = V::splat(tok, 20.026743) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743) * sz4_gz;
+            out.put(96, V::splat(tok, T::from_f64(20.026743534373637)) * sz4);
+            let o24_gx = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.008453) * cz5);
-            let o25_gx = V::splat(tok, 42.008453) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.008453) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.008453) * cz5_gz;
+            out.put(100, V::splat(tok, T::from_f64(42.00845163777089)) * cz5);
+            let o25_gx = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -2080,22 +1345,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * cz1);
             let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * sz1_gy;
             let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -2126,525 +1391,10 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.008453) * sz5);
-            let o35_gx = V::splat(tok, 42.008453) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.008453) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.008453) * sz5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient5 {
-        const N: usize = 144;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let cz3 = c3 * sz;
-            let cz3_gx = c3_gx * sz;
-            let cz3_gy = c3_gy * sz;
-            let cz3_gz = c3_gz.mul_add(sz, c3 * sz_gz);
-            let sz3 = s3 * sz;
-            let sz3_gx = s3_gx * sz;
-            let sz3_gy = s3_gy * sz;
-            let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let cz4 = c4 * sz;
-            let cz4_gx = c4_gx * sz;
-            let cz4_gy = c4_gy * sz;
-            let cz4_gz = c4_gz.mul_add(sz, c4 * sz_gz);
-            let sz4 = s4 * sz;
-            let sz4_gx = s4_gx * sz;
-            let sz4_gy = s4_gy * sz;
-            let sz4_gz = s4_gz.mul_add(sz, s4 * sz_gz);
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let cz5 = c5 * sz;
-            let cz5_gx = c5_gx * sz;
-            let cz5_gy = c5_gy * sz;
-            let cz5_gz = c5_gz.mul_add(sz, c5 * sz_gz);
-            let sz5 = s5 * sz;
-            let sz5_gx = s5_gx * sz;
-            let sz5_gy = s5_gy * sz;
-            let sz5_gz = s5_gz.mul_add(sz, s5 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.0784609690826525)))
-                .mul_add(p2_0, -(V::splat(tok, 0.9899494936611666) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.0784609690826525))) * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 4.024922359499621)
-                .mul_add(z, -V::splat(tok, 2.0444050079998077)))
-                .mul_add(p3_0, -(V::splat(tok, 0.9959100033104786) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 4.024922359499621)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 4.024922359499621)
-                                .mul_add(z, -V::splat(tok, 2.0444050079998077))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 4.016632088371218)
-                .mul_add(z, -V::splat(tok, 2.0286020648339487)))
-                .mul_add(p4_0, -(V::splat(tok, 0.9979402655783318) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.9979402655783318)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 4.016632088371218)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 4.016632088371218)
-                                .mul_add(z, -V::splat(tok, 2.0286020648339487))) * p4_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            let p3_1 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.4033310217279684)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084250638894));
-            let p3_1_gz = V::splat(tok, 4.427188724235731)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 4.427188724235731)
-                        .mul_add(z, -V::splat(tok, 2.4033310217279684))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.2223355980148636)))
-                .mul_add(p3_1, -(V::splat(tok, 0.9583148474999099) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.9583148474999099)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.2223355980148636))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 4.157609203101499)
-                .mul_add(z, -V::splat(tok, 2.141798680385621)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799578870122228) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799578870122228)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 4.157609203101499)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 4.157609203101499)
-                                .mul_add(z, -V::splat(tok, 2.141798680385621))) * p4_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 24.977737626138797)
-                .mul_add(z, -V::splat(tok, 14.27299292922217));
-            let p3_2_gz = V::splat(tok, 24.977737626138797);
-            let p4_2 = (V::splat(tok, 4.810702354423639)
-                .mul_add(z, -V::splat(tok, 2.5962520642921225)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814654971985));
-            let p4_2_gz = V::splat(tok, 4.810702354423639)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.810702354423639)
-                        .mul_add(z, -V::splat(tok, 2.5962520642921225))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.4907311951024935)
-                .mul_add(z, -V::splat(tok, 2.358767900457875)))
-                .mul_add(p4_2, -(V::splat(tok, 0.9334876415650786) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.9334876415650786)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.4907311951024935)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.4907311951024935)
-                                .mul_add(z, -V::splat(tok, 2.358767900457875))) * p4_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 60.08023060312091)
-                .mul_add(z, -V::splat(tok, 33.37790589062273));
-            let p4_3_gz = V::splat(tok, 60.08023060312091);
-            let p5_3 = (V::splat(tok, 5.185449728701348)
-                .mul_add(z, -V::splat(tok, 2.776048844658298)))
-                .mul_add(p4_3, -V::splat(tok, 7.692420135339945));
-            let p5_3_gz = V::splat(tok, 5.185449728701348)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 5.185449728701348)
-                        .mul_add(z, -V::splat(tok, 2.776048844658298))) * p4_3_gz,
-                );
-            let p5_4 = V::splat(tok, 139.32627210627683)
-                .mul_add(z, -V::splat(tok, 75.99614842160554));
-            let p5_4_gz = V::splat(tok, 139.32627210627683);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440697438826296) * cz3);
-            let o9_gx = V::splat(tok, 9.440697438826296) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440697438826296) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440697438826296) * cz3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * cz2);
-            let o10_gx = p3_2 * cz2_gx;
-            let o10_gy = p3_2 * cz2_gy;
-            let o10_gz = p3_2_gz.mul_add(cz2, p3_2 * cz2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * cz1);
-            let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * sz1_gy;
-            let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * sz2);
-            let o14_gx = p3_2 * sz2_gx;
-            let o14_gy = p3_2 * sz2_gy;
-            let o14_gz = p3_2_gz.mul_add(sz2, p3_2 * sz2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440697438826296) * sz3);
-            let o15_gx = V::splat(tok, 9.440697438826296) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440697438826296) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440697438826296) * sz3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743534373637) * cz4);
-            let o16_gx = V::splat(tok, 20.026743534373637) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743534373637) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743534373637) * cz4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * cz3);
-            let o17_gx = p4_3 * cz3_gx;
-            let o17_gy = p4_3 * cz3_gy;
-            let o17_gz = p4_3_gz.mul_add(cz3, p4_3 * cz3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * cz2);
-            let o18_gx = p4_2 * cz2_gx;
-            let o18_gy = p4_2 * cz2_gy;
-            let o18_gz = p4_2_gz.mul_add(cz2, p4_2 * cz2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * cz1);
-            let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * sz1_gy;
-            let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * sz2);
-            let o22_gx = p4_2 * sz2_gx;
-            let o22_gy = p4_2 * sz2_gy;
-            let o22_gz = p4_2_gz.mul_add(sz2, p4_2 * sz2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * sz3);
-            let o23_gx = p4_3 * sz3_gx;
-            let o23_gy = p4_3 * sz3_gy;
-            let o23_gz = p4_3_gz.mul_add(sz3, p4_3 * sz3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743534373637) * sz4);
-            let o24_gx = V::splat(tok, 20.026743534373637) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743534373637) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743534373637) * sz4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.00845163777089) * cz5);
-            let o25_gx = V::splat(tok, 42.00845163777089) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.00845163777089) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.00845163777089) * cz5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * cz4);
-            let o26_gx = p5_4 * cz4_gx;
-            let o26_gy = p5_4 * cz4_gy;
-            let o26_gz = p5_4_gz.mul_add(cz4, p5_4 * cz4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * cz3);
-            let o27_gx = p5_3 * cz3_gx;
-            let o27_gy = p5_3 * cz3_gy;
-            let o27_gz = p5_3_gz.mul_add(cz3, p5_3 * cz3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * cz2);
-            let o28_gx = p5_2 * cz2_gx;
-            let o28_gy = p5_2 * cz2_gy;
-            let o28_gz = p5_2_gz.mul_add(cz2, p5_2 * cz2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * cz1);
-            let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * sz1_gy;
-            let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * sz2);
-            let o32_gx = p5_2 * sz2_gx;
-            let o32_gy = p5_2 * sz2_gy;
-            let o32_gz = p5_2_gz.mul_add(sz2, p5_2 * sz2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * sz3);
-            let o33_gx = p5_3 * sz3_gx;
-            let o33_gy = p5_3 * sz3_gy;
-            let o33_gz = p5_3_gz.mul_add(sz3, p5_3 * sz3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * sz4);
-            let o34_gx = p5_4 * sz4_gx;
-            let o34_gy = p5_4 * sz4_gy;
-            let o34_gz = p5_4_gz.mul_add(sz4, p5_4 * sz4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.00845163777089) * sz5);
-            let o35_gx = V::splat(tok, 42.00845163777089) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.00845163777089) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.00845163777089) * sz5_gz;
+            out.put(140, V::splat(tok, T::from_f64(42.00845163777089)) * sz5);
+            let o35_gx = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
@@ -2653,20 +1403,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal6`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient6;
-    impl Body<f32> for MakhotkinOrthogonalGradient6 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient6 {
         const N: usize = 196;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -2674,7 +1426,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -2766,254 +1518,298 @@ pub(crate) mod batch {
             let sz6_gx = s6_gx * sz;
             let sz6_gy = s6_gy * sz;
             let sz6_gz = s6_gz.mul_add(sz, s6 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.078461)))
-                .mul_add(p2_0, -(V::splat(tok, 0.98994946) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.98994946)
+            let p3_0 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0784609690826525))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.078461))) * p2_0_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0784609690826525)),
+                                )) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 4.0249224).mul_add(z, -V::splat(tok, 2.044405)))
-                .mul_add(p3_0, -(V::splat(tok, 0.99591) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.99591)
+            let p4_0 = (V::splat(tok, T::from_f64(4.024922359499621))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0444050079998077))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 4.0249224)
+                    V::splat(tok, T::from_f64(4.024922359499621))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 4.0249224)
-                                .mul_add(z, -V::splat(tok, 2.044405))) * p3_0_gz,
+                            (V::splat(tok, T::from_f64(4.024922359499621))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0444050079998077)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 4.016632).mul_add(z, -V::splat(tok, 2.0286021)))
-                .mul_add(p4_0, -(V::splat(tok, 0.99794024) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.99794024)
+            let p5_0 = (V::splat(tok, T::from_f64(4.016632088371218))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0286020648339487))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.9979402655783318)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.9979402655783318))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 4.016632)
+                    V::splat(tok, T::from_f64(4.016632088371218))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 4.016632)
-                                .mul_add(z, -V::splat(tok, 2.0286021))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(4.016632088371218))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0286020648339487)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0199711)))
-                .mul_add(p5_0, -(V::splat(tok, 0.99881864) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.99881864)
+            let p6_0 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.9988186646791559)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.9988186646791559))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0199711))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                                * p5_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            let p3_1 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084));
-            let p3_1_gz = V::splat(tok, 4.427189)
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            let p3_1 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(1.7305084250638894)));
+            let p3_1_gz = V::splat(tok, T::from_f64(4.427188724235731))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
+                    (V::splat(tok, T::from_f64(4.427188724235731))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.2223356)))
-                .mul_add(p3_1, -(V::splat(tok, 0.95831484) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.95831484)
+            let p4_1 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2223355980148636))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.9583148474999099)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.9583148474999099))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.2223356))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2223355980148636)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 4.157609).mul_add(z, -V::splat(tok, 2.1417987)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799579) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799579)
+            let p5_1 = (V::splat(tok, T::from_f64(4.157609203101499))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.9799578870122228)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.9799578870122228))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 4.157609)
+                    V::splat(tok, T::from_f64(4.157609203101499))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 4.157609)
-                                .mul_add(z, -V::splat(tok, 2.1417987))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(4.157609203101499))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                                * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 4.110961).mul_add(z, -V::splat(tok, 2.0986025)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98878) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.98878)
+            let p6_1 = (V::splat(tok, T::from_f64(4.110960958218893))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9887800313584529)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.9887800313584529))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 4.110961)
+                    V::splat(tok, T::from_f64(4.110960958218893))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 4.110961)
-                                .mul_add(z, -V::splat(tok, 2.0986025))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(4.110960958218893))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                                * p5_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 24.977737).mul_add(z, -V::splat(tok, 14.272993));
-            let p3_2_gz = V::splat(tok, 24.977737);
-            let p4_2 = (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814));
-            let p4_2_gz = V::splat(tok, 4.8107023)
+            let p3_2 = V::splat(tok, T::from_f64(24.977737626138797))
+                .mul_add(z, -V::splat(tok, T::from_f64(14.27299292922217)));
+            let p3_2_gz = V::splat(tok, T::from_f64(24.977737626138797));
+            let p4_2 = (V::splat(tok, T::from_f64(4.810702354423639))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(3.6783814654971985)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.810702354423639))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
+                    (V::splat(tok, T::from_f64(4.810702354423639))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.4907312).mul_add(z, -V::splat(tok, 2.358768)))
-                .mul_add(p4_2, -(V::splat(tok, 0.93348765) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.93348765)
+            let p5_2 = (V::splat(tok, T::from_f64(4.4907311951024935))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.9334876415650786)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.9334876415650786))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.4907312)
+                    V::splat(tok, T::from_f64(4.4907311951024935))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.4907312)
-                                .mul_add(z, -V::splat(tok, 2.358768))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.4907311951024935))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                                * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.3333335).mul_add(z, -V::splat(tok, 2.2424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505)
+            let p6_2 = (V::splat(tok, T::from_f64(4.333333333333333))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.9649505047327671)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.9649505047327671))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.3333335)
+                    V::splat(tok, T::from_f64(4.333333333333333))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.3333335)
-                                .mul_add(z, -V::splat(tok, 2.2424242))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.333333333333333))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                                * p5_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 60.08023).mul_add(z, -V::splat(tok, 33.377907));
-            let p4_3_gz = V::splat(tok, 60.08023);
-            let p5_3 = (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
-                .mul_add(p4_3, -V::splat(tok, 7.69242));
-            let p5_3_gz = V::splat(tok, 5.1854496)
+            let p4_3 = V::splat(tok, T::from_f64(60.08023060312091))
+                .mul_add(z, -V::splat(tok, T::from_f64(33.37790589062273)));
+            let p4_3_gz = V::splat(tok, T::from_f64(60.08023060312091));
+            let p5_3 = (V::splat(tok, T::from_f64(5.185449728701348))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(7.692420135339945)));
+            let p5_3_gz = V::splat(tok, T::from_f64(5.185449728701348))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
+                    (V::splat(tok, T::from_f64(5.185449728701348))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.7469287).mul_add(z, -V::splat(tok, 2.489648)))
-                .mul_add(p5_3, -(V::splat(tok, 0.91543245) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.91543245)
+            let p6_3 = (V::splat(tok, T::from_f64(4.74692883171144))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.9154324272853894)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.9154324272853894))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.7469287)
+                    V::splat(tok, T::from_f64(4.74692883171144))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.7469287)
-                                .mul_add(z, -V::splat(tok, 2.489648))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.74692883171144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                                * p5_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 139.32628).mul_add(z, -V::splat(tok, 75.99615));
-            let p5_4_gz = V::splat(tok, 139.32628);
-            let p6_4 = (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
-                .mul_add(p5_4, -V::splat(tok, 15.956942));
-            let p6_4_gz = V::splat(tok, 5.5432186)
+            let p5_4 = V::splat(tok, T::from_f64(139.32627210627683))
+                .mul_add(z, -V::splat(tok, T::from_f64(75.99614842160554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(139.32627210627683));
+            let p6_4 = (V::splat(tok, T::from_f64(5.5432186252458715))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(15.956941870363387)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.5432186252458715))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
+                    (V::splat(tok, T::from_f64(5.5432186252458715))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
                         * p5_4_gz,
                 );
-            let p6_5 = V::splat(tok, 315.2967).mul_add(z, -V::splat(tok, 169.77513));
-            let p6_5_gz = V::splat(tok, 315.2967);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p6_5 = V::splat(tok, T::from_f64(315.2966811969832))
+                .mul_add(z, -V::splat(tok, T::from_f64(169.7751360291448)));
+            let p6_5_gz = V::splat(tok, T::from_f64(315.2966811969832));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440698) * cz3);
-            let o9_gx = V::splat(tok, 9.440698) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440698) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440698) * cz3_gz;
+            out.put(36, V::splat(tok, T::from_f64(9.440697438826296)) * cz3);
+            let o9_gx = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -3028,22 +1824,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * cz1);
             let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * sz1_gy;
             let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -3058,18 +1854,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440698) * sz3);
-            let o15_gx = V::splat(tok, 9.440698) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440698) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440698) * sz3_gz;
+            out.put(60, V::splat(tok, T::from_f64(9.440697438826296)) * sz3);
+            let o15_gx = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743) * cz4);
-            let o16_gx = V::splat(tok, 20.026743) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743) * cz4_gz;
+            out.put(64, V::splat(tok, T::from_f64(20.026743534373637)) * cz4);
+            let o16_gx = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -3092,22 +1888,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * cz1);
             let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * sz1_gy;
             let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -3130,18 +1926,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743) * sz4);
-            let o24_gx = V::splat(tok, 20.026743) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743) * sz4_gz;
+            out.put(96, V::splat(tok, T::from_f64(20.026743534373637)) * sz4);
+            let o24_gx = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.008453) * cz5);
-            let o25_gx = V::splat(tok, 42.008453) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.008453) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.008453) * cz5_gz;
+            out.put(100, V::splat(tok, T::from_f64(42.00845163777089)) * cz5);
+            let o25_gx = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -3172,22 +1968,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * cz1);
             let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * sz1_gy;
             let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -3218,18 +2014,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.008453) * sz5);
-            let o35_gx = V::splat(tok, 42.008453) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.008453) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.008453) * sz5_gz;
+            out.put(140, V::splat(tok, T::from_f64(42.00845163777089)) * sz5);
+            let o35_gx = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756) * cz6);
-            let o36_gx = V::splat(tok, 87.44756) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756) * cz6_gz;
+            out.put(144, V::splat(tok, T::from_f64(87.44756546456503)) * cz6);
+            let o36_gx = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -3268,22 +2064,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * cz1);
             let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * sz1_gy;
             let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -3322,710 +2118,10 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756) * sz6);
-            let o48_gx = V::splat(tok, 87.44756) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756) * sz6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient6 {
-        const N: usize = 196;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let cz3 = c3 * sz;
-            let cz3_gx = c3_gx * sz;
-            let cz3_gy = c3_gy * sz;
-            let cz3_gz = c3_gz.mul_add(sz, c3 * sz_gz);
-            let sz3 = s3 * sz;
-            let sz3_gx = s3_gx * sz;
-            let sz3_gy = s3_gy * sz;
-            let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let cz4 = c4 * sz;
-            let cz4_gx = c4_gx * sz;
-            let cz4_gy = c4_gy * sz;
-            let cz4_gz = c4_gz.mul_add(sz, c4 * sz_gz);
-            let sz4 = s4 * sz;
-            let sz4_gx = s4_gx * sz;
-            let sz4_gy = s4_gy * sz;
-            let sz4_gz = s4_gz.mul_add(sz, s4 * sz_gz);
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let cz5 = c5 * sz;
-            let cz5_gx = c5_gx * sz;
-            let cz5_gy = c5_gy * sz;
-            let cz5_gz = c5_gz.mul_add(sz, c5 * sz_gz);
-            let sz5 = s5 * sz;
-            let sz5_gx = s5_gx * sz;
-            let sz5_gy = s5_gy * sz;
-            let sz5_gz = s5_gz.mul_add(sz, s5 * sz_gz);
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let cz6 = c6 * sz;
-            let cz6_gx = c6_gx * sz;
-            let cz6_gy = c6_gy * sz;
-            let cz6_gz = c6_gz.mul_add(sz, c6 * sz_gz);
-            let sz6 = s6 * sz;
-            let sz6_gx = s6_gx * sz;
-            let sz6_gy = s6_gy * sz;
-            let sz6_gz = s6_gz.mul_add(sz, s6 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.0784609690826525)))
-                .mul_add(p2_0, -(V::splat(tok, 0.9899494936611666) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.0784609690826525))) * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 4.024922359499621)
-                .mul_add(z, -V::splat(tok, 2.0444050079998077)))
-                .mul_add(p3_0, -(V::splat(tok, 0.9959100033104786) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 4.024922359499621)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 4.024922359499621)
-                                .mul_add(z, -V::splat(tok, 2.0444050079998077))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 4.016632088371218)
-                .mul_add(z, -V::splat(tok, 2.0286020648339487)))
-                .mul_add(p4_0, -(V::splat(tok, 0.9979402655783318) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.9979402655783318)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 4.016632088371218)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 4.016632088371218)
-                                .mul_add(z, -V::splat(tok, 2.0286020648339487))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.019971126776476)))
-                .mul_add(p5_0, -(V::splat(tok, 0.9988186646791559) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.9988186646791559)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.019971126776476))) * p5_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            let p3_1 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.4033310217279684)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084250638894));
-            let p3_1_gz = V::splat(tok, 4.427188724235731)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 4.427188724235731)
-                        .mul_add(z, -V::splat(tok, 2.4033310217279684))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.2223355980148636)))
-                .mul_add(p3_1, -(V::splat(tok, 0.9583148474999099) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.9583148474999099)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.2223355980148636))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 4.157609203101499)
-                .mul_add(z, -V::splat(tok, 2.141798680385621)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799578870122228) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799578870122228)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 4.157609203101499)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 4.157609203101499)
-                                .mul_add(z, -V::splat(tok, 2.141798680385621))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 4.110960958218893)
-                .mul_add(z, -V::splat(tok, 2.098602447202652)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9887800313584529) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.9887800313584529)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 4.110960958218893)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 4.110960958218893)
-                                .mul_add(z, -V::splat(tok, 2.098602447202652))) * p5_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 24.977737626138797)
-                .mul_add(z, -V::splat(tok, 14.27299292922217));
-            let p3_2_gz = V::splat(tok, 24.977737626138797);
-            let p4_2 = (V::splat(tok, 4.810702354423639)
-                .mul_add(z, -V::splat(tok, 2.5962520642921225)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814654971985));
-            let p4_2_gz = V::splat(tok, 4.810702354423639)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.810702354423639)
-                        .mul_add(z, -V::splat(tok, 2.5962520642921225))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.4907311951024935)
-                .mul_add(z, -V::splat(tok, 2.358767900457875)))
-                .mul_add(p4_2, -(V::splat(tok, 0.9334876415650786) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.9334876415650786)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.4907311951024935)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.4907311951024935)
-                                .mul_add(z, -V::splat(tok, 2.358767900457875))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.333333333333333)
-                .mul_add(z, -V::splat(tok, 2.242424242424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505047327671) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505047327671)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.333333333333333)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.333333333333333)
-                                .mul_add(z, -V::splat(tok, 2.242424242424242))) * p5_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 60.08023060312091)
-                .mul_add(z, -V::splat(tok, 33.37790589062273));
-            let p4_3_gz = V::splat(tok, 60.08023060312091);
-            let p5_3 = (V::splat(tok, 5.185449728701348)
-                .mul_add(z, -V::splat(tok, 2.776048844658298)))
-                .mul_add(p4_3, -V::splat(tok, 7.692420135339945));
-            let p5_3_gz = V::splat(tok, 5.185449728701348)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 5.185449728701348)
-                        .mul_add(z, -V::splat(tok, 2.776048844658298))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.74692883171144)
-                .mul_add(z, -V::splat(tok, 2.489647988659846)))
-                .mul_add(p5_3, -(V::splat(tok, 0.9154324272853894) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.9154324272853894)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.74692883171144)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.74692883171144)
-                                .mul_add(z, -V::splat(tok, 2.489647988659846))) * p5_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 139.32627210627683)
-                .mul_add(z, -V::splat(tok, 75.99614842160554));
-            let p5_4_gz = V::splat(tok, 139.32627210627683);
-            let p6_4 = (V::splat(tok, 5.5432186252458715)
-                .mul_add(z, -V::splat(tok, 2.946046262368435)))
-                .mul_add(p5_4, -V::splat(tok, 15.956941870363387));
-            let p6_4_gz = V::splat(tok, 5.5432186252458715)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.5432186252458715)
-                        .mul_add(z, -V::splat(tok, 2.946046262368435))) * p5_4_gz,
-                );
-            let p6_5 = V::splat(tok, 315.2966811969832)
-                .mul_add(z, -V::splat(tok, 169.7751360291448));
-            let p6_5_gz = V::splat(tok, 315.2966811969832);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440697438826296) * cz3);
-            let o9_gx = V::splat(tok, 9.440697438826296) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440697438826296) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440697438826296) * cz3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * cz2);
-            let o10_gx = p3_2 * cz2_gx;
-            let o10_gy = p3_2 * cz2_gy;
-            let o10_gz = p3_2_gz.mul_add(cz2, p3_2 * cz2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * cz1);
-            let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * sz1_gy;
-            let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * sz2);
-            let o14_gx = p3_2 * sz2_gx;
-            let o14_gy = p3_2 * sz2_gy;
-            let o14_gz = p3_2_gz.mul_add(sz2, p3_2 * sz2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440697438826296) * sz3);
-            let o15_gx = V::splat(tok, 9.440697438826296) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440697438826296) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440697438826296) * sz3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743534373637) * cz4);
-            let o16_gx = V::splat(tok, 20.026743534373637) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743534373637) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743534373637) * cz4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * cz3);
-            let o17_gx = p4_3 * cz3_gx;
-            let o17_gy = p4_3 * cz3_gy;
-            let o17_gz = p4_3_gz.mul_add(cz3, p4_3 * cz3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * cz2);
-            let o18_gx = p4_2 * cz2_gx;
-            let o18_gy = p4_2 * cz2_gy;
-            let o18_gz = p4_2_gz.mul_add(cz2, p4_2 * cz2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * cz1);
-            let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * sz1_gy;
-            let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * sz2);
-            let o22_gx = p4_2 * sz2_gx;
-            let o22_gy = p4_2 * sz2_gy;
-            let o22_gz = p4_2_gz.mul_add(sz2, p4_2 * sz2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * sz3);
-            let o23_gx = p4_3 * sz3_gx;
-            let o23_gy = p4_3 * sz3_gy;
-            let o23_gz = p4_3_gz.mul_add(sz3, p4_3 * sz3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743534373637) * sz4);
-            let o24_gx = V::splat(tok, 20.026743534373637) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743534373637) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743534373637) * sz4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.00845163777089) * cz5);
-            let o25_gx = V::splat(tok, 42.00845163777089) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.00845163777089) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.00845163777089) * cz5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * cz4);
-            let o26_gx = p5_4 * cz4_gx;
-            let o26_gy = p5_4 * cz4_gy;
-            let o26_gz = p5_4_gz.mul_add(cz4, p5_4 * cz4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * cz3);
-            let o27_gx = p5_3 * cz3_gx;
-            let o27_gy = p5_3 * cz3_gy;
-            let o27_gz = p5_3_gz.mul_add(cz3, p5_3 * cz3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * cz2);
-            let o28_gx = p5_2 * cz2_gx;
-            let o28_gy = p5_2 * cz2_gy;
-            let o28_gz = p5_2_gz.mul_add(cz2, p5_2 * cz2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * cz1);
-            let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * sz1_gy;
-            let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * sz2);
-            let o32_gx = p5_2 * sz2_gx;
-            let o32_gy = p5_2 * sz2_gy;
-            let o32_gz = p5_2_gz.mul_add(sz2, p5_2 * sz2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * sz3);
-            let o33_gx = p5_3 * sz3_gx;
-            let o33_gy = p5_3 * sz3_gy;
-            let o33_gz = p5_3_gz.mul_add(sz3, p5_3 * sz3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * sz4);
-            let o34_gx = p5_4 * sz4_gx;
-            let o34_gy = p5_4 * sz4_gy;
-            let o34_gz = p5_4_gz.mul_add(sz4, p5_4 * sz4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.00845163777089) * sz5);
-            let o35_gx = V::splat(tok, 42.00845163777089) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.00845163777089) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.00845163777089) * sz5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756546456503) * cz6);
-            let o36_gx = V::splat(tok, 87.44756546456503) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756546456503) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756546456503) * cz6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * cz5);
-            let o37_gx = p6_5 * cz5_gx;
-            let o37_gy = p6_5 * cz5_gy;
-            let o37_gz = p6_5_gz.mul_add(cz5, p6_5 * cz5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * cz4);
-            let o38_gx = p6_4 * cz4_gx;
-            let o38_gy = p6_4 * cz4_gy;
-            let o38_gz = p6_4_gz.mul_add(cz4, p6_4 * cz4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * cz3);
-            let o39_gx = p6_3 * cz3_gx;
-            let o39_gy = p6_3 * cz3_gy;
-            let o39_gz = p6_3_gz.mul_add(cz3, p6_3 * cz3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * cz2);
-            let o40_gx = p6_2 * cz2_gx;
-            let o40_gy = p6_2 * cz2_gy;
-            let o40_gz = p6_2_gz.mul_add(cz2, p6_2 * cz2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * cz1);
-            let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * sz1_gy;
-            let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * sz2);
-            let o44_gx = p6_2 * sz2_gx;
-            let o44_gy = p6_2 * sz2_gy;
-            let o44_gz = p6_2_gz.mul_add(sz2, p6_2 * sz2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * sz3);
-            let o45_gx = p6_3 * sz3_gx;
-            let o45_gy = p6_3 * sz3_gy;
-            let o45_gz = p6_3_gz.mul_add(sz3, p6_3 * sz3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * sz4);
-            let o46_gx = p6_4 * sz4_gx;
-            let o46_gy = p6_4 * sz4_gy;
-            let o46_gz = p6_4_gz.mul_add(sz4, p6_4 * sz4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * sz5);
-            let o47_gx = p6_5 * sz5_gx;
-            let o47_gy = p6_5 * sz5_gy;
-            let o47_gz = p6_5_gz.mul_add(sz5, p6_5 * sz5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756546456503) * sz6);
-            let o48_gx = V::splat(tok, 87.44756546456503) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756546456503) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756546456503) * sz6_gz;
+            out.put(192, V::splat(tok, T::from_f64(87.44756546456503)) * sz6);
+            let o48_gx = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
@@ -4034,20 +2130,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal7`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient7;
-    impl Body<f32> for MakhotkinOrthogonalGradient7 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient7 {
         const N: usize = 256;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -4055,7 +2153,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -4164,324 +2262,387 @@ pub(crate) mod batch {
             let sz7_gx = s7_gx * sz;
             let sz7_gy = s7_gy * sz;
             let sz7_gz = s7_gz.mul_add(sz, s7 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.078461)))
-                .mul_add(p2_0, -(V::splat(tok, 0.98994946) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.98994946)
+            let p3_0 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0784609690826525))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.078461))) * p2_0_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0784609690826525)),
+                                )) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 4.0249224).mul_add(z, -V::splat(tok, 2.044405)))
-                .mul_add(p3_0, -(V::splat(tok, 0.99591) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.99591)
+            let p4_0 = (V::splat(tok, T::from_f64(4.024922359499621))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0444050079998077))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 4.0249224)
+                    V::splat(tok, T::from_f64(4.024922359499621))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 4.0249224)
-                                .mul_add(z, -V::splat(tok, 2.044405))) * p3_0_gz,
+                            (V::splat(tok, T::from_f64(4.024922359499621))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0444050079998077)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 4.016632).mul_add(z, -V::splat(tok, 2.0286021)))
-                .mul_add(p4_0, -(V::splat(tok, 0.99794024) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.99794024)
+            let p5_0 = (V::splat(tok, T::from_f64(4.016632088371218))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0286020648339487))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.9979402655783318)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.9979402655783318))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 4.016632)
+                    V::splat(tok, T::from_f64(4.016632088371218))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 4.016632)
-                                .mul_add(z, -V::splat(tok, 2.0286021))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(4.016632088371218))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0286020648339487)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0199711)))
-                .mul_add(p5_0, -(V::splat(tok, 0.99881864) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.99881864)
+            let p6_0 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.9988186646791559)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.9988186646791559))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0199711))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 4.008919).mul_add(z, -V::splat(tok, 2.0147386)))
-                .mul_add(p6_0, -(V::splat(tok, 0.99926007) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.99926007)
+            let p7_0 = (V::splat(tok, T::from_f64(4.008918628686366))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.014738592878276))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.9992600812897369)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.9992600812897369))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 4.008919)
+                    V::splat(tok, T::from_f64(4.008918628686366))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 4.008919)
-                                .mul_add(z, -V::splat(tok, 2.0147386))) * p6_0_gz,
+                            (V::splat(tok, T::from_f64(4.008918628686366))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.014738592878276))))
+                                * p6_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            let p3_1 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084));
-            let p3_1_gz = V::splat(tok, 4.427189)
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            let p3_1 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(1.7305084250638894)));
+            let p3_1_gz = V::splat(tok, T::from_f64(4.427188724235731))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
+                    (V::splat(tok, T::from_f64(4.427188724235731))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.2223356)))
-                .mul_add(p3_1, -(V::splat(tok, 0.95831484) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.95831484)
+            let p4_1 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2223355980148636))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.9583148474999099)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.9583148474999099))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.2223356))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2223355980148636)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 4.157609).mul_add(z, -V::splat(tok, 2.1417987)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799579) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799579)
+            let p5_1 = (V::splat(tok, T::from_f64(4.157609203101499))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.9799578870122228)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.9799578870122228))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 4.157609)
+                    V::splat(tok, T::from_f64(4.157609203101499))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 4.157609)
-                                .mul_add(z, -V::splat(tok, 2.1417987))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(4.157609203101499))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                                * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 4.110961).mul_add(z, -V::splat(tok, 2.0986025)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98878) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.98878)
+            let p6_1 = (V::splat(tok, T::from_f64(4.110960958218893))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9887800313584529)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.9887800313584529))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 4.110961)
+                    V::splat(tok, T::from_f64(4.110960958218893))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 4.110961)
-                                .mul_add(z, -V::splat(tok, 2.0986025))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(4.110960958218893))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                                * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.0726452)))
-                .mul_add(p6_1, -(V::splat(tok, 0.9930726) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.9930726)
+            let p7_1 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0726451669703816))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.9930726528736966)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.9930726528736966))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 4.082483)
+                    V::splat(tok, T::from_f64(4.08248290463863))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 4.082483)
-                                .mul_add(z, -V::splat(tok, 2.0726452))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(4.08248290463863))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0726451669703816)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 24.977737).mul_add(z, -V::splat(tok, 14.272993));
-            let p3_2_gz = V::splat(tok, 24.977737);
-            let p4_2 = (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814));
-            let p4_2_gz = V::splat(tok, 4.8107023)
+            let p3_2 = V::splat(tok, T::from_f64(24.977737626138797))
+                .mul_add(z, -V::splat(tok, T::from_f64(14.27299292922217)));
+            let p3_2_gz = V::splat(tok, T::from_f64(24.977737626138797));
+            let p4_2 = (V::splat(tok, T::from_f64(4.810702354423639))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(3.6783814654971985)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.810702354423639))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
+                    (V::splat(tok, T::from_f64(4.810702354423639))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.4907312).mul_add(z, -V::splat(tok, 2.358768)))
-                .mul_add(p4_2, -(V::splat(tok, 0.93348765) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.93348765)
+            let p5_2 = (V::splat(tok, T::from_f64(4.4907311951024935))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.9334876415650786)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.9334876415650786))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.4907312)
+                    V::splat(tok, T::from_f64(4.4907311951024935))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.4907312)
-                                .mul_add(z, -V::splat(tok, 2.358768))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.4907311951024935))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                                * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.3333335).mul_add(z, -V::splat(tok, 2.2424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505)
+            let p6_2 = (V::splat(tok, T::from_f64(4.333333333333333))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.9649505047327671)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.9649505047327671))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.3333335)
+                    V::splat(tok, T::from_f64(4.333333333333333))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.3333335)
-                                .mul_add(z, -V::splat(tok, 2.2424242))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.333333333333333))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                                * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.175713)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9790709) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.9790709)
+            let p7_2 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1757131728816845))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.9790709277967581)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.9790709277967581))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.175713))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1757131728816845)),
+                                )) * p6_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 60.08023).mul_add(z, -V::splat(tok, 33.377907));
-            let p4_3_gz = V::splat(tok, 60.08023);
-            let p5_3 = (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
-                .mul_add(p4_3, -V::splat(tok, 7.69242));
-            let p5_3_gz = V::splat(tok, 5.1854496)
+            let p4_3 = V::splat(tok, T::from_f64(60.08023060312091))
+                .mul_add(z, -V::splat(tok, T::from_f64(33.37790589062273)));
+            let p4_3_gz = V::splat(tok, T::from_f64(60.08023060312091));
+            let p5_3 = (V::splat(tok, T::from_f64(5.185449728701348))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(7.692420135339945)));
+            let p5_3_gz = V::splat(tok, T::from_f64(5.185449728701348))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
+                    (V::splat(tok, T::from_f64(5.185449728701348))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.7469287).mul_add(z, -V::splat(tok, 2.489648)))
-                .mul_add(p5_3, -(V::splat(tok, 0.91543245) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.91543245)
+            let p6_3 = (V::splat(tok, T::from_f64(4.74692883171144))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.9154324272853894)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.9154324272853894))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.7469287)
+                    V::splat(tok, T::from_f64(4.74692883171144))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.7469287)
-                                .mul_add(z, -V::splat(tok, 2.489648))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.74692883171144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                                * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 4.5226703).mul_add(z, -V::splat(tok, 2.3425112)))
-                .mul_add(p6_3, -(V::splat(tok, 0.9527571) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.9527571)
+            let p7_3 = (V::splat(tok, T::from_f64(4.522670168666455))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.342511215565702))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.9527571044362736)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.9527571044362736))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 4.5226703)
+                    V::splat(tok, T::from_f64(4.522670168666455))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 4.5226703)
-                                .mul_add(z, -V::splat(tok, 2.3425112))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(4.522670168666455))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.342511215565702))))
+                                * p6_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 139.32628).mul_add(z, -V::splat(tok, 75.99615));
-            let p5_4_gz = V::splat(tok, 139.32628);
-            let p6_4 = (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
-                .mul_add(p5_4, -V::splat(tok, 15.956942));
-            let p6_4_gz = V::splat(tok, 5.5432186)
+            let p5_4 = V::splat(tok, T::from_f64(139.32627210627683))
+                .mul_add(z, -V::splat(tok, T::from_f64(75.99614842160554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(139.32627210627683));
+            let p6_4 = (V::splat(tok, T::from_f64(5.5432186252458715))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(15.956941870363387)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.5432186252458715))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
+                    (V::splat(tok, T::from_f64(5.5432186252458715))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 5.0).mul_add(z, -V::splat(tok, 2.6153846)))
-                .mul_add(p6_4, -(V::splat(tok, 0.90200305) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.90200305)
+            let p7_4 = (V::splat(tok, T::from_f64(5.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.6153846153846154))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.9020030307352749)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.9020030307352749))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 5.0)
+                    V::splat(tok, T::from_f64(5.0))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 5.0).mul_add(z, -V::splat(tok, 2.6153846)))
-                                * p6_4_gz,
+                            (V::splat(tok, T::from_f64(5.0))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.6153846153846154)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 315.2967).mul_add(z, -V::splat(tok, 169.77513));
-            let p6_5_gz = V::splat(tok, 315.2967);
-            let p7_5 = (V::splat(tok, 5.883484).mul_add(z, -V::splat(tok, 3.1076865)))
-                .mul_add(p6_5, -V::splat(tok, 32.929756));
-            let p7_5_gz = V::splat(tok, 5.883484)
+            let p6_5 = V::splat(tok, T::from_f64(315.2966811969832))
+                .mul_add(z, -V::splat(tok, T::from_f64(169.7751360291448)));
+            let p6_5_gz = V::splat(tok, T::from_f64(315.2966811969832));
+            let p7_5 = (V::splat(tok, T::from_f64(5.883484054145521))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.1076864491127623))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(32.92975732806132)));
+            let p7_5_gz = V::splat(tok, T::from_f64(5.883484054145521))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 5.883484).mul_add(z, -V::splat(tok, 3.1076865)))
+                    (V::splat(tok, T::from_f64(5.883484054145521))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.1076864491127623))))
                         * p6_5_gz,
                 );
-            let p7_6 = V::splat(tok, 701.1403).mul_add(z, -V::splat(tok, 373.94153));
-            let p7_6_gz = V::splat(tok, 701.1403);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p7_6 = V::splat(tok, T::from_f64(701.1403484483305))
+                .mul_add(z, -V::splat(tok, T::from_f64(373.94151917244295)));
+            let p7_6_gz = V::splat(tok, T::from_f64(701.1403484483305));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440698) * cz3);
-            let o9_gx = V::splat(tok, 9.440698) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440698) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440698) * cz3_gz;
+            out.put(36, V::splat(tok, T::from_f64(9.440697438826296)) * cz3);
+            let o9_gx = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -4496,22 +2657,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * cz1);
             let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * sz1_gy;
             let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -4526,18 +2687,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440698) * sz3);
-            let o15_gx = V::splat(tok, 9.440698) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440698) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440698) * sz3_gz;
+            out.put(60, V::splat(tok, T::from_f64(9.440697438826296)) * sz3);
+            let o15_gx = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743) * cz4);
-            let o16_gx = V::splat(tok, 20.026743) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743) * cz4_gz;
+            out.put(64, V::splat(tok, T::from_f64(20.026743534373637)) * cz4);
+            let o16_gx = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -4560,22 +2721,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * cz1);
             let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * sz1_gy;
             let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -4598,18 +2759,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743) * sz4);
-            let o24_gx = V::splat(tok, 20.026743) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743) * sz4_gz;
+            out.put(96, V::splat(tok, T::from_f64(20.026743534373637)) * sz4);
+            let o24_gx = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.008453) * cz5);
-            let o25_gx = V::splat(tok, 42.008453) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.008453) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.008453) * cz5_gz;
+            out.put(100, V::splat(tok, T::from_f64(42.00845163777089)) * cz5);
+            let o25_gx = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -4640,22 +2801,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * cz1);
             let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * sz1_gy;
             let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -4686,18 +2847,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.008453) * sz5);
-            let o35_gx = V::splat(tok, 42.008453) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.008453) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.008453) * sz5_gz;
+            out.put(140, V::splat(tok, T::from_f64(42.00845163777089)) * sz5);
+            let o35_gx = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756) * cz6);
-            let o36_gx = V::splat(tok, 87.44756) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756) * cz6_gz;
+            out.put(144, V::splat(tok, T::from_f64(87.44756546456503)) * cz6);
+            let o36_gx = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -4736,22 +2897,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * cz1);
             let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * sz1_gy;
             let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -4790,18 +2951,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756) * sz6);
-            let o48_gx = V::splat(tok, 87.44756) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756) * sz6_gz;
+            out.put(192, V::splat(tok, T::from_f64(87.44756546456503)) * sz6);
+            let o48_gx = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 181.03366) * cz7);
-            let o49_gx = V::splat(tok, 181.03366) * cz7_gx;
-            let o49_gy = V::splat(tok, 181.03366) * cz7_gy;
-            let o49_gz = V::splat(tok, 181.03366) * cz7_gz;
+            out.put(196, V::splat(tok, T::from_f64(181.03365952629662)) * cz7);
+            let o49_gx = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gz;
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -4848,22 +3009,22 @@ pub(crate) mod batch {
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * cz1);
             let o55_gx = p7_1 * cz1_gx;
-            let o55_gy = V::splat(tok, 0.0);
+            let o55_gy = V::splat(tok, T::from_f64(0.0));
             let o55_gz = p7_1_gz.mul_add(cz1, p7_1 * cz1_gz);
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0 * sz);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz.mul_add(sz, p7_0 * sz_gz);
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
             out.put(226, o56_gd.neg_mul_add(y, o56_gy));
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * sz1);
-            let o57_gx = V::splat(tok, 0.0);
+            let o57_gx = V::splat(tok, T::from_f64(0.0));
             let o57_gy = p7_1 * sz1_gy;
             let o57_gz = p7_1_gz.mul_add(sz1, p7_1 * sz1_gz);
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
@@ -4910,924 +3071,10 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 181.03366) * sz7);
-            let o63_gx = V::splat(tok, 181.03366) * sz7_gx;
-            let o63_gy = V::splat(tok, 181.03366) * sz7_gy;
-            let o63_gz = V::splat(tok, 181.03366) * sz7_gz;
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient7 {
-        const N: usize = 256;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let cz3 = c3 * sz;
-            let cz3_gx = c3_gx * sz;
-            let cz3_gy = c3_gy * sz;
-            let cz3_gz = c3_gz.mul_add(sz, c3 * sz_gz);
-            let sz3 = s3 * sz;
-            let sz3_gx = s3_gx * sz;
-            let sz3_gy = s3_gy * sz;
-            let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let cz4 = c4 * sz;
-            let cz4_gx = c4_gx * sz;
-            let cz4_gy = c4_gy * sz;
-            let cz4_gz = c4_gz.mul_add(sz, c4 * sz_gz);
-            let sz4 = s4 * sz;
-            let sz4_gx = s4_gx * sz;
-            let sz4_gy = s4_gy * sz;
-            let sz4_gz = s4_gz.mul_add(sz, s4 * sz_gz);
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let cz5 = c5 * sz;
-            let cz5_gx = c5_gx * sz;
-            let cz5_gy = c5_gy * sz;
-            let cz5_gz = c5_gz.mul_add(sz, c5 * sz_gz);
-            let sz5 = s5 * sz;
-            let sz5_gx = s5_gx * sz;
-            let sz5_gy = s5_gy * sz;
-            let sz5_gz = s5_gz.mul_add(sz, s5 * sz_gz);
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let cz6 = c6 * sz;
-            let cz6_gx = c6_gx * sz;
-            let cz6_gy = c6_gy * sz;
-            let cz6_gz = c6_gz.mul_add(sz, c6 * sz_gz);
-            let sz6 = s6 * sz;
-            let sz6_gx = s6_gx * sz;
-            let sz6_gy = s6_gy * sz;
-            let sz6_gz = s6_gz.mul_add(sz, s6 * sz_gz);
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let cz7 = c7 * sz;
-            let cz7_gx = c7_gx * sz;
-            let cz7_gy = c7_gy * sz;
-            let cz7_gz = c7_gz.mul_add(sz, c7 * sz_gz);
-            let sz7 = s7 * sz;
-            let sz7_gx = s7_gx * sz;
-            let sz7_gy = s7_gy * sz;
-            let sz7_gz = s7_gz.mul_add(sz, s7 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.0784609690826525)))
-                .mul_add(p2_0, -(V::splat(tok, 0.9899494936611666) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.0784609690826525))) * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 4.024922359499621)
-                .mul_add(z, -V::splat(tok, 2.0444050079998077)))
-                .mul_add(p3_0, -(V::splat(tok, 0.9959100033104786) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 4.024922359499621)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 4.024922359499621)
-                                .mul_add(z, -V::splat(tok, 2.0444050079998077))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 4.016632088371218)
-                .mul_add(z, -V::splat(tok, 2.0286020648339487)))
-                .mul_add(p4_0, -(V::splat(tok, 0.9979402655783318) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.9979402655783318)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 4.016632088371218)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 4.016632088371218)
-                                .mul_add(z, -V::splat(tok, 2.0286020648339487))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.019971126776476)))
-                .mul_add(p5_0, -(V::splat(tok, 0.9988186646791559) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.9988186646791559)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.019971126776476))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 4.008918628686366)
-                .mul_add(z, -V::splat(tok, 2.014738592878276)))
-                .mul_add(p6_0, -(V::splat(tok, 0.9992600812897369) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.9992600812897369)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 4.008918628686366)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 4.008918628686366)
-                                .mul_add(z, -V::splat(tok, 2.014738592878276))) * p6_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            let p3_1 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.4033310217279684)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084250638894));
-            let p3_1_gz = V::splat(tok, 4.427188724235731)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 4.427188724235731)
-                        .mul_add(z, -V::splat(tok, 2.4033310217279684))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.2223355980148636)))
-                .mul_add(p3_1, -(V::splat(tok, 0.9583148474999099) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.9583148474999099)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.2223355980148636))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 4.157609203101499)
-                .mul_add(z, -V::splat(tok, 2.141798680385621)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799578870122228) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799578870122228)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 4.157609203101499)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 4.157609203101499)
-                                .mul_add(z, -V::splat(tok, 2.141798680385621))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 4.110960958218893)
-                .mul_add(z, -V::splat(tok, 2.098602447202652)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9887800313584529) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.9887800313584529)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 4.110960958218893)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 4.110960958218893)
-                                .mul_add(z, -V::splat(tok, 2.098602447202652))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.0726451669703816)))
-                .mul_add(p6_1, -(V::splat(tok, 0.9930726528736966) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.9930726528736966)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 4.08248290463863)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 4.08248290463863)
-                                .mul_add(z, -V::splat(tok, 2.0726451669703816))) * p6_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 24.977737626138797)
-                .mul_add(z, -V::splat(tok, 14.27299292922217));
-            let p3_2_gz = V::splat(tok, 24.977737626138797);
-            let p4_2 = (V::splat(tok, 4.810702354423639)
-                .mul_add(z, -V::splat(tok, 2.5962520642921225)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814654971985));
-            let p4_2_gz = V::splat(tok, 4.810702354423639)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.810702354423639)
-                        .mul_add(z, -V::splat(tok, 2.5962520642921225))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.4907311951024935)
-                .mul_add(z, -V::splat(tok, 2.358767900457875)))
-                .mul_add(p4_2, -(V::splat(tok, 0.9334876415650786) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.9334876415650786)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.4907311951024935)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.4907311951024935)
-                                .mul_add(z, -V::splat(tok, 2.358767900457875))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.333333333333333)
-                .mul_add(z, -V::splat(tok, 2.242424242424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505047327671) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505047327671)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.333333333333333)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.333333333333333)
-                                .mul_add(z, -V::splat(tok, 2.242424242424242))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.1757131728816845)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9790709277967581) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.9790709277967581)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.1757131728816845))) * p6_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 60.08023060312091)
-                .mul_add(z, -V::splat(tok, 33.37790589062273));
-            let p4_3_gz = V::splat(tok, 60.08023060312091);
-            let p5_3 = (V::splat(tok, 5.185449728701348)
-                .mul_add(z, -V::splat(tok, 2.776048844658298)))
-                .mul_add(p4_3, -V::splat(tok, 7.692420135339945));
-            let p5_3_gz = V::splat(tok, 5.185449728701348)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 5.185449728701348)
-                        .mul_add(z, -V::splat(tok, 2.776048844658298))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.74692883171144)
-                .mul_add(z, -V::splat(tok, 2.489647988659846)))
-                .mul_add(p5_3, -(V::splat(tok, 0.9154324272853894) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.9154324272853894)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.74692883171144)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.74692883171144)
-                                .mul_add(z, -V::splat(tok, 2.489647988659846))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 4.522670168666455)
-                .mul_add(z, -V::splat(tok, 2.342511215565702)))
-                .mul_add(p6_3, -(V::splat(tok, 0.9527571044362736) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.9527571044362736)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 4.522670168666455)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 4.522670168666455)
-                                .mul_add(z, -V::splat(tok, 2.342511215565702))) * p6_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 139.32627210627683)
-                .mul_add(z, -V::splat(tok, 75.99614842160554));
-            let p5_4_gz = V::splat(tok, 139.32627210627683);
-            let p6_4 = (V::splat(tok, 5.5432186252458715)
-                .mul_add(z, -V::splat(tok, 2.946046262368435)))
-                .mul_add(p5_4, -V::splat(tok, 15.956941870363387));
-            let p6_4_gz = V::splat(tok, 5.5432186252458715)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.5432186252458715)
-                        .mul_add(z, -V::splat(tok, 2.946046262368435))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 5.0)
-                .mul_add(z, -V::splat(tok, 2.6153846153846154)))
-                .mul_add(p6_4, -(V::splat(tok, 0.9020030307352749) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.9020030307352749)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 5.0)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 5.0)
-                                .mul_add(z, -V::splat(tok, 2.6153846153846154))) * p6_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 315.2966811969832)
-                .mul_add(z, -V::splat(tok, 169.7751360291448));
-            let p6_5_gz = V::splat(tok, 315.2966811969832);
-            let p7_5 = (V::splat(tok, 5.883484054145521)
-                .mul_add(z, -V::splat(tok, 3.1076864491127623)))
-                .mul_add(p6_5, -V::splat(tok, 32.92975732806132));
-            let p7_5_gz = V::splat(tok, 5.883484054145521)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 5.883484054145521)
-                        .mul_add(z, -V::splat(tok, 3.1076864491127623))) * p6_5_gz,
-                );
-            let p7_6 = V::splat(tok, 701.1403484483305)
-                .mul_add(z, -V::splat(tok, 373.94151917244295));
-            let p7_6_gz = V::splat(tok, 701.1403484483305);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440697438826296) * cz3);
-            let o9_gx = V::splat(tok, 9.440697438826296) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440697438826296) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440697438826296) * cz3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * cz2);
-            let o10_gx = p3_2 * cz2_gx;
-            let o10_gy = p3_2 * cz2_gy;
-            let o10_gz = p3_2_gz.mul_add(cz2, p3_2 * cz2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * cz1);
-            let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * sz1_gy;
-            let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * sz2);
-            let o14_gx = p3_2 * sz2_gx;
-            let o14_gy = p3_2 * sz2_gy;
-            let o14_gz = p3_2_gz.mul_add(sz2, p3_2 * sz2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440697438826296) * sz3);
-            let o15_gx = V::splat(tok, 9.440697438826296) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440697438826296) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440697438826296) * sz3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743534373637) * cz4);
-            let o16_gx = V::splat(tok, 20.026743534373637) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743534373637) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743534373637) * cz4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * cz3);
-            let o17_gx = p4_3 * cz3_gx;
-            let o17_gy = p4_3 * cz3_gy;
-            let o17_gz = p4_3_gz.mul_add(cz3, p4_3 * cz3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * cz2);
-            let o18_gx = p4_2 * cz2_gx;
-            let o18_gy = p4_2 * cz2_gy;
-            let o18_gz = p4_2_gz.mul_add(cz2, p4_2 * cz2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * cz1);
-            let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * sz1_gy;
-            let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * sz2);
-            let o22_gx = p4_2 * sz2_gx;
-            let o22_gy = p4_2 * sz2_gy;
-            let o22_gz = p4_2_gz.mul_add(sz2, p4_2 * sz2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * sz3);
-            let o23_gx = p4_3 * sz3_gx;
-            let o23_gy = p4_3 * sz3_gy;
-            let o23_gz = p4_3_gz.mul_add(sz3, p4_3 * sz3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743534373637) * sz4);
-            let o24_gx = V::splat(tok, 20.026743534373637) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743534373637) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743534373637) * sz4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.00845163777089) * cz5);
-            let o25_gx = V::splat(tok, 42.00845163777089) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.00845163777089) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.00845163777089) * cz5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * cz4);
-            let o26_gx = p5_4 * cz4_gx;
-            let o26_gy = p5_4 * cz4_gy;
-            let o26_gz = p5_4_gz.mul_add(cz4, p5_4 * cz4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * cz3);
-            let o27_gx = p5_3 * cz3_gx;
-            let o27_gy = p5_3 * cz3_gy;
-            let o27_gz = p5_3_gz.mul_add(cz3, p5_3 * cz3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * cz2);
-            let o28_gx = p5_2 * cz2_gx;
-            let o28_gy = p5_2 * cz2_gy;
-            let o28_gz = p5_2_gz.mul_add(cz2, p5_2 * cz2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * cz1);
-            let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * sz1_gy;
-            let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * sz2);
-            let o32_gx = p5_2 * sz2_gx;
-            let o32_gy = p5_2 * sz2_gy;
-            let o32_gz = p5_2_gz.mul_add(sz2, p5_2 * sz2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * sz3);
-            let o33_gx = p5_3 * sz3_gx;
-            let o33_gy = p5_3 * sz3_gy;
-            let o33_gz = p5_3_gz.mul_add(sz3, p5_3 * sz3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * sz4);
-            let o34_gx = p5_4 * sz4_gx;
-            let o34_gy = p5_4 * sz4_gy;
-            let o34_gz = p5_4_gz.mul_add(sz4, p5_4 * sz4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.00845163777089) * sz5);
-            let o35_gx = V::splat(tok, 42.00845163777089) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.00845163777089) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.00845163777089) * sz5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756546456503) * cz6);
-            let o36_gx = V::splat(tok, 87.44756546456503) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756546456503) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756546456503) * cz6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * cz5);
-            let o37_gx = p6_5 * cz5_gx;
-            let o37_gy = p6_5 * cz5_gy;
-            let o37_gz = p6_5_gz.mul_add(cz5, p6_5 * cz5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * cz4);
-            let o38_gx = p6_4 * cz4_gx;
-            let o38_gy = p6_4 * cz4_gy;
-            let o38_gz = p6_4_gz.mul_add(cz4, p6_4 * cz4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * cz3);
-            let o39_gx = p6_3 * cz3_gx;
-            let o39_gy = p6_3 * cz3_gy;
-            let o39_gz = p6_3_gz.mul_add(cz3, p6_3 * cz3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * cz2);
-            let o40_gx = p6_2 * cz2_gx;
-            let o40_gy = p6_2 * cz2_gy;
-            let o40_gz = p6_2_gz.mul_add(cz2, p6_2 * cz2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * cz1);
-            let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * sz1_gy;
-            let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * sz2);
-            let o44_gx = p6_2 * sz2_gx;
-            let o44_gy = p6_2 * sz2_gy;
-            let o44_gz = p6_2_gz.mul_add(sz2, p6_2 * sz2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * sz3);
-            let o45_gx = p6_3 * sz3_gx;
-            let o45_gy = p6_3 * sz3_gy;
-            let o45_gz = p6_3_gz.mul_add(sz3, p6_3 * sz3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * sz4);
-            let o46_gx = p6_4 * sz4_gx;
-            let o46_gy = p6_4 * sz4_gy;
-            let o46_gz = p6_4_gz.mul_add(sz4, p6_4 * sz4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * sz5);
-            let o47_gx = p6_5 * sz5_gx;
-            let o47_gy = p6_5 * sz5_gy;
-            let o47_gz = p6_5_gz.mul_add(sz5, p6_5 * sz5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756546456503) * sz6);
-            let o48_gx = V::splat(tok, 87.44756546456503) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756546456503) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756546456503) * sz6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 181.03365952629662) * cz7);
-            let o49_gx = V::splat(tok, 181.03365952629662) * cz7_gx;
-            let o49_gy = V::splat(tok, 181.03365952629662) * cz7_gy;
-            let o49_gz = V::splat(tok, 181.03365952629662) * cz7_gz;
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * cz6);
-            let o50_gx = p7_6 * cz6_gx;
-            let o50_gy = p7_6 * cz6_gy;
-            let o50_gz = p7_6_gz.mul_add(cz6, p7_6 * cz6_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * cz5);
-            let o51_gx = p7_5 * cz5_gx;
-            let o51_gy = p7_5 * cz5_gy;
-            let o51_gz = p7_5_gz.mul_add(cz5, p7_5 * cz5_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * cz4);
-            let o52_gx = p7_4 * cz4_gx;
-            let o52_gy = p7_4 * cz4_gy;
-            let o52_gz = p7_4_gz.mul_add(cz4, p7_4 * cz4_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * cz3);
-            let o53_gx = p7_3 * cz3_gx;
-            let o53_gy = p7_3 * cz3_gy;
-            let o53_gz = p7_3_gz.mul_add(cz3, p7_3 * cz3_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * cz2);
-            let o54_gx = p7_2 * cz2_gx;
-            let o54_gy = p7_2 * cz2_gy;
-            let o54_gz = p7_2_gz.mul_add(cz2, p7_2 * cz2_gz);
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * cz1);
-            let o55_gx = p7_1 * cz1_gx;
-            let o55_gy = V::splat(tok, 0.0);
-            let o55_gz = p7_1_gz.mul_add(cz1, p7_1 * cz1_gz);
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0 * sz);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz.mul_add(sz, p7_0 * sz_gz);
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * sz1);
-            let o57_gx = V::splat(tok, 0.0);
-            let o57_gy = p7_1 * sz1_gy;
-            let o57_gz = p7_1_gz.mul_add(sz1, p7_1 * sz1_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * sz2);
-            let o58_gx = p7_2 * sz2_gx;
-            let o58_gy = p7_2 * sz2_gy;
-            let o58_gz = p7_2_gz.mul_add(sz2, p7_2 * sz2_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * sz3);
-            let o59_gx = p7_3 * sz3_gx;
-            let o59_gy = p7_3 * sz3_gy;
-            let o59_gz = p7_3_gz.mul_add(sz3, p7_3 * sz3_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * sz4);
-            let o60_gx = p7_4 * sz4_gx;
-            let o60_gy = p7_4 * sz4_gy;
-            let o60_gz = p7_4_gz.mul_add(sz4, p7_4 * sz4_gz);
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * sz5);
-            let o61_gx = p7_5 * sz5_gx;
-            let o61_gy = p7_5 * sz5_gy;
-            let o61_gz = p7_5_gz.mul_add(sz5, p7_5 * sz5_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * sz6);
-            let o62_gx = p7_6 * sz6_gx;
-            let o62_gy = p7_6 * sz6_gy;
-            let o62_gz = p7_6_gz.mul_add(sz6, p7_6 * sz6_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 181.03365952629662) * sz7);
-            let o63_gx = V::splat(tok, 181.03365952629662) * sz7_gx;
-            let o63_gy = V::splat(tok, 181.03365952629662) * sz7_gy;
-            let o63_gz = V::splat(tok, 181.03365952629662) * sz7_gz;
+            out.put(252, V::splat(tok, T::from_f64(181.03365952629662)) * sz7);
+            let o63_gx = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gz;
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
@@ -5836,20 +3083,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal8`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient8;
-    impl Body<f32> for MakhotkinOrthogonalGradient8 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient8 {
         const N: usize = 324;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -5857,7 +3106,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -5983,406 +3232,490 @@ pub(crate) mod batch {
             let sz8_gx = s8_gx * sz;
             let sz8_gy = s8_gy * sz;
             let sz8_gz = s8_gz.mul_add(sz, s8 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.078461)))
-                .mul_add(p2_0, -(V::splat(tok, 0.98994946) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.98994946)
+            let p3_0 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0784609690826525))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.078461))) * p2_0_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0784609690826525)),
+                                )) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 4.0249224).mul_add(z, -V::splat(tok, 2.044405)))
-                .mul_add(p3_0, -(V::splat(tok, 0.99591) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.99591)
+            let p4_0 = (V::splat(tok, T::from_f64(4.024922359499621))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0444050079998077))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 4.0249224)
+                    V::splat(tok, T::from_f64(4.024922359499621))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 4.0249224)
-                                .mul_add(z, -V::splat(tok, 2.044405))) * p3_0_gz,
+                            (V::splat(tok, T::from_f64(4.024922359499621))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0444050079998077)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 4.016632).mul_add(z, -V::splat(tok, 2.0286021)))
-                .mul_add(p4_0, -(V::splat(tok, 0.99794024) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.99794024)
+            let p5_0 = (V::splat(tok, T::from_f64(4.016632088371218))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0286020648339487))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.9979402655783318)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.9979402655783318))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 4.016632)
+                    V::splat(tok, T::from_f64(4.016632088371218))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 4.016632)
-                                .mul_add(z, -V::splat(tok, 2.0286021))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(4.016632088371218))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0286020648339487)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0199711)))
-                .mul_add(p5_0, -(V::splat(tok, 0.99881864) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.99881864)
+            let p6_0 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.9988186646791559)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.9988186646791559))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0199711))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 4.008919).mul_add(z, -V::splat(tok, 2.0147386)))
-                .mul_add(p6_0, -(V::splat(tok, 0.99926007) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.99926007)
+            let p7_0 = (V::splat(tok, T::from_f64(4.008918628686366))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.014738592878276))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.9992600812897369)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.9992600812897369))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 4.008919)
+                    V::splat(tok, T::from_f64(4.008918628686366))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 4.008919)
-                                .mul_add(z, -V::splat(tok, 2.0147386))) * p6_0_gz,
+                            (V::splat(tok, T::from_f64(4.008918628686366))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.014738592878276))))
+                                * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 4.0069385).mul_add(z, -V::splat(tok, 2.0113258)))
-                .mul_add(p7_0, -(V::splat(tok, 0.99950606) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.99950606)
+            let p8_0 = (V::splat(tok, T::from_f64(4.006938426723769))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0113259553750686))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.9995060508466231)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.9995060508466231))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 4.0069385)
+                    V::splat(tok, T::from_f64(4.006938426723769))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 4.0069385)
-                                .mul_add(z, -V::splat(tok, 2.0113258))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(4.006938426723769))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0113259553750686)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            let p3_1 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084));
-            let p3_1_gz = V::splat(tok, 4.427189)
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            let p3_1 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(1.7305084250638894)));
+            let p3_1_gz = V::splat(tok, T::from_f64(4.427188724235731))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
+                    (V::splat(tok, T::from_f64(4.427188724235731))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.2223356)))
-                .mul_add(p3_1, -(V::splat(tok, 0.95831484) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.95831484)
+            let p4_1 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2223355980148636))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.9583148474999099)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.9583148474999099))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.2223356))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2223355980148636)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 4.157609).mul_add(z, -V::splat(tok, 2.1417987)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799579) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799579)
+            let p5_1 = (V::splat(tok, T::from_f64(4.157609203101499))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.9799578870122228)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.9799578870122228))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 4.157609)
+                    V::splat(tok, T::from_f64(4.157609203101499))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 4.157609)
-                                .mul_add(z, -V::splat(tok, 2.1417987))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(4.157609203101499))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                                * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 4.110961).mul_add(z, -V::splat(tok, 2.0986025)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98878) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.98878)
+            let p6_1 = (V::splat(tok, T::from_f64(4.110960958218893))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9887800313584529)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.9887800313584529))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 4.110961)
+                    V::splat(tok, T::from_f64(4.110960958218893))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 4.110961)
-                                .mul_add(z, -V::splat(tok, 2.0986025))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(4.110960958218893))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                                * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.0726452)))
-                .mul_add(p6_1, -(V::splat(tok, 0.9930726) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.9930726)
+            let p7_1 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0726451669703816))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.9930726528736966)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.9930726528736966))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 4.082483)
+                    V::splat(tok, T::from_f64(4.08248290463863))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 4.082483)
-                                .mul_add(z, -V::splat(tok, 2.0726452))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(4.08248290463863))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0726451669703816)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 4.0637774).mul_add(z, -V::splat(tok, 2.0557933)))
-                .mul_add(p7_1, -(V::splat(tok, 0.9954181) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.9954181)
+            let p8_1 = (V::splat(tok, T::from_f64(4.063777271736939))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.055793208055157))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.9954180744075039)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.9954180744075039))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 4.0637774)
+                    V::splat(tok, T::from_f64(4.063777271736939))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 4.0637774)
-                                .mul_add(z, -V::splat(tok, 2.0557933))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(4.063777271736939))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.055793208055157))))
+                                * p7_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 24.977737).mul_add(z, -V::splat(tok, 14.272993));
-            let p3_2_gz = V::splat(tok, 24.977737);
-            let p4_2 = (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814));
-            let p4_2_gz = V::splat(tok, 4.8107023)
+            let p3_2 = V::splat(tok, T::from_f64(24.977737626138797))
+                .mul_add(z, -V::splat(tok, T::from_f64(14.27299292922217)));
+            let p3_2_gz = V::splat(tok, T::from_f64(24.977737626138797));
+            let p4_2 = (V::splat(tok, T::from_f64(4.810702354423639))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(3.6783814654971985)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.810702354423639))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
+                    (V::splat(tok, T::from_f64(4.810702354423639))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.4907312).mul_add(z, -V::splat(tok, 2.358768)))
-                .mul_add(p4_2, -(V::splat(tok, 0.93348765) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.93348765)
+            let p5_2 = (V::splat(tok, T::from_f64(4.4907311951024935))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.9334876415650786)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.9334876415650786))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.4907312)
+                    V::splat(tok, T::from_f64(4.4907311951024935))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.4907312)
-                                .mul_add(z, -V::splat(tok, 2.358768))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.4907311951024935))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                                * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.3333335).mul_add(z, -V::splat(tok, 2.2424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505)
+            let p6_2 = (V::splat(tok, T::from_f64(4.333333333333333))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.9649505047327671)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.9649505047327671))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.3333335)
+                    V::splat(tok, T::from_f64(4.333333333333333))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.3333335)
-                                .mul_add(z, -V::splat(tok, 2.2424242))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.333333333333333))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                                * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.175713)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9790709) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.9790709)
+            let p7_2 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1757131728816845))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.9790709277967581)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.9790709277967581))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.175713))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1757131728816845)),
+                                )) * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 4.1851106).mul_add(z, -V::splat(tok, 2.133586)))
-                .mul_add(p7_2, -(V::splat(tok, 0.98644006) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.98644006)
+            let p8_2 = (V::splat(tok, T::from_f64(4.185110693297313))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.133585843641767))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.9864400504156211)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.9864400504156211))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 4.1851106)
+                    V::splat(tok, T::from_f64(4.185110693297313))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 4.1851106)
-                                .mul_add(z, -V::splat(tok, 2.133586))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(4.185110693297313))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.133585843641767))))
+                                * p7_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 60.08023).mul_add(z, -V::splat(tok, 33.377907));
-            let p4_3_gz = V::splat(tok, 60.08023);
-            let p5_3 = (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
-                .mul_add(p4_3, -V::splat(tok, 7.69242));
-            let p5_3_gz = V::splat(tok, 5.1854496)
+            let p4_3 = V::splat(tok, T::from_f64(60.08023060312091))
+                .mul_add(z, -V::splat(tok, T::from_f64(33.37790589062273)));
+            let p4_3_gz = V::splat(tok, T::from_f64(60.08023060312091));
+            let p5_3 = (V::splat(tok, T::from_f64(5.185449728701348))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(7.692420135339945)));
+            let p5_3_gz = V::splat(tok, T::from_f64(5.185449728701348))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
+                    (V::splat(tok, T::from_f64(5.185449728701348))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.7469287).mul_add(z, -V::splat(tok, 2.489648)))
-                .mul_add(p5_3, -(V::splat(tok, 0.91543245) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.91543245)
+            let p6_3 = (V::splat(tok, T::from_f64(4.74692883171144))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.9154324272853894)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.9154324272853894))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.7469287)
+                    V::splat(tok, T::from_f64(4.74692883171144))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.7469287)
-                                .mul_add(z, -V::splat(tok, 2.489648))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.74692883171144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                                * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 4.5226703).mul_add(z, -V::splat(tok, 2.3425112)))
-                .mul_add(p6_3, -(V::splat(tok, 0.9527571) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.9527571)
+            let p7_3 = (V::splat(tok, T::from_f64(4.522670168666455))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.342511215565702))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.9527571044362736)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.9527571044362736))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 4.5226703)
+                    V::splat(tok, T::from_f64(4.522670168666455))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 4.5226703)
-                                .mul_add(z, -V::splat(tok, 2.3425112))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(4.522670168666455))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.342511215565702))))
+                                * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 4.389381).mul_add(z, -V::splat(tok, 2.254937)))
-                .mul_add(p7_3, -(V::splat(tok, 0.97052866) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.97052866)
+            let p8_3 = (V::splat(tok, T::from_f64(4.389381125701739))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2549369704585405))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.9705286837213652)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.9705286837213652))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 4.389381)
+                    V::splat(tok, T::from_f64(4.389381125701739))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 4.389381)
-                                .mul_add(z, -V::splat(tok, 2.254937))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(4.389381125701739))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2549369704585405)),
+                                )) * p7_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 139.32628).mul_add(z, -V::splat(tok, 75.99615));
-            let p5_4_gz = V::splat(tok, 139.32628);
-            let p6_4 = (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
-                .mul_add(p5_4, -V::splat(tok, 15.956942));
-            let p6_4_gz = V::splat(tok, 5.5432186)
+            let p5_4 = V::splat(tok, T::from_f64(139.32627210627683))
+                .mul_add(z, -V::splat(tok, T::from_f64(75.99614842160554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(139.32627210627683));
+            let p6_4 = (V::splat(tok, T::from_f64(5.5432186252458715))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(15.956941870363387)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.5432186252458715))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
+                    (V::splat(tok, T::from_f64(5.5432186252458715))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 5.0).mul_add(z, -V::splat(tok, 2.6153846)))
-                .mul_add(p6_4, -(V::splat(tok, 0.90200305) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.90200305)
+            let p7_4 = (V::splat(tok, T::from_f64(5.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.6153846153846154))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.9020030307352749)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.9020030307352749))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 5.0)
+                    V::splat(tok, T::from_f64(5.0))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 5.0).mul_add(z, -V::splat(tok, 2.6153846)))
-                                * p6_4_gz,
+                            (V::splat(tok, T::from_f64(5.0))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.6153846153846154)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 4.7149515).mul_add(z, -V::splat(tok, 2.440681)))
-                .mul_add(p7_4, -(V::splat(tok, 0.94299036) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.94299036)
+            let p8_4 = (V::splat(tok, T::from_f64(4.714951667914447))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.440680863391008))))
+                .mul_add(p7_4, -(V::splat(tok, T::from_f64(0.9429903335828895)) * p6_4));
+            let p8_4_gz = V::splat(tok, T::from_f64(0.9429903335828895))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 4.7149515)
+                    V::splat(tok, T::from_f64(4.714951667914447))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 4.7149515)
-                                .mul_add(z, -V::splat(tok, 2.440681))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(4.714951667914447))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.440680863391008))))
+                                * p7_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 315.2967).mul_add(z, -V::splat(tok, 169.77513));
-            let p6_5_gz = V::splat(tok, 315.2967);
-            let p7_5 = (V::splat(tok, 5.883484).mul_add(z, -V::splat(tok, 3.1076865)))
-                .mul_add(p6_5, -V::splat(tok, 32.929756));
-            let p7_5_gz = V::splat(tok, 5.883484)
+            let p6_5 = V::splat(tok, T::from_f64(315.2966811969832))
+                .mul_add(z, -V::splat(tok, T::from_f64(169.7751360291448)));
+            let p6_5_gz = V::splat(tok, T::from_f64(315.2966811969832));
+            let p7_5 = (V::splat(tok, T::from_f64(5.883484054145521))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.1076864491127623))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(32.92975732806132)));
+            let p7_5_gz = V::splat(tok, T::from_f64(5.883484054145521))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 5.883484).mul_add(z, -V::splat(tok, 3.1076865)))
+                    (V::splat(tok, T::from_f64(5.883484054145521))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.1076864491127623))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 5.246314).mul_add(z, -V::splat(tok, 2.7363126)))
-                .mul_add(p7_5, -(V::splat(tok, 0.8917019) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.8917019)
+            let p8_5 = (V::splat(tok, T::from_f64(5.246313898711125))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.7363127393277633))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.8917018981320356)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.8917018981320356))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 5.246314)
+                    V::splat(tok, T::from_f64(5.246313898711125))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 5.246314)
-                                .mul_add(z, -V::splat(tok, 2.7363126))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(5.246313898711125))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.7363127393277633)),
+                                )) * p7_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 701.1403).mul_add(z, -V::splat(tok, 373.94153));
-            let p7_6_gz = V::splat(tok, 701.1403);
-            let p8_6 = (V::splat(tok, 6.2075224).mul_add(z, -V::splat(tok, 3.2619922)))
-                .mul_add(p7_6, -V::splat(tok, 67.70313));
-            let p8_6_gz = V::splat(tok, 6.2075224)
+            let p7_6 = V::splat(tok, T::from_f64(701.1403484483305))
+                .mul_add(z, -V::splat(tok, T::from_f64(373.94151917244295)));
+            let p7_6_gz = V::splat(tok, T::from_f64(701.1403484483305));
+            let p8_6 = (V::splat(tok, T::from_f64(6.207522318391883))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.261992120252989))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(67.70313450939224)));
+            let p8_6_gz = V::splat(tok, T::from_f64(6.207522318391883))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 6.2075224).mul_add(z, -V::splat(tok, 3.2619922)))
+                    (V::splat(tok, T::from_f64(6.207522318391883))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.261992120252989))))
                         * p7_6_gz,
                 );
-            let p8_7 = V::splat(tok, 1538.7861).mul_add(z, -V::splat(tok, 814.6515));
-            let p8_7_gz = V::splat(tok, 1538.7861);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p8_7 = V::splat(tok, T::from_f64(1538.7861059735212))
+                .mul_add(z, -V::splat(tok, T::from_f64(814.6514678683347)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1538.7861059735212));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440698) * cz3);
-            let o9_gx = V::splat(tok, 9.440698) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440698) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440698) * cz3_gz;
+            out.put(36, V::splat(tok, T::from_f64(9.440697438826296)) * cz3);
+            let o9_gx = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -6397,22 +3730,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * cz1);
             let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * sz1_gy;
             let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -6427,18 +3760,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440698) * sz3);
-            let o15_gx = V::splat(tok, 9.440698) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440698) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440698) * sz3_gz;
+            out.put(60, V::splat(tok, T::from_f64(9.440697438826296)) * sz3);
+            let o15_gx = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743) * cz4);
-            let o16_gx = V::splat(tok, 20.026743) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743) * cz4_gz;
+            out.put(64, V::splat(tok, T::from_f64(20.026743534373637)) * cz4);
+            let o16_gx = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -6461,22 +3794,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * cz1);
             let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * sz1_gy;
             let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -6499,18 +3832,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743) * sz4);
-            let o24_gx = V::splat(tok, 20.026743) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743) * sz4_gz;
+            out.put(96, V::splat(tok, T::from_f64(20.026743534373637)) * sz4);
+            let o24_gx = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.008453) * cz5);
-            let o25_gx = V::splat(tok, 42.008453) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.008453) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.008453) * cz5_gz;
+            out.put(100, V::splat(tok, T::from_f64(42.00845163777089)) * cz5);
+            let o25_gx = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -6541,22 +3874,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * cz1);
             let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * sz1_gy;
             let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -6587,18 +3920,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.008453) * sz5);
-            let o35_gx = V::splat(tok, 42.008453) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.008453) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.008453) * sz5_gz;
+            out.put(140, V::splat(tok, T::from_f64(42.00845163777089)) * sz5);
+            let o35_gx = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756) * cz6);
-            let o36_gx = V::splat(tok, 87.44756) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756) * cz6_gz;
+            out.put(144, V::splat(tok, T::from_f64(87.44756546456503)) * cz6);
+            let o36_gx = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -6637,22 +3970,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * cz1);
             let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * sz1_gy;
             let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -6691,18 +4024,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756) * sz6);
-            let o48_gx = V::splat(tok, 87.44756) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756) * sz6_gz;
+            out.put(192, V::splat(tok, T::from_f64(87.44756546456503)) * sz6);
+            let o48_gx = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 181.03366) * cz7);
-            let o49_gx = V::splat(tok, 181.03366) * cz7_gx;
-            let o49_gy = V::splat(tok, 181.03366) * cz7_gy;
-            let o49_gz = V::splat(tok, 181.03366) * cz7_gz;
+            out.put(196, V::splat(tok, T::from_f64(181.03365952629662)) * cz7);
+            let o49_gx = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gz;
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -6749,22 +4082,22 @@ pub(crate) mod batch {
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * cz1);
             let o55_gx = p7_1 * cz1_gx;
-            let o55_gy = V::splat(tok, 0.0);
+            let o55_gy = V::splat(tok, T::from_f64(0.0));
             let o55_gz = p7_1_gz.mul_add(cz1, p7_1 * cz1_gz);
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0 * sz);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz.mul_add(sz, p7_0 * sz_gz);
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
             out.put(226, o56_gd.neg_mul_add(y, o56_gy));
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * sz1);
-            let o57_gx = V::splat(tok, 0.0);
+            let o57_gx = V::splat(tok, T::from_f64(0.0));
             let o57_gy = p7_1 * sz1_gy;
             let o57_gz = p7_1_gz.mul_add(sz1, p7_1 * sz1_gz);
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
@@ -6811,18 +4144,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 181.03366) * sz7);
-            let o63_gx = V::splat(tok, 181.03366) * sz7_gx;
-            let o63_gy = V::splat(tok, 181.03366) * sz7_gy;
-            let o63_gz = V::splat(tok, 181.03366) * sz7_gz;
+            out.put(252, V::splat(tok, T::from_f64(181.03365952629662)) * sz7);
+            let o63_gx = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gz;
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 373.21045) * cz8);
-            let o64_gx = V::splat(tok, 373.21045) * cz8_gx;
-            let o64_gy = V::splat(tok, 373.21045) * cz8_gy;
-            let o64_gz = V::splat(tok, 373.21045) * cz8_gz;
+            out.put(256, V::splat(tok, T::from_f64(373.2104500095129)) * cz8);
+            let o64_gx = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gz;
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -6877,22 +4210,22 @@ pub(crate) mod batch {
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * cz1);
             let o71_gx = p8_1 * cz1_gx;
-            let o71_gy = V::splat(tok, 0.0);
+            let o71_gy = V::splat(tok, T::from_f64(0.0));
             let o71_gz = p8_1_gz.mul_add(cz1, p8_1 * cz1_gz);
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
             out.put(285, o71_gd.neg_mul_add(x, o71_gx));
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0 * sz);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz.mul_add(sz, p8_0 * sz_gz);
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
             out.put(290, o72_gd.neg_mul_add(y, o72_gy));
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * sz1);
-            let o73_gx = V::splat(tok, 0.0);
+            let o73_gx = V::splat(tok, T::from_f64(0.0));
             let o73_gy = p8_1 * sz1_gy;
             let o73_gz = p8_1_gz.mul_add(sz1, p8_1 * sz1_gz);
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
@@ -6947,1167 +4280,10 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 373.21045) * sz8);
-            let o80_gx = V::splat(tok, 373.21045) * sz8_gx;
-            let o80_gy = V::splat(tok, 373.21045) * sz8_gy;
-            let o80_gz = V::splat(tok, 373.21045) * sz8_gz;
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient8 {
-        const N: usize = 324;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let cz3 = c3 * sz;
-            let cz3_gx = c3_gx * sz;
-            let cz3_gy = c3_gy * sz;
-            let cz3_gz = c3_gz.mul_add(sz, c3 * sz_gz);
-            let sz3 = s3 * sz;
-            let sz3_gx = s3_gx * sz;
-            let sz3_gy = s3_gy * sz;
-            let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let cz4 = c4 * sz;
-            let cz4_gx = c4_gx * sz;
-            let cz4_gy = c4_gy * sz;
-            let cz4_gz = c4_gz.mul_add(sz, c4 * sz_gz);
-            let sz4 = s4 * sz;
-            let sz4_gx = s4_gx * sz;
-            let sz4_gy = s4_gy * sz;
-            let sz4_gz = s4_gz.mul_add(sz, s4 * sz_gz);
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let cz5 = c5 * sz;
-            let cz5_gx = c5_gx * sz;
-            let cz5_gy = c5_gy * sz;
-            let cz5_gz = c5_gz.mul_add(sz, c5 * sz_gz);
-            let sz5 = s5 * sz;
-            let sz5_gx = s5_gx * sz;
-            let sz5_gy = s5_gy * sz;
-            let sz5_gz = s5_gz.mul_add(sz, s5 * sz_gz);
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let cz6 = c6 * sz;
-            let cz6_gx = c6_gx * sz;
-            let cz6_gy = c6_gy * sz;
-            let cz6_gz = c6_gz.mul_add(sz, c6 * sz_gz);
-            let sz6 = s6 * sz;
-            let sz6_gx = s6_gx * sz;
-            let sz6_gy = s6_gy * sz;
-            let sz6_gz = s6_gz.mul_add(sz, s6 * sz_gz);
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let cz7 = c7 * sz;
-            let cz7_gx = c7_gx * sz;
-            let cz7_gy = c7_gy * sz;
-            let cz7_gz = c7_gz.mul_add(sz, c7 * sz_gz);
-            let sz7 = s7 * sz;
-            let sz7_gx = s7_gx * sz;
-            let sz7_gy = s7_gy * sz;
-            let sz7_gz = s7_gz.mul_add(sz, s7 * sz_gz);
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let cz8 = c8 * sz;
-            let cz8_gx = c8_gx * sz;
-            let cz8_gy = c8_gy * sz;
-            let cz8_gz = c8_gz.mul_add(sz, c8 * sz_gz);
-            let sz8 = s8 * sz;
-            let sz8_gx = s8_gx * sz;
-            let sz8_gy = s8_gy * sz;
-            let sz8_gz = s8_gz.mul_add(sz, s8 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.0784609690826525)))
-                .mul_add(p2_0, -(V::splat(tok, 0.9899494936611666) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.0784609690826525))) * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 4.024922359499621)
-                .mul_add(z, -V::splat(tok, 2.0444050079998077)))
-                .mul_add(p3_0, -(V::splat(tok, 0.9959100033104786) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 4.024922359499621)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 4.024922359499621)
-                                .mul_add(z, -V::splat(tok, 2.0444050079998077))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 4.016632088371218)
-                .mul_add(z, -V::splat(tok, 2.0286020648339487)))
-                .mul_add(p4_0, -(V::splat(tok, 0.9979402655783318) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.9979402655783318)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 4.016632088371218)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 4.016632088371218)
-                                .mul_add(z, -V::splat(tok, 2.0286020648339487))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.019971126776476)))
-                .mul_add(p5_0, -(V::splat(tok, 0.9988186646791559) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.9988186646791559)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.019971126776476))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 4.008918628686366)
-                .mul_add(z, -V::splat(tok, 2.014738592878276)))
-                .mul_add(p6_0, -(V::splat(tok, 0.9992600812897369) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.9992600812897369)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 4.008918628686366)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 4.008918628686366)
-                                .mul_add(z, -V::splat(tok, 2.014738592878276))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 4.006938426723769)
-                .mul_add(z, -V::splat(tok, 2.0113259553750686)))
-                .mul_add(p7_0, -(V::splat(tok, 0.9995060508466231) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.9995060508466231)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 4.006938426723769)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 4.006938426723769)
-                                .mul_add(z, -V::splat(tok, 2.0113259553750686))) * p7_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            let p3_1 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.4033310217279684)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084250638894));
-            let p3_1_gz = V::splat(tok, 4.427188724235731)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 4.427188724235731)
-                        .mul_add(z, -V::splat(tok, 2.4033310217279684))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.2223355980148636)))
-                .mul_add(p3_1, -(V::splat(tok, 0.9583148474999099) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.9583148474999099)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.2223355980148636))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 4.157609203101499)
-                .mul_add(z, -V::splat(tok, 2.141798680385621)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799578870122228) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799578870122228)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 4.157609203101499)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 4.157609203101499)
-                                .mul_add(z, -V::splat(tok, 2.141798680385621))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 4.110960958218893)
-                .mul_add(z, -V::splat(tok, 2.098602447202652)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9887800313584529) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.9887800313584529)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 4.110960958218893)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 4.110960958218893)
-                                .mul_add(z, -V::splat(tok, 2.098602447202652))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.0726451669703816)))
-                .mul_add(p6_1, -(V::splat(tok, 0.9930726528736966) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.9930726528736966)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 4.08248290463863)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 4.08248290463863)
-                                .mul_add(z, -V::splat(tok, 2.0726451669703816))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 4.063777271736939)
-                .mul_add(z, -V::splat(tok, 2.055793208055157)))
-                .mul_add(p7_1, -(V::splat(tok, 0.9954180744075039) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.9954180744075039)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 4.063777271736939)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 4.063777271736939)
-                                .mul_add(z, -V::splat(tok, 2.055793208055157))) * p7_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 24.977737626138797)
-                .mul_add(z, -V::splat(tok, 14.27299292922217));
-            let p3_2_gz = V::splat(tok, 24.977737626138797);
-            let p4_2 = (V::splat(tok, 4.810702354423639)
-                .mul_add(z, -V::splat(tok, 2.5962520642921225)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814654971985));
-            let p4_2_gz = V::splat(tok, 4.810702354423639)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.810702354423639)
-                        .mul_add(z, -V::splat(tok, 2.5962520642921225))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.4907311951024935)
-                .mul_add(z, -V::splat(tok, 2.358767900457875)))
-                .mul_add(p4_2, -(V::splat(tok, 0.9334876415650786) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.9334876415650786)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.4907311951024935)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.4907311951024935)
-                                .mul_add(z, -V::splat(tok, 2.358767900457875))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.333333333333333)
-                .mul_add(z, -V::splat(tok, 2.242424242424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505047327671) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505047327671)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.333333333333333)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.333333333333333)
-                                .mul_add(z, -V::splat(tok, 2.242424242424242))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.1757131728816845)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9790709277967581) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.9790709277967581)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.1757131728816845))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 4.185110693297313)
-                .mul_add(z, -V::splat(tok, 2.133585843641767)))
-                .mul_add(p7_2, -(V::splat(tok, 0.9864400504156211) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.9864400504156211)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 4.185110693297313)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 4.185110693297313)
-                                .mul_add(z, -V::splat(tok, 2.133585843641767))) * p7_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 60.08023060312091)
-                .mul_add(z, -V::splat(tok, 33.37790589062273));
-            let p4_3_gz = V::splat(tok, 60.08023060312091);
-            let p5_3 = (V::splat(tok, 5.185449728701348)
-                .mul_add(z, -V::splat(tok, 2.776048844658298)))
-                .mul_add(p4_3, -V::splat(tok, 7.692420135339945));
-            let p5_3_gz = V::splat(tok, 5.185449728701348)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 5.185449728701348)
-                        .mul_add(z, -V::splat(tok, 2.776048844658298))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.74692883171144)
-                .mul_add(z, -V::splat(tok, 2.489647988659846)))
-                .mul_add(p5_3, -(V::splat(tok, 0.9154324272853894) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.9154324272853894)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.74692883171144)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.74692883171144)
-                                .mul_add(z, -V::splat(tok, 2.489647988659846))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 4.522670168666455)
-                .mul_add(z, -V::splat(tok, 2.342511215565702)))
-                .mul_add(p6_3, -(V::splat(tok, 0.9527571044362736) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.9527571044362736)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 4.522670168666455)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 4.522670168666455)
-                                .mul_add(z, -V::splat(tok, 2.342511215565702))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 4.389381125701739)
-                .mul_add(z, -V::splat(tok, 2.2549369704585405)))
-                .mul_add(p7_3, -(V::splat(tok, 0.9705286837213652) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.9705286837213652)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 4.389381125701739)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 4.389381125701739)
-                                .mul_add(z, -V::splat(tok, 2.2549369704585405))) * p7_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 139.32627210627683)
-                .mul_add(z, -V::splat(tok, 75.99614842160554));
-            let p5_4_gz = V::splat(tok, 139.32627210627683);
-            let p6_4 = (V::splat(tok, 5.5432186252458715)
-                .mul_add(z, -V::splat(tok, 2.946046262368435)))
-                .mul_add(p5_4, -V::splat(tok, 15.956941870363387));
-            let p6_4_gz = V::splat(tok, 5.5432186252458715)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.5432186252458715)
-                        .mul_add(z, -V::splat(tok, 2.946046262368435))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 5.0)
-                .mul_add(z, -V::splat(tok, 2.6153846153846154)))
-                .mul_add(p6_4, -(V::splat(tok, 0.9020030307352749) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.9020030307352749)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 5.0)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 5.0)
-                                .mul_add(z, -V::splat(tok, 2.6153846153846154))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 4.714951667914447)
-                .mul_add(z, -V::splat(tok, 2.440680863391008)))
-                .mul_add(p7_4, -(V::splat(tok, 0.9429903335828895) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.9429903335828895)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 4.714951667914447)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 4.714951667914447)
-                                .mul_add(z, -V::splat(tok, 2.440680863391008))) * p7_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 315.2966811969832)
-                .mul_add(z, -V::splat(tok, 169.7751360291448));
-            let p6_5_gz = V::splat(tok, 315.2966811969832);
-            let p7_5 = (V::splat(tok, 5.883484054145521)
-                .mul_add(z, -V::splat(tok, 3.1076864491127623)))
-                .mul_add(p6_5, -V::splat(tok, 32.92975732806132));
-            let p7_5_gz = V::splat(tok, 5.883484054145521)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 5.883484054145521)
-                        .mul_add(z, -V::splat(tok, 3.1076864491127623))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 5.246313898711125)
-                .mul_add(z, -V::splat(tok, 2.7363127393277633)))
-                .mul_add(p7_5, -(V::splat(tok, 0.8917018981320356) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.8917018981320356)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 5.246313898711125)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 5.246313898711125)
-                                .mul_add(z, -V::splat(tok, 2.7363127393277633))) * p7_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 701.1403484483305)
-                .mul_add(z, -V::splat(tok, 373.94151917244295));
-            let p7_6_gz = V::splat(tok, 701.1403484483305);
-            let p8_6 = (V::splat(tok, 6.207522318391883)
-                .mul_add(z, -V::splat(tok, 3.261992120252989)))
-                .mul_add(p7_6, -V::splat(tok, 67.70313450939224));
-            let p8_6_gz = V::splat(tok, 6.207522318391883)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 6.207522318391883)
-                        .mul_add(z, -V::splat(tok, 3.261992120252989))) * p7_6_gz,
-                );
-            let p8_7 = V::splat(tok, 1538.7861059735212)
-                .mul_add(z, -V::splat(tok, 814.6514678683347));
-            let p8_7_gz = V::splat(tok, 1538.7861059735212);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440697438826296) * cz3);
-            let o9_gx = V::splat(tok, 9.440697438826296) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440697438826296) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440697438826296) * cz3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * cz2);
-            let o10_gx = p3_2 * cz2_gx;
-            let o10_gy = p3_2 * cz2_gy;
-            let o10_gz = p3_2_gz.mul_add(cz2, p3_2 * cz2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * cz1);
-            let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * sz1_gy;
-            let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * sz2);
-            let o14_gx = p3_2 * sz2_gx;
-            let o14_gy = p3_2 * sz2_gy;
-            let o14_gz = p3_2_gz.mul_add(sz2, p3_2 * sz2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440697438826296) * sz3);
-            let o15_gx = V::splat(tok, 9.440697438826296) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440697438826296) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440697438826296) * sz3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743534373637) * cz4);
-            let o16_gx = V::splat(tok, 20.026743534373637) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743534373637) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743534373637) * cz4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * cz3);
-            let o17_gx = p4_3 * cz3_gx;
-            let o17_gy = p4_3 * cz3_gy;
-            let o17_gz = p4_3_gz.mul_add(cz3, p4_3 * cz3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * cz2);
-            let o18_gx = p4_2 * cz2_gx;
-            let o18_gy = p4_2 * cz2_gy;
-            let o18_gz = p4_2_gz.mul_add(cz2, p4_2 * cz2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * cz1);
-            let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * sz1_gy;
-            let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * sz2);
-            let o22_gx = p4_2 * sz2_gx;
-            let o22_gy = p4_2 * sz2_gy;
-            let o22_gz = p4_2_gz.mul_add(sz2, p4_2 * sz2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * sz3);
-            let o23_gx = p4_3 * sz3_gx;
-            let o23_gy = p4_3 * sz3_gy;
-            let o23_gz = p4_3_gz.mul_add(sz3, p4_3 * sz3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743534373637) * sz4);
-            let o24_gx = V::splat(tok, 20.026743534373637) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743534373637) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743534373637) * sz4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.00845163777089) * cz5);
-            let o25_gx = V::splat(tok, 42.00845163777089) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.00845163777089) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.00845163777089) * cz5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * cz4);
-            let o26_gx = p5_4 * cz4_gx;
-            let o26_gy = p5_4 * cz4_gy;
-            let o26_gz = p5_4_gz.mul_add(cz4, p5_4 * cz4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * cz3);
-            let o27_gx = p5_3 * cz3_gx;
-            let o27_gy = p5_3 * cz3_gy;
-            let o27_gz = p5_3_gz.mul_add(cz3, p5_3 * cz3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * cz2);
-            let o28_gx = p5_2 * cz2_gx;
-            let o28_gy = p5_2 * cz2_gy;
-            let o28_gz = p5_2_gz.mul_add(cz2, p5_2 * cz2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * cz1);
-            let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * sz1_gy;
-            let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * sz2);
-            let o32_gx = p5_2 * sz2_gx;
-            let o32_gy = p5_2 * sz2_gy;
-            let o32_gz = p5_2_gz.mul_add(sz2, p5_2 * sz2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * sz3);
-            let o33_gx = p5_3 * sz3_gx;
-            let o33_gy = p5_3 * sz3_gy;
-            let o33_gz = p5_3_gz.mul_add(sz3, p5_3 * sz3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * sz4);
-            let o34_gx = p5_4 * sz4_gx;
-            let o34_gy = p5_4 * sz4_gy;
-            let o34_gz = p5_4_gz.mul_add(sz4, p5_4 * sz4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.00845163777089) * sz5);
-            let o35_gx = V::splat(tok, 42.00845163777089) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.00845163777089) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.00845163777089) * sz5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756546456503) * cz6);
-            let o36_gx = V::splat(tok, 87.44756546456503) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756546456503) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756546456503) * cz6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * cz5);
-            let o37_gx = p6_5 * cz5_gx;
-            let o37_gy = p6_5 * cz5_gy;
-            let o37_gz = p6_5_gz.mul_add(cz5, p6_5 * cz5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * cz4);
-            let o38_gx = p6_4 * cz4_gx;
-            let o38_gy = p6_4 * cz4_gy;
-            let o38_gz = p6_4_gz.mul_add(cz4, p6_4 * cz4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * cz3);
-            let o39_gx = p6_3 * cz3_gx;
-            let o39_gy = p6_3 * cz3_gy;
-            let o39_gz = p6_3_gz.mul_add(cz3, p6_3 * cz3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * cz2);
-            let o40_gx = p6_2 * cz2_gx;
-            let o40_gy = p6_2 * cz2_gy;
-            let o40_gz = p6_2_gz.mul_add(cz2, p6_2 * cz2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * cz1);
-            let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * sz1_gy;
-            let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * sz2);
-            let o44_gx = p6_2 * sz2_gx;
-            let o44_gy = p6_2 * sz2_gy;
-            let o44_gz = p6_2_gz.mul_add(sz2, p6_2 * sz2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * sz3);
-            let o45_gx = p6_3 * sz3_gx;
-            let o45_gy = p6_3 * sz3_gy;
-            let o45_gz = p6_3_gz.mul_add(sz3, p6_3 * sz3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * sz4);
-            let o46_gx = p6_4 * sz4_gx;
-            let o46_gy = p6_4 * sz4_gy;
-            let o46_gz = p6_4_gz.mul_add(sz4, p6_4 * sz4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * sz5);
-            let o47_gx = p6_5 * sz5_gx;
-            let o47_gy = p6_5 * sz5_gy;
-            let o47_gz = p6_5_gz.mul_add(sz5, p6_5 * sz5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756546456503) * sz6);
-            let o48_gx = V::splat(tok, 87.44756546456503) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756546456503) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756546456503) * sz6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 181.03365952629662) * cz7);
-            let o49_gx = V::splat(tok, 181.03365952629662) * cz7_gx;
-            let o49_gy = V::splat(tok, 181.03365952629662) * cz7_gy;
-            let o49_gz = V::splat(tok, 181.03365952629662) * cz7_gz;
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * cz6);
-            let o50_gx = p7_6 * cz6_gx;
-            let o50_gy = p7_6 * cz6_gy;
-            let o50_gz = p7_6_gz.mul_add(cz6, p7_6 * cz6_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * cz5);
-            let o51_gx = p7_5 * cz5_gx;
-            let o51_gy = p7_5 * cz5_gy;
-            let o51_gz = p7_5_gz.mul_add(cz5, p7_5 * cz5_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * cz4);
-            let o52_gx = p7_4 * cz4_gx;
-            let o52_gy = p7_4 * cz4_gy;
-            let o52_gz = p7_4_gz.mul_add(cz4, p7_4 * cz4_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * cz3);
-            let o53_gx = p7_3 * cz3_gx;
-            let o53_gy = p7_3 * cz3_gy;
-            let o53_gz = p7_3_gz.mul_add(cz3, p7_3 * cz3_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * cz2);
-            let o54_gx = p7_2 * cz2_gx;
-            let o54_gy = p7_2 * cz2_gy;
-            let o54_gz = p7_2_gz.mul_add(cz2, p7_2 * cz2_gz);
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * cz1);
-            let o55_gx = p7_1 * cz1_gx;
-            let o55_gy = V::splat(tok, 0.0);
-            let o55_gz = p7_1_gz.mul_add(cz1, p7_1 * cz1_gz);
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0 * sz);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz.mul_add(sz, p7_0 * sz_gz);
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * sz1);
-            let o57_gx = V::splat(tok, 0.0);
-            let o57_gy = p7_1 * sz1_gy;
-            let o57_gz = p7_1_gz.mul_add(sz1, p7_1 * sz1_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * sz2);
-            let o58_gx = p7_2 * sz2_gx;
-            let o58_gy = p7_2 * sz2_gy;
-            let o58_gz = p7_2_gz.mul_add(sz2, p7_2 * sz2_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * sz3);
-            let o59_gx = p7_3 * sz3_gx;
-            let o59_gy = p7_3 * sz3_gy;
-            let o59_gz = p7_3_gz.mul_add(sz3, p7_3 * sz3_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * sz4);
-            let o60_gx = p7_4 * sz4_gx;
-            let o60_gy = p7_4 * sz4_gy;
-            let o60_gz = p7_4_gz.mul_add(sz4, p7_4 * sz4_gz);
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * sz5);
-            let o61_gx = p7_5 * sz5_gx;
-            let o61_gy = p7_5 * sz5_gy;
-            let o61_gz = p7_5_gz.mul_add(sz5, p7_5 * sz5_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * sz6);
-            let o62_gx = p7_6 * sz6_gx;
-            let o62_gy = p7_6 * sz6_gy;
-            let o62_gz = p7_6_gz.mul_add(sz6, p7_6 * sz6_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 181.03365952629662) * sz7);
-            let o63_gx = V::splat(tok, 181.03365952629662) * sz7_gx;
-            let o63_gy = V::splat(tok, 181.03365952629662) * sz7_gy;
-            let o63_gz = V::splat(tok, 181.03365952629662) * sz7_gz;
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 373.2104500095129) * cz8);
-            let o64_gx = V::splat(tok, 373.2104500095129) * cz8_gx;
-            let o64_gy = V::splat(tok, 373.2104500095129) * cz8_gy;
-            let o64_gz = V::splat(tok, 373.2104500095129) * cz8_gz;
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * cz7);
-            let o65_gx = p8_7 * cz7_gx;
-            let o65_gy = p8_7 * cz7_gy;
-            let o65_gz = p8_7_gz.mul_add(cz7, p8_7 * cz7_gz);
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * cz6);
-            let o66_gx = p8_6 * cz6_gx;
-            let o66_gy = p8_6 * cz6_gy;
-            let o66_gz = p8_6_gz.mul_add(cz6, p8_6 * cz6_gz);
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * cz5);
-            let o67_gx = p8_5 * cz5_gx;
-            let o67_gy = p8_5 * cz5_gy;
-            let o67_gz = p8_5_gz.mul_add(cz5, p8_5 * cz5_gz);
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * cz4);
-            let o68_gx = p8_4 * cz4_gx;
-            let o68_gy = p8_4 * cz4_gy;
-            let o68_gz = p8_4_gz.mul_add(cz4, p8_4 * cz4_gz);
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * cz3);
-            let o69_gx = p8_3 * cz3_gx;
-            let o69_gy = p8_3 * cz3_gy;
-            let o69_gz = p8_3_gz.mul_add(cz3, p8_3 * cz3_gz);
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * cz2);
-            let o70_gx = p8_2 * cz2_gx;
-            let o70_gy = p8_2 * cz2_gy;
-            let o70_gz = p8_2_gz.mul_add(cz2, p8_2 * cz2_gz);
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * cz1);
-            let o71_gx = p8_1 * cz1_gx;
-            let o71_gy = V::splat(tok, 0.0);
-            let o71_gz = p8_1_gz.mul_add(cz1, p8_1 * cz1_gz);
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0 * sz);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz.mul_add(sz, p8_0 * sz_gz);
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * sz1);
-            let o73_gx = V::splat(tok, 0.0);
-            let o73_gy = p8_1 * sz1_gy;
-            let o73_gz = p8_1_gz.mul_add(sz1, p8_1 * sz1_gz);
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * sz2);
-            let o74_gx = p8_2 * sz2_gx;
-            let o74_gy = p8_2 * sz2_gy;
-            let o74_gz = p8_2_gz.mul_add(sz2, p8_2 * sz2_gz);
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * sz3);
-            let o75_gx = p8_3 * sz3_gx;
-            let o75_gy = p8_3 * sz3_gy;
-            let o75_gz = p8_3_gz.mul_add(sz3, p8_3 * sz3_gz);
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * sz4);
-            let o76_gx = p8_4 * sz4_gx;
-            let o76_gy = p8_4 * sz4_gy;
-            let o76_gz = p8_4_gz.mul_add(sz4, p8_4 * sz4_gz);
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * sz5);
-            let o77_gx = p8_5 * sz5_gx;
-            let o77_gy = p8_5 * sz5_gy;
-            let o77_gz = p8_5_gz.mul_add(sz5, p8_5 * sz5_gz);
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * sz6);
-            let o78_gx = p8_6 * sz6_gx;
-            let o78_gy = p8_6 * sz6_gy;
-            let o78_gz = p8_6_gz.mul_add(sz6, p8_6 * sz6_gz);
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * sz7);
-            let o79_gx = p8_7 * sz7_gx;
-            let o79_gy = p8_7 * sz7_gy;
-            let o79_gz = p8_7_gz.mul_add(sz7, p8_7 * sz7_gz);
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 373.2104500095129) * sz8);
-            let o80_gx = V::splat(tok, 373.2104500095129) * sz8_gx;
-            let o80_gy = V::splat(tok, 373.2104500095129) * sz8_gy;
-            let o80_gz = V::splat(tok, 373.2104500095129) * sz8_gz;
+            out.put(320, V::splat(tok, T::from_f64(373.2104500095129)) * sz8);
+            let o80_gx = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gz;
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
@@ -8116,20 +4292,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal9`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient9;
-    impl Body<f32> for MakhotkinOrthogonalGradient9 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient9 {
         const N: usize = 400;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -8137,7 +4315,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -8280,500 +4458,609 @@ pub(crate) mod batch {
             let sz9_gx = s9_gx * sz;
             let sz9_gy = s9_gy * sz;
             let sz9_gz = s9_gz.mul_add(sz, s9 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.078461)))
-                .mul_add(p2_0, -(V::splat(tok, 0.98994946) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.98994946)
+            let p3_0 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0784609690826525))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.078461))) * p2_0_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0784609690826525)),
+                                )) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 4.0249224).mul_add(z, -V::splat(tok, 2.044405)))
-                .mul_add(p3_0, -(V::splat(tok, 0.99591) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.99591)
+            let p4_0 = (V::splat(tok, T::from_f64(4.024922359499621))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0444050079998077))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 4.0249224)
+                    V::splat(tok, T::from_f64(4.024922359499621))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 4.0249224)
-                                .mul_add(z, -V::splat(tok, 2.044405))) * p3_0_gz,
+                            (V::splat(tok, T::from_f64(4.024922359499621))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0444050079998077)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 4.016632).mul_add(z, -V::splat(tok, 2.0286021)))
-                .mul_add(p4_0, -(V::splat(tok, 0.99794024) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.99794024)
+            let p5_0 = (V::splat(tok, T::from_f64(4.016632088371218))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0286020648339487))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.9979402655783318)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.9979402655783318))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 4.016632)
+                    V::splat(tok, T::from_f64(4.016632088371218))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 4.016632)
-                                .mul_add(z, -V::splat(tok, 2.0286021))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(4.016632088371218))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0286020648339487)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0199711)))
-                .mul_add(p5_0, -(V::splat(tok, 0.99881864) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.99881864)
+            let p6_0 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.9988186646791559)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.9988186646791559))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0199711))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 4.008919).mul_add(z, -V::splat(tok, 2.0147386)))
-                .mul_add(p6_0, -(V::splat(tok, 0.99926007) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.99926007)
+            let p7_0 = (V::splat(tok, T::from_f64(4.008918628686366))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.014738592878276))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.9992600812897369)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.9992600812897369))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 4.008919)
+                    V::splat(tok, T::from_f64(4.008918628686366))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 4.008919)
-                                .mul_add(z, -V::splat(tok, 2.0147386))) * p6_0_gz,
+                            (V::splat(tok, T::from_f64(4.008918628686366))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.014738592878276))))
+                                * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 4.0069385).mul_add(z, -V::splat(tok, 2.0113258)))
-                .mul_add(p7_0, -(V::splat(tok, 0.99950606) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.99950606)
+            let p8_0 = (V::splat(tok, T::from_f64(4.006938426723769))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0113259553750686))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.9995060508466231)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.9995060508466231))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 4.0069385)
+                    V::splat(tok, T::from_f64(4.006938426723769))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 4.0069385)
-                                .mul_add(z, -V::splat(tok, 2.0113258))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(4.006938426723769))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0113259553750686)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p9_0 = (V::splat(tok, 4.005552).mul_add(z, -V::splat(tok, 2.0089765)))
-                .mul_add(p8_0, -(V::splat(tok, 0.99965394) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.99965394)
+            let p9_0 = (V::splat(tok, T::from_f64(4.005551702879947))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0089763958716764))))
+                .mul_add(p8_0, -(V::splat(tok, T::from_f64(0.9996539193528472)) * p7_0));
+            let p9_0_gz = V::splat(tok, T::from_f64(0.9996539193528472))
                 .neg_mul_add(
                     p7_0_gz,
-                    V::splat(tok, 4.005552)
+                    V::splat(tok, T::from_f64(4.005551702879947))
                         .mul_add(
                             p8_0,
-                            (V::splat(tok, 4.005552)
-                                .mul_add(z, -V::splat(tok, 2.0089765))) * p8_0_gz,
+                            (V::splat(tok, T::from_f64(4.005551702879947))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0089763958716764)),
+                                )) * p8_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            let p3_1 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084));
-            let p3_1_gz = V::splat(tok, 4.427189)
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            let p3_1 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(1.7305084250638894)));
+            let p3_1_gz = V::splat(tok, T::from_f64(4.427188724235731))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
+                    (V::splat(tok, T::from_f64(4.427188724235731))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.2223356)))
-                .mul_add(p3_1, -(V::splat(tok, 0.95831484) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.95831484)
+            let p4_1 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2223355980148636))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.9583148474999099)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.9583148474999099))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.2223356))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2223355980148636)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 4.157609).mul_add(z, -V::splat(tok, 2.1417987)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799579) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799579)
+            let p5_1 = (V::splat(tok, T::from_f64(4.157609203101499))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.9799578870122228)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.9799578870122228))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 4.157609)
+                    V::splat(tok, T::from_f64(4.157609203101499))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 4.157609)
-                                .mul_add(z, -V::splat(tok, 2.1417987))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(4.157609203101499))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                                * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 4.110961).mul_add(z, -V::splat(tok, 2.0986025)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98878) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.98878)
+            let p6_1 = (V::splat(tok, T::from_f64(4.110960958218893))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9887800313584529)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.9887800313584529))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 4.110961)
+                    V::splat(tok, T::from_f64(4.110960958218893))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 4.110961)
-                                .mul_add(z, -V::splat(tok, 2.0986025))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(4.110960958218893))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                                * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.0726452)))
-                .mul_add(p6_1, -(V::splat(tok, 0.9930726) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.9930726)
+            let p7_1 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0726451669703816))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.9930726528736966)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.9930726528736966))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 4.082483)
+                    V::splat(tok, T::from_f64(4.08248290463863))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 4.082483)
-                                .mul_add(z, -V::splat(tok, 2.0726452))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(4.08248290463863))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0726451669703816)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 4.0637774).mul_add(z, -V::splat(tok, 2.0557933)))
-                .mul_add(p7_1, -(V::splat(tok, 0.9954181) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.9954181)
+            let p8_1 = (V::splat(tok, T::from_f64(4.063777271736939))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.055793208055157))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.9954180744075039)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.9954180744075039))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 4.0637774)
+                    V::splat(tok, T::from_f64(4.063777271736939))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 4.0637774)
-                                .mul_add(z, -V::splat(tok, 2.0557933))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(4.063777271736939))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.055793208055157))))
+                                * p7_1_gz,
                         ),
                 );
-            let p9_1 = (V::splat(tok, 4.0508137).mul_add(z, -V::splat(tok, 2.0442185)))
-                .mul_add(p8_1, -(V::splat(tok, 0.99680996) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.99680996)
+            let p9_1 = (V::splat(tok, T::from_f64(4.050813610756598))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0442186332920294))))
+                .mul_add(p8_1, -(V::splat(tok, T::from_f64(0.9968099479588852)) * p7_1));
+            let p9_1_gz = V::splat(tok, T::from_f64(0.9968099479588852))
                 .neg_mul_add(
                     p7_1_gz,
-                    V::splat(tok, 4.0508137)
+                    V::splat(tok, T::from_f64(4.050813610756598))
                         .mul_add(
                             p8_1,
-                            (V::splat(tok, 4.0508137)
-                                .mul_add(z, -V::splat(tok, 2.0442185))) * p8_1_gz,
+                            (V::splat(tok, T::from_f64(4.050813610756598))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0442186332920294)),
+                                )) * p8_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 24.977737).mul_add(z, -V::splat(tok, 14.272993));
-            let p3_2_gz = V::splat(tok, 24.977737);
-            let p4_2 = (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814));
-            let p4_2_gz = V::splat(tok, 4.8107023)
+            let p3_2 = V::splat(tok, T::from_f64(24.977737626138797))
+                .mul_add(z, -V::splat(tok, T::from_f64(14.27299292922217)));
+            let p3_2_gz = V::splat(tok, T::from_f64(24.977737626138797));
+            let p4_2 = (V::splat(tok, T::from_f64(4.810702354423639))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(3.6783814654971985)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.810702354423639))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
+                    (V::splat(tok, T::from_f64(4.810702354423639))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.4907312).mul_add(z, -V::splat(tok, 2.358768)))
-                .mul_add(p4_2, -(V::splat(tok, 0.93348765) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.93348765)
+            let p5_2 = (V::splat(tok, T::from_f64(4.4907311951024935))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.9334876415650786)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.9334876415650786))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.4907312)
+                    V::splat(tok, T::from_f64(4.4907311951024935))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.4907312)
-                                .mul_add(z, -V::splat(tok, 2.358768))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.4907311951024935))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                                * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.3333335).mul_add(z, -V::splat(tok, 2.2424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505)
+            let p6_2 = (V::splat(tok, T::from_f64(4.333333333333333))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.9649505047327671)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.9649505047327671))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.3333335)
+                    V::splat(tok, T::from_f64(4.333333333333333))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.3333335)
-                                .mul_add(z, -V::splat(tok, 2.2424242))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.333333333333333))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                                * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.175713)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9790709) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.9790709)
+            let p7_2 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1757131728816845))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.9790709277967581)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.9790709277967581))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.175713))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1757131728816845)),
+                                )) * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 4.1851106).mul_add(z, -V::splat(tok, 2.133586)))
-                .mul_add(p7_2, -(V::splat(tok, 0.98644006) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.98644006)
+            let p8_2 = (V::splat(tok, T::from_f64(4.185110693297313))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.133585843641767))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.9864400504156211)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.9864400504156211))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 4.1851106)
+                    V::splat(tok, T::from_f64(4.185110693297313))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 4.1851106)
-                                .mul_add(z, -V::splat(tok, 2.133586))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(4.185110693297313))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.133585843641767))))
+                                * p7_2_gz,
                         ),
                 );
-            let p9_2 = (V::splat(tok, 4.14614).mul_add(z, -V::splat(tok, 2.1051607)))
-                .mul_add(p8_2, -(V::splat(tok, 0.9906882) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.9906882)
+            let p9_2 = (V::splat(tok, T::from_f64(4.1461399144838555))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.105160823453103))))
+                .mul_add(p8_2, -(V::splat(tok, T::from_f64(0.9906882322429675)) * p7_2));
+            let p9_2_gz = V::splat(tok, T::from_f64(0.9906882322429675))
                 .neg_mul_add(
                     p7_2_gz,
-                    V::splat(tok, 4.14614)
+                    V::splat(tok, T::from_f64(4.1461399144838555))
                         .mul_add(
                             p8_2,
-                            (V::splat(tok, 4.14614)
-                                .mul_add(z, -V::splat(tok, 2.1051607))) * p8_2_gz,
+                            (V::splat(tok, T::from_f64(4.1461399144838555))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.105160823453103))))
+                                * p8_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 60.08023).mul_add(z, -V::splat(tok, 33.377907));
-            let p4_3_gz = V::splat(tok, 60.08023);
-            let p5_3 = (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
-                .mul_add(p4_3, -V::splat(tok, 7.69242));
-            let p5_3_gz = V::splat(tok, 5.1854496)
+            let p4_3 = V::splat(tok, T::from_f64(60.08023060312091))
+                .mul_add(z, -V::splat(tok, T::from_f64(33.37790589062273)));
+            let p4_3_gz = V::splat(tok, T::from_f64(60.08023060312091));
+            let p5_3 = (V::splat(tok, T::from_f64(5.185449728701348))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(7.692420135339945)));
+            let p5_3_gz = V::splat(tok, T::from_f64(5.185449728701348))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
+                    (V::splat(tok, T::from_f64(5.185449728701348))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.7469287).mul_add(z, -V::splat(tok, 2.489648)))
-                .mul_add(p5_3, -(V::splat(tok, 0.91543245) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.91543245)
+            let p6_3 = (V::splat(tok, T::from_f64(4.74692883171144))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.9154324272853894)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.9154324272853894))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.7469287)
+                    V::splat(tok, T::from_f64(4.74692883171144))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.7469287)
-                                .mul_add(z, -V::splat(tok, 2.489648))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.74692883171144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                                * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 4.5226703).mul_add(z, -V::splat(tok, 2.3425112)))
-                .mul_add(p6_3, -(V::splat(tok, 0.9527571) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.9527571)
+            let p7_3 = (V::splat(tok, T::from_f64(4.522670168666455))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.342511215565702))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.9527571044362736)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.9527571044362736))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 4.5226703)
+                    V::splat(tok, T::from_f64(4.522670168666455))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 4.5226703)
-                                .mul_add(z, -V::splat(tok, 2.3425112))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(4.522670168666455))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.342511215565702))))
+                                * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 4.389381).mul_add(z, -V::splat(tok, 2.254937)))
-                .mul_add(p7_3, -(V::splat(tok, 0.97052866) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.97052866)
+            let p8_3 = (V::splat(tok, T::from_f64(4.389381125701739))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2549369704585405))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.9705286837213652)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.9705286837213652))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 4.389381)
+                    V::splat(tok, T::from_f64(4.389381125701739))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 4.389381)
-                                .mul_add(z, -V::splat(tok, 2.254937))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(4.389381125701739))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2549369704585405)),
+                                )) * p7_3_gz,
                         ),
                 );
-            let p9_3 = (V::splat(tok, 4.302653).mul_add(z, -V::splat(tok, 2.1979496)))
-                .mul_add(p8_3, -(V::splat(tok, 0.9802413) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.9802413)
+            let p9_3 = (V::splat(tok, T::from_f64(4.302652729749464))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1979495368689212))))
+                .mul_add(p8_3, -(V::splat(tok, T::from_f64(0.9802413156960915)) * p7_3));
+            let p9_3_gz = V::splat(tok, T::from_f64(0.9802413156960915))
                 .neg_mul_add(
                     p7_3_gz,
-                    V::splat(tok, 4.302653)
+                    V::splat(tok, T::from_f64(4.302652729749464))
                         .mul_add(
                             p8_3,
-                            (V::splat(tok, 4.302653)
-                                .mul_add(z, -V::splat(tok, 2.1979496))) * p8_3_gz,
+                            (V::splat(tok, T::from_f64(4.302652729749464))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1979495368689212)),
+                                )) * p8_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 139.32628).mul_add(z, -V::splat(tok, 75.99615));
-            let p5_4_gz = V::splat(tok, 139.32628);
-            let p6_4 = (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
-                .mul_add(p5_4, -V::splat(tok, 15.956942));
-            let p6_4_gz = V::splat(tok, 5.5432186)
+            let p5_4 = V::splat(tok, T::from_f64(139.32627210627683))
+                .mul_add(z, -V::splat(tok, T::from_f64(75.99614842160554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(139.32627210627683));
+            let p6_4 = (V::splat(tok, T::from_f64(5.5432186252458715))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(15.956941870363387)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.5432186252458715))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
+                    (V::splat(tok, T::from_f64(5.5432186252458715))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 5.0).mul_add(z, -V::splat(tok, 2.6153846)))
-                .mul_add(p6_4, -(V::splat(tok, 0.90200305) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.90200305)
+            let p7_4 = (V::splat(tok, T::from_f64(5.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.6153846153846154))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.9020030307352749)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.9020030307352749))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 5.0)
+                    V::splat(tok, T::from_f64(5.0))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 5.0).mul_add(z, -V::splat(tok, 2.6153846)))
-                                * p6_4_gz,
+                            (V::splat(tok, T::from_f64(5.0))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.6153846153846154)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 4.7149515).mul_add(z, -V::splat(tok, 2.440681)))
-                .mul_add(p7_4, -(V::splat(tok, 0.94299036) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.94299036)
+            let p8_4 = (V::splat(tok, T::from_f64(4.714951667914447))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.440680863391008))))
+                .mul_add(p7_4, -(V::splat(tok, T::from_f64(0.9429903335828895)) * p6_4));
+            let p8_4_gz = V::splat(tok, T::from_f64(0.9429903335828895))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 4.7149515)
+                    V::splat(tok, T::from_f64(4.714951667914447))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 4.7149515)
-                                .mul_add(z, -V::splat(tok, 2.440681))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(4.714951667914447))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.440680863391008))))
+                                * p7_4_gz,
                         ),
                 );
-            let p9_4 = (V::splat(tok, 4.5418687).mul_add(z, -V::splat(tok, 2.334211)))
-                .mul_add(p8_4, -(V::splat(tok, 0.96329063) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.96329063)
+            let p9_4 = (V::splat(tok, T::from_f64(4.541868715470696))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.334211166464816))))
+                .mul_add(p8_4, -(V::splat(tok, T::from_f64(0.9632906200032564)) * p7_4));
+            let p9_4_gz = V::splat(tok, T::from_f64(0.9632906200032564))
                 .neg_mul_add(
                     p7_4_gz,
-                    V::splat(tok, 4.5418687)
+                    V::splat(tok, T::from_f64(4.541868715470696))
                         .mul_add(
                             p8_4,
-                            (V::splat(tok, 4.5418687)
-                                .mul_add(z, -V::splat(tok, 2.334211))) * p8_4_gz,
+                            (V::splat(tok, T::from_f64(4.541868715470696))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.334211166464816))))
+                                * p8_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 315.2967).mul_add(z, -V::splat(tok, 169.77513));
-            let p6_5_gz = V::splat(tok, 315.2967);
-            let p7_5 = (V::splat(tok, 5.883484).mul_add(z, -V::splat(tok, 3.1076865)))
-                .mul_add(p6_5, -V::splat(tok, 32.929756));
-            let p7_5_gz = V::splat(tok, 5.883484)
+            let p6_5 = V::splat(tok, T::from_f64(315.2966811969832))
+                .mul_add(z, -V::splat(tok, T::from_f64(169.7751360291448)));
+            let p6_5_gz = V::splat(tok, T::from_f64(315.2966811969832));
+            let p7_5 = (V::splat(tok, T::from_f64(5.883484054145521))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.1076864491127623))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(32.92975732806132)));
+            let p7_5_gz = V::splat(tok, T::from_f64(5.883484054145521))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 5.883484).mul_add(z, -V::splat(tok, 3.1076865)))
+                    (V::splat(tok, T::from_f64(5.883484054145521))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.1076864491127623))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 5.246314).mul_add(z, -V::splat(tok, 2.7363126)))
-                .mul_add(p7_5, -(V::splat(tok, 0.8917019) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.8917019)
+            let p8_5 = (V::splat(tok, T::from_f64(5.246313898711125))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.7363127393277633))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.8917018981320356)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.8917018981320356))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 5.246314)
+                    V::splat(tok, T::from_f64(5.246313898711125))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 5.246314)
-                                .mul_add(z, -V::splat(tok, 2.7363126))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(5.246313898711125))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.7363127393277633)),
+                                )) * p7_5_gz,
                         ),
                 );
-            let p9_5 = (V::splat(tok, 4.905779).mul_add(z, -V::splat(tok, 2.5364244)))
-                .mul_add(p8_5, -(V::splat(tok, 0.9350906) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.9350906)
+            let p9_5 = (V::splat(tok, T::from_f64(4.905778905196061))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.53642438751623))))
+                .mul_add(p8_5, -(V::splat(tok, T::from_f64(0.9350906178910257)) * p7_5));
+            let p9_5_gz = V::splat(tok, T::from_f64(0.9350906178910257))
                 .neg_mul_add(
                     p7_5_gz,
-                    V::splat(tok, 4.905779)
+                    V::splat(tok, T::from_f64(4.905778905196061))
                         .mul_add(
                             p8_5,
-                            (V::splat(tok, 4.905779)
-                                .mul_add(z, -V::splat(tok, 2.5364244))) * p8_5_gz,
+                            (V::splat(tok, T::from_f64(4.905778905196061))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.53642438751623))))
+                                * p8_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 701.1403).mul_add(z, -V::splat(tok, 373.94153));
-            let p7_6_gz = V::splat(tok, 701.1403);
-            let p8_6 = (V::splat(tok, 6.2075224).mul_add(z, -V::splat(tok, 3.2619922)))
-                .mul_add(p7_6, -V::splat(tok, 67.70313));
-            let p8_6_gz = V::splat(tok, 6.2075224)
+            let p7_6 = V::splat(tok, T::from_f64(701.1403484483305))
+                .mul_add(z, -V::splat(tok, T::from_f64(373.94151917244295)));
+            let p7_6_gz = V::splat(tok, T::from_f64(701.1403484483305));
+            let p8_6 = (V::splat(tok, T::from_f64(6.207522318391883))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.261992120252989))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(67.70313450939224)));
+            let p8_6_gz = V::splat(tok, T::from_f64(6.207522318391883))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 6.2075224).mul_add(z, -V::splat(tok, 3.2619922)))
+                    (V::splat(tok, T::from_f64(6.207522318391883))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.261992120252989))))
                         * p7_6_gz,
                 );
-            let p9_6 = (V::splat(tok, 5.4848275).mul_add(z, -V::splat(tok, 2.8527896)))
-                .mul_add(p8_6, -(V::splat(tok, 0.8835776) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.8835776)
+            let p9_6 = (V::splat(tok, T::from_f64(5.484827557301445))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.8527895654075626))))
+                .mul_add(p8_6, -(V::splat(tok, T::from_f64(0.8835775815176354)) * p7_6));
+            let p9_6_gz = V::splat(tok, T::from_f64(0.8835775815176354))
                 .neg_mul_add(
                     p7_6_gz,
-                    V::splat(tok, 5.4848275)
+                    V::splat(tok, T::from_f64(5.484827557301445))
                         .mul_add(
                             p8_6,
-                            (V::splat(tok, 5.4848275)
-                                .mul_add(z, -V::splat(tok, 2.8527896))) * p8_6_gz,
+                            (V::splat(tok, T::from_f64(5.484827557301445))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.8527895654075626)),
+                                )) * p8_6_gz,
                         ),
                 );
-            let p8_7 = V::splat(tok, 1538.7861).mul_add(z, -V::splat(tok, 814.6515));
-            let p8_7_gz = V::splat(tok, 1538.7861);
-            let p9_7 = (V::splat(tok, 6.5169463).mul_add(z, -V::splat(tok, 3.4097953)))
-                .mul_add(p8_7, -V::splat(tok, 138.79843));
-            let p9_7_gz = V::splat(tok, 6.5169463)
+            let p8_7 = V::splat(tok, T::from_f64(1538.7861059735212))
+                .mul_add(z, -V::splat(tok, T::from_f64(814.6514678683347)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1538.7861059735212));
+            let p9_7 = (V::splat(tok, T::from_f64(6.516946235415336))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.409795398715764))))
+                .mul_add(p8_7, -V::splat(tok, T::from_f64(138.79842658039533)));
+            let p9_7_gz = V::splat(tok, T::from_f64(6.516946235415336))
                 .mul_add(
                     p8_7,
-                    (V::splat(tok, 6.5169463).mul_add(z, -V::splat(tok, 3.4097953)))
+                    (V::splat(tok, T::from_f64(6.516946235415336))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.409795398715764))))
                         * p8_7_gz,
                 );
-            let p9_8 = V::splat(tok, 3342.7288).mul_add(z, -V::splat(tok, 1759.3309));
-            let p9_8_gz = V::splat(tok, 3342.7288);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p9_8 = V::splat(tok, T::from_f64(3342.7287734778547))
+                .mul_add(z, -V::splat(tok, T::from_f64(1759.3309334093972)));
+            let p9_8_gz = V::splat(tok, T::from_f64(3342.7287734778547));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440698) * cz3);
-            let o9_gx = V::splat(tok, 9.440698) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440698) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440698) * cz3_gz;
+            out.put(36, V::splat(tok, T::from_f64(9.440697438826296)) * cz3);
+            let o9_gx = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -8788,22 +5075,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * cz1);
             let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * sz1_gy;
             let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -8818,18 +5105,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440698) * sz3);
-            let o15_gx = V::splat(tok, 9.440698) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440698) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440698) * sz3_gz;
+            out.put(60, V::splat(tok, T::from_f64(9.440697438826296)) * sz3);
+            let o15_gx = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743) * cz4);
-            let o16_gx = V::splat(tok, 20.026743) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743) * cz4_gz;
+            out.put(64, V::splat(tok, T::from_f64(20.026743534373637)) * cz4);
+            let o16_gx = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -8852,22 +5139,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * cz1);
             let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * sz1_gy;
             let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -8890,18 +5177,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743) * sz4);
-            let o24_gx = V::splat(tok, 20.026743) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743) * sz4_gz;
+            out.put(96, V::splat(tok, T::from_f64(20.026743534373637)) * sz4);
+            let o24_gx = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.008453) * cz5);
-            let o25_gx = V::splat(tok, 42.008453) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.008453) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.008453) * cz5_gz;
+            out.put(100, V::splat(tok, T::from_f64(42.00845163777089)) * cz5);
+            let o25_gx = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -8932,22 +5219,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * cz1);
             let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * sz1_gy;
             let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -8978,18 +5265,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.008453) * sz5);
-            let o35_gx = V::splat(tok, 42.008453) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.008453) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.008453) * sz5_gz;
+            out.put(140, V::splat(tok, T::from_f64(42.00845163777089)) * sz5);
+            let o35_gx = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756) * cz6);
-            let o36_gx = V::splat(tok, 87.44756) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756) * cz6_gz;
+            out.put(144, V::splat(tok, T::from_f64(87.44756546456503)) * cz6);
+            let o36_gx = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -9028,22 +5315,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * cz1);
             let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * sz1_gy;
             let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -9082,18 +5369,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756) * sz6);
-            let o48_gx = V::splat(tok, 87.44756) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756) * sz6_gz;
+            out.put(192, V::splat(tok, T::from_f64(87.44756546456503)) * sz6);
+            let o48_gx = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 181.03366) * cz7);
-            let o49_gx = V::splat(tok, 181.03366) * cz7_gx;
-            let o49_gy = V::splat(tok, 181.03366) * cz7_gy;
-            let o49_gz = V::splat(tok, 181.03366) * cz7_gz;
+            out.put(196, V::splat(tok, T::from_f64(181.03365952629662)) * cz7);
+            let o49_gx = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gz;
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -9140,22 +5427,22 @@ pub(crate) mod batch {
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * cz1);
             let o55_gx = p7_1 * cz1_gx;
-            let o55_gy = V::splat(tok, 0.0);
+            let o55_gy = V::splat(tok, T::from_f64(0.0));
             let o55_gz = p7_1_gz.mul_add(cz1, p7_1 * cz1_gz);
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0 * sz);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz.mul_add(sz, p7_0 * sz_gz);
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
             out.put(226, o56_gd.neg_mul_add(y, o56_gy));
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * sz1);
-            let o57_gx = V::splat(tok, 0.0);
+            let o57_gx = V::splat(tok, T::from_f64(0.0));
             let o57_gy = p7_1 * sz1_gy;
             let o57_gz = p7_1_gz.mul_add(sz1, p7_1 * sz1_gz);
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
@@ -9202,18 +5489,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 181.03366) * sz7);
-            let o63_gx = V::splat(tok, 181.03366) * sz7_gx;
-            let o63_gy = V::splat(tok, 181.03366) * sz7_gy;
-            let o63_gz = V::splat(tok, 181.03366) * sz7_gz;
+            out.put(252, V::splat(tok, T::from_f64(181.03365952629662)) * sz7);
+            let o63_gx = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gz;
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 373.21045) * cz8);
-            let o64_gx = V::splat(tok, 373.21045) * cz8_gx;
-            let o64_gy = V::splat(tok, 373.21045) * cz8_gy;
-            let o64_gz = V::splat(tok, 373.21045) * cz8_gz;
+            out.put(256, V::splat(tok, T::from_f64(373.2104500095129)) * cz8);
+            let o64_gx = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gz;
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -9268,22 +5555,22 @@ pub(crate) mod batch {
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * cz1);
             let o71_gx = p8_1 * cz1_gx;
-            let o71_gy = V::splat(tok, 0.0);
+            let o71_gy = V::splat(tok, T::from_f64(0.0));
             let o71_gz = p8_1_gz.mul_add(cz1, p8_1 * cz1_gz);
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
             out.put(285, o71_gd.neg_mul_add(x, o71_gx));
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0 * sz);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz.mul_add(sz, p8_0 * sz_gz);
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
             out.put(290, o72_gd.neg_mul_add(y, o72_gy));
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * sz1);
-            let o73_gx = V::splat(tok, 0.0);
+            let o73_gx = V::splat(tok, T::from_f64(0.0));
             let o73_gy = p8_1 * sz1_gy;
             let o73_gz = p8_1_gz.mul_add(sz1, p8_1 * sz1_gz);
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
@@ -9338,18 +5625,18 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 373.21045) * sz8);
-            let o80_gx = V::splat(tok, 373.21045) * sz8_gx;
-            let o80_gy = V::splat(tok, 373.21045) * sz8_gy;
-            let o80_gz = V::splat(tok, 373.21045) * sz8_gz;
+            out.put(320, V::splat(tok, T::from_f64(373.2104500095129)) * sz8);
+            let o80_gx = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gz;
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
             out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 766.8746) * cz9);
-            let o81_gx = V::splat(tok, 766.8746) * cz9_gx;
-            let o81_gy = V::splat(tok, 766.8746) * cz9_gy;
-            let o81_gz = V::splat(tok, 766.8746) * cz9_gz;
+            out.put(324, V::splat(tok, T::from_f64(766.8745746976648)) * cz9);
+            let o81_gx = V::splat(tok, T::from_f64(766.8745746976648)) * cz9_gx;
+            let o81_gy = V::splat(tok, T::from_f64(766.8745746976648)) * cz9_gy;
+            let o81_gz = V::splat(tok, T::from_f64(766.8745746976648)) * cz9_gz;
             let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
             out.put(325, o81_gd.neg_mul_add(x, o81_gx));
             out.put(326, o81_gd.neg_mul_add(y, o81_gy));
@@ -9412,22 +5699,22 @@ pub(crate) mod batch {
             out.put(355, o88_gd.neg_mul_add(z, o88_gz));
             out.put(356, p9_1 * cz1);
             let o89_gx = p9_1 * cz1_gx;
-            let o89_gy = V::splat(tok, 0.0);
+            let o89_gy = V::splat(tok, T::from_f64(0.0));
             let o89_gz = p9_1_gz.mul_add(cz1, p9_1 * cz1_gz);
             let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
             out.put(357, o89_gd.neg_mul_add(x, o89_gx));
             out.put(358, o89_gd.neg_mul_add(y, o89_gy));
             out.put(359, o89_gd.neg_mul_add(z, o89_gz));
             out.put(360, p9_0 * sz);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
+            let o90_gx = V::splat(tok, T::from_f64(0.0));
+            let o90_gy = V::splat(tok, T::from_f64(0.0));
             let o90_gz = p9_0_gz.mul_add(sz, p9_0 * sz_gz);
             let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
             out.put(361, o90_gd.neg_mul_add(x, o90_gx));
             out.put(362, o90_gd.neg_mul_add(y, o90_gy));
             out.put(363, o90_gd.neg_mul_add(z, o90_gz));
             out.put(364, p9_1 * sz1);
-            let o91_gx = V::splat(tok, 0.0);
+            let o91_gx = V::splat(tok, T::from_f64(0.0));
             let o91_gy = p9_1 * sz1_gy;
             let o91_gz = p9_1_gz.mul_add(sz1, p9_1 * sz1_gz);
             let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
@@ -9490,1439 +5777,10 @@ pub(crate) mod batch {
             out.put(393, o98_gd.neg_mul_add(x, o98_gx));
             out.put(394, o98_gd.neg_mul_add(y, o98_gy));
             out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 766.8746) * sz9);
-            let o99_gx = V::splat(tok, 766.8746) * sz9_gx;
-            let o99_gy = V::splat(tok, 766.8746) * sz9_gy;
-            let o99_gz = V::splat(tok, 766.8746) * sz9_gz;
-            let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
-            out.put(397, o99_gd.neg_mul_add(x, o99_gx));
-            out.put(398, o99_gd.neg_mul_add(y, o99_gy));
-            out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient9 {
-        const N: usize = 400;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let cz3 = c3 * sz;
-            let cz3_gx = c3_gx * sz;
-            let cz3_gy = c3_gy * sz;
-            let cz3_gz = c3_gz.mul_add(sz, c3 * sz_gz);
-            let sz3 = s3 * sz;
-            let sz3_gx = s3_gx * sz;
-            let sz3_gy = s3_gy * sz;
-            let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let cz4 = c4 * sz;
-            let cz4_gx = c4_gx * sz;
-            let cz4_gy = c4_gy * sz;
-            let cz4_gz = c4_gz.mul_add(sz, c4 * sz_gz);
-            let sz4 = s4 * sz;
-            let sz4_gx = s4_gx * sz;
-            let sz4_gy = s4_gy * sz;
-            let sz4_gz = s4_gz.mul_add(sz, s4 * sz_gz);
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let cz5 = c5 * sz;
-            let cz5_gx = c5_gx * sz;
-            let cz5_gy = c5_gy * sz;
-            let cz5_gz = c5_gz.mul_add(sz, c5 * sz_gz);
-            let sz5 = s5 * sz;
-            let sz5_gx = s5_gx * sz;
-            let sz5_gy = s5_gy * sz;
-            let sz5_gz = s5_gz.mul_add(sz, s5 * sz_gz);
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let cz6 = c6 * sz;
-            let cz6_gx = c6_gx * sz;
-            let cz6_gy = c6_gy * sz;
-            let cz6_gz = c6_gz.mul_add(sz, c6 * sz_gz);
-            let sz6 = s6 * sz;
-            let sz6_gx = s6_gx * sz;
-            let sz6_gy = s6_gy * sz;
-            let sz6_gz = s6_gz.mul_add(sz, s6 * sz_gz);
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let cz7 = c7 * sz;
-            let cz7_gx = c7_gx * sz;
-            let cz7_gy = c7_gy * sz;
-            let cz7_gz = c7_gz.mul_add(sz, c7 * sz_gz);
-            let sz7 = s7 * sz;
-            let sz7_gx = s7_gx * sz;
-            let sz7_gy = s7_gy * sz;
-            let sz7_gz = s7_gz.mul_add(sz, s7 * sz_gz);
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let cz8 = c8 * sz;
-            let cz8_gx = c8_gx * sz;
-            let cz8_gy = c8_gy * sz;
-            let cz8_gz = c8_gz.mul_add(sz, c8 * sz_gz);
-            let sz8 = s8 * sz;
-            let sz8_gx = s8_gx * sz;
-            let sz8_gy = s8_gy * sz;
-            let sz8_gz = s8_gz.mul_add(sz, s8 * sz_gz);
-            let c9 = c8.mul_add(xs, -(s8 * ys));
-            let c9_gx = s8_gx.neg_mul_add(ys, c8_gx.mul_add(xs, c8 * xs_gx));
-            let c9_gy = c8_gy.mul_add(xs, -(s8_gy.mul_add(ys, s8 * ys_gy)));
-            let c9_gz = c8_gz.mul_add(xs, c8 * xs_gz) - (s8_gz.mul_add(ys, s8 * ys_gz));
-            let s9 = c8.mul_add(ys, s8 * xs);
-            let s9_gx = s8.mul_add(xs_gx, c8_gx.mul_add(ys, s8_gx * xs));
-            let s9_gy = s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy));
-            let s9_gz = s8
-                .mul_add(xs_gz, s8_gz.mul_add(xs, c8_gz.mul_add(ys, c8 * ys_gz)));
-            let cz9 = c9 * sz;
-            let cz9_gx = c9_gx * sz;
-            let cz9_gy = c9_gy * sz;
-            let cz9_gz = c9_gz.mul_add(sz, c9 * sz_gz);
-            let sz9 = s9 * sz;
-            let sz9_gx = s9_gx * sz;
-            let sz9_gy = s9_gy * sz;
-            let sz9_gz = s9_gz.mul_add(sz, s9 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.0784609690826525)))
-                .mul_add(p2_0, -(V::splat(tok, 0.9899494936611666) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.0784609690826525))) * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 4.024922359499621)
-                .mul_add(z, -V::splat(tok, 2.0444050079998077)))
-                .mul_add(p3_0, -(V::splat(tok, 0.9959100033104786) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 4.024922359499621)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 4.024922359499621)
-                                .mul_add(z, -V::splat(tok, 2.0444050079998077))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 4.016632088371218)
-                .mul_add(z, -V::splat(tok, 2.0286020648339487)))
-                .mul_add(p4_0, -(V::splat(tok, 0.9979402655783318) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.9979402655783318)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 4.016632088371218)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 4.016632088371218)
-                                .mul_add(z, -V::splat(tok, 2.0286020648339487))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.019971126776476)))
-                .mul_add(p5_0, -(V::splat(tok, 0.9988186646791559) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.9988186646791559)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.019971126776476))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 4.008918628686366)
-                .mul_add(z, -V::splat(tok, 2.014738592878276)))
-                .mul_add(p6_0, -(V::splat(tok, 0.9992600812897369) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.9992600812897369)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 4.008918628686366)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 4.008918628686366)
-                                .mul_add(z, -V::splat(tok, 2.014738592878276))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 4.006938426723769)
-                .mul_add(z, -V::splat(tok, 2.0113259553750686)))
-                .mul_add(p7_0, -(V::splat(tok, 0.9995060508466231) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.9995060508466231)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 4.006938426723769)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 4.006938426723769)
-                                .mul_add(z, -V::splat(tok, 2.0113259553750686))) * p7_0_gz,
-                        ),
-                );
-            let p9_0 = (V::splat(tok, 4.005551702879947)
-                .mul_add(z, -V::splat(tok, 2.0089763958716764)))
-                .mul_add(p8_0, -(V::splat(tok, 0.9996539193528472) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.9996539193528472)
-                .neg_mul_add(
-                    p7_0_gz,
-                    V::splat(tok, 4.005551702879947)
-                        .mul_add(
-                            p8_0,
-                            (V::splat(tok, 4.005551702879947)
-                                .mul_add(z, -V::splat(tok, 2.0089763958716764))) * p8_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            let p3_1 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.4033310217279684)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084250638894));
-            let p3_1_gz = V::splat(tok, 4.427188724235731)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 4.427188724235731)
-                        .mul_add(z, -V::splat(tok, 2.4033310217279684))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.2223355980148636)))
-                .mul_add(p3_1, -(V::splat(tok, 0.9583148474999099) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.9583148474999099)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.2223355980148636))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 4.157609203101499)
-                .mul_add(z, -V::splat(tok, 2.141798680385621)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799578870122228) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799578870122228)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 4.157609203101499)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 4.157609203101499)
-                                .mul_add(z, -V::splat(tok, 2.141798680385621))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 4.110960958218893)
-                .mul_add(z, -V::splat(tok, 2.098602447202652)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9887800313584529) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.9887800313584529)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 4.110960958218893)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 4.110960958218893)
-                                .mul_add(z, -V::splat(tok, 2.098602447202652))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.0726451669703816)))
-                .mul_add(p6_1, -(V::splat(tok, 0.9930726528736966) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.9930726528736966)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 4.08248290463863)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 4.08248290463863)
-                                .mul_add(z, -V::splat(tok, 2.0726451669703816))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 4.063777271736939)
-                .mul_add(z, -V::splat(tok, 2.055793208055157)))
-                .mul_add(p7_1, -(V::splat(tok, 0.9954180744075039) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.9954180744075039)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 4.063777271736939)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 4.063777271736939)
-                                .mul_add(z, -V::splat(tok, 2.055793208055157))) * p7_1_gz,
-                        ),
-                );
-            let p9_1 = (V::splat(tok, 4.050813610756598)
-                .mul_add(z, -V::splat(tok, 2.0442186332920294)))
-                .mul_add(p8_1, -(V::splat(tok, 0.9968099479588852) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.9968099479588852)
-                .neg_mul_add(
-                    p7_1_gz,
-                    V::splat(tok, 4.050813610756598)
-                        .mul_add(
-                            p8_1,
-                            (V::splat(tok, 4.050813610756598)
-                                .mul_add(z, -V::splat(tok, 2.0442186332920294))) * p8_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 24.977737626138797)
-                .mul_add(z, -V::splat(tok, 14.27299292922217));
-            let p3_2_gz = V::splat(tok, 24.977737626138797);
-            let p4_2 = (V::splat(tok, 4.810702354423639)
-                .mul_add(z, -V::splat(tok, 2.5962520642921225)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814654971985));
-            let p4_2_gz = V::splat(tok, 4.810702354423639)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.810702354423639)
-                        .mul_add(z, -V::splat(tok, 2.5962520642921225))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.4907311951024935)
-                .mul_add(z, -V::splat(tok, 2.358767900457875)))
-                .mul_add(p4_2, -(V::splat(tok, 0.9334876415650786) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.9334876415650786)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.4907311951024935)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.4907311951024935)
-                                .mul_add(z, -V::splat(tok, 2.358767900457875))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.333333333333333)
-                .mul_add(z, -V::splat(tok, 2.242424242424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505047327671) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505047327671)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.333333333333333)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.333333333333333)
-                                .mul_add(z, -V::splat(tok, 2.242424242424242))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.1757131728816845)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9790709277967581) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.9790709277967581)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.1757131728816845))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 4.185110693297313)
-                .mul_add(z, -V::splat(tok, 2.133585843641767)))
-                .mul_add(p7_2, -(V::splat(tok, 0.9864400504156211) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.9864400504156211)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 4.185110693297313)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 4.185110693297313)
-                                .mul_add(z, -V::splat(tok, 2.133585843641767))) * p7_2_gz,
-                        ),
-                );
-            let p9_2 = (V::splat(tok, 4.1461399144838555)
-                .mul_add(z, -V::splat(tok, 2.105160823453103)))
-                .mul_add(p8_2, -(V::splat(tok, 0.9906882322429675) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.9906882322429675)
-                .neg_mul_add(
-                    p7_2_gz,
-                    V::splat(tok, 4.1461399144838555)
-                        .mul_add(
-                            p8_2,
-                            (V::splat(tok, 4.1461399144838555)
-                                .mul_add(z, -V::splat(tok, 2.105160823453103))) * p8_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 60.08023060312091)
-                .mul_add(z, -V::splat(tok, 33.37790589062273));
-            let p4_3_gz = V::splat(tok, 60.08023060312091);
-            let p5_3 = (V::splat(tok, 5.185449728701348)
-                .mul_add(z, -V::splat(tok, 2.776048844658298)))
-                .mul_add(p4_3, -V::splat(tok, 7.692420135339945));
-            let p5_3_gz = V::splat(tok, 5.185449728701348)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 5.185449728701348)
-                        .mul_add(z, -V::splat(tok, 2.776048844658298))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.74692883171144)
-                .mul_add(z, -V::splat(tok, 2.489647988659846)))
-                .mul_add(p5_3, -(V::splat(tok, 0.9154324272853894) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.9154324272853894)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.74692883171144)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.74692883171144)
-                                .mul_add(z, -V::splat(tok, 2.489647988659846))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 4.522670168666455)
-                .mul_add(z, -V::splat(tok, 2.342511215565702)))
-                .mul_add(p6_3, -(V::splat(tok, 0.9527571044362736) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.9527571044362736)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 4.522670168666455)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 4.522670168666455)
-                                .mul_add(z, -V::splat(tok, 2.342511215565702))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 4.389381125701739)
-                .mul_add(z, -V::splat(tok, 2.2549369704585405)))
-                .mul_add(p7_3, -(V::splat(tok, 0.9705286837213652) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.9705286837213652)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 4.389381125701739)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 4.389381125701739)
-                                .mul_add(z, -V::splat(tok, 2.2549369704585405))) * p7_3_gz,
-                        ),
-                );
-            let p9_3 = (V::splat(tok, 4.302652729749464)
-                .mul_add(z, -V::splat(tok, 2.1979495368689212)))
-                .mul_add(p8_3, -(V::splat(tok, 0.9802413156960915) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.9802413156960915)
-                .neg_mul_add(
-                    p7_3_gz,
-                    V::splat(tok, 4.302652729749464)
-                        .mul_add(
-                            p8_3,
-                            (V::splat(tok, 4.302652729749464)
-                                .mul_add(z, -V::splat(tok, 2.1979495368689212))) * p8_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 139.32627210627683)
-                .mul_add(z, -V::splat(tok, 75.99614842160554));
-            let p5_4_gz = V::splat(tok, 139.32627210627683);
-            let p6_4 = (V::splat(tok, 5.5432186252458715)
-                .mul_add(z, -V::splat(tok, 2.946046262368435)))
-                .mul_add(p5_4, -V::splat(tok, 15.956941870363387));
-            let p6_4_gz = V::splat(tok, 5.5432186252458715)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.5432186252458715)
-                        .mul_add(z, -V::splat(tok, 2.946046262368435))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 5.0)
-                .mul_add(z, -V::splat(tok, 2.6153846153846154)))
-                .mul_add(p6_4, -(V::splat(tok, 0.9020030307352749) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.9020030307352749)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 5.0)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 5.0)
-                                .mul_add(z, -V::splat(tok, 2.6153846153846154))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 4.714951667914447)
-                .mul_add(z, -V::splat(tok, 2.440680863391008)))
-                .mul_add(p7_4, -(V::splat(tok, 0.9429903335828895) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.9429903335828895)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 4.714951667914447)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 4.714951667914447)
-                                .mul_add(z, -V::splat(tok, 2.440680863391008))) * p7_4_gz,
-                        ),
-                );
-            let p9_4 = (V::splat(tok, 4.541868715470696)
-                .mul_add(z, -V::splat(tok, 2.334211166464816)))
-                .mul_add(p8_4, -(V::splat(tok, 0.9632906200032564) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.9632906200032564)
-                .neg_mul_add(
-                    p7_4_gz,
-                    V::splat(tok, 4.541868715470696)
-                        .mul_add(
-                            p8_4,
-                            (V::splat(tok, 4.541868715470696)
-                                .mul_add(z, -V::splat(tok, 2.334211166464816))) * p8_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 315.2966811969832)
-                .mul_add(z, -V::splat(tok, 169.7751360291448));
-            let p6_5_gz = V::splat(tok, 315.2966811969832);
-            let p7_5 = (V::splat(tok, 5.883484054145521)
-                .mul_add(z, -V::splat(tok, 3.1076864491127623)))
-                .mul_add(p6_5, -V::splat(tok, 32.92975732806132));
-            let p7_5_gz = V::splat(tok, 5.883484054145521)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 5.883484054145521)
-                        .mul_add(z, -V::splat(tok, 3.1076864491127623))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 5.246313898711125)
-                .mul_add(z, -V::splat(tok, 2.7363127393277633)))
-                .mul_add(p7_5, -(V::splat(tok, 0.8917018981320356) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.8917018981320356)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 5.246313898711125)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 5.246313898711125)
-                                .mul_add(z, -V::splat(tok, 2.7363127393277633))) * p7_5_gz,
-                        ),
-                );
-            let p9_5 = (V::splat(tok, 4.905778905196061)
-                .mul_add(z, -V::splat(tok, 2.53642438751623)))
-                .mul_add(p8_5, -(V::splat(tok, 0.9350906178910257) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.9350906178910257)
-                .neg_mul_add(
-                    p7_5_gz,
-                    V::splat(tok, 4.905778905196061)
-                        .mul_add(
-                            p8_5,
-                            (V::splat(tok, 4.905778905196061)
-                                .mul_add(z, -V::splat(tok, 2.53642438751623))) * p8_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 701.1403484483305)
-                .mul_add(z, -V::splat(tok, 373.94151917244295));
-            let p7_6_gz = V::splat(tok, 701.1403484483305);
-            let p8_6 = (V::splat(tok, 6.207522318391883)
-                .mul_add(z, -V::splat(tok, 3.261992120252989)))
-                .mul_add(p7_6, -V::splat(tok, 67.70313450939224));
-            let p8_6_gz = V::splat(tok, 6.207522318391883)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 6.207522318391883)
-                        .mul_add(z, -V::splat(tok, 3.261992120252989))) * p7_6_gz,
-                );
-            let p9_6 = (V::splat(tok, 5.484827557301445)
-                .mul_add(z, -V::splat(tok, 2.8527895654075626)))
-                .mul_add(p8_6, -(V::splat(tok, 0.8835775815176354) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.8835775815176354)
-                .neg_mul_add(
-                    p7_6_gz,
-                    V::splat(tok, 5.484827557301445)
-                        .mul_add(
-                            p8_6,
-                            (V::splat(tok, 5.484827557301445)
-                                .mul_add(z, -V::splat(tok, 2.8527895654075626))) * p8_6_gz,
-                        ),
-                );
-            let p8_7 = V::splat(tok, 1538.7861059735212)
-                .mul_add(z, -V::splat(tok, 814.6514678683347));
-            let p8_7_gz = V::splat(tok, 1538.7861059735212);
-            let p9_7 = (V::splat(tok, 6.516946235415336)
-                .mul_add(z, -V::splat(tok, 3.409795398715764)))
-                .mul_add(p8_7, -V::splat(tok, 138.79842658039533));
-            let p9_7_gz = V::splat(tok, 6.516946235415336)
-                .mul_add(
-                    p8_7,
-                    (V::splat(tok, 6.516946235415336)
-                        .mul_add(z, -V::splat(tok, 3.409795398715764))) * p8_7_gz,
-                );
-            let p9_8 = V::splat(tok, 3342.7287734778547)
-                .mul_add(z, -V::splat(tok, 1759.3309334093972));
-            let p9_8_gz = V::splat(tok, 3342.7287734778547);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440697438826296) * cz3);
-            let o9_gx = V::splat(tok, 9.440697438826296) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440697438826296) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440697438826296) * cz3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * cz2);
-            let o10_gx = p3_2 * cz2_gx;
-            let o10_gy = p3_2 * cz2_gy;
-            let o10_gz = p3_2_gz.mul_add(cz2, p3_2 * cz2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * cz1);
-            let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * sz1_gy;
-            let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * sz2);
-            let o14_gx = p3_2 * sz2_gx;
-            let o14_gy = p3_2 * sz2_gy;
-            let o14_gz = p3_2_gz.mul_add(sz2, p3_2 * sz2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440697438826296) * sz3);
-            let o15_gx = V::splat(tok, 9.440697438826296) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440697438826296) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440697438826296) * sz3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743534373637) * cz4);
-            let o16_gx = V::splat(tok, 20.026743534373637) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743534373637) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743534373637) * cz4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * cz3);
-            let o17_gx = p4_3 * cz3_gx;
-            let o17_gy = p4_3 * cz3_gy;
-            let o17_gz = p4_3_gz.mul_add(cz3, p4_3 * cz3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * cz2);
-            let o18_gx = p4_2 * cz2_gx;
-            let o18_gy = p4_2 * cz2_gy;
-            let o18_gz = p4_2_gz.mul_add(cz2, p4_2 * cz2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * cz1);
-            let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * sz1_gy;
-            let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * sz2);
-            let o22_gx = p4_2 * sz2_gx;
-            let o22_gy = p4_2 * sz2_gy;
-            let o22_gz = p4_2_gz.mul_add(sz2, p4_2 * sz2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * sz3);
-            let o23_gx = p4_3 * sz3_gx;
-            let o23_gy = p4_3 * sz3_gy;
-            let o23_gz = p4_3_gz.mul_add(sz3, p4_3 * sz3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743534373637) * sz4);
-            let o24_gx = V::splat(tok, 20.026743534373637) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743534373637) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743534373637) * sz4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.00845163777089) * cz5);
-            let o25_gx = V::splat(tok, 42.00845163777089) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.00845163777089) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.00845163777089) * cz5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * cz4);
-            let o26_gx = p5_4 * cz4_gx;
-            let o26_gy = p5_4 * cz4_gy;
-            let o26_gz = p5_4_gz.mul_add(cz4, p5_4 * cz4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * cz3);
-            let o27_gx = p5_3 * cz3_gx;
-            let o27_gy = p5_3 * cz3_gy;
-            let o27_gz = p5_3_gz.mul_add(cz3, p5_3 * cz3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * cz2);
-            let o28_gx = p5_2 * cz2_gx;
-            let o28_gy = p5_2 * cz2_gy;
-            let o28_gz = p5_2_gz.mul_add(cz2, p5_2 * cz2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * cz1);
-            let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * sz1_gy;
-            let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * sz2);
-            let o32_gx = p5_2 * sz2_gx;
-            let o32_gy = p5_2 * sz2_gy;
-            let o32_gz = p5_2_gz.mul_add(sz2, p5_2 * sz2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * sz3);
-            let o33_gx = p5_3 * sz3_gx;
-            let o33_gy = p5_3 * sz3_gy;
-            let o33_gz = p5_3_gz.mul_add(sz3, p5_3 * sz3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * sz4);
-            let o34_gx = p5_4 * sz4_gx;
-            let o34_gy = p5_4 * sz4_gy;
-            let o34_gz = p5_4_gz.mul_add(sz4, p5_4 * sz4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.00845163777089) * sz5);
-            let o35_gx = V::splat(tok, 42.00845163777089) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.00845163777089) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.00845163777089) * sz5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756546456503) * cz6);
-            let o36_gx = V::splat(tok, 87.44756546456503) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756546456503) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756546456503) * cz6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * cz5);
-            let o37_gx = p6_5 * cz5_gx;
-            let o37_gy = p6_5 * cz5_gy;
-            let o37_gz = p6_5_gz.mul_add(cz5, p6_5 * cz5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * cz4);
-            let o38_gx = p6_4 * cz4_gx;
-            let o38_gy = p6_4 * cz4_gy;
-            let o38_gz = p6_4_gz.mul_add(cz4, p6_4 * cz4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * cz3);
-            let o39_gx = p6_3 * cz3_gx;
-            let o39_gy = p6_3 * cz3_gy;
-            let o39_gz = p6_3_gz.mul_add(cz3, p6_3 * cz3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * cz2);
-            let o40_gx = p6_2 * cz2_gx;
-            let o40_gy = p6_2 * cz2_gy;
-            let o40_gz = p6_2_gz.mul_add(cz2, p6_2 * cz2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * cz1);
-            let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * sz1_gy;
-            let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * sz2);
-            let o44_gx = p6_2 * sz2_gx;
-            let o44_gy = p6_2 * sz2_gy;
-            let o44_gz = p6_2_gz.mul_add(sz2, p6_2 * sz2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * sz3);
-            let o45_gx = p6_3 * sz3_gx;
-            let o45_gy = p6_3 * sz3_gy;
-            let o45_gz = p6_3_gz.mul_add(sz3, p6_3 * sz3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * sz4);
-            let o46_gx = p6_4 * sz4_gx;
-            let o46_gy = p6_4 * sz4_gy;
-            let o46_gz = p6_4_gz.mul_add(sz4, p6_4 * sz4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * sz5);
-            let o47_gx = p6_5 * sz5_gx;
-            let o47_gy = p6_5 * sz5_gy;
-            let o47_gz = p6_5_gz.mul_add(sz5, p6_5 * sz5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756546456503) * sz6);
-            let o48_gx = V::splat(tok, 87.44756546456503) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756546456503) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756546456503) * sz6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 181.03365952629662) * cz7);
-            let o49_gx = V::splat(tok, 181.03365952629662) * cz7_gx;
-            let o49_gy = V::splat(tok, 181.03365952629662) * cz7_gy;
-            let o49_gz = V::splat(tok, 181.03365952629662) * cz7_gz;
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * cz6);
-            let o50_gx = p7_6 * cz6_gx;
-            let o50_gy = p7_6 * cz6_gy;
-            let o50_gz = p7_6_gz.mul_add(cz6, p7_6 * cz6_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * cz5);
-            let o51_gx = p7_5 * cz5_gx;
-            let o51_gy = p7_5 * cz5_gy;
-            let o51_gz = p7_5_gz.mul_add(cz5, p7_5 * cz5_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * cz4);
-            let o52_gx = p7_4 * cz4_gx;
-            let o52_gy = p7_4 * cz4_gy;
-            let o52_gz = p7_4_gz.mul_add(cz4, p7_4 * cz4_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * cz3);
-            let o53_gx = p7_3 * cz3_gx;
-            let o53_gy = p7_3 * cz3_gy;
-            let o53_gz = p7_3_gz.mul_add(cz3, p7_3 * cz3_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * cz2);
-            let o54_gx = p7_2 * cz2_gx;
-            let o54_gy = p7_2 * cz2_gy;
-            let o54_gz = p7_2_gz.mul_add(cz2, p7_2 * cz2_gz);
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * cz1);
-            let o55_gx = p7_1 * cz1_gx;
-            let o55_gy = V::splat(tok, 0.0);
-            let o55_gz = p7_1_gz.mul_add(cz1, p7_1 * cz1_gz);
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0 * sz);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz.mul_add(sz, p7_0 * sz_gz);
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * sz1);
-            let o57_gx = V::splat(tok, 0.0);
-            let o57_gy = p7_1 * sz1_gy;
-            let o57_gz = p7_1_gz.mul_add(sz1, p7_1 * sz1_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * sz2);
-            let o58_gx = p7_2 * sz2_gx;
-            let o58_gy = p7_2 * sz2_gy;
-            let o58_gz = p7_2_gz.mul_add(sz2, p7_2 * sz2_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * sz3);
-            let o59_gx = p7_3 * sz3_gx;
-            let o59_gy = p7_3 * sz3_gy;
-            let o59_gz = p7_3_gz.mul_add(sz3, p7_3 * sz3_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * sz4);
-            let o60_gx = p7_4 * sz4_gx;
-            let o60_gy = p7_4 * sz4_gy;
-            let o60_gz = p7_4_gz.mul_add(sz4, p7_4 * sz4_gz);
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * sz5);
-            let o61_gx = p7_5 * sz5_gx;
-            let o61_gy = p7_5 * sz5_gy;
-            let o61_gz = p7_5_gz.mul_add(sz5, p7_5 * sz5_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * sz6);
-            let o62_gx = p7_6 * sz6_gx;
-            let o62_gy = p7_6 * sz6_gy;
-            let o62_gz = p7_6_gz.mul_add(sz6, p7_6 * sz6_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 181.03365952629662) * sz7);
-            let o63_gx = V::splat(tok, 181.03365952629662) * sz7_gx;
-            let o63_gy = V::splat(tok, 181.03365952629662) * sz7_gy;
-            let o63_gz = V::splat(tok, 181.03365952629662) * sz7_gz;
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 373.2104500095129) * cz8);
-            let o64_gx = V::splat(tok, 373.2104500095129) * cz8_gx;
-            let o64_gy = V::splat(tok, 373.2104500095129) * cz8_gy;
-            let o64_gz = V::splat(tok, 373.2104500095129) * cz8_gz;
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * cz7);
-            let o65_gx = p8_7 * cz7_gx;
-            let o65_gy = p8_7 * cz7_gy;
-            let o65_gz = p8_7_gz.mul_add(cz7, p8_7 * cz7_gz);
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * cz6);
-            let o66_gx = p8_6 * cz6_gx;
-            let o66_gy = p8_6 * cz6_gy;
-            let o66_gz = p8_6_gz.mul_add(cz6, p8_6 * cz6_gz);
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * cz5);
-            let o67_gx = p8_5 * cz5_gx;
-            let o67_gy = p8_5 * cz5_gy;
-            let o67_gz = p8_5_gz.mul_add(cz5, p8_5 * cz5_gz);
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * cz4);
-            let o68_gx = p8_4 * cz4_gx;
-            let o68_gy = p8_4 * cz4_gy;
-            let o68_gz = p8_4_gz.mul_add(cz4, p8_4 * cz4_gz);
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * cz3);
-            let o69_gx = p8_3 * cz3_gx;
-            let o69_gy = p8_3 * cz3_gy;
-            let o69_gz = p8_3_gz.mul_add(cz3, p8_3 * cz3_gz);
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * cz2);
-            let o70_gx = p8_2 * cz2_gx;
-            let o70_gy = p8_2 * cz2_gy;
-            let o70_gz = p8_2_gz.mul_add(cz2, p8_2 * cz2_gz);
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * cz1);
-            let o71_gx = p8_1 * cz1_gx;
-            let o71_gy = V::splat(tok, 0.0);
-            let o71_gz = p8_1_gz.mul_add(cz1, p8_1 * cz1_gz);
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0 * sz);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz.mul_add(sz, p8_0 * sz_gz);
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * sz1);
-            let o73_gx = V::splat(tok, 0.0);
-            let o73_gy = p8_1 * sz1_gy;
-            let o73_gz = p8_1_gz.mul_add(sz1, p8_1 * sz1_gz);
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * sz2);
-            let o74_gx = p8_2 * sz2_gx;
-            let o74_gy = p8_2 * sz2_gy;
-            let o74_gz = p8_2_gz.mul_add(sz2, p8_2 * sz2_gz);
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * sz3);
-            let o75_gx = p8_3 * sz3_gx;
-            let o75_gy = p8_3 * sz3_gy;
-            let o75_gz = p8_3_gz.mul_add(sz3, p8_3 * sz3_gz);
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * sz4);
-            let o76_gx = p8_4 * sz4_gx;
-            let o76_gy = p8_4 * sz4_gy;
-            let o76_gz = p8_4_gz.mul_add(sz4, p8_4 * sz4_gz);
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * sz5);
-            let o77_gx = p8_5 * sz5_gx;
-            let o77_gy = p8_5 * sz5_gy;
-            let o77_gz = p8_5_gz.mul_add(sz5, p8_5 * sz5_gz);
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * sz6);
-            let o78_gx = p8_6 * sz6_gx;
-            let o78_gy = p8_6 * sz6_gy;
-            let o78_gz = p8_6_gz.mul_add(sz6, p8_6 * sz6_gz);
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * sz7);
-            let o79_gx = p8_7 * sz7_gx;
-            let o79_gy = p8_7 * sz7_gy;
-            let o79_gz = p8_7_gz.mul_add(sz7, p8_7 * sz7_gz);
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 373.2104500095129) * sz8);
-            let o80_gx = V::splat(tok, 373.2104500095129) * sz8_gx;
-            let o80_gy = V::splat(tok, 373.2104500095129) * sz8_gy;
-            let o80_gz = V::splat(tok, 373.2104500095129) * sz8_gz;
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 766.8745746976648) * cz9);
-            let o81_gx = V::splat(tok, 766.8745746976648) * cz9_gx;
-            let o81_gy = V::splat(tok, 766.8745746976648) * cz9_gy;
-            let o81_gz = V::splat(tok, 766.8745746976648) * cz9_gz;
-            let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
-            out.put(325, o81_gd.neg_mul_add(x, o81_gx));
-            out.put(326, o81_gd.neg_mul_add(y, o81_gy));
-            out.put(327, o81_gd.neg_mul_add(z, o81_gz));
-            out.put(328, p9_8 * cz8);
-            let o82_gx = p9_8 * cz8_gx;
-            let o82_gy = p9_8 * cz8_gy;
-            let o82_gz = p9_8_gz.mul_add(cz8, p9_8 * cz8_gz);
-            let o82_gd = o82_gz.mul_add(z, o82_gx.mul_add(x, o82_gy * y));
-            out.put(329, o82_gd.neg_mul_add(x, o82_gx));
-            out.put(330, o82_gd.neg_mul_add(y, o82_gy));
-            out.put(331, o82_gd.neg_mul_add(z, o82_gz));
-            out.put(332, p9_7 * cz7);
-            let o83_gx = p9_7 * cz7_gx;
-            let o83_gy = p9_7 * cz7_gy;
-            let o83_gz = p9_7_gz.mul_add(cz7, p9_7 * cz7_gz);
-            let o83_gd = o83_gz.mul_add(z, o83_gx.mul_add(x, o83_gy * y));
-            out.put(333, o83_gd.neg_mul_add(x, o83_gx));
-            out.put(334, o83_gd.neg_mul_add(y, o83_gy));
-            out.put(335, o83_gd.neg_mul_add(z, o83_gz));
-            out.put(336, p9_6 * cz6);
-            let o84_gx = p9_6 * cz6_gx;
-            let o84_gy = p9_6 * cz6_gy;
-            let o84_gz = p9_6_gz.mul_add(cz6, p9_6 * cz6_gz);
-            let o84_gd = o84_gz.mul_add(z, o84_gx.mul_add(x, o84_gy * y));
-            out.put(337, o84_gd.neg_mul_add(x, o84_gx));
-            out.put(338, o84_gd.neg_mul_add(y, o84_gy));
-            out.put(339, o84_gd.neg_mul_add(z, o84_gz));
-            out.put(340, p9_5 * cz5);
-            let o85_gx = p9_5 * cz5_gx;
-            let o85_gy = p9_5 * cz5_gy;
-            let o85_gz = p9_5_gz.mul_add(cz5, p9_5 * cz5_gz);
-            let o85_gd = o85_gz.mul_add(z, o85_gx.mul_add(x, o85_gy * y));
-            out.put(341, o85_gd.neg_mul_add(x, o85_gx));
-            out.put(342, o85_gd.neg_mul_add(y, o85_gy));
-            out.put(343, o85_gd.neg_mul_add(z, o85_gz));
-            out.put(344, p9_4 * cz4);
-            let o86_gx = p9_4 * cz4_gx;
-            let o86_gy = p9_4 * cz4_gy;
-            let o86_gz = p9_4_gz.mul_add(cz4, p9_4 * cz4_gz);
-            let o86_gd = o86_gz.mul_add(z, o86_gx.mul_add(x, o86_gy * y));
-            out.put(345, o86_gd.neg_mul_add(x, o86_gx));
-            out.put(346, o86_gd.neg_mul_add(y, o86_gy));
-            out.put(347, o86_gd.neg_mul_add(z, o86_gz));
-            out.put(348, p9_3 * cz3);
-            let o87_gx = p9_3 * cz3_gx;
-            let o87_gy = p9_3 * cz3_gy;
-            let o87_gz = p9_3_gz.mul_add(cz3, p9_3 * cz3_gz);
-            let o87_gd = o87_gz.mul_add(z, o87_gx.mul_add(x, o87_gy * y));
-            out.put(349, o87_gd.neg_mul_add(x, o87_gx));
-            out.put(350, o87_gd.neg_mul_add(y, o87_gy));
-            out.put(351, o87_gd.neg_mul_add(z, o87_gz));
-            out.put(352, p9_2 * cz2);
-            let o88_gx = p9_2 * cz2_gx;
-            let o88_gy = p9_2 * cz2_gy;
-            let o88_gz = p9_2_gz.mul_add(cz2, p9_2 * cz2_gz);
-            let o88_gd = o88_gz.mul_add(z, o88_gx.mul_add(x, o88_gy * y));
-            out.put(353, o88_gd.neg_mul_add(x, o88_gx));
-            out.put(354, o88_gd.neg_mul_add(y, o88_gy));
-            out.put(355, o88_gd.neg_mul_add(z, o88_gz));
-            out.put(356, p9_1 * cz1);
-            let o89_gx = p9_1 * cz1_gx;
-            let o89_gy = V::splat(tok, 0.0);
-            let o89_gz = p9_1_gz.mul_add(cz1, p9_1 * cz1_gz);
-            let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
-            out.put(357, o89_gd.neg_mul_add(x, o89_gx));
-            out.put(358, o89_gd.neg_mul_add(y, o89_gy));
-            out.put(359, o89_gd.neg_mul_add(z, o89_gz));
-            out.put(360, p9_0 * sz);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
-            let o90_gz = p9_0_gz.mul_add(sz, p9_0 * sz_gz);
-            let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
-            out.put(361, o90_gd.neg_mul_add(x, o90_gx));
-            out.put(362, o90_gd.neg_mul_add(y, o90_gy));
-            out.put(363, o90_gd.neg_mul_add(z, o90_gz));
-            out.put(364, p9_1 * sz1);
-            let o91_gx = V::splat(tok, 0.0);
-            let o91_gy = p9_1 * sz1_gy;
-            let o91_gz = p9_1_gz.mul_add(sz1, p9_1 * sz1_gz);
-            let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
-            out.put(365, o91_gd.neg_mul_add(x, o91_gx));
-            out.put(366, o91_gd.neg_mul_add(y, o91_gy));
-            out.put(367, o91_gd.neg_mul_add(z, o91_gz));
-            out.put(368, p9_2 * sz2);
-            let o92_gx = p9_2 * sz2_gx;
-            let o92_gy = p9_2 * sz2_gy;
-            let o92_gz = p9_2_gz.mul_add(sz2, p9_2 * sz2_gz);
-            let o92_gd = o92_gz.mul_add(z, o92_gx.mul_add(x, o92_gy * y));
-            out.put(369, o92_gd.neg_mul_add(x, o92_gx));
-            out.put(370, o92_gd.neg_mul_add(y, o92_gy));
-            out.put(371, o92_gd.neg_mul_add(z, o92_gz));
-            out.put(372, p9_3 * sz3);
-            let o93_gx = p9_3 * sz3_gx;
-            let o93_gy = p9_3 * sz3_gy;
-            let o93_gz = p9_3_gz.mul_add(sz3, p9_3 * sz3_gz);
-            let o93_gd = o93_gz.mul_add(z, o93_gx.mul_add(x, o93_gy * y));
-            out.put(373, o93_gd.neg_mul_add(x, o93_gx));
-            out.put(374, o93_gd.neg_mul_add(y, o93_gy));
-            out.put(375, o93_gd.neg_mul_add(z, o93_gz));
-            out.put(376, p9_4 * sz4);
-            let o94_gx = p9_4 * sz4_gx;
-            let o94_gy = p9_4 * sz4_gy;
-            let o94_gz = p9_4_gz.mul_add(sz4, p9_4 * sz4_gz);
-            let o94_gd = o94_gz.mul_add(z, o94_gx.mul_add(x, o94_gy * y));
-            out.put(377, o94_gd.neg_mul_add(x, o94_gx));
-            out.put(378, o94_gd.neg_mul_add(y, o94_gy));
-            out.put(379, o94_gd.neg_mul_add(z, o94_gz));
-            out.put(380, p9_5 * sz5);
-            let o95_gx = p9_5 * sz5_gx;
-            let o95_gy = p9_5 * sz5_gy;
-            let o95_gz = p9_5_gz.mul_add(sz5, p9_5 * sz5_gz);
-            let o95_gd = o95_gz.mul_add(z, o95_gx.mul_add(x, o95_gy * y));
-            out.put(381, o95_gd.neg_mul_add(x, o95_gx));
-            out.put(382, o95_gd.neg_mul_add(y, o95_gy));
-            out.put(383, o95_gd.neg_mul_add(z, o95_gz));
-            out.put(384, p9_6 * sz6);
-            let o96_gx = p9_6 * sz6_gx;
-            let o96_gy = p9_6 * sz6_gy;
-            let o96_gz = p9_6_gz.mul_add(sz6, p9_6 * sz6_gz);
-            let o96_gd = o96_gz.mul_add(z, o96_gx.mul_add(x, o96_gy * y));
-            out.put(385, o96_gd.neg_mul_add(x, o96_gx));
-            out.put(386, o96_gd.neg_mul_add(y, o96_gy));
-            out.put(387, o96_gd.neg_mul_add(z, o96_gz));
-            out.put(388, p9_7 * sz7);
-            let o97_gx = p9_7 * sz7_gx;
-            let o97_gy = p9_7 * sz7_gy;
-            let o97_gz = p9_7_gz.mul_add(sz7, p9_7 * sz7_gz);
-            let o97_gd = o97_gz.mul_add(z, o97_gx.mul_add(x, o97_gy * y));
-            out.put(389, o97_gd.neg_mul_add(x, o97_gx));
-            out.put(390, o97_gd.neg_mul_add(y, o97_gy));
-            out.put(391, o97_gd.neg_mul_add(z, o97_gz));
-            out.put(392, p9_8 * sz8);
-            let o98_gx = p9_8 * sz8_gx;
-            let o98_gy = p9_8 * sz8_gy;
-            let o98_gz = p9_8_gz.mul_add(sz8, p9_8 * sz8_gz);
-            let o98_gd = o98_gz.mul_add(z, o98_gx.mul_add(x, o98_gy * y));
-            out.put(393, o98_gd.neg_mul_add(x, o98_gx));
-            out.put(394, o98_gd.neg_mul_add(y, o98_gy));
-            out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 766.8745746976648) * sz9);
-            let o99_gx = V::splat(tok, 766.8745746976648) * sz9_gx;
-            let o99_gy = V::splat(tok, 766.8745746976648) * sz9_gy;
-            let o99_gz = V::splat(tok, 766.8745746976648) * sz9_gz;
+            out.put(396, V::splat(tok, T::from_f64(766.8745746976648)) * sz9);
+            let o99_gx = V::splat(tok, T::from_f64(766.8745746976648)) * sz9_gx;
+            let o99_gy = V::splat(tok, T::from_f64(766.8745746976648)) * sz9_gy;
+            let o99_gz = V::splat(tok, T::from_f64(766.8745746976648)) * sz9_gz;
             let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
             out.put(397, o99_gd.neg_mul_add(x, o99_gx));
             out.put(398, o99_gd.neg_mul_add(y, o99_gy));
@@ -10931,20 +5789,22 @@ pub(crate) mod batch {
     }
     /// `makhotkin_orthogonal10`'s values and gradients.
     pub(crate) struct MakhotkinOrthogonalGradient10;
-    impl Body<f32> for MakhotkinOrthogonalGradient10 {
+    impl<T: Elem> Body<T> for MakhotkinOrthogonalGradient10 {
         const N: usize = 484;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
+            let r = (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
+            let r_gz = V::splat(tok, T::from_f64(0.5))
+                * (V::splat(tok, T::from_f64(1.0))
+                    - z / (V::splat(tok, T::from_f64(1.0)) + z))
+                / (V::splat(tok, T::from_f64(1.0)) + z)
+                / (z / (V::splat(tok, T::from_f64(1.0)) + z)).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -10952,7 +5812,7 @@ pub(crate) mod batch {
             let ys_gy = r;
             let ys_gz = y * r_gz;
             let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
+            let sz_gz = V::splat(tok, T::from_f64(0.5)) / z.sqrt();
             let cz1 = xs * sz;
             let cz1_gx = xs_gx * sz;
             let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
@@ -11112,606 +5972,740 @@ pub(crate) mod batch {
             let sz10_gx = s10_gx * sz;
             let sz10_gy = s10_gy * sz;
             let sz10_gz = s10_gz.mul_add(sz, s10 * sz_gz);
-            let p1_0 = V::splat(tok, 2.3936536).mul_add(z, -V::splat(tok, 1.5957692));
-            let p1_0_gz = V::splat(tok, 2.3936536);
-            let p2_0 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428917));
-            let p2_0_gz = V::splat(tok, 4.082483)
+            let p1_0 = V::splat(tok, T::from_f64(2.393653682408596))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p1_0_gz = V::splat(tok, T::from_f64(2.393653682408596));
+            let p2_0 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.5428916798921333)));
+            let p2_0_gz = V::splat(tok, T::from_f64(4.08248290463863))
                 .mul_add(
                     p1_0,
-                    (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.1773243)))
+                    (V::splat(tok, T::from_f64(4.08248290463863))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.1773242158072694))))
                         * p1_0_gz,
                 );
-            let p3_0 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.078461)))
-                .mul_add(p2_0, -(V::splat(tok, 0.98994946) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.98994946)
+            let p3_0 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0784609690826525))))
+                .mul_add(p2_0, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p1_0));
+            let p3_0_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p1_0_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p2_0,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.078461))) * p2_0_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0784609690826525)),
+                                )) * p2_0_gz,
                         ),
                 );
-            let p4_0 = (V::splat(tok, 4.0249224).mul_add(z, -V::splat(tok, 2.044405)))
-                .mul_add(p3_0, -(V::splat(tok, 0.99591) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.99591)
+            let p4_0 = (V::splat(tok, T::from_f64(4.024922359499621))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0444050079998077))))
+                .mul_add(p3_0, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p2_0));
+            let p4_0_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p2_0_gz,
-                    V::splat(tok, 4.0249224)
+                    V::splat(tok, T::from_f64(4.024922359499621))
                         .mul_add(
                             p3_0,
-                            (V::splat(tok, 4.0249224)
-                                .mul_add(z, -V::splat(tok, 2.044405))) * p3_0_gz,
+                            (V::splat(tok, T::from_f64(4.024922359499621))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0444050079998077)),
+                                )) * p3_0_gz,
                         ),
                 );
-            let p5_0 = (V::splat(tok, 4.016632).mul_add(z, -V::splat(tok, 2.0286021)))
-                .mul_add(p4_0, -(V::splat(tok, 0.99794024) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.99794024)
+            let p5_0 = (V::splat(tok, T::from_f64(4.016632088371218))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0286020648339487))))
+                .mul_add(p4_0, -(V::splat(tok, T::from_f64(0.9979402655783318)) * p3_0));
+            let p5_0_gz = V::splat(tok, T::from_f64(0.9979402655783318))
                 .neg_mul_add(
                     p3_0_gz,
-                    V::splat(tok, 4.016632)
+                    V::splat(tok, T::from_f64(4.016632088371218))
                         .mul_add(
                             p4_0,
-                            (V::splat(tok, 4.016632)
-                                .mul_add(z, -V::splat(tok, 2.0286021))) * p4_0_gz,
+                            (V::splat(tok, T::from_f64(4.016632088371218))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0286020648339487)),
+                                )) * p4_0_gz,
                         ),
                 );
-            let p6_0 = (V::splat(tok, 4.011887).mul_add(z, -V::splat(tok, 2.0199711)))
-                .mul_add(p5_0, -(V::splat(tok, 0.99881864) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.99881864)
+            let p6_0 = (V::splat(tok, T::from_f64(4.011887099014389))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                .mul_add(p5_0, -(V::splat(tok, T::from_f64(0.9988186646791559)) * p4_0));
+            let p6_0_gz = V::splat(tok, T::from_f64(0.9988186646791559))
                 .neg_mul_add(
                     p4_0_gz,
-                    V::splat(tok, 4.011887)
+                    V::splat(tok, T::from_f64(4.011887099014389))
                         .mul_add(
                             p5_0,
-                            (V::splat(tok, 4.011887)
-                                .mul_add(z, -V::splat(tok, 2.0199711))) * p5_0_gz,
+                            (V::splat(tok, T::from_f64(4.011887099014389))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.019971126776476))))
+                                * p5_0_gz,
                         ),
                 );
-            let p7_0 = (V::splat(tok, 4.008919).mul_add(z, -V::splat(tok, 2.0147386)))
-                .mul_add(p6_0, -(V::splat(tok, 0.99926007) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.99926007)
+            let p7_0 = (V::splat(tok, T::from_f64(4.008918628686366))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.014738592878276))))
+                .mul_add(p6_0, -(V::splat(tok, T::from_f64(0.9992600812897369)) * p5_0));
+            let p7_0_gz = V::splat(tok, T::from_f64(0.9992600812897369))
                 .neg_mul_add(
                     p5_0_gz,
-                    V::splat(tok, 4.008919)
+                    V::splat(tok, T::from_f64(4.008918628686366))
                         .mul_add(
                             p6_0,
-                            (V::splat(tok, 4.008919)
-                                .mul_add(z, -V::splat(tok, 2.0147386))) * p6_0_gz,
+                            (V::splat(tok, T::from_f64(4.008918628686366))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.014738592878276))))
+                                * p6_0_gz,
                         ),
                 );
-            let p8_0 = (V::splat(tok, 4.0069385).mul_add(z, -V::splat(tok, 2.0113258)))
-                .mul_add(p7_0, -(V::splat(tok, 0.99950606) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.99950606)
+            let p8_0 = (V::splat(tok, T::from_f64(4.006938426723769))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0113259553750686))))
+                .mul_add(p7_0, -(V::splat(tok, T::from_f64(0.9995060508466231)) * p6_0));
+            let p8_0_gz = V::splat(tok, T::from_f64(0.9995060508466231))
                 .neg_mul_add(
                     p6_0_gz,
-                    V::splat(tok, 4.0069385)
+                    V::splat(tok, T::from_f64(4.006938426723769))
                         .mul_add(
                             p7_0,
-                            (V::splat(tok, 4.0069385)
-                                .mul_add(z, -V::splat(tok, 2.0113258))) * p7_0_gz,
+                            (V::splat(tok, T::from_f64(4.006938426723769))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0113259553750686)),
+                                )) * p7_0_gz,
                         ),
                 );
-            let p9_0 = (V::splat(tok, 4.005552).mul_add(z, -V::splat(tok, 2.0089765)))
-                .mul_add(p8_0, -(V::splat(tok, 0.99965394) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.99965394)
+            let p9_0 = (V::splat(tok, T::from_f64(4.005551702879947))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0089763958716764))))
+                .mul_add(p8_0, -(V::splat(tok, T::from_f64(0.9996539193528472)) * p7_0));
+            let p9_0_gz = V::splat(tok, T::from_f64(0.9996539193528472))
                 .neg_mul_add(
                     p7_0_gz,
-                    V::splat(tok, 4.005552)
+                    V::splat(tok, T::from_f64(4.005551702879947))
                         .mul_add(
                             p8_0,
-                            (V::splat(tok, 4.005552)
-                                .mul_add(z, -V::splat(tok, 2.0089765))) * p8_0_gz,
+                            (V::splat(tok, T::from_f64(4.005551702879947))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0089763958716764)),
+                                )) * p8_0_gz,
                         ),
                 );
-            let p10_0 = (V::splat(tok, 4.004543).mul_add(z, -V::splat(tok, 2.0072896)))
-                .mul_add(p9_0, -(V::splat(tok, 0.9997482) * p8_0));
-            let p10_0_gz = V::splat(tok, 0.9997482)
+            let p10_0 = (V::splat(tok, T::from_f64(4.004542874831488))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.007289661569668))))
+                .mul_add(p9_0, -(V::splat(tok, T::from_f64(0.9997481425473215)) * p8_0));
+            let p10_0_gz = V::splat(tok, T::from_f64(0.9997481425473215))
                 .neg_mul_add(
                     p8_0_gz,
-                    V::splat(tok, 4.004543)
+                    V::splat(tok, T::from_f64(4.004542874831488))
                         .mul_add(
                             p9_0,
-                            (V::splat(tok, 4.004543)
-                                .mul_add(z, -V::splat(tok, 2.0072896))) * p9_0_gz,
+                            (V::splat(tok, T::from_f64(4.004542874831488))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.007289661569668))))
+                                * p9_0_gz,
                         ),
                 );
-            let p2_1 = V::splat(tok, 9.77205).mul_add(z, -V::splat(tok, 5.86323));
-            let p2_1_gz = V::splat(tok, 9.77205);
-            let p3_1 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084));
-            let p3_1_gz = V::splat(tok, 4.427189)
+            let p2_1 = V::splat(tok, T::from_f64(9.772050238058398))
+                .mul_add(z, -V::splat(tok, T::from_f64(5.863230142835039)));
+            let p2_1_gz = V::splat(tok, T::from_f64(9.772050238058398));
+            let p3_1 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
+                .mul_add(p2_1, -V::splat(tok, T::from_f64(1.7305084250638894)));
+            let p3_1_gz = V::splat(tok, T::from_f64(4.427188724235731))
                 .mul_add(
                     p2_1,
-                    (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.403331)))
+                    (V::splat(tok, T::from_f64(4.427188724235731))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.4033310217279684))))
                         * p2_1_gz,
                 );
-            let p4_1 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.2223356)))
-                .mul_add(p3_1, -(V::splat(tok, 0.95831484) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.95831484)
+            let p4_1 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2223355980148636))))
+                .mul_add(p3_1, -(V::splat(tok, T::from_f64(0.9583148474999099)) * p2_1));
+            let p4_1_gz = V::splat(tok, T::from_f64(0.9583148474999099))
                 .neg_mul_add(
                     p2_1_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p3_1,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.2223356))) * p3_1_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2223355980148636)),
+                                )) * p3_1_gz,
                         ),
                 );
-            let p5_1 = (V::splat(tok, 4.157609).mul_add(z, -V::splat(tok, 2.1417987)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799579) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799579)
+            let p5_1 = (V::splat(tok, T::from_f64(4.157609203101499))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                .mul_add(p4_1, -(V::splat(tok, T::from_f64(0.9799578870122228)) * p3_1));
+            let p5_1_gz = V::splat(tok, T::from_f64(0.9799578870122228))
                 .neg_mul_add(
                     p3_1_gz,
-                    V::splat(tok, 4.157609)
+                    V::splat(tok, T::from_f64(4.157609203101499))
                         .mul_add(
                             p4_1,
-                            (V::splat(tok, 4.157609)
-                                .mul_add(z, -V::splat(tok, 2.1417987))) * p4_1_gz,
+                            (V::splat(tok, T::from_f64(4.157609203101499))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.141798680385621))))
+                                * p4_1_gz,
                         ),
                 );
-            let p6_1 = (V::splat(tok, 4.110961).mul_add(z, -V::splat(tok, 2.0986025)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98878) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.98878)
+            let p6_1 = (V::splat(tok, T::from_f64(4.110960958218893))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9887800313584529)) * p4_1));
+            let p6_1_gz = V::splat(tok, T::from_f64(0.9887800313584529))
                 .neg_mul_add(
                     p4_1_gz,
-                    V::splat(tok, 4.110961)
+                    V::splat(tok, T::from_f64(4.110960958218893))
                         .mul_add(
                             p5_1,
-                            (V::splat(tok, 4.110961)
-                                .mul_add(z, -V::splat(tok, 2.0986025))) * p5_1_gz,
+                            (V::splat(tok, T::from_f64(4.110960958218893))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.098602447202652))))
+                                * p5_1_gz,
                         ),
                 );
-            let p7_1 = (V::splat(tok, 4.082483).mul_add(z, -V::splat(tok, 2.0726452)))
-                .mul_add(p6_1, -(V::splat(tok, 0.9930726) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.9930726)
+            let p7_1 = (V::splat(tok, T::from_f64(4.08248290463863))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0726451669703816))))
+                .mul_add(p6_1, -(V::splat(tok, T::from_f64(0.9930726528736966)) * p5_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.9930726528736966))
                 .neg_mul_add(
                     p5_1_gz,
-                    V::splat(tok, 4.082483)
+                    V::splat(tok, T::from_f64(4.08248290463863))
                         .mul_add(
                             p6_1,
-                            (V::splat(tok, 4.082483)
-                                .mul_add(z, -V::splat(tok, 2.0726452))) * p6_1_gz,
+                            (V::splat(tok, T::from_f64(4.08248290463863))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0726451669703816)),
+                                )) * p6_1_gz,
                         ),
                 );
-            let p8_1 = (V::splat(tok, 4.0637774).mul_add(z, -V::splat(tok, 2.0557933)))
-                .mul_add(p7_1, -(V::splat(tok, 0.9954181) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.9954181)
+            let p8_1 = (V::splat(tok, T::from_f64(4.063777271736939))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.055793208055157))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.9954180744075039)) * p6_1));
+            let p8_1_gz = V::splat(tok, T::from_f64(0.9954180744075039))
                 .neg_mul_add(
                     p6_1_gz,
-                    V::splat(tok, 4.0637774)
+                    V::splat(tok, T::from_f64(4.063777271736939))
                         .mul_add(
                             p7_1,
-                            (V::splat(tok, 4.0637774)
-                                .mul_add(z, -V::splat(tok, 2.0557933))) * p7_1_gz,
+                            (V::splat(tok, T::from_f64(4.063777271736939))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.055793208055157))))
+                                * p7_1_gz,
                         ),
                 );
-            let p9_1 = (V::splat(tok, 4.0508137).mul_add(z, -V::splat(tok, 2.0442185)))
-                .mul_add(p8_1, -(V::splat(tok, 0.99680996) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.99680996)
+            let p9_1 = (V::splat(tok, T::from_f64(4.050813610756598))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0442186332920294))))
+                .mul_add(p8_1, -(V::splat(tok, T::from_f64(0.9968099479588852)) * p7_1));
+            let p9_1_gz = V::splat(tok, T::from_f64(0.9968099479588852))
                 .neg_mul_add(
                     p7_1_gz,
-                    V::splat(tok, 4.0508137)
+                    V::splat(tok, T::from_f64(4.050813610756598))
                         .mul_add(
                             p8_1,
-                            (V::splat(tok, 4.0508137)
-                                .mul_add(z, -V::splat(tok, 2.0442185))) * p8_1_gz,
+                            (V::splat(tok, T::from_f64(4.050813610756598))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0442186332920294)),
+                                )) * p8_1_gz,
                         ),
                 );
-            let p10_1 = (V::splat(tok, 4.041452).mul_add(z, -V::splat(tok, 2.0359194)))
-                .mul_add(p9_1, -(V::splat(tok, 0.99768895) * p8_1));
-            let p10_1_gz = V::splat(tok, 0.99768895)
+            let p10_1 = (V::splat(tok, T::from_f64(4.041451884327381))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.035919370300259))))
+                .mul_add(p9_1, -(V::splat(tok, T::from_f64(0.9976889268851179)) * p8_1));
+            let p10_1_gz = V::splat(tok, T::from_f64(0.9976889268851179))
                 .neg_mul_add(
                     p8_1_gz,
-                    V::splat(tok, 4.041452)
+                    V::splat(tok, T::from_f64(4.041451884327381))
                         .mul_add(
                             p9_1,
-                            (V::splat(tok, 4.041452)
-                                .mul_add(z, -V::splat(tok, 2.0359194))) * p9_1_gz,
+                            (V::splat(tok, T::from_f64(4.041451884327381))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.035919370300259))))
+                                * p9_1_gz,
                         ),
                 );
-            let p3_2 = V::splat(tok, 24.977737).mul_add(z, -V::splat(tok, 14.272993));
-            let p3_2_gz = V::splat(tok, 24.977737);
-            let p4_2 = (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814));
-            let p4_2_gz = V::splat(tok, 4.8107023)
+            let p3_2 = V::splat(tok, T::from_f64(24.977737626138797))
+                .mul_add(z, -V::splat(tok, T::from_f64(14.27299292922217)));
+            let p3_2_gz = V::splat(tok, T::from_f64(24.977737626138797));
+            let p4_2 = (V::splat(tok, T::from_f64(4.810702354423639))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(3.6783814654971985)));
+            let p4_2_gz = V::splat(tok, T::from_f64(4.810702354423639))
                 .mul_add(
                     p3_2,
-                    (V::splat(tok, 4.8107023).mul_add(z, -V::splat(tok, 2.596252)))
+                    (V::splat(tok, T::from_f64(4.810702354423639))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.5962520642921225))))
                         * p3_2_gz,
                 );
-            let p5_2 = (V::splat(tok, 4.4907312).mul_add(z, -V::splat(tok, 2.358768)))
-                .mul_add(p4_2, -(V::splat(tok, 0.93348765) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.93348765)
+            let p5_2 = (V::splat(tok, T::from_f64(4.4907311951024935))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                .mul_add(p4_2, -(V::splat(tok, T::from_f64(0.9334876415650786)) * p3_2));
+            let p5_2_gz = V::splat(tok, T::from_f64(0.9334876415650786))
                 .neg_mul_add(
                     p3_2_gz,
-                    V::splat(tok, 4.4907312)
+                    V::splat(tok, T::from_f64(4.4907311951024935))
                         .mul_add(
                             p4_2,
-                            (V::splat(tok, 4.4907312)
-                                .mul_add(z, -V::splat(tok, 2.358768))) * p4_2_gz,
+                            (V::splat(tok, T::from_f64(4.4907311951024935))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.358767900457875))))
+                                * p4_2_gz,
                         ),
                 );
-            let p6_2 = (V::splat(tok, 4.3333335).mul_add(z, -V::splat(tok, 2.2424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505)
+            let p6_2 = (V::splat(tok, T::from_f64(4.333333333333333))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                .mul_add(p5_2, -(V::splat(tok, T::from_f64(0.9649505047327671)) * p4_2));
+            let p6_2_gz = V::splat(tok, T::from_f64(0.9649505047327671))
                 .neg_mul_add(
                     p4_2_gz,
-                    V::splat(tok, 4.3333335)
+                    V::splat(tok, T::from_f64(4.333333333333333))
                         .mul_add(
                             p5_2,
-                            (V::splat(tok, 4.3333335)
-                                .mul_add(z, -V::splat(tok, 2.2424242))) * p5_2_gz,
+                            (V::splat(tok, T::from_f64(4.333333333333333))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.242424242424242))))
+                                * p5_2_gz,
                         ),
                 );
-            let p7_2 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.175713)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9790709) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.9790709)
+            let p7_2 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1757131728816845))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.9790709277967581)) * p5_2));
+            let p7_2_gz = V::splat(tok, T::from_f64(0.9790709277967581))
                 .neg_mul_add(
                     p5_2_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p6_2,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.175713))) * p6_2_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1757131728816845)),
+                                )) * p6_2_gz,
                         ),
                 );
-            let p8_2 = (V::splat(tok, 4.1851106).mul_add(z, -V::splat(tok, 2.133586)))
-                .mul_add(p7_2, -(V::splat(tok, 0.98644006) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.98644006)
+            let p8_2 = (V::splat(tok, T::from_f64(4.185110693297313))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.133585843641767))))
+                .mul_add(p7_2, -(V::splat(tok, T::from_f64(0.9864400504156211)) * p6_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.9864400504156211))
                 .neg_mul_add(
                     p6_2_gz,
-                    V::splat(tok, 4.1851106)
+                    V::splat(tok, T::from_f64(4.185110693297313))
                         .mul_add(
                             p7_2,
-                            (V::splat(tok, 4.1851106)
-                                .mul_add(z, -V::splat(tok, 2.133586))) * p7_2_gz,
+                            (V::splat(tok, T::from_f64(4.185110693297313))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.133585843641767))))
+                                * p7_2_gz,
                         ),
                 );
-            let p9_2 = (V::splat(tok, 4.14614).mul_add(z, -V::splat(tok, 2.1051607)))
-                .mul_add(p8_2, -(V::splat(tok, 0.9906882) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.9906882)
+            let p9_2 = (V::splat(tok, T::from_f64(4.1461399144838555))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.105160823453103))))
+                .mul_add(p8_2, -(V::splat(tok, T::from_f64(0.9906882322429675)) * p7_2));
+            let p9_2_gz = V::splat(tok, T::from_f64(0.9906882322429675))
                 .neg_mul_add(
                     p7_2_gz,
-                    V::splat(tok, 4.14614)
+                    V::splat(tok, T::from_f64(4.1461399144838555))
                         .mul_add(
                             p8_2,
-                            (V::splat(tok, 4.14614)
-                                .mul_add(z, -V::splat(tok, 2.1051607))) * p8_2_gz,
+                            (V::splat(tok, T::from_f64(4.1461399144838555))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.105160823453103))))
+                                * p8_2_gz,
                         ),
                 );
-            let p10_2 = (V::splat(tok, 4.1184387).mul_add(z, -V::splat(tok, 2.085024)))
-                .mul_add(p9_2, -(V::splat(tok, 0.99331886) * p8_2));
-            let p10_2_gz = V::splat(tok, 0.99331886)
+            let p10_2 = (V::splat(tok, T::from_f64(4.118438837901865))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.0850241735743777))))
+                .mul_add(p9_2, -(V::splat(tok, T::from_f64(0.9933188273542768)) * p8_2));
+            let p10_2_gz = V::splat(tok, T::from_f64(0.9933188273542768))
                 .neg_mul_add(
                     p8_2_gz,
-                    V::splat(tok, 4.1184387)
+                    V::splat(tok, T::from_f64(4.118438837901865))
                         .mul_add(
                             p9_2,
-                            (V::splat(tok, 4.1184387)
-                                .mul_add(z, -V::splat(tok, 2.085024))) * p9_2_gz,
+                            (V::splat(tok, T::from_f64(4.118438837901865))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.0850241735743777)),
+                                )) * p9_2_gz,
                         ),
                 );
-            let p4_3 = V::splat(tok, 60.08023).mul_add(z, -V::splat(tok, 33.377907));
-            let p4_3_gz = V::splat(tok, 60.08023);
-            let p5_3 = (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
-                .mul_add(p4_3, -V::splat(tok, 7.69242));
-            let p5_3_gz = V::splat(tok, 5.1854496)
+            let p4_3 = V::splat(tok, T::from_f64(60.08023060312091))
+                .mul_add(z, -V::splat(tok, T::from_f64(33.37790589062273)));
+            let p4_3_gz = V::splat(tok, T::from_f64(60.08023060312091));
+            let p5_3 = (V::splat(tok, T::from_f64(5.185449728701348))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
+                .mul_add(p4_3, -V::splat(tok, T::from_f64(7.692420135339945)));
+            let p5_3_gz = V::splat(tok, T::from_f64(5.185449728701348))
                 .mul_add(
                     p4_3,
-                    (V::splat(tok, 5.1854496).mul_add(z, -V::splat(tok, 2.776049)))
+                    (V::splat(tok, T::from_f64(5.185449728701348))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.776048844658298))))
                         * p4_3_gz,
                 );
-            let p6_3 = (V::splat(tok, 4.7469287).mul_add(z, -V::splat(tok, 2.489648)))
-                .mul_add(p5_3, -(V::splat(tok, 0.91543245) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.91543245)
+            let p6_3 = (V::splat(tok, T::from_f64(4.74692883171144))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                .mul_add(p5_3, -(V::splat(tok, T::from_f64(0.9154324272853894)) * p4_3));
+            let p6_3_gz = V::splat(tok, T::from_f64(0.9154324272853894))
                 .neg_mul_add(
                     p4_3_gz,
-                    V::splat(tok, 4.7469287)
+                    V::splat(tok, T::from_f64(4.74692883171144))
                         .mul_add(
                             p5_3,
-                            (V::splat(tok, 4.7469287)
-                                .mul_add(z, -V::splat(tok, 2.489648))) * p5_3_gz,
+                            (V::splat(tok, T::from_f64(4.74692883171144))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.489647988659846))))
+                                * p5_3_gz,
                         ),
                 );
-            let p7_3 = (V::splat(tok, 4.5226703).mul_add(z, -V::splat(tok, 2.3425112)))
-                .mul_add(p6_3, -(V::splat(tok, 0.9527571) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.9527571)
+            let p7_3 = (V::splat(tok, T::from_f64(4.522670168666455))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.342511215565702))))
+                .mul_add(p6_3, -(V::splat(tok, T::from_f64(0.9527571044362736)) * p5_3));
+            let p7_3_gz = V::splat(tok, T::from_f64(0.9527571044362736))
                 .neg_mul_add(
                     p5_3_gz,
-                    V::splat(tok, 4.5226703)
+                    V::splat(tok, T::from_f64(4.522670168666455))
                         .mul_add(
                             p6_3,
-                            (V::splat(tok, 4.5226703)
-                                .mul_add(z, -V::splat(tok, 2.3425112))) * p6_3_gz,
+                            (V::splat(tok, T::from_f64(4.522670168666455))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.342511215565702))))
+                                * p6_3_gz,
                         ),
                 );
-            let p8_3 = (V::splat(tok, 4.389381).mul_add(z, -V::splat(tok, 2.254937)))
-                .mul_add(p7_3, -(V::splat(tok, 0.97052866) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.97052866)
+            let p8_3 = (V::splat(tok, T::from_f64(4.389381125701739))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.2549369704585405))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.9705286837213652)) * p6_3));
+            let p8_3_gz = V::splat(tok, T::from_f64(0.9705286837213652))
                 .neg_mul_add(
                     p6_3_gz,
-                    V::splat(tok, 4.389381)
+                    V::splat(tok, T::from_f64(4.389381125701739))
                         .mul_add(
                             p7_3,
-                            (V::splat(tok, 4.389381)
-                                .mul_add(z, -V::splat(tok, 2.254937))) * p7_3_gz,
+                            (V::splat(tok, T::from_f64(4.389381125701739))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.2549369704585405)),
+                                )) * p7_3_gz,
                         ),
                 );
-            let p9_3 = (V::splat(tok, 4.302653).mul_add(z, -V::splat(tok, 2.1979496)))
-                .mul_add(p8_3, -(V::splat(tok, 0.9802413) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.9802413)
+            let p9_3 = (V::splat(tok, T::from_f64(4.302652729749464))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.1979495368689212))))
+                .mul_add(p8_3, -(V::splat(tok, T::from_f64(0.9802413156960915)) * p7_3));
+            let p9_3_gz = V::splat(tok, T::from_f64(0.9802413156960915))
                 .neg_mul_add(
                     p7_3_gz,
-                    V::splat(tok, 4.302653)
+                    V::splat(tok, T::from_f64(4.302652729749464))
                         .mul_add(
                             p8_3,
-                            (V::splat(tok, 4.302653)
-                                .mul_add(z, -V::splat(tok, 2.1979496))) * p8_3_gz,
+                            (V::splat(tok, T::from_f64(4.302652729749464))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.1979495368689212)),
+                                )) * p8_3_gz,
                         ),
                 );
-            let p10_3 = (V::splat(tok, 4.2426405).mul_add(z, -V::splat(tok, 2.1585364)))
-                .mul_add(p9_3, -(V::splat(tok, 0.98605233) * p8_3));
-            let p10_3_gz = V::splat(tok, 0.98605233)
+            let p10_3 = (V::splat(tok, T::from_f64(4.242640687119285))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.158536489937882))))
+                .mul_add(p9_3, -(V::splat(tok, T::from_f64(0.9860523155365892)) * p8_3));
+            let p10_3_gz = V::splat(tok, T::from_f64(0.9860523155365892))
                 .neg_mul_add(
                     p8_3_gz,
-                    V::splat(tok, 4.2426405)
+                    V::splat(tok, T::from_f64(4.242640687119285))
                         .mul_add(
                             p9_3,
-                            (V::splat(tok, 4.2426405)
-                                .mul_add(z, -V::splat(tok, 2.1585364))) * p9_3_gz,
+                            (V::splat(tok, T::from_f64(4.242640687119285))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.158536489937882))))
+                                * p9_3_gz,
                         ),
                 );
-            let p5_4 = V::splat(tok, 139.32628).mul_add(z, -V::splat(tok, 75.99615));
-            let p5_4_gz = V::splat(tok, 139.32628);
-            let p6_4 = (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
-                .mul_add(p5_4, -V::splat(tok, 15.956942));
-            let p6_4_gz = V::splat(tok, 5.5432186)
+            let p5_4 = V::splat(tok, T::from_f64(139.32627210627683))
+                .mul_add(z, -V::splat(tok, T::from_f64(75.99614842160554)));
+            let p5_4_gz = V::splat(tok, T::from_f64(139.32627210627683));
+            let p6_4 = (V::splat(tok, T::from_f64(5.5432186252458715))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(15.956941870363387)));
+            let p6_4_gz = V::splat(tok, T::from_f64(5.5432186252458715))
                 .mul_add(
                     p5_4,
-                    (V::splat(tok, 5.5432186).mul_add(z, -V::splat(tok, 2.9460464)))
+                    (V::splat(tok, T::from_f64(5.5432186252458715))
+                        .mul_add(z, -V::splat(tok, T::from_f64(2.946046262368435))))
                         * p5_4_gz,
                 );
-            let p7_4 = (V::splat(tok, 5.0).mul_add(z, -V::splat(tok, 2.6153846)))
-                .mul_add(p6_4, -(V::splat(tok, 0.90200305) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.90200305)
+            let p7_4 = (V::splat(tok, T::from_f64(5.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.6153846153846154))))
+                .mul_add(p6_4, -(V::splat(tok, T::from_f64(0.9020030307352749)) * p5_4));
+            let p7_4_gz = V::splat(tok, T::from_f64(0.9020030307352749))
                 .neg_mul_add(
                     p5_4_gz,
-                    V::splat(tok, 5.0)
+                    V::splat(tok, T::from_f64(5.0))
                         .mul_add(
                             p6_4,
-                            (V::splat(tok, 5.0).mul_add(z, -V::splat(tok, 2.6153846)))
-                                * p6_4_gz,
+                            (V::splat(tok, T::from_f64(5.0))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.6153846153846154)),
+                                )) * p6_4_gz,
                         ),
                 );
-            let p8_4 = (V::splat(tok, 4.7149515).mul_add(z, -V::splat(tok, 2.440681)))
-                .mul_add(p7_4, -(V::splat(tok, 0.94299036) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.94299036)
+            let p8_4 = (V::splat(tok, T::from_f64(4.714951667914447))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.440680863391008))))
+                .mul_add(p7_4, -(V::splat(tok, T::from_f64(0.9429903335828895)) * p6_4));
+            let p8_4_gz = V::splat(tok, T::from_f64(0.9429903335828895))
                 .neg_mul_add(
                     p6_4_gz,
-                    V::splat(tok, 4.7149515)
+                    V::splat(tok, T::from_f64(4.714951667914447))
                         .mul_add(
                             p7_4,
-                            (V::splat(tok, 4.7149515)
-                                .mul_add(z, -V::splat(tok, 2.440681))) * p7_4_gz,
+                            (V::splat(tok, T::from_f64(4.714951667914447))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.440680863391008))))
+                                * p7_4_gz,
                         ),
                 );
-            let p9_4 = (V::splat(tok, 4.5418687).mul_add(z, -V::splat(tok, 2.334211)))
-                .mul_add(p8_4, -(V::splat(tok, 0.96329063) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.96329063)
+            let p9_4 = (V::splat(tok, T::from_f64(4.541868715470696))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.334211166464816))))
+                .mul_add(p8_4, -(V::splat(tok, T::from_f64(0.9632906200032564)) * p7_4));
+            let p9_4_gz = V::splat(tok, T::from_f64(0.9632906200032564))
                 .neg_mul_add(
                     p7_4_gz,
-                    V::splat(tok, 4.5418687)
+                    V::splat(tok, T::from_f64(4.541868715470696))
                         .mul_add(
                             p8_4,
-                            (V::splat(tok, 4.5418687)
-                                .mul_add(z, -V::splat(tok, 2.334211))) * p8_4_gz,
+                            (V::splat(tok, T::from_f64(4.541868715470696))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.334211166464816))))
+                                * p8_4_gz,
                         ),
                 );
-            let p10_4 = (V::splat(tok, 4.427189).mul_add(z, -V::splat(tok, 2.263525)))
-                .mul_add(p9_4, -(V::splat(tok, 0.97475046) * p8_4));
-            let p10_4_gz = V::splat(tok, 0.97475046)
+            let p10_4 = (V::splat(tok, T::from_f64(4.427188724235731))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.263525062015261))))
+                .mul_add(p9_4, -(V::splat(tok, T::from_f64(0.9747504830237965)) * p8_4));
+            let p10_4_gz = V::splat(tok, T::from_f64(0.9747504830237965))
                 .neg_mul_add(
                     p8_4_gz,
-                    V::splat(tok, 4.427189)
+                    V::splat(tok, T::from_f64(4.427188724235731))
                         .mul_add(
                             p9_4,
-                            (V::splat(tok, 4.427189)
-                                .mul_add(z, -V::splat(tok, 2.263525))) * p9_4_gz,
+                            (V::splat(tok, T::from_f64(4.427188724235731))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.263525062015261))))
+                                * p9_4_gz,
                         ),
                 );
-            let p6_5 = V::splat(tok, 315.2967).mul_add(z, -V::splat(tok, 169.77513));
-            let p6_5_gz = V::splat(tok, 315.2967);
-            let p7_5 = (V::splat(tok, 5.883484).mul_add(z, -V::splat(tok, 3.1076865)))
-                .mul_add(p6_5, -V::splat(tok, 32.929756));
-            let p7_5_gz = V::splat(tok, 5.883484)
+            let p6_5 = V::splat(tok, T::from_f64(315.2966811969832))
+                .mul_add(z, -V::splat(tok, T::from_f64(169.7751360291448)));
+            let p6_5_gz = V::splat(tok, T::from_f64(315.2966811969832));
+            let p7_5 = (V::splat(tok, T::from_f64(5.883484054145521))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.1076864491127623))))
+                .mul_add(p6_5, -V::splat(tok, T::from_f64(32.92975732806132)));
+            let p7_5_gz = V::splat(tok, T::from_f64(5.883484054145521))
                 .mul_add(
                     p6_5,
-                    (V::splat(tok, 5.883484).mul_add(z, -V::splat(tok, 3.1076865)))
+                    (V::splat(tok, T::from_f64(5.883484054145521))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.1076864491127623))))
                         * p6_5_gz,
                 );
-            let p8_5 = (V::splat(tok, 5.246314).mul_add(z, -V::splat(tok, 2.7363126)))
-                .mul_add(p7_5, -(V::splat(tok, 0.8917019) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.8917019)
+            let p8_5 = (V::splat(tok, T::from_f64(5.246313898711125))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.7363127393277633))))
+                .mul_add(p7_5, -(V::splat(tok, T::from_f64(0.8917018981320356)) * p6_5));
+            let p8_5_gz = V::splat(tok, T::from_f64(0.8917018981320356))
                 .neg_mul_add(
                     p6_5_gz,
-                    V::splat(tok, 5.246314)
+                    V::splat(tok, T::from_f64(5.246313898711125))
                         .mul_add(
                             p7_5,
-                            (V::splat(tok, 5.246314)
-                                .mul_add(z, -V::splat(tok, 2.7363126))) * p7_5_gz,
+                            (V::splat(tok, T::from_f64(5.246313898711125))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.7363127393277633)),
+                                )) * p7_5_gz,
                         ),
                 );
-            let p9_5 = (V::splat(tok, 4.905779).mul_add(z, -V::splat(tok, 2.5364244)))
-                .mul_add(p8_5, -(V::splat(tok, 0.9350906) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.9350906)
+            let p9_5 = (V::splat(tok, T::from_f64(4.905778905196061))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.53642438751623))))
+                .mul_add(p8_5, -(V::splat(tok, T::from_f64(0.9350906178910257)) * p7_5));
+            let p9_5_gz = V::splat(tok, T::from_f64(0.9350906178910257))
                 .neg_mul_add(
                     p7_5_gz,
-                    V::splat(tok, 4.905779)
+                    V::splat(tok, T::from_f64(4.905778905196061))
                         .mul_add(
                             p8_5,
-                            (V::splat(tok, 4.905779)
-                                .mul_add(z, -V::splat(tok, 2.5364244))) * p8_5_gz,
+                            (V::splat(tok, T::from_f64(4.905778905196061))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.53642438751623))))
+                                * p8_5_gz,
                         ),
                 );
-            let p10_5 = (V::splat(tok, 4.6957426).mul_add(z, -V::splat(tok, 2.4125996)))
-                .mul_add(p9_5, -(V::splat(tok, 0.957186) * p8_5));
-            let p10_5_gz = V::splat(tok, 0.957186)
+            let p10_5 = (V::splat(tok, T::from_f64(4.695742752749559))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.4125996599339836))))
+                .mul_add(p9_5, -(V::splat(tok, T::from_f64(0.9571859726038532)) * p8_5));
+            let p10_5_gz = V::splat(tok, T::from_f64(0.9571859726038532))
                 .neg_mul_add(
                     p8_5_gz,
-                    V::splat(tok, 4.6957426)
+                    V::splat(tok, T::from_f64(4.695742752749559))
                         .mul_add(
                             p9_5,
-                            (V::splat(tok, 4.6957426)
-                                .mul_add(z, -V::splat(tok, 2.4125996))) * p9_5_gz,
+                            (V::splat(tok, T::from_f64(4.695742752749559))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.4125996599339836)),
+                                )) * p9_5_gz,
                         ),
                 );
-            let p7_6 = V::splat(tok, 701.1403).mul_add(z, -V::splat(tok, 373.94153));
-            let p7_6_gz = V::splat(tok, 701.1403);
-            let p8_6 = (V::splat(tok, 6.2075224).mul_add(z, -V::splat(tok, 3.2619922)))
-                .mul_add(p7_6, -V::splat(tok, 67.70313));
-            let p8_6_gz = V::splat(tok, 6.2075224)
+            let p7_6 = V::splat(tok, T::from_f64(701.1403484483305))
+                .mul_add(z, -V::splat(tok, T::from_f64(373.94151917244295)));
+            let p7_6_gz = V::splat(tok, T::from_f64(701.1403484483305));
+            let p8_6 = (V::splat(tok, T::from_f64(6.207522318391883))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.261992120252989))))
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(67.70313450939224)));
+            let p8_6_gz = V::splat(tok, T::from_f64(6.207522318391883))
                 .mul_add(
                     p7_6,
-                    (V::splat(tok, 6.2075224).mul_add(z, -V::splat(tok, 3.2619922)))
+                    (V::splat(tok, T::from_f64(6.207522318391883))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.261992120252989))))
                         * p7_6_gz,
                 );
-            let p9_6 = (V::splat(tok, 5.4848275).mul_add(z, -V::splat(tok, 2.8527896)))
-                .mul_add(p8_6, -(V::splat(tok, 0.8835776) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.8835776)
+            let p9_6 = (V::splat(tok, T::from_f64(5.484827557301445))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.8527895654075626))))
+                .mul_add(p8_6, -(V::splat(tok, T::from_f64(0.8835775815176354)) * p7_6));
+            let p9_6_gz = V::splat(tok, T::from_f64(0.8835775815176354))
                 .neg_mul_add(
                     p7_6_gz,
-                    V::splat(tok, 5.4848275)
+                    V::splat(tok, T::from_f64(5.484827557301445))
                         .mul_add(
                             p8_6,
-                            (V::splat(tok, 5.4848275)
-                                .mul_add(z, -V::splat(tok, 2.8527896))) * p8_6_gz,
+                            (V::splat(tok, T::from_f64(5.484827557301445))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.8527895654075626)),
+                                )) * p8_6_gz,
                         ),
                 );
-            let p10_6 = (V::splat(tok, 5.093248).mul_add(z, -V::splat(tok, 2.6295967)))
-                .mul_add(p9_6, -(V::splat(tok, 0.9286068) * p8_6));
-            let p10_6_gz = V::splat(tok, 0.9286068)
+            let p10_6 = (V::splat(tok, T::from_f64(5.093248125762992))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.6295967767097155))))
+                .mul_add(p9_6, -(V::splat(tok, T::from_f64(0.9286067925659434)) * p8_6));
+            let p10_6_gz = V::splat(tok, T::from_f64(0.9286067925659434))
                 .neg_mul_add(
                     p8_6_gz,
-                    V::splat(tok, 5.093248)
+                    V::splat(tok, T::from_f64(5.093248125762992))
                         .mul_add(
                             p9_6,
-                            (V::splat(tok, 5.093248)
-                                .mul_add(z, -V::splat(tok, 2.6295967))) * p9_6_gz,
+                            (V::splat(tok, T::from_f64(5.093248125762992))
+                                .mul_add(
+                                    z,
+                                    -V::splat(tok, T::from_f64(2.6295967767097155)),
+                                )) * p9_6_gz,
                         ),
                 );
-            let p8_7 = V::splat(tok, 1538.7861).mul_add(z, -V::splat(tok, 814.6515));
-            let p8_7_gz = V::splat(tok, 1538.7861);
-            let p9_7 = (V::splat(tok, 6.5169463).mul_add(z, -V::splat(tok, 3.4097953)))
-                .mul_add(p8_7, -V::splat(tok, 138.79843));
-            let p9_7_gz = V::splat(tok, 6.5169463)
+            let p8_7 = V::splat(tok, T::from_f64(1538.7861059735212))
+                .mul_add(z, -V::splat(tok, T::from_f64(814.6514678683347)));
+            let p8_7_gz = V::splat(tok, T::from_f64(1538.7861059735212));
+            let p9_7 = (V::splat(tok, T::from_f64(6.516946235415336))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.409795398715764))))
+                .mul_add(p8_7, -V::splat(tok, T::from_f64(138.79842658039533)));
+            let p9_7_gz = V::splat(tok, T::from_f64(6.516946235415336))
                 .mul_add(
                     p8_7,
-                    (V::splat(tok, 6.5169463).mul_add(z, -V::splat(tok, 3.4097953)))
+                    (V::splat(tok, T::from_f64(6.516946235415336))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.409795398715764))))
                         * p8_7_gz,
                 );
-            let p10_7 = (V::splat(tok, 5.715476).mul_add(z, -V::splat(tok, 2.9651718)))
-                .mul_add(p9_7, -(V::splat(tok, 0.8770175) * p8_7));
-            let p10_7_gz = V::splat(tok, 0.8770175)
+            let p10_7 = (V::splat(tok, T::from_f64(5.715476066494082))
+                .mul_add(z, -V::splat(tok, T::from_f64(2.965171793895426))))
+                .mul_add(p9_7, -(V::splat(tok, T::from_f64(0.8770175263122798)) * p8_7));
+            let p10_7_gz = V::splat(tok, T::from_f64(0.8770175263122798))
                 .neg_mul_add(
                     p8_7_gz,
-                    V::splat(tok, 5.715476)
+                    V::splat(tok, T::from_f64(5.715476066494082))
                         .mul_add(
                             p9_7,
-                            (V::splat(tok, 5.715476)
-                                .mul_add(z, -V::splat(tok, 2.9651718))) * p9_7_gz,
+                            (V::splat(tok, T::from_f64(5.715476066494082))
+                                .mul_add(z, -V::splat(tok, T::from_f64(2.965171793895426))))
+                                * p9_7_gz,
                         ),
                 );
-            let p9_8 = V::splat(tok, 3342.7288).mul_add(z, -V::splat(tok, 1759.3309));
-            let p9_8_gz = V::splat(tok, 3342.7288);
-            let p10_8 = (V::splat(tok, 6.8132997).mul_add(z, -V::splat(tok, 3.5517952)))
-                .mul_add(p9_8, -V::splat(tok, 283.89905));
-            let p10_8_gz = V::splat(tok, 6.8132997)
+            let p9_8 = V::splat(tok, T::from_f64(3342.7287734778547))
+                .mul_add(z, -V::splat(tok, T::from_f64(1759.3309334093972)));
+            let p9_8_gz = V::splat(tok, T::from_f64(3342.7287734778547));
+            let p10_8 = (V::splat(tok, T::from_f64(6.813299687492027))
+                .mul_add(z, -V::splat(tok, T::from_f64(3.55179532581038))))
+                .mul_add(p9_8, -V::splat(tok, T::from_f64(283.89905286615715)));
+            let p10_8_gz = V::splat(tok, T::from_f64(6.813299687492027))
                 .mul_add(
                     p9_8,
-                    (V::splat(tok, 6.8132997).mul_add(z, -V::splat(tok, 3.5517952)))
+                    (V::splat(tok, T::from_f64(6.813299687492027))
+                        .mul_add(z, -V::splat(tok, T::from_f64(3.55179532581038))))
                         * p9_8_gz,
                 );
-            let p10_9 = V::splat(tok, 7202.0913).mul_add(z, -V::splat(tok, 3772.5242));
-            let p10_9_gz = V::splat(tok, 7202.0913);
-            out.put(0, V::splat(tok, 0.5641896) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641896) * sz_gz;
+            let p10_9 = V::splat(tok, T::from_f64(7202.091452808919))
+                .mul_add(z, -V::splat(tok, T::from_f64(3772.524094328481)));
+            let p10_9_gz = V::splat(tok, T::from_f64(7202.091452808919));
+            out.put(0, V::splat(tok, T::from_f64(0.5641895835477563)) * sz);
+            let o0_gx = V::splat(tok, T::from_f64(0.0));
+            let o0_gy = V::splat(tok, T::from_f64(0.0));
+            let o0_gz = V::splat(tok, T::from_f64(0.5641895835477563)) * sz_gz;
             let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
             out.put(1, o0_gd.neg_mul_add(x, o0_gx));
             out.put(2, o0_gd.neg_mul_add(y, o0_gy));
             out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544101) * cz1);
-            let o1_gx = V::splat(tok, 1.9544101) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544101) * cz1_gz;
+            out.put(4, V::splat(tok, T::from_f64(1.9544100476116797)) * cz1);
+            let o1_gx = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gx;
+            let o1_gy = V::splat(tok, T::from_f64(0.0));
+            let o1_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * cz1_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544101) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544101) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544101) * sz1_gz;
+            out.put(12, V::splat(tok, T::from_f64(1.9544100476116797)) * sz1);
+            let o3_gx = V::splat(tok, T::from_f64(0.0));
+            let o3_gy = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gy;
+            let o3_gz = V::splat(tok, T::from_f64(1.9544100476116797)) * sz1_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370194) * cz2);
-            let o4_gx = V::splat(tok, 4.370194) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370194) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370194) * cz2_gz;
+            out.put(16, V::splat(tok, T::from_f64(4.370193722368317)) * cz2);
+            let o4_gx = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(4.370193722368317)) * cz2_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * cz1);
             let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
+            let o5_gy = V::splat(tok, T::from_f64(0.0));
             let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p2_1 * sz1_gy;
             let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370194) * sz2);
-            let o8_gx = V::splat(tok, 4.370194) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370194) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370194) * sz2_gz;
+            out.put(32, V::splat(tok, T::from_f64(4.370193722368317)) * sz2);
+            let o8_gx = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(4.370193722368317)) * sz2_gz;
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440698) * cz3);
-            let o9_gx = V::splat(tok, 9.440698) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440698) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440698) * cz3_gz;
+            out.put(36, V::splat(tok, T::from_f64(9.440697438826296)) * cz3);
+            let o9_gx = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(9.440697438826296)) * cz3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -11726,22 +6720,22 @@ pub(crate) mod batch {
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * cz1);
             let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
+            let o11_gy = V::splat(tok, T::from_f64(0.0));
             let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
             out.put(45, o11_gd.neg_mul_add(x, o11_gx));
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
             out.put(50, o12_gd.neg_mul_add(y, o12_gy));
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
+            let o13_gx = V::splat(tok, T::from_f64(0.0));
             let o13_gy = p3_1 * sz1_gy;
             let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
@@ -11756,18 +6750,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440698) * sz3);
-            let o15_gx = V::splat(tok, 9.440698) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440698) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440698) * sz3_gz;
+            out.put(60, V::splat(tok, T::from_f64(9.440697438826296)) * sz3);
+            let o15_gx = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gx;
+            let o15_gy = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(9.440697438826296)) * sz3_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743) * cz4);
-            let o16_gx = V::splat(tok, 20.026743) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743) * cz4_gz;
+            out.put(64, V::splat(tok, T::from_f64(20.026743534373637)) * cz4);
+            let o16_gx = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(20.026743534373637)) * cz4_gz;
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -11790,22 +6784,22 @@ pub(crate) mod batch {
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * cz1);
             let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
+            let o19_gy = V::splat(tok, T::from_f64(0.0));
             let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
+            let o21_gx = V::splat(tok, T::from_f64(0.0));
             let o21_gy = p4_1 * sz1_gy;
             let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
@@ -11828,18 +6822,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743) * sz4);
-            let o24_gx = V::splat(tok, 20.026743) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743) * sz4_gz;
+            out.put(96, V::splat(tok, T::from_f64(20.026743534373637)) * sz4);
+            let o24_gx = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(20.026743534373637)) * sz4_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.008453) * cz5);
-            let o25_gx = V::splat(tok, 42.008453) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.008453) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.008453) * cz5_gz;
+            out.put(100, V::splat(tok, T::from_f64(42.00845163777089)) * cz5);
+            let o25_gx = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gx;
+            let o25_gy = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(42.00845163777089)) * cz5_gz;
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -11870,22 +6864,22 @@ pub(crate) mod batch {
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * cz1);
             let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
+            let o29_gy = V::splat(tok, T::from_f64(0.0));
             let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
             out.put(117, o29_gd.neg_mul_add(x, o29_gx));
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p5_1 * sz1_gy;
             let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -11916,18 +6910,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.008453) * sz5);
-            let o35_gx = V::splat(tok, 42.008453) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.008453) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.008453) * sz5_gz;
+            out.put(140, V::splat(tok, T::from_f64(42.00845163777089)) * sz5);
+            let o35_gx = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gx;
+            let o35_gy = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(42.00845163777089)) * sz5_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756) * cz6);
-            let o36_gx = V::splat(tok, 87.44756) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756) * cz6_gz;
+            out.put(144, V::splat(tok, T::from_f64(87.44756546456503)) * cz6);
+            let o36_gx = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(87.44756546456503)) * cz6_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -11966,22 +6960,22 @@ pub(crate) mod batch {
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * cz1);
             let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
+            let o41_gy = V::splat(tok, T::from_f64(0.0));
             let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
             out.put(165, o41_gd.neg_mul_add(x, o41_gx));
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
             out.put(170, o42_gd.neg_mul_add(y, o42_gy));
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
+            let o43_gx = V::splat(tok, T::from_f64(0.0));
             let o43_gy = p6_1 * sz1_gy;
             let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
@@ -12020,18 +7014,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756) * sz6);
-            let o48_gx = V::splat(tok, 87.44756) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756) * sz6_gz;
+            out.put(192, V::splat(tok, T::from_f64(87.44756546456503)) * sz6);
+            let o48_gx = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(87.44756546456503)) * sz6_gz;
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 181.03366) * cz7);
-            let o49_gx = V::splat(tok, 181.03366) * cz7_gx;
-            let o49_gy = V::splat(tok, 181.03366) * cz7_gy;
-            let o49_gz = V::splat(tok, 181.03366) * cz7_gz;
+            out.put(196, V::splat(tok, T::from_f64(181.03365952629662)) * cz7);
+            let o49_gx = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gx;
+            let o49_gy = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(181.03365952629662)) * cz7_gz;
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -12078,22 +7072,22 @@ pub(crate) mod batch {
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * cz1);
             let o55_gx = p7_1 * cz1_gx;
-            let o55_gy = V::splat(tok, 0.0);
+            let o55_gy = V::splat(tok, T::from_f64(0.0));
             let o55_gz = p7_1_gz.mul_add(cz1, p7_1 * cz1_gz);
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0 * sz);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz.mul_add(sz, p7_0 * sz_gz);
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
             out.put(226, o56_gd.neg_mul_add(y, o56_gy));
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * sz1);
-            let o57_gx = V::splat(tok, 0.0);
+            let o57_gx = V::splat(tok, T::from_f64(0.0));
             let o57_gy = p7_1 * sz1_gy;
             let o57_gz = p7_1_gz.mul_add(sz1, p7_1 * sz1_gz);
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
@@ -12140,18 +7134,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 181.03366) * sz7);
-            let o63_gx = V::splat(tok, 181.03366) * sz7_gx;
-            let o63_gy = V::splat(tok, 181.03366) * sz7_gy;
-            let o63_gz = V::splat(tok, 181.03366) * sz7_gz;
+            out.put(252, V::splat(tok, T::from_f64(181.03365952629662)) * sz7);
+            let o63_gx = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gx;
+            let o63_gy = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(181.03365952629662)) * sz7_gz;
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 373.21045) * cz8);
-            let o64_gx = V::splat(tok, 373.21045) * cz8_gx;
-            let o64_gy = V::splat(tok, 373.21045) * cz8_gy;
-            let o64_gz = V::splat(tok, 373.21045) * cz8_gz;
+            out.put(256, V::splat(tok, T::from_f64(373.2104500095129)) * cz8);
+            let o64_gx = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(373.2104500095129)) * cz8_gz;
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -12206,22 +7200,22 @@ pub(crate) mod batch {
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * cz1);
             let o71_gx = p8_1 * cz1_gx;
-            let o71_gy = V::splat(tok, 0.0);
+            let o71_gy = V::splat(tok, T::from_f64(0.0));
             let o71_gz = p8_1_gz.mul_add(cz1, p8_1 * cz1_gz);
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
             out.put(285, o71_gd.neg_mul_add(x, o71_gx));
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0 * sz);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz.mul_add(sz, p8_0 * sz_gz);
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
             out.put(290, o72_gd.neg_mul_add(y, o72_gy));
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * sz1);
-            let o73_gx = V::splat(tok, 0.0);
+            let o73_gx = V::splat(tok, T::from_f64(0.0));
             let o73_gy = p8_1 * sz1_gy;
             let o73_gz = p8_1_gz.mul_add(sz1, p8_1 * sz1_gz);
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
@@ -12276,18 +7270,18 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 373.21045) * sz8);
-            let o80_gx = V::splat(tok, 373.21045) * sz8_gx;
-            let o80_gy = V::splat(tok, 373.21045) * sz8_gy;
-            let o80_gz = V::splat(tok, 373.21045) * sz8_gz;
+            out.put(320, V::splat(tok, T::from_f64(373.2104500095129)) * sz8);
+            let o80_gx = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(373.2104500095129)) * sz8_gz;
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
             out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 766.8746) * cz9);
-            let o81_gx = V::splat(tok, 766.8746) * cz9_gx;
-            let o81_gy = V::splat(tok, 766.8746) * cz9_gy;
-            let o81_gz = V::splat(tok, 766.8746) * cz9_gz;
+            out.put(324, V::splat(tok, T::from_f64(766.8745746976648)) * cz9);
+            let o81_gx = V::splat(tok, T::from_f64(766.8745746976648)) * cz9_gx;
+            let o81_gy = V::splat(tok, T::from_f64(766.8745746976648)) * cz9_gy;
+            let o81_gz = V::splat(tok, T::from_f64(766.8745746976648)) * cz9_gz;
             let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
             out.put(325, o81_gd.neg_mul_add(x, o81_gx));
             out.put(326, o81_gd.neg_mul_add(y, o81_gy));
@@ -12350,22 +7344,22 @@ pub(crate) mod batch {
             out.put(355, o88_gd.neg_mul_add(z, o88_gz));
             out.put(356, p9_1 * cz1);
             let o89_gx = p9_1 * cz1_gx;
-            let o89_gy = V::splat(tok, 0.0);
+            let o89_gy = V::splat(tok, T::from_f64(0.0));
             let o89_gz = p9_1_gz.mul_add(cz1, p9_1 * cz1_gz);
             let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
             out.put(357, o89_gd.neg_mul_add(x, o89_gx));
             out.put(358, o89_gd.neg_mul_add(y, o89_gy));
             out.put(359, o89_gd.neg_mul_add(z, o89_gz));
             out.put(360, p9_0 * sz);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
+            let o90_gx = V::splat(tok, T::from_f64(0.0));
+            let o90_gy = V::splat(tok, T::from_f64(0.0));
             let o90_gz = p9_0_gz.mul_add(sz, p9_0 * sz_gz);
             let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
             out.put(361, o90_gd.neg_mul_add(x, o90_gx));
             out.put(362, o90_gd.neg_mul_add(y, o90_gy));
             out.put(363, o90_gd.neg_mul_add(z, o90_gz));
             out.put(364, p9_1 * sz1);
-            let o91_gx = V::splat(tok, 0.0);
+            let o91_gx = V::splat(tok, T::from_f64(0.0));
             let o91_gy = p9_1 * sz1_gy;
             let o91_gz = p9_1_gz.mul_add(sz1, p9_1 * sz1_gz);
             let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
@@ -12428,18 +7422,18 @@ pub(crate) mod batch {
             out.put(393, o98_gd.neg_mul_add(x, o98_gx));
             out.put(394, o98_gd.neg_mul_add(y, o98_gy));
             out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 766.8746) * sz9);
-            let o99_gx = V::splat(tok, 766.8746) * sz9_gx;
-            let o99_gy = V::splat(tok, 766.8746) * sz9_gy;
-            let o99_gz = V::splat(tok, 766.8746) * sz9_gz;
+            out.put(396, V::splat(tok, T::from_f64(766.8745746976648)) * sz9);
+            let o99_gx = V::splat(tok, T::from_f64(766.8745746976648)) * sz9_gx;
+            let o99_gy = V::splat(tok, T::from_f64(766.8745746976648)) * sz9_gy;
+            let o99_gz = V::splat(tok, T::from_f64(766.8745746976648)) * sz9_gz;
             let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
             out.put(397, o99_gd.neg_mul_add(x, o99_gx));
             out.put(398, o99_gd.neg_mul_add(y, o99_gy));
             out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-            out.put(400, V::splat(tok, 1571.6252) * cz10);
-            let o100_gx = V::splat(tok, 1571.6252) * cz10_gx;
-            let o100_gy = V::splat(tok, 1571.6252) * cz10_gy;
-            let o100_gz = V::splat(tok, 1571.6252) * cz10_gz;
+            out.put(400, V::splat(tok, T::from_f64(1571.6252021186356)) * cz10);
+            let o100_gx = V::splat(tok, T::from_f64(1571.6252021186356)) * cz10_gx;
+            let o100_gy = V::splat(tok, T::from_f64(1571.6252021186356)) * cz10_gy;
+            let o100_gz = V::splat(tok, T::from_f64(1571.6252021186356)) * cz10_gz;
             let o100_gd = o100_gz.mul_add(z, o100_gx.mul_add(x, o100_gy * y));
             out.put(401, o100_gd.neg_mul_add(x, o100_gx));
             out.put(402, o100_gd.neg_mul_add(y, o100_gy));
@@ -12510,22 +7504,22 @@ pub(crate) mod batch {
             out.put(435, o108_gd.neg_mul_add(z, o108_gz));
             out.put(436, p10_1 * cz1);
             let o109_gx = p10_1 * cz1_gx;
-            let o109_gy = V::splat(tok, 0.0);
+            let o109_gy = V::splat(tok, T::from_f64(0.0));
             let o109_gz = p10_1_gz.mul_add(cz1, p10_1 * cz1_gz);
             let o109_gd = o109_gz.mul_add(z, o109_gx.mul_add(x, o109_gy * y));
             out.put(437, o109_gd.neg_mul_add(x, o109_gx));
             out.put(438, o109_gd.neg_mul_add(y, o109_gy));
             out.put(439, o109_gd.neg_mul_add(z, o109_gz));
             out.put(440, p10_0 * sz);
-            let o110_gx = V::splat(tok, 0.0);
-            let o110_gy = V::splat(tok, 0.0);
+            let o110_gx = V::splat(tok, T::from_f64(0.0));
+            let o110_gy = V::splat(tok, T::from_f64(0.0));
             let o110_gz = p10_0_gz.mul_add(sz, p10_0 * sz_gz);
             let o110_gd = o110_gz.mul_add(z, o110_gx.mul_add(x, o110_gy * y));
             out.put(441, o110_gd.neg_mul_add(x, o110_gx));
             out.put(442, o110_gd.neg_mul_add(y, o110_gy));
             out.put(443, o110_gd.neg_mul_add(z, o110_gz));
             out.put(444, p10_1 * sz1);
-            let o111_gx = V::splat(tok, 0.0);
+            let o111_gx = V::splat(tok, T::from_f64(0.0));
             let o111_gy = p10_1 * sz1_gy;
             let o111_gz = p10_1_gz.mul_add(sz1, p10_1 * sz1_gz);
             let o111_gd = o111_gz.mul_add(z, o111_gx.mul_add(x, o111_gy * y));
@@ -12596,1740 +7590,10 @@ pub(crate) mod batch {
             out.put(477, o119_gd.neg_mul_add(x, o119_gx));
             out.put(478, o119_gd.neg_mul_add(y, o119_gy));
             out.put(479, o119_gd.neg_mul_add(z, o119_gz));
-            out.put(480, V::splat(tok, 1571.6252) * sz10);
-            let o120_gx = V::splat(tok, 1571.6252) * sz10_gx;
-            let o120_gy = V::splat(tok, 1571.6252) * sz10_gy;
-            let o120_gz = V::splat(tok, 1571.6252) * sz10_gz;
-            let o120_gd = o120_gz.mul_add(z, o120_gx.mul_add(x, o120_gy * y));
-            out.put(481, o120_gd.neg_mul_add(x, o120_gx));
-            out.put(482, o120_gd.neg_mul_add(y, o120_gy));
-            out.put(483, o120_gd.neg_mul_add(z, o120_gz));
-        }
-    }
-    impl Body<f64> for MakhotkinOrthogonalGradient10 {
-        const N: usize = 484;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let r_gz = V::splat(tok, 0.5)
-                * (V::splat(tok, 1.0) - z / (V::splat(tok, 1.0) + z))
-                / (V::splat(tok, 1.0) + z) / (z / (V::splat(tok, 1.0) + z)).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let sz = z.sqrt();
-            let sz_gz = V::splat(tok, 0.5) / z.sqrt();
-            let cz1 = xs * sz;
-            let cz1_gx = xs_gx * sz;
-            let cz1_gz = xs_gz.mul_add(sz, xs * sz_gz);
-            let sz1 = ys * sz;
-            let sz1_gy = ys_gy * sz;
-            let sz1_gz = ys_gz.mul_add(sz, ys * sz_gz);
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let cz2 = c2 * sz;
-            let cz2_gx = c2_gx * sz;
-            let cz2_gy = c2_gy * sz;
-            let cz2_gz = c2_gz.mul_add(sz, c2 * sz_gz);
-            let sz2 = s2 * sz;
-            let sz2_gx = s2_gx * sz;
-            let sz2_gy = s2_gy * sz;
-            let sz2_gz = s2_gz.mul_add(sz, s2 * sz_gz);
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let cz3 = c3 * sz;
-            let cz3_gx = c3_gx * sz;
-            let cz3_gy = c3_gy * sz;
-            let cz3_gz = c3_gz.mul_add(sz, c3 * sz_gz);
-            let sz3 = s3 * sz;
-            let sz3_gx = s3_gx * sz;
-            let sz3_gy = s3_gy * sz;
-            let sz3_gz = s3_gz.mul_add(sz, s3 * sz_gz);
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let cz4 = c4 * sz;
-            let cz4_gx = c4_gx * sz;
-            let cz4_gy = c4_gy * sz;
-            let cz4_gz = c4_gz.mul_add(sz, c4 * sz_gz);
-            let sz4 = s4 * sz;
-            let sz4_gx = s4_gx * sz;
-            let sz4_gy = s4_gy * sz;
-            let sz4_gz = s4_gz.mul_add(sz, s4 * sz_gz);
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let cz5 = c5 * sz;
-            let cz5_gx = c5_gx * sz;
-            let cz5_gy = c5_gy * sz;
-            let cz5_gz = c5_gz.mul_add(sz, c5 * sz_gz);
-            let sz5 = s5 * sz;
-            let sz5_gx = s5_gx * sz;
-            let sz5_gy = s5_gy * sz;
-            let sz5_gz = s5_gz.mul_add(sz, s5 * sz_gz);
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let cz6 = c6 * sz;
-            let cz6_gx = c6_gx * sz;
-            let cz6_gy = c6_gy * sz;
-            let cz6_gz = c6_gz.mul_add(sz, c6 * sz_gz);
-            let sz6 = s6 * sz;
-            let sz6_gx = s6_gx * sz;
-            let sz6_gy = s6_gy * sz;
-            let sz6_gz = s6_gz.mul_add(sz, s6 * sz_gz);
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let cz7 = c7 * sz;
-            let cz7_gx = c7_gx * sz;
-            let cz7_gy = c7_gy * sz;
-            let cz7_gz = c7_gz.mul_add(sz, c7 * sz_gz);
-            let sz7 = s7 * sz;
-            let sz7_gx = s7_gx * sz;
-            let sz7_gy = s7_gy * sz;
-            let sz7_gz = s7_gz.mul_add(sz, s7 * sz_gz);
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let cz8 = c8 * sz;
-            let cz8_gx = c8_gx * sz;
-            let cz8_gy = c8_gy * sz;
-            let cz8_gz = c8_gz.mul_add(sz, c8 * sz_gz);
-            let sz8 = s8 * sz;
-            let sz8_gx = s8_gx * sz;
-            let sz8_gy = s8_gy * sz;
-            let sz8_gz = s8_gz.mul_add(sz, s8 * sz_gz);
-            let c9 = c8.mul_add(xs, -(s8 * ys));
-            let c9_gx = s8_gx.neg_mul_add(ys, c8_gx.mul_add(xs, c8 * xs_gx));
-            let c9_gy = c8_gy.mul_add(xs, -(s8_gy.mul_add(ys, s8 * ys_gy)));
-            let c9_gz = c8_gz.mul_add(xs, c8 * xs_gz) - (s8_gz.mul_add(ys, s8 * ys_gz));
-            let s9 = c8.mul_add(ys, s8 * xs);
-            let s9_gx = s8.mul_add(xs_gx, c8_gx.mul_add(ys, s8_gx * xs));
-            let s9_gy = s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy));
-            let s9_gz = s8
-                .mul_add(xs_gz, s8_gz.mul_add(xs, c8_gz.mul_add(ys, c8 * ys_gz)));
-            let cz9 = c9 * sz;
-            let cz9_gx = c9_gx * sz;
-            let cz9_gy = c9_gy * sz;
-            let cz9_gz = c9_gz.mul_add(sz, c9 * sz_gz);
-            let sz9 = s9 * sz;
-            let sz9_gx = s9_gx * sz;
-            let sz9_gy = s9_gy * sz;
-            let sz9_gz = s9_gz.mul_add(sz, s9 * sz_gz);
-            let c10 = c9.mul_add(xs, -(s9 * ys));
-            let c10_gx = s9_gx.neg_mul_add(ys, c9_gx.mul_add(xs, c9 * xs_gx));
-            let c10_gy = c9_gy.mul_add(xs, -(s9_gy.mul_add(ys, s9 * ys_gy)));
-            let c10_gz = c9_gz.mul_add(xs, c9 * xs_gz) - (s9_gz.mul_add(ys, s9 * ys_gz));
-            let s10 = c9.mul_add(ys, s9 * xs);
-            let s10_gx = s9.mul_add(xs_gx, c9_gx.mul_add(ys, s9_gx * xs));
-            let s10_gy = s9_gy.mul_add(xs, c9_gy.mul_add(ys, c9 * ys_gy));
-            let s10_gz = s9
-                .mul_add(xs_gz, s9_gz.mul_add(xs, c9_gz.mul_add(ys, c9 * ys_gz)));
-            let cz10 = c10 * sz;
-            let cz10_gx = c10_gx * sz;
-            let cz10_gy = c10_gy * sz;
-            let cz10_gz = c10_gz.mul_add(sz, c10 * sz_gz);
-            let sz10 = s10 * sz;
-            let sz10_gx = s10_gx * sz;
-            let sz10_gy = s10_gy * sz;
-            let sz10_gz = s10_gz.mul_add(sz, s10 * sz_gz);
-            let p1_0 = V::splat(tok, 2.393653682408596)
-                .mul_add(z, -V::splat(tok, 1.5957691216057308));
-            let p1_0_gz = V::splat(tok, 2.393653682408596);
-            let p2_0 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.1773242158072694)))
-                .mul_add(p1_0, -V::splat(tok, 0.5428916798921333));
-            let p2_0_gz = V::splat(tok, 4.08248290463863)
-                .mul_add(
-                    p1_0,
-                    (V::splat(tok, 4.08248290463863)
-                        .mul_add(z, -V::splat(tok, 2.1773242158072694))) * p1_0_gz,
-                );
-            let p3_0 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.0784609690826525)))
-                .mul_add(p2_0, -(V::splat(tok, 0.9899494936611666) * p1_0));
-            let p3_0_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p1_0_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p2_0,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.0784609690826525))) * p2_0_gz,
-                        ),
-                );
-            let p4_0 = (V::splat(tok, 4.024922359499621)
-                .mul_add(z, -V::splat(tok, 2.0444050079998077)))
-                .mul_add(p3_0, -(V::splat(tok, 0.9959100033104786) * p2_0));
-            let p4_0_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p2_0_gz,
-                    V::splat(tok, 4.024922359499621)
-                        .mul_add(
-                            p3_0,
-                            (V::splat(tok, 4.024922359499621)
-                                .mul_add(z, -V::splat(tok, 2.0444050079998077))) * p3_0_gz,
-                        ),
-                );
-            let p5_0 = (V::splat(tok, 4.016632088371218)
-                .mul_add(z, -V::splat(tok, 2.0286020648339487)))
-                .mul_add(p4_0, -(V::splat(tok, 0.9979402655783318) * p3_0));
-            let p5_0_gz = V::splat(tok, 0.9979402655783318)
-                .neg_mul_add(
-                    p3_0_gz,
-                    V::splat(tok, 4.016632088371218)
-                        .mul_add(
-                            p4_0,
-                            (V::splat(tok, 4.016632088371218)
-                                .mul_add(z, -V::splat(tok, 2.0286020648339487))) * p4_0_gz,
-                        ),
-                );
-            let p6_0 = (V::splat(tok, 4.011887099014389)
-                .mul_add(z, -V::splat(tok, 2.019971126776476)))
-                .mul_add(p5_0, -(V::splat(tok, 0.9988186646791559) * p4_0));
-            let p6_0_gz = V::splat(tok, 0.9988186646791559)
-                .neg_mul_add(
-                    p4_0_gz,
-                    V::splat(tok, 4.011887099014389)
-                        .mul_add(
-                            p5_0,
-                            (V::splat(tok, 4.011887099014389)
-                                .mul_add(z, -V::splat(tok, 2.019971126776476))) * p5_0_gz,
-                        ),
-                );
-            let p7_0 = (V::splat(tok, 4.008918628686366)
-                .mul_add(z, -V::splat(tok, 2.014738592878276)))
-                .mul_add(p6_0, -(V::splat(tok, 0.9992600812897369) * p5_0));
-            let p7_0_gz = V::splat(tok, 0.9992600812897369)
-                .neg_mul_add(
-                    p5_0_gz,
-                    V::splat(tok, 4.008918628686366)
-                        .mul_add(
-                            p6_0,
-                            (V::splat(tok, 4.008918628686366)
-                                .mul_add(z, -V::splat(tok, 2.014738592878276))) * p6_0_gz,
-                        ),
-                );
-            let p8_0 = (V::splat(tok, 4.006938426723769)
-                .mul_add(z, -V::splat(tok, 2.0113259553750686)))
-                .mul_add(p7_0, -(V::splat(tok, 0.9995060508466231) * p6_0));
-            let p8_0_gz = V::splat(tok, 0.9995060508466231)
-                .neg_mul_add(
-                    p6_0_gz,
-                    V::splat(tok, 4.006938426723769)
-                        .mul_add(
-                            p7_0,
-                            (V::splat(tok, 4.006938426723769)
-                                .mul_add(z, -V::splat(tok, 2.0113259553750686))) * p7_0_gz,
-                        ),
-                );
-            let p9_0 = (V::splat(tok, 4.005551702879947)
-                .mul_add(z, -V::splat(tok, 2.0089763958716764)))
-                .mul_add(p8_0, -(V::splat(tok, 0.9996539193528472) * p7_0));
-            let p9_0_gz = V::splat(tok, 0.9996539193528472)
-                .neg_mul_add(
-                    p7_0_gz,
-                    V::splat(tok, 4.005551702879947)
-                        .mul_add(
-                            p8_0,
-                            (V::splat(tok, 4.005551702879947)
-                                .mul_add(z, -V::splat(tok, 2.0089763958716764))) * p8_0_gz,
-                        ),
-                );
-            let p10_0 = (V::splat(tok, 4.004542874831488)
-                .mul_add(z, -V::splat(tok, 2.007289661569668)))
-                .mul_add(p9_0, -(V::splat(tok, 0.9997481425473215) * p8_0));
-            let p10_0_gz = V::splat(tok, 0.9997481425473215)
-                .neg_mul_add(
-                    p8_0_gz,
-                    V::splat(tok, 4.004542874831488)
-                        .mul_add(
-                            p9_0,
-                            (V::splat(tok, 4.004542874831488)
-                                .mul_add(z, -V::splat(tok, 2.007289661569668))) * p9_0_gz,
-                        ),
-                );
-            let p2_1 = V::splat(tok, 9.772050238058398)
-                .mul_add(z, -V::splat(tok, 5.863230142835039));
-            let p2_1_gz = V::splat(tok, 9.772050238058398);
-            let p3_1 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.4033310217279684)))
-                .mul_add(p2_1, -V::splat(tok, 1.7305084250638894));
-            let p3_1_gz = V::splat(tok, 4.427188724235731)
-                .mul_add(
-                    p2_1,
-                    (V::splat(tok, 4.427188724235731)
-                        .mul_add(z, -V::splat(tok, 2.4033310217279684))) * p2_1_gz,
-                );
-            let p4_1 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.2223355980148636)))
-                .mul_add(p3_1, -(V::splat(tok, 0.9583148474999099) * p2_1));
-            let p4_1_gz = V::splat(tok, 0.9583148474999099)
-                .neg_mul_add(
-                    p2_1_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p3_1,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.2223355980148636))) * p3_1_gz,
-                        ),
-                );
-            let p5_1 = (V::splat(tok, 4.157609203101499)
-                .mul_add(z, -V::splat(tok, 2.141798680385621)))
-                .mul_add(p4_1, -(V::splat(tok, 0.9799578870122228) * p3_1));
-            let p5_1_gz = V::splat(tok, 0.9799578870122228)
-                .neg_mul_add(
-                    p3_1_gz,
-                    V::splat(tok, 4.157609203101499)
-                        .mul_add(
-                            p4_1,
-                            (V::splat(tok, 4.157609203101499)
-                                .mul_add(z, -V::splat(tok, 2.141798680385621))) * p4_1_gz,
-                        ),
-                );
-            let p6_1 = (V::splat(tok, 4.110960958218893)
-                .mul_add(z, -V::splat(tok, 2.098602447202652)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9887800313584529) * p4_1));
-            let p6_1_gz = V::splat(tok, 0.9887800313584529)
-                .neg_mul_add(
-                    p4_1_gz,
-                    V::splat(tok, 4.110960958218893)
-                        .mul_add(
-                            p5_1,
-                            (V::splat(tok, 4.110960958218893)
-                                .mul_add(z, -V::splat(tok, 2.098602447202652))) * p5_1_gz,
-                        ),
-                );
-            let p7_1 = (V::splat(tok, 4.08248290463863)
-                .mul_add(z, -V::splat(tok, 2.0726451669703816)))
-                .mul_add(p6_1, -(V::splat(tok, 0.9930726528736966) * p5_1));
-            let p7_1_gz = V::splat(tok, 0.9930726528736966)
-                .neg_mul_add(
-                    p5_1_gz,
-                    V::splat(tok, 4.08248290463863)
-                        .mul_add(
-                            p6_1,
-                            (V::splat(tok, 4.08248290463863)
-                                .mul_add(z, -V::splat(tok, 2.0726451669703816))) * p6_1_gz,
-                        ),
-                );
-            let p8_1 = (V::splat(tok, 4.063777271736939)
-                .mul_add(z, -V::splat(tok, 2.055793208055157)))
-                .mul_add(p7_1, -(V::splat(tok, 0.9954180744075039) * p6_1));
-            let p8_1_gz = V::splat(tok, 0.9954180744075039)
-                .neg_mul_add(
-                    p6_1_gz,
-                    V::splat(tok, 4.063777271736939)
-                        .mul_add(
-                            p7_1,
-                            (V::splat(tok, 4.063777271736939)
-                                .mul_add(z, -V::splat(tok, 2.055793208055157))) * p7_1_gz,
-                        ),
-                );
-            let p9_1 = (V::splat(tok, 4.050813610756598)
-                .mul_add(z, -V::splat(tok, 2.0442186332920294)))
-                .mul_add(p8_1, -(V::splat(tok, 0.9968099479588852) * p7_1));
-            let p9_1_gz = V::splat(tok, 0.9968099479588852)
-                .neg_mul_add(
-                    p7_1_gz,
-                    V::splat(tok, 4.050813610756598)
-                        .mul_add(
-                            p8_1,
-                            (V::splat(tok, 4.050813610756598)
-                                .mul_add(z, -V::splat(tok, 2.0442186332920294))) * p8_1_gz,
-                        ),
-                );
-            let p10_1 = (V::splat(tok, 4.041451884327381)
-                .mul_add(z, -V::splat(tok, 2.035919370300259)))
-                .mul_add(p9_1, -(V::splat(tok, 0.9976889268851179) * p8_1));
-            let p10_1_gz = V::splat(tok, 0.9976889268851179)
-                .neg_mul_add(
-                    p8_1_gz,
-                    V::splat(tok, 4.041451884327381)
-                        .mul_add(
-                            p9_1,
-                            (V::splat(tok, 4.041451884327381)
-                                .mul_add(z, -V::splat(tok, 2.035919370300259))) * p9_1_gz,
-                        ),
-                );
-            let p3_2 = V::splat(tok, 24.977737626138797)
-                .mul_add(z, -V::splat(tok, 14.27299292922217));
-            let p3_2_gz = V::splat(tok, 24.977737626138797);
-            let p4_2 = (V::splat(tok, 4.810702354423639)
-                .mul_add(z, -V::splat(tok, 2.5962520642921225)))
-                .mul_add(p3_2, -V::splat(tok, 3.6783814654971985));
-            let p4_2_gz = V::splat(tok, 4.810702354423639)
-                .mul_add(
-                    p3_2,
-                    (V::splat(tok, 4.810702354423639)
-                        .mul_add(z, -V::splat(tok, 2.5962520642921225))) * p3_2_gz,
-                );
-            let p5_2 = (V::splat(tok, 4.4907311951024935)
-                .mul_add(z, -V::splat(tok, 2.358767900457875)))
-                .mul_add(p4_2, -(V::splat(tok, 0.9334876415650786) * p3_2));
-            let p5_2_gz = V::splat(tok, 0.9334876415650786)
-                .neg_mul_add(
-                    p3_2_gz,
-                    V::splat(tok, 4.4907311951024935)
-                        .mul_add(
-                            p4_2,
-                            (V::splat(tok, 4.4907311951024935)
-                                .mul_add(z, -V::splat(tok, 2.358767900457875))) * p4_2_gz,
-                        ),
-                );
-            let p6_2 = (V::splat(tok, 4.333333333333333)
-                .mul_add(z, -V::splat(tok, 2.242424242424242)))
-                .mul_add(p5_2, -(V::splat(tok, 0.9649505047327671) * p4_2));
-            let p6_2_gz = V::splat(tok, 0.9649505047327671)
-                .neg_mul_add(
-                    p4_2_gz,
-                    V::splat(tok, 4.333333333333333)
-                        .mul_add(
-                            p5_2,
-                            (V::splat(tok, 4.333333333333333)
-                                .mul_add(z, -V::splat(tok, 2.242424242424242))) * p5_2_gz,
-                        ),
-                );
-            let p7_2 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.1757131728816845)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9790709277967581) * p5_2));
-            let p7_2_gz = V::splat(tok, 0.9790709277967581)
-                .neg_mul_add(
-                    p5_2_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p6_2,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.1757131728816845))) * p6_2_gz,
-                        ),
-                );
-            let p8_2 = (V::splat(tok, 4.185110693297313)
-                .mul_add(z, -V::splat(tok, 2.133585843641767)))
-                .mul_add(p7_2, -(V::splat(tok, 0.9864400504156211) * p6_2));
-            let p8_2_gz = V::splat(tok, 0.9864400504156211)
-                .neg_mul_add(
-                    p6_2_gz,
-                    V::splat(tok, 4.185110693297313)
-                        .mul_add(
-                            p7_2,
-                            (V::splat(tok, 4.185110693297313)
-                                .mul_add(z, -V::splat(tok, 2.133585843641767))) * p7_2_gz,
-                        ),
-                );
-            let p9_2 = (V::splat(tok, 4.1461399144838555)
-                .mul_add(z, -V::splat(tok, 2.105160823453103)))
-                .mul_add(p8_2, -(V::splat(tok, 0.9906882322429675) * p7_2));
-            let p9_2_gz = V::splat(tok, 0.9906882322429675)
-                .neg_mul_add(
-                    p7_2_gz,
-                    V::splat(tok, 4.1461399144838555)
-                        .mul_add(
-                            p8_2,
-                            (V::splat(tok, 4.1461399144838555)
-                                .mul_add(z, -V::splat(tok, 2.105160823453103))) * p8_2_gz,
-                        ),
-                );
-            let p10_2 = (V::splat(tok, 4.118438837901865)
-                .mul_add(z, -V::splat(tok, 2.0850241735743777)))
-                .mul_add(p9_2, -(V::splat(tok, 0.9933188273542768) * p8_2));
-            let p10_2_gz = V::splat(tok, 0.9933188273542768)
-                .neg_mul_add(
-                    p8_2_gz,
-                    V::splat(tok, 4.118438837901865)
-                        .mul_add(
-                            p9_2,
-                            (V::splat(tok, 4.118438837901865)
-                                .mul_add(z, -V::splat(tok, 2.0850241735743777))) * p9_2_gz,
-                        ),
-                );
-            let p4_3 = V::splat(tok, 60.08023060312091)
-                .mul_add(z, -V::splat(tok, 33.37790589062273));
-            let p4_3_gz = V::splat(tok, 60.08023060312091);
-            let p5_3 = (V::splat(tok, 5.185449728701348)
-                .mul_add(z, -V::splat(tok, 2.776048844658298)))
-                .mul_add(p4_3, -V::splat(tok, 7.692420135339945));
-            let p5_3_gz = V::splat(tok, 5.185449728701348)
-                .mul_add(
-                    p4_3,
-                    (V::splat(tok, 5.185449728701348)
-                        .mul_add(z, -V::splat(tok, 2.776048844658298))) * p4_3_gz,
-                );
-            let p6_3 = (V::splat(tok, 4.74692883171144)
-                .mul_add(z, -V::splat(tok, 2.489647988659846)))
-                .mul_add(p5_3, -(V::splat(tok, 0.9154324272853894) * p4_3));
-            let p6_3_gz = V::splat(tok, 0.9154324272853894)
-                .neg_mul_add(
-                    p4_3_gz,
-                    V::splat(tok, 4.74692883171144)
-                        .mul_add(
-                            p5_3,
-                            (V::splat(tok, 4.74692883171144)
-                                .mul_add(z, -V::splat(tok, 2.489647988659846))) * p5_3_gz,
-                        ),
-                );
-            let p7_3 = (V::splat(tok, 4.522670168666455)
-                .mul_add(z, -V::splat(tok, 2.342511215565702)))
-                .mul_add(p6_3, -(V::splat(tok, 0.9527571044362736) * p5_3));
-            let p7_3_gz = V::splat(tok, 0.9527571044362736)
-                .neg_mul_add(
-                    p5_3_gz,
-                    V::splat(tok, 4.522670168666455)
-                        .mul_add(
-                            p6_3,
-                            (V::splat(tok, 4.522670168666455)
-                                .mul_add(z, -V::splat(tok, 2.342511215565702))) * p6_3_gz,
-                        ),
-                );
-            let p8_3 = (V::splat(tok, 4.389381125701739)
-                .mul_add(z, -V::splat(tok, 2.2549369704585405)))
-                .mul_add(p7_3, -(V::splat(tok, 0.9705286837213652) * p6_3));
-            let p8_3_gz = V::splat(tok, 0.9705286837213652)
-                .neg_mul_add(
-                    p6_3_gz,
-                    V::splat(tok, 4.389381125701739)
-                        .mul_add(
-                            p7_3,
-                            (V::splat(tok, 4.389381125701739)
-                                .mul_add(z, -V::splat(tok, 2.2549369704585405))) * p7_3_gz,
-                        ),
-                );
-            let p9_3 = (V::splat(tok, 4.302652729749464)
-                .mul_add(z, -V::splat(tok, 2.1979495368689212)))
-                .mul_add(p8_3, -(V::splat(tok, 0.9802413156960915) * p7_3));
-            let p9_3_gz = V::splat(tok, 0.9802413156960915)
-                .neg_mul_add(
-                    p7_3_gz,
-                    V::splat(tok, 4.302652729749464)
-                        .mul_add(
-                            p8_3,
-                            (V::splat(tok, 4.302652729749464)
-                                .mul_add(z, -V::splat(tok, 2.1979495368689212))) * p8_3_gz,
-                        ),
-                );
-            let p10_3 = (V::splat(tok, 4.242640687119285)
-                .mul_add(z, -V::splat(tok, 2.158536489937882)))
-                .mul_add(p9_3, -(V::splat(tok, 0.9860523155365892) * p8_3));
-            let p10_3_gz = V::splat(tok, 0.9860523155365892)
-                .neg_mul_add(
-                    p8_3_gz,
-                    V::splat(tok, 4.242640687119285)
-                        .mul_add(
-                            p9_3,
-                            (V::splat(tok, 4.242640687119285)
-                                .mul_add(z, -V::splat(tok, 2.158536489937882))) * p9_3_gz,
-                        ),
-                );
-            let p5_4 = V::splat(tok, 139.32627210627683)
-                .mul_add(z, -V::splat(tok, 75.99614842160554));
-            let p5_4_gz = V::splat(tok, 139.32627210627683);
-            let p6_4 = (V::splat(tok, 5.5432186252458715)
-                .mul_add(z, -V::splat(tok, 2.946046262368435)))
-                .mul_add(p5_4, -V::splat(tok, 15.956941870363387));
-            let p6_4_gz = V::splat(tok, 5.5432186252458715)
-                .mul_add(
-                    p5_4,
-                    (V::splat(tok, 5.5432186252458715)
-                        .mul_add(z, -V::splat(tok, 2.946046262368435))) * p5_4_gz,
-                );
-            let p7_4 = (V::splat(tok, 5.0)
-                .mul_add(z, -V::splat(tok, 2.6153846153846154)))
-                .mul_add(p6_4, -(V::splat(tok, 0.9020030307352749) * p5_4));
-            let p7_4_gz = V::splat(tok, 0.9020030307352749)
-                .neg_mul_add(
-                    p5_4_gz,
-                    V::splat(tok, 5.0)
-                        .mul_add(
-                            p6_4,
-                            (V::splat(tok, 5.0)
-                                .mul_add(z, -V::splat(tok, 2.6153846153846154))) * p6_4_gz,
-                        ),
-                );
-            let p8_4 = (V::splat(tok, 4.714951667914447)
-                .mul_add(z, -V::splat(tok, 2.440680863391008)))
-                .mul_add(p7_4, -(V::splat(tok, 0.9429903335828895) * p6_4));
-            let p8_4_gz = V::splat(tok, 0.9429903335828895)
-                .neg_mul_add(
-                    p6_4_gz,
-                    V::splat(tok, 4.714951667914447)
-                        .mul_add(
-                            p7_4,
-                            (V::splat(tok, 4.714951667914447)
-                                .mul_add(z, -V::splat(tok, 2.440680863391008))) * p7_4_gz,
-                        ),
-                );
-            let p9_4 = (V::splat(tok, 4.541868715470696)
-                .mul_add(z, -V::splat(tok, 2.334211166464816)))
-                .mul_add(p8_4, -(V::splat(tok, 0.9632906200032564) * p7_4));
-            let p9_4_gz = V::splat(tok, 0.9632906200032564)
-                .neg_mul_add(
-                    p7_4_gz,
-                    V::splat(tok, 4.541868715470696)
-                        .mul_add(
-                            p8_4,
-                            (V::splat(tok, 4.541868715470696)
-                                .mul_add(z, -V::splat(tok, 2.334211166464816))) * p8_4_gz,
-                        ),
-                );
-            let p10_4 = (V::splat(tok, 4.427188724235731)
-                .mul_add(z, -V::splat(tok, 2.263525062015261)))
-                .mul_add(p9_4, -(V::splat(tok, 0.9747504830237965) * p8_4));
-            let p10_4_gz = V::splat(tok, 0.9747504830237965)
-                .neg_mul_add(
-                    p8_4_gz,
-                    V::splat(tok, 4.427188724235731)
-                        .mul_add(
-                            p9_4,
-                            (V::splat(tok, 4.427188724235731)
-                                .mul_add(z, -V::splat(tok, 2.263525062015261))) * p9_4_gz,
-                        ),
-                );
-            let p6_5 = V::splat(tok, 315.2966811969832)
-                .mul_add(z, -V::splat(tok, 169.7751360291448));
-            let p6_5_gz = V::splat(tok, 315.2966811969832);
-            let p7_5 = (V::splat(tok, 5.883484054145521)
-                .mul_add(z, -V::splat(tok, 3.1076864491127623)))
-                .mul_add(p6_5, -V::splat(tok, 32.92975732806132));
-            let p7_5_gz = V::splat(tok, 5.883484054145521)
-                .mul_add(
-                    p6_5,
-                    (V::splat(tok, 5.883484054145521)
-                        .mul_add(z, -V::splat(tok, 3.1076864491127623))) * p6_5_gz,
-                );
-            let p8_5 = (V::splat(tok, 5.246313898711125)
-                .mul_add(z, -V::splat(tok, 2.7363127393277633)))
-                .mul_add(p7_5, -(V::splat(tok, 0.8917018981320356) * p6_5));
-            let p8_5_gz = V::splat(tok, 0.8917018981320356)
-                .neg_mul_add(
-                    p6_5_gz,
-                    V::splat(tok, 5.246313898711125)
-                        .mul_add(
-                            p7_5,
-                            (V::splat(tok, 5.246313898711125)
-                                .mul_add(z, -V::splat(tok, 2.7363127393277633))) * p7_5_gz,
-                        ),
-                );
-            let p9_5 = (V::splat(tok, 4.905778905196061)
-                .mul_add(z, -V::splat(tok, 2.53642438751623)))
-                .mul_add(p8_5, -(V::splat(tok, 0.9350906178910257) * p7_5));
-            let p9_5_gz = V::splat(tok, 0.9350906178910257)
-                .neg_mul_add(
-                    p7_5_gz,
-                    V::splat(tok, 4.905778905196061)
-                        .mul_add(
-                            p8_5,
-                            (V::splat(tok, 4.905778905196061)
-                                .mul_add(z, -V::splat(tok, 2.53642438751623))) * p8_5_gz,
-                        ),
-                );
-            let p10_5 = (V::splat(tok, 4.695742752749559)
-                .mul_add(z, -V::splat(tok, 2.4125996599339836)))
-                .mul_add(p9_5, -(V::splat(tok, 0.9571859726038532) * p8_5));
-            let p10_5_gz = V::splat(tok, 0.9571859726038532)
-                .neg_mul_add(
-                    p8_5_gz,
-                    V::splat(tok, 4.695742752749559)
-                        .mul_add(
-                            p9_5,
-                            (V::splat(tok, 4.695742752749559)
-                                .mul_add(z, -V::splat(tok, 2.4125996599339836))) * p9_5_gz,
-                        ),
-                );
-            let p7_6 = V::splat(tok, 701.1403484483305)
-                .mul_add(z, -V::splat(tok, 373.94151917244295));
-            let p7_6_gz = V::splat(tok, 701.1403484483305);
-            let p8_6 = (V::splat(tok, 6.207522318391883)
-                .mul_add(z, -V::splat(tok, 3.261992120252989)))
-                .mul_add(p7_6, -V::splat(tok, 67.70313450939224));
-            let p8_6_gz = V::splat(tok, 6.207522318391883)
-                .mul_add(
-                    p7_6,
-                    (V::splat(tok, 6.207522318391883)
-                        .mul_add(z, -V::splat(tok, 3.261992120252989))) * p7_6_gz,
-                );
-            let p9_6 = (V::splat(tok, 5.484827557301445)
-                .mul_add(z, -V::splat(tok, 2.8527895654075626)))
-                .mul_add(p8_6, -(V::splat(tok, 0.8835775815176354) * p7_6));
-            let p9_6_gz = V::splat(tok, 0.8835775815176354)
-                .neg_mul_add(
-                    p7_6_gz,
-                    V::splat(tok, 5.484827557301445)
-                        .mul_add(
-                            p8_6,
-                            (V::splat(tok, 5.484827557301445)
-                                .mul_add(z, -V::splat(tok, 2.8527895654075626))) * p8_6_gz,
-                        ),
-                );
-            let p10_6 = (V::splat(tok, 5.093248125762992)
-                .mul_add(z, -V::splat(tok, 2.6295967767097155)))
-                .mul_add(p9_6, -(V::splat(tok, 0.9286067925659434) * p8_6));
-            let p10_6_gz = V::splat(tok, 0.9286067925659434)
-                .neg_mul_add(
-                    p8_6_gz,
-                    V::splat(tok, 5.093248125762992)
-                        .mul_add(
-                            p9_6,
-                            (V::splat(tok, 5.093248125762992)
-                                .mul_add(z, -V::splat(tok, 2.6295967767097155))) * p9_6_gz,
-                        ),
-                );
-            let p8_7 = V::splat(tok, 1538.7861059735212)
-                .mul_add(z, -V::splat(tok, 814.6514678683347));
-            let p8_7_gz = V::splat(tok, 1538.7861059735212);
-            let p9_7 = (V::splat(tok, 6.516946235415336)
-                .mul_add(z, -V::splat(tok, 3.409795398715764)))
-                .mul_add(p8_7, -V::splat(tok, 138.79842658039533));
-            let p9_7_gz = V::splat(tok, 6.516946235415336)
-                .mul_add(
-                    p8_7,
-                    (V::splat(tok, 6.516946235415336)
-                        .mul_add(z, -V::splat(tok, 3.409795398715764))) * p8_7_gz,
-                );
-            let p10_7 = (V::splat(tok, 5.715476066494082)
-                .mul_add(z, -V::splat(tok, 2.965171793895426)))
-                .mul_add(p9_7, -(V::splat(tok, 0.8770175263122798) * p8_7));
-            let p10_7_gz = V::splat(tok, 0.8770175263122798)
-                .neg_mul_add(
-                    p8_7_gz,
-                    V::splat(tok, 5.715476066494082)
-                        .mul_add(
-                            p9_7,
-                            (V::splat(tok, 5.715476066494082)
-                                .mul_add(z, -V::splat(tok, 2.965171793895426))) * p9_7_gz,
-                        ),
-                );
-            let p9_8 = V::splat(tok, 3342.7287734778547)
-                .mul_add(z, -V::splat(tok, 1759.3309334093972));
-            let p9_8_gz = V::splat(tok, 3342.7287734778547);
-            let p10_8 = (V::splat(tok, 6.813299687492027)
-                .mul_add(z, -V::splat(tok, 3.55179532581038)))
-                .mul_add(p9_8, -V::splat(tok, 283.89905286615715));
-            let p10_8_gz = V::splat(tok, 6.813299687492027)
-                .mul_add(
-                    p9_8,
-                    (V::splat(tok, 6.813299687492027)
-                        .mul_add(z, -V::splat(tok, 3.55179532581038))) * p9_8_gz,
-                );
-            let p10_9 = V::splat(tok, 7202.091452808919)
-                .mul_add(z, -V::splat(tok, 3772.524094328481));
-            let p10_9_gz = V::splat(tok, 7202.091452808919);
-            out.put(0, V::splat(tok, 0.5641895835477563) * sz);
-            let o0_gx = V::splat(tok, 0.0);
-            let o0_gy = V::splat(tok, 0.0);
-            let o0_gz = V::splat(tok, 0.5641895835477563) * sz_gz;
-            let o0_gd = o0_gz.mul_add(z, o0_gx.mul_add(x, o0_gy * y));
-            out.put(1, o0_gd.neg_mul_add(x, o0_gx));
-            out.put(2, o0_gd.neg_mul_add(y, o0_gy));
-            out.put(3, o0_gd.neg_mul_add(z, o0_gz));
-            out.put(4, V::splat(tok, 1.9544100476116797) * cz1);
-            let o1_gx = V::splat(tok, 1.9544100476116797) * cz1_gx;
-            let o1_gy = V::splat(tok, 0.0);
-            let o1_gz = V::splat(tok, 1.9544100476116797) * cz1_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0 * sz);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz.mul_add(sz, p1_0 * sz_gz);
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 1.9544100476116797) * sz1);
-            let o3_gx = V::splat(tok, 0.0);
-            let o3_gy = V::splat(tok, 1.9544100476116797) * sz1_gy;
-            let o3_gz = V::splat(tok, 1.9544100476116797) * sz1_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 4.370193722368317) * cz2);
-            let o4_gx = V::splat(tok, 4.370193722368317) * cz2_gx;
-            let o4_gy = V::splat(tok, 4.370193722368317) * cz2_gy;
-            let o4_gz = V::splat(tok, 4.370193722368317) * cz2_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * cz1);
-            let o5_gx = p2_1 * cz1_gx;
-            let o5_gy = V::splat(tok, 0.0);
-            let o5_gz = p2_1_gz.mul_add(cz1, p2_1 * cz1_gz);
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0 * sz);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz.mul_add(sz, p2_0 * sz_gz);
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * sz1);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p2_1 * sz1_gy;
-            let o7_gz = p2_1_gz.mul_add(sz1, p2_1 * sz1_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 4.370193722368317) * sz2);
-            let o8_gx = V::splat(tok, 4.370193722368317) * sz2_gx;
-            let o8_gy = V::splat(tok, 4.370193722368317) * sz2_gy;
-            let o8_gz = V::splat(tok, 4.370193722368317) * sz2_gz;
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 9.440697438826296) * cz3);
-            let o9_gx = V::splat(tok, 9.440697438826296) * cz3_gx;
-            let o9_gy = V::splat(tok, 9.440697438826296) * cz3_gy;
-            let o9_gz = V::splat(tok, 9.440697438826296) * cz3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * cz2);
-            let o10_gx = p3_2 * cz2_gx;
-            let o10_gy = p3_2 * cz2_gy;
-            let o10_gz = p3_2_gz.mul_add(cz2, p3_2 * cz2_gz);
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * cz1);
-            let o11_gx = p3_1 * cz1_gx;
-            let o11_gy = V::splat(tok, 0.0);
-            let o11_gz = p3_1_gz.mul_add(cz1, p3_1 * cz1_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0 * sz);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz.mul_add(sz, p3_0 * sz_gz);
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * sz1);
-            let o13_gx = V::splat(tok, 0.0);
-            let o13_gy = p3_1 * sz1_gy;
-            let o13_gz = p3_1_gz.mul_add(sz1, p3_1 * sz1_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * sz2);
-            let o14_gx = p3_2 * sz2_gx;
-            let o14_gy = p3_2 * sz2_gy;
-            let o14_gz = p3_2_gz.mul_add(sz2, p3_2 * sz2_gz);
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 9.440697438826296) * sz3);
-            let o15_gx = V::splat(tok, 9.440697438826296) * sz3_gx;
-            let o15_gy = V::splat(tok, 9.440697438826296) * sz3_gy;
-            let o15_gz = V::splat(tok, 9.440697438826296) * sz3_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 20.026743534373637) * cz4);
-            let o16_gx = V::splat(tok, 20.026743534373637) * cz4_gx;
-            let o16_gy = V::splat(tok, 20.026743534373637) * cz4_gy;
-            let o16_gz = V::splat(tok, 20.026743534373637) * cz4_gz;
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * cz3);
-            let o17_gx = p4_3 * cz3_gx;
-            let o17_gy = p4_3 * cz3_gy;
-            let o17_gz = p4_3_gz.mul_add(cz3, p4_3 * cz3_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * cz2);
-            let o18_gx = p4_2 * cz2_gx;
-            let o18_gy = p4_2 * cz2_gy;
-            let o18_gz = p4_2_gz.mul_add(cz2, p4_2 * cz2_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * cz1);
-            let o19_gx = p4_1 * cz1_gx;
-            let o19_gy = V::splat(tok, 0.0);
-            let o19_gz = p4_1_gz.mul_add(cz1, p4_1 * cz1_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0 * sz);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz.mul_add(sz, p4_0 * sz_gz);
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * sz1);
-            let o21_gx = V::splat(tok, 0.0);
-            let o21_gy = p4_1 * sz1_gy;
-            let o21_gz = p4_1_gz.mul_add(sz1, p4_1 * sz1_gz);
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * sz2);
-            let o22_gx = p4_2 * sz2_gx;
-            let o22_gy = p4_2 * sz2_gy;
-            let o22_gz = p4_2_gz.mul_add(sz2, p4_2 * sz2_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * sz3);
-            let o23_gx = p4_3 * sz3_gx;
-            let o23_gy = p4_3 * sz3_gy;
-            let o23_gz = p4_3_gz.mul_add(sz3, p4_3 * sz3_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 20.026743534373637) * sz4);
-            let o24_gx = V::splat(tok, 20.026743534373637) * sz4_gx;
-            let o24_gy = V::splat(tok, 20.026743534373637) * sz4_gy;
-            let o24_gz = V::splat(tok, 20.026743534373637) * sz4_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, V::splat(tok, 42.00845163777089) * cz5);
-            let o25_gx = V::splat(tok, 42.00845163777089) * cz5_gx;
-            let o25_gy = V::splat(tok, 42.00845163777089) * cz5_gy;
-            let o25_gz = V::splat(tok, 42.00845163777089) * cz5_gz;
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * cz4);
-            let o26_gx = p5_4 * cz4_gx;
-            let o26_gy = p5_4 * cz4_gy;
-            let o26_gz = p5_4_gz.mul_add(cz4, p5_4 * cz4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * cz3);
-            let o27_gx = p5_3 * cz3_gx;
-            let o27_gy = p5_3 * cz3_gy;
-            let o27_gz = p5_3_gz.mul_add(cz3, p5_3 * cz3_gz);
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * cz2);
-            let o28_gx = p5_2 * cz2_gx;
-            let o28_gy = p5_2 * cz2_gy;
-            let o28_gz = p5_2_gz.mul_add(cz2, p5_2 * cz2_gz);
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * cz1);
-            let o29_gx = p5_1 * cz1_gx;
-            let o29_gy = V::splat(tok, 0.0);
-            let o29_gz = p5_1_gz.mul_add(cz1, p5_1 * cz1_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0 * sz);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz.mul_add(sz, p5_0 * sz_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * sz1);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p5_1 * sz1_gy;
-            let o31_gz = p5_1_gz.mul_add(sz1, p5_1 * sz1_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * sz2);
-            let o32_gx = p5_2 * sz2_gx;
-            let o32_gy = p5_2 * sz2_gy;
-            let o32_gz = p5_2_gz.mul_add(sz2, p5_2 * sz2_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * sz3);
-            let o33_gx = p5_3 * sz3_gx;
-            let o33_gy = p5_3 * sz3_gy;
-            let o33_gz = p5_3_gz.mul_add(sz3, p5_3 * sz3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * sz4);
-            let o34_gx = p5_4 * sz4_gx;
-            let o34_gy = p5_4 * sz4_gy;
-            let o34_gz = p5_4_gz.mul_add(sz4, p5_4 * sz4_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 42.00845163777089) * sz5);
-            let o35_gx = V::splat(tok, 42.00845163777089) * sz5_gx;
-            let o35_gy = V::splat(tok, 42.00845163777089) * sz5_gy;
-            let o35_gz = V::splat(tok, 42.00845163777089) * sz5_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 87.44756546456503) * cz6);
-            let o36_gx = V::splat(tok, 87.44756546456503) * cz6_gx;
-            let o36_gy = V::splat(tok, 87.44756546456503) * cz6_gy;
-            let o36_gz = V::splat(tok, 87.44756546456503) * cz6_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * cz5);
-            let o37_gx = p6_5 * cz5_gx;
-            let o37_gy = p6_5 * cz5_gy;
-            let o37_gz = p6_5_gz.mul_add(cz5, p6_5 * cz5_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * cz4);
-            let o38_gx = p6_4 * cz4_gx;
-            let o38_gy = p6_4 * cz4_gy;
-            let o38_gz = p6_4_gz.mul_add(cz4, p6_4 * cz4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * cz3);
-            let o39_gx = p6_3 * cz3_gx;
-            let o39_gy = p6_3 * cz3_gy;
-            let o39_gz = p6_3_gz.mul_add(cz3, p6_3 * cz3_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * cz2);
-            let o40_gx = p6_2 * cz2_gx;
-            let o40_gy = p6_2 * cz2_gy;
-            let o40_gz = p6_2_gz.mul_add(cz2, p6_2 * cz2_gz);
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * cz1);
-            let o41_gx = p6_1 * cz1_gx;
-            let o41_gy = V::splat(tok, 0.0);
-            let o41_gz = p6_1_gz.mul_add(cz1, p6_1 * cz1_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0 * sz);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz.mul_add(sz, p6_0 * sz_gz);
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * sz1);
-            let o43_gx = V::splat(tok, 0.0);
-            let o43_gy = p6_1 * sz1_gy;
-            let o43_gz = p6_1_gz.mul_add(sz1, p6_1 * sz1_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * sz2);
-            let o44_gx = p6_2 * sz2_gx;
-            let o44_gy = p6_2 * sz2_gy;
-            let o44_gz = p6_2_gz.mul_add(sz2, p6_2 * sz2_gz);
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * sz3);
-            let o45_gx = p6_3 * sz3_gx;
-            let o45_gy = p6_3 * sz3_gy;
-            let o45_gz = p6_3_gz.mul_add(sz3, p6_3 * sz3_gz);
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * sz4);
-            let o46_gx = p6_4 * sz4_gx;
-            let o46_gy = p6_4 * sz4_gy;
-            let o46_gz = p6_4_gz.mul_add(sz4, p6_4 * sz4_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * sz5);
-            let o47_gx = p6_5 * sz5_gx;
-            let o47_gy = p6_5 * sz5_gy;
-            let o47_gz = p6_5_gz.mul_add(sz5, p6_5 * sz5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 87.44756546456503) * sz6);
-            let o48_gx = V::splat(tok, 87.44756546456503) * sz6_gx;
-            let o48_gy = V::splat(tok, 87.44756546456503) * sz6_gy;
-            let o48_gz = V::splat(tok, 87.44756546456503) * sz6_gz;
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, V::splat(tok, 181.03365952629662) * cz7);
-            let o49_gx = V::splat(tok, 181.03365952629662) * cz7_gx;
-            let o49_gy = V::splat(tok, 181.03365952629662) * cz7_gy;
-            let o49_gz = V::splat(tok, 181.03365952629662) * cz7_gz;
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * cz6);
-            let o50_gx = p7_6 * cz6_gx;
-            let o50_gy = p7_6 * cz6_gy;
-            let o50_gz = p7_6_gz.mul_add(cz6, p7_6 * cz6_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * cz5);
-            let o51_gx = p7_5 * cz5_gx;
-            let o51_gy = p7_5 * cz5_gy;
-            let o51_gz = p7_5_gz.mul_add(cz5, p7_5 * cz5_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * cz4);
-            let o52_gx = p7_4 * cz4_gx;
-            let o52_gy = p7_4 * cz4_gy;
-            let o52_gz = p7_4_gz.mul_add(cz4, p7_4 * cz4_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * cz3);
-            let o53_gx = p7_3 * cz3_gx;
-            let o53_gy = p7_3 * cz3_gy;
-            let o53_gz = p7_3_gz.mul_add(cz3, p7_3 * cz3_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * cz2);
-            let o54_gx = p7_2 * cz2_gx;
-            let o54_gy = p7_2 * cz2_gy;
-            let o54_gz = p7_2_gz.mul_add(cz2, p7_2 * cz2_gz);
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * cz1);
-            let o55_gx = p7_1 * cz1_gx;
-            let o55_gy = V::splat(tok, 0.0);
-            let o55_gz = p7_1_gz.mul_add(cz1, p7_1 * cz1_gz);
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0 * sz);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz.mul_add(sz, p7_0 * sz_gz);
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * sz1);
-            let o57_gx = V::splat(tok, 0.0);
-            let o57_gy = p7_1 * sz1_gy;
-            let o57_gz = p7_1_gz.mul_add(sz1, p7_1 * sz1_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * sz2);
-            let o58_gx = p7_2 * sz2_gx;
-            let o58_gy = p7_2 * sz2_gy;
-            let o58_gz = p7_2_gz.mul_add(sz2, p7_2 * sz2_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * sz3);
-            let o59_gx = p7_3 * sz3_gx;
-            let o59_gy = p7_3 * sz3_gy;
-            let o59_gz = p7_3_gz.mul_add(sz3, p7_3 * sz3_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * sz4);
-            let o60_gx = p7_4 * sz4_gx;
-            let o60_gy = p7_4 * sz4_gy;
-            let o60_gz = p7_4_gz.mul_add(sz4, p7_4 * sz4_gz);
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * sz5);
-            let o61_gx = p7_5 * sz5_gx;
-            let o61_gy = p7_5 * sz5_gy;
-            let o61_gz = p7_5_gz.mul_add(sz5, p7_5 * sz5_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * sz6);
-            let o62_gx = p7_6 * sz6_gx;
-            let o62_gy = p7_6 * sz6_gy;
-            let o62_gz = p7_6_gz.mul_add(sz6, p7_6 * sz6_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, V::splat(tok, 181.03365952629662) * sz7);
-            let o63_gx = V::splat(tok, 181.03365952629662) * sz7_gx;
-            let o63_gy = V::splat(tok, 181.03365952629662) * sz7_gy;
-            let o63_gz = V::splat(tok, 181.03365952629662) * sz7_gz;
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 373.2104500095129) * cz8);
-            let o64_gx = V::splat(tok, 373.2104500095129) * cz8_gx;
-            let o64_gy = V::splat(tok, 373.2104500095129) * cz8_gy;
-            let o64_gz = V::splat(tok, 373.2104500095129) * cz8_gz;
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * cz7);
-            let o65_gx = p8_7 * cz7_gx;
-            let o65_gy = p8_7 * cz7_gy;
-            let o65_gz = p8_7_gz.mul_add(cz7, p8_7 * cz7_gz);
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * cz6);
-            let o66_gx = p8_6 * cz6_gx;
-            let o66_gy = p8_6 * cz6_gy;
-            let o66_gz = p8_6_gz.mul_add(cz6, p8_6 * cz6_gz);
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * cz5);
-            let o67_gx = p8_5 * cz5_gx;
-            let o67_gy = p8_5 * cz5_gy;
-            let o67_gz = p8_5_gz.mul_add(cz5, p8_5 * cz5_gz);
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * cz4);
-            let o68_gx = p8_4 * cz4_gx;
-            let o68_gy = p8_4 * cz4_gy;
-            let o68_gz = p8_4_gz.mul_add(cz4, p8_4 * cz4_gz);
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * cz3);
-            let o69_gx = p8_3 * cz3_gx;
-            let o69_gy = p8_3 * cz3_gy;
-            let o69_gz = p8_3_gz.mul_add(cz3, p8_3 * cz3_gz);
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * cz2);
-            let o70_gx = p8_2 * cz2_gx;
-            let o70_gy = p8_2 * cz2_gy;
-            let o70_gz = p8_2_gz.mul_add(cz2, p8_2 * cz2_gz);
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * cz1);
-            let o71_gx = p8_1 * cz1_gx;
-            let o71_gy = V::splat(tok, 0.0);
-            let o71_gz = p8_1_gz.mul_add(cz1, p8_1 * cz1_gz);
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0 * sz);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz.mul_add(sz, p8_0 * sz_gz);
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * sz1);
-            let o73_gx = V::splat(tok, 0.0);
-            let o73_gy = p8_1 * sz1_gy;
-            let o73_gz = p8_1_gz.mul_add(sz1, p8_1 * sz1_gz);
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * sz2);
-            let o74_gx = p8_2 * sz2_gx;
-            let o74_gy = p8_2 * sz2_gy;
-            let o74_gz = p8_2_gz.mul_add(sz2, p8_2 * sz2_gz);
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * sz3);
-            let o75_gx = p8_3 * sz3_gx;
-            let o75_gy = p8_3 * sz3_gy;
-            let o75_gz = p8_3_gz.mul_add(sz3, p8_3 * sz3_gz);
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * sz4);
-            let o76_gx = p8_4 * sz4_gx;
-            let o76_gy = p8_4 * sz4_gy;
-            let o76_gz = p8_4_gz.mul_add(sz4, p8_4 * sz4_gz);
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * sz5);
-            let o77_gx = p8_5 * sz5_gx;
-            let o77_gy = p8_5 * sz5_gy;
-            let o77_gz = p8_5_gz.mul_add(sz5, p8_5 * sz5_gz);
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * sz6);
-            let o78_gx = p8_6 * sz6_gx;
-            let o78_gy = p8_6 * sz6_gy;
-            let o78_gz = p8_6_gz.mul_add(sz6, p8_6 * sz6_gz);
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * sz7);
-            let o79_gx = p8_7 * sz7_gx;
-            let o79_gy = p8_7 * sz7_gy;
-            let o79_gz = p8_7_gz.mul_add(sz7, p8_7 * sz7_gz);
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 373.2104500095129) * sz8);
-            let o80_gx = V::splat(tok, 373.2104500095129) * sz8_gx;
-            let o80_gy = V::splat(tok, 373.2104500095129) * sz8_gy;
-            let o80_gz = V::splat(tok, 373.2104500095129) * sz8_gz;
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, V::splat(tok, 766.8745746976648) * cz9);
-            let o81_gx = V::splat(tok, 766.8745746976648) * cz9_gx;
-            let o81_gy = V::splat(tok, 766.8745746976648) * cz9_gy;
-            let o81_gz = V::splat(tok, 766.8745746976648) * cz9_gz;
-            let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
-            out.put(325, o81_gd.neg_mul_add(x, o81_gx));
-            out.put(326, o81_gd.neg_mul_add(y, o81_gy));
-            out.put(327, o81_gd.neg_mul_add(z, o81_gz));
-            out.put(328, p9_8 * cz8);
-            let o82_gx = p9_8 * cz8_gx;
-            let o82_gy = p9_8 * cz8_gy;
-            let o82_gz = p9_8_gz.mul_add(cz8, p9_8 * cz8_gz);
-            let o82_gd = o82_gz.mul_add(z, o82_gx.mul_add(x, o82_gy * y));
-            out.put(329, o82_gd.neg_mul_add(x, o82_gx));
-            out.put(330, o82_gd.neg_mul_add(y, o82_gy));
-            out.put(331, o82_gd.neg_mul_add(z, o82_gz));
-            out.put(332, p9_7 * cz7);
-            let o83_gx = p9_7 * cz7_gx;
-            let o83_gy = p9_7 * cz7_gy;
-            let o83_gz = p9_7_gz.mul_add(cz7, p9_7 * cz7_gz);
-            let o83_gd = o83_gz.mul_add(z, o83_gx.mul_add(x, o83_gy * y));
-            out.put(333, o83_gd.neg_mul_add(x, o83_gx));
-            out.put(334, o83_gd.neg_mul_add(y, o83_gy));
-            out.put(335, o83_gd.neg_mul_add(z, o83_gz));
-            out.put(336, p9_6 * cz6);
-            let o84_gx = p9_6 * cz6_gx;
-            let o84_gy = p9_6 * cz6_gy;
-            let o84_gz = p9_6_gz.mul_add(cz6, p9_6 * cz6_gz);
-            let o84_gd = o84_gz.mul_add(z, o84_gx.mul_add(x, o84_gy * y));
-            out.put(337, o84_gd.neg_mul_add(x, o84_gx));
-            out.put(338, o84_gd.neg_mul_add(y, o84_gy));
-            out.put(339, o84_gd.neg_mul_add(z, o84_gz));
-            out.put(340, p9_5 * cz5);
-            let o85_gx = p9_5 * cz5_gx;
-            let o85_gy = p9_5 * cz5_gy;
-            let o85_gz = p9_5_gz.mul_add(cz5, p9_5 * cz5_gz);
-            let o85_gd = o85_gz.mul_add(z, o85_gx.mul_add(x, o85_gy * y));
-            out.put(341, o85_gd.neg_mul_add(x, o85_gx));
-            out.put(342, o85_gd.neg_mul_add(y, o85_gy));
-            out.put(343, o85_gd.neg_mul_add(z, o85_gz));
-            out.put(344, p9_4 * cz4);
-            let o86_gx = p9_4 * cz4_gx;
-            let o86_gy = p9_4 * cz4_gy;
-            let o86_gz = p9_4_gz.mul_add(cz4, p9_4 * cz4_gz);
-            let o86_gd = o86_gz.mul_add(z, o86_gx.mul_add(x, o86_gy * y));
-            out.put(345, o86_gd.neg_mul_add(x, o86_gx));
-            out.put(346, o86_gd.neg_mul_add(y, o86_gy));
-            out.put(347, o86_gd.neg_mul_add(z, o86_gz));
-            out.put(348, p9_3 * cz3);
-            let o87_gx = p9_3 * cz3_gx;
-            let o87_gy = p9_3 * cz3_gy;
-            let o87_gz = p9_3_gz.mul_add(cz3, p9_3 * cz3_gz);
-            let o87_gd = o87_gz.mul_add(z, o87_gx.mul_add(x, o87_gy * y));
-            out.put(349, o87_gd.neg_mul_add(x, o87_gx));
-            out.put(350, o87_gd.neg_mul_add(y, o87_gy));
-            out.put(351, o87_gd.neg_mul_add(z, o87_gz));
-            out.put(352, p9_2 * cz2);
-            let o88_gx = p9_2 * cz2_gx;
-            let o88_gy = p9_2 * cz2_gy;
-            let o88_gz = p9_2_gz.mul_add(cz2, p9_2 * cz2_gz);
-            let o88_gd = o88_gz.mul_add(z, o88_gx.mul_add(x, o88_gy * y));
-            out.put(353, o88_gd.neg_mul_add(x, o88_gx));
-            out.put(354, o88_gd.neg_mul_add(y, o88_gy));
-            out.put(355, o88_gd.neg_mul_add(z, o88_gz));
-            out.put(356, p9_1 * cz1);
-            let o89_gx = p9_1 * cz1_gx;
-            let o89_gy = V::splat(tok, 0.0);
-            let o89_gz = p9_1_gz.mul_add(cz1, p9_1 * cz1_gz);
-            let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
-            out.put(357, o89_gd.neg_mul_add(x, o89_gx));
-            out.put(358, o89_gd.neg_mul_add(y, o89_gy));
-            out.put(359, o89_gd.neg_mul_add(z, o89_gz));
-            out.put(360, p9_0 * sz);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
-            let o90_gz = p9_0_gz.mul_add(sz, p9_0 * sz_gz);
-            let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
-            out.put(361, o90_gd.neg_mul_add(x, o90_gx));
-            out.put(362, o90_gd.neg_mul_add(y, o90_gy));
-            out.put(363, o90_gd.neg_mul_add(z, o90_gz));
-            out.put(364, p9_1 * sz1);
-            let o91_gx = V::splat(tok, 0.0);
-            let o91_gy = p9_1 * sz1_gy;
-            let o91_gz = p9_1_gz.mul_add(sz1, p9_1 * sz1_gz);
-            let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
-            out.put(365, o91_gd.neg_mul_add(x, o91_gx));
-            out.put(366, o91_gd.neg_mul_add(y, o91_gy));
-            out.put(367, o91_gd.neg_mul_add(z, o91_gz));
-            out.put(368, p9_2 * sz2);
-            let o92_gx = p9_2 * sz2_gx;
-            let o92_gy = p9_2 * sz2_gy;
-            let o92_gz = p9_2_gz.mul_add(sz2, p9_2 * sz2_gz);
-            let o92_gd = o92_gz.mul_add(z, o92_gx.mul_add(x, o92_gy * y));
-            out.put(369, o92_gd.neg_mul_add(x, o92_gx));
-            out.put(370, o92_gd.neg_mul_add(y, o92_gy));
-            out.put(371, o92_gd.neg_mul_add(z, o92_gz));
-            out.put(372, p9_3 * sz3);
-            let o93_gx = p9_3 * sz3_gx;
-            let o93_gy = p9_3 * sz3_gy;
-            let o93_gz = p9_3_gz.mul_add(sz3, p9_3 * sz3_gz);
-            let o93_gd = o93_gz.mul_add(z, o93_gx.mul_add(x, o93_gy * y));
-            out.put(373, o93_gd.neg_mul_add(x, o93_gx));
-            out.put(374, o93_gd.neg_mul_add(y, o93_gy));
-            out.put(375, o93_gd.neg_mul_add(z, o93_gz));
-            out.put(376, p9_4 * sz4);
-            let o94_gx = p9_4 * sz4_gx;
-            let o94_gy = p9_4 * sz4_gy;
-            let o94_gz = p9_4_gz.mul_add(sz4, p9_4 * sz4_gz);
-            let o94_gd = o94_gz.mul_add(z, o94_gx.mul_add(x, o94_gy * y));
-            out.put(377, o94_gd.neg_mul_add(x, o94_gx));
-            out.put(378, o94_gd.neg_mul_add(y, o94_gy));
-            out.put(379, o94_gd.neg_mul_add(z, o94_gz));
-            out.put(380, p9_5 * sz5);
-            let o95_gx = p9_5 * sz5_gx;
-            let o95_gy = p9_5 * sz5_gy;
-            let o95_gz = p9_5_gz.mul_add(sz5, p9_5 * sz5_gz);
-            let o95_gd = o95_gz.mul_add(z, o95_gx.mul_add(x, o95_gy * y));
-            out.put(381, o95_gd.neg_mul_add(x, o95_gx));
-            out.put(382, o95_gd.neg_mul_add(y, o95_gy));
-            out.put(383, o95_gd.neg_mul_add(z, o95_gz));
-            out.put(384, p9_6 * sz6);
-            let o96_gx = p9_6 * sz6_gx;
-            let o96_gy = p9_6 * sz6_gy;
-            let o96_gz = p9_6_gz.mul_add(sz6, p9_6 * sz6_gz);
-            let o96_gd = o96_gz.mul_add(z, o96_gx.mul_add(x, o96_gy * y));
-            out.put(385, o96_gd.neg_mul_add(x, o96_gx));
-            out.put(386, o96_gd.neg_mul_add(y, o96_gy));
-            out.put(387, o96_gd.neg_mul_add(z, o96_gz));
-            out.put(388, p9_7 * sz7);
-            let o97_gx = p9_7 * sz7_gx;
-            let o97_gy = p9_7 * sz7_gy;
-            let o97_gz = p9_7_gz.mul_add(sz7, p9_7 * sz7_gz);
-            let o97_gd = o97_gz.mul_add(z, o97_gx.mul_add(x, o97_gy * y));
-            out.put(389, o97_gd.neg_mul_add(x, o97_gx));
-            out.put(390, o97_gd.neg_mul_add(y, o97_gy));
-            out.put(391, o97_gd.neg_mul_add(z, o97_gz));
-            out.put(392, p9_8 * sz8);
-            let o98_gx = p9_8 * sz8_gx;
-            let o98_gy = p9_8 * sz8_gy;
-            let o98_gz = p9_8_gz.mul_add(sz8, p9_8 * sz8_gz);
-            let o98_gd = o98_gz.mul_add(z, o98_gx.mul_add(x, o98_gy * y));
-            out.put(393, o98_gd.neg_mul_add(x, o98_gx));
-            out.put(394, o98_gd.neg_mul_add(y, o98_gy));
-            out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, V::splat(tok, 766.8745746976648) * sz9);
-            let o99_gx = V::splat(tok, 766.8745746976648) * sz9_gx;
-            let o99_gy = V::splat(tok, 766.8745746976648) * sz9_gy;
-            let o99_gz = V::splat(tok, 766.8745746976648) * sz9_gz;
-            let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
-            out.put(397, o99_gd.neg_mul_add(x, o99_gx));
-            out.put(398, o99_gd.neg_mul_add(y, o99_gy));
-            out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-            out.put(400, V::splat(tok, 1571.6252021186356) * cz10);
-            let o100_gx = V::splat(tok, 1571.6252021186356) * cz10_gx;
-            let o100_gy = V::splat(tok, 1571.6252021186356) * cz10_gy;
-            let o100_gz = V::splat(tok, 1571.6252021186356) * cz10_gz;
-            let o100_gd = o100_gz.mul_add(z, o100_gx.mul_add(x, o100_gy * y));
-            out.put(401, o100_gd.neg_mul_add(x, o100_gx));
-            out.put(402, o100_gd.neg_mul_add(y, o100_gy));
-            out.put(403, o100_gd.neg_mul_add(z, o100_gz));
-            out.put(404, p10_9 * cz9);
-            let o101_gx = p10_9 * cz9_gx;
-            let o101_gy = p10_9 * cz9_gy;
-            let o101_gz = p10_9_gz.mul_add(cz9, p10_9 * cz9_gz);
-            let o101_gd = o101_gz.mul_add(z, o101_gx.mul_add(x, o101_gy * y));
-            out.put(405, o101_gd.neg_mul_add(x, o101_gx));
-            out.put(406, o101_gd.neg_mul_add(y, o101_gy));
-            out.put(407, o101_gd.neg_mul_add(z, o101_gz));
-            out.put(408, p10_8 * cz8);
-            let o102_gx = p10_8 * cz8_gx;
-            let o102_gy = p10_8 * cz8_gy;
-            let o102_gz = p10_8_gz.mul_add(cz8, p10_8 * cz8_gz);
-            let o102_gd = o102_gz.mul_add(z, o102_gx.mul_add(x, o102_gy * y));
-            out.put(409, o102_gd.neg_mul_add(x, o102_gx));
-            out.put(410, o102_gd.neg_mul_add(y, o102_gy));
-            out.put(411, o102_gd.neg_mul_add(z, o102_gz));
-            out.put(412, p10_7 * cz7);
-            let o103_gx = p10_7 * cz7_gx;
-            let o103_gy = p10_7 * cz7_gy;
-            let o103_gz = p10_7_gz.mul_add(cz7, p10_7 * cz7_gz);
-            let o103_gd = o103_gz.mul_add(z, o103_gx.mul_add(x, o103_gy * y));
-            out.put(413, o103_gd.neg_mul_add(x, o103_gx));
-            out.put(414, o103_gd.neg_mul_add(y, o103_gy));
-            out.put(415, o103_gd.neg_mul_add(z, o103_gz));
-            out.put(416, p10_6 * cz6);
-            let o104_gx = p10_6 * cz6_gx;
-            let o104_gy = p10_6 * cz6_gy;
-            let o104_gz = p10_6_gz.mul_add(cz6, p10_6 * cz6_gz);
-            let o104_gd = o104_gz.mul_add(z, o104_gx.mul_add(x, o104_gy * y));
-            out.put(417, o104_gd.neg_mul_add(x, o104_gx));
-            out.put(418, o104_gd.neg_mul_add(y, o104_gy));
-            out.put(419, o104_gd.neg_mul_add(z, o104_gz));
-            out.put(420, p10_5 * cz5);
-            let o105_gx = p10_5 * cz5_gx;
-            let o105_gy = p10_5 * cz5_gy;
-            let o105_gz = p10_5_gz.mul_add(cz5, p10_5 * cz5_gz);
-            let o105_gd = o105_gz.mul_add(z, o105_gx.mul_add(x, o105_gy * y));
-            out.put(421, o105_gd.neg_mul_add(x, o105_gx));
-            out.put(422, o105_gd.neg_mul_add(y, o105_gy));
-            out.put(423, o105_gd.neg_mul_add(z, o105_gz));
-            out.put(424, p10_4 * cz4);
-            let o106_gx = p10_4 * cz4_gx;
-            let o106_gy = p10_4 * cz4_gy;
-            let o106_gz = p10_4_gz.mul_add(cz4, p10_4 * cz4_gz);
-            let o106_gd = o106_gz.mul_add(z, o106_gx.mul_add(x, o106_gy * y));
-            out.put(425, o106_gd.neg_mul_add(x, o106_gx));
-            out.put(426, o106_gd.neg_mul_add(y, o106_gy));
-            out.put(427, o106_gd.neg_mul_add(z, o106_gz));
-            out.put(428, p10_3 * cz3);
-            let o107_gx = p10_3 * cz3_gx;
-            let o107_gy = p10_3 * cz3_gy;
-            let o107_gz = p10_3_gz.mul_add(cz3, p10_3 * cz3_gz);
-            let o107_gd = o107_gz.mul_add(z, o107_gx.mul_add(x, o107_gy * y));
-            out.put(429, o107_gd.neg_mul_add(x, o107_gx));
-            out.put(430, o107_gd.neg_mul_add(y, o107_gy));
-            out.put(431, o107_gd.neg_mul_add(z, o107_gz));
-            out.put(432, p10_2 * cz2);
-            let o108_gx = p10_2 * cz2_gx;
-            let o108_gy = p10_2 * cz2_gy;
-            let o108_gz = p10_2_gz.mul_add(cz2, p10_2 * cz2_gz);
-            let o108_gd = o108_gz.mul_add(z, o108_gx.mul_add(x, o108_gy * y));
-            out.put(433, o108_gd.neg_mul_add(x, o108_gx));
-            out.put(434, o108_gd.neg_mul_add(y, o108_gy));
-            out.put(435, o108_gd.neg_mul_add(z, o108_gz));
-            out.put(436, p10_1 * cz1);
-            let o109_gx = p10_1 * cz1_gx;
-            let o109_gy = V::splat(tok, 0.0);
-            let o109_gz = p10_1_gz.mul_add(cz1, p10_1 * cz1_gz);
-            let o109_gd = o109_gz.mul_add(z, o109_gx.mul_add(x, o109_gy * y));
-            out.put(437, o109_gd.neg_mul_add(x, o109_gx));
-            out.put(438, o109_gd.neg_mul_add(y, o109_gy));
-            out.put(439, o109_gd.neg_mul_add(z, o109_gz));
-            out.put(440, p10_0 * sz);
-            let o110_gx = V::splat(tok, 0.0);
-            let o110_gy = V::splat(tok, 0.0);
-            let o110_gz = p10_0_gz.mul_add(sz, p10_0 * sz_gz);
-            let o110_gd = o110_gz.mul_add(z, o110_gx.mul_add(x, o110_gy * y));
-            out.put(441, o110_gd.neg_mul_add(x, o110_gx));
-            out.put(442, o110_gd.neg_mul_add(y, o110_gy));
-            out.put(443, o110_gd.neg_mul_add(z, o110_gz));
-            out.put(444, p10_1 * sz1);
-            let o111_gx = V::splat(tok, 0.0);
-            let o111_gy = p10_1 * sz1_gy;
-            let o111_gz = p10_1_gz.mul_add(sz1, p10_1 * sz1_gz);
-            let o111_gd = o111_gz.mul_add(z, o111_gx.mul_add(x, o111_gy * y));
-            out.put(445, o111_gd.neg_mul_add(x, o111_gx));
-            out.put(446, o111_gd.neg_mul_add(y, o111_gy));
-            out.put(447, o111_gd.neg_mul_add(z, o111_gz));
-            out.put(448, p10_2 * sz2);
-            let o112_gx = p10_2 * sz2_gx;
-            let o112_gy = p10_2 * sz2_gy;
-            let o112_gz = p10_2_gz.mul_add(sz2, p10_2 * sz2_gz);
-            let o112_gd = o112_gz.mul_add(z, o112_gx.mul_add(x, o112_gy * y));
-            out.put(449, o112_gd.neg_mul_add(x, o112_gx));
-            out.put(450, o112_gd.neg_mul_add(y, o112_gy));
-            out.put(451, o112_gd.neg_mul_add(z, o112_gz));
-            out.put(452, p10_3 * sz3);
-            let o113_gx = p10_3 * sz3_gx;
-            let o113_gy = p10_3 * sz3_gy;
-            let o113_gz = p10_3_gz.mul_add(sz3, p10_3 * sz3_gz);
-            let o113_gd = o113_gz.mul_add(z, o113_gx.mul_add(x, o113_gy * y));
-            out.put(453, o113_gd.neg_mul_add(x, o113_gx));
-            out.put(454, o113_gd.neg_mul_add(y, o113_gy));
-            out.put(455, o113_gd.neg_mul_add(z, o113_gz));
-            out.put(456, p10_4 * sz4);
-            let o114_gx = p10_4 * sz4_gx;
-            let o114_gy = p10_4 * sz4_gy;
-            let o114_gz = p10_4_gz.mul_add(sz4, p10_4 * sz4_gz);
-            let o114_gd = o114_gz.mul_add(z, o114_gx.mul_add(x, o114_gy * y));
-            out.put(457, o114_gd.neg_mul_add(x, o114_gx));
-            out.put(458, o114_gd.neg_mul_add(y, o114_gy));
-            out.put(459, o114_gd.neg_mul_add(z, o114_gz));
-            out.put(460, p10_5 * sz5);
-            let o115_gx = p10_5 * sz5_gx;
-            let o115_gy = p10_5 * sz5_gy;
-            let o115_gz = p10_5_gz.mul_add(sz5, p10_5 * sz5_gz);
-            let o115_gd = o115_gz.mul_add(z, o115_gx.mul_add(x, o115_gy * y));
-            out.put(461, o115_gd.neg_mul_add(x, o115_gx));
-            out.put(462, o115_gd.neg_mul_add(y, o115_gy));
-            out.put(463, o115_gd.neg_mul_add(z, o115_gz));
-            out.put(464, p10_6 * sz6);
-            let o116_gx = p10_6 * sz6_gx;
-            let o116_gy = p10_6 * sz6_gy;
-            let o116_gz = p10_6_gz.mul_add(sz6, p10_6 * sz6_gz);
-            let o116_gd = o116_gz.mul_add(z, o116_gx.mul_add(x, o116_gy * y));
-            out.put(465, o116_gd.neg_mul_add(x, o116_gx));
-            out.put(466, o116_gd.neg_mul_add(y, o116_gy));
-            out.put(467, o116_gd.neg_mul_add(z, o116_gz));
-            out.put(468, p10_7 * sz7);
-            let o117_gx = p10_7 * sz7_gx;
-            let o117_gy = p10_7 * sz7_gy;
-            let o117_gz = p10_7_gz.mul_add(sz7, p10_7 * sz7_gz);
-            let o117_gd = o117_gz.mul_add(z, o117_gx.mul_add(x, o117_gy * y));
-            out.put(469, o117_gd.neg_mul_add(x, o117_gx));
-            out.put(470, o117_gd.neg_mul_add(y, o117_gy));
-            out.put(471, o117_gd.neg_mul_add(z, o117_gz));
-            out.put(472, p10_8 * sz8);
-            let o118_gx = p10_8 * sz8_gx;
-            let o118_gy = p10_8 * sz8_gy;
-            let o118_gz = p10_8_gz.mul_add(sz8, p10_8 * sz8_gz);
-            let o118_gd = o118_gz.mul_add(z, o118_gx.mul_add(x, o118_gy * y));
-            out.put(473, o118_gd.neg_mul_add(x, o118_gx));
-            out.put(474, o118_gd.neg_mul_add(y, o118_gy));
-            out.put(475, o118_gd.neg_mul_add(z, o118_gz));
-            out.put(476, p10_9 * sz9);
-            let o119_gx = p10_9 * sz9_gx;
-            let o119_gy = p10_9 * sz9_gy;
-            let o119_gz = p10_9_gz.mul_add(sz9, p10_9 * sz9_gz);
-            let o119_gd = o119_gz.mul_add(z, o119_gx.mul_add(x, o119_gy * y));
-            out.put(477, o119_gd.neg_mul_add(x, o119_gx));
-            out.put(478, o119_gd.neg_mul_add(y, o119_gy));
-            out.put(479, o119_gd.neg_mul_add(z, o119_gz));
-            out.put(480, V::splat(tok, 1571.6252021186356) * sz10);
-            let o120_gx = V::splat(tok, 1571.6252021186356) * sz10_gx;
-            let o120_gy = V::splat(tok, 1571.6252021186356) * sz10_gy;
-            let o120_gz = V::splat(tok, 1571.6252021186356) * sz10_gz;
+            out.put(480, V::splat(tok, T::from_f64(1571.6252021186356)) * sz10);
+            let o120_gx = V::splat(tok, T::from_f64(1571.6252021186356)) * sz10_gx;
+            let o120_gy = V::splat(tok, T::from_f64(1571.6252021186356)) * sz10_gy;
+            let o120_gz = V::splat(tok, T::from_f64(1571.6252021186356)) * sz10_gz;
             let o120_gd = o120_gz.mul_add(z, o120_gx.mul_add(x, o120_gy * y));
             out.put(481, o120_gd.neg_mul_add(x, o120_gx));
             out.put(482, o120_gd.neg_mul_add(y, o120_gy));

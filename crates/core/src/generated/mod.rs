@@ -252,9 +252,10 @@ pub(crate) mod makhotkin_orthogonal_gradient;
 /// The seed's modified Makhotkin basis M̌ (seed §2.5), φ = 0 at the pole: gradients
 #[cfg(all(feature = "gradient", feature = "makhotkin"))]
 pub(crate) mod makhotkin_modified_gradient;
-/// `op` with the batched `f32` gradient evaluator of `(family, degree)`, `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.
+/// `op` with the batched gradient evaluator of `(family, degree)` (one body for both precisions),
+/// `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.
 #[cfg(feature = "gradient")]
-pub(crate) fn visit_gradient_family_f32<O: crate::batch::Visit<f32>>(
+pub(crate) fn visit_gradient_family<T: crate::batch::Elem, O: crate::batch::Visit<T>>(
     family: Family,
     degree: u32,
     op: O,
@@ -269,47 +270,7 @@ pub(crate) fn visit_gradient_family_f32<O: crate::batch::Visit<f32>>(
             #[cfg(feature = "hbasis")]
             Family::HBasis => hbasis_gradient::batch::visit(degree, op),
             #[cfg(feature = "hbasis")]
-            Family::H4 => hbasis_gradient::batch::visit(1, op),
-            #[cfg(feature = "hbasis")]
-            Family::H6 => op.visit::<hbasis_gradient::batch::H6Gradient>(),
-            #[cfg(feature = "zernike")]
-            Family::Zernike => zernike_gradient::batch::visit(degree, op),
-            #[cfg(feature = "makhotkin")]
-            Family::Makhotkin => makhotkin_gradient::batch::visit(degree, op),
-            #[cfg(feature = "makhotkin")]
-            Family::MakhotkinOrthogonal => {
-                makhotkin_orthogonal_gradient::batch::visit(degree, op)
-            }
-            #[cfg(feature = "makhotkin")]
-            Family::MakhotkinModified => {
-                makhotkin_modified_gradient::batch::visit(degree, op)
-            }
-            #[allow(
-                unreachable_patterns,
-                reason = "reached when a family's feature is off"
-            )]
-            _ => return None,
-        },
-    )
-}
-/// `op` with the batched `f64` gradient evaluator of `(family, degree)`, `degree` at most [`MAX_DEGREE`]; `None` when the family's feature is off.
-#[cfg(feature = "gradient")]
-pub(crate) fn visit_gradient_family_f64<O: crate::batch::Visit<f64>>(
-    family: Family,
-    degree: u32,
-    op: O,
-) -> Option<O::Output> {
-    let _ = (degree, &op);
-    Some(
-        match family {
-            #[cfg(feature = "sh")]
-            Family::Sh => sh_gradient::batch::visit(degree, op),
-            #[cfg(feature = "hsh")]
-            Family::Hsh => hsh_gradient::batch::visit(degree, op),
-            #[cfg(feature = "hbasis")]
-            Family::HBasis => hbasis_gradient::batch::visit(degree, op),
-            #[cfg(feature = "hbasis")]
-            Family::H4 => hbasis_gradient::batch::visit(1, op),
+            Family::H4 => hbasis_gradient::batch::visit(degree, op),
             #[cfg(feature = "hbasis")]
             Family::H6 => op.visit::<hbasis_gradient::batch::H6Gradient>(),
             #[cfg(feature = "zernike")]

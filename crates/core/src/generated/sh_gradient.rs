@@ -8,10 +8,6 @@
     reason = "exact expansions; some constants happen to be close to std's"
 )]
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
-#![allow(
-    unused_parens,
-    reason = "operands are parenthesized by precedence, not by context"
-)]
 /// Batched gradient evaluators: `4 n` functions per direction (value `k` at `4k`, its surface gradient's
 /// `x`, `y`, `z` at `4k + 1 ..= 4k + 3`), handed to a `crate::batch::Sink` in index order.
 pub(crate) mod batch {
@@ -19,121 +15,63 @@ pub(crate) mod batch {
         unused_parens,
         reason = "a parenthesized operand may end up a function argument"
     )]
-    use crate::batch::{Body, Lanes, Sink, Visit};
+    use crate::batch::{Body, Elem, Lanes, Sink, Visit};
     /// `sh0`'s values and gradients.
     pub(crate) struct ShGradient0;
-    impl Body<f32> for ShGradient0 {
+    impl<T: Elem> Body<T> for ShGradient0 {
         const N: usize = 4;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             _x: V,
             _y: V,
             _z: V,
             out: &mut S,
         ) {
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-        }
-    }
-    impl Body<f64> for ShGradient0 {
-        const N: usize = 4;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            _x: V,
-            _y: V,
-            _z: V,
-            out: &mut S,
-        ) {
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
         }
     }
     /// `sh1`'s values and gradients.
     pub(crate) struct ShGradient1;
-    impl Body<f32> for ShGradient1 {
+    impl<T: Elem> Body<T> for ShGradient1 {
         const N: usize = 16;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-        }
-    }
-    impl Body<f64> for ShGradient1 {
-        const N: usize = 16;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
@@ -142,10 +80,10 @@ pub(crate) mod batch {
     }
     /// `sh2`'s values and gradients.
     pub(crate) struct ShGradient2;
-    impl Body<f32> for ShGradient2 {
+    impl<T: Elem> Body<T> for ShGradient2 {
         const N: usize = 36;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -158,52 +96,55 @@ pub(crate) mod batch {
             let s2 = x.mul_add(y, y * x);
             let s2_gx = y + y;
             let s2_gy = x + x;
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -211,8 +152,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -220,110 +161,16 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-        }
-    }
-    impl Body<f64> for ShGradient2 {
-        const N: usize = 36;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
@@ -332,10 +179,10 @@ pub(crate) mod batch {
     }
     /// `sh3`'s values and gradients.
     pub(crate) struct ShGradient3;
-    impl Body<f32> for ShGradient3 {
+    impl<T: Elem> Body<T> for ShGradient3 {
         const N: usize = 64;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -354,65 +201,74 @@ pub(crate) mod batch {
             let s3 = c2.mul_add(y, s2 * x);
             let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
             let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
             let p3_0 = (z * p2_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p1_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0),
+                );
             let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p1_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0_gz),
                 );
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            let p3_1 = (V::splat(tok, 2.09165) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570458));
-            let p3_1_gz = V::splat(tok, 2.09165)
-                .mul_add(p2_1, V::splat(tok, 2.09165) * z * p2_1_gz);
-            let p3_2 = V::splat(tok, 1.4453057) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            let p3_1 = (V::splat(tok, T::from_f64(2.091650066335189)) * z)
+                .mul_add(p2_1, V::splat(tok, T::from_f64(0.4570457994644657)));
+            let p3_1_gz = V::splat(tok, T::from_f64(2.091650066335189))
+                .mul_add(
+                    p2_1,
+                    V::splat(tok, T::from_f64(2.091650066335189)) * z * p2_1_gz,
+                );
+            let p3_2 = V::splat(tok, T::from_f64(1.4453057213202771)) * z;
+            let p3_2_gz = V::splat(tok, T::from_f64(1.4453057213202771));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -420,8 +276,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -429,24 +285,24 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900436) * s3);
-            let o9_gx = -V::splat(tok, 0.5900436) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900436) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, -V::splat(tok, T::from_f64(0.5900435899266435)) * s3);
+            let o9_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gx;
+            let o9_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -460,7 +316,7 @@ pub(crate) mod batch {
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
+            let o11_gx = V::splat(tok, T::from_f64(0.0));
             let o11_gy = p3_1;
             let o11_gz = p3_1_gz * y;
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
@@ -468,8 +324,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -477,7 +333,7 @@ pub(crate) mod batch {
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * x);
             let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
+            let o13_gy = V::splat(tok, T::from_f64(0.0));
             let o13_gz = p3_1_gz * x;
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
@@ -491,182 +347,10 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900436) * c3);
-            let o15_gx = -V::splat(tok, 0.5900436) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900436) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-        }
-    }
-    impl Body<f64> for ShGradient3 {
-        const N: usize = 64;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let c3 = c2.mul_add(x, -(s2 * y));
-            let c3_gx = s2_gx.neg_mul_add(y, c2_gx.mul_add(x, c2));
-            let c3_gy = c2_gy.mul_add(x, -(s2_gy.mul_add(y, s2)));
-            let s3 = c2.mul_add(y, s2 * x);
-            let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
-            let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p3_0 = (z * p2_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0),
-                );
-            let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0_gz),
-                );
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            let p3_1 = (V::splat(tok, 2.091650066335189) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570457994644657));
-            let p3_1_gz = V::splat(tok, 2.091650066335189)
-                .mul_add(p2_1, V::splat(tok, 2.091650066335189) * z * p2_1_gz);
-            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057213202771);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900435899266435) * s3);
-            let o9_gx = -V::splat(tok, 0.5900435899266435) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900435899266435) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * s2);
-            let o10_gx = p3_2 * s2_gx;
-            let o10_gy = p3_2 * s2_gy;
-            let o10_gz = p3_2_gz * s2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
-            let o11_gy = p3_1;
-            let o11_gz = p3_1_gz * y;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * x);
-            let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
-            let o13_gz = p3_1_gz * x;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * c2);
-            let o14_gx = p3_2 * c2_gx;
-            let o14_gy = p3_2 * c2_gy;
-            let o14_gz = p3_2_gz * c2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900435899266435) * c3);
-            let o15_gx = -V::splat(tok, 0.5900435899266435) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900435899266435) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, -V::splat(tok, T::from_f64(0.5900435899266435)) * c3);
+            let o15_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gx;
+            let o15_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -675,10 +359,10 @@ pub(crate) mod batch {
     }
     /// `sh4`'s values and gradients.
     pub(crate) struct ShGradient4;
-    impl Body<f32> for ShGradient4 {
+    impl<T: Elem> Body<T> for ShGradient4 {
         const N: usize = 100;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -703,82 +387,103 @@ pub(crate) mod batch {
             let s4 = c3.mul_add(y, s3 * x);
             let s4_gx = c3_gx.mul_add(y, s3_gx * x) + s3;
             let s4_gy = s3_gy.mul_add(x, c3_gy.mul_add(y, c3));
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
             let p3_0 = (z * p2_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p1_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0),
+                );
             let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p1_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0_gz),
                 );
             let p4_0 = (z * p3_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0),
+                );
             let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0_gz),
                 );
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            let p3_1 = (V::splat(tok, 2.09165) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570458));
-            let p3_1_gz = V::splat(tok, 2.09165)
-                .mul_add(p2_1, V::splat(tok, 2.09165) * z * p2_1_gz);
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            let p3_1 = (V::splat(tok, T::from_f64(2.091650066335189)) * z)
+                .mul_add(p2_1, V::splat(tok, T::from_f64(0.4570457994644657)));
+            let p3_1_gz = V::splat(tok, T::from_f64(2.091650066335189))
+                .mul_add(
+                    p2_1,
+                    V::splat(tok, T::from_f64(2.091650066335189)) * z * p2_1_gz,
+                );
             let p4_1 = (z * p3_1)
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1),
+                );
             let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1_gz));
-            let p3_2 = V::splat(tok, 1.4453057) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057);
-            let p4_2 = (V::splat(tok, 2.291288) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734));
-            let p4_2_gz = V::splat(tok, 2.291288)
-                .mul_add(p3_2, V::splat(tok, 2.291288) * z * p3_2_gz);
-            let p4_3 = -V::splat(tok, 1.7701308) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701308);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1_gz),
+                );
+            let p3_2 = V::splat(tok, T::from_f64(1.4453057213202771)) * z;
+            let p3_2_gz = V::splat(tok, T::from_f64(1.4453057213202771));
+            let p4_2 = (V::splat(tok, T::from_f64(2.29128784747792)) * z)
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.47308734787878)));
+            let p4_2_gz = V::splat(tok, T::from_f64(2.29128784747792))
+                .mul_add(
+                    p3_2,
+                    V::splat(tok, T::from_f64(2.29128784747792)) * z * p3_2_gz,
+                );
+            let p4_3 = -V::splat(tok, T::from_f64(1.7701307697799304)) * z;
+            let p4_3_gz = -V::splat(tok, T::from_f64(1.7701307697799304));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -786,8 +491,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -795,24 +500,24 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900436) * s3);
-            let o9_gx = -V::splat(tok, 0.5900436) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900436) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, -V::splat(tok, T::from_f64(0.5900435899266435)) * s3);
+            let o9_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gx;
+            let o9_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -826,7 +531,7 @@ pub(crate) mod batch {
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
+            let o11_gx = V::splat(tok, T::from_f64(0.0));
             let o11_gy = p3_1;
             let o11_gz = p3_1_gz * y;
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
@@ -834,8 +539,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -843,7 +548,7 @@ pub(crate) mod batch {
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * x);
             let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
+            let o13_gy = V::splat(tok, T::from_f64(0.0));
             let o13_gz = p3_1_gz * x;
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
@@ -857,18 +562,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900436) * c3);
-            let o15_gx = -V::splat(tok, 0.5900436) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900436) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, -V::splat(tok, T::from_f64(0.5900435899266435)) * c3);
+            let o15_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gx;
+            let o15_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357) * s4);
-            let o16_gx = V::splat(tok, 0.6258357) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.6258357354491761)) * s4);
+            let o16_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -890,7 +595,7 @@ pub(crate) mod batch {
             out.put(74, o18_gd.neg_mul_add(y, o18_gy));
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
+            let o19_gx = V::splat(tok, T::from_f64(0.0));
             let o19_gy = p4_1;
             let o19_gz = p4_1_gz * y;
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
@@ -898,8 +603,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -907,7 +612,7 @@ pub(crate) mod batch {
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * x);
             let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
+            let o21_gy = V::splat(tok, T::from_f64(0.0));
             let o21_gz = p4_1_gz * x;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
@@ -929,286 +634,10 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357) * c4);
-            let o24_gx = V::splat(tok, 0.6258357) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-        }
-    }
-    impl Body<f64> for ShGradient4 {
-        const N: usize = 100;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let c3 = c2.mul_add(x, -(s2 * y));
-            let c3_gx = s2_gx.neg_mul_add(y, c2_gx.mul_add(x, c2));
-            let c3_gy = c2_gy.mul_add(x, -(s2_gy.mul_add(y, s2)));
-            let s3 = c2.mul_add(y, s2 * x);
-            let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
-            let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let c4 = c3.mul_add(x, -(s3 * y));
-            let c4_gx = s3_gx.neg_mul_add(y, c3_gx.mul_add(x, c3));
-            let c4_gy = c3_gy.mul_add(x, -(s3_gy.mul_add(y, s3)));
-            let s4 = c3.mul_add(y, s3 * x);
-            let s4_gx = c3_gx.mul_add(y, s3_gx * x) + s3;
-            let s4_gy = s3_gy.mul_add(x, c3_gy.mul_add(y, c3));
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p3_0 = (z * p2_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0),
-                );
-            let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0_gz),
-                );
-            let p4_0 = (z * p3_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0),
-                );
-            let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0_gz),
-                );
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            let p3_1 = (V::splat(tok, 2.091650066335189) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570457994644657));
-            let p3_1_gz = V::splat(tok, 2.091650066335189)
-                .mul_add(p2_1, V::splat(tok, 2.091650066335189) * z * p2_1_gz);
-            let p4_1 = (z * p3_1)
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1),
-                );
-            let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1_gz),
-                );
-            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057213202771);
-            let p4_2 = (V::splat(tok, 2.29128784747792) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734787878));
-            let p4_2_gz = V::splat(tok, 2.29128784747792)
-                .mul_add(p3_2, V::splat(tok, 2.29128784747792) * z * p3_2_gz);
-            let p4_3 = -V::splat(tok, 1.7701307697799304) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701307697799304);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900435899266435) * s3);
-            let o9_gx = -V::splat(tok, 0.5900435899266435) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900435899266435) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * s2);
-            let o10_gx = p3_2 * s2_gx;
-            let o10_gy = p3_2 * s2_gy;
-            let o10_gz = p3_2_gz * s2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
-            let o11_gy = p3_1;
-            let o11_gz = p3_1_gz * y;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * x);
-            let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
-            let o13_gz = p3_1_gz * x;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * c2);
-            let o14_gx = p3_2 * c2_gx;
-            let o14_gy = p3_2 * c2_gy;
-            let o14_gz = p3_2_gz * c2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900435899266435) * c3);
-            let o15_gx = -V::splat(tok, 0.5900435899266435) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900435899266435) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357354491761) * s4);
-            let o16_gx = V::splat(tok, 0.6258357354491761) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357354491761) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * s3);
-            let o17_gx = p4_3 * s3_gx;
-            let o17_gy = p4_3 * s3_gy;
-            let o17_gz = p4_3_gz * s3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * s2);
-            let o18_gx = p4_2 * s2_gx;
-            let o18_gy = p4_2 * s2_gy;
-            let o18_gz = p4_2_gz * s2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
-            let o19_gy = p4_1;
-            let o19_gz = p4_1_gz * y;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * x);
-            let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
-            let o21_gz = p4_1_gz * x;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * c2);
-            let o22_gx = p4_2 * c2_gx;
-            let o22_gy = p4_2 * c2_gy;
-            let o22_gz = p4_2_gz * c2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * c3);
-            let o23_gx = p4_3 * c3_gx;
-            let o23_gy = p4_3 * c3_gy;
-            let o23_gz = p4_3_gz * c3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357354491761) * c4);
-            let o24_gx = V::splat(tok, 0.6258357354491761) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357354491761) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.6258357354491761)) * c4);
+            let o24_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
@@ -1217,10 +646,10 @@ pub(crate) mod batch {
     }
     /// `sh5`'s values and gradients.
     pub(crate) struct ShGradient5;
-    impl Body<f32> for ShGradient5 {
+    impl<T: Elem> Body<T> for ShGradient5 {
         const N: usize = 144;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -1251,106 +680,142 @@ pub(crate) mod batch {
             let s5 = c4.mul_add(y, s4 * x);
             let s5_gx = c4_gx.mul_add(y, s4_gx * x) + s4;
             let s5_gy = s4_gy.mul_add(x, c4_gy.mul_add(y, c4));
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
             let p3_0 = (z * p2_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p1_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0),
+                );
             let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p1_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0_gz),
                 );
             let p4_0 = (z * p3_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0),
+                );
             let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0_gz),
                 );
             let p5_0 = (z * p4_0)
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0),
+                );
             let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0_gz));
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            let p3_1 = (V::splat(tok, 2.09165) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570458));
-            let p3_1_gz = V::splat(tok, 2.09165)
-                .mul_add(p2_1, V::splat(tok, 2.09165) * z * p2_1_gz);
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0_gz),
+                );
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            let p3_1 = (V::splat(tok, T::from_f64(2.091650066335189)) * z)
+                .mul_add(p2_1, V::splat(tok, T::from_f64(0.4570457994644657)));
+            let p3_1_gz = V::splat(tok, T::from_f64(2.091650066335189))
+                .mul_add(
+                    p2_1,
+                    V::splat(tok, T::from_f64(2.091650066335189)) * z * p2_1_gz,
+                );
             let p4_1 = (z * p3_1)
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1),
+                );
             let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1_gz),
+                );
             let p5_1 = (z * p4_1)
-                .mul_add(V::splat(tok, 2.0310097), -(V::splat(tok, 0.9910312) * p3_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1),
+                );
             let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
                 .mul_add(
-                    V::splat(tok, 2.0310097),
-                    -(V::splat(tok, 0.9910312) * p3_1_gz),
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1_gz),
                 );
-            let p3_2 = V::splat(tok, 1.4453057) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057);
-            let p4_2 = (V::splat(tok, 2.291288) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734));
-            let p4_2_gz = V::splat(tok, 2.291288)
-                .mul_add(p3_2, V::splat(tok, 2.291288) * z * p3_2_gz);
+            let p3_2 = V::splat(tok, T::from_f64(1.4453057213202771)) * z;
+            let p3_2_gz = V::splat(tok, T::from_f64(1.4453057213202771));
+            let p4_2 = (V::splat(tok, T::from_f64(2.29128784747792)) * z)
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.47308734787878)));
+            let p4_2_gz = V::splat(tok, T::from_f64(2.29128784747792))
+                .mul_add(
+                    p3_2,
+                    V::splat(tok, T::from_f64(2.29128784747792)) * z * p3_2_gz,
+                );
             let p5_2 = (z * p4_2)
-                .mul_add(V::splat(tok, 2.1712406), -(V::splat(tok, 0.9476071) * p3_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2),
+                );
             let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
                 .mul_add(
-                    V::splat(tok, 2.1712406),
-                    -(V::splat(tok, 0.9476071) * p3_2_gz),
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2_gz),
                 );
-            let p4_3 = -V::splat(tok, 1.7701308) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701308);
-            let p5_3 = (V::splat(tok, 2.4874685) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892383));
-            let p5_3_gz = V::splat(tok, 2.4874685)
-                .mul_add(p4_3, V::splat(tok, 2.4874685) * z * p4_3_gz);
-            let p5_4 = V::splat(tok, 2.0756624) * z;
-            let p5_4_gz = V::splat(tok, 2.0756624);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+            let p4_3 = -V::splat(tok, T::from_f64(1.7701307697799304)) * z;
+            let p4_3_gz = -V::splat(tok, T::from_f64(1.7701307697799304));
+            let p5_3 = (V::splat(tok, T::from_f64(2.48746859276655)) * z)
+                .mul_add(p4_3, V::splat(tok, T::from_f64(0.4892382994352504)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.48746859276655))
+                .mul_add(
+                    p4_3,
+                    V::splat(tok, T::from_f64(2.48746859276655)) * z * p4_3_gz,
+                );
+            let p5_4 = V::splat(tok, T::from_f64(2.075662314881041)) * z;
+            let p5_4_gz = V::splat(tok, T::from_f64(2.075662314881041));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -1358,8 +823,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -1367,24 +832,24 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900436) * s3);
-            let o9_gx = -V::splat(tok, 0.5900436) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900436) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, -V::splat(tok, T::from_f64(0.5900435899266435)) * s3);
+            let o9_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gx;
+            let o9_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -1398,7 +863,7 @@ pub(crate) mod batch {
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
+            let o11_gx = V::splat(tok, T::from_f64(0.0));
             let o11_gy = p3_1;
             let o11_gz = p3_1_gz * y;
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
@@ -1406,8 +871,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -1415,7 +880,7 @@ pub(crate) mod batch {
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * x);
             let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
+            let o13_gy = V::splat(tok, T::from_f64(0.0));
             let o13_gz = p3_1_gz * x;
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
@@ -1429,18 +894,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900436) * c3);
-            let o15_gx = -V::splat(tok, 0.5900436) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900436) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, -V::splat(tok, T::from_f64(0.5900435899266435)) * c3);
+            let o15_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gx;
+            let o15_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357) * s4);
-            let o16_gx = V::splat(tok, 0.6258357) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.6258357354491761)) * s4);
+            let o16_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -1462,7 +927,7 @@ pub(crate) mod batch {
             out.put(74, o18_gd.neg_mul_add(y, o18_gy));
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
+            let o19_gx = V::splat(tok, T::from_f64(0.0));
             let o19_gy = p4_1;
             let o19_gz = p4_1_gz * y;
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
@@ -1470,8 +935,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -1479,7 +944,7 @@ pub(crate) mod batch {
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * x);
             let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
+            let o21_gy = V::splat(tok, T::from_f64(0.0));
             let o21_gz = p4_1_gz * x;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
@@ -1501,18 +966,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357) * c4);
-            let o24_gx = V::splat(tok, 0.6258357) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.6258357354491761)) * c4);
+            let o24_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563821) * s5);
-            let o25_gx = -V::splat(tok, 0.6563821) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563821) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, -V::splat(tok, T::from_f64(0.6563820568401701)) * s5);
+            let o25_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gx;
+            let o25_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -1542,7 +1007,7 @@ pub(crate) mod batch {
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
+            let o29_gx = V::splat(tok, T::from_f64(0.0));
             let o29_gy = p5_1;
             let o29_gz = p5_1_gz * y;
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
@@ -1550,8 +1015,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -1559,7 +1024,7 @@ pub(crate) mod batch {
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * x);
             let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
+            let o31_gy = V::splat(tok, T::from_f64(0.0));
             let o31_gz = p5_1_gz * x;
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
             out.put(125, o31_gd.neg_mul_add(x, o31_gx));
@@ -1589,416 +1054,10 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563821) * c5);
-            let o35_gx = -V::splat(tok, 0.6563821) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563821) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-        }
-    }
-    impl Body<f64> for ShGradient5 {
-        const N: usize = 144;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let c3 = c2.mul_add(x, -(s2 * y));
-            let c3_gx = s2_gx.neg_mul_add(y, c2_gx.mul_add(x, c2));
-            let c3_gy = c2_gy.mul_add(x, -(s2_gy.mul_add(y, s2)));
-            let s3 = c2.mul_add(y, s2 * x);
-            let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
-            let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let c4 = c3.mul_add(x, -(s3 * y));
-            let c4_gx = s3_gx.neg_mul_add(y, c3_gx.mul_add(x, c3));
-            let c4_gy = c3_gy.mul_add(x, -(s3_gy.mul_add(y, s3)));
-            let s4 = c3.mul_add(y, s3 * x);
-            let s4_gx = c3_gx.mul_add(y, s3_gx * x) + s3;
-            let s4_gy = s3_gy.mul_add(x, c3_gy.mul_add(y, c3));
-            let c5 = c4.mul_add(x, -(s4 * y));
-            let c5_gx = s4_gx.neg_mul_add(y, c4_gx.mul_add(x, c4));
-            let c5_gy = c4_gy.mul_add(x, -(s4_gy.mul_add(y, s4)));
-            let s5 = c4.mul_add(y, s4 * x);
-            let s5_gx = c4_gx.mul_add(y, s4_gx * x) + s4;
-            let s5_gy = s4_gy.mul_add(x, c4_gy.mul_add(y, c4));
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p3_0 = (z * p2_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0),
-                );
-            let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0_gz),
-                );
-            let p4_0 = (z * p3_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0),
-                );
-            let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0_gz),
-                );
-            let p5_0 = (z * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0),
-                );
-            let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0_gz),
-                );
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            let p3_1 = (V::splat(tok, 2.091650066335189) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570457994644657));
-            let p3_1_gz = V::splat(tok, 2.091650066335189)
-                .mul_add(p2_1, V::splat(tok, 2.091650066335189) * z * p2_1_gz);
-            let p4_1 = (z * p3_1)
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1),
-                );
-            let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1_gz),
-                );
-            let p5_1 = (z * p4_1)
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1),
-                );
-            let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1_gz),
-                );
-            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057213202771);
-            let p4_2 = (V::splat(tok, 2.29128784747792) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734787878));
-            let p4_2_gz = V::splat(tok, 2.29128784747792)
-                .mul_add(p3_2, V::splat(tok, 2.29128784747792) * z * p3_2_gz);
-            let p5_2 = (z * p4_2)
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2),
-                );
-            let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2_gz),
-                );
-            let p4_3 = -V::splat(tok, 1.7701307697799304) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701307697799304);
-            let p5_3 = (V::splat(tok, 2.48746859276655) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892382994352504));
-            let p5_3_gz = V::splat(tok, 2.48746859276655)
-                .mul_add(p4_3, V::splat(tok, 2.48746859276655) * z * p4_3_gz);
-            let p5_4 = V::splat(tok, 2.075662314881041) * z;
-            let p5_4_gz = V::splat(tok, 2.075662314881041);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900435899266435) * s3);
-            let o9_gx = -V::splat(tok, 0.5900435899266435) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900435899266435) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * s2);
-            let o10_gx = p3_2 * s2_gx;
-            let o10_gy = p3_2 * s2_gy;
-            let o10_gz = p3_2_gz * s2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
-            let o11_gy = p3_1;
-            let o11_gz = p3_1_gz * y;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * x);
-            let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
-            let o13_gz = p3_1_gz * x;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * c2);
-            let o14_gx = p3_2 * c2_gx;
-            let o14_gy = p3_2 * c2_gy;
-            let o14_gz = p3_2_gz * c2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900435899266435) * c3);
-            let o15_gx = -V::splat(tok, 0.5900435899266435) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900435899266435) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357354491761) * s4);
-            let o16_gx = V::splat(tok, 0.6258357354491761) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357354491761) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * s3);
-            let o17_gx = p4_3 * s3_gx;
-            let o17_gy = p4_3 * s3_gy;
-            let o17_gz = p4_3_gz * s3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * s2);
-            let o18_gx = p4_2 * s2_gx;
-            let o18_gy = p4_2 * s2_gy;
-            let o18_gz = p4_2_gz * s2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
-            let o19_gy = p4_1;
-            let o19_gz = p4_1_gz * y;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * x);
-            let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
-            let o21_gz = p4_1_gz * x;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * c2);
-            let o22_gx = p4_2 * c2_gx;
-            let o22_gy = p4_2 * c2_gy;
-            let o22_gz = p4_2_gz * c2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * c3);
-            let o23_gx = p4_3 * c3_gx;
-            let o23_gy = p4_3 * c3_gy;
-            let o23_gz = p4_3_gz * c3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357354491761) * c4);
-            let o24_gx = V::splat(tok, 0.6258357354491761) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357354491761) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563820568401701) * s5);
-            let o25_gx = -V::splat(tok, 0.6563820568401701) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563820568401701) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * s4);
-            let o26_gx = p5_4 * s4_gx;
-            let o26_gy = p5_4 * s4_gy;
-            let o26_gz = p5_4_gz * s4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * s3);
-            let o27_gx = p5_3 * s3_gx;
-            let o27_gy = p5_3 * s3_gy;
-            let o27_gz = p5_3_gz * s3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * s2);
-            let o28_gx = p5_2 * s2_gx;
-            let o28_gy = p5_2 * s2_gy;
-            let o28_gz = p5_2_gz * s2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
-            let o29_gy = p5_1;
-            let o29_gz = p5_1_gz * y;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * x);
-            let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
-            let o31_gz = p5_1_gz * x;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * c2);
-            let o32_gx = p5_2 * c2_gx;
-            let o32_gy = p5_2 * c2_gy;
-            let o32_gz = p5_2_gz * c2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * c3);
-            let o33_gx = p5_3 * c3_gx;
-            let o33_gy = p5_3 * c3_gy;
-            let o33_gz = p5_3_gz * c3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * c4);
-            let o34_gx = p5_4 * c4_gx;
-            let o34_gy = p5_4 * c4_gy;
-            let o34_gz = p5_4_gz * c4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563820568401701) * c5);
-            let o35_gx = -V::splat(tok, 0.6563820568401701) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563820568401701) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, -V::splat(tok, T::from_f64(0.6563820568401701)) * c5);
+            let o35_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gx;
+            let o35_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
@@ -2007,10 +1066,10 @@ pub(crate) mod batch {
     }
     /// `sh6`'s values and gradients.
     pub(crate) struct ShGradient6;
-    impl Body<f32> for ShGradient6 {
+    impl<T: Elem> Body<T> for ShGradient6 {
         const N: usize = 196;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -2047,131 +1106,191 @@ pub(crate) mod batch {
             let s6 = c5.mul_add(y, s5 * x);
             let s6_gx = c5_gx.mul_add(y, s5_gx * x) + s5;
             let s6_gy = s5_gy.mul_add(x, c5_gy.mul_add(y, c5));
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
             let p3_0 = (z * p2_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p1_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0),
+                );
             let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p1_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0_gz),
                 );
             let p4_0 = (z * p3_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0),
+                );
             let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0_gz),
                 );
             let p5_0 = (z * p4_0)
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0),
+                );
             let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0_gz),
+                );
             let p6_0 = (z * p5_0)
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0),
+                );
             let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0_gz));
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            let p3_1 = (V::splat(tok, 2.09165) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570458));
-            let p3_1_gz = V::splat(tok, 2.09165)
-                .mul_add(p2_1, V::splat(tok, 2.09165) * z * p2_1_gz);
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0_gz),
+                );
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            let p3_1 = (V::splat(tok, T::from_f64(2.091650066335189)) * z)
+                .mul_add(p2_1, V::splat(tok, T::from_f64(0.4570457994644657)));
+            let p3_1_gz = V::splat(tok, T::from_f64(2.091650066335189))
+                .mul_add(
+                    p2_1,
+                    V::splat(tok, T::from_f64(2.091650066335189)) * z * p2_1_gz,
+                );
             let p4_1 = (z * p3_1)
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1),
+                );
             let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1_gz),
+                );
             let p5_1 = (z * p4_1)
-                .mul_add(V::splat(tok, 2.0310097), -(V::splat(tok, 0.9910312) * p3_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1),
+                );
             let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
                 .mul_add(
-                    V::splat(tok, 2.0310097),
-                    -(V::splat(tok, 0.9910312) * p3_1_gz),
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1_gz),
                 );
             let p6_1 = (z * p5_1)
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1),
+                );
             let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1_gz));
-            let p3_2 = V::splat(tok, 1.4453057) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057);
-            let p4_2 = (V::splat(tok, 2.291288) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734));
-            let p4_2_gz = V::splat(tok, 2.291288)
-                .mul_add(p3_2, V::splat(tok, 2.291288) * z * p3_2_gz);
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1_gz),
+                );
+            let p3_2 = V::splat(tok, T::from_f64(1.4453057213202771)) * z;
+            let p3_2_gz = V::splat(tok, T::from_f64(1.4453057213202771));
+            let p4_2 = (V::splat(tok, T::from_f64(2.29128784747792)) * z)
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.47308734787878)));
+            let p4_2_gz = V::splat(tok, T::from_f64(2.29128784747792))
+                .mul_add(
+                    p3_2,
+                    V::splat(tok, T::from_f64(2.29128784747792)) * z * p3_2_gz,
+                );
             let p5_2 = (z * p4_2)
-                .mul_add(V::splat(tok, 2.1712406), -(V::splat(tok, 0.9476071) * p3_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2),
+                );
             let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
                 .mul_add(
-                    V::splat(tok, 2.1712406),
-                    -(V::splat(tok, 0.9476071) * p3_2_gz),
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2_gz),
                 );
             let p6_2 = (z * p5_2)
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2),
+                );
             let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2_gz));
-            let p4_3 = -V::splat(tok, 1.7701308) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701308);
-            let p5_3 = (V::splat(tok, 2.4874685) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892383));
-            let p5_3_gz = V::splat(tok, 2.4874685)
-                .mul_add(p4_3, V::splat(tok, 2.4874685) * z * p4_3_gz);
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2_gz),
+                );
+            let p4_3 = -V::splat(tok, T::from_f64(1.7701307697799304)) * z;
+            let p4_3_gz = -V::splat(tok, T::from_f64(1.7701307697799304));
+            let p5_3 = (V::splat(tok, T::from_f64(2.48746859276655)) * z)
+                .mul_add(p4_3, V::splat(tok, T::from_f64(0.4892382994352504)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.48746859276655))
+                .mul_add(
+                    p4_3,
+                    V::splat(tok, T::from_f64(2.48746859276655)) * z * p4_3_gz,
+                );
             let p6_3 = (z * p5_3)
-                .mul_add(V::splat(tok, 2.3013682), -(V::splat(tok, 0.9251849) * p4_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3),
+                );
             let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
                 .mul_add(
-                    V::splat(tok, 2.3013682),
-                    -(V::splat(tok, 0.9251849) * p4_3_gz),
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3_gz),
                 );
-            let p5_4 = V::splat(tok, 2.0756624) * z;
-            let p5_4_gz = V::splat(tok, 2.0756624);
-            let p6_4 = (V::splat(tok, 2.6739483) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649));
-            let p6_4_gz = V::splat(tok, 2.6739483)
-                .mul_add(p5_4, V::splat(tok, 2.6739483) * z * p5_4_gz);
-            let p6_5 = -V::splat(tok, 2.366619) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+            let p5_4 = V::splat(tok, T::from_f64(2.075662314881041)) * z;
+            let p5_4_gz = V::splat(tok, T::from_f64(2.075662314881041));
+            let p6_4 = (V::splat(tok, T::from_f64(2.6739483914241875)) * z)
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.5045649007287242)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.6739483914241875))
+                .mul_add(
+                    p5_4,
+                    V::splat(tok, T::from_f64(2.6739483914241875)) * z * p5_4_gz,
+                );
+            let p6_5 = -V::splat(tok, T::from_f64(2.366619162231752)) * z;
+            let p6_5_gz = -V::splat(tok, T::from_f64(2.366619162231752));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -2179,8 +1298,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -2188,24 +1307,24 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900436) * s3);
-            let o9_gx = -V::splat(tok, 0.5900436) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900436) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, -V::splat(tok, T::from_f64(0.5900435899266435)) * s3);
+            let o9_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gx;
+            let o9_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -2219,7 +1338,7 @@ pub(crate) mod batch {
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
+            let o11_gx = V::splat(tok, T::from_f64(0.0));
             let o11_gy = p3_1;
             let o11_gz = p3_1_gz * y;
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
@@ -2227,8 +1346,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -2236,7 +1355,7 @@ pub(crate) mod batch {
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * x);
             let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
+            let o13_gy = V::splat(tok, T::from_f64(0.0));
             let o13_gz = p3_1_gz * x;
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
@@ -2250,18 +1369,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900436) * c3);
-            let o15_gx = -V::splat(tok, 0.5900436) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900436) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, -V::splat(tok, T::from_f64(0.5900435899266435)) * c3);
+            let o15_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gx;
+            let o15_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357) * s4);
-            let o16_gx = V::splat(tok, 0.6258357) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.6258357354491761)) * s4);
+            let o16_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -2283,7 +1402,7 @@ pub(crate) mod batch {
             out.put(74, o18_gd.neg_mul_add(y, o18_gy));
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
+            let o19_gx = V::splat(tok, T::from_f64(0.0));
             let o19_gy = p4_1;
             let o19_gz = p4_1_gz * y;
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
@@ -2291,8 +1410,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -2300,7 +1419,7 @@ pub(crate) mod batch {
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * x);
             let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
+            let o21_gy = V::splat(tok, T::from_f64(0.0));
             let o21_gz = p4_1_gz * x;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
@@ -2322,18 +1441,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357) * c4);
-            let o24_gx = V::splat(tok, 0.6258357) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.6258357354491761)) * c4);
+            let o24_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563821) * s5);
-            let o25_gx = -V::splat(tok, 0.6563821) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563821) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, -V::splat(tok, T::from_f64(0.6563820568401701)) * s5);
+            let o25_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gx;
+            let o25_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -2363,7 +1482,7 @@ pub(crate) mod batch {
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
+            let o29_gx = V::splat(tok, T::from_f64(0.0));
             let o29_gy = p5_1;
             let o29_gz = p5_1_gz * y;
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
@@ -2371,8 +1490,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -2380,7 +1499,7 @@ pub(crate) mod batch {
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * x);
             let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
+            let o31_gy = V::splat(tok, T::from_f64(0.0));
             let o31_gz = p5_1_gz * x;
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
             out.put(125, o31_gd.neg_mul_add(x, o31_gx));
@@ -2410,18 +1529,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563821) * c5);
-            let o35_gx = -V::splat(tok, 0.6563821) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563821) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, -V::splat(tok, T::from_f64(0.6563820568401701)) * c5);
+            let o35_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gx;
+            let o35_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841) * s6);
-            let o36_gx = V::splat(tok, 0.6831841) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.6831841051919143)) * s6);
+            let o36_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -2459,7 +1578,7 @@ pub(crate) mod batch {
             out.put(162, o40_gd.neg_mul_add(y, o40_gy));
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
+            let o41_gx = V::splat(tok, T::from_f64(0.0));
             let o41_gy = p6_1;
             let o41_gz = p6_1_gz * y;
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
@@ -2467,8 +1586,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -2476,7 +1595,7 @@ pub(crate) mod batch {
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * x);
             let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
+            let o43_gy = V::splat(tok, T::from_f64(0.0));
             let o43_gz = p6_1_gz * x;
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
             out.put(173, o43_gd.neg_mul_add(x, o43_gx));
@@ -2514,572 +1633,10 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841) * c6);
-            let o48_gx = V::splat(tok, 0.6831841) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-        }
-    }
-    impl Body<f64> for ShGradient6 {
-        const N: usize = 196;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let c3 = c2.mul_add(x, -(s2 * y));
-            let c3_gx = s2_gx.neg_mul_add(y, c2_gx.mul_add(x, c2));
-            let c3_gy = c2_gy.mul_add(x, -(s2_gy.mul_add(y, s2)));
-            let s3 = c2.mul_add(y, s2 * x);
-            let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
-            let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let c4 = c3.mul_add(x, -(s3 * y));
-            let c4_gx = s3_gx.neg_mul_add(y, c3_gx.mul_add(x, c3));
-            let c4_gy = c3_gy.mul_add(x, -(s3_gy.mul_add(y, s3)));
-            let s4 = c3.mul_add(y, s3 * x);
-            let s4_gx = c3_gx.mul_add(y, s3_gx * x) + s3;
-            let s4_gy = s3_gy.mul_add(x, c3_gy.mul_add(y, c3));
-            let c5 = c4.mul_add(x, -(s4 * y));
-            let c5_gx = s4_gx.neg_mul_add(y, c4_gx.mul_add(x, c4));
-            let c5_gy = c4_gy.mul_add(x, -(s4_gy.mul_add(y, s4)));
-            let s5 = c4.mul_add(y, s4 * x);
-            let s5_gx = c4_gx.mul_add(y, s4_gx * x) + s4;
-            let s5_gy = s4_gy.mul_add(x, c4_gy.mul_add(y, c4));
-            let c6 = c5.mul_add(x, -(s5 * y));
-            let c6_gx = s5_gx.neg_mul_add(y, c5_gx.mul_add(x, c5));
-            let c6_gy = c5_gy.mul_add(x, -(s5_gy.mul_add(y, s5)));
-            let s6 = c5.mul_add(y, s5 * x);
-            let s6_gx = c5_gx.mul_add(y, s5_gx * x) + s5;
-            let s6_gy = s5_gy.mul_add(x, c5_gy.mul_add(y, c5));
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p3_0 = (z * p2_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0),
-                );
-            let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0_gz),
-                );
-            let p4_0 = (z * p3_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0),
-                );
-            let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0_gz),
-                );
-            let p5_0 = (z * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0),
-                );
-            let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0_gz),
-                );
-            let p6_0 = (z * p5_0)
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0),
-                );
-            let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0_gz),
-                );
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            let p3_1 = (V::splat(tok, 2.091650066335189) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570457994644657));
-            let p3_1_gz = V::splat(tok, 2.091650066335189)
-                .mul_add(p2_1, V::splat(tok, 2.091650066335189) * z * p2_1_gz);
-            let p4_1 = (z * p3_1)
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1),
-                );
-            let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1_gz),
-                );
-            let p5_1 = (z * p4_1)
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1),
-                );
-            let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1_gz),
-                );
-            let p6_1 = (z * p5_1)
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1),
-                );
-            let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1_gz),
-                );
-            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057213202771);
-            let p4_2 = (V::splat(tok, 2.29128784747792) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734787878));
-            let p4_2_gz = V::splat(tok, 2.29128784747792)
-                .mul_add(p3_2, V::splat(tok, 2.29128784747792) * z * p3_2_gz);
-            let p5_2 = (z * p4_2)
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2),
-                );
-            let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2_gz),
-                );
-            let p6_2 = (z * p5_2)
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2),
-                );
-            let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2_gz),
-                );
-            let p4_3 = -V::splat(tok, 1.7701307697799304) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701307697799304);
-            let p5_3 = (V::splat(tok, 2.48746859276655) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892382994352504));
-            let p5_3_gz = V::splat(tok, 2.48746859276655)
-                .mul_add(p4_3, V::splat(tok, 2.48746859276655) * z * p4_3_gz);
-            let p6_3 = (z * p5_3)
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3),
-                );
-            let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3_gz),
-                );
-            let p5_4 = V::splat(tok, 2.075662314881041) * z;
-            let p5_4_gz = V::splat(tok, 2.075662314881041);
-            let p6_4 = (V::splat(tok, 2.6739483914241875) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649007287242));
-            let p6_4_gz = V::splat(tok, 2.6739483914241875)
-                .mul_add(p5_4, V::splat(tok, 2.6739483914241875) * z * p5_4_gz);
-            let p6_5 = -V::splat(tok, 2.366619162231752) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619162231752);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900435899266435) * s3);
-            let o9_gx = -V::splat(tok, 0.5900435899266435) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900435899266435) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * s2);
-            let o10_gx = p3_2 * s2_gx;
-            let o10_gy = p3_2 * s2_gy;
-            let o10_gz = p3_2_gz * s2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
-            let o11_gy = p3_1;
-            let o11_gz = p3_1_gz * y;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * x);
-            let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
-            let o13_gz = p3_1_gz * x;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * c2);
-            let o14_gx = p3_2 * c2_gx;
-            let o14_gy = p3_2 * c2_gy;
-            let o14_gz = p3_2_gz * c2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900435899266435) * c3);
-            let o15_gx = -V::splat(tok, 0.5900435899266435) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900435899266435) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357354491761) * s4);
-            let o16_gx = V::splat(tok, 0.6258357354491761) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357354491761) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * s3);
-            let o17_gx = p4_3 * s3_gx;
-            let o17_gy = p4_3 * s3_gy;
-            let o17_gz = p4_3_gz * s3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * s2);
-            let o18_gx = p4_2 * s2_gx;
-            let o18_gy = p4_2 * s2_gy;
-            let o18_gz = p4_2_gz * s2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
-            let o19_gy = p4_1;
-            let o19_gz = p4_1_gz * y;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * x);
-            let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
-            let o21_gz = p4_1_gz * x;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * c2);
-            let o22_gx = p4_2 * c2_gx;
-            let o22_gy = p4_2 * c2_gy;
-            let o22_gz = p4_2_gz * c2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * c3);
-            let o23_gx = p4_3 * c3_gx;
-            let o23_gy = p4_3 * c3_gy;
-            let o23_gz = p4_3_gz * c3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357354491761) * c4);
-            let o24_gx = V::splat(tok, 0.6258357354491761) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357354491761) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563820568401701) * s5);
-            let o25_gx = -V::splat(tok, 0.6563820568401701) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563820568401701) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * s4);
-            let o26_gx = p5_4 * s4_gx;
-            let o26_gy = p5_4 * s4_gy;
-            let o26_gz = p5_4_gz * s4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * s3);
-            let o27_gx = p5_3 * s3_gx;
-            let o27_gy = p5_3 * s3_gy;
-            let o27_gz = p5_3_gz * s3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * s2);
-            let o28_gx = p5_2 * s2_gx;
-            let o28_gy = p5_2 * s2_gy;
-            let o28_gz = p5_2_gz * s2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
-            let o29_gy = p5_1;
-            let o29_gz = p5_1_gz * y;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * x);
-            let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
-            let o31_gz = p5_1_gz * x;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * c2);
-            let o32_gx = p5_2 * c2_gx;
-            let o32_gy = p5_2 * c2_gy;
-            let o32_gz = p5_2_gz * c2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * c3);
-            let o33_gx = p5_3 * c3_gx;
-            let o33_gy = p5_3 * c3_gy;
-            let o33_gz = p5_3_gz * c3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * c4);
-            let o34_gx = p5_4 * c4_gx;
-            let o34_gy = p5_4 * c4_gy;
-            let o34_gz = p5_4_gz * c4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563820568401701) * c5);
-            let o35_gx = -V::splat(tok, 0.6563820568401701) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563820568401701) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841051919143) * s6);
-            let o36_gx = V::splat(tok, 0.6831841051919143) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841051919143) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * s5);
-            let o37_gx = p6_5 * s5_gx;
-            let o37_gy = p6_5 * s5_gy;
-            let o37_gz = p6_5_gz * s5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * s4);
-            let o38_gx = p6_4 * s4_gx;
-            let o38_gy = p6_4 * s4_gy;
-            let o38_gz = p6_4_gz * s4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * s3);
-            let o39_gx = p6_3 * s3_gx;
-            let o39_gy = p6_3 * s3_gy;
-            let o39_gz = p6_3_gz * s3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * s2);
-            let o40_gx = p6_2 * s2_gx;
-            let o40_gy = p6_2 * s2_gy;
-            let o40_gz = p6_2_gz * s2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
-            let o41_gy = p6_1;
-            let o41_gz = p6_1_gz * y;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * x);
-            let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
-            let o43_gz = p6_1_gz * x;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * c2);
-            let o44_gx = p6_2 * c2_gx;
-            let o44_gy = p6_2 * c2_gy;
-            let o44_gz = p6_2_gz * c2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * c3);
-            let o45_gx = p6_3 * c3_gx;
-            let o45_gy = p6_3 * c3_gy;
-            let o45_gz = p6_3_gz * c3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * c4);
-            let o46_gx = p6_4 * c4_gx;
-            let o46_gy = p6_4 * c4_gy;
-            let o46_gz = p6_4_gz * c4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * c5);
-            let o47_gx = p6_5 * c5_gx;
-            let o47_gy = p6_5 * c5_gy;
-            let o47_gz = p6_5_gz * c5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841051919143) * c6);
-            let o48_gx = V::splat(tok, 0.6831841051919143) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841051919143) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.6831841051919143)) * c6);
+            let o48_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
@@ -3088,10 +1645,10 @@ pub(crate) mod batch {
     }
     /// `sh7`'s values and gradients.
     pub(crate) struct ShGradient7;
-    impl Body<f32> for ShGradient7 {
+    impl<T: Elem> Body<T> for ShGradient7 {
         const N: usize = 256;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -3134,166 +1691,250 @@ pub(crate) mod batch {
             let s7 = c6.mul_add(y, s6 * x);
             let s7_gx = c6_gx.mul_add(y, s6_gx * x) + s6;
             let s7_gy = s6_gy.mul_add(x, c6_gy.mul_add(y, c6));
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
             let p3_0 = (z * p2_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p1_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0),
+                );
             let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p1_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0_gz),
                 );
             let p4_0 = (z * p3_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0),
+                );
             let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0_gz),
                 );
             let p5_0 = (z * p4_0)
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0),
+                );
             let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0_gz),
+                );
             let p6_0 = (z * p5_0)
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0),
+                );
             let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0_gz),
+                );
             let p7_0 = (z * p6_0)
-                .mul_add(V::splat(tok, 1.9948914), -(V::splat(tok, 1.0009272) * p5_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9948914348241344)),
+                    -(V::splat(tok, T::from_f64(1.000927213921958)) * p5_0),
+                );
             let p7_0_gz = (z.mul_add(p6_0_gz, p6_0))
                 .mul_add(
-                    V::splat(tok, 1.9948914),
-                    -(V::splat(tok, 1.0009272) * p5_0_gz),
+                    V::splat(tok, T::from_f64(1.9948914348241344)),
+                    -(V::splat(tok, T::from_f64(1.000927213921958)) * p5_0_gz),
                 );
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            let p3_1 = (V::splat(tok, 2.09165) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570458));
-            let p3_1_gz = V::splat(tok, 2.09165)
-                .mul_add(p2_1, V::splat(tok, 2.09165) * z * p2_1_gz);
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            let p3_1 = (V::splat(tok, T::from_f64(2.091650066335189)) * z)
+                .mul_add(p2_1, V::splat(tok, T::from_f64(0.4570457994644657)));
+            let p3_1_gz = V::splat(tok, T::from_f64(2.091650066335189))
+                .mul_add(
+                    p2_1,
+                    V::splat(tok, T::from_f64(2.091650066335189)) * z * p2_1_gz,
+                );
             let p4_1 = (z * p3_1)
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1),
+                );
             let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1_gz),
+                );
             let p5_1 = (z * p4_1)
-                .mul_add(V::splat(tok, 2.0310097), -(V::splat(tok, 0.9910312) * p3_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1),
+                );
             let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
                 .mul_add(
-                    V::splat(tok, 2.0310097),
-                    -(V::splat(tok, 0.9910312) * p3_1_gz),
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1_gz),
                 );
             let p6_1 = (z * p5_1)
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1),
+                );
             let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1_gz),
+                );
             let p7_1 = (z * p6_1)
-                .mul_add(V::splat(tok, 2.0155644), -(V::splat(tok, 0.9971551) * p5_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0155644370746373)),
+                    -(V::splat(tok, T::from_f64(0.9971550440218321)) * p5_1),
+                );
             let p7_1_gz = (z.mul_add(p6_1_gz, p6_1))
                 .mul_add(
-                    V::splat(tok, 2.0155644),
-                    -(V::splat(tok, 0.9971551) * p5_1_gz),
+                    V::splat(tok, T::from_f64(2.0155644370746373)),
+                    -(V::splat(tok, T::from_f64(0.9971550440218321)) * p5_1_gz),
                 );
-            let p3_2 = V::splat(tok, 1.4453057) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057);
-            let p4_2 = (V::splat(tok, 2.291288) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734));
-            let p4_2_gz = V::splat(tok, 2.291288)
-                .mul_add(p3_2, V::splat(tok, 2.291288) * z * p3_2_gz);
+            let p3_2 = V::splat(tok, T::from_f64(1.4453057213202771)) * z;
+            let p3_2_gz = V::splat(tok, T::from_f64(1.4453057213202771));
+            let p4_2 = (V::splat(tok, T::from_f64(2.29128784747792)) * z)
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.47308734787878)));
+            let p4_2_gz = V::splat(tok, T::from_f64(2.29128784747792))
+                .mul_add(
+                    p3_2,
+                    V::splat(tok, T::from_f64(2.29128784747792)) * z * p3_2_gz,
+                );
             let p5_2 = (z * p4_2)
-                .mul_add(V::splat(tok, 2.1712406), -(V::splat(tok, 0.9476071) * p3_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2),
+                );
             let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
                 .mul_add(
-                    V::splat(tok, 2.1712406),
-                    -(V::splat(tok, 0.9476071) * p3_2_gz),
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2_gz),
                 );
             let p6_2 = (z * p5_2)
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2),
+                );
             let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2_gz),
+                );
             let p7_2 = (z * p6_2)
-                .mul_add(V::splat(tok, 2.081666), -(V::splat(tok, 0.9847319) * p5_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0816659994661326)),
+                    -(V::splat(tok, T::from_f64(0.9847319278346619)) * p5_2),
+                );
             let p7_2_gz = (z.mul_add(p6_2_gz, p6_2))
-                .mul_add(V::splat(tok, 2.081666), -(V::splat(tok, 0.9847319) * p5_2_gz));
-            let p4_3 = -V::splat(tok, 1.7701308) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701308);
-            let p5_3 = (V::splat(tok, 2.4874685) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892383));
-            let p5_3_gz = V::splat(tok, 2.4874685)
-                .mul_add(p4_3, V::splat(tok, 2.4874685) * z * p4_3_gz);
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0816659994661326)),
+                    -(V::splat(tok, T::from_f64(0.9847319278346619)) * p5_2_gz),
+                );
+            let p4_3 = -V::splat(tok, T::from_f64(1.7701307697799304)) * z;
+            let p4_3_gz = -V::splat(tok, T::from_f64(1.7701307697799304));
+            let p5_3 = (V::splat(tok, T::from_f64(2.48746859276655)) * z)
+                .mul_add(p4_3, V::splat(tok, T::from_f64(0.4892382994352504)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.48746859276655))
+                .mul_add(
+                    p4_3,
+                    V::splat(tok, T::from_f64(2.48746859276655)) * z * p4_3_gz,
+                );
             let p6_3 = (z * p5_3)
-                .mul_add(V::splat(tok, 2.3013682), -(V::splat(tok, 0.9251849) * p4_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3),
+                );
             let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
                 .mul_add(
-                    V::splat(tok, 2.3013682),
-                    -(V::splat(tok, 0.9251849) * p4_3_gz),
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3_gz),
                 );
             let p7_3 = (z * p6_3)
-                .mul_add(V::splat(tok, 2.20794), -(V::splat(tok, 0.9594032) * p5_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.207940216581962)),
+                    -(V::splat(tok, T::from_f64(0.959403223600247)) * p5_3),
+                );
             let p7_3_gz = (z.mul_add(p6_3_gz, p6_3))
-                .mul_add(V::splat(tok, 2.20794), -(V::splat(tok, 0.9594032) * p5_3_gz));
-            let p5_4 = V::splat(tok, 2.0756624) * z;
-            let p5_4_gz = V::splat(tok, 2.0756624);
-            let p6_4 = (V::splat(tok, 2.6739483) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649));
-            let p6_4_gz = V::splat(tok, 2.6739483)
-                .mul_add(p5_4, V::splat(tok, 2.6739483) * z * p5_4_gz);
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.207940216581962)),
+                    -(V::splat(tok, T::from_f64(0.959403223600247)) * p5_3_gz),
+                );
+            let p5_4 = V::splat(tok, T::from_f64(2.075662314881041)) * z;
+            let p5_4_gz = V::splat(tok, T::from_f64(2.075662314881041));
+            let p6_4 = (V::splat(tok, T::from_f64(2.6739483914241875)) * z)
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.5045649007287242)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.6739483914241875))
+                .mul_add(
+                    p5_4,
+                    V::splat(tok, T::from_f64(2.6739483914241875)) * z * p5_4_gz,
+                );
             let p7_4 = (z * p6_4)
-                .mul_add(V::splat(tok, 2.4308622), -(V::splat(tok, 0.90909094) * p5_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.4308621740219887)),
+                    -(V::splat(tok, T::from_f64(0.9090909090909091)) * p5_4),
+                );
             let p7_4_gz = (z.mul_add(p6_4_gz, p6_4))
                 .mul_add(
-                    V::splat(tok, 2.4308622),
-                    -(V::splat(tok, 0.90909094) * p5_4_gz),
+                    V::splat(tok, T::from_f64(2.4308621740219887)),
+                    -(V::splat(tok, T::from_f64(0.9090909090909091)) * p5_4_gz),
                 );
-            let p6_5 = -V::splat(tok, 2.366619) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619);
-            let p7_5 = (V::splat(tok, 2.8504386) * z)
-                .mul_add(p6_5, V::splat(tok, 0.5189156));
-            let p7_5_gz = V::splat(tok, 2.8504386)
-                .mul_add(p6_5, V::splat(tok, 2.8504386) * z * p6_5_gz);
-            let p7_6 = V::splat(tok, 2.6459606) * z;
-            let p7_6_gz = V::splat(tok, 2.6459606);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+            let p6_5 = -V::splat(tok, T::from_f64(2.366619162231752)) * z;
+            let p6_5_gz = -V::splat(tok, T::from_f64(2.366619162231752));
+            let p7_5 = (V::splat(tok, T::from_f64(2.850438562747845)) * z)
+                .mul_add(p6_5, V::splat(tok, T::from_f64(0.5189155787202603)));
+            let p7_5_gz = V::splat(tok, T::from_f64(2.850438562747845))
+                .mul_add(
+                    p6_5,
+                    V::splat(tok, T::from_f64(2.850438562747845)) * z * p6_5_gz,
+                );
+            let p7_6 = V::splat(tok, T::from_f64(2.6459606618019)) * z;
+            let p7_6_gz = V::splat(tok, T::from_f64(2.6459606618019));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -3301,8 +1942,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -3310,24 +1951,24 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900436) * s3);
-            let o9_gx = -V::splat(tok, 0.5900436) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900436) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, -V::splat(tok, T::from_f64(0.5900435899266435)) * s3);
+            let o9_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gx;
+            let o9_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -3341,7 +1982,7 @@ pub(crate) mod batch {
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
+            let o11_gx = V::splat(tok, T::from_f64(0.0));
             let o11_gy = p3_1;
             let o11_gz = p3_1_gz * y;
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
@@ -3349,8 +1990,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -3358,7 +1999,7 @@ pub(crate) mod batch {
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * x);
             let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
+            let o13_gy = V::splat(tok, T::from_f64(0.0));
             let o13_gz = p3_1_gz * x;
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
@@ -3372,18 +2013,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900436) * c3);
-            let o15_gx = -V::splat(tok, 0.5900436) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900436) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, -V::splat(tok, T::from_f64(0.5900435899266435)) * c3);
+            let o15_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gx;
+            let o15_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357) * s4);
-            let o16_gx = V::splat(tok, 0.6258357) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.6258357354491761)) * s4);
+            let o16_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -3405,7 +2046,7 @@ pub(crate) mod batch {
             out.put(74, o18_gd.neg_mul_add(y, o18_gy));
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
+            let o19_gx = V::splat(tok, T::from_f64(0.0));
             let o19_gy = p4_1;
             let o19_gz = p4_1_gz * y;
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
@@ -3413,8 +2054,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -3422,7 +2063,7 @@ pub(crate) mod batch {
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * x);
             let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
+            let o21_gy = V::splat(tok, T::from_f64(0.0));
             let o21_gz = p4_1_gz * x;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
@@ -3444,18 +2085,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357) * c4);
-            let o24_gx = V::splat(tok, 0.6258357) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.6258357354491761)) * c4);
+            let o24_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563821) * s5);
-            let o25_gx = -V::splat(tok, 0.6563821) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563821) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, -V::splat(tok, T::from_f64(0.6563820568401701)) * s5);
+            let o25_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gx;
+            let o25_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -3485,7 +2126,7 @@ pub(crate) mod batch {
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
+            let o29_gx = V::splat(tok, T::from_f64(0.0));
             let o29_gy = p5_1;
             let o29_gz = p5_1_gz * y;
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
@@ -3493,8 +2134,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -3502,7 +2143,7 @@ pub(crate) mod batch {
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * x);
             let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
+            let o31_gy = V::splat(tok, T::from_f64(0.0));
             let o31_gz = p5_1_gz * x;
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
             out.put(125, o31_gd.neg_mul_add(x, o31_gx));
@@ -3532,18 +2173,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563821) * c5);
-            let o35_gx = -V::splat(tok, 0.6563821) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563821) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, -V::splat(tok, T::from_f64(0.6563820568401701)) * c5);
+            let o35_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gx;
+            let o35_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841) * s6);
-            let o36_gx = V::splat(tok, 0.6831841) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.6831841051919143)) * s6);
+            let o36_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -3581,7 +2222,7 @@ pub(crate) mod batch {
             out.put(162, o40_gd.neg_mul_add(y, o40_gy));
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
+            let o41_gx = V::splat(tok, T::from_f64(0.0));
             let o41_gy = p6_1;
             let o41_gz = p6_1_gz * y;
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
@@ -3589,8 +2230,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -3598,7 +2239,7 @@ pub(crate) mod batch {
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * x);
             let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
+            let o43_gy = V::splat(tok, T::from_f64(0.0));
             let o43_gz = p6_1_gz * x;
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
             out.put(173, o43_gd.neg_mul_add(x, o43_gx));
@@ -3636,18 +2277,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841) * c6);
-            let o48_gx = V::splat(tok, 0.6831841) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.6831841051919143)) * c6);
+            let o48_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, -V::splat(tok, 0.70716274) * s7);
-            let o49_gx = -V::splat(tok, 0.70716274) * s7_gx;
-            let o49_gy = -V::splat(tok, 0.70716274) * s7_gy;
-            let o49_gz = V::splat(tok, 0.0);
+            out.put(196, -V::splat(tok, T::from_f64(0.7071627325245962)) * s7);
+            let o49_gx = -V::splat(tok, T::from_f64(0.7071627325245962)) * s7_gx;
+            let o49_gy = -V::splat(tok, T::from_f64(0.7071627325245962)) * s7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(0.0));
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -3693,7 +2334,7 @@ pub(crate) mod batch {
             out.put(218, o54_gd.neg_mul_add(y, o54_gy));
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * y);
-            let o55_gx = V::splat(tok, 0.0);
+            let o55_gx = V::splat(tok, T::from_f64(0.0));
             let o55_gy = p7_1;
             let o55_gz = p7_1_gz * y;
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
@@ -3701,8 +2342,8 @@ pub(crate) mod batch {
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
@@ -3710,7 +2351,7 @@ pub(crate) mod batch {
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * x);
             let o57_gx = p7_1;
-            let o57_gy = V::splat(tok, 0.0);
+            let o57_gy = V::splat(tok, T::from_f64(0.0));
             let o57_gz = p7_1_gz * x;
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
             out.put(229, o57_gd.neg_mul_add(x, o57_gx));
@@ -3756,754 +2397,10 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, -V::splat(tok, 0.70716274) * c7);
-            let o63_gx = -V::splat(tok, 0.70716274) * c7_gx;
-            let o63_gy = -V::splat(tok, 0.70716274) * c7_gy;
-            let o63_gz = V::splat(tok, 0.0);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-        }
-    }
-    impl Body<f64> for ShGradient7 {
-        const N: usize = 256;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let c3 = c2.mul_add(x, -(s2 * y));
-            let c3_gx = s2_gx.neg_mul_add(y, c2_gx.mul_add(x, c2));
-            let c3_gy = c2_gy.mul_add(x, -(s2_gy.mul_add(y, s2)));
-            let s3 = c2.mul_add(y, s2 * x);
-            let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
-            let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let c4 = c3.mul_add(x, -(s3 * y));
-            let c4_gx = s3_gx.neg_mul_add(y, c3_gx.mul_add(x, c3));
-            let c4_gy = c3_gy.mul_add(x, -(s3_gy.mul_add(y, s3)));
-            let s4 = c3.mul_add(y, s3 * x);
-            let s4_gx = c3_gx.mul_add(y, s3_gx * x) + s3;
-            let s4_gy = s3_gy.mul_add(x, c3_gy.mul_add(y, c3));
-            let c5 = c4.mul_add(x, -(s4 * y));
-            let c5_gx = s4_gx.neg_mul_add(y, c4_gx.mul_add(x, c4));
-            let c5_gy = c4_gy.mul_add(x, -(s4_gy.mul_add(y, s4)));
-            let s5 = c4.mul_add(y, s4 * x);
-            let s5_gx = c4_gx.mul_add(y, s4_gx * x) + s4;
-            let s5_gy = s4_gy.mul_add(x, c4_gy.mul_add(y, c4));
-            let c6 = c5.mul_add(x, -(s5 * y));
-            let c6_gx = s5_gx.neg_mul_add(y, c5_gx.mul_add(x, c5));
-            let c6_gy = c5_gy.mul_add(x, -(s5_gy.mul_add(y, s5)));
-            let s6 = c5.mul_add(y, s5 * x);
-            let s6_gx = c5_gx.mul_add(y, s5_gx * x) + s5;
-            let s6_gy = s5_gy.mul_add(x, c5_gy.mul_add(y, c5));
-            let c7 = c6.mul_add(x, -(s6 * y));
-            let c7_gx = s6_gx.neg_mul_add(y, c6_gx.mul_add(x, c6));
-            let c7_gy = c6_gy.mul_add(x, -(s6_gy.mul_add(y, s6)));
-            let s7 = c6.mul_add(y, s6 * x);
-            let s7_gx = c6_gx.mul_add(y, s6_gx * x) + s6;
-            let s7_gy = s6_gy.mul_add(x, c6_gy.mul_add(y, c6));
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p3_0 = (z * p2_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0),
-                );
-            let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0_gz),
-                );
-            let p4_0 = (z * p3_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0),
-                );
-            let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0_gz),
-                );
-            let p5_0 = (z * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0),
-                );
-            let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0_gz),
-                );
-            let p6_0 = (z * p5_0)
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0),
-                );
-            let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0_gz),
-                );
-            let p7_0 = (z * p6_0)
-                .mul_add(
-                    V::splat(tok, 1.9948914348241344),
-                    -(V::splat(tok, 1.000927213921958) * p5_0),
-                );
-            let p7_0_gz = (z.mul_add(p6_0_gz, p6_0))
-                .mul_add(
-                    V::splat(tok, 1.9948914348241344),
-                    -(V::splat(tok, 1.000927213921958) * p5_0_gz),
-                );
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            let p3_1 = (V::splat(tok, 2.091650066335189) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570457994644657));
-            let p3_1_gz = V::splat(tok, 2.091650066335189)
-                .mul_add(p2_1, V::splat(tok, 2.091650066335189) * z * p2_1_gz);
-            let p4_1 = (z * p3_1)
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1),
-                );
-            let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1_gz),
-                );
-            let p5_1 = (z * p4_1)
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1),
-                );
-            let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1_gz),
-                );
-            let p6_1 = (z * p5_1)
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1),
-                );
-            let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1_gz),
-                );
-            let p7_1 = (z * p6_1)
-                .mul_add(
-                    V::splat(tok, 2.0155644370746373),
-                    -(V::splat(tok, 0.9971550440218321) * p5_1),
-                );
-            let p7_1_gz = (z.mul_add(p6_1_gz, p6_1))
-                .mul_add(
-                    V::splat(tok, 2.0155644370746373),
-                    -(V::splat(tok, 0.9971550440218321) * p5_1_gz),
-                );
-            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057213202771);
-            let p4_2 = (V::splat(tok, 2.29128784747792) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734787878));
-            let p4_2_gz = V::splat(tok, 2.29128784747792)
-                .mul_add(p3_2, V::splat(tok, 2.29128784747792) * z * p3_2_gz);
-            let p5_2 = (z * p4_2)
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2),
-                );
-            let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2_gz),
-                );
-            let p6_2 = (z * p5_2)
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2),
-                );
-            let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2_gz),
-                );
-            let p7_2 = (z * p6_2)
-                .mul_add(
-                    V::splat(tok, 2.0816659994661326),
-                    -(V::splat(tok, 0.9847319278346619) * p5_2),
-                );
-            let p7_2_gz = (z.mul_add(p6_2_gz, p6_2))
-                .mul_add(
-                    V::splat(tok, 2.0816659994661326),
-                    -(V::splat(tok, 0.9847319278346619) * p5_2_gz),
-                );
-            let p4_3 = -V::splat(tok, 1.7701307697799304) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701307697799304);
-            let p5_3 = (V::splat(tok, 2.48746859276655) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892382994352504));
-            let p5_3_gz = V::splat(tok, 2.48746859276655)
-                .mul_add(p4_3, V::splat(tok, 2.48746859276655) * z * p4_3_gz);
-            let p6_3 = (z * p5_3)
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3),
-                );
-            let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3_gz),
-                );
-            let p7_3 = (z * p6_3)
-                .mul_add(
-                    V::splat(tok, 2.207940216581962),
-                    -(V::splat(tok, 0.959403223600247) * p5_3),
-                );
-            let p7_3_gz = (z.mul_add(p6_3_gz, p6_3))
-                .mul_add(
-                    V::splat(tok, 2.207940216581962),
-                    -(V::splat(tok, 0.959403223600247) * p5_3_gz),
-                );
-            let p5_4 = V::splat(tok, 2.075662314881041) * z;
-            let p5_4_gz = V::splat(tok, 2.075662314881041);
-            let p6_4 = (V::splat(tok, 2.6739483914241875) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649007287242));
-            let p6_4_gz = V::splat(tok, 2.6739483914241875)
-                .mul_add(p5_4, V::splat(tok, 2.6739483914241875) * z * p5_4_gz);
-            let p7_4 = (z * p6_4)
-                .mul_add(
-                    V::splat(tok, 2.4308621740219887),
-                    -(V::splat(tok, 0.9090909090909091) * p5_4),
-                );
-            let p7_4_gz = (z.mul_add(p6_4_gz, p6_4))
-                .mul_add(
-                    V::splat(tok, 2.4308621740219887),
-                    -(V::splat(tok, 0.9090909090909091) * p5_4_gz),
-                );
-            let p6_5 = -V::splat(tok, 2.366619162231752) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619162231752);
-            let p7_5 = (V::splat(tok, 2.850438562747845) * z)
-                .mul_add(p6_5, V::splat(tok, 0.5189155787202603));
-            let p7_5_gz = V::splat(tok, 2.850438562747845)
-                .mul_add(p6_5, V::splat(tok, 2.850438562747845) * z * p6_5_gz);
-            let p7_6 = V::splat(tok, 2.6459606618019) * z;
-            let p7_6_gz = V::splat(tok, 2.6459606618019);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900435899266435) * s3);
-            let o9_gx = -V::splat(tok, 0.5900435899266435) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900435899266435) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * s2);
-            let o10_gx = p3_2 * s2_gx;
-            let o10_gy = p3_2 * s2_gy;
-            let o10_gz = p3_2_gz * s2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
-            let o11_gy = p3_1;
-            let o11_gz = p3_1_gz * y;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * x);
-            let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
-            let o13_gz = p3_1_gz * x;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * c2);
-            let o14_gx = p3_2 * c2_gx;
-            let o14_gy = p3_2 * c2_gy;
-            let o14_gz = p3_2_gz * c2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900435899266435) * c3);
-            let o15_gx = -V::splat(tok, 0.5900435899266435) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900435899266435) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357354491761) * s4);
-            let o16_gx = V::splat(tok, 0.6258357354491761) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357354491761) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * s3);
-            let o17_gx = p4_3 * s3_gx;
-            let o17_gy = p4_3 * s3_gy;
-            let o17_gz = p4_3_gz * s3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * s2);
-            let o18_gx = p4_2 * s2_gx;
-            let o18_gy = p4_2 * s2_gy;
-            let o18_gz = p4_2_gz * s2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
-            let o19_gy = p4_1;
-            let o19_gz = p4_1_gz * y;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * x);
-            let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
-            let o21_gz = p4_1_gz * x;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * c2);
-            let o22_gx = p4_2 * c2_gx;
-            let o22_gy = p4_2 * c2_gy;
-            let o22_gz = p4_2_gz * c2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * c3);
-            let o23_gx = p4_3 * c3_gx;
-            let o23_gy = p4_3 * c3_gy;
-            let o23_gz = p4_3_gz * c3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357354491761) * c4);
-            let o24_gx = V::splat(tok, 0.6258357354491761) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357354491761) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563820568401701) * s5);
-            let o25_gx = -V::splat(tok, 0.6563820568401701) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563820568401701) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * s4);
-            let o26_gx = p5_4 * s4_gx;
-            let o26_gy = p5_4 * s4_gy;
-            let o26_gz = p5_4_gz * s4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * s3);
-            let o27_gx = p5_3 * s3_gx;
-            let o27_gy = p5_3 * s3_gy;
-            let o27_gz = p5_3_gz * s3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * s2);
-            let o28_gx = p5_2 * s2_gx;
-            let o28_gy = p5_2 * s2_gy;
-            let o28_gz = p5_2_gz * s2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
-            let o29_gy = p5_1;
-            let o29_gz = p5_1_gz * y;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * x);
-            let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
-            let o31_gz = p5_1_gz * x;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * c2);
-            let o32_gx = p5_2 * c2_gx;
-            let o32_gy = p5_2 * c2_gy;
-            let o32_gz = p5_2_gz * c2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * c3);
-            let o33_gx = p5_3 * c3_gx;
-            let o33_gy = p5_3 * c3_gy;
-            let o33_gz = p5_3_gz * c3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * c4);
-            let o34_gx = p5_4 * c4_gx;
-            let o34_gy = p5_4 * c4_gy;
-            let o34_gz = p5_4_gz * c4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563820568401701) * c5);
-            let o35_gx = -V::splat(tok, 0.6563820568401701) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563820568401701) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841051919143) * s6);
-            let o36_gx = V::splat(tok, 0.6831841051919143) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841051919143) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * s5);
-            let o37_gx = p6_5 * s5_gx;
-            let o37_gy = p6_5 * s5_gy;
-            let o37_gz = p6_5_gz * s5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * s4);
-            let o38_gx = p6_4 * s4_gx;
-            let o38_gy = p6_4 * s4_gy;
-            let o38_gz = p6_4_gz * s4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * s3);
-            let o39_gx = p6_3 * s3_gx;
-            let o39_gy = p6_3 * s3_gy;
-            let o39_gz = p6_3_gz * s3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * s2);
-            let o40_gx = p6_2 * s2_gx;
-            let o40_gy = p6_2 * s2_gy;
-            let o40_gz = p6_2_gz * s2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
-            let o41_gy = p6_1;
-            let o41_gz = p6_1_gz * y;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * x);
-            let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
-            let o43_gz = p6_1_gz * x;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * c2);
-            let o44_gx = p6_2 * c2_gx;
-            let o44_gy = p6_2 * c2_gy;
-            let o44_gz = p6_2_gz * c2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * c3);
-            let o45_gx = p6_3 * c3_gx;
-            let o45_gy = p6_3 * c3_gy;
-            let o45_gz = p6_3_gz * c3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * c4);
-            let o46_gx = p6_4 * c4_gx;
-            let o46_gy = p6_4 * c4_gy;
-            let o46_gz = p6_4_gz * c4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * c5);
-            let o47_gx = p6_5 * c5_gx;
-            let o47_gy = p6_5 * c5_gy;
-            let o47_gz = p6_5_gz * c5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841051919143) * c6);
-            let o48_gx = V::splat(tok, 0.6831841051919143) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841051919143) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, -V::splat(tok, 0.7071627325245962) * s7);
-            let o49_gx = -V::splat(tok, 0.7071627325245962) * s7_gx;
-            let o49_gy = -V::splat(tok, 0.7071627325245962) * s7_gy;
-            let o49_gz = V::splat(tok, 0.0);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * s6);
-            let o50_gx = p7_6 * s6_gx;
-            let o50_gy = p7_6 * s6_gy;
-            let o50_gz = p7_6_gz * s6;
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * s5);
-            let o51_gx = p7_5 * s5_gx;
-            let o51_gy = p7_5 * s5_gy;
-            let o51_gz = p7_5_gz * s5;
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * s4);
-            let o52_gx = p7_4 * s4_gx;
-            let o52_gy = p7_4 * s4_gy;
-            let o52_gz = p7_4_gz * s4;
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * s3);
-            let o53_gx = p7_3 * s3_gx;
-            let o53_gy = p7_3 * s3_gy;
-            let o53_gz = p7_3_gz * s3;
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * s2);
-            let o54_gx = p7_2 * s2_gx;
-            let o54_gy = p7_2 * s2_gy;
-            let o54_gz = p7_2_gz * s2;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * y);
-            let o55_gx = V::splat(tok, 0.0);
-            let o55_gy = p7_1;
-            let o55_gz = p7_1_gz * y;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * x);
-            let o57_gx = p7_1;
-            let o57_gy = V::splat(tok, 0.0);
-            let o57_gz = p7_1_gz * x;
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * c2);
-            let o58_gx = p7_2 * c2_gx;
-            let o58_gy = p7_2 * c2_gy;
-            let o58_gz = p7_2_gz * c2;
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * c3);
-            let o59_gx = p7_3 * c3_gx;
-            let o59_gy = p7_3 * c3_gy;
-            let o59_gz = p7_3_gz * c3;
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * c4);
-            let o60_gx = p7_4 * c4_gx;
-            let o60_gy = p7_4 * c4_gy;
-            let o60_gz = p7_4_gz * c4;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * c5);
-            let o61_gx = p7_5 * c5_gx;
-            let o61_gy = p7_5 * c5_gy;
-            let o61_gz = p7_5_gz * c5;
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * c6);
-            let o62_gx = p7_6 * c6_gx;
-            let o62_gy = p7_6 * c6_gy;
-            let o62_gz = p7_6_gz * c6;
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, -V::splat(tok, 0.7071627325245962) * c7);
-            let o63_gx = -V::splat(tok, 0.7071627325245962) * c7_gx;
-            let o63_gy = -V::splat(tok, 0.7071627325245962) * c7_gy;
-            let o63_gz = V::splat(tok, 0.0);
+            out.put(252, -V::splat(tok, T::from_f64(0.7071627325245962)) * c7);
+            let o63_gx = -V::splat(tok, T::from_f64(0.7071627325245962)) * c7_gx;
+            let o63_gy = -V::splat(tok, T::from_f64(0.7071627325245962)) * c7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(0.0));
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
@@ -4512,10 +2409,10 @@ pub(crate) mod batch {
     }
     /// `sh8`'s values and gradients.
     pub(crate) struct ShGradient8;
-    impl Body<f32> for ShGradient8 {
+    impl<T: Elem> Body<T> for ShGradient8 {
         const N: usize = 324;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -4564,211 +2461,319 @@ pub(crate) mod batch {
             let s8 = c7.mul_add(y, s7 * x);
             let s8_gx = c7_gx.mul_add(y, s7_gx * x) + s7;
             let s8_gy = s7_gy.mul_add(x, c7_gy.mul_add(y, c7));
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
             let p3_0 = (z * p2_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p1_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0),
+                );
             let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p1_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0_gz),
                 );
             let p4_0 = (z * p3_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0),
+                );
             let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0_gz),
                 );
             let p5_0 = (z * p4_0)
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0),
+                );
             let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0_gz),
+                );
             let p6_0 = (z * p5_0)
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0),
+                );
             let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0_gz),
+                );
             let p7_0 = (z * p6_0)
-                .mul_add(V::splat(tok, 1.9948914), -(V::splat(tok, 1.0009272) * p5_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9948914348241344)),
+                    -(V::splat(tok, T::from_f64(1.000927213921958)) * p5_0),
+                );
             let p7_0_gz = (z.mul_add(p6_0_gz, p6_0))
                 .mul_add(
-                    V::splat(tok, 1.9948914),
-                    -(V::splat(tok, 1.0009272) * p5_0_gz),
+                    V::splat(tok, T::from_f64(1.9948914348241344)),
+                    -(V::splat(tok, T::from_f64(1.000927213921958)) * p5_0_gz),
                 );
             let p8_0 = (z * p7_0)
-                .mul_add(V::splat(tok, 1.9960899), -(V::splat(tok, 1.0006008) * p6_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.996089927833914)),
+                    -(V::splat(tok, T::from_f64(1.0006007810695148)) * p6_0),
+                );
             let p8_0_gz = (z.mul_add(p7_0_gz, p7_0))
                 .mul_add(
-                    V::splat(tok, 1.9960899),
-                    -(V::splat(tok, 1.0006008) * p6_0_gz),
+                    V::splat(tok, T::from_f64(1.996089927833914)),
+                    -(V::splat(tok, T::from_f64(1.0006007810695148)) * p6_0_gz),
                 );
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            let p3_1 = (V::splat(tok, 2.09165) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570458));
-            let p3_1_gz = V::splat(tok, 2.09165)
-                .mul_add(p2_1, V::splat(tok, 2.09165) * z * p2_1_gz);
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            let p3_1 = (V::splat(tok, T::from_f64(2.091650066335189)) * z)
+                .mul_add(p2_1, V::splat(tok, T::from_f64(0.4570457994644657)));
+            let p3_1_gz = V::splat(tok, T::from_f64(2.091650066335189))
+                .mul_add(
+                    p2_1,
+                    V::splat(tok, T::from_f64(2.091650066335189)) * z * p2_1_gz,
+                );
             let p4_1 = (z * p3_1)
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1),
+                );
             let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1_gz),
+                );
             let p5_1 = (z * p4_1)
-                .mul_add(V::splat(tok, 2.0310097), -(V::splat(tok, 0.9910312) * p3_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1),
+                );
             let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
                 .mul_add(
-                    V::splat(tok, 2.0310097),
-                    -(V::splat(tok, 0.9910312) * p3_1_gz),
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1_gz),
                 );
             let p6_1 = (z * p5_1)
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1),
+                );
             let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1_gz),
+                );
             let p7_1 = (z * p6_1)
-                .mul_add(V::splat(tok, 2.0155644), -(V::splat(tok, 0.9971551) * p5_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0155644370746373)),
+                    -(V::splat(tok, T::from_f64(0.9971550440218321)) * p5_1),
+                );
             let p7_1_gz = (z.mul_add(p6_1_gz, p6_1))
                 .mul_add(
-                    V::splat(tok, 2.0155644),
-                    -(V::splat(tok, 0.9971551) * p5_1_gz),
+                    V::splat(tok, T::from_f64(2.0155644370746373)),
+                    -(V::splat(tok, T::from_f64(0.9971550440218321)) * p5_1_gz),
                 );
             let p8_1 = (z * p7_1)
-                .mul_add(V::splat(tok, 2.0118694), -(V::splat(tok, 0.9981668) * p6_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.011869540407391)),
+                    -(V::splat(tok, T::from_f64(0.9981668178901743)) * p6_1),
+                );
             let p8_1_gz = (z.mul_add(p7_1_gz, p7_1))
                 .mul_add(
-                    V::splat(tok, 2.0118694),
-                    -(V::splat(tok, 0.9981668) * p6_1_gz),
+                    V::splat(tok, T::from_f64(2.011869540407391)),
+                    -(V::splat(tok, T::from_f64(0.9981668178901743)) * p6_1_gz),
                 );
-            let p3_2 = V::splat(tok, 1.4453057) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057);
-            let p4_2 = (V::splat(tok, 2.291288) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734));
-            let p4_2_gz = V::splat(tok, 2.291288)
-                .mul_add(p3_2, V::splat(tok, 2.291288) * z * p3_2_gz);
+            let p3_2 = V::splat(tok, T::from_f64(1.4453057213202771)) * z;
+            let p3_2_gz = V::splat(tok, T::from_f64(1.4453057213202771));
+            let p4_2 = (V::splat(tok, T::from_f64(2.29128784747792)) * z)
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.47308734787878)));
+            let p4_2_gz = V::splat(tok, T::from_f64(2.29128784747792))
+                .mul_add(
+                    p3_2,
+                    V::splat(tok, T::from_f64(2.29128784747792)) * z * p3_2_gz,
+                );
             let p5_2 = (z * p4_2)
-                .mul_add(V::splat(tok, 2.1712406), -(V::splat(tok, 0.9476071) * p3_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2),
+                );
             let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
                 .mul_add(
-                    V::splat(tok, 2.1712406),
-                    -(V::splat(tok, 0.9476071) * p3_2_gz),
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2_gz),
                 );
             let p6_2 = (z * p5_2)
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2),
+                );
             let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2_gz),
+                );
             let p7_2 = (z * p6_2)
-                .mul_add(V::splat(tok, 2.081666), -(V::splat(tok, 0.9847319) * p5_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0816659994661326)),
+                    -(V::splat(tok, T::from_f64(0.9847319278346619)) * p5_2),
+                );
             let p7_2_gz = (z.mul_add(p6_2_gz, p6_2))
-                .mul_add(V::splat(tok, 2.081666), -(V::splat(tok, 0.9847319) * p5_2_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0816659994661326)),
+                    -(V::splat(tok, T::from_f64(0.9847319278346619)) * p5_2_gz),
+                );
             let p8_2 = (z * p7_2)
-                .mul_add(V::splat(tok, 2.0615528), -(V::splat(tok, 0.9903379) * p6_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0615528128088303)),
+                    -(V::splat(tok, T::from_f64(0.9903379376602871)) * p6_2),
+                );
             let p8_2_gz = (z.mul_add(p7_2_gz, p7_2))
                 .mul_add(
-                    V::splat(tok, 2.0615528),
-                    -(V::splat(tok, 0.9903379) * p6_2_gz),
+                    V::splat(tok, T::from_f64(2.0615528128088303)),
+                    -(V::splat(tok, T::from_f64(0.9903379376602871)) * p6_2_gz),
                 );
-            let p4_3 = -V::splat(tok, 1.7701308) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701308);
-            let p5_3 = (V::splat(tok, 2.4874685) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892383));
-            let p5_3_gz = V::splat(tok, 2.4874685)
-                .mul_add(p4_3, V::splat(tok, 2.4874685) * z * p4_3_gz);
+            let p4_3 = -V::splat(tok, T::from_f64(1.7701307697799304)) * z;
+            let p4_3_gz = -V::splat(tok, T::from_f64(1.7701307697799304));
+            let p5_3 = (V::splat(tok, T::from_f64(2.48746859276655)) * z)
+                .mul_add(p4_3, V::splat(tok, T::from_f64(0.4892382994352504)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.48746859276655))
+                .mul_add(
+                    p4_3,
+                    V::splat(tok, T::from_f64(2.48746859276655)) * z * p4_3_gz,
+                );
             let p6_3 = (z * p5_3)
-                .mul_add(V::splat(tok, 2.3013682), -(V::splat(tok, 0.9251849) * p4_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3),
+                );
             let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
                 .mul_add(
-                    V::splat(tok, 2.3013682),
-                    -(V::splat(tok, 0.9251849) * p4_3_gz),
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3_gz),
                 );
             let p7_3 = (z * p6_3)
-                .mul_add(V::splat(tok, 2.20794), -(V::splat(tok, 0.9594032) * p5_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.207940216581962)),
+                    -(V::splat(tok, T::from_f64(0.959403223600247)) * p5_3),
+                );
             let p7_3_gz = (z.mul_add(p6_3_gz, p6_3))
-                .mul_add(V::splat(tok, 2.20794), -(V::splat(tok, 0.9594032) * p5_3_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.207940216581962)),
+                    -(V::splat(tok, T::from_f64(0.959403223600247)) * p5_3_gz),
+                );
             let p8_3 = (z * p7_3)
-                .mul_add(V::splat(tok, 2.1532216), -(V::splat(tok, 0.9752174) * p6_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.15322168769582)),
+                    -(V::splat(tok, T::from_f64(0.9752173865600178)) * p6_3),
+                );
             let p8_3_gz = (z.mul_add(p7_3_gz, p7_3))
                 .mul_add(
-                    V::splat(tok, 2.1532216),
-                    -(V::splat(tok, 0.9752174) * p6_3_gz),
+                    V::splat(tok, T::from_f64(2.15322168769582)),
+                    -(V::splat(tok, T::from_f64(0.9752173865600178)) * p6_3_gz),
                 );
-            let p5_4 = V::splat(tok, 2.0756624) * z;
-            let p5_4_gz = V::splat(tok, 2.0756624);
-            let p6_4 = (V::splat(tok, 2.6739483) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649));
-            let p6_4_gz = V::splat(tok, 2.6739483)
-                .mul_add(p5_4, V::splat(tok, 2.6739483) * z * p5_4_gz);
+            let p5_4 = V::splat(tok, T::from_f64(2.075662314881041)) * z;
+            let p5_4_gz = V::splat(tok, T::from_f64(2.075662314881041));
+            let p6_4 = (V::splat(tok, T::from_f64(2.6739483914241875)) * z)
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.5045649007287242)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.6739483914241875))
+                .mul_add(
+                    p5_4,
+                    V::splat(tok, T::from_f64(2.6739483914241875)) * z * p5_4_gz,
+                );
             let p7_4 = (z * p6_4)
-                .mul_add(V::splat(tok, 2.4308622), -(V::splat(tok, 0.90909094) * p5_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.4308621740219887)),
+                    -(V::splat(tok, T::from_f64(0.9090909090909091)) * p5_4),
+                );
             let p7_4_gz = (z.mul_add(p6_4_gz, p6_4))
                 .mul_add(
-                    V::splat(tok, 2.4308622),
-                    -(V::splat(tok, 0.90909094) * p5_4_gz),
+                    V::splat(tok, T::from_f64(2.4308621740219887)),
+                    -(V::splat(tok, T::from_f64(0.9090909090909091)) * p5_4_gz),
                 );
             let p8_4 = (z * p7_4)
-                .mul_add(V::splat(tok, 2.304886), -(V::splat(tok, 0.9481764) * p6_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3048861143232218)),
+                    -(V::splat(tok, T::from_f64(0.9481763873554654)) * p6_4),
+                );
             let p8_4_gz = (z.mul_add(p7_4_gz, p7_4))
-                .mul_add(V::splat(tok, 2.304886), -(V::splat(tok, 0.9481764) * p6_4_gz));
-            let p6_5 = -V::splat(tok, 2.366619) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619);
-            let p7_5 = (V::splat(tok, 2.8504386) * z)
-                .mul_add(p6_5, V::splat(tok, 0.5189156));
-            let p7_5_gz = V::splat(tok, 2.8504386)
-                .mul_add(p6_5, V::splat(tok, 2.8504386) * z * p6_5_gz);
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3048861143232218)),
+                    -(V::splat(tok, T::from_f64(0.9481763873554654)) * p6_4_gz),
+                );
+            let p6_5 = -V::splat(tok, T::from_f64(2.366619162231752)) * z;
+            let p6_5_gz = -V::splat(tok, T::from_f64(2.366619162231752));
+            let p7_5 = (V::splat(tok, T::from_f64(2.850438562747845)) * z)
+                .mul_add(p6_5, V::splat(tok, T::from_f64(0.5189155787202603)));
+            let p7_5_gz = V::splat(tok, T::from_f64(2.850438562747845))
+                .mul_add(
+                    p6_5,
+                    V::splat(tok, T::from_f64(2.850438562747845)) * z * p6_5_gz,
+                );
             let p8_5 = (z * p7_5)
-                .mul_add(V::splat(tok, 2.5570416), -(V::splat(tok, 0.8970695) * p6_5));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.557041559783794)),
+                    -(V::splat(tok, T::from_f64(0.8970695222838924)) * p6_5),
+                );
             let p8_5_gz = (z.mul_add(p7_5_gz, p7_5))
                 .mul_add(
-                    V::splat(tok, 2.5570416),
-                    -(V::splat(tok, 0.8970695) * p6_5_gz),
+                    V::splat(tok, T::from_f64(2.557041559783794)),
+                    -(V::splat(tok, T::from_f64(0.8970695222838924)) * p6_5_gz),
                 );
-            let p7_6 = V::splat(tok, 2.6459606) * z;
-            let p7_6_gz = V::splat(tok, 2.6459606);
-            let p8_6 = (V::splat(tok, 3.0178044) * z)
-                .mul_add(p7_6, -V::splat(tok, 0.5323328));
-            let p8_6_gz = V::splat(tok, 3.0178044)
-                .mul_add(p7_6, V::splat(tok, 3.0178044) * z * p7_6_gz);
-            let p8_7 = -V::splat(tok, 2.9157066) * z;
-            let p8_7_gz = -V::splat(tok, 2.9157066);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+            let p7_6 = V::splat(tok, T::from_f64(2.6459606618019)) * z;
+            let p7_6_gz = V::splat(tok, T::from_f64(2.6459606618019));
+            let p8_6 = (V::splat(tok, T::from_f64(3.017804310611087)) * z)
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(0.5323327660595426)));
+            let p8_6_gz = V::splat(tok, T::from_f64(3.017804310611087))
+                .mul_add(
+                    p7_6,
+                    V::splat(tok, T::from_f64(3.017804310611087)) * z * p7_6_gz,
+                );
+            let p8_7 = -V::splat(tok, T::from_f64(2.9157066406993195)) * z;
+            let p8_7_gz = -V::splat(tok, T::from_f64(2.9157066406993195));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -4776,8 +2781,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -4785,24 +2790,24 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900436) * s3);
-            let o9_gx = -V::splat(tok, 0.5900436) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900436) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, -V::splat(tok, T::from_f64(0.5900435899266435)) * s3);
+            let o9_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gx;
+            let o9_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -4816,7 +2821,7 @@ pub(crate) mod batch {
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
+            let o11_gx = V::splat(tok, T::from_f64(0.0));
             let o11_gy = p3_1;
             let o11_gz = p3_1_gz * y;
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
@@ -4824,8 +2829,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -4833,7 +2838,7 @@ pub(crate) mod batch {
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * x);
             let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
+            let o13_gy = V::splat(tok, T::from_f64(0.0));
             let o13_gz = p3_1_gz * x;
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
@@ -4847,18 +2852,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900436) * c3);
-            let o15_gx = -V::splat(tok, 0.5900436) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900436) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, -V::splat(tok, T::from_f64(0.5900435899266435)) * c3);
+            let o15_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gx;
+            let o15_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357) * s4);
-            let o16_gx = V::splat(tok, 0.6258357) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.6258357354491761)) * s4);
+            let o16_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -4880,7 +2885,7 @@ pub(crate) mod batch {
             out.put(74, o18_gd.neg_mul_add(y, o18_gy));
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
+            let o19_gx = V::splat(tok, T::from_f64(0.0));
             let o19_gy = p4_1;
             let o19_gz = p4_1_gz * y;
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
@@ -4888,8 +2893,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -4897,7 +2902,7 @@ pub(crate) mod batch {
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * x);
             let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
+            let o21_gy = V::splat(tok, T::from_f64(0.0));
             let o21_gz = p4_1_gz * x;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
@@ -4919,18 +2924,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357) * c4);
-            let o24_gx = V::splat(tok, 0.6258357) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.6258357354491761)) * c4);
+            let o24_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563821) * s5);
-            let o25_gx = -V::splat(tok, 0.6563821) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563821) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, -V::splat(tok, T::from_f64(0.6563820568401701)) * s5);
+            let o25_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gx;
+            let o25_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -4960,7 +2965,7 @@ pub(crate) mod batch {
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
+            let o29_gx = V::splat(tok, T::from_f64(0.0));
             let o29_gy = p5_1;
             let o29_gz = p5_1_gz * y;
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
@@ -4968,8 +2973,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -4977,7 +2982,7 @@ pub(crate) mod batch {
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * x);
             let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
+            let o31_gy = V::splat(tok, T::from_f64(0.0));
             let o31_gz = p5_1_gz * x;
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
             out.put(125, o31_gd.neg_mul_add(x, o31_gx));
@@ -5007,18 +3012,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563821) * c5);
-            let o35_gx = -V::splat(tok, 0.6563821) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563821) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, -V::splat(tok, T::from_f64(0.6563820568401701)) * c5);
+            let o35_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gx;
+            let o35_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841) * s6);
-            let o36_gx = V::splat(tok, 0.6831841) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.6831841051919143)) * s6);
+            let o36_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -5056,7 +3061,7 @@ pub(crate) mod batch {
             out.put(162, o40_gd.neg_mul_add(y, o40_gy));
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
+            let o41_gx = V::splat(tok, T::from_f64(0.0));
             let o41_gy = p6_1;
             let o41_gz = p6_1_gz * y;
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
@@ -5064,8 +3069,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -5073,7 +3078,7 @@ pub(crate) mod batch {
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * x);
             let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
+            let o43_gy = V::splat(tok, T::from_f64(0.0));
             let o43_gz = p6_1_gz * x;
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
             out.put(173, o43_gd.neg_mul_add(x, o43_gx));
@@ -5111,18 +3116,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841) * c6);
-            let o48_gx = V::splat(tok, 0.6831841) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.6831841051919143)) * c6);
+            let o48_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, -V::splat(tok, 0.70716274) * s7);
-            let o49_gx = -V::splat(tok, 0.70716274) * s7_gx;
-            let o49_gy = -V::splat(tok, 0.70716274) * s7_gy;
-            let o49_gz = V::splat(tok, 0.0);
+            out.put(196, -V::splat(tok, T::from_f64(0.7071627325245962)) * s7);
+            let o49_gx = -V::splat(tok, T::from_f64(0.7071627325245962)) * s7_gx;
+            let o49_gy = -V::splat(tok, T::from_f64(0.7071627325245962)) * s7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(0.0));
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -5168,7 +3173,7 @@ pub(crate) mod batch {
             out.put(218, o54_gd.neg_mul_add(y, o54_gy));
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * y);
-            let o55_gx = V::splat(tok, 0.0);
+            let o55_gx = V::splat(tok, T::from_f64(0.0));
             let o55_gy = p7_1;
             let o55_gz = p7_1_gz * y;
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
@@ -5176,8 +3181,8 @@ pub(crate) mod batch {
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
@@ -5185,7 +3190,7 @@ pub(crate) mod batch {
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * x);
             let o57_gx = p7_1;
-            let o57_gy = V::splat(tok, 0.0);
+            let o57_gy = V::splat(tok, T::from_f64(0.0));
             let o57_gz = p7_1_gz * x;
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
             out.put(229, o57_gd.neg_mul_add(x, o57_gx));
@@ -5231,18 +3236,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, -V::splat(tok, 0.70716274) * c7);
-            let o63_gx = -V::splat(tok, 0.70716274) * c7_gx;
-            let o63_gy = -V::splat(tok, 0.70716274) * c7_gy;
-            let o63_gz = V::splat(tok, 0.0);
+            out.put(252, -V::splat(tok, T::from_f64(0.7071627325245962)) * c7);
+            let o63_gx = -V::splat(tok, T::from_f64(0.7071627325245962)) * c7_gx;
+            let o63_gy = -V::splat(tok, T::from_f64(0.7071627325245962)) * c7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(0.0));
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.72892666) * s8);
-            let o64_gx = V::splat(tok, 0.72892666) * s8_gx;
-            let o64_gy = V::splat(tok, 0.72892666) * s8_gy;
-            let o64_gz = V::splat(tok, 0.0);
+            out.put(256, V::splat(tok, T::from_f64(0.7289266601748299)) * s8);
+            let o64_gx = V::splat(tok, T::from_f64(0.7289266601748299)) * s8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(0.7289266601748299)) * s8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(0.0));
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -5296,7 +3301,7 @@ pub(crate) mod batch {
             out.put(282, o70_gd.neg_mul_add(y, o70_gy));
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * y);
-            let o71_gx = V::splat(tok, 0.0);
+            let o71_gx = V::splat(tok, T::from_f64(0.0));
             let o71_gy = p8_1;
             let o71_gz = p8_1_gz * y;
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
@@ -5304,8 +3309,8 @@ pub(crate) mod batch {
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
@@ -5313,7 +3318,7 @@ pub(crate) mod batch {
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * x);
             let o73_gx = p8_1;
-            let o73_gy = V::splat(tok, 0.0);
+            let o73_gy = V::splat(tok, T::from_f64(0.0));
             let o73_gz = p8_1_gz * x;
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
             out.put(293, o73_gd.neg_mul_add(x, o73_gx));
@@ -5367,962 +3372,10 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.72892666) * c8);
-            let o80_gx = V::splat(tok, 0.72892666) * c8_gx;
-            let o80_gy = V::splat(tok, 0.72892666) * c8_gy;
-            let o80_gz = V::splat(tok, 0.0);
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-        }
-    }
-    impl Body<f64> for ShGradient8 {
-        const N: usize = 324;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let c3 = c2.mul_add(x, -(s2 * y));
-            let c3_gx = s2_gx.neg_mul_add(y, c2_gx.mul_add(x, c2));
-            let c3_gy = c2_gy.mul_add(x, -(s2_gy.mul_add(y, s2)));
-            let s3 = c2.mul_add(y, s2 * x);
-            let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
-            let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let c4 = c3.mul_add(x, -(s3 * y));
-            let c4_gx = s3_gx.neg_mul_add(y, c3_gx.mul_add(x, c3));
-            let c4_gy = c3_gy.mul_add(x, -(s3_gy.mul_add(y, s3)));
-            let s4 = c3.mul_add(y, s3 * x);
-            let s4_gx = c3_gx.mul_add(y, s3_gx * x) + s3;
-            let s4_gy = s3_gy.mul_add(x, c3_gy.mul_add(y, c3));
-            let c5 = c4.mul_add(x, -(s4 * y));
-            let c5_gx = s4_gx.neg_mul_add(y, c4_gx.mul_add(x, c4));
-            let c5_gy = c4_gy.mul_add(x, -(s4_gy.mul_add(y, s4)));
-            let s5 = c4.mul_add(y, s4 * x);
-            let s5_gx = c4_gx.mul_add(y, s4_gx * x) + s4;
-            let s5_gy = s4_gy.mul_add(x, c4_gy.mul_add(y, c4));
-            let c6 = c5.mul_add(x, -(s5 * y));
-            let c6_gx = s5_gx.neg_mul_add(y, c5_gx.mul_add(x, c5));
-            let c6_gy = c5_gy.mul_add(x, -(s5_gy.mul_add(y, s5)));
-            let s6 = c5.mul_add(y, s5 * x);
-            let s6_gx = c5_gx.mul_add(y, s5_gx * x) + s5;
-            let s6_gy = s5_gy.mul_add(x, c5_gy.mul_add(y, c5));
-            let c7 = c6.mul_add(x, -(s6 * y));
-            let c7_gx = s6_gx.neg_mul_add(y, c6_gx.mul_add(x, c6));
-            let c7_gy = c6_gy.mul_add(x, -(s6_gy.mul_add(y, s6)));
-            let s7 = c6.mul_add(y, s6 * x);
-            let s7_gx = c6_gx.mul_add(y, s6_gx * x) + s6;
-            let s7_gy = s6_gy.mul_add(x, c6_gy.mul_add(y, c6));
-            let c8 = c7.mul_add(x, -(s7 * y));
-            let c8_gx = s7_gx.neg_mul_add(y, c7_gx.mul_add(x, c7));
-            let c8_gy = c7_gy.mul_add(x, -(s7_gy.mul_add(y, s7)));
-            let s8 = c7.mul_add(y, s7 * x);
-            let s8_gx = c7_gx.mul_add(y, s7_gx * x) + s7;
-            let s8_gy = s7_gy.mul_add(x, c7_gy.mul_add(y, c7));
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p3_0 = (z * p2_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0),
-                );
-            let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0_gz),
-                );
-            let p4_0 = (z * p3_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0),
-                );
-            let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0_gz),
-                );
-            let p5_0 = (z * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0),
-                );
-            let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0_gz),
-                );
-            let p6_0 = (z * p5_0)
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0),
-                );
-            let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0_gz),
-                );
-            let p7_0 = (z * p6_0)
-                .mul_add(
-                    V::splat(tok, 1.9948914348241344),
-                    -(V::splat(tok, 1.000927213921958) * p5_0),
-                );
-            let p7_0_gz = (z.mul_add(p6_0_gz, p6_0))
-                .mul_add(
-                    V::splat(tok, 1.9948914348241344),
-                    -(V::splat(tok, 1.000927213921958) * p5_0_gz),
-                );
-            let p8_0 = (z * p7_0)
-                .mul_add(
-                    V::splat(tok, 1.996089927833914),
-                    -(V::splat(tok, 1.0006007810695148) * p6_0),
-                );
-            let p8_0_gz = (z.mul_add(p7_0_gz, p7_0))
-                .mul_add(
-                    V::splat(tok, 1.996089927833914),
-                    -(V::splat(tok, 1.0006007810695148) * p6_0_gz),
-                );
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            let p3_1 = (V::splat(tok, 2.091650066335189) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570457994644657));
-            let p3_1_gz = V::splat(tok, 2.091650066335189)
-                .mul_add(p2_1, V::splat(tok, 2.091650066335189) * z * p2_1_gz);
-            let p4_1 = (z * p3_1)
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1),
-                );
-            let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1_gz),
-                );
-            let p5_1 = (z * p4_1)
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1),
-                );
-            let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1_gz),
-                );
-            let p6_1 = (z * p5_1)
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1),
-                );
-            let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1_gz),
-                );
-            let p7_1 = (z * p6_1)
-                .mul_add(
-                    V::splat(tok, 2.0155644370746373),
-                    -(V::splat(tok, 0.9971550440218321) * p5_1),
-                );
-            let p7_1_gz = (z.mul_add(p6_1_gz, p6_1))
-                .mul_add(
-                    V::splat(tok, 2.0155644370746373),
-                    -(V::splat(tok, 0.9971550440218321) * p5_1_gz),
-                );
-            let p8_1 = (z * p7_1)
-                .mul_add(
-                    V::splat(tok, 2.011869540407391),
-                    -(V::splat(tok, 0.9981668178901743) * p6_1),
-                );
-            let p8_1_gz = (z.mul_add(p7_1_gz, p7_1))
-                .mul_add(
-                    V::splat(tok, 2.011869540407391),
-                    -(V::splat(tok, 0.9981668178901743) * p6_1_gz),
-                );
-            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057213202771);
-            let p4_2 = (V::splat(tok, 2.29128784747792) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734787878));
-            let p4_2_gz = V::splat(tok, 2.29128784747792)
-                .mul_add(p3_2, V::splat(tok, 2.29128784747792) * z * p3_2_gz);
-            let p5_2 = (z * p4_2)
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2),
-                );
-            let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2_gz),
-                );
-            let p6_2 = (z * p5_2)
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2),
-                );
-            let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2_gz),
-                );
-            let p7_2 = (z * p6_2)
-                .mul_add(
-                    V::splat(tok, 2.0816659994661326),
-                    -(V::splat(tok, 0.9847319278346619) * p5_2),
-                );
-            let p7_2_gz = (z.mul_add(p6_2_gz, p6_2))
-                .mul_add(
-                    V::splat(tok, 2.0816659994661326),
-                    -(V::splat(tok, 0.9847319278346619) * p5_2_gz),
-                );
-            let p8_2 = (z * p7_2)
-                .mul_add(
-                    V::splat(tok, 2.0615528128088303),
-                    -(V::splat(tok, 0.9903379376602871) * p6_2),
-                );
-            let p8_2_gz = (z.mul_add(p7_2_gz, p7_2))
-                .mul_add(
-                    V::splat(tok, 2.0615528128088303),
-                    -(V::splat(tok, 0.9903379376602871) * p6_2_gz),
-                );
-            let p4_3 = -V::splat(tok, 1.7701307697799304) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701307697799304);
-            let p5_3 = (V::splat(tok, 2.48746859276655) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892382994352504));
-            let p5_3_gz = V::splat(tok, 2.48746859276655)
-                .mul_add(p4_3, V::splat(tok, 2.48746859276655) * z * p4_3_gz);
-            let p6_3 = (z * p5_3)
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3),
-                );
-            let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3_gz),
-                );
-            let p7_3 = (z * p6_3)
-                .mul_add(
-                    V::splat(tok, 2.207940216581962),
-                    -(V::splat(tok, 0.959403223600247) * p5_3),
-                );
-            let p7_3_gz = (z.mul_add(p6_3_gz, p6_3))
-                .mul_add(
-                    V::splat(tok, 2.207940216581962),
-                    -(V::splat(tok, 0.959403223600247) * p5_3_gz),
-                );
-            let p8_3 = (z * p7_3)
-                .mul_add(
-                    V::splat(tok, 2.15322168769582),
-                    -(V::splat(tok, 0.9752173865600178) * p6_3),
-                );
-            let p8_3_gz = (z.mul_add(p7_3_gz, p7_3))
-                .mul_add(
-                    V::splat(tok, 2.15322168769582),
-                    -(V::splat(tok, 0.9752173865600178) * p6_3_gz),
-                );
-            let p5_4 = V::splat(tok, 2.075662314881041) * z;
-            let p5_4_gz = V::splat(tok, 2.075662314881041);
-            let p6_4 = (V::splat(tok, 2.6739483914241875) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649007287242));
-            let p6_4_gz = V::splat(tok, 2.6739483914241875)
-                .mul_add(p5_4, V::splat(tok, 2.6739483914241875) * z * p5_4_gz);
-            let p7_4 = (z * p6_4)
-                .mul_add(
-                    V::splat(tok, 2.4308621740219887),
-                    -(V::splat(tok, 0.9090909090909091) * p5_4),
-                );
-            let p7_4_gz = (z.mul_add(p6_4_gz, p6_4))
-                .mul_add(
-                    V::splat(tok, 2.4308621740219887),
-                    -(V::splat(tok, 0.9090909090909091) * p5_4_gz),
-                );
-            let p8_4 = (z * p7_4)
-                .mul_add(
-                    V::splat(tok, 2.3048861143232218),
-                    -(V::splat(tok, 0.9481763873554654) * p6_4),
-                );
-            let p8_4_gz = (z.mul_add(p7_4_gz, p7_4))
-                .mul_add(
-                    V::splat(tok, 2.3048861143232218),
-                    -(V::splat(tok, 0.9481763873554654) * p6_4_gz),
-                );
-            let p6_5 = -V::splat(tok, 2.366619162231752) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619162231752);
-            let p7_5 = (V::splat(tok, 2.850438562747845) * z)
-                .mul_add(p6_5, V::splat(tok, 0.5189155787202603));
-            let p7_5_gz = V::splat(tok, 2.850438562747845)
-                .mul_add(p6_5, V::splat(tok, 2.850438562747845) * z * p6_5_gz);
-            let p8_5 = (z * p7_5)
-                .mul_add(
-                    V::splat(tok, 2.557041559783794),
-                    -(V::splat(tok, 0.8970695222838924) * p6_5),
-                );
-            let p8_5_gz = (z.mul_add(p7_5_gz, p7_5))
-                .mul_add(
-                    V::splat(tok, 2.557041559783794),
-                    -(V::splat(tok, 0.8970695222838924) * p6_5_gz),
-                );
-            let p7_6 = V::splat(tok, 2.6459606618019) * z;
-            let p7_6_gz = V::splat(tok, 2.6459606618019);
-            let p8_6 = (V::splat(tok, 3.017804310611087) * z)
-                .mul_add(p7_6, -V::splat(tok, 0.5323327660595426));
-            let p8_6_gz = V::splat(tok, 3.017804310611087)
-                .mul_add(p7_6, V::splat(tok, 3.017804310611087) * z * p7_6_gz);
-            let p8_7 = -V::splat(tok, 2.9157066406993195) * z;
-            let p8_7_gz = -V::splat(tok, 2.9157066406993195);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900435899266435) * s3);
-            let o9_gx = -V::splat(tok, 0.5900435899266435) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900435899266435) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * s2);
-            let o10_gx = p3_2 * s2_gx;
-            let o10_gy = p3_2 * s2_gy;
-            let o10_gz = p3_2_gz * s2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
-            let o11_gy = p3_1;
-            let o11_gz = p3_1_gz * y;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * x);
-            let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
-            let o13_gz = p3_1_gz * x;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * c2);
-            let o14_gx = p3_2 * c2_gx;
-            let o14_gy = p3_2 * c2_gy;
-            let o14_gz = p3_2_gz * c2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900435899266435) * c3);
-            let o15_gx = -V::splat(tok, 0.5900435899266435) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900435899266435) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357354491761) * s4);
-            let o16_gx = V::splat(tok, 0.6258357354491761) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357354491761) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * s3);
-            let o17_gx = p4_3 * s3_gx;
-            let o17_gy = p4_3 * s3_gy;
-            let o17_gz = p4_3_gz * s3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * s2);
-            let o18_gx = p4_2 * s2_gx;
-            let o18_gy = p4_2 * s2_gy;
-            let o18_gz = p4_2_gz * s2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
-            let o19_gy = p4_1;
-            let o19_gz = p4_1_gz * y;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * x);
-            let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
-            let o21_gz = p4_1_gz * x;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * c2);
-            let o22_gx = p4_2 * c2_gx;
-            let o22_gy = p4_2 * c2_gy;
-            let o22_gz = p4_2_gz * c2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * c3);
-            let o23_gx = p4_3 * c3_gx;
-            let o23_gy = p4_3 * c3_gy;
-            let o23_gz = p4_3_gz * c3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357354491761) * c4);
-            let o24_gx = V::splat(tok, 0.6258357354491761) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357354491761) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563820568401701) * s5);
-            let o25_gx = -V::splat(tok, 0.6563820568401701) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563820568401701) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * s4);
-            let o26_gx = p5_4 * s4_gx;
-            let o26_gy = p5_4 * s4_gy;
-            let o26_gz = p5_4_gz * s4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * s3);
-            let o27_gx = p5_3 * s3_gx;
-            let o27_gy = p5_3 * s3_gy;
-            let o27_gz = p5_3_gz * s3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * s2);
-            let o28_gx = p5_2 * s2_gx;
-            let o28_gy = p5_2 * s2_gy;
-            let o28_gz = p5_2_gz * s2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
-            let o29_gy = p5_1;
-            let o29_gz = p5_1_gz * y;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * x);
-            let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
-            let o31_gz = p5_1_gz * x;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * c2);
-            let o32_gx = p5_2 * c2_gx;
-            let o32_gy = p5_2 * c2_gy;
-            let o32_gz = p5_2_gz * c2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * c3);
-            let o33_gx = p5_3 * c3_gx;
-            let o33_gy = p5_3 * c3_gy;
-            let o33_gz = p5_3_gz * c3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * c4);
-            let o34_gx = p5_4 * c4_gx;
-            let o34_gy = p5_4 * c4_gy;
-            let o34_gz = p5_4_gz * c4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563820568401701) * c5);
-            let o35_gx = -V::splat(tok, 0.6563820568401701) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563820568401701) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841051919143) * s6);
-            let o36_gx = V::splat(tok, 0.6831841051919143) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841051919143) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * s5);
-            let o37_gx = p6_5 * s5_gx;
-            let o37_gy = p6_5 * s5_gy;
-            let o37_gz = p6_5_gz * s5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * s4);
-            let o38_gx = p6_4 * s4_gx;
-            let o38_gy = p6_4 * s4_gy;
-            let o38_gz = p6_4_gz * s4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * s3);
-            let o39_gx = p6_3 * s3_gx;
-            let o39_gy = p6_3 * s3_gy;
-            let o39_gz = p6_3_gz * s3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * s2);
-            let o40_gx = p6_2 * s2_gx;
-            let o40_gy = p6_2 * s2_gy;
-            let o40_gz = p6_2_gz * s2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
-            let o41_gy = p6_1;
-            let o41_gz = p6_1_gz * y;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * x);
-            let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
-            let o43_gz = p6_1_gz * x;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * c2);
-            let o44_gx = p6_2 * c2_gx;
-            let o44_gy = p6_2 * c2_gy;
-            let o44_gz = p6_2_gz * c2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * c3);
-            let o45_gx = p6_3 * c3_gx;
-            let o45_gy = p6_3 * c3_gy;
-            let o45_gz = p6_3_gz * c3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * c4);
-            let o46_gx = p6_4 * c4_gx;
-            let o46_gy = p6_4 * c4_gy;
-            let o46_gz = p6_4_gz * c4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * c5);
-            let o47_gx = p6_5 * c5_gx;
-            let o47_gy = p6_5 * c5_gy;
-            let o47_gz = p6_5_gz * c5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841051919143) * c6);
-            let o48_gx = V::splat(tok, 0.6831841051919143) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841051919143) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, -V::splat(tok, 0.7071627325245962) * s7);
-            let o49_gx = -V::splat(tok, 0.7071627325245962) * s7_gx;
-            let o49_gy = -V::splat(tok, 0.7071627325245962) * s7_gy;
-            let o49_gz = V::splat(tok, 0.0);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * s6);
-            let o50_gx = p7_6 * s6_gx;
-            let o50_gy = p7_6 * s6_gy;
-            let o50_gz = p7_6_gz * s6;
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * s5);
-            let o51_gx = p7_5 * s5_gx;
-            let o51_gy = p7_5 * s5_gy;
-            let o51_gz = p7_5_gz * s5;
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * s4);
-            let o52_gx = p7_4 * s4_gx;
-            let o52_gy = p7_4 * s4_gy;
-            let o52_gz = p7_4_gz * s4;
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * s3);
-            let o53_gx = p7_3 * s3_gx;
-            let o53_gy = p7_3 * s3_gy;
-            let o53_gz = p7_3_gz * s3;
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * s2);
-            let o54_gx = p7_2 * s2_gx;
-            let o54_gy = p7_2 * s2_gy;
-            let o54_gz = p7_2_gz * s2;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * y);
-            let o55_gx = V::splat(tok, 0.0);
-            let o55_gy = p7_1;
-            let o55_gz = p7_1_gz * y;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * x);
-            let o57_gx = p7_1;
-            let o57_gy = V::splat(tok, 0.0);
-            let o57_gz = p7_1_gz * x;
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * c2);
-            let o58_gx = p7_2 * c2_gx;
-            let o58_gy = p7_2 * c2_gy;
-            let o58_gz = p7_2_gz * c2;
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * c3);
-            let o59_gx = p7_3 * c3_gx;
-            let o59_gy = p7_3 * c3_gy;
-            let o59_gz = p7_3_gz * c3;
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * c4);
-            let o60_gx = p7_4 * c4_gx;
-            let o60_gy = p7_4 * c4_gy;
-            let o60_gz = p7_4_gz * c4;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * c5);
-            let o61_gx = p7_5 * c5_gx;
-            let o61_gy = p7_5 * c5_gy;
-            let o61_gz = p7_5_gz * c5;
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * c6);
-            let o62_gx = p7_6 * c6_gx;
-            let o62_gy = p7_6 * c6_gy;
-            let o62_gz = p7_6_gz * c6;
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, -V::splat(tok, 0.7071627325245962) * c7);
-            let o63_gx = -V::splat(tok, 0.7071627325245962) * c7_gx;
-            let o63_gy = -V::splat(tok, 0.7071627325245962) * c7_gy;
-            let o63_gz = V::splat(tok, 0.0);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.7289266601748299) * s8);
-            let o64_gx = V::splat(tok, 0.7289266601748299) * s8_gx;
-            let o64_gy = V::splat(tok, 0.7289266601748299) * s8_gy;
-            let o64_gz = V::splat(tok, 0.0);
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * s7);
-            let o65_gx = p8_7 * s7_gx;
-            let o65_gy = p8_7 * s7_gy;
-            let o65_gz = p8_7_gz * s7;
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * s6);
-            let o66_gx = p8_6 * s6_gx;
-            let o66_gy = p8_6 * s6_gy;
-            let o66_gz = p8_6_gz * s6;
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * s5);
-            let o67_gx = p8_5 * s5_gx;
-            let o67_gy = p8_5 * s5_gy;
-            let o67_gz = p8_5_gz * s5;
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * s4);
-            let o68_gx = p8_4 * s4_gx;
-            let o68_gy = p8_4 * s4_gy;
-            let o68_gz = p8_4_gz * s4;
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * s3);
-            let o69_gx = p8_3 * s3_gx;
-            let o69_gy = p8_3 * s3_gy;
-            let o69_gz = p8_3_gz * s3;
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * s2);
-            let o70_gx = p8_2 * s2_gx;
-            let o70_gy = p8_2 * s2_gy;
-            let o70_gz = p8_2_gz * s2;
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * y);
-            let o71_gx = V::splat(tok, 0.0);
-            let o71_gy = p8_1;
-            let o71_gz = p8_1_gz * y;
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * x);
-            let o73_gx = p8_1;
-            let o73_gy = V::splat(tok, 0.0);
-            let o73_gz = p8_1_gz * x;
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * c2);
-            let o74_gx = p8_2 * c2_gx;
-            let o74_gy = p8_2 * c2_gy;
-            let o74_gz = p8_2_gz * c2;
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * c3);
-            let o75_gx = p8_3 * c3_gx;
-            let o75_gy = p8_3 * c3_gy;
-            let o75_gz = p8_3_gz * c3;
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * c4);
-            let o76_gx = p8_4 * c4_gx;
-            let o76_gy = p8_4 * c4_gy;
-            let o76_gz = p8_4_gz * c4;
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * c5);
-            let o77_gx = p8_5 * c5_gx;
-            let o77_gy = p8_5 * c5_gy;
-            let o77_gz = p8_5_gz * c5;
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * c6);
-            let o78_gx = p8_6 * c6_gx;
-            let o78_gy = p8_6 * c6_gy;
-            let o78_gz = p8_6_gz * c6;
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * c7);
-            let o79_gx = p8_7 * c7_gx;
-            let o79_gy = p8_7 * c7_gy;
-            let o79_gz = p8_7_gz * c7;
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.7289266601748299) * c8);
-            let o80_gx = V::splat(tok, 0.7289266601748299) * c8_gx;
-            let o80_gy = V::splat(tok, 0.7289266601748299) * c8_gy;
-            let o80_gz = V::splat(tok, 0.0);
+            out.put(320, V::splat(tok, T::from_f64(0.7289266601748299)) * c8);
+            let o80_gx = V::splat(tok, T::from_f64(0.7289266601748299)) * c8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(0.7289266601748299)) * c8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(0.0));
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
@@ -6331,10 +3384,10 @@ pub(crate) mod batch {
     }
     /// `sh9`'s values and gradients.
     pub(crate) struct ShGradient9;
-    impl Body<f32> for ShGradient9 {
+    impl<T: Elem> Body<T> for ShGradient9 {
         const N: usize = 400;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -6389,266 +3442,398 @@ pub(crate) mod batch {
             let s9 = c8.mul_add(y, s8 * x);
             let s9_gx = c8_gx.mul_add(y, s8_gx * x) + s8;
             let s9_gy = s8_gy.mul_add(x, c8_gy.mul_add(y, c8));
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
             let p3_0 = (z * p2_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p1_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0),
+                );
             let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p1_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0_gz),
                 );
             let p4_0 = (z * p3_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0),
+                );
             let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0_gz),
                 );
             let p5_0 = (z * p4_0)
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0),
+                );
             let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0_gz),
+                );
             let p6_0 = (z * p5_0)
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0),
+                );
             let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0_gz),
+                );
             let p7_0 = (z * p6_0)
-                .mul_add(V::splat(tok, 1.9948914), -(V::splat(tok, 1.0009272) * p5_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9948914348241344)),
+                    -(V::splat(tok, T::from_f64(1.000927213921958)) * p5_0),
+                );
             let p7_0_gz = (z.mul_add(p6_0_gz, p6_0))
                 .mul_add(
-                    V::splat(tok, 1.9948914),
-                    -(V::splat(tok, 1.0009272) * p5_0_gz),
+                    V::splat(tok, T::from_f64(1.9948914348241344)),
+                    -(V::splat(tok, T::from_f64(1.000927213921958)) * p5_0_gz),
                 );
             let p8_0 = (z * p7_0)
-                .mul_add(V::splat(tok, 1.9960899), -(V::splat(tok, 1.0006008) * p6_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.996089927833914)),
+                    -(V::splat(tok, T::from_f64(1.0006007810695148)) * p6_0),
+                );
             let p8_0_gz = (z.mul_add(p7_0_gz, p7_0))
                 .mul_add(
-                    V::splat(tok, 1.9960899),
-                    -(V::splat(tok, 1.0006008) * p6_0_gz),
+                    V::splat(tok, T::from_f64(1.996089927833914)),
+                    -(V::splat(tok, T::from_f64(1.0006007810695148)) * p6_0_gz),
                 );
             let p9_0 = (z * p8_0)
-                .mul_add(V::splat(tok, 1.9969112), -(V::splat(tok, 1.0004114) * p7_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9969111950679366)),
+                    -(V::splat(tok, T::from_f64(1.0004114379931337)) * p7_0),
+                );
             let p9_0_gz = (z.mul_add(p8_0_gz, p8_0))
                 .mul_add(
-                    V::splat(tok, 1.9969112),
-                    -(V::splat(tok, 1.0004114) * p7_0_gz),
+                    V::splat(tok, T::from_f64(1.9969111950679366)),
+                    -(V::splat(tok, T::from_f64(1.0004114379931337)) * p7_0_gz),
                 );
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            let p3_1 = (V::splat(tok, 2.09165) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570458));
-            let p3_1_gz = V::splat(tok, 2.09165)
-                .mul_add(p2_1, V::splat(tok, 2.09165) * z * p2_1_gz);
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            let p3_1 = (V::splat(tok, T::from_f64(2.091650066335189)) * z)
+                .mul_add(p2_1, V::splat(tok, T::from_f64(0.4570457994644657)));
+            let p3_1_gz = V::splat(tok, T::from_f64(2.091650066335189))
+                .mul_add(
+                    p2_1,
+                    V::splat(tok, T::from_f64(2.091650066335189)) * z * p2_1_gz,
+                );
             let p4_1 = (z * p3_1)
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1),
+                );
             let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1_gz),
+                );
             let p5_1 = (z * p4_1)
-                .mul_add(V::splat(tok, 2.0310097), -(V::splat(tok, 0.9910312) * p3_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1),
+                );
             let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
                 .mul_add(
-                    V::splat(tok, 2.0310097),
-                    -(V::splat(tok, 0.9910312) * p3_1_gz),
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1_gz),
                 );
             let p6_1 = (z * p5_1)
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1),
+                );
             let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1_gz),
+                );
             let p7_1 = (z * p6_1)
-                .mul_add(V::splat(tok, 2.0155644), -(V::splat(tok, 0.9971551) * p5_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0155644370746373)),
+                    -(V::splat(tok, T::from_f64(0.9971550440218321)) * p5_1),
+                );
             let p7_1_gz = (z.mul_add(p6_1_gz, p6_1))
                 .mul_add(
-                    V::splat(tok, 2.0155644),
-                    -(V::splat(tok, 0.9971551) * p5_1_gz),
+                    V::splat(tok, T::from_f64(2.0155644370746373)),
+                    -(V::splat(tok, T::from_f64(0.9971550440218321)) * p5_1_gz),
                 );
             let p8_1 = (z * p7_1)
-                .mul_add(V::splat(tok, 2.0118694), -(V::splat(tok, 0.9981668) * p6_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.011869540407391)),
+                    -(V::splat(tok, T::from_f64(0.9981668178901743)) * p6_1),
+                );
             let p8_1_gz = (z.mul_add(p7_1_gz, p7_1))
                 .mul_add(
-                    V::splat(tok, 2.0118694),
-                    -(V::splat(tok, 0.9981668) * p6_1_gz),
+                    V::splat(tok, T::from_f64(2.011869540407391)),
+                    -(V::splat(tok, T::from_f64(0.9981668178901743)) * p6_1_gz),
                 );
             let p9_1 = (z * p8_1)
-                .mul_add(V::splat(tok, 2.0093532), -(V::splat(tok, 0.9987492) * p7_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.009353129741012)),
+                    -(V::splat(tok, T::from_f64(0.998749217771909)) * p7_1),
+                );
             let p9_1_gz = (z.mul_add(p8_1_gz, p8_1))
                 .mul_add(
-                    V::splat(tok, 2.0093532),
-                    -(V::splat(tok, 0.9987492) * p7_1_gz),
+                    V::splat(tok, T::from_f64(2.009353129741012)),
+                    -(V::splat(tok, T::from_f64(0.998749217771909)) * p7_1_gz),
                 );
-            let p3_2 = V::splat(tok, 1.4453057) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057);
-            let p4_2 = (V::splat(tok, 2.291288) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734));
-            let p4_2_gz = V::splat(tok, 2.291288)
-                .mul_add(p3_2, V::splat(tok, 2.291288) * z * p3_2_gz);
+            let p3_2 = V::splat(tok, T::from_f64(1.4453057213202771)) * z;
+            let p3_2_gz = V::splat(tok, T::from_f64(1.4453057213202771));
+            let p4_2 = (V::splat(tok, T::from_f64(2.29128784747792)) * z)
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.47308734787878)));
+            let p4_2_gz = V::splat(tok, T::from_f64(2.29128784747792))
+                .mul_add(
+                    p3_2,
+                    V::splat(tok, T::from_f64(2.29128784747792)) * z * p3_2_gz,
+                );
             let p5_2 = (z * p4_2)
-                .mul_add(V::splat(tok, 2.1712406), -(V::splat(tok, 0.9476071) * p3_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2),
+                );
             let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
                 .mul_add(
-                    V::splat(tok, 2.1712406),
-                    -(V::splat(tok, 0.9476071) * p3_2_gz),
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2_gz),
                 );
             let p6_2 = (z * p5_2)
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2),
+                );
             let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2_gz),
+                );
             let p7_2 = (z * p6_2)
-                .mul_add(V::splat(tok, 2.081666), -(V::splat(tok, 0.9847319) * p5_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0816659994661326)),
+                    -(V::splat(tok, T::from_f64(0.9847319278346619)) * p5_2),
+                );
             let p7_2_gz = (z.mul_add(p6_2_gz, p6_2))
-                .mul_add(V::splat(tok, 2.081666), -(V::splat(tok, 0.9847319) * p5_2_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0816659994661326)),
+                    -(V::splat(tok, T::from_f64(0.9847319278346619)) * p5_2_gz),
+                );
             let p8_2 = (z * p7_2)
-                .mul_add(V::splat(tok, 2.0615528), -(V::splat(tok, 0.9903379) * p6_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0615528128088303)),
+                    -(V::splat(tok, T::from_f64(0.9903379376602871)) * p6_2),
+                );
             let p8_2_gz = (z.mul_add(p7_2_gz, p7_2))
                 .mul_add(
-                    V::splat(tok, 2.0615528),
-                    -(V::splat(tok, 0.9903379) * p6_2_gz),
+                    V::splat(tok, T::from_f64(2.0615528128088303)),
+                    -(V::splat(tok, T::from_f64(0.9903379376602871)) * p6_2_gz),
                 );
             let p9_2 = (z * p8_2)
-                .mul_add(V::splat(tok, 2.0481224), -(V::splat(tok, 0.9934853) * p7_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.048122358357819)),
+                    -(V::splat(tok, T::from_f64(0.993485272670404)) * p7_2),
+                );
             let p9_2_gz = (z.mul_add(p8_2_gz, p8_2))
                 .mul_add(
-                    V::splat(tok, 2.0481224),
-                    -(V::splat(tok, 0.9934853) * p7_2_gz),
+                    V::splat(tok, T::from_f64(2.048122358357819)),
+                    -(V::splat(tok, T::from_f64(0.993485272670404)) * p7_2_gz),
                 );
-            let p4_3 = -V::splat(tok, 1.7701308) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701308);
-            let p5_3 = (V::splat(tok, 2.4874685) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892383));
-            let p5_3_gz = V::splat(tok, 2.4874685)
-                .mul_add(p4_3, V::splat(tok, 2.4874685) * z * p4_3_gz);
+            let p4_3 = -V::splat(tok, T::from_f64(1.7701307697799304)) * z;
+            let p4_3_gz = -V::splat(tok, T::from_f64(1.7701307697799304));
+            let p5_3 = (V::splat(tok, T::from_f64(2.48746859276655)) * z)
+                .mul_add(p4_3, V::splat(tok, T::from_f64(0.4892382994352504)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.48746859276655))
+                .mul_add(
+                    p4_3,
+                    V::splat(tok, T::from_f64(2.48746859276655)) * z * p4_3_gz,
+                );
             let p6_3 = (z * p5_3)
-                .mul_add(V::splat(tok, 2.3013682), -(V::splat(tok, 0.9251849) * p4_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3),
+                );
             let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
                 .mul_add(
-                    V::splat(tok, 2.3013682),
-                    -(V::splat(tok, 0.9251849) * p4_3_gz),
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3_gz),
                 );
             let p7_3 = (z * p6_3)
-                .mul_add(V::splat(tok, 2.20794), -(V::splat(tok, 0.9594032) * p5_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.207940216581962)),
+                    -(V::splat(tok, T::from_f64(0.959403223600247)) * p5_3),
+                );
             let p7_3_gz = (z.mul_add(p6_3_gz, p6_3))
-                .mul_add(V::splat(tok, 2.20794), -(V::splat(tok, 0.9594032) * p5_3_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.207940216581962)),
+                    -(V::splat(tok, T::from_f64(0.959403223600247)) * p5_3_gz),
+                );
             let p8_3 = (z * p7_3)
-                .mul_add(V::splat(tok, 2.1532216), -(V::splat(tok, 0.9752174) * p6_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.15322168769582)),
+                    -(V::splat(tok, T::from_f64(0.9752173865600178)) * p6_3),
+                );
             let p8_3_gz = (z.mul_add(p7_3_gz, p7_3))
                 .mul_add(
-                    V::splat(tok, 2.1532216),
-                    -(V::splat(tok, 0.9752174) * p6_3_gz),
+                    V::splat(tok, T::from_f64(2.15322168769582)),
+                    -(V::splat(tok, T::from_f64(0.9752173865600178)) * p6_3_gz),
                 );
             let p9_3 = (z * p8_3)
-                .mul_add(V::splat(tok, 2.1180441), -(V::splat(tok, 0.98366284) * p7_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1180441711898057)),
+                    -(V::splat(tok, T::from_f64(0.9836628449792096)) * p7_3),
+                );
             let p9_3_gz = (z.mul_add(p8_3_gz, p8_3))
                 .mul_add(
-                    V::splat(tok, 2.1180441),
-                    -(V::splat(tok, 0.98366284) * p7_3_gz),
+                    V::splat(tok, T::from_f64(2.1180441711898057)),
+                    -(V::splat(tok, T::from_f64(0.9836628449792096)) * p7_3_gz),
                 );
-            let p5_4 = V::splat(tok, 2.0756624) * z;
-            let p5_4_gz = V::splat(tok, 2.0756624);
-            let p6_4 = (V::splat(tok, 2.6739483) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649));
-            let p6_4_gz = V::splat(tok, 2.6739483)
-                .mul_add(p5_4, V::splat(tok, 2.6739483) * z * p5_4_gz);
+            let p5_4 = V::splat(tok, T::from_f64(2.075662314881041)) * z;
+            let p5_4_gz = V::splat(tok, T::from_f64(2.075662314881041));
+            let p6_4 = (V::splat(tok, T::from_f64(2.6739483914241875)) * z)
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.5045649007287242)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.6739483914241875))
+                .mul_add(
+                    p5_4,
+                    V::splat(tok, T::from_f64(2.6739483914241875)) * z * p5_4_gz,
+                );
             let p7_4 = (z * p6_4)
-                .mul_add(V::splat(tok, 2.4308622), -(V::splat(tok, 0.90909094) * p5_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.4308621740219887)),
+                    -(V::splat(tok, T::from_f64(0.9090909090909091)) * p5_4),
+                );
             let p7_4_gz = (z.mul_add(p6_4_gz, p6_4))
                 .mul_add(
-                    V::splat(tok, 2.4308622),
-                    -(V::splat(tok, 0.90909094) * p5_4_gz),
+                    V::splat(tok, T::from_f64(2.4308621740219887)),
+                    -(V::splat(tok, T::from_f64(0.9090909090909091)) * p5_4_gz),
                 );
             let p8_4 = (z * p7_4)
-                .mul_add(V::splat(tok, 2.304886), -(V::splat(tok, 0.9481764) * p6_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3048861143232218)),
+                    -(V::splat(tok, T::from_f64(0.9481763873554654)) * p6_4),
+                );
             let p8_4_gz = (z.mul_add(p7_4_gz, p7_4))
-                .mul_add(V::splat(tok, 2.304886), -(V::splat(tok, 0.9481764) * p6_4_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3048861143232218)),
+                    -(V::splat(tok, T::from_f64(0.9481763873554654)) * p6_4_gz),
+                );
             let p9_4 = (z * p8_4)
-                .mul_add(V::splat(tok, 2.2291772), -(V::splat(tok, 0.96715283) * p7_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.229177150706235)),
+                    -(V::splat(tok, T::from_f64(0.9671528397231822)) * p7_4),
+                );
             let p9_4_gz = (z.mul_add(p8_4_gz, p8_4))
                 .mul_add(
-                    V::splat(tok, 2.2291772),
-                    -(V::splat(tok, 0.96715283) * p7_4_gz),
+                    V::splat(tok, T::from_f64(2.229177150706235)),
+                    -(V::splat(tok, T::from_f64(0.9671528397231822)) * p7_4_gz),
                 );
-            let p6_5 = -V::splat(tok, 2.366619) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619);
-            let p7_5 = (V::splat(tok, 2.8504386) * z)
-                .mul_add(p6_5, V::splat(tok, 0.5189156));
-            let p7_5_gz = V::splat(tok, 2.8504386)
-                .mul_add(p6_5, V::splat(tok, 2.8504386) * z * p6_5_gz);
+            let p6_5 = -V::splat(tok, T::from_f64(2.366619162231752)) * z;
+            let p6_5_gz = -V::splat(tok, T::from_f64(2.366619162231752));
+            let p7_5 = (V::splat(tok, T::from_f64(2.850438562747845)) * z)
+                .mul_add(p6_5, V::splat(tok, T::from_f64(0.5189155787202603)));
+            let p7_5_gz = V::splat(tok, T::from_f64(2.850438562747845))
+                .mul_add(
+                    p6_5,
+                    V::splat(tok, T::from_f64(2.850438562747845)) * z * p6_5_gz,
+                );
             let p8_5 = (z * p7_5)
-                .mul_add(V::splat(tok, 2.5570416), -(V::splat(tok, 0.8970695) * p6_5));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.557041559783794)),
+                    -(V::splat(tok, T::from_f64(0.8970695222838924)) * p6_5),
+                );
             let p8_5_gz = (z.mul_add(p7_5_gz, p7_5))
                 .mul_add(
-                    V::splat(tok, 2.5570416),
-                    -(V::splat(tok, 0.8970695) * p6_5_gz),
+                    V::splat(tok, T::from_f64(2.557041559783794)),
+                    -(V::splat(tok, T::from_f64(0.8970695222838924)) * p6_5_gz),
                 );
             let p9_5 = (z * p8_5)
-                .mul_add(V::splat(tok, 2.4016364), -(V::splat(tok, 0.9392246) * p7_5));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.401636346922061)),
+                    -(V::splat(tok, T::from_f64(0.9392246042043709)) * p7_5),
+                );
             let p9_5_gz = (z.mul_add(p8_5_gz, p8_5))
                 .mul_add(
-                    V::splat(tok, 2.4016364),
-                    -(V::splat(tok, 0.9392246) * p7_5_gz),
+                    V::splat(tok, T::from_f64(2.401636346922061)),
+                    -(V::splat(tok, T::from_f64(0.9392246042043709)) * p7_5_gz),
                 );
-            let p7_6 = V::splat(tok, 2.6459606) * z;
-            let p7_6_gz = V::splat(tok, 2.6459606);
-            let p8_6 = (V::splat(tok, 3.0178044) * z)
-                .mul_add(p7_6, -V::splat(tok, 0.5323328));
-            let p8_6_gz = V::splat(tok, 3.0178044)
-                .mul_add(p7_6, V::splat(tok, 3.0178044) * z * p7_6_gz);
+            let p7_6 = V::splat(tok, T::from_f64(2.6459606618019)) * z;
+            let p7_6_gz = V::splat(tok, T::from_f64(2.6459606618019));
+            let p8_6 = (V::splat(tok, T::from_f64(3.017804310611087)) * z)
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(0.5323327660595426)));
+            let p8_6_gz = V::splat(tok, T::from_f64(3.017804310611087))
+                .mul_add(
+                    p7_6,
+                    V::splat(tok, T::from_f64(3.017804310611087)) * z * p7_6_gz,
+                );
             let p9_6 = (z * p8_6)
-                .mul_add(V::splat(tok, 2.6791375), -(V::splat(tok, 0.8877771) * p7_6));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.679137506321349)),
+                    -(V::splat(tok, T::from_f64(0.8877770824639191)) * p7_6),
+                );
             let p9_6_gz = (z.mul_add(p8_6_gz, p8_6))
                 .mul_add(
-                    V::splat(tok, 2.6791375),
-                    -(V::splat(tok, 0.8877771) * p7_6_gz),
+                    V::splat(tok, T::from_f64(2.679137506321349)),
+                    -(V::splat(tok, T::from_f64(0.8877770824639191)) * p7_6_gz),
                 );
-            let p8_7 = -V::splat(tok, 2.9157066) * z;
-            let p8_7_gz = -V::splat(tok, 2.9157066);
-            let p9_7 = (V::splat(tok, 3.1770663) * z)
-                .mul_add(p8_7, V::splat(tok, 0.5449055));
-            let p9_7_gz = V::splat(tok, 3.1770663)
-                .mul_add(p8_7, V::splat(tok, 3.1770663) * z * p8_7_gz);
-            let p9_8 = V::splat(tok, 3.1773176) * z;
-            let p9_8_gz = V::splat(tok, 3.1773176);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+            let p8_7 = -V::splat(tok, T::from_f64(2.9157066406993195)) * z;
+            let p8_7_gz = -V::splat(tok, T::from_f64(2.9157066406993195));
+            let p9_7 = (V::splat(tok, T::from_f64(3.1770662567847086)) * z)
+                .mul_add(p8_7, V::splat(tok, T::from_f64(0.5449054813440531)));
+            let p9_7_gz = V::splat(tok, T::from_f64(3.1770662567847086))
+                .mul_add(
+                    p8_7,
+                    V::splat(tok, T::from_f64(3.1770662567847086)) * z * p8_7_gz,
+                );
+            let p9_8 = V::splat(tok, T::from_f64(3.1773176489546975)) * z;
+            let p9_8_gz = V::splat(tok, T::from_f64(3.1773176489546975));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -6656,8 +3841,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -6665,24 +3850,24 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900436) * s3);
-            let o9_gx = -V::splat(tok, 0.5900436) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900436) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, -V::splat(tok, T::from_f64(0.5900435899266435)) * s3);
+            let o9_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gx;
+            let o9_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -6696,7 +3881,7 @@ pub(crate) mod batch {
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
+            let o11_gx = V::splat(tok, T::from_f64(0.0));
             let o11_gy = p3_1;
             let o11_gz = p3_1_gz * y;
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
@@ -6704,8 +3889,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -6713,7 +3898,7 @@ pub(crate) mod batch {
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * x);
             let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
+            let o13_gy = V::splat(tok, T::from_f64(0.0));
             let o13_gz = p3_1_gz * x;
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
@@ -6727,18 +3912,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900436) * c3);
-            let o15_gx = -V::splat(tok, 0.5900436) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900436) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, -V::splat(tok, T::from_f64(0.5900435899266435)) * c3);
+            let o15_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gx;
+            let o15_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357) * s4);
-            let o16_gx = V::splat(tok, 0.6258357) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.6258357354491761)) * s4);
+            let o16_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -6760,7 +3945,7 @@ pub(crate) mod batch {
             out.put(74, o18_gd.neg_mul_add(y, o18_gy));
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
+            let o19_gx = V::splat(tok, T::from_f64(0.0));
             let o19_gy = p4_1;
             let o19_gz = p4_1_gz * y;
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
@@ -6768,8 +3953,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -6777,7 +3962,7 @@ pub(crate) mod batch {
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * x);
             let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
+            let o21_gy = V::splat(tok, T::from_f64(0.0));
             let o21_gz = p4_1_gz * x;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
@@ -6799,18 +3984,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357) * c4);
-            let o24_gx = V::splat(tok, 0.6258357) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.6258357354491761)) * c4);
+            let o24_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563821) * s5);
-            let o25_gx = -V::splat(tok, 0.6563821) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563821) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, -V::splat(tok, T::from_f64(0.6563820568401701)) * s5);
+            let o25_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gx;
+            let o25_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -6840,7 +4025,7 @@ pub(crate) mod batch {
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
+            let o29_gx = V::splat(tok, T::from_f64(0.0));
             let o29_gy = p5_1;
             let o29_gz = p5_1_gz * y;
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
@@ -6848,8 +4033,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -6857,7 +4042,7 @@ pub(crate) mod batch {
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * x);
             let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
+            let o31_gy = V::splat(tok, T::from_f64(0.0));
             let o31_gz = p5_1_gz * x;
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
             out.put(125, o31_gd.neg_mul_add(x, o31_gx));
@@ -6887,18 +4072,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563821) * c5);
-            let o35_gx = -V::splat(tok, 0.6563821) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563821) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, -V::splat(tok, T::from_f64(0.6563820568401701)) * c5);
+            let o35_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gx;
+            let o35_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841) * s6);
-            let o36_gx = V::splat(tok, 0.6831841) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.6831841051919143)) * s6);
+            let o36_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -6936,7 +4121,7 @@ pub(crate) mod batch {
             out.put(162, o40_gd.neg_mul_add(y, o40_gy));
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
+            let o41_gx = V::splat(tok, T::from_f64(0.0));
             let o41_gy = p6_1;
             let o41_gz = p6_1_gz * y;
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
@@ -6944,8 +4129,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -6953,7 +4138,7 @@ pub(crate) mod batch {
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * x);
             let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
+            let o43_gy = V::splat(tok, T::from_f64(0.0));
             let o43_gz = p6_1_gz * x;
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
             out.put(173, o43_gd.neg_mul_add(x, o43_gx));
@@ -6991,18 +4176,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841) * c6);
-            let o48_gx = V::splat(tok, 0.6831841) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.6831841051919143)) * c6);
+            let o48_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, -V::splat(tok, 0.70716274) * s7);
-            let o49_gx = -V::splat(tok, 0.70716274) * s7_gx;
-            let o49_gy = -V::splat(tok, 0.70716274) * s7_gy;
-            let o49_gz = V::splat(tok, 0.0);
+            out.put(196, -V::splat(tok, T::from_f64(0.7071627325245962)) * s7);
+            let o49_gx = -V::splat(tok, T::from_f64(0.7071627325245962)) * s7_gx;
+            let o49_gy = -V::splat(tok, T::from_f64(0.7071627325245962)) * s7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(0.0));
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -7048,7 +4233,7 @@ pub(crate) mod batch {
             out.put(218, o54_gd.neg_mul_add(y, o54_gy));
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * y);
-            let o55_gx = V::splat(tok, 0.0);
+            let o55_gx = V::splat(tok, T::from_f64(0.0));
             let o55_gy = p7_1;
             let o55_gz = p7_1_gz * y;
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
@@ -7056,8 +4241,8 @@ pub(crate) mod batch {
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
@@ -7065,7 +4250,7 @@ pub(crate) mod batch {
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * x);
             let o57_gx = p7_1;
-            let o57_gy = V::splat(tok, 0.0);
+            let o57_gy = V::splat(tok, T::from_f64(0.0));
             let o57_gz = p7_1_gz * x;
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
             out.put(229, o57_gd.neg_mul_add(x, o57_gx));
@@ -7111,18 +4296,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, -V::splat(tok, 0.70716274) * c7);
-            let o63_gx = -V::splat(tok, 0.70716274) * c7_gx;
-            let o63_gy = -V::splat(tok, 0.70716274) * c7_gy;
-            let o63_gz = V::splat(tok, 0.0);
+            out.put(252, -V::splat(tok, T::from_f64(0.7071627325245962)) * c7);
+            let o63_gx = -V::splat(tok, T::from_f64(0.7071627325245962)) * c7_gx;
+            let o63_gy = -V::splat(tok, T::from_f64(0.7071627325245962)) * c7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(0.0));
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.72892666) * s8);
-            let o64_gx = V::splat(tok, 0.72892666) * s8_gx;
-            let o64_gy = V::splat(tok, 0.72892666) * s8_gy;
-            let o64_gz = V::splat(tok, 0.0);
+            out.put(256, V::splat(tok, T::from_f64(0.7289266601748299)) * s8);
+            let o64_gx = V::splat(tok, T::from_f64(0.7289266601748299)) * s8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(0.7289266601748299)) * s8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(0.0));
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -7176,7 +4361,7 @@ pub(crate) mod batch {
             out.put(282, o70_gd.neg_mul_add(y, o70_gy));
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * y);
-            let o71_gx = V::splat(tok, 0.0);
+            let o71_gx = V::splat(tok, T::from_f64(0.0));
             let o71_gy = p8_1;
             let o71_gz = p8_1_gz * y;
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
@@ -7184,8 +4369,8 @@ pub(crate) mod batch {
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
@@ -7193,7 +4378,7 @@ pub(crate) mod batch {
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * x);
             let o73_gx = p8_1;
-            let o73_gy = V::splat(tok, 0.0);
+            let o73_gy = V::splat(tok, T::from_f64(0.0));
             let o73_gz = p8_1_gz * x;
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
             out.put(293, o73_gd.neg_mul_add(x, o73_gx));
@@ -7247,18 +4432,18 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.72892666) * c8);
-            let o80_gx = V::splat(tok, 0.72892666) * c8_gx;
-            let o80_gy = V::splat(tok, 0.72892666) * c8_gy;
-            let o80_gz = V::splat(tok, 0.0);
+            out.put(320, V::splat(tok, T::from_f64(0.7289266601748299)) * c8);
+            let o80_gx = V::splat(tok, T::from_f64(0.7289266601748299)) * c8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(0.7289266601748299)) * c8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(0.0));
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
             out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, -V::splat(tok, 0.74890095) * s9);
-            let o81_gx = -V::splat(tok, 0.74890095) * s9_gx;
-            let o81_gy = -V::splat(tok, 0.74890095) * s9_gy;
-            let o81_gz = V::splat(tok, 0.0);
+            out.put(324, -V::splat(tok, T::from_f64(0.7489009518531883)) * s9);
+            let o81_gx = -V::splat(tok, T::from_f64(0.7489009518531883)) * s9_gx;
+            let o81_gy = -V::splat(tok, T::from_f64(0.7489009518531883)) * s9_gy;
+            let o81_gz = V::splat(tok, T::from_f64(0.0));
             let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
             out.put(325, o81_gd.neg_mul_add(x, o81_gx));
             out.put(326, o81_gd.neg_mul_add(y, o81_gy));
@@ -7320,7 +4505,7 @@ pub(crate) mod batch {
             out.put(354, o88_gd.neg_mul_add(y, o88_gy));
             out.put(355, o88_gd.neg_mul_add(z, o88_gz));
             out.put(356, p9_1 * y);
-            let o89_gx = V::splat(tok, 0.0);
+            let o89_gx = V::splat(tok, T::from_f64(0.0));
             let o89_gy = p9_1;
             let o89_gz = p9_1_gz * y;
             let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
@@ -7328,8 +4513,8 @@ pub(crate) mod batch {
             out.put(358, o89_gd.neg_mul_add(y, o89_gy));
             out.put(359, o89_gd.neg_mul_add(z, o89_gz));
             out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
+            let o90_gx = V::splat(tok, T::from_f64(0.0));
+            let o90_gy = V::splat(tok, T::from_f64(0.0));
             let o90_gz = p9_0_gz;
             let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
             out.put(361, o90_gd.neg_mul_add(x, o90_gx));
@@ -7337,7 +4522,7 @@ pub(crate) mod batch {
             out.put(363, o90_gd.neg_mul_add(z, o90_gz));
             out.put(364, p9_1 * x);
             let o91_gx = p9_1;
-            let o91_gy = V::splat(tok, 0.0);
+            let o91_gy = V::splat(tok, T::from_f64(0.0));
             let o91_gz = p9_1_gz * x;
             let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
             out.put(365, o91_gd.neg_mul_add(x, o91_gx));
@@ -7399,1196 +4584,10 @@ pub(crate) mod batch {
             out.put(393, o98_gd.neg_mul_add(x, o98_gx));
             out.put(394, o98_gd.neg_mul_add(y, o98_gy));
             out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, -V::splat(tok, 0.74890095) * c9);
-            let o99_gx = -V::splat(tok, 0.74890095) * c9_gx;
-            let o99_gy = -V::splat(tok, 0.74890095) * c9_gy;
-            let o99_gz = V::splat(tok, 0.0);
-            let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
-            out.put(397, o99_gd.neg_mul_add(x, o99_gx));
-            out.put(398, o99_gd.neg_mul_add(y, o99_gy));
-            out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-        }
-    }
-    impl Body<f64> for ShGradient9 {
-        const N: usize = 400;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let c3 = c2.mul_add(x, -(s2 * y));
-            let c3_gx = s2_gx.neg_mul_add(y, c2_gx.mul_add(x, c2));
-            let c3_gy = c2_gy.mul_add(x, -(s2_gy.mul_add(y, s2)));
-            let s3 = c2.mul_add(y, s2 * x);
-            let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
-            let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let c4 = c3.mul_add(x, -(s3 * y));
-            let c4_gx = s3_gx.neg_mul_add(y, c3_gx.mul_add(x, c3));
-            let c4_gy = c3_gy.mul_add(x, -(s3_gy.mul_add(y, s3)));
-            let s4 = c3.mul_add(y, s3 * x);
-            let s4_gx = c3_gx.mul_add(y, s3_gx * x) + s3;
-            let s4_gy = s3_gy.mul_add(x, c3_gy.mul_add(y, c3));
-            let c5 = c4.mul_add(x, -(s4 * y));
-            let c5_gx = s4_gx.neg_mul_add(y, c4_gx.mul_add(x, c4));
-            let c5_gy = c4_gy.mul_add(x, -(s4_gy.mul_add(y, s4)));
-            let s5 = c4.mul_add(y, s4 * x);
-            let s5_gx = c4_gx.mul_add(y, s4_gx * x) + s4;
-            let s5_gy = s4_gy.mul_add(x, c4_gy.mul_add(y, c4));
-            let c6 = c5.mul_add(x, -(s5 * y));
-            let c6_gx = s5_gx.neg_mul_add(y, c5_gx.mul_add(x, c5));
-            let c6_gy = c5_gy.mul_add(x, -(s5_gy.mul_add(y, s5)));
-            let s6 = c5.mul_add(y, s5 * x);
-            let s6_gx = c5_gx.mul_add(y, s5_gx * x) + s5;
-            let s6_gy = s5_gy.mul_add(x, c5_gy.mul_add(y, c5));
-            let c7 = c6.mul_add(x, -(s6 * y));
-            let c7_gx = s6_gx.neg_mul_add(y, c6_gx.mul_add(x, c6));
-            let c7_gy = c6_gy.mul_add(x, -(s6_gy.mul_add(y, s6)));
-            let s7 = c6.mul_add(y, s6 * x);
-            let s7_gx = c6_gx.mul_add(y, s6_gx * x) + s6;
-            let s7_gy = s6_gy.mul_add(x, c6_gy.mul_add(y, c6));
-            let c8 = c7.mul_add(x, -(s7 * y));
-            let c8_gx = s7_gx.neg_mul_add(y, c7_gx.mul_add(x, c7));
-            let c8_gy = c7_gy.mul_add(x, -(s7_gy.mul_add(y, s7)));
-            let s8 = c7.mul_add(y, s7 * x);
-            let s8_gx = c7_gx.mul_add(y, s7_gx * x) + s7;
-            let s8_gy = s7_gy.mul_add(x, c7_gy.mul_add(y, c7));
-            let c9 = c8.mul_add(x, -(s8 * y));
-            let c9_gx = s8_gx.neg_mul_add(y, c8_gx.mul_add(x, c8));
-            let c9_gy = c8_gy.mul_add(x, -(s8_gy.mul_add(y, s8)));
-            let s9 = c8.mul_add(y, s8 * x);
-            let s9_gx = c8_gx.mul_add(y, s8_gx * x) + s8;
-            let s9_gy = s8_gy.mul_add(x, c8_gy.mul_add(y, c8));
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p3_0 = (z * p2_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0),
-                );
-            let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0_gz),
-                );
-            let p4_0 = (z * p3_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0),
-                );
-            let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0_gz),
-                );
-            let p5_0 = (z * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0),
-                );
-            let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0_gz),
-                );
-            let p6_0 = (z * p5_0)
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0),
-                );
-            let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0_gz),
-                );
-            let p7_0 = (z * p6_0)
-                .mul_add(
-                    V::splat(tok, 1.9948914348241344),
-                    -(V::splat(tok, 1.000927213921958) * p5_0),
-                );
-            let p7_0_gz = (z.mul_add(p6_0_gz, p6_0))
-                .mul_add(
-                    V::splat(tok, 1.9948914348241344),
-                    -(V::splat(tok, 1.000927213921958) * p5_0_gz),
-                );
-            let p8_0 = (z * p7_0)
-                .mul_add(
-                    V::splat(tok, 1.996089927833914),
-                    -(V::splat(tok, 1.0006007810695148) * p6_0),
-                );
-            let p8_0_gz = (z.mul_add(p7_0_gz, p7_0))
-                .mul_add(
-                    V::splat(tok, 1.996089927833914),
-                    -(V::splat(tok, 1.0006007810695148) * p6_0_gz),
-                );
-            let p9_0 = (z * p8_0)
-                .mul_add(
-                    V::splat(tok, 1.9969111950679366),
-                    -(V::splat(tok, 1.0004114379931337) * p7_0),
-                );
-            let p9_0_gz = (z.mul_add(p8_0_gz, p8_0))
-                .mul_add(
-                    V::splat(tok, 1.9969111950679366),
-                    -(V::splat(tok, 1.0004114379931337) * p7_0_gz),
-                );
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            let p3_1 = (V::splat(tok, 2.091650066335189) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570457994644657));
-            let p3_1_gz = V::splat(tok, 2.091650066335189)
-                .mul_add(p2_1, V::splat(tok, 2.091650066335189) * z * p2_1_gz);
-            let p4_1 = (z * p3_1)
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1),
-                );
-            let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1_gz),
-                );
-            let p5_1 = (z * p4_1)
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1),
-                );
-            let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1_gz),
-                );
-            let p6_1 = (z * p5_1)
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1),
-                );
-            let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1_gz),
-                );
-            let p7_1 = (z * p6_1)
-                .mul_add(
-                    V::splat(tok, 2.0155644370746373),
-                    -(V::splat(tok, 0.9971550440218321) * p5_1),
-                );
-            let p7_1_gz = (z.mul_add(p6_1_gz, p6_1))
-                .mul_add(
-                    V::splat(tok, 2.0155644370746373),
-                    -(V::splat(tok, 0.9971550440218321) * p5_1_gz),
-                );
-            let p8_1 = (z * p7_1)
-                .mul_add(
-                    V::splat(tok, 2.011869540407391),
-                    -(V::splat(tok, 0.9981668178901743) * p6_1),
-                );
-            let p8_1_gz = (z.mul_add(p7_1_gz, p7_1))
-                .mul_add(
-                    V::splat(tok, 2.011869540407391),
-                    -(V::splat(tok, 0.9981668178901743) * p6_1_gz),
-                );
-            let p9_1 = (z * p8_1)
-                .mul_add(
-                    V::splat(tok, 2.009353129741012),
-                    -(V::splat(tok, 0.998749217771909) * p7_1),
-                );
-            let p9_1_gz = (z.mul_add(p8_1_gz, p8_1))
-                .mul_add(
-                    V::splat(tok, 2.009353129741012),
-                    -(V::splat(tok, 0.998749217771909) * p7_1_gz),
-                );
-            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057213202771);
-            let p4_2 = (V::splat(tok, 2.29128784747792) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734787878));
-            let p4_2_gz = V::splat(tok, 2.29128784747792)
-                .mul_add(p3_2, V::splat(tok, 2.29128784747792) * z * p3_2_gz);
-            let p5_2 = (z * p4_2)
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2),
-                );
-            let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2_gz),
-                );
-            let p6_2 = (z * p5_2)
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2),
-                );
-            let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2_gz),
-                );
-            let p7_2 = (z * p6_2)
-                .mul_add(
-                    V::splat(tok, 2.0816659994661326),
-                    -(V::splat(tok, 0.9847319278346619) * p5_2),
-                );
-            let p7_2_gz = (z.mul_add(p6_2_gz, p6_2))
-                .mul_add(
-                    V::splat(tok, 2.0816659994661326),
-                    -(V::splat(tok, 0.9847319278346619) * p5_2_gz),
-                );
-            let p8_2 = (z * p7_2)
-                .mul_add(
-                    V::splat(tok, 2.0615528128088303),
-                    -(V::splat(tok, 0.9903379376602871) * p6_2),
-                );
-            let p8_2_gz = (z.mul_add(p7_2_gz, p7_2))
-                .mul_add(
-                    V::splat(tok, 2.0615528128088303),
-                    -(V::splat(tok, 0.9903379376602871) * p6_2_gz),
-                );
-            let p9_2 = (z * p8_2)
-                .mul_add(
-                    V::splat(tok, 2.048122358357819),
-                    -(V::splat(tok, 0.993485272670404) * p7_2),
-                );
-            let p9_2_gz = (z.mul_add(p8_2_gz, p8_2))
-                .mul_add(
-                    V::splat(tok, 2.048122358357819),
-                    -(V::splat(tok, 0.993485272670404) * p7_2_gz),
-                );
-            let p4_3 = -V::splat(tok, 1.7701307697799304) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701307697799304);
-            let p5_3 = (V::splat(tok, 2.48746859276655) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892382994352504));
-            let p5_3_gz = V::splat(tok, 2.48746859276655)
-                .mul_add(p4_3, V::splat(tok, 2.48746859276655) * z * p4_3_gz);
-            let p6_3 = (z * p5_3)
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3),
-                );
-            let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3_gz),
-                );
-            let p7_3 = (z * p6_3)
-                .mul_add(
-                    V::splat(tok, 2.207940216581962),
-                    -(V::splat(tok, 0.959403223600247) * p5_3),
-                );
-            let p7_3_gz = (z.mul_add(p6_3_gz, p6_3))
-                .mul_add(
-                    V::splat(tok, 2.207940216581962),
-                    -(V::splat(tok, 0.959403223600247) * p5_3_gz),
-                );
-            let p8_3 = (z * p7_3)
-                .mul_add(
-                    V::splat(tok, 2.15322168769582),
-                    -(V::splat(tok, 0.9752173865600178) * p6_3),
-                );
-            let p8_3_gz = (z.mul_add(p7_3_gz, p7_3))
-                .mul_add(
-                    V::splat(tok, 2.15322168769582),
-                    -(V::splat(tok, 0.9752173865600178) * p6_3_gz),
-                );
-            let p9_3 = (z * p8_3)
-                .mul_add(
-                    V::splat(tok, 2.1180441711898057),
-                    -(V::splat(tok, 0.9836628449792096) * p7_3),
-                );
-            let p9_3_gz = (z.mul_add(p8_3_gz, p8_3))
-                .mul_add(
-                    V::splat(tok, 2.1180441711898057),
-                    -(V::splat(tok, 0.9836628449792096) * p7_3_gz),
-                );
-            let p5_4 = V::splat(tok, 2.075662314881041) * z;
-            let p5_4_gz = V::splat(tok, 2.075662314881041);
-            let p6_4 = (V::splat(tok, 2.6739483914241875) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649007287242));
-            let p6_4_gz = V::splat(tok, 2.6739483914241875)
-                .mul_add(p5_4, V::splat(tok, 2.6739483914241875) * z * p5_4_gz);
-            let p7_4 = (z * p6_4)
-                .mul_add(
-                    V::splat(tok, 2.4308621740219887),
-                    -(V::splat(tok, 0.9090909090909091) * p5_4),
-                );
-            let p7_4_gz = (z.mul_add(p6_4_gz, p6_4))
-                .mul_add(
-                    V::splat(tok, 2.4308621740219887),
-                    -(V::splat(tok, 0.9090909090909091) * p5_4_gz),
-                );
-            let p8_4 = (z * p7_4)
-                .mul_add(
-                    V::splat(tok, 2.3048861143232218),
-                    -(V::splat(tok, 0.9481763873554654) * p6_4),
-                );
-            let p8_4_gz = (z.mul_add(p7_4_gz, p7_4))
-                .mul_add(
-                    V::splat(tok, 2.3048861143232218),
-                    -(V::splat(tok, 0.9481763873554654) * p6_4_gz),
-                );
-            let p9_4 = (z * p8_4)
-                .mul_add(
-                    V::splat(tok, 2.229177150706235),
-                    -(V::splat(tok, 0.9671528397231822) * p7_4),
-                );
-            let p9_4_gz = (z.mul_add(p8_4_gz, p8_4))
-                .mul_add(
-                    V::splat(tok, 2.229177150706235),
-                    -(V::splat(tok, 0.9671528397231822) * p7_4_gz),
-                );
-            let p6_5 = -V::splat(tok, 2.366619162231752) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619162231752);
-            let p7_5 = (V::splat(tok, 2.850438562747845) * z)
-                .mul_add(p6_5, V::splat(tok, 0.5189155787202603));
-            let p7_5_gz = V::splat(tok, 2.850438562747845)
-                .mul_add(p6_5, V::splat(tok, 2.850438562747845) * z * p6_5_gz);
-            let p8_5 = (z * p7_5)
-                .mul_add(
-                    V::splat(tok, 2.557041559783794),
-                    -(V::splat(tok, 0.8970695222838924) * p6_5),
-                );
-            let p8_5_gz = (z.mul_add(p7_5_gz, p7_5))
-                .mul_add(
-                    V::splat(tok, 2.557041559783794),
-                    -(V::splat(tok, 0.8970695222838924) * p6_5_gz),
-                );
-            let p9_5 = (z * p8_5)
-                .mul_add(
-                    V::splat(tok, 2.401636346922061),
-                    -(V::splat(tok, 0.9392246042043709) * p7_5),
-                );
-            let p9_5_gz = (z.mul_add(p8_5_gz, p8_5))
-                .mul_add(
-                    V::splat(tok, 2.401636346922061),
-                    -(V::splat(tok, 0.9392246042043709) * p7_5_gz),
-                );
-            let p7_6 = V::splat(tok, 2.6459606618019) * z;
-            let p7_6_gz = V::splat(tok, 2.6459606618019);
-            let p8_6 = (V::splat(tok, 3.017804310611087) * z)
-                .mul_add(p7_6, -V::splat(tok, 0.5323327660595426));
-            let p8_6_gz = V::splat(tok, 3.017804310611087)
-                .mul_add(p7_6, V::splat(tok, 3.017804310611087) * z * p7_6_gz);
-            let p9_6 = (z * p8_6)
-                .mul_add(
-                    V::splat(tok, 2.679137506321349),
-                    -(V::splat(tok, 0.8877770824639191) * p7_6),
-                );
-            let p9_6_gz = (z.mul_add(p8_6_gz, p8_6))
-                .mul_add(
-                    V::splat(tok, 2.679137506321349),
-                    -(V::splat(tok, 0.8877770824639191) * p7_6_gz),
-                );
-            let p8_7 = -V::splat(tok, 2.9157066406993195) * z;
-            let p8_7_gz = -V::splat(tok, 2.9157066406993195);
-            let p9_7 = (V::splat(tok, 3.1770662567847086) * z)
-                .mul_add(p8_7, V::splat(tok, 0.5449054813440531));
-            let p9_7_gz = V::splat(tok, 3.1770662567847086)
-                .mul_add(p8_7, V::splat(tok, 3.1770662567847086) * z * p8_7_gz);
-            let p9_8 = V::splat(tok, 3.1773176489546975) * z;
-            let p9_8_gz = V::splat(tok, 3.1773176489546975);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900435899266435) * s3);
-            let o9_gx = -V::splat(tok, 0.5900435899266435) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900435899266435) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * s2);
-            let o10_gx = p3_2 * s2_gx;
-            let o10_gy = p3_2 * s2_gy;
-            let o10_gz = p3_2_gz * s2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
-            let o11_gy = p3_1;
-            let o11_gz = p3_1_gz * y;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * x);
-            let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
-            let o13_gz = p3_1_gz * x;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * c2);
-            let o14_gx = p3_2 * c2_gx;
-            let o14_gy = p3_2 * c2_gy;
-            let o14_gz = p3_2_gz * c2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900435899266435) * c3);
-            let o15_gx = -V::splat(tok, 0.5900435899266435) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900435899266435) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357354491761) * s4);
-            let o16_gx = V::splat(tok, 0.6258357354491761) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357354491761) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * s3);
-            let o17_gx = p4_3 * s3_gx;
-            let o17_gy = p4_3 * s3_gy;
-            let o17_gz = p4_3_gz * s3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * s2);
-            let o18_gx = p4_2 * s2_gx;
-            let o18_gy = p4_2 * s2_gy;
-            let o18_gz = p4_2_gz * s2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
-            let o19_gy = p4_1;
-            let o19_gz = p4_1_gz * y;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * x);
-            let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
-            let o21_gz = p4_1_gz * x;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * c2);
-            let o22_gx = p4_2 * c2_gx;
-            let o22_gy = p4_2 * c2_gy;
-            let o22_gz = p4_2_gz * c2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * c3);
-            let o23_gx = p4_3 * c3_gx;
-            let o23_gy = p4_3 * c3_gy;
-            let o23_gz = p4_3_gz * c3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357354491761) * c4);
-            let o24_gx = V::splat(tok, 0.6258357354491761) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357354491761) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563820568401701) * s5);
-            let o25_gx = -V::splat(tok, 0.6563820568401701) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563820568401701) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * s4);
-            let o26_gx = p5_4 * s4_gx;
-            let o26_gy = p5_4 * s4_gy;
-            let o26_gz = p5_4_gz * s4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * s3);
-            let o27_gx = p5_3 * s3_gx;
-            let o27_gy = p5_3 * s3_gy;
-            let o27_gz = p5_3_gz * s3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * s2);
-            let o28_gx = p5_2 * s2_gx;
-            let o28_gy = p5_2 * s2_gy;
-            let o28_gz = p5_2_gz * s2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
-            let o29_gy = p5_1;
-            let o29_gz = p5_1_gz * y;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * x);
-            let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
-            let o31_gz = p5_1_gz * x;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * c2);
-            let o32_gx = p5_2 * c2_gx;
-            let o32_gy = p5_2 * c2_gy;
-            let o32_gz = p5_2_gz * c2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * c3);
-            let o33_gx = p5_3 * c3_gx;
-            let o33_gy = p5_3 * c3_gy;
-            let o33_gz = p5_3_gz * c3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * c4);
-            let o34_gx = p5_4 * c4_gx;
-            let o34_gy = p5_4 * c4_gy;
-            let o34_gz = p5_4_gz * c4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563820568401701) * c5);
-            let o35_gx = -V::splat(tok, 0.6563820568401701) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563820568401701) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841051919143) * s6);
-            let o36_gx = V::splat(tok, 0.6831841051919143) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841051919143) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * s5);
-            let o37_gx = p6_5 * s5_gx;
-            let o37_gy = p6_5 * s5_gy;
-            let o37_gz = p6_5_gz * s5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * s4);
-            let o38_gx = p6_4 * s4_gx;
-            let o38_gy = p6_4 * s4_gy;
-            let o38_gz = p6_4_gz * s4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * s3);
-            let o39_gx = p6_3 * s3_gx;
-            let o39_gy = p6_3 * s3_gy;
-            let o39_gz = p6_3_gz * s3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * s2);
-            let o40_gx = p6_2 * s2_gx;
-            let o40_gy = p6_2 * s2_gy;
-            let o40_gz = p6_2_gz * s2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
-            let o41_gy = p6_1;
-            let o41_gz = p6_1_gz * y;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * x);
-            let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
-            let o43_gz = p6_1_gz * x;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * c2);
-            let o44_gx = p6_2 * c2_gx;
-            let o44_gy = p6_2 * c2_gy;
-            let o44_gz = p6_2_gz * c2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * c3);
-            let o45_gx = p6_3 * c3_gx;
-            let o45_gy = p6_3 * c3_gy;
-            let o45_gz = p6_3_gz * c3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * c4);
-            let o46_gx = p6_4 * c4_gx;
-            let o46_gy = p6_4 * c4_gy;
-            let o46_gz = p6_4_gz * c4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * c5);
-            let o47_gx = p6_5 * c5_gx;
-            let o47_gy = p6_5 * c5_gy;
-            let o47_gz = p6_5_gz * c5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841051919143) * c6);
-            let o48_gx = V::splat(tok, 0.6831841051919143) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841051919143) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, -V::splat(tok, 0.7071627325245962) * s7);
-            let o49_gx = -V::splat(tok, 0.7071627325245962) * s7_gx;
-            let o49_gy = -V::splat(tok, 0.7071627325245962) * s7_gy;
-            let o49_gz = V::splat(tok, 0.0);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * s6);
-            let o50_gx = p7_6 * s6_gx;
-            let o50_gy = p7_6 * s6_gy;
-            let o50_gz = p7_6_gz * s6;
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * s5);
-            let o51_gx = p7_5 * s5_gx;
-            let o51_gy = p7_5 * s5_gy;
-            let o51_gz = p7_5_gz * s5;
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * s4);
-            let o52_gx = p7_4 * s4_gx;
-            let o52_gy = p7_4 * s4_gy;
-            let o52_gz = p7_4_gz * s4;
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * s3);
-            let o53_gx = p7_3 * s3_gx;
-            let o53_gy = p7_3 * s3_gy;
-            let o53_gz = p7_3_gz * s3;
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * s2);
-            let o54_gx = p7_2 * s2_gx;
-            let o54_gy = p7_2 * s2_gy;
-            let o54_gz = p7_2_gz * s2;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * y);
-            let o55_gx = V::splat(tok, 0.0);
-            let o55_gy = p7_1;
-            let o55_gz = p7_1_gz * y;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * x);
-            let o57_gx = p7_1;
-            let o57_gy = V::splat(tok, 0.0);
-            let o57_gz = p7_1_gz * x;
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * c2);
-            let o58_gx = p7_2 * c2_gx;
-            let o58_gy = p7_2 * c2_gy;
-            let o58_gz = p7_2_gz * c2;
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * c3);
-            let o59_gx = p7_3 * c3_gx;
-            let o59_gy = p7_3 * c3_gy;
-            let o59_gz = p7_3_gz * c3;
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * c4);
-            let o60_gx = p7_4 * c4_gx;
-            let o60_gy = p7_4 * c4_gy;
-            let o60_gz = p7_4_gz * c4;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * c5);
-            let o61_gx = p7_5 * c5_gx;
-            let o61_gy = p7_5 * c5_gy;
-            let o61_gz = p7_5_gz * c5;
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * c6);
-            let o62_gx = p7_6 * c6_gx;
-            let o62_gy = p7_6 * c6_gy;
-            let o62_gz = p7_6_gz * c6;
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, -V::splat(tok, 0.7071627325245962) * c7);
-            let o63_gx = -V::splat(tok, 0.7071627325245962) * c7_gx;
-            let o63_gy = -V::splat(tok, 0.7071627325245962) * c7_gy;
-            let o63_gz = V::splat(tok, 0.0);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.7289266601748299) * s8);
-            let o64_gx = V::splat(tok, 0.7289266601748299) * s8_gx;
-            let o64_gy = V::splat(tok, 0.7289266601748299) * s8_gy;
-            let o64_gz = V::splat(tok, 0.0);
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * s7);
-            let o65_gx = p8_7 * s7_gx;
-            let o65_gy = p8_7 * s7_gy;
-            let o65_gz = p8_7_gz * s7;
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * s6);
-            let o66_gx = p8_6 * s6_gx;
-            let o66_gy = p8_6 * s6_gy;
-            let o66_gz = p8_6_gz * s6;
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * s5);
-            let o67_gx = p8_5 * s5_gx;
-            let o67_gy = p8_5 * s5_gy;
-            let o67_gz = p8_5_gz * s5;
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * s4);
-            let o68_gx = p8_4 * s4_gx;
-            let o68_gy = p8_4 * s4_gy;
-            let o68_gz = p8_4_gz * s4;
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * s3);
-            let o69_gx = p8_3 * s3_gx;
-            let o69_gy = p8_3 * s3_gy;
-            let o69_gz = p8_3_gz * s3;
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * s2);
-            let o70_gx = p8_2 * s2_gx;
-            let o70_gy = p8_2 * s2_gy;
-            let o70_gz = p8_2_gz * s2;
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * y);
-            let o71_gx = V::splat(tok, 0.0);
-            let o71_gy = p8_1;
-            let o71_gz = p8_1_gz * y;
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * x);
-            let o73_gx = p8_1;
-            let o73_gy = V::splat(tok, 0.0);
-            let o73_gz = p8_1_gz * x;
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * c2);
-            let o74_gx = p8_2 * c2_gx;
-            let o74_gy = p8_2 * c2_gy;
-            let o74_gz = p8_2_gz * c2;
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * c3);
-            let o75_gx = p8_3 * c3_gx;
-            let o75_gy = p8_3 * c3_gy;
-            let o75_gz = p8_3_gz * c3;
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * c4);
-            let o76_gx = p8_4 * c4_gx;
-            let o76_gy = p8_4 * c4_gy;
-            let o76_gz = p8_4_gz * c4;
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * c5);
-            let o77_gx = p8_5 * c5_gx;
-            let o77_gy = p8_5 * c5_gy;
-            let o77_gz = p8_5_gz * c5;
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * c6);
-            let o78_gx = p8_6 * c6_gx;
-            let o78_gy = p8_6 * c6_gy;
-            let o78_gz = p8_6_gz * c6;
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * c7);
-            let o79_gx = p8_7 * c7_gx;
-            let o79_gy = p8_7 * c7_gy;
-            let o79_gz = p8_7_gz * c7;
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.7289266601748299) * c8);
-            let o80_gx = V::splat(tok, 0.7289266601748299) * c8_gx;
-            let o80_gy = V::splat(tok, 0.7289266601748299) * c8_gy;
-            let o80_gz = V::splat(tok, 0.0);
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, -V::splat(tok, 0.7489009518531883) * s9);
-            let o81_gx = -V::splat(tok, 0.7489009518531883) * s9_gx;
-            let o81_gy = -V::splat(tok, 0.7489009518531883) * s9_gy;
-            let o81_gz = V::splat(tok, 0.0);
-            let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
-            out.put(325, o81_gd.neg_mul_add(x, o81_gx));
-            out.put(326, o81_gd.neg_mul_add(y, o81_gy));
-            out.put(327, o81_gd.neg_mul_add(z, o81_gz));
-            out.put(328, p9_8 * s8);
-            let o82_gx = p9_8 * s8_gx;
-            let o82_gy = p9_8 * s8_gy;
-            let o82_gz = p9_8_gz * s8;
-            let o82_gd = o82_gz.mul_add(z, o82_gx.mul_add(x, o82_gy * y));
-            out.put(329, o82_gd.neg_mul_add(x, o82_gx));
-            out.put(330, o82_gd.neg_mul_add(y, o82_gy));
-            out.put(331, o82_gd.neg_mul_add(z, o82_gz));
-            out.put(332, p9_7 * s7);
-            let o83_gx = p9_7 * s7_gx;
-            let o83_gy = p9_7 * s7_gy;
-            let o83_gz = p9_7_gz * s7;
-            let o83_gd = o83_gz.mul_add(z, o83_gx.mul_add(x, o83_gy * y));
-            out.put(333, o83_gd.neg_mul_add(x, o83_gx));
-            out.put(334, o83_gd.neg_mul_add(y, o83_gy));
-            out.put(335, o83_gd.neg_mul_add(z, o83_gz));
-            out.put(336, p9_6 * s6);
-            let o84_gx = p9_6 * s6_gx;
-            let o84_gy = p9_6 * s6_gy;
-            let o84_gz = p9_6_gz * s6;
-            let o84_gd = o84_gz.mul_add(z, o84_gx.mul_add(x, o84_gy * y));
-            out.put(337, o84_gd.neg_mul_add(x, o84_gx));
-            out.put(338, o84_gd.neg_mul_add(y, o84_gy));
-            out.put(339, o84_gd.neg_mul_add(z, o84_gz));
-            out.put(340, p9_5 * s5);
-            let o85_gx = p9_5 * s5_gx;
-            let o85_gy = p9_5 * s5_gy;
-            let o85_gz = p9_5_gz * s5;
-            let o85_gd = o85_gz.mul_add(z, o85_gx.mul_add(x, o85_gy * y));
-            out.put(341, o85_gd.neg_mul_add(x, o85_gx));
-            out.put(342, o85_gd.neg_mul_add(y, o85_gy));
-            out.put(343, o85_gd.neg_mul_add(z, o85_gz));
-            out.put(344, p9_4 * s4);
-            let o86_gx = p9_4 * s4_gx;
-            let o86_gy = p9_4 * s4_gy;
-            let o86_gz = p9_4_gz * s4;
-            let o86_gd = o86_gz.mul_add(z, o86_gx.mul_add(x, o86_gy * y));
-            out.put(345, o86_gd.neg_mul_add(x, o86_gx));
-            out.put(346, o86_gd.neg_mul_add(y, o86_gy));
-            out.put(347, o86_gd.neg_mul_add(z, o86_gz));
-            out.put(348, p9_3 * s3);
-            let o87_gx = p9_3 * s3_gx;
-            let o87_gy = p9_3 * s3_gy;
-            let o87_gz = p9_3_gz * s3;
-            let o87_gd = o87_gz.mul_add(z, o87_gx.mul_add(x, o87_gy * y));
-            out.put(349, o87_gd.neg_mul_add(x, o87_gx));
-            out.put(350, o87_gd.neg_mul_add(y, o87_gy));
-            out.put(351, o87_gd.neg_mul_add(z, o87_gz));
-            out.put(352, p9_2 * s2);
-            let o88_gx = p9_2 * s2_gx;
-            let o88_gy = p9_2 * s2_gy;
-            let o88_gz = p9_2_gz * s2;
-            let o88_gd = o88_gz.mul_add(z, o88_gx.mul_add(x, o88_gy * y));
-            out.put(353, o88_gd.neg_mul_add(x, o88_gx));
-            out.put(354, o88_gd.neg_mul_add(y, o88_gy));
-            out.put(355, o88_gd.neg_mul_add(z, o88_gz));
-            out.put(356, p9_1 * y);
-            let o89_gx = V::splat(tok, 0.0);
-            let o89_gy = p9_1;
-            let o89_gz = p9_1_gz * y;
-            let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
-            out.put(357, o89_gd.neg_mul_add(x, o89_gx));
-            out.put(358, o89_gd.neg_mul_add(y, o89_gy));
-            out.put(359, o89_gd.neg_mul_add(z, o89_gz));
-            out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
-            let o90_gz = p9_0_gz;
-            let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
-            out.put(361, o90_gd.neg_mul_add(x, o90_gx));
-            out.put(362, o90_gd.neg_mul_add(y, o90_gy));
-            out.put(363, o90_gd.neg_mul_add(z, o90_gz));
-            out.put(364, p9_1 * x);
-            let o91_gx = p9_1;
-            let o91_gy = V::splat(tok, 0.0);
-            let o91_gz = p9_1_gz * x;
-            let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
-            out.put(365, o91_gd.neg_mul_add(x, o91_gx));
-            out.put(366, o91_gd.neg_mul_add(y, o91_gy));
-            out.put(367, o91_gd.neg_mul_add(z, o91_gz));
-            out.put(368, p9_2 * c2);
-            let o92_gx = p9_2 * c2_gx;
-            let o92_gy = p9_2 * c2_gy;
-            let o92_gz = p9_2_gz * c2;
-            let o92_gd = o92_gz.mul_add(z, o92_gx.mul_add(x, o92_gy * y));
-            out.put(369, o92_gd.neg_mul_add(x, o92_gx));
-            out.put(370, o92_gd.neg_mul_add(y, o92_gy));
-            out.put(371, o92_gd.neg_mul_add(z, o92_gz));
-            out.put(372, p9_3 * c3);
-            let o93_gx = p9_3 * c3_gx;
-            let o93_gy = p9_3 * c3_gy;
-            let o93_gz = p9_3_gz * c3;
-            let o93_gd = o93_gz.mul_add(z, o93_gx.mul_add(x, o93_gy * y));
-            out.put(373, o93_gd.neg_mul_add(x, o93_gx));
-            out.put(374, o93_gd.neg_mul_add(y, o93_gy));
-            out.put(375, o93_gd.neg_mul_add(z, o93_gz));
-            out.put(376, p9_4 * c4);
-            let o94_gx = p9_4 * c4_gx;
-            let o94_gy = p9_4 * c4_gy;
-            let o94_gz = p9_4_gz * c4;
-            let o94_gd = o94_gz.mul_add(z, o94_gx.mul_add(x, o94_gy * y));
-            out.put(377, o94_gd.neg_mul_add(x, o94_gx));
-            out.put(378, o94_gd.neg_mul_add(y, o94_gy));
-            out.put(379, o94_gd.neg_mul_add(z, o94_gz));
-            out.put(380, p9_5 * c5);
-            let o95_gx = p9_5 * c5_gx;
-            let o95_gy = p9_5 * c5_gy;
-            let o95_gz = p9_5_gz * c5;
-            let o95_gd = o95_gz.mul_add(z, o95_gx.mul_add(x, o95_gy * y));
-            out.put(381, o95_gd.neg_mul_add(x, o95_gx));
-            out.put(382, o95_gd.neg_mul_add(y, o95_gy));
-            out.put(383, o95_gd.neg_mul_add(z, o95_gz));
-            out.put(384, p9_6 * c6);
-            let o96_gx = p9_6 * c6_gx;
-            let o96_gy = p9_6 * c6_gy;
-            let o96_gz = p9_6_gz * c6;
-            let o96_gd = o96_gz.mul_add(z, o96_gx.mul_add(x, o96_gy * y));
-            out.put(385, o96_gd.neg_mul_add(x, o96_gx));
-            out.put(386, o96_gd.neg_mul_add(y, o96_gy));
-            out.put(387, o96_gd.neg_mul_add(z, o96_gz));
-            out.put(388, p9_7 * c7);
-            let o97_gx = p9_7 * c7_gx;
-            let o97_gy = p9_7 * c7_gy;
-            let o97_gz = p9_7_gz * c7;
-            let o97_gd = o97_gz.mul_add(z, o97_gx.mul_add(x, o97_gy * y));
-            out.put(389, o97_gd.neg_mul_add(x, o97_gx));
-            out.put(390, o97_gd.neg_mul_add(y, o97_gy));
-            out.put(391, o97_gd.neg_mul_add(z, o97_gz));
-            out.put(392, p9_8 * c8);
-            let o98_gx = p9_8 * c8_gx;
-            let o98_gy = p9_8 * c8_gy;
-            let o98_gz = p9_8_gz * c8;
-            let o98_gd = o98_gz.mul_add(z, o98_gx.mul_add(x, o98_gy * y));
-            out.put(393, o98_gd.neg_mul_add(x, o98_gx));
-            out.put(394, o98_gd.neg_mul_add(y, o98_gy));
-            out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, -V::splat(tok, 0.7489009518531883) * c9);
-            let o99_gx = -V::splat(tok, 0.7489009518531883) * c9_gx;
-            let o99_gy = -V::splat(tok, 0.7489009518531883) * c9_gy;
-            let o99_gz = V::splat(tok, 0.0);
+            out.put(396, -V::splat(tok, T::from_f64(0.7489009518531883)) * c9);
+            let o99_gx = -V::splat(tok, T::from_f64(0.7489009518531883)) * c9_gx;
+            let o99_gy = -V::splat(tok, T::from_f64(0.7489009518531883)) * c9_gy;
+            let o99_gz = V::splat(tok, T::from_f64(0.0));
             let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
             out.put(397, o99_gd.neg_mul_add(x, o99_gx));
             out.put(398, o99_gd.neg_mul_add(y, o99_gy));
@@ -8597,10 +4596,10 @@ pub(crate) mod batch {
     }
     /// `sh10`'s values and gradients.
     pub(crate) struct ShGradient10;
-    impl Body<f32> for ShGradient10 {
+    impl<T: Elem> Body<T> for ShGradient10 {
         const N: usize = 484;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
@@ -8661,322 +4660,487 @@ pub(crate) mod batch {
             let s10 = c9.mul_add(y, s9 * x);
             let s10_gx = c9_gx.mul_add(y, s9_gx * x) + s9;
             let s10_gy = s9_gy.mul_add(x, c9_gy.mul_add(y, c9));
-            let p1_0 = V::splat(tok, 0.48860252) * z;
-            let p1_0_gz = V::splat(tok, 0.48860252);
-            let p2_0 = (V::splat(tok, 1.9364917) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539157));
-            let p2_0_gz = V::splat(tok, 1.9364917)
-                .mul_add(p1_0, V::splat(tok, 1.9364917) * z * p1_0_gz);
+            let p1_0 = V::splat(tok, T::from_f64(0.4886025119029199)) * z;
+            let p1_0_gz = V::splat(tok, T::from_f64(0.4886025119029199));
+            let p2_0 = (V::splat(tok, T::from_f64(1.9364916731037085)) * z)
+                .mul_add(p1_0, -V::splat(tok, T::from_f64(0.31539156525252)));
+            let p2_0_gz = V::splat(tok, T::from_f64(1.9364916731037085))
+                .mul_add(
+                    p1_0,
+                    V::splat(tok, T::from_f64(1.9364916731037085)) * z * p1_0_gz,
+                );
             let p3_0 = (z * p2_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p1_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0),
+                );
             let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p1_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p1_0_gz),
                 );
             let p4_0 = (z * p3_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0),
+                );
             let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p2_0_gz),
                 );
             let p5_0 = (z * p4_0)
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0),
+                );
             let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p3_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p3_0_gz),
+                );
             let p6_0 = (z * p5_0)
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0),
+                );
             let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(V::splat(tok, 1.9930434), -(V::splat(tok, 1.001542) * p4_0_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9930434571835662)),
+                    -(V::splat(tok, T::from_f64(1.0015420209622192)) * p4_0_gz),
+                );
             let p7_0 = (z * p6_0)
-                .mul_add(V::splat(tok, 1.9948914), -(V::splat(tok, 1.0009272) * p5_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9948914348241344)),
+                    -(V::splat(tok, T::from_f64(1.000927213921958)) * p5_0),
+                );
             let p7_0_gz = (z.mul_add(p6_0_gz, p6_0))
                 .mul_add(
-                    V::splat(tok, 1.9948914),
-                    -(V::splat(tok, 1.0009272) * p5_0_gz),
+                    V::splat(tok, T::from_f64(1.9948914348241344)),
+                    -(V::splat(tok, T::from_f64(1.000927213921958)) * p5_0_gz),
                 );
             let p8_0 = (z * p7_0)
-                .mul_add(V::splat(tok, 1.9960899), -(V::splat(tok, 1.0006008) * p6_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.996089927833914)),
+                    -(V::splat(tok, T::from_f64(1.0006007810695148)) * p6_0),
+                );
             let p8_0_gz = (z.mul_add(p7_0_gz, p7_0))
                 .mul_add(
-                    V::splat(tok, 1.9960899),
-                    -(V::splat(tok, 1.0006008) * p6_0_gz),
+                    V::splat(tok, T::from_f64(1.996089927833914)),
+                    -(V::splat(tok, T::from_f64(1.0006007810695148)) * p6_0_gz),
                 );
             let p9_0 = (z * p8_0)
-                .mul_add(V::splat(tok, 1.9969112), -(V::splat(tok, 1.0004114) * p7_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9969111950679366)),
+                    -(V::splat(tok, T::from_f64(1.0004114379931337)) * p7_0),
+                );
             let p9_0_gz = (z.mul_add(p8_0_gz, p8_0))
                 .mul_add(
-                    V::splat(tok, 1.9969112),
-                    -(V::splat(tok, 1.0004114) * p7_0_gz),
+                    V::splat(tok, T::from_f64(1.9969111950679366)),
+                    -(V::splat(tok, T::from_f64(1.0004114379931337)) * p7_0_gz),
                 );
             let p10_0 = (z * p9_0)
-                .mul_add(V::splat(tok, 1.9974984), -(V::splat(tok, 1.0002941) * p8_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.997498435543818)),
+                    -(V::splat(tok, T::from_f64(1.0002940744071804)) * p8_0),
+                );
             let p10_0_gz = (z.mul_add(p9_0_gz, p9_0))
                 .mul_add(
-                    V::splat(tok, 1.9974984),
-                    -(V::splat(tok, 1.0002941) * p8_0_gz),
+                    V::splat(tok, T::from_f64(1.997498435543818)),
+                    -(V::splat(tok, T::from_f64(1.0002940744071804)) * p8_0_gz),
                 );
-            let p2_1 = -V::splat(tok, 1.0925485) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925485);
-            let p3_1 = (V::splat(tok, 2.09165) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570458));
-            let p3_1_gz = V::splat(tok, 2.09165)
-                .mul_add(p2_1, V::splat(tok, 2.09165) * z * p2_1_gz);
+            let p2_1 = -V::splat(tok, T::from_f64(1.0925484305920792)) * z;
+            let p2_1_gz = -V::splat(tok, T::from_f64(1.0925484305920792));
+            let p3_1 = (V::splat(tok, T::from_f64(2.091650066335189)) * z)
+                .mul_add(p2_1, V::splat(tok, T::from_f64(0.4570457994644657)));
+            let p3_1_gz = V::splat(tok, T::from_f64(2.091650066335189))
+                .mul_add(
+                    p2_1,
+                    V::splat(tok, T::from_f64(2.091650066335189)) * z * p2_1_gz,
+                );
             let p4_1 = (z * p3_1)
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1),
+                );
             let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(V::splat(tok, 2.04939), -(V::splat(tok, 0.9797959) * p2_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.04939015319192)),
+                    -(V::splat(tok, T::from_f64(0.9797958971132712)) * p2_1_gz),
+                );
             let p5_1 = (z * p4_1)
-                .mul_add(V::splat(tok, 2.0310097), -(V::splat(tok, 0.9910312) * p3_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1),
+                );
             let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
                 .mul_add(
-                    V::splat(tok, 2.0310097),
-                    -(V::splat(tok, 0.9910312) * p3_1_gz),
+                    V::splat(tok, T::from_f64(2.03100960115899)),
+                    -(V::splat(tok, T::from_f64(0.9910312089651149)) * p3_1_gz),
                 );
             let p6_1 = (z * p5_1)
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1),
+                );
             let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(V::splat(tok, 2.021315), -(V::splat(tok, 0.9952267) * p4_1_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0213149892370277)),
+                    -(V::splat(tok, T::from_f64(0.9952267030562386)) * p4_1_gz),
+                );
             let p7_1 = (z * p6_1)
-                .mul_add(V::splat(tok, 2.0155644), -(V::splat(tok, 0.9971551) * p5_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0155644370746373)),
+                    -(V::splat(tok, T::from_f64(0.9971550440218321)) * p5_1),
+                );
             let p7_1_gz = (z.mul_add(p6_1_gz, p6_1))
                 .mul_add(
-                    V::splat(tok, 2.0155644),
-                    -(V::splat(tok, 0.9971551) * p5_1_gz),
+                    V::splat(tok, T::from_f64(2.0155644370746373)),
+                    -(V::splat(tok, T::from_f64(0.9971550440218321)) * p5_1_gz),
                 );
             let p8_1 = (z * p7_1)
-                .mul_add(V::splat(tok, 2.0118694), -(V::splat(tok, 0.9981668) * p6_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.011869540407391)),
+                    -(V::splat(tok, T::from_f64(0.9981668178901743)) * p6_1),
+                );
             let p8_1_gz = (z.mul_add(p7_1_gz, p7_1))
                 .mul_add(
-                    V::splat(tok, 2.0118694),
-                    -(V::splat(tok, 0.9981668) * p6_1_gz),
+                    V::splat(tok, T::from_f64(2.011869540407391)),
+                    -(V::splat(tok, T::from_f64(0.9981668178901743)) * p6_1_gz),
                 );
             let p9_1 = (z * p8_1)
-                .mul_add(V::splat(tok, 2.0093532), -(V::splat(tok, 0.9987492) * p7_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.009353129741012)),
+                    -(V::splat(tok, T::from_f64(0.998749217771909)) * p7_1),
+                );
             let p9_1_gz = (z.mul_add(p8_1_gz, p8_1))
                 .mul_add(
-                    V::splat(tok, 2.0093532),
-                    -(V::splat(tok, 0.9987492) * p7_1_gz),
+                    V::splat(tok, T::from_f64(2.009353129741012)),
+                    -(V::splat(tok, T::from_f64(0.998749217771909)) * p7_1_gz),
                 );
             let p10_1 = (z * p9_1)
-                .mul_add(V::splat(tok, 2.0075614), -(V::splat(tok, 0.9991083) * p8_1));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0075614636426526)),
+                    -(V::splat(tok, T::from_f64(0.9991083368712845)) * p8_1),
+                );
             let p10_1_gz = (z.mul_add(p9_1_gz, p9_1))
                 .mul_add(
-                    V::splat(tok, 2.0075614),
-                    -(V::splat(tok, 0.9991083) * p8_1_gz),
+                    V::splat(tok, T::from_f64(2.0075614636426526)),
+                    -(V::splat(tok, T::from_f64(0.9991083368712845)) * p8_1_gz),
                 );
-            let p3_2 = V::splat(tok, 1.4453057) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057);
-            let p4_2 = (V::splat(tok, 2.291288) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734));
-            let p4_2_gz = V::splat(tok, 2.291288)
-                .mul_add(p3_2, V::splat(tok, 2.291288) * z * p3_2_gz);
+            let p3_2 = V::splat(tok, T::from_f64(1.4453057213202771)) * z;
+            let p3_2_gz = V::splat(tok, T::from_f64(1.4453057213202771));
+            let p4_2 = (V::splat(tok, T::from_f64(2.29128784747792)) * z)
+                .mul_add(p3_2, -V::splat(tok, T::from_f64(0.47308734787878)));
+            let p4_2_gz = V::splat(tok, T::from_f64(2.29128784747792))
+                .mul_add(
+                    p3_2,
+                    V::splat(tok, T::from_f64(2.29128784747792)) * z * p3_2_gz,
+                );
             let p5_2 = (z * p4_2)
-                .mul_add(V::splat(tok, 2.1712406), -(V::splat(tok, 0.9476071) * p3_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2),
+                );
             let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
                 .mul_add(
-                    V::splat(tok, 2.1712406),
-                    -(V::splat(tok, 0.9476071) * p3_2_gz),
+                    V::splat(tok, T::from_f64(2.1712405933672376)),
+                    -(V::splat(tok, T::from_f64(0.9476070829586857)) * p3_2_gz),
                 );
             let p6_2 = (z * p5_2)
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2),
+                );
             let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(V::splat(tok, 2.113942), -(V::splat(tok, 0.9736101) * p4_2_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1139418156609704)),
+                    -(V::splat(tok, T::from_f64(0.9736101204623269)) * p4_2_gz),
+                );
             let p7_2 = (z * p6_2)
-                .mul_add(V::splat(tok, 2.081666), -(V::splat(tok, 0.9847319) * p5_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0816659994661326)),
+                    -(V::splat(tok, T::from_f64(0.9847319278346619)) * p5_2),
+                );
             let p7_2_gz = (z.mul_add(p6_2_gz, p6_2))
-                .mul_add(V::splat(tok, 2.081666), -(V::splat(tok, 0.9847319) * p5_2_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0816659994661326)),
+                    -(V::splat(tok, T::from_f64(0.9847319278346619)) * p5_2_gz),
+                );
             let p8_2 = (z * p7_2)
-                .mul_add(V::splat(tok, 2.0615528), -(V::splat(tok, 0.9903379) * p6_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0615528128088303)),
+                    -(V::splat(tok, T::from_f64(0.9903379376602871)) * p6_2),
+                );
             let p8_2_gz = (z.mul_add(p7_2_gz, p7_2))
                 .mul_add(
-                    V::splat(tok, 2.0615528),
-                    -(V::splat(tok, 0.9903379) * p6_2_gz),
+                    V::splat(tok, T::from_f64(2.0615528128088303)),
+                    -(V::splat(tok, T::from_f64(0.9903379376602871)) * p6_2_gz),
                 );
             let p9_2 = (z * p8_2)
-                .mul_add(V::splat(tok, 2.0481224), -(V::splat(tok, 0.9934853) * p7_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.048122358357819)),
+                    -(V::splat(tok, T::from_f64(0.993485272670404)) * p7_2),
+                );
             let p9_2_gz = (z.mul_add(p8_2_gz, p8_2))
                 .mul_add(
-                    V::splat(tok, 2.0481224),
-                    -(V::splat(tok, 0.9934853) * p7_2_gz),
+                    V::splat(tok, T::from_f64(2.048122358357819)),
+                    -(V::splat(tok, T::from_f64(0.993485272670404)) * p7_2_gz),
                 );
             let p10_2 = (z * p9_2)
-                .mul_add(V::splat(tok, 2.0386884), -(V::splat(tok, 0.9953938) * p8_2));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.038688303787511)),
+                    -(V::splat(tok, T::from_f64(0.9953938032404118)) * p8_2),
+                );
             let p10_2_gz = (z.mul_add(p9_2_gz, p9_2))
                 .mul_add(
-                    V::splat(tok, 2.0386884),
-                    -(V::splat(tok, 0.9953938) * p8_2_gz),
+                    V::splat(tok, T::from_f64(2.038688303787511)),
+                    -(V::splat(tok, T::from_f64(0.9953938032404118)) * p8_2_gz),
                 );
-            let p4_3 = -V::splat(tok, 1.7701308) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701308);
-            let p5_3 = (V::splat(tok, 2.4874685) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892383));
-            let p5_3_gz = V::splat(tok, 2.4874685)
-                .mul_add(p4_3, V::splat(tok, 2.4874685) * z * p4_3_gz);
+            let p4_3 = -V::splat(tok, T::from_f64(1.7701307697799304)) * z;
+            let p4_3_gz = -V::splat(tok, T::from_f64(1.7701307697799304));
+            let p5_3 = (V::splat(tok, T::from_f64(2.48746859276655)) * z)
+                .mul_add(p4_3, V::splat(tok, T::from_f64(0.4892382994352504)));
+            let p5_3_gz = V::splat(tok, T::from_f64(2.48746859276655))
+                .mul_add(
+                    p4_3,
+                    V::splat(tok, T::from_f64(2.48746859276655)) * z * p4_3_gz,
+                );
             let p6_3 = (z * p5_3)
-                .mul_add(V::splat(tok, 2.3013682), -(V::splat(tok, 0.9251849) * p4_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3),
+                );
             let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
                 .mul_add(
-                    V::splat(tok, 2.3013682),
-                    -(V::splat(tok, 0.9251849) * p4_3_gz),
+                    V::splat(tok, T::from_f64(2.3013683530231086)),
+                    -(V::splat(tok, T::from_f64(0.9251848886516145)) * p4_3_gz),
                 );
             let p7_3 = (z * p6_3)
-                .mul_add(V::splat(tok, 2.20794), -(V::splat(tok, 0.9594032) * p5_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.207940216581962)),
+                    -(V::splat(tok, T::from_f64(0.959403223600247)) * p5_3),
+                );
             let p7_3_gz = (z.mul_add(p6_3_gz, p6_3))
-                .mul_add(V::splat(tok, 2.20794), -(V::splat(tok, 0.9594032) * p5_3_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.207940216581962)),
+                    -(V::splat(tok, T::from_f64(0.959403223600247)) * p5_3_gz),
+                );
             let p8_3 = (z * p7_3)
-                .mul_add(V::splat(tok, 2.1532216), -(V::splat(tok, 0.9752174) * p6_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.15322168769582)),
+                    -(V::splat(tok, T::from_f64(0.9752173865600178)) * p6_3),
+                );
             let p8_3_gz = (z.mul_add(p7_3_gz, p7_3))
                 .mul_add(
-                    V::splat(tok, 2.1532216),
-                    -(V::splat(tok, 0.9752174) * p6_3_gz),
+                    V::splat(tok, T::from_f64(2.15322168769582)),
+                    -(V::splat(tok, T::from_f64(0.9752173865600178)) * p6_3_gz),
                 );
             let p9_3 = (z * p8_3)
-                .mul_add(V::splat(tok, 2.1180441), -(V::splat(tok, 0.98366284) * p7_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.1180441711898057)),
+                    -(V::splat(tok, T::from_f64(0.9836628449792096)) * p7_3),
+                );
             let p9_3_gz = (z.mul_add(p8_3_gz, p8_3))
                 .mul_add(
-                    V::splat(tok, 2.1180441),
-                    -(V::splat(tok, 0.98366284) * p7_3_gz),
+                    V::splat(tok, T::from_f64(2.1180441711898057)),
+                    -(V::splat(tok, T::from_f64(0.9836628449792096)) * p7_3_gz),
                 );
             let p10_3 = (z * p9_3)
-                .mul_add(V::splat(tok, 2.0939474), -(V::splat(tok, 0.9886231) * p8_3));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.0939473213563384)),
+                    -(V::splat(tok, T::from_f64(0.9886230654859615)) * p8_3),
+                );
             let p10_3_gz = (z.mul_add(p9_3_gz, p9_3))
                 .mul_add(
-                    V::splat(tok, 2.0939474),
-                    -(V::splat(tok, 0.9886231) * p8_3_gz),
+                    V::splat(tok, T::from_f64(2.0939473213563384)),
+                    -(V::splat(tok, T::from_f64(0.9886230654859615)) * p8_3_gz),
                 );
-            let p5_4 = V::splat(tok, 2.0756624) * z;
-            let p5_4_gz = V::splat(tok, 2.0756624);
-            let p6_4 = (V::splat(tok, 2.6739483) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649));
-            let p6_4_gz = V::splat(tok, 2.6739483)
-                .mul_add(p5_4, V::splat(tok, 2.6739483) * z * p5_4_gz);
+            let p5_4 = V::splat(tok, T::from_f64(2.075662314881041)) * z;
+            let p5_4_gz = V::splat(tok, T::from_f64(2.075662314881041));
+            let p6_4 = (V::splat(tok, T::from_f64(2.6739483914241875)) * z)
+                .mul_add(p5_4, -V::splat(tok, T::from_f64(0.5045649007287242)));
+            let p6_4_gz = V::splat(tok, T::from_f64(2.6739483914241875))
+                .mul_add(
+                    p5_4,
+                    V::splat(tok, T::from_f64(2.6739483914241875)) * z * p5_4_gz,
+                );
             let p7_4 = (z * p6_4)
-                .mul_add(V::splat(tok, 2.4308622), -(V::splat(tok, 0.90909094) * p5_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.4308621740219887)),
+                    -(V::splat(tok, T::from_f64(0.9090909090909091)) * p5_4),
+                );
             let p7_4_gz = (z.mul_add(p6_4_gz, p6_4))
                 .mul_add(
-                    V::splat(tok, 2.4308622),
-                    -(V::splat(tok, 0.90909094) * p5_4_gz),
+                    V::splat(tok, T::from_f64(2.4308621740219887)),
+                    -(V::splat(tok, T::from_f64(0.9090909090909091)) * p5_4_gz),
                 );
             let p8_4 = (z * p7_4)
-                .mul_add(V::splat(tok, 2.304886), -(V::splat(tok, 0.9481764) * p6_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3048861143232218)),
+                    -(V::splat(tok, T::from_f64(0.9481763873554654)) * p6_4),
+                );
             let p8_4_gz = (z.mul_add(p7_4_gz, p7_4))
-                .mul_add(V::splat(tok, 2.304886), -(V::splat(tok, 0.9481764) * p6_4_gz));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3048861143232218)),
+                    -(V::splat(tok, T::from_f64(0.9481763873554654)) * p6_4_gz),
+                );
             let p9_4 = (z * p8_4)
-                .mul_add(V::splat(tok, 2.2291772), -(V::splat(tok, 0.96715283) * p7_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.229177150706235)),
+                    -(V::splat(tok, T::from_f64(0.9671528397231822)) * p7_4),
+                );
             let p9_4_gz = (z.mul_add(p8_4_gz, p8_4))
                 .mul_add(
-                    V::splat(tok, 2.2291772),
-                    -(V::splat(tok, 0.96715283) * p7_4_gz),
+                    V::splat(tok, T::from_f64(2.229177150706235)),
+                    -(V::splat(tok, T::from_f64(0.9671528397231822)) * p7_4_gz),
                 );
             let p10_4 = (z * p9_4)
-                .mul_add(V::splat(tok, 2.1794496), -(V::splat(tok, 0.97769237) * p8_4));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.179449471770337)),
+                    -(V::splat(tok, T::from_f64(0.9776923610938036)) * p8_4),
+                );
             let p10_4_gz = (z.mul_add(p9_4_gz, p9_4))
                 .mul_add(
-                    V::splat(tok, 2.1794496),
-                    -(V::splat(tok, 0.97769237) * p8_4_gz),
+                    V::splat(tok, T::from_f64(2.179449471770337)),
+                    -(V::splat(tok, T::from_f64(0.9776923610938036)) * p8_4_gz),
                 );
-            let p6_5 = -V::splat(tok, 2.366619) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619);
-            let p7_5 = (V::splat(tok, 2.8504386) * z)
-                .mul_add(p6_5, V::splat(tok, 0.5189156));
-            let p7_5_gz = V::splat(tok, 2.8504386)
-                .mul_add(p6_5, V::splat(tok, 2.8504386) * z * p6_5_gz);
+            let p6_5 = -V::splat(tok, T::from_f64(2.366619162231752)) * z;
+            let p6_5_gz = -V::splat(tok, T::from_f64(2.366619162231752));
+            let p7_5 = (V::splat(tok, T::from_f64(2.850438562747845)) * z)
+                .mul_add(p6_5, V::splat(tok, T::from_f64(0.5189155787202603)));
+            let p7_5_gz = V::splat(tok, T::from_f64(2.850438562747845))
+                .mul_add(
+                    p6_5,
+                    V::splat(tok, T::from_f64(2.850438562747845)) * z * p6_5_gz,
+                );
             let p8_5 = (z * p7_5)
-                .mul_add(V::splat(tok, 2.5570416), -(V::splat(tok, 0.8970695) * p6_5));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.557041559783794)),
+                    -(V::splat(tok, T::from_f64(0.8970695222838924)) * p6_5),
+                );
             let p8_5_gz = (z.mul_add(p7_5_gz, p7_5))
                 .mul_add(
-                    V::splat(tok, 2.5570416),
-                    -(V::splat(tok, 0.8970695) * p6_5_gz),
+                    V::splat(tok, T::from_f64(2.557041559783794)),
+                    -(V::splat(tok, T::from_f64(0.8970695222838924)) * p6_5_gz),
                 );
             let p9_5 = (z * p8_5)
-                .mul_add(V::splat(tok, 2.4016364), -(V::splat(tok, 0.9392246) * p7_5));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.401636346922061)),
+                    -(V::splat(tok, T::from_f64(0.9392246042043709)) * p7_5),
+                );
             let p9_5_gz = (z.mul_add(p8_5_gz, p8_5))
                 .mul_add(
-                    V::splat(tok, 2.4016364),
-                    -(V::splat(tok, 0.9392246) * p7_5_gz),
+                    V::splat(tok, T::from_f64(2.401636346922061)),
+                    -(V::splat(tok, T::from_f64(0.9392246042043709)) * p7_5_gz),
                 );
             let p10_5 = (z * p9_5)
-                .mul_add(V::splat(tok, 2.3065126), -(V::splat(tok, 0.96039206) * p8_5));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.3065125189341593)),
+                    -(V::splat(tok, T::from_f64(0.9603920767980495)) * p8_5),
+                );
             let p10_5_gz = (z.mul_add(p9_5_gz, p9_5))
                 .mul_add(
-                    V::splat(tok, 2.3065126),
-                    -(V::splat(tok, 0.96039206) * p8_5_gz),
+                    V::splat(tok, T::from_f64(2.3065125189341593)),
+                    -(V::splat(tok, T::from_f64(0.9603920767980495)) * p8_5_gz),
                 );
-            let p7_6 = V::splat(tok, 2.6459606) * z;
-            let p7_6_gz = V::splat(tok, 2.6459606);
-            let p8_6 = (V::splat(tok, 3.0178044) * z)
-                .mul_add(p7_6, -V::splat(tok, 0.5323328));
-            let p8_6_gz = V::splat(tok, 3.0178044)
-                .mul_add(p7_6, V::splat(tok, 3.0178044) * z * p7_6_gz);
+            let p7_6 = V::splat(tok, T::from_f64(2.6459606618019)) * z;
+            let p7_6_gz = V::splat(tok, T::from_f64(2.6459606618019));
+            let p8_6 = (V::splat(tok, T::from_f64(3.017804310611087)) * z)
+                .mul_add(p7_6, -V::splat(tok, T::from_f64(0.5323327660595426)));
+            let p8_6_gz = V::splat(tok, T::from_f64(3.017804310611087))
+                .mul_add(
+                    p7_6,
+                    V::splat(tok, T::from_f64(3.017804310611087)) * z * p7_6_gz,
+                );
             let p9_6 = (z * p8_6)
-                .mul_add(V::splat(tok, 2.6791375), -(V::splat(tok, 0.8877771) * p7_6));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.679137506321349)),
+                    -(V::splat(tok, T::from_f64(0.8877770824639191)) * p7_6),
+                );
             let p9_6_gz = (z.mul_add(p8_6_gz, p8_6))
                 .mul_add(
-                    V::splat(tok, 2.6791375),
-                    -(V::splat(tok, 0.8877771) * p7_6_gz),
+                    V::splat(tok, T::from_f64(2.679137506321349)),
+                    -(V::splat(tok, T::from_f64(0.8877770824639191)) * p7_6_gz),
                 );
             let p10_6 = (z * p9_6)
-                .mul_add(V::splat(tok, 2.4968731), -(V::splat(tok, 0.931969) * p8_6));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.496873044429772)),
+                    -(V::splat(tok, T::from_f64(0.9319689782769532)) * p8_6),
+                );
             let p10_6_gz = (z.mul_add(p9_6_gz, p9_6))
-                .mul_add(V::splat(tok, 2.4968731), -(V::splat(tok, 0.931969) * p8_6_gz));
-            let p8_7 = -V::splat(tok, 2.9157066) * z;
-            let p8_7_gz = -V::splat(tok, 2.9157066);
-            let p9_7 = (V::splat(tok, 3.1770663) * z)
-                .mul_add(p8_7, V::splat(tok, 0.5449055));
-            let p9_7_gz = V::splat(tok, 3.1770663)
-                .mul_add(p8_7, V::splat(tok, 3.1770663) * z * p8_7_gz);
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.496873044429772)),
+                    -(V::splat(tok, T::from_f64(0.9319689782769532)) * p8_6_gz),
+                );
+            let p8_7 = -V::splat(tok, T::from_f64(2.9157066406993195)) * z;
+            let p8_7_gz = -V::splat(tok, T::from_f64(2.9157066406993195));
+            let p9_7 = (V::splat(tok, T::from_f64(3.1770662567847086)) * z)
+                .mul_add(p8_7, V::splat(tok, T::from_f64(0.5449054813440531)));
+            let p9_7_gz = V::splat(tok, T::from_f64(3.1770662567847086))
+                .mul_add(
+                    p8_7,
+                    V::splat(tok, T::from_f64(3.1770662567847086)) * z * p8_7_gz,
+                );
             let p10_7 = (z * p9_7)
-                .mul_add(V::splat(tok, 2.7970574), -(V::splat(tok, 0.88039) * p8_7));
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.7970572771691153)),
+                    -(V::splat(tok, T::from_f64(0.8803899733585745)) * p8_7),
+                );
             let p10_7_gz = (z.mul_add(p9_7_gz, p9_7))
-                .mul_add(V::splat(tok, 2.7970574), -(V::splat(tok, 0.88039) * p8_7_gz));
-            let p9_8 = V::splat(tok, 3.1773176) * z;
-            let p9_8_gz = V::splat(tok, 3.1773176);
-            let p10_8 = (V::splat(tok, 3.329164) * z)
-                .mul_add(p9_8, -V::splat(tok, 0.55672693));
-            let p10_8_gz = V::splat(tok, 3.329164)
-                .mul_add(p9_8, V::splat(tok, 3.329164) * z * p9_8_gz);
-            let p10_9 = -V::splat(tok, 3.4318953) * z;
-            let p10_9_gz = -V::splat(tok, 3.4318953);
-            out.put(0, V::splat(tok, 0.2820948));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.48860252) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.48860252);
-            let o1_gz = V::splat(tok, 0.0);
+                .mul_add(
+                    V::splat(tok, T::from_f64(2.7970572771691153)),
+                    -(V::splat(tok, T::from_f64(0.8803899733585745)) * p8_7_gz),
+                );
+            let p9_8 = V::splat(tok, T::from_f64(3.1773176489546975)) * z;
+            let p9_8_gz = V::splat(tok, T::from_f64(3.1773176489546975));
+            let p10_8 = (V::splat(tok, T::from_f64(3.3291640592396963)) * z)
+                .mul_add(p9_8, -V::splat(tok, T::from_f64(0.5567269327204184)));
+            let p10_8_gz = V::splat(tok, T::from_f64(3.3291640592396963))
+                .mul_add(
+                    p9_8,
+                    V::splat(tok, T::from_f64(3.3291640592396963)) * z * p9_8_gz,
+                );
+            let p10_9 = -V::splat(tok, T::from_f64(3.4318952998917145)) * z;
+            let p10_9_gz = -V::splat(tok, T::from_f64(3.4318952998917145));
+            out.put(0, V::splat(tok, T::from_f64(0.28209479177387814)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, -V::splat(tok, T::from_f64(0.4886025119029199)) * y);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o1_gz = V::splat(tok, T::from_f64(0.0));
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
             out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
+            let o2_gx = V::splat(tok, T::from_f64(0.0));
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
             let o2_gz = p1_0_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.48860252) * x);
-            let o3_gx = -V::splat(tok, 0.48860252);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
+            out.put(12, -V::splat(tok, T::from_f64(0.4886025119029199)) * x);
+            let o3_gx = -V::splat(tok, T::from_f64(0.4886025119029199));
+            let o3_gy = V::splat(tok, T::from_f64(0.0));
+            let o3_gz = V::splat(tok, T::from_f64(0.0));
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.54627424) * s2);
-            let o4_gx = V::splat(tok, 0.54627424) * s2_gx;
-            let o4_gy = V::splat(tok, 0.54627424) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
+            out.put(16, V::splat(tok, T::from_f64(0.5462742152960396)) * s2);
+            let o4_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gx;
+            let o4_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * s2_gy;
+            let o4_gz = V::splat(tok, T::from_f64(0.0));
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
             out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
+            let o5_gx = V::splat(tok, T::from_f64(0.0));
             let o5_gy = p2_1;
             let o5_gz = p2_1_gz * y;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
@@ -8984,8 +5148,8 @@ pub(crate) mod batch {
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
             out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
+            let o6_gx = V::splat(tok, T::from_f64(0.0));
+            let o6_gy = V::splat(tok, T::from_f64(0.0));
             let o6_gz = p2_0_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
@@ -8993,24 +5157,24 @@ pub(crate) mod batch {
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p2_1 * x);
             let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
+            let o7_gy = V::splat(tok, T::from_f64(0.0));
             let o7_gz = p2_1_gz * x;
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
             out.put(29, o7_gd.neg_mul_add(x, o7_gx));
             out.put(30, o7_gd.neg_mul_add(y, o7_gy));
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.54627424) * c2);
-            let o8_gx = V::splat(tok, 0.54627424) * c2_gx;
-            let o8_gy = V::splat(tok, 0.54627424) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
+            out.put(32, V::splat(tok, T::from_f64(0.5462742152960396)) * c2);
+            let o8_gx = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gx;
+            let o8_gy = V::splat(tok, T::from_f64(0.5462742152960396)) * c2_gy;
+            let o8_gz = V::splat(tok, T::from_f64(0.0));
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900436) * s3);
-            let o9_gx = -V::splat(tok, 0.5900436) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900436) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
+            out.put(36, -V::splat(tok, T::from_f64(0.5900435899266435)) * s3);
+            let o9_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gx;
+            let o9_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * s3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(0.0));
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -9024,7 +5188,7 @@ pub(crate) mod batch {
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
             out.put(43, o10_gd.neg_mul_add(z, o10_gz));
             out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
+            let o11_gx = V::splat(tok, T::from_f64(0.0));
             let o11_gy = p3_1;
             let o11_gz = p3_1_gz * y;
             let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
@@ -9032,8 +5196,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p3_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -9041,7 +5205,7 @@ pub(crate) mod batch {
             out.put(51, o12_gd.neg_mul_add(z, o12_gz));
             out.put(52, p3_1 * x);
             let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
+            let o13_gy = V::splat(tok, T::from_f64(0.0));
             let o13_gz = p3_1_gz * x;
             let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
@@ -9055,18 +5219,18 @@ pub(crate) mod batch {
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900436) * c3);
-            let o15_gx = -V::splat(tok, 0.5900436) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900436) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
+            out.put(60, -V::splat(tok, T::from_f64(0.5900435899266435)) * c3);
+            let o15_gx = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gx;
+            let o15_gy = -V::splat(tok, T::from_f64(0.5900435899266435)) * c3_gy;
+            let o15_gz = V::splat(tok, T::from_f64(0.0));
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
             out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357) * s4);
-            let o16_gx = V::splat(tok, 0.6258357) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
+            out.put(64, V::splat(tok, T::from_f64(0.6258357354491761)) * s4);
+            let o16_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gx;
+            let o16_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * s4_gy;
+            let o16_gz = V::splat(tok, T::from_f64(0.0));
             let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
             out.put(65, o16_gd.neg_mul_add(x, o16_gx));
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
@@ -9088,7 +5252,7 @@ pub(crate) mod batch {
             out.put(74, o18_gd.neg_mul_add(y, o18_gy));
             out.put(75, o18_gd.neg_mul_add(z, o18_gz));
             out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
+            let o19_gx = V::splat(tok, T::from_f64(0.0));
             let o19_gy = p4_1;
             let o19_gz = p4_1_gz * y;
             let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
@@ -9096,8 +5260,8 @@ pub(crate) mod batch {
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
             out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
+            let o20_gx = V::splat(tok, T::from_f64(0.0));
+            let o20_gy = V::splat(tok, T::from_f64(0.0));
             let o20_gz = p4_0_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
@@ -9105,7 +5269,7 @@ pub(crate) mod batch {
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
             out.put(84, p4_1 * x);
             let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
+            let o21_gy = V::splat(tok, T::from_f64(0.0));
             let o21_gz = p4_1_gz * x;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
@@ -9127,18 +5291,18 @@ pub(crate) mod batch {
             out.put(93, o23_gd.neg_mul_add(x, o23_gx));
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357) * c4);
-            let o24_gx = V::splat(tok, 0.6258357) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
+            out.put(96, V::splat(tok, T::from_f64(0.6258357354491761)) * c4);
+            let o24_gx = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gx;
+            let o24_gy = V::splat(tok, T::from_f64(0.6258357354491761)) * c4_gy;
+            let o24_gz = V::splat(tok, T::from_f64(0.0));
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
             out.put(98, o24_gd.neg_mul_add(y, o24_gy));
             out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563821) * s5);
-            let o25_gx = -V::splat(tok, 0.6563821) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563821) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
+            out.put(100, -V::splat(tok, T::from_f64(0.6563820568401701)) * s5);
+            let o25_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gx;
+            let o25_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * s5_gy;
+            let o25_gz = V::splat(tok, T::from_f64(0.0));
             let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
             out.put(101, o25_gd.neg_mul_add(x, o25_gx));
             out.put(102, o25_gd.neg_mul_add(y, o25_gy));
@@ -9168,7 +5332,7 @@ pub(crate) mod batch {
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
             out.put(115, o28_gd.neg_mul_add(z, o28_gz));
             out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
+            let o29_gx = V::splat(tok, T::from_f64(0.0));
             let o29_gy = p5_1;
             let o29_gz = p5_1_gz * y;
             let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
@@ -9176,8 +5340,8 @@ pub(crate) mod batch {
             out.put(118, o29_gd.neg_mul_add(y, o29_gy));
             out.put(119, o29_gd.neg_mul_add(z, o29_gz));
             out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
+            let o30_gx = V::splat(tok, T::from_f64(0.0));
+            let o30_gy = V::splat(tok, T::from_f64(0.0));
             let o30_gz = p5_0_gz;
             let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
             out.put(121, o30_gd.neg_mul_add(x, o30_gx));
@@ -9185,7 +5349,7 @@ pub(crate) mod batch {
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p5_1 * x);
             let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
+            let o31_gy = V::splat(tok, T::from_f64(0.0));
             let o31_gz = p5_1_gz * x;
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
             out.put(125, o31_gd.neg_mul_add(x, o31_gx));
@@ -9215,18 +5379,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563821) * c5);
-            let o35_gx = -V::splat(tok, 0.6563821) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563821) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
+            out.put(140, -V::splat(tok, T::from_f64(0.6563820568401701)) * c5);
+            let o35_gx = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gx;
+            let o35_gy = -V::splat(tok, T::from_f64(0.6563820568401701)) * c5_gy;
+            let o35_gz = V::splat(tok, T::from_f64(0.0));
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841) * s6);
-            let o36_gx = V::splat(tok, 0.6831841) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
+            out.put(144, V::splat(tok, T::from_f64(0.6831841051919143)) * s6);
+            let o36_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gx;
+            let o36_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * s6_gy;
+            let o36_gz = V::splat(tok, T::from_f64(0.0));
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -9264,7 +5428,7 @@ pub(crate) mod batch {
             out.put(162, o40_gd.neg_mul_add(y, o40_gy));
             out.put(163, o40_gd.neg_mul_add(z, o40_gz));
             out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
+            let o41_gx = V::splat(tok, T::from_f64(0.0));
             let o41_gy = p6_1;
             let o41_gz = p6_1_gz * y;
             let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
@@ -9272,8 +5436,8 @@ pub(crate) mod batch {
             out.put(166, o41_gd.neg_mul_add(y, o41_gy));
             out.put(167, o41_gd.neg_mul_add(z, o41_gz));
             out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
+            let o42_gx = V::splat(tok, T::from_f64(0.0));
+            let o42_gy = V::splat(tok, T::from_f64(0.0));
             let o42_gz = p6_0_gz;
             let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
             out.put(169, o42_gd.neg_mul_add(x, o42_gx));
@@ -9281,7 +5445,7 @@ pub(crate) mod batch {
             out.put(171, o42_gd.neg_mul_add(z, o42_gz));
             out.put(172, p6_1 * x);
             let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
+            let o43_gy = V::splat(tok, T::from_f64(0.0));
             let o43_gz = p6_1_gz * x;
             let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
             out.put(173, o43_gd.neg_mul_add(x, o43_gx));
@@ -9319,18 +5483,18 @@ pub(crate) mod batch {
             out.put(189, o47_gd.neg_mul_add(x, o47_gx));
             out.put(190, o47_gd.neg_mul_add(y, o47_gy));
             out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841) * c6);
-            let o48_gx = V::splat(tok, 0.6831841) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
+            out.put(192, V::splat(tok, T::from_f64(0.6831841051919143)) * c6);
+            let o48_gx = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gx;
+            let o48_gy = V::splat(tok, T::from_f64(0.6831841051919143)) * c6_gy;
+            let o48_gz = V::splat(tok, T::from_f64(0.0));
             let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
             out.put(193, o48_gd.neg_mul_add(x, o48_gx));
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, -V::splat(tok, 0.70716274) * s7);
-            let o49_gx = -V::splat(tok, 0.70716274) * s7_gx;
-            let o49_gy = -V::splat(tok, 0.70716274) * s7_gy;
-            let o49_gz = V::splat(tok, 0.0);
+            out.put(196, -V::splat(tok, T::from_f64(0.7071627325245962)) * s7);
+            let o49_gx = -V::splat(tok, T::from_f64(0.7071627325245962)) * s7_gx;
+            let o49_gy = -V::splat(tok, T::from_f64(0.7071627325245962)) * s7_gy;
+            let o49_gz = V::splat(tok, T::from_f64(0.0));
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
             out.put(197, o49_gd.neg_mul_add(x, o49_gx));
             out.put(198, o49_gd.neg_mul_add(y, o49_gy));
@@ -9376,7 +5540,7 @@ pub(crate) mod batch {
             out.put(218, o54_gd.neg_mul_add(y, o54_gy));
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
             out.put(220, p7_1 * y);
-            let o55_gx = V::splat(tok, 0.0);
+            let o55_gx = V::splat(tok, T::from_f64(0.0));
             let o55_gy = p7_1;
             let o55_gz = p7_1_gz * y;
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
@@ -9384,8 +5548,8 @@ pub(crate) mod batch {
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
             out.put(223, o55_gd.neg_mul_add(z, o55_gz));
             out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
+            let o56_gx = V::splat(tok, T::from_f64(0.0));
+            let o56_gy = V::splat(tok, T::from_f64(0.0));
             let o56_gz = p7_0_gz;
             let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
             out.put(225, o56_gd.neg_mul_add(x, o56_gx));
@@ -9393,7 +5557,7 @@ pub(crate) mod batch {
             out.put(227, o56_gd.neg_mul_add(z, o56_gz));
             out.put(228, p7_1 * x);
             let o57_gx = p7_1;
-            let o57_gy = V::splat(tok, 0.0);
+            let o57_gy = V::splat(tok, T::from_f64(0.0));
             let o57_gz = p7_1_gz * x;
             let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
             out.put(229, o57_gd.neg_mul_add(x, o57_gx));
@@ -9439,18 +5603,18 @@ pub(crate) mod batch {
             out.put(249, o62_gd.neg_mul_add(x, o62_gx));
             out.put(250, o62_gd.neg_mul_add(y, o62_gy));
             out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, -V::splat(tok, 0.70716274) * c7);
-            let o63_gx = -V::splat(tok, 0.70716274) * c7_gx;
-            let o63_gy = -V::splat(tok, 0.70716274) * c7_gy;
-            let o63_gz = V::splat(tok, 0.0);
+            out.put(252, -V::splat(tok, T::from_f64(0.7071627325245962)) * c7);
+            let o63_gx = -V::splat(tok, T::from_f64(0.7071627325245962)) * c7_gx;
+            let o63_gy = -V::splat(tok, T::from_f64(0.7071627325245962)) * c7_gy;
+            let o63_gz = V::splat(tok, T::from_f64(0.0));
             let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
             out.put(253, o63_gd.neg_mul_add(x, o63_gx));
             out.put(254, o63_gd.neg_mul_add(y, o63_gy));
             out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.72892666) * s8);
-            let o64_gx = V::splat(tok, 0.72892666) * s8_gx;
-            let o64_gy = V::splat(tok, 0.72892666) * s8_gy;
-            let o64_gz = V::splat(tok, 0.0);
+            out.put(256, V::splat(tok, T::from_f64(0.7289266601748299)) * s8);
+            let o64_gx = V::splat(tok, T::from_f64(0.7289266601748299)) * s8_gx;
+            let o64_gy = V::splat(tok, T::from_f64(0.7289266601748299)) * s8_gy;
+            let o64_gz = V::splat(tok, T::from_f64(0.0));
             let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
@@ -9504,7 +5668,7 @@ pub(crate) mod batch {
             out.put(282, o70_gd.neg_mul_add(y, o70_gy));
             out.put(283, o70_gd.neg_mul_add(z, o70_gz));
             out.put(284, p8_1 * y);
-            let o71_gx = V::splat(tok, 0.0);
+            let o71_gx = V::splat(tok, T::from_f64(0.0));
             let o71_gy = p8_1;
             let o71_gz = p8_1_gz * y;
             let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
@@ -9512,8 +5676,8 @@ pub(crate) mod batch {
             out.put(286, o71_gd.neg_mul_add(y, o71_gy));
             out.put(287, o71_gd.neg_mul_add(z, o71_gz));
             out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
+            let o72_gx = V::splat(tok, T::from_f64(0.0));
+            let o72_gy = V::splat(tok, T::from_f64(0.0));
             let o72_gz = p8_0_gz;
             let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
             out.put(289, o72_gd.neg_mul_add(x, o72_gx));
@@ -9521,7 +5685,7 @@ pub(crate) mod batch {
             out.put(291, o72_gd.neg_mul_add(z, o72_gz));
             out.put(292, p8_1 * x);
             let o73_gx = p8_1;
-            let o73_gy = V::splat(tok, 0.0);
+            let o73_gy = V::splat(tok, T::from_f64(0.0));
             let o73_gz = p8_1_gz * x;
             let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
             out.put(293, o73_gd.neg_mul_add(x, o73_gx));
@@ -9575,18 +5739,18 @@ pub(crate) mod batch {
             out.put(317, o79_gd.neg_mul_add(x, o79_gx));
             out.put(318, o79_gd.neg_mul_add(y, o79_gy));
             out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.72892666) * c8);
-            let o80_gx = V::splat(tok, 0.72892666) * c8_gx;
-            let o80_gy = V::splat(tok, 0.72892666) * c8_gy;
-            let o80_gz = V::splat(tok, 0.0);
+            out.put(320, V::splat(tok, T::from_f64(0.7289266601748299)) * c8);
+            let o80_gx = V::splat(tok, T::from_f64(0.7289266601748299)) * c8_gx;
+            let o80_gy = V::splat(tok, T::from_f64(0.7289266601748299)) * c8_gy;
+            let o80_gz = V::splat(tok, T::from_f64(0.0));
             let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
             out.put(321, o80_gd.neg_mul_add(x, o80_gx));
             out.put(322, o80_gd.neg_mul_add(y, o80_gy));
             out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, -V::splat(tok, 0.74890095) * s9);
-            let o81_gx = -V::splat(tok, 0.74890095) * s9_gx;
-            let o81_gy = -V::splat(tok, 0.74890095) * s9_gy;
-            let o81_gz = V::splat(tok, 0.0);
+            out.put(324, -V::splat(tok, T::from_f64(0.7489009518531883)) * s9);
+            let o81_gx = -V::splat(tok, T::from_f64(0.7489009518531883)) * s9_gx;
+            let o81_gy = -V::splat(tok, T::from_f64(0.7489009518531883)) * s9_gy;
+            let o81_gz = V::splat(tok, T::from_f64(0.0));
             let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
             out.put(325, o81_gd.neg_mul_add(x, o81_gx));
             out.put(326, o81_gd.neg_mul_add(y, o81_gy));
@@ -9648,7 +5812,7 @@ pub(crate) mod batch {
             out.put(354, o88_gd.neg_mul_add(y, o88_gy));
             out.put(355, o88_gd.neg_mul_add(z, o88_gz));
             out.put(356, p9_1 * y);
-            let o89_gx = V::splat(tok, 0.0);
+            let o89_gx = V::splat(tok, T::from_f64(0.0));
             let o89_gy = p9_1;
             let o89_gz = p9_1_gz * y;
             let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
@@ -9656,8 +5820,8 @@ pub(crate) mod batch {
             out.put(358, o89_gd.neg_mul_add(y, o89_gy));
             out.put(359, o89_gd.neg_mul_add(z, o89_gz));
             out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
+            let o90_gx = V::splat(tok, T::from_f64(0.0));
+            let o90_gy = V::splat(tok, T::from_f64(0.0));
             let o90_gz = p9_0_gz;
             let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
             out.put(361, o90_gd.neg_mul_add(x, o90_gx));
@@ -9665,7 +5829,7 @@ pub(crate) mod batch {
             out.put(363, o90_gd.neg_mul_add(z, o90_gz));
             out.put(364, p9_1 * x);
             let o91_gx = p9_1;
-            let o91_gy = V::splat(tok, 0.0);
+            let o91_gy = V::splat(tok, T::from_f64(0.0));
             let o91_gz = p9_1_gz * x;
             let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
             out.put(365, o91_gd.neg_mul_add(x, o91_gx));
@@ -9727,18 +5891,18 @@ pub(crate) mod batch {
             out.put(393, o98_gd.neg_mul_add(x, o98_gx));
             out.put(394, o98_gd.neg_mul_add(y, o98_gy));
             out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, -V::splat(tok, 0.74890095) * c9);
-            let o99_gx = -V::splat(tok, 0.74890095) * c9_gx;
-            let o99_gy = -V::splat(tok, 0.74890095) * c9_gy;
-            let o99_gz = V::splat(tok, 0.0);
+            out.put(396, -V::splat(tok, T::from_f64(0.7489009518531883)) * c9);
+            let o99_gx = -V::splat(tok, T::from_f64(0.7489009518531883)) * c9_gx;
+            let o99_gy = -V::splat(tok, T::from_f64(0.7489009518531883)) * c9_gy;
+            let o99_gz = V::splat(tok, T::from_f64(0.0));
             let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
             out.put(397, o99_gd.neg_mul_add(x, o99_gx));
             out.put(398, o99_gd.neg_mul_add(y, o99_gy));
             out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-            out.put(400, V::splat(tok, 0.76739514) * s10);
-            let o100_gx = V::splat(tok, 0.76739514) * s10_gx;
-            let o100_gy = V::splat(tok, 0.76739514) * s10_gy;
-            let o100_gz = V::splat(tok, 0.0);
+            out.put(400, V::splat(tok, T::from_f64(0.76739511822199)) * s10);
+            let o100_gx = V::splat(tok, T::from_f64(0.76739511822199)) * s10_gx;
+            let o100_gy = V::splat(tok, T::from_f64(0.76739511822199)) * s10_gy;
+            let o100_gz = V::splat(tok, T::from_f64(0.0));
             let o100_gd = o100_gz.mul_add(z, o100_gx.mul_add(x, o100_gy * y));
             out.put(401, o100_gd.neg_mul_add(x, o100_gx));
             out.put(402, o100_gd.neg_mul_add(y, o100_gy));
@@ -9808,7 +5972,7 @@ pub(crate) mod batch {
             out.put(434, o108_gd.neg_mul_add(y, o108_gy));
             out.put(435, o108_gd.neg_mul_add(z, o108_gz));
             out.put(436, p10_1 * y);
-            let o109_gx = V::splat(tok, 0.0);
+            let o109_gx = V::splat(tok, T::from_f64(0.0));
             let o109_gy = p10_1;
             let o109_gz = p10_1_gz * y;
             let o109_gd = o109_gz.mul_add(z, o109_gx.mul_add(x, o109_gy * y));
@@ -9816,8 +5980,8 @@ pub(crate) mod batch {
             out.put(438, o109_gd.neg_mul_add(y, o109_gy));
             out.put(439, o109_gd.neg_mul_add(z, o109_gz));
             out.put(440, p10_0);
-            let o110_gx = V::splat(tok, 0.0);
-            let o110_gy = V::splat(tok, 0.0);
+            let o110_gx = V::splat(tok, T::from_f64(0.0));
+            let o110_gy = V::splat(tok, T::from_f64(0.0));
             let o110_gz = p10_0_gz;
             let o110_gd = o110_gz.mul_add(z, o110_gx.mul_add(x, o110_gy * y));
             out.put(441, o110_gd.neg_mul_add(x, o110_gx));
@@ -9825,7 +5989,7 @@ pub(crate) mod batch {
             out.put(443, o110_gd.neg_mul_add(z, o110_gz));
             out.put(444, p10_1 * x);
             let o111_gx = p10_1;
-            let o111_gy = V::splat(tok, 0.0);
+            let o111_gy = V::splat(tok, T::from_f64(0.0));
             let o111_gz = p10_1_gz * x;
             let o111_gd = o111_gz.mul_add(z, o111_gx.mul_add(x, o111_gy * y));
             out.put(445, o111_gd.neg_mul_add(x, o111_gx));
@@ -9895,1456 +6059,10 @@ pub(crate) mod batch {
             out.put(477, o119_gd.neg_mul_add(x, o119_gx));
             out.put(478, o119_gd.neg_mul_add(y, o119_gy));
             out.put(479, o119_gd.neg_mul_add(z, o119_gz));
-            out.put(480, V::splat(tok, 0.76739514) * c10);
-            let o120_gx = V::splat(tok, 0.76739514) * c10_gx;
-            let o120_gy = V::splat(tok, 0.76739514) * c10_gy;
-            let o120_gz = V::splat(tok, 0.0);
-            let o120_gd = o120_gz.mul_add(z, o120_gx.mul_add(x, o120_gy * y));
-            out.put(481, o120_gd.neg_mul_add(x, o120_gx));
-            out.put(482, o120_gd.neg_mul_add(y, o120_gy));
-            out.put(483, o120_gd.neg_mul_add(z, o120_gz));
-        }
-    }
-    impl Body<f64> for ShGradient10 {
-        const N: usize = 484;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let c2 = x.mul_add(x, -(y * y));
-            let c2_gx = x + x;
-            let c2_gy = -(y + y);
-            let s2 = x.mul_add(y, y * x);
-            let s2_gx = y + y;
-            let s2_gy = x + x;
-            let c3 = c2.mul_add(x, -(s2 * y));
-            let c3_gx = s2_gx.neg_mul_add(y, c2_gx.mul_add(x, c2));
-            let c3_gy = c2_gy.mul_add(x, -(s2_gy.mul_add(y, s2)));
-            let s3 = c2.mul_add(y, s2 * x);
-            let s3_gx = c2_gx.mul_add(y, s2_gx * x) + s2;
-            let s3_gy = s2_gy.mul_add(x, c2_gy.mul_add(y, c2));
-            let c4 = c3.mul_add(x, -(s3 * y));
-            let c4_gx = s3_gx.neg_mul_add(y, c3_gx.mul_add(x, c3));
-            let c4_gy = c3_gy.mul_add(x, -(s3_gy.mul_add(y, s3)));
-            let s4 = c3.mul_add(y, s3 * x);
-            let s4_gx = c3_gx.mul_add(y, s3_gx * x) + s3;
-            let s4_gy = s3_gy.mul_add(x, c3_gy.mul_add(y, c3));
-            let c5 = c4.mul_add(x, -(s4 * y));
-            let c5_gx = s4_gx.neg_mul_add(y, c4_gx.mul_add(x, c4));
-            let c5_gy = c4_gy.mul_add(x, -(s4_gy.mul_add(y, s4)));
-            let s5 = c4.mul_add(y, s4 * x);
-            let s5_gx = c4_gx.mul_add(y, s4_gx * x) + s4;
-            let s5_gy = s4_gy.mul_add(x, c4_gy.mul_add(y, c4));
-            let c6 = c5.mul_add(x, -(s5 * y));
-            let c6_gx = s5_gx.neg_mul_add(y, c5_gx.mul_add(x, c5));
-            let c6_gy = c5_gy.mul_add(x, -(s5_gy.mul_add(y, s5)));
-            let s6 = c5.mul_add(y, s5 * x);
-            let s6_gx = c5_gx.mul_add(y, s5_gx * x) + s5;
-            let s6_gy = s5_gy.mul_add(x, c5_gy.mul_add(y, c5));
-            let c7 = c6.mul_add(x, -(s6 * y));
-            let c7_gx = s6_gx.neg_mul_add(y, c6_gx.mul_add(x, c6));
-            let c7_gy = c6_gy.mul_add(x, -(s6_gy.mul_add(y, s6)));
-            let s7 = c6.mul_add(y, s6 * x);
-            let s7_gx = c6_gx.mul_add(y, s6_gx * x) + s6;
-            let s7_gy = s6_gy.mul_add(x, c6_gy.mul_add(y, c6));
-            let c8 = c7.mul_add(x, -(s7 * y));
-            let c8_gx = s7_gx.neg_mul_add(y, c7_gx.mul_add(x, c7));
-            let c8_gy = c7_gy.mul_add(x, -(s7_gy.mul_add(y, s7)));
-            let s8 = c7.mul_add(y, s7 * x);
-            let s8_gx = c7_gx.mul_add(y, s7_gx * x) + s7;
-            let s8_gy = s7_gy.mul_add(x, c7_gy.mul_add(y, c7));
-            let c9 = c8.mul_add(x, -(s8 * y));
-            let c9_gx = s8_gx.neg_mul_add(y, c8_gx.mul_add(x, c8));
-            let c9_gy = c8_gy.mul_add(x, -(s8_gy.mul_add(y, s8)));
-            let s9 = c8.mul_add(y, s8 * x);
-            let s9_gx = c8_gx.mul_add(y, s8_gx * x) + s8;
-            let s9_gy = s8_gy.mul_add(x, c8_gy.mul_add(y, c8));
-            let c10 = c9.mul_add(x, -(s9 * y));
-            let c10_gx = s9_gx.neg_mul_add(y, c9_gx.mul_add(x, c9));
-            let c10_gy = c9_gy.mul_add(x, -(s9_gy.mul_add(y, s9)));
-            let s10 = c9.mul_add(y, s9 * x);
-            let s10_gx = c9_gx.mul_add(y, s9_gx * x) + s9;
-            let s10_gy = s9_gy.mul_add(x, c9_gy.mul_add(y, c9));
-            let p1_0 = V::splat(tok, 0.4886025119029199) * z;
-            let p1_0_gz = V::splat(tok, 0.4886025119029199);
-            let p2_0 = (V::splat(tok, 1.9364916731037085) * z)
-                .mul_add(p1_0, -V::splat(tok, 0.31539156525252));
-            let p2_0_gz = V::splat(tok, 1.9364916731037085)
-                .mul_add(p1_0, V::splat(tok, 1.9364916731037085) * z * p1_0_gz);
-            let p3_0 = (z * p2_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0),
-                );
-            let p3_0_gz = (z.mul_add(p2_0_gz, p2_0))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p1_0_gz),
-                );
-            let p4_0 = (z * p3_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0),
-                );
-            let p4_0_gz = (z.mul_add(p3_0_gz, p3_0))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p2_0_gz),
-                );
-            let p5_0 = (z * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0),
-                );
-            let p5_0_gz = (z.mul_add(p4_0_gz, p4_0))
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p3_0_gz),
-                );
-            let p6_0 = (z * p5_0)
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0),
-                );
-            let p6_0_gz = (z.mul_add(p5_0_gz, p5_0))
-                .mul_add(
-                    V::splat(tok, 1.9930434571835662),
-                    -(V::splat(tok, 1.0015420209622192) * p4_0_gz),
-                );
-            let p7_0 = (z * p6_0)
-                .mul_add(
-                    V::splat(tok, 1.9948914348241344),
-                    -(V::splat(tok, 1.000927213921958) * p5_0),
-                );
-            let p7_0_gz = (z.mul_add(p6_0_gz, p6_0))
-                .mul_add(
-                    V::splat(tok, 1.9948914348241344),
-                    -(V::splat(tok, 1.000927213921958) * p5_0_gz),
-                );
-            let p8_0 = (z * p7_0)
-                .mul_add(
-                    V::splat(tok, 1.996089927833914),
-                    -(V::splat(tok, 1.0006007810695148) * p6_0),
-                );
-            let p8_0_gz = (z.mul_add(p7_0_gz, p7_0))
-                .mul_add(
-                    V::splat(tok, 1.996089927833914),
-                    -(V::splat(tok, 1.0006007810695148) * p6_0_gz),
-                );
-            let p9_0 = (z * p8_0)
-                .mul_add(
-                    V::splat(tok, 1.9969111950679366),
-                    -(V::splat(tok, 1.0004114379931337) * p7_0),
-                );
-            let p9_0_gz = (z.mul_add(p8_0_gz, p8_0))
-                .mul_add(
-                    V::splat(tok, 1.9969111950679366),
-                    -(V::splat(tok, 1.0004114379931337) * p7_0_gz),
-                );
-            let p10_0 = (z * p9_0)
-                .mul_add(
-                    V::splat(tok, 1.997498435543818),
-                    -(V::splat(tok, 1.0002940744071804) * p8_0),
-                );
-            let p10_0_gz = (z.mul_add(p9_0_gz, p9_0))
-                .mul_add(
-                    V::splat(tok, 1.997498435543818),
-                    -(V::splat(tok, 1.0002940744071804) * p8_0_gz),
-                );
-            let p2_1 = -V::splat(tok, 1.0925484305920792) * z;
-            let p2_1_gz = -V::splat(tok, 1.0925484305920792);
-            let p3_1 = (V::splat(tok, 2.091650066335189) * z)
-                .mul_add(p2_1, V::splat(tok, 0.4570457994644657));
-            let p3_1_gz = V::splat(tok, 2.091650066335189)
-                .mul_add(p2_1, V::splat(tok, 2.091650066335189) * z * p2_1_gz);
-            let p4_1 = (z * p3_1)
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1),
-                );
-            let p4_1_gz = (z.mul_add(p3_1_gz, p3_1))
-                .mul_add(
-                    V::splat(tok, 2.04939015319192),
-                    -(V::splat(tok, 0.9797958971132712) * p2_1_gz),
-                );
-            let p5_1 = (z * p4_1)
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1),
-                );
-            let p5_1_gz = (z.mul_add(p4_1_gz, p4_1))
-                .mul_add(
-                    V::splat(tok, 2.03100960115899),
-                    -(V::splat(tok, 0.9910312089651149) * p3_1_gz),
-                );
-            let p6_1 = (z * p5_1)
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1),
-                );
-            let p6_1_gz = (z.mul_add(p5_1_gz, p5_1))
-                .mul_add(
-                    V::splat(tok, 2.0213149892370277),
-                    -(V::splat(tok, 0.9952267030562386) * p4_1_gz),
-                );
-            let p7_1 = (z * p6_1)
-                .mul_add(
-                    V::splat(tok, 2.0155644370746373),
-                    -(V::splat(tok, 0.9971550440218321) * p5_1),
-                );
-            let p7_1_gz = (z.mul_add(p6_1_gz, p6_1))
-                .mul_add(
-                    V::splat(tok, 2.0155644370746373),
-                    -(V::splat(tok, 0.9971550440218321) * p5_1_gz),
-                );
-            let p8_1 = (z * p7_1)
-                .mul_add(
-                    V::splat(tok, 2.011869540407391),
-                    -(V::splat(tok, 0.9981668178901743) * p6_1),
-                );
-            let p8_1_gz = (z.mul_add(p7_1_gz, p7_1))
-                .mul_add(
-                    V::splat(tok, 2.011869540407391),
-                    -(V::splat(tok, 0.9981668178901743) * p6_1_gz),
-                );
-            let p9_1 = (z * p8_1)
-                .mul_add(
-                    V::splat(tok, 2.009353129741012),
-                    -(V::splat(tok, 0.998749217771909) * p7_1),
-                );
-            let p9_1_gz = (z.mul_add(p8_1_gz, p8_1))
-                .mul_add(
-                    V::splat(tok, 2.009353129741012),
-                    -(V::splat(tok, 0.998749217771909) * p7_1_gz),
-                );
-            let p10_1 = (z * p9_1)
-                .mul_add(
-                    V::splat(tok, 2.0075614636426526),
-                    -(V::splat(tok, 0.9991083368712845) * p8_1),
-                );
-            let p10_1_gz = (z.mul_add(p9_1_gz, p9_1))
-                .mul_add(
-                    V::splat(tok, 2.0075614636426526),
-                    -(V::splat(tok, 0.9991083368712845) * p8_1_gz),
-                );
-            let p3_2 = V::splat(tok, 1.4453057213202771) * z;
-            let p3_2_gz = V::splat(tok, 1.4453057213202771);
-            let p4_2 = (V::splat(tok, 2.29128784747792) * z)
-                .mul_add(p3_2, -V::splat(tok, 0.47308734787878));
-            let p4_2_gz = V::splat(tok, 2.29128784747792)
-                .mul_add(p3_2, V::splat(tok, 2.29128784747792) * z * p3_2_gz);
-            let p5_2 = (z * p4_2)
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2),
-                );
-            let p5_2_gz = (z.mul_add(p4_2_gz, p4_2))
-                .mul_add(
-                    V::splat(tok, 2.1712405933672376),
-                    -(V::splat(tok, 0.9476070829586857) * p3_2_gz),
-                );
-            let p6_2 = (z * p5_2)
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2),
-                );
-            let p6_2_gz = (z.mul_add(p5_2_gz, p5_2))
-                .mul_add(
-                    V::splat(tok, 2.1139418156609704),
-                    -(V::splat(tok, 0.9736101204623269) * p4_2_gz),
-                );
-            let p7_2 = (z * p6_2)
-                .mul_add(
-                    V::splat(tok, 2.0816659994661326),
-                    -(V::splat(tok, 0.9847319278346619) * p5_2),
-                );
-            let p7_2_gz = (z.mul_add(p6_2_gz, p6_2))
-                .mul_add(
-                    V::splat(tok, 2.0816659994661326),
-                    -(V::splat(tok, 0.9847319278346619) * p5_2_gz),
-                );
-            let p8_2 = (z * p7_2)
-                .mul_add(
-                    V::splat(tok, 2.0615528128088303),
-                    -(V::splat(tok, 0.9903379376602871) * p6_2),
-                );
-            let p8_2_gz = (z.mul_add(p7_2_gz, p7_2))
-                .mul_add(
-                    V::splat(tok, 2.0615528128088303),
-                    -(V::splat(tok, 0.9903379376602871) * p6_2_gz),
-                );
-            let p9_2 = (z * p8_2)
-                .mul_add(
-                    V::splat(tok, 2.048122358357819),
-                    -(V::splat(tok, 0.993485272670404) * p7_2),
-                );
-            let p9_2_gz = (z.mul_add(p8_2_gz, p8_2))
-                .mul_add(
-                    V::splat(tok, 2.048122358357819),
-                    -(V::splat(tok, 0.993485272670404) * p7_2_gz),
-                );
-            let p10_2 = (z * p9_2)
-                .mul_add(
-                    V::splat(tok, 2.038688303787511),
-                    -(V::splat(tok, 0.9953938032404118) * p8_2),
-                );
-            let p10_2_gz = (z.mul_add(p9_2_gz, p9_2))
-                .mul_add(
-                    V::splat(tok, 2.038688303787511),
-                    -(V::splat(tok, 0.9953938032404118) * p8_2_gz),
-                );
-            let p4_3 = -V::splat(tok, 1.7701307697799304) * z;
-            let p4_3_gz = -V::splat(tok, 1.7701307697799304);
-            let p5_3 = (V::splat(tok, 2.48746859276655) * z)
-                .mul_add(p4_3, V::splat(tok, 0.4892382994352504));
-            let p5_3_gz = V::splat(tok, 2.48746859276655)
-                .mul_add(p4_3, V::splat(tok, 2.48746859276655) * z * p4_3_gz);
-            let p6_3 = (z * p5_3)
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3),
-                );
-            let p6_3_gz = (z.mul_add(p5_3_gz, p5_3))
-                .mul_add(
-                    V::splat(tok, 2.3013683530231086),
-                    -(V::splat(tok, 0.9251848886516145) * p4_3_gz),
-                );
-            let p7_3 = (z * p6_3)
-                .mul_add(
-                    V::splat(tok, 2.207940216581962),
-                    -(V::splat(tok, 0.959403223600247) * p5_3),
-                );
-            let p7_3_gz = (z.mul_add(p6_3_gz, p6_3))
-                .mul_add(
-                    V::splat(tok, 2.207940216581962),
-                    -(V::splat(tok, 0.959403223600247) * p5_3_gz),
-                );
-            let p8_3 = (z * p7_3)
-                .mul_add(
-                    V::splat(tok, 2.15322168769582),
-                    -(V::splat(tok, 0.9752173865600178) * p6_3),
-                );
-            let p8_3_gz = (z.mul_add(p7_3_gz, p7_3))
-                .mul_add(
-                    V::splat(tok, 2.15322168769582),
-                    -(V::splat(tok, 0.9752173865600178) * p6_3_gz),
-                );
-            let p9_3 = (z * p8_3)
-                .mul_add(
-                    V::splat(tok, 2.1180441711898057),
-                    -(V::splat(tok, 0.9836628449792096) * p7_3),
-                );
-            let p9_3_gz = (z.mul_add(p8_3_gz, p8_3))
-                .mul_add(
-                    V::splat(tok, 2.1180441711898057),
-                    -(V::splat(tok, 0.9836628449792096) * p7_3_gz),
-                );
-            let p10_3 = (z * p9_3)
-                .mul_add(
-                    V::splat(tok, 2.0939473213563384),
-                    -(V::splat(tok, 0.9886230654859615) * p8_3),
-                );
-            let p10_3_gz = (z.mul_add(p9_3_gz, p9_3))
-                .mul_add(
-                    V::splat(tok, 2.0939473213563384),
-                    -(V::splat(tok, 0.9886230654859615) * p8_3_gz),
-                );
-            let p5_4 = V::splat(tok, 2.075662314881041) * z;
-            let p5_4_gz = V::splat(tok, 2.075662314881041);
-            let p6_4 = (V::splat(tok, 2.6739483914241875) * z)
-                .mul_add(p5_4, -V::splat(tok, 0.5045649007287242));
-            let p6_4_gz = V::splat(tok, 2.6739483914241875)
-                .mul_add(p5_4, V::splat(tok, 2.6739483914241875) * z * p5_4_gz);
-            let p7_4 = (z * p6_4)
-                .mul_add(
-                    V::splat(tok, 2.4308621740219887),
-                    -(V::splat(tok, 0.9090909090909091) * p5_4),
-                );
-            let p7_4_gz = (z.mul_add(p6_4_gz, p6_4))
-                .mul_add(
-                    V::splat(tok, 2.4308621740219887),
-                    -(V::splat(tok, 0.9090909090909091) * p5_4_gz),
-                );
-            let p8_4 = (z * p7_4)
-                .mul_add(
-                    V::splat(tok, 2.3048861143232218),
-                    -(V::splat(tok, 0.9481763873554654) * p6_4),
-                );
-            let p8_4_gz = (z.mul_add(p7_4_gz, p7_4))
-                .mul_add(
-                    V::splat(tok, 2.3048861143232218),
-                    -(V::splat(tok, 0.9481763873554654) * p6_4_gz),
-                );
-            let p9_4 = (z * p8_4)
-                .mul_add(
-                    V::splat(tok, 2.229177150706235),
-                    -(V::splat(tok, 0.9671528397231822) * p7_4),
-                );
-            let p9_4_gz = (z.mul_add(p8_4_gz, p8_4))
-                .mul_add(
-                    V::splat(tok, 2.229177150706235),
-                    -(V::splat(tok, 0.9671528397231822) * p7_4_gz),
-                );
-            let p10_4 = (z * p9_4)
-                .mul_add(
-                    V::splat(tok, 2.179449471770337),
-                    -(V::splat(tok, 0.9776923610938036) * p8_4),
-                );
-            let p10_4_gz = (z.mul_add(p9_4_gz, p9_4))
-                .mul_add(
-                    V::splat(tok, 2.179449471770337),
-                    -(V::splat(tok, 0.9776923610938036) * p8_4_gz),
-                );
-            let p6_5 = -V::splat(tok, 2.366619162231752) * z;
-            let p6_5_gz = -V::splat(tok, 2.366619162231752);
-            let p7_5 = (V::splat(tok, 2.850438562747845) * z)
-                .mul_add(p6_5, V::splat(tok, 0.5189155787202603));
-            let p7_5_gz = V::splat(tok, 2.850438562747845)
-                .mul_add(p6_5, V::splat(tok, 2.850438562747845) * z * p6_5_gz);
-            let p8_5 = (z * p7_5)
-                .mul_add(
-                    V::splat(tok, 2.557041559783794),
-                    -(V::splat(tok, 0.8970695222838924) * p6_5),
-                );
-            let p8_5_gz = (z.mul_add(p7_5_gz, p7_5))
-                .mul_add(
-                    V::splat(tok, 2.557041559783794),
-                    -(V::splat(tok, 0.8970695222838924) * p6_5_gz),
-                );
-            let p9_5 = (z * p8_5)
-                .mul_add(
-                    V::splat(tok, 2.401636346922061),
-                    -(V::splat(tok, 0.9392246042043709) * p7_5),
-                );
-            let p9_5_gz = (z.mul_add(p8_5_gz, p8_5))
-                .mul_add(
-                    V::splat(tok, 2.401636346922061),
-                    -(V::splat(tok, 0.9392246042043709) * p7_5_gz),
-                );
-            let p10_5 = (z * p9_5)
-                .mul_add(
-                    V::splat(tok, 2.3065125189341593),
-                    -(V::splat(tok, 0.9603920767980495) * p8_5),
-                );
-            let p10_5_gz = (z.mul_add(p9_5_gz, p9_5))
-                .mul_add(
-                    V::splat(tok, 2.3065125189341593),
-                    -(V::splat(tok, 0.9603920767980495) * p8_5_gz),
-                );
-            let p7_6 = V::splat(tok, 2.6459606618019) * z;
-            let p7_6_gz = V::splat(tok, 2.6459606618019);
-            let p8_6 = (V::splat(tok, 3.017804310611087) * z)
-                .mul_add(p7_6, -V::splat(tok, 0.5323327660595426));
-            let p8_6_gz = V::splat(tok, 3.017804310611087)
-                .mul_add(p7_6, V::splat(tok, 3.017804310611087) * z * p7_6_gz);
-            let p9_6 = (z * p8_6)
-                .mul_add(
-                    V::splat(tok, 2.679137506321349),
-                    -(V::splat(tok, 0.8877770824639191) * p7_6),
-                );
-            let p9_6_gz = (z.mul_add(p8_6_gz, p8_6))
-                .mul_add(
-                    V::splat(tok, 2.679137506321349),
-                    -(V::splat(tok, 0.8877770824639191) * p7_6_gz),
-                );
-            let p10_6 = (z * p9_6)
-                .mul_add(
-                    V::splat(tok, 2.496873044429772),
-                    -(V::splat(tok, 0.9319689782769532) * p8_6),
-                );
-            let p10_6_gz = (z.mul_add(p9_6_gz, p9_6))
-                .mul_add(
-                    V::splat(tok, 2.496873044429772),
-                    -(V::splat(tok, 0.9319689782769532) * p8_6_gz),
-                );
-            let p8_7 = -V::splat(tok, 2.9157066406993195) * z;
-            let p8_7_gz = -V::splat(tok, 2.9157066406993195);
-            let p9_7 = (V::splat(tok, 3.1770662567847086) * z)
-                .mul_add(p8_7, V::splat(tok, 0.5449054813440531));
-            let p9_7_gz = V::splat(tok, 3.1770662567847086)
-                .mul_add(p8_7, V::splat(tok, 3.1770662567847086) * z * p8_7_gz);
-            let p10_7 = (z * p9_7)
-                .mul_add(
-                    V::splat(tok, 2.7970572771691153),
-                    -(V::splat(tok, 0.8803899733585745) * p8_7),
-                );
-            let p10_7_gz = (z.mul_add(p9_7_gz, p9_7))
-                .mul_add(
-                    V::splat(tok, 2.7970572771691153),
-                    -(V::splat(tok, 0.8803899733585745) * p8_7_gz),
-                );
-            let p9_8 = V::splat(tok, 3.1773176489546975) * z;
-            let p9_8_gz = V::splat(tok, 3.1773176489546975);
-            let p10_8 = (V::splat(tok, 3.3291640592396963) * z)
-                .mul_add(p9_8, -V::splat(tok, 0.5567269327204184));
-            let p10_8_gz = V::splat(tok, 3.3291640592396963)
-                .mul_add(p9_8, V::splat(tok, 3.3291640592396963) * z * p9_8_gz);
-            let p10_9 = -V::splat(tok, 3.4318952998917145) * z;
-            let p10_9_gz = -V::splat(tok, 3.4318952998917145);
-            out.put(0, V::splat(tok, 0.28209479177387814));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, -V::splat(tok, 0.4886025119029199) * y);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = -V::splat(tok, 0.4886025119029199);
-            let o1_gz = V::splat(tok, 0.0);
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, p1_0);
-            let o2_gx = V::splat(tok, 0.0);
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = p1_0_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, -V::splat(tok, 0.4886025119029199) * x);
-            let o3_gx = -V::splat(tok, 0.4886025119029199);
-            let o3_gy = V::splat(tok, 0.0);
-            let o3_gz = V::splat(tok, 0.0);
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, V::splat(tok, 0.5462742152960396) * s2);
-            let o4_gx = V::splat(tok, 0.5462742152960396) * s2_gx;
-            let o4_gy = V::splat(tok, 0.5462742152960396) * s2_gy;
-            let o4_gz = V::splat(tok, 0.0);
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, p2_1 * y);
-            let o5_gx = V::splat(tok, 0.0);
-            let o5_gy = p2_1;
-            let o5_gz = p2_1_gz * y;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, p2_0);
-            let o6_gx = V::splat(tok, 0.0);
-            let o6_gy = V::splat(tok, 0.0);
-            let o6_gz = p2_0_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p2_1 * x);
-            let o7_gx = p2_1;
-            let o7_gy = V::splat(tok, 0.0);
-            let o7_gz = p2_1_gz * x;
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, V::splat(tok, 0.5462742152960396) * c2);
-            let o8_gx = V::splat(tok, 0.5462742152960396) * c2_gx;
-            let o8_gy = V::splat(tok, 0.5462742152960396) * c2_gy;
-            let o8_gz = V::splat(tok, 0.0);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, -V::splat(tok, 0.5900435899266435) * s3);
-            let o9_gx = -V::splat(tok, 0.5900435899266435) * s3_gx;
-            let o9_gy = -V::splat(tok, 0.5900435899266435) * s3_gy;
-            let o9_gz = V::splat(tok, 0.0);
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, p3_2 * s2);
-            let o10_gx = p3_2 * s2_gx;
-            let o10_gy = p3_2 * s2_gy;
-            let o10_gz = p3_2_gz * s2;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p3_1 * y);
-            let o11_gx = V::splat(tok, 0.0);
-            let o11_gy = p3_1;
-            let o11_gz = p3_1_gz * y;
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p3_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p3_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p3_1 * x);
-            let o13_gx = p3_1;
-            let o13_gy = V::splat(tok, 0.0);
-            let o13_gz = p3_1_gz * x;
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, p3_2 * c2);
-            let o14_gx = p3_2 * c2_gx;
-            let o14_gy = p3_2 * c2_gy;
-            let o14_gz = p3_2_gz * c2;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, -V::splat(tok, 0.5900435899266435) * c3);
-            let o15_gx = -V::splat(tok, 0.5900435899266435) * c3_gx;
-            let o15_gy = -V::splat(tok, 0.5900435899266435) * c3_gy;
-            let o15_gz = V::splat(tok, 0.0);
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, V::splat(tok, 0.6258357354491761) * s4);
-            let o16_gx = V::splat(tok, 0.6258357354491761) * s4_gx;
-            let o16_gy = V::splat(tok, 0.6258357354491761) * s4_gy;
-            let o16_gz = V::splat(tok, 0.0);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p4_3 * s3);
-            let o17_gx = p4_3 * s3_gx;
-            let o17_gy = p4_3 * s3_gy;
-            let o17_gz = p4_3_gz * s3;
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p4_2 * s2);
-            let o18_gx = p4_2 * s2_gx;
-            let o18_gy = p4_2 * s2_gy;
-            let o18_gz = p4_2_gz * s2;
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p4_1 * y);
-            let o19_gx = V::splat(tok, 0.0);
-            let o19_gy = p4_1;
-            let o19_gz = p4_1_gz * y;
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, p4_0);
-            let o20_gx = V::splat(tok, 0.0);
-            let o20_gy = V::splat(tok, 0.0);
-            let o20_gz = p4_0_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, p4_1 * x);
-            let o21_gx = p4_1;
-            let o21_gy = V::splat(tok, 0.0);
-            let o21_gz = p4_1_gz * x;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p4_2 * c2);
-            let o22_gx = p4_2 * c2_gx;
-            let o22_gy = p4_2 * c2_gy;
-            let o22_gz = p4_2_gz * c2;
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p4_3 * c3);
-            let o23_gx = p4_3 * c3_gx;
-            let o23_gy = p4_3 * c3_gy;
-            let o23_gz = p4_3_gz * c3;
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, V::splat(tok, 0.6258357354491761) * c4);
-            let o24_gx = V::splat(tok, 0.6258357354491761) * c4_gx;
-            let o24_gy = V::splat(tok, 0.6258357354491761) * c4_gy;
-            let o24_gz = V::splat(tok, 0.0);
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, -V::splat(tok, 0.6563820568401701) * s5);
-            let o25_gx = -V::splat(tok, 0.6563820568401701) * s5_gx;
-            let o25_gy = -V::splat(tok, 0.6563820568401701) * s5_gy;
-            let o25_gz = V::splat(tok, 0.0);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p5_4 * s4);
-            let o26_gx = p5_4 * s4_gx;
-            let o26_gy = p5_4 * s4_gy;
-            let o26_gz = p5_4_gz * s4;
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, p5_3 * s3);
-            let o27_gx = p5_3 * s3_gx;
-            let o27_gy = p5_3 * s3_gy;
-            let o27_gz = p5_3_gz * s3;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, p5_2 * s2);
-            let o28_gx = p5_2 * s2_gx;
-            let o28_gy = p5_2 * s2_gy;
-            let o28_gz = p5_2_gz * s2;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p5_1 * y);
-            let o29_gx = V::splat(tok, 0.0);
-            let o29_gy = p5_1;
-            let o29_gz = p5_1_gz * y;
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p5_0);
-            let o30_gx = V::splat(tok, 0.0);
-            let o30_gy = V::splat(tok, 0.0);
-            let o30_gz = p5_0_gz;
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p5_1 * x);
-            let o31_gx = p5_1;
-            let o31_gy = V::splat(tok, 0.0);
-            let o31_gz = p5_1_gz * x;
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p5_2 * c2);
-            let o32_gx = p5_2 * c2_gx;
-            let o32_gy = p5_2 * c2_gy;
-            let o32_gz = p5_2_gz * c2;
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p5_3 * c3);
-            let o33_gx = p5_3 * c3_gx;
-            let o33_gy = p5_3 * c3_gy;
-            let o33_gz = p5_3_gz * c3;
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p5_4 * c4);
-            let o34_gx = p5_4 * c4_gx;
-            let o34_gy = p5_4 * c4_gy;
-            let o34_gz = p5_4_gz * c4;
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, -V::splat(tok, 0.6563820568401701) * c5);
-            let o35_gx = -V::splat(tok, 0.6563820568401701) * c5_gx;
-            let o35_gy = -V::splat(tok, 0.6563820568401701) * c5_gy;
-            let o35_gz = V::splat(tok, 0.0);
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 0.6831841051919143) * s6);
-            let o36_gx = V::splat(tok, 0.6831841051919143) * s6_gx;
-            let o36_gy = V::splat(tok, 0.6831841051919143) * s6_gy;
-            let o36_gz = V::splat(tok, 0.0);
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p6_5 * s5);
-            let o37_gx = p6_5 * s5_gx;
-            let o37_gy = p6_5 * s5_gy;
-            let o37_gz = p6_5_gz * s5;
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p6_4 * s4);
-            let o38_gx = p6_4 * s4_gx;
-            let o38_gy = p6_4 * s4_gy;
-            let o38_gz = p6_4_gz * s4;
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p6_3 * s3);
-            let o39_gx = p6_3 * s3_gx;
-            let o39_gy = p6_3 * s3_gy;
-            let o39_gz = p6_3_gz * s3;
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p6_2 * s2);
-            let o40_gx = p6_2 * s2_gx;
-            let o40_gy = p6_2 * s2_gy;
-            let o40_gz = p6_2_gz * s2;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p6_1 * y);
-            let o41_gx = V::splat(tok, 0.0);
-            let o41_gy = p6_1;
-            let o41_gz = p6_1_gz * y;
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p6_0);
-            let o42_gx = V::splat(tok, 0.0);
-            let o42_gy = V::splat(tok, 0.0);
-            let o42_gz = p6_0_gz;
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p6_1 * x);
-            let o43_gx = p6_1;
-            let o43_gy = V::splat(tok, 0.0);
-            let o43_gz = p6_1_gz * x;
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, p6_2 * c2);
-            let o44_gx = p6_2 * c2_gx;
-            let o44_gy = p6_2 * c2_gy;
-            let o44_gz = p6_2_gz * c2;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, p6_3 * c3);
-            let o45_gx = p6_3 * c3_gx;
-            let o45_gy = p6_3 * c3_gy;
-            let o45_gz = p6_3_gz * c3;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p6_4 * c4);
-            let o46_gx = p6_4 * c4_gx;
-            let o46_gy = p6_4 * c4_gy;
-            let o46_gz = p6_4_gz * c4;
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p6_5 * c5);
-            let o47_gx = p6_5 * c5_gx;
-            let o47_gy = p6_5 * c5_gy;
-            let o47_gz = p6_5_gz * c5;
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, V::splat(tok, 0.6831841051919143) * c6);
-            let o48_gx = V::splat(tok, 0.6831841051919143) * c6_gx;
-            let o48_gy = V::splat(tok, 0.6831841051919143) * c6_gy;
-            let o48_gz = V::splat(tok, 0.0);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, -V::splat(tok, 0.7071627325245962) * s7);
-            let o49_gx = -V::splat(tok, 0.7071627325245962) * s7_gx;
-            let o49_gy = -V::splat(tok, 0.7071627325245962) * s7_gy;
-            let o49_gz = V::splat(tok, 0.0);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p7_6 * s6);
-            let o50_gx = p7_6 * s6_gx;
-            let o50_gy = p7_6 * s6_gy;
-            let o50_gz = p7_6_gz * s6;
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p7_5 * s5);
-            let o51_gx = p7_5 * s5_gx;
-            let o51_gy = p7_5 * s5_gy;
-            let o51_gz = p7_5_gz * s5;
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p7_4 * s4);
-            let o52_gx = p7_4 * s4_gx;
-            let o52_gy = p7_4 * s4_gy;
-            let o52_gz = p7_4_gz * s4;
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p7_3 * s3);
-            let o53_gx = p7_3 * s3_gx;
-            let o53_gy = p7_3 * s3_gy;
-            let o53_gz = p7_3_gz * s3;
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, p7_2 * s2);
-            let o54_gx = p7_2 * s2_gx;
-            let o54_gy = p7_2 * s2_gy;
-            let o54_gz = p7_2_gz * s2;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, p7_1 * y);
-            let o55_gx = V::splat(tok, 0.0);
-            let o55_gy = p7_1;
-            let o55_gz = p7_1_gz * y;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p7_0);
-            let o56_gx = V::splat(tok, 0.0);
-            let o56_gy = V::splat(tok, 0.0);
-            let o56_gz = p7_0_gz;
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p7_1 * x);
-            let o57_gx = p7_1;
-            let o57_gy = V::splat(tok, 0.0);
-            let o57_gz = p7_1_gz * x;
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p7_2 * c2);
-            let o58_gx = p7_2 * c2_gx;
-            let o58_gy = p7_2 * c2_gy;
-            let o58_gz = p7_2_gz * c2;
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p7_3 * c3);
-            let o59_gx = p7_3 * c3_gx;
-            let o59_gy = p7_3 * c3_gy;
-            let o59_gz = p7_3_gz * c3;
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p7_4 * c4);
-            let o60_gx = p7_4 * c4_gx;
-            let o60_gy = p7_4 * c4_gy;
-            let o60_gz = p7_4_gz * c4;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p7_5 * c5);
-            let o61_gx = p7_5 * c5_gx;
-            let o61_gy = p7_5 * c5_gy;
-            let o61_gz = p7_5_gz * c5;
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p7_6 * c6);
-            let o62_gx = p7_6 * c6_gx;
-            let o62_gy = p7_6 * c6_gy;
-            let o62_gz = p7_6_gz * c6;
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, -V::splat(tok, 0.7071627325245962) * c7);
-            let o63_gx = -V::splat(tok, 0.7071627325245962) * c7_gx;
-            let o63_gy = -V::splat(tok, 0.7071627325245962) * c7_gy;
-            let o63_gz = V::splat(tok, 0.0);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, V::splat(tok, 0.7289266601748299) * s8);
-            let o64_gx = V::splat(tok, 0.7289266601748299) * s8_gx;
-            let o64_gy = V::splat(tok, 0.7289266601748299) * s8_gy;
-            let o64_gz = V::splat(tok, 0.0);
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, p8_7 * s7);
-            let o65_gx = p8_7 * s7_gx;
-            let o65_gy = p8_7 * s7_gy;
-            let o65_gz = p8_7_gz * s7;
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-            out.put(264, p8_6 * s6);
-            let o66_gx = p8_6 * s6_gx;
-            let o66_gy = p8_6 * s6_gy;
-            let o66_gz = p8_6_gz * s6;
-            let o66_gd = o66_gz.mul_add(z, o66_gx.mul_add(x, o66_gy * y));
-            out.put(265, o66_gd.neg_mul_add(x, o66_gx));
-            out.put(266, o66_gd.neg_mul_add(y, o66_gy));
-            out.put(267, o66_gd.neg_mul_add(z, o66_gz));
-            out.put(268, p8_5 * s5);
-            let o67_gx = p8_5 * s5_gx;
-            let o67_gy = p8_5 * s5_gy;
-            let o67_gz = p8_5_gz * s5;
-            let o67_gd = o67_gz.mul_add(z, o67_gx.mul_add(x, o67_gy * y));
-            out.put(269, o67_gd.neg_mul_add(x, o67_gx));
-            out.put(270, o67_gd.neg_mul_add(y, o67_gy));
-            out.put(271, o67_gd.neg_mul_add(z, o67_gz));
-            out.put(272, p8_4 * s4);
-            let o68_gx = p8_4 * s4_gx;
-            let o68_gy = p8_4 * s4_gy;
-            let o68_gz = p8_4_gz * s4;
-            let o68_gd = o68_gz.mul_add(z, o68_gx.mul_add(x, o68_gy * y));
-            out.put(273, o68_gd.neg_mul_add(x, o68_gx));
-            out.put(274, o68_gd.neg_mul_add(y, o68_gy));
-            out.put(275, o68_gd.neg_mul_add(z, o68_gz));
-            out.put(276, p8_3 * s3);
-            let o69_gx = p8_3 * s3_gx;
-            let o69_gy = p8_3 * s3_gy;
-            let o69_gz = p8_3_gz * s3;
-            let o69_gd = o69_gz.mul_add(z, o69_gx.mul_add(x, o69_gy * y));
-            out.put(277, o69_gd.neg_mul_add(x, o69_gx));
-            out.put(278, o69_gd.neg_mul_add(y, o69_gy));
-            out.put(279, o69_gd.neg_mul_add(z, o69_gz));
-            out.put(280, p8_2 * s2);
-            let o70_gx = p8_2 * s2_gx;
-            let o70_gy = p8_2 * s2_gy;
-            let o70_gz = p8_2_gz * s2;
-            let o70_gd = o70_gz.mul_add(z, o70_gx.mul_add(x, o70_gy * y));
-            out.put(281, o70_gd.neg_mul_add(x, o70_gx));
-            out.put(282, o70_gd.neg_mul_add(y, o70_gy));
-            out.put(283, o70_gd.neg_mul_add(z, o70_gz));
-            out.put(284, p8_1 * y);
-            let o71_gx = V::splat(tok, 0.0);
-            let o71_gy = p8_1;
-            let o71_gz = p8_1_gz * y;
-            let o71_gd = o71_gz.mul_add(z, o71_gx.mul_add(x, o71_gy * y));
-            out.put(285, o71_gd.neg_mul_add(x, o71_gx));
-            out.put(286, o71_gd.neg_mul_add(y, o71_gy));
-            out.put(287, o71_gd.neg_mul_add(z, o71_gz));
-            out.put(288, p8_0);
-            let o72_gx = V::splat(tok, 0.0);
-            let o72_gy = V::splat(tok, 0.0);
-            let o72_gz = p8_0_gz;
-            let o72_gd = o72_gz.mul_add(z, o72_gx.mul_add(x, o72_gy * y));
-            out.put(289, o72_gd.neg_mul_add(x, o72_gx));
-            out.put(290, o72_gd.neg_mul_add(y, o72_gy));
-            out.put(291, o72_gd.neg_mul_add(z, o72_gz));
-            out.put(292, p8_1 * x);
-            let o73_gx = p8_1;
-            let o73_gy = V::splat(tok, 0.0);
-            let o73_gz = p8_1_gz * x;
-            let o73_gd = o73_gz.mul_add(z, o73_gx.mul_add(x, o73_gy * y));
-            out.put(293, o73_gd.neg_mul_add(x, o73_gx));
-            out.put(294, o73_gd.neg_mul_add(y, o73_gy));
-            out.put(295, o73_gd.neg_mul_add(z, o73_gz));
-            out.put(296, p8_2 * c2);
-            let o74_gx = p8_2 * c2_gx;
-            let o74_gy = p8_2 * c2_gy;
-            let o74_gz = p8_2_gz * c2;
-            let o74_gd = o74_gz.mul_add(z, o74_gx.mul_add(x, o74_gy * y));
-            out.put(297, o74_gd.neg_mul_add(x, o74_gx));
-            out.put(298, o74_gd.neg_mul_add(y, o74_gy));
-            out.put(299, o74_gd.neg_mul_add(z, o74_gz));
-            out.put(300, p8_3 * c3);
-            let o75_gx = p8_3 * c3_gx;
-            let o75_gy = p8_3 * c3_gy;
-            let o75_gz = p8_3_gz * c3;
-            let o75_gd = o75_gz.mul_add(z, o75_gx.mul_add(x, o75_gy * y));
-            out.put(301, o75_gd.neg_mul_add(x, o75_gx));
-            out.put(302, o75_gd.neg_mul_add(y, o75_gy));
-            out.put(303, o75_gd.neg_mul_add(z, o75_gz));
-            out.put(304, p8_4 * c4);
-            let o76_gx = p8_4 * c4_gx;
-            let o76_gy = p8_4 * c4_gy;
-            let o76_gz = p8_4_gz * c4;
-            let o76_gd = o76_gz.mul_add(z, o76_gx.mul_add(x, o76_gy * y));
-            out.put(305, o76_gd.neg_mul_add(x, o76_gx));
-            out.put(306, o76_gd.neg_mul_add(y, o76_gy));
-            out.put(307, o76_gd.neg_mul_add(z, o76_gz));
-            out.put(308, p8_5 * c5);
-            let o77_gx = p8_5 * c5_gx;
-            let o77_gy = p8_5 * c5_gy;
-            let o77_gz = p8_5_gz * c5;
-            let o77_gd = o77_gz.mul_add(z, o77_gx.mul_add(x, o77_gy * y));
-            out.put(309, o77_gd.neg_mul_add(x, o77_gx));
-            out.put(310, o77_gd.neg_mul_add(y, o77_gy));
-            out.put(311, o77_gd.neg_mul_add(z, o77_gz));
-            out.put(312, p8_6 * c6);
-            let o78_gx = p8_6 * c6_gx;
-            let o78_gy = p8_6 * c6_gy;
-            let o78_gz = p8_6_gz * c6;
-            let o78_gd = o78_gz.mul_add(z, o78_gx.mul_add(x, o78_gy * y));
-            out.put(313, o78_gd.neg_mul_add(x, o78_gx));
-            out.put(314, o78_gd.neg_mul_add(y, o78_gy));
-            out.put(315, o78_gd.neg_mul_add(z, o78_gz));
-            out.put(316, p8_7 * c7);
-            let o79_gx = p8_7 * c7_gx;
-            let o79_gy = p8_7 * c7_gy;
-            let o79_gz = p8_7_gz * c7;
-            let o79_gd = o79_gz.mul_add(z, o79_gx.mul_add(x, o79_gy * y));
-            out.put(317, o79_gd.neg_mul_add(x, o79_gx));
-            out.put(318, o79_gd.neg_mul_add(y, o79_gy));
-            out.put(319, o79_gd.neg_mul_add(z, o79_gz));
-            out.put(320, V::splat(tok, 0.7289266601748299) * c8);
-            let o80_gx = V::splat(tok, 0.7289266601748299) * c8_gx;
-            let o80_gy = V::splat(tok, 0.7289266601748299) * c8_gy;
-            let o80_gz = V::splat(tok, 0.0);
-            let o80_gd = o80_gz.mul_add(z, o80_gx.mul_add(x, o80_gy * y));
-            out.put(321, o80_gd.neg_mul_add(x, o80_gx));
-            out.put(322, o80_gd.neg_mul_add(y, o80_gy));
-            out.put(323, o80_gd.neg_mul_add(z, o80_gz));
-            out.put(324, -V::splat(tok, 0.7489009518531883) * s9);
-            let o81_gx = -V::splat(tok, 0.7489009518531883) * s9_gx;
-            let o81_gy = -V::splat(tok, 0.7489009518531883) * s9_gy;
-            let o81_gz = V::splat(tok, 0.0);
-            let o81_gd = o81_gz.mul_add(z, o81_gx.mul_add(x, o81_gy * y));
-            out.put(325, o81_gd.neg_mul_add(x, o81_gx));
-            out.put(326, o81_gd.neg_mul_add(y, o81_gy));
-            out.put(327, o81_gd.neg_mul_add(z, o81_gz));
-            out.put(328, p9_8 * s8);
-            let o82_gx = p9_8 * s8_gx;
-            let o82_gy = p9_8 * s8_gy;
-            let o82_gz = p9_8_gz * s8;
-            let o82_gd = o82_gz.mul_add(z, o82_gx.mul_add(x, o82_gy * y));
-            out.put(329, o82_gd.neg_mul_add(x, o82_gx));
-            out.put(330, o82_gd.neg_mul_add(y, o82_gy));
-            out.put(331, o82_gd.neg_mul_add(z, o82_gz));
-            out.put(332, p9_7 * s7);
-            let o83_gx = p9_7 * s7_gx;
-            let o83_gy = p9_7 * s7_gy;
-            let o83_gz = p9_7_gz * s7;
-            let o83_gd = o83_gz.mul_add(z, o83_gx.mul_add(x, o83_gy * y));
-            out.put(333, o83_gd.neg_mul_add(x, o83_gx));
-            out.put(334, o83_gd.neg_mul_add(y, o83_gy));
-            out.put(335, o83_gd.neg_mul_add(z, o83_gz));
-            out.put(336, p9_6 * s6);
-            let o84_gx = p9_6 * s6_gx;
-            let o84_gy = p9_6 * s6_gy;
-            let o84_gz = p9_6_gz * s6;
-            let o84_gd = o84_gz.mul_add(z, o84_gx.mul_add(x, o84_gy * y));
-            out.put(337, o84_gd.neg_mul_add(x, o84_gx));
-            out.put(338, o84_gd.neg_mul_add(y, o84_gy));
-            out.put(339, o84_gd.neg_mul_add(z, o84_gz));
-            out.put(340, p9_5 * s5);
-            let o85_gx = p9_5 * s5_gx;
-            let o85_gy = p9_5 * s5_gy;
-            let o85_gz = p9_5_gz * s5;
-            let o85_gd = o85_gz.mul_add(z, o85_gx.mul_add(x, o85_gy * y));
-            out.put(341, o85_gd.neg_mul_add(x, o85_gx));
-            out.put(342, o85_gd.neg_mul_add(y, o85_gy));
-            out.put(343, o85_gd.neg_mul_add(z, o85_gz));
-            out.put(344, p9_4 * s4);
-            let o86_gx = p9_4 * s4_gx;
-            let o86_gy = p9_4 * s4_gy;
-            let o86_gz = p9_4_gz * s4;
-            let o86_gd = o86_gz.mul_add(z, o86_gx.mul_add(x, o86_gy * y));
-            out.put(345, o86_gd.neg_mul_add(x, o86_gx));
-            out.put(346, o86_gd.neg_mul_add(y, o86_gy));
-            out.put(347, o86_gd.neg_mul_add(z, o86_gz));
-            out.put(348, p9_3 * s3);
-            let o87_gx = p9_3 * s3_gx;
-            let o87_gy = p9_3 * s3_gy;
-            let o87_gz = p9_3_gz * s3;
-            let o87_gd = o87_gz.mul_add(z, o87_gx.mul_add(x, o87_gy * y));
-            out.put(349, o87_gd.neg_mul_add(x, o87_gx));
-            out.put(350, o87_gd.neg_mul_add(y, o87_gy));
-            out.put(351, o87_gd.neg_mul_add(z, o87_gz));
-            out.put(352, p9_2 * s2);
-            let o88_gx = p9_2 * s2_gx;
-            let o88_gy = p9_2 * s2_gy;
-            let o88_gz = p9_2_gz * s2;
-            let o88_gd = o88_gz.mul_add(z, o88_gx.mul_add(x, o88_gy * y));
-            out.put(353, o88_gd.neg_mul_add(x, o88_gx));
-            out.put(354, o88_gd.neg_mul_add(y, o88_gy));
-            out.put(355, o88_gd.neg_mul_add(z, o88_gz));
-            out.put(356, p9_1 * y);
-            let o89_gx = V::splat(tok, 0.0);
-            let o89_gy = p9_1;
-            let o89_gz = p9_1_gz * y;
-            let o89_gd = o89_gz.mul_add(z, o89_gx.mul_add(x, o89_gy * y));
-            out.put(357, o89_gd.neg_mul_add(x, o89_gx));
-            out.put(358, o89_gd.neg_mul_add(y, o89_gy));
-            out.put(359, o89_gd.neg_mul_add(z, o89_gz));
-            out.put(360, p9_0);
-            let o90_gx = V::splat(tok, 0.0);
-            let o90_gy = V::splat(tok, 0.0);
-            let o90_gz = p9_0_gz;
-            let o90_gd = o90_gz.mul_add(z, o90_gx.mul_add(x, o90_gy * y));
-            out.put(361, o90_gd.neg_mul_add(x, o90_gx));
-            out.put(362, o90_gd.neg_mul_add(y, o90_gy));
-            out.put(363, o90_gd.neg_mul_add(z, o90_gz));
-            out.put(364, p9_1 * x);
-            let o91_gx = p9_1;
-            let o91_gy = V::splat(tok, 0.0);
-            let o91_gz = p9_1_gz * x;
-            let o91_gd = o91_gz.mul_add(z, o91_gx.mul_add(x, o91_gy * y));
-            out.put(365, o91_gd.neg_mul_add(x, o91_gx));
-            out.put(366, o91_gd.neg_mul_add(y, o91_gy));
-            out.put(367, o91_gd.neg_mul_add(z, o91_gz));
-            out.put(368, p9_2 * c2);
-            let o92_gx = p9_2 * c2_gx;
-            let o92_gy = p9_2 * c2_gy;
-            let o92_gz = p9_2_gz * c2;
-            let o92_gd = o92_gz.mul_add(z, o92_gx.mul_add(x, o92_gy * y));
-            out.put(369, o92_gd.neg_mul_add(x, o92_gx));
-            out.put(370, o92_gd.neg_mul_add(y, o92_gy));
-            out.put(371, o92_gd.neg_mul_add(z, o92_gz));
-            out.put(372, p9_3 * c3);
-            let o93_gx = p9_3 * c3_gx;
-            let o93_gy = p9_3 * c3_gy;
-            let o93_gz = p9_3_gz * c3;
-            let o93_gd = o93_gz.mul_add(z, o93_gx.mul_add(x, o93_gy * y));
-            out.put(373, o93_gd.neg_mul_add(x, o93_gx));
-            out.put(374, o93_gd.neg_mul_add(y, o93_gy));
-            out.put(375, o93_gd.neg_mul_add(z, o93_gz));
-            out.put(376, p9_4 * c4);
-            let o94_gx = p9_4 * c4_gx;
-            let o94_gy = p9_4 * c4_gy;
-            let o94_gz = p9_4_gz * c4;
-            let o94_gd = o94_gz.mul_add(z, o94_gx.mul_add(x, o94_gy * y));
-            out.put(377, o94_gd.neg_mul_add(x, o94_gx));
-            out.put(378, o94_gd.neg_mul_add(y, o94_gy));
-            out.put(379, o94_gd.neg_mul_add(z, o94_gz));
-            out.put(380, p9_5 * c5);
-            let o95_gx = p9_5 * c5_gx;
-            let o95_gy = p9_5 * c5_gy;
-            let o95_gz = p9_5_gz * c5;
-            let o95_gd = o95_gz.mul_add(z, o95_gx.mul_add(x, o95_gy * y));
-            out.put(381, o95_gd.neg_mul_add(x, o95_gx));
-            out.put(382, o95_gd.neg_mul_add(y, o95_gy));
-            out.put(383, o95_gd.neg_mul_add(z, o95_gz));
-            out.put(384, p9_6 * c6);
-            let o96_gx = p9_6 * c6_gx;
-            let o96_gy = p9_6 * c6_gy;
-            let o96_gz = p9_6_gz * c6;
-            let o96_gd = o96_gz.mul_add(z, o96_gx.mul_add(x, o96_gy * y));
-            out.put(385, o96_gd.neg_mul_add(x, o96_gx));
-            out.put(386, o96_gd.neg_mul_add(y, o96_gy));
-            out.put(387, o96_gd.neg_mul_add(z, o96_gz));
-            out.put(388, p9_7 * c7);
-            let o97_gx = p9_7 * c7_gx;
-            let o97_gy = p9_7 * c7_gy;
-            let o97_gz = p9_7_gz * c7;
-            let o97_gd = o97_gz.mul_add(z, o97_gx.mul_add(x, o97_gy * y));
-            out.put(389, o97_gd.neg_mul_add(x, o97_gx));
-            out.put(390, o97_gd.neg_mul_add(y, o97_gy));
-            out.put(391, o97_gd.neg_mul_add(z, o97_gz));
-            out.put(392, p9_8 * c8);
-            let o98_gx = p9_8 * c8_gx;
-            let o98_gy = p9_8 * c8_gy;
-            let o98_gz = p9_8_gz * c8;
-            let o98_gd = o98_gz.mul_add(z, o98_gx.mul_add(x, o98_gy * y));
-            out.put(393, o98_gd.neg_mul_add(x, o98_gx));
-            out.put(394, o98_gd.neg_mul_add(y, o98_gy));
-            out.put(395, o98_gd.neg_mul_add(z, o98_gz));
-            out.put(396, -V::splat(tok, 0.7489009518531883) * c9);
-            let o99_gx = -V::splat(tok, 0.7489009518531883) * c9_gx;
-            let o99_gy = -V::splat(tok, 0.7489009518531883) * c9_gy;
-            let o99_gz = V::splat(tok, 0.0);
-            let o99_gd = o99_gz.mul_add(z, o99_gx.mul_add(x, o99_gy * y));
-            out.put(397, o99_gd.neg_mul_add(x, o99_gx));
-            out.put(398, o99_gd.neg_mul_add(y, o99_gy));
-            out.put(399, o99_gd.neg_mul_add(z, o99_gz));
-            out.put(400, V::splat(tok, 0.76739511822199) * s10);
-            let o100_gx = V::splat(tok, 0.76739511822199) * s10_gx;
-            let o100_gy = V::splat(tok, 0.76739511822199) * s10_gy;
-            let o100_gz = V::splat(tok, 0.0);
-            let o100_gd = o100_gz.mul_add(z, o100_gx.mul_add(x, o100_gy * y));
-            out.put(401, o100_gd.neg_mul_add(x, o100_gx));
-            out.put(402, o100_gd.neg_mul_add(y, o100_gy));
-            out.put(403, o100_gd.neg_mul_add(z, o100_gz));
-            out.put(404, p10_9 * s9);
-            let o101_gx = p10_9 * s9_gx;
-            let o101_gy = p10_9 * s9_gy;
-            let o101_gz = p10_9_gz * s9;
-            let o101_gd = o101_gz.mul_add(z, o101_gx.mul_add(x, o101_gy * y));
-            out.put(405, o101_gd.neg_mul_add(x, o101_gx));
-            out.put(406, o101_gd.neg_mul_add(y, o101_gy));
-            out.put(407, o101_gd.neg_mul_add(z, o101_gz));
-            out.put(408, p10_8 * s8);
-            let o102_gx = p10_8 * s8_gx;
-            let o102_gy = p10_8 * s8_gy;
-            let o102_gz = p10_8_gz * s8;
-            let o102_gd = o102_gz.mul_add(z, o102_gx.mul_add(x, o102_gy * y));
-            out.put(409, o102_gd.neg_mul_add(x, o102_gx));
-            out.put(410, o102_gd.neg_mul_add(y, o102_gy));
-            out.put(411, o102_gd.neg_mul_add(z, o102_gz));
-            out.put(412, p10_7 * s7);
-            let o103_gx = p10_7 * s7_gx;
-            let o103_gy = p10_7 * s7_gy;
-            let o103_gz = p10_7_gz * s7;
-            let o103_gd = o103_gz.mul_add(z, o103_gx.mul_add(x, o103_gy * y));
-            out.put(413, o103_gd.neg_mul_add(x, o103_gx));
-            out.put(414, o103_gd.neg_mul_add(y, o103_gy));
-            out.put(415, o103_gd.neg_mul_add(z, o103_gz));
-            out.put(416, p10_6 * s6);
-            let o104_gx = p10_6 * s6_gx;
-            let o104_gy = p10_6 * s6_gy;
-            let o104_gz = p10_6_gz * s6;
-            let o104_gd = o104_gz.mul_add(z, o104_gx.mul_add(x, o104_gy * y));
-            out.put(417, o104_gd.neg_mul_add(x, o104_gx));
-            out.put(418, o104_gd.neg_mul_add(y, o104_gy));
-            out.put(419, o104_gd.neg_mul_add(z, o104_gz));
-            out.put(420, p10_5 * s5);
-            let o105_gx = p10_5 * s5_gx;
-            let o105_gy = p10_5 * s5_gy;
-            let o105_gz = p10_5_gz * s5;
-            let o105_gd = o105_gz.mul_add(z, o105_gx.mul_add(x, o105_gy * y));
-            out.put(421, o105_gd.neg_mul_add(x, o105_gx));
-            out.put(422, o105_gd.neg_mul_add(y, o105_gy));
-            out.put(423, o105_gd.neg_mul_add(z, o105_gz));
-            out.put(424, p10_4 * s4);
-            let o106_gx = p10_4 * s4_gx;
-            let o106_gy = p10_4 * s4_gy;
-            let o106_gz = p10_4_gz * s4;
-            let o106_gd = o106_gz.mul_add(z, o106_gx.mul_add(x, o106_gy * y));
-            out.put(425, o106_gd.neg_mul_add(x, o106_gx));
-            out.put(426, o106_gd.neg_mul_add(y, o106_gy));
-            out.put(427, o106_gd.neg_mul_add(z, o106_gz));
-            out.put(428, p10_3 * s3);
-            let o107_gx = p10_3 * s3_gx;
-            let o107_gy = p10_3 * s3_gy;
-            let o107_gz = p10_3_gz * s3;
-            let o107_gd = o107_gz.mul_add(z, o107_gx.mul_add(x, o107_gy * y));
-            out.put(429, o107_gd.neg_mul_add(x, o107_gx));
-            out.put(430, o107_gd.neg_mul_add(y, o107_gy));
-            out.put(431, o107_gd.neg_mul_add(z, o107_gz));
-            out.put(432, p10_2 * s2);
-            let o108_gx = p10_2 * s2_gx;
-            let o108_gy = p10_2 * s2_gy;
-            let o108_gz = p10_2_gz * s2;
-            let o108_gd = o108_gz.mul_add(z, o108_gx.mul_add(x, o108_gy * y));
-            out.put(433, o108_gd.neg_mul_add(x, o108_gx));
-            out.put(434, o108_gd.neg_mul_add(y, o108_gy));
-            out.put(435, o108_gd.neg_mul_add(z, o108_gz));
-            out.put(436, p10_1 * y);
-            let o109_gx = V::splat(tok, 0.0);
-            let o109_gy = p10_1;
-            let o109_gz = p10_1_gz * y;
-            let o109_gd = o109_gz.mul_add(z, o109_gx.mul_add(x, o109_gy * y));
-            out.put(437, o109_gd.neg_mul_add(x, o109_gx));
-            out.put(438, o109_gd.neg_mul_add(y, o109_gy));
-            out.put(439, o109_gd.neg_mul_add(z, o109_gz));
-            out.put(440, p10_0);
-            let o110_gx = V::splat(tok, 0.0);
-            let o110_gy = V::splat(tok, 0.0);
-            let o110_gz = p10_0_gz;
-            let o110_gd = o110_gz.mul_add(z, o110_gx.mul_add(x, o110_gy * y));
-            out.put(441, o110_gd.neg_mul_add(x, o110_gx));
-            out.put(442, o110_gd.neg_mul_add(y, o110_gy));
-            out.put(443, o110_gd.neg_mul_add(z, o110_gz));
-            out.put(444, p10_1 * x);
-            let o111_gx = p10_1;
-            let o111_gy = V::splat(tok, 0.0);
-            let o111_gz = p10_1_gz * x;
-            let o111_gd = o111_gz.mul_add(z, o111_gx.mul_add(x, o111_gy * y));
-            out.put(445, o111_gd.neg_mul_add(x, o111_gx));
-            out.put(446, o111_gd.neg_mul_add(y, o111_gy));
-            out.put(447, o111_gd.neg_mul_add(z, o111_gz));
-            out.put(448, p10_2 * c2);
-            let o112_gx = p10_2 * c2_gx;
-            let o112_gy = p10_2 * c2_gy;
-            let o112_gz = p10_2_gz * c2;
-            let o112_gd = o112_gz.mul_add(z, o112_gx.mul_add(x, o112_gy * y));
-            out.put(449, o112_gd.neg_mul_add(x, o112_gx));
-            out.put(450, o112_gd.neg_mul_add(y, o112_gy));
-            out.put(451, o112_gd.neg_mul_add(z, o112_gz));
-            out.put(452, p10_3 * c3);
-            let o113_gx = p10_3 * c3_gx;
-            let o113_gy = p10_3 * c3_gy;
-            let o113_gz = p10_3_gz * c3;
-            let o113_gd = o113_gz.mul_add(z, o113_gx.mul_add(x, o113_gy * y));
-            out.put(453, o113_gd.neg_mul_add(x, o113_gx));
-            out.put(454, o113_gd.neg_mul_add(y, o113_gy));
-            out.put(455, o113_gd.neg_mul_add(z, o113_gz));
-            out.put(456, p10_4 * c4);
-            let o114_gx = p10_4 * c4_gx;
-            let o114_gy = p10_4 * c4_gy;
-            let o114_gz = p10_4_gz * c4;
-            let o114_gd = o114_gz.mul_add(z, o114_gx.mul_add(x, o114_gy * y));
-            out.put(457, o114_gd.neg_mul_add(x, o114_gx));
-            out.put(458, o114_gd.neg_mul_add(y, o114_gy));
-            out.put(459, o114_gd.neg_mul_add(z, o114_gz));
-            out.put(460, p10_5 * c5);
-            let o115_gx = p10_5 * c5_gx;
-            let o115_gy = p10_5 * c5_gy;
-            let o115_gz = p10_5_gz * c5;
-            let o115_gd = o115_gz.mul_add(z, o115_gx.mul_add(x, o115_gy * y));
-            out.put(461, o115_gd.neg_mul_add(x, o115_gx));
-            out.put(462, o115_gd.neg_mul_add(y, o115_gy));
-            out.put(463, o115_gd.neg_mul_add(z, o115_gz));
-            out.put(464, p10_6 * c6);
-            let o116_gx = p10_6 * c6_gx;
-            let o116_gy = p10_6 * c6_gy;
-            let o116_gz = p10_6_gz * c6;
-            let o116_gd = o116_gz.mul_add(z, o116_gx.mul_add(x, o116_gy * y));
-            out.put(465, o116_gd.neg_mul_add(x, o116_gx));
-            out.put(466, o116_gd.neg_mul_add(y, o116_gy));
-            out.put(467, o116_gd.neg_mul_add(z, o116_gz));
-            out.put(468, p10_7 * c7);
-            let o117_gx = p10_7 * c7_gx;
-            let o117_gy = p10_7 * c7_gy;
-            let o117_gz = p10_7_gz * c7;
-            let o117_gd = o117_gz.mul_add(z, o117_gx.mul_add(x, o117_gy * y));
-            out.put(469, o117_gd.neg_mul_add(x, o117_gx));
-            out.put(470, o117_gd.neg_mul_add(y, o117_gy));
-            out.put(471, o117_gd.neg_mul_add(z, o117_gz));
-            out.put(472, p10_8 * c8);
-            let o118_gx = p10_8 * c8_gx;
-            let o118_gy = p10_8 * c8_gy;
-            let o118_gz = p10_8_gz * c8;
-            let o118_gd = o118_gz.mul_add(z, o118_gx.mul_add(x, o118_gy * y));
-            out.put(473, o118_gd.neg_mul_add(x, o118_gx));
-            out.put(474, o118_gd.neg_mul_add(y, o118_gy));
-            out.put(475, o118_gd.neg_mul_add(z, o118_gz));
-            out.put(476, p10_9 * c9);
-            let o119_gx = p10_9 * c9_gx;
-            let o119_gy = p10_9 * c9_gy;
-            let o119_gz = p10_9_gz * c9;
-            let o119_gd = o119_gz.mul_add(z, o119_gx.mul_add(x, o119_gy * y));
-            out.put(477, o119_gd.neg_mul_add(x, o119_gx));
-            out.put(478, o119_gd.neg_mul_add(y, o119_gy));
-            out.put(479, o119_gd.neg_mul_add(z, o119_gz));
-            out.put(480, V::splat(tok, 0.76739511822199) * c10);
-            let o120_gx = V::splat(tok, 0.76739511822199) * c10_gx;
-            let o120_gy = V::splat(tok, 0.76739511822199) * c10_gy;
-            let o120_gz = V::splat(tok, 0.0);
+            out.put(480, V::splat(tok, T::from_f64(0.76739511822199)) * c10);
+            let o120_gx = V::splat(tok, T::from_f64(0.76739511822199)) * c10_gx;
+            let o120_gy = V::splat(tok, T::from_f64(0.76739511822199)) * c10_gy;
+            let o120_gz = V::splat(tok, T::from_f64(0.0));
             let o120_gd = o120_gz.mul_add(z, o120_gx.mul_add(x, o120_gy * y));
             out.put(481, o120_gd.neg_mul_add(x, o120_gx));
             out.put(482, o120_gd.neg_mul_add(y, o120_gy));

@@ -8,10 +8,6 @@
     reason = "exact expansions; some constants happen to be close to std's"
 )]
 #![allow(clippy::neg_multiply, reason = "signs are folded into the emitted constants")]
-#![allow(
-    unused_parens,
-    reason = "operands are parenthesized by precedence, not by context"
-)]
 /// Batched gradient evaluators: `4 n` functions per direction (value `k` at `4k`, its surface gradient's
 /// `x`, `y`, `z` at `4k + 1 ..= 4k + 3`), handed to a `crate::batch::Sink` in index order.
 pub(crate) mod batch {
@@ -19,121 +15,66 @@ pub(crate) mod batch {
         unused_parens,
         reason = "a parenthesized operand may end up a function argument"
     )]
-    use crate::batch::{Body, Lanes, Sink, Visit};
+    use crate::batch::{Body, Elem, Lanes, Sink, Visit};
     /// `zernike0`'s values and gradients.
     pub(crate) struct ZernikeGradient0;
-    impl Body<f32> for ZernikeGradient0 {
+    impl<T: Elem> Body<T> for ZernikeGradient0 {
         const N: usize = 4;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             _x: V,
             _y: V,
             _z: V,
             out: &mut S,
         ) {
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-        }
-    }
-    impl Body<f64> for ZernikeGradient0 {
-        const N: usize = 4;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            _x: V,
-            _y: V,
-            _z: V,
-            out: &mut S,
-        ) {
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
         }
     }
     /// `zernike1`'s values and gradients.
     pub(crate) struct ZernikeGradient1;
-    impl Body<f32> for ZernikeGradient1 {
+    impl<T: Elem> Body<T> for ZernikeGradient1 {
         const N: usize = 12;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
             let ys = y * r;
             let ys_gy = r;
             let ys_gz = y * r_gz;
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient1 {
-        const N: usize = 12;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
@@ -142,20 +83,23 @@ pub(crate) mod batch {
     }
     /// `zernike2`'s values and gradients.
     pub(crate) struct ZernikeGradient2;
-    impl Body<f32> for ZernikeGradient2 {
+    impl<T: Elem> Body<T> for ZernikeGradient2 {
         const N: usize = 24;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -171,126 +115,49 @@ pub(crate) mod batch {
             let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
             let s2_gz = ys
                 .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let p2_0 = (-V::splat(tok, 1.3819766)).mul_add(z, V::splat(tok, 0.6909883));
-            let p2_0_gz = -V::splat(tok, 1.3819766);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let p2_0 = (-V::splat(tok, T::from_f64(1.381976597885342)))
+                .mul_add(z, V::splat(tok, T::from_f64(0.690988298942671)));
+            let p2_0_gz = -V::splat(tok, T::from_f64(1.381976597885342));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient2 {
-        const N: usize = 24;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let p2_0 = (-V::splat(tok, 1.381976597885342))
-                .mul_add(z, V::splat(tok, 0.690988298942671));
-            let p2_0_gz = -V::splat(tok, 1.381976597885342);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
@@ -299,20 +166,23 @@ pub(crate) mod batch {
     }
     /// `zernike3`'s values and gradients.
     pub(crate) struct ZernikeGradient3;
-    impl Body<f32> for ZernikeGradient3 {
+    impl<T: Elem> Body<T> for ZernikeGradient3 {
         const N: usize = 40;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -337,64 +207,66 @@ pub(crate) mod batch {
             let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
             let s3_gz = s2
                 .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let p2_0 = (-V::splat(tok, 1.3819766)).mul_add(z, V::splat(tok, 0.6909883));
-            let p2_0_gz = -V::splat(tok, 1.3819766);
-            let p3_1 = (-V::splat(tok, 3.3851376)).mul_add(z, V::splat(tok, 1.1283792));
-            let p3_1_gz = -V::splat(tok, 3.3851376);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let p2_0 = (-V::splat(tok, T::from_f64(1.381976597885342)))
+                .mul_add(z, V::splat(tok, T::from_f64(0.690988298942671)));
+            let p2_0_gz = -V::splat(tok, T::from_f64(1.381976597885342));
+            let p3_1 = (-V::splat(tok, T::from_f64(3.385137501286538)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.1283791670955126)));
+            let p3_1_gz = -V::splat(tok, T::from_f64(3.385137501286538));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283792) * s3);
-            let o6_gx = V::splat(tok, 1.1283792) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283792) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283792) * s3_gz;
+            out.put(24, V::splat(tok, T::from_f64(1.1283791670955126)) * s3);
+            let o6_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gx;
+            let o6_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gy;
+            let o6_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p3_1 * ys_gy;
             let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
@@ -403,138 +275,16 @@ pub(crate) mod batch {
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
             out.put(32, p3_1 * xs);
             let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
+            let o8_gy = V::splat(tok, T::from_f64(0.0));
             let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283792) * c3);
-            let o9_gx = V::splat(tok, 1.1283792) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283792) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283792) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient3 {
-        const N: usize = 40;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let p2_0 = (-V::splat(tok, 1.381976597885342))
-                .mul_add(z, V::splat(tok, 0.690988298942671));
-            let p2_0_gz = -V::splat(tok, 1.381976597885342);
-            let p3_1 = (-V::splat(tok, 3.385137501286538))
-                .mul_add(z, V::splat(tok, 1.1283791670955126));
-            let p3_1_gz = -V::splat(tok, 3.385137501286538);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283791670955126) * s3);
-            let o6_gx = V::splat(tok, 1.1283791670955126) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283791670955126) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283791670955126) * s3_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p3_1 * ys_gy;
-            let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, p3_1 * xs);
-            let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
-            let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283791670955126) * c3);
-            let o9_gx = V::splat(tok, 1.1283791670955126) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283791670955126) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283791670955126) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(1.1283791670955126)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
@@ -543,20 +293,23 @@ pub(crate) mod batch {
     }
     /// `zernike4`'s values and gradients.
     pub(crate) struct ZernikeGradient4;
-    impl Body<f32> for ZernikeGradient4 {
+    impl<T: Elem> Body<T> for ZernikeGradient4 {
         const N: usize = 60;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -590,72 +343,78 @@ pub(crate) mod batch {
             let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
             let s4_gz = s3
                 .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.6909883) * u;
-            let p2_0_gz = -V::splat(tok, 0.6909883) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364917) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.44603103));
-            let p4_0_gz = (-V::splat(tok, 1.9364917) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364917) * u * p2_0_gz);
-            let p3_1 = (-V::splat(tok, 3.3851376)).mul_add(z, V::splat(tok, 1.1283792));
-            let p3_1_gz = -V::splat(tok, 3.3851376);
-            let p4_2 = (-V::splat(tok, 5.046265)).mul_add(z, V::splat(tok, 1.2615663));
-            let p4_2_gz = -V::splat(tok, 5.046265);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let u = V::splat(tok, T::from_f64(2.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0)));
+            let u_gz = V::splat(tok, T::from_f64(2.0));
+            let p2_0 = -V::splat(tok, T::from_f64(0.690988298942671)) * u;
+            let p2_0_gz = -V::splat(tok, T::from_f64(0.690988298942671)) * u_gz;
+            let p4_0 = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u)
+                .mul_add(p2_0, -V::splat(tok, T::from_f64(0.4460310290381928)));
+            let p4_0_gz = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u_gz)
+                .mul_add(
+                    p2_0,
+                    -V::splat(tok, T::from_f64(1.9364916731037085)) * u * p2_0_gz,
+                );
+            let p3_1 = (-V::splat(tok, T::from_f64(3.385137501286538)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.1283791670955126)));
+            let p3_1_gz = -V::splat(tok, T::from_f64(3.385137501286538));
+            let p4_2 = (-V::splat(tok, T::from_f64(5.04626504404032)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.26156626101008)));
+            let p4_2_gz = -V::splat(tok, T::from_f64(5.04626504404032));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283792) * s3);
-            let o6_gx = V::splat(tok, 1.1283792) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283792) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283792) * s3_gz;
+            out.put(24, V::splat(tok, T::from_f64(1.1283791670955126)) * s3);
+            let o6_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gx;
+            let o6_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gy;
+            let o6_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p3_1 * ys_gy;
             let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
@@ -664,24 +423,24 @@ pub(crate) mod batch {
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
             out.put(32, p3_1 * xs);
             let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
+            let o8_gy = V::splat(tok, T::from_f64(0.0));
             let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283792) * c3);
-            let o9_gx = V::splat(tok, 1.1283792) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283792) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283792) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(1.1283791670955126)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
             out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.2615663) * s4);
-            let o10_gx = V::splat(tok, 1.2615663) * s4_gx;
-            let o10_gy = V::splat(tok, 1.2615663) * s4_gy;
-            let o10_gz = V::splat(tok, 1.2615663) * s4_gz;
+            out.put(40, V::splat(tok, T::from_f64(1.26156626101008)) * s4);
+            let o10_gx = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gx;
+            let o10_gy = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gy;
+            let o10_gz = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gz;
             let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
             out.put(41, o10_gd.neg_mul_add(x, o10_gx));
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
@@ -695,8 +454,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p4_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -710,189 +469,10 @@ pub(crate) mod batch {
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
             out.put(54, o13_gd.neg_mul_add(y, o13_gy));
             out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.2615663) * c4);
-            let o14_gx = V::splat(tok, 1.2615663) * c4_gx;
-            let o14_gy = V::splat(tok, 1.2615663) * c4_gy;
-            let o14_gz = V::splat(tok, 1.2615663) * c4_gz;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient4 {
-        const N: usize = 60;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.690988298942671) * u;
-            let p2_0_gz = -V::splat(tok, 0.690988298942671) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364916731037085) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.4460310290381928));
-            let p4_0_gz = (-V::splat(tok, 1.9364916731037085) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364916731037085) * u * p2_0_gz);
-            let p3_1 = (-V::splat(tok, 3.385137501286538))
-                .mul_add(z, V::splat(tok, 1.1283791670955126));
-            let p3_1_gz = -V::splat(tok, 3.385137501286538);
-            let p4_2 = (-V::splat(tok, 5.04626504404032))
-                .mul_add(z, V::splat(tok, 1.26156626101008));
-            let p4_2_gz = -V::splat(tok, 5.04626504404032);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283791670955126) * s3);
-            let o6_gx = V::splat(tok, 1.1283791670955126) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283791670955126) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283791670955126) * s3_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p3_1 * ys_gy;
-            let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, p3_1 * xs);
-            let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
-            let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283791670955126) * c3);
-            let o9_gx = V::splat(tok, 1.1283791670955126) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283791670955126) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283791670955126) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.26156626101008) * s4);
-            let o10_gx = V::splat(tok, 1.26156626101008) * s4_gx;
-            let o10_gy = V::splat(tok, 1.26156626101008) * s4_gy;
-            let o10_gz = V::splat(tok, 1.26156626101008) * s4_gz;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p4_2 * s2);
-            let o11_gx = p4_2 * s2_gx;
-            let o11_gy = p4_2 * s2_gy;
-            let o11_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p4_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p4_2 * c2);
-            let o13_gx = p4_2 * c2_gx;
-            let o13_gy = p4_2 * c2_gy;
-            let o13_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.26156626101008) * c4);
-            let o14_gx = V::splat(tok, 1.26156626101008) * c4_gx;
-            let o14_gy = V::splat(tok, 1.26156626101008) * c4_gy;
-            let o14_gz = V::splat(tok, 1.26156626101008) * c4_gz;
+            out.put(56, V::splat(tok, T::from_f64(1.26156626101008)) * c4);
+            let o14_gx = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gx;
+            let o14_gy = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gy;
+            let o14_gz = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gz;
             let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
@@ -901,20 +481,23 @@ pub(crate) mod batch {
     }
     /// `zernike5`'s values and gradients.
     pub(crate) struct ZernikeGradient5;
-    impl Body<f32> for ZernikeGradient5 {
+    impl<T: Elem> Body<T> for ZernikeGradient5 {
         const N: usize = 84;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -957,82 +540,91 @@ pub(crate) mod batch {
             let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
             let s5_gz = s4
                 .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.6909883) * u;
-            let p2_0_gz = -V::splat(tok, 0.6909883) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364917) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.44603103));
-            let p4_0_gz = (-V::splat(tok, 1.9364917) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364917) * u * p2_0_gz);
-            let p3_1 = (-V::splat(tok, 3.3851376)).mul_add(z, V::splat(tok, 1.1283792));
-            let p3_1_gz = -V::splat(tok, 3.3851376);
-            let p5_1 = ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
-                .mul_add(p3_1, -V::splat(tok, 0.76776475));
-            let p5_1_gz = (-V::splat(tok, 4.082483))
+            let u = V::splat(tok, T::from_f64(2.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0)));
+            let u_gz = V::splat(tok, T::from_f64(2.0));
+            let p2_0 = -V::splat(tok, T::from_f64(0.690988298942671)) * u;
+            let p2_0_gz = -V::splat(tok, T::from_f64(0.690988298942671)) * u_gz;
+            let p4_0 = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u)
+                .mul_add(p2_0, -V::splat(tok, T::from_f64(0.4460310290381928)));
+            let p4_0_gz = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u_gz)
+                .mul_add(
+                    p2_0,
+                    -V::splat(tok, T::from_f64(1.9364916731037085)) * u * p2_0_gz,
+                );
+            let p3_1 = (-V::splat(tok, T::from_f64(3.385137501286538)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.1283791670955126)));
+            let p3_1_gz = -V::splat(tok, T::from_f64(3.385137501286538));
+            let p5_1 = ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
+                .mul_add(p3_1, -V::splat(tok, T::from_f64(0.7677647766029677)));
+            let p5_1_gz = (-V::splat(tok, T::from_f64(4.08248290463863)))
                 .mul_add(
                     p3_1,
-                    ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
+                    ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
                         * p3_1_gz,
                 );
-            let p4_2 = (-V::splat(tok, 5.046265)).mul_add(z, V::splat(tok, 1.2615663));
-            let p4_2_gz = -V::splat(tok, 5.046265);
-            let p5_3 = (-V::splat(tok, 6.909883)).mul_add(z, V::splat(tok, 1.3819766));
-            let p5_3_gz = -V::splat(tok, 6.909883);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let p4_2 = (-V::splat(tok, T::from_f64(5.04626504404032)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.26156626101008)));
+            let p4_2_gz = -V::splat(tok, T::from_f64(5.04626504404032));
+            let p5_3 = (-V::splat(tok, T::from_f64(6.90988298942671)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.381976597885342)));
+            let p5_3_gz = -V::splat(tok, T::from_f64(6.90988298942671));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283792) * s3);
-            let o6_gx = V::splat(tok, 1.1283792) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283792) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283792) * s3_gz;
+            out.put(24, V::splat(tok, T::from_f64(1.1283791670955126)) * s3);
+            let o6_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gx;
+            let o6_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gy;
+            let o6_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p3_1 * ys_gy;
             let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
@@ -1041,24 +633,24 @@ pub(crate) mod batch {
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
             out.put(32, p3_1 * xs);
             let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
+            let o8_gy = V::splat(tok, T::from_f64(0.0));
             let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283792) * c3);
-            let o9_gx = V::splat(tok, 1.1283792) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283792) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283792) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(1.1283791670955126)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
             out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.2615663) * s4);
-            let o10_gx = V::splat(tok, 1.2615663) * s4_gx;
-            let o10_gy = V::splat(tok, 1.2615663) * s4_gy;
-            let o10_gz = V::splat(tok, 1.2615663) * s4_gz;
+            out.put(40, V::splat(tok, T::from_f64(1.26156626101008)) * s4);
+            let o10_gx = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gx;
+            let o10_gy = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gy;
+            let o10_gz = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gz;
             let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
             out.put(41, o10_gd.neg_mul_add(x, o10_gx));
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
@@ -1072,8 +664,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p4_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -1087,18 +679,18 @@ pub(crate) mod batch {
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
             out.put(54, o13_gd.neg_mul_add(y, o13_gy));
             out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.2615663) * c4);
-            let o14_gx = V::splat(tok, 1.2615663) * c4_gx;
-            let o14_gy = V::splat(tok, 1.2615663) * c4_gy;
-            let o14_gz = V::splat(tok, 1.2615663) * c4_gz;
+            out.put(56, V::splat(tok, T::from_f64(1.26156626101008)) * c4);
+            let o14_gx = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gx;
+            let o14_gy = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gy;
+            let o14_gz = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gz;
             let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.3819766) * s5);
-            let o15_gx = V::splat(tok, 1.3819766) * s5_gx;
-            let o15_gy = V::splat(tok, 1.3819766) * s5_gy;
-            let o15_gz = V::splat(tok, 1.3819766) * s5_gz;
+            out.put(60, V::splat(tok, T::from_f64(1.381976597885342)) * s5);
+            let o15_gx = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gx;
+            let o15_gy = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gy;
+            let o15_gz = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -1112,7 +704,7 @@ pub(crate) mod batch {
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
             out.put(67, o16_gd.neg_mul_add(z, o16_gz));
             out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
+            let o17_gx = V::splat(tok, T::from_f64(0.0));
             let o17_gy = p5_1 * ys_gy;
             let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
@@ -1121,7 +713,7 @@ pub(crate) mod batch {
             out.put(71, o17_gd.neg_mul_add(z, o17_gz));
             out.put(72, p5_1 * xs);
             let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
+            let o18_gy = V::splat(tok, T::from_f64(0.0));
             let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
             out.put(73, o18_gd.neg_mul_add(x, o18_gx));
@@ -1135,258 +727,10 @@ pub(crate) mod batch {
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.3819766) * c5);
-            let o20_gx = V::splat(tok, 1.3819766) * c5_gx;
-            let o20_gy = V::splat(tok, 1.3819766) * c5_gy;
-            let o20_gz = V::splat(tok, 1.3819766) * c5_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient5 {
-        const N: usize = 84;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.690988298942671) * u;
-            let p2_0_gz = -V::splat(tok, 0.690988298942671) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364916731037085) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.4460310290381928));
-            let p4_0_gz = (-V::splat(tok, 1.9364916731037085) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364916731037085) * u * p2_0_gz);
-            let p3_1 = (-V::splat(tok, 3.385137501286538))
-                .mul_add(z, V::splat(tok, 1.1283791670955126));
-            let p3_1_gz = -V::splat(tok, 3.385137501286538);
-            let p5_1 = ((-V::splat(tok, 4.08248290463863))
-                .mul_add(z, V::splat(tok, 1.9051586888313607)))
-                .mul_add(p3_1, -V::splat(tok, 0.7677647766029677));
-            let p5_1_gz = (-V::splat(tok, 4.08248290463863))
-                .mul_add(
-                    p3_1,
-                    ((-V::splat(tok, 4.08248290463863))
-                        .mul_add(z, V::splat(tok, 1.9051586888313607))) * p3_1_gz,
-                );
-            let p4_2 = (-V::splat(tok, 5.04626504404032))
-                .mul_add(z, V::splat(tok, 1.26156626101008));
-            let p4_2_gz = -V::splat(tok, 5.04626504404032);
-            let p5_3 = (-V::splat(tok, 6.90988298942671))
-                .mul_add(z, V::splat(tok, 1.381976597885342));
-            let p5_3_gz = -V::splat(tok, 6.90988298942671);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283791670955126) * s3);
-            let o6_gx = V::splat(tok, 1.1283791670955126) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283791670955126) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283791670955126) * s3_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p3_1 * ys_gy;
-            let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, p3_1 * xs);
-            let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
-            let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283791670955126) * c3);
-            let o9_gx = V::splat(tok, 1.1283791670955126) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283791670955126) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283791670955126) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.26156626101008) * s4);
-            let o10_gx = V::splat(tok, 1.26156626101008) * s4_gx;
-            let o10_gy = V::splat(tok, 1.26156626101008) * s4_gy;
-            let o10_gz = V::splat(tok, 1.26156626101008) * s4_gz;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p4_2 * s2);
-            let o11_gx = p4_2 * s2_gx;
-            let o11_gy = p4_2 * s2_gy;
-            let o11_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p4_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p4_2 * c2);
-            let o13_gx = p4_2 * c2_gx;
-            let o13_gy = p4_2 * c2_gy;
-            let o13_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.26156626101008) * c4);
-            let o14_gx = V::splat(tok, 1.26156626101008) * c4_gx;
-            let o14_gy = V::splat(tok, 1.26156626101008) * c4_gy;
-            let o14_gz = V::splat(tok, 1.26156626101008) * c4_gz;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.381976597885342) * s5);
-            let o15_gx = V::splat(tok, 1.381976597885342) * s5_gx;
-            let o15_gy = V::splat(tok, 1.381976597885342) * s5_gy;
-            let o15_gz = V::splat(tok, 1.381976597885342) * s5_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, p5_3 * s3);
-            let o16_gx = p5_3 * s3_gx;
-            let o16_gy = p5_3 * s3_gy;
-            let o16_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
-            let o17_gy = p5_1 * ys_gy;
-            let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p5_1 * xs);
-            let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
-            let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p5_3 * c3);
-            let o19_gx = p5_3 * c3_gx;
-            let o19_gy = p5_3 * c3_gy;
-            let o19_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.381976597885342) * c5);
-            let o20_gx = V::splat(tok, 1.381976597885342) * c5_gx;
-            let o20_gy = V::splat(tok, 1.381976597885342) * c5_gy;
-            let o20_gz = V::splat(tok, 1.381976597885342) * c5_gz;
+            out.put(80, V::splat(tok, T::from_f64(1.381976597885342)) * c5);
+            let o20_gx = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gx;
+            let o20_gy = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gy;
+            let o20_gz = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
@@ -1395,20 +739,23 @@ pub(crate) mod batch {
     }
     /// `zernike6`'s values and gradients.
     pub(crate) struct ZernikeGradient6;
-    impl Body<f32> for ZernikeGradient6 {
+    impl<T: Elem> Body<T> for ZernikeGradient6 {
         const N: usize = 112;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -1460,99 +807,114 @@ pub(crate) mod batch {
             let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
             let s6_gz = s5
                 .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.6909883) * u;
-            let p2_0_gz = -V::splat(tok, 0.6909883) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364917) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.44603103));
-            let p4_0_gz = (-V::splat(tok, 1.9364917) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364917) * u * p2_0_gz);
+            let u = V::splat(tok, T::from_f64(2.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0)));
+            let u_gz = V::splat(tok, T::from_f64(2.0));
+            let p2_0 = -V::splat(tok, T::from_f64(0.690988298942671)) * u;
+            let p2_0_gz = -V::splat(tok, T::from_f64(0.690988298942671)) * u_gz;
+            let p4_0 = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u)
+                .mul_add(p2_0, -V::splat(tok, T::from_f64(0.4460310290381928)));
+            let p4_0_gz = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u_gz)
+                .mul_add(
+                    p2_0,
+                    -V::splat(tok, T::from_f64(1.9364916731037085)) * u * p2_0_gz,
+                );
             let p6_0 = (-u * p4_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0),
+                );
             let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0_gz),
                 );
-            let p3_1 = (-V::splat(tok, 3.3851376)).mul_add(z, V::splat(tok, 1.1283792));
-            let p3_1_gz = -V::splat(tok, 3.3851376);
-            let p5_1 = ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
-                .mul_add(p3_1, -V::splat(tok, 0.76776475));
-            let p5_1_gz = (-V::splat(tok, 4.082483))
+            let p3_1 = (-V::splat(tok, T::from_f64(3.385137501286538)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.1283791670955126)));
+            let p3_1_gz = -V::splat(tok, T::from_f64(3.385137501286538));
+            let p5_1 = ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
+                .mul_add(p3_1, -V::splat(tok, T::from_f64(0.7677647766029677)));
+            let p5_1_gz = (-V::splat(tok, T::from_f64(4.08248290463863)))
                 .mul_add(
                     p3_1,
-                    ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
+                    ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
                         * p3_1_gz,
                 );
-            let p4_2 = (-V::splat(tok, 5.046265)).mul_add(z, V::splat(tok, 1.2615663));
-            let p4_2_gz = -V::splat(tok, 5.046265);
-            let p6_2 = ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
-                .mul_add(p4_2, -V::splat(tok, 0.83964676));
-            let p6_2_gz = (-V::splat(tok, 4.43706))
+            let p4_2 = (-V::splat(tok, T::from_f64(5.04626504404032)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.26156626101008)));
+            let p4_2_gz = -V::splat(tok, T::from_f64(5.04626504404032));
+            let p6_2 = ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
+                .mul_add(p4_2, -V::splat(tok, T::from_f64(0.8396467483277597)));
+            let p6_2_gz = (-V::splat(tok, T::from_f64(4.437059837324712)))
                 .mul_add(
                     p4_2,
-                    ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
+                    ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
                         * p4_2_gz,
                 );
-            let p5_3 = (-V::splat(tok, 6.909883)).mul_add(z, V::splat(tok, 1.3819766));
-            let p5_3_gz = -V::splat(tok, 6.909883);
-            let p6_4 = (-V::splat(tok, 8.956232)).mul_add(z, V::splat(tok, 1.4927053));
-            let p6_4_gz = -V::splat(tok, 8.956232);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let p5_3 = (-V::splat(tok, T::from_f64(6.90988298942671)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.381976597885342)));
+            let p5_3_gz = -V::splat(tok, T::from_f64(6.90988298942671));
+            let p6_4 = (-V::splat(tok, T::from_f64(8.95623198216277)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.4927053303604616)));
+            let p6_4_gz = -V::splat(tok, T::from_f64(8.95623198216277));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283792) * s3);
-            let o6_gx = V::splat(tok, 1.1283792) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283792) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283792) * s3_gz;
+            out.put(24, V::splat(tok, T::from_f64(1.1283791670955126)) * s3);
+            let o6_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gx;
+            let o6_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gy;
+            let o6_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p3_1 * ys_gy;
             let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
@@ -1561,24 +923,24 @@ pub(crate) mod batch {
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
             out.put(32, p3_1 * xs);
             let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
+            let o8_gy = V::splat(tok, T::from_f64(0.0));
             let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283792) * c3);
-            let o9_gx = V::splat(tok, 1.1283792) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283792) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283792) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(1.1283791670955126)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
             out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.2615663) * s4);
-            let o10_gx = V::splat(tok, 1.2615663) * s4_gx;
-            let o10_gy = V::splat(tok, 1.2615663) * s4_gy;
-            let o10_gz = V::splat(tok, 1.2615663) * s4_gz;
+            out.put(40, V::splat(tok, T::from_f64(1.26156626101008)) * s4);
+            let o10_gx = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gx;
+            let o10_gy = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gy;
+            let o10_gz = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gz;
             let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
             out.put(41, o10_gd.neg_mul_add(x, o10_gx));
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
@@ -1592,8 +954,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p4_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -1607,18 +969,18 @@ pub(crate) mod batch {
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
             out.put(54, o13_gd.neg_mul_add(y, o13_gy));
             out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.2615663) * c4);
-            let o14_gx = V::splat(tok, 1.2615663) * c4_gx;
-            let o14_gy = V::splat(tok, 1.2615663) * c4_gy;
-            let o14_gz = V::splat(tok, 1.2615663) * c4_gz;
+            out.put(56, V::splat(tok, T::from_f64(1.26156626101008)) * c4);
+            let o14_gx = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gx;
+            let o14_gy = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gy;
+            let o14_gz = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gz;
             let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.3819766) * s5);
-            let o15_gx = V::splat(tok, 1.3819766) * s5_gx;
-            let o15_gy = V::splat(tok, 1.3819766) * s5_gy;
-            let o15_gz = V::splat(tok, 1.3819766) * s5_gz;
+            out.put(60, V::splat(tok, T::from_f64(1.381976597885342)) * s5);
+            let o15_gx = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gx;
+            let o15_gy = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gy;
+            let o15_gz = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -1632,7 +994,7 @@ pub(crate) mod batch {
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
             out.put(67, o16_gd.neg_mul_add(z, o16_gz));
             out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
+            let o17_gx = V::splat(tok, T::from_f64(0.0));
             let o17_gy = p5_1 * ys_gy;
             let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
@@ -1641,7 +1003,7 @@ pub(crate) mod batch {
             out.put(71, o17_gd.neg_mul_add(z, o17_gz));
             out.put(72, p5_1 * xs);
             let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
+            let o18_gy = V::splat(tok, T::from_f64(0.0));
             let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
             out.put(73, o18_gd.neg_mul_add(x, o18_gx));
@@ -1655,18 +1017,18 @@ pub(crate) mod batch {
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.3819766) * c5);
-            let o20_gx = V::splat(tok, 1.3819766) * c5_gx;
-            let o20_gy = V::splat(tok, 1.3819766) * c5_gy;
-            let o20_gz = V::splat(tok, 1.3819766) * c5_gz;
+            out.put(80, V::splat(tok, T::from_f64(1.381976597885342)) * c5);
+            let o20_gx = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gx;
+            let o20_gy = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gy;
+            let o20_gz = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053) * s6);
-            let o21_gx = V::splat(tok, 1.4927053) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053) * s6_gz;
+            out.put(84, V::splat(tok, T::from_f64(1.4927053303604616)) * s6);
+            let o21_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gx;
+            let o21_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gy;
+            let o21_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gz;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
             out.put(86, o21_gd.neg_mul_add(y, o21_gy));
@@ -1688,8 +1050,8 @@ pub(crate) mod batch {
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
             out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
+            let o24_gx = V::splat(tok, T::from_f64(0.0));
+            let o24_gy = V::splat(tok, T::from_f64(0.0));
             let o24_gz = p6_0_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
@@ -1711,345 +1073,10 @@ pub(crate) mod batch {
             out.put(105, o26_gd.neg_mul_add(x, o26_gx));
             out.put(106, o26_gd.neg_mul_add(y, o26_gy));
             out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053) * c6);
-            let o27_gx = V::splat(tok, 1.4927053) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053) * c6_gz;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient6 {
-        const N: usize = 112;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.690988298942671) * u;
-            let p2_0_gz = -V::splat(tok, 0.690988298942671) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364916731037085) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.4460310290381928));
-            let p4_0_gz = (-V::splat(tok, 1.9364916731037085) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364916731037085) * u * p2_0_gz);
-            let p6_0 = (-u * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0),
-                );
-            let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0_gz),
-                );
-            let p3_1 = (-V::splat(tok, 3.385137501286538))
-                .mul_add(z, V::splat(tok, 1.1283791670955126));
-            let p3_1_gz = -V::splat(tok, 3.385137501286538);
-            let p5_1 = ((-V::splat(tok, 4.08248290463863))
-                .mul_add(z, V::splat(tok, 1.9051586888313607)))
-                .mul_add(p3_1, -V::splat(tok, 0.7677647766029677));
-            let p5_1_gz = (-V::splat(tok, 4.08248290463863))
-                .mul_add(
-                    p3_1,
-                    ((-V::splat(tok, 4.08248290463863))
-                        .mul_add(z, V::splat(tok, 1.9051586888313607))) * p3_1_gz,
-                );
-            let p4_2 = (-V::splat(tok, 5.04626504404032))
-                .mul_add(z, V::splat(tok, 1.26156626101008));
-            let p4_2_gz = -V::splat(tok, 5.04626504404032);
-            let p6_2 = ((-V::splat(tok, 4.437059837324712))
-                .mul_add(z, V::splat(tok, 1.84877493221863)))
-                .mul_add(p4_2, -V::splat(tok, 0.8396467483277597));
-            let p6_2_gz = (-V::splat(tok, 4.437059837324712))
-                .mul_add(
-                    p4_2,
-                    ((-V::splat(tok, 4.437059837324712))
-                        .mul_add(z, V::splat(tok, 1.84877493221863))) * p4_2_gz,
-                );
-            let p5_3 = (-V::splat(tok, 6.90988298942671))
-                .mul_add(z, V::splat(tok, 1.381976597885342));
-            let p5_3_gz = -V::splat(tok, 6.90988298942671);
-            let p6_4 = (-V::splat(tok, 8.95623198216277))
-                .mul_add(z, V::splat(tok, 1.4927053303604616));
-            let p6_4_gz = -V::splat(tok, 8.95623198216277);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283791670955126) * s3);
-            let o6_gx = V::splat(tok, 1.1283791670955126) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283791670955126) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283791670955126) * s3_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p3_1 * ys_gy;
-            let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, p3_1 * xs);
-            let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
-            let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283791670955126) * c3);
-            let o9_gx = V::splat(tok, 1.1283791670955126) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283791670955126) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283791670955126) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.26156626101008) * s4);
-            let o10_gx = V::splat(tok, 1.26156626101008) * s4_gx;
-            let o10_gy = V::splat(tok, 1.26156626101008) * s4_gy;
-            let o10_gz = V::splat(tok, 1.26156626101008) * s4_gz;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p4_2 * s2);
-            let o11_gx = p4_2 * s2_gx;
-            let o11_gy = p4_2 * s2_gy;
-            let o11_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p4_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p4_2 * c2);
-            let o13_gx = p4_2 * c2_gx;
-            let o13_gy = p4_2 * c2_gy;
-            let o13_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.26156626101008) * c4);
-            let o14_gx = V::splat(tok, 1.26156626101008) * c4_gx;
-            let o14_gy = V::splat(tok, 1.26156626101008) * c4_gy;
-            let o14_gz = V::splat(tok, 1.26156626101008) * c4_gz;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.381976597885342) * s5);
-            let o15_gx = V::splat(tok, 1.381976597885342) * s5_gx;
-            let o15_gy = V::splat(tok, 1.381976597885342) * s5_gy;
-            let o15_gz = V::splat(tok, 1.381976597885342) * s5_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, p5_3 * s3);
-            let o16_gx = p5_3 * s3_gx;
-            let o16_gy = p5_3 * s3_gy;
-            let o16_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
-            let o17_gy = p5_1 * ys_gy;
-            let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p5_1 * xs);
-            let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
-            let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p5_3 * c3);
-            let o19_gx = p5_3 * c3_gx;
-            let o19_gy = p5_3 * c3_gy;
-            let o19_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.381976597885342) * c5);
-            let o20_gx = V::splat(tok, 1.381976597885342) * c5_gx;
-            let o20_gy = V::splat(tok, 1.381976597885342) * c5_gy;
-            let o20_gz = V::splat(tok, 1.381976597885342) * c5_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053303604616) * s6);
-            let o21_gx = V::splat(tok, 1.4927053303604616) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053303604616) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053303604616) * s6_gz;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p6_4 * s4);
-            let o22_gx = p6_4 * s4_gx;
-            let o22_gy = p6_4 * s4_gy;
-            let o22_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p6_2 * s2);
-            let o23_gx = p6_2 * s2_gx;
-            let o23_gy = p6_2 * s2_gy;
-            let o23_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
-            let o24_gz = p6_0_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, p6_2 * c2);
-            let o25_gx = p6_2 * c2_gx;
-            let o25_gy = p6_2 * c2_gy;
-            let o25_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p6_4 * c4);
-            let o26_gx = p6_4 * c4_gx;
-            let o26_gy = p6_4 * c4_gy;
-            let o26_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053303604616) * c6);
-            let o27_gx = V::splat(tok, 1.4927053303604616) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053303604616) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053303604616) * c6_gz;
+            out.put(108, V::splat(tok, T::from_f64(1.4927053303604616)) * c6);
+            let o27_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gx;
+            let o27_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gy;
+            let o27_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gz;
             let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
             out.put(109, o27_gd.neg_mul_add(x, o27_gx));
             out.put(110, o27_gd.neg_mul_add(y, o27_gy));
@@ -2058,20 +1085,23 @@ pub(crate) mod batch {
     }
     /// `zernike7`'s values and gradients.
     pub(crate) struct ZernikeGradient7;
-    impl Body<f32> for ZernikeGradient7 {
+    impl<T: Elem> Body<T> for ZernikeGradient7 {
         const N: usize = 144;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -2132,121 +1162,141 @@ pub(crate) mod batch {
             let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
             let s7_gz = s6
                 .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.6909883) * u;
-            let p2_0_gz = -V::splat(tok, 0.6909883) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364917) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.44603103));
-            let p4_0_gz = (-V::splat(tok, 1.9364917) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364917) * u * p2_0_gz);
+            let u = V::splat(tok, T::from_f64(2.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0)));
+            let u_gz = V::splat(tok, T::from_f64(2.0));
+            let p2_0 = -V::splat(tok, T::from_f64(0.690988298942671)) * u;
+            let p2_0_gz = -V::splat(tok, T::from_f64(0.690988298942671)) * u_gz;
+            let p4_0 = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u)
+                .mul_add(p2_0, -V::splat(tok, T::from_f64(0.4460310290381928)));
+            let p4_0_gz = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u_gz)
+                .mul_add(
+                    p2_0,
+                    -V::splat(tok, T::from_f64(1.9364916731037085)) * u * p2_0_gz,
+                );
             let p6_0 = (-u * p4_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0),
+                );
             let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0_gz),
                 );
-            let p3_1 = (-V::splat(tok, 3.3851376)).mul_add(z, V::splat(tok, 1.1283792));
-            let p3_1_gz = -V::splat(tok, 3.3851376);
-            let p5_1 = ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
-                .mul_add(p3_1, -V::splat(tok, 0.76776475));
-            let p5_1_gz = (-V::splat(tok, 4.082483))
+            let p3_1 = (-V::splat(tok, T::from_f64(3.385137501286538)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.1283791670955126)));
+            let p3_1_gz = -V::splat(tok, T::from_f64(3.385137501286538));
+            let p5_1 = ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
+                .mul_add(p3_1, -V::splat(tok, T::from_f64(0.7677647766029677)));
+            let p5_1_gz = (-V::splat(tok, T::from_f64(4.08248290463863)))
                 .mul_add(
                     p3_1,
-                    ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
+                    ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
                         * p3_1_gz,
                 );
-            let p7_1 = ((-V::splat(tok, 4.041452)).mul_add(z, V::splat(tok, 1.9629909)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98994946) * p3_1));
-            let p7_1_gz = V::splat(tok, 0.98994946)
+            let p7_1 = ((-V::splat(tok, T::from_f64(4.041451884327381)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9629909152447276))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p3_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p3_1_gz,
-                    (-V::splat(tok, 4.041452))
+                    (-V::splat(tok, T::from_f64(4.041451884327381)))
                         .mul_add(
                             p5_1,
-                            ((-V::splat(tok, 4.041452))
-                                .mul_add(z, V::splat(tok, 1.9629909))) * p5_1_gz,
+                            ((-V::splat(tok, T::from_f64(4.041451884327381)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9629909152447276))))
+                                * p5_1_gz,
                         ),
                 );
-            let p4_2 = (-V::splat(tok, 5.046265)).mul_add(z, V::splat(tok, 1.2615663));
-            let p4_2_gz = -V::splat(tok, 5.046265);
-            let p6_2 = ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
-                .mul_add(p4_2, -V::splat(tok, 0.83964676));
-            let p6_2_gz = (-V::splat(tok, 4.43706))
+            let p4_2 = (-V::splat(tok, T::from_f64(5.04626504404032)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.26156626101008)));
+            let p4_2_gz = -V::splat(tok, T::from_f64(5.04626504404032));
+            let p6_2 = ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
+                .mul_add(p4_2, -V::splat(tok, T::from_f64(0.8396467483277597)));
+            let p6_2_gz = (-V::splat(tok, T::from_f64(4.437059837324712)))
                 .mul_add(
                     p4_2,
-                    ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
+                    ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
                         * p4_2_gz,
                 );
-            let p5_3 = (-V::splat(tok, 6.909883)).mul_add(z, V::splat(tok, 1.3819766));
-            let p5_3_gz = -V::splat(tok, 6.909883);
-            let p7_3 = ((-V::splat(tok, 4.8497424)).mul_add(z, V::splat(tok, 1.8013328)))
-                .mul_add(p5_3, -V::splat(tok, 0.8936307));
-            let p7_3_gz = (-V::splat(tok, 4.8497424))
+            let p5_3 = (-V::splat(tok, T::from_f64(6.90988298942671)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.381976597885342)));
+            let p5_3_gz = -V::splat(tok, T::from_f64(6.90988298942671));
+            let p7_3 = ((-V::splat(tok, T::from_f64(4.849742261192857)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.8013328398716324))))
+                .mul_add(p5_3, -V::splat(tok, T::from_f64(0.8936307080992092)));
+            let p7_3_gz = (-V::splat(tok, T::from_f64(4.849742261192857)))
                 .mul_add(
                     p5_3,
-                    ((-V::splat(tok, 4.8497424)).mul_add(z, V::splat(tok, 1.8013328)))
+                    ((-V::splat(tok, T::from_f64(4.849742261192857)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.8013328398716324))))
                         * p5_3_gz,
                 );
-            let p6_4 = (-V::splat(tok, 8.956232)).mul_add(z, V::splat(tok, 1.4927053));
-            let p6_4_gz = -V::splat(tok, 8.956232);
-            let p7_5 = (-V::splat(tok, 11.170383)).mul_add(z, V::splat(tok, 1.5957692));
-            let p7_5_gz = -V::splat(tok, 11.170383);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let p6_4 = (-V::splat(tok, T::from_f64(8.95623198216277)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.4927053303604616)));
+            let p6_4_gz = -V::splat(tok, T::from_f64(8.95623198216277));
+            let p7_5 = (-V::splat(tok, T::from_f64(11.170383851240114)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p7_5_gz = -V::splat(tok, T::from_f64(11.170383851240114));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283792) * s3);
-            let o6_gx = V::splat(tok, 1.1283792) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283792) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283792) * s3_gz;
+            out.put(24, V::splat(tok, T::from_f64(1.1283791670955126)) * s3);
+            let o6_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gx;
+            let o6_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gy;
+            let o6_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p3_1 * ys_gy;
             let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
@@ -2255,24 +1305,24 @@ pub(crate) mod batch {
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
             out.put(32, p3_1 * xs);
             let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
+            let o8_gy = V::splat(tok, T::from_f64(0.0));
             let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283792) * c3);
-            let o9_gx = V::splat(tok, 1.1283792) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283792) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283792) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(1.1283791670955126)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
             out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.2615663) * s4);
-            let o10_gx = V::splat(tok, 1.2615663) * s4_gx;
-            let o10_gy = V::splat(tok, 1.2615663) * s4_gy;
-            let o10_gz = V::splat(tok, 1.2615663) * s4_gz;
+            out.put(40, V::splat(tok, T::from_f64(1.26156626101008)) * s4);
+            let o10_gx = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gx;
+            let o10_gy = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gy;
+            let o10_gz = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gz;
             let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
             out.put(41, o10_gd.neg_mul_add(x, o10_gx));
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
@@ -2286,8 +1336,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p4_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -2301,18 +1351,18 @@ pub(crate) mod batch {
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
             out.put(54, o13_gd.neg_mul_add(y, o13_gy));
             out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.2615663) * c4);
-            let o14_gx = V::splat(tok, 1.2615663) * c4_gx;
-            let o14_gy = V::splat(tok, 1.2615663) * c4_gy;
-            let o14_gz = V::splat(tok, 1.2615663) * c4_gz;
+            out.put(56, V::splat(tok, T::from_f64(1.26156626101008)) * c4);
+            let o14_gx = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gx;
+            let o14_gy = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gy;
+            let o14_gz = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gz;
             let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.3819766) * s5);
-            let o15_gx = V::splat(tok, 1.3819766) * s5_gx;
-            let o15_gy = V::splat(tok, 1.3819766) * s5_gy;
-            let o15_gz = V::splat(tok, 1.3819766) * s5_gz;
+            out.put(60, V::splat(tok, T::from_f64(1.381976597885342)) * s5);
+            let o15_gx = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gx;
+            let o15_gy = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gy;
+            let o15_gz = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -2326,7 +1376,7 @@ pub(crate) mod batch {
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
             out.put(67, o16_gd.neg_mul_add(z, o16_gz));
             out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
+            let o17_gx = V::splat(tok, T::from_f64(0.0));
             let o17_gy = p5_1 * ys_gy;
             let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
@@ -2335,7 +1385,7 @@ pub(crate) mod batch {
             out.put(71, o17_gd.neg_mul_add(z, o17_gz));
             out.put(72, p5_1 * xs);
             let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
+            let o18_gy = V::splat(tok, T::from_f64(0.0));
             let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
             out.put(73, o18_gd.neg_mul_add(x, o18_gx));
@@ -2349,18 +1399,18 @@ pub(crate) mod batch {
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.3819766) * c5);
-            let o20_gx = V::splat(tok, 1.3819766) * c5_gx;
-            let o20_gy = V::splat(tok, 1.3819766) * c5_gy;
-            let o20_gz = V::splat(tok, 1.3819766) * c5_gz;
+            out.put(80, V::splat(tok, T::from_f64(1.381976597885342)) * c5);
+            let o20_gx = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gx;
+            let o20_gy = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gy;
+            let o20_gz = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053) * s6);
-            let o21_gx = V::splat(tok, 1.4927053) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053) * s6_gz;
+            out.put(84, V::splat(tok, T::from_f64(1.4927053303604616)) * s6);
+            let o21_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gx;
+            let o21_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gy;
+            let o21_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gz;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
             out.put(86, o21_gd.neg_mul_add(y, o21_gy));
@@ -2382,8 +1432,8 @@ pub(crate) mod batch {
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
             out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
+            let o24_gx = V::splat(tok, T::from_f64(0.0));
+            let o24_gy = V::splat(tok, T::from_f64(0.0));
             let o24_gz = p6_0_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
@@ -2405,18 +1455,18 @@ pub(crate) mod batch {
             out.put(105, o26_gd.neg_mul_add(x, o26_gx));
             out.put(106, o26_gd.neg_mul_add(y, o26_gy));
             out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053) * c6);
-            let o27_gx = V::splat(tok, 1.4927053) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053) * c6_gz;
+            out.put(108, V::splat(tok, T::from_f64(1.4927053303604616)) * c6);
+            let o27_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gx;
+            let o27_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gy;
+            let o27_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gz;
             let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
             out.put(109, o27_gd.neg_mul_add(x, o27_gx));
             out.put(110, o27_gd.neg_mul_add(y, o27_gy));
             out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, V::splat(tok, 1.5957692) * s7);
-            let o28_gx = V::splat(tok, 1.5957692) * s7_gx;
-            let o28_gy = V::splat(tok, 1.5957692) * s7_gy;
-            let o28_gz = V::splat(tok, 1.5957692) * s7_gz;
+            out.put(112, V::splat(tok, T::from_f64(1.5957691216057308)) * s7);
+            let o28_gx = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gx;
+            let o28_gy = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gy;
+            let o28_gz = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gz;
             let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
             out.put(113, o28_gd.neg_mul_add(x, o28_gx));
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
@@ -2438,7 +1488,7 @@ pub(crate) mod batch {
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p7_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p7_1 * ys_gy;
             let o31_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -2447,7 +1497,7 @@ pub(crate) mod batch {
             out.put(127, o31_gd.neg_mul_add(z, o31_gz));
             out.put(128, p7_1 * xs);
             let o32_gx = p7_1 * xs_gx;
-            let o32_gy = V::splat(tok, 0.0);
+            let o32_gy = V::splat(tok, T::from_f64(0.0));
             let o32_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
             let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
             out.put(129, o32_gd.neg_mul_add(x, o32_gx));
@@ -2469,443 +1519,10 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 1.5957692) * c7);
-            let o35_gx = V::splat(tok, 1.5957692) * c7_gx;
-            let o35_gy = V::splat(tok, 1.5957692) * c7_gy;
-            let o35_gz = V::splat(tok, 1.5957692) * c7_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient7 {
-        const N: usize = 144;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.690988298942671) * u;
-            let p2_0_gz = -V::splat(tok, 0.690988298942671) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364916731037085) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.4460310290381928));
-            let p4_0_gz = (-V::splat(tok, 1.9364916731037085) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364916731037085) * u * p2_0_gz);
-            let p6_0 = (-u * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0),
-                );
-            let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0_gz),
-                );
-            let p3_1 = (-V::splat(tok, 3.385137501286538))
-                .mul_add(z, V::splat(tok, 1.1283791670955126));
-            let p3_1_gz = -V::splat(tok, 3.385137501286538);
-            let p5_1 = ((-V::splat(tok, 4.08248290463863))
-                .mul_add(z, V::splat(tok, 1.9051586888313607)))
-                .mul_add(p3_1, -V::splat(tok, 0.7677647766029677));
-            let p5_1_gz = (-V::splat(tok, 4.08248290463863))
-                .mul_add(
-                    p3_1,
-                    ((-V::splat(tok, 4.08248290463863))
-                        .mul_add(z, V::splat(tok, 1.9051586888313607))) * p3_1_gz,
-                );
-            let p7_1 = ((-V::splat(tok, 4.041451884327381))
-                .mul_add(z, V::splat(tok, 1.9629909152447276)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9899494936611666) * p3_1));
-            let p7_1_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p3_1_gz,
-                    (-V::splat(tok, 4.041451884327381))
-                        .mul_add(
-                            p5_1,
-                            ((-V::splat(tok, 4.041451884327381))
-                                .mul_add(z, V::splat(tok, 1.9629909152447276))) * p5_1_gz,
-                        ),
-                );
-            let p4_2 = (-V::splat(tok, 5.04626504404032))
-                .mul_add(z, V::splat(tok, 1.26156626101008));
-            let p4_2_gz = -V::splat(tok, 5.04626504404032);
-            let p6_2 = ((-V::splat(tok, 4.437059837324712))
-                .mul_add(z, V::splat(tok, 1.84877493221863)))
-                .mul_add(p4_2, -V::splat(tok, 0.8396467483277597));
-            let p6_2_gz = (-V::splat(tok, 4.437059837324712))
-                .mul_add(
-                    p4_2,
-                    ((-V::splat(tok, 4.437059837324712))
-                        .mul_add(z, V::splat(tok, 1.84877493221863))) * p4_2_gz,
-                );
-            let p5_3 = (-V::splat(tok, 6.90988298942671))
-                .mul_add(z, V::splat(tok, 1.381976597885342));
-            let p5_3_gz = -V::splat(tok, 6.90988298942671);
-            let p7_3 = ((-V::splat(tok, 4.849742261192857))
-                .mul_add(z, V::splat(tok, 1.8013328398716324)))
-                .mul_add(p5_3, -V::splat(tok, 0.8936307080992092));
-            let p7_3_gz = (-V::splat(tok, 4.849742261192857))
-                .mul_add(
-                    p5_3,
-                    ((-V::splat(tok, 4.849742261192857))
-                        .mul_add(z, V::splat(tok, 1.8013328398716324))) * p5_3_gz,
-                );
-            let p6_4 = (-V::splat(tok, 8.95623198216277))
-                .mul_add(z, V::splat(tok, 1.4927053303604616));
-            let p6_4_gz = -V::splat(tok, 8.95623198216277);
-            let p7_5 = (-V::splat(tok, 11.170383851240114))
-                .mul_add(z, V::splat(tok, 1.5957691216057308));
-            let p7_5_gz = -V::splat(tok, 11.170383851240114);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283791670955126) * s3);
-            let o6_gx = V::splat(tok, 1.1283791670955126) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283791670955126) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283791670955126) * s3_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p3_1 * ys_gy;
-            let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, p3_1 * xs);
-            let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
-            let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283791670955126) * c3);
-            let o9_gx = V::splat(tok, 1.1283791670955126) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283791670955126) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283791670955126) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.26156626101008) * s4);
-            let o10_gx = V::splat(tok, 1.26156626101008) * s4_gx;
-            let o10_gy = V::splat(tok, 1.26156626101008) * s4_gy;
-            let o10_gz = V::splat(tok, 1.26156626101008) * s4_gz;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p4_2 * s2);
-            let o11_gx = p4_2 * s2_gx;
-            let o11_gy = p4_2 * s2_gy;
-            let o11_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p4_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p4_2 * c2);
-            let o13_gx = p4_2 * c2_gx;
-            let o13_gy = p4_2 * c2_gy;
-            let o13_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.26156626101008) * c4);
-            let o14_gx = V::splat(tok, 1.26156626101008) * c4_gx;
-            let o14_gy = V::splat(tok, 1.26156626101008) * c4_gy;
-            let o14_gz = V::splat(tok, 1.26156626101008) * c4_gz;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.381976597885342) * s5);
-            let o15_gx = V::splat(tok, 1.381976597885342) * s5_gx;
-            let o15_gy = V::splat(tok, 1.381976597885342) * s5_gy;
-            let o15_gz = V::splat(tok, 1.381976597885342) * s5_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, p5_3 * s3);
-            let o16_gx = p5_3 * s3_gx;
-            let o16_gy = p5_3 * s3_gy;
-            let o16_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
-            let o17_gy = p5_1 * ys_gy;
-            let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p5_1 * xs);
-            let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
-            let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p5_3 * c3);
-            let o19_gx = p5_3 * c3_gx;
-            let o19_gy = p5_3 * c3_gy;
-            let o19_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.381976597885342) * c5);
-            let o20_gx = V::splat(tok, 1.381976597885342) * c5_gx;
-            let o20_gy = V::splat(tok, 1.381976597885342) * c5_gy;
-            let o20_gz = V::splat(tok, 1.381976597885342) * c5_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053303604616) * s6);
-            let o21_gx = V::splat(tok, 1.4927053303604616) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053303604616) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053303604616) * s6_gz;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p6_4 * s4);
-            let o22_gx = p6_4 * s4_gx;
-            let o22_gy = p6_4 * s4_gy;
-            let o22_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p6_2 * s2);
-            let o23_gx = p6_2 * s2_gx;
-            let o23_gy = p6_2 * s2_gy;
-            let o23_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
-            let o24_gz = p6_0_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, p6_2 * c2);
-            let o25_gx = p6_2 * c2_gx;
-            let o25_gy = p6_2 * c2_gy;
-            let o25_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p6_4 * c4);
-            let o26_gx = p6_4 * c4_gx;
-            let o26_gy = p6_4 * c4_gy;
-            let o26_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053303604616) * c6);
-            let o27_gx = V::splat(tok, 1.4927053303604616) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053303604616) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053303604616) * c6_gz;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, V::splat(tok, 1.5957691216057308) * s7);
-            let o28_gx = V::splat(tok, 1.5957691216057308) * s7_gx;
-            let o28_gy = V::splat(tok, 1.5957691216057308) * s7_gy;
-            let o28_gz = V::splat(tok, 1.5957691216057308) * s7_gz;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p7_5 * s5);
-            let o29_gx = p7_5 * s5_gx;
-            let o29_gy = p7_5 * s5_gy;
-            let o29_gz = p7_5_gz.mul_add(s5, p7_5 * s5_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p7_3 * s3);
-            let o30_gx = p7_3 * s3_gx;
-            let o30_gy = p7_3 * s3_gy;
-            let o30_gz = p7_3_gz.mul_add(s3, p7_3 * s3_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p7_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p7_1 * ys_gy;
-            let o31_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p7_1 * xs);
-            let o32_gx = p7_1 * xs_gx;
-            let o32_gy = V::splat(tok, 0.0);
-            let o32_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p7_3 * c3);
-            let o33_gx = p7_3 * c3_gx;
-            let o33_gy = p7_3 * c3_gy;
-            let o33_gz = p7_3_gz.mul_add(c3, p7_3 * c3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p7_5 * c5);
-            let o34_gx = p7_5 * c5_gx;
-            let o34_gy = p7_5 * c5_gy;
-            let o34_gz = p7_5_gz.mul_add(c5, p7_5 * c5_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 1.5957691216057308) * c7);
-            let o35_gx = V::splat(tok, 1.5957691216057308) * c7_gx;
-            let o35_gy = V::splat(tok, 1.5957691216057308) * c7_gy;
-            let o35_gz = V::splat(tok, 1.5957691216057308) * c7_gz;
+            out.put(140, V::splat(tok, T::from_f64(1.5957691216057308)) * c7);
+            let o35_gx = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gx;
+            let o35_gy = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gy;
+            let o35_gz = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
@@ -2914,20 +1531,23 @@ pub(crate) mod batch {
     }
     /// `zernike8`'s values and gradients.
     pub(crate) struct ZernikeGradient8;
-    impl Body<f32> for ZernikeGradient8 {
+    impl<T: Elem> Body<T> for ZernikeGradient8 {
         const N: usize = 180;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -2997,150 +1617,178 @@ pub(crate) mod batch {
             let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
             let s8_gz = s7
                 .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.6909883) * u;
-            let p2_0_gz = -V::splat(tok, 0.6909883) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364917) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.44603103));
-            let p4_0_gz = (-V::splat(tok, 1.9364917) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364917) * u * p2_0_gz);
+            let u = V::splat(tok, T::from_f64(2.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0)));
+            let u_gz = V::splat(tok, T::from_f64(2.0));
+            let p2_0 = -V::splat(tok, T::from_f64(0.690988298942671)) * u;
+            let p2_0_gz = -V::splat(tok, T::from_f64(0.690988298942671)) * u_gz;
+            let p4_0 = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u)
+                .mul_add(p2_0, -V::splat(tok, T::from_f64(0.4460310290381928)));
+            let p4_0_gz = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u_gz)
+                .mul_add(
+                    p2_0,
+                    -V::splat(tok, T::from_f64(1.9364916731037085)) * u * p2_0_gz,
+                );
             let p6_0 = (-u * p4_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0),
+                );
             let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0_gz),
                 );
             let p8_0 = (-u * p6_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p4_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p4_0),
+                );
             let p8_0_gz = ((-u_gz).mul_add(p6_0, -u * p6_0_gz))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p4_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p4_0_gz),
                 );
-            let p3_1 = (-V::splat(tok, 3.3851376)).mul_add(z, V::splat(tok, 1.1283792));
-            let p3_1_gz = -V::splat(tok, 3.3851376);
-            let p5_1 = ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
-                .mul_add(p3_1, -V::splat(tok, 0.76776475));
-            let p5_1_gz = (-V::splat(tok, 4.082483))
+            let p3_1 = (-V::splat(tok, T::from_f64(3.385137501286538)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.1283791670955126)));
+            let p3_1_gz = -V::splat(tok, T::from_f64(3.385137501286538));
+            let p5_1 = ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
+                .mul_add(p3_1, -V::splat(tok, T::from_f64(0.7677647766029677)));
+            let p5_1_gz = (-V::splat(tok, T::from_f64(4.08248290463863)))
                 .mul_add(
                     p3_1,
-                    ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
+                    ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
                         * p3_1_gz,
                 );
-            let p7_1 = ((-V::splat(tok, 4.041452)).mul_add(z, V::splat(tok, 1.9629909)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98994946) * p3_1));
-            let p7_1_gz = V::splat(tok, 0.98994946)
+            let p7_1 = ((-V::splat(tok, T::from_f64(4.041451884327381)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9629909152447276))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p3_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p3_1_gz,
-                    (-V::splat(tok, 4.041452))
+                    (-V::splat(tok, T::from_f64(4.041451884327381)))
                         .mul_add(
                             p5_1,
-                            ((-V::splat(tok, 4.041452))
-                                .mul_add(z, V::splat(tok, 1.9629909))) * p5_1_gz,
+                            ((-V::splat(tok, T::from_f64(4.041451884327381)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9629909152447276))))
+                                * p5_1_gz,
                         ),
                 );
-            let p4_2 = (-V::splat(tok, 5.046265)).mul_add(z, V::splat(tok, 1.2615663));
-            let p4_2_gz = -V::splat(tok, 5.046265);
-            let p6_2 = ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
-                .mul_add(p4_2, -V::splat(tok, 0.83964676));
-            let p6_2_gz = (-V::splat(tok, 4.43706))
+            let p4_2 = (-V::splat(tok, T::from_f64(5.04626504404032)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.26156626101008)));
+            let p4_2_gz = -V::splat(tok, T::from_f64(5.04626504404032));
+            let p6_2 = ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
+                .mul_add(p4_2, -V::splat(tok, T::from_f64(0.8396467483277597)));
+            let p6_2_gz = (-V::splat(tok, T::from_f64(4.437059837324712)))
                 .mul_add(
                     p4_2,
-                    ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
+                    ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
                         * p4_2_gz,
                 );
-            let p8_2 = ((-V::splat(tok, 4.233202)).mul_add(z, V::splat(tok, 1.9402176)))
-                .mul_add(p6_2, -(V::splat(tok, 0.95405567) * p4_2));
-            let p8_2_gz = V::splat(tok, 0.95405567)
+            let p8_2 = ((-V::splat(tok, T::from_f64(4.233202097703345)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.940217628114033))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.9540556703999102)) * p4_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.9540556703999102))
                 .neg_mul_add(
                     p4_2_gz,
-                    (-V::splat(tok, 4.233202))
+                    (-V::splat(tok, T::from_f64(4.233202097703345)))
                         .mul_add(
                             p6_2,
-                            ((-V::splat(tok, 4.233202))
-                                .mul_add(z, V::splat(tok, 1.9402176))) * p6_2_gz,
+                            ((-V::splat(tok, T::from_f64(4.233202097703345)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.940217628114033))))
+                                * p6_2_gz,
                         ),
                 );
-            let p5_3 = (-V::splat(tok, 6.909883)).mul_add(z, V::splat(tok, 1.3819766));
-            let p5_3_gz = -V::splat(tok, 6.909883);
-            let p7_3 = ((-V::splat(tok, 4.8497424)).mul_add(z, V::splat(tok, 1.8013328)))
-                .mul_add(p5_3, -V::splat(tok, 0.8936307));
-            let p7_3_gz = (-V::splat(tok, 4.8497424))
+            let p5_3 = (-V::splat(tok, T::from_f64(6.90988298942671)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.381976597885342)));
+            let p5_3_gz = -V::splat(tok, T::from_f64(6.90988298942671));
+            let p7_3 = ((-V::splat(tok, T::from_f64(4.849742261192857)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.8013328398716324))))
+                .mul_add(p5_3, -V::splat(tok, T::from_f64(0.8936307080992092)));
+            let p7_3_gz = (-V::splat(tok, T::from_f64(4.849742261192857)))
                 .mul_add(
                     p5_3,
-                    ((-V::splat(tok, 4.8497424)).mul_add(z, V::splat(tok, 1.8013328)))
+                    ((-V::splat(tok, T::from_f64(4.849742261192857)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.8013328398716324))))
                         * p5_3_gz,
                 );
-            let p6_4 = (-V::splat(tok, 8.956232)).mul_add(z, V::splat(tok, 1.4927053));
-            let p6_4_gz = -V::splat(tok, 8.956232);
-            let p8_4 = ((-V::splat(tok, 5.2915025)).mul_add(z, V::splat(tok, 1.7638342)))
-                .mul_add(p6_4, -V::splat(tok, 0.94031596));
-            let p8_4_gz = (-V::splat(tok, 5.2915025))
+            let p6_4 = (-V::splat(tok, T::from_f64(8.95623198216277)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.4927053303604616)));
+            let p6_4_gz = -V::splat(tok, T::from_f64(8.95623198216277));
+            let p8_4 = ((-V::splat(tok, T::from_f64(5.291502622129181)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.7638342073763937))))
+                .mul_add(p6_4, -V::splat(tok, T::from_f64(0.9403159725795938)));
+            let p8_4_gz = (-V::splat(tok, T::from_f64(5.291502622129181)))
                 .mul_add(
                     p6_4,
-                    ((-V::splat(tok, 5.2915025)).mul_add(z, V::splat(tok, 1.7638342)))
+                    ((-V::splat(tok, T::from_f64(5.291502622129181)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.7638342073763937))))
                         * p6_4_gz,
                 );
-            let p7_5 = (-V::splat(tok, 11.170383)).mul_add(z, V::splat(tok, 1.5957692));
-            let p7_5_gz = -V::splat(tok, 11.170383);
-            let p8_6 = (-V::splat(tok, 13.54055)).mul_add(z, V::splat(tok, 1.6925688));
-            let p8_6_gz = -V::splat(tok, 13.54055);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let p7_5 = (-V::splat(tok, T::from_f64(11.170383851240114)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p7_5_gz = -V::splat(tok, T::from_f64(11.170383851240114));
+            let p8_6 = (-V::splat(tok, T::from_f64(13.540550005146152)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.692568750643269)));
+            let p8_6_gz = -V::splat(tok, T::from_f64(13.540550005146152));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283792) * s3);
-            let o6_gx = V::splat(tok, 1.1283792) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283792) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283792) * s3_gz;
+            out.put(24, V::splat(tok, T::from_f64(1.1283791670955126)) * s3);
+            let o6_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gx;
+            let o6_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gy;
+            let o6_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p3_1 * ys_gy;
             let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
@@ -3149,24 +1797,24 @@ pub(crate) mod batch {
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
             out.put(32, p3_1 * xs);
             let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
+            let o8_gy = V::splat(tok, T::from_f64(0.0));
             let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283792) * c3);
-            let o9_gx = V::splat(tok, 1.1283792) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283792) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283792) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(1.1283791670955126)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
             out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.2615663) * s4);
-            let o10_gx = V::splat(tok, 1.2615663) * s4_gx;
-            let o10_gy = V::splat(tok, 1.2615663) * s4_gy;
-            let o10_gz = V::splat(tok, 1.2615663) * s4_gz;
+            out.put(40, V::splat(tok, T::from_f64(1.26156626101008)) * s4);
+            let o10_gx = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gx;
+            let o10_gy = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gy;
+            let o10_gz = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gz;
             let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
             out.put(41, o10_gd.neg_mul_add(x, o10_gx));
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
@@ -3180,8 +1828,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p4_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -3195,18 +1843,18 @@ pub(crate) mod batch {
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
             out.put(54, o13_gd.neg_mul_add(y, o13_gy));
             out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.2615663) * c4);
-            let o14_gx = V::splat(tok, 1.2615663) * c4_gx;
-            let o14_gy = V::splat(tok, 1.2615663) * c4_gy;
-            let o14_gz = V::splat(tok, 1.2615663) * c4_gz;
+            out.put(56, V::splat(tok, T::from_f64(1.26156626101008)) * c4);
+            let o14_gx = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gx;
+            let o14_gy = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gy;
+            let o14_gz = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gz;
             let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.3819766) * s5);
-            let o15_gx = V::splat(tok, 1.3819766) * s5_gx;
-            let o15_gy = V::splat(tok, 1.3819766) * s5_gy;
-            let o15_gz = V::splat(tok, 1.3819766) * s5_gz;
+            out.put(60, V::splat(tok, T::from_f64(1.381976597885342)) * s5);
+            let o15_gx = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gx;
+            let o15_gy = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gy;
+            let o15_gz = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -3220,7 +1868,7 @@ pub(crate) mod batch {
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
             out.put(67, o16_gd.neg_mul_add(z, o16_gz));
             out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
+            let o17_gx = V::splat(tok, T::from_f64(0.0));
             let o17_gy = p5_1 * ys_gy;
             let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
@@ -3229,7 +1877,7 @@ pub(crate) mod batch {
             out.put(71, o17_gd.neg_mul_add(z, o17_gz));
             out.put(72, p5_1 * xs);
             let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
+            let o18_gy = V::splat(tok, T::from_f64(0.0));
             let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
             out.put(73, o18_gd.neg_mul_add(x, o18_gx));
@@ -3243,18 +1891,18 @@ pub(crate) mod batch {
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.3819766) * c5);
-            let o20_gx = V::splat(tok, 1.3819766) * c5_gx;
-            let o20_gy = V::splat(tok, 1.3819766) * c5_gy;
-            let o20_gz = V::splat(tok, 1.3819766) * c5_gz;
+            out.put(80, V::splat(tok, T::from_f64(1.381976597885342)) * c5);
+            let o20_gx = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gx;
+            let o20_gy = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gy;
+            let o20_gz = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053) * s6);
-            let o21_gx = V::splat(tok, 1.4927053) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053) * s6_gz;
+            out.put(84, V::splat(tok, T::from_f64(1.4927053303604616)) * s6);
+            let o21_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gx;
+            let o21_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gy;
+            let o21_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gz;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
             out.put(86, o21_gd.neg_mul_add(y, o21_gy));
@@ -3276,8 +1924,8 @@ pub(crate) mod batch {
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
             out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
+            let o24_gx = V::splat(tok, T::from_f64(0.0));
+            let o24_gy = V::splat(tok, T::from_f64(0.0));
             let o24_gz = p6_0_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
@@ -3299,18 +1947,18 @@ pub(crate) mod batch {
             out.put(105, o26_gd.neg_mul_add(x, o26_gx));
             out.put(106, o26_gd.neg_mul_add(y, o26_gy));
             out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053) * c6);
-            let o27_gx = V::splat(tok, 1.4927053) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053) * c6_gz;
+            out.put(108, V::splat(tok, T::from_f64(1.4927053303604616)) * c6);
+            let o27_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gx;
+            let o27_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gy;
+            let o27_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gz;
             let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
             out.put(109, o27_gd.neg_mul_add(x, o27_gx));
             out.put(110, o27_gd.neg_mul_add(y, o27_gy));
             out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, V::splat(tok, 1.5957692) * s7);
-            let o28_gx = V::splat(tok, 1.5957692) * s7_gx;
-            let o28_gy = V::splat(tok, 1.5957692) * s7_gy;
-            let o28_gz = V::splat(tok, 1.5957692) * s7_gz;
+            out.put(112, V::splat(tok, T::from_f64(1.5957691216057308)) * s7);
+            let o28_gx = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gx;
+            let o28_gy = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gy;
+            let o28_gz = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gz;
             let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
             out.put(113, o28_gd.neg_mul_add(x, o28_gx));
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
@@ -3332,7 +1980,7 @@ pub(crate) mod batch {
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p7_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p7_1 * ys_gy;
             let o31_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -3341,7 +1989,7 @@ pub(crate) mod batch {
             out.put(127, o31_gd.neg_mul_add(z, o31_gz));
             out.put(128, p7_1 * xs);
             let o32_gx = p7_1 * xs_gx;
-            let o32_gy = V::splat(tok, 0.0);
+            let o32_gy = V::splat(tok, T::from_f64(0.0));
             let o32_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
             let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
             out.put(129, o32_gd.neg_mul_add(x, o32_gx));
@@ -3363,18 +2011,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 1.5957692) * c7);
-            let o35_gx = V::splat(tok, 1.5957692) * c7_gx;
-            let o35_gy = V::splat(tok, 1.5957692) * c7_gy;
-            let o35_gz = V::splat(tok, 1.5957692) * c7_gz;
+            out.put(140, V::splat(tok, T::from_f64(1.5957691216057308)) * c7);
+            let o35_gx = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gx;
+            let o35_gy = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gy;
+            let o35_gz = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 1.6925688) * s8);
-            let o36_gx = V::splat(tok, 1.6925688) * s8_gx;
-            let o36_gy = V::splat(tok, 1.6925688) * s8_gy;
-            let o36_gz = V::splat(tok, 1.6925688) * s8_gz;
+            out.put(144, V::splat(tok, T::from_f64(1.692568750643269)) * s8);
+            let o36_gx = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gx;
+            let o36_gy = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gy;
+            let o36_gz = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -3404,8 +2052,8 @@ pub(crate) mod batch {
             out.put(158, o39_gd.neg_mul_add(y, o39_gy));
             out.put(159, o39_gd.neg_mul_add(z, o39_gz));
             out.put(160, p8_0);
-            let o40_gx = V::splat(tok, 0.0);
-            let o40_gy = V::splat(tok, 0.0);
+            let o40_gx = V::splat(tok, T::from_f64(0.0));
+            let o40_gy = V::splat(tok, T::from_f64(0.0));
             let o40_gz = p8_0_gz;
             let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
             out.put(161, o40_gd.neg_mul_add(x, o40_gx));
@@ -3435,559 +2083,10 @@ pub(crate) mod batch {
             out.put(173, o43_gd.neg_mul_add(x, o43_gx));
             out.put(174, o43_gd.neg_mul_add(y, o43_gy));
             out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, V::splat(tok, 1.6925688) * c8);
-            let o44_gx = V::splat(tok, 1.6925688) * c8_gx;
-            let o44_gy = V::splat(tok, 1.6925688) * c8_gy;
-            let o44_gz = V::splat(tok, 1.6925688) * c8_gz;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient8 {
-        const N: usize = 180;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.690988298942671) * u;
-            let p2_0_gz = -V::splat(tok, 0.690988298942671) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364916731037085) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.4460310290381928));
-            let p4_0_gz = (-V::splat(tok, 1.9364916731037085) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364916731037085) * u * p2_0_gz);
-            let p6_0 = (-u * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0),
-                );
-            let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0_gz),
-                );
-            let p8_0 = (-u * p6_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p4_0),
-                );
-            let p8_0_gz = ((-u_gz).mul_add(p6_0, -u * p6_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p4_0_gz),
-                );
-            let p3_1 = (-V::splat(tok, 3.385137501286538))
-                .mul_add(z, V::splat(tok, 1.1283791670955126));
-            let p3_1_gz = -V::splat(tok, 3.385137501286538);
-            let p5_1 = ((-V::splat(tok, 4.08248290463863))
-                .mul_add(z, V::splat(tok, 1.9051586888313607)))
-                .mul_add(p3_1, -V::splat(tok, 0.7677647766029677));
-            let p5_1_gz = (-V::splat(tok, 4.08248290463863))
-                .mul_add(
-                    p3_1,
-                    ((-V::splat(tok, 4.08248290463863))
-                        .mul_add(z, V::splat(tok, 1.9051586888313607))) * p3_1_gz,
-                );
-            let p7_1 = ((-V::splat(tok, 4.041451884327381))
-                .mul_add(z, V::splat(tok, 1.9629909152447276)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9899494936611666) * p3_1));
-            let p7_1_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p3_1_gz,
-                    (-V::splat(tok, 4.041451884327381))
-                        .mul_add(
-                            p5_1,
-                            ((-V::splat(tok, 4.041451884327381))
-                                .mul_add(z, V::splat(tok, 1.9629909152447276))) * p5_1_gz,
-                        ),
-                );
-            let p4_2 = (-V::splat(tok, 5.04626504404032))
-                .mul_add(z, V::splat(tok, 1.26156626101008));
-            let p4_2_gz = -V::splat(tok, 5.04626504404032);
-            let p6_2 = ((-V::splat(tok, 4.437059837324712))
-                .mul_add(z, V::splat(tok, 1.84877493221863)))
-                .mul_add(p4_2, -V::splat(tok, 0.8396467483277597));
-            let p6_2_gz = (-V::splat(tok, 4.437059837324712))
-                .mul_add(
-                    p4_2,
-                    ((-V::splat(tok, 4.437059837324712))
-                        .mul_add(z, V::splat(tok, 1.84877493221863))) * p4_2_gz,
-                );
-            let p8_2 = ((-V::splat(tok, 4.233202097703345))
-                .mul_add(z, V::splat(tok, 1.940217628114033)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9540556703999102) * p4_2));
-            let p8_2_gz = V::splat(tok, 0.9540556703999102)
-                .neg_mul_add(
-                    p4_2_gz,
-                    (-V::splat(tok, 4.233202097703345))
-                        .mul_add(
-                            p6_2,
-                            ((-V::splat(tok, 4.233202097703345))
-                                .mul_add(z, V::splat(tok, 1.940217628114033))) * p6_2_gz,
-                        ),
-                );
-            let p5_3 = (-V::splat(tok, 6.90988298942671))
-                .mul_add(z, V::splat(tok, 1.381976597885342));
-            let p5_3_gz = -V::splat(tok, 6.90988298942671);
-            let p7_3 = ((-V::splat(tok, 4.849742261192857))
-                .mul_add(z, V::splat(tok, 1.8013328398716324)))
-                .mul_add(p5_3, -V::splat(tok, 0.8936307080992092));
-            let p7_3_gz = (-V::splat(tok, 4.849742261192857))
-                .mul_add(
-                    p5_3,
-                    ((-V::splat(tok, 4.849742261192857))
-                        .mul_add(z, V::splat(tok, 1.8013328398716324))) * p5_3_gz,
-                );
-            let p6_4 = (-V::splat(tok, 8.95623198216277))
-                .mul_add(z, V::splat(tok, 1.4927053303604616));
-            let p6_4_gz = -V::splat(tok, 8.95623198216277);
-            let p8_4 = ((-V::splat(tok, 5.291502622129181))
-                .mul_add(z, V::splat(tok, 1.7638342073763937)))
-                .mul_add(p6_4, -V::splat(tok, 0.9403159725795938));
-            let p8_4_gz = (-V::splat(tok, 5.291502622129181))
-                .mul_add(
-                    p6_4,
-                    ((-V::splat(tok, 5.291502622129181))
-                        .mul_add(z, V::splat(tok, 1.7638342073763937))) * p6_4_gz,
-                );
-            let p7_5 = (-V::splat(tok, 11.170383851240114))
-                .mul_add(z, V::splat(tok, 1.5957691216057308));
-            let p7_5_gz = -V::splat(tok, 11.170383851240114);
-            let p8_6 = (-V::splat(tok, 13.540550005146152))
-                .mul_add(z, V::splat(tok, 1.692568750643269));
-            let p8_6_gz = -V::splat(tok, 13.540550005146152);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283791670955126) * s3);
-            let o6_gx = V::splat(tok, 1.1283791670955126) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283791670955126) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283791670955126) * s3_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p3_1 * ys_gy;
-            let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, p3_1 * xs);
-            let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
-            let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283791670955126) * c3);
-            let o9_gx = V::splat(tok, 1.1283791670955126) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283791670955126) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283791670955126) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.26156626101008) * s4);
-            let o10_gx = V::splat(tok, 1.26156626101008) * s4_gx;
-            let o10_gy = V::splat(tok, 1.26156626101008) * s4_gy;
-            let o10_gz = V::splat(tok, 1.26156626101008) * s4_gz;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p4_2 * s2);
-            let o11_gx = p4_2 * s2_gx;
-            let o11_gy = p4_2 * s2_gy;
-            let o11_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p4_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p4_2 * c2);
-            let o13_gx = p4_2 * c2_gx;
-            let o13_gy = p4_2 * c2_gy;
-            let o13_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.26156626101008) * c4);
-            let o14_gx = V::splat(tok, 1.26156626101008) * c4_gx;
-            let o14_gy = V::splat(tok, 1.26156626101008) * c4_gy;
-            let o14_gz = V::splat(tok, 1.26156626101008) * c4_gz;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.381976597885342) * s5);
-            let o15_gx = V::splat(tok, 1.381976597885342) * s5_gx;
-            let o15_gy = V::splat(tok, 1.381976597885342) * s5_gy;
-            let o15_gz = V::splat(tok, 1.381976597885342) * s5_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, p5_3 * s3);
-            let o16_gx = p5_3 * s3_gx;
-            let o16_gy = p5_3 * s3_gy;
-            let o16_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
-            let o17_gy = p5_1 * ys_gy;
-            let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p5_1 * xs);
-            let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
-            let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p5_3 * c3);
-            let o19_gx = p5_3 * c3_gx;
-            let o19_gy = p5_3 * c3_gy;
-            let o19_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.381976597885342) * c5);
-            let o20_gx = V::splat(tok, 1.381976597885342) * c5_gx;
-            let o20_gy = V::splat(tok, 1.381976597885342) * c5_gy;
-            let o20_gz = V::splat(tok, 1.381976597885342) * c5_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053303604616) * s6);
-            let o21_gx = V::splat(tok, 1.4927053303604616) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053303604616) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053303604616) * s6_gz;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p6_4 * s4);
-            let o22_gx = p6_4 * s4_gx;
-            let o22_gy = p6_4 * s4_gy;
-            let o22_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p6_2 * s2);
-            let o23_gx = p6_2 * s2_gx;
-            let o23_gy = p6_2 * s2_gy;
-            let o23_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
-            let o24_gz = p6_0_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, p6_2 * c2);
-            let o25_gx = p6_2 * c2_gx;
-            let o25_gy = p6_2 * c2_gy;
-            let o25_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p6_4 * c4);
-            let o26_gx = p6_4 * c4_gx;
-            let o26_gy = p6_4 * c4_gy;
-            let o26_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053303604616) * c6);
-            let o27_gx = V::splat(tok, 1.4927053303604616) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053303604616) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053303604616) * c6_gz;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, V::splat(tok, 1.5957691216057308) * s7);
-            let o28_gx = V::splat(tok, 1.5957691216057308) * s7_gx;
-            let o28_gy = V::splat(tok, 1.5957691216057308) * s7_gy;
-            let o28_gz = V::splat(tok, 1.5957691216057308) * s7_gz;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p7_5 * s5);
-            let o29_gx = p7_5 * s5_gx;
-            let o29_gy = p7_5 * s5_gy;
-            let o29_gz = p7_5_gz.mul_add(s5, p7_5 * s5_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p7_3 * s3);
-            let o30_gx = p7_3 * s3_gx;
-            let o30_gy = p7_3 * s3_gy;
-            let o30_gz = p7_3_gz.mul_add(s3, p7_3 * s3_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p7_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p7_1 * ys_gy;
-            let o31_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p7_1 * xs);
-            let o32_gx = p7_1 * xs_gx;
-            let o32_gy = V::splat(tok, 0.0);
-            let o32_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p7_3 * c3);
-            let o33_gx = p7_3 * c3_gx;
-            let o33_gy = p7_3 * c3_gy;
-            let o33_gz = p7_3_gz.mul_add(c3, p7_3 * c3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p7_5 * c5);
-            let o34_gx = p7_5 * c5_gx;
-            let o34_gy = p7_5 * c5_gy;
-            let o34_gz = p7_5_gz.mul_add(c5, p7_5 * c5_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 1.5957691216057308) * c7);
-            let o35_gx = V::splat(tok, 1.5957691216057308) * c7_gx;
-            let o35_gy = V::splat(tok, 1.5957691216057308) * c7_gy;
-            let o35_gz = V::splat(tok, 1.5957691216057308) * c7_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 1.692568750643269) * s8);
-            let o36_gx = V::splat(tok, 1.692568750643269) * s8_gx;
-            let o36_gy = V::splat(tok, 1.692568750643269) * s8_gy;
-            let o36_gz = V::splat(tok, 1.692568750643269) * s8_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p8_6 * s6);
-            let o37_gx = p8_6 * s6_gx;
-            let o37_gy = p8_6 * s6_gy;
-            let o37_gz = p8_6_gz.mul_add(s6, p8_6 * s6_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p8_4 * s4);
-            let o38_gx = p8_4 * s4_gx;
-            let o38_gy = p8_4 * s4_gy;
-            let o38_gz = p8_4_gz.mul_add(s4, p8_4 * s4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p8_2 * s2);
-            let o39_gx = p8_2 * s2_gx;
-            let o39_gy = p8_2 * s2_gy;
-            let o39_gz = p8_2_gz.mul_add(s2, p8_2 * s2_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p8_0);
-            let o40_gx = V::splat(tok, 0.0);
-            let o40_gy = V::splat(tok, 0.0);
-            let o40_gz = p8_0_gz;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p8_2 * c2);
-            let o41_gx = p8_2 * c2_gx;
-            let o41_gy = p8_2 * c2_gy;
-            let o41_gz = p8_2_gz.mul_add(c2, p8_2 * c2_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p8_4 * c4);
-            let o42_gx = p8_4 * c4_gx;
-            let o42_gy = p8_4 * c4_gy;
-            let o42_gz = p8_4_gz.mul_add(c4, p8_4 * c4_gz);
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p8_6 * c6);
-            let o43_gx = p8_6 * c6_gx;
-            let o43_gy = p8_6 * c6_gy;
-            let o43_gz = p8_6_gz.mul_add(c6, p8_6 * c6_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, V::splat(tok, 1.692568750643269) * c8);
-            let o44_gx = V::splat(tok, 1.692568750643269) * c8_gx;
-            let o44_gy = V::splat(tok, 1.692568750643269) * c8_gy;
-            let o44_gz = V::splat(tok, 1.692568750643269) * c8_gz;
+            out.put(176, V::splat(tok, T::from_f64(1.692568750643269)) * c8);
+            let o44_gx = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gx;
+            let o44_gy = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gy;
+            let o44_gz = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gz;
             let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
             out.put(177, o44_gd.neg_mul_add(x, o44_gx));
             out.put(178, o44_gd.neg_mul_add(y, o44_gy));
@@ -3996,20 +2095,23 @@ pub(crate) mod batch {
     }
     /// `zernike9`'s values and gradients.
     pub(crate) struct ZernikeGradient9;
-    impl Body<f32> for ZernikeGradient9 {
+    impl<T: Elem> Body<T> for ZernikeGradient9 {
         const N: usize = 220;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -4088,184 +2190,219 @@ pub(crate) mod batch {
             let s9_gy = s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy));
             let s9_gz = s8
                 .mul_add(xs_gz, s8_gz.mul_add(xs, c8_gz.mul_add(ys, c8 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.6909883) * u;
-            let p2_0_gz = -V::splat(tok, 0.6909883) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364917) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.44603103));
-            let p4_0_gz = (-V::splat(tok, 1.9364917) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364917) * u * p2_0_gz);
+            let u = V::splat(tok, T::from_f64(2.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0)));
+            let u_gz = V::splat(tok, T::from_f64(2.0));
+            let p2_0 = -V::splat(tok, T::from_f64(0.690988298942671)) * u;
+            let p2_0_gz = -V::splat(tok, T::from_f64(0.690988298942671)) * u_gz;
+            let p4_0 = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u)
+                .mul_add(p2_0, -V::splat(tok, T::from_f64(0.4460310290381928)));
+            let p4_0_gz = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u_gz)
+                .mul_add(
+                    p2_0,
+                    -V::splat(tok, T::from_f64(1.9364916731037085)) * u * p2_0_gz,
+                );
             let p6_0 = (-u * p4_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0),
+                );
             let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0_gz),
                 );
             let p8_0 = (-u * p6_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p4_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p4_0),
+                );
             let p8_0_gz = ((-u_gz).mul_add(p6_0, -u * p6_0_gz))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p4_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p4_0_gz),
                 );
-            let p3_1 = (-V::splat(tok, 3.3851376)).mul_add(z, V::splat(tok, 1.1283792));
-            let p3_1_gz = -V::splat(tok, 3.3851376);
-            let p5_1 = ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
-                .mul_add(p3_1, -V::splat(tok, 0.76776475));
-            let p5_1_gz = (-V::splat(tok, 4.082483))
+            let p3_1 = (-V::splat(tok, T::from_f64(3.385137501286538)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.1283791670955126)));
+            let p3_1_gz = -V::splat(tok, T::from_f64(3.385137501286538));
+            let p5_1 = ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
+                .mul_add(p3_1, -V::splat(tok, T::from_f64(0.7677647766029677)));
+            let p5_1_gz = (-V::splat(tok, T::from_f64(4.08248290463863)))
                 .mul_add(
                     p3_1,
-                    ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
+                    ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
                         * p3_1_gz,
                 );
-            let p7_1 = ((-V::splat(tok, 4.041452)).mul_add(z, V::splat(tok, 1.9629909)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98994946) * p3_1));
-            let p7_1_gz = V::splat(tok, 0.98994946)
+            let p7_1 = ((-V::splat(tok, T::from_f64(4.041451884327381)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9629909152447276))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p3_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p3_1_gz,
-                    (-V::splat(tok, 4.041452))
+                    (-V::splat(tok, T::from_f64(4.041451884327381)))
                         .mul_add(
                             p5_1,
-                            ((-V::splat(tok, 4.041452))
-                                .mul_add(z, V::splat(tok, 1.9629909))) * p5_1_gz,
+                            ((-V::splat(tok, T::from_f64(4.041451884327381)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9629909152447276))))
+                                * p5_1_gz,
                         ),
                 );
-            let p9_1 = ((-V::splat(tok, 4.0249224)).mul_add(z, V::splat(tok, 1.9805174)))
-                .mul_add(p7_1, -(V::splat(tok, 0.99591) * p5_1));
-            let p9_1_gz = V::splat(tok, 0.99591)
+            let p9_1 = ((-V::splat(tok, T::from_f64(4.024922359499621)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9805173514998138))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p5_1));
+            let p9_1_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p5_1_gz,
-                    (-V::splat(tok, 4.0249224))
+                    (-V::splat(tok, T::from_f64(4.024922359499621)))
                         .mul_add(
                             p7_1,
-                            ((-V::splat(tok, 4.0249224))
-                                .mul_add(z, V::splat(tok, 1.9805174))) * p7_1_gz,
+                            ((-V::splat(tok, T::from_f64(4.024922359499621)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9805173514998138))))
+                                * p7_1_gz,
                         ),
                 );
-            let p4_2 = (-V::splat(tok, 5.046265)).mul_add(z, V::splat(tok, 1.2615663));
-            let p4_2_gz = -V::splat(tok, 5.046265);
-            let p6_2 = ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
-                .mul_add(p4_2, -V::splat(tok, 0.83964676));
-            let p6_2_gz = (-V::splat(tok, 4.43706))
+            let p4_2 = (-V::splat(tok, T::from_f64(5.04626504404032)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.26156626101008)));
+            let p4_2_gz = -V::splat(tok, T::from_f64(5.04626504404032));
+            let p6_2 = ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
+                .mul_add(p4_2, -V::splat(tok, T::from_f64(0.8396467483277597)));
+            let p6_2_gz = (-V::splat(tok, T::from_f64(4.437059837324712)))
                 .mul_add(
                     p4_2,
-                    ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
+                    ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
                         * p4_2_gz,
                 );
-            let p8_2 = ((-V::splat(tok, 4.233202)).mul_add(z, V::splat(tok, 1.9402176)))
-                .mul_add(p6_2, -(V::splat(tok, 0.95405567) * p4_2));
-            let p8_2_gz = V::splat(tok, 0.95405567)
+            let p8_2 = ((-V::splat(tok, T::from_f64(4.233202097703345)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.940217628114033))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.9540556703999102)) * p4_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.9540556703999102))
                 .neg_mul_add(
                     p4_2_gz,
-                    (-V::splat(tok, 4.233202))
+                    (-V::splat(tok, T::from_f64(4.233202097703345)))
                         .mul_add(
                             p6_2,
-                            ((-V::splat(tok, 4.233202))
-                                .mul_add(z, V::splat(tok, 1.9402176))) * p6_2_gz,
+                            ((-V::splat(tok, T::from_f64(4.233202097703345)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.940217628114033))))
+                                * p6_2_gz,
                         ),
                 );
-            let p5_3 = (-V::splat(tok, 6.909883)).mul_add(z, V::splat(tok, 1.3819766));
-            let p5_3_gz = -V::splat(tok, 6.909883);
-            let p7_3 = ((-V::splat(tok, 4.8497424)).mul_add(z, V::splat(tok, 1.8013328)))
-                .mul_add(p5_3, -V::splat(tok, 0.8936307));
-            let p7_3_gz = (-V::splat(tok, 4.8497424))
+            let p5_3 = (-V::splat(tok, T::from_f64(6.90988298942671)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.381976597885342)));
+            let p5_3_gz = -V::splat(tok, T::from_f64(6.90988298942671));
+            let p7_3 = ((-V::splat(tok, T::from_f64(4.849742261192857)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.8013328398716324))))
+                .mul_add(p5_3, -V::splat(tok, T::from_f64(0.8936307080992092)));
+            let p7_3_gz = (-V::splat(tok, T::from_f64(4.849742261192857)))
                 .mul_add(
                     p5_3,
-                    ((-V::splat(tok, 4.8497424)).mul_add(z, V::splat(tok, 1.8013328)))
+                    ((-V::splat(tok, T::from_f64(4.849742261192857)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.8013328398716324))))
                         * p5_3_gz,
                 );
-            let p9_3 = ((-V::splat(tok, 4.472136)).mul_add(z, V::splat(tok, 1.9166297)))
-                .mul_add(p7_3, -(V::splat(tok, 0.92213887) * p5_3));
-            let p9_3_gz = V::splat(tok, 0.92213887)
+            let p9_3 = ((-V::splat(tok, T::from_f64(4.47213595499958)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9166296949998198))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.9221388919541469)) * p5_3));
+            let p9_3_gz = V::splat(tok, T::from_f64(0.9221388919541469))
                 .neg_mul_add(
                     p5_3_gz,
-                    (-V::splat(tok, 4.472136))
+                    (-V::splat(tok, T::from_f64(4.47213595499958)))
                         .mul_add(
                             p7_3,
-                            ((-V::splat(tok, 4.472136))
-                                .mul_add(z, V::splat(tok, 1.9166297))) * p7_3_gz,
+                            ((-V::splat(tok, T::from_f64(4.47213595499958)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9166296949998198))))
+                                * p7_3_gz,
                         ),
                 );
-            let p6_4 = (-V::splat(tok, 8.956232)).mul_add(z, V::splat(tok, 1.4927053));
-            let p6_4_gz = -V::splat(tok, 8.956232);
-            let p8_4 = ((-V::splat(tok, 5.2915025)).mul_add(z, V::splat(tok, 1.7638342)))
-                .mul_add(p6_4, -V::splat(tok, 0.94031596));
-            let p8_4_gz = (-V::splat(tok, 5.2915025))
+            let p6_4 = (-V::splat(tok, T::from_f64(8.95623198216277)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.4927053303604616)));
+            let p6_4_gz = -V::splat(tok, T::from_f64(8.95623198216277));
+            let p8_4 = ((-V::splat(tok, T::from_f64(5.291502622129181)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.7638342073763937))))
+                .mul_add(p6_4, -V::splat(tok, T::from_f64(0.9403159725795938)));
+            let p8_4_gz = (-V::splat(tok, T::from_f64(5.291502622129181)))
                 .mul_add(
                     p6_4,
-                    ((-V::splat(tok, 5.2915025)).mul_add(z, V::splat(tok, 1.7638342)))
+                    ((-V::splat(tok, T::from_f64(5.291502622129181)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.7638342073763937))))
                         * p6_4_gz,
                 );
-            let p7_5 = (-V::splat(tok, 11.170383)).mul_add(z, V::splat(tok, 1.5957692));
-            let p7_5_gz = -V::splat(tok, 11.170383);
-            let p9_5 = ((-V::splat(tok, 5.749889)).mul_add(z, V::splat(tok, 1.7340935)))
-                .mul_add(p7_5, -V::splat(tok, 0.9830888));
-            let p9_5_gz = (-V::splat(tok, 5.749889))
+            let p7_5 = (-V::splat(tok, T::from_f64(11.170383851240114)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p7_5_gz = -V::splat(tok, T::from_f64(11.170383851240114));
+            let p9_5 = ((-V::splat(tok, T::from_f64(5.7498890849994595)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.7340935335712655))))
+                .mul_add(p7_5, -V::splat(tok, T::from_f64(0.9830887986964248)));
+            let p9_5_gz = (-V::splat(tok, T::from_f64(5.7498890849994595)))
                 .mul_add(
                     p7_5,
-                    ((-V::splat(tok, 5.749889)).mul_add(z, V::splat(tok, 1.7340935)))
+                    ((-V::splat(tok, T::from_f64(5.7498890849994595)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.7340935335712655))))
                         * p7_5_gz,
                 );
-            let p8_6 = (-V::splat(tok, 13.54055)).mul_add(z, V::splat(tok, 1.6925688));
-            let p8_6_gz = -V::splat(tok, 13.54055);
-            let p9_7 = (-V::splat(tok, 16.057117)).mul_add(z, V::splat(tok, 1.7841241));
-            let p9_7_gz = -V::splat(tok, 16.057117);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let p8_6 = (-V::splat(tok, T::from_f64(13.540550005146152)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.692568750643269)));
+            let p8_6_gz = -V::splat(tok, T::from_f64(13.540550005146152));
+            let p9_7 = (-V::splat(tok, T::from_f64(16.05711704537494)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.7841241161527712)));
+            let p9_7_gz = -V::splat(tok, T::from_f64(16.05711704537494));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283792) * s3);
-            let o6_gx = V::splat(tok, 1.1283792) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283792) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283792) * s3_gz;
+            out.put(24, V::splat(tok, T::from_f64(1.1283791670955126)) * s3);
+            let o6_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gx;
+            let o6_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gy;
+            let o6_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p3_1 * ys_gy;
             let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
@@ -4274,24 +2411,24 @@ pub(crate) mod batch {
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
             out.put(32, p3_1 * xs);
             let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
+            let o8_gy = V::splat(tok, T::from_f64(0.0));
             let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283792) * c3);
-            let o9_gx = V::splat(tok, 1.1283792) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283792) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283792) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(1.1283791670955126)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
             out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.2615663) * s4);
-            let o10_gx = V::splat(tok, 1.2615663) * s4_gx;
-            let o10_gy = V::splat(tok, 1.2615663) * s4_gy;
-            let o10_gz = V::splat(tok, 1.2615663) * s4_gz;
+            out.put(40, V::splat(tok, T::from_f64(1.26156626101008)) * s4);
+            let o10_gx = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gx;
+            let o10_gy = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gy;
+            let o10_gz = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gz;
             let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
             out.put(41, o10_gd.neg_mul_add(x, o10_gx));
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
@@ -4305,8 +2442,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p4_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -4320,18 +2457,18 @@ pub(crate) mod batch {
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
             out.put(54, o13_gd.neg_mul_add(y, o13_gy));
             out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.2615663) * c4);
-            let o14_gx = V::splat(tok, 1.2615663) * c4_gx;
-            let o14_gy = V::splat(tok, 1.2615663) * c4_gy;
-            let o14_gz = V::splat(tok, 1.2615663) * c4_gz;
+            out.put(56, V::splat(tok, T::from_f64(1.26156626101008)) * c4);
+            let o14_gx = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gx;
+            let o14_gy = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gy;
+            let o14_gz = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gz;
             let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.3819766) * s5);
-            let o15_gx = V::splat(tok, 1.3819766) * s5_gx;
-            let o15_gy = V::splat(tok, 1.3819766) * s5_gy;
-            let o15_gz = V::splat(tok, 1.3819766) * s5_gz;
+            out.put(60, V::splat(tok, T::from_f64(1.381976597885342)) * s5);
+            let o15_gx = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gx;
+            let o15_gy = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gy;
+            let o15_gz = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -4345,7 +2482,7 @@ pub(crate) mod batch {
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
             out.put(67, o16_gd.neg_mul_add(z, o16_gz));
             out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
+            let o17_gx = V::splat(tok, T::from_f64(0.0));
             let o17_gy = p5_1 * ys_gy;
             let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
@@ -4354,7 +2491,7 @@ pub(crate) mod batch {
             out.put(71, o17_gd.neg_mul_add(z, o17_gz));
             out.put(72, p5_1 * xs);
             let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
+            let o18_gy = V::splat(tok, T::from_f64(0.0));
             let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
             out.put(73, o18_gd.neg_mul_add(x, o18_gx));
@@ -4368,18 +2505,18 @@ pub(crate) mod batch {
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.3819766) * c5);
-            let o20_gx = V::splat(tok, 1.3819766) * c5_gx;
-            let o20_gy = V::splat(tok, 1.3819766) * c5_gy;
-            let o20_gz = V::splat(tok, 1.3819766) * c5_gz;
+            out.put(80, V::splat(tok, T::from_f64(1.381976597885342)) * c5);
+            let o20_gx = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gx;
+            let o20_gy = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gy;
+            let o20_gz = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053) * s6);
-            let o21_gx = V::splat(tok, 1.4927053) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053) * s6_gz;
+            out.put(84, V::splat(tok, T::from_f64(1.4927053303604616)) * s6);
+            let o21_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gx;
+            let o21_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gy;
+            let o21_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gz;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
             out.put(86, o21_gd.neg_mul_add(y, o21_gy));
@@ -4401,8 +2538,8 @@ pub(crate) mod batch {
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
             out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
+            let o24_gx = V::splat(tok, T::from_f64(0.0));
+            let o24_gy = V::splat(tok, T::from_f64(0.0));
             let o24_gz = p6_0_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
@@ -4424,18 +2561,18 @@ pub(crate) mod batch {
             out.put(105, o26_gd.neg_mul_add(x, o26_gx));
             out.put(106, o26_gd.neg_mul_add(y, o26_gy));
             out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053) * c6);
-            let o27_gx = V::splat(tok, 1.4927053) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053) * c6_gz;
+            out.put(108, V::splat(tok, T::from_f64(1.4927053303604616)) * c6);
+            let o27_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gx;
+            let o27_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gy;
+            let o27_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gz;
             let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
             out.put(109, o27_gd.neg_mul_add(x, o27_gx));
             out.put(110, o27_gd.neg_mul_add(y, o27_gy));
             out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, V::splat(tok, 1.5957692) * s7);
-            let o28_gx = V::splat(tok, 1.5957692) * s7_gx;
-            let o28_gy = V::splat(tok, 1.5957692) * s7_gy;
-            let o28_gz = V::splat(tok, 1.5957692) * s7_gz;
+            out.put(112, V::splat(tok, T::from_f64(1.5957691216057308)) * s7);
+            let o28_gx = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gx;
+            let o28_gy = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gy;
+            let o28_gz = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gz;
             let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
             out.put(113, o28_gd.neg_mul_add(x, o28_gx));
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
@@ -4457,7 +2594,7 @@ pub(crate) mod batch {
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p7_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p7_1 * ys_gy;
             let o31_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -4466,7 +2603,7 @@ pub(crate) mod batch {
             out.put(127, o31_gd.neg_mul_add(z, o31_gz));
             out.put(128, p7_1 * xs);
             let o32_gx = p7_1 * xs_gx;
-            let o32_gy = V::splat(tok, 0.0);
+            let o32_gy = V::splat(tok, T::from_f64(0.0));
             let o32_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
             let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
             out.put(129, o32_gd.neg_mul_add(x, o32_gx));
@@ -4488,18 +2625,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 1.5957692) * c7);
-            let o35_gx = V::splat(tok, 1.5957692) * c7_gx;
-            let o35_gy = V::splat(tok, 1.5957692) * c7_gy;
-            let o35_gz = V::splat(tok, 1.5957692) * c7_gz;
+            out.put(140, V::splat(tok, T::from_f64(1.5957691216057308)) * c7);
+            let o35_gx = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gx;
+            let o35_gy = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gy;
+            let o35_gz = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 1.6925688) * s8);
-            let o36_gx = V::splat(tok, 1.6925688) * s8_gx;
-            let o36_gy = V::splat(tok, 1.6925688) * s8_gy;
-            let o36_gz = V::splat(tok, 1.6925688) * s8_gz;
+            out.put(144, V::splat(tok, T::from_f64(1.692568750643269)) * s8);
+            let o36_gx = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gx;
+            let o36_gy = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gy;
+            let o36_gz = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -4529,8 +2666,8 @@ pub(crate) mod batch {
             out.put(158, o39_gd.neg_mul_add(y, o39_gy));
             out.put(159, o39_gd.neg_mul_add(z, o39_gz));
             out.put(160, p8_0);
-            let o40_gx = V::splat(tok, 0.0);
-            let o40_gy = V::splat(tok, 0.0);
+            let o40_gx = V::splat(tok, T::from_f64(0.0));
+            let o40_gy = V::splat(tok, T::from_f64(0.0));
             let o40_gz = p8_0_gz;
             let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
             out.put(161, o40_gd.neg_mul_add(x, o40_gx));
@@ -4560,18 +2697,18 @@ pub(crate) mod batch {
             out.put(173, o43_gd.neg_mul_add(x, o43_gx));
             out.put(174, o43_gd.neg_mul_add(y, o43_gy));
             out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, V::splat(tok, 1.6925688) * c8);
-            let o44_gx = V::splat(tok, 1.6925688) * c8_gx;
-            let o44_gy = V::splat(tok, 1.6925688) * c8_gy;
-            let o44_gz = V::splat(tok, 1.6925688) * c8_gz;
+            out.put(176, V::splat(tok, T::from_f64(1.692568750643269)) * c8);
+            let o44_gx = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gx;
+            let o44_gy = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gy;
+            let o44_gz = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gz;
             let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
             out.put(177, o44_gd.neg_mul_add(x, o44_gx));
             out.put(178, o44_gd.neg_mul_add(y, o44_gy));
             out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, V::splat(tok, 1.7841241) * s9);
-            let o45_gx = V::splat(tok, 1.7841241) * s9_gx;
-            let o45_gy = V::splat(tok, 1.7841241) * s9_gy;
-            let o45_gz = V::splat(tok, 1.7841241) * s9_gz;
+            out.put(180, V::splat(tok, T::from_f64(1.7841241161527712)) * s9);
+            let o45_gx = V::splat(tok, T::from_f64(1.7841241161527712)) * s9_gx;
+            let o45_gy = V::splat(tok, T::from_f64(1.7841241161527712)) * s9_gy;
+            let o45_gz = V::splat(tok, T::from_f64(1.7841241161527712)) * s9_gz;
             let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
             out.put(181, o45_gd.neg_mul_add(x, o45_gx));
             out.put(182, o45_gd.neg_mul_add(y, o45_gy));
@@ -4601,7 +2738,7 @@ pub(crate) mod batch {
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
             out.put(196, p9_1 * ys);
-            let o49_gx = V::splat(tok, 0.0);
+            let o49_gx = V::splat(tok, T::from_f64(0.0));
             let o49_gy = p9_1 * ys_gy;
             let o49_gz = p9_1_gz.mul_add(ys, p9_1 * ys_gz);
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
@@ -4610,7 +2747,7 @@ pub(crate) mod batch {
             out.put(199, o49_gd.neg_mul_add(z, o49_gz));
             out.put(200, p9_1 * xs);
             let o50_gx = p9_1 * xs_gx;
-            let o50_gy = V::splat(tok, 0.0);
+            let o50_gy = V::splat(tok, T::from_f64(0.0));
             let o50_gz = p9_1_gz.mul_add(xs, p9_1 * xs_gz);
             let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
             out.put(201, o50_gd.neg_mul_add(x, o50_gx));
@@ -4640,686 +2777,10 @@ pub(crate) mod batch {
             out.put(213, o53_gd.neg_mul_add(x, o53_gx));
             out.put(214, o53_gd.neg_mul_add(y, o53_gy));
             out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, V::splat(tok, 1.7841241) * c9);
-            let o54_gx = V::splat(tok, 1.7841241) * c9_gx;
-            let o54_gy = V::splat(tok, 1.7841241) * c9_gy;
-            let o54_gz = V::splat(tok, 1.7841241) * c9_gz;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient9 {
-        const N: usize = 220;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let c9 = c8.mul_add(xs, -(s8 * ys));
-            let c9_gx = s8_gx.neg_mul_add(ys, c8_gx.mul_add(xs, c8 * xs_gx));
-            let c9_gy = c8_gy.mul_add(xs, -(s8_gy.mul_add(ys, s8 * ys_gy)));
-            let c9_gz = c8_gz.mul_add(xs, c8 * xs_gz) - (s8_gz.mul_add(ys, s8 * ys_gz));
-            let s9 = c8.mul_add(ys, s8 * xs);
-            let s9_gx = s8.mul_add(xs_gx, c8_gx.mul_add(ys, s8_gx * xs));
-            let s9_gy = s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy));
-            let s9_gz = s8
-                .mul_add(xs_gz, s8_gz.mul_add(xs, c8_gz.mul_add(ys, c8 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.690988298942671) * u;
-            let p2_0_gz = -V::splat(tok, 0.690988298942671) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364916731037085) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.4460310290381928));
-            let p4_0_gz = (-V::splat(tok, 1.9364916731037085) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364916731037085) * u * p2_0_gz);
-            let p6_0 = (-u * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0),
-                );
-            let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0_gz),
-                );
-            let p8_0 = (-u * p6_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p4_0),
-                );
-            let p8_0_gz = ((-u_gz).mul_add(p6_0, -u * p6_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p4_0_gz),
-                );
-            let p3_1 = (-V::splat(tok, 3.385137501286538))
-                .mul_add(z, V::splat(tok, 1.1283791670955126));
-            let p3_1_gz = -V::splat(tok, 3.385137501286538);
-            let p5_1 = ((-V::splat(tok, 4.08248290463863))
-                .mul_add(z, V::splat(tok, 1.9051586888313607)))
-                .mul_add(p3_1, -V::splat(tok, 0.7677647766029677));
-            let p5_1_gz = (-V::splat(tok, 4.08248290463863))
-                .mul_add(
-                    p3_1,
-                    ((-V::splat(tok, 4.08248290463863))
-                        .mul_add(z, V::splat(tok, 1.9051586888313607))) * p3_1_gz,
-                );
-            let p7_1 = ((-V::splat(tok, 4.041451884327381))
-                .mul_add(z, V::splat(tok, 1.9629909152447276)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9899494936611666) * p3_1));
-            let p7_1_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p3_1_gz,
-                    (-V::splat(tok, 4.041451884327381))
-                        .mul_add(
-                            p5_1,
-                            ((-V::splat(tok, 4.041451884327381))
-                                .mul_add(z, V::splat(tok, 1.9629909152447276))) * p5_1_gz,
-                        ),
-                );
-            let p9_1 = ((-V::splat(tok, 4.024922359499621))
-                .mul_add(z, V::splat(tok, 1.9805173514998138)))
-                .mul_add(p7_1, -(V::splat(tok, 0.9959100033104786) * p5_1));
-            let p9_1_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p5_1_gz,
-                    (-V::splat(tok, 4.024922359499621))
-                        .mul_add(
-                            p7_1,
-                            ((-V::splat(tok, 4.024922359499621))
-                                .mul_add(z, V::splat(tok, 1.9805173514998138))) * p7_1_gz,
-                        ),
-                );
-            let p4_2 = (-V::splat(tok, 5.04626504404032))
-                .mul_add(z, V::splat(tok, 1.26156626101008));
-            let p4_2_gz = -V::splat(tok, 5.04626504404032);
-            let p6_2 = ((-V::splat(tok, 4.437059837324712))
-                .mul_add(z, V::splat(tok, 1.84877493221863)))
-                .mul_add(p4_2, -V::splat(tok, 0.8396467483277597));
-            let p6_2_gz = (-V::splat(tok, 4.437059837324712))
-                .mul_add(
-                    p4_2,
-                    ((-V::splat(tok, 4.437059837324712))
-                        .mul_add(z, V::splat(tok, 1.84877493221863))) * p4_2_gz,
-                );
-            let p8_2 = ((-V::splat(tok, 4.233202097703345))
-                .mul_add(z, V::splat(tok, 1.940217628114033)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9540556703999102) * p4_2));
-            let p8_2_gz = V::splat(tok, 0.9540556703999102)
-                .neg_mul_add(
-                    p4_2_gz,
-                    (-V::splat(tok, 4.233202097703345))
-                        .mul_add(
-                            p6_2,
-                            ((-V::splat(tok, 4.233202097703345))
-                                .mul_add(z, V::splat(tok, 1.940217628114033))) * p6_2_gz,
-                        ),
-                );
-            let p5_3 = (-V::splat(tok, 6.90988298942671))
-                .mul_add(z, V::splat(tok, 1.381976597885342));
-            let p5_3_gz = -V::splat(tok, 6.90988298942671);
-            let p7_3 = ((-V::splat(tok, 4.849742261192857))
-                .mul_add(z, V::splat(tok, 1.8013328398716324)))
-                .mul_add(p5_3, -V::splat(tok, 0.8936307080992092));
-            let p7_3_gz = (-V::splat(tok, 4.849742261192857))
-                .mul_add(
-                    p5_3,
-                    ((-V::splat(tok, 4.849742261192857))
-                        .mul_add(z, V::splat(tok, 1.8013328398716324))) * p5_3_gz,
-                );
-            let p9_3 = ((-V::splat(tok, 4.47213595499958))
-                .mul_add(z, V::splat(tok, 1.9166296949998198)))
-                .mul_add(p7_3, -(V::splat(tok, 0.9221388919541469) * p5_3));
-            let p9_3_gz = V::splat(tok, 0.9221388919541469)
-                .neg_mul_add(
-                    p5_3_gz,
-                    (-V::splat(tok, 4.47213595499958))
-                        .mul_add(
-                            p7_3,
-                            ((-V::splat(tok, 4.47213595499958))
-                                .mul_add(z, V::splat(tok, 1.9166296949998198))) * p7_3_gz,
-                        ),
-                );
-            let p6_4 = (-V::splat(tok, 8.95623198216277))
-                .mul_add(z, V::splat(tok, 1.4927053303604616));
-            let p6_4_gz = -V::splat(tok, 8.95623198216277);
-            let p8_4 = ((-V::splat(tok, 5.291502622129181))
-                .mul_add(z, V::splat(tok, 1.7638342073763937)))
-                .mul_add(p6_4, -V::splat(tok, 0.9403159725795938));
-            let p8_4_gz = (-V::splat(tok, 5.291502622129181))
-                .mul_add(
-                    p6_4,
-                    ((-V::splat(tok, 5.291502622129181))
-                        .mul_add(z, V::splat(tok, 1.7638342073763937))) * p6_4_gz,
-                );
-            let p7_5 = (-V::splat(tok, 11.170383851240114))
-                .mul_add(z, V::splat(tok, 1.5957691216057308));
-            let p7_5_gz = -V::splat(tok, 11.170383851240114);
-            let p9_5 = ((-V::splat(tok, 5.7498890849994595))
-                .mul_add(z, V::splat(tok, 1.7340935335712655)))
-                .mul_add(p7_5, -V::splat(tok, 0.9830887986964248));
-            let p9_5_gz = (-V::splat(tok, 5.7498890849994595))
-                .mul_add(
-                    p7_5,
-                    ((-V::splat(tok, 5.7498890849994595))
-                        .mul_add(z, V::splat(tok, 1.7340935335712655))) * p7_5_gz,
-                );
-            let p8_6 = (-V::splat(tok, 13.540550005146152))
-                .mul_add(z, V::splat(tok, 1.692568750643269));
-            let p8_6_gz = -V::splat(tok, 13.540550005146152);
-            let p9_7 = (-V::splat(tok, 16.05711704537494))
-                .mul_add(z, V::splat(tok, 1.7841241161527712));
-            let p9_7_gz = -V::splat(tok, 16.05711704537494);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283791670955126) * s3);
-            let o6_gx = V::splat(tok, 1.1283791670955126) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283791670955126) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283791670955126) * s3_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p3_1 * ys_gy;
-            let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, p3_1 * xs);
-            let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
-            let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283791670955126) * c3);
-            let o9_gx = V::splat(tok, 1.1283791670955126) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283791670955126) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283791670955126) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.26156626101008) * s4);
-            let o10_gx = V::splat(tok, 1.26156626101008) * s4_gx;
-            let o10_gy = V::splat(tok, 1.26156626101008) * s4_gy;
-            let o10_gz = V::splat(tok, 1.26156626101008) * s4_gz;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p4_2 * s2);
-            let o11_gx = p4_2 * s2_gx;
-            let o11_gy = p4_2 * s2_gy;
-            let o11_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p4_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p4_2 * c2);
-            let o13_gx = p4_2 * c2_gx;
-            let o13_gy = p4_2 * c2_gy;
-            let o13_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.26156626101008) * c4);
-            let o14_gx = V::splat(tok, 1.26156626101008) * c4_gx;
-            let o14_gy = V::splat(tok, 1.26156626101008) * c4_gy;
-            let o14_gz = V::splat(tok, 1.26156626101008) * c4_gz;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.381976597885342) * s5);
-            let o15_gx = V::splat(tok, 1.381976597885342) * s5_gx;
-            let o15_gy = V::splat(tok, 1.381976597885342) * s5_gy;
-            let o15_gz = V::splat(tok, 1.381976597885342) * s5_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, p5_3 * s3);
-            let o16_gx = p5_3 * s3_gx;
-            let o16_gy = p5_3 * s3_gy;
-            let o16_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
-            let o17_gy = p5_1 * ys_gy;
-            let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p5_1 * xs);
-            let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
-            let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p5_3 * c3);
-            let o19_gx = p5_3 * c3_gx;
-            let o19_gy = p5_3 * c3_gy;
-            let o19_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.381976597885342) * c5);
-            let o20_gx = V::splat(tok, 1.381976597885342) * c5_gx;
-            let o20_gy = V::splat(tok, 1.381976597885342) * c5_gy;
-            let o20_gz = V::splat(tok, 1.381976597885342) * c5_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053303604616) * s6);
-            let o21_gx = V::splat(tok, 1.4927053303604616) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053303604616) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053303604616) * s6_gz;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p6_4 * s4);
-            let o22_gx = p6_4 * s4_gx;
-            let o22_gy = p6_4 * s4_gy;
-            let o22_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p6_2 * s2);
-            let o23_gx = p6_2 * s2_gx;
-            let o23_gy = p6_2 * s2_gy;
-            let o23_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
-            let o24_gz = p6_0_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, p6_2 * c2);
-            let o25_gx = p6_2 * c2_gx;
-            let o25_gy = p6_2 * c2_gy;
-            let o25_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p6_4 * c4);
-            let o26_gx = p6_4 * c4_gx;
-            let o26_gy = p6_4 * c4_gy;
-            let o26_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053303604616) * c6);
-            let o27_gx = V::splat(tok, 1.4927053303604616) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053303604616) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053303604616) * c6_gz;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, V::splat(tok, 1.5957691216057308) * s7);
-            let o28_gx = V::splat(tok, 1.5957691216057308) * s7_gx;
-            let o28_gy = V::splat(tok, 1.5957691216057308) * s7_gy;
-            let o28_gz = V::splat(tok, 1.5957691216057308) * s7_gz;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p7_5 * s5);
-            let o29_gx = p7_5 * s5_gx;
-            let o29_gy = p7_5 * s5_gy;
-            let o29_gz = p7_5_gz.mul_add(s5, p7_5 * s5_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p7_3 * s3);
-            let o30_gx = p7_3 * s3_gx;
-            let o30_gy = p7_3 * s3_gy;
-            let o30_gz = p7_3_gz.mul_add(s3, p7_3 * s3_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p7_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p7_1 * ys_gy;
-            let o31_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p7_1 * xs);
-            let o32_gx = p7_1 * xs_gx;
-            let o32_gy = V::splat(tok, 0.0);
-            let o32_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p7_3 * c3);
-            let o33_gx = p7_3 * c3_gx;
-            let o33_gy = p7_3 * c3_gy;
-            let o33_gz = p7_3_gz.mul_add(c3, p7_3 * c3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p7_5 * c5);
-            let o34_gx = p7_5 * c5_gx;
-            let o34_gy = p7_5 * c5_gy;
-            let o34_gz = p7_5_gz.mul_add(c5, p7_5 * c5_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 1.5957691216057308) * c7);
-            let o35_gx = V::splat(tok, 1.5957691216057308) * c7_gx;
-            let o35_gy = V::splat(tok, 1.5957691216057308) * c7_gy;
-            let o35_gz = V::splat(tok, 1.5957691216057308) * c7_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 1.692568750643269) * s8);
-            let o36_gx = V::splat(tok, 1.692568750643269) * s8_gx;
-            let o36_gy = V::splat(tok, 1.692568750643269) * s8_gy;
-            let o36_gz = V::splat(tok, 1.692568750643269) * s8_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p8_6 * s6);
-            let o37_gx = p8_6 * s6_gx;
-            let o37_gy = p8_6 * s6_gy;
-            let o37_gz = p8_6_gz.mul_add(s6, p8_6 * s6_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p8_4 * s4);
-            let o38_gx = p8_4 * s4_gx;
-            let o38_gy = p8_4 * s4_gy;
-            let o38_gz = p8_4_gz.mul_add(s4, p8_4 * s4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p8_2 * s2);
-            let o39_gx = p8_2 * s2_gx;
-            let o39_gy = p8_2 * s2_gy;
-            let o39_gz = p8_2_gz.mul_add(s2, p8_2 * s2_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p8_0);
-            let o40_gx = V::splat(tok, 0.0);
-            let o40_gy = V::splat(tok, 0.0);
-            let o40_gz = p8_0_gz;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p8_2 * c2);
-            let o41_gx = p8_2 * c2_gx;
-            let o41_gy = p8_2 * c2_gy;
-            let o41_gz = p8_2_gz.mul_add(c2, p8_2 * c2_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p8_4 * c4);
-            let o42_gx = p8_4 * c4_gx;
-            let o42_gy = p8_4 * c4_gy;
-            let o42_gz = p8_4_gz.mul_add(c4, p8_4 * c4_gz);
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p8_6 * c6);
-            let o43_gx = p8_6 * c6_gx;
-            let o43_gy = p8_6 * c6_gy;
-            let o43_gz = p8_6_gz.mul_add(c6, p8_6 * c6_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, V::splat(tok, 1.692568750643269) * c8);
-            let o44_gx = V::splat(tok, 1.692568750643269) * c8_gx;
-            let o44_gy = V::splat(tok, 1.692568750643269) * c8_gy;
-            let o44_gz = V::splat(tok, 1.692568750643269) * c8_gz;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, V::splat(tok, 1.7841241161527712) * s9);
-            let o45_gx = V::splat(tok, 1.7841241161527712) * s9_gx;
-            let o45_gy = V::splat(tok, 1.7841241161527712) * s9_gy;
-            let o45_gz = V::splat(tok, 1.7841241161527712) * s9_gz;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p9_7 * s7);
-            let o46_gx = p9_7 * s7_gx;
-            let o46_gy = p9_7 * s7_gy;
-            let o46_gz = p9_7_gz.mul_add(s7, p9_7 * s7_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p9_5 * s5);
-            let o47_gx = p9_5 * s5_gx;
-            let o47_gy = p9_5 * s5_gy;
-            let o47_gz = p9_5_gz.mul_add(s5, p9_5 * s5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, p9_3 * s3);
-            let o48_gx = p9_3 * s3_gx;
-            let o48_gy = p9_3 * s3_gy;
-            let o48_gz = p9_3_gz.mul_add(s3, p9_3 * s3_gz);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, p9_1 * ys);
-            let o49_gx = V::splat(tok, 0.0);
-            let o49_gy = p9_1 * ys_gy;
-            let o49_gz = p9_1_gz.mul_add(ys, p9_1 * ys_gz);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p9_1 * xs);
-            let o50_gx = p9_1 * xs_gx;
-            let o50_gy = V::splat(tok, 0.0);
-            let o50_gz = p9_1_gz.mul_add(xs, p9_1 * xs_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p9_3 * c3);
-            let o51_gx = p9_3 * c3_gx;
-            let o51_gy = p9_3 * c3_gy;
-            let o51_gz = p9_3_gz.mul_add(c3, p9_3 * c3_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p9_5 * c5);
-            let o52_gx = p9_5 * c5_gx;
-            let o52_gy = p9_5 * c5_gy;
-            let o52_gz = p9_5_gz.mul_add(c5, p9_5 * c5_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p9_7 * c7);
-            let o53_gx = p9_7 * c7_gx;
-            let o53_gy = p9_7 * c7_gy;
-            let o53_gz = p9_7_gz.mul_add(c7, p9_7 * c7_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, V::splat(tok, 1.7841241161527712) * c9);
-            let o54_gx = V::splat(tok, 1.7841241161527712) * c9_gx;
-            let o54_gy = V::splat(tok, 1.7841241161527712) * c9_gy;
-            let o54_gz = V::splat(tok, 1.7841241161527712) * c9_gz;
+            out.put(216, V::splat(tok, T::from_f64(1.7841241161527712)) * c9);
+            let o54_gx = V::splat(tok, T::from_f64(1.7841241161527712)) * c9_gx;
+            let o54_gy = V::splat(tok, T::from_f64(1.7841241161527712)) * c9_gy;
+            let o54_gz = V::splat(tok, T::from_f64(1.7841241161527712)) * c9_gz;
             let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
             out.put(217, o54_gd.neg_mul_add(x, o54_gx));
             out.put(218, o54_gd.neg_mul_add(y, o54_gy));
@@ -5328,20 +2789,23 @@ pub(crate) mod batch {
     }
     /// `zernike10`'s values and gradients.
     pub(crate) struct ZernikeGradient10;
-    impl Body<f32> for ZernikeGradient10 {
+    impl<T: Elem> Body<T> for ZernikeGradient10 {
         const N: usize = 264;
         #[inline(always)]
-        fn eval<V: Lanes<Elem = f32>, S: Sink<V>>(
+        fn eval<V: Lanes<Elem = T>, S: Sink<V>>(
             tok: V::Token,
             x: V,
             y: V,
             z: V,
             out: &mut S,
         ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
+            let r = V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
+            let r_gz = -(V::splat(tok, T::from_f64(1.0))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt()
+                * V::splat(tok, T::from_f64(0.5))
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt())
+                / (V::splat(tok, T::from_f64(1.0)) + z).sqrt();
             let xs = x * r;
             let xs_gx = r;
             let xs_gz = x * r_gz;
@@ -5429,223 +2893,270 @@ pub(crate) mod batch {
             let s10_gy = s9_gy.mul_add(xs, c9_gy.mul_add(ys, c9 * ys_gy));
             let s10_gz = s9
                 .mul_add(xs_gz, s9_gz.mul_add(xs, c9_gz.mul_add(ys, c9 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.6909883) * u;
-            let p2_0_gz = -V::splat(tok, 0.6909883) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364917) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.44603103));
-            let p4_0_gz = (-V::splat(tok, 1.9364917) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364917) * u * p2_0_gz);
+            let u = V::splat(tok, T::from_f64(2.0))
+                .mul_add(z, -V::splat(tok, T::from_f64(1.0)));
+            let u_gz = V::splat(tok, T::from_f64(2.0));
+            let p2_0 = -V::splat(tok, T::from_f64(0.690988298942671)) * u;
+            let p2_0_gz = -V::splat(tok, T::from_f64(0.690988298942671)) * u_gz;
+            let p4_0 = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u)
+                .mul_add(p2_0, -V::splat(tok, T::from_f64(0.4460310290381928)));
+            let p4_0_gz = (-V::splat(tok, T::from_f64(1.9364916731037085)) * u_gz)
+                .mul_add(
+                    p2_0,
+                    -V::splat(tok, T::from_f64(1.9364916731037085)) * u * p2_0_gz,
+                );
             let p6_0 = (-u * p4_0)
-                .mul_add(V::splat(tok, 1.9720266), -(V::splat(tok, 1.0183501) * p2_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0),
+                );
             let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
                 .mul_add(
-                    V::splat(tok, 1.9720266),
-                    -(V::splat(tok, 1.0183501) * p2_0_gz),
+                    V::splat(tok, T::from_f64(1.9720265943665387)),
+                    -(V::splat(tok, T::from_f64(1.0183501544346312)) * p2_0_gz),
                 );
             let p8_0 = (-u * p6_0)
-                .mul_add(V::splat(tok, 1.9843135), -(V::splat(tok, 1.0062306) * p4_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p4_0),
+                );
             let p8_0_gz = ((-u_gz).mul_add(p6_0, -u * p6_0_gz))
                 .mul_add(
-                    V::splat(tok, 1.9843135),
-                    -(V::splat(tok, 1.0062306) * p4_0_gz),
+                    V::splat(tok, T::from_f64(1.984313483298443)),
+                    -(V::splat(tok, T::from_f64(1.0062305898749053)) * p4_0_gz),
                 );
             let p10_0 = (-u * p8_0)
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p6_0));
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p6_0),
+                );
             let p10_0_gz = ((-u_gz).mul_add(p8_0, -u * p8_0_gz))
-                .mul_add(V::splat(tok, 1.9899749), -(V::splat(tok, 1.002853) * p6_0_gz));
-            let p3_1 = (-V::splat(tok, 3.3851376)).mul_add(z, V::splat(tok, 1.1283792));
-            let p3_1_gz = -V::splat(tok, 3.3851376);
-            let p5_1 = ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
-                .mul_add(p3_1, -V::splat(tok, 0.76776475));
-            let p5_1_gz = (-V::splat(tok, 4.082483))
+                .mul_add(
+                    V::splat(tok, T::from_f64(1.98997487421324)),
+                    -(V::splat(tok, T::from_f64(1.002853072844814)) * p6_0_gz),
+                );
+            let p3_1 = (-V::splat(tok, T::from_f64(3.385137501286538)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.1283791670955126)));
+            let p3_1_gz = -V::splat(tok, T::from_f64(3.385137501286538));
+            let p5_1 = ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
+                .mul_add(p3_1, -V::splat(tok, T::from_f64(0.7677647766029677)));
+            let p5_1_gz = (-V::splat(tok, T::from_f64(4.08248290463863)))
                 .mul_add(
                     p3_1,
-                    ((-V::splat(tok, 4.082483)).mul_add(z, V::splat(tok, 1.9051586)))
+                    ((-V::splat(tok, T::from_f64(4.08248290463863)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.9051586888313607))))
                         * p3_1_gz,
                 );
-            let p7_1 = ((-V::splat(tok, 4.041452)).mul_add(z, V::splat(tok, 1.9629909)))
-                .mul_add(p5_1, -(V::splat(tok, 0.98994946) * p3_1));
-            let p7_1_gz = V::splat(tok, 0.98994946)
+            let p7_1 = ((-V::splat(tok, T::from_f64(4.041451884327381)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9629909152447276))))
+                .mul_add(p5_1, -(V::splat(tok, T::from_f64(0.9899494936611666)) * p3_1));
+            let p7_1_gz = V::splat(tok, T::from_f64(0.9899494936611666))
                 .neg_mul_add(
                     p3_1_gz,
-                    (-V::splat(tok, 4.041452))
+                    (-V::splat(tok, T::from_f64(4.041451884327381)))
                         .mul_add(
                             p5_1,
-                            ((-V::splat(tok, 4.041452))
-                                .mul_add(z, V::splat(tok, 1.9629909))) * p5_1_gz,
+                            ((-V::splat(tok, T::from_f64(4.041451884327381)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9629909152447276))))
+                                * p5_1_gz,
                         ),
                 );
-            let p9_1 = ((-V::splat(tok, 4.0249224)).mul_add(z, V::splat(tok, 1.9805174)))
-                .mul_add(p7_1, -(V::splat(tok, 0.99591) * p5_1));
-            let p9_1_gz = V::splat(tok, 0.99591)
+            let p9_1 = ((-V::splat(tok, T::from_f64(4.024922359499621)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9805173514998138))))
+                .mul_add(p7_1, -(V::splat(tok, T::from_f64(0.9959100033104786)) * p5_1));
+            let p9_1_gz = V::splat(tok, T::from_f64(0.9959100033104786))
                 .neg_mul_add(
                     p5_1_gz,
-                    (-V::splat(tok, 4.0249224))
+                    (-V::splat(tok, T::from_f64(4.024922359499621)))
                         .mul_add(
                             p7_1,
-                            ((-V::splat(tok, 4.0249224))
-                                .mul_add(z, V::splat(tok, 1.9805174))) * p7_1_gz,
+                            ((-V::splat(tok, T::from_f64(4.024922359499621)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9805173514998138))))
+                                * p7_1_gz,
                         ),
                 );
-            let p4_2 = (-V::splat(tok, 5.046265)).mul_add(z, V::splat(tok, 1.2615663));
-            let p4_2_gz = -V::splat(tok, 5.046265);
-            let p6_2 = ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
-                .mul_add(p4_2, -V::splat(tok, 0.83964676));
-            let p6_2_gz = (-V::splat(tok, 4.43706))
+            let p4_2 = (-V::splat(tok, T::from_f64(5.04626504404032)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.26156626101008)));
+            let p4_2_gz = -V::splat(tok, T::from_f64(5.04626504404032));
+            let p6_2 = ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
+                .mul_add(p4_2, -V::splat(tok, T::from_f64(0.8396467483277597)));
+            let p6_2_gz = (-V::splat(tok, T::from_f64(4.437059837324712)))
                 .mul_add(
                     p4_2,
-                    ((-V::splat(tok, 4.43706)).mul_add(z, V::splat(tok, 1.8487749)))
+                    ((-V::splat(tok, T::from_f64(4.437059837324712)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.84877493221863))))
                         * p4_2_gz,
                 );
-            let p8_2 = ((-V::splat(tok, 4.233202)).mul_add(z, V::splat(tok, 1.9402176)))
-                .mul_add(p6_2, -(V::splat(tok, 0.95405567) * p4_2));
-            let p8_2_gz = V::splat(tok, 0.95405567)
+            let p8_2 = ((-V::splat(tok, T::from_f64(4.233202097703345)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.940217628114033))))
+                .mul_add(p6_2, -(V::splat(tok, T::from_f64(0.9540556703999102)) * p4_2));
+            let p8_2_gz = V::splat(tok, T::from_f64(0.9540556703999102))
                 .neg_mul_add(
                     p4_2_gz,
-                    (-V::splat(tok, 4.233202))
+                    (-V::splat(tok, T::from_f64(4.233202097703345)))
                         .mul_add(
                             p6_2,
-                            ((-V::splat(tok, 4.233202))
-                                .mul_add(z, V::splat(tok, 1.9402176))) * p6_2_gz,
+                            ((-V::splat(tok, T::from_f64(4.233202097703345)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.940217628114033))))
+                                * p6_2_gz,
                         ),
                 );
-            let p10_2 = ((-V::splat(tok, 4.145781)).mul_add(z, V::splat(tok, 1.9692459)))
-                .mul_add(p8_2, -(V::splat(tok, 0.9793487) * p6_2));
-            let p10_2_gz = V::splat(tok, 0.9793487)
+            let p10_2 = ((-V::splat(tok, T::from_f64(4.14578098794425)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9692459692735187))))
+                .mul_add(p8_2, -(V::splat(tok, T::from_f64(0.9793487039500136)) * p6_2));
+            let p10_2_gz = V::splat(tok, T::from_f64(0.9793487039500136))
                 .neg_mul_add(
                     p6_2_gz,
-                    (-V::splat(tok, 4.145781))
+                    (-V::splat(tok, T::from_f64(4.14578098794425)))
                         .mul_add(
                             p8_2,
-                            ((-V::splat(tok, 4.145781))
-                                .mul_add(z, V::splat(tok, 1.9692459))) * p8_2_gz,
+                            ((-V::splat(tok, T::from_f64(4.14578098794425)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9692459692735187))))
+                                * p8_2_gz,
                         ),
                 );
-            let p5_3 = (-V::splat(tok, 6.909883)).mul_add(z, V::splat(tok, 1.3819766));
-            let p5_3_gz = -V::splat(tok, 6.909883);
-            let p7_3 = ((-V::splat(tok, 4.8497424)).mul_add(z, V::splat(tok, 1.8013328)))
-                .mul_add(p5_3, -V::splat(tok, 0.8936307));
-            let p7_3_gz = (-V::splat(tok, 4.8497424))
+            let p5_3 = (-V::splat(tok, T::from_f64(6.90988298942671)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.381976597885342)));
+            let p5_3_gz = -V::splat(tok, T::from_f64(6.90988298942671));
+            let p7_3 = ((-V::splat(tok, T::from_f64(4.849742261192857)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.8013328398716324))))
+                .mul_add(p5_3, -V::splat(tok, T::from_f64(0.8936307080992092)));
+            let p7_3_gz = (-V::splat(tok, T::from_f64(4.849742261192857)))
                 .mul_add(
                     p5_3,
-                    ((-V::splat(tok, 4.8497424)).mul_add(z, V::splat(tok, 1.8013328)))
+                    ((-V::splat(tok, T::from_f64(4.849742261192857)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.8013328398716324))))
                         * p5_3_gz,
                 );
-            let p9_3 = ((-V::splat(tok, 4.472136)).mul_add(z, V::splat(tok, 1.9166297)))
-                .mul_add(p7_3, -(V::splat(tok, 0.92213887) * p5_3));
-            let p9_3_gz = V::splat(tok, 0.92213887)
+            let p9_3 = ((-V::splat(tok, T::from_f64(4.47213595499958)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.9166296949998198))))
+                .mul_add(p7_3, -(V::splat(tok, T::from_f64(0.9221388919541469)) * p5_3));
+            let p9_3_gz = V::splat(tok, T::from_f64(0.9221388919541469))
                 .neg_mul_add(
                     p5_3_gz,
-                    (-V::splat(tok, 4.472136))
+                    (-V::splat(tok, T::from_f64(4.47213595499958)))
                         .mul_add(
                             p7_3,
-                            ((-V::splat(tok, 4.472136))
-                                .mul_add(z, V::splat(tok, 1.9166297))) * p7_3_gz,
+                            ((-V::splat(tok, T::from_f64(4.47213595499958)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.9166296949998198))))
+                                * p7_3_gz,
                         ),
                 );
-            let p6_4 = (-V::splat(tok, 8.956232)).mul_add(z, V::splat(tok, 1.4927053));
-            let p6_4_gz = -V::splat(tok, 8.956232);
-            let p8_4 = ((-V::splat(tok, 5.2915025)).mul_add(z, V::splat(tok, 1.7638342)))
-                .mul_add(p6_4, -V::splat(tok, 0.94031596));
-            let p8_4_gz = (-V::splat(tok, 5.2915025))
+            let p6_4 = (-V::splat(tok, T::from_f64(8.95623198216277)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.4927053303604616)));
+            let p6_4_gz = -V::splat(tok, T::from_f64(8.95623198216277));
+            let p8_4 = ((-V::splat(tok, T::from_f64(5.291502622129181)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.7638342073763937))))
+                .mul_add(p6_4, -V::splat(tok, T::from_f64(0.9403159725795938)));
+            let p8_4_gz = (-V::splat(tok, T::from_f64(5.291502622129181)))
                 .mul_add(
                     p6_4,
-                    ((-V::splat(tok, 5.2915025)).mul_add(z, V::splat(tok, 1.7638342)))
+                    ((-V::splat(tok, T::from_f64(5.291502622129181)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.7638342073763937))))
                         * p6_4_gz,
                 );
-            let p10_4 = ((-V::splat(tok, 4.738035)).mul_add(z, V::splat(tok, 1.8952142)))
-                .mul_add(p8_4, -(V::splat(tok, 0.8954045) * p6_4));
-            let p10_4_gz = V::splat(tok, 0.8954045)
+            let p10_4 = ((-V::splat(tok, T::from_f64(4.738035414793428)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.8952141659173714))))
+                .mul_add(p8_4, -(V::splat(tok, T::from_f64(0.8954045293257268)) * p6_4));
+            let p10_4_gz = V::splat(tok, T::from_f64(0.8954045293257268))
                 .neg_mul_add(
                     p6_4_gz,
-                    (-V::splat(tok, 4.738035))
+                    (-V::splat(tok, T::from_f64(4.738035414793428)))
                         .mul_add(
                             p8_4,
-                            ((-V::splat(tok, 4.738035))
-                                .mul_add(z, V::splat(tok, 1.8952142))) * p8_4_gz,
+                            ((-V::splat(tok, T::from_f64(4.738035414793428)))
+                                .mul_add(z, V::splat(tok, T::from_f64(1.8952141659173714))))
+                                * p8_4_gz,
                         ),
                 );
-            let p7_5 = (-V::splat(tok, 11.170383)).mul_add(z, V::splat(tok, 1.5957692));
-            let p7_5_gz = -V::splat(tok, 11.170383);
-            let p9_5 = ((-V::splat(tok, 5.749889)).mul_add(z, V::splat(tok, 1.7340935)))
-                .mul_add(p7_5, -V::splat(tok, 0.9830888));
-            let p9_5_gz = (-V::splat(tok, 5.749889))
+            let p7_5 = (-V::splat(tok, T::from_f64(11.170383851240114)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.5957691216057308)));
+            let p7_5_gz = -V::splat(tok, T::from_f64(11.170383851240114));
+            let p9_5 = ((-V::splat(tok, T::from_f64(5.7498890849994595)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.7340935335712655))))
+                .mul_add(p7_5, -V::splat(tok, T::from_f64(0.9830887986964248)));
+            let p9_5_gz = (-V::splat(tok, T::from_f64(5.7498890849994595)))
                 .mul_add(
                     p7_5,
-                    ((-V::splat(tok, 5.749889)).mul_add(z, V::splat(tok, 1.7340935)))
+                    ((-V::splat(tok, T::from_f64(5.7498890849994595)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.7340935335712655))))
                         * p7_5_gz,
                 );
-            let p8_6 = (-V::splat(tok, 13.54055)).mul_add(z, V::splat(tok, 1.6925688));
-            let p8_6_gz = -V::splat(tok, 13.54055);
-            let p10_6 = ((-V::splat(tok, 6.2186713))
-                .mul_add(z, V::splat(tok, 1.7101346)))
-                .mul_add(p8_6, -V::splat(tok, 1.0233153));
-            let p10_6_gz = (-V::splat(tok, 6.2186713))
+            let p8_6 = (-V::splat(tok, T::from_f64(13.540550005146152)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.692568750643269)));
+            let p8_6_gz = -V::splat(tok, T::from_f64(13.540550005146152));
+            let p10_6 = ((-V::splat(tok, T::from_f64(6.218671481916375)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.710134657527003))))
+                .mul_add(p8_6, -V::splat(tok, T::from_f64(1.0233153214674564)));
+            let p10_6_gz = (-V::splat(tok, T::from_f64(6.218671481916375)))
                 .mul_add(
                     p8_6,
-                    ((-V::splat(tok, 6.2186713)).mul_add(z, V::splat(tok, 1.7101346)))
+                    ((-V::splat(tok, T::from_f64(6.218671481916375)))
+                        .mul_add(z, V::splat(tok, T::from_f64(1.710134657527003))))
                         * p8_6_gz,
                 );
-            let p9_7 = (-V::splat(tok, 16.057117)).mul_add(z, V::splat(tok, 1.7841241));
-            let p9_7_gz = -V::splat(tok, 16.057117);
-            let p10_8 = (-V::splat(tok, 18.712051)).mul_add(z, V::splat(tok, 1.8712052));
-            let p10_8_gz = -V::splat(tok, 18.712051);
-            out.put(0, V::splat(tok, 0.3989423));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978846) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978846) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978846) * ys_gz;
+            let p9_7 = (-V::splat(tok, T::from_f64(16.05711704537494)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.7841241161527712)));
+            let p9_7_gz = -V::splat(tok, T::from_f64(16.05711704537494));
+            let p10_8 = (-V::splat(tok, T::from_f64(18.712051592547777)))
+                .mul_add(z, V::splat(tok, T::from_f64(1.8712051592547776)));
+            let p10_8_gz = -V::splat(tok, T::from_f64(18.712051592547777));
+            out.put(0, V::splat(tok, T::from_f64(0.3989422804014327)));
+            out.put(1, V::splat(tok, T::from_f64(0.0)));
+            out.put(2, V::splat(tok, T::from_f64(0.0)));
+            out.put(3, V::splat(tok, T::from_f64(0.0)));
+            out.put(4, V::splat(tok, T::from_f64(0.7978845608028654)) * ys);
+            let o1_gx = V::splat(tok, T::from_f64(0.0));
+            let o1_gy = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gy;
+            let o1_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * ys_gz;
             let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
             out.put(5, o1_gd.neg_mul_add(x, o1_gx));
             out.put(6, o1_gd.neg_mul_add(y, o1_gy));
             out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978846) * xs);
-            let o2_gx = V::splat(tok, 0.7978846) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978846) * xs_gz;
+            out.put(8, V::splat(tok, T::from_f64(0.7978845608028654)) * xs);
+            let o2_gx = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gx;
+            let o2_gy = V::splat(tok, T::from_f64(0.0));
+            let o2_gz = V::splat(tok, T::from_f64(0.7978845608028654)) * xs_gz;
             let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
             out.put(9, o2_gd.neg_mul_add(x, o2_gx));
             out.put(10, o2_gd.neg_mul_add(y, o2_gy));
             out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.97720504) * s2);
-            let o3_gx = V::splat(tok, 0.97720504) * s2_gx;
-            let o3_gy = V::splat(tok, 0.97720504) * s2_gy;
-            let o3_gz = V::splat(tok, 0.97720504) * s2_gz;
+            out.put(12, V::splat(tok, T::from_f64(0.9772050238058398)) * s2);
+            let o3_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gx;
+            let o3_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gy;
+            let o3_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * s2_gz;
             let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
             out.put(13, o3_gd.neg_mul_add(x, o3_gx));
             out.put(14, o3_gd.neg_mul_add(y, o3_gy));
             out.put(15, o3_gd.neg_mul_add(z, o3_gz));
             out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
+            let o4_gx = V::splat(tok, T::from_f64(0.0));
+            let o4_gy = V::splat(tok, T::from_f64(0.0));
             let o4_gz = p2_0_gz;
             let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
             out.put(17, o4_gd.neg_mul_add(x, o4_gx));
             out.put(18, o4_gd.neg_mul_add(y, o4_gy));
             out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.97720504) * c2);
-            let o5_gx = V::splat(tok, 0.97720504) * c2_gx;
-            let o5_gy = V::splat(tok, 0.97720504) * c2_gy;
-            let o5_gz = V::splat(tok, 0.97720504) * c2_gz;
+            out.put(20, V::splat(tok, T::from_f64(0.9772050238058398)) * c2);
+            let o5_gx = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gx;
+            let o5_gy = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gy;
+            let o5_gz = V::splat(tok, T::from_f64(0.9772050238058398)) * c2_gz;
             let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
             out.put(21, o5_gd.neg_mul_add(x, o5_gx));
             out.put(22, o5_gd.neg_mul_add(y, o5_gy));
             out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283792) * s3);
-            let o6_gx = V::splat(tok, 1.1283792) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283792) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283792) * s3_gz;
+            out.put(24, V::splat(tok, T::from_f64(1.1283791670955126)) * s3);
+            let o6_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gx;
+            let o6_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gy;
+            let o6_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * s3_gz;
             let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
             out.put(25, o6_gd.neg_mul_add(x, o6_gx));
             out.put(26, o6_gd.neg_mul_add(y, o6_gy));
             out.put(27, o6_gd.neg_mul_add(z, o6_gz));
             out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
+            let o7_gx = V::splat(tok, T::from_f64(0.0));
             let o7_gy = p3_1 * ys_gy;
             let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
             let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
@@ -5654,24 +3165,24 @@ pub(crate) mod batch {
             out.put(31, o7_gd.neg_mul_add(z, o7_gz));
             out.put(32, p3_1 * xs);
             let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
+            let o8_gy = V::splat(tok, T::from_f64(0.0));
             let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
             let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
             out.put(33, o8_gd.neg_mul_add(x, o8_gx));
             out.put(34, o8_gd.neg_mul_add(y, o8_gy));
             out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283792) * c3);
-            let o9_gx = V::splat(tok, 1.1283792) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283792) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283792) * c3_gz;
+            out.put(36, V::splat(tok, T::from_f64(1.1283791670955126)) * c3);
+            let o9_gx = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gx;
+            let o9_gy = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gy;
+            let o9_gz = V::splat(tok, T::from_f64(1.1283791670955126)) * c3_gz;
             let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
             out.put(37, o9_gd.neg_mul_add(x, o9_gx));
             out.put(38, o9_gd.neg_mul_add(y, o9_gy));
             out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.2615663) * s4);
-            let o10_gx = V::splat(tok, 1.2615663) * s4_gx;
-            let o10_gy = V::splat(tok, 1.2615663) * s4_gy;
-            let o10_gz = V::splat(tok, 1.2615663) * s4_gz;
+            out.put(40, V::splat(tok, T::from_f64(1.26156626101008)) * s4);
+            let o10_gx = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gx;
+            let o10_gy = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gy;
+            let o10_gz = V::splat(tok, T::from_f64(1.26156626101008)) * s4_gz;
             let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
             out.put(41, o10_gd.neg_mul_add(x, o10_gx));
             out.put(42, o10_gd.neg_mul_add(y, o10_gy));
@@ -5685,8 +3196,8 @@ pub(crate) mod batch {
             out.put(46, o11_gd.neg_mul_add(y, o11_gy));
             out.put(47, o11_gd.neg_mul_add(z, o11_gz));
             out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
+            let o12_gx = V::splat(tok, T::from_f64(0.0));
+            let o12_gy = V::splat(tok, T::from_f64(0.0));
             let o12_gz = p4_0_gz;
             let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
             out.put(49, o12_gd.neg_mul_add(x, o12_gx));
@@ -5700,18 +3211,18 @@ pub(crate) mod batch {
             out.put(53, o13_gd.neg_mul_add(x, o13_gx));
             out.put(54, o13_gd.neg_mul_add(y, o13_gy));
             out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.2615663) * c4);
-            let o14_gx = V::splat(tok, 1.2615663) * c4_gx;
-            let o14_gy = V::splat(tok, 1.2615663) * c4_gy;
-            let o14_gz = V::splat(tok, 1.2615663) * c4_gz;
+            out.put(56, V::splat(tok, T::from_f64(1.26156626101008)) * c4);
+            let o14_gx = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gx;
+            let o14_gy = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gy;
+            let o14_gz = V::splat(tok, T::from_f64(1.26156626101008)) * c4_gz;
             let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
             out.put(57, o14_gd.neg_mul_add(x, o14_gx));
             out.put(58, o14_gd.neg_mul_add(y, o14_gy));
             out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.3819766) * s5);
-            let o15_gx = V::splat(tok, 1.3819766) * s5_gx;
-            let o15_gy = V::splat(tok, 1.3819766) * s5_gy;
-            let o15_gz = V::splat(tok, 1.3819766) * s5_gz;
+            out.put(60, V::splat(tok, T::from_f64(1.381976597885342)) * s5);
+            let o15_gx = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gx;
+            let o15_gy = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gy;
+            let o15_gz = V::splat(tok, T::from_f64(1.381976597885342)) * s5_gz;
             let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
             out.put(61, o15_gd.neg_mul_add(x, o15_gx));
             out.put(62, o15_gd.neg_mul_add(y, o15_gy));
@@ -5725,7 +3236,7 @@ pub(crate) mod batch {
             out.put(66, o16_gd.neg_mul_add(y, o16_gy));
             out.put(67, o16_gd.neg_mul_add(z, o16_gz));
             out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
+            let o17_gx = V::splat(tok, T::from_f64(0.0));
             let o17_gy = p5_1 * ys_gy;
             let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
             let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
@@ -5734,7 +3245,7 @@ pub(crate) mod batch {
             out.put(71, o17_gd.neg_mul_add(z, o17_gz));
             out.put(72, p5_1 * xs);
             let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
+            let o18_gy = V::splat(tok, T::from_f64(0.0));
             let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
             let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
             out.put(73, o18_gd.neg_mul_add(x, o18_gx));
@@ -5748,18 +3259,18 @@ pub(crate) mod batch {
             out.put(77, o19_gd.neg_mul_add(x, o19_gx));
             out.put(78, o19_gd.neg_mul_add(y, o19_gy));
             out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.3819766) * c5);
-            let o20_gx = V::splat(tok, 1.3819766) * c5_gx;
-            let o20_gy = V::splat(tok, 1.3819766) * c5_gy;
-            let o20_gz = V::splat(tok, 1.3819766) * c5_gz;
+            out.put(80, V::splat(tok, T::from_f64(1.381976597885342)) * c5);
+            let o20_gx = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gx;
+            let o20_gy = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gy;
+            let o20_gz = V::splat(tok, T::from_f64(1.381976597885342)) * c5_gz;
             let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
             out.put(81, o20_gd.neg_mul_add(x, o20_gx));
             out.put(82, o20_gd.neg_mul_add(y, o20_gy));
             out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053) * s6);
-            let o21_gx = V::splat(tok, 1.4927053) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053) * s6_gz;
+            out.put(84, V::splat(tok, T::from_f64(1.4927053303604616)) * s6);
+            let o21_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gx;
+            let o21_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gy;
+            let o21_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * s6_gz;
             let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
             out.put(85, o21_gd.neg_mul_add(x, o21_gx));
             out.put(86, o21_gd.neg_mul_add(y, o21_gy));
@@ -5781,8 +3292,8 @@ pub(crate) mod batch {
             out.put(94, o23_gd.neg_mul_add(y, o23_gy));
             out.put(95, o23_gd.neg_mul_add(z, o23_gz));
             out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
+            let o24_gx = V::splat(tok, T::from_f64(0.0));
+            let o24_gy = V::splat(tok, T::from_f64(0.0));
             let o24_gz = p6_0_gz;
             let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
             out.put(97, o24_gd.neg_mul_add(x, o24_gx));
@@ -5804,18 +3315,18 @@ pub(crate) mod batch {
             out.put(105, o26_gd.neg_mul_add(x, o26_gx));
             out.put(106, o26_gd.neg_mul_add(y, o26_gy));
             out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053) * c6);
-            let o27_gx = V::splat(tok, 1.4927053) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053) * c6_gz;
+            out.put(108, V::splat(tok, T::from_f64(1.4927053303604616)) * c6);
+            let o27_gx = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gx;
+            let o27_gy = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gy;
+            let o27_gz = V::splat(tok, T::from_f64(1.4927053303604616)) * c6_gz;
             let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
             out.put(109, o27_gd.neg_mul_add(x, o27_gx));
             out.put(110, o27_gd.neg_mul_add(y, o27_gy));
             out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, V::splat(tok, 1.5957692) * s7);
-            let o28_gx = V::splat(tok, 1.5957692) * s7_gx;
-            let o28_gy = V::splat(tok, 1.5957692) * s7_gy;
-            let o28_gz = V::splat(tok, 1.5957692) * s7_gz;
+            out.put(112, V::splat(tok, T::from_f64(1.5957691216057308)) * s7);
+            let o28_gx = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gx;
+            let o28_gy = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gy;
+            let o28_gz = V::splat(tok, T::from_f64(1.5957691216057308)) * s7_gz;
             let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
             out.put(113, o28_gd.neg_mul_add(x, o28_gx));
             out.put(114, o28_gd.neg_mul_add(y, o28_gy));
@@ -5837,7 +3348,7 @@ pub(crate) mod batch {
             out.put(122, o30_gd.neg_mul_add(y, o30_gy));
             out.put(123, o30_gd.neg_mul_add(z, o30_gz));
             out.put(124, p7_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
+            let o31_gx = V::splat(tok, T::from_f64(0.0));
             let o31_gy = p7_1 * ys_gy;
             let o31_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
             let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
@@ -5846,7 +3357,7 @@ pub(crate) mod batch {
             out.put(127, o31_gd.neg_mul_add(z, o31_gz));
             out.put(128, p7_1 * xs);
             let o32_gx = p7_1 * xs_gx;
-            let o32_gy = V::splat(tok, 0.0);
+            let o32_gy = V::splat(tok, T::from_f64(0.0));
             let o32_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
             let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
             out.put(129, o32_gd.neg_mul_add(x, o32_gx));
@@ -5868,18 +3379,18 @@ pub(crate) mod batch {
             out.put(137, o34_gd.neg_mul_add(x, o34_gx));
             out.put(138, o34_gd.neg_mul_add(y, o34_gy));
             out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 1.5957692) * c7);
-            let o35_gx = V::splat(tok, 1.5957692) * c7_gx;
-            let o35_gy = V::splat(tok, 1.5957692) * c7_gy;
-            let o35_gz = V::splat(tok, 1.5957692) * c7_gz;
+            out.put(140, V::splat(tok, T::from_f64(1.5957691216057308)) * c7);
+            let o35_gx = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gx;
+            let o35_gy = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gy;
+            let o35_gz = V::splat(tok, T::from_f64(1.5957691216057308)) * c7_gz;
             let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
             out.put(141, o35_gd.neg_mul_add(x, o35_gx));
             out.put(142, o35_gd.neg_mul_add(y, o35_gy));
             out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 1.6925688) * s8);
-            let o36_gx = V::splat(tok, 1.6925688) * s8_gx;
-            let o36_gy = V::splat(tok, 1.6925688) * s8_gy;
-            let o36_gz = V::splat(tok, 1.6925688) * s8_gz;
+            out.put(144, V::splat(tok, T::from_f64(1.692568750643269)) * s8);
+            let o36_gx = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gx;
+            let o36_gy = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gy;
+            let o36_gz = V::splat(tok, T::from_f64(1.692568750643269)) * s8_gz;
             let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
             out.put(145, o36_gd.neg_mul_add(x, o36_gx));
             out.put(146, o36_gd.neg_mul_add(y, o36_gy));
@@ -5909,8 +3420,8 @@ pub(crate) mod batch {
             out.put(158, o39_gd.neg_mul_add(y, o39_gy));
             out.put(159, o39_gd.neg_mul_add(z, o39_gz));
             out.put(160, p8_0);
-            let o40_gx = V::splat(tok, 0.0);
-            let o40_gy = V::splat(tok, 0.0);
+            let o40_gx = V::splat(tok, T::from_f64(0.0));
+            let o40_gy = V::splat(tok, T::from_f64(0.0));
             let o40_gz = p8_0_gz;
             let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
             out.put(161, o40_gd.neg_mul_add(x, o40_gx));
@@ -5940,18 +3451,18 @@ pub(crate) mod batch {
             out.put(173, o43_gd.neg_mul_add(x, o43_gx));
             out.put(174, o43_gd.neg_mul_add(y, o43_gy));
             out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, V::splat(tok, 1.6925688) * c8);
-            let o44_gx = V::splat(tok, 1.6925688) * c8_gx;
-            let o44_gy = V::splat(tok, 1.6925688) * c8_gy;
-            let o44_gz = V::splat(tok, 1.6925688) * c8_gz;
+            out.put(176, V::splat(tok, T::from_f64(1.692568750643269)) * c8);
+            let o44_gx = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gx;
+            let o44_gy = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gy;
+            let o44_gz = V::splat(tok, T::from_f64(1.692568750643269)) * c8_gz;
             let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
             out.put(177, o44_gd.neg_mul_add(x, o44_gx));
             out.put(178, o44_gd.neg_mul_add(y, o44_gy));
             out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, V::splat(tok, 1.7841241) * s9);
-            let o45_gx = V::splat(tok, 1.7841241) * s9_gx;
-            let o45_gy = V::splat(tok, 1.7841241) * s9_gy;
-            let o45_gz = V::splat(tok, 1.7841241) * s9_gz;
+            out.put(180, V::splat(tok, T::from_f64(1.7841241161527712)) * s9);
+            let o45_gx = V::splat(tok, T::from_f64(1.7841241161527712)) * s9_gx;
+            let o45_gy = V::splat(tok, T::from_f64(1.7841241161527712)) * s9_gy;
+            let o45_gz = V::splat(tok, T::from_f64(1.7841241161527712)) * s9_gz;
             let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
             out.put(181, o45_gd.neg_mul_add(x, o45_gx));
             out.put(182, o45_gd.neg_mul_add(y, o45_gy));
@@ -5981,7 +3492,7 @@ pub(crate) mod batch {
             out.put(194, o48_gd.neg_mul_add(y, o48_gy));
             out.put(195, o48_gd.neg_mul_add(z, o48_gz));
             out.put(196, p9_1 * ys);
-            let o49_gx = V::splat(tok, 0.0);
+            let o49_gx = V::splat(tok, T::from_f64(0.0));
             let o49_gy = p9_1 * ys_gy;
             let o49_gz = p9_1_gz.mul_add(ys, p9_1 * ys_gz);
             let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
@@ -5990,7 +3501,7 @@ pub(crate) mod batch {
             out.put(199, o49_gd.neg_mul_add(z, o49_gz));
             out.put(200, p9_1 * xs);
             let o50_gx = p9_1 * xs_gx;
-            let o50_gy = V::splat(tok, 0.0);
+            let o50_gy = V::splat(tok, T::from_f64(0.0));
             let o50_gz = p9_1_gz.mul_add(xs, p9_1 * xs_gz);
             let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
             out.put(201, o50_gd.neg_mul_add(x, o50_gx));
@@ -6020,18 +3531,18 @@ pub(crate) mod batch {
             out.put(213, o53_gd.neg_mul_add(x, o53_gx));
             out.put(214, o53_gd.neg_mul_add(y, o53_gy));
             out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, V::splat(tok, 1.7841241) * c9);
-            let o54_gx = V::splat(tok, 1.7841241) * c9_gx;
-            let o54_gy = V::splat(tok, 1.7841241) * c9_gy;
-            let o54_gz = V::splat(tok, 1.7841241) * c9_gz;
+            out.put(216, V::splat(tok, T::from_f64(1.7841241161527712)) * c9);
+            let o54_gx = V::splat(tok, T::from_f64(1.7841241161527712)) * c9_gx;
+            let o54_gy = V::splat(tok, T::from_f64(1.7841241161527712)) * c9_gy;
+            let o54_gz = V::splat(tok, T::from_f64(1.7841241161527712)) * c9_gz;
             let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
             out.put(217, o54_gd.neg_mul_add(x, o54_gx));
             out.put(218, o54_gd.neg_mul_add(y, o54_gy));
             out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, V::splat(tok, 1.8712052) * s10);
-            let o55_gx = V::splat(tok, 1.8712052) * s10_gx;
-            let o55_gy = V::splat(tok, 1.8712052) * s10_gy;
-            let o55_gz = V::splat(tok, 1.8712052) * s10_gz;
+            out.put(220, V::splat(tok, T::from_f64(1.8712051592547776)) * s10);
+            let o55_gx = V::splat(tok, T::from_f64(1.8712051592547776)) * s10_gx;
+            let o55_gy = V::splat(tok, T::from_f64(1.8712051592547776)) * s10_gy;
+            let o55_gz = V::splat(tok, T::from_f64(1.8712051592547776)) * s10_gz;
             let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
             out.put(221, o55_gd.neg_mul_add(x, o55_gx));
             out.put(222, o55_gd.neg_mul_add(y, o55_gy));
@@ -6069,8 +3580,8 @@ pub(crate) mod batch {
             out.put(238, o59_gd.neg_mul_add(y, o59_gy));
             out.put(239, o59_gd.neg_mul_add(z, o59_gz));
             out.put(240, p10_0);
-            let o60_gx = V::splat(tok, 0.0);
-            let o60_gy = V::splat(tok, 0.0);
+            let o60_gx = V::splat(tok, T::from_f64(0.0));
+            let o60_gy = V::splat(tok, T::from_f64(0.0));
             let o60_gz = p10_0_gz;
             let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
             out.put(241, o60_gd.neg_mul_add(x, o60_gx));
@@ -6108,831 +3619,10 @@ pub(crate) mod batch {
             out.put(257, o64_gd.neg_mul_add(x, o64_gx));
             out.put(258, o64_gd.neg_mul_add(y, o64_gy));
             out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, V::splat(tok, 1.8712052) * c10);
-            let o65_gx = V::splat(tok, 1.8712052) * c10_gx;
-            let o65_gy = V::splat(tok, 1.8712052) * c10_gy;
-            let o65_gz = V::splat(tok, 1.8712052) * c10_gz;
-            let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
-            out.put(261, o65_gd.neg_mul_add(x, o65_gx));
-            out.put(262, o65_gd.neg_mul_add(y, o65_gy));
-            out.put(263, o65_gd.neg_mul_add(z, o65_gz));
-        }
-    }
-    impl Body<f64> for ZernikeGradient10 {
-        const N: usize = 264;
-        #[inline(always)]
-        fn eval<V: Lanes<Elem = f64>, S: Sink<V>>(
-            tok: V::Token,
-            x: V,
-            y: V,
-            z: V,
-            out: &mut S,
-        ) {
-            let r = V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt();
-            let r_gz = -(V::splat(tok, 1.0) / (V::splat(tok, 1.0) + z).sqrt()
-                * V::splat(tok, 0.5) / (V::splat(tok, 1.0) + z).sqrt())
-                / (V::splat(tok, 1.0) + z).sqrt();
-            let xs = x * r;
-            let xs_gx = r;
-            let xs_gz = x * r_gz;
-            let ys = y * r;
-            let ys_gy = r;
-            let ys_gz = y * r_gz;
-            let c2 = xs.mul_add(xs, -(ys * ys));
-            let c2_gx = xs_gx.mul_add(xs, xs * xs_gx);
-            let c2_gy = -(ys_gy.mul_add(ys, ys * ys_gy));
-            let c2_gz = xs_gz.mul_add(xs, xs * xs_gz) - (ys_gz.mul_add(ys, ys * ys_gz));
-            let s2 = xs.mul_add(ys, ys * xs);
-            let s2_gx = xs_gx.mul_add(ys, ys * xs_gx);
-            let s2_gy = xs.mul_add(ys_gy, ys_gy * xs);
-            let s2_gz = ys
-                .mul_add(xs_gz, ys_gz.mul_add(xs, xs_gz.mul_add(ys, xs * ys_gz)));
-            let c3 = c2.mul_add(xs, -(s2 * ys));
-            let c3_gx = s2_gx.neg_mul_add(ys, c2_gx.mul_add(xs, c2 * xs_gx));
-            let c3_gy = c2_gy.mul_add(xs, -(s2_gy.mul_add(ys, s2 * ys_gy)));
-            let c3_gz = c2_gz.mul_add(xs, c2 * xs_gz) - (s2_gz.mul_add(ys, s2 * ys_gz));
-            let s3 = c2.mul_add(ys, s2 * xs);
-            let s3_gx = s2.mul_add(xs_gx, c2_gx.mul_add(ys, s2_gx * xs));
-            let s3_gy = s2_gy.mul_add(xs, c2_gy.mul_add(ys, c2 * ys_gy));
-            let s3_gz = s2
-                .mul_add(xs_gz, s2_gz.mul_add(xs, c2_gz.mul_add(ys, c2 * ys_gz)));
-            let c4 = c3.mul_add(xs, -(s3 * ys));
-            let c4_gx = s3_gx.neg_mul_add(ys, c3_gx.mul_add(xs, c3 * xs_gx));
-            let c4_gy = c3_gy.mul_add(xs, -(s3_gy.mul_add(ys, s3 * ys_gy)));
-            let c4_gz = c3_gz.mul_add(xs, c3 * xs_gz) - (s3_gz.mul_add(ys, s3 * ys_gz));
-            let s4 = c3.mul_add(ys, s3 * xs);
-            let s4_gx = s3.mul_add(xs_gx, c3_gx.mul_add(ys, s3_gx * xs));
-            let s4_gy = s3_gy.mul_add(xs, c3_gy.mul_add(ys, c3 * ys_gy));
-            let s4_gz = s3
-                .mul_add(xs_gz, s3_gz.mul_add(xs, c3_gz.mul_add(ys, c3 * ys_gz)));
-            let c5 = c4.mul_add(xs, -(s4 * ys));
-            let c5_gx = s4_gx.neg_mul_add(ys, c4_gx.mul_add(xs, c4 * xs_gx));
-            let c5_gy = c4_gy.mul_add(xs, -(s4_gy.mul_add(ys, s4 * ys_gy)));
-            let c5_gz = c4_gz.mul_add(xs, c4 * xs_gz) - (s4_gz.mul_add(ys, s4 * ys_gz));
-            let s5 = c4.mul_add(ys, s4 * xs);
-            let s5_gx = s4.mul_add(xs_gx, c4_gx.mul_add(ys, s4_gx * xs));
-            let s5_gy = s4_gy.mul_add(xs, c4_gy.mul_add(ys, c4 * ys_gy));
-            let s5_gz = s4
-                .mul_add(xs_gz, s4_gz.mul_add(xs, c4_gz.mul_add(ys, c4 * ys_gz)));
-            let c6 = c5.mul_add(xs, -(s5 * ys));
-            let c6_gx = s5_gx.neg_mul_add(ys, c5_gx.mul_add(xs, c5 * xs_gx));
-            let c6_gy = c5_gy.mul_add(xs, -(s5_gy.mul_add(ys, s5 * ys_gy)));
-            let c6_gz = c5_gz.mul_add(xs, c5 * xs_gz) - (s5_gz.mul_add(ys, s5 * ys_gz));
-            let s6 = c5.mul_add(ys, s5 * xs);
-            let s6_gx = s5.mul_add(xs_gx, c5_gx.mul_add(ys, s5_gx * xs));
-            let s6_gy = s5_gy.mul_add(xs, c5_gy.mul_add(ys, c5 * ys_gy));
-            let s6_gz = s5
-                .mul_add(xs_gz, s5_gz.mul_add(xs, c5_gz.mul_add(ys, c5 * ys_gz)));
-            let c7 = c6.mul_add(xs, -(s6 * ys));
-            let c7_gx = s6_gx.neg_mul_add(ys, c6_gx.mul_add(xs, c6 * xs_gx));
-            let c7_gy = c6_gy.mul_add(xs, -(s6_gy.mul_add(ys, s6 * ys_gy)));
-            let c7_gz = c6_gz.mul_add(xs, c6 * xs_gz) - (s6_gz.mul_add(ys, s6 * ys_gz));
-            let s7 = c6.mul_add(ys, s6 * xs);
-            let s7_gx = s6.mul_add(xs_gx, c6_gx.mul_add(ys, s6_gx * xs));
-            let s7_gy = s6_gy.mul_add(xs, c6_gy.mul_add(ys, c6 * ys_gy));
-            let s7_gz = s6
-                .mul_add(xs_gz, s6_gz.mul_add(xs, c6_gz.mul_add(ys, c6 * ys_gz)));
-            let c8 = c7.mul_add(xs, -(s7 * ys));
-            let c8_gx = s7_gx.neg_mul_add(ys, c7_gx.mul_add(xs, c7 * xs_gx));
-            let c8_gy = c7_gy.mul_add(xs, -(s7_gy.mul_add(ys, s7 * ys_gy)));
-            let c8_gz = c7_gz.mul_add(xs, c7 * xs_gz) - (s7_gz.mul_add(ys, s7 * ys_gz));
-            let s8 = c7.mul_add(ys, s7 * xs);
-            let s8_gx = s7.mul_add(xs_gx, c7_gx.mul_add(ys, s7_gx * xs));
-            let s8_gy = s7_gy.mul_add(xs, c7_gy.mul_add(ys, c7 * ys_gy));
-            let s8_gz = s7
-                .mul_add(xs_gz, s7_gz.mul_add(xs, c7_gz.mul_add(ys, c7 * ys_gz)));
-            let c9 = c8.mul_add(xs, -(s8 * ys));
-            let c9_gx = s8_gx.neg_mul_add(ys, c8_gx.mul_add(xs, c8 * xs_gx));
-            let c9_gy = c8_gy.mul_add(xs, -(s8_gy.mul_add(ys, s8 * ys_gy)));
-            let c9_gz = c8_gz.mul_add(xs, c8 * xs_gz) - (s8_gz.mul_add(ys, s8 * ys_gz));
-            let s9 = c8.mul_add(ys, s8 * xs);
-            let s9_gx = s8.mul_add(xs_gx, c8_gx.mul_add(ys, s8_gx * xs));
-            let s9_gy = s8_gy.mul_add(xs, c8_gy.mul_add(ys, c8 * ys_gy));
-            let s9_gz = s8
-                .mul_add(xs_gz, s8_gz.mul_add(xs, c8_gz.mul_add(ys, c8 * ys_gz)));
-            let c10 = c9.mul_add(xs, -(s9 * ys));
-            let c10_gx = s9_gx.neg_mul_add(ys, c9_gx.mul_add(xs, c9 * xs_gx));
-            let c10_gy = c9_gy.mul_add(xs, -(s9_gy.mul_add(ys, s9 * ys_gy)));
-            let c10_gz = c9_gz.mul_add(xs, c9 * xs_gz) - (s9_gz.mul_add(ys, s9 * ys_gz));
-            let s10 = c9.mul_add(ys, s9 * xs);
-            let s10_gx = s9.mul_add(xs_gx, c9_gx.mul_add(ys, s9_gx * xs));
-            let s10_gy = s9_gy.mul_add(xs, c9_gy.mul_add(ys, c9 * ys_gy));
-            let s10_gz = s9
-                .mul_add(xs_gz, s9_gz.mul_add(xs, c9_gz.mul_add(ys, c9 * ys_gz)));
-            let u = V::splat(tok, 2.0).mul_add(z, -V::splat(tok, 1.0));
-            let u_gz = V::splat(tok, 2.0);
-            let p2_0 = -V::splat(tok, 0.690988298942671) * u;
-            let p2_0_gz = -V::splat(tok, 0.690988298942671) * u_gz;
-            let p4_0 = (-V::splat(tok, 1.9364916731037085) * u)
-                .mul_add(p2_0, -V::splat(tok, 0.4460310290381928));
-            let p4_0_gz = (-V::splat(tok, 1.9364916731037085) * u_gz)
-                .mul_add(p2_0, -V::splat(tok, 1.9364916731037085) * u * p2_0_gz);
-            let p6_0 = (-u * p4_0)
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0),
-                );
-            let p6_0_gz = ((-u_gz).mul_add(p4_0, -u * p4_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.9720265943665387),
-                    -(V::splat(tok, 1.0183501544346312) * p2_0_gz),
-                );
-            let p8_0 = (-u * p6_0)
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p4_0),
-                );
-            let p8_0_gz = ((-u_gz).mul_add(p6_0, -u * p6_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.984313483298443),
-                    -(V::splat(tok, 1.0062305898749053) * p4_0_gz),
-                );
-            let p10_0 = (-u * p8_0)
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p6_0),
-                );
-            let p10_0_gz = ((-u_gz).mul_add(p8_0, -u * p8_0_gz))
-                .mul_add(
-                    V::splat(tok, 1.98997487421324),
-                    -(V::splat(tok, 1.002853072844814) * p6_0_gz),
-                );
-            let p3_1 = (-V::splat(tok, 3.385137501286538))
-                .mul_add(z, V::splat(tok, 1.1283791670955126));
-            let p3_1_gz = -V::splat(tok, 3.385137501286538);
-            let p5_1 = ((-V::splat(tok, 4.08248290463863))
-                .mul_add(z, V::splat(tok, 1.9051586888313607)))
-                .mul_add(p3_1, -V::splat(tok, 0.7677647766029677));
-            let p5_1_gz = (-V::splat(tok, 4.08248290463863))
-                .mul_add(
-                    p3_1,
-                    ((-V::splat(tok, 4.08248290463863))
-                        .mul_add(z, V::splat(tok, 1.9051586888313607))) * p3_1_gz,
-                );
-            let p7_1 = ((-V::splat(tok, 4.041451884327381))
-                .mul_add(z, V::splat(tok, 1.9629909152447276)))
-                .mul_add(p5_1, -(V::splat(tok, 0.9899494936611666) * p3_1));
-            let p7_1_gz = V::splat(tok, 0.9899494936611666)
-                .neg_mul_add(
-                    p3_1_gz,
-                    (-V::splat(tok, 4.041451884327381))
-                        .mul_add(
-                            p5_1,
-                            ((-V::splat(tok, 4.041451884327381))
-                                .mul_add(z, V::splat(tok, 1.9629909152447276))) * p5_1_gz,
-                        ),
-                );
-            let p9_1 = ((-V::splat(tok, 4.024922359499621))
-                .mul_add(z, V::splat(tok, 1.9805173514998138)))
-                .mul_add(p7_1, -(V::splat(tok, 0.9959100033104786) * p5_1));
-            let p9_1_gz = V::splat(tok, 0.9959100033104786)
-                .neg_mul_add(
-                    p5_1_gz,
-                    (-V::splat(tok, 4.024922359499621))
-                        .mul_add(
-                            p7_1,
-                            ((-V::splat(tok, 4.024922359499621))
-                                .mul_add(z, V::splat(tok, 1.9805173514998138))) * p7_1_gz,
-                        ),
-                );
-            let p4_2 = (-V::splat(tok, 5.04626504404032))
-                .mul_add(z, V::splat(tok, 1.26156626101008));
-            let p4_2_gz = -V::splat(tok, 5.04626504404032);
-            let p6_2 = ((-V::splat(tok, 4.437059837324712))
-                .mul_add(z, V::splat(tok, 1.84877493221863)))
-                .mul_add(p4_2, -V::splat(tok, 0.8396467483277597));
-            let p6_2_gz = (-V::splat(tok, 4.437059837324712))
-                .mul_add(
-                    p4_2,
-                    ((-V::splat(tok, 4.437059837324712))
-                        .mul_add(z, V::splat(tok, 1.84877493221863))) * p4_2_gz,
-                );
-            let p8_2 = ((-V::splat(tok, 4.233202097703345))
-                .mul_add(z, V::splat(tok, 1.940217628114033)))
-                .mul_add(p6_2, -(V::splat(tok, 0.9540556703999102) * p4_2));
-            let p8_2_gz = V::splat(tok, 0.9540556703999102)
-                .neg_mul_add(
-                    p4_2_gz,
-                    (-V::splat(tok, 4.233202097703345))
-                        .mul_add(
-                            p6_2,
-                            ((-V::splat(tok, 4.233202097703345))
-                                .mul_add(z, V::splat(tok, 1.940217628114033))) * p6_2_gz,
-                        ),
-                );
-            let p10_2 = ((-V::splat(tok, 4.14578098794425))
-                .mul_add(z, V::splat(tok, 1.9692459692735187)))
-                .mul_add(p8_2, -(V::splat(tok, 0.9793487039500136) * p6_2));
-            let p10_2_gz = V::splat(tok, 0.9793487039500136)
-                .neg_mul_add(
-                    p6_2_gz,
-                    (-V::splat(tok, 4.14578098794425))
-                        .mul_add(
-                            p8_2,
-                            ((-V::splat(tok, 4.14578098794425))
-                                .mul_add(z, V::splat(tok, 1.9692459692735187))) * p8_2_gz,
-                        ),
-                );
-            let p5_3 = (-V::splat(tok, 6.90988298942671))
-                .mul_add(z, V::splat(tok, 1.381976597885342));
-            let p5_3_gz = -V::splat(tok, 6.90988298942671);
-            let p7_3 = ((-V::splat(tok, 4.849742261192857))
-                .mul_add(z, V::splat(tok, 1.8013328398716324)))
-                .mul_add(p5_3, -V::splat(tok, 0.8936307080992092));
-            let p7_3_gz = (-V::splat(tok, 4.849742261192857))
-                .mul_add(
-                    p5_3,
-                    ((-V::splat(tok, 4.849742261192857))
-                        .mul_add(z, V::splat(tok, 1.8013328398716324))) * p5_3_gz,
-                );
-            let p9_3 = ((-V::splat(tok, 4.47213595499958))
-                .mul_add(z, V::splat(tok, 1.9166296949998198)))
-                .mul_add(p7_3, -(V::splat(tok, 0.9221388919541469) * p5_3));
-            let p9_3_gz = V::splat(tok, 0.9221388919541469)
-                .neg_mul_add(
-                    p5_3_gz,
-                    (-V::splat(tok, 4.47213595499958))
-                        .mul_add(
-                            p7_3,
-                            ((-V::splat(tok, 4.47213595499958))
-                                .mul_add(z, V::splat(tok, 1.9166296949998198))) * p7_3_gz,
-                        ),
-                );
-            let p6_4 = (-V::splat(tok, 8.95623198216277))
-                .mul_add(z, V::splat(tok, 1.4927053303604616));
-            let p6_4_gz = -V::splat(tok, 8.95623198216277);
-            let p8_4 = ((-V::splat(tok, 5.291502622129181))
-                .mul_add(z, V::splat(tok, 1.7638342073763937)))
-                .mul_add(p6_4, -V::splat(tok, 0.9403159725795938));
-            let p8_4_gz = (-V::splat(tok, 5.291502622129181))
-                .mul_add(
-                    p6_4,
-                    ((-V::splat(tok, 5.291502622129181))
-                        .mul_add(z, V::splat(tok, 1.7638342073763937))) * p6_4_gz,
-                );
-            let p10_4 = ((-V::splat(tok, 4.738035414793428))
-                .mul_add(z, V::splat(tok, 1.8952141659173714)))
-                .mul_add(p8_4, -(V::splat(tok, 0.8954045293257268) * p6_4));
-            let p10_4_gz = V::splat(tok, 0.8954045293257268)
-                .neg_mul_add(
-                    p6_4_gz,
-                    (-V::splat(tok, 4.738035414793428))
-                        .mul_add(
-                            p8_4,
-                            ((-V::splat(tok, 4.738035414793428))
-                                .mul_add(z, V::splat(tok, 1.8952141659173714))) * p8_4_gz,
-                        ),
-                );
-            let p7_5 = (-V::splat(tok, 11.170383851240114))
-                .mul_add(z, V::splat(tok, 1.5957691216057308));
-            let p7_5_gz = -V::splat(tok, 11.170383851240114);
-            let p9_5 = ((-V::splat(tok, 5.7498890849994595))
-                .mul_add(z, V::splat(tok, 1.7340935335712655)))
-                .mul_add(p7_5, -V::splat(tok, 0.9830887986964248));
-            let p9_5_gz = (-V::splat(tok, 5.7498890849994595))
-                .mul_add(
-                    p7_5,
-                    ((-V::splat(tok, 5.7498890849994595))
-                        .mul_add(z, V::splat(tok, 1.7340935335712655))) * p7_5_gz,
-                );
-            let p8_6 = (-V::splat(tok, 13.540550005146152))
-                .mul_add(z, V::splat(tok, 1.692568750643269));
-            let p8_6_gz = -V::splat(tok, 13.540550005146152);
-            let p10_6 = ((-V::splat(tok, 6.218671481916375))
-                .mul_add(z, V::splat(tok, 1.710134657527003)))
-                .mul_add(p8_6, -V::splat(tok, 1.0233153214674564));
-            let p10_6_gz = (-V::splat(tok, 6.218671481916375))
-                .mul_add(
-                    p8_6,
-                    ((-V::splat(tok, 6.218671481916375))
-                        .mul_add(z, V::splat(tok, 1.710134657527003))) * p8_6_gz,
-                );
-            let p9_7 = (-V::splat(tok, 16.05711704537494))
-                .mul_add(z, V::splat(tok, 1.7841241161527712));
-            let p9_7_gz = -V::splat(tok, 16.05711704537494);
-            let p10_8 = (-V::splat(tok, 18.712051592547777))
-                .mul_add(z, V::splat(tok, 1.8712051592547776));
-            let p10_8_gz = -V::splat(tok, 18.712051592547777);
-            out.put(0, V::splat(tok, 0.3989422804014327));
-            out.put(1, V::splat(tok, 0.0));
-            out.put(2, V::splat(tok, 0.0));
-            out.put(3, V::splat(tok, 0.0));
-            out.put(4, V::splat(tok, 0.7978845608028654) * ys);
-            let o1_gx = V::splat(tok, 0.0);
-            let o1_gy = V::splat(tok, 0.7978845608028654) * ys_gy;
-            let o1_gz = V::splat(tok, 0.7978845608028654) * ys_gz;
-            let o1_gd = o1_gz.mul_add(z, o1_gx.mul_add(x, o1_gy * y));
-            out.put(5, o1_gd.neg_mul_add(x, o1_gx));
-            out.put(6, o1_gd.neg_mul_add(y, o1_gy));
-            out.put(7, o1_gd.neg_mul_add(z, o1_gz));
-            out.put(8, V::splat(tok, 0.7978845608028654) * xs);
-            let o2_gx = V::splat(tok, 0.7978845608028654) * xs_gx;
-            let o2_gy = V::splat(tok, 0.0);
-            let o2_gz = V::splat(tok, 0.7978845608028654) * xs_gz;
-            let o2_gd = o2_gz.mul_add(z, o2_gx.mul_add(x, o2_gy * y));
-            out.put(9, o2_gd.neg_mul_add(x, o2_gx));
-            out.put(10, o2_gd.neg_mul_add(y, o2_gy));
-            out.put(11, o2_gd.neg_mul_add(z, o2_gz));
-            out.put(12, V::splat(tok, 0.9772050238058398) * s2);
-            let o3_gx = V::splat(tok, 0.9772050238058398) * s2_gx;
-            let o3_gy = V::splat(tok, 0.9772050238058398) * s2_gy;
-            let o3_gz = V::splat(tok, 0.9772050238058398) * s2_gz;
-            let o3_gd = o3_gz.mul_add(z, o3_gx.mul_add(x, o3_gy * y));
-            out.put(13, o3_gd.neg_mul_add(x, o3_gx));
-            out.put(14, o3_gd.neg_mul_add(y, o3_gy));
-            out.put(15, o3_gd.neg_mul_add(z, o3_gz));
-            out.put(16, p2_0);
-            let o4_gx = V::splat(tok, 0.0);
-            let o4_gy = V::splat(tok, 0.0);
-            let o4_gz = p2_0_gz;
-            let o4_gd = o4_gz.mul_add(z, o4_gx.mul_add(x, o4_gy * y));
-            out.put(17, o4_gd.neg_mul_add(x, o4_gx));
-            out.put(18, o4_gd.neg_mul_add(y, o4_gy));
-            out.put(19, o4_gd.neg_mul_add(z, o4_gz));
-            out.put(20, V::splat(tok, 0.9772050238058398) * c2);
-            let o5_gx = V::splat(tok, 0.9772050238058398) * c2_gx;
-            let o5_gy = V::splat(tok, 0.9772050238058398) * c2_gy;
-            let o5_gz = V::splat(tok, 0.9772050238058398) * c2_gz;
-            let o5_gd = o5_gz.mul_add(z, o5_gx.mul_add(x, o5_gy * y));
-            out.put(21, o5_gd.neg_mul_add(x, o5_gx));
-            out.put(22, o5_gd.neg_mul_add(y, o5_gy));
-            out.put(23, o5_gd.neg_mul_add(z, o5_gz));
-            out.put(24, V::splat(tok, 1.1283791670955126) * s3);
-            let o6_gx = V::splat(tok, 1.1283791670955126) * s3_gx;
-            let o6_gy = V::splat(tok, 1.1283791670955126) * s3_gy;
-            let o6_gz = V::splat(tok, 1.1283791670955126) * s3_gz;
-            let o6_gd = o6_gz.mul_add(z, o6_gx.mul_add(x, o6_gy * y));
-            out.put(25, o6_gd.neg_mul_add(x, o6_gx));
-            out.put(26, o6_gd.neg_mul_add(y, o6_gy));
-            out.put(27, o6_gd.neg_mul_add(z, o6_gz));
-            out.put(28, p3_1 * ys);
-            let o7_gx = V::splat(tok, 0.0);
-            let o7_gy = p3_1 * ys_gy;
-            let o7_gz = p3_1_gz.mul_add(ys, p3_1 * ys_gz);
-            let o7_gd = o7_gz.mul_add(z, o7_gx.mul_add(x, o7_gy * y));
-            out.put(29, o7_gd.neg_mul_add(x, o7_gx));
-            out.put(30, o7_gd.neg_mul_add(y, o7_gy));
-            out.put(31, o7_gd.neg_mul_add(z, o7_gz));
-            out.put(32, p3_1 * xs);
-            let o8_gx = p3_1 * xs_gx;
-            let o8_gy = V::splat(tok, 0.0);
-            let o8_gz = p3_1_gz.mul_add(xs, p3_1 * xs_gz);
-            let o8_gd = o8_gz.mul_add(z, o8_gx.mul_add(x, o8_gy * y));
-            out.put(33, o8_gd.neg_mul_add(x, o8_gx));
-            out.put(34, o8_gd.neg_mul_add(y, o8_gy));
-            out.put(35, o8_gd.neg_mul_add(z, o8_gz));
-            out.put(36, V::splat(tok, 1.1283791670955126) * c3);
-            let o9_gx = V::splat(tok, 1.1283791670955126) * c3_gx;
-            let o9_gy = V::splat(tok, 1.1283791670955126) * c3_gy;
-            let o9_gz = V::splat(tok, 1.1283791670955126) * c3_gz;
-            let o9_gd = o9_gz.mul_add(z, o9_gx.mul_add(x, o9_gy * y));
-            out.put(37, o9_gd.neg_mul_add(x, o9_gx));
-            out.put(38, o9_gd.neg_mul_add(y, o9_gy));
-            out.put(39, o9_gd.neg_mul_add(z, o9_gz));
-            out.put(40, V::splat(tok, 1.26156626101008) * s4);
-            let o10_gx = V::splat(tok, 1.26156626101008) * s4_gx;
-            let o10_gy = V::splat(tok, 1.26156626101008) * s4_gy;
-            let o10_gz = V::splat(tok, 1.26156626101008) * s4_gz;
-            let o10_gd = o10_gz.mul_add(z, o10_gx.mul_add(x, o10_gy * y));
-            out.put(41, o10_gd.neg_mul_add(x, o10_gx));
-            out.put(42, o10_gd.neg_mul_add(y, o10_gy));
-            out.put(43, o10_gd.neg_mul_add(z, o10_gz));
-            out.put(44, p4_2 * s2);
-            let o11_gx = p4_2 * s2_gx;
-            let o11_gy = p4_2 * s2_gy;
-            let o11_gz = p4_2_gz.mul_add(s2, p4_2 * s2_gz);
-            let o11_gd = o11_gz.mul_add(z, o11_gx.mul_add(x, o11_gy * y));
-            out.put(45, o11_gd.neg_mul_add(x, o11_gx));
-            out.put(46, o11_gd.neg_mul_add(y, o11_gy));
-            out.put(47, o11_gd.neg_mul_add(z, o11_gz));
-            out.put(48, p4_0);
-            let o12_gx = V::splat(tok, 0.0);
-            let o12_gy = V::splat(tok, 0.0);
-            let o12_gz = p4_0_gz;
-            let o12_gd = o12_gz.mul_add(z, o12_gx.mul_add(x, o12_gy * y));
-            out.put(49, o12_gd.neg_mul_add(x, o12_gx));
-            out.put(50, o12_gd.neg_mul_add(y, o12_gy));
-            out.put(51, o12_gd.neg_mul_add(z, o12_gz));
-            out.put(52, p4_2 * c2);
-            let o13_gx = p4_2 * c2_gx;
-            let o13_gy = p4_2 * c2_gy;
-            let o13_gz = p4_2_gz.mul_add(c2, p4_2 * c2_gz);
-            let o13_gd = o13_gz.mul_add(z, o13_gx.mul_add(x, o13_gy * y));
-            out.put(53, o13_gd.neg_mul_add(x, o13_gx));
-            out.put(54, o13_gd.neg_mul_add(y, o13_gy));
-            out.put(55, o13_gd.neg_mul_add(z, o13_gz));
-            out.put(56, V::splat(tok, 1.26156626101008) * c4);
-            let o14_gx = V::splat(tok, 1.26156626101008) * c4_gx;
-            let o14_gy = V::splat(tok, 1.26156626101008) * c4_gy;
-            let o14_gz = V::splat(tok, 1.26156626101008) * c4_gz;
-            let o14_gd = o14_gz.mul_add(z, o14_gx.mul_add(x, o14_gy * y));
-            out.put(57, o14_gd.neg_mul_add(x, o14_gx));
-            out.put(58, o14_gd.neg_mul_add(y, o14_gy));
-            out.put(59, o14_gd.neg_mul_add(z, o14_gz));
-            out.put(60, V::splat(tok, 1.381976597885342) * s5);
-            let o15_gx = V::splat(tok, 1.381976597885342) * s5_gx;
-            let o15_gy = V::splat(tok, 1.381976597885342) * s5_gy;
-            let o15_gz = V::splat(tok, 1.381976597885342) * s5_gz;
-            let o15_gd = o15_gz.mul_add(z, o15_gx.mul_add(x, o15_gy * y));
-            out.put(61, o15_gd.neg_mul_add(x, o15_gx));
-            out.put(62, o15_gd.neg_mul_add(y, o15_gy));
-            out.put(63, o15_gd.neg_mul_add(z, o15_gz));
-            out.put(64, p5_3 * s3);
-            let o16_gx = p5_3 * s3_gx;
-            let o16_gy = p5_3 * s3_gy;
-            let o16_gz = p5_3_gz.mul_add(s3, p5_3 * s3_gz);
-            let o16_gd = o16_gz.mul_add(z, o16_gx.mul_add(x, o16_gy * y));
-            out.put(65, o16_gd.neg_mul_add(x, o16_gx));
-            out.put(66, o16_gd.neg_mul_add(y, o16_gy));
-            out.put(67, o16_gd.neg_mul_add(z, o16_gz));
-            out.put(68, p5_1 * ys);
-            let o17_gx = V::splat(tok, 0.0);
-            let o17_gy = p5_1 * ys_gy;
-            let o17_gz = p5_1_gz.mul_add(ys, p5_1 * ys_gz);
-            let o17_gd = o17_gz.mul_add(z, o17_gx.mul_add(x, o17_gy * y));
-            out.put(69, o17_gd.neg_mul_add(x, o17_gx));
-            out.put(70, o17_gd.neg_mul_add(y, o17_gy));
-            out.put(71, o17_gd.neg_mul_add(z, o17_gz));
-            out.put(72, p5_1 * xs);
-            let o18_gx = p5_1 * xs_gx;
-            let o18_gy = V::splat(tok, 0.0);
-            let o18_gz = p5_1_gz.mul_add(xs, p5_1 * xs_gz);
-            let o18_gd = o18_gz.mul_add(z, o18_gx.mul_add(x, o18_gy * y));
-            out.put(73, o18_gd.neg_mul_add(x, o18_gx));
-            out.put(74, o18_gd.neg_mul_add(y, o18_gy));
-            out.put(75, o18_gd.neg_mul_add(z, o18_gz));
-            out.put(76, p5_3 * c3);
-            let o19_gx = p5_3 * c3_gx;
-            let o19_gy = p5_3 * c3_gy;
-            let o19_gz = p5_3_gz.mul_add(c3, p5_3 * c3_gz);
-            let o19_gd = o19_gz.mul_add(z, o19_gx.mul_add(x, o19_gy * y));
-            out.put(77, o19_gd.neg_mul_add(x, o19_gx));
-            out.put(78, o19_gd.neg_mul_add(y, o19_gy));
-            out.put(79, o19_gd.neg_mul_add(z, o19_gz));
-            out.put(80, V::splat(tok, 1.381976597885342) * c5);
-            let o20_gx = V::splat(tok, 1.381976597885342) * c5_gx;
-            let o20_gy = V::splat(tok, 1.381976597885342) * c5_gy;
-            let o20_gz = V::splat(tok, 1.381976597885342) * c5_gz;
-            let o20_gd = o20_gz.mul_add(z, o20_gx.mul_add(x, o20_gy * y));
-            out.put(81, o20_gd.neg_mul_add(x, o20_gx));
-            out.put(82, o20_gd.neg_mul_add(y, o20_gy));
-            out.put(83, o20_gd.neg_mul_add(z, o20_gz));
-            out.put(84, V::splat(tok, 1.4927053303604616) * s6);
-            let o21_gx = V::splat(tok, 1.4927053303604616) * s6_gx;
-            let o21_gy = V::splat(tok, 1.4927053303604616) * s6_gy;
-            let o21_gz = V::splat(tok, 1.4927053303604616) * s6_gz;
-            let o21_gd = o21_gz.mul_add(z, o21_gx.mul_add(x, o21_gy * y));
-            out.put(85, o21_gd.neg_mul_add(x, o21_gx));
-            out.put(86, o21_gd.neg_mul_add(y, o21_gy));
-            out.put(87, o21_gd.neg_mul_add(z, o21_gz));
-            out.put(88, p6_4 * s4);
-            let o22_gx = p6_4 * s4_gx;
-            let o22_gy = p6_4 * s4_gy;
-            let o22_gz = p6_4_gz.mul_add(s4, p6_4 * s4_gz);
-            let o22_gd = o22_gz.mul_add(z, o22_gx.mul_add(x, o22_gy * y));
-            out.put(89, o22_gd.neg_mul_add(x, o22_gx));
-            out.put(90, o22_gd.neg_mul_add(y, o22_gy));
-            out.put(91, o22_gd.neg_mul_add(z, o22_gz));
-            out.put(92, p6_2 * s2);
-            let o23_gx = p6_2 * s2_gx;
-            let o23_gy = p6_2 * s2_gy;
-            let o23_gz = p6_2_gz.mul_add(s2, p6_2 * s2_gz);
-            let o23_gd = o23_gz.mul_add(z, o23_gx.mul_add(x, o23_gy * y));
-            out.put(93, o23_gd.neg_mul_add(x, o23_gx));
-            out.put(94, o23_gd.neg_mul_add(y, o23_gy));
-            out.put(95, o23_gd.neg_mul_add(z, o23_gz));
-            out.put(96, p6_0);
-            let o24_gx = V::splat(tok, 0.0);
-            let o24_gy = V::splat(tok, 0.0);
-            let o24_gz = p6_0_gz;
-            let o24_gd = o24_gz.mul_add(z, o24_gx.mul_add(x, o24_gy * y));
-            out.put(97, o24_gd.neg_mul_add(x, o24_gx));
-            out.put(98, o24_gd.neg_mul_add(y, o24_gy));
-            out.put(99, o24_gd.neg_mul_add(z, o24_gz));
-            out.put(100, p6_2 * c2);
-            let o25_gx = p6_2 * c2_gx;
-            let o25_gy = p6_2 * c2_gy;
-            let o25_gz = p6_2_gz.mul_add(c2, p6_2 * c2_gz);
-            let o25_gd = o25_gz.mul_add(z, o25_gx.mul_add(x, o25_gy * y));
-            out.put(101, o25_gd.neg_mul_add(x, o25_gx));
-            out.put(102, o25_gd.neg_mul_add(y, o25_gy));
-            out.put(103, o25_gd.neg_mul_add(z, o25_gz));
-            out.put(104, p6_4 * c4);
-            let o26_gx = p6_4 * c4_gx;
-            let o26_gy = p6_4 * c4_gy;
-            let o26_gz = p6_4_gz.mul_add(c4, p6_4 * c4_gz);
-            let o26_gd = o26_gz.mul_add(z, o26_gx.mul_add(x, o26_gy * y));
-            out.put(105, o26_gd.neg_mul_add(x, o26_gx));
-            out.put(106, o26_gd.neg_mul_add(y, o26_gy));
-            out.put(107, o26_gd.neg_mul_add(z, o26_gz));
-            out.put(108, V::splat(tok, 1.4927053303604616) * c6);
-            let o27_gx = V::splat(tok, 1.4927053303604616) * c6_gx;
-            let o27_gy = V::splat(tok, 1.4927053303604616) * c6_gy;
-            let o27_gz = V::splat(tok, 1.4927053303604616) * c6_gz;
-            let o27_gd = o27_gz.mul_add(z, o27_gx.mul_add(x, o27_gy * y));
-            out.put(109, o27_gd.neg_mul_add(x, o27_gx));
-            out.put(110, o27_gd.neg_mul_add(y, o27_gy));
-            out.put(111, o27_gd.neg_mul_add(z, o27_gz));
-            out.put(112, V::splat(tok, 1.5957691216057308) * s7);
-            let o28_gx = V::splat(tok, 1.5957691216057308) * s7_gx;
-            let o28_gy = V::splat(tok, 1.5957691216057308) * s7_gy;
-            let o28_gz = V::splat(tok, 1.5957691216057308) * s7_gz;
-            let o28_gd = o28_gz.mul_add(z, o28_gx.mul_add(x, o28_gy * y));
-            out.put(113, o28_gd.neg_mul_add(x, o28_gx));
-            out.put(114, o28_gd.neg_mul_add(y, o28_gy));
-            out.put(115, o28_gd.neg_mul_add(z, o28_gz));
-            out.put(116, p7_5 * s5);
-            let o29_gx = p7_5 * s5_gx;
-            let o29_gy = p7_5 * s5_gy;
-            let o29_gz = p7_5_gz.mul_add(s5, p7_5 * s5_gz);
-            let o29_gd = o29_gz.mul_add(z, o29_gx.mul_add(x, o29_gy * y));
-            out.put(117, o29_gd.neg_mul_add(x, o29_gx));
-            out.put(118, o29_gd.neg_mul_add(y, o29_gy));
-            out.put(119, o29_gd.neg_mul_add(z, o29_gz));
-            out.put(120, p7_3 * s3);
-            let o30_gx = p7_3 * s3_gx;
-            let o30_gy = p7_3 * s3_gy;
-            let o30_gz = p7_3_gz.mul_add(s3, p7_3 * s3_gz);
-            let o30_gd = o30_gz.mul_add(z, o30_gx.mul_add(x, o30_gy * y));
-            out.put(121, o30_gd.neg_mul_add(x, o30_gx));
-            out.put(122, o30_gd.neg_mul_add(y, o30_gy));
-            out.put(123, o30_gd.neg_mul_add(z, o30_gz));
-            out.put(124, p7_1 * ys);
-            let o31_gx = V::splat(tok, 0.0);
-            let o31_gy = p7_1 * ys_gy;
-            let o31_gz = p7_1_gz.mul_add(ys, p7_1 * ys_gz);
-            let o31_gd = o31_gz.mul_add(z, o31_gx.mul_add(x, o31_gy * y));
-            out.put(125, o31_gd.neg_mul_add(x, o31_gx));
-            out.put(126, o31_gd.neg_mul_add(y, o31_gy));
-            out.put(127, o31_gd.neg_mul_add(z, o31_gz));
-            out.put(128, p7_1 * xs);
-            let o32_gx = p7_1 * xs_gx;
-            let o32_gy = V::splat(tok, 0.0);
-            let o32_gz = p7_1_gz.mul_add(xs, p7_1 * xs_gz);
-            let o32_gd = o32_gz.mul_add(z, o32_gx.mul_add(x, o32_gy * y));
-            out.put(129, o32_gd.neg_mul_add(x, o32_gx));
-            out.put(130, o32_gd.neg_mul_add(y, o32_gy));
-            out.put(131, o32_gd.neg_mul_add(z, o32_gz));
-            out.put(132, p7_3 * c3);
-            let o33_gx = p7_3 * c3_gx;
-            let o33_gy = p7_3 * c3_gy;
-            let o33_gz = p7_3_gz.mul_add(c3, p7_3 * c3_gz);
-            let o33_gd = o33_gz.mul_add(z, o33_gx.mul_add(x, o33_gy * y));
-            out.put(133, o33_gd.neg_mul_add(x, o33_gx));
-            out.put(134, o33_gd.neg_mul_add(y, o33_gy));
-            out.put(135, o33_gd.neg_mul_add(z, o33_gz));
-            out.put(136, p7_5 * c5);
-            let o34_gx = p7_5 * c5_gx;
-            let o34_gy = p7_5 * c5_gy;
-            let o34_gz = p7_5_gz.mul_add(c5, p7_5 * c5_gz);
-            let o34_gd = o34_gz.mul_add(z, o34_gx.mul_add(x, o34_gy * y));
-            out.put(137, o34_gd.neg_mul_add(x, o34_gx));
-            out.put(138, o34_gd.neg_mul_add(y, o34_gy));
-            out.put(139, o34_gd.neg_mul_add(z, o34_gz));
-            out.put(140, V::splat(tok, 1.5957691216057308) * c7);
-            let o35_gx = V::splat(tok, 1.5957691216057308) * c7_gx;
-            let o35_gy = V::splat(tok, 1.5957691216057308) * c7_gy;
-            let o35_gz = V::splat(tok, 1.5957691216057308) * c7_gz;
-            let o35_gd = o35_gz.mul_add(z, o35_gx.mul_add(x, o35_gy * y));
-            out.put(141, o35_gd.neg_mul_add(x, o35_gx));
-            out.put(142, o35_gd.neg_mul_add(y, o35_gy));
-            out.put(143, o35_gd.neg_mul_add(z, o35_gz));
-            out.put(144, V::splat(tok, 1.692568750643269) * s8);
-            let o36_gx = V::splat(tok, 1.692568750643269) * s8_gx;
-            let o36_gy = V::splat(tok, 1.692568750643269) * s8_gy;
-            let o36_gz = V::splat(tok, 1.692568750643269) * s8_gz;
-            let o36_gd = o36_gz.mul_add(z, o36_gx.mul_add(x, o36_gy * y));
-            out.put(145, o36_gd.neg_mul_add(x, o36_gx));
-            out.put(146, o36_gd.neg_mul_add(y, o36_gy));
-            out.put(147, o36_gd.neg_mul_add(z, o36_gz));
-            out.put(148, p8_6 * s6);
-            let o37_gx = p8_6 * s6_gx;
-            let o37_gy = p8_6 * s6_gy;
-            let o37_gz = p8_6_gz.mul_add(s6, p8_6 * s6_gz);
-            let o37_gd = o37_gz.mul_add(z, o37_gx.mul_add(x, o37_gy * y));
-            out.put(149, o37_gd.neg_mul_add(x, o37_gx));
-            out.put(150, o37_gd.neg_mul_add(y, o37_gy));
-            out.put(151, o37_gd.neg_mul_add(z, o37_gz));
-            out.put(152, p8_4 * s4);
-            let o38_gx = p8_4 * s4_gx;
-            let o38_gy = p8_4 * s4_gy;
-            let o38_gz = p8_4_gz.mul_add(s4, p8_4 * s4_gz);
-            let o38_gd = o38_gz.mul_add(z, o38_gx.mul_add(x, o38_gy * y));
-            out.put(153, o38_gd.neg_mul_add(x, o38_gx));
-            out.put(154, o38_gd.neg_mul_add(y, o38_gy));
-            out.put(155, o38_gd.neg_mul_add(z, o38_gz));
-            out.put(156, p8_2 * s2);
-            let o39_gx = p8_2 * s2_gx;
-            let o39_gy = p8_2 * s2_gy;
-            let o39_gz = p8_2_gz.mul_add(s2, p8_2 * s2_gz);
-            let o39_gd = o39_gz.mul_add(z, o39_gx.mul_add(x, o39_gy * y));
-            out.put(157, o39_gd.neg_mul_add(x, o39_gx));
-            out.put(158, o39_gd.neg_mul_add(y, o39_gy));
-            out.put(159, o39_gd.neg_mul_add(z, o39_gz));
-            out.put(160, p8_0);
-            let o40_gx = V::splat(tok, 0.0);
-            let o40_gy = V::splat(tok, 0.0);
-            let o40_gz = p8_0_gz;
-            let o40_gd = o40_gz.mul_add(z, o40_gx.mul_add(x, o40_gy * y));
-            out.put(161, o40_gd.neg_mul_add(x, o40_gx));
-            out.put(162, o40_gd.neg_mul_add(y, o40_gy));
-            out.put(163, o40_gd.neg_mul_add(z, o40_gz));
-            out.put(164, p8_2 * c2);
-            let o41_gx = p8_2 * c2_gx;
-            let o41_gy = p8_2 * c2_gy;
-            let o41_gz = p8_2_gz.mul_add(c2, p8_2 * c2_gz);
-            let o41_gd = o41_gz.mul_add(z, o41_gx.mul_add(x, o41_gy * y));
-            out.put(165, o41_gd.neg_mul_add(x, o41_gx));
-            out.put(166, o41_gd.neg_mul_add(y, o41_gy));
-            out.put(167, o41_gd.neg_mul_add(z, o41_gz));
-            out.put(168, p8_4 * c4);
-            let o42_gx = p8_4 * c4_gx;
-            let o42_gy = p8_4 * c4_gy;
-            let o42_gz = p8_4_gz.mul_add(c4, p8_4 * c4_gz);
-            let o42_gd = o42_gz.mul_add(z, o42_gx.mul_add(x, o42_gy * y));
-            out.put(169, o42_gd.neg_mul_add(x, o42_gx));
-            out.put(170, o42_gd.neg_mul_add(y, o42_gy));
-            out.put(171, o42_gd.neg_mul_add(z, o42_gz));
-            out.put(172, p8_6 * c6);
-            let o43_gx = p8_6 * c6_gx;
-            let o43_gy = p8_6 * c6_gy;
-            let o43_gz = p8_6_gz.mul_add(c6, p8_6 * c6_gz);
-            let o43_gd = o43_gz.mul_add(z, o43_gx.mul_add(x, o43_gy * y));
-            out.put(173, o43_gd.neg_mul_add(x, o43_gx));
-            out.put(174, o43_gd.neg_mul_add(y, o43_gy));
-            out.put(175, o43_gd.neg_mul_add(z, o43_gz));
-            out.put(176, V::splat(tok, 1.692568750643269) * c8);
-            let o44_gx = V::splat(tok, 1.692568750643269) * c8_gx;
-            let o44_gy = V::splat(tok, 1.692568750643269) * c8_gy;
-            let o44_gz = V::splat(tok, 1.692568750643269) * c8_gz;
-            let o44_gd = o44_gz.mul_add(z, o44_gx.mul_add(x, o44_gy * y));
-            out.put(177, o44_gd.neg_mul_add(x, o44_gx));
-            out.put(178, o44_gd.neg_mul_add(y, o44_gy));
-            out.put(179, o44_gd.neg_mul_add(z, o44_gz));
-            out.put(180, V::splat(tok, 1.7841241161527712) * s9);
-            let o45_gx = V::splat(tok, 1.7841241161527712) * s9_gx;
-            let o45_gy = V::splat(tok, 1.7841241161527712) * s9_gy;
-            let o45_gz = V::splat(tok, 1.7841241161527712) * s9_gz;
-            let o45_gd = o45_gz.mul_add(z, o45_gx.mul_add(x, o45_gy * y));
-            out.put(181, o45_gd.neg_mul_add(x, o45_gx));
-            out.put(182, o45_gd.neg_mul_add(y, o45_gy));
-            out.put(183, o45_gd.neg_mul_add(z, o45_gz));
-            out.put(184, p9_7 * s7);
-            let o46_gx = p9_7 * s7_gx;
-            let o46_gy = p9_7 * s7_gy;
-            let o46_gz = p9_7_gz.mul_add(s7, p9_7 * s7_gz);
-            let o46_gd = o46_gz.mul_add(z, o46_gx.mul_add(x, o46_gy * y));
-            out.put(185, o46_gd.neg_mul_add(x, o46_gx));
-            out.put(186, o46_gd.neg_mul_add(y, o46_gy));
-            out.put(187, o46_gd.neg_mul_add(z, o46_gz));
-            out.put(188, p9_5 * s5);
-            let o47_gx = p9_5 * s5_gx;
-            let o47_gy = p9_5 * s5_gy;
-            let o47_gz = p9_5_gz.mul_add(s5, p9_5 * s5_gz);
-            let o47_gd = o47_gz.mul_add(z, o47_gx.mul_add(x, o47_gy * y));
-            out.put(189, o47_gd.neg_mul_add(x, o47_gx));
-            out.put(190, o47_gd.neg_mul_add(y, o47_gy));
-            out.put(191, o47_gd.neg_mul_add(z, o47_gz));
-            out.put(192, p9_3 * s3);
-            let o48_gx = p9_3 * s3_gx;
-            let o48_gy = p9_3 * s3_gy;
-            let o48_gz = p9_3_gz.mul_add(s3, p9_3 * s3_gz);
-            let o48_gd = o48_gz.mul_add(z, o48_gx.mul_add(x, o48_gy * y));
-            out.put(193, o48_gd.neg_mul_add(x, o48_gx));
-            out.put(194, o48_gd.neg_mul_add(y, o48_gy));
-            out.put(195, o48_gd.neg_mul_add(z, o48_gz));
-            out.put(196, p9_1 * ys);
-            let o49_gx = V::splat(tok, 0.0);
-            let o49_gy = p9_1 * ys_gy;
-            let o49_gz = p9_1_gz.mul_add(ys, p9_1 * ys_gz);
-            let o49_gd = o49_gz.mul_add(z, o49_gx.mul_add(x, o49_gy * y));
-            out.put(197, o49_gd.neg_mul_add(x, o49_gx));
-            out.put(198, o49_gd.neg_mul_add(y, o49_gy));
-            out.put(199, o49_gd.neg_mul_add(z, o49_gz));
-            out.put(200, p9_1 * xs);
-            let o50_gx = p9_1 * xs_gx;
-            let o50_gy = V::splat(tok, 0.0);
-            let o50_gz = p9_1_gz.mul_add(xs, p9_1 * xs_gz);
-            let o50_gd = o50_gz.mul_add(z, o50_gx.mul_add(x, o50_gy * y));
-            out.put(201, o50_gd.neg_mul_add(x, o50_gx));
-            out.put(202, o50_gd.neg_mul_add(y, o50_gy));
-            out.put(203, o50_gd.neg_mul_add(z, o50_gz));
-            out.put(204, p9_3 * c3);
-            let o51_gx = p9_3 * c3_gx;
-            let o51_gy = p9_3 * c3_gy;
-            let o51_gz = p9_3_gz.mul_add(c3, p9_3 * c3_gz);
-            let o51_gd = o51_gz.mul_add(z, o51_gx.mul_add(x, o51_gy * y));
-            out.put(205, o51_gd.neg_mul_add(x, o51_gx));
-            out.put(206, o51_gd.neg_mul_add(y, o51_gy));
-            out.put(207, o51_gd.neg_mul_add(z, o51_gz));
-            out.put(208, p9_5 * c5);
-            let o52_gx = p9_5 * c5_gx;
-            let o52_gy = p9_5 * c5_gy;
-            let o52_gz = p9_5_gz.mul_add(c5, p9_5 * c5_gz);
-            let o52_gd = o52_gz.mul_add(z, o52_gx.mul_add(x, o52_gy * y));
-            out.put(209, o52_gd.neg_mul_add(x, o52_gx));
-            out.put(210, o52_gd.neg_mul_add(y, o52_gy));
-            out.put(211, o52_gd.neg_mul_add(z, o52_gz));
-            out.put(212, p9_7 * c7);
-            let o53_gx = p9_7 * c7_gx;
-            let o53_gy = p9_7 * c7_gy;
-            let o53_gz = p9_7_gz.mul_add(c7, p9_7 * c7_gz);
-            let o53_gd = o53_gz.mul_add(z, o53_gx.mul_add(x, o53_gy * y));
-            out.put(213, o53_gd.neg_mul_add(x, o53_gx));
-            out.put(214, o53_gd.neg_mul_add(y, o53_gy));
-            out.put(215, o53_gd.neg_mul_add(z, o53_gz));
-            out.put(216, V::splat(tok, 1.7841241161527712) * c9);
-            let o54_gx = V::splat(tok, 1.7841241161527712) * c9_gx;
-            let o54_gy = V::splat(tok, 1.7841241161527712) * c9_gy;
-            let o54_gz = V::splat(tok, 1.7841241161527712) * c9_gz;
-            let o54_gd = o54_gz.mul_add(z, o54_gx.mul_add(x, o54_gy * y));
-            out.put(217, o54_gd.neg_mul_add(x, o54_gx));
-            out.put(218, o54_gd.neg_mul_add(y, o54_gy));
-            out.put(219, o54_gd.neg_mul_add(z, o54_gz));
-            out.put(220, V::splat(tok, 1.8712051592547776) * s10);
-            let o55_gx = V::splat(tok, 1.8712051592547776) * s10_gx;
-            let o55_gy = V::splat(tok, 1.8712051592547776) * s10_gy;
-            let o55_gz = V::splat(tok, 1.8712051592547776) * s10_gz;
-            let o55_gd = o55_gz.mul_add(z, o55_gx.mul_add(x, o55_gy * y));
-            out.put(221, o55_gd.neg_mul_add(x, o55_gx));
-            out.put(222, o55_gd.neg_mul_add(y, o55_gy));
-            out.put(223, o55_gd.neg_mul_add(z, o55_gz));
-            out.put(224, p10_8 * s8);
-            let o56_gx = p10_8 * s8_gx;
-            let o56_gy = p10_8 * s8_gy;
-            let o56_gz = p10_8_gz.mul_add(s8, p10_8 * s8_gz);
-            let o56_gd = o56_gz.mul_add(z, o56_gx.mul_add(x, o56_gy * y));
-            out.put(225, o56_gd.neg_mul_add(x, o56_gx));
-            out.put(226, o56_gd.neg_mul_add(y, o56_gy));
-            out.put(227, o56_gd.neg_mul_add(z, o56_gz));
-            out.put(228, p10_6 * s6);
-            let o57_gx = p10_6 * s6_gx;
-            let o57_gy = p10_6 * s6_gy;
-            let o57_gz = p10_6_gz.mul_add(s6, p10_6 * s6_gz);
-            let o57_gd = o57_gz.mul_add(z, o57_gx.mul_add(x, o57_gy * y));
-            out.put(229, o57_gd.neg_mul_add(x, o57_gx));
-            out.put(230, o57_gd.neg_mul_add(y, o57_gy));
-            out.put(231, o57_gd.neg_mul_add(z, o57_gz));
-            out.put(232, p10_4 * s4);
-            let o58_gx = p10_4 * s4_gx;
-            let o58_gy = p10_4 * s4_gy;
-            let o58_gz = p10_4_gz.mul_add(s4, p10_4 * s4_gz);
-            let o58_gd = o58_gz.mul_add(z, o58_gx.mul_add(x, o58_gy * y));
-            out.put(233, o58_gd.neg_mul_add(x, o58_gx));
-            out.put(234, o58_gd.neg_mul_add(y, o58_gy));
-            out.put(235, o58_gd.neg_mul_add(z, o58_gz));
-            out.put(236, p10_2 * s2);
-            let o59_gx = p10_2 * s2_gx;
-            let o59_gy = p10_2 * s2_gy;
-            let o59_gz = p10_2_gz.mul_add(s2, p10_2 * s2_gz);
-            let o59_gd = o59_gz.mul_add(z, o59_gx.mul_add(x, o59_gy * y));
-            out.put(237, o59_gd.neg_mul_add(x, o59_gx));
-            out.put(238, o59_gd.neg_mul_add(y, o59_gy));
-            out.put(239, o59_gd.neg_mul_add(z, o59_gz));
-            out.put(240, p10_0);
-            let o60_gx = V::splat(tok, 0.0);
-            let o60_gy = V::splat(tok, 0.0);
-            let o60_gz = p10_0_gz;
-            let o60_gd = o60_gz.mul_add(z, o60_gx.mul_add(x, o60_gy * y));
-            out.put(241, o60_gd.neg_mul_add(x, o60_gx));
-            out.put(242, o60_gd.neg_mul_add(y, o60_gy));
-            out.put(243, o60_gd.neg_mul_add(z, o60_gz));
-            out.put(244, p10_2 * c2);
-            let o61_gx = p10_2 * c2_gx;
-            let o61_gy = p10_2 * c2_gy;
-            let o61_gz = p10_2_gz.mul_add(c2, p10_2 * c2_gz);
-            let o61_gd = o61_gz.mul_add(z, o61_gx.mul_add(x, o61_gy * y));
-            out.put(245, o61_gd.neg_mul_add(x, o61_gx));
-            out.put(246, o61_gd.neg_mul_add(y, o61_gy));
-            out.put(247, o61_gd.neg_mul_add(z, o61_gz));
-            out.put(248, p10_4 * c4);
-            let o62_gx = p10_4 * c4_gx;
-            let o62_gy = p10_4 * c4_gy;
-            let o62_gz = p10_4_gz.mul_add(c4, p10_4 * c4_gz);
-            let o62_gd = o62_gz.mul_add(z, o62_gx.mul_add(x, o62_gy * y));
-            out.put(249, o62_gd.neg_mul_add(x, o62_gx));
-            out.put(250, o62_gd.neg_mul_add(y, o62_gy));
-            out.put(251, o62_gd.neg_mul_add(z, o62_gz));
-            out.put(252, p10_6 * c6);
-            let o63_gx = p10_6 * c6_gx;
-            let o63_gy = p10_6 * c6_gy;
-            let o63_gz = p10_6_gz.mul_add(c6, p10_6 * c6_gz);
-            let o63_gd = o63_gz.mul_add(z, o63_gx.mul_add(x, o63_gy * y));
-            out.put(253, o63_gd.neg_mul_add(x, o63_gx));
-            out.put(254, o63_gd.neg_mul_add(y, o63_gy));
-            out.put(255, o63_gd.neg_mul_add(z, o63_gz));
-            out.put(256, p10_8 * c8);
-            let o64_gx = p10_8 * c8_gx;
-            let o64_gy = p10_8 * c8_gy;
-            let o64_gz = p10_8_gz.mul_add(c8, p10_8 * c8_gz);
-            let o64_gd = o64_gz.mul_add(z, o64_gx.mul_add(x, o64_gy * y));
-            out.put(257, o64_gd.neg_mul_add(x, o64_gx));
-            out.put(258, o64_gd.neg_mul_add(y, o64_gy));
-            out.put(259, o64_gd.neg_mul_add(z, o64_gz));
-            out.put(260, V::splat(tok, 1.8712051592547776) * c10);
-            let o65_gx = V::splat(tok, 1.8712051592547776) * c10_gx;
-            let o65_gy = V::splat(tok, 1.8712051592547776) * c10_gy;
-            let o65_gz = V::splat(tok, 1.8712051592547776) * c10_gz;
+            out.put(260, V::splat(tok, T::from_f64(1.8712051592547776)) * c10);
+            let o65_gx = V::splat(tok, T::from_f64(1.8712051592547776)) * c10_gx;
+            let o65_gy = V::splat(tok, T::from_f64(1.8712051592547776)) * c10_gy;
+            let o65_gz = V::splat(tok, T::from_f64(1.8712051592547776)) * c10_gz;
             let o65_gd = o65_gz.mul_add(z, o65_gx.mul_add(x, o65_gy * y));
             out.put(261, o65_gd.neg_mul_add(x, o65_gx));
             out.put(262, o65_gd.neg_mul_add(y, o65_gy));
