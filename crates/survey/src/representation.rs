@@ -229,8 +229,9 @@ fn subsample(samples: &Samples, max: usize) -> Result<(Option<Samples>, usize), 
 /// regularization), EM with `size` components for mixtures, with the seed, iteration cap, tolerance and sample
 /// cap of `options` (see [`SurveyOptions`]), then the amplitudes by non-negative least squares against every
 /// sample ([`SurveyOptions::refine`]). A mixture is fitted from two starts when `warm` holds a smaller mixture
-/// of the same kind (k-means++, and `warm` grown by [`sfr_em::grown_start`]); the one with the lower RMSE is
-/// kept and both are recorded in the details. The error is the reason, as text.
+/// of the same kind (k-means++, and `warm` grown by [`sfr_em::grown_start`]), and once more from the grown
+/// start without over-relaxation when the accelerated run stalled; the fit with the lower RMSE is kept and
+/// every one is recorded in the details. The error is the reason, as text.
 pub fn fit_representation(
     representation: Representation,
     size: u32,
@@ -299,9 +300,24 @@ pub fn fit_representation(
             if let Some(previous) = warm.filter(|m| m.kind == kind && m.len() < size as usize) {
                 let start = sfr_em::grown_start(&samples, previous, size as usize);
                 if start.len() == size as usize {
+                    let label = format!("grown from {} components", previous.len());
                     let grown = sfr_em::fit_mixture_from(&samples, &start, &em)
                         .map_err(|e| e.to_string())?;
-                    candidates.push((format!("grown from {} components", previous.len()), grown));
+                    // an accelerated run that stalls has met steps that lowered the likelihood (the M-steps
+                    // of the cosine and Beckmann kinds are moment estimates, not maxima); plain EM from the
+                    // same start takes other steps and, the likelihood not being the RMSE, may end nearer
+                    // the function: it becomes one more candidate
+                    let rerun = em.overrelax && stalled(&grown);
+                    candidates.push((label.clone(), grown));
+                    if rerun {
+                        let plain = EmOptions {
+                            overrelax: false,
+                            ..em
+                        };
+                        let again = sfr_em::fit_mixture_from(&samples, &start, &plain)
+                            .map_err(|e| e.to_string())?;
+                        candidates.push((format!("{label}, plain EM"), again));
+                    }
                 }
             }
             let mut scored = vec![];
@@ -323,11 +339,7 @@ pub fn fit_representation(
                 .min_by(|a, b| a.0.total_cmp(&b.0))
                 .expect("at least the k-means++ start");
             if !result.converged {
-                let stalled = result
-                    .events
-                    .iter()
-                    .any(|e| matches!(e, sfr_em::EmEvent::Stalled { .. }));
-                warnings.push(if stalled {
+                warnings.push(if stalled(&result) {
                     format!(
                         "EM stalled after {} iterations (the likelihood stopped rising; the best model seen kept)",
                         result.iterations
@@ -378,6 +390,14 @@ pub fn fit_representation(
             })
         }
     }
+}
+
+/// Whether an EM run stopped because its likelihood stopped rising ([`sfr_em::EmEvent::Stalled`]).
+fn stalled(result: &sfr_em::EmResult) -> bool {
+    result
+        .events
+        .iter()
+        .any(|e| matches!(e, sfr_em::EmEvent::Stalled { .. }))
 }
 
 #[cfg(test)]

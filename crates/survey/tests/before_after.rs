@@ -1,8 +1,10 @@
 //! The default quick survey against the one before mixture amplitudes were refitted and EM was accelerated
-//! (`tests/data/survey_before_quick.json`, with the command that made it), on both domains of the embedded
-//! scene: basis rows unchanged; mixture rows better by a factor of at least 1.25 in geometric mean, and no
-//! mixture row worse by more than 5 % (faster EM ends some fits in other local optima; docs/SURVEY.md lists the
-//! rows that lose).
+//! (`tests/data/survey_before_quick.json`, with the command that made it), on both domains of the embedded scene:
+//! basis rows unchanged; mixture rows better by a factor of at least 1.25 in geometric mean, and no mixture row
+//! worse than before by more than 0.2 %. That allowance is for convergence alone: EM now stops at a relative
+//! tolerance of 1e-6 on the likelihood instead of 1e-7, and rows that end in the same optimum as before differ by
+//! what is left of it (at most +0.05 % on this scene, sphere vmf 3, while the best row fell to a fifth). A row in
+//! a worse local optimum differed by 3.5 % before the survey added its plain-EM candidate.
 
 use serde_json::Value;
 use sfr_core::Domain;
@@ -49,7 +51,7 @@ fn no_row_of_the_quick_survey_is_worse_than_before() {
                 1.0 + 1e-12
             } else {
                 log_ratio.push((now / was).ln());
-                1.05
+                1.002
             };
             if now > was * allowed {
                 worse.push(format!(
