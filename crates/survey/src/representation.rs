@@ -303,10 +303,9 @@ pub fn fit_representation(
                     let label = format!("grown from {} components", previous.len());
                     let grown = sfr_em::fit_mixture_from(&samples, &start, &em)
                         .map_err(|e| e.to_string())?;
-                    // an accelerated run that stalls has met steps that lowered the likelihood (the M-steps
-                    // of the cosine and Beckmann kinds are moment estimates, not maxima); plain EM from the
-                    // same start takes other steps and, the likelihood not being the RMSE, may end nearer
-                    // the function: it becomes one more candidate
+                    // an accelerated run that stalls stopped rising in likelihood (docs/EM.md, "Stall"); plain
+                    // EM from the same start takes other steps and, the likelihood not being the RMSE, may end
+                    // nearer the function: it becomes one more candidate
                     let rerun = em.overrelax && stalled(&grown);
                     candidates.push((label.clone(), grown));
                     if rerun {
