@@ -3,8 +3,9 @@
 //! basis rows unchanged; mixture rows better by a factor of at least 1.25 in geometric mean, and no mixture row
 //! worse than before by more than 0.2 %. That allowance is for convergence alone: EM now stops at a relative
 //! tolerance of 1e-6 on the likelihood instead of 1e-7, and rows that end in the same optimum as before differ by
-//! what is left of it (at most +0.05 % on this scene, sphere vmf 3, while the best row fell to a fifth). A row in
-//! a worse local optimum differed by 3.5 % before the survey added its plain-EM candidate.
+//! what is left of it (at most +0.05 % on this scene, sphere vmf 3, while the best row fell to a fifth; the test
+//! prints both with `-- --nocapture`). A row in a worse local optimum differed by 3.5 % before the survey added
+//! its plain-EM candidate.
 
 use serde_json::Value;
 use sfr_core::Domain;
@@ -61,6 +62,16 @@ fn no_row_of_the_quick_survey_is_worse_than_before() {
             }
         }
     }
+    let (best, worst) = log_ratio
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| {
+            (lo.min(r), hi.max(r))
+        });
+    eprintln!(
+        "mixture rows, RMSE after / before: best {:.4}, worst {:.6}",
+        best.exp(),
+        worst.exp()
+    );
     assert!(worse.is_empty(), "rows got worse:\n{}", worse.join("\n"));
     let mean = (log_ratio.iter().sum::<f64>() / log_ratio.len() as f64).exp();
     assert!(

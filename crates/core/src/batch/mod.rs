@@ -315,8 +315,8 @@ pub(crate) trait Elem: Copy + Default + Into<f64> + expln::Consts + 'static {
     fn from_f64(v: f64) -> Self;
     /// Runs `f` with this thread's tile buffer of the fused kernels (grown on first use, then reused).
     fn with_tile<R>(f: impl FnOnce(&mut Vec<Row<Self>>) -> R) -> R;
-    /// Runs `op` with the evaluator of `(family, degree)`, `degree` at most the generated maximum.
-    /// `op` with the batched evaluator of `(family, degree)`; `None` when the family's feature is off.
+    /// `op` with the batched evaluator of `(family, degree)`, `degree` at most the generated maximum; `None`
+    /// when the family's feature is off.
     fn visit_family<O: Visit<Self>>(family: Family, degree: u32, op: O) -> Option<O::Output>;
     /// This precision's kernel of `k`.
     fn kernel_of(k: &Kernels) -> EvalRows<Self>;
